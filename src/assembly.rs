@@ -1,0 +1,127 @@
+//! Global matrices of the chain: element matrices scattered into band storage.
+
+use nalgebra::Matrix6;
+
+use crate::element::LOAD_TERMS;
+use crate::linalg::BandMatrix;
+use crate::structure::{Structure, HALF_BANDWIDTH};
+
+/// The linear equations of motion in the rotating hub frame (model.md):
+///
+/// `M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j`
+///
+/// with `c = (a_A1, a_A2, omega', omega^2)`. The same type holds the full model (band
+/// matrices) and the reduced one (dense matrices stored as full bands).
+#[derive(Clone, Debug)]
+pub struct LinearSystem {
+    /// M, kg (consistent mass, paper eq. 19).
+    pub mass: BandMatrix,
+    /// G, kg (skew; Coriolis 2 omega G and Euler omega' G).
+    pub gyroscopic: BandMatrix,
+    /// K, elastic stiffness (paper eq. 20 plus axial).
+    pub stiffness: BandMatrix,
+    /// K_Gj, the motion-induced stiffness per unit c_j; `None` for the conventional linear model.
+    pub geometric: Option<[BandMatrix; LOAD_TERMS]>,
+    /// f_j, the inertia load per unit c_j.
+    pub loads: [Vec<f64>; LOAD_TERMS],
+}
+
+impl LinearSystem {
+    /// Number of coordinates.
+    pub fn order(&self) -> usize {
+        self.mass.order()
+    }
+
+    /// The effective stiffness `K + sum_j c_j K_Gj - omega^2 M` written into `out`: the symmetric
+    /// part of the stiffness at load coefficients `c` (the skew `omega' G` is left out).
+    pub fn effective_stiffness(&self, c: &[f64; LOAD_TERMS], out: &mut BandMatrix) {
+        out.assign_scaled(1.0, &self.stiffness);
+        if let Some(kg) = &self.geometric {
+            for (cj, kgj) in c.iter().zip(kg) {
+                out.axpy(*cj, kgj);
+            }
+        }
+        out.axpy(-c[3], &self.mass);
+    }
+
+    /// The load `sum_j c_j f_j`.
+    pub fn load(&self, c: &[f64; LOAD_TERMS], out: &mut [f64]) {
+        out.fill(0.0);
+        for (cj, fj) in c.iter().zip(&self.loads) {
+            if *cj != 0.0 {
+                out.iter_mut().zip(fj).for_each(|(o, f)| *o += cj * f);
+            }
+        }
+    }
+}
+
+/// Adds an element matrix into a global band matrix, skipping the clamped DOFs.
+pub fn scatter_matrix(structure: &Structure, e: usize, ke: &Matrix6<f64>, global: &mut BandMatrix) {
+    let dofs = structure.element_dofs(e);
+    for (a, ia) in dofs.iter().enumerate() {
+        let Some(i) = ia else { continue };
+        for (b, ib) in dofs.iter().enumerate() {
+            if let Some(j) = ib {
+                global.add(*i, *j, ke[(a, b)]);
+            }
+        }
+    }
+}
+
+/// An empty global band matrix for `structure`.
+pub fn global_matrix(structure: &Structure) -> BandMatrix {
+    BandMatrix::zeros(structure.dofs(), HALF_BANDWIDTH, HALF_BANDWIDTH)
+}
+
+/// Assembles M, G, K and the unit loads f_j; the geometric stiffness is left to
+/// [`crate::stiffening`].
+pub fn assemble(structure: &Structure) -> LinearSystem {
+    let n = structure.dofs();
+    let mut mass = global_matrix(structure);
+    let mut gyroscopic = global_matrix(structure);
+    let mut stiffness = global_matrix(structure);
+    let mut loads: [Vec<f64>; LOAD_TERMS] = std::array::from_fn(|_| vec![0.0; n]);
+    for (e, element) in structure.elements().iter().enumerate() {
+        scatter_matrix(structure, e, &element.mass(), &mut mass);
+        scatter_matrix(structure, e, &element.gyroscopic(), &mut gyroscopic);
+        scatter_matrix(structure, e, &element.stiffness(), &mut stiffness);
+        let fe = element.unit_loads();
+        let dofs = structure.element_dofs(e);
+        for (f, fej) in loads.iter_mut().zip(&fe) {
+            for (a, ia) in dofs.iter().enumerate() {
+                if let Some(i) = ia {
+                    f[*i] += fej[a];
+                }
+            }
+        }
+    }
+    LinearSystem { mass, gyroscopic, stiffness, geometric: None, loads }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::Material;
+    use crate::structure::Beam;
+
+    #[test]
+    fn assembled_matrices_are_symmetric_and_carry_the_total_mass() {
+        let beams = [
+            Beam { length: 5.0, angle: 0.3, elements: 5, material: Material::PAPER },
+            Beam { length: 2.0, angle: -1.2, elements: 3, material: Material::PAPER },
+        ];
+        let s = Structure::new(&beams);
+        let sys = assemble(&s);
+        assert!(sys.mass.asymmetry() < 1e-15);
+        assert!(sys.stiffness.asymmetry() < 1e-15);
+        // A rigid translation along a1 carries the total mass, less the hub node's terms of the
+        // first element (the hub node is clamped, so its DOFs are not in the global matrices).
+        let n = s.dofs();
+        let ones: Vec<f64> = (0..n).map(|i| if i % 3 == 0 { 1.0 } else { 0.0 }).collect();
+        let free_mass = sys.mass.bilinear(&ones, &ones);
+        let first = s.elements()[0].mass();
+        let hub_share = first[(0, 0)] + 2.0 * first[(0, 3)];
+        let total = s.total_mass();
+        assert!((free_mass + hub_share - total).abs() < 1e-12 * total, "{free_mass} + {hub_share} vs {total}");
+    }
+}

@@ -1,0 +1,190 @@
+//! The command line: argument parsing, the printed tables and the exit codes.
+//!
+//! Exit codes (a contract for scripts): 0 success; 1 a run-time failure (results could not be
+//! written, a solver failed); 2 bad input (arguments or scenario file); 3 a simulation diverged
+//! (its rows up to the divergence are still written).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::output::{peak_lateral, write_run};
+use crate::scenario::{ModelKind, Scenario};
+use crate::simulation::{max_lateral_difference, run, RunResult, Status};
+
+/// Exit status for each way a command can end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Exit {
+    Ok = 0,
+    Failure = 1,
+    BadInput = 2,
+    Diverged = 3,
+}
+
+/// A command that failed, with the exit status it maps to.
+#[derive(Debug)]
+pub struct Failed {
+    pub exit: Exit,
+    pub error: anyhow::Error,
+}
+
+impl Failed {
+    fn bad_input(error: impl Into<anyhow::Error>) -> Self {
+        Self { exit: Exit::BadInput, error: error.into() }
+    }
+    fn runtime(error: impl Into<anyhow::Error>) -> Self {
+        Self { exit: Exit::Failure, error: error.into() }
+    }
+}
+
+#[derive(Parser, Debug)]
+#[command(name = "flexbeam", version, about = "Flexible beam chains on a moving hub: full and modally reduced FE models with motion-induced stiffening")]
+pub struct Cli {
+    /// Print nothing but errors.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Build and integrate the scenario's models; write CSVs and summary.json to OUT/<name>/.
+    Run {
+        /// Scenario file (TOML).
+        file: PathBuf,
+        /// Results folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+}
+
+/// Runs the command line and returns the process exit code.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { Exit::BadInput as u8 } else { Exit::Ok as u8 });
+        }
+    };
+    let outcome = match &cli.command {
+        Command::Run { file, out } => run_command(file, out, cli.quiet),
+    };
+    match outcome {
+        Ok(exit) => ExitCode::from(exit as u8),
+        Err(failed) => {
+            eprintln!("error: {:#}", failed.error);
+            ExitCode::from(failed.exit as u8)
+        }
+    }
+}
+
+fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} steps {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(label.to_owned());
+    bar
+}
+
+fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+    let scenario = Scenario::from_file(file).map_err(Failed::bad_input)?;
+    let steps = scenario.simulation.steps as u64;
+    let mut bars: Vec<(ModelKind, ProgressBar)> = Vec::new();
+    let result = run(&scenario, &mut |kind, step| {
+        if bars.last().map(|b| b.0) != Some(kind) {
+            if let Some((_, b)) = bars.last() {
+                b.finish_and_clear();
+            }
+            bars.push((kind, progress_bar(quiet, steps, kind.name())));
+        }
+        bars.last().expect("pushed").1.set_position(step as u64);
+    })
+    .map_err(Failed::runtime)?;
+    if let Some((_, b)) = bars.last() {
+        b.finish_and_clear();
+    }
+    let written = write_run(out, &scenario, &result).map_err(Failed::runtime)?;
+    if !quiet {
+        print_run(&scenario, &result, &written);
+    }
+    let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));
+    Ok(if diverged { Exit::Diverged } else { Exit::Ok })
+}
+
+/// Seconds as a short human string.
+pub fn duration(s: f64) -> String {
+    if s < 1e-3 {
+        format!("{:.1} us", s * 1e6)
+    } else if s < 1.0 {
+        format!("{:.2} ms", s * 1e3)
+    } else {
+        format!("{s:.2} s")
+    }
+}
+
+fn print_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) {
+    match &scenario.description {
+        Some(d) => println!("{}: {d}", scenario.name),
+        None => println!("{}", scenario.name),
+    }
+    println!(
+        "{:<8} {:>6} {:>10} {:>12}  {:<9} lateral deflection v at each beam end, min / max (m)",
+        "model", "DOFs", "build", "integration", "status"
+    );
+    for response in &result.responses {
+        let build = match response.model {
+            ModelKind::Full => result.full.assembly_s,
+            ModelKind::Reduced => result.reduced.as_ref().map_or(0.0, |r| r.reduction_s),
+        };
+        let status = match response.status {
+            Status::Ok => "ok".to_owned(),
+            Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
+        };
+        let ranges: Vec<String> = (0..response.points.len())
+            .map(|k| {
+                let (lo, hi) = response.lateral(k).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
+                format!("{}: {lo:+.4} / {hi:+.4}", response.points[k])
+            })
+            .collect();
+        println!(
+            "{:<8} {:>6} {:>10} {:>12}  {:<9} {}",
+            response.model.name(),
+            response.dofs,
+            duration(build),
+            duration(response.integration_s),
+            status,
+            ranges.join(", ")
+        );
+        if let Status::Diverged { cause, .. } = &response.status {
+            println!("         cause: {cause}");
+        }
+    }
+    if let Some(r) = &result.reduced {
+        let f: Vec<String> = r.basis.frequencies.iter().map(|w| format!("{w:.3}")).collect();
+        println!("reduced basis: {} modes of the non-rotating structure at {} rad/s", f.len(), f.join(", "));
+    }
+    if let (Some(full), Some(reduced)) = (result.response(ModelKind::Full), result.response(ModelKind::Reduced)) {
+        let diffs = max_lateral_difference(reduced, full);
+        let peaks = peak_lateral(full);
+        let parts: Vec<String> = full
+            .points
+            .iter()
+            .zip(diffs.iter().zip(&peaks))
+            .map(|(n, (d, p))| format!("{n} {d:.3e} m ({:.3} % of peak)", 100.0 * d / p.max(f64::MIN_POSITIVE)))
+            .collect();
+        println!("reduced vs full, largest |difference| of v: {}", parts.join(", "));
+    }
+    for path in written {
+        println!("wrote {}", path.display());
+    }
+}

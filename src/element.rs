@@ -1,0 +1,286 @@
+//! The planar frame element: one element's matrices and load vectors in the rotating hub frame.
+//!
+//! Two nodes, DOFs `(u, v, phi)` per node in hub components a1, a2 (paper eq. 9 rotates them into
+//! the beam axes b1, b2). Axial displacement is linear, transverse displacement Hermite cubic
+//! (paper eq. 3). Every integral is evaluated by 4-point Gauss-Legendre quadrature, exact for
+//! polynomials up to degree 7; the integrands here are at most degree 6.
+
+use nalgebra::{Matrix2x6, Matrix6, RowVector6, Vector2, Vector6};
+
+/// Cross-section and material of a beam (paper Table 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// rho, kg/m.
+    pub mass_per_length: f64,
+    /// E, Pa.
+    pub youngs_modulus: f64,
+    /// A, m^2.
+    pub area: f64,
+    /// I, m^4.
+    pub second_moment: f64,
+}
+
+impl Material {
+    /// The paper's Table 1: rho = 1.2 kg/m, E = 70 GPa, A = 4e-4 m^2, I = 2e-7 m^4.
+    pub const PAPER: Material =
+        Material { mass_per_length: 1.2, youngs_modulus: 7.0e10, area: 4.0e-4, second_moment: 2.0e-7 };
+
+    /// Axial stiffness EA, N.
+    pub fn ea(&self) -> f64 {
+        self.youngs_modulus * self.area
+    }
+
+    /// Bending stiffness EI, N m^2.
+    pub fn ei(&self) -> f64 {
+        self.youngs_modulus * self.second_moment
+    }
+}
+
+/// The four unit loads: the inertia load is `f(t) = sum_j c_j(t) f_j` with
+/// `c = (a_A1, a_A2, omega', omega^2)` (model.md, "Equations").
+pub const LOAD_TERMS: usize = 4;
+
+/// One element: its undeformed placement in the hub frame and its section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Element {
+    /// Length l, m.
+    pub length: f64,
+    /// Axis angle theta from a1, rad.
+    pub angle: f64,
+    /// Undeformed position of the first node from the hub point A*, hub frame, m.
+    pub origin: [f64; 2],
+    pub material: Material,
+}
+
+/// Gauss-Legendre points and weights on [0, 1].
+const GAUSS: [(f64, f64); 4] = [
+    (0.069_431_844_202_973_71, 0.173_927_422_568_726_93),
+    (0.330_009_478_207_571_87, 0.326_072_577_431_273_07),
+    (0.669_990_521_792_428_1, 0.326_072_577_431_273_07),
+    (0.930_568_155_797_026_3, 0.173_927_422_568_726_93),
+];
+
+/// Interpolation rows at `xi = x / l` for the local DOFs `(u1, v1, phi1, u2, v2, phi2)`.
+struct Shape {
+    /// Axial u(x) and its x-derivative.
+    u: RowVector6<f64>,
+    du: RowVector6<f64>,
+    /// Transverse v(x) (Hermite cubic) and its first and second x-derivatives.
+    v: RowVector6<f64>,
+    dv: RowVector6<f64>,
+    ddv: RowVector6<f64>,
+}
+
+impl Shape {
+    fn at(xi: f64, l: f64) -> Self {
+        let (x2, x3) = (xi * xi, xi * xi * xi);
+        Self {
+            u: RowVector6::new(1.0 - xi, 0.0, 0.0, xi, 0.0, 0.0),
+            du: RowVector6::new(-1.0 / l, 0.0, 0.0, 1.0 / l, 0.0, 0.0),
+            v: RowVector6::new(0.0, 1.0 - 3.0 * x2 + 2.0 * x3, l * (xi - 2.0 * x2 + x3), 0.0, 3.0 * x2 - 2.0 * x3, l * (x3 - x2)),
+            dv: RowVector6::new(
+                0.0,
+                (6.0 * x2 - 6.0 * xi) / l,
+                1.0 - 4.0 * xi + 3.0 * x2,
+                0.0,
+                (6.0 * xi - 6.0 * x2) / l,
+                3.0 * x2 - 2.0 * xi,
+            ),
+            ddv: RowVector6::new(
+                0.0,
+                (12.0 * xi - 6.0) / (l * l),
+                (6.0 * xi - 4.0) / l,
+                0.0,
+                (6.0 - 12.0 * xi) / (l * l),
+                (6.0 * xi - 2.0) / l,
+            ),
+        }
+    }
+
+    /// S_loc: the 2x6 map from local DOFs to the displacement in beam axes (b1, b2).
+    fn local(&self) -> Matrix2x6<f64> {
+        let mut s = Matrix2x6::zeros();
+        s.set_row(0, &self.u);
+        s.set_row(1, &self.v);
+        s
+    }
+}
+
+/// J = [[0, -1], [1, 0]] applied to a 2-vector (a quarter turn counterclockwise).
+pub fn quarter_turn(r: [f64; 2]) -> [f64; 2] {
+    [-r[1], r[0]]
+}
+
+impl Element {
+    /// Unit vector along the beam axis b1, hub components.
+    pub fn axis(&self) -> [f64; 2] {
+        [self.angle.cos(), self.angle.sin()]
+    }
+
+    /// Undeformed position r0(x) of the point at distance x from the first node.
+    pub fn position(&self, x: f64) -> [f64; 2] {
+        let b1 = self.axis();
+        [self.origin[0] + x * b1[0], self.origin[1] + x * b1[1]]
+    }
+
+    /// T: hub-frame element DOFs to local DOFs (paper eq. 9), `d_local = T d_hub`.
+    pub fn transformation(&self) -> Matrix6<f64> {
+        let (c, s) = (self.angle.cos(), self.angle.sin());
+        let mut t = Matrix6::zeros();
+        for node in 0..2 {
+            let o = 3 * node;
+            t[(o, o)] = c;
+            t[(o, o + 1)] = s;
+            t[(o + 1, o)] = -s;
+            t[(o + 1, o + 1)] = c;
+            t[(o + 2, o + 2)] = 1.0;
+        }
+        t
+    }
+
+    /// `sum_g w_g l F(x_g)` over the Gauss points, with F built from the shape at x.
+    fn integrate<F: Fn(&Shape, f64) -> Matrix6<f64>>(&self, integrand: F) -> Matrix6<f64> {
+        let l = self.length;
+        GAUSS.iter().map(|&(xi, w)| integrand(&Shape::at(xi, l), xi * l) * (w * l)).sum()
+    }
+
+    /// Moves a local-DOF matrix to hub DOFs: `T^T A T`.
+    fn to_hub(&self, local: Matrix6<f64>) -> Matrix6<f64> {
+        let t = self.transformation();
+        t.transpose() * local * t
+    }
+
+    /// Consistent mass `M_e = int rho S^T S dx` (paper eq. 19, with the axial part).
+    pub fn mass(&self) -> Matrix6<f64> {
+        let rho = self.material.mass_per_length;
+        // S = R S_loc T with R orthogonal, so S^T S = T^T S_loc^T S_loc T.
+        self.to_hub(self.integrate(|sh, _| rho * sh.local().transpose() * sh.local()))
+    }
+
+    /// Gyroscopic matrix `G_e = int rho S^T J S dx` (skew; Coriolis and Euler terms of model.md).
+    pub fn gyroscopic(&self) -> Matrix6<f64> {
+        let rho = self.material.mass_per_length;
+        // R^T J R = J for a plane rotation, so G_e = T^T (int rho S_loc^T J S_loc) T, and
+        // S_loc^T J S_loc = N_v^T N_u - N_u^T N_v.
+        self.to_hub(self.integrate(|sh, _| rho * (sh.v.transpose() * sh.u - sh.u.transpose() * sh.v)))
+    }
+
+    /// Elastic stiffness `K_e = int (EI v''^T v'' + EA u'^T u') dx` (paper eq. 20 plus axial).
+    pub fn stiffness(&self) -> Matrix6<f64> {
+        let (ea, ei) = (self.material.ea(), self.material.ei());
+        self.to_hub(self.integrate(|sh, _| ei * sh.ddv.transpose() * sh.ddv + ea * sh.du.transpose() * sh.du))
+    }
+
+    /// Acceleration field (hub components) whose negative, times rho, is unit load j at r0:
+    /// `a_hat = (e1, e2, J r0, -r0)` for `c = (a_A1, a_A2, omega', omega^2)`.
+    fn unit_acceleration(&self, j: usize, x: f64) -> [f64; 2] {
+        let r0 = self.position(x);
+        match j {
+            0 => [1.0, 0.0],
+            1 => [0.0, 1.0],
+            2 => quarter_turn(r0),
+            3 => [-r0[0], -r0[1]],
+            _ => unreachable!("there are {LOAD_TERMS} load terms"),
+        }
+    }
+
+    /// Distributed unit load j along the beam axis b1, N/m per unit c_j (linear in x).
+    pub fn axial_unit_load(&self, j: usize, x: f64) -> f64 {
+        let a = self.unit_acceleration(j, x);
+        let b1 = self.axis();
+        -self.material.mass_per_length * (a[0] * b1[0] + a[1] * b1[1])
+    }
+
+    /// Consistent unit load vectors `f_je = -int rho S^T a_hat_j dx` (model.md, `f(t)`).
+    pub fn unit_loads(&self) -> [Vector6<f64>; LOAD_TERMS] {
+        let rho = self.material.mass_per_length;
+        let l = self.length;
+        let (c, s) = (self.angle.cos(), self.angle.sin());
+        let t = self.transformation();
+        std::array::from_fn(|j| {
+            let local: Vector6<f64> = GAUSS
+                .iter()
+                .map(|&(xi, w)| {
+                    let a = self.unit_acceleration(j, xi * l);
+                    // hub components -> beam axes
+                    let a_local = Vector2::new(c * a[0] + s * a[1], -s * a[0] + c * a[1]);
+                    Shape::at(xi, l).local().transpose() * a_local * (-rho * w * l)
+                })
+                .sum();
+            t.transpose() * local
+        })
+    }
+
+    /// Geometric stiffness `int N(x) v'^T v' dx` for an axial force (tension positive)
+    /// `N(x) = n0 - p0 x - p1 x^2 / 2`, the exact force under the distributed axial load
+    /// `p(x) = p0 + p1 x` (model.md, "Stiffening"; paper eq. 21 for a single beam).
+    pub fn geometric_stiffness(&self, n0: f64, p0: f64, p1: f64) -> Matrix6<f64> {
+        self.to_hub(self.integrate(|sh, x| (n0 - p0 * x - 0.5 * p1 * x * x) * sh.dv.transpose() * sh.dv))
+    }
+
+    /// Axial force at the first node from the element's nodal forces `r = K_e q_e - f_e` (hub
+    /// frame): the inboard side pulls with `-N(0)` along b1.
+    pub fn axial_force_at_start(&self, nodal_forces: &Vector6<f64>) -> f64 {
+        -(self.transformation() * nodal_forces)[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn element(angle_deg: f64) -> Element {
+        Element { length: 0.7, angle: angle_deg.to_radians(), origin: [1.0, -2.0], material: Material::PAPER }
+    }
+
+    #[test]
+    fn stiffness_matches_closed_form_local_matrix() {
+        let e = element(0.0);
+        let (l, ea, ei) = (e.length, e.material.ea(), e.material.ei());
+        let k = e.stiffness();
+        let expect = [
+            (0, 0, ea / l),
+            (0, 3, -ea / l),
+            (1, 1, 12.0 * ei / l.powi(3)),
+            (1, 2, 6.0 * ei / l.powi(2)),
+            (2, 2, 4.0 * ei / l),
+            (2, 5, 2.0 * ei / l),
+            (4, 5, -6.0 * ei / l.powi(2)),
+        ];
+        for (i, j, v) in expect {
+            assert!((k[(i, j)] - v).abs() < 1e-12 * v.abs(), "K[{i},{j}] = {} vs {v}", k[(i, j)]);
+        }
+    }
+
+    #[test]
+    fn mass_matches_closed_form_and_is_invariant_under_rotation() {
+        let e = element(0.0);
+        let (l, rho) = (e.length, e.material.mass_per_length);
+        let m = e.mass();
+        assert!((m[(0, 0)] - rho * l / 3.0).abs() < 1e-14);
+        assert!((m[(1, 1)] - 156.0 * rho * l / 420.0).abs() < 1e-14);
+        assert!((m[(1, 2)] - 22.0 * rho * l * l / 420.0).abs() < 1e-14);
+        assert!((m[(2, 5)] + 3.0 * rho * l.powi(3) / 420.0).abs() < 1e-14);
+        // A rigid translation in any direction carries the element's whole mass.
+        let r = element(33.0);
+        let mr = r.mass();
+        let d = Vector6::new(0.6, 0.8, 0.0, 0.6, 0.8, 0.0);
+        assert!(((d.transpose() * mr * d)[0] - rho * l).abs() < 1e-13);
+    }
+
+    #[test]
+    fn gyroscopic_is_skew_and_unit_loads_sum_to_inertia() {
+        let e = element(-57.0);
+        let g = e.gyroscopic();
+        assert!((g + g.transpose()).abs().max() < 1e-15);
+        let f = e.unit_loads();
+        let m = e.material.mass_per_length * e.length;
+        // Translational unit accelerations: total force -m along the axis of acceleration.
+        assert!((f[0][0] + f[0][3] + m).abs() < 1e-13 && (f[0][1] + f[0][4]).abs() < 1e-13);
+        assert!((f[1][1] + f[1][4] + m).abs() < 1e-13 && (f[1][0] + f[1][3]).abs() < 1e-13);
+        // Centrifugal unit load: total force m r_c with r_c the element centre.
+        let rc = e.position(0.5 * e.length);
+        assert!((f[3][0] + f[3][3] - m * rc[0]).abs() < 1e-12);
+        assert!((f[3][1] + f[3][4] - m * rc[1]).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,173 @@
+//! Implicit time integration of `M q'' + C(t) q' + K(t) q = f(t)`.
+//!
+//! Newmark's average-acceleration scheme (beta = 1/4, gamma = 1/2): second-order accurate,
+//! unconditionally stable and free of numerical damping for linear systems, so the stiff axial
+//! modes of the full model need no small step. The matrices change with the hub motion through
+//! scalars only (`C = 2 omega G`, `K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M`), so each
+//! step is an axpy over band storage, one band LU and two band products; once the motion is
+//! steady the factorisation is kept. Nothing is allocated inside the time loop.
+
+use std::ops::ControlFlow;
+
+use crate::assembly::LinearSystem;
+use crate::linalg::{BandLu, BandMatrix, Singular};
+use crate::motion::{HubMotion, MotionState};
+
+/// Newmark parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Newmark {
+    pub beta: f64,
+    pub gamma: f64,
+}
+
+impl Newmark {
+    /// Average acceleration (trapezoidal rule).
+    pub const AVERAGE_ACCELERATION: Newmark = Newmark { beta: 0.25, gamma: 0.5 };
+}
+
+/// The time grid: `steps` steps of `dt` from t = 0, with the state handed out every
+/// `sample_every` steps (step 0 included).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeGrid {
+    /// Step, s.
+    pub dt: f64,
+    pub steps: usize,
+    pub sample_every: usize,
+}
+
+/// The state handed to the observer at a sample.
+#[derive(Debug)]
+pub struct Sample<'a> {
+    pub step: usize,
+    /// s.
+    pub t: f64,
+    /// Coordinates q (m, rad, or modal).
+    pub q: &'a [f64],
+    /// Their rates q'.
+    pub v: &'a [f64],
+}
+
+/// What a finished integration cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IntegrationStats {
+    /// Steps taken (fewer than asked when the observer stopped early).
+    pub steps: usize,
+    /// Factorisations of the effective matrix.
+    pub factorisations: usize,
+}
+
+/// Integrates from rest (q = q' = 0 at t = 0), calling `observe` at every sample; the observer
+/// may stop the run by returning `ControlFlow::Break`.
+pub fn integrate<F>(
+    system: &LinearSystem,
+    motion: &HubMotion,
+    grid: TimeGrid,
+    scheme: Newmark,
+    mut observe: F,
+) -> Result<IntegrationStats, Singular>
+where
+    F: FnMut(&Sample) -> ControlFlow<()>,
+{
+    let n = system.order();
+    let Newmark { beta, gamma } = scheme;
+    let dt = grid.dt;
+    let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut rhs = vec![0.0; n];
+    let mut k_t = system.stiffness.clone();
+    let mut s = system.stiffness.clone();
+    let mut lu = BandLu::new(&s);
+    let mut stats = IntegrationStats::default();
+
+    // Initial acceleration from M a0 = f(0) (q0 = v0 = 0).
+    let state0 = motion.state(0.0);
+    system.load(&state0.c, &mut a);
+    if a.iter().any(|x| *x != 0.0) {
+        let mut m_lu = BandLu::new(&system.mass);
+        m_lu.factor(&system.mass)?;
+        m_lu.solve_in_place(&mut a);
+    }
+    if observe(&Sample { step: 0, t: 0.0, q: &q, v: &v }).is_break() {
+        return Ok(stats);
+    }
+
+    let mut factored: Option<MotionState> = None;
+    for step in 1..=grid.steps {
+        let t = step as f64 * dt;
+        let state = motion.state(t);
+        if factored != Some(state) {
+            time_dependent_stiffness(system, &state, &mut k_t);
+            // S = M + gamma dt C + beta dt^2 K(t)
+            s.assign_scaled(beta * dt * dt, &k_t);
+            s.axpy(1.0, &system.mass);
+            s.axpy(2.0 * gamma * dt * state.omega, &system.gyroscopic);
+            lu.factor(&s)?;
+            stats.factorisations += 1;
+            factored = Some(state);
+        }
+        // Predictors, then rhs = f - C v* - K q*.
+        for i in 0..n {
+            q[i] += dt * v[i] + dt * dt * (0.5 - beta) * a[i];
+            v[i] += dt * (1.0 - gamma) * a[i];
+        }
+        system.load(&state.c, &mut rhs);
+        k_t.mul_add(-1.0, &q, &mut rhs);
+        system.gyroscopic.mul_add(-2.0 * state.omega, &v, &mut rhs);
+        lu.solve_in_place(&mut rhs);
+        for i in 0..n {
+            a[i] = rhs[i];
+            q[i] += beta * dt * dt * a[i];
+            v[i] += gamma * dt * a[i];
+        }
+        stats.steps = step;
+        if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v }).is_break() {
+            break;
+        }
+    }
+    Ok(stats)
+}
+
+/// `K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M` into `out`.
+pub fn time_dependent_stiffness(system: &LinearSystem, state: &MotionState, out: &mut BandMatrix) {
+    system.effective_stiffness(&state.c, out);
+    out.axpy(state.c[2], &system.gyroscopic);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::LOAD_TERMS;
+    use crate::motion::Spin;
+
+    /// One coordinate: q'' + w^2 q = f0 from rest, step load via the omega^2 term of a constant
+    /// spin (c_4 = omega^2 = 1): q(t) = f0 / w^2 (1 - cos w t). Newmark's average acceleration
+    /// has a period error of (w dt)^2 / 12, so the phase error after time t is about
+    /// w^3 dt^2 t / 12.
+    #[test]
+    fn single_oscillator_matches_closed_form_to_second_order() {
+        let w = 2.0_f64;
+        let m = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, 1.0));
+        let k = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, w * w + 1.0));
+        let zero = BandMatrix::zeros(1, 0, 0);
+        let f0 = 3.0;
+        let loads: [Vec<f64>; LOAD_TERMS] = [vec![0.0], vec![0.0], vec![0.0], vec![f0]];
+        // K - omega^2 M = w^2 with omega = 1.
+        let system = LinearSystem { mass: m, gyroscopic: zero, stiffness: k, geometric: None, loads };
+        let motion = HubMotion { spin: Spin::Constant { omega_s: 1.0 }, translation: None };
+        let mut errors = vec![];
+        for dt in [0.01, 0.005] {
+            let grid = TimeGrid { dt, steps: (5.0 / dt) as usize, sample_every: 1 };
+            let mut worst = 0.0_f64;
+            integrate(&system, &motion, grid, Newmark::AVERAGE_ACCELERATION, |s| {
+                let exact = f0 / (w * w) * (1.0 - (w * s.t).cos());
+                worst = worst.max((s.q[0] - exact).abs());
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+            errors.push(worst);
+        }
+        let bound = f0 / (w * w) * w.powi(3) * 0.01_f64.powi(2) * 5.0 / 12.0;
+        assert!(errors[0] < 1.2 * bound, "error {} above the phase-error bound {bound}", errors[0]);
+        let ratio = errors[0] / errors[1];
+        assert!((ratio - 4.0).abs() < 0.1, "halving dt changed the error by {ratio}, not 4");
+    }
+}

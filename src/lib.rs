@@ -1,0 +1,23 @@
+//! flexbeam: planar chains of straight beams welded at angles, carried by a hub whose rigid-body
+//! motion is prescribed, modelled with finite elements that keep the motion-induced stiffening
+//! (Choi & Yoo 2000, generalised as in `model.md`), in full and modally reduced form.
+//!
+//! Data flows one way: [`scenario`] (file → validated [`scenario::Scenario`]) →
+//! [`structure`] (mesh) → [`assembly`] + [`stiffening`] (the [`assembly::LinearSystem`]) →
+//! [`reduction`] (modal basis) → [`integrate`] (Newmark) → [`recovery`] (beam-end
+//! displacements) → [`output`] (files). [`simulation`] strings the stages together; [`cli`] is
+//! the command line on top.
+
+pub mod assembly;
+pub mod cli;
+pub mod element;
+pub mod integrate;
+pub mod linalg;
+pub mod motion;
+pub mod output;
+pub mod recovery;
+pub mod reduction;
+pub mod scenario;
+pub mod simulation;
+pub mod stiffening;
+pub mod structure;

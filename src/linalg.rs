@@ -1,0 +1,506 @@
+//! Linear algebra for banded systems: storage, LU with partial pivoting, and the symmetric
+//! generalised eigenproblem.
+//!
+//! Every matrix of a beam chain is banded: nodes are numbered along the chain, an element couples
+//! two neighbouring nodes of three DOFs each, so no entry lies more than five places from the
+//! diagonal. A reduced (modal) model is dense, which is the band case `kl = ku = n - 1`. One
+//! storage type therefore serves the full and the reduced models, and the time loop factors and
+//! solves without allocating.
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+/// A square band matrix: entry (i, j) is stored when `i - kl <= j <= i + ku`.
+///
+/// Row-major "row window" layout: row `i` holds columns `i - kl ..= i + ku` in
+/// `data[i * width + (j + kl - i)]`, `width = kl + ku + 1`. Matrices of one model share
+/// `(n, kl, ku)`, so a linear combination of them is an axpy over `data`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BandMatrix {
+    n: usize,
+    kl: usize,
+    ku: usize,
+    data: Vec<f64>,
+}
+
+impl BandMatrix {
+    /// The zero matrix of order `n` with `kl` sub- and `ku` super-diagonals.
+    pub fn zeros(n: usize, kl: usize, ku: usize) -> Self {
+        let (kl, ku) = (kl.min(n.saturating_sub(1)), ku.min(n.saturating_sub(1)));
+        Self { n, kl, ku, data: vec![0.0; n * (kl + ku + 1)] }
+    }
+
+    /// A dense matrix stored as a full band (`kl = ku = n - 1`).
+    pub fn from_dense(a: &DMatrix<f64>) -> Self {
+        let n = a.nrows();
+        let mut b = Self::zeros(n, n.saturating_sub(1), n.saturating_sub(1));
+        for i in 0..n {
+            for j in 0..n {
+                b.set(i, j, a[(i, j)]);
+            }
+        }
+        b
+    }
+
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    /// Number of (sub, super) diagonals.
+    pub fn bandwidths(&self) -> (usize, usize) {
+        (self.kl, self.ku)
+    }
+
+    fn width(&self) -> usize {
+        self.kl + self.ku + 1
+    }
+
+    fn in_band(&self, i: usize, j: usize) -> bool {
+        j + self.kl >= i && j <= i + self.ku
+    }
+
+    fn index(&self, i: usize, j: usize) -> usize {
+        debug_assert!(i < self.n && j < self.n && self.in_band(i, j));
+        i * self.width() + (j + self.kl - i)
+    }
+
+    /// Entry (i, j); zero outside the band.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        if self.in_band(i, j) {
+            self.data[self.index(i, j)]
+        } else {
+            0.0
+        }
+    }
+
+    /// Sets entry (i, j), which must lie in the band.
+    pub fn set(&mut self, i: usize, j: usize, value: f64) {
+        let k = self.index(i, j);
+        self.data[k] = value;
+    }
+
+    /// Adds `value` to entry (i, j), which must lie in the band.
+    pub fn add(&mut self, i: usize, j: usize, value: f64) {
+        let k = self.index(i, j);
+        self.data[k] += value;
+    }
+
+    fn assert_same_shape(&self, other: &Self) {
+        assert_eq!((self.n, self.kl, self.ku), (other.n, other.kl, other.ku), "band shapes differ");
+    }
+
+    /// `self = alpha * other` (same shape).
+    pub fn assign_scaled(&mut self, alpha: f64, other: &Self) {
+        self.assert_same_shape(other);
+        self.data.iter_mut().zip(&other.data).for_each(|(a, b)| *a = alpha * b);
+    }
+
+    /// `self += alpha * other` (same shape).
+    pub fn axpy(&mut self, alpha: f64, other: &Self) {
+        self.assert_same_shape(other);
+        if alpha != 0.0 {
+            self.data.iter_mut().zip(&other.data).for_each(|(a, b)| *a += alpha * b);
+        }
+    }
+
+    /// `y += alpha * A x`.
+    pub fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]) {
+        assert!(x.len() == self.n && y.len() == self.n);
+        let w = self.width();
+        for (i, yi) in y.iter_mut().enumerate() {
+            let j0 = i.saturating_sub(self.kl);
+            let j1 = (i + self.ku).min(self.n - 1);
+            let row = &self.data[i * w + (j0 + self.kl - i)..=i * w + (j1 + self.kl - i)];
+            let s: f64 = row.iter().zip(&x[j0..=j1]).map(|(a, b)| a * b).sum();
+            *yi += alpha * s;
+        }
+    }
+
+    /// `x^T A y`.
+    pub fn bilinear(&self, x: &[f64], y: &[f64]) -> f64 {
+        let mut ay = vec![0.0; self.n];
+        self.mul_add(1.0, y, &mut ay);
+        dot(x, &ay)
+    }
+
+    /// The same matrix as a dense one.
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        DMatrix::from_fn(self.n, self.n, |i, j| self.get(i, j))
+    }
+
+    /// Largest |a_ij - a_ji| relative to the largest |a_ij|: zero for a symmetric matrix.
+    pub fn asymmetry(&self) -> f64 {
+        let scale = self.data.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+        let mut worst = 0.0_f64;
+        for i in 0..self.n {
+            for j in i..(i + self.ku.max(self.kl) + 1).min(self.n) {
+                worst = worst.max((self.get(i, j) - self.get(j, i)).abs());
+            }
+        }
+        if scale > 0.0 {
+            worst / scale
+        } else {
+            0.0
+        }
+    }
+
+    /// Is this symmetric matrix positive definite? (band Cholesky, no pivoting)
+    pub fn is_positive_definite(&self) -> bool {
+        let b = self.kl.max(self.ku);
+        let n = self.n;
+        // Lower factor in a dense row window of width b + 1: l[i][j - i + b].
+        let mut l = vec![0.0; n * (b + 1)];
+        for i in 0..n {
+            for j in i.saturating_sub(b)..=i {
+                let mut s = self.get(i, j);
+                for k in i.saturating_sub(b).max(j.saturating_sub(b))..j {
+                    s -= l[i * (b + 1) + k + b - i] * l[j * (b + 1) + k + b - j];
+                }
+                if i == j {
+                    if !(s > 0.0) {
+                        return false;
+                    }
+                    l[i * (b + 1) + b] = s.sqrt();
+                } else {
+                    l[i * (b + 1) + j + b - i] = s / l[j * (b + 1) + b];
+                }
+            }
+        }
+        true
+    }
+}
+
+/// Euclidean inner product.
+pub fn dot(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).map(|(a, b)| a * b).sum()
+}
+
+/// The factorisation failed: the matrix is singular to working precision.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("matrix is singular (zero pivot in column {column})")]
+pub struct Singular {
+    pub column: usize,
+}
+
+/// LU factorisation with partial pivoting of a band matrix, `P A = L U` (LAPACK `gbtf2`).
+///
+/// Row interchanges widen U by `kl` diagonals, so rows are stored with `kl` extra columns on the
+/// right. The buffers are allocated once by [`BandLu::new`]; [`BandLu::factor`] refactors in place.
+#[derive(Clone, Debug)]
+pub struct BandLu {
+    n: usize,
+    kl: usize,
+    ku: usize,
+    /// Row i holds columns `i - kl ..= i + ku + kl` at `i * width + (j + kl - i)`.
+    lu: Vec<f64>,
+    pivots: Vec<usize>,
+}
+
+impl BandLu {
+    /// Workspace for matrices shaped like `a`.
+    pub fn new(a: &BandMatrix) -> Self {
+        let (kl, ku) = a.bandwidths();
+        Self { n: a.n, kl, ku, lu: vec![0.0; a.n * (2 * kl + ku + 1)], pivots: vec![0; a.n] }
+    }
+
+    fn width(&self) -> usize {
+        2 * self.kl + self.ku + 1
+    }
+
+    fn at(&self, i: usize, j: usize) -> usize {
+        i * self.width() + (j + self.kl - i)
+    }
+
+    /// Factors `a` (same shape as the matrix given to [`BandLu::new`]) in place of the old factors.
+    pub fn factor(&mut self, a: &BandMatrix) -> Result<(), Singular> {
+        assert_eq!((a.n, a.kl, a.ku), (self.n, self.kl, self.ku), "band shapes differ");
+        let (n, kl, ku, w) = (self.n, self.kl, self.ku, self.width());
+        let aw = a.width();
+        for i in 0..n {
+            let row = &mut self.lu[i * w..(i + 1) * w];
+            row[..aw].copy_from_slice(&a.data[i * aw..(i + 1) * aw]);
+            row[aw..].fill(0.0);
+        }
+        for k in 0..n {
+            let last_row = (k + kl).min(n - 1);
+            let last_col = (k + ku + kl).min(n - 1);
+            let mut p = k;
+            for i in k + 1..=last_row {
+                if self.lu[self.at(i, k)].abs() > self.lu[self.at(p, k)].abs() {
+                    p = i;
+                }
+            }
+            self.pivots[k] = p;
+            let pivot = self.lu[self.at(p, k)];
+            if pivot == 0.0 || !pivot.is_finite() {
+                return Err(Singular { column: k });
+            }
+            if p != k {
+                for j in k..=last_col {
+                    let (a, b) = (self.at(k, j), self.at(p, j));
+                    self.lu.swap(a, b);
+                }
+            }
+            for i in k + 1..=last_row {
+                let l = self.lu[self.at(i, k)] / pivot;
+                let ik = self.at(i, k);
+                self.lu[ik] = l;
+                if l != 0.0 {
+                    let (rk, ri) = (self.at(k, k + 1), self.at(i, k + 1));
+                    for t in 0..last_col - k {
+                        self.lu[ri + t] -= l * self.lu[rk + t];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves `A x = b` in place with the current factors.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        let (n, kl, ku) = (self.n, self.kl, self.ku);
+        assert_eq!(b.len(), n);
+        for k in 0..n {
+            b.swap(k, self.pivots[k]);
+            let bk = b[k];
+            if bk != 0.0 {
+                for i in k + 1..=(k + kl).min(n - 1) {
+                    b[i] -= self.lu[self.at(i, k)] * bk;
+                }
+            }
+        }
+        for k in (0..n).rev() {
+            let row = self.at(k, k);
+            let last_col = (k + ku + kl).min(n - 1);
+            let mut s = b[k];
+            for (t, bj) in b[k + 1..=last_col].iter().enumerate() {
+                s -= self.lu[row + 1 + t] * bj;
+            }
+            b[k] = s / self.lu[row];
+        }
+    }
+}
+
+/// Why a generalised eigenproblem could not be solved.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EigenError {
+    #[error("stiffness matrix is not positive definite (is every beam connected to the hub?)")]
+    StiffnessNotDefinite,
+    #[error("mass matrix is not positive definite")]
+    MassNotDefinite,
+    #[error("subspace iteration did not converge in {iterations} iterations")]
+    NotConverged { iterations: usize },
+}
+
+/// Eigenpairs of `K x = lambda M x`, ascending, with `x^T M x = 1`.
+#[derive(Clone, Debug)]
+pub struct EigenPairs {
+    /// lambda = omega^2, ascending.
+    pub values: Vec<f64>,
+    /// One column per eigenvalue, mass-normalised.
+    pub vectors: DMatrix<f64>,
+}
+
+/// All eigenpairs of the dense symmetric-definite pencil (K, M).
+///
+/// Reduced with the Cholesky factor of K (M x = mu K x, lambda = 1 / mu), which keeps the lowest
+/// eigenvalues accurate when K's norm is large (with chol(M) the lowest cantilever frequency loses about six digits).
+pub fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<EigenPairs, EigenError> {
+    let chol = k.clone().cholesky().ok_or(EigenError::StiffnessNotDefinite)?;
+    let l = chol.l();
+    // C = L^-1 M L^-T
+    let linv_m = l.solve_lower_triangular(m).ok_or(EigenError::StiffnessNotDefinite)?;
+    let c = l
+        .solve_lower_triangular(&linv_m.transpose())
+        .ok_or(EigenError::StiffnessNotDefinite)?;
+    let c = (&c + c.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(c);
+    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    // Largest mu is the lowest lambda.
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let n = k.nrows();
+    let mut values = Vec::with_capacity(n);
+    let mut vectors = DMatrix::zeros(n, n);
+    let lt = l.transpose();
+    for (col, &idx) in order.iter().enumerate() {
+        let mu = eig.eigenvalues[idx];
+        if !(mu > 0.0) {
+            return Err(EigenError::MassNotDefinite);
+        }
+        let y: DVector<f64> = eig.eigenvectors.column(idx).into_owned();
+        let mut x = lt.solve_upper_triangular(&y).ok_or(EigenError::StiffnessNotDefinite)?;
+        let mass = (x.transpose() * m * &x)[(0, 0)];
+        x /= mass.sqrt();
+        normalise_sign(x.as_mut_slice());
+        vectors.set_column(col, &x);
+        values.push(1.0 / mu);
+    }
+    Ok(EigenPairs { values, vectors })
+}
+
+/// Makes the largest-magnitude component positive, so mode shapes are reproducible.
+fn normalise_sign(x: &mut [f64]) {
+    let big = x.iter().fold(0.0_f64, |m, &v| if v.abs() > m.abs() { v } else { m });
+    if big < 0.0 {
+        x.iter_mut().for_each(|v| *v = -*v);
+    }
+}
+
+/// The `count` lowest eigenpairs of the band pencil (K, M) by subspace iteration with Ritz
+/// projection (Bathe, *Finite Element Procedures*, sec. 11.6). Cost is linear in the order:
+/// each iteration is one band solve with K per vector and a small dense eigenproblem.
+pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result<EigenPairs, EigenError> {
+    let n = k.order();
+    let count = count.min(n);
+    let p = (2 * count).max(count + 8).min(n);
+    if p == n {
+        let mut all = dense_generalized_eigen(&k.to_dense(), &m.to_dense())?;
+        all.values.truncate(count);
+        all.vectors = all.vectors.columns(0, count).into_owned();
+        return Ok(all);
+    }
+    if !k.is_positive_definite() {
+        return Err(EigenError::StiffnessNotDefinite);
+    }
+    let mut k_lu = BandLu::new(k);
+    k_lu.factor(k).map_err(|_| EigenError::StiffnessNotDefinite)?;
+
+    // Starting vectors: the mass diagonal, then unit vectors at the largest m_ii / k_ii, then a
+    // deterministic pseudo-random fill (Bathe's choice plus noise against unlucky orthogonality).
+    let mut x = DMatrix::<f64>::zeros(n, p);
+    let mut ratio: Vec<(usize, f64)> = (0..n).map(|i| (i, m.get(i, i) / k.get(i, i))).collect();
+    ratio.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    for j in 0..p {
+        for i in 0..n {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let noise = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            x[(i, j)] = match j {
+                0 => m.get(i, i),
+                _ => 1e-3 * noise * m.get(i, i),
+            };
+        }
+        if j > 0 {
+            x[(ratio[(j - 1) % n].0, j)] += 1.0;
+        }
+    }
+
+    let tol = 1e-12;
+    let max_iterations = 200;
+    let mut previous = vec![f64::INFINITY; count];
+    let mut y = vec![0.0; n];
+    let mut mx = DMatrix::<f64>::zeros(n, p);
+    for _ in 0..max_iterations {
+        // X̄ = K^-1 M X
+        for j in 0..p {
+            y.fill(0.0);
+            m.mul_add(1.0, x.column(j).as_slice(), &mut y);
+            k_lu.solve_in_place(&mut y);
+            x.column_mut(j).copy_from_slice(&y);
+        }
+        // Ritz projection: K_r = X̄^T K X̄, M_r = X̄^T M X̄
+        let mut kx = DMatrix::<f64>::zeros(n, p);
+        mx.fill(0.0);
+        for j in 0..p {
+            k.mul_add(1.0, x.column(j).as_slice(), kx.column_mut(j).as_mut_slice());
+            m.mul_add(1.0, x.column(j).as_slice(), mx.column_mut(j).as_mut_slice());
+        }
+        let kr = x.transpose() * &kx;
+        let mr = x.transpose() * &mx;
+        let kr = (&kr + kr.transpose()) * 0.5;
+        let mr = (&mr + mr.transpose()) * 0.5;
+        let ritz = dense_generalized_eigen(&kr, &mr)?;
+        x = &x * &ritz.vectors;
+        let converged = (0..count).all(|i| (ritz.values[i] - previous[i]).abs() <= tol * ritz.values[i]);
+        previous.copy_from_slice(&ritz.values[..count]);
+        if converged {
+            let mut vectors = x.columns(0, count).into_owned();
+            for mut col in vectors.column_iter_mut() {
+                normalise_sign(col.as_mut_slice());
+            }
+            return Ok(EigenPairs { values: previous, vectors });
+        }
+    }
+    Err(EigenError::NotConverged { iterations: max_iterations })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reproducible non-symmetric band matrix with a weak diagonal, so pivoting is exercised.
+    fn test_matrix(n: usize, kl: usize, ku: usize) -> BandMatrix {
+        let mut a = BandMatrix::zeros(n, kl, ku);
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
+                let v = ((i * 7 + j * 13) % 11) as f64 - 5.0;
+                a.set(i, j, if i == j { 0.1 * v } else { v });
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn band_lu_solves_against_dense_residual() {
+        for &(n, kl, ku) in &[(1, 0, 0), (7, 2, 1), (30, 5, 5), (12, 11, 11)] {
+            let a = test_matrix(n, kl, ku);
+            let x_true: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
+            let mut b = vec![0.0; n];
+            a.mul_add(1.0, &x_true, &mut b);
+            let mut lu = BandLu::new(&a);
+            lu.factor(&a).unwrap();
+            lu.solve_in_place(&mut b);
+            let err = b.iter().zip(&x_true).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(err < 1e-10, "n={n} kl={kl} ku={ku}: error {err}");
+        }
+    }
+
+    #[test]
+    fn singular_matrix_is_reported() {
+        let a = BandMatrix::zeros(4, 1, 1);
+        let mut lu = BandLu::new(&a);
+        assert_eq!(lu.factor(&a), Err(Singular { column: 0 }));
+    }
+
+    #[test]
+    fn positive_definiteness() {
+        let mut a = BandMatrix::zeros(5, 1, 1);
+        for i in 0..5 {
+            a.set(i, i, 2.0);
+            if i + 1 < 5 {
+                a.set(i, i + 1, -1.0);
+                a.set(i + 1, i, -1.0);
+            }
+        }
+        assert!(a.is_positive_definite());
+        a.set(2, 2, -0.5);
+        assert!(!a.is_positive_definite());
+    }
+
+    /// Fixed-free spring-mass chain: k_i = 1, m_i = 1; eigenvalues 4 sin^2((2j-1) pi / (2(2n+1))).
+    #[test]
+    fn subspace_iteration_matches_closed_form_chain() {
+        let n = 60;
+        let mut k = BandMatrix::zeros(n, 1, 1);
+        let mut m = BandMatrix::zeros(n, 1, 1);
+        for i in 0..n {
+            k.set(i, i, if i + 1 == n { 1.0 } else { 2.0 });
+            m.set(i, i, 1.0);
+            if i + 1 < n {
+                k.set(i, i + 1, -1.0);
+                k.set(i + 1, i, -1.0);
+            }
+        }
+        let pairs = lowest_eigenpairs(&k, &m, 4).unwrap();
+        for (j, &lam) in pairs.values.iter().enumerate() {
+            let theta = (2 * j + 1) as f64 * std::f64::consts::PI / (2.0 * (2 * n + 1) as f64);
+            let exact = 4.0 * theta.sin().powi(2);
+            assert!((lam - exact).abs() < 1e-10 * exact, "mode {j}: {lam} vs {exact}");
+        }
+        let dense = dense_generalized_eigen(&k.to_dense(), &m.to_dense()).unwrap();
+        for j in 0..4 {
+            assert!((dense.values[j] - pairs.values[j]).abs() < 1e-10 * dense.values[j]);
+        }
+    }
+}

@@ -1,0 +1,165 @@
+//! The prescribed rigid-body motion of the hub and the load coefficients it produces.
+
+use std::f64::consts::TAU;
+
+use crate::element::LOAD_TERMS;
+
+/// Spin rate of the hub about a3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Spin {
+    /// No rotation.
+    None,
+    /// omega = omega_s from t = 0 (an impulsive start).
+    Constant { omega_s: f64 },
+    /// Paper eq. 30: `omega = (omega_s / t_s) (t - t_s / (2 pi) sin(2 pi t / t_s))` up to t_s,
+    /// omega_s after.
+    SpinUp { omega_s: f64, t_s: f64 },
+}
+
+/// Translation of the hub point A*: inertial velocity `V (t/t_s - sin(2 pi t/t_s) / (2 pi))`
+/// up to t_s, V after (the smooth ramp of eq. 30 applied to velocity).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HubTranslation {
+    /// V, inertial components, m/s.
+    pub velocity: [f64; 2],
+    /// Ramp time, s.
+    pub t_s: f64,
+}
+
+/// The whole prescribed motion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HubMotion {
+    pub spin: Spin,
+    pub translation: Option<HubTranslation>,
+}
+
+/// What the equations of motion need at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionState {
+    /// omega, rad/s.
+    pub omega: f64,
+    /// `c = (a_A1, a_A2, omega', omega^2)`: hub-point acceleration in hub components (m/s^2),
+    /// angular acceleration (rad/s^2) and the square of the spin rate (rad^2/s^2).
+    pub c: [f64; LOAD_TERMS],
+}
+
+impl Spin {
+    /// omega(t), rad/s.
+    pub fn rate(&self, t: f64) -> f64 {
+        match *self {
+            Spin::None => 0.0,
+            Spin::Constant { omega_s } => omega_s,
+            Spin::SpinUp { omega_s, t_s } if t < t_s => omega_s / t_s * (t - t_s / TAU * (TAU * t / t_s).sin()),
+            Spin::SpinUp { omega_s, .. } => omega_s,
+        }
+    }
+
+    /// omega'(t), rad/s^2 (exactly zero once the spin is steady).
+    pub fn acceleration(&self, t: f64) -> f64 {
+        match *self {
+            Spin::SpinUp { omega_s, t_s } if t < t_s => omega_s / t_s * (1.0 - (TAU * t / t_s).cos()),
+            _ => 0.0,
+        }
+    }
+
+    /// Hub rotation angle `integral omega dt`, rad.
+    pub fn angle(&self, t: f64) -> f64 {
+        match *self {
+            Spin::None => 0.0,
+            Spin::Constant { omega_s } => omega_s * t,
+            Spin::SpinUp { omega_s, t_s } if t < t_s => {
+                let k = t_s / TAU;
+                omega_s / t_s * (0.5 * t * t + k * k * ((TAU * t / t_s).cos() - 1.0))
+            }
+            Spin::SpinUp { omega_s, t_s } => omega_s * (0.5 * t_s + (t - t_s)),
+        }
+    }
+
+    /// The largest spin rate reached, rad/s.
+    pub fn peak_rate(&self) -> f64 {
+        match *self {
+            Spin::None => 0.0,
+            Spin::Constant { omega_s } | Spin::SpinUp { omega_s, .. } => omega_s.abs(),
+        }
+    }
+}
+
+impl HubTranslation {
+    /// Inertial acceleration of A*, m/s^2.
+    pub fn acceleration(&self, t: f64) -> [f64; 2] {
+        if t >= self.t_s {
+            return [0.0, 0.0];
+        }
+        let k = (1.0 - (TAU * t / self.t_s).cos()) / self.t_s;
+        [k * self.velocity[0], k * self.velocity[1]]
+    }
+}
+
+impl HubMotion {
+    /// omega and the load coefficients at time t.
+    ///
+    /// The hub-point acceleration in hub components is the inertial one rotated by minus the
+    /// hub angle, which equals model.md's `a_A = (V1' - omega V2, V2' + omega V1)`.
+    pub fn state(&self, t: f64) -> MotionState {
+        let omega = self.spin.rate(t);
+        let a_hub = match &self.translation {
+            Some(tr) => {
+                let a = tr.acceleration(t);
+                if a == [0.0, 0.0] {
+                    a
+                } else {
+                    let (c, s) = (self.spin.angle(t).cos(), self.spin.angle(t).sin());
+                    [c * a[0] + s * a[1], -s * a[0] + c * a[1]]
+                }
+            }
+            None => [0.0, 0.0],
+        };
+        MotionState { omega, c: [a_hub[0], a_hub[1], self.spin.acceleration(t), omega * omega] }
+    }
+
+    /// After this time the coefficients no longer change (None if they always change).
+    pub fn steady_after(&self) -> f64 {
+        let spin = match self.spin {
+            Spin::SpinUp { t_s, .. } => t_s,
+            _ => 0.0,
+        };
+        spin.max(self.translation.map_or(0.0, |t| t.t_s))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spin_up_rate_and_angle_are_consistent() {
+        let spin = Spin::SpinUp { omega_s: 6.0, t_s: 15.0 };
+        assert_eq!(spin.rate(0.0), 0.0);
+        assert!((spin.rate(15.0) - 6.0).abs() < 1e-12);
+        assert_eq!(spin.rate(20.0), 6.0);
+        assert_eq!(spin.acceleration(15.0), 0.0);
+        // Finite differences of the angle and rate.
+        for t in [1.0, 7.5, 14.0, 16.0] {
+            let h = 1e-5;
+            let d_angle = (spin.angle(t + h) - spin.angle(t - h)) / (2.0 * h);
+            let d_rate = (spin.rate(t + h) - spin.rate(t - h)) / (2.0 * h);
+            assert!((d_angle - spin.rate(t)).abs() < 1e-8, "t={t}");
+            assert!((d_rate - spin.acceleration(t)).abs() < 1e-8, "t={t}");
+        }
+        assert!((spin.angle(15.0) - 45.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn hub_acceleration_rotates_into_the_hub_frame() {
+        let motion = HubMotion {
+            spin: Spin::Constant { omega_s: 1.0 },
+            translation: Some(HubTranslation { velocity: [0.0, 5.0], t_s: 5.0 }),
+        };
+        let t = 2.5; // peak of the ramp acceleration, 2 V / t_s = 2 m/s^2, inertial a2
+        let c = motion.state(t).c;
+        let angle: f64 = 2.5;
+        assert!((c[0] - 2.0 * angle.sin()).abs() < 1e-12);
+        assert!((c[1] - 2.0 * angle.cos()).abs() < 1e-12);
+        assert_eq!(c[3], 1.0);
+    }
+}

@@ -1,0 +1,175 @@
+//! Result files: tip-deflection CSVs and `summary.json`, written atomically.
+//!
+//! Every file is first written in full to a temporary file beside its destination and then
+//! renamed over it, so a reader (or an interrupted run) never sees a half-written result, and a
+//! failed run leaves earlier results intact.
+
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+use serde_json::{json, Map, Value};
+
+use crate::scenario::{ModelKind, Scenario};
+use crate::simulation::{max_lateral_difference, Response, RunResult, Status};
+
+/// A result file could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {}: {source}", path.display())]
+pub struct OutputError {
+    pub path: PathBuf,
+    pub source: io::Error,
+}
+
+/// Files staged in their destination folder, renamed into place by [`Staged::commit`].
+#[derive(Default)]
+pub struct Staged {
+    files: Vec<(tempfile::NamedTempFile, PathBuf)>,
+}
+
+impl Staged {
+    /// Writes `path`'s full content to a temporary file in the same folder.
+    pub fn add(&mut self, path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), OutputError> {
+        let err = |source| OutputError { path: path.to_owned(), source };
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir).map_err(err)?;
+        let mut tmp = tempfile::Builder::new().prefix(".flexbeam-").suffix(".tmp").tempfile_in(dir).map_err(err)?;
+        {
+            let mut w = io::BufWriter::new(tmp.as_file_mut());
+            write(&mut w).map_err(err)?;
+            w.flush().map_err(err)?;
+        }
+        tmp.as_file().sync_all().map_err(err)?;
+        self.files.push((tmp, path.to_owned()));
+        Ok(())
+    }
+
+    /// Renames every staged file into place; returns the paths written.
+    pub fn commit(self) -> Result<Vec<PathBuf>, OutputError> {
+        let mut written = Vec::with_capacity(self.files.len());
+        for (tmp, path) in self.files {
+            tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), source: e.error })?;
+            written.push(path);
+        }
+        Ok(written)
+    }
+}
+
+/// Writes a file atomically on its own.
+pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), OutputError> {
+    let mut staged = Staged::default();
+    staged.add(path, write)?;
+    staged.commit().map(|_| ())
+}
+
+/// Formats a number for the CSVs: ten significant digits, scientific, deterministic.
+pub fn number(x: f64) -> String {
+    format!("{x:.9e}")
+}
+
+/// Writes a table as CSV.
+pub fn write_csv(w: &mut dyn Write, header: &[String], rows: impl Iterator<Item = Vec<String>>) -> io::Result<()> {
+    let mut csv = csv::Writer::from_writer(w);
+    csv.write_record(header)?;
+    for row in rows {
+        csv.write_record(&row)?;
+    }
+    csv.flush()
+}
+
+/// A response as CSV: `t,beam1_end_v,beam1_end_u,...`, one row per sample.
+pub fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> {
+    let rows = response
+        .times
+        .iter()
+        .zip(&response.rows)
+        .map(|(t, row)| std::iter::once(number(*t)).chain(row.iter().map(|x| number(*x))).collect());
+    write_csv(w, &response.columns(), rows)
+}
+
+/// Extremes of each point's response: `v_min`, `v_max`, `t_of_max_abs_v`, `u_min`, `u_max`.
+fn point_summary(response: &Response) -> Value {
+    let mut points = Map::new();
+    for (k, name) in response.points.iter().enumerate() {
+        let (mut v_min, mut v_max, mut u_min, mut u_max) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+        let (mut peak, mut t_peak) = (0.0_f64, 0.0);
+        for (t, row) in response.times.iter().zip(&response.rows) {
+            let (v, u) = (row[2 * k], row[2 * k + 1]);
+            (v_min, v_max, u_min, u_max) = (v_min.min(v), v_max.max(v), u_min.min(u), u_max.max(u));
+            if v.abs() > peak {
+                (peak, t_peak) = (v.abs(), *t);
+            }
+        }
+        points.insert(
+            name.clone(),
+            json!({"v_min": v_min, "v_max": v_max, "t_of_max_abs_v": t_peak, "u_min": u_min, "u_max": u_max}),
+        );
+    }
+    Value::Object(points)
+}
+
+/// Largest |v| of each point over a response, m.
+pub fn peak_lateral(response: &Response) -> Vec<f64> {
+    (0..response.points.len()).map(|k| response.lateral(k).fold(0.0_f64, |m, v| m.max(v.abs()))).collect()
+}
+
+/// The content of `summary.json` (the documented keys are a contract; more may be added).
+pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
+    let mut models = Map::new();
+    for response in &result.responses {
+        let mut entry = json!({
+            "dofs": response.dofs,
+            "steps": response.stats.steps,
+            "assembly_s": result.full.assembly_s,
+            "integration_s": response.integration_s,
+            "status": match response.status { Status::Ok => "ok", Status::Diverged { .. } => "diverged" },
+            "points": point_summary(response),
+            "factorisations": response.stats.factorisations,
+        });
+        if let Status::Diverged { t, cause } = &response.status {
+            entry["diverged_at_s"] = json!(t);
+            entry["cause"] = json!(cause);
+        }
+        if response.model == ModelKind::Reduced {
+            if let Some(r) = &result.reduced {
+                entry["modes"] = json!(r.basis.frequencies.len());
+                entry["reduction_s"] = json!(r.reduction_s);
+                entry["frequencies_rad_s"] = json!(r.basis.frequencies);
+            }
+        }
+        models.insert(response.model.name().to_owned(), entry);
+    }
+    let mut out = json!({
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "stiffening": scenario.simulation.stiffening,
+        "dt_s": scenario.simulation.dt,
+        "t_end_s": scenario.simulation.t_end,
+        "models": Value::Object(models),
+    });
+    if let (Some(full), Some(reduced)) = (result.response(ModelKind::Full), result.response(ModelKind::Reduced)) {
+        let diff = max_lateral_difference(reduced, full);
+        let peaks = peak_lateral(full);
+        let named = |values: Vec<f64>| -> Value {
+            Value::Object(full.points.iter().cloned().zip(values.into_iter().map(|v| json!(v))).collect())
+        };
+        let relative = diff.iter().zip(&peaks).map(|(d, p)| if *p > 0.0 { d / p } else { 0.0 }).collect();
+        out["reduced_vs_full"] = named(diff);
+        out["reduced_vs_full_relative"] = named(relative);
+    }
+    out
+}
+
+/// Writes `DIR/<name>/{full,reduced}.csv` and `summary.json`; all or nothing.
+pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
+    let folder = dir.join(&scenario.name);
+    let mut staged = Staged::default();
+    for response in &result.responses {
+        staged.add(&folder.join(format!("{}.csv", response.model.name())), |w| write_response(w, response))?;
+    }
+    let summary = summary(scenario, result);
+    staged.add(&folder.join("summary.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, &summary)?;
+        writeln!(w)
+    })?;
+    staged.commit()
+}

@@ -1,0 +1,478 @@
+//! The scenario file: its TOML format (`ScenarioFile`, exactly what the file holds) and its
+//! validation into a ready-to-run [`Scenario`] (defaults filled, units checked). Every error names
+//! the file, the key and what is wrong; TOML syntax and type errors also give line and column.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::element::Material;
+use crate::motion::{HubMotion, HubTranslation, Spin};
+use crate::structure::{Beam, NODE_DOFS};
+
+/// `[material]` and the per-beam `material = { ... }` override. All keys optional.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialFile {
+    pub mass_per_length: Option<f64>,
+    pub youngs_modulus: Option<f64>,
+    pub area: Option<f64>,
+    pub second_moment: Option<f64>,
+}
+
+/// One `[[beam]]`.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct BeamFile {
+    pub length: f64,
+    pub angle_deg: f64,
+    pub elements: i64,
+    pub material: Option<MaterialFile>,
+}
+
+/// `[motion.hub]`.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct HubFile {
+    pub velocity: Vec<f64>,
+    pub t_s: f64,
+}
+
+/// `[motion]`.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MotionFile {
+    pub profile: String,
+    pub omega_s: Option<f64>,
+    pub t_s: Option<f64>,
+    pub hub: Option<HubFile>,
+}
+
+/// `[simulation]`.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationFile {
+    pub t_end: Option<f64>,
+    pub dt: Option<f64>,
+    pub models: Option<Vec<String>>,
+    pub modes: Option<i64>,
+    pub stiffening: Option<bool>,
+}
+
+/// `[output]`.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct OutputFile {
+    pub sample_dt: Option<f64>,
+}
+
+/// The scenario file exactly as written.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub name: Option<String>,
+    pub description: Option<String>,
+    pub material: Option<MaterialFile>,
+    #[serde(default)]
+    pub beam: Vec<BeamFile>,
+    pub motion: MotionFile,
+    pub simulation: Option<SimulationFile>,
+    pub output: Option<OutputFile>,
+}
+
+/// Which model of the scene to integrate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ModelKind {
+    /// Every finite element DOF.
+    Full,
+    /// The lowest `modes` modes of (K, M).
+    Reduced,
+}
+
+impl ModelKind {
+    pub const ALL: [ModelKind; 2] = [ModelKind::Full, ModelKind::Reduced];
+
+    /// The name used in scenario files, file names and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Full => "full",
+            ModelKind::Reduced => "reduced",
+        }
+    }
+}
+
+impl fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `[simulation]`, validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Simulation {
+    /// End time, s.
+    pub t_end: f64,
+    /// Time step, s.
+    pub dt: f64,
+    /// `t_end / dt`.
+    pub steps: usize,
+    /// In the order given, without repeats.
+    pub models: Vec<ModelKind>,
+    /// Size of the reduced model.
+    pub modes: usize,
+    /// Motion-induced stiffening on (the paper's model) or off (conventional linear model).
+    pub stiffening: bool,
+}
+
+/// `[output]`, validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Output {
+    /// Time between CSV rows, s.
+    pub sample_dt: f64,
+    /// `sample_dt / dt`.
+    pub sample_every: usize,
+}
+
+/// A validated scenario, ready to build and run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Names the results folder.
+    pub name: String,
+    pub description: Option<String>,
+    pub beams: Vec<Beam>,
+    pub motion: HubMotion,
+    pub simulation: Simulation,
+    pub output: Output,
+}
+
+/// What is wrong with a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{file}: cannot read: {source}")]
+    Read { file: PathBuf, source: std::io::Error },
+    #[error("{file}: {message}")]
+    Parse { file: PathBuf, message: String },
+    #[error("{file}: {key}: {problem}")]
+    Invalid { file: PathBuf, key: String, problem: String },
+}
+
+/// The largest model flexbeam agrees to build, in bytes of working memory.
+pub const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// Working memory of a full model per DOF: nine band matrices of width 11 and an LU of width 16.
+const BYTES_PER_FULL_DOF: f64 = (9.0 * 11.0 + 16.0 + 16.0) * 8.0;
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
+        if path.is_dir() {
+            return Err(ScenarioError::Read {
+                file: path.to_owned(),
+                source: std::io::Error::other("is a directory, not a scenario file"),
+            });
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { file: path.to_owned(), source })?;
+        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
+        Scenario::from_toml(&text, path, &stem)
+    }
+
+    /// Parses and validates scenario text; `file` names it in errors, `default_name` is used
+    /// when the file has no `name`.
+    pub fn from_toml(text: &str, file: &Path, default_name: &str) -> Result<Scenario, ScenarioError> {
+        let raw: ScenarioFile = toml::from_str(text)
+            .map_err(|e| ScenarioError::Parse { file: file.to_owned(), message: e.to_string().trim_end().to_owned() })?;
+        Validator { file }.scenario(raw, default_name)
+    }
+
+    /// Free DOFs of the full model.
+    pub fn dofs(&self) -> usize {
+        NODE_DOFS * self.beams.iter().map(|b| b.elements).sum::<usize>()
+    }
+
+    /// Number of CSV rows.
+    pub fn samples(&self) -> usize {
+        self.simulation.steps / self.output.sample_every + 1
+    }
+}
+
+struct Validator<'a> {
+    file: &'a Path,
+}
+
+type Checked<T> = Result<T, ScenarioError>;
+
+impl Validator<'_> {
+    fn invalid(&self, key: impl Into<String>, problem: impl Into<String>) -> ScenarioError {
+        ScenarioError::Invalid { file: self.file.to_owned(), key: key.into(), problem: problem.into() }
+    }
+
+    fn finite(&self, key: &str, value: f64) -> Checked<f64> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(self.invalid(key, format!("must be a finite number, got {value}")))
+        }
+    }
+
+    fn positive(&self, key: &str, value: f64) -> Checked<f64> {
+        if self.finite(key, value)? > 0.0 {
+            Ok(value)
+        } else {
+            Err(self.invalid(key, format!("must be positive, got {value}")))
+        }
+    }
+
+    fn material(&self, prefix: &str, base: Material, raw: Option<MaterialFile>) -> Checked<Material> {
+        let raw = raw.unwrap_or_default();
+        let pick = |key: &str, given: Option<f64>, default: f64| match given {
+            Some(v) => self.positive(&format!("{prefix}.{key}"), v),
+            None => Ok(default),
+        };
+        Ok(Material {
+            mass_per_length: pick("mass_per_length", raw.mass_per_length, base.mass_per_length)?,
+            youngs_modulus: pick("youngs_modulus", raw.youngs_modulus, base.youngs_modulus)?,
+            area: pick("area", raw.area, base.area)?,
+            second_moment: pick("second_moment", raw.second_moment, base.second_moment)?,
+        })
+    }
+
+    /// A whole multiple of `dt`: `value / dt` within 1e-6 of an integer.
+    fn steps_of(&self, key: &str, value: f64, dt: f64) -> Checked<usize> {
+        let ratio = value / dt;
+        let whole = ratio.round();
+        if ratio > 1e12 {
+            return Err(self.invalid(key, format!("{value} s is {ratio:.3e} steps of dt = {dt} s; at most 1e12 are allowed")));
+        }
+        if whole < 1.0 || (ratio - whole).abs() > 1e-6 * whole.max(1.0) {
+            return Err(self.invalid(
+                key,
+                format!("must be a whole number of time steps dt = {dt} s, got {value} s ({ratio:.4} steps)"),
+            ));
+        }
+        Ok(whole as usize)
+    }
+
+    fn scenario(&self, raw: ScenarioFile, default_name: &str) -> Checked<Scenario> {
+        let name = match raw.name {
+            Some(n) if n.trim().is_empty() => return Err(self.invalid("name", "must not be empty")),
+            Some(n) if n.contains(['/', '\\']) || n == "." || n == ".." => {
+                return Err(self.invalid("name", format!("names a results folder, so it cannot contain path separators: {n:?}")))
+            }
+            Some(n) => n,
+            None => default_name.to_owned(),
+        };
+        let material = self.material("material", Material::PAPER, raw.material)?;
+        if raw.beam.is_empty() {
+            return Err(self.invalid("beam", "the structure needs at least one [[beam]]"));
+        }
+        let mut beams = Vec::with_capacity(raw.beam.len());
+        for (i, b) in raw.beam.into_iter().enumerate() {
+            let key = |k: &str| format!("beam[{}].{k}", i + 1);
+            let length = self.positive(&key("length"), b.length)?;
+            let angle = self.finite(&key("angle_deg"), b.angle_deg)?.to_radians();
+            if b.elements < 1 {
+                return Err(self.invalid(key("elements"), format!("must be at least 1, got {}", b.elements)));
+            }
+            let material = self.material(&key("material"), material, b.material)?;
+            beams.push(Beam { length, angle, elements: b.elements as usize, material });
+        }
+        let total_elements: f64 = beams.iter().map(|b| b.elements as f64).sum();
+        let full_bytes = NODE_DOFS as f64 * total_elements * BYTES_PER_FULL_DOF;
+        if full_bytes > MEMORY_LIMIT_BYTES {
+            return Err(self.invalid(
+                "beam.elements",
+                format!(
+                    "{total_elements:.0} elements ({:.3e} DOFs) would need about {} of memory; the limit is {}",
+                    NODE_DOFS as f64 * total_elements,
+                    human_bytes(full_bytes),
+                    human_bytes(MEMORY_LIMIT_BYTES)
+                ),
+            ));
+        }
+        let dofs = NODE_DOFS * beams.iter().map(|b| b.elements).sum::<usize>();
+
+        let motion = self.motion(raw.motion)?;
+        let simulation = self.simulation(raw.simulation.unwrap_or_default(), dofs)?;
+        let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
+        let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * (1.0 + 2.0 * beams.len() as f64) * 8.0;
+        if rows_bytes > MEMORY_LIMIT_BYTES {
+            return Err(self.invalid(
+                "output.sample_dt",
+                format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
+            ));
+        }
+        Ok(Scenario { name, description: raw.description, beams, motion, simulation, output })
+    }
+
+    fn motion(&self, raw: MotionFile) -> Checked<HubMotion> {
+        let omega_s = |profile: &str| match raw.omega_s {
+            Some(w) => self.finite("motion.omega_s", w),
+            None => Err(self.invalid("motion.omega_s", format!("is required by profile \"{profile}\" (rad/s)"))),
+        };
+        let spin = match raw.profile.as_str() {
+            "spin-up" => {
+                let t_s = match raw.t_s {
+                    Some(t) => self.positive("motion.t_s", t)?,
+                    None => return Err(self.invalid("motion.t_s", "is required by profile \"spin-up\" (s)")),
+                };
+                Spin::SpinUp { omega_s: omega_s("spin-up")?, t_s }
+            }
+            "constant" => Spin::Constant { omega_s: omega_s("constant")? },
+            "none" => {
+                if raw.omega_s.is_some() {
+                    return Err(self.invalid("motion.omega_s", "has no meaning with profile \"none\""));
+                }
+                Spin::None
+            }
+            other => {
+                return Err(self.invalid(
+                    "motion.profile",
+                    format!("unknown profile {other:?}; expected \"spin-up\", \"constant\" or \"none\""),
+                ))
+            }
+        };
+        if raw.t_s.is_some() && !matches!(spin, Spin::SpinUp { .. }) {
+            return Err(self.invalid("motion.t_s", format!("is only used by profile \"spin-up\", not {:?}", raw.profile)));
+        }
+        let translation = match raw.hub {
+            None => None,
+            Some(hub) => {
+                if hub.velocity.len() != 2 {
+                    return Err(self.invalid(
+                        "motion.hub.velocity",
+                        format!("must be two numbers [V1, V2] in m/s, got {} values", hub.velocity.len()),
+                    ));
+                }
+                let velocity = [
+                    self.finite("motion.hub.velocity", hub.velocity[0])?,
+                    self.finite("motion.hub.velocity", hub.velocity[1])?,
+                ];
+                Some(HubTranslation { velocity, t_s: self.positive("motion.hub.t_s", hub.t_s)? })
+            }
+        };
+        Ok(HubMotion { spin, translation })
+    }
+
+    fn simulation(&self, raw: SimulationFile, dofs: usize) -> Checked<Simulation> {
+        let t_end = self.positive("simulation.t_end", raw.t_end.unwrap_or(30.0))?;
+        let dt = self.positive("simulation.dt", raw.dt.unwrap_or(1e-3))?;
+        if dt > t_end {
+            return Err(self.invalid("simulation.dt", format!("must not exceed t_end = {t_end} s, got {dt} s")));
+        }
+        let steps = self.steps_of("simulation.t_end", t_end, dt)?;
+        let names = raw.models.unwrap_or_else(|| vec!["full".into(), "reduced".into()]);
+        if names.is_empty() {
+            return Err(self.invalid("simulation.models", "must name at least one model"));
+        }
+        let mut models = Vec::new();
+        for name in &names {
+            let kind = ModelKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
+                self.invalid("simulation.models", format!("unknown model {name:?}; expected \"full\" or \"reduced\""))
+            })?;
+            if models.contains(&kind) {
+                return Err(self.invalid("simulation.models", format!("{name:?} is listed twice")));
+            }
+            models.push(kind);
+        }
+        let modes = raw.modes.unwrap_or(3);
+        if modes < 1 || modes as u64 > dofs as u64 {
+            return Err(self.invalid(
+                "simulation.modes",
+                format!("must be between 1 and the model's {dofs} DOFs, got {modes}"),
+            ));
+        }
+        let modes = modes as usize;
+        let reduced_bytes = 12.0 * (modes as f64).powi(2) * 8.0;
+        if models.contains(&ModelKind::Reduced) && reduced_bytes > MEMORY_LIMIT_BYTES {
+            return Err(self.invalid(
+                "simulation.modes",
+                format!("{modes} modes would need about {} for the dense reduced matrices", human_bytes(reduced_bytes)),
+            ));
+        }
+        Ok(Simulation { t_end, dt, steps, models, modes, stiffening: raw.stiffening.unwrap_or(true) })
+    }
+
+    fn output(&self, raw: OutputFile, sim: &Simulation) -> Checked<Output> {
+        let sample_dt = match raw.sample_dt {
+            Some(s) => self.positive("output.sample_dt", s)?,
+            // 0.01 s when that is a whole number of steps, else every step.
+            None if self.steps_of("", 0.01, sim.dt).is_ok() && sim.dt <= 0.01 => 0.01,
+            None => sim.dt,
+        };
+        if sample_dt > sim.t_end {
+            return Err(self.invalid("output.sample_dt", format!("must not exceed t_end = {} s, got {sample_dt} s", sim.t_end)));
+        }
+        let sample_every = self.steps_of("output.sample_dt", sample_dt, sim.dt)?;
+        Ok(Output { sample_dt, sample_every })
+    }
+}
+
+/// "1.5 GiB" and the like.
+pub fn human_bytes(bytes: f64) -> String {
+    const UNITS: [&str; 6] = ["B", "KiB", "MiB", "GiB", "TiB", "PiB"];
+    let mut value = bytes;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    format!("{value:.1} {}", UNITS[unit])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[[beam]]
+length = 10.0
+angle_deg = 0.0
+elements = 10
+
+[motion]
+profile = "spin-up"
+omega_s = 6.0
+t_s = 15.0
+"#;
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::from_toml(text, Path::new("test.toml"), "test")
+    }
+
+    #[test]
+    fn defaults_are_filled() {
+        let s = parse(MINIMAL).unwrap();
+        assert_eq!(s.name, "test");
+        assert_eq!(s.simulation.steps, 30_000);
+        assert_eq!(s.simulation.models, vec![ModelKind::Full, ModelKind::Reduced]);
+        assert_eq!(s.simulation.modes, 3);
+        assert_eq!(s.output.sample_every, 10);
+        assert_eq!(s.beams[0].material, Material::PAPER);
+        assert_eq!(s.samples(), 3001);
+    }
+
+    fn error_of(text: &str) -> String {
+        parse(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = error_of(&MINIMAL.replace("length = 10.0", "length = -1.0"));
+        assert!(e.contains("beam[1].length") && e.contains("positive"), "{e}");
+        let e = error_of(&MINIMAL.replace("elements = 10", "elements = 0"));
+        assert!(e.contains("beam[1].elements"), "{e}");
+        let e = error_of(&MINIMAL.replace("\"spin-up\"", "\"wobble\""));
+        assert!(e.contains("motion.profile") && e.contains("wobble"), "{e}");
+        let e = error_of(&MINIMAL.replace("length = 10.0", "lenght = 10.0"));
+        assert!(e.contains("lenght") && e.contains("line"), "{e}");
+        let e = error_of(&format!("{MINIMAL}\n[simulation]\nmodes = 31\n"));
+        assert!(e.contains("simulation.modes") && e.contains("30 DOFs"), "{e}");
+        let e = error_of(&format!("{MINIMAL}\n[simulation]\ndt = 7e-4\n"));
+        assert!(e.contains("simulation.t_end") && e.contains("whole number"), "{e}");
+        let e = error_of(&MINIMAL.replace("elements = 10", "elements = 1000000000"));
+        assert!(e.contains("memory") && e.contains("TiB"), "{e}");
+        let e = error_of(&MINIMAL.replace("omega_s = 6.0", "omega_s = nan"));
+        assert!(e.contains("motion.omega_s") && e.contains("finite"), "{e}");
+    }
+}

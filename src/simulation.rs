@@ -1,0 +1,253 @@
+//! One run of a scenario: build the full model, reduce it, integrate each model asked for, and
+//! collect the beam-end response. A run is a pure function of its scenario (timings aside).
+
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+use nalgebra::DMatrix;
+
+use crate::assembly::{assemble, LinearSystem};
+use crate::integrate::{integrate, IntegrationStats, Newmark, TimeGrid};
+use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
+use crate::recovery::OutputPoints;
+use crate::reduction::{modal_basis, project, ModalBasis};
+use crate::scenario::{ModelKind, Scenario};
+use crate::stiffening::with_stiffening;
+use crate::structure::Structure;
+
+/// A response is declared diverged when a displacement exceeds this many structure lengths.
+pub const DIVERGENCE_FACTOR: f64 = 1e3;
+
+/// Why a model could not be built or integrated.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulationError {
+    #[error("the stiffness matrix is singular ({0}); is the structure clamped to the hub?")]
+    Stiffness(Singular),
+    #[error("modal analysis failed: {0}")]
+    Modes(#[from] EigenError),
+    #[error("the {model} model's effective matrix became singular at t = {t} s ({source})")]
+    Integration { model: ModelKind, t: f64, source: Singular },
+}
+
+/// The full finite element model of a scenario.
+#[derive(Clone, Debug)]
+pub struct FullModel {
+    pub structure: Structure,
+    /// With the geometric stiffness when the scenario asks for stiffening.
+    pub system: LinearSystem,
+    /// Wall-clock time of meshing, assembly and the stiffening solves, s.
+    pub assembly_s: f64,
+}
+
+impl FullModel {
+    /// Meshes and assembles the scenario's structure.
+    pub fn build(scenario: &Scenario) -> Result<FullModel, SimulationError> {
+        let start = Instant::now();
+        let structure = Structure::new(&scenario.beams);
+        let mut system = assemble(&structure);
+        if scenario.simulation.stiffening {
+            system = with_stiffening(&structure, system).map_err(SimulationError::Stiffness)?;
+        }
+        Ok(FullModel { structure, system, assembly_s: start.elapsed().as_secs_f64() })
+    }
+}
+
+/// The modally reduced model.
+#[derive(Clone, Debug)]
+pub struct ReducedModel {
+    pub basis: ModalBasis,
+    /// The projected system, coordinates p of `q = Phi p`.
+    pub system: LinearSystem,
+    /// Wall-clock time of the modal analysis and the projection, s.
+    pub reduction_s: f64,
+}
+
+impl ReducedModel {
+    /// Projects the full model onto its `modes` lowest modes.
+    pub fn build(full: &FullModel, modes: usize) -> Result<ReducedModel, SimulationError> {
+        let start = Instant::now();
+        let basis = modal_basis(&full.system, modes)?;
+        let system = project(&full.system, &basis.shapes);
+        Ok(ReducedModel { basis, system, reduction_s: start.elapsed().as_secs_f64() })
+    }
+}
+
+/// How a model's integration ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    Ok,
+    /// Non-finite or physically impossible displacement first seen at `t`.
+    Diverged { t: f64, cause: String },
+}
+
+/// The beam-end response of one model.
+#[derive(Clone, Debug)]
+pub struct Response {
+    pub model: ModelKind,
+    /// `beam1_end`, ... (two columns each, `_v` and `_u`).
+    pub points: Vec<String>,
+    /// Sample times, s.
+    pub times: Vec<f64>,
+    /// One row per sample: `[beam1_end_v, beam1_end_u, beam2_end_v, ...]`, m.
+    pub rows: Vec<Vec<f64>>,
+    pub status: Status,
+    pub stats: IntegrationStats,
+    /// Coordinates integrated.
+    pub dofs: usize,
+    /// Wall-clock time of the time loop, s.
+    pub integration_s: f64,
+}
+
+impl Response {
+    /// CSV header: `t` then two columns per point.
+    pub fn columns(&self) -> Vec<String> {
+        std::iter::once("t".to_owned())
+            .chain(self.points.iter().flat_map(|n| [format!("{n}_v"), format!("{n}_u")]))
+            .collect()
+    }
+
+    /// The `_v` history of point `k`.
+    pub fn lateral(&self, k: usize) -> impl Iterator<Item = f64> + '_ {
+        self.rows.iter().map(move |r| r[2 * k])
+    }
+}
+
+/// Integrates `system` with the scenario's motion and time grid; `expand` maps the system's
+/// coordinates to the full DOFs (the mode shapes of a reduced model). `progress` is called with
+/// the step count at every sample.
+pub fn simulate(
+    scenario: &Scenario,
+    full: &FullModel,
+    kind: ModelKind,
+    system: &LinearSystem,
+    expand: Option<&DMatrix<f64>>,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Response, SimulationError> {
+    let points = OutputPoints::beam_ends(&full.structure);
+    let bound = DIVERGENCE_FACTOR * full.structure.total_length();
+    let grid = TimeGrid {
+        dt: scenario.simulation.dt,
+        steps: scenario.simulation.steps,
+        sample_every: scenario.output.sample_every,
+    };
+    let mut times = Vec::with_capacity(scenario.samples());
+    let mut rows = Vec::with_capacity(scenario.samples());
+    let mut q_full = vec![0.0; full.structure.dofs()];
+    let mut diverged_at = None;
+    let start = Instant::now();
+    let stats = integrate(system, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
+        let q: &[f64] = match expand {
+            Some(phi) => {
+                q_full.fill(0.0);
+                for (j, pj) in sample.q.iter().enumerate() {
+                    q_full.iter_mut().zip(phi.column(j).iter()).for_each(|(qi, fi)| *qi += pj * fi);
+                }
+                &q_full
+            }
+            None => sample.q,
+        };
+        let mut row = vec![0.0; points.width()];
+        points.recover(q, &mut row);
+        if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+            diverged_at = Some(sample.t);
+            return ControlFlow::Break(());
+        }
+        times.push(sample.t);
+        rows.push(row);
+        progress(sample.step);
+        ControlFlow::Continue(())
+    })
+    .map_err(|source| SimulationError::Integration { model: kind, t: times.last().copied().unwrap_or(0.0), source })?;
+    let integration_s = start.elapsed().as_secs_f64();
+    let status = match diverged_at {
+        None => Status::Ok,
+        Some(t) => Status::Diverged { t, cause: divergence_cause(scenario, full, system, t) },
+    };
+    Ok(Response {
+        model: kind,
+        points: points.names().to_vec(),
+        times,
+        rows,
+        status,
+        stats,
+        dofs: system.order(),
+        integration_s,
+    })
+}
+
+/// The likely reason a response diverged at `t`: the effective stiffness
+/// `K + K_G(t) - omega^2 M` has lost positive definiteness (a static instability), or not.
+fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem, t: f64) -> String {
+    let state = scenario.motion.state(t);
+    let mut k_eff = system.stiffness.clone();
+    system.effective_stiffness(&state.c, &mut k_eff);
+    if k_eff.is_positive_definite() {
+        return format!(
+            "the response exceeded {DIVERGENCE_FACTOR} times the structure's length while the effective \
+             stiffness stayed positive definite (omega = {:.3} rad/s)",
+            state.omega
+        );
+    }
+    let first = lowest_eigenpairs(&full.system.stiffness, &full.system.mass, 1)
+        .ok()
+        .and_then(|p| p.values.first().map(|l| l.sqrt()));
+    match (scenario.simulation.stiffening, first) {
+        (false, Some(w1)) if state.omega.abs() > w1 => format!(
+            "no stiffening and omega = {:.3} rad/s above the first natural frequency {w1:.2} rad/s: the \
+             conventional linear model is unstable there; set simulation.stiffening = true",
+            state.omega.abs()
+        ),
+        _ => format!(
+            "the effective stiffness K + K_G - omega^2 M is not positive definite at t = {t} s \
+             (omega = {:.3} rad/s, hub acceleration [{:.3}, {:.3}] m/s^2): the motion loads the structure \
+             beyond its stability limit (buckling or a spin above the critical speed)",
+            state.omega, state.c[0], state.c[1]
+        ),
+    }
+}
+
+/// Everything one `flexbeam run` produced.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub full: FullModel,
+    pub reduced: Option<ReducedModel>,
+    /// In the scenario's model order.
+    pub responses: Vec<Response>,
+}
+
+impl RunResult {
+    /// The response of one model, if it was run.
+    pub fn response(&self, kind: ModelKind) -> Option<&Response> {
+        self.responses.iter().find(|r| r.model == kind)
+    }
+}
+
+/// Builds and integrates every model the scenario asks for.
+pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> Result<RunResult, SimulationError> {
+    let full = FullModel::build(scenario)?;
+    let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {
+        Some(ReducedModel::build(&full, scenario.simulation.modes)?)
+    } else {
+        None
+    };
+    let mut responses = Vec::new();
+    for &kind in &scenario.simulation.models {
+        let mut report = |step| progress(kind, step);
+        let response = match kind {
+            ModelKind::Full => simulate(scenario, &full, kind, &full.system, None, &mut report)?,
+            ModelKind::Reduced => {
+                let r = reduced.as_ref().expect("built above");
+                simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report)?
+            }
+        };
+        responses.push(response);
+    }
+    Ok(RunResult { full, reduced, responses })
+}
+
+/// Largest |a - b| of each point's `_v` over the samples both responses have, m.
+pub fn max_lateral_difference(a: &Response, b: &Response) -> Vec<f64> {
+    (0..a.points.len())
+        .map(|k| a.lateral(k).zip(b.lateral(k)).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max))
+        .collect()
+}
