@@ -434,7 +434,7 @@ mod tests {
         let mut a = BandMatrix::zeros(n, kl, ku);
         for i in 0..n {
             for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
-                let v = ((i * 7 + j * 13) % 11) as f64 - 5.0;
+                let v = (1.3 * i as f64 + 2.1 * j as f64 + 0.7).sin();
                 a.set(i, j, if i == j { 0.1 * v } else { v });
             }
         }

@@ -1,0 +1,162 @@
+//! The command line as scripts see it: files, columns and exit codes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn flexbeam(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(args).output().expect("flexbeam starts")
+}
+
+fn shipped(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name).to_string_lossy().into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A scenario file in `dir` with the given text.
+fn write_scenario(dir: &Path, name: &str, text: &str) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+const GOOD: &str = r#"
+[[beam]]
+length = 10.0
+angle_deg = 0.0
+elements = 4
+
+[motion]
+profile = "spin-up"
+omega_s = 6.0
+t_s = 15.0
+
+[simulation]
+t_end = 2.0
+dt = 1.0e-3
+"#;
+
+#[test]
+fn run_writes_the_documented_files_and_columns() {
+    let out = tempfile::tempdir().unwrap();
+    let o = flexbeam(&["run", &shipped("right_angle.toml"), "--out", out.path().to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(o.stdout.is_empty(), "--quiet prints nothing");
+    let folder = out.path().join("right_angle");
+    for model in ["full", "reduced"] {
+        let text = std::fs::read_to_string(folder.join(format!("{model}.csv"))).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("t,beam1_end_v,beam1_end_u,beam2_end_v,beam2_end_u"));
+        let rows: Vec<&str> = lines.collect();
+        assert_eq!(rows.len(), 3001, "rows every 0.01 s from 0 to 30 s");
+        let last: Vec<f64> = rows[3000].split(',').map(|x| x.parse().unwrap()).collect();
+        assert!((last[0] - 30.0).abs() < 1e-9 && last.iter().all(|x| x.is_finite()));
+    }
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["scenario"], "right_angle");
+    assert_eq!(summary["models"]["full"]["dofs"], 66);
+    assert_eq!(summary["models"]["full"]["steps"], 30000);
+    assert_eq!(summary["models"]["full"]["status"], "ok");
+    assert_eq!(summary["models"]["reduced"]["modes"], 3);
+    for key in ["assembly_s", "integration_s"] {
+        assert!(summary["models"]["full"][key].as_f64().unwrap() >= 0.0);
+    }
+    let joint = &summary["models"]["full"]["points"]["beam1_end"];
+    assert!((joint["v_min"].as_f64().unwrap() + 0.726).abs() < 2e-3, "{joint}");
+    assert!(joint["t_of_max_abs_v"].as_f64().unwrap() > 6.0);
+    let diff = summary["reduced_vs_full"]["beam1_end"].as_f64().unwrap();
+    assert!(diff > 0.0 && diff < 0.01 * 0.726, "{diff}");
+    let leftovers: Vec<_> = std::fs::read_dir(&folder).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with(".flexbeam-")).collect();
+    assert!(leftovers.is_empty(), "no temporary files remain");
+}
+
+#[test]
+fn same_input_gives_byte_identical_csvs() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let file = write_scenario(a.path(), "s.toml", GOOD);
+    for out in [&a, &b] {
+        let o = flexbeam(&["run", &file, "--out", out.path().to_str().unwrap(), "-q"]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    for model in ["full.csv", "reduced.csv"] {
+        let x = std::fs::read(a.path().join("s").join(model)).unwrap();
+        let y = std::fs::read(b.path().join("s").join(model)).unwrap();
+        assert!(x == y, "{model} differs between two runs");
+    }
+}
+
+#[test]
+fn bad_scenarios_exit_2_naming_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: &[(&str, String, &str)] = &[
+        ("unknown key", GOOD.replace("elements = 4", "elements = 4\nelemnts = 3"), "elemnts"),
+        ("wrong type", GOOD.replace("length = 10.0", "length = \"ten\""), "length"),
+        ("negative length", GOOD.replace("length = 10.0", "length = -10.0"), "beam[1].length"),
+        ("zero elements", GOOD.replace("elements = 4", "elements = 0"), "beam[1].elements"),
+        ("no beams", GOOD.replace("[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 4\n", ""), "beam"),
+        ("unknown profile", GOOD.replace("\"spin-up\"", "\"sideways\""), "motion.profile"),
+        ("nan", GOOD.replace("omega_s = 6.0", "omega_s = nan"), "motion.omega_s"),
+        ("infinite", GOOD.replace("t_end = 2.0", "t_end = inf"), "simulation.t_end"),
+        ("zero dt", GOOD.replace("dt = 1.0e-3", "dt = 0.0"), "simulation.dt"),
+        ("modes above DOFs", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodes = 13"), "simulation.modes"),
+        ("unknown model", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"exact\"]"), "simulation.models"),
+        ("absurd size", GOOD.replace("elements = 4", "elements = 1000000000"), "memory"),
+        ("syntax", GOOD.replace("[motion]", "[motion"), "line"),
+        ("missing motion", GOOD.replace("[motion]", "[motionx]"), "motion"),
+    ];
+    for (what, text, key) in cases {
+        let file = write_scenario(dir.path(), "bad.toml", text);
+        let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{what}: exit status, stderr: {err}");
+        assert!(err.contains("bad.toml") && err.contains(key), "{what}: message should name the file and {key:?}: {err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        assert!(!dir.path().join("bad").exists(), "{what}: no results written");
+    }
+}
+
+#[test]
+fn unreadable_inputs_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.toml");
+    let o = flexbeam(&["run", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.toml"), "{}", stderr(&o));
+    let o = flexbeam(&["run", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("directory"), "{}", stderr(&o));
+    let o = flexbeam(&["frobnicate"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn divergence_exits_3_and_keeps_the_rows_before_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = GOOD.replace("t_end = 2.0", "t_end = 15.0").replace("dt = 1.0e-3", "dt = 1.0e-3\nstiffening = false");
+    let file = write_scenario(dir.path(), "unstiff.toml", &text);
+    let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("diverged at t =") && stdout.contains("no stiffening"), "{stdout}");
+    let csv = std::fs::read_to_string(dir.path().join("unstiff/full.csv")).unwrap();
+    let rows = csv.lines().count() - 1;
+    assert!(rows > 800 && rows < 1500, "{rows} rows kept");
+    assert!(!csv.contains("NaN") && !csv.contains("inf"));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("unstiff/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["models"]["full"]["status"], "diverged");
+    assert!(summary["models"]["full"]["diverged_at_s"].as_f64().unwrap() > 8.0);
+}
+
+#[test]
+fn unwritable_output_exits_1_with_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write_scenario(dir.path(), "s.toml", GOOD);
+    let blocker = dir.path().join("not_a_dir");
+    std::fs::write(&blocker, "a file where the results folder should be").unwrap();
+    let o = flexbeam(&["run", &file, "--out", blocker.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not_a_dir"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&blocker).unwrap(), "a file where the results folder should be");
+}

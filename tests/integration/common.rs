@@ -1,0 +1,70 @@
+//! Shared helpers: scenarios written as TOML text, runs through the library, reference data.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use flexbeam::scenario::{ModelKind, Scenario};
+use flexbeam::simulation::{run, Response, RunResult};
+
+/// A beam of a test chain: (length m, angle deg, elements).
+pub type BeamSpec = (f64, f64, usize);
+
+/// Scenario text with Table 1 data, the paper's spin-up (eq. 30) to `omega_s` in 15 s, and
+/// `extra` appended (more `[simulation]` keys go in `simulation`).
+pub fn spin_up_toml(beams: &[BeamSpec], omega_s: f64, simulation: &str) -> String {
+    let mut text = String::from("name = \"test\"\n");
+    for (l, a, n) in beams {
+        text += &format!("[[beam]]\nlength = {l:?}\nangle_deg = {a:?}\nelements = {n}\n\n");
+    }
+    text += &format!("[motion]\nprofile = \"spin-up\"\nomega_s = {omega_s:?}\nt_s = 15.0\n\n");
+    text += &format!("[simulation]\n{simulation}\n");
+    text
+}
+
+pub fn scenario(text: &str) -> Scenario {
+    Scenario::from_toml(text, Path::new("test.toml"), "test").unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+pub fn run_scenario(text: &str) -> RunResult {
+    run(&scenario(text), &mut |_, _| {}).expect("run succeeds")
+}
+
+pub fn response(result: &RunResult, kind: ModelKind) -> &Response {
+    result.response(kind).expect("model was run")
+}
+
+/// Largest |v| of point k.
+pub fn peak(r: &Response, k: usize) -> f64 {
+    r.lateral(k).fold(0.0, |m, v| m.max(v.abs()))
+}
+
+/// Mean of point k's `_v` over t in [t0, t1].
+pub fn mean_v(r: &Response, k: usize, t0: f64, t1: f64) -> f64 {
+    let vals: Vec<f64> = r
+        .times
+        .iter()
+        .zip(r.lateral(k))
+        .filter(|(t, _)| **t >= t0 - 1e-9 && **t <= t1 + 1e-9)
+        .map(|(_, v)| v)
+        .collect();
+    vals.iter().sum::<f64>() / vals.len() as f64
+}
+
+/// The repository's copy of a reference CSV, column name -> values.
+pub fn reference(file: &str) -> HashMap<String, Vec<f64>> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(file);
+    let mut reader = csv::Reader::from_path(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let headers: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    let mut columns: HashMap<String, Vec<f64>> = headers.iter().map(|h| (h.clone(), vec![])).collect();
+    for record in reader.records() {
+        for (h, v) in headers.iter().zip(record.unwrap().iter()) {
+            columns.get_mut(h).unwrap().push(v.parse().unwrap());
+        }
+    }
+    columns
+}
+
+/// Largest |a_i - b_i| over the common samples.
+pub fn max_abs_diff(a: impl Iterator<Item = f64>, b: &[f64]) -> f64 {
+    a.zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}

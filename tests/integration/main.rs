@@ -1,0 +1,7 @@
+//! flexbeam's integration tests: one binary, a module per area.
+
+mod analytic;
+mod cli;
+mod common;
+mod paper;
+mod references;
