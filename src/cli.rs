@@ -169,6 +169,12 @@ fn print_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) {
             println!("         cause: {cause}");
         }
     }
+    let costs: Vec<String> = result
+        .responses
+        .iter()
+        .map(|r| format!("{} {} ({:.1} % of its integration)", r.model, duration(r.recovery_s), 100.0 * r.recovery_s / r.integration_s.max(1e-300)))
+        .collect();
+    println!("{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
     if let Some(r) = &result.reduced {
         let f: Vec<String> = r.basis.frequencies.iter().map(|w| format!("{w:.3}")).collect();
         println!("reduced basis: {} modes of the non-rotating structure at {} rad/s", f.len(), f.join(", "));

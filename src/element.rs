@@ -218,6 +218,20 @@ impl Element {
         self.to_hub(self.integrate(|sh, x| (n0 - p0 * x - 0.5 * p1 * x * x) * sh.dv.transpose() * sh.dv))
     }
 
+    /// Second-order kinematics: the vector from the deformed first node to the deformed second
+    /// node, `int_0^l (1 + u'(x)) (cos psi, sin psi) dx` with `psi = theta + v'(x)`, for local
+    /// element DOFs `d = T d_hub` (issue 8). It keeps the foreshortening `-1/2 int v'^2 dx` that
+    /// a linear displacement field drops, and carries the rotation of a joint to the next beam.
+    pub fn deformed_chord(&self, local: &Vector6<f64>) -> [f64; 2] {
+        let l = self.length;
+        GAUSS.iter().fold([0.0, 0.0], |acc, &(xi, w)| {
+            let sh = Shape::at(xi, l);
+            let stretch = w * l * (1.0 + sh.du.dot(&local.transpose()));
+            let (sin, cos) = (self.angle + sh.dv.dot(&local.transpose())).sin_cos();
+            [acc[0] + stretch * cos, acc[1] + stretch * sin]
+        })
+    }
+
     /// Axial force at the first node from the element's nodal forces `r = K_e q_e - f_e` (hub
     /// frame): the inboard side pulls with `-N(0)` along b1.
     pub fn axial_force_at_start(&self, nodal_forces: &Vector6<f64>) -> f64 {
@@ -266,6 +280,19 @@ mod tests {
         let mr = r.mass();
         let d = Vector6::new(0.6, 0.8, 0.0, 0.6, 0.8, 0.0);
         assert!(((d.transpose() * mr * d)[0] - rho * l).abs() < 1e-13);
+    }
+
+    #[test]
+    fn deformed_chord_keeps_foreshortening() {
+        // A uniform slope v' = a (rigid rotation of the element by a about its first node):
+        // the chord keeps its length and turns by a.
+        let e = element(20.0);
+        let a = 0.3_f64;
+        let local = Vector6::new(0.0, 0.0, a, 0.0, a * e.length, a);
+        let chord = e.deformed_chord(&local);
+        let expect = [e.length * (e.angle + a).cos(), e.length * (e.angle + a).sin()];
+        // v' = a exactly, so the only error is none: cos and sin of a constant integrate exactly.
+        assert!((chord[0] - expect[0]).abs() < 1e-14 && (chord[1] - expect[1]).abs() < 1e-14);
     }
 
     #[test]

@@ -1,28 +1,75 @@
 //! From coordinates to what a user reads: the elastic displacement of each beam end, along that
-//! beam's own transverse axis b2 (`_v`) and axis b1 (`_u`), in the rotating hub frame
-//! (model.md, "Output quantity").
+//! beam's own (undeformed) transverse axis b2 (`_v`) and axis b1 (`_u`), in the rotating hub
+//! frame (model.md, "Output quantity").
+//!
+//! Two recoveries of the same solution:
+//! - [`Recovery::Linear`]: the nodal displacement rotated into the beam's axes, as in the paper;
+//! - [`Recovery::SecondOrder`] (default): positions rebuilt by walking the chain from the hub and
+//!   integrating the rotated, stretched tangent of every element (issue 8). It keeps the
+//!   foreshortening that moves the end of beam 1 along its axis and, at an angled joint, across
+//!   the outboard beam.
 
+use nalgebra::{Matrix6, Vector6};
+
+use crate::element::Element;
 use crate::structure::Structure;
 
-/// The beam ends written to the CSVs.
+/// How displacements are recovered from the linear solution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Recovery {
+    Linear,
+    SecondOrder,
+}
+
+impl Recovery {
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Recovery::Linear => "linear",
+            Recovery::SecondOrder => "second-order",
+        }
+    }
+}
+
+/// The beam ends written to the CSVs, and how to compute them.
 #[derive(Clone, Debug)]
 pub struct OutputPoints {
+    recovery: Recovery,
     /// `beam1_end`, `beam2_end`, ...
     names: Vec<String>,
     /// (u, v) hub-frame DOFs of each end.
     dofs: Vec<[usize; 2]>,
     /// (cos, sin) of each beam's angle.
     axes: Vec<[f64; 2]>,
+    /// Every element with its global DOFs and its transformation T, in chain order.
+    elements: Vec<(Element, [Option<usize>; 6], Matrix6<f64>)>,
+    /// Index into `elements` of the last element of each beam.
+    last_elements: Vec<usize>,
 }
 
 impl OutputPoints {
     /// The free end of every beam of the chain.
-    pub fn beam_ends(structure: &Structure) -> Self {
+    pub fn beam_ends(structure: &Structure, recovery: Recovery) -> Self {
         let beams = structure.beams();
+        let mut last = 0;
         Self {
+            recovery,
             names: (1..=beams.len()).map(|k| format!("beam{k}_end")).collect(),
             dofs: (0..beams.len()).map(|k| structure.beam_end_dofs(k)).collect(),
             axes: beams.iter().map(|b| [b.angle.cos(), b.angle.sin()]).collect(),
+            elements: structure
+                .elements()
+                .iter()
+                .enumerate()
+                .map(|(e, el)| (*el, structure.element_dofs(e), el.transformation()))
+                .collect(),
+            last_elements: beams
+                .iter()
+                .map(|b| {
+                    last += b.elements;
+                    last - 1
+                })
+                .collect(),
         }
     }
 
@@ -31,23 +78,77 @@ impl OutputPoints {
         &self.names
     }
 
-    /// The CSV header after `t`: `beam1_end_v, beam1_end_u, ...`.
-    pub fn columns(&self) -> Vec<String> {
-        self.names.iter().flat_map(|n| [format!("{n}_v"), format!("{n}_u")]).collect()
-    }
-
     /// Values per sample row (two per point).
     pub fn width(&self) -> usize {
         2 * self.names.len()
     }
 
-    /// Linear recovery: rotate each end's hub-frame displacement (U, V) into its beam's axes,
-    /// `v = -sin(theta) U + cos(theta) V`, `u = cos(theta) U + sin(theta) V`.
+    /// Writes `[beam1_end_v, beam1_end_u, ...]` for full-model DOFs `q` into `out`.
     pub fn recover(&self, q: &[f64], out: &mut [f64]) {
-        for (k, (dofs, [c, s])) in self.dofs.iter().zip(&self.axes).enumerate() {
-            let (u_hub, v_hub) = (q[dofs[0]], q[dofs[1]]);
-            out[2 * k] = -s * u_hub + c * v_hub;
-            out[2 * k + 1] = c * u_hub + s * v_hub;
+        match self.recovery {
+            Recovery::Linear => {
+                for (k, dofs) in self.dofs.iter().enumerate() {
+                    self.write_point(k, [q[dofs[0]], q[dofs[1]]], out);
+                }
+            }
+            Recovery::SecondOrder => {
+                let mut r = [0.0, 0.0];
+                let mut beam = 0;
+                for (e, (element, dofs, t)) in self.elements.iter().enumerate() {
+                    let d = Vector6::from_fn(|a, _| dofs[a].map_or(0.0, |i| q[i]));
+                    let chord = element.deformed_chord(&(t * d));
+                    r = [r[0] + chord[0], r[1] + chord[1]];
+                    if e == self.last_elements[beam] {
+                        let r0 = element.position(element.length);
+                        self.write_point(beam, [r[0] - r0[0], r[1] - r0[1]], out);
+                        beam += 1;
+                    }
+                }
+            }
         }
+    }
+
+    /// Rotates point k's hub-frame displacement `(U, V)` into its beam's axes:
+    /// `v = -sin(theta) U + cos(theta) V`, `u = cos(theta) U + sin(theta) V`.
+    fn write_point(&self, k: usize, [u_hub, v_hub]: [f64; 2], out: &mut [f64]) {
+        let [c, s] = self.axes[k];
+        out[2 * k] = -s * u_hub + c * v_hub;
+        out[2 * k + 1] = c * u_hub + s * v_hub;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::Material;
+    use crate::structure::Beam;
+
+    /// A constant-curvature field v = c x^2, u = 0 (exact in the Hermite interpolation): the
+    /// tangent turns by psi = 2 c x, so the end sits at (sin(2cL) / 2c, (1 - cos(2cL)) / 2c) in
+    /// the beam's axes; the linear recovery gives (0, c L^2).
+    #[test]
+    fn constant_curvature_end_position_is_exact() {
+        let (l, c, angle) = (3.0_f64, 0.05_f64, 30f64.to_radians());
+        let s = Structure::new(&[Beam { length: l, angle, elements: 6, material: Material::PAPER }]);
+        let (cs, sn) = (angle.cos(), angle.sin());
+        let mut q = vec![0.0; s.dofs()];
+        for node in 1..=6 {
+            let x = l * node as f64 / 6.0;
+            let v = c * x * x;
+            let base = 3 * (node - 1);
+            q[base] = -sn * v;
+            q[base + 1] = cs * v;
+            q[base + 2] = 2.0 * c * x;
+        }
+        let mut out = [0.0; 2];
+        OutputPoints::beam_ends(&s, Recovery::SecondOrder).recover(&q, &mut out);
+        let k = 2.0 * c;
+        let (u_exact, v_exact) = ((k * l).sin() / k - l, (1.0 - (k * l).cos()) / k);
+        // Gauss quadrature of cos/sin of a linear angle over 6 elements: error far below 1e-12.
+        assert!((out[0] - v_exact).abs() < 1e-12 && (out[1] - u_exact).abs() < 1e-12, "{out:?}");
+        // Foreshortening to leading order: -1/2 int v'^2 = -(2/3) c^2 L^3.
+        assert!((out[1] + 2.0 / 3.0 * c * c * l.powi(3)).abs() < 0.05 * out[1].abs());
+        OutputPoints::beam_ends(&s, Recovery::Linear).recover(&q, &mut out);
+        assert!((out[0] - c * l * l).abs() < 1e-14 && out[1].abs() < 1e-14);
     }
 }

@@ -9,6 +9,7 @@ use serde::Deserialize;
 
 use crate::element::Material;
 use crate::motion::{HubMotion, HubTranslation, Spin};
+use crate::recovery::Recovery;
 use crate::structure::{Beam, NODE_DOFS};
 
 /// `[material]` and the per-beam `material = { ... }` override. All keys optional.
@@ -65,6 +66,7 @@ pub struct SimulationFile {
 #[serde(deny_unknown_fields)]
 pub struct OutputFile {
     pub sample_dt: Option<f64>,
+    pub recovery: Option<String>,
 }
 
 /// The scenario file exactly as written.
@@ -132,6 +134,8 @@ pub struct Output {
     pub sample_dt: f64,
     /// `sample_dt / dt`.
     pub sample_every: usize,
+    /// How beam-end displacements are recovered from the solution.
+    pub recovery: Recovery,
 }
 
 /// A validated scenario, ready to build and run.
@@ -404,7 +408,17 @@ impl Validator<'_> {
             return Err(self.invalid("output.sample_dt", format!("must not exceed t_end = {} s, got {sample_dt} s", sim.t_end)));
         }
         let sample_every = self.steps_of("output.sample_dt", sample_dt, sim.dt)?;
-        Ok(Output { sample_dt, sample_every })
+        let recovery = match raw.recovery.as_deref() {
+            None | Some("second-order") => Recovery::SecondOrder,
+            Some("linear") => Recovery::Linear,
+            Some(other) => {
+                return Err(self.invalid(
+                    "output.recovery",
+                    format!("unknown recovery {other:?}; expected \"second-order\" or \"linear\""),
+                ))
+            }
+        };
+        Ok(Output { sample_dt, sample_every, recovery })
     }
 }
 

@@ -15,7 +15,8 @@ use crate::scenario::{ModelKind, Scenario};
 use crate::stiffening::with_stiffening;
 use crate::structure::Structure;
 
-/// A response is declared diverged when a displacement exceeds this many structure lengths.
+/// A response is declared diverged when a coordinate (m or rad) or a recovered displacement
+/// exceeds this many structure lengths.
 pub const DIVERGENCE_FACTOR: f64 = 1e3;
 
 /// Why a model could not be built or integrated.
@@ -94,8 +95,10 @@ pub struct Response {
     pub stats: IntegrationStats,
     /// Coordinates integrated.
     pub dofs: usize,
-    /// Wall-clock time of the time loop, s.
+    /// Wall-clock time of the time loop, s, including `recovery_s`.
     pub integration_s: f64,
+    /// Of which spent expanding and recovering the beam-end displacements at the samples, s.
+    pub recovery_s: f64,
 }
 
 impl Response {
@@ -123,7 +126,7 @@ pub fn simulate(
     expand: Option<&DMatrix<f64>>,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Response, SimulationError> {
-    let points = OutputPoints::beam_ends(&full.structure);
+    let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
     let bound = DIVERGENCE_FACTOR * full.structure.total_length();
     let grid = TimeGrid {
         dt: scenario.simulation.dt,
@@ -134,6 +137,7 @@ pub fn simulate(
     let mut rows = Vec::with_capacity(scenario.samples());
     let mut q_full = vec![0.0; full.structure.dofs()];
     let mut diverged_at = None;
+    let mut recovery_s = 0.0;
     let start = Instant::now();
     let stats = integrate(system, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
         let q: &[f64] = match expand {
@@ -146,8 +150,16 @@ pub fn simulate(
             }
             None => sample.q,
         };
+        // Judged on the coordinates themselves: the second-order recovery of a runaway linear
+        // solution can stay bounded.
+        if q.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+            diverged_at = Some(sample.t);
+            return ControlFlow::Break(());
+        }
         let mut row = vec![0.0; points.width()];
+        let recovery_start = Instant::now();
         points.recover(q, &mut row);
+        recovery_s += recovery_start.elapsed().as_secs_f64();
         if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
             diverged_at = Some(sample.t);
             return ControlFlow::Break(());
@@ -172,6 +184,7 @@ pub fn simulate(
         stats,
         dofs: system.order(),
         integration_s,
+        recovery_s,
     })
 }
 

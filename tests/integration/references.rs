@@ -1,8 +1,9 @@
 //! Against the independent geometrically nonlinear references (tests/data, Exudyn).
 //!
 //! The linear stiffened model is expected close to them, not on them: model.md quotes about
-//! 0.1 % of the peak for the 10 m beam at 6 rad/s. The beam-1 lateral deflection is compared
-//! here; the outboard beam's own axes need the second-order recovery of a later issue.
+//! 0.1 % of the peak for the 10 m beam at 6 rad/s. With the second-order recovery of the
+//! displacements (the default, issue 8) every column follows the reference, axial ones and the
+//! outboard beam included; the plain linear recovery misses beam 2's deflection by about 24 %.
 
 use flexbeam::scenario::ModelKind::Full;
 
@@ -31,4 +32,51 @@ fn right_angle_joint_follows_the_nonlinear_reference() {
     let mean = mean_v(response(&result, Full), 0, 25.0, 30.0);
     let ref_mean = joint[2500..].iter().sum::<f64>() / joint[2500..].len() as f64;
     assert!((mean - ref_mean).abs() < 1e-3 * peak_ref, "steady mean {mean} vs reference {ref_mean}");
+}
+
+/// Largest difference of our column against the reference's, relative to the reference peak.
+fn relative_error(ours: impl Iterator<Item = f64>, reference: &[f64]) -> f64 {
+    let peak = reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    max_abs_diff(ours, reference) / peak
+}
+
+fn column<'a>(r: &'a flexbeam::simulation::Response, name: &'a str) -> impl Iterator<Item = f64> + 'a {
+    let k = r.columns().iter().position(|c| c == name).expect("column exists") - 1;
+    r.rows.iter().map(move |row| row[k])
+}
+
+#[test]
+fn second_order_recovery_follows_the_reference_at_every_beam_end() {
+    let result = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "models = [\"full\"]"));
+    let r = response(&result, Full);
+    let reference = reference("right_angle_10_1_omega6.csv");
+    // Measured: 0.048 % and 0.064 % of the peaks; issue 8 asks for 0.3 %.
+    for (ours, theirs, bound) in [("beam1_end_v", "joint_v", 3e-3), ("beam2_end_v", "tip_wb", 3e-3), ("beam2_end_u", "tip_sb", 3e-3)] {
+        let e = relative_error(column(r, ours), &reference[theirs]);
+        assert!(e < bound, "{ours} against {theirs}: {:.3} % of the peak", 100.0 * e);
+    }
+    // The joint's axial motion is the foreshortening (about -0.03 m), which a linear field
+    // leaves out entirely (100 % error); measured 0.1 %, bound 1 %.
+    let e = relative_error(column(r, "beam1_end_u"), &reference["joint_u"]);
+    assert!(e < 1e-2, "beam1_end_u against joint_u: {:.3} % of the peak", 100.0 * e);
+}
+
+#[test]
+fn ten_metre_axial_motion_is_foreshortening_plus_stretch() {
+    let result = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
+    let reference = reference("spinup_10m_omega6.csv");
+    // Measured 0.07 % of the peak of tip_u (0.019 m); bound 1 %. (Three bending modes alone
+    // hold no axial stretch: the reduced model is 2.7 % off here.)
+    let e = relative_error(column(response(&result, Full), "beam1_end_u"), &reference["tip_u"]);
+    assert!(e < 1e-2, "beam1_end_u against tip_u: {:.3} % of the peak", 100.0 * e);
+}
+
+#[test]
+fn linear_recovery_is_still_available_and_misses_the_outboard_beam() {
+    let text = spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "models = [\"full\"]\n[output]\nrecovery = \"linear\"");
+    let result = run_scenario(&text);
+    let reference = reference("right_angle_10_1_omega6.csv");
+    let e = relative_error(column(response(&result, Full), "beam2_end_v"), &reference["tip_wb"]);
+    // Issue 8: the linear displacement is off by 24 % of the peak here.
+    assert!((e - 0.24).abs() < 0.02, "linear recovery error {:.1} %", 100.0 * e);
 }
