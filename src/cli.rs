@@ -14,6 +14,20 @@ use crate::output::{peak_lateral, write_run};
 use crate::scenario::{ModelKind, Scenario};
 use crate::simulation::{max_lateral_difference, run, RunResult, Status};
 
+/// Appends one formatted line to a String.
+macro_rules! emit {
+    ($out:expr, $($arg:tt)*) => {{
+        $out.push_str(&format!($($arg)*));
+        $out.push('\n');
+    }};
+}
+
+/// Writes to stdout; a closed pipe (`flexbeam run ... | head`) is not an error.
+fn print(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+}
+
 /// Exit status for each way a command can end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Exit {
@@ -115,7 +129,7 @@ fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     }
     let written = write_run(out, &scenario, &result).map_err(Failed::runtime)?;
     if !quiet {
-        print_run(&scenario, &result, &written);
+        print(&render_run(&scenario, &result, &written));
     }
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));
     Ok(if diverged { Exit::Diverged } else { Exit::Ok })
@@ -132,12 +146,14 @@ pub fn duration(s: f64) -> String {
     }
 }
 
-fn print_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) {
+/// The human summary of a run.
+fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> String {
+    let mut out = String::new();
     match &scenario.description {
-        Some(d) => println!("{}: {d}", scenario.name),
-        None => println!("{}", scenario.name),
+        Some(d) => emit!(out, "{}: {d}", scenario.name),
+        None => emit!(out, "{}", scenario.name),
     }
-    println!(
+    emit!(out, 
         "{:<8} {:>6} {:>10} {:>12}  {:<9} lateral deflection v at each beam end, min / max (m)",
         "model", "DOFs", "build", "integration", "status"
     );
@@ -156,7 +172,7 @@ fn print_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) {
                 format!("{}: {lo:+.4} / {hi:+.4}", response.points[k])
             })
             .collect();
-        println!(
+        emit!(out, 
             "{:<8} {:>6} {:>10} {:>12}  {:<9} {}",
             response.model.name(),
             response.dofs,
@@ -166,7 +182,7 @@ fn print_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) {
             ranges.join(", ")
         );
         if let Status::Diverged { cause, .. } = &response.status {
-            println!("         cause: {cause}");
+            emit!(out, "         cause: {cause}");
         }
     }
     let costs: Vec<String> = result
@@ -174,10 +190,10 @@ fn print_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) {
         .iter()
         .map(|r| format!("{} {} ({:.1} % of its integration)", r.model, duration(r.recovery_s), 100.0 * r.recovery_s / r.integration_s.max(1e-300)))
         .collect();
-    println!("{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
+    emit!(out, "{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
     if let Some(r) = &result.reduced {
         let f: Vec<String> = r.basis.frequencies.iter().map(|w| format!("{w:.3}")).collect();
-        println!("reduced basis: {} modes of the non-rotating structure at {} rad/s", f.len(), f.join(", "));
+        emit!(out, "reduced basis: {} modes of the non-rotating structure at {} rad/s", f.len(), f.join(", "));
     }
     if let (Some(full), Some(reduced)) = (result.response(ModelKind::Full), result.response(ModelKind::Reduced)) {
         let diffs = max_lateral_difference(reduced, full);
@@ -188,9 +204,10 @@ fn print_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) {
             .zip(diffs.iter().zip(&peaks))
             .map(|(n, (d, p))| format!("{n} {d:.3e} m ({:.3} % of peak)", 100.0 * d / p.max(f64::MIN_POSITIVE)))
             .collect();
-        println!("reduced vs full, largest |difference| of v: {}", parts.join(", "));
+        emit!(out, "reduced vs full, largest |difference| of v: {}", parts.join(", "));
     }
     for path in written {
-        println!("wrote {}", path.display());
+        emit!(out, "wrote {}", path.display());
     }
+    out
 }

@@ -11,9 +11,10 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 /// A square band matrix: entry (i, j) is stored when `i - kl <= j <= i + ku`.
 ///
-/// Row-major "row window" layout: row `i` holds columns `i - kl ..= i + ku` in
-/// `data[i * width + (j + kl - i)]`, `width = kl + ku + 1`. Matrices of one model share
-/// `(n, kl, ku)`, so a linear combination of them is an axpy over `data`.
+/// Diagonal-major layout: diagonal `d = j - i` is stored contiguously, entry (i, j) at
+/// `data[(j + kl - i) * n + i]`, so a product with a vector is a few long vectorisable loops.
+/// Matrices of one model share `(n, kl, ku)`, so a linear combination of them is an axpy over
+/// `data`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BandMatrix {
     n: usize,
@@ -60,7 +61,14 @@ impl BandMatrix {
 
     fn index(&self, i: usize, j: usize) -> usize {
         debug_assert!(i < self.n && j < self.n && self.in_band(i, j));
-        i * self.width() + (j + self.kl - i)
+        (j + self.kl - i) * self.n + i
+    }
+
+    /// Diagonal `dd - kl` as (first row, its entries).
+    fn diagonal(&self, dd: usize) -> (usize, &[f64]) {
+        let n = self.n;
+        let (first_row, len) = if dd < self.kl { (self.kl - dd, n - (self.kl - dd)) } else { (0, n - (dd - self.kl)) };
+        (first_row, &self.data[dd * n + first_row..dd * n + first_row + len])
     }
 
     /// Entry (i, j); zero outside the band.
@@ -102,16 +110,15 @@ impl BandMatrix {
         }
     }
 
-    /// `y += alpha * A x`.
+    /// `y += alpha * A x`, one pass per diagonal.
     pub fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]) {
         assert!(x.len() == self.n && y.len() == self.n);
-        let w = self.width();
-        for (i, yi) in y.iter_mut().enumerate() {
-            let j0 = i.saturating_sub(self.kl);
-            let j1 = (i + self.ku).min(self.n - 1);
-            let row = &self.data[i * w + (j0 + self.kl - i)..=i * w + (j1 + self.kl - i)];
-            let s: f64 = row.iter().zip(&x[j0..=j1]).map(|(a, b)| a * b).sum();
-            *yi += alpha * s;
+        for dd in 0..self.width() {
+            let (i0, a) = self.diagonal(dd);
+            let j0 = i0 + dd - self.kl;
+            for ((yi, aij), xj) in y[i0..i0 + a.len()].iter_mut().zip(a).zip(&x[j0..j0 + a.len()]) {
+                *yi += alpha * aij * xj;
+            }
         }
     }
 
@@ -170,8 +177,22 @@ impl BandMatrix {
 }
 
 /// Euclidean inner product.
+///
+/// Four partial sums break the dependency chain of one running sum, which otherwise bounds the
+/// short band rows of the time loop by the latency of a floating-point add.
 pub fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(a, b)| a * b).sum()
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let (xr, yr) = (xc.remainder(), yc.remainder());
+    for (a, b) in xc.zip(yc) {
+        for k in 0..4 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    let tail: f64 = xr.iter().zip(yr).map(|(a, b)| a * b).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// The factorisation failed: the matrix is singular to working precision.
@@ -183,8 +204,9 @@ pub struct Singular {
 
 /// LU factorisation with partial pivoting of a band matrix, `P A = L U` (LAPACK `gbtf2`).
 ///
-/// Row interchanges widen U by `kl` diagonals, so rows are stored with `kl` extra columns on the
-/// right. The buffers are allocated once by [`BandLu::new`]; [`BandLu::factor`] refactors in place.
+/// Row interchanges can widen U by `kl` diagonals, so rows are stored with `kl` extra columns on
+/// the right; as in `gbtf2`, only the fill that pivoting actually caused is worked on. The
+/// buffers are allocated once by [`BandLu::new`]; [`BandLu::factor`] refactors in place.
 #[derive(Clone, Debug)]
 pub struct BandLu {
     n: usize,
@@ -193,19 +215,24 @@ pub struct BandLu {
     /// Row i holds columns `i - kl ..= i + ku + kl` at `i * width + (j + kl - i)`.
     lu: Vec<f64>,
     pivots: Vec<usize>,
+    /// Number of superdiagonals of U actually filled (`ku` when no rows were swapped).
+    u_bandwidth: usize,
+    /// 1 / u_kk, so the back substitution multiplies instead of divides.
+    inv_diagonal: Vec<f64>,
 }
 
 impl BandLu {
     /// Workspace for matrices shaped like `a`.
     pub fn new(a: &BandMatrix) -> Self {
         let (kl, ku) = a.bandwidths();
-        Self { n: a.n, kl, ku, lu: vec![0.0; a.n * (2 * kl + ku + 1)], pivots: vec![0; a.n] }
+        Self { n: a.n, kl, ku, lu: vec![0.0; a.n * (2 * kl + ku + 1)], pivots: vec![0; a.n], u_bandwidth: ku, inv_diagonal: vec![0.0; a.n] }
     }
 
     fn width(&self) -> usize {
         2 * self.kl + self.ku + 1
     }
 
+    /// Offset of entry (i, j); entries of one column are `width - 1` apart.
     fn at(&self, i: usize, j: usize) -> usize {
         i * self.width() + (j + self.kl - i)
     }
@@ -214,15 +241,19 @@ impl BandLu {
     pub fn factor(&mut self, a: &BandMatrix) -> Result<(), Singular> {
         assert_eq!((a.n, a.kl, a.ku), (self.n, self.kl, self.ku), "band shapes differ");
         let (n, kl, ku, w) = (self.n, self.kl, self.ku, self.width());
-        let aw = a.width();
-        for i in 0..n {
-            let row = &mut self.lu[i * w..(i + 1) * w];
-            row[..aw].copy_from_slice(&a.data[i * aw..(i + 1) * aw]);
-            row[aw..].fill(0.0);
+        self.lu.fill(0.0);
+        for dd in 0..a.width() {
+            // Entry (i, j) of diagonal dd sits at offset dd of row i here too.
+            let (i0, diag) = a.diagonal(dd);
+            for (r, value) in diag.iter().enumerate() {
+                self.lu[(i0 + r) * w + dd] = *value;
+            }
         }
+        // Last column touched by U so far (gbtf2's JU).
+        let mut last_u = 0;
+        self.u_bandwidth = ku;
         for k in 0..n {
             let last_row = (k + kl).min(n - 1);
-            let last_col = (k + ku + kl).min(n - 1);
             let mut p = k;
             for i in k + 1..=last_row {
                 if self.lu[self.at(i, k)].abs() > self.lu[self.at(p, k)].abs() {
@@ -234,20 +265,26 @@ impl BandLu {
             if pivot == 0.0 || !pivot.is_finite() {
                 return Err(Singular { column: k });
             }
+            self.inv_diagonal[k] = 1.0 / pivot;
+            last_u = last_u.max((p + ku).min(n - 1));
+            self.u_bandwidth = self.u_bandwidth.max(last_u - k);
             if p != k {
-                for j in k..=last_col {
+                for j in k..=last_u {
                     let (a, b) = (self.at(k, j), self.at(p, j));
                     self.lu.swap(a, b);
                 }
             }
-            for i in k + 1..=last_row {
-                let l = self.lu[self.at(i, k)] / pivot;
-                let ik = self.at(i, k);
-                self.lu[ik] = l;
+            let span = last_u - k;
+            let (above, below) = self.lu.split_at_mut((k + 1) * w);
+            let pivot_row = &above[k * w + kl + 1..k * w + kl + 1 + span];
+            for (r, row) in below.chunks_exact_mut(w).take(last_row - k).enumerate() {
+                // Row i = k + 1 + r: column k sits at offset kl - r - 1.
+                let ik = kl - r - 1;
+                let l = row[ik] * self.inv_diagonal[k];
+                row[ik] = l;
                 if l != 0.0 {
-                    let (rk, ri) = (self.at(k, k + 1), self.at(i, k + 1));
-                    for t in 0..last_col - k {
-                        self.lu[ri + t] -= l * self.lu[rk + t];
+                    for (x, u) in row[ik + 1..ik + 1 + span].iter_mut().zip(pivot_row) {
+                        *x -= l * u;
                     }
                 }
             }
@@ -257,25 +294,29 @@ impl BandLu {
 
     /// Solves `A x = b` in place with the current factors.
     pub fn solve_in_place(&self, b: &mut [f64]) {
-        let (n, kl, ku) = (self.n, self.kl, self.ku);
+        let (n, kl, w) = (self.n, self.kl, self.width());
         assert_eq!(b.len(), n);
         for k in 0..n {
             b.swap(k, self.pivots[k]);
             let bk = b[k];
             if bk != 0.0 {
-                for i in k + 1..=(k + kl).min(n - 1) {
-                    b[i] -= self.lu[self.at(i, k)] * bk;
+                let last = (k + kl).min(n - 1);
+                for (i, bi) in b.iter_mut().enumerate().take(last + 1).skip(k + 1) {
+                    *bi -= self.lu[i * (w - 1) + k + kl] * bk;
                 }
             }
         }
+        // Back substitution by columns: each solved unknown updates the rows above it, which are
+        // independent of each other (no long dependency chain through a running sum).
         for k in (0..n).rev() {
-            let row = self.at(k, k);
-            let last_col = (k + ku + kl).min(n - 1);
-            let mut s = b[k];
-            for (t, bj) in b[k + 1..=last_col].iter().enumerate() {
-                s -= self.lu[row + 1 + t] * bj;
+            b[k] *= self.inv_diagonal[k];
+            let bk = b[k];
+            if bk != 0.0 {
+                let first = k.saturating_sub(self.u_bandwidth);
+                for (i, bi) in b.iter_mut().enumerate().take(k).skip(first) {
+                    *bi -= self.lu[i * (w - 1) + k + kl] * bk;
+                }
             }
-            b[k] = s / self.lu[row];
         }
     }
 }
