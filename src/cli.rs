@@ -193,7 +193,16 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
     emit!(out, "{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
     if let Some(r) = &result.reduced {
         let f: Vec<String> = r.basis.frequencies.iter().map(|w| format!("{w:.3}")).collect();
-        emit!(out, "reduced basis: {} modes of the non-rotating structure at {} rad/s", f.len(), f.join(", "));
+        emit!(
+            out,
+            "reduced basis: {} modes of the non-rotating structure at {} rad/s{}",
+            f.len(),
+            f.join(", "),
+            match r.basis.corrections {
+                0 => String::new(),
+                c => format!(", plus {c} static correction vectors"),
+            }
+        );
     }
     if let (Some(full), Some(reduced)) = (result.response(ModelKind::Full), result.response(ModelKind::Reduced)) {
         let diffs = max_lateral_difference(reduced, full);

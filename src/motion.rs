@@ -117,13 +117,11 @@ impl HubMotion {
         MotionState { omega, c: [a_hub[0], a_hub[1], self.spin.acceleration(t), omega * omega] }
     }
 
-    /// After this time the coefficients no longer change (None if they always change).
-    pub fn steady_after(&self) -> f64 {
-        let spin = match self.spin {
-            Spin::SpinUp { t_s, .. } => t_s,
-            _ => 0.0,
-        };
-        spin.max(self.translation.map_or(0.0, |t| t.t_s))
+    /// Which load coefficients `c_j` this motion can make non-zero.
+    pub fn active_loads(&self) -> [bool; LOAD_TERMS] {
+        let translating = self.translation.is_some_and(|t| t.velocity != [0.0, 0.0]);
+        let spinning = self.spin.peak_rate() != 0.0;
+        [translating, translating, matches!(self.spin, Spin::SpinUp { .. }) && spinning, spinning]
     }
 }
 

@@ -133,6 +133,7 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
         if response.model == ModelKind::Reduced {
             if let Some(r) = &result.reduced {
                 entry["modes"] = json!(r.basis.frequencies.len());
+                entry["correction_modes"] = json!(r.basis.corrections);
                 entry["reduction_s"] = json!(r.reduction_s);
                 entry["frequencies_rad_s"] = json!(r.basis.frequencies);
             }

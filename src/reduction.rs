@@ -7,21 +7,74 @@
 use nalgebra::DMatrix;
 
 use crate::assembly::LinearSystem;
-use crate::linalg::{dot, lowest_eigenpairs, BandMatrix, EigenError};
+use crate::element::LOAD_TERMS;
+use crate::linalg::{dot, lowest_eigenpairs, BandLu, BandMatrix, EigenError};
 
-/// The retained modes of the non-rotating structure.
+/// The reduced basis: the retained modes of the non-rotating structure, optionally followed by
+/// static correction vectors.
 #[derive(Clone, Debug)]
 pub struct ModalBasis {
-    /// Natural frequencies, rad/s, ascending.
+    /// Natural frequencies of the retained modes, rad/s, ascending.
     pub frequencies: Vec<f64>,
-    /// Mode shapes, one column each, `Phi^T M Phi = I`.
+    /// Basis vectors, one column each, `Phi^T M Phi = I`: the modes, then the corrections.
     pub shapes: DMatrix<f64>,
+    /// How many of the columns are static correction vectors.
+    pub corrections: usize,
+}
+
+impl ModalBasis {
+    /// Size of the reduced model.
+    pub fn len(&self) -> usize {
+        self.shapes.ncols()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 /// The `modes` lowest modes of `K phi = omega^2 M phi`.
 pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, EigenError> {
     let pairs = lowest_eigenpairs(&system.stiffness, &system.mass, modes)?;
-    Ok(ModalBasis { frequencies: pairs.values.iter().map(|l| l.sqrt()).collect(), shapes: pairs.vectors })
+    Ok(ModalBasis { frequencies: pairs.values.iter().map(|l| l.sqrt()).collect(), shapes: pairs.vectors, corrections: 0 })
+}
+
+/// Appends static correction vectors to `basis`: for every load j marked in `loads`, the static
+/// response `K^-1 f_j`, M-orthogonalised (twice, for round-off) against the basis so far and
+/// M-normalised. A response already in the span (relative M-norm left below 1e-8) is dropped.
+/// They carry the quasi-static part of the response, such as the centrifugal stretch, that the
+/// lowest modes miss (mode-acceleration idea).
+pub fn add_static_corrections(system: &LinearSystem, basis: ModalBasis, loads: [bool; LOAD_TERMS]) -> Result<ModalBasis, EigenError> {
+    let mut lu = BandLu::new(&system.stiffness);
+    lu.factor(&system.stiffness).map_err(|_| EigenError::StiffnessNotDefinite)?;
+    let n = system.order();
+    let mut columns: Vec<Vec<f64>> = basis.shapes.column_iter().map(|c| c.iter().copied().collect()).collect();
+    let mut corrections = 0;
+    let mut m_x = vec![0.0; n];
+    for j in (0..LOAD_TERMS).filter(|&j| loads[j]) {
+        let mut x = system.loads[j].clone();
+        lu.solve_in_place(&mut x);
+        let norm0 = system.mass.bilinear(&x, &x).sqrt();
+        if !(norm0 > 0.0) {
+            continue;
+        }
+        for _ in 0..2 {
+            for phi in &columns {
+                m_x.fill(0.0);
+                system.mass.mul_add(1.0, &x, &mut m_x);
+                let c = dot(phi, &m_x);
+                x.iter_mut().zip(phi).for_each(|(xi, pi)| *xi -= c * pi);
+            }
+        }
+        let norm = system.mass.bilinear(&x, &x).sqrt();
+        if norm > 1e-8 * norm0 {
+            x.iter_mut().for_each(|xi| *xi /= norm);
+            columns.push(x);
+            corrections += 1;
+        }
+    }
+    let shapes = DMatrix::from_fn(n, columns.len(), |i, j| columns[j][i]);
+    Ok(ModalBasis { frequencies: basis.frequencies, shapes, corrections })
 }
 
 /// `Phi^T A Phi` as a dense matrix in full-band storage.

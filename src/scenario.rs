@@ -58,6 +58,7 @@ pub struct SimulationFile {
     pub dt: Option<f64>,
     pub models: Option<Vec<String>>,
     pub modes: Option<i64>,
+    pub correction_modes: Option<bool>,
     pub stiffening: Option<bool>,
 }
 
@@ -123,6 +124,8 @@ pub struct Simulation {
     pub models: Vec<ModelKind>,
     /// Size of the reduced model.
     pub modes: usize,
+    /// Add the static responses to the active unit loads to the reduced basis.
+    pub correction_modes: bool,
     /// Motion-induced stiffening on (the paper's model) or off (conventional linear model).
     pub stiffening: bool,
 }
@@ -197,6 +200,51 @@ impl Scenario {
     /// Number of CSV rows.
     pub fn samples(&self) -> usize {
         self.simulation.steps / self.output.sample_every + 1
+    }
+
+    /// The same scenario with time step `dt`; `t_end` and `sample_dt` must stay whole numbers of
+    /// steps (`key` names where dt came from, in errors).
+    pub fn with_dt(&self, dt: f64, key: &str) -> Result<Scenario, ScenarioError> {
+        let v = Validator { file: Path::new(&self.name) };
+        let dt = v.positive(key, dt)?;
+        let mut s = self.clone();
+        s.simulation.dt = dt;
+        s.simulation.steps = v.steps_of(key, self.simulation.t_end, dt)?;
+        s.output.sample_every = v.steps_of(key, self.output.sample_dt, dt)?;
+        Ok(s)
+    }
+
+    /// The same scenario with `elements` on beam 1 and every other beam meshed at the same
+    /// element size (rounded up, at least one element).
+    pub fn with_mesh(&self, elements: usize) -> Scenario {
+        let mut s = self.clone();
+        let h = self.beams[0].length / elements.max(1) as f64;
+        for (k, beam) in s.beams.iter_mut().enumerate() {
+            beam.elements = if k == 0 { elements.max(1) } else { ((beam.length / h) - 1e-9).ceil().max(1.0) as usize };
+        }
+        s
+    }
+
+    /// The same scenario with stiffening on or off.
+    pub fn with_stiffening(&self, on: bool) -> Scenario {
+        let mut s = self.clone();
+        s.simulation.stiffening = on;
+        s
+    }
+
+    /// The same scenario with another reduced basis.
+    pub fn with_basis(&self, modes: usize, correction_modes: bool) -> Scenario {
+        let mut s = self.clone();
+        s.simulation.modes = modes.clamp(1, self.dofs());
+        s.simulation.correction_modes = correction_modes;
+        s
+    }
+
+    /// The same scenario running only `models`.
+    pub fn with_models(&self, models: &[ModelKind]) -> Scenario {
+        let mut s = self.clone();
+        s.simulation.models = models.to_vec();
+        s
     }
 }
 
@@ -394,7 +442,15 @@ impl Validator<'_> {
                 format!("{modes} modes would need about {} for the dense reduced matrices", human_bytes(reduced_bytes)),
             ));
         }
-        Ok(Simulation { t_end, dt, steps, models, modes, stiffening: raw.stiffening.unwrap_or(true) })
+        Ok(Simulation {
+            t_end,
+            dt,
+            steps,
+            models,
+            modes,
+            correction_modes: raw.correction_modes.unwrap_or(false),
+            stiffening: raw.stiffening.unwrap_or(true),
+        })
     }
 
     fn output(&self, raw: OutputFile, sim: &Simulation) -> Checked<Output> {

@@ -10,7 +10,7 @@ use crate::assembly::{assemble, LinearSystem};
 use crate::integrate::{integrate, IntegrationStats, Newmark, TimeGrid};
 use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
 use crate::recovery::OutputPoints;
-use crate::reduction::{modal_basis, project, ModalBasis};
+use crate::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::scenario::{ModelKind, Scenario};
 use crate::stiffening::with_stiffening;
 use crate::structure::Structure;
@@ -64,10 +64,14 @@ pub struct ReducedModel {
 }
 
 impl ReducedModel {
-    /// Projects the full model onto its `modes` lowest modes.
-    pub fn build(full: &FullModel, modes: usize) -> Result<ReducedModel, SimulationError> {
+    /// Projects the full model onto the scenario's reduced basis: its `modes` lowest modes,
+    /// plus static correction vectors for the loads its motion produces when asked.
+    pub fn build(scenario: &Scenario, full: &FullModel) -> Result<ReducedModel, SimulationError> {
         let start = Instant::now();
-        let basis = modal_basis(&full.system, modes)?;
+        let mut basis = modal_basis(&full.system, scenario.simulation.modes)?;
+        if scenario.simulation.correction_modes {
+            basis = add_static_corrections(&full.system, basis, scenario.motion.active_loads())?;
+        }
         let system = project(&full.system, &basis.shapes);
         Ok(ReducedModel { basis, system, reduction_s: start.elapsed().as_secs_f64() })
     }
@@ -239,7 +243,7 @@ impl RunResult {
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> Result<RunResult, SimulationError> {
     let full = FullModel::build(scenario)?;
     let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {
-        Some(ReducedModel::build(&full, scenario.simulation.modes)?)
+        Some(ReducedModel::build(scenario, &full)?)
     } else {
         None
     };
