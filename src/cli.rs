@@ -11,6 +11,8 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::output::{peak_lateral, write_run};
+use crate::report::{self, ConvergenceKind, Report};
+use crate::study;
 use crate::scenario::{ModelKind, Scenario};
 use crate::simulation::{max_lateral_difference, run, RunResult, Status};
 
@@ -73,6 +75,67 @@ enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+    /// The paper's studies: Table 2 timings, stiffening on/off, mesh and time-step convergence.
+    Compare {
+        #[command(subcommand)]
+        study: Study,
+    },
+    /// Steady deflection under a constant spin: stiffened, unstiffened and K alone.
+    Static {
+        file: PathBuf,
+        /// Spin rate, rad/s [default: the scenario's omega_s].
+        #[arg(long)]
+        omega: Option<f64>,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+    /// Natural frequencies of the rotating structure, or a Campbell diagram over a sweep.
+    Modes {
+        file: PathBuf,
+        /// Spin rate, rad/s [default: the scenario's omega_s].
+        #[arg(long, conflicts_with = "sweep")]
+        omega: Option<f64>,
+        /// Spin rates START:END:STEP in rad/s, e.g. 0:10:0.5.
+        #[arg(long)]
+        sweep: Option<String>,
+        /// How many of the lowest frequencies.
+        #[arg(long, default_value_t = 4)]
+        count: usize,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum Study {
+    /// Table 2: full against reduced, timed side by side [default: the four shipped Table 2 scenarios].
+    FullVsReduced {
+        files: Vec<PathBuf>,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+    /// Fig. 6: with and without motion-induced stiffening.
+    Stiffening {
+        file: PathBuf,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+    /// Fig. 2: the response against the mesh (elements on beam 1, comma-separated, ascending).
+    Elements {
+        file: PathBuf,
+        #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32")]
+        elements: Vec<usize>,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+    /// The response against the time step (comma-separated, descending; each must divide sample_dt).
+    Dt {
+        file: PathBuf,
+        #[arg(long, value_delimiter = ',', default_value = "0.01,0.005,0.0025,0.00125,0.000625")]
+        dt: Vec<f64>,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
 }
 
 /// Runs the command line and returns the process exit code.
@@ -84,8 +147,12 @@ pub fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { Exit::BadInput as u8 } else { Exit::Ok as u8 });
         }
     };
+    let quiet = cli.quiet;
     let outcome = match &cli.command {
-        Command::Run { file, out } => run_command(file, out, cli.quiet),
+        Command::Run { file, out } => run_command(file, out, quiet),
+        Command::Compare { study } => compare_command(study, quiet),
+        Command::Static { file, omega, out } => static_command(file, *omega, out, quiet),
+        Command::Modes { file, omega, sweep, count, out } => modes_command(file, *omega, sweep.as_deref(), *count, out, quiet),
     };
     match outcome {
         Ok(exit) => ExitCode::from(exit as u8),
@@ -133,6 +200,119 @@ fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     }
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));
     Ok(if diverged { Exit::Diverged } else { Exit::Ok })
+}
+
+/// Prints a study's table and the files it wrote.
+fn print_report(report: &Report, quiet: bool) {
+    if !quiet {
+        let mut text = report.markdown.clone();
+        for path in &report.written {
+            text += &format!("wrote {}\n", path.display());
+        }
+        print(&text);
+    }
+}
+
+fn load(file: &Path) -> Result<Scenario, Failed> {
+    Scenario::from_file(file).map_err(Failed::bad_input)
+}
+
+fn compare_command(study: &Study, quiet: bool) -> Result<Exit, Failed> {
+    let report = match study {
+        Study::FullVsReduced { files, out } => {
+            let scenarios = if files.is_empty() {
+                study::table2_scenarios().map_err(Failed::bad_input)?
+            } else {
+                files.iter().map(|f| load(f)).collect::<Result<Vec<_>, _>>()?
+            };
+            let scenarios: Vec<Scenario> = scenarios.into_iter().map(|s| s.with_models(&[ModelKind::Full, ModelKind::Reduced])).collect();
+            let rows = study::table2(&scenarios).map_err(Failed::runtime)?;
+            report::table2(out, &rows).map_err(Failed::runtime)?
+        }
+        Study::Stiffening { file, out } => {
+            let scenario = load(file)?;
+            let result = study::stiffening(&scenario).map_err(Failed::runtime)?;
+            report::stiffening(&out.join(&scenario.name), &scenario, &result).map_err(Failed::runtime)?
+        }
+        Study::Elements { file, elements, out } => {
+            let scenario = load(file)?;
+            let levels = ascending_levels(elements)?;
+            let result = study::elements(&scenario, &levels).map_err(Failed::runtime)?;
+            report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::Elements).map_err(Failed::runtime)?
+        }
+        Study::Dt { file, dt, out } => {
+            let scenario = load(file)?;
+            if dt.len() < 2 || dt.windows(2).any(|w| !(w[1] < w[0])) {
+                return Err(Failed::bad_input(anyhow::anyhow!("--dt: give at least two time steps in descending order, got {dt:?}")));
+            }
+            let result = study::time_steps(&scenario, dt).map_err(Failed::bad_input)?.map_err(Failed::runtime)?;
+            report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::TimeStep).map_err(Failed::runtime)?
+        }
+    };
+    print_report(&report, quiet);
+    Ok(Exit::Ok)
+}
+
+fn ascending_levels(levels: &[usize]) -> Result<Vec<usize>, Failed> {
+    if levels.len() < 2 || levels.windows(2).any(|w| w[1] <= w[0]) || levels[0] == 0 {
+        return Err(Failed::bad_input(anyhow::anyhow!(
+            "--elements: give at least two element counts, positive and ascending, got {levels:?}"
+        )));
+    }
+    if levels.iter().any(|&n| n > 100_000) {
+        return Err(Failed::bad_input(anyhow::anyhow!("--elements: at most 100000 elements per level")));
+    }
+    Ok(levels.to_vec())
+}
+
+/// The spin rate of a static or modal analysis: given, or the scenario's peak rate.
+fn spin_rate(scenario: &Scenario, omega: Option<f64>) -> Result<f64, Failed> {
+    let w = omega.unwrap_or_else(|| scenario.motion.spin.peak_rate());
+    if !w.is_finite() {
+        return Err(Failed::bad_input(anyhow::anyhow!("--omega: must be a finite number of rad/s, got {w}")));
+    }
+    Ok(w)
+}
+
+fn static_command(file: &Path, omega: Option<f64>, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+    let scenario = load(file)?;
+    let omega = spin_rate(&scenario, omega)?;
+    let results = study::steady_spin_study(&scenario, omega).map_err(Failed::runtime)?;
+    let points: Vec<String> = (1..=scenario.beams.len()).map(|k| format!("beam{k}_end")).collect();
+    let report = report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
+    print_report(&report, quiet);
+    Ok(Exit::Ok)
+}
+
+/// Parses `START:END:STEP` into the spin rates it names.
+fn parse_sweep(text: &str) -> Result<Vec<f64>, Failed> {
+    let bad = |why: &str| Failed::bad_input(anyhow::anyhow!("--sweep {text:?}: {why}; expected START:END:STEP in rad/s, e.g. 0:10:0.5"));
+    let parts: Vec<f64> = text.split(':').map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad("not three numbers"))?;
+    let [a, b, step] = parts[..] else { return Err(bad("not three numbers")) };
+    if !(a.is_finite() && b.is_finite() && step.is_finite()) || step <= 0.0 || b < a {
+        return Err(bad("needs END >= START and STEP > 0"));
+    }
+    let n = ((b - a) / step + 1e-9).floor() as usize + 1;
+    if n > 10_000 {
+        return Err(bad("more than 10000 spin rates"));
+    }
+    Ok((0..n).map(|i| a + i as f64 * step).collect())
+}
+
+fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: usize, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+    let scenario = load(file)?;
+    let omegas = match sweep {
+        Some(text) => parse_sweep(text)?,
+        None => vec![spin_rate(&scenario, omega)?],
+    };
+    if count == 0 {
+        return Err(Failed::bad_input(anyhow::anyhow!("--count: must be at least 1")));
+    }
+    let count = count.min(scenario.dofs());
+    let study = study::campbell(&scenario, &omegas, count).map_err(Failed::runtime)?;
+    let report = report::modes(&out.join(&scenario.name), &scenario, &study).map_err(Failed::runtime)?;
+    print_report(&report, quiet);
+    Ok(Exit::Ok)
 }
 
 /// Seconds as a short human string.

@@ -378,6 +378,30 @@ pub fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eig
     Ok(EigenPairs { values, vectors })
 }
 
+/// Eigenvalues, ascending, of `A x = lambda M x` for symmetric A (possibly indefinite) and
+/// positive definite M (reduced with chol(M)).
+pub fn symmetric_pencil_eigenvalues(a: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Vec<f64>, EigenError> {
+    let l = m.clone().cholesky().ok_or(EigenError::MassNotDefinite)?.l();
+    let linv_a = l.solve_lower_triangular(a).ok_or(EigenError::MassNotDefinite)?;
+    let c = l.solve_lower_triangular(&linv_a.transpose()).ok_or(EigenError::MassNotDefinite)?;
+    let mut values: Vec<f64> = SymmetricEigen::new((&c + c.transpose()) * 0.5).eigenvalues.iter().copied().collect();
+    values.sort_by(f64::total_cmp);
+    Ok(values)
+}
+
+/// The smallest positive `lambda` with `K x = lambda B x`, K positive definite, B symmetric
+/// (indefinite allowed): the load factor at which `K - lambda B` first becomes singular. `None`
+/// when no positive one exists (B negative semi-definite: the loading never destabilises).
+pub fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option<f64>, EigenError> {
+    // B x = mu K x with mu = 1 / lambda: the largest mu gives the smallest positive lambda.
+    let l = k.clone().cholesky().ok_or(EigenError::StiffnessNotDefinite)?.l();
+    let linv_b = l.solve_lower_triangular(b).ok_or(EigenError::StiffnessNotDefinite)?;
+    let c = l.solve_lower_triangular(&linv_b.transpose()).ok_or(EigenError::StiffnessNotDefinite)?;
+    let mu = SymmetricEigen::new((&c + c.transpose()) * 0.5).eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let scale = c.abs().max();
+    Ok((mu > 1e-13 * scale).then(|| 1.0 / mu))
+}
+
 /// Makes the largest-magnitude component positive, so mode shapes are reproducible.
 fn normalise_sign(x: &mut [f64]) {
     let big = x.iter().fold(0.0_f64, |m, &v| if v.abs() > m.abs() { v } else { m });

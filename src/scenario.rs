@@ -240,6 +240,13 @@ impl Scenario {
         s
     }
 
+    /// The same scenario with another output recovery.
+    pub fn with_recovery(&self, recovery: Recovery) -> Scenario {
+        let mut s = self.clone();
+        s.output.recovery = recovery;
+        s
+    }
+
     /// The same scenario running only `models`.
     pub fn with_models(&self, models: &[ModelKind]) -> Scenario {
         let mut s = self.clone();

@@ -5,3 +5,4 @@ mod cli;
 mod common;
 mod paper;
 mod references;
+mod studies;

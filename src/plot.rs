@@ -1,0 +1,304 @@
+//! Figures as PNG and SVG (plotters, with an embedded DejaVu Sans so no system fonts are needed).
+//! Each figure is written atomically like every other result file.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::output::{write_atomic, OutputError};
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        // The embedded font is valid; if registration ever failed, text would be missing but
+        // plotting itself would still report its error below.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Style {
+    Solid,
+    Dashed,
+    /// Markers only, each labelled with the series label.
+    Points,
+}
+
+/// One labelled curve.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: Style,
+    /// Palette index; default: the series' position.
+    pub color: Option<usize>,
+}
+
+impl Series {
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, style: Style) -> Self {
+        Self { label: label.into(), points, style, color: None }
+    }
+
+    /// The same series drawn in palette colour `index`.
+    pub fn colored(mut self, index: usize) -> Self {
+        self.color = Some(index);
+        self
+    }
+}
+
+/// A figure with linear or logarithmic axes.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    /// Fixed y range; default: the data's, with a margin.
+    pub y_range: Option<(f64, f64)>,
+    pub log_axes: bool,
+    /// Vertical marker lines: (x, label).
+    pub markers: Vec<(f64, String)>,
+    /// Legend's top-left corner in pixels from the plotting area's; default: lower right.
+    pub legend_at: Option<(i32, i32)>,
+}
+
+impl Figure {
+    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: vec![],
+            y_range: None,
+            log_axes: false,
+            markers: vec![],
+            legend_at: None,
+        }
+    }
+
+    fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.series.iter().flat_map(|s| s.points.iter().copied()).filter(|(x, y)| {
+            x.is_finite() && y.is_finite() && (!self.log_axes || (*x > 0.0 && *y > 0.0))
+        })
+    }
+
+    fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for (x, y) in self.finite_points() {
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+        if !x0.is_finite() {
+            (x0, x1, y0, y1) = (1.0, 10.0, 1.0, 10.0);
+        }
+        let (mut y0, mut y1) = self.y_range.unwrap_or((y0, y1));
+        if self.log_axes {
+            let pad = |a: f64, b: f64, right: f64| if a == b { (a / 2.0, b * 2.0) } else { (a / 1.5, b * right) };
+            // Extra room on the right for point labels.
+            let right = if self.series.iter().any(|s| s.style == Style::Points) { 3.0 } else { 1.5 };
+            ((x0, x1), (y0, y1)) = (pad(x0, x1, right), pad(y0, y1, 1.5));
+        } else {
+            if y0 == y1 {
+                (y0, y1) = (y0 - 1.0, y1 + 1.0);
+            }
+            let margin = 0.05 * (y1 - y0);
+            if self.y_range.is_none() {
+                (y0, y1) = (y0 - margin, y1 + margin);
+            }
+            if x0 == x1 {
+                (x0, x1) = (x0 - 1.0, x1 + 1.0);
+            }
+        }
+        ((x0, x1), (y0, y1))
+    }
+}
+
+const SIZE: (u32, u32) = (1000, 640);
+
+/// Writes `stem.png` and `stem.svg`.
+pub fn write_figure(stem: &Path, figure: &Figure) -> Result<Vec<PathBuf>, OutputError> {
+    register_font();
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    let fail = |path: &Path, e: String| OutputError { path: path.to_owned(), source: std::io::Error::other(e) };
+
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
+        draw(&root, figure).map_err(|e| fail(&svg, e))?;
+        root.present().map_err(|e| fail(&svg, e.to_string()))?;
+    }
+    write_atomic(&svg, |w| w.write_all(text.as_bytes()))?;
+
+    let dir = png.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let tmp = tempfile::Builder::new()
+        .prefix(".flexbeam-")
+        .suffix(".png")
+        .tempfile_in(dir)
+        .map_err(|e| OutputError { path: png.clone(), source: e })?;
+    {
+        let root = BitMapBackend::new(tmp.path(), SIZE).into_drawing_area();
+        draw(&root, figure).map_err(|e| fail(&png, e))?;
+        root.present().map_err(|e| fail(&png, e.to_string()))?;
+    }
+    tmp.persist(&png).map_err(|e| OutputError { path: png.clone(), source: e.error })?;
+    Ok(vec![png, svg])
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let ((x0, x1), (y0, y1)) = figure.ranges();
+    let mut builder = ChartBuilder::on(root);
+    builder
+        .caption(&figure.title, ("sans-serif", 24))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(80);
+    if figure.log_axes {
+        let mut chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_labels(6)
+            .y_labels(6)
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
+            .x_desc(&figure.x_label)
+            .y_desc(&figure.y_label)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        draw_series(&mut chart, figure, (y0, y1))
+    } else {
+        let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(&figure.x_label)
+            .y_desc(&figure.y_label)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        draw_series(&mut chart, figure, (y0, y1))
+    }
+}
+
+fn draw_series<'a, DB: 'a, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, figure: &Figure, (y0, y1): (f64, f64)) -> Result<(), String>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let inside = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && y >= y0 && y <= y1;
+    for (i, s) in figure.series.iter().enumerate() {
+        let color = Palette99::pick(s.color.unwrap_or(i)).to_rgba();
+        let style = ShapeStyle::from(color).stroke_width(2);
+        // A curve leaving a fixed y range is drawn to the edge and broken there, so a diverging
+        // response runs off the plot instead of flattening it.
+        let segments = clip_segments(&s.points, y0, y1);
+        let mut first = true;
+        for points in segments {
+            let drawn = match s.style {
+                Style::Solid => chart.draw_series(LineSeries::new(points, style)).map_err(e)?,
+                Style::Dashed => chart.draw_series(DashedLineSeries::new(points, 8, 5, style)).map_err(e)?,
+                Style::Points => break,
+            };
+            if first {
+                let gap = if s.style == Style::Dashed { 6 } else { 0 };
+                drawn.label(&s.label).legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (10 - gap / 2, 0)], style)
+                        + PathElement::new(vec![(10 + gap / 2, 0), (20, 0)], style)
+                });
+                first = false;
+            }
+        }
+        match s.style {
+            Style::Solid | Style::Dashed => {}
+            Style::Points => {
+                let label = s.label.clone();
+                // Alternate label placement so labels of coinciding points stay readable.
+                let dy = if i % 2 == 0 { -16 } else { 4 };
+                chart
+                    .draw_series(s.points.iter().copied().filter(inside).map(|p| {
+                        EmptyElement::at(p)
+                            + Circle::new((0, 0), 5, style.filled())
+                            + Text::new(label.clone(), (8, dy), ("sans-serif", 14))
+                    }))
+                    .map_err(e)?;
+            }
+        }
+    }
+    for (x, label) in &figure.markers {
+        let style = ShapeStyle::from(BLACK.mix(0.6)).stroke_width(1);
+        chart.draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style)).map_err(e)?;
+        chart
+            .draw_series(std::iter::once(Text::new(label.clone(), (*x, y1), ("sans-serif", 14))))
+            .map_err(e)?;
+    }
+    if figure.series.iter().any(|s| s.style != Style::Points) {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .position(match figure.legend_at {
+                Some((x, y)) => SeriesLabelPosition::Coordinate(x, y),
+                None => SeriesLabelPosition::LowerRight,
+            })
+            .draw()
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// Splits a curve into the runs that lie inside `[y0, y1]`, each extended to the edge where it
+/// leaves or re-enters the range.
+fn clip_segments(points: &[(f64, f64)], y0: f64, y1: f64) -> Vec<Vec<(f64, f64)>> {
+    let inside = |y: f64| y >= y0 && y <= y1;
+    let mut segments = vec![];
+    let mut current: Vec<(f64, f64)> = vec![];
+    let mut previous: Option<(f64, f64)> = None;
+    for &(x, y) in points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
+        if inside(y) {
+            if current.is_empty() {
+                if let Some((px, py)) = previous.filter(|p| !inside(p.1)) {
+                    current.push((px, py.clamp(y0, y1)));
+                }
+            }
+            current.push((x, y));
+        } else if !current.is_empty() {
+            current.push((x, y.clamp(y0, y1)));
+            segments.push(std::mem::take(&mut current));
+        }
+        previous = Some((x, y));
+    }
+    if !current.is_empty() {
+        segments.push(current);
+    }
+    segments
+}
+
+/// A short tick label: plain decimals between 1e-3 and 1e4, else scientific.
+fn tick(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if (1e-3..1e4).contains(&v.abs()) {
+        let text = format!("{v:.4}");
+        let text = text.trim_end_matches('0').trim_end_matches('.');
+        text.to_owned()
+    } else {
+        format!("{v:.0e}")
+    }
+}

@@ -1,0 +1,396 @@
+//! The studies of [`crate::study`] as files: a CSV for scripts, a Markdown table for people
+//! (also printed), and figures. Every file is written atomically.
+
+use std::path::{Path, PathBuf};
+
+use crate::output::{number, write_atomic, write_csv, OutputError};
+use crate::plot::{write_figure, Figure, Series, Style};
+use crate::scenario::Scenario;
+use crate::simulation::{Response, Status};
+use crate::statics::StaticDeflection;
+use crate::study::{observed_orders, peak_v, Campbell, Level, StiffeningStudy, Table2Row};
+
+/// What a report wrote, and the table to print.
+#[derive(Debug)]
+pub struct Report {
+    pub markdown: String,
+    pub written: Vec<PathBuf>,
+}
+
+/// A Markdown table.
+pub fn markdown(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut out = format!("| {} |\n|{}\n", header.join(" | "), " --- |".repeat(header.len()));
+    for row in rows {
+        out += &format!("| {} |\n", row.join(" | "));
+    }
+    out
+}
+
+fn write_table(dir: &Path, stem: &str, header: &[&str], rows: &[Vec<String>], md: &str) -> Result<Vec<PathBuf>, OutputError> {
+    let csv = dir.join(format!("{stem}.csv"));
+    let header: Vec<String> = header.iter().map(|s| s.to_string()).collect();
+    write_atomic(&csv, |w| write_csv(w, &header, rows.iter().cloned()))?;
+    let md_path = dir.join(format!("{stem}.md"));
+    write_atomic(&md_path, |w| w.write_all(md.as_bytes()))?;
+    Ok(vec![csv, md_path])
+}
+
+/// Seconds, short.
+fn secs(s: f64) -> String {
+    if s < 1e-3 {
+        format!("{:.1} µs", s * 1e6)
+    } else if s < 1.0 {
+        format!("{:.2} ms", s * 1e3)
+    } else {
+        format!("{s:.2} s")
+    }
+}
+
+fn percent(x: f64) -> String {
+    if x == 0.0 || 100.0 * x.abs() >= 1e-2 {
+        format!("{:.3} %", 100.0 * x)
+    } else {
+        format!("{:.2e} %", 100.0 * x)
+    }
+}
+
+/// The paper's Table 2 (its hardware, 2000): full and reduced seconds.
+fn paper_times(label: &str) -> Option<(f64, f64)> {
+    match label {
+        "straight_10m" => Some((713.2, 2.3)),
+        "straight_5_5" => Some((871.7, 3.5)),
+        "right_angle" => Some((786.4, 3.3)),
+        "right_angle_10_2" => Some((794.2, 3.3)),
+        _ => None,
+    }
+}
+
+/// `table2.csv`, `table2.md` and `table2.png`/`.svg` in `dir`.
+pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
+    let header = ["scenario", "full_dofs", "reduced_modes", "full_s", "reduced_s", "speedup", "max_abs_diff_m", "rel_diff"];
+    let csv_rows: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.label.clone(),
+                r.full_dofs.to_string(),
+                r.reduced_size().to_string(),
+                number(r.full_s()),
+                number(r.reduced_s()),
+                number(r.speedup()),
+                number(r.max_abs_diff_m),
+                number(r.rel_diff),
+            ]
+        })
+        .collect();
+    let md_rows: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let paper = paper_times(&r.label);
+            vec![
+                r.label.clone(),
+                r.full_dofs.to_string(),
+                match r.corrections {
+                    0 => r.modes.to_string(),
+                    c => format!("{} + {c}", r.modes),
+                },
+                secs(r.assembly_s),
+                secs(r.modal_s),
+                secs(r.full_integration_s),
+                secs(r.reduced_integration_s),
+                secs(r.full_s()),
+                secs(r.reduced_s()),
+                format!("{:.1}", r.speedup()),
+                r.point.clone(),
+                format!("{:.3e}", r.max_abs_diff_m),
+                percent(r.rel_diff),
+                paper.map_or("".into(), |p| format!("{} s", p.0)),
+                paper.map_or("".into(), |p| format!("{} s", p.1)),
+            ]
+        })
+        .collect();
+    let mut md = String::from(
+        "Full against modally reduced model (paper Table 2). Times are medians of repeated runs on \
+         this machine: assembly (mesh, matrices, stiffening solves) is shared; the reduced total adds \
+         the modal analysis. The difference is the largest |reduced - full| lateral deflection over \
+         the run at the beam end that deflects most, relative to the full model's peak there. The \
+         last two columns are the paper's own times, on its hardware of 2000.\n\n",
+    );
+    md += &markdown(
+        &[
+            "scenario",
+            "full DOFs",
+            "modes",
+            "assembly",
+            "modal analysis",
+            "full integration",
+            "reduced integration",
+            "full total",
+            "reduced total",
+            "speed-up",
+            "point",
+            "max abs diff (m)",
+            "of peak",
+            "paper full",
+            "paper reduced",
+        ],
+        &md_rows,
+    );
+    let mut written = write_table(dir, "table2", &header, &csv_rows, &md)?;
+    let (f0, f1) = rows.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), r| (a.min(r.full_s()), b.max(r.full_s())));
+    let mut figure = Figure::new(
+        format!("Reduced models: time against error (full models: {} to {})", secs(f0), secs(f1)),
+        "reduced simulation time (s)",
+        "max |reduced - full| / peak",
+    );
+    figure.log_axes = true;
+    for r in rows {
+        let label = format!("{} ({} DOF)", r.label, r.reduced_size());
+        figure.series.push(Series::new(label, vec![(r.reduced_s(), r.rel_diff.max(1e-12))], Style::Points));
+    }
+    written.extend(write_figure(&dir.join("table2"), &figure)?);
+    Ok(Report { markdown: md, written })
+}
+
+/// Index of the beam end that deflects most in `r`.
+pub fn main_point(r: &Response) -> usize {
+    (0..r.points.len()).max_by(|&a, &b| peak_v(r, a).total_cmp(&peak_v(r, b))).unwrap_or(0)
+}
+
+fn lateral_series(label: String, r: &Response, k: usize, style: Style) -> Series {
+    Series::new(label, r.times.iter().copied().zip(r.lateral(k)).collect(), style)
+}
+
+fn status_text(r: &Response) -> String {
+    match &r.status {
+        Status::Ok => "ok".into(),
+        Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
+    }
+}
+
+fn range_v(r: &Response, k: usize) -> (f64, f64) {
+    r.lateral(k).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)))
+}
+
+/// `stiffening.csv`, `.md`, `.png`, `.svg` in `dir`.
+pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> Result<Report, OutputError> {
+    let k = main_point(&study.stiffened);
+    let point = study.stiffened.points[k].clone();
+    let static_v = |m: usize| study.statics[m].values[2 * k];
+    let crit = |c: Option<f64>| c.map_or("none".to_owned(), |w| format!("{w:.3}"));
+    let mut rows = Vec::new();
+    for (name, r, statics, critical) in [
+        ("stiffened", &study.stiffened, 0, study.critical_stiffened),
+        ("unstiffened", &study.unstiffened, 1, study.critical_unstiffened),
+    ] {
+        let (lo, hi) = range_v(r, k);
+        let diverged = match r.status {
+            Status::Diverged { t, .. } => number(t),
+            Status::Ok => String::new(),
+        };
+        rows.push(vec![name.into(), status_text(r), diverged, point.clone(), number(lo), number(hi), number(static_v(statics)), crit(critical)]);
+    }
+    rows.push(vec!["K alone (static)".into(), "static only".into(), "".into(), point.clone(), "".into(), "".into(), number(static_v(2)), "".into()]);
+    let header = ["variant", "status", "diverged_at_s", "point", "v_min_m", "v_max_m", "static_v_m", "critical_speed_rad_s"];
+    let md_rows: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let f = |s: &String| s.parse::<f64>().map_or(s.clone(), |x| format!("{x:+.4}"));
+            vec![r[0].clone(), r[1].clone(), f(&r[4]), f(&r[5]), f(&r[6]), r[7].clone()]
+        })
+        .collect();
+    let mut md = format!(
+        "{}: full model with and without motion-induced stiffening (paper Fig. 6), lateral deflection at \
+         {point} (linear recovery, as in the paper). Static: steady deflection at omega = {} rad/s; \
+         critical speed: the spin at which the model's effective stiffness becomes singular.\n\n",
+        scenario.name, study.omega
+    );
+    md += &markdown(&["variant", "status", "v min (m)", "v max (m)", "static v (m)", "critical speed (rad/s)"], &md_rows);
+    let mut written = write_table(dir, "stiffening", &header, &rows, &md)?;
+
+    let mut figure = Figure::new(
+        format!("{}: lateral deflection at {point}", scenario.name),
+        "time (s)",
+        "lateral deflection v (m)",
+    );
+    let (lo, hi) = range_v(&study.stiffened, k);
+    let span = (hi - lo).max(1e-6);
+    figure.y_range = Some((lo - 1.5 * span, hi + 1.5 * span));
+    figure.series.push(lateral_series("with stiffening".into(), &study.stiffened, k, Style::Solid));
+    figure.series.push(lateral_series("without stiffening (conventional linear)".into(), &study.unstiffened, k, Style::Dashed));
+    if let Status::Diverged { t, .. } = study.unstiffened.status {
+        figure.markers.push((t, format!(" diverged at {t:.2} s")));
+    }
+    written.extend(write_figure(&dir.join("stiffening"), &figure)?);
+    Ok(Report { markdown: md, written })
+}
+
+/// `elements.*` or `dt.*` in `dir`: one row per level, figures of the responses and of the
+/// convergence.
+pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: ConvergenceKind) -> Result<Report, OutputError> {
+    let finest = &levels.last().expect("levels").response;
+    let k = main_point(finest);
+    let point = finest.points[k].clone();
+    let peak = peak_v(finest, k);
+    let orders = observed_orders(levels, k);
+    let (stem, parameter, header0) = match kind {
+        ConvergenceKind::Elements => ("elements", "elements on beam 1", "elements_beam1"),
+        ConvergenceKind::TimeStep => ("dt", "dt (s)", "dt_s"),
+    };
+    let header = [header0, "dofs", "point", "max_abs_diff_to_finest_m", "rel_diff", "observed_order", "status"];
+    let show = |p: f64| match kind {
+        ConvergenceKind::Elements => format!("{p:.0}"),
+        ConvergenceKind::TimeStep => format!("{p:e}"),
+    };
+    let mut rows = Vec::new();
+    let mut md_rows = Vec::new();
+    for (level, order) in levels.iter().zip(&orders) {
+        let d = level.diff_to_finest[k];
+        rows.push(vec![
+            show(level.parameter),
+            level.dofs.to_string(),
+            point.clone(),
+            number(d),
+            number(d / peak),
+            order.map_or(String::new(), number),
+            status_text(&level.response),
+        ]);
+        md_rows.push(vec![
+            show(level.parameter),
+            level.dofs.to_string(),
+            format!("{d:.3e}"),
+            percent(d / peak),
+            order.map_or("".into(), |o| format!("{o:.2}")),
+            status_text(&level.response),
+        ]);
+    }
+    let what = match kind {
+        ConvergenceKind::Elements => "mesh (paper Fig. 2; other beams at the same element size)",
+        ConvergenceKind::TimeStep => "time step (the counterpart of the paper's Fig. 5)",
+    };
+    let mut md = format!(
+        "{}: convergence of the full model's lateral deflection at {point} with the {what}. Each \
+         level's largest difference to the finest level over the run, relative to the peak \
+         {peak:.4} m; the observed order compares successive levels.\n\n",
+        scenario.name
+    );
+    md += &markdown(&[parameter, "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"], &md_rows);
+    let mut written = write_table(dir, stem, &header, &rows, &md)?;
+
+    let mut figure = Figure::new(format!("{}: lateral deflection at {point}", scenario.name), "time (s)", "lateral deflection v (m)");
+    for level in levels {
+        figure.series.push(lateral_series(format!("{} = {}", parameter, show(level.parameter)), &level.response, k, Style::Solid));
+    }
+    written.extend(write_figure(&dir.join(stem), &figure)?);
+    let mut conv = Figure::new(
+        format!("{}: convergence at {point}", scenario.name),
+        parameter,
+        "max |v - v_finest| / peak",
+    );
+    conv.log_axes = true;
+    let pts: Vec<(f64, f64)> =
+        levels[..levels.len() - 1].iter().map(|l| (l.parameter, l.diff_to_finest[k] / peak)).filter(|p| p.1 > 0.0).collect();
+    conv.series.push(Series::new("difference to the finest level", pts, Style::Solid));
+    written.extend(write_figure(&dir.join(format!("{stem}_convergence")), &conv)?);
+    Ok(Report { markdown: md, written })
+}
+
+/// Which parameter a convergence study varies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConvergenceKind {
+    Elements,
+    TimeStep,
+}
+
+/// `static.csv` and `static.md` in `dir`.
+pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDeflection], points: &[String]) -> Result<Report, OutputError> {
+    let mut header = vec!["model".to_owned(), "equation".into(), "omega_rad_s".into(), "stable".into()];
+    header.extend(points.iter().flat_map(|p| [format!("{p}_v"), format!("{p}_u")]));
+    let rows: Vec<Vec<String>> = results
+        .iter()
+        .map(|r| {
+            let mut row = vec![r.model.name().into(), r.model.equation().into(), number(omega), r.stable.to_string()];
+            row.extend(r.values.iter().map(|v| number(*v)));
+            row
+        })
+        .collect();
+    let md_rows: Vec<Vec<String>> = results
+        .iter()
+        .map(|r| {
+            let mut row = vec![r.model.name().to_owned(), format!("`{}`", r.model.equation()), if r.stable { "yes".into() } else { "no (above its critical speed)".into() }];
+            row.extend(r.values.iter().map(|v| format!("{v:+.4}")));
+            row
+        })
+        .collect();
+    let mut md_header = vec!["model", "stiffness", "stable"];
+    let cols: Vec<String> = points.iter().flat_map(|p| [format!("{p} v (m)"), format!("{p} u (m)")]).collect();
+    md_header.extend(cols.iter().map(String::as_str));
+    let mut md = format!(
+        "{}: steady deflection under a constant spin of {omega} rad/s (hub point fixed), solving \
+         `A q = w^2 f_w2` with each stiffness A ({} recovery of the displacements).\n\n",
+        scenario.name,
+        scenario.output.recovery.name()
+    );
+    md += &markdown(&md_header, &md_rows);
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    let written = write_table(dir, "static", &header, &rows, &md)?;
+    Ok(Report { markdown: md, written })
+}
+
+/// `modes.csv`, `modes.md` and (for a sweep) `campbell.png`/`.svg` in `dir`.
+pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report, OutputError> {
+    let header = ["omega_rad_s", "model", "mode", "frequency_no_coriolis_rad_s", "frequency_rad_s", "growth_rate_1_s"];
+    let mut rows = Vec::new();
+    for (name, spectra) in [("stiffened", &study.stiffened), ("unstiffened", &study.unstiffened)] {
+        for s in spectra.iter() {
+            for (i, (a, b)) in s.without_coriolis.iter().zip(&s.with_coriolis).enumerate() {
+                rows.push(vec![number(s.omega), name.into(), (i + 1).to_string(), number(*a), number(*b), number(s.growth_rate)]);
+            }
+        }
+    }
+    let crit = |c: Option<f64>| c.map_or("none".to_owned(), |w| format!("{w:.4} rad/s"));
+    let mut md = format!(
+        "{}: natural frequencies of the rotating structure (rad/s). Without Coriolis: the signed \
+         frequency sign(l) sqrt(|l|) of (K_eff, M), zero where the model loses stability; with \
+         Coriolis: |Im s| of the quadratic eigenproblem. Critical speed (K_eff singular): \
+         stiffened {}, unstiffened {}.{}\n\n",
+        scenario.name,
+        crit(study.critical_stiffened),
+        crit(study.critical_unstiffened),
+        study.note.as_ref().map_or(String::new(), |n| format!(" Note: {n}."))
+    );
+    let count = study.stiffened.first().map_or(0, |s| s.with_coriolis.len());
+    let mut md_header = vec!["omega".to_owned(), "model".into(), "stable".into()];
+    md_header.extend((1..=count).map(|i| format!("mode {i}: no Coriolis / with")));
+    let mut md_rows = Vec::new();
+    for (a, b) in study.stiffened.iter().zip(&study.unstiffened) {
+        for (name, s) in [("stiffened", a), ("unstiffened", b)] {
+            let mut row = vec![format!("{}", s.omega), name.into(), if s.is_stable() { "yes".into() } else { format!("no (growth {:.3} 1/s)", s.growth_rate) }];
+            row.extend(s.without_coriolis.iter().zip(&s.with_coriolis).map(|(x, y)| format!("{x:.4} / {y:.4}")));
+            md_rows.push(row);
+        }
+    }
+    let md_header: Vec<&str> = md_header.iter().map(String::as_str).collect();
+    md += &markdown(&md_header, &md_rows);
+    let mut written = write_table(dir, "modes", &header, &rows, &md)?;
+    if study.stiffened.len() > 1 {
+        let mut figure = Figure::new(
+        format!("{}: Campbell diagram (no Coriolis; below zero: divergence)", scenario.name),
+        "spin rate omega (rad/s)",
+        "signed frequency (rad/s)",
+    );
+        for i in 0..count {
+            let curve = |spectra: &[crate::vibration::Spectrum]| -> Vec<(f64, f64)> { spectra.iter().map(|s| (s.omega, s.without_coriolis[i])).collect() };
+            figure.series.push(Series::new(format!("mode {} stiffened", i + 1), curve(&study.stiffened), Style::Solid).colored(i));
+            figure.series.push(Series::new(format!("mode {} unstiffened", i + 1), curve(&study.unstiffened), Style::Dashed).colored(i));
+        }
+        let (w0, w1) = (study.stiffened[0].omega, study.stiffened.last().expect("sweep").omega);
+        figure.series.push(Series::new("f = omega (once per revolution)", vec![(w0, w0), (w1, w1)], Style::Dashed).colored(count + 1));
+        figure.legend_at = Some((20, 150));
+        if let Some(w) = study.critical_unstiffened.filter(|w| *w >= w0 && *w <= w1) {
+            figure.markers.push((w, format!(" unstiffened unstable above {w:.2} rad/s")));
+        }
+        written.extend(write_figure(&dir.join("campbell"), &figure)?);
+    }
+    Ok(Report { markdown: md, written })
+}

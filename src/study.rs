@@ -1,0 +1,294 @@
+//! The seed paper's studies as computations: full against reduced with timings (Table 2),
+//! stiffening on and off (Fig. 6), mesh and time-step convergence (Fig. 2, Fig. 5), the
+//! steady-spin statics (the ANSYS check) and the rotating spectrum (Campbell diagram).
+//! Each returns plain data; [`crate::report`] turns it into tables and figures.
+
+use std::path::Path;
+use std::time::Instant;
+
+use crate::assembly::LinearSystem;
+use crate::linalg::EigenError;
+use crate::recovery::{OutputPoints, Recovery};
+use crate::reduction::{modal_basis, project};
+use crate::scenario::{ModelKind, Scenario, ScenarioError};
+use crate::simulation::{max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError};
+use crate::statics::{steady_spin, StaticDeflection, StaticModel};
+use crate::vibration::{critical_speed, spectrum, Spectrum};
+
+/// The paper's four Table 2 cases, as shipped in `scenarios/` (built into the binary).
+pub const TABLE2_SCENARIOS: [(&str, &str); 4] = [
+    ("scenarios/straight_10m.toml", include_str!("../scenarios/straight_10m.toml")),
+    ("scenarios/straight_5_5.toml", include_str!("../scenarios/straight_5_5.toml")),
+    ("scenarios/right_angle.toml", include_str!("../scenarios/right_angle.toml")),
+    ("scenarios/right_angle_10_2.toml", include_str!("../scenarios/right_angle_10_2.toml")),
+];
+
+/// The built-in Table 2 scenarios, validated.
+pub fn table2_scenarios() -> Result<Vec<Scenario>, ScenarioError> {
+    TABLE2_SCENARIOS
+        .iter()
+        .map(|(path, text)| {
+            let stem = Path::new(path).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            Scenario::from_toml(text, Path::new(path), &stem)
+        })
+        .collect()
+}
+
+/// Median wall-clock time of repeated calls to `f` (at least 3, and until 0.2 s have passed:
+/// one run of a few milliseconds is noise), with the last result.
+pub fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
+    let mut times = Vec::new();
+    let start = Instant::now();
+    loop {
+        let t0 = Instant::now();
+        let value = f();
+        times.push(t0.elapsed().as_secs_f64());
+        if times.len() >= 3 && start.elapsed().as_secs_f64() >= 0.2 {
+            times.sort_by(f64::total_cmp);
+            return (value, times[times.len() / 2]);
+        }
+    }
+}
+
+/// One row of the Table 2 analogue.
+#[derive(Clone, Debug)]
+pub struct Table2Row {
+    /// Scenario name, with the basis when it is not the scenario's own.
+    pub label: String,
+    pub full_dofs: usize,
+    pub modes: usize,
+    pub corrections: usize,
+    /// Medians, s: meshing + assembly + stiffening (shared by both models), the modal analysis
+    /// and projection, and each model's time loop (output recovery included).
+    pub assembly_s: f64,
+    pub modal_s: f64,
+    pub full_integration_s: f64,
+    pub reduced_integration_s: f64,
+    /// The beam end with the largest deflection (the structure's tip or joint).
+    pub point: String,
+    /// Largest |reduced - full| of its lateral deflection over the run, m.
+    pub max_abs_diff_m: f64,
+    /// The same over the full model's peak there.
+    pub rel_diff: f64,
+}
+
+impl Table2Row {
+    /// Full simulation, s: assembly and time loop.
+    pub fn full_s(&self) -> f64 {
+        self.assembly_s + self.full_integration_s
+    }
+
+    /// Reduced simulation, s: assembly, modal analysis and time loop.
+    pub fn reduced_s(&self) -> f64 {
+        self.assembly_s + self.modal_s + self.reduced_integration_s
+    }
+
+    pub fn speedup(&self) -> f64 {
+        self.full_s() / self.reduced_s()
+    }
+
+    pub fn reduced_size(&self) -> usize {
+        self.modes + self.corrections
+    }
+}
+
+fn no_progress(_: usize) {}
+
+/// Times the full and the reduced model of `scenario` side by side and compares their tip
+/// deflection.
+pub fn full_vs_reduced(label: &str, scenario: &Scenario) -> Result<Table2Row, SimulationError> {
+    let (full, assembly_s) = median_time(|| FullModel::build(scenario));
+    let full = full?;
+    let (reduced, modal_s) = median_time(|| ReducedModel::build(scenario, &full));
+    let reduced = reduced?;
+    let (full_response, full_integration_s) =
+        median_time(|| simulate(scenario, &full, ModelKind::Full, &full.system, None, &mut no_progress));
+    let (reduced_response, reduced_integration_s) = median_time(|| {
+        simulate(scenario, &full, ModelKind::Reduced, &reduced.system, Some(&reduced.basis.shapes), &mut no_progress)
+    });
+    let (full_response, reduced_response) = (full_response?, reduced_response?);
+    let peaks: Vec<f64> = (0..full_response.points.len()).map(|k| peak_v(&full_response, k)).collect();
+    let k = (0..peaks.len()).max_by(|&a, &b| peaks[a].total_cmp(&peaks[b])).unwrap_or(0);
+    let diff = max_lateral_difference(&reduced_response, &full_response)[k];
+    Ok(Table2Row {
+        label: label.to_owned(),
+        full_dofs: full.structure.dofs(),
+        modes: reduced.basis.frequencies.len(),
+        corrections: reduced.basis.corrections,
+        assembly_s,
+        modal_s,
+        full_integration_s,
+        reduced_integration_s,
+        point: full_response.points[k].clone(),
+        max_abs_diff_m: diff,
+        rel_diff: diff / peaks[k],
+    })
+}
+
+/// Largest |v| of point k.
+pub fn peak_v(r: &Response, k: usize) -> f64 {
+    r.lateral(k).fold(0.0, |m, v| m.max(v.abs()))
+}
+
+/// The paper's Table 2 study: the four shipped cases with their 3 modes, then the 10 m + 2 m
+/// case again with 6 modes and with 3 modes plus static corrections, which it needs.
+pub fn table2(scenarios: &[Scenario]) -> Result<Vec<Table2Row>, SimulationError> {
+    let mut rows = Vec::new();
+    for s in scenarios {
+        rows.push(full_vs_reduced(&s.name, s)?);
+    }
+    if scenarios.iter().all(|s| TABLE2_SCENARIOS.iter().any(|(p, _)| p.ends_with(&format!("{}.toml", s.name)))) {
+        if let Some(s) = scenarios.iter().find(|s| s.name == "right_angle_10_2") {
+            rows.push(full_vs_reduced(&format!("{} (6 modes)", s.name), &s.with_basis(6, false))?);
+            rows.push(full_vs_reduced(&format!("{} (3 modes + corrections)", s.name), &s.with_basis(3, true))?);
+        }
+    }
+    Ok(rows)
+}
+
+/// A full-model response of a scenario variant.
+fn full_response(scenario: &Scenario) -> Result<Response, SimulationError> {
+    let full = FullModel::build(scenario)?;
+    simulate(scenario, &full, ModelKind::Full, &full.system, None, &mut no_progress)
+}
+
+/// Fig. 6: the full model with and without stiffening, and both statics at the steady spin.
+#[derive(Clone, Debug)]
+pub struct StiffeningStudy {
+    pub stiffened: Response,
+    pub unstiffened: Response,
+    /// Spin rate of the statics, rad/s.
+    pub omega: f64,
+    /// Steady deflection for each [`StaticModel`].
+    pub statics: Vec<StaticDeflection>,
+    /// Critical speeds of the unstiffened and the stiffened model, rad/s.
+    pub critical_unstiffened: Option<f64>,
+    pub critical_stiffened: Option<f64>,
+}
+
+///
+/// Responses use the linear recovery, as the paper did: the second-order recovery of a runaway
+/// linear solution curls the beam up and would hide its growth.
+pub fn stiffening(scenario: &Scenario) -> Result<StiffeningStudy, SimulationError> {
+    let linear = scenario.with_recovery(Recovery::Linear);
+    let stiffened = full_response(&linear.with_stiffening(true))?;
+    let unstiffened = full_response(&linear.with_stiffening(false))?;
+    let omega = scenario.motion.spin.peak_rate();
+    let statics = steady_spin_study(scenario, omega)?;
+    let (stiff, _) = spectral_system(&FullModel::build(&scenario.with_stiffening(true))?)?;
+    let plain = LinearSystem { geometric: None, ..stiff.clone() };
+    Ok(StiffeningStudy {
+        stiffened,
+        unstiffened,
+        omega,
+        statics,
+        critical_unstiffened: critical_speed(&plain)?,
+        critical_stiffened: critical_speed(&stiff)?,
+    })
+}
+
+/// The three steady-spin statics of a scenario at `omega` (rad/s).
+pub fn steady_spin_study(scenario: &Scenario, omega: f64) -> Result<Vec<StaticDeflection>, SimulationError> {
+    let full = FullModel::build(&scenario.with_stiffening(true))?;
+    let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
+    StaticModel::ALL
+        .iter()
+        .map(|&m| steady_spin(&full.system, &points, omega, m).map_err(SimulationError::Stiffness))
+        .collect()
+}
+
+/// One level of a convergence study.
+#[derive(Clone, Debug)]
+pub struct Level {
+    /// The varied parameter: elements on beam 1, or dt in s.
+    pub parameter: f64,
+    pub dofs: usize,
+    pub response: Response,
+    /// Largest |v - v_finest| of each point over the run, m.
+    pub diff_to_finest: Vec<f64>,
+}
+
+/// Responses at each level, finest last, with each level's difference to the finest.
+fn convergence(scenarios: Vec<(f64, Scenario)>) -> Result<Vec<Level>, SimulationError> {
+    let mut levels = Vec::new();
+    for (parameter, s) in scenarios {
+        let response = full_response(&s)?;
+        levels.push(Level { parameter, dofs: s.dofs(), response, diff_to_finest: vec![] });
+    }
+    let finest = levels.last().expect("at least one level").response.clone();
+    for level in &mut levels {
+        level.diff_to_finest = max_lateral_difference(&level.response, &finest);
+    }
+    Ok(levels)
+}
+
+/// Fig. 2: the full model at beam-1 element counts `elements` (ascending; others beams at the
+/// same element size).
+pub fn elements(scenario: &Scenario, elements: &[usize]) -> Result<Vec<Level>, SimulationError> {
+    convergence(elements.iter().map(|&n| (n as f64, scenario.with_mesh(n))).collect())
+}
+
+/// The time-step study: the full model at each dt (descending, so the finest is last).
+pub fn time_steps(scenario: &Scenario, dts: &[f64]) -> Result<Result<Vec<Level>, SimulationError>, ScenarioError> {
+    let variants: Result<Vec<(f64, Scenario)>, ScenarioError> =
+        dts.iter().map(|&dt| scenario.with_dt(dt, "--dt").map(|s| (dt, s))).collect();
+    Ok(convergence(variants?))
+}
+
+/// Observed order of convergence between successive levels: `log(d_i / d_{i+1}) / log(r)` with r
+/// the refinement ratio of the parameter (elements grow, dt shrinks).
+pub fn observed_orders(levels: &[Level], point: usize) -> Vec<Option<f64>> {
+    // The finest level's difference is zero by construction; it and its neighbour give no order.
+    let usable = levels.len().saturating_sub(1);
+    (0..levels.len())
+        .map(|i| {
+            if i + 1 >= usable {
+                return None;
+            }
+            let (a, b) = (levels[i].diff_to_finest[point], levels[i + 1].diff_to_finest[point]);
+            let ratio = (levels[i + 1].parameter / levels[i].parameter).ln().abs();
+            (a > 0.0 && b > 0.0 && ratio > 0.0).then(|| (a / b).ln() / ratio)
+        })
+        .collect()
+}
+
+/// The system on which the rotating spectrum is computed, and a note when it is not the full one:
+/// above 600 DOFs the dense eigenproblems are solved in the basis of the 40 lowest modes.
+pub fn spectral_system(full: &FullModel) -> Result<(LinearSystem, Option<String>), EigenError> {
+    const DENSE_LIMIT: usize = 600;
+    if full.system.order() <= DENSE_LIMIT {
+        return Ok((full.system.clone(), None));
+    }
+    let basis = modal_basis(&full.system, 40)?;
+    Ok((
+        project(&full.system, &basis.shapes),
+        Some(format!("{} DOFs: spectra computed in the basis of the 40 lowest modes", full.system.order())),
+    ))
+}
+
+/// Spectra of the stiffened and the unstiffened model at each spin rate.
+#[derive(Clone, Debug)]
+pub struct Campbell {
+    pub stiffened: Vec<Spectrum>,
+    pub unstiffened: Vec<Spectrum>,
+    pub critical_unstiffened: Option<f64>,
+    pub critical_stiffened: Option<f64>,
+    pub note: Option<String>,
+}
+
+/// The `count` lowest rotating frequencies at each spin rate of `omegas`.
+pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Campbell, SimulationError> {
+    let full = FullModel::build(&scenario.with_stiffening(true))?;
+    let (stiff, note) = spectral_system(&full)?;
+    let plain = LinearSystem { geometric: None, ..stiff.clone() };
+    let sweep = |system: &LinearSystem| -> Result<Vec<Spectrum>, EigenError> {
+        omegas.iter().map(|&w| spectrum(system, w, count)).collect()
+    };
+    Ok(Campbell {
+        stiffened: sweep(&stiff)?,
+        unstiffened: sweep(&plain)?,
+        critical_unstiffened: critical_speed(&plain)?,
+        critical_stiffened: critical_speed(&stiff)?,
+        note,
+    })
+}

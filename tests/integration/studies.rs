@@ -1,0 +1,168 @@
+//! The paper's studies as commands (`compare`, `static`, `modes`): the files they write and the
+//! numbers in them.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn flexbeam(args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(args).output().expect("flexbeam starts");
+    assert_eq!(o.status.code(), Some(0), "flexbeam {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn shipped(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name).to_string_lossy().into_owned()
+}
+
+/// Rows of a CSV as header -> value maps.
+fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
+    let mut reader = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let headers: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    reader.records().map(|r| headers.iter().cloned().zip(r.unwrap().iter().map(str::to_owned)).collect()).collect()
+}
+
+fn num(row: &HashMap<String, String>, key: &str) -> f64 {
+    row[key].parse().unwrap_or_else(|_| panic!("{key} = {:?} is not a number", row[key]))
+}
+
+/// A PNG that exists, carries the PNG signature and is not trivially small; its SVG too.
+fn assert_figure(stem: &Path) {
+    let png = std::fs::read(stem.with_extension("png")).unwrap_or_else(|e| panic!("{}: {e}", stem.display()));
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{} is not a real PNG", stem.display());
+    let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("<text"), "{} has no labelled SVG", stem.display());
+}
+
+#[test]
+fn table2_reduced_is_faster_and_its_error_is_honest() {
+    let out = tempfile::tempdir().unwrap();
+    let printed = flexbeam(&["compare", "full-vs-reduced", "--out", out.path().to_str().unwrap()]);
+    let rows = read_csv(&out.path().join("table2.csv"));
+    let labels: Vec<&str> = rows.iter().map(|r| r["scenario"].as_str()).collect();
+    assert_eq!(
+        labels,
+        ["straight_10m", "straight_5_5", "right_angle", "right_angle_10_2", "right_angle_10_2 (6 modes)", "right_angle_10_2 (3 modes + corrections)"]
+    );
+    for r in &rows {
+        // Medians measured side by side in this run; a ratio, not a fixed time.
+        assert!(num(r, "speedup") > 1.0 && num(r, "reduced_s") < num(r, "full_s"), "{r:?}");
+        assert!((num(r, "speedup") - num(r, "full_s") / num(r, "reduced_s")).abs() < 1e-6 * num(r, "speedup"));
+    }
+    let rel: Vec<f64> = rows.iter().map(|r| num(r, "rel_diff")).collect();
+    // model.md: 0.06 %, 0.06 %, 0.56 % with 3 modes; 4.9 % for 10 m + 2 m; six modes or two
+    // corrections bring it under 0.1 %.
+    assert!(rel[0] < 0.01 && rel[1] < 0.01 && rel[2] < 0.01, "{rel:?}");
+    assert!((rel[3] - 0.049).abs() < 0.003, "10 m + 2 m with 3 modes: {}", rel[3]);
+    assert!(rel[4] < 1e-3 && rel[5] < 1e-3, "{rel:?}");
+    assert_eq!(rows[0]["full_dofs"], "60");
+    assert_eq!(rows[5]["reduced_modes"], "5");
+    let md = std::fs::read_to_string(out.path().join("table2.md")).unwrap();
+    assert!(md.contains("713.2 s") && md.contains("paper"), "the paper's times are shown, labelled");
+    assert_eq!(md.lines().filter(|l| l.starts_with("| right_angle")).count(), 4);
+    assert!(printed.contains("| straight_10m |"));
+    assert_figure(&out.path().join("table2"));
+}
+
+#[test]
+fn static_check_of_the_right_angle_case() {
+    let out = tempfile::tempdir().unwrap();
+    flexbeam(&["static", &shipped("right_angle.toml"), "--omega", "6", "--out", out.path().to_str().unwrap()]);
+    let rows = read_csv(&out.path().join("right_angle/static.csv"));
+    let by_model: HashMap<&str, &HashMap<String, String>> = rows.iter().map(|r| (r["model"].as_str(), r)).collect();
+    // model.md: K alone gives +0.257 m (tip force -21.6 N, tip moment 216 N m).
+    let plain = num(by_model["K alone"], "beam1_end_v");
+    assert!((plain - 0.257).abs() < 5e-4, "K alone: {plain}");
+    // The stiffened static deflection is the centre of the steady oscillation, +0.124 m.
+    let stiff = num(by_model["stiffened"], "beam1_end_v");
+    assert!((stiff - 0.124).abs() < 1e-3, "stiffened: {stiff}");
+    assert_eq!(by_model["unstiffened"]["stable"], "false", "6 rad/s is above the unstiffened critical speed");
+    assert_eq!(by_model["stiffened"]["stable"], "true");
+    assert!(out.path().join("right_angle/static.md").exists());
+}
+
+#[test]
+fn modes_match_model_md_and_the_campbell_curve_crosses_zero_at_3_80() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().to_str().unwrap();
+    flexbeam(&["modes", &shipped("straight_10m.toml"), "--sweep", "0:6:0.25", "--count", "3", "--out", dir]);
+    let rows = read_csv(&out.path().join("straight_10m/modes.csv"));
+    let freq = |model: &str, omega: f64, mode: &str, key: &str| -> f64 {
+        let r = rows.iter().find(|r| r["model"] == model && (num(r, "omega_rad_s") - omega).abs() < 1e-9 && r["mode"] == mode).unwrap();
+        num(r, key)
+    };
+    // Non-rotating: 3.798, 23.80, 66.64 rad/s (model.md; half a unit of the last digit).
+    for (mode, f, tol) in [("1", 3.798, 5e-4), ("2", 23.80, 5e-3), ("3", 66.64, 5e-3)] {
+        let got = freq("stiffened", 0.0, mode, "frequency_rad_s");
+        assert!((got - f).abs() < tol, "mode {mode} at rest: {got}");
+    }
+    // At 6 rad/s, stiffened, no Coriolis: 4.513 and 27.63 rad/s.
+    assert!((freq("stiffened", 6.0, "1", "frequency_no_coriolis_rad_s") - 4.513).abs() < 5e-4);
+    assert!((freq("stiffened", 6.0, "2", "frequency_no_coriolis_rad_s") - 27.63).abs() < 5e-3);
+    // Unstiffened: the lowest signed frequency passes through zero between the sweep points
+    // around the first natural frequency, 3.80 rad/s.
+    let first: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r["model"] == "unstiffened" && r["mode"] == "1")
+        .map(|r| (num(r, "omega_rad_s"), num(r, "frequency_no_coriolis_rad_s")))
+        .collect();
+    let crossing = first.windows(2).find(|w| w[0].1 > 0.0 && w[1].1 <= 0.0).expect("a zero crossing");
+    assert!(crossing[0].0 <= 3.80 && crossing[1].0 >= 3.80, "crossing between {} and {}", crossing[0].0, crossing[1].0);
+    let md = std::fs::read_to_string(out.path().join("straight_10m/modes.md")).unwrap();
+    assert!(md.contains("unstiffened 3.7977 rad/s"), "critical speed stated: {md}");
+    assert_figure(&out.path().join("straight_10m/campbell"));
+}
+
+#[test]
+fn stiffening_study_reports_the_unstiffened_divergence() {
+    let out = tempfile::tempdir().unwrap();
+    flexbeam(&["compare", "stiffening", &shipped("straight_10m.toml"), "--out", out.path().to_str().unwrap()]);
+    let rows = read_csv(&out.path().join("straight_10m/stiffening.csv"));
+    assert_eq!(rows.len(), 3);
+    assert_eq!(rows[0]["status"], "ok");
+    assert!(rows[1]["status"].starts_with("diverged at t = "), "{:?}", rows[1]);
+    let t = num(&rows[1], "diverged_at_s");
+    assert!(t > 8.0 && t < 15.0, "diverged at {t}");
+    assert!((num(&rows[0], "v_min_m") + 0.574).abs() < 1e-3);
+    assert!((num(&rows[1], "critical_speed_rad_s") - 3.798).abs() < 1e-3);
+    assert_figure(&out.path().join("straight_10m/stiffening"));
+}
+
+#[test]
+fn mesh_and_time_step_studies_converge_at_their_orders() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().to_str().unwrap();
+    flexbeam(&["compare", "elements", &shipped("straight_10m.toml"), "--elements", "2,4,8,16,32", "--out", dir]);
+    let rows = read_csv(&out.path().join("straight_10m/elements.csv"));
+    assert_eq!(rows.len(), 5);
+    let diffs: Vec<f64> = rows.iter().map(|r| num(r, "max_abs_diff_to_finest_m")).collect();
+    assert!(diffs.windows(2).all(|w| w[1] < w[0] || w[1] == 0.0), "differences fall with the mesh: {diffs:?}");
+    // Hermite cubics: displacement error ~ h^4 in the asymptotic range.
+    let order = num(&rows[2], "observed_order");
+    assert!(order > 3.5 && order < 4.5, "mesh order {order}");
+    assert_figure(&out.path().join("straight_10m/elements"));
+    assert_figure(&out.path().join("straight_10m/elements_convergence"));
+
+    flexbeam(&["compare", "dt", &shipped("straight_10m.toml"), "--dt", "0.01,0.005,0.0025,0.00125", "--out", dir]);
+    let rows = read_csv(&out.path().join("straight_10m/dt.csv"));
+    assert_eq!(rows.len(), 4);
+    // Newmark average acceleration is second order.
+    let order = num(&rows[0], "observed_order");
+    assert!((order - 2.0).abs() < 0.3, "time-step order {order}");
+    assert_figure(&out.path().join("straight_10m/dt"));
+}
+
+#[test]
+fn study_arguments_are_checked() {
+    for args in [
+        vec!["compare", "elements", "scenarios/straight_10m.toml", "--elements", "8,4"],
+        vec!["compare", "dt", "scenarios/straight_10m.toml", "--dt", "0.003,0.001"],
+        vec!["modes", "scenarios/straight_10m.toml", "--sweep", "5:1:1"],
+        vec!["static", "scenarios/straight_10m.toml", "--omega", "nan"],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).current_dir(env!("CARGO_MANIFEST_DIR")).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--") && !err.contains("panicked"), "{args:?}: {err}");
+    }
+}
