@@ -10,6 +10,7 @@
 use std::ops::ControlFlow;
 
 use crate::assembly::LinearSystem;
+use crate::element::LOAD_TERMS;
 use crate::linalg::{BandLu, BandMatrix, Singular};
 use crate::motion::{HubMotion, MotionState};
 
@@ -73,9 +74,11 @@ where
     let dt = grid.dt;
     let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut rhs = vec![0.0; n];
+    let active = motion.active_loads();
+    let stiffness = Affine::stiffness(system, active);
+    let mut lu = BandLu::new(&system.stiffness);
+    let effective = Affine::effective(system, active, beta * dt * dt, gamma * dt).map(|a| lu.operand(a));
     let mut k_t = system.stiffness.clone();
-    let mut s = system.stiffness.clone();
-    let mut lu = BandLu::new(&s);
     let mut stats = IntegrationStats::default();
 
     // Initial acceleration from M a0 = f(0) (q0 = v0 = 0).
@@ -95,12 +98,8 @@ where
         let t = step as f64 * dt;
         let state = motion.state(t);
         if factored != Some(state) {
-            time_dependent_stiffness(system, &state, &mut k_t);
-            // S = M + gamma dt C + beta dt^2 K(t)
-            s.assign_scaled(beta * dt * dt, &k_t);
-            s.axpy(1.0, &system.mass);
-            s.axpy(2.0 * gamma * dt * state.omega, &system.gyroscopic);
-            lu.factor(&s)?;
+            stiffness.evaluate(&state, &mut k_t);
+            lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, a)| (x.of(&state), a)))?;
             stats.factorisations += 1;
             factored = Some(state);
         }
@@ -126,16 +125,103 @@ where
     Ok(stats)
 }
 
-/// `K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M` into `out`.
-pub fn time_dependent_stiffness(system: &LinearSystem, state: &MotionState, out: &mut BandMatrix) {
-    system.effective_stiffness(&state.c, out);
-    out.axpy(state.c[2], &system.gyroscopic);
+/// The scalars through which the matrices depend on the motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Scalar {
+    Omega,
+    OmegaDot,
+    OmegaSquared,
+    HubX,
+    HubY,
+}
+
+impl Scalar {
+    fn of(self, state: &MotionState) -> f64 {
+        match self {
+            Scalar::Omega => state.omega,
+            Scalar::OmegaDot => state.c[2],
+            Scalar::OmegaSquared => state.c[3],
+            Scalar::HubX => state.c[0],
+            Scalar::HubY => state.c[1],
+        }
+    }
+}
+
+/// A matrix that varies with the motion through a few scalars, `A(t) = A_0 + sum_k x_k(t) A_k`,
+/// with the `A_k` combined once and only for the scalars the motion makes non-zero, so each
+/// evaluation is as few passes over band storage as the scene needs.
+struct Affine<T = BandMatrix> {
+    constant: T,
+    terms: Vec<(Scalar, T)>,
+}
+
+impl<T> Affine<T> {
+    /// The same combination with every matrix converted.
+    fn map<U>(self, f: impl Fn(&T) -> U) -> Affine<U> {
+        Affine { constant: f(&self.constant), terms: self.terms.iter().map(|(x, a)| (*x, f(a))).collect() }
+    }
+}
+
+impl Affine {
+    /// `K(t) = K + omega^2 (K_G4 - M) + omega' (K_G3 + G) + a_A1 K_G1 + a_A2 K_G2`.
+    fn stiffness(system: &LinearSystem, active: [bool; LOAD_TERMS]) -> Affine {
+        Self::from_stiffness(system, active, 1.0, system.stiffness.clone())
+    }
+
+    /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, `C = 2 omega G`: the Newmark matrix.
+    fn effective(system: &LinearSystem, active: [bool; LOAD_TERMS], beta_dt2: f64, gamma_dt: f64) -> Affine {
+        let mut constant = system.mass.clone();
+        constant.axpy(beta_dt2, &system.stiffness);
+        let mut s = Self::from_stiffness(system, active, beta_dt2, constant);
+        if active[3] {
+            let mut g = system.gyroscopic.clone();
+            g.assign_scaled(2.0 * gamma_dt, &system.gyroscopic);
+            s.terms.push((Scalar::Omega, g));
+        }
+        s
+    }
+
+    /// `constant + scale (K(t) - K)`.
+    fn from_stiffness(system: &LinearSystem, active: [bool; LOAD_TERMS], scale: f64, constant: BandMatrix) -> Affine {
+        let kg = system.geometric.as_ref();
+        let combine = |parts: &[(f64, Option<&BandMatrix>)]| {
+            let mut out = BandMatrix::zeros(system.order(), system.mass.bandwidths().0, system.mass.bandwidths().1);
+            for (alpha, m) in parts {
+                if let Some(m) = m {
+                    out.axpy(scale * alpha, m);
+                }
+            }
+            out
+        };
+        let mut terms = Vec::new();
+        if active[3] {
+            terms.push((Scalar::OmegaSquared, combine(&[(1.0, kg.map(|k| &k[3])), (-1.0, Some(&system.mass))])));
+        }
+        if active[2] {
+            terms.push((Scalar::OmegaDot, combine(&[(1.0, kg.map(|k| &k[2])), (1.0, Some(&system.gyroscopic))])));
+        }
+        if let Some(kg) = kg {
+            if active[0] {
+                terms.push((Scalar::HubX, combine(&[(1.0, Some(&kg[0]))])));
+            }
+            if active[1] {
+                terms.push((Scalar::HubY, combine(&[(1.0, Some(&kg[1]))])));
+            }
+        }
+        Affine { constant, terms }
+    }
+
+    fn evaluate(&self, state: &MotionState, out: &mut BandMatrix) {
+        out.assign_scaled(1.0, &self.constant);
+        for (x, a) in &self.terms {
+            out.axpy(x.of(state), a);
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::element::LOAD_TERMS;
     use crate::motion::Spin;
 
     /// One coordinate: q'' + w^2 q = f0 from rest, step load via the omega^2 term of a constant

@@ -195,6 +195,10 @@ pub fn dot(x: &[f64], y: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// A band matrix stored in a [`BandLu`]'s working layout (rows with room for pivoting fill).
+#[derive(Clone, Debug)]
+pub struct LuOperand(Vec<f64>);
+
 /// The factorisation failed: the matrix is singular to working precision.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[error("matrix is singular (zero pivot in column {column})")]
@@ -205,8 +209,7 @@ pub struct Singular {
 /// LU factorisation with partial pivoting of a band matrix, `P A = L U` (LAPACK `gbtf2`).
 ///
 /// Row interchanges can widen U by `kl` diagonals, so rows are stored with `kl` extra columns on
-/// the right; as in `gbtf2`, only the fill that pivoting actually caused is worked on. The
-/// buffers are allocated once by [`BandLu::new`]; [`BandLu::factor`] refactors in place.
+/// the right. The buffers are allocated once by [`BandLu::new`]; [`BandLu::factor`] refactors in place.
 #[derive(Clone, Debug)]
 pub struct BandLu {
     n: usize,
@@ -215,8 +218,6 @@ pub struct BandLu {
     /// Row i holds columns `i - kl ..= i + ku + kl` at `i * width + (j + kl - i)`.
     lu: Vec<f64>,
     pivots: Vec<usize>,
-    /// Number of superdiagonals of U actually filled (`ku` when no rows were swapped).
-    u_bandwidth: usize,
     /// 1 / u_kk, so the back substitution multiplies instead of divides.
     inv_diagonal: Vec<f64>,
 }
@@ -225,98 +226,146 @@ impl BandLu {
     /// Workspace for matrices shaped like `a`.
     pub fn new(a: &BandMatrix) -> Self {
         let (kl, ku) = a.bandwidths();
-        Self { n: a.n, kl, ku, lu: vec![0.0; a.n * (2 * kl + ku + 1)], pivots: vec![0; a.n], u_bandwidth: ku, inv_diagonal: vec![0.0; a.n] }
+        Self { n: a.n, kl, ku, lu: vec![0.0; a.n * (2 * kl + ku + 1)], pivots: vec![0; a.n], inv_diagonal: vec![0.0; a.n] }
     }
 
     fn width(&self) -> usize {
         2 * self.kl + self.ku + 1
     }
 
-    /// Offset of entry (i, j); entries of one column are `width - 1` apart.
-    fn at(&self, i: usize, j: usize) -> usize {
-        i * self.width() + (j + self.kl - i)
+
+    /// `a` in this factorisation's working layout, for [`BandLu::factor_combination`].
+    pub fn operand(&self, a: &BandMatrix) -> LuOperand {
+        assert_eq!((a.n, a.kl, a.ku), (self.n, self.kl, self.ku), "band shapes differ");
+        let w = self.width();
+        let mut rows = vec![0.0; self.n * w];
+        for dd in 0..a.width() {
+            // Entry (i, j) of diagonal dd sits at offset dd of row i here too.
+            let (i0, diag) = a.diagonal(dd);
+            for (r, value) in diag.iter().enumerate() {
+                rows[(i0 + r) * w + dd] = *value;
+            }
+        }
+        LuOperand(rows)
     }
 
     /// Factors `a` (same shape as the matrix given to [`BandLu::new`]) in place of the old factors.
     pub fn factor(&mut self, a: &BandMatrix) -> Result<(), Singular> {
         assert_eq!((a.n, a.kl, a.ku), (self.n, self.kl, self.ku), "band shapes differ");
-        let (n, kl, ku, w) = (self.n, self.kl, self.ku, self.width());
+        let w = self.width();
         self.lu.fill(0.0);
         for dd in 0..a.width() {
-            // Entry (i, j) of diagonal dd sits at offset dd of row i here too.
             let (i0, diag) = a.diagonal(dd);
             for (r, value) in diag.iter().enumerate() {
                 self.lu[(i0 + r) * w + dd] = *value;
             }
         }
-        // Last column touched by U so far (gbtf2's JU).
-        let mut last_u = 0;
-        self.u_bandwidth = ku;
-        for k in 0..n {
-            let last_row = (k + kl).min(n - 1);
-            let mut p = k;
-            for i in k + 1..=last_row {
-                if self.lu[self.at(i, k)].abs() > self.lu[self.at(p, k)].abs() {
-                    p = i;
-                }
-            }
-            self.pivots[k] = p;
-            let pivot = self.lu[self.at(p, k)];
-            if pivot == 0.0 || !pivot.is_finite() {
-                return Err(Singular { column: k });
-            }
-            self.inv_diagonal[k] = 1.0 / pivot;
-            last_u = last_u.max((p + ku).min(n - 1));
-            self.u_bandwidth = self.u_bandwidth.max(last_u - k);
-            if p != k {
-                for j in k..=last_u {
-                    let (a, b) = (self.at(k, j), self.at(p, j));
-                    self.lu.swap(a, b);
-                }
-            }
-            let span = last_u - k;
-            let (above, below) = self.lu.split_at_mut((k + 1) * w);
-            let pivot_row = &above[k * w + kl + 1..k * w + kl + 1 + span];
-            for (r, row) in below.chunks_exact_mut(w).take(last_row - k).enumerate() {
-                // Row i = k + 1 + r: column k sits at offset kl - r - 1.
-                let ik = kl - r - 1;
-                let l = row[ik] * self.inv_diagonal[k];
-                row[ik] = l;
-                if l != 0.0 {
-                    for (x, u) in row[ik + 1..ik + 1 + span].iter_mut().zip(pivot_row) {
-                        *x -= l * u;
-                    }
-                }
+        self.eliminate()
+    }
+
+    /// Factors `constant + sum alpha_k term_k` without an intermediate matrix: the combination
+    /// is formed by contiguous axpys straight into the working storage (the time loop's path).
+    pub fn factor_combination<'a>(
+        &mut self,
+        constant: &LuOperand,
+        terms: impl IntoIterator<Item = (f64, &'a LuOperand)>,
+    ) -> Result<(), Singular> {
+        self.lu.copy_from_slice(&constant.0);
+        for (alpha, term) in terms {
+            if alpha != 0.0 {
+                self.lu.iter_mut().zip(&term.0).for_each(|(x, t)| *x += alpha * t);
             }
         }
-        Ok(())
+        self.eliminate()
+    }
+
+    /// Gaussian elimination with partial pivoting of the working storage. The chain's matrices
+    /// always have five diagonals on each side: that case gets its own instance of the kernel,
+    /// with the loop bounds known at compile time.
+    fn eliminate(&mut self) -> Result<(), Singular> {
+        let (lu, pivots, inv) = (&mut self.lu[..], &mut self.pivots[..], &mut self.inv_diagonal[..]);
+        match (self.kl, self.ku) {
+            (5, 5) => eliminate(lu, pivots, inv, self.n, 5, 5),
+            (kl, ku) => eliminate(lu, pivots, inv, self.n, kl, ku),
+        }
     }
 
     /// Solves `A x = b` in place with the current factors.
     pub fn solve_in_place(&self, b: &mut [f64]) {
-        let (n, kl, w) = (self.n, self.kl, self.width());
-        assert_eq!(b.len(), n);
-        for k in 0..n {
-            b.swap(k, self.pivots[k]);
-            let bk = b[k];
-            if bk != 0.0 {
-                let last = (k + kl).min(n - 1);
-                for (i, bi) in b.iter_mut().enumerate().take(last + 1).skip(k + 1) {
-                    *bi -= self.lu[i * (w - 1) + k + kl] * bk;
-                }
+        assert_eq!(b.len(), self.n);
+        match (self.kl, self.ku) {
+            (5, 5) => substitute(&self.lu, &self.pivots, &self.inv_diagonal, b, 5, 5),
+            (kl, ku) => substitute(&self.lu, &self.pivots, &self.inv_diagonal, b, kl, ku),
+        }
+    }
+}
+
+/// `P A = L U` in place (LAPACK `gbtf2`), in the row layout of [`BandLu`]. Row swaps can fill
+/// U up to `kl + ku` superdiagonals, so every update spans that many columns (zeros beyond the
+/// actual fill change nothing).
+#[inline(always)]
+fn eliminate(lu: &mut [f64], pivots: &mut [usize], inv_diagonal: &mut [f64], n: usize, kl: usize, ku: usize) -> Result<(), Singular> {
+    let w = 2 * kl + ku + 1;
+    let at = |i: usize, j: usize| i * w + (j + kl - i);
+    for k in 0..n {
+        let last_row = (k + kl).min(n - 1);
+        let last_col = (k + kl + ku).min(n - 1);
+        let (mut p, mut best) = (k, lu[at(k, k)].abs());
+        for i in k + 1..=last_row {
+            let v = lu[at(i, k)].abs();
+            if v > best {
+                (p, best) = (i, v);
             }
         }
-        // Back substitution by columns: each solved unknown updates the rows above it, which are
-        // independent of each other (no long dependency chain through a running sum).
-        for k in (0..n).rev() {
-            b[k] *= self.inv_diagonal[k];
-            let bk = b[k];
-            if bk != 0.0 {
-                let first = k.saturating_sub(self.u_bandwidth);
-                for (i, bi) in b.iter_mut().enumerate().take(k).skip(first) {
-                    *bi -= self.lu[i * (w - 1) + k + kl] * bk;
-                }
+        pivots[k] = p;
+        let pivot = lu[at(p, k)];
+        if pivot == 0.0 || !pivot.is_finite() {
+            return Err(Singular { column: k });
+        }
+        inv_diagonal[k] = 1.0 / pivot;
+        if p != k {
+            for j in k..=last_col {
+                lu.swap(at(k, j), at(p, j));
             }
+        }
+        let span = last_col - k;
+        let (above, below) = lu.split_at_mut((k + 1) * w);
+        let pivot_row = &above[k * w + kl + 1..k * w + kl + 1 + span];
+        for (r, row) in below.chunks_exact_mut(w).take(last_row - k).enumerate() {
+            // Row i = k + 1 + r: column k sits at offset kl - r - 1.
+            let ik = kl - r - 1;
+            let l = row[ik] * inv_diagonal[k];
+            row[ik] = l;
+            for (x, u) in row[ik + 1..ik + 1 + span].iter_mut().zip(pivot_row) {
+                *x -= l * u;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Forward and back substitution with the factors of [`eliminate`]. The back substitution goes
+/// by columns: each solved unknown updates the rows above it, which are independent of each
+/// other (no dependency chain through a running sum).
+#[inline(always)]
+fn substitute(lu: &[f64], pivots: &[usize], inv_diagonal: &[f64], b: &mut [f64], kl: usize, ku: usize) {
+    let n = b.len();
+    let w = 2 * kl + ku + 1;
+    // Entries of one column are w - 1 apart: (i, k) sits at i (w - 1) + k + kl.
+    for k in 0..n {
+        b.swap(k, pivots[k]);
+        let bk = b[k];
+        let last = (k + kl).min(n - 1);
+        for (i, bi) in b.iter_mut().enumerate().take(last + 1).skip(k + 1) {
+            *bi -= lu[i * (w - 1) + k + kl] * bk;
+        }
+    }
+    for k in (0..n).rev() {
+        b[k] *= inv_diagonal[k];
+        let bk = b[k];
+        let first = k.saturating_sub(kl + ku);
+        for (i, bi) in b.iter_mut().enumerate().take(k).skip(first) {
+            *bi -= lu[i * (w - 1) + k + kl] * bk;
         }
     }
 }

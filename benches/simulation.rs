@@ -1,0 +1,79 @@
+//! Criterion benchmarks (run by hand: `cargo bench`; not part of CI).
+//!
+//! (a) the reduced 3-mode model of the 30 s spin-up at dt = 1e-3, integration only and end to end;
+//! (b) the full 10 m + 1 m right-angle model at 20 + 2 and 200 + 20 elements;
+//! (c) the full model's cost against the element count, 10 to 2000 elements, for 1000 steps of
+//!     the spin-up (every step refactors: the worst case).
+
+use std::hint::black_box;
+use std::ops::ControlFlow;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use flexbeam::integrate::{integrate, Newmark, TimeGrid};
+use flexbeam::scenario::Scenario;
+use flexbeam::simulation::{run, FullModel, ReducedModel};
+
+fn scenario(beams: &[(f64, f64, usize)], simulation: &str) -> Scenario {
+    let mut text = String::new();
+    for (l, a, n) in beams {
+        text += &format!("[[beam]]\nlength = {l:?}\nangle_deg = {a:?}\nelements = {n}\n\n");
+    }
+    text += "[motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n";
+    text += &format!("[simulation]\n{simulation}\n");
+    Scenario::from_toml(&text, Path::new("bench.toml"), "bench").expect("valid bench scenario")
+}
+
+fn grid(s: &Scenario) -> TimeGrid {
+    TimeGrid { dt: s.simulation.dt, steps: s.simulation.steps, sample_every: s.output.sample_every }
+}
+
+fn integration_only(c: &mut Criterion, name: &str, s: &Scenario, reduced: bool) {
+    let full = FullModel::build(s).unwrap();
+    let system = if reduced { ReducedModel::build(s, &full).unwrap().system } else { full.system.clone() };
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            integrate(black_box(&system), &s.motion, grid(s), Newmark::AVERAGE_ACCELERATION, |sample| {
+                black_box(sample.q);
+                ControlFlow::Continue(())
+            })
+            .unwrap()
+        })
+    });
+}
+
+fn reduced_spin_up(c: &mut Criterion) {
+    let s = scenario(&[(10.0, 0.0, 20)], "models = [\"reduced\"]\nmodes = 3");
+    integration_only(c, "a_reduced_3_modes_30s/integration", &s, true);
+    c.bench_function("a_reduced_3_modes_30s/end_to_end", |b| b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap()));
+}
+
+fn full_right_angle(c: &mut Criterion) {
+    let coarse = scenario(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], "models = [\"full\"]");
+    integration_only(c, "b_full_right_angle_20_2/integration", &coarse, false);
+    c.bench_function("b_full_right_angle_20_2/end_to_end", |b| b.iter(|| run(black_box(&coarse), &mut |_, _| {}).unwrap()));
+    let fine = scenario(&[(10.0, 0.0, 200), (1.0, -90.0, 20)], "models = [\"full\"]");
+    let mut group = c.benchmark_group("b_full_right_angle_200_20");
+    group.sample_size(10);
+    group.bench_function("end_to_end", |b| b.iter(|| run(black_box(&fine), &mut |_, _| {}).unwrap()));
+    group.finish();
+}
+
+fn full_scaling(c: &mut Criterion) {
+    let mut group = c.benchmark_group("c_full_1000_spin_up_steps");
+    group.sample_size(10);
+    for elements in [10, 20, 50, 100, 200, 500, 1000, 2000] {
+        let s = scenario(&[(10.0, 0.0, elements)], "t_end = 1.0\nmodels = [\"full\"]");
+        let full = FullModel::build(&s).unwrap();
+        group.bench_with_input(BenchmarkId::from_parameter(elements), &full, |b, full| {
+            b.iter(|| {
+                integrate(&full.system, &s.motion, grid(&s), Newmark::AVERAGE_ACCELERATION, |_| ControlFlow::Continue(()))
+                    .unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling);
+criterion_main!(benches);
