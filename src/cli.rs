@@ -339,7 +339,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
     );
     for response in &result.responses {
         let build = match response.model {
-            ModelKind::Full => result.full.assembly_s,
+            ModelKind::Full | ModelKind::Nonlinear => result.full.assembly_s,
             ModelKind::Reduced => result.reduced.as_ref().map_or(0.0, |r| r.reduction_s),
         };
         let status = match response.status {

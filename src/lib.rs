@@ -14,6 +14,7 @@ pub mod element;
 pub mod integrate;
 pub mod linalg;
 pub mod motion;
+pub mod nonlinear;
 pub mod output;
 pub mod plot;
 pub mod recovery;

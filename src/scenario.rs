@@ -91,16 +91,19 @@ pub enum ModelKind {
     Full,
     /// The lowest `modes` modes of (K, M).
     Reduced,
+    /// The geometrically nonlinear (corotational) reference model.
+    Nonlinear,
 }
 
 impl ModelKind {
-    pub const ALL: [ModelKind; 2] = [ModelKind::Full, ModelKind::Reduced];
+    pub const ALL: [ModelKind; 3] = [ModelKind::Full, ModelKind::Reduced, ModelKind::Nonlinear];
 
     /// The name used in scenario files, file names and tables.
     pub fn name(self) -> &'static str {
         match self {
             ModelKind::Full => "full",
             ModelKind::Reduced => "reduced",
+            ModelKind::Nonlinear => "nonlinear",
         }
     }
 }
@@ -427,7 +430,7 @@ impl Validator<'_> {
         let mut models = Vec::new();
         for name in &names {
             let kind = ModelKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
-                self.invalid("simulation.models", format!("unknown model {name:?}; expected \"full\" or \"reduced\""))
+                self.invalid("simulation.models", format!("unknown model {name:?}; expected \"full\", \"reduced\" or \"nonlinear\""))
             })?;
             if models.contains(&kind) {
                 return Err(self.invalid("simulation.models", format!("{name:?} is listed twice")));

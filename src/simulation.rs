@@ -9,6 +9,7 @@ use nalgebra::DMatrix;
 use crate::assembly::{assemble, LinearSystem};
 use crate::integrate::{integrate, IntegrationStats, Newmark, TimeGrid};
 use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
+use crate::nonlinear::{self, NonlinearModel};
 use crate::recovery::OutputPoints;
 use crate::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::scenario::{ModelKind, Scenario};
@@ -192,6 +193,56 @@ pub fn simulate(
     })
 }
 
+/// Integrates the geometrically nonlinear model of the scenario's structure.
+pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: &mut dyn FnMut(usize)) -> Response {
+    let model = NonlinearModel::new(structure);
+    let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
+    let bound = DIVERGENCE_FACTOR * structure.total_length();
+    let grid = TimeGrid { dt: scenario.simulation.dt, steps: scenario.simulation.steps, sample_every: scenario.output.sample_every };
+    let mut times = Vec::with_capacity(scenario.samples());
+    let mut rows = Vec::with_capacity(scenario.samples());
+    let mut diverged = None;
+    let mut recovery_s = 0.0;
+    let start = Instant::now();
+    let (stats, failure) = nonlinear::integrate(&model, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
+        let mut row = vec![0.0; points.width()];
+        let t0 = Instant::now();
+        model.recover(sample.q, &scenario.motion, sample.t, &mut row);
+        recovery_s += t0.elapsed().as_secs_f64();
+        if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+            diverged = Some((sample.t, "the displacement became non-finite or exceeded 1000 structure lengths".to_owned()));
+            return ControlFlow::Break(());
+        }
+        times.push(sample.t);
+        rows.push(row);
+        progress(sample.step);
+        ControlFlow::Continue(())
+    });
+    let integration_s = start.elapsed().as_secs_f64();
+    let failure = failure.map(|f| match f {
+        nonlinear::Failure::NotConverged { t, correction } => (
+            t,
+            format!("Newton's iteration did not converge at t = {t} s (last correction {correction:.3e}); a smaller dt may help"),
+        ),
+        nonlinear::Failure::Singular { t } => (t, format!("the tangent stiffness became singular at t = {t} s (buckling or collapse)")),
+    });
+    let status = match diverged.or(failure) {
+        None => Status::Ok,
+        Some((t, cause)) => Status::Diverged { t, cause },
+    };
+    Response {
+        model: ModelKind::Nonlinear,
+        points: points.names().to_vec(),
+        times,
+        rows,
+        status,
+        stats,
+        dofs: model.dofs(),
+        integration_s,
+        recovery_s,
+    }
+}
+
 /// The likely reason a response diverged at `t`: the effective stiffness
 /// `K + K_G(t) - omega^2 M` has lost positive definiteness (a static instability), or not.
 fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem, t: f64) -> String {
@@ -256,6 +307,7 @@ pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> R
                 let r = reduced.as_ref().expect("built above");
                 simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report)?
             }
+            ModelKind::Nonlinear => simulate_nonlinear(scenario, &full.structure, &mut report),
         };
         responses.push(response);
     }

@@ -3,6 +3,7 @@
 mod analytic;
 mod cli;
 mod common;
+mod nonlinear;
 mod paper;
 mod references;
 mod studies;

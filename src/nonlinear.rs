@@ -1,0 +1,408 @@
+//! A geometrically nonlinear reference model of the same scene: corotational Euler-Bernoulli
+//! frame elements in the inertial frame, the root node driven by the prescribed hub motion, and
+//! Newmark's average-acceleration scheme with Newton iterations at every step.
+//!
+//! Element (Crisfield; Battini's 2D corotational beam): with the current chord length `l_n` and
+//! angle `beta`, the rigid rotation is `alpha = beta - beta_0`, and the local deformations are the
+//! stretch `u_l = l_n - l_0` and the end rotations `theta_i,l = theta_i - alpha`. A linear beam in
+//! the corotated frame gives `N = EA u_l / l_0` and `(M1, M2) = EI / l_0 [[4, 2], [2, 4]] theta_l`.
+//! Large rotations live in the corotation, so the motion-induced stiffening comes out of the
+//! geometry: there is no stiffening switch. Inertia: the consistent mass of linearly interpolated
+//! translations (exact kinetic energy of that field), no rotary inertia, as in the Exudyn
+//! references. The nodal unknowns are displacements from the undeformed configuration in the
+//! inertial frame, (u_x, u_y, theta); the hub frame coincides with it at t = 0.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Matrix6, Vector6};
+
+use crate::integrate::{IntegrationStats, Newmark, TimeGrid};
+use crate::linalg::{BandLu, BandMatrix};
+use crate::motion::HubMotion;
+use crate::structure::{Structure, HALF_BANDWIDTH, NODE_DOFS};
+
+/// Newton's iteration has converged when the correction is below this, relative to the
+/// structure's size (m) for displacements and to 1 rad for rotations.
+pub const NEWTON_TOLERANCE: f64 = 1e-11;
+/// Iterations allowed per step before the step is declared failed.
+pub const NEWTON_MAX_ITERATIONS: usize = 25;
+
+/// One corotational element.
+#[derive(Clone, Copy, Debug)]
+struct Corotational {
+    /// Undeformed length l_0, m, and chord angle beta_0, rad.
+    length: f64,
+    angle: f64,
+    ea: f64,
+    ei: f64,
+    /// Mass per length, kg/m.
+    rho: f64,
+}
+
+/// Wraps an angle into (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let mut a = a % (2.0 * PI);
+    if a > PI {
+        a -= 2.0 * PI;
+    } else if a <= -PI {
+        a += 2.0 * PI;
+    }
+    a
+}
+
+impl Corotational {
+    /// Internal force and tangent stiffness for the nodes' undeformed positions `x1`, `x2` and
+    /// displacements `d = (u1x, u1y, theta1, u2x, u2y, theta2)`.
+    fn force_and_tangent(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>) -> (Vector6<f64>, Matrix6<f64>) {
+        let dx = x2[0] + d[3] - x1[0] - d[0];
+        let dy = x2[1] + d[4] - x1[1] - d[1];
+        let ln = dx.hypot(dy);
+        let (c, s) = (dx / ln, dy / ln);
+        let alpha = dy.atan2(dx) - self.angle;
+        let (t1, t2) = (wrap(d[2] - alpha), wrap(d[5] - alpha));
+        let l0 = self.length;
+        let n = self.ea * (ln - l0) / l0;
+        let k = self.ei / l0;
+        let (m1, m2) = (k * (4.0 * t1 + 2.0 * t2), k * (2.0 * t1 + 4.0 * t2));
+        let r = Vector6::new(-c, -s, 0.0, c, s, 0.0);
+        let z = Vector6::new(s, -c, 0.0, -s, c, 0.0);
+        let mut b1 = -z / ln;
+        b1[2] += 1.0;
+        let mut b2 = -z / ln;
+        b2[5] += 1.0;
+        let force = r * n + b1 * m1 + b2 * m2;
+        let tangent = (r * r.transpose()) * (self.ea / l0)
+            + (b1 * b1.transpose() * 4.0 + (b1 * b2.transpose() + b2 * b1.transpose()) * 2.0 + b2 * b2.transpose() * 4.0) * k
+            + (z * z.transpose()) * (n / ln)
+            + (r * z.transpose() + z * r.transpose()) * ((m1 + m2) / (ln * ln));
+        (force, tangent)
+    }
+}
+
+/// The nonlinear model of a meshed chain.
+#[derive(Clone, Debug)]
+pub struct NonlinearModel {
+    /// Undeformed node positions (node 0 at the hub point A*), m.
+    nodes: Vec<[f64; 2]>,
+    elements: Vec<Corotational>,
+    /// Free-DOF translational mass, kg.
+    mass: BandMatrix,
+    /// Mass coupling of the root node's translation with node 1's (element 0), kg.
+    root_coupling: f64,
+    /// Node at the free end of each beam, and that beam's angle.
+    beam_ends: Vec<(usize, f64)>,
+    scale: f64,
+}
+
+impl NonlinearModel {
+    pub fn new(structure: &Structure) -> Self {
+        let elements: Vec<Corotational> = structure
+            .elements()
+            .iter()
+            .map(|e| Corotational {
+                length: e.length,
+                angle: e.angle,
+                ea: e.material.ea(),
+                ei: e.material.ei(),
+                rho: e.material.mass_per_length,
+            })
+            .collect();
+        let mut nodes = vec![[0.0, 0.0]];
+        nodes.extend(structure.elements().iter().map(|e| e.position(e.length)));
+        let n = structure.dofs();
+        let mut mass = BandMatrix::zeros(n, HALF_BANDWIDTH, HALF_BANDWIDTH);
+        for (e, el) in elements.iter().enumerate() {
+            let m = el.rho * el.length / 6.0;
+            for (a, na) in [(0, e), (1, e + 1)] {
+                for (b, nb) in [(0, e), (1, e + 1)] {
+                    if na == 0 || nb == 0 {
+                        continue;
+                    }
+                    let value = if a == b { 2.0 * m } else { m };
+                    for comp in 0..2 {
+                        mass.add(NODE_DOFS * (na - 1) + comp, NODE_DOFS * (nb - 1) + comp, value);
+                    }
+                }
+            }
+        }
+        let mut last = 0;
+        let beam_ends = structure
+            .beams()
+            .iter()
+            .map(|b| {
+                last += b.elements;
+                (last, b.angle)
+            })
+            .collect();
+        let root_coupling = elements[0].rho * elements[0].length / 6.0;
+        Self { nodes, elements, mass, root_coupling, beam_ends, scale: structure.total_length() }
+    }
+
+    /// Free DOFs.
+    pub fn dofs(&self) -> usize {
+        self.mass.order()
+    }
+
+    /// Element e's displacement vector from the free DOFs and the root's prescribed ones.
+    fn element_dofs(&self, e: usize, q: &[f64], root: &[f64; 3]) -> Vector6<f64> {
+        Vector6::from_fn(|a, _| {
+            let node = e + a / NODE_DOFS;
+            if node == 0 {
+                root[a % NODE_DOFS]
+            } else {
+                q[NODE_DOFS * (node - 1) + a % NODE_DOFS]
+            }
+        })
+    }
+
+    /// Internal forces into `force` and the tangent into `tangent` (free DOFs).
+    fn internal(&self, q: &[f64], root: &[f64; 3], force: &mut [f64], tangent: &mut BandMatrix) {
+        force.fill(0.0);
+        tangent.assign_scaled(0.0, &self.mass);
+        for (e, el) in self.elements.iter().enumerate() {
+            let d = self.element_dofs(e, q, root);
+            let (f, k) = el.force_and_tangent(self.nodes[e], self.nodes[e + 1], &d);
+            for a in 0..6 {
+                let node_a = e + a / NODE_DOFS;
+                if node_a == 0 {
+                    continue;
+                }
+                let i = NODE_DOFS * (node_a - 1) + a % NODE_DOFS;
+                force[i] += f[a];
+                for b in 0..6 {
+                    let node_b = e + b / NODE_DOFS;
+                    if node_b > 0 {
+                        tangent.add(i, NODE_DOFS * (node_b - 1) + b % NODE_DOFS, k[(a, b)]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Beam-end displacements in the rotating hub frame along each beam's axes,
+    /// `[beam1_end_v, beam1_end_u, ...]`, at time t.
+    pub fn recover(&self, q: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
+        let hub = hub_position(motion, t);
+        let (sh, ch) = motion.spin.angle(t).sin_cos();
+        for (k, &(node, angle)) in self.beam_ends.iter().enumerate() {
+            let base = NODE_DOFS * (node - 1);
+            let x = [self.nodes[node][0] + q[base] - hub[0], self.nodes[node][1] + q[base + 1] - hub[1]];
+            // Into the hub frame, minus the undeformed position.
+            let d = [ch * x[0] + sh * x[1] - self.nodes[node][0], -sh * x[0] + ch * x[1] - self.nodes[node][1]];
+            let (s, c) = angle.sin_cos();
+            out[2 * k] = -s * d[0] + c * d[1];
+            out[2 * k + 1] = c * d[0] + s * d[1];
+        }
+    }
+}
+
+/// Inertial position of the hub point A*: the integral of the velocity ramp.
+pub fn hub_position(motion: &HubMotion, t: f64) -> [f64; 2] {
+    match &motion.translation {
+        None => [0.0, 0.0],
+        Some(tr) => {
+            let ts = tr.t_s;
+            let k = ts / (2.0 * PI);
+            let shape = if t < ts { t * t / (2.0 * ts) + k * k / ts * ((t / k).cos() - 1.0) } else { 0.5 * ts + (t - ts) };
+            [tr.velocity[0] * shape, tr.velocity[1] * shape]
+        }
+    }
+}
+
+/// Why the nonlinear integration stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Failure {
+    /// Newton did not converge within the allowed iterations at time t.
+    NotConverged { t: f64, correction: f64 },
+    /// The tangent matrix became singular at time t.
+    Singular { t: f64 },
+}
+
+/// The state at a sample.
+pub struct NonlinearSample<'a> {
+    pub step: usize,
+    pub t: f64,
+    /// Free-DOF displacements, inertial frame (m, rad).
+    pub q: &'a [f64],
+    /// Newton iterations of the last step.
+    pub iterations: usize,
+}
+
+/// Integrates the model from rest in the rotating frame (moving with the hub at t = 0), calling
+/// `observe` at every sample; returns the statistics and the failure that stopped it, if any.
+pub fn integrate<F>(
+    model: &NonlinearModel,
+    motion: &HubMotion,
+    grid: TimeGrid,
+    scheme: Newmark,
+    mut observe: F,
+) -> (IntegrationStats, Option<Failure>)
+where
+    F: FnMut(&NonlinearSample) -> std::ops::ControlFlow<()>,
+{
+    let n = model.dofs();
+    let Newmark { beta, gamma } = scheme;
+    let dt = grid.dt;
+    let mut q = vec![0.0; n];
+    let mut v = vec![0.0; n];
+    let mut a = vec![0.0; n];
+    // Moving with the hub at t = 0: the rigid rotation's velocity (an impulsive constant spin).
+    let omega0 = motion.spin.rate(0.0);
+    for node in 1..model.nodes.len() {
+        let x = model.nodes[node];
+        let b = NODE_DOFS * (node - 1);
+        (v[b], v[b + 1], v[b + 2]) = (-omega0 * x[1], omega0 * x[0], omega0);
+    }
+    let mut q_star = vec![0.0; n];
+    let mut force = vec![0.0; n];
+    let mut residual = vec![0.0; n];
+    let mut m_acc = vec![0.0; n];
+    let mut tangent = model.mass.clone();
+    let mut lu = BandLu::new(&tangent);
+    let mut stats = IntegrationStats::default();
+    if observe(&NonlinearSample { step: 0, t: 0.0, q: &q, iterations: 0 }).is_break() {
+        return (stats, None);
+    }
+    let c_mass = 1.0 / (beta * dt * dt);
+    for step in 1..=grid.steps {
+        let t = step as f64 * dt;
+        let hub = hub_position(motion, t);
+        let root = [hub[0], hub[1], motion.spin.angle(t)];
+        let a_root = motion.translation.map_or([0.0, 0.0], |tr| tr.acceleration(t));
+        for i in 0..n {
+            q_star[i] = q[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i];
+            q[i] = q_star[i] + beta * dt * dt * a[i];
+        }
+        let mut iterations = 0;
+        loop {
+            iterations += 1;
+            model.internal(&q, &root, &mut force, &mut tangent);
+            // R = M (q - q*) / (beta dt^2) + M_f0 a_root + f_int
+            for i in 0..n {
+                m_acc[i] = (q[i] - q_star[i]) * c_mass;
+            }
+            residual.copy_from_slice(&force);
+            model.mass.mul_add(1.0, &m_acc, &mut residual);
+            residual[0] += model.root_coupling * a_root[0];
+            residual[1] += model.root_coupling * a_root[1];
+            tangent.axpy(c_mass, &model.mass);
+            if lu.factor(&tangent).is_err() {
+                return (stats, Some(Failure::Singular { t }));
+            }
+            stats.factorisations += 1;
+            residual.iter_mut().for_each(|r| *r = -*r);
+            lu.solve_in_place(&mut residual);
+            let correction = residual
+                .chunks_exact(NODE_DOFS)
+                .map(|d| (d[0].abs().max(d[1].abs()) / model.scale).max(d[2].abs()))
+                .fold(0.0, f64::max);
+            q.iter_mut().zip(&residual).for_each(|(x, dx)| *x += dx);
+            if !correction.is_finite() {
+                return (stats, Some(Failure::NotConverged { t, correction }));
+            }
+            if correction < NEWTON_TOLERANCE {
+                break;
+            }
+            if iterations >= NEWTON_MAX_ITERATIONS {
+                return (stats, Some(Failure::NotConverged { t, correction }));
+            }
+        }
+        for i in 0..n {
+            let a_new = (q[i] - q_star[i]) * c_mass;
+            v[i] += dt * ((1.0 - gamma) * a[i] + gamma * a_new);
+            a[i] = a_new;
+        }
+        stats.steps = step;
+        if step % grid.sample_every == 0 && observe(&NonlinearSample { step, t, q: &q, iterations }).is_break() {
+            break;
+        }
+    }
+    (stats, None)
+}
+
+/// Static equilibrium under a moment at the free end of the last beam (N m), applied in `steps`
+/// equal increments with Newton iterations; returns the free DOFs. For checks of large rotations.
+pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> Option<Vec<f64>> {
+    let n = model.dofs();
+    let mut q = vec![0.0; n];
+    let mut force = vec![0.0; n];
+    let mut tangent = model.mass.clone();
+    let mut lu = BandLu::new(&tangent);
+    let root = [0.0, 0.0, 0.0];
+    for k in 1..=steps {
+        let load = moment * k as f64 / steps as f64;
+        for _ in 0..50 {
+            model.internal(&q, &root, &mut force, &mut tangent);
+            force[n - 1] -= load;
+            lu.factor(&tangent).ok()?;
+            force.iter_mut().for_each(|r| *r = -*r);
+            lu.solve_in_place(&mut force);
+            q.iter_mut().zip(&force).for_each(|(x, dx)| *x += dx);
+            if force.iter().fold(0.0_f64, |m, d| m.max(d.abs())) < 1e-12 * model.scale {
+                break;
+            }
+        }
+    }
+    Some(q)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tangent_is_the_derivative_of_the_force() {
+        let el = Corotational { length: 0.8, angle: 0.3, ea: 2.8e5, ei: 1.4e2, rho: 1.2 };
+        let (x1, x2) = ([0.1, 0.2], [0.1 + 0.8 * 0.3f64.cos(), 0.2 + 0.8 * 0.3f64.sin()]);
+        let d = Vector6::new(0.01, -0.02, 0.3, 0.05, 0.1, 0.7);
+        let (_, k) = el.force_and_tangent(x1, x2, &d);
+        let h = 1e-7;
+        for j in 0..6 {
+            let mut dp = d;
+            dp[j] += h;
+            let mut dm = d;
+            dm[j] -= h;
+            let column = (el.force_and_tangent(x1, x2, &dp).0 - el.force_and_tangent(x1, x2, &dm).0) / (2.0 * h);
+            for i in 0..6 {
+                let scale = k.abs().max();
+                assert!((column[i] - k[(i, j)]).abs() < 1e-6 * scale, "K[{i},{j}] = {} vs {}", k[(i, j)], column[i]);
+            }
+        }
+    }
+
+    /// A cantilever under the tip moment M = 2 pi EI / L bends into a full circle: its tip comes
+    /// back to the clamp, turned by 2 pi. Corotational elements under a constant moment form a
+    /// closed regular polygon, so this holds to round-off at any mesh.
+    #[test]
+    fn tip_moment_rolls_the_cantilever_into_a_circle() {
+        use crate::element::Material;
+        use crate::structure::Beam;
+        for elements in [10, 40] {
+            let s = Structure::new(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }]);
+            let model = NonlinearModel::new(&s);
+            let q = static_tip_moment(&model, 2.0 * PI * Material::PAPER.ei() / 10.0, 20).expect("converges");
+            let tip = model.dofs() - NODE_DOFS;
+            let (x, y) = (10.0 + q[tip], q[tip + 1]);
+            assert!(x.hypot(y) < 1e-9 * 10.0, "{elements} elements: tip at ({x}, {y})");
+            assert!((q[tip + 2] - 2.0 * PI).abs() < 1e-9, "tip rotation {}", q[tip + 2]);
+            // Half-way along, the beam is at the far side of the polygon's circumscribed circle,
+            // of diameter l / sin(pi / n) (-> L / pi as the mesh is refined).
+            let mid = NODE_DOFS * (elements / 2 - 1);
+            let diameter = (10.0 / elements as f64) / (PI / elements as f64).sin();
+            let (xm, ym) = (5.0 + q[mid], q[mid + 1]);
+            assert!(xm.abs() < 1e-9 && (ym - diameter).abs() < 1e-9, "{elements} elements: middle at ({xm}, {ym})");
+        }
+    }
+
+    #[test]
+    fn rigid_motion_has_no_internal_force() {
+        let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0 };
+        let (x1, x2) = ([0.0, 0.0], [0.5f64.cos(), -0.5f64.sin()]);
+        let a = 2.5_f64; // a large rigid rotation about node 1, plus a translation
+        let rot = |p: [f64; 2]| [a.cos() * p[0] - a.sin() * p[1], a.sin() * p[0] + a.cos() * p[1]];
+        let p2 = rot(x2);
+        let d = Vector6::new(0.3, -0.2, a, p2[0] - x2[0] + 0.3, p2[1] - x2[1] - 0.2, a);
+        let (f, _) = el.force_and_tangent(x1, x2, &d);
+        assert!(f.abs().max() < 1e-7, "{f}");
+    }
+}

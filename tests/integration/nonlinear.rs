@@ -1,0 +1,86 @@
+//! The geometrically nonlinear (corotational) model against the independent Exudyn references
+//! and against closed-form small-amplitude vibration.
+
+use flexbeam::scenario::ModelKind::Nonlinear;
+
+use crate::common::*;
+
+/// Mesh and step of these checks: 40 elements per 10 m (4 on the 1 m beam), dt = 1e-3 s.
+const STRAIGHT: &[BeamSpec] = &[(10.0, 0.0, 40)];
+const RIGHT_ANGLE: &[BeamSpec] = &[(10.0, 0.0, 40), (1.0, -90.0, 4)];
+
+struct Agreement {
+    /// Largest difference over the history, relative to the reference peak.
+    history: f64,
+    /// Difference of the extreme values, and of the means over 25-30 s, relative to the peak.
+    peak: f64,
+    late_mean: f64,
+}
+
+fn agreement(ours: &[f64], reference: &[f64]) -> Agreement {
+    let peak_of = |x: &[f64]| x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let extreme = |x: &[f64]| *x.iter().max_by(|a, b| a.abs().total_cmp(&b.abs())).unwrap();
+    let mean = |x: &[f64]| x[2500..3001].iter().sum::<f64>() / 501.0;
+    let p = peak_of(reference);
+    Agreement {
+        history: max_abs_diff(ours.iter().copied(), reference) / p,
+        peak: (extreme(ours) - extreme(reference)).abs() / p,
+        late_mean: (mean(ours) - mean(reference)).abs() / p,
+    }
+}
+
+fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str)]) {
+    let result = run_scenario(&spin_up_toml(beams, omega, "models = [\"nonlinear\"]"));
+    let r = response(&result, Nonlinear);
+    assert_eq!(r.rows.len(), 3001);
+    let reference = reference(file);
+    for (column, name) in columns {
+        let ours: Vec<f64> = r.rows.iter().map(|row| row[*column]).collect();
+        let a = agreement(&ours, &reference[*name]);
+        // Issue 4: peak and late mean within 1 % of the peak, history within 2 %. Measured at
+        // this mesh: at most 0.08 % (history), 0.04 % (peak), 0.06 % (late mean).
+        assert!(a.history < 0.02 && a.peak < 0.01 && a.late_mean < 0.01, "{file} {name}: {:.4} / {:.4} / {:.4}", a.history, a.peak, a.late_mean);
+        assert!(a.history < 2e-3, "{file} {name}: history {:.4} % of the peak, far above the 0.08 % measured", 100.0 * a.history);
+    }
+}
+
+#[test]
+fn ten_metre_spin_up_to_6_rad_per_s() {
+    check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v"), (1, "tip_u")]);
+}
+
+#[test]
+fn ten_metre_spin_up_to_10_rad_per_s() {
+    check(STRAIGHT, 10.0, "spinup_10m_omega10.csv", &[(0, "tip_v"), (1, "tip_u")]);
+}
+
+#[test]
+fn right_angle_spin_up() {
+    check(RIGHT_ANGLE, 6.0, "right_angle_10_1_omega6.csv", &[(0, "joint_v"), (1, "joint_u"), (2, "tip_wb"), (3, "tip_sb")]);
+}
+
+/// A small transverse kick of the hub (0.01 m/s in 0.5 s, no spin) leaves the cantilever in
+/// free vibration dominated by its first mode; the period between upward zero crossings of the
+/// tip deflection (about its mean) gives the first frequency, 3.7977 rad/s in closed form.
+#[test]
+fn small_amplitude_free_vibration_has_the_cantilever_frequency() {
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 40\n\n[motion]\nprofile = \"none\"\n\
+                [motion.hub]\nvelocity = [0.0, 0.01]\nt_s = 0.5\n\n[simulation]\nmodels = [\"nonlinear\"]\n\
+                t_end = 20.0\ndt = 1e-3\n\n[output]\nsample_dt = 0.001\n";
+    let result = run_scenario(text);
+    let r = response(&result, Nonlinear);
+    let samples: Vec<(f64, f64)> = r.times.iter().copied().zip(r.lateral(0)).filter(|(t, _)| *t >= 1.0).collect();
+    let mean = samples.iter().map(|s| s.1).sum::<f64>() / samples.len() as f64;
+    let crossings: Vec<f64> = samples
+        .windows(2)
+        .filter(|w| w[0].1 < mean && w[1].1 >= mean)
+        .map(|w| w[0].0 + (mean - w[0].1) * (w[1].0 - w[0].0) / (w[1].1 - w[0].1))
+        .collect();
+    let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let omega = 2.0 * std::f64::consts::PI / period;
+    let exact = 1.875_104_068_711_961_f64.powi(2) * (14000.0_f64 / (1.2 * 1e4)).sqrt();
+    // Measured 4e-5 relative; the lumped-rotation mass converges as h^2 and the crossings are
+    // interpolated at 1 ms, so 5e-4 is the bound.
+    assert!((omega - exact).abs() < 5e-4 * exact, "{omega} rad/s vs {exact} rad/s");
+    assert!(samples.iter().all(|s| s.1.abs() < 0.01), "small amplitude (below 1 cm)");
+}
