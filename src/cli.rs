@@ -128,6 +128,15 @@ enum Study {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+    /// Speed against error: every cheaper model against the nonlinear reference.
+    Accuracy {
+        file: PathBuf,
+        /// Largest reduced basis in the ladder.
+        #[arg(long, default_value_t = 6)]
+        max_modes: usize,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
     /// The response against the time step (comma-separated, descending; each must divide sample_dt).
     Dt {
         file: PathBuf,
@@ -239,6 +248,11 @@ fn compare_command(study: &Study, quiet: bool) -> Result<Exit, Failed> {
             let levels = ascending_levels(elements)?;
             let result = study::elements(&scenario, &levels).map_err(Failed::runtime)?;
             report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::Elements).map_err(Failed::runtime)?
+        }
+        Study::Accuracy { file, max_modes, out } => {
+            let scenario = load(file)?;
+            let result = study::accuracy(&scenario, (*max_modes).max(1)).map_err(Failed::runtime)?;
+            report::accuracy(&out.join(&scenario.name), &scenario, &result).map_err(Failed::runtime)?
         }
         Study::Dt { file, dt, out } => {
             let scenario = load(file)?;

@@ -8,7 +8,7 @@ use crate::plot::{write_figure, Figure, Series, Style};
 use crate::scenario::Scenario;
 use crate::simulation::{Response, Status};
 use crate::statics::StaticDeflection;
-use crate::study::{observed_orders, peak_v, Campbell, Level, StiffeningStudy, Table2Row};
+use crate::study::{observed_orders, peak_v, AccuracyStudy, Campbell, Level, StiffeningStudy, Table2Row};
 
 /// What a report wrote, and the table to print.
 #[derive(Debug)]
@@ -392,5 +392,62 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
         }
         written.extend(write_figure(&dir.join("campbell"), &figure)?);
     }
+    Ok(Report { markdown: md, written })
+}
+
+/// `accuracy.csv`, `.md`, `.png`, `.svg` in `dir`.
+pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Result<Report, OutputError> {
+    let header = ["model", "label", "dofs", "dt_s", "time_s", "runs", "status", "max_abs_error_m", "rel_error", "late_mean_error_m", "rel_mean_error"];
+    let all: Vec<&crate::study::AccuracyRow> = std::iter::once(&study.reference).chain(&study.rows).collect();
+    let opt = |x: Option<f64>| x.map_or(String::new(), number);
+    let rows: Vec<Vec<String>> = all
+        .iter()
+        .map(|r| {
+            vec![
+                r.model.name().into(),
+                r.label.clone(),
+                r.dofs.to_string(),
+                number(r.dt),
+                number(r.time_s),
+                r.runs.to_string(),
+                match r.status {
+                    Status::Ok => "ok".into(),
+                    Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
+                },
+                opt(r.max_error_m),
+                opt(r.max_error_m.map(|e| e / study.peak_m)),
+                opt(r.mean_error_m),
+                opt(r.mean_error_m.map(|e| e / study.peak_m)),
+            ]
+        })
+        .collect();
+    let md_rows: Vec<Vec<String>> = all
+        .iter()
+        .map(|r| {
+            let err = |x: Option<f64>| match (&r.status, x) {
+                (Status::Diverged { t, .. }, _) => format!("diverged at t = {t:.2} s"),
+                (_, Some(e)) => format!("{e:.2e} m ({})", percent(e / study.peak_m)),
+                (_, None) => String::new(),
+            };
+            vec![r.label.clone(), r.dofs.to_string(), format!("{} ({} runs)", secs(r.time_s), r.runs), err(r.max_error_m), err(r.mean_error_m)]
+        })
+        .collect();
+    let mut md = format!(
+        "{}: every cheaper model against the geometrically nonlinear reference (corotational, \
+         {} elements on beam 1, dt = {:e} s), lateral deflection at {} (peak {:.4} m). Time: \
+         median wall-clock of a whole run (build, modal analysis, integration); error: the largest \
+         difference over the run, and that of the means over the last sixth of it.\n\n",
+        scenario.name, study.reference_elements, study.reference.dt, study.point, study.peak_m
+    );
+    md += &markdown(&["model", "DOFs", "time", "max error (of peak)", "late-mean error (of peak)"], &md_rows);
+    let mut written = write_table(dir, "accuracy", &header, &rows, &md)?;
+    let mut figure = Figure::new(format!("{}: time against error (reference: nonlinear model)", scenario.name), "wall-clock time (s)", "max |v - v_ref| / peak");
+    figure.log_axes = true;
+    for r in &study.rows {
+        if let Some(e) = r.max_error_m {
+            figure.series.push(Series::new(r.label.clone(), vec![(r.time_s, (e / study.peak_m).max(1e-9))], Style::Points));
+        }
+    }
+    written.extend(write_figure(&dir.join("accuracy"), &figure)?);
     Ok(Report { markdown: md, written })
 }

@@ -11,7 +11,7 @@ use crate::linalg::EigenError;
 use crate::recovery::{OutputPoints, Recovery};
 use crate::reduction::{modal_basis, project};
 use crate::scenario::{ModelKind, Scenario, ScenarioError};
-use crate::simulation::{max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError};
+use crate::simulation::{max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status};
 use crate::statics::{steady_spin, StaticDeflection, StaticModel};
 use crate::vibration::{critical_speed, spectrum, Spectrum};
 
@@ -291,4 +291,118 @@ pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Cam
         critical_stiffened: critical_speed(&stiff)?,
         note,
     })
+}
+
+/// One model of the accuracy ladder.
+#[derive(Clone, Debug)]
+pub struct AccuracyRow {
+    /// What was run, e.g. "full, stiffened, dt = 1e-3" or "reduced, 3 modes".
+    pub label: String,
+    pub model: ModelKind,
+    pub dofs: usize,
+    pub dt: f64,
+    /// Median wall-clock of the whole run (build and integration), s; the reference is run once.
+    pub time_s: f64,
+    pub runs: usize,
+    /// Largest |v - v_ref| at the reference's main point over the run, m (None if diverged).
+    pub max_error_m: Option<f64>,
+    /// Difference of the late-time means (last sixth of the run), m.
+    pub mean_error_m: Option<f64>,
+    pub status: Status,
+}
+
+/// The accuracy ladder of a scenario against its nonlinear reference.
+#[derive(Clone, Debug)]
+pub struct AccuracyStudy {
+    pub reference: AccuracyRow,
+    /// The reference's elements on beam 1.
+    pub reference_elements: usize,
+    pub point: String,
+    /// Peak |v| of the reference at the point, m.
+    pub peak_m: f64,
+    pub rows: Vec<AccuracyRow>,
+}
+
+/// Element size of the nonlinear reference: 0.25 m converges it to about 0.03 % of the peak
+/// against the Exudyn references (measured; 0.5 m gives 0.1 %).
+pub const REFERENCE_ELEMENT_LENGTH: f64 = 0.25;
+
+fn late_mean(r: &Response, k: usize) -> f64 {
+    let n = r.rows.len();
+    let from = n - n / 6;
+    r.rows[from..].iter().map(|row| row[2 * k]).sum::<f64>() / (n - from) as f64
+}
+
+/// Runs the ladder: the nonlinear reference (finer of the scenario's mesh and 0.25 m elements,
+/// half the scenario's dt), then the full linear model with and without stiffening and at
+/// coarser steps, and the reduced model with 1..=max_modes modes (and 3 + static corrections).
+pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, SimulationError> {
+    let base = scenario.with_models(&[ModelKind::Full]);
+    let ref_elements = ((scenario.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(scenario.beams[0].elements);
+    let reference_scenario = match base.with_mesh(ref_elements).with_dt(scenario.simulation.dt / 2.0, "simulation.dt") {
+        Ok(s) => s,
+        Err(_) => base.with_mesh(ref_elements),
+    };
+    let start = Instant::now();
+    let structure = crate::structure::Structure::new(&reference_scenario.beams);
+    let reference = crate::simulation::simulate_nonlinear(&reference_scenario, &structure, &mut no_progress);
+    let reference_s = start.elapsed().as_secs_f64();
+    let k = crate::report::main_point(&reference);
+    let peak_m = peak_v(&reference, k);
+    let ref_mean = late_mean(&reference, k);
+    let compare = |r: &Response| -> (Option<f64>, Option<f64>) {
+        match r.status {
+            Status::Ok if r.rows.len() == reference.rows.len() => {
+                let e = r.lateral(k).zip(reference.lateral(k)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                (Some(e), Some((late_mean(r, k) - ref_mean).abs()))
+            }
+            _ => (None, None),
+        }
+    };
+    let row_of = |label: String, kind: ModelKind, s: &Scenario, r: Response, time_s: f64, runs: usize| {
+        let (max_error_m, mean_error_m) = compare(&r);
+        AccuracyRow { label, model: kind, dofs: r.dofs, dt: s.simulation.dt, time_s, runs, max_error_m, mean_error_m, status: r.status }
+    };
+    let timed_run = |s: &Scenario, kind: ModelKind| -> Result<(Response, f64, usize), SimulationError> {
+        let mut runs = 0;
+        let (r, t) = median_time(|| {
+            runs += 1;
+            crate::simulation::run(&s.with_models(&[kind]), &mut |_, _| {}).map(|mut res| res.responses.remove(0))
+        });
+        Ok((r?, t, runs))
+    };
+    let mut rows = Vec::new();
+    let dt = scenario.simulation.dt;
+    for (factor, stiff) in [(1, true), (1, false), (2, true), (5, true), (10, true)] {
+        let Ok(s) = base.with_stiffening(stiff).with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        let (r, t, runs) = timed_run(&s, ModelKind::Full)?;
+        let label = format!("full, {}, dt = {:e}", if stiff { "stiffened" } else { "unstiffened" }, s.simulation.dt);
+        rows.push(row_of(label, ModelKind::Full, &s, r, t, runs));
+    }
+    for modes in 1..=max_modes.min(scenario.dofs()) {
+        let s = base.with_basis(modes, false);
+        let (r, t, runs) = timed_run(&s, ModelKind::Reduced)?;
+        rows.push(row_of(format!("reduced, {modes} modes"), ModelKind::Reduced, &s, r, t, runs));
+    }
+    let s = base.with_basis(3.min(scenario.dofs()), true);
+    let (r, t, runs) = timed_run(&s, ModelKind::Reduced)?;
+    rows.push(row_of("reduced, 3 modes + static corrections".into(), ModelKind::Reduced, &s, r, t, runs));
+    for factor in [5, 10] {
+        let Ok(s) = base.with_basis(3.min(scenario.dofs()), true).with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        let (r, t, runs) = timed_run(&s, ModelKind::Reduced)?;
+        rows.push(row_of(format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt), ModelKind::Reduced, &s, r, t, runs));
+    }
+    let point = reference.points[k].clone();
+    let reference_row = AccuracyRow {
+        label: format!("nonlinear reference, {ref_elements} elements on beam 1, dt = {:e}", reference_scenario.simulation.dt),
+        model: ModelKind::Nonlinear,
+        dofs: reference.dofs,
+        dt: reference_scenario.simulation.dt,
+        time_s: reference_s,
+        runs: 1,
+        max_error_m: Some(0.0),
+        mean_error_m: Some(0.0),
+        status: reference.status,
+    };
+    Ok(AccuracyStudy { reference: reference_row, reference_elements: ref_elements, point, peak_m, rows })
 }

@@ -166,3 +166,34 @@ fn study_arguments_are_checked() {
         assert!(err.contains("--") && !err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn accuracy_ladder_against_the_nonlinear_reference() {
+    let out = tempfile::tempdir().unwrap();
+    flexbeam(&["compare", "accuracy", &shipped("straight_10m.toml"), "--max-modes", "5", "--out", out.path().to_str().unwrap()]);
+    let rows = read_csv(&out.path().join("straight_10m/accuracy.csv"));
+    let find = |label: &str| rows.iter().find(|r| r["label"] == label).unwrap_or_else(|| panic!("no row {label}"));
+    assert_eq!(rows[0]["model"], "nonlinear");
+    assert_eq!(num(&rows[0], "rel_error"), 0.0);
+    // The stiffened linear model sits within 0.1 % of the peak of the nonlinear one at 6 rad/s
+    // (model.md; measured 0.02 %), at every step size in the ladder.
+    for r in rows.iter().filter(|r| r["label"].starts_with("full, stiffened")) {
+        assert!(num(r, "rel_error") < 1e-3, "{}: {}", r["label"], r["rel_error"]);
+    }
+    let unstiffened = find("full, unstiffened, dt = 1e-3");
+    assert!(unstiffened["status"].starts_with("diverged"), "{unstiffened:?}");
+    assert!(unstiffened["max_abs_error_m"].is_empty(), "no error is claimed for a diverged model");
+    // More modes never make the reduced model much worse (25 % allows the wiggle between 5 and
+    // 6 modes measured here), and three modes are within 0.2 %.
+    let reduced: Vec<f64> = (1..=5).map(|m| num(find(&format!("reduced, {m} modes")), "rel_error")).collect();
+    for w in reduced.windows(2) {
+        assert!(w[1] <= 1.25 * w[0], "{reduced:?}");
+    }
+    assert!(reduced[2] < 2e-3, "{reduced:?}");
+    let corrected = num(find("reduced, 3 modes + static corrections"), "rel_error");
+    assert!(corrected < reduced[2], "static corrections help: {corrected} vs {}", reduced[2]);
+    for r in &rows {
+        assert!(num(r, "time_s") > 0.0 && r["runs"].parse::<usize>().unwrap() >= 1);
+    }
+    assert_figure(&out.path().join("straight_10m/accuracy"));
+}
