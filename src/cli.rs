@@ -360,8 +360,12 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             Status::Ok => "ok".to_owned(),
             Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
         };
-        let ranges: Vec<String> = (0..response.points.len())
-            .map(|k| {
+        // Long chains: the first two beam ends and the last one.
+        let n = response.points.len();
+        let shown: Vec<usize> = if n <= 4 { (0..n).collect() } else { vec![0, 1, n - 1] };
+        let ranges: Vec<String> = shown
+            .iter()
+            .map(|&k| {
                 let (lo, hi) = response.lateral(k).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
                 format!("{}: {lo:+.4} / {hi:+.4}", response.points[k])
             })
@@ -373,10 +377,13 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             duration(build),
             duration(response.integration_s),
             status,
-            ranges.join(", ")
+            ranges.join(", ") + if n > 4 { &" (every beam end in summary.json)" } else { "" }
         );
         if let Status::Diverged { cause, .. } = &response.status {
             emit!(out, "         cause: {cause}");
+        }
+        for w in &response.warnings {
+            emit!(out, "         warning: {w}");
         }
     }
     let costs: Vec<String> = result
@@ -407,6 +414,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             .zip(diffs.iter().zip(&peaks))
             .map(|(n, (d, p))| format!("{n} {d:.3e} m ({:.3} % of peak)", 100.0 * d / p.max(f64::MIN_POSITIVE)))
             .collect();
+        let parts = if parts.len() > 4 { [&parts[..2], &parts[parts.len() - 1..]].concat() } else { parts };
         emit!(out, "reduced vs full, largest |difference| of v: {}", parts.join(", "));
     }
     for path in written {

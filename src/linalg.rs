@@ -506,21 +506,21 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
     let mut y = vec![0.0; n];
     let mut mx = DMatrix::<f64>::zeros(n, p);
     for _ in 0..max_iterations {
-        // X̄ = K^-1 M X
+        // Y = M X, X̄ = K^-1 Y. K_r = X̄^T K X̄ is computed as X̄^T Y, without multiplying by K:
+        // K's large axial entries would cancel and cost the bending eigenvalues digits.
+        let mut mx_old = DMatrix::<f64>::zeros(n, p);
         for j in 0..p {
             y.fill(0.0);
             m.mul_add(1.0, x.column(j).as_slice(), &mut y);
+            mx_old.column_mut(j).copy_from_slice(&y);
             k_lu.solve_in_place(&mut y);
             x.column_mut(j).copy_from_slice(&y);
         }
-        // Ritz projection: K_r = X̄^T K X̄, M_r = X̄^T M X̄
-        let mut kx = DMatrix::<f64>::zeros(n, p);
         mx.fill(0.0);
         for j in 0..p {
-            k.mul_add(1.0, x.column(j).as_slice(), kx.column_mut(j).as_mut_slice());
             m.mul_add(1.0, x.column(j).as_slice(), mx.column_mut(j).as_mut_slice());
         }
-        let kr = x.transpose() * &kx;
+        let kr = x.transpose() * &mx_old;
         let mr = x.transpose() * &mx;
         let kr = (&kr + kr.transpose()) * 0.5;
         let mr = (&mr + mr.transpose()) * 0.5;

@@ -16,14 +16,14 @@ pub enum Spin {
     SpinUp { omega_s: f64, t_s: f64 },
 }
 
-/// Translation of the hub point A*: inertial velocity `V (t/t_s - sin(2 pi t/t_s) / (2 pi))`
-/// up to t_s, V after (the smooth ramp of eq. 30 applied to velocity).
+/// Translation of the hub point A*, in the inertial frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HubTranslation {
-    /// V, inertial components, m/s.
-    pub velocity: [f64; 2],
-    /// Ramp time, s.
-    pub t_s: f64,
+pub enum HubTranslation {
+    /// Velocity `V (t/t_s - sin(2 pi t/t_s) / (2 pi))` up to t_s, V after (the smooth ramp of
+    /// eq. 30 applied to velocity). V in m/s, t_s in s.
+    Ramp { velocity: [f64; 2], t_s: f64 },
+    /// A constant acceleration from t = 0, m/s^2 (from rest).
+    Accelerating { acceleration: [f64; 2] },
 }
 
 /// The whole prescribed motion.
@@ -87,11 +87,35 @@ impl Spin {
 impl HubTranslation {
     /// Inertial acceleration of A*, m/s^2.
     pub fn acceleration(&self, t: f64) -> [f64; 2] {
-        if t >= self.t_s {
-            return [0.0, 0.0];
+        match *self {
+            HubTranslation::Ramp { velocity, t_s } if t < t_s => {
+                let k = (1.0 - (TAU * t / t_s).cos()) / t_s;
+                [k * velocity[0], k * velocity[1]]
+            }
+            HubTranslation::Ramp { .. } => [0.0, 0.0],
+            HubTranslation::Accelerating { acceleration } => acceleration,
         }
-        let k = (1.0 - (TAU * t / self.t_s).cos()) / self.t_s;
-        [k * self.velocity[0], k * self.velocity[1]]
+    }
+
+    /// Inertial position of A* (from the origin at t = 0), m.
+    pub fn position(&self, t: f64) -> [f64; 2] {
+        let (direction, shape) = match *self {
+            HubTranslation::Ramp { velocity, t_s } => {
+                let k = t_s / TAU;
+                let shape = if t < t_s { t * t / (2.0 * t_s) + k * k / t_s * ((t / k).cos() - 1.0) } else { 0.5 * t_s + (t - t_s) };
+                (velocity, shape)
+            }
+            HubTranslation::Accelerating { acceleration } => (acceleration, 0.5 * t * t),
+        };
+        [direction[0] * shape, direction[1] * shape]
+    }
+
+    /// Does the hub point move at all?
+    pub fn is_moving(&self) -> bool {
+        match self {
+            HubTranslation::Ramp { velocity, .. } => *velocity != [0.0, 0.0],
+            HubTranslation::Accelerating { acceleration } => *acceleration != [0.0, 0.0],
+        }
     }
 }
 
@@ -119,7 +143,7 @@ impl HubMotion {
 
     /// Which load coefficients `c_j` this motion can make non-zero.
     pub fn active_loads(&self) -> [bool; LOAD_TERMS] {
-        let translating = self.translation.is_some_and(|t| t.velocity != [0.0, 0.0]);
+        let translating = self.translation.is_some_and(|t| t.is_moving());
         let spinning = self.spin.peak_rate() != 0.0;
         [translating, translating, matches!(self.spin, Spin::SpinUp { .. }) && spinning, spinning]
     }
@@ -151,7 +175,7 @@ mod tests {
     fn hub_acceleration_rotates_into_the_hub_frame() {
         let motion = HubMotion {
             spin: Spin::Constant { omega_s: 1.0 },
-            translation: Some(HubTranslation { velocity: [0.0, 5.0], t_s: 5.0 }),
+            translation: Some(HubTranslation::Ramp { velocity: [0.0, 5.0], t_s: 5.0 }),
         };
         let t = 2.5; // peak of the ramp acceleration, 2 V / t_s = 2 m/s^2, inertial a2
         let c = motion.state(t).c;
@@ -159,5 +183,11 @@ mod tests {
         assert!((c[0] - 2.0 * angle.sin()).abs() < 1e-12);
         assert!((c[1] - 2.0 * angle.cos()).abs() < 1e-12);
         assert_eq!(c[3], 1.0);
+        // Position is the integral of the velocity ramp: V t_s / 2 at t_s.
+        let ramp = motion.translation.unwrap();
+        assert!((ramp.position(5.0)[1] - 12.5).abs() < 1e-12);
+        let h = 1e-4;
+        let v = (ramp.position(2.5 + h)[1] - ramp.position(2.5 - h)[1]) / (2.0 * h);
+        assert!((v - 5.0 * (0.5 - (std::f64::consts::PI).sin() / TAU)).abs() < 1e-6);
     }
 }

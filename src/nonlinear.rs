@@ -196,17 +196,9 @@ impl NonlinearModel {
     }
 }
 
-/// Inertial position of the hub point A*: the integral of the velocity ramp.
+/// Inertial position of the hub point A*.
 pub fn hub_position(motion: &HubMotion, t: f64) -> [f64; 2] {
-    match &motion.translation {
-        None => [0.0, 0.0],
-        Some(tr) => {
-            let ts = tr.t_s;
-            let k = ts / (2.0 * PI);
-            let shape = if t < ts { t * t / (2.0 * ts) + k * k / ts * ((t / k).cos() - 1.0) } else { 0.5 * ts + (t - ts) };
-            [tr.velocity[0] * shape, tr.velocity[1] * shape]
-        }
-    }
+    motion.translation.map_or([0.0, 0.0], |tr| tr.position(t))
 }
 
 /// Why the nonlinear integration stopped early.

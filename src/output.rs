@@ -126,6 +126,9 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
             "points": point_summary(response),
             "factorisations": response.stats.factorisations,
         });
+        if !response.warnings.is_empty() {
+            entry["warnings"] = json!(response.warnings);
+        }
         if let Status::Diverged { t, cause } = &response.status {
             entry["diverged_at_s"] = json!(t);
             entry["cause"] = json!(cause);

@@ -359,6 +359,15 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
         crit(study.critical_unstiffened),
         study.note.as_ref().map_or(String::new(), |n| format!(" Note: {n}."))
     );
+    if study.hub_acceleration != [0.0, 0.0] {
+        md += &format!(
+            "Spectra include the steady hub acceleration [{}, {}] m/s^2; the critical hub acceleration along \
+             it (buckling under the structure's own inertia) is {}.\n\n",
+            study.hub_acceleration[0],
+            study.hub_acceleration[1],
+            study.critical_hub_acceleration.map_or("none (it only pulls)".to_owned(), |a| format!("{a:.3} m/s^2"))
+        );
+    }
     let count = study.stiffened.first().map_or(0, |s| s.with_coriolis.len());
     let mut md_header = vec!["omega".to_owned(), "model".into(), "stable".into()];
     md_header.extend((1..=count).map(|i| format!("mode {i}: no Coriolis / with")));

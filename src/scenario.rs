@@ -36,8 +36,9 @@ pub struct BeamFile {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct HubFile {
-    pub velocity: Vec<f64>,
-    pub t_s: f64,
+    pub velocity: Option<Vec<f64>>,
+    pub t_s: Option<f64>,
+    pub acceleration: Option<Vec<f64>>,
 }
 
 /// `[motion]`.
@@ -167,6 +168,9 @@ pub enum ScenarioError {
     Invalid { file: PathBuf, key: String, problem: String },
 }
 
+/// Largest ratio of element lengths in one model (see `Validator::conditioning`).
+pub const MAX_ELEMENT_LENGTH_RATIO: f64 = 1e3;
+
 /// The largest model flexbeam agrees to build, in bytes of working memory.
 pub const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
 
@@ -285,6 +289,14 @@ impl Validator<'_> {
         }
     }
 
+    /// Two finite numbers `[x, y]`.
+    fn pair(&self, key: &str, values: &[f64], unit: &str) -> Checked<[f64; 2]> {
+        if values.len() != 2 {
+            return Err(self.invalid(key, format!("must be two numbers [x, y] in {unit}, got {} values", values.len())));
+        }
+        Ok([self.finite(key, values[0])?, self.finite(key, values[1])?])
+    }
+
     fn material(&self, prefix: &str, base: Material, raw: Option<MaterialFile>) -> Checked<Material> {
         let raw = raw.unwrap_or_default();
         let pick = |key: &str, given: Option<f64>, default: f64| match given {
@@ -353,6 +365,7 @@ impl Validator<'_> {
             ));
         }
         let dofs = NODE_DOFS * beams.iter().map(|b| b.elements).sum::<usize>();
+        self.conditioning(&beams)?;
 
         let motion = self.motion(raw.motion)?;
         let simulation = self.simulation(raw.simulation.unwrap_or_default(), dofs)?;
@@ -365,6 +378,32 @@ impl Validator<'_> {
             ));
         }
         Ok(Scenario { name, description: raw.description, beams, motion, simulation, output })
+    }
+
+    /// Refuses meshes whose element lengths differ by more than [`MAX_ELEMENT_LENGTH_RATIO`]:
+    /// bending stiffness scales as EI / l^3, so the stiffness matrix would span more than 1e9 and
+    /// its factorisation and modes lose the digits the results need.
+    fn conditioning(&self, beams: &[Beam]) -> Checked<()> {
+        let h: Vec<f64> = beams.iter().map(|b| b.length / b.elements as f64).collect();
+        let (short, long) = (0..h.len()).fold((0, 0), |(s, l), k| (if h[k] < h[s] { k } else { s }, if h[k] > h[l] { k } else { l }));
+        let ratio = h[long] / h[short];
+        if ratio > MAX_ELEMENT_LENGTH_RATIO {
+            let needed = (beams[long].length / (h[short] * MAX_ELEMENT_LENGTH_RATIO)).ceil();
+            return Err(self.invalid(
+                format!("beam[{}].elements", long + 1),
+                format!(
+                    "element lengths range from {:.3e} m (beam {}) to {:.3e} m (beam {}), a ratio of {ratio:.1e}; above \
+                     {MAX_ELEMENT_LENGTH_RATIO:e} the stiffness matrix is too ill-conditioned to solve reliably: give beam {} \
+                     at least {needed} elements",
+                    h[short],
+                    short + 1,
+                    h[long],
+                    long + 1,
+                    long + 1
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn motion(&self, raw: MotionFile) -> Checked<HubMotion> {
@@ -399,19 +438,19 @@ impl Validator<'_> {
         }
         let translation = match raw.hub {
             None => None,
-            Some(hub) => {
-                if hub.velocity.len() != 2 {
+            Some(hub) => Some(match (hub.velocity, hub.t_s, hub.acceleration) {
+                (Some(v), Some(t_s), None) => HubTranslation::Ramp {
+                    velocity: self.pair("motion.hub.velocity", &v, "m/s")?,
+                    t_s: self.positive("motion.hub.t_s", t_s)?,
+                },
+                (None, None, Some(a)) => HubTranslation::Accelerating { acceleration: self.pair("motion.hub.acceleration", &a, "m/s^2")? },
+                _ => {
                     return Err(self.invalid(
-                        "motion.hub.velocity",
-                        format!("must be two numbers [V1, V2] in m/s, got {} values", hub.velocity.len()),
-                    ));
+                        "motion.hub",
+                        "give either velocity = [V1, V2] with t_s (a velocity ramp) or acceleration = [a1, a2] (constant)",
+                    ))
                 }
-                let velocity = [
-                    self.finite("motion.hub.velocity", hub.velocity[0])?,
-                    self.finite("motion.hub.velocity", hub.velocity[1])?,
-                ];
-                Some(HubTranslation { velocity, t_s: self.positive("motion.hub.t_s", hub.t_s)? })
-            }
+            }),
         };
         Ok(HubMotion { spin, translation })
     }

@@ -26,9 +26,15 @@ pub enum SimulationError {
     #[error("the stiffness matrix is singular ({0}); is the structure clamped to the hub?")]
     Stiffness(Singular),
     #[error("modal analysis failed: {0}")]
-    Modes(#[from] EigenError),
-    #[error("the {model} model's effective matrix became singular at t = {t} s ({source})")]
-    Integration { model: ModelKind, t: f64, source: Singular },
+    Modes(EigenError),
+    #[error("the {model} model's effective matrix became singular at t = {t} s ({singular})")]
+    Integration { model: ModelKind, t: f64, singular: Singular },
+}
+
+impl From<EigenError> for SimulationError {
+    fn from(e: EigenError) -> Self {
+        SimulationError::Modes(e)
+    }
 }
 
 /// The full finite element model of a scenario.
@@ -104,6 +110,8 @@ pub struct Response {
     pub integration_s: f64,
     /// Of which spent expanding and recovering the beam-end displacements at the samples, s.
     pub recovery_s: f64,
+    /// What the user should know about the result (e.g. deflections beyond linear theory).
+    pub warnings: Vec<String>,
 }
 
 impl Response {
@@ -143,6 +151,8 @@ pub fn simulate(
     let mut q_full = vec![0.0; full.structure.dofs()];
     let mut diverged_at = None;
     let mut recovery_s = 0.0;
+    let length = full.structure.total_length();
+    let mut instability_checked = false;
     let start = Instant::now();
     let stats = integrate(system, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
         let q: &[f64] = match expand {
@@ -169,17 +179,27 @@ pub fn simulate(
             diverged_at = Some(sample.t);
             return ControlFlow::Break(());
         }
+        // A deflection larger than the structure is where a statically unstable linear model
+        // has visibly run away (slow exponential growth may never reach `bound`): check once.
+        if !instability_checked && q.iter().any(|x| x.abs() > length) {
+            instability_checked = true;
+            if !statically_stable(scenario, system, sample.t) {
+                diverged_at = Some(sample.t);
+                return ControlFlow::Break(());
+            }
+        }
         times.push(sample.t);
         rows.push(row);
         progress(sample.step);
         ControlFlow::Continue(())
     })
-    .map_err(|source| SimulationError::Integration { model: kind, t: times.last().copied().unwrap_or(0.0), source })?;
+    .map_err(|singular| SimulationError::Integration { model: kind, t: times.last().copied().unwrap_or(0.0), singular })?;
     let integration_s = start.elapsed().as_secs_f64();
     let status = match diverged_at {
         None => Status::Ok,
         Some(t) => Status::Diverged { t, cause: divergence_cause(scenario, full, system, t) },
     };
+    let warnings = large_deflection_warning(&times, &rows, length).into_iter().collect();
     Ok(Response {
         model: kind,
         points: points.names().to_vec(),
@@ -190,7 +210,32 @@ pub fn simulate(
         dofs: system.order(),
         integration_s,
         recovery_s,
+        warnings,
     })
+}
+
+/// Deflections above this fraction of the structure's length are beyond small-deflection theory.
+pub const LARGE_DEFLECTION: f64 = 0.1;
+
+/// A warning when a linear model's largest beam-end displacement exceeds [`LARGE_DEFLECTION`]
+/// of the structure's length.
+fn large_deflection_warning(times: &[f64], rows: &[Vec<f64>], length: f64) -> Option<String> {
+    let (t, d) = times.iter().zip(rows).map(|(t, r)| (*t, r.iter().fold(0.0_f64, |m, x| m.max(x.abs())))).max_by(|a, b| a.1.total_cmp(&b.1))?;
+    (d > LARGE_DEFLECTION * length).then(|| {
+        format!(
+            "the largest displacement, {d:.3} m at t = {t:.2} s, is {:.0} % of the structure's length: beyond \
+             small-deflection theory, so the linear models are qualitative here; the nonlinear model \
+             (models = [\"nonlinear\"]) tells how far off they are",
+            100.0 * d / length
+        )
+    })
+}
+
+/// Is `K + K_G(t) - omega^2 M` positive definite at t?
+fn statically_stable(scenario: &Scenario, system: &LinearSystem, t: f64) -> bool {
+    let mut k_eff = system.stiffness.clone();
+    system.effective_stiffness(&scenario.motion.state(t).c, &mut k_eff);
+    k_eff.is_positive_definite()
 }
 
 /// Integrates the geometrically nonlinear model of the scenario's structure.
@@ -240,6 +285,7 @@ pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: 
         dofs: model.dofs(),
         integration_s,
         recovery_s,
+        warnings: vec![],
     }
 }
 
@@ -247,9 +293,7 @@ pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: 
 /// `K + K_G(t) - omega^2 M` has lost positive definiteness (a static instability), or not.
 fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem, t: f64) -> String {
     let state = scenario.motion.state(t);
-    let mut k_eff = system.stiffness.clone();
-    system.effective_stiffness(&state.c, &mut k_eff);
-    if k_eff.is_positive_definite() {
+    if statically_stable(scenario, system, t) {
         return format!(
             "the response exceeded {DIVERGENCE_FACTOR} times the structure's length while the effective \
              stiffness stayed positive definite (omega = {:.3} rad/s)",

@@ -13,7 +13,8 @@ use crate::reduction::{modal_basis, project};
 use crate::scenario::{ModelKind, Scenario, ScenarioError};
 use crate::simulation::{max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status};
 use crate::statics::{steady_spin, StaticDeflection, StaticModel};
-use crate::vibration::{critical_speed, spectrum, Spectrum};
+use crate::motion::{HubTranslation, Spin};
+use crate::vibration::{critical_hub_acceleration, critical_speed, spectrum, Spectrum};
 
 /// The paper's four Table 2 cases, as shipped in `scenarios/` (built into the binary).
 pub const TABLE2_SCENARIOS: [(&str, &str); 4] = [
@@ -273,6 +274,10 @@ pub struct Campbell {
     pub unstiffened: Vec<Spectrum>,
     pub critical_unstiffened: Option<f64>,
     pub critical_stiffened: Option<f64>,
+    /// Steady hub acceleration the spectra include (hub frame, m/s^2), and the critical
+    /// acceleration along its direction (buckling under the structure's own inertia).
+    pub hub_acceleration: [f64; 2],
+    pub critical_hub_acceleration: Option<f64>,
     pub note: Option<String>,
 }
 
@@ -281,14 +286,27 @@ pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Cam
     let full = FullModel::build(&scenario.with_stiffening(true))?;
     let (stiff, note) = spectral_system(&full)?;
     let plain = LinearSystem { geometric: None, ..stiff.clone() };
+    // A constant hub acceleration is steady in the hub frame only when the hub does not spin.
+    let hub_acceleration = match (scenario.motion.translation, scenario.motion.spin) {
+        (Some(HubTranslation::Accelerating { acceleration }), Spin::None) => acceleration,
+        _ => [0.0, 0.0],
+    };
     let sweep = |system: &LinearSystem| -> Result<Vec<Spectrum>, EigenError> {
-        omegas.iter().map(|&w| spectrum(system, w, count)).collect()
+        omegas.iter().map(|&w| spectrum(system, w, hub_acceleration, count)).collect()
+    };
+    let norm = hub_acceleration[0].hypot(hub_acceleration[1]);
+    let critical_hub_acceleration = if norm > 0.0 {
+        critical_hub_acceleration(&stiff, [hub_acceleration[0] / norm, hub_acceleration[1] / norm])?
+    } else {
+        None
     };
     Ok(Campbell {
         stiffened: sweep(&stiff)?,
         unstiffened: sweep(&plain)?,
         critical_unstiffened: critical_speed(&plain)?,
         critical_stiffened: critical_speed(&stiff)?,
+        hub_acceleration,
+        critical_hub_acceleration,
         note,
     })
 }

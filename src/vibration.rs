@@ -36,18 +36,20 @@ impl Spectrum {
     }
 }
 
-/// `K_eff = K + omega^2 K_G4 - omega^2 M` (the geometric term only when the system has it), dense.
-fn effective_stiffness(system: &LinearSystem, omega: f64) -> DMatrix<f64> {
+/// `K_eff = K + a_A1 K_G1 + a_A2 K_G2 + omega^2 (K_G4 - M)` (the geometric terms only when the
+/// system has them), dense.
+fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2]) -> DMatrix<f64> {
     let mut k = system.stiffness.clone();
-    system.effective_stiffness(&[0.0, 0.0, 0.0, omega * omega], &mut k);
+    system.effective_stiffness(&[hub_acceleration[0], hub_acceleration[1], 0.0, omega * omega], &mut k);
     k.to_dense()
 }
 
-/// The `count` lowest frequencies of `system` spinning at `omega`.
-pub fn spectrum(system: &LinearSystem, omega: f64, count: usize) -> Result<Spectrum, EigenError> {
+/// The `count` lowest frequencies of `system` spinning steadily at `omega` with the hub point
+/// accelerating steadily at `hub_acceleration` (hub components, m/s^2).
+pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], count: usize) -> Result<Spectrum, EigenError> {
     let n = system.order();
     let m = system.mass.to_dense();
-    let k = effective_stiffness(system, omega);
+    let k = effective_stiffness(system, omega, hub_acceleration);
     let signed = |l: f64| l.signum() * l.abs().sqrt();
     let without_coriolis: Vec<f64> = symmetric_pencil_eigenvalues(&k, &m)?.into_iter().take(count).map(signed).collect();
 
@@ -84,4 +86,13 @@ pub fn critical_speed(system: &LinearSystem) -> Result<Option<f64>, EigenError> 
         b -= kg[3].to_dense();
     }
     Ok(critical_load_factor(&system.stiffness.to_dense(), &b)?.map(f64::sqrt))
+}
+
+/// The hub acceleration along `direction` (a unit vector, hub frame, no spin) at which
+/// `K + a (d1 K_G1 + d2 K_G2)` becomes singular, m/s^2: the buckling load of the structure under
+/// its own inertia. `None` without stiffening or when that direction only pulls.
+pub fn critical_hub_acceleration(system: &LinearSystem, direction: [f64; 2]) -> Result<Option<f64>, EigenError> {
+    let Some(kg) = &system.geometric else { return Ok(None) };
+    let b = (kg[0].to_dense() * direction[0] + kg[1].to_dense() * direction[1]) * -1.0;
+    critical_load_factor(&system.stiffness.to_dense(), &b)
 }
