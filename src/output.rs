@@ -43,8 +43,15 @@ impl Staged {
         Ok(())
     }
 
-    /// Renames every staged file into place; returns the paths written.
+    /// Renames every staged file into place; returns the paths written. Destinations that
+    /// cannot be replaced by a file are found before anything is renamed, so a failure leaves
+    /// the earlier results as they were.
     pub fn commit(self) -> Result<Vec<PathBuf>, OutputError> {
+        for (_, path) in &self.files {
+            if path.is_dir() {
+                return Err(OutputError { path: path.clone(), source: io::Error::other("is a directory, not a result file") });
+            }
+        }
         let mut written = Vec::with_capacity(self.files.len());
         for (tmp, path) in self.files {
             tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), source: e.error })?;

@@ -160,3 +160,42 @@ fn unwritable_output_exits_1_with_the_path() {
     assert!(stderr(&o).contains("not_a_dir"), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&blocker).unwrap(), "a file where the results folder should be");
 }
+
+#[test]
+fn a_failed_write_leaves_earlier_results_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write_scenario(dir.path(), "s.toml", GOOD);
+    let out = dir.path().join("out");
+    let o = flexbeam(&["run", &file, "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0));
+    let earlier = std::fs::read(out.join("s/full.csv")).unwrap();
+    // Something in the way of one result file: the run must fail before touching the others.
+    std::fs::remove_file(out.join("s/summary.json")).unwrap();
+    std::fs::create_dir(out.join("s/summary.json")).unwrap();
+    let changed = write_scenario(dir.path(), "s.toml", &GOOD.replace("omega_s = 6.0", "omega_s = 5.0"));
+    let o = flexbeam(&["run", &changed, "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("summary.json"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(out.join("s/full.csv")).unwrap(), earlier, "earlier results intact");
+    let leftovers = std::fs::read_dir(out.join("s")).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with(".flexbeam-")).count();
+    assert_eq!(leftovers, 0, "temporary files removed");
+}
+
+#[test]
+fn an_interrupted_run_leaves_no_result_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // A long run (about 20 s), interrupted after half a second.
+    let text = GOOD.replace("t_end = 2.0", "t_end = 300.0").replace("elements = 4", "elements = 40");
+    let file = write_scenario(dir.path(), "long.toml", &text);
+    let out = dir.path().join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", &file, "--out", out.to_str().unwrap(), "-q"]).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the run was interrupted");
+    let files: Vec<String> = std::fs::read_dir(out.join("long"))
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    assert!(files.iter().all(|f| f.starts_with(".flexbeam-")), "no result file, complete or partial: {files:?}");
+}

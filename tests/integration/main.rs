@@ -3,6 +3,8 @@
 mod analytic;
 mod cli;
 mod common;
+mod fuzz;
+mod hard;
 mod nonlinear;
 mod paper;
 mod references;

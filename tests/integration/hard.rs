@@ -1,0 +1,213 @@
+//! The hard cases of `scenarios/hard/`: where simulators break. Each test states what must hold.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::Command;
+
+use flexbeam::integrate::{integrate, Newmark, TimeGrid};
+use flexbeam::scenario::ModelKind::{Full, Reduced};
+use flexbeam::scenario::Scenario;
+use flexbeam::simulation::{max_lateral_difference, run, FullModel, ReducedModel, Status};
+
+use crate::common::*;
+
+fn hard(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(name)
+}
+
+fn load(name: &str) -> Scenario {
+    Scenario::from_file(&hard(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run_hard(name: &str) -> flexbeam::simulation::RunResult {
+    run(&load(name), &mut |_, _| {}).expect("runs")
+}
+
+#[test]
+fn fast_spins_stay_bounded_and_the_reduced_model_keeps_up() {
+    // Measured with 3 modes: 0.1 % at 10 rad/s (0.06 % at 6), but 2.0 % at 20 rad/s, where the
+    // stiffened shapes depart from the non-rotating modes; the summary reports it (checked in
+    // the CLI tests), and 6 modes + static corrections bring it back to 0.05 %.
+    for (file, omega, bound) in [("fast_spin_10.toml", 10.0, 0.005), ("fast_spin_20.toml", 20.0, 0.025)] {
+        let result = run_hard(file);
+        let (full, reduced) = (response(&result, Full), response(&result, Reduced));
+        assert_eq!(full.status, Status::Ok, "{file}");
+        assert_eq!(reduced.status, Status::Ok, "{file}");
+        // Bounded: well below the beam's length, and settled after the spin-up (the late
+        // oscillation is a small fraction of the peak).
+        let p = peak(full, 0);
+        assert!(p < 2.0, "{file}: peak {p} m at {omega} rad/s");
+        let late = full.lateral(0).skip(2500).fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!(late < 0.05 * p, "{file}: late amplitude {late} m");
+        let rel = max_lateral_difference(reduced, full)[0] / p;
+        assert!(rel < bound, "{file}: reduced vs full {:.3} % of the peak", 100.0 * rel);
+    }
+    let richer = load("fast_spin_20.toml").with_basis(6, true);
+    let result = run(&richer, &mut |_, _| {}).unwrap();
+    let (full, reduced) = (response(&result, Full), response(&result, Reduced));
+    let rel = max_lateral_difference(reduced, full)[0] / peak(full, 0);
+    assert!(rel < 1e-3, "20 rad/s, 6 modes + corrections: {:.3} %", 100.0 * rel);
+    // At 10 rad/s the linear stiffened model still follows the nonlinear reference (Exudyn).
+    let result = run_hard("fast_spin_10.toml");
+    let reference = reference("spinup_10m_omega10.csv");
+    let tip = &reference["tip_v"];
+    let p = tip.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let e = max_abs_diff(response(&result, Full).lateral(0), tip) / p;
+    assert!(e < 2e-3, "10 rad/s against the nonlinear reference: {:.3} % of the peak (measured 0.055 %)", 100.0 * e);
+}
+
+#[test]
+fn abrupt_start_runs_and_says_the_deflection_is_beyond_linear_theory() {
+    let result = run_hard("abrupt_start.toml");
+    for kind in [Full, Reduced] {
+        let r = response(&result, kind);
+        assert_eq!(r.status, Status::Ok);
+        assert!(r.rows.iter().flatten().all(|x| x.is_finite()));
+        // Spinning up to 3 rad/s in 0.5 s is nearly impulsive: the linear model swings the tip by
+        // about 70 % of the beam's length, which it must not present as trustworthy.
+        assert!(r.warnings.iter().any(|w| w.contains("beyond small-deflection theory")), "{:?}", r.warnings);
+    }
+}
+
+#[test]
+fn fine_mesh_of_400_elements_is_stable_at_dt_1e_3() {
+    let fine = run_hard("fine_mesh_400.toml");
+    let f = response(&fine, Full);
+    assert_eq!(f.status, Status::Ok);
+    // Axial frequencies above 1e5 rad/s (omega dt = 100): the implicit scheme stays bounded and
+    // agrees with the 20-element model to the mesh error (h^4: about 1e-6 of the peak).
+    let coarse = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
+    let c = response(&coarse, Full);
+    let rel = max_lateral_difference(f, c)[0] / peak(c, 0);
+    assert!(rel < 1e-4, "400 vs 20 elements: {rel:e} of the peak");
+}
+
+/// E = 1/2 q'^T M q' + 1/2 q^T K_eff q - q^T f for the time-invariant system after the spin-up.
+fn energy(system: &flexbeam::assembly::LinearSystem, omega: f64, q: &[f64], v: &[f64]) -> (f64, f64) {
+    let mut k_eff = system.stiffness.clone();
+    system.effective_stiffness(&[0.0, 0.0, 0.0, omega * omega], &mut k_eff);
+    let kinetic = 0.5 * system.mass.bilinear(v, v);
+    let strain = 0.5 * k_eff.bilinear(q, q);
+    let work: f64 = q.iter().zip(&system.loads[3]).map(|(a, b)| a * b * omega * omega).sum();
+    (kinetic + strain - work, kinetic + strain.abs() + work.abs())
+}
+
+#[test]
+fn long_run_conserves_energy_to_round_off() {
+    // 1000 s of steady spin after the spin-up: gyroscopic forces do no work, so E is conserved
+    // by the exact solution, and by the average-acceleration scheme (a Cayley transform of the
+    // linear system preserves its quadratic invariant) up to round-off.
+    let s = load("long_run.toml");
+    let full = FullModel::build(&s).unwrap();
+    let reduced = ReducedModel::build(&s, &full).unwrap();
+    let t_s = 15.0;
+    for (name, system) in [("full", &full.system), ("reduced", &reduced.system)] {
+        let grid = TimeGrid { dt: s.simulation.dt, steps: s.simulation.steps, sample_every: s.output.sample_every };
+        let (mut e0, mut scale, mut drift) = (None, 0.0_f64, 0.0_f64);
+        integrate(system, &s.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
+            if sample.t >= t_s {
+                let (e, magnitude) = energy(system, 6.0, sample.q, sample.v);
+                let reference = *e0.get_or_insert(e);
+                scale = scale.max(magnitude);
+                drift = drift.max((e - reference).abs());
+            }
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let relative = drift / scale;
+        // A million steps of round-off: measured about 1e-12.
+        assert!(relative < 1e-9, "{name}: relative energy drift {relative:e} over 1000 s");
+    }
+}
+
+#[test]
+fn buckling_under_the_hubs_acceleration() {
+    // Below the critical acceleration (91.4 m/s^2 = 7.837 EI / (rho L^3)) the response stays
+    // small; above it the stiffened linear model grows and is reported as unstable.
+    let below = run_hard("buckling_80.toml");
+    let r = response(&below, Full);
+    assert_eq!(r.status, Status::Ok);
+    assert!(peak(r, 0) < 0.1, "bounded below the critical acceleration: {} m", peak(r, 0));
+    let above = run_hard("buckling_100.toml");
+    for kind in [Full, Reduced] {
+        let Status::Diverged { cause, .. } = &response(&above, kind).status else { panic!("{kind} above critical did not diverge") };
+        assert!(cause.contains("not positive definite"), "{cause}");
+    }
+}
+
+#[test]
+fn modes_find_the_critical_hub_acceleration() {
+    let dir = tempfile::tempdir().unwrap();
+    let critical = 7.837 * 14000.0 / (1.2 * 1000.0);
+    let mut lowest = vec![];
+    for factor in [0.99, 1.01] {
+        let text = std::fs::read_to_string(hard("buckling_80.toml")).unwrap().replace("[80.0, 0.01]", &format!("[{:?}, 0.0]", factor * critical));
+        let file = dir.path().join(format!("b{factor}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+            .args(["modes", file.to_str().unwrap(), "--count", "1", "--out", dir.path().to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        let md = String::from_utf8_lossy(&o.stdout).into_owned();
+        let stated: f64 = md.split("along it (buckling under the structure's own inertia) is ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        assert!((stated - critical).abs() < 0.01 * critical, "critical acceleration {stated} vs {critical}");
+        let csv = std::fs::read_to_string(dir.path().join(format!("b{factor}/modes.csv"))).unwrap();
+        let row = csv.lines().find(|l| l.contains(",stiffened,1,")).unwrap();
+        lowest.push(row.split(',').nth(3).unwrap().parse::<f64>().unwrap());
+    }
+    // The lowest (signed) frequency passes through zero between 0.99 and 1.01 of the critical load.
+    assert!(lowest[0] > 0.0 && lowest[1] < 0.0, "lowest frequencies {lowest:?}");
+}
+
+#[test]
+fn awkward_geometries_run_or_are_refused_clearly() {
+    let out = tempfile::tempdir().unwrap();
+    for (file, expected) in [
+        ("short_beam_in_chain.toml", &[0][..]),
+        ("fold_back.toml", &[0, 3][..]),
+        ("zigzag_50.toml", &[0][..]),
+        ("mixed_lengths.toml", &[2][..]),
+        ("size_2000.toml", &[0][..]),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+            .args(["run", hard(file).to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"])
+            .output()
+            .unwrap();
+        let code = o.status.code().unwrap_or(-1);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(expected.contains(&code), "{file}: exit {code}, {err}");
+        assert!(!err.contains("panicked"), "{file}: {err}");
+        if code == 2 {
+            assert!(err.contains("ill-conditioned") && err.contains("beam[1].elements"), "{file}: {err}");
+            continue;
+        }
+        let name = file.trim_end_matches(".toml");
+        for csv in ["full.csv", "reduced.csv"] {
+            let text = std::fs::read_to_string(out.path().join(name).join(csv)).unwrap();
+            assert!(text.lines().count() > 1 && !text.contains("NaN") && !text.contains("inf"), "{file} {csv}");
+        }
+        if code == 3 {
+            let summary = std::fs::read_to_string(out.path().join(name).join("summary.json")).unwrap();
+            assert!(summary.contains("\"cause\""), "{file}: a divergence comes with its cause");
+        }
+    }
+    // The mixed mesh runs once beam 1 is refined as the refusal says.
+    let text = std::fs::read_to_string(hard("mixed_lengths.toml")).unwrap().replacen("elements = 1\n", "elements = 10\n", 1);
+    let result = run_scenario(&text);
+    assert!(result.responses.iter().all(|r| r.status == Status::Ok && r.rows.iter().flatten().all(|x| x.is_finite())));
+}
+
+#[test]
+fn reduced_model_with_every_mode_is_the_full_model() {
+    // A complete modal basis is a change of coordinates, and Newmark's scheme is invariant under
+    // it: the responses agree to round-off (1e-9 of the peak allows for the conditioning of the
+    // stiffest axial modes).
+    let text = spin_up_toml(&[(10.0, 0.0, 6), (1.0, -90.0, 2)], 6.0, "modes = 24\nt_end = 10.0");
+    let result = run_scenario(&text);
+    let (full, reduced) = (response(&result, Full), response(&result, Reduced));
+    for k in 0..2 {
+        let d = max_lateral_difference(reduced, full)[k];
+        assert!(d < 1e-9 * peak(full, k), "point {k}: {d:e} m");
+    }
+}
