@@ -89,6 +89,12 @@ enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+    /// Write the full model's matrices (M, G, K, K_Gj, f_j) as JSON, for other tools.
+    Export {
+        file: PathBuf,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
     /// Natural frequencies of the rotating structure, or a Campbell diagram over a sweep.
     Modes {
         file: PathBuf,
@@ -161,6 +167,7 @@ pub fn main() -> ExitCode {
         Command::Run { file, out } => run_command(file, out, quiet),
         Command::Compare { study } => compare_command(study, quiet),
         Command::Static { file, omega, out } => static_command(file, *omega, out, quiet),
+        Command::Export { file, out } => export_command(file, out, quiet),
         Command::Modes { file, omega, sweep, count, out } => modes_command(file, *omega, sweep.as_deref(), *count, out, quiet),
     };
     match outcome {
@@ -295,6 +302,19 @@ fn static_command(file: &Path, omega: Option<f64>, out: &Path, quiet: bool) -> R
     let points: Vec<String> = (1..=scenario.beams.len()).map(|k| format!("beam{k}_end")).collect();
     let report = report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
     print_report(&report, quiet);
+    Ok(Exit::Ok)
+}
+
+fn export_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+    let scenario = load(file)?;
+    let full = crate::simulation::FullModel::build(&scenario.with_stiffening(true)).map_err(Failed::runtime)?;
+    let path = out.join(&scenario.name).join("matrices.json");
+    let value = crate::output::matrices(&full.system);
+    crate::output::write_atomic(&path, |w| serde_json::to_writer(&mut *w, &value).map_err(std::io::Error::other))
+        .map_err(Failed::runtime)?;
+    if !quiet {
+        print(&format!("wrote {} ({} DOFs)\n", path.display(), full.system.order()));
+    }
     Ok(Exit::Ok)
 }
 

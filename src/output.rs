@@ -186,3 +186,21 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<
     })?;
     staged.commit()
 }
+
+/// The linear system as JSON: dense row-major matrices `mass`, `gyroscopic`, `stiffness`,
+/// `geometric` (four, for c = (a_A1, a_A2, omega', omega^2)) and the four `loads`.
+pub fn matrices(system: &crate::assembly::LinearSystem) -> Value {
+    let dense = |m: &crate::linalg::BandMatrix| -> Value {
+        let d = m.to_dense();
+        json!((0..d.nrows()).map(|i| (0..d.ncols()).map(|j| d[(i, j)]).collect::<Vec<f64>>()).collect::<Vec<_>>())
+    };
+    json!({
+        "dofs": system.order(),
+        "equation": "M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j, c = (a_A1, a_A2, omega', omega^2)",
+        "mass": dense(&system.mass),
+        "gyroscopic": dense(&system.gyroscopic),
+        "stiffness": dense(&system.stiffness),
+        "geometric": system.geometric.as_ref().map(|kg| kg.iter().map(dense).collect::<Vec<_>>()),
+        "loads": system.loads,
+    })
+}

@@ -1,0 +1,206 @@
+#!/usr/bin/env python3
+"""flexbeam side by side with the tools a user would otherwise reach for, in one run.
+
+Run by hand (not in CI), from the repository root, after `cargo build --release`:
+
+    pip install numpy scipy exudyn
+    python3 bench/peers.py            # prints a Markdown table (paste into BENCHMARKS.md)
+
+Scene: the 10 m beam of the paper's Table 1, spun up to 6 rad/s in 15 s (eq. 30), 0-30 s.
+Error: the largest |v_tip - v_ref| over the run against the converged geometrically exact
+reference in tests/data/spinup_10m_omega6.csv (Exudyn, 128 elements, dt = 5e-4), relative to
+its peak. Time: median wall-clock of 3 runs (flexbeam: the whole process, files included).
+"""
+import csv
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FLEXBEAM = os.path.join(ROOT, "target", "release", "flexbeam")
+REFERENCE = os.path.join(ROOT, "tests", "data", "spinup_10m_omega6.csv")
+L, RHO, EI, EA, TS, OS, T_END = 10.0, 1.2, 14000.0, 2.8e7, 15.0, 6.0, 30.0
+
+
+def reference():
+    with open(REFERENCE) as f:
+        return np.array([float(r["tip_v"]) for r in csv.DictReader(f)])
+
+
+def error(v, ref):
+    n = min(len(v), len(ref))
+    return float(np.max(np.abs(np.asarray(v[:n]) - ref[:n])) / np.max(np.abs(ref)))
+
+
+def median_time(fn, runs=3):
+    times, out = [], None
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, statistics.median(times)
+
+
+def scenario(elements, dt, models, extra=""):
+    return (
+        f'name = "peer"\n[[beam]]\nlength = {L}\nangle_deg = 0.0\nelements = {elements}\n\n'
+        f'[motion]\nprofile = "spin-up"\nomega_s = {OS}\nt_s = {TS}\n\n'
+        f"[simulation]\nt_end = {T_END}\ndt = {dt}\nmodels = {json.dumps(models)}\n{extra}\n"
+    )
+
+
+def flexbeam(elements, dt, model, extra=""):
+    d = tempfile.mkdtemp()
+    path = os.path.join(d, "peer.toml")
+    with open(path, "w") as f:
+        f.write(scenario(elements, dt, [model], extra))
+
+    def once():
+        subprocess.run([FLEXBEAM, "run", path, "--out", d, "-q"], check=True)
+        with open(os.path.join(d, "peer", f"{model}.csv")) as f:
+            return [float(r["beam1_end_v"]) for r in csv.DictReader(f)]
+
+    return median_time(once)
+
+
+def theta_motion(t):
+    """omega, omega', omega^2 of the spin-up (paper eq. 30)."""
+    if t < TS:
+        w = OS / TS * (t - TS / (2 * math.pi) * math.sin(2 * math.pi * t / TS))
+        wd = OS / TS * (1 - math.cos(2 * math.pi * t / TS))
+    else:
+        w, wd = OS, 0.0
+    return w, wd
+
+
+def numpy_newmark(elements, dt):
+    """The same linear stiffened equations, exported by `flexbeam export`, integrated by a plain
+    NumPy/SciPy Newmark loop as a user might write it (dense LU, refactored while omega changes)."""
+    import scipy.linalg as sl
+
+    d = tempfile.mkdtemp()
+    path = os.path.join(d, "peer.toml")
+    with open(path, "w") as f:
+        f.write(scenario(elements, dt, ["full"]))
+    subprocess.run([FLEXBEAM, "export", path, "--out", d, "-q"], check=True)
+    with open(os.path.join(d, "peer", "matrices.json")) as f:
+        m = json.load(f)
+    M, G, K = (np.array(m[k]) for k in ("mass", "gyroscopic", "stiffness"))
+    KG = [np.array(x) for x in m["geometric"]]
+    F = [np.array(x) for x in m["loads"]]
+    tip_v = 3 * elements - 2  # v DOF of the last node (beam along a1)
+
+    def run():
+        n = M.shape[0]
+        q, v, a = np.zeros(n), np.zeros(n), np.zeros(n)
+        beta, gamma = 0.25, 0.5
+        steps, every = int(round(T_END / dt)), int(round(0.01 / dt))
+        out, last = [0.0], None
+        for s in range(1, steps + 1):
+            t = s * dt
+            w, wd = theta_motion(t)
+            Kt = K + wd * (KG[2] + G) + w * w * (KG[3] - M)
+            C = 2 * w * G
+            if last != (w, wd):
+                lu = sl.lu_factor(M + gamma * dt * C + beta * dt * dt * Kt)
+                last = (w, wd)
+            qs = q + dt * v + dt * dt * (0.5 - beta) * a
+            vs = v + dt * (1 - gamma) * a
+            f = wd * F[2] + w * w * F[3]
+            a = sl.lu_solve(lu, f - C @ vs - Kt @ qs)
+            q, v = qs + beta * dt * dt * a, vs + gamma * dt * a
+            if s % every == 0:
+                out.append(q[tip_v])
+        return out
+
+    return median_time(run, runs=1)
+
+
+def exudyn_beam(elements, dt):
+    """Exudyn's geometrically exact 2D beam (ObjectBeamGeometricallyExact2D), root rotation
+    prescribed through a coordinate constraint whose offset a pre-step hook sets."""
+    import exudyn as exu
+    from exudyn.itemInterface import CoordinateConstraint, MarkerNodeCoordinate, NodePointGround, NodeRigidBody2D
+    from exudyn.itemInterface import ObjectBeamGeometricallyExact2D, SensorNode
+
+    def theta(t):
+        if t < TS:
+            k = TS / (2 * math.pi)
+            return OS / TS * (0.5 * t * t + k * k * (math.cos(t / k) - 1))
+        return OS * (0.5 * TS + (t - TS))
+
+    def run():
+        sc = exu.SystemContainer()
+        mbs = sc.AddSystem()
+        nodes = [mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[i * L / elements, 0, 0])) for i in range(elements + 1)]
+        for i in range(elements):
+            mbs.AddObject(ObjectBeamGeometricallyExact2D(
+                nodeNumbers=[nodes[i], nodes[i + 1]], length=L / elements, massPerLength=RHO,
+                crossSectionInertia=RHO * 2e-7 / 4e-4, bendingStiffness=EI, axialStiffness=EA, shearStiffness=10 * EA))
+        ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=mbs.AddNode(NodePointGround()), coordinate=0))
+        rotation = None
+        for c in range(3):
+            marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=c))
+            obj = mbs.AddObject(CoordinateConstraint(markerNumbers=[ground, marker]))
+            rotation = obj if c == 2 else rotation
+
+        def pre_step(mbs, t):
+            mbs.SetObjectParameter(rotation, "offset", theta(t))
+            return True
+
+        mbs.SetPreStepUserFunction(pre_step)
+        sensor = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True, outputVariableType=exu.OutputVariableType.Position))
+        mbs.Assemble()
+        ss = exu.SimulationSettings()
+        ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
+        ss.timeIntegration.endTime = T_END
+        ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
+        ss.timeIntegration.newton.relativeTolerance = 1e-10
+        ss.timeIntegration.newton.useModifiedNewton = True
+        ss.linearSolverType = exu.LinearSolverType.EigenSparse
+        ss.timeIntegration.verboseMode = 0
+        ss.solution.file.write = False
+        ss.solution.sensors.writePeriod = 0.01
+        exu.SolveDynamic(mbs, ss)
+        data = mbs.GetSensorStoredData(sensor)
+        th = np.array([theta(t) for t in data[:, 0]])
+        return list(-np.sin(th) * data[:, 1] + np.cos(th) * data[:, 2])
+
+    return median_time(run, runs=1)
+
+
+def main():
+    if not os.path.exists(FLEXBEAM):
+        sys.exit("build first: cargo build --release")
+    ref = reference()
+    rows = []
+    for label, fn in [
+        ("flexbeam reduced, 3 modes, 20 el, dt 1e-3", lambda: flexbeam(20, 1e-3, "reduced")),
+        ("flexbeam reduced, 3 modes + corrections, dt 1e-2", lambda: flexbeam(20, 1e-2, "reduced", "correction_modes = true")),
+        ("flexbeam full, 20 el, dt 1e-3", lambda: flexbeam(20, 1e-3, "full")),
+        ("flexbeam full, 20 el, dt 1e-2", lambda: flexbeam(20, 1e-2, "full")),
+        ("flexbeam nonlinear, 40 el, dt 1e-3", lambda: flexbeam(40, 1e-3, "nonlinear")),
+        ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(20, 1e-3)),
+        ("Exudyn geometrically exact 2D beam, 16 el, dt 1e-3", lambda: exudyn_beam(16, 1e-3)),
+    ]:
+        try:
+            v, t = fn()
+            rows.append((label, t, error(v, ref)))
+        except Exception as e:  # a peer that is not installed is reported, not fatal
+            rows.append((label, float("nan"), float("nan")))
+            print(f"{label}: {e}", file=sys.stderr)
+        print(f"{label}: {rows[-1][1]:.3f} s, error {100 * rows[-1][2]:.3f} %", file=sys.stderr)
+    print("| model | wall-clock (s) | max error / peak |\n| --- | --- | --- |")
+    for label, t, e in rows:
+        print(f"| {label} | {t:.3f} | {100 * e:.3f} % |")
+
+
+if __name__ == "__main__":
+    main()
