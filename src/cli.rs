@@ -89,6 +89,8 @@ enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+    /// For a scenario with simulation.model = "auto": print the chosen model and its estimates.
+    Plan { file: PathBuf },
     /// Write the full model's matrices (M, G, K, K_Gj, f_j) as JSON, for other tools.
     Export {
         file: PathBuf,
@@ -168,6 +170,7 @@ pub fn main() -> ExitCode {
         Command::Compare { study } => compare_command(study, quiet),
         Command::Static { file, omega, out } => static_command(file, *omega, out, quiet),
         Command::Export { file, out } => export_command(file, out, quiet),
+        Command::Plan { file } => plan_command(file, quiet),
         Command::Modes { file, omega, sweep, count, out } => modes_command(file, *omega, sweep.as_deref(), *count, out, quiet),
     };
     match outcome {
@@ -194,7 +197,18 @@ fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
 }
 
 fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
-    let scenario = Scenario::from_file(file).map_err(Failed::bad_input)?;
+    let mut scenario = Scenario::from_file(file).map_err(Failed::bad_input)?;
+    let plan = match scenario.auto {
+        Some(_) => {
+            let plan = plan_of(&scenario, file)?;
+            if !quiet {
+                print(&plan.describe());
+            }
+            scenario = plan.scenario.clone();
+            Some(plan)
+        }
+        None => None,
+    };
     let steps = scenario.simulation.steps as u64;
     let mut bars: Vec<(ModelKind, ProgressBar)> = Vec::new();
     let result = run(&scenario, &mut |kind, step| {
@@ -210,7 +224,7 @@ fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     if let Some((_, b)) = bars.last() {
         b.finish_and_clear();
     }
-    let written = write_run(out, &scenario, &result).map_err(Failed::runtime)?;
+    let written = write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
     if !quiet {
         print(&render_run(&scenario, &result, &written));
     }
@@ -302,6 +316,21 @@ fn static_command(file: &Path, omega: Option<f64>, out: &Path, quiet: bool) -> R
     let points: Vec<String> = (1..=scenario.beams.len()).map(|k| format!("beam{k}_end")).collect();
     let report = report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
     print_report(&report, quiet);
+    Ok(Exit::Ok)
+}
+
+fn plan_of(scenario: &Scenario, file: &Path) -> Result<crate::auto::Plan, Failed> {
+    if scenario.auto.is_none() {
+        return Err(Failed::bad_input(anyhow::anyhow!("{}: simulation.model is not \"auto\": there is nothing to plan", file.display())));
+    }
+    crate::auto::plan(scenario).map_err(Failed::runtime)
+}
+
+fn plan_command(file: &Path, quiet: bool) -> Result<Exit, Failed> {
+    let plan = plan_of(&load(file)?, file)?;
+    if !quiet {
+        print(&plan.describe());
+    }
     Ok(Exit::Ok)
 }
 

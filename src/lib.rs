@@ -9,6 +9,7 @@
 //! the command line on top.
 
 pub mod assembly;
+pub mod auto;
 pub mod cli;
 pub mod element;
 pub mod integrate;

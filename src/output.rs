@@ -172,14 +172,18 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
     out
 }
 
-/// Writes `DIR/<name>/{full,reduced}.csv` and `summary.json`; all or nothing.
-pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
+/// Writes `DIR/<name>/{full,reduced,nonlinear}.csv` and `summary.json` (with the `auto` section
+/// when flexbeam chose the model); all or nothing.
+pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Option<Value>) -> Result<Vec<PathBuf>, OutputError> {
     let folder = dir.join(&scenario.name);
     let mut staged = Staged::default();
     for response in &result.responses {
         staged.add(&folder.join(format!("{}.csv", response.model.name())), |w| write_response(w, response))?;
     }
-    let summary = summary(scenario, result);
+    let mut summary = summary(scenario, result);
+    if let Some(auto) = auto {
+        summary["auto"] = auto;
+    }
     staged.add(&folder.join("summary.json"), |w| {
         serde_json::to_writer_pretty(&mut *w, &summary)?;
         writeln!(w)

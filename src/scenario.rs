@@ -28,7 +28,7 @@ pub struct MaterialFile {
 pub struct BeamFile {
     pub length: f64,
     pub angle_deg: f64,
-    pub elements: i64,
+    pub elements: Option<i64>,
     pub material: Option<MaterialFile>,
 }
 
@@ -55,6 +55,8 @@ pub struct MotionFile {
 #[derive(Debug, Default, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationFile {
+    pub model: Option<String>,
+    pub tolerance: Option<f64>,
     pub t_end: Option<f64>,
     pub dt: Option<f64>,
     pub models: Option<Vec<String>>,
@@ -145,6 +147,18 @@ pub struct Output {
     pub recovery: Recovery,
 }
 
+/// `model = "auto"`: what flexbeam is to choose, and the accuracy it must deliver.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AutoRequest {
+    /// Largest tip-deflection error allowed, relative to its peak.
+    pub tolerance: f64,
+    /// Which values the file gave (those are respected): elements per beam, dt, modes, stiffening.
+    pub elements_given: Vec<bool>,
+    pub dt_given: bool,
+    pub modes_given: bool,
+    pub stiffening_given: bool,
+}
+
 /// A validated scenario, ready to build and run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -155,6 +169,9 @@ pub struct Scenario {
     pub motion: HubMotion,
     pub simulation: Simulation,
     pub output: Output,
+    /// Present when the file asks flexbeam to choose the model (`simulation.model = "auto"`); the
+    /// values above are then placeholders until [`crate::auto::plan`] fills them in.
+    pub auto: Option<AutoRequest>,
 }
 
 /// What is wrong with a scenario.
@@ -336,20 +353,37 @@ impl Validator<'_> {
             Some(n) => n,
             None => default_name.to_owned(),
         };
+        let sim_raw = raw.simulation.clone().unwrap_or_default();
+        let auto = match sim_raw.model.as_deref() {
+            None | Some("given") => {
+                if sim_raw.tolerance.is_some() {
+                    return Err(self.invalid("simulation.tolerance", "only applies with simulation.model = \"auto\""));
+                }
+                false
+            }
+            Some("auto") => true,
+            Some(other) => {
+                return Err(self.invalid("simulation.model", format!("unknown value {other:?}; expected \"auto\" or \"given\"")))
+            }
+        };
         let material = self.material("material", Material::PAPER, raw.material)?;
         if raw.beam.is_empty() {
             return Err(self.invalid("beam", "the structure needs at least one [[beam]]"));
         }
         let mut beams = Vec::with_capacity(raw.beam.len());
+        let elements_given: Vec<bool> = raw.beam.iter().map(|b| b.elements.is_some()).collect();
         for (i, b) in raw.beam.into_iter().enumerate() {
             let key = |k: &str| format!("beam[{}].{k}", i + 1);
             let length = self.positive(&key("length"), b.length)?;
             let angle = self.finite(&key("angle_deg"), b.angle_deg)?.to_radians();
-            if b.elements < 1 {
-                return Err(self.invalid(key("elements"), format!("must be at least 1, got {}", b.elements)));
-            }
+            let elements = match b.elements {
+                Some(n) if n < 1 => return Err(self.invalid(key("elements"), format!("must be at least 1, got {n}"))),
+                Some(n) => n,
+                None if auto => 1,
+                None => return Err(self.invalid(key("elements"), "is required (or let flexbeam choose: simulation.model = \"auto\")")),
+            };
             let material = self.material(&key("material"), material, b.material)?;
-            beams.push(Beam { length, angle, elements: b.elements as usize, material });
+            beams.push(Beam { length, angle, elements: elements as usize, material });
         }
         let total_elements: f64 = beams.iter().map(|b| b.elements as f64).sum();
         let full_bytes = NODE_DOFS as f64 * total_elements * BYTES_PER_FULL_DOF;
@@ -368,7 +402,23 @@ impl Validator<'_> {
         self.conditioning(&beams)?;
 
         let motion = self.motion(raw.motion)?;
-        let simulation = self.simulation(raw.simulation.unwrap_or_default(), dofs)?;
+        let auto = if auto {
+            let tolerance = self.positive("simulation.tolerance", sim_raw.tolerance.unwrap_or(1e-3))?;
+            if tolerance >= 1.0 {
+                return Err(self.invalid("simulation.tolerance", format!("is relative to the peak deflection and must be below 1, got {tolerance}")));
+            }
+            Some(AutoRequest {
+                tolerance,
+                elements_given,
+                dt_given: sim_raw.dt.is_some(),
+                modes_given: sim_raw.modes.is_some(),
+                stiffening_given: sim_raw.stiffening.is_some(),
+            })
+        } else {
+            None
+        };
+        // With model = "auto" the mesh is not known yet: modes are checked against it once chosen.
+        let simulation = self.simulation(raw.simulation.unwrap_or_default(), if auto.is_some() { usize::MAX } else { dofs })?;
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
         let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * (1.0 + 2.0 * beams.len() as f64) * 8.0;
         if rows_bytes > MEMORY_LIMIT_BYTES {
@@ -377,7 +427,7 @@ impl Validator<'_> {
                 format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
             ));
         }
-        Ok(Scenario { name, description: raw.description, beams, motion, simulation, output })
+        Ok(Scenario { name, description: raw.description, beams, motion, simulation, output, auto })
     }
 
     /// Refuses meshes whose element lengths differ by more than [`MAX_ELEMENT_LENGTH_RATIO`]:

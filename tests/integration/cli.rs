@@ -199,3 +199,23 @@ fn an_interrupted_run_leaves_no_result_file() {
         .unwrap_or_default();
     assert!(files.iter().all(|f| f.starts_with(".flexbeam-")), "no result file, complete or partial: {files:?}");
 }
+
+#[test]
+fn auto_run_reports_its_choices() {
+    let out = tempfile::tempdir().unwrap();
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let o = flexbeam(&["run", file.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("auto model for tolerance 1e-3") && stdout.contains("estimated error"), "{stdout}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m_auto/summary.json")).unwrap()).unwrap();
+    let choices = summary["auto"]["choices"].as_array().unwrap();
+    let whats: Vec<&str> = choices.iter().map(|c| c["what"].as_str().unwrap()).collect();
+    assert_eq!(whats, ["elements", "stiffening", "modes", "dt", "model"]);
+    assert!(choices.iter().all(|c| !c["reason"].as_str().unwrap().is_empty()));
+    assert_eq!(summary["auto"]["meets_tolerance"], true);
+    let plan = flexbeam(&["plan", file.to_str().unwrap()]);
+    assert_eq!(plan.status.code(), Some(0));
+    let not_auto = flexbeam(&["plan", &shipped("straight_10m.toml")]);
+    assert_eq!(not_auto.status.code(), Some(2));
+}

@@ -1,6 +1,7 @@
 //! flexbeam's integration tests: one binary, a module per area.
 
 mod analytic;
+mod auto;
 mod cli;
 mod common;
 mod fuzz;

@@ -1,0 +1,68 @@
+//! `simulation.model = "auto"`: the chosen model meets the stated tolerance against the
+//! converged model, costs a small fraction of it, and says when the linear theory cannot.
+
+use std::path::PathBuf;
+
+use flexbeam::auto::plan;
+use flexbeam::scenario::Scenario;
+use flexbeam::simulation::{max_lateral_difference, run, Response};
+
+use crate::common::*;
+
+fn auto_scenario(file: &str, tolerance: f64) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto").join(file);
+    let text = std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", &format!("tolerance = {tolerance:e}"));
+    Scenario::from_toml(&text, &path, "auto").unwrap()
+}
+
+/// Error of every beam end's lateral deflection, relative to the largest peak of the structure
+/// (the tolerance's definition).
+fn error(a: &Response, b: &Response) -> f64 {
+    let peak = (0..b.points.len()).map(|k| peak(b, k)).fold(0.0, f64::max);
+    max_lateral_difference(a, b).into_iter().fold(0.0, f64::max) / peak
+}
+
+#[test]
+fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
+    for (file, beams) in [("right_angle_auto.toml", &[(10.0, 0.0, 80), (1.0, -90.0, 8)][..]), ("straight_10m_auto.toml", &[(10.0, 0.0, 80)][..])] {
+        // The converged linear model: 0.125 m elements, dt = 3.125e-4 (mesh and step errors far
+        // below 1e-5 of the peak, from the convergence studies).
+        let converged = run_scenario(&spin_up_toml(beams, 6.0, "models = [\"full\"]\ndt = 3.125e-4"));
+        let reference = &converged.responses[0];
+        let reference_work = (reference.dofs * reference.stats.steps) as f64;
+        for tolerance in [1e-2, 1e-3, 1e-4] {
+            let p = plan(&auto_scenario(file, tolerance)).unwrap();
+            let result = run(&p.scenario, &mut |_, _| {}).unwrap();
+            let r = &result.responses[0];
+            let e = error(r, reference);
+            assert!(e < tolerance, "{file} at {tolerance:e}: true error {e:.2e}\n{}", p.describe());
+            assert!(p.estimated_error < tolerance, "{file}: the estimate itself is within the tolerance");
+            // Cost as work (coordinates x steps), not wall-clock: under 1 % of the converged model.
+            let work = (r.dofs * r.stats.steps) as f64 / reference_work;
+            assert!(work < 0.01, "{file} at {tolerance:e}: {:.2} % of the converged model's work", 100.0 * work);
+        }
+    }
+}
+
+#[test]
+fn auto_says_when_the_linear_theory_cannot_deliver() {
+    // The linear and the nonlinear model differ by several 1e-4 of the peak in the 6 rad/s
+    // spin-up (0.03-0.05 % against Exudyn): 1e-3 is within reach, 1e-4 is not.
+    let loose = plan(&auto_scenario("right_angle_auto.toml", 1e-3)).unwrap();
+    assert!(loose.meets_tolerance, "{}", loose.describe());
+    let tight = plan(&auto_scenario("right_angle_auto.toml", 1e-4)).unwrap();
+    assert!(!tight.meets_tolerance && tight.describe().contains("cannot deliver"), "{}", tight.describe());
+    assert!(tight.linearization.unwrap() > 1e-4);
+}
+
+#[test]
+fn given_values_are_respected() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 12\n").replace("t_end = 30.0", "t_end = 30.0\ndt = 5e-3\nstiffening = true");
+    let p = plan(&Scenario::from_toml(&text, &path, "given").unwrap()).unwrap();
+    assert_eq!(p.scenario.beams[0].elements, 12);
+    assert_eq!(p.scenario.simulation.dt, 5e-3);
+    assert!(p.scenario.simulation.stiffening);
+    let json = p.to_json();
+    assert_eq!(json["choices"].as_array().unwrap().len(), 5);
+}
