@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::output::{peak_lateral, write_run};
+use crate::output::{duration, peak_lateral, write_run};
 use crate::report::{self, ConvergenceKind, Report};
 use crate::study;
 use crate::scenario::{ModelKind, Scenario};
@@ -376,17 +376,6 @@ fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: us
     let report = report::modes(&out.join(&scenario.name), &scenario, &study).map_err(Failed::runtime)?;
     print_report(&report, quiet);
     Ok(Exit::Ok)
-}
-
-/// Seconds as a short human string.
-pub fn duration(s: f64) -> String {
-    if s < 1e-3 {
-        format!("{:.1} us", s * 1e6)
-    } else if s < 1.0 {
-        format!("{:.2} ms", s * 1e3)
-    } else {
-        format!("{s:.2} s")
-    }
 }
 
 /// The human summary of a run.

@@ -10,8 +10,9 @@
 use std::ops::ControlFlow;
 
 use crate::assembly::LinearSystem;
+use crate::blocklu::{BlockLu, BlockOperand};
 use crate::element::LOAD_TERMS;
-use crate::linalg::{BandLu, BandMatrix, Singular};
+use crate::linalg::{BandLu, BandMatrix, LuOperand, Singular};
 use crate::motion::{HubMotion, MotionState};
 
 /// Newmark parameters.
@@ -74,11 +75,7 @@ where
     let dt = grid.dt;
     let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut rhs = vec![0.0; n];
-    let active = motion.active_loads();
-    let stiffness = Affine::stiffness(system, active);
-    let mut lu = BandLu::new(&system.stiffness);
-    let effective = Affine::effective(system, active, beta * dt * dt, gamma * dt).map(|a| lu.operand(a));
-    let mut k_t = system.stiffness.clone();
+    let mut kernel = Kernel::new(system, motion.active_loads(), beta * dt * dt, gamma * dt);
     let mut stats = IntegrationStats::default();
 
     // Initial acceleration from M a0 = f(0) (q0 = v0 = 0).
@@ -98,8 +95,7 @@ where
         let t = step as f64 * dt;
         let state = motion.state(t);
         if factored != Some(state) {
-            stiffness.evaluate(&state, &mut k_t);
-            lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, a)| (x.of(&state), a)))?;
+            kernel.update(&state)?;
             stats.factorisations += 1;
             factored = Some(state);
         }
@@ -109,9 +105,8 @@ where
             v[i] += dt * (1.0 - gamma) * a[i];
         }
         system.load(&state.c, &mut rhs);
-        k_t.mul_add(-1.0, &q, &mut rhs);
-        system.gyroscopic.mul_add(-2.0 * state.omega, &v, &mut rhs);
-        lu.solve_in_place(&mut rhs);
+        kernel.subtract_forces(state.omega, &q, &v, &mut rhs);
+        kernel.solve_in_place(&mut rhs);
         for i in 0..n {
             a[i] = rhs[i];
             q[i] += beta * dt * dt * a[i];
@@ -123,6 +118,117 @@ where
         }
     }
     Ok(stats)
+}
+
+/// The time loop's linear algebra: the motion-dependent matrices `K(t)` and
+/// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)` in the layout of the fastest kernel that fits,
+/// with the factorisation of S. Every chain's matrices are block-tridiagonal in 3 x 3 node
+/// blocks (so are reduced models of 3 or 6 coordinates): those get the block kernel; anything
+/// else, or a block factorisation that meets a nearly singular pivot block, gets the band LU
+/// with partial pivoting.
+enum Kernel {
+    Block {
+        stiffness: Affine<BlockOperand>,
+        effective: Affine<BlockOperand>,
+        gyroscopic: BlockOperand,
+        k_t: BlockOperand,
+        lu: BlockLu,
+        /// Built on first need.
+        fallback: Option<Box<Kernel>>,
+        parts: BandParts,
+    },
+    Band { stiffness: Affine, effective: Affine<LuOperand>, gyroscopic: BandMatrix, k_t: BandMatrix, lu: BandLu },
+}
+
+/// What the band kernel is built from.
+struct BandParts {
+    stiffness: Affine,
+    effective: Affine,
+    gyroscopic: BandMatrix,
+}
+
+impl Kernel {
+    fn new(system: &LinearSystem, active: [bool; LOAD_TERMS], beta_dt2: f64, gamma_dt: f64) -> Kernel {
+        let parts = BandParts {
+            stiffness: Affine::stiffness(system, active),
+            effective: Affine::effective(system, active, beta_dt2, gamma_dt),
+            gyroscopic: system.gyroscopic.clone(),
+        };
+        let blocks = |a: &Affine| -> Option<Affine<BlockOperand>> {
+            let constant = BlockOperand::from_band(&a.constant)?;
+            let terms = a.terms.iter().map(|(x, m)| BlockOperand::from_band(m).map(|b| (*x, b))).collect::<Option<Vec<_>>>()?;
+            Some(Affine { constant, terms })
+        };
+        match (blocks(&parts.stiffness), blocks(&parts.effective), BlockOperand::from_band(&parts.gyroscopic)) {
+            (Some(stiffness), Some(effective), Some(gyroscopic)) => Kernel::Block {
+                k_t: stiffness.constant.clone(),
+                lu: BlockLu::new(system.order() / 3),
+                stiffness,
+                effective,
+                gyroscopic,
+                fallback: None,
+                parts,
+            },
+            _ => Kernel::band(parts),
+        }
+    }
+
+    fn band(parts: BandParts) -> Kernel {
+        let lu = BandLu::new(&parts.gyroscopic);
+        Kernel::Band {
+            effective: parts.effective.map(|a| lu.operand(a)),
+            k_t: parts.stiffness.constant.clone(),
+            stiffness: parts.stiffness,
+            gyroscopic: parts.gyroscopic,
+            lu,
+        }
+    }
+
+    /// Evaluates K(t) and factors S(t) for the motion state.
+    fn update(&mut self, state: &MotionState) -> Result<(), Singular> {
+        match self {
+            Kernel::Block { stiffness, effective, k_t, lu, fallback, parts, .. } => {
+                if let Some(band) = fallback {
+                    return band.update(state);
+                }
+                k_t.assign_combination(&stiffness.constant, stiffness.terms.iter().map(|(x, m)| (x.of(state), m)));
+                if !lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m))) {
+                    let parts = BandParts { stiffness: parts.stiffness.map(|m| m.clone()), effective: parts.effective.map(|m| m.clone()), gyroscopic: parts.gyroscopic.clone() };
+                    let mut band = Kernel::band(parts);
+                    band.update(state)?;
+                    *fallback = Some(Box::new(band));
+                }
+                Ok(())
+            }
+            Kernel::Band { stiffness, effective, k_t, lu, .. } => {
+                stiffness.evaluate(state, k_t);
+                lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m)))
+            }
+        }
+    }
+
+    /// `rhs -= K(t) q + 2 omega G v`.
+    fn subtract_forces(&self, omega: f64, q: &[f64], v: &[f64], rhs: &mut [f64]) {
+        match self {
+            Kernel::Block { fallback: Some(band), .. } => band.subtract_forces(omega, q, v, rhs),
+            Kernel::Block { k_t, gyroscopic, .. } => {
+                k_t.mul_add(-1.0, q, rhs);
+                gyroscopic.mul_add(-2.0 * omega, v, rhs);
+            }
+            Kernel::Band { k_t, gyroscopic, .. } => {
+                k_t.mul_add(-1.0, q, rhs);
+                gyroscopic.mul_add(-2.0 * omega, v, rhs);
+            }
+        }
+    }
+
+    fn solve_in_place(&self, rhs: &mut [f64]) {
+        match self {
+            Kernel::Block { fallback: Some(band), .. } => band.solve_in_place(rhs),
+            Kernel::Block { lu, .. } => lu.solve_in_place(rhs),
+            Kernel::Band { lu, .. } => lu.solve_in_place(rhs),
+        }
+    }
 }
 
 /// The scalars through which the matrices depend on the motion.
@@ -157,7 +263,7 @@ struct Affine<T = BandMatrix> {
 
 impl<T> Affine<T> {
     /// The same combination with every matrix converted.
-    fn map<U>(self, f: impl Fn(&T) -> U) -> Affine<U> {
+    fn map<U>(&self, f: impl Fn(&T) -> U) -> Affine<U> {
         Affine { constant: f(&self.constant), terms: self.terms.iter().map(|(x, a)| (*x, f(a))).collect() }
     }
 }

@@ -10,6 +10,7 @@
 
 pub mod assembly;
 pub mod auto;
+pub mod blocklu;
 pub mod cli;
 pub mod element;
 pub mod integrate;

@@ -68,6 +68,17 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Resul
     staged.commit().map(|_| ())
 }
 
+/// Seconds as a short human string: "12.3 µs", "4.56 ms", "7.89 s".
+pub fn duration(s: f64) -> String {
+    if s < 1e-3 {
+        format!("{:.1} µs", s * 1e6)
+    } else if s < 1.0 {
+        format!("{:.2} ms", s * 1e3)
+    } else {
+        format!("{s:.2} s")
+    }
+}
+
 /// Formats a number for the CSVs: ten significant digits, scientific, deterministic.
 pub fn number(x: f64) -> String {
     format!("{x:.9e}")

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::output::{number, write_atomic, write_csv, OutputError};
+use crate::output::{duration, number, write_atomic, write_csv, OutputError};
 use crate::plot::{write_figure, Figure, Series, Style};
 use crate::scenario::Scenario;
 use crate::simulation::{Response, Status};
@@ -33,17 +33,6 @@ fn write_table(dir: &Path, stem: &str, header: &[&str], rows: &[Vec<String>], md
     let md_path = dir.join(format!("{stem}.md"));
     write_atomic(&md_path, |w| w.write_all(md.as_bytes()))?;
     Ok(vec![csv, md_path])
-}
-
-/// Seconds, short.
-fn secs(s: f64) -> String {
-    if s < 1e-3 {
-        format!("{:.1} µs", s * 1e6)
-    } else if s < 1.0 {
-        format!("{:.2} ms", s * 1e3)
-    } else {
-        format!("{s:.2} s")
-    }
 }
 
 fn percent(x: f64) -> String {
@@ -94,12 +83,12 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
                     0 => r.modes.to_string(),
                     c => format!("{} + {c}", r.modes),
                 },
-                secs(r.assembly_s),
-                secs(r.modal_s),
-                secs(r.full_integration_s),
-                secs(r.reduced_integration_s),
-                secs(r.full_s()),
-                secs(r.reduced_s()),
+                duration(r.assembly_s),
+                duration(r.modal_s),
+                duration(r.full_integration_s),
+                duration(r.reduced_integration_s),
+                duration(r.full_s()),
+                duration(r.reduced_s()),
                 format!("{:.1}", r.speedup()),
                 r.point.clone(),
                 format!("{:.3e}", r.max_abs_diff_m),
@@ -139,7 +128,7 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
     let mut written = write_table(dir, "table2", &header, &csv_rows, &md)?;
     let (f0, f1) = rows.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), r| (a.min(r.full_s()), b.max(r.full_s())));
     let mut figure = Figure::new(
-        format!("Reduced models: time against error (full models: {} to {})", secs(f0), secs(f1)),
+        format!("Reduced models: time against error (full models: {} to {})", duration(f0), duration(f1)),
         "reduced simulation time (s)",
         "max |reduced - full| / peak",
     );
@@ -438,7 +427,7 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
                 (_, Some(e)) => format!("{e:.2e} m ({})", percent(e / study.peak_m)),
                 (_, None) => String::new(),
             };
-            vec![r.label.clone(), r.dofs.to_string(), format!("{} ({} runs)", secs(r.time_s), r.runs), err(r.max_error_m), err(r.mean_error_m)]
+            vec![r.label.clone(), r.dofs.to_string(), format!("{} ({} runs)", duration(r.time_s), r.runs), err(r.max_error_m), err(r.mean_error_m)]
         })
         .collect();
     let mut md = format!(

@@ -191,8 +191,9 @@ pub const MAX_ELEMENT_LENGTH_RATIO: f64 = 1e3;
 /// The largest model flexbeam agrees to build, in bytes of working memory.
 pub const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
 
-/// Working memory of a full model per DOF: nine band matrices of width 11 and an LU of width 16.
-const BYTES_PER_FULL_DOF: f64 = (9.0 * 11.0 + 16.0 + 16.0) * 8.0;
+/// Working memory of a full model per DOF: nine band matrices of width 11, an LU of width 16
+/// with its operands, and the time loop's 3 x 3 block copies (about 100 numbers per DOF).
+const BYTES_PER_FULL_DOF: f64 = (9.0 * 11.0 + 16.0 + 16.0 + 100.0) * 8.0;
 
 impl Scenario {
     /// Reads and validates a scenario file.
