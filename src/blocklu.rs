@@ -63,6 +63,24 @@ impl BlockOperand {
         }
     }
 
+    /// `y += alpha A x + beta B x2` in one pass (B of the same shape).
+    pub fn mul_add2(&self, alpha: f64, x: &[f64], other: &BlockOperand, beta: f64, x2: &[f64], y: &mut [f64]) {
+        let nodes = self.0.len();
+        let get = |x: &[f64], i: usize| Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+        for (i, ([l, d, u], [bl, bd, bu])) in self.0.iter().zip(&other.0).enumerate() {
+            let mut s = d * get(x, i) * alpha + bd * get(x2, i) * beta;
+            if i > 0 {
+                s += l * get(x, i - 1) * alpha + bl * get(x2, i - 1) * beta;
+            }
+            if i + 1 < nodes {
+                s += u * get(x, i + 1) * alpha + bu * get(x2, i + 1) * beta;
+            }
+            for r in 0..3 {
+                y[3 * i + r] += s[r];
+            }
+        }
+    }
+
     /// `y += alpha A x`.
     pub fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]) {
         let nodes = self.0.len();
@@ -82,8 +100,28 @@ impl BlockOperand {
     }
 }
 
-/// A block is treated as singular when |det| falls below this times the product of its row norms.
-const BLOCK_PIVOT_TOLERANCE: f64 = 1e-10;
+/// A block is treated as singular when |det| falls below this times its largest entry cubed.
+const BLOCK_PIVOT_TOLERANCE: f64 = 1e-12;
+
+/// The inverse of a 3 x 3 matrix by its adjugate, or `None` when it is nearly singular.
+fn inverse(d: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let c = |r0: usize, r1: usize, c0: usize, c1: usize| d[(r0, c0)] * d[(r1, c1)] - d[(r0, c1)] * d[(r1, c0)];
+    // Transposed cofactors.
+    let adj = Matrix3::new(
+        c(1, 2, 1, 2),
+        -c(0, 2, 1, 2),
+        c(0, 1, 1, 2),
+        -c(1, 2, 0, 2),
+        c(0, 2, 0, 2),
+        -c(0, 1, 0, 2),
+        c(1, 2, 0, 1),
+        -c(0, 2, 0, 1),
+        c(0, 1, 0, 1),
+    );
+    let det = d[(0, 0)] * adj[(0, 0)] + d[(0, 1)] * adj[(1, 0)] + d[(0, 2)] * adj[(2, 0)];
+    let scale = d.amax().powi(3);
+    (det.abs() > BLOCK_PIVOT_TOLERANCE * scale && det.is_finite()).then(|| adj / det)
+}
 
 /// The factors: `W_i` and `D'_i^-1` per node, and the upper blocks.
 #[derive(Clone, Debug)]
@@ -115,12 +153,7 @@ impl BlockLu {
                 d -= w * up;
                 self.multipliers[i] = w;
             }
-            let scale: f64 = (0..3).map(|r| d.row(r).norm()).product();
-            let det = d.determinant();
-            if !(det.abs() > BLOCK_PIVOT_TOLERANCE * scale) {
-                return false;
-            }
-            let Some(inv) = d.try_inverse() else { return false };
+            let Some(inv) = inverse(&d) else { return false };
             self.inverses[i] = inv;
             previous = Some((inv, upper));
         }
@@ -174,6 +207,14 @@ mod tests {
         for (p, q) in x.iter().zip(&y) {
             assert!((p - q).abs() < 1e-12 * q.abs().max(1.0), "{p} vs {q}");
         }
+    }
+
+    #[test]
+    fn closed_form_inverse() {
+        let d = Matrix3::new(4.0, 1.0, -2.0, 0.5, 3.0, 1.0, -1.0, 2.0, 5.0);
+        let inv = inverse(&d).unwrap();
+        assert!((inv * d - Matrix3::identity()).amax() < 1e-14);
+        assert!(inverse(&Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0)).is_none());
     }
 
     #[test]

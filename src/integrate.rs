@@ -211,10 +211,7 @@ impl Kernel {
     fn subtract_forces(&self, omega: f64, q: &[f64], v: &[f64], rhs: &mut [f64]) {
         match self {
             Kernel::Block { fallback: Some(band), .. } => band.subtract_forces(omega, q, v, rhs),
-            Kernel::Block { k_t, gyroscopic, .. } => {
-                k_t.mul_add(-1.0, q, rhs);
-                gyroscopic.mul_add(-2.0 * omega, v, rhs);
-            }
+            Kernel::Block { k_t, gyroscopic, .. } => k_t.mul_add2(-1.0, q, gyroscopic, -2.0 * omega, v, rhs),
             Kernel::Band { k_t, gyroscopic, .. } => {
                 k_t.mul_add(-1.0, q, rhs);
                 gyroscopic.mul_add(-2.0 * omega, v, rhs);
