@@ -106,6 +106,47 @@ impl Shape {
     }
 }
 
+/// Second-order kinematics of one element (issue 8): the vector from the deformed first node to
+/// the deformed second node, `int_0^l (1 + u'(x)) (cos psi, sin psi) dx` with
+/// `psi = theta + v'(x)`, by 4-point Gauss quadrature. It keeps the foreshortening
+/// `-1/2 int v'^2 dx` that a linear displacement field drops, and carries the rotation of a
+/// joint to the next beam.
+#[derive(Clone, Debug)]
+pub struct ChordRule {
+    /// Per Gauss point: the weight w l, and the rows giving u' and v' from hub-frame DOFs.
+    points: [(f64, RowVector6<f64>, RowVector6<f64>); 4],
+    /// cos and sin of the beam angle theta.
+    cos: f64,
+    sin: f64,
+}
+
+impl ChordRule {
+    /// The deformed chord for hub-frame element DOFs `d`, m.
+    pub fn chord(&self, d: &Vector6<f64>) -> [f64; 2] {
+        self.points.iter().fold([0.0, 0.0], |acc, (wl, du, dv)| {
+            let stretch = wl * (1.0 + (du * d)[0]);
+            // psi = theta + v': rotate (cos v', sin v') by theta.
+            let (s, c) = small_sin_cos((dv * d)[0]);
+            let (cos_psi, sin_psi) = (self.cos * c - self.sin * s, self.sin * c + self.cos * s);
+            [acc[0] + stretch * cos_psi, acc[1] + stretch * sin_psi]
+        })
+    }
+}
+
+/// `(sin x, cos x)`: Taylor polynomials for the small slopes of a beam (|x| < 0.1, where the
+/// truncation error is below 3e-17), the library function otherwise.
+fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() >= 0.1 {
+        return x.sin_cos();
+    }
+    const S: [f64; 5] = [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0];
+    const C: [f64; 6] = [1.0, -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
+    let x2 = x * x;
+    let sin = x * S.iter().rev().fold(0.0, |acc, k| acc * x2 + k);
+    let cos = C.iter().rev().fold(0.0, |acc, k| acc * x2 + k);
+    (sin, cos)
+}
+
 /// J = [[0, -1], [1, 0]] applied to a 2-vector (a quarter turn counterclockwise).
 pub fn quarter_turn(r: [f64; 2]) -> [f64; 2] {
     [-r[1], r[0]]
@@ -218,18 +259,17 @@ impl Element {
         self.to_hub(self.integrate(|sh, x| (n0 - p0 * x - 0.5 * p1 * x * x) * sh.dv.transpose() * sh.dv))
     }
 
-    /// Second-order kinematics: the vector from the deformed first node to the deformed second
-    /// node, `int_0^l (1 + u'(x)) (cos psi, sin psi) dx` with `psi = theta + v'(x)`, for local
-    /// element DOFs `d = T d_hub` (issue 8). It keeps the foreshortening `-1/2 int v'^2 dx` that
-    /// a linear displacement field drops, and carries the rotation of a joint to the next beam.
-    pub fn deformed_chord(&self, local: &Vector6<f64>) -> [f64; 2] {
-        let l = self.length;
-        GAUSS.iter().fold([0.0, 0.0], |acc, &(xi, w)| {
-            let sh = Shape::at(xi, l);
-            let stretch = w * l * (1.0 + sh.du.dot(&local.transpose()));
-            let (sin, cos) = (self.angle + sh.dv.dot(&local.transpose())).sin_cos();
-            [acc[0] + stretch * cos, acc[1] + stretch * sin]
-        })
+    /// The element's second-order kinematics, precomputed for evaluation at many samples.
+    pub fn chord_rule(&self) -> ChordRule {
+        let (l, t) = (self.length, self.transformation());
+        ChordRule {
+            points: GAUSS.map(|(xi, w)| {
+                let sh = Shape::at(xi, l);
+                (w * l, sh.du * t, sh.dv * t)
+            }),
+            cos: self.angle.cos(),
+            sin: self.angle.sin(),
+        }
     }
 
     /// Axial force at the first node from the element's nodal forces `r = K_e q_e - f_e` (hub
@@ -289,10 +329,18 @@ mod tests {
         let e = element(20.0);
         let a = 0.3_f64;
         let local = Vector6::new(0.0, 0.0, a, 0.0, a * e.length, a);
-        let chord = e.deformed_chord(&local);
+        let chord = e.chord_rule().chord(&(e.transformation().transpose() * local));
         let expect = [e.length * (e.angle + a).cos(), e.length * (e.angle + a).sin()];
-        // v' = a exactly, so the only error is none: cos and sin of a constant integrate exactly.
+        // v' = a exactly, so cos and sin of a constant integrate exactly.
         assert!((chord[0] - expect[0]).abs() < 1e-14 && (chord[1] - expect[1]).abs() < 1e-14);
+    }
+
+    #[test]
+    fn small_angle_sin_cos_is_exact_to_round_off() {
+        for x in [-0.0999, -0.05, -1e-3, 0.0, 1e-8, 0.02, 0.0999, 0.3, -2.0] {
+            let (s, c) = small_sin_cos(x);
+            assert!((s - x.sin()).abs() < 2e-17 && (c - x.cos()).abs() < 2e-16, "{x}: {s} {c}");
+        }
     }
 
     #[test]

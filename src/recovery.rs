@@ -9,9 +9,9 @@
 //!   foreshortening that moves the end of beam 1 along its axis and, at an angled joint, across
 //!   the outboard beam.
 
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::Vector6;
 
-use crate::element::Element;
+use crate::element::{ChordRule, Element};
 use crate::structure::Structure;
 
 /// How displacements are recovered from the linear solution.
@@ -41,8 +41,8 @@ pub struct OutputPoints {
     dofs: Vec<[usize; 2]>,
     /// (cos, sin) of each beam's angle.
     axes: Vec<[f64; 2]>,
-    /// Every element with its global DOFs and its transformation T, in chain order.
-    elements: Vec<(Element, [Option<usize>; 6], Matrix6<f64>)>,
+    /// Every element with its global DOFs and its second-order kinematics, in chain order.
+    elements: Vec<(Element, [Option<usize>; 6], ChordRule)>,
     /// Index into `elements` of the last element of each beam.
     last_elements: Vec<usize>,
 }
@@ -61,7 +61,7 @@ impl OutputPoints {
                 .elements()
                 .iter()
                 .enumerate()
-                .map(|(e, el)| (*el, structure.element_dofs(e), el.transformation()))
+                .map(|(e, el)| (*el, structure.element_dofs(e), el.chord_rule()))
                 .collect(),
             last_elements: beams
                 .iter()
@@ -94,9 +94,9 @@ impl OutputPoints {
             Recovery::SecondOrder => {
                 let mut r = [0.0, 0.0];
                 let mut beam = 0;
-                for (e, (element, dofs, t)) in self.elements.iter().enumerate() {
+                for (e, (element, dofs, rule)) in self.elements.iter().enumerate() {
                     let d = Vector6::from_fn(|a, _| dofs[a].map_or(0.0, |i| q[i]));
-                    let chord = element.deformed_chord(&(t * d));
+                    let chord = rule.chord(&d);
                     r = [r[0] + chord[0], r[1] + chord[1]];
                     if e == self.last_elements[beam] {
                         let r0 = element.position(element.length);
