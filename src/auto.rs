@@ -45,8 +45,11 @@ pub struct Plan {
     pub choices: Vec<Choice>,
     /// Sum of the estimates of the chosen model's error against the converged linear model.
     pub estimated_error: f64,
-    /// Estimated difference between the linear and the nonlinear model, relative to the peak.
+    /// Estimated difference between the linear and the nonlinear model, relative to the peak
+    /// (None when not checked, or when the nonlinear model did not run).
     pub linearization: Option<f64>,
+    /// Whether the linearisation was checked (a moving hub).
+    pub linearization_checked: bool,
     /// False when the linear theory itself cannot meet the tolerance.
     pub meets_tolerance: bool,
     pub planning_s: f64,
@@ -268,17 +271,37 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
 
     // Linearisation: the nonlinear model against the linear one on the same (fine enough) mesh.
     let linearization = if scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() {
-        let check = meshed(&s, &AutoRequest { elements_given: vec![false; s.beams.len()], ..request.clone() }, element_size(&s).min(0.25));
-        let check = check.with_dt(dt.min(2e-3), "simulation.dt").or_else(|_| check.with_dt(dt, "simulation.dt")).unwrap_or(check);
-        let nonlinear = simulate_nonlinear(&check, &Structure::new(&check.beams), &mut |_| {});
-        let linear = response_of(&check.with_stiffening(true), ModelKind::Full)?;
-        Some(response_difference(&linear, &nonlinear))
+        let mesh = meshed(&s, &AutoRequest { elements_given: vec![false; s.beams.len()], ..request.clone() }, element_size(&s).min(0.25));
+        // The nonlinear trapezoidal scheme can fail on stiff, fast-spinning cases: halve the step
+        // until it runs (or give up: the check is then reported as unavailable).
+        let mut check = None;
+        for k in 0..4 {
+            let step = dt.min(2e-3) / f64::powi(2.0, k);
+            let Ok(candidate) = mesh.with_dt(step, "simulation.dt") else { continue };
+            let nonlinear = simulate_nonlinear(&candidate, &Structure::new(&candidate.beams), &mut |_| {});
+            if nonlinear.status == Status::Ok {
+                let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
+                check = Some(response_difference(&linear, &nonlinear));
+                break;
+            }
+        }
+        check
     } else {
         None
     };
     let estimated_error = mesh_estimate + choices[2].estimate.unwrap_or(0.0) + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
     let meets_tolerance = linearization.is_none_or(|l| l <= tol) && estimated_error <= tol;
-    Ok(Plan { tolerance: tol, scenario: s, choices, estimated_error, linearization, meets_tolerance, planning_s: start.elapsed().as_secs_f64() })
+    let linearization_checked = scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some();
+    Ok(Plan {
+        tolerance: tol,
+        scenario: s,
+        choices,
+        estimated_error,
+        linearization,
+        linearization_checked,
+        meets_tolerance,
+        planning_s: start.elapsed().as_secs_f64(),
+    })
 }
 
 impl Plan {
@@ -289,8 +312,12 @@ impl Plan {
             out += &format!("  {:<10} {:<24} {}\n", c.what, c.value, c.reason);
         }
         out += &format!("  estimated error against the converged linear model: {:.1e}\n", self.estimated_error);
-        if let Some(l) = self.linearization {
-            out += &format!("  linear against nonlinear model (same mesh and step): {l:.1e} of the peak\n");
+        match self.linearization {
+            Some(l) => out += &format!("  linear against nonlinear model (same mesh and step): {l:.1e} of the peak\n"),
+            None if self.linearization_checked => {
+                out += "  linear against nonlinear model: not available (the nonlinear model did not run at any step tried)\n"
+            }
+            None => {}
         }
         if !self.meets_tolerance {
             out += &format!(

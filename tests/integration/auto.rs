@@ -66,3 +66,32 @@ fn given_values_are_respected() {
     let json = p.to_json();
     assert_eq!(json["choices"].as_array().unwrap().len(), 5);
 }
+
+/// A hard case of `scenarios/hard/` with mesh, step and modes left to flexbeam.
+fn auto_hard(file: &str, tolerance: f64) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(file);
+    let text: String = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .filter(|l| !(l.starts_with("elements =") || l.starts_with("dt =") || l.starts_with("modes =")))
+        .map(|l| if l.starts_with("models =") { format!("model = \"auto\"\ntolerance = {tolerance:e}\n") } else { format!("{l}\n") })
+        .collect();
+    Scenario::from_toml(&text, &path, "auto_hard").unwrap()
+}
+
+#[test]
+fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
+    // Fast spins: the chosen linear model is within 1e-3 of the converged linear model; at
+    // 20 rad/s the linear theory itself is 0.3 % off the nonlinear model and the plan says so.
+    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, true), ("fast_spin_20.toml", 20.0, false)] {
+        let p = plan(&auto_hard(file, 1e-3)).unwrap();
+        let result = run(&p.scenario, &mut |_, _| {}).unwrap();
+        let converged = run_scenario(&spin_up_toml(&[(10.0, 0.0, 80)], omega, "models = [\"full\"]\ndt = 3.125e-4"));
+        let e = error(&result.responses[0], &converged.responses[0]);
+        assert!(e < 1e-3, "{file}: true error {e:.2e}\n{}", p.describe());
+        assert_eq!(p.meets_tolerance, linear_enough, "{file}\n{}", p.describe());
+    }
+    // The abrupt start swings the tip by 70 % of the beam: far beyond the linear theory.
+    let p = plan(&auto_hard("abrupt_start.toml", 1e-3)).unwrap();
+    assert!(!p.meets_tolerance && p.linearization.unwrap() > 0.1, "{}", p.describe());
+}
