@@ -451,6 +451,51 @@ pub fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option
     Ok((mu > 1e-13 * scale).then(|| 1.0 / mu))
 }
 
+/// Modified Gram-Schmidt (twice) in the M inner product on the columns of `x`, with `kx = K x`
+/// and `mx = M x` updated alike. A column that collapses (its M-norm falls below 1e-10 of what
+/// it was) is replaced by a pseudo-random vector.
+fn m_orthonormalise(x: &mut DMatrix<f64>, kx: &mut DMatrix<f64>, mx: &mut DMatrix<f64>, m: &BandMatrix, k: &BandMatrix, seed: &mut u64) {
+    let (n, p) = x.shape();
+    for j in 0..p {
+        for attempt in 0..3 {
+            let before = dot(x.column(j).as_slice(), mx.column(j).as_slice()).max(0.0).sqrt();
+            for _ in 0..2 {
+                for i in 0..j {
+                    let r = dot(mx.column(i).as_slice(), x.column(j).as_slice());
+                    let (xi, ki, mi) = (x.column(i).into_owned(), kx.column(i).into_owned(), mx.column(i).into_owned());
+                    x.column_mut(j).axpy(-r, &xi, 1.0);
+                    kx.column_mut(j).axpy(-r, &ki, 1.0);
+                    mx.column_mut(j).axpy(-r, &mi, 1.0);
+                }
+            }
+            let norm = dot(x.column(j).as_slice(), mx.column(j).as_slice()).max(0.0).sqrt();
+            if norm > 1e-10 * before && norm > 0.0 {
+                x.column_mut(j).unscale_mut(norm);
+                kx.column_mut(j).unscale_mut(norm);
+                mx.column_mut(j).unscale_mut(norm);
+                break;
+            }
+            // Collapsed: start the column afresh.
+            for i in 0..n {
+                x[(i, j)] = next_noise(seed);
+            }
+            kx.column_mut(j).fill(0.0);
+            mx.column_mut(j).fill(0.0);
+            k.mul_add(1.0, x.column(j).as_slice(), kx.column_mut(j).as_mut_slice());
+            m.mul_add(1.0, x.column(j).as_slice(), mx.column_mut(j).as_mut_slice());
+            debug_assert!(attempt < 2, "three collapses in a row");
+        }
+    }
+}
+
+/// A deterministic pseudo-random number in [-0.5, 0.5) (xorshift).
+fn next_noise(seed: &mut u64) -> f64 {
+    *seed ^= *seed << 13;
+    *seed ^= *seed >> 7;
+    *seed ^= *seed << 17;
+    (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+}
+
 /// Makes the largest-magnitude component positive, so mode shapes are reproducible.
 fn normalise_sign(x: &mut [f64]) {
     let big = x.iter().fold(0.0_f64, |m, &v| if v.abs() > m.abs() { v } else { m });
@@ -486,10 +531,7 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
     let mut seed = 0x2545_f491_4f6c_dd1d_u64;
     for j in 0..p {
         for i in 0..n {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            let noise = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            let noise = next_noise(&mut seed);
             x[(i, j)] = match j {
                 0 => m.get(i, i),
                 _ => 1e-3 * noise * m.get(i, i),
@@ -520,6 +562,10 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
         for j in 0..p {
             m.mul_add(1.0, x.column(j).as_slice(), mx.column_mut(j).as_mut_slice());
         }
+        // One K^-1 M sweep can make the columns nearly parallel (all turned towards the lowest
+        // mode when the spectrum spans many decades): M-orthonormalise them, applying the same
+        // column operations to Y = K X̄ so that K_r = X̄^T Y stays free of products with K.
+        m_orthonormalise(&mut x, &mut mx_old, &mut mx, m, k, &mut seed);
         let kr = x.transpose() * &mx_old;
         let mr = x.transpose() * &mx;
         let kr = (&kr + kr.transpose()) * 0.5;

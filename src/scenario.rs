@@ -185,6 +185,9 @@ pub enum ScenarioError {
     Invalid { file: PathBuf, key: String, problem: String },
 }
 
+/// Largest hub rotation per time step that the time grid is taken to resolve, rad.
+pub const MAX_TURN_PER_STEP: f64 = 0.5;
+
 /// Largest ratio of element lengths in one model (see `Validator::conditioning`).
 pub const MAX_ELEMENT_LENGTH_RATIO: f64 = 1e3;
 
@@ -295,7 +298,7 @@ impl Validator<'_> {
         if value.is_finite() {
             Ok(value)
         } else {
-            Err(self.invalid(key, format!("must be a finite number, got {value}")))
+            Err(self.invalid(key, format!("must be a finite number, got {}", shown(value))))
         }
     }
 
@@ -303,7 +306,7 @@ impl Validator<'_> {
         if self.finite(key, value)? > 0.0 {
             Ok(value)
         } else {
-            Err(self.invalid(key, format!("must be positive, got {value}")))
+            Err(self.invalid(key, format!("must be positive, got {}", shown(value))))
         }
     }
 
@@ -420,6 +423,7 @@ impl Validator<'_> {
         };
         // With model = "auto" the mesh is not known yet: modes are checked against it once chosen.
         let simulation = self.simulation(raw.simulation.unwrap_or_default(), if auto.is_some() { usize::MAX } else { dofs })?;
+        self.resolvable(&motion, &simulation, &beams)?;
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
         let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * (1.0 + 2.0 * beams.len() as f64) * 8.0;
         if rows_bytes > MEMORY_LIMIT_BYTES {
@@ -453,6 +457,40 @@ impl Validator<'_> {
                     long + 1
                 ),
             ));
+        }
+        Ok(())
+    }
+
+    /// The time grid must resolve the motion, and its loads must be representable: the hub may
+    /// turn by at most [`MAX_TURN_PER_STEP`] rad per step, and every inertia load must be finite.
+    fn resolvable(&self, motion: &HubMotion, sim: &Simulation, beams: &[Beam]) -> Checked<()> {
+        let w = motion.spin.peak_rate();
+        if w * sim.dt > MAX_TURN_PER_STEP {
+            return Err(self.invalid(
+                "simulation.dt",
+                format!(
+                    "the hub turns by {:.3e} rad per step at omega_s = {} rad/s; at most {MAX_TURN_PER_STEP} rad per step can be \
+                     resolved: use dt <= {:.3e} s",
+                    w * sim.dt,
+                    shown(w),
+                    MAX_TURN_PER_STEP / w
+                ),
+            ));
+        }
+        let reach: f64 = beams.iter().map(|b| b.length).sum();
+        let hub = match motion.translation {
+            Some(HubTranslation::Ramp { velocity, t_s }) => velocity[0].hypot(velocity[1]) * 2.0 / t_s,
+            Some(HubTranslation::Accelerating { acceleration }) => acceleration[0].hypot(acceleration[1]),
+            None => 0.0,
+        };
+        let spin_acceleration = match motion.spin {
+            Spin::SpinUp { omega_s, t_s } => 2.0 * omega_s.abs() / t_s,
+            _ => 0.0,
+        };
+        let load = (w * w + spin_acceleration) * reach + hub;
+        if !(load * 1e6).is_finite() {
+            let key = if hub.is_finite() && hub < 1e300 { "motion.omega_s" } else { "motion.hub" };
+            return Err(self.invalid(key, format!("the inertia loads of this motion are not representable (about {load:.1e} m/s^2)")));
         }
         Ok(())
     }
@@ -575,6 +613,15 @@ impl Validator<'_> {
             }
         };
         Ok(Output { sample_dt, sample_every, recovery })
+    }
+}
+
+/// A number as a user would write it: plain when moderate, scientific when huge or tiny.
+fn shown(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
     }
 }
 

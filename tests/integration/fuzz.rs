@@ -128,3 +128,24 @@ proptest! {
         }
     }
 }
+
+/// Found by the property test above: a short, nearly collinear chain whose spectrum spans many
+/// decades made the subspace iteration's first Ritz step singular (now M-orthonormalised).
+#[test]
+fn regression_short_chain_modal_analysis() {
+    let text = "[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 4\n\n[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 4\n\n\
+                [motion]\nprofile = \"none\"\n[motion.hub]\nacceleration = [0.1, 0.1]\n\n[simulation]\nt_end = 0.1\ndt = 0.001\nmodes = 5\n";
+    let scenario = Scenario::from_toml(text, Path::new("regression.toml"), "regression").unwrap();
+    let result = run(&scenario, &mut |_, _| {}).expect("modal analysis succeeds");
+    assert_eq!(result.reduced.unwrap().basis.frequencies.len(), 5);
+}
+
+/// Found by the property test above: a spin of 1e300 rad/s made every matrix infinite. The time
+/// grid must resolve the motion; this is bad input (exit 2), named by its key.
+#[test]
+fn regression_unresolvable_spin_is_refused() {
+    let text = "[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 1\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 1e300\nt_s = 0.1\n\n\
+                [simulation]\nt_end = 0.1\ndt = 0.001\nmodes = 1\n";
+    let err = Scenario::from_toml(text, Path::new("regression.toml"), "regression").unwrap_err().to_string();
+    assert!(err.contains("simulation.dt") && err.contains("rad per step"), "{err}");
+}
