@@ -162,31 +162,27 @@ where
         .margin(16)
         .x_label_area_size(50)
         .y_label_area_size(80);
+    // The axes' labels and style, with extra mesh settings per coordinate type.
+    macro_rules! mesh {
+        ($chart:expr $(, $setting:ident($($arg:expr),*))*) => {
+            $chart
+                .configure_mesh()
+                $(.$setting($($arg),*))*
+                .x_desc(&figure.x_label)
+                .y_desc(&figure.y_label)
+                .label_style(("sans-serif", 15))
+                .axis_desc_style(("sans-serif", 18))
+                .draw()
+                .map_err(|e| e.to_string())
+        };
+    }
     if figure.log_axes {
         let mut chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_labels(6)
-            .y_labels(6)
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
-            .x_desc(&figure.x_label)
-            .y_desc(&figure.y_label)
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        mesh!(chart, x_labels(6), y_labels(6), x_label_formatter(&|v| tick(*v)), y_label_formatter(&|v| tick(*v)))?;
         draw_series(&mut chart, figure, (y0, y1))
     } else {
         let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc(&figure.x_label)
-            .y_desc(&figure.y_label)
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        mesh!(chart)?;
         draw_series(&mut chart, figure, (y0, y1))
     }
 }
