@@ -547,7 +547,8 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
     let mut previous = vec![f64::INFINITY; count];
     let mut y = vec![0.0; n];
     let mut mx = DMatrix::<f64>::zeros(n, p);
-    for _ in 0..max_iterations {
+    let mut last_change = f64::INFINITY;
+    for iteration in 0..max_iterations {
         // Y = M X, X̄ = K^-1 Y. K_r = X̄^T K X̄ is computed as X̄^T Y, without multiplying by K:
         // K's large axial entries would cancel and cost the bending eigenvalues digits.
         let mut mx_old = DMatrix::<f64>::zeros(n, p);
@@ -572,7 +573,11 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
         let mr = (&mr + mr.transpose()) * 0.5;
         let ritz = dense_generalized_eigen(&kr, &mr)?;
         x = &x * &ritz.vectors;
-        let converged = (0..count).all(|i| (ritz.values[i] - previous[i]).abs() <= tol * ritz.values[i]);
+        let change = (0..count).map(|i| (ritz.values[i] - previous[i]).abs() / ritz.values[i]).fold(0.0, f64::max);
+        // Converged, or stalled at the round-off floor of an ill-conditioned pencil (the change
+        // no longer falls, and is already below 1e-9).
+        let converged = change <= tol || (iteration > 10 && change <= 1e-9 && change >= 0.5 * last_change);
+        last_change = change;
         previous.copy_from_slice(&ritz.values[..count]);
         if converged {
             let mut vectors = x.columns(0, count).into_owned();

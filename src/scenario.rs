@@ -440,6 +440,21 @@ impl Validator<'_> {
     /// its factorisation and modes lose the digits the results need.
     fn conditioning(&self, beams: &[Beam]) -> Checked<()> {
         let h: Vec<f64> = beams.iter().map(|b| b.length / b.elements as f64).collect();
+        // Every element's stiffness and mass terms must be representable numbers.
+        for (k, (b, l)) in beams.iter().zip(&h).enumerate() {
+            let m = b.material;
+            let terms = [m.ei() / l.powi(3), m.ea() / l, m.mass_per_length * l, m.mass_per_length * l.powi(3)];
+            if terms.iter().any(|t| !(1e-150..1e150).contains(t)) {
+                return Err(self.invalid(
+                    format!("beam[{}]", k + 1),
+                    format!(
+                        "elements of {} m with this material give stiffness and mass terms outside 1e-150..1e150, \
+                         which double precision cannot solve with: check the units of length and material",
+                        shown(*l)
+                    ),
+                ));
+            }
+        }
         let (short, long) = (0..h.len()).fold((0, 0), |(s, l), k| (if h[k] < h[s] { k } else { s }, if h[k] > h[l] { k } else { l }));
         let ratio = h[long] / h[short];
         if ratio > MAX_ELEMENT_LENGTH_RATIO {
