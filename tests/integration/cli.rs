@@ -184,8 +184,8 @@ fn a_failed_write_leaves_earlier_results_intact() {
 #[test]
 fn an_interrupted_run_leaves_no_result_file() {
     let dir = tempfile::tempdir().unwrap();
-    // A long run (about 20 s), interrupted after half a second.
-    let text = GOOD.replace("t_end = 2.0", "t_end = 300.0").replace("elements = 4", "elements = 40");
+    // A long run (several seconds), interrupted after half a second.
+    let text = GOOD.replace("t_end = 2.0", "t_end = 3000.0").replace("elements = 4", "elements = 40");
     let file = write_scenario(dir.path(), "long.toml", &text);
     let out = dir.path().join("out");
     let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", &file, "--out", out.to_str().unwrap(), "-q"]).spawn().unwrap();

@@ -5,9 +5,19 @@ use std::path::Path;
 use std::process::Command;
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 use flexbeam::scenario::Scenario;
 use flexbeam::simulation::run;
+
+/// Deterministic in CI (a landing must not depend on the draw), fresh inputs on every local run.
+fn seed() -> RngSeed {
+    if std::env::var_os("CI").is_some() {
+        RngSeed::Fixed(20_261_213)
+    } else {
+        RngSeed::Random
+    }
+}
 
 /// Numbers a careless or hostile scenario might hold.
 fn number() -> impl Strategy<Value = String> {
@@ -92,7 +102,7 @@ fn a_fair_share_of_generated_scenarios_runs() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 96, rng_seed: seed(), ..ProptestConfig::default() })]
 
     #[test]
     fn structured_scenarios_validate_or_run_without_panicking(text in scenario_text()) {
@@ -110,7 +120,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 32, rng_seed: seed(), ..ProptestConfig::default() })]
 
     /// Through the binary: exit 0, 2 or 3, never a panic (101) or a signal.
     #[test]
