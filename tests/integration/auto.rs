@@ -24,7 +24,13 @@ fn error(a: &Response, b: &Response) -> f64 {
 
 #[test]
 fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
-    for (file, beams) in [("right_angle_auto.toml", &[(10.0, 0.0, 80), (1.0, -90.0, 8)][..]), ("straight_10m_auto.toml", &[(10.0, 0.0, 80)][..])] {
+    let cases: [(&str, &[BeamSpec]); 4] = [
+        ("right_angle_auto.toml", &[(10.0, 0.0, 80), (1.0, -90.0, 8)]),
+        ("right_angle_10_2_auto.toml", &[(10.0, 0.0, 80), (2.0, -90.0, 16)]),
+        ("straight_10m_auto.toml", &[(10.0, 0.0, 80)]),
+        ("straight_5_5_auto.toml", &[(5.0, 0.0, 40), (5.0, 0.0, 40)]),
+    ];
+    for (file, beams) in cases {
         // The converged linear model: 0.125 m elements, dt = 3.125e-4 (mesh and step errors far
         // below 1e-5 of the peak, from the convergence studies).
         let converged = run_scenario(&spin_up_toml(beams, 6.0, "models = [\"full\"]\ndt = 3.125e-4"));
