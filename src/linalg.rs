@@ -462,10 +462,12 @@ fn m_orthonormalise(x: &mut DMatrix<f64>, kx: &mut DMatrix<f64>, mx: &mut DMatri
             for _ in 0..2 {
                 for i in 0..j {
                     let r = dot(mx.column(i).as_slice(), x.column(j).as_slice());
-                    let (xi, ki, mi) = (x.column(i).into_owned(), kx.column(i).into_owned(), mx.column(i).into_owned());
-                    x.column_mut(j).axpy(-r, &xi, 1.0);
-                    kx.column_mut(j).axpy(-r, &ki, 1.0);
-                    mx.column_mut(j).axpy(-r, &mi, 1.0);
+                    for a in [&mut *x, &mut *kx, &mut *mx] {
+                        // Columns i < j of one column-major matrix: split to borrow both.
+                        let (head, tail) = a.as_mut_slice().split_at_mut(j * n);
+                        let (ci, cj) = (&head[i * n..(i + 1) * n], &mut tail[..n]);
+                        cj.iter_mut().zip(ci).for_each(|(y, x)| *y -= r * x);
+                    }
                 }
             }
             let norm = dot(x.column(j).as_slice(), mx.column(j).as_slice()).max(0.0).sqrt();
