@@ -144,8 +144,9 @@ mod tests {
         OutputPoints::beam_ends(&s, Recovery::SecondOrder).recover(&q, &mut out);
         let k = 2.0 * c;
         let (u_exact, v_exact) = ((k * l).sin() / k - l, (1.0 - (k * l).cos()) / k);
-        // Gauss quadrature of cos/sin of a linear angle over 6 elements: error far below 1e-12.
-        assert!((out[0] - v_exact).abs() < 1e-12 && (out[1] - u_exact).abs() < 1e-12, "{out:?}");
+        // 2-point Gauss of cos/sin of a linear angle (slope change 0.05 rad per 0.5 m element):
+        // error about l^5 k^4 / 4320 = 7e-10 m per element.
+        assert!((out[0] - v_exact).abs() < 1e-8 && (out[1] - u_exact).abs() < 1e-8, "{out:?}");
         // Foreshortening to leading order: -1/2 int v'^2 = -(2/3) c^2 L^3.
         assert!((out[1] + 2.0 / 3.0 * c * c * l.powi(3)).abs() < 0.05 * out[1].abs());
         OutputPoints::beam_ends(&s, Recovery::Linear).recover(&q, &mut out);
