@@ -87,15 +87,18 @@ fn auto_hard(file: &str, tolerance: f64) -> Scenario {
 
 #[test]
 fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
-    // Fast spins: the chosen linear model is within 1e-3 of the converged linear model; at
-    // 20 rad/s the linear theory itself is 0.3 % off the nonlinear model and the plan says so.
-    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, true), ("fast_spin_20.toml", 20.0, false)] {
-        let p = plan(&auto_hard(file, 1e-3)).unwrap();
-        let result = run(&p.scenario, &mut |_, _| {}).unwrap();
+    // Fast spins: the chosen linear model is within the tolerance of the converged linear
+    // model at every tolerance; whether the linear theory itself can deliver it depends on its
+    // distance to the nonlinear model (compare accuracy: 0.06 % at 10 rad/s, 0.27 % at 20).
+    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, [true, true, false]), ("fast_spin_20.toml", 20.0, [true, false, false])] {
         let converged = run_scenario(&spin_up_toml(&[(10.0, 0.0, 80)], omega, "models = [\"full\"]\ndt = 3.125e-4"));
-        let e = error(&result.responses[0], &converged.responses[0]);
-        assert!(e < 1e-3, "{file}: true error {e:.2e}\n{}", p.describe());
-        assert_eq!(p.meets_tolerance, linear_enough, "{file}\n{}", p.describe());
+        for (tolerance, expected) in [1e-2, 1e-3, 1e-4].into_iter().zip(linear_enough) {
+            let p = plan(&auto_hard(file, tolerance)).unwrap();
+            let result = run(&p.scenario, &mut |_, _| {}).unwrap();
+            let e = error(&result.responses[0], &converged.responses[0]);
+            assert!(e < tolerance, "{file} at {tolerance:e}: true error {e:.2e}\n{}", p.describe());
+            assert_eq!(p.meets_tolerance, expected, "{file} at {tolerance:e}\n{}", p.describe());
+        }
     }
     // The abrupt start swings the tip by 70 % of the beam: far beyond the linear theory.
     let p = plan(&auto_hard("abrupt_start.toml", 1e-3)).unwrap();
