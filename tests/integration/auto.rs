@@ -79,10 +79,26 @@ fn auto_hard(file: &str, tolerance: f64) -> Scenario {
     let text: String = std::fs::read_to_string(&path)
         .unwrap()
         .lines()
-        .filter(|l| !(l.starts_with("elements =") || l.starts_with("dt =") || l.starts_with("modes =")))
-        .map(|l| if l.starts_with("models =") { format!("model = \"auto\"\ntolerance = {tolerance:e}\n") } else { format!("{l}\n") })
+        .filter(|l| !["elements =", "dt =", "modes =", "models ="].iter().any(|k| l.starts_with(k)))
+        .map(|l| if l == "[simulation]" { format!("{l}\nmodel = \"auto\"\ntolerance = {tolerance:e}\n") } else { format!("{l}\n") })
         .collect();
     Scenario::from_toml(&text, &path, "auto_hard").unwrap()
+}
+
+/// The hard case's own scene, converged: four times its elements, dt = 3.125e-4, full model.
+fn converged_hard(file: &str) -> flexbeam::simulation::RunResult {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(file);
+    let text: String = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .map(|l| match l.strip_prefix("elements = ") {
+            Some(n) => format!("elements = {}\n", 4 * n.trim().parse::<usize>().unwrap()),
+            None if l.starts_with("dt =") => "dt = 3.125e-4\n".to_owned(),
+            None if l.starts_with("models =") => "models = [\"full\"]\n".to_owned(),
+            None => format!("{l}\n"),
+        })
+        .collect();
+    run_scenario(&text)
 }
 
 #[test]
@@ -99,6 +115,17 @@ fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
             assert!(e < tolerance, "{file} at {tolerance:e}: true error {e:.2e}\n{}", p.describe());
             assert_eq!(p.meets_tolerance, expected, "{file} at {tolerance:e}\n{}", p.describe());
         }
+    }
+    // A hub accelerating at 88 % of the buckling load, and a chain with a 1 cm beam: the chosen
+    // model meets 1e-3 against the converged linear model; near buckling the linear theory is
+    // 0.2 % off the nonlinear model, and the plan says so.
+    for (file, linear_enough) in [("buckling_80.toml", false), ("short_beam_in_chain.toml", true)] {
+        let p = plan(&auto_hard(file, 1e-3)).unwrap();
+        let result = run(&p.scenario, &mut |_, _| {}).unwrap();
+        let converged = converged_hard(file);
+        let e = error(&result.responses[0], &converged.responses[0]);
+        assert!(e < 1e-3, "{file}: true error {e:.2e}\n{}", p.describe());
+        assert_eq!(p.meets_tolerance, linear_enough, "{file}\n{}", p.describe());
     }
     // The abrupt start swings the tip by 70 % of the beam: far beyond the linear theory.
     let p = plan(&auto_hard("abrupt_start.toml", 1e-3)).unwrap();
