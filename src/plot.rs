@@ -178,7 +178,7 @@ where
     }
     if figure.log_axes {
         let mut chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| e.to_string())?;
-        mesh!(chart, x_labels(6), y_labels(6), x_label_formatter(&|v| tick(*v)), y_label_formatter(&|v| tick(*v)))?;
+        mesh!(chart, x_labels(12), y_labels(8), x_label_formatter(&|v| tick(*v)), y_label_formatter(&|v| tick(*v)))?;
         draw_series(&mut chart, figure, (y0, y1))
     } else {
         let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?;
