@@ -2,8 +2,11 @@
 //!
 //! (a) the reduced 3-mode model of the 30 s spin-up at dt = 1e-3, integration only and end to end;
 //! (b) the full 10 m + 1 m right-angle model at 20 + 2 and 200 + 20 elements;
+//!     The 20 + 2 case is also timed in its two halves: 15 s of spin-up (every step refactors)
+//!     and 15 s at the steady spin rate (one factorisation in all).
 //! (c) the full model's cost against the element count, 10 to 2000 elements, for 1000 steps of
-//!     the spin-up (every step refactors: the worst case).
+//!     the spin-up (every step refactors: the worst case);
+//! (d) the geometrically nonlinear (corotational) model of the 30 s spin-up, 20 elements, end to end.
 
 use std::hint::black_box;
 use std::ops::ControlFlow;
@@ -14,12 +17,18 @@ use flexbeam::integrate::{integrate, Newmark, TimeGrid};
 use flexbeam::scenario::Scenario;
 use flexbeam::simulation::{run, FullModel, ReducedModel};
 
+const SPIN_UP: &str = "[motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n";
+
 fn scenario(beams: &[(f64, f64, usize)], simulation: &str) -> Scenario {
+    scenario_with_motion(beams, SPIN_UP, simulation)
+}
+
+fn scenario_with_motion(beams: &[(f64, f64, usize)], motion: &str, simulation: &str) -> Scenario {
     let mut text = String::new();
     for (l, a, n) in beams {
         text += &format!("[[beam]]\nlength = {l:?}\nangle_deg = {a:?}\nelements = {n}\n\n");
     }
-    text += "[motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n";
+    text += motion;
     text += &format!("[simulation]\n{simulation}\n");
     Scenario::from_toml(&text, Path::new("bench.toml"), "bench").expect("valid bench scenario")
 }
@@ -51,6 +60,11 @@ fn reduced_spin_up(c: &mut Criterion) {
 fn full_right_angle(c: &mut Criterion) {
     let coarse = scenario(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], "models = [\"full\"]");
     integration_only(c, "b_full_right_angle_20_2/integration", &coarse, false);
+    let right_angle = [(10.0, 0.0, 20), (1.0, -90.0, 2)];
+    let spin_up_half = scenario(&right_angle, "t_end = 15.0\nmodels = [\"full\"]");
+    integration_only(c, "b_full_right_angle_20_2/integration_first_15s_spin_up", &spin_up_half, false);
+    let steady = scenario_with_motion(&right_angle, "[motion]\nprofile = \"constant\"\nomega_s = 6.0\n", "t_end = 15.0\nmodels = [\"full\"]");
+    integration_only(c, "b_full_right_angle_20_2/integration_15s_steady_spin", &steady, false);
     c.bench_function("b_full_right_angle_20_2/end_to_end", |b| b.iter(|| run(black_box(&coarse), &mut |_, _| {}).unwrap()));
     let fine = scenario(&[(10.0, 0.0, 200), (1.0, -90.0, 20)], "models = [\"full\"]");
     let mut group = c.benchmark_group("b_full_right_angle_200_20");
@@ -75,5 +89,14 @@ fn full_scaling(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling);
+fn nonlinear_spin_up(c: &mut Criterion) {
+    let s = scenario(&[(10.0, 0.0, 20)], "models = [\"nonlinear\"]");
+    let mut group = c.benchmark_group("d_nonlinear_10m_20_el_30s");
+    group.sample_size(10);
+    group.bench_function("end_to_end", |b| b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap()));
+    group.finish();
+}
+
+criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling, nonlinear_spin_up);
 criterion_main!(benches);
+

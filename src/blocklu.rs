@@ -1,109 +1,79 @@
-//! LU factorisation of block-tridiagonal matrices with 3 x 3 node blocks, the shape of every
+//! The Newmark step for block-tridiagonal systems with 3 x 3 node blocks, the shape of every
 //! chain's matrices (an element couples a node only with its neighbours).
 //!
-//! Block elimination without pivoting between blocks: `D'_0 = D_0`,
-//! `W_i = L_i D'_{i-1}^-1`, `D'_i = D_i - W_i U_{i-1}`; each `D'_i` is inverted in closed form.
-//! Fixed-size 3 x 3 algebra keeps the dependency chains short, which is what limits the band
-//! LU on these small, latency-bound systems. It is safe for the Newmark matrix
-//! `M + gamma dt C + beta dt^2 K(t)`, whose symmetric part is positive definite in every stable
-//! and mildly unstable regime; a block that is nearly singular makes [`BlockLu::factor_combination`]
-//! fail, and the caller falls back to the band LU with partial pivoting.
+//! Each step solves `S(t) a = f - K(t) q* - c G v*` with `K(t) = K_0 + sum_k x_k(t) K_k` and
+//! `S(t) = M + beta dt^2 K(t) + gamma dt c G` in one forward and one backward sweep over the
+//! nodes. When the motion has changed, the forward sweep also evaluates node row i of K(t) and
+//! S(t) and factors it by block elimination without pivoting between blocks,
+//! `W_i = L_i D'_{i-1}^-1`, `D'_i = D_i - W_i U_{i-1}` (each `D'_i` inverted in closed form),
+//! so the matrices are read once per step and nothing is stored twice. Fixed-size 3 x 3 algebra
+//! keeps the dependency chains short, which is what limits a general band LU on these small,
+//! latency-bound systems. Elimination without pivoting is safe for the Newmark matrix, whose
+//! symmetric part is positive definite in every stable and mildly unstable regime; a nearly
+//! singular pivot block is reported, and the caller falls back to the band LU with partial
+//! pivoting.
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::linalg::BandMatrix;
 
-/// A matrix as `(L_i, D_i, U_i)` blocks per node row: `L_i` couples node i with node i - 1,
-/// `U_i` with node i + 1.
-#[derive(Clone, Debug)]
-pub struct BlockOperand(Vec<[Matrix3<f64>; 3]>);
+/// One node row of a block-tridiagonal matrix: `[L_i, D_i, U_i]`, coupling node i with nodes
+/// i - 1, i and i + 1 (the missing neighbours of the end nodes are zero blocks).
+type BlockRow = [Matrix3<f64>; 3];
 
-impl BlockOperand {
-    /// The blocks of `a`, or `None` if `a` is not block-tridiagonal with 3 x 3 blocks.
-    pub fn from_band(a: &BandMatrix) -> Option<BlockOperand> {
-        let n = a.order();
-        if n % 3 != 0 || n == 0 {
-            return None;
-        }
-        let (kl, ku) = a.bandwidths();
-        let nodes = n / 3;
-        // Every stored entry must fall in the three blocks of its row.
-        for i in 0..n {
-            for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
-                if (i / 3).abs_diff(j / 3) > 1 && a.get(i, j) != 0.0 {
-                    return None;
-                }
+/// The node rows of `a`, or `None` if `a` is not block-tridiagonal with 3 x 3 blocks.
+fn block_rows(a: &BandMatrix) -> Option<Vec<BlockRow>> {
+    let n = a.order();
+    if n % 3 != 0 || n == 0 {
+        return None;
+    }
+    let (kl, ku) = a.bandwidths();
+    // Every stored entry must fall in the three blocks of its row.
+    for i in 0..n {
+        for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
+            if (i / 3).abs_diff(j / 3) > 1 && a.get(i, j) != 0.0 {
+                return None;
             }
         }
-        let block = |bi: usize, bj: usize| Matrix3::from_fn(|r, c| a.get(3 * bi + r, 3 * bj + c));
-        Some(BlockOperand(
-            (0..nodes)
-                .map(|i| {
-                    let lower = if i > 0 { block(i, i - 1) } else { Matrix3::zeros() };
-                    let upper = if i + 1 < nodes { block(i, i + 1) } else { Matrix3::zeros() };
-                    [lower, block(i, i), upper]
-                })
-                .collect(),
-        ))
     }
+    let nodes = n / 3;
+    let block = |bi: usize, bj: usize| Matrix3::from_fn(|r, c| a.get(3 * bi + r, 3 * bj + c));
+    let row = |i: usize| {
+        let lower = if i > 0 { block(i, i - 1) } else { Matrix3::zeros() };
+        let upper = if i + 1 < nodes { block(i, i + 1) } else { Matrix3::zeros() };
+        [lower, block(i, i), upper]
+    };
+    Some((0..nodes).map(row).collect())
 }
 
-impl BlockOperand {
-    /// `self = constant + sum alpha_k term_k` (same shapes).
-    pub fn assign_combination<'a>(&mut self, constant: &BlockOperand, terms: impl IntoIterator<Item = (f64, &'a BlockOperand)>) {
-        self.0.copy_from_slice(&constant.0);
-        for (alpha, term) in terms {
-            if alpha != 0.0 {
-                for (b, t) in self.0.iter_mut().zip(&term.0) {
-                    for k in 0..3 {
-                        b[k] += t[k] * alpha;
-                    }
-                }
-            }
-        }
-    }
+#[inline(always)]
+fn node(x: &[f64], i: usize) -> Vector3<f64> {
+    Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2])
+}
 
-    /// `y += alpha A x + beta B x2` in one pass (B of the same shape).
-    pub fn mul_add2(&self, alpha: f64, x: &[f64], other: &BlockOperand, beta: f64, x2: &[f64], y: &mut [f64]) {
-        let nodes = self.0.len();
-        let get = |x: &[f64], i: usize| Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-        for (i, ([l, d, u], [bl, bd, bu])) in self.0.iter().zip(&other.0).enumerate() {
-            let mut s = d * get(x, i) * alpha + bd * get(x2, i) * beta;
-            if i > 0 {
-                s += l * get(x, i - 1) * alpha + bl * get(x2, i - 1) * beta;
-            }
-            if i + 1 < nodes {
-                s += u * get(x, i + 1) * alpha + bu * get(x2, i + 1) * beta;
-            }
-            for r in 0..3 {
-                y[3 * i + r] += s[r];
-            }
-        }
-    }
+#[inline(always)]
+fn set_node(x: &mut [f64], i: usize, value: Vector3<f64>) {
+    x[3 * i..3 * i + 3].copy_from_slice(value.as_slice());
+}
 
-    /// `y += alpha A x`.
-    pub fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]) {
-        let nodes = self.0.len();
-        let get = |i: usize| Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-        for (i, [lower, diagonal, upper]) in self.0.iter().enumerate() {
-            let mut s = diagonal * get(i);
-            if i > 0 {
-                s += lower * get(i - 1);
-            }
-            if i + 1 < nodes {
-                s += upper * get(i + 1);
-            }
-            for r in 0..3 {
-                y[3 * i + r] += alpha * s[r];
-            }
-        }
+/// Row i of `A x`.
+#[inline(always)]
+fn row_product(row: &BlockRow, x: &[f64], i: usize) -> Vector3<f64> {
+    let mut s = row[1] * node(x, i);
+    if i > 0 {
+        s += row[0] * node(x, i - 1);
     }
+    if 3 * (i + 1) < x.len() {
+        s += row[2] * node(x, i + 1);
+    }
+    s
 }
 
 /// A block is treated as singular when |det| falls below this times its largest entry cubed.
 const BLOCK_PIVOT_TOLERANCE: f64 = 1e-12;
 
 /// The inverse of a 3 x 3 matrix by its adjugate, or `None` when it is nearly singular.
+#[inline(always)]
 fn inverse(d: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let c = |r0: usize, r1: usize, c0: usize, c1: usize| d[(r0, c0)] * d[(r1, c1)] - d[(r0, c1)] * d[(r1, c0)];
     // Transposed cofactors.
@@ -120,61 +90,137 @@ fn inverse(d: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     );
     let det = d[(0, 0)] * adj[(0, 0)] + d[(0, 1)] * adj[(1, 0)] + d[(0, 2)] * adj[(2, 0)];
     let scale = d.amax().powi(3);
-    (det.abs() > BLOCK_PIVOT_TOLERANCE * scale && det.is_finite()).then(|| adj / det)
+    (det.abs() > BLOCK_PIVOT_TOLERANCE * scale && det.is_finite()).then(|| adj * det.recip())
 }
 
-/// The factors: `W_i` and `D'_i^-1` per node, and the upper blocks.
+/// A pivot block of the Newmark matrix was nearly singular; the solution is unusable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NearlySingularBlock;
+
+/// The Newmark step's linear algebra for a block-tridiagonal system.
 #[derive(Clone, Debug)]
-pub struct BlockLu {
-    blocks: BlockOperand,
+pub struct BlockNewmark {
+    beta_dt2: f64,
+    gamma_dt: f64,
+    mass: Vec<BlockRow>,
+    gyroscopic: Vec<BlockRow>,
+    stiffness: Vec<BlockRow>,
+    stiffness_terms: Vec<Vec<BlockRow>>,
+    /// The motion scalars `x_k` and the damping coefficient c (`C = c G`).
+    x: Vec<f64>,
+    c: f64,
+    /// K(t) and S(t) need evaluating and factoring for the current scalars.
+    stale: bool,
+    /// K(t) and S(t) at the current scalars.
+    k_t: Vec<BlockRow>,
+    s_t: Vec<BlockRow>,
+    /// The factors of S(t) besides its upper blocks: `W_i` and `D'_i^-1` per node.
     multipliers: Vec<Matrix3<f64>>,
     inverses: Vec<Matrix3<f64>>,
+    /// The right-hand side of a solve that refactors, restored if the factorisation fails.
+    kept: Vec<f64>,
 }
 
-impl BlockLu {
-    pub fn new(nodes: usize) -> Self {
-        Self {
-            blocks: BlockOperand(vec![[Matrix3::zeros(); 3]; nodes]),
-            multipliers: vec![Matrix3::zeros(); nodes],
-            inverses: vec![Matrix3::zeros(); nodes],
-        }
+impl BlockNewmark {
+    /// The kernel for `M`, `G`, `K_0` and the `K_k`, or `None` if one of them is not
+    /// block-tridiagonal in 3 x 3 node blocks.
+    pub fn new(
+        mass: &BandMatrix,
+        gyroscopic: &BandMatrix,
+        stiffness: &BandMatrix,
+        stiffness_terms: &[&BandMatrix],
+        beta_dt2: f64,
+        gamma_dt: f64,
+    ) -> Option<Self> {
+        let mass = block_rows(mass)?;
+        let nodes = mass.len();
+        let zero = Matrix3::zeros();
+        Some(Self {
+            beta_dt2,
+            gamma_dt,
+            gyroscopic: block_rows(gyroscopic)?,
+            k_t: block_rows(stiffness)?,
+            s_t: mass.clone(),
+            stiffness: block_rows(stiffness)?,
+            stiffness_terms: stiffness_terms.iter().map(|k| block_rows(k)).collect::<Option<_>>()?,
+            x: vec![0.0; stiffness_terms.len()],
+            c: 0.0,
+            stale: true,
+            multipliers: vec![zero; nodes],
+            inverses: vec![zero; nodes],
+            kept: vec![0.0; 3 * nodes],
+            mass,
+        })
     }
 
-    /// Factors `constant + sum alpha_k term_k`; `false` when a pivot block is nearly singular
-    /// (the factors are then unusable).
-    pub fn factor_combination<'a>(&mut self, constant: &BlockOperand, terms: impl IntoIterator<Item = (f64, &'a BlockOperand)>) -> bool {
-        self.blocks.assign_combination(constant, terms);
-        let mut previous: Option<(Matrix3<f64>, Matrix3<f64>)> = None; // (D'^-1, U) of node i - 1
-        for i in 0..self.blocks.0.len() {
-            let [lower, diagonal, upper] = self.blocks.0[i];
-            let mut d = diagonal;
-            if let Some((inv, up)) = previous {
-                let w = lower * inv;
-                d -= w * up;
-                self.multipliers[i] = w;
+    /// Sets the motion scalars `x_k` and c; the next [`solve`](Self::solve) evaluates and
+    /// factors the matrices for them.
+    pub fn set_motion(&mut self, x: impl IntoIterator<Item = f64>, c: f64) {
+        for (slot, value) in self.x.iter_mut().zip(x) {
+            *slot = value;
+        }
+        self.c = c;
+        self.stale = true;
+    }
+
+    /// `rhs <- S(t)^-1 (rhs - K(t) q - c G v)`. On error `rhs` is unchanged.
+    pub fn solve(&mut self, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Result<(), NearlySingularBlock> {
+        let refactor = self.stale;
+        if refactor {
+            self.kept.copy_from_slice(rhs);
+            self.evaluate();
+        }
+        let mut previous = Vector3::zeros();
+        for i in 0..self.mass.len() {
+            if refactor && self.eliminate(i).is_err() {
+                rhs.copy_from_slice(&self.kept);
+                return Err(NearlySingularBlock);
             }
-            let Some(inv) = inverse(&d) else { return false };
-            self.inverses[i] = inv;
-            previous = Some((inv, upper));
+            let force = row_product(&self.k_t[i], q, i) + row_product(&self.gyroscopic[i], v, i) * self.c;
+            previous = node(rhs, i) - force - self.multipliers[i] * previous;
+            set_node(rhs, i, previous);
         }
-        true
+        let mut next = Vector3::zeros();
+        for i in (0..self.mass.len()).rev() {
+            next = self.inverses[i] * (node(rhs, i) - self.s_t[i][2] * next);
+            set_node(rhs, i, next);
+        }
+        self.stale = false;
+        Ok(())
     }
 
-    /// Solves with the current factors, in place.
-    pub fn solve_in_place(&self, b: &mut [f64]) {
-        let nodes = self.blocks.0.len();
-        let get = |b: &[f64], i: usize| Vector3::new(b[3 * i], b[3 * i + 1], b[3 * i + 2]);
-        let set = |b: &mut [f64], i: usize, v: Vector3<f64>| b[3 * i..3 * i + 3].copy_from_slice(v.as_slice());
-        for i in 1..nodes {
-            let y = get(b, i) - self.multipliers[i] * get(b, i - 1);
-            set(b, i, y);
+    /// `K(t) = K_0 + sum_k x_k K_k` and `S(t) = M + beta dt^2 K(t) + gamma dt c G`, in one
+    /// pass over the blocks.
+    fn evaluate(&mut self) {
+        let c = self.gamma_dt * self.c;
+        for i in 0..self.mass.len() {
+            for b in 0..3 {
+                let mut k: [f64; 9] = self.stiffness[i][b].as_slice().try_into().expect("3 x 3");
+                for (x, term) in self.x.iter().zip(&self.stiffness_terms) {
+                    for (k, t) in k.iter_mut().zip(term[i][b].as_slice()) {
+                        *k += x * t;
+                    }
+                }
+                let (m, g) = (self.mass[i][b].iter(), self.gyroscopic[i][b].iter());
+                for (((s, m), g), k) in self.s_t[i][b].iter_mut().zip(m).zip(g).zip(&k) {
+                    *s = m + self.beta_dt2 * k + c * g;
+                }
+                self.k_t[i][b].as_mut_slice().copy_from_slice(&k);
+            }
         }
-        let mut next = self.inverses[nodes - 1] * get(b, nodes - 1);
-        set(b, nodes - 1, next);
-        for i in (0..nodes - 1).rev() {
-            next = self.inverses[i] * (get(b, i) - self.blocks.0[i][2] * next);
-            set(b, i, next);
+    }
+
+    /// Block elimination of node row i of S(t) (rows before i done).
+    #[inline(always)]
+    fn eliminate(&mut self, i: usize) -> Result<(), NearlySingularBlock> {
+        let [lower, mut d, _] = self.s_t[i];
+        if i > 0 {
+            let w = lower * self.inverses[i - 1];
+            d -= w * self.s_t[i - 1][2];
+            self.multipliers[i] = w;
         }
+        self.inverses[i] = inverse(&d).ok_or(NearlySingularBlock)?;
+        Ok(())
     }
 }
 
@@ -183,29 +229,53 @@ mod tests {
     use super::*;
     use crate::linalg::BandLu;
 
-    #[test]
-    fn agrees_with_the_band_lu() {
-        let n = 12;
+    /// A block-tridiagonal test matrix of order n, diagonally dominant when `shift` is large.
+    fn matrix(n: usize, seed: f64, shift: f64) -> BandMatrix {
         let mut a = BandMatrix::zeros(n, 5, 5);
         for i in 0..n {
             for j in i.saturating_sub(5)..=(i + 5).min(n - 1) {
                 if (i / 3).abs_diff(j / 3) <= 1 {
-                    let v = (0.7 * i as f64 + 1.3 * j as f64).sin();
-                    a.set(i, j, if i == j { 4.0 + v } else { v });
+                    let v = (seed * i as f64 + 1.3 * j as f64).sin();
+                    a.set(i, j, if i == j { shift + v } else { v });
                 }
             }
         }
-        let op = BlockOperand::from_band(&a).expect("block tridiagonal");
-        let mut block = BlockLu::new(n / 3);
-        assert!(block.factor_combination(&op, []));
-        let mut band = BandLu::new(&a);
-        band.factor(&a).unwrap();
-        let rhs: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
-        let (mut x, mut y) = (rhs.clone(), rhs.clone());
-        block.solve_in_place(&mut x);
-        band.solve_in_place(&mut y);
-        for (p, q) in x.iter().zip(&y) {
-            assert!((p - q).abs() < 1e-12 * q.abs().max(1.0), "{p} vs {q}");
+        a
+    }
+
+    /// The step against forming `S` and `K q + c G v` in band storage and solving by the band
+    /// LU with pivoting, for two motion states in turn and a repeated solve without refactoring.
+    #[test]
+    fn agrees_with_the_band_lu() {
+        let n = 12;
+        let (m, g, k0, k1, k2) = (matrix(n, 0.3, 4.0), matrix(n, 0.9, 0.0), matrix(n, 0.7, 2.0), matrix(n, 1.1, 0.5), matrix(n, 0.2, 0.1));
+        let (beta_dt2, gamma_dt) = (0.3, 0.6);
+        let mut kernel = BlockNewmark::new(&m, &g, &k0, &[&k1, &k2], beta_dt2, gamma_dt).expect("block tridiagonal");
+        let q: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
+        let v: Vec<f64> = (0..n).map(|i| (2.0 * i as f64).sin()).collect();
+        let f: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
+        for (x, c) in [([0.5, -0.25], 0.8), ([1.5, 0.75], -0.4)] {
+            let mut kt = k0.clone();
+            kt.axpy(x[0], &k1);
+            kt.axpy(x[1], &k2);
+            let mut s = m.clone();
+            s.axpy(beta_dt2, &kt);
+            s.axpy(gamma_dt * c, &g);
+            let mut expected = f.clone();
+            kt.mul_add(-1.0, &q, &mut expected);
+            g.mul_add(-c, &v, &mut expected);
+            let mut lu = BandLu::new(&s);
+            lu.factor(&s).unwrap();
+            lu.solve_in_place(&mut expected);
+
+            kernel.set_motion(x, c);
+            for _ in 0..2 {
+                let mut got = f.clone();
+                kernel.solve(&q, &v, &mut got).unwrap();
+                for (p, e) in got.iter().zip(&expected) {
+                    assert!((p - e).abs() < 1e-12 * e.abs().max(1.0), "{p} vs {e}");
+                }
+            }
         }
     }
 
@@ -224,8 +294,10 @@ mod tests {
             a.set(i, i, 1.0);
         }
         a.set(2, 6, 1.0); // node 0 with node 2
-        assert!(BlockOperand::from_band(&a).is_none());
-        let zero = BlockOperand::from_band(&BandMatrix::zeros(6, 5, 5)).unwrap();
-        assert!(!BlockLu::new(2).factor_combination(&zero, []));
+        assert!(block_rows(&a).is_none());
+        let zero = BandMatrix::zeros(6, 5, 5);
+        let mut kernel = BlockNewmark::new(&zero, &zero, &zero, &[], 1.0, 1.0).unwrap();
+        let mut rhs = vec![1.0; 6];
+        assert_eq!(kernel.solve(&[0.0; 6], &[0.0; 6], &mut rhs), Err(NearlySingularBlock));
     }
 }

@@ -3,14 +3,15 @@
 //! Newmark's average-acceleration scheme (beta = 1/4, gamma = 1/2): second-order accurate,
 //! unconditionally stable and free of numerical damping for linear systems, so the stiff axial
 //! modes of the full model need no small step. The matrices change with the hub motion through
-//! scalars only (`C = 2 omega G`, `K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M`), so each
-//! step is an axpy over band storage, one band LU and two band products; once the motion is
-//! steady the factorisation is kept. Nothing is allocated inside the time loop.
+//! scalars only (`C = 2 omega G`, `K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M`), so a
+//! step that refactors is one pass forming K(t) and S(t) and one block elimination, and every
+//! step is two matrix products and two substitutions; once the motion is steady the
+//! factorisation is kept. Nothing is allocated inside the time loop.
 
 use std::ops::ControlFlow;
 
 use crate::assembly::LinearSystem;
-use crate::blocklu::{BlockLu, BlockOperand};
+use crate::blocklu::BlockNewmark;
 use crate::element::LOAD_TERMS;
 use crate::linalg::{BandLu, BandMatrix, LuOperand, Singular};
 use crate::motion::{HubMotion, MotionState};
@@ -105,8 +106,7 @@ where
             v[i] += dt * (1.0 - gamma) * a[i];
         }
         system.load(&state.c, &mut rhs);
-        kernel.subtract_forces(state.omega, &q, &v, &mut rhs);
-        kernel.solve_in_place(&mut rhs);
+        kernel.solve(&q, &v, &mut rhs)?;
         for i in 0..n {
             a[i] = rhs[i];
             q[i] += beta * dt * dt * a[i];
@@ -128,16 +128,16 @@ where
 /// with partial pivoting.
 enum Kernel {
     Block {
-        stiffness: Affine<BlockOperand>,
-        effective: Affine<BlockOperand>,
-        gyroscopic: BlockOperand,
-        k_t: BlockOperand,
-        lu: BlockLu,
+        kernel: BlockNewmark,
+        /// The scalars of the kernel's stiffness terms, in its order.
+        scalars: Vec<Scalar>,
+        /// The motion state last set, to hand over to the fallback.
+        state: MotionState,
         /// Built on first need.
         fallback: Option<Box<Kernel>>,
         parts: BandParts,
     },
-    Band { stiffness: Affine, effective: Affine<LuOperand>, gyroscopic: BandMatrix, k_t: BandMatrix, lu: BandLu },
+    Band { stiffness: Affine, effective: Affine<LuOperand>, gyroscopic: BandMatrix, k_t: BandMatrix, omega: f64, lu: BandLu },
 }
 
 /// What the band kernel is built from.
@@ -154,22 +154,16 @@ impl Kernel {
             effective: Affine::effective(system, active, beta_dt2, gamma_dt),
             gyroscopic: system.gyroscopic.clone(),
         };
-        let blocks = |a: &Affine| -> Option<Affine<BlockOperand>> {
-            let constant = BlockOperand::from_band(&a.constant)?;
-            let terms = a.terms.iter().map(|(x, m)| BlockOperand::from_band(m).map(|b| (*x, b))).collect::<Option<Vec<_>>>()?;
-            Some(Affine { constant, terms })
-        };
-        match (blocks(&parts.stiffness), blocks(&parts.effective), BlockOperand::from_band(&parts.gyroscopic)) {
-            (Some(stiffness), Some(effective), Some(gyroscopic)) => Kernel::Block {
-                k_t: stiffness.constant.clone(),
-                lu: BlockLu::new(system.order() / 3),
-                stiffness,
-                effective,
-                gyroscopic,
+        let terms: Vec<&BandMatrix> = parts.stiffness.terms.iter().map(|(_, k)| k).collect();
+        match BlockNewmark::new(&system.mass, &system.gyroscopic, &parts.stiffness.constant, &terms, beta_dt2, gamma_dt) {
+            Some(kernel) => Kernel::Block {
+                kernel,
+                scalars: parts.stiffness.terms.iter().map(|(x, _)| *x).collect(),
+                state: MotionState { omega: 0.0, c: [0.0; LOAD_TERMS] },
                 fallback: None,
                 parts,
             },
-            _ => Kernel::band(parts),
+            None => Kernel::band(parts),
         }
     }
 
@@ -180,50 +174,49 @@ impl Kernel {
             k_t: parts.stiffness.constant.clone(),
             stiffness: parts.stiffness,
             gyroscopic: parts.gyroscopic,
+            omega: 0.0,
             lu,
         }
     }
 
-    /// Evaluates K(t) and factors S(t) for the motion state.
-    fn update(&mut self, state: &MotionState) -> Result<(), Singular> {
+    /// Sets the motion state: K(t) is evaluated and S(t) factored for it.
+    fn update(&mut self, new: &MotionState) -> Result<(), Singular> {
         match self {
-            Kernel::Block { stiffness, effective, k_t, lu, fallback, parts, .. } => {
-                if let Some(band) = fallback {
-                    return band.update(state);
-                }
-                k_t.assign_combination(&stiffness.constant, stiffness.terms.iter().map(|(x, m)| (x.of(state), m)));
-                if !lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m))) {
-                    let parts = BandParts { stiffness: parts.stiffness.map(|m| m.clone()), effective: parts.effective.map(|m| m.clone()), gyroscopic: parts.gyroscopic.clone() };
-                    let mut band = Kernel::band(parts);
-                    band.update(state)?;
-                    *fallback = Some(Box::new(band));
-                }
+            Kernel::Block { fallback: Some(band), .. } => band.update(new),
+            Kernel::Block { kernel, scalars, state, .. } => {
+                kernel.set_motion(scalars.iter().map(|x| x.of(new)), 2.0 * new.omega);
+                *state = *new;
                 Ok(())
             }
-            Kernel::Band { stiffness, effective, k_t, lu, .. } => {
-                stiffness.evaluate(state, k_t);
-                lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m)))
+            Kernel::Band { stiffness, effective, k_t, omega, lu, .. } => {
+                stiffness.evaluate(new, k_t);
+                *omega = new.omega;
+                lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(new), m)))
             }
         }
     }
 
-    /// `rhs -= K(t) q + 2 omega G v`.
-    fn subtract_forces(&self, omega: f64, q: &[f64], v: &[f64], rhs: &mut [f64]) {
+    /// `rhs <- S(t)^-1 (rhs - K(t) q - C(t) v)`, `C = 2 omega G`, at the state last set.
+    fn solve(&mut self, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Result<(), Singular> {
         match self {
-            Kernel::Block { fallback: Some(band), .. } => band.subtract_forces(omega, q, v, rhs),
-            Kernel::Block { k_t, gyroscopic, .. } => k_t.mul_add2(-1.0, q, gyroscopic, -2.0 * omega, v, rhs),
-            Kernel::Band { k_t, gyroscopic, .. } => {
+            Kernel::Block { fallback: Some(band), .. } => band.solve(q, v, rhs),
+            Kernel::Block { kernel, state, fallback, parts, .. } => {
+                if kernel.solve(q, v, rhs).is_ok() {
+                    return Ok(());
+                }
+                let parts = BandParts { stiffness: parts.stiffness.map(|m| m.clone()), effective: parts.effective.map(|m| m.clone()), gyroscopic: parts.gyroscopic.clone() };
+                let mut band = Kernel::band(parts);
+                band.update(state)?;
+                band.solve(q, v, rhs)?;
+                *fallback = Some(Box::new(band));
+                Ok(())
+            }
+            Kernel::Band { k_t, gyroscopic, omega, lu, .. } => {
                 k_t.mul_add(-1.0, q, rhs);
-                gyroscopic.mul_add(-2.0 * omega, v, rhs);
+                gyroscopic.mul_add(-2.0 * *omega, v, rhs);
+                lu.solve_in_place(rhs);
+                Ok(())
             }
-        }
-    }
-
-    fn solve_in_place(&self, rhs: &mut [f64]) {
-        match self {
-            Kernel::Block { fallback: Some(band), .. } => band.solve_in_place(rhs),
-            Kernel::Block { lu, .. } => lu.solve_in_place(rhs),
-            Kernel::Band { lu, .. } => lu.solve_in_place(rhs),
         }
     }
 }
@@ -358,5 +351,46 @@ mod tests {
         assert!(errors[0] < 1.2 * bound, "error {} above the phase-error bound {bound}", errors[0]);
         let ratio = errors[0] / errors[1];
         assert!((ratio - 4.0).abs() < 0.1, "halving dt changed the error by {ratio}, not 4");
+    }
+
+    /// A system whose Newmark matrix has a singular first node block (but is itself regular):
+    /// the block kernel must hand over to the band LU with pivoting and still solve exactly.
+    #[test]
+    fn a_singular_pivot_block_falls_back_to_the_band_lu() {
+        use nalgebra::{DMatrix, DVector};
+        let n = 6;
+        // S = M + beta dt^2 K with node blocks [[0, I], [I, D]]: no pivot in block 0.
+        let mass = DMatrix::from_fn(n, n, |i, j| if i == j + 3 || j == i + 3 || (i >= 3 && i == j) { 1.0 } else { 0.0 });
+        let stiffness = DMatrix::from_fn(n, n, |i, j| if i >= 3 && i == j { 2.0 } else { 0.0 });
+        let gyroscopic = DMatrix::from_fn(n, n, |i, j| if j == i + 3 { 0.5 } else if i == j + 3 { -0.5 } else { 0.0 });
+        let system = LinearSystem {
+            mass: BandMatrix::from_dense(&mass),
+            gyroscopic: BandMatrix::from_dense(&gyroscopic),
+            stiffness: BandMatrix::from_dense(&stiffness),
+            geometric: None,
+            loads: std::array::from_fn(|_| vec![0.0; n]),
+        };
+        let (beta_dt2, gamma_dt) = (0.25, 0.5);
+        let mut kernel = Kernel::new(&system, [false, false, false, true], beta_dt2, gamma_dt);
+        assert!(matches!(kernel, Kernel::Block { .. }));
+        let state = MotionState { omega: 1.5, c: [0.0, 0.0, 0.0, 2.25] };
+        kernel.update(&state).unwrap();
+        let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+        let v: Vec<f64> = (0..n).map(|i| 1.0 - 0.2 * i as f64).collect();
+        let f: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        // K(t) = K - omega^2 M (no geometric stiffness), C = 2 omega G.
+        let k_t = &stiffness - &mass * state.c[3];
+        let c = &gyroscopic * (2.0 * state.omega);
+        let s = &mass + &c * gamma_dt + &k_t * beta_dt2;
+        let rhs = DVector::from_vec(f.clone()) - &k_t * DVector::from_vec(q.clone()) - &c * DVector::from_vec(v.clone());
+        let expected = s.lu().solve(&rhs).expect("regular");
+        for _ in 0..2 {
+            let mut got = f.clone();
+            kernel.solve(&q, &v, &mut got).unwrap();
+            assert!(matches!(kernel, Kernel::Block { fallback: Some(_), .. }));
+            for (g, e) in got.iter().zip(expected.iter()) {
+                assert!((g - e).abs() < 1e-12 * e.abs().max(1.0), "{g} vs {e}");
+            }
+        }
     }
 }
