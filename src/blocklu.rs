@@ -4,12 +4,12 @@
 //! Each step solves `S(t) a = f - K(t) q* - c G v*` with `K(t) = K_0 + sum_k x_k(t) K_k` and
 //! `S(t) = M + beta dt^2 K(t) + gamma dt c G` in one forward and one backward sweep over the
 //! nodes. When the motion has changed, one pass first evaluates K(t) and S(t), and the forward
-//! sweep factors S(t) by block elimination without pivoting between blocks:
-//! `D'_i = D_i - L_i X_{i-1}` with `X_i = D'_i^-1 U_i` and `W_i = L_i D'_{i-1}^-1` (each `D'_i`
-//! inverted in closed form). The substitutions are then `y_i = r_i - W_i y_{i-1}`,
-//! `z_i = D'_i^-1 y_i` forward and `a_i = z_i - X_i a_{i+1}` backward: one 3 x 3 product per
-//! node on each dependency chain, which is what limits these small, latency-bound systems
-//! (a general band LU has chains as long as its bandwidth). Elimination without pivoting is safe for the Newmark matrix, whose
+//! sweep factors S(t) by block elimination without pivoting between blocks,
+//! `W_i = L_i D'_{i-1}^-1`, `D'_i = D_i - W_i U_{i-1}` (each `D'_i` inverted in closed form),
+//! together with the forces and the forward substitution `y_i = r_i - W_i y_{i-1}`; the back
+//! substitution is `a_i = D'_i^-1 (y_i - U_i a_{i+1})`. Fixed-size 3 x 3 algebra written out
+//! keeps each node's work to a few dozen multiply-adds, which is what these small systems are
+//! limited by (a general band LU spends most of its time on index arithmetic and pivot search). Elimination without pivoting is safe for the Newmark matrix, whose
 //! symmetric part is positive definite in every stable and mildly unstable regime; a nearly
 //! singular pivot block is reported, and the caller falls back to the band LU with partial
 //! pivoting.
@@ -133,10 +133,9 @@ pub struct BlockNewmark {
     /// K(t) and S(t) at the current scalars.
     k_t: Vec<BlockRow>,
     s_t: Vec<BlockRow>,
-    /// The factors of S(t): `W_i`, `D'_i^-1` and `X_i` per node.
+    /// The factors of S(t) besides its upper blocks: `W_i` and `D'_i^-1` per node.
     multipliers: Vec<Matrix3<f64>>,
     inverses: Vec<Matrix3<f64>>,
-    upper_factors: Vec<Matrix3<f64>>,
     /// The right-hand side of a solve that refactors, restored if the factorisation fails.
     kept: Vec<f64>,
 }
@@ -168,7 +167,6 @@ impl BlockNewmark {
             stale: true,
             multipliers: vec![zero; nodes],
             inverses: vec![zero; nodes],
-            upper_factors: vec![zero; nodes],
             kept: vec![0.0; 3 * nodes],
             mass,
         })
@@ -214,22 +212,21 @@ impl BlockNewmark {
     /// Block elimination of node row i of S(t) (rows before i done).
     #[inline(always)]
     fn eliminate(&mut self, i: usize) -> Result<(), NearlySingularBlock> {
-        let [lower, mut d, upper] = self.s_t[i];
+        let [lower, mut d, _] = self.s_t[i];
         if i > 0 {
-            d -= mul_matrix(&lower, &self.upper_factors[i - 1]);
-            self.multipliers[i] = mul_matrix(&lower, &self.inverses[i - 1]);
+            let w = mul_matrix(&lower, &self.inverses[i - 1]);
+            d -= mul_matrix(&w, &self.s_t[i - 1][2]);
+            self.multipliers[i] = w;
         }
-        let inverse = inverse(&d).ok_or(NearlySingularBlock)?;
-        self.upper_factors[i] = mul_matrix(&inverse, &upper);
-        self.inverses[i] = inverse;
+        self.inverses[i] = inverse(&d).ok_or(NearlySingularBlock)?;
         Ok(())
     }
 }
 
-/// [`BlockNewmark::solve`]: the forward sweep (evaluating and eliminating S(t) first when the
-/// motion has changed, then the forces and the forward substitution, node by node) and the back
+/// [`BlockNewmark::solve`]: the forward sweep (eliminating S(t) first when the motion has
+/// changed, then the forces and the forward substitution, node by node) and the back
 /// substitution. Compiled also for AVX2 with FMA and chosen at run time where the processor has
-/// them: the 3 x 3 algebra then takes about a fifth less time.
+/// them (the 3 x 3 algebra then takes about a tenth less time).
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sweep(kernel: &mut BlockNewmark, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Result<(), NearlySingularBlock> {
     let refactor = kernel.stale;
@@ -245,11 +242,11 @@ fn sweep(kernel: &mut BlockNewmark, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Re
         }
         let force = row_product(&kernel.k_t[i], q, i) + row_product(&kernel.gyroscopic[i], v, i) * kernel.c;
         previous = node(rhs, i) - force - mul(&kernel.multipliers[i], &previous);
-        set_node(rhs, i, mul(&kernel.inverses[i], &previous));
+        set_node(rhs, i, previous);
     }
     let mut next = Vector3::zeros();
     for i in (0..kernel.mass.len()).rev() {
-        next = node(rhs, i) - mul(&kernel.upper_factors[i], &next);
+        next = mul(&kernel.inverses[i], &(node(rhs, i) - mul(&kernel.s_t[i][2], &next)));
         set_node(rhs, i, next);
     }
     kernel.stale = false;
@@ -279,7 +276,12 @@ mod tests {
     /// LU with pivoting, for two motion states in turn and a repeated solve without refactoring.
     #[test]
     fn agrees_with_the_band_lu() {
-        let n = 12;
+        for nodes in 1..=5 {
+            agrees_with_the_band_lu_at(3 * nodes);
+        }
+    }
+
+    fn agrees_with_the_band_lu_at(n: usize) {
         let (m, g, k0, k1, k2) = (matrix(n, 0.3, 4.0), matrix(n, 0.9, 0.0), matrix(n, 0.7, 2.0), matrix(n, 1.1, 0.5), matrix(n, 0.2, 0.1));
         let (beta_dt2, gamma_dt) = (0.3, 0.6);
         let mut kernel = BlockNewmark::new(&m, &g, &k0, &[&k1, &k2], beta_dt2, gamma_dt).expect("block tridiagonal");
