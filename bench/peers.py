@@ -125,7 +125,11 @@ def numpy_newmark(elements, dt):
 
 def exudyn_beam(elements, dt):
     """Exudyn's geometrically exact 2D beam (ObjectBeamGeometricallyExact2D), root rotation
-    prescribed through a coordinate constraint whose offset a pre-step hook sets."""
+    prescribed through a coordinate constraint whose offset a pre-step hook sets.
+
+    Newton's relative tolerance is the loosest tried, 1e-4: 1e-4, 1e-5 and 1e-6 give the same
+    error against the reference (0.037-0.042 %, the mesh's) in 2.0-2.6 s; at 1e-7 the run takes
+    7 s and at 1e-8 more than 200 s, modified Newton then iterating to its limit in many steps."""
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint, MarkerNodeCoordinate, NodePointGround, NodeRigidBody2D
     from exudyn.itemInterface import ObjectBeamGeometricallyExact2D, SensorNode
@@ -162,9 +166,9 @@ def exudyn_beam(elements, dt):
         ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
         ss.timeIntegration.endTime = T_END
         ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
-        ss.timeIntegration.newton.relativeTolerance = 1e-10
+        ss.timeIntegration.newton.relativeTolerance = 1e-4
         ss.timeIntegration.newton.useModifiedNewton = True
-        ss.linearSolverType = exu.LinearSolverType.EigenSparse
+        ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         ss.timeIntegration.verboseMode = 0
         ss.solution.file.write = False
         ss.solution.sensors.writePeriod = 0.01
@@ -186,6 +190,7 @@ def main():
         ("flexbeam reduced, 3 modes + corrections, dt 1e-2", lambda: flexbeam(20, 1e-2, "reduced", "correction_modes = true")),
         ("flexbeam full, 20 el, dt 1e-3", lambda: flexbeam(20, 1e-3, "full")),
         ("flexbeam full, 20 el, dt 1e-2", lambda: flexbeam(20, 1e-2, "full")),
+        ("flexbeam nonlinear, 20 el, dt 1e-3", lambda: flexbeam(20, 1e-3, "nonlinear")),
         ("flexbeam nonlinear, 40 el, dt 1e-3", lambda: flexbeam(40, 1e-3, "nonlinear")),
         ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(20, 1e-3)),
         ("Exudyn geometrically exact 2D beam, 16 el, dt 1e-3", lambda: exudyn_beam(16, 1e-3)),
@@ -197,10 +202,12 @@ def main():
             rows.append((label, float("nan"), float("nan")))
             print(f"{label}: {e}", file=sys.stderr)
         print(f"{label}: {rows[-1][1]:.3f} s, error {100 * rows[-1][2]:.3f} %", file=sys.stderr)
-    print("| model | wall-clock (s) | max error / peak |\n| --- | --- | --- |")
+    # Ratios flexbeam / peer: the last two rows are the peers.
+    numpy_t, exudyn_t = rows[-2][1], rows[-1][1]
+    print("| model | wall-clock (s) | max error / peak | time / NumPy loop | time / Exudyn |")
+    print("| --- | --- | --- | --- | --- |")
     for label, t, e in rows:
-        print(f"| {label} | {t:.3f} | {100 * e:.3f} % |")
-
+        print(f"| {label} | {t:.3f} | {100 * e:.3f} % | {t / numpy_t:.3g} | {t / exudyn_t:.3g} |")
 
 if __name__ == "__main__":
     main()
