@@ -23,10 +23,12 @@ use crate::linalg::BandMatrix;
 /// i - 1, i and i + 1 (the missing neighbours of the end nodes are zero blocks).
 type BlockRow = [Matrix3<f64>; 3];
 
-/// The node rows of `a`, or `None` if `a` is not block-tridiagonal with 3 x 3 blocks.
-fn block_rows(a: &BandMatrix) -> Option<Vec<BlockRow>> {
+/// The node rows of `a`, or `None` if `a` is not block-tridiagonal with 3 x 3 blocks. An order
+/// that is not a multiple of 3 (a reduced model of 1, 2, 4 or 5 coordinates) is padded with
+/// uncoupled coordinates whose diagonal entry is `padding`.
+fn block_rows(a: &BandMatrix, padding: f64) -> Option<Vec<BlockRow>> {
     let n = a.order();
-    if n % 3 != 0 || n == 0 {
+    if n == 0 {
         return None;
     }
     let (kl, ku) = a.bandwidths();
@@ -38,8 +40,13 @@ fn block_rows(a: &BandMatrix) -> Option<Vec<BlockRow>> {
             }
         }
     }
-    let nodes = n / 3;
-    let block = |bi: usize, bj: usize| Matrix3::from_fn(|r, c| a.get(3 * bi + r, 3 * bj + c));
+    let nodes = n.div_ceil(3);
+    let entry = |i: usize, j: usize| match (i < n && j < n, i == j) {
+        (true, _) => a.get(i, j),
+        (false, true) => padding,
+        (false, false) => 0.0,
+    };
+    let block = |bi: usize, bj: usize| Matrix3::from_fn(|r, c| entry(3 * bi + r, 3 * bj + c));
     let row = |i: usize| {
         let lower = if i > 0 { block(i, i - 1) } else { Matrix3::zeros() };
         let upper = if i + 1 < nodes { block(i, i + 1) } else { Matrix3::zeros() };
@@ -138,6 +145,8 @@ pub struct BlockNewmark {
     inverses: Vec<Matrix3<f64>>,
     /// The right-hand side of a solve that refactors, restored if the factorisation fails.
     kept: Vec<f64>,
+    /// q, v and rhs padded to whole nodes, when the order is not a multiple of 3.
+    padded: Option<[Vec<f64>; 3]>,
 }
 
 impl BlockNewmark {
@@ -151,23 +160,25 @@ impl BlockNewmark {
         beta_dt2: f64,
         gamma_dt: f64,
     ) -> Option<Self> {
-        let mass = block_rows(mass)?;
+        let order = mass.order();
+        let mass = block_rows(mass, 1.0)?;
         let nodes = mass.len();
         let zero = Matrix3::zeros();
         Some(Self {
             beta_dt2,
             gamma_dt,
-            gyroscopic: block_rows(gyroscopic)?,
-            k_t: block_rows(stiffness)?,
+            gyroscopic: block_rows(gyroscopic, 0.0)?,
+            k_t: block_rows(stiffness, 0.0)?,
             s_t: mass.clone(),
-            stiffness: block_rows(stiffness)?,
-            stiffness_terms: stiffness_terms.iter().map(|k| block_rows(k)).collect::<Option<_>>()?,
+            stiffness: block_rows(stiffness, 0.0)?,
+            stiffness_terms: stiffness_terms.iter().map(|k| block_rows(k, 0.0)).collect::<Option<_>>()?,
             x: vec![0.0; stiffness_terms.len()],
             c: 0.0,
             stale: true,
             multipliers: vec![zero; nodes],
             inverses: vec![zero; nodes],
             kept: vec![0.0; 3 * nodes],
+            padded: (order % 3 != 0).then(|| std::array::from_fn(|_| vec![0.0; 3 * nodes])),
             mass,
         })
     }
@@ -184,7 +195,17 @@ impl BlockNewmark {
 
     /// `rhs <- S(t)^-1 (rhs - K(t) q - c G v)`. On error `rhs` is unchanged.
     pub fn solve(&mut self, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Result<(), NearlySingularBlock> {
-        sweep(self, q, v, rhs)
+        let Some([mut qp, mut vp, mut rp]) = self.padded.take() else {
+            return sweep(self, q, v, rhs);
+        };
+        let n = q.len();
+        qp[..n].copy_from_slice(q);
+        vp[..n].copy_from_slice(v);
+        rp[..n].copy_from_slice(rhs);
+        let solved = sweep(self, &qp, &vp, &mut rp);
+        rhs.copy_from_slice(&rp[..n]);
+        self.padded = Some([qp, vp, rp]);
+        solved
     }
 
     /// `K(t) = K_0 + sum_k x_k K_k` and `S(t) = M + beta dt^2 K(t) + gamma dt c G`, in one
@@ -276,8 +297,8 @@ mod tests {
     /// LU with pivoting, for two motion states in turn and a repeated solve without refactoring.
     #[test]
     fn agrees_with_the_band_lu() {
-        for nodes in 1..=5 {
-            agrees_with_the_band_lu_at(3 * nodes);
+        for n in 1..=15 {
+            agrees_with_the_band_lu_at(n);
         }
     }
 
@@ -328,7 +349,7 @@ mod tests {
             a.set(i, i, 1.0);
         }
         a.set(2, 6, 1.0); // node 0 with node 2
-        assert!(block_rows(&a).is_none());
+        assert!(block_rows(&a, 0.0).is_none());
         let zero = BandMatrix::zeros(6, 5, 5);
         let mut kernel = BlockNewmark::new(&zero, &zero, &zero, &[], 1.0, 1.0).unwrap();
         let mut rhs = vec![1.0; 6];

@@ -123,7 +123,7 @@ where
 /// The time loop's linear algebra: the motion-dependent matrices `K(t)` and
 /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)` in the layout of the fastest kernel that fits,
 /// with the factorisation of S. Every chain's matrices are block-tridiagonal in 3 x 3 node
-/// blocks (so are reduced models of 3 or 6 coordinates): those get the block kernel; anything
+/// blocks (so are reduced models of up to 6 coordinates, padded to whole nodes): those get the block kernel; anything
 /// else, or a block factorisation that meets a nearly singular pivot block, gets the band LU
 /// with partial pivoting.
 enum Kernel {
