@@ -178,7 +178,7 @@ impl BlockNewmark {
             multipliers: vec![zero; nodes],
             inverses: vec![zero; nodes],
             kept: vec![0.0; 3 * nodes],
-            padded: (order % 3 != 0).then(|| std::array::from_fn(|_| vec![0.0; 3 * nodes])),
+            padded: (!order.is_multiple_of(3)).then(|| std::array::from_fn(|_| vec![0.0; 3 * nodes])),
             mass,
         })
     }
