@@ -6,10 +6,11 @@ Run by hand (not in CI), from the repository root, after `cargo build --release`
     pip install numpy scipy exudyn
     python3 bench/peers.py            # prints a Markdown table (paste into BENCHMARKS.md)
 
-Scene: the 10 m beam of the paper's Table 1, spun up to 6 rad/s in 15 s (eq. 30), 0-30 s.
-Error: the largest |v_tip - v_ref| over the run against the converged geometrically exact
-reference in tests/data/spinup_10m_omega6.csv (Exudyn, 128 elements, dt = 5e-4), relative to
-its peak. Time: median wall-clock of 3 runs (flexbeam: the whole process, files included).
+Scenes: the 10 m beam of the paper's Table 1, and the 10 m + 1 m right-angle case, spun up to
+6 rad/s in 15 s (eq. 30), 0-30 s. Error: the largest |v - v_ref| over the run at the end of beam 1
+against the converged geometrically exact references in tests/data/ (Exudyn, 128 elements per
+10 m, dt = 5e-4), relative to its peak. Time: median wall-clock of 3 runs for flexbeam (the
+whole process, files included), one run for the peers.
 """
 import csv
 import json
@@ -25,13 +26,22 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FLEXBEAM = os.path.join(ROOT, "target", "release", "flexbeam")
-REFERENCE = os.path.join(ROOT, "tests", "data", "spinup_10m_omega6.csv")
-L, RHO, EI, EA, TS, OS, T_END = 10.0, 1.2, 14000.0, 2.8e7, 15.0, 6.0, 30.0
+RHO, EI, EA, TS, OS, T_END = 1.2, 14000.0, 2.8e7, 15.0, 6.0, 30.0
+# name: (beams as (length m, angle deg, elements per 10 m), reference file, its column for the end of beam 1)
+SCENES = {
+    "10 m beam": ([(10.0, 0.0)], "spinup_10m_omega6.csv", "tip_v"),
+    "10 m + 1 m right angle": ([(10.0, 0.0), (1.0, -90.0)], "right_angle_10_1_omega6.csv", "joint_v"),
+}
 
 
-def reference():
-    with open(REFERENCE) as f:
-        return np.array([float(r["tip_v"]) for r in csv.DictReader(f)])
+def reference(scene):
+    with open(os.path.join(ROOT, "tests", "data", SCENES[scene][1])) as f:
+        return np.array([float(r[SCENES[scene][2]]) for r in csv.DictReader(f)])
+
+
+def mesh(scene, per_10m):
+    """The scene's beams with elements at per_10m elements per 10 m (at least 1 per beam)."""
+    return [(length, angle, max(1, round(per_10m * length / 10.0))) for length, angle in SCENES[scene][0]]
 
 
 def error(v, ref):
@@ -48,19 +58,21 @@ def median_time(fn, runs=3):
     return out, statistics.median(times)
 
 
-def scenario(elements, dt, models, extra=""):
-    return (
-        f'name = "peer"\n[[beam]]\nlength = {L}\nangle_deg = 0.0\nelements = {elements}\n\n'
+def scenario(beams, dt, models, extra=""):
+    text = 'name = "peer"\n'
+    for length, angle, elements in beams:
+        text += f"[[beam]]\nlength = {length}\nangle_deg = {angle}\nelements = {elements}\n\n"
+    return text + (
         f'[motion]\nprofile = "spin-up"\nomega_s = {OS}\nt_s = {TS}\n\n'
         f"[simulation]\nt_end = {T_END}\ndt = {dt}\nmodels = {json.dumps(models)}\n{extra}\n"
     )
 
 
-def flexbeam(elements, dt, model, extra=""):
+def flexbeam(beams, dt, model, extra=""):
     d = tempfile.mkdtemp()
     path = os.path.join(d, "peer.toml")
     with open(path, "w") as f:
-        f.write(scenario(elements, dt, [model], extra))
+        f.write(scenario(beams, dt, [model], extra))
 
     def once():
         subprocess.run([FLEXBEAM, "run", path, "--out", d, "-q"], check=True)
@@ -80,7 +92,7 @@ def theta_motion(t):
     return w, wd
 
 
-def numpy_newmark(elements, dt):
+def numpy_newmark(beams, dt):
     """The same linear stiffened equations, exported by `flexbeam export`, integrated by a plain
     NumPy/SciPy Newmark loop as a user might write it (dense LU, refactored while omega changes)."""
     import scipy.linalg as sl
@@ -88,14 +100,14 @@ def numpy_newmark(elements, dt):
     d = tempfile.mkdtemp()
     path = os.path.join(d, "peer.toml")
     with open(path, "w") as f:
-        f.write(scenario(elements, dt, ["full"]))
+        f.write(scenario(beams, dt, ["full"]))
     subprocess.run([FLEXBEAM, "export", path, "--out", d, "-q"], check=True)
     with open(os.path.join(d, "peer", "matrices.json")) as f:
         m = json.load(f)
     M, G, K = (np.array(m[k]) for k in ("mass", "gyroscopic", "stiffness"))
     KG = [np.array(x) for x in m["geometric"]]
     F = [np.array(x) for x in m["loads"]]
-    tip_v = 3 * elements - 2  # v DOF of the last node (beam along a1)
+    tip_v = 3 * beams[0][2] - 2  # v DOF of the end node of beam 1 (along a1)
 
     def run():
         n = M.shape[0]
@@ -123,13 +135,17 @@ def numpy_newmark(elements, dt):
     return median_time(run, runs=1)
 
 
-def exudyn_beam(elements, dt):
+def exudyn_beam(beams, dt):
     """Exudyn's geometrically exact 2D beam (ObjectBeamGeometricallyExact2D), root rotation
-    prescribed through a coordinate constraint whose offset a pre-step hook sets.
+    prescribed through a coordinate constraint whose offset a pre-step hook sets; beams welded
+    at an angle share the joint's displacements and rotation through three coordinate
+    constraints between the end node of one and the first node of the next.
 
-    Newton's relative tolerance is the loosest tried, 1e-4: 1e-4, 1e-5 and 1e-6 give the same
-    error against the reference (0.037-0.042 %, the mesh's) in 2.0-2.6 s; at 1e-7 the run takes
-    7 s and at 1e-8 more than 200 s, modified Newton then iterating to its limit in many steps."""
+    Newton's relative tolerance is 1e-6, the loosest that reaches the mesh's accuracy in both
+    scenes: for the 10 m beam 1e-4, 1e-5 and 1e-6 give the same error (0.037-0.042 %) in
+    2.0-2.6 s, but for the right angle 1e-4 leaves 0.9 % (1e-6: 0.057 %); at 1e-7 the 10 m run
+    takes 7 s and at 1e-8 more than 200 s, modified Newton then iterating to its limit in many
+    steps."""
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint, MarkerNodeCoordinate, NodePointGround, NodeRigidBody2D
     from exudyn.itemInterface import ObjectBeamGeometricallyExact2D, SensorNode
@@ -143,11 +159,23 @@ def exudyn_beam(elements, dt):
     def run():
         sc = exu.SystemContainer()
         mbs = sc.AddSystem()
-        nodes = [mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[i * L / elements, 0, 0])) for i in range(elements + 1)]
-        for i in range(elements):
-            mbs.AddObject(ObjectBeamGeometricallyExact2D(
-                nodeNumbers=[nodes[i], nodes[i + 1]], length=L / elements, massPerLength=RHO,
-                crossSectionInertia=RHO * 2e-7 / 4e-4, bendingStiffness=EI, axialStiffness=EA, shearStiffness=10 * EA))
+        chains, start = [], np.zeros(2)
+        for length, angle, elements in beams:
+            phi = math.radians(angle)
+            axis = np.array([math.cos(phi), math.sin(phi)])
+            nodes = [mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[*(start + i * length / elements * axis), phi])) for i in range(elements + 1)]
+            for i in range(elements):
+                mbs.AddObject(ObjectBeamGeometricallyExact2D(
+                    nodeNumbers=[nodes[i], nodes[i + 1]], length=length / elements, massPerLength=RHO,
+                    crossSectionInertia=RHO * 2e-7 / 4e-4, bendingStiffness=EI, axialStiffness=EA, shearStiffness=10 * EA))
+            chains.append(nodes)
+            start = start + length * axis
+        for a, b in zip(chains, chains[1:]):
+            for c in range(3):
+                ma = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=a[-1], coordinate=c))
+                mb = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=b[0], coordinate=c))
+                mbs.AddObject(CoordinateConstraint(markerNumbers=[ma, mb]))
+        nodes = chains[0]
         ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=mbs.AddNode(NodePointGround()), coordinate=0))
         rotation = None
         for c in range(3):
@@ -166,7 +194,7 @@ def exudyn_beam(elements, dt):
         ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
         ss.timeIntegration.endTime = T_END
         ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
-        ss.timeIntegration.newton.relativeTolerance = 1e-4
+        ss.timeIntegration.newton.relativeTolerance = 1e-6
         ss.timeIntegration.newton.useModifiedNewton = True
         ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         ss.timeIntegration.verboseMode = 0
@@ -183,31 +211,33 @@ def exudyn_beam(elements, dt):
 def main():
     if not os.path.exists(FLEXBEAM):
         sys.exit("build first: cargo build --release")
-    ref = reference()
-    rows = []
-    for label, fn in [
-        ("flexbeam reduced, 3 modes, 20 el, dt 1e-3", lambda: flexbeam(20, 1e-3, "reduced")),
-        ("flexbeam reduced, 3 modes + corrections, dt 1e-2", lambda: flexbeam(20, 1e-2, "reduced", "correction_modes = true")),
-        ("flexbeam full, 20 el, dt 1e-3", lambda: flexbeam(20, 1e-3, "full")),
-        ("flexbeam full, 20 el, dt 1e-2", lambda: flexbeam(20, 1e-2, "full")),
-        ("flexbeam nonlinear, 20 el, dt 1e-3", lambda: flexbeam(20, 1e-3, "nonlinear")),
-        ("flexbeam nonlinear, 40 el, dt 1e-3", lambda: flexbeam(40, 1e-3, "nonlinear")),
-        ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(20, 1e-3)),
-        ("Exudyn geometrically exact 2D beam, 16 el, dt 1e-3", lambda: exudyn_beam(16, 1e-3)),
-    ]:
-        try:
-            v, t = fn()
-            rows.append((label, t, error(v, ref)))
-        except Exception as e:  # a peer that is not installed is reported, not fatal
-            rows.append((label, float("nan"), float("nan")))
-            print(f"{label}: {e}", file=sys.stderr)
-        print(f"{label}: {rows[-1][1]:.3f} s, error {100 * rows[-1][2]:.3f} %", file=sys.stderr)
-    # Ratios flexbeam / peer: the last two rows are the peers.
-    numpy_t, exudyn_t = rows[-2][1], rows[-1][1]
-    print("| model | wall-clock (s) | max error / peak | time / NumPy loop | time / Exudyn |")
-    print("| --- | --- | --- | --- | --- |")
-    for label, t, e in rows:
-        print(f"| {label} | {t:.3f} | {100 * e:.3f} % | {t / numpy_t:.3g} | {t / exudyn_t:.3g} |")
+    for scene in SCENES:
+        ref = reference(scene)
+        rows = []
+        for label, fn in [
+            ("flexbeam reduced, 3 modes, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "reduced")),
+            ("flexbeam reduced, 3 modes + corrections, dt 1e-2", lambda: flexbeam(mesh(scene, 20), 1e-2, "reduced", "correction_modes = true")),
+            ("flexbeam full, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "full")),
+            ("flexbeam full, 20 el, dt 1e-2", lambda: flexbeam(mesh(scene, 20), 1e-2, "full")),
+            ("flexbeam nonlinear, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "nonlinear")),
+            ("flexbeam nonlinear, 40 el, dt 1e-3", lambda: flexbeam(mesh(scene, 40), 1e-3, "nonlinear")),
+            ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(mesh(scene, 20), 1e-3)),
+            ("Exudyn geometrically exact 2D beam, 16 el, dt 1e-3", lambda: exudyn_beam(mesh(scene, 16), 1e-3)),
+        ]:
+            try:
+                v, t = fn()
+                rows.append((label, t, error(v, ref)))
+            except Exception as e:  # a peer that is not installed is reported, not fatal
+                rows.append((label, float("nan"), float("nan")))
+                print(f"{label}: {e}", file=sys.stderr)
+            print(f"{scene}, {label}: {rows[-1][1]:.3f} s, error {100 * rows[-1][2]:.3f} %", file=sys.stderr)
+        # Ratios flexbeam / peer: the last two rows are the peers. (Elements per 10 m.)
+        numpy_t, exudyn_t = rows[-2][1], rows[-1][1]
+        print(f"\n{scene}\n")
+        print("| model | wall-clock (s) | max error / peak | time / NumPy loop | time / Exudyn |")
+        print("| --- | --- | --- | --- | --- |")
+        for label, t, e in rows:
+            print(f"| {label} | {t:.3f} | {100 * e:.3f} % | {t / numpy_t:.2g} | {t / exudyn_t:.2g} |")
 
 if __name__ == "__main__":
     main()
