@@ -128,7 +128,7 @@ where
 /// with partial pivoting.
 enum Kernel {
     Block {
-        kernel: BlockNewmark,
+        kernel: Box<BlockNewmark>,
         /// The scalars of the kernel's stiffness terms, in its order.
         scalars: Vec<Scalar>,
         /// The motion state last set, to hand over to the fallback.
@@ -157,7 +157,7 @@ impl Kernel {
         let terms: Vec<&BandMatrix> = parts.stiffness.terms.iter().map(|(_, k)| k).collect();
         match BlockNewmark::new(&system.mass, &system.gyroscopic, &parts.stiffness.constant, &terms, beta_dt2, gamma_dt) {
             Some(kernel) => Kernel::Block {
-                kernel,
+                kernel: Box::new(kernel),
                 scalars: parts.stiffness.terms.iter().map(|(x, _)| *x).collect(),
                 state: MotionState { omega: 0.0, c: [0.0; LOAD_TERMS] },
                 fallback: None,
