@@ -233,7 +233,7 @@ def main():
             print(f"{scene}, {label}: {rows[-1][1]:.3f} s, error {100 * rows[-1][2]:.3f} %", file=sys.stderr)
         # Ratios flexbeam / peer: the last two rows are the peers. (Elements per 10 m.)
         numpy_t, exudyn_t = rows[-2][1], rows[-1][1]
-        print(f"\n{scene}\n")
+        print(f"\n**{scene}**\n")
         print("| model | wall-clock (s) | max error / peak | time / NumPy loop | time / Exudyn |")
         print("| --- | --- | --- | --- | --- |")
         for label, t, e in rows:
