@@ -1,27 +1,135 @@
 //! The Newmark step for block-tridiagonal systems with 3 x 3 node blocks, the shape of every
 //! chain's matrices (an element couples a node only with its neighbours).
 //!
-//! Each step solves `S(t) a = f - K(t) q* - c G v*` with `K(t) = K_0 + sum_k x_k(t) K_k` and
-//! `S(t) = M + beta dt^2 K(t) + gamma dt c G` in one forward and one backward sweep over the
-//! nodes. When the motion has changed, one pass first evaluates K(t) and S(t), and the forward
-//! sweep factors S(t) by block elimination without pivoting between blocks,
-//! `W_i = L_i D'_{i-1}^-1`, `D'_i = D_i - W_i U_{i-1}` (each `D'_i` inverted in closed form),
-//! together with the forces and the forward substitution `y_i = r_i - W_i y_{i-1}`; the back
-//! substitution is `a_i = D'_i^-1 (y_i - U_i a_{i+1})`. Fixed-size 3 x 3 algebra written out
-//! keeps each node's work to a few dozen multiply-adds, which is what these small systems are
-//! limited by (a general band LU spends most of its time on index arithmetic and pivot search). Elimination without pivoting is safe for the Newmark matrix, whose
-//! symmetric part is positive definite in every stable and mildly unstable regime; a nearly
-//! singular pivot block is reported, and the caller falls back to the band LU with partial
-//! pivoting.
+//! Each step solves `S(t) x = b + M q + c G w` (the displacement form of the step, see
+//! [`crate::integrate`]) with the Newmark matrix `S(t) = S_0 + sum_k y_k(t) S_k`. S(t) is
+//! factored by block elimination without pivoting between blocks, `W_i = L_i D'_{i-1}^-1`,
+//! `D'_i = D_i - W_i U_{i-1}` (each `D'_i` inverted in closed form); a solve is the right-hand
+//! side with the forward substitution `y_i = r_i - W_i y_{i-1}`, node by node, and the back
+//! substitution `x_i = D'_i^-1 (y_i - U_i x_{i+1})`.
+//!
+//! The hub motion is prescribed, so the matrices of the coming steps are known before the
+//! steps are taken: [`BlockNewmark::factor`] evaluates and factors S(t) for [`LANES`] motion
+//! states at once, one state in each lane of the processor's vector registers, and each step
+//! then solves with the lane of its state. Fixed-size 3 x 3 algebra written out keeps each
+//! node's work to a few dozen multiply-adds, which is what these small systems are limited by
+//! (a general band LU spends most of its time on index arithmetic and pivot search).
+//! Elimination without pivoting is safe for the Newmark matrix, whose symmetric part is
+//! positive definite in every stable and mildly unstable regime; a nearly singular pivot block
+//! is reported, and the caller falls back to the band LU with partial pivoting.
+
+use std::ops::{Add, Mul, Sub};
 
 use multiversion::multiversion;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use crate::linalg::BandMatrix;
 
+/// How many motion states one factorisation pass handles: one per lane of a 256-bit vector.
+pub const LANES: usize = 4;
+
+/// A 3 x 3 block, row-major.
+type Block = [f64; 9];
+
+/// The most terms `S_k` the kernel takes (the motion has five scalars).
+const MAX_TERMS: usize = 5;
+
 /// One node row of a block-tridiagonal matrix: `[L_i, D_i, U_i]`, coupling node i with nodes
 /// i - 1, i and i + 1 (the missing neighbours of the end nodes are zero blocks).
-type BlockRow = [Matrix3<f64>; 3];
+type BlockRow = [Block; 3];
+
+/// One number per motion state of a batch. Arithmetic is lane by lane, which the compiler turns
+/// into vector instructions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Lanes([f64; LANES]);
+
+impl Lanes {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Self([x; LANES])
+    }
+
+    #[inline(always)]
+    fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self(std::array::from_fn(|l| f(self.0[l], other.0[l])))
+    }
+}
+
+impl Add for Lanes {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, other: Self) -> Self {
+        self.zip(other, |a, b| a + b)
+    }
+}
+
+impl Sub for Lanes {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, other: Self) -> Self {
+        self.zip(other, |a, b| a - b)
+    }
+}
+
+impl Mul for Lanes {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, other: Self) -> Self {
+        self.zip(other, |a, b| a * b)
+    }
+}
+
+impl Mul<f64> for Lanes {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, x: f64) -> Self {
+        self * Lanes::splat(x)
+    }
+}
+
+/// A 3 x 3 block per lane, row-major.
+type LaneBlock = [Lanes; 9];
+
+/// `out = a b`, lane by lane.
+#[inline(always)]
+fn lane_product(a: &LaneBlock, b: &LaneBlock, out: &mut LaneBlock) {
+    for r in 0..3 {
+        for c in 0..3 {
+            out[3 * r + c] = a[3 * r] * b[c] + a[3 * r + 1] * b[3 + c] + a[3 * r + 2] * b[6 + c];
+        }
+    }
+}
+
+/// A block is treated as singular when |det| falls below this times its largest entry cubed.
+const BLOCK_PIVOT_TOLERANCE: f64 = 1e-12;
+
+/// Every lane's inverse by its adjugate, `D^-1 = adj(D) / det D`, into `out`; false when a
+/// lane's block is nearly singular.
+#[inline(always)]
+fn lane_inverse(d: &LaneBlock, out: &mut LaneBlock) -> bool {
+    // c(r0, r1, c0, c1) = d[r0][c0] d[r1][c1] - d[r0][c1] d[r1][c0]; swapping c0, c1 negates it.
+    let c = |r0: usize, r1: usize, c0: usize, c1: usize| d[3 * r0 + c0] * d[3 * r1 + c1] - d[3 * r0 + c1] * d[3 * r1 + c0];
+    // Transposed cofactors.
+    let adj = [
+        c(1, 2, 1, 2),
+        c(0, 2, 2, 1),
+        c(0, 1, 1, 2),
+        c(1, 2, 2, 0),
+        c(0, 2, 0, 2),
+        c(0, 1, 2, 0),
+        c(1, 2, 0, 1),
+        c(0, 2, 1, 0),
+        c(0, 1, 0, 1),
+    ];
+    let det = d[0] * adj[0] + d[1] * adj[3] + d[2] * adj[6];
+    let largest = d.iter().fold(Lanes::splat(0.0), |m, x| m.zip(*x, |m, x| m.max(x.abs())));
+    let regular = (0..LANES).all(|l| det.0[l].abs() > BLOCK_PIVOT_TOLERANCE * largest.0[l].powi(3) && det.0[l].is_finite());
+    let scale = Lanes::splat(1.0).zip(det, |one, det| one / det);
+    for (out, adj) in out.iter_mut().zip(&adj) {
+        *out = *adj * scale;
+    }
+    regular
+}
 
 /// The node rows of `a`, or `None` if `a` is not block-tridiagonal with 3 x 3 blocks. An order
 /// that is not a multiple of 3 (a reduced model of 1, 2, 4 or 5 coordinates) is padded with
@@ -46,10 +154,10 @@ fn block_rows(a: &BandMatrix, padding: f64) -> Option<Vec<BlockRow>> {
         (false, true) => padding,
         (false, false) => 0.0,
     };
-    let block = |bi: usize, bj: usize| Matrix3::from_fn(|r, c| entry(3 * bi + r, 3 * bj + c));
+    let block = |bi: usize, bj: usize| -> Block { std::array::from_fn(|k| entry(3 * bi + k / 3, 3 * bj + k % 3)) };
     let row = |i: usize| {
-        let lower = if i > 0 { block(i, i - 1) } else { Matrix3::zeros() };
-        let upper = if i + 1 < nodes { block(i, i + 1) } else { Matrix3::zeros() };
+        let lower = if i > 0 { block(i, i - 1) } else { [0.0; 9] };
+        let upper = if i + 1 < nodes { block(i, i + 1) } else { [0.0; 9] };
         [lower, block(i, i), upper]
     };
     Some((0..nodes).map(row).collect())
@@ -65,21 +173,21 @@ fn set_node(x: &mut [f64], i: usize, value: Vector3<f64>) {
     x[3 * i..3 * i + 3].copy_from_slice(value.as_slice());
 }
 
-/// `a x`, written out: the generic product compiles to slower code for these small operands.
+/// `a x`, written out: generic products compile to slower code for these small operands.
 #[inline(always)]
-fn mul(a: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+fn mul(a: &Block, x: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(
-        a.m11 * x.x + a.m12 * x.y + a.m13 * x.z,
-        a.m21 * x.x + a.m22 * x.y + a.m23 * x.z,
-        a.m31 * x.x + a.m32 * x.y + a.m33 * x.z,
+        a[0] * x.x + a[1] * x.y + a[2] * x.z,
+        a[3] * x.x + a[4] * x.y + a[5] * x.z,
+        a[6] * x.x + a[7] * x.y + a[8] * x.z,
     )
 }
 
-/// `a b`, column by column.
+/// `a x` in one lane of `a`.
 #[inline(always)]
-fn mul_matrix(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
-    let column = |j: usize| mul(a, &Vector3::new(b[(0, j)], b[(1, j)], b[(2, j)]));
-    Matrix3::from_columns(&[column(0), column(1), column(2)])
+fn lane_mul(a: &LaneBlock, lane: usize, x: &Vector3<f64>) -> Vector3<f64> {
+    let a = |e: usize| a[e].0[lane];
+    Vector3::new(a(0) * x.x + a(1) * x.y + a(2) * x.z, a(3) * x.x + a(4) * x.y + a(5) * x.z, a(6) * x.x + a(7) * x.y + a(8) * x.z)
 }
 
 /// Row i of `A x`.
@@ -95,183 +203,166 @@ fn row_product(row: &BlockRow, x: &[f64], i: usize) -> Vector3<f64> {
     s
 }
 
-/// A block is treated as singular when |det| falls below this times its largest entry cubed.
-const BLOCK_PIVOT_TOLERANCE: f64 = 1e-12;
-
-/// The inverse of a 3 x 3 matrix by its adjugate, or `None` when it is nearly singular.
-#[inline(always)]
-fn inverse(d: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let c = |r0: usize, r1: usize, c0: usize, c1: usize| d[(r0, c0)] * d[(r1, c1)] - d[(r0, c1)] * d[(r1, c0)];
-    // Transposed cofactors.
-    let adj = Matrix3::new(
-        c(1, 2, 1, 2),
-        -c(0, 2, 1, 2),
-        c(0, 1, 1, 2),
-        -c(1, 2, 0, 2),
-        c(0, 2, 0, 2),
-        -c(0, 1, 0, 2),
-        c(1, 2, 0, 1),
-        -c(0, 2, 0, 1),
-        c(0, 1, 0, 1),
-    );
-    let det = d[(0, 0)] * adj[(0, 0)] + d[(0, 1)] * adj[(1, 0)] + d[(0, 2)] * adj[(2, 0)];
-    let scale = d.amax().powi(3);
-    (det.abs() > BLOCK_PIVOT_TOLERANCE * scale && det.is_finite()).then(|| adj * det.recip())
-}
-
-/// A pivot block of the Newmark matrix was nearly singular; the solution is unusable.
+/// A pivot block of the Newmark matrix was nearly singular; the factorisation is unusable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NearlySingularBlock;
+
+/// Node i's share of the factors of S(t), for the batch's states lane by lane.
+#[derive(Clone, Copy, Debug)]
+struct NodeFactors {
+    /// `W_i = L_i D'_{i-1}^-1` (zero for the first node).
+    multiplier: LaneBlock,
+    /// `D'_i^-1`.
+    inverse: LaneBlock,
+    /// `U_i`, the block of S(t) coupling node i with node i + 1.
+    upper: LaneBlock,
+}
 
 /// The Newmark step's linear algebra for a block-tridiagonal system.
 #[derive(Clone, Debug)]
 pub struct BlockNewmark {
-    beta_dt2: f64,
-    gamma_dt: f64,
     mass: Vec<BlockRow>,
     gyroscopic: Vec<BlockRow>,
-    stiffness: Vec<BlockRow>,
-    stiffness_terms: Vec<Vec<BlockRow>>,
-    /// The motion scalars `x_k` and the damping coefficient c (`C = c G`).
-    x: Vec<f64>,
-    c: f64,
-    /// K(t) and S(t) need evaluating and factoring for the current scalars.
-    stale: bool,
-    /// K(t) and S(t) at the current scalars.
-    k_t: Vec<BlockRow>,
-    s_t: Vec<BlockRow>,
-    /// The factors of S(t) besides its upper blocks: `W_i` and `D'_i^-1` per node.
-    multipliers: Vec<Matrix3<f64>>,
-    inverses: Vec<Matrix3<f64>>,
-    /// The right-hand side of a solve that refactors, restored if the factorisation fails.
-    kept: Vec<f64>,
-    /// q, v and rhs padded to whole nodes, when the order is not a multiple of 3.
+    /// `S_0` and the `S_k`.
+    effective: Vec<BlockRow>,
+    effective_terms: Vec<Vec<BlockRow>>,
+    /// The motion scalars `y_k` of the batch factored last, one lane per state.
+    y: Vec<Lanes>,
+    /// The damping coefficient c (`C = c G`) of each lane's state.
+    c: [f64; LANES],
+    /// Lane l's factors at `factors[l * nodes..(l + 1) * nodes]`.
+    factors: Vec<NodeFactors>,
+    /// q, w and rhs padded to whole nodes, when the order is not a multiple of 3.
     padded: Option<[Vec<f64>; 3]>,
 }
 
 impl BlockNewmark {
-    /// The kernel for `M`, `G`, `K_0` and the `K_k`, or `None` if one of them is not
-    /// block-tridiagonal in 3 x 3 node blocks.
-    pub fn new(
-        mass: &BandMatrix,
-        gyroscopic: &BandMatrix,
-        stiffness: &BandMatrix,
-        stiffness_terms: &[&BandMatrix],
-        beta_dt2: f64,
-        gamma_dt: f64,
-    ) -> Option<Self> {
+    /// The kernel for `M`, `G`, `S_0` and the `S_k`, or `None` if one of them is not
+    /// block-tridiagonal in 3 x 3 node blocks or there are more than five `S_k`.
+    pub fn new(mass: &BandMatrix, gyroscopic: &BandMatrix, effective: &BandMatrix, effective_terms: &[&BandMatrix]) -> Option<Self> {
+        if effective_terms.len() > MAX_TERMS {
+            return None;
+        }
         let order = mass.order();
-        let mass = block_rows(mass, 1.0)?;
-        let nodes = mass.len();
-        let zero = Matrix3::zeros();
+        let nodes = order.div_ceil(3);
+        let zero = [Lanes::splat(0.0); 9];
         Some(Self {
-            beta_dt2,
-            gamma_dt,
+            mass: block_rows(mass, 1.0)?,
             gyroscopic: block_rows(gyroscopic, 0.0)?,
-            k_t: block_rows(stiffness, 0.0)?,
-            s_t: mass.clone(),
-            stiffness: block_rows(stiffness, 0.0)?,
-            stiffness_terms: stiffness_terms.iter().map(|k| block_rows(k, 0.0)).collect::<Option<_>>()?,
-            x: vec![0.0; stiffness_terms.len()],
-            c: 0.0,
-            stale: true,
-            multipliers: vec![zero; nodes],
-            inverses: vec![zero; nodes],
-            kept: vec![0.0; 3 * nodes],
+            effective: block_rows(effective, 1.0)?,
+            effective_terms: effective_terms.iter().map(|k| block_rows(k, 0.0)).collect::<Option<_>>()?,
+            y: vec![Lanes::splat(0.0); effective_terms.len()],
+            c: [0.0; LANES],
+            factors: vec![NodeFactors { multiplier: zero, inverse: zero, upper: zero }; nodes],
             padded: (!order.is_multiple_of(3)).then(|| std::array::from_fn(|_| vec![0.0; 3 * nodes])),
-            mass,
         })
     }
 
-    /// Sets the motion scalars `x_k` and c; the next [`solve`](Self::solve) evaluates and
-    /// factors the matrices for them.
-    pub fn set_motion(&mut self, x: impl IntoIterator<Item = f64>, c: f64) {
-        for (slot, value) in self.x.iter_mut().zip(x) {
-            *slot = value;
+    /// Evaluates and factors S(t) for [`LANES`] motion states at once: lane l for the state
+    /// with scalars `y[k][l]` and damping coefficient `c[l]`. On error no lane is usable.
+    pub fn factor(&mut self, y: &[[f64; LANES]], c: [f64; LANES]) -> Result<(), NearlySingularBlock> {
+        for (slot, lanes) in self.y.iter_mut().zip(y) {
+            *slot = Lanes(*lanes);
         }
         self.c = c;
-        self.stale = true;
+        factor_lanes(self)
     }
 
-    /// `rhs <- S(t)^-1 (rhs - K(t) q - c G v)`. On error `rhs` is unchanged.
-    pub fn solve(&mut self, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Result<(), NearlySingularBlock> {
-        let Some([mut qp, mut vp, mut rp]) = self.padded.take() else {
-            return sweep(self, q, v, rhs);
+    /// `rhs <- S(t)^-1 (rhs + M q + c G w)` for the state factored in `lane`.
+    pub fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
+        let Some([mut qp, mut wp, mut rp]) = self.padded.take() else {
+            return sweep(self, lane, q, w, rhs);
         };
         let n = q.len();
         qp[..n].copy_from_slice(q);
-        vp[..n].copy_from_slice(v);
+        wp[..n].copy_from_slice(w);
         rp[..n].copy_from_slice(rhs);
-        let solved = sweep(self, &qp, &vp, &mut rp);
+        sweep(self, lane, &qp, &wp, &mut rp);
         rhs.copy_from_slice(&rp[..n]);
-        self.padded = Some([qp, vp, rp]);
-        solved
-    }
-
-    /// `K(t) = K_0 + sum_k x_k K_k` and `S(t) = M + beta dt^2 K(t) + gamma dt c G`, in one
-    /// pass over the blocks.
-    #[inline(always)]
-    fn evaluate(&mut self) {
-        let c = self.gamma_dt * self.c;
-        for i in 0..self.mass.len() {
-            for b in 0..3 {
-                let mut k: [f64; 9] = self.stiffness[i][b].as_slice().try_into().expect("3 x 3");
-                for (x, term) in self.x.iter().zip(&self.stiffness_terms) {
-                    for (k, t) in k.iter_mut().zip(term[i][b].as_slice()) {
-                        *k += x * t;
-                    }
-                }
-                let (m, g) = (self.mass[i][b].iter(), self.gyroscopic[i][b].iter());
-                for (((s, m), g), k) in self.s_t[i][b].iter_mut().zip(m).zip(g).zip(&k) {
-                    *s = m + self.beta_dt2 * k + c * g;
-                }
-                self.k_t[i][b].as_mut_slice().copy_from_slice(&k);
-            }
-        }
-    }
-
-    /// Block elimination of node row i of S(t) (rows before i done).
-    #[inline(always)]
-    fn eliminate(&mut self, i: usize) -> Result<(), NearlySingularBlock> {
-        let [lower, mut d, _] = self.s_t[i];
-        if i > 0 {
-            let w = mul_matrix(&lower, &self.inverses[i - 1]);
-            d -= mul_matrix(&w, &self.s_t[i - 1][2]);
-            self.multipliers[i] = w;
-        }
-        self.inverses[i] = inverse(&d).ok_or(NearlySingularBlock)?;
-        Ok(())
+        self.padded = Some([qp, wp, rp]);
     }
 }
 
-/// [`BlockNewmark::solve`]: the forward sweep (eliminating S(t) first when the motion has
-/// changed, then the forces and the forward substitution, node by node) and the back
-/// substitution. Compiled also for AVX2 with FMA and chosen at run time where the processor has
-/// them (the 3 x 3 algebra then takes about a tenth less time).
+/// [`BlockNewmark::factor`]: node by node, S(t) in every lane, then the block elimination.
+/// Compiled also for AVX2 with FMA and chosen at run time where the processor has them (the
+/// lanes then fill one vector register).
 #[multiversion(targets("x86_64+avx2+fma"))]
-fn sweep(kernel: &mut BlockNewmark, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Result<(), NearlySingularBlock> {
-    let refactor = kernel.stale;
-    if refactor {
-        kernel.kept.copy_from_slice(rhs);
-        kernel.evaluate();
+fn factor_lanes(kernel: &mut BlockNewmark) -> Result<(), NearlySingularBlock> {
+    let BlockNewmark { effective, effective_terms, y, factors, .. } = kernel;
+    let (s0, terms, factors) = (&effective[..], &effective_terms[..], &mut factors[..]);
+    // The number of terms as a constant, so that the sums over them unroll.
+    match y.len() {
+        0 => factor_nodes::<0>(s0, terms, y, factors),
+        1 => factor_nodes::<1>(s0, terms, y, factors),
+        2 => factor_nodes::<2>(s0, terms, y, factors),
+        3 => factor_nodes::<3>(s0, terms, y, factors),
+        4 => factor_nodes::<4>(s0, terms, y, factors),
+        _ => factor_nodes::<MAX_TERMS>(s0, terms, y, factors),
     }
-    let mut previous = Vector3::zeros();
-    for i in 0..kernel.mass.len() {
-        if refactor && kernel.eliminate(i).is_err() {
-            rhs.copy_from_slice(&kernel.kept);
+}
+
+/// [`factor_lanes`] for `N` terms `S_k`. The lane blocks are updated in place: moving them as
+/// values compiles to memory copies.
+#[inline(always)]
+fn factor_nodes<const N: usize>(s0: &[BlockRow], terms: &[Vec<BlockRow>], y: &[Lanes], factors: &mut [NodeFactors]) -> Result<(), NearlySingularBlock> {
+    let nodes = s0.len();
+    let terms: [&[BlockRow]; N] = std::array::from_fn(|k| &terms[k][..nodes]);
+    let y: [Lanes; N] = std::array::from_fn(|k| y[k]);
+    let zero = [Lanes::splat(0.0); 9];
+    // Node i's row of S(t) ([L, D, U]), W_i, D'_i^-1, and D'^-1 and U of node i - 1.
+    let (mut s, mut w, mut inverse, mut previous_inverse, mut previous_upper) = ([zero; 3], zero, zero, zero, zero);
+    for i in 0..nodes {
+        // S(t) = S_0 + sum_k y_k S_k, entry by entry (accumulating in memory is store-bound).
+        for b in 0..3 {
+            for e in 0..9 {
+                let mut sum = Lanes::splat(s0[i][b][e]);
+                for k in 0..N {
+                    sum = sum + y[k] * terms[k][i][b][e];
+                }
+                s[b][e] = sum;
+            }
+        }
+        if i > 0 {
+            // W_i = L_i D'_{i-1}^-1, D'_i = D_i - W_i U_{i-1}.
+            lane_product(&s[0], &previous_inverse, &mut w);
+            lane_product(&w, &previous_upper, &mut s[0]);
+            for e in 0..9 {
+                s[1][e] = s[1][e] - s[0][e];
+            }
+        }
+        if !lane_inverse(&s[1], &mut inverse) {
             return Err(NearlySingularBlock);
         }
-        let force = row_product(&kernel.k_t[i], q, i) + row_product(&kernel.gyroscopic[i], v, i) * kernel.c;
-        previous = node(rhs, i) - force - mul(&kernel.multipliers[i], &previous);
+        let f = &mut factors[i];
+        for e in 0..9 {
+            f.multiplier[e] = if i > 0 { w[e] } else { Lanes::splat(0.0) };
+            f.inverse[e] = inverse[e];
+            f.upper[e] = s[2][e];
+        }
+        for e in 0..9 {
+            previous_inverse[e] = inverse[e];
+            previous_upper[e] = s[2][e];
+        }
+    }
+    Ok(())
+}
+
+/// [`BlockNewmark::solve`]: the right-hand side and the forward substitution node by node,
+/// then the back substitution. Compiled also for AVX2 with FMA, as [`factor_lanes`].
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
+    let c = kernel.c[lane];
+    let mut previous = Vector3::zeros();
+    for (i, f) in kernel.factors.iter().enumerate() {
+        let r = node(rhs, i) + row_product(&kernel.mass[i], q, i) + row_product(&kernel.gyroscopic[i], w, i) * c;
+        previous = r - lane_mul(&f.multiplier, lane, &previous);
         set_node(rhs, i, previous);
     }
     let mut next = Vector3::zeros();
-    for i in (0..kernel.mass.len()).rev() {
-        next = mul(&kernel.inverses[i], &(node(rhs, i) - mul(&kernel.s_t[i][2], &next)));
+    for (i, f) in kernel.factors.iter().enumerate().rev() {
+        next = lane_mul(&f.inverse, lane, &(node(rhs, i) - lane_mul(&f.upper, lane, &next)));
         set_node(rhs, i, next);
     }
-    kernel.stale = false;
-    Ok(())
 }
 
 #[cfg(test)]
@@ -293,8 +384,8 @@ mod tests {
         a
     }
 
-    /// The step against forming `S` and `K q + c G v` in band storage and solving by the band
-    /// LU with pivoting, for two motion states in turn and a repeated solve without refactoring.
+    /// Every lane's solve against forming `S` and `b + M q + c G w` in band storage and solving
+    /// by the band LU with pivoting, for a batch of distinct motion states, each solved twice.
     #[test]
     fn agrees_with_the_band_lu() {
         for n in 1..=15 {
@@ -303,43 +394,57 @@ mod tests {
     }
 
     fn agrees_with_the_band_lu_at(n: usize) {
-        let (m, g, k0, k1, k2) = (matrix(n, 0.3, 4.0), matrix(n, 0.9, 0.0), matrix(n, 0.7, 2.0), matrix(n, 1.1, 0.5), matrix(n, 0.2, 0.1));
-        let (beta_dt2, gamma_dt) = (0.3, 0.6);
-        let mut kernel = BlockNewmark::new(&m, &g, &k0, &[&k1, &k2], beta_dt2, gamma_dt).expect("block tridiagonal");
+        let (m, g, s0, s1, s2) = (matrix(n, 0.3, 4.0), matrix(n, 0.9, 0.0), matrix(n, 0.7, 6.0), matrix(n, 1.1, 0.5), matrix(n, 0.2, 0.1));
+        let mut kernel = BlockNewmark::new(&m, &g, &s0, &[&s1, &s2]).expect("block tridiagonal");
         let q: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
-        let v: Vec<f64> = (0..n).map(|i| (2.0 * i as f64).sin()).collect();
-        let f: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
-        for (x, c) in [([0.5, -0.25], 0.8), ([1.5, 0.75], -0.4)] {
-            let mut kt = k0.clone();
-            kt.axpy(x[0], &k1);
-            kt.axpy(x[1], &k2);
-            let mut s = m.clone();
-            s.axpy(beta_dt2, &kt);
-            s.axpy(gamma_dt * c, &g);
-            let mut expected = f.clone();
-            kt.mul_add(-1.0, &q, &mut expected);
-            g.mul_add(-c, &v, &mut expected);
-            let mut lu = BandLu::new(&s);
-            lu.factor(&s).unwrap();
-            lu.solve_in_place(&mut expected);
+        let w: Vec<f64> = (0..n).map(|i| (2.0 * i as f64).sin()).collect();
+        let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
+        let states = [([0.5, -0.25], 0.8), ([1.5, 0.75], -0.4), ([0.0, 0.1], 0.0), ([-0.3, 0.2], 1.2)];
+        let y: [[f64; LANES]; 2] = std::array::from_fn(|k| std::array::from_fn(|l| states[l].0[k]));
+        kernel.factor(&y, std::array::from_fn(|l| states[l].1)).unwrap();
+        for _ in 0..2 {
+            for (lane, (y, c)) in states.iter().enumerate() {
+                let mut s = s0.clone();
+                s.axpy(y[0], &s1);
+                s.axpy(y[1], &s2);
+                let mut expected = b.clone();
+                m.mul_add(1.0, &q, &mut expected);
+                g.mul_add(*c, &w, &mut expected);
+                let mut lu = BandLu::new(&s);
+                lu.factor(&s).unwrap();
+                lu.solve_in_place(&mut expected);
 
-            kernel.set_motion(x, c);
-            for _ in 0..2 {
-                let mut got = f.clone();
-                kernel.solve(&q, &v, &mut got).unwrap();
+                let mut got = b.clone();
+                kernel.solve(lane, &q, &w, &mut got);
                 for (p, e) in got.iter().zip(&expected) {
-                    assert!((p - e).abs() < 1e-12 * e.abs().max(1.0), "{p} vs {e}");
+                    assert!((p - e).abs() < 1e-12 * e.abs().max(1.0), "n {n}, lane {lane}: {p} vs {e}");
                 }
             }
         }
     }
 
     #[test]
-    fn closed_form_inverse() {
-        let d = Matrix3::new(4.0, 1.0, -2.0, 0.5, 3.0, 1.0, -1.0, 2.0, 5.0);
-        let inv = inverse(&d).unwrap();
-        assert!((inv * d - Matrix3::identity()).amax() < 1e-14);
-        assert!(inverse(&Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0)).is_none());
+    fn closed_form_inverse_in_every_lane() {
+        let d = [4.0, 1.0, -2.0, 0.5, 3.0, 1.0, -1.0, 2.0, 5.0];
+        let lanes: LaneBlock = std::array::from_fn(|e| Lanes(std::array::from_fn(|l| d[e] * (1.0 + l as f64))));
+        let mut inverse = [Lanes::splat(0.0); 9];
+        assert!(lane_inverse(&lanes, &mut inverse));
+        for l in 0..LANES {
+            let dl: Block = lanes.map(|x| x.0[l]);
+            let il: Block = inverse.map(|x| x.0[l]);
+            for r in 0..3 {
+                for c in 0..3 {
+                    let product: f64 = (0..3).map(|k| il[3 * r + k] * dl[3 * k + c]).sum();
+                    assert!((product - if r == c { 1.0 } else { 0.0 }).abs() < 1e-14, "lane {l}");
+                }
+            }
+        }
+        // One singular lane spoils the batch.
+        let mut spoilt = lanes;
+        for (e, value) in [1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0].into_iter().enumerate() {
+            spoilt[e].0[2] = value;
+        }
+        assert!(!lane_inverse(&spoilt, &mut inverse));
     }
 
     #[test]
@@ -351,8 +456,7 @@ mod tests {
         a.set(2, 6, 1.0); // node 0 with node 2
         assert!(block_rows(&a, 0.0).is_none());
         let zero = BandMatrix::zeros(6, 5, 5);
-        let mut kernel = BlockNewmark::new(&zero, &zero, &zero, &[], 1.0, 1.0).unwrap();
-        let mut rhs = vec![1.0; 6];
-        assert_eq!(kernel.solve(&[0.0; 6], &[0.0; 6], &mut rhs), Err(NearlySingularBlock));
+        let mut kernel = BlockNewmark::new(&zero, &zero, &zero, &[]).unwrap();
+        assert_eq!(kernel.factor(&[], [0.0; LANES]), Err(NearlySingularBlock));
     }
 }

@@ -2,16 +2,23 @@
 //!
 //! Newmark's average-acceleration scheme (beta = 1/4, gamma = 1/2): second-order accurate,
 //! unconditionally stable and free of numerical damping for linear systems, so the stiff axial
-//! modes of the full model need no small step. The matrices change with the hub motion through
-//! scalars only (`C = 2 omega G`, `K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M`), so a
-//! step that refactors is one pass forming K(t) and S(t) and one block elimination, and every
-//! step is two matrix products and two substitutions; once the motion is steady the
-//! factorisation is kept. Nothing is allocated inside the time loop.
+//! modes of the full model need no small step. Each step is taken in displacement form: with the
+//! predictors `q* = q + dt v + (1/2 - beta) dt^2 a` and `v* = v + (1 - gamma) dt a`,
+//!
+//! `S(t) q_{n+1} = beta dt^2 f + M q* + C (gamma dt q* - beta dt^2 v*)`,
+//! `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`,
+//!
+//! then `a = (q_{n+1} - q*) / (beta dt^2)` and `v = v* + gamma dt a`. This is the same scheme as
+//! solving for the acceleration, but its right-hand side needs only the constant M and G
+//! (`C = 2 omega G`), never K(t). The matrices change with the hub motion through scalars only
+//! (`K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M`); the motion is prescribed, so S(t) is
+//! evaluated and factored for several coming steps at once (see [`crate::blocklu`]), and once
+//! the motion is steady the factorisation is kept. Nothing is allocated inside the time loop.
 
 use std::ops::ControlFlow;
 
 use crate::assembly::LinearSystem;
-use crate::blocklu::BlockNewmark;
+use crate::blocklu::{BlockNewmark, LANES};
 use crate::element::LOAD_TERMS;
 use crate::linalg::{BandLu, BandMatrix, LuOperand, Singular};
 use crate::motion::{HubMotion, MotionState};
@@ -75,8 +82,9 @@ where
     let Newmark { beta, gamma } = scheme;
     let dt = grid.dt;
     let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut rhs = vec![0.0; n];
-    let mut kernel = Kernel::new(system, motion.active_loads(), beta * dt * dt, gamma * dt);
+    let (mut w, mut rhs) = (vec![0.0; n], vec![0.0; n]);
+    let beta_dt2 = beta * dt * dt;
+    let mut kernel = Kernel::new(system, motion.active_loads(), beta_dt2, gamma * dt);
     let mut stats = IntegrationStats::default();
 
     // Initial acceleration from M a0 = f(0) (q0 = v0 = 0).
@@ -91,26 +99,32 @@ where
         return Ok(stats);
     }
 
-    let mut factored: Option<MotionState> = None;
+    let mut batch: Option<Batch> = None;
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
-        let state = motion.state(t);
-        if factored != Some(state) {
-            kernel.update(&state)?;
-            stats.factorisations += 1;
-            factored = Some(state);
-        }
-        // Predictors, then rhs = f - C v* - K q*.
+        let state = batch.as_ref().and_then(|b| b.state_at(step)).unwrap_or_else(|| motion.state(t));
+        let lane = match batch.as_ref().and_then(|b| b.lane_of(&state)) {
+            Some(lane) => lane,
+            None => {
+                let ahead = Batch::ahead(motion, dt, step, grid.steps);
+                kernel.update(&ahead.states)?;
+                stats.factorisations += ahead.distinct();
+                batch = Some(ahead);
+                0
+            }
+        };
+        // Predictors q*, v*; then S q_{n+1} = beta dt^2 f + M q* + C w, w = gamma dt q* - beta dt^2 v*.
         for i in 0..n {
             q[i] += dt * v[i] + dt * dt * (0.5 - beta) * a[i];
             v[i] += dt * (1.0 - gamma) * a[i];
+            w[i] = gamma * dt * q[i] - beta_dt2 * v[i];
         }
-        system.load(&state.c, &mut rhs);
-        kernel.solve(&q, &v, &mut rhs)?;
+        system.load(&state.c.map(|c| beta_dt2 * c), &mut rhs);
+        kernel.solve(lane, &q, &w, &mut rhs)?;
         for i in 0..n {
-            a[i] = rhs[i];
-            q[i] += beta * dt * dt * a[i];
+            a[i] = (rhs[i] - q[i]) / beta_dt2;
             v[i] += gamma * dt * a[i];
+            q[i] = rhs[i];
         }
         stats.steps = step;
         if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v }).is_break() {
@@ -120,46 +134,69 @@ where
     Ok(stats)
 }
 
-/// The time loop's linear algebra: the motion-dependent matrices `K(t)` and
-/// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)` in the layout of the fastest kernel that fits,
-/// with the factorisation of S. Every chain's matrices are block-tridiagonal in 3 x 3 node
-/// blocks (so are reduced models of up to 6 coordinates, padded to whole nodes): those get the block kernel; anything
-/// else, or a block factorisation that meets a nearly singular pivot block, gets the band LU
-/// with partial pivoting.
+/// The motion states of [`LANES`] consecutive steps from `first`, which the kernel factors in one
+/// pass before they are needed (the motion is prescribed); past the last step of the run the
+/// last state is repeated.
+struct Batch {
+    first: usize,
+    states: [MotionState; LANES],
+}
+
+impl Batch {
+    fn ahead(motion: &HubMotion, dt: f64, first: usize, last: usize) -> Batch {
+        Batch { first, states: std::array::from_fn(|l| motion.state((first + l).min(last) as f64 * dt)) }
+    }
+
+    /// The state at `step`, if the batch covers it.
+    fn state_at(&self, step: usize) -> Option<MotionState> {
+        self.states.get(step.checked_sub(self.first)?).copied()
+    }
+
+    /// The first lane factored for `state`.
+    fn lane_of(&self, state: &MotionState) -> Option<usize> {
+        self.states.iter().position(|s| s == state)
+    }
+
+    /// How many different states the batch holds: the factorisations it stands for.
+    fn distinct(&self) -> usize {
+        (0..LANES).filter(|&l| self.lane_of(&self.states[l]) == Some(l)).count()
+    }
+}
+
+/// The time loop's linear algebra: the motion-dependent Newmark matrix
+/// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, M and G in the layout of the fastest kernel that
+/// fits, with the factorisations of S for a [`Batch`] of motion states. Every chain's matrices
+/// are block-tridiagonal in 3 x 3 node blocks (so are reduced models of up to 6 coordinates,
+/// padded to whole nodes): those get the block kernel; anything else, or a block factorisation
+/// that meets a nearly singular pivot block, gets the band LU with partial pivoting.
 enum Kernel {
     Block {
         kernel: Box<BlockNewmark>,
-        /// The scalars of the kernel's stiffness terms, in its order.
+        /// The scalars of the kernel's terms of S(t), in its order.
         scalars: Vec<Scalar>,
-        /// The motion state last set, to hand over to the fallback.
-        state: MotionState,
         /// Built on first need.
         fallback: Option<Box<Kernel>>,
         parts: BandParts,
     },
-    Band { stiffness: Affine, effective: Affine<LuOperand>, gyroscopic: BandMatrix, k_t: BandMatrix, omega: f64, lu: BandLu },
+    /// Factors one state at a time: the batch's lane that is solved with.
+    Band { parts: BandParts, effective: Affine<LuOperand>, lu: BandLu, batch: [MotionState; LANES], factored: Option<usize> },
 }
 
-/// What the band kernel is built from.
+/// What the kernels are built from.
 struct BandParts {
-    stiffness: Affine,
     effective: Affine,
+    mass: BandMatrix,
     gyroscopic: BandMatrix,
 }
 
 impl Kernel {
     fn new(system: &LinearSystem, active: [bool; LOAD_TERMS], beta_dt2: f64, gamma_dt: f64) -> Kernel {
-        let parts = BandParts {
-            stiffness: Affine::stiffness(system, active),
-            effective: Affine::effective(system, active, beta_dt2, gamma_dt),
-            gyroscopic: system.gyroscopic.clone(),
-        };
-        let terms: Vec<&BandMatrix> = parts.stiffness.terms.iter().map(|(_, k)| k).collect();
-        match BlockNewmark::new(&system.mass, &system.gyroscopic, &parts.stiffness.constant, &terms, beta_dt2, gamma_dt) {
+        let parts = BandParts { effective: Affine::effective(system, active, beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone() };
+        let terms: Vec<&BandMatrix> = parts.effective.terms.iter().map(|(_, s)| s).collect();
+        match BlockNewmark::new(&parts.mass, &parts.gyroscopic, &parts.effective.constant, &terms) {
             Some(kernel) => Kernel::Block {
                 kernel: Box::new(kernel),
-                scalars: parts.stiffness.terms.iter().map(|(x, _)| *x).collect(),
-                state: MotionState { omega: 0.0, c: [0.0; LOAD_TERMS] },
+                scalars: parts.effective.terms.iter().map(|(x, _)| *x).collect(),
                 fallback: None,
                 parts,
             },
@@ -171,49 +208,57 @@ impl Kernel {
         let lu = BandLu::new(&parts.gyroscopic);
         Kernel::Band {
             effective: parts.effective.map(|a| lu.operand(a)),
-            k_t: parts.stiffness.constant.clone(),
-            stiffness: parts.stiffness,
-            gyroscopic: parts.gyroscopic,
-            omega: 0.0,
+            parts,
             lu,
+            batch: [MotionState { omega: 0.0, c: [0.0; LOAD_TERMS] }; LANES],
+            factored: None,
         }
     }
 
-    /// Sets the motion state: K(t) is evaluated and S(t) factored for it.
-    fn update(&mut self, new: &MotionState) -> Result<(), Singular> {
+    /// Sets the motion states of a batch: S(t) is evaluated and factored for each (by the band
+    /// kernel when a lane is first solved with).
+    fn update(&mut self, states: &[MotionState; LANES]) -> Result<(), Singular> {
         match self {
-            Kernel::Block { fallback: Some(band), .. } => band.update(new),
-            Kernel::Block { kernel, scalars, state, .. } => {
-                kernel.set_motion(scalars.iter().map(|x| x.of(new)), 2.0 * new.omega);
-                *state = *new;
-                Ok(())
-            }
-            Kernel::Band { stiffness, effective, k_t, omega, lu, .. } => {
-                stiffness.evaluate(new, k_t);
-                *omega = new.omega;
-                lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(new), m)))
-            }
-        }
-    }
-
-    /// `rhs <- S(t)^-1 (rhs - K(t) q - C(t) v)`, `C = 2 omega G`, at the state last set.
-    fn solve(&mut self, q: &[f64], v: &[f64], rhs: &mut [f64]) -> Result<(), Singular> {
-        match self {
-            Kernel::Block { fallback: Some(band), .. } => band.solve(q, v, rhs),
-            Kernel::Block { kernel, state, fallback, parts, .. } => {
-                if kernel.solve(q, v, rhs).is_ok() {
+            Kernel::Block { fallback: Some(band), .. } => band.update(states),
+            Kernel::Block { kernel, scalars, fallback, parts } => {
+                let mut y = [[0.0; LANES]; LOAD_TERMS + 1];
+                for (y, scalar) in y.iter_mut().zip(scalars.iter()) {
+                    *y = states.map(|s| scalar.of(&s));
+                }
+                if kernel.factor(&y[..scalars.len()], states.map(|s| 2.0 * s.omega)).is_ok() {
                     return Ok(());
                 }
-                let parts = BandParts { stiffness: parts.stiffness.map(|m| m.clone()), effective: parts.effective.map(|m| m.clone()), gyroscopic: parts.gyroscopic.clone() };
+                let parts = BandParts { effective: parts.effective.map(|m| m.clone()), mass: parts.mass.clone(), gyroscopic: parts.gyroscopic.clone() };
                 let mut band = Kernel::band(parts);
-                band.update(state)?;
-                band.solve(q, v, rhs)?;
+                band.update(states)?;
                 *fallback = Some(Box::new(band));
                 Ok(())
             }
-            Kernel::Band { k_t, gyroscopic, omega, lu, .. } => {
-                k_t.mul_add(-1.0, q, rhs);
-                gyroscopic.mul_add(-2.0 * *omega, v, rhs);
+            Kernel::Band { batch, factored, .. } => {
+                *batch = *states;
+                *factored = None;
+                Ok(())
+            }
+        }
+    }
+
+    /// `rhs <- S(t)^-1 (rhs + M q + C(t) w)`, `C = 2 omega G`, at the state in `lane` of the
+    /// batch last set.
+    fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) -> Result<(), Singular> {
+        match self {
+            Kernel::Block { fallback: Some(band), .. } => band.solve(lane, q, w, rhs),
+            Kernel::Block { kernel, .. } => {
+                kernel.solve(lane, q, w, rhs);
+                Ok(())
+            }
+            Kernel::Band { parts, effective, lu, batch, factored } => {
+                let state = &batch[lane];
+                if *factored != Some(lane) {
+                    lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m)))?;
+                    *factored = Some(lane);
+                }
+                parts.mass.mul_add(1.0, q, rhs);
+                parts.gyroscopic.mul_add(2.0 * state.omega, w, rhs);
                 lu.solve_in_place(rhs);
                 Ok(())
             }
@@ -259,11 +304,6 @@ impl<T> Affine<T> {
 }
 
 impl Affine {
-    /// `K(t) = K + omega^2 (K_G4 - M) + omega' (K_G3 + G) + a_A1 K_G1 + a_A2 K_G2`.
-    fn stiffness(system: &LinearSystem, active: [bool; LOAD_TERMS]) -> Affine {
-        Self::from_stiffness(system, active, 1.0, system.stiffness.clone())
-    }
-
     /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, `C = 2 omega G`: the Newmark matrix.
     fn effective(system: &LinearSystem, active: [bool; LOAD_TERMS], beta_dt2: f64, gamma_dt: f64) -> Affine {
         let mut constant = system.mass.clone();
@@ -305,13 +345,6 @@ impl Affine {
             }
         }
         Affine { constant, terms }
-    }
-
-    fn evaluate(&self, state: &MotionState, out: &mut BandMatrix) {
-        out.assign_scaled(1.0, &self.constant);
-        for (x, a) in &self.terms {
-            out.axpy(x.of(state), a);
-        }
     }
 }
 
@@ -374,20 +407,20 @@ mod tests {
         let mut kernel = Kernel::new(&system, [false, false, false, true], beta_dt2, gamma_dt);
         assert!(matches!(kernel, Kernel::Block { .. }));
         let state = MotionState { omega: 1.5, c: [0.0, 0.0, 0.0, 2.25] };
-        kernel.update(&state).unwrap();
+        kernel.update(&[state; LANES]).unwrap();
+        assert!(matches!(kernel, Kernel::Block { fallback: Some(_), .. }));
         let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
-        let v: Vec<f64> = (0..n).map(|i| 1.0 - 0.2 * i as f64).collect();
+        let w: Vec<f64> = (0..n).map(|i| 1.0 - 0.2 * i as f64).collect();
         let f: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
         // K(t) = K - omega^2 M (no geometric stiffness), C = 2 omega G.
         let k_t = &stiffness - &mass * state.c[3];
         let c = &gyroscopic * (2.0 * state.omega);
         let s = &mass + &c * gamma_dt + &k_t * beta_dt2;
-        let rhs = DVector::from_vec(f.clone()) - &k_t * DVector::from_vec(q.clone()) - &c * DVector::from_vec(v.clone());
+        let rhs = DVector::from_vec(f.clone()) + &mass * DVector::from_vec(q.clone()) + &c * DVector::from_vec(w.clone());
         let expected = s.lu().solve(&rhs).expect("regular");
         for _ in 0..2 {
             let mut got = f.clone();
-            kernel.solve(&q, &v, &mut got).unwrap();
-            assert!(matches!(kernel, Kernel::Block { fallback: Some(_), .. }));
+            kernel.solve(0, &q, &w, &mut got).unwrap();
             for (g, e) in got.iter().zip(expected.iter()) {
                 assert!((g - e).abs() < 1e-12 * e.abs().max(1.0), "{g} vs {e}");
             }

@@ -115,7 +115,9 @@ fn long_run_conserves_energy_to_round_off() {
         })
         .unwrap();
         let relative = drift / scale;
-        // A million steps of round-off: measured about 1e-12.
+        // A million steps of round-off: measured 2e-14 (full) and 7e-11 (reduced; the
+        // displacement form's a = (q_{n+1} - q*) / (beta dt^2) loses the digits of q that the
+        // slow modal coordinates do not move in a step).
         assert!(relative < 1e-9, "{name}: relative energy drift {relative:e} over 1000 s");
     }
 }
