@@ -21,6 +21,7 @@
 use std::ops::{Add, Mul, Sub};
 
 use multiversion::multiversion;
+use multiversion::target::target_cfg_f;
 use nalgebra::Vector3;
 
 use crate::linalg::BandMatrix;
@@ -87,15 +88,34 @@ impl Mul<f64> for Lanes {
     }
 }
 
+/// `a b + c`, fused into one rounding where the processor has FMA (`FMA` is a constant of each
+/// compiled clone; without the instruction `mul_add` would be a slow library call).
+#[inline(always)]
+fn fma<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+impl Lanes {
+    /// `self b + c`, lane by lane.
+    #[inline(always)]
+    fn mul_add<const FMA: bool>(self, b: Self, c: Self) -> Self {
+        Self(std::array::from_fn(|l| fma::<FMA>(self.0[l], b.0[l], c.0[l])))
+    }
+}
+
 /// A 3 x 3 block per lane, row-major.
 type LaneBlock = [Lanes; 9];
 
 /// `out = a b`, lane by lane.
 #[inline(always)]
-fn lane_product(a: &LaneBlock, b: &LaneBlock, out: &mut LaneBlock) {
+fn lane_product<const FMA: bool>(a: &LaneBlock, b: &LaneBlock, out: &mut LaneBlock) {
     for r in 0..3 {
         for c in 0..3 {
-            out[3 * r + c] = a[3 * r] * b[c] + a[3 * r + 1] * b[3 + c] + a[3 * r + 2] * b[6 + c];
+            out[3 * r + c] = a[3 * r + 2].mul_add::<FMA>(b[6 + c], a[3 * r + 1].mul_add::<FMA>(b[3 + c], a[3 * r] * b[c]));
         }
     }
 }
@@ -173,7 +193,8 @@ fn set_node(x: &mut [f64], i: usize, value: Vector3<f64>) {
     x[3 * i..3 * i + 3].copy_from_slice(value.as_slice());
 }
 
-/// `a x`, written out: generic products compile to slower code for these small operands.
+/// `a x`, written out: generic products compile to slower code for these small operands. (Sums
+/// as trees: chains of fused multiply-adds would make the substitutions wait on their latency.)
 #[inline(always)]
 fn mul(a: &Block, x: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(
@@ -290,21 +311,22 @@ impl BlockNewmark {
 fn factor_lanes(kernel: &mut BlockNewmark) -> Result<(), NearlySingularBlock> {
     let BlockNewmark { effective, effective_terms, y, factors, .. } = kernel;
     let (s0, terms, factors) = (&effective[..], &effective_terms[..], &mut factors[..]);
+    const FMA: bool = target_cfg_f!(target_feature = "fma");
     // The number of terms as a constant, so that the sums over them unroll.
     match y.len() {
-        0 => factor_nodes::<0>(s0, terms, y, factors),
-        1 => factor_nodes::<1>(s0, terms, y, factors),
-        2 => factor_nodes::<2>(s0, terms, y, factors),
-        3 => factor_nodes::<3>(s0, terms, y, factors),
-        4 => factor_nodes::<4>(s0, terms, y, factors),
-        _ => factor_nodes::<MAX_TERMS>(s0, terms, y, factors),
+        0 => factor_nodes::<0, FMA>(s0, terms, y, factors),
+        1 => factor_nodes::<1, FMA>(s0, terms, y, factors),
+        2 => factor_nodes::<2, FMA>(s0, terms, y, factors),
+        3 => factor_nodes::<3, FMA>(s0, terms, y, factors),
+        4 => factor_nodes::<4, FMA>(s0, terms, y, factors),
+        _ => factor_nodes::<MAX_TERMS, FMA>(s0, terms, y, factors),
     }
 }
 
 /// [`factor_lanes`] for `N` terms `S_k`. The lane blocks are updated in place: moving them as
 /// values compiles to memory copies.
 #[inline(always)]
-fn factor_nodes<const N: usize>(s0: &[BlockRow], terms: &[Vec<BlockRow>], y: &[Lanes], factors: &mut [NodeFactors]) -> Result<(), NearlySingularBlock> {
+fn factor_nodes<const N: usize, const FMA: bool>(s0: &[BlockRow], terms: &[Vec<BlockRow>], y: &[Lanes], factors: &mut [NodeFactors]) -> Result<(), NearlySingularBlock> {
     let nodes = s0.len();
     let terms: [&[BlockRow]; N] = std::array::from_fn(|k| &terms[k][..nodes]);
     let y: [Lanes; N] = std::array::from_fn(|k| y[k]);
@@ -317,15 +339,15 @@ fn factor_nodes<const N: usize>(s0: &[BlockRow], terms: &[Vec<BlockRow>], y: &[L
             for e in 0..9 {
                 let mut sum = Lanes::splat(s0[i][b][e]);
                 for k in 0..N {
-                    sum = sum + y[k] * terms[k][i][b][e];
+                    sum = y[k].mul_add::<FMA>(Lanes::splat(terms[k][i][b][e]), sum);
                 }
                 s[b][e] = sum;
             }
         }
         if i > 0 {
             // W_i = L_i D'_{i-1}^-1, D'_i = D_i - W_i U_{i-1}.
-            lane_product(&s[0], &previous_inverse, &mut w);
-            lane_product(&w, &previous_upper, &mut s[0]);
+            lane_product::<FMA>(&s[0], &previous_inverse, &mut w);
+            lane_product::<FMA>(&w, &previous_upper, &mut s[0]);
             for e in 0..9 {
                 s[1][e] = s[1][e] - s[0][e];
             }
