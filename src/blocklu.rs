@@ -323,9 +323,10 @@ fn factor_lanes(kernel: &mut BlockNewmark) -> Result<(), NearlySingularBlock> {
     }
 }
 
-/// [`factor_lanes`] for `N` terms `S_k`. The lane blocks are updated in place: moving them as
-/// values compiles to memory copies.
+/// [`factor_lanes`] for `N` terms `S_k`. The lane blocks are updated in place, entry by entry:
+/// moving them as values compiles to memory copies.
 #[inline(always)]
+#[allow(clippy::needless_range_loop, clippy::manual_memcpy)]
 fn factor_nodes<const N: usize, const FMA: bool>(s0: &[BlockRow], terms: &[Vec<BlockRow>], y: &[Lanes], factors: &mut [NodeFactors]) -> Result<(), NearlySingularBlock> {
     let nodes = s0.len();
     let terms: [&[BlockRow]; N] = std::array::from_fn(|k| &terms[k][..nodes]);

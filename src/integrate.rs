@@ -426,4 +426,66 @@ mod tests {
             }
         }
     }
+
+    /// The right-angle chain, stiffened, with hub translation too: every motion term present.
+    fn right_angle_system() -> LinearSystem {
+        use crate::element::Material;
+        use crate::structure::{Beam, Structure};
+        let s = Structure::new(&[
+            Beam { length: 10.0, angle: 0.0, elements: 4, material: Material::PAPER },
+            Beam { length: 1.0, angle: -std::f64::consts::FRAC_PI_2, elements: 2, material: Material::PAPER },
+        ]);
+        crate::stiffening::with_stiffening(&s, crate::assembly::assemble(&s)).unwrap()
+    }
+
+    /// Each lane of a batch of four different motion states, solved by the block kernel, against
+    /// the band LU with pivoting for the same state.
+    #[test]
+    fn every_lane_of_the_block_kernel_agrees_with_the_band_lu() {
+        use crate::motion::HubTranslation;
+        let system = right_angle_system();
+        let n = system.order();
+        let motion = HubMotion { spin: Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, translation: Some(HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 }) };
+        let (beta_dt2, gamma_dt) = (0.25e-4, 0.5e-2);
+        let mut block = Kernel::new(&system, motion.active_loads(), beta_dt2, gamma_dt);
+        let parts = BandParts { effective: Affine::effective(&system, motion.active_loads(), beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone() };
+        let mut band = Kernel::band(parts);
+        assert!(matches!(block, Kernel::Block { fallback: None, .. }));
+        let states: [MotionState; LANES] = std::array::from_fn(|l| motion.state(1.0 + 3.0 * l as f64));
+        block.update(&states).unwrap();
+        band.update(&states).unwrap();
+        let q: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64).sin()).collect();
+        let w: Vec<f64> = (0..n).map(|i| 1e-4 * (0.7 * i as f64).cos()).collect();
+        let f: Vec<f64> = (0..n).map(|i| 1e-5 * (1.0 + i as f64)).collect();
+        for lane in [2, 0, 3, 1] {
+            let (mut x_block, mut x_band) = (f.clone(), f.clone());
+            block.solve(lane, &q, &w, &mut x_block).unwrap();
+            band.solve(lane, &q, &w, &mut x_band).unwrap();
+            let scale = x_band.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            for (a, b) in x_block.iter().zip(&x_band) {
+                assert!((a - b).abs() < 1e-11 * scale, "lane {lane}: {a} vs {b}");
+            }
+        }
+    }
+
+    /// The factorisations counted are the distinct motion states met, although the kernel factors
+    /// four coming states per pass: one for a constant spin, one per step of the spin-up plus the
+    /// steady state after it.
+    #[test]
+    fn factorisations_count_the_distinct_motion_states() {
+        let system = right_angle_system();
+        let grid = TimeGrid { dt: 1e-3, steps: 250, sample_every: 10 };
+        let count = |motion: &HubMotion| integrate(&system, motion, grid, Newmark::AVERAGE_ACCELERATION, |_| ControlFlow::Continue(())).unwrap().factorisations;
+        assert_eq!(count(&HubMotion { spin: Spin::Constant { omega_s: 2.0 }, translation: None }), 1);
+        let spin_up = HubMotion { spin: Spin::SpinUp { omega_s: 2.0, t_s: 0.2 }, translation: None };
+        let mut distinct: Vec<MotionState> = Vec::new();
+        for step in 1..=grid.steps {
+            let state = spin_up.state(step as f64 * grid.dt);
+            if !distinct.contains(&state) {
+                distinct.push(state);
+            }
+        }
+        assert!(distinct.len() >= 200, "the spin-up's states differ step by step");
+        assert_eq!(count(&spin_up), distinct.len());
+    }
 }
