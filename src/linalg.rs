@@ -102,6 +102,11 @@ impl BandMatrix {
         self.data.iter_mut().zip(&other.data).for_each(|(a, b)| *a = alpha * b);
     }
 
+    /// `self *= alpha`.
+    pub fn scale(&mut self, alpha: f64) {
+        self.data.iter_mut().for_each(|a| *a *= alpha);
+    }
+
     /// `self += alpha * other` (same shape).
     pub fn axpy(&mut self, alpha: f64, other: &Self) {
         self.assert_same_shape(other);

@@ -16,7 +16,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Matrix6, Vector6};
 
-use crate::integrate::{IntegrationStats, Newmark, TimeGrid};
+use crate::integrate::{IntegrationStats, TimeGrid};
 use crate::linalg::{BandLu, BandMatrix};
 use crate::motion::HubMotion;
 use crate::structure::{Structure, HALF_BANDWIDTH, NODE_DOFS};
@@ -201,6 +201,37 @@ pub fn hub_position(motion: &HubMotion, t: f64) -> [f64; 2] {
     motion.translation.map_or([0.0, 0.0], |tr| tr.position(t))
 }
 
+/// The time-stepping scheme of the nonlinear model: equilibrium
+/// `M a_{n+1-alpha_m} + f_int(q_{n+1-alpha_f}) = f(t_{n+1-alpha_f})`, where
+/// `x_{n+1-alpha} = (1 - alpha) x_{n+1} + alpha x_n`, with Newmark's updates
+/// `q_{n+1} = q_n + dt v_n + dt^2 ((1/2 - beta) a_n + beta a_{n+1})`,
+/// `v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1})`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeScheme {
+    pub alpha_m: f64,
+    pub alpha_f: f64,
+    pub beta: f64,
+    pub gamma: f64,
+}
+
+impl TimeScheme {
+    /// Newmark's average acceleration (trapezoidal rule): equilibrium at the end of the step.
+    pub const AVERAGE_ACCELERATION: TimeScheme = TimeScheme { alpha_m: 0.0, alpha_f: 0.0, beta: 0.25, gamma: 0.5 };
+
+    /// Chung & Hulbert's generalized-alpha scheme (J. Appl. Mech. 60, 1993, eqs. 25 and 17) for
+    /// the spectral radius `rho_inf` in [0, 1] at infinite frequency: `alpha_m = (2 rho - 1) /
+    /// (rho + 1)`, `alpha_f = rho / (rho + 1)`, `gamma = 1/2 - alpha_m + alpha_f`,
+    /// `beta = (1 - alpha_m + alpha_f)^2 / 4`. Second order and unconditionally stable for
+    /// linear systems; the modes the step cannot resolve are damped towards `rho_inf` per step
+    /// (1: none, the generalized midpoint rule), the low modes hardly at all.
+    pub fn generalized_alpha(rho_inf: f64) -> TimeScheme {
+        let alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+        let alpha_f = rho_inf / (rho_inf + 1.0);
+        let g = 1.0 - alpha_m + alpha_f;
+        TimeScheme { alpha_m, alpha_f, beta: 0.25 * g * g, gamma: 0.5 - alpha_m + alpha_f }
+    }
+}
+
 /// Why the nonlinear integration stopped early.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Failure {
@@ -226,14 +257,14 @@ pub fn integrate<F>(
     model: &NonlinearModel,
     motion: &HubMotion,
     grid: TimeGrid,
-    scheme: Newmark,
+    scheme: TimeScheme,
     mut observe: F,
 ) -> (IntegrationStats, Option<Failure>)
 where
     F: FnMut(&NonlinearSample) -> std::ops::ControlFlow<()>,
 {
     let n = model.dofs();
-    let Newmark { beta, gamma } = scheme;
+    let TimeScheme { alpha_m, alpha_f, beta, gamma } = scheme;
     let dt = grid.dt;
     let mut q = vec![0.0; n];
     let mut v = vec![0.0; n];
@@ -246,6 +277,7 @@ where
         (v[b], v[b + 1], v[b + 2]) = (-omega0 * x[1], omega0 * x[0], omega0);
     }
     let mut q_star = vec![0.0; n];
+    let (mut q_previous, mut q_alpha) = (vec![0.0; n], vec![0.0; n]);
     let mut force = vec![0.0; n];
     let mut residual = vec![0.0; n];
     let mut m_acc = vec![0.0; n];
@@ -256,28 +288,46 @@ where
         return (stats, None);
     }
     let c_mass = 1.0 / (beta * dt * dt);
+    let root_at = |t: f64| {
+        let hub = hub_position(motion, t);
+        [hub[0], hub[1], motion.spin.angle(t)]
+    };
+    let root_acceleration = |t: f64| motion.translation.map_or([0.0, 0.0], |tr| tr.acceleration(t));
+    let mut root_previous = root_at(0.0);
+    let mut a_root_previous = root_acceleration(0.0);
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
-        let hub = hub_position(motion, t);
-        let root = [hub[0], hub[1], motion.spin.angle(t)];
-        let a_root = motion.translation.map_or([0.0, 0.0], |tr| tr.acceleration(t));
+        // The root's position (the prescribed motion) at n+1-alpha_f, its acceleration at n+1-alpha_m.
+        let root_now = root_at(t);
+        let root: [f64; 3] = std::array::from_fn(|k| (1.0 - alpha_f) * root_now[k] + alpha_f * root_previous[k]);
+        let a_root_now = root_acceleration(t);
+        let a_root: [f64; 2] = std::array::from_fn(|k| (1.0 - alpha_m) * a_root_now[k] + alpha_m * a_root_previous[k]);
         for i in 0..n {
             q_star[i] = q[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i];
+        }
+        // Start from a_{n+1} = a_n: q_{n+1} = q* + beta dt^2 a_n.
+        q_previous.copy_from_slice(&q);
+        for i in 0..n {
             q[i] = q_star[i] + beta * dt * dt * a[i];
         }
         let mut iterations = 0;
         loop {
             iterations += 1;
-            model.internal(&q, &root, &mut force, &mut tangent);
-            // R = M (q - q*) / (beta dt^2) + M_f0 a_root + f_int
             for i in 0..n {
-                m_acc[i] = (q[i] - q_star[i]) * c_mass;
+                q_alpha[i] = (1.0 - alpha_f) * q[i] + alpha_f * q_previous[i];
+            }
+            model.internal(&q_alpha, &root, &mut force, &mut tangent);
+            // R = M ((1 - alpha_m) a_{n+1} + alpha_m a_n) + M_f0 a_root + f_int(q_alpha), with
+            // a_{n+1} = (q - q*) / (beta dt^2); dR/dq = (1 - alpha_f) K_T + (1 - alpha_m) M / (beta dt^2).
+            for i in 0..n {
+                m_acc[i] = (1.0 - alpha_m) * (q[i] - q_star[i]) * c_mass + alpha_m * a[i];
             }
             residual.copy_from_slice(&force);
             model.mass.mul_add(1.0, &m_acc, &mut residual);
             residual[0] += model.root_coupling * a_root[0];
             residual[1] += model.root_coupling * a_root[1];
-            tangent.axpy(c_mass, &model.mass);
+            tangent.scale(1.0 - alpha_f);
+            tangent.axpy((1.0 - alpha_m) * c_mass, &model.mass);
             if lu.factor(&tangent).is_err() {
                 return (stats, Some(Failure::Singular { t }));
             }
@@ -304,6 +354,7 @@ where
             v[i] += dt * ((1.0 - gamma) * a[i] + gamma * a_new);
             a[i] = a_new;
         }
+        (root_previous, a_root_previous) = (root_now, a_root_now);
         stats.steps = step;
         if step % grid.sample_every == 0 && observe(&NonlinearSample { step, t, q: &q, iterations }).is_break() {
             break;

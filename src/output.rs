@@ -151,6 +151,9 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
             entry["diverged_at_s"] = json!(t);
             entry["cause"] = json!(cause);
         }
+        if response.model == ModelKind::Nonlinear {
+            entry["rho_infinity"] = json!(scenario.simulation.rho_infinity);
+        }
         if response.model == ModelKind::Reduced {
             if let Some(r) = &result.reduced {
                 entry["modes"] = json!(r.basis.frequencies.len());

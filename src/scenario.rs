@@ -63,6 +63,7 @@ pub struct SimulationFile {
     pub modes: Option<i64>,
     pub correction_modes: Option<bool>,
     pub stiffening: Option<bool>,
+    pub rho_infinity: Option<f64>,
 }
 
 /// `[output]`.
@@ -134,6 +135,9 @@ pub struct Simulation {
     pub correction_modes: bool,
     /// Motion-induced stiffening on (the paper's model) or off (conventional linear model).
     pub stiffening: bool,
+    /// The nonlinear model's time scheme: generalized-alpha with this high-frequency spectral
+    /// radius, or Newmark's average acceleration when absent.
+    pub rho_infinity: Option<f64>,
 }
 
 /// `[output]`, validated.
@@ -603,6 +607,13 @@ impl Validator<'_> {
             modes,
             correction_modes: raw.correction_modes.unwrap_or(false),
             stiffening: raw.stiffening.unwrap_or(true),
+            rho_infinity: match raw.rho_infinity {
+                None => None,
+                Some(rho) if (0.0..=1.0).contains(&self.finite("simulation.rho_infinity", rho)?) => Some(rho),
+                Some(rho) => {
+                    return Err(self.invalid("simulation.rho_infinity", format!("must lie between 0 and 1 (the high-frequency spectral radius), got {}", shown(rho))))
+                }
+            },
         })
     }
 

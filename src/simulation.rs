@@ -9,7 +9,7 @@ use nalgebra::DMatrix;
 use crate::assembly::{assemble, LinearSystem};
 use crate::integrate::{integrate, IntegrationStats, Newmark, TimeGrid};
 use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
-use crate::nonlinear::{self, NonlinearModel};
+use crate::nonlinear::{self, NonlinearModel, TimeScheme};
 use crate::recovery::OutputPoints;
 use crate::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::scenario::{ModelKind, Scenario};
@@ -249,7 +249,8 @@ pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: 
     let mut diverged = None;
     let mut recovery_s = 0.0;
     let start = Instant::now();
-    let (stats, failure) = nonlinear::integrate(&model, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
+    let scheme = scenario.simulation.rho_infinity.map_or(TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha);
+    let (stats, failure) = nonlinear::integrate(&model, &scenario.motion, grid, scheme, |sample| {
         let mut row = vec![0.0; points.width()];
         let t0 = Instant::now();
         model.recover(sample.q, &scenario.motion, sample.t, &mut row);
@@ -267,7 +268,7 @@ pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: 
     let failure = failure.map(|f| match f {
         nonlinear::Failure::NotConverged { t, correction } => (
             t,
-            format!("Newton's iteration did not converge at t = {t} s (last correction {correction:.3e}); a smaller dt may help"),
+            format!("Newton's iteration did not converge at t = {t} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below 1 (numerical damping of the modes the step cannot resolve), may help"),
         ),
         nonlinear::Failure::Singular { t } => (t, format!("the tangent stiffness became singular at t = {t} s (buckling or collapse)")),
     });

@@ -102,6 +102,7 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
         ("zero dt", GOOD.replace("dt = 1.0e-3", "dt = 0.0"), "simulation.dt"),
         ("modes above DOFs", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodes = 13"), "simulation.modes"),
         ("unknown model", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"exact\"]"), "simulation.models"),
+        ("spectral radius above 1", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nrho_infinity = 1.5"), "simulation.rho_infinity"),
         ("absurd size", GOOD.replace("elements = 4", "elements = 1000000000"), "memory"),
         ("syntax", GOOD.replace("[motion]", "[motion"), "line"),
         ("missing motion", GOOD.replace("[motion]", "[motionx]"), "motion"),

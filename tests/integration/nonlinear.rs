@@ -84,3 +84,54 @@ fn small_amplitude_free_vibration_has_the_cantilever_frequency() {
     assert!((omega - exact).abs() < 5e-4 * exact, "{omega} rad/s vs {exact} rad/s");
     assert!(samples.iter().all(|s| s.1.abs() < 0.01), "small amplitude (below 1 cm)");
 }
+
+/// Lateral deflection of the first beam end over the run.
+fn tip(result: &flexbeam::simulation::RunResult) -> Vec<f64> {
+    response(result, Nonlinear).lateral(0).collect()
+}
+
+/// The generalized-alpha scheme against the independent reference at 10 rad/s, at the mesh and
+/// step of the checks above: numerical damping of the unresolved modes leaves the response the
+/// same.
+#[test]
+fn generalized_alpha_follows_the_reference() {
+    let result = run_scenario(&spin_up_toml(STRAIGHT, 10.0, "models = [\"nonlinear\"]\nrho_infinity = 0.8"));
+    let a = agreement(&tip(&result), &reference("spinup_10m_omega10.csv")["tip_v"]);
+    // Measured 0.052 % / 0.026 % / 0.0015 % of the peak, as the trapezoidal rule's 0.051 % /
+    // 0.025 % / 0.0014 %; the bounds are those above.
+    assert!(a.history < 2e-3 && a.peak < 1e-2 && a.late_mean < 1e-2, "{:.4} / {:.4} / {:.4}", a.history, a.peak, a.late_mean);
+}
+
+/// Second order: halving the step divides the error (against the same scheme at a tenth of the
+/// coarse step) by about four (measured 4.13).
+#[test]
+fn generalized_alpha_is_second_order() {
+    let run_at = |dt: f64| tip(&run_scenario(&spin_up_toml(&[(10.0, 0.0, 10)], 6.0, &format!("models = [\"nonlinear\"]\nrho_infinity = 0.8\nt_end = 10.0\ndt = {dt:e}"))));
+    // Steps that divide the 0.01 s output interval, so that the samples line up.
+    let fine = run_at(5e-4);
+    let errors: Vec<f64> = [5e-3, 2.5e-3].iter().map(|dt| max_abs_diff(run_at(*dt).into_iter(), &fine)).collect();
+    let ratio = errors[0] / errors[1];
+    assert!((3.3..=4.7).contains(&ratio), "halving dt divided the error by {ratio} ({errors:?})");
+}
+
+/// At 20 rad/s (5.3 times the first frequency) and dt = 5e-3 the trapezoidal rule's Newton
+/// iteration fails, and the message points to the remedy; generalized-alpha with rho_inf = 0.8
+/// runs to the end, within 1 % of the peak of the trapezoidal rule at dt = 1e-3 (measured
+/// 0.47 %: a second-order phase error at five times the step, about 25 x the 0.015 % that either
+/// scheme leaves at 1e-3).
+#[test]
+fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
+    let toml = |dt: &str, extra: &str| spin_up_toml(&[(10.0, 0.0, 20)], 20.0, &format!("models = [\"nonlinear\"]\ndt = {dt}\n{extra}"));
+    let trapezoidal = run_scenario(&toml("5e-3", ""));
+    match &response(&trapezoidal, Nonlinear).status {
+        flexbeam::simulation::Status::Diverged { cause, .. } => assert!(cause.contains("rho_infinity"), "{cause}"),
+        status => panic!("expected the trapezoidal rule to fail at dt = 5e-3, got {status:?}"),
+    }
+    let damped = run_scenario(&toml("5e-3", "rho_infinity = 0.8"));
+    assert_eq!(response(&damped, Nonlinear).status, flexbeam::simulation::Status::Ok);
+    let fine = tip(&run_scenario(&toml("1e-3", "")));
+    let coarse = tip(&damped);
+    let peak = fine.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let error = max_abs_diff(coarse.into_iter(), &fine) / peak;
+    assert!(error < 0.01, "{:.3} % of the peak", 100.0 * error);
+}
