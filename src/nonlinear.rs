@@ -313,10 +313,15 @@ where
         let mut iterations = 0;
         loop {
             iterations += 1;
-            for i in 0..n {
-                q_alpha[i] = (1.0 - alpha_f) * q[i] + alpha_f * q_previous[i];
-            }
-            model.internal(&q_alpha, &root, &mut force, &mut tangent);
+            let q_eval = if alpha_f == 0.0 {
+                &q
+            } else {
+                for i in 0..n {
+                    q_alpha[i] = (1.0 - alpha_f) * q[i] + alpha_f * q_previous[i];
+                }
+                &q_alpha
+            };
+            model.internal(q_eval, &root, &mut force, &mut tangent);
             // R = M ((1 - alpha_m) a_{n+1} + alpha_m a_n) + M_f0 a_root + f_int(q_alpha), with
             // a_{n+1} = (q - q*) / (beta dt^2); dR/dq = (1 - alpha_f) K_T + (1 - alpha_m) M / (beta dt^2).
             for i in 0..n {
@@ -326,7 +331,9 @@ where
             model.mass.mul_add(1.0, &m_acc, &mut residual);
             residual[0] += model.root_coupling * a_root[0];
             residual[1] += model.root_coupling * a_root[1];
-            tangent.scale(1.0 - alpha_f);
+            if alpha_f != 0.0 {
+                tangent.scale(1.0 - alpha_f);
+            }
             tangent.axpy((1.0 - alpha_m) * c_mass, &model.mass);
             if lu.factor(&tangent).is_err() {
                 return (stats, Some(Failure::Singular { t }));
