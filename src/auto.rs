@@ -52,6 +52,8 @@ pub struct Plan {
     pub linearization_checked: bool,
     /// False when the linear theory itself cannot meet the tolerance.
     pub meets_tolerance: bool,
+    /// The first divergence of a linear model met while planning (which model, when, why).
+    pub linear_divergence: Option<String>,
     pub planning_s: f64,
 }
 
@@ -106,6 +108,19 @@ fn meshed(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
     out
 }
 
+/// The mesh that `s` (meshed at `h`) is checked against: the beams flexbeam meshes at `h / 2`,
+/// those whose element count the file gives at twice that count (so that a given mesh gets an
+/// honest estimate too).
+fn refined(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
+    let mut out = meshed(s, request, h / 2.0);
+    for (beam, given) in out.beams.iter_mut().zip(&request.elements_given) {
+        if *given {
+            beam.elements *= 2;
+        }
+    }
+    out
+}
+
 /// Largest element length of a mesh, m.
 fn element_size(s: &Scenario) -> f64 {
     s.beams.iter().map(|b| b.length / b.elements as f64).fold(0.0, f64::max)
@@ -114,6 +129,14 @@ fn element_size(s: &Scenario) -> f64 {
 fn response_of(s: &Scenario, kind: ModelKind) -> Result<Response, SimulationError> {
     let mut result = run(&s.with_models(&[kind]), &mut |_, _| {})?;
     Ok(result.responses.remove(0))
+}
+
+/// Which model diverged, when and why, if it did.
+fn divergence(r: &Response) -> Option<String> {
+    match &r.status {
+        Status::Ok => None,
+        Status::Diverged { t, cause } => Some(format!("the {} model diverges at t = {t:.2} s ({cause})", r.model.name())),
+    }
 }
 
 /// Largest |a - b| over all beam ends' `_v`, relative to b's peak; infinite if either diverged.
@@ -145,7 +168,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let mut s = meshed(scenario, &request, h);
     let mesh_estimate;
     loop {
-        let finer = meshed(scenario, &request, h / 2.0);
+        let finer = refined(&s, &request, h);
         let (a, b) = (FullModel::build(&s.with_stiffening(true))?, FullModel::build(&finer.with_stiffening(true))?);
         let static_change = match (static_deflection(&a.structure, &a.system, &c), static_deflection(&b.structure, &b.system, &c)) {
             (Some(x), Some(y)) => relative_change(&x, &y),
@@ -161,7 +184,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
             break;
         }
         h /= 2.0;
-        s = finer;
+        s = meshed(scenario, &request, h);
     }
     let elements: Vec<String> = s.beams.iter().map(|b| b.elements.to_string()).collect();
     choices.push(Choice {
@@ -206,21 +229,27 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let max_modes = 30.min(dofs.saturating_sub(6).max(1));
     let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
     let mut modes_estimate;
+    let mut linear_divergence;
     loop {
         let a = response_of(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
         let b = response_of(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
         modes_estimate = response_difference(&a, &b);
-        if modes_estimate < budget || request.modes_given || modes >= max_modes {
+        // A reduced model that diverges is unstable, not short of modes: more will not help.
+        linear_divergence = divergence(&a).or_else(|| divergence(&b));
+        if modes_estimate < budget || request.modes_given || modes >= max_modes || linear_divergence.is_some() {
             break;
         }
         modes += 1;
     }
-    let use_reduced = modes_estimate < budget || request.modes_given;
+    let use_reduced = (modes_estimate < budget || request.modes_given) && linear_divergence.is_none();
+    let given = if request.modes_given { "given in the file; " } else { "" };
     choices.push(Choice {
         what: "modes".into(),
         value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
         reason: if use_reduced {
-            format!("{modes} and {} modes (with static corrections) differ by {modes_estimate:.1e} of the peak", modes + 2)
+            format!("{given}{modes} and {} modes (with static corrections) differ by {modes_estimate:.1e} of the peak", modes + 2)
+        } else if linear_divergence.is_some() {
+            format!("{given}the reduced models diverge: the full model is used")
         } else {
             format!("even {max_modes} modes leave {modes_estimate:.1e} of the peak: the full model is used")
         },
@@ -265,7 +294,12 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     choices.push(Choice {
         what: "model".into(),
         value: kind.name().into(),
-        reason: if use_reduced { "the reduced model meets the budget and is the cheapest".into() } else { "no reduced basis met the budget".into() },
+        reason: match (use_reduced, modes_estimate < budget) {
+            (true, true) => "the reduced model meets the budget and is the cheapest".into(),
+            (true, false) => "the reduced model with the modes given in the file (above the budget)".into(),
+            (false, _) if linear_divergence.is_some() => "the reduced models diverge".into(),
+            (false, _) => "no reduced basis met the budget".into(),
+        },
         estimate: None,
     });
 
@@ -281,6 +315,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
             let nonlinear = simulate_nonlinear(&candidate, &Structure::new(&candidate.beams), &mut |_| {});
             if nonlinear.status == Status::Ok {
                 let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
+                linear_divergence = linear_divergence.or_else(|| divergence(&linear));
                 check = Some(response_difference(&linear, &nonlinear));
                 break;
             }
@@ -299,7 +334,8 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         estimated_error,
         linearization,
         linearization_checked,
-        meets_tolerance,
+        meets_tolerance: meets_tolerance && linear_divergence.is_none(),
+        linear_divergence,
         planning_s: start.elapsed().as_secs_f64(),
     })
 }
@@ -311,15 +347,21 @@ impl Plan {
         for c in &self.choices {
             out += &format!("  {:<10} {:<24} {}\n", c.what, c.value, c.reason);
         }
-        out += &format!("  estimated error against the converged linear model: {:.1e}\n", self.estimated_error);
+        match &self.linear_divergence {
+            None => out += &format!("  estimated error against the converged linear model: {:.1e}\n", self.estimated_error),
+            Some(_) => out += "  estimated error against the converged linear model: not available (a linear model diverges)\n",
+        }
         match self.linearization {
-            Some(l) => out += &format!("  linear against nonlinear model (same mesh and step): {l:.1e} of the peak\n"),
+            Some(l) if l.is_finite() => out += &format!("  linear against nonlinear model (same mesh and step): {l:.1e} of the peak\n"),
+            Some(_) => out += "  linear against nonlinear model (same mesh and step): the linear model diverges, the nonlinear model runs\n",
             None if self.linearization_checked => {
                 out += "  linear against nonlinear model: not available (the nonlinear model did not run at any step tried)\n"
             }
             None => {}
         }
-        if !self.meets_tolerance {
+        if let Some(d) = &self.linear_divergence {
+            out += &format!("  WARNING: {d}; no linear model holds here: use models = [\"nonlinear\"]\n");
+        } else if !self.meets_tolerance {
             out += &format!(
                 "  WARNING: the linear theory cannot deliver {:e} here (the nonlinear model differs by more); use models = [\"nonlinear\"]\n",
                 self.tolerance
@@ -336,8 +378,9 @@ impl Plan {
             "choices": self.choices.iter().map(|c| serde_json::json!({
                 "what": c.what, "value": c.value, "reason": c.reason, "estimate": c.estimate.filter(|e| e.is_finite()),
             })).collect::<Vec<_>>(),
-            "estimated_error": self.estimated_error,
-            "linearization_error": self.linearization,
+            "estimated_error": Some(self.estimated_error).filter(|_| self.linear_divergence.is_none()),
+            "linearization_error": self.linearization.filter(|l| l.is_finite()),
+            "linear_divergence": self.linear_divergence,
             "meets_tolerance": self.meets_tolerance,
             "planning_s": self.planning_s,
         })

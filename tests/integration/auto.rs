@@ -71,6 +71,24 @@ fn given_values_are_respected() {
     assert!(p.scenario.simulation.stiffening);
     let json = p.to_json();
     assert_eq!(json["choices"].as_array().unwrap().len(), 5);
+    // The given mesh is checked against twice its elements, so its estimate is a real one.
+    let mesh = p.choices[0].estimate.unwrap();
+    assert!(mesh > 0.0 && mesh < 1e-3, "mesh estimate {mesh:e}");
+}
+
+/// The 180 deg fold buckles under its own centrifugal compression: every linear model diverges
+/// and the nonlinear one does not, and the plan says so instead of quoting an error.
+#[test]
+fn auto_says_when_every_linear_model_diverges() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard/fold_back.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace("[simulation]", "[simulation]\nmodel = \"auto\"");
+    let p = plan(&Scenario::from_toml(&text, &path, "fold").unwrap()).unwrap();
+    let text = p.describe();
+    assert!(!p.meets_tolerance, "{text}");
+    assert_eq!(p.scenario.simulation.models, vec![flexbeam::scenario::ModelKind::Full], "{text}");
+    assert!(p.linear_divergence.as_deref().is_some_and(|d| d.contains("diverges at t =")), "{text}");
+    assert!(text.contains("use models = [\"nonlinear\"]") && !text.contains("inf"), "{text}");
+    assert!(p.to_json()["estimated_error"].is_null());
 }
 
 /// A hard case of `scenarios/hard/` with mesh, step and modes left to flexbeam.
