@@ -80,14 +80,6 @@ impl Mul for Lanes {
     }
 }
 
-impl Mul<f64> for Lanes {
-    type Output = Self;
-    #[inline(always)]
-    fn mul(self, x: f64) -> Self {
-        self * Lanes::splat(x)
-    }
-}
-
 /// `a b + c`, fused into one rounding where the processor has FMA (`FMA` is a constant of each
 /// compiled clone; without the instruction `mul_add` would be a slow library call).
 #[inline(always)]
@@ -251,7 +243,8 @@ pub struct BlockNewmark {
     y: Vec<Lanes>,
     /// The damping coefficient c (`C = c G`) of each lane's state.
     c: [f64; LANES],
-    /// Lane l's factors at `factors[l * nodes..(l + 1) * nodes]`.
+    /// The factors node by node, lane l for the batch's state l (interleaved: the factorisation
+    /// stores whole vectors, each step reads its lane).
     factors: Vec<NodeFactors>,
     /// q, w and rhs padded to whole nodes, when the order is not a multiple of 3.
     padded: Option<[Vec<f64>; 3]>,
