@@ -100,7 +100,7 @@ impl Figure {
         if self.log_axes {
             let pad = |a: f64, b: f64, right: f64| if a == b { (a / 2.0, b * 2.0) } else { (a / 1.5, b * right) };
             // Extra room on the right for point labels.
-            let right = if self.series.iter().any(|s| s.style == Style::Points) { 3.0 } else { 1.5 };
+            let right = if self.series.iter().any(|s| s.style == Style::Points) { 5.0 } else { 1.5 };
             ((x0, x1), (y0, y1)) = (pad(x0, x1, right), pad(y0, y1, 1.5));
         } else {
             if y0 == y1 {

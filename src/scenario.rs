@@ -264,6 +264,14 @@ impl Scenario {
         s
     }
 
+    /// The same scenario with the nonlinear model's generalized-alpha spectral radius (None: the
+    /// trapezoidal rule).
+    pub fn with_rho_infinity(&self, rho_infinity: Option<f64>) -> Scenario {
+        let mut s = self.clone();
+        s.simulation.rho_infinity = rho_infinity;
+        s
+    }
+
     /// The same scenario with another reduced basis.
     pub fn with_basis(&self, modes: usize, correction_modes: bool) -> Scenario {
         let mut s = self.clone();

@@ -353,7 +353,9 @@ fn late_mean(r: &Response, k: usize) -> f64 {
 
 /// Runs the ladder: the nonlinear reference (finer of the scenario's mesh and 0.25 m elements,
 /// half the scenario's dt), then the full linear model with and without stiffening and at
-/// coarser steps, and the reduced model with 1..=max_modes modes (and 3 + static corrections).
+/// coarser steps, the reduced model with 1..=max_modes modes (and 3 + static corrections), and
+/// the nonlinear model itself on the scenario's mesh: at its step, and at five times it with
+/// generalized-alpha damping (rho_inf = 0.8).
 pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, SimulationError> {
     let base = scenario.with_models(&[ModelKind::Full]);
     let ref_elements = ((scenario.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(scenario.beams[0].elements);
@@ -409,6 +411,13 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
         let Ok(s) = base.with_basis(3.min(scenario.dofs()), true).with_dt(dt * factor as f64, "simulation.dt") else { continue };
         let (r, t, runs) = timed_run(&s, ModelKind::Reduced)?;
         rows.push(row_of(format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt), ModelKind::Reduced, &s, r, t, runs));
+    }
+    for (factor, rho) in [(1, None), (5, Some(0.8))] {
+        let Ok(s) = base.with_rho_infinity(rho).with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        let (r, t, runs) = timed_run(&s, ModelKind::Nonlinear)?;
+        let scheme = rho.map_or(String::new(), |rho| format!(", rho_inf = {rho}"));
+        let label = format!("nonlinear, {} el{scheme}, dt = {:e}", s.beams[0].elements, s.simulation.dt);
+        rows.push(row_of(label, ModelKind::Nonlinear, &s, r, t, runs));
     }
     let point = reference.points[k].clone();
     let reference_row = AccuracyRow {
