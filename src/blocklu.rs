@@ -42,12 +42,12 @@ type BlockRow = [Block; 3];
 /// One number per motion state of a batch. Arithmetic is lane by lane, which the compiler turns
 /// into vector instructions.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Lanes([f64; LANES]);
+struct Lanes<const W: usize = LANES>([f64; W]);
 
-impl Lanes {
+impl<const W: usize> Lanes<W> {
     #[inline(always)]
     fn splat(x: f64) -> Self {
-        Self([x; LANES])
+        Self([x; W])
     }
 
     #[inline(always)]
@@ -56,7 +56,7 @@ impl Lanes {
     }
 }
 
-impl Add for Lanes {
+impl<const W: usize> Add for Lanes<W> {
     type Output = Self;
     #[inline(always)]
     fn add(self, other: Self) -> Self {
@@ -64,7 +64,7 @@ impl Add for Lanes {
     }
 }
 
-impl Sub for Lanes {
+impl<const W: usize> Sub for Lanes<W> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, other: Self) -> Self {
@@ -72,7 +72,7 @@ impl Sub for Lanes {
     }
 }
 
-impl Mul for Lanes {
+impl<const W: usize> Mul for Lanes<W> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, other: Self) -> Self {
@@ -91,7 +91,7 @@ fn fma<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-impl Lanes {
+impl<const W: usize> Lanes<W> {
     /// `self b + c`, lane by lane.
     #[inline(always)]
     fn mul_add<const FMA: bool>(self, b: Self, c: Self) -> Self {
@@ -100,11 +100,11 @@ impl Lanes {
 }
 
 /// A 3 x 3 block per lane, row-major.
-type LaneBlock = [Lanes; 9];
+type LaneBlock<const W: usize = LANES> = [Lanes<W>; 9];
 
 /// `out = a b`, lane by lane.
 #[inline(always)]
-fn lane_product<const FMA: bool>(a: &LaneBlock, b: &LaneBlock, out: &mut LaneBlock) {
+fn lane_product<const FMA: bool, const W: usize>(a: &LaneBlock<W>, b: &LaneBlock<W>, out: &mut LaneBlock<W>) {
     for r in 0..3 {
         for c in 0..3 {
             out[3 * r + c] = a[3 * r + 2].mul_add::<FMA>(b[6 + c], a[3 * r + 1].mul_add::<FMA>(b[3 + c], a[3 * r] * b[c]));
@@ -118,7 +118,7 @@ const BLOCK_PIVOT_TOLERANCE: f64 = 1e-12;
 /// Every lane's inverse by its adjugate, `D^-1 = adj(D) / det D`, into `out`; false when a
 /// lane's block is nearly singular.
 #[inline(always)]
-fn lane_inverse(d: &LaneBlock, out: &mut LaneBlock) -> bool {
+fn lane_inverse<const W: usize>(d: &LaneBlock<W>, out: &mut LaneBlock<W>) -> bool {
     // c(r0, r1, c0, c1) = d[r0][c0] d[r1][c1] - d[r0][c1] d[r1][c0]; swapping c0, c1 negates it.
     let c = |r0: usize, r1: usize, c0: usize, c1: usize| d[3 * r0 + c0] * d[3 * r1 + c1] - d[3 * r0 + c1] * d[3 * r1 + c0];
     // Transposed cofactors.
@@ -135,7 +135,7 @@ fn lane_inverse(d: &LaneBlock, out: &mut LaneBlock) -> bool {
     ];
     let det = d[0] * adj[0] + d[1] * adj[3] + d[2] * adj[6];
     let largest = d.iter().fold(Lanes::splat(0.0), |m, x| m.zip(*x, |m, x| m.max(x.abs())));
-    let regular = (0..LANES).all(|l| det.0[l].abs() > BLOCK_PIVOT_TOLERANCE * largest.0[l].powi(3) && det.0[l].is_finite());
+    let regular = (0..W).all(|l| det.0[l].abs() > BLOCK_PIVOT_TOLERANCE * largest.0[l].powi(3) && det.0[l].is_finite());
     let scale = Lanes::splat(1.0).zip(det, |one, det| one / det);
     for (out, adj) in out.iter_mut().zip(&adj) {
         *out = *adj * scale;
@@ -160,19 +160,25 @@ fn block_rows(a: &BandMatrix, padding: f64) -> Option<Vec<BlockRow>> {
             }
         }
     }
-    let nodes = n.div_ceil(3);
+    let mut rows = vec![[[0.0; 9]; 3]; n.div_ceil(3)];
+    fill_rows(a, padding, &mut rows);
+    Some(rows)
+}
+
+/// The node rows of `a` into `rows` (the pattern checked by [`block_rows`]).
+fn fill_rows(a: &BandMatrix, padding: f64, rows: &mut [BlockRow]) {
+    let (n, nodes) = (a.order(), rows.len());
     let entry = |i: usize, j: usize| match (i < n && j < n, i == j) {
         (true, _) => a.get(i, j),
         (false, true) => padding,
         (false, false) => 0.0,
     };
     let block = |bi: usize, bj: usize| -> Block { std::array::from_fn(|k| entry(3 * bi + k / 3, 3 * bj + k % 3)) };
-    let row = |i: usize| {
+    for (i, row) in rows.iter_mut().enumerate() {
         let lower = if i > 0 { block(i, i - 1) } else { [0.0; 9] };
         let upper = if i + 1 < nodes { block(i, i + 1) } else { [0.0; 9] };
-        [lower, block(i, i), upper]
-    };
-    Some((0..nodes).map(row).collect())
+        *row = [lower, block(i, i), upper];
+    }
 }
 
 #[inline(always)]
@@ -198,7 +204,7 @@ fn mul(a: &Block, x: &Vector3<f64>) -> Vector3<f64> {
 
 /// `a x` in one lane of `a`.
 #[inline(always)]
-fn lane_mul(a: &LaneBlock, lane: usize, x: &Vector3<f64>) -> Vector3<f64> {
+fn lane_mul<const W: usize>(a: &LaneBlock<W>, lane: usize, x: &Vector3<f64>) -> Vector3<f64> {
     let a = |e: usize| a[e].0[lane];
     Vector3::new(a(0) * x.x + a(1) * x.y + a(2) * x.z, a(3) * x.x + a(4) * x.y + a(5) * x.z, a(6) * x.x + a(7) * x.y + a(8) * x.z)
 }
@@ -222,13 +228,17 @@ pub struct NearlySingularBlock;
 
 /// Node i's share of the factors of S(t), for the batch's states lane by lane.
 #[derive(Clone, Copy, Debug)]
-struct NodeFactors {
+struct NodeFactors<const W: usize = LANES> {
     /// `W_i = L_i D'_{i-1}^-1` (zero for the first node).
-    multiplier: LaneBlock,
+    multiplier: LaneBlock<W>,
     /// `D'_i^-1`.
-    inverse: LaneBlock,
+    inverse: LaneBlock<W>,
     /// `U_i`, the block of S(t) coupling node i with node i + 1.
-    upper: LaneBlock,
+    upper: LaneBlock<W>,
+}
+
+impl<const W: usize> NodeFactors<W> {
+    const ZERO: Self = Self { multiplier: [Lanes([0.0; W]); 9], inverse: [Lanes([0.0; W]); 9], upper: [Lanes([0.0; W]); 9] };
 }
 
 /// The Newmark step's linear algebra for a block-tridiagonal system.
@@ -259,7 +269,6 @@ impl BlockNewmark {
         }
         let order = mass.order();
         let nodes = order.div_ceil(3);
-        let zero = [Lanes::splat(0.0); 9];
         Some(Self {
             mass: block_rows(mass, 1.0)?,
             gyroscopic: block_rows(gyroscopic, 0.0)?,
@@ -267,7 +276,7 @@ impl BlockNewmark {
             effective_terms: effective_terms.iter().map(|k| block_rows(k, 0.0)).collect::<Option<_>>()?,
             y: vec![Lanes::splat(0.0); effective_terms.len()],
             c: [0.0; LANES],
-            factors: vec![NodeFactors { multiplier: zero, inverse: zero, upper: zero }; nodes],
+            factors: vec![NodeFactors::ZERO; nodes],
             padded: (!order.is_multiple_of(3)).then(|| std::array::from_fn(|_| vec![0.0; 3 * nodes])),
         })
     }
@@ -307,12 +316,12 @@ fn factor_lanes(kernel: &mut BlockNewmark) -> Result<(), NearlySingularBlock> {
     const FMA: bool = target_cfg_f!(target_feature = "fma");
     // The number of terms as a constant, so that the sums over them unroll.
     match y.len() {
-        0 => factor_nodes::<0, FMA>(s0, terms, y, factors),
-        1 => factor_nodes::<1, FMA>(s0, terms, y, factors),
-        2 => factor_nodes::<2, FMA>(s0, terms, y, factors),
-        3 => factor_nodes::<3, FMA>(s0, terms, y, factors),
-        4 => factor_nodes::<4, FMA>(s0, terms, y, factors),
-        _ => factor_nodes::<MAX_TERMS, FMA>(s0, terms, y, factors),
+        0 => factor_nodes::<0, FMA, LANES>(s0, terms, y, factors),
+        1 => factor_nodes::<1, FMA, LANES>(s0, terms, y, factors),
+        2 => factor_nodes::<2, FMA, LANES>(s0, terms, y, factors),
+        3 => factor_nodes::<3, FMA, LANES>(s0, terms, y, factors),
+        4 => factor_nodes::<4, FMA, LANES>(s0, terms, y, factors),
+        _ => factor_nodes::<MAX_TERMS, FMA, LANES>(s0, terms, y, factors),
     }
 }
 
@@ -320,10 +329,15 @@ fn factor_lanes(kernel: &mut BlockNewmark) -> Result<(), NearlySingularBlock> {
 /// moving them as values compiles to memory copies.
 #[inline(always)]
 #[allow(clippy::needless_range_loop, clippy::manual_memcpy)]
-fn factor_nodes<const N: usize, const FMA: bool>(s0: &[BlockRow], terms: &[Vec<BlockRow>], y: &[Lanes], factors: &mut [NodeFactors]) -> Result<(), NearlySingularBlock> {
+fn factor_nodes<const N: usize, const FMA: bool, const W: usize>(
+    s0: &[BlockRow],
+    terms: &[Vec<BlockRow>],
+    y: &[Lanes<W>],
+    factors: &mut [NodeFactors<W>],
+) -> Result<(), NearlySingularBlock> {
     let nodes = s0.len();
     let terms: [&[BlockRow]; N] = std::array::from_fn(|k| &terms[k][..nodes]);
-    let y: [Lanes; N] = std::array::from_fn(|k| y[k]);
+    let y: [Lanes<W>; N] = std::array::from_fn(|k| y[k]);
     let zero = [Lanes::splat(0.0); 9];
     // Node i's row of S(t) ([L, D, U]), W_i, D'_i^-1, and D'^-1 and U of node i - 1.
     let (mut s, mut w, mut inverse, mut previous_inverse, mut previous_upper) = ([zero; 3], zero, zero, zero, zero);
@@ -340,8 +354,8 @@ fn factor_nodes<const N: usize, const FMA: bool>(s0: &[BlockRow], terms: &[Vec<B
         }
         if i > 0 {
             // W_i = L_i D'_{i-1}^-1, D'_i = D_i - W_i U_{i-1}.
-            lane_product::<FMA>(&s[0], &previous_inverse, &mut w);
-            lane_product::<FMA>(&w, &previous_upper, &mut s[0]);
+            lane_product::<FMA, W>(&s[0], &previous_inverse, &mut w);
+            lane_product::<FMA, W>(&w, &previous_upper, &mut s[0]);
             for e in 0..9 {
                 s[1][e] = s[1][e] - s[0][e];
             }
@@ -363,22 +377,73 @@ fn factor_nodes<const N: usize, const FMA: bool>(s0: &[BlockRow], terms: &[Vec<B
     Ok(())
 }
 
-/// [`BlockNewmark::solve`]: the right-hand side and the forward substitution node by node,
-/// then the back substitution. Compiled also for AVX2 with FMA, as [`factor_lanes`].
+/// [`BlockNewmark::solve`]: the right-hand side `rhs + M q + c G w` node by node with the
+/// forward substitution, then the back substitution. Compiled also for AVX2 with FMA, as
+/// [`factor_lanes`].
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
     let c = kernel.c[lane];
+    substitute(&kernel.factors, lane, rhs, |i| row_product(&kernel.mass[i], q, i) + row_product(&kernel.gyroscopic[i], w, i) * c);
+}
+
+/// The forward substitution `y_i = r_i + extra(i) - W_i y_{i-1}` and the back substitution
+/// `x_i = D'_i^-1 (y_i - U_i x_{i+1})` with the factors in `lane`.
+#[inline(always)]
+fn substitute<const W: usize>(factors: &[NodeFactors<W>], lane: usize, rhs: &mut [f64], extra: impl Fn(usize) -> Vector3<f64>) {
     let mut previous = Vector3::zeros();
-    for (i, f) in kernel.factors.iter().enumerate() {
-        let r = node(rhs, i) + row_product(&kernel.mass[i], q, i) + row_product(&kernel.gyroscopic[i], w, i) * c;
-        previous = r - lane_mul(&f.multiplier, lane, &previous);
+    for (i, f) in factors.iter().enumerate() {
+        previous = node(rhs, i) + extra(i) - lane_mul(&f.multiplier, lane, &previous);
         set_node(rhs, i, previous);
     }
     let mut next = Vector3::zeros();
-    for (i, f) in kernel.factors.iter().enumerate().rev() {
+    for (i, f) in factors.iter().enumerate().rev() {
         next = lane_mul(&f.inverse, lane, &(node(rhs, i) - lane_mul(&f.upper, lane, &next)));
         set_node(rhs, i, next);
     }
+}
+
+/// One block-tridiagonal matrix (3 x 3 node blocks, a whole number of nodes) at a time, by the
+/// same block elimination: the nonlinear model's Newton tangent, refactored every iteration.
+#[derive(Clone, Debug)]
+pub struct BlockLu {
+    rows: Vec<BlockRow>,
+    factors: Vec<NodeFactors<1>>,
+}
+
+impl BlockLu {
+    /// For matrices of `a`'s order and pattern, or `None` when the order is not a multiple of 3
+    /// or `a` is not block-tridiagonal.
+    pub fn new(a: &BandMatrix) -> Option<Self> {
+        if !a.order().is_multiple_of(3) {
+            return None;
+        }
+        let rows = block_rows(a, 0.0)?;
+        Some(Self { factors: vec![NodeFactors::ZERO; rows.len()], rows })
+    }
+
+    /// Factors `a`, whose entries lie in the pattern of the matrix given to [`BlockLu::new`].
+    pub fn factor(&mut self, a: &BandMatrix) -> Result<(), NearlySingularBlock> {
+        fill_rows(a, 0.0, &mut self.rows);
+        factor_one(self)
+    }
+
+    /// `b <- A^-1 b`.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        solve_one(&self.factors, b);
+    }
+}
+
+/// [`BlockLu::factor`]'s elimination, compiled as [`factor_lanes`].
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn factor_one(lu: &mut BlockLu) -> Result<(), NearlySingularBlock> {
+    const FMA: bool = target_cfg_f!(target_feature = "fma");
+    factor_nodes::<0, FMA, 1>(&lu.rows, &[], &[], &mut lu.factors)
+}
+
+/// [`BlockLu::solve_in_place`]'s substitutions, compiled as [`factor_lanes`].
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn solve_one(factors: &[NodeFactors<1>], b: &mut [f64]) {
+    substitute(factors, 0, b, |_| Vector3::zeros());
 }
 
 #[cfg(test)]
@@ -437,6 +502,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// One matrix at a time (the nonlinear model's tangent), refactored with new entries.
+    #[test]
+    fn block_lu_agrees_with_the_band_lu() {
+        for nodes in 1..=5 {
+            let n = 3 * nodes;
+            let mut lu = BlockLu::new(&matrix(n, 0.3, 4.0)).expect("block tridiagonal");
+            for (seed, shift) in [(0.3, 4.0), (0.8, 2.5)] {
+                let a = matrix(n, seed, shift);
+                lu.factor(&a).unwrap();
+                let b: Vec<f64> = (0..n).map(|i| (0.5 * i as f64).cos()).collect();
+                let mut expected = b.clone();
+                let mut band = BandLu::new(&a);
+                band.factor(&a).unwrap();
+                band.solve_in_place(&mut expected);
+                let mut got = b;
+                lu.solve_in_place(&mut got);
+                for (p, e) in got.iter().zip(&expected) {
+                    assert!((p - e).abs() < 1e-12 * e.abs().max(1.0), "{nodes} nodes: {p} vs {e}");
+                }
+            }
+        }
+        assert!(BlockLu::new(&matrix(4, 0.3, 4.0)).is_none(), "not a whole number of nodes");
+        let zero = BandMatrix::zeros(6, 5, 5);
+        assert_eq!(BlockLu::new(&zero).unwrap().factor(&zero), Err(NearlySingularBlock));
     }
 
     #[test]

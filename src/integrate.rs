@@ -99,17 +99,16 @@ where
         return Ok(stats);
     }
 
-    let mut batch: Option<Batch> = None;
+    let mut batch = Batch::EMPTY;
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
-        let state = batch.as_ref().and_then(|b| b.state_at(step)).unwrap_or_else(|| motion.state(t));
-        let lane = match batch.as_ref().and_then(|b| b.lane_of(&state)) {
+        let state = batch.state_at(step).unwrap_or_else(|| motion.state(t));
+        let lane = match batch.lane_of(&state) {
             Some(lane) => lane,
             None => {
-                let ahead = Batch::ahead(motion, dt, step, grid.steps);
-                kernel.update(&ahead.states)?;
-                stats.factorisations += ahead.distinct();
-                batch = Some(ahead);
+                batch.fill(motion, dt, step, grid.steps);
+                kernel.update(&batch.states)?;
+                stats.factorisations += batch.distinct();
                 0
             }
         };
@@ -143,8 +142,15 @@ struct Batch {
 }
 
 impl Batch {
-    fn ahead(motion: &HubMotion, dt: f64, first: usize, last: usize) -> Batch {
-        Batch { first, states: std::array::from_fn(|l| motion.state((first + l).min(last) as f64 * dt)) }
+    /// A batch that covers no step and holds no state (NaN equals nothing).
+    const EMPTY: Batch = Batch { first: usize::MAX, states: [MotionState { omega: f64::NAN, c: [f64::NAN; LOAD_TERMS] }; LANES] };
+
+    /// The states of the steps from `first` on (filled in place: the batch is moved nowhere).
+    fn fill(&mut self, motion: &HubMotion, dt: f64, first: usize, last: usize) {
+        self.first = first;
+        for (l, state) in self.states.iter_mut().enumerate() {
+            *state = motion.state((first + l).min(last) as f64 * dt);
+        }
     }
 
     /// The state at `step`, if the batch covers it.

@@ -17,6 +17,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix6, Vector6};
 
 use crate::integrate::{IntegrationStats, TimeGrid};
+use crate::blocklu::BlockLu;
 use crate::linalg::{BandLu, BandMatrix};
 use crate::motion::HubMotion;
 use crate::structure::{Structure, HALF_BANDWIDTH, NODE_DOFS};
@@ -282,6 +283,9 @@ where
     let mut residual = vec![0.0; n];
     let mut m_acc = vec![0.0; n];
     let mut tangent = model.mass.clone();
+    // The chain's tangent is block-tridiagonal: block elimination, or the band LU with pivoting
+    // from the first nearly singular pivot block on.
+    let mut block_lu = BlockLu::new(&tangent);
     let mut lu = BandLu::new(&tangent);
     let mut stats = IntegrationStats::default();
     if observe(&NonlinearSample { step: 0, t: 0.0, q: &q, iterations: 0 }).is_break() {
@@ -335,12 +339,18 @@ where
                 tangent.scale(1.0 - alpha_f);
             }
             tangent.axpy((1.0 - alpha_m) * c_mass, &model.mass);
-            if lu.factor(&tangent).is_err() {
+            if block_lu.as_mut().is_some_and(|b| b.factor(&tangent).is_err()) {
+                block_lu = None;
+            }
+            if block_lu.is_none() && lu.factor(&tangent).is_err() {
                 return (stats, Some(Failure::Singular { t }));
             }
             stats.factorisations += 1;
             residual.iter_mut().for_each(|r| *r = -*r);
-            lu.solve_in_place(&mut residual);
+            match &block_lu {
+                Some(b) => b.solve_in_place(&mut residual),
+                None => lu.solve_in_place(&mut residual),
+            }
             let correction = residual
                 .chunks_exact(NODE_DOFS)
                 .map(|d| (d[0].abs().max(d[1].abs()) / model.scale).max(d[2].abs()))
