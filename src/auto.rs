@@ -11,6 +11,7 @@
 //!   part of every load) run with m and m + 2 modes, m growing until they agree;
 //! - dt: the reduced model run at dt and dt / 2; the difference, times 4/3 for a second-order
 //!   scheme, estimates the error at dt.
+//!
 //! Finally the nonlinear model (0.25 m elements) is compared with the linear one on the same
 //! mesh and step: where they differ by more than the tolerance, the plan says the linear theory
 //! cannot deliver it.

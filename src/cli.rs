@@ -415,7 +415,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             duration(build),
             duration(response.integration_s),
             status,
-            ranges.join(", ") + if n > 4 { &" (every beam end in summary.json)" } else { "" }
+            ranges.join(", ") + if n > 4 { " (every beam end in summary.json)" } else { "" }
         );
         if let Status::Diverged { cause, .. } = &response.status {
             emit!(out, "         cause: {cause}");

@@ -191,7 +191,7 @@ impl Element {
     }
 
     /// Moves a local-DOF matrix to hub DOFs: `T^T A T`.
-    fn to_hub(&self, local: Matrix6<f64>) -> Matrix6<f64> {
+    fn in_hub_frame(&self, local: Matrix6<f64>) -> Matrix6<f64> {
         let t = self.transformation();
         t.transpose() * local * t
     }
@@ -200,7 +200,7 @@ impl Element {
     pub fn mass(&self) -> Matrix6<f64> {
         let rho = self.material.mass_per_length;
         // S = R S_loc T with R orthogonal, so S^T S = T^T S_loc^T S_loc T.
-        self.to_hub(self.integrate(|sh, _| rho * sh.local().transpose() * sh.local()))
+        self.in_hub_frame(self.integrate(|sh, _| rho * sh.local().transpose() * sh.local()))
     }
 
     /// Gyroscopic matrix `G_e = int rho S^T J S dx` (skew; Coriolis and Euler terms of model.md).
@@ -208,13 +208,13 @@ impl Element {
         let rho = self.material.mass_per_length;
         // R^T J R = J for a plane rotation, so G_e = T^T (int rho S_loc^T J S_loc) T, and
         // S_loc^T J S_loc = N_v^T N_u - N_u^T N_v.
-        self.to_hub(self.integrate(|sh, _| rho * (sh.v.transpose() * sh.u - sh.u.transpose() * sh.v)))
+        self.in_hub_frame(self.integrate(|sh, _| rho * (sh.v.transpose() * sh.u - sh.u.transpose() * sh.v)))
     }
 
     /// Elastic stiffness `K_e = int (EI v''^T v'' + EA u'^T u') dx` (paper eq. 20 plus axial).
     pub fn stiffness(&self) -> Matrix6<f64> {
         let (ea, ei) = (self.material.ea(), self.material.ei());
-        self.to_hub(self.integrate(|sh, _| ei * sh.ddv.transpose() * sh.ddv + ea * sh.du.transpose() * sh.du))
+        self.in_hub_frame(self.integrate(|sh, _| ei * sh.ddv.transpose() * sh.ddv + ea * sh.du.transpose() * sh.du))
     }
 
     /// Acceleration field (hub components) whose negative, times rho, is unit load j at r0:
@@ -261,7 +261,7 @@ impl Element {
     /// `N(x) = n0 - p0 x - p1 x^2 / 2`, the exact force under the distributed axial load
     /// `p(x) = p0 + p1 x` (model.md, "Stiffening"; paper eq. 21 for a single beam).
     pub fn geometric_stiffness(&self, n0: f64, p0: f64, p1: f64) -> Matrix6<f64> {
-        self.to_hub(self.integrate(|sh, x| (n0 - p0 * x - 0.5 * p1 * x * x) * sh.dv.transpose() * sh.dv))
+        self.in_hub_frame(self.integrate(|sh, x| (n0 - p0 * x - 0.5 * p1 * x * x) * sh.dv.transpose() * sh.dv))
     }
 
     /// The element's second-order kinematics, precomputed for evaluation at many samples.

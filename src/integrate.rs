@@ -175,6 +175,8 @@ impl Batch {
 /// are block-tridiagonal in 3 x 3 node blocks (so are reduced models of up to 6 coordinates,
 /// padded to whole nodes): those get the block kernel; anything else, or a block factorisation
 /// that meets a nearly singular pivot block, gets the band LU with partial pivoting.
+// One kernel per integration: the size of its variants does not matter.
+#[allow(clippy::large_enum_variant)]
 enum Kernel {
     Block {
         kernel: Box<BlockNewmark>,

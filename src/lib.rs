@@ -8,6 +8,9 @@
 //! displacements) → [`output`] (files). [`simulation`] strings the stages together; [`cli`] is
 //! the command line on top.
 
+// `!(x > 0.0)` is the test that also rejects NaN, on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod assembly;
 pub mod auto;
 pub mod blocklu;

@@ -187,9 +187,9 @@ where
     }
 }
 
-fn draw_series<'a, DB: 'a, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, figure: &Figure, (y0, y1): (f64, f64)) -> Result<(), String>
+fn draw_series<'a, DB, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, figure: &Figure, (y0, y1): (f64, f64)) -> Result<(), String>
 where
-    DB: DrawingBackend,
+    DB: DrawingBackend + 'a,
     DB::ErrorType: 'static,
     X: Ranged<ValueType = f64>,
     Y: Ranged<ValueType = f64>,
