@@ -67,6 +67,8 @@ fn scenario_text() -> impl Strategy<Value = String> {
             4 => Just(""),
             2 => Just("stiffening = false\n"),
             2 => Just("models = [\"nonlinear\", \"reduced\"]\n"),
+            1 => Just("models = [\"nonlinear\"]\nrho_infinity = 0.5\n"),
+            1 => Just("rho_infinity = -0.5\n"),
             1 => Just("correction_modes = true\n"),
             1 => Just("models = []\n"),
             1 => Just("bogus = 1\n"),
