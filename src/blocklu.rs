@@ -16,7 +16,9 @@
 //! (a general band LU spends most of its time on index arithmetic and pivot search).
 //! Elimination without pivoting is safe for the Newmark matrix, whose symmetric part is
 //! positive definite in every stable and mildly unstable regime; a nearly singular pivot block
-//! is reported, and the caller falls back to the band LU with partial pivoting.
+//! is reported, and the caller falls back to the band LU with partial pivoting. [`BlockLu`] is
+//! the same elimination for one matrix at a time (one lane): the nonlinear model's Newton
+//! tangent.
 
 use std::ops::{Add, Mul, Sub};
 
