@@ -1,0 +1,68 @@
+#!/usr/bin/env python3
+"""The README's `model = "auto"` table: each shipped auto scenario at three tolerances, its plan's
+estimated error, its true error against the converged linear model, and what it costs.
+
+Run by hand (not in CI), from the repository root, after `cargo build --release`:
+
+    python3 bench/auto_table.py
+
+Converged linear model: the full model with 0.125 m elements and dt = 3.125e-4. True error: the
+largest |v - v_ref| over every beam end and the run, relative to the largest peak (the
+tolerance's definition). Times are `integration_s` and `auto.planning_s` of summary.json.
+"""
+import csv
+import json
+import os
+import subprocess
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FLEXBEAM = os.path.join(ROOT, "target", "release", "flexbeam")
+# scenario: the converged mesh as (length m, angle deg, elements)
+SCENES = {
+    "straight_10m_auto": [(10.0, 0.0, 80)],
+    "right_angle_auto": [(10.0, 0.0, 80), (1.0, -90.0, 8)],
+}
+
+
+def run(work, name, toml):
+    path = os.path.join(work, f"{name}.toml")
+    with open(path, "w") as f:
+        f.write(toml)
+    subprocess.run([FLEXBEAM, "run", path, "--out", os.path.join(work, "out"), "-q"], check=True)
+    with open(os.path.join(work, "out", name, "summary.json")) as f:
+        return json.load(f)
+
+
+def lateral(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    columns = [c for c in rows[0] if c.endswith("_v")]
+    return {round(float(r["t"]), 6): [float(r[c]) for c in columns] for r in rows}
+
+
+def main():
+    print("| scenario | tolerance | estimated error | true error | integration of the chosen run | planning | converged full model |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    with tempfile.TemporaryDirectory() as work:
+        for name, mesh in SCENES.items():
+            with open(os.path.join(ROOT, "scenarios", "auto", f"{name}.toml")) as f:
+                text = f.read()
+            beams = "".join(f"[[beam]]\nlength = {l}\nangle_deg = {a}\nelements = {n}\n\n" for l, a, n in mesh)
+            converged = run(work, f"{name}_converged", beams + '[motion]\nprofile = "spin-up"\nomega_s = 6.0\nt_s = 15.0\n\n'
+                            '[simulation]\nmodels = ["full"]\ndt = 3.125e-4\n')
+            reference = lateral(os.path.join(work, "out", f"{name}_converged", "full.csv"))
+            peak = max(abs(x) for row in reference.values() for x in row)
+            for tolerance in ["1e-2", "1e-3", "1e-4"]:
+                label = f"{name}_{tolerance}"
+                summary = run(work, label, text.replace("tolerance = 1e-3", f"tolerance = {tolerance}"))
+                model = next(iter(summary["models"]))
+                ours = lateral(os.path.join(work, "out", label, f"{model}.csv"))
+                error = max(abs(a - b) for t, row in ours.items() if t in reference for a, b in zip(row, reference[t])) / peak
+                print(f"| {name} | {tolerance} | {summary['auto']['estimated_error']:.1e} | {error:.1e} | "
+                      f"{1e3 * summary['models'][model]['integration_s']:.1f} ms | {summary['auto']['planning_s']:.2f} s | "
+                      f"{1e3 * converged['models']['full']['integration_s']:.0f} ms |")
+
+
+if __name__ == "__main__":
+    main()
