@@ -432,15 +432,20 @@ pub fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eig
     Ok(EigenPairs { values, vectors })
 }
 
-/// Eigenvalues, ascending, of `A x = lambda M x` for symmetric A (possibly indefinite) and
-/// positive definite M (reduced with chol(M)).
-pub fn symmetric_pencil_eigenvalues(a: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Vec<f64>, EigenError> {
+/// All eigenpairs, ascending, of `A x = lambda M x` for symmetric A (possibly indefinite) and
+/// positive definite M, reduced with chol(M) = L L^T: `(L^-1 A L^-T) y = lambda y`, `x = L^-T y`,
+/// so that `x^T M x = 1`.
+pub fn symmetric_pencil_eigen(a: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<EigenPairs, EigenError> {
     let l = m.clone().cholesky().ok_or(EigenError::MassNotDefinite)?.l();
     let linv_a = l.solve_lower_triangular(a).ok_or(EigenError::MassNotDefinite)?;
     let c = l.solve_lower_triangular(&linv_a.transpose()).ok_or(EigenError::MassNotDefinite)?;
-    let mut values: Vec<f64> = SymmetricEigen::new((&c + c.transpose()) * 0.5).eigenvalues.iter().copied().collect();
-    values.sort_by(f64::total_cmp);
-    Ok(values)
+    let eig = SymmetricEigen::new((&c + c.transpose()) * 0.5);
+    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+    let y = DMatrix::from_fn(a.nrows(), order.len(), |r, c| eig.eigenvectors[(r, order[c])]);
+    let vectors = l.transpose().solve_upper_triangular(&y).ok_or(EigenError::MassNotDefinite)?;
+    Ok(EigenPairs { values, vectors })
 }
 
 /// The smallest positive `lambda` with `K x = lambda B x`, K positive definite, B symmetric

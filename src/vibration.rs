@@ -13,7 +13,7 @@
 use nalgebra::DMatrix;
 
 use crate::assembly::LinearSystem;
-use crate::linalg::{critical_load_factor, symmetric_pencil_eigenvalues, EigenError};
+use crate::linalg::{critical_load_factor, symmetric_pencil_eigen, EigenError};
 
 /// Frequencies at one spin rate.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,20 +47,27 @@ fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64
 /// The `count` lowest frequencies of `system` spinning steadily at `omega` with the hub point
 /// accelerating steadily at `hub_acceleration` (hub components, m/s^2).
 pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], count: usize) -> Result<Spectrum, EigenError> {
-    let n = system.order();
     let m = system.mass.to_dense();
     let k = effective_stiffness(system, omega, hub_acceleration);
+    let modes = symmetric_pencil_eigen(&k, &m)?;
     let signed = |l: f64| l.signum() * l.abs().sqrt();
-    let without_coriolis: Vec<f64> = symmetric_pencil_eigenvalues(&k, &m)?.into_iter().take(count).map(signed).collect();
+    let without_coriolis: Vec<f64> = modes.values.iter().take(count).map(|&l| signed(l)).collect();
 
-    // First-order form z = (q, q'): z' = A z with A = [[0, I], [-M^-1 K_eff, -M^-1 C]].
-    let chol = m.clone().cholesky().ok_or(EigenError::MassNotDefinite)?;
-    let minv_k = chol.solve(&k);
-    let minv_c = chol.solve(&(system.gyroscopic.to_dense() * (2.0 * omega)));
+    // With Coriolis, in the M-orthonormal modes of K_eff (q = Phi eta): eta'' + C eta' + Lambda eta
+    // = 0 with C = 2 omega Phi^T G Phi (skew). In first-order form on z = (S eta, eta'), S = |Lambda|^1/2,
+    // z' = A z with A = [[0, S], [-sign(Lambda) S, -C]]: every entry is of the size of a frequency,
+    // where the plain form [[0, I], [-M^-1 K_eff, ...]] spans their squares and loses the low
+    // frequencies of a stiff structure to round-off. (A is skew for a stable undamped system.)
+    let n = modes.values.len();
+    let lambda_max = modes.values.iter().fold(0.0_f64, |s, l| s.max(l.abs()));
+    let s: Vec<f64> = modes.values.iter().map(|l| if l.abs() > 1e-14 * lambda_max { l.abs().sqrt() } else { 1.0 }).collect();
+    let c = modes.vectors.transpose() * system.gyroscopic.to_dense() * &modes.vectors * (2.0 * omega);
     let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
-    a.view_mut((0, n), (n, n)).fill_with_identity();
-    a.view_mut((n, 0), (n, n)).copy_from(&(-minv_k));
-    a.view_mut((n, n), (n, n)).copy_from(&(-minv_c));
+    for i in 0..n {
+        a[(i, n + i)] = s[i];
+        a[(n + i, i)] = -modes.values[i] / s[i];
+    }
+    a.view_mut((n, n), (n, n)).copy_from(&(-c));
     let eigenvalues = a.complex_eigenvalues();
     let scale = eigenvalues.iter().fold(1.0_f64, |s, z| s.max(z.norm()));
     let growth_rate = eigenvalues.iter().fold(f64::NEG_INFINITY, |g, z| g.max(z.re));

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Mutation testing of the physics (issue 18): plants one small bug at a time (cargo-mutants) in
+# the modules that hold the model and its numerics, rebuilds, and runs the test suite; a mutant
+# the suite does not catch is a test that is missing (or an equivalent change, explained in
+# MUTANTS.md). Configuration: .cargo/mutants.toml (profile `mutants`, nextest, fail fast).
+#
+#   bench/mutants.sh                    # all physics modules (hours on 2 cores)
+#   bench/mutants.sh src/stiffening.rs  # some files
+#
+# Needs `cargo install cargo-mutants --locked` and cargo-nextest. Writes mutants.out/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+files=("$@")
+if [ ${#files[@]} -eq 0 ]; then
+  files=(src/element.rs src/assembly.rs src/stiffening.rs src/motion.rs src/integrate.rs
+         src/vibration.rs src/reduction.rs src/recovery.rs src/nonlinear.rs src/statics.rs
+         src/structure.rs src/blocklu.rs src/linalg.rs)
+fi
+args=()
+for f in "${files[@]}"; do args+=(--file "$f"); done
+date -u +"started %Y-%m-%dT%H:%M:%SZ"
+cargo mutants --jobs 1 --timeout 180 --build-timeout 600 "${args[@]}" || true
+date -u +"finished %Y-%m-%dT%H:%M:%SZ"
+echo "outcomes: mutants.out/outcomes.json; survivors: mutants.out/missed.txt"
