@@ -6,7 +6,7 @@ use crate::element::LOAD_TERMS;
 use crate::linalg::BandMatrix;
 use crate::structure::{Structure, HALF_BANDWIDTH};
 
-/// The linear equations of motion in the rotating hub frame (model.md):
+/// The linear equations of motion in the rotating hub frame (DESIGN.md):
 ///
 /// `M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j`
 ///

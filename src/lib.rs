@@ -1,6 +1,6 @@
 //! flexbeam: planar chains of straight beams welded at angles, carried by a hub whose rigid-body
 //! motion is prescribed, modelled with finite elements that keep the motion-induced stiffening
-//! (Choi & Yoo 2000, generalised as in `model.md`), in full and modally reduced form.
+//! (Choi & Yoo 2000, generalised as in `DESIGN.md`), in full and modally reduced form.
 //!
 //! Data flows one way: [`scenario`] (file → validated [`scenario::Scenario`]) →
 //! [`structure`] (mesh) → [`assembly`] + [`stiffening`] (the [`assembly::LinearSystem`]) →

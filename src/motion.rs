@@ -123,7 +123,7 @@ impl HubMotion {
     /// omega and the load coefficients at time t.
     ///
     /// The hub-point acceleration in hub components is the inertial one rotated by minus the
-    /// hub angle, which equals model.md's `a_A = (V1' - omega V2, V2' + omega V1)`.
+    /// hub angle, which equals DESIGN.md's `a_A = (V1' - omega V2, V2' + omega V1)`.
     pub fn state(&self, t: f64) -> MotionState {
         let omega = self.spin.rate(t);
         let a_hub = match &self.translation {

@@ -32,7 +32,7 @@ fn cantilever_frequencies_match_euler_bernoulli() {
         // FE frequencies of a consistent-mass model bound the exact ones from above.
         assert!(*w >= exact * (1.0 - 1e-12), "mode {} below the exact value", n + 1);
     }
-    assert!((basis.frequencies[0] - 3.798).abs() < 5e-4, "model.md: 3.798 rad/s");
+    assert!((basis.frequencies[0] - 3.798).abs() < 5e-4, "the formulation's numbers (tests/data/README.md): 3.798 rad/s");
 }
 
 #[test]

@@ -220,3 +220,105 @@ fn auto_run_reports_its_choices() {
     let not_auto = flexbeam(&["plan", &shipped("straight_10m.toml")]);
     assert_eq!(not_auto.status.code(), Some(2));
 }
+
+/// Killed (SIGKILL, no chance to clean up) at the moment a result file first appears, the run
+/// leaves that file complete: results are written to a temporary file and renamed into place, so
+/// a reader never sees a partial CSV. (A run writing the file in place would be caught here with
+/// a few of its 2e6 rows.)
+#[test]
+fn a_run_killed_while_it_writes_leaves_each_result_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    // 2e6 samples of a one-element beam: a 35 MB CSV that takes a while to write.
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 1\n\n[motion]\nprofile = \"constant\"\nomega_s = 1.0\n\n\
+                [simulation]\nt_end = 2000.0\ndt = 1e-3\nmodels = [\"full\"]\nmodes = 1\n\n[output]\nsample_dt = 1e-3\n";
+    let file = write_scenario(dir.path(), "big.toml", text);
+    let out = dir.path().join("out");
+    let result = out.join("big/full.csv");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", &file, "--out", out.to_str().unwrap(), "-q"]).spawn().unwrap();
+    let start = std::time::Instant::now();
+    let mut appeared = false;
+    while start.elapsed() < std::time::Duration::from_secs(120) {
+        if result.exists() {
+            appeared = true;
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+    child.kill().ok();
+    child.wait().unwrap();
+    assert!(appeared, "full.csv appeared while the run was going");
+    let text = std::fs::read_to_string(&result).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2_000_002, "header and every sample, none missing");
+    let last: Vec<f64> = lines[lines.len() - 1].split(',').map(|x| x.parse().unwrap()).collect();
+    assert!(text.ends_with('\n') && last.len() == 3 && last[0] == 2000.0, "the last row is t = 2000 s: {last:?}");
+}
+
+/// The progress bar is for people: drawn on a terminal (here a pseudo-terminal made by
+/// `script`), and absent from a pipe, where stderr holds nothing but errors.
+#[test]
+fn the_progress_bar_is_drawn_on_a_terminal_and_silent_in_a_pipe() {
+    let dir = tempfile::tempdir().unwrap();
+    // A run of a second or so: long enough for the bar to be drawn.
+    let text = GOOD.replace("t_end = 2.0", "t_end = 200.0").replace("elements = 4", "elements = 20");
+    let file = write_scenario(dir.path(), "s.toml", &text);
+    let out = dir.path().join("out");
+    let piped = flexbeam(&["run", &file, "--out", out.to_str().unwrap()]);
+    assert_eq!(piped.status.code(), Some(0), "{}", stderr(&piped));
+    assert!(piped.stderr.is_empty(), "nothing on stderr in a pipe: {:?}", stderr(&piped));
+    assert!(String::from_utf8_lossy(&piped.stdout).contains("lateral deflection"), "the table is printed");
+    let command = format!("{} run {file} --out {}", env!("CARGO_BIN_EXE_flexbeam"), out.to_str().unwrap());
+    let terminal = Command::new("script").args(["-qec", &command, "/dev/null"]).output().expect("script (util-linux) runs");
+    assert_eq!(terminal.status.code(), Some(0), "{}", String::from_utf8_lossy(&terminal.stdout));
+    let screen = String::from_utf8_lossy(&terminal.stdout);
+    assert!(screen.contains("steps") && screen.contains("full") && screen.contains("[="), "a progress bar on the terminal: {screen:?}");
+}
+
+/// `export` writes the full model's matrices for other tools (`bench/peers.py` reads them):
+/// read back, they are the model, checked against closed forms for the 10 m cantilever
+/// (20 elements, node n >= 1 owning DOFs 3 (n - 1) + (u, v, phi)).
+#[test]
+fn exported_matrices_read_back_as_the_cantilever() {
+    use nalgebra::{DMatrix, DVector};
+    let out = tempfile::tempdir().unwrap();
+    let o = flexbeam(&["export", &shipped("straight_10m.toml"), "--out", out.path().to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m/matrices.json")).unwrap()).unwrap();
+    let n = json["dofs"].as_u64().unwrap() as usize;
+    assert_eq!(n, 60);
+    let matrix = |v: &serde_json::Value| DMatrix::from_fn(n, n, |i, j| v[i][j].as_f64().unwrap());
+    let vector = |v: &serde_json::Value| DVector::from_fn(n, |i, _| v[i].as_f64().unwrap());
+    let (m, g, k) = (matrix(&json["mass"]), matrix(&json["gyroscopic"]), matrix(&json["stiffness"]));
+    assert!((&m - m.transpose()).abs().max() < 1e-12 && (&k - k.transpose()).abs().max() < 1e-6 && (&g + g.transpose()).abs().max() < 1e-12);
+    let (rho, ei, l) = (1.2_f64, 14000.0_f64, 10.0_f64);
+    let h = l / 20.0;
+    let tip = n - 3;
+    // A tip force P: v = P L^3 / (3 EI), phi = P L^2 / (2 EI), exact for Hermite elements.
+    let mut force = DVector::zeros(n);
+    force[tip + 1] = 100.0;
+    let x = k.clone().lu().solve(&force).unwrap();
+    assert!((x[tip + 1] - 100.0 * l.powi(3) / (3.0 * ei)).abs() < 1e-9 * x[tip + 1], "tip deflection {}", x[tip + 1]);
+    assert!((x[tip + 2] - 100.0 * l.powi(2) / (2.0 * ei)).abs() < 1e-9 * x[tip + 2], "tip rotation {}", x[tip + 2]);
+    // The unit inertia loads: a_A2 = 1 loads the beam with -rho per metre transversely, so the
+    // tip sags by -rho L^4 / (8 EI) (exact at the nodes with consistent loads); a_A1 = 1 pulls
+    // every node axially, -rho (L - h/2) in all (the clamped root takes the rest).
+    let loads: Vec<DVector<f64>> = (0..4).map(|j| vector(&json["loads"][j])).collect();
+    let sag = k.clone().lu().solve(&loads[1]).unwrap()[tip + 1];
+    assert!((sag + rho * l.powi(4) / (8.0 * ei)).abs() < 1e-9 * sag.abs(), "uniform-load sag {sag}");
+    let axial: f64 = (0..20).map(|node| loads[0][3 * node]).sum();
+    assert!((axial + rho * (l - h / 2.0)).abs() < 1e-12, "axial load {axial}");
+    // The mass: a unit transverse translation of the free nodes moves every element rigidly but
+    // the root one, where v = 3 xi^2 - 2 xi^3: kinetic mass rho (L - h) + rho h 13/35.
+    let translation = DVector::from_fn(n, |i, _| if i % 3 == 1 { 1.0 } else { 0.0 });
+    let mass = (translation.transpose() * &m * &translation)[(0, 0)];
+    let exact = rho * (l - h) + rho * h * 13.0 / 35.0;
+    assert!((mass - exact).abs() < 1e-12 * exact, "translational mass {mass} kg vs {exact} kg");
+    // The centrifugal geometric stiffness (the omega^2 term) is symmetric and stiffens bending.
+    let kg = matrix(&json["geometric"][3]);
+    assert!((&kg - kg.transpose()).abs().max() < 1e-9);
+    let bend = DVector::from_fn(n, |i, _| if i % 3 == 1 { ((i / 3 + 1) as f64 * h / l).powi(2) } else { 0.0 });
+    assert!((bend.transpose() * &kg * &bend)[(0, 0)] > 0.0, "tension stiffens");
+}

@@ -79,21 +79,21 @@ fn scenario_text() -> impl Strategy<Value = String> {
         })
 }
 
-/// Validates and, when the model is small enough to run in a moment, runs; says which.
+/// Validates and, when the model is small enough to run in a moment, runs; true when it ran to
+/// a result (ok or diverged, every value finite).
 fn check(text: &str) -> bool {
     let Ok(scenario) = Scenario::from_toml(text, Path::new("fuzz.toml"), "fuzz") else { return false };
     if scenario.dofs() * scenario.simulation.steps > 2_000_000 {
         return false;
     }
-    if let Ok(result) = run(&scenario, &mut |_, _| {}) {
-        for r in &result.responses {
-            assert!(r.rows.iter().flatten().all(|x| x.is_finite()), "non-finite value in a result:\n{text}");
-        }
+    let Ok(result) = run(&scenario, &mut |_, _| {}) else { return false };
+    for r in &result.responses {
+        assert!(r.rows.iter().flatten().all(|x| x.is_finite()), "non-finite value in a result:\n{text}");
     }
     true
 }
 
-/// The generator is not so hostile that nothing ever runs.
+/// The hostile generator is not so hostile that nothing ever runs.
 #[test]
 fn a_fair_share_of_generated_scenarios_runs() {
     use proptest::strategy::ValueTree;
@@ -103,15 +103,158 @@ fn a_fair_share_of_generated_scenarios_runs() {
     assert!(ran >= 20, "only {ran} of 200 generated scenarios ran");
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, rng_seed: seed(), ..ProptestConfig::default() })]
+/// A scenario every value of which is in range, so that it must validate and run: 1-3 beams of
+/// 0.1-20 m (element lengths within the factor 1000 allowed), any angles, a spin-up or constant
+/// spin to at most 20 rad/s, t_end a whole number of steps and of samples.
+#[derive(Clone, Debug)]
+struct Valid {
+    beams: Vec<(f64, f64, usize)>,
+    omega: f64,
+    constant: bool,
+    t_s: f64,
+    steps: usize,
+    sample_every: usize,
+    modes: usize,
+    nonlinear: bool,
+}
 
-    #[test]
-    fn structured_scenarios_validate_or_run_without_panicking(text in scenario_text()) {
-        check(&text);
+impl Valid {
+    const DT: f64 = 1e-3;
+
+    fn dofs(&self) -> usize {
+        3 * self.beams.iter().map(|b| b.2).sum::<usize>()
     }
 
+    /// The scenario text, with one value replaced by `bad` (or added, for a key not written).
+    fn text(&self, bad: Option<&Bad>) -> String {
+        let mut t = String::new();
+        for (i, (l, a, n)) in self.beams.iter().enumerate() {
+            t += "[[beam]]\n";
+            for (key, value) in [("length", format!("{l:?}")), ("angle_deg", format!("{a:?}")), ("elements", n.to_string())] {
+                let value = match bad.filter(|b| b.beam == Some(i) && b.key == key) {
+                    Some(b) => b.value.to_owned(),
+                    None => value,
+                };
+                t += &format!("{key} = {value}\n");
+            }
+            t += "\n";
+        }
+        let motion = if self.constant { format!("profile = \"constant\"\nomega_s = {:?}", self.omega) } else { format!("profile = \"spin-up\"\nomega_s = {:?}\nt_s = {:?}", self.omega, self.t_s) };
+        let models = if self.nonlinear { "[\"full\", \"reduced\", \"nonlinear\"]" } else { "[\"full\", \"reduced\"]" };
+        let t_end = self.steps as f64 * Self::DT;
+        let sample_dt = self.sample_every as f64 * Self::DT;
+        t += &format!("[motion]\n{motion}\n\n[simulation]\nt_end = {t_end:?}\ndt = {:?}\nmodes = {}\nmodels = {models}\n\n[output]\nsample_dt = {sample_dt:?}\n", Self::DT, self.modes);
+        // A bad value for a section key replaces the generated line, or is appended to its section.
+        if let Some(b) = bad.filter(|b| b.beam.is_none()) {
+            let (section, key) = b.key.split_once('.').unwrap();
+            let header = format!("[{section}]\n");
+            let start = t.find(&header).unwrap() + header.len();
+            let end = t[start..].find("\n\n").map_or(t.len(), |e| start + e);
+            let body: String = t[start..end].lines().filter(|l| !l.starts_with(&format!("{key} ="))).map(|l| format!("{l}\n")).collect();
+            t = format!("{}{body}{key} = {}{}", &t[..start], b.value, &t[end..]);
+        }
+        t
+    }
+}
 
+fn valid() -> impl Strategy<Value = Valid> {
+    (
+        prop::collection::vec((0.1f64..20.0, -180.0f64..180.0, 1usize..5), 1..4),
+        (0.1f64..20.0, any::<bool>(), 0.05f64..2.0),
+        (1usize..400, 1usize..4, 1usize..4, prop::bool::weighted(0.15)),
+    )
+        .prop_map(|(beams, (omega, constant, t_s), (samples, sample_every, modes, nonlinear))| Valid {
+            beams,
+            omega,
+            constant,
+            t_s,
+            steps: samples * sample_every,
+            sample_every,
+            modes,
+            nonlinear,
+        })
+}
+
+/// One value out of its range, and the key the error must name.
+#[derive(Clone, Debug)]
+struct Bad {
+    /// `Some(k)`: a key of beam k (0-based); `None`: `key` is `section.key`.
+    beam: Option<usize>,
+    key: &'static str,
+    value: &'static str,
+}
+
+impl Bad {
+    /// The key as validation names it; a value of the wrong type is a TOML error, which names
+    /// the key on its line.
+    fn named(&self) -> String {
+        match self.beam {
+            _ if self.value.starts_with('"') && self.key != "motion.profile" && self.key != "output.recovery" => "line".to_owned(),
+            Some(k) => format!("beam[{}].{}", k + 1, self.key),
+            None => self.key.to_owned(),
+        }
+    }
+}
+
+fn bad(beams: usize) -> impl Strategy<Value = Bad> {
+    let beam_key = prop_oneof![Just(("length", "-1.0")), Just(("length", "nan")), Just(("elements", "0")), Just(("angle_deg", "inf")), Just(("length", "\"ten\""))];
+    let section_key = prop_oneof![
+        Just(("motion.omega_s", "nan")),
+        Just(("motion.omega_s", "-inf")),
+        Just(("motion.profile", "\"wobble\"")),
+        Just(("simulation.dt", "0.0")),
+        Just(("simulation.dt", "-1e-3")),
+        Just(("simulation.t_end", "inf")),
+        Just(("simulation.modes", "0")),
+        Just(("simulation.models", "[\"exact\"]")),
+        Just(("simulation.rho_infinity", "1.5")),
+        Just(("output.sample_dt", "0.0")),
+        Just(("output.recovery", "\"cubic\"")),
+    ];
+    prop_oneof![
+        (0..beams, beam_key).prop_map(|(k, (key, value))| Bad { beam: Some(k), key, value }),
+        section_key.prop_map(|(key, value)| Bad { beam: None, key, value }),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, rng_seed: seed(), ..ProptestConfig::default() })]
+
+    /// In-range scenarios validate and run: every model gives its rows (one per sample, to
+    /// t_end, or up to a divergence that names its cause), two columns per beam end, all finite.
+    #[test]
+    fn valid_scenarios_validate_and_run(v in valid()) {
+        let text = v.text(None);
+        let scenario = Scenario::from_toml(&text, Path::new("fuzz.toml"), "fuzz").map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+        prop_assert_eq!(scenario.dofs(), v.dofs());
+        let result = run(&scenario, &mut |_, _| {}).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+        prop_assert_eq!(result.responses.len(), if v.nonlinear { 3 } else { 2 });
+        let samples = v.steps / v.sample_every + 1;
+        for r in &result.responses {
+            prop_assert_eq!(r.columns().len(), 1 + 2 * v.beams.len());
+            prop_assert!(r.rows.iter().flatten().all(|x| x.is_finite()), "non-finite value:\n{}", text);
+            match &r.status {
+                flexbeam::simulation::Status::Ok => prop_assert_eq!(r.rows.len(), samples, "{} rows\n{}", r.model, text),
+                flexbeam::simulation::Status::Diverged { cause, .. } => prop_assert!(r.rows.len() < samples && !cause.is_empty(), "{}", text),
+            }
+        }
+    }
+
+    /// One value out of range in an otherwise valid scenario: refused, naming that key and the file.
+    #[test]
+    fn one_bad_value_is_refused_naming_its_key((v, bad) in valid().prop_flat_map(|v| { let n = v.beams.len(); (Just(v), bad(n)) })) {
+        let text = v.text(Some(&bad));
+        match Scenario::from_toml(&text, Path::new("fuzz.toml"), "fuzz") {
+            Ok(_) => prop_assert!(false, "{} = {} was accepted:\n{}", bad.named(), bad.value, text),
+            Err(e) => {
+                let message = e.to_string();
+                let key = bad.key.rsplit('.').next().unwrap();
+                prop_assert!(message.contains("fuzz.toml") && message.contains(&bad.named()) && message.contains(key), "{} = {}: {}\n{}", bad.named(), bad.value, message, text);
+            }
+        }
+    }
+
+    /// Garbled text: an error or a result, never a panic or a non-finite number.
     #[test]
     fn garbled_text_is_an_error_not_a_panic(text in scenario_text(), cut in 0usize..400, junk in "[\\[\\]=\"#a-z0-9 \n.-]{0,20}") {
         let mut garbled = text.clone();
@@ -124,18 +267,27 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 32, rng_seed: seed(), ..ProptestConfig::default() })]
 
-    /// Through the binary: exit 0, 2 or 3, never a panic (101) or a signal.
+    /// Through the binary, the exact exit code: 2 when the library refuses the file (with the
+    /// file named), 3 when a model diverges, 0 otherwise; never a panic (101) or a signal.
     #[test]
-    fn the_command_line_exits_0_2_or_3(text in scenario_text()) {
+    fn the_command_line_exit_code_is_the_documented_one(text in scenario_text()) {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("fuzz.toml");
         std::fs::write(&file, &text).unwrap();
-        let small = Scenario::from_toml(&text, &file, "fuzz").map(|s| s.dofs() * s.simulation.steps <= 2_000_000).unwrap_or(true);
+        let scenario = Scenario::from_toml(&text, &file, "fuzz");
+        let small = scenario.as_ref().map(|s| s.dofs() * s.simulation.steps <= 2_000_000).unwrap_or(true);
         prop_assume!(small);
+        let expected = match &scenario {
+            Err(_) => 2,
+            Ok(s) => match run(s, &mut |_, _| {}) {
+                Ok(r) if r.responses.iter().all(|r| r.status == flexbeam::simulation::Status::Ok) => 0,
+                Ok(_) => 3,
+                Err(_) => 1,
+            },
+        };
         let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"]).output().unwrap();
-        let code = o.status.code();
-        prop_assert!(matches!(code, Some(0) | Some(2) | Some(3)), "exit {code:?}: {}\n{text}", String::from_utf8_lossy(&o.stderr));
-        if code == Some(2) {
+        prop_assert_eq!(o.status.code(), Some(expected), "{}\n{}", String::from_utf8_lossy(&o.stderr), text);
+        if expected == 2 {
             prop_assert!(String::from_utf8_lossy(&o.stderr).contains("fuzz.toml"));
         }
     }

@@ -25,10 +25,11 @@ fn run_hard(name: &str) -> flexbeam::simulation::RunResult {
 
 #[test]
 fn fast_spins_stay_bounded_and_the_reduced_model_keeps_up() {
-    // Measured with 3 modes: 0.1 % at 10 rad/s (0.06 % at 6), but 2.0 % at 20 rad/s, where the
+    // Measured with 3 modes: 0.48 % at 10 rad/s (0.06 % at 6), 2.0 % at 20 rad/s, where the
     // stiffened shapes depart from the non-rotating modes; the summary reports it (checked in
-    // the CLI tests), and 6 modes + static corrections bring it back to 0.05 %.
-    for (file, omega, bound) in [("fast_spin_10.toml", 10.0, 0.005), ("fast_spin_20.toml", 20.0, 0.025)] {
+    // the CLI tests), and 6 modes + static corrections bring it back to 0.045 %. The checks pin
+    // the measured values to 10 % (README quotes them).
+    for (file, omega, measured) in [("fast_spin_10.toml", 10.0, 4.78e-3), ("fast_spin_20.toml", 20.0, 2.04e-2)] {
         let result = run_hard(file);
         let (full, reduced) = (response(&result, Full), response(&result, Reduced));
         assert_eq!(full.status, Status::Ok, "{file}");
@@ -40,20 +41,20 @@ fn fast_spins_stay_bounded_and_the_reduced_model_keeps_up() {
         let late = full.lateral(0).skip(2500).fold(0.0_f64, |m, v| m.max(v.abs()));
         assert!(late < 0.05 * p, "{file}: late amplitude {late} m");
         let rel = max_lateral_difference(reduced, full)[0] / p;
-        assert!(rel < bound, "{file}: reduced vs full {:.3} % of the peak", 100.0 * rel);
+        assert!((rel - measured).abs() < 0.1 * measured, "{file}: reduced vs full {:.3} % of the peak, measured {:.3} %", 100.0 * rel, 100.0 * measured);
     }
     let richer = load("fast_spin_20.toml").with_basis(6, true);
     let result = run(&richer, &mut |_, _| {}).unwrap();
     let (full, reduced) = (response(&result, Full), response(&result, Reduced));
     let rel = max_lateral_difference(reduced, full)[0] / peak(full, 0);
-    assert!(rel < 1e-3, "20 rad/s, 6 modes + corrections: {:.3} %", 100.0 * rel);
+    assert!(rel < 9e-4, "20 rad/s, 6 modes + corrections: {:.3} % (measured 0.045 %)", 100.0 * rel);
     // At 10 rad/s the linear stiffened model still follows the nonlinear reference (Exudyn).
     let result = run_hard("fast_spin_10.toml");
     let reference = reference("spinup_10m_omega10.csv");
     let tip = &reference["tip_v"];
     let p = tip.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let e = max_abs_diff(response(&result, Full).lateral(0), tip) / p;
-    assert!(e < 2e-3, "10 rad/s against the nonlinear reference: {:.3} % of the peak (measured 0.055 %)", 100.0 * e);
+    assert!(e < 1.1e-3, "10 rad/s against the nonlinear reference: {:.3} % of the peak (measured 0.055 %)", 100.0 * e);
 }
 
 #[test]
@@ -75,11 +76,11 @@ fn fine_mesh_of_400_elements_is_stable_at_dt_1e_3() {
     let f = response(&fine, Full);
     assert_eq!(f.status, Status::Ok);
     // Axial frequencies above 1e5 rad/s (omega dt = 100): the implicit scheme stays bounded and
-    // agrees with the 20-element model to the mesh error (h^4: about 1e-6 of the peak).
+    // agrees with the 20-element model to the mesh error (h^4: measured 2.6e-6 of the peak).
     let coarse = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
     let c = response(&coarse, Full);
     let rel = max_lateral_difference(f, c)[0] / peak(c, 0);
-    assert!(rel < 1e-4, "400 vs 20 elements: {rel:e} of the peak");
+    assert!(rel < 5e-6, "400 vs 20 elements: {rel:e} of the peak");
 }
 
 /// E = 1/2 q'^T M q' + 1/2 q^T K_eff q - q^T f for the time-invariant system after the spin-up.
@@ -166,11 +167,12 @@ fn modes_find_the_critical_hub_acceleration() {
 fn awkward_geometries_run_or_are_refused_clearly() {
     let out = tempfile::tempdir().unwrap();
     for (file, expected) in [
-        ("short_beam_in_chain.toml", &[0][..]),
-        ("fold_back.toml", &[0, 3][..]),
-        ("zigzag_50.toml", &[0][..]),
-        ("mixed_lengths.toml", &[2][..]),
-        ("size_2000.toml", &[0][..]),
+        ("short_beam_in_chain.toml", 0),
+        // Buckles under its own centrifugal compression at 13.1 s: a divergence, exit 3.
+        ("fold_back.toml", 3),
+        ("zigzag_50.toml", 0),
+        ("mixed_lengths.toml", 2),
+        ("size_2000.toml", 0),
     ] {
         let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
             .args(["run", hard(file).to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"])
@@ -178,7 +180,7 @@ fn awkward_geometries_run_or_are_refused_clearly() {
             .unwrap();
         let code = o.status.code().unwrap_or(-1);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(expected.contains(&code), "{file}: exit {code}, {err}");
+        assert_eq!(code, expected, "{file}: exit status, stderr: {err}");
         assert!(!err.contains("panicked"), "{file}: {err}");
         if code == 2 {
             assert!(err.contains("ill-conditioned") && err.contains("beam[1].elements"), "{file}: {err}");

@@ -29,34 +29,51 @@ fn agreement(ours: &[f64], reference: &[f64]) -> Agreement {
     }
 }
 
-fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str)]) {
+/// Agreement measured today for one column: (history, peak, late mean), relative to the peak.
+type Measured = (f64, f64, f64);
+
+/// Runs the nonlinear model and checks each column against the reference within twice what was
+/// measured (at least 2e-5 of the peak for the late mean, the reference's own rounding): a change
+/// that triples an error fails.
+fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Measured)]) {
     let result = run_scenario(&spin_up_toml(beams, omega, "models = [\"nonlinear\"]"));
     let r = response(&result, Nonlinear);
     assert_eq!(r.rows.len(), 3001);
     let reference = reference(file);
-    for (column, name) in columns {
+    for (column, name, (history, peak, late_mean)) in columns {
         let ours: Vec<f64> = r.rows.iter().map(|row| row[*column]).collect();
         let a = agreement(&ours, &reference[*name]);
-        // Issue 4: peak and late mean within 1 % of the peak, history within 2 %. Measured at
-        // this mesh: at most 0.08 % (history), 0.04 % (peak), 0.06 % (late mean).
-        assert!(a.history < 0.02 && a.peak < 0.01 && a.late_mean < 0.01, "{file} {name}: {:.4} / {:.4} / {:.4}", a.history, a.peak, a.late_mean);
-        assert!(a.history < 2e-3, "{file} {name}: history {:.4} % of the peak, far above the 0.08 % measured", 100.0 * a.history);
+        assert!(
+            a.history < 2.0 * history && a.peak < 2.0 * peak && a.late_mean < (2.0 * late_mean).max(2e-5),
+            "{file} {name}: {:.5} / {:.5} / {:.5} % of the peak, measured {:.5} / {:.5} / {:.5} %",
+            100.0 * a.history, 100.0 * a.peak, 100.0 * a.late_mean, 100.0 * history, 100.0 * peak, 100.0 * late_mean
+        );
     }
 }
 
 #[test]
 fn ten_metre_spin_up_to_6_rad_per_s() {
-    check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v"), (1, "tip_u")]);
+    check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v", (2.85e-4, 1.91e-4, 1.35e-5)), (1, "tip_u", (3.78e-4, 2.51e-4, 6.5e-8))]);
 }
 
 #[test]
 fn ten_metre_spin_up_to_10_rad_per_s() {
-    check(STRAIGHT, 10.0, "spinup_10m_omega10.csv", &[(0, "tip_v"), (1, "tip_u")]);
+    check(STRAIGHT, 10.0, "spinup_10m_omega10.csv", &[(0, "tip_v", (5.13e-4, 2.53e-4, 1.45e-5)), (1, "tip_u", (6.25e-4, 3.69e-4, 5.9e-8))]);
 }
 
 #[test]
 fn right_angle_spin_up() {
-    check(RIGHT_ANGLE, 6.0, "right_angle_10_1_omega6.csv", &[(0, "joint_v"), (1, "joint_u"), (2, "tip_wb"), (3, "tip_sb")]);
+    check(
+        RIGHT_ANGLE,
+        6.0,
+        "right_angle_10_1_omega6.csv",
+        &[
+            (0, "joint_v", (3.57e-4, 1.68e-4, 2.08e-5)),
+            (1, "joint_u", (3.84e-4, 2.00e-4, 4.97e-5)),
+            (2, "tip_wb", (8.14e-4, 1.37e-4, 6.04e-4)),
+            (3, "tip_sb", (3.56e-4, 1.68e-4, 1.55e-5)),
+        ],
+    );
 }
 
 /// A small transverse kick of the hub (0.01 m/s in 0.5 s, no spin) leaves the cantilever in
@@ -64,7 +81,7 @@ fn right_angle_spin_up() {
 /// tip deflection (about its mean) gives the first frequency, 3.7977 rad/s in closed form.
 #[test]
 fn small_amplitude_free_vibration_has_the_cantilever_frequency() {
-    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 40\n\n[motion]\nprofile = \"none\"\n\
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"none\"\n\
                 [motion.hub]\nvelocity = [0.0, 0.01]\nt_s = 0.5\n\n[simulation]\nmodels = [\"nonlinear\"]\n\
                 t_end = 20.0\ndt = 1e-3\n\n[output]\nsample_dt = 0.001\n";
     let result = run_scenario(text);
@@ -98,8 +115,8 @@ fn generalized_alpha_follows_the_reference() {
     let result = run_scenario(&spin_up_toml(STRAIGHT, 10.0, "models = [\"nonlinear\"]\nrho_infinity = 0.8"));
     let a = agreement(&tip(&result), &reference("spinup_10m_omega10.csv")["tip_v"]);
     // Measured 0.052 % / 0.026 % / 0.0015 % of the peak, as the trapezoidal rule's 0.051 % /
-    // 0.025 % / 0.0014 %; the bounds are those above.
-    assert!(a.history < 2e-3 && a.peak < 1e-2 && a.late_mean < 1e-2, "{:.4} / {:.4} / {:.4}", a.history, a.peak, a.late_mean);
+    // 0.025 % / 0.0014 %; bounds twice that.
+    assert!(a.history < 1.03e-3 && a.peak < 5.1e-4 && a.late_mean < 3e-5, "{:.5} / {:.5} / {:.5}", a.history, a.peak, a.late_mean);
 }
 
 /// Second order: halving the step divides the error (against the same scheme at a tenth of the
@@ -134,4 +151,45 @@ fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
     let peak = fine.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let error = max_abs_diff(coarse.into_iter(), &fine) / peak;
     assert!(error < 0.01, "{:.3} % of the peak", 100.0 * error);
+}
+
+/// Largest |nonlinear - full| of every `_v` and `_u` column, relative to the full model's peak of
+/// that column, and the full model's largest |v|.
+fn nonlinear_against_linear(text: &str) -> (Vec<f64>, f64) {
+    let result = run_scenario(text);
+    let (full, nonlinear) = (response(&result, flexbeam::scenario::ModelKind::Full), response(&result, Nonlinear));
+    let columns = full.rows[0].len();
+    let relative = (0..columns)
+        .map(|c| {
+            let peak = full.rows.iter().fold(0.0_f64, |m, r| m.max(r[c].abs()));
+            full.rows.iter().zip(&nonlinear.rows).fold(0.0_f64, |m, (a, b)| m.max((a[c] - b[c]).abs())) / peak
+        })
+        .collect();
+    (relative, peak(full, 0))
+}
+
+/// Under a hub translation the nonlinear model (inertial frame, root driven by the hub) and the
+/// linear one (hub frame, translation as inertia loads) must agree at small amplitude, in sign
+/// and in size: a transverse kick of the hub without spin, and a translation along both axes
+/// during a spin-up, where the hub-frame load is the inertial acceleration rotated by minus the
+/// hub angle.
+#[test]
+fn hub_translation_agrees_with_the_linear_model_at_small_amplitude() {
+    let kick = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"none\"\n\
+                [motion.hub]\nvelocity = [0.0, 0.01]\nt_s = 0.5\n\n[simulation]\nmodels = [\"full\", \"nonlinear\"]\n\
+                t_end = 10.0\ndt = 1e-3\n";
+    let (relative, peak) = nonlinear_against_linear(kick);
+    // The tip swings by 3.9 mm and then vibrates freely for 9.5 s; the models differ by 0.74 % of
+    // the peak (measured; 0.18 % at 40 elements: the phase drift of the nonlinear model's
+    // second-order inertia over 15 periods). A reversed translation would differ by 200 %.
+    assert!(peak > 3.5e-3 && peak < 4.3e-3, "tip peak {peak} m");
+    assert!(relative[0] < 1.5e-2, "kick: nonlinear vs full {:.4} % of the peak", 100.0 * relative[0]);
+
+    let moving = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 1.0\nt_s = 15.0\n\
+                  [motion.hub]\nvelocity = [0.3, 0.2]\nt_s = 5.0\n\n[simulation]\nmodels = [\"full\", \"nonlinear\"]\n\
+                  t_end = 20.0\ndt = 1e-3\n";
+    let (relative, peak) = nonlinear_against_linear(moving);
+    // Tip peak 0.104 m; measured 0.043 % (v) and 0.036 % (u) of the peaks, bounds twice that.
+    assert!(peak > 0.1 && peak < 0.11, "tip peak {peak} m");
+    assert!(relative[0] < 9e-4 && relative[1] < 7.5e-4, "spin and translation: nonlinear vs full {:.4} % (v), {:.4} % (u) of the peaks", 100.0 * relative[0], 100.0 * relative[1]);
 }

@@ -1,4 +1,4 @@
-//! The numbers of `model.md` (computed independently for this formulation) and the paper's
+//! The formulation's numbers (`tests/data/README.md`, computed independently) and the paper's
 //! claims about its own study.
 
 use flexbeam::linalg::lowest_eigenpairs;
@@ -13,7 +13,7 @@ const RIGHT_ANGLE_10_2: &[BeamSpec] = &[(10.0, 0.0, 20), (2.0, -90.0, 4)];
 
 #[test]
 fn rotating_frequencies_at_six_rad_per_s() {
-    // model.md: stiffened, with -omega^2 M, no Coriolis: 4.513 and 27.63 rad/s. Tolerances are
+    // tests/data/README.md: stiffened, with -omega^2 M, no Coriolis: 4.513 and 27.63 rad/s. Tolerances are
     // half a unit of the last quoted digit.
     let full = FullModel::build(&scenario(&spin_up_toml(STRAIGHT, 6.0, ""))).unwrap();
     let mut k_eff = full.system.stiffness.clone();
@@ -39,7 +39,7 @@ fn unstiffened_spin_up_diverges_and_says_why() {
     for kind in [Full, Reduced] {
         let r = response(&result, kind);
         let Status::Diverged { t, cause } = &r.status else { panic!("{kind} did not diverge") };
-        // Unstable once omega > 3.80 rad/s (t > 8.5 s); by 15 s model.md sees 1e11 m.
+        // Unstable once omega > 3.80 rad/s (t > 8.5 s); by 15 s the formulation's numbers see 1e11 m.
         assert!(*t > 8.0 && *t < 15.0, "{kind} diverged at {t} s");
         assert!(cause.contains("no stiffening") && cause.contains("3.80 rad/s"), "{cause}");
         assert!(r.rows.iter().flatten().all(|x| x.is_finite() && x.abs() <= 1e4), "rows kept are finite and bounded");
@@ -73,7 +73,7 @@ fn reduced_error(beams: &[BeamSpec], modes: usize) -> Vec<f64> {
 
 #[test]
 fn three_modes_are_within_one_percent_for_the_straight_and_10_1_cases() {
-    // model.md: 0.06 % and 0.56 % of the peak.
+    // tests/data/README.md: 0.06 % and 0.56 % of the peak (measured 0.060 % and 0.557 %).
     let straight = reduced_error(STRAIGHT, 3);
     assert!(straight[0] < 0.01 && (straight[0] - 0.0006).abs() < 0.0002, "{straight:?}");
     let right = reduced_error(RIGHT_ANGLE, 3);
@@ -82,7 +82,8 @@ fn three_modes_are_within_one_percent_for_the_straight_and_10_1_cases() {
 
 #[test]
 fn three_modes_are_not_enough_for_10_2_but_six_are() {
-    // model.md: 4.9 % at the joint with 3 modes; six bring it under 0.1 %.
+    // tests/data/README.md: 4.9 % at the joint with 3 modes (measured 4.89 %); six bring the
+    // joint to 0.058 % (beam 2's own end stays at 0.32 %).
     let three = reduced_error(RIGHT_ANGLE_10_2, 3);
     assert!((three[0] - 0.049).abs() < 0.003, "3 modes: {three:?}");
     let six = reduced_error(RIGHT_ANGLE_10_2, 6);

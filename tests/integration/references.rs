@@ -1,8 +1,10 @@
 //! Against the independent geometrically nonlinear references (tests/data, Exudyn).
 //!
-//! The linear stiffened model is expected close to them, not on them: model.md quotes about
-//! 0.1 % of the peak for the 10 m beam at 6 rad/s. With the second-order recovery of the
-//! displacements (the default, issue 8) every column follows the reference, axial ones and the
+//! The linear stiffened model is expected close to them, not on them (the difference is the
+//! linearisation, DESIGN.md). Each test states the error measured today and allows about twice
+//! that, so a change that triples an error fails: removing the Coriolis term from the time loop,
+//! for one, takes the right-angle joint from 0.048 % to 0.142 % of the peak. With the second-order recovery of the
+//! displacements (the default) every column follows the reference, axial ones and the
 //! outboard beam included; the plain linear recovery misses beam 2's deflection by about 24 %.
 
 use flexbeam::scenario::ModelKind::Full;
@@ -16,8 +18,8 @@ fn ten_metre_spin_up_follows_the_nonlinear_reference() {
     let tip = &reference["tip_v"];
     let peak_ref = tip.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let diff = max_abs_diff(response(&result, Full).lateral(0), tip);
-    // Measured 0.107 % of the peak; 0.2 % leaves room for mesh changes, not for a wrong model.
-    assert!(diff < 2e-3 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
+    // Measured 0.032 % of the peak; bound 0.065 %.
+    assert!(diff < 6.5e-4 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
 }
 
 #[test]
@@ -27,11 +29,12 @@ fn right_angle_joint_follows_the_nonlinear_reference() {
     let joint = &reference["joint_v"];
     let peak_ref = joint.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let diff = max_abs_diff(response(&result, Full).lateral(0), joint);
-    // Measured 0.169 % of the peak (issue 8 quotes 0.17 %); bound 0.3 %.
-    assert!(diff < 3e-3 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
+    // Measured 0.048 % of the peak; bound 0.1 %.
+    assert!(diff < 1e-3 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
     let mean = mean_v(response(&result, Full), 0, 25.0, 30.0);
     let ref_mean = joint[2500..].iter().sum::<f64>() / joint[2500..].len() as f64;
-    assert!((mean - ref_mean).abs() < 1e-3 * peak_ref, "steady mean {mean} vs reference {ref_mean}");
+    // Measured 0.023 % of the peak; bound 0.05 %.
+    assert!((mean - ref_mean).abs() < 5e-4 * peak_ref, "steady mean {mean} vs reference {ref_mean}");
 }
 
 /// Largest difference of our column against the reference's, relative to the reference peak.
@@ -50,25 +53,26 @@ fn second_order_recovery_follows_the_reference_at_every_beam_end() {
     let result = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "models = [\"full\"]"));
     let r = response(&result, Full);
     let reference = reference("right_angle_10_1_omega6.csv");
-    // Measured: 0.048 % and 0.064 % of the peaks; issue 8 asks for 0.3 %.
-    for (ours, theirs, bound) in [("beam1_end_v", "joint_v", 3e-3), ("beam2_end_v", "tip_wb", 3e-3), ("beam2_end_u", "tip_sb", 3e-3)] {
+    // Measured: 0.048 %, 0.064 % and 0.048 % of the peaks ; bounds
+    // twice that.
+    for (ours, theirs, bound) in [("beam1_end_v", "joint_v", 1e-3), ("beam2_end_v", "tip_wb", 1.3e-3), ("beam2_end_u", "tip_sb", 1e-3)] {
         let e = relative_error(column(r, ours), &reference[theirs]);
         assert!(e < bound, "{ours} against {theirs}: {:.3} % of the peak", 100.0 * e);
     }
     // The joint's axial motion is the foreshortening (about -0.03 m), which a linear field
-    // leaves out entirely (100 % error); measured 0.1 %, bound 1 %.
+    // leaves out entirely (100 % error); measured 0.098 %, bound 0.2 %.
     let e = relative_error(column(r, "beam1_end_u"), &reference["joint_u"]);
-    assert!(e < 1e-2, "beam1_end_u against joint_u: {:.3} % of the peak", 100.0 * e);
+    assert!(e < 2e-3, "beam1_end_u against joint_u: {:.3} % of the peak", 100.0 * e);
 }
 
 #[test]
 fn ten_metre_axial_motion_is_foreshortening_plus_stretch() {
     let result = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
     let reference = reference("spinup_10m_omega6.csv");
-    // Measured 0.07 % of the peak of tip_u (0.019 m); bound 1 %. (Three bending modes alone
+    // Measured 0.068 % of the peak of tip_u (0.019 m); bound 0.14 %. (Three bending modes alone
     // hold no axial stretch: the reduced model is 2.7 % off here.)
     let e = relative_error(column(response(&result, Full), "beam1_end_u"), &reference["tip_u"]);
-    assert!(e < 1e-2, "beam1_end_u against tip_u: {:.3} % of the peak", 100.0 * e);
+    assert!(e < 1.4e-3, "beam1_end_u against tip_u: {:.3} % of the peak", 100.0 * e);
 }
 
 #[test]
@@ -77,6 +81,6 @@ fn linear_recovery_is_still_available_and_misses_the_outboard_beam() {
     let result = run_scenario(&text);
     let reference = reference("right_angle_10_1_omega6.csv");
     let e = relative_error(column(response(&result, Full), "beam2_end_v"), &reference["tip_wb"]);
-    // Issue 8: the linear displacement is off by 24 % of the peak here.
-    assert!((e - 0.24).abs() < 0.02, "linear recovery error {:.1} %", 100.0 * e);
+    // The linear displacement is off by 23.9 % of the peak here (measured).
+    assert!((e - 0.239).abs() < 0.005, "linear recovery error {:.1} %", 100.0 * e);
 }

@@ -50,7 +50,7 @@ fn table2_reduced_is_faster_and_its_error_is_honest() {
         assert!((num(r, "speedup") - num(r, "full_s") / num(r, "reduced_s")).abs() < 1e-6 * num(r, "speedup"));
     }
     let rel: Vec<f64> = rows.iter().map(|r| num(r, "rel_diff")).collect();
-    // model.md: 0.06 %, 0.06 %, 0.56 % with 3 modes; 4.9 % for 10 m + 2 m; six modes or two
+    // tests/data/README.md: 0.06 %, 0.06 %, 0.56 % with 3 modes; 4.9 % for 10 m + 2 m; six modes or two
     // corrections bring it under 0.1 %.
     assert!(rel[0] < 0.01 && rel[1] < 0.01 && rel[2] < 0.01, "{rel:?}");
     assert!((rel[3] - 0.049).abs() < 0.003, "10 m + 2 m with 3 modes: {}", rel[3]);
@@ -70,7 +70,7 @@ fn static_check_of_the_right_angle_case() {
     flexbeam(&["static", &shipped("right_angle.toml"), "--omega", "6", "--out", out.path().to_str().unwrap()]);
     let rows = read_csv(&out.path().join("right_angle/static.csv"));
     let by_model: HashMap<&str, &HashMap<String, String>> = rows.iter().map(|r| (r["model"].as_str(), r)).collect();
-    // model.md: K alone gives +0.257 m (tip force -21.6 N, tip moment 216 N m).
+    // tests/data/README.md: K alone gives +0.257 m (tip force -21.6 N, tip moment 216 N m).
     let plain = num(by_model["K alone"], "beam1_end_v");
     assert!((plain - 0.257).abs() < 5e-4, "K alone: {plain}");
     // The stiffened static deflection is the centre of the steady oscillation, +0.124 m.
@@ -82,7 +82,7 @@ fn static_check_of_the_right_angle_case() {
 }
 
 #[test]
-fn modes_match_model_md_and_the_campbell_curve_crosses_zero_at_3_80() {
+fn modes_match_the_formulations_numbers_and_the_campbell_curve_crosses_zero_at_3_80() {
     let out = tempfile::tempdir().unwrap();
     let dir = out.path().to_str().unwrap();
     flexbeam(&["modes", &shipped("straight_10m.toml"), "--sweep", "0:6:0.25", "--count", "3", "--out", dir]);
@@ -91,7 +91,7 @@ fn modes_match_model_md_and_the_campbell_curve_crosses_zero_at_3_80() {
         let r = rows.iter().find(|r| r["model"] == model && (num(r, "omega_rad_s") - omega).abs() < 1e-9 && r["mode"] == mode).unwrap();
         num(r, key)
     };
-    // Non-rotating: 3.798, 23.80, 66.64 rad/s (model.md; half a unit of the last digit).
+    // Non-rotating: 3.798, 23.80, 66.64 rad/s (tests/data/README.md; half a unit of the last digit).
     for (mode, f, tol) in [("1", 3.798, 5e-4), ("2", 23.80, 5e-3), ("3", 66.64, 5e-3)] {
         let got = freq("stiffened", 0.0, mode, "frequency_rad_s");
         assert!((got - f).abs() < tol, "mode {mode} at rest: {got}");
@@ -176,7 +176,7 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     assert_eq!(rows[0]["model"], "nonlinear");
     assert_eq!(num(&rows[0], "rel_error"), 0.0);
     // The stiffened linear model sits within 0.1 % of the peak of the nonlinear one at 6 rad/s
-    // (model.md; measured 0.02 %), at every step size in the ladder.
+    // (tests/data/README.md; measured 0.02 %), at every step size in the ladder.
     for r in rows.iter().filter(|r| r["label"].starts_with("full, stiffened")) {
         assert!(num(r, "rel_error") < 1e-3, "{}: {}", r["label"], r["rel_error"]);
     }
