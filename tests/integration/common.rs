@@ -68,3 +68,51 @@ pub fn reference(file: &str) -> HashMap<String, Vec<f64>> {
 pub fn max_abs_diff(a: impl Iterator<Item = f64>, b: &[f64]) -> f64 {
     a.zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
+
+/// The repository's README.md.
+pub fn readme() -> String {
+    std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("README.md")).expect("README.md")
+}
+
+/// README.md states `fragment` (a measured number in its sentence): when a change moves the
+/// number, this fails until README says the new one. Line breaks and runs of spaces in README
+/// count as one space.
+pub fn readme_says(fragment: &str) {
+    let text = readme().split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(text.contains(fragment), "README.md should say {fragment:?} (measured now): update README");
+}
+
+/// The text between `<!-- begin NAME` ... `-->` and `<!-- end NAME -->` in README.md, which
+/// `bench/readme.py` regenerates.
+pub fn readme_block(name: &str) -> String {
+    let text = readme();
+    let begin = format!("<!-- begin {name}");
+    let start = text.find(&begin).unwrap_or_else(|| panic!("README.md has no block {name}"));
+    let start = start + text[start..].find("-->").unwrap() + 3;
+    let end = text[start..].find(&format!("<!-- end {name} -->")).unwrap_or_else(|| panic!("README.md block {name} is not closed")) + start;
+    text[start..end].trim().to_owned()
+}
+
+/// `text` with every duration (`12.3 ms`, `4 µs`, `0.55 s`) and share of a duration
+/// (`5.2 % of its integration`) replaced by `#`, and runs of spaces made one: what stays is
+/// deterministic.
+pub fn without_timings(text: &str) -> String {
+    let words: Vec<&str> = text.split_whitespace().collect();
+    let mut out: Vec<&str> = Vec::with_capacity(words.len());
+    let mut i = 0;
+    while i < words.len() {
+        let number = words[i].trim_start_matches('(').parse::<f64>().is_ok();
+        let unit = words.get(i + 1).map(|w| w.trim_end_matches([',', ')', ';']));
+        if number && matches!(unit, Some("µs" | "ms" | "s" | "ns")) {
+            out.push("#");
+            i += 2;
+        } else if number && unit == Some("%") && words.get(i + 3) == Some(&"its") {
+            out.push("#");
+            i += 5;
+        } else {
+            out.push(words[i]);
+            i += 1;
+        }
+    }
+    out.join(" ")
+}

@@ -8,5 +8,6 @@ mod fuzz;
 mod hard;
 mod nonlinear;
 mod paper;
+mod readme;
 mod references;
 mod studies;

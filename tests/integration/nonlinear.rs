@@ -34,12 +34,13 @@ type Measured = (f64, f64, f64);
 
 /// Runs the nonlinear model and checks each column against the reference within twice what was
 /// measured (at least 2e-5 of the peak for the late mean, the reference's own rounding): a change
-/// that triples an error fails.
-fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Measured)]) {
+/// that triples an error fails. Returns the history errors.
+fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Measured)]) -> Vec<f64> {
     let result = run_scenario(&spin_up_toml(beams, omega, "models = [\"nonlinear\"]"));
     let r = response(&result, Nonlinear);
     assert_eq!(r.rows.len(), 3001);
     let reference = reference(file);
+    let mut errors = vec![];
     for (column, name, (history, peak, late_mean)) in columns {
         let ours: Vec<f64> = r.rows.iter().map(|row| row[*column]).collect();
         let a = agreement(&ours, &reference[*name]);
@@ -48,22 +49,18 @@ fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Me
             "{file} {name}: {:.5} / {:.5} / {:.5} % of the peak, measured {:.5} / {:.5} / {:.5} %",
             100.0 * a.history, 100.0 * a.peak, 100.0 * a.late_mean, 100.0 * history, 100.0 * peak, 100.0 * late_mean
         );
+        errors.push(a.history);
     }
+    errors
 }
 
+/// Every reference, at 40 elements per 10 m and dt = 1e-3; README quotes the range of the 6 rad/s
+/// spin-ups.
 #[test]
-fn ten_metre_spin_up_to_6_rad_per_s() {
-    check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v", (2.85e-4, 1.91e-4, 1.35e-5)), (1, "tip_u", (3.78e-4, 2.51e-4, 6.5e-8))]);
-}
-
-#[test]
-fn ten_metre_spin_up_to_10_rad_per_s() {
+fn the_nonlinear_model_follows_every_reference() {
+    let mut six = check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v", (2.85e-4, 1.91e-4, 1.35e-5)), (1, "tip_u", (3.78e-4, 2.51e-4, 6.5e-8))]);
     check(STRAIGHT, 10.0, "spinup_10m_omega10.csv", &[(0, "tip_v", (5.13e-4, 2.53e-4, 1.45e-5)), (1, "tip_u", (6.25e-4, 3.69e-4, 5.9e-8))]);
-}
-
-#[test]
-fn right_angle_spin_up() {
-    check(
+    six.extend(check(
         RIGHT_ANGLE,
         6.0,
         "right_angle_10_1_omega6.csv",
@@ -73,7 +70,9 @@ fn right_angle_spin_up() {
             (2, "tip_wb", (8.14e-4, 1.37e-4, 6.04e-4)),
             (3, "tip_sb", (3.56e-4, 1.68e-4, 1.55e-5)),
         ],
-    );
+    ));
+    let (low, high) = six.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), e| (l.min(*e), h.max(*e)));
+    readme_says(&format!("the nonlinear one to {:.2}-{:.2} %", 100.0 * low, 100.0 * high));
 }
 
 /// A small transverse kick of the hub (0.01 m/s in 0.5 s, no spin) leaves the cantilever in

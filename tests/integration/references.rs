@@ -20,6 +20,7 @@ fn ten_metre_spin_up_follows_the_nonlinear_reference() {
     let diff = max_abs_diff(response(&result, Full).lateral(0), tip);
     // Measured 0.032 % of the peak; bound 0.065 %.
     assert!(diff < 6.5e-4 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
+    readme_says(&format!("{:.3} % of the peak at 6 rad/s for the 10 m beam", 100.0 * diff / peak_ref));
 }
 
 #[test]
@@ -31,6 +32,7 @@ fn right_angle_joint_follows_the_nonlinear_reference() {
     let diff = max_abs_diff(response(&result, Full).lateral(0), joint);
     // Measured 0.048 % of the peak; bound 0.1 %.
     assert!(diff < 1e-3 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
+    readme_says(&format!("{:.3} % at the right-angle joint", 100.0 * diff / peak_ref));
     let mean = mean_v(response(&result, Full), 0, 25.0, 30.0);
     let ref_mean = joint[2500..].iter().sum::<f64>() / joint[2500..].len() as f64;
     // Measured 0.023 % of the peak; bound 0.05 %.
@@ -58,6 +60,9 @@ fn second_order_recovery_follows_the_reference_at_every_beam_end() {
     for (ours, theirs, bound) in [("beam1_end_v", "joint_v", 1e-3), ("beam2_end_v", "tip_wb", 1.3e-3), ("beam2_end_u", "tip_sb", 1e-3)] {
         let e = relative_error(column(r, ours), &reference[theirs]);
         assert!(e < bound, "{ours} against {theirs}: {:.3} % of the peak", 100.0 * e);
+        if ours == "beam2_end_v" {
+            readme_says(&format!("(linear recovery) to {:.3} %", 100.0 * e));
+        }
     }
     // The joint's axial motion is the foreshortening (about -0.03 m), which a linear field
     // leaves out entirely (100 % error); measured 0.098 %, bound 0.2 %.
@@ -83,4 +88,5 @@ fn linear_recovery_is_still_available_and_misses_the_outboard_beam() {
     let e = relative_error(column(response(&result, Full), "beam2_end_v"), &reference["tip_wb"]);
     // The linear displacement is off by 23.9 % of the peak here (measured).
     assert!((e - 0.239).abs() < 0.005, "linear recovery error {:.1} %", 100.0 * e);
+    readme_says(&format!("from {:.1} % of its peak (linear recovery)", 100.0 * e));
 }

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# CI's cheap mutation guard (issue 18): plants the bugs an outside audit once found the suite
+# blind to, one at a time, in a copy of the tree, and requires the named test to fail on each.
+# A full cargo-mutants run takes hours on 2 cores (MUTANTS.md); this takes a few minutes.
+#
+#   bench/mutants-guard.sh        # from anywhere; exit 0 when every planted bug is caught
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+tar -C "$root" --exclude=./target --exclude=./mutants.out --exclude=./results -cf - . | tar -C "$work" -xf -
+export CARGO_TARGET_DIR="${GUARD_TARGET_DIR:-$root/target/guard}"
+cd "$work"
+cargo build --profile mutants --locked --tests --quiet
+
+# file | python expression turning the source text s into the mutant | test that must fail
+plant() {
+  local file=$1 edit=$2 test=$3 what=$4
+  cp "$file" "$file.orig"
+  python3 -c "import sys; p=sys.argv[1]; s=open(p).read(); t=$edit; assert t != s, 'pattern not found'; open(p,'w').write(t)" "$file"
+  local verdict=0
+  if ! cargo build --profile mutants --locked --tests --quiet 2>"$work/build.log"; then
+    echo "UNVIABLE: $what (in $file): the mutant does not build; the guard needs updating"; cat "$work/build.log"; verdict=1
+  elif cargo test --profile mutants --locked --test integration "$test" -- --exact >"$work/test.log" 2>&1; then
+    echo "NOT CAUGHT: $what (in $file; $test passed)"; verdict=1
+  elif ! grep -q "test result: FAILED. 0 passed; 1 failed" "$work/test.log"; then
+    echo "UNCLEAR: $what: $test did not fail by an assertion"; tail -20 "$work/test.log"; verdict=1
+  else
+    echo "caught: $what (by $test)"
+  fi
+  mv "$file.orig" "$file"
+  return $verdict
+}
+
+failed=0
+plant src/integrate.rs "s.replace('2.0 * state.omega', '0.0 * state.omega').replace('2.0 * s.omega', '0.0 * s.omega')" \
+  references::right_angle_joint_follows_the_nonlinear_reference "no Coriolis term 2 omega G in the linear time loop" || failed=1
+plant src/nonlinear.rs "s.replace('[hub[0], hub[1], motion.spin.angle(t)]', '[-hub[0], -hub[1], motion.spin.angle(t)]').replace('tr.acceleration(t))', '{ let a = tr.acceleration(t); [-a[0], -a[1]] })')" \
+  nonlinear::hub_translation_agrees_with_the_linear_model_at_small_amplitude "hub translation reversed in the nonlinear model" || failed=1
+plant src/vibration.rs "s.replace('* (2.0 * omega)', '* (0.0 * omega)')" \
+  analytic::coriolis_coupled_chordwise_frequencies_match_the_published_table "no Coriolis matrix in modes" || failed=1
+plant src/output.rs "s.replace('tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), source: e.error })?;', 'std::fs::copy(tmp.path(), &path).map_err(|e| OutputError { path: path.clone(), source: e })?;')" \
+  cli::a_run_killed_while_it_writes_leaves_each_result_complete "result files copied in place instead of renamed" || failed=1
+plant src/cli.rs "s.replace('bars.last().expect(\"pushed\").1.set_position(step as u64);', 'bars.last().expect(\"pushed\").1.set_position(step as u64); if step % 1000 == 0 { eprint!(\"\\\\r{step}\"); }')" \
+  cli::the_progress_bar_is_drawn_on_a_terminal_and_silent_in_a_pipe "progress printed to stderr in a pipe" || failed=1
+exit $failed
