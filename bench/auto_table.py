@@ -2,7 +2,8 @@
 """The README's `model = "auto"` table: each shipped auto scenario at three tolerances, its plan's
 estimated error, its true error against the converged linear model, and what it costs.
 
-Run by hand (not in CI), from the repository root, after `cargo build --release`:
+Run by hand (not in CI; bench/readme.py runs it for README), from the repository root, after
+`cargo build --release`:
 
     python3 bench/auto_table.py
 
@@ -41,9 +42,15 @@ def lateral(path):
     return {round(float(r["t"]), 6): [float(r[c]) for c in columns] for r in rows}
 
 
+def rust_e(x, digits):
+    """x in Rust's `{:.Ne}` format (1.7e-4, not Python's 1.7e-04), as the tests print it."""
+    mantissa, exponent = f"{x:.{digits}e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
 def main():
-    print("| scenario | tolerance | estimated error | true error | integration of the chosen run | planning | converged full model |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| scenario | tolerance | choice | estimated error | true error | meets it (linear theory) | integration of the chosen run | planning | converged full model |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     with tempfile.TemporaryDirectory() as work:
         for name, mesh in SCENES.items():
             with open(os.path.join(ROOT, "scenarios", "auto", f"{name}.toml")) as f:
@@ -59,8 +66,16 @@ def main():
                 model = next(iter(summary["models"]))
                 ours = lateral(os.path.join(work, "out", label, f"{model}.csv"))
                 error = max(abs(a - b) for t, row in ours.items() if t in reference for a, b in zip(row, reference[t])) / peak
-                print(f"| {name} | {tolerance} | {summary['auto']['estimated_error']:.1e} | {error:.1e} | "
-                      f"{1e3 * summary['models'][model]['integration_s']:.1f} ms | {summary['auto']['planning_s']:.2f} s | "
+                auto = summary["auto"]
+                choices = "; ".join(f"{c['what']} {c['value']}" for c in auto["choices"])
+                if auto["meets_tolerance"]:
+                    meets = "yes"
+                elif auto["linearization_error"] is not None:
+                    meets = f"no: linear vs nonlinear {rust_e(auto['linearization_error'], 0)}"
+                else:
+                    meets = "no"
+                print(f"| {name} | {tolerance} | {choices} | {rust_e(auto['estimated_error'], 1)} | {rust_e(error, 1)} | {meets} | "
+                      f"{1e3 * summary['models'][model]['integration_s']:.1f} ms | {auto['planning_s']:.2f} s | "
                       f"{1e3 * converged['models']['full']['integration_s']:.0f} ms |")
 
 

@@ -46,8 +46,22 @@ fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
             // Cost as work (coordinates x steps), not wall-clock: under 1 % of the converged model.
             let work = (r.dofs * r.stats.steps) as f64 / reference_work;
             assert!(work < 0.01, "{file} at {tolerance:e}: {:.2} % of the converged model's work", 100.0 * work);
+            if file == "straight_10m_auto.toml" || file == "right_angle_auto.toml" {
+                readme_says(&readme_row(file, tolerance, &p, e));
+            }
         }
     }
+}
+
+/// The deterministic columns of README's `auto` table, as `bench/auto_table.py` prints them.
+fn readme_row(file: &str, tolerance: f64, p: &flexbeam::auto::Plan, true_error: f64) -> String {
+    let choices: Vec<String> = p.choices.iter().map(|c| format!("{} {}", c.what, c.value)).collect();
+    let meets = match (p.meets_tolerance, p.linearization) {
+        (true, _) => "yes".to_owned(),
+        (false, Some(l)) => format!("no: linear vs nonlinear {l:.0e}"),
+        (false, None) => "no".to_owned(),
+    };
+    format!("| {} | {tolerance:e} | {} | {:.1e} | {true_error:.1e} | {meets} |", file.trim_end_matches(".toml"), choices.join("; "), p.estimated_error)
 }
 
 #[test]

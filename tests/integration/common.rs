@@ -116,3 +116,34 @@ pub fn without_timings(text: &str) -> String {
     }
     out.join(" ")
 }
+
+/// Columns of the generated Markdown tables that hold timings (or ratios of timings).
+const TIMING_COLUMNS: &[&str] = &[
+    "assembly", "modal analysis", "full integration", "reduced integration", "full total", "reduced total", "speed-up", "time",
+];
+
+/// README's block `name` is `fresh` (a study's Markdown, just written) but for the timing
+/// columns and durations: every deterministic cell and sentence agrees.
+pub fn assert_readme_block_is(name: &str, fresh: &str) {
+    let block = readme_block(name);
+    let (ours, theirs): (Vec<&str>, Vec<&str>) = (block.lines().filter(|l| !l.trim().is_empty()).collect(), fresh.lines().filter(|l| !l.trim().is_empty()).collect());
+    assert_eq!(ours.len(), theirs.len(), "README block {name} has {} lines, the study wrote {}:\n{fresh}", ours.len(), theirs.len());
+    let mut header: Vec<String> = vec![];
+    for (a, b) in ours.iter().zip(&theirs) {
+        let cells = |l: &str| l.trim().trim_matches('|').split('|').map(|c| c.trim().to_owned()).collect::<Vec<_>>();
+        if !a.starts_with('|') {
+            assert_eq!(without_timings(a), without_timings(b), "README block {name} says\n{a}\nthe study now writes\n{b}");
+            continue;
+        }
+        let (x, y) = (cells(a), cells(b));
+        if header.is_empty() {
+            header = y.clone();
+        }
+        assert_eq!(x.len(), y.len(), "README block {name}: {a} vs {b}");
+        for ((p, q), column) in x.iter().zip(&y).zip(&header) {
+            if !TIMING_COLUMNS.contains(&column.as_str()) {
+                assert_eq!(p, q, "README block {name}, column {column:?}: README says {p:?}, the study now writes {q:?} (row {b})");
+            }
+        }
+    }
+}

@@ -52,6 +52,7 @@ fn right_angle_steady_state_is_plus_0_124_m() {
     let result = run_scenario(&spin_up_toml(RIGHT_ANGLE, 6.0, "models = [\"full\"]"));
     let mean = mean_v(response(&result, Full), 0, 25.0, 30.0);
     assert!((mean - 0.124).abs() < 5e-4, "mean over 25-30 s: {mean} m");
+    readme_says(&format!("with stiffening the joint settles at {mean:+.3} m"));
 }
 
 #[test]

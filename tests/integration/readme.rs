@@ -80,3 +80,12 @@ fn the_linear_models_agreement_with_the_references() {
     let (low, high) = errors.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), e| (l.min(*e), h.max(*e)));
     readme_says(&format!("beam-end deflections agree to {:.2}-{:.2} % of their peak", 100.0 * low, 100.0 * high));
 }
+
+/// The right-angle case's first natural frequency, where the unstiffened model runs away.
+#[test]
+fn the_right_angle_cases_first_natural_frequency() {
+    let s = scenario(&std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/right_angle.toml")).unwrap());
+    let full = flexbeam::simulation::FullModel::build(&s).unwrap();
+    let w = flexbeam::reduction::modal_basis(&full.system, 1).unwrap().frequencies[0];
+    readme_says(&format!("first natural frequency ({w:.2} rad/s for the right-angle case)"));
+}

@@ -36,6 +36,7 @@ fn right_angle_joint_follows_the_nonlinear_reference() {
     let mean = mean_v(response(&result, Full), 0, 25.0, 30.0);
     let ref_mean = joint[2500..].iter().sum::<f64>() / joint[2500..].len() as f64;
     // Measured 0.023 % of the peak; bound 0.05 %.
+    readme_says(&format!("the nonlinear reference's {ref_mean:+.4} m"));
     assert!((mean - ref_mean).abs() < 5e-4 * peak_ref, "steady mean {mean} vs reference {ref_mean}");
 }
 

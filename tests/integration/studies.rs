@@ -62,6 +62,9 @@ fn table2_reduced_is_faster_and_its_error_is_honest() {
     assert_eq!(md.lines().filter(|l| l.starts_with("| right_angle")).count(), 4);
     assert!(printed.contains("| straight_10m |"));
     assert_figure(&out.path().join("table2"));
+    crate::common::assert_readme_block_is("table2", &md);
+    crate::common::readme_says(&format!("holds for its 10 m + 1 m case ({:.2} %), not for 10 m + 2 m ({:.1} %)", 100.0 * rel[2], 100.0 * rel[3]));
+    crate::common::readme_says(&format!("bring the error to {:.3} % and {:.3} %", 100.0 * rel[4], 100.0 * rel[5]));
 }
 
 #[test]
@@ -140,6 +143,9 @@ fn mesh_and_time_step_studies_converge_at_their_orders() {
     // Hermite cubics: displacement error ~ h^4 in the asymptotic range.
     let order = num(&rows[2], "observed_order");
     assert!(order > 3.5 && order < 4.5, "mesh order {order}");
+    let orders: Vec<f64> = rows.iter().filter_map(|r| r["observed_order"].parse().ok()).collect();
+    let (lo, hi) = orders.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), o| (l.min(*o), h.max(*o)));
+    crate::common::readme_says(&format!("observed order {lo:.1}-{hi:.1}"));
     assert_figure(&out.path().join("straight_10m/elements"));
     assert_figure(&out.path().join("straight_10m/elements_convergence"));
 
@@ -170,7 +176,7 @@ fn study_arguments_are_checked() {
 #[test]
 fn accuracy_ladder_against_the_nonlinear_reference() {
     let out = tempfile::tempdir().unwrap();
-    flexbeam(&["compare", "accuracy", &shipped("straight_10m.toml"), "--max-modes", "5", "--out", out.path().to_str().unwrap()]);
+    flexbeam(&["compare", "accuracy", &shipped("straight_10m.toml"), "--out", out.path().to_str().unwrap()]);
     let rows = read_csv(&out.path().join("straight_10m/accuracy.csv"));
     let find = |label: &str| rows.iter().find(|r| r["label"] == label).unwrap_or_else(|| panic!("no row {label}"));
     assert_eq!(rows[0]["model"], "nonlinear");
@@ -185,7 +191,7 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     assert!(unstiffened["max_abs_error_m"].is_empty(), "no error is claimed for a diverged model");
     // More modes never make the reduced model much worse (25 % allows the wiggle between 5 and
     // 6 modes measured here), and three modes are within 0.2 %.
-    let reduced: Vec<f64> = (1..=5).map(|m| num(find(&format!("reduced, {m} modes")), "rel_error")).collect();
+    let reduced: Vec<f64> = (1..=6).map(|m| num(find(&format!("reduced, {m} modes")), "rel_error")).collect();
     for w in reduced.windows(2) {
         assert!(w[1] <= 1.25 * w[0], "{reduced:?}");
     }
@@ -203,4 +209,5 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
         assert!(num(r, "time_s") > 0.0 && r["runs"].parse::<usize>().unwrap() >= 1);
     }
     assert_figure(&out.path().join("straight_10m/accuracy"));
+    crate::common::assert_readme_block_is("accuracy", &std::fs::read_to_string(out.path().join("straight_10m/accuracy.md")).unwrap());
 }
