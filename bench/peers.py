@@ -208,9 +208,27 @@ def exudyn_beam(beams, dt):
     return median_time(run, runs=1)
 
 
+def ratio(x):
+    """A time ratio as BENCHMARKS.md writes it: 1/N below 0.5, else two digits."""
+    return f"1/{1 / x:.2g}" if x < 0.5 else f"{x:.2g}"
+
+
+# The headline table: (label, flexbeam row, peer row); its ratios are computed, not typed.
+HEADLINE = [
+    ("flexbeam reduced (3 modes + corrections, dt 1e-2) / Exudyn", "flexbeam reduced, 3 modes + corrections, dt 1e-2", "Exudyn"),
+    ("flexbeam full (dt 1e-3) / Exudyn", "flexbeam full, 20 el, dt 1e-3", "Exudyn"),
+    ("flexbeam full (dt 1e-2, as accurate here) / Exudyn", "flexbeam full, 20 el, dt 1e-2", "Exudyn"),
+    ("flexbeam reduced / NumPy loop on the same equations", "flexbeam reduced, 3 modes + corrections, dt 1e-2", "NumPy"),
+    ("flexbeam nonlinear (40 el) / Exudyn (16 el)", "flexbeam nonlinear, 40 el, dt 1e-3", "Exudyn"),
+]
+
+
 def main():
     if not os.path.exists(FLEXBEAM):
         sys.exit("build first: cargo build --release")
+    import datetime
+    print(f"Measured {datetime.date.today().isoformat()} by `python3 bench/peers.py`.")
+    times = {}
     for scene in SCENES:
         ref = reference(scene)
         rows = []
@@ -238,6 +256,12 @@ def main():
         print("| --- | --- | --- | --- | --- |")
         for label, t, e in rows:
             print(f"| {label} | {t:.3f} | {100 * e:.3f} % | {t / numpy_t:.2g} | {t / exudyn_t:.2g} |")
+        times[scene] = {label: t for label, t, _ in rows} | {"NumPy": numpy_t, "Exudyn": exudyn_t}
+    print("\nHeadline ratios (flexbeam / peer, computed from the rows above):\n")
+    print("| | " + " | ".join(SCENES) + " |")
+    print("| --- |" + " --- |" * len(SCENES))
+    for label, ours, peer in HEADLINE:
+        print(f"| {label} | " + " | ".join(ratio(times[s][ours] / times[s][peer]) for s in SCENES) + " |")
 
 if __name__ == "__main__":
     main()
