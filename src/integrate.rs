@@ -361,15 +361,15 @@ mod tests {
     use super::*;
     use crate::motion::Spin;
 
-    /// One coordinate: q'' + w^2 q = f0 from rest, step load via the omega^2 term of a constant
-    /// spin (c_4 = omega^2 = 1): q(t) = f0 / w^2 (1 - cos w t). Newmark's average acceleration
-    /// has a period error of (w dt)^2 / 12, so the phase error after time t is about
-    /// w^3 dt^2 t / 12.
+    /// One coordinate: mass q'' + mass w^2 q = f0 from rest, step load via the omega^2 term of a
+    /// constant spin (c_4 = omega^2 = 1): q(t) = f0 / (mass w^2) (1 - cos w t). Newmark's average
+    /// acceleration has a period error of (w dt)^2 / 12, so the phase error after time t is about
+    /// w^3 dt^2 t / 12. (A mass other than 1 checks that the start solves M a0 = f(0).)
     #[test]
     fn single_oscillator_matches_closed_form_to_second_order() {
-        let w = 2.0_f64;
-        let m = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, 1.0));
-        let k = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, w * w + 1.0));
+        let (w, mass) = (2.0_f64, 2.5);
+        let m = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, mass));
+        let k = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, mass * (w * w + 1.0)));
         let zero = BandMatrix::zeros(1, 0, 0);
         let f0 = 3.0;
         let loads: [Vec<f64>; LOAD_TERMS] = [vec![0.0], vec![0.0], vec![0.0], vec![f0]];
@@ -381,14 +381,14 @@ mod tests {
             let grid = TimeGrid { dt, steps: (5.0 / dt) as usize, sample_every: 1 };
             let mut worst = 0.0_f64;
             integrate(&system, &motion, grid, Newmark::AVERAGE_ACCELERATION, |s| {
-                let exact = f0 / (w * w) * (1.0 - (w * s.t).cos());
+                let exact = f0 / (mass * w * w) * (1.0 - (w * s.t).cos());
                 worst = worst.max((s.q[0] - exact).abs());
                 ControlFlow::Continue(())
             })
             .unwrap();
             errors.push(worst);
         }
-        let bound = f0 / (w * w) * w.powi(3) * 0.01_f64.powi(2) * 5.0 / 12.0;
+        let bound = f0 / (mass * w * w) * w.powi(3) * 0.01_f64.powi(2) * 5.0 / 12.0;
         assert!(errors[0] < 1.2 * bound, "error {} above the phase-error bound {bound}", errors[0]);
         let ratio = errors[0] / errors[1];
         assert!((ratio - 4.0).abs() < 0.1, "halving dt changed the error by {ratio}, not 4");
