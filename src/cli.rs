@@ -71,44 +71,53 @@ enum Command {
     Run {
         /// Scenario file (TOML).
         file: PathBuf,
-        /// Results folder.
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
-    /// The paper's studies: Table 2 timings, stiffening on/off, mesh and time-step convergence.
+    /// Studies: Table 2 timings, stiffening on/off, mesh and time-step convergence, speed against error.
     Compare {
         #[command(subcommand)]
         study: Study,
     },
     /// Steady deflection under a constant spin: stiffened, unstiffened and K alone.
     Static {
+        /// Scenario file (TOML).
         file: PathBuf,
-        /// Spin rate, rad/s [default: the scenario's omega_s].
-        #[arg(long)]
+        /// Spin rate, rad/s, negative for clockwise [default: the scenario's omega_s].
+        #[arg(long, allow_negative_numbers = true)]
         omega: Option<f64>,
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
     /// For a scenario with simulation.model = "auto": print the chosen model and its estimates.
-    Plan { file: PathBuf },
+    Plan {
+        /// Scenario file (TOML).
+        file: PathBuf,
+    },
     /// Write the full model's matrices (M, G, K, K_Gj, f_j) as JSON, for other tools.
     Export {
+        /// Scenario file (TOML).
         file: PathBuf,
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
     /// Natural frequencies of the rotating structure, or a Campbell diagram over a sweep.
     Modes {
+        /// Scenario file (TOML).
         file: PathBuf,
-        /// Spin rate, rad/s [default: the scenario's omega_s].
-        #[arg(long, conflicts_with = "sweep")]
+        /// Spin rate, rad/s, negative for clockwise [default: the scenario's omega_s].
+        #[arg(long, conflicts_with = "sweep", allow_negative_numbers = true)]
         omega: Option<f64>,
-        /// Spin rates START:END:STEP in rad/s, e.g. 0:10:0.5.
-        #[arg(long)]
+        /// Spin rates START:END:STEP in rad/s, e.g. 0:10:0.5 or -5:5:1.
+        #[arg(long, allow_negative_numbers = true)]
         sweep: Option<String>,
-        /// How many of the lowest frequencies.
-        #[arg(long, default_value_t = 4)]
+        /// How many of the lowest frequencies, at least 1.
+        #[arg(long, default_value_t = 4, value_parser = at_least_one)]
         count: usize,
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
@@ -118,41 +127,62 @@ enum Command {
 enum Study {
     /// Table 2: full against reduced, timed side by side [default: the four shipped Table 2 scenarios].
     FullVsReduced {
+        /// Scenario files (TOML) [default: the four shipped Table 2 scenarios and two variants].
         files: Vec<PathBuf>,
+        /// Results folder: table2.csv, .md, .png and .svg go there.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
     /// Fig. 6: with and without motion-induced stiffening.
     Stiffening {
+        /// Scenario file (TOML).
         file: PathBuf,
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
     /// Fig. 2: the response against the mesh (elements on beam 1, comma-separated, ascending).
     Elements {
+        /// Scenario file (TOML).
         file: PathBuf,
+        /// Element counts on beam 1, ascending.
         #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32")]
         elements: Vec<usize>,
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
     /// Speed against error: every cheaper model against the nonlinear reference.
     Accuracy {
+        /// Scenario file (TOML).
         file: PathBuf,
-        /// Largest reduced basis in the ladder.
-        #[arg(long, default_value_t = 6)]
+        /// Largest reduced basis in the ladder, at least 1.
+        #[arg(long, default_value_t = 6, value_parser = at_least_one)]
         max_modes: usize,
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
     /// The response against the time step (comma-separated, descending; each must divide sample_dt).
     Dt {
+        /// Scenario file (TOML).
         file: PathBuf,
+        /// Time steps in s, descending.
         #[arg(long, value_delimiter = ',', default_value = "0.01,0.005,0.0025,0.00125,0.000625")]
         dt: Vec<f64>,
+        /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+}
+
+/// A count that must be at least 1 (`--count`, `--max-modes`): 0 is refused, not taken as 1.
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".to_owned()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Runs the command line and returns the process exit code.

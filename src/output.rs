@@ -14,10 +14,24 @@ use crate::simulation::{max_lateral_difference, Response, RunResult, Status};
 
 /// A result file could not be written.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot write {}: {source}", path.display())]
+#[error("cannot write {}: {reason}", path.display())]
 pub struct OutputError {
     pub path: PathBuf,
-    pub source: io::Error,
+    /// Why (not an error source: it is part of the message, so it is not printed twice).
+    pub reason: io::Error,
+}
+
+/// A temporary file in `path`'s folder (created if missing), to be renamed over `path`. It gets
+/// the permissions of a normally created file (0666 less the umask), not tempfile's 0600.
+pub fn temporary_beside(path: &Path, suffix: &str) -> Result<tempfile::NamedTempFile, OutputError> {
+    let err = |reason| OutputError { path: path.to_owned(), reason };
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(err)?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".flexbeam-").suffix(suffix);
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    builder.tempfile_in(dir).map_err(err)
 }
 
 /// Files staged in their destination folder, renamed into place by [`Staged::commit`].
@@ -29,10 +43,8 @@ pub struct Staged {
 impl Staged {
     /// Writes `path`'s full content to a temporary file in the same folder.
     pub fn add(&mut self, path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), OutputError> {
-        let err = |source| OutputError { path: path.to_owned(), source };
-        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).map_err(err)?;
-        let mut tmp = tempfile::Builder::new().prefix(".flexbeam-").suffix(".tmp").tempfile_in(dir).map_err(err)?;
+        let err = |reason| OutputError { path: path.to_owned(), reason };
+        let mut tmp = temporary_beside(path, ".tmp")?;
         {
             let mut w = io::BufWriter::new(tmp.as_file_mut());
             write(&mut w).map_err(err)?;
@@ -49,12 +61,12 @@ impl Staged {
     pub fn commit(self) -> Result<Vec<PathBuf>, OutputError> {
         for (_, path) in &self.files {
             if path.is_dir() {
-                return Err(OutputError { path: path.clone(), source: io::Error::other("is a directory, not a result file") });
+                return Err(OutputError { path: path.clone(), reason: io::Error::other("is a directory, not a result file") });
             }
         }
         let mut written = Vec::with_capacity(self.files.len());
         for (tmp, path) in self.files {
-            tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), source: e.error })?;
+            tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), reason: e.error })?;
             written.push(path);
         }
         Ok(written)
@@ -202,7 +214,16 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Opti
         serde_json::to_writer_pretty(&mut *w, &summary)?;
         writeln!(w)
     })?;
-    staged.commit()
+    let written = staged.commit()?;
+    // The folder holds exactly this run's results: a model's CSV from an earlier run with other
+    // models would sit beside a summary that does not mention it.
+    for kind in crate::scenario::ModelKind::ALL {
+        let stale = folder.join(format!("{}.csv", kind.name()));
+        if !written.contains(&stale) && stale.is_file() {
+            std::fs::remove_file(&stale).map_err(|reason| OutputError { path: stale.clone(), reason })?;
+        }
+    }
+    Ok(written)
 }
 
 /// The linear system as JSON: dense row-major matrices `mass`, `gyroscopic`, `stiffness`,

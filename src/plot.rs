@@ -125,7 +125,7 @@ pub fn write_figure(stem: &Path, figure: &Figure) -> Result<Vec<PathBuf>, Output
     register_font();
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
-    let fail = |path: &Path, e: String| OutputError { path: path.to_owned(), source: std::io::Error::other(e) };
+    let fail = |path: &Path, e: String| OutputError { path: path.to_owned(), reason: std::io::Error::other(e) };
 
     let mut text = String::new();
     {
@@ -135,18 +135,13 @@ pub fn write_figure(stem: &Path, figure: &Figure) -> Result<Vec<PathBuf>, Output
     }
     write_atomic(&svg, |w| w.write_all(text.as_bytes()))?;
 
-    let dir = png.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let tmp = tempfile::Builder::new()
-        .prefix(".flexbeam-")
-        .suffix(".png")
-        .tempfile_in(dir)
-        .map_err(|e| OutputError { path: png.clone(), source: e })?;
+    let tmp = crate::output::temporary_beside(&png, ".png")?;
     {
         let root = BitMapBackend::new(tmp.path(), SIZE).into_drawing_area();
         draw(&root, figure).map_err(|e| fail(&png, e))?;
         root.present().map_err(|e| fail(&png, e.to_string()))?;
     }
-    tmp.persist(&png).map_err(|e| OutputError { path: png.clone(), source: e.error })?;
+    tmp.persist(&png).map_err(|e| OutputError { path: png.clone(), reason: e.error })?;
     Ok(vec![png, svg])
 }
 

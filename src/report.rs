@@ -166,7 +166,7 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
     let k = main_point(&study.stiffened);
     let point = study.stiffened.points[k].clone();
     let static_v = |m: usize| study.statics[m].values[2 * k];
-    let crit = |c: Option<f64>| c.map_or("none".to_owned(), |w| format!("{w:.3}"));
+    let crit = |c: Option<f64>| c.map_or("none".to_owned(), number);
     let mut rows = Vec::new();
     for (name, r, statics, critical) in [
         ("stiffened", &study.stiffened, 0, study.critical_stiffened),
@@ -291,18 +291,28 @@ pub enum ConvergenceKind {
     TimeStep,
 }
 
-/// `static.csv` and `static.md` in `dir`.
+/// Rows of an earlier `static.csv` with the same columns, except those at spin rate `omega`:
+/// each `static --omega W` adds its rows (or replaces its own) instead of overwriting the others.
+fn earlier_static_rows(path: &Path, header: &[String], omega: &str) -> Vec<Vec<String>> {
+    let Ok(mut reader) = csv::Reader::from_path(path) else { return vec![] };
+    if !reader.headers().is_ok_and(|h| h.iter().eq(header.iter().map(String::as_str))) {
+        return vec![];
+    }
+    reader.records().filter_map(Result::ok).map(|r| r.iter().map(str::to_owned).collect::<Vec<_>>()).filter(|r: &Vec<String>| r[2] != omega).collect()
+}
+
+/// `static.csv` (rows for every spin rate computed so far, ascending) and `static.md` (this one) in `dir`.
 pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDeflection], points: &[String]) -> Result<Report, OutputError> {
     let mut header = vec!["model".to_owned(), "equation".into(), "omega_rad_s".into(), "stable".into()];
     header.extend(points.iter().flat_map(|p| [format!("{p}_v"), format!("{p}_u")]));
-    let rows: Vec<Vec<String>> = results
-        .iter()
-        .map(|r| {
-            let mut row = vec![r.model.name().into(), r.model.equation().into(), number(omega), r.stable.to_string()];
-            row.extend(r.values.iter().map(|v| number(*v)));
-            row
-        })
-        .collect();
+    let mut rows = earlier_static_rows(&dir.join("static.csv"), &header, &number(omega));
+    rows.extend(results.iter().map(|r| {
+        let mut row = vec![r.model.name().into(), r.model.equation().into(), number(omega), r.stable.to_string()];
+        row.extend(r.values.iter().map(|v| number(*v)));
+        row
+    }));
+    // Stable: the models keep their order within one spin rate.
+    rows.sort_by(|a, b| a[2].parse::<f64>().unwrap_or(f64::NAN).total_cmp(&b[2].parse::<f64>().unwrap_or(f64::NAN)));
     let md_rows: Vec<Vec<String>> = results
         .iter()
         .map(|r| {

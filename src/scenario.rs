@@ -181,8 +181,9 @@ pub struct Scenario {
 /// What is wrong with a scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error("{file}: cannot read: {source}")]
-    Read { file: PathBuf, source: std::io::Error },
+    /// `reason` is part of the message (not an error source, which would print it twice).
+    #[error("{file}: cannot read: {reason}")]
+    Read { file: PathBuf, reason: std::io::Error },
     #[error("{file}: {message}")]
     Parse { file: PathBuf, message: String },
     #[error("{file}: {key}: {problem}")]
@@ -208,10 +209,10 @@ impl Scenario {
         if path.is_dir() {
             return Err(ScenarioError::Read {
                 file: path.to_owned(),
-                source: std::io::Error::other("is a directory, not a scenario file"),
+                reason: std::io::Error::other("is a directory, not a scenario file"),
             });
         }
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { file: path.to_owned(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|reason| ScenarioError::Read { file: path.to_owned(), reason })?;
         let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
         Scenario::from_toml(&text, path, &stem)
     }
@@ -628,14 +629,20 @@ impl Validator<'_> {
     fn output(&self, raw: OutputFile, sim: &Simulation) -> Checked<Output> {
         let sample_dt = match raw.sample_dt {
             Some(s) => self.positive("output.sample_dt", s)?,
-            // 0.01 s when that is a whole number of steps, else every step.
-            None if self.steps_of("", 0.01, sim.dt).is_ok() && sim.dt <= 0.01 => 0.01,
+            // 0.01 s when that is a whole number of steps and of t_end, else every step.
+            None if sim.dt <= 0.01 && self.steps_of("", 0.01, sim.dt).is_ok_and(|every| sim.steps % every == 0) => 0.01,
             None => sim.dt,
         };
         if sample_dt > sim.t_end {
             return Err(self.invalid("output.sample_dt", format!("must not exceed t_end = {} s, got {sample_dt} s", sim.t_end)));
         }
         let sample_every = self.steps_of("output.sample_dt", sample_dt, sim.dt)?;
+        if sim.steps % sample_every != 0 {
+            return Err(self.invalid(
+                "output.sample_dt",
+                format!("must divide t_end = {} s into whole intervals (the last row would miss t_end), got {sample_dt} s", sim.t_end),
+            ));
+        }
         let recovery = match raw.recovery.as_deref() {
             None | Some("second-order") => Recovery::SecondOrder,
             Some("linear") => Recovery::Linear,

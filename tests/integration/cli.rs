@@ -322,3 +322,69 @@ fn exported_matrices_read_back_as_the_cantilever() {
     let bend = DVector::from_fn(n, |i, _| if i % 3 == 1 { ((i / 3 + 1) as f64 * h / l).powi(2) } else { 0.0 });
     assert!((bend.transpose() * &kg * &bend)[(0, 0)] > 0.0, "tension stiffens");
 }
+
+/// What scripts rely on, each once found broken: result files with a normal file's
+/// permissions, a run's folder holding exactly its results, messages said once, negative spin
+/// rates accepted, counts of 0 refused, a sample interval that misses t_end refused.
+#[test]
+fn the_command_line_keeps_its_word() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let file = write_scenario(dir.path(), "s.toml", GOOD);
+    let o = flexbeam(&["run", &file, "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // 0666 less the umask (0022 under CI and cargo), never tempfile's 0600.
+    let mode = std::fs::metadata(out.join("s/full.csv")).unwrap().permissions().mode() & 0o777;
+    assert!(mode & 0o044 != 0, "full.csv is readable by others: mode {mode:o}");
+    // A second run with one model: the first run's reduced.csv is gone.
+    let one = write_scenario(dir.path(), "s.toml", &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"full\"]"));
+    let o = flexbeam(&["run", &one, "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut files: Vec<String> = std::fs::read_dir(out.join("s")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    files.sort();
+    assert_eq!(files, ["full.csv", "summary.json"]);
+
+    for (args, once) in [
+        (vec!["run", "nosuch.toml"], "No such file or directory"),
+        (vec!["run", dir.path().to_str().unwrap()], "is a directory"),
+        (vec!["run", &file, "--out", file.as_str(), "-q"], "Not a directory"),
+    ] {
+        let o = flexbeam(&args);
+        let err = stderr(&o);
+        assert_eq!(err.matches(once).count(), 1, "{args:?}: said once: {err}");
+    }
+
+    // Negative spin rates are numbers, not flags; each static run adds its rows to static.csv.
+    for omega in ["-6", "3"] {
+        let o = flexbeam(&["static", &file, "--omega", omega, "--out", out.to_str().unwrap(), "-q"]);
+        assert_eq!(o.status.code(), Some(0), "--omega {omega}: {}", stderr(&o));
+    }
+    let table = std::fs::read_to_string(out.join("s/static.csv")).unwrap();
+    let omegas: Vec<f64> = table.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect();
+    assert_eq!(omegas, [-6.0, -6.0, -6.0, 3.0, 3.0, 3.0], "{table}");
+    let o = flexbeam(&["modes", &file, "--omega", "-2", "--count", "2", "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+
+    for args in [vec!["compare", "accuracy", file.as_str(), "--max-modes", "0"], vec!["modes", file.as_str(), "--count", "0"]] {
+        let o = flexbeam(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: 0 is refused");
+        assert!(stderr(&o).contains("at least 1"), "{}", stderr(&o));
+    }
+
+    let uneven = write_scenario(dir.path(), "uneven.toml", &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\n[output]\nsample_dt = 0.007"));
+    let o = flexbeam(&["run", &uneven, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("output.sample_dt") && stderr(&o).contains("t_end"), "{}", stderr(&o));
+
+    // Every command's --help describes FILE and --out; compare lists all its studies.
+    for command in ["run", "plan", "static", "modes", "export"] {
+        let help = String::from_utf8_lossy(&flexbeam(&[command, "--help"]).stdout).split_whitespace().collect::<Vec<_>>().join(" ");
+        assert!(help.contains("<FILE> Scenario file (TOML)"), "{command} --help: {help}");
+        assert!(command == "plan" || help.contains("--out <OUT> Results folder"), "{command} --help: {help}");
+    }
+    let help = String::from_utf8_lossy(&flexbeam(&["compare", "--help"]).stdout).into_owned();
+    for study in ["full-vs-reduced", "stiffening", "elements", "accuracy", "dt"] {
+        assert!(help.contains(study), "compare --help lists {study}: {help}");
+    }
+}
