@@ -228,6 +228,7 @@ fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
 
 fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     let mut scenario = Scenario::from_file(file).map_err(Failed::bad_input)?;
+    check_output_folder(out)?;
     let plan = match scenario.auto {
         Some(_) => {
             let plan = plan_of(&scenario, file)?;
@@ -277,7 +278,19 @@ fn load(file: &Path) -> Result<Scenario, Failed> {
     Scenario::from_file(file).map_err(Failed::bad_input)
 }
 
+/// Refuses an output folder that cannot be one (it, or the nearest existing folder above it, is
+/// a file) before any work is done, rather than after a long study.
+fn check_output_folder(out: &Path) -> Result<(), Failed> {
+    let existing = out.ancestors().find(|p| p.as_os_str().is_empty() || p.exists()).unwrap_or(Path::new("."));
+    if !existing.as_os_str().is_empty() && !existing.is_dir() {
+        return Err(Failed::runtime(anyhow::anyhow!("cannot write results under {}: {} is not a folder", out.display(), existing.display())));
+    }
+    Ok(())
+}
+
 fn compare_command(study: &Study, quiet: bool) -> Result<Exit, Failed> {
+    let (Study::FullVsReduced { out, .. } | Study::Stiffening { out, .. } | Study::Elements { out, .. } | Study::Accuracy { out, .. } | Study::Dt { out, .. }) = study;
+    check_output_folder(out)?;
     let report = match study {
         Study::FullVsReduced { files, out } => {
             let scenarios = if files.is_empty() {
@@ -302,7 +315,7 @@ fn compare_command(study: &Study, quiet: bool) -> Result<Exit, Failed> {
         }
         Study::Accuracy { file, max_modes, out } => {
             let scenario = load(file)?;
-            let result = study::accuracy(&scenario, (*max_modes).max(1)).map_err(Failed::runtime)?;
+            let result = study::accuracy(&scenario, *max_modes).map_err(Failed::runtime)?;
             report::accuracy(&out.join(&scenario.name), &scenario, &result).map_err(Failed::runtime)?
         }
         Study::Dt { file, dt, out } => {
@@ -310,7 +323,11 @@ fn compare_command(study: &Study, quiet: bool) -> Result<Exit, Failed> {
             if dt.len() < 2 || dt.windows(2).any(|w| !(w[1] < w[0])) {
                 return Err(Failed::bad_input(anyhow::anyhow!("--dt: give at least two time steps in descending order, got {dt:?}")));
             }
-            let result = study::time_steps(&scenario, dt).map_err(Failed::bad_input)?.map_err(Failed::runtime)?;
+            let in_file = |e: crate::scenario::ScenarioError| match e {
+                crate::scenario::ScenarioError::Invalid { key, problem, .. } => Failed::bad_input(anyhow::anyhow!("{}: {key}: {problem}", file.display())),
+                other => Failed::bad_input(other),
+            };
+            let result = study::time_steps(&scenario, dt).map_err(in_file)?.map_err(Failed::runtime)?;
             report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::TimeStep).map_err(Failed::runtime)?
         }
     };
@@ -341,6 +358,7 @@ fn spin_rate(scenario: &Scenario, omega: Option<f64>) -> Result<f64, Failed> {
 
 fn static_command(file: &Path, omega: Option<f64>, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     let scenario = load(file)?;
+    check_output_folder(out)?;
     let omega = spin_rate(&scenario, omega)?;
     let results = study::steady_spin_study(&scenario, omega).map_err(Failed::runtime)?;
     let points: Vec<String> = (1..=scenario.beams.len()).map(|k| format!("beam{k}_end")).collect();
@@ -366,6 +384,7 @@ fn plan_command(file: &Path, quiet: bool) -> Result<Exit, Failed> {
 
 fn export_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     let scenario = load(file)?;
+    check_output_folder(out)?;
     let full = crate::simulation::FullModel::build(&scenario.with_stiffening(true)).map_err(Failed::runtime)?;
     let path = out.join(&scenario.name).join("matrices.json");
     let value = crate::output::matrices(&full.system);
@@ -394,6 +413,7 @@ fn parse_sweep(text: &str) -> Result<Vec<f64>, Failed> {
 
 fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: usize, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     let scenario = load(file)?;
+    check_output_folder(out)?;
     let omegas = match sweep {
         Some(text) => parse_sweep(text)?,
         None => vec![spin_rate(&scenario, omega)?],

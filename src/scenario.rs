@@ -236,14 +236,17 @@ impl Scenario {
     }
 
     /// The same scenario with time step `dt`; `t_end` and `sample_dt` must stay whole numbers of
-    /// steps (`key` names where dt came from, in errors).
+    /// steps. Errors name `key` (where dt came from) and the scenario's name, not its file.
     pub fn with_dt(&self, dt: f64, key: &str) -> Result<Scenario, ScenarioError> {
         let v = Validator { file: Path::new(&self.name) };
         let dt = v.positive(key, dt)?;
         let mut s = self.clone();
         s.simulation.dt = dt;
-        s.simulation.steps = v.steps_of(key, self.simulation.t_end, dt)?;
-        s.output.sample_every = v.steps_of(key, self.output.sample_dt, dt)?;
+        let divides = |name: &str, value: f64| {
+            v.steps_of(key, value, dt).map_err(|_| v.invalid(key, format!("{dt} s does not divide {name} = {value} s into whole steps")))
+        };
+        s.simulation.steps = divides("simulation.t_end", self.simulation.t_end)?;
+        s.output.sample_every = divides("output.sample_dt", self.output.sample_dt)?;
         Ok(s)
     }
 

@@ -348,7 +348,7 @@ fn the_command_line_keeps_its_word() {
     for (args, once) in [
         (vec!["run", "nosuch.toml"], "No such file or directory"),
         (vec!["run", dir.path().to_str().unwrap()], "is a directory"),
-        (vec!["run", &file, "--out", file.as_str(), "-q"], "Not a directory"),
+        (vec!["run", &file, "--out", file.as_str(), "-q"], "is not a folder"),
     ] {
         let o = flexbeam(&args);
         let err = stderr(&o);
@@ -376,6 +376,17 @@ fn the_command_line_keeps_its_word() {
     let o = flexbeam(&["run", &uneven, "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("output.sample_dt") && stderr(&o).contains("t_end"), "{}", stderr(&o));
+
+    // A time step that does not divide the sample interval is named as such, with the file.
+    let o = flexbeam(&["compare", "dt", &file, "--dt", "0.01,0.004", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("s.toml: --dt: 0.004 s does not divide output.sample_dt = 0.01 s"), "{}", stderr(&o));
+
+    // An output "folder" that is a file is refused before the study runs, naming it.
+    let o = flexbeam(&["compare", "full-vs-reduced", &file, "--out", file.as_str()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("s.toml is not a folder"), "{}", stderr(&o));
+    assert!(!out.join("table2.csv").exists());
 
     // Every command's --help describes FILE and --out; compare lists all its studies.
     for command in ["run", "plan", "static", "modes", "export"] {
