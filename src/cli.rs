@@ -2,7 +2,8 @@
 //!
 //! Exit codes (a contract for scripts): 0 success; 1 a run-time failure (results could not be
 //! written, a solver failed); 2 bad input (arguments or scenario file); 3 a simulation diverged
-//! (its rows up to the divergence are still written).
+//! (its rows up to the divergence are still written); 5 `check` found results that differ from
+//! the golden ones.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -37,6 +38,9 @@ pub enum Exit {
     Failure = 1,
     BadInput = 2,
     Diverged = 3,
+    /// `check` only: the results differ from the golden ones beyond the tolerance, or lack a
+    /// file, column, row or key of them.
+    Differs = 5,
 }
 
 /// A command that failed, with the exit status it maps to.
@@ -103,6 +107,21 @@ enum Command {
         /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+    },
+    /// Compare a run's results folder with golden results: every CSV column and summary.json
+    /// number (timings aside) within |ours - golden| <= atol + rtol |golden|. Exit 5 when not.
+    Check {
+        /// A run's results folder (OUT/<name>/).
+        results: PathBuf,
+        /// The golden results folder (a run's folder, committed).
+        #[arg(long)]
+        against: PathBuf,
+        /// Relative tolerance.
+        #[arg(long, default_value_t = 1e-6)]
+        rtol: f64,
+        /// Absolute tolerance (m for displacements).
+        #[arg(long, default_value_t = 1e-9)]
+        atol: f64,
     },
     /// Natural frequencies of the rotating structure, or a Campbell diagram over a sweep.
     Modes {
@@ -201,6 +220,7 @@ pub fn main() -> ExitCode {
         Command::Static { file, omega, out } => static_command(file, *omega, out, quiet),
         Command::Export { file, out } => export_command(file, out, quiet),
         Command::Plan { file } => plan_command(file, quiet),
+        Command::Check { results, against, rtol, atol } => check_command(results, against, *rtol, *atol, quiet),
         Command::Modes { file, omega, sweep, count, out } => modes_command(file, *omega, sweep.as_deref(), *count, out, quiet),
     };
     match outcome {
@@ -372,6 +392,43 @@ fn plan_of(scenario: &Scenario, file: &Path) -> Result<crate::auto::Plan, Failed
         return Err(Failed::bad_input(anyhow::anyhow!("{}: simulation.model is not \"auto\": there is nothing to plan", file.display())));
     }
     crate::auto::plan(scenario).map_err(Failed::runtime)
+}
+
+fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, quiet: bool) -> Result<Exit, Failed> {
+    if !(rtol >= 0.0 && atol >= 0.0 && rtol.is_finite() && atol.is_finite()) {
+        return Err(Failed::bad_input(anyhow::anyhow!("--rtol and --atol must be finite and >= 0, got {rtol} and {atol}")));
+    }
+    if !results.is_dir() {
+        return Err(Failed::bad_input(anyhow::anyhow!("{}: not a results folder", results.display())));
+    }
+    let report = crate::check::check(results, golden, crate::check::Tolerance { rtol, atol }).map_err(|e| Failed::bad_input(anyhow::anyhow!(e)))?;
+    let mut text = String::new();
+    let compared = report.worst.len();
+    emit!(text, "{} against {}: {} files, {compared} columns and summary numbers, tolerance atol {atol:e} + rtol {rtol:e} |golden|", results.display(), golden.display(), report.files);
+    for problem in &report.problems {
+        emit!(text, "MISSING or DIFFERENT: {problem}");
+    }
+    for w in report.worst.iter().take(10) {
+        if w.excess == 0.0 {
+            emit!(text, " ok {}: identical", w.what);
+            continue;
+        }
+        let at = w.t.map_or(String::new(), |t| format!(" at t = {t} s"));
+        let verdict = if w.excess <= 1.0 { "ok" } else { "OUT" };
+        emit!(text, "{verdict:>3} {}{at}: {} vs golden {} ({:.3} of the tolerance)", w.what, crate::output::number(w.ours), crate::output::number(w.golden), w.excess);
+    }
+    let passed = report.passed();
+    emit!(text, "{}", if passed { "check passed" } else { "check FAILED" });
+    if !quiet {
+        print(&text);
+    }
+    if passed {
+        Ok(Exit::Ok)
+    } else {
+        let outside = report.worst.iter().filter(|w| w.excess > 1.0).count();
+        eprintln!("error: {}: {outside} columns or keys outside the tolerance, {} missing or different", results.display(), report.problems.len());
+        Ok(Exit::Differs)
+    }
 }
 
 fn plan_command(file: &Path, quiet: bool) -> Result<Exit, Failed> {

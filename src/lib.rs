@@ -14,6 +14,7 @@
 pub mod assembly;
 pub mod auto;
 pub mod blocklu;
+pub mod check;
 pub mod cli;
 pub mod element;
 pub mod integrate;

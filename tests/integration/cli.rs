@@ -399,3 +399,53 @@ fn the_command_line_keeps_its_word() {
         assert!(help.contains(study), "compare --help lists {study}: {help}");
     }
 }
+
+/// The example CI script runs a scenario and checks it against the committed golden results:
+/// exit 0. A golden value moved beyond the tolerance, or a column taken away, is exit 5 with
+/// the column and time named.
+#[test]
+fn the_example_ci_script_checks_against_golden_results() {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/ci-check.sh");
+    let o = Command::new("bash").arg(&script).env("FLEXBEAM", env!("CARGO_BIN_EXE_flexbeam")).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("check passed"));
+
+    let dir = tempfile::tempdir().unwrap();
+    let golden = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/golden/right_angle");
+    let o = flexbeam(&["run", &shipped("right_angle.toml"), "--out", dir.path().to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0));
+    let moved = dir.path().join("moved");
+    std::fs::create_dir(&moved).unwrap();
+    for f in ["reduced.csv", "summary.json"] {
+        std::fs::copy(golden.join(f), moved.join(f)).unwrap();
+    }
+    // beam1_end_v at t = 10 s (row 1001) moved by 1 mm; beam2_end_u taken away.
+    let text = std::fs::read_to_string(golden.join("full.csv")).unwrap();
+    let lines: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let mut cells: Vec<String> = l.split(',').map(str::to_owned).collect();
+            if i == 1001 {
+                cells[1] = format!("{:e}", cells[1].parse::<f64>().unwrap() + 1e-3);
+            }
+            cells.truncate(4);
+            cells.join(",")
+        })
+        .collect();
+    std::fs::write(moved.join("full.csv"), lines.join("\n") + "\n").unwrap();
+    let ours = dir.path().join("right_angle");
+    let o = flexbeam(&["check", ours.to_str().unwrap(), "--against", moved.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(5), "{}", stderr(&o));
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(printed.contains("OUT full.csv: beam1_end_v at t = 10 s"), "{printed}");
+    // The results have a column the golden file lacks: not a failure. A looser tolerance passes.
+    let o = flexbeam(&["check", ours.to_str().unwrap(), "--against", moved.to_str().unwrap(), "--atol", "2e-3"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+    // A column of the golden results missing from ours is a failure that names it.
+    let o = flexbeam(&["check", moved.to_str().unwrap(), "--against", ours.to_str().unwrap(), "--atol", "2e-3"]);
+    assert_eq!(o.status.code(), Some(5));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("full.csv: column beam2_end_u is missing"));
+    let o = flexbeam(&["check", ours.to_str().unwrap(), "--against", dir.path().join("nothing").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "a golden folder that is not there is bad input");
+}
