@@ -31,6 +31,32 @@ fn print(text: &str) {
     let _ = std::io::stdout().lock().write_all(text.as_bytes());
 }
 
+/// Where a command's words go: its human text to stdout, or to stderr under `--json` (so that
+/// stdout holds the JSON alone); under `--quiet` nothing but errors and the JSON asked for.
+#[derive(Clone, Copy, Debug)]
+struct Voice {
+    quiet: bool,
+    json: bool,
+}
+
+impl Voice {
+    fn say(self, text: &str) {
+        if self.quiet {
+        } else if self.json {
+            eprint!("{text}");
+        } else {
+            print(text);
+        }
+    }
+
+    /// The command's result as JSON on stdout, when asked for.
+    fn result(self, value: &serde_json::Value) {
+        if self.json {
+            print(&format!("{}\n", serde_json::to_string_pretty(value).expect("JSON values serialise")));
+        }
+    }
+}
+
 /// Exit status for each way a command can end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Exit {
@@ -78,6 +104,9 @@ enum Command {
         /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Print the result as JSON on stdout and nothing else there (the human text goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// Studies: Table 2 timings, stiffening on/off, mesh and time-step convergence, speed against error.
     Compare {
@@ -94,11 +123,17 @@ enum Command {
         /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Print the result as JSON on stdout and nothing else there (the human text goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// For a scenario with simulation.model = "auto": print the chosen model and its estimates.
     Plan {
         /// Scenario file (TOML).
         file: PathBuf,
+        /// Print the result as JSON on stdout and nothing else there (the human text goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// Write the full model's matrices (M, G, K, K_Gj, f_j) as JSON, for other tools.
     Export {
@@ -122,6 +157,9 @@ enum Command {
         /// Absolute tolerance (m for displacements).
         #[arg(long, default_value_t = 1e-9)]
         atol: f64,
+        /// Print the result as JSON on stdout and nothing else there (the human text goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// Natural frequencies of the rotating structure, or a Campbell diagram over a sweep.
     Modes {
@@ -139,6 +177,9 @@ enum Command {
         /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Print the result as JSON on stdout and nothing else there (the human text goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -214,14 +255,15 @@ pub fn main() -> ExitCode {
         }
     };
     let quiet = cli.quiet;
+    let voice = |json: bool| Voice { quiet, json };
     let outcome = match &cli.command {
-        Command::Run { file, out } => run_command(file, out, quiet),
-        Command::Compare { study } => compare_command(study, quiet),
-        Command::Static { file, omega, out } => static_command(file, *omega, out, quiet),
-        Command::Export { file, out } => export_command(file, out, quiet),
-        Command::Plan { file } => plan_command(file, quiet),
-        Command::Check { results, against, rtol, atol } => check_command(results, against, *rtol, *atol, quiet),
-        Command::Modes { file, omega, sweep, count, out } => modes_command(file, *omega, sweep.as_deref(), *count, out, quiet),
+        Command::Run { file, out, json } => run_command(file, out, voice(*json)),
+        Command::Compare { study } => compare_command(study, voice(false)),
+        Command::Static { file, omega, out, json } => static_command(file, *omega, out, voice(*json)),
+        Command::Export { file, out } => export_command(file, out, voice(false)),
+        Command::Plan { file, json } => plan_command(file, voice(*json)),
+        Command::Check { results, against, rtol, atol, json } => check_command(results, against, *rtol, *atol, voice(*json)),
+        Command::Modes { file, omega, sweep, count, out, json } => modes_command(file, *omega, sweep.as_deref(), *count, out, voice(*json)),
     };
     match outcome {
         Ok(exit) => ExitCode::from(exit as u8),
@@ -246,15 +288,13 @@ fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
     bar
 }
 
-fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+fn run_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed> {
     let mut scenario = Scenario::from_file(file).map_err(Failed::bad_input)?;
     check_output_folder(out)?;
     let plan = match scenario.auto {
         Some(_) => {
             let plan = plan_of(&scenario, file)?;
-            if !quiet {
-                print(&plan.describe());
-            }
+            voice.say(&plan.describe());
             scenario = plan.scenario.clone();
             Some(plan)
         }
@@ -267,7 +307,7 @@ fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
             if let Some((_, b)) = bars.last() {
                 b.finish_and_clear();
             }
-            bars.push((kind, progress_bar(quiet, steps, kind.name())));
+            bars.push((kind, progress_bar(voice.quiet, steps, kind.name())));
         }
         bars.last().expect("pushed").1.set_position(step as u64);
     })
@@ -275,23 +315,21 @@ fn run_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
     if let Some((_, b)) = bars.last() {
         b.finish_and_clear();
     }
-    let written = write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
-    if !quiet {
-        print(&render_run(&scenario, &result, &written));
-    }
+    let (written, summary) = write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
+    voice.say(&render_run(&scenario, &result, &written));
+    voice.result(&summary);
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));
     Ok(if diverged { Exit::Diverged } else { Exit::Ok })
 }
 
 /// Prints a study's table and the files it wrote.
-fn print_report(report: &Report, quiet: bool) {
-    if !quiet {
-        let mut text = report.markdown.clone();
-        for path in &report.written {
-            text += &format!("wrote {}\n", path.display());
-        }
-        print(&text);
+fn print_report(report: &Report, voice: Voice) {
+    let mut text = report.markdown.clone();
+    for path in &report.written {
+        text += &format!("wrote {}\n", path.display());
     }
+    voice.say(&text);
+    voice.result(&report.json);
 }
 
 fn load(file: &Path) -> Result<Scenario, Failed> {
@@ -308,7 +346,7 @@ fn check_output_folder(out: &Path) -> Result<(), Failed> {
     Ok(())
 }
 
-fn compare_command(study: &Study, quiet: bool) -> Result<Exit, Failed> {
+fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
     let (Study::FullVsReduced { out, .. } | Study::Stiffening { out, .. } | Study::Elements { out, .. } | Study::Accuracy { out, .. } | Study::Dt { out, .. }) = study;
     check_output_folder(out)?;
     let report = match study {
@@ -351,7 +389,7 @@ fn compare_command(study: &Study, quiet: bool) -> Result<Exit, Failed> {
             report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::TimeStep).map_err(Failed::runtime)?
         }
     };
-    print_report(&report, quiet);
+    print_report(&report, voice);
     Ok(Exit::Ok)
 }
 
@@ -376,14 +414,14 @@ fn spin_rate(scenario: &Scenario, omega: Option<f64>) -> Result<f64, Failed> {
     Ok(w)
 }
 
-fn static_command(file: &Path, omega: Option<f64>, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+fn static_command(file: &Path, omega: Option<f64>, out: &Path, voice: Voice) -> Result<Exit, Failed> {
     let scenario = load(file)?;
     check_output_folder(out)?;
     let omega = spin_rate(&scenario, omega)?;
     let results = study::steady_spin_study(&scenario, omega).map_err(Failed::runtime)?;
     let points: Vec<String> = (1..=scenario.beams.len()).map(|k| format!("beam{k}_end")).collect();
     let report = report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
-    print_report(&report, quiet);
+    print_report(&report, voice);
     Ok(Exit::Ok)
 }
 
@@ -394,7 +432,7 @@ fn plan_of(scenario: &Scenario, file: &Path) -> Result<crate::auto::Plan, Failed
     crate::auto::plan(scenario).map_err(Failed::runtime)
 }
 
-fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, quiet: bool) -> Result<Exit, Failed> {
+fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voice) -> Result<Exit, Failed> {
     if !(rtol >= 0.0 && atol >= 0.0 && rtol.is_finite() && atol.is_finite()) {
         return Err(Failed::bad_input(anyhow::anyhow!("--rtol and --atol must be finite and >= 0, got {rtol} and {atol}")));
     }
@@ -419,9 +457,12 @@ fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, quiet: boo
     }
     let passed = report.passed();
     emit!(text, "{}", if passed { "check passed" } else { "check FAILED" });
-    if !quiet {
-        print(&text);
-    }
+    voice.say(&text);
+    voice.result(&serde_json::json!({
+        "results": results, "golden": golden, "rtol": rtol, "atol": atol, "passed": passed, "files": report.files,
+        "problems": report.problems,
+        "worst": report.worst.iter().map(|w| serde_json::json!({"what": w.what, "t_s": w.t, "ours": w.ours, "golden": w.golden, "excess": w.excess})).collect::<Vec<_>>(),
+    }));
     if passed {
         Ok(Exit::Ok)
     } else {
@@ -431,15 +472,14 @@ fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, quiet: boo
     }
 }
 
-fn plan_command(file: &Path, quiet: bool) -> Result<Exit, Failed> {
+fn plan_command(file: &Path, voice: Voice) -> Result<Exit, Failed> {
     let plan = plan_of(&load(file)?, file)?;
-    if !quiet {
-        print(&plan.describe());
-    }
+    voice.say(&plan.describe());
+    voice.result(&plan.to_json());
     Ok(Exit::Ok)
 }
 
-fn export_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed> {
     let scenario = load(file)?;
     check_output_folder(out)?;
     let full = crate::simulation::FullModel::build(&scenario.with_stiffening(true)).map_err(Failed::runtime)?;
@@ -447,9 +487,7 @@ fn export_command(file: &Path, out: &Path, quiet: bool) -> Result<Exit, Failed> 
     let value = crate::output::matrices(&full.system);
     crate::output::write_atomic(&path, |w| serde_json::to_writer(&mut *w, &value).map_err(std::io::Error::other))
         .map_err(Failed::runtime)?;
-    if !quiet {
-        print(&format!("wrote {} ({} DOFs)\n", path.display(), full.system.order()));
-    }
+    voice.say(&format!("wrote {} ({} DOFs)\n", path.display(), full.system.order()));
     Ok(Exit::Ok)
 }
 
@@ -468,7 +506,7 @@ fn parse_sweep(text: &str) -> Result<Vec<f64>, Failed> {
     Ok((0..n).map(|i| a + i as f64 * step).collect())
 }
 
-fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: usize, out: &Path, quiet: bool) -> Result<Exit, Failed> {
+fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: usize, out: &Path, voice: Voice) -> Result<Exit, Failed> {
     let scenario = load(file)?;
     check_output_folder(out)?;
     let omegas = match sweep {
@@ -481,7 +519,7 @@ fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: us
     let count = count.min(scenario.dofs());
     let study = study::campbell(&scenario, &omegas, count).map_err(Failed::runtime)?;
     let report = report::modes(&out.join(&scenario.name), &scenario, &study).map_err(Failed::runtime)?;
-    print_report(&report, quiet);
+    print_report(&report, voice);
     Ok(Exit::Ok)
 }
 

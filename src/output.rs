@@ -199,8 +199,8 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
 }
 
 /// Writes `DIR/<name>/{full,reduced,nonlinear}.csv` and `summary.json` (with the `auto` section
-/// when flexbeam chose the model); all or nothing.
-pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Option<Value>) -> Result<Vec<PathBuf>, OutputError> {
+/// when flexbeam chose the model); all or nothing. Returns the paths and the summary written.
+pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Option<Value>) -> Result<(Vec<PathBuf>, Value), OutputError> {
     let folder = dir.join(&scenario.name);
     let mut staged = Staged::default();
     for response in &result.responses {
@@ -223,7 +223,7 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Opti
             std::fs::remove_file(&stale).map_err(|reason| OutputError { path: stale.clone(), reason })?;
         }
     }
-    Ok(written)
+    Ok((written, summary))
 }
 
 /// The linear system as JSON: dense row-major matrices `mass`, `gyroscopic`, `stiffness`,

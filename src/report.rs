@@ -15,6 +15,8 @@ use crate::study::{observed_orders, peak_v, AccuracyStudy, Campbell, Level, Stif
 pub struct Report {
     pub markdown: String,
     pub written: Vec<PathBuf>,
+    /// The result as JSON (`--json`), for the commands that offer it; null for the others.
+    pub json: serde_json::Value,
 }
 
 /// A Markdown table.
@@ -138,7 +140,7 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
         figure.series.push(Series::new(label, vec![(r.reduced_s(), r.rel_diff.max(1e-12))], Style::Points));
     }
     written.extend(write_figure(&dir.join("table2"), &figure)?);
-    Ok(Report { markdown: md, written })
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }
 
 /// Index of the beam end that deflects most in `r`.
@@ -211,7 +213,7 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
         figure.markers.push((t, format!(" diverged at {t:.2} s")));
     }
     written.extend(write_figure(&dir.join("stiffening"), &figure)?);
-    Ok(Report { markdown: md, written })
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }
 
 /// `elements.*` or `dt.*` in `dir`: one row per level, figures of the responses and of the
@@ -281,7 +283,7 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
         levels[..levels.len() - 1].iter().map(|l| (l.parameter, l.diff_to_finest[k] / peak)).filter(|p| p.1 > 0.0).collect();
     conv.series.push(Series::new("difference to the finest level", pts, Style::Solid));
     written.extend(write_figure(&dir.join(format!("{stem}_convergence")), &conv)?);
-    Ok(Report { markdown: md, written })
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }
 
 /// Which parameter a convergence study varies.
@@ -333,7 +335,17 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
     md += &markdown(&md_header, &md_rows);
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let written = write_table(dir, "static", &header, &rows, &md)?;
-    Ok(Report { markdown: md, written })
+    let json = serde_json::json!({
+        "scenario": scenario.name,
+        "omega_rad_s": omega,
+        "models": results.iter().map(|r| serde_json::json!({
+            "model": r.model.name(),
+            "equation": r.model.equation(),
+            "stable": r.stable,
+            "points": points.iter().enumerate().map(|(k, p)| (p.clone(), serde_json::json!({"v": r.values[2 * k], "u": r.values[2 * k + 1]}))).collect::<serde_json::Map<_, _>>(),
+        })).collect::<Vec<_>>(),
+    });
+    Ok(Report { markdown: md, written, json })
 }
 
 /// `modes.csv`, `modes.md` and (for a sweep) `campbell.png`/`.svg` in `dir`.
@@ -400,7 +412,26 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
         }
         written.extend(write_figure(&dir.join("campbell"), &figure)?);
     }
-    Ok(Report { markdown: md, written })
+    let spectra = |name: &str, spectra: &[crate::vibration::Spectrum]| -> Vec<serde_json::Value> {
+        spectra
+            .iter()
+            .map(|s| serde_json::json!({
+                "omega_rad_s": s.omega, "model": name, "stable": s.is_stable(), "growth_rate_1_s": s.growth_rate,
+                "frequency_no_coriolis_rad_s": s.without_coriolis, "frequency_rad_s": s.with_coriolis,
+            }))
+            .collect()
+    };
+    let mut all = spectra("stiffened", &study.stiffened);
+    all.extend(spectra("unstiffened", &study.unstiffened));
+    let json = serde_json::json!({
+        "scenario": scenario.name,
+        "critical_speed_rad_s": {"stiffened": study.critical_stiffened, "unstiffened": study.critical_unstiffened},
+        "hub_acceleration": study.hub_acceleration,
+        "critical_hub_acceleration": study.critical_hub_acceleration,
+        "note": study.note,
+        "spectra": all,
+    });
+    Ok(Report { markdown: md, written, json })
 }
 
 /// `accuracy.csv`, `.md`, `.png`, `.svg` in `dir`.
@@ -457,5 +488,5 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
         }
     }
     written.extend(write_figure(&dir.join("accuracy"), &figure)?);
-    Ok(Report { markdown: md, written })
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }

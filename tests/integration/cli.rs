@@ -449,3 +449,40 @@ fn the_example_ci_script_checks_against_golden_results() {
     let o = flexbeam(&["check", ours.to_str().unwrap(), "--against", dir.path().join("nothing").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "a golden folder that is not there is bad input");
 }
+
+/// `--json` on run, plan, static, modes and check: stdout is one JSON document and nothing
+/// else, the human text goes to stderr.
+#[test]
+fn json_on_stdout_and_the_human_text_on_stderr() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let file = write_scenario(dir.path(), "s.toml", GOOD);
+    let auto = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let results = dir.path().join("s");
+    let results = results.to_str().unwrap();
+    for args in [
+        vec!["run", file.as_str(), "--out", out, "--json"],
+        vec!["static", file.as_str(), "--out", out, "--json"],
+        vec!["modes", file.as_str(), "--count", "2", "--out", out, "--json"],
+        vec!["plan", auto.to_str().unwrap(), "--json"],
+        vec!["check", results, "--against", results, "--json"],
+    ] {
+        let o = flexbeam(&args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        let value: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{args:?}: stdout is not JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)));
+        assert!(!stderr(&o).is_empty(), "{args:?}: the human text is on stderr");
+        match args[0] {
+            "run" => assert_eq!(value["models"]["full"]["status"], "ok"),
+            "static" => assert_eq!(value["models"][0]["model"], "stiffened"),
+            "modes" => assert!(value["spectra"][0]["frequency_rad_s"][0].as_f64().unwrap() > 3.7),
+            "plan" => assert_eq!(value["meets_tolerance"], true),
+            _ => assert_eq!(value["passed"], true),
+        }
+    }
+    // The run's JSON is summary.json.
+    let o = flexbeam(&["run", &file, "--out", out, "--json", "-q"]);
+    let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("s/summary.json")).unwrap()).unwrap();
+    assert_eq!(printed, written);
+    assert!(o.stderr.is_empty(), "--quiet: nothing on stderr");
+}
