@@ -58,11 +58,11 @@ fn paper_times(label: &str) -> Option<(f64, f64)> {
 
 /// `table2.csv`, `table2.md` and `table2.png`/`.svg` in `dir`.
 pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
-    let header = ["scenario", "full_dofs", "reduced_modes", "full_s", "reduced_s", "speedup", "max_abs_diff_m", "rel_diff"];
+    let header = ["scenario", "full_dofs", "reduced_modes", "full_s", "reduced_s", "speedup", "max_abs_diff_m", "rel_diff", "status", "diverged_at_s"];
     let csv_rows: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
-            vec![
+            let mut row = vec![
                 r.label.clone(),
                 r.full_dofs.to_string(),
                 r.reduced_size().to_string(),
@@ -71,7 +71,9 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
                 number(r.speedup()),
                 number(r.max_abs_diff_m),
                 number(r.rel_diff),
-            ]
+            ];
+            row.extend(status_columns(&r.status));
+            row
         })
         .collect();
     let md_rows: Vec<Vec<String>> = rows
@@ -97,6 +99,7 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
                 percent(r.rel_diff),
                 paper.map_or("".into(), |p| format!("{} s", p.0)),
                 paper.map_or("".into(), |p| format!("{} s", p.1)),
+                status_text(&r.status),
             ]
         })
         .collect();
@@ -105,7 +108,8 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
          this machine: assembly (mesh, matrices, stiffening solves) is shared; the reduced total adds \
          the modal analysis. The difference is the largest |reduced - full| lateral deflection over \
          the run at the beam end that deflects most, relative to the full model's peak there. The \
-         last two columns are the paper's own times, on its hardware of 2000.\n\n",
+         paper columns are the paper's own times, on its hardware of 2000. A diverged row's times \
+         and difference are those of a run cut short.\n\n",
     );
     md += &markdown(
         &[
@@ -124,6 +128,7 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
             "of peak",
             "paper full",
             "paper reduced",
+            "status",
         ],
         &md_rows,
     );
@@ -136,7 +141,10 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
     );
     figure.log_axes = true;
     for r in rows {
-        let label = format!("{} ({} DOF)", r.label, r.reduced_size());
+        let label = match r.status {
+            Status::Ok => format!("{} ({} DOF)", r.label, r.reduced_size()),
+            ref diverged => format!("{} ({} DOF): {}, cut short", r.label, r.reduced_size(), status_text(diverged)),
+        };
         figure.series.push(Series::new(label, vec![(r.reduced_s(), r.rel_diff.max(1e-12))], Style::Points));
     }
     written.extend(write_figure(&dir.join("table2"), &figure)?);
@@ -152,10 +160,19 @@ fn lateral_series(label: String, r: &Response, k: usize, style: Style) -> Series
     Series::new(label, r.times.iter().copied().zip(r.lateral(k)).collect(), style)
 }
 
-fn status_text(r: &Response) -> String {
-    match &r.status {
+/// For people: `ok` or `diverged at t = 9.17 s`.
+fn status_text(status: &Status) -> String {
+    match status {
         Status::Ok => "ok".into(),
         Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
+    }
+}
+
+/// For scripts, the CSV columns `status` (`ok` or `diverged`) and `diverged_at_s` (empty when ok).
+fn status_columns(status: &Status) -> [String; 2] {
+    match status {
+        Status::Ok => ["ok".into(), String::new()],
+        Status::Diverged { t, .. } => ["diverged".into(), number(*t)],
     }
 }
 
@@ -175,11 +192,8 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
         ("unstiffened", &study.unstiffened, 1, study.critical_unstiffened),
     ] {
         let (lo, hi) = range_v(r, k);
-        let diverged = match r.status {
-            Status::Diverged { t, .. } => number(t),
-            Status::Ok => String::new(),
-        };
-        rows.push(vec![name.into(), status_text(r), diverged, point.clone(), number(lo), number(hi), number(static_v(statics)), crit(critical)]);
+        let [status, diverged] = status_columns(&r.status);
+        rows.push(vec![name.into(), status, diverged, point.clone(), number(lo), number(hi), number(static_v(statics)), crit(critical)]);
     }
     rows.push(vec!["K alone (static)".into(), "static only".into(), "".into(), point.clone(), "".into(), "".into(), number(static_v(2)), "".into()]);
     let header = ["variant", "status", "diverged_at_s", "point", "v_min_m", "v_max_m", "static_v_m", "critical_speed_rad_s"];
@@ -228,7 +242,7 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
         ConvergenceKind::Elements => ("elements", "elements on beam 1", "elements_beam1"),
         ConvergenceKind::TimeStep => ("dt", "dt (s)", "dt_s"),
     };
-    let header = [header0, "dofs", "point", "max_abs_diff_to_finest_m", "rel_diff", "observed_order", "status"];
+    let header = [header0, "dofs", "point", "max_abs_diff_to_finest_m", "rel_diff", "observed_order", "status", "diverged_at_s"];
     let show = |p: f64| match kind {
         ConvergenceKind::Elements => format!("{p:.0}"),
         ConvergenceKind::TimeStep => format!("{p:e}"),
@@ -237,22 +251,16 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
     let mut md_rows = Vec::new();
     for (level, order) in levels.iter().zip(&orders) {
         let d = level.diff_to_finest[k];
-        rows.push(vec![
-            show(level.parameter),
-            level.dofs.to_string(),
-            point.clone(),
-            number(d),
-            number(d / peak),
-            order.map_or(String::new(), number),
-            status_text(&level.response),
-        ]);
+        let mut row = vec![show(level.parameter), level.dofs.to_string(), point.clone(), number(d), number(d / peak), order.map_or(String::new(), number)];
+        row.extend(status_columns(&level.response.status));
+        rows.push(row);
         md_rows.push(vec![
             show(level.parameter),
             level.dofs.to_string(),
             format!("{d:.3e}"),
             percent(d / peak),
             order.map_or("".into(), |o| format!("{o:.2}")),
-            status_text(&level.response),
+            status_text(&level.response.status),
         ]);
     }
     let what = match kind {
@@ -436,12 +444,13 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
 
 /// `accuracy.csv`, `.md`, `.png`, `.svg` in `dir`.
 pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Result<Report, OutputError> {
-    let header = ["model", "label", "dofs", "dt_s", "time_s", "runs", "status", "max_abs_error_m", "rel_error", "late_mean_error_m", "rel_mean_error"];
+    let header = ["model", "label", "dofs", "dt_s", "time_s", "runs", "status", "max_abs_error_m", "rel_error", "late_mean_error_m", "rel_mean_error", "diverged_at_s"];
     let all: Vec<&crate::study::AccuracyRow> = std::iter::once(&study.reference).chain(&study.rows).collect();
     let opt = |x: Option<f64>| x.map_or(String::new(), number);
     let rows: Vec<Vec<String>> = all
         .iter()
         .map(|r| {
+            let [status, diverged_at] = status_columns(&r.status);
             vec![
                 r.model.name().into(),
                 r.label.clone(),
@@ -449,14 +458,12 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
                 number(r.dt),
                 number(r.time_s),
                 r.runs.to_string(),
-                match r.status {
-                    Status::Ok => "ok".into(),
-                    Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
-                },
+                status,
                 opt(r.max_error_m),
                 opt(r.max_error_m.map(|e| e / study.peak_m)),
                 opt(r.mean_error_m),
                 opt(r.mean_error_m.map(|e| e / study.peak_m)),
+                diverged_at,
             ]
         })
         .collect();
@@ -464,7 +471,7 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
         .iter()
         .map(|r| {
             let err = |x: Option<f64>| match (&r.status, x) {
-                (Status::Diverged { t, .. }, _) => format!("diverged at t = {t:.2} s"),
+                (status @ Status::Diverged { .. }, _) => status_text(status),
                 (_, Some(e)) => format!("{e:.2e} m ({})", percent(e / study.peak_m)),
                 (_, None) => String::new(),
             };

@@ -71,6 +71,9 @@ pub struct Table2Row {
     pub max_abs_diff_m: f64,
     /// The same over the full model's peak there.
     pub rel_diff: f64,
+    /// Diverged when either model did (at the earlier time): the times and the difference are
+    /// then those of a run cut short.
+    pub status: Status,
 }
 
 impl Table2Row {
@@ -123,6 +126,15 @@ pub fn full_vs_reduced(label: &str, scenario: &Scenario) -> Result<Table2Row, Si
         point: full_response.points[k].clone(),
         max_abs_diff_m: diff,
         rel_diff: diff / peaks[k],
+        status: [&full_response.status, &reduced_response.status]
+            .into_iter()
+            .filter(|s| matches!(s, Status::Diverged { .. }))
+            .min_by(|a, b| match (a, b) {
+                (Status::Diverged { t: x, .. }, Status::Diverged { t: y, .. }) => x.total_cmp(y),
+                _ => std::cmp::Ordering::Equal,
+            })
+            .cloned()
+            .unwrap_or(Status::Ok),
     })
 }
 

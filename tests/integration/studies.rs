@@ -56,6 +56,7 @@ fn table2_reduced_is_faster_and_its_error_is_honest() {
     assert!((rel[3] - 0.049).abs() < 0.003, "10 m + 2 m with 3 modes: {}", rel[3]);
     assert!(rel[4] < 1e-3 && rel[5] < 1e-3, "{rel:?}");
     assert_eq!(rows[0]["full_dofs"], "60");
+    assert!(rows.iter().all(|r| r["status"] == "ok" && r["diverged_at_s"].is_empty()), "{rows:?}");
     assert_eq!(rows[5]["reduced_modes"], "5");
     let md = std::fs::read_to_string(out.path().join("table2.md")).unwrap();
     assert!(md.contains("713.2 s") && md.contains("paper"), "the paper's times are shown, labelled");
@@ -123,7 +124,7 @@ fn stiffening_study_reports_the_unstiffened_divergence() {
     let rows = read_csv(&out.path().join("straight_10m/stiffening.csv"));
     assert_eq!(rows.len(), 3);
     assert_eq!(rows[0]["status"], "ok");
-    assert!(rows[1]["status"].starts_with("diverged at t = "), "{:?}", rows[1]);
+    assert_eq!(rows[1]["status"], "diverged", "{:?}", rows[1]);
     let t = num(&rows[1], "diverged_at_s");
     assert!(t > 8.0 && t < 15.0, "diverged at {t}");
     assert!((num(&rows[0], "v_min_m") + 0.574).abs() < 1e-3);
@@ -187,7 +188,8 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
         assert!(num(r, "rel_error") < 1e-3, "{}: {}", r["label"], r["rel_error"]);
     }
     let unstiffened = find("full, unstiffened, dt = 1e-3");
-    assert!(unstiffened["status"].starts_with("diverged"), "{unstiffened:?}");
+    assert_eq!(unstiffened["status"], "diverged", "{unstiffened:?}");
+    assert!((num(unstiffened, "diverged_at_s") - 9.17).abs() < 0.05, "{unstiffened:?}");
     assert!(unstiffened["max_abs_error_m"].is_empty(), "no error is claimed for a diverged model");
     // More modes never make the reduced model much worse (25 % allows the wiggle between 5 and
     // 6 modes measured here), and three modes are within 0.2 %.
@@ -210,4 +212,21 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     }
     assert_figure(&out.path().join("straight_10m/accuracy"));
     crate::common::assert_readme_block_is("accuracy", &std::fs::read_to_string(out.path().join("straight_10m/accuracy.md")).unwrap());
+}
+
+/// A diverging scenario in Table 2 is marked, not shown as a normal row: status `diverged` with
+/// its time in the CSV, the status in the table and the figure's legend.
+#[test]
+fn table2_marks_a_diverging_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(shipped("straight_10m.toml")).unwrap().replace("stiffening = true", "stiffening = false");
+    let file = dir.path().join("unstiffened.toml");
+    std::fs::write(&file, text).unwrap();
+    let printed = flexbeam(&["compare", "full-vs-reduced", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]);
+    let rows = read_csv(&dir.path().join("table2.csv"));
+    assert_eq!(rows[0]["status"], "diverged");
+    assert!(num(&rows[0], "diverged_at_s") > 8.0, "{:?}", rows[0]);
+    assert!(printed.contains("diverged at t = "), "{printed}");
+    let svg = std::fs::read_to_string(dir.path().join("table2.svg")).unwrap();
+    assert!(svg.contains("cut short"), "the figure marks the diverged row");
 }
