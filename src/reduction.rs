@@ -22,17 +22,6 @@ pub struct ModalBasis {
     pub corrections: usize,
 }
 
-impl ModalBasis {
-    /// Size of the reduced model.
-    pub fn len(&self) -> usize {
-        self.shapes.ncols()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
-
 /// The `modes` lowest modes of `K phi = omega^2 M phi`.
 pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, EigenError> {
     let pairs = lowest_eigenpairs(&system.stiffness, &system.mass, modes)?;
@@ -54,10 +43,8 @@ pub fn add_static_corrections(system: &LinearSystem, basis: ModalBasis, loads: [
     for j in (0..LOAD_TERMS).filter(|&j| loads[j]) {
         let mut x = system.loads[j].clone();
         lu.solve_in_place(&mut x);
+        // A zero (or non-finite) response fails the norm test below and is dropped.
         let norm0 = system.mass.bilinear(&x, &x).sqrt();
-        if !(norm0 > 0.0) {
-            continue;
-        }
         for _ in 0..2 {
             for phi in &columns {
                 m_x.fill(0.0);
