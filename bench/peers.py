@@ -104,8 +104,13 @@ def numpy_newmark(beams, dt):
     subprocess.run([FLEXBEAM, "export", path, "--out", d, "-q"], check=True)
     with open(os.path.join(d, "peer", "matrices.json")) as f:
         m = json.load(f)
-    M, G, K = (np.array(m[k]) for k in ("mass", "gyroscopic", "stiffness"))
-    KG = [np.array(x) for x in m["geometric"]]
+    def dense(a):  # matrices.json holds sparse (i, j, v) triplets
+        d = np.zeros((a["rows"], a["cols"]))
+        np.add.at(d, (np.array(a["i"], dtype=int), np.array(a["j"], dtype=int)), np.array(a["v"]))
+        return d
+
+    M, G, K = (dense(m[k]) for k in ("mass", "gyroscopic", "stiffness"))
+    KG = [dense(x) for x in m["geometric"]]
     F = [np.array(x) for x in m["loads"]]
     tip_v = 3 * beams[0][2] - 2  # v DOF of the end node of beam 1 (along a1)
 

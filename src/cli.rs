@@ -482,9 +482,16 @@ fn plan_command(file: &Path, voice: Voice) -> Result<Exit, Failed> {
 fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed> {
     let scenario = load(file)?;
     check_output_folder(out)?;
+    let bytes = scenario.dofs() as f64 * crate::output::EXPORT_BYTES_PER_DOF;
+    if bytes > 4.0 * 1024.0 * 1024.0 * 1024.0 {
+        return Err(Failed::bad_input(anyhow::anyhow!(
+            "{}: {} DOFs would make matrices.json about {:.1} GiB; export a coarser mesh",
+            file.display(), scenario.dofs(), bytes / (1024.0 * 1024.0 * 1024.0)
+        )));
+    }
     let full = crate::simulation::FullModel::build(&scenario.with_stiffening(true)).map_err(Failed::runtime)?;
     let path = out.join(&scenario.name).join("matrices.json");
-    let value = crate::output::matrices(&full.system);
+    let value = crate::output::matrices(&full.structure, &full.system);
     crate::output::write_atomic(&path, |w| serde_json::to_writer(&mut *w, &value).map_err(std::io::Error::other))
         .map_err(Failed::runtime)?;
     voice.say(&format!("wrote {} ({} DOFs)\n", path.display(), full.system.order()));

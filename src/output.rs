@@ -226,20 +226,49 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Opti
     Ok((written, summary))
 }
 
-/// The linear system as JSON: dense row-major matrices `mass`, `gyroscopic`, `stiffness`,
-/// `geometric` (four, for c = (a_A1, a_A2, omega', omega^2)) and the four `loads`.
-pub fn matrices(system: &crate::assembly::LinearSystem) -> Value {
-    let dense = |m: &crate::linalg::BandMatrix| -> Value {
-        let d = m.to_dense();
-        json!((0..d.nrows()).map(|i| (0..d.ncols()).map(|j| d[(i, j)]).collect::<Vec<f64>>()).collect::<Vec<_>>())
+/// Bytes of `matrices.json` per DOF, about: nine band matrices of up to 11 entries a row, each
+/// entry three numbers of up to 25 characters; and four load vectors.
+pub const EXPORT_BYTES_PER_DOF: f64 = 9.0 * 11.0 * 3.0 * 25.0 + 4.0 * 25.0;
+
+/// The linear system as JSON, sparse: each matrix in coordinate form `{"rows", "cols", "i", "j",
+/// "v"}` (0-based, zeros left out), the four `loads`, and the DOF map: `dofs[k]` = the node
+/// and component (`u`, `v` hub components, `phi` rotation) of DOF k, `nodes[n]` = node n's
+/// undeformed position in the hub frame (node 0 is the clamped root, which has no DOFs).
+pub fn matrices(structure: &crate::structure::Structure, system: &crate::assembly::LinearSystem) -> Value {
+    let sparse = |m: &crate::linalg::BandMatrix| -> Value {
+        let n = m.order();
+        let (kl, ku) = m.bandwidths();
+        let (mut i, mut j, mut v) = (vec![], vec![], vec![]);
+        for row in 0..n {
+            for col in row.saturating_sub(kl)..(row + ku + 1).min(n) {
+                let x = m.get(row, col);
+                if x != 0.0 {
+                    i.push(row);
+                    j.push(col);
+                    v.push(x);
+                }
+            }
+        }
+        json!({"rows": n, "cols": n, "i": i, "j": j, "v": v})
     };
+    let mut nodes = vec![[0.0, 0.0]];
+    nodes.extend(structure.elements().iter().map(|e| e.position(e.length)));
+    let dofs: Vec<Value> = (0..system.order())
+        .map(|k| {
+            let component = ["u", "v", "phi"][k % crate::structure::NODE_DOFS];
+            json!({"node": k / crate::structure::NODE_DOFS + 1, "component": component})
+        })
+        .collect();
     json!({
         "dofs": system.order(),
         "equation": "M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j, c = (a_A1, a_A2, omega', omega^2)",
-        "mass": dense(&system.mass),
-        "gyroscopic": dense(&system.gyroscopic),
-        "stiffness": dense(&system.stiffness),
-        "geometric": system.geometric.as_ref().map(|kg| kg.iter().map(dense).collect::<Vec<_>>()),
+        "format": "sparse coordinate (i, j, v), 0-based",
+        "dof_map": dofs,
+        "nodes": nodes,
+        "mass": sparse(&system.mass),
+        "gyroscopic": sparse(&system.gyroscopic),
+        "stiffness": sparse(&system.stiffness),
+        "geometric": system.geometric.as_ref().map(|kg| kg.iter().map(sparse).collect::<Vec<_>>()),
         "loads": system.loads,
     })
 }

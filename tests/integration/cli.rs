@@ -289,13 +289,24 @@ fn exported_matrices_read_back_as_the_cantilever() {
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m/matrices.json")).unwrap()).unwrap();
     let n = json["dofs"].as_u64().unwrap() as usize;
     assert_eq!(n, 60);
-    let matrix = |v: &serde_json::Value| DMatrix::from_fn(n, n, |i, j| v[i][j].as_f64().unwrap());
+    // Sparse coordinate form: (i, j, v) triplets, 0-based.
+    let matrix = |m: &serde_json::Value| {
+        assert_eq!((m["rows"].as_u64(), m["cols"].as_u64()), (Some(n as u64), Some(n as u64)));
+        let mut d = DMatrix::zeros(n, n);
+        for ((i, j), v) in m["i"].as_array().unwrap().iter().zip(m["j"].as_array().unwrap()).zip(m["v"].as_array().unwrap()) {
+            d[(i.as_u64().unwrap() as usize, j.as_u64().unwrap() as usize)] += v.as_f64().unwrap();
+        }
+        d
+    };
     let vector = |v: &serde_json::Value| DVector::from_fn(n, |i, _| v[i].as_f64().unwrap());
     let (m, g, k) = (matrix(&json["mass"]), matrix(&json["gyroscopic"]), matrix(&json["stiffness"]));
     assert!((&m - m.transpose()).abs().max() < 1e-12 && (&k - k.transpose()).abs().max() < 1e-6 && (&g + g.transpose()).abs().max() < 1e-12);
     let (rho, ei, l) = (1.2_f64, 14000.0_f64, 10.0_f64);
     let h = l / 20.0;
     let tip = n - 3;
+    // The DOF map: the tip node's (u, v, phi) are the last three DOFs, at x = 10 m.
+    assert_eq!(json["dof_map"][tip + 1], serde_json::json!({"node": 20, "component": "v"}));
+    assert_eq!(json["nodes"][20], serde_json::json!([10.0, 0.0]));
     // A tip force P: v = P L^3 / (3 EI), phi = P L^2 / (2 EI), exact for Hermite elements.
     let mut force = DVector::zeros(n);
     force[tip + 1] = 100.0;
@@ -485,4 +496,16 @@ fn json_on_stdout_and_the_human_text_on_stderr() {
     let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("s/summary.json")).unwrap()).unwrap();
     assert_eq!(printed, written);
     assert!(o.stderr.is_empty(), "--quiet: nothing on stderr");
+}
+
+/// The 2000-element model exports in a moment (sparse, a few MB), where dense matrices would
+/// have needed gigabytes.
+#[test]
+fn export_of_a_large_model_is_sparse() {
+    let out = tempfile::tempdir().unwrap();
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard/size_2000.toml");
+    let o = flexbeam(&["export", file.to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let bytes = std::fs::metadata(out.path().join("size_2000/matrices.json")).unwrap().len();
+    assert!(bytes < 20_000_000, "{bytes} bytes");
 }
