@@ -161,6 +161,32 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A design sweep: the scenario with keys set to every point of a grid, each point validated
+    /// and run on its own, in parallel; writes OUT/<name>/sweep.csv, sweep_times.csv, sweep.json,
+    /// sweep.md and sweep.png/.svg.
+    Sweep {
+        /// Scenario file (TOML): the base of every point (not with --merge).
+        #[arg(required_unless_present = "merge")]
+        file: Option<PathBuf>,
+        /// KEY=VALUES: a scenario key (motion.omega_s, beam[2].length, simulation.modes, ...) and
+        /// its values, start:stop:step (stop included when on the grid) or a comma list.
+        /// Repeat for a Cartesian product; the first varies slowest.
+        #[arg(long = "set", value_name = "KEY=VALUES", allow_hyphen_values = true)]
+        set: Vec<String>,
+        /// Parallel jobs [default: every core].
+        #[arg(long, value_parser = at_least_one)]
+        jobs: Option<usize>,
+        /// I/N: run every N-th point from the I-th (1-based), for job arrays; merge the shards
+        /// with --merge.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Join the shards' folders (each OUT/<name>/ of a --shard run) into one sweep.
+        #[arg(long, num_args = 1.., conflicts_with_all = ["file", "set", "shard"])]
+        merge: Vec<PathBuf>,
+        /// Results folder: files go to OUT/<scenario name>/.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
     /// Natural frequencies of the rotating structure, or a Campbell diagram over a sweep.
     Modes {
         /// Scenario file (TOML).
@@ -262,6 +288,10 @@ pub fn main() -> ExitCode {
         Command::Static { file, omega, out, json } => static_command(file, *omega, out, voice(*json)),
         Command::Export { file, out } => export_command(file, out, voice(false)),
         Command::Plan { file, json } => plan_command(file, voice(*json)),
+        Command::Sweep { file, set, jobs, shard, merge, out } => match file {
+            Some(file) => sweep_command(file, set, *jobs, shard.as_deref(), out, voice(false)),
+            None => merge_command(merge, out, voice(false)),
+        },
         Command::Check { results, against, rtol, atol, json } => check_command(results, against, *rtol, *atol, voice(*json)),
         Command::Modes { file, omega, sweep, count, out, json } => modes_command(file, *omega, sweep.as_deref(), *count, out, voice(*json)),
     };
@@ -470,6 +500,95 @@ fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voi
         eprintln!("error: {}: {outside} columns or keys outside the tolerance, {} missing or different", results.display(), report.problems.len());
         Ok(Exit::Differs)
     }
+}
+
+/// Parses `--shard I/N`.
+fn parse_shard(text: Option<&str>) -> Result<(usize, usize), Failed> {
+    let Some(text) = text else { return Ok((1, 1)) };
+    let bad = || Failed::bad_input(anyhow::anyhow!("--shard {text:?}: expected I/N with 1 <= I <= N, e.g. 2/8"));
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if i == 0 || i > n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+fn sweep_command(file: &Path, set: &[String], jobs: Option<usize>, shard: Option<&str>, out: &Path, voice: Voice) -> Result<Exit, Failed> {
+    use crate::sweep::{grid, header, row, sweep, Parameter};
+    if set.is_empty() {
+        return Err(Failed::bad_input(anyhow::anyhow!("sweep: give at least one --set KEY=VALUES")));
+    }
+    let parameters: Vec<Parameter> = set.iter().map(|s| Parameter::parse(s)).collect::<Result<_, _>>().map_err(|e| Failed::bad_input(anyhow::anyhow!(e)))?;
+    let shard = parse_shard(shard)?;
+    let text = std::fs::read_to_string(file).map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: cannot read: {e}", file.display())))?;
+    let base: toml::Value = toml::from_str(&text).map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: {}", file.display(), e.to_string().trim_end())))?;
+    let stem = file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
+    let name = base.get("name").and_then(toml::Value::as_str).map_or(stem.clone(), str::to_owned);
+    check_output_folder(out)?;
+    let beams = base.get("beam").and_then(toml::Value::as_array).map_or(0, Vec::len);
+    let ends: Vec<String> = (1..=beams).map(|k| format!("beam{k}_end")).collect();
+    let total = grid(&parameters).len();
+    let mine = (0..total).filter(|i| i % shard.1 == shard.0 - 1).count();
+    let bar = progress_bar(voice.quiet, mine as u64, "sweep");
+    bar.set_style(ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} points {eta}").expect("valid template").progress_chars("=> "));
+    let tick = || bar.inc(1);
+    let results = match jobs {
+        Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(Failed::runtime)?.install(|| sweep(&base, &parameters, shard, file, &stem, &tick)),
+        None => sweep(&base, &parameters, shard, file, &stem, &tick),
+    };
+    bar.finish_and_clear();
+    let rows: Vec<Vec<String>> = results.iter().map(|r| row(r, ends.len())).collect();
+    let times: Vec<Vec<String>> = results.iter().map(|r| vec![r.index.to_string(), crate::output::number(r.time_s)]).collect();
+    let meta = report::sweep_meta(&name, &parameters, &ends, total, shard);
+    let report = report::sweep(&out.join(&name), &meta, &header(&parameters, &ends), &rows, &times).map_err(Failed::runtime)?;
+    print_report(&report, voice);
+    Ok(Exit::Ok)
+}
+
+/// `sweep --merge DIR...`: the shards' rows joined in grid order, into the `sweep.csv` one run
+/// would have written.
+fn merge_command(dirs: &[PathBuf], out: &Path, voice: Voice) -> Result<Exit, Failed> {
+    check_output_folder(out)?;
+    let bad = |m: String| Failed::bad_input(anyhow::anyhow!(m));
+    let (mut header, mut meta): (Option<Vec<String>>, Option<serde_json::Value>) = (None, None);
+    let (mut rows, mut times): (Vec<Vec<String>>, Vec<Vec<String>>) = (vec![], vec![]);
+    for dir in dirs {
+        let read_csv = |name: &str| -> Result<(Vec<String>, Vec<Vec<String>>), Failed> {
+            let path = dir.join(name);
+            let mut reader = csv::Reader::from_path(&path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+            let h = reader.headers().map_err(|e| bad(format!("{}: {e}", path.display())))?.iter().map(str::to_owned).collect();
+            let rows = reader.records().map(|r| r.map(|r| r.iter().map(str::to_owned).collect())).collect::<Result<_, _>>().map_err(|e| bad(format!("{}: {e}", path.display())))?;
+            Ok((h, rows))
+        };
+        let meta_path = dir.join("sweep.json");
+        let m: serde_json::Value = std::fs::read_to_string(&meta_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(|| bad(format!("{}: not a sweep's folder (no readable sweep.json)", dir.display())))?;
+        let (h, r) = read_csv("sweep.csv")?;
+        let (_, t) = read_csv("sweep_times.csv")?;
+        let same = |a: &serde_json::Value, b: &serde_json::Value| a["scenario"] == b["scenario"] && a["parameters"] == b["parameters"] && a["points"] == b["points"];
+        if meta.as_ref().is_some_and(|m0| !same(m0, &m)) || header.as_ref().is_some_and(|h0| *h0 != h) {
+            return Err(bad(format!("{}: a shard of another sweep (scenario, parameters or columns differ)", dir.display())));
+        }
+        header.get_or_insert(h);
+        meta.get_or_insert(m);
+        rows.extend(r);
+        times.extend(t);
+    }
+    let (Some(header), Some(mut meta)) = (header, meta) else { return Err(bad("--merge: no folders given".into())) };
+    let index = |r: &Vec<String>| r[0].parse::<usize>().unwrap_or(usize::MAX);
+    rows.sort_by_key(index);
+    times.sort_by_key(index);
+    let total = meta["points"].as_u64().unwrap_or(0) as usize;
+    let have: Vec<usize> = rows.iter().map(index).collect();
+    if have != (0..total).collect::<Vec<_>>() {
+        let missing: Vec<usize> = (0..total).filter(|i| !have.contains(i)).take(10).collect();
+        return Err(bad(format!("--merge: the shards hold {} of the {total} points (missing {missing:?}, or some twice)", rows.len())));
+    }
+    meta["shard"] = serde_json::json!([1, 1]);
+    let name = meta["scenario"].as_str().unwrap_or("sweep").to_owned();
+    let report = report::sweep(&out.join(name), &meta, &header, &rows, &times).map_err(Failed::runtime)?;
+    print_report(&report, voice);
+    Ok(Exit::Ok)
 }
 
 fn plan_command(file: &Path, voice: Voice) -> Result<Exit, Failed> {

@@ -32,4 +32,5 @@ pub mod statics;
 pub mod stiffening;
 pub mod structure;
 pub mod study;
+pub mod sweep;
 pub mod vibration;

@@ -497,3 +497,90 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
     written.extend(write_figure(&dir.join("accuracy"), &figure)?);
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }
+
+/// What a sweep wrote beside its rows: the parameters and the grid's size, so that shards can
+/// be merged and checked complete.
+pub fn sweep_meta(name: &str, parameters: &[crate::sweep::Parameter], ends: &[String], total: usize, shard: (usize, usize)) -> serde_json::Value {
+    serde_json::json!({
+        "scenario": name,
+        "parameters": parameters.iter().map(|p| serde_json::json!({"key": p.key, "values": p.values.iter().map(|v| v.to_string()).collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        "ends": ends,
+        "points": total,
+        "shard": [shard.0, shard.1],
+    })
+}
+
+/// `sweep.csv` (the rows, in grid order), `sweep_times.csv` (each point's wall-clock),
+/// `sweep.json` (the grid), `sweep.md` and, for numeric parameters, `sweep.png`/`.svg`, in `dir`.
+/// `rows` and `times` are already formatted: they may come from shards being merged.
+pub fn sweep(dir: &Path, meta: &serde_json::Value, header: &[String], rows: &[Vec<String>], times: &[Vec<String>]) -> Result<Report, OutputError> {
+    let mut staged = crate::output::Staged::default();
+    staged.add(&dir.join("sweep.csv"), |w| write_csv(w, header, rows.iter().cloned()))?;
+    staged.add(&dir.join("sweep_times.csv"), |w| write_csv(w, &["point".to_owned(), "time_s".to_owned()], times.iter().cloned()))?;
+    staged.add(&dir.join("sweep.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, meta)?;
+        writeln!(w)
+    })?;
+    let column = |name: &str| header.iter().position(|h| h == name);
+    let status = column("status").expect("sweep header has a status");
+    let counts = ["ok", "diverged", "invalid", "failed"].map(|w| (w, rows.iter().filter(|r| r[status] == w).count()));
+    let parameters: Vec<String> = meta["parameters"].as_array().map_or(vec![], |a| a.iter().filter_map(|p| p["key"].as_str().map(str::to_owned)).collect());
+    let total_s: f64 = times.iter().filter_map(|t| t[1].parse::<f64>().ok()).sum();
+    let mut md = format!(
+        "{}: sweep over {} ({} points: {}). Per beam end the min, max and late mean (last sixth of \
+         the run) of the lateral deflection v (m), and the lowest rotating frequency at the final \
+         spin; {} of computing in all (`sweep_times.csv`).\n\n",
+        meta["scenario"].as_str().unwrap_or(""),
+        parameters.join(", "),
+        rows.len(),
+        counts.iter().filter(|c| c.1 > 0).map(|(w, n)| format!("{n} {w}")).collect::<Vec<_>>().join(", "),
+        crate::output::duration(total_s),
+    );
+    const SHOWN: usize = 200;
+    let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
+    md += &markdown(&header_refs, &rows.iter().take(SHOWN).cloned().collect::<Vec<_>>());
+    if rows.len() > SHOWN {
+        md += &format!("\n(the first {SHOWN} of {} rows; all are in sweep.csv)\n", rows.len());
+    }
+    staged.add(&dir.join("sweep.md"), |w| w.write_all(md.as_bytes()))?;
+    let mut written = staged.commit()?;
+
+    // Lines over the first parameter: each beam end's largest |v|, one curve per value of the
+    // second parameter when there is one.
+    let x_col = column(parameters.first().map_or("", String::as_str));
+    let numeric = |r: &Vec<String>, c: usize| r[c].parse::<f64>().ok();
+    if let Some(x) = x_col.filter(|&x| rows.iter().all(|r| numeric(r, x).is_some())) {
+        let ends: Vec<String> = meta["ends"].as_array().map_or(vec![], |a| a.iter().filter_map(|e| e.as_str().map(str::to_owned)).collect());
+        let second = parameters.get(1).and_then(|p| column(p));
+        let mut groups: Vec<String> = vec![];
+        for r in rows {
+            let g = second.map_or(String::new(), |c| r[c].clone());
+            if !groups.contains(&g) {
+                groups.push(g);
+            }
+        }
+        let mut figure = Figure::new(
+            format!("{}: largest |v| at each beam end over {}", meta["scenario"].as_str().unwrap_or(""), parameters[0]),
+            parameters[0].clone(),
+            "largest |v| (m)",
+        );
+        for (e, end) in ends.iter().enumerate() {
+            let (lo, hi) = (column(&format!("{end}_v_min")), column(&format!("{end}_v_max")));
+            let (Some(lo), Some(hi)) = (lo, hi) else { continue };
+            for (g, group) in groups.iter().enumerate() {
+                let points: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| second.is_none_or(|c| &r[c] == group) && r[status] == "ok")
+                    .filter_map(|r| Some((numeric(r, x)?, numeric(r, lo)?.abs().max(numeric(r, hi)?.abs()))))
+                    .collect();
+                let label = match second {
+                    Some(_) => format!("{end}, {} = {group}", parameters[1]),
+                    None => end.clone(),
+                };
+                figure.series.push(Series::new(label, points, if e == 0 { Style::Solid } else { Style::Dashed }).colored(g));
+            }
+        }
+        written.extend(write_figure(&dir.join("sweep"), &figure)?);
+    }
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+}

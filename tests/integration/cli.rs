@@ -509,3 +509,72 @@ fn export_of_a_large_model_is_sparse() {
     let bytes = std::fs::metadata(out.path().join("size_2000/matrices.json")).unwrap().len();
     assert!(bytes < 20_000_000, "{bytes} bytes");
 }
+
+/// `sweep`: one row per grid point in grid order, a bad point is a row with its message, the
+/// numbers are those of a plain run of that point, the rows do not depend on the number of jobs,
+/// and shards merged give the same bytes as one run.
+#[test]
+fn sweep_rows_shards_and_merge() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = write_scenario(dir.path(), "s.toml", GOOD);
+    let out = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let sets = ["--set", "motion.omega_s=2:6:2", "--set", "beam[1].length=5,-1,10"];
+    let sweep = |extra: &[&str], to: &str| {
+        let mut args = vec!["sweep", base.as_str()];
+        args.extend(sets);
+        args.extend(extra);
+        args.extend(["--out", to]);
+        let o = flexbeam(&args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        assert!(o.stderr.is_empty(), "silent on stderr in a pipe: {}", stderr(&o));
+        std::fs::read(PathBuf::from(to).join("s/sweep.csv")).unwrap()
+    };
+    let one = sweep(&["--jobs", "1", "-q"], &out("one"));
+    let two = sweep(&["--jobs", "2", "-q"], &out("two"));
+    assert!(one == two, "sweep.csv does not depend on the number of jobs");
+    let text = String::from_utf8(one.clone()).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.splitn(11, ',').collect()).collect();
+    // point, omega_s, length, status, model, diverged_at_s, beam1_end v min/max/late mean,
+    // lowest frequency, message.
+    assert_eq!(rows.len(), 9, "3 x 3 points");
+    assert_eq!((rows[1][1], rows[1][2]), ("2", "-1"), "the first parameter varies slowest");
+    assert_eq!(rows[1][3], "invalid");
+    assert!(rows[1][10].contains("beam[1].length") && rows[1][10].contains("must be positive"), "{:?}", rows[1]);
+    // Point 5 (omega_s = 4, 10 m) is the base scenario at 4 rad/s: its row is a plain run's.
+    let plain = write_scenario(dir.path(), "p.toml", &GOOD.replace("omega_s = 6.0", "omega_s = 4.0"));
+    let o = flexbeam(&["run", &plain, "--out", &out("plain"), "--json", "-q"]);
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v_min: f64 = rows[5][6].parse().unwrap();
+    assert_eq!((rows[5][3], rows[5][4]), ("ok", "full"));
+    // (sweep.csv has ten significant digits)
+    assert!((v_min - summary["models"]["full"]["points"]["beam1_end"]["v_min"].as_f64().unwrap()).abs() < 1e-9 * v_min.abs(), "{:?}", rows[5]);
+    // The lowest rotating frequency at the final spin (the spin-up's rate at t_end = 2 s) is
+    // modes' first there (with Coriolis).
+    let (os, ts, t) = (4.0_f64, 15.0_f64, 2.0_f64);
+    let final_spin = os / ts * (t - ts / (2.0 * std::f64::consts::PI) * (2.0 * std::f64::consts::PI * t / ts).sin());
+    let o = flexbeam(&["modes", &plain, "--omega", &final_spin.to_string(), "--count", "1", "--out", &out("plain"), "--json", "-q"]);
+    let modes: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f: f64 = rows[5][9].parse().unwrap();
+    assert!((f - modes["spectra"][0]["frequency_rad_s"][0].as_f64().unwrap()).abs() < 1e-9 * f);
+    // Shards, merged, are the single run byte for byte; the timings are kept apart.
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        sweep(&["--shard", &shard, "-q"], &out(&format!("shard{i}")));
+    }
+    let shards: Vec<String> = (1..=3).map(|i| out(&format!("shard{i}/s"))).collect();
+    let mut args = vec!["sweep", "--merge"];
+    args.extend(shards.iter().map(String::as_str));
+    let merged = out("merged");
+    args.extend(["--out", merged.as_str(), "-q"]);
+    let o = flexbeam(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::read(dir.path().join("merged/s/sweep.csv")).unwrap() == one, "merged shards = one run");
+    assert_eq!(std::fs::read_to_string(dir.path().join("merged/s/sweep_times.csv")).unwrap().lines().count(), 10);
+    // An incomplete merge is refused, naming what is missing.
+    let o = flexbeam(&["sweep", "--merge", &shards[0], &shards[1], "--out", &merged]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("of the 9 points"), "{}", stderr(&o));
+    for bad in [vec!["sweep", base.as_str()], vec!["sweep", base.as_str(), "--set", "motion.omega_s"], vec!["sweep", base.as_str(), "--set", "a=1", "--shard", "4/3"]] {
+        assert_eq!(flexbeam(&bad).status.code(), Some(2), "{bad:?}");
+    }
+}
