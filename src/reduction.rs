@@ -83,3 +83,35 @@ pub fn project(system: &LinearSystem, phi: &DMatrix<f64>) -> LinearSystem {
         loads: std::array::from_fn(|j| phi.column_iter().map(|c| dot(c.as_slice(), &system.loads[j])).collect()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::assemble;
+    use crate::element::Material;
+    use crate::structure::{Beam, Structure};
+
+    /// Modes and static corrections together are M-orthonormal (`Phi^T M Phi = I`), and each
+    /// correction adds what the modes lack: the static response to its load lies in the span.
+    #[test]
+    fn corrected_basis_is_mass_orthonormal_and_holds_the_static_responses() {
+        let s = Structure::new(&[
+            Beam { length: 10.0, angle: 0.0, elements: 10, material: Material::PAPER },
+            Beam { length: 2.0, angle: -std::f64::consts::FRAC_PI_2, elements: 2, material: Material::PAPER },
+        ]);
+        let system = assemble(&s);
+        let loads = [false, false, true, true];
+        let basis = add_static_corrections(&system, modal_basis(&system, 3).unwrap(), loads).unwrap();
+        assert_eq!((basis.shapes.ncols(), basis.corrections), (5, 2));
+        let m = system.mass.to_dense();
+        let gram = basis.shapes.transpose() * &m * &basis.shapes;
+        assert!((gram - DMatrix::<f64>::identity(5, 5)).abs().max() < 1e-10, "Phi^T M Phi = I");
+        for j in [2, 3] {
+            let x = system.stiffness.to_dense().lu().solve(&nalgebra::DVector::from_column_slice(&system.loads[j])).unwrap();
+            // Projection on the basis in the M inner product leaves no residual.
+            let coefficients = basis.shapes.transpose() * &m * &x;
+            let residual = &x - &basis.shapes * coefficients;
+            assert!(residual.norm() < 1e-8 * x.norm(), "load {j}: static response outside the basis by {:e}", residual.norm() / x.norm());
+        }
+    }
+}

@@ -81,6 +81,9 @@ fn static_check_of_the_right_angle_case() {
     let stiff = num(by_model["stiffened"], "beam1_end_v");
     assert!((stiff - 0.124).abs() < 1e-3, "stiffened: {stiff}");
     assert_eq!(by_model["unstiffened"]["stable"], "false", "6 rad/s is above the unstiffened critical speed");
+    for (model, equation) in [("stiffened", "K + w^2 K_G - w^2 M"), ("unstiffened", "K - w^2 M"), ("K alone", "K")] {
+        assert_eq!(by_model[model]["equation"], equation);
+    }
     assert_eq!(by_model["stiffened"]["stable"], "true");
     assert!(out.path().join("right_angle/static.md").exists());
 }
