@@ -74,8 +74,11 @@ fn is_timing(key: &str) -> bool {
     key.ends_with("_s") && !matches!(key, "dt_s" | "t_end_s" | "diverged_at_s")
 }
 
-/// A CSV as its header and rows of numbers (None where a cell is not a number).
-fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<Option<f64>>>), String> {
+/// A CSV's rows of numbers (None where a cell is not a number).
+type NumberRows = Vec<Vec<Option<f64>>>;
+
+/// A CSV as its header and rows of numbers.
+fn read_csv(path: &Path) -> Result<(Vec<String>, NumberRows), String> {
     let mut reader = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let header: Vec<String> = reader.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(str::to_owned).collect();
     let mut rows = Vec::new();

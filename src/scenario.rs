@@ -633,14 +633,14 @@ impl Validator<'_> {
         let sample_dt = match raw.sample_dt {
             Some(s) => self.positive("output.sample_dt", s)?,
             // 0.01 s when that is a whole number of steps and of t_end, else every step.
-            None if sim.dt <= 0.01 && self.steps_of("", 0.01, sim.dt).is_ok_and(|every| sim.steps % every == 0) => 0.01,
+            None if sim.dt <= 0.01 && self.steps_of("", 0.01, sim.dt).is_ok_and(|every| sim.steps.is_multiple_of(every)) => 0.01,
             None => sim.dt,
         };
         if sample_dt > sim.t_end {
             return Err(self.invalid("output.sample_dt", format!("must not exceed t_end = {} s, got {sample_dt} s", sim.t_end)));
         }
         let sample_every = self.steps_of("output.sample_dt", sample_dt, sim.dt)?;
-        if sim.steps % sample_every != 0 {
+        if !sim.steps.is_multiple_of(sample_every) {
             return Err(self.invalid(
                 "output.sample_dt",
                 format!("must divide t_end = {} s into whole intervals (the last row would miss t_end), got {sample_dt} s", sim.t_end),
