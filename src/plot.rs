@@ -120,29 +120,37 @@ impl Figure {
 
 const SIZE: (u32, u32) = (1000, 640);
 
-/// Writes `stem.png` and `stem.svg`.
-pub fn write_figure(stem: &Path, figure: &Figure) -> Result<Vec<PathBuf>, OutputError> {
+/// Writes `stem.svg` and `stem.png`, each drawn by `draw` on its backend (the PNG through a
+/// temporary file renamed into place, like every result file).
+fn write_svg_and_png(
+    stem: &Path,
+    draw_svg: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
+    draw_png: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
+) -> Result<Vec<PathBuf>, OutputError> {
     register_font();
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
     let fail = |path: &Path, e: String| OutputError { path: path.to_owned(), reason: std::io::Error::other(e) };
-
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
-        draw(&root, figure).map_err(|e| fail(&svg, e))?;
+        draw_svg(&root).map_err(|e| fail(&svg, e))?;
         root.present().map_err(|e| fail(&svg, e.to_string()))?;
     }
     write_atomic(&svg, |w| w.write_all(text.as_bytes()))?;
-
     let tmp = crate::output::temporary_beside(&png, ".png")?;
     {
         let root = BitMapBackend::new(tmp.path(), SIZE).into_drawing_area();
-        draw(&root, figure).map_err(|e| fail(&png, e))?;
+        draw_png(&root).map_err(|e| fail(&png, e))?;
         root.present().map_err(|e| fail(&png, e.to_string()))?;
     }
     tmp.persist(&png).map_err(|e| OutputError { path: png.clone(), reason: e.error })?;
     Ok(vec![png, svg])
+}
+
+/// Writes `stem.png` and `stem.svg`.
+pub fn write_figure(stem: &Path, figure: &Figure) -> Result<Vec<PathBuf>, OutputError> {
+    write_svg_and_png(stem, |root| draw(root, figure), |root| draw(root, figure))
 }
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) -> Result<(), String>
@@ -291,5 +299,132 @@ fn tick(v: f64) -> String {
         text.to_owned()
     } else {
         format!("{v:.0e}")
+    }
+}
+
+/// A value over a grid of two parameters, drawn as coloured cells with a colour bar.
+#[derive(Clone, Debug)]
+pub struct HeatMap {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// What the colour shows, with its unit.
+    pub z_label: String,
+    /// Grid values, ascending.
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    /// `z[i][j]` at `(xs[i], ys[j])`; None where nothing was computed (drawn black).
+    pub z: Vec<Vec<Option<f64>>>,
+}
+
+/// Blue (low) through yellow to red (high), for t in [0, 1].
+fn heat_color(t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
+    let lerp = |a: f64, b: f64, s: f64| (a + (b - a) * s).round() as u8;
+    let (a, b, s) = if t < 0.5 { ((49.0, 54.0, 149.0), (255.0, 255.0, 191.0), 2.0 * t) } else { ((255.0, 255.0, 191.0), (165.0, 0.0, 38.0), 2.0 * t - 1.0) };
+    RGBColor(lerp(a.0, b.0, s), lerp(a.1, b.1, s), lerp(a.2, b.2, s))
+}
+
+/// Cell edges around ascending grid values: midway between neighbours, half a spacing outside.
+fn edges(v: &[f64]) -> Vec<f64> {
+    if v.len() == 1 {
+        return vec![v[0] - 0.5, v[0] + 0.5];
+    }
+    let mut e = vec![v[0] - 0.5 * (v[1] - v[0])];
+    e.extend(v.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+    e.push(v[v.len() - 1] + 0.5 * (v[v.len() - 1] - v[v.len() - 2]));
+    e
+}
+
+fn draw_heat_map<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, map: &HeatMap) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (plot, bar) = root.split_horizontally(SIZE.0 - 130);
+    let (xe, ye) = (edges(&map.xs), edges(&map.ys));
+    let values: Vec<f64> = map.z.iter().flatten().flatten().copied().filter(|v| v.is_finite()).collect();
+    let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+    // A constant value gets a unit-wide scale around it; no value at all, [0, 1].
+    let (lo, hi) = match (lo.is_finite(), hi > lo) {
+        (true, true) => (lo, hi),
+        (true, false) => (lo - 0.5, lo + 0.5),
+        (false, _) => (0.0, 1.0),
+    };
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(&map.title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(&map.x_label)
+        .y_desc(&map.y_label)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 18))
+        .draw()
+        .map_err(e)?;
+    let cells = (0..map.xs.len()).flat_map(|i| (0..map.ys.len()).map(move |j| (i, j)));
+    chart
+        .draw_series(cells.map(|(i, j)| {
+            let color = match map.z[i][j] {
+                Some(v) if v.is_finite() => heat_color((v - lo) / (hi - lo)).filled(),
+                _ => RGBColor(20, 20, 20).filled(),
+            };
+            Rectangle::new([(xe[i], ye[j]), (xe[i + 1], ye[j + 1])], color)
+        }))
+        .map_err(e)?;
+    // The colour bar, with its scale.
+    let mut scale = ChartBuilder::on(&bar)
+        .margin_top(60)
+        .margin_bottom(66)
+        .margin_right(10)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(e)?;
+    scale
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
+    let steps = 100;
+    scale
+        .draw_series((0..steps).map(|k| {
+            let (a, b) = (lo + (hi - lo) * k as f64 / steps as f64, lo + (hi - lo) * (k + 1) as f64 / steps as f64);
+            Rectangle::new([(0.0, a), (1.0, b)], heat_color(k as f64 / (steps - 1) as f64).filled())
+        }))
+        .map_err(e)?;
+    bar.draw(&Text::new(map.z_label.clone(), (4, 30), ("sans-serif", 14))).map_err(e)?;
+    Ok(())
+}
+
+/// Writes `stem.png` and `stem.svg` of a heat map.
+pub fn write_heat_map(stem: &Path, map: &HeatMap) -> Result<Vec<PathBuf>, OutputError> {
+    write_svg_and_png(stem, |root| draw_heat_map(root, map), |root| draw_heat_map(root, map))
+}
+
+#[cfg(test)]
+mod heat_map_tests {
+    use super::*;
+
+    /// A grid whose every point failed (or holds one value) still draws, with a scale of its own
+    /// (an infinite scale once made plotters loop for ever).
+    #[test]
+    fn a_heat_map_without_values_or_with_one_value_draws() {
+        let dir = tempfile::tempdir().unwrap();
+        for z in [vec![vec![None, None]; 2], vec![vec![Some(2.0), Some(2.0)]; 2]] {
+            let map = HeatMap { title: "t".into(), x_label: "x".into(), y_label: "y".into(), z_label: "z".into(), xs: vec![1.0, 2.0], ys: vec![3.0, 4.0], z };
+            let written = write_heat_map(&dir.path().join("map"), &map).unwrap();
+            assert_eq!(written.len(), 2);
+        }
     }
 }

@@ -545,42 +545,52 @@ pub fn sweep(dir: &Path, meta: &serde_json::Value, header: &[String], rows: &[Ve
     staged.add(&dir.join("sweep.md"), |w| w.write_all(md.as_bytes()))?;
     let mut written = staged.commit()?;
 
-    // Lines over the first parameter: each beam end's largest |v|, one curve per value of the
-    // second parameter when there is one.
-    let x_col = column(parameters.first().map_or("", String::as_str));
+    // One numeric parameter: lines of each beam end's largest |v| over it. Two: a heat map of the
+    // largest |v| of any beam end. More: no figure (the rows say it all).
     let numeric = |r: &Vec<String>, c: usize| r[c].parse::<f64>().ok();
-    if let Some(x) = x_col.filter(|&x| rows.iter().all(|r| numeric(r, x).is_some())) {
-        let ends: Vec<String> = meta["ends"].as_array().map_or(vec![], |a| a.iter().filter_map(|e| e.as_str().map(str::to_owned)).collect());
-        let second = parameters.get(1).and_then(|p| column(p));
-        let mut groups: Vec<String> = vec![];
-        for r in rows {
-            let g = second.map_or(String::new(), |c| r[c].clone());
-            if !groups.contains(&g) {
-                groups.push(g);
-            }
-        }
-        let mut figure = Figure::new(
-            format!("{}: largest |v| at each beam end over {}", meta["scenario"].as_str().unwrap_or(""), parameters[0]),
-            parameters[0].clone(),
-            "largest |v| (m)",
-        );
-        for (e, end) in ends.iter().enumerate() {
-            let (lo, hi) = (column(&format!("{end}_v_min")), column(&format!("{end}_v_max")));
-            let (Some(lo), Some(hi)) = (lo, hi) else { continue };
-            for (g, group) in groups.iter().enumerate() {
-                let points: Vec<(f64, f64)> = rows
-                    .iter()
-                    .filter(|r| second.is_none_or(|c| &r[c] == group) && r[status] == "ok")
-                    .filter_map(|r| Some((numeric(r, x)?, numeric(r, lo)?.abs().max(numeric(r, hi)?.abs()))))
-                    .collect();
-                let label = match second {
-                    Some(_) => format!("{end}, {} = {group}", parameters[1]),
-                    None => end.clone(),
-                };
-                figure.series.push(Series::new(label, points, if e == 0 { Style::Solid } else { Style::Dashed }).colored(g));
-            }
+    let ends: Vec<String> = meta["ends"].as_array().map_or(vec![], |a| a.iter().filter_map(|e| e.as_str().map(str::to_owned)).collect());
+    let largest = |r: &Vec<String>, end: &str| -> Option<f64> {
+        let (lo, hi) = (column(&format!("{end}_v_min"))?, column(&format!("{end}_v_max"))?);
+        (r[status] == "ok").then(|| Some(numeric(r, lo)?.abs().max(numeric(r, hi)?.abs()))).flatten()
+    };
+    // The parameters that vary (a --set with one value fixes a key, it is no axis).
+    let varying: Vec<String> = meta["parameters"].as_array().map_or(vec![], |a| {
+        a.iter().filter(|p| p["values"].as_array().is_some_and(|v| v.len() > 1)).filter_map(|p| p["key"].as_str().map(str::to_owned)).collect()
+    });
+    let axes: Vec<usize> = varying.iter().filter_map(|p| column(p)).collect();
+    let all_numeric = axes.iter().all(|&c| rows.iter().all(|r| numeric(r, c).is_some()));
+    let name = meta["scenario"].as_str().unwrap_or("");
+    if all_numeric && axes.len() == 1 {
+        let mut figure = Figure::new(format!("{name}: largest |v| at each beam end over {}", varying[0]), varying[0].clone(), "largest |v| (m)");
+        for end in &ends {
+            let points = rows.iter().filter_map(|r| Some((numeric(r, axes[0])?, largest(r, end)?))).collect();
+            figure.series.push(Series::new(end.clone(), points, Style::Solid));
         }
         written.extend(write_figure(&dir.join("sweep"), &figure)?);
+    } else if all_numeric && axes.len() == 2 {
+        let values = |c: usize| {
+            let mut v: Vec<f64> = rows.iter().filter_map(|r| numeric(r, c)).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let (xs, ys) = (values(axes[0]), values(axes[1]));
+        let mut z = vec![vec![None; ys.len()]; xs.len()];
+        for r in rows {
+            let (Some(x), Some(y)) = (numeric(r, axes[0]), numeric(r, axes[1])) else { continue };
+            let (i, j) = (xs.partition_point(|v| *v < x), ys.partition_point(|v| *v < y));
+            z[i][j] = ends.iter().filter_map(|e| largest(r, e)).reduce(f64::max);
+        }
+        let map = crate::plot::HeatMap {
+            title: format!("{name}: largest |v| of any beam end (black: not ok)"),
+            x_label: varying[0].clone(),
+            y_label: varying[1].clone(),
+            z_label: "|v| (m)".into(),
+            xs,
+            ys,
+            z,
+        };
+        written.extend(crate::plot::write_heat_map(&dir.join("sweep"), &map)?);
     }
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }

@@ -570,6 +570,10 @@ fn sweep_rows_shards_and_merge() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(std::fs::read(dir.path().join("merged/s/sweep.csv")).unwrap() == one, "merged shards = one run");
     assert_eq!(std::fs::read_to_string(dir.path().join("merged/s/sweep_times.csv")).unwrap().lines().count(), 10);
+    // Two varying parameters: a heat map (PNG and SVG); the invalid points are cells of their own.
+    let svg = std::fs::read_to_string(dir.path().join("one/s/sweep.svg")).unwrap();
+    assert!(svg.contains("largest |v| of any beam end") && svg.contains("motion.omega_s") && svg.contains("beam[1].length"), "heat map labelled");
+    assert!(std::fs::read(dir.path().join("one/s/sweep.png")).unwrap().starts_with(b"\x89PNG"));
     // An incomplete merge is refused, naming what is missing.
     let o = flexbeam(&["sweep", "--merge", &shards[0], &shards[1], "--out", &merged]);
     assert_eq!(o.status.code(), Some(2));
