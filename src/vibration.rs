@@ -103,3 +103,34 @@ pub fn critical_hub_acceleration(system: &LinearSystem, direction: [f64; 2]) -> 
     let b = (kg[0].to_dense() * direction[0] + kg[1].to_dense() * direction[1]) * -1.0;
     critical_load_factor(&system.stiffness.to_dense(), &b)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::assemble;
+    use crate::element::Material;
+    use crate::stiffening::with_stiffening;
+    use crate::structure::{Beam, Structure};
+
+    fn cantilever() -> Structure {
+        Structure::new(&[Beam { length: 10.0, angle: 0.0, elements: 10, material: Material::PAPER }])
+    }
+
+    /// Without stiffening the 10 m cantilever is unstable above its first frequency (3.80
+    /// rad/s): at 4 rad/s the divergent mode counts as frequency 0 and grows at about
+    /// sqrt(omega^2 - omega_1^2) = 1.25 1/s (Coriolis coupling to the stretch aside). With
+    /// stiffening it is stable, its growth rate round-off.
+    #[test]
+    fn stability_is_decided_by_the_growth_rate_against_the_frequencies() {
+        let plain = assemble(&cantilever());
+        let unstable = spectrum(&plain, 4.0, [0.0, 0.0], 3).unwrap();
+        assert!(!unstable.is_stable(), "{unstable:?}");
+        assert_eq!(unstable.with_coriolis[0], 0.0, "a divergent mode has no frequency");
+        assert!(unstable.without_coriolis[0] < 0.0, "signed: K_eff is indefinite");
+        let expected = (16.0_f64 - 3.7977_f64.powi(2)).sqrt();
+        assert!((unstable.growth_rate - expected).abs() < 0.2 * expected, "growth rate {} vs about {expected}", unstable.growth_rate);
+        let stiff = spectrum(&with_stiffening(&cantilever(), plain).unwrap(), 6.0, [0.0, 0.0], 3).unwrap();
+        assert!(stiff.is_stable() && stiff.growth_rate.abs() < 1e-6, "{stiff:?}");
+        assert!((stiff.without_coriolis[0] - 4.513).abs() < 5e-3, "{stiff:?}");
+    }
+}

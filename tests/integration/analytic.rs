@@ -96,6 +96,9 @@ fn coriolis_coupled_chordwise_frequencies_match_the_published_table() {
         // rounds its last digit), 1.1e-4 at mu = 50; bound 2e-4. Without Coriolis the values are
         // 0.2-2 % higher, so a missing Coriolis term fails at every mu.
         assert!((coriolis - chord).abs() < 2e-4 * chord, "mu {mu}: with Coriolis {coriolis} vs the table's {chord}");
-        assert!(spectrum.growth_rate.abs() < 1e-6 * spectrum.with_coriolis[1], "mu {mu}: undamped and stable, growth rate {}", spectrum.growth_rate);
+        // Undamped and stable: the growth rate is round-off (measured up to 4e-9 1/s against
+        // frequencies of 1e3-1e4 rad/s), and the spectrum says so.
+        assert!(spectrum.growth_rate.abs() < 1e-6 * spectrum.with_coriolis[1], "mu {mu}: growth rate {}", spectrum.growth_rate);
+        assert!(spectrum.is_stable(), "mu {mu}: stable");
     }
 }
