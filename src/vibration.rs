@@ -58,14 +58,14 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
     // z' = A z with A = [[0, S], [-sign(Lambda) S, -C]]: every entry is of the size of a frequency,
     // where the plain form [[0, I], [-M^-1 K_eff, ...]] spans their squares and loses the low
     // frequencies of a stiff structure to round-off. (A is skew for a stable undamped system.)
+    // (Where Lambda_i = 0 the row is zero and the pair of zero eigenvalues is the mode's own.)
     let n = modes.values.len();
-    let lambda_max = modes.values.iter().fold(0.0_f64, |s, l| s.max(l.abs()));
-    let s: Vec<f64> = modes.values.iter().map(|l| if l.abs() > 1e-14 * lambda_max { l.abs().sqrt() } else { 1.0 }).collect();
+    let s: Vec<f64> = modes.values.iter().map(|l| l.abs().sqrt()).collect();
     let c = modes.vectors.transpose() * system.gyroscopic.to_dense() * &modes.vectors * (2.0 * omega);
     let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
     for i in 0..n {
         a[(i, n + i)] = s[i];
-        a[(n + i, i)] = -modes.values[i] / s[i];
+        a[(n + i, i)] = -modes.values[i].signum() * s[i];
     }
     a.view_mut((n, n), (n, n)).copy_from(&(-c));
     let eigenvalues = a.complex_eigenvalues();
