@@ -126,6 +126,8 @@ mod tests {
         let unstable = spectrum(&plain, 4.0, [0.0, 0.0], 3).unwrap();
         assert!(!unstable.is_stable(), "{unstable:?}");
         assert_eq!(unstable.with_coriolis[0], 0.0, "a divergent mode has no frequency");
+        // Its pair of real eigenvalues (+s, -s) is one mode: the next is the second bending mode.
+        assert!(unstable.with_coriolis[1] > 10.0, "{unstable:?}");
         assert!(unstable.without_coriolis[0] < 0.0, "signed: K_eff is indefinite");
         let expected = (16.0_f64 - 3.7977_f64.powi(2)).sqrt();
         assert!((unstable.growth_rate - expected).abs() < 0.2 * expected, "growth rate {} vs about {expected}", unstable.growth_rate);
