@@ -1,0 +1,51 @@
+#!/usr/bin/env python3
+"""The table of MUTANTS.md from cargo-mutants' outcomes: one row per module.
+
+    python3 bench/mutants_report.py mutants.out/outcomes.json [more outcomes.json ...]
+
+Counts every mutant once (a later file's outcome for the same mutant replaces an earlier one, so
+a rerun of the survivors after new tests updates their row). The `explained` column counts the
+survivors listed in MUTANTS.md's "Explained" section, read from MUTANTS.md itself when present.
+"""
+import collections
+import json
+import os
+import re
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def main():
+    outcome = {}
+    for path in sys.argv[1:]:
+        with open(path) as f:
+            for o in json.load(f)["outcomes"]:
+                mutant = o["scenario"].get("Mutant") if isinstance(o["scenario"], dict) else None
+                if mutant:
+                    outcome[mutant["name"]] = (mutant["file"], o["summary"])
+    explained = collections.Counter()
+    mutants_md = os.path.join(ROOT, "MUTANTS.md")
+    if os.path.exists(mutants_md):
+        with open(mutants_md) as f:
+            for line in f:
+                m = re.match(r"- `(src/[^:]+\.rs):\d+:\d+: ", line)
+                if m:
+                    explained[m.group(1)] += 1
+    rows = collections.defaultdict(collections.Counter)
+    for file, summary in outcome.values():
+        rows[file][summary] += 1
+    print("| module | mutants | caught | missed | unviable | timeout | explained |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for file in sorted(rows):
+        c = rows[file]
+        print(f"| `{file}` | {sum(c.values())} | {c['CaughtMutant']} | {c['MissedMutant']} | {c['Unviable']} | {c['Timeout']} | {explained[file]} |")
+    missed = sorted(name for name, (_, s) in outcome.items() if s == "MissedMutant")
+    if missed:
+        print("\nmissed:")
+        for name in missed:
+            print(f"- {name}")
+
+
+if __name__ == "__main__":
+    main()
