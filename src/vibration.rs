@@ -135,4 +135,38 @@ mod tests {
         assert!(stiff.is_stable() && stiff.growth_rate.abs() < 1e-6, "{stiff:?}");
         assert!((stiff.without_coriolis[0] - 4.513).abs() < 5e-3, "{stiff:?}");
     }
+
+    /// With stiffening the straight cantilever's tension keeps bending stable at any spin; it
+    /// loses stability in stretch, where `K_axial = omega^2 M_axial`: the first axial frequency of
+    /// the clamped-free rod, `(pi / 2) sqrt(EA / (rho L^2))` = 758.8 rad/s; linear consistent-mass
+    /// elements put it higher by `(k h)^2 / 24`, `k = pi / (2 L)` (1.03e-3 at 10 elements, the
+    /// next term below 1e-6).
+    /// Without stiffening it is the first bending frequency.
+    #[test]
+    fn critical_speeds_are_the_first_axial_and_bending_frequencies() {
+        let s = cantilever();
+        let m = Material::PAPER;
+        let axial = std::f64::consts::FRAC_PI_2 * (m.ea() / (m.mass_per_length * 100.0)).sqrt();
+        let stiff = critical_speed(&with_stiffening(&s, assemble(&s)).unwrap()).unwrap().unwrap();
+        let fe = axial * (1.0 + (std::f64::consts::FRAC_PI_2 / 10.0).powi(2) / 24.0);
+        assert!((stiff - fe).abs() < 2e-6 * fe, "stiffened critical speed {stiff} vs {fe} ({axial} exact)");
+        let plain = critical_speed(&assemble(&s)).unwrap().unwrap();
+        assert!((plain - 3.7977).abs() < 1e-3, "unstiffened {plain}");
+    }
+
+    /// A beam at 30 deg buckles under the hub's acceleration along its axis at the 10 m beam's
+    /// 7.837 EI / (rho L^3) = 91.44 m/s^2; along a1 only the axial share cos 30 deg counts, so
+    /// 91.44 / cos 30 deg; pulled (acceleration away from the tip), it never buckles.
+    #[test]
+    fn critical_hub_acceleration_follows_the_axial_share() {
+        let angle = 30f64.to_radians();
+        let s = Structure::new(&[Beam { length: 10.0, angle, elements: 10, material: Material::PAPER }]);
+        let system = with_stiffening(&s, assemble(&s)).unwrap();
+        let exact = 7.837 * 14000.0 / (1.2 * 1000.0);
+        let along = critical_hub_acceleration(&system, [angle.cos(), angle.sin()]).unwrap().unwrap();
+        assert!((along - exact).abs() < 1e-3 * exact, "along the beam: {along} vs {exact}");
+        let a1 = critical_hub_acceleration(&system, [1.0, 0.0]).unwrap().unwrap();
+        assert!((a1 - exact / angle.cos()).abs() < 1e-3 * a1, "along a1: {a1}");
+        assert_eq!(critical_hub_acceleration(&system, [-angle.cos(), -angle.sin()]).unwrap(), None);
+    }
 }
