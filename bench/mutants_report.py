@@ -5,12 +5,11 @@
 
 Counts every mutant once (a later file's outcome for the same mutant replaces an earlier one, so
 a rerun of the survivors after new tests updates their row). The `explained` column counts the
-survivors listed in MUTANTS.md's "Explained" section, read from MUTANTS.md itself when present.
+survivors that MUTANTS.md names exactly (its table of survivors), read from MUTANTS.md itself.
 """
 import collections
 import json
 import os
-import re
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -24,14 +23,15 @@ def main():
                 mutant = o["scenario"].get("Mutant") if isinstance(o["scenario"], dict) else None
                 if mutant:
                     outcome[mutant["name"]] = (mutant["file"], o["summary"])
-    explained = collections.Counter()
+    # A survivor is explained when MUTANTS.md names it exactly (in its table of survivors).
+    explained_text = ""
     mutants_md = os.path.join(ROOT, "MUTANTS.md")
     if os.path.exists(mutants_md):
         with open(mutants_md) as f:
-            for line in f:
-                m = re.match(r"- `(src/[^:]+\.rs):\d+:\d+: ", line)
-                if m:
-                    explained[m.group(1)] += 1
+            explained_text = f.read()
+    explained = collections.Counter(
+        file for name, (file, s) in outcome.items() if s == "MissedMutant" and f"`{name}`" in explained_text
+    )
     rows = collections.defaultdict(collections.Counter)
     for file, summary in outcome.values():
         rows[file][summary] += 1
@@ -40,11 +40,11 @@ def main():
     for file in sorted(rows):
         c = rows[file]
         print(f"| `{file}` | {sum(c.values())} | {c['CaughtMutant']} | {c['MissedMutant']} | {c['Unviable']} | {c['Timeout']} | {explained[file]} |")
-    missed = sorted(name for name, (_, s) in outcome.items() if s == "MissedMutant")
-    if missed:
-        print("\nmissed:")
-        for name in missed:
-            print(f"- {name}")
+    unexplained = sorted(name for name, (_, s) in outcome.items() if s == "MissedMutant" and f"`{name}`" not in explained_text)
+    if unexplained:
+        print("\nnot explained in MUTANTS.md:")
+        for name in unexplained:
+            print(f"- `{name}`")
 
 
 if __name__ == "__main__":
