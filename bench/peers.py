@@ -214,8 +214,8 @@ def exudyn_beam(beams, dt):
 
 
 def ratio(x):
-    """A time ratio as BENCHMARKS.md writes it: 1/N below 0.5, else two digits."""
-    return f"1/{1 / x:.2g}" if x < 0.5 else f"{x:.2g}"
+    """A time ratio as BENCHMARKS.md writes it: 1/N (N a whole number) below 0.2, else two decimals."""
+    return f"1/{1 / x:.0f}" if x < 0.2 else f"{x:.2f}"
 
 
 # The headline table: (label, flexbeam row, peer row); its ratios are computed, not typed.
