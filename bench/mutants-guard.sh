@@ -19,6 +19,7 @@ plant() {
   cp "$file" "$file.orig"
   python3 -c "import sys; p=sys.argv[1]; s=open(p).read(); t=$edit; assert t != s, 'pattern not found'; open(p,'w').write(t)" "$file"
   local verdict=0
+  planted=$((planted + 1))
   if ! cargo build --profile mutants --locked --tests --quiet 2>"$work/build.log"; then
     echo "UNVIABLE: $what (in $file): the mutant does not build; the guard needs updating"; cat "$work/build.log"; verdict=1
   elif cargo test --profile mutants --locked --test integration "$test" -- --exact >"$work/test.log" 2>&1; then
@@ -27,12 +28,15 @@ plant() {
     echo "UNCLEAR: $what: $test did not fail by an assertion"; tail -20 "$work/test.log"; verdict=1
   else
     echo "caught: $what (by $test)"
+    caught=$((caught + 1))
   fi
   mv "$file.orig" "$file"
   return $verdict
 }
 
 failed=0
+caught=0
+planted=0
 plant src/integrate.rs "s.replace('2.0 * state.omega', '0.0 * state.omega').replace('2.0 * s.omega', '0.0 * s.omega')" \
   references::right_angle_joint_follows_the_nonlinear_reference "no Coriolis term 2 omega G in the linear time loop" || failed=1
 plant src/nonlinear.rs "s.replace('[hub[0], hub[1], motion.spin.angle(t)]', '[-hub[0], -hub[1], motion.spin.angle(t)]').replace('tr.acceleration(t))', '{ let a = tr.acceleration(t); [-a[0], -a[1]] })')" \
@@ -43,4 +47,6 @@ plant src/output.rs "s.replace('tmp.persist(&path).map_err(|e| OutputError { pat
   cli::a_run_killed_while_it_writes_leaves_each_result_complete "result files copied in place instead of renamed" || failed=1
 plant src/cli.rs "s.replace('bars.last().expect(\"pushed\").1.set_position(step as u64);', 'bars.last().expect(\"pushed\").1.set_position(step as u64); if step % 1000 == 0 { eprint!(\"\\\\r{step}\"); }')" \
   cli::the_progress_bar_is_drawn_on_a_terminal_and_silent_in_a_pipe "progress printed to stderr in a pipe" || failed=1
+# The closing line CI's log is read by: each planted bug a test caught is a pass.
+echo "guard: $caught passed, $((planted - caught)) failed"
 exit $failed
