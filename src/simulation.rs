@@ -157,9 +157,11 @@ pub fn simulate(
     let stats = integrate(system, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
         let q: &[f64] = match expand {
             Some(phi) => {
+                // q = Phi p, column by column over contiguous slices (the strided column
+                // iterator did not vectorise, and was a third of a reduced run at dt = 1e-2).
                 q_full.fill(0.0);
                 for (j, pj) in sample.q.iter().enumerate() {
-                    q_full.iter_mut().zip(phi.column(j).iter()).for_each(|(qi, fi)| *qi += pj * fi);
+                    q_full.iter_mut().zip(phi.column(j).as_slice()).for_each(|(qi, fi)| *qi += pj * fi);
                 }
                 &q_full
             }
