@@ -355,6 +355,9 @@ fn the_command_line_keeps_its_word() {
     let mut files: Vec<String> = std::fs::read_dir(out.join("s")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     files.sort();
     assert_eq!(files, ["full.csv", "summary.json"]);
+    // reduced_vs_full is there exactly when both models ran (README).
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("s/summary.json")).unwrap()).unwrap();
+    assert!(summary.get("reduced_vs_full").is_none() && summary["models"].as_object().unwrap().len() == 1, "{summary}");
 
     for (args, once) in [
         (vec!["run", "nosuch.toml"], "No such file or directory"),
@@ -581,4 +584,21 @@ fn sweep_rows_shards_and_merge() {
     for bad in [vec!["sweep", base.as_str()], vec!["sweep", base.as_str(), "--set", "motion.omega_s"], vec!["sweep", base.as_str(), "--set", "a=1", "--shard", "4/3"]] {
         assert_eq!(flexbeam(&bad).status.code(), Some(2), "{bad:?}");
     }
+}
+
+/// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
+/// written, and summary.json's cause naming the remedy (README's exit-code table).
+#[test]
+fn a_newton_failure_exits_3_with_its_cause() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 20.0\nt_s = 15.0\n\n\
+                [simulation]\nmodels = [\"nonlinear\"]\ndt = 5e-3\n";
+    let file = write_scenario(dir.path(), "newton.toml", text);
+    let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("newton/summary.json")).unwrap()).unwrap();
+    let model = &summary["models"]["nonlinear"];
+    assert_eq!(model["status"], "diverged");
+    assert!(model["cause"].as_str().unwrap().contains("rho_infinity"), "{model}");
+    assert!(std::fs::read_to_string(dir.path().join("newton/nonlinear.csv")).unwrap().lines().count() > 1);
 }
