@@ -79,14 +79,8 @@ type NumberRows = Vec<Vec<Option<f64>>>;
 
 /// A CSV as its header and rows of numbers.
 fn read_csv(path: &Path) -> Result<(Vec<String>, NumberRows), String> {
-    let mut reader = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let header: Vec<String> = reader.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(str::to_owned).collect();
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| format!("{}: {e}", path.display()))?;
-        rows.push(record.iter().map(|c| c.trim().parse::<f64>().ok()).collect());
-    }
-    Ok((header, rows))
+    let (header, rows) = crate::output::read_csv(path)?;
+    Ok((header, rows.iter().map(|r| r.iter().map(|c| c.trim().parse::<f64>().ok()).collect()).collect()))
 }
 
 fn compare_csv(ours: &Path, golden: &Path, name: &str, tol: Tolerance, report: &mut CheckReport) -> Result<(), String> {

@@ -554,13 +554,7 @@ fn merge_command(dirs: &[PathBuf], out: &Path, voice: Voice) -> Result<Exit, Fai
     let (mut header, mut meta): (Option<Vec<String>>, Option<serde_json::Value>) = (None, None);
     let (mut rows, mut times): (Vec<Vec<String>>, Vec<Vec<String>>) = (vec![], vec![]);
     for dir in dirs {
-        let read_csv = |name: &str| -> Result<(Vec<String>, Vec<Vec<String>>), Failed> {
-            let path = dir.join(name);
-            let mut reader = csv::Reader::from_path(&path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
-            let h = reader.headers().map_err(|e| bad(format!("{}: {e}", path.display())))?.iter().map(str::to_owned).collect();
-            let rows = reader.records().map(|r| r.map(|r| r.iter().map(str::to_owned).collect())).collect::<Result<_, _>>().map_err(|e| bad(format!("{}: {e}", path.display())))?;
-            Ok((h, rows))
-        };
+        let read_csv = |name: &str| crate::output::read_csv(&dir.join(name)).map_err(bad);
         let meta_path = dir.join("sweep.json");
         let m: serde_json::Value = std::fs::read_to_string(&meta_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(|| bad(format!("{}: not a sweep's folder (no readable sweep.json)", dir.display())))?;
         let (h, r) = read_csv("sweep.csv")?;

@@ -106,6 +106,15 @@ pub fn write_csv(w: &mut dyn Write, header: &[String], rows: impl Iterator<Item 
     csv.flush()
 }
 
+/// A CSV file as its header and its rows of cells; the error names the file.
+pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
+    let err = |e: csv::Error| format!("{}: {e}", path.display());
+    let mut reader = csv::Reader::from_path(path).map_err(err)?;
+    let header = reader.headers().map_err(err)?.iter().map(str::to_owned).collect();
+    let rows = reader.records().map(|r| r.map(|r| r.iter().map(str::to_owned).collect())).collect::<Result<_, _>>().map_err(err)?;
+    Ok((header, rows))
+}
+
 /// A response as CSV: `t,beam1_end_v,beam1_end_u,...`, one row per sample.
 pub fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> {
     let rows = response

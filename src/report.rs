@@ -304,11 +304,10 @@ pub enum ConvergenceKind {
 /// Rows of an earlier `static.csv` with the same columns, except those at spin rate `omega`:
 /// each `static --omega W` adds its rows (or replaces its own) instead of overwriting the others.
 fn earlier_static_rows(path: &Path, header: &[String], omega: &str) -> Vec<Vec<String>> {
-    let Ok(mut reader) = csv::Reader::from_path(path) else { return vec![] };
-    if !reader.headers().is_ok_and(|h| h.iter().eq(header.iter().map(String::as_str))) {
-        return vec![];
+    match crate::output::read_csv(path) {
+        Ok((h, rows)) if h == header => rows.into_iter().filter(|r| r[2] != omega).collect(),
+        _ => vec![],
     }
-    reader.records().filter_map(Result::ok).map(|r| r.iter().map(str::to_owned).collect::<Vec<_>>()).filter(|r: &Vec<String>| r[2] != omega).collect()
 }
 
 /// `static.csv` (rows for every spin rate computed so far, ascending) and `static.md` (this one) in `dir`.
