@@ -1,10 +1,11 @@
-//! Global matrices of the chain: element matrices scattered into band storage.
+//! Global matrices of the structure: element matrices and point masses scattered into band
+//! storage through the one DOF map of [`Structure`].
 
-use nalgebra::Matrix6;
+use nalgebra::{Matrix6, Vector6};
 
-use crate::element::LOAD_TERMS;
+use crate::element::{unit_acceleration, LOAD_TERMS};
 use crate::linalg::BandMatrix;
-use crate::structure::{Structure, HALF_BANDWIDTH};
+use crate::structure::Structure;
 
 /// The linear equations of motion in the rotating hub frame (DESIGN.md):
 ///
@@ -14,8 +15,11 @@ use crate::structure::{Structure, HALF_BANDWIDTH};
 /// matrices) and the reduced one (dense matrices stored as full bands).
 #[derive(Clone, Debug)]
 pub struct LinearSystem {
-    /// M, kg (consistent mass, paper eq. 19).
+    /// M, kg (consistent mass, paper eq. 19, plus the point masses and their rotary inertia).
     pub mass: BandMatrix,
+    /// M_t, the translational part of M, on which the spin acts (`-omega^2 M_t`); `None` when M
+    /// has no rotary inertia (M_t = M).
+    pub centrifugal: Option<BandMatrix>,
     /// G, kg (skew; Coriolis 2 omega G and Euler omega' G).
     pub gyroscopic: BandMatrix,
     /// K, elastic stiffness (paper eq. 20 plus axial).
@@ -41,7 +45,12 @@ impl LinearSystem {
                 out.axpy(*cj, kgj);
             }
         }
-        out.axpy(-c[3], &self.mass);
+        out.axpy(-c[3], self.centrifugal_mass());
+    }
+
+    /// M_t: the mass the spin's `-omega^2 M_t` softening acts on (rotary inertia left out).
+    pub fn centrifugal_mass(&self) -> &BandMatrix {
+        self.centrifugal.as_ref().unwrap_or(&self.mass)
     }
 
     /// The load `sum_j c_j f_j`.
@@ -68,9 +77,19 @@ pub fn scatter_matrix(structure: &Structure, e: usize, ke: &Matrix6<f64>, global
     }
 }
 
+/// Adds an element vector into a global vector, skipping the clamped DOFs.
+pub fn scatter_vector(structure: &Structure, e: usize, fe: &Vector6<f64>, global: &mut [f64]) {
+    for (a, ia) in structure.element_dofs(e).iter().enumerate() {
+        if let Some(i) = ia {
+            global[*i] += fe[a];
+        }
+    }
+}
+
 /// An empty global band matrix for `structure`.
 pub fn global_matrix(structure: &Structure) -> BandMatrix {
-    BandMatrix::zeros(structure.dofs(), HALF_BANDWIDTH, HALF_BANDWIDTH)
+    let w = structure.half_bandwidth();
+    BandMatrix::zeros(structure.dofs(), w, w)
 }
 
 /// Assembles M, G, K and the unit loads f_j; the geometric stiffness is left to
@@ -85,17 +104,39 @@ pub fn assemble(structure: &Structure) -> LinearSystem {
         scatter_matrix(structure, e, &element.mass(), &mut mass);
         scatter_matrix(structure, e, &element.gyroscopic(), &mut gyroscopic);
         scatter_matrix(structure, e, &element.stiffness(), &mut stiffness);
-        let fe = element.unit_loads();
-        let dofs = structure.element_dofs(e);
-        for (f, fej) in loads.iter_mut().zip(&fe) {
-            for (a, ia) in dofs.iter().enumerate() {
-                if let Some(i) = ia {
-                    f[*i] += fej[a];
-                }
-            }
+        for (f, fej) in loads.iter_mut().zip(&element.unit_loads()) {
+            scatter_vector(structure, e, fej, f);
         }
     }
-    LinearSystem { mass, gyroscopic, stiffness, geometric: None, loads }
+    // A point mass m with rotary inertia J at r0: M += diag(m, m, J), G += m J on (u, v), and the
+    // unit loads -m a_hat_j(r0) on (u, v), -J on phi for the angular acceleration.
+    let mut rotary = false;
+    for (point, node) in structure.masses() {
+        let Some(d) = structure.node_dofs(node) else { continue };
+        let (m, r0) = (point.mass, structure.nodes()[node]);
+        mass.add(d, d, m);
+        mass.add(d + 1, d + 1, m);
+        mass.add(d + 2, d + 2, point.inertia);
+        rotary |= point.inertia != 0.0;
+        gyroscopic.add(d, d + 1, -m);
+        gyroscopic.add(d + 1, d, m);
+        for (j, load) in loads.iter_mut().enumerate() {
+            let a = unit_acceleration(j, r0);
+            load[d] -= m * a[0];
+            load[d + 1] -= m * a[1];
+        }
+        loads[2][d + 2] -= point.inertia;
+    }
+    let centrifugal = rotary.then(|| {
+        let mut t = mass.clone();
+        for (point, node) in structure.masses() {
+            if let Some(d) = structure.node_dofs(node) {
+                t.add(d + 2, d + 2, -point.inertia);
+            }
+        }
+        t
+    });
+    LinearSystem { mass, centrifugal, gyroscopic, stiffness, geometric: None, loads }
 }
 
 #[cfg(test)]
@@ -110,7 +151,7 @@ mod tests {
             Beam { length: 5.0, angle: 0.3, elements: 5, material: Material::PAPER },
             Beam { length: 2.0, angle: -1.2, elements: 3, material: Material::PAPER },
         ];
-        let s = Structure::new(&beams);
+        let s = Structure::chain(&beams);
         let sys = assemble(&s);
         assert!(sys.mass.asymmetry() < 1e-15);
         assert!(sys.stiffness.asymmetry() < 1e-15);

@@ -101,7 +101,7 @@ fn relative_change(a: &[f64], b: &[f64]) -> f64 {
 /// The scenario meshed at element size `h` where the file did not fix the element count.
 fn meshed(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
     let mut out = s.clone();
-    for (beam, given) in out.beams.iter_mut().zip(&request.elements_given) {
+    for (beam, given) in out.layout.beams.iter_mut().zip(&request.elements_given) {
         if !given {
             beam.elements = ((beam.length / h) - 1e-9).ceil().max(1.0) as usize;
         }
@@ -114,7 +114,7 @@ fn meshed(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
 /// honest estimate too).
 fn refined(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
     let mut out = meshed(s, request, h / 2.0);
-    for (beam, given) in out.beams.iter_mut().zip(&request.elements_given) {
+    for (beam, given) in out.layout.beams.iter_mut().zip(&request.elements_given) {
         if *given {
             beam.elements *= 2;
         }
@@ -124,7 +124,7 @@ fn refined(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
 
 /// Largest element length of a mesh, m.
 fn element_size(s: &Scenario) -> f64 {
-    s.beams.iter().map(|b| b.length / b.elements as f64).fold(0.0, f64::max)
+    s.layout.beams.iter().map(|b| b.length / b.elements as f64).fold(0.0, f64::max)
 }
 
 fn response_of(s: &Scenario, kind: ModelKind) -> Result<Response, SimulationError> {
@@ -164,7 +164,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let mut choices = Vec::new();
 
     // Mesh.
-    let longest = scenario.beams.iter().map(|b| b.length).fold(0.0, f64::max);
+    let longest = scenario.layout.beams.iter().map(|b| b.length).fold(0.0, f64::max);
     let mut h = longest / 2.0;
     let mut s = meshed(scenario, &request, h);
     let mesh_estimate;
@@ -179,7 +179,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         let (wa, wb) = (modal_basis(&a.system, modes)?.frequencies, modal_basis(&b.system, modes)?.frequencies);
         let freq_change = wa.iter().zip(&wb).map(|(x, y)| (x - y).abs() / y).fold(0.0, f64::max);
         let estimate = static_change.max(freq_change);
-        let too_fine = finer.beams.iter().any(|b| b.elements > 400);
+        let too_fine = finer.layout.beams.iter().any(|b| b.elements > 400);
         if estimate < budget || too_fine || request.elements_given.iter().all(|g| *g) {
             mesh_estimate = estimate;
             break;
@@ -187,7 +187,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         h /= 2.0;
         s = meshed(scenario, &request, h);
     }
-    let elements: Vec<String> = s.beams.iter().map(|b| b.elements.to_string()).collect();
+    let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
     choices.push(Choice {
         what: "elements".into(),
         value: elements.join(", "),
@@ -306,14 +306,14 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
 
     // Linearisation: the nonlinear model against the linear one on the same (fine enough) mesh.
     let linearization = if scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() {
-        let mesh = meshed(&s, &AutoRequest { elements_given: vec![false; s.beams.len()], ..request.clone() }, element_size(&s).min(0.25));
+        let mesh = meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, element_size(&s).min(0.25));
         // The nonlinear trapezoidal scheme can fail on stiff, fast-spinning cases: halve the step
         // until it runs (or give up: the check is then reported as unavailable).
         let mut check = None;
         for k in 0..4 {
             let step = dt.min(2e-3) / f64::powi(2.0, k);
             let Ok(candidate) = mesh.with_dt(step, "simulation.dt") else { continue };
-            let nonlinear = simulate_nonlinear(&candidate, &Structure::new(&candidate.beams), &mut |_| {});
+            let nonlinear = simulate_nonlinear(&candidate, &Structure::new(&candidate.layout), &mut |_| {});
             if nonlinear.status == Status::Ok {
                 let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
                 linear_divergence = linear_divergence.or_else(|| divergence(&linear));

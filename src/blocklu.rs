@@ -1,12 +1,16 @@
-//! The Newmark step for block-tridiagonal systems with 3 x 3 node blocks, the shape of every
-//! chain's matrices (an element couples a node only with its neighbours).
+//! The Newmark step for systems whose 3 x 3 node blocks couple as a tree, the shape of every
+//! structure's matrices (an element couples a node only with its neighbours, and the structure
+//! is a forest rooted at the hub, numbered so that every node's parent has a lower number).
 //!
 //! Each step solves `S(t) x = b + M q + c G w` (the displacement form of the step, see
 //! [`crate::integrate`]) with the Newmark matrix `S(t) = S_0 + sum_k y_k(t) S_k`. S(t) is
-//! factored by block elimination without pivoting between blocks, `W_i = L_i D'_{i-1}^-1`,
-//! `D'_i = D_i - W_i U_{i-1}` (each `D'_i` inverted in closed form); a solve is the right-hand
-//! side with the forward substitution `y_i = r_i - W_i y_{i-1}`, node by node, and the back
-//! substitution `x_i = D'_i^-1 (y_i - U_i x_{i+1})`.
+//! factored by block elimination from the leaves to the roots (from the highest node number
+//! down), which produces no fill on a tree: with p the parent of node i,
+//! `D'_i = D_i - sum_{children c} W_c A_ci`, `W_i = A_pi D'_i^-1` (each `D'_i` inverted in
+//! closed form); a solve is the right-hand side with the forward substitution
+//! `y_i = r_i - sum_c W_c y_c`, leaves first, and the back substitution
+//! `x_i = D'_i^-1 (y_i - A_ip x_p)`, roots first. A chain is the tree whose node i has parent
+//! i - 1.
 //!
 //! The hub motion is prescribed, so the matrices of the coming steps are known before the
 //! steps are taken: [`BlockNewmark::factor`] evaluates and factors S(t) for [`LANES`] motion
@@ -37,8 +41,8 @@ type Block = [f64; 9];
 /// The most terms `S_k` the kernel takes (the motion has five scalars).
 const MAX_TERMS: usize = 5;
 
-/// One node row of a block-tridiagonal matrix: `[L_i, D_i, U_i]`, coupling node i with nodes
-/// i - 1, i and i + 1 (the missing neighbours of the end nodes are zero blocks).
+/// One node row of a tree-structured block matrix: `[A_ip, A_ii, A_pi]` for node i with parent p
+/// (the coupling blocks are zero at a root).
 type BlockRow = [Block; 3];
 
 /// One number per motion state of a batch. Arithmetic is lane by lane, which the compiler turns
@@ -145,31 +149,47 @@ fn lane_inverse<const W: usize>(d: &LaneBlock<W>, out: &mut LaneBlock<W>) -> boo
     regular
 }
 
-/// The node rows of `a`, or `None` if `a` is not block-tridiagonal with 3 x 3 blocks. An order
-/// that is not a multiple of 3 (a reduced model of 1, 2, 4 or 5 coordinates) is padded with
-/// uncoupled coordinates whose diagonal entry is `padding`.
-fn block_rows(a: &BandMatrix, padding: f64) -> Option<Vec<BlockRow>> {
-    let n = a.order();
-    if n == 0 {
+/// The parent of every node block, or `None` if the matrices' union pattern is not a tree
+/// numbered parents first (a block coupled with more than one lower-numbered block). The order
+/// counts whole nodes: an order that is not a multiple of 3 (a reduced model of 1, 2, 4 or 5
+/// coordinates) is padded with uncoupled coordinates.
+fn tree_of(matrices: &[&BandMatrix]) -> Option<Vec<Option<usize>>> {
+    let n = matrices.first()?.order();
+    if n == 0 || matrices.iter().any(|a| a.order() != n) {
         return None;
     }
-    let (kl, ku) = a.bandwidths();
-    // Every stored entry must fall in the three blocks of its row.
-    for i in 0..n {
-        for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
-            if (i / 3).abs_diff(j / 3) > 1 && a.get(i, j) != 0.0 {
-                return None;
+    let mut parents = vec![None; n.div_ceil(3)];
+    for a in matrices {
+        let (kl, ku) = a.bandwidths();
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
+                let (bi, bj) = (i / 3, j / 3);
+                if bi == bj || a.get(i, j) == 0.0 {
+                    continue;
+                }
+                let (child, parent) = if bi > bj { (bi, bj) } else { (bj, bi) };
+                match parents[child] {
+                    None => parents[child] = Some(parent),
+                    Some(p) if p == parent => {}
+                    Some(_) => return None,
+                }
             }
         }
     }
-    let mut rows = vec![[[0.0; 9]; 3]; n.div_ceil(3)];
-    fill_rows(a, padding, &mut rows);
-    Some(rows)
+    Some(parents)
 }
 
-/// The node rows of `a` into `rows` (the pattern checked by [`block_rows`]).
-fn fill_rows(a: &BandMatrix, padding: f64, rows: &mut [BlockRow]) {
-    let (n, nodes) = (a.order(), rows.len());
+/// The node rows of `a` on the tree `parents`, padded as [`tree_of`] says with diagonal
+/// entries `padding`.
+fn block_rows(a: &BandMatrix, parents: &[Option<usize>], padding: f64) -> Vec<BlockRow> {
+    let mut rows = vec![[[0.0; 9]; 3]; parents.len()];
+    fill_rows(a, parents, padding, &mut rows);
+    rows
+}
+
+/// The node rows of `a` into `rows`; entries outside the tree's blocks are not read.
+fn fill_rows(a: &BandMatrix, parents: &[Option<usize>], padding: f64, rows: &mut [BlockRow]) {
+    let n = a.order();
     let entry = |i: usize, j: usize| match (i < n && j < n, i == j) {
         (true, _) => a.get(i, j),
         (false, true) => padding,
@@ -177,9 +197,10 @@ fn fill_rows(a: &BandMatrix, padding: f64, rows: &mut [BlockRow]) {
     };
     let block = |bi: usize, bj: usize| -> Block { std::array::from_fn(|k| entry(3 * bi + k / 3, 3 * bj + k % 3)) };
     for (i, row) in rows.iter_mut().enumerate() {
-        let lower = if i > 0 { block(i, i - 1) } else { [0.0; 9] };
-        let upper = if i + 1 < nodes { block(i, i + 1) } else { [0.0; 9] };
-        *row = [lower, block(i, i), upper];
+        *row = match parents[i] {
+            Some(p) => [block(i, p), block(i, i), block(p, i)],
+            None => [[0.0; 9], block(i, i), [0.0; 9]],
+        };
     }
 }
 
@@ -211,19 +232,6 @@ fn lane_mul<const W: usize>(a: &LaneBlock<W>, lane: usize, x: &Vector3<f64>) -> 
     Vector3::new(a(0) * x.x + a(1) * x.y + a(2) * x.z, a(3) * x.x + a(4) * x.y + a(5) * x.z, a(6) * x.x + a(7) * x.y + a(8) * x.z)
 }
 
-/// Row i of `A x`.
-#[inline(always)]
-fn row_product(row: &BlockRow, x: &[f64], i: usize) -> Vector3<f64> {
-    let mut s = mul(&row[1], &node(x, i));
-    if i > 0 {
-        s += mul(&row[0], &node(x, i - 1));
-    }
-    if 3 * (i + 1) < x.len() {
-        s += mul(&row[2], &node(x, i + 1));
-    }
-    s
-}
-
 /// A pivot block of the Newmark matrix was nearly singular; the factorisation is unusable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NearlySingularBlock;
@@ -231,11 +239,11 @@ pub struct NearlySingularBlock;
 /// Node i's share of the factors of S(t), for the batch's states lane by lane.
 #[derive(Clone, Copy, Debug)]
 struct NodeFactors<const W: usize = LANES> {
-    /// `W_i = L_i D'_{i-1}^-1` (zero for the first node).
+    /// `W_i = A_pi D'_i^-1` (zero at a root).
     multiplier: LaneBlock<W>,
     /// `D'_i^-1`.
     inverse: LaneBlock<W>,
-    /// `U_i`, the block of S(t) coupling node i with node i + 1.
+    /// `A_ip`, the block of S(t) coupling node i with its parent.
     upper: LaneBlock<W>,
 }
 
@@ -243,9 +251,11 @@ impl<const W: usize> NodeFactors<W> {
     const ZERO: Self = Self { multiplier: [Lanes([0.0; W]); 9], inverse: [Lanes([0.0; W]); 9], upper: [Lanes([0.0; W]); 9] };
 }
 
-/// The Newmark step's linear algebra for a block-tridiagonal system.
+/// The Newmark step's linear algebra for a tree-structured block system.
 #[derive(Clone, Debug)]
 pub struct BlockNewmark {
+    /// The parent of each node (lower-numbered), `None` at a root.
+    parents: Vec<Option<usize>>,
     mass: Vec<BlockRow>,
     gyroscopic: Vec<BlockRow>,
     /// `S_0` and the `S_k`.
@@ -258,28 +268,33 @@ pub struct BlockNewmark {
     /// The factors node by node, lane l for the batch's state l (interleaved: the factorisation
     /// stores whole vectors, each step reads its lane).
     factors: Vec<NodeFactors>,
+    /// The children's updates `sum_c W_c A_ci` of each node during the factorisation.
+    updates: Vec<LaneBlock>,
     /// q, w and rhs padded to whole nodes, when the order is not a multiple of 3.
     padded: Option<[Vec<f64>; 3]>,
 }
 
 impl BlockNewmark {
-    /// The kernel for `M`, `G`, `S_0` and the `S_k`, or `None` if one of them is not
-    /// block-tridiagonal in 3 x 3 node blocks or there are more than five `S_k`.
+    /// The kernel for `M`, `G`, `S_0` and the `S_k`, or `None` if their 3 x 3 node blocks do not
+    /// couple as a tree numbered parents first or there are more than five `S_k`.
     pub fn new(mass: &BandMatrix, gyroscopic: &BandMatrix, effective: &BandMatrix, effective_terms: &[&BandMatrix]) -> Option<Self> {
         if effective_terms.len() > MAX_TERMS {
             return None;
         }
-        let order = mass.order();
-        let nodes = order.div_ceil(3);
+        let all: Vec<&BandMatrix> = [mass, gyroscopic, effective].into_iter().chain(effective_terms.iter().copied()).collect();
+        let parents = tree_of(&all)?;
+        let (order, nodes) = (mass.order(), parents.len());
         Some(Self {
-            mass: block_rows(mass, 1.0)?,
-            gyroscopic: block_rows(gyroscopic, 0.0)?,
-            effective: block_rows(effective, 1.0)?,
-            effective_terms: effective_terms.iter().map(|k| block_rows(k, 0.0)).collect::<Option<_>>()?,
+            mass: block_rows(mass, &parents, 1.0),
+            gyroscopic: block_rows(gyroscopic, &parents, 0.0),
+            effective: block_rows(effective, &parents, 1.0),
+            effective_terms: effective_terms.iter().map(|k| block_rows(k, &parents, 0.0)).collect(),
             y: vec![Lanes::splat(0.0); effective_terms.len()],
             c: [0.0; LANES],
             factors: vec![NodeFactors::ZERO; nodes],
+            updates: vec![[Lanes::splat(0.0); 9]; nodes],
             padded: (!order.is_multiple_of(3)).then(|| std::array::from_fn(|_| vec![0.0; 3 * nodes])),
+            parents,
         })
     }
 
@@ -313,37 +328,40 @@ impl BlockNewmark {
 /// lanes then fill one vector register).
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn factor_lanes(kernel: &mut BlockNewmark) -> Result<(), NearlySingularBlock> {
-    let BlockNewmark { effective, effective_terms, y, factors, .. } = kernel;
+    let BlockNewmark { parents, effective, effective_terms, y, factors, updates, .. } = kernel;
     let (s0, terms, factors) = (&effective[..], &effective_terms[..], &mut factors[..]);
     const FMA: bool = target_cfg_f!(target_feature = "fma");
     // The number of terms as a constant, so that the sums over them unroll.
     match y.len() {
-        0 => factor_nodes::<0, FMA, LANES>(s0, terms, y, factors),
-        1 => factor_nodes::<1, FMA, LANES>(s0, terms, y, factors),
-        2 => factor_nodes::<2, FMA, LANES>(s0, terms, y, factors),
-        3 => factor_nodes::<3, FMA, LANES>(s0, terms, y, factors),
-        4 => factor_nodes::<4, FMA, LANES>(s0, terms, y, factors),
-        _ => factor_nodes::<MAX_TERMS, FMA, LANES>(s0, terms, y, factors),
+        0 => factor_nodes::<0, FMA, LANES>(parents, s0, terms, y, factors, updates),
+        1 => factor_nodes::<1, FMA, LANES>(parents, s0, terms, y, factors, updates),
+        2 => factor_nodes::<2, FMA, LANES>(parents, s0, terms, y, factors, updates),
+        3 => factor_nodes::<3, FMA, LANES>(parents, s0, terms, y, factors, updates),
+        4 => factor_nodes::<4, FMA, LANES>(parents, s0, terms, y, factors, updates),
+        _ => factor_nodes::<MAX_TERMS, FMA, LANES>(parents, s0, terms, y, factors, updates),
     }
 }
 
-/// [`factor_lanes`] for `N` terms `S_k`. The lane blocks are updated in place, entry by entry:
-/// moving them as values compiles to memory copies.
+/// [`factor_lanes`] for `N` terms `S_k`, leaves first. The lane blocks are updated in place,
+/// entry by entry: moving them as values compiles to memory copies.
 #[inline(always)]
 #[allow(clippy::needless_range_loop, clippy::manual_memcpy)]
 fn factor_nodes<const N: usize, const FMA: bool, const W: usize>(
+    parents: &[Option<usize>],
     s0: &[BlockRow],
     terms: &[Vec<BlockRow>],
     y: &[Lanes<W>],
     factors: &mut [NodeFactors<W>],
+    updates: &mut [LaneBlock<W>],
 ) -> Result<(), NearlySingularBlock> {
     let nodes = s0.len();
     let terms: [&[BlockRow]; N] = std::array::from_fn(|k| &terms[k][..nodes]);
     let y: [Lanes<W>; N] = std::array::from_fn(|k| y[k]);
     let zero = [Lanes::splat(0.0); 9];
-    // Node i's row of S(t) ([L, D, U]), W_i, D'_i^-1, and D'^-1 and U of node i - 1.
-    let (mut s, mut w, mut inverse, mut previous_inverse, mut previous_upper) = ([zero; 3], zero, zero, zero, zero);
-    for i in 0..nodes {
+    updates.iter_mut().for_each(|u| *u = zero);
+    // Node i's row of S(t) ([A_ip, A_ii, A_pi]), W_i, D'_i^-1 and W_i A_ip.
+    let (mut s, mut w, mut inverse, mut update) = ([zero; 3], zero, zero, zero);
+    for i in (0..nodes).rev() {
         // S(t) = S_0 + sum_k y_k S_k, entry by entry (accumulating in memory is store-bound).
         for b in 0..3 {
             for e in 0..9 {
@@ -354,26 +372,29 @@ fn factor_nodes<const N: usize, const FMA: bool, const W: usize>(
                 s[b][e] = sum;
             }
         }
-        if i > 0 {
-            // W_i = L_i D'_{i-1}^-1, D'_i = D_i - W_i U_{i-1}.
-            lane_product::<FMA, W>(&s[0], &previous_inverse, &mut w);
-            lane_product::<FMA, W>(&w, &previous_upper, &mut s[0]);
-            for e in 0..9 {
-                s[1][e] = s[1][e] - s[0][e];
-            }
+        // D'_i = D_i - sum_c W_c A_ci.
+        for e in 0..9 {
+            s[1][e] = s[1][e] - updates[i][e];
         }
         if !lane_inverse(&s[1], &mut inverse) {
             return Err(NearlySingularBlock);
         }
         let f = &mut factors[i];
-        for e in 0..9 {
-            f.multiplier[e] = if i > 0 { w[e] } else { Lanes::splat(0.0) };
-            f.inverse[e] = inverse[e];
-            f.upper[e] = s[2][e];
+        match parents[i] {
+            Some(p) => {
+                // W_i = A_pi D'_i^-1, and the parent's update W_i A_ip.
+                lane_product::<FMA, W>(&s[2], &inverse, &mut w);
+                lane_product::<FMA, W>(&w, &s[0], &mut update);
+                for e in 0..9 {
+                    updates[p][e] = updates[p][e] + update[e];
+                    f.multiplier[e] = w[e];
+                }
+            }
+            None => f.multiplier = zero,
         }
         for e in 0..9 {
-            previous_inverse[e] = inverse[e];
-            previous_upper[e] = s[2][e];
+            f.inverse[e] = inverse[e];
+            f.upper[e] = s[0][e];
         }
     }
     Ok(())
@@ -385,53 +406,79 @@ fn factor_nodes<const N: usize, const FMA: bool, const W: usize>(
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
     let c = kernel.c[lane];
-    substitute(&kernel.factors, lane, rhs, |i| row_product(&kernel.mass[i], q, i) + row_product(&kernel.gyroscopic[i], w, i) * c);
+    let (mass, gyroscopic) = (&kernel.mass, &kernel.gyroscopic);
+    // Node i's blocks of M q + c G w: `[A_ip, A_ii]` times x_p, x_i into row i, `A_pi x_i` into row p.
+    let own = |i: usize, p: Option<usize>| {
+        let mut r = mul(&mass[i][1], &node(q, i)) + mul(&gyroscopic[i][1], &node(w, i)) * c;
+        if let Some(p) = p {
+            r += mul(&mass[i][0], &node(q, p)) + mul(&gyroscopic[i][0], &node(w, p)) * c;
+        }
+        r
+    };
+    let to_parent = |i: usize| mul(&mass[i][2], &node(q, i)) + mul(&gyroscopic[i][2], &node(w, i)) * c;
+    substitute(&kernel.parents, &kernel.factors, lane, rhs, own, to_parent);
 }
 
-/// The forward substitution `y_i = r_i + extra(i) - W_i y_{i-1}` and the back substitution
-/// `x_i = D'_i^-1 (y_i - U_i x_{i+1})` with the factors in `lane`.
+/// The forward substitution, leaves first, `y_i = r_i + own(i) - sum_c (W_c y_c - to_parent(c))`,
+/// and the back substitution, roots first, `x_i = D'_i^-1 (y_i - A_ip x_p)`, with the factors in
+/// `lane`.
 #[inline(always)]
-fn substitute<const W: usize>(factors: &[NodeFactors<W>], lane: usize, rhs: &mut [f64], extra: impl Fn(usize) -> Vector3<f64>) {
-    let mut previous = Vector3::zeros();
-    for (i, f) in factors.iter().enumerate() {
-        previous = node(rhs, i) + extra(i) - lane_mul(&f.multiplier, lane, &previous);
-        set_node(rhs, i, previous);
-    }
-    let mut next = Vector3::zeros();
+fn substitute<const W: usize>(
+    parents: &[Option<usize>],
+    factors: &[NodeFactors<W>],
+    lane: usize,
+    rhs: &mut [f64],
+    own: impl Fn(usize, Option<usize>) -> Vector3<f64>,
+    to_parent: impl Fn(usize) -> Vector3<f64>,
+) {
     for (i, f) in factors.iter().enumerate().rev() {
-        next = lane_mul(&f.inverse, lane, &(node(rhs, i) - lane_mul(&f.upper, lane, &next)));
-        set_node(rhs, i, next);
+        let y = node(rhs, i) + own(i, parents[i]);
+        set_node(rhs, i, y);
+        if let Some(p) = parents[i] {
+            let pushed = node(rhs, p) + to_parent(i) - lane_mul(&f.multiplier, lane, &y);
+            set_node(rhs, p, pushed);
+        }
+    }
+    for (i, f) in factors.iter().enumerate() {
+        let mut y = node(rhs, i);
+        if let Some(p) = parents[i] {
+            y -= lane_mul(&f.upper, lane, &node(rhs, p));
+        }
+        set_node(rhs, i, lane_mul(&f.inverse, lane, &y));
     }
 }
 
-/// One block-tridiagonal matrix (3 x 3 node blocks, a whole number of nodes) at a time, by the
-/// same block elimination: the nonlinear model's Newton tangent, refactored every iteration.
+/// One tree-structured block matrix (3 x 3 node blocks, a whole number of nodes) at a time, by
+/// the same block elimination: the nonlinear model's Newton tangent, refactored every iteration.
 #[derive(Clone, Debug)]
 pub struct BlockLu {
+    parents: Vec<Option<usize>>,
     rows: Vec<BlockRow>,
     factors: Vec<NodeFactors<1>>,
+    updates: Vec<LaneBlock<1>>,
 }
 
 impl BlockLu {
     /// For matrices of `a`'s order and pattern, or `None` when the order is not a multiple of 3
-    /// or `a` is not block-tridiagonal.
+    /// or the node blocks of `a` do not couple as a tree numbered parents first.
     pub fn new(a: &BandMatrix) -> Option<Self> {
         if !a.order().is_multiple_of(3) {
             return None;
         }
-        let rows = block_rows(a, 0.0)?;
-        Some(Self { factors: vec![NodeFactors::ZERO; rows.len()], rows })
+        let parents = tree_of(&[a])?;
+        let rows = block_rows(a, &parents, 0.0);
+        Some(Self { factors: vec![NodeFactors::ZERO; rows.len()], updates: vec![[Lanes::splat(0.0); 9]; rows.len()], rows, parents })
     }
 
     /// Factors `a`, whose entries lie in the pattern of the matrix given to [`BlockLu::new`].
     pub fn factor(&mut self, a: &BandMatrix) -> Result<(), NearlySingularBlock> {
-        fill_rows(a, 0.0, &mut self.rows);
+        fill_rows(a, &self.parents, 0.0, &mut self.rows);
         factor_one(self)
     }
 
     /// `b <- A^-1 b`.
     pub fn solve_in_place(&self, b: &mut [f64]) {
-        solve_one(&self.factors, b);
+        solve_one(&self.parents, &self.factors, b);
     }
 }
 
@@ -439,13 +486,13 @@ impl BlockLu {
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn factor_one(lu: &mut BlockLu) -> Result<(), NearlySingularBlock> {
     const FMA: bool = target_cfg_f!(target_feature = "fma");
-    factor_nodes::<0, FMA, 1>(&lu.rows, &[], &[], &mut lu.factors)
+    factor_nodes::<0, FMA, 1>(&lu.parents, &lu.rows, &[], &[], &mut lu.factors, &mut lu.updates)
 }
 
 /// [`BlockLu::solve_in_place`]'s substitutions, compiled as [`factor_lanes`].
 #[multiversion(targets("x86_64+avx2+fma"))]
-fn solve_one(factors: &[NodeFactors<1>], b: &mut [f64]) {
-    substitute(factors, 0, b, |_| Vector3::zeros());
+fn solve_one(parents: &[Option<usize>], factors: &[NodeFactors<1>], b: &mut [f64]) {
+    substitute(parents, factors, 0, b, |_, _| Vector3::zeros(), |_| Vector3::zeros());
 }
 
 #[cfg(test)]
@@ -453,12 +500,19 @@ mod tests {
     use super::*;
     use crate::linalg::BandLu;
 
-    /// A block-tridiagonal test matrix of order n, diagonally dominant when `shift` is large.
-    fn matrix(n: usize, seed: f64, shift: f64) -> BandMatrix {
-        let mut a = BandMatrix::zeros(n, 5, 5);
+    /// A test matrix of order n whose node blocks couple as `parents` says (a chain, node i on
+    /// node i - 1, when `None`), diagonally dominant when `shift` is large.
+    fn tree_matrix(n: usize, parents: Option<&[Option<usize>]>, seed: f64, shift: f64) -> BandMatrix {
+        let parent = |b: usize| match parents {
+            Some(p) => p[b],
+            None => b.checked_sub(1),
+        };
+        let coupled = |bi: usize, bj: usize| bi == bj || parent(bi) == Some(bj) || parent(bj) == Some(bi);
+        let w = (0..n).map(|i| (0..n).filter(|&j| coupled(i / 3, j / 3)).map(|j| i.abs_diff(j)).max().unwrap_or(0)).max().unwrap_or(0);
+        let mut a = BandMatrix::zeros(n, w, w);
         for i in 0..n {
-            for j in i.saturating_sub(5)..=(i + 5).min(n - 1) {
-                if (i / 3).abs_diff(j / 3) <= 1 {
+            for j in 0..n {
+                if coupled(i / 3, j / 3) {
                     let v = (seed * i as f64 + 1.3 * j as f64).sin();
                     a.set(i, j, if i == j { shift + v } else { v });
                 }
@@ -467,18 +521,27 @@ mod tests {
         a
     }
 
+    fn matrix(n: usize, seed: f64, shift: f64) -> BandMatrix {
+        tree_matrix(n, None, seed, shift)
+    }
+
+    /// A tree with a branch point, a joint with two children and a second root.
+    const TREE: [Option<usize>; 8] = [None, Some(0), Some(1), Some(1), Some(3), Some(0), None, Some(6)];
+
     /// Every lane's solve against forming `S` and `b + M q + c G w` in band storage and solving
     /// by the band LU with pivoting, for a batch of distinct motion states, each solved twice.
     #[test]
     fn agrees_with_the_band_lu() {
         for n in 1..=15 {
-            agrees_with_the_band_lu_at(n);
+            agrees_with_the_band_lu_at(n, None);
         }
+        agrees_with_the_band_lu_at(24, Some(&TREE));
     }
 
-    fn agrees_with_the_band_lu_at(n: usize) {
-        let (m, g, s0, s1, s2) = (matrix(n, 0.3, 4.0), matrix(n, 0.9, 0.0), matrix(n, 0.7, 6.0), matrix(n, 1.1, 0.5), matrix(n, 0.2, 0.1));
-        let mut kernel = BlockNewmark::new(&m, &g, &s0, &[&s1, &s2]).expect("block tridiagonal");
+    fn agrees_with_the_band_lu_at(n: usize, parents: Option<&[Option<usize>]>) {
+        let m = |seed, shift| tree_matrix(n, parents, seed, shift);
+        let (m, g, s0, s1, s2) = (m(0.3, 4.0), m(0.9, 0.0), m(0.7, 6.0), m(1.1, 0.5), m(0.2, 0.1));
+        let mut kernel = BlockNewmark::new(&m, &g, &s0, &[&s1, &s2]).expect("a tree");
         let q: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
         let w: Vec<f64> = (0..n).map(|i| (2.0 * i as f64).sin()).collect();
         let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
@@ -509,11 +572,11 @@ mod tests {
     /// One matrix at a time (the nonlinear model's tangent), refactored with new entries.
     #[test]
     fn block_lu_agrees_with_the_band_lu() {
-        for nodes in 1..=5 {
+        for (nodes, parents) in [1, 2, 3, 4, 5, 8].into_iter().map(|k| (k, if k == 8 { Some(&TREE[..]) } else { None })) {
             let n = 3 * nodes;
-            let mut lu = BlockLu::new(&matrix(n, 0.3, 4.0)).expect("block tridiagonal");
+            let mut lu = BlockLu::new(&tree_matrix(n, parents, 0.3, 4.0)).expect("a tree");
             for (seed, shift) in [(0.3, 4.0), (0.8, 2.5)] {
-                let a = matrix(n, seed, shift);
+                let a = tree_matrix(n, parents, seed, shift);
                 lu.factor(&a).unwrap();
                 let b: Vec<f64> = (0..n).map(|i| (0.5 * i as f64).cos()).collect();
                 let mut expected = b.clone();
@@ -557,13 +620,17 @@ mod tests {
     }
 
     #[test]
-    fn refuses_what_is_not_block_tridiagonal_and_singular_blocks() {
-        let mut a = BandMatrix::zeros(9, 5, 5);
+    fn refuses_what_is_not_a_tree_and_singular_blocks() {
+        let mut a = BandMatrix::zeros(9, 6, 6);
         for i in 0..9 {
             a.set(i, i, 1.0);
         }
-        a.set(2, 6, 1.0); // node 0 with node 2
-        assert!(block_rows(&a, 0.0).is_none());
+        a.set(3, 0, 1.0); // node 1 on node 0
+        assert_eq!(tree_of(&[&a]), Some(vec![None, Some(0), None]));
+        a.set(6, 0, 1.0); // node 2 on node 0: a second child
+        assert_eq!(tree_of(&[&a]), Some(vec![None, Some(0), Some(0)]));
+        a.set(6, 3, 1.0); // node 2 also on node 1: a cycle, which elimination would fill
+        assert!(tree_of(&[&a]).is_none());
         let zero = BandMatrix::zeros(6, 5, 5);
         let mut kernel = BlockNewmark::new(&zero, &zero, &zero, &[]).unwrap();
         assert_eq!(kernel.factor(&[], [0.0; LANES]), Err(NearlySingularBlock));

@@ -449,7 +449,8 @@ fn static_command(file: &Path, omega: Option<f64>, out: &Path, voice: Voice) -> 
     check_output_folder(out)?;
     let omega = spin_rate(&scenario, omega)?;
     let results = study::steady_spin_study(&scenario, omega).map_err(Failed::runtime)?;
-    let points: Vec<String> = (1..=scenario.beams.len()).map(|k| format!("beam{k}_end")).collect();
+    let structure = crate::structure::Structure::new(&scenario.layout);
+    let points: Vec<String> = structure.output_points().iter().map(|p| p.name.clone()).collect();
     let report = report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
     print_report(&report, voice);
     Ok(Exit::Ok)

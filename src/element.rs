@@ -152,6 +152,19 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
     (sin, cos)
 }
 
+/// The acceleration (hub components) of the point at r0 of the hub frame per unit load
+/// coefficient c_j, `a_hat_j = (e1, e2, J r0, -r0)` for `c = (a_A1, a_A2, omega', omega^2)`: a
+/// mass dm there carries the inertia load `-dm a_hat_j` per unit c_j.
+pub fn unit_acceleration(j: usize, r0: [f64; 2]) -> [f64; 2] {
+    match j {
+        0 => [1.0, 0.0],
+        1 => [0.0, 1.0],
+        2 => quarter_turn(r0),
+        3 => [-r0[0], -r0[1]],
+        _ => unreachable!("there are {LOAD_TERMS} load terms"),
+    }
+}
+
 /// J = [[0, -1], [1, 0]] applied to a 2-vector (a quarter turn counterclockwise).
 pub fn quarter_turn(r: [f64; 2]) -> [f64; 2] {
     [-r[1], r[0]]
@@ -217,17 +230,9 @@ impl Element {
         self.in_hub_frame(self.integrate(|sh, _| ei * sh.ddv.transpose() * sh.ddv + ea * sh.du.transpose() * sh.du))
     }
 
-    /// Acceleration field (hub components) whose negative, times rho, is unit load j at r0:
-    /// `a_hat = (e1, e2, J r0, -r0)` for `c = (a_A1, a_A2, omega', omega^2)`.
+    /// [`unit_acceleration`] at distance x from the first node.
     fn unit_acceleration(&self, j: usize, x: f64) -> [f64; 2] {
-        let r0 = self.position(x);
-        match j {
-            0 => [1.0, 0.0],
-            1 => [0.0, 1.0],
-            2 => quarter_turn(r0),
-            3 => [-r0[0], -r0[1]],
-            _ => unreachable!("there are {LOAD_TERMS} load terms"),
-        }
+        unit_acceleration(j, self.position(x))
     }
 
     /// Distributed unit load j along the beam axis b1, N/m per unit c_j (linear in x).

@@ -339,7 +339,7 @@ impl Affine {
         };
         let mut terms = Vec::new();
         if active[3] {
-            terms.push((Scalar::OmegaSquared, combine(&[(1.0, kg.map(|k| &k[3])), (-1.0, Some(&system.mass))])));
+            terms.push((Scalar::OmegaSquared, combine(&[(1.0, kg.map(|k| &k[3])), (-1.0, Some(system.centrifugal_mass()))])));
         }
         if active[2] {
             terms.push((Scalar::OmegaDot, combine(&[(1.0, kg.map(|k| &k[2])), (1.0, Some(&system.gyroscopic))])));
@@ -374,7 +374,7 @@ mod tests {
         let f0 = 3.0;
         let loads: [Vec<f64>; LOAD_TERMS] = [vec![0.0], vec![0.0], vec![0.0], vec![f0]];
         // K - omega^2 M = w^2 with omega = 1.
-        let system = LinearSystem { mass: m, gyroscopic: zero, stiffness: k, geometric: None, loads };
+        let system = LinearSystem { mass: m, centrifugal: None, gyroscopic: zero, stiffness: k, geometric: None, loads };
         let motion = HubMotion { spin: Spin::Constant { omega_s: 1.0 }, translation: None };
         let mut errors = vec![];
         for dt in [0.01, 0.005] {
@@ -400,12 +400,14 @@ mod tests {
     fn a_singular_pivot_block_falls_back_to_the_band_lu() {
         use nalgebra::{DMatrix, DVector};
         let n = 6;
-        // S = M + beta dt^2 K with node blocks [[0, I], [I, D]]: no pivot in block 0.
-        let mass = DMatrix::from_fn(n, n, |i, j| if i == j + 3 || j == i + 3 || (i >= 3 && i == j) { 1.0 } else { 0.0 });
-        let stiffness = DMatrix::from_fn(n, n, |i, j| if i >= 3 && i == j { 2.0 } else { 0.0 });
+        // S = M + beta dt^2 K with node blocks [[D, I], [I, 0]]: no pivot in block 1, the first
+        // one eliminated.
+        let mass = DMatrix::from_fn(n, n, |i, j| if i == j + 3 || j == i + 3 || (i < 3 && i == j) { 1.0 } else { 0.0 });
+        let stiffness = DMatrix::from_fn(n, n, |i, j| if i < 3 && i == j { 2.0 } else { 0.0 });
         let gyroscopic = DMatrix::from_fn(n, n, |i, j| if j == i + 3 { 0.5 } else if i == j + 3 { -0.5 } else { 0.0 });
         let system = LinearSystem {
             mass: BandMatrix::from_dense(&mass),
+            centrifugal: None,
             gyroscopic: BandMatrix::from_dense(&gyroscopic),
             stiffness: BandMatrix::from_dense(&stiffness),
             geometric: None,
@@ -439,7 +441,7 @@ mod tests {
     fn right_angle_system() -> LinearSystem {
         use crate::element::Material;
         use crate::structure::{Beam, Structure};
-        let s = Structure::new(&[
+        let s = Structure::chain(&[
             Beam { length: 10.0, angle: 0.0, elements: 4, material: Material::PAPER },
             Beam { length: 1.0, angle: -std::f64::consts::FRAC_PI_2, elements: 2, material: Material::PAPER },
         ]);

@@ -20,7 +20,7 @@ use crate::integrate::{IntegrationStats, TimeGrid};
 use crate::blocklu::BlockLu;
 use crate::linalg::{BandLu, BandMatrix};
 use crate::motion::HubMotion;
-use crate::structure::{Structure, HALF_BANDWIDTH, NODE_DOFS};
+use crate::structure::{Structure, NODE_DOFS};
 
 /// Newton's iteration has converged when the correction is below this, relative to the
 /// structure's size (m) for displacements and to 1 rad for rotations.
@@ -80,18 +80,23 @@ impl Corotational {
     }
 }
 
-/// The nonlinear model of a meshed chain.
+/// The nonlinear model of a meshed structure.
 #[derive(Clone, Debug)]
 pub struct NonlinearModel {
-    /// Undeformed node positions (node 0 at the hub point A*), m.
+    /// Undeformed node positions, hub frame at t = 0 (= the inertial frame), m.
     nodes: Vec<[f64; 2]>,
+    /// The first DOF of each node; `None` for a node clamped to the hub (its motion is prescribed).
+    node_dofs: Vec<Option<usize>>,
     elements: Vec<Corotational>,
-    /// Free-DOF translational mass, kg.
+    /// The (inboard, outboard) nodes of each element.
+    connectivity: Vec<[usize; 2]>,
+    /// Free-DOF mass, kg (translations; the point masses' rotary inertia on the rotations).
     mass: BandMatrix,
-    /// Mass coupling of the root node's translation with node 1's (element 0), kg.
-    root_coupling: f64,
-    /// Node at the free end of each beam, and that beam's angle.
-    beam_ends: Vec<(usize, f64)>,
+    /// Mass coupling of a clamped node's translation with a free node's: (free node's first DOF,
+    /// clamped node, kg).
+    root_couplings: Vec<(usize, usize, f64)>,
+    /// Each output point's node and the angle of the beam whose axes it is given in.
+    points: Vec<(usize, f64)>,
     scale: f64,
 }
 
@@ -108,35 +113,35 @@ impl NonlinearModel {
                 rho: e.material.mass_per_length,
             })
             .collect();
-        let mut nodes = vec![[0.0, 0.0]];
-        nodes.extend(structure.elements().iter().map(|e| e.position(e.length)));
-        let n = structure.dofs();
-        let mut mass = BandMatrix::zeros(n, HALF_BANDWIDTH, HALF_BANDWIDTH);
-        for (e, el) in elements.iter().enumerate() {
+        let nodes = structure.nodes().to_vec();
+        let node_dofs: Vec<Option<usize>> = (0..nodes.len()).map(|n| structure.node_dofs(n)).collect();
+        let connectivity: Vec<[usize; 2]> = (0..elements.len()).map(|e| structure.element_nodes(e)).collect();
+        let w = structure.half_bandwidth();
+        let mut mass = BandMatrix::zeros(structure.dofs(), w, w);
+        let mut root_couplings = Vec::new();
+        // The consistent mass of linearly interpolated translations, rho l / 6 [[2, 1], [1, 2]].
+        for (el, pair) in elements.iter().zip(&connectivity) {
             let m = el.rho * el.length / 6.0;
-            for (a, na) in [(0, e), (1, e + 1)] {
-                for (b, nb) in [(0, e), (1, e + 1)] {
-                    if na == 0 || nb == 0 {
-                        continue;
-                    }
+            for (a, &na) in pair.iter().enumerate() {
+                let Some(da) = node_dofs[na] else { continue };
+                for (b, &nb) in pair.iter().enumerate() {
                     let value = if a == b { 2.0 * m } else { m };
-                    for comp in 0..2 {
-                        mass.add(NODE_DOFS * (na - 1) + comp, NODE_DOFS * (nb - 1) + comp, value);
+                    match node_dofs[nb] {
+                        Some(db) => (0..2).for_each(|comp| mass.add(da + comp, db + comp, value)),
+                        None => root_couplings.push((da, nb, value)),
                     }
                 }
             }
         }
-        let mut last = 0;
-        let beam_ends = structure
-            .beams()
-            .iter()
-            .map(|b| {
-                last += b.elements;
-                (last, b.angle)
-            })
-            .collect();
-        let root_coupling = elements[0].rho * elements[0].length / 6.0;
-        Self { nodes, elements, mass, root_coupling, beam_ends, scale: structure.total_length() }
+        for (point, node) in structure.masses() {
+            if let Some(d) = node_dofs[node] {
+                mass.add(d, d, point.mass);
+                mass.add(d + 1, d + 1, point.mass);
+                mass.add(d + 2, d + 2, point.inertia);
+            }
+        }
+        let points = structure.output_points().iter().map(|p| (p.node, structure.beams()[p.beam].angle)).collect();
+        Self { nodes, node_dofs, elements, connectivity, mass, root_couplings, points, scale: structure.length_scale() }
     }
 
     /// Free DOFs.
@@ -144,49 +149,70 @@ impl NonlinearModel {
         self.mass.order()
     }
 
-    /// Element e's displacement vector from the free DOFs and the root's prescribed ones.
-    fn element_dofs(&self, e: usize, q: &[f64], root: &[f64; 3]) -> Vector6<f64> {
-        Vector6::from_fn(|a, _| {
-            let node = e + a / NODE_DOFS;
-            if node == 0 {
-                root[a % NODE_DOFS]
-            } else {
-                q[NODE_DOFS * (node - 1) + a % NODE_DOFS]
-            }
-        })
+    /// A node's displacement (u_x, u_y, theta): from the free DOFs, or the prescribed one of a
+    /// clamped node.
+    fn node_displacement(&self, node: usize, q: &[f64], roots: &[[f64; 3]]) -> [f64; 3] {
+        match self.node_dofs[node] {
+            Some(d) => [q[d], q[d + 1], q[d + 2]],
+            None => roots[node],
+        }
+    }
+
+    /// Element e's displacement vector from the free DOFs and the clamped nodes' prescribed ones.
+    fn element_dofs(&self, e: usize, q: &[f64], roots: &[[f64; 3]]) -> Vector6<f64> {
+        let [a, b] = self.connectivity[e];
+        let (da, db) = (self.node_displacement(a, q, roots), self.node_displacement(b, q, roots));
+        Vector6::new(da[0], da[1], da[2], db[0], db[1], db[2])
+    }
+
+    /// The prescribed displacement of every clamped node at hub position `hub` and angle
+    /// `theta`: the point r0 moves to `hub + R(theta) r0` and turns by theta (other entries 0).
+    fn clamped_displacements(&self, hub: [f64; 2], theta: f64, out: &mut [[f64; 3]]) {
+        let (s, c) = theta.sin_cos();
+        for (node, x) in self.nodes.iter().enumerate() {
+            out[node] = match self.node_dofs[node] {
+                Some(_) => [0.0; 3],
+                None => [hub[0] + c * x[0] - s * x[1] - x[0], hub[1] + s * x[0] + c * x[1] - x[1], theta],
+            };
+        }
+    }
+
+    /// The acceleration of clamped node `node`: `a_hub + R(theta) (omega' J r0 - omega^2 r0)`.
+    fn clamped_acceleration(&self, node: usize, a_hub: [f64; 2], theta: f64, omega: f64, omega_dot: f64) -> [f64; 2] {
+        let x = self.nodes[node];
+        let local = [-omega_dot * x[1] - omega * omega * x[0], omega_dot * x[0] - omega * omega * x[1]];
+        let (s, c) = theta.sin_cos();
+        [a_hub[0] + c * local[0] - s * local[1], a_hub[1] + s * local[0] + c * local[1]]
     }
 
     /// Internal forces into `force` and the tangent into `tangent` (free DOFs).
-    fn internal(&self, q: &[f64], root: &[f64; 3], force: &mut [f64], tangent: &mut BandMatrix) {
+    fn internal(&self, q: &[f64], roots: &[[f64; 3]], force: &mut [f64], tangent: &mut BandMatrix) {
         force.fill(0.0);
         tangent.assign_scaled(0.0, &self.mass);
         for (e, el) in self.elements.iter().enumerate() {
-            let d = self.element_dofs(e, q, root);
-            let (f, k) = el.force_and_tangent(self.nodes[e], self.nodes[e + 1], &d);
+            let [na, nb] = self.connectivity[e];
+            let d = self.element_dofs(e, q, roots);
+            let (f, k) = el.force_and_tangent(self.nodes[na], self.nodes[nb], &d);
+            let dofs = [self.node_dofs[na], self.node_dofs[nb]];
             for a in 0..6 {
-                let node_a = e + a / NODE_DOFS;
-                if node_a == 0 {
-                    continue;
-                }
-                let i = NODE_DOFS * (node_a - 1) + a % NODE_DOFS;
+                let Some(i) = dofs[a / NODE_DOFS].map(|d| d + a % NODE_DOFS) else { continue };
                 force[i] += f[a];
                 for b in 0..6 {
-                    let node_b = e + b / NODE_DOFS;
-                    if node_b > 0 {
-                        tangent.add(i, NODE_DOFS * (node_b - 1) + b % NODE_DOFS, k[(a, b)]);
+                    if let Some(j) = dofs[b / NODE_DOFS].map(|d| d + b % NODE_DOFS) {
+                        tangent.add(i, j, k[(a, b)]);
                     }
                 }
             }
         }
     }
 
-    /// Beam-end displacements in the rotating hub frame along each beam's axes,
-    /// `[beam1_end_v, beam1_end_u, ...]`, at time t.
+    /// Output-point displacements in the rotating hub frame along each point's beam axes,
+    /// `[<point>_v, <point>_u, ...]`, at time t.
     pub fn recover(&self, q: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
         let hub = hub_position(motion, t);
         let (sh, ch) = motion.spin.angle(t).sin_cos();
-        for (k, &(node, angle)) in self.beam_ends.iter().enumerate() {
-            let base = NODE_DOFS * (node - 1);
+        for (k, &(node, angle)) in self.points.iter().enumerate() {
+            let base = self.node_dofs[node].expect("output points are free nodes");
             let x = [self.nodes[node][0] + q[base] - hub[0], self.nodes[node][1] + q[base + 1] - hub[1]];
             // Into the hub frame, minus the undeformed position.
             let d = [ch * x[0] + sh * x[1] - self.nodes[node][0], -sh * x[0] + ch * x[1] - self.nodes[node][1]];
@@ -272,10 +298,10 @@ where
     let mut a = vec![0.0; n];
     // Moving with the hub at t = 0: the rigid rotation's velocity (an impulsive constant spin).
     let omega0 = motion.spin.rate(0.0);
-    for node in 1..model.nodes.len() {
-        let x = model.nodes[node];
-        let b = NODE_DOFS * (node - 1);
-        (v[b], v[b + 1], v[b + 2]) = (-omega0 * x[1], omega0 * x[0], omega0);
+    for (x, dofs) in model.nodes.iter().zip(&model.node_dofs) {
+        if let Some(b) = *dofs {
+            (v[b], v[b + 1], v[b + 2]) = (-omega0 * x[1], omega0 * x[0], omega0);
+        }
     }
     let mut q_star = vec![0.0; n];
     let (mut q_previous, mut q_alpha) = (vec![0.0; n], vec![0.0; n]);
@@ -283,7 +309,7 @@ where
     let mut residual = vec![0.0; n];
     let mut m_acc = vec![0.0; n];
     let mut tangent = model.mass.clone();
-    // The chain's tangent is block-tridiagonal: block elimination, or the band LU with pivoting
+    // The structure's tangent couples its node blocks as a tree: block elimination, or the band LU with pivoting
     // from the first nearly singular pivot block on.
     let mut block_lu = BlockLu::new(&tangent);
     let mut lu = BandLu::new(&tangent);
@@ -292,20 +318,27 @@ where
         return (stats, None);
     }
     let c_mass = 1.0 / (beta * dt * dt);
-    let root_at = |t: f64| {
-        let hub = hub_position(motion, t);
-        [hub[0], hub[1], motion.spin.angle(t)]
+    let clamped = model.nodes.len();
+    // The clamped nodes' prescribed displacements at t_{n+1}, t_n and n+1-alpha_f.
+    let (mut roots_now, mut roots_previous, mut roots) = (vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped]);
+    let roots_at = |t: f64, out: &mut [[f64; 3]]| model.clamped_displacements(hub_position(motion, t), motion.spin.angle(t), out);
+    // Each coupling's clamped-node acceleration at t_{n+1} and t_n.
+    let couplings_at = |t: f64| -> Vec<[f64; 2]> {
+        let a_hub = motion.translation.map_or([0.0, 0.0], |tr| tr.acceleration(t));
+        let (theta, omega, omega_dot) = (motion.spin.angle(t), motion.spin.rate(t), motion.spin.acceleration(t));
+        model.root_couplings.iter().map(|&(_, node, _)| model.clamped_acceleration(node, a_hub, theta, omega, omega_dot)).collect()
     };
-    let root_acceleration = |t: f64| motion.translation.map_or([0.0, 0.0], |tr| tr.acceleration(t));
-    let mut root_previous = root_at(0.0);
-    let mut a_root_previous = root_acceleration(0.0);
+    roots_at(0.0, &mut roots_previous);
+    let mut a_root_previous = couplings_at(0.0);
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
-        // The root's position (the prescribed motion) at n+1-alpha_f, its acceleration at n+1-alpha_m.
-        let root_now = root_at(t);
-        let root: [f64; 3] = std::array::from_fn(|k| (1.0 - alpha_f) * root_now[k] + alpha_f * root_previous[k]);
-        let a_root_now = root_acceleration(t);
-        let a_root: [f64; 2] = std::array::from_fn(|k| (1.0 - alpha_m) * a_root_now[k] + alpha_m * a_root_previous[k]);
+        // The clamped nodes' positions (the prescribed motion) at n+1-alpha_f, their
+        // accelerations at n+1-alpha_m.
+        roots_at(t, &mut roots_now);
+        for ((r, now), previous) in roots.iter_mut().zip(&roots_now).zip(&roots_previous) {
+            *r = std::array::from_fn(|k| (1.0 - alpha_f) * now[k] + alpha_f * previous[k]);
+        }
+        let a_root_now = couplings_at(t);
         for i in 0..n {
             q_star[i] = q[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i];
         }
@@ -325,7 +358,7 @@ where
                 }
                 &q_alpha
             };
-            model.internal(q_eval, &root, &mut force, &mut tangent);
+            model.internal(q_eval, &roots, &mut force, &mut tangent);
             // R = M ((1 - alpha_m) a_{n+1} + alpha_m a_n) + M_f0 a_root + f_int(q_alpha), with
             // a_{n+1} = (q - q*) / (beta dt^2); dR/dq = (1 - alpha_f) K_T + (1 - alpha_m) M / (beta dt^2).
             for i in 0..n {
@@ -333,8 +366,10 @@ where
             }
             residual.copy_from_slice(&force);
             model.mass.mul_add(1.0, &m_acc, &mut residual);
-            residual[0] += model.root_coupling * a_root[0];
-            residual[1] += model.root_coupling * a_root[1];
+            for (&(d, _, m), (now, previous)) in model.root_couplings.iter().zip(a_root_now.iter().zip(&a_root_previous)) {
+                residual[d] += m * ((1.0 - alpha_m) * now[0] + alpha_m * previous[0]);
+                residual[d + 1] += m * ((1.0 - alpha_m) * now[1] + alpha_m * previous[1]);
+            }
             if alpha_f != 0.0 {
                 tangent.scale(1.0 - alpha_f);
             }
@@ -371,7 +406,8 @@ where
             v[i] += dt * ((1.0 - gamma) * a[i] + gamma * a_new);
             a[i] = a_new;
         }
-        (root_previous, a_root_previous) = (root_now, a_root_now);
+        std::mem::swap(&mut roots_previous, &mut roots_now);
+        a_root_previous = a_root_now;
         stats.steps = step;
         if step % grid.sample_every == 0 && observe(&NonlinearSample { step, t, q: &q, iterations }).is_break() {
             break;
@@ -388,11 +424,11 @@ pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> O
     let mut force = vec![0.0; n];
     let mut tangent = model.mass.clone();
     let mut lu = BandLu::new(&tangent);
-    let root = [0.0, 0.0, 0.0];
+    let roots = vec![[0.0; 3]; model.nodes.len()];
     for k in 1..=steps {
         let load = moment * k as f64 / steps as f64;
         for _ in 0..50 {
-            model.internal(&q, &root, &mut force, &mut tangent);
+            model.internal(&q, &roots, &mut force, &mut tangent);
             force[n - 1] -= load;
             lu.factor(&tangent).ok()?;
             force.iter_mut().for_each(|r| *r = -*r);
@@ -438,7 +474,7 @@ mod tests {
         use crate::element::Material;
         use crate::structure::Beam;
         for elements in [10, 40] {
-            let s = Structure::new(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }]);
+            let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }]);
             let model = NonlinearModel::new(&s);
             let q = static_tip_moment(&model, 2.0 * PI * Material::PAPER.ei() / 10.0, 20).expect("converges");
             let tip = model.dofs() - NODE_DOFS;

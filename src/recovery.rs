@@ -4,14 +4,14 @@
 //!
 //! Two recoveries of the same solution:
 //! - [`Recovery::Linear`]: the nodal displacement rotated into the beam's axes, as in the paper;
-//! - [`Recovery::SecondOrder`] (default): positions rebuilt by walking the chain from the hub and
+//! - [`Recovery::SecondOrder`] (default): positions rebuilt by walking the structure from the hub and
 //!   integrating the rotated, stretched tangent of every element (issue 8). It keeps the
 //!   foreshortening that moves the end of beam 1 along its axis and, at an angled joint, across
 //!   the outboard beam.
 
 use nalgebra::Vector6;
 
-use crate::element::{ChordRule, Element};
+use crate::element::ChordRule;
 use crate::structure::Structure;
 
 /// How displacements are recovered from the linear solution.
@@ -31,44 +31,41 @@ impl Recovery {
     }
 }
 
-/// The beam ends written to the CSVs, and how to compute them.
+/// The points written to the CSVs (beam ends and point masses), and how to compute them.
 #[derive(Clone, Debug)]
 pub struct OutputPoints {
     recovery: Recovery,
-    /// `beam1_end`, `beam2_end`, ...
+    /// `beam1_end`, `beam2_end`, ..., then `<beam>_mass<k>`.
     names: Vec<String>,
-    /// (u, v) hub-frame DOFs of each end.
-    dofs: Vec<[usize; 2]>,
-    /// (cos, sin) of each beam's angle.
+    /// Each point's node.
+    nodes: Vec<usize>,
+    /// (cos, sin) of each point's beam angle.
     axes: Vec<[f64; 2]>,
-    /// Every element with its global DOFs and its second-order kinematics, in chain order.
-    elements: Vec<(Element, [Option<usize>; 6], ChordRule)>,
-    /// Index into `elements` of the last element of each beam.
-    last_elements: Vec<usize>,
+    /// The first DOF of each node, `None` where clamped.
+    node_dofs: Vec<Option<usize>>,
+    /// Undeformed node positions, m.
+    positions: Vec<[f64; 2]>,
+    /// Every element with its nodes, global DOFs and second-order kinematics, each after the
+    /// element holding its inboard node.
+    elements: Vec<([usize; 2], [Option<usize>; 6], ChordRule)>,
 }
 
 impl OutputPoints {
-    /// The free end of every beam of the chain.
+    /// The structure's output points: every beam's free end, then the point masses inside beams.
     pub fn beam_ends(structure: &Structure, recovery: Recovery) -> Self {
-        let beams = structure.beams();
-        let mut last = 0;
+        let points = structure.output_points();
         Self {
             recovery,
-            names: (1..=beams.len()).map(|k| format!("beam{k}_end")).collect(),
-            dofs: (0..beams.len()).map(|k| structure.beam_end_dofs(k)).collect(),
-            axes: beams.iter().map(|b| [b.angle.cos(), b.angle.sin()]).collect(),
+            names: points.iter().map(|p| p.name.clone()).collect(),
+            nodes: points.iter().map(|p| p.node).collect(),
+            axes: points.iter().map(|p| structure.beams()[p.beam].angle).map(|a| [a.cos(), a.sin()]).collect(),
+            node_dofs: (0..structure.nodes().len()).map(|n| structure.node_dofs(n)).collect(),
+            positions: structure.nodes().to_vec(),
             elements: structure
                 .elements()
                 .iter()
                 .enumerate()
-                .map(|(e, el)| (*el, structure.element_dofs(e), el.chord_rule()))
-                .collect(),
-            last_elements: beams
-                .iter()
-                .map(|b| {
-                    last += b.elements;
-                    last - 1
-                })
+                .map(|(e, el)| (structure.element_nodes(e), structure.element_dofs(e), el.chord_rule()))
                 .collect(),
         }
     }
@@ -83,26 +80,27 @@ impl OutputPoints {
         2 * self.names.len()
     }
 
-    /// Writes `[beam1_end_v, beam1_end_u, ...]` for full-model DOFs `q` into `out`.
+    /// Writes `[<point>_v, <point>_u, ...]` for full-model DOFs `q` into `out`.
     pub fn recover(&self, q: &[f64], out: &mut [f64]) {
         match self.recovery {
             Recovery::Linear => {
-                for (k, dofs) in self.dofs.iter().enumerate() {
-                    self.write_point(k, [q[dofs[0]], q[dofs[1]]], out);
+                for (k, &node) in self.nodes.iter().enumerate() {
+                    let d = self.node_dofs[node].expect("output points are free nodes");
+                    self.write_point(k, [q[d], q[d + 1]], out);
                 }
             }
             Recovery::SecondOrder => {
-                let mut r = [0.0, 0.0];
-                let mut beam = 0;
-                for (e, (element, dofs, rule)) in self.elements.iter().enumerate() {
-                    let d = Vector6::from_fn(|a, _| dofs[a].map_or(0.0, |i| q[i]));
+                // Deformed positions, walking every element outwards from the clamped nodes,
+                // which stay where they are in the hub frame: r_b = r_a + chord.
+                let mut r = self.positions.clone();
+                for ([a, b], dofs, rule) in &self.elements {
+                    let d = Vector6::from_fn(|k, _| dofs[k].map_or(0.0, |i| q[i]));
                     let chord = rule.chord(&d);
-                    r = [r[0] + chord[0], r[1] + chord[1]];
-                    if e == self.last_elements[beam] {
-                        let r0 = element.position(element.length);
-                        self.write_point(beam, [r[0] - r0[0], r[1] - r0[1]], out);
-                        beam += 1;
-                    }
+                    r[*b] = [r[*a][0] + chord[0], r[*a][1] + chord[1]];
+                }
+                for (k, &node) in self.nodes.iter().enumerate() {
+                    let r0 = self.positions[node];
+                    self.write_point(k, [r[node][0] - r0[0], r[node][1] - r0[1]], out);
                 }
             }
         }
@@ -129,7 +127,7 @@ mod tests {
     #[test]
     fn constant_curvature_end_position_is_exact() {
         let (l, c, angle) = (3.0_f64, 0.05_f64, 30f64.to_radians());
-        let s = Structure::new(&[Beam { length: l, angle, elements: 6, material: Material::PAPER }]);
+        let s = Structure::chain(&[Beam { length: l, angle, elements: 6, material: Material::PAPER }]);
         let (cs, sn) = (angle.cos(), angle.sin());
         let mut q = vec![0.0; s.dofs()];
         for node in 1..=6 {

@@ -77,6 +77,7 @@ fn project_matrix(a: &BandMatrix, phi: &DMatrix<f64>) -> BandMatrix {
 pub fn project(system: &LinearSystem, phi: &DMatrix<f64>) -> LinearSystem {
     LinearSystem {
         mass: project_matrix(&system.mass, phi),
+        centrifugal: system.centrifugal.as_ref().map(|m| project_matrix(m, phi)),
         gyroscopic: project_matrix(&system.gyroscopic, phi),
         stiffness: project_matrix(&system.stiffness, phi),
         geometric: system.geometric.as_ref().map(|kg| std::array::from_fn(|j| project_matrix(&kg[j], phi))),
@@ -95,7 +96,7 @@ mod tests {
     /// correction adds what the modes lack: the static response to its load lies in the span.
     #[test]
     fn corrected_basis_is_mass_orthonormal_and_holds_the_static_responses() {
-        let s = Structure::new(&[
+        let s = Structure::chain(&[
             Beam { length: 10.0, angle: 0.0, elements: 10, material: Material::PAPER },
             Beam { length: 2.0, angle: -std::f64::consts::FRAC_PI_2, elements: 2, material: Material::PAPER },
         ]);

@@ -10,7 +10,7 @@ use serde::Deserialize;
 use crate::element::Material;
 use crate::motion::{HubMotion, HubTranslation, Spin};
 use crate::recovery::Recovery;
-use crate::structure::{Beam, NODE_DOFS};
+use crate::structure::{Beam, Layout, Mount, PointMass, SAME_STATION};
 
 /// `[material]` and the per-beam `material = { ... }` override. All keys optional.
 #[derive(Debug, Default, Deserialize, Clone)]
@@ -26,10 +26,29 @@ pub struct MaterialFile {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct BeamFile {
+    pub name: Option<String>,
     pub length: f64,
     pub angle_deg: f64,
     pub elements: Option<i64>,
     pub material: Option<MaterialFile>,
+    /// `"hub"` or the name of an earlier beam.
+    pub from: Option<String>,
+    /// With `from = "hub"`: the clamp point in the hub frame, m.
+    pub root: Option<Vec<f64>>,
+    /// A closed frame (not supported: refused with the reason).
+    pub to: Option<String>,
+}
+
+/// One `[[mass]]`.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MassFile {
+    /// A beam's name.
+    pub at: String,
+    /// Arc length from that beam's root, m (default: its free end).
+    pub s: Option<f64>,
+    pub mass: f64,
+    pub inertia: Option<f64>,
 }
 
 /// `[motion.hub]`.
@@ -83,6 +102,8 @@ pub struct ScenarioFile {
     pub material: Option<MaterialFile>,
     #[serde(default)]
     pub beam: Vec<BeamFile>,
+    #[serde(default)]
+    pub mass: Vec<MassFile>,
     pub motion: MotionFile,
     pub simulation: Option<SimulationFile>,
     pub output: Option<OutputFile>,
@@ -169,7 +190,8 @@ pub struct Scenario {
     /// Names the results folder.
     pub name: String,
     pub description: Option<String>,
-    pub beams: Vec<Beam>,
+    /// The structure: beams, their mounts and names, point masses.
+    pub layout: Layout,
     pub motion: HubMotion,
     pub simulation: Simulation,
     pub output: Output,
@@ -227,7 +249,7 @@ impl Scenario {
 
     /// Free DOFs of the full model.
     pub fn dofs(&self) -> usize {
-        NODE_DOFS * self.beams.iter().map(|b| b.elements).sum::<usize>()
+        self.layout.dofs()
     }
 
     /// Number of CSV rows.
@@ -254,8 +276,8 @@ impl Scenario {
     /// element size (rounded up, at least one element).
     pub fn with_mesh(&self, elements: usize) -> Scenario {
         let mut s = self.clone();
-        let h = self.beams[0].length / elements.max(1) as f64;
-        for (k, beam) in s.beams.iter_mut().enumerate() {
+        let h = self.layout.beams[0].length / elements.max(1) as f64;
+        for (k, beam) in s.layout.beams.iter_mut().enumerate() {
             beam.elements = if k == 0 { elements.max(1) } else { ((beam.length / h) - 1e-9).ceil().max(1.0) as usize };
         }
         s
@@ -390,36 +412,23 @@ impl Validator<'_> {
         if raw.beam.is_empty() {
             return Err(self.invalid("beam", "the structure needs at least one [[beam]]"));
         }
-        let mut beams = Vec::with_capacity(raw.beam.len());
         let elements_given: Vec<bool> = raw.beam.iter().map(|b| b.elements.is_some()).collect();
-        for (i, b) in raw.beam.into_iter().enumerate() {
-            let key = |k: &str| format!("beam[{}].{k}", i + 1);
-            let length = self.positive(&key("length"), b.length)?;
-            let angle = self.finite(&key("angle_deg"), b.angle_deg)?.to_radians();
-            let elements = match b.elements {
-                Some(n) if n < 1 => return Err(self.invalid(key("elements"), format!("must be at least 1, got {n}"))),
-                Some(n) => n,
-                None if auto => 1,
-                None => return Err(self.invalid(key("elements"), "is required (or let flexbeam choose: simulation.model = \"auto\")")),
-            };
-            let material = self.material(&key("material"), material, b.material)?;
-            beams.push(Beam { length, angle, elements: elements as usize, material });
-        }
-        let total_elements: f64 = beams.iter().map(|b| b.elements as f64).sum();
-        let full_bytes = NODE_DOFS as f64 * total_elements * BYTES_PER_FULL_DOF;
+        let layout = self.layout(raw.beam, raw.mass, material, auto)?;
+        let total_elements = layout.element_count() as f64;
+        let full_bytes = 3.0 * total_elements * BYTES_PER_FULL_DOF;
         if full_bytes > MEMORY_LIMIT_BYTES {
             return Err(self.invalid(
                 "beam.elements",
                 format!(
                     "{total_elements:.0} elements ({:.3e} DOFs) would need about {} of memory; the limit is {}",
-                    NODE_DOFS as f64 * total_elements,
+                    3.0 * total_elements,
                     human_bytes(full_bytes),
                     human_bytes(MEMORY_LIMIT_BYTES)
                 ),
             ));
         }
-        let dofs = NODE_DOFS * beams.iter().map(|b| b.elements).sum::<usize>();
-        self.conditioning(&beams)?;
+        let dofs = layout.dofs();
+        self.conditioning(&layout)?;
 
         let motion = self.motion(raw.motion)?;
         let auto = if auto {
@@ -439,22 +448,119 @@ impl Validator<'_> {
         };
         // With model = "auto" the mesh is not known yet: modes are checked against it once chosen.
         let simulation = self.simulation(raw.simulation.unwrap_or_default(), if auto.is_some() { usize::MAX } else { dofs })?;
-        self.resolvable(&motion, &simulation, &beams)?;
+        self.resolvable(&motion, &simulation, &layout)?;
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
-        let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * (1.0 + 2.0 * beams.len() as f64) * 8.0;
+        let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * (1.0 + 2.0 * (layout.beams.len() + layout.masses.len()) as f64) * 8.0;
         if rows_bytes > MEMORY_LIMIT_BYTES {
             return Err(self.invalid(
                 "output.sample_dt",
                 format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
             ));
         }
-        Ok(Scenario { name, description: raw.description, beams, motion, simulation, output, auto })
+        Ok(Scenario { name, description: raw.description, layout, motion, simulation, output, auto })
+    }
+
+    /// The `[[beam]]` and `[[mass]]` tables as a layout: names, mounts, meshes and point masses,
+    /// each checked.
+    fn layout(&self, raw: Vec<BeamFile>, raw_masses: Vec<MassFile>, material: Material, auto: bool) -> Checked<Layout> {
+        let mut layout = Layout { beams: Vec::new(), mounts: Vec::new(), names: Vec::new(), masses: Vec::new() };
+        let all_names: Vec<Option<String>> = raw.iter().map(|b| b.name.clone()).collect();
+        for (i, b) in raw.into_iter().enumerate() {
+            let key = |k: &str| format!("beam[{}].{k}", i + 1);
+            let name = match b.name {
+                None => format!("beam{}", i + 1),
+                Some(n) if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') => {
+                    return Err(self.invalid(key("name"), format!("must be letters, digits and _ (it names output columns), got {n:?}")))
+                }
+                Some(n) if n == "hub" => return Err(self.invalid(key("name"), "\"hub\" names the hub (from = \"hub\"); choose another name")),
+                Some(n) => n,
+            };
+            if let Some(k) = layout.names.iter().position(|other| *other == name) {
+                return Err(self.invalid(key("name"), format!("{name:?} is already the name of beam {}", k + 1)));
+            }
+            if let Some(to) = &b.to {
+                return Err(self.invalid(
+                    key("to"),
+                    format!("closed frames are not supported: beam {} cannot be welded back to {to:?}; only trees of beams are", i + 1),
+                ));
+            }
+            let length = self.positive(&key("length"), b.length)?;
+            let angle = self.finite(&key("angle_deg"), b.angle_deg)?.to_radians();
+            let elements = match b.elements {
+                Some(n) if n < 1 => return Err(self.invalid(key("elements"), format!("must be at least 1, got {n}"))),
+                Some(n) => n,
+                None if auto => 1,
+                None => return Err(self.invalid(key("elements"), "is required (or let flexbeam choose: simulation.model = \"auto\")")),
+            };
+            // By default the first beam is clamped at the hub's centre, a later one welded to the
+            // free end of the beam before it.
+            let mount = match b.from.as_deref() {
+                None if i > 0 => {
+                    if b.root.is_some() {
+                        return Err(self.invalid(key("root"), "only applies to a beam clamped to the hub: add from = \"hub\" (by default a later beam is welded to the one before)"));
+                    }
+                    Mount::Beam(i - 1)
+                }
+                None | Some("hub") => Mount::Hub { root: match &b.root { Some(r) => self.pair(&key("root"), r, "m")?, None => [0.0, 0.0] } },
+                Some(parent) => {
+                    if b.root.is_some() {
+                        return Err(self.invalid(key("root"), format!("only applies to a beam with from = \"hub\"; this one is welded to {parent:?}")));
+                    }
+                    match layout.names.iter().position(|n| n == parent) {
+                        Some(k) => Mount::Beam(k),
+                        None if parent == name => return Err(self.invalid(key("from"), "a beam cannot be welded to itself")),
+                        None if all_names.iter().skip(i + 1).any(|n| n.as_deref() == Some(parent)) => {
+                            return Err(self.invalid(
+                                key("from"),
+                                format!("names beam {parent:?}, which comes later in the file: a beam is welded to one listed before it (this also rules out cycles)"),
+                            ))
+                        }
+                        None => {
+                            return Err(self.invalid(
+                                key("from"),
+                                format!("no beam is named {parent:?}; expected \"hub\" or one of {:?}", layout.names),
+                            ))
+                        }
+                    }
+                }
+            };
+            let material = self.material(&key("material"), material, b.material)?;
+            layout.beams.push(Beam { length, angle, elements: elements as usize, material });
+            layout.mounts.push(mount);
+            layout.names.push(name);
+        }
+        for (i, m) in raw_masses.into_iter().enumerate() {
+            let key = |k: &str| format!("mass[{}].{k}", i + 1);
+            let Some(beam) = layout.names.iter().position(|n| *n == m.at) else {
+                return Err(self.invalid(key("at"), format!("no beam is named {:?}; the beams are {:?}", m.at, layout.names)));
+            };
+            let length = layout.beams[beam].length;
+            let s = match m.s {
+                None => length,
+                Some(s) if self.finite(&key("s"), s)? < 0.0 || s > length * (1.0 + SAME_STATION) => {
+                    return Err(self.invalid(key("s"), format!("must lie on beam {:?}, between 0 and its length {length} m, got {}", m.at, shown(s))))
+                }
+                Some(s) => s.min(length),
+            };
+            let non_negative = |k: &str, v: f64| -> Checked<f64> {
+                if self.finite(&key(k), v)? < 0.0 {
+                    Err(self.invalid(key(k), format!("must not be negative, got {}", shown(v))))
+                } else {
+                    Ok(v)
+                }
+            };
+            let mass = non_negative("mass", m.mass)?;
+            let inertia = non_negative("inertia", m.inertia.unwrap_or(0.0))?;
+            layout.masses.push(PointMass { beam, s, mass, inertia });
+        }
+        Ok(layout)
     }
 
     /// Refuses meshes whose element lengths differ by more than [`MAX_ELEMENT_LENGTH_RATIO`]:
     /// bending stiffness scales as EI / l^3, so the stiffness matrix would span more than 1e9 and
     /// its factorisation and modes lose the digits the results need.
-    fn conditioning(&self, beams: &[Beam]) -> Checked<()> {
+    fn conditioning(&self, layout: &Layout) -> Checked<()> {
+        let beams = &layout.beams;
         let h: Vec<f64> = beams.iter().map(|b| b.length / b.elements as f64).collect();
         // Every element's stiffness and mass terms must be representable numbers.
         for (k, (b, l)) in beams.iter().zip(&h).enumerate() {
@@ -489,12 +595,30 @@ impl Validator<'_> {
                 ),
             ));
         }
+        // A point mass inside an element splits it; the shorter piece must not be too short.
+        for (i, m) in layout.masses.iter().enumerate() {
+            let stations = layout.stations(m.beam);
+            let piece = stations.windows(2).filter(|w| w[0] <= m.s + 1e-12 && m.s <= w[1] + 1e-12).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+            if h[long] / piece > MAX_ELEMENT_LENGTH_RATIO {
+                return Err(self.invalid(
+                    format!("mass[{}].s", i + 1),
+                    format!(
+                        "s = {} m splits an element of beam {:?} into a piece of {piece:.3e} m, {:.1e} times shorter than the \
+                         longest element: put the mass at a node (a multiple of {} m) or mesh the beam so that one falls there",
+                        m.s,
+                        layout.names[m.beam],
+                        h[long] / piece,
+                        h[m.beam]
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 
     /// The time grid must resolve the motion, and its loads must be representable: the hub may
     /// turn by at most [`MAX_TURN_PER_STEP`] rad per step, and every inertia load must be finite.
-    fn resolvable(&self, motion: &HubMotion, sim: &Simulation, beams: &[Beam]) -> Checked<()> {
+    fn resolvable(&self, motion: &HubMotion, sim: &Simulation, layout: &Layout) -> Checked<()> {
         let w = motion.spin.peak_rate();
         if w * sim.dt > MAX_TURN_PER_STEP {
             return Err(self.invalid(
@@ -508,7 +632,7 @@ impl Validator<'_> {
                 ),
             ));
         }
-        let reach: f64 = beams.iter().map(|b| b.length).sum();
+        let reach = layout.total_length().max(layout.reach());
         let hub = match motion.translation {
             Some(HubTranslation::Ramp { velocity, t_s }) => velocity[0].hypot(velocity[1]) * 2.0 / t_s,
             Some(HubTranslation::Accelerating { acceleration }) => acceleration[0].hypot(acceleration[1]),
@@ -709,7 +833,7 @@ t_s = 15.0
         assert_eq!(s.simulation.models, vec![ModelKind::Full, ModelKind::Reduced]);
         assert_eq!(s.simulation.modes, 3);
         assert_eq!(s.output.sample_every, 10);
-        assert_eq!(s.beams[0].material, Material::PAPER);
+        assert_eq!(s.layout.beams[0].material, Material::PAPER);
         assert_eq!(s.samples(), 3001);
     }
 

@@ -51,7 +51,7 @@ impl FullModel {
     /// Meshes and assembles the scenario's structure.
     pub fn build(scenario: &Scenario) -> Result<FullModel, SimulationError> {
         let start = Instant::now();
-        let structure = Structure::new(&scenario.beams);
+        let structure = Structure::new(&scenario.layout);
         let mut system = assemble(&structure);
         if scenario.simulation.stiffening {
             system = with_stiffening(&structure, system).map_err(SimulationError::Stiffness)?;
@@ -140,7 +140,7 @@ pub fn simulate(
     progress: &mut dyn FnMut(usize),
 ) -> Result<Response, SimulationError> {
     let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
-    let bound = DIVERGENCE_FACTOR * full.structure.total_length();
+    let bound = DIVERGENCE_FACTOR * full.structure.length_scale();
     let grid = TimeGrid {
         dt: scenario.simulation.dt,
         steps: scenario.simulation.steps,
@@ -151,7 +151,7 @@ pub fn simulate(
     let mut q_full = vec![0.0; full.structure.dofs()];
     let mut diverged_at = None;
     let mut recovery_s = 0.0;
-    let length = full.structure.total_length();
+    let length = full.structure.length_scale();
     let mut instability_checked = false;
     let start = Instant::now();
     let stats = integrate(system, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
@@ -244,7 +244,7 @@ fn statically_stable(scenario: &Scenario, system: &LinearSystem, t: f64) -> bool
 pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: &mut dyn FnMut(usize)) -> Response {
     let model = NonlinearModel::new(structure);
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
-    let bound = DIVERGENCE_FACTOR * structure.total_length();
+    let bound = DIVERGENCE_FACTOR * structure.length_scale();
     let grid = TimeGrid { dt: scenario.simulation.dt, steps: scenario.simulation.steps, sample_every: scenario.output.sample_every };
     let mut times = Vec::with_capacity(scenario.samples());
     let mut rows = Vec::with_capacity(scenario.samples());

@@ -62,9 +62,9 @@ pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, mod
         StaticModel::Stiffened => {
             let kg = system.geometric.as_ref().expect("stiffened statics need the geometric stiffness");
             k.axpy(w2, &kg[3]);
-            k.axpy(-w2, &system.mass);
+            k.axpy(-w2, system.centrifugal_mass());
         }
-        StaticModel::Unstiffened => k.axpy(-w2, &system.mass),
+        StaticModel::Unstiffened => k.axpy(-w2, system.centrifugal_mass()),
         StaticModel::ElasticOnly => {}
     }
     let stable = k.is_positive_definite();

@@ -92,7 +92,7 @@ mod tests {
     #[test]
     fn centrifugal_tension_is_exact_along_a_single_beam() {
         let rho = Material::PAPER.mass_per_length;
-        let s = Structure::new(&[Beam { length: 10.0, angle: 0.4, elements: 3, material: Material::PAPER }]);
+        let s = Structure::chain(&[Beam { length: 10.0, angle: 0.4, elements: 3, material: Material::PAPER }]);
         let forces = unit_axial_forces(&s, &assemble(&s)).unwrap();
         for (e, el) in s.elements().iter().enumerate() {
             for x in [0.0, 0.3 * el.length, el.length] {
@@ -109,7 +109,7 @@ mod tests {
     #[test]
     fn outboard_beam_loads_the_inboard_one() {
         let rho = Material::PAPER.mass_per_length;
-        let s = Structure::new(&[
+        let s = Structure::chain(&[
             Beam { length: 10.0, angle: 0.0, elements: 4, material: Material::PAPER },
             Beam { length: 2.0, angle: -FRAC_PI_2, elements: 2, material: Material::PAPER },
         ]);

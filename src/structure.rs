@@ -1,101 +1,356 @@
-//! The beam chain as a mesh: nodes, elements and DOF numbering.
+//! The structure as a mesh: the one topology that the linear assembly, the nonlinear model and
+//! the output recovery all read (nodes, elements, the DOF map, the parent links, the point
+//! masses and the output points).
 //!
-//! Beam 1 is clamped to the hub at A*, each later beam is welded rigidly to the free end of the
-//! one before (paper Fig. 1). Nodes are numbered along the chain from the hub (node 0, clamped),
-//! element `e` joins nodes `e` and `e + 1`, and node `n >= 1` owns DOFs `3 (n - 1) + (0, 1, 2)`
-//! = `(u, v, phi)` in the hub frame. A welded joint is one shared node, so displacement and
-//! rotation are continuous across it. This numbering keeps every matrix banded with five
-//! diagonals on each side.
+//! A [`Layout`] is what a user describes: straight beams, each clamped to the hub at a root point
+//! or welded rigidly to the free end of an earlier beam, and rigid point masses on them. Meshing
+//! it ([`Structure::new`]) walks the beams in their order: a beam mounted on the hub starts at a
+//! new clamped node, a beam mounted on a beam starts at that beam's end node (a welded joint is
+//! one shared node, so displacement and rotation are continuous across it), and each beam then
+//! adds its nodes outwards. Free nodes are numbered in the order they are made, so every node's
+//! inboard neighbour (its parent) has a lower number: the mesh is a forest rooted at the hub,
+//! and free node `b` owns DOFs `3 b + (0, 1, 2)` = `(u, v, phi)` in the hub frame. A chain from
+//! the hub's centre is numbered as before the trees came: node `n` of the chain is free node
+//! `n - 1`, and its matrices are banded with five diagonals on each side.
+
+use std::ops::Range;
 
 use crate::element::{Element, Material};
 
 /// DOFs per node: u, v (hub components) and the rotation phi.
 pub const NODE_DOFS: usize = 3;
 
-/// Half-bandwidth of every assembled matrix: an element couples DOFs at most 5 apart.
-pub const HALF_BANDWIDTH: usize = 2 * NODE_DOFS - 1;
+/// A mass within this fraction of a beam's length from a mesh node sits at that node.
+pub const SAME_STATION: f64 = 1e-9;
 
-/// One straight beam of the chain.
+/// One straight beam.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Beam {
     /// Length, m.
     pub length: f64,
     /// Axis angle theta_k from the hub axis a1, counterclockwise, rad.
     pub angle: f64,
-    /// Number of equal elements.
+    /// Number of equal elements (a point mass inside the beam splits one of them).
     pub elements: usize,
     pub material: Material,
 }
 
-/// The meshed chain.
+/// Where a beam's root is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mount {
+    /// Clamped to the hub at this point of the hub frame, m.
+    Hub { root: [f64; 2] },
+    /// Welded rigidly to the free end of beam k (0-based), an earlier beam.
+    Beam(usize),
+}
+
+/// A rigid point mass welded to a beam.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointMass {
+    /// The beam (0-based).
+    pub beam: usize,
+    /// Arc length from the beam's root, m.
+    pub s: f64,
+    /// kg.
+    pub mass: f64,
+    /// Rotary inertia about the point, kg m^2.
+    pub inertia: f64,
+}
+
+/// The structure as a user describes it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub beams: Vec<Beam>,
+    /// One per beam.
+    pub mounts: Vec<Mount>,
+    /// One per beam: names the output columns (`<name>_end_v`, ...).
+    pub names: Vec<String>,
+    pub masses: Vec<PointMass>,
+}
+
+impl Layout {
+    /// The paper's chain: beam 1 clamped at the hub's centre, every later beam welded to the free
+    /// end of the one before, named beam1, beam2, ..., no point masses.
+    pub fn chain(beams: &[Beam]) -> Self {
+        Self {
+            beams: beams.to_vec(),
+            mounts: (0..beams.len()).map(|k| if k == 0 { Mount::Hub { root: [0.0, 0.0] } } else { Mount::Beam(k - 1) }).collect(),
+            names: (1..=beams.len()).map(|k| format!("beam{k}")).collect(),
+            masses: Vec::new(),
+        }
+    }
+
+    /// Arc lengths of beam k's mesh nodes from its root, m: its equal elements, plus a node at
+    /// every point mass that does not sit at one.
+    pub fn stations(&self, k: usize) -> Vec<f64> {
+        let beam = &self.beams[k];
+        let mut s: Vec<f64> = (0..=beam.elements).map(|i| beam.length * i as f64 / beam.elements as f64).collect();
+        s.extend(self.extra_stations(k));
+        s.sort_by(f64::total_cmp);
+        s
+    }
+
+    /// The point masses on beam k that do not sit at a node of its equal elements: the stations
+    /// they add, m, each once.
+    fn extra_stations(&self, k: usize) -> Vec<f64> {
+        let beam = &self.beams[k];
+        let tolerance = SAME_STATION * beam.length;
+        let mut extra: Vec<f64> = Vec::new();
+        for m in self.masses.iter().filter(|m| m.beam == k) {
+            let grid = (m.s / beam.length * beam.elements as f64).round() * beam.length / beam.elements as f64;
+            if (grid - m.s).abs() > tolerance && extra.iter().all(|x| (x - m.s).abs() > tolerance) {
+                extra.push(m.s);
+            }
+        }
+        extra
+    }
+
+    /// Elements of the mesh (point masses inside beams included).
+    pub fn element_count(&self) -> usize {
+        self.beams.iter().map(|b| b.elements).sum::<usize>() + (0..self.beams.len()).map(|k| self.extra_stations(k).len()).sum::<usize>()
+    }
+
+    /// Free DOFs of the mesh.
+    pub fn dofs(&self) -> usize {
+        NODE_DOFS * self.element_count()
+    }
+
+    /// The root of beam k in the hub frame, m.
+    pub fn root(&self, k: usize) -> [f64; 2] {
+        match self.mounts[k] {
+            Mount::Hub { root } => root,
+            Mount::Beam(parent) => self.tip(parent),
+        }
+    }
+
+    /// The free end of beam k in the hub frame, m.
+    pub fn tip(&self, k: usize) -> [f64; 2] {
+        let (r, b) = (self.root(k), &self.beams[k]);
+        [r[0] + b.length * b.angle.cos(), r[1] + b.length * b.angle.sin()]
+    }
+
+    /// The farthest any point of the structure is from the hub's centre, m: the length scale of
+    /// its inertia loads and of "physically impossible" displacements.
+    pub fn reach(&self) -> f64 {
+        (0..self.beams.len())
+            .map(|k| {
+                let (r, t) = (self.root(k), self.tip(k));
+                r[0].hypot(r[1]).max(t[0].hypot(t[1]))
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Sum of the beam lengths, m.
+    pub fn total_length(&self) -> f64 {
+        self.beams.iter().map(|b| b.length).sum()
+    }
+
+    /// Total mass, kg: the beams and the point masses.
+    pub fn total_mass(&self) -> f64 {
+        self.beams.iter().map(|b| b.length * b.material.mass_per_length).sum::<f64>() + self.masses.iter().map(|m| m.mass).sum::<f64>()
+    }
+
+    /// True for the paper's chain (every beam on the one before, the first at the hub's centre).
+    pub fn is_chain(&self) -> bool {
+        self.mounts
+            .iter()
+            .enumerate()
+            .all(|(k, m)| if k == 0 { *m == Mount::Hub { root: [0.0, 0.0] } } else { *m == Mount::Beam(k - 1) })
+    }
+}
+
+/// A point whose displacement is written out: a beam's free end or a point mass inside a beam.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputPoint {
+    /// `<beam>_end` or `<beam>_mass<k>` (k counts the masses on that beam, from 1).
+    pub name: String,
+    pub node: usize,
+    /// The beam whose axes the displacement is given in.
+    pub beam: usize,
+}
+
+/// The meshed structure.
 #[derive(Clone, Debug)]
 pub struct Structure {
-    beams: Vec<Beam>,
+    layout: Layout,
     elements: Vec<Element>,
-    /// The node at the free end of each beam.
-    beam_end_nodes: Vec<usize>,
+    /// The (inboard, outboard) nodes of each element.
+    connectivity: Vec<[usize; 2]>,
+    /// Undeformed position of each node, hub frame, m.
+    nodes: Vec<[f64; 2]>,
+    /// The free node number of each node; `None` for a node clamped to the hub.
+    free: Vec<Option<usize>>,
+    /// The elements of each beam, root to free end.
+    beam_elements: Vec<Range<usize>>,
+    /// The node of each point mass.
+    mass_nodes: Vec<usize>,
+    points: Vec<OutputPoint>,
 }
 
 impl Structure {
-    /// Meshes the beams in chain order (the list must not be empty).
-    pub fn new(beams: &[Beam]) -> Self {
-        assert!(!beams.is_empty(), "a structure needs at least one beam");
-        let mut elements = Vec::with_capacity(beams.iter().map(|b| b.elements).sum());
-        let mut beam_end_nodes = Vec::with_capacity(beams.len());
-        let mut root = [0.0, 0.0];
-        for beam in beams {
-            let l = beam.length / beam.elements as f64;
-            let (c, s) = (beam.angle.cos(), beam.angle.sin());
-            for i in 0..beam.elements {
-                let x = i as f64 * l;
-                elements.push(Element {
-                    length: l,
+    /// Meshes a layout whose beams are mounted on the hub or on earlier beams (the scenario's
+    /// validation ensures it; anything else panics).
+    pub fn new(layout: &Layout) -> Self {
+        assert!(!layout.beams.is_empty(), "a structure needs at least one beam");
+        let mut s = Self {
+            layout: layout.clone(),
+            elements: Vec::new(),
+            connectivity: Vec::new(),
+            nodes: Vec::new(),
+            free: Vec::new(),
+            beam_elements: Vec::new(),
+            mass_nodes: vec![0; layout.masses.len()],
+            points: Vec::new(),
+        };
+        let mut free_nodes = 0;
+        let mut end_nodes: Vec<usize> = Vec::with_capacity(layout.beams.len());
+        for (k, beam) in layout.beams.iter().enumerate() {
+            let mut node = match layout.mounts[k] {
+                Mount::Hub { root } => {
+                    s.nodes.push(root);
+                    s.free.push(None);
+                    s.nodes.len() - 1
+                }
+                Mount::Beam(parent) => {
+                    assert!(parent < k, "beam {} is mounted on a later beam", k + 1);
+                    end_nodes[parent]
+                }
+            };
+            let root = s.nodes[node];
+            let (c, sn) = (beam.angle.cos(), beam.angle.sin());
+            let stations = layout.stations(k);
+            let first = s.elements.len();
+            let mut nodes_at = vec![node];
+            for pair in stations.windows(2) {
+                s.elements.push(Element {
+                    length: pair[1] - pair[0],
                     angle: beam.angle,
-                    origin: [root[0] + x * c, root[1] + x * s],
+                    origin: [root[0] + pair[0] * c, root[1] + pair[0] * sn],
                     material: beam.material,
                 });
+                s.nodes.push([root[0] + pair[1] * c, root[1] + pair[1] * sn]);
+                s.free.push(Some(free_nodes));
+                free_nodes += 1;
+                s.connectivity.push([node, s.nodes.len() - 1]);
+                node = s.nodes.len() - 1;
+                nodes_at.push(node);
             }
-            root = [root[0] + beam.length * c, root[1] + beam.length * s];
-            beam_end_nodes.push(elements.len());
+            s.beam_elements.push(first..s.elements.len());
+            end_nodes.push(node);
+            for (m, mass) in layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k) {
+                let station = stations.iter().enumerate().min_by(|a, b| (a.1 - mass.s).abs().total_cmp(&(b.1 - mass.s).abs())).map(|(i, _)| i);
+                s.mass_nodes[m] = nodes_at[station.expect("a beam has nodes")];
+            }
         }
-        Self { beams: beams.to_vec(), elements, beam_end_nodes }
+        s.points = layout
+            .names
+            .iter()
+            .enumerate()
+            .map(|(k, name)| OutputPoint { name: format!("{name}_end"), node: end_nodes[k], beam: k })
+            .collect();
+        for (k, name) in layout.names.iter().enumerate() {
+            for (i, (m, _)) in layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k).enumerate() {
+                if s.mass_nodes[m] != end_nodes[k] {
+                    s.points.push(OutputPoint { name: format!("{name}_mass{}", i + 1), node: s.mass_nodes[m], beam: k });
+                }
+            }
+        }
+        s
+    }
+
+    /// The paper's chain of `beams` (see [`Layout::chain`]).
+    pub fn chain(beams: &[Beam]) -> Self {
+        Self::new(&Layout::chain(beams))
+    }
+
+    pub fn layout(&self) -> &Layout {
+        &self.layout
     }
 
     pub fn beams(&self) -> &[Beam] {
-        &self.beams
+        &self.layout.beams
     }
 
     pub fn elements(&self) -> &[Element] {
         &self.elements
     }
 
-    /// Number of free DOFs (the hub node is clamped).
+    /// The (inboard, outboard) nodes of element e.
+    pub fn element_nodes(&self, e: usize) -> [usize; 2] {
+        self.connectivity[e]
+    }
+
+    /// The elements of beam k, root to free end.
+    pub fn beam_elements(&self, k: usize) -> Range<usize> {
+        self.beam_elements[k].clone()
+    }
+
+    /// Undeformed node positions, hub frame, m.
+    pub fn nodes(&self) -> &[[f64; 2]] {
+        &self.nodes
+    }
+
+    /// The first of a node's three DOFs; `None` for a node clamped to the hub.
+    pub fn node_dofs(&self, node: usize) -> Option<usize> {
+        self.free[node].map(|b| NODE_DOFS * b)
+    }
+
+    /// Number of free DOFs (the nodes clamped to the hub have none).
     pub fn dofs(&self) -> usize {
         NODE_DOFS * self.elements.len()
     }
 
-    /// Global DOF indices of element `e`'s six DOFs; `None` for the clamped hub node.
+    /// Global DOF indices of element `e`'s six DOFs; `None` for a clamped node's.
     pub fn element_dofs(&self, e: usize) -> [Option<usize>; 6] {
-        std::array::from_fn(|k| {
-            let node = e + k / NODE_DOFS;
-            (node > 0).then(|| NODE_DOFS * (node - 1) + k % NODE_DOFS)
-        })
+        let nodes = self.connectivity[e];
+        std::array::from_fn(|k| self.node_dofs(nodes[k / NODE_DOFS]).map(|d| d + k % NODE_DOFS))
+    }
+
+    /// The half-bandwidth of the assembled matrices: the widest element's DOF span.
+    pub fn half_bandwidth(&self) -> usize {
+        (0..self.elements.len())
+            .map(|e| {
+                let d = self.element_dofs(e);
+                match (d[0], d[3]) {
+                    (Some(a), Some(b)) => a.abs_diff(b) + NODE_DOFS - 1,
+                    _ => NODE_DOFS - 1,
+                }
+            })
+            .max()
+            .unwrap_or(NODE_DOFS - 1)
+    }
+
+    /// The point masses with their nodes.
+    pub fn masses(&self) -> impl Iterator<Item = (&PointMass, usize)> {
+        self.layout.masses.iter().zip(self.mass_nodes.iter().copied())
+    }
+
+    /// The points written to the CSVs: every beam's free end, in beam order, then the point
+    /// masses that are not at a beam's end.
+    pub fn output_points(&self) -> &[OutputPoint] {
+        &self.points
     }
 
     /// The (u, v) DOFs, hub components, of the free end of beam `k` (0-based).
     pub fn beam_end_dofs(&self, k: usize) -> [usize; 2] {
-        let node = self.beam_end_nodes[k];
-        [NODE_DOFS * (node - 1), NODE_DOFS * (node - 1) + 1]
+        let d = self.node_dofs(self.points[k].node).expect("a beam's free end is a free node");
+        [d, d + 1]
     }
 
-    /// Total length of the chain, m: the scale for "physically impossible" displacements.
+    /// Sum of the beam lengths, m.
     pub fn total_length(&self) -> f64 {
-        self.beams.iter().map(|b| b.length).sum()
+        self.layout.total_length()
+    }
+
+    /// The length scale of "physically impossible" displacements, m: the larger of the summed
+    /// beam length and the structure's reach from the hub's centre.
+    pub fn length_scale(&self) -> f64 {
+        self.layout.total_length().max(self.layout.reach())
     }
 
     /// Total mass, kg.
     pub fn total_mass(&self) -> f64 {
-        self.beams.iter().map(|b| b.length * b.material.mass_per_length).sum()
+        self.layout.total_mass()
     }
 }
 
@@ -109,14 +364,53 @@ mod tests {
             Beam { length: 10.0, angle: 0.0, elements: 4, material: Material::PAPER },
             Beam { length: 1.0, angle: -std::f64::consts::FRAC_PI_2, elements: 2, material: Material::PAPER },
         ];
-        let s = Structure::new(&beams);
+        let s = Structure::chain(&beams);
         assert_eq!(s.dofs(), 18);
+        assert_eq!(s.half_bandwidth(), 5);
         assert_eq!(s.element_dofs(0), [None, None, None, Some(0), Some(1), Some(2)]);
+        assert_eq!(s.element_dofs(4), [Some(9), Some(10), Some(11), Some(12), Some(13), Some(14)]);
         assert_eq!(s.beam_end_dofs(0), [9, 10]);
         assert_eq!(s.beam_end_dofs(1), [15, 16]);
         let last = s.elements()[5];
         let tip = last.position(last.length);
         assert!((tip[0] - 10.0).abs() < 1e-12 && (tip[1] + 1.0).abs() < 1e-12);
         assert!((s.total_mass() - 13.2).abs() < 1e-12);
+        let names: Vec<&str> = s.output_points().iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, ["beam1_end", "beam2_end"]);
+    }
+
+    /// A T at the end of an arm at hub radius 2 m, a mass inside the left branch (splitting an
+    /// element) and one at the right branch's end.
+    #[test]
+    fn tree_with_offset_root_and_masses() {
+        let beam = |length: f64, angle_deg: f64, elements| Beam { length, angle: angle_deg.to_radians(), elements, material: Material::PAPER };
+        let layout = Layout {
+            beams: vec![beam(6.0, 0.0, 3), beam(2.0, 90.0, 2), beam(1.0, -90.0, 1)],
+            mounts: vec![Mount::Hub { root: [2.0, 0.0] }, Mount::Beam(0), Mount::Beam(0)],
+            names: vec!["arm".into(), "left".into(), "right".into()],
+            masses: vec![
+                PointMass { beam: 1, s: 0.5, mass: 1.0, inertia: 0.0 },
+                PointMass { beam: 2, s: 1.0, mass: 2.0, inertia: 0.1 },
+            ],
+        };
+        assert_eq!(layout.element_count(), 7);
+        let s = Structure::new(&layout);
+        assert_eq!(s.dofs(), 21);
+        // Nodes: 0 clamped at (2, 0); 1..3 the arm; 4..6 the left branch (its root is node 3);
+        // 7 the right branch's end. Left and right both start at the arm's end, free node 2.
+        assert_eq!(s.element_nodes(3), [3, 4]);
+        assert_eq!(s.element_nodes(6), [3, 7]);
+        assert_eq!(s.element_dofs(6)[0], Some(6));
+        assert_eq!(s.element_dofs(6)[3], Some(18));
+        assert_eq!(s.half_bandwidth(), 14);
+        let end = s.nodes()[7];
+        assert!((end[0] - 8.0).abs() < 1e-12 && (end[1] + 1.0).abs() < 1e-12);
+        assert!((s.elements()[3].length - 0.5).abs() < 1e-12 && (s.elements()[4].length - 0.5).abs() < 1e-12);
+        let names: Vec<&str> = s.output_points().iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, ["arm_end", "left_end", "right_end", "left_mass1"]);
+        assert_eq!(s.output_points()[3].node, 4);
+        assert!((layout.reach() - 8.0f64.hypot(2.0)).abs() < 1e-12);
+        assert!((s.total_mass() - (1.2 * 9.0 + 3.0)).abs() < 1e-12);
+        assert!(!layout.is_chain() && Layout::chain(&layout.beams).is_chain());
     }
 }

@@ -370,13 +370,13 @@ fn late_mean(r: &Response, k: usize) -> f64 {
 /// generalized-alpha damping (rho_inf = 0.8).
 pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, SimulationError> {
     let base = scenario.with_models(&[ModelKind::Full]);
-    let ref_elements = ((scenario.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(scenario.beams[0].elements);
+    let ref_elements = ((scenario.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(scenario.layout.beams[0].elements);
     let reference_scenario = match base.with_mesh(ref_elements).with_dt(scenario.simulation.dt / 2.0, "simulation.dt") {
         Ok(s) => s,
         Err(_) => base.with_mesh(ref_elements),
     };
     let start = Instant::now();
-    let structure = crate::structure::Structure::new(&reference_scenario.beams);
+    let structure = crate::structure::Structure::new(&reference_scenario.layout);
     let reference = crate::simulation::simulate_nonlinear(&reference_scenario, &structure, &mut no_progress);
     let reference_s = start.elapsed().as_secs_f64();
     let k = crate::report::main_point(&reference);
@@ -428,7 +428,7 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
         let Ok(s) = base.with_rho_infinity(rho).with_dt(dt * factor as f64, "simulation.dt") else { continue };
         let (r, t, runs) = timed_run(&s, ModelKind::Nonlinear)?;
         let scheme = rho.map_or(String::new(), |rho| format!(", rho_inf = {rho}"));
-        let label = format!("nonlinear, {} el{scheme}, dt = {:e}", s.beams[0].elements, s.simulation.dt);
+        let label = format!("nonlinear, {} el{scheme}, dt = {:e}", s.layout.beams[0].elements, s.simulation.dt);
         rows.push(row_of(label, ModelKind::Nonlinear, &s, r, t, runs));
     }
     let point = reference.points[k].clone();

@@ -36,7 +36,7 @@ impl Spectrum {
     }
 }
 
-/// `K_eff = K + a_A1 K_G1 + a_A2 K_G2 + omega^2 (K_G4 - M)` (the geometric terms only when the
+/// `K_eff = K + a_A1 K_G1 + a_A2 K_G2 + omega^2 (K_G4 - M_t)` (the geometric terms only when the
 /// system has them), dense.
 fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2]) -> DMatrix<f64> {
     let mut k = system.stiffness.clone();
@@ -84,11 +84,11 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
     Ok(Spectrum { omega, without_coriolis, with_coriolis, growth_rate })
 }
 
-/// The lowest spin rate at which `K_eff` becomes singular, rad/s: `K x = omega^2 (M - K_G4) x`.
+/// The lowest spin rate at which `K_eff` becomes singular, rad/s: `K x = omega^2 (M_t - K_G4) x`.
 /// For the conventional linear model this is the first natural frequency; with stiffening it is
 /// usually far higher (an axial mode). `None` when no spin destabilises the model.
 pub fn critical_speed(system: &LinearSystem) -> Result<Option<f64>, EigenError> {
-    let mut b = system.mass.to_dense();
+    let mut b = system.centrifugal_mass().to_dense();
     if let Some(kg) = &system.geometric {
         b -= kg[3].to_dense();
     }
@@ -113,7 +113,7 @@ mod tests {
     use crate::structure::{Beam, Structure};
 
     fn cantilever() -> Structure {
-        Structure::new(&[Beam { length: 10.0, angle: 0.0, elements: 10, material: Material::PAPER }])
+        Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 10, material: Material::PAPER }])
     }
 
     /// Without stiffening the 10 m cantilever is unstable above its first frequency (3.80
@@ -160,7 +160,7 @@ mod tests {
     #[test]
     fn critical_hub_acceleration_follows_the_axial_share() {
         let angle = 30f64.to_radians();
-        let s = Structure::new(&[Beam { length: 10.0, angle, elements: 10, material: Material::PAPER }]);
+        let s = Structure::chain(&[Beam { length: 10.0, angle, elements: 10, material: Material::PAPER }]);
         let system = with_stiffening(&s, assemble(&s)).unwrap();
         let exact = 7.837 * 14000.0 / (1.2 * 1000.0);
         let along = critical_hub_acceleration(&system, [angle.cos(), angle.sin()]).unwrap().unwrap();

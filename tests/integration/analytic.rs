@@ -9,7 +9,7 @@ use flexbeam::structure::{Beam, Structure};
 const BETA_L: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
 
 fn cantilever(elements: usize) -> Structure {
-    Structure::new(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }])
+    Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }])
 }
 
 /// omega_n = (beta_n L)^2 sqrt(EI / (rho L^4)).
@@ -48,7 +48,7 @@ fn frequency_error_falls_as_h_to_the_fourth() {
 
 #[test]
 fn assembled_matrices_are_symmetric_and_the_pencil_definite() {
-    let s = Structure::new(&[
+    let s = Structure::chain(&[
         Beam { length: 10.0, angle: 0.0, elements: 20, material: Material::PAPER },
         Beam { length: 1.0, angle: -90f64.to_radians(), elements: 2, material: Material::PAPER },
     ]);
@@ -81,7 +81,7 @@ fn coriolis_coupled_chordwise_frequencies_match_the_published_table() {
     let second_moment = area * area / 12.0;
     let material = Material { mass_per_length: 2700.0 * area, youngs_modulus: 7e10, area, second_moment };
     let length = 70.0 * (second_moment / area).sqrt();
-    let s = Structure::new(&[Beam { length, angle: 0.0, elements: 40, material }]);
+    let s = Structure::chain(&[Beam { length, angle: 0.0, elements: 40, material }]);
     let system = flexbeam::stiffening::with_stiffening(&s, assemble(&s)).unwrap();
     let t = (material.mass_per_length * length.powi(4) / material.ei()).sqrt();
     for ((mu, flap), chord) in MU.iter().zip(FLAPWISE).zip(CHORDWISE) {

@@ -80,7 +80,7 @@ fn given_values_are_respected() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
     let text = std::fs::read_to_string(&path).unwrap().replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 12\n").replace("t_end = 30.0", "t_end = 30.0\ndt = 5e-3\nstiffening = true");
     let p = plan(&Scenario::from_toml(&text, &path, "given").unwrap()).unwrap();
-    assert_eq!(p.scenario.beams[0].elements, 12);
+    assert_eq!(p.scenario.layout.beams[0].elements, 12);
     assert_eq!(p.scenario.simulation.dt, 5e-3);
     assert!(p.scenario.simulation.stiffening);
     let json = p.to_json();

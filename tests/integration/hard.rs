@@ -82,7 +82,9 @@ fn fine_mesh_of_400_elements_is_stable_at_dt_1e_3() {
     let f = response(&fine, Full);
     assert_eq!(f.status, Status::Ok);
     // Axial frequencies above 1e5 rad/s (omega dt = 100): the implicit scheme stays bounded and
-    // agrees with the 20-element model to the mesh error (h^4: measured 2.6e-6 of the peak).
+    // agrees with the 20-element model to the mesh error (h^4: measured 1.9e-6 of the peak; it was
+    // 2.6e-6 when the block elimination ran from the hub outwards: round-off in the undamped axial
+    // modes at omega dt = 100 moves the fine model by some 1e-6 of the peak).
     let coarse = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
     let c = response(&coarse, Full);
     let rel = max_lateral_difference(f, c)[0] / peak(c, 0);
