@@ -147,3 +147,29 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
         }
     }
 }
+
+/// Roots of the cantilever with a tip mass `mu rho L` and rotary inertia `j rho L^3`:
+/// `1 + cos l cosh l + mu l (cos l sinh l - sin l cosh l) - j l^3 (cosh l sin l + sinh l cos l)
+/// + mu j l^4 (1 - cos l cosh l) = 0` (the limits mu -> inf and j -> inf give the
+/// clamped-pinned and clamped-sliding beams), found by bisection on a fine grid of l.
+pub fn tip_mass_roots(mu: f64, j: f64, count: usize) -> Vec<f64> {
+    let f = |l: f64| {
+        let (c, s, ch, sh) = (l.cos(), l.sin(), l.cosh(), l.sinh());
+        (1.0 + c * ch + mu * l * (c * sh - s * ch) - j * l.powi(3) * (ch * s + sh * c) + mu * j * l.powi(4) * (1.0 - c * ch)) / ch
+    };
+    let mut roots = Vec::new();
+    let mut a = 0.05;
+    while roots.len() < count {
+        let b = a + 0.01;
+        if f(a).signum() != f(b).signum() {
+            let (mut lo, mut hi) = (a, b);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if f(lo).signum() == f(mid).signum() { lo = mid } else { hi = mid }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        a = b;
+    }
+    roots
+}

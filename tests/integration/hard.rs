@@ -224,3 +224,109 @@ fn reduced_model_with_every_mode_is_the_full_model() {
         assert!(d < 1e-9 * peak(full, k), "point {k}: {d:e} m");
     }
 }
+
+/// The lowest non-rotating frequencies of the cantilever with tip mass `mu rho L` and rotary
+/// inertia `j rho L^3` against the frequency equation ([`tip_mass_roots`]), rad/s.
+fn assert_tip_mass_frequencies(name: &str, mu: f64, j: f64) {
+    let full = FullModel::build(&load(name)).unwrap();
+    let ours = flexbeam::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 2).unwrap().without_coriolis;
+    let scale = (7.0e10 * 2.0e-7 / (1.2 * 1e4_f64)).sqrt();
+    for (n, root) in tip_mass_roots(mu, j, 2).into_iter().enumerate() {
+        let exact = root * root * scale;
+        // 20 Hermite elements: well below 1e-5 (h^4, as in structures.rs at 40 elements).
+        assert!((ours[n] - exact).abs() < 1e-5 * exact, "{name}, mode {}: {} vs {exact} rad/s", n + 1, ours[n]);
+    }
+}
+
+/// A payload of 100 beam masses swings the boom's end by 87 % of its length during the slew: the
+/// linear models run stably and say they are qualitative there; the nonlinear model runs too.
+/// The structure is the frequency equation's (0.187 rad/s: the boom barely holds the payload).
+#[test]
+fn a_payload_of_a_hundred_beam_masses_runs_and_is_flagged() {
+    assert_tip_mass_frequencies("tip_mass_100.toml", 100.0, 100.0 / 1200.0);
+    let result = run_hard("tip_mass_100.toml");
+    for kind in [Full, Reduced, flexbeam::scenario::ModelKind::Nonlinear] {
+        let r = response(&result, kind);
+        assert_eq!(r.status, Status::Ok, "{kind}");
+        assert!(peak(r, 0) > 5.0 && peak(r, 0) < 10.0, "{kind}: peak {} m", peak(r, 0));
+        if kind != flexbeam::scenario::ModelKind::Nonlinear {
+            assert!(r.warnings.iter().any(|w| w.contains("beyond small-deflection theory")), "{kind}: {:?}", r.warnings);
+        }
+    }
+}
+
+/// A flywheel alone (rotary inertia 50 kg m^2, no mass) at the tip: the frequencies are the
+/// frequency equation's, and it carries its inertia through the spin-up in the nonlinear model
+/// as in the linear one (measured 0.05 % apart; without it the peak would be 0.574 m, 18 % less).
+#[test]
+fn a_rotary_inertia_alone_is_carried_by_every_model() {
+    assert_tip_mass_frequencies("rotary_inertia_only.toml", 0.0, 50.0 / 1200.0);
+    let result = run_hard("rotary_inertia_only.toml");
+    let full = response(&result, Full);
+    let nonlinear = response(&result, flexbeam::scenario::ModelKind::Nonlinear);
+    assert!(peak(full, 0) > 0.68, "the flywheel makes the tip lag further: {} m", peak(full, 0));
+    let d = max_lateral_difference(full, nonlinear)[0] / peak(nonlinear, 0);
+    assert!(d < 1e-3, "full vs nonlinear: {:.3} % of the peak", 100.0 * d);
+}
+
+/// A 1 cm stub at the end of the 10 m boom (element lengths 50 to 1 apart, stub frequencies
+/// near 4e6 rad/s at dt = 1e-3): it runs stably and acts as the rigid 12 g it weighs. The same
+/// boom and 2 m branch with a 12 g point mass at the joint instead follow it to 1.3e-5 and
+/// 2.0e-5 of the peaks (measured; the rest is the stub's 5 mm lever); leaving the 12 g out
+/// shifts the late phase and moves the joint by 0.24 % of its peak.
+#[test]
+fn a_one_centimetre_branch_runs_and_acts_as_its_mass() {
+    let result = run_hard("tiny_branch.toml");
+    let full = response(&result, Full);
+    assert_eq!(full.status, Status::Ok);
+    assert_eq!(full.points, ["boom_end", "stub_end", "tip_end"]);
+    let lumped = spin_up_toml(&[(10.0, 0.0, 20), (2.0, -90.0, 4)], 6.0, "models = [\"full\"]")
+        .replace("[motion]", "[[mass]]\nat = \"beam1\"\nmass = 0.012\n\n[motion]");
+    let lumped = run_scenario(&lumped);
+    let chain = response(&lumped, Full);
+    for (ours, theirs) in [(0, 0), (2, 1)] {
+        let d = max_abs_diff(full.lateral(ours), &chain.lateral(theirs).collect::<Vec<_>>());
+        assert!(d < 4e-5 * peak(chain, theirs), "point {ours}: {:e} of the peak from the lumped stub", d / peak(chain, theirs));
+    }
+}
+
+/// Twenty blades around a 1 m hub, every 18 deg: by symmetry every blade moves as blade 1,
+/// which moves as a single blade at that radius, to round-off (the kernel takes the forest of
+/// twenty roots; the reduced model, with the twenty-fold first mode, as well).
+#[test]
+fn twenty_roots_around_the_hub_move_alike() {
+    let result = run_hard("twenty_roots.toml");
+    let single = run_scenario(
+        "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n\n\
+         [motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n[simulation]\nmodels = [\"full\", \"reduced\"]\nmodes = 1\n",
+    );
+    for kind in [Full, Reduced] {
+        let (r, s) = (response(&result, kind), response(&single, kind));
+        assert_eq!(r.status, Status::Ok, "{kind}");
+        assert_eq!(r.points.len(), 20);
+        let reference: Vec<f64> = s.lateral(0).collect();
+        let p = peak(s, 0);
+        for k in 0..20 {
+            let d = max_abs_diff(r.lateral(k), &reference);
+            assert!(d < 1e-9 * p, "{kind}: blade {} differs from the single blade by {d:e} m", k + 1);
+        }
+    }
+}
+
+/// A tree three levels deep, at a hub radius, with masses on two twigs: every model runs, the
+/// reduced one (8 modes and the static corrections) follows the full one (measured 0.01 % of
+/// the peaks), and the nonlinear model agrees with the linear one to its own mesh error at
+/// 0.5 m elements (about 0.5 % for the T in structures.rs) and the linearisation: measured
+/// 0.45 to 0.61 % of the peaks, bound 1.2 %.
+#[test]
+fn a_tree_three_levels_deep_runs_in_every_model() {
+    let result = run_hard("tree_three_levels.toml");
+    let (full, reduced, nonlinear) = (response(&result, Full), response(&result, Reduced), response(&result, flexbeam::scenario::ModelKind::Nonlinear));
+    assert_eq!(full.points.len(), 7);
+    for k in 0..7 {
+        let p = peak(full, k);
+        assert!(max_lateral_difference(reduced, full)[k] < 1e-3 * p, "reduced, {}", full.points[k]);
+        let d = max_lateral_difference(nonlinear, full)[k] / p;
+        assert!(d < 1.2e-2, "nonlinear vs full at {}: {:.3} % of the peak", full.points[k], 100.0 * d);
+    }
+}

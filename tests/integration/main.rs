@@ -10,4 +10,5 @@ mod nonlinear;
 mod paper;
 mod readme;
 mod references;
+mod structures;
 mod studies;

@@ -1,0 +1,249 @@
+//! The user's structure: trees of beams, roots at hub offsets, point masses. Each check is a
+//! closed form, a consequence of symmetry or of the description (a chain written as a tree is
+//! that chain), or an independent reference (tests/data: Exudyn).
+
+use flexbeam::recovery::{OutputPoints, Recovery};
+use flexbeam::scenario::ModelKind::{Full, Nonlinear, Reduced};
+use flexbeam::simulation::{FullModel, Response, Status};
+use flexbeam::statics::{steady_spin, StaticModel};
+use flexbeam::vibration::spectrum;
+
+use crate::common::*;
+
+/// Scenario text: the paper's material and spin-up to `omega_s` in 15 s, the given `[[beam]]`
+/// and `[[mass]]` tables, and `simulation` keys.
+fn scene(structure: &str, omega_s: f64, simulation: &str) -> String {
+    format!("name = \"test\"\n{structure}\n[motion]\nprofile = \"spin-up\"\nomega_s = {omega_s:?}\nt_s = 15.0\n\n[simulation]\n{simulation}\n")
+}
+
+fn column<'a>(r: &'a Response, name: &str) -> impl Iterator<Item = f64> + 'a {
+    let k = r.columns().iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {:?}", r.columns())) - 1;
+    r.rows.iter().map(move |row| row[k])
+}
+
+/// Largest difference of `ours` against the reference column, relative to the reference's peak.
+fn relative_error(r: &Response, ours: &str, reference: &[f64]) -> f64 {
+    let peak = reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    max_abs_diff(column(r, ours), reference) / peak
+}
+
+const TIP_MASS: &str = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[[mass]]\nat = \"beam1\"\nmass = 1.2\ninertia = 0.01\n";
+
+/// The 10 m beam with a tip mass of a tenth of its own (1.2 kg, 0.01 kg m^2) against Exudyn.
+/// The linear theory is good to about 0.1 % of the peak here, as for the bare beam (the tip
+/// deflection is 7.5 % of the length); the nonlinear model at 40 elements to its mesh error.
+#[test]
+fn tip_mass_follows_the_nonlinear_reference() {
+    let reference = reference("tip_mass_10m_omega6.csv");
+    let result = run_scenario(&scene(TIP_MASS, 6.0, "models = [\"full\"]"));
+    let full = response(&result, Full);
+    // Measured 0.061 % (v) and 0.124 % (u) of the peaks; bounds about twice that.
+    for (ours, theirs, bound) in [("beam1_end_v", "tip_v", 1.2e-3), ("beam1_end_u", "tip_u", 2.5e-3)] {
+        let e = relative_error(full, ours, &reference[theirs]);
+        assert!(e < bound, "full {ours} against {theirs}: {:.4} % of the peak", 100.0 * e);
+    }
+    let v = relative_error(full, "beam1_end_v", &reference["tip_v"]);
+    readme_says(&format!("tip mass: {:.2} %", 100.0 * v));
+    // Without the mass the tip swings 24 % less far: the test sees the mass.
+    let bare = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
+    assert!(relative_error(response(&bare, Full), "beam1_end_v", &reference["tip_v"]) > 0.2);
+
+    let fine = TIP_MASS.replace("elements = 20", "elements = 40");
+    let result = run_scenario(&scene(&fine, 6.0, "models = [\"nonlinear\"]"));
+    let nonlinear = response(&result, Nonlinear);
+    // Measured 0.032 % and 0.038 %; bounds twice that.
+    for (ours, theirs, bound) in [("beam1_end_v", "tip_v", 6.5e-4), ("beam1_end_u", "tip_u", 8e-4)] {
+        let e = relative_error(nonlinear, ours, &reference[theirs]);
+        assert!(e < bound, "nonlinear {ours} against {theirs}: {:.4} % of the peak", 100.0 * e);
+    }
+}
+
+const TREE_T: &str = "[[beam]]\nname = \"arm\"\nlength = 6.0\nangle_deg = 0.0\nelements = 12\n\n\
+[[beam]]\nname = \"left\"\nfrom = \"arm\"\nlength = 2.0\nangle_deg = 90.0\nelements = 4\n\n\
+[[beam]]\nname = \"right\"\nfrom = \"arm\"\nlength = 1.0\nangle_deg = -90.0\nelements = 2\n";
+
+/// Output column against reference column, with today's error (fraction of the peak).
+const TREE_COLUMNS: [(&str, &str); 6] = [
+    ("arm_end_v", "end1_v"),
+    ("arm_end_u", "end1_u"),
+    ("left_end_v", "end2_wb"),
+    ("left_end_u", "end2_sb"),
+    ("right_end_v", "end3_wb"),
+    ("right_end_u", "end3_sb"),
+];
+
+/// The T (6 m arm, 2 m and 1 m branches at +-90 deg) against Exudyn. The branches bend far: the
+/// 2 m one deflects by 0.17 m (9 % of its length) under the arm's centrifugal field, so the
+/// linear theory is good to about 0.35 % here (0.57 % for the arm's small axial motion), and no
+/// mesh or step improves it (measured unchanged at 4x the elements and dt / 4). The nonlinear
+/// model converges to the reference as h^2: 0.12 % at 0.25 m elements, 0.026 % at 0.125 m.
+#[test]
+fn tree_follows_the_nonlinear_reference() {
+    let reference = reference("tree_T_6_2_1_omega6.csv");
+    let result = run_scenario(&scene(TREE_T, 6.0, "models = [\"full\"]"));
+    let full = response(&result, Full);
+    // Measured 0.339, 0.573, 0.335, 0.357, 0.379, 0.333 %; bounds 1.5 times that (the error is
+    // the linearisation's, not a tolerance's).
+    let measured = [3.39e-3, 5.73e-3, 3.35e-3, 3.57e-3, 3.79e-3, 3.33e-3];
+    for ((ours, theirs), m) in TREE_COLUMNS.iter().zip(measured) {
+        let e = relative_error(full, ours, &reference[*theirs]);
+        assert!(e < 1.5 * m, "full {ours} against {theirs}: {:.4} % of the peak (measured {:.3} %)", 100.0 * e, 100.0 * m);
+    }
+    let e = relative_error(full, "left_end_v", &reference["end2_wb"]);
+    readme_says(&format!("T-shaped tree: {:.2} %", 100.0 * e));
+
+    let fine = TREE_T.replace("elements = 12", "elements = 24").replace("elements = 4", "elements = 8").replace("elements = 2\n", "elements = 4\n");
+    let result = run_scenario(&scene(&fine, 6.0, "models = [\"nonlinear\"]"));
+    let nonlinear = response(&result, Nonlinear);
+    // Measured 0.024, 0.079, 0.124, 0.029, 0.063, 0.025 %; bounds twice that.
+    let measured = [2.4e-4, 7.9e-4, 1.24e-3, 2.9e-4, 6.3e-4, 2.5e-4];
+    for ((ours, theirs), m) in TREE_COLUMNS.iter().zip(measured) {
+        let e = relative_error(nonlinear, ours, &reference[*theirs]);
+        assert!(e < 2.0 * m, "nonlinear {ours} against {theirs}: {:.4} % of the peak (measured {:.3} %)", 100.0 * e, 100.0 * m);
+    }
+}
+
+/// A beam clamped at hub radius r under steady spin, the centrifugal load applied to the
+/// unstiffened structure (`K q = omega^2 f`, which leaves out the axial softening
+/// `-omega^2 M`, a relative 1e-4 for this beam): the stretch is
+/// `u(x) = (rho Omega^2 / EA) [r (L x - x^2 / 2) + (L^2 x - x^3 / 3) / 2]`, which linear axial
+/// elements with consistent loads reproduce at the nodes to round-off.
+#[test]
+fn offset_root_stretch_is_the_closed_form() {
+    let (r, l, omega) = (2.0, 10.0, 6.0);
+    // Massless points at quarter lengths give output columns there.
+    let text = scene(
+        &format!(
+            "[[beam]]\nlength = {l:?}\nangle_deg = 0.0\nelements = 20\nroot = [{r:?}, 0.0]\n\n\
+             [[mass]]\nat = \"beam1\"\ns = 2.5\nmass = 0.0\n\n[[mass]]\nat = \"beam1\"\ns = 5.0\nmass = 0.0\n\n\
+             [[mass]]\nat = \"beam1\"\ns = 7.5\nmass = 0.0\n"
+        ),
+        omega,
+        "models = [\"full\"]",
+    );
+    let scenario = scenario(&text);
+    let full = FullModel::build(&scenario).unwrap();
+    let points = OutputPoints::beam_ends(&full.structure, Recovery::Linear);
+    assert_eq!(points.names(), ["beam1_end", "beam1_mass1", "beam1_mass2", "beam1_mass3"]);
+    let elastic = steady_spin(&full.system, &points, omega, StaticModel::ElasticOnly).unwrap();
+    let (rho, ea) = (1.2, 7.0e10 * 4.0e-4);
+    let exact = |x: f64| rho * omega * omega / ea * (r * (l * x - x * x / 2.0) + (l * l * x - x.powi(3) / 3.0) / 2.0);
+    for (k, x) in [l, 2.5, 5.0, 7.5].into_iter().enumerate() {
+        let (u, v) = (elastic.values[2 * k + 1], elastic.values[2 * k]);
+        assert!((u - exact(x)).abs() < 1e-12 * exact(l), "u({x}) = {u:e} vs {:e}", exact(x));
+        assert!(v.abs() < 1e-15, "a radial beam does not bend under steady spin: v({x}) = {v:e}");
+    }
+    // With the softening the stretch grows by about rho Omega^2 L^2 / EA ~ 1e-4 (relative).
+    let stiffened = steady_spin(&full.system, &points, omega, StaticModel::Stiffened).unwrap();
+    let growth = stiffened.values[1] / exact(l) - 1.0;
+    assert!(growth > 0.0 && growth < 3.0 * rho * omega * omega * l * l / ea, "softening changed the stretch by {growth:e}");
+}
+
+/// Southwell: a rotating cantilever's squared frequencies grow linearly with the hub radius to
+/// first order, `omega_n^2 = omega_n0^2 + (a_n + b_n r) Omega^2` (the tension carries a term
+/// `rho Omega^2 r (L - x)`). The stiffened model's frequencies must rise with r, and the
+/// midpoint of three radii must sit on the chord to within a small fraction of the rise.
+#[test]
+fn frequencies_rise_with_the_hub_radius() {
+    let omega = 6.0;
+    let squared = |r: f64| -> Vec<f64> {
+        let text = scene(&format!("[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\nroot = [{r:?}, 0.0]\n"), omega, "models = [\"full\"]");
+        let full = FullModel::build(&scenario(&text)).unwrap();
+        spectrum(&full.system, omega, [0.0, 0.0], 3).unwrap().without_coriolis.iter().map(|w| w * w).collect()
+    };
+    let (w0, w1, w2) = (squared(0.0), squared(2.5), squared(5.0));
+    for n in 0..3 {
+        let rise = w2[n] - w0[n];
+        assert!(w1[n] > w0[n] && w2[n] > w1[n], "mode {}: {:.4} {:.4} {:.4} rad^2/s^2", n + 1, w0[n], w1[n], w2[n]);
+        let off_chord = (w1[n] - 0.5 * (w0[n] + w2[n])).abs() / rise;
+        // Measured 0.068 %, 0.089 % and 0.10 % of the rise (second-order perturbation terms);
+        // bound twice the largest.
+        assert!(off_chord < 2e-3, "mode {}: the midpoint is {:.3} % of the rise off the chord", n + 1, 100.0 * off_chord);
+    }
+    // The first frequency at r = 0 is the formulation's 4.513 rad/s (tests/data/README.md).
+    assert!((w0[0].sqrt() - 4.513).abs() < 5e-4, "{}", w0[0].sqrt());
+}
+
+/// Two panels on opposite sides of a bus (roots at (+-1, 0), pointing outwards): by symmetry each
+/// is the single panel at its offset, to round-off, in the linear and in the nonlinear model.
+#[test]
+fn symmetric_satellite_panels_are_each_the_single_panel() {
+    let panel = |name: &str, x: f64, angle: f64| format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 5.0\nangle_deg = {angle:?}\nelements = 10\n\n");
+    let models = "models = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 6\nt_end = 10.0";
+    let both = run_scenario(&scene(&(panel("east", 1.0, 0.0) + &panel("west", -1.0, 180.0)), 6.0, models));
+    let single = run_scenario(&scene(&panel("east", 1.0, 0.0), 6.0, &models.replace("modes = 6", "modes = 3")));
+    for kind in [Full, Reduced, Nonlinear] {
+        let (b, s) = (response(&both, kind), response(&single, kind));
+        assert_eq!(b.status, Status::Ok);
+        let peak = column(s, "east_end_v").fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!(peak > 0.01, "the panel deflects: {peak} m");
+        let reference: Vec<f64> = column(s, "east_end_v").collect();
+        for name in ["east_end_v", "west_end_v"] {
+            let d = max_abs_diff(column(b, name), &reference);
+            // The reduced model of both panels has each mode twice (a symmetric and an
+            // antisymmetric one), so 6 modes of the pair are 3 of the single panel. Measured:
+            // full 1.8e-12, reduced 8.1e-12, nonlinear 2.5e-10 of the peak (its Newton
+            // tolerance is relative to the structure's size, which differs).
+            assert!(d < 1e-9 * peak, "{kind}: {name} differs from the single panel by {d:e} m");
+        }
+    }
+}
+
+/// A chain written as a tree (names and `from`) is the chain, bit for bit; a point mass of zero
+/// at a beam's end changes nothing, bit for bit; one inside a beam adds a node and changes the
+/// response by no more than that finer mesh does.
+#[test]
+fn descriptions_of_one_structure_agree() {
+    let chain = spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "models = [\"full\", \"reduced\", \"nonlinear\"]\nt_end = 8.0");
+    let plain = run_scenario(&chain);
+    let named = chain.replacen("[[beam]]\n", "[[beam]]\nname = \"boom\"\nfrom = \"hub\"\nroot = [0.0, 0.0]\n", 1).replacen(
+        "[[beam]]\nlength = 1.0",
+        "[[beam]]\nname = \"tip\"\nfrom = \"boom\"\nlength = 1.0",
+        1,
+    );
+    let tree = run_scenario(&named);
+    let zero_end = run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam2\"\nmass = 0.0\ninertia = 0.0\n\n[motion]"));
+    for kind in [Full, Reduced, Nonlinear] {
+        let (a, b, c) = (response(&plain, kind), response(&tree, kind), response(&zero_end, kind));
+        assert_eq!(b.columns()[1..], ["boom_end_v", "boom_end_u", "tip_end_v", "tip_end_u"]);
+        assert_eq!(a.rows, b.rows, "{kind}: the chain as a tree");
+        assert_eq!(a.rows, c.rows, "{kind}: a zero mass at the end");
+    }
+    let inside = run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam1\"\ns = 3.3\nmass = 0.0\n\n[motion]"));
+    let (a, c) = (response(&plain, Full), response(&inside, Full));
+    assert_eq!(c.columns().len(), 7, "a column pair for the mass inside beam 1: {:?}", c.columns());
+    let peak = peak(a, 0);
+    let d = max_abs_diff(a.lateral(0), &c.lateral(0).collect::<Vec<_>>());
+    // The extra node splits one element, which refines the mesh there: measured 9.9e-9 of the
+    // peak, bound 2e-8 (a massless node that changed the physics would move it far more).
+    assert!(d < 2e-8 * peak, "a zero mass inside beam 1 moved the joint by {d:e} m");
+}
+
+/// The non-rotating cantilever with a tip mass equal to its own (mu = 1, no rotary inertia):
+/// `omega sqrt(rho L^4 / EI)` = 1.5573, 16.250, 50.896 (the issue's closed form, and the roots
+/// above); with rotary inertia alone and with both, the roots of the frequency equation.
+#[test]
+fn tip_mass_frequencies_are_the_closed_form() {
+    let (l, rho, ei) = (10.0_f64, 1.2, 7.0e10 * 2.0e-7);
+    let scale = (ei / (rho * l.powi(4))).sqrt();
+    let published = [1.5573, 16.250, 50.896];
+    for (mu, j) in [(1.0, 0.0), (0.0, 0.05), (0.5, 0.02)] {
+        let text = scene(
+            &format!("[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 40\n\n[[mass]]\nat = \"beam1\"\nmass = {:?}\ninertia = {:?}\n", mu * rho * l, j * rho * l.powi(3)),
+            6.0,
+            "models = [\"full\"]",
+        );
+        let full = FullModel::build(&scenario(&text)).unwrap();
+        let ours = spectrum(&full.system, 0.0, [0.0, 0.0], 3).unwrap().without_coriolis;
+        let exact: Vec<f64> = tip_mass_roots(mu, j, 3).iter().map(|x| x * x).collect();
+        for n in 0..3 {
+            let w = ours[n] / scale;
+            // 40 Hermite elements (h^4): measured relative errors up to 8e-9, 7e-8 and 7e-7 for
+            // modes 1, 2, 3; bound 1.5e-6.
+            assert!((w - exact[n]).abs() < 1.5e-6 * exact[n], "mu {mu}, j {j}, mode {}: {w} vs {}", n + 1, exact[n]);
+            if (mu, j) == (1.0, 0.0) {
+                assert!((w - published[n]).abs() < 6e-5 * published[n], "mode {}: {w} vs {}", n + 1, published[n]);
+            }
+        }
+    }
+}
