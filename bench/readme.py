@@ -43,6 +43,7 @@ def main():
     flexbeam("modes", "scenarios/right_angle.toml", "--sweep", "0:10:0.25", "--count", "3", "--out", results, "-q")
     flexbeam("compare", "elements", "scenarios/straight_10m.toml", "--out", results, "-q")
     flexbeam("compare", "accuracy", "scenarios/straight_10m.toml", "--out", results, "-q")
+    flexbeam("run", "scenarios/tree_T.toml", "--plot", "--out", results, "-q")
     auto = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "auto_table.py")], check=True, capture_output=True, text=True).stdout
 
     path = os.path.join(ROOT, "README.md")

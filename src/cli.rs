@@ -107,6 +107,10 @@ enum Command {
         /// Print the result as JSON on stdout and nothing else there (the human text goes to stderr).
         #[arg(long)]
         json: bool,
+        /// Also draw the lateral deflection of every output point (up to 8) of every model run:
+        /// OUT/<name>/response.png and .svg.
+        #[arg(long)]
+        plot: bool,
     },
     /// Studies: Table 2 timings, stiffening on/off, mesh and time-step convergence, speed against error.
     Compare {
@@ -283,7 +287,7 @@ pub fn main() -> ExitCode {
     let quiet = cli.quiet;
     let voice = |json: bool| Voice { quiet, json };
     let outcome = match &cli.command {
-        Command::Run { file, out, json } => run_command(file, out, voice(*json)),
+        Command::Run { file, out, json, plot } => run_command(file, out, *plot, voice(*json)),
         Command::Compare { study } => compare_command(study, voice(false)),
         Command::Static { file, omega, out, json } => static_command(file, *omega, out, voice(*json)),
         Command::Export { file, out } => export_command(file, out, voice(false)),
@@ -318,7 +322,7 @@ fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
     bar
 }
 
-fn run_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed> {
+fn run_command(file: &Path, out: &Path, plot: bool, voice: Voice) -> Result<Exit, Failed> {
     let mut scenario = Scenario::from_file(file).map_err(Failed::bad_input)?;
     check_output_folder(out)?;
     let plan = match scenario.auto {
@@ -345,7 +349,18 @@ fn run_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed> {
     if let Some((_, b)) = bars.last() {
         b.finish_and_clear();
     }
-    let (written, summary) = write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
+    let (mut written, summary) = write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
+    let figure = out.join(&scenario.name).join("response");
+    if plot {
+        written.extend(report::response_figure(&figure, &scenario, &result).map_err(Failed::runtime)?);
+    } else {
+        // The folder holds this run's results only: no figure of an earlier run.
+        for stale in [figure.with_extension("png"), figure.with_extension("svg")] {
+            if stale.exists() {
+                std::fs::remove_file(&stale).map_err(|e| Failed::runtime(anyhow::anyhow!("{}: cannot remove: {e}", stale.display())))?;
+            }
+        }
+    }
     voice.say(&render_run(&scenario, &result, &written));
     voice.result(&summary);
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use crate::output::{duration, number, write_atomic, write_csv, OutputError};
 use crate::plot::{write_figure, Figure, Series, Style};
 use crate::scenario::Scenario;
-use crate::simulation::{Response, Status};
+use crate::simulation::{Response, RunResult, Status};
 use crate::statics::StaticDeflection;
 use crate::study::{observed_orders, peak_v, AccuracyStudy, Campbell, Level, StiffeningStudy, Table2Row};
 
@@ -228,6 +228,32 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
     }
     written.extend(write_figure(&dir.join("stiffening"), &figure)?);
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+}
+
+/// The most output points `response.*` draws.
+const RESPONSE_POINTS: usize = 8;
+
+/// `stem.png` and `stem.svg`: the lateral deflection of each output point (the first
+/// [`RESPONSE_POINTS`]) over time, one colour per point, the first model run solid and the
+/// others dashed.
+pub fn response_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
+    let mut figure = Figure::new(format!("{}: lateral deflection v of each point", scenario.name), "time (s)", "lateral deflection v (m)");
+    for (m, r) in result.responses.iter().enumerate() {
+        for (k, point) in r.points.iter().enumerate().take(RESPONSE_POINTS) {
+            let style = if m == 0 { Style::Solid } else { Style::Dashed };
+            figure.series.push(lateral_series(format!("{point} ({})", r.model), r, k, style).colored(k));
+        }
+        if let Status::Diverged { t, .. } = r.status {
+            figure.markers.push((t, format!(" {} diverged at {t:.2} s", r.model)));
+        }
+    }
+    // Room above the curves for the legend, at the top right.
+    let (lo, hi) = figure.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(|v| v.is_finite()).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
+    let span = (hi - lo).max(1e-9);
+    let entries = figure.series.len() as f64;
+    figure.y_range = Some((lo - 0.05 * span, hi + span * (0.1 + 0.04 * entries)));
+    figure.legend_at = Some((640, 8));
+    write_figure(stem, &figure)
 }
 
 /// `elements.*` or `dt.*` in `dir`: one row per level, figures of the responses and of the

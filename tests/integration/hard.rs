@@ -257,7 +257,9 @@ fn a_payload_of_a_hundred_beam_masses_runs_and_is_flagged() {
 
 /// A flywheel alone (rotary inertia 50 kg m^2, no mass) at the tip: the frequencies are the
 /// frequency equation's, and it carries its inertia through the spin-up in the nonlinear model
-/// as in the linear one (measured 0.05 % apart; without it the peak would be 0.574 m, 18 % less).
+/// as in the linear one: measured 0.091 % of the peak apart, about the nonlinear model's own mesh
+/// error at 20 elements (0.084 % for the bare beam, README's accuracy table); bound 0.2 %.
+/// Without the flywheel the peak would be 0.574 m, 18 % less.
 #[test]
 fn a_rotary_inertia_alone_is_carried_by_every_model() {
     assert_tip_mass_frequencies("rotary_inertia_only.toml", 0.0, 50.0 / 1200.0);
@@ -266,7 +268,7 @@ fn a_rotary_inertia_alone_is_carried_by_every_model() {
     let nonlinear = response(&result, flexbeam::scenario::ModelKind::Nonlinear);
     assert!(peak(full, 0) > 0.68, "the flywheel makes the tip lag further: {} m", peak(full, 0));
     let d = max_lateral_difference(full, nonlinear)[0] / peak(nonlinear, 0);
-    assert!(d < 1e-3, "full vs nonlinear: {:.3} % of the peak", 100.0 * d);
+    assert!(d < 2e-3, "full vs nonlinear: {:.3} % of the peak", 100.0 * d);
 }
 
 /// A 1 cm stub at the end of the 10 m boom (element lengths 50 to 1 apart, stub frequencies
