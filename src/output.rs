@@ -242,7 +242,9 @@ pub const EXPORT_BYTES_PER_DOF: f64 = 9.0 * 11.0 * 3.0 * 25.0 + 4.0 * 25.0;
 /// The linear system as JSON, sparse: each matrix in coordinate form `{"rows", "cols", "i", "j",
 /// "v"}` (0-based, zeros left out), the four `loads`, and the DOF map: `dofs[k]` = the node
 /// and component (`u`, `v` hub components, `phi` rotation) of DOF k, `nodes[n]` = node n's
-/// undeformed position in the hub frame (node 0 is the clamped root, which has no DOFs).
+/// undeformed position in the hub frame, `clamped` the nodes clamped to the hub (no DOFs; node 0
+/// of a chain), `elements[e]` element e's two nodes, and `centrifugal` the translational mass M_t
+/// the spin softens (null: M_t = M, no rotary inertia).
 pub fn matrices(structure: &crate::structure::Structure, system: &crate::assembly::LinearSystem) -> Value {
     let sparse = |m: &crate::linalg::BandMatrix| -> Value {
         let n = m.order();
@@ -260,21 +262,27 @@ pub fn matrices(structure: &crate::structure::Structure, system: &crate::assembl
         }
         json!({"rows": n, "cols": n, "i": i, "j": j, "v": v})
     };
-    let mut nodes = vec![[0.0, 0.0]];
-    nodes.extend(structure.elements().iter().map(|e| e.position(e.length)));
-    let dofs: Vec<Value> = (0..system.order())
-        .map(|k| {
-            let component = ["u", "v", "phi"][k % crate::structure::NODE_DOFS];
-            json!({"node": k / crate::structure::NODE_DOFS + 1, "component": component})
-        })
-        .collect();
+    let nodes = structure.nodes();
+    let mut dofs = vec![json!(null); system.order()];
+    for node in 0..nodes.len() {
+        if let Some(d) = structure.node_dofs(node) {
+            for (c, component) in ["u", "v", "phi"].into_iter().enumerate() {
+                dofs[d + c] = json!({"node": node, "component": component});
+            }
+        }
+    }
+    let clamped: Vec<usize> = (0..nodes.len()).filter(|&n| structure.node_dofs(n).is_none()).collect();
+    let elements: Vec<[usize; 2]> = (0..structure.elements().len()).map(|e| structure.element_nodes(e)).collect();
     json!({
         "dofs": system.order(),
-        "equation": "M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j, c = (a_A1, a_A2, omega', omega^2)",
+        "equation": "M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M_t) q = sum_j c_j f_j, c = (a_A1, a_A2, omega', omega^2); M_t = centrifugal (M where null)",
         "format": "sparse coordinate (i, j, v), 0-based",
         "dof_map": dofs,
         "nodes": nodes,
+        "clamped": clamped,
+        "elements": elements,
         "mass": sparse(&system.mass),
+        "centrifugal": system.centrifugal.as_ref().map(sparse),
         "gyroscopic": sparse(&system.gyroscopic),
         "stiffness": sparse(&system.stiffness),
         "geometric": system.geometric.as_ref().map(|kg| kg.iter().map(sparse).collect::<Vec<_>>()),

@@ -860,4 +860,77 @@ t_s = 15.0
         let e = error_of(&MINIMAL.replace("omega_s = 6.0", "omega_s = nan"));
         assert!(e.contains("motion.omega_s") && e.contains("finite"), "{e}");
     }
+
+    const TREE: &str = r#"
+[[beam]]
+name = "arm"
+length = 6.0
+angle_deg = 0.0
+elements = 6
+
+[[beam]]
+name = "left"
+from = "arm"
+length = 2.0
+angle_deg = 90.0
+elements = 2
+
+[[mass]]
+at = "left"
+s = 1.0
+mass = 1.0
+
+[motion]
+profile = "constant"
+omega_s = 1.0
+"#;
+
+    #[test]
+    fn trees_roots_and_masses_are_read() {
+        let s = parse(TREE).unwrap();
+        assert_eq!(s.layout.names, ["arm", "left"]);
+        assert_eq!(s.layout.mounts, [Mount::Hub { root: [0.0, 0.0] }, Mount::Beam(0)]);
+        assert_eq!(s.layout.masses, [PointMass { beam: 1, s: 1.0, mass: 1.0, inertia: 0.0 }]);
+        let s = parse(&TREE.replace("name = \"arm\"", "name = \"arm\"\nroot = [2.0, -1.0]")).unwrap();
+        assert_eq!(s.layout.mounts[0], Mount::Hub { root: [2.0, -1.0] });
+        // A mass without s sits at the beam's free end; a later beam without from is welded to
+        // the one before.
+        let s = parse(&MINIMAL.replace("[motion]", "[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 1\n\n[[mass]]\nat = \"beam2\"\nmass = 2.0\n\n[motion]")).unwrap();
+        assert_eq!(s.layout.mounts[1], Mount::Beam(0));
+        assert_eq!(s.layout.masses[0].s, 1.0);
+        assert_eq!(s.dofs(), 33);
+    }
+
+    #[test]
+    fn structure_errors_name_the_key() {
+        for (from, to, key, says) in [
+            ("from = \"arm\"", "from = \"leg\"", "beam[2].from", "no beam is named \"leg\""),
+            ("from = \"arm\"", "from = \"left\"", "beam[2].from", "itself"),
+            ("name = \"left\"", "name = \"arm\"", "beam[2].name", "already the name of beam 1"),
+            ("name = \"left\"", "name = \"le ft\"", "beam[2].name", "letters, digits"),
+            ("from = \"arm\"", "from = \"arm\"\nroot = [1.0, 0.0]", "beam[2].root", "only applies"),
+            ("from = \"arm\"", "from = \"arm\"\nto = \"arm\"", "beam[2].to", "closed frames are not supported"),
+            ("at = \"left\"", "at = \"right\"", "mass[1].at", "no beam is named"),
+            ("s = 1.0", "s = 2.5", "mass[1].s", "between 0 and its length 2"),
+            ("s = 1.0", "s = -0.1", "mass[1].s", "between 0 and its length"),
+            ("mass = 1.0", "mass = -1.0", "mass[1].mass", "must not be negative"),
+            ("mass = 1.0", "mass = nan", "mass[1].mass", "finite"),
+            ("mass = 1.0", "mass = 1.0\ninertia = -2.0", "mass[1].inertia", "must not be negative"),
+            ("s = 1.0", "s = 1.0000001", "mass[1].s", "splits an element"),
+        ] {
+            let text = TREE.replacen(from, to, 1);
+            assert_ne!(text, TREE, "{from}");
+            let e = error_of(&text);
+            assert!(e.contains(key) && e.contains(says), "{to}: {e}");
+        }
+        // A beam welded to one listed after it (which would allow a cycle).
+        let later = TREE.replace("[[beam]]\nname = \"arm\"", "[[beam]]\nname = \"arm\"\nfrom = \"left\"");
+        let e = error_of(&later);
+        assert!(e.contains("beam[1].from") && e.contains("comes later"), "{e}");
+        // root on a later beam without from = "hub".
+        let e = error_of(&MINIMAL.replace("[motion]", "[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 1\nroot = [1.0, 0.0]\n\n[motion]"));
+        assert!(e.contains("beam[2].root") && e.contains("from = \"hub\""), "{e}");
+        let e = error_of(&TREE.replace("name = \"arm\"", "name = \"arm\"\nroot = [1.0]"));
+        assert!(e.contains("beam[1].root") && e.contains("two numbers"), "{e}");
+    }
 }

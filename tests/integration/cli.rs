@@ -602,3 +602,55 @@ fn a_newton_failure_exits_3_with_its_cause() {
     assert!(model["cause"].as_str().unwrap().contains("rho_infinity"), "{model}");
     assert!(std::fs::read_to_string(dir.path().join("newton/nonlinear.csv")).unwrap().lines().count() > 1);
 }
+
+/// A tree as scripts see it: the beams' names in the columns and summary, a column pair for a
+/// mass inside a beam, the export's DOF map of a branch, and a bad `from` refused with exit 2
+/// before anything is written.
+#[test]
+fn trees_and_masses_through_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let text = std::fs::read_to_string(shipped("tree_T.toml")).unwrap().replace("t_end = 30.0", "t_end = 1.0").replace(
+        "[motion]",
+        "[[mass]]\nat = \"left\"\ns = 0.75\nmass = 0.5\n\n[motion]",
+    );
+    let file = write_scenario(dir.path(), "tree.toml", &text);
+    let o = flexbeam(&["run", &file, "--out", out.to_str().unwrap(), "-q", "--plot"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let folder = out.join("tree_T");
+    for model in ["full", "reduced", "nonlinear"] {
+        let csv = std::fs::read_to_string(folder.join(format!("{model}.csv"))).unwrap();
+        assert_eq!(
+            csv.lines().next(),
+            Some("t,arm_end_v,arm_end_u,left_end_v,left_end_u,right_end_v,right_end_u,left_mass1_v,left_mass1_u"),
+            "{model}"
+        );
+    }
+    assert!(folder.join("response.png").exists() && folder.join("response.svg").exists());
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["models"]["full"]["points"]["left_mass1"]["v_min"].is_number(), "{summary}");
+    // 12 + 5 (the mass splits an element of "left") + 2 elements.
+    assert_eq!(summary["models"]["full"]["dofs"], 57);
+    // A run without --plot removes the earlier figure: the folder holds this run's results.
+    assert_eq!(flexbeam(&["run", &file, "--out", out.to_str().unwrap(), "-q"]).status.code(), Some(0));
+    assert!(!folder.join("response.png").exists());
+
+    let o = flexbeam(&["export", &file, "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("matrices.json")).unwrap()).unwrap();
+    // Node 0 clamped at the hub; nodes 1..12 the arm; "left" starts at the arm's end (node 12),
+    // its first element ends at node 13 (x = 6, y = 0.5): DOFs 36..38.
+    assert_eq!(json["clamped"], serde_json::json!([0]));
+    assert_eq!(json["elements"][12], serde_json::json!([12, 13]));
+    assert_eq!(json["dof_map"][37], serde_json::json!({"node": 13, "component": "v"}));
+    assert_eq!(json["nodes"][13], serde_json::json!([6.0, 0.5]));
+
+    let at = text.rfind("from = \"arm\"").unwrap();
+    let bad = write_scenario(dir.path(), "bad.toml", &format!("{}from = \"leg\"{}", &text[..at], &text[at + 12..]));
+    let fresh = dir.path().join("fresh");
+    let o = flexbeam(&["run", &bad, "--out", fresh.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("bad.toml") && e.contains("beam[3].from") && e.contains("\"leg\""), "{e}");
+    assert!(!fresh.exists(), "nothing written for bad input");
+}
