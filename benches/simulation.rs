@@ -6,7 +6,9 @@
 //!     and 15 s at the steady spin rate (one factorisation in all).
 //! (c) the full model's cost against the element count, 10 to 2000 elements, for 1000 steps of
 //!     the spin-up (every step refactors: the worst case);
-//! (d) the geometrically nonlinear (corotational) model of the 30 s spin-up, 20 elements, end to end.
+//! (d) the geometrically nonlinear (corotational) model of the 30 s spin-up, 20 elements, end to end;
+//! (e) a three-armed tree of 22 elements (a 6 m arm of 10, two 3 m branches of 6 at +-90 deg)
+//!     against the 22-element chain of (b), full model, integration only: the tree kernel's cost.
 
 use std::hint::black_box;
 use std::ops::ControlFlow;
@@ -97,6 +99,16 @@ fn nonlinear_spin_up(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling, nonlinear_spin_up);
+fn full_tree(c: &mut Criterion) {
+    let text = "[[beam]]\nname = \"arm\"\nlength = 6.0\nangle_deg = 0.0\nelements = 10\n\n\
+                [[beam]]\nfrom = \"arm\"\nlength = 3.0\nangle_deg = 90.0\nelements = 6\n\n\
+                [[beam]]\nfrom = \"arm\"\nlength = 3.0\nangle_deg = -90.0\nelements = 6\n\n";
+    let tree = Scenario::from_toml(&format!("{text}{SPIN_UP}[simulation]\nmodels = [\"full\"]\n"), Path::new("bench.toml"), "bench").unwrap();
+    integration_only(c, "e_full_tree_10_6_6/integration", &tree, false);
+    let chain = scenario(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], "models = [\"full\"]");
+    integration_only(c, "e_full_chain_20_2/integration", &chain, false);
+}
+
+criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling, nonlinear_spin_up, full_tree);
 criterion_main!(benches);
 

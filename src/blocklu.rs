@@ -431,20 +431,33 @@ fn substitute<const W: usize>(
     own: impl Fn(usize, Option<usize>) -> Vector3<f64>,
     to_parent: impl Fn(usize) -> Vector3<f64>,
 ) {
+    // What node i + 1 pushes into row i when i is its parent, carried in registers (a chain's
+    // every step); pushes into other rows go through memory.
+    let mut carried = Vector3::zeros();
     for (i, f) in factors.iter().enumerate().rev() {
-        let y = node(rhs, i) + own(i, parents[i]);
+        let y = node(rhs, i) + own(i, parents[i]) + carried;
         set_node(rhs, i, y);
+        carried = Vector3::zeros();
         if let Some(p) = parents[i] {
-            let pushed = node(rhs, p) + to_parent(i) - lane_mul(&f.multiplier, lane, &y);
-            set_node(rhs, p, pushed);
+            let pushed = to_parent(i) - lane_mul(&f.multiplier, lane, &y);
+            if p + 1 == i {
+                carried = pushed;
+            } else {
+                set_node(rhs, p, node(rhs, p) + pushed);
+            }
         }
     }
+    // x of node i - 1, carried for the same reason.
+    let mut previous = Vector3::zeros();
     for (i, f) in factors.iter().enumerate() {
         let mut y = node(rhs, i);
-        if let Some(p) = parents[i] {
-            y -= lane_mul(&f.upper, lane, &node(rhs, p));
+        match parents[i] {
+            Some(p) if p + 1 == i => y -= lane_mul(&f.upper, lane, &previous),
+            Some(p) => y -= lane_mul(&f.upper, lane, &node(rhs, p)),
+            None => {}
         }
-        set_node(rhs, i, lane_mul(&f.inverse, lane, &y));
+        previous = lane_mul(&f.inverse, lane, &y);
+        set_node(rhs, i, previous);
     }
 }
 
@@ -467,7 +480,12 @@ impl BlockLu {
         }
         let parents = tree_of(&[a])?;
         let rows = block_rows(a, &parents, 0.0);
-        Some(Self { factors: vec![NodeFactors::ZERO; rows.len()], updates: vec![[Lanes::splat(0.0); 9]; rows.len()], rows, parents })
+        Some(Self {
+            factors: vec![NodeFactors::ZERO; rows.len()],
+            updates: vec![[Lanes::splat(0.0); 9]; rows.len()],
+            rows,
+            parents,
+        })
     }
 
     /// Factors `a`, whose entries lie in the pattern of the matrix given to [`BlockLu::new`].

@@ -542,8 +542,7 @@ fn sweep_command(file: &Path, set: &[String], jobs: Option<usize>, shard: Option
     let stem = file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
     let name = base.get("name").and_then(toml::Value::as_str).map_or(stem.clone(), str::to_owned);
     check_output_folder(out)?;
-    let beams = base.get("beam").and_then(toml::Value::as_array).map_or(0, Vec::len);
-    let ends: Vec<String> = (1..=beams).map(|k| format!("beam{k}_end")).collect();
+    let ends = crate::sweep::output_points(&text, file);
     let total = grid(&parameters).len();
     let mine = (0..total).filter(|i| i % shard.1 == shard.0 - 1).count();
     let bar = progress_bar(voice.quiet, mine as u64, "sweep");
@@ -554,7 +553,7 @@ fn sweep_command(file: &Path, set: &[String], jobs: Option<usize>, shard: Option
         None => sweep(&base, &parameters, shard, file, &stem, &tick),
     };
     bar.finish_and_clear();
-    let rows: Vec<Vec<String>> = results.iter().map(|r| row(r, ends.len())).collect();
+    let rows: Vec<Vec<String>> = results.iter().map(|r| row(r, &ends)).collect();
     let times: Vec<Vec<String>> = results.iter().map(|r| vec![r.index.to_string(), crate::output::number(r.time_s)]).collect();
     let meta = report::sweep_meta(&name, &parameters, &ends, total, shard);
     let report = report::sweep(&out.join(&name), &meta, &header(&parameters, &ends), &rows, &times).map_err(Failed::runtime)?;

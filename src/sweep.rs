@@ -217,6 +217,20 @@ pub fn sweep(base: &Value, parameters: &[Parameter], shard: (usize, usize), file
         .collect()
 }
 
+/// The output points a sweep of `text` reports: those of its structure when the file is valid as
+/// it stands, else each beam's end by its `name` (default `beam1`, ...).
+pub fn output_points(text: &str, file: &std::path::Path) -> Vec<String> {
+    if let Ok(s) = crate::scenario::Scenario::from_toml(text, file, "sweep") {
+        return crate::structure::Structure::new(&s.layout).output_points().iter().map(|p| p.name.clone()).collect();
+    }
+    let beams = toml::from_str::<Value>(text).ok().and_then(|d| d.get("beam").and_then(Value::as_array).cloned()).unwrap_or_default();
+    beams
+        .iter()
+        .enumerate()
+        .map(|(k, b)| format!("{}_end", b.get("name").and_then(Value::as_str).map_or(format!("beam{}", k + 1), str::to_owned)))
+        .collect()
+}
+
 /// The header of `sweep.csv` for these parameters and beam ends.
 pub fn header(parameters: &[Parameter], ends: &[String]) -> Vec<String> {
     let mut h = vec!["point".to_owned()];
@@ -229,8 +243,9 @@ pub fn header(parameters: &[Parameter], ends: &[String]) -> Vec<String> {
     h
 }
 
-/// A point's row of `sweep.csv` (ten significant digits, empty where nothing was computed).
-pub fn row(r: &PointResult, ends: usize) -> Vec<String> {
+/// A point's row of `sweep.csv` for the output points `ends` (by name; ten significant digits,
+/// empty where nothing was computed or the point has no such output point).
+pub fn row(r: &PointResult, ends: &[String]) -> Vec<String> {
     let number = crate::output::number;
     let mut row = vec![r.index.to_string()];
     row.extend(r.values.iter().map(show));
@@ -240,8 +255,8 @@ pub fn row(r: &PointResult, ends: usize) -> Vec<String> {
         PointStatus::Diverged { t } => number(t),
         _ => String::new(),
     });
-    for k in 0..ends {
-        match r.ends.get(k) {
+    for name in ends {
+        match r.ends.iter().find(|e| e.0 == *name) {
             Some((_, lo, hi, mean)) => row.extend([number(*lo), number(*hi), number(*mean)]),
             None => row.extend([String::new(), String::new(), String::new()]),
         }
