@@ -163,3 +163,26 @@ fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
     let p = plan(&auto_hard("abrupt_start.toml", 1e-3)).unwrap();
     assert!(!p.meets_tolerance && p.linearization.unwrap() > 0.1, "{}", p.describe());
 }
+
+/// A tree (the T of `scenarios/tree_T.toml`) with flexbeam choosing: the plan's own estimate of
+/// the linearisation error, against the nonlinear model at its mesh and step, is of the size the
+/// Exudyn reference shows for the linear model (0.33 to 0.57 % of the peaks,
+/// tests/integration/structures.rs), so at 1e-3 it says the linear theory cannot deliver, and
+/// at 1e-2 it can.
+#[test]
+fn auto_on_a_tree_knows_where_the_linear_theory_ends() {
+    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/tree_T.toml")).unwrap();
+    let text: String = text
+        .lines()
+        .filter(|l| !l.starts_with("elements") && !l.starts_with("models") && !l.starts_with("modes") && !l.starts_with("dt"))
+        .map(|l| if l == "[simulation]" { "[simulation]\nmodel = \"auto\"\ntolerance = 1e-3".to_owned() } else { l.to_owned() })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let strict = plan(&Scenario::from_toml(&text, std::path::Path::new("tree.toml"), "tree").unwrap()).unwrap();
+    let linearization = strict.linearization.expect("checked: the hub moves");
+    // Measured 3.5e-3 of the peak (the plan's mesh: 0.75 m elements).
+    assert!((2e-3..7e-3).contains(&linearization), "{linearization:e}");
+    assert!(!strict.meets_tolerance, "{}", strict.describe());
+    let loose = plan(&Scenario::from_toml(&text.replace("tolerance = 1e-3", "tolerance = 1e-2"), std::path::Path::new("tree.toml"), "tree").unwrap()).unwrap();
+    assert!(loose.meets_tolerance, "{}", loose.describe());
+}
