@@ -37,13 +37,13 @@ plant() {
 failed=0
 caught=0
 planted=0
-plant src/integrate.rs "s.replace('2.0 * state.omega', '0.0 * state.omega').replace('2.0 * s.omega', '0.0 * s.omega')" \
+plant src/solve/integrate.rs "s.replace('2.0 * state.omega', '0.0 * state.omega').replace('2.0 * s.omega', '0.0 * s.omega')" \
   references::right_angle_joint_follows_the_nonlinear_reference "no Coriolis term 2 omega G in the linear time loop" || failed=1
-plant src/nonlinear.rs "s.replace('[hub[0], hub[1], motion.spin.angle(t)]', '[-hub[0], -hub[1], motion.spin.angle(t)]').replace('tr.acceleration(t))', '{ let a = tr.acceleration(t); [-a[0], -a[1]] })')" \
+plant src/fe/nonlinear.rs "s.replace('model.clamped_displacements(hub_position(motion, t),', 'model.clamped_displacements({ let h = hub_position(motion, t); [-h[0], -h[1]] },').replace('tr.acceleration(t))', '{ let a = tr.acceleration(t); [-a[0], -a[1]] })')" \
   nonlinear::hub_translation_agrees_with_the_linear_model_at_small_amplitude "hub translation reversed in the nonlinear model" || failed=1
-plant src/vibration.rs "s.replace('* (2.0 * omega)', '* (0.0 * omega)')" \
+plant src/analysis/vibration.rs "s.replace('* (2.0 * omega)', '* (0.0 * omega)')" \
   analytic::coriolis_coupled_chordwise_frequencies_match_the_published_table "no Coriolis matrix in modes" || failed=1
-plant src/output.rs "s.replace('tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), reason: e.error })?;', 'std::fs::copy(tmp.path(), &path).map_err(|e| OutputError { path: path.clone(), reason: e })?;')" \
+plant src/io/output.rs "s.replace('tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), reason: e.error })?;', 'std::fs::copy(tmp.path(), &path).map_err(|e| OutputError { path: path.clone(), reason: e })?;')" \
   cli::a_run_killed_while_it_writes_leaves_each_result_complete "result files copied in place instead of renamed" || failed=1
 plant src/cli.rs "s.replace('bars.last().expect(\"pushed\").1.set_position(step as u64);', 'bars.last().expect(\"pushed\").1.set_position(step as u64); if step % 1000 == 0 { eprint!(\"\\\\r{step}\"); }')" \
   cli::the_progress_bar_is_drawn_on_a_terminal_and_silent_in_a_pipe "progress printed to stderr in a pipe" || failed=1

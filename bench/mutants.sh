@@ -5,16 +5,16 @@
 # MUTANTS.md). Configuration: .cargo/mutants.toml (profile `mutants`, nextest, fail fast).
 #
 #   bench/mutants.sh                    # all physics modules (hours on 2 cores)
-#   bench/mutants.sh src/stiffening.rs  # some files
+#   bench/mutants.sh src/fe/stiffening.rs  # some files
 #
 # Needs `cargo install cargo-mutants --locked` and cargo-nextest. Writes mutants.out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 files=("$@")
 if [ ${#files[@]} -eq 0 ]; then
-  files=(src/element.rs src/assembly.rs src/stiffening.rs src/motion.rs src/integrate.rs
-         src/vibration.rs src/reduction.rs src/recovery.rs src/nonlinear.rs src/statics.rs
-         src/structure.rs src/blocklu.rs src/linalg.rs)
+  files=(src/fe/element.rs src/fe/assembly.rs src/fe/stiffening.rs src/model/motion.rs src/solve/integrate.rs
+         src/analysis/vibration.rs src/fe/reduction.rs src/analysis/recovery.rs src/fe/nonlinear.rs
+         src/analysis/statics.rs src/model/structure.rs src/solve/blocklu.rs src/solve/linalg.rs)
 fi
 args=()
 for f in "${files[@]}"; do args+=(--file "$f"); done

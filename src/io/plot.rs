@@ -10,7 +10,7 @@ use plotters::style::FontStyle;
 
 use crate::output::{write_atomic, OutputError};
 
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 fn register_font() {

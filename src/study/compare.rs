@@ -18,10 +18,10 @@ use crate::vibration::{critical_hub_acceleration, critical_speed, spectrum, Spec
 
 /// The paper's four Table 2 cases, as shipped in `scenarios/` (built into the binary).
 pub const TABLE2_SCENARIOS: [(&str, &str); 4] = [
-    ("scenarios/straight_10m.toml", include_str!("../scenarios/straight_10m.toml")),
-    ("scenarios/straight_5_5.toml", include_str!("../scenarios/straight_5_5.toml")),
-    ("scenarios/right_angle.toml", include_str!("../scenarios/right_angle.toml")),
-    ("scenarios/right_angle_10_2.toml", include_str!("../scenarios/right_angle_10_2.toml")),
+    ("scenarios/straight_10m.toml", include_str!("../../scenarios/straight_10m.toml")),
+    ("scenarios/straight_5_5.toml", include_str!("../../scenarios/straight_5_5.toml")),
+    ("scenarios/right_angle.toml", include_str!("../../scenarios/right_angle.toml")),
+    ("scenarios/right_angle_10_2.toml", include_str!("../../scenarios/right_angle_10_2.toml")),
 ];
 
 /// The built-in Table 2 scenarios, validated.

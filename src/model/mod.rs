@@ -1,0 +1,6 @@
+//! What a user describes: the scenario file ([`scenario`]), the structure it holds as one
+//! topology every model reads ([`structure`]), and the prescribed hub motion ([`motion`]).
+
+pub mod motion;
+pub mod scenario;
+pub mod structure;

@@ -1,0 +1,7 @@
+//! Linear algebra and time integration: band matrices, LUs and eigenproblems ([`linalg`]), the
+//! block elimination on a structure's tree of 3 x 3 node blocks ([`blocklu`]), and Newmark's
+//! scheme for the linear systems ([`integrate`]).
+
+pub mod blocklu;
+pub mod integrate;
+pub mod linalg;
