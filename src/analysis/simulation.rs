@@ -10,6 +10,7 @@ use crate::assembly::{assemble, LinearSystem};
 use crate::integrate::{integrate, IntegrationStats, Newmark, TimeGrid};
 use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
 use crate::nonlinear::{self, NonlinearModel, TimeScheme};
+use crate::motion::LoadTerm;
 use crate::recovery::OutputPoints;
 use crate::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::scenario::{ModelKind, Scenario};
@@ -316,7 +317,7 @@ fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem
             "the effective stiffness K + K_G - omega^2 M is not positive definite at t = {t} s \
              (omega = {:.3} rad/s, hub acceleration [{:.3}, {:.3}] m/s^2): the motion loads the structure \
              beyond its stability limit (buckling or a spin above the critical speed)",
-            state.omega, state.c[0], state.c[1]
+            state.omega, state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]
         ),
     }
 }

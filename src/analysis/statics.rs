@@ -7,6 +7,7 @@
 //! centrifugal load, as a general FE program would do it (`K` alone).
 
 use crate::assembly::LinearSystem;
+use crate::motion::LoadTerm;
 use crate::linalg::{BandLu, Singular};
 use crate::recovery::OutputPoints;
 
@@ -61,7 +62,7 @@ pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, mod
     match model {
         StaticModel::Stiffened => {
             let kg = system.geometric.as_ref().expect("stiffened statics need the geometric stiffness");
-            k.axpy(w2, &kg[3]);
+            k.axpy(w2, &kg[LoadTerm::SpinSquared]);
             k.axpy(-w2, system.centrifugal_mass());
         }
         StaticModel::Unstiffened => k.axpy(-w2, system.centrifugal_mass()),
@@ -70,7 +71,7 @@ pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, mod
     let stable = k.is_positive_definite();
     let mut lu = BandLu::new(&k);
     lu.factor(&k)?;
-    let mut q: Vec<f64> = system.loads[3].iter().map(|f| w2 * f).collect();
+    let mut q: Vec<f64> = system.loads[LoadTerm::SpinSquared].iter().map(|f| w2 * f).collect();
     lu.solve_in_place(&mut q);
     let mut values = vec![0.0; points.width()];
     points.recover(&q, &mut values);

@@ -13,6 +13,7 @@
 use nalgebra::DMatrix;
 
 use crate::assembly::LinearSystem;
+use crate::motion::{LoadTerm, PerTerm};
 use crate::linalg::{critical_load_factor, symmetric_pencil_eigen, EigenError};
 
 /// Frequencies at one spin rate.
@@ -40,7 +41,7 @@ impl Spectrum {
 /// system has them), dense.
 fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2]) -> DMatrix<f64> {
     let mut k = system.stiffness.clone();
-    system.effective_stiffness(&[hub_acceleration[0], hub_acceleration[1], 0.0, omega * omega], &mut k);
+    system.effective_stiffness(&PerTerm([hub_acceleration[0], hub_acceleration[1], 0.0, omega * omega]), &mut k);
     k.to_dense()
 }
 
@@ -90,7 +91,7 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
 pub fn critical_speed(system: &LinearSystem) -> Result<Option<f64>, EigenError> {
     let mut b = system.centrifugal_mass().to_dense();
     if let Some(kg) = &system.geometric {
-        b -= kg[3].to_dense();
+        b -= kg[LoadTerm::SpinSquared].to_dense();
     }
     Ok(critical_load_factor(&system.stiffness.to_dense(), &b)?.map(f64::sqrt))
 }
@@ -100,7 +101,7 @@ pub fn critical_speed(system: &LinearSystem) -> Result<Option<f64>, EigenError> 
 /// its own inertia. `None` without stiffening or when that direction only pulls.
 pub fn critical_hub_acceleration(system: &LinearSystem, direction: [f64; 2]) -> Result<Option<f64>, EigenError> {
     let Some(kg) = &system.geometric else { return Ok(None) };
-    let b = (kg[0].to_dense() * direction[0] + kg[1].to_dense() * direction[1]) * -1.0;
+    let b = (kg[LoadTerm::HubX].to_dense() * direction[0] + kg[LoadTerm::HubY].to_dense() * direction[1]) * -1.0;
     critical_load_factor(&system.stiffness.to_dense(), &b)
 }
 

@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix6, Vector6};
 
-use crate::element::{unit_acceleration, LOAD_TERMS};
+use crate::element::{unit_acceleration, LoadTerm, PerTerm};
 use crate::linalg::BandMatrix;
 use crate::structure::Structure;
 
@@ -25,9 +25,9 @@ pub struct LinearSystem {
     /// K, elastic stiffness (paper eq. 20 plus axial).
     pub stiffness: BandMatrix,
     /// K_Gj, the motion-induced stiffness per unit c_j; `None` for the conventional linear model.
-    pub geometric: Option<[BandMatrix; LOAD_TERMS]>,
+    pub geometric: Option<PerTerm<BandMatrix>>,
     /// f_j, the inertia load per unit c_j.
-    pub loads: [Vec<f64>; LOAD_TERMS],
+    pub loads: PerTerm<Vec<f64>>,
 }
 
 impl LinearSystem {
@@ -38,14 +38,14 @@ impl LinearSystem {
 
     /// The effective stiffness `K + sum_j c_j K_Gj - omega^2 M` written into `out`: the symmetric
     /// part of the stiffness at load coefficients `c` (the skew `omega' G` is left out).
-    pub fn effective_stiffness(&self, c: &[f64; LOAD_TERMS], out: &mut BandMatrix) {
+    pub fn effective_stiffness(&self, c: &PerTerm<f64>, out: &mut BandMatrix) {
         out.assign_scaled(1.0, &self.stiffness);
         if let Some(kg) = &self.geometric {
-            for (cj, kgj) in c.iter().zip(kg) {
+            for (cj, kgj) in c.iter().zip(kg.iter()) {
                 out.axpy(*cj, kgj);
             }
         }
-        out.axpy(-c[3], self.centrifugal_mass());
+        out.axpy(-c[LoadTerm::SpinSquared], self.centrifugal_mass());
     }
 
     /// M_t: the mass the spin's `-omega^2 M_t` softening acts on (rotary inertia left out).
@@ -54,9 +54,9 @@ impl LinearSystem {
     }
 
     /// The load `sum_j c_j f_j`.
-    pub fn load(&self, c: &[f64; LOAD_TERMS], out: &mut [f64]) {
+    pub fn load(&self, c: &PerTerm<f64>, out: &mut [f64]) {
         out.fill(0.0);
-        for (cj, fj) in c.iter().zip(&self.loads) {
+        for (cj, fj) in c.iter().zip(self.loads.iter()) {
             if *cj != 0.0 {
                 out.iter_mut().zip(fj).for_each(|(o, f)| *o += cj * f);
             }
@@ -99,13 +99,14 @@ pub fn assemble(structure: &Structure) -> LinearSystem {
     let mut mass = global_matrix(structure);
     let mut gyroscopic = global_matrix(structure);
     let mut stiffness = global_matrix(structure);
-    let mut loads: [Vec<f64>; LOAD_TERMS] = std::array::from_fn(|_| vec![0.0; n]);
+    let mut loads: PerTerm<Vec<f64>> = PerTerm::from_fn(|_| vec![0.0; n]);
     for (e, element) in structure.elements().iter().enumerate() {
         scatter_matrix(structure, e, &element.mass(), &mut mass);
         scatter_matrix(structure, e, &element.gyroscopic(), &mut gyroscopic);
         scatter_matrix(structure, e, &element.stiffness(), &mut stiffness);
-        for (f, fej) in loads.iter_mut().zip(&element.unit_loads()) {
-            scatter_vector(structure, e, fej, f);
+        let fe = element.unit_loads();
+        for j in LoadTerm::ALL {
+            scatter_vector(structure, e, &fe[j], &mut loads[j]);
         }
     }
     // A point mass m with rotary inertia J at r0: M += diag(m, m, J), G += m J on (u, v), and the
@@ -120,12 +121,12 @@ pub fn assemble(structure: &Structure) -> LinearSystem {
         rotary |= point.inertia != 0.0;
         gyroscopic.add(d, d + 1, -m);
         gyroscopic.add(d + 1, d, m);
-        for (j, load) in loads.iter_mut().enumerate() {
+        for j in LoadTerm::ALL {
             let a = unit_acceleration(j, r0);
-            load[d] -= m * a[0];
-            load[d + 1] -= m * a[1];
+            loads[j][d] -= m * a[0];
+            loads[j][d + 1] -= m * a[1];
         }
-        loads[2][d + 2] -= point.inertia;
+        loads[LoadTerm::SpinAcceleration][d + 2] -= point.inertia;
     }
     let centrifugal = rotary.then(|| {
         let mut t = mass.clone();

@@ -36,9 +36,7 @@ impl Material {
     }
 }
 
-/// The four unit loads: the inertia load is `f(t) = sum_j c_j(t) f_j` with
-/// `c = (a_A1, a_A2, omega', omega^2)` (DESIGN.md, "The equations").
-pub const LOAD_TERMS: usize = 4;
+pub use crate::motion::{LoadTerm, PerTerm};
 
 /// One element: its undeformed placement in the hub frame and its section.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -155,13 +153,12 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
 /// The acceleration (hub components) of the point at r0 of the hub frame per unit load
 /// coefficient c_j, `a_hat_j = (e1, e2, J r0, -r0)` for `c = (a_A1, a_A2, omega', omega^2)`: a
 /// mass dm there carries the inertia load `-dm a_hat_j` per unit c_j.
-pub fn unit_acceleration(j: usize, r0: [f64; 2]) -> [f64; 2] {
+pub fn unit_acceleration(j: LoadTerm, r0: [f64; 2]) -> [f64; 2] {
     match j {
-        0 => [1.0, 0.0],
-        1 => [0.0, 1.0],
-        2 => quarter_turn(r0),
-        3 => [-r0[0], -r0[1]],
-        _ => unreachable!("there are {LOAD_TERMS} load terms"),
+        LoadTerm::HubX => [1.0, 0.0],
+        LoadTerm::HubY => [0.0, 1.0],
+        LoadTerm::SpinAcceleration => quarter_turn(r0),
+        LoadTerm::SpinSquared => [-r0[0], -r0[1]],
     }
 }
 
@@ -231,24 +228,24 @@ impl Element {
     }
 
     /// [`unit_acceleration`] at distance x from the first node.
-    fn unit_acceleration(&self, j: usize, x: f64) -> [f64; 2] {
+    fn unit_acceleration(&self, j: LoadTerm, x: f64) -> [f64; 2] {
         unit_acceleration(j, self.position(x))
     }
 
     /// Distributed unit load j along the beam axis b1, N/m per unit c_j (linear in x).
-    pub fn axial_unit_load(&self, j: usize, x: f64) -> f64 {
+    pub fn axial_unit_load(&self, j: LoadTerm, x: f64) -> f64 {
         let a = self.unit_acceleration(j, x);
         let b1 = self.axis();
         -self.material.mass_per_length * (a[0] * b1[0] + a[1] * b1[1])
     }
 
     /// Consistent unit load vectors `f_je = -int rho S^T a_hat_j dx` (DESIGN.md, `f(t)`).
-    pub fn unit_loads(&self) -> [Vector6<f64>; LOAD_TERMS] {
+    pub fn unit_loads(&self) -> PerTerm<Vector6<f64>> {
         let rho = self.material.mass_per_length;
         let l = self.length;
         let (c, s) = (self.angle.cos(), self.angle.sin());
         let t = self.transformation();
-        std::array::from_fn(|j| {
+        PerTerm::from_fn(|j| {
             let local: Vector6<f64> = GAUSS
                 .iter()
                 .map(|&(xi, w)| {
@@ -361,11 +358,12 @@ mod tests {
         let f = e.unit_loads();
         let m = e.material.mass_per_length * e.length;
         // Translational unit accelerations: total force -m along the axis of acceleration.
-        assert!((f[0][0] + f[0][3] + m).abs() < 1e-13 && (f[0][1] + f[0][4]).abs() < 1e-13);
-        assert!((f[1][1] + f[1][4] + m).abs() < 1e-13 && (f[1][0] + f[1][3]).abs() < 1e-13);
+        let (fx, fy, fw) = (&f[LoadTerm::HubX], &f[LoadTerm::HubY], &f[LoadTerm::SpinSquared]);
+        assert!((fx[0] + fx[3] + m).abs() < 1e-13 && (fx[1] + fx[4]).abs() < 1e-13);
+        assert!((fy[1] + fy[4] + m).abs() < 1e-13 && (fy[0] + fy[3]).abs() < 1e-13);
         // Centrifugal unit load: total force m r_c with r_c the element centre.
         let rc = e.position(0.5 * e.length);
-        assert!((f[3][0] + f[3][3] - m * rc[0]).abs() < 1e-12);
-        assert!((f[3][1] + f[3][4] - m * rc[1]).abs() < 1e-12);
+        assert!((fw[0] + fw[3] - m * rc[0]).abs() < 1e-12);
+        assert!((fw[1] + fw[4] - m * rc[1]).abs() < 1e-12);
     }
 }

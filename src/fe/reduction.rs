@@ -7,7 +7,7 @@
 use nalgebra::DMatrix;
 
 use crate::assembly::LinearSystem;
-use crate::element::LOAD_TERMS;
+use crate::element::{LoadTerm, PerTerm};
 use crate::linalg::{dot, lowest_eigenpairs, BandLu, BandMatrix, EigenError};
 
 /// The reduced basis: the retained modes of the non-rotating structure, optionally followed by
@@ -33,14 +33,14 @@ pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, Ei
 /// M-normalised. A response already in the span (relative M-norm left below 1e-8) is dropped.
 /// They carry the quasi-static part of the response, such as the centrifugal stretch, that the
 /// lowest modes miss (mode-acceleration idea).
-pub fn add_static_corrections(system: &LinearSystem, basis: ModalBasis, loads: [bool; LOAD_TERMS]) -> Result<ModalBasis, EigenError> {
+pub fn add_static_corrections(system: &LinearSystem, basis: ModalBasis, loads: PerTerm<bool>) -> Result<ModalBasis, EigenError> {
     let mut lu = BandLu::new(&system.stiffness);
     lu.factor(&system.stiffness).map_err(|_| EigenError::StiffnessNotDefinite)?;
     let n = system.order();
     let mut columns: Vec<Vec<f64>> = basis.shapes.column_iter().map(|c| c.iter().copied().collect()).collect();
     let mut corrections = 0;
     let mut m_x = vec![0.0; n];
-    for j in (0..LOAD_TERMS).filter(|&j| loads[j]) {
+    for j in LoadTerm::ALL.into_iter().filter(|&j| loads[j]) {
         let mut x = system.loads[j].clone();
         lu.solve_in_place(&mut x);
         // A zero (or non-finite) response fails the norm test below and is dropped.
@@ -80,8 +80,8 @@ pub fn project(system: &LinearSystem, phi: &DMatrix<f64>) -> LinearSystem {
         centrifugal: system.centrifugal.as_ref().map(|m| project_matrix(m, phi)),
         gyroscopic: project_matrix(&system.gyroscopic, phi),
         stiffness: project_matrix(&system.stiffness, phi),
-        geometric: system.geometric.as_ref().map(|kg| std::array::from_fn(|j| project_matrix(&kg[j], phi))),
-        loads: std::array::from_fn(|j| phi.column_iter().map(|c| dot(c.as_slice(), &system.loads[j])).collect()),
+        geometric: system.geometric.as_ref().map(|kg| kg.map(|k| project_matrix(k, phi))),
+        loads: system.loads.map(|f| phi.column_iter().map(|c| dot(c.as_slice(), f)).collect()),
     }
 }
 
@@ -101,18 +101,18 @@ mod tests {
             Beam { length: 2.0, angle: -std::f64::consts::FRAC_PI_2, elements: 2, material: Material::PAPER },
         ]);
         let system = assemble(&s);
-        let loads = [false, false, true, true];
+        let loads = PerTerm([false, false, true, true]);
         let basis = add_static_corrections(&system, modal_basis(&system, 3).unwrap(), loads).unwrap();
         assert_eq!((basis.shapes.ncols(), basis.corrections), (5, 2));
         let m = system.mass.to_dense();
         let gram = basis.shapes.transpose() * &m * &basis.shapes;
         assert!((gram - DMatrix::<f64>::identity(5, 5)).abs().max() < 1e-10, "Phi^T M Phi = I");
-        for j in [2, 3] {
+        for j in [LoadTerm::SpinAcceleration, LoadTerm::SpinSquared] {
             let x = system.stiffness.to_dense().lu().solve(&nalgebra::DVector::from_column_slice(&system.loads[j])).unwrap();
             // Projection on the basis in the M inner product leaves no residual.
             let coefficients = basis.shapes.transpose() * &m * &x;
             let residual = &x - &basis.shapes * coefficients;
-            assert!(residual.norm() < 1e-8 * x.norm(), "load {j}: static response outside the basis by {:e}", residual.norm() / x.norm());
+            assert!(residual.norm() < 1e-8 * x.norm(), "load {j:?}: static response outside the basis by {:e}", residual.norm() / x.norm());
         }
     }
 }

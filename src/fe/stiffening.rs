@@ -10,7 +10,9 @@
 use nalgebra::Vector6;
 
 use crate::assembly::{global_matrix, scatter_matrix, LinearSystem};
-use crate::element::LOAD_TERMS;
+use crate::element::PerTerm;
+#[cfg(test)]
+use crate::element::LoadTerm;
 use crate::linalg::{BandLu, BandMatrix, Singular};
 use crate::structure::Structure;
 
@@ -34,10 +36,10 @@ impl AxialForce {
 }
 
 /// `N_j` for every element and unit load: `forces[e][j]`.
-pub fn unit_axial_forces(structure: &Structure, system: &LinearSystem) -> Result<Vec<[AxialForce; LOAD_TERMS]>, Singular> {
+pub fn unit_axial_forces(structure: &Structure, system: &LinearSystem) -> Result<Vec<PerTerm<AxialForce>>, Singular> {
     let mut lu = BandLu::new(&system.stiffness);
     lu.factor(&system.stiffness)?;
-    let displacements: [Vec<f64>; LOAD_TERMS] = std::array::from_fn(|j| {
+    let displacements: PerTerm<Vec<f64>> = PerTerm::from_fn(|j| {
         let mut q = system.loads[j].clone();
         lu.solve_in_place(&mut q);
         q
@@ -50,7 +52,7 @@ pub fn unit_axial_forces(structure: &Structure, system: &LinearSystem) -> Result
             let dofs = structure.element_dofs(e);
             let k = element.stiffness();
             let f = element.unit_loads();
-            std::array::from_fn(|j| {
+            PerTerm::from_fn(|j| {
                 let qe = Vector6::from_fn(|a, _| dofs[a].map_or(0.0, |i| displacements[j][i]));
                 let nodal = k * qe - f[j];
                 let l = element.length;
@@ -62,8 +64,8 @@ pub fn unit_axial_forces(structure: &Structure, system: &LinearSystem) -> Result
 }
 
 /// The unit geometric stiffness matrices `K_Gj`.
-pub fn geometric_stiffness(structure: &Structure, forces: &[[AxialForce; LOAD_TERMS]]) -> [BandMatrix; LOAD_TERMS] {
-    std::array::from_fn(|j| {
+pub fn geometric_stiffness(structure: &Structure, forces: &[PerTerm<AxialForce>]) -> PerTerm<BandMatrix> {
+    PerTerm::from_fn(|j| {
         let mut kg = global_matrix(structure);
         for (e, element) in structure.elements().iter().enumerate() {
             let n = forces[e][j];
@@ -98,7 +100,7 @@ mod tests {
             for x in [0.0, 0.3 * el.length, el.length] {
                 let r = e as f64 * el.length + x;
                 let exact = 0.5 * rho * (100.0 - r * r);
-                let got = forces[e][3].at(x);
+                let got = forces[e][LoadTerm::SpinSquared].at(x);
                 assert!((got - exact).abs() < 1e-9 * 60.0, "element {e}, x {x}: {got} vs {exact}");
             }
         }
@@ -114,7 +116,7 @@ mod tests {
             Beam { length: 2.0, angle: -FRAC_PI_2, elements: 2, material: Material::PAPER },
         ]);
         let forces = unit_axial_forces(&s, &assemble(&s)).unwrap();
-        let root = forces[0][3].n0;
+        let root = forces[0][LoadTerm::SpinSquared].n0;
         let expected = 0.5 * rho * 100.0 + rho * 2.0 * 10.0;
         assert!((root - expected).abs() < 1e-9 * expected, "{root} vs {expected}");
     }

@@ -1,8 +1,77 @@
 //! The prescribed rigid-body motion of the hub and the load coefficients it produces.
 
 use std::f64::consts::TAU;
+use std::ops::{Index, IndexMut};
 
-use crate::element::LOAD_TERMS;
+/// One of the four terms of the inertia load `f(t) = sum_j c_j(t) f_j` (DESIGN.md, "The
+/// equations"): the coefficient `c_j` and its unit load `f_j`, geometric stiffness `K_Gj`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LoadTerm {
+    /// `a_A1`: the hub point's acceleration along a1, m/s^2.
+    HubX,
+    /// `a_A2`: along a2, m/s^2.
+    HubY,
+    /// `omega'`, rad/s^2.
+    SpinAcceleration,
+    /// `omega^2`, rad^2/s^2.
+    SpinSquared,
+}
+
+impl LoadTerm {
+    /// In the order of `c = (a_A1, a_A2, omega', omega^2)`.
+    pub const ALL: [LoadTerm; 4] = [LoadTerm::HubX, LoadTerm::HubY, LoadTerm::SpinAcceleration, LoadTerm::SpinSquared];
+
+    /// The name in exported files and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            LoadTerm::HubX => "a_A1",
+            LoadTerm::HubY => "a_A2",
+            LoadTerm::SpinAcceleration => "omega'",
+            LoadTerm::SpinSquared => "omega^2",
+        }
+    }
+}
+
+/// One value per load term, indexed by [`LoadTerm`]: the coefficients c, the unit loads f_j,
+/// the geometric stiffnesses K_Gj, which terms a motion makes non-zero.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize)]
+#[serde(transparent)]
+pub struct PerTerm<T>(pub [T; 4]);
+
+impl<T> PerTerm<T> {
+    /// `f(j)` for every term j.
+    pub fn from_fn(mut f: impl FnMut(LoadTerm) -> T) -> Self {
+        PerTerm(LoadTerm::ALL.map(&mut f))
+    }
+
+    /// The values in the order of [`LoadTerm::ALL`].
+    pub fn iter(&self) -> std::slice::Iter<'_, T> {
+        self.0.iter()
+    }
+
+    /// The terms with their values.
+    pub fn terms(&self) -> impl Iterator<Item = (LoadTerm, &T)> {
+        LoadTerm::ALL.into_iter().zip(self.0.iter())
+    }
+
+    /// `f` of each value.
+    pub fn map<U>(&self, mut f: impl FnMut(&T) -> U) -> PerTerm<U> {
+        PerTerm::from_fn(|j| f(&self[j]))
+    }
+}
+
+impl<T> Index<LoadTerm> for PerTerm<T> {
+    type Output = T;
+    fn index(&self, j: LoadTerm) -> &T {
+        &self.0[j as usize]
+    }
+}
+
+impl<T> IndexMut<LoadTerm> for PerTerm<T> {
+    fn index_mut(&mut self, j: LoadTerm) -> &mut T {
+        &mut self.0[j as usize]
+    }
+}
 
 /// Spin rate of the hub about a3.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,7 +109,7 @@ pub struct MotionState {
     pub omega: f64,
     /// `c = (a_A1, a_A2, omega', omega^2)`: hub-point acceleration in hub components (m/s^2),
     /// angular acceleration (rad/s^2) and the square of the spin rate (rad^2/s^2).
-    pub c: [f64; LOAD_TERMS],
+    pub c: PerTerm<f64>,
 }
 
 impl Spin {
@@ -138,14 +207,14 @@ impl HubMotion {
             }
             None => [0.0, 0.0],
         };
-        MotionState { omega, c: [a_hub[0], a_hub[1], self.spin.acceleration(t), omega * omega] }
+        MotionState { omega, c: PerTerm([a_hub[0], a_hub[1], self.spin.acceleration(t), omega * omega]) }
     }
 
     /// Which load coefficients `c_j` this motion can make non-zero.
-    pub fn active_loads(&self) -> [bool; LOAD_TERMS] {
+    pub fn active_loads(&self) -> PerTerm<bool> {
         let translating = self.translation.is_some_and(|t| t.is_moving());
         let spinning = self.spin.peak_rate() != 0.0;
-        [translating, translating, matches!(self.spin, Spin::SpinUp { .. }) && spinning, spinning]
+        PerTerm([translating, translating, matches!(self.spin, Spin::SpinUp { .. }) && spinning, spinning])
     }
 }
 
@@ -180,9 +249,9 @@ mod tests {
         let t = 2.5; // peak of the ramp acceleration, 2 V / t_s = 2 m/s^2, inertial a2
         let c = motion.state(t).c;
         let angle: f64 = 2.5;
-        assert!((c[0] - 2.0 * angle.sin()).abs() < 1e-12);
-        assert!((c[1] - 2.0 * angle.cos()).abs() < 1e-12);
-        assert_eq!(c[3], 1.0);
+        assert!((c[LoadTerm::HubX] - 2.0 * angle.sin()).abs() < 1e-12);
+        assert!((c[LoadTerm::HubY] - 2.0 * angle.cos()).abs() < 1e-12);
+        assert_eq!(c[LoadTerm::SpinSquared], 1.0);
         // Position is the integral of the velocity ramp: V t_s / 2 at t_s.
         let ramp = motion.translation.unwrap();
         assert!((ramp.position(5.0)[1] - 12.5).abs() < 1e-12);

@@ -19,7 +19,7 @@ use std::ops::ControlFlow;
 
 use crate::assembly::LinearSystem;
 use crate::blocklu::{BlockNewmark, LANES};
-use crate::element::LOAD_TERMS;
+use crate::motion::{LoadTerm, PerTerm};
 use crate::linalg::{BandLu, BandMatrix, LuOperand, Singular};
 use crate::motion::{HubMotion, MotionState};
 
@@ -143,7 +143,7 @@ struct Batch {
 
 impl Batch {
     /// A batch that covers no step and holds no state (NaN equals nothing).
-    const EMPTY: Batch = Batch { first: usize::MAX, states: [MotionState { omega: f64::NAN, c: [f64::NAN; LOAD_TERMS] }; LANES] };
+    const EMPTY: Batch = Batch { first: usize::MAX, states: [MotionState { omega: f64::NAN, c: PerTerm([f64::NAN; 4]) }; LANES] };
 
     /// The states of the steps from `first` on (filled in place: the batch is moved nowhere).
     fn fill(&mut self, motion: &HubMotion, dt: f64, first: usize, last: usize) {
@@ -198,7 +198,7 @@ struct BandParts {
 }
 
 impl Kernel {
-    fn new(system: &LinearSystem, active: [bool; LOAD_TERMS], beta_dt2: f64, gamma_dt: f64) -> Kernel {
+    fn new(system: &LinearSystem, active: PerTerm<bool>, beta_dt2: f64, gamma_dt: f64) -> Kernel {
         let parts = BandParts { effective: Affine::effective(system, active, beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone() };
         let terms: Vec<&BandMatrix> = parts.effective.terms.iter().map(|(_, s)| s).collect();
         match BlockNewmark::new(&parts.mass, &parts.gyroscopic, &parts.effective.constant, &terms) {
@@ -218,7 +218,7 @@ impl Kernel {
             effective: parts.effective.map(|a| lu.operand(a)),
             parts,
             lu,
-            batch: [MotionState { omega: 0.0, c: [0.0; LOAD_TERMS] }; LANES],
+            batch: [MotionState { omega: 0.0, c: PerTerm([0.0; 4]) }; LANES],
             factored: None,
         }
     }
@@ -229,7 +229,7 @@ impl Kernel {
         match self {
             Kernel::Block { fallback: Some(band), .. } => band.update(states),
             Kernel::Block { kernel, scalars, fallback, parts } => {
-                let mut y = [[0.0; LANES]; LOAD_TERMS + 1];
+                let mut y = [[0.0; LANES]; 5];
                 for (y, scalar) in y.iter_mut().zip(scalars.iter()) {
                     *y = states.map(|s| scalar.of(&s));
                 }
@@ -274,24 +274,19 @@ impl Kernel {
     }
 }
 
-/// The scalars through which the matrices depend on the motion.
+/// The scalars through which the matrices depend on the motion: omega (the Coriolis term) and
+/// the load coefficients.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Scalar {
     Omega,
-    OmegaDot,
-    OmegaSquared,
-    HubX,
-    HubY,
+    Load(LoadTerm),
 }
 
 impl Scalar {
     fn of(self, state: &MotionState) -> f64 {
         match self {
             Scalar::Omega => state.omega,
-            Scalar::OmegaDot => state.c[2],
-            Scalar::OmegaSquared => state.c[3],
-            Scalar::HubX => state.c[0],
-            Scalar::HubY => state.c[1],
+            Scalar::Load(j) => state.c[j],
         }
     }
 }
@@ -313,11 +308,11 @@ impl<T> Affine<T> {
 
 impl Affine {
     /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, `C = 2 omega G`: the Newmark matrix.
-    fn effective(system: &LinearSystem, active: [bool; LOAD_TERMS], beta_dt2: f64, gamma_dt: f64) -> Affine {
+    fn effective(system: &LinearSystem, active: PerTerm<bool>, beta_dt2: f64, gamma_dt: f64) -> Affine {
         let mut constant = system.mass.clone();
         constant.axpy(beta_dt2, &system.stiffness);
         let mut s = Self::from_stiffness(system, active, beta_dt2, constant);
-        if active[3] {
+        if active[LoadTerm::SpinSquared] {
             let mut g = system.gyroscopic.clone();
             g.assign_scaled(2.0 * gamma_dt, &system.gyroscopic);
             s.terms.push((Scalar::Omega, g));
@@ -326,7 +321,7 @@ impl Affine {
     }
 
     /// `constant + scale (K(t) - K)`.
-    fn from_stiffness(system: &LinearSystem, active: [bool; LOAD_TERMS], scale: f64, constant: BandMatrix) -> Affine {
+    fn from_stiffness(system: &LinearSystem, active: PerTerm<bool>, scale: f64, constant: BandMatrix) -> Affine {
         let kg = system.geometric.as_ref();
         let combine = |parts: &[(f64, Option<&BandMatrix>)]| {
             let mut out = BandMatrix::zeros(system.order(), system.mass.bandwidths().0, system.mass.bandwidths().1);
@@ -337,19 +332,17 @@ impl Affine {
             }
             out
         };
+        // K(t) - K = sum_j c_j K_Gj + omega' G - omega^2 M_t, each term once.
         let mut terms = Vec::new();
-        if active[3] {
-            terms.push((Scalar::OmegaSquared, combine(&[(1.0, kg.map(|k| &k[3])), (-1.0, Some(system.centrifugal_mass()))])));
-        }
-        if active[2] {
-            terms.push((Scalar::OmegaDot, combine(&[(1.0, kg.map(|k| &k[2])), (1.0, Some(&system.gyroscopic))])));
-        }
-        if let Some(kg) = kg {
-            if active[0] {
-                terms.push((Scalar::HubX, combine(&[(1.0, Some(&kg[0]))])));
-            }
-            if active[1] {
-                terms.push((Scalar::HubY, combine(&[(1.0, Some(&kg[1]))])));
+        for j in [LoadTerm::SpinSquared, LoadTerm::SpinAcceleration, LoadTerm::HubX, LoadTerm::HubY].into_iter().filter(|&j| active[j]) {
+            let own = match j {
+                LoadTerm::SpinSquared => Some((-1.0, system.centrifugal_mass())),
+                LoadTerm::SpinAcceleration => Some((1.0, &system.gyroscopic)),
+                LoadTerm::HubX | LoadTerm::HubY => None,
+            };
+            if kg.is_some() || own.is_some() {
+                let parts = [(1.0, kg.map(|k| &k[j])), (own.map_or(0.0, |o| o.0), own.map(|o| o.1))];
+                terms.push((Scalar::Load(j), combine(&parts)));
             }
         }
         Affine { constant, terms }
@@ -372,7 +365,7 @@ mod tests {
         let k = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, mass * (w * w + 1.0)));
         let zero = BandMatrix::zeros(1, 0, 0);
         let f0 = 3.0;
-        let loads: [Vec<f64>; LOAD_TERMS] = [vec![0.0], vec![0.0], vec![0.0], vec![f0]];
+        let loads = PerTerm([vec![0.0], vec![0.0], vec![0.0], vec![f0]]);
         // K - omega^2 M = w^2 with omega = 1.
         let system = LinearSystem { mass: m, centrifugal: None, gyroscopic: zero, stiffness: k, geometric: None, loads };
         let motion = HubMotion { spin: Spin::Constant { omega_s: 1.0 }, translation: None };
@@ -411,19 +404,19 @@ mod tests {
             gyroscopic: BandMatrix::from_dense(&gyroscopic),
             stiffness: BandMatrix::from_dense(&stiffness),
             geometric: None,
-            loads: std::array::from_fn(|_| vec![0.0; n]),
+            loads: PerTerm::from_fn(|_| vec![0.0; n]),
         };
         let (beta_dt2, gamma_dt) = (0.25, 0.5);
-        let mut kernel = Kernel::new(&system, [false, false, false, true], beta_dt2, gamma_dt);
+        let mut kernel = Kernel::new(&system, PerTerm([false, false, false, true]), beta_dt2, gamma_dt);
         assert!(matches!(kernel, Kernel::Block { .. }));
-        let state = MotionState { omega: 1.5, c: [0.0, 0.0, 0.0, 2.25] };
+        let state = MotionState { omega: 1.5, c: PerTerm([0.0, 0.0, 0.0, 2.25]) };
         kernel.update(&[state; LANES]).unwrap();
         assert!(matches!(kernel, Kernel::Block { fallback: Some(_), .. }));
         let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
         let w: Vec<f64> = (0..n).map(|i| 1.0 - 0.2 * i as f64).collect();
         let f: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
         // K(t) = K - omega^2 M (no geometric stiffness), C = 2 omega G.
-        let k_t = &stiffness - &mass * state.c[3];
+        let k_t = &stiffness - &mass * state.c[LoadTerm::SpinSquared];
         let c = &gyroscopic * (2.0 * state.omega);
         let s = &mass + &c * gamma_dt + &k_t * beta_dt2;
         let rhs = DVector::from_vec(f.clone()) + &mass * DVector::from_vec(q.clone()) + &c * DVector::from_vec(w.clone());

@@ -20,6 +20,7 @@ use std::time::Instant;
 
 use crate::assembly::LinearSystem;
 use crate::linalg::BandLu;
+use crate::motion::{LoadTerm, PerTerm};
 use crate::recovery::{OutputPoints, Recovery};
 use crate::reduction::modal_basis;
 use crate::scenario::{AutoRequest, ModelKind, Scenario};
@@ -59,7 +60,7 @@ pub struct Plan {
 }
 
 /// The coefficients c = (a_A1, a_A2, omega', omega^2) at their largest over the motion.
-fn peak_load(s: &Scenario) -> [f64; 4] {
+fn peak_load(s: &Scenario) -> PerTerm<f64> {
     let w = s.motion.spin.peak_rate();
     let w_dot = match s.motion.spin {
         crate::motion::Spin::SpinUp { omega_s, t_s } => 2.0 * omega_s.abs() / t_s,
@@ -70,15 +71,15 @@ fn peak_load(s: &Scenario) -> [f64; 4] {
         Some(crate::motion::HubTranslation::Accelerating { acceleration }) => acceleration,
         None => [0.0, 0.0],
     };
-    [a[0], a[1], w_dot, w * w]
+    PerTerm([a[0], a[1], w_dot, w * w])
 }
 
 /// Static beam-end deflections `[v, u, ...]` under the load coefficients `c` (linear recovery),
 /// or None when the stiffness is singular.
-fn static_deflection(structure: &Structure, system: &LinearSystem, c: &[f64; 4]) -> Option<Vec<f64>> {
+fn static_deflection(structure: &Structure, system: &LinearSystem, c: &PerTerm<f64>) -> Option<Vec<f64>> {
     let mut k = system.stiffness.clone();
     system.effective_stiffness(c, &mut k);
-    k.axpy(c[2], &system.gyroscopic);
+    k.axpy(c[LoadTerm::SpinAcceleration], &system.gyroscopic);
     let mut lu = BandLu::new(&k);
     lu.factor(&k).ok()?;
     let mut q = vec![0.0; system.order()];

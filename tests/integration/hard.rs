@@ -95,10 +95,10 @@ fn fine_mesh_of_400_elements_is_stable_at_dt_1e_3() {
 /// E = 1/2 q'^T M q' + 1/2 q^T K_eff q - q^T f for the time-invariant system after the spin-up.
 fn energy(system: &flexbeam::assembly::LinearSystem, omega: f64, q: &[f64], v: &[f64]) -> (f64, f64) {
     let mut k_eff = system.stiffness.clone();
-    system.effective_stiffness(&[0.0, 0.0, 0.0, omega * omega], &mut k_eff);
+    system.effective_stiffness(&flexbeam::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
     let kinetic = 0.5 * system.mass.bilinear(v, v);
     let strain = 0.5 * k_eff.bilinear(q, q);
-    let work: f64 = q.iter().zip(&system.loads[3]).map(|(a, b)| a * b * omega * omega).sum();
+    let work: f64 = q.iter().zip(&system.loads[flexbeam::motion::LoadTerm::SpinSquared]).map(|(a, b)| a * b * omega * omega).sum();
     (kinetic + strain - work, kinetic + strain.abs() + work.abs())
 }
 
