@@ -20,6 +20,7 @@ use crate::integrate::{IntegrationStats, TimeGrid};
 use crate::blocklu::BlockLu;
 use crate::linalg::{BandLu, BandMatrix};
 use crate::motion::HubMotion;
+use crate::assembly::{global_matrix, scatter_matrix, scatter_vector};
 use crate::structure::{Structure, NODE_DOFS};
 
 /// Newton's iteration has converged when the correction is below this, relative to the
@@ -83,13 +84,9 @@ impl Corotational {
 /// The nonlinear model of a meshed structure.
 #[derive(Clone, Debug)]
 pub struct NonlinearModel {
-    /// Undeformed node positions, hub frame at t = 0 (= the inertial frame), m.
-    nodes: Vec<[f64; 2]>,
-    /// The first DOF of each node; `None` for a node clamped to the hub (its motion is prescribed).
-    node_dofs: Vec<Option<usize>>,
+    /// The topology (nodes, DOF map, connectivity) the linear models read too.
+    structure: Structure,
     elements: Vec<Corotational>,
-    /// The (inboard, outboard) nodes of each element.
-    connectivity: Vec<[usize; 2]>,
     /// Free-DOF mass, kg (translations; the point masses' rotary inertia on the rotations).
     mass: BandMatrix,
     /// Mass coupling of a clamped node's translation with a free node's: (free node's first DOF,
@@ -113,35 +110,33 @@ impl NonlinearModel {
                 rho: e.material.mass_per_length,
             })
             .collect();
-        let nodes = structure.nodes().to_vec();
-        let node_dofs: Vec<Option<usize>> = (0..nodes.len()).map(|n| structure.node_dofs(n)).collect();
-        let connectivity: Vec<[usize; 2]> = (0..elements.len()).map(|e| structure.element_nodes(e)).collect();
-        let w = structure.half_bandwidth();
-        let mut mass = BandMatrix::zeros(structure.dofs(), w, w);
+        let mut mass = global_matrix(structure);
         let mut root_couplings = Vec::new();
-        // The consistent mass of linearly interpolated translations, rho l / 6 [[2, 1], [1, 2]].
-        for (el, pair) in elements.iter().zip(&connectivity) {
+        for (e, el) in elements.iter().enumerate() {
+            // The consistent mass of linearly interpolated translations, rho l / 6 [[2, 1], [1, 2]].
             let m = el.rho * el.length / 6.0;
-            for (a, &na) in pair.iter().enumerate() {
-                let Some(da) = node_dofs[na] else { continue };
-                for (b, &nb) in pair.iter().enumerate() {
-                    let value = if a == b { 2.0 * m } else { m };
-                    match node_dofs[nb] {
-                        Some(db) => (0..2).for_each(|comp| mass.add(da + comp, db + comp, value)),
-                        None => root_couplings.push((da, nb, value)),
-                    }
+            let me = Matrix6::from_fn(|a, b| match (a % NODE_DOFS < 2 && a % NODE_DOFS == b % NODE_DOFS, a == b) {
+                (true, true) => 2.0 * m,
+                (true, false) => m,
+                (false, _) => 0.0,
+            });
+            scatter_matrix(structure, e, &me, &mut mass);
+            let nodes = structure.element_nodes(e);
+            for (own, other) in [(0, 1), (1, 0)] {
+                if let (Some(d), None) = (structure.node_dofs(nodes[own]), structure.node_dofs(nodes[other])) {
+                    root_couplings.push((d, nodes[other], m));
                 }
             }
         }
         for (point, node) in structure.masses() {
-            if let Some(d) = node_dofs[node] {
+            if let Some(d) = structure.node_dofs(node) {
                 mass.add(d, d, point.mass);
                 mass.add(d + 1, d + 1, point.mass);
                 mass.add(d + 2, d + 2, point.inertia);
             }
         }
         let points = structure.output_points().iter().map(|p| (p.node, structure.beams()[p.beam].angle)).collect();
-        Self { nodes, node_dofs, elements, connectivity, mass, root_couplings, points, scale: structure.length_scale() }
+        Self { structure: structure.clone(), elements, mass, root_couplings, points, scale: structure.length_scale() }
     }
 
     /// Free DOFs.
@@ -149,28 +144,18 @@ impl NonlinearModel {
         self.mass.order()
     }
 
-    /// A node's displacement (u_x, u_y, theta): from the free DOFs, or the prescribed one of a
-    /// clamped node.
-    fn node_displacement(&self, node: usize, q: &[f64], roots: &[[f64; 3]]) -> [f64; 3] {
-        match self.node_dofs[node] {
-            Some(d) => [q[d], q[d + 1], q[d + 2]],
-            None => roots[node],
-        }
-    }
-
     /// Element e's displacement vector from the free DOFs and the clamped nodes' prescribed ones.
     fn element_dofs(&self, e: usize, q: &[f64], roots: &[[f64; 3]]) -> Vector6<f64> {
-        let [a, b] = self.connectivity[e];
-        let (da, db) = (self.node_displacement(a, q, roots), self.node_displacement(b, q, roots));
-        Vector6::new(da[0], da[1], da[2], db[0], db[1], db[2])
+        let (dofs, nodes) = (self.structure.element_dofs(e), self.structure.element_nodes(e));
+        Vector6::from_fn(|a, _| dofs[a].map_or_else(|| roots[nodes[a / NODE_DOFS]][a % NODE_DOFS], |i| q[i]))
     }
 
     /// The prescribed displacement of every clamped node at hub position `hub` and angle
     /// `theta`: the point r0 moves to `hub + R(theta) r0` and turns by theta (other entries 0).
     fn clamped_displacements(&self, hub: [f64; 2], theta: f64, out: &mut [[f64; 3]]) {
         let (s, c) = theta.sin_cos();
-        for (node, x) in self.nodes.iter().enumerate() {
-            out[node] = match self.node_dofs[node] {
+        for (node, x) in self.structure.nodes().iter().enumerate() {
+            out[node] = match self.structure.node_dofs(node) {
                 Some(_) => [0.0; 3],
                 None => [hub[0] + c * x[0] - s * x[1] - x[0], hub[1] + s * x[0] + c * x[1] - x[1], theta],
             };
@@ -179,7 +164,7 @@ impl NonlinearModel {
 
     /// The acceleration of clamped node `node`: `a_hub + R(theta) (omega' J r0 - omega^2 r0)`.
     fn clamped_acceleration(&self, node: usize, a_hub: [f64; 2], theta: f64, omega: f64, omega_dot: f64) -> [f64; 2] {
-        let x = self.nodes[node];
+        let x = self.structure.nodes()[node];
         let local = [-omega_dot * x[1] - omega * omega * x[0], omega_dot * x[0] - omega * omega * x[1]];
         let (s, c) = theta.sin_cos();
         [a_hub[0] + c * local[0] - s * local[1], a_hub[1] + s * local[0] + c * local[1]]
@@ -190,19 +175,11 @@ impl NonlinearModel {
         force.fill(0.0);
         tangent.assign_scaled(0.0, &self.mass);
         for (e, el) in self.elements.iter().enumerate() {
-            let [na, nb] = self.connectivity[e];
+            let [na, nb] = self.structure.element_nodes(e);
             let d = self.element_dofs(e, q, roots);
-            let (f, k) = el.force_and_tangent(self.nodes[na], self.nodes[nb], &d);
-            let dofs = [self.node_dofs[na], self.node_dofs[nb]];
-            for a in 0..6 {
-                let Some(i) = dofs[a / NODE_DOFS].map(|d| d + a % NODE_DOFS) else { continue };
-                force[i] += f[a];
-                for b in 0..6 {
-                    if let Some(j) = dofs[b / NODE_DOFS].map(|d| d + b % NODE_DOFS) {
-                        tangent.add(i, j, k[(a, b)]);
-                    }
-                }
-            }
+            let (f, k) = el.force_and_tangent(self.structure.nodes()[na], self.structure.nodes()[nb], &d);
+            scatter_vector(&self.structure, e, &f, force);
+            scatter_matrix(&self.structure, e, &k, tangent);
         }
     }
 
@@ -212,10 +189,10 @@ impl NonlinearModel {
         let hub = hub_position(motion, t);
         let (sh, ch) = motion.spin.angle(t).sin_cos();
         for (k, &(node, angle)) in self.points.iter().enumerate() {
-            let base = self.node_dofs[node].expect("output points are free nodes");
-            let x = [self.nodes[node][0] + q[base] - hub[0], self.nodes[node][1] + q[base + 1] - hub[1]];
+            let (base, x0) = (self.structure.node_dofs(node).expect("output points are free nodes"), self.structure.nodes()[node]);
+            let x = [x0[0] + q[base] - hub[0], x0[1] + q[base + 1] - hub[1]];
             // Into the hub frame, minus the undeformed position.
-            let d = [ch * x[0] + sh * x[1] - self.nodes[node][0], -sh * x[0] + ch * x[1] - self.nodes[node][1]];
+            let d = [ch * x[0] + sh * x[1] - x0[0], -sh * x[0] + ch * x[1] - x0[1]];
             let (s, c) = angle.sin_cos();
             out[2 * k] = -s * d[0] + c * d[1];
             out[2 * k + 1] = c * d[0] + s * d[1];
@@ -298,8 +275,8 @@ where
     let mut a = vec![0.0; n];
     // Moving with the hub at t = 0: the rigid rotation's velocity (an impulsive constant spin).
     let omega0 = motion.spin.rate(0.0);
-    for (x, dofs) in model.nodes.iter().zip(&model.node_dofs) {
-        if let Some(b) = *dofs {
+    for (node, x) in model.structure.nodes().iter().enumerate() {
+        if let Some(b) = model.structure.node_dofs(node) {
             (v[b], v[b + 1], v[b + 2]) = (-omega0 * x[1], omega0 * x[0], omega0);
         }
     }
@@ -318,7 +295,7 @@ where
         return (stats, None);
     }
     let c_mass = 1.0 / (beta * dt * dt);
-    let clamped = model.nodes.len();
+    let clamped = model.structure.nodes().len();
     // The clamped nodes' prescribed displacements at t_{n+1}, t_n and n+1-alpha_f.
     let (mut roots_now, mut roots_previous, mut roots) = (vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped]);
     let roots_at = |t: f64, out: &mut [[f64; 3]]| model.clamped_displacements(hub_position(motion, t), motion.spin.angle(t), out);
@@ -424,7 +401,7 @@ pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> O
     let mut force = vec![0.0; n];
     let mut tangent = model.mass.clone();
     let mut lu = BandLu::new(&tangent);
-    let roots = vec![[0.0; 3]; model.nodes.len()];
+    let roots = vec![[0.0; 3]; model.structure.nodes().len()];
     for k in 1..=steps {
         let load = moment * k as f64 / steps as f64;
         for _ in 0..50 {
