@@ -33,5 +33,5 @@ pub use analysis::{recovery, simulation, statics, vibration};
 pub use fe::{assembly, element, nonlinear, reduction, stiffening};
 pub use io::{output, plot, report};
 pub use model::{motion, scenario, structure};
-pub use solve::{blocklu, integrate, linalg};
+pub use solve::{blocklu, integrate, linalg, solver};
 pub use study::{auto, check, sweep};

@@ -16,11 +16,11 @@ use std::f64::consts::PI;
 
 use nalgebra::{Matrix6, Vector6};
 
-use crate::integrate::{IntegrationStats, TimeGrid};
-use crate::blocklu::BlockLu;
-use crate::linalg::{BandLu, BandMatrix};
-use crate::motion::HubMotion;
 use crate::assembly::{global_matrix, scatter_matrix, scatter_vector};
+use crate::integrate::{IntegrationStats, TimeGrid};
+use crate::linalg::BandMatrix;
+use crate::motion::HubMotion;
+use crate::solver::{LinearSolver, TreeLu};
 use crate::structure::{Structure, NODE_DOFS};
 
 /// Newton's iteration has converged when the correction is below this, relative to the
@@ -286,10 +286,9 @@ where
     let mut residual = vec![0.0; n];
     let mut m_acc = vec![0.0; n];
     let mut tangent = model.mass.clone();
-    // The structure's tangent couples its node blocks as a tree: block elimination, or the band LU with pivoting
-    // from the first nearly singular pivot block on.
-    let mut block_lu = BlockLu::new(&tangent);
-    let mut lu = BandLu::new(&tangent);
+    // The structure's tangent couples its node blocks as a tree: block elimination, or the band
+    // LU with pivoting from the first nearly singular pivot block on.
+    let mut lu = TreeLu::new(&tangent);
     let mut stats = IntegrationStats::default();
     if observe(&NonlinearSample { step: 0, t: 0.0, q: &q, iterations: 0 }).is_break() {
         return (stats, None);
@@ -351,18 +350,12 @@ where
                 tangent.scale(1.0 - alpha_f);
             }
             tangent.axpy((1.0 - alpha_m) * c_mass, &model.mass);
-            if block_lu.as_mut().is_some_and(|b| b.factor(&tangent).is_err()) {
-                block_lu = None;
-            }
-            if block_lu.is_none() && lu.factor(&tangent).is_err() {
+            if lu.factor(&tangent).is_err() {
                 return (stats, Some(Failure::Singular { t }));
             }
             stats.factorisations += 1;
             residual.iter_mut().for_each(|r| *r = -*r);
-            match &block_lu {
-                Some(b) => b.solve_in_place(&mut residual),
-                None => lu.solve_in_place(&mut residual),
-            }
+            lu.solve_in_place(&mut residual);
             let correction = residual
                 .chunks_exact(NODE_DOFS)
                 .map(|d| (d[0].abs().max(d[1].abs()) / model.scale).max(d[2].abs()))
@@ -400,7 +393,7 @@ pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> O
     let mut q = vec![0.0; n];
     let mut force = vec![0.0; n];
     let mut tangent = model.mass.clone();
-    let mut lu = BandLu::new(&tangent);
+    let mut lu = TreeLu::new(&tangent);
     let roots = vec![[0.0; 3]; model.structure.nodes().len()];
     for k in 1..=steps {
         let load = moment * k as f64 / steps as f64;

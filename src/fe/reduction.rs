@@ -8,7 +8,8 @@ use nalgebra::DMatrix;
 
 use crate::assembly::LinearSystem;
 use crate::element::{LoadTerm, PerTerm};
-use crate::linalg::{dot, lowest_eigenpairs, BandLu, BandMatrix, EigenError};
+use crate::linalg::{dot, lowest_eigenpairs, BandMatrix, EigenError};
+use crate::solver::{LinearSolver, TreeLu};
 
 /// The reduced basis: the retained modes of the non-rotating structure, optionally followed by
 /// static correction vectors.
@@ -34,7 +35,7 @@ pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, Ei
 /// They carry the quasi-static part of the response, such as the centrifugal stretch, that the
 /// lowest modes miss (mode-acceleration idea).
 pub fn add_static_corrections(system: &LinearSystem, basis: ModalBasis, loads: PerTerm<bool>) -> Result<ModalBasis, EigenError> {
-    let mut lu = BandLu::new(&system.stiffness);
+    let mut lu = TreeLu::new(&system.stiffness);
     lu.factor(&system.stiffness).map_err(|_| EigenError::StiffnessNotDefinite)?;
     let n = system.order();
     let mut columns: Vec<Vec<f64>> = basis.shapes.column_iter().map(|c| c.iter().copied().collect()).collect();

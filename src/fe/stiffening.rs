@@ -13,7 +13,8 @@ use crate::assembly::{global_matrix, scatter_matrix, LinearSystem};
 use crate::element::PerTerm;
 #[cfg(test)]
 use crate::element::LoadTerm;
-use crate::linalg::{BandLu, BandMatrix, Singular};
+use crate::linalg::{BandMatrix, Singular};
+use crate::solver::{LinearSolver, TreeLu};
 use crate::structure::Structure;
 
 /// Axial force along one element, tension positive: `N(x) = n0 - p0 x - p1 x^2 / 2` N, where
@@ -37,7 +38,7 @@ impl AxialForce {
 
 /// `N_j` for every element and unit load: `forces[e][j]`.
 pub fn unit_axial_forces(structure: &Structure, system: &LinearSystem) -> Result<Vec<PerTerm<AxialForce>>, Singular> {
-    let mut lu = BandLu::new(&system.stiffness);
+    let mut lu = TreeLu::new(&system.stiffness);
     lu.factor(&system.stiffness)?;
     let displacements: PerTerm<Vec<f64>> = PerTerm::from_fn(|j| {
         let mut q = system.loads[j].clone();

@@ -19,9 +19,9 @@ use std::ops::ControlFlow;
 
 use crate::assembly::LinearSystem;
 use crate::blocklu::{BlockNewmark, LANES};
-use crate::motion::{LoadTerm, PerTerm};
 use crate::linalg::{BandLu, BandMatrix, LuOperand, Singular};
-use crate::motion::{HubMotion, MotionState};
+use crate::motion::{HubMotion, LoadTerm, MotionState, PerTerm};
+use crate::solver::{LinearSolver, TreeLu};
 
 /// Newmark parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,7 +91,7 @@ where
     let state0 = motion.state(0.0);
     system.load(&state0.c, &mut a);
     if a.iter().any(|x| *x != 0.0) {
-        let mut m_lu = BandLu::new(&system.mass);
+        let mut m_lu = TreeLu::new(&system.mass);
         m_lu.factor(&system.mass)?;
         m_lu.solve_in_place(&mut a);
     }

@@ -1,7 +1,9 @@
 //! Linear algebra and time integration: band matrices, LUs and eigenproblems ([`linalg`]), the
-//! block elimination on a structure's tree of 3 x 3 node blocks ([`blocklu`]), and Newmark's
-//! scheme for the linear systems ([`integrate`]).
+//! block elimination on a structure's tree of 3 x 3 node blocks ([`blocklu`]), the one
+//! factor-and-solve interface of the static solves and Newton iterations ([`solver`]), and
+//! Newmark's scheme for the linear systems ([`integrate`]).
 
 pub mod blocklu;
 pub mod integrate;
 pub mod linalg;
+pub mod solver;
