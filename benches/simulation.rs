@@ -7,6 +7,8 @@
 //! (c) the full model's cost against the element count, 10 to 2000 elements, for 1000 steps of
 //!     the spin-up (every step refactors: the worst case);
 //! (d) the geometrically nonlinear (corotational) model of the 30 s spin-up, 20 elements, end to end;
+//! (f) the eigenvalues of the Coriolis first-order form of `modes` (a general real matrix of
+//!     order 600, a 100-element beam at 6 rad/s): faer's against nalgebra's, side by side;
 //! (e) a three-armed tree of 22 elements (a 6 m arm of 10, two 3 m branches of 6 at +-90 deg)
 //!     against the 22-element chain of (b), full model, integration only: the tree kernel's cost.
 
@@ -109,6 +111,31 @@ fn full_tree(c: &mut Criterion) {
     integration_only(c, "e_full_chain_20_2/integration", &chain, false);
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling, nonlinear_spin_up, full_tree);
+fn coriolis_eigenvalues(c: &mut Criterion) {
+    // The matrix `modes` hands the general eigensolver: A = [[0, S], [-S, -C]] in the
+    // M-orthonormal modes of K_eff (vibration::spectrum), built here the same way.
+    let s = scenario(&[(10.0, 0.0, 100)], "models = [\"full\"]");
+    let full = FullModel::build(&s).unwrap();
+    let sys = &full.system;
+    let mut k = sys.stiffness.clone();
+    sys.effective_stiffness(&flexbeam::motion::PerTerm([0.0, 0.0, 0.0, 36.0]), &mut k);
+    let modes = flexbeam::linalg::symmetric_pencil_eigen(&k.to_dense(), &sys.mass.to_dense()).unwrap();
+    let n = modes.values.len();
+    let coriolis = modes.vectors.transpose() * sys.gyroscopic.to_dense() * &modes.vectors * 12.0;
+    let mut a = nalgebra::DMatrix::<f64>::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        let root = modes.values[i].abs().sqrt();
+        a[(i, n + i)] = root;
+        a[(n + i, i)] = -modes.values[i].signum() * root;
+    }
+    a.view_mut((n, n), (n, n)).copy_from(&(-coriolis));
+    let mut group = c.benchmark_group("f_coriolis_eigenvalues_600");
+    group.sample_size(10);
+    group.bench_function("faer", |b| b.iter(|| flexbeam::linalg::eigenvalues(black_box(&a)).unwrap()));
+    group.bench_function("nalgebra", |b| b.iter(|| black_box(&a).complex_eigenvalues()));
+    group.finish();
+}
+
+criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues);
 criterion_main!(benches);
 

@@ -69,7 +69,7 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
         a[(n + i, i)] = -modes.values[i].signum() * s[i];
     }
     a.view_mut((n, n), (n, n)).copy_from(&(-c));
-    let eigenvalues = a.complex_eigenvalues();
+    let eigenvalues = crate::linalg::eigenvalues(&a)?;
     let scale = eigenvalues.iter().fold(1.0_f64, |s, z| s.max(z.norm()));
     let growth_rate = eigenvalues.iter().fold(f64::NEG_INFINITY, |g, z| g.max(z.re));
     // One frequency per conjugate pair (Im > 0); real eigenvalues come in (+s, -s) pairs for this

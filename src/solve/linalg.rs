@@ -7,7 +7,7 @@
 //! storage type therefore serves the full and the reduced models, and the time loop factors and
 //! solves without allocating.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{Complex, DMatrix, DVector};
 
 /// A square band matrix: entry (i, j) is stored when `i - kl <= j <= i + ku`.
 ///
@@ -384,6 +384,34 @@ pub enum EigenError {
     MassNotDefinite,
     #[error("subspace iteration did not converge in {iterations} iterations")]
     NotConverged { iterations: usize },
+    #[error("the dense eigensolver did not converge")]
+    Dense,
+}
+
+/// faer's copy of a dense matrix.
+fn to_faer(a: &DMatrix<f64>) -> faer::Mat<f64> {
+    faer::Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
+}
+
+/// Eigenvalues, ascending, and orthonormal eigenvectors (columns, in the same order) of the
+/// symmetric matrix `a`: nalgebra's implicit symmetric QR. (faer's self-adjoint
+/// eigendecomposition was measured and not kept: on the reduced pencils of a 200-element beam,
+/// whose eigenvalues span 1e9, it put the lowest rotating frequency 0.8 % low, 4.4771 against
+/// 4.5125 rad/s; BENCHMARKS.md.)
+pub fn symmetric_eigen(a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), EigenError> {
+    let eig = nalgebra::SymmetricEigen::new(a.clone());
+    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+    Ok((values, DMatrix::from_fn(a.nrows(), a.ncols(), |r, c| eig.eigenvectors[(r, order[c])])))
+}
+
+/// The eigenvalues of a general real matrix, in no particular order: faer's (Hessenberg
+/// reduction, then the real Schur form): 2.3 times faster than nalgebra's at order 600
+/// (BENCHMARKS.md, bench (f)).
+pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, EigenError> {
+    let values = to_faer(a).eigenvalues().map_err(|_| EigenError::Dense)?;
+    Ok(values.into_iter().map(|z| Complex::new(z.re, z.im)).collect())
 }
 
 /// Eigenpairs of `K x = lambda M x`, ascending, with `x^T M x = 1`.
@@ -407,21 +435,19 @@ pub fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eig
     let c = l
         .solve_lower_triangular(&linv_m.transpose())
         .ok_or(EigenError::StiffnessNotDefinite)?;
-    let c = (&c + c.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(c);
-    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    let (mus, ys) = symmetric_eigen(&((&c + c.transpose()) * 0.5))?;
     // Largest mu is the lowest lambda.
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let order: Vec<usize> = (0..mus.len()).rev().collect();
     let n = k.nrows();
     let mut values = Vec::with_capacity(n);
     let mut vectors = DMatrix::zeros(n, n);
     let lt = l.transpose();
     for (col, &idx) in order.iter().enumerate() {
-        let mu = eig.eigenvalues[idx];
+        let mu = mus[idx];
         if !(mu > 0.0) {
             return Err(EigenError::MassNotDefinite);
         }
-        let y: DVector<f64> = eig.eigenvectors.column(idx).into_owned();
+        let y: DVector<f64> = ys.column(idx).into_owned();
         let mut x = lt.solve_upper_triangular(&y).ok_or(EigenError::StiffnessNotDefinite)?;
         let mass = (x.transpose() * m * &x)[(0, 0)];
         x /= mass.sqrt();
@@ -439,11 +465,7 @@ pub fn symmetric_pencil_eigen(a: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eige
     let l = m.clone().cholesky().ok_or(EigenError::MassNotDefinite)?.l();
     let linv_a = l.solve_lower_triangular(a).ok_or(EigenError::MassNotDefinite)?;
     let c = l.solve_lower_triangular(&linv_a.transpose()).ok_or(EigenError::MassNotDefinite)?;
-    let eig = SymmetricEigen::new((&c + c.transpose()) * 0.5);
-    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-    let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
-    let y = DMatrix::from_fn(a.nrows(), order.len(), |r, c| eig.eigenvectors[(r, order[c])]);
+    let (values, y) = symmetric_eigen(&((&c + c.transpose()) * 0.5))?;
     let vectors = l.transpose().solve_upper_triangular(&y).ok_or(EigenError::MassNotDefinite)?;
     Ok(EigenPairs { values, vectors })
 }
@@ -456,7 +478,7 @@ pub fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option
     let l = k.clone().cholesky().ok_or(EigenError::StiffnessNotDefinite)?.l();
     let linv_b = l.solve_lower_triangular(b).ok_or(EigenError::StiffnessNotDefinite)?;
     let c = l.solve_lower_triangular(&linv_b.transpose()).ok_or(EigenError::StiffnessNotDefinite)?;
-    let mu = SymmetricEigen::new((&c + c.transpose()) * 0.5).eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mu = symmetric_eigen(&((&c + c.transpose()) * 0.5))?.0.last().copied().unwrap_or(f64::NEG_INFINITY);
     let scale = c.abs().max();
     Ok((mu > 1e-13 * scale).then(|| 1.0 / mu))
 }
@@ -605,6 +627,23 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// faer's general eigenvalues: a quarter turn scaled by 2 has +-2i; a triangular matrix its
+    /// diagonal.
+    #[test]
+    fn general_eigenvalues_of_known_matrices() {
+        let turn = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 2.0, 0.0]);
+        let mut z = eigenvalues(&turn).unwrap();
+        z.sort_by(|a, b| a.im.total_cmp(&b.im));
+        assert!((z[0] - Complex::new(0.0, -2.0)).norm() < 1e-14 && (z[1] - Complex::new(0.0, 2.0)).norm() < 1e-14, "{z:?}");
+        let upper = DMatrix::from_row_slice(3, 3, &[3.0, 1.0, 4.0, 0.0, -1.0, 5.0, 0.0, 0.0, 2.0]);
+        let mut re: Vec<f64> = eigenvalues(&upper).unwrap().iter().map(|z| z.re).collect();
+        re.sort_by(f64::total_cmp);
+        assert!((re[0] + 1.0).abs() < 1e-13 && (re[1] - 2.0).abs() < 1e-13 && (re[2] - 3.0).abs() < 1e-13, "{re:?}");
+        let (values, vectors) = symmetric_eigen(&DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0])).unwrap();
+        assert!((values[0] - 1.0).abs() < 1e-14 && (values[1] - 3.0).abs() < 1e-14, "ascending: {values:?}");
+        assert!((vectors[(0, 1)].abs() - 0.5f64.sqrt()).abs() < 1e-14);
+    }
 
     /// A reproducible non-symmetric band matrix with a weak diagonal, so pivoting is exercised.
     fn test_matrix(n: usize, kl: usize, ku: usize) -> BandMatrix {
