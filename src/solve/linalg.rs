@@ -9,6 +9,8 @@
 
 use nalgebra::{Complex, DMatrix, DVector};
 
+use crate::solver::{LinearSolver, TreeLu};
+
 /// A square band matrix: entry (i, j) is stored when `i - kl <= j <= i + ku`.
 ///
 /// Diagonal-major layout: diagonal `d = j - i` is stored contiguously, entry (i, j) at
@@ -554,7 +556,8 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
     if !k.is_positive_definite() {
         return Err(EigenError::StiffnessNotDefinite);
     }
-    let mut k_lu = BandLu::new(k);
+    // K is positive definite: the block elimination on the structure's tree where it applies.
+    let mut k_lu = TreeLu::new(k);
     k_lu.factor(k).map_err(|_| EigenError::StiffnessNotDefinite)?;
 
     // Starting vectors: the mass diagonal, then unit vectors at the largest m_ii / k_ii, then a
