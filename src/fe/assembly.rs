@@ -166,4 +166,46 @@ mod tests {
         let total = s.total_mass();
         assert!((free_mass + hub_share - total).abs() < 1e-12 * total, "{free_mass} + {hub_share} vs {total}");
     }
+
+    /// A point mass adds exactly `diag(m, m, J)` to M (and `diag(m, m, 0)` to M_t), `m J` to G
+    /// on its node's (u, v), and `-m a_j(r0)` and `-J` (for omega') to the loads; nothing else.
+    #[test]
+    fn a_point_mass_adds_its_own_terms_only() {
+        use crate::structure::{Layout, PointMass};
+        let beams = [Beam { length: 4.0, angle: 0.5, elements: 4, material: Material::PAPER }];
+        let bare = Layout::chain(&beams);
+        let (m, j) = (2.5, 0.3);
+        let loaded = Layout { masses: vec![PointMass { beam: 0, s: 2.0, mass: m, inertia: j }], ..bare.clone() };
+        let (s0, s1) = (Structure::new(&bare), Structure::new(&loaded));
+        let (a, b) = (assemble(&s0), assemble(&s1));
+        let node = s1.masses().next().unwrap().1;
+        let d = s1.node_dofs(node).unwrap();
+        assert_eq!(d, 3, "the mass sits at the second free node");
+        let r0 = s1.nodes()[node];
+        let n = s1.dofs();
+        for r in 0..n {
+            for c in 0..n {
+                let expect_m = if r == c && r == d || r == c && r == d + 1 { m } else if r == c && r == d + 2 { j } else { 0.0 };
+                let expect_g = if (r, c) == (d, d + 1) { -m } else if (r, c) == (d + 1, d) { m } else { 0.0 };
+                assert!((b.mass.get(r, c) - a.mass.get(r, c) - expect_m).abs() < 1e-12, "M[{r},{c}]");
+                assert!((b.gyroscopic.get(r, c) - a.gyroscopic.get(r, c) - expect_g).abs() < 1e-12, "G[{r},{c}]");
+                let t = b.centrifugal.as_ref().expect("rotary inertia keeps M_t");
+                let expect_t = if r == c && r == d + 2 { 0.0 } else { expect_m };
+                assert!((t.get(r, c) - a.mass.get(r, c) - expect_t).abs() < 1e-12, "M_t[{r},{c}]");
+            }
+        }
+        for term in LoadTerm::ALL {
+            let acc = unit_acceleration(term, r0);
+            for r in 0..n {
+                let expect = match r {
+                    _ if r == d => -m * acc[0],
+                    _ if r == d + 1 => -m * acc[1],
+                    _ if r == d + 2 && term == LoadTerm::SpinAcceleration => -j,
+                    _ => 0.0,
+                };
+                assert!((b.loads[term][r] - a.loads[term][r] - expect).abs() < 1e-12, "{term:?} load at {r}");
+            }
+        }
+        assert!(a.centrifugal.is_none(), "no rotary inertia, no M_t");
+    }
 }
