@@ -191,7 +191,10 @@ fn an_interrupted_run_leaves_no_result_file() {
     let out = dir.path().join("out");
     let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", &file, "--out", out.to_str().unwrap(), "-q"]).spawn().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(500));
-    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    // SIGTERM (a cancelled CI job; Ctrl-C's SIGINT acts the same, flexbeam handles neither):
+    // a shell without job control starts background jobs with SIGINT ignored, and the child
+    // would inherit that, so SIGINT would not test anything there.
+    let killed = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
     assert!(killed.success());
     let status = child.wait().unwrap();
     assert!(!status.success(), "the run was interrupted");
