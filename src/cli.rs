@@ -542,7 +542,7 @@ fn sweep_command(file: &Path, set: &[String], jobs: Option<usize>, shard: Option
     let stem = file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
     let name = base.get("name").and_then(toml::Value::as_str).map_or(stem.clone(), str::to_owned);
     check_output_folder(out)?;
-    let ends = crate::sweep::output_points(&text, file);
+    let ends = crate::sweep::output_points(&text, &base, file);
     let total = grid(&parameters).len();
     let mine = (0..total).filter(|i| i % shard.1 == shard.0 - 1).count();
     let bar = progress_bar(voice.quiet, mine as u64, "sweep");

@@ -92,8 +92,8 @@ pub struct NonlinearModel {
     /// Mass coupling of a clamped node's translation with a free node's: (free node's first DOF,
     /// clamped node, kg).
     root_couplings: Vec<(usize, usize, f64)>,
-    /// Each output point's node and the angle of the beam whose axes it is given in.
-    points: Vec<(usize, f64)>,
+    /// [`Structure::length_scale`], m, which Newton's tolerance is relative to (kept for the
+    /// iterations).
     scale: f64,
 }
 
@@ -135,8 +135,7 @@ impl NonlinearModel {
                 mass.add(d + 2, d + 2, point.inertia);
             }
         }
-        let points = structure.output_points().iter().map(|p| (p.node, structure.beams()[p.beam].angle)).collect();
-        Self { structure: structure.clone(), elements, mass, root_couplings, points, scale: structure.length_scale() }
+        Self { structure: structure.clone(), elements, mass, root_couplings, scale: structure.length_scale() }
     }
 
     /// Free DOFs.
@@ -188,7 +187,8 @@ impl NonlinearModel {
     pub fn recover(&self, q: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
         let hub = hub_position(motion, t);
         let (sh, ch) = motion.spin.angle(t).sin_cos();
-        for (k, &(node, angle)) in self.points.iter().enumerate() {
+        for (k, point) in self.structure.output_points().iter().enumerate() {
+            let (node, angle) = (point.node, self.structure.beams()[point.beam].angle);
             let (base, x0) = (self.structure.node_dofs(node).expect("output points are free nodes"), self.structure.nodes()[node]);
             let x = [x0[0] + q[base] - hub[0], x0[1] + q[base + 1] - hub[1]];
             // Into the hub frame, minus the undeformed position.

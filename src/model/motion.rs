@@ -20,16 +20,6 @@ pub enum LoadTerm {
 impl LoadTerm {
     /// In the order of `c = (a_A1, a_A2, omega', omega^2)`.
     pub const ALL: [LoadTerm; 4] = [LoadTerm::HubX, LoadTerm::HubY, LoadTerm::SpinAcceleration, LoadTerm::SpinSquared];
-
-    /// The name in exported files and messages.
-    pub fn name(self) -> &'static str {
-        match self {
-            LoadTerm::HubX => "a_A1",
-            LoadTerm::HubY => "a_A2",
-            LoadTerm::SpinAcceleration => "omega'",
-            LoadTerm::SpinSquared => "omega^2",
-        }
-    }
 }
 
 /// One value per load term, indexed by [`LoadTerm`]: the coefficients c, the unit loads f_j,
@@ -47,11 +37,6 @@ impl<T> PerTerm<T> {
     /// The values in the order of [`LoadTerm::ALL`].
     pub fn iter(&self) -> std::slice::Iter<'_, T> {
         self.0.iter()
-    }
-
-    /// The terms with their values.
-    pub fn terms(&self) -> impl Iterator<Item = (LoadTerm, &T)> {
-        LoadTerm::ALL.into_iter().zip(self.0.iter())
     }
 
     /// `f` of each value.

@@ -632,7 +632,7 @@ impl Validator<'_> {
                 ),
             ));
         }
-        let reach = layout.total_length().max(layout.reach());
+        let reach = layout.length_scale();
         let hub = match motion.translation {
             Some(HubTranslation::Ramp { velocity, t_s }) => velocity[0].hypot(velocity[1]) * 2.0 / t_s,
             Some(HubTranslation::Accelerating { acceleration }) => acceleration[0].hypot(acceleration[1]),

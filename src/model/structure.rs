@@ -13,8 +13,6 @@
 //! the hub's centre is numbered as before the trees came: node `n` of the chain is free node
 //! `n - 1`, and its matrices are banded with five diagonals on each side.
 
-use std::ops::Range;
-
 use crate::element::{Element, Material};
 
 /// DOFs per node: u, v (hub components) and the rotation phi.
@@ -150,12 +148,10 @@ impl Layout {
         self.beams.iter().map(|b| b.length * b.material.mass_per_length).sum::<f64>() + self.masses.iter().map(|m| m.mass).sum::<f64>()
     }
 
-    /// True for the paper's chain (every beam on the one before, the first at the hub's centre).
-    pub fn is_chain(&self) -> bool {
-        self.mounts
-            .iter()
-            .enumerate()
-            .all(|(k, m)| if k == 0 { *m == Mount::Hub { root: [0.0, 0.0] } } else { *m == Mount::Beam(k - 1) })
+    /// The length scale of "physically impossible" displacements, m: the larger of the summed
+    /// beam length and the reach from the hub's centre.
+    pub fn length_scale(&self) -> f64 {
+        self.total_length().max(self.reach())
     }
 }
 
@@ -180,8 +176,6 @@ pub struct Structure {
     nodes: Vec<[f64; 2]>,
     /// The free node number of each node; `None` for a node clamped to the hub.
     free: Vec<Option<usize>>,
-    /// The elements of each beam, root to free end.
-    beam_elements: Vec<Range<usize>>,
     /// The node of each point mass.
     mass_nodes: Vec<usize>,
     points: Vec<OutputPoint>,
@@ -198,7 +192,6 @@ impl Structure {
             connectivity: Vec::new(),
             nodes: Vec::new(),
             free: Vec::new(),
-            beam_elements: Vec::new(),
             mass_nodes: vec![0; layout.masses.len()],
             points: Vec::new(),
         };
@@ -219,7 +212,6 @@ impl Structure {
             let root = s.nodes[node];
             let (c, sn) = (beam.angle.cos(), beam.angle.sin());
             let stations = layout.stations(k);
-            let first = s.elements.len();
             let mut nodes_at = vec![node];
             for pair in stations.windows(2) {
                 s.elements.push(Element {
@@ -235,7 +227,6 @@ impl Structure {
                 node = s.nodes.len() - 1;
                 nodes_at.push(node);
             }
-            s.beam_elements.push(first..s.elements.len());
             end_nodes.push(node);
             for (m, mass) in layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k) {
                 let station = stations.iter().enumerate().min_by(|a, b| (a.1 - mass.s).abs().total_cmp(&(b.1 - mass.s).abs())).map(|(i, _)| i);
@@ -263,10 +254,6 @@ impl Structure {
         Self::new(&Layout::chain(beams))
     }
 
-    pub fn layout(&self) -> &Layout {
-        &self.layout
-    }
-
     pub fn beams(&self) -> &[Beam] {
         &self.layout.beams
     }
@@ -278,11 +265,6 @@ impl Structure {
     /// The (inboard, outboard) nodes of element e.
     pub fn element_nodes(&self, e: usize) -> [usize; 2] {
         self.connectivity[e]
-    }
-
-    /// The elements of beam k, root to free end.
-    pub fn beam_elements(&self, k: usize) -> Range<usize> {
-        self.beam_elements[k].clone()
     }
 
     /// Undeformed node positions, hub frame, m.
@@ -331,21 +313,9 @@ impl Structure {
         &self.points
     }
 
-    /// The (u, v) DOFs, hub components, of the free end of beam `k` (0-based).
-    pub fn beam_end_dofs(&self, k: usize) -> [usize; 2] {
-        let d = self.node_dofs(self.points[k].node).expect("a beam's free end is a free node");
-        [d, d + 1]
-    }
-
-    /// Sum of the beam lengths, m.
-    pub fn total_length(&self) -> f64 {
-        self.layout.total_length()
-    }
-
-    /// The length scale of "physically impossible" displacements, m: the larger of the summed
-    /// beam length and the structure's reach from the hub's centre.
+    /// [`Layout::length_scale`], m.
     pub fn length_scale(&self) -> f64 {
-        self.layout.total_length().max(self.layout.reach())
+        self.layout.length_scale()
     }
 
     /// Total mass, kg.
@@ -369,8 +339,8 @@ mod tests {
         assert_eq!(s.half_bandwidth(), 5);
         assert_eq!(s.element_dofs(0), [None, None, None, Some(0), Some(1), Some(2)]);
         assert_eq!(s.element_dofs(4), [Some(9), Some(10), Some(11), Some(12), Some(13), Some(14)]);
-        assert_eq!(s.beam_end_dofs(0), [9, 10]);
-        assert_eq!(s.beam_end_dofs(1), [15, 16]);
+        let ends: Vec<Option<usize>> = s.output_points().iter().map(|p| s.node_dofs(p.node)).collect();
+        assert_eq!(ends, [Some(9), Some(15)]);
         let last = s.elements()[5];
         let tip = last.position(last.length);
         assert!((tip[0] - 10.0).abs() < 1e-12 && (tip[1] + 1.0).abs() < 1e-12);
@@ -411,6 +381,5 @@ mod tests {
         assert_eq!(s.output_points()[3].node, 4);
         assert!((layout.reach() - 8.0f64.hypot(2.0)).abs() < 1e-12);
         assert!((s.total_mass() - (1.2 * 9.0 + 3.0)).abs() < 1e-12);
-        assert!(!layout.is_chain() && Layout::chain(&layout.beams).is_chain());
     }
 }

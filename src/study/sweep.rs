@@ -217,14 +217,15 @@ pub fn sweep(base: &Value, parameters: &[Parameter], shard: (usize, usize), file
         .collect()
 }
 
-/// The output points a sweep of `text` reports: those of its structure when the file is valid as
-/// it stands, else each beam's end by its `name` (default `beam1`, ...).
-pub fn output_points(text: &str, file: &std::path::Path) -> Vec<String> {
+/// The output points a sweep of the file `text` (parsed: `base`) reports: those of its structure
+/// when the file is valid as it stands, else each beam's end by its `name` (default `beam1`, ...).
+pub fn output_points(text: &str, base: &Value, file: &std::path::Path) -> Vec<String> {
     if let Ok(s) = crate::scenario::Scenario::from_toml(text, file, "sweep") {
         return crate::structure::Structure::new(&s.layout).output_points().iter().map(|p| p.name.clone()).collect();
     }
-    let beams = toml::from_str::<Value>(text).ok().and_then(|d| d.get("beam").and_then(Value::as_array).cloned()).unwrap_or_default();
-    beams
+    base.get("beam")
+        .and_then(Value::as_array)
+        .map_or(&[][..], Vec::as_slice)
         .iter()
         .enumerate()
         .map(|(k, b)| format!("{}_end", b.get("name").and_then(Value::as_str).map_or(format!("beam{}", k + 1), str::to_owned)))
