@@ -30,8 +30,8 @@ pub mod solve;
 pub mod study;
 
 pub use analysis::{recovery, simulation, statics, vibration};
-pub use fe::{assembly, element, nonlinear, reduction, stiffening};
+pub use fe::{assembly, damping, element, nonlinear, reduction, stiffening};
 pub use io::{output, plot, report};
-pub use model::{motion, scenario, structure};
+pub use model::{motion, scenario, spline, structure, table};
 pub use solve::{blocklu, integrate, linalg, solver};
 pub use study::{auto, check, sweep};

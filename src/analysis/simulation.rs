@@ -7,13 +7,15 @@ use std::time::Instant;
 use nalgebra::DMatrix;
 
 use crate::assembly::{assemble, LinearSystem};
-use crate::integrate::{integrate, IntegrationStats, Newmark, TimeGrid};
+use crate::damping::Rayleigh;
+use crate::integrate::{integrate_from, IntegrationStats, Newmark, TimeGrid};
+use crate::statics::{equilibrium, StaticModel};
 use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
 use crate::nonlinear::{self, NonlinearModel, TimeScheme};
 use crate::motion::LoadTerm;
 use crate::recovery::OutputPoints;
 use crate::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
-use crate::scenario::{ModelKind, Scenario};
+use crate::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use crate::stiffening::with_stiffening;
 use crate::structure::Structure;
 
@@ -30,6 +32,8 @@ pub enum SimulationError {
     Modes(EigenError),
     #[error("the {model} model's effective matrix became singular at t = {t} s ({singular})")]
     Integration { model: ModelKind, t: f64, singular: Singular },
+    #[error("initial.state = \"static\": the {model} model has no static equilibrium under the loads at t = 0 ({singular}): the structure buckles under them")]
+    InitialState { model: ModelKind, singular: Singular },
 }
 
 impl From<EigenError> for SimulationError {
@@ -42,10 +46,36 @@ impl From<EigenError> for SimulationError {
 #[derive(Clone, Debug)]
 pub struct FullModel {
     pub structure: Structure,
-    /// With the geometric stiffness when the scenario asks for stiffening.
+    /// With the geometric stiffness when the scenario asks for stiffening, and the damping.
     pub system: LinearSystem,
+    /// The structural damping, when the scenario has one.
+    pub damping: Option<DampingUsed>,
     /// Wall-clock time of meshing, assembly and the stiffening solves, s.
     pub assembly_s: f64,
+}
+
+/// The Rayleigh pair a model is damped with, and where it came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DampingUsed {
+    pub rayleigh: Rayleigh,
+    /// With `damping.ratio`: the ratio and the two lowest natural frequencies of the
+    /// non-rotating structure it holds at, rad/s.
+    pub matched: Option<(f64, [f64; 2])>,
+}
+
+impl DampingUsed {
+    /// The pair a scenario asks for, resolved on its (undamped) system: a ratio is matched at the
+    /// two lowest natural frequencies of `K x = w^2 M x`.
+    pub fn resolve(request: DampingRequest, system: &LinearSystem) -> Result<DampingUsed, EigenError> {
+        Ok(match request {
+            DampingRequest::Rayleigh { alpha, beta } => DampingUsed { rayleigh: Rayleigh { alpha, beta }, matched: None },
+            DampingRequest::Ratio(zeta) => {
+                let pairs = lowest_eigenpairs(&system.stiffness, &system.mass, 2)?;
+                let w = [pairs.values[0].sqrt(), pairs.values[1].sqrt()];
+                DampingUsed { rayleigh: Rayleigh::with_ratio_at(zeta, w[0], w[1]), matched: Some((zeta, w)) }
+            }
+        })
+    }
 }
 
 impl FullModel {
@@ -57,7 +87,9 @@ impl FullModel {
         if scenario.simulation.stiffening {
             system = with_stiffening(&structure, system).map_err(SimulationError::Stiffness)?;
         }
-        Ok(FullModel { structure, system, assembly_s: start.elapsed().as_secs_f64() })
+        let damping = scenario.damping.map(|d| DampingUsed::resolve(d, &system)).transpose()?;
+        system.damping = damping.map(|d| d.rayleigh.matrix(&system));
+        Ok(FullModel { structure, system, damping, assembly_s: start.elapsed().as_secs_f64() })
     }
 }
 
@@ -154,8 +186,15 @@ pub fn simulate(
     let mut recovery_s = 0.0;
     let length = full.structure.length_scale();
     let mut instability_checked = false;
+    let q0 = match scenario.initial {
+        InitialState::Rest => vec![0.0; system.order()],
+        InitialState::Static => {
+            let c = scenario.motion.state(0.0).c;
+            equilibrium(system, &c, StaticModel::Stiffened).map_err(|singular| SimulationError::InitialState { model: kind, singular })?.0
+        }
+    };
     let start = Instant::now();
-    let stats = integrate(system, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
+    let stats = integrate_from(system, &scenario.motion, grid, Newmark::AVERAGE_ACCELERATION, &q0, |sample| {
         let q: &[f64] = match expand {
             Some(phi) => {
                 // q = Phi p, column by column over contiguous slices (the strided column
@@ -242,8 +281,9 @@ fn statically_stable(scenario: &Scenario, system: &LinearSystem, t: f64) -> bool
 }
 
 /// Integrates the geometrically nonlinear model of the scenario's structure.
-pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: &mut dyn FnMut(usize)) -> Response {
-    let model = NonlinearModel::new(structure);
+pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut dyn FnMut(usize)) -> Response {
+    let structure = &full.structure;
+    let model = NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh));
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
     let bound = DIVERGENCE_FACTOR * structure.length_scale();
     let grid = TimeGrid { dt: scenario.simulation.dt, steps: scenario.simulation.steps, sample_every: scenario.output.sample_every };
@@ -253,7 +293,13 @@ pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: 
     let mut recovery_s = 0.0;
     let start = Instant::now();
     let scheme = scenario.simulation.rho_infinity.map_or(TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha);
-    let (stats, failure) = nonlinear::integrate(&model, &scenario.motion, grid, scheme, |sample| {
+    let q0 = match scenario.initial {
+        InitialState::Rest => Ok(vec![0.0; model.dofs()]),
+        InitialState::Static => nonlinear::static_equilibrium(&model, &scenario.motion),
+    };
+    let (stats, failure) = match q0 {
+        Err(failure) => (IntegrationStats::default(), Some(failure)),
+        Ok(q0) => nonlinear::integrate(&model, &scenario.motion, grid, scheme, &q0, |sample| {
         let mut row = vec![0.0; points.width()];
         let t0 = Instant::now();
         model.recover(sample.q, &scenario.motion, sample.t, &mut row);
@@ -266,9 +312,18 @@ pub fn simulate_nonlinear(scenario: &Scenario, structure: &Structure, progress: 
         rows.push(row);
         progress(sample.step);
         ControlFlow::Continue(())
-    });
+    }),
+    };
     let integration_s = start.elapsed().as_secs_f64();
     let failure = failure.map(|f| match f {
+        nonlinear::Failure::NotConverged { t: 0.0, correction } if scenario.initial == InitialState::Static => (
+            0.0,
+            format!("initial.state = \"static\": Newton's iteration found no static equilibrium under the loads at t = 0 (last correction {correction:.3e}); the structure may buckle under them"),
+        ),
+        nonlinear::Failure::Singular { t: 0.0 } if scenario.initial == InitialState::Static => (
+            0.0,
+            "initial.state = \"static\": the tangent stiffness became singular on the way to the static equilibrium at t = 0 (buckling under the loads at t = 0)".to_owned(),
+        ),
         nonlinear::Failure::NotConverged { t, correction } => (
             t,
             format!("Newton's iteration did not converge at t = {t} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below 1 (numerical damping of the modes the step cannot resolve), may help"),
@@ -355,7 +410,7 @@ pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> R
                 let r = reduced.as_ref().expect("built above");
                 simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report)?
             }
-            ModelKind::Nonlinear => simulate_nonlinear(scenario, &full.structure, &mut report),
+            ModelKind::Nonlinear => simulate_nonlinear(scenario, &full, &mut report),
         };
         responses.push(response);
     }

@@ -1,20 +1,21 @@
-//! Steady-state deflection under a constant spin (the paper's ANSYS check).
+//! Static equilibrium in the hub frame under steady loads (the paper's ANSYS check, gravity).
 //!
-//! At constant omega with the hub point fixed, the equilibrium in the rotating frame solves
-//! `(K + omega^2 K_G4 - omega^2 M) q = omega^2 f_4` (`f_4`, `K_G4`: the centrifugal unit load and
-//! its geometric stiffness). Leaving terms out gives the two simpler models a user may compare
-//! with: the conventional linear model (no `K_G4`) and a plain static analysis of the
-//! centrifugal load, as a general FE program would do it (`K` alone).
+//! With the load coefficients c held constant and the structure at rest in the hub frame, the
+//! equilibrium solves `(K + sum_j c_j K_Gj + omega' G - omega^2 M_t) q = sum_j c_j f_j` (`f_j`,
+//! `K_Gj`: the unit loads and their geometric stiffness; at a constant spin only `omega^2` and,
+//! with gravity or a steady hub acceleration, `a_A - g` are non-zero). Leaving terms out gives
+//! the two simpler models a user may compare with: the conventional linear model (no `K_G`) and
+//! a plain static analysis of the same loads, as a general FE program would do it (`K` alone).
 
 use crate::assembly::LinearSystem;
-use crate::motion::LoadTerm;
-use crate::linalg::{BandLu, Singular};
+use crate::linalg::{BandLu, BandMatrix, Singular};
+use crate::motion::{LoadTerm, PerTerm};
 use crate::recovery::OutputPoints;
 
 /// Which stiffness the static problem keeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StaticModel {
-    /// `K + omega^2 K_G4 - omega^2 M`: the paper's model.
+    /// `K + sum_j c_j K_Gj - omega^2 M_t`: the paper's model.
     Stiffened,
     /// `K - omega^2 M`: the conventional linear model.
     Unstiffened,
@@ -54,26 +55,50 @@ pub struct StaticDeflection {
     pub stable: bool,
 }
 
-/// The steady deflection at spin rate `omega` (rad/s) for one model. `system` must carry the
-/// geometric stiffness for [`StaticModel::Stiffened`].
-pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, model: StaticModel) -> Result<StaticDeflection, Singular> {
-    let w2 = omega * omega;
+/// The static stiffness of `model` at load coefficients `c` (for [`StaticModel::Stiffened`],
+/// with the geometric stiffness `system` carries).
+pub fn static_stiffness(system: &LinearSystem, c: &PerTerm<f64>, model: StaticModel) -> BandMatrix {
     let mut k = system.stiffness.clone();
     match model {
         StaticModel::Stiffened => {
-            let kg = system.geometric.as_ref().expect("stiffened statics need the geometric stiffness");
-            k.axpy(w2, &kg[LoadTerm::SpinSquared]);
-            k.axpy(-w2, system.centrifugal_mass());
+            system.effective_stiffness(c, &mut k);
+            k.axpy(c[LoadTerm::SpinAcceleration], &system.gyroscopic);
         }
-        StaticModel::Unstiffened => k.axpy(-w2, system.centrifugal_mass()),
+        StaticModel::Unstiffened => {
+            k.axpy(-c[LoadTerm::SpinSquared], system.centrifugal_mass());
+            k.axpy(c[LoadTerm::SpinAcceleration], &system.gyroscopic);
+        }
         StaticModel::ElasticOnly => {}
     }
-    let stable = k.is_positive_definite();
+    k
+}
+
+/// The equilibrium coordinates of `model` under the load coefficients `c`, and whether it is
+/// stable (the symmetric part of the stiffness positive definite).
+pub fn equilibrium(system: &LinearSystem, c: &PerTerm<f64>, model: StaticModel) -> Result<(Vec<f64>, bool), Singular> {
+    let k = static_stiffness(system, c, model);
+    let mut symmetric = k.clone();
+    if c[LoadTerm::SpinAcceleration] != 0.0 && model != StaticModel::ElasticOnly {
+        symmetric.axpy(-c[LoadTerm::SpinAcceleration], &system.gyroscopic);
+    }
+    let stable = symmetric.is_positive_definite();
     let mut lu = BandLu::new(&k);
     lu.factor(&k)?;
-    let mut q: Vec<f64> = system.loads[LoadTerm::SpinSquared].iter().map(|f| w2 * f).collect();
+    let mut q = vec![0.0; system.order()];
+    system.load(c, &mut q);
     lu.solve_in_place(&mut q);
+    Ok((q, stable))
+}
+
+/// The output-point deflections of one model under the load coefficients `c`.
+pub fn steady(system: &LinearSystem, points: &OutputPoints, c: &PerTerm<f64>, model: StaticModel) -> Result<StaticDeflection, Singular> {
+    let (q, stable) = equilibrium(system, c, model)?;
     let mut values = vec![0.0; points.width()];
     points.recover(&q, &mut values);
     Ok(StaticDeflection { model, values, stable })
+}
+
+/// The steady deflection at spin rate `omega` (rad/s), hub point fixed, no gravity.
+pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, model: StaticModel) -> Result<StaticDeflection, Singular> {
+    steady(system, points, &PerTerm([0.0, 0.0, 0.0, omega * omega]), model)
 }

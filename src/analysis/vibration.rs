@@ -6,9 +6,10 @@
 //! - without Coriolis, the symmetric problem `K_eff x = lambda M x`, reported as the signed
 //!   frequency `sign(lambda) sqrt(|lambda|)`: it passes through zero where `K_eff` loses
 //!   definiteness, which is where the model becomes unstable;
-//! - with Coriolis, the quadratic eigenproblem `(s^2 M + s 2 omega G + K_eff) x = 0`, solved in
-//!   first-order form; frequencies are `|Im s|` and the largest `Re s` is the growth rate
-//!   (zero for a stable, undamped system).
+//! - with Coriolis (and the structural damping `C_d`, when there is one), the quadratic
+//!   eigenproblem `(s^2 M + s (C_d + 2 omega G) + K_eff) x = 0`, solved in first-order form;
+//!   frequencies are `|Im s|`, damping ratios `-Re s / |s|`, and the largest `Re s` is the growth
+//!   rate (zero for a stable, undamped system).
 
 use nalgebra::DMatrix;
 
@@ -23,8 +24,13 @@ pub struct Spectrum {
     pub omega: f64,
     /// Signed frequencies without Coriolis coupling, rad/s, ascending.
     pub without_coriolis: Vec<f64>,
-    /// Frequencies with Coriolis coupling, rad/s, ascending (a divergent pair counts as 0).
+    /// Frequencies with Coriolis coupling (and damping), rad/s, ascending (a divergent or an
+    /// overdamped mode counts as 0).
     pub with_coriolis: Vec<f64>,
+    /// The damping ratio of each of those modes, `-Re s / |s|`: 0 undamped, 1 critical. An
+    /// overdamped mode's is its modal value `phi^T C_d phi / (2 w)` (exact for Rayleigh damping
+    /// without Coriolis coupling); `None` for a divergent mode.
+    pub damping_ratios: Vec<Option<f64>>,
     /// Largest real part of the eigenvalues with Coriolis, 1/s; > 0 means unstable.
     pub growth_rate: f64,
 }
@@ -62,27 +68,39 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
     // (Where Lambda_i = 0 the row is zero and the pair of zero eigenvalues is the mode's own.)
     let n = modes.values.len();
     let s: Vec<f64> = modes.values.iter().map(|l| l.abs().sqrt()).collect();
-    let c = modes.vectors.transpose() * system.gyroscopic.to_dense() * &modes.vectors * (2.0 * omega);
+    let mut c = modes.vectors.transpose() * system.gyroscopic.to_dense() * &modes.vectors * (2.0 * omega);
+    if let Some(d) = &system.damping {
+        c += modes.vectors.transpose() * d.to_dense() * &modes.vectors;
+    }
     let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
     for i in 0..n {
         a[(i, n + i)] = s[i];
         a[(n + i, i)] = -modes.values[i].signum() * s[i];
     }
-    a.view_mut((n, n), (n, n)).copy_from(&(-c));
+    a.view_mut((n, n), (n, n)).copy_from(&(-&c));
     let eigenvalues = crate::linalg::eigenvalues(&a)?;
     let scale = eigenvalues.iter().fold(1.0_f64, |s, z| s.max(z.norm()));
     let growth_rate = eigenvalues.iter().fold(f64::NEG_INFINITY, |g, z| g.max(z.re));
-    // One frequency per conjugate pair (Im > 0); real eigenvalues come in (+s, -s) pairs for this
-    // Hamiltonian system, so each pair with s > 0 is one divergent mode of frequency 0.
+    // One frequency per conjugate pair (Im > 0). Undamped, real eigenvalues come in (+s, -s) pairs
+    // (a Hamiltonian system), so each s > 0 is one divergent mode of frequency 0; damping keeps
+    // one positive root per divergent mode and turns an overdamped mode into two negative ones.
     let tol = 1e-9 * scale;
-    let mut with_coriolis: Vec<f64> = eigenvalues
+    let mut modes_found: Vec<(f64, Option<f64>)> = eigenvalues
         .iter()
         .filter(|z| z.im > tol || (z.im.abs() <= tol && z.re > tol))
-        .map(|z| if z.im > tol { z.im } else { 0.0 })
+        .map(|z| if z.im > tol { (z.im, Some(-z.re / z.norm())) } else { (0.0, None) })
         .collect();
-    with_coriolis.sort_by(f64::total_cmp);
-    with_coriolis.truncate(count);
-    Ok(Spectrum { omega, without_coriolis, with_coriolis, growth_rate })
+    let real = |positive: bool| eigenvalues.iter().filter(|z| z.im.abs() <= tol && (z.re > tol) == positive && z.re.abs() > tol).count();
+    let overdamped = real(false).saturating_sub(real(true)) / 2;
+    if overdamped > 0 {
+        let mut modal: Vec<f64> = (0..n).map(|i| if s[i] > 0.0 { c[(i, i)] / (2.0 * s[i]) } else { 0.0 }).collect();
+        modal.sort_by(|a, b| b.total_cmp(a));
+        modes_found.extend(modal.into_iter().take(overdamped).map(|zeta| (0.0, Some(zeta))));
+    }
+    modes_found.sort_by(|a, b| a.0.total_cmp(&b.0));
+    modes_found.truncate(count);
+    let (with_coriolis, damping_ratios) = modes_found.into_iter().unzip();
+    Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rate })
 }
 
 /// The lowest spin rate at which `K_eff` becomes singular, rad/s: `K x = omega^2 (M_t - K_G4) x`.

@@ -9,9 +9,9 @@ use crate::structure::Structure;
 
 /// The linear equations of motion in the rotating hub frame (DESIGN.md):
 ///
-/// `M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j`
+/// `M q'' + (C_d + 2 omega G) q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j`
 ///
-/// with `c = (a_A1, a_A2, omega', omega^2)`. The same type holds the full model (band
+/// with `c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2)` and the structural damping `C_d`. The same type holds the full model (band
 /// matrices) and the reduced one (dense matrices stored as full bands).
 #[derive(Clone, Debug)]
 pub struct LinearSystem {
@@ -28,6 +28,8 @@ pub struct LinearSystem {
     pub geometric: Option<PerTerm<BandMatrix>>,
     /// f_j, the inertia load per unit c_j.
     pub loads: PerTerm<Vec<f64>>,
+    /// C_d, the structural damping (`alpha M + beta K`, see [`crate::damping`]); `None`: undamped.
+    pub damping: Option<BandMatrix>,
 }
 
 impl LinearSystem {
@@ -137,7 +139,7 @@ pub fn assemble(structure: &Structure) -> LinearSystem {
         }
         t
     });
-    LinearSystem { mass, centrifugal, gyroscopic, stiffness, geometric: None, loads }
+    LinearSystem { mass, centrifugal, gyroscopic, stiffness, geometric: None, loads, damping: None }
 }
 
 #[cfg(test)]

@@ -193,7 +193,19 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
         "dt_s": scenario.simulation.dt,
         "t_end_s": scenario.simulation.t_end,
         "models": Value::Object(models),
+        "initial_state": scenario.initial.name(),
     });
+    if scenario.motion.gravity != [0.0, 0.0] {
+        out["gravity_m_s2"] = json!(scenario.motion.gravity);
+    }
+    if let Some(d) = &result.full.damping {
+        out["damping"] = json!({
+            "alpha_1_s": d.rayleigh.alpha,
+            "beta_s": d.rayleigh.beta,
+            "ratio": d.matched.map(|(zeta, _)| zeta),
+            "matched_at_rad_s": d.matched.map(|(_, w)| w),
+        });
+    }
     if let (Some(full), Some(reduced)) = (result.response(ModelKind::Full), result.response(ModelKind::Reduced)) {
         let diff = max_lateral_difference(reduced, full);
         let peaks = peak_lateral(full);

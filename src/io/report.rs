@@ -351,7 +351,7 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
     let md_rows: Vec<Vec<String>> = results
         .iter()
         .map(|r| {
-            let mut row = vec![r.model.name().to_owned(), format!("`{}`", r.model.equation()), if r.stable { "yes".into() } else { "no (above its critical speed)".into() }];
+            let mut row = vec![r.model.name().to_owned(), format!("`{}`", r.model.equation()), if r.stable { "yes".into() } else { "no (beyond its critical speed or buckling load)".into() }];
             row.extend(r.values.iter().map(|v| format!("{v:+.4}")));
             row
         })
@@ -359,9 +359,12 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
     let mut md_header = vec!["model", "stiffness", "stable"];
     let cols: Vec<String> = points.iter().flat_map(|p| [format!("{p} v (m)"), format!("{p} u (m)")]).collect();
     md_header.extend(cols.iter().map(String::as_str));
+    let g = crate::study::static_gravity(scenario);
+    let gravity = if g == [0.0, 0.0] { String::new() } else { format!(" and gravity [{:.4}, {:.4}] m/s^2 in the hub frame (as at t = 0)", g[0], g[1]) };
     let mut md = format!(
-        "{}: steady deflection under a constant spin of {omega} rad/s (hub point fixed), solving \
-         `A q = w^2 f_w2` with each stiffness A ({} recovery of the displacements).\n\n",
+        "{}: steady deflection under a constant spin of {omega} rad/s (hub point fixed){gravity}, solving \
+         `A q = f` with each stiffness A ({} recovery of the displacements); an unstable equilibrium is \
+         one beyond that model's critical speed or buckling load.\n\n",
         scenario.name,
         scenario.output.recovery.name()
     );
@@ -383,12 +386,13 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
 
 /// `modes.csv`, `modes.md` and (for a sweep) `campbell.png`/`.svg` in `dir`.
 pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report, OutputError> {
-    let header = ["omega_rad_s", "model", "mode", "frequency_no_coriolis_rad_s", "frequency_rad_s", "growth_rate_1_s"];
+    let header = ["omega_rad_s", "model", "mode", "frequency_no_coriolis_rad_s", "frequency_rad_s", "growth_rate_1_s", "damping_ratio"];
     let mut rows = Vec::new();
     for (name, spectra) in [("stiffened", &study.stiffened), ("unstiffened", &study.unstiffened)] {
         for s in spectra.iter() {
-            for (i, (a, b)) in s.without_coriolis.iter().zip(&s.with_coriolis).enumerate() {
-                rows.push(vec![number(s.omega), name.into(), (i + 1).to_string(), number(*a), number(*b), number(s.growth_rate)]);
+            for (i, ((a, b), zeta)) in s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).enumerate() {
+                let zeta = zeta.map_or(String::new(), number);
+                rows.push(vec![number(s.omega), name.into(), (i + 1).to_string(), number(*a), number(*b), number(s.growth_rate), zeta]);
             }
         }
     }
@@ -405,8 +409,8 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     );
     if study.hub_acceleration != [0.0, 0.0] {
         md += &format!(
-            "Spectra include the steady hub acceleration [{}, {}] m/s^2; the critical hub acceleration along \
-             it (buckling under the structure's own inertia) is {}.\n\n",
+            "Spectra include the steady hub acceleration less gravity, a_A - g = [{}, {}] m/s^2 (hub frame); the \
+             critical hub acceleration along it (buckling under the structure's own inertia) is {}.\n\n",
             study.hub_acceleration[0],
             study.hub_acceleration[1],
             study.critical_hub_acceleration.map_or("none (it only pulls)".to_owned(), |a| format!("{a:.3} m/s^2"))
@@ -419,7 +423,10 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     for (a, b) in study.stiffened.iter().zip(&study.unstiffened) {
         for (name, s) in [("stiffened", a), ("unstiffened", b)] {
             let mut row = vec![format!("{}", s.omega), name.into(), if s.is_stable() { "yes".into() } else { format!("no (growth {:.3} 1/s)", s.growth_rate) }];
-            row.extend(s.without_coriolis.iter().zip(&s.with_coriolis).map(|(x, y)| format!("{x:.4} / {y:.4}")));
+            row.extend(s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).map(|((x, y), zeta)| match zeta {
+                Some(z) if *z != 0.0 => format!("{x:.4} / {y:.4} (zeta {z:.4})"),
+                _ => format!("{x:.4} / {y:.4}"),
+            }));
             md_rows.push(row);
         }
     }
@@ -451,6 +458,7 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
             .map(|s| serde_json::json!({
                 "omega_rad_s": s.omega, "model": name, "stable": s.is_stable(), "growth_rate_1_s": s.growth_rate,
                 "frequency_no_coriolis_rad_s": s.without_coriolis, "frequency_rad_s": s.with_coriolis,
+                "damping_ratio": s.damping_ratios,
             }))
             .collect()
     };

@@ -2,6 +2,9 @@
 
 use std::f64::consts::TAU;
 use std::ops::{Index, IndexMut};
+use std::sync::Arc;
+
+use super::spline::CubicSpline;
 
 /// One of the four terms of the inertia load `f(t) = sum_j c_j(t) f_j` (DESIGN.md, "The
 /// equations"): the coefficient `c_j` and its unit load `f_j`, geometric stiffness `K_Gj`.
@@ -59,7 +62,7 @@ impl<T> IndexMut<LoadTerm> for PerTerm<T> {
 }
 
 /// Spin rate of the hub about a3.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Spin {
     /// No rotation.
     None,
@@ -68,23 +71,46 @@ pub enum Spin {
     /// Paper eq. 30: `omega = (omega_s / t_s) (t - t_s / (2 pi) sin(2 pi t / t_s))` up to t_s,
     /// omega_s after.
     SpinUp { omega_s: f64, t_s: f64 },
+    /// Rest to rest through `angle` (rad) in t_s: `theta = angle (t/t_s - sin(2 pi t/t_s) / (2 pi))`
+    /// up to t_s, `angle` after.
+    Slew { angle: f64, t_s: f64 },
+    /// A table interpolated by a C2 cubic spline.
+    Table(Arc<SpinTable>),
+}
+
+/// A spin given as samples: of the angle (then `omega = s'`, `omega' = s''`) or of the rate
+/// (then `omega' = s'` and the angle is the spline's integral from 0).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SpinTable {
+    /// theta(t), rad.
+    Angle(CubicSpline),
+    /// omega(t), rad/s.
+    Rate(CubicSpline),
 }
 
 /// Translation of the hub point A*, in the inertial frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum HubTranslation {
     /// Velocity `V (t/t_s - sin(2 pi t/t_s) / (2 pi))` up to t_s, V after (the smooth ramp of
     /// eq. 30 applied to velocity). V in m/s, t_s in s.
     Ramp { velocity: [f64; 2], t_s: f64 },
     /// A constant acceleration from t = 0, m/s^2 (from rest).
     Accelerating { acceleration: [f64; 2] },
+    /// Positions (x, y) of A*, m, as splines of a table; the position at t = 0 is the origin of
+    /// the motion (only the displacement from it matters).
+    Table(Arc<[CubicSpline; 2]>),
 }
 
-/// The whole prescribed motion.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The whole prescribed motion, and the uniform gravity the structure moves in: everything the
+/// inertia loads come from. In the hub frame gravity loads the structure exactly as an
+/// acceleration `-g` of the hub point does, so it enters the equations through the hub-point
+/// load terms (and their geometric stiffness).
+#[derive(Clone, Debug, PartialEq)]
 pub struct HubMotion {
     pub spin: Spin,
     pub translation: Option<HubTranslation>,
+    /// g, inertial frame, m/s^2 (`[0, 0]`: none).
+    pub gravity: [f64; 2],
 }
 
 /// What the equations of motion need at one instant.
@@ -92,114 +118,221 @@ pub struct HubMotion {
 pub struct MotionState {
     /// omega, rad/s.
     pub omega: f64,
-    /// `c = (a_A1, a_A2, omega', omega^2)`: hub-point acceleration in hub components (m/s^2),
-    /// angular acceleration (rad/s^2) and the square of the spin rate (rad^2/s^2).
+    /// `c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2)`: hub-point acceleration less gravity, in hub
+    /// components (m/s^2), angular acceleration (rad/s^2) and the square of the spin rate
+    /// (rad^2/s^2).
     pub c: PerTerm<f64>,
 }
 
 impl Spin {
     /// omega(t), rad/s.
     pub fn rate(&self, t: f64) -> f64 {
-        match *self {
+        match self {
             Spin::None => 0.0,
-            Spin::Constant { omega_s } => omega_s,
-            Spin::SpinUp { omega_s, t_s } if t < t_s => omega_s / t_s * (t - t_s / TAU * (TAU * t / t_s).sin()),
-            Spin::SpinUp { omega_s, .. } => omega_s,
+            Spin::Constant { omega_s } => *omega_s,
+            &Spin::SpinUp { omega_s, t_s } if t < t_s => omega_s / t_s * (t - t_s / TAU * (TAU * t / t_s).sin()),
+            Spin::SpinUp { omega_s, .. } => *omega_s,
+            &Spin::Slew { angle, t_s } if t < t_s => angle / t_s * (1.0 - (TAU * t / t_s).cos()),
+            Spin::Slew { .. } => 0.0,
+            Spin::Table(table) => match table.as_ref() {
+                SpinTable::Angle(s) => s.derivative(t),
+                SpinTable::Rate(s) => s.value(t),
+            },
         }
     }
 
     /// omega'(t), rad/s^2 (exactly zero once the spin is steady).
     pub fn acceleration(&self, t: f64) -> f64 {
-        match *self {
-            Spin::SpinUp { omega_s, t_s } if t < t_s => omega_s / t_s * (1.0 - (TAU * t / t_s).cos()),
+        match self {
+            &Spin::SpinUp { omega_s, t_s } if t < t_s => omega_s / t_s * (1.0 - (TAU * t / t_s).cos()),
+            &Spin::Slew { angle, t_s } if t < t_s => angle * TAU / (t_s * t_s) * (TAU * t / t_s).sin(),
+            Spin::Table(table) => match table.as_ref() {
+                SpinTable::Angle(s) => s.second_derivative(t),
+                SpinTable::Rate(s) => s.derivative(t),
+            },
             _ => 0.0,
         }
     }
 
-    /// Hub rotation angle `integral omega dt`, rad.
+    /// Hub rotation angle theta(t), rad: `integral omega dt`, or the table's angle.
     pub fn angle(&self, t: f64) -> f64 {
-        match *self {
+        match self {
             Spin::None => 0.0,
             Spin::Constant { omega_s } => omega_s * t,
-            Spin::SpinUp { omega_s, t_s } if t < t_s => {
+            &Spin::SpinUp { omega_s, t_s } if t < t_s => {
                 let k = t_s / TAU;
                 omega_s / t_s * (0.5 * t * t + k * k * ((TAU * t / t_s).cos() - 1.0))
             }
             Spin::SpinUp { omega_s, t_s } => omega_s * (0.5 * t_s + (t - t_s)),
+            &Spin::Slew { angle, t_s } if t < t_s => angle * (t / t_s - (TAU * t / t_s).sin() / TAU),
+            Spin::Slew { angle, .. } => *angle,
+            Spin::Table(table) => match table.as_ref() {
+                SpinTable::Angle(s) => s.value(t),
+                SpinTable::Rate(s) => s.integral(t),
+            },
         }
     }
 
     /// The largest spin rate reached, rad/s.
     pub fn peak_rate(&self) -> f64 {
-        match *self {
+        match self {
             Spin::None => 0.0,
             Spin::Constant { omega_s } | Spin::SpinUp { omega_s, .. } => omega_s.abs(),
+            Spin::Slew { angle, t_s } => 2.0 * angle.abs() / t_s,
+            Spin::Table(table) => match table.as_ref() {
+                SpinTable::Rate(s) => s.max_abs(),
+                // omega = s' is quadratic on each piece: its peak is at a sample or where s'' = 0.
+                SpinTable::Angle(s) => peak_of(s, |t| s.derivative(t)),
+            },
         }
     }
+
+    /// The largest angular acceleration |omega'| reached, rad/s^2.
+    pub fn peak_acceleration(&self) -> f64 {
+        match self {
+            Spin::SpinUp { omega_s, t_s } => 2.0 * omega_s.abs() / t_s,
+            Spin::Slew { angle, t_s } => TAU * angle.abs() / (t_s * t_s),
+            Spin::Table(table) => match table.as_ref() {
+                // Piecewise linear: its peak is at a sample.
+                SpinTable::Angle(s) => peak_of(s, |t| s.second_derivative(t)),
+                SpinTable::Rate(s) => peak_of(s, |t| s.derivative(t)),
+            },
+            Spin::None | Spin::Constant { .. } => 0.0,
+        }
+    }
+
+    /// Does the spin rate change over the run?
+    pub fn accelerates(&self) -> bool {
+        !matches!(self, Spin::None | Spin::Constant { .. })
+    }
+}
+
+/// The largest `|f|` over a spline's table, from f at each sample and at eight points inside
+/// each interval (exact for the piecewise-linear `s''`; for the piecewise-quadratic `s'`, within
+/// a small fraction of its variation over one interval).
+fn peak_of(s: &CubicSpline, f: impl Fn(f64) -> f64) -> f64 {
+    let t = s.times();
+    let mut peak = f(t[0]).abs();
+    for w in t.windows(2) {
+        for k in 1..=8 {
+            peak = peak.max(f(w[0] + (w[1] - w[0]) * k as f64 / 8.0).abs());
+        }
+    }
+    peak
 }
 
 impl HubTranslation {
     /// Inertial acceleration of A*, m/s^2.
     pub fn acceleration(&self, t: f64) -> [f64; 2] {
-        match *self {
-            HubTranslation::Ramp { velocity, t_s } if t < t_s => {
+        match self {
+            &HubTranslation::Ramp { velocity, t_s } if t < t_s => {
                 let k = (1.0 - (TAU * t / t_s).cos()) / t_s;
                 [k * velocity[0], k * velocity[1]]
             }
             HubTranslation::Ramp { .. } => [0.0, 0.0],
-            HubTranslation::Accelerating { acceleration } => acceleration,
+            HubTranslation::Accelerating { acceleration } => *acceleration,
+            HubTranslation::Table(xy) => [xy[0].second_derivative(t), xy[1].second_derivative(t)],
         }
     }
 
-    /// Inertial position of A* (from the origin at t = 0), m.
+    /// Inertial velocity of A*, m/s.
+    pub fn velocity(&self, t: f64) -> [f64; 2] {
+        let shape = match self {
+            &HubTranslation::Ramp { velocity, t_s } => {
+                let shape = if t < t_s { t / t_s - (TAU * t / t_s).sin() / TAU } else { 1.0 };
+                return [velocity[0] * shape, velocity[1] * shape];
+            }
+            HubTranslation::Accelerating { acceleration } => return [acceleration[0] * t, acceleration[1] * t],
+            HubTranslation::Table(xy) => xy,
+        };
+        [shape[0].derivative(t), shape[1].derivative(t)]
+    }
+
+    /// Inertial displacement of A* from its position at t = 0, m.
     pub fn position(&self, t: f64) -> [f64; 2] {
-        let (direction, shape) = match *self {
-            HubTranslation::Ramp { velocity, t_s } => {
+        let (direction, shape) = match self {
+            &HubTranslation::Ramp { velocity, t_s } => {
                 let k = t_s / TAU;
                 let shape = if t < t_s { t * t / (2.0 * t_s) + k * k / t_s * ((t / k).cos() - 1.0) } else { 0.5 * t_s + (t - t_s) };
                 (velocity, shape)
             }
-            HubTranslation::Accelerating { acceleration } => (acceleration, 0.5 * t * t),
+            HubTranslation::Accelerating { acceleration } => (*acceleration, 0.5 * t * t),
+            HubTranslation::Table(xy) => return [xy[0].value(t) - xy[0].value(0.0), xy[1].value(t) - xy[1].value(0.0)],
         };
         [direction[0] * shape, direction[1] * shape]
     }
 
-    /// Does the hub point move at all?
+    /// The largest acceleration of A* reached, m/s^2.
+    pub fn peak_acceleration(&self) -> f64 {
+        match self {
+            HubTranslation::Ramp { velocity, t_s } => velocity[0].hypot(velocity[1]) * 2.0 / t_s,
+            HubTranslation::Accelerating { acceleration } => acceleration[0].hypot(acceleration[1]),
+            HubTranslation::Table(xy) => peak_of(&xy[0], |t| xy[0].second_derivative(t).hypot(xy[1].second_derivative(t))),
+        }
+    }
+
+    /// Does the hub point accelerate at all?
     pub fn is_moving(&self) -> bool {
         match self {
             HubTranslation::Ramp { velocity, .. } => *velocity != [0.0, 0.0],
             HubTranslation::Accelerating { acceleration } => *acceleration != [0.0, 0.0],
+            HubTranslation::Table(_) => self.peak_acceleration() > 0.0,
         }
     }
 }
 
 impl HubMotion {
+    /// A motion without gravity.
+    pub fn new(spin: Spin, translation: Option<HubTranslation>) -> HubMotion {
+        HubMotion { spin, translation, gravity: [0.0, 0.0] }
+    }
+
+    /// Inertial displacement of A* from t = 0, m.
+    pub fn hub_position(&self, t: f64) -> [f64; 2] {
+        self.translation.as_ref().map_or([0.0, 0.0], |tr| tr.position(t))
+    }
+
+    /// Inertial velocity of A*, m/s.
+    pub fn hub_velocity(&self, t: f64) -> [f64; 2] {
+        self.translation.as_ref().map_or([0.0, 0.0], |tr| tr.velocity(t))
+    }
+
+    /// Inertial acceleration of A*, m/s^2.
+    pub fn hub_acceleration(&self, t: f64) -> [f64; 2] {
+        self.translation.as_ref().map_or([0.0, 0.0], |tr| tr.acceleration(t))
+    }
+
+    /// `a_A - g` in hub components at time t: the inertial vector rotated by minus the hub angle,
+    /// which equals DESIGN.md's `a_A = (V1' - omega V2, V2' + omega V1)` less gravity.
+    pub fn apparent_acceleration(&self, t: f64) -> [f64; 2] {
+        let a = self.hub_acceleration(t);
+        let a = [a[0] - self.gravity[0], a[1] - self.gravity[1]];
+        if a == [0.0, 0.0] {
+            return a;
+        }
+        let (s, c) = self.spin.angle(t).sin_cos();
+        [c * a[0] + s * a[1], -s * a[0] + c * a[1]]
+    }
+
     /// omega and the load coefficients at time t.
-    ///
-    /// The hub-point acceleration in hub components is the inertial one rotated by minus the
-    /// hub angle, which equals DESIGN.md's `a_A = (V1' - omega V2, V2' + omega V1)`.
     pub fn state(&self, t: f64) -> MotionState {
         let omega = self.spin.rate(t);
-        let a_hub = match &self.translation {
-            Some(tr) => {
-                let a = tr.acceleration(t);
-                if a == [0.0, 0.0] {
-                    a
-                } else {
-                    let (c, s) = (self.spin.angle(t).cos(), self.spin.angle(t).sin());
-                    [c * a[0] + s * a[1], -s * a[0] + c * a[1]]
-                }
-            }
-            None => [0.0, 0.0],
-        };
-        MotionState { omega, c: PerTerm([a_hub[0], a_hub[1], self.spin.acceleration(t), omega * omega]) }
+        let a = self.apparent_acceleration(t);
+        MotionState { omega, c: PerTerm([a[0], a[1], self.spin.acceleration(t), omega * omega]) }
     }
 
     /// Which load coefficients `c_j` this motion can make non-zero.
     pub fn active_loads(&self) -> PerTerm<bool> {
-        let translating = self.translation.is_some_and(|t| t.is_moving());
+        let translating = self.translation.as_ref().is_some_and(|t| t.is_moving()) || self.gravity != [0.0, 0.0];
         let spinning = self.spin.peak_rate() != 0.0;
-        PerTerm([translating, translating, matches!(self.spin, Spin::SpinUp { .. }) && spinning, spinning])
+        PerTerm([translating, translating, self.spin.accelerates() && spinning, spinning])
+    }
+
+    /// The largest inertia load per unit mass at distance `reach` from the hub point, m/s^2.
+    pub fn peak_load(&self, reach: f64) -> f64 {
+        let w = self.spin.peak_rate();
+        let hub = self.translation.as_ref().map_or(0.0, |t| t.peak_acceleration());
+        (w * w + self.spin.peak_acceleration()) * reach + hub + self.gravity[0].hypot(self.gravity[1])
     }
 }
 
@@ -227,10 +360,7 @@ mod tests {
 
     #[test]
     fn hub_acceleration_rotates_into_the_hub_frame() {
-        let motion = HubMotion {
-            spin: Spin::Constant { omega_s: 1.0 },
-            translation: Some(HubTranslation::Ramp { velocity: [0.0, 5.0], t_s: 5.0 }),
-        };
+        let motion = HubMotion::new(Spin::Constant { omega_s: 1.0 }, Some(HubTranslation::Ramp { velocity: [0.0, 5.0], t_s: 5.0 }));
         let t = 2.5; // peak of the ramp acceleration, 2 V / t_s = 2 m/s^2, inertial a2
         let c = motion.state(t).c;
         let angle: f64 = 2.5;
@@ -238,7 +368,7 @@ mod tests {
         assert!((c[LoadTerm::HubY] - 2.0 * angle.cos()).abs() < 1e-12);
         assert_eq!(c[LoadTerm::SpinSquared], 1.0);
         // Position is the integral of the velocity ramp: V t_s / 2 at t_s.
-        let ramp = motion.translation.unwrap();
+        let ramp = motion.translation.clone().unwrap();
         assert!((ramp.position(5.0)[1] - 12.5).abs() < 1e-12);
         let h = 1e-4;
         let v = (ramp.position(2.5 + h)[1] - ramp.position(2.5 - h)[1]) / (2.0 * h);

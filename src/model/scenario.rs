@@ -9,6 +9,7 @@ use serde::Deserialize;
 
 use crate::element::Material;
 use crate::motion::{HubMotion, HubTranslation, Spin};
+use crate::table;
 use crate::recovery::Recovery;
 use crate::structure::{Beam, Layout, Mount, PointMass, SAME_STATION};
 
@@ -67,7 +68,35 @@ pub struct MotionFile {
     pub profile: String,
     pub omega_s: Option<f64>,
     pub t_s: Option<f64>,
+    /// `profile = "slew"`: the angle slewed through, deg.
+    pub angle_deg: Option<f64>,
+    /// `profile = "table"`: the CSV file, relative to the scenario file.
+    pub file: Option<String>,
     pub hub: Option<HubFile>,
+}
+
+/// `[environment]`.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentFile {
+    /// Inertial frame, m/s^2.
+    pub gravity: Option<Vec<f64>>,
+}
+
+/// `[damping]`.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct DampingFile {
+    pub alpha: Option<f64>,
+    pub beta: Option<f64>,
+    pub ratio: Option<f64>,
+}
+
+/// `[initial]`.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct InitialFile {
+    pub state: Option<String>,
 }
 
 /// `[simulation]`.
@@ -105,6 +134,9 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub mass: Vec<MassFile>,
     pub motion: MotionFile,
+    pub environment: Option<EnvironmentFile>,
+    pub damping: Option<DampingFile>,
+    pub initial: Option<InitialFile>,
     pub simulation: Option<SimulationFile>,
     pub output: Option<OutputFile>,
 }
@@ -184,6 +216,36 @@ pub struct AutoRequest {
     pub stiffening_given: bool,
 }
 
+/// `[damping]`, validated: structural damping `C = alpha M + beta K` of the elastic motion
+/// relative to the hub frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DampingRequest {
+    /// The Rayleigh pair as given: alpha (1/s), beta (s).
+    Rayleigh { alpha: f64, beta: f64 },
+    /// The pair that gives this damping ratio at the two lowest natural frequencies of the
+    /// non-rotating structure (resolved when the model is built).
+    Ratio(f64),
+}
+
+/// `[initial]`, validated: the elastic state at t = 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum InitialState {
+    /// Undeformed, at rest in the hub frame.
+    #[default]
+    Rest,
+    /// The static equilibrium under the loads at t = 0, at rest in the hub frame.
+    Static,
+}
+
+impl InitialState {
+    pub fn name(self) -> &'static str {
+        match self {
+            InitialState::Rest => "rest",
+            InitialState::Static => "static",
+        }
+    }
+}
+
 /// A validated scenario, ready to build and run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -192,7 +254,10 @@ pub struct Scenario {
     pub description: Option<String>,
     /// The structure: beams, their mounts and names, point masses.
     pub layout: Layout,
+    /// The prescribed hub motion and gravity.
     pub motion: HubMotion,
+    pub damping: Option<DampingRequest>,
+    pub initial: InitialState,
     pub simulation: Simulation,
     pub output: Output,
     /// Present when the file asks flexbeam to choose the model (`simulation.model = "auto"`); the
@@ -430,7 +495,17 @@ impl Validator<'_> {
         let dofs = layout.dofs();
         self.conditioning(&layout)?;
 
-        let motion = self.motion(raw.motion)?;
+        let (mut motion, t_table) = self.motion(raw.motion)?;
+        motion.gravity = match raw.environment.unwrap_or_default().gravity {
+            Some(g) => self.pair("environment.gravity", &g, "m/s^2")?,
+            None => [0.0, 0.0],
+        };
+        let damping = self.damping(raw.damping)?;
+        let initial = match raw.initial.unwrap_or_default().state.as_deref() {
+            None | Some("rest") => InitialState::Rest,
+            Some("static") => InitialState::Static,
+            Some(other) => return Err(self.invalid("initial.state", format!("unknown state {other:?}; expected \"rest\" or \"static\""))),
+        };
         let auto = if auto {
             let tolerance = self.positive("simulation.tolerance", sim_raw.tolerance.unwrap_or(1e-3))?;
             if tolerance >= 1.0 {
@@ -448,6 +523,14 @@ impl Validator<'_> {
         };
         // With model = "auto" the mesh is not known yet: modes are checked against it once chosen.
         let simulation = self.simulation(raw.simulation.unwrap_or_default(), if auto.is_some() { usize::MAX } else { dofs })?;
+        if let Some(t_last) = t_table {
+            if simulation.t_end > t_last * (1.0 + 1e-12) {
+                return Err(self.invalid(
+                    "simulation.t_end",
+                    format!("{} s runs beyond the motion table, which ends at {t_last} s: extend the table or shorten the run", simulation.t_end),
+                ));
+            }
+        }
         self.resolvable(&motion, &simulation, &layout)?;
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
         let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * (1.0 + 2.0 * (layout.beams.len() + layout.masses.len()) as f64) * 8.0;
@@ -457,7 +540,7 @@ impl Validator<'_> {
                 format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
             ));
         }
-        Ok(Scenario { name, description: raw.description, layout, motion, simulation, output, auto })
+        Ok(Scenario { name, description: raw.description, layout, motion, damping, initial, simulation, output, auto })
     }
 
     /// The `[[beam]]` and `[[mass]]` tables as a layout: names, mounts, meshes and point masses,
@@ -633,55 +716,74 @@ impl Validator<'_> {
             ));
         }
         let reach = layout.length_scale();
-        let hub = match motion.translation {
-            Some(HubTranslation::Ramp { velocity, t_s }) => velocity[0].hypot(velocity[1]) * 2.0 / t_s,
-            Some(HubTranslation::Accelerating { acceleration }) => acceleration[0].hypot(acceleration[1]),
-            None => 0.0,
-        };
-        let spin_acceleration = match motion.spin {
-            Spin::SpinUp { omega_s, t_s } => 2.0 * omega_s.abs() / t_s,
-            _ => 0.0,
-        };
-        let load = (w * w + spin_acceleration) * reach + hub;
+        let load = motion.peak_load(reach);
         if !(load * 1e6).is_finite() {
-            let key = if hub.is_finite() && hub < 1e300 { "motion.omega_s" } else { "motion.hub" };
+            let key = if motion.translation.as_ref().is_none_or(|t| t.peak_acceleration() < 1e300) { "motion.omega_s" } else { "motion.hub" };
             return Err(self.invalid(key, format!("the inertia loads of this motion are not representable (about {load:.1e} m/s^2)")));
         }
         Ok(())
     }
 
-    fn motion(&self, raw: MotionFile) -> Checked<HubMotion> {
-        let omega_s = |profile: &str| match raw.omega_s {
+    /// `[motion]` as the hub's motion (no gravity yet) and, for a table, its last sample time.
+    fn motion(&self, raw: MotionFile) -> Checked<(HubMotion, Option<f64>)> {
+        let profile = raw.profile.as_str();
+        let omega_s = || match raw.omega_s {
             Some(w) => self.finite("motion.omega_s", w),
             None => Err(self.invalid("motion.omega_s", format!("is required by profile \"{profile}\" (rad/s)"))),
         };
-        let spin = match raw.profile.as_str() {
-            "spin-up" => {
-                let t_s = match raw.t_s {
-                    Some(t) => self.positive("motion.t_s", t)?,
-                    None => return Err(self.invalid("motion.t_s", "is required by profile \"spin-up\" (s)")),
-                };
-                Spin::SpinUp { omega_s: omega_s("spin-up")?, t_s }
-            }
-            "constant" => Spin::Constant { omega_s: omega_s("constant")? },
-            "none" => {
-                if raw.omega_s.is_some() {
-                    return Err(self.invalid("motion.omega_s", "has no meaning with profile \"none\""));
-                }
-                Spin::None
-            }
-            other => {
-                return Err(self.invalid(
-                    "motion.profile",
-                    format!("unknown profile {other:?}; expected \"spin-up\", \"constant\" or \"none\""),
-                ))
-            }
+        let t_s = || match raw.t_s {
+            Some(t) => self.positive("motion.t_s", t),
+            None => Err(self.invalid("motion.t_s", format!("is required by profile \"{profile}\" (s)"))),
         };
-        if raw.t_s.is_some() && !matches!(spin, Spin::SpinUp { .. }) {
-            return Err(self.invalid("motion.t_s", format!("is only used by profile \"spin-up\", not {:?}", raw.profile)));
+        // Keys that only some profiles read.
+        let only = |key: &str, given: bool, profiles: &[&str]| -> Checked<()> {
+            if given && !profiles.contains(&profile) {
+                let list = profiles.iter().map(|p| format!("{p:?}")).collect::<Vec<_>>().join(" and ");
+                return Err(self.invalid(format!("motion.{key}"), format!("is only used by profile {list}, not {profile:?}")));
+            }
+            Ok(())
+        };
+        const PROFILES: [&str; 5] = ["spin-up", "constant", "slew", "table", "none"];
+        if !PROFILES.contains(&profile) {
+            return Err(self.invalid(
+                "motion.profile",
+                format!("unknown profile {profile:?}; expected \"spin-up\", \"constant\", \"slew\", \"table\" or \"none\""),
+            ));
         }
+        only("omega_s", raw.omega_s.is_some(), &["spin-up", "constant"])?;
+        only("t_s", raw.t_s.is_some(), &["spin-up", "slew"])?;
+        only("angle_deg", raw.angle_deg.is_some(), &["slew"])?;
+        only("file", raw.file.is_some(), &["table"])?;
+        let mut table_end = None;
+        let mut table_translation = None;
+        let spin = match profile {
+            "spin-up" => Spin::SpinUp { omega_s: omega_s()?, t_s: t_s()? },
+            "constant" => Spin::Constant { omega_s: omega_s()? },
+            "none" => Spin::None,
+            "slew" => {
+                let angle = match raw.angle_deg {
+                    Some(a) => self.finite("motion.angle_deg", a)?.to_radians(),
+                    None => return Err(self.invalid("motion.angle_deg", "is required by profile \"slew\" (deg)")),
+                };
+                Spin::Slew { angle, t_s: t_s()? }
+            }
+            "table" => {
+                let Some(file) = &raw.file else {
+                    return Err(self.invalid("motion.file", "is required by profile \"table\": a CSV file with columns t and angle_deg or omega (optionally x, y)"));
+                };
+                let path = self.file.parent().unwrap_or(Path::new("")).join(file);
+                let table = table::read(&path).map_err(|problem| self.invalid("motion.file", problem))?;
+                table_end = Some(table.t_last);
+                table_translation = table.translation;
+                table.spin
+            }
+            _ => unreachable!("profiles checked above"),
+        };
         let translation = match raw.hub {
-            None => None,
+            None => table_translation,
+            Some(_) if table_translation.is_some() => {
+                return Err(self.invalid("motion.hub", "the table already gives the hub position (columns x, y): give one or the other"))
+            }
             Some(hub) => Some(match (hub.velocity, hub.t_s, hub.acceleration) {
                 (Some(v), Some(t_s), None) => HubTranslation::Ramp {
                     velocity: self.pair("motion.hub.velocity", &v, "m/s")?,
@@ -696,7 +798,37 @@ impl Validator<'_> {
                 }
             }),
         };
-        Ok(HubMotion { spin, translation })
+        Ok((HubMotion::new(spin, translation), table_end))
+    }
+
+    /// `[damping]`: alpha and beta (both default 0), or a ratio, not both.
+    fn damping(&self, raw: Option<DampingFile>) -> Checked<Option<DampingRequest>> {
+        let Some(raw) = raw else { return Ok(None) };
+        let non_negative = |key: &str, v: f64| -> Checked<f64> {
+            if self.finite(key, v)? < 0.0 {
+                Err(self.invalid(key, format!("must not be negative (damping dissipates), got {}", shown(v))))
+            } else {
+                Ok(v)
+            }
+        };
+        match (raw.alpha, raw.beta, raw.ratio) {
+            (None, None, None) => Ok(None),
+            (alpha, beta, None) => Ok(Some(DampingRequest::Rayleigh {
+                alpha: non_negative("damping.alpha", alpha.unwrap_or(0.0))?,
+                beta: non_negative("damping.beta", beta.unwrap_or(0.0))?,
+            })),
+            (None, None, Some(ratio)) => {
+                let ratio = non_negative("damping.ratio", ratio)?;
+                if ratio >= 1.0 {
+                    return Err(self.invalid(
+                        "damping.ratio",
+                        format!("must be below 1 (1 is critical damping, where the modes no longer oscillate), got {}", shown(ratio)),
+                    ));
+                }
+                Ok(Some(DampingRequest::Ratio(ratio)))
+            }
+            _ => Err(self.invalid("damping.ratio", "give either ratio or the Rayleigh pair alpha, beta, not both")),
+        }
     }
 
     fn simulation(&self, raw: SimulationFile, dofs: usize) -> Checked<Simulation> {

@@ -258,6 +258,8 @@ pub struct BlockNewmark {
     parents: Vec<Option<usize>>,
     mass: Vec<BlockRow>,
     gyroscopic: Vec<BlockRow>,
+    /// The structural damping C_d, when there is one.
+    damping: Option<Vec<BlockRow>>,
     /// `S_0` and the `S_k`.
     effective: Vec<BlockRow>,
     effective_terms: Vec<Vec<BlockRow>>,
@@ -275,18 +277,20 @@ pub struct BlockNewmark {
 }
 
 impl BlockNewmark {
-    /// The kernel for `M`, `G`, `S_0` and the `S_k`, or `None` if their 3 x 3 node blocks do not
-    /// couple as a tree numbered parents first or there are more than five `S_k`.
-    pub fn new(mass: &BandMatrix, gyroscopic: &BandMatrix, effective: &BandMatrix, effective_terms: &[&BandMatrix]) -> Option<Self> {
+    /// The kernel for `M`, `G`, the damping `C_d` (if any), `S_0` and the `S_k`, or `None` if
+    /// their 3 x 3 node blocks do not couple as a tree numbered parents first or there are more
+    /// than five `S_k`.
+    pub fn new(mass: &BandMatrix, gyroscopic: &BandMatrix, damping: Option<&BandMatrix>, effective: &BandMatrix, effective_terms: &[&BandMatrix]) -> Option<Self> {
         if effective_terms.len() > MAX_TERMS {
             return None;
         }
-        let all: Vec<&BandMatrix> = [mass, gyroscopic, effective].into_iter().chain(effective_terms.iter().copied()).collect();
+        let all: Vec<&BandMatrix> = [mass, gyroscopic, effective].into_iter().chain(damping).chain(effective_terms.iter().copied()).collect();
         let parents = tree_of(&all)?;
         let (order, nodes) = (mass.order(), parents.len());
         Some(Self {
             mass: block_rows(mass, &parents, 1.0),
             gyroscopic: block_rows(gyroscopic, &parents, 0.0),
+            damping: damping.map(|c| block_rows(c, &parents, 0.0)),
             effective: block_rows(effective, &parents, 1.0),
             effective_terms: effective_terms.iter().map(|k| block_rows(k, &parents, 0.0)).collect(),
             y: vec![Lanes::splat(0.0); effective_terms.len()],
@@ -308,7 +312,7 @@ impl BlockNewmark {
         factor_lanes(self)
     }
 
-    /// `rhs <- S(t)^-1 (rhs + M q + c G w)` for the state factored in `lane`.
+    /// `rhs <- S(t)^-1 (rhs + M q + (C_d + c G) w)` for the state factored in `lane`.
     pub fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
         let Some([mut qp, mut wp, mut rp]) = self.padded.take() else {
             return sweep(self, lane, q, w, rhs);
@@ -400,8 +404,8 @@ fn factor_nodes<const N: usize, const FMA: bool, const W: usize>(
     Ok(())
 }
 
-/// [`BlockNewmark::solve`]: the right-hand side `rhs + M q + c G w` node by node with the
-/// forward substitution, then the back substitution. Compiled also for AVX2 with FMA, as
+/// [`BlockNewmark::solve`]: the right-hand side `rhs + M q + (C_d + c G) w` node by node with
+/// the forward substitution, then the back substitution. Compiled also for AVX2 with FMA, as
 /// [`factor_lanes`].
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
@@ -416,7 +420,21 @@ fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f6
         r
     };
     let to_parent = |i: usize| mul(&mass[i][2], &node(q, i)) + mul(&gyroscopic[i][2], &node(w, i)) * c;
-    substitute(&kernel.parents, &kernel.factors, lane, rhs, own, to_parent);
+    match &kernel.damping {
+        None => substitute(&kernel.parents, &kernel.factors, lane, rhs, own, to_parent),
+        // The same with C_d w added, a separate instance so that undamped runs pay nothing.
+        Some(damping) => {
+            let own_damped = |i: usize, p: Option<usize>| {
+                let mut r = own(i, p) + mul(&damping[i][1], &node(w, i));
+                if let Some(p) = p {
+                    r += mul(&damping[i][0], &node(w, p));
+                }
+                r
+            };
+            let to_parent_damped = |i: usize| to_parent(i) + mul(&damping[i][2], &node(w, i));
+            substitute(&kernel.parents, &kernel.factors, lane, rhs, own_damped, to_parent_damped)
+        }
+    }
 }
 
 /// The forward substitution, leaves first, `y_i = r_i + own(i) - sum_c (W_c y_c - to_parent(c))`,
@@ -546,8 +564,9 @@ mod tests {
     /// A tree with a branch point, a joint with two children and a second root.
     const TREE: [Option<usize>; 8] = [None, Some(0), Some(1), Some(1), Some(3), Some(0), None, Some(6)];
 
-    /// Every lane's solve against forming `S` and `b + M q + c G w` in band storage and solving
-    /// by the band LU with pivoting, for a batch of distinct motion states, each solved twice.
+    /// Every lane's solve against forming `S` and `b + M q + (C_d + c G) w` in band storage and
+    /// solving by the band LU with pivoting, for a batch of distinct motion states, each solved
+    /// twice, without and with a damping matrix.
     #[test]
     fn agrees_with_the_band_lu() {
         for n in 1..=15 {
@@ -558,8 +577,14 @@ mod tests {
 
     fn agrees_with_the_band_lu_at(n: usize, parents: Option<&[Option<usize>]>) {
         let m = |seed, shift| tree_matrix(n, parents, seed, shift);
-        let (m, g, s0, s1, s2) = (m(0.3, 4.0), m(0.9, 0.0), m(0.7, 6.0), m(1.1, 0.5), m(0.2, 0.1));
-        let mut kernel = BlockNewmark::new(&m, &g, &s0, &[&s1, &s2]).expect("a tree");
+        let (m, g, s0, s1, s2, d) = (m(0.3, 4.0), m(0.9, 0.0), m(0.7, 6.0), m(1.1, 0.5), m(0.2, 0.1), m(0.45, 1.0));
+        for damping in [None, Some(&d)] {
+            agrees_with_damping(n, &m, &g, damping, &s0, &s1, &s2);
+        }
+    }
+
+    fn agrees_with_damping(n: usize, m: &BandMatrix, g: &BandMatrix, damping: Option<&BandMatrix>, s0: &BandMatrix, s1: &BandMatrix, s2: &BandMatrix) {
+        let mut kernel = BlockNewmark::new(m, g, damping, s0, &[s1, s2]).expect("a tree");
         let q: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
         let w: Vec<f64> = (0..n).map(|i| (2.0 * i as f64).sin()).collect();
         let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
@@ -569,11 +594,14 @@ mod tests {
         for _ in 0..2 {
             for (lane, (y, c)) in states.iter().enumerate() {
                 let mut s = s0.clone();
-                s.axpy(y[0], &s1);
-                s.axpy(y[1], &s2);
+                s.axpy(y[0], s1);
+                s.axpy(y[1], s2);
                 let mut expected = b.clone();
                 m.mul_add(1.0, &q, &mut expected);
                 g.mul_add(*c, &w, &mut expected);
+                if let Some(d) = damping {
+                    d.mul_add(1.0, &w, &mut expected);
+                }
                 let mut lu = BandLu::new(&s);
                 lu.factor(&s).unwrap();
                 lu.solve_in_place(&mut expected);
@@ -650,7 +678,7 @@ mod tests {
         a.set(6, 3, 1.0); // node 2 also on node 1: a cycle, which elimination would fill
         assert!(tree_of(&[&a]).is_none());
         let zero = BandMatrix::zeros(6, 5, 5);
-        let mut kernel = BlockNewmark::new(&zero, &zero, &zero, &[]).unwrap();
+        let mut kernel = BlockNewmark::new(&zero, &zero, None, &zero, &[]).unwrap();
         assert_eq!(kernel.factor(&[], [0.0; LANES]), Err(NearlySingularBlock));
     }
 }

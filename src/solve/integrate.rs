@@ -68,11 +68,20 @@ pub struct IntegrationStats {
 
 /// Integrates from rest (q = q' = 0 at t = 0), calling `observe` at every sample; the observer
 /// may stop the run by returning `ControlFlow::Break`.
-pub fn integrate<F>(
+pub fn integrate<F>(system: &LinearSystem, motion: &HubMotion, grid: TimeGrid, scheme: Newmark, observe: F) -> Result<IntegrationStats, Singular>
+where
+    F: FnMut(&Sample) -> ControlFlow<()>,
+{
+    integrate_from(system, motion, grid, scheme, &vec![0.0; system.order()], observe)
+}
+
+/// Integrates from the displacement `q0` at rest (q' = 0 at t = 0), as [`integrate`].
+pub fn integrate_from<F>(
     system: &LinearSystem,
     motion: &HubMotion,
     grid: TimeGrid,
     scheme: Newmark,
+    q0: &[f64],
     mut observe: F,
 ) -> Result<IntegrationStats, Singular>
 where
@@ -81,15 +90,21 @@ where
     let n = system.order();
     let Newmark { beta, gamma } = scheme;
     let dt = grid.dt;
-    let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut q, mut v, mut a) = (q0.to_vec(), vec![0.0; n], vec![0.0; n]);
     let (mut w, mut rhs) = (vec![0.0; n], vec![0.0; n]);
     let beta_dt2 = beta * dt * dt;
     let mut kernel = Kernel::new(system, motion.active_loads(), beta_dt2, gamma * dt);
     let mut stats = IntegrationStats::default();
 
-    // Initial acceleration from M a0 = f(0) (q0 = v0 = 0).
+    // Initial acceleration from M a0 = f(0) - K(0) q0 (v0 = 0).
     let state0 = motion.state(0.0);
     system.load(&state0.c, &mut a);
+    if q0.iter().any(|x| *x != 0.0) {
+        let mut k0 = system.stiffness.clone();
+        system.effective_stiffness(&state0.c, &mut k0);
+        k0.axpy(state0.c[LoadTerm::SpinAcceleration], &system.gyroscopic);
+        k0.mul_add(-1.0, q0, &mut a);
+    }
     if a.iter().any(|x| *x != 0.0) {
         let mut m_lu = TreeLu::new(&system.mass);
         m_lu.factor(&system.mass)?;
@@ -195,13 +210,19 @@ struct BandParts {
     effective: Affine,
     mass: BandMatrix,
     gyroscopic: BandMatrix,
+    damping: Option<BandMatrix>,
 }
 
 impl Kernel {
     fn new(system: &LinearSystem, active: PerTerm<bool>, beta_dt2: f64, gamma_dt: f64) -> Kernel {
-        let parts = BandParts { effective: Affine::effective(system, active, beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone() };
+        let parts = BandParts {
+            effective: Affine::effective(system, active, beta_dt2, gamma_dt),
+            mass: system.mass.clone(),
+            gyroscopic: system.gyroscopic.clone(),
+            damping: system.damping.clone(),
+        };
         let terms: Vec<&BandMatrix> = parts.effective.terms.iter().map(|(_, s)| s).collect();
-        match BlockNewmark::new(&parts.mass, &parts.gyroscopic, &parts.effective.constant, &terms) {
+        match BlockNewmark::new(&parts.mass, &parts.gyroscopic, parts.damping.as_ref(), &parts.effective.constant, &terms) {
             Some(kernel) => Kernel::Block {
                 kernel: Box::new(kernel),
                 scalars: parts.effective.terms.iter().map(|(x, _)| *x).collect(),
@@ -236,7 +257,12 @@ impl Kernel {
                 if kernel.factor(&y[..scalars.len()], states.map(|s| 2.0 * s.omega)).is_ok() {
                     return Ok(());
                 }
-                let parts = BandParts { effective: parts.effective.map(|m| m.clone()), mass: parts.mass.clone(), gyroscopic: parts.gyroscopic.clone() };
+                let parts = BandParts {
+                    effective: parts.effective.map(|m| m.clone()),
+                    mass: parts.mass.clone(),
+                    gyroscopic: parts.gyroscopic.clone(),
+                    damping: parts.damping.clone(),
+                };
                 let mut band = Kernel::band(parts);
                 band.update(states)?;
                 *fallback = Some(Box::new(band));
@@ -250,8 +276,8 @@ impl Kernel {
         }
     }
 
-    /// `rhs <- S(t)^-1 (rhs + M q + C(t) w)`, `C = 2 omega G`, at the state in `lane` of the
-    /// batch last set.
+    /// `rhs <- S(t)^-1 (rhs + M q + C(t) w)`, `C = C_d + 2 omega G`, at the state in `lane` of
+    /// the batch last set.
     fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) -> Result<(), Singular> {
         match self {
             Kernel::Block { fallback: Some(band), .. } => band.solve(lane, q, w, rhs),
@@ -267,6 +293,9 @@ impl Kernel {
                 }
                 parts.mass.mul_add(1.0, q, rhs);
                 parts.gyroscopic.mul_add(2.0 * state.omega, w, rhs);
+                if let Some(c) = &parts.damping {
+                    c.mul_add(1.0, w, rhs);
+                }
                 lu.solve_in_place(rhs);
                 Ok(())
             }
@@ -307,10 +336,13 @@ impl<T> Affine<T> {
 }
 
 impl Affine {
-    /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, `C = 2 omega G`: the Newmark matrix.
+    /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, `C = C_d + 2 omega G`: the Newmark matrix.
     fn effective(system: &LinearSystem, active: PerTerm<bool>, beta_dt2: f64, gamma_dt: f64) -> Affine {
         let mut constant = system.mass.clone();
         constant.axpy(beta_dt2, &system.stiffness);
+        if let Some(c) = &system.damping {
+            constant.axpy(gamma_dt, c);
+        }
         let mut s = Self::from_stiffness(system, active, beta_dt2, constant);
         if active[LoadTerm::SpinSquared] {
             let mut g = system.gyroscopic.clone();
@@ -367,8 +399,8 @@ mod tests {
         let f0 = 3.0;
         let loads = PerTerm([vec![0.0], vec![0.0], vec![0.0], vec![f0]]);
         // K - omega^2 M = w^2 with omega = 1.
-        let system = LinearSystem { mass: m, centrifugal: None, gyroscopic: zero, stiffness: k, geometric: None, loads };
-        let motion = HubMotion { spin: Spin::Constant { omega_s: 1.0 }, translation: None };
+        let system = LinearSystem { mass: m, centrifugal: None, gyroscopic: zero, stiffness: k, geometric: None, loads, damping: None };
+        let motion = HubMotion::new(Spin::Constant { omega_s: 1.0 }, None);
         let mut errors = vec![];
         for dt in [0.01, 0.005] {
             let grid = TimeGrid { dt, steps: (5.0 / dt) as usize, sample_every: 1 };
@@ -405,6 +437,7 @@ mod tests {
             stiffness: BandMatrix::from_dense(&stiffness),
             geometric: None,
             loads: PerTerm::from_fn(|_| vec![0.0; n]),
+            damping: None,
         };
         let (beta_dt2, gamma_dt) = (0.25, 0.5);
         let mut kernel = Kernel::new(&system, PerTerm([false, false, false, true]), beta_dt2, gamma_dt);
@@ -448,10 +481,10 @@ mod tests {
         use crate::motion::HubTranslation;
         let system = right_angle_system();
         let n = system.order();
-        let motion = HubMotion { spin: Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, translation: Some(HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 }) };
+        let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, Some(HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 }));
         let (beta_dt2, gamma_dt) = (0.25e-4, 0.5e-2);
         let mut block = Kernel::new(&system, motion.active_loads(), beta_dt2, gamma_dt);
-        let parts = BandParts { effective: Affine::effective(&system, motion.active_loads(), beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone() };
+        let parts = BandParts { effective: Affine::effective(&system, motion.active_loads(), beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone(), damping: None };
         let mut band = Kernel::band(parts);
         assert!(matches!(block, Kernel::Block { fallback: None, .. }));
         let states: [MotionState; LANES] = std::array::from_fn(|l| motion.state(1.0 + 3.0 * l as f64));
@@ -479,8 +512,8 @@ mod tests {
         let system = right_angle_system();
         let grid = TimeGrid { dt: 1e-3, steps: 250, sample_every: 10 };
         let count = |motion: &HubMotion| integrate(&system, motion, grid, Newmark::AVERAGE_ACCELERATION, |_| ControlFlow::Continue(())).unwrap().factorisations;
-        assert_eq!(count(&HubMotion { spin: Spin::Constant { omega_s: 2.0 }, translation: None }), 1);
-        let spin_up = HubMotion { spin: Spin::SpinUp { omega_s: 2.0, t_s: 0.2 }, translation: None };
+        assert_eq!(count(&HubMotion::new(Spin::Constant { omega_s: 2.0 }, None)), 1);
+        let spin_up = HubMotion::new(Spin::SpinUp { omega_s: 2.0, t_s: 0.2 }, None);
         let mut distinct: Vec<MotionState> = Vec::new();
         for step in 1..=grid.steps {
             let state = spin_up.state(step as f64 * grid.dt);

@@ -19,7 +19,6 @@
 use std::time::Instant;
 
 use crate::assembly::LinearSystem;
-use crate::linalg::BandLu;
 use crate::motion::{LoadTerm, PerTerm};
 use crate::recovery::{OutputPoints, Recovery};
 use crate::reduction::modal_basis;
@@ -59,32 +58,29 @@ pub struct Plan {
     pub planning_s: f64,
 }
 
-/// The coefficients c = (a_A1, a_A2, omega', omega^2) at their largest over the motion.
+/// The coefficients c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2) at their largest over the run:
+/// each the value of largest magnitude among 400 evenly spaced instants and the spin's peaks.
 fn peak_load(s: &Scenario) -> PerTerm<f64> {
+    const INSTANTS: usize = 400;
+    let mut peak = PerTerm([0.0_f64; 4]);
+    for k in 0..=INSTANTS {
+        let c = s.motion.state(s.simulation.t_end * k as f64 / INSTANTS as f64).c;
+        for j in LoadTerm::ALL {
+            if c[j].abs() > peak[j].abs() {
+                peak[j] = c[j];
+            }
+        }
+    }
     let w = s.motion.spin.peak_rate();
-    let w_dot = match s.motion.spin {
-        crate::motion::Spin::SpinUp { omega_s, t_s } => 2.0 * omega_s.abs() / t_s,
-        _ => 0.0,
-    };
-    let a = match s.motion.translation {
-        Some(crate::motion::HubTranslation::Ramp { velocity, t_s }) => [2.0 * velocity[0] / t_s, 2.0 * velocity[1] / t_s],
-        Some(crate::motion::HubTranslation::Accelerating { acceleration }) => acceleration,
-        None => [0.0, 0.0],
-    };
-    PerTerm([a[0], a[1], w_dot, w * w])
+    peak[LoadTerm::SpinSquared] = w * w;
+    peak[LoadTerm::SpinAcceleration] = peak[LoadTerm::SpinAcceleration].signum() * s.motion.spin.peak_acceleration();
+    peak
 }
 
 /// Static beam-end deflections `[v, u, ...]` under the load coefficients `c` (linear recovery),
 /// or None when the stiffness is singular.
 fn static_deflection(structure: &Structure, system: &LinearSystem, c: &PerTerm<f64>) -> Option<Vec<f64>> {
-    let mut k = system.stiffness.clone();
-    system.effective_stiffness(c, &mut k);
-    k.axpy(c[LoadTerm::SpinAcceleration], &system.gyroscopic);
-    let mut lu = BandLu::new(&k);
-    lu.factor(&k).ok()?;
-    let mut q = vec![0.0; system.order()];
-    system.load(c, &mut q);
-    lu.solve_in_place(&mut q);
+    let (q, _) = crate::statics::equilibrium(system, c, crate::statics::StaticModel::Stiffened).ok()?;
     let points = OutputPoints::beam_ends(structure, Recovery::Linear);
     let mut out = vec![0.0; points.width()];
     points.recover(&q, &mut out);
@@ -314,7 +310,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         for k in 0..4 {
             let step = dt.min(2e-3) / f64::powi(2.0, k);
             let Ok(candidate) = mesh.with_dt(step, "simulation.dt") else { continue };
-            let nonlinear = simulate_nonlinear(&candidate, &Structure::new(&candidate.layout), &mut |_| {});
+            let nonlinear = simulate_nonlinear(&candidate, &FullModel::build(&candidate)?, &mut |_| {});
             if nonlinear.status == Status::Ok {
                 let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
                 linear_divergence = linear_divergence.or_else(|| divergence(&linear));

@@ -12,7 +12,8 @@ use crate::recovery::{OutputPoints, Recovery};
 use crate::reduction::{modal_basis, project};
 use crate::scenario::{ModelKind, Scenario, ScenarioError};
 use crate::simulation::{max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status};
-use crate::statics::{steady_spin, StaticDeflection, StaticModel};
+use crate::motion::PerTerm;
+use crate::statics::{steady, StaticDeflection, StaticModel};
 use crate::motion::{HubTranslation, Spin};
 use crate::vibration::{critical_hub_acceleration, critical_speed, spectrum, Spectrum};
 
@@ -200,14 +201,23 @@ pub fn stiffening(scenario: &Scenario) -> Result<StiffeningStudy, SimulationErro
     })
 }
 
-/// The three steady-spin statics of a scenario at `omega` (rad/s).
+/// The three statics of a scenario at the steady spin `omega` (rad/s), hub point fixed, under
+/// the scenario's gravity as it acts in the hub frame at t = 0.
 pub fn steady_spin_study(scenario: &Scenario, omega: f64) -> Result<Vec<StaticDeflection>, SimulationError> {
     let full = FullModel::build(&scenario.with_stiffening(true))?;
     let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
+    let g = static_gravity(scenario);
     StaticModel::ALL
         .iter()
-        .map(|&m| steady_spin(&full.system, &points, omega, m).map_err(SimulationError::Stiffness))
+        .map(|&m| steady(&full.system, &points, &PerTerm([-g[0], -g[1], 0.0, omega * omega]), m).map_err(SimulationError::Stiffness))
         .collect()
+}
+
+/// Gravity in hub components at t = 0, m/s^2: what a static analysis holds constant.
+pub fn static_gravity(scenario: &Scenario) -> [f64; 2] {
+    let g = scenario.motion.gravity;
+    let (s, c) = scenario.motion.spin.angle(0.0).sin_cos();
+    [c * g[0] + s * g[1], -s * g[0] + c * g[1]]
 }
 
 /// One level of a convergence study.
@@ -298,10 +308,16 @@ pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Cam
     let full = FullModel::build(&scenario.with_stiffening(true))?;
     let (stiff, note) = spectral_system(&full)?;
     let plain = LinearSystem { geometric: None, ..stiff.clone() };
-    // A constant hub acceleration is steady in the hub frame only when the hub does not spin.
-    let hub_acceleration = match (scenario.motion.translation, scenario.motion.spin) {
-        (Some(HubTranslation::Accelerating { acceleration }), Spin::None) => acceleration,
-        _ => [0.0, 0.0],
+    // A constant hub acceleration, and gravity, are steady in the hub frame only when the hub
+    // does not spin; they enter as `a_A - g`.
+    let steady_translation = matches!(&scenario.motion.translation, None | Some(HubTranslation::Accelerating { .. }));
+    let (hub_acceleration, note) = match (&scenario.motion.spin, steady_translation) {
+        (Spin::None, true) => (scenario.motion.apparent_acceleration(0.0), note),
+        _ if scenario.motion.gravity != [0.0, 0.0] => {
+            let left_out = "gravity turns in the frame of a spinning hub, so the spectra leave it out";
+            ([0.0, 0.0], Some(note.map_or(left_out.to_owned(), |n| format!("{n}; {left_out}"))))
+        }
+        _ => ([0.0, 0.0], note),
     };
     let sweep = |system: &LinearSystem| -> Result<Vec<Spectrum>, EigenError> {
         omegas.iter().map(|&w| spectrum(system, w, hub_acceleration, count)).collect()
@@ -376,8 +392,7 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
         Err(_) => base.with_mesh(ref_elements),
     };
     let start = Instant::now();
-    let structure = crate::structure::Structure::new(&reference_scenario.layout);
-    let reference = crate::simulation::simulate_nonlinear(&reference_scenario, &structure, &mut no_progress);
+    let reference = crate::simulation::simulate_nonlinear(&reference_scenario, &FullModel::build(&reference_scenario)?, &mut no_progress);
     let reference_s = start.elapsed().as_secs_f64();
     let k = crate::report::main_point(&reference);
     let peak_m = peak_v(&reference, k);

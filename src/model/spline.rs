@@ -1,0 +1,190 @@
+//! The C2 cubic interpolating spline through a table of samples, with its derivatives and its
+//! integral: how a measured or designed motion (`profile = "table"`) becomes the smooth motion
+//! state the models need.
+
+/// `s(t)`: cubic on each interval `[t_i, t_i+1]`, through every sample, with continuous first
+/// and second derivatives, and "not-a-knot" ends (the third derivative is also continuous at the
+/// second and the last-but-one sample, so a table of a cubic is reproduced exactly and no end
+/// condition such as `s'' = 0` is imposed on the data). On an interval of length `h`, with
+/// `A = (t_i+1 - t) / h`, `B = 1 - A` and `m_i = s''(t_i)`:
+///
+/// `s = A y_i + B y_i+1 + ((A^3 - A) m_i + (B^3 - B) m_i+1) h^2 / 6`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CubicSpline {
+    t: Vec<f64>,
+    y: Vec<f64>,
+    /// `s''` at each sample.
+    m: Vec<f64>,
+    /// `integral of s from t_0 to t_i`.
+    integral: Vec<f64>,
+}
+
+/// The fewest samples a spline is built from: four determine a not-a-knot cubic.
+pub const MIN_SAMPLES: usize = 4;
+
+impl CubicSpline {
+    /// The spline through `(t_i, y_i)`; `t` strictly increasing, at least [`MIN_SAMPLES`] samples
+    /// (the scenario checks both before).
+    pub fn new(t: Vec<f64>, y: Vec<f64>) -> CubicSpline {
+        let n = t.len();
+        assert!(n >= MIN_SAMPLES && y.len() == n, "a spline needs at least {MIN_SAMPLES} samples");
+        let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        let slope: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+        // Continuity of s' at the interior samples i = 1 .. n-2:
+        // h_i-1 m_i-1 + 2 (h_i-1 + h_i) m_i + h_i m_i+1 = 6 (slope_i - slope_i-1).
+        // Not-a-knot: m_0 = ((h_0 + h_1) m_1 - h_0 m_2) / h_1, and its mirror at the right end,
+        // eliminated from the first and last rows, leave a tridiagonal system in m_1 .. m_n-2.
+        let k = n - 2;
+        let (mut sub, mut diag, mut sup, mut rhs) = (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+        for r in 0..k {
+            let i = r + 1;
+            sub[r] = h[i - 1];
+            diag[r] = 2.0 * (h[i - 1] + h[i]);
+            sup[r] = h[i];
+            rhs[r] = 6.0 * (slope[i] - slope[i - 1]);
+        }
+        let (h0, h1) = (h[0], h[1]);
+        diag[0] += h0 * (h0 + h1) / h1;
+        sup[0] -= h0 * h0 / h1;
+        let (ha, hb) = (h[n - 3], h[n - 2]);
+        diag[k - 1] += hb * (ha + hb) / ha;
+        sub[k - 1] -= hb * hb / ha;
+        // Thomas algorithm (with n = 4 the two rows are coupled through both corrections).
+        for r in 1..k {
+            let f = sub[r] / diag[r - 1];
+            diag[r] -= f * sup[r - 1];
+            rhs[r] -= f * rhs[r - 1];
+        }
+        let mut m = vec![0.0; n];
+        m[k] = rhs[k - 1] / diag[k - 1];
+        for r in (0..k - 1).rev() {
+            m[r + 1] = (rhs[r] - sup[r] * m[r + 2]) / diag[r];
+        }
+        m[0] = ((h0 + h1) * m[1] - h0 * m[2]) / h1;
+        m[n - 1] = ((ha + hb) * m[n - 2] - hb * m[n - 3]) / ha;
+        let mut integral = vec![0.0; n];
+        for i in 0..n - 1 {
+            integral[i + 1] = integral[i] + h[i] * (y[i] + y[i + 1]) / 2.0 - h[i].powi(3) * (m[i] + m[i + 1]) / 24.0;
+        }
+        CubicSpline { t, y, m, integral }
+    }
+
+    /// The first and last sample times, s.
+    pub fn span(&self) -> (f64, f64) {
+        (self.t[0], self.t[self.t.len() - 1])
+    }
+
+    /// The sample times.
+    pub fn times(&self) -> &[f64] {
+        &self.t
+    }
+
+    /// The interval holding t (the first or last one outside the table), found by bisection, and
+    /// `(h, A, B)` there.
+    fn locate(&self, t: f64) -> (usize, f64, f64, f64) {
+        let i = self.t.partition_point(|&ti| ti <= t).clamp(1, self.t.len() - 1) - 1;
+        let h = self.t[i + 1] - self.t[i];
+        let b = (t - self.t[i]) / h;
+        (i, h, 1.0 - b, b)
+    }
+
+    /// `s(t)`.
+    pub fn value(&self, t: f64) -> f64 {
+        let (i, h, a, b) = self.locate(t);
+        a * self.y[i] + b * self.y[i + 1] + ((a * a * a - a) * self.m[i] + (b * b * b - b) * self.m[i + 1]) * h * h / 6.0
+    }
+
+    /// `s'(t) = (y_i+1 - y_i) / h - (3 A^2 - 1) h m_i / 6 + (3 B^2 - 1) h m_i+1 / 6`.
+    pub fn derivative(&self, t: f64) -> f64 {
+        let (i, h, a, b) = self.locate(t);
+        (self.y[i + 1] - self.y[i]) / h - (3.0 * a * a - 1.0) * h * self.m[i] / 6.0 + (3.0 * b * b - 1.0) * h * self.m[i + 1] / 6.0
+    }
+
+    /// `s''(t) = A m_i + B m_i+1` (continuous: piecewise linear).
+    pub fn second_derivative(&self, t: f64) -> f64 {
+        let (i, _, a, b) = self.locate(t);
+        a * self.m[i] + b * self.m[i + 1]
+    }
+
+    /// `integral of s from t_0 to t`: on the interval, `h (y_i (B - B^2/2) + y_i+1 B^2/2 +
+    /// h^2/6 (m_i ((1 - A^4)/4 - B + B^2/2) + m_i+1 (B^4/4 - B^2/2)))`.
+    pub fn integral(&self, t: f64) -> f64 {
+        let (i, h, a, b) = self.locate(t);
+        let (b2, b4) = (b * b, b * b * b * b);
+        self.integral[i]
+            + h * (self.y[i] * (b - b2 / 2.0)
+                + self.y[i + 1] * b2 / 2.0
+                + h * h / 6.0 * (self.m[i] * ((1.0 - a * a * a * a) / 4.0 - b + b2 / 2.0) + self.m[i + 1] * (b4 / 4.0 - b2 / 2.0)))
+    }
+
+    /// The largest `|s|` over the table: at the samples and at the extremes of each cubic piece
+    /// (where `s' = 0`).
+    pub fn max_abs(&self) -> f64 {
+        let mut peak = self.y.iter().fold(0.0_f64, |p, y| p.max(y.abs()));
+        for i in 0..self.t.len() - 1 {
+            // s' is quadratic in B on each piece: check its roots inside the interval.
+            let (h, y0, y1, m0, m1) = (self.t[i + 1] - self.t[i], self.y[i], self.y[i + 1], self.m[i], self.m[i + 1]);
+            // s'(B) = (y1 - y0)/h - (3 (1-B)^2 - 1) h m0/6 + (3 B^2 - 1) h m1/6 = c2 B^2 + c1 B + c0.
+            let c2 = h * (m1 - m0) / 2.0;
+            let c1 = h * m0;
+            let c0 = (y1 - y0) / h - h * m0 / 3.0 - h * m1 / 6.0;
+            let roots: Vec<f64> = if c2.abs() < 1e-300 {
+                if c1 != 0.0 { vec![-c0 / c1] } else { vec![] }
+            } else {
+                let d = c1 * c1 - 4.0 * c2 * c0;
+                if d < 0.0 { vec![] } else { vec![(-c1 + d.sqrt()) / (2.0 * c2), (-c1 - d.sqrt()) / (2.0 * c2)] }
+            };
+            for b in roots.into_iter().filter(|b| (0.0..=1.0).contains(b)) {
+                peak = peak.max(self.value(self.t[i] + b * h).abs());
+            }
+        }
+        peak
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Not-a-knot reproduces any cubic exactly, on any spacing, with its derivatives and
+    /// integral.
+    #[test]
+    fn reproduces_a_cubic() {
+        let f = |t: f64| 2.0 - t + 0.5 * t * t - 0.25 * t * t * t;
+        let t = vec![0.0, 0.3, 1.0, 1.2, 2.0, 3.5];
+        let s = CubicSpline::new(t.clone(), t.iter().map(|&x| f(x)).collect());
+        for x in [0.0, 0.1, 0.7, 1.1, 1.9, 2.5, 3.5] {
+            assert!((s.value(x) - f(x)).abs() < 1e-12, "s({x})");
+            assert!((s.derivative(x) - (-1.0 + x - 0.75 * x * x)).abs() < 1e-12, "s'({x})");
+            assert!((s.second_derivative(x) - (1.0 - 1.5 * x)).abs() < 1e-12, "s''({x})");
+            let exact = 2.0 * x - x * x / 2.0 + x * x * x / 6.0 - x.powi(4) / 16.0;
+            assert!((s.integral(x) - exact).abs() < 1e-12, "integral to {x}");
+        }
+        // Four samples are the smallest table, and determine the cubic.
+        let s4 = CubicSpline::new(vec![0.0, 1.0, 2.5, 3.0], [0.0, 1.0, 2.5, 3.0].iter().map(|&x| f(x)).collect());
+        assert!((s4.value(1.7) - f(1.7)).abs() < 1e-12);
+    }
+
+    /// On smooth data the interpolation error falls as h^4 (value) and h^2 (second derivative).
+    #[test]
+    fn converges_at_fourth_order() {
+        let error = |n: usize| {
+            let t: Vec<f64> = (0..=n).map(|i| i as f64 / n as f64 * 3.0).collect();
+            let s = CubicSpline::new(t.clone(), t.iter().map(|x| x.sin()).collect());
+            (0..=30_000).map(|k| k as f64 / 10_000.0).map(|x| (s.value(x) - x.sin()).abs()).fold(0.0, f64::max)
+        };
+        // 2^4 = 16 once the error is asymptotic; SciPy's not-a-knot CubicSpline gives the same
+        // errors here (1.94e-7 at 40 intervals, a ratio of 19.38 to 80, 17.0 from 160 to 320).
+        let ratio = error(40) / error(80);
+        assert!((error(40) - 1.940854849e-7).abs() < 1e-15, "error at 40 intervals {}", error(40));
+        assert!((16.0..20.0).contains(&ratio), "error ratio on halving h: {ratio}");
+    }
+
+    #[test]
+    fn largest_magnitude_includes_the_extremes_between_samples() {
+        let t: Vec<f64> = (0..8).map(|i| i as f64).collect();
+        let s = CubicSpline::new(t.clone(), t.iter().map(|x| (x * 0.9).sin()).collect());
+        let sampled = (0..7000).map(|k| s.value(k as f64 / 1000.0).abs()).fold(0.0, f64::max);
+        assert!((s.max_abs() - sampled).abs() < 1e-6, "{} vs {sampled}", s.max_abs());
+    }
+}

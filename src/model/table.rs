@@ -1,0 +1,129 @@
+//! `profile = "table"`: a measured or designed motion read from a CSV file and turned into
+//! splines. Columns (by header name, any order): `t` (s, from 0, strictly increasing), then
+//! `angle_deg` (deg) or `omega` (rad/s), one of them, and optionally `x` and `y` together (the
+//! inertial position of the hub point A*, m).
+
+use std::path::Path;
+use std::sync::Arc;
+
+use super::motion::{HubTranslation, Spin, SpinTable};
+use super::spline::{CubicSpline, MIN_SAMPLES};
+
+/// The motion a table describes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionTable {
+    pub spin: Spin,
+    pub translation: Option<HubTranslation>,
+    /// The last sample time, s: runs may not go beyond it.
+    pub t_last: f64,
+}
+
+/// Reads and checks the table at `path`; the error is a sentence that names the file (and the
+/// row and column of a bad cell).
+pub fn read(path: &Path) -> Result<MotionTable, String> {
+    let shown = path.display();
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| format!("cannot read {shown}: {}", reason(&e)))?;
+    let headers: Vec<String> = reader.headers().map_err(|e| format!("{shown}: {}", reason(&e)))?.iter().map(str::to_owned).collect();
+    let column = |name: &str| headers.iter().position(|h| h == name);
+    let Some(t_col) = column("t") else {
+        return Err(format!("{shown}: needs a column \"t\" (s); its header is {headers:?}"));
+    };
+    let spin_col = match (column("angle_deg"), column("omega")) {
+        (Some(c), None) | (None, Some(c)) => c,
+        (Some(_), Some(_)) => return Err(format!("{shown}: give either a column \"angle_deg\" or \"omega\", not both")),
+        (None, None) => return Err(format!("{shown}: needs a column \"angle_deg\" (deg) or \"omega\" (rad/s); its header is {headers:?}")),
+    };
+    let hub_cols = match (column("x"), column("y")) {
+        (Some(x), Some(y)) => Some([x, y]),
+        (None, None) => None,
+        _ => return Err(format!("{shown}: the hub position needs both columns \"x\" and \"y\" (m)")),
+    };
+    let wanted: Vec<usize> = [t_col, spin_col].into_iter().chain(hub_cols.into_iter().flatten()).collect();
+    let mut data: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
+    for (r, record) in reader.records().enumerate() {
+        // Row numbers as a spreadsheet shows them: the header is row 1.
+        let row = r + 2;
+        let record = record.map_err(|e| format!("{shown}: row {row}: {}", reason(&e)))?;
+        for (values, &c) in data.iter_mut().zip(&wanted) {
+            let cell = record.get(c).unwrap_or("");
+            let value = cell.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+                format!("{shown}: row {row}, column {:?}: expected a finite number, got {cell:?}", headers[c])
+            })?;
+            values.push(value);
+        }
+    }
+    let t = data[0].clone();
+    if t.len() < MIN_SAMPLES {
+        return Err(format!("{shown}: has {} rows of samples; a spline needs at least {MIN_SAMPLES}", t.len()));
+    }
+    if t[0] != 0.0 {
+        return Err(format!("{shown}: column \"t\" must start at 0 s (the start of the run), got {}", t[0]));
+    }
+    if let Some(k) = t.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(format!("{shown}: column \"t\" must increase strictly: row {} has t = {} after {}", k + 3, t[k + 1], t[k]));
+    }
+    let spline = |values: &[f64]| CubicSpline::new(t.clone(), values.to_vec());
+    let spin = if headers[spin_col] == "angle_deg" {
+        SpinTable::Angle(spline(&data[1].iter().map(|d| d.to_radians()).collect::<Vec<_>>()))
+    } else {
+        SpinTable::Rate(spline(&data[1]))
+    };
+    let translation = hub_cols.map(|_| HubTranslation::Table(Arc::new([spline(&data[2]), spline(&data[3])])));
+    Ok(MotionTable { spin: Spin::Table(Arc::new(spin)), translation, t_last: t[t.len() - 1] })
+}
+
+/// A CSV error in words, without the crate's position prefix where the message has one.
+fn reason(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::Io(io) => io.to_string(),
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => format!("has {len} cells where the header has {expected_len}"),
+        _ => e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(text: &str) -> Result<MotionTable, String> {
+        let dir = std::env::temp_dir().join(format!("flexbeam-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("t{}.csv", text.len()));
+        std::fs::write(&path, text).unwrap();
+        let result = read(&path);
+        std::fs::remove_file(&path).ok();
+        result
+    }
+
+    #[test]
+    fn reads_angle_rate_and_hub_columns() {
+        let t = table("t,angle_deg,x,y\n0,0,1,2\n1,10,1,2\n2,20,1,2\n3,30,1,2\n").unwrap();
+        assert_eq!(t.t_last, 3.0);
+        assert!((t.spin.rate(1.5) - 10f64.to_radians()).abs() < 1e-12);
+        assert!((t.spin.angle(1.5) - 15f64.to_radians()).abs() < 1e-12);
+        // The hub stands still: its position is the origin of the motion.
+        assert_eq!(t.translation.unwrap().position(2.5), [0.0, 0.0]);
+        let w = table("omega, t\n1,0\n1,1\n1,2\n1,3\n").unwrap();
+        assert!((w.spin.angle(2.0) - 2.0).abs() < 1e-12 && w.translation.is_none());
+    }
+
+    #[test]
+    fn refuses_bad_tables_with_the_reason() {
+        let cases = [
+            ("t,omega\n0,1\n1,1\n2,1\n", "at least 4"),
+            ("t,omega\n0.5,1\n1,1\n2,1\n3,1\n", "must start at 0"),
+            ("t,omega\n0,1\n1,1\n1,1\n3,1\n", "row 4 has t = 1 after 1"),
+            ("t,omega,angle_deg\n0,1,0\n1,1,0\n2,1,0\n3,1,0\n", "not both"),
+            ("t,x,y\n0,1,0\n1,1,0\n2,1,0\n3,1,0\n", "\"angle_deg\" (deg) or \"omega\""),
+            ("t,omega\n0,1\n1,nan\n2,1\n3,1\n", "row 3, column \"omega\": expected a finite number, got \"nan\""),
+            ("t,omega,x\n0,1,0\n1,1,0\n2,1,0\n3,1,0\n", "both columns \"x\" and \"y\""),
+            ("time,omega\n0,1\n1,1\n2,1\n3,1\n", "needs a column \"t\""),
+        ];
+        for (text, expected) in cases {
+            let error = table(text).unwrap_err();
+            assert!(error.contains(expected), "{text:?}: {error}");
+        }
+        let missing = read(Path::new("/nonexistent/slew.csv")).unwrap_err();
+        assert!(missing.contains("cannot read /nonexistent/slew.csv"), "{missing}");
+    }
+}
