@@ -185,7 +185,7 @@ pub fn simulate(
     let mut diverged_at = None;
     let mut recovery_s = 0.0;
     let length = full.structure.length_scale();
-    let mut instability_checked = false;
+    let mut instability_check_at = LARGE_DEFLECTION * length;
     let q0 = match scenario.initial {
         InitialState::Rest => vec![0.0; system.order()],
         InitialState::Static => {
@@ -221,10 +221,12 @@ pub fn simulate(
             diverged_at = Some(sample.t);
             return ControlFlow::Break(());
         }
-        // A deflection larger than the structure is where a statically unstable linear model
-        // has visibly run away (slow exponential growth may never reach `bound`): check once.
-        if !instability_checked && q.iter().any(|x| x.abs() > length) {
-            instability_checked = true;
+        // A deflection beyond small-deflection theory is where a statically unstable linear
+        // model has visibly started to run away (slow exponential growth, as just above a
+        // buckling load, may never reach `bound`): check there, and again each time the
+        // deflection grows tenfold.
+        if q.iter().any(|x| x.abs() > instability_check_at) {
+            instability_check_at *= 10.0;
             if !statically_stable(scenario, system, sample.t) {
                 diverged_at = Some(sample.t);
                 return ControlFlow::Break(());
@@ -370,8 +372,9 @@ fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem
         ),
         _ => format!(
             "the effective stiffness K + K_G - omega^2 M is not positive definite at t = {t} s \
-             (omega = {:.3} rad/s, hub acceleration [{:.3}, {:.3}] m/s^2): the motion loads the structure \
-             beyond its stability limit (buckling or a spin above the critical speed)",
+             (omega = {:.3} rad/s, hub acceleration less gravity [{:.3}, {:.3}] m/s^2 in the hub frame): the \
+             motion or gravity loads the structure beyond its stability limit (buckling under its own \
+             inertia or weight, or a spin above the critical speed)",
             state.omega, state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]
         ),
     }
