@@ -85,21 +85,23 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
     // (a Hamiltonian system), so each s > 0 is one divergent mode of frequency 0; damping keeps
     // one positive root per divergent mode and turns an overdamped mode into two negative ones.
     let tol = 1e-9 * scale;
-    let mut modes_found: Vec<(f64, Option<f64>)> = eigenvalues
+    // Each mode is listed where its undamped frequency puts it (|s| of a complex pair, the modal
+    // frequency of an overdamped mode, 0 for a divergent one), so the two lists stay aligned.
+    let mut modes_found: Vec<(f64, f64, Option<f64>)> = eigenvalues
         .iter()
         .filter(|z| z.im > tol || (z.im.abs() <= tol && z.re > tol))
-        .map(|z| if z.im > tol { (z.im, Some(-z.re / z.norm())) } else { (0.0, None) })
+        .map(|z| if z.im > tol { (z.norm(), z.im, Some(-z.re / z.norm())) } else { (0.0, 0.0, None) })
         .collect();
     let real = |positive: bool| eigenvalues.iter().filter(|z| z.im.abs() <= tol && (z.re > tol) == positive && z.re.abs() > tol).count();
     let overdamped = real(false).saturating_sub(real(true)) / 2;
     if overdamped > 0 {
-        let mut modal: Vec<f64> = (0..n).map(|i| if s[i] > 0.0 { c[(i, i)] / (2.0 * s[i]) } else { 0.0 }).collect();
-        modal.sort_by(|a, b| b.total_cmp(a));
-        modes_found.extend(modal.into_iter().take(overdamped).map(|zeta| (0.0, Some(zeta))));
+        let mut modal: Vec<(f64, f64)> = (0..n).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
+        modal.sort_by(|a, b| b.1.total_cmp(&a.1));
+        modes_found.extend(modal.into_iter().take(overdamped).map(|(w, zeta)| (w, 0.0, Some(zeta))));
     }
     modes_found.sort_by(|a, b| a.0.total_cmp(&b.0));
     modes_found.truncate(count);
-    let (with_coriolis, damping_ratios) = modes_found.into_iter().unzip();
+    let (with_coriolis, damping_ratios) = modes_found.into_iter().map(|(_, w, zeta)| (w, zeta)).unzip();
     Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rate })
 }
 

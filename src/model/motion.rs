@@ -374,4 +374,33 @@ mod tests {
         let v = (ramp.position(2.5 + h)[1] - ramp.position(2.5 - h)[1]) / (2.0 * h);
         assert!((v - 5.0 * (0.5 - (std::f64::consts::PI).sin() / TAU)).abs() < 1e-6);
     }
+
+    /// The slew is rest to rest: angle, rate and acceleration consistent, the rate peaking at
+    /// 2 Theta / t_s half-way, everything at rest after t_s.
+    #[test]
+    fn slew_is_rest_to_rest() {
+        let spin = Spin::Slew { angle: 1.5, t_s: 4.0 };
+        assert_eq!((spin.rate(0.0), spin.acceleration(0.0)), (0.0, 0.0));
+        assert!((spin.angle(4.0) - 1.5).abs() < 1e-15 && spin.angle(9.0) == 1.5);
+        assert!((spin.rate(2.0) - spin.peak_rate()).abs() < 1e-15 && (spin.peak_rate() - 0.75).abs() < 1e-15);
+        assert!((spin.acceleration(1.0) - spin.peak_acceleration()).abs() < 1e-12);
+        assert_eq!((spin.rate(5.0), spin.acceleration(5.0)), (0.0, 0.0));
+        for t in [0.5, 1.7, 3.9] {
+            let h = 1e-5;
+            assert!(((spin.angle(t + h) - spin.angle(t - h)) / (2.0 * h) - spin.rate(t)).abs() < 1e-9, "t={t}");
+            assert!(((spin.rate(t + h) - spin.rate(t - h)) / (2.0 * h) - spin.acceleration(t)).abs() < 1e-9, "t={t}");
+        }
+    }
+
+    /// Gravity loads the structure as the hub point accelerating by -g, turned into the hub frame.
+    #[test]
+    fn gravity_enters_as_minus_a_hub_acceleration() {
+        let mut motion = HubMotion::new(Spin::Slew { angle: std::f64::consts::FRAC_PI_2, t_s: 2.0 }, None);
+        motion.gravity = [0.0, -9.81];
+        assert_eq!(motion.state(0.0).c[LoadTerm::HubY], 9.81);
+        // Turned upright, gravity points along -a1: c = (a_A - g) in hub components = (9.81, 0).
+        let c = motion.state(3.0).c;
+        assert!((c[LoadTerm::HubX] - 9.81).abs() < 1e-12 && c[LoadTerm::HubY].abs() < 1e-12);
+        assert!(motion.active_loads()[LoadTerm::HubX]);
+    }
 }

@@ -1065,4 +1065,50 @@ omega_s = 1.0
         let e = error_of(&TREE.replace("name = \"arm\"", "name = \"arm\"\nroot = [1.0]"));
         assert!(e.contains("beam[1].root") && e.contains("two numbers"), "{e}");
     }
+
+    /// The keys of motion and environment: each rejection names its key and says why.
+    #[test]
+    fn motion_environment_and_damping_errors_name_the_key() {
+        let with = |extra: &str| format!("{MINIMAL}\n{extra}\n");
+        let slew = MINIMAL.replace("profile = \"spin-up\"\nomega_s = 6.0\n", "profile = \"slew\"\n");
+        for (text, key, says) in [
+            (with("[environment]\ngravity = [0.0]"), "environment.gravity", "two numbers"),
+            (with("[environment]\ngravity = [0.0, nan]"), "environment.gravity", "finite"),
+            (with("[damping]\nalpha = -0.1"), "damping.alpha", "must not be negative"),
+            (with("[damping]\nbeta = -1e-4"), "damping.beta", "must not be negative"),
+            (with("[damping]\nratio = 1.0"), "damping.ratio", "below 1"),
+            (with("[damping]\nratio = -0.01"), "damping.ratio", "must not be negative"),
+            (with("[damping]\nratio = 0.01\nbeta = 1e-3"), "damping.ratio", "not both"),
+            (with("[initial]\nstate = \"moving\""), "initial.state", "\"rest\" or \"static\""),
+            (slew.clone(), "motion.angle_deg", "required by profile \"slew\""),
+            (slew.replace("t_s = 15.0", "angle_deg = 90.0"), "motion.t_s", "required by profile \"slew\""),
+            (MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nangle_deg = 3.0"), "motion.angle_deg", "only used by profile \"slew\""),
+            (MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nfile = \"a.csv\""), "motion.file", "only used by profile \"table\""),
+            (MINIMAL.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"table\""), "motion.file", "is required"),
+            (MINIMAL.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"table\"\nfile = \"no_such_table.csv\""), "motion.file", "cannot read no_such_table.csv"),
+        ] {
+            let e = error_of(&text);
+            assert!(e.starts_with("test.toml: ") && e.contains(key) && e.contains(says), "{text}\n=> {e}");
+        }
+    }
+
+    /// A run may not go beyond its motion table, and the table and `[motion.hub]` cannot both
+    /// move the hub.
+    #[test]
+    fn a_table_bounds_the_run() {
+        let dir = std::env::temp_dir().join(format!("flexbeam-scenario-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("m.csv"), "t,omega,x,y\n0,0,0,0\n1,1,0,0\n2,1,0,0\n3,1,0,0\n").unwrap();
+        let file = dir.join("s.toml");
+        let text = |sim: &str, hub: &str| {
+            format!("[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 2\n[motion]\nprofile = \"table\"\nfile = \"m.csv\"\n{hub}\n[simulation]\n{sim}\n")
+        };
+        let ok = Scenario::from_toml(&text("t_end = 3.0\ndt = 1e-3", ""), &file, "s").unwrap();
+        assert!((ok.motion.spin.rate(2.0) - 1.0).abs() < 1e-12, "the spline passes through the samples");
+        let e = Scenario::from_toml(&text("t_end = 3.5\ndt = 1e-3", ""), &file, "s").unwrap_err().to_string();
+        assert!(e.contains("simulation.t_end") && e.contains("beyond the motion table, which ends at 3 s"), "{e}");
+        let e = Scenario::from_toml(&text("t_end = 3.0\ndt = 1e-3", "[motion.hub]\nacceleration = [1.0, 0.0]"), &file, "s").unwrap_err().to_string();
+        assert!(e.contains("motion.hub") && e.contains("one or the other"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

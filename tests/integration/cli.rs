@@ -106,6 +106,9 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
         ("absurd size", GOOD.replace("elements = 4", "elements = 1000000000"), "memory"),
         ("syntax", GOOD.replace("[motion]", "[motion"), "line"),
         ("missing motion", GOOD.replace("[motion]", "[motionx]"), "motion"),
+        ("missing table", GOOD.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"table\"\nfile = \"slew.csv\""), "motion.file: cannot read"),
+        ("negative damping", format!("{GOOD}\n[damping]\nbeta = -1.0\n"), "damping.beta"),
+        ("gravity of one number", format!("{GOOD}\n[environment]\ngravity = [9.81]\n"), "environment.gravity"),
     ];
     for (what, text, key) in cases {
         let file = write_scenario(dir.path(), "bad.toml", text);

@@ -3,6 +3,7 @@
 mod analytic;
 mod auto;
 mod cli;
+mod environment;
 mod common;
 mod fuzz;
 mod hard;

@@ -1,0 +1,431 @@
+//! The user's motion and environment: slews and tables, gravity, structural damping and a start
+//! from static equilibrium, each against a closed form or an independent run of the same scene.
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use flexbeam::integrate::{integrate_from, Newmark, TimeGrid};
+use flexbeam::recovery::{OutputPoints, Recovery};
+use flexbeam::reduction::modal_basis;
+use flexbeam::scenario::ModelKind::{Full, Nonlinear, Reduced};
+use flexbeam::scenario::Scenario;
+use flexbeam::simulation::{max_lateral_difference, run, FullModel, Status};
+use flexbeam::statics::StaticModel;
+
+use crate::common::*;
+
+/// Table 1: EI (N m^2) and mass per length (kg/m).
+const EI: f64 = 14_000.0;
+const RHO: f64 = 1.2;
+
+fn hard(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(name)
+}
+
+fn load(path: &Path) -> Scenario {
+    Scenario::from_file(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Largest |v| difference of point 0 over the run, relative to the peak of `b`.
+fn relative_difference(a: &flexbeam::simulation::Response, b: &flexbeam::simulation::Response) -> f64 {
+    max_lateral_difference(a, b)[0] / peak(b, 0)
+}
+
+fn sag_scenario(elements: usize, models: &str) -> String {
+    format!(
+        "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = {elements}\n[motion]\nprofile = \"none\"\n\
+         [environment]\ngravity = [0.0, -9.81]\n[initial]\nstate = \"static\"\n[output]\nrecovery = \"linear\"\n\
+         [simulation]\nt_end = 1.0\ndt = 1.0e-3\nmodels = {models}\n"
+    )
+}
+
+/// A horizontal cantilever sags by `m g L^4 / (8 EI)` under its weight (0.0657 m for 5 m of the
+/// paper's beam): the static analysis gives it to round-off (cubic elements are exact at the
+/// nodes under a uniform load), a run started there stays there, and the nonlinear model, whose
+/// weight is lumped by its linear mass field, converges to it as h^2.
+#[test]
+fn a_cantilever_sags_by_the_closed_form_and_a_static_start_stays_there() {
+    let sag = -RHO * 9.81 * 5.0_f64.powi(4) / (8.0 * EI);
+    assert!((sag + 0.0657).abs() < 5e-5);
+    let s = scenario(&sag_scenario(10, "[\"full\", \"reduced\"]"));
+    let statics = flexbeam::study::steady_spin_study(&s, 0.0).unwrap();
+    for model in &statics {
+        assert!((model.values[0] - sag).abs() < 1e-9 * sag.abs(), "{:?}: {} vs {sag}", model.model, model.values[0]);
+    }
+    let result = run(&s, &mut |_, _| {}).unwrap();
+    for kind in [Full, Reduced] {
+        let r = response(&result, kind);
+        let drift = r.lateral(0).map(|v| (v - sag).abs()).fold(0.0, f64::max);
+        // The reduced model's static start is its own equilibrium in 3 modes: 1.6e-4 off.
+        let allowed = if kind == Full { 1e-9 } else { 3e-4 };
+        assert!(drift < allowed * sag.abs(), "{kind}: {drift:e} m from the sag");
+    }
+    let nonlinear: Vec<f64> = [10, 20, 40]
+        .iter()
+        .map(|&n| {
+            let r = run(&scenario(&sag_scenario(n, "[\"nonlinear\"]")), &mut |_, _| {}).unwrap();
+            let r = response(&r, Nonlinear);
+            let v0 = r.rows[0][0];
+            let drift = r.lateral(0).map(|v| (v - v0).abs()).fold(0.0, f64::max);
+            assert!(drift < 1e-9 * sag.abs(), "nonlinear, {n} elements: a static start drifts by {drift:e} m");
+            (v0 - sag) / sag.abs()
+        })
+        .collect();
+    // Measured: 3.2e-3, 7.0e-4, 7.0e-5 of the sag: the h^2 error of the lumped weight, with the
+    // geometry's own effect (of order (v/L)^2, v/L = 1.3 %) beneath it.
+    assert!(nonlinear[2].abs() < 1.5e-4, "nonlinear sag at 40 elements off by {:.2e}", nonlinear[2]);
+    for w in nonlinear.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!(ratio > 3.5, "nonlinear sag error ratio on halving h: {ratio} ({nonlinear:?})");
+    }
+}
+
+/// At a constant spin, `initial.state = "static"` starts the right-angle structure in its steady
+/// deflection: the linear models stay at the `static` command's values to round-off, and the
+/// nonlinear model stays at its own equilibrium, which agrees with them.
+#[test]
+fn a_static_start_at_a_constant_spin_does_not_ring() {
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[[beam]]\nlength = 1.0\nangle_deg = -90.0\nelements = 2\n\
+                [motion]\nprofile = \"constant\"\nomega_s = 4.0\n[initial]\nstate = \"static\"\n\
+                [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 3\ncorrection_modes = true\n";
+    let s = scenario(text);
+    let stiffened = &flexbeam::study::steady_spin_study(&s, 4.0).unwrap()[0];
+    assert_eq!(stiffened.model, StaticModel::Stiffened);
+    let expected = stiffened.values[0];
+    assert!(expected.abs() > 1e-3, "the joint deflects sideways: {expected}");
+    let result = run(&s, &mut |_, _| {}).unwrap();
+    for kind in [Full, Reduced, Nonlinear] {
+        let r = response(&result, kind);
+        let v0 = r.rows[0][0];
+        let drift = r.lateral(0).map(|v| (v - v0).abs()).fold(0.0, f64::max);
+        let from_static = (v0 - expected).abs() / expected.abs();
+        let (start, steady) = match kind {
+            Full => (1e-12, 1e-9),
+            // Its own equilibrium in 3 modes and 2 static corrections: measured 7.4e-5 off.
+            Reduced => (1.5e-4, 1e-9),
+            // Its own equilibrium: 20 corotational elements against the linear theory. In the
+            // inertial frame the trapezoidal rule turns the structure with a phase error of order
+            // (omega dt)^2, which the clamp holds back: 2.1e-4 of the deflection here, a fourth of
+            // it at half the step (checked below).
+            Nonlinear => (2e-3, 4e-4),
+        };
+        assert!(from_static < start, "{kind}: starts {from_static:.2e} away from the static deflection");
+        assert!(drift < steady * expected.abs(), "{kind}: drifts by {drift:e} m from a static start");
+    }
+    let drift = |dt: &str| {
+        let r = run_scenario(&text.replace("dt = 1.0e-3", dt).replace("\"full\", \"reduced\", ", ""));
+        let r = response(&r, Nonlinear);
+        r.lateral(0).map(|v| (v - r.rows[0][0]).abs()).fold(0.0, f64::max)
+    };
+    let ratio = drift("dt = 1.0e-3") / drift("dt = 5.0e-4");
+    assert!((3.6..4.4).contains(&ratio), "the nonlinear drift falls by {ratio} on halving dt, not 4");
+}
+
+fn damped_cantilever(damping: &str) -> Scenario {
+    scenario(&format!(
+        "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \"none\"\n[damping]\n{damping}\n\
+         [output]\nrecovery = \"linear\"\n[simulation]\nt_end = 20.0\ndt = 1.0e-3\n"
+    ))
+}
+
+/// The damping ratio of a free decay from its logarithmic decrement over the positive peaks of
+/// `v` (sampled every dt), from the third peak to the last.
+fn decrement_ratio(v: &[f64]) -> f64 {
+    let peaks: Vec<f64> = (1..v.len() - 1).filter(|&i| v[i] > v[i - 1] && v[i] >= v[i + 1] && v[i] > 0.0).map(|i| v[i]).collect();
+    assert!(peaks.len() >= 4, "{} peaks", peaks.len());
+    let (first, last) = (2, peaks.len() - 1);
+    let delta = (peaks[first] / peaks[last]).ln() / (last - first) as f64;
+    delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt()
+}
+
+/// Started from a mode shape, the non-rotating damped cantilever rings down in that mode alone,
+/// with `zeta_i = alpha / (2 w_i) + beta w_i / 2` measured from the logarithmic decrement; a
+/// ratio is matched at the two lowest frequencies; `modes` reports the same ratios.
+#[test]
+fn a_free_decay_has_the_rayleigh_damping_ratio() {
+    for (damping, alpha, beta) in [("alpha = 0.1\nbeta = 1.0e-3", 0.1, 1e-3), ("beta = 4.0e-4", 0.0, 4e-4)] {
+        let s = damped_cantilever(damping);
+        let full = FullModel::build(&s).unwrap();
+        let used = full.damping.unwrap().rayleigh;
+        assert_eq!((used.alpha, used.beta), (alpha, beta));
+        let basis = modal_basis(&full.system, 2).unwrap();
+        let points = OutputPoints::beam_ends(&full.structure, Recovery::Linear);
+        for mode in 0..2 {
+            let w = basis.frequencies[mode];
+            let q0: Vec<f64> = basis.shapes.column(mode).iter().copied().collect();
+            let mut tip = vec![];
+            let grid = TimeGrid { dt: 1e-3, steps: if mode == 0 { 20_000 } else { 4_000 }, sample_every: 1 };
+            integrate_from(&full.system, &s.motion, grid, Newmark::AVERAGE_ACCELERATION, &q0, |sample| {
+                let mut row = vec![0.0; 2];
+                points.recover(sample.q, &mut row);
+                tip.push(row[0]);
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+            let measured = decrement_ratio(&tip);
+            let expected = alpha / (2.0 * w) + beta * w / 2.0;
+            // The trapezoidal rule damps exactly as the continuous system to O((w dt)^2) (1e-5 in
+            // mode 1, 6e-4 in mode 2); peaks sampled every step add about as much.
+            assert!((measured - expected).abs() < 2e-3 * expected, "mode {}: zeta {measured} from the decay, {expected} from Rayleigh's formula", mode + 1);
+        }
+    }
+    let matched = FullModel::build(&damped_cantilever("ratio = 0.02")).unwrap().damping.unwrap();
+    let (zeta, [w1, w2]) = matched.matched.unwrap();
+    assert_eq!(zeta, 0.02);
+    assert!((matched.rayleigh.ratio_at(w1) - 0.02).abs() < 1e-12 && (matched.rayleigh.ratio_at(w2) - 0.02).abs() < 1e-12);
+    // w1 = 3.516 sqrt(EI / (m L^4)) for the clamped beam (1.875^2).
+    assert!((w1 / (1.875104_f64.powi(2) * (EI / (RHO * 1e4)).sqrt()) - 1.0).abs() < 1e-4, "w1 = {w1}");
+
+    // `modes` gives the same ratios (with Coriolis and damping: the first-order form).
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("damped.toml");
+    std::fs::write(&file, "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \"none\"\n[damping]\nalpha = 0.1\nbeta = 1.0e-3\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["modes", file.to_str().unwrap(), "--count", "3", "--out", dir.path().to_str().unwrap(), "-q"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut reader = csv::Reader::from_path(dir.path().join("damped/modes.csv")).unwrap();
+    let headers = reader.headers().unwrap().clone();
+    let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let mut checked = 0;
+    for record in reader.records() {
+        let record = record.unwrap();
+        if &record[col("model")] != "stiffened" {
+            continue;
+        }
+        let w: f64 = record[col("frequency_no_coriolis_rad_s")].parse().unwrap();
+        let zeta: f64 = record[col("damping_ratio")].parse().unwrap();
+        let expected = 0.1 / (2.0 * w) + 1e-3 * w / 2.0;
+        assert!((zeta - expected).abs() < 1e-6 * expected, "mode at {w} rad/s: zeta {zeta} vs {expected}");
+        // The damped frequency is w sqrt(1 - zeta^2).
+        let wd: f64 = record[col("frequency_rad_s")].parse().unwrap();
+        assert!((wd - w * (1.0 - expected * expected).sqrt()).abs() < 1e-6 * w, "damped frequency {wd}");
+        checked += 1;
+    }
+    assert_eq!(checked, 3);
+
+    // `summary.json` reports the pair used and where it came from.
+    let file = dir.path().join("ratio.toml");
+    std::fs::write(&file, "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \"spin-up\"\nomega_s = 1.0\nt_s = 1.0\n[damping]\nratio = 0.02\n[simulation]\nt_end = 0.1\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("ratio/summary.json")).unwrap()).unwrap();
+    let d = &summary["damping"];
+    assert_eq!((d["alpha_1_s"].as_f64().unwrap(), d["beta_s"].as_f64().unwrap()), (matched.rayleigh.alpha, matched.rayleigh.beta));
+    assert_eq!(d["ratio"].as_f64(), Some(0.02));
+    assert_eq!(d["matched_at_rad_s"][0].as_f64(), Some(w1));
+    assert_eq!(summary["initial_state"], "rest");
+}
+
+/// Writes a motion table next to a scenario and returns the scenario's path.
+fn table_scenario(dir: &Path, name: &str, header: &str, rows: impl Iterator<Item = String>, scene: &str) -> PathBuf {
+    let csv: Vec<String> = std::iter::once(header.to_owned()).chain(rows).collect();
+    std::fs::write(dir.join(format!("{name}.csv")), csv.join("\n") + "\n").unwrap();
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, format!("{scene}\n[motion]\nprofile = \"table\"\nfile = \"{name}.csv\"\n")).unwrap();
+    path
+}
+
+const BEAM_10: &str = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+
+/// The paper's spin-up law (eq. 30): omega and the angle at t.
+fn spin_up(t: f64) -> (f64, f64) {
+    let (w, ts, tau) = (6.0, 15.0, std::f64::consts::TAU);
+    if t < ts {
+        (w / ts * (t - ts / tau * (tau * t / ts).sin()), w / ts * (t * t / 2.0 + (ts / tau).powi(2) * ((tau * t / ts).cos() - 1.0)))
+    } else {
+        (w, w * (ts / 2.0 + t - ts))
+    }
+}
+
+/// A table of the paper's spin-up sampled every 0.05 s, by omega or by angle, reproduces the
+/// analytic run to well within 0.1 % of the peak; one sampled every 0.5 s (500 steps per sample)
+/// to 0.1 %; a table of hub positions reproduces `[motion.hub]`.
+#[test]
+fn tables_reproduce_the_analytic_motion() {
+    let analytic = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\"]"));
+    let analytic = response(&analytic, Full);
+    let dir = tempfile::tempdir().unwrap();
+    let samples = |step: f64, until: f64| (0..=(until / step).round() as usize).map(move |k| k as f64 * step);
+    let by_rate = table_scenario(dir.path(), "rate", "t,omega", samples(0.05, 30.0).map(|t| format!("{t},{:.17e}", spin_up(t).0)), BEAM_10);
+    let by_angle = table_scenario(dir.path(), "angle", "t,angle_deg", samples(0.05, 30.0).map(|t| format!("{t},{:.17e}", spin_up(t).1.to_degrees())), BEAM_10);
+    let mut errors = vec![];
+    for file in [by_rate, by_angle, hard("coarse_table.toml")] {
+        let result = run(&load(&file), &mut |_, _| {}).unwrap();
+        errors.push(relative_difference(response(&result, Full), analytic));
+    }
+    // Measured: 3.7e-10 by omega (the spline's error in omega), 8.4e-6 by angle (omega' is the
+    // spline's second derivative, one order less accurate), 7.6e-5 every 0.5 s.
+    assert!(errors[0] < 1e-9 && errors[1] < 2e-5, "0.05 s tables: {errors:?} of the peak");
+    assert!(errors[2] < 1.5e-4, "0.5 s table: {:.4} % of the peak", 100.0 * errors[2]);
+
+    // The hub ramp of [motion.hub] (velocity [3, -2] m/s in 5 s) as a table of positions.
+    let ramp = flexbeam::motion::HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 };
+    let hub_text = spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\"]")
+        .replace("t_s = 15.0\n", "t_s = 15.0\n[motion.hub]\nvelocity = [3.0, -2.0]\nt_s = 5.0\n");
+    let analytic = run_scenario(&hub_text);
+    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+    let rows = samples(0.05, 10.0).map(|t| {
+        let p = ramp.position(t);
+        format!("{t},{:.17e},{:.17e},{:.17e}", spin_up(t).0, p[0], p[1])
+    });
+    let table = run(&load(&table_scenario(dir.path(), "hub", "t,omega,x,y", rows, scene)), &mut |_, _| {}).unwrap();
+    let e = relative_difference(response(&table, Full), response(&analytic, Full));
+    // Measured 1.1e-5: the hub acceleration is the positions' second derivative.
+    assert!(e < 2.5e-5, "hub table: {:.4} % of the peak", 100.0 * e);
+}
+
+/// A table sampled a hundred times finer than the step (every 1e-5 s, 200 001 rows) gives the
+/// analytic run as well: the spline is built in O(n) and read by bisection.
+#[test]
+fn a_table_a_hundred_times_finer_than_the_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+    let law = |t: f64| {
+        let tau = std::f64::consts::TAU;
+        3.0 / 2.0 * (t - 2.0 / tau * (tau * t / 2.0).sin())
+    };
+    let file = table_scenario(dir.path(), "fine", "t,omega", (0..=200_000).map(|k| k as f64 * 1e-5).map(|t| format!("{t},{:.17e}", law(t))), scene);
+    let table = run(&load(&file), &mut |_, _| {}).unwrap();
+    let analytic = run_scenario(&(scene.to_owned() + "\n[motion]\nprofile = \"spin-up\"\nomega_s = 3.0\nt_s = 2.0\n"));
+    let e = relative_difference(response(&table, Full), response(&analytic, Full));
+    // Measured 2.6e-12: round-off.
+    assert!(e < 1e-10, "a table every 1e-5 s: {e:e} of the peak");
+}
+
+/// A bang-bang slew table (the angular acceleration jumps at 0, 1 and 2 s) does not make the
+/// spline ring: its omega stays within the table's range, is back at rest within 2 % of the peak
+/// rate 0.2 s after the end of the slew, and the response is that of the same table sampled
+/// ten times finer, to the difference the smoothing of the jumps makes.
+#[test]
+fn a_bang_bang_table_does_not_ring() {
+    let s = load(&hard("bang_bang_table.toml"));
+    let peak_rate = std::f64::consts::FRAC_PI_2; // a t at t = 1 s
+    for k in 0..=5000 {
+        let t = k as f64 * 1e-3;
+        let w = s.motion.spin.rate(t);
+        assert!(w > -0.02 * peak_rate && w < 1.02 * peak_rate, "omega({t}) = {w}");
+        if t >= 2.2 {
+            assert!(w.abs() < 0.02 * peak_rate, "omega({t}) = {w} after the slew");
+        }
+    }
+    assert!((s.motion.spin.angle(5.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    let dir = tempfile::tempdir().unwrap();
+    let a = std::f64::consts::FRAC_PI_2;
+    let theta = |t: f64| if t <= 1.0 { a * t * t / 2.0 } else if t <= 2.0 { a - a * (2.0 - t).powi(2) / 2.0 } else { a };
+    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 5.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+    let fine = table_scenario(dir.path(), "fine", "t,angle_deg", (0..=1000).map(|k| k as f64 * 5e-3).map(|t| format!("{t},{:.17e}", theta(t).to_degrees())), scene);
+    let coarse = run(&s, &mut |_, _| {}).unwrap();
+    let fine = run(&load(&fine), &mut |_, _| {}).unwrap();
+    assert_eq!(response(&coarse, Full).status, Status::Ok);
+    let e = relative_difference(response(&coarse, Full), response(&fine, Full));
+    // Measured 4.3e-4.
+    assert!(e < 1e-3, "bang-bang: {:.3} % of the peak between the 0.05 s and 0.005 s tables", 100.0 * e);
+}
+
+/// Just below the Greenhill load `g_cr = 7.8373 EI / (m L^3)` a standing beam stays up; just
+/// above, the linear models report the instability and its cause; `modes` finds g_cr and
+/// `static` says which equilibrium is unstable.
+#[test]
+fn a_standing_beam_buckles_under_its_weight_at_the_greenhill_load() {
+    let g_cr = 7.8373 * EI / (RHO * 1000.0);
+    let below = run(&load(&hard("standing_below_greenhill.toml")), &mut |_, _| {}).unwrap();
+    for r in &below.responses {
+        assert_eq!(r.status, Status::Ok, "{}", r.model);
+        assert!(peak(r, 0) < 0.2, "{}: {} m", r.model, peak(r, 0));
+    }
+    let above = run(&load(&hard("standing_above_greenhill.toml")), &mut |_, _| {}).unwrap();
+    for r in &above.responses {
+        let Status::Diverged { cause, .. } = &r.status else { panic!("{} stayed bounded above the Greenhill load", r.model) };
+        assert!(cause.contains("not positive definite") && cause.contains("gravity"), "{cause}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for (file, stable) in [("standing_below_greenhill.toml", true), ("standing_above_greenhill.toml", false)] {
+        let path = hard(file);
+        let out = dir.path().to_str().unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["modes", path.to_str().unwrap(), "--count", "1", "--out", out]).output().unwrap();
+        let md = String::from_utf8_lossy(&o.stdout).into_owned();
+        let stated: f64 = md.split("along it (buckling under the structure's own inertia) is ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        assert!((stated - g_cr).abs() < 1e-3 * g_cr, "critical gravity {stated} vs {g_cr}");
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["static", path.to_str().unwrap(), "--out", out]).output().unwrap();
+        assert_eq!(o.status.code(), Some(0));
+        let name = file.trim_end_matches(".toml");
+        let csv = std::fs::read_to_string(dir.path().join(name).join("static.csv")).unwrap();
+        let row = csv.lines().find(|l| l.starts_with("stiffened,")).unwrap();
+        assert_eq!(row.split(',').nth(3).unwrap(), stable.to_string(), "{file}: {row}");
+    }
+}
+
+/// Damping of one and three times critical in the first mode: `modes` gives those ratios, and the
+/// lag of the spin-up creeps back to zero without swinging through it.
+#[test]
+fn critical_and_overcritical_damping_creep_back() {
+    for (file, zeta) in [("critical_damping.toml", 1.0), ("overcritical_damping.toml", 3.0)] {
+        let s = load(&hard(file));
+        let result = run(&s, &mut |_, _| {}).unwrap();
+        for r in &result.responses {
+            assert_eq!(r.status, Status::Ok, "{file}: {}", r.model);
+            let v: Vec<f64> = r.lateral(0).collect();
+            let p = peak(r, 0);
+            let overshoot = v.iter().map(|x| x.max(0.0)).fold(0.0, f64::max);
+            assert!(overshoot < 0.01 * p, "{file}, {}: swings through zero by {overshoot} of a peak {p}", r.model);
+        }
+        let full = FullModel::build(&s).unwrap();
+        let spectrum = flexbeam::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 2).unwrap();
+        let first = spectrum.damping_ratios[0].unwrap();
+        assert!((first - zeta).abs() < 1e-3 * zeta, "{file}: first-mode ratio {first}");
+        if zeta > 1.0 {
+            assert_eq!(spectrum.with_coriolis[0], 0.0, "an overdamped mode does not oscillate");
+        }
+    }
+}
+
+/// With damping the nonlinear model and the linear ones agree at small deflections as closely as
+/// without: the paper's spin-up to 6 rad/s, undamped and with 2 % damping.
+#[test]
+fn the_damped_nonlinear_model_agrees_with_the_linear_ones() {
+    let base = spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]");
+    let undamped = run_scenario(&base);
+    let damped = run_scenario(&format!("{base}\n[damping]\nratio = 0.02\n"));
+    let e0 = relative_difference(response(&undamped, Full), response(&undamped, Nonlinear));
+    let e1 = relative_difference(response(&damped, Full), response(&damped, Nonlinear));
+    // Measured: 1.013e-3 undamped, 1.002e-3 damped.
+    assert!(e1 < 1.2 * e0 && e0 < 2e-3, "damped {e1:e} vs undamped {e0:e}");
+    // And damping does something: the late oscillation about the steady deflection shrinks.
+    let late = |r: &flexbeam::simulation::Response| {
+        let v: Vec<f64> = r.lateral(0).skip(2000).collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        v.iter().map(|x| (x - mean).abs()).fold(0.0, f64::max)
+    };
+    for kind in [Full, Nonlinear] {
+        assert!(late(response(&damped, kind)) < 0.5 * late(response(&undamped, kind)), "{kind}: damping did not damp");
+    }
+}
+
+/// The shipped robot-arm slew under gravity: every model runs, the nonlinear one agrees with the
+/// linear ones, and the link ends at rest upright, its weight compressing it.
+#[test]
+fn the_robot_arm_slews_and_settles_upright() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/robot_arm_slew.toml");
+    let result = run(&load(&path), &mut |_, _| {}).unwrap();
+    let full = response(&result, Full);
+    for r in &result.responses {
+        assert_eq!(r.status, Status::Ok, "{}", r.model);
+    }
+    let e = relative_difference(response(&result, Nonlinear), full);
+    let r = relative_difference(response(&result, Reduced), full);
+    // Measured: 1.4e-3 and 3.8e-9 (3 modes with static corrections for gravity's two directions
+    // and the spin terms).
+    assert!(e < 3e-3 && r < 1e-8, "nonlinear {e:e}, reduced {r:e} of the peak");
+    // Upright at the end the weight is axial: the link rings down about v = 0 (2 % damping at
+    // w1 = 9.9 rad/s: a factor e^-0.2 per second), no sag left.
+    let window: Vec<f64> = full.times.iter().zip(full.lateral(0)).filter(|(t, _)| **t >= 5.0).map(|(_, v)| v).collect();
+    let middle = (window.iter().fold(f64::MIN, |m, v| m.max(*v)) + window.iter().fold(f64::MAX, |m, v| m.min(*v))) / 2.0;
+    // Horizontal, the link and payload sag by m g L^4 / (8 EI) + P L^3 / (3 EI) = 0.124 m.
+    let sag = RHO * 9.81 * 5.0_f64.powi(4) / (8.0 * EI) + 2.0 * 9.81 * 125.0 / (3.0 * EI);
+    assert!(middle.abs() < 0.05 * sag, "upright, the link swings about {middle} m, not 0"); 
+    let amplitude = |t0: f64, t1: f64| {
+        full.times.iter().zip(full.lateral(0)).filter(|(t, _)| **t >= t0 && **t <= t1).map(|(_, v)| v.abs()).fold(0.0, f64::max)
+    };
+    let decay = amplitude(5.0, 6.0) / amplitude(3.0, 4.0);
+    assert!(decay < (-0.02 * 9.0 * 1.5_f64).exp(), "amplitude ratio over 2 s: {decay}");
+}
