@@ -7,7 +7,8 @@ this script refreshes the timings beside them.
     cargo build --release && python3 bench/readme.py      # from anywhere; about a minute
 
 Blocks: run-example (`flexbeam run scenarios/right_angle.toml`), table2 (`compare
-full-vs-reduced`), accuracy (`compare accuracy scenarios/straight_10m.toml`), auto-table
+full-vs-reduced`), accuracy (`compare accuracy scenarios/straight_10m.toml`), accuracy-damped
+(`compare accuracy scenarios/abrupt_start_damped.toml`), auto-table
 (bench/auto_table.py). It also rewrites results/ with the commands of README's "Results".
 """
 import datetime
@@ -43,6 +44,7 @@ def main():
     flexbeam("modes", "scenarios/right_angle.toml", "--sweep", "0:10:0.25", "--count", "3", "--out", results, "-q")
     flexbeam("compare", "elements", "scenarios/straight_10m.toml", "--out", results, "-q")
     flexbeam("compare", "accuracy", "scenarios/straight_10m.toml", "--out", results, "-q")
+    flexbeam("compare", "accuracy", "scenarios/abrupt_start_damped.toml", "--out", results, "-q")
     flexbeam("run", "scenarios/tree_T.toml", "--plot", "--out", results, "-q")
     auto = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "auto_table.py")], check=True, capture_output=True, text=True).stdout
 
@@ -54,6 +56,8 @@ def main():
         text = replace_block(text, "table2", f.read(), "results/table2.md")
     with open(os.path.join(results, "straight_10m", "accuracy.md")) as f:
         text = replace_block(text, "accuracy", f.read(), "results/straight_10m/accuracy.md")
+    with open(os.path.join(results, "abrupt_start_damped", "accuracy.md")) as f:
+        text = replace_block(text, "accuracy-damped", f.read(), "results/abrupt_start_damped/accuracy.md")
     text = replace_block(text, "auto-table", auto, "bench/auto_table.py")
     with open(path, "w") as f:
         f.write(text)

@@ -10,7 +10,8 @@
 //! (f) the eigenvalues of the Coriolis first-order form of `modes` (a general real matrix of
 //!     order 600, a 100-element beam at 6 rad/s): faer's against nalgebra's, side by side;
 //! (e) a three-armed tree of 22 elements (a 6 m arm of 10, two 3 m branches of 6 at +-90 deg)
-//!     against the 22-element chain of (b), full model, integration only: the tree kernel's cost.
+//!     against the 22-element chain of (b), full model, integration only: the tree kernel's cost;
+//! (g) (a) and (b)'s time loops with 1 % damping, and with damping and gravity: what each costs.
 
 use std::hint::black_box;
 use std::ops::ControlFlow;
@@ -77,6 +78,19 @@ fn full_right_angle(c: &mut Criterion) {
     group.finish();
 }
 
+/// (g) The time loops of (a) and (b) with 1 % damping (`C_d = alpha M + beta K` in S and on the
+/// right-hand side), against the undamped rows of the same run; then with gravity too, which in
+/// a spinning hub frame turns: two more time-varying terms `c_1 K_G1 + c_2 K_G2` in S(t).
+fn damped(c: &mut Criterion) {
+    for (group, environment) in [("g_damped", "[damping]\nratio = 0.01\n"), ("g_damped_gravity", "[damping]\nratio = 0.01\n[environment]\ngravity = [0.0, -9.81]\n")] {
+        let motion = format!("{SPIN_UP}{environment}");
+        let reduced = scenario_with_motion(&[(10.0, 0.0, 20)], &motion, "models = [\"reduced\"]\nmodes = 3");
+        integration_only(c, &format!("{group}/reduced_3_modes_30s_integration"), &reduced, true);
+        let full = scenario_with_motion(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], &motion, "models = [\"full\"]");
+        integration_only(c, &format!("{group}/full_right_angle_20_2_integration"), &full, false);
+    }
+}
+
 fn full_scaling(c: &mut Criterion) {
     let mut group = c.benchmark_group("c_full_1000_spin_up_steps");
     group.sample_size(10);
@@ -136,6 +150,6 @@ fn coriolis_eigenvalues(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues);
+criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues);
 criterion_main!(benches);
 

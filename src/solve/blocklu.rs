@@ -260,6 +260,9 @@ pub struct BlockNewmark {
     gyroscopic: Vec<BlockRow>,
     /// The structural damping C_d, when there is one.
     damping: Option<Vec<BlockRow>>,
+    /// With damping: `C_d + c G` for each lane's state (one row set per lane, contiguous), formed
+    /// when a batch is factored so that the sweep multiplies w once, as without damping.
+    velocity: [Vec<BlockRow>; LANES],
     /// `S_0` and the `S_k`.
     effective: Vec<BlockRow>,
     effective_terms: Vec<Vec<BlockRow>>,
@@ -291,6 +294,7 @@ impl BlockNewmark {
             mass: block_rows(mass, &parents, 1.0),
             gyroscopic: block_rows(gyroscopic, &parents, 0.0),
             damping: damping.map(|c| block_rows(c, &parents, 0.0)),
+            velocity: std::array::from_fn(|_| if damping.is_some() { vec![[[0.0; 9]; 3]; nodes] } else { vec![] }),
             effective: block_rows(effective, &parents, 1.0),
             effective_terms: effective_terms.iter().map(|k| block_rows(k, &parents, 0.0)).collect(),
             y: vec![Lanes::splat(0.0); effective_terms.len()],
@@ -309,6 +313,13 @@ impl BlockNewmark {
             *slot = Lanes(*lanes);
         }
         self.c = c;
+        if let Some(damping) = &self.damping {
+            for (rows, c) in self.velocity.iter_mut().zip(c) {
+                for ((v, d), g) in rows.iter_mut().zip(damping).zip(&self.gyroscopic) {
+                    *v = std::array::from_fn(|b| std::array::from_fn(|e| d[b][e] + c * g[b][e]));
+                }
+            }
+        }
         factor_lanes(self)
     }
 
@@ -420,21 +431,20 @@ fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f6
         r
     };
     let to_parent = |i: usize| mul(&mass[i][2], &node(q, i)) + mul(&gyroscopic[i][2], &node(w, i)) * c;
-    match &kernel.damping {
-        None => substitute(&kernel.parents, &kernel.factors, lane, rhs, own, to_parent),
-        // The same with C_d w added, a separate instance so that undamped runs pay nothing.
-        Some(damping) => {
-            let own_damped = |i: usize, p: Option<usize>| {
-                let mut r = own(i, p) + mul(&damping[i][1], &node(w, i));
-                if let Some(p) = p {
-                    r += mul(&damping[i][0], &node(w, p));
-                }
-                r
-            };
-            let to_parent_damped = |i: usize| to_parent(i) + mul(&damping[i][2], &node(w, i));
-            substitute(&kernel.parents, &kernel.factors, lane, rhs, own_damped, to_parent_damped)
-        }
+    if kernel.damping.is_none() {
+        return substitute(&kernel.parents, &kernel.factors, lane, rhs, own, to_parent);
     }
+    // Damped: the same with the lane's `C_d + c G` in place of `c G` (as many products).
+    let velocity = &kernel.velocity[lane];
+    let own_damped = |i: usize, p: Option<usize>| {
+        let mut r = mul(&mass[i][1], &node(q, i)) + mul(&velocity[i][1], &node(w, i));
+        if let Some(p) = p {
+            r += mul(&mass[i][0], &node(q, p)) + mul(&velocity[i][0], &node(w, p));
+        }
+        r
+    };
+    let to_parent_damped = |i: usize| mul(&mass[i][2], &node(q, i)) + mul(&velocity[i][2], &node(w, i));
+    substitute(&kernel.parents, &kernel.factors, lane, rhs, own_damped, to_parent_damped)
 }
 
 /// The forward substitution, leaves first, `y_i = r_i + own(i) - sum_c (W_c y_c - to_parent(c))`,

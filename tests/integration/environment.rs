@@ -257,6 +257,7 @@ fn tables_reproduce_the_analytic_motion() {
     // spline's second derivative, one order less accurate), 7.6e-5 every 0.5 s.
     assert!(errors[0] < 1e-9 && errors[1] < 2e-5, "0.05 s tables: {errors:?} of the peak");
     assert!(errors[2] < 1.5e-4, "0.5 s table: {:.4} % of the peak", 100.0 * errors[2]);
+    readme_says(&format!("reproduces the analytic run to {:.0e} of the peak (by angle; {:.0e} by omega), every 0.5 s to {:.0e}", errors[1], errors[0], errors[2]));
 
     // The hub ramp of [motion.hub] (velocity [3, -2] m/s in 5 s) as a table of positions.
     let ramp = flexbeam::motion::HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 };
@@ -272,6 +273,7 @@ fn tables_reproduce_the_analytic_motion() {
     let e = relative_difference(response(&table, Full), response(&analytic, Full));
     // Measured 1.1e-5: the hub acceleration is the positions' second derivative.
     assert!(e < 2.5e-5, "hub table: {:.4} % of the peak", 100.0 * e);
+    readme_says(&format!("a table of hub positions reproduces `[motion.hub]` to {e:.0e}"));
 }
 
 /// A table sampled a hundred times finer than the step (every 1e-5 s, 200 001 rows) gives the
@@ -290,6 +292,7 @@ fn a_table_a_hundred_times_finer_than_the_step() {
     let e = relative_difference(response(&table, Full), response(&analytic, Full));
     // Measured 2.6e-12: round-off.
     assert!(e < 1e-10, "a table every 1e-5 s: {e:e} of the peak");
+    readme_says(&format!("to 8e-5 and {e:.0e} of the peak"));
 }
 
 /// A bang-bang slew table (the angular acceleration jumps at 0, 1 and 2 s) does not make the
@@ -320,6 +323,7 @@ fn a_bang_bang_table_does_not_ring() {
     let e = relative_difference(response(&coarse, Full), response(&fine, Full));
     // Measured 4.3e-4.
     assert!(e < 1e-3, "bang-bang: {:.3} % of the peak between the 0.05 s and 0.005 s tables", 100.0 * e);
+    readme_says(&format!("sampled ten times finer to {:.2} % of the peak", 100.0 * e));
 }
 
 /// Just below the Greenhill load `g_cr = 7.8373 EI / (m L^3)` a standing beam stays up; just
@@ -346,6 +350,7 @@ fn a_standing_beam_buckles_under_its_weight_at_the_greenhill_load() {
         let md = String::from_utf8_lossy(&o.stdout).into_owned();
         let stated: f64 = md.split("along it (buckling under the structure's own inertia) is ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
         assert!((stated - g_cr).abs() < 1e-3 * g_cr, "critical gravity {stated} vs {g_cr}");
+        readme_says(&format!("`modes` finds {stated:.3}"));
         let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["static", path.to_str().unwrap(), "--out", out]).output().unwrap();
         assert_eq!(o.status.code(), Some(0));
         let name = file.trim_end_matches(".toml");
@@ -428,4 +433,28 @@ fn the_robot_arm_slews_and_settles_upright() {
     };
     let decay = amplitude(5.0, 6.0) / amplitude(3.0, 4.0);
     assert!(decay < (-0.02 * 9.0 * 1.5_f64).exp(), "amplitude ratio over 2 s: {decay}");
+}
+
+/// The abrupt start with 1 % damping: `compare accuracy` measures the models, not phase drift.
+/// Undamped, the stiffened linear model is 31 % of the peak off the nonlinear reference (README);
+/// damped, 8.8 %, and the 20-element nonlinear model 1.3 %, below every linear model.
+#[test]
+fn a_damped_abrupt_start_measures_the_models() {
+    let out = tempfile::tempdir().unwrap();
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/abrupt_start_damped.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["compare", "accuracy", path.to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut reader = csv::Reader::from_path(out.path().join("abrupt_start_damped/accuracy.csv")).unwrap();
+    let headers = reader.headers().unwrap().clone();
+    let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+    let error = |label: &str| -> f64 {
+        let row = rows.iter().find(|r| &r[headers.iter().position(|h| h == "label").unwrap()] == label).unwrap_or_else(|| panic!("no row {label}"));
+        row[headers.iter().position(|h| h == "rel_error").unwrap()].parse().unwrap()
+    };
+    let linear = error("full, stiffened, dt = 1e-3");
+    let nonlinear = error("nonlinear, 20 el, dt = 1e-3");
+    assert!((linear - 0.0876).abs() < 0.005, "linear stiffened: {:.2} % of the peak", 100.0 * linear);
+    assert!(nonlinear < 0.02 && nonlinear < linear / 4.0, "nonlinear 20 el: {:.2} % of the peak", 100.0 * nonlinear);
+    readme_says(&format!("the linear stiffened model is {:.1} % of the peak off, the 20-element nonlinear model {:.1} %", 100.0 * linear, 100.0 * nonlinear));
+    assert_readme_block_is("accuracy-damped", &std::fs::read_to_string(out.path().join("abrupt_start_damped/accuracy.md")).unwrap());
 }
