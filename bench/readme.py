@@ -46,6 +46,7 @@ def main():
     flexbeam("compare", "accuracy", "scenarios/straight_10m.toml", "--out", results, "-q")
     flexbeam("compare", "accuracy", "scenarios/abrupt_start_damped.toml", "--out", results, "-q")
     flexbeam("run", "scenarios/tree_T.toml", "--plot", "--out", results, "-q")
+    flexbeam("run", "scenarios/robot_arm_slew.toml", "--plot", "--out", results, "-q")
     auto = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "auto_table.py")], check=True, capture_output=True, text=True).stdout
 
     path = os.path.join(ROOT, "README.md")

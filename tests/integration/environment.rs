@@ -421,6 +421,10 @@ fn the_robot_arm_slews_and_settles_upright() {
     // Measured: 1.4e-3 and 3.8e-9 (3 modes with static corrections for gravity's two directions
     // and the spin terms).
     assert!(e < 3e-3 && r < 1e-8, "nonlinear {e:e}, reduced {r:e} of the peak");
+    readme_says(&format!("the nonlinear model within {:.2} % of the full one's peak", 100.0 * e));
+    let p = peak(full, 0);
+    readme_says(&format!("lags by {p:.2} m as the slew accelerates it"));
+    readme_says(&format!("starts at its static sag ({:.3} m)", full.rows[0][0]));
     // Upright at the end the weight is axial: the link rings down about v = 0 (2 % damping at
     // w1 = 9.9 rad/s: a factor e^-0.2 per second), no sag left.
     let window: Vec<f64> = full.times.iter().zip(full.lateral(0)).filter(|(t, _)| **t >= 5.0).map(|(_, v)| v).collect();
