@@ -462,3 +462,44 @@ fn a_damped_abrupt_start_measures_the_models() {
     readme_says(&format!("the linear stiffened model is {:.1} % of the peak off, the 20-element nonlinear model {:.1} %", 100.0 * linear, 100.0 * nonlinear));
     assert_readme_block_is("accuracy-damped", &std::fs::read_to_string(out.path().join("abrupt_start_damped/accuracy.md")).unwrap());
 }
+
+/// Gravity stiffens a hanging beam and softens a standing one: with Southwell's relation the first
+/// frequency follows `w^2 = w0^2 (1 -+ g / g_cr)` (as the Greenhill cases show near g_cr: 0.98 g_cr
+/// leaves 2.0 % of w0^2). Checked at 1 g, to 1 % of the change.
+#[test]
+fn gravity_stiffens_a_hanging_beam_and_softens_a_standing_one() {
+    let g_cr = 7.8373 * EI / (RHO * 1000.0);
+    let first = |angle: f64, g: f64| {
+        let s = scenario(&format!("[[beam]]\nlength = 10.0\nangle_deg = {angle:?}\nelements = 20\n[motion]\nprofile = \"none\"\n[environment]\ngravity = [0.0, {g:?}]\n"));
+        flexbeam::study::campbell(&s, &[0.0], 1).unwrap().stiffened[0].without_coriolis[0]
+    };
+    let w0 = first(90.0, 0.0);
+    for (angle, sign) in [(-90.0, 1.0), (90.0, -1.0)] {
+        let w = first(angle, -9.81);
+        let change = (w / w0).powi(2) - 1.0;
+        let southwell = sign * 9.81 / g_cr;
+        assert!((change - southwell).abs() < 0.01 * southwell.abs(), "angle {angle}: w^2/w0^2 - 1 = {change}, Southwell {southwell}");
+    }
+}
+
+/// A table that starts at 30 deg and stays there is the structure mounted at 30 deg: under
+/// gravity, from its static sag, every model gives the same deflection in the beam's axes (the
+/// nonlinear model works in the hub frame at t = 0, whatever the angle then).
+#[test]
+fn a_table_starting_at_an_angle_is_that_mounting() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[environment]\ngravity = [0.0, -9.81]\n[initial]\nstate = \"static\"\n\
+                 [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]";
+    let table = table_scenario(dir.path(), "held", "t,angle_deg", (0..=5).map(|k| format!("{},30", k as f64 * 0.1)), scene);
+    let held = run(&load(&table), &mut |_, _| {}).unwrap();
+    let mounted = run_scenario(
+        &scene.replace("angle_deg = 0.0", "angle_deg = 30.0").replace("[environment]", "[motion]\nprofile = \"none\"\n[environment]"),
+    );
+    for kind in [Full, Nonlinear] {
+        let (a, b) = (response(&held, kind), response(&mounted, kind));
+        let sag = b.rows[0][0];
+        assert!(sag < -0.05, "{kind}: sag {sag}");
+        let e = max_lateral_difference(a, b)[0];
+        assert!(e < 1e-9 * sag.abs(), "{kind}: {e:e} m apart");
+    }
+}
