@@ -256,7 +256,7 @@ pub const EXPORT_BYTES_PER_DOF: f64 = 9.0 * 11.0 * 3.0 * 25.0 + 4.0 * 25.0;
 /// and component (`u`, `v` hub components, `phi` rotation) of DOF k, `nodes[n]` = node n's
 /// undeformed position in the hub frame, `clamped` the nodes clamped to the hub (no DOFs; node 0
 /// of a chain), `elements[e]` element e's two nodes, and `centrifugal` the translational mass M_t
-/// the spin softens (null: M_t = M, no rotary inertia).
+/// the spin softens (null: M_t = M, no rotary inertia), and `damping` C_d (null: undamped).
 pub fn matrices(structure: &crate::structure::Structure, system: &crate::assembly::LinearSystem) -> Value {
     let sparse = |m: &crate::linalg::BandMatrix| -> Value {
         let n = m.order();
@@ -287,7 +287,7 @@ pub fn matrices(structure: &crate::structure::Structure, system: &crate::assembl
     let elements: Vec<[usize; 2]> = (0..structure.elements().len()).map(|e| structure.element_nodes(e)).collect();
     json!({
         "dofs": system.order(),
-        "equation": "M q'' + 2 omega G q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M_t) q = sum_j c_j f_j, c = (a_A1, a_A2, omega', omega^2); M_t = centrifugal (M where null)",
+        "equation": "M q'' + (C_d + 2 omega G) q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M_t) q = sum_j c_j f_j, c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2); M_t = centrifugal (M where null); C_d = damping (0 where null)",
         "format": "sparse coordinate (i, j, v), 0-based",
         "dof_map": dofs,
         "nodes": nodes,
@@ -299,5 +299,6 @@ pub fn matrices(structure: &crate::structure::Structure, system: &crate::assembl
         "stiffness": sparse(&system.stiffness),
         "geometric": system.geometric.as_ref().map(|kg| kg.iter().map(sparse).collect::<Vec<_>>()),
         "loads": system.loads,
+        "damping": system.damping.as_ref().map(sparse),
     })
 }

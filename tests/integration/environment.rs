@@ -503,3 +503,29 @@ fn a_table_starting_at_an_angle_is_that_mounting() {
         assert!(e < 1e-9 * sag.abs(), "{kind}: {e:e} m apart");
     }
 }
+
+/// `export` writes the damping matrix of a damped scenario: `alpha M + beta K`, entry by entry.
+#[test]
+fn export_writes_the_damping_matrix() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("d.toml");
+    std::fs::write(&file, "[[beam]]\nlength = 2.0\nangle_deg = 0.0\nelements = 3\n[motion]\nprofile = \"none\"\n[damping]\nalpha = 0.3\nbeta = 2.0e-3\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["export", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("d/matrices.json")).unwrap()).unwrap();
+    let dense = |m: &serde_json::Value| {
+        let n = m["rows"].as_u64().unwrap() as usize;
+        let mut a = vec![vec![0.0; n]; n];
+        for k in 0..m["v"].as_array().unwrap().len() {
+            a[m["i"][k].as_u64().unwrap() as usize][m["j"][k].as_u64().unwrap() as usize] = m["v"][k].as_f64().unwrap();
+        }
+        a
+    };
+    let (c, m, k) = (dense(&json["damping"]), dense(&json["mass"]), dense(&json["stiffness"]));
+    for i in 0..c.len() {
+        for j in 0..c.len() {
+            let expected = 0.3 * m[i][j] + 2e-3 * k[i][j];
+            assert!((c[i][j] - expected).abs() <= 1e-12 * expected.abs().max(1.0), "C[{i}][{j}] = {} vs {expected}", c[i][j]);
+        }
+    }
+}
