@@ -59,6 +59,16 @@ fn scenario_text() -> impl Strategy<Value = String> {
             1 => Just("profile = \"none\"".to_owned()),
             1 => number().prop_map(|w| format!("profile = \"wobble\"\nomega_s = {w}")),
             1 => (number(), number()).prop_map(|(a, b)| format!("profile = \"none\"\n[motion.hub]\nacceleration = [{a}, {b}]")),
+            2 => (number(), number()).prop_map(|(a, t)| format!("profile = \"slew\"\nangle_deg = {a}\nt_s = {t}")),
+            1 => Just("profile = \"table\"\nfile = \"missing.csv\"".to_owned()),
+        ],
+        // The environment, damping and initial state: absent mostly, sometimes anything.
+        prop_oneof![
+            12 => Just(String::new()),
+            1 => (number(), number()).prop_map(|(x, y)| format!("[environment]\ngravity = [{x}, {y}]\n")),
+            1 => (number(), number()).prop_map(|(a, b)| format!("[damping]\nalpha = {a}\nbeta = {b}\n")),
+            1 => number().prop_map(|r| format!("[damping]\nratio = {r}\n")),
+            1 => Just("[initial]\nstate = \"static\"\n[environment]\ngravity = [0.0, -9.81]\n".to_owned()),
         ],
         prop_oneof![4 => Just("0.1"), 2 => Just("0.5"), 1 => Just("0.003"), 1 => Just("-1"), 1 => Just("nan")],
         prop_oneof![4 => Just("0.001"), 2 => Just("0.01"), 1 => Just("0.0"), 1 => Just("0.7")],
@@ -74,8 +84,8 @@ fn scenario_text() -> impl Strategy<Value = String> {
             1 => Just("bogus = 1\n"),
         ],
     )
-        .prop_map(|(beams, motion, t_end, dt, modes, extra)| {
-            format!("{}[motion]\n{motion}\n\n[simulation]\nt_end = {t_end}\ndt = {dt}\nmodes = {modes}\n{extra}", beams.concat())
+        .prop_map(|(beams, motion, environment, t_end, dt, modes, extra)| {
+            format!("{}[motion]\n{motion}\n\n{environment}[simulation]\nt_end = {t_end}\ndt = {dt}\nmodes = {modes}\n{extra}", beams.concat())
         })
 }
 
@@ -116,6 +126,9 @@ struct Valid {
     sample_every: usize,
     modes: usize,
     nonlinear: bool,
+    /// `[damping] ratio` and `[environment] gravity`, when given.
+    damping_ratio: Option<f64>,
+    gravity: Option<(f64, f64)>,
 }
 
 impl Valid {
@@ -144,6 +157,12 @@ impl Valid {
         let t_end = self.steps as f64 * Self::DT;
         let sample_dt = self.sample_every as f64 * Self::DT;
         t += &format!("[motion]\n{motion}\n\n[simulation]\nt_end = {t_end:?}\ndt = {:?}\nmodes = {}\nmodels = {models}\n\n[output]\nsample_dt = {sample_dt:?}\n", Self::DT, self.modes);
+        if let Some(ratio) = self.damping_ratio {
+            t += &format!("\n[damping]\nratio = {ratio:?}\n");
+        }
+        if let Some((x, y)) = self.gravity {
+            t += &format!("\n[environment]\ngravity = [{x:?}, {y:?}]\n");
+        }
         // A bad value for a section key replaces the generated line, or is appended to its section.
         if let Some(b) = bad.filter(|b| b.beam.is_none()) {
             let (section, key) = b.key.split_once('.').unwrap();
@@ -162,8 +181,9 @@ fn valid() -> impl Strategy<Value = Valid> {
         prop::collection::vec((0.1f64..20.0, -180.0f64..180.0, 1usize..5), 1..4),
         (0.1f64..20.0, any::<bool>(), 0.05f64..2.0),
         (1usize..400, 1usize..4, 1usize..4, prop::bool::weighted(0.15)),
+        (prop::option::weighted(0.3, 0.0f64..0.5), prop::option::weighted(0.3, (-20.0f64..20.0, -20.0f64..20.0))),
     )
-        .prop_map(|(beams, (omega, constant, t_s), (samples, sample_every, modes, nonlinear))| Valid {
+        .prop_map(|(beams, (omega, constant, t_s), (samples, sample_every, modes, nonlinear), (damping_ratio, gravity))| Valid {
             beams,
             omega,
             constant,
@@ -172,6 +192,8 @@ fn valid() -> impl Strategy<Value = Valid> {
             sample_every,
             modes,
             nonlinear,
+            damping_ratio,
+            gravity,
         })
 }
 
