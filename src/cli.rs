@@ -665,6 +665,13 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         Some(d) => emit!(out, "{}: {d}", scenario.name),
         None => emit!(out, "{}", scenario.name),
     }
+    if let Some(d) = &result.full.damping {
+        let matched = d.matched.map_or(String::new(), |(zeta, w)| format!(": damping ratio {zeta} at {:.4} and {:.4} rad/s, the two lowest frequencies at rest", w[0], w[1]));
+        emit!(out, "damping C = alpha M + beta K with alpha = {:.6e} 1/s, beta = {:.6e} s{matched}", d.rayleigh.alpha, d.rayleigh.beta);
+    }
+    if scenario.initial == crate::scenario::InitialState::Static {
+        emit!(out, "started from the static equilibrium under the loads at t = 0");
+    }
     emit!(out, 
         "{:<8} {:>6} {:>10} {:>12}  {:<9} lateral deflection v at each beam end, min / max (m)",
         "model", "DOFs", "build", "integration", "status"
