@@ -224,7 +224,8 @@ HEADLINE = [
     ("flexbeam full (dt 1e-3) / Exudyn", "flexbeam full, 20 el, dt 1e-3", "Exudyn"),
     ("flexbeam full (dt 1e-2, as accurate here) / Exudyn", "flexbeam full, 20 el, dt 1e-2", "Exudyn"),
     ("flexbeam reduced / NumPy loop on the same equations", "flexbeam reduced, 3 modes + corrections, dt 1e-2", "NumPy"),
-    ("flexbeam nonlinear (40 el) / Exudyn (16 el)", "flexbeam nonlinear, 40 el, dt 1e-3", "Exudyn"),
+    ("flexbeam nonlinear (5 el, more accurate) / Exudyn (16 el)", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn"),
+    ("flexbeam nonlinear (20 el) / Exudyn (16 el)", "flexbeam nonlinear, 20 el, dt 1e-3", "Exudyn"),
 ]
 
 
@@ -242,8 +243,8 @@ def main():
             ("flexbeam reduced, 3 modes + corrections, dt 1e-2", lambda: flexbeam(mesh(scene, 20), 1e-2, "reduced", "correction_modes = true")),
             ("flexbeam full, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "full")),
             ("flexbeam full, 20 el, dt 1e-2", lambda: flexbeam(mesh(scene, 20), 1e-2, "full")),
+            ("flexbeam nonlinear, 5 el, dt 1e-3", lambda: flexbeam(mesh(scene, 5), 1e-3, "nonlinear")),
             ("flexbeam nonlinear, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "nonlinear")),
-            ("flexbeam nonlinear, 40 el, dt 1e-3", lambda: flexbeam(mesh(scene, 40), 1e-3, "nonlinear")),
             ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(mesh(scene, 20), 1e-3)),
             ("Exudyn geometrically exact 2D beam, 16 el, dt 1e-3", lambda: exudyn_beam(mesh(scene, 16), 1e-3)),
         ]:

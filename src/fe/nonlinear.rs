@@ -7,14 +7,24 @@
 //! stretch `u_l = l_n - l_0` and the end rotations `theta_i,l = theta_i - alpha`. A linear beam in
 //! the corotated frame gives `N = EA u_l / l_0` and `(M1, M2) = EI / l_0 [[4, 2], [2, 4]] theta_l`.
 //! Large rotations live in the corotation, so the motion-induced stiffening comes out of the
-//! geometry: there is no stiffening switch. Inertia: the consistent mass of linearly interpolated
-//! translations (exact kinetic energy of that field), no rotary inertia, as in the Exudyn
-//! references. The nodal unknowns are displacements from the undeformed configuration in the
-//! inertial frame, (u_x, u_y, theta); the hub frame coincides with it at t = 0.
+//! geometry: there is no stiffening switch.
+//!
+//! Inertia ([`Inertia`]): by default that of the element's own displacement field in the
+//! corotated frame, axial linear and transverse the Hermite cubic of the local end rotations
+//! (as Le, Battini & Hjiaj 2011, Comput. Mech. 48, do for 2D corotational beams). A point at
+//! `xi = s / l_0` is at `r = p1 + xi (p2 - p1) + w(xi) n`, `w = l_0 (H2(xi) theta_1,l +
+//! H4(xi) theta_2,l)`, n the chord's normal; the kinetic energy `1/2 int rho |r'|^2 ds` is
+//! integrated exactly by four Gauss points (the field is cubic in xi), each a particle of mass
+//! `rho l_0 w_g` whose acceleration `r'' = J d'' + h(d')` (`J = dr/dd`, h its velocity-quadratic
+//! part) is exact, so the inertia force `sum m_g J^T r''` is the Lagrangian one of that field. At
+//! small deflections it is the consistent cubic mass of the linear models. The older choice, the
+//! consistent mass of linearly interpolated translations (as the Exudyn references' element),
+//! is kept as [`Inertia::Linear`] for comparison. The nodal unknowns are displacements from the
+//! undeformed configuration in the inertial frame, (u_x, u_y, theta).
 
 use std::f64::consts::PI;
 
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
 use crate::assembly::{global_matrix, scatter_matrix, scatter_vector};
 use crate::integrate::{IntegrationStats, TimeGrid};
@@ -68,21 +78,29 @@ impl Corotational {
         let alpha = dy.atan2(dx) - self.angle;
         let (t1, t2) = (wrap(d[2] - alpha), wrap(d[5] - alpha));
         let l0 = self.length;
-        let n = self.ea * (ln - l0) / l0;
+        // Shallow-arch local strain (Battini): the chord's stretch plus the mean of w'^2 / 2 over
+        // the local cubic, eps = u_l / l_0 + (2 t1^2 - t1 t2 + 2 t2^2) / 30, so the axial force
+        // also acts on the element's own bending (its geometric stiffness), not only on the chord.
+        let eps = (ln - l0) / l0 + (2.0 * t1 * t1 - t1 * t2 + 2.0 * t2 * t2) / 30.0;
+        let n = self.ea * eps;
         let k = self.ei / l0;
-        let (m1, m2) = (k * (4.0 * t1 + 2.0 * t2), k * (2.0 * t1 + 4.0 * t2));
+        let (g1, g2) = ((4.0 * t1 - t2) / 30.0, (4.0 * t2 - t1) / 30.0);
+        let (f1, f2) = (k * (4.0 * t1 + 2.0 * t2) + n * l0 * g1, k * (2.0 * t1 + 4.0 * t2) + n * l0 * g2);
         let r = Vector6::new(-c, -s, 0.0, c, s, 0.0);
         let z = Vector6::new(s, -c, 0.0, -s, c, 0.0);
         let mut b1 = -z / ln;
         b1[2] += 1.0;
         let mut b2 = -z / ln;
         b2[5] += 1.0;
-        let mut force = r * n + b1 * m1 + b2 * m2;
-        let material = (r * r.transpose()) * (self.ea / l0)
+        let mut force = r * n + b1 * f1 + b2 * f2;
+        // d eps / dd.
+        let strain = r / l0 + b1 * g1 + b2 * g2;
+        let material = (strain * strain.transpose()) * (self.ea * l0)
             + (b1 * b1.transpose() * 4.0 + (b1 * b2.transpose() + b2 * b1.transpose()) * 2.0 + b2 * b2.transpose() * 4.0) * k;
         let tangent = material
+            + (b1 * b1.transpose() * 4.0 - (b1 * b2.transpose() + b2 * b1.transpose()) + b2 * b2.transpose() * 4.0) * (n * l0 / 30.0)
             + (z * z.transpose()) * (n / ln)
-            + (r * z.transpose() + z * r.transpose()) * ((m1 + m2) / (ln * ln));
+            + (r * z.transpose() + z * r.transpose()) * ((f1 + f2) / (ln * ln));
         let damping_tangent = match damping {
             Some((beta, v)) if beta != 0.0 => {
                 let c = material * beta;
@@ -95,23 +113,125 @@ impl Corotational {
     }
 }
 
+/// 4-point Gauss-Legendre rule on [0, 1]: (abscissa, weight).
+const GAUSS_4: [(f64, f64); 4] = [
+    (0.069_431_844_202_973_71, 0.173_927_422_568_726_93),
+    (0.330_009_478_207_571_87, 0.326_072_577_431_273_07),
+    (0.669_990_521_792_428_1, 0.326_072_577_431_273_07),
+    (0.930_568_155_797_026_3, 0.173_927_422_568_726_93),
+];
+
+/// 2-point Gauss-Legendre rule on [0, 1]: exact for the linear field's kinetic energy.
+const GAUSS_2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
+
+/// How the nonlinear model's beams carry inertia.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Inertia {
+    /// The element's cubic transverse field in the corotated frame (converges as the linear
+    /// models do).
+    #[default]
+    Cubic,
+    /// Linearly interpolated translations, no rotary inertia of the beams (the Exudyn
+    /// references' element; converges as h^2).
+    Linear,
+}
+
+/// One Gauss point of an element as a particle: its mass (kg), position (m), `J = dr/dd` and
+/// the part of its acceleration that does not multiply `d''` (m/s^2).
+struct Particle {
+    mass: f64,
+    position: Vector2<f64>,
+    jacobian: Matrix2x6<f64>,
+    quadratic: Vector2<f64>,
+}
+
+impl Corotational {
+    /// The element's particles at displacement d and velocity v: `r = p1 + xi (p2 - p1) + w n`,
+    /// `J = P_xi - (w / l_n) e z^T + n l_0 (H2 b1 + H4 b2)^T` and
+    /// `h = [2 l_0 (H2 + H4) beta' l_n' / l_n - w beta'^2] n + [2 w beta' l_n' / l_n - 2 w' beta'] e`,
+    /// with e, n the chord's unit vector and normal, `beta' = z . v / l_n`, `l_n' = r . v`,
+    /// `w' = l_0 (H2 (v_theta1 - beta') + H4 (v_theta2 - beta'))` (z, r, b1, b2 as in
+    /// [`Corotational::force_and_tangent`]).
+    fn particles(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, v: &Vector6<f64>, inertia: Inertia, out: &mut Vec<Particle>) {
+        out.clear();
+        let p1 = Vector2::new(x1[0] + d[0], x1[1] + d[1]);
+        let chord = Vector2::new(x2[0] + d[3], x2[1] + d[4]) - p1;
+        let ln = chord.norm();
+        let e = chord / ln;
+        let n = Vector2::new(-e.y, e.x);
+        let z = Vector6::new(-n.x, -n.y, 0.0, n.x, n.y, 0.0);
+        let r = Vector6::new(-e.x, -e.y, 0.0, e.x, e.y, 0.0);
+        let (beta_rate, ln_rate) = (z.dot(v) / ln, r.dot(v));
+        let rule: &[(f64, f64)] = match inertia {
+            Inertia::Cubic => &GAUSS_4,
+            Inertia::Linear => &GAUSS_2,
+        };
+        let l0 = self.length;
+        let (t1, t2) = match inertia {
+            Inertia::Cubic => {
+                let alpha = e.y.atan2(e.x) - self.angle;
+                (wrap(d[2] - alpha), wrap(d[5] - alpha))
+            }
+            Inertia::Linear => (0.0, 0.0),
+        };
+        for &(xi, weight) in rule {
+            let (h2, h4) = match inertia {
+                Inertia::Cubic => (xi * (1.0 - xi) * (1.0 - xi), -xi * xi * (1.0 - xi)),
+                Inertia::Linear => (0.0, 0.0),
+            };
+            let w = l0 * (h2 * t1 + h4 * t2);
+            let w_rate = l0 * (h2 * (v[2] - beta_rate) + h4 * (v[5] - beta_rate));
+            // l_0 (H2 b1 + H4 b2), b_i = e_theta_i - z / l_n.
+            let mut slope = z * (-l0 * (h2 + h4) / ln);
+            slope[2] += l0 * h2;
+            slope[5] += l0 * h4;
+            let mut jacobian = Matrix2x6::zeros();
+            for k in 0..2 {
+                jacobian[(k, k)] = 1.0 - xi;
+                jacobian[(k, 3 + k)] = xi;
+            }
+            jacobian += e * z.transpose() * (-w / ln) + n * slope.transpose();
+            let quadratic = n * (2.0 * l0 * (h2 + h4) * beta_rate * ln_rate / ln - w * beta_rate * beta_rate)
+                + e * (2.0 * w * beta_rate * ln_rate / ln - 2.0 * w_rate * beta_rate);
+            out.push(Particle { mass: self.rho * l0 * weight, position: p1 + chord * xi + n * w, jacobian, quadratic });
+        }
+    }
+}
+
 /// The nonlinear model of a meshed structure.
 #[derive(Clone, Debug)]
 pub struct NonlinearModel {
     /// The topology (nodes, DOF map, connectivity) the linear models read too.
     structure: Structure,
     elements: Vec<Corotational>,
-    /// Free-DOF mass, kg (translations; the point masses' rotary inertia on the rotations).
-    mass: BandMatrix,
-    /// Mass coupling of a clamped node's translation with a free node's: (free node's first DOF,
-    /// clamped node, kg).
-    root_couplings: Vec<(usize, usize, f64)>,
+    inertia: Inertia,
+    /// The point masses on free nodes: (node, its first DOF, mass kg, rotary inertia kg m^2).
+    point_masses: Vec<(usize, usize, f64, f64)>,
+    /// Free DOFs.
+    order: usize,
+    /// The coupling pattern of the free-DOF matrices: ones where element blocks couple (what the
+    /// tree elimination reads the structure from), zeros elsewhere.
+    pattern: BandMatrix,
     /// [`Structure::length_scale`], m, which Newton's tolerance is relative to (kept for the
     /// iterations).
     scale: f64,
     /// Structural damping: beta on the corotated deformation rates, alpha on the velocity
     /// relative to the hub frame's rigid motion.
     damping: Option<Rayleigh>,
+}
+
+/// The element vectors of one evaluation: displacement, velocity and acceleration of each DOF
+/// (free ones from the state, clamped ones prescribed by the hub motion).
+struct Kinematics<'a> {
+    q: &'a [f64],
+    v: &'a [f64],
+    a: &'a [f64],
+    roots: &'a [[f64; 3]],
+    roots_v: &'a [[f64; 3]],
+    roots_a: &'a [[f64; 3]],
+    /// For a static problem: every point at rest in the hub frame, accelerating by
+    /// `a_A + omega' J r - omega^2 r` (a_A, omega', omega^2), in place of the rates above.
+    field: Option<([f64; 2], f64, f64)>,
 }
 
 impl NonlinearModel {
@@ -127,32 +247,21 @@ impl NonlinearModel {
                 rho: e.material.mass_per_length,
             })
             .collect();
-        let mut mass = global_matrix(structure);
-        let mut root_couplings = Vec::new();
-        for (e, el) in elements.iter().enumerate() {
-            // The consistent mass of linearly interpolated translations, rho l / 6 [[2, 1], [1, 2]].
-            let m = el.rho * el.length / 6.0;
-            let me = Matrix6::from_fn(|a, b| match (a % NODE_DOFS < 2 && a % NODE_DOFS == b % NODE_DOFS, a == b) {
-                (true, true) => 2.0 * m,
-                (true, false) => m,
-                (false, _) => 0.0,
-            });
-            scatter_matrix(structure, e, &me, &mut mass);
-            let nodes = structure.element_nodes(e);
-            for (own, other) in [(0, 1), (1, 0)] {
-                if let (Some(d), None) = (structure.node_dofs(nodes[own]), structure.node_dofs(nodes[other])) {
-                    root_couplings.push((d, nodes[other], m));
-                }
-            }
+        let point_masses = structure.masses().filter_map(|(point, node)| structure.node_dofs(node).map(|d| (node, d, point.mass, point.inertia))).collect();
+        let mut pattern = global_matrix(structure);
+        for e in 0..elements.len() {
+            scatter_matrix(structure, e, &Matrix6::from_element(1.0), &mut pattern);
         }
-        for (point, node) in structure.masses() {
-            if let Some(d) = structure.node_dofs(node) {
-                mass.add(d, d, point.mass);
-                mass.add(d + 1, d + 1, point.mass);
-                mass.add(d + 2, d + 2, point.inertia);
-            }
+        Self {
+            structure: structure.clone(),
+            elements,
+            inertia: Inertia::default(),
+            point_masses,
+            order: pattern.order(),
+            pattern,
+            scale: structure.length_scale(),
+            damping: None,
         }
-        Self { structure: structure.clone(), elements, mass, root_couplings, scale: structure.length_scale(), damping: None }
     }
 
     /// The same model damped by `damping` (None: undamped).
@@ -161,9 +270,71 @@ impl NonlinearModel {
         self
     }
 
+    /// The same model with the beams' inertia of `inertia`.
+    pub fn with_inertia(mut self, inertia: Inertia) -> Self {
+        self.inertia = inertia;
+        self
+    }
+
     /// Free DOFs.
     pub fn dofs(&self) -> usize {
-        self.mass.order()
+        self.order
+    }
+
+    /// A zero matrix of the free DOFs' band.
+    fn zeros(&self) -> BandMatrix {
+        let mut m = self.pattern.clone();
+        m.scale(0.0);
+        m
+    }
+
+    /// Adds the inertia, gravity and mass-proportional damping forces of every particle and
+    /// point mass to `force`, `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))`, and
+    /// `(mass_factor + alpha velocity_factor) sum m J^T J` to `tangent`. `frame` is the hub
+    /// frame's `(hub position, hub velocity, omega)` for the alpha term.
+    #[allow(clippy::too_many_arguments)]
+    fn inertia_forces(&self, k: &Kinematics, g: [f64; 2], frame: ([f64; 2], [f64; 2], f64), mass_factor: f64, velocity_factor: f64, force: &mut [f64], tangent: &mut BandMatrix) {
+        let alpha = self.damping.map_or(0.0, |d| d.alpha);
+        let g = Vector2::new(g[0], g[1]);
+        let (hub, hub_v, omega) = (Vector2::new(frame.0[0], frame.0[1]), Vector2::new(frame.1[0], frame.1[1]), frame.2);
+        let frame_velocity = |p: &Vector2<f64>| hub_v + Vector2::new(-(p.y - hub.y), p.x - hub.x) * omega;
+        let field = k.field.map(|(a, wd, w2)| move |p: &Vector2<f64>| Vector2::new(a[0] - wd * p.y - w2 * p.x, a[1] + wd * p.x - w2 * p.y));
+        let mut particles = Vec::with_capacity(4);
+        for (e, el) in self.elements.iter().enumerate() {
+            let [na, nb] = self.structure.element_nodes(e);
+            let (d, v, a) = (self.element_dofs(e, k.q, k.roots), self.element_dofs(e, k.v, k.roots_v), self.element_dofs(e, k.a, k.roots_a));
+            el.particles(self.structure.nodes()[na], self.structure.nodes()[nb], &d, &v, self.inertia, &mut particles);
+            let (mut fe, mut me) = (Vector6::zeros(), Matrix6::zeros());
+            for p in &particles {
+                let mut load = match &field {
+                    Some(field) => field(&p.position),
+                    None => p.jacobian * a + p.quadratic,
+                } - g;
+                if alpha != 0.0 {
+                    load += (p.jacobian * v - frame_velocity(&p.position)) * alpha;
+                }
+                fe += p.jacobian.transpose() * load * p.mass;
+                me += p.jacobian.transpose() * p.jacobian * p.mass;
+            }
+            scatter_vector(&self.structure, e, &fe, force);
+            scatter_matrix(&self.structure, e, &(me * (mass_factor + alpha * velocity_factor)), tangent);
+        }
+        for &(node, b, m, inertia) in &self.point_masses {
+            let x0 = self.structure.nodes()[node];
+            let p = Vector2::new(x0[0] + k.q[b], x0[1] + k.q[b + 1]);
+            let relative = Vector2::new(k.v[b], k.v[b + 1]) - frame_velocity(&p);
+            let (acceleration, turning) = match (&field, k.field) {
+                (Some(field), Some((_, wd, _))) => (field(&p), wd),
+                _ => (Vector2::new(k.a[b], k.a[b + 1]), k.a[b + 2]),
+            };
+            force[b] += m * (acceleration.x - g.x + alpha * relative.x);
+            force[b + 1] += m * (acceleration.y - g.y + alpha * relative.y);
+            force[b + 2] += inertia * (turning + alpha * (k.v[b + 2] - omega));
+            let factor = mass_factor + alpha * velocity_factor;
+            tangent.add(b, b, m * factor);
+            tangent.add(b + 1, b + 1, m * factor);
+            tangent.add(b + 2, b + 2, inertia * factor);
+        }
     }
 
     /// Element e's vector from the free DOFs' values `q` and the clamped nodes' prescribed ones.
@@ -184,12 +355,14 @@ impl NonlinearModel {
         }
     }
 
-    /// The acceleration of clamped node `node`: `a_hub + R(theta) (omega' J r0 - omega^2 r0)`.
-    fn clamped_acceleration(&self, node: usize, a_hub: [f64; 2], theta: f64, omega: f64, omega_dot: f64) -> [f64; 2] {
-        let x = self.structure.nodes()[node];
-        let local = [-omega_dot * x[1] - omega * omega * x[0], omega_dot * x[0] - omega * omega * x[1]];
+    /// The acceleration of every clamped node: `a_hub + R(theta) (omega' J r0 - omega^2 r0)`,
+    /// turning at omega'.
+    fn clamped_accelerations(&self, a_hub: [f64; 2], theta: f64, omega: f64, omega_dot: f64, out: &mut [[f64; 3]]) {
         let (s, c) = theta.sin_cos();
-        [a_hub[0] + c * local[0] - s * local[1], a_hub[1] + s * local[0] + c * local[1]]
+        for (node, x) in self.structure.nodes().iter().enumerate() {
+            let local = [-omega_dot * x[1] - omega * omega * x[0], omega_dot * x[0] - omega * omega * x[1]];
+            out[node] = [a_hub[0] + c * local[0] - s * local[1], a_hub[1] + s * local[0] + c * local[1], omega_dot];
+        }
     }
 
     /// The velocity of every clamped node at hub velocity `hub_v`, angle theta and spin omega:
@@ -207,7 +380,7 @@ impl NonlinearModel {
     /// (free DOFs). The alpha part of the damping is added by the caller, which knows the frame.
     fn internal(&self, q: &[f64], roots: &[[f64; 3]], rates: Option<(&[f64], &[[f64; 3]], f64)>, force: &mut [f64], tangent: &mut BandMatrix) {
         force.fill(0.0);
-        tangent.assign_scaled(0.0, &self.mass);
+        tangent.assign_scaled(0.0, &self.pattern);
         let beta = self.damping.map_or(0.0, |d| d.beta);
         for (e, el) in self.elements.iter().enumerate() {
             let [na, nb] = self.structure.element_nodes(e);
@@ -220,24 +393,6 @@ impl NonlinearModel {
             scatter_vector(&self.structure, e, &f, force);
             scatter_matrix(&self.structure, e, &k, tangent);
         }
-    }
-
-    /// The mass-proportional damping force `alpha M (v - v_frame)` added to `force`, with
-    /// `v_frame = hub_v + omega J (p - hub)` at each free node's current position p (and omega
-    /// on the rotations), and `alpha velocity_factor M` added to `tangent`. (The clamped nodes
-    /// move with the frame: their couplings carry no relative velocity.)
-    #[allow(clippy::too_many_arguments)]
-    fn frame_damping(&self, alpha: f64, q: &[f64], v: &[f64], hub: [f64; 2], hub_v: [f64; 2], omega: f64, velocity_factor: f64, relative: &mut [f64], force: &mut [f64], tangent: &mut BandMatrix) {
-        for (node, x0) in self.structure.nodes().iter().enumerate() {
-            if let Some(b) = self.structure.node_dofs(node) {
-                let p = [x0[0] + q[b] - hub[0], x0[1] + q[b + 1] - hub[1]];
-                relative[b] = v[b] - (hub_v[0] - omega * p[1]);
-                relative[b + 1] = v[b + 1] - (hub_v[1] + omega * p[0]);
-                relative[b + 2] = v[b + 2] - omega;
-            }
-        }
-        self.mass.mul_add(alpha, relative, force);
-        tangent.axpy(alpha * velocity_factor, &self.mass);
     }
 
     /// Output-point displacements in the rotating hub frame along each point's beam axes,
@@ -258,22 +413,6 @@ impl NonlinearModel {
         }
     }
 
-    /// The gravity force on the free DOFs, `M g` with the couplings to the clamped nodes
-    /// (gravity `g` in the model's frame).
-    fn gravity_force(&self, g: [f64; 2]) -> Vec<f64> {
-        let n = self.dofs();
-        let mut field = vec![0.0; n];
-        for node in field.chunks_exact_mut(NODE_DOFS) {
-            (node[0], node[1]) = (g[0], g[1]);
-        }
-        let mut force = vec![0.0; n];
-        self.mass.mul_add(1.0, &field, &mut force);
-        for &(d, _, m) in &self.root_couplings {
-            force[d] += m * g[0];
-            force[d + 1] += m * g[1];
-        }
-        force
-    }
 }
 
 /// The inertial frame the model works in: the hub frame at t = 0 (origin at the hub point A*
@@ -385,8 +524,7 @@ where
     let TimeScheme { alpha_m, alpha_f, beta, gamma } = scheme;
     let dt = grid.dt;
     let frame = StartFrame::of(motion);
-    let gravity = model.gravity_force(frame.gravity());
-    let alpha_damping = model.damping.map_or(0.0, |d| d.alpha);
+    let g = frame.gravity();
     let mut q = q0.to_vec();
     let mut v = vec![0.0; n];
     let mut a = vec![0.0; n];
@@ -400,50 +538,47 @@ where
     }
     let mut q_star = vec![0.0; n];
     let (mut q_previous, mut q_alpha) = (vec![0.0; n], vec![0.0; n]);
-    let (mut v_new, mut v_alpha, mut relative) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut v_new, mut v_alpha, mut a_new, mut a_alpha) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut force = vec![0.0; n];
-    let mut residual = vec![0.0; n];
-    let mut m_acc = vec![0.0; n];
-    let mut tangent = model.mass.clone();
+    let mut tangent = model.pattern.clone();
     // The structure's tangent couples its node blocks as a tree: block elimination, or the band
     // LU with pivoting from the first nearly singular pivot block on.
     let mut lu = TreeLu::new(&tangent);
     let mut stats = IntegrationStats::default();
     let clamped = model.structure.nodes().len();
-    // The clamped nodes' prescribed displacements (and velocities) at t_{n+1}, t_n and n+1-alpha_f.
-    let (mut roots_now, mut roots_previous, mut roots) = (vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped]);
-    let mut roots_v = vec![[0.0; 3]; clamped];
-    let roots_at = |t: f64, out: &mut [[f64; 3]]| model.clamped_displacements(frame.hub_position(t), frame.angle(t), out);
-    // Each coupling's clamped-node acceleration at t.
-    let couplings_at = |t: f64| -> Vec<[f64; 2]> {
-        let a_hub = frame.hub_acceleration(t);
+    // The clamped nodes' prescribed displacements, velocities and accelerations at t_{n+1} and
+    // t_n, and their blends at n+1-alpha.
+    let zero = vec![[0.0; 3]; clamped];
+    let (mut roots_now, mut roots_previous, mut roots) = (zero.clone(), zero.clone(), zero.clone());
+    let (mut roots_v_now, mut roots_v_previous, mut roots_v) = (zero.clone(), zero.clone(), zero.clone());
+    let (mut roots_a_now, mut roots_a_previous, mut roots_a) = (zero.clone(), zero.clone(), zero);
+    let prescribed = |t: f64, x: &mut [[f64; 3]], xv: &mut [[f64; 3]], xa: &mut [[f64; 3]]| {
         let (theta, omega, omega_dot) = (frame.angle(t), motion.spin.rate(t), motion.spin.acceleration(t));
-        model.root_couplings.iter().map(|&(_, node, _)| model.clamped_acceleration(node, a_hub, theta, omega, omega_dot)).collect()
+        model.clamped_displacements(frame.hub_position(t), theta, x);
+        model.clamped_velocities(frame.hub_velocity(t), theta, omega, xv);
+        model.clamped_accelerations(frame.hub_acceleration(t), theta, omega, omega_dot, xa);
     };
-    roots_at(0.0, &mut roots_previous);
-    let mut a_root_previous = couplings_at(0.0);
+    let blend = |now: &[[f64; 3]], previous: &[[f64; 3]], alpha: f64, out: &mut [[f64; 3]]| {
+        for ((o, x), y) in out.iter_mut().zip(now).zip(previous) {
+            *o = std::array::from_fn(|k| (1.0 - alpha) * x[k] + alpha * y[k]);
+        }
+    };
+    prescribed(0.0, &mut roots_previous, &mut roots_v_previous, &mut roots_a_previous);
 
-    // The consistent initial acceleration of the translations (and of rotations that carry
-    // inertia), from M a0 = -(f_int + f_damping + M_f0 a_root - f_gravity) at t = 0; massless
-    // rotations have none.
+    // The consistent initial acceleration: M(q0) a0 = -(f_int + f_d + f_inertia(a = 0) - f_g).
     {
-        model.clamped_velocities(hub_v0, 0.0, omega0, &mut roots_v);
-        model.internal(&q, &roots_previous, Some((&v, &roots_v, 0.0)), &mut force, &mut tangent);
-        if alpha_damping != 0.0 {
-            model.frame_damping(alpha_damping, &q, &v, [0.0, 0.0], hub_v0, omega0, 0.0, &mut relative, &mut force, &mut tangent);
-        }
-        for (&(d, _, m), root) in model.root_couplings.iter().zip(&a_root_previous) {
-            force[d] += m * root[0];
-            force[d + 1] += m * root[1];
-        }
-        let mut mass = model.mass.clone();
+        model.internal(&q, &roots_previous, Some((&v, &roots_v_previous, 0.0)), &mut force, &mut tangent);
+        let mut mass = model.zeros();
+        let at_rest = Kinematics { q: &q, v: &v, a: &a, roots: &roots_previous, roots_v: &roots_v_previous, roots_a: &roots_a_previous, field: None };
+        model.inertia_forces(&at_rest, g, ([0.0, 0.0], hub_v0, omega0), 1.0, 0.0, &mut force, &mut mass);
         for i in 0..n {
-            a[i] = gravity[i] - force[i];
             if mass.get(i, i) == 0.0 {
+                // A massless rotation (linear inertia, no point mass): quasi-static, no acceleration.
                 mass.add(i, i, 1.0);
-                a[i] = 0.0;
+                force[i] = 0.0;
             }
         }
+        a.iter_mut().zip(&force).for_each(|(x, f)| *x = -f);
         if a.iter().any(|x| *x != 0.0) {
             if lu.factor(&mass).is_err() {
                 return (stats, Some(Failure::Singular { t: 0.0 }));
@@ -456,21 +591,17 @@ where
     }
     let c_mass = 1.0 / (beta * dt * dt);
     let velocity_factor = gamma / (beta * dt);
+    let damped = model.damping.is_some();
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
         let t_alpha = t - alpha_f * dt;
-        // The clamped nodes' positions (the prescribed motion) at n+1-alpha_f, their
+        // The prescribed motion at t_{n+1}; displacements and rates blended at n+1-alpha_f,
         // accelerations at n+1-alpha_m.
-        roots_at(t, &mut roots_now);
-        for ((r, now), previous) in roots.iter_mut().zip(&roots_now).zip(&roots_previous) {
-            *r = std::array::from_fn(|k| (1.0 - alpha_f) * now[k] + alpha_f * previous[k]);
-        }
-        let damped = model.damping.is_some();
-        let (hub_alpha, hub_v_alpha, omega_alpha) = (frame.hub_position(t_alpha), frame.hub_velocity(t_alpha), motion.spin.rate(t_alpha));
-        if damped {
-            model.clamped_velocities(hub_v_alpha, frame.angle(t_alpha), omega_alpha, &mut roots_v);
-        }
-        let a_root_now = couplings_at(t);
+        prescribed(t, &mut roots_now, &mut roots_v_now, &mut roots_a_now);
+        blend(&roots_now, &roots_previous, alpha_f, &mut roots);
+        blend(&roots_v_now, &roots_v_previous, alpha_f, &mut roots_v);
+        blend(&roots_a_now, &roots_a_previous, alpha_m, &mut roots_a);
+        let hub_frame = (frame.hub_position(t_alpha), frame.hub_velocity(t_alpha), motion.spin.rate(t_alpha));
         for i in 0..n {
             q_star[i] = q[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i];
         }
@@ -482,56 +613,35 @@ where
         let mut iterations = 0;
         loop {
             iterations += 1;
-            let q_eval = if alpha_f == 0.0 {
-                &q
-            } else {
-                for i in 0..n {
-                    q_alpha[i] = (1.0 - alpha_f) * q[i] + alpha_f * q_previous[i];
-                }
-                &q_alpha
-            };
-            // The rates at n+1-alpha_f, v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}).
-            let rates = if damped {
-                for i in 0..n {
-                    v_new[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * (q[i] - q_star[i]) * c_mass);
-                    v_alpha[i] = (1.0 - alpha_f) * v_new[i] + alpha_f * v[i];
-                }
-                Some((&v_alpha[..], &roots_v[..], velocity_factor))
-            } else {
-                None
-            };
-            model.internal(q_eval, &roots, rates, &mut force, &mut tangent);
-            if alpha_damping != 0.0 {
-                model.frame_damping(alpha_damping, q_eval, &v_alpha, hub_alpha, hub_v_alpha, omega_alpha, velocity_factor, &mut relative, &mut force, &mut tangent);
-            }
-            // R = M ((1 - alpha_m) a_{n+1} + alpha_m a_n) + M_f0 a_root + f_int(q_alpha) + f_d - f_g,
-            // a_{n+1} = (q - q*) / (beta dt^2); dR/dq = (1 - alpha_f) (K_T + gamma / (beta dt) C_T)
-            // + (1 - alpha_m) M / (beta dt^2).
+            // a_{n+1} = (q - q*) / (beta dt^2), v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}),
+            // and their blends: q, v at n+1-alpha_f, a at n+1-alpha_m.
             for i in 0..n {
-                m_acc[i] = (1.0 - alpha_m) * (q[i] - q_star[i]) * c_mass + alpha_m * a[i];
+                a_new[i] = (q[i] - q_star[i]) * c_mass;
+                v_new[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i]);
+                q_alpha[i] = (1.0 - alpha_f) * q[i] + alpha_f * q_previous[i];
+                v_alpha[i] = (1.0 - alpha_f) * v_new[i] + alpha_f * v[i];
+                a_alpha[i] = (1.0 - alpha_m) * a_new[i] + alpha_m * a[i];
             }
-            residual.copy_from_slice(&force);
-            model.mass.mul_add(1.0, &m_acc, &mut residual);
-            residual.iter_mut().zip(&gravity).for_each(|(r, g)| *r -= g);
-            for (&(d, _, m), (now, previous)) in model.root_couplings.iter().zip(a_root_now.iter().zip(&a_root_previous)) {
-                residual[d] += m * ((1.0 - alpha_m) * now[0] + alpha_m * previous[0]);
-                residual[d + 1] += m * ((1.0 - alpha_m) * now[1] + alpha_m * previous[1]);
-            }
+            // R = f_inertia(q, v, a) + f_int(q) + f_d(q, v) - f_g, all at the blends;
+            // dR/dq = (1 - alpha_f) (K_T + gamma / (beta dt) C_T) + (1 - alpha_m) M(q) / (beta dt^2).
+            let rates = damped.then_some((&v_alpha[..], &roots_v[..], velocity_factor));
+            model.internal(&q_alpha, &roots, rates, &mut force, &mut tangent);
             if alpha_f != 0.0 {
                 tangent.scale(1.0 - alpha_f);
             }
-            tangent.axpy((1.0 - alpha_m) * c_mass, &model.mass);
+            let state = Kinematics { q: &q_alpha, v: &v_alpha, a: &a_alpha, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: None };
+            model.inertia_forces(&state, g, hub_frame, (1.0 - alpha_m) * c_mass, (1.0 - alpha_f) * velocity_factor, &mut force, &mut tangent);
             if lu.factor(&tangent).is_err() {
                 return (stats, Some(Failure::Singular { t }));
             }
             stats.factorisations += 1;
-            residual.iter_mut().for_each(|r| *r = -*r);
-            lu.solve_in_place(&mut residual);
-            let correction = residual
+            force.iter_mut().for_each(|r| *r = -*r);
+            lu.solve_in_place(&mut force);
+            let correction = force
                 .chunks_exact(NODE_DOFS)
                 .map(|d| (d[0].abs().max(d[1].abs()) / model.scale).max(d[2].abs()))
                 .fold(0.0, f64::max);
-            q.iter_mut().zip(&residual).for_each(|(x, dx)| *x += dx);
+            q.iter_mut().zip(&force).for_each(|(x, dx)| *x += dx);
             if !correction.is_finite() {
                 return (stats, Some(Failure::NotConverged { t, correction }));
             }
@@ -543,12 +653,13 @@ where
             }
         }
         for i in 0..n {
-            let a_new = (q[i] - q_star[i]) * c_mass;
-            v[i] += dt * ((1.0 - gamma) * a[i] + gamma * a_new);
-            a[i] = a_new;
+            let a_next = (q[i] - q_star[i]) * c_mass;
+            v[i] += dt * ((1.0 - gamma) * a[i] + gamma * a_next);
+            a[i] = a_next;
         }
         std::mem::swap(&mut roots_previous, &mut roots_now);
-        a_root_previous = a_root_now;
+        std::mem::swap(&mut roots_v_previous, &mut roots_v_now);
+        std::mem::swap(&mut roots_a_previous, &mut roots_a_now);
         stats.steps = step;
         if step % grid.sample_every == 0 && observe(&NonlinearSample { step, t, q: &q, iterations }).is_break() {
             break;
@@ -558,22 +669,21 @@ where
 }
 
 /// The static equilibrium in the hub frame under the loads at t = 0, at rest there: the free-DOF
-/// displacements q with `f_int(q) + M a(q) + M_f0 a_root = M g`, where a point at rest in the hub
-/// frame at position p accelerates by `a_A + omega' J p - omega^2 p` (its rotation by omega').
-/// Newton's iteration on the tangent `K_T - omega^2 M_t` (the small skew omega' term is left to
-/// the iteration), with the loads applied in 1, then 4, then 16 increments until it converges.
+/// displacements q with `f_int(q) + sum m J^T (a(r) - g) = 0` over the particles and point
+/// masses, where a point at rest in the hub frame at position r accelerates by
+/// `a_A + omega' J r - omega^2 r` (its rotation by omega'). Newton's iteration on the tangent
+/// `K_T - omega^2 M(q)` (the small skew omega' term is left to the iteration), with the loads
+/// applied in 1, then 4, then 16 increments until it converges.
 pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<Vec<f64>, Failure> {
     let frame = StartFrame::of(motion);
     let n = model.dofs();
     let (a_hub, omega, omega_dot) = (frame.hub_acceleration(0.0), motion.spin.rate(0.0), motion.spin.acceleration(0.0));
-    let gravity = model.gravity_force(frame.gravity());
-    let roots = vec![[0.0; 3]; model.structure.nodes().len()];
-    let mut translational = model.mass.clone();
-    for i in (2..n).step_by(NODE_DOFS) {
-        translational.add(i, i, -model.mass.get(i, i));
-    }
-    let (mut force, mut field) = (vec![0.0; n], vec![0.0; n]);
-    let mut tangent = model.mass.clone();
+    let g = frame.gravity();
+    let clamped = model.structure.nodes().len();
+    let (roots, roots_v) = (vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped]);
+    let mut roots_a = vec![[0.0; 3]; clamped];
+    let (mut force, zero) = (vec![0.0; n], vec![0.0; n]);
+    let mut tangent = model.pattern.clone();
     let mut lu = TreeLu::new(&tangent);
     let mut last = f64::INFINITY;
     for increments in [1, 4, 16] {
@@ -582,22 +692,13 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
         'load: for k in 1..=increments {
             let load = k as f64 / increments as f64;
             let (w2, wd, ah) = (load * omega * omega, load * omega_dot, [load * a_hub[0], load * a_hub[1]]);
+            model.clamped_accelerations(ah, 0.0, w2.sqrt(), wd, &mut roots_a);
             for _ in 0..50 {
                 model.internal(&q, &roots, None, &mut force, &mut tangent);
-                for (node, x) in model.structure.nodes().iter().enumerate() {
-                    if let Some(b) = model.structure.node_dofs(node) {
-                        let p = [x[0] + q[b], x[1] + q[b + 1]];
-                        (field[b], field[b + 1], field[b + 2]) = (ah[0] - wd * p[1] - w2 * p[0], ah[1] + wd * p[0] - w2 * p[1], wd);
-                    }
-                }
-                model.mass.mul_add(1.0, &field, &mut force);
-                for &(d, node, m) in &model.root_couplings {
-                    let r = model.clamped_acceleration(node, ah, 0.0, (w2).sqrt(), wd);
-                    force[d] += m * r[0];
-                    force[d + 1] += m * r[1];
-                }
-                force.iter_mut().zip(&gravity).for_each(|(f, g)| *f -= load * g);
-                tangent.axpy(-w2, &translational);
+                let at_rest = Kinematics { q: &q, v: &zero, a: &zero, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: Some((ah, wd, w2)) };
+                let mut mass = model.zeros();
+                model.inertia_forces(&at_rest, [load * g[0], load * g[1]], ([0.0, 0.0], [0.0, 0.0], 0.0), 1.0, 0.0, &mut force, &mut mass);
+                tangent.axpy(-w2, &mass);
                 if lu.factor(&tangent).is_err() {
                     return Err(Failure::Singular { t: 0.0 });
                 }
@@ -628,7 +729,7 @@ pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> O
     let n = model.dofs();
     let mut q = vec![0.0; n];
     let mut force = vec![0.0; n];
-    let mut tangent = model.mass.clone();
+    let mut tangent = model.pattern.clone();
     let mut lu = TreeLu::new(&tangent);
     let roots = vec![[0.0; 3]; model.structure.nodes().len()];
     for k in 1..=steps {
@@ -688,9 +789,14 @@ mod tests {
             assert!(x.hypot(y) < 1e-9 * 10.0, "{elements} elements: tip at ({x}, {y})");
             assert!((q[tip + 2] - 2.0 * PI).abs() < 1e-9, "tip rotation {}", q[tip + 2]);
             // Half-way along, the beam is at the far side of the polygon's circumscribed circle,
-            // of diameter l / sin(pi / n) (-> L / pi as the mesh is refined).
+            // of diameter l_n / sin(pi / n) (-> L / pi as the mesh is refined), l_n the chord: the
+            // shallow-arch strain, zero without axial force, shortens it by
+            // (2 t1^2 - t1 t2 + 2 t2^2) / 30 = (pi / n)^2 / 6 with t1 = -t2 = pi / n.
             let mid = NODE_DOFS * (elements / 2 - 1);
-            let diameter = (10.0 / elements as f64) / (PI / elements as f64).sin();
+            let chord = (10.0 / elements as f64 + q[0]).hypot(q[1]);
+            let t = PI / elements as f64;
+            assert!((chord - 10.0 / elements as f64 * (1.0 - t * t / 6.0)).abs() < 1e-12, "{elements} elements: chord {chord}");
+            let diameter = chord / t.sin();
             let (xm, ym) = (5.0 + q[mid], q[mid + 1]);
             assert!(xm.abs() < 1e-9 && (ym - diameter).abs() < 1e-9, "{elements} elements: middle at ({xm}, {ym})");
         }

@@ -302,7 +302,10 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     });
 
     // Linearisation: the nonlinear model against the linear one on the same (fine enough) mesh.
-    let linearization = if scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() {
+    // Both converge as h^4 (at 0.5 m elements each is within about 1e-5 of the peak of its
+    // converged answer on the paper's spin-up), but the nonlinear trapezoidal rule at the coarse
+    // steps tried first fails on a 1 m beam of two such elements: 0.25 m.
+    let linearization = if scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() || scenario.motion.gravity != [0.0, 0.0] {
         let mesh = meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, element_size(&s).min(0.25));
         // The nonlinear trapezoidal scheme can fail on stiff, fast-spinning cases: halve the step
         // until it runs (or give up: the check is then reported as unavailable).
@@ -324,7 +327,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     };
     let estimated_error = mesh_estimate + choices[2].estimate.unwrap_or(0.0) + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
     let meets_tolerance = linearization.is_none_or(|l| l <= tol) && estimated_error <= tol;
-    let linearization_checked = scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some();
+    let linearization_checked = scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() || scenario.motion.gravity != [0.0, 0.0];
     Ok(Plan {
         tolerance: tol,
         scenario: s,

@@ -137,8 +137,8 @@ fn converged_hard(file: &str) -> flexbeam::simulation::RunResult {
 fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
     // Fast spins: the chosen linear model is within the tolerance of the converged linear
     // model at every tolerance; whether the linear theory itself can deliver it depends on its
-    // distance to the nonlinear model (compare accuracy: 0.06 % at 10 rad/s, 0.27 % at 20).
-    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, [true, true, false]), ("fast_spin_20.toml", 20.0, [true, false, false])] {
+    // distance to the nonlinear model (the plans: 6e-4 of the peak at 10 rad/s, 9.6e-4 at 20).
+    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, [true, true, false]), ("fast_spin_20.toml", 20.0, [true, true, false])] {
         let converged = run_scenario(&spin_up_toml(&[(10.0, 0.0, 80)], omega, "models = [\"full\"]\ndt = 3.125e-4"));
         for (tolerance, expected) in [1e-2, 1e-3, 1e-4].into_iter().zip(linear_enough) {
             let p = plan(&auto_hard(file, tolerance)).unwrap();
@@ -150,8 +150,9 @@ fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
     }
     // A hub accelerating at 88 % of the buckling load, and a chain with a 1 cm beam: the chosen
     // model meets 1e-3 against the converged linear model; near buckling the linear theory is
-    // 0.2 % off the nonlinear model, and the plan says so.
-    for (file, linear_enough) in [("buckling_80.toml", false), ("short_beam_in_chain.toml", true)] {
+    // 6.6e-4 of the peak off the nonlinear model (the plan), within the tolerance; in the chain
+    // with the 1 cm beam 1.1e-3, just beyond it, and the plan says so.
+    for (file, linear_enough) in [("buckling_80.toml", true), ("short_beam_in_chain.toml", false)] {
         let p = plan(&auto_hard(file, 1e-3)).unwrap();
         let result = run(&p.scenario, &mut |_, _| {}).unwrap();
         let converged = converged_hard(file);

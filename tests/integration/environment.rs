@@ -42,8 +42,8 @@ fn sag_scenario(elements: usize, models: &str) -> String {
 
 /// A horizontal cantilever sags by `m g L^4 / (8 EI)` under its weight (0.0657 m for 5 m of the
 /// paper's beam): the static analysis gives it to round-off (cubic elements are exact at the
-/// nodes under a uniform load), a run started there stays there, and the nonlinear model, whose
-/// weight is lumped by its linear mass field, converges to it as h^2.
+/// nodes under a uniform load), a run started there stays there, and the nonlinear model agrees
+/// to the order of its geometric nonlinearity at every mesh.
 #[test]
 fn a_cantilever_sags_by_the_closed_form_and_a_static_start_stays_there() {
     let sag = -RHO * 9.81 * 5.0_f64.powi(4) / (8.0 * EI);
@@ -72,12 +72,11 @@ fn a_cantilever_sags_by_the_closed_form_and_a_static_start_stays_there() {
             (v0 - sag) / sag.abs()
         })
         .collect();
-    // Measured: 3.2e-3, 7.0e-4, 7.0e-5 of the sag: the h^2 error of the lumped weight, with the
-    // geometry's own effect (of order (v/L)^2, v/L = 1.3 %) beneath it.
-    assert!(nonlinear[2].abs() < 1.5e-4, "nonlinear sag at 40 elements off by {:.2e}", nonlinear[2]);
-    for w in nonlinear.windows(2) {
-        let ratio = w[0] / w[1];
-        assert!(ratio > 3.5, "nonlinear sag error ratio on halving h: {ratio} ({nonlinear:?})");
+    // Measured: 1.380e-4 of the sag at 10, 20 and 40 elements alike (to 5e-9): the weight of the
+    // element's own cubic field is exact at any mesh, and what is left is the geometry's own
+    // effect, of order (v/L)^2 with v/L = 1.3 %.
+    for e in &nonlinear {
+        assert!((e - 1.38e-4).abs() < 2e-6, "nonlinear sag off by {e:.3e} ({nonlinear:?})");
     }
 }
 
@@ -440,8 +439,8 @@ fn the_robot_arm_slews_and_settles_upright() {
 }
 
 /// The abrupt start with 1 % damping: `compare accuracy` measures the models, not phase drift.
-/// Undamped, the stiffened linear model is 31 % of the peak off the nonlinear reference (README);
-/// damped, 8.8 %, and the 20-element nonlinear model 1.3 %, below every linear model.
+/// Undamped, the stiffened linear model is 34 % of the peak off the nonlinear reference (README);
+/// damped, 9.1 %, and the 20-element nonlinear model 0.04 %, far below every linear model.
 #[test]
 fn a_damped_abrupt_start_measures_the_models() {
     let out = tempfile::tempdir().unwrap();
@@ -457,9 +456,9 @@ fn a_damped_abrupt_start_measures_the_models() {
     };
     let linear = error("full, stiffened, dt = 1e-3");
     let nonlinear = error("nonlinear, 20 el, dt = 1e-3");
-    assert!((linear - 0.0876).abs() < 0.005, "linear stiffened: {:.2} % of the peak", 100.0 * linear);
-    assert!(nonlinear < 0.02 && nonlinear < linear / 4.0, "nonlinear 20 el: {:.2} % of the peak", 100.0 * nonlinear);
-    readme_says(&format!("the linear stiffened model is {:.1} % of the peak off, the 20-element nonlinear model {:.1} %", 100.0 * linear, 100.0 * nonlinear));
+    assert!((linear - 0.091).abs() < 0.005, "linear stiffened: {:.2} % of the peak", 100.0 * linear);
+    assert!(nonlinear < 1e-3, "nonlinear 20 el: {:.3} % of the peak", 100.0 * nonlinear);
+    readme_says(&format!("the linear stiffened model is {:.1} % of the peak off, the 20-element nonlinear model {:.3} %", 100.0 * linear, 100.0 * nonlinear));
     assert_readme_block_is("accuracy-damped", &std::fs::read_to_string(out.path().join("abrupt_start_damped/accuracy.md")).unwrap());
 }
 

@@ -257,8 +257,8 @@ fn a_payload_of_a_hundred_beam_masses_runs_and_is_flagged() {
 
 /// A flywheel alone (rotary inertia 50 kg m^2, no mass) at the tip: the frequencies are the
 /// frequency equation's, and it carries its inertia through the spin-up in the nonlinear model
-/// as in the linear one: measured 0.091 % of the peak apart, about the nonlinear model's own mesh
-/// error at 20 elements (0.084 % for the bare beam, README's accuracy table); bound 0.2 %.
+/// as in the linear one: measured 0.044 % of the peak apart (the linearisation: the nonlinear
+/// model's own mesh error at 20 elements is 0.001 % for the bare beam); bound 0.09 %.
 /// Without the flywheel the peak would be 0.574 m, 18 % less.
 #[test]
 fn a_rotary_inertia_alone_is_carried_by_every_model() {
@@ -268,7 +268,7 @@ fn a_rotary_inertia_alone_is_carried_by_every_model() {
     let nonlinear = response(&result, flexbeam::scenario::ModelKind::Nonlinear);
     assert!(peak(full, 0) > 0.68, "the flywheel makes the tip lag further: {} m", peak(full, 0));
     let d = max_lateral_difference(full, nonlinear)[0] / peak(nonlinear, 0);
-    assert!(d < 2e-3, "full vs nonlinear: {:.3} % of the peak", 100.0 * d);
+    assert!(d < 9e-4, "full vs nonlinear: {:.3} % of the peak", 100.0 * d);
 }
 
 /// A 1 cm stub at the end of the 10 m boom (element lengths 50 to 1 apart, stub frequencies
@@ -317,9 +317,8 @@ fn twenty_roots_around_the_hub_move_alike() {
 
 /// A tree three levels deep, at a hub radius, with masses on two twigs: every model runs, the
 /// reduced one (8 modes and the static corrections) follows the full one (measured 0.01 % of
-/// the peaks), and the nonlinear model agrees with the linear one to its own mesh error at
-/// 0.5 m elements (about 0.5 % for the T in structures.rs) and the linearisation: measured
-/// 0.45 to 0.61 % of the peaks, bound 1.2 %.
+/// the peaks), and the nonlinear model agrees with the linear one to the linearisation's error
+/// (its own mesh error is below 0.01 %): measured 0.35 to 0.65 % of the peaks, bound 1.3 %.
 #[test]
 fn a_tree_three_levels_deep_runs_in_every_model() {
     let result = run_hard("tree_three_levels.toml");
@@ -329,6 +328,6 @@ fn a_tree_three_levels_deep_runs_in_every_model() {
         let p = peak(full, k);
         assert!(max_lateral_difference(reduced, full)[k] < 1e-3 * p, "reduced, {}", full.points[k]);
         let d = max_lateral_difference(nonlinear, full)[k] / p;
-        assert!(d < 1.2e-2, "nonlinear vs full at {}: {:.3} % of the peak", full.points[k], 100.0 * d);
+        assert!(d < 1.3e-2, "nonlinear vs full at {}: {:.3} % of the peak", full.points[k], 100.0 * d);
     }
 }

@@ -58,21 +58,21 @@ fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Me
 /// spin-ups.
 #[test]
 fn the_nonlinear_model_follows_every_reference() {
-    let mut six = check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v", (2.85e-4, 1.91e-4, 1.35e-5)), (1, "tip_u", (3.78e-4, 2.51e-4, 6.5e-8))]);
-    check(STRAIGHT, 10.0, "spinup_10m_omega10.csv", &[(0, "tip_v", (5.13e-4, 2.53e-4, 1.45e-5)), (1, "tip_u", (6.25e-4, 3.69e-4, 5.9e-8))]);
+    let mut six = check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v", (7.98e-6, 7.42e-6, 5.7e-7)), (1, "tip_u", (1.77e-5, 1.70e-5, 1.1e-7))]);
+    check(STRAIGHT, 10.0, "spinup_10m_omega10.csv", &[(0, "tip_v", (2.40e-5, 1.66e-5, 6.8e-7)), (1, "tip_u", (2.68e-5, 1.90e-5, 4.5e-7))]);
     six.extend(check(
         RIGHT_ANGLE,
         6.0,
         "right_angle_10_1_omega6.csv",
         &[
-            (0, "joint_v", (3.57e-4, 1.68e-4, 2.08e-5)),
-            (1, "joint_u", (3.84e-4, 2.00e-4, 4.97e-5)),
-            (2, "tip_wb", (8.14e-4, 1.37e-4, 6.04e-4)),
-            (3, "tip_sb", (3.56e-4, 1.68e-4, 1.55e-5)),
+            (0, "joint_v", (1.26e-5, 1.02e-5, 1.9e-6)),
+            (1, "joint_u", (2.41e-5, 2.40e-5, 3.2e-6)),
+            (2, "tip_wb", (1.19e-5, 5.6e-6, 5.2e-6)),
+            (3, "tip_sb", (1.27e-5, 1.05e-5, 1.9e-6)),
         ],
     ));
     let (low, high) = six.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), e| (l.min(*e), h.max(*e)));
-    readme_says(&format!("the nonlinear one to {:.2}-{:.2} %", 100.0 * low, 100.0 * high));
+    readme_says(&format!("the nonlinear one to {:.4}-{:.4} %", 100.0 * low, 100.0 * high));
 }
 
 /// A small transverse kick of the hub (0.01 m/s in 0.5 s, no spin) leaves the cantilever in
@@ -191,4 +191,25 @@ fn hub_translation_agrees_with_the_linear_model_at_small_amplitude() {
     // Tip peak 0.104 m; measured 0.043 % (v) and 0.036 % (u) of the peaks, bounds twice that.
     assert!(peak > 0.1 && peak < 0.11, "tip peak {peak} m");
     assert!(relative[0] < 9e-4 && relative[1] < 7.5e-4, "spin and translation: nonlinear vs full {:.4} % (v), {:.4} % (u) of the peaks", 100.0 * relative[0], 100.0 * relative[1]);
+}
+
+/// The nonlinear model converges as the linear ones do (h^4): its beams carry the inertia of the
+/// element's own cubic field and a shallow-arch local strain. Against its own 80-element
+/// solution, on the paper's spin-up the 20-element model is within 0.05 % of the peak (measured
+/// 4.2e-7) and on an abrupt spin-up to 3 rad/s in 2 s, where the tip swings by 3.7 m, within
+/// 0.3 % (the targets; measured 4.7e-6); the observed order is 3.9 on both.
+#[test]
+fn the_nonlinear_model_converges_at_fourth_order() {
+    for (omega, t_s, t_end, at_20, measured) in [(6.0, 15.0, 30.0, 5e-4, 4.2e-7), (3.0, 2.0, 10.0, 3e-3, 4.7e-6)] {
+        let text = |n: usize| spin_up_toml(&[(10.0, 0.0, n)], omega, &format!("t_end = {t_end:?}\nmodels = [\"nonlinear\"]")).replace("t_s = 15.0", &format!("t_s = {t_s:?}"));
+        let runs: Vec<Vec<f64>> = [10, 20, 40, 80].iter().map(|&n| response(&run_scenario(&text(n)), Nonlinear).lateral(0).collect()).collect();
+        let converged = &runs[3];
+        let p = converged.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let errors: Vec<f64> = runs[..3].iter().map(|r| max_abs_diff(r.iter().copied(), converged) / p).collect();
+        assert!(errors[1] < at_20, "20 elements: {:.2e} of the peak", errors[1]);
+        assert!(errors[1] < 2.0 * measured, "20 elements: {:.2e}, measured {measured:e}", errors[1]);
+        // (e10 - e80) / (e20 - e80) ~ 2^order with e80 taken as the truth: at least 3.5.
+        let order = (errors[0] / errors[1]).log2();
+        assert!(order > 3.5, "observed order {order:.2} ({errors:?})");
+    }
 }

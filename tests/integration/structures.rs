@@ -76,7 +76,7 @@ const TREE_COLUMNS: [(&str, &str); 6] = [
 /// 2 m one deflects by 0.17 m (9 % of its length) under the arm's centrifugal field, so the
 /// linear theory is good to about 0.35 % here (0.57 % for the arm's small axial motion), and no
 /// mesh or step improves it (measured unchanged at 4x the elements and dt / 4). The nonlinear
-/// model converges to the reference as h^2: 0.12 % at 0.25 m elements, 0.026 % at 0.125 m.
+/// model at 0.25 m elements is within 0.008 % of the reference at every column.
 #[test]
 fn tree_follows_the_nonlinear_reference() {
     let reference = reference("tree_T_6_2_1_omega6.csv");
@@ -95,8 +95,8 @@ fn tree_follows_the_nonlinear_reference() {
     let fine = TREE_T.replace("elements = 12", "elements = 24").replace("elements = 4", "elements = 8").replace("elements = 2\n", "elements = 4\n");
     let result = run_scenario(&scene(&fine, 6.0, "models = [\"nonlinear\"]"));
     let nonlinear = response(&result, Nonlinear);
-    // Measured 0.024, 0.079, 0.124, 0.029, 0.063, 0.025 %; bounds twice that.
-    let measured = [2.4e-4, 7.9e-4, 1.24e-3, 2.9e-4, 6.3e-4, 2.5e-4];
+    // Measured 0.0076, 0.0032, 0.0017, 0.0076, 0.0007, 0.0077 %; bounds twice that.
+    let measured = [7.6e-5, 3.2e-5, 1.7e-5, 7.6e-5, 7.2e-6, 7.7e-5];
     for ((ours, theirs), m) in TREE_COLUMNS.iter().zip(measured) {
         let e = relative_error(nonlinear, ours, &reference[*theirs]);
         assert!(e < 2.0 * m, "nonlinear {ours} against {theirs}: {:.4} % of the peak (measured {:.3} %)", 100.0 * e, 100.0 * m);
