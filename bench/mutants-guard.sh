@@ -17,10 +17,11 @@ cargo build --profile mutants --locked --tests --quiet
 plant() {
   local file=$1 edit=$2 test=$3 what=$4
   cp "$file" "$file.orig"
-  python3 -c "import sys; p=sys.argv[1]; s=open(p).read(); t=$edit; assert t != s, 'pattern not found'; open(p,'w').write(t)" "$file"
   local verdict=0
   planted=$((planted + 1))
-  if ! cargo build --profile mutants --locked --tests --quiet 2>"$work/build.log"; then
+  if ! python3 -c "import sys; p=sys.argv[1]; s=open(p).read(); t=$edit; assert t != s, 'pattern not found'; open(p,'w').write(t)" "$file"; then
+    echo "NOT PLANTED: $what (in $file): its pattern is no longer in the code; the guard needs updating"; verdict=1
+  elif ! cargo build --profile mutants --locked --tests --quiet 2>"$work/build.log"; then
     echo "UNVIABLE: $what (in $file): the mutant does not build; the guard needs updating"; cat "$work/build.log"; verdict=1
   elif cargo test --profile mutants --locked --test integration "$test" -- --exact >"$work/test.log" 2>&1; then
     echo "NOT CAUGHT: $what (in $file; $test passed)"; verdict=1
@@ -39,7 +40,7 @@ caught=0
 planted=0
 plant src/solve/integrate.rs "s.replace('2.0 * state.omega', '0.0 * state.omega').replace('2.0 * s.omega', '0.0 * s.omega')" \
   references::right_angle_joint_follows_the_nonlinear_reference "no Coriolis term 2 omega G in the linear time loop" || failed=1
-plant src/fe/nonlinear.rs "s.replace('model.clamped_displacements(hub_position(motion, t),', 'model.clamped_displacements({ let h = hub_position(motion, t); [-h[0], -h[1]] },').replace('tr.acceleration(t))', '{ let a = tr.acceleration(t); [-a[0], -a[1]] })')" \
+plant src/fe/nonlinear.rs "s.replace('self.rotate(self.motion.hub_position(t))', 'self.rotate(self.motion.hub_position(t).map(|x| -x))').replace('self.rotate(self.motion.hub_velocity(t))', 'self.rotate(self.motion.hub_velocity(t).map(|x| -x))').replace('self.rotate(self.motion.hub_acceleration(t))', 'self.rotate(self.motion.hub_acceleration(t).map(|x| -x))')" \
   nonlinear::hub_translation_agrees_with_the_linear_model_at_small_amplitude "hub translation reversed in the nonlinear model" || failed=1
 plant src/analysis/vibration.rs "s.replace('* (2.0 * omega)', '* (0.0 * omega)')" \
   analytic::coriolis_coupled_chordwise_frequencies_match_the_published_table "no Coriolis matrix in modes" || failed=1
