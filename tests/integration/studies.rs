@@ -203,12 +203,12 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     assert!(reduced[2] < 2e-3, "{reduced:?}");
     let corrected = num(find("reduced, 3 modes + static corrections"), "rel_error");
     assert!(corrected < reduced[2], "static corrections help: {corrected} vs {}", reduced[2]);
-    // The nonlinear model on the scenario's own 20 elements, against its 40-element reference:
-    // measured 0.084 % at dt = 1e-3 and 0.13 % with generalized-alpha at dt = 5e-3 (the
-    // corotational element needs more elements than the linear one for the same accuracy).
-    for label in ["nonlinear, 20 el, dt = 1e-3", "nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3"] {
+    // The nonlinear model on the scenario's own 20 elements, against its 40-element reference at
+    // dt = 5e-4: measured 1.1e-5 at dt = 1e-3 (the step's error: the mesh converges as h^4) and
+    // 4.5e-4 with generalized-alpha at dt = 5e-3; bounds twice that.
+    for (label, measured) in [("nonlinear, 20 el, dt = 1e-3", 1.1e-5), ("nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3", 4.5e-4)] {
         let r = find(label);
-        assert!(r["status"] == "ok" && num(r, "rel_error") < 5e-3, "{label}: {r:?}");
+        assert!(r["status"] == "ok" && num(r, "rel_error") < 2.0 * measured, "{label}: {r:?}");
     }
     for r in &rows {
         assert!(num(r, "time_s") > 0.0 && r["runs"].parse::<usize>().unwrap() >= 1);
