@@ -680,8 +680,10 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
     let (a_hub, omega, omega_dot) = (frame.hub_acceleration(0.0), motion.spin.rate(0.0), motion.spin.acceleration(0.0));
     let g = frame.gravity();
     let clamped = model.structure.nodes().len();
-    let (roots, roots_v) = (vec![[0.0; 3]; clamped], vec![[0.0; 3]; clamped]);
-    let mut roots_a = vec![[0.0; 3]; clamped];
+    // At rest in the hub frame the clamped nodes neither move nor accelerate in it; `field`
+    // gives every particle's acceleration.
+    let zeros = vec![[0.0; 3]; clamped];
+    let (roots, roots_v, roots_a) = (&zeros, &zeros, &zeros);
     let (mut force, zero) = (vec![0.0; n], vec![0.0; n]);
     let mut tangent = model.pattern.clone();
     let mut lu = TreeLu::new(&tangent);
@@ -692,10 +694,9 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
         'load: for k in 1..=increments {
             let load = k as f64 / increments as f64;
             let (w2, wd, ah) = (load * omega * omega, load * omega_dot, [load * a_hub[0], load * a_hub[1]]);
-            model.clamped_accelerations(ah, 0.0, w2.sqrt(), wd, &mut roots_a);
             for _ in 0..50 {
-                model.internal(&q, &roots, None, &mut force, &mut tangent);
-                let at_rest = Kinematics { q: &q, v: &zero, a: &zero, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: Some((ah, wd, w2)) };
+                model.internal(&q, roots, None, &mut force, &mut tangent);
+                let at_rest = Kinematics { q: &q, v: &zero, a: &zero, roots, roots_v, roots_a, field: Some((ah, wd, w2)) };
                 let mut mass = model.zeros();
                 model.inertia_forces(&at_rest, [load * g[0], load * g[1]], ([0.0, 0.0], [0.0, 0.0], 0.0), 1.0, 0.0, &mut force, &mut mass);
                 tangent.axpy(-w2, &mass);
