@@ -730,17 +730,17 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             }
         );
     }
-    if let (Some(full), Some(reduced)) = (result.response(ModelKind::Full), result.response(ModelKind::Reduced)) {
-        let diffs = max_lateral_difference(reduced, full);
-        let peaks = peak_lateral(full);
-        let parts: Vec<String> = full
+    for (model, against) in result.compared_pairs() {
+        let diffs = max_lateral_difference(model, against);
+        let peaks = peak_lateral(against);
+        let parts: Vec<String> = against
             .points
             .iter()
             .zip(diffs.iter().zip(&peaks))
             .map(|(n, (d, p))| format!("{n} {d:.3e} m ({:.3} % of peak)", 100.0 * d / p.max(f64::MIN_POSITIVE)))
             .collect();
         let parts = if parts.len() > 4 { [&parts[..2], &parts[parts.len() - 1..]].concat() } else { parts };
-        emit!(out, "reduced vs full, largest |difference| of v: {}", parts.join(", "));
+        emit!(out, "{} vs {}, largest |difference| of v: {}", model.model.name(), against.model.name(), parts.join(", "));
     }
     for path in written {
         emit!(out, "wrote {}", path.display());

@@ -394,6 +394,34 @@ impl RunResult {
     pub fn response(&self, kind: ModelKind) -> Option<&Response> {
         self.responses.iter().find(|r| r.model == kind)
     }
+
+    /// The most accurate model that ran, the one the others are measured against: the
+    /// nonlinear, else the full, else the reduced model; one that ran to the end before one
+    /// that diverged. None when only one model ran.
+    pub fn reference(&self) -> Option<&Response> {
+        if self.responses.len() < 2 {
+            return None;
+        }
+        let rank = |r: &&Response| (r.status == Status::Ok, ModelKind::BY_ACCURACY.iter().position(|k| *k == r.model).map(|i| usize::MAX - i));
+        self.responses.iter().max_by_key(rank)
+    }
+
+    /// The pairs of models compared in a run's summary, (model, against): every model against
+    /// the reference, and the reduced model against the full one whenever both ran.
+    pub fn compared_pairs(&self) -> Vec<(&Response, &Response)> {
+        let Some(reference) = self.reference() else { return Vec::new() };
+        let mut pairs = Vec::new();
+        if let (Some(full), Some(reduced)) = (self.response(ModelKind::Full), self.response(ModelKind::Reduced)) {
+            pairs.push((reduced, full));
+        }
+        for r in self.responses.iter().filter(|r| r.model != reference.model) {
+            let linear_pair = [r.model, reference.model].contains(&ModelKind::Full) && [r.model, reference.model].contains(&ModelKind::Reduced);
+            if !linear_pair {
+                pairs.push((r, reference));
+            }
+        }
+        pairs
+    }
 }
 
 /// Builds and integrates every model the scenario asks for.

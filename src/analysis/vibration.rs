@@ -8,8 +8,10 @@
 //!   definiteness, which is where the model becomes unstable;
 //! - with Coriolis (and the structural damping `C_d`, when there is one), the quadratic
 //!   eigenproblem `(s^2 M + s (C_d + 2 omega G) + K_eff) x = 0`, solved in first-order form;
-//!   frequencies are `|Im s|`, damping ratios `-Re s / |s|`, and the largest `Re s` is the growth
-//!   rate (zero for a stable, undamped system).
+//!   frequencies are `|Im s|`, damping ratios `-Re s / |s|`, and `Re s` is each mode's growth
+//!   rate (zero for a stable, undamped system). A real part below `1e-9` times the spectrum's
+//!   largest `|s|` is round-off and counts as 0, so stability is decided relative to the
+//!   frequencies.
 
 use nalgebra::DMatrix;
 
@@ -31,15 +33,48 @@ pub struct Spectrum {
     /// overdamped mode's is its modal value `phi^T C_d phi / (2 w)` (exact for Rayleigh damping
     /// without Coriolis coupling); `None` for a divergent mode.
     pub damping_ratios: Vec<Option<f64>>,
-    /// Largest real part of the eigenvalues with Coriolis, 1/s; > 0 means unstable.
+    /// The growth rate `Re s` of each of those modes, 1/s: > 0 grows, < 0 decays; exactly 0 where
+    /// `|Re s|` is round-off (below [`Spectrum::round_off`]).
+    pub growth_rates: Vec<f64>,
+    /// Largest real part of all the eigenvalues with Coriolis (not only the listed modes'), 1/s,
+    /// 0 where that is round-off.
     pub growth_rate: f64,
+    /// The size below which a real part is round-off, 1/s: [`ROUND_OFF`] times the largest
+    /// `|s|` of the whole spectrum (its stiffest mode, not the lowest listed).
+    pub round_off: f64,
 }
 
+/// Relative size of the round-off in the eigenvalues of the first-order form: its largest `|s|`
+/// times this. (LAPACK-style Hessenberg QR is backward stable to a few ulps times the matrix
+/// norm; 1e-9 leaves a margin of 10^6 over f64's 2.2e-16 for the error growth with the order.)
+pub const ROUND_OFF: f64 = 1e-9;
+
 impl Spectrum {
-    /// Stable when no eigenvalue has a positive real part (to round-off).
+    /// Stable when no eigenvalue has a real part above round-off.
     pub fn is_stable(&self) -> bool {
-        let scale = self.with_coriolis.last().copied().unwrap_or(1.0).max(1.0);
-        self.growth_rate <= 1e-7 * scale
+        self.growth_rate <= 0.0
+    }
+
+    /// Why the spectrum is unstable, in words (None when stable): the listed modes that grow, or
+    /// the growth of a mode above them.
+    pub fn instability(&self) -> Option<String> {
+        if self.is_stable() {
+            return None;
+        }
+        let growing: Vec<String> = (0..self.growth_rates.len())
+            .filter(|&i| self.growth_rates[i] > 0.0)
+            .map(|i| format!("mode {} grows at {:.3} 1/s", i + 1, self.growth_rates[i]))
+            .collect();
+        Some(if growing.is_empty() { format!("a mode above those listed grows at {:.3} 1/s", self.growth_rate) } else { growing.join(", ") })
+    }
+}
+
+/// A real part, or exactly 0 when it is within round-off of 0.
+fn beyond_round_off(re: f64, round_off: f64) -> f64 {
+    if re.abs() <= round_off {
+        0.0
+    } else {
+        re
     }
 }
 
@@ -80,29 +115,41 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
     a.view_mut((n, n), (n, n)).copy_from(&(-&c));
     let eigenvalues = crate::linalg::eigenvalues(&a)?;
     let scale = eigenvalues.iter().fold(1.0_f64, |s, z| s.max(z.norm()));
-    let growth_rate = eigenvalues.iter().fold(f64::NEG_INFINITY, |g, z| g.max(z.re));
+    let round_off = ROUND_OFF * scale;
+    let growth_rate = beyond_round_off(eigenvalues.iter().fold(f64::NEG_INFINITY, |g, z| g.max(z.re)), round_off);
     // One frequency per conjugate pair (Im > 0). Undamped, real eigenvalues come in (+s, -s) pairs
     // (a Hamiltonian system), so each s > 0 is one divergent mode of frequency 0; damping keeps
     // one positive root per divergent mode and turns an overdamped mode into two negative ones.
-    let tol = 1e-9 * scale;
+    let tol = round_off;
     // Each mode is listed where its undamped frequency puts it (|s| of a complex pair, the modal
-    // frequency of an overdamped mode, 0 for a divergent one), so the two lists stay aligned.
-    let mut modes_found: Vec<(f64, f64, Option<f64>)> = eigenvalues
+    // frequency of an overdamped mode, 0 for a divergent one), so the lists stay aligned:
+    // (sort key, frequency, damping ratio, growth rate).
+    let mut modes_found: Vec<(f64, f64, Option<f64>, f64)> = eigenvalues
         .iter()
         .filter(|z| z.im > tol || (z.im.abs() <= tol && z.re > tol))
-        .map(|z| if z.im > tol { (z.norm(), z.im, Some(-z.re / z.norm())) } else { (0.0, 0.0, None) })
+        .map(|z| {
+            let re = beyond_round_off(z.re, round_off);
+            if z.im > tol {
+                (z.norm(), z.im, Some(if re == 0.0 { 0.0 } else { -re / z.norm() }), re)
+            } else {
+                (0.0, 0.0, None, re)
+            }
+        })
         .collect();
     let real = |positive: bool| eigenvalues.iter().filter(|z| z.im.abs() <= tol && (z.re > tol) == positive && z.re.abs() > tol).count();
     let overdamped = real(false).saturating_sub(real(true)) / 2;
     if overdamped > 0 {
         let mut modal: Vec<(f64, f64)> = (0..n).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
         modal.sort_by(|a, b| b.1.total_cmp(&a.1));
-        modes_found.extend(modal.into_iter().take(overdamped).map(|(w, zeta)| (w, 0.0, Some(zeta))));
+        // An overdamped mode decays as its slower root, -w (zeta - sqrt(zeta^2 - 1)).
+        modes_found.extend(modal.into_iter().take(overdamped).map(|(w, zeta)| (w, 0.0, Some(zeta), -w * (zeta - (zeta * zeta - 1.0).max(0.0).sqrt()))));
     }
     modes_found.sort_by(|a, b| a.0.total_cmp(&b.0));
     modes_found.truncate(count);
-    let (with_coriolis, damping_ratios) = modes_found.into_iter().map(|(_, w, zeta)| (w, zeta)).unzip();
-    Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rate })
+    let with_coriolis = modes_found.iter().map(|m| m.1).collect();
+    let damping_ratios = modes_found.iter().map(|m| m.2).collect();
+    let growth_rates = modes_found.iter().map(|m| m.3).collect();
+    Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rates, growth_rate, round_off })
 }
 
 /// The lowest spin rate at which `K_eff` becomes singular, rad/s: `K x = omega^2 (M_t - K_G4) x`.

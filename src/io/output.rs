@@ -206,15 +206,16 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
             "matched_at_rad_s": d.matched.map(|(_, w)| w),
         });
     }
-    if let (Some(full), Some(reduced)) = (result.response(ModelKind::Full), result.response(ModelKind::Reduced)) {
-        let diff = max_lateral_difference(reduced, full);
-        let peaks = peak_lateral(full);
+    for (model, against) in result.compared_pairs() {
+        let diff = max_lateral_difference(model, against);
+        let peaks = peak_lateral(against);
         let named = |values: Vec<f64>| -> Value {
-            Value::Object(full.points.iter().cloned().zip(values.into_iter().map(|v| json!(v))).collect())
+            Value::Object(against.points.iter().cloned().zip(values.into_iter().map(|v| json!(v))).collect())
         };
         let relative = diff.iter().zip(&peaks).map(|(d, p)| if *p > 0.0 { d / p } else { 0.0 }).collect();
-        out["reduced_vs_full"] = named(diff);
-        out["reduced_vs_full_relative"] = named(relative);
+        let key = format!("{}_vs_{}", model.model.name(), against.model.name());
+        out[format!("{key}_relative")] = named(relative);
+        out[key] = named(diff);
     }
     out
 }

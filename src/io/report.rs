@@ -386,13 +386,14 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
 
 /// `modes.csv`, `modes.md` and (for a sweep) `campbell.png`/`.svg` in `dir`.
 pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report, OutputError> {
-    let header = ["omega_rad_s", "model", "mode", "frequency_no_coriolis_rad_s", "frequency_rad_s", "growth_rate_1_s", "damping_ratio"];
+    let header = ["omega_rad_s", "model", "mode", "frequency_no_coriolis_rad_s", "frequency_rad_s", "growth_rate_1_s", "damping_ratio", "stable"];
     let mut rows = Vec::new();
     for (name, spectra) in [("stiffened", &study.stiffened), ("unstiffened", &study.unstiffened)] {
         for s in spectra.iter() {
-            for (i, ((a, b), zeta)) in s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).enumerate() {
+            for (i, (((a, b), zeta), growth)) in s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).zip(&s.growth_rates).enumerate() {
                 let zeta = zeta.map_or(String::new(), number);
-                rows.push(vec![number(s.omega), name.into(), (i + 1).to_string(), number(*a), number(*b), number(s.growth_rate), zeta]);
+                let stable = (*growth <= 0.0).to_string();
+                rows.push(vec![number(s.omega), name.into(), (i + 1).to_string(), number(*a), number(*b), number(*growth), zeta, stable]);
             }
         }
     }
@@ -422,7 +423,7 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     let mut md_rows = Vec::new();
     for (a, b) in study.stiffened.iter().zip(&study.unstiffened) {
         for (name, s) in [("stiffened", a), ("unstiffened", b)] {
-            let mut row = vec![format!("{}", s.omega), name.into(), if s.is_stable() { "yes".into() } else { format!("no (growth {:.3} 1/s)", s.growth_rate) }];
+            let mut row = vec![format!("{}", s.omega), name.into(), s.instability().map_or("yes".into(), |why| format!("no ({why})"))];
             row.extend(s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).map(|((x, y), zeta)| match zeta {
                 Some(z) if *z != 0.0 => format!("{x:.4} / {y:.4} (zeta {z:.4})"),
                 _ => format!("{x:.4} / {y:.4}"),
@@ -457,6 +458,7 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
             .iter()
             .map(|s| serde_json::json!({
                 "omega_rad_s": s.omega, "model": name, "stable": s.is_stable(), "growth_rate_1_s": s.growth_rate,
+                "mode_growth_rates_1_s": s.growth_rates, "round_off_1_s": s.round_off,
                 "frequency_no_coriolis_rad_s": s.without_coriolis, "frequency_rad_s": s.with_coriolis,
                 "damping_ratio": s.damping_ratios,
             }))

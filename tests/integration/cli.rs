@@ -365,6 +365,35 @@ fn the_command_line_keeps_its_word() {
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("s/summary.json")).unwrap()).unwrap();
     assert!(summary.get("reduced_vs_full").is_none() && summary["models"].as_object().unwrap().len() == 1, "{summary}");
 
+    // Three models: each is measured against the most accurate one that ran (README), and the
+    // numbers are the largest |difference| of the CSV columns written beside them.
+    let three = write_scenario(dir.path(), "s.toml", &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"reduced\", \"full\", \"nonlinear\"]"));
+    let o = flexbeam(&["run", &three, "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("s/summary.json")).unwrap()).unwrap();
+    let column = |model: &str| -> Vec<f64> {
+        let text = std::fs::read_to_string(out.join(format!("s/{model}.csv"))).unwrap();
+        text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect()
+    };
+    let mut keys: Vec<&str> = summary.as_object().unwrap().keys().map(String::as_str).filter(|k| k.contains("_vs_") && !k.ends_with("_relative")).collect();
+    keys.sort();
+    assert_eq!(keys, ["full_vs_nonlinear", "reduced_vs_full", "reduced_vs_nonlinear"], "{summary}");
+    for (a, b) in [("reduced", "full"), ("reduced", "nonlinear"), ("full", "nonlinear")] {
+        let (x, y) = (column(a), column(b));
+        let largest = x.iter().zip(&y).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        let written = summary[format!("{a}_vs_{b}")]["beam1_end"].as_f64().unwrap();
+        // The CSVs hold ten significant digits.
+        assert!((written - largest).abs() <= 1e-9 * y.iter().fold(0.0_f64, |m, v| m.max(v.abs())) + 1e-12, "{a} vs {b}: {written} against {largest}");
+        let peak = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let relative = summary[format!("{a}_vs_{b}_relative")]["beam1_end"].as_f64().unwrap();
+        assert!((relative - written / peak).abs() <= 1e-6 * relative, "{a} vs {b}: relative {relative}");
+        assert!(written > 0.0, "{a} and {b} are different models");
+    }
+    let printed = String::from_utf8_lossy(&flexbeam(&["run", &three, "--out", out.to_str().unwrap()]).stdout).into_owned();
+    for line in ["reduced vs full, largest", "reduced vs nonlinear, largest", "full vs nonlinear, largest"] {
+        assert!(printed.contains(line), "printed summary lacks {line:?}: {printed}");
+    }
+
     for (args, once) in [
         (vec!["run", "nosuch.toml"], "No such file or directory"),
         (vec!["run", dir.path().to_str().unwrap()], "is a directory"),

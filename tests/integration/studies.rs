@@ -120,6 +120,43 @@ fn modes_match_the_formulations_numbers_and_the_campbell_curve_crosses_zero_at_3
     assert_figure(&out.path().join("straight_10m/campbell"));
 }
 
+/// Stability per mode, relative to the frequencies: on a fine right-angle mesh (80 + 8
+/// elements, where the stiffest mode's |s| is about 1e6 1/s and the round-off in Re s about
+/// 1e-6 of the lowest frequency) the stiffened model is stable at every speed, every mode's
+/// growth rate exactly 0; the unstiffened one loses stability where its K_eff becomes singular
+/// (the critical speed, computed by a separate eigenproblem), and only its first mode grows.
+#[test]
+fn modes_decide_stability_per_mode_relative_to_the_frequencies() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path();
+    let text = std::fs::read_to_string(shipped("right_angle.toml")).unwrap().replace("elements = 20", "elements = 80").replace("elements = 2\n", "elements = 8\n");
+    let file = dir.join("fine_right_angle.toml");
+    std::fs::write(&file, text.replace("name = \"right_angle\"", "name = \"fine_right_angle\"")).unwrap();
+    let o = flexbeam(&["modes", file.to_str().unwrap(), "--sweep", "0:10:1", "--count", "3", "--out", dir.to_str().unwrap(), "--json"]);
+    let json: serde_json::Value = serde_json::from_str(&o).unwrap();
+    let critical = json["critical_speed_rad_s"]["unstiffened"].as_f64().unwrap();
+    assert!((critical - 3.2025).abs() < 1e-3, "unstiffened critical speed {critical}");
+    let rows = read_csv(&dir.join("fine_right_angle/modes.csv"));
+    assert_eq!(rows.len(), 11 * 2 * 3);
+    for r in &rows {
+        let omega = num(r, "omega_rad_s");
+        let growth = num(r, "growth_rate_1_s");
+        let grows = r["model"] == "unstiffened" && r["mode"] == "1" && omega > critical;
+        assert_eq!(r["stable"], (!grows).to_string(), "{r:?}");
+        if grows {
+            // A divergent mode of K_eff = K - omega^2 M grows at about sqrt(omega^2 - omega_c^2),
+            // less what the Coriolis coupling to the stretch takes (within a quarter here).
+            let estimate = (omega * omega - critical * critical).sqrt();
+            assert!(growth > 0.75 * estimate && growth <= estimate * 1.01, "{r:?}: growth {growth} against about {estimate}");
+        } else {
+            assert_eq!(growth, 0.0, "{r:?}: an undamped stable mode neither grows nor decays");
+        }
+    }
+    let md = std::fs::read_to_string(dir.join("fine_right_angle/modes.md")).unwrap();
+    assert!(md.contains("| 10 | unstiffened | no (mode 1 grows at "), "{md}");
+    assert!(md.contains("| 10 | stiffened | yes |"), "{md}");
+}
+
 #[test]
 fn stiffening_study_reports_the_unstiffened_divergence() {
     let out = tempfile::tempdir().unwrap();
