@@ -30,7 +30,10 @@ def run(work, name, toml):
     path = os.path.join(work, f"{name}.toml")
     with open(path, "w") as f:
         f.write(toml)
-    subprocess.run([FLEXBEAM, "run", path, "--out", os.path.join(work, "out"), "-q"], check=True)
+    # Exit 4: the tolerance is not met (the linear theory's limit), the files are written.
+    code = subprocess.run([FLEXBEAM, "run", path, "--out", os.path.join(work, "out"), "-q"]).returncode
+    if code not in (0, 4):
+        raise SystemExit(f"flexbeam run {path} exited {code}")
     with open(os.path.join(work, "out", name, "summary.json")) as f:
         return json.load(f)
 
@@ -62,7 +65,10 @@ def main():
             peak = max(abs(x) for row in reference.values() for x in row)
             for tolerance in ["1e-2", "1e-3", "1e-4"]:
                 label = f"{name}_{tolerance}"
-                summary = run(work, label, text.replace("tolerance = 1e-3", f"tolerance = {tolerance}"))
+                # The linear candidates only: the table shows the linear plan and where the
+                # linear theory ends (at 1e-4 auto would take the nonlinear model).
+                summary = run(work, label, text.replace("tolerance = 1e-3", f"tolerance = {tolerance}")
+                              .replace('model = "auto"', 'model = "auto"\nmodels = ["full", "reduced"]'))
                 model = next(iter(summary["models"]))
                 ours = lateral(os.path.join(work, "out", label, f"{model}.csv"))
                 error = max(abs(a - b) for t, row in ours.items() if t in reference for a, b in zip(row, reference[t])) / peak
@@ -74,7 +80,7 @@ def main():
                     meets = f"no: linear vs nonlinear {rust_e(auto['linearization_error'], 0)}"
                 else:
                     meets = "no"
-                print(f"| {name} | {tolerance} | {choices} | {rust_e(auto['estimated_error'], 1)} | {rust_e(error, 1)} | {meets} | "
+                print(f"| {name} | {tolerance} | {choices} | {rust_e(auto['linear_estimate'], 1)} | {rust_e(error, 1)} | {meets} | "
                       f"{1e3 * summary['models'][model]['integration_s']:.1f} ms | {auto['planning_s']:.2f} s | "
                       f"{1e3 * converged['models']['full']['integration_s']:.0f} ms |")
 

@@ -2,7 +2,8 @@
 //!
 //! Exit codes (a contract for scripts): 0 success; 1 a run-time failure (results could not be
 //! written, a solver failed); 2 bad input (arguments or scenario file); 3 a simulation diverged
-//! (its rows up to the divergence are still written); 5 `check` found results that differ from
+//! (its rows up to the divergence are still written); 4 `run` with `model = "auto"` could not
+//! meet the tolerance (the best model found is run and written, `summary.json` says why); 5 `check` found results that differ from
 //! the golden ones.
 
 use std::path::{Path, PathBuf};
@@ -64,6 +65,9 @@ pub enum Exit {
     Failure = 1,
     BadInput = 2,
     Diverged = 3,
+    /// `run` with `model = "auto"`: the chosen model's estimated error does not meet the
+    /// tolerance (its results are still written; `summary.json`'s `auto.not_met` says why).
+    NotMet = 4,
     /// `check` only: the results differ from the golden ones beyond the tolerance, or lack a
     /// file, column, row or key of them.
     Differs = 5,
@@ -364,7 +368,13 @@ fn run_command(file: &Path, out: &Path, plot: bool, voice: Voice) -> Result<Exit
     voice.say(&render_run(&scenario, &result, &written));
     voice.result(&summary);
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));
-    Ok(if diverged { Exit::Diverged } else { Exit::Ok })
+    Ok(if diverged {
+        Exit::Diverged
+    } else if plan.as_ref().is_some_and(|p| !p.meets_tolerance) {
+        Exit::NotMet
+    } else {
+        Exit::Ok
+    })
 }
 
 /// Prints a study's table and the files it wrote.

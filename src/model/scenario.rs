@@ -105,6 +105,7 @@ pub struct InitialFile {
 pub struct SimulationFile {
     pub model: Option<String>,
     pub tolerance: Option<f64>,
+    pub max_time_s: Option<f64>,
     pub t_end: Option<f64>,
     pub dt: Option<f64>,
     pub models: Option<Vec<String>>,
@@ -216,6 +217,13 @@ pub struct AutoRequest {
     pub dt_given: bool,
     pub modes_given: bool,
     pub stiffening_given: bool,
+    /// `simulation.models` given: the candidates flexbeam chooses among (else all three).
+    pub models_given: bool,
+    /// `simulation.rho_infinity` given: the nonlinear model's scheme is kept.
+    pub rho_given: bool,
+    /// The longest the chosen model's run may take, s (predicted from the planning runs):
+    /// refinements predicted to take longer are not tried. None: no limit.
+    pub max_time_s: Option<f64>,
 }
 
 /// `[damping]`, validated: structural damping `C = alpha M + beta K` of the elastic motion
@@ -468,6 +476,9 @@ impl Validator<'_> {
                 if sim_raw.tolerance.is_some() {
                     return Err(self.invalid("simulation.tolerance", "only applies with simulation.model = \"auto\""));
                 }
+                if sim_raw.max_time_s.is_some() {
+                    return Err(self.invalid("simulation.max_time_s", "only applies with simulation.model = \"auto\""));
+                }
                 false
             }
             Some("auto") => true,
@@ -519,6 +530,9 @@ impl Validator<'_> {
                 dt_given: sim_raw.dt.is_some(),
                 modes_given: sim_raw.modes.is_some(),
                 stiffening_given: sim_raw.stiffening.is_some(),
+                models_given: sim_raw.models.is_some(),
+                rho_given: sim_raw.rho_infinity.is_some(),
+                max_time_s: sim_raw.max_time_s.map(|t| self.positive("simulation.max_time_s", t)).transpose()?,
             })
         } else {
             None

@@ -1,20 +1,28 @@
 //! `simulation.model = "auto"`: choose the cheapest model that meets a stated tolerance, and
 //! say why, from a-posteriori estimates that are cheap to compute.
 //!
-//! Each error source is estimated on its own and held below a quarter of the tolerance, so their
-//! sum stays below it:
+//! The linear plan estimates each error source on its own and holds it below a quarter of the
+//! tolerance, so that their sum stays below it:
 //! - mesh: element size halved until the static beam-end deflection under the peak inertia load
 //!   and the three lowest frequencies change by less than that;
-//! - stiffening: kept when dropping it changes that static deflection by more than half the
-//!   tolerance (always, when the unstiffened model would be unstable);
+//! - stiffening: kept when dropping it changes that static deflection by more than that
+//!   (always, when the unstiffened model would be unstable);
 //! - modes: the reduced model (with static correction vectors, which carry the quasi-static
 //!   part of every load) run with m and m + 2 modes, m growing until they agree;
-//! - dt: the reduced model run at dt and dt / 2; the difference, times 4/3 for a second-order
-//!   scheme, estimates the error at dt.
+//! - dt: the model run at dt and dt / 2; the difference, times 4/3 for a second-order scheme,
+//!   estimates the error at dt.
 //!
-//! Finally the nonlinear model (0.25 m elements) is compared with the linear one on the same
-//! mesh and step: where they differ by more than the tolerance, the plan says the linear theory
-//! cannot deliver it.
+//! The linearisation: the nonlinear model (generalized-alpha, rho_infinity 0.8) against the full
+//! linear one on the planned mesh, at a step fine enough for the nonlinear model (at most 2e-3 s). The linear model's estimated
+//! error against the truth is its discretisation estimate plus that difference.
+//!
+//! Where that exceeds the tolerance (or the linear models diverge), the nonlinear model is
+//! planned the same way, each of its two error sources held below half the tolerance: dt by a
+//! half-step check (4/3 of the difference), the mesh by a half-size check at that step (16/15 of
+//! the difference: the element converges as h^4); the trapezoidal rule first, generalized-alpha
+//! with `rho_infinity = 0.8` where it fails. With `max_time_s`, a refinement whose run is
+//! predicted (from the run before it, each halving doubling the cost) to take longer is not
+//! tried, and the plan runs the best it found and says the tolerance is not met.
 
 use std::time::Instant;
 
@@ -44,15 +52,28 @@ pub struct Plan {
     /// The concrete scenario to run.
     pub scenario: Scenario,
     pub choices: Vec<Choice>,
-    /// Sum of the estimates of the chosen model's error against the converged linear model.
+    /// The model chosen.
+    pub model: ModelKind,
+    /// The chosen model's estimated error against the truth, relative to the peak: for a linear
+    /// model its discretisation estimate plus the linear-against-nonlinear difference, for the
+    /// nonlinear model its step and mesh estimates.
     pub estimated_error: f64,
-    /// Estimated difference between the linear and the nonlinear model, relative to the peak
-    /// (None when not checked, or when the nonlinear model did not run).
+    /// The linear plan's discretisation estimate, against the converged linear model (None when
+    /// no linear model is a candidate).
+    pub linear_estimate: Option<f64>,
+    /// Difference between the linear and the nonlinear model, relative to the peak (None when
+    /// not checked, or when the nonlinear model did not run; infinite when the linear diverged).
     pub linearization: Option<f64>,
-    /// Whether the linearisation was checked (a moving hub).
+    /// Whether the linearisation was checked (a moving hub, a linear candidate).
     pub linearization_checked: bool,
-    /// False when the linear theory itself cannot meet the tolerance.
+    /// The nonlinear plan's estimate, when it was planned.
+    pub nonlinear_estimate: Option<f64>,
+    /// The planned nonlinear run's wall time while planning, s.
+    pub nonlinear_run_s: Option<f64>,
+    /// Whether the chosen model's estimate meets the tolerance.
     pub meets_tolerance: bool,
+    /// Why not, when it does not.
+    pub not_met: Option<String>,
     /// The first divergence of a linear model met while planning (which model, when, why).
     pub linear_divergence: Option<String>,
     pub planning_s: f64,
@@ -151,38 +172,70 @@ fn dt_ladder(s: &Scenario) -> Vec<f64> {
     (0..8).map(|k| s.output.sample_dt / f64::powi(2.0, k)).filter(|dt| s.with_dt(*dt, "simulation.dt").is_ok()).collect()
 }
 
-/// Chooses mesh, stiffening, modes and dt for a scenario with `model = "auto"`.
-pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
-    let start = Instant::now();
-    let request = scenario.auto.clone().expect("plan() needs simulation.model = \"auto\"");
-    let tol = request.tolerance;
-    let budget = tol / 4.0;
-    let c = peak_load(scenario);
-    let mut choices = Vec::new();
+/// The parts of the plan the linear models share: the mesh and the stiffening.
+struct Mesh {
+    scenario: Scenario,
+    estimate: f64,
+}
 
-    // Mesh.
+/// The linear model planned: which one, on what basis and step, and its estimate against the
+/// converged linear model.
+struct LinearPlan {
+    scenario: Scenario,
+    kind: ModelKind,
+    /// Sum of the mesh, modes and dt estimates.
+    estimate: f64,
+    divergence: Option<String>,
+    /// Whether the step's estimate met its budget.
+    dt_within_budget: bool,
+}
+
+/// The nonlinear model planned.
+struct NonlinearPlan {
+    scenario: Scenario,
+    /// dt and mesh estimates, each against the step or mesh halved.
+    dt_estimate: f64,
+    mesh_estimate: f64,
+    /// Measured wall time of the chosen run while planning, s.
+    run_s: f64,
+    /// Why the refinement stopped short of the budgets, when it did.
+    stopped: Option<String>,
+}
+
+/// "estimated 1.5e-4 (budget 2.5e-4)", or "estimated 4.6e-2, OVER the budget 2.5e-4".
+fn against_budget(estimate: f64, budget: f64) -> String {
+    if !estimate.is_finite() {
+        "no estimate (a run diverged, or the half-step run is not possible)".to_owned()
+    } else if estimate <= budget {
+        format!("estimated {estimate:.1e} of the peak (budget {budget:.1e})")
+    } else {
+        format!("estimated {estimate:.1e} of the peak, OVER the budget {budget:.1e}")
+    }
+}
+
+fn plan_mesh(scenario: &Scenario, request: &AutoRequest, c: &PerTerm<f64>, budget: f64, choices: &mut Vec<Choice>) -> Result<Mesh, SimulationError> {
     let longest = scenario.layout.beams.iter().map(|b| b.length).fold(0.0, f64::max);
     let mut h = longest / 2.0;
-    let mut s = meshed(scenario, &request, h);
-    let mesh_estimate;
+    let mut s = meshed(scenario, request, h);
+    let estimate;
     loop {
-        let finer = refined(&s, &request, h);
+        let finer = refined(&s, request, h);
         let (a, b) = (FullModel::build(&s.with_stiffening(true))?, FullModel::build(&finer.with_stiffening(true))?);
-        let static_change = match (static_deflection(&a.structure, &a.system, &c), static_deflection(&b.structure, &b.system, &c)) {
+        let static_change = match (static_deflection(&a.structure, &a.system, c), static_deflection(&b.structure, &b.system, c)) {
             (Some(x), Some(y)) => relative_change(&x, &y),
             _ => f64::INFINITY,
         };
         let modes = 3.min(a.system.order());
         let (wa, wb) = (modal_basis(&a.system, modes)?.frequencies, modal_basis(&b.system, modes)?.frequencies);
         let freq_change = wa.iter().zip(&wb).map(|(x, y)| (x - y).abs() / y).fold(0.0, f64::max);
-        let estimate = static_change.max(freq_change);
+        let change = static_change.max(freq_change);
         let too_fine = finer.layout.beams.iter().any(|b| b.elements > 400);
-        if estimate < budget || too_fine || request.elements_given.iter().all(|g| *g) {
-            mesh_estimate = estimate;
+        if change < budget || too_fine || request.elements_given.iter().all(|g| *g) {
+            estimate = change;
             break;
         }
         h /= 2.0;
-        s = meshed(scenario, &request, h);
+        s = meshed(scenario, request, h);
     }
     let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
     choices.push(Choice {
@@ -190,152 +243,386 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         value: elements.join(", "),
         reason: format!(
             "element size {:.3} m: halving it changes the static deflection under the peak inertia load and the three lowest \
-             frequencies by {:.1e} (budget {budget:.1e}){}",
+             frequencies by {}{}",
             element_size(&s),
-            mesh_estimate,
+            against_budget(estimate, budget).trim_start_matches("estimated ").replacen(" of the peak", "", 1),
             if request.elements_given.iter().any(|g| *g) { "; element counts given in the file are kept" } else { "" }
         ),
-        estimate: Some(mesh_estimate),
+        estimate: Some(estimate),
     });
+    Ok(Mesh { scenario: s, estimate })
+}
 
-    // Stiffening.
-    let stiff = FullModel::build(&s.with_stiffening(true))?;
+fn plan_stiffening(scenario: &Scenario, request: &AutoRequest, mesh: &Scenario, c: &PerTerm<f64>, budget: f64, choices: &mut Vec<Choice>) -> Result<bool, SimulationError> {
+    let stiff = FullModel::build(&mesh.with_stiffening(true))?;
     let plain = LinearSystem { geometric: None, ..stiff.system.clone() };
-    let stiffening_change = match (static_deflection(&stiff.structure, &stiff.system, &c), static_deflection(&stiff.structure, &plain, &c)) {
+    let change = match (static_deflection(&stiff.structure, &stiff.system, c), static_deflection(&stiff.structure, &plain, c)) {
         (Some(x), Some(y)) => relative_change(&y, &x),
         _ => f64::INFINITY,
     };
     let mut k_plain = plain.stiffness.clone();
-    plain.effective_stiffness(&c, &mut k_plain);
+    plain.effective_stiffness(c, &mut k_plain);
     let (stiffening, reason) = if request.stiffening_given {
         (scenario.simulation.stiffening, "given in the file".to_owned())
     } else if !k_plain.is_positive_definite() {
         (true, "required: without it the model is unstable at the peak spin or acceleration".to_owned())
-    } else if stiffening_change > tol / 2.0 {
-        (true, format!("leaving it out changes the static deflection by {stiffening_change:.1e}, more than half the tolerance"))
+    } else if change > budget {
+        (true, format!("leaving it out changes the static deflection by {change:.1e}, more than the budget {budget:.1e}"))
     } else {
-        (false, format!("leaving it out changes the static deflection by only {stiffening_change:.1e}"))
+        (false, format!("leaving it out changes the static deflection by only {change:.1e} (budget {budget:.1e})"))
     };
     choices.push(Choice { what: "stiffening".into(), value: stiffening.to_string(), reason, estimate: None });
-    let s = s.with_stiffening(stiffening);
+    Ok(stiffening)
+}
 
-    // Modes, with static corrections, at a fine step.
-    let ladder = dt_ladder(&s);
+/// Modes (when the reduced model is a candidate) and dt of the linear model.
+fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], mesh_estimate: f64, budget: f64, choices: &mut Vec<Choice>) -> Result<LinearPlan, SimulationError> {
+    let ladder = dt_ladder(s);
     let fine_dt = if request.dt_given { s.simulation.dt } else { *ladder.get(3).or(ladder.last()).unwrap_or(&s.simulation.dt) };
     let at_fine = s.with_dt(fine_dt, "simulation.dt").unwrap_or_else(|_| s.clone());
     let dofs = s.dofs();
-    let max_modes = 30.min(dofs.saturating_sub(6).max(1));
-    let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
-    let mut modes_estimate;
-    let mut linear_divergence;
-    loop {
-        let a = response_of(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
-        let b = response_of(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
-        modes_estimate = response_difference(&a, &b);
-        // A reduced model that diverges is unstable, not short of modes: more will not help.
-        linear_divergence = divergence(&a).or_else(|| divergence(&b));
-        if modes_estimate < budget || request.modes_given || modes >= max_modes || linear_divergence.is_some() {
-            break;
+    let mut divergence_found = None;
+    let (use_reduced, modes, modes_estimate) = if candidates.contains(&ModelKind::Reduced) {
+        let max_modes = 30.min(dofs.saturating_sub(6).max(1));
+        let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
+        let mut estimate;
+        loop {
+            let a = response_of(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
+            let b = response_of(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
+            estimate = response_difference(&a, &b);
+            // A reduced model that diverges is unstable, not short of modes: more will not help.
+            divergence_found = divergence(&a).or_else(|| divergence(&b));
+            if estimate < budget || request.modes_given || modes >= max_modes || divergence_found.is_some() {
+                break;
+            }
+            modes += 1;
         }
-        modes += 1;
-    }
-    let use_reduced = (modes_estimate < budget || request.modes_given) && linear_divergence.is_none();
-    let given = if request.modes_given { "given in the file; " } else { "" };
-    choices.push(Choice {
-        what: "modes".into(),
-        value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
-        reason: if use_reduced {
-            format!("{given}{modes} and {} modes (with static corrections) differ by {modes_estimate:.1e} of the peak", modes + 2)
-        } else if linear_divergence.is_some() {
-            format!("{given}the reduced models diverge: the full model is used")
-        } else {
-            format!("even {max_modes} modes leave {modes_estimate:.1e} of the peak: the full model is used")
-        },
-        estimate: Some(if use_reduced { modes_estimate } else { 0.0 }),
-    });
+        let only_reduced = !candidates.contains(&ModelKind::Full);
+        let use_reduced = divergence_found.is_none() && (estimate < budget || request.modes_given || only_reduced);
+        let given = if request.modes_given { "given in the file; " } else { "" };
+        choices.push(Choice {
+            what: "modes".into(),
+            value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
+            reason: if use_reduced {
+                format!("{given}{modes} and {} modes (with static corrections) differ by {}", modes + 2, against_budget(estimate, budget).trim_start_matches("estimated "))
+            } else if divergence_found.is_some() {
+                format!("{given}the reduced models diverge: the full model is used")
+            } else {
+                format!("even {max_modes} modes leave {estimate:.1e} of the peak (budget {budget:.1e}): the full model is used")
+            },
+            estimate: Some(if use_reduced { estimate } else { 0.0 }),
+        });
+        (use_reduced, modes, if use_reduced { estimate } else { 0.0 })
+    } else {
+        (false, s.simulation.modes, 0.0)
+    };
     let kind = if use_reduced { ModelKind::Reduced } else { ModelKind::Full };
     let s = s.with_basis(modes, true).with_models(&[kind]);
 
     // Time step: the coarsest whose half-step check passes.
-    let (dt, dt_estimate) = if request.dt_given {
-        let half = s.with_dt(s.simulation.dt / 2.0, "simulation.dt").ok();
-        let estimate = match half {
-            Some(h) => response_difference(&response_of(&s, kind)?, &response_of(&h, kind)?) * 4.0 / 3.0,
-            None => f64::NAN,
+    let (dt, dt_estimate, reason) = if request.dt_given {
+        let estimate = match s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
+            Ok(half) => response_difference(&response_of(&s, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0,
+            Err(_) => f64::NAN,
         };
-        (s.simulation.dt, estimate)
+        (s.simulation.dt, estimate, format!("given in the file: {}", against_budget(estimate, budget)))
     } else {
-        let mut chosen = (*ladder.last().unwrap_or(&s.simulation.dt), f64::NAN);
+        let mut chosen = None;
+        let mut finest = (*ladder.last().unwrap_or(&s.simulation.dt), f64::NAN);
         for pair in ladder.windows(2) {
             let coarse = s.with_dt(pair[0], "simulation.dt").expect("on the ladder");
             let half = s.with_dt(pair[1], "simulation.dt").expect("on the ladder");
             let estimate = response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0;
             if estimate < budget {
-                chosen = (pair[0], estimate);
+                chosen = Some((pair[0], estimate));
                 break;
             }
-            chosen = (pair[1], estimate / 4.0);
+            // The error at the half step, a quarter of the coarse one's (second order).
+            finest = (pair[1], estimate / 4.0);
         }
-        chosen
+        match chosen {
+            Some((dt, e)) => (dt, e, format!("the coarsest step whose half-step check is within the budget: {}", against_budget(e, budget))),
+            None => (finest.0, finest.1, format!("no step down to the finest tried meets the budget; the finest: {}", against_budget(finest.1, budget))),
+        }
     };
-    choices.push(Choice {
-        what: "dt".into(),
-        value: format!("{dt:e}"),
-        reason: if request.dt_given {
-            "given in the file".into()
-        } else {
-            format!("the coarsest step whose half-step check is below the budget: estimated {dt_estimate:.1e} of the peak")
-        },
-        estimate: Some(dt_estimate),
-    });
+    choices.push(Choice { what: "dt".into(), value: format!("{dt:e}"), reason, estimate: Some(dt_estimate) });
     let s = s.with_dt(dt, "simulation.dt").unwrap_or(s);
-    choices.push(Choice {
-        what: "model".into(),
-        value: kind.name().into(),
-        reason: match (use_reduced, modes_estimate < budget) {
-            (true, true) => "the reduced model meets the budget and is the cheapest".into(),
-            (true, false) => "the reduced model with the modes given in the file (above the budget)".into(),
-            (false, _) if linear_divergence.is_some() => "the reduced models diverge".into(),
-            (false, _) => "no reduced basis met the budget".into(),
-        },
-        estimate: None,
-    });
+    let estimate = mesh_estimate + modes_estimate + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
+    Ok(LinearPlan { scenario: s, kind, estimate, divergence: divergence_found, dt_within_budget: dt_estimate <= budget })
+}
 
-    // Linearisation: the nonlinear model against the linear one on the same (fine enough) mesh.
-    // Both converge as h^4 (at 0.5 m elements each is within about 1e-5 of the peak of its
-    // converged answer on the paper's spin-up), but the nonlinear trapezoidal rule at the coarse
-    // steps tried first fails on a 1 m beam of two such elements: 0.25 m.
-    let linearization = if scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() || scenario.motion.gravity != [0.0, 0.0] {
-        let mesh = meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, element_size(&s).min(0.25));
-        // The nonlinear trapezoidal scheme can fail on stiff, fast-spinning cases: halve the step
-        // until it runs (or give up: the check is then reported as unavailable).
-        let mut check = None;
-        for k in 0..4 {
-            let step = dt.min(2e-3) / f64::powi(2.0, k);
-            let Ok(candidate) = mesh.with_dt(step, "simulation.dt") else { continue };
-            let nonlinear = simulate_nonlinear(&candidate, &FullModel::build(&candidate)?, &mut |_| {});
+/// A nonlinear run of `s`, and its wall time (s).
+fn nonlinear_run(s: &Scenario) -> Result<(Response, f64), SimulationError> {
+    let start = Instant::now();
+    let r = simulate_nonlinear(s, &FullModel::build(s)?, &mut |_| {});
+    Ok((r, start.elapsed().as_secs_f64()))
+}
+
+/// The nonlinear model against the full linear one on the mesh of `s`, at its step or 2e-3 s
+/// if finer, with generalized-alpha (rho_infinity 0.8, or the file's), halving the step up to
+/// three times where it fails. Returns the difference (None when the nonlinear model ran
+/// at no step tried) and the linear run's divergence, if any.
+fn linearisation(s: &Scenario, request: &AutoRequest) -> Result<(Option<f64>, Option<String>), SimulationError> {
+    // Generalized-alpha rather than the trapezoidal rule, which fails late (after most of the
+    // run's cost) on stiff short beams: at these steps its damping of the low modes is far below
+    // the tolerances (on the right-angle case rho_infinity 0.8, 0.9 and 0.95 agree to 3e-6 of the peak).
+    let schemes: Vec<Option<f64>> = if request.rho_given { vec![s.simulation.rho_infinity] } else { vec![Some(0.8)] };
+    for k in 0..4 {
+        let step = s.simulation.dt.min(2e-3) / f64::powi(2.0, k);
+        let Ok(candidate) = s.with_dt(step, "simulation.dt") else { continue };
+        for rho in &schemes {
+            let (nonlinear, _) = nonlinear_run(&candidate.with_rho_infinity(*rho))?;
             if nonlinear.status == Status::Ok {
                 let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
-                linear_divergence = linear_divergence.or_else(|| divergence(&linear));
-                check = Some(response_difference(&linear, &nonlinear));
-                break;
+                return Ok((Some(response_difference(&linear, &nonlinear)), divergence(&linear)));
             }
         }
-        check
+    }
+    Ok((None, None))
+}
+
+/// The nonlinear model's step and mesh, from the mesh of `mesh` and the step `dt0` on.
+fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: f64, dt0: f64, budget: f64, choices: &mut Vec<Choice>) -> Result<NonlinearPlan, SimulationError> {
+    let base = mesh.with_models(&[ModelKind::Nonlinear]);
+    let ladder: Vec<f64> = dt_ladder(&base).into_iter().filter(|dt| *dt <= dt0 * (1.0 + 1e-12)).collect();
+    let too_slow = |predicted: f64| request.max_time_s.is_some_and(|limit| predicted > limit);
+    let mut rho = if request.rho_given { base.simulation.rho_infinity } else { None };
+    let mut stopped = None;
+    let mut scheme_reason = if request.rho_given { "given in the file".to_owned() } else { "the trapezoidal rule runs".to_owned() };
+    // A run at a step, switching to generalized-alpha the first time the trapezoidal rule fails.
+    let run_at = |s: &Scenario, rho: &mut Option<f64>, reason: &mut String| -> Result<(Response, f64), SimulationError> {
+        let (r, t) = nonlinear_run(&s.with_rho_infinity(*rho))?;
+        if r.status != Status::Ok && rho.is_none() && !request.rho_given {
+            *rho = Some(0.8);
+            let at = match r.status {
+                Status::Diverged { t, .. } => format!(" at t = {t:.2} s"),
+                Status::Ok => String::new(),
+            };
+            *reason = format!("the trapezoidal rule fails at dt {:e}{at}: generalized-alpha, which damps the modes the step cannot resolve", s.simulation.dt);
+            return nonlinear_run(&s.with_rho_infinity(*rho));
+        }
+        Ok((r, t))
+    };
+    // Step: halve until the half-step check is within the budget.
+    let mut k = 0;
+    let first = ladder.first().copied().unwrap_or(base.simulation.dt);
+    let mut s = base.with_dt(first, "simulation.dt").unwrap_or_else(|_| base.clone());
+    let (mut coarse, mut coarse_s) = run_at(&s, &mut rho, &mut scheme_reason)?;
+    let mut dt_estimate = f64::INFINITY;
+    let mut stalled = 0;
+    if request.dt_given {
+        // Kept, and checked against half of it.
+        if let Ok(half) = s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
+            let (fine, _) = run_at(&half, &mut rho, &mut scheme_reason)?;
+            dt_estimate = response_difference(&coarse, &fine) * 4.0 / 3.0;
+        }
+    }
+    while let (false, Some(&half_dt)) = (request.dt_given, ladder.get(k + 1)) {
+        // The first check always runs: the plan needs an estimate.
+        if k > 0 && too_slow(2.0 * coarse_s) {
+            stopped = Some(format!("a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s", 2.0 * coarse_s));
+            break;
+        }
+        let half = s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
+        let (fine, fine_s) = run_at(&half, &mut rho, &mut scheme_reason)?;
+        let previous = dt_estimate;
+        dt_estimate = response_difference(&coarse, &fine) * 4.0 / 3.0;
+        if dt_estimate < budget {
+            break;
+        }
+        // Second order: each halving should divide the difference by about 4. Where two halvings
+        // running do not halve it, the response does not converge in dt (a chaotic or failing
+        // run): finer steps would cost more and say nothing more.
+        stalled = if dt_estimate.is_finite() && dt_estimate < 0.5 * previous { 0 } else { stalled + 1 };
+        // Keep the finer step; its error is about a quarter of the coarse one's.
+        (s, coarse, coarse_s, k) = (half, fine, fine_s, k + 1);
+        dt_estimate /= 4.0;
+        if stalled >= 2 {
+            stopped = Some(format!("the half-step differences stopped falling with dt (down to dt {:e}): the nonlinear response does not converge in dt", s.simulation.dt));
+            break;
+        }
+        if ladder.get(k + 1).is_none() {
+            stopped.get_or_insert_with(|| "no finer step on the ladder of sample_dt halvings".to_owned());
+        }
+    }
+    // Mesh: halve the element size at that step until the half-size check is within the budget.
+    let mut h = element_size(&s);
+    let mut mesh_estimate = f64::INFINITY;
+    let mut mesh_reason = None;
+    loop {
+        let finer = meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, h / 2.0);
+        if too_slow(2.0 * coarse_s) {
+            stopped.get_or_insert_with(|| format!("a run at element size {:.3} m would take about {:.1} s, beyond max_time_s", h / 2.0, 2.0 * coarse_s));
+            if !mesh_estimate.is_finite() {
+                // Not checked on the nonlinear model: the linear mesh estimate stands in for it.
+                mesh_estimate = linear_mesh_estimate;
+                mesh_reason = Some(format!(
+                    "not checked on the nonlinear model (its half-size run would exceed max_time_s); the linear mesh check's {}",
+                    against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
+                ));
+            }
+            break;
+        }
+        let (fine, fine_s) = run_at(&finer, &mut rho, &mut scheme_reason)?;
+        let previous = mesh_estimate;
+        mesh_estimate = response_difference(&coarse, &fine) * 16.0 / 15.0;
+        if mesh_estimate < budget || finer.layout.beams.iter().any(|b| b.elements > 400) {
+            break;
+        }
+        let falling = mesh_estimate.is_finite() && mesh_estimate < 0.5 * previous;
+        (s, coarse, coarse_s) = (finer, fine, fine_s);
+        mesh_estimate /= 16.0;
+        h /= 2.0;
+        if !falling && previous.is_finite() {
+            stopped.get_or_insert_with(|| "the half-size differences stopped falling with the element size: the nonlinear response does not converge in the mesh".to_owned());
+            break;
+        }
+    }
+    let s = s.with_rho_infinity(rho);
+    let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
+    choices.push(Choice {
+        what: "nonlinear elements".into(),
+        value: elements.join(", "),
+        reason: mesh_reason.unwrap_or_else(|| {
+            format!("element size {:.3} m: halving it changes the nonlinear response by (16/15 of it) {}", element_size(&s), against_budget(mesh_estimate, budget).trim_start_matches("estimated "))
+        }),
+        estimate: Some(mesh_estimate),
+    });
+    choices.push(Choice {
+        what: "nonlinear dt".into(),
+        value: format!("{:e}", s.simulation.dt),
+        reason: format!("half-step check (4/3 of the difference): {}", against_budget(dt_estimate, budget)),
+        estimate: Some(dt_estimate),
+    });
+    choices.push(Choice {
+        what: "rho_infinity".into(),
+        value: rho.map_or("none (trapezoidal)".to_owned(), |r| r.to_string()),
+        reason: scheme_reason,
+        estimate: None,
+    });
+    Ok(NonlinearPlan { scenario: s, dt_estimate, mesh_estimate, run_s: coarse_s, stopped })
+}
+
+/// Chooses mesh, stiffening, modes and dt for a scenario with `model = "auto"`, and the model:
+/// the cheapest linear one when its estimated error (discretisation plus linearisation) meets
+/// the tolerance, else the nonlinear one planned to meet it.
+pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
+    let start = Instant::now();
+    let request = scenario.auto.clone().expect("plan() needs simulation.model = \"auto\"");
+    let tol = request.tolerance;
+    let budget = tol / 4.0;
+    let candidates: Vec<ModelKind> = if request.models_given { scenario.simulation.models.clone() } else { ModelKind::ALL.to_vec() };
+    let linear_allowed = candidates.iter().any(|k| *k != ModelKind::Nonlinear);
+    let nonlinear_allowed = candidates.contains(&ModelKind::Nonlinear);
+    let c = peak_load(scenario);
+    let mut choices = Vec::new();
+    let mesh = plan_mesh(scenario, &request, &c, budget, &mut choices)?;
+    let moving = scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() || scenario.motion.gravity != [0.0, 0.0];
+
+    let mut linear = None;
+    let (mut linearization, mut linear_divergence) = (None, None);
+    if linear_allowed {
+        let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
+        let l = plan_linear(&mesh.scenario.with_stiffening(stiffening), &request, &candidates, mesh.estimate, budget, &mut choices)?;
+        linear_divergence = l.divergence.clone();
+        if moving {
+            let (d, diverged) = linearisation(&l.scenario, &request)?;
+            linearization = d;
+            linear_divergence = linear_divergence.or(diverged);
+        }
+        linear = Some(l);
+    }
+    // The linear model's estimated error against the truth.
+    let linear_total = linear.as_ref().map(|l| match (&linear_divergence, linearization) {
+        (Some(_), _) => f64::INFINITY,
+        (None, Some(d)) => l.estimate + d,
+        (None, None) => l.estimate,
+    });
+    let linear_meets = linear_divergence.is_none() && linear_total.is_some_and(|e| e <= tol) && linearization.is_none_or(|d| d.is_finite());
+
+    let nonlinear = if nonlinear_allowed && (!linear_meets || !linear_allowed) {
+        // The nonlinear model's step error is larger than the linear one's at the same step (it
+        // integrates the rigid rotation too): start from the linear plan's step when that met its
+        // budget, else from the output interval.
+        let dt0 = match &linear {
+            _ if request.dt_given => scenario.simulation.dt,
+            Some(l) if l.dt_within_budget => l.scenario.simulation.dt,
+            _ => scenario.output.sample_dt,
+        };
+        Some(plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, tol / 2.0, &mut choices)?)
     } else {
         None
     };
-    let estimated_error = mesh_estimate + choices[2].estimate.unwrap_or(0.0) + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
-    let meets_tolerance = linearization.is_none_or(|l| l <= tol) && estimated_error <= tol;
-    let linearization_checked = scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() || scenario.motion.gravity != [0.0, 0.0];
+    let nonlinear_total = nonlinear.as_ref().map(|n| n.dt_estimate + n.mesh_estimate);
+    let nonlinear_meets = nonlinear_total.is_some_and(|e| e <= tol);
+
+    // The choice: the linear model when it meets the tolerance, else the nonlinear one when it
+    // does, else the one with the smaller estimate.
+    let pick_nonlinear = match (&linear, &nonlinear) {
+        (_, None) => false,
+        (None, Some(_)) => true,
+        (Some(_), Some(_)) => nonlinear_meets || linear_divergence.is_some() || nonlinear_total.unwrap_or(f64::INFINITY) < linear_total.unwrap_or(f64::INFINITY),
+    };
+    let (chosen, kind, estimated_error) = if pick_nonlinear {
+        let n = nonlinear.as_ref().expect("planned");
+        (n.scenario.clone(), ModelKind::Nonlinear, nonlinear_total.expect("planned"))
+    } else {
+        let l = linear.as_ref().expect("a linear candidate when the nonlinear model is not chosen");
+        (l.scenario.clone(), l.kind, linear_total.expect("planned"))
+    };
+    let meets_tolerance = if pick_nonlinear { nonlinear_meets } else { linear_meets };
+    let mut why = Vec::new();
+    if pick_nonlinear {
+        if linear_divergence.is_some() {
+            why.push("the linear models diverge".to_owned());
+        } else if let Some(t) = linear_total {
+            why.push(format!("the linear model's estimate {t:.1e} (discretisation plus linear against nonlinear) exceeds the tolerance"));
+        }
+        why.push(format!("the nonlinear model: {}", against_budget(estimated_error, tol)));
+    } else if linear_divergence.is_some() {
+        why.push(format!("the {} model, which diverges: no estimate", kind.name()));
+    } else if let Some(t) = linear_total {
+        why.push(format!(
+            "the {} model: discretisation {:.1e} plus linear against nonlinear {} = {}",
+            kind.name(),
+            linear.as_ref().map_or(0.0, |l| l.estimate),
+            linearization.map_or("not checked".to_owned(), |d| format!("{d:.1e}")),
+            against_budget(t, tol)
+        ));
+    }
+    let not_met = if meets_tolerance {
+        None
+    } else {
+        let mut reason = match (&linear_divergence, pick_nonlinear, nonlinear_allowed) {
+            (Some(d), false, false) => format!("{d}; no linear model holds here and the nonlinear model is not among simulation.models"),
+            (Some(d), false, true) => format!("{d}; the nonlinear model did not do better"),
+            (None, false, false) => "the linear theory cannot deliver it here and the nonlinear model is not among simulation.models".to_owned(),
+            _ => format!("the best found is estimated {estimated_error:.1e} of the peak"),
+        };
+        if let Some(stop) = nonlinear.as_ref().and_then(|n| n.stopped.clone()) {
+            reason += &format!(" ({stop})");
+        }
+        Some(reason)
+    };
+    choices.push(Choice {
+        what: "model".into(),
+        value: kind.name().into(),
+        reason: why.join("; "),
+        estimate: Some(estimated_error),
+    });
     Ok(Plan {
         tolerance: tol,
-        scenario: s,
+        scenario: chosen,
         choices,
+        model: kind,
         estimated_error,
+        linear_estimate: linear.as_ref().map(|l| l.estimate),
         linearization,
-        linearization_checked,
-        meets_tolerance: meets_tolerance && linear_divergence.is_none(),
+        linearization_checked: moving && linear_allowed,
+        nonlinear_estimate: nonlinear_total,
+        nonlinear_run_s: nonlinear.as_ref().map(|n| n.run_s),
+        meets_tolerance,
+        not_met,
         linear_divergence,
         planning_s: start.elapsed().as_secs_f64(),
     })
@@ -346,27 +633,31 @@ impl Plan {
     pub fn describe(&self) -> String {
         let mut out = format!("auto model for tolerance {:e} (relative to the peak deflection):\n", self.tolerance);
         for c in &self.choices {
-            out += &format!("  {:<10} {:<24} {}\n", c.what, c.value, c.reason);
+            out += &format!("  {:<18} {:<24} {}\n", c.what, c.value, c.reason);
         }
-        match &self.linear_divergence {
-            None => out += &format!("  estimated error against the converged linear model: {:.1e}\n", self.estimated_error),
-            Some(_) => out += "  estimated error against the converged linear model: not available (a linear model diverges)\n",
+        if let Some(e) = self.linear_estimate {
+            match &self.linear_divergence {
+                None => out += &format!("  linear model's discretisation estimate (against the converged linear model): {e:.1e}\n"),
+                Some(_) => out += "  linear model's discretisation estimate: not available (a linear model diverges)\n",
+            }
         }
         match self.linearization {
-            Some(l) if l.is_finite() => out += &format!("  linear against nonlinear model (same mesh and step): {l:.1e} of the peak\n"),
-            Some(_) => out += "  linear against nonlinear model (same mesh and step): the linear model diverges, the nonlinear model runs\n",
+            Some(l) if l.is_finite() => out += &format!("  linear against nonlinear model (planned mesh): {l:.1e} of the peak\n"),
+            Some(_) => out += "  linear against nonlinear model: the linear model diverges, the nonlinear model runs\n",
             None if self.linearization_checked => {
                 out += "  linear against nonlinear model: not available (the nonlinear model did not run at any step tried)\n"
             }
             None => {}
         }
+        if let Some(e) = self.nonlinear_estimate {
+            out += &format!("  nonlinear model's estimate (step and mesh): {e:.1e}\n");
+        }
         if let Some(d) = &self.linear_divergence {
-            out += &format!("  WARNING: {d}; no linear model holds here: use models = [\"nonlinear\"]\n");
-        } else if !self.meets_tolerance {
-            out += &format!(
-                "  WARNING: the linear theory cannot deliver {:e} here (the nonlinear model differs by more); use models = [\"nonlinear\"]\n",
-                self.tolerance
-            );
+            out += &format!("  WARNING: {d}; no linear model holds here\n");
+        }
+        match &self.not_met {
+            None => out += &format!("  the tolerance is met: the {} model, estimated {:.1e} of the peak\n", self.model.name(), self.estimated_error),
+            Some(why) => out += &format!("  NOT MET: {why}; running the {} model anyway (exit code 4)\n", self.model.name()),
         }
         out += &format!("  planning took {:.2} s\n", self.planning_s);
         out
@@ -376,13 +667,18 @@ impl Plan {
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "tolerance": self.tolerance,
+            "model": self.model.name(),
             "choices": self.choices.iter().map(|c| serde_json::json!({
                 "what": c.what, "value": c.value, "reason": c.reason, "estimate": c.estimate.filter(|e| e.is_finite()),
             })).collect::<Vec<_>>(),
-            "estimated_error": Some(self.estimated_error).filter(|_| self.linear_divergence.is_none()),
+            "estimated_error": Some(self.estimated_error).filter(|e| e.is_finite() && (self.model == ModelKind::Nonlinear || self.linear_divergence.is_none())),
+            "linear_estimate": self.linear_estimate.filter(|_| self.linear_divergence.is_none()),
             "linearization_error": self.linearization.filter(|l| l.is_finite()),
+            "nonlinear_estimate": self.nonlinear_estimate.filter(|e| e.is_finite()),
             "linear_divergence": self.linear_divergence,
             "meets_tolerance": self.meets_tolerance,
+            "not_met": self.not_met,
+            "max_time_s": self.scenario.auto.as_ref().and_then(|a| a.max_time_s),
             "planning_s": self.planning_s,
         })
     }

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use flexbeam::auto::plan;
-use flexbeam::scenario::Scenario;
+use flexbeam::scenario::{ModelKind, Scenario};
 use flexbeam::simulation::{max_lateral_difference, run, Response};
 
 use crate::common::*;
@@ -12,6 +12,17 @@ use crate::common::*;
 fn auto_scenario(file: &str, tolerance: f64) -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto").join(file);
     let text = std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", &format!("tolerance = {tolerance:e}"));
+    Scenario::from_toml(&text, &path, "auto").unwrap()
+}
+
+/// The `auto` scenario with the linear models as the only candidates (`models` under `auto`):
+/// the plan of the linear model, however far the linear theory is from the truth.
+fn auto_linear(file: &str, tolerance: f64) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto").join(file);
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("tolerance = 1e-3", &format!("tolerance = {tolerance:e}"))
+        .replace("model = \"auto\"", "model = \"auto\"\nmodels = [\"full\", \"reduced\"]");
     Scenario::from_toml(&text, &path, "auto").unwrap()
 }
 
@@ -37,12 +48,15 @@ fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
         let reference = &converged.responses[0];
         let reference_work = (reference.dofs * reference.stats.steps) as f64;
         for tolerance in [1e-2, 1e-3, 1e-4] {
-            let p = plan(&auto_scenario(file, tolerance)).unwrap();
+            let p = plan(&auto_linear(file, tolerance)).unwrap();
             let result = run(&p.scenario, &mut |_, _| {}).unwrap();
             let r = &result.responses[0];
             let e = error(r, reference);
             assert!(e < tolerance, "{file} at {tolerance:e}: true error {e:.2e}\n{}", p.describe());
-            assert!(p.estimated_error < tolerance, "{file}: the estimate itself is within the tolerance");
+            let estimate = p.linear_estimate.unwrap();
+            assert!(estimate < tolerance, "{file}: the discretisation estimate itself is within the tolerance");
+            // The estimate is an estimate: within a factor of 10 of the true error, or below a tenth of the tolerance.
+            assert!(e < 10.0 * estimate.max(tolerance / 100.0), "{file} at {tolerance:e}: true error {e:.2e} against the estimate {estimate:.2e}");
             // Cost as work (coordinates x steps), not wall-clock: under 1 % of the converged model.
             let work = (r.dofs * r.stats.steps) as f64 / reference_work;
             assert!(work < 0.01, "{file} at {tolerance:e}: {:.2} % of the converged model's work", 100.0 * work);
@@ -61,17 +75,18 @@ fn readme_row(file: &str, tolerance: f64, p: &flexbeam::auto::Plan, true_error: 
         (false, Some(l)) => format!("no: linear vs nonlinear {l:.0e}"),
         (false, None) => "no".to_owned(),
     };
-    format!("| {} | {tolerance:e} | {} | {:.1e} | {true_error:.1e} | {meets} |", file.trim_end_matches(".toml"), choices.join("; "), p.estimated_error)
+    format!("| {} | {tolerance:e} | {} | {:.1e} | {true_error:.1e} | {meets} |", file.trim_end_matches(".toml"), choices.join("; "), p.linear_estimate.unwrap())
 }
 
 #[test]
 fn auto_says_when_the_linear_theory_cannot_deliver() {
     // The linear and the nonlinear model differ by several 1e-4 of the peak in the 6 rad/s
     // spin-up (0.03-0.05 % against Exudyn): 1e-3 is within reach, 1e-4 is not.
-    let loose = plan(&auto_scenario("right_angle_auto.toml", 1e-3)).unwrap();
+    let loose = plan(&auto_linear("right_angle_auto.toml", 1e-3)).unwrap();
     assert!(loose.meets_tolerance, "{}", loose.describe());
-    let tight = plan(&auto_scenario("right_angle_auto.toml", 1e-4)).unwrap();
+    let tight = plan(&auto_linear("right_angle_auto.toml", 1e-4)).unwrap();
     assert!(!tight.meets_tolerance && tight.describe().contains("cannot deliver"), "{}", tight.describe());
+    assert!(tight.not_met.as_deref().is_some_and(|w| w.contains("not among simulation.models")), "{}", tight.describe());
     assert!(tight.linearization.unwrap() > 1e-4);
 }
 
@@ -95,13 +110,15 @@ fn given_values_are_respected() {
 #[test]
 fn auto_says_when_every_linear_model_diverges() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard/fold_back.toml");
-    let text = std::fs::read_to_string(&path).unwrap().replace("[simulation]", "[simulation]\nmodel = \"auto\"");
+    // The linear candidates only (the nonlinear plan of the fold takes 32 + 16 elements and
+    // dt 1.25e-3, some 15 s of planning).
+    let text = std::fs::read_to_string(&path).unwrap().replace("[simulation]", "[simulation]\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]");
     let p = plan(&Scenario::from_toml(&text, &path, "fold").unwrap()).unwrap();
     let text = p.describe();
     assert!(!p.meets_tolerance, "{text}");
     assert_eq!(p.scenario.simulation.models, vec![flexbeam::scenario::ModelKind::Full], "{text}");
     assert!(p.linear_divergence.as_deref().is_some_and(|d| d.contains("diverges at t =")), "{text}");
-    assert!(text.contains("use models = [\"nonlinear\"]") && !text.contains("inf"), "{text}");
+    assert!(text.contains("no linear model holds here") && text.contains("NOT MET") && !text.contains("inf"), "{text}");
     assert!(p.to_json()["estimated_error"].is_null());
 }
 
@@ -112,7 +129,7 @@ fn auto_hard(file: &str, tolerance: f64) -> Scenario {
         .unwrap()
         .lines()
         .filter(|l| !["elements =", "dt =", "modes =", "models ="].iter().any(|k| l.starts_with(k)))
-        .map(|l| if l == "[simulation]" { format!("{l}\nmodel = \"auto\"\ntolerance = {tolerance:e}\n") } else { format!("{l}\n") })
+        .map(|l| if l == "[simulation]" { format!("{l}\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]\ntolerance = {tolerance:e}\n") } else { format!("{l}\n") })
         .collect();
     Scenario::from_toml(&text, &path, "auto_hard").unwrap()
 }
@@ -135,10 +152,11 @@ fn converged_hard(file: &str) -> flexbeam::simulation::RunResult {
 
 #[test]
 fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
-    // Fast spins: the chosen linear model is within the tolerance of the converged linear
-    // model at every tolerance; whether the linear theory itself can deliver it depends on its
-    // distance to the nonlinear model (the plans: 6e-4 of the peak at 10 rad/s, 9.6e-4 at 20).
-    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, [true, true, false]), ("fast_spin_20.toml", 20.0, [true, true, false])] {
+    // Fast spins, the linear models the only candidates: the chosen linear model is within the
+    // tolerance of the converged linear model at every tolerance; whether the linear theory
+    // itself delivers it depends on its distance to the nonlinear model, added to the
+    // discretisation estimate (the plans: 5.5e-4 of the peak at 10 rad/s, 1.1e-3 at 20).
+    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, [true, true, false]), ("fast_spin_20.toml", 20.0, [true, false, false])] {
         let converged = run_scenario(&spin_up_toml(&[(10.0, 0.0, 80)], omega, "models = [\"full\"]\ndt = 3.125e-4"));
         for (tolerance, expected) in [1e-2, 1e-3, 1e-4].into_iter().zip(linear_enough) {
             let p = plan(&auto_hard(file, tolerance)).unwrap();
@@ -150,8 +168,9 @@ fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
     }
     // A hub accelerating at 88 % of the buckling load, and a chain with a 1 cm beam: the chosen
     // model meets 1e-3 against the converged linear model; near buckling the linear theory is
-    // 6.6e-4 of the peak off the nonlinear model (the plan), within the tolerance; in the chain
-    // with the 1 cm beam 1.1e-3, just beyond it, and the plan says so.
+    // 5.3e-4 of the peak off the nonlinear model (the plan), with the discretisation estimate
+    // 7.7e-4, within the tolerance; in the chain with the 1 cm beam 1.1e-3, beyond it, and the
+    // plan says so.
     for (file, linear_enough) in [("buckling_80.toml", true), ("short_beam_in_chain.toml", false)] {
         let p = plan(&auto_hard(file, 1e-3)).unwrap();
         let result = run(&p.scenario, &mut |_, _| {}).unwrap();
@@ -176,7 +195,7 @@ fn auto_on_a_tree_knows_where_the_linear_theory_ends() {
     let text: String = text
         .lines()
         .filter(|l| !l.starts_with("elements") && !l.starts_with("models") && !l.starts_with("modes") && !l.starts_with("dt"))
-        .map(|l| if l == "[simulation]" { "[simulation]\nmodel = \"auto\"\ntolerance = 1e-3".to_owned() } else { l.to_owned() })
+        .map(|l| if l == "[simulation]" { "[simulation]\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]\ntolerance = 1e-3".to_owned() } else { l.to_owned() })
         .collect::<Vec<_>>()
         .join("\n");
     let strict = plan(&Scenario::from_toml(&text, std::path::Path::new("tree.toml"), "tree").unwrap()).unwrap();
@@ -186,4 +205,97 @@ fn auto_on_a_tree_knows_where_the_linear_theory_ends() {
     assert!(!strict.meets_tolerance, "{}", strict.describe());
     let loose = plan(&Scenario::from_toml(&text.replace("tolerance = 1e-3", "tolerance = 1e-2"), std::path::Path::new("tree.toml"), "tree").unwrap()).unwrap();
     assert!(loose.meets_tolerance, "{}", loose.describe());
+}
+
+/// Where the linear theory is 12 % off (the zig-zag of `scenarios/auto/zigzag_auto.toml`), `auto`
+/// plans the nonlinear model, runs it, and its true error against the converged nonlinear
+/// solution (16 + 8 + 8 elements at dt 1.25e-3, within 4e-7 of 32 + 16 + 16) is within the
+/// tolerance and of the size the plan estimates (measured: 1.8e-3 against 2.0e-3).
+#[test]
+fn auto_takes_the_step_to_the_nonlinear_model() {
+    let p = plan(&auto_scenario("zigzag_auto.toml", 1e-2)).unwrap();
+    let text = p.describe();
+    assert_eq!(p.model, ModelKind::Nonlinear, "{text}");
+    assert!(p.meets_tolerance && p.not_met.is_none(), "{text}");
+    assert!(p.linearization.unwrap() > 0.05, "{text}");
+    assert!(p.linear_estimate.unwrap() < 2.5e-3, "the linear plan met its own budgets: {text}");
+    let result = run(&p.scenario, &mut |_, _| {}).unwrap();
+    let converged = run_scenario(&std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/zigzag_auto.toml")).unwrap()
+        .replace("model = \"auto\"", "models = [\"nonlinear\"]\ndt = 1.25e-3")
+        .replace("tolerance = 1e-2", "")
+        .replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 16\n")
+        .replace("angle_deg = 90.0\n", "angle_deg = 90.0\nelements = 8\n"));
+    // The third beam (2 m at 0 deg) got 16 elements from the replacement above: finer, not coarser.
+    let e = error(&result.responses[0], &converged.responses[0]);
+    assert!(e < 1e-2, "true error {e:.2e}\n{text}");
+    assert!(e < 2.0 * p.estimated_error && e > p.estimated_error / 10.0, "true error {e:.2e} against the estimate {:.2e}\n{text}", p.estimated_error);
+    // The plan's lines match its numbers: the model line names its estimate and the budget.
+    assert!(text.contains(&format!("the nonlinear model: estimated {:.1e} of the peak (budget 1.0e-2)", p.estimated_error)), "{text}");
+}
+
+/// `models` under `auto` lists the candidates: only the nonlinear model, or only the full one.
+#[test]
+fn models_under_auto_are_the_candidates() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", "tolerance = 1e-2");
+    let with = |models: &str| plan(&Scenario::from_toml(&text.replace("model = \"auto\"", &format!("model = \"auto\"\nmodels = {models}")), &path, "m").unwrap()).unwrap();
+    let nonlinear = with("[\"nonlinear\"]");
+    assert_eq!(nonlinear.model, ModelKind::Nonlinear, "{}", nonlinear.describe());
+    assert!(nonlinear.choices.iter().all(|c| c.what != "modes" && c.what != "stiffening"), "{}", nonlinear.describe());
+    assert!(nonlinear.meets_tolerance && nonlinear.linear_estimate.is_none(), "{}", nonlinear.describe());
+    let full = with("[\"full\"]");
+    assert_eq!(full.model, ModelKind::Full, "{}", full.describe());
+    assert!(full.choices.iter().all(|c| c.what != "modes"), "{}", full.describe());
+    assert_eq!(full.scenario.simulation.models, vec![ModelKind::Full]);
+}
+
+/// `max_time_s` bounds the chosen run: at 1e-4 on the zig-zag the nonlinear plan would refine
+/// its step far beyond 0.05 s of run; it stops, runs the best it found, says "not met" with the
+/// estimate, and `run` exits 4 with the files written and `summary.json` saying why.
+#[test]
+fn auto_that_cannot_meet_the_tolerance_in_time_says_so_and_exits_4() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/zigzag_auto.toml"))
+        .unwrap()
+        .replace("tolerance = 1e-2", "tolerance = 1e-4\nmax_time_s = 0.05");
+    // (The first half-step check always runs, whatever the limit: the plan needs an estimate.)
+    let file = dir.path().join("zigzag_hurried.toml");
+    std::fs::write(&file, text.replace("name = \"zigzag_auto\"", "name = \"zigzag_hurried\"")).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(4), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("NOT MET") && stdout.contains("max_time_s"), "{stdout}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("zigzag_hurried/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["auto"]["meets_tolerance"], false);
+    assert!(summary["auto"]["not_met"].as_str().unwrap().contains("max_time_s"), "{summary}");
+    assert!(summary["auto"]["estimated_error"].as_f64().unwrap() > 1e-4, "{summary}");
+    assert!(dir.path().join("zigzag_hurried/nonlinear.csv").is_file());
+}
+
+/// Every line of a plan agrees with its numbers: an estimate above its budget is called OVER,
+/// one within it never is (over the shipped auto scenarios and a given dt that is too coarse).
+#[test]
+fn plan_lines_agree_with_their_numbers() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let coarse = std::fs::read_to_string(&path).unwrap().replace("t_end = 30.0", "t_end = 30.0\ndt = 1e-2").replace("tolerance = 1e-3", "tolerance = 1e-5\nmodels = [\"reduced\"]");
+    let plans = [
+        plan(&auto_linear("right_angle_auto.toml", 1e-4)).unwrap(),
+        plan(&Scenario::from_toml(&coarse, &path, "coarse").unwrap()).unwrap(),
+    ];
+    let number = |text: &str| -> f64 { text.trim_matches(|c: char| !c.is_ascii_digit()).parse().unwrap() };
+    let mut over = 0;
+    for p in &plans {
+        for c in &p.choices {
+            let Some(at) = c.reason.find("budget ") else { continue };
+            let budget = number(c.reason[at + 7..].split_whitespace().next().unwrap());
+            let estimate = c.estimate.unwrap();
+            let called_over = c.reason.contains("OVER");
+            assert_eq!(called_over, estimate > budget * 1.05, "{}: {} (estimate {estimate:e}, budget {budget:e})", c.what, c.reason);
+            over += called_over as usize;
+        }
+    }
+    // The given dt of 1e-2 is far too coarse for 1e-5, and says so.
+    let dt = plans[1].choices.iter().find(|c| c.what == "dt").unwrap();
+    assert!(dt.reason.starts_with("given in the file") && dt.reason.contains("OVER"), "{}", dt.reason);
+    assert!(over >= 1);
 }

@@ -214,7 +214,7 @@ fn auto_run_reports_its_choices() {
     let o = flexbeam(&["run", file.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("auto model for tolerance 1e-3") && stdout.contains("estimated error"), "{stdout}");
+    assert!(stdout.contains("auto model for tolerance 1e-3") && stdout.contains("the tolerance is met: the reduced model, estimated"), "{stdout}");
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m_auto/summary.json")).unwrap()).unwrap();
     let choices = summary["auto"]["choices"].as_array().unwrap();
     let whats: Vec<&str> = choices.iter().map(|c| c["what"].as_str().unwrap()).collect();
