@@ -391,6 +391,28 @@ fn load(file: &Path) -> Result<Scenario, Failed> {
     Scenario::from_file(file).map_err(Failed::bad_input)
 }
 
+/// The scenario a study command works on: the file's, or for `model = "auto"` the planned one
+/// (its mesh, step, basis and stiffening), said in one line, so that no study ever runs the
+/// placeholder mesh of an unplanned file.
+fn load_planned(file: &Path, voice: Voice) -> Result<Scenario, Failed> {
+    let scenario = load(file)?;
+    if scenario.auto.is_none() {
+        return Ok(scenario);
+    }
+    let plan = plan_of(&scenario, file)?;
+    let values: Vec<String> = plan.choices.iter().filter(|c| c.what != "model").map(|c| format!("{} {}", c.what, c.value)).collect();
+    voice.say(&format!(
+        "{}: model = \"auto\": using the planned {} model ({}; planning took {:.2} s)\n",
+        file.display(),
+        plan.model.name(),
+        values.join(", "),
+        plan.planning_s
+    ));
+    let mut planned = plan.scenario;
+    planned.auto = None;
+    Ok(planned)
+}
+
 /// Refuses an output folder that cannot be one (it, or the nearest existing folder above it, is
 /// a file) before any work is done, rather than after a long study.
 fn check_output_folder(out: &Path) -> Result<(), Failed> {
@@ -409,30 +431,30 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
             let scenarios = if files.is_empty() {
                 study::table2_scenarios().map_err(Failed::bad_input)?
             } else {
-                files.iter().map(|f| load(f)).collect::<Result<Vec<_>, _>>()?
+                files.iter().map(|f| load_planned(f, voice)).collect::<Result<Vec<_>, _>>()?
             };
             let scenarios: Vec<Scenario> = scenarios.into_iter().map(|s| s.with_models(&[ModelKind::Full, ModelKind::Reduced])).collect();
             let rows = study::table2(&scenarios).map_err(Failed::runtime)?;
             report::table2(out, &rows).map_err(Failed::runtime)?
         }
         Study::Stiffening { file, out } => {
-            let scenario = load(file)?;
+            let scenario = load_planned(file, voice)?;
             let result = study::stiffening(&scenario).map_err(Failed::runtime)?;
             report::stiffening(&out.join(&scenario.name), &scenario, &result).map_err(Failed::runtime)?
         }
         Study::Elements { file, elements, out } => {
-            let scenario = load(file)?;
+            let scenario = load_planned(file, voice)?;
             let levels = ascending_levels(elements)?;
             let result = study::elements(&scenario, &levels).map_err(Failed::runtime)?;
             report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::Elements).map_err(Failed::runtime)?
         }
         Study::Accuracy { file, max_modes, out } => {
-            let scenario = load(file)?;
+            let scenario = load_planned(file, voice)?;
             let result = study::accuracy(&scenario, *max_modes).map_err(Failed::runtime)?;
             report::accuracy(&out.join(&scenario.name), &scenario, &result).map_err(Failed::runtime)?
         }
         Study::Dt { file, dt, out } => {
-            let scenario = load(file)?;
+            let scenario = load_planned(file, voice)?;
             if dt.len() < 2 || dt.windows(2).any(|w| !(w[1] < w[0])) {
                 return Err(Failed::bad_input(anyhow::anyhow!("--dt: give at least two time steps in descending order, got {dt:?}")));
             }
@@ -470,7 +492,7 @@ fn spin_rate(scenario: &Scenario, omega: Option<f64>) -> Result<f64, Failed> {
 }
 
 fn static_command(file: &Path, omega: Option<f64>, out: &Path, voice: Voice) -> Result<Exit, Failed> {
-    let scenario = load(file)?;
+    let scenario = load_planned(file, voice)?;
     check_output_folder(out)?;
     let omega = spin_rate(&scenario, omega)?;
     let results = study::steady_spin_study(&scenario, omega).map_err(Failed::runtime)?;
@@ -618,7 +640,7 @@ fn plan_command(file: &Path, voice: Voice) -> Result<Exit, Failed> {
 }
 
 fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed> {
-    let scenario = load(file)?;
+    let scenario = load_planned(file, voice)?;
     check_output_folder(out)?;
     let bytes = scenario.dofs() as f64 * crate::output::EXPORT_BYTES_PER_DOF;
     if bytes > 4.0 * 1024.0 * 1024.0 * 1024.0 {
@@ -652,7 +674,7 @@ fn parse_sweep(text: &str) -> Result<Vec<f64>, Failed> {
 }
 
 fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: usize, out: &Path, voice: Voice) -> Result<Exit, Failed> {
-    let scenario = load(file)?;
+    let scenario = load_planned(file, voice)?;
     check_output_folder(out)?;
     let omegas = match sweep {
         Some(text) => parse_sweep(text)?,

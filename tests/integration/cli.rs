@@ -689,3 +689,30 @@ fn trees_and_masses_through_the_command_line() {
     assert!(e.contains("bad.toml") && e.contains("beam[3].from") && e.contains("\"leg\""), "{e}");
     assert!(!fresh.exists(), "nothing written for bad input");
 }
+
+/// `static`, `modes` and `export` on a `model = "auto"` file use the planned mesh and say so,
+/// never the one-element placeholder: the right-angle case's static deflection is the one of the
+/// shipped 20 + 2 element file (+0.1245 m at the end of beam 1), not +0.1116 m.
+#[test]
+fn study_commands_on_auto_files_use_the_planned_mesh() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().to_str().unwrap();
+    let auto = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/right_angle_auto.toml");
+    let auto = auto.to_str().unwrap();
+    let stiffened_v = |o: &Output| -> f64 {
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let row = json["models"].as_array().unwrap().iter().find(|r| r["model"] == "stiffened").unwrap().clone();
+        row["points"]["beam1_end"]["v"].as_f64().unwrap_or_else(|| panic!("{row}"))
+    };
+    let planned = flexbeam(&["static", auto, "--out", dir, "--json"]);
+    assert_eq!(planned.status.code(), Some(0), "{}", stderr(&planned));
+    assert!(stderr(&planned).contains("model = \"auto\": using the planned reduced model (elements 16, 2"), "{}", stderr(&planned));
+    let given = flexbeam(&["static", &shipped("right_angle.toml"), "--out", dir, "--json"]);
+    let (a, b) = (stiffened_v(&planned), stiffened_v(&given));
+    assert!((a - 0.1245).abs() < 5e-4 && (a - b).abs() < 1e-3 * b.abs(), "planned {a} against the 20 + 2 element file's {b}");
+    let modes = flexbeam(&["modes", auto, "--out", dir]);
+    assert!(String::from_utf8_lossy(&modes.stdout).contains("using the planned reduced model"), "{}", String::from_utf8_lossy(&modes.stdout));
+    let export = flexbeam(&["export", auto, "--out", dir]);
+    let said = String::from_utf8_lossy(&export.stdout);
+    assert!(said.contains("using the planned") && said.contains("(54 DOFs)"), "{said}");
+}
