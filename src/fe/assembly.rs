@@ -30,6 +30,81 @@ pub struct LinearSystem {
     pub loads: PerTerm<Vec<f64>>,
     /// C_d, the structural damping (`alpha M + beta K`, see [`crate::damping`]); `None`: undamped.
     pub damping: Option<BandMatrix>,
+    /// `K q` element by element from each element's deformation (the finite element model;
+    /// `None` for a projected one, whose K is modal).
+    pub elastic: Option<ElasticForces>,
+}
+
+/// The elastic forces `K q`, evaluated element by element from each element's deformation: its
+/// displacements less the rigid motion of its first node,
+/// `d' = (0, 0, 0, du, dw - l phi_a, phi_b - phi_a)` in local axes, the nodal differences taken in
+/// hub axes before they are turned (K_e annihilates rigid motion, so `K_e d = K_e d'`).
+///
+/// In floating point `K q` from the assembled band carries an error of `eps |K| |q|`: at fine
+/// meshes (`|K|` growing as `h^-3`) that swamps the forces of a smooth deflection. From the
+/// deformation the error is `eps |K| |d'|`, where `d'` is smaller than q by about the element
+/// size over the structure's length squared.
+#[derive(Clone, Debug)]
+pub struct ElasticForces {
+    elements: Vec<ElasticElement>,
+    /// The largest eigenvalue of any element's pencil (K_e, M_e), 1/s^2.
+    largest_eigenvalue: f64,
+}
+
+#[derive(Clone, Debug)]
+struct ElasticElement {
+    dofs: [Option<usize>; 6],
+    cos: f64,
+    sin: f64,
+    length: f64,
+    /// The columns of the local K_e for node b's DOFs.
+    k: nalgebra::Matrix6x3<f64>,
+}
+
+impl ElasticForces {
+    pub fn new(structure: &Structure) -> Self {
+        let elements = structure
+            .elements()
+            .iter()
+            .enumerate()
+            .map(|(e, element)| ElasticElement {
+                dofs: structure.element_dofs(e),
+                cos: element.angle.cos(),
+                sin: element.angle.sin(),
+                length: element.length,
+                k: element.local_stiffness().fixed_columns::<3>(3).into_owned(),
+            })
+            .collect();
+        let largest_eigenvalue = structure.elements().iter().map(element_eigenvalue_bound).fold(0.0, f64::max);
+        Self { elements, largest_eigenvalue }
+    }
+
+    /// An upper bound of the assembled pencil's largest eigenvalue `lambda_max(K, M)`, 1/s^2: the
+    /// largest of the elements' (Irons' element eigenvalue bound; point masses only lower it).
+    pub fn largest_eigenvalue(&self) -> f64 {
+        self.largest_eigenvalue
+    }
+
+    /// `out += alpha K q`.
+    pub fn mul_add(&self, alpha: f64, q: &[f64], out: &mut [f64]) {
+        for el in &self.elements {
+            let d: [f64; 6] = std::array::from_fn(|a| el.dofs[a].map_or(0.0, |i| q[i]));
+            let (dx, dy) = (d[3] - d[0], d[4] - d[1]);
+            let du = el.cos * dx + el.sin * dy;
+            let dw = -el.sin * dx + el.cos * dy - el.length * d[2];
+            let f = el.k * nalgebra::Vector3::new(du, dw, d[5] - d[2]);
+            // Back to hub axes: (f_u, f_w) turned by the element angle at each node.
+            for node in 0..2 {
+                let (fu, fw, m) = (f[3 * node], f[3 * node + 1], f[3 * node + 2]);
+                let hub = [el.cos * fu - el.sin * fw, el.sin * fu + el.cos * fw, m];
+                for (k, value) in hub.into_iter().enumerate() {
+                    if let Some(i) = el.dofs[3 * node + k] {
+                        out[i] += alpha * value;
+                    }
+                }
+            }
+        }
+    }
 }
 
 impl LinearSystem {
@@ -139,12 +214,38 @@ pub fn assemble(structure: &Structure) -> LinearSystem {
         }
         t
     });
-    LinearSystem { mass, centrifugal, gyroscopic, stiffness, geometric: None, loads, damping: None }
+    LinearSystem { mass, centrifugal, gyroscopic, stiffness, geometric: None, loads, damping: None, elastic: Some(ElasticForces::new(structure)) }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// K q from the elements' deformation is K q from the band, on a tree with beams at
+    /// several angles, to round-off.
+    #[test]
+    fn elastic_forces_from_the_deformation_are_k_q() {
+        use crate::element::Material;
+        use crate::structure::{Beam, Structure};
+        let s = Structure::chain(&[
+            Beam { length: 3.0, angle: 0.3, elements: 4, material: Material::PAPER },
+            Beam { length: 2.0, angle: -1.2, elements: 3, material: Material::PAPER },
+        ]);
+        let system = assemble(&s);
+        let q: Vec<f64> = (0..system.order()).map(|i| ((i * 7 + 3) % 11) as f64 * 0.01 - 0.05).collect();
+        let (mut band, mut elements) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+        system.stiffness.mul_add(1.0, &q, &mut band);
+        system.elastic.as_ref().unwrap().mul_add(1.0, &q, &mut elements);
+        let scale = band.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        for (a, b) in band.iter().zip(&elements) {
+            assert!((a - b).abs() < 1e-12 * scale, "{a} against {b}");
+        }
+        // The bound is the element's highest frequency squared: above the assembled pencil's.
+        let lambda = crate::linalg::symmetric_pencil_eigen(&system.stiffness.to_dense(), &system.mass.to_dense()).unwrap().values;
+        let bound = system.elastic.as_ref().unwrap().largest_eigenvalue();
+        let top = lambda.iter().fold(0.0_f64, |m, x| m.max(*x));
+        assert!(top <= bound * (1.0 + 1e-9) && top > 0.3 * bound, "lambda_max {top:e}, bound {bound:e}");
+    }
     use crate::element::Material;
     use crate::structure::Beam;
 
@@ -210,4 +311,12 @@ mod tests {
         }
         assert!(a.centrifugal.is_none(), "no rotary inertia, no M_t");
     }
+}
+
+/// `lambda_max(K_e, M_e)` of one element: the largest eigenvalue of `L^-1 K_e L^-T`, `M_e = L L^T`.
+fn element_eigenvalue_bound(element: &crate::element::Element) -> f64 {
+    let Some(l) = element.mass().cholesky() else { return 0.0 };
+    let l_inv = l.l().try_inverse().unwrap_or_else(Matrix6::zeros);
+    let a = l_inv * element.stiffness() * l_inv.transpose();
+    a.symmetric_eigenvalues().max()
 }

@@ -223,8 +223,13 @@ impl Element {
 
     /// Elastic stiffness `K_e = int (EI v''^T v'' + EA u'^T u') dx` (paper eq. 20 plus axial).
     pub fn stiffness(&self) -> Matrix6<f64> {
+        self.in_hub_frame(self.local_stiffness())
+    }
+
+    /// `K_e` in the element's local DOFs `(u_a, w_a, phi_a, u_b, w_b, phi_b)`.
+    pub fn local_stiffness(&self) -> Matrix6<f64> {
         let (ea, ei) = (self.material.ea(), self.material.ei());
-        self.in_hub_frame(self.integrate(|sh, _| ei * sh.ddv.transpose() * sh.ddv + ea * sh.du.transpose() * sh.du))
+        self.integrate(|sh, _| ei * sh.ddv.transpose() * sh.ddv + ea * sh.du.transpose() * sh.du)
     }
 
     /// [`unit_acceleration`] at distance x from the first node.

@@ -84,6 +84,7 @@ pub fn project(system: &LinearSystem, phi: &DMatrix<f64>) -> LinearSystem {
         geometric: system.geometric.as_ref().map(|kg| kg.map(|k| project_matrix(k, phi))),
         loads: system.loads.map(|f| phi.column_iter().map(|c| dot(c.as_slice(), f)).collect()),
         damping: system.damping.as_ref().map(|c| project_matrix(c, phi)),
+        elastic: None,
     }
 }
 

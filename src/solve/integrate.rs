@@ -10,14 +10,17 @@
 //!
 //! then `a = (q_{n+1} - q*) / (beta dt^2)` and `v = v* + gamma dt a`. This is the same scheme as
 //! solving for the acceleration, but its right-hand side needs only the constant M and G
-//! (`C = 2 omega G`), never K(t). The matrices change with the hub motion through scalars only
+//! (`C = 2 omega G`), never K(t). Its round-off, `eps |S| |q|` per step read as an acceleration,
+//! grows with the stiffest element; on meshes where it would show ([`ROUND_OFF_LIMIT`]) the step
+//! is taken in increments, `S a_{n+1} = f - C v* - K(t) q*`, with `K q*` from each element's
+//! deformation ([`crate::assembly::ElasticForces`]). The matrices change with the hub motion through scalars only
 //! (`K(t) = K + sum_j c_j K_Gj + omega' G - omega^2 M`); the motion is prescribed, so S(t) is
 //! evaluated and factored for several coming steps at once (see [`crate::blocklu`]), and once
 //! the motion is steady the factorisation is kept. Nothing is allocated inside the time loop.
 
 use std::ops::ControlFlow;
 
-use crate::assembly::LinearSystem;
+use crate::assembly::{ElasticForces, LinearSystem};
 use crate::blocklu::{BlockNewmark, LANES};
 use crate::linalg::{BandLu, BandMatrix, LuOperand, Singular};
 use crate::motion::{HubMotion, LoadTerm, MotionState, PerTerm};
@@ -114,6 +117,11 @@ where
         return Ok(stats);
     }
 
+    // The displacement form's error is `eps |S| |q|` per step, which the update reads as an
+    // acceleration; where the stiffest element makes that visible, the step is taken in
+    // increments instead, from the deformation's elastic forces (see [`ROUND_OFF_LIMIT`]).
+    let increments = system.elastic.as_ref().filter(|_| round_off(system, beta_dt2) > ROUND_OFF_LIMIT);
+    let zeros = vec![0.0; if increments.is_some() { n } else { 0 }];
     let mut batch = Batch::EMPTY;
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
@@ -127,18 +135,35 @@ where
                 0
             }
         };
-        // Predictors q*, v*; then S q_{n+1} = beta dt^2 f + M q* + C w, w = gamma dt q* - beta dt^2 v*.
-        for i in 0..n {
-            q[i] += dt * v[i] + dt * dt * (0.5 - beta) * a[i];
-            v[i] += dt * (1.0 - gamma) * a[i];
-            w[i] = gamma * dt * q[i] - beta_dt2 * v[i];
-        }
-        system.load(&state.c.map(|c| beta_dt2 * c), &mut rhs);
-        kernel.solve(lane, &q, &w, &mut rhs)?;
-        for i in 0..n {
-            a[i] = (rhs[i] - q[i]) / beta_dt2;
-            v[i] += gamma * dt * a[i];
-            q[i] = rhs[i];
+        if let Some(elastic) = increments {
+            // Predictors q*, v*; then S a_{n+1} = f - C v* - K(t) q* with K q* from the
+            // deformation; q = q* + beta dt^2 a, v = v* + gamma dt a.
+            for i in 0..n {
+                q[i] += dt * v[i] + dt * dt * (0.5 - beta) * a[i];
+                v[i] += dt * (1.0 - gamma) * a[i];
+            }
+            system.load(&state.c, &mut rhs);
+            residual(system, elastic, &state, &q, &v, &mut rhs);
+            kernel.solve(lane, &zeros, &zeros, &mut rhs)?;
+            for i in 0..n {
+                a[i] = rhs[i];
+                q[i] += beta_dt2 * a[i];
+                v[i] += gamma * dt * a[i];
+            }
+        } else {
+            // Predictors q*, v*; then S q_{n+1} = beta dt^2 f + M q* + C w, w = gamma dt q* - beta dt^2 v*.
+            for i in 0..n {
+                q[i] += dt * v[i] + dt * dt * (0.5 - beta) * a[i];
+                v[i] += dt * (1.0 - gamma) * a[i];
+                w[i] = gamma * dt * q[i] - beta_dt2 * v[i];
+            }
+            system.load(&state.c.map(|c| beta_dt2 * c), &mut rhs);
+            kernel.solve(lane, &q, &w, &mut rhs)?;
+            for i in 0..n {
+                a[i] = (rhs[i] - q[i]) / beta_dt2;
+                v[i] += gamma * dt * a[i];
+                q[i] = rhs[i];
+            }
         }
         stats.steps = step;
         if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v }).is_break() {
@@ -146,6 +171,41 @@ where
         }
     }
     Ok(stats)
+}
+
+/// The relative round-off of a displacement-form step above which the step is taken in
+/// increments: `eps beta dt^2 lambda_max`, the stiffest mode's share of `S = M + beta dt^2 K`,
+/// which the round-off of `S q` brings into the low modes at every step. On the 10 m beam at
+/// dt 1e-3 (its first 10 s) it is 8.7e-14 at 20 elements, 8.7e-10 at 200, 3.4e-8 at 500 and
+/// 8.7e-6 at 2000, where the displacement form is 3.5e-7, 1e-5 and 6e-3 of the peak off the
+/// converged answer, and the increment form 3.1e-7 at each (the step's own error).
+pub const ROUND_OFF_LIMIT: f64 = 1e-10;
+
+/// `eps beta dt^2 lambda_max(K, M)`, with `lambda_max` bounded by the largest element's
+/// (Irons' element eigenvalue bound: the assembled pencil's largest eigenvalue is at most the
+/// largest of its elements').
+fn round_off(system: &LinearSystem, beta_dt2: f64) -> f64 {
+    let Some(elastic) = &system.elastic else { return 0.0 };
+    f64::EPSILON * beta_dt2 * elastic.largest_eigenvalue()
+}
+
+/// `rhs -= C(t) v + K(t) q`, `C = C_d + 2 omega G`, `K(t) = K + sum_j c_j K_Gj + omega' G -
+/// omega^2 M_t`, with `K q` from the elements' deformation.
+fn residual(system: &LinearSystem, elastic: &ElasticForces, state: &MotionState, q: &[f64], v: &[f64], rhs: &mut [f64]) {
+    elastic.mul_add(-1.0, q, rhs);
+    if let Some(kg) = &system.geometric {
+        for (c, k) in state.c.iter().zip(kg.iter()) {
+            if *c != 0.0 {
+                k.mul_add(-c, q, rhs);
+            }
+        }
+    }
+    system.centrifugal_mass().mul_add(state.c[LoadTerm::SpinSquared], q, rhs);
+    system.gyroscopic.mul_add(-state.c[LoadTerm::SpinAcceleration], q, rhs);
+    system.gyroscopic.mul_add(-2.0 * state.omega, v, rhs);
+    if let Some(d) = &system.damping {
+        d.mul_add(-1.0, v, rhs);
+    }
 }
 
 /// The motion states of [`LANES`] consecutive steps from `first`, which the kernel factors in one
@@ -399,7 +459,7 @@ mod tests {
         let f0 = 3.0;
         let loads = PerTerm([vec![0.0], vec![0.0], vec![0.0], vec![f0]]);
         // K - omega^2 M = w^2 with omega = 1.
-        let system = LinearSystem { mass: m, centrifugal: None, gyroscopic: zero, stiffness: k, geometric: None, loads, damping: None };
+        let system = LinearSystem { mass: m, centrifugal: None, gyroscopic: zero, stiffness: k, geometric: None, loads, damping: None, elastic: None };
         let motion = HubMotion::new(Spin::Constant { omega_s: 1.0 }, None);
         let mut errors = vec![];
         for dt in [0.01, 0.005] {
@@ -438,6 +498,7 @@ mod tests {
             geometric: None,
             loads: PerTerm::from_fn(|_| vec![0.0; n]),
             damping: None,
+            elastic: None,
         };
         let (beta_dt2, gamma_dt) = (0.25, 0.5);
         let mut kernel = Kernel::new(&system, PerTerm([false, false, false, true]), beta_dt2, gamma_dt);

@@ -82,14 +82,35 @@ fn fine_mesh_of_400_elements_is_stable_at_dt_1e_3() {
     let f = response(&fine, Full);
     assert_eq!(f.status, Status::Ok);
     // Axial frequencies above 1e5 rad/s (omega dt = 100): the implicit scheme stays bounded and
-    // agrees with the 20-element model to the mesh error (h^4: measured 1.9e-6 of the peak; it was
-    // 2.6e-6 when the block elimination ran from the hub outwards: round-off in the undamped axial
-    // modes at omega dt = 100 moves the fine model by some 1e-6 of the peak).
+    // agrees with the 20-element model to the mesh error (h^4: measured 5e-7 of the peak since
+    // fine meshes take their steps in increments; 1.9e-6 in displacement form, whose round-off
+    // moved the fine model by some 1e-6 of the peak).
     let coarse = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
     let c = response(&coarse, Full);
     let rel = max_lateral_difference(f, c)[0] / peak(c, 0);
-    assert!(rel < 5e-6, "400 vs 20 elements: {rel:e} of the peak");
+    assert!(rel < 1e-6, "400 vs 20 elements: {rel:e} of the peak");
     readme_says(&format!("within {rel:.0e} of the peak of the 20-element model"));
+}
+
+/// A finer mesh is never further from the answer: the 10 m spin-up's first 5 s at dt 1e-3, from
+/// 10 to 2000 elements, against 320 elements at the same step (so that only the mesh differs).
+/// Measured: 1.1e-7, 9.8e-9, 3.0e-9, 2.1e-10 and 1.3e-9 of the peak at 10, 20, 80, 500 and 2000
+/// elements; before the fine meshes took their steps in increments, 2000 elements were 6e-3 off
+/// (the displacement form's round-off, `eps |S| |q|` per step read as an acceleration).
+#[test]
+fn refining_the_mesh_never_moves_away_from_the_converged_answer() {
+    let spin_up = |elements: usize| run_scenario(&spin_up_toml(&[(10.0, 0.0, elements)], 6.0, "models = [\"full\"]\nt_end = 5.0"));
+    let converged = spin_up(320);
+    let reference = response(&converged, Full);
+    let errors: Vec<(usize, f64)> = [10, 20, 80, 500, 2000]
+        .into_iter()
+        .map(|n| (n, max_lateral_difference(response(&spin_up(n), Full), reference)[0] / peak(reference, 0)))
+        .collect();
+    // Non-increasing, to the round-off floor of the finest meshes (a few 1e-9 of the peak).
+    for pair in errors.windows(2) {
+        assert!(pair[1].1 <= pair[0].1 + 3e-9, "{} elements {:.2e} of the peak, {} elements {:.2e}: {errors:?}", pair[0].0, pair[0].1, pair[1].0, pair[1].1);
+    }
+    assert!(errors[0].1 > 3e-8 && errors[4].1 < 1e-8, "{errors:?}");
 }
 
 /// E = 1/2 q'^T M q' + 1/2 q^T K_eff q - q^T f for the time-invariant system after the spin-up.
