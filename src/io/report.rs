@@ -479,7 +479,8 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
 
 /// `accuracy.csv`, `.md`, `.png`, `.svg` in `dir`.
 pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Result<Report, OutputError> {
-    let header = ["model", "label", "dofs", "dt_s", "time_s", "runs", "status", "max_abs_error_m", "rel_error", "late_mean_error_m", "rel_mean_error", "diverged_at_s"];
+    let header = ["model", "label", "dofs", "dt_s", "time_s", "runs", "status", "max_abs_error_m", "rel_error", "late_mean_error_m", "rel_mean_error", "diverged_at_s", "reference_error_m"];
+    let reference_error = study.reference_estimate.total_m();
     let all: Vec<&crate::study::AccuracyRow> = std::iter::once(&study.reference).chain(&study.rows).collect();
     let opt = |x: Option<f64>| x.map_or(String::new(), number);
     let rows: Vec<Vec<String>> = all
@@ -499,6 +500,7 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
                 opt(r.mean_error_m),
                 opt(r.mean_error_m.map(|e| e / study.peak_m)),
                 diverged_at,
+                opt(Some(reference_error).filter(|e| e.is_finite())),
             ]
         })
         .collect();
@@ -507,6 +509,7 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
         .map(|r| {
             let err = |x: Option<f64>| match (&r.status, x) {
                 (status @ Status::Diverged { .. }, _) => status_text(status),
+                (_, Some(e)) if e > 0.0 && e < 2.0 * reference_error => format!("{e:.2e} m ({}; within twice the reference's own error)", percent(e / study.peak_m)),
                 (_, Some(e)) => format!("{e:.2e} m ({})", percent(e / study.peak_m)),
                 (_, None) => String::new(),
             };
@@ -517,8 +520,13 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
         "{}: every cheaper model against the geometrically nonlinear reference (corotational, \
          {} elements on beam 1, dt = {:e} s), lateral deflection at {} (peak {:.4} m). Time: \
          median wall-clock of a whole run (build, modal analysis, integration); error: the largest \
-         difference over the run, and that of the means over the last sixth of it.\n\n",
-        scenario.name, study.reference_elements, study.reference.dt, study.point, study.peak_m
+         difference over the run, and that of the means over the last sixth of it.{}\n\n",
+        scenario.name,
+        study.reference_elements,
+        study.reference.dt,
+        study.point,
+        study.peak_m,
+        reference_words(&study.reference_estimate, study.peak_m)
     );
     md += &markdown(&["model", "DOFs", "time", "max error (of peak)", "late-mean error (of peak)"], &md_rows);
     let mut written = write_table(dir, "accuracy", &header, &rows, &md)?;
@@ -531,6 +539,25 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
     }
     written.extend(write_figure(&dir.join("accuracy"), &figure)?);
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+}
+
+/// The reference's own estimated error, in words.
+fn reference_words(e: &crate::study::ReferenceEstimate, peak: f64) -> String {
+    if !e.total_m().is_finite() {
+        return " The reference's own error could not be estimated (its companion runs were not possible).".to_owned();
+    }
+    let refined = match e.refinements {
+        0 => "it needed no refinement to stay below a tenth of the smallest error in the table (or 1e-7 of the peak)".to_owned(),
+        n => format!("refined {n} time{} to bring it below a tenth of the smallest error in the table (or 1e-7 of the peak, at most twice)", if n == 1 { "" } else { "s" }),
+    };
+    format!(
+        " The reference's own error, estimated from a run at twice its step (a third of the difference) and one on half its \
+         elements (a fifteenth): {:.2e} m ({} of the peak; step {:.1e} m, mesh {:.1e} m); {refined}.",
+        e.total_m(),
+        percent(e.total_m() / peak),
+        e.dt_m,
+        e.mesh_m
+    )
 }
 
 /// What a sweep wrote beside its rows: the parameters and the grid's size, so that shards can

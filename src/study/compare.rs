@@ -357,12 +357,32 @@ pub struct AccuracyRow {
     pub status: Status,
 }
 
+/// The nonlinear reference's estimated error at the study's point, m: its step's (a third of its
+/// difference to the run at twice the step) and its mesh's (a fifteenth of its difference to the
+/// run on half the elements); NaN where the companion run was not possible.
+#[derive(Clone, Copy, Debug)]
+pub struct ReferenceEstimate {
+    pub dt_m: f64,
+    pub mesh_m: f64,
+    /// How many times the reference was refined to bring the estimate below its target.
+    pub refinements: usize,
+}
+
+impl ReferenceEstimate {
+    /// The sum of the two, m.
+    pub fn total_m(&self) -> f64 {
+        self.dt_m + self.mesh_m
+    }
+}
+
 /// The accuracy ladder of a scenario against its nonlinear reference.
 #[derive(Clone, Debug)]
 pub struct AccuracyStudy {
     pub reference: AccuracyRow,
     /// The reference's elements on beam 1.
     pub reference_elements: usize,
+    /// The reference's own estimated error.
+    pub reference_estimate: ReferenceEstimate,
     pub point: String,
     /// Peak |v| of the reference at the point, m.
     pub peak_m: f64,
@@ -379,37 +399,88 @@ fn late_mean(r: &Response, k: usize) -> f64 {
     r.rows[from..].iter().map(|row| row[2 * k]).sum::<f64>() / (n - from) as f64
 }
 
-/// Runs the ladder: the nonlinear reference (finer of the scenario's mesh and 0.25 m elements,
-/// half the scenario's dt), then the full linear model with and without stiffening and at
-/// coarser steps, the reduced model with 1..=max_modes modes (and 3 + static corrections), and
-/// the nonlinear model itself on the scenario's mesh: at its step, and at five times it with
-/// generalized-alpha damping (rho_inf = 0.8).
+/// Largest |a - b| of the lateral deflection at point k over the run, m (infinite when either
+/// did not run to the end).
+fn largest_difference(a: &Response, b: &Response, k: usize) -> f64 {
+    if a.status != Status::Ok || b.status != Status::Ok || a.rows.len() != b.rows.len() {
+        return f64::INFINITY;
+    }
+    a.lateral(k).zip(b.lateral(k)).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// The nonlinear reference with its own estimated error at point k, m: the step's by a run at
+/// twice its step (second order: a third of the difference), the mesh's by a run on half its
+/// elements (h^4: a fifteenth).
+struct Reference {
+    scenario: Scenario,
+    response: Response,
+    time_s: f64,
+    dt_estimate_m: f64,
+    mesh_estimate_m: f64,
+    refinements: usize,
+}
+
+fn nonlinear(s: &Scenario) -> Result<(Response, f64), SimulationError> {
+    let start = Instant::now();
+    let r = crate::simulation::simulate_nonlinear(s, &FullModel::build(s)?, &mut no_progress);
+    Ok((r, start.elapsed().as_secs_f64()))
+}
+
+/// The reference: the nonlinear model on the finer of the scenario's mesh and 0.25 m elements
+/// (beam 1), at half the scenario's step, its error estimated by its two companions; then, while
+/// that estimate is above `target` (relative to the peak), its larger source halved, at most
+/// twice.
+fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Result<Reference, SimulationError> {
+    let elements = ((base.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(base.layout.beams[0].elements);
+    let dt = base.simulation.dt;
+    let at = |elements: usize, dt: f64| base.with_mesh(elements).with_dt(dt, "simulation.dt").ok();
+    let Some(first) = at(elements, dt / 2.0) else {
+        let s = base.with_mesh(elements);
+        let (response, time_s) = nonlinear(&s)?;
+        return Ok(Reference { scenario: s, response, time_s, dt_estimate_m: f64::NAN, mesh_estimate_m: f64::NAN, refinements: 0 });
+    };
+    let (response, time_s) = nonlinear(&first)?;
+    let k = crate::report::main_point(&response);
+    let (twice_dt, _) = nonlinear(&at(elements, dt).expect("the scenario's own step"))?;
+    let mesh_estimate_m = match elements / 2 {
+        0 => f64::NAN,
+        half => largest_difference(&nonlinear(&first.with_mesh(half))?.0, &response, k) / 15.0,
+    };
+    let dt_estimate_m = largest_difference(&twice_dt, &response, k) / 3.0;
+    let mut r = Reference { scenario: first, response, time_s, dt_estimate_m, mesh_estimate_m, refinements: 0 };
+    while r.refinements < 2 {
+        let peak = peak_v(&r.response, k);
+        let total = r.dt_estimate_m + r.mesh_estimate_m;
+        if !(total.is_finite() && total > target(&r.response, k) * peak) {
+            break;
+        }
+        let (finer, by_dt) = if r.dt_estimate_m >= r.mesh_estimate_m {
+            match r.scenario.with_dt(r.scenario.simulation.dt / 2.0, "simulation.dt") {
+                Ok(s) => (s, true),
+                Err(_) => break,
+            }
+        } else {
+            (r.scenario.with_mesh(2 * r.scenario.layout.beams[0].elements), false)
+        };
+        let (response, time_s) = nonlinear(&finer)?;
+        let change = largest_difference(&r.response, &response, k);
+        if by_dt {
+            r.dt_estimate_m = change / 3.0;
+        } else {
+            r.mesh_estimate_m = change / 15.0;
+        }
+        r = Reference { scenario: finer, response, time_s, refinements: r.refinements + 1, ..r };
+    }
+    Ok(r)
+}
+
+/// Runs the ladder: the full linear model with and without stiffening and at coarser steps, the
+/// reduced model with 1..=max_modes modes (and 3 + static corrections), and the nonlinear model
+/// itself on the scenario's mesh: at its step, and at five times it with generalized-alpha
+/// damping (rho_inf = 0.8); then the nonlinear reference (see [`reference`]), whose estimated
+/// error is held below a tenth of the smallest error in the ladder (and 1e-7 of the peak).
 pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, SimulationError> {
     let base = scenario.with_models(&[ModelKind::Full]);
-    let ref_elements = ((scenario.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(scenario.layout.beams[0].elements);
-    let reference_scenario = match base.with_mesh(ref_elements).with_dt(scenario.simulation.dt / 2.0, "simulation.dt") {
-        Ok(s) => s,
-        Err(_) => base.with_mesh(ref_elements),
-    };
-    let start = Instant::now();
-    let reference = crate::simulation::simulate_nonlinear(&reference_scenario, &FullModel::build(&reference_scenario)?, &mut no_progress);
-    let reference_s = start.elapsed().as_secs_f64();
-    let k = crate::report::main_point(&reference);
-    let peak_m = peak_v(&reference, k);
-    let ref_mean = late_mean(&reference, k);
-    let compare = |r: &Response| -> (Option<f64>, Option<f64>) {
-        match r.status {
-            Status::Ok if r.rows.len() == reference.rows.len() => {
-                let e = r.lateral(k).zip(reference.lateral(k)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-                (Some(e), Some((late_mean(r, k) - ref_mean).abs()))
-            }
-            _ => (None, None),
-        }
-    };
-    let row_of = |label: String, kind: ModelKind, s: &Scenario, r: Response, time_s: f64, runs: usize| {
-        let (max_error_m, mean_error_m) = compare(&r);
-        AccuracyRow { label, model: kind, dofs: r.dofs, dt: s.simulation.dt, time_s, runs, max_error_m, mean_error_m, status: r.status }
-    };
     let timed_run = |s: &Scenario, kind: ModelKind| -> Result<(Response, f64, usize), SimulationError> {
         let mut runs = 0;
         let (r, t) = median_time(|| {
@@ -418,45 +489,70 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
         });
         Ok((r?, t, runs))
     };
-    let mut rows = Vec::new();
+    // (label, model, scenario run, response, time, runs)
+    let mut ladder: Vec<(String, ModelKind, Scenario, Response, f64, usize)> = Vec::new();
+    let mut push = |label: String, kind: ModelKind, s: Scenario| -> Result<(), SimulationError> {
+        let (r, t, runs) = timed_run(&s, kind)?;
+        ladder.push((label, kind, s, r, t, runs));
+        Ok(())
+    };
     let dt = scenario.simulation.dt;
     for (factor, stiff) in [(1, true), (1, false), (2, true), (5, true), (10, true)] {
         let Ok(s) = base.with_stiffening(stiff).with_dt(dt * factor as f64, "simulation.dt") else { continue };
-        let (r, t, runs) = timed_run(&s, ModelKind::Full)?;
         let label = format!("full, {}, dt = {:e}", if stiff { "stiffened" } else { "unstiffened" }, s.simulation.dt);
-        rows.push(row_of(label, ModelKind::Full, &s, r, t, runs));
+        push(label, ModelKind::Full, s)?;
     }
     for modes in 1..=max_modes.min(scenario.dofs()) {
-        let s = base.with_basis(modes, false);
-        let (r, t, runs) = timed_run(&s, ModelKind::Reduced)?;
-        rows.push(row_of(format!("reduced, {modes} modes"), ModelKind::Reduced, &s, r, t, runs));
+        push(format!("reduced, {modes} modes"), ModelKind::Reduced, base.with_basis(modes, false))?;
     }
-    let s = base.with_basis(3.min(scenario.dofs()), true);
-    let (r, t, runs) = timed_run(&s, ModelKind::Reduced)?;
-    rows.push(row_of("reduced, 3 modes + static corrections".into(), ModelKind::Reduced, &s, r, t, runs));
+    push("reduced, 3 modes + static corrections".into(), ModelKind::Reduced, base.with_basis(3.min(scenario.dofs()), true))?;
     for factor in [5, 10] {
         let Ok(s) = base.with_basis(3.min(scenario.dofs()), true).with_dt(dt * factor as f64, "simulation.dt") else { continue };
-        let (r, t, runs) = timed_run(&s, ModelKind::Reduced)?;
-        rows.push(row_of(format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt), ModelKind::Reduced, &s, r, t, runs));
+        push(format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt), ModelKind::Reduced, s)?;
     }
     for (factor, rho) in [(1, None), (5, Some(0.8))] {
         let Ok(s) = base.with_rho_infinity(rho).with_dt(dt * factor as f64, "simulation.dt") else { continue };
-        let (r, t, runs) = timed_run(&s, ModelKind::Nonlinear)?;
         let scheme = rho.map_or(String::new(), |rho| format!(", rho_inf = {rho}"));
         let label = format!("nonlinear, {} el{scheme}, dt = {:e}", s.layout.beams[0].elements, s.simulation.dt);
-        rows.push(row_of(label, ModelKind::Nonlinear, &s, r, t, runs));
+        push(label, ModelKind::Nonlinear, s)?;
     }
-    let point = reference.points[k].clone();
+    // A tenth of the smallest error in the ladder, against the reference being refined.
+    let target = |reference: &Response, k: usize| -> f64 {
+        let peak = peak_v(reference, k).max(f64::MIN_POSITIVE);
+        let smallest = ladder.iter().map(|row| largest_difference(&row.3, reference, k)).filter(|e| e.is_finite() && *e > 0.0).fold(f64::INFINITY, f64::min);
+        (smallest / peak / 10.0).max(1e-7)
+    };
+    let reference = reference(&base, target)?;
+    let k = crate::report::main_point(&reference.response);
+    let peak_m = peak_v(&reference.response, k);
+    let ref_mean = late_mean(&reference.response, k);
+    let rows = ladder
+        .into_iter()
+        .map(|(label, model, s, r, time_s, runs)| {
+            let ran = r.status == Status::Ok && r.rows.len() == reference.response.rows.len();
+            let (max_error_m, mean_error_m) = if ran { (Some(largest_difference(&r, &reference.response, k)), Some((late_mean(&r, k) - ref_mean).abs())) } else { (None, None) };
+            AccuracyRow { label, model, dofs: r.dofs, dt: s.simulation.dt, time_s, runs, max_error_m, mean_error_m, status: r.status }
+        })
+        .collect();
+    let ref_elements = reference.scenario.layout.beams[0].elements;
+    let point = reference.response.points[k].clone();
     let reference_row = AccuracyRow {
-        label: format!("nonlinear reference, {ref_elements} elements on beam 1, dt = {:e}", reference_scenario.simulation.dt),
+        label: format!("nonlinear reference, {ref_elements} elements on beam 1, dt = {:e}", reference.scenario.simulation.dt),
         model: ModelKind::Nonlinear,
-        dofs: reference.dofs,
-        dt: reference_scenario.simulation.dt,
-        time_s: reference_s,
+        dofs: reference.response.dofs,
+        dt: reference.scenario.simulation.dt,
+        time_s: reference.time_s,
         runs: 1,
         max_error_m: Some(0.0),
         mean_error_m: Some(0.0),
-        status: reference.status,
+        status: reference.response.status.clone(),
     };
-    Ok(AccuracyStudy { reference: reference_row, reference_elements: ref_elements, point, peak_m, rows })
+    Ok(AccuracyStudy {
+        reference: reference_row,
+        reference_elements: ref_elements,
+        reference_estimate: ReferenceEstimate { dt_m: reference.dt_estimate_m, mesh_m: reference.mesh_estimate_m, refinements: reference.refinements },
+        point,
+        peak_m,
+        rows,
+    })
 }

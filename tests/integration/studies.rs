@@ -240,10 +240,17 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     assert!(reduced[2] < 2e-3, "{reduced:?}");
     let corrected = num(find("reduced, 3 modes + static corrections"), "rel_error");
     assert!(corrected < reduced[2], "static corrections help: {corrected} vs {}", reduced[2]);
-    // The nonlinear model on the scenario's own 20 elements, against its 40-element reference at
-    // dt = 5e-4: measured 1.1e-5 at dt = 1e-3 (the step's error: the mesh converges as h^4) and
-    // 4.5e-4 with generalized-alpha at dt = 5e-3; bounds twice that.
-    for (label, measured) in [("nonlinear, 20 el, dt = 1e-3", 1.1e-5), ("nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3", 4.5e-4)] {
+    // The reference chose its own step by its estimate: 40 elements at dt 5e-4 were estimated
+    // 2.2e-6 m off, above a tenth of the smallest error in the table, so it halved the step
+    // (estimated 5.7e-7 m, 1e-6 of the peak). Against it the nonlinear model on the scenario's
+    // own 20 elements is 1.4e-5 of the peak off at dt = 1e-3 (the step's error: the mesh converges
+    // as h^4) and 4.5e-4 with generalized-alpha at dt = 5e-3; bounds twice that.
+    assert_eq!(rows[0]["label"], "nonlinear reference, 40 elements on beam 1, dt = 2.5e-4");
+    let reference_error = num(&rows[0], "reference_error_m");
+    assert!(reference_error > 0.0 && reference_error < 2.0 * 5.7e-7, "reference's estimate {reference_error:e} m");
+    let smallest = rows.iter().filter_map(|r| r["max_abs_error_m"].parse::<f64>().ok()).filter(|e| *e > 0.0).fold(f64::INFINITY, f64::min);
+    assert!(reference_error < smallest / 10.0, "the reference resolves every row: {reference_error:e} m against {smallest:e} m");
+    for (label, measured) in [("nonlinear, 20 el, dt = 1e-3", 1.4e-5), ("nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3", 4.5e-4)] {
         let r = find(label);
         assert!(r["status"] == "ok" && num(r, "rel_error") < 2.0 * measured, "{label}: {r:?}");
     }
