@@ -6,6 +6,9 @@ Run by hand (not in CI), from the repository root, after `cargo build --release`
     pip install numpy scipy exudyn
     python3 bench/peers.py            # prints a Markdown table (paste into BENCHMARKS.md)
 
+Peers: a NumPy/SciPy Newmark loop on flexbeam's exported linear equations, Exudyn's cubic ANCF
+cable element (ObjectANCFCable2D; the straight beam only) and its geometrically exact 2D beam.
+
 Scenes: the 10 m beam of the paper's Table 1, and the 10 m + 1 m right-angle case, spun up to
 6 rad/s in 15 s (eq. 30), 0-30 s. Error: the largest |v - v_ref| over the run at the end of beam 1
 against the converged geometrically exact references in tests/data/ (Exudyn, 128 elements per
@@ -213,6 +216,68 @@ def exudyn_beam(beams, dt):
     return median_time(run, runs=1)
 
 
+def exudyn_cable(beams, dt):
+    """Exudyn's cubic ANCF cable element (ObjectANCFCable2D, nodes with position and slope), the
+    root clamped by prescribing its slope (cos theta, sin theta) through coordinate constraints
+    whose offsets a pre-step hook sets. One straight beam only (a welded joint at an angle between
+    slope coordinates needs constraints this table does not build). Newton and integrator settings
+    as for the geometrically exact beam."""
+    if len(beams) != 1:
+        raise ValueError("the ANCF cable runner models a single straight beam only")
+    import exudyn as exu
+    from exudyn.itemInterface import CoordinateConstraint, MarkerNodeCoordinate, NodePointGround, NodePoint2DSlope1
+    from exudyn.itemInterface import ObjectANCFCable2D, SensorNode
+
+    def theta(t):
+        if t < TS:
+            k = TS / (2 * math.pi)
+            return OS / TS * (0.5 * t * t + k * k * (math.cos(t / k) - 1))
+        return OS * (0.5 * TS + (t - TS))
+
+    def run():
+        sc = exu.SystemContainer()
+        mbs = sc.AddSystem()
+        (length, angle, elements), = beams
+        h = length / elements
+        nodes = [mbs.AddNode(NodePoint2DSlope1(referenceCoordinates=[i * h, 0.0, 1.0, 0.0])) for i in range(elements + 1)]
+        for i in range(elements):
+            mbs.AddObject(ObjectANCFCable2D(nodeNumbers=[nodes[i], nodes[i + 1]], length=h, massPerLength=RHO, bendingStiffness=EI, axialStiffness=EA))
+        ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=mbs.AddNode(NodePointGround()), coordinate=0))
+        slope = []
+        for c in range(4):
+            marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=c))
+            obj = mbs.AddObject(CoordinateConstraint(markerNumbers=[ground, marker]))
+            if c >= 2:
+                slope.append(obj)
+
+        def pre_step(mbs, t):
+            th = theta(t)
+            # Coordinates are displacements from the reference slope (1, 0).
+            mbs.SetObjectParameter(slope[0], "offset", math.cos(th) - 1.0)
+            mbs.SetObjectParameter(slope[1], "offset", math.sin(th))
+            return True
+
+        mbs.SetPreStepUserFunction(pre_step)
+        sensor = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True, outputVariableType=exu.OutputVariableType.Position))
+        mbs.Assemble()
+        ss = exu.SimulationSettings()
+        ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
+        ss.timeIntegration.endTime = T_END
+        ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
+        ss.timeIntegration.newton.relativeTolerance = 1e-6
+        ss.timeIntegration.newton.useModifiedNewton = True
+        ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+        ss.timeIntegration.verboseMode = 0
+        ss.solution.file.write = False
+        ss.solution.sensors.writePeriod = 0.01
+        exu.SolveDynamic(mbs, ss)
+        data = mbs.GetSensorStoredData(sensor)
+        th = np.array([theta(t) for t in data[:, 0]])
+        return list(-np.sin(th) * data[:, 1] + np.cos(th) * data[:, 2])
+
+    return median_time(run, runs=1)
+
+
 def ratio(x):
     """A time ratio as BENCHMARKS.md writes it: 1/N (N a whole number) below 0.2, else two decimals."""
     return f"1/{1 / x:.0f}" if x < 0.2 else f"{x:.2f}"
@@ -226,6 +291,7 @@ HEADLINE = [
     ("flexbeam reduced / NumPy loop on the same equations", "flexbeam reduced, 3 modes + corrections, dt 1e-2", "NumPy"),
     ("flexbeam nonlinear (5 el, more accurate) / Exudyn (16 el)", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn"),
     ("flexbeam nonlinear (20 el) / Exudyn (16 el)", "flexbeam nonlinear, 20 el, dt 1e-3", "Exudyn"),
+    ("flexbeam nonlinear (5 el) / Exudyn ANCF cable (8 el)", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn ANCF"),
 ]
 
 
@@ -246,6 +312,7 @@ def main():
             ("flexbeam nonlinear, 5 el, dt 1e-3", lambda: flexbeam(mesh(scene, 5), 1e-3, "nonlinear")),
             ("flexbeam nonlinear, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "nonlinear")),
             ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(mesh(scene, 20), 1e-3)),
+            ("Exudyn ANCF cable 2D, 8 el, dt 1e-3", lambda: exudyn_cable(mesh(scene, 8), 1e-3)),
             ("Exudyn geometrically exact 2D beam, 16 el, dt 1e-3", lambda: exudyn_beam(mesh(scene, 16), 1e-3)),
         ]:
             try:
@@ -255,14 +322,14 @@ def main():
                 rows.append((label, float("nan"), float("nan")))
                 print(f"{label}: {e}", file=sys.stderr)
             print(f"{scene}, {label}: {rows[-1][1]:.3f} s, error {100 * rows[-1][2]:.3f} %", file=sys.stderr)
-        # Ratios flexbeam / peer: the last two rows are the peers. (Elements per 10 m.)
-        numpy_t, exudyn_t = rows[-2][1], rows[-1][1]
+        # Ratios flexbeam / peer: the last three rows are the peers. (Elements per 10 m.)
+        numpy_t, cable_t, exudyn_t = rows[-3][1], rows[-2][1], rows[-1][1]
         print(f"\n**{scene}**\n")
         print("| model | wall-clock (s) | max error / peak | time / NumPy loop | time / Exudyn |")
         print("| --- | --- | --- | --- | --- |")
         for label, t, e in rows:
             print(f"| {label} | {t:.3f} | {100 * e:.3f} % | {t / numpy_t:.2g} | {t / exudyn_t:.2g} |")
-        times[scene] = {label: t for label, t, _ in rows} | {"NumPy": numpy_t, "Exudyn": exudyn_t}
+        times[scene] = {label: t for label, t, _ in rows} | {"NumPy": numpy_t, "Exudyn": exudyn_t, "Exudyn ANCF": cable_t}
     print("\nHeadline ratios (flexbeam / peer, computed from the rows above):\n")
     print("| | " + " | ".join(SCENES) + " |")
     print("| --- |" + " --- |" * len(SCENES))

@@ -294,10 +294,11 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
         ConvergenceKind::TimeStep => "time step (the counterpart of the paper's Fig. 5)",
     };
     let mut md = format!(
-        "{}: convergence of the full model's lateral deflection at {point} with the {what}. Each \
+        "{}: convergence of the {} model's lateral deflection at {point} with the {what}. Each \
          level's largest difference to the finest level over the run, relative to the peak \
          {peak:.4} m; the observed order compares successive levels.\n\n",
-        scenario.name
+        scenario.name,
+        levels[0].response.model.name()
     );
     md += &markdown(&[parameter, "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"], &md_rows);
     let mut written = write_table(dir, stem, &header, &rows, &md)?;

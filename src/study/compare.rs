@@ -232,10 +232,16 @@ pub struct Level {
 }
 
 /// Responses at each level, finest last, with each level's difference to the finest.
+/// The levels' responses: of the nonlinear model when the file runs that model alone, else of the
+/// full linear model.
 fn convergence(scenarios: Vec<(f64, Scenario)>) -> Result<Vec<Level>, SimulationError> {
     let mut levels = Vec::new();
     for (parameter, s) in scenarios {
-        let response = full_response(&s)?;
+        let response = if s.simulation.models == [ModelKind::Nonlinear] {
+            crate::simulation::simulate_nonlinear(&s, &FullModel::build(&s)?, &mut no_progress)
+        } else {
+            full_response(&s)?
+        };
         levels.push(Level { parameter, dofs: s.dofs(), response, diff_to_finest: vec![] });
     }
     let finest = levels.last().expect("at least one level").response.clone();
@@ -245,13 +251,14 @@ fn convergence(scenarios: Vec<(f64, Scenario)>) -> Result<Vec<Level>, Simulation
     Ok(levels)
 }
 
-/// Fig. 2: the full model at beam-1 element counts `elements` (ascending; others beams at the
-/// same element size).
+/// Fig. 2: the full model (or the nonlinear one, when the file runs it alone) at beam-1 element
+/// counts `elements` (ascending; others beams at the same element size).
 pub fn elements(scenario: &Scenario, elements: &[usize]) -> Result<Vec<Level>, SimulationError> {
     convergence(elements.iter().map(|&n| (n as f64, scenario.with_mesh(n))).collect())
 }
 
-/// The time-step study: the full model at each dt (descending, so the finest is last).
+/// The time-step study: the full model (or the nonlinear one, when the file runs it alone) at
+/// each dt (descending, so the finest is last).
 pub fn time_steps(scenario: &Scenario, dts: &[f64]) -> Result<Result<Vec<Level>, SimulationError>, ScenarioError> {
     let variants: Result<Vec<(f64, Scenario)>, ScenarioError> =
         dts.iter().map(|&dt| scenario.with_dt(dt, "--dt").map(|s| (dt, s))).collect();

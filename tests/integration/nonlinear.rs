@@ -213,3 +213,36 @@ fn the_nonlinear_model_converges_at_fourth_order() {
         assert!(order > 3.5, "observed order {order:.2} ({errors:?})");
     }
 }
+
+/// `compare elements` and `compare dt` on a file that runs the nonlinear model alone measure that
+/// model: on the paper's 10 m spin-up (first 10 s) its observed order is about 4 in the mesh
+/// (measured 3.31 and 3.92 from 2 to 8 elements against 16) and 2 in the step (2.07 and 2.32
+/// from 5e-3 to 1.25e-3 s against 6.25e-4), as the element's cubic field and the second-order
+/// scheme give.
+#[test]
+fn convergence_studies_measure_the_nonlinear_model_when_it_runs_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = crate::common::spin_up_toml(&[(10.0, 0.0, 8)], 6.0, "models = [\"nonlinear\"]\nt_end = 10.0\ndt = 1e-3").replace("name = \"test\"", "name = \"nl\"");
+    let file = dir.path().join("nl.toml");
+    std::fs::write(&file, text).unwrap();
+    let study = |args: &[&str], csv: &str, column: &str| -> Vec<(f64, f64)> {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(args).args([file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"]).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut reader = csv::Reader::from_path(dir.path().join("nl").join(csv)).unwrap();
+        let headers = reader.headers().unwrap().clone();
+        let at = |name: &str| headers.iter().position(|h| h == name).unwrap();
+        reader
+            .records()
+            .map(|r| r.unwrap())
+            .filter(|r| !r[at("observed_order")].is_empty())
+            .map(|r| (r[at(column)].parse().unwrap(), r[at("observed_order")].parse().unwrap()))
+            .collect()
+    };
+    let mesh = study(&["compare", "elements", "--elements", "2,4,8,16"], "elements.csv", "elements_beam1");
+    assert_eq!(mesh.len(), 2, "{mesh:?}");
+    assert!(mesh.iter().all(|(_, order)| (3.1..4.6).contains(order)), "h^4: {mesh:?}");
+    let step = study(&["compare", "dt", "--dt", "0.005,0.0025,0.00125,0.000625"], "dt.csv", "dt_s");
+    assert!(step.iter().all(|(_, order)| (1.8..2.6).contains(order)), "dt^2: {step:?}");
+    let md = std::fs::read_to_string(dir.path().join("nl/elements.md")).unwrap();
+    assert!(md.contains("convergence of the nonlinear model's lateral deflection"), "{md}");
+}
