@@ -51,15 +51,16 @@ pub struct Element {
 }
 
 /// Gauss-Legendre points and weights on [0, 1].
-const GAUSS: [(f64, f64); 4] = [
+pub(crate) const GAUSS: [(f64, f64); 4] = [
     (0.069_431_844_202_973_71, 0.173_927_422_568_726_93),
     (0.330_009_478_207_571_87, 0.326_072_577_431_273_07),
     (0.669_990_521_792_428_1, 0.326_072_577_431_273_07),
     (0.930_568_155_797_026_3, 0.173_927_422_568_726_93),
 ];
 
-/// 2-point Gauss-Legendre points and weights on [0, 1], for the output recovery.
-const GAUSS_2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
+/// 2-point Gauss-Legendre points and weights on [0, 1], for the output recovery (and the
+/// nonlinear model's linear-field inertia).
+pub(crate) const GAUSS_2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
 
 /// Interpolation rows at `xi = x / l` for the local DOFs `(u1, v1, phi1, u2, v2, phi2)`.
 struct Shape {

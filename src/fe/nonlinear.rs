@@ -27,6 +27,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
 use crate::assembly::{global_matrix, scatter_matrix, scatter_vector};
+use crate::element::{GAUSS, GAUSS_2};
 use crate::integrate::{IntegrationStats, TimeGrid};
 use crate::linalg::BandMatrix;
 use crate::damping::Rayleigh;
@@ -113,17 +114,6 @@ impl Corotational {
     }
 }
 
-/// 4-point Gauss-Legendre rule on [0, 1]: (abscissa, weight).
-const GAUSS_4: [(f64, f64); 4] = [
-    (0.069_431_844_202_973_71, 0.173_927_422_568_726_93),
-    (0.330_009_478_207_571_87, 0.326_072_577_431_273_07),
-    (0.669_990_521_792_428_1, 0.326_072_577_431_273_07),
-    (0.930_568_155_797_026_3, 0.173_927_422_568_726_93),
-];
-
-/// 2-point Gauss-Legendre rule on [0, 1]: exact for the linear field's kinetic energy.
-const GAUSS_2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
-
 /// How the nonlinear model's beams carry inertia.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Inertia {
@@ -163,7 +153,8 @@ impl Corotational {
         let r = Vector6::new(-e.x, -e.y, 0.0, e.x, e.y, 0.0);
         let (beta_rate, ln_rate) = (z.dot(v) / ln, r.dot(v));
         let rule: &[(f64, f64)] = match inertia {
-            Inertia::Cubic => &GAUSS_4,
+            // 4 points: exact for the cubic field's kinetic energy; 2 for the linear field's.
+            Inertia::Cubic => &GAUSS,
             Inertia::Linear => &GAUSS_2,
         };
         let l0 = self.length;
