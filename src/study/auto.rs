@@ -31,7 +31,8 @@ use crate::motion::{LoadTerm, PerTerm};
 use crate::recovery::{OutputPoints, Recovery};
 use crate::reduction::modal_basis;
 use crate::scenario::{AutoRequest, ModelKind, Scenario};
-use crate::simulation::{max_lateral_difference, run, simulate_nonlinear, FullModel, Response, SimulationError, Status};
+use crate::simulation::{max_lateral_difference, run, FullModel, Response, SimulationError, Status};
+use crate::study::compare::nonlinear_run;
 use crate::structure::Structure;
 
 /// One decision of the plan.
@@ -351,13 +352,6 @@ fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], me
     Ok(LinearPlan { scenario: s, kind, estimate, divergence: divergence_found, dt_within_budget: dt_estimate <= budget })
 }
 
-/// A nonlinear run of `s`, and its wall time (s).
-fn nonlinear_run(s: &Scenario) -> Result<(Response, f64), SimulationError> {
-    let start = Instant::now();
-    let r = simulate_nonlinear(s, &FullModel::build(s)?, &mut |_| {});
-    Ok((r, start.elapsed().as_secs_f64()))
-}
-
 /// The nonlinear model against the full linear one on the mesh of `s`, at its step or 2e-3 s
 /// if finer, with generalized-alpha (rho_infinity 0.8, or the file's), halving the step up to
 /// three times where it fails. Returns the difference (None when the nonlinear model ran
@@ -366,16 +360,14 @@ fn linearisation(s: &Scenario, request: &AutoRequest) -> Result<(Option<f64>, Op
     // Generalized-alpha rather than the trapezoidal rule, which fails late (after most of the
     // run's cost) on stiff short beams: at these steps its damping of the low modes is far below
     // the tolerances (on the right-angle case rho_infinity 0.8, 0.9 and 0.95 agree to 3e-6 of the peak).
-    let schemes: Vec<Option<f64>> = if request.rho_given { vec![s.simulation.rho_infinity] } else { vec![Some(0.8)] };
+    let rho = if request.rho_given { s.simulation.rho_infinity } else { Some(0.8) };
     for k in 0..4 {
         let step = s.simulation.dt.min(2e-3) / f64::powi(2.0, k);
         let Ok(candidate) = s.with_dt(step, "simulation.dt") else { continue };
-        for rho in &schemes {
-            let (nonlinear, _) = nonlinear_run(&candidate.with_rho_infinity(*rho))?;
-            if nonlinear.status == Status::Ok {
-                let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
-                return Ok((Some(response_difference(&linear, &nonlinear)), divergence(&linear)));
-            }
+        let (nonlinear, _) = nonlinear_run(&candidate.with_rho_infinity(rho))?;
+        if nonlinear.status == Status::Ok {
+            let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
+            return Ok((Some(response_difference(&linear, &nonlinear)), divergence(&linear)));
         }
     }
     Ok((None, None))

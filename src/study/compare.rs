@@ -238,7 +238,7 @@ fn convergence(scenarios: Vec<(f64, Scenario)>) -> Result<Vec<Level>, Simulation
     let mut levels = Vec::new();
     for (parameter, s) in scenarios {
         let response = if s.simulation.models == [ModelKind::Nonlinear] {
-            crate::simulation::simulate_nonlinear(&s, &FullModel::build(&s)?, &mut no_progress)
+            nonlinear_run(&s)?.0
         } else {
             full_response(&s)?
         };
@@ -412,7 +412,7 @@ fn largest_difference(a: &Response, b: &Response, k: usize) -> f64 {
     if a.status != Status::Ok || b.status != Status::Ok || a.rows.len() != b.rows.len() {
         return f64::INFINITY;
     }
-    a.lateral(k).zip(b.lateral(k)).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    max_lateral_difference(a, b)[k]
 }
 
 /// The nonlinear reference with its own estimated error at point k, m: the step's by a run at
@@ -427,7 +427,8 @@ struct Reference {
     refinements: usize,
 }
 
-fn nonlinear(s: &Scenario) -> Result<(Response, f64), SimulationError> {
+/// The nonlinear model of `s` run, and its wall time (build and integration), s.
+pub(crate) fn nonlinear_run(s: &Scenario) -> Result<(Response, f64), SimulationError> {
     let start = Instant::now();
     let r = crate::simulation::simulate_nonlinear(s, &FullModel::build(s)?, &mut no_progress);
     Ok((r, start.elapsed().as_secs_f64()))
@@ -443,15 +444,15 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
     let at = |elements: usize, dt: f64| base.with_mesh(elements).with_dt(dt, "simulation.dt").ok();
     let Some(first) = at(elements, dt / 2.0) else {
         let s = base.with_mesh(elements);
-        let (response, time_s) = nonlinear(&s)?;
+        let (response, time_s) = nonlinear_run(&s)?;
         return Ok(Reference { scenario: s, response, time_s, dt_estimate_m: f64::NAN, mesh_estimate_m: f64::NAN, refinements: 0 });
     };
-    let (response, time_s) = nonlinear(&first)?;
+    let (response, time_s) = nonlinear_run(&first)?;
     let k = crate::report::main_point(&response);
-    let (twice_dt, _) = nonlinear(&at(elements, dt).expect("the scenario's own step"))?;
+    let (twice_dt, _) = nonlinear_run(&at(elements, dt).expect("the scenario's own step"))?;
     let mesh_estimate_m = match elements / 2 {
         0 => f64::NAN,
-        half => largest_difference(&nonlinear(&first.with_mesh(half))?.0, &response, k) / 15.0,
+        half => largest_difference(&nonlinear_run(&first.with_mesh(half))?.0, &response, k) / 15.0,
     };
     let dt_estimate_m = largest_difference(&twice_dt, &response, k) / 3.0;
     let mut r = Reference { scenario: first, response, time_s, dt_estimate_m, mesh_estimate_m, refinements: 0 };
@@ -469,7 +470,7 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
         } else {
             (r.scenario.with_mesh(2 * r.scenario.layout.beams[0].elements), false)
         };
-        let (response, time_s) = nonlinear(&finer)?;
+        let (response, time_s) = nonlinear_run(&finer)?;
         let change = largest_difference(&r.response, &response, k);
         if by_dt {
             r.dt_estimate_m = change / 3.0;
