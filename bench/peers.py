@@ -143,6 +143,38 @@ def numpy_newmark(beams, dt):
     return median_time(run, runs=1)
 
 
+def theta(t):
+    """The hub angle of the spin-up (the integral of eq. 30), rad."""
+    if t < TS:
+        k = TS / (2 * math.pi)
+        return OS / TS * (0.5 * t * t + k * k * (math.cos(t / k) - 1))
+    return OS * (0.5 * TS + (t - TS))
+
+
+def exudyn_solve(mbs, sensor, dt):
+    """Assembles and integrates an Exudyn system as both Exudyn peers are run (generalized-alpha
+    without numerical damping, modified Newton to a relative 1e-6, the sparse solver) and returns
+    the sensed inertial position of the end of beam 1 turned into the hub frame's lateral
+    component, one value per 0.01 s."""
+    import exudyn as exu
+
+    mbs.Assemble()
+    ss = exu.SimulationSettings()
+    ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
+    ss.timeIntegration.endTime = T_END
+    ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
+    ss.timeIntegration.newton.relativeTolerance = 1e-6
+    ss.timeIntegration.newton.useModifiedNewton = True
+    ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+    ss.timeIntegration.verboseMode = 0
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = 0.01
+    exu.SolveDynamic(mbs, ss)
+    data = mbs.GetSensorStoredData(sensor)
+    th = np.array([theta(t) for t in data[:, 0]])
+    return list(-np.sin(th) * data[:, 1] + np.cos(th) * data[:, 2])
+
+
 def exudyn_beam(beams, dt):
     """Exudyn's geometrically exact 2D beam (ObjectBeamGeometricallyExact2D), root rotation
     prescribed through a coordinate constraint whose offset a pre-step hook sets; beams welded
@@ -157,12 +189,6 @@ def exudyn_beam(beams, dt):
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint, MarkerNodeCoordinate, NodePointGround, NodeRigidBody2D
     from exudyn.itemInterface import ObjectBeamGeometricallyExact2D, SensorNode
-
-    def theta(t):
-        if t < TS:
-            k = TS / (2 * math.pi)
-            return OS / TS * (0.5 * t * t + k * k * (math.cos(t / k) - 1))
-        return OS * (0.5 * TS + (t - TS))
 
     def run():
         sc = exu.SystemContainer()
@@ -197,21 +223,7 @@ def exudyn_beam(beams, dt):
 
         mbs.SetPreStepUserFunction(pre_step)
         sensor = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True, outputVariableType=exu.OutputVariableType.Position))
-        mbs.Assemble()
-        ss = exu.SimulationSettings()
-        ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
-        ss.timeIntegration.endTime = T_END
-        ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
-        ss.timeIntegration.newton.relativeTolerance = 1e-6
-        ss.timeIntegration.newton.useModifiedNewton = True
-        ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
-        ss.timeIntegration.verboseMode = 0
-        ss.solution.file.write = False
-        ss.solution.sensors.writePeriod = 0.01
-        exu.SolveDynamic(mbs, ss)
-        data = mbs.GetSensorStoredData(sensor)
-        th = np.array([theta(t) for t in data[:, 0]])
-        return list(-np.sin(th) * data[:, 1] + np.cos(th) * data[:, 2])
+        return exudyn_solve(mbs, sensor, dt)
 
     return median_time(run, runs=1)
 
@@ -227,12 +239,6 @@ def exudyn_cable(beams, dt):
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint, MarkerNodeCoordinate, NodePointGround, NodePoint2DSlope1
     from exudyn.itemInterface import ObjectANCFCable2D, SensorNode
-
-    def theta(t):
-        if t < TS:
-            k = TS / (2 * math.pi)
-            return OS / TS * (0.5 * t * t + k * k * (math.cos(t / k) - 1))
-        return OS * (0.5 * TS + (t - TS))
 
     def run():
         sc = exu.SystemContainer()
@@ -259,21 +265,7 @@ def exudyn_cable(beams, dt):
 
         mbs.SetPreStepUserFunction(pre_step)
         sensor = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True, outputVariableType=exu.OutputVariableType.Position))
-        mbs.Assemble()
-        ss = exu.SimulationSettings()
-        ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
-        ss.timeIntegration.endTime = T_END
-        ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
-        ss.timeIntegration.newton.relativeTolerance = 1e-6
-        ss.timeIntegration.newton.useModifiedNewton = True
-        ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
-        ss.timeIntegration.verboseMode = 0
-        ss.solution.file.write = False
-        ss.solution.sensors.writePeriod = 0.01
-        exu.SolveDynamic(mbs, ss)
-        data = mbs.GetSensorStoredData(sensor)
-        th = np.array([theta(t) for t in data[:, 0]])
-        return list(-np.sin(th) * data[:, 1] + np.cos(th) * data[:, 2])
+        return exudyn_solve(mbs, sensor, dt)
 
     return median_time(run, runs=1)
 
