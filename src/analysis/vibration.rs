@@ -120,23 +120,22 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
     // One frequency per conjugate pair (Im > 0). Undamped, real eigenvalues come in (+s, -s) pairs
     // (a Hamiltonian system), so each s > 0 is one divergent mode of frequency 0; damping keeps
     // one positive root per divergent mode and turns an overdamped mode into two negative ones.
-    let tol = round_off;
     // Each mode is listed where its undamped frequency puts it (|s| of a complex pair, the modal
     // frequency of an overdamped mode, 0 for a divergent one), so the lists stay aligned:
     // (sort key, frequency, damping ratio, growth rate).
     let mut modes_found: Vec<(f64, f64, Option<f64>, f64)> = eigenvalues
         .iter()
-        .filter(|z| z.im > tol || (z.im.abs() <= tol && z.re > tol))
+        .filter(|z| z.im > round_off || (z.im.abs() <= round_off && z.re > round_off))
         .map(|z| {
             let re = beyond_round_off(z.re, round_off);
-            if z.im > tol {
+            if z.im > round_off {
                 (z.norm(), z.im, Some(if re == 0.0 { 0.0 } else { -re / z.norm() }), re)
             } else {
                 (0.0, 0.0, None, re)
             }
         })
         .collect();
-    let real = |positive: bool| eigenvalues.iter().filter(|z| z.im.abs() <= tol && (z.re > tol) == positive && z.re.abs() > tol).count();
+    let real = |positive: bool| eigenvalues.iter().filter(|z| z.im.abs() <= round_off && (z.re > round_off) == positive && z.re.abs() > round_off).count();
     let overdamped = real(false).saturating_sub(real(true)) / 2;
     if overdamped > 0 {
         let mut modal: Vec<(f64, f64)> = (0..n).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
