@@ -111,10 +111,24 @@ enum Command {
         /// Print the result as JSON on stdout and nothing else there (the human text goes to stderr).
         #[arg(long)]
         json: bool,
-        /// Also draw the lateral deflection of every output point (up to 8) of every model run:
-        /// OUT/<name>/response.png and .svg.
+        /// Also draw the lateral deflection of every output point (up to 8) of every model run,
+        /// OUT/<name>/response.png and .svg, and the deformed shapes at a few instants,
+        /// OUT/<name>/shape.png and .svg.
         #[arg(long)]
         plot: bool,
+        /// Also write OUT/<name>/report.html (as `flexbeam report`).
+        #[arg(long)]
+        report: bool,
+    },
+    /// Run the scenario as `run` does and write OUT/<name>/report.html: one self-contained page
+    /// with the scenario, the models, their histories, an animation of the deforming structure
+    /// and the studies found in OUT/<name>/.
+    Report {
+        /// Scenario file (TOML).
+        file: PathBuf,
+        /// Results folder: files go to OUT/<scenario name>/.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
     },
     /// Studies: Table 2 timings, stiffening on/off, mesh and time-step convergence, speed against error.
     Compare {
@@ -291,7 +305,8 @@ pub fn main() -> ExitCode {
     let quiet = cli.quiet;
     let voice = |json: bool| Voice { quiet, json };
     let outcome = match &cli.command {
-        Command::Run { file, out, json, plot } => run_command(file, out, *plot, voice(*json)),
+        Command::Run { file, out, json, plot, report } => run_command(file, out, Extras { plot: *plot, report: *report }, voice(*json)),
+        Command::Report { file, out } => run_command(file, out, Extras { plot: false, report: true }, voice(false)),
         Command::Compare { study } => compare_command(study, voice(false)),
         Command::Static { file, omega, out, json } => static_command(file, *omega, out, voice(*json)),
         Command::Export { file, out } => export_command(file, out, voice(false)),
@@ -326,7 +341,16 @@ fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
     bar
 }
 
-fn run_command(file: &Path, out: &Path, plot: bool, voice: Voice) -> Result<Exit, Failed> {
+/// What a run writes beyond its CSVs and summary.
+#[derive(Clone, Copy, Debug)]
+struct Extras {
+    /// `response.*` and `shape.*`.
+    plot: bool,
+    /// `report.html`.
+    report: bool,
+}
+
+fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<Exit, Failed> {
     let mut scenario = Scenario::from_file(file).map_err(Failed::bad_input)?;
     check_output_folder(out)?;
     let plan = match scenario.auto {
@@ -338,6 +362,10 @@ fn run_command(file: &Path, out: &Path, plot: bool, voice: Voice) -> Result<Exit
         }
         None => None,
     };
+    if (extras.report || extras.plot) && scenario.output.shape_every.is_none() {
+        // Enough frames to animate or draw, not every sample.
+        scenario.output.shape_every = Some(crate::html::frame_stride(scenario.samples()));
+    }
     let steps = scenario.simulation.steps as u64;
     let mut bars: Vec<(ModelKind, ProgressBar)> = Vec::new();
     let result = run(&scenario, &mut |kind, step| {
@@ -354,16 +382,19 @@ fn run_command(file: &Path, out: &Path, plot: bool, voice: Voice) -> Result<Exit
         b.finish_and_clear();
     }
     let (mut written, summary) = write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
-    let figure = out.join(&scenario.name).join("response");
-    if plot {
-        written.extend(report::response_figure(&figure, &scenario, &result).map_err(Failed::runtime)?);
-    } else {
-        // The folder holds this run's results only: no figure of an earlier run.
-        for stale in [figure.with_extension("png"), figure.with_extension("svg")] {
-            if stale.exists() {
-                std::fs::remove_file(&stale).map_err(|e| Failed::runtime(anyhow::anyhow!("{}: cannot remove: {e}", stale.display())))?;
-            }
-        }
+    let folder = out.join(&scenario.name);
+    let (response, shape) = (folder.join("response"), folder.join("shape"));
+    if extras.plot {
+        written.extend(report::response_figure(&response, &scenario, &result).map_err(Failed::runtime)?);
+        written.extend(report::shape_figure(&shape, &scenario, &result).map_err(Failed::runtime)?);
+    }
+    if extras.report {
+        written.push(crate::html::write_report(&folder, &scenario, &result, &summary).map_err(Failed::runtime)?);
+    }
+    // The folder holds this run's results only: no figure or page of an earlier run.
+    let stale = [response.with_extension("png"), response.with_extension("svg"), shape.with_extension("png"), shape.with_extension("svg"), folder.join("report.html")];
+    for stale in stale.iter().filter(|p| !written.contains(p) && p.exists()) {
+        std::fs::remove_file(stale).map_err(|e| Failed::runtime(anyhow::anyhow!("{}: cannot remove: {e}", stale.display())))?;
     }
     voice.say(&render_run(&scenario, &result, &written));
     voice.result(&summary);

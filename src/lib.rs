@@ -29,9 +29,9 @@ pub mod model;
 pub mod solve;
 pub mod study;
 
-pub use analysis::{recovery, simulation, statics, vibration};
+pub use analysis::{loads, recovery, simulation, statics, vibration};
 pub use fe::{assembly, damping, element, nonlinear, reduction, stiffening};
-pub use io::{output, plot, report};
+pub use io::{html, output, plot, report};
 pub use model::{motion, scenario, spline, structure, table};
 pub use solve::{blocklu, integrate, linalg, solver};
 pub use study::{auto, check, sweep};

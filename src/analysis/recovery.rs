@@ -14,6 +14,16 @@ use nalgebra::Vector6;
 use crate::element::ChordRule;
 use crate::structure::Structure;
 
+/// The deformed structure at some samples: every node's displacement in the hub frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Shape {
+    /// s.
+    pub times: Vec<f64>,
+    /// Per frame, per node (the structure's numbering, clamped nodes included): the
+    /// displacement `(U, V)` along the hub axes a1, a2, m.
+    pub frames: Vec<Vec<[f64; 2]>>,
+}
+
 /// How displacements are recovered from the linear solution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Recovery {
@@ -90,20 +100,34 @@ impl OutputPoints {
                 }
             }
             Recovery::SecondOrder => {
-                // Deformed positions, walking every element outwards from the clamped nodes,
-                // which stay where they are in the hub frame: r_b = r_a + chord.
-                let mut r = self.positions.clone();
-                for ([a, b], dofs, rule) in &self.elements {
-                    let d = Vector6::from_fn(|k, _| dofs[k].map_or(0.0, |i| q[i]));
-                    let chord = rule.chord(&d);
-                    r[*b] = [r[*a][0] + chord[0], r[*a][1] + chord[1]];
-                }
+                let r = self.deformed_positions(q);
                 for (k, &node) in self.nodes.iter().enumerate() {
                     let r0 = self.positions[node];
                     self.write_point(k, [r[node][0] - r0[0], r[node][1] - r0[1]], out);
                 }
             }
         }
+    }
+
+    /// Every node's displacement `(U, V)` in hub axes for full-model DOFs `q`, by this recovery
+    /// (clamped nodes: zero).
+    pub fn node_displacements(&self, q: &[f64]) -> Vec<[f64; 2]> {
+        match self.recovery {
+            Recovery::Linear => self.node_dofs.iter().map(|d| d.map_or([0.0, 0.0], |d| [q[d], q[d + 1]])).collect(),
+            Recovery::SecondOrder => self.deformed_positions(q).iter().zip(&self.positions).map(|(r, r0)| [r[0] - r0[0], r[1] - r0[1]]).collect(),
+        }
+    }
+
+    /// Deformed node positions, walking every element outwards from the clamped nodes, which
+    /// stay where they are in the hub frame: `r_b = r_a + chord`.
+    fn deformed_positions(&self, q: &[f64]) -> Vec<[f64; 2]> {
+        let mut r = self.positions.clone();
+        for ([a, b], dofs, rule) in &self.elements {
+            let d = Vector6::from_fn(|k, _| dofs[k].map_or(0.0, |i| q[i]));
+            let chord = rule.chord(&d);
+            r[*b] = [r[*a][0] + chord[0], r[*a][1] + chord[1]];
+        }
+        r
     }
 
     /// Rotates point k's hub-frame displacement `(U, V)` into its beam's axes:

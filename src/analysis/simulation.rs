@@ -13,7 +13,8 @@ use crate::statics::{equilibrium, StaticModel};
 use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
 use crate::nonlinear::{self, NonlinearModel, TimeScheme};
 use crate::motion::LoadTerm;
-use crate::recovery::OutputPoints;
+use crate::loads::{SectionLoads, PER_BEAM};
+use crate::recovery::{OutputPoints, Shape};
 use crate::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use crate::stiffening::with_stiffening;
@@ -135,6 +136,12 @@ pub struct Response {
     pub times: Vec<f64>,
     /// One row per sample: `[beam1_end_v, beam1_end_u, beam2_end_v, ...]`, m.
     pub rows: Vec<Vec<f64>>,
+    /// The beams whose root section loads are in `loads` (their names, in beam order).
+    pub beams: Vec<String>,
+    /// One row per sample: `[M, Q, N]` at each beam's root (N m, N, N; [`crate::loads`]).
+    pub loads: Vec<Vec<f64>>,
+    /// Every node's displacement at every `output.shape_every`-th sample, when asked for.
+    pub shape: Option<Shape>,
     pub status: Status,
     pub stats: IntegrationStats,
     /// Coordinates integrated.
@@ -148,10 +155,11 @@ pub struct Response {
 }
 
 impl Response {
-    /// CSV header: `t` then two columns per point.
+    /// CSV header: `t`, two columns per point, then three per beam root (`_root_M`, `_Q`, `_N`).
     pub fn columns(&self) -> Vec<String> {
         std::iter::once("t".to_owned())
             .chain(self.points.iter().flat_map(|n| [format!("{n}_v"), format!("{n}_u")]))
+            .chain(crate::loads::columns(&self.beams))
             .collect()
     }
 
@@ -173,6 +181,13 @@ pub fn simulate(
     progress: &mut dyn FnMut(usize),
 ) -> Result<Response, SimulationError> {
     let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
+    let sections = SectionLoads::new(&full.structure, &full.system, full.damping.map_or(0.0, |d| d.rayleigh.alpha)).map_err(SimulationError::Stiffness)?;
+    let sections = match expand {
+        Some(phi) => sections.project(phi),
+        None => sections,
+    };
+    let mut loads = Vec::with_capacity(scenario.samples());
+    let mut shape = scenario.output.shape_every.map(|_| Shape::default());
     let bound = DIVERGENCE_FACTOR * full.structure.length_scale();
     let grid = TimeGrid {
         dt: scenario.simulation.dt,
@@ -216,7 +231,6 @@ pub fn simulate(
         let mut row = vec![0.0; points.width()];
         let recovery_start = Instant::now();
         points.recover(q, &mut row);
-        recovery_s += recovery_start.elapsed().as_secs_f64();
         if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
             diverged_at = Some(sample.t);
             return ControlFlow::Break(());
@@ -232,8 +246,18 @@ pub fn simulate(
                 return ControlFlow::Break(());
             }
         }
+        let mut section = vec![0.0; PER_BEAM * full.structure.beams().len()];
+        sections.evaluate(sample.q, sample.v, sample.a, &scenario.motion.state(sample.t), &mut section);
+        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
+            if (sample.step / grid.sample_every).is_multiple_of(every) {
+                shape.times.push(sample.t);
+                shape.frames.push(points.node_displacements(q));
+            }
+        }
+        recovery_s += recovery_start.elapsed().as_secs_f64();
         times.push(sample.t);
         rows.push(row);
+        loads.push(section);
         progress(sample.step);
         ControlFlow::Continue(())
     })
@@ -249,6 +273,9 @@ pub fn simulate(
         points: points.names().to_vec(),
         times,
         rows,
+        beams: full.structure.beam_names().to_vec(),
+        loads,
+        shape,
         status,
         stats,
         dofs: system.order(),
@@ -291,6 +318,8 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
     let grid = TimeGrid { dt: scenario.simulation.dt, steps: scenario.simulation.steps, sample_every: scenario.output.sample_every };
     let mut times = Vec::with_capacity(scenario.samples());
     let mut rows = Vec::with_capacity(scenario.samples());
+    let mut loads = Vec::with_capacity(scenario.samples());
+    let mut shape = scenario.output.shape_every.map(|_| Shape::default());
     let mut diverged = None;
     let mut recovery_s = 0.0;
     let start = Instant::now();
@@ -303,8 +332,16 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         Err(failure) => (IntegrationStats::default(), Some(failure)),
         Ok(q0) => nonlinear::integrate(&model, &scenario.motion, grid, scheme, &q0, |sample| {
         let mut row = vec![0.0; points.width()];
+        let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
         let t0 = Instant::now();
         model.recover(sample.q, &scenario.motion, sample.t, &mut row);
+        model.root_loads(sample.q, sample.v, sample.a, &scenario.motion, sample.t, &mut section);
+        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
+            if (sample.step / grid.sample_every).is_multiple_of(every) {
+                shape.times.push(sample.t);
+                shape.frames.push(model.node_displacements(sample.q, &scenario.motion, sample.t));
+            }
+        }
         recovery_s += t0.elapsed().as_secs_f64();
         if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
             diverged = Some((sample.t, "the displacement became non-finite or exceeded 1000 structure lengths".to_owned()));
@@ -312,6 +349,7 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         }
         times.push(sample.t);
         rows.push(row);
+        loads.push(section);
         progress(sample.step);
         ControlFlow::Continue(())
     }),
@@ -341,6 +379,9 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         points: points.names().to_vec(),
         times,
         rows,
+        beams: structure.beam_names().to_vec(),
+        loads,
+        shape,
         status,
         stats,
         dofs: model.dofs(),

@@ -287,36 +287,20 @@ impl NonlinearModel {
     fn inertia_forces(&self, k: &Kinematics, g: [f64; 2], frame: ([f64; 2], [f64; 2], f64), mass_factor: f64, velocity_factor: f64, force: &mut [f64], tangent: &mut BandMatrix) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let g = Vector2::new(g[0], g[1]);
-        let (hub, hub_v, omega) = (Vector2::new(frame.0[0], frame.0[1]), Vector2::new(frame.1[0], frame.1[1]), frame.2);
-        let frame_velocity = |p: &Vector2<f64>| hub_v + Vector2::new(-(p.y - hub.y), p.x - hub.x) * omega;
-        let field = k.field.map(|(a, wd, w2)| move |p: &Vector2<f64>| Vector2::new(a[0] - wd * p.y - w2 * p.x, a[1] + wd * p.x - w2 * p.y));
+        let omega = frame.2;
         let mut particles = Vec::with_capacity(4);
-        for (e, el) in self.elements.iter().enumerate() {
-            let [na, nb] = self.structure.element_nodes(e);
-            let (d, v, a) = (self.element_dofs(e, k.q, k.roots), self.element_dofs(e, k.v, k.roots_v), self.element_dofs(e, k.a, k.roots_a));
-            el.particles(self.structure.nodes()[na], self.structure.nodes()[nb], &d, &v, self.inertia, &mut particles);
-            let (mut fe, mut me) = (Vector6::zeros(), Matrix6::zeros());
-            for p in &particles {
-                let mut load = match &field {
-                    Some(field) => field(&p.position),
-                    None => p.jacobian * a + p.quadratic,
-                } - g;
-                if alpha != 0.0 {
-                    load += (p.jacobian * v - frame_velocity(&p.position)) * alpha;
-                }
-                fe += p.jacobian.transpose() * load * p.mass;
-                me += p.jacobian.transpose() * p.jacobian * p.mass;
-            }
+        for e in 0..self.elements.len() {
+            let (fe, me) = self.element_inertia(e, k, g, frame, &mut particles);
             scatter_vector(&self.structure, e, &fe, force);
             scatter_matrix(&self.structure, e, &(me * (mass_factor + alpha * velocity_factor)), tangent);
         }
         for &(node, b, m, inertia) in &self.point_masses {
             let x0 = self.structure.nodes()[node];
             let p = Vector2::new(x0[0] + k.q[b], x0[1] + k.q[b + 1]);
-            let relative = Vector2::new(k.v[b], k.v[b + 1]) - frame_velocity(&p);
-            let (acceleration, turning) = match (&field, k.field) {
-                (Some(field), Some((_, wd, _))) => (field(&p), wd),
-                _ => (Vector2::new(k.a[b], k.a[b + 1]), k.a[b + 2]),
+            let relative = Vector2::new(k.v[b], k.v[b + 1]) - frame_velocity(frame, &p);
+            let (acceleration, turning) = match k.field {
+                Some(field) => (steady_acceleration(field, &p), field.1),
+                None => (Vector2::new(k.a[b], k.a[b + 1]), k.a[b + 2]),
             };
             force[b] += m * (acceleration.x - g.x + alpha * relative.x);
             force[b + 1] += m * (acceleration.y - g.y + alpha * relative.y);
@@ -325,6 +309,57 @@ impl NonlinearModel {
             tangent.add(b, b, m * factor);
             tangent.add(b + 1, b + 1, m * factor);
             tangent.add(b + 2, b + 2, inertia * factor);
+        }
+    }
+
+    /// Element e's share of [`NonlinearModel::inertia_forces`]: the force
+    /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, and `sum m J^T J`.
+    fn element_inertia(&self, e: usize, k: &Kinematics, g: Vector2<f64>, frame: ([f64; 2], [f64; 2], f64), particles: &mut Vec<Particle>) -> (Vector6<f64>, Matrix6<f64>) {
+        let alpha = self.damping.map_or(0.0, |d| d.alpha);
+        let el = &self.elements[e];
+        let [na, nb] = self.structure.element_nodes(e);
+        let (d, v, a) = (self.element_dofs(e, k.q, k.roots), self.element_dofs(e, k.v, k.roots_v), self.element_dofs(e, k.a, k.roots_a));
+        el.particles(self.structure.nodes()[na], self.structure.nodes()[nb], &d, &v, self.inertia, particles);
+        let (mut fe, mut me) = (Vector6::zeros(), Matrix6::zeros());
+        for p in particles.iter() {
+            let mut load = match k.field {
+                Some(field) => steady_acceleration(field, &p.position),
+                None => p.jacobian * a + p.quadratic,
+            } - g;
+            if alpha != 0.0 {
+                load += (p.jacobian * v - frame_velocity(frame, &p.position)) * alpha;
+            }
+            fe += p.jacobian.transpose() * load * p.mass;
+            me += p.jacobian.transpose() * p.jacobian * p.mass;
+        }
+        (fe, me)
+    }
+
+    /// `[M, Q, N]` at every beam's root ([`crate::loads`]) for the free-DOF state `q`, `v`, `a`
+    /// at time t: the root element's internal, damping and inertia forces on its inboard node,
+    /// `r_a`, turned from the inertial frame into the hub frame.
+    pub fn root_loads(&self, q: &[f64], v: &[f64], a: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
+        let frame = StartFrame::of(motion);
+        let nodes = self.structure.nodes().len();
+        let (mut roots, mut roots_v, mut roots_a) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
+        let (theta, omega) = (frame.angle(t), motion.spin.rate(t));
+        self.clamped_displacements(frame.hub_position(t), theta, &mut roots);
+        self.clamped_velocities(frame.hub_velocity(t), theta, omega, &mut roots_v);
+        self.clamped_accelerations(frame.hub_acceleration(t), theta, omega, motion.spin.acceleration(t), &mut roots_a);
+        let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: None };
+        let g = Vector2::new(frame.gravity()[0], frame.gravity()[1]);
+        let beta = self.damping.map_or(0.0, |d| d.beta);
+        let (sh, ch) = theta.sin_cos();
+        let mut particles = Vec::with_capacity(4);
+        for k in 0..self.structure.beams().len() {
+            let e = self.structure.root_element(k);
+            let [na, nb] = self.structure.element_nodes(e);
+            let (d, ve) = (self.element_dofs(e, q, &roots), self.element_dofs(e, v, &roots_v));
+            let (internal, _, _) = self.elements[e].force_and_tangent(self.structure.nodes()[na], self.structure.nodes()[nb], &d, Some((beta, &ve)));
+            let (inertia, _) = self.element_inertia(e, &state, g, (frame.hub_position(t), frame.hub_velocity(t), omega), &mut particles);
+            let r = internal + inertia;
+            let hub = [ch * r[0] + sh * r[1], -sh * r[0] + ch * r[1], r[2]];
+            out[crate::loads::PER_BEAM * k..crate::loads::PER_BEAM * (k + 1)].copy_from_slice(&crate::loads::from_support_force(hub, self.elements[e].angle));
         }
     }
 
@@ -386,24 +421,60 @@ impl NonlinearModel {
         }
     }
 
+    /// Every node's displacement `(U, V)` in the hub frame's axes at time t (clamped nodes:
+    /// zero).
+    pub fn node_displacements(&self, q: &[f64], motion: &HubMotion, t: f64) -> Vec<[f64; 2]> {
+        let to_hub = HubView::at(motion, t);
+        (0..self.structure.nodes().len()).map(|node| self.hub_displacement(node, q, &to_hub)).collect()
+    }
+
     /// Output-point displacements in the rotating hub frame along each point's beam axes,
     /// `[<point>_v, <point>_u, ...]`, at time t.
     pub fn recover(&self, q: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
-        let frame = StartFrame::of(motion);
-        let hub = frame.hub_position(t);
-        let (sh, ch) = frame.angle(t).sin_cos();
+        let to_hub = HubView::at(motion, t);
         for (k, point) in self.structure.output_points().iter().enumerate() {
-            let (node, angle) = (point.node, self.structure.beams()[point.beam].angle);
-            let (base, x0) = (self.structure.node_dofs(node).expect("output points are free nodes"), self.structure.nodes()[node]);
-            let x = [x0[0] + q[base] - hub[0], x0[1] + q[base + 1] - hub[1]];
-            // Into the hub frame, minus the undeformed position.
-            let d = [ch * x[0] + sh * x[1] - x0[0], -sh * x[0] + ch * x[1] - x0[1]];
-            let (s, c) = angle.sin_cos();
+            let d = self.hub_displacement(point.node, q, &to_hub);
+            let (s, c) = self.structure.beams()[point.beam].angle.sin_cos();
             out[2 * k] = -s * d[0] + c * d[1];
             out[2 * k + 1] = c * d[0] + s * d[1];
         }
     }
 
+    /// A node's displacement in the hub frame: its inertial position less the hub's, turned by
+    /// minus the hub angle, less its undeformed position.
+    fn hub_displacement(&self, node: usize, q: &[f64], to_hub: &HubView) -> [f64; 2] {
+        let Some(base) = self.structure.node_dofs(node) else { return [0.0, 0.0] };
+        let x0 = self.structure.nodes()[node];
+        let x = [x0[0] + q[base] - to_hub.hub[0], x0[1] + q[base + 1] - to_hub.hub[1]];
+        [to_hub.cos * x[0] + to_hub.sin * x[1] - x0[0], -to_hub.sin * x[0] + to_hub.cos * x[1] - x0[1]]
+    }
+}
+
+/// The hub frame at one instant, as seen from the model's inertial frame.
+struct HubView {
+    hub: [f64; 2],
+    sin: f64,
+    cos: f64,
+}
+
+impl HubView {
+    fn at(motion: &HubMotion, t: f64) -> Self {
+        let frame = StartFrame::of(motion);
+        let (sin, cos) = frame.angle(t).sin_cos();
+        Self { hub: frame.hub_position(t), sin, cos }
+    }
+}
+
+/// The velocity of the hub frame's point at `p`, `hub_v + omega J (p - hub)`, for `frame` =
+/// (hub position, hub velocity, omega).
+fn frame_velocity((hub, hub_v, omega): ([f64; 2], [f64; 2], f64), p: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(hub_v[0] - omega * (p.y - hub[1]), hub_v[1] + omega * (p.x - hub[0]))
+}
+
+/// The acceleration of a point at rest in the hub frame at `p`, `a_A + omega' J p - omega^2 p`,
+/// for `field` = (a_A, omega', omega^2).
+fn steady_acceleration((a, wd, w2): ([f64; 2], f64, f64), p: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(a[0] - wd * p.y - w2 * p.x, a[1] + wd * p.x - w2 * p.y)
 }
 
 /// The inertial frame the model works in: the hub frame at t = 0 (origin at the hub point A*
@@ -491,8 +562,10 @@ pub enum Failure {
 pub struct NonlinearSample<'a> {
     pub step: usize,
     pub t: f64,
-    /// Free-DOF displacements, inertial frame (m, rad).
+    /// Free-DOF displacements, inertial frame (m, rad), their rates and accelerations.
     pub q: &'a [f64],
+    pub v: &'a [f64],
+    pub a: &'a [f64],
     /// Newton iterations of the last step.
     pub iterations: usize,
 }
@@ -577,7 +650,7 @@ where
             lu.solve_in_place(&mut a);
         }
     }
-    if observe(&NonlinearSample { step: 0, t: 0.0, q: &q, iterations: 0 }).is_break() {
+    if observe(&NonlinearSample { step: 0, t: 0.0, q: &q, v: &v, a: &a, iterations: 0 }).is_break() {
         return (stats, None);
     }
     let c_mass = 1.0 / (beta * dt * dt);
@@ -652,7 +725,7 @@ where
         std::mem::swap(&mut roots_v_previous, &mut roots_v_now);
         std::mem::swap(&mut roots_a_previous, &mut roots_a_now);
         stats.steps = step;
-        if step % grid.sample_every == 0 && observe(&NonlinearSample { step, t, q: &q, iterations }).is_break() {
+        if step % grid.sample_every == 0 && observe(&NonlinearSample { step, t, q: &q, v: &v, a: &a, iterations }).is_break() {
             break;
         }
     }

@@ -115,14 +115,63 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> 
     Ok((header, rows))
 }
 
-/// A response as CSV: `t,beam1_end_v,beam1_end_u,...`, one row per sample.
+/// A response as CSV: `t,beam1_end_v,beam1_end_u,...,beam1_root_M,beam1_root_Q,beam1_root_N,...`,
+/// one row per sample.
 pub fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> {
     let rows = response
         .times
         .iter()
         .zip(&response.rows)
-        .map(|(t, row)| std::iter::once(number(*t)).chain(row.iter().map(|x| number(*x))).collect());
+        .zip(&response.loads)
+        .map(|((t, row), loads)| std::iter::once(number(*t)).chain(row.iter().chain(loads).map(|x| number(*x))).collect());
     write_csv(w, &response.columns(), rows)
+}
+
+/// `shape.csv`: every node of every beam at every recorded sample of every model, one row each:
+/// `model,t,beam,s,x0,y0,dx,dy` with `s` the arc length from the beam's root (m), `(x0, y0)`
+/// the undeformed position and `(dx, dy)` the displacement, both in the hub frame's axes a1, a2
+/// (m). A joint node appears once for each beam that meets there.
+pub fn write_shape(w: &mut dyn Write, structure: &crate::structure::Structure, responses: &[Response]) -> io::Result<()> {
+    let header: Vec<String> = ["model", "t", "beam", "s", "x0", "y0", "dx", "dy"].map(str::to_owned).to_vec();
+    let nodes = structure.nodes();
+    let beams: Vec<(String, Vec<(usize, f64)>)> = (0..structure.beams().len())
+        .map(|k| {
+            let list = structure.beam_nodes(k);
+            let root = nodes[list[0]];
+            let stations = list.iter().map(|&n| (n, (nodes[n][0] - root[0]).hypot(nodes[n][1] - root[1]))).collect();
+            (structure.beam_names()[k].clone(), stations)
+        })
+        .collect();
+    let rows = responses.iter().filter_map(|r| r.shape.as_ref().map(|shape| (r.model.name(), shape))).flat_map(|(model, shape)| {
+        let beams = &beams;
+        shape.times.iter().zip(&shape.frames).flat_map(move |(t, frame)| {
+            beams.iter().flat_map(move |(name, stations)| {
+                stations.iter().map(move |&(n, s)| {
+                    vec![model.to_owned(), number(*t), name.clone(), number(s), number(nodes[n][0]), number(nodes[n][1]), number(frame[n][0]), number(frame[n][1])]
+                })
+            })
+        })
+    });
+    write_csv(w, &header, rows)
+}
+
+/// Extremes of the section loads at each beam's root: `M_min`, `M_max`, `Q_min`, `Q_max`,
+/// `N_min`, `N_max` (N m, N) and `t_of_max_abs_M` (s).
+fn section_summary(response: &Response) -> Value {
+    let mut beams = Map::new();
+    for (k, name) in response.beams.iter().enumerate() {
+        let mut entry = Map::new();
+        for (i, load) in ["M", "Q", "N"].iter().enumerate() {
+            let values = response.loads.iter().map(|row| row[crate::loads::PER_BEAM * k + i]);
+            let (min, max) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+            entry.insert(format!("{load}_min"), json!(if min.is_finite() { min } else { 0.0 }));
+            entry.insert(format!("{load}_max"), json!(if max.is_finite() { max } else { 0.0 }));
+        }
+        let peak = response.times.iter().zip(&response.loads).max_by(|a, b| a.1[3 * k].abs().total_cmp(&b.1[3 * k].abs()));
+        entry.insert("t_of_max_abs_M".to_owned(), json!(peak.map_or(0.0, |(t, _)| *t)));
+        beams.insert(name.clone(), Value::Object(entry));
+    }
+    Value::Object(beams)
 }
 
 /// Extremes of each point's response: `v_min`, `v_max`, `t_of_max_abs_v`, `u_min`, `u_max`.
@@ -163,6 +212,7 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
             "recovery_s": response.recovery_s,
             "status": match response.status { Status::Ok => "ok", Status::Diverged { .. } => "diverged" },
             "points": point_summary(response),
+            "root_loads": section_summary(response),
             "factorisations": response.stats.factorisations,
         });
         if !response.warnings.is_empty() {
@@ -228,6 +278,9 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Opti
     for response in &result.responses {
         staged.add(&folder.join(format!("{}.csv", response.model.name())), |w| write_response(w, response))?;
     }
+    if scenario.output.shape {
+        staged.add(&folder.join("shape.csv"), |w| write_shape(w, &result.full.structure, &result.responses))?;
+    }
     let mut summary = summary(scenario, result);
     if let Some(auto) = auto {
         summary["auto"] = auto;
@@ -239,8 +292,9 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Opti
     let written = staged.commit()?;
     // The folder holds exactly this run's results: a model's CSV from an earlier run with other
     // models would sit beside a summary that does not mention it.
-    for kind in crate::scenario::ModelKind::ALL {
-        let stale = folder.join(format!("{}.csv", kind.name()));
+    let others = crate::scenario::ModelKind::ALL.map(|kind| format!("{}.csv", kind.name()));
+    for file in others.iter().map(String::as_str).chain(["shape.csv"]) {
+        let stale = folder.join(file);
         if !written.contains(&stale) && stale.is_file() {
             std::fs::remove_file(&stale).map_err(|reason| OutputError { path: stale.clone(), reason })?;
         }

@@ -148,6 +148,18 @@ fn write_svg_and_png(
     Ok(vec![png, svg])
 }
 
+/// The figure as SVG text (for a page that embeds it).
+pub fn figure_svg(figure: &Figure) -> Result<String, String> {
+    register_font();
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
+        draw(&root, figure)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(text)
+}
+
 /// Writes `stem.png` and `stem.svg`.
 pub fn write_figure(stem: &Path, figure: &Figure) -> Result<Vec<PathBuf>, OutputError> {
     write_svg_and_png(stem, |root| draw(root, figure), |root| draw(root, figure))
@@ -212,7 +224,8 @@ where
                 Style::Dashed => chart.draw_series(DashedLineSeries::new(points, 8, 5, style)).map_err(e)?,
                 Style::Points => break,
             };
-            if first {
+            // An unlabelled series (the later pieces of one drawn in several) has no legend entry.
+            if first && !s.label.is_empty() {
                 let gap = if s.style == Style::Dashed { 6 } else { 0 };
                 drawn.label(&s.label).legend(move |(x, y)| {
                     EmptyElement::at((x, y))

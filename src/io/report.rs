@@ -237,6 +237,11 @@ const RESPONSE_POINTS: usize = 8;
 /// [`RESPONSE_POINTS`]) over time, one colour per point, the first model run solid and the
 /// others dashed.
 pub fn response_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
+    write_figure(stem, &response_plot(scenario, result))
+}
+
+/// The figure of [`response_figure`].
+pub fn response_plot(scenario: &Scenario, result: &RunResult) -> Figure {
     let mut figure = Figure::new(format!("{}: lateral deflection v of each point", scenario.name), "time (s)", "lateral deflection v (m)");
     for (m, r) in result.responses.iter().enumerate() {
         for (k, point) in r.points.iter().enumerate().take(RESPONSE_POINTS) {
@@ -253,6 +258,57 @@ pub fn response_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> 
     let entries = figure.series.len() as f64;
     figure.y_range = Some((lo - 0.05 * span, hi + span * (0.1 + 0.04 * entries)));
     figure.legend_at = Some((640, 8));
+    figure
+}
+
+/// How many deformed instants `shape.*` draws.
+const SHAPE_INSTANTS: usize = 6;
+
+/// `stem.png` and `stem.svg`: the most accurate model's deformed structure in the hub frame at
+/// [`SHAPE_INSTANTS`] instants spread over the run (and the undeformed one, grey), deflections
+/// magnified as in the report so that they show.
+pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
+    let structure = &result.full.structure;
+    let nodes = structure.nodes();
+    let shown = result.reference().filter(|r| r.shape.is_some()).or_else(|| result.responses.iter().find(|r| r.shape.is_some()));
+    let empty = crate::recovery::Shape::default();
+    let (model, shape) = shown.map_or(("none", &empty), |r| (r.model.name(), r.shape.as_ref().expect("filtered")));
+    let largest = shape.frames.iter().flatten().fold(0.0_f64, |m, d| m.max(d[0].hypot(d[1])));
+    let reach = nodes.iter().fold(0.0_f64, |m, p| m.max(p[0].hypot(p[1])));
+    let magnification = crate::html::default_magnification(largest, reach);
+    let mut figure = Figure::new(
+        format!("{}: {model} model, deformed shape in the hub frame (deflection x {magnification})", scenario.name),
+        "a1 (m)",
+        "a2 (m)",
+    );
+    let n = shape.frames.len();
+    let instants: Vec<usize> = if n == 0 { vec![] } else { (1..=SHAPE_INSTANTS).map(|i| (i * (n - 1)).div_ceil(SHAPE_INSTANTS)).collect() };
+    let mut add = |label: String, color: usize, displacement: &dyn Fn(usize) -> [f64; 2], style: Style| {
+        for k in 0..structure.beams().len() {
+            let points = structure
+                .beam_nodes(k)
+                .into_iter()
+                .map(|i| {
+                    let d = displacement(i);
+                    (nodes[i][0] + magnification * d[0], nodes[i][1] + magnification * d[1])
+                })
+                .collect();
+            let label = if k == 0 { label.clone() } else { String::new() };
+            figure.series.push(Series::new(label, points, style).colored(color));
+        }
+    };
+    add("undeformed".to_owned(), 0, &|_| [0.0, 0.0], Style::Dashed);
+    for (c, &f) in instants.iter().enumerate() {
+        add(format!("t = {:.2} s", shape.times[f]), c + 1, &|i| shape.frames[f][i], Style::Solid);
+    }
+    // Equal scales on both axes (the plotting area is about 1.6 times wider than high).
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, y) in figure.series.iter().flat_map(|s| s.points.iter()) {
+        (x0, x1, y0, y1) = (x0.min(*x), x1.max(*x), y0.min(*y), y1.max(*y));
+    }
+    let height = ((x1 - x0) / 1.6).max(y1 - y0) * 1.15;
+    let middle = 0.5 * (y0 + y1);
+    figure.y_range = Some((middle - 0.5 * height, middle + 0.5 * height));
     write_figure(stem, &figure)
 }
 

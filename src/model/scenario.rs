@@ -121,6 +121,7 @@ pub struct SimulationFile {
 pub struct OutputFile {
     pub sample_dt: Option<f64>,
     pub recovery: Option<String>,
+    pub shape: Option<bool>,
 }
 
 /// The scenario file exactly as written.
@@ -205,6 +206,11 @@ pub struct Output {
     pub sample_every: usize,
     /// How beam-end displacements are recovered from the solution.
     pub recovery: Recovery,
+    /// `output.shape = true`: write `shape.csv`, every node at every sample.
+    pub shape: bool,
+    /// Samples between the recorded frames of the deformed shape; `None`: no shape recorded.
+    /// `output.shape` records every sample; a report asks for enough frames to animate.
+    pub shape_every: Option<usize>,
 }
 
 /// `model = "auto"`: what flexbeam is to choose, and the accuracy it must deliver.
@@ -549,7 +555,11 @@ impl Validator<'_> {
         }
         self.resolvable(&motion, &simulation, &layout)?;
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
-        let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * (1.0 + 2.0 * (layout.beams.len() + layout.masses.len()) as f64) * 8.0;
+        // Per sample: t, two values per point, three section loads per beam, and with
+        // output.shape two per node.
+        let nodes = if output.shape { layout.element_count() + layout.beams.len() } else { 0 };
+        let per_sample = 1.0 + 2.0 * (layout.beams.len() + layout.masses.len()) as f64 + 3.0 * layout.beams.len() as f64 + 2.0 * nodes as f64;
+        let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * per_sample * 8.0;
         if rows_bytes > MEMORY_LIMIT_BYTES {
             return Err(self.invalid(
                 "output.sample_dt",
@@ -928,7 +938,8 @@ impl Validator<'_> {
                 ))
             }
         };
-        Ok(Output { sample_dt, sample_every, recovery })
+        let shape = raw.shape.unwrap_or(false);
+        Ok(Output { sample_dt, sample_every, recovery, shape, shape_every: shape.then_some(1) })
     }
 }
 

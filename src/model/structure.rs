@@ -179,6 +179,8 @@ pub struct Structure {
     /// The node of each point mass.
     mass_nodes: Vec<usize>,
     points: Vec<OutputPoint>,
+    /// The first (root) element of each beam.
+    root_elements: Vec<usize>,
 }
 
 impl Structure {
@@ -194,6 +196,7 @@ impl Structure {
             free: Vec::new(),
             mass_nodes: vec![0; layout.masses.len()],
             points: Vec::new(),
+            root_elements: Vec::with_capacity(layout.beams.len()),
         };
         let mut free_nodes = 0;
         let mut end_nodes: Vec<usize> = Vec::with_capacity(layout.beams.len());
@@ -213,6 +216,7 @@ impl Structure {
             let (c, sn) = (beam.angle.cos(), beam.angle.sin());
             let stations = layout.stations(k);
             let mut nodes_at = vec![node];
+            s.root_elements.push(s.elements.len());
             for pair in stations.windows(2) {
                 s.elements.push(Element {
                     length: pair[1] - pair[0],
@@ -256,6 +260,39 @@ impl Structure {
 
     pub fn beams(&self) -> &[Beam] {
         &self.layout.beams
+    }
+
+    /// The beams' names, in beam order (`beam1`, ... unless the file names them).
+    pub fn beam_names(&self) -> &[String] {
+        &self.layout.names
+    }
+
+    /// The element at beam k's root, where its section loads are taken.
+    pub fn root_element(&self, k: usize) -> usize {
+        self.root_elements[k]
+    }
+
+    /// Beam k's elements, root first (each beam's elements are numbered together).
+    pub fn beam_elements(&self, k: usize) -> std::ops::Range<usize> {
+        self.root_elements[k]..self.root_elements.get(k + 1).copied().unwrap_or(self.elements.len())
+    }
+
+    /// The beam that beam k is welded to; `None` for a beam on the hub.
+    pub fn parent_beam(&self, k: usize) -> Option<usize> {
+        match self.layout.mounts[k] {
+            Mount::Hub { .. } => None,
+            Mount::Beam(p) => Some(p),
+        }
+    }
+
+    /// Beam k's root node.
+    pub fn root_node(&self, k: usize) -> usize {
+        self.connectivity[self.root_elements[k]][0]
+    }
+
+    /// Beam k's nodes from its root to its free end.
+    pub fn beam_nodes(&self, k: usize) -> Vec<usize> {
+        std::iter::once(self.root_node(k)).chain(self.beam_elements(k).map(|e| self.connectivity[e][1])).collect()
     }
 
     pub fn elements(&self) -> &[Element] {

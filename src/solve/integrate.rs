@@ -58,6 +58,8 @@ pub struct Sample<'a> {
     pub q: &'a [f64],
     /// Their rates q'.
     pub v: &'a [f64],
+    /// Their accelerations q''.
+    pub a: &'a [f64],
 }
 
 /// What a finished integration cost.
@@ -113,7 +115,7 @@ where
         m_lu.factor(&system.mass)?;
         m_lu.solve_in_place(&mut a);
     }
-    if observe(&Sample { step: 0, t: 0.0, q: &q, v: &v }).is_break() {
+    if observe(&Sample { step: 0, t: 0.0, q: &q, v: &v, a: &a }).is_break() {
         return Ok(stats);
     }
 
@@ -166,7 +168,7 @@ where
             }
         }
         stats.steps = step;
-        if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v }).is_break() {
+        if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v, a: &a }).is_break() {
             break;
         }
     }

@@ -48,7 +48,7 @@ fn run_writes_the_documented_files_and_columns() {
     for model in ["full", "reduced"] {
         let text = std::fs::read_to_string(folder.join(format!("{model}.csv"))).unwrap();
         let mut lines = text.lines();
-        assert_eq!(lines.next(), Some("t,beam1_end_v,beam1_end_u,beam2_end_v,beam2_end_u"));
+        assert_eq!(lines.next(), Some("t,beam1_end_v,beam1_end_u,beam2_end_v,beam2_end_u,beam1_root_M,beam1_root_Q,beam1_root_N,beam2_root_M,beam2_root_Q,beam2_root_N"));
         let rows: Vec<&str> = lines.collect();
         assert_eq!(rows.len(), 3001, "rows every 0.01 s from 0 to 30 s");
         let last: Vec<f64> = rows[3000].split(',').map(|x| x.parse().unwrap()).collect();
@@ -260,7 +260,7 @@ fn a_run_killed_while_it_writes_leaves_each_result_complete() {
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2_000_002, "header and every sample, none missing");
     let last: Vec<f64> = lines[lines.len() - 1].split(',').map(|x| x.parse().unwrap()).collect();
-    assert!(text.ends_with('\n') && last.len() == 3 && last[0] == 2000.0, "the last row is t = 2000 s: {last:?}");
+    assert!(text.ends_with('\n') && last.len() == 6 && last[0] == 2000.0, "the last row is t = 2000 s: {last:?}");
 }
 
 /// The progress bar is for people: drawn on a terminal (here a pseudo-terminal made by
@@ -657,13 +657,14 @@ fn trees_and_masses_through_the_command_line() {
         let csv = std::fs::read_to_string(folder.join(format!("{model}.csv"))).unwrap();
         assert_eq!(
             csv.lines().next(),
-            Some("t,arm_end_v,arm_end_u,left_end_v,left_end_u,right_end_v,right_end_u,left_mass1_v,left_mass1_u"),
+            Some("t,arm_end_v,arm_end_u,left_end_v,left_end_u,right_end_v,right_end_u,left_mass1_v,left_mass1_u,arm_root_M,arm_root_Q,arm_root_N,left_root_M,left_root_Q,left_root_N,right_root_M,right_root_Q,right_root_N"),
             "{model}"
         );
     }
     assert!(folder.join("response.png").exists() && folder.join("response.svg").exists());
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
     assert!(summary["models"]["full"]["points"]["left_mass1"]["v_min"].is_number(), "{summary}");
+    assert!(summary["models"]["full"]["root_loads"]["right"]["M_max"].is_number(), "{summary}");
     // 12 + 5 (the mass splits an element of "left") + 2 elements.
     assert_eq!(summary["models"]["full"]["dofs"], 57);
     // A run without --plot removes the earlier figure: the folder holds this run's results.

@@ -253,8 +253,8 @@ proptest! {
         prop_assert_eq!(result.responses.len(), if v.nonlinear { 3 } else { 2 });
         let samples = v.steps / v.sample_every + 1;
         for r in &result.responses {
-            prop_assert_eq!(r.columns().len(), 1 + 2 * v.beams.len());
-            prop_assert!(r.rows.iter().flatten().all(|x| x.is_finite()), "non-finite value:\n{}", text);
+            prop_assert_eq!(r.columns().len(), 1 + 5 * v.beams.len());
+            prop_assert!(r.rows.iter().flatten().chain(r.loads.iter().flatten()).all(|x| x.is_finite()), "non-finite value:\n{}", text);
             match &r.status {
                 flexbeam::simulation::Status::Ok => prop_assert_eq!(r.rows.len(), samples, "{} rows\n{}", r.model, text),
                 flexbeam::simulation::Status::Diverged { cause, .. } => prop_assert!(r.rows.len() < samples && !cause.is_empty(), "{}", text),

@@ -205,9 +205,12 @@ fn descriptions_of_one_structure_agree() {
     let zero_end = run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam2\"\nmass = 0.0\ninertia = 0.0\n\n[motion]"));
     for kind in [Full, Reduced, Nonlinear] {
         let (a, b, c) = (response(&plain, kind), response(&tree, kind), response(&zero_end, kind));
-        assert_eq!(b.columns()[1..], ["boom_end_v", "boom_end_u", "tip_end_v", "tip_end_u"]);
+        assert_eq!(b.columns()[1..5], ["boom_end_v", "boom_end_u", "tip_end_v", "tip_end_u"]);
+        assert_eq!(b.columns()[5..], ["boom_root_M", "boom_root_Q", "boom_root_N", "tip_root_M", "tip_root_Q", "tip_root_N"]);
         assert_eq!(a.rows, b.rows, "{kind}: the chain as a tree");
         assert_eq!(a.rows, c.rows, "{kind}: a zero mass at the end");
+        assert_eq!(a.loads, b.loads, "{kind}: the chain's section loads as a tree's");
+        assert_eq!(a.loads, c.loads, "{kind}: section loads with a zero mass at the end");
     }
     let inside = run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam1\"\ns = 3.3\nmass = 0.0\n\n[motion]"));
     let (a, c) = (response(&plain, Full), response(&inside, Full));

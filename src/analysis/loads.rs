@@ -1,0 +1,203 @@
+//! Section loads at every beam's root: the axial force N, the shear Q and the bending moment M
+//! that the beam applies to what it is mounted on (the hub, or the parent beam at a joint),
+//! in the beam's undeformed axes turning with the hub: N along b1 (tension positive), Q along
+//! b2, M counterclockwise (DESIGN.md, "Section loads").
+//!
+//! Every model takes them as the resultant of the loads on all that is outboard of the section,
+//! `r_a`, the force and moment (about the root point) that the support exerts on the beam and
+//! its outboard beams; the loads are `(N, Q, M) = -r_a` in beam axes. In the linear models (hub
+//! frame) this is the force summation over that subtree T with the rigid-body modes `Phi_a` of a
+//! turn about the root point (DESIGN.md, "Section loads"):
+//!
+//! `r_a = Phi_a^T [M q'' + (alpha M + 2 omega G) q' + (sum_j c_j K_Gj + omega' G - omega^2 M_t) q - sum_j c_j f_j]_T`,
+//!
+//! the equations of [`crate::assembly::LinearSystem`] restricted to T's elements and point
+//! masses. The elastic forces `K q` (and the stiffness-proportional damping) drop out, since
+//! `K_e Phi_a = 0` for every element: no round-off of `K q` at fine meshes, and the same loads
+//! from a reduced model's accelerations as from the full model's, where the element's own
+//! `K_e q_e` would need the axial and high modes a reduced basis leaves out. A cantilever under a
+//! uniform load q gets `M = q L^2 / 2` and `Q = q L` exactly, a spinning one the centrifugal
+//! tension `m omega^2 (r L + L^2 / 2)`. The nonlinear model reads its root element's equation
+//! at the root node instead ([`crate::nonlinear::NonlinearModel::root_loads`]), which is the same
+//! resultant where every other node is in equilibrium.
+
+use nalgebra::{DMatrix, Matrix3, Matrix3x6, Vector3};
+
+use crate::assembly::LinearSystem;
+use crate::element::{unit_acceleration, LoadTerm, PerTerm};
+use crate::linalg::Singular;
+use crate::motion::MotionState;
+use crate::stiffening::unit_axial_forces;
+use crate::structure::Structure;
+
+/// Section loads per beam root and sample: `[M, Q, N]` (N m, N, N) for each beam, in beam order.
+pub const PER_BEAM: usize = 3;
+
+/// The CSV columns of the section loads: `<beam>_root_M`, `<beam>_root_Q`, `<beam>_root_N`.
+pub fn columns(beams: &[String]) -> Vec<String> {
+    beams.iter().flat_map(|b| ["M", "Q", "N"].map(|x| format!("{b}_root_{x}"))).collect()
+}
+
+/// The loads a beam applies to its support, `-r_a`, from the root element's force on its inboard
+/// node `r_a = (r_1, r_2, r_phi)` in hub components, turned into the beam's axes at angle `angle`:
+/// `[M, Q, N] = [-r_phi, -(-sin r_1 + cos r_2), -(cos r_1 + sin r_2)]`.
+pub fn from_support_force(r: [f64; 3], angle: f64) -> [f64; 3] {
+    let (s, c) = angle.sin_cos();
+    [-r[2], s * r[0] - c * r[1], -(c * r[0] + s * r[1])]
+}
+
+/// The force summation of a linear model: per beam root, the rigid-body projections `Phi_a^T X_T`
+/// (3 rows, one column per coordinate) of its subtree's matrices and loads.
+#[derive(Clone, Debug)]
+pub struct SectionLoads {
+    roots: Vec<Root>,
+    /// Rayleigh's mass-proportional damping, 1/s.
+    alpha: f64,
+}
+
+#[derive(Clone, Debug)]
+struct Root {
+    angle: f64,
+    mass: DMatrix<f64>,
+    centrifugal: DMatrix<f64>,
+    gyroscopic: DMatrix<f64>,
+    /// `Phi_a^T K_Gj`, when the model has the motion-induced stiffness.
+    geometric: Option<PerTerm<DMatrix<f64>>>,
+    loads: PerTerm<Vector3<f64>>,
+}
+
+/// The rigid-body modes of a turn about `about` at a node at `x`, as rows of `Phi^T` (3 x 3):
+/// translations along a1 and a2, and the turn `(u, v, phi) = (-(y - y_a), x - x_a, 1)`.
+fn rigid_rows(x: [f64; 2], about: [f64; 2]) -> Matrix3<f64> {
+    Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -(x[1] - about[1]), x[0] - about[0], 1.0)
+}
+
+impl SectionLoads {
+    /// The force summation of the full model `system` of `structure` (with its stiffening, when
+    /// it has it), damped by `alpha M` (the `beta K` part does not load a section's resultant).
+    pub fn new(structure: &Structure, system: &LinearSystem, alpha: f64) -> Result<Self, Singular> {
+        let axial = match system.geometric {
+            Some(_) => Some(unit_axial_forces(structure, system)?),
+            None => None,
+        };
+        let n = structure.dofs();
+        let beams = structure.beams().len();
+        // in_tree[b][k]: beam k is beam b or outboard of it (parents come first).
+        let mut in_tree = vec![vec![false; beams]; beams];
+        for b in 0..beams {
+            for k in b..beams {
+                in_tree[b][k] = k == b || structure.parent_beam(k).is_some_and(|p| in_tree[b][p]);
+            }
+        }
+        let roots = (0..beams)
+            .map(|b| {
+                let about_node = structure.root_node(b);
+                let about = structure.nodes()[about_node];
+                let zeros = || DMatrix::zeros(3, n);
+                let mut root = Root {
+                    angle: structure.beams()[b].angle,
+                    mass: zeros(),
+                    centrifugal: zeros(),
+                    gyroscopic: zeros(),
+                    geometric: axial.as_ref().map(|_| PerTerm::from_fn(|_| zeros())),
+                    loads: PerTerm::from_fn(|_| Vector3::zeros()),
+                };
+                for k in (0..beams).filter(|&k| in_tree[b][k]) {
+                    for e in structure.beam_elements(k) {
+                        let element = &structure.elements()[e];
+                        let nodes = structure.element_nodes(e);
+                        let mut phi_t = Matrix3x6::zeros();
+                        for (i, node) in nodes.iter().enumerate() {
+                            phi_t.fixed_columns_mut::<3>(3 * i).copy_from(&rigid_rows(structure.nodes()[*node], about));
+                        }
+                        let dofs = structure.element_dofs(e);
+                        let scatter = |rows: Matrix3x6<f64>, into: &mut DMatrix<f64>| {
+                            for (i, d) in dofs.iter().enumerate() {
+                                if let Some(d) = d {
+                                    let mut column = into.column_mut(*d);
+                                    column += rows.column(i);
+                                }
+                            }
+                        };
+                        let mass = phi_t * element.mass();
+                        scatter(mass, &mut root.mass);
+                        scatter(mass, &mut root.centrifugal);
+                        scatter(phi_t * element.gyroscopic(), &mut root.gyroscopic);
+                        if let (Some(kg), Some(forces)) = (root.geometric.as_mut(), &axial) {
+                            for j in LoadTerm::ALL {
+                                let n = forces[e][j];
+                                scatter(phi_t * element.geometric_stiffness(n.n0, n.p0, n.p1), &mut kg[j]);
+                            }
+                        }
+                        let f = element.unit_loads();
+                        for j in LoadTerm::ALL {
+                            root.loads[j] += phi_t * f[j];
+                        }
+                    }
+                }
+                // Point masses outboard of the section (one at the root node sits at the joint).
+                for (point, node) in structure.masses().filter(|(p, node)| in_tree[b][p.beam] && *node != about_node) {
+                    let Some(d) = structure.node_dofs(node) else { continue };
+                    let (m, r0) = (point.mass, structure.nodes()[node]);
+                    let phi_t = rigid_rows(r0, about);
+                    let add = |x: Matrix3<f64>, into: &mut DMatrix<f64>| {
+                        let mut block = into.fixed_view_mut::<3, 3>(0, d);
+                        block += phi_t * x;
+                    };
+                    add(Matrix3::from_diagonal(&Vector3::new(m, m, point.inertia)), &mut root.mass);
+                    add(Matrix3::from_diagonal(&Vector3::new(m, m, 0.0)), &mut root.centrifugal);
+                    add(Matrix3::new(0.0, -m, 0.0, m, 0.0, 0.0, 0.0, 0.0, 0.0), &mut root.gyroscopic);
+                    for j in LoadTerm::ALL {
+                        let a = unit_acceleration(j, r0);
+                        let spin = if j == LoadTerm::SpinAcceleration { point.inertia } else { 0.0 };
+                        root.loads[j] += phi_t * Vector3::new(-m * a[0], -m * a[1], -spin);
+                    }
+                }
+                root
+            })
+            .collect();
+        Ok(Self { roots, alpha })
+    }
+
+    /// The same force summation for the coordinates p of `q = Phi p` (a reduced model).
+    pub fn project(&self, phi: &DMatrix<f64>) -> Self {
+        let roots = self
+            .roots
+            .iter()
+            .map(|r| Root {
+                angle: r.angle,
+                mass: &r.mass * phi,
+                centrifugal: &r.centrifugal * phi,
+                gyroscopic: &r.gyroscopic * phi,
+                geometric: r.geometric.as_ref().map(|kg| kg.map(|k| k * phi)),
+                loads: r.loads,
+            })
+            .collect();
+        Self { roots, alpha: self.alpha }
+    }
+
+    /// `[M, Q, N]` of every beam root into `out` for the model's coordinates, rates and
+    /// accelerations `q`, `v`, `a` at motion `state`.
+    pub fn evaluate(&self, q: &[f64], v: &[f64], a: &[f64], state: &MotionState, out: &mut [f64]) {
+        let (omega, c) = (state.omega, &state.c);
+        // `m x` for a 3-row matrix: its columns are contiguous triples.
+        let times = |m: &DMatrix<f64>, x: &[f64]| -> Vector3<f64> {
+            m.as_slice().chunks_exact(3).zip(x).fold(Vector3::zeros(), |r, (col, x)| r + Vector3::new(col[0], col[1], col[2]) * *x)
+        };
+        for (k, root) in self.roots.iter().enumerate() {
+            let mut r = times(&root.mass, a) + times(&root.mass, v) * self.alpha + times(&root.gyroscopic, v) * (2.0 * omega);
+            r += times(&root.gyroscopic, q) * c[LoadTerm::SpinAcceleration] - times(&root.centrifugal, q) * c[LoadTerm::SpinSquared];
+            if let Some(kg) = &root.geometric {
+                for (cj, kgj) in c.iter().zip(kg.iter()) {
+                    if *cj != 0.0 {
+                        r += times(kgj, q) * *cj;
+                    }
+                }
+            }
+            for (cj, fj) in c.iter().zip(root.loads.iter()) {
+                r -= fj * *cj;
+            }
+            out[PER_BEAM * k..PER_BEAM * (k + 1)].copy_from_slice(&from_support_force([r[0], r[1], r[2]], root.angle));
+        }
+    }
+}

@@ -1,0 +1,92 @@
+//! Section loads at the beam roots (`<beam>_root_M`, `_Q`, `_N`) against closed forms, and the
+//! models against one another.
+
+use flexbeam::scenario::ModelKind::{self, Full, Nonlinear, Reduced};
+use flexbeam::simulation::Response;
+
+use crate::common::*;
+
+/// Table 1: mass per length (kg/m).
+const RHO: f64 = 1.2;
+
+/// The largest |x| of load column `i` (0 M, 1 Q, 2 N) of beam `k`.
+fn peak_load(r: &Response, k: usize, i: usize) -> f64 {
+    r.loads.iter().map(|row| row[3 * k + i].abs()).fold(0.0, f64::max)
+}
+
+/// Every sample's `[M, Q, N]` of beam k is within `tol` of `expected` (absolute, N m / N).
+fn loads_stay(r: &Response, k: usize, expected: [f64; 3], tol: [f64; 3], what: &str) {
+    for (t, row) in r.times.iter().zip(&r.loads) {
+        for i in 0..3 {
+            let got = row[3 * k + i];
+            assert!((got - expected[i]).abs() <= tol[i], "{what}, {}: {} at t = {t} is {got}, expected {}", r.model, ["M", "Q", "N"][i], expected[i]);
+        }
+    }
+}
+
+/// A horizontal 2 m cantilever hanging still under gravity from its static sag carries the
+/// uniform load q = rho g: the root moment is `-q L^2 / 2` (it sags towards -b2), the shear
+/// `-q L`, no axial force. The linear models sum the loads outboard of the root, which is exact
+/// whatever the mesh or the basis; the nonlinear model reads its root element and sags 1.7 mm,
+/// which shortens the lever arm by a relative 1e-6.
+#[test]
+fn a_cantilever_under_gravity_carries_q_l2_over_2_at_its_root() {
+    let (l, g) = (2.0, 9.81);
+    let q = RHO * g;
+    let result = run_scenario(&format!(
+        "[[beam]]\nlength = {l:?}\nangle_deg = 0.0\nelements = 8\n[motion]\nprofile = \"none\"\n[environment]\ngravity = [0.0, {:?}]\n\
+         [initial]\nstate = \"static\"\n[simulation]\nt_end = 0.2\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 2\n",
+        -g
+    ));
+    let exact = [-q * l * l / 2.0, -q * l, 0.0];
+    for kind in [Full, Reduced] {
+        loads_stay(response(&result, kind), 0, exact, [1e-9 * q * l * l, 1e-9 * q * l, 1e-9 * q * l], "gravity");
+    }
+    loads_stay(response(&result, Nonlinear), 0, exact, [1e-5 * q * l * l, 1e-5 * q * l, 1e-5 * q * l], "gravity");
+}
+
+/// A beam clamped at hub radius r spinning steadily at Omega carries the centrifugal tension
+/// `N = rho Omega^2 (r L + L^2 / 2)` at its root and no moment or shear. The stretch it causes
+/// adds a relative `~ rho Omega^2 L^2 / EA = 1e-4` (the linear models' `-omega^2 M q`, the
+/// nonlinear model's geometry), the bound.
+#[test]
+fn a_steady_spin_pulls_the_root_with_the_centrifugal_load() {
+    let (l, r, omega) = (10.0, 2.0, 6.0);
+    let result = run_scenario(&format!(
+        "[[beam]]\nlength = {l:?}\nangle_deg = 0.0\nelements = 10\nroot = [{r:?}, 0.0]\n[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n\
+         [initial]\nstate = \"static\"\n[simulation]\nt_end = 0.2\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n"
+    ));
+    let n = RHO * omega * omega * (r * l + l * l / 2.0);
+    let stretch = RHO * omega * omega * l * l / (7.0e10 * 4.0e-4);
+    for kind in [Full, Reduced] {
+        loads_stay(response(&result, kind), 0, [0.0, 0.0, n], [1e-9 * n * l, 1e-9 * n, stretch * n], "steady spin");
+    }
+    // The nonlinear model turns with the hub in the inertial frame, and its step's error
+    // (measured: a moment of 3e-7 N L) shows as a bending ripple.
+    loads_stay(response(&result, Nonlinear), 0, [0.0, 0.0, n], [stretch * n * l, stretch * n, stretch * n], "steady spin");
+}
+
+/// The paper's right-angle spin-up (10 m + 1 m at -90 deg to 6 rad/s): a small-deflection case
+/// where the three models must give the same section loads at both roots. Beam 2's root carries
+/// its own centrifugal load across it, `Q ~ rho L_2 Omega^2 10 m = 432 N`.
+#[test]
+fn the_models_agree_on_the_section_loads_of_the_right_angle() {
+    let result = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "t_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 3"));
+    let full = response(&result, Full);
+    assert_eq!(full.columns()[5..], ["beam1_root_M", "beam1_root_Q", "beam1_root_N", "beam2_root_M", "beam2_root_Q", "beam2_root_N"]);
+    let q2 = peak_load(full, 1, 1);
+    assert!((q2 - RHO * 1.0 * 36.0 * 10.0).abs() < 0.01 * q2, "beam 2's shear at 6 rad/s: {q2} N");
+    // Measured, as a fraction of the full model's peak of each load (beam 1 M, Q, N, then
+    // beam 2): reduced 0.29 %, 1.5 %, 0.037 %, 0.027 %, 0.099 %, 0.65 %; nonlinear 0.091 %,
+    // 0.30 %, 0.061 %, 0.094 %, 0.078 %, 0.28 %. Bounds about twice those.
+    let bounds: [(ModelKind, [f64; 6]); 2] = [(Reduced, [6e-3, 3e-2, 8e-4, 6e-4, 2e-3, 1.3e-2]), (Nonlinear, [2e-3, 6e-3, 1.2e-3, 2e-3, 1.6e-3, 6e-3])];
+    for (kind, bound) in bounds {
+        let other = response(&result, kind);
+        for c in 0..6 {
+            let (k, i) = (c / 3, c % 3);
+            let difference = full.loads.iter().zip(&other.loads).map(|(a, b)| (a[c] - b[c]).abs()).fold(0.0, f64::max);
+            let relative = difference / peak_load(full, k, i);
+            assert!(relative < bound[c], "{kind} beam {} {}: {:.3} % of the peak apart", k + 1, ["M", "Q", "N"][i], 100.0 * relative);
+        }
+    }
+}
