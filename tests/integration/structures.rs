@@ -214,7 +214,7 @@ fn descriptions_of_one_structure_agree() {
     }
     let inside = run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam1\"\ns = 3.3\nmass = 0.0\n\n[motion]"));
     let (a, c) = (response(&plain, Full), response(&inside, Full));
-    assert_eq!(c.columns().len(), 7, "a column pair for the mass inside beam 1: {:?}", c.columns());
+    assert_eq!(c.columns().len(), 13, "a column pair for the mass inside beam 1 (and three section loads per beam): {:?}", c.columns());
     let peak = peak(a, 0);
     let d = max_abs_diff(a.lateral(0), &c.lateral(0).collect::<Vec<_>>());
     // The extra node splits one element, which refines the mesh there: measured 9.9e-9 of the
