@@ -12,6 +12,9 @@
 //! (e) a three-armed tree of 22 elements (a 6 m arm of 10, two 3 m branches of 6 at +-90 deg)
 //!     against the 22-element chain of (b), full model, integration only: the tree kernel's cost;
 //! (g) (a) and (b)'s time loops with 1 % damping, and with damping and gravity: what each costs.
+//! (h) `report.html` of the right-angle run (30 s, 3001 samples, full and reduced models, 273
+//!     animation frames): writing the page alone, and the run that records the frames and the
+//!     section loads against the run of (b) end to end.
 
 use std::hint::black_box;
 use std::ops::ControlFlow;
@@ -150,6 +153,16 @@ fn coriolis_eigenvalues(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues);
+fn report_page(c: &mut Criterion) {
+    let mut s = scenario(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], "models = [\"full\", \"reduced\"]\nmodes = 3");
+    s.output.shape_every = Some(flexbeam::html::frame_stride(s.samples()));
+    let result = run(&s, &mut |_, _| {}).unwrap();
+    let summary = flexbeam::output::summary(&s, &result);
+    let dir = tempfile::tempdir().unwrap();
+    c.bench_function("h_report_right_angle/write_page", |b| b.iter(|| flexbeam::html::write_report(dir.path(), black_box(&s), &result, &summary).unwrap()));
+    c.bench_function("h_report_right_angle/run_recording_frames", |b| b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap()));
+}
+
+criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues, report_page);
 criterion_main!(benches);
 

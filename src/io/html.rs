@@ -365,7 +365,6 @@ fn moment_plot(scenario: &Scenario, result: &RunResult) -> Figure {
             figure.series.push(Series::new(format!("{beam} ({})", r.model), points, style).colored(k));
         }
     }
-    figure.legend_at = Some((640, 8));
     figure
 }
 

@@ -26,8 +26,33 @@ fn register_font() {
 pub enum Style {
     Solid,
     Dashed,
-    /// Markers only, each labelled with the series label.
+    /// A line with a marker at every computed point (a convergence study's levels).
+    LinePoints,
+    /// Markers only.
     Points,
+    /// Hollow markers only (a second set of points over lines, which stay visible beneath).
+    Rings,
+    /// Crosses only: results of runs that diverged (cut short), marked as such.
+    Crosses,
+    /// A thin grey dashed guide line (a reference slope, `f = omega`), whatever its colour.
+    Guide,
+}
+
+/// The palette: strong colours that stay apart on white (no pale yellow or cyan).
+const COLORS: [RGBColor; 8] = [
+    RGBColor(31, 95, 168),
+    RGBColor(209, 73, 91),
+    RGBColor(46, 139, 87),
+    RGBColor(230, 126, 34),
+    RGBColor(142, 68, 173),
+    RGBColor(121, 85, 72),
+    RGBColor(0, 150, 160),
+    RGBColor(60, 60, 60),
+];
+
+/// Palette colour `i` (cycling).
+fn palette(i: usize) -> RGBColor {
+    COLORS[i % COLORS.len()]
 }
 
 /// One labelled curve.
@@ -64,8 +89,6 @@ pub struct Figure {
     pub log_axes: bool,
     /// Vertical marker lines: (x, label).
     pub markers: Vec<(f64, String)>,
-    /// Legend's top-left corner in pixels from the plotting area's; default: lower right.
-    pub legend_at: Option<(i32, i32)>,
 }
 
 impl Figure {
@@ -78,7 +101,6 @@ impl Figure {
             y_range: None,
             log_axes: false,
             markers: vec![],
-            legend_at: None,
         }
     }
 
@@ -98,10 +120,9 @@ impl Figure {
         }
         let (mut y0, mut y1) = self.y_range.unwrap_or((y0, y1));
         if self.log_axes {
-            let pad = |a: f64, b: f64, right: f64| if a == b { (a / 2.0, b * 2.0) } else { (a / 1.5, b * right) };
-            // Extra room on the right for point labels.
-            let right = if self.series.iter().any(|s| s.style == Style::Points) { 5.0 } else { 1.5 };
-            ((x0, x1), (y0, y1)) = (pad(x0, x1, right), pad(y0, y1, 1.5));
+            // A fifth of a decade beyond the data on each side (markers stay inside).
+            let pad = |a: f64, b: f64| if a == b { (a / 2.0, b * 2.0) } else { (a / 1.3, b * 1.3) };
+            ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
         } else {
             if y0 == y1 {
                 (y0, y1) = (y0 - 1.0, y1 + 1.0);
@@ -118,7 +139,10 @@ impl Figure {
     }
 }
 
-const SIZE: (u32, u32) = (1000, 640);
+const SIZE: (u32, u32) = (1200, 640);
+
+/// Width of the legend panel on the right of a figure, px: the legend never covers the data.
+const LEGEND_WIDTH: u32 = 330;
 
 /// Writes `stem.svg` and `stem.png`, each drawn by `draw` on its backend (the PNG through a
 /// temporary file renamed into place, like every result file).
@@ -171,7 +195,12 @@ where
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let ((x0, x1), (y0, y1)) = figure.ranges();
-    let mut builder = ChartBuilder::on(root);
+    let labelled = figure.series.iter().any(|s| !s.label.is_empty());
+    let (plot_area, legend_area) = root.split_horizontally(SIZE.0 - if labelled { LEGEND_WIDTH } else { 0 });
+    if labelled {
+        draw_legend(&legend_area, figure)?;
+    }
+    let mut builder = ChartBuilder::on(&plot_area);
     builder
         .caption(&figure.title, ("sans-serif", 24))
         .margin(16)
@@ -192,8 +221,22 @@ where
         };
     }
     if figure.log_axes {
-        let mut chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| e.to_string())?;
-        mesh!(chart, x_labels(12), y_labels(8), x_label_formatter(&|v| tick(*v)), y_label_formatter(&|v| tick(*v)))?;
+        let x_axis = (x0..x1).log_scale().with_key_points(log_grid(x0, x1));
+        let y_axis = (y0..y1).log_scale().with_key_points(log_grid(y0, y1));
+        let mut chart = builder.build_cartesian_2d(x_axis, y_axis).map_err(|e| e.to_string())?;
+        // Many candidate ticks, of which only 1, 2, 5 times a power of ten (or the decades
+        // alone, over more than two) carry a label, all in one format per axis.
+        let (x_tick, y_tick) = (LogTicks::new(x0, x1), LogTicks::new(y0, y1));
+        // The ticks' grid lines faint (a log grid at 1..9 times each decade), the labels sparse.
+        mesh!(
+            chart,
+            x_labels(60),
+            y_labels(40),
+            x_label_formatter(&|v| x_tick.label(*v)),
+            y_label_formatter(&|v| y_tick.label(*v)),
+            bold_line_style(RGBColor(222, 222, 222)),
+            light_line_style(TRANSPARENT)
+        )?;
         draw_series(&mut chart, figure, (y0, y1))
     } else {
         let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?;
@@ -212,43 +255,41 @@ where
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let inside = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && y >= y0 && y <= y1;
     for (i, s) in figure.series.iter().enumerate() {
-        let color = Palette99::pick(s.color.unwrap_or(i)).to_rgba();
-        let style = ShapeStyle::from(color).stroke_width(2);
+        let style = ShapeStyle::from(series_color(s, i)).stroke_width(2);
         // A curve leaving a fixed y range is drawn to the edge and broken there, so a diverging
         // response runs off the plot instead of flattening it.
-        let segments = clip_segments(&s.points, y0, y1);
-        let mut first = true;
-        for points in segments {
-            let drawn = match s.style {
-                Style::Solid => chart.draw_series(LineSeries::new(points, style)).map_err(e)?,
-                Style::Dashed => chart.draw_series(DashedLineSeries::new(points, 8, 5, style)).map_err(e)?,
-                Style::Points => break,
-            };
-            // An unlabelled series (the later pieces of one drawn in several) has no legend entry.
-            if first && !s.label.is_empty() {
-                let gap = if s.style == Style::Dashed { 6 } else { 0 };
-                drawn.label(&s.label).legend(move |(x, y)| {
-                    EmptyElement::at((x, y))
-                        + PathElement::new(vec![(0, 0), (10 - gap / 2, 0)], style)
-                        + PathElement::new(vec![(10 + gap / 2, 0), (20, 0)], style)
-                });
-                first = false;
+        match s.style {
+            Style::Solid | Style::LinePoints => {
+                for points in clip_segments(&s.points, y0, y1) {
+                    chart.draw_series(LineSeries::new(points, style)).map_err(e)?;
+                }
             }
+            Style::Dashed => {
+                for points in clip_segments(&s.points, y0, y1) {
+                    chart.draw_series(DashedLineSeries::new(points, 8, 5, style)).map_err(e)?;
+                }
+            }
+            Style::Guide => {
+                for points in clip_segments(&s.points, y0, y1) {
+                    chart.draw_series(DashedLineSeries::new(points, 5, 5, guide_style())).map_err(e)?;
+                }
+            }
+            Style::Points | Style::Rings | Style::Crosses => {}
         }
         match s.style {
-            Style::Solid | Style::Dashed => {}
-            Style::Points => {
-                let label = s.label.clone();
-                // Alternate label placement so labels of coinciding points stay readable.
-                let dy = if i % 2 == 0 { -16 } else { 4 };
-                chart
-                    .draw_series(s.points.iter().copied().filter(inside).map(|p| {
-                        EmptyElement::at(p)
-                            + Circle::new((0, 0), 5, style.filled())
-                            + Text::new(label.clone(), (8, dy), ("sans-serif", 14))
-                    }))
-                    .map_err(e)?;
+            Style::LinePoints => {
+                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 4, style.filled()))).map_err(e)?;
             }
+            Style::Points => {
+                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 6, style.filled()))).map_err(e)?;
+            }
+            Style::Rings => {
+                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 5, style))).map_err(e)?;
+            }
+            Style::Crosses => {
+                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Cross::new(p, 7, style.stroke_width(3)))).map_err(e)?;
+            }
+            _ => {}
         }
     }
     for (x, label) in &figure.markers {
@@ -256,19 +297,6 @@ where
         chart.draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style)).map_err(e)?;
         chart
             .draw_series(std::iter::once(Text::new(label.clone(), (*x, y1), ("sans-serif", 14))))
-            .map_err(e)?;
-    }
-    if figure.series.iter().any(|s| s.style != Style::Points) {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .position(match figure.legend_at {
-                Some((x, y)) => SeriesLabelPosition::Coordinate(x, y),
-                None => SeriesLabelPosition::LowerRight,
-            })
-            .draw()
             .map_err(e)?;
     }
     Ok(())
@@ -301,18 +329,115 @@ fn clip_segments(points: &[(f64, f64)], y0: f64, y1: f64) -> Vec<Vec<(f64, f64)>
     segments
 }
 
-/// A short tick label: plain decimals between 1e-3 and 1e4, else scientific.
+/// A short tick label on a linear axis: plain decimals between 1e-3 and 1e4, else scientific.
 fn tick(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
     }
     if (1e-3..1e4).contains(&v.abs()) {
         let text = format!("{v:.4}");
-        let text = text.trim_end_matches('0').trim_end_matches('.');
-        text.to_owned()
+        text.trim_end_matches('0').trim_end_matches('.').to_owned()
     } else {
         format!("{v:.0e}")
     }
+}
+
+/// Grid points of a logarithmic axis: 1..9 times every power of ten within `[lo, hi]`.
+fn log_grid(lo: f64, hi: f64) -> Vec<f64> {
+    let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    (first..=last).flat_map(|k| (1..10).map(move |m| m as f64 * 10f64.powi(k))).filter(|v| *v >= lo && *v <= hi).collect()
+}
+
+/// The labels of one logarithmic axis over `[lo, hi]`: which ticks carry one, and in which
+/// format (plain decimals when the whole axis lies within 1e-3..1e4, else scientific for all).
+struct LogTicks {
+    /// Label 2 and 5 times the powers of ten too (the axis spans two decades or less).
+    mantissas: &'static [f64],
+    plain: bool,
+}
+
+impl LogTicks {
+    fn new(lo: f64, hi: f64) -> Self {
+        let decades = (hi / lo).log10();
+        Self { mantissas: if decades <= 2.0 { &[1.0, 2.0, 5.0] } else { &[1.0] }, plain: lo >= 1e-3 && hi < 1e4 }
+    }
+
+    fn label(&self, v: f64) -> String {
+        if !(v > 0.0) {
+            return String::new();
+        }
+        let decade = 10f64.powf(v.log10().floor());
+        let mantissa = v / decade;
+        let Some(m) = self.mantissas.iter().find(|m| (mantissa - **m).abs() < 1e-3 * **m) else { return String::new() };
+        if self.plain {
+            let text = format!("{:.6}", m * decade);
+            text.trim_end_matches('0').trim_end_matches('.').to_owned()
+        } else {
+            format!("{}e{}", m, decade.log10().round() as i32)
+        }
+    }
+}
+
+/// The legend in its own panel, one entry per labelled series: its line, dashes or marker, and
+/// its label (wrapped onto a second line when long).
+fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, figure: &Figure) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let entries: Vec<&Series> = figure.series.iter().filter(|s| !s.label.is_empty()).collect();
+    let font = if entries.len() > 22 { 12 } else { 14 };
+    let width = (LEGEND_WIDTH as usize - 50) * 2 / font as usize;
+    let mut y = 60;
+    for (i, s) in figure.series.iter().enumerate().filter(|(_, s)| !s.label.is_empty()) {
+        let color = series_color(s, i);
+        let style = ShapeStyle::from(color).stroke_width(2);
+        let mid = y + font as i32 / 2;
+        match s.style {
+            Style::Solid => area.draw(&PathElement::new(vec![(8, mid), (34, mid)], style)).map_err(e)?,
+            Style::Dashed | Style::Guide => {
+                let style = if s.style == Style::Guide { guide_style() } else { style };
+                for x in [8, 18, 28] {
+                    area.draw(&PathElement::new(vec![(x, mid), (x + 6, mid)], style)).map_err(e)?;
+                }
+            }
+            Style::LinePoints => {
+                area.draw(&PathElement::new(vec![(8, mid), (34, mid)], style)).map_err(e)?;
+                area.draw(&Circle::new((21, mid), 4, style.filled())).map_err(e)?;
+            }
+            Style::Points => area.draw(&Circle::new((21, mid), 5, style.filled())).map_err(e)?,
+            Style::Rings => area.draw(&Circle::new((21, mid), 5, style)).map_err(e)?,
+            Style::Crosses => area.draw(&Cross::new((21, mid), 5, style)).map_err(e)?,
+        }
+        // Wrap at a space near the width, at most two lines.
+        let (first, rest) = match s.label.char_indices().filter(|(k, c)| *c == ' ' && *k <= width).last() {
+            Some((k, _)) if s.label.len() > width => (&s.label[..k], s.label[k + 1..].to_owned()),
+            _ => (s.label.as_str(), String::new()),
+        };
+        area.draw(&Text::new(first.to_owned(), (42, y), ("sans-serif", font))).map_err(e)?;
+        y += font as i32 + 6;
+        if !rest.is_empty() {
+            area.draw(&Text::new(rest, (42, y), ("sans-serif", font))).map_err(e)?;
+            y += font as i32 + 6;
+        }
+        if y > SIZE.1 as i32 - 20 {
+            area.draw(&Text::new("(more series than the legend holds)".to_owned(), (42, y), ("sans-serif", 12))).map_err(e)?;
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// The colour a series is drawn in.
+fn series_color(s: &Series, i: usize) -> RGBAColor {
+    match s.style {
+        Style::Guide => RGBColor(130, 130, 130).to_rgba(),
+        _ => palette(s.color.unwrap_or(i)).to_rgba(),
+    }
+}
+
+fn guide_style() -> ShapeStyle {
+    ShapeStyle::from(RGBColor(130, 130, 130).to_rgba()).stroke_width(1)
 }
 
 /// A value over a grid of two parameters, drawn as coloured cells with a colour bar.

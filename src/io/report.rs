@@ -145,7 +145,8 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
             Status::Ok => format!("{} ({} DOF)", r.label, r.reduced_size()),
             ref diverged => format!("{} ({} DOF): {}, cut short", r.label, r.reduced_size(), status_text(diverged)),
         };
-        figure.series.push(Series::new(label, vec![(r.reduced_s(), r.rel_diff.max(1e-12))], Style::Points));
+        let style = if matches!(r.status, Status::Ok) { Style::Points } else { Style::Crosses };
+        figure.series.push(Series::new(label, vec![(r.reduced_s(), r.rel_diff.max(1e-12))], style));
     }
     written.extend(write_figure(&dir.join("table2"), &figure)?);
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
@@ -252,12 +253,6 @@ pub fn response_plot(scenario: &Scenario, result: &RunResult) -> Figure {
             figure.markers.push((t, format!(" {} diverged at {t:.2} s", r.model)));
         }
     }
-    // Room above the curves for the legend, at the top right.
-    let (lo, hi) = figure.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(|v| v.is_finite()).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
-    let span = (hi - lo).max(1e-9);
-    let entries = figure.series.len() as f64;
-    figure.y_range = Some((lo - 0.05 * span, hi + span * (0.1 + 0.04 * entries)));
-    figure.legend_at = Some((640, 8));
     figure
 }
 
@@ -359,9 +354,19 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
     md += &markdown(&[parameter, "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"], &md_rows);
     let mut written = write_table(dir, stem, &header, &rows, &md)?;
 
-    let mut figure = Figure::new(format!("{}: lateral deflection at {point}", scenario.name), "time (s)", "lateral deflection v (m)");
-    for level in levels {
-        figure.series.push(lateral_series(format!("{} = {}", parameter, show(level.parameter)), &level.response, k, Style::Solid));
+    // The levels' responses lie on one another: their differences to the finest level show.
+    let mut figure = Figure::new(
+        format!("{}: difference to the finest level at {point}", scenario.name),
+        format!("time (s); finest level {} = {}, its peak {peak:.4} m", parameter, show(levels.last().expect("levels").parameter)),
+        "v - v_finest (m)",
+    );
+    let finest_v: Vec<f64> = finest.lateral(k).collect();
+    for (i, level) in levels[..levels.len() - 1].iter().enumerate() {
+        let points = level.response.times.iter().zip(level.response.lateral(k)).zip(&finest_v).map(|((t, v), f)| (*t, v - f)).collect();
+        figure.series.push(Series::new(format!("{} = {}", parameter, show(level.parameter)), points, Style::Solid).colored(i));
+        if let Status::Diverged { t, .. } = level.response.status {
+            figure.markers.push((t, format!(" {} = {} diverged", parameter, show(level.parameter))));
+        }
     }
     written.extend(write_figure(&dir.join(stem), &figure)?);
     let mut conv = Figure::new(
@@ -372,7 +377,28 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
     conv.log_axes = true;
     let pts: Vec<(f64, f64)> =
         levels[..levels.len() - 1].iter().map(|l| (l.parameter, l.diff_to_finest[k] / peak)).filter(|p| p.1 > 0.0).collect();
-    conv.series.push(Series::new("difference to the finest level", pts, Style::Solid));
+    let diverged: Vec<(f64, f64)> = levels[..levels.len() - 1]
+        .iter()
+        .filter(|l| !matches!(l.response.status, Status::Ok))
+        .map(|l| (l.parameter, (l.diff_to_finest[k] / peak).max(1e-12)))
+        .collect();
+    // The expected order as a guide through the finest computed level: h^4 (error falling as
+    // elements^-4) or dt^2.
+    let (order, name) = match kind {
+        ConvergenceKind::Elements => (-4.0, "slope of h^4"),
+        ConvergenceKind::TimeStep => (2.0, "slope of dt^2"),
+    };
+    let guide = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|&(x, y)| {
+        let (xa, xb) = pts.iter().fold((x, x), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        vec![(xa, y * (xa / x).powf(order)), (xb, y * (xb / x).powf(order))]
+    });
+    conv.series.push(Series::new("difference to the finest level", pts, Style::LinePoints));
+    if !diverged.is_empty() {
+        conv.series.push(Series::new("a level that diverged (cut short)", diverged, Style::Crosses));
+    }
+    if let Some(guide) = guide {
+        conv.series.push(Series::new(name, guide, Style::Guide));
+    }
     written.extend(write_figure(&dir.join(format!("{stem}_convergence")), &conv)?);
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }
@@ -493,18 +519,19 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     let mut written = write_table(dir, "modes", &header, &rows, &md)?;
     if study.stiffened.len() > 1 {
         let mut figure = Figure::new(
-        format!("{}: Campbell diagram (no Coriolis; below zero: divergence)", scenario.name),
+        format!("{}: Campbell diagram (lines: no Coriolis, rings: with; below zero: divergence)", scenario.name),
         "spin rate omega (rad/s)",
         "signed frequency (rad/s)",
     );
         for i in 0..count {
             let curve = |spectra: &[crate::vibration::Spectrum]| -> Vec<(f64, f64)> { spectra.iter().map(|s| (s.omega, s.without_coriolis[i])).collect() };
+            let coriolis: Vec<(f64, f64)> = study.stiffened.iter().map(|s| (s.omega, s.with_coriolis[i])).collect();
             figure.series.push(Series::new(format!("mode {} stiffened", i + 1), curve(&study.stiffened), Style::Solid).colored(i));
+            figure.series.push(Series::new(format!("mode {} stiffened, with Coriolis", i + 1), coriolis, Style::Rings).colored(i));
             figure.series.push(Series::new(format!("mode {} unstiffened", i + 1), curve(&study.unstiffened), Style::Dashed).colored(i));
         }
         let (w0, w1) = (study.stiffened[0].omega, study.stiffened.last().expect("sweep").omega);
-        figure.series.push(Series::new("f = omega (once per revolution)", vec![(w0, w0), (w1, w1)], Style::Dashed).colored(count + 1));
-        figure.legend_at = Some((20, 150));
+        figure.series.push(Series::new("f = omega (once per revolution)", vec![(w0, w0), (w1, w1)], Style::Guide));
         if let Some(w) = study.critical_unstiffened.filter(|w| *w >= w0 && *w <= w1) {
             figure.markers.push((w, format!(" unstiffened unstable above {w:.2} rad/s")));
         }
@@ -589,10 +616,18 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
     let mut written = write_table(dir, "accuracy", &header, &rows, &md)?;
     let mut figure = Figure::new(format!("{}: time against error (reference: nonlinear model)", scenario.name), "wall-clock time (s)", "max |v - v_ref| / peak");
     figure.log_axes = true;
-    for r in &study.rows {
-        if let Some(e) = r.max_error_m {
-            figure.series.push(Series::new(r.label.clone(), vec![(r.time_s, (e / study.peak_m).max(1e-9))], Style::Points));
+    for (i, r) in study.rows.iter().enumerate() {
+        match (r.max_error_m, &r.status) {
+            (Some(e), Status::Ok) => figure.series.push(Series::new(r.label.clone(), vec![(r.time_s, (e / study.peak_m).max(1e-9))], Style::Points).colored(i)),
+            // A run cut short has no error to compare: drawn as a cross at 100 % of the peak.
+            (_, status) => figure.series.push(Series::new(format!("{}: {} (drawn at 100 %)", r.label, status_text(status)), vec![(r.time_s, 1.0)], Style::Crosses).colored(i)),
         }
+    }
+    let times = study.rows.iter().map(|r| r.time_s).filter(|t| *t > 0.0);
+    let (t0, t1) = times.fold((f64::INFINITY, 0.0_f64), |(a, b), t| (a.min(t), b.max(t)));
+    if reference_error.is_finite() && reference_error > 0.0 && t1 > 0.0 {
+        let floor = reference_error / study.peak_m;
+        figure.series.push(Series::new("the reference's own estimated error", vec![(t0, floor), (t1, floor)], Style::Guide));
     }
     written.extend(write_figure(&dir.join("accuracy"), &figure)?);
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
