@@ -14,8 +14,10 @@ full-vs-reduced`), accuracy (`compare accuracy scenarios/straight_10m.toml`), ac
 import datetime
 import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FLEXBEAM = os.path.join(ROOT, "target", "release", "flexbeam")
@@ -35,6 +37,17 @@ def replace_block(text, name, body, source):
     return pattern.sub(lambda _: f"{header}\n{body.strip()}\n<!-- end {name} -->", text)
 
 
+def screenshot(page, png):
+    """The top of `page` as headless Chromium draws it after 2.5 s of (virtual) time."""
+    browser = next((b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
+    if browser is None:
+        sys.exit("the report's screenshot needs Chromium (apt-get install chromium)")
+    with tempfile.TemporaryDirectory() as profile:
+        subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run",
+                        f"--user-data-dir={profile}", "--window-size=1200,1900", "--virtual-time-budget=2500",
+                        f"--screenshot={png}", "file://" + page], check=True, capture_output=True)
+
+
 def main():
     results = os.path.join(ROOT, "results")
     run = flexbeam("run", "scenarios/right_angle.toml", "--out", results)
@@ -47,6 +60,9 @@ def main():
     flexbeam("compare", "accuracy", "scenarios/abrupt_start_damped.toml", "--out", results, "-q")
     flexbeam("run", "scenarios/tree_T.toml", "--plot", "--out", results, "-q")
     flexbeam("run", "scenarios/robot_arm_slew.toml", "--plot", "--out", results, "-q")
+    # The report last: it embeds the studies above found in results/right_angle/.
+    flexbeam("report", "scenarios/right_angle.toml", "--out", results, "-q")
+    screenshot(os.path.join(results, "right_angle", "report.html"), os.path.join(results, "right_angle", "report.png"))
     auto = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "auto_table.py")], check=True, capture_output=True, text=True).stdout
 
     path = os.path.join(ROOT, "README.md")
