@@ -58,12 +58,33 @@ pub struct SectionLoads {
 #[derive(Clone, Debug)]
 struct Root {
     angle: f64,
+    /// The coordinates the rows below read (those of the subtree's nodes, or all modal ones).
+    columns: Vec<usize>,
     mass: DMatrix<f64>,
     centrifugal: DMatrix<f64>,
     gyroscopic: DMatrix<f64>,
     /// `Phi_a^T K_Gj`, when the model has the motion-induced stiffness.
     geometric: Option<PerTerm<DMatrix<f64>>>,
     loads: PerTerm<Vector3<f64>>,
+}
+
+impl Root {
+    /// Drops the columns no row reads (coordinates outside the subtree).
+    fn keep_read_columns(&mut self) {
+        let read = |j: usize| {
+            let mut matrices = vec![&self.mass, &self.centrifugal, &self.gyroscopic];
+            matrices.extend(self.geometric.iter().flat_map(|kg| kg.iter()));
+            matrices.iter().any(|m| m.column(j).iter().any(|x| *x != 0.0))
+        };
+        let columns: Vec<usize> = self.columns.iter().copied().filter(|&j| read(j)).collect();
+        self.mass = self.mass.select_columns(&columns);
+        self.centrifugal = self.centrifugal.select_columns(&columns);
+        self.gyroscopic = self.gyroscopic.select_columns(&columns);
+        if let Some(kg) = self.geometric.as_mut() {
+            *kg = kg.map(|k| k.select_columns(&columns));
+        }
+        self.columns = columns;
+    }
 }
 
 /// The rigid-body modes of a turn about `about` at a node at `x`, as rows of `Phi^T` (3 x 3):
@@ -96,6 +117,7 @@ impl SectionLoads {
                 let zeros = || DMatrix::zeros(3, n);
                 let mut root = Root {
                     angle: structure.beams()[b].angle,
+                    columns: (0..n).collect(),
                     mass: zeros(),
                     centrifugal: zeros(),
                     gyroscopic: zeros(),
@@ -153,6 +175,7 @@ impl SectionLoads {
                         root.loads[j] += phi_t * Vector3::new(-m * a[0], -m * a[1], -spin);
                     }
                 }
+                root.keep_read_columns();
                 root
             })
             .collect();
@@ -164,13 +187,17 @@ impl SectionLoads {
         let roots = self
             .roots
             .iter()
-            .map(|r| Root {
-                angle: r.angle,
-                mass: &r.mass * phi,
-                centrifugal: &r.centrifugal * phi,
-                gyroscopic: &r.gyroscopic * phi,
-                geometric: r.geometric.as_ref().map(|kg| kg.map(|k| k * phi)),
-                loads: r.loads,
+            .map(|r| {
+                let phi = phi.select_rows(&r.columns);
+                Root {
+                    angle: r.angle,
+                    columns: (0..phi.ncols()).collect(),
+                    mass: &r.mass * &phi,
+                    centrifugal: &r.centrifugal * &phi,
+                    gyroscopic: &r.gyroscopic * &phi,
+                    geometric: r.geometric.as_ref().map(|kg| kg.map(|k| k * &phi)),
+                    loads: r.loads,
+                }
             })
             .collect();
         Self { roots, alpha: self.alpha }
@@ -180,12 +207,15 @@ impl SectionLoads {
     /// accelerations `q`, `v`, `a` at motion `state`.
     pub fn evaluate(&self, q: &[f64], v: &[f64], a: &[f64], state: &MotionState, out: &mut [f64]) {
         let (omega, c) = (state.omega, &state.c);
-        // `m x` for a 3-row matrix: its columns are contiguous triples.
-        let times = |m: &DMatrix<f64>, x: &[f64]| -> Vector3<f64> {
-            m.as_slice().chunks_exact(3).zip(x).fold(Vector3::zeros(), |r, (col, x)| r + Vector3::new(col[0], col[1], col[2]) * *x)
-        };
         for (k, root) in self.roots.iter().enumerate() {
-            let mut r = times(&root.mass, a) + times(&root.mass, v) * self.alpha + times(&root.gyroscopic, v) * (2.0 * omega);
+            // `m x` over the columns read: a 3-row matrix's columns are contiguous triples.
+            let times = |m: &DMatrix<f64>, x: &[f64]| -> Vector3<f64> {
+                m.as_slice().chunks_exact(3).zip(&root.columns).fold(Vector3::zeros(), |r, (col, i)| r + Vector3::new(col[0], col[1], col[2]) * x[*i])
+            };
+            let mut r = times(&root.mass, a) + times(&root.gyroscopic, v) * (2.0 * omega);
+            if self.alpha != 0.0 {
+                r += times(&root.mass, v) * self.alpha;
+            }
             r += times(&root.gyroscopic, q) * c[LoadTerm::SpinAcceleration] - times(&root.centrifugal, q) * c[LoadTerm::SpinSquared];
             if let Some(kg) = &root.geometric {
                 for (cj, kgj) in c.iter().zip(kg.iter()) {
