@@ -11,7 +11,7 @@ use serde_json::{json, Value};
 
 use crate::motion::{HubTranslation, Spin};
 use crate::output::{write_atomic, OutputError};
-use crate::plot::{figure_svg, Figure, Series, Style};
+use crate::plot::{figure_svg, Figure, Series};
 use crate::recovery::Shape;
 use crate::scenario::{DampingRequest, InitialState, Scenario};
 use crate::simulation::{RunResult, Status};
@@ -355,14 +355,13 @@ fn plan_html(plan: &Value) -> String {
     out + "</table>\n"
 }
 
-/// The root bending moment of every beam over time, one colour per beam, the first model solid.
+/// The root bending moment of every beam over time, one colour per beam, one line style per model.
 fn moment_plot(scenario: &Scenario, result: &RunResult) -> Figure {
     let mut figure = Figure::new(format!("{}: bending moment M at each beam's root", scenario.name), "time (s)", "root bending moment M (N m)");
     for (m, r) in result.responses.iter().enumerate() {
         for (k, beam) in r.beams.iter().enumerate().take(8) {
             let points = r.times.iter().zip(&r.loads).map(|(t, l)| (*t, l[3 * k])).collect();
-            let style = if m == 0 { Style::Solid } else { Style::Dashed };
-            figure.series.push(Series::new(format!("{beam} ({})", r.model), points, style).colored(k));
+            figure.series.push(Series::new(format!("{beam} ({})", r.model), points, crate::report::model_style(m)).colored(k));
         }
     }
     figure

@@ -26,6 +26,8 @@ fn register_font() {
 pub enum Style {
     Solid,
     Dashed,
+    /// Short dashes: a third curve over a solid and a dashed one.
+    Dotted,
     /// A line with a marker at every computed point (a convergence study's levels).
     LinePoints,
     /// Markers only.
@@ -269,6 +271,11 @@ where
                     chart.draw_series(DashedLineSeries::new(points, 8, 5, style)).map_err(e)?;
                 }
             }
+            Style::Dotted => {
+                for points in clip_segments(&s.points, y0, y1) {
+                    chart.draw_series(DashedLineSeries::new(points, 2, 4, style)).map_err(e)?;
+                }
+            }
             Style::Guide => {
                 for points in clip_segments(&s.points, y0, y1) {
                     chart.draw_series(DashedLineSeries::new(points, 5, 5, guide_style())).map_err(e)?;
@@ -280,9 +287,20 @@ where
             Style::LinePoints => {
                 chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 4, style.filled()))).map_err(e)?;
             }
-            Style::Points => {
-                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 6, style.filled()))).map_err(e)?;
-            }
+            // Past the palette's colours, squares and then triangles keep the points apart.
+            Style::Points => match marker_kind(s, i) {
+                0 => {
+                    chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 6, style.filled()))).map_err(e)?;
+                }
+                1 => {
+                    chart
+                        .draw_series(s.points.iter().copied().filter(inside).map(|p| EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], style.filled())))
+                        .map_err(e)?;
+                }
+                _ => {
+                    chart.draw_series(s.points.iter().copied().filter(inside).map(|p| TriangleMarker::new(p, 7, style.filled()))).map_err(e)?;
+                }
+            },
             Style::Rings => {
                 chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 5, style))).map_err(e)?;
             }
@@ -351,7 +369,8 @@ fn log_grid(lo: f64, hi: f64) -> Vec<f64> {
 /// The labels of one logarithmic axis over `[lo, hi]`: which ticks carry one, and in which
 /// format (plain decimals when the whole axis lies within 1e-3..1e4, else scientific for all).
 struct LogTicks {
-    /// Label 2 and 5 times the powers of ten too (the axis spans two decades or less).
+    /// The multiples of each power of ten that carry a label: every one over a decade or less,
+    /// 1, 2 and 5 over up to two and a half, the powers alone beyond.
     mantissas: &'static [f64],
     plain: bool,
 }
@@ -359,7 +378,12 @@ struct LogTicks {
 impl LogTicks {
     fn new(lo: f64, hi: f64) -> Self {
         let decades = (hi / lo).log10();
-        Self { mantissas: if decades <= 2.0 { &[1.0, 2.0, 5.0] } else { &[1.0] }, plain: lo >= 1e-3 && hi < 1e4 }
+        let mantissas: &'static [f64] = match decades {
+            d if d <= 1.0 => &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+            d if d <= 2.5 => &[1.0, 2.0, 5.0],
+            _ => &[1.0],
+        };
+        Self { mantissas, plain: lo >= 1e-3 && hi < 1e4 }
     }
 
     fn label(&self, v: f64) -> String {
@@ -401,11 +425,20 @@ where
                     area.draw(&PathElement::new(vec![(x, mid), (x + 6, mid)], style)).map_err(e)?;
                 }
             }
+            Style::Dotted => {
+                for x in [8, 14, 20, 26, 32] {
+                    area.draw(&PathElement::new(vec![(x, mid), (x + 2, mid)], style)).map_err(e)?;
+                }
+            }
             Style::LinePoints => {
                 area.draw(&PathElement::new(vec![(8, mid), (34, mid)], style)).map_err(e)?;
                 area.draw(&Circle::new((21, mid), 4, style.filled())).map_err(e)?;
             }
-            Style::Points => area.draw(&Circle::new((21, mid), 5, style.filled())).map_err(e)?,
+            Style::Points => match marker_kind(s, i) {
+                0 => area.draw(&Circle::new((21, mid), 5, style.filled())).map_err(e)?,
+                1 => area.draw(&Rectangle::new([(16, mid - 5), (26, mid + 5)], style.filled())).map_err(e)?,
+                _ => area.draw(&TriangleMarker::new((21, mid), 6, style.filled())).map_err(e)?,
+            },
             Style::Rings => area.draw(&Circle::new((21, mid), 5, style)).map_err(e)?,
             Style::Crosses => area.draw(&Cross::new((21, mid), 5, style)).map_err(e)?,
         }
@@ -426,6 +459,12 @@ where
         }
     }
     Ok(())
+}
+
+/// The marker of a `Points` series: 0 circle, 1 square, 2 triangle, by its turn through the
+/// palette.
+fn marker_kind(s: &Series, i: usize) -> usize {
+    (s.color.unwrap_or(i) / COLORS.len()) % 3
 }
 
 /// The colour a series is drawn in.

@@ -235,10 +235,15 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
 const RESPONSE_POINTS: usize = 8;
 
 /// `stem.png` and `stem.svg`: the lateral deflection of each output point (the first
-/// [`RESPONSE_POINTS`]) over time, one colour per point, the first model run solid and the
-/// others dashed.
+/// [`RESPONSE_POINTS`]) over time, one colour per point, one line style per model
+/// ([`model_style`]).
 pub fn response_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
     write_figure(stem, &response_plot(scenario, result))
+}
+
+/// The line of the m-th model run in a figure of several: solid, dashed, dotted.
+pub fn model_style(m: usize) -> Style {
+    [Style::Solid, Style::Dashed, Style::Dotted][m.min(2)]
 }
 
 /// The figure of [`response_figure`].
@@ -246,8 +251,7 @@ pub fn response_plot(scenario: &Scenario, result: &RunResult) -> Figure {
     let mut figure = Figure::new(format!("{}: lateral deflection v of each point", scenario.name), "time (s)", "lateral deflection v (m)");
     for (m, r) in result.responses.iter().enumerate() {
         for (k, point) in r.points.iter().enumerate().take(RESPONSE_POINTS) {
-            let style = if m == 0 { Style::Solid } else { Style::Dashed };
-            figure.series.push(lateral_series(format!("{point} ({})", r.model), r, k, style).colored(k));
+            figure.series.push(lateral_series(format!("{point} ({})", r.model), r, k, model_style(m)).colored(k));
         }
         if let Status::Diverged { t, .. } = r.status {
             figure.markers.push((t, format!(" {} diverged at {t:.2} s", r.model)));
@@ -292,16 +296,16 @@ pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Res
             figure.series.push(Series::new(label, points, style).colored(color));
         }
     };
-    add("undeformed".to_owned(), 0, &|_| [0.0, 0.0], Style::Dashed);
+    add("undeformed".to_owned(), 0, &|_| [0.0, 0.0], Style::Guide);
     for (c, &f) in instants.iter().enumerate() {
-        add(format!("t = {:.2} s", shape.times[f]), c + 1, &|i| shape.frames[f][i], Style::Solid);
+        add(format!("t = {:.2} s", shape.times[f]), c, &|i| shape.frames[f][i], Style::Solid);
     }
-    // Equal scales on both axes (the plotting area is about 1.6 times wider than high).
+    // Equal scales on both axes (the plotting area is about 1.45 times wider than high).
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for (x, y) in figure.series.iter().flat_map(|s| s.points.iter()) {
         (x0, x1, y0, y1) = (x0.min(*x), x1.max(*x), y0.min(*y), y1.max(*y));
     }
-    let height = ((x1 - x0) / 1.6).max(y1 - y0) * 1.15;
+    let height = ((x1 - x0) / 1.45).max(y1 - y0) * 1.15;
     let middle = 0.5 * (y0 + y1);
     figure.y_range = Some((middle - 0.5 * height, middle + 0.5 * height));
     write_figure(stem, &figure)
