@@ -256,7 +256,8 @@ fn sketch(structure: &Structure) -> String {
     let pad = 0.12 * span;
     let (w, h) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad);
     let scale = 360.0 / w.max(h);
-    let (width, height) = (w * scale, h * scale);
+    // Room on the right for the label of a beam that ends there.
+    let (width, height) = (w * scale + 60.0, h * scale);
     let px = |p: [f64; 2]| ((p[0] - x0 + pad) * scale, (y1 + pad - p[1]) * scale);
     let mut svg = format!("<svg class=\"sketch\" xmlns=\"http://www.w3.org/2000/svg\" width=\"{width:.0}\" height=\"{height:.0}\" viewBox=\"0 0 {width:.1} {height:.1}\">");
     let (hx, hy) = px([0.0, 0.0]);
@@ -429,11 +430,12 @@ fn animation(scenario: &Scenario, result: &RunResult) -> String {
          <label>deflection &times; <input id=\"scale\" type=\"number\" min=\"0\" step=\"any\" value=\"{magnification}\"></label>\
          <label><input type=\"radio\" name=\"frame\" id=\"inertial\" checked> inertial frame (the hub turning)</label>\
          <label><input type=\"radio\" name=\"frame\" id=\"hubframe\"> hub frame</label></div>\n\
-         <p class=\"small\">Deflections drawn {magnification} times their size (change it above); the undeformed structure in grey; \
+         <p class=\"small\">Deflections drawn {drawn} (change it above); the undeformed structure in grey; \
          {count} frames of the {samples} samples; the whole run plays in about 10 s.</p>\n\
          <canvas id=\"anim\" width=\"900\" height=\"520\"></canvas><div id=\"legend\" class=\"small\"></div>\n\
          <script type=\"application/json\" id=\"frames\">{json}</script>\n<script>{SCRIPT}</script>",
         json = data.to_string().replace("</", "<\\/"),
+        drawn = if magnification == 1.0 { "at their true size".to_owned() } else { format!("{magnification} times their size") },
         last = times.len() - 1,
         count = times.len(),
         samples = first.times.len(),
