@@ -720,9 +720,14 @@ pub fn sweep(dir: &Path, meta: &serde_json::Value, header: &[String], rows: &[Ve
     let name = meta["scenario"].as_str().unwrap_or("");
     if all_numeric && axes.len() == 1 {
         let mut figure = Figure::new(format!("{name}: largest |v| at each beam end over {}", varying[0]), varying[0].clone(), "largest |v| (m)");
-        for end in &ends {
+        for (i, end) in ends.iter().enumerate() {
             let points = rows.iter().filter_map(|r| Some((numeric(r, axes[0])?, largest(r, end)?))).collect();
-            figure.series.push(Series::new(end.clone(), points, Style::Solid));
+            figure.series.push(Series::new(end.clone(), points, Style::LinePoints).colored(i));
+        }
+        // Points that did not run to the end (diverged, refused): crosses on the axis.
+        let failed: Vec<(f64, f64)> = rows.iter().filter(|r| r[status] != "ok").filter_map(|r| Some((numeric(r, axes[0])?, 0.0))).collect();
+        if !failed.is_empty() {
+            figure.series.push(Series::new("a point that is not ok (sweep.csv says why)", failed, Style::Crosses).colored(ends.len()));
         }
         written.extend(write_figure(&dir.join("sweep"), &figure)?);
     } else if all_numeric && axes.len() == 2 {
