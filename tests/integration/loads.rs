@@ -45,15 +45,17 @@ fn a_cantilever_under_gravity_carries_q_l2_over_2_at_its_root() {
     loads_stay(response(&result, Nonlinear), 0, exact, [1e-5 * q * l * l, 1e-5 * q * l, 1e-5 * q * l], "gravity");
 }
 
-/// A beam clamped at hub radius r spinning steadily at Omega carries the centrifugal tension
+/// A radial beam clamped at hub radius r (at 30 deg from a1, so that both hub axes enter its
+/// loads) spinning steadily at Omega carries the centrifugal tension
 /// `N = rho Omega^2 (r L + L^2 / 2)` at its root and no moment or shear. The stretch it causes
 /// adds a relative `~ rho Omega^2 L^2 / EA = 1e-4` (the linear models' `-omega^2 M q`, the
 /// nonlinear model's geometry), the bound.
 #[test]
 fn a_steady_spin_pulls_the_root_with_the_centrifugal_load() {
     let (l, r, omega) = (10.0, 2.0, 6.0);
+    let (x, y) = (r * 30f64.to_radians().cos(), r * 30f64.to_radians().sin());
     let result = run_scenario(&format!(
-        "[[beam]]\nlength = {l:?}\nangle_deg = 0.0\nelements = 10\nroot = [{r:?}, 0.0]\n[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n\
+        "[[beam]]\nlength = {l:?}\nangle_deg = 30.0\nelements = 10\nroot = [{x:?}, {y:?}]\n[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n\
          [initial]\nstate = \"static\"\n[simulation]\nt_end = 0.2\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n"
     ));
     let n = RHO * omega * omega * (r * l + l * l / 2.0);
