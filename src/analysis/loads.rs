@@ -231,3 +231,31 @@ impl SectionLoads {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::assemble;
+    use crate::element::Material;
+    use crate::structure::{Beam, Layout, Mount};
+
+    /// Two beams on the hub: each root's force summation reads its own beam's coordinates and no
+    /// other (the other subtree's loads do not pass through this section).
+    #[test]
+    fn each_root_reads_only_its_subtree() {
+        let beam = |angle: f64| Beam { length: 2.0, angle, elements: 3, material: Material::PAPER };
+        let layout = Layout {
+            beams: vec![beam(0.0), beam(std::f64::consts::PI)],
+            mounts: vec![Mount::Hub { root: [0.5, 0.0] }, Mount::Hub { root: [-0.5, 0.0] }],
+            names: vec!["east".into(), "west".into()],
+            masses: vec![],
+        };
+        let structure = Structure::new(&layout);
+        let loads = SectionLoads::new(&structure, &assemble(&structure), 0.0).unwrap();
+        // Beam k's three free nodes own DOFs 9 k .. 9 k + 8.
+        for (k, root) in loads.roots.iter().enumerate() {
+            assert_eq!(root.columns, (9 * k..9 * k + 9).collect::<Vec<_>>(), "root {k}");
+            assert_eq!(root.mass.ncols(), 9);
+        }
+    }
+}
