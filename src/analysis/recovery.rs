@@ -24,6 +24,22 @@ pub struct Shape {
     pub frames: Vec<Vec<[f64; 2]>>,
 }
 
+impl Shape {
+    /// Records the frame at sample `index` (counted from 0 at t = 0) when it is every
+    /// `every`-th; `frame` is only evaluated then.
+    pub fn record(&mut self, index: usize, every: usize, t: f64, frame: impl FnOnce() -> Vec<[f64; 2]>) {
+        if index.is_multiple_of(every) {
+            self.times.push(t);
+            self.frames.push(frame());
+        }
+    }
+
+    /// The largest displacement of any node in any frame, m.
+    pub fn largest(&self) -> f64 {
+        self.frames.iter().flatten().fold(0.0_f64, |m, d| m.max(d[0].hypot(d[1])))
+    }
+}
+
 /// How displacements are recovered from the linear solution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Recovery {

@@ -249,10 +249,7 @@ pub fn simulate(
         let mut section = vec![0.0; PER_BEAM * full.structure.beams().len()];
         sections.evaluate(sample.q, sample.v, sample.a, &scenario.motion.state(sample.t), &mut section);
         if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
-            if (sample.step / grid.sample_every).is_multiple_of(every) {
-                shape.times.push(sample.t);
-                shape.frames.push(points.node_displacements(q));
-            }
+            shape.record(sample.step / grid.sample_every, every, sample.t, || points.node_displacements(q));
         }
         recovery_s += recovery_start.elapsed().as_secs_f64();
         times.push(sample.t);
@@ -337,10 +334,7 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         model.recover(sample.q, &scenario.motion, sample.t, &mut row);
         model.root_loads(sample.q, sample.v, sample.a, &scenario.motion, sample.t, &mut section);
         if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
-            if (sample.step / grid.sample_every).is_multiple_of(every) {
-                shape.times.push(sample.t);
-                shape.frames.push(model.node_displacements(sample.q, &scenario.motion, sample.t));
-            }
+            shape.record(sample.step / grid.sample_every, every, sample.t, || model.node_displacements(sample.q, &scenario.motion, sample.t));
         }
         recovery_s += t0.elapsed().as_secs_f64();
         if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {

@@ -361,7 +361,7 @@ fn moment_plot(scenario: &Scenario, result: &RunResult) -> Figure {
     let mut figure = Figure::new(format!("{}: bending moment M at each beam's root", scenario.name), "time (s)", "root bending moment M (N m)");
     for (m, r) in result.responses.iter().enumerate() {
         for (k, beam) in r.beams.iter().enumerate().take(8) {
-            let points = r.times.iter().zip(&r.loads).map(|(t, l)| (*t, l[3 * k])).collect();
+            let points = r.times.iter().zip(&r.loads).map(|(t, l)| (*t, l[crate::loads::PER_BEAM * k])).collect();
             figure.series.push(Series::new(format!("{beam} ({})", r.model), points, crate::report::model_style(m)).colored(k));
         }
     }
@@ -382,9 +382,10 @@ fn frames_json(shape: &Shape, stride: usize, unit: f64) -> Value {
     )
 }
 
-/// A magnification that shows the largest displacement as about a tenth of the structure's
-/// reach: 1, 2 or 5 times a power of ten, never below 1.
-pub fn default_magnification(largest: f64, reach: f64) -> f64 {
+/// A magnification that shows the largest displacement `largest` (m) as about a tenth of the
+/// structure's reach from the hub's centre: 1, 2 or 5 times a power of ten, never below 1.
+pub fn default_magnification(largest: f64, structure: &Structure) -> f64 {
+    let reach = structure.nodes().iter().fold(0.0_f64, |m, p| m.max(p[0].hypot(p[1])));
     if !(largest > 0.0) || largest >= 0.1 * reach {
         return 1.0;
     }
@@ -401,9 +402,8 @@ fn animation(scenario: &Scenario, result: &RunResult) -> String {
         return "<p>No shapes were recorded for this run.</p>".to_owned();
     };
     let stride = frame_stride(first.times.len());
-    let largest = with_shape.iter().flat_map(|(_, s)| s.frames.iter().flatten()).fold(0.0_f64, |m, d| m.max(d[0].hypot(d[1])));
-    let reach = structure.nodes().iter().fold(0.0_f64, |m, p| m.max(p[0].hypot(p[1])));
-    let magnification = default_magnification(largest, reach);
+    let largest = with_shape.iter().map(|(_, s)| s.largest()).fold(0.0, f64::max);
+    let magnification = default_magnification(largest, structure);
     let unit = if largest > 0.0 { largest * 1e-5 } else { 1.0 };
     let times: Vec<f64> = first.times.iter().step_by(stride).copied().collect();
     // The inertial frame drawn is the hub frame at t = 0 (as the nonlinear model's).

@@ -167,7 +167,7 @@ fn section_summary(response: &Response) -> Value {
             entry.insert(format!("{load}_min"), json!(if min.is_finite() { min } else { 0.0 }));
             entry.insert(format!("{load}_max"), json!(if max.is_finite() { max } else { 0.0 }));
         }
-        let peak = response.times.iter().zip(&response.loads).max_by(|a, b| a.1[3 * k].abs().total_cmp(&b.1[3 * k].abs()));
+        let peak = response.times.iter().zip(&response.loads).max_by(|a, b| a.1[crate::loads::PER_BEAM * k].abs().total_cmp(&b.1[crate::loads::PER_BEAM * k].abs()));
         entry.insert("t_of_max_abs_M".to_owned(), json!(peak.map_or(0.0, |(t, _)| *t)));
         beams.insert(name.clone(), Value::Object(entry));
     }

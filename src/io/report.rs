@@ -272,9 +272,7 @@ pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Res
     let shown = result.reference().filter(|r| r.shape.is_some()).or_else(|| result.responses.iter().find(|r| r.shape.is_some()));
     let empty = crate::recovery::Shape::default();
     let (model, shape) = shown.map_or(("none", &empty), |r| (r.model.name(), r.shape.as_ref().expect("filtered")));
-    let largest = shape.frames.iter().flatten().fold(0.0_f64, |m, d| m.max(d[0].hypot(d[1])));
-    let reach = nodes.iter().fold(0.0_f64, |m, p| m.max(p[0].hypot(p[1])));
-    let magnification = crate::html::default_magnification(largest, reach);
+    let magnification = crate::html::default_magnification(shape.largest(), structure);
     let mut figure = Figure::new(
         format!("{}: {model} model, deformed shape in the hub frame (deflection x {magnification})", scenario.name),
         "a1 (m)",
