@@ -15,6 +15,10 @@
 //! (h) `report.html` of the right-angle run (30 s, 3001 samples, full and reduced models, 273
 //!     animation frames): writing the page alone, and the run that records the frames and the
 //!     section loads against the run of (b) end to end.
+//! (i) one factorisation and one solve of the Newmark matrix `S = M + dt^2/4 K` (dt 1e-3) by each
+//!     LU: the block elimination, the band LU and faer's sparse LU on the 22-element chain of (b),
+//!     the tree of (e), and a wide tree (three 40-element arms: the band holds a whole arm); the
+//!     band LU and faer's dense LU on reduced models of 12, 24 and 48 modes (dense).
 
 use std::hint::black_box;
 use std::ops::ControlFlow;
@@ -163,6 +167,75 @@ fn report_page(c: &mut Criterion) {
     c.bench_function("h_report_right_angle/run_recording_frames", |b| b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap()));
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues, report_page);
+/// `S = M + dt^2/4 K` of a model, dt = 1e-3.
+fn newmark_matrix(system: &flexbeam::assembly::LinearSystem) -> flexbeam::linalg::BandMatrix {
+    let mut a = system.mass.clone();
+    a.axpy(0.25e-6, &system.stiffness);
+    a
+}
+
+fn lu_kernels(c: &mut Criterion) {
+    use flexbeam::linalg::BandLu;
+    use flexbeam::solver::{LinearSolver, TreeLu};
+    use flexbeam::sparse::SparseLu;
+    let tree = |arm: usize, branch: usize| {
+        let text = format!(
+            "[[beam]]\nname = \"arm\"\nlength = 6.0\nangle_deg = 0.0\nelements = {arm}\n\n[[beam]]\nfrom = \"arm\"\nlength = 3.0\nangle_deg = 90.0\nelements = {branch}\n\n\
+             [[beam]]\nfrom = \"arm\"\nlength = 3.0\nangle_deg = -90.0\nelements = {branch}\n\n{SPIN_UP}[simulation]\nmodels = [\"full\"]\n"
+        );
+        Scenario::from_toml(&text, Path::new("bench.toml"), "bench").unwrap()
+    };
+    let structures = [
+        ("chain_20_2", scenario(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], "models = [\"full\"]")),
+        ("tree_10_6_6", tree(10, 6)),
+        ("tree_40_40_40", tree(40, 40)),
+    ];
+    let mut group = c.benchmark_group("i_lu_factor_and_solve");
+    for (name, s) in &structures {
+        let a = newmark_matrix(&FullModel::build(s).unwrap().system);
+        let rhs: Vec<f64> = (0..a.order()).map(|i| 1.0 + (i as f64).sin()).collect();
+        let mut block = TreeLu::new(&a);
+        assert!(block.is_block());
+        let mut band = BandLu::new(&a);
+        let mut sparse = SparseLu::new(&a);
+        let mut x = rhs.clone();
+        group.bench_function(BenchmarkId::new("block", name), |b| b.iter(|| { block.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); block.solve_in_place(&mut x) }));
+        group.bench_function(BenchmarkId::new("band", name), |b| b.iter(|| { band.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); band.solve_in_place(&mut x) }));
+        group.bench_function(BenchmarkId::new("faer_sparse", name), |b| b.iter(|| { sparse.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); sparse.solve_in_place(&mut x) }));
+    }
+    for modes in [12, 24, 48] {
+        let s = scenario(&[(10.0, 0.0, 40)], &format!("models = [\"reduced\"]\nmodes = {modes}"));
+        let full = FullModel::build(&s).unwrap();
+        let a = newmark_matrix(&ReducedModel::build(&s, &full).unwrap().system);
+        let n = a.order();
+        let rhs: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64).sin()).collect();
+        let mut band = BandLu::new(&a);
+        let mut x = rhs.clone();
+        group.bench_function(BenchmarkId::new("band", format!("reduced_{n}")), |b| b.iter(|| { band.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); band.solve_in_place(&mut x) }));
+        let dense = a.to_dense();
+        let mut lu = faer::Mat::<f64>::zeros(n, n);
+        let (mut perm, mut perm_inv) = (vec![0usize; n], vec![0usize; n]);
+        use faer::linalg::lu::partial_pivoting::{factor, solve};
+        let req = factor::lu_in_place_scratch::<usize, f64>(n, n, faer::Par::Seq, Default::default()).or(solve::solve_in_place_scratch::<usize, f64>(n, 1, faer::Par::Seq));
+        let mut work = faer::dyn_stack::MemBuffer::new(req);
+        group.bench_function(BenchmarkId::new("faer_dense", format!("reduced_{n}")), |b| {
+            b.iter(|| {
+                for j in 0..n {
+                    for i in 0..n {
+                        lu[(i, j)] = dense[(i, j)];
+                    }
+                }
+                let stack = faer::dyn_stack::MemStack::new(&mut work);
+                let (_, p) = factor::lu_in_place(lu.as_mut(), &mut perm, &mut perm_inv, faer::Par::Seq, stack, Default::default());
+                x.copy_from_slice(&rhs);
+                let rhs = faer::MatMut::from_column_major_slice_mut(&mut x, n, 1);
+                solve::solve_in_place(lu.as_ref(), lu.as_ref(), p, rhs, faer::Par::Seq, faer::dyn_stack::MemStack::new(&mut work));
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues, report_page, lu_kernels);
 criterion_main!(benches);
 

@@ -33,5 +33,5 @@ pub use analysis::{loads, recovery, simulation, statics, vibration};
 pub use fe::{assembly, damping, element, nonlinear, reduction, stiffening};
 pub use io::{html, output, plot, report};
 pub use model::{motion, scenario, spline, structure, table};
-pub use solve::{blocklu, integrate, linalg, solver};
+pub use solve::{blocklu, integrate, linalg, solver, sparse};
 pub use study::{auto, check, sweep};

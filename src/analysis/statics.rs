@@ -8,7 +8,8 @@
 //! a plain static analysis of the same loads, as a general FE program would do it (`K` alone).
 
 use crate::assembly::LinearSystem;
-use crate::linalg::{BandLu, BandMatrix, Singular};
+use crate::linalg::{BandMatrix, Singular};
+use crate::solver::{LinearSolver, PivotingLu};
 use crate::motion::{LoadTerm, PerTerm};
 use crate::recovery::OutputPoints;
 
@@ -82,7 +83,7 @@ pub fn equilibrium(system: &LinearSystem, c: &PerTerm<f64>, model: StaticModel) 
         symmetric.axpy(-c[LoadTerm::SpinAcceleration], &system.gyroscopic);
     }
     let stable = symmetric.is_positive_definite();
-    let mut lu = BandLu::new(&k);
+    let mut lu = PivotingLu::new(&k);
     lu.factor(&k)?;
     let mut q = vec![0.0; system.order()];
     system.load(c, &mut q);

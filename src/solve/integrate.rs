@@ -24,7 +24,8 @@ use crate::assembly::{ElasticForces, LinearSystem};
 use crate::blocklu::{BlockNewmark, LANES};
 use crate::linalg::{BandLu, BandMatrix, LuOperand, Singular};
 use crate::motion::{HubMotion, LoadTerm, MotionState, PerTerm};
-use crate::solver::{LinearSolver, TreeLu};
+use crate::solver::{band_lu_fits, LinearSolver, TreeLu};
+use crate::sparse::SparseLu;
 
 /// Newmark parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -248,10 +249,10 @@ impl Batch {
 
 /// The time loop's linear algebra: the motion-dependent Newmark matrix
 /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, M and G in the layout of the fastest kernel that
-/// fits, with the factorisations of S for a [`Batch`] of motion states. Every chain's matrices
-/// are block-tridiagonal in 3 x 3 node blocks (so are reduced models of up to 6 coordinates,
+/// fits, with the factorisations of S for a [`Batch`] of motion states. Every structure's
+/// matrices couple 3 x 3 node blocks as a tree (so do reduced models of up to 6 coordinates,
 /// padded to whole nodes): those get the block kernel; anything else, or a block factorisation
-/// that meets a nearly singular pivot block, gets the band LU with partial pivoting.
+/// that meets a nearly singular pivot block, gets an LU with partial pivoting ([`StepLu`]).
 // One kernel per integration: the size of its variants does not matter.
 #[allow(clippy::large_enum_variant)]
 enum Kernel {
@@ -264,7 +265,47 @@ enum Kernel {
         parts: BandParts,
     },
     /// Factors one state at a time: the batch's lane that is solved with.
-    Band { parts: BandParts, effective: Affine<LuOperand>, lu: BandLu, batch: [MotionState; LANES], factored: Option<usize> },
+    Pivoting { parts: BandParts, lu: StepLu, batch: [MotionState; LANES], factored: Option<usize> },
+}
+
+/// The pivoting LU of S(t), as [`band_lu_fits`] chooses: the band LU, which forms S from its
+/// own layout of the terms, or faer's sparse LU of S formed in `s`.
+enum StepLu {
+    Band { effective: Affine<LuOperand>, lu: BandLu },
+    Sparse { s: BandMatrix, lu: SparseLu },
+}
+
+impl StepLu {
+    fn new(effective: &Affine) -> StepLu {
+        if band_lu_fits(&effective.constant) {
+            let lu = BandLu::new(&effective.constant);
+            StepLu::Band { effective: effective.map(|a| lu.operand(a)), lu }
+        } else {
+            // The pattern of every term: their sum with unit scalars.
+            let mut s = effective.constant.clone();
+            effective.terms.iter().for_each(|(_, m)| s.axpy(1.0, m));
+            StepLu::Sparse { lu: SparseLu::new(&s), s }
+        }
+    }
+
+    /// Factors S at `state`.
+    fn factor(&mut self, effective: &Affine, state: &MotionState) -> Result<(), Singular> {
+        match self {
+            StepLu::Band { effective, lu } => lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m))),
+            StepLu::Sparse { s, lu } => {
+                s.assign_scaled(1.0, &effective.constant);
+                effective.terms.iter().for_each(|(x, m)| s.axpy(x.of(state), m));
+                lu.factor(s)
+            }
+        }
+    }
+
+    fn solve_in_place(&mut self, b: &mut [f64]) {
+        match self {
+            StepLu::Band { lu, .. } => lu.solve_in_place(b),
+            StepLu::Sparse { lu, .. } => lu.solve_in_place(b),
+        }
+    }
 }
 
 /// What the kernels are built from.
@@ -291,26 +332,24 @@ impl Kernel {
                 fallback: None,
                 parts,
             },
-            None => Kernel::band(parts),
+            None => Kernel::pivoting(parts),
         }
     }
 
-    fn band(parts: BandParts) -> Kernel {
-        let lu = BandLu::new(&parts.gyroscopic);
-        Kernel::Band {
-            effective: parts.effective.map(|a| lu.operand(a)),
+    fn pivoting(parts: BandParts) -> Kernel {
+        Kernel::Pivoting {
+            lu: StepLu::new(&parts.effective),
             parts,
-            lu,
             batch: [MotionState { omega: 0.0, c: PerTerm([0.0; 4]) }; LANES],
             factored: None,
         }
     }
 
-    /// Sets the motion states of a batch: S(t) is evaluated and factored for each (by the band
-    /// kernel when a lane is first solved with).
+    /// Sets the motion states of a batch: S(t) is evaluated and factored for each (by the
+    /// pivoting kernel when a lane is first solved with).
     fn update(&mut self, states: &[MotionState; LANES]) -> Result<(), Singular> {
         match self {
-            Kernel::Block { fallback: Some(band), .. } => band.update(states),
+            Kernel::Block { fallback: Some(pivoting), .. } => pivoting.update(states),
             Kernel::Block { kernel, scalars, fallback, parts } => {
                 let mut y = [[0.0; LANES]; 5];
                 for (y, scalar) in y.iter_mut().zip(scalars.iter()) {
@@ -325,12 +364,12 @@ impl Kernel {
                     gyroscopic: parts.gyroscopic.clone(),
                     damping: parts.damping.clone(),
                 };
-                let mut band = Kernel::band(parts);
-                band.update(states)?;
-                *fallback = Some(Box::new(band));
+                let mut pivoting = Kernel::pivoting(parts);
+                pivoting.update(states)?;
+                *fallback = Some(Box::new(pivoting));
                 Ok(())
             }
-            Kernel::Band { batch, factored, .. } => {
+            Kernel::Pivoting { batch, factored, .. } => {
                 *batch = *states;
                 *factored = None;
                 Ok(())
@@ -342,15 +381,15 @@ impl Kernel {
     /// the batch last set.
     fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) -> Result<(), Singular> {
         match self {
-            Kernel::Block { fallback: Some(band), .. } => band.solve(lane, q, w, rhs),
+            Kernel::Block { fallback: Some(pivoting), .. } => pivoting.solve(lane, q, w, rhs),
             Kernel::Block { kernel, .. } => {
                 kernel.solve(lane, q, w, rhs);
                 Ok(())
             }
-            Kernel::Band { parts, effective, lu, batch, factored } => {
+            Kernel::Pivoting { parts, lu, batch, factored } => {
                 let state = &batch[lane];
                 if *factored != Some(lane) {
-                    lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m)))?;
+                    lu.factor(&parts.effective, state)?;
                     *factored = Some(lane);
                 }
                 parts.mass.mul_add(1.0, q, rhs);
@@ -482,9 +521,9 @@ mod tests {
     }
 
     /// A system whose Newmark matrix has a singular first node block (but is itself regular):
-    /// the block kernel must hand over to the band LU with pivoting and still solve exactly.
+    /// the block kernel must hand over to the LU with pivoting and still solve exactly.
     #[test]
-    fn a_singular_pivot_block_falls_back_to_the_band_lu() {
+    fn a_singular_pivot_block_falls_back_to_the_pivoting_lu() {
         use nalgebra::{DMatrix, DVector};
         let n = 6;
         // S = M + beta dt^2 K with node blocks [[D, I], [I, 0]]: no pivot in block 1, the first
@@ -537,32 +576,52 @@ mod tests {
         crate::stiffening::with_stiffening(&s, crate::assembly::assemble(&s)).unwrap()
     }
 
+    /// A T: a 10 m arm of 4 elements with two 3 m branches of 12 at +-90 deg, stiffened. The
+    /// second branch's first node couples to the joint across the first branch: a half-bandwidth
+    /// of 41, past the band LU's (`BAND_LU_WIDEST`), so the pivoting kernel is faer's sparse LU.
+    fn wide_tree_system() -> LinearSystem {
+        use crate::element::Material;
+        use crate::structure::{Beam, Layout, Mount, Structure};
+        let beam = |length: f64, angle_deg: f64, elements: usize| Beam { length, angle: angle_deg.to_radians(), elements, material: Material::PAPER };
+        let layout = Layout {
+            beams: vec![beam(10.0, 0.0, 4), beam(3.0, 90.0, 12), beam(3.0, -90.0, 12)],
+            mounts: vec![Mount::Hub { root: [0.0, 0.0] }, Mount::Beam(0), Mount::Beam(0)],
+            names: vec!["arm".into(), "left".into(), "right".into()],
+            masses: vec![],
+        };
+        let s = Structure::new(&layout);
+        crate::stiffening::with_stiffening(&s, crate::assembly::assemble(&s)).unwrap()
+    }
+
     /// Each lane of a batch of four different motion states, solved by the block kernel, against
-    /// the band LU with pivoting for the same state.
+    /// the pivoting kernel (the band LU on a chain, faer's sparse LU on the wide tree) for the
+    /// same state.
     #[test]
-    fn every_lane_of_the_block_kernel_agrees_with_the_band_lu() {
+    fn every_lane_of_the_block_kernel_agrees_with_the_pivoting_lu() {
         use crate::motion::HubTranslation;
-        let system = right_angle_system();
-        let n = system.order();
-        let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, Some(HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 }));
-        let (beta_dt2, gamma_dt) = (0.25e-4, 0.5e-2);
-        let mut block = Kernel::new(&system, motion.active_loads(), beta_dt2, gamma_dt);
-        let parts = BandParts { effective: Affine::effective(&system, motion.active_loads(), beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone(), damping: None };
-        let mut band = Kernel::band(parts);
-        assert!(matches!(block, Kernel::Block { fallback: None, .. }));
-        let states: [MotionState; LANES] = std::array::from_fn(|l| motion.state(1.0 + 3.0 * l as f64));
-        block.update(&states).unwrap();
-        band.update(&states).unwrap();
-        let q: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64).sin()).collect();
-        let w: Vec<f64> = (0..n).map(|i| 1e-4 * (0.7 * i as f64).cos()).collect();
-        let f: Vec<f64> = (0..n).map(|i| 1e-5 * (1.0 + i as f64)).collect();
-        for lane in [2, 0, 3, 1] {
-            let (mut x_block, mut x_band) = (f.clone(), f.clone());
-            block.solve(lane, &q, &w, &mut x_block).unwrap();
-            band.solve(lane, &q, &w, &mut x_band).unwrap();
-            let scale = x_band.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-            for (a, b) in x_block.iter().zip(&x_band) {
-                assert!((a - b).abs() < 1e-11 * scale, "lane {lane}: {a} vs {b}");
+        for (system, sparse) in [(right_angle_system(), false), (wide_tree_system(), true)] {
+            let n = system.order();
+            let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, Some(HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 }));
+            let (beta_dt2, gamma_dt) = (0.25e-4, 0.5e-2);
+            let mut block = Kernel::new(&system, motion.active_loads(), beta_dt2, gamma_dt);
+            let parts = BandParts { effective: Affine::effective(&system, motion.active_loads(), beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone(), damping: None };
+            let mut pivoting = Kernel::pivoting(parts);
+            assert!(matches!(block, Kernel::Block { fallback: None, .. }));
+            assert!(matches!(&pivoting, Kernel::Pivoting { lu: StepLu::Sparse { .. }, .. }) == sparse);
+            let states: [MotionState; LANES] = std::array::from_fn(|l| motion.state(1.0 + 3.0 * l as f64));
+            block.update(&states).unwrap();
+            pivoting.update(&states).unwrap();
+            let q: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64).sin()).collect();
+            let w: Vec<f64> = (0..n).map(|i| 1e-4 * (0.7 * i as f64).cos()).collect();
+            let f: Vec<f64> = (0..n).map(|i| 1e-5 * (1.0 + i as f64)).collect();
+            for lane in [2, 0, 3, 1] {
+                let (mut x_block, mut x_pivoting) = (f.clone(), f.clone());
+                block.solve(lane, &q, &w, &mut x_block).unwrap();
+                pivoting.solve(lane, &q, &w, &mut x_pivoting).unwrap();
+                let scale = x_pivoting.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                for (a, b) in x_block.iter().zip(&x_pivoting) {
+                    assert!((a - b).abs() < 1e-11 * scale, "lane {lane}: {a} vs {b}");
+                }
             }
         }
     }
