@@ -272,7 +272,7 @@ enum Kernel {
 /// own layout of the terms, or faer's sparse LU of S formed in `s`.
 enum StepLu {
     Band { effective: Affine<LuOperand>, lu: BandLu },
-    Sparse { s: BandMatrix, lu: SparseLu },
+    Sparse { s: BandMatrix, lu: Box<SparseLu> },
 }
 
 impl StepLu {
@@ -284,7 +284,7 @@ impl StepLu {
             // The pattern of every term: their sum with unit scalars.
             let mut s = effective.constant.clone();
             effective.terms.iter().for_each(|(_, m)| s.axpy(1.0, m));
-            StepLu::Sparse { lu: SparseLu::new(&s), s }
+            StepLu::Sparse { lu: Box::new(SparseLu::new(&s)), s }
         }
     }
 

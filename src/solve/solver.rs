@@ -53,7 +53,7 @@ pub fn band_lu_fits(a: &BandMatrix) -> bool {
 #[derive(Clone, Debug)]
 pub enum PivotingLu {
     Band(BandLu),
-    Sparse(SparseLu),
+    Sparse(Box<SparseLu>),
 }
 
 impl PivotingLu {
@@ -62,7 +62,7 @@ impl PivotingLu {
         if band_lu_fits(a) {
             Self::Band(BandLu::new(a))
         } else {
-            Self::Sparse(SparseLu::new(a))
+            Self::Sparse(Box::new(SparseLu::new(a)))
         }
     }
 }
