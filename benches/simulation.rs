@@ -19,6 +19,9 @@
 //!     LU: the block elimination, the band LU and faer's sparse LU on the 22-element chain of (b),
 //!     the tree of (e), and a wide tree (three 40-element arms: the band holds a whole arm); the
 //!     band LU and faer's dense LU on reduced models of 12, 24 and 48 modes (dense).
+//! (j) the Cholesky reduction of a symmetric pencil to standard form, `C = L^-1 K L^-T` with
+//!     `M = L L^T` (`modes`, the critical speeds, the reduced models' spectra), at orders 60 and
+//!     600 (20- and 200-element beams): faer's (kept) against nalgebra's, side by side.
 
 use std::hint::black_box;
 use std::ops::ControlFlow;
@@ -236,6 +239,27 @@ fn lu_kernels(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues, report_page, lu_kernels);
+fn cholesky_reduction(c: &mut Criterion) {
+    let mut group = c.benchmark_group("j_cholesky_reduction");
+    group.sample_size(10);
+    for elements in [20, 200] {
+        let s = scenario(&[(10.0, 0.0, elements)], "models = [\"full\"]");
+        let system = FullModel::build(&s).unwrap().system;
+        let (k, m) = (system.stiffness.to_dense(), system.mass.to_dense());
+        let n = k.nrows();
+        group.bench_function(BenchmarkId::new("faer", n), |b| b.iter(|| flexbeam::linalg::CholeskyReduction::new(black_box(&k), &m).unwrap().c));
+        group.bench_function(BenchmarkId::new("nalgebra", n), |b| {
+            b.iter(|| {
+                let l = black_box(&m).clone().cholesky().unwrap().l();
+                let x = l.solve_lower_triangular(&k).unwrap();
+                let c = l.solve_lower_triangular(&x.transpose()).unwrap();
+                (&c + c.transpose()) * 0.5
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues, report_page, lu_kernels, cholesky_reduction);
 criterion_main!(benches);
 

@@ -425,37 +425,57 @@ pub struct EigenPairs {
     pub vectors: DMatrix<f64>,
 }
 
+/// A symmetric pencil (A, B), B positive definite, reduced to standard form by the Cholesky
+/// factor `B = L L^T`: `C = L^-1 A L^-T` (symmetrised against round-off), whose eigenvectors y
+/// give the pencil's as `x = L^-T y`. faer's blocked Cholesky and triangular solves: 2 to 3
+/// times faster than nalgebra's at orders 60 to 600 (BENCHMARKS.md, (j)).
+pub struct CholeskyReduction {
+    l: faer::Mat<f64>,
+    /// `L^-1 A L^-T`.
+    pub c: DMatrix<f64>,
+}
+
+impl CholeskyReduction {
+    /// `None` when B is not positive definite.
+    pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Self> {
+        let l = to_faer(b).llt(faer::Side::Lower).ok()?.L().to_owned();
+        // L^-1 A, then L^-1 (L^-1 A)^T = L^-1 A L^-T (A symmetric).
+        let mut x = to_faer(a);
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), faer::Par::Seq);
+        let mut c = x.transpose().to_owned();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), c.as_mut(), faer::Par::Seq);
+        let n = a.nrows();
+        let c = DMatrix::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
+        Some(Self { l, c })
+    }
+
+    /// `x = L^-T y`, column by column.
+    pub fn back_transform(&self, y: &DMatrix<f64>) -> DMatrix<f64> {
+        let mut x = to_faer(y);
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(self.l.transpose(), x.as_mut(), faer::Par::Seq);
+        DMatrix::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)])
+    }
+}
+
 /// All eigenpairs of the dense symmetric-definite pencil (K, M).
 ///
 /// Reduced with the Cholesky factor of K (M x = mu K x, lambda = 1 / mu), which keeps the lowest
 /// eigenvalues accurate when K's norm is large (with chol(M) the lowest cantilever frequency loses about six digits).
 pub fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<EigenPairs, EigenError> {
-    let chol = k.clone().cholesky().ok_or(EigenError::StiffnessNotDefinite)?;
-    let l = chol.l();
-    // C = L^-1 M L^-T
-    let linv_m = l.solve_lower_triangular(m).ok_or(EigenError::StiffnessNotDefinite)?;
-    let c = l
-        .solve_lower_triangular(&linv_m.transpose())
-        .ok_or(EigenError::StiffnessNotDefinite)?;
-    let (mus, ys) = symmetric_eigen(&((&c + c.transpose()) * 0.5))?;
+    let reduction = CholeskyReduction::new(m, k).ok_or(EigenError::StiffnessNotDefinite)?;
+    let (mus, ys) = symmetric_eigen(&reduction.c)?;
+    if mus.iter().any(|mu| !(*mu > 0.0)) {
+        return Err(EigenError::MassNotDefinite);
+    }
     // Largest mu is the lowest lambda.
-    let order: Vec<usize> = (0..mus.len()).rev().collect();
     let n = k.nrows();
-    let mut values = Vec::with_capacity(n);
-    let mut vectors = DMatrix::zeros(n, n);
-    let lt = l.transpose();
-    for (col, &idx) in order.iter().enumerate() {
-        let mu = mus[idx];
-        if !(mu > 0.0) {
-            return Err(EigenError::MassNotDefinite);
-        }
-        let y: DVector<f64> = ys.column(idx).into_owned();
-        let mut x = lt.solve_upper_triangular(&y).ok_or(EigenError::StiffnessNotDefinite)?;
+    let ys = DMatrix::from_fn(n, n, |r, c| ys[(r, n - 1 - c)]);
+    let mut vectors = reduction.back_transform(&ys);
+    let values = mus.iter().rev().map(|mu| 1.0 / mu).collect();
+    for mut x in vectors.column_iter_mut() {
         let mass = (x.transpose() * m * &x)[(0, 0)];
         x /= mass.sqrt();
         normalise_sign(x.as_mut_slice());
-        vectors.set_column(col, &x);
-        values.push(1.0 / mu);
     }
     Ok(EigenPairs { values, vectors })
 }
@@ -464,12 +484,9 @@ pub fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eig
 /// positive definite M, reduced with chol(M) = L L^T: `(L^-1 A L^-T) y = lambda y`, `x = L^-T y`,
 /// so that `x^T M x = 1`.
 pub fn symmetric_pencil_eigen(a: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<EigenPairs, EigenError> {
-    let l = m.clone().cholesky().ok_or(EigenError::MassNotDefinite)?.l();
-    let linv_a = l.solve_lower_triangular(a).ok_or(EigenError::MassNotDefinite)?;
-    let c = l.solve_lower_triangular(&linv_a.transpose()).ok_or(EigenError::MassNotDefinite)?;
-    let (values, y) = symmetric_eigen(&((&c + c.transpose()) * 0.5))?;
-    let vectors = l.transpose().solve_upper_triangular(&y).ok_or(EigenError::MassNotDefinite)?;
-    Ok(EigenPairs { values, vectors })
+    let reduction = CholeskyReduction::new(a, m).ok_or(EigenError::MassNotDefinite)?;
+    let (values, y) = symmetric_eigen(&reduction.c)?;
+    Ok(EigenPairs { values, vectors: reduction.back_transform(&y) })
 }
 
 /// The smallest positive `lambda` with `K x = lambda B x`, K positive definite, B symmetric
@@ -477,10 +494,8 @@ pub fn symmetric_pencil_eigen(a: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eige
 /// when no positive one exists (B negative semi-definite: the loading never destabilises).
 pub fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option<f64>, EigenError> {
     // B x = mu K x with mu = 1 / lambda: the largest mu gives the smallest positive lambda.
-    let l = k.clone().cholesky().ok_or(EigenError::StiffnessNotDefinite)?.l();
-    let linv_b = l.solve_lower_triangular(b).ok_or(EigenError::StiffnessNotDefinite)?;
-    let c = l.solve_lower_triangular(&linv_b.transpose()).ok_or(EigenError::StiffnessNotDefinite)?;
-    let mu = symmetric_eigen(&((&c + c.transpose()) * 0.5))?.0.last().copied().unwrap_or(f64::NEG_INFINITY);
+    let c = CholeskyReduction::new(b, k).ok_or(EigenError::StiffnessNotDefinite)?.c;
+    let mu = symmetric_eigen(&c)?.0.last().copied().unwrap_or(f64::NEG_INFINITY);
     let scale = c.abs().max();
     Ok((mu > 1e-13 * scale).then(|| 1.0 / mu))
 }
