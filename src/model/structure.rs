@@ -365,6 +365,19 @@ impl Structure {
 mod tests {
     use super::*;
 
+    /// A mass within `SAME_STATION` of the beam's length from a node sits at that node (no
+    /// element of a few nanometres); one just beyond it splits its element.
+    #[test]
+    fn a_mass_at_a_node_within_the_tolerance_adds_no_element() {
+        let beam = Beam { length: 10.0, angle: 0.0, elements: 4, material: crate::element::Material::PAPER };
+        let with_mass_at = |s: f64| Layout { masses: vec![PointMass { beam: 0, s, mass: 1.0, inertia: 0.0 }], ..Layout::chain(&[beam]) };
+        let tolerance = SAME_STATION * beam.length;
+        assert_eq!(with_mass_at(2.5 + 0.5 * tolerance).element_count(), 4);
+        assert_eq!(with_mass_at(2.5 - 0.5 * tolerance).element_count(), 4);
+        assert_eq!(with_mass_at(2.5 + 2.0 * tolerance).element_count(), 5);
+        assert_eq!(with_mass_at(2.5 + 0.5 * tolerance).stations(0), [0.0, 2.5, 5.0, 7.5, 10.0]);
+    }
+
     #[test]
     fn right_angle_chain_geometry() {
         let beams = [
