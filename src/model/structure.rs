@@ -378,6 +378,21 @@ mod tests {
         assert_eq!(with_mass_at(2.5 + 0.5 * tolerance).stations(0), [0.0, 2.5, 5.0, 7.5, 10.0]);
     }
 
+    /// Masses off the element grid each split the mesh once: two at different stations add two
+    /// nodes, two at one station (within the tolerance) one, each mass at its own node.
+    #[test]
+    fn masses_off_the_grid_add_one_node_per_station() {
+        let beam = Beam { length: 10.0, angle: 0.0, elements: 4, material: crate::element::Material::PAPER };
+        let with_masses = |at: &[f64]| Layout { masses: at.iter().map(|&s| PointMass { beam: 0, s, mass: 1.0, inertia: 0.0 }).collect(), ..Layout::chain(&[beam]) };
+        let two = with_masses(&[1.0, 6.0]);
+        assert_eq!(two.stations(0), [0.0, 1.0, 2.5, 5.0, 6.0, 7.5, 10.0]);
+        let structure = Structure::new(&two);
+        let at: Vec<f64> = structure.masses().map(|(_, node)| structure.nodes()[node][0]).collect();
+        assert_eq!(at, [1.0, 6.0]);
+        let one = with_masses(&[6.0, 6.0 + 0.5 * SAME_STATION * beam.length]);
+        assert_eq!(one.stations(0), [0.0, 2.5, 5.0, 6.0, 7.5, 10.0]);
+    }
+
     #[test]
     fn right_angle_chain_geometry() {
         let beams = [
