@@ -378,6 +378,22 @@ mod tests {
         assert_eq!(with_mass_at(2.5 + 0.5 * tolerance).stations(0), [0.0, 2.5, 5.0, 7.5, 10.0]);
     }
 
+    /// The reach is the farthest beam end from the hub's centre: a 2 m beam along a2 from
+    /// (0, 1) ends at (0, 3), and a 1 m beam welded to it at -90 deg back at (0, 2).
+    #[test]
+    fn the_reach_is_the_farthest_beam_end() {
+        let beam = |length: f64, angle_deg: f64| Beam { length, angle: angle_deg.to_radians(), elements: 2, material: crate::element::Material::PAPER };
+        let layout = Layout {
+            beams: vec![beam(2.0, 90.0), beam(1.0, -90.0)],
+            mounts: vec![Mount::Hub { root: [0.0, 1.0] }, Mount::Beam(0)],
+            names: vec!["up".into(), "down".into()],
+            masses: vec![],
+        };
+        let tip = layout.tip(1);
+        assert!(tip[0].abs() < 1e-12 && (tip[1] - 2.0).abs() < 1e-12, "{tip:?}");
+        assert!((layout.reach() - 3.0).abs() < 1e-12, "{}", layout.reach());
+    }
+
     /// Masses off the element grid each split the mesh once: two at different stations add two
     /// nodes, two at one station (within the tolerance) one, each mass at its own node.
     #[test]
