@@ -392,6 +392,10 @@ mod tests {
         let tip = layout.tip(1);
         assert!(tip[0].abs() < 1e-12 && (tip[1] - 2.0).abs() < 1e-12, "{tip:?}");
         assert!((layout.reach() - 3.0).abs() < 1e-12, "{}", layout.reach());
+        // The right angle: 11 m of beam reach 10.05 m; the length scale is the larger.
+        let right_angle = Layout::chain(&[beam(10.0, 0.0), beam(1.0, -90.0)]);
+        assert!((right_angle.reach() - 101.0f64.sqrt()).abs() < 1e-12);
+        assert!((right_angle.total_length() - 11.0).abs() < 1e-12 && (right_angle.length_scale() - 11.0).abs() < 1e-12);
     }
 
     /// Masses off the element grid each split the mesh once: two at different stations add two
