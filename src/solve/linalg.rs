@@ -646,6 +646,20 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
 mod tests {
     use super::*;
 
+    /// A pencil whose mass is singular (a DOF without inertia) has an infinite eigenvalue: both
+    /// dense solvers refuse it rather than return it; a stiffness that is not definite is
+    /// refused by the one that factors it.
+    #[test]
+    fn singular_pencils_are_refused() {
+        let k = DMatrix::from_diagonal(&DVector::from_vec(vec![2.0, 3.0]));
+        let m = DMatrix::from_diagonal(&DVector::from_vec(vec![1.0, 0.0]));
+        assert_eq!(dense_generalized_eigen(&k, &m).unwrap_err(), EigenError::MassNotDefinite);
+        assert_eq!(symmetric_pencil_eigen(&k, &m).unwrap_err(), EigenError::MassNotDefinite);
+        assert_eq!(dense_generalized_eigen(&m, &k).unwrap_err(), EigenError::StiffnessNotDefinite);
+        let pairs = dense_generalized_eigen(&k, &DMatrix::identity(2, 2)).unwrap();
+        assert!((pairs.values[0] - 2.0).abs() < 1e-14 && (pairs.values[1] - 3.0).abs() < 1e-14, "{:?}", pairs.values);
+    }
+
     /// faer's general eigenvalues: a quarter turn scaled by 2 has +-2i; a triangular matrix its
     /// diagonal.
     #[test]
