@@ -7,7 +7,7 @@
 //! storage type therefore serves the full and the reduced models, and the time loop factors and
 //! solves without allocating.
 
-use nalgebra::{Complex, DMatrix, DVector};
+use nalgebra::{Complex, DMatrix};
 
 use crate::solver::{LinearSolver, TreeLu};
 
@@ -651,8 +651,8 @@ mod tests {
     /// refused by the one that factors it.
     #[test]
     fn singular_pencils_are_refused() {
-        let k = DMatrix::from_diagonal(&DVector::from_vec(vec![2.0, 3.0]));
-        let m = DMatrix::from_diagonal(&DVector::from_vec(vec![1.0, 0.0]));
+        let k = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![2.0, 3.0]));
+        let m = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 0.0]));
         assert_eq!(dense_generalized_eigen(&k, &m).unwrap_err(), EigenError::MassNotDefinite);
         assert_eq!(symmetric_pencil_eigen(&k, &m).unwrap_err(), EigenError::MassNotDefinite);
         assert_eq!(dense_generalized_eigen(&m, &k).unwrap_err(), EigenError::StiffnessNotDefinite);
