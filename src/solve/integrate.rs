@@ -269,9 +269,9 @@ enum Kernel {
 }
 
 /// The pivoting LU of S(t), as [`band_lu_fits`] chooses: the band LU, which forms S from its
-/// own layout of the terms, or faer's sparse LU of S formed in `s`.
+/// own layout of the terms (`operands`), or faer's sparse LU of S formed in `s`.
 enum StepLu {
-    Band { effective: Affine<LuOperand>, lu: BandLu },
+    Band { operands: Affine<LuOperand>, lu: BandLu },
     Sparse { s: BandMatrix, lu: Box<SparseLu> },
 }
 
@@ -279,7 +279,7 @@ impl StepLu {
     fn new(effective: &Affine) -> StepLu {
         if band_lu_fits(&effective.constant) {
             let lu = BandLu::new(&effective.constant);
-            StepLu::Band { effective: effective.map(|a| lu.operand(a)), lu }
+            StepLu::Band { operands: effective.map(|a| lu.operand(a)), lu }
         } else {
             // The pattern of every term: their sum with unit scalars.
             let mut s = effective.constant.clone();
@@ -291,7 +291,7 @@ impl StepLu {
     /// Factors S at `state`.
     fn factor(&mut self, effective: &Affine, state: &MotionState) -> Result<(), Singular> {
         match self {
-            StepLu::Band { effective, lu } => lu.factor_combination(&effective.constant, effective.terms.iter().map(|(x, m)| (x.of(state), m))),
+            StepLu::Band { operands, lu } => lu.factor_combination(&operands.constant, operands.terms.iter().map(|(x, m)| (x.of(state), m))),
             StepLu::Sparse { s, lu } => {
                 s.assign_scaled(1.0, &effective.constant);
                 effective.terms.iter().for_each(|(x, m)| s.axpy(x.of(state), m));

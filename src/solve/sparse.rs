@@ -13,7 +13,7 @@ use faer::perm::PermRef;
 use faer::sparse::linalg::lu::simplicial::{factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch, solve_in_place_scratch, SimplicialLu};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuSymbolicParams, SymbolicLu};
 use faer::sparse::linalg::{LuError, SupernodalThreshold};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
 use crate::linalg::{BandMatrix, Singular};
@@ -22,9 +22,8 @@ use crate::linalg::{BandMatrix, Singular};
 #[derive(Clone, Debug)]
 pub struct SparseLu {
     n: usize,
-    /// Compressed columns of the pattern: column j's rows are `rows[columns[j]..columns[j + 1]]`.
-    columns: Vec<usize>,
-    rows: Vec<usize>,
+    /// The pattern in compressed columns, checked once.
+    pattern: SymbolicSparseColMat<usize>,
     /// The values of the pattern's entries, gathered from the band at each factorisation.
     values: Vec<f64>,
     /// The fill-reducing column ordering Q (COLAMD), from the symbolic factorisation.
@@ -87,15 +86,14 @@ impl SparseLu {
             }
             columns.push(rows.len());
         }
-        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &columns, None, &rows);
+        let pattern = SymbolicSparseColMat::new_checked(n, n, columns, None, rows);
         // Left-looking (simplicial, Gilbert-Peierls): the pattern's fronts are a few 3 x 3 blocks.
         let params = LuSymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL, ..Default::default() };
-        let symbolic = factorize_symbolic_lu(pattern, params).expect("the symbolic LU of a square pattern");
+        let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).expect("the symbolic LU of a square pattern");
         Self {
             n,
-            values: vec![0.0; rows.len()],
-            columns,
-            rows,
+            values: vec![0.0; pattern.row_idx().len()],
+            pattern,
             symbolic,
             row_perm: vec![0; n],
             row_perm_inv: vec![0; n],
@@ -108,16 +106,17 @@ impl SparseLu {
     /// Factors `a`, whose nonzeros lie in the pattern of the matrix given to [`SparseLu::new`].
     pub fn factor(&mut self, a: &BandMatrix) -> Result<(), Singular> {
         assert_eq!(a.order(), self.n, "orders differ");
+        let (columns, rows) = (self.pattern.col_ptr(), self.pattern.row_idx());
         for j in 0..self.n {
-            for k in self.columns[j]..self.columns[j + 1] {
-                self.values[k] = a.get(self.rows[k], j);
+            let column = columns[j]..columns[j + 1];
+            for (value, &i) in self.values[column.clone()].iter_mut().zip(&rows[column]) {
+                *value = a.get(i, j);
             }
         }
-        if let Some(column) = self.values.iter().position(|x| !x.is_finite()) {
-            return Err(Singular { column: self.rows[column] });
+        if let Some(k) = self.values.iter().position(|x| !x.is_finite()) {
+            return Err(Singular { column: rows[k] });
         }
-        let pattern = SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.columns, None, &self.rows);
-        let matrix = SparseColMatRef::new(pattern, &self.values);
+        let matrix = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         factorize_simplicial_numeric_lu(&mut self.row_perm, &mut self.row_perm_inv, &mut self.numeric, matrix, self.symbolic.col_perm(), self.factor_work.stack()).map_err(|e| match e {
             LuError::SymbolicSingular { index } => Singular { column: index },
             LuError::Generic(_) => Singular { column: 0 },
