@@ -284,6 +284,8 @@ HEADLINE = [
     ("flexbeam nonlinear (5 el, more accurate) / Exudyn (16 el)", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn"),
     ("flexbeam nonlinear (20 el) / Exudyn (16 el)", "flexbeam nonlinear, 20 el, dt 1e-3", "Exudyn"),
     ("flexbeam nonlinear (5 el) / Exudyn ANCF cable (8 el)", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn ANCF"),
+    ("flexbeam nonlinear (5 el, dt 2.5e-3, more accurate) / Exudyn (16 el)", "flexbeam nonlinear, 5 el, dt 2.5e-3", "Exudyn"),
+    ("flexbeam nonlinear (5 el, dt 2.5e-3, more accurate) / Exudyn ANCF cable (8 el)", "flexbeam nonlinear, 5 el, dt 2.5e-3", "Exudyn ANCF"),
 ]
 
 
@@ -302,6 +304,7 @@ def main():
             ("flexbeam full, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "full")),
             ("flexbeam full, 20 el, dt 1e-2", lambda: flexbeam(mesh(scene, 20), 1e-2, "full")),
             ("flexbeam nonlinear, 5 el, dt 1e-3", lambda: flexbeam(mesh(scene, 5), 1e-3, "nonlinear")),
+            ("flexbeam nonlinear, 5 el, dt 2.5e-3", lambda: flexbeam(mesh(scene, 5), 2.5e-3, "nonlinear")),
             ("flexbeam nonlinear, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "nonlinear")),
             ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(mesh(scene, 20), 1e-3)),
             ("Exudyn ANCF cable 2D, 8 el, dt 1e-3", lambda: exudyn_cable(mesh(scene, 8), 1e-3)),

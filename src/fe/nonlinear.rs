@@ -1,6 +1,7 @@
 //! A geometrically nonlinear reference model of the same scene: corotational Euler-Bernoulli
 //! frame elements in the inertial frame, the root node driven by the prescribed hub motion, and
-//! Newmark's average-acceleration scheme with Newton iterations at every step.
+//! Newmark's average-acceleration scheme (or generalized-alpha) with modified Newton iterations
+//! at every step, on a factorised tangent held while it converges and turned with the hub.
 //!
 //! Element (Crisfield; Battini's 2D corotational beam): with the current chord length `l_n` and
 //! angle `beta`, the rigid rotation is `alpha = beta - beta_0`, and the local deformations are the
@@ -22,7 +23,7 @@
 //! is kept as [`Inertia::Linear`] for comparison. The nodal unknowns are displacements from the
 //! undeformed configuration in the inertial frame, (u_x, u_y, theta).
 
-use std::f64::consts::PI;
+use std::f64::consts::TAU;
 
 use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
@@ -40,6 +41,9 @@ use crate::structure::{Structure, NODE_DOFS};
 pub const NEWTON_TOLERANCE: f64 = 1e-11;
 /// Iterations allowed per step before the step is declared failed.
 pub const NEWTON_MAX_ITERATIONS: usize = 25;
+/// The time loop keeps its factorised tangent (modified Newton) while each correction is at most
+/// this fraction of the one before; the tangent is formed afresh at the next iteration otherwise.
+pub const HELD_TANGENT_CONTRACTION: f64 = 0.03;
 
 /// One corotational element.
 #[derive(Clone, Copy, Debug)]
@@ -53,28 +57,38 @@ struct Corotational {
     rho: f64,
 }
 
-/// Wraps an angle into (-pi, pi].
+/// Wraps an angle into [-pi, pi]: `a - 2 pi round(a / 2 pi)` (the nodal rotations of a spinning
+/// structure grow without bound; the local ones it is used for are small).
 fn wrap(a: f64) -> f64 {
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    } else if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
+    a - TAU * (a / TAU).round()
+}
+
+/// One element's corotated deformation at a displacement: what its internal force and its tangent
+/// are made of (see [`Corotational::deform`]).
+struct Deformation {
+    /// The chord's length l_n (m).
+    ln: f64,
+    /// `r = dl_n/dd`, `z` (`l_n dbeta/dd = -z`), and `b_i = e_theta_i - z / l_n`, the derivatives of
+    /// the local end rotations.
+    r: Vector6<f64>,
+    z: Vector6<f64>,
+    b1: Vector6<f64>,
+    b2: Vector6<f64>,
+    /// The axial force N (N) and the end moments with the shallow-arch terms, f1 and f2 (N m).
+    n: f64,
+    f1: f64,
+    f2: f64,
+    /// `d eps / dd`.
+    strain: Vector6<f64>,
 }
 
 impl Corotational {
-    /// Internal force and tangent stiffness for the nodes' undeformed positions `x1`, `x2` and
-    /// displacements `d = (u1x, u1y, theta1, u2x, u2y, theta2)`. With `damping = (beta, v)`, the
-    /// force also holds the stiffness-proportional damping of the corotated deformation rates,
-    /// `B^T beta K_l B v` (`B` the rows r, b1, b2 that map nodal rates to the rates of the stretch
-    /// and of the local end rotations; `K_l` the local stiffness), and the third matrix is its
-    /// derivative with respect to v, `beta B^T K_l B` (zero without damping).
-    fn force_and_tangent(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, damping: Option<(f64, &Vector6<f64>)>) -> (Vector6<f64>, Matrix6<f64>, Matrix6<f64>) {
+    /// The deformation at the nodes' undeformed positions `x1`, `x2` and displacements
+    /// `d = (u1x, u1y, theta1, u2x, u2y, theta2)`.
+    fn deform(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>) -> Deformation {
         let dx = x2[0] + d[3] - x1[0] - d[0];
         let dy = x2[1] + d[4] - x1[1] - d[1];
-        let ln = dx.hypot(dy);
+        let ln = (dx * dx + dy * dy).sqrt();
         let (c, s) = (dx / ln, dy / ln);
         let alpha = dy.atan2(dx) - self.angle;
         let (t1, t2) = (wrap(d[2] - alpha), wrap(d[5] - alpha));
@@ -93,15 +107,48 @@ impl Corotational {
         b1[2] += 1.0;
         let mut b2 = -z / ln;
         b2[5] += 1.0;
-        let mut force = r * n + b1 * f1 + b2 * f2;
-        // d eps / dd.
         let strain = r / l0 + b1 * g1 + b2 * g2;
-        let material = (strain * strain.transpose()) * (self.ea * l0)
-            + (b1 * b1.transpose() * 4.0 + (b1 * b2.transpose() + b2 * b1.transpose()) * 2.0 + b2 * b2.transpose() * 4.0) * k;
-        let tangent = material
-            + (b1 * b1.transpose() * 4.0 - (b1 * b2.transpose() + b2 * b1.transpose()) + b2 * b2.transpose() * 4.0) * (n * l0 / 30.0)
+        Deformation { ln, r, z, b1, b2, n, f1, f2, strain }
+    }
+
+    /// The internal force `r N + b1 f1 + b2 f2`, with, given `damping = (beta, v)`, the
+    /// stiffness-proportional damping of the corotated deformation rates, `beta B^T K_l B v`
+    /// ([`Corotational::material`]).
+    fn force(&self, def: &Deformation, damping: Option<(f64, &Vector6<f64>)>) -> Vector6<f64> {
+        let mut force = def.r * def.n + def.b1 * def.f1 + def.b2 * def.f2;
+        if let Some((beta, v)) = damping.filter(|(beta, _)| *beta != 0.0) {
+            force += self.material(def) * (beta * v);
+        }
+        force
+    }
+
+    /// The material stiffness `B^T K_l B = EA l_0 eps' eps'^T + EI / l_0 (4 b1 b1^T + 2 (b1 b2^T +
+    /// b2 b1^T) + 4 b2 b2^T)` (B the rows r, b1, b2 that map nodal rates to the rates of the
+    /// stretch and of the local end rotations; K_l the local stiffness).
+    fn material(&self, def: &Deformation) -> Matrix6<f64> {
+        let Deformation { b1, b2, strain, .. } = def;
+        (strain * strain.transpose()) * (self.ea * self.length)
+            + (b1 * b1.transpose() * 4.0 + (b1 * b2.transpose() + b2 * b1.transpose()) * 2.0 + b2 * b2.transpose() * 4.0) * (self.ei / self.length)
+    }
+
+    /// The tangent stiffness: the material one plus the geometric terms of the shallow-arch
+    /// strain and of the chord's rotation.
+    fn tangent(&self, def: &Deformation, material: &Matrix6<f64>) -> Matrix6<f64> {
+        let Deformation { ln, r, z, b1, b2, n, f1, f2, .. } = def;
+        material
+            + (b1 * b1.transpose() * 4.0 - (b1 * b2.transpose() + b2 * b1.transpose()) + b2 * b2.transpose() * 4.0) * (n * self.length / 30.0)
             + (z * z.transpose()) * (n / ln)
-            + (r * z.transpose() + z * r.transpose()) * ((f1 + f2) / (ln * ln));
+            + (r * z.transpose() + z * r.transpose()) * ((f1 + f2) / (ln * ln))
+    }
+
+    /// Internal force and tangent stiffness at displacements `d`; with `damping = (beta, v)`, the
+    /// force also holds the damping of the corotated deformation rates and the third matrix is
+    /// its derivative with respect to v, `beta B^T K_l B` (zero without damping).
+    fn force_and_tangent(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, damping: Option<(f64, &Vector6<f64>)>) -> (Vector6<f64>, Matrix6<f64>, Matrix6<f64>) {
+        let def = self.deform(x1, x2, d);
+        let material = self.material(&def);
+        let tangent = self.tangent(&def, &material);
+        let mut force = self.force(&def, None);
         let damping_tangent = match damping {
             Some((beta, v)) if beta != 0.0 => {
                 let c = material * beta;
@@ -127,12 +174,41 @@ pub enum Inertia {
 }
 
 /// One Gauss point of an element as a particle: its mass (kg), position (m), `J = dr/dd` and
-/// the part of its acceleration that does not multiply `d''` (m/s^2).
+/// the part of its acceleration that does not multiply `d''` (m/s^2). J is kept factored,
+/// `J = P_xi + e along^T + n slope^T` (P_xi the linear interpolation of the nodes' translations),
+/// so that `J x` and `J^T f` cost a few dot products.
 struct Particle {
     mass: f64,
     position: Vector2<f64>,
-    jacobian: Matrix2x6<f64>,
+    xi: f64,
+    e: Vector2<f64>,
+    n: Vector2<f64>,
+    along: Vector6<f64>,
+    slope: Vector6<f64>,
     quadratic: Vector2<f64>,
+}
+
+impl Particle {
+    /// `J x`.
+    fn map(&self, x: &Vector6<f64>) -> Vector2<f64> {
+        Vector2::new(x[0], x[1]) * (1.0 - self.xi) + Vector2::new(x[3], x[4]) * self.xi + self.e * self.along.dot(x) + self.n * self.slope.dot(x)
+    }
+
+    /// `J^T f`.
+    fn pull_back(&self, f: &Vector2<f64>) -> Vector6<f64> {
+        let (a, b) = (f * (1.0 - self.xi), f * self.xi);
+        Vector6::new(a.x, a.y, 0.0, b.x, b.y, 0.0) + self.along * self.e.dot(f) + self.slope * self.n.dot(f)
+    }
+
+    /// J itself.
+    fn jacobian(&self) -> Matrix2x6<f64> {
+        let mut jacobian = self.e * self.along.transpose() + self.n * self.slope.transpose();
+        for k in 0..2 {
+            jacobian[(k, k)] += 1.0 - self.xi;
+            jacobian[(k, 3 + k)] += self.xi;
+        }
+        jacobian
+    }
 }
 
 impl Corotational {
@@ -141,7 +217,7 @@ impl Corotational {
     /// `h = [2 l_0 (H2 + H4) beta' l_n' / l_n - w beta'^2] n + [2 w beta' l_n' / l_n - 2 w' beta'] e`,
     /// with e, n the chord's unit vector and normal, `beta' = z . v / l_n`, `l_n' = r . v`,
     /// `w' = l_0 (H2 (v_theta1 - beta') + H4 (v_theta2 - beta'))` (z, r, b1, b2 as in
-    /// [`Corotational::force_and_tangent`]).
+    /// [`Deformation`]).
     fn particles(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, v: &Vector6<f64>, inertia: Inertia, out: &mut Vec<Particle>) {
         out.clear();
         let p1 = Vector2::new(x1[0] + d[0], x1[1] + d[1]);
@@ -176,15 +252,9 @@ impl Corotational {
             let mut slope = z * (-l0 * (h2 + h4) / ln);
             slope[2] += l0 * h2;
             slope[5] += l0 * h4;
-            let mut jacobian = Matrix2x6::zeros();
-            for k in 0..2 {
-                jacobian[(k, k)] = 1.0 - xi;
-                jacobian[(k, 3 + k)] = xi;
-            }
-            jacobian += e * z.transpose() * (-w / ln) + n * slope.transpose();
             let quadratic = n * (2.0 * l0 * (h2 + h4) * beta_rate * ln_rate / ln - w * beta_rate * beta_rate)
                 + e * (2.0 * w * beta_rate * ln_rate / ln - 2.0 * w_rate * beta_rate);
-            out.push(Particle { mass: self.rho * l0 * weight, position: p1 + chord * xi + n * w, jacobian, quadratic });
+            out.push(Particle { mass: self.rho * l0 * weight, position: p1 + chord * xi + n * w, xi, e, n, along: z * (-w / ln), slope, quadratic });
         }
     }
 }
@@ -280,19 +350,22 @@ impl NonlinearModel {
     }
 
     /// Adds the inertia, gravity and mass-proportional damping forces of every particle and
-    /// point mass to `force`, `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))`, and
-    /// `(mass_factor + alpha velocity_factor) sum m J^T J` to `tangent`. `frame` is the hub
+    /// point mass to `force`, `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))`, and, given a
+    /// `tangent`, `(mass_factor + alpha velocity_factor) sum m J^T J` to it. `frame` is the hub
     /// frame's `(hub position, hub velocity, omega)` for the alpha term.
     #[allow(clippy::too_many_arguments)]
-    fn inertia_forces(&self, k: &Kinematics, g: [f64; 2], frame: ([f64; 2], [f64; 2], f64), mass_factor: f64, velocity_factor: f64, force: &mut [f64], tangent: &mut BandMatrix) {
+    fn inertia_forces(&self, k: &Kinematics, g: [f64; 2], frame: ([f64; 2], [f64; 2], f64), mass_factor: f64, velocity_factor: f64, force: &mut [f64], mut tangent: Option<&mut BandMatrix>) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let g = Vector2::new(g[0], g[1]);
         let omega = frame.2;
+        let factor = mass_factor + alpha * velocity_factor;
         let mut particles = Vec::with_capacity(4);
         for e in 0..self.elements.len() {
-            let (fe, me) = self.element_inertia(e, k, g, frame, &mut particles);
+            let (fe, me) = self.element_inertia(e, k, g, frame, tangent.is_some(), &mut particles);
             scatter_vector(&self.structure, e, &fe, force);
-            scatter_matrix(&self.structure, e, &(me * (mass_factor + alpha * velocity_factor)), tangent);
+            if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me) {
+                scatter_matrix(&self.structure, e, &(me * factor), tangent);
+            }
         }
         for &(node, b, m, inertia) in &self.point_masses {
             let x0 = self.structure.nodes()[node];
@@ -305,16 +378,19 @@ impl NonlinearModel {
             force[b] += m * (acceleration.x - g.x + alpha * relative.x);
             force[b + 1] += m * (acceleration.y - g.y + alpha * relative.y);
             force[b + 2] += inertia * (turning + alpha * (k.v[b + 2] - omega));
-            let factor = mass_factor + alpha * velocity_factor;
-            tangent.add(b, b, m * factor);
-            tangent.add(b + 1, b + 1, m * factor);
-            tangent.add(b + 2, b + 2, inertia * factor);
+            if let Some(tangent) = tangent.as_deref_mut() {
+                tangent.add(b, b, m * factor);
+                tangent.add(b + 1, b + 1, m * factor);
+                tangent.add(b + 2, b + 2, inertia * factor);
+            }
         }
     }
 
     /// Element e's share of [`NonlinearModel::inertia_forces`]: the force
-    /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, and `sum m J^T J`.
-    fn element_inertia(&self, e: usize, k: &Kinematics, g: Vector2<f64>, frame: ([f64; 2], [f64; 2], f64), particles: &mut Vec<Particle>) -> (Vector6<f64>, Matrix6<f64>) {
+    /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, and, if `mass`,
+    /// `sum m J^T J`.
+    #[allow(clippy::too_many_arguments)]
+    fn element_inertia(&self, e: usize, k: &Kinematics, g: Vector2<f64>, frame: ([f64; 2], [f64; 2], f64), mass: bool, particles: &mut Vec<Particle>) -> (Vector6<f64>, Option<Matrix6<f64>>) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let el = &self.elements[e];
         let [na, nb] = self.structure.element_nodes(e);
@@ -324,15 +400,18 @@ impl NonlinearModel {
         for p in particles.iter() {
             let mut load = match k.field {
                 Some(field) => steady_acceleration(field, &p.position),
-                None => p.jacobian * a + p.quadratic,
+                None => p.map(&a) + p.quadratic,
             } - g;
             if alpha != 0.0 {
-                load += (p.jacobian * v - frame_velocity(frame, &p.position)) * alpha;
+                load += (p.map(&v) - frame_velocity(frame, &p.position)) * alpha;
             }
-            fe += p.jacobian.transpose() * load * p.mass;
-            me += p.jacobian.transpose() * p.jacobian * p.mass;
+            fe += p.pull_back(&load) * p.mass;
+            if mass {
+                let jacobian = p.jacobian();
+                me += jacobian.transpose() * jacobian * p.mass;
+            }
         }
-        (fe, me)
+        (fe, mass.then_some(me))
     }
 
     /// `[M, Q, N]` at every beam's root ([`crate::loads`]) for the free-DOF state `q`, `v`, `a`
@@ -356,7 +435,7 @@ impl NonlinearModel {
             let [na, nb] = self.structure.element_nodes(e);
             let (d, ve) = (self.element_dofs(e, q, &roots), self.element_dofs(e, v, &roots_v));
             let (internal, _, _) = self.elements[e].force_and_tangent(self.structure.nodes()[na], self.structure.nodes()[nb], &d, Some((beta, &ve)));
-            let (inertia, _) = self.element_inertia(e, &state, g, (frame.hub_position(t), frame.hub_velocity(t), omega), &mut particles);
+            let (inertia, _) = self.element_inertia(e, &state, g, (frame.hub_position(t), frame.hub_velocity(t), omega), false, &mut particles);
             let r = internal + inertia;
             let hub = [ch * r[0] + sh * r[1], -sh * r[0] + ch * r[1], r[2]];
             out[crate::loads::PER_BEAM * k..crate::loads::PER_BEAM * (k + 1)].copy_from_slice(&crate::loads::from_support_force(hub, self.elements[e].angle));
@@ -402,22 +481,32 @@ impl NonlinearModel {
     }
 
     /// Internal forces (with the damping forces at velocity `v`, clamped nodes at `roots_v`,
-    /// when the model is damped) into `force`, and `K_T + velocity_factor C_T` into `tangent`
-    /// (free DOFs). The alpha part of the damping is added by the caller, which knows the frame.
-    fn internal(&self, q: &[f64], roots: &[[f64; 3]], rates: Option<(&[f64], &[[f64; 3]], f64)>, force: &mut [f64], tangent: &mut BandMatrix) {
+    /// when the model is damped) into `force`, and, given a `tangent`, `K_T + velocity_factor C_T`
+    /// into it (free DOFs). The alpha part of the damping is added by the caller, which knows the
+    /// frame.
+    fn internal(&self, q: &[f64], roots: &[[f64; 3]], rates: Option<(&[f64], &[[f64; 3]], f64)>, force: &mut [f64], mut tangent: Option<&mut BandMatrix>) {
         force.fill(0.0);
-        tangent.assign_scaled(0.0, &self.pattern);
+        if let Some(t) = tangent.as_deref_mut() {
+            t.assign_scaled(0.0, &self.pattern);
+        }
         let beta = self.damping.map_or(0.0, |d| d.beta);
         for (e, el) in self.elements.iter().enumerate() {
             let [na, nb] = self.structure.element_nodes(e);
             let d = self.element_dofs(e, q, roots);
             let ve = rates.filter(|_| beta != 0.0).map(|(v, roots_v, _)| self.element_dofs(e, v, roots_v));
-            let (f, mut k, c) = el.force_and_tangent(self.structure.nodes()[na], self.structure.nodes()[nb], &d, ve.as_ref().map(|v| (beta, v)));
-            if let (Some((_, _, factor)), Some(_)) = (rates, ve) {
-                k += c * factor;
+            let damping = ve.as_ref().map(|v| (beta, v));
+            let (x1, x2) = (self.structure.nodes()[na], self.structure.nodes()[nb]);
+            match tangent.as_deref_mut() {
+                Some(tangent) => {
+                    let (f, mut k, c) = el.force_and_tangent(x1, x2, &d, damping);
+                    if let (Some((_, _, factor)), Some(_)) = (rates, ve) {
+                        k += c * factor;
+                    }
+                    scatter_vector(&self.structure, e, &f, force);
+                    scatter_matrix(&self.structure, e, &k, tangent);
+                }
+                None => scatter_vector(&self.structure, e, &el.force(&el.deform(x1, x2, &d), damping), force),
             }
-            scatter_vector(&self.structure, e, &f, force);
-            scatter_matrix(&self.structure, e, &k, tangent);
         }
     }
 
@@ -447,6 +536,23 @@ impl NonlinearModel {
         let x0 = self.structure.nodes()[node];
         let x = [x0[0] + q[base] - to_hub.hub[0], x0[1] + q[base + 1] - to_hub.hub[1]];
         [to_hub.cos * x[0] + to_hub.sin * x[1] - x0[0], -to_hub.sin * x[0] + to_hub.cos * x[1] - x0[1]]
+    }
+}
+
+/// Each node's turn `(sin, cos)` of the change of its rotation from the free-DOF vector `from` to
+/// `to` (rad).
+fn node_turns(from: &[f64], to: &[f64], out: &mut [(f64, f64)]) {
+    for ((turn, a), b) in out.iter_mut().zip(from.chunks_exact(NODE_DOFS)).zip(to.chunks_exact(NODE_DOFS)) {
+        *turn = (b[2] - a[2]).sin_cos();
+    }
+}
+
+/// Turns the translation `(u_x, u_y)` of each node of the free-DOF vector `x` by its turn in
+/// `turns` ([`node_turns`]), or back by it (`back`: R^T).
+fn turn_translations(x: &mut [f64], turns: &[(f64, f64)], back: bool) {
+    for (node, &(s, c)) in x.chunks_exact_mut(NODE_DOFS).zip(turns) {
+        let s = if back { -s } else { s };
+        (node[0], node[1]) = (c * node[0] - s * node[1], s * node[0] + c * node[1]);
     }
 }
 
@@ -631,10 +737,10 @@ where
 
     // The consistent initial acceleration: M(q0) a0 = -(f_int + f_d + f_inertia(a = 0) - f_g).
     {
-        model.internal(&q, &roots_previous, Some((&v, &roots_v_previous, 0.0)), &mut force, &mut tangent);
+        model.internal(&q, &roots_previous, Some((&v, &roots_v_previous, 0.0)), &mut force, Some(&mut tangent));
         let mut mass = model.zeros();
         let at_rest = Kinematics { q: &q, v: &v, a: &a, roots: &roots_previous, roots_v: &roots_v_previous, roots_a: &roots_a_previous, field: None };
-        model.inertia_forces(&at_rest, g, ([0.0, 0.0], hub_v0, omega0), 1.0, 0.0, &mut force, &mut mass);
+        model.inertia_forces(&at_rest, g, ([0.0, 0.0], hub_v0, omega0), 1.0, 0.0, &mut force, Some(&mut mass));
         for i in 0..n {
             if mass.get(i, i) == 0.0 {
                 // A massless rotation (linear inertia, no point mass): quasi-static, no acceleration.
@@ -655,6 +761,14 @@ where
     }
     let c_mass = 1.0 / (beta * dt * dt);
     let velocity_factor = gamma / (beta * dt);
+    // Modified Newton: the factorised tangent is kept from iteration to iteration and from step to
+    // step while it converges (the LU holds the mass matrix now). The structure turns with the hub
+    // and its elements turn with their nodes; an objective tangent turns with them,
+    // K ~ R K_0 R^T (R turning each node's translation by the change of its rotation since the
+    // tangent was formed), so the held one is solved as `R K_0^-1 R^T`.
+    let mut stale = true;
+    let mut held_at = vec![0.0; n];
+    let mut turns = vec![(0.0, 1.0); n / NODE_DOFS];
     let damped = model.damping.is_some();
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
@@ -669,14 +783,18 @@ where
         for i in 0..n {
             q_star[i] = q[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i];
         }
-        // Start from a_{n+1} = a_n: q_{n+1} = q* + beta dt^2 a_n.
+        // Start from a_{n+1} = a_n: q_{n+1} = q* + beta dt^2 a_n. (Extrapolating from a_{n-1} as
+        // well takes fewer iterations, but a stiff mode's step-to-step jitter in a then throws
+        // Newton's start far off: the right angle with one element in beam 2 failed so.)
         q_previous.copy_from_slice(&q);
         for i in 0..n {
             q[i] = q_star[i] + beta * dt * dt * a[i];
         }
         let mut iterations = 0;
+        let mut last_correction = f64::INFINITY;
         loop {
             iterations += 1;
+            stats.newton_iterations += 1;
             // a_{n+1} = (q - q*) / (beta dt^2), v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}),
             // and their blends: q, v at n+1-alpha_f, a at n+1-alpha_m.
             for i in 0..n {
@@ -687,20 +805,29 @@ where
                 a_alpha[i] = (1.0 - alpha_m) * a_new[i] + alpha_m * a[i];
             }
             // R = f_inertia(q, v, a) + f_int(q) + f_d(q, v) - f_g, all at the blends;
-            // dR/dq = (1 - alpha_f) (K_T + gamma / (beta dt) C_T) + (1 - alpha_m) M(q) / (beta dt^2).
+            // dR/dq = (1 - alpha_f) (K_T + gamma / (beta dt) C_T) + (1 - alpha_m) M(q) / (beta dt^2),
+            // formed only when the held one is stale.
             let rates = damped.then_some((&v_alpha[..], &roots_v[..], velocity_factor));
-            model.internal(&q_alpha, &roots, rates, &mut force, &mut tangent);
-            if alpha_f != 0.0 {
+            let refresh = stale;
+            model.internal(&q_alpha, &roots, rates, &mut force, refresh.then_some(&mut tangent));
+            if refresh && alpha_f != 0.0 {
                 tangent.scale(1.0 - alpha_f);
             }
             let state = Kinematics { q: &q_alpha, v: &v_alpha, a: &a_alpha, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: None };
-            model.inertia_forces(&state, g, hub_frame, (1.0 - alpha_m) * c_mass, (1.0 - alpha_f) * velocity_factor, &mut force, &mut tangent);
-            if lu.factor(&tangent).is_err() {
-                return (stats, Some(Failure::Singular { t }));
+            model.inertia_forces(&state, g, hub_frame, (1.0 - alpha_m) * c_mass, (1.0 - alpha_f) * velocity_factor, &mut force, refresh.then_some(&mut tangent));
+            if refresh {
+                if lu.factor(&tangent).is_err() {
+                    return (stats, Some(Failure::Singular { t }));
+                }
+                stats.factorisations += 1;
+                stale = false;
+                held_at.copy_from_slice(&q_alpha);
             }
-            stats.factorisations += 1;
             force.iter_mut().for_each(|r| *r = -*r);
+            node_turns(&held_at, &q_alpha, &mut turns);
+            turn_translations(&mut force, &turns, true);
             lu.solve_in_place(&mut force);
+            turn_translations(&mut force, &turns, false);
             let correction = force
                 .chunks_exact(NODE_DOFS)
                 .map(|d| (d[0].abs().max(d[1].abs()) / model.scale).max(d[2].abs()))
@@ -715,6 +842,11 @@ where
             if iterations >= NEWTON_MAX_ITERATIONS {
                 return (stats, Some(Failure::NotConverged { t, correction }));
             }
+            // A held tangent that no longer shrinks the correction fast enough is refactored.
+            if correction > HELD_TANGENT_CONTRACTION * last_correction {
+                stale = true;
+            }
+            last_correction = correction;
         }
         for i in 0..n {
             let a_next = (q[i] - q_star[i]) * c_mass;
@@ -759,10 +891,10 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
             let load = k as f64 / increments as f64;
             let (w2, wd, ah) = (load * omega * omega, load * omega_dot, [load * a_hub[0], load * a_hub[1]]);
             for _ in 0..50 {
-                model.internal(&q, roots, None, &mut force, &mut tangent);
+                model.internal(&q, roots, None, &mut force, Some(&mut tangent));
                 let at_rest = Kinematics { q: &q, v: &zero, a: &zero, roots, roots_v, roots_a, field: Some((ah, wd, w2)) };
                 let mut mass = model.zeros();
-                model.inertia_forces(&at_rest, [load * g[0], load * g[1]], ([0.0, 0.0], [0.0, 0.0], 0.0), 1.0, 0.0, &mut force, &mut mass);
+                model.inertia_forces(&at_rest, [load * g[0], load * g[1]], ([0.0, 0.0], [0.0, 0.0], 0.0), 1.0, 0.0, &mut force, Some(&mut mass));
                 tangent.axpy(-w2, &mass);
                 if lu.factor(&tangent).is_err() {
                     return Err(Failure::Singular { t: 0.0 });
@@ -800,7 +932,7 @@ pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> O
     for k in 1..=steps {
         let load = moment * k as f64 / steps as f64;
         for _ in 0..50 {
-            model.internal(&q, &roots, None, &mut force, &mut tangent);
+            model.internal(&q, &roots, None, &mut force, Some(&mut tangent));
             force[n - 1] -= load;
             lu.factor(&tangent).ok()?;
             force.iter_mut().for_each(|r| *r = -*r);
@@ -816,6 +948,8 @@ pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> O
 
 #[cfg(test)]
 mod tests {
+    use std::f64::consts::PI;
+
     use super::*;
 
     #[test]
@@ -865,6 +999,48 @@ mod tests {
             let (xm, ym) = (5.0 + q[mid], q[mid + 1]);
             assert!(xm.abs() < 1e-9 && (ym - diameter).abs() < 1e-9, "{elements} elements: middle at ({xm}, {ym})");
         }
+    }
+
+    /// Turning leaves rotations alone and turns each node's translation.
+    #[test]
+    fn translations_turn_node_by_node() {
+        let mut x = [1.0, 0.0, 0.3, 0.0, 2.0, -0.1];
+        let (from, to) = ([0.0, 0.0, 0.2, 0.0, 0.0, 1.0], [5.0, 5.0, 0.2 + PI / 2.0, 5.0, 5.0, 1.0 - PI]);
+        let mut turns = [(0.0, 0.0); 2];
+        node_turns(&from, &to, &mut turns);
+        turn_translations(&mut x, &turns, false);
+        let expected = [0.0, 1.0, 0.3, 0.0, -2.0, -0.1];
+        assert!(x.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15), "{x:?}");
+        turn_translations(&mut x, &turns, true);
+        let start = [1.0, 0.0, 0.3, 0.0, 2.0, -0.1];
+        assert!(x.iter().zip(start).all(|(a, b)| (a - b).abs() < 1e-15), "{x:?}");
+    }
+
+    /// On a fast spin-up the structure turns by tens of radians and swings about the hub's angle;
+    /// the held tangent, turned with its nodes, is refactored in a small fraction of the steps
+    /// (unturned, the axial stiffness it holds goes stale within a few steps: 26 000
+    /// factorisations in 30 000 steps on the paper's spin-up; turned by the hub angle only, 4 400
+    /// in these 5 000) and modified Newton takes few iterations a step.
+    #[test]
+    fn the_held_tangent_turns_with_the_hub() {
+        use crate::element::Material;
+        use crate::motion::Spin;
+        use crate::structure::Beam;
+        let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 5, material: Material::PAPER }]);
+        let model = NonlinearModel::new(&s);
+        let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 2.0 }, None);
+        let grid = TimeGrid { dt: 1e-3, steps: 5000, sample_every: 10 };
+        let mut tip = 0.0_f64;
+        let (stats, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
+            let n = model.dofs();
+            tip = tip.max(sample.q[n - 3].hypot(sample.q[n - 2]));
+            std::ops::ControlFlow::Continue(())
+        });
+        assert!(failure.is_none(), "{failure:?}");
+        assert_eq!(stats.steps, 5000);
+        assert!(motion.spin.angle(5.0) > 20.0 && tip > 19.9, "the beam turned by {} rad, its tip moved up to {tip} m", motion.spin.angle(5.0));
+        assert!(stats.factorisations < stats.steps / 20, "{} factorisations in {} steps", stats.factorisations, stats.steps);
+        assert!(stats.newton_iterations < 4 * stats.steps, "{} iterations in {} steps", stats.newton_iterations, stats.steps);
     }
 
     #[test]

@@ -224,6 +224,7 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
         }
         if response.model == ModelKind::Nonlinear {
             entry["rho_infinity"] = json!(scenario.simulation.rho_infinity);
+            entry["newton_iterations"] = json!(response.stats.newton_iterations);
         }
         if response.model == ModelKind::Reduced {
             if let Some(r) = &result.reduced {

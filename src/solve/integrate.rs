@@ -70,6 +70,9 @@ pub struct IntegrationStats {
     pub steps: usize,
     /// Factorisations of the effective matrix.
     pub factorisations: usize,
+    /// Newton iterations, each an evaluation of the residual (the nonlinear model; 0 for the
+    /// linear time loop, which solves each step once).
+    pub newton_iterations: usize,
 }
 
 /// Integrates from rest (q = q' = 0 at t = 0), calling `observe` at every sample; the observer
