@@ -1,7 +1,7 @@
 //! A geometrically nonlinear reference model of the same scene: corotational Euler-Bernoulli
 //! frame elements in the inertial frame, the root node driven by the prescribed hub motion, and
 //! Newmark's average-acceleration scheme (or generalized-alpha) with modified Newton iterations
-//! at every step, on a factorised tangent held while it converges and turned with the hub.
+//! at every step, on a factorised tangent held while it converges and turned with the nodes.
 //!
 //! Element (Crisfield; Battini's 2D corotational beam): with the current chord length `l_n` and
 //! angle `beta`, the rigid rotation is `alpha = beta - beta_0`, and the local deformations are the
