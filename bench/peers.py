@@ -153,7 +153,8 @@ def theta(t):
 
 def exudyn_solve(mbs, sensor, dt):
     """Assembles and integrates an Exudyn system as both Exudyn peers are run (generalized-alpha
-    without numerical damping, modified Newton to a relative 1e-6, the sparse solver) and returns
+    without numerical damping, modified Newton to a relative 1e-6 or an absolute 1e-6 N, the
+    sparse solver) and returns
     the sensed inertial position of the end of beam 1 turned into the hub frame's lateral
     component, one value per 0.01 s."""
     import exudyn as exu
@@ -164,6 +165,11 @@ def exudyn_solve(mbs, sensor, dt):
     ss.timeIntegration.endTime = T_END
     ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
     ss.timeIntegration.newton.relativeTolerance = 1e-6
+    # Exudyn's default absolute tolerance (1e-10, on the residual's root mean square) cannot be
+    # met from rest, where the residual is tiny: with it the cable's Newton failed in 1400 steps
+    # of the first 0.2 s and the step adapted down to 8e-6 s (49 000 steps, 3.7 times the time,
+    # 0.038 % against 0.017 % here); the geometrically exact beam's time and error barely change.
+    ss.timeIntegration.newton.absoluteTolerance = 1e-6
     ss.timeIntegration.newton.useModifiedNewton = True
     ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     ss.timeIntegration.verboseMode = 0
@@ -271,7 +277,10 @@ def exudyn_cable(beams, dt):
 
 
 def ratio(x):
-    """A time ratio as BENCHMARKS.md writes it: 1/N (N a whole number) below 0.2, else two decimals."""
+    """A time ratio as BENCHMARKS.md writes it: 1/N (N a whole number) below 0.2, else two
+    decimals; "not run" where the peer does not model the scene."""
+    if math.isnan(x):
+        return "not run"
     return f"1/{1 / x:.0f}" if x < 0.2 else f"{x:.2f}"
 
 
@@ -283,9 +292,9 @@ HEADLINE = [
     ("flexbeam reduced / NumPy loop on the same equations", "flexbeam reduced, 3 modes + corrections, dt 1e-2", "NumPy"),
     ("flexbeam nonlinear (5 el, more accurate) / Exudyn (16 el)", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn"),
     ("flexbeam nonlinear (20 el) / Exudyn (16 el)", "flexbeam nonlinear, 20 el, dt 1e-3", "Exudyn"),
-    ("flexbeam nonlinear (5 el) / Exudyn ANCF cable (8 el)", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn ANCF"),
+    ("flexbeam nonlinear (5 el) / Exudyn ANCF cable (8 el), both dt 1e-3", "flexbeam nonlinear, 5 el, dt 1e-3", "Exudyn ANCF cable 2D, 8 el, dt 1e-3"),
     ("flexbeam nonlinear (5 el, dt 2.5e-3, more accurate) / Exudyn (16 el)", "flexbeam nonlinear, 5 el, dt 2.5e-3", "Exudyn"),
-    ("flexbeam nonlinear (5 el, dt 2.5e-3, more accurate) / Exudyn ANCF cable (8 el)", "flexbeam nonlinear, 5 el, dt 2.5e-3", "Exudyn ANCF"),
+    ("flexbeam nonlinear (5 el) / Exudyn ANCF cable (8 el), both dt 2.5e-3", "flexbeam nonlinear, 5 el, dt 2.5e-3", "Exudyn ANCF cable 2D, 8 el, dt 2.5e-3"),
 ]
 
 
@@ -308,6 +317,7 @@ def main():
             ("flexbeam nonlinear, 20 el, dt 1e-3", lambda: flexbeam(mesh(scene, 20), 1e-3, "nonlinear")),
             ("NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3", lambda: numpy_newmark(mesh(scene, 20), 1e-3)),
             ("Exudyn ANCF cable 2D, 8 el, dt 1e-3", lambda: exudyn_cable(mesh(scene, 8), 1e-3)),
+            ("Exudyn ANCF cable 2D, 8 el, dt 2.5e-3", lambda: exudyn_cable(mesh(scene, 8), 2.5e-3)),
             ("Exudyn geometrically exact 2D beam, 16 el, dt 1e-3", lambda: exudyn_beam(mesh(scene, 16), 1e-3)),
         ]:
             try:
@@ -317,14 +327,19 @@ def main():
                 rows.append((label, float("nan"), float("nan")))
                 print(f"{label}: {e}", file=sys.stderr)
             print(f"{scene}, {label}: {rows[-1][1]:.3f} s, error {100 * rows[-1][2]:.3f} %", file=sys.stderr)
-        # Ratios flexbeam / peer: the last three rows are the peers. (Elements per 10 m.)
-        numpy_t, cable_t, exudyn_t = rows[-3][1], rows[-2][1], rows[-1][1]
+        # Ratios flexbeam / peer. (Elements per 10 m.)
+        by_label = {label: t for label, t, _ in rows}
+        numpy_t = by_label["NumPy/SciPy Newmark loop, same linear equations, 20 el, dt 1e-3"]
+        exudyn_t = by_label["Exudyn geometrically exact 2D beam, 16 el, dt 1e-3"]
         print(f"\n**{scene}**\n")
         print("| model | wall-clock (s) | max error / peak | time / NumPy loop | time / Exudyn |")
         print("| --- | --- | --- | --- | --- |")
         for label, t, e in rows:
-            print(f"| {label} | {t:.3f} | {100 * e:.3f} % | {t / numpy_t:.2g} | {t / exudyn_t:.2g} |")
-        times[scene] = {label: t for label, t, _ in rows} | {"NumPy": numpy_t, "Exudyn": exudyn_t, "Exudyn ANCF": cable_t}
+            if math.isnan(t):
+                print(f"| {label} | not run | | | |")
+            else:
+                print(f"| {label} | {t:.3f} | {100 * e:.3f} % | {t / numpy_t:.2g} | {t / exudyn_t:.2g} |")
+        times[scene] = by_label | {"NumPy": numpy_t, "Exudyn": exudyn_t}
     print("\nHeadline ratios (flexbeam / peer, computed from the rows above):\n")
     print("| | " + " | ".join(SCENES) + " |")
     print("| --- |" + " --- |" * len(SCENES))
