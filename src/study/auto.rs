@@ -17,10 +17,11 @@
 //! error against the truth is its discretisation estimate plus that difference.
 //!
 //! Where that exceeds the tolerance (or the linear models diverge), the nonlinear model is
-//! planned the same way, each of its two error sources held below half the tolerance: dt by a
-//! half-step check (4/3 of the difference), the mesh by a half-size check at that step (16/15 of
-//! the difference: the element converges as h^4); the trapezoidal rule first, generalized-alpha
-//! with `rho_infinity = 0.8` where it fails. With `max_time_s`, a refinement whose run is
+//! planned the same way, each of its two error sources held below half the tolerance: the mesh
+//! by a half-size check at the coarsest step (16/15 of the difference: the element converges as
+//! h^4), then dt on that mesh by a half-step check (4/3 of the difference) or the Richardson
+//! estimate of the finer step's error; the trapezoidal rule first, generalized-alpha with
+//! `rho_infinity = 0.8` where it fails. With `max_time_s`, a refinement whose run is
 //! predicted (from the run before it, each halving doubling the cost) to take longer is not
 //! tried, and the plan runs the best it found and says the tolerance is not met.
 
@@ -352,17 +353,26 @@ fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], me
     Ok(LinearPlan { scenario: s, kind, estimate, divergence: divergence_found, dt_within_budget: dt_estimate <= budget })
 }
 
-/// The nonlinear model against the full linear one on the mesh of `s`, at its step or 2e-3 s
-/// if finer, with generalized-alpha (rho_infinity 0.8, or the file's), halving the step up to
-/// three times where it fails. Returns the difference (None when the nonlinear model ran
-/// at no step tried) and the linear run's divergence, if any.
-fn linearisation(s: &Scenario, request: &AutoRequest) -> Result<(Option<f64>, Option<String>), SimulationError> {
+/// The largest step of the linearisation check, s.
+const LINEARISATION_DT: f64 = 2e-3;
+
+/// The nonlinear model against the full linear one on the mesh of `s`, at `max_dt` or
+/// `LINEARISATION_DT` if finer, with generalized-alpha (rho_infinity 0.8, or the file's), halving
+/// the step up to three times where it fails. Returns the difference (None when the nonlinear
+/// model ran at no step tried) and the linear run's divergence, if any. It depends on `s`'s mesh
+/// only, not on its model, basis or step.
+///
+/// (On twice the element size the check would cost half as much, and the difference of the two
+/// models hardly moves on the paper's spin-ups: 2.926e-4 of the peak on 8 elements against
+/// 2.924e-4 on 16 for the 10 m beam. Near buckling it does: 8.8e-4 against 5.3e-4 under a hub
+/// acceleration at 88 % of the critical one, `scenarios/hard/buckling_80.toml`.)
+fn linearisation(s: &Scenario, request: &AutoRequest, max_dt: f64) -> Result<(Option<f64>, Option<String>), SimulationError> {
     // Generalized-alpha rather than the trapezoidal rule, which fails late (after most of the
     // run's cost) on stiff short beams: at these steps its damping of the low modes is far below
     // the tolerances (on the right-angle case rho_infinity 0.8, 0.9 and 0.95 agree to 3e-6 of the peak).
     let rho = if request.rho_given { s.simulation.rho_infinity } else { Some(0.8) };
     for k in 0..4 {
-        let step = s.simulation.dt.min(2e-3) / f64::powi(2.0, k);
+        let step = max_dt.min(LINEARISATION_DT) / f64::powi(2.0, k);
         let Ok(candidate) = s.with_dt(step, "simulation.dt") else { continue };
         let (nonlinear, _) = nonlinear_run(&candidate.with_rho_infinity(rho))?;
         if nonlinear.status == Status::Ok {
@@ -373,71 +383,69 @@ fn linearisation(s: &Scenario, request: &AutoRequest) -> Result<(Option<f64>, Op
     Ok((None, None))
 }
 
-/// The nonlinear model's step and mesh, from the mesh of `mesh` and the step `dt0` on.
-fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: f64, dt0: f64, budget: f64, choices: &mut Vec<Choice>) -> Result<NonlinearPlan, SimulationError> {
-    let base = mesh.with_models(&[ModelKind::Nonlinear]);
-    let ladder: Vec<f64> = dt_ladder(&base).into_iter().filter(|dt| *dt <= dt0 * (1.0 + 1e-12)).collect();
-    let too_slow = |predicted: f64| request.max_time_s.is_some_and(|limit| predicted > limit);
-    let mut rho = if request.rho_given { base.simulation.rho_infinity } else { None };
-    let mut stopped = None;
-    let mut scheme_reason = if request.rho_given { "given in the file".to_owned() } else { "the trapezoidal rule runs".to_owned() };
-    // A run at a step, switching to generalized-alpha the first time the trapezoidal rule fails.
-    let run_at = |s: &Scenario, rho: &mut Option<f64>, reason: &mut String| -> Result<(Response, f64), SimulationError> {
-        let (r, t) = nonlinear_run(&s.with_rho_infinity(*rho))?;
-        if r.status != Status::Ok && rho.is_none() && !request.rho_given {
-            *rho = Some(0.8);
+/// The error at the finer of two steps `dt` and `dt / 2` whose responses differ by `d`, given
+/// the difference `d_coarser` of the pair one halving coarser: d / (2^p - 1), p the observed
+/// order log2(d_coarser / d), never credited above 2 (the scheme's order). None when the
+/// differences do not fall at least as fast as first order (no asymptotic range to trust).
+/// Returns the estimate and the order credited.
+fn richardson_fine(d: f64, d_coarser: f64) -> Option<(f64, f64)> {
+    if !(d.is_finite() && d_coarser.is_finite()) || d > 0.5 * d_coarser {
+        return None;
+    }
+    let p = if d > 0.0 { (d_coarser / d).log2().min(2.0) } else { 2.0 };
+    Some((d / (f64::powf(2.0, p) - 1.0), p))
+}
+
+/// The nonlinear model's runs while planning, with the time-integration scheme they share: the
+/// trapezoidal rule until it first fails, generalized-alpha (rho_infinity 0.8) from then on.
+struct NonlinearRuns<'a> {
+    request: &'a AutoRequest,
+    rho: Option<f64>,
+    /// Why the scheme is what it is.
+    scheme_reason: String,
+}
+
+impl NonlinearRuns<'_> {
+    /// The nonlinear model on `s` (its response and wall time, s), switching to generalized-alpha
+    /// and running again the first time the trapezoidal rule fails.
+    fn run(&mut self, s: &Scenario) -> Result<(Response, f64), SimulationError> {
+        let (r, t) = nonlinear_run(&s.with_rho_infinity(self.rho))?;
+        if r.status != Status::Ok && self.rho.is_none() && !self.request.rho_given {
+            self.rho = Some(0.8);
             let at = match r.status {
                 Status::Diverged { t, .. } => format!(" at t = {t:.2} s"),
                 Status::Ok => String::new(),
             };
-            *reason = format!("the trapezoidal rule fails at dt {:e}{at}: generalized-alpha, which damps the modes the step cannot resolve", s.simulation.dt);
-            return nonlinear_run(&s.with_rho_infinity(*rho));
+            self.scheme_reason = format!("the trapezoidal rule fails at dt {:e}{at}: generalized-alpha, which damps the modes the step cannot resolve", s.simulation.dt);
+            return nonlinear_run(&s.with_rho_infinity(self.rho));
         }
         Ok((r, t))
+    }
+}
+
+/// The nonlinear model's mesh and step, from the mesh of `mesh` and the step `dt0` on.
+///
+/// The mesh first, at `dt0`: its half-size difference hardly depends on the step (on the 10 m +
+/// 2 m right angle 6.34e-5 of the peak at dt 1e-2 and 6.51e-5 at 1.25e-3; on the zig-zag 1.010e-4
+/// and 1.008e-4 at 1e-2 and 2.5e-3), and runs at the coarsest step are the cheapest. Then the
+/// step, on that mesh: halved until the half-step check meets the budget, or until the Richardson
+/// estimate of the finer step's error (from the last two differences, `richardson_fine`) does,
+/// which saves the run at the finest step.
+fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: f64, dt0: f64, budget: f64, choices: &mut Vec<Choice>) -> Result<NonlinearPlan, SimulationError> {
+    let base = mesh.with_models(&[ModelKind::Nonlinear]);
+    let ladder: Vec<f64> = dt_ladder(&base).into_iter().filter(|dt| *dt <= dt0 * (1.0 + 1e-12)).collect();
+    let too_slow = |predicted: f64| request.max_time_s.is_some_and(|limit| predicted > limit);
+    let mut runs = NonlinearRuns {
+        request,
+        rho: if request.rho_given { base.simulation.rho_infinity } else { None },
+        scheme_reason: if request.rho_given { "given in the file".to_owned() } else { "the trapezoidal rule runs".to_owned() },
     };
-    // Step: halve until the half-step check is within the budget.
-    let mut k = 0;
+    let mut stopped = None;
     let first = ladder.first().copied().unwrap_or(base.simulation.dt);
     let mut s = base.with_dt(first, "simulation.dt").unwrap_or_else(|_| base.clone());
-    let (mut coarse, mut coarse_s) = run_at(&s, &mut rho, &mut scheme_reason)?;
-    let mut dt_estimate = f64::INFINITY;
-    let mut stalled = 0;
-    if request.dt_given {
-        // Kept, and checked against half of it.
-        if let Ok(half) = s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
-            let (fine, _) = run_at(&half, &mut rho, &mut scheme_reason)?;
-            dt_estimate = response_difference(&coarse, &fine) * 4.0 / 3.0;
-        }
-    }
-    while let (false, Some(&half_dt)) = (request.dt_given, ladder.get(k + 1)) {
-        // The first check always runs: the plan needs an estimate.
-        if k > 0 && too_slow(2.0 * coarse_s) {
-            stopped = Some(format!("a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s", 2.0 * coarse_s));
-            break;
-        }
-        let half = s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
-        let (fine, fine_s) = run_at(&half, &mut rho, &mut scheme_reason)?;
-        let previous = dt_estimate;
-        dt_estimate = response_difference(&coarse, &fine) * 4.0 / 3.0;
-        if dt_estimate < budget {
-            break;
-        }
-        // Second order: each halving should divide the difference by about 4. Where two halvings
-        // running do not halve it, the response does not converge in dt (a chaotic or failing
-        // run): finer steps would cost more and say nothing more.
-        stalled = if dt_estimate.is_finite() && dt_estimate < 0.5 * previous { 0 } else { stalled + 1 };
-        // Keep the finer step; its error is about a quarter of the coarse one's.
-        (s, coarse, coarse_s, k) = (half, fine, fine_s, k + 1);
-        dt_estimate /= 4.0;
-        if stalled >= 2 {
-            stopped = Some(format!("the half-step differences stopped falling with dt (down to dt {:e}): the nonlinear response does not converge in dt", s.simulation.dt));
-            break;
-        }
-        if ladder.get(k + 1).is_none() {
-            stopped.get_or_insert_with(|| "no finer step on the ladder of sample_dt halvings".to_owned());
-        }
-    }
-    // Mesh: halve the element size at that step until the half-size check is within the budget.
+    let (mut coarse, mut coarse_s) = runs.run(&s)?;
+
+    // Mesh: halve the element size at the first step until the half-size check is within the budget.
     let mut h = element_size(&s);
     let mut mesh_estimate = f64::INFINITY;
     let mut mesh_reason = None;
@@ -455,7 +463,12 @@ fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: 
             }
             break;
         }
-        let (fine, fine_s) = run_at(&finer, &mut rho, &mut scheme_reason)?;
+        let scheme = runs.rho;
+        let (fine, fine_s) = runs.run(&finer)?;
+        if runs.rho != scheme {
+            // The finer mesh made the trapezoidal rule fail: the coarse one again, with the same scheme.
+            (coarse, coarse_s) = runs.run(&s)?;
+        }
         let previous = mesh_estimate;
         mesh_estimate = response_difference(&coarse, &fine) * 16.0 / 15.0;
         if mesh_estimate < budget || finer.layout.beams.iter().any(|b| b.elements > 400) {
@@ -470,26 +483,82 @@ fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: 
             break;
         }
     }
-    let s = s.with_rho_infinity(rho);
+    let mesh_dt = s.simulation.dt;
+
+    // Step: halve until the half-step check, or the Richardson estimate at the finer step, is
+    // within the budget.
+    let mut k = 0;
+    let mut dt_estimate = f64::INFINITY;
+    let mut dt_reason = "half-step check (4/3 of the difference)".to_owned();
+    let mut stalled = 0;
+    if request.dt_given {
+        // Kept, and checked against half of it.
+        if let Ok(half) = s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
+            let (fine, _) = runs.run(&half)?;
+            dt_estimate = response_difference(&coarse, &fine) * 4.0 / 3.0;
+        }
+    }
+    let mut difference = f64::INFINITY;
+    while let (false, Some(&half_dt)) = (request.dt_given, ladder.get(k + 1)) {
+        // The first check always runs: the plan needs an estimate.
+        if k > 0 && too_slow(2.0 * coarse_s) {
+            stopped = Some(format!("a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s", 2.0 * coarse_s));
+            break;
+        }
+        let half = s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
+        let (fine, fine_s) = runs.run(&half)?;
+        let previous = dt_estimate;
+        let coarser_difference = difference;
+        difference = response_difference(&coarse, &fine);
+        dt_estimate = difference * 4.0 / 3.0;
+        if dt_estimate < budget {
+            break;
+        }
+        // Second order: each halving should divide the difference by about 4. Where two halvings
+        // running do not halve it, the response does not converge in dt (a chaotic or failing
+        // run): finer steps would cost more and say nothing more.
+        stalled = if dt_estimate.is_finite() && dt_estimate < 0.5 * previous { 0 } else { stalled + 1 };
+        // Keep the finer step; its error is about a quarter of the coarse one's.
+        (s, coarse, coarse_s, k) = (half, fine, fine_s, k + 1);
+        dt_estimate /= 4.0;
+        if let Some((e, p)) = richardson_fine(difference, coarser_difference).filter(|(e, _)| *e < budget) {
+            dt_estimate = e;
+            let dt = s.simulation.dt;
+            dt_reason = format!("Richardson estimate from the runs at dt {:e}, {:e} and {dt:e} (order {p:.1})", 4.0 * dt, 2.0 * dt);
+            break;
+        }
+        if stalled >= 2 {
+            stopped = Some(format!("the half-step differences stopped falling with dt (down to dt {:e}): the nonlinear response does not converge in dt", s.simulation.dt));
+            break;
+        }
+        if ladder.get(k + 1).is_none() {
+            stopped.get_or_insert_with(|| "no finer step on the ladder of sample_dt halvings".to_owned());
+        }
+    }
+    let s = s.with_rho_infinity(runs.rho);
     let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
     choices.push(Choice {
         what: "nonlinear elements".into(),
         value: elements.join(", "),
         reason: mesh_reason.unwrap_or_else(|| {
-            format!("element size {:.3} m: halving it changes the nonlinear response by (16/15 of it) {}", element_size(&s), against_budget(mesh_estimate, budget).trim_start_matches("estimated "))
+            format!(
+                "element size {:.3} m: halving it changes the nonlinear response at dt {mesh_dt:e} by (16/15 of it) {}",
+                element_size(&s),
+                against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
+            )
         }),
         estimate: Some(mesh_estimate),
     });
     choices.push(Choice {
         what: "nonlinear dt".into(),
         value: format!("{:e}", s.simulation.dt),
-        reason: format!("half-step check (4/3 of the difference): {}", against_budget(dt_estimate, budget)),
+        reason: format!("{dt_reason}: {}", against_budget(dt_estimate, budget)),
         estimate: Some(dt_estimate),
     });
     choices.push(Choice {
         what: "rho_infinity".into(),
-        value: rho.map_or("none (trapezoidal)".to_owned(), |r| r.to_string()),
-        reason: scheme_reason,
+        value: runs.rho.map_or("none (trapezoidal)".to_owned(), |r| r.to_string()),
+        reason: runs.scheme_reason,
         estimate: None,
     });
     Ok(NonlinearPlan { scenario: s, dt_estimate, mesh_estimate, run_s: coarse_s, stopped })
@@ -514,11 +583,23 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let mut linear = None;
     let (mut linearization, mut linear_divergence) = (None, None);
     if linear_allowed {
-        let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
-        let l = plan_linear(&mesh.scenario.with_stiffening(stiffening), &request, &candidates, mesh.estimate, budget, &mut choices)?;
+        // The linearisation check at its largest step beside the linear plan (on a second core),
+        // and again after it only where the plan chose a finer step.
+        let (l, checked) = rayon::join(
+            || -> Result<LinearPlan, SimulationError> {
+                let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
+                plan_linear(&mesh.scenario.with_stiffening(stiffening), &request, &candidates, mesh.estimate, budget, &mut choices)
+            },
+            || moving.then(|| linearisation(&mesh.scenario, &request, LINEARISATION_DT)),
+        );
+        let l = l?;
         linear_divergence = l.divergence.clone();
-        if moving {
-            let (d, diverged) = linearisation(&l.scenario, &request)?;
+        let checked = match checked {
+            Some(_) if l.scenario.simulation.dt < LINEARISATION_DT => Some(linearisation(&l.scenario, &request, l.scenario.simulation.dt)),
+            checked => checked,
+        };
+        if let Some(check) = checked {
+            let (d, diverged) = check?;
             linearization = d;
             linear_divergence = linear_divergence.or(diverged);
         }
@@ -673,5 +754,30 @@ impl Plan {
             "max_time_s": self.scenario.auto.as_ref().and_then(|a| a.max_time_s),
             "planning_s": self.planning_s,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::richardson_fine;
+
+    /// Differences of a scheme of order p between dt and dt / 2 are C dt^p (1 - 2^-p): the error
+    /// left at dt / 2, C (dt / 2)^p, is the difference over 2^p - 1.
+    #[test]
+    fn richardson_recovers_the_error_at_the_finer_step() {
+        let (c, dt) = (3.0, 0.01);
+        for p in [1.0_f64, 1.5, 2.0] {
+            let difference = |dt: f64| c * dt.powf(p) * (1.0 - 0.5_f64.powf(p));
+            let (estimate, order) = richardson_fine(difference(dt / 2.0), difference(dt)).unwrap();
+            let error = c * (dt / 4.0).powf(p);
+            assert!((estimate - error).abs() < 1e-12 * error, "p {p}: {estimate:e} against {error:e}");
+            assert!((order - p).abs() < 1e-12);
+        }
+        // A third-order fall is credited as second order: the estimate errs on the safe side.
+        let (third, order) = richardson_fine(1.0, 8.0).unwrap();
+        assert!((third - 1.0 / 3.0).abs() < 1e-15 && order == 2.0);
+        // Differences that do not halve: no asymptotic range, no estimate.
+        assert_eq!(richardson_fine(0.6, 1.0), None);
+        assert_eq!(richardson_fine(1.0, f64::INFINITY), None);
     }
 }
