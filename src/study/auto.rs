@@ -409,17 +409,40 @@ impl NonlinearRuns<'_> {
     /// The nonlinear model on `s` (its response and wall time, s), switching to generalized-alpha
     /// and running again the first time the trapezoidal rule fails.
     fn run(&mut self, s: &Scenario) -> Result<(Response, f64), SimulationError> {
-        let (r, t) = nonlinear_run(&s.with_rho_infinity(self.rho))?;
-        if r.status != Status::Ok && self.rho.is_none() && !self.request.rho_given {
-            self.rho = Some(0.8);
-            let at = match r.status {
-                Status::Diverged { t, .. } => format!(" at t = {t:.2} s"),
-                Status::Ok => String::new(),
-            };
-            self.scheme_reason = format!("the trapezoidal rule fails at dt {:e}{at}: generalized-alpha, which damps the modes the step cannot resolve", s.simulation.dt);
+        let run = nonlinear_run(&s.with_rho_infinity(self.rho))?;
+        if self.switches(s, &run.0) {
             return nonlinear_run(&s.with_rho_infinity(self.rho));
         }
-        Ok((r, t))
+        Ok(run)
+    }
+
+    /// [`Self::run`] on `a` and `b` at once (on two cores where there are), both with the same
+    /// scheme: where either makes the trapezoidal rule fail, both again with generalized-alpha.
+    #[allow(clippy::type_complexity)]
+    fn pair(&mut self, a: &Scenario, b: &Scenario) -> Result<((Response, f64), (Response, f64)), SimulationError> {
+        let both = |rho| rayon::join(|| nonlinear_run(&a.with_rho_infinity(rho)), || nonlinear_run(&b.with_rho_infinity(rho)));
+        let (ra, rb) = both(self.rho);
+        let (ra, rb) = (ra?, rb?);
+        if self.switches(a, &ra.0) || self.switches(b, &rb.0) {
+            let (ra, rb) = both(self.rho);
+            return Ok((ra?, rb?));
+        }
+        Ok((ra, rb))
+    }
+
+    /// Whether `r`, a run of `s` under the current scheme, switches it to generalized-alpha (the
+    /// trapezoidal rule failed, and the file does not fix the scheme); if so, switches it.
+    fn switches(&mut self, s: &Scenario, r: &Response) -> bool {
+        if r.status == Status::Ok || self.rho.is_some() || self.request.rho_given {
+            return false;
+        }
+        self.rho = Some(0.8);
+        let at = match r.status {
+            Status::Diverged { t, .. } => format!(" at t = {t:.2} s"),
+            Status::Ok => String::new(),
+        };
+        self.scheme_reason = format!("the trapezoidal rule fails at dt {:e}{at}: generalized-alpha, which damps the modes the step cannot resolve", s.simulation.dt);
+        true
     }
 }
 
@@ -445,10 +468,14 @@ fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: 
     let mut s = base.with_dt(first, "simulation.dt").unwrap_or_else(|_| base.clone());
     let (mut coarse, mut coarse_s) = runs.run(&s)?;
 
-    // Mesh: halve the element size at the first step until the half-size check is within the budget.
+    // Mesh: halve the element size at the first step until the half-size check is within the
+    // budget. Beside the first check runs the step check's first run on this mesh, which is
+    // needed unless the mesh is refined.
     let mut h = element_size(&s);
     let mut mesh_estimate = f64::INFINITY;
     let mut mesh_reason = None;
+    let second_step = ladder.get(1).filter(|_| !request.dt_given).and_then(|dt| s.with_dt(*dt, "simulation.dt").ok());
+    let mut speculative = None;
     loop {
         let finer = meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, h / 2.0);
         if too_slow(2.0 * coarse_s) {
@@ -464,7 +491,14 @@ fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: 
             break;
         }
         let scheme = runs.rho;
-        let (fine, fine_s) = runs.run(&finer)?;
+        let (fine, fine_s) = match (&second_step, mesh_estimate.is_finite()) {
+            (Some(next), false) => {
+                let (fine, next) = runs.pair(&finer, next)?;
+                speculative = Some(next);
+                fine
+            }
+            _ => runs.run(&finer)?,
+        };
         if runs.rho != scheme {
             // The finer mesh made the trapezoidal rule fail: the coarse one again, with the same scheme.
             (coarse, coarse_s) = runs.run(&s)?;
@@ -476,6 +510,7 @@ fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: 
         }
         let falling = mesh_estimate.is_finite() && mesh_estimate < 0.5 * previous;
         (s, coarse, coarse_s) = (finer, fine, fine_s);
+        speculative = None;
         mesh_estimate /= 16.0;
         h /= 2.0;
         if !falling && previous.is_finite() {
@@ -506,7 +541,10 @@ fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: 
             break;
         }
         let half = s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
-        let (fine, fine_s) = runs.run(&half)?;
+        let (fine, fine_s) = match speculative.take() {
+            Some(run) => run,
+            None => runs.run(&half)?,
+        };
         let previous = dt_estimate;
         let coarser_difference = difference;
         difference = response_difference(&coarse, &fine);
