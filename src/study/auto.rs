@@ -396,6 +396,9 @@ fn richardson_fine(d: f64, d_coarser: f64) -> Option<(f64, f64)> {
     Some((d / (f64::powf(2.0, p) - 1.0), p))
 }
 
+/// A planning run's response and its wall time, s.
+type Timed = (Response, f64);
+
 /// The nonlinear model's runs while planning, with the time-integration scheme they share: the
 /// trapezoidal rule until it first fails, generalized-alpha (rho_infinity 0.8) from then on.
 struct NonlinearRuns<'a> {
@@ -408,7 +411,7 @@ struct NonlinearRuns<'a> {
 impl NonlinearRuns<'_> {
     /// The nonlinear model on `s` (its response and wall time, s), switching to generalized-alpha
     /// and running again the first time the trapezoidal rule fails.
-    fn run(&mut self, s: &Scenario) -> Result<(Response, f64), SimulationError> {
+    fn run(&mut self, s: &Scenario) -> Result<Timed, SimulationError> {
         let run = nonlinear_run(&s.with_rho_infinity(self.rho))?;
         if self.switches(s, &run.0) {
             return nonlinear_run(&s.with_rho_infinity(self.rho));
@@ -418,8 +421,7 @@ impl NonlinearRuns<'_> {
 
     /// [`Self::run`] on `a` and `b` at once (on two cores where there are), both with the same
     /// scheme: where either makes the trapezoidal rule fail, both again with generalized-alpha.
-    #[allow(clippy::type_complexity)]
-    fn pair(&mut self, a: &Scenario, b: &Scenario) -> Result<((Response, f64), (Response, f64)), SimulationError> {
+    fn pair(&mut self, a: &Scenario, b: &Scenario) -> Result<(Timed, Timed), SimulationError> {
         let both = |rho| rayon::join(|| nonlinear_run(&a.with_rho_infinity(rho)), || nonlinear_run(&b.with_rho_infinity(rho)));
         let (ra, rb) = both(self.rho);
         let (ra, rb) = (ra?, rb?);
