@@ -13,7 +13,7 @@
 //!   estimates the error at dt.
 //!
 //! The linearisation: the nonlinear model (generalized-alpha, rho_infinity 0.8) against the full
-//! linear one on the planned mesh, at a step fine enough for the nonlinear model (at most 2e-3 s). The linear model's estimated
+//! linear one on the planned mesh, at a step fine enough for the nonlinear model (at most 2.5e-3 s). The linear model's estimated
 //! error against the truth is its discretisation estimate plus that difference.
 //!
 //! Where that exceeds the tolerance (or the linear models diverge), the nonlinear model is
@@ -353,34 +353,55 @@ fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], me
     Ok(LinearPlan { scenario: s, kind, estimate, divergence: divergence_found, dt_within_budget: dt_estimate <= budget })
 }
 
-/// The largest step of the linearisation check, s.
-const LINEARISATION_DT: f64 = 2e-3;
+/// The largest step of the linearisation check, s: the check runs at the largest halving of the
+/// output interval at or below it, a step the nonlinear plan's ladder holds too, so that a
+/// nonlinear plan can take the check's run as its own.
+const LINEARISATION_DT: f64 = 2.5e-3;
 
-/// The nonlinear model against the full linear one on the mesh of `s`, at `max_dt` or
-/// `LINEARISATION_DT` if finer, with generalized-alpha (rho_infinity 0.8, or the file's), halving
-/// the step up to three times where it fails. Returns the difference (None when the nonlinear
-/// model ran at no step tried) and the linear run's divergence, if any. It depends on `s`'s mesh
-/// only, not on its model, basis or step.
+/// The linearisation check: the linear model's difference to the nonlinear one.
+struct Linearisation {
+    /// Relative to the peak; None when the nonlinear model ran at no step tried.
+    difference: Option<f64>,
+    /// The linear run's divergence, if any.
+    divergence: Option<String>,
+    /// The nonlinear run, with the scenario it ran.
+    nonlinear: Option<(Scenario, Timed)>,
+}
+
+/// The nonlinear model against the full linear one on the mesh of `s`, at the largest step of
+/// the ladder at or below `max_dt` and `LINEARISATION_DT`, with generalized-alpha
+/// (rho_infinity 0.8, or the file's), halving the step up to three times where it fails. It
+/// depends on `s`'s mesh only, not on its model, basis or step.
 ///
-/// (On twice the element size the check would cost half as much, and the difference of the two
-/// models hardly moves on the paper's spin-ups: 2.926e-4 of the peak on 8 elements against
-/// 2.924e-4 on 16 for the 10 m beam. Near buckling it does: 8.8e-4 against 5.3e-4 under a hub
-/// acceleration at 88 % of the critical one, `scenarios/hard/buckling_80.toml`.)
-fn linearisation(s: &Scenario, request: &AutoRequest, max_dt: f64) -> Result<(Option<f64>, Option<String>), SimulationError> {
+/// At 2.5e-3 the check is a little less exact than at 2e-3, as the nonlinear model's step error
+/// enters it (against 4.72e-4 at dt 5e-4, the right angle gives 5.14e-4 at 2.5e-3 and 4.80e-4 at
+/// 2e-3; the 10 m beam 2.76e-4 and 2.92e-4 against 3.21e-4), well within the tolerances it
+/// serves. (On twice the element size the check would cost half as much, and the difference of
+/// the two models hardly moves on the paper's spin-ups: 2.926e-4 of the peak on 8 elements
+/// against 2.924e-4 on 16 for the 10 m beam. Near buckling it does: 8.8e-4 against 5.3e-4 under
+/// a hub acceleration at 88 % of the critical one, `scenarios/hard/buckling_80.toml`.)
+fn linearisation(s: &Scenario, request: &AutoRequest, max_dt: f64) -> Result<Linearisation, SimulationError> {
     // Generalized-alpha rather than the trapezoidal rule, which fails late (after most of the
     // run's cost) on stiff short beams: at these steps its damping of the low modes is far below
     // the tolerances (on the right-angle case rho_infinity 0.8, 0.9 and 0.95 agree to 3e-6 of the peak).
     let rho = if request.rho_given { s.simulation.rho_infinity } else { Some(0.8) };
+    let limit = max_dt.min(LINEARISATION_DT) * (1.0 + 1e-12);
+    let first = dt_ladder(s).into_iter().find(|dt| *dt <= limit).unwrap_or(LINEARISATION_DT.min(max_dt));
     for k in 0..4 {
-        let step = max_dt.min(LINEARISATION_DT) / f64::powi(2.0, k);
+        let step = first / f64::powi(2.0, k);
         let Ok(candidate) = s.with_dt(step, "simulation.dt") else { continue };
-        let (nonlinear, _) = nonlinear_run(&candidate.with_rho_infinity(rho))?;
+        let candidate = candidate.with_rho_infinity(rho);
+        let (nonlinear, time_s) = nonlinear_run(&candidate)?;
         if nonlinear.status == Status::Ok {
             let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
-            return Ok((Some(response_difference(&linear, &nonlinear)), divergence(&linear)));
+            return Ok(Linearisation {
+                difference: Some(response_difference(&linear, &nonlinear)),
+                divergence: divergence(&linear),
+                nonlinear: Some((candidate, (nonlinear, time_s))),
+            });
         }
     }
-    Ok((None, None))
+    Ok(Linearisation { difference: None, divergence: None, nonlinear: None })
 }
 
 /// The error at the finer of two steps `dt` and `dt / 2` whose responses differ by `d`, given
@@ -406,12 +427,17 @@ struct NonlinearRuns<'a> {
     rho: Option<f64>,
     /// Why the scheme is what it is.
     scheme_reason: String,
+    /// Runs made before the plan (the linearisation check's), taken instead of running again.
+    known: Vec<(Scenario, Timed)>,
 }
 
 impl NonlinearRuns<'_> {
     /// The nonlinear model on `s` (its response and wall time, s), switching to generalized-alpha
     /// and running again the first time the trapezoidal rule fails.
     fn run(&mut self, s: &Scenario) -> Result<Timed, SimulationError> {
+        if let Some(known) = self.known(s) {
+            return Ok(known);
+        }
         let run = nonlinear_run(&s.with_rho_infinity(self.rho))?;
         if self.switches(s, &run.0) {
             return nonlinear_run(&s.with_rho_infinity(self.rho));
@@ -422,6 +448,9 @@ impl NonlinearRuns<'_> {
     /// [`Self::run`] on `a` and `b` at once (on two cores where there are), both with the same
     /// scheme: where either makes the trapezoidal rule fail, both again with generalized-alpha.
     fn pair(&mut self, a: &Scenario, b: &Scenario) -> Result<(Timed, Timed), SimulationError> {
+        if self.known(a).is_some() || self.known(b).is_some() {
+            return Ok((self.run(a)?, self.run(b)?));
+        }
         let both = |rho| rayon::join(|| nonlinear_run(&a.with_rho_infinity(rho)), || nonlinear_run(&b.with_rho_infinity(rho)));
         let (ra, rb) = both(self.rho);
         let (ra, rb) = (ra?, rb?);
@@ -430,6 +459,16 @@ impl NonlinearRuns<'_> {
             return Ok((ra?, rb?));
         }
         Ok((ra, rb))
+    }
+
+    /// A run made before of `s` under the current scheme (the same mesh, step and scheme).
+    fn known(&self, s: &Scenario) -> Option<Timed> {
+        let same = |k: &Scenario| {
+            k.simulation.dt == s.simulation.dt
+                && k.simulation.rho_infinity == self.rho
+                && k.layout.beams.iter().map(|b| b.elements).eq(s.layout.beams.iter().map(|b| b.elements))
+        };
+        self.known.iter().find(|(k, _)| same(k)).map(|(_, run)| run.clone())
     }
 
     /// Whether `r`, a run of `s` under the current scheme, switches it to generalized-alpha (the
@@ -456,7 +495,16 @@ impl NonlinearRuns<'_> {
 /// step, on that mesh: halved until the half-step check meets the budget, or until the Richardson
 /// estimate of the finer step's error (from the last two differences, `richardson_fine`) does,
 /// which saves the run at the finest step.
-fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: f64, dt0: f64, budget: f64, choices: &mut Vec<Choice>) -> Result<NonlinearPlan, SimulationError> {
+#[allow(clippy::too_many_arguments)]
+fn plan_nonlinear(
+    mesh: &Scenario,
+    request: &AutoRequest,
+    linear_mesh_estimate: f64,
+    dt0: f64,
+    budget: f64,
+    known: Vec<(Scenario, Timed)>,
+    choices: &mut Vec<Choice>,
+) -> Result<NonlinearPlan, SimulationError> {
     let base = mesh.with_models(&[ModelKind::Nonlinear]);
     let ladder: Vec<f64> = dt_ladder(&base).into_iter().filter(|dt| *dt <= dt0 * (1.0 + 1e-12)).collect();
     let too_slow = |predicted: f64| request.max_time_s.is_some_and(|limit| predicted > limit);
@@ -464,6 +512,7 @@ fn plan_nonlinear(mesh: &Scenario, request: &AutoRequest, linear_mesh_estimate: 
         request,
         rho: if request.rho_given { base.simulation.rho_infinity } else { None },
         scheme_reason: if request.rho_given { "given in the file".to_owned() } else { "the trapezoidal rule runs".to_owned() },
+        known,
     };
     let mut stopped = None;
     let first = ladder.first().copied().unwrap_or(base.simulation.dt);
@@ -622,6 +671,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
 
     let mut linear = None;
     let (mut linearization, mut linear_divergence) = (None, None);
+    let mut known = Vec::new();
     if linear_allowed {
         // The linearisation check at its largest step beside the linear plan (on a second core),
         // and again after it only where the plan chose a finer step.
@@ -639,9 +689,10 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
             checked => checked,
         };
         if let Some(check) = checked {
-            let (d, diverged) = check?;
-            linearization = d;
-            linear_divergence = linear_divergence.or(diverged);
+            let check = check?;
+            linearization = check.difference;
+            linear_divergence = linear_divergence.or(check.divergence);
+            known.extend(check.nonlinear);
         }
         linear = Some(l);
     }
@@ -662,7 +713,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
             Some(l) if l.dt_within_budget => l.scenario.simulation.dt,
             _ => scenario.output.sample_dt,
         };
-        Some(plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, tol / 2.0, &mut choices)?)
+        Some(plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, tol / 2.0, known, &mut choices)?)
     } else {
         None
     };
