@@ -850,7 +850,28 @@ impl Plan {
 
 #[cfg(test)]
 mod tests {
-    use super::richardson_fine;
+    use super::{nonlinear_run, richardson_fine, NonlinearRuns};
+    use crate::scenario::Scenario;
+
+    /// A run made before the plan (the linearisation check's) is taken for the same mesh, step
+    /// and scheme only.
+    #[test]
+    fn a_known_run_is_taken_for_its_own_mesh_step_and_scheme_only() {
+        let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n\
+                    [simulation]\nmodel = \"auto\"\nt_end = 0.1\n";
+        let s = Scenario::from_toml(text, std::path::Path::new("k.toml"), "k").unwrap();
+        let request = s.auto.clone().unwrap();
+        let at = |dt: f64, rho: Option<f64>| s.with_dt(dt, "simulation.dt").unwrap().with_rho_infinity(rho);
+        let known = at(2.5e-3, Some(0.8));
+        let mut run = nonlinear_run(&known).unwrap();
+        run.1 = -1.0; // a time no real run reports, to tell the known run apart
+        let mut runs = NonlinearRuns { request: &request, rho: Some(0.8), scheme_reason: String::new(), known: vec![(known, run)] };
+        assert_eq!(runs.run(&at(2.5e-3, None)).unwrap().1, -1.0, "the same mesh, step and scheme");
+        assert!(runs.run(&at(5e-3, None)).unwrap().1 >= 0.0, "another step");
+        assert!(runs.run(&at(2.5e-3, None).with_mesh(4)).unwrap().1 >= 0.0, "another mesh");
+        runs.rho = None;
+        assert!(runs.run(&at(2.5e-3, None)).unwrap().1 >= 0.0, "another scheme");
+    }
 
     /// Differences of a scheme of order p between dt and dt / 2 are C dt^p (1 - 2^-p): the error
     /// left at dt / 2, C (dt / 2)^p, is the difference over 2^p - 1.
