@@ -154,9 +154,8 @@ def theta(t):
 def exudyn_solve(mbs, sensor, dt):
     """Assembles and integrates an Exudyn system as both Exudyn peers are run (generalized-alpha
     without numerical damping, modified Newton to a relative 1e-6 or an absolute 1e-6 N, the
-    sparse solver) and returns
-    the sensed inertial position of the end of beam 1 turned into the hub frame's lateral
-    component, one value per 0.01 s."""
+    sparse solver) and returns the sensed inertial position of the end of beam 1 turned into the
+    hub frame's lateral component, one value per 0.01 s."""
     import exudyn as exu
 
     mbs.Assemble()

@@ -358,6 +358,9 @@ fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], me
 /// nonlinear plan can take the check's run as its own.
 const LINEARISATION_DT: f64 = 2.5e-3;
 
+/// A planning run's response and its wall time, s.
+type Timed = (Response, f64);
+
 /// The linearisation check: the linear model's difference to the nonlinear one.
 struct Linearisation {
     /// Relative to the peak; None when the nonlinear model ran at no step tried.
@@ -385,8 +388,7 @@ fn linearisation(s: &Scenario, request: &AutoRequest, max_dt: f64) -> Result<Lin
     // run's cost) on stiff short beams: at these steps its damping of the low modes is far below
     // the tolerances (on the right-angle case rho_infinity 0.8, 0.9 and 0.95 agree to 3e-6 of the peak).
     let rho = if request.rho_given { s.simulation.rho_infinity } else { Some(0.8) };
-    let limit = max_dt.min(LINEARISATION_DT) * (1.0 + 1e-12);
-    let first = dt_ladder(s).into_iter().find(|dt| *dt <= limit).unwrap_or(LINEARISATION_DT.min(max_dt));
+    let first = linearisation_step(s, max_dt);
     for k in 0..4 {
         let step = first / f64::powi(2.0, k);
         let Ok(candidate) = s.with_dt(step, "simulation.dt") else { continue };
@@ -404,6 +406,13 @@ fn linearisation(s: &Scenario, request: &AutoRequest, max_dt: f64) -> Result<Lin
     Ok(Linearisation { difference: None, divergence: None, nonlinear: None })
 }
 
+/// The first step the linearisation check tries: the largest of the ladder at or below `max_dt`
+/// and `LINEARISATION_DT`.
+fn linearisation_step(s: &Scenario, max_dt: f64) -> f64 {
+    let limit = max_dt.min(LINEARISATION_DT);
+    dt_ladder(s).into_iter().find(|dt| *dt <= limit * (1.0 + 1e-12)).unwrap_or(limit)
+}
+
 /// The error at the finer of two steps `dt` and `dt / 2` whose responses differ by `d`, given
 /// the difference `d_coarser` of the pair one halving coarser: d / (2^p - 1), p the observed
 /// order log2(d_coarser / d), never credited above 2 (the scheme's order). None when the
@@ -416,9 +425,6 @@ fn richardson_fine(d: f64, d_coarser: f64) -> Option<(f64, f64)> {
     let p = if d > 0.0 { (d_coarser / d).log2().min(2.0) } else { 2.0 };
     Some((d / (f64::powf(2.0, p) - 1.0), p))
 }
-
-/// A planning run's response and its wall time, s.
-type Timed = (Response, f64);
 
 /// The nonlinear model's runs while planning, with the time-integration scheme they share: the
 /// trapezoidal rule until it first fails, generalized-alpha (rho_infinity 0.8) from then on.
@@ -436,7 +442,7 @@ impl NonlinearRuns<'_> {
     /// and running again the first time the trapezoidal rule fails.
     fn run(&mut self, s: &Scenario) -> Result<Timed, SimulationError> {
         if let Some(known) = self.known(s) {
-            return Ok(known);
+            return Ok(known.clone());
         }
         let run = nonlinear_run(&s.with_rho_infinity(self.rho))?;
         if self.switches(s, &run.0) {
@@ -462,13 +468,13 @@ impl NonlinearRuns<'_> {
     }
 
     /// A run made before of `s` under the current scheme (the same mesh, step and scheme).
-    fn known(&self, s: &Scenario) -> Option<Timed> {
+    fn known(&self, s: &Scenario) -> Option<&Timed> {
         let same = |k: &Scenario| {
             k.simulation.dt == s.simulation.dt
                 && k.simulation.rho_infinity == self.rho
                 && k.layout.beams.iter().map(|b| b.elements).eq(s.layout.beams.iter().map(|b| b.elements))
         };
-        self.known.iter().find(|(k, _)| same(k)).map(|(_, run)| run.clone())
+        self.known.iter().find(|(k, _)| same(k)).map(|(_, run)| run)
     }
 
     /// Whether `r`, a run of `s` under the current scheme, switches it to generalized-alpha (the
@@ -674,7 +680,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let mut known = Vec::new();
     if linear_allowed {
         // The linearisation check at its largest step beside the linear plan (on a second core),
-        // and again after it only where the plan chose a finer step.
+        // and again after it only where the plan chose a finer step than the check ran at.
         let (l, checked) = rayon::join(
             || -> Result<LinearPlan, SimulationError> {
                 let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
@@ -685,7 +691,9 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         let l = l?;
         linear_divergence = l.divergence.clone();
         let checked = match checked {
-            Some(_) if l.scenario.simulation.dt < LINEARISATION_DT => Some(linearisation(&l.scenario, &request, l.scenario.simulation.dt)),
+            Some(_) if l.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) => {
+                Some(linearisation(&l.scenario, &request, l.scenario.simulation.dt))
+            }
             checked => checked,
         };
         if let Some(check) = checked {
