@@ -11,7 +11,7 @@ trap 'rm -rf "$work"' EXIT
 tar -C "$root" --exclude=./target --exclude=./mutants.out --exclude=./results -cf - . | tar -C "$work" -xf -
 export CARGO_TARGET_DIR="${GUARD_TARGET_DIR:-$root/target/guard}"
 cd "$work"
-cargo build --profile quick --locked --tests --quiet
+cargo build --profile quick --locked --test integration --quiet
 
 # file | python expression turning the source text s into the mutant | test that must fail
 plant() {
@@ -21,7 +21,7 @@ plant() {
   planted=$((planted + 1))
   if ! python3 -c "import sys; p=sys.argv[1]; s=open(p).read(); t=$edit; assert t != s, 'pattern not found'; open(p,'w').write(t)" "$file"; then
     echo "NOT PLANTED: $what (in $file): its pattern is no longer in the code; the guard needs updating"; verdict=1
-  elif ! cargo build --profile quick --locked --tests --quiet 2>"$work/build.log"; then
+  elif ! cargo build --profile quick --locked --test integration --quiet 2>"$work/build.log"; then
     echo "UNVIABLE: $what (in $file): the mutant does not build; the guard needs updating"; cat "$work/build.log"; verdict=1
   elif cargo test --profile quick --locked --test integration "$test" -- --exact >"$work/test.log" 2>&1; then
     echo "NOT CAUGHT: $what (in $file; $test passed)"; verdict=1
