@@ -434,6 +434,16 @@ mod tests {
         assert_eq!(names, ["beam1_end", "beam2_end"]);
     }
 
+    /// The band is the widest element's DOF span: 2 (one node's three DOFs) where no element
+    /// has two free nodes, as in a cantilever of one element.
+    #[test]
+    fn one_clamped_element_has_the_band_of_its_free_node() {
+        let beam = Beam { length: 2.0, angle: 0.0, elements: 1, material: Material::PAPER };
+        let s = Structure::chain(&[beam]);
+        assert_eq!((s.dofs(), s.half_bandwidth()), (3, 2));
+        assert_eq!(Structure::chain(&[Beam { elements: 2, ..beam }]).half_bandwidth(), 5);
+    }
+
     /// A T at the end of an arm at hub radius 2 m, a mass inside the left branch (splitting an
     /// element) and one at the right branch's end.
     #[test]
