@@ -15,7 +15,8 @@ if [ ${#files[@]} -eq 0 ]; then
   files=(src/fe/element.rs src/fe/assembly.rs src/fe/stiffening.rs src/model/motion.rs src/solve/integrate.rs
          src/analysis/vibration.rs src/fe/reduction.rs src/analysis/recovery.rs src/fe/nonlinear.rs
          src/analysis/statics.rs src/model/structure.rs src/solve/blocklu.rs src/solve/linalg.rs
-         src/analysis/loads.rs src/solve/solver.rs src/solve/sparse.rs)
+         src/analysis/loads.rs src/solve/solver.rs src/solve/sparse.rs src/fe/damping.rs
+         src/model/table.rs src/model/spline.rs)
 fi
 args=()
 for f in "${files[@]}"; do args+=(--file "$f"); done

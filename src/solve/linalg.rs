@@ -660,6 +660,20 @@ mod tests {
         assert!((pairs.values[0] - 2.0).abs() < 1e-14 && (pairs.values[1] - 3.0).abs() < 1e-14, "{:?}", pairs.values);
     }
 
+    /// `K x = lambda B x` for diagonal pencils, whose factors are `k_i / b_i`: the smallest
+    /// positive one; none without load, and none where B's only positive part is round-off of
+    /// its size (1e-14 of it), while a small real one (1e-10 of it) counts.
+    #[test]
+    fn critical_load_factors_of_diagonal_pencils() {
+        let diagonal = |d: &[f64]| DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(d));
+        let lambda = critical_load_factor(&diagonal(&[2.0, 8.0, 3.0]), &diagonal(&[1.0, 1.0, -1.0])).unwrap().unwrap();
+        assert!((lambda - 2.0).abs() < 1e-14, "{lambda}");
+        assert_eq!(critical_load_factor(&diagonal(&[2.0, 8.0]), &diagonal(&[0.0, 0.0])).unwrap(), None);
+        assert_eq!(critical_load_factor(&diagonal(&[1.0, 1.0]), &diagonal(&[-100.0, 1e-12])).unwrap(), None);
+        let small = critical_load_factor(&diagonal(&[1.0, 1.0]), &diagonal(&[-100.0, 1e-8])).unwrap().unwrap();
+        assert!((small / 1e8 - 1.0).abs() < 1e-12, "{small}");
+    }
+
     /// faer's general eigenvalues: a quarter turn scaled by 2 has +-2i; a triangular matrix its
     /// diagonal.
     #[test]
