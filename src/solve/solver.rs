@@ -13,26 +13,6 @@ pub trait LinearSolver {
     fn solve_in_place(&mut self, b: &mut [f64]);
 }
 
-impl LinearSolver for BandLu {
-    fn factor(&mut self, a: &BandMatrix) -> Result<(), Singular> {
-        BandLu::factor(self, a)
-    }
-
-    fn solve_in_place(&mut self, b: &mut [f64]) {
-        BandLu::solve_in_place(self, b)
-    }
-}
-
-impl LinearSolver for SparseLu {
-    fn factor(&mut self, a: &BandMatrix) -> Result<(), Singular> {
-        SparseLu::factor(self, a)
-    }
-
-    fn solve_in_place(&mut self, b: &mut [f64]) {
-        SparseLu::solve_in_place(self, b)
-    }
-}
-
 /// The widest half-bandwidth at which the band LU, `n kl (2 kl + ku)` multiply-adds, is the
 /// faster pivoting LU of a structure's matrices; beyond it faer's sparse LU, about linear in the
 /// DOFs on a tree, is. Measured (BENCHMARKS.md, (i)): a chain (kl = 5) 6.4 us against 26 us, the
