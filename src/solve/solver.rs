@@ -119,6 +119,8 @@ mod tests {
         assert!(matches!(PivotingLu::new(&shaped(300, BAND_LU_WIDEST)), PivotingLu::Band(_)));
         assert!(matches!(PivotingLu::new(&shaped(300, BAND_LU_WIDEST + 1)), PivotingLu::Sparse(_)));
         assert!(matches!(PivotingLu::new(&shaped(40, 39)), PivotingLu::Band(_)));
+        // Full below the diagonal only is not dense.
+        assert!(matches!(PivotingLu::new(&BandMatrix::zeros(40, 39, 5)), PivotingLu::Sparse(_)));
     }
 
     /// A chain of node blocks with a zero first pivot block in the second matrix: the block path
