@@ -29,9 +29,10 @@ def main():
     if os.path.exists(mutants_md):
         with open(mutants_md) as f:
             explained_text = f.read()
-    explained = collections.Counter(
-        file for name, (file, s) in outcome.items() if s == "MissedMutant" and f"`{name}`" in explained_text
-    )
+    def named(name):  # in a table cell a `|` is written `\|`
+        return f"`{name}`" in explained_text or f"`{name.replace('|', chr(92) + '|')}`" in explained_text
+
+    explained = collections.Counter(file for name, (file, s) in outcome.items() if s == "MissedMutant" and named(name))
     rows = collections.defaultdict(collections.Counter)
     for file, summary in outcome.values():
         rows[file][summary] += 1
@@ -40,7 +41,7 @@ def main():
     for file in sorted(rows):
         c = rows[file]
         print(f"| `{file}` | {sum(c.values())} | {c['CaughtMutant']} | {c['MissedMutant']} | {c['Unviable']} | {c['Timeout']} | {explained[file]} |")
-    unexplained = sorted(name for name, (_, s) in outcome.items() if s == "MissedMutant" and f"`{name}`" not in explained_text)
+    unexplained = sorted(name for name, (_, s) in outcome.items() if s == "MissedMutant" and not named(name))
     if unexplained:
         print("\nnot explained in MUTANTS.md:")
         for name in unexplained:
