@@ -7,9 +7,15 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-tar -C "$root" --exclude=./target --exclude=./mutants.out --exclude=./results -cf - . | tar -C "$work" -xf -
 export CARGO_TARGET_DIR="${GUARD_TARGET_DIR:-$root/target/guard}"
+# In a target folder shared with the tree's own builds (GUARD_TARGET_DIR, as .ci/run sets), the
+# last mutant's flexbeam binaries would look fresh to the tree's next build: remove them.
+cleanup() {
+  rm -rf "$work"
+  if [ -n "${GUARD_TARGET_DIR:-}" ]; then (cd "$root" && cargo clean --profile quick -p flexbeam --quiet) || true; fi
+}
+trap cleanup EXIT
+tar -C "$root" --exclude=./target --exclude=./mutants.out --exclude=./results -cf - . | tar -C "$work" -xf -
 cd "$work"
 cargo build --profile quick --locked --test integration --quiet
 
