@@ -30,7 +30,7 @@ def main():
         with open(mutants_md) as f:
             explained_text = f.read()
     def named(name):  # in a table cell a `|` is written `\|`
-        return f"`{name}`" in explained_text or f"`{name.replace('|', chr(92) + '|')}`" in explained_text
+        return any(f"`{n}`" in explained_text for n in (name, name.replace("|", "\\|")))
 
     explained = collections.Counter(file for name, (file, s) in outcome.items() if s == "MissedMutant" and named(name))
     rows = collections.defaultdict(collections.Counter)
