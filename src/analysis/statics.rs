@@ -103,3 +103,34 @@ pub fn steady(system: &LinearSystem, points: &OutputPoints, c: &PerTerm<f64>, mo
 pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, model: StaticModel) -> Result<StaticDeflection, Singular> {
     steady(system, points, &PerTerm([0.0, 0.0, 0.0, omega * omega]), model)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::assemble;
+    use crate::element::Material;
+    use crate::stiffening::with_stiffening;
+    use crate::structure::{Beam, Structure};
+
+    /// A steady spin acceleration alone (omega = 0) on a radial cantilever: its load is
+    /// transverse, so it leaves no axial force and no geometric stiffness, and its term
+    /// `omega' G` is skew (`G^T = -G`). The symmetric part of every model's stiffness is then the
+    /// elastic `K` of a clamped beam, positive definite: each equilibrium is stable however large
+    /// `omega'` is, although `K + omega' G` itself fails a Cholesky test at the larger rates.
+    #[test]
+    fn a_spin_acceleration_alone_leaves_every_equilibrium_stable() {
+        let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 4, material: Material::PAPER }]);
+        let system = with_stiffening(&s, assemble(&s)).unwrap();
+        let mut skew_matters = false;
+        for rate in [1.0, 1e2, 1e4] {
+            let c = PerTerm([0.0, 0.0, rate, 0.0]);
+            skew_matters |= !static_stiffness(&system, &c, StaticModel::Stiffened).is_positive_definite();
+            for model in StaticModel::ALL {
+                let (q, stable) = equilibrium(&system, &c, model).unwrap();
+                assert!(stable, "{model:?} at omega' = {rate} rad/s^2 reported unstable");
+                assert!(q.iter().all(|x| x.is_finite()) && q.iter().any(|x| *x != 0.0), "{model:?} at {rate}: {q:?}");
+            }
+        }
+        assert!(skew_matters, "the test never reached a rate where the skew term spoils a Cholesky test");
+    }
+}
