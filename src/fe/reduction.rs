@@ -118,4 +118,22 @@ mod tests {
             assert!(residual.norm() < 1e-8 * x.norm(), "load {j:?}: static response outside the basis by {:e}", residual.norm() / x.norm());
         }
     }
+
+    /// A response already in the basis adds no vector: a load that is zero (its response is
+    /// zero), or one equal to a load already corrected for (nothing is left of it after the
+    /// M-orthogonalisation). The basis stays M-orthonormal and finite.
+    #[test]
+    fn a_zero_or_repeated_load_adds_no_correction() {
+        let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 6, material: Material::PAPER }]);
+        let mut system = assemble(&s);
+        system.loads[LoadTerm::HubX] = vec![0.0; system.order()];
+        system.loads[LoadTerm::HubY] = system.loads[LoadTerm::SpinSquared].clone();
+        let basis = add_static_corrections(&system, modal_basis(&system, 2).unwrap(), PerTerm([true; 4])).unwrap();
+        // In the order of `LoadTerm::ALL`: a_A1's is zero, a_A2's (the centrifugal load) and
+        // omega''s are new, and omega^2's repeats a_A2's.
+        assert_eq!((basis.shapes.ncols(), basis.corrections), (4, 2));
+        assert!(basis.shapes.iter().all(|x| x.is_finite()));
+        let gram = basis.shapes.transpose() * system.mass.to_dense() * &basis.shapes;
+        assert!((gram - DMatrix::<f64>::identity(4, 4)).abs().max() < 1e-10, "Phi^T M Phi = I");
+    }
 }
