@@ -118,12 +118,15 @@ mod tests {
             ("t,omega\n0,1\n1,nan\n2,1\n3,1\n", "row 3, column \"omega\": expected a finite number, got \"nan\""),
             ("t,omega,x\n0,1,0\n1,1,0\n2,1,0\n3,1,0\n", "both columns \"x\" and \"y\""),
             ("time,omega\n0,1\n1,1\n2,1\n3,1\n", "needs a column \"t\""),
+            ("t,omega\n0,1\n1\n2,1\n3,1\n", "row 3: has 1 cells where the header has 2"),
         ];
         for (text, expected) in cases {
             let error = table(text).unwrap_err();
             assert!(error.contains(expected), "{text:?}: {error}");
         }
         let missing = read(Path::new("/nonexistent/slew.csv")).unwrap_err();
-        assert!(missing.contains("cannot read /nonexistent/slew.csv"), "{missing}");
+        // The reason is the operating system's, as `std::fs` gives it.
+        let os = std::fs::File::open("/nonexistent/slew.csv").unwrap_err().to_string();
+        assert_eq!(missing, format!("cannot read /nonexistent/slew.csv: {os}"));
     }
 }
