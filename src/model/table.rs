@@ -75,7 +75,6 @@ pub fn read(path: &Path) -> Result<MotionTable, String> {
 /// A CSV error in words, without the crate's position prefix where the message has one.
 fn reason(e: &csv::Error) -> String {
     match e.kind() {
-        csv::ErrorKind::Io(io) => io.to_string(),
         csv::ErrorKind::UnequalLengths { expected_len, len, .. } => format!("has {len} cells where the header has {expected_len}"),
         _ => e.to_string(),
     }
