@@ -137,14 +137,16 @@ impl ChordRule {
     }
 }
 
-/// `(sin x, cos x)`: Taylor polynomials for the small slopes of a beam (|x| < 0.1, where the
-/// truncation error is below 3e-17), the library function otherwise.
+/// `(sin x, cos x)`: Taylor polynomials for the small slopes of a beam (|x| < 0.1), the library
+/// function otherwise. The first left-out terms, `x^11 / 11!` and `x^10 / 10!`, are below 3e-17:
+/// for cos that is under half the spacing of doubles near 1 (5.6e-17), so a further term could
+/// not change its result by more than the last bit.
 fn small_sin_cos(x: f64) -> (f64, f64) {
     if x.abs() >= 0.1 {
         return x.sin_cos();
     }
     const S: [f64; 5] = [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0];
-    const C: [f64; 6] = [1.0, -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
+    const C: [f64; 5] = [1.0, -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0];
     let x2 = x * x;
     let sin = x * S.iter().rev().fold(0.0, |acc, k| acc * x2 + k);
     let cos = C.iter().rev().fold(0.0, |acc, k| acc * x2 + k);
