@@ -95,6 +95,13 @@ mod tests {
     use crate::element::Material;
     use crate::structure::{Beam, Structure};
 
+    /// Asserts `Phi^T M Phi = I` to round-off.
+    fn assert_mass_orthonormal(shapes: &DMatrix<f64>, mass: &DMatrix<f64>) {
+        let gram = shapes.transpose() * mass * shapes;
+        let n = shapes.ncols();
+        assert!((gram - DMatrix::<f64>::identity(n, n)).abs().max() < 1e-10, "Phi^T M Phi = I");
+    }
+
     /// Modes and static corrections together are M-orthonormal (`Phi^T M Phi = I`), and each
     /// correction adds what the modes lack: the static response to its load lies in the span.
     #[test]
@@ -108,8 +115,7 @@ mod tests {
         let basis = add_static_corrections(&system, modal_basis(&system, 3).unwrap(), loads).unwrap();
         assert_eq!((basis.shapes.ncols(), basis.corrections), (5, 2));
         let m = system.mass.to_dense();
-        let gram = basis.shapes.transpose() * &m * &basis.shapes;
-        assert!((gram - DMatrix::<f64>::identity(5, 5)).abs().max() < 1e-10, "Phi^T M Phi = I");
+        assert_mass_orthonormal(&basis.shapes, &m);
         for j in [LoadTerm::SpinAcceleration, LoadTerm::SpinSquared] {
             let x = system.stiffness.to_dense().lu().solve(&nalgebra::DVector::from_column_slice(&system.loads[j])).unwrap();
             // Projection on the basis in the M inner product leaves no residual.
@@ -133,7 +139,6 @@ mod tests {
         // omega''s are new, and omega^2's repeats a_A2's.
         assert_eq!((basis.shapes.ncols(), basis.corrections), (4, 2));
         assert!(basis.shapes.iter().all(|x| x.is_finite()));
-        let gram = basis.shapes.transpose() * system.mass.to_dense() * &basis.shapes;
-        assert!((gram - DMatrix::<f64>::identity(4, 4)).abs().max() < 1e-10, "Phi^T M Phi = I");
+        assert_mass_orthonormal(&basis.shapes, &system.mass.to_dense());
     }
 }
