@@ -161,6 +161,18 @@ mod tests {
     use crate::element::Material;
     use crate::structure::Beam;
 
+    /// The largest displacement is the longest `(U, V)` of any node in any frame, whatever the
+    /// signs: here (-3, -4) m in the first frame, 5 m, beside (1, 0) and (0, -2) in the second.
+    /// (The report's and the figure's magnification is chosen from it.)
+    #[test]
+    fn largest_is_the_longest_displacement_of_any_node_in_any_frame() {
+        let mut shape = Shape::default();
+        shape.record(0, 1, 0.0, || vec![[0.0, 0.0], [-3.0, -4.0]]);
+        shape.record(1, 1, 0.1, || vec![[1.0, 0.0], [0.0, -2.0]]);
+        assert_eq!(shape.largest(), 5.0);
+        assert_eq!(Shape::default().largest(), 0.0, "no frame, no displacement");
+    }
+
     /// A constant-curvature field v = c x^2, u = 0 (exact in the Hermite interpolation): the
     /// tangent turns by psi = 2 c x, so the end sits at (sin(2cL) / 2c, (1 - cos(2cL)) / 2c) in
     /// the beam's axes; the linear recovery gives (0, c L^2).

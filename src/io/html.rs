@@ -534,3 +534,20 @@ const SCRIPT: &str = r#"
   draw();
 })();
 "#;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::Material;
+    use crate::structure::Beam;
+
+    /// On a 10 m cantilever (reach 10 m), the largest displacement is drawn at about a tenth of
+    /// the reach: the wanted factor 1 m / largest, rounded down to 1, 2 or 5 times a power of ten.
+    #[test]
+    fn magnification_draws_the_largest_displacement_at_about_a_tenth_of_the_reach() {
+        let s = Structure::chain(&[Beam { length: 10.0, angle: 0.3, elements: 4, material: Material::PAPER }]);
+        for (largest, magnification) in [(0.0032, 200.0), (0.04, 20.0), (0.5, 2.0), (0.0007, 1000.0), (2.0, 1.0), (0.0, 1.0)] {
+            assert_eq!(default_magnification(largest, &s), magnification, "largest {largest} m");
+        }
+    }
+}
