@@ -177,7 +177,7 @@ mod tests {
     /// tangent turns by psi = 2 c x, so the end sits at (sin(2cL) / 2c, (1 - cos(2cL)) / 2c) in
     /// the beam's axes; the linear recovery gives (0, c L^2).
     #[test]
-    fn constant_curvature_end_position_is_exact() {
+    fn constant_curvature_positions_are_exact() {
         let (l, c, angle) = (3.0_f64, 0.05_f64, 30f64.to_radians());
         let s = Structure::chain(&[Beam { length: l, angle, elements: 6, material: Material::PAPER }]);
         let (cs, sn) = (angle.cos(), angle.sin());
@@ -201,5 +201,17 @@ mod tests {
         assert!((out[1] + 2.0 / 3.0 * c * c * l.powi(3)).abs() < 0.05 * out[1].abs());
         OutputPoints::beam_ends(&s, Recovery::Linear).recover(&q, &mut out);
         assert!((out[0] - c * l * l).abs() < 1e-14 && out[1].abs() < 1e-14);
+        // The shape written for the animation and figures: every node's displacement in hub
+        // axes, the same closed forms at x = L n / 6 turned by the beam angle (node 0 clamped).
+        let to_hub = |[u, v]: [f64; 2]| [cs * u - sn * v, sn * u + cs * v];
+        let linear = OutputPoints::beam_ends(&s, Recovery::Linear).node_displacements(&q);
+        let second = OutputPoints::beam_ends(&s, Recovery::SecondOrder).node_displacements(&q);
+        for node in 0..=6 {
+            let x = l * node as f64 / 6.0;
+            let cases = [(linear[node], to_hub([0.0, c * x * x]), 1e-14), (second[node], to_hub([(k * x).sin() / k - x, (1.0 - (k * x).cos()) / k]), 1e-8)];
+            for (got, exact, tolerance) in cases {
+                assert!((got[0] - exact[0]).abs() < tolerance && (got[1] - exact[1]).abs() < tolerance, "node {node}: {got:?} against {exact:?}");
+            }
+        }
     }
 }
