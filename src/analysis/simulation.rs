@@ -333,14 +333,15 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         let t0 = Instant::now();
         model.recover(sample.q, &scenario.motion, sample.t, &mut row);
         model.root_loads(sample.q, sample.v, sample.a, &scenario.motion, sample.t, &mut section);
-        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
-            shape.record(sample.step / grid.sample_every, every, sample.t, || model.node_displacements(sample.q, &scenario.motion, sample.t));
-        }
-        recovery_s += t0.elapsed().as_secs_f64();
         if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
             diverged = Some((sample.t, "the displacement became non-finite or exceeded 1000 structure lengths".to_owned()));
             return ControlFlow::Break(());
         }
+        // Only a sample whose row is written has a frame.
+        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
+            shape.record(sample.step / grid.sample_every, every, sample.t, || model.node_displacements(sample.q, &scenario.motion, sample.t));
+        }
+        recovery_s += t0.elapsed().as_secs_f64();
         times.push(sample.t);
         rows.push(row);
         loads.push(section);

@@ -86,7 +86,8 @@ pub struct Figure {
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
-    /// Fixed y range; default: the data's, with a margin.
+    /// Fixed y range; default (and when not a finite, non-empty interval): the data's, with a
+    /// margin.
     pub y_range: Option<(f64, f64)>,
     pub log_axes: bool,
     /// Vertical marker lines: (x, label).
@@ -106,7 +107,8 @@ impl Figure {
         }
     }
 
-    fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+    /// The points drawn: finite, and positive on logarithmic axes.
+    pub fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
         self.series.iter().flat_map(|s| s.points.iter().copied()).filter(|(x, y)| {
             x.is_finite() && y.is_finite() && (!self.log_axes || (*x > 0.0 && *y > 0.0))
         })
@@ -120,7 +122,9 @@ impl Figure {
         if !x0.is_finite() {
             (x0, x1, y0, y1) = (1.0, 10.0, 1.0, 10.0);
         }
-        let (mut y0, mut y1) = self.y_range.unwrap_or((y0, y1));
+        // A non-finite range would make plotters lay out ticks for ever.
+        let fixed = self.y_range.filter(|(a, b)| a.is_finite() && b.is_finite() && a < b);
+        let (mut y0, mut y1) = fixed.unwrap_or((y0, y1));
         if self.log_axes {
             // A fifth of a decade beyond the data on each side (markers stay inside).
             let pad = |a: f64, b: f64| if a == b { (a / 2.0, b * 2.0) } else { (a / 1.3, b * 1.3) };
@@ -130,7 +134,7 @@ impl Figure {
                 (y0, y1) = (y0 - 1.0, y1 + 1.0);
             }
             let margin = 0.05 * (y1 - y0);
-            if self.y_range.is_none() {
+            if fixed.is_none() {
                 (y0, y1) = (y0 - margin, y1 + margin);
             }
             if x0 == x1 {
@@ -590,8 +594,24 @@ pub fn write_heat_map(stem: &Path, map: &HeatMap) -> Result<Vec<PathBuf>, Output
 }
 
 #[cfg(test)]
-mod heat_map_tests {
+mod tests {
     use super::*;
+
+    /// A non-finite point or fixed range (a runaway frame) is left out, not drawn for ever.
+    #[test]
+    fn a_figure_with_non_finite_values_draws_its_finite_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut figure = Figure::new("t", "x", "y");
+        figure.series.push(Series::new("s", vec![(0.0, 1.0), (1.0, f64::INFINITY), (2.0, f64::NAN), (3.0, 2.0)], Style::Solid));
+        assert_eq!(figure.finite_points().count(), 2);
+        for range in [Some((f64::NEG_INFINITY, f64::INFINITY)), Some((0.0, f64::NAN)), Some((1.0, 1.0)), None] {
+            figure.y_range = range;
+            let ((x0, x1), (y0, y1)) = figure.ranges();
+            // The data's range, 0-3 by 1-2, with the 5 % margin in y.
+            assert_eq!(((x0, x1), (y0, y1)), ((0.0, 3.0), (0.95, 2.05)), "{range:?}");
+            assert_eq!(write_figure(&dir.path().join("f"), &figure).unwrap().len(), 2);
+        }
+    }
 
     /// A grid whose every point failed (or holds one value) still draws, with a scale of its own
     /// (an infinite scale once made plotters loop for ever).
