@@ -198,8 +198,13 @@ mod tests {
         assert!(unstable.without_coriolis[0] < 0.0, "signed: K_eff is indefinite");
         let expected = (16.0_f64 - 3.7977_f64.powi(2)).sqrt();
         assert!((unstable.growth_rate - expected).abs() < 0.2 * expected, "growth rate {} vs about {expected}", unstable.growth_rate);
+        // Only the divergent mode grows: the undamped oscillating modes' rates are round-off,
+        // exactly 0, and the reason given names mode 1 alone.
+        assert_eq!(unstable.growth_rates[1..], [0.0, 0.0]);
+        assert_eq!(unstable.instability(), Some(format!("mode 1 grows at {:.3} 1/s", unstable.growth_rate)));
         let stiff = spectrum(&with_stiffening(&cantilever(), plain).unwrap(), 6.0, [0.0, 0.0], 3).unwrap();
         assert!(stiff.is_stable() && stiff.growth_rate.abs() < 1e-6, "{stiff:?}");
+        assert_eq!(stiff.instability(), None);
         assert!((stiff.without_coriolis[0] - 4.513).abs() < 5e-3, "{stiff:?}");
     }
 
