@@ -108,20 +108,22 @@ impl Figure {
     }
 
     /// The points drawn: finite, and positive on logarithmic axes.
-    pub fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+    fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
         self.series.iter().flat_map(|s| s.points.iter().copied()).filter(|(x, y)| {
             x.is_finite() && y.is_finite() && (!self.log_axes || (*x > 0.0 && *y > 0.0))
         })
     }
 
+    /// The smallest box `((x0, x1), (y0, y1))` holding the points drawn; None without any.
+    pub fn bounds(&self) -> Option<((f64, f64), (f64, f64))> {
+        self.finite_points().fold(None, |bounds, (x, y)| {
+            let ((x0, x1), (y0, y1)) = bounds.unwrap_or(((x, x), (y, y)));
+            Some(((x0.min(x), x1.max(x)), (y0.min(y), y1.max(y))))
+        })
+    }
+
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        for (x, y) in self.finite_points() {
-            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
-        }
-        if !x0.is_finite() {
-            (x0, x1, y0, y1) = (1.0, 10.0, 1.0, 10.0);
-        }
+        let ((mut x0, mut x1), (y0, y1)) = self.bounds().unwrap_or(((1.0, 10.0), (1.0, 10.0)));
         // A non-finite range would make plotters lay out ticks for ever.
         let fixed = self.y_range.filter(|(a, b)| a.is_finite() && b.is_finite() && a < b);
         let (mut y0, mut y1) = fixed.unwrap_or((y0, y1));

@@ -299,13 +299,11 @@ pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Res
         add(format!("t = {:.2} s", shape.times[f]), c, &|i| shape.frames[f][i], Style::Solid);
     }
     // Equal scales on both axes (the plotting area is about 1.45 times wider than high).
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for (x, y) in figure.finite_points() {
-        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    if let Some(((x0, x1), (y0, y1))) = figure.bounds() {
+        let height = ((x1 - x0) / 1.45).max(y1 - y0) * 1.15;
+        let middle = 0.5 * (y0 + y1);
+        figure.y_range = Some((middle - 0.5 * height, middle + 0.5 * height));
     }
-    let height = ((x1 - x0) / 1.45).max(y1 - y0) * 1.15;
-    let middle = 0.5 * (y0 + y1);
-    figure.y_range = Some((middle - 0.5 * height, middle + 0.5 * height));
     write_figure(stem, &figure)
 }
 
