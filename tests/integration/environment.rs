@@ -374,11 +374,24 @@ fn critical_and_overcritical_damping_creep_back() {
             assert!(overshoot < 0.01 * p, "{file}, {}: swings through zero by {overshoot} of a peak {p}", r.model);
         }
         let full = FullModel::build(&s).unwrap();
-        let spectrum = flexbeam::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 2).unwrap();
+        let alpha = full.damping.as_ref().unwrap().rayleigh.alpha;
+        let spectrum = flexbeam::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 3).unwrap();
         let first = spectrum.damping_ratios[0].unwrap();
         assert!((first - zeta).abs() < 1e-3 * zeta, "{file}: first-mode ratio {first}");
         if zeta > 1.0 {
             assert_eq!(spectrum.with_coriolis[0], 0.0, "an overdamped mode does not oscillate");
+        }
+        // Modes 2 and 3 are underdamped, each listed once: mass-proportional damping keeps the
+        // modes apart, zeta_i = alpha / (2 w_i) at the clamped beam's w_i = (beta_i L)^2
+        // sqrt(EI / (m L^4)), ringing at w_i sqrt(1 - zeta_i^2) (20 elements: w_2, w_3 within 1e-5).
+        assert_eq!(spectrum.with_coriolis.len(), 3, "{file}: {spectrum:?}");
+        for (i, beta_l) in [(1, 4.694091_f64), (2, 7.854757)] {
+            let w = beta_l * beta_l * (EI / (RHO * 1e4)).sqrt();
+            let expected = alpha / (2.0 * w);
+            let ratio = spectrum.damping_ratios[i].unwrap();
+            assert!((ratio - expected).abs() < 1e-3 * expected, "{file}: mode {} ratio {ratio} vs {expected}", i + 1);
+            let damped = w * (1.0 - expected * expected).sqrt();
+            assert!((spectrum.with_coriolis[i] - damped).abs() < 1e-3 * damped, "{file}: mode {} rings at {} vs {damped}", i + 1, spectrum.with_coriolis[i]);
         }
     }
 }
