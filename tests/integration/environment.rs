@@ -380,6 +380,10 @@ fn critical_and_overcritical_damping_creep_back() {
         assert!((first - zeta).abs() < 1e-3 * zeta, "{file}: first-mode ratio {first}");
         if zeta > 1.0 {
             assert_eq!(spectrum.with_coriolis[0], 0.0, "an overdamped mode does not oscillate");
+            // It decays as its slower root, -w_1 (zeta - sqrt(zeta^2 - 1)).
+            let w1 = 1.875104_f64.powi(2) * (EI / (RHO * 1e4)).sqrt();
+            let slower = -w1 * (zeta - (zeta * zeta - 1.0).sqrt());
+            assert!((spectrum.growth_rates[0] - slower).abs() < 1e-3 * slower.abs(), "{file}: mode 1 decays at {} vs {slower}", spectrum.growth_rates[0]);
         }
         // Modes 2 and 3 are underdamped, each listed once: mass-proportional damping keeps the
         // modes apart, zeta_i = alpha / (2 w_i) at the clamped beam's w_i = (beta_i L)^2
@@ -392,6 +396,8 @@ fn critical_and_overcritical_damping_creep_back() {
             assert!((ratio - expected).abs() < 1e-3 * expected, "{file}: mode {} ratio {ratio} vs {expected}", i + 1);
             let damped = w * (1.0 - expected * expected).sqrt();
             assert!((spectrum.with_coriolis[i] - damped).abs() < 1e-3 * damped, "{file}: mode {} rings at {} vs {damped}", i + 1, spectrum.with_coriolis[i]);
+            // Its pair -zeta w +- i w sqrt(1 - zeta^2) decays at alpha / 2.
+            assert!((spectrum.growth_rates[i] + alpha / 2.0).abs() < 1e-6 * alpha, "{file}: mode {} decays at {}", i + 1, spectrum.growth_rates[i]);
         }
     }
 }
