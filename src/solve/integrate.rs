@@ -629,6 +629,40 @@ mod tests {
         }
     }
 
+    /// The step in increments is the displacement form's step rearranged, so the two agree to
+    /// round-off: on a step coarse enough (dt 0.05 s) that the right-angle chain takes its steps
+    /// in increments, with damping, a spin-up, a hub ramp and gravity (every term of the
+    /// residual), against the same system without its element forces, which steps in
+    /// displacement form.
+    #[test]
+    fn the_step_in_increments_is_the_displacement_form_rearranged() {
+        use crate::damping::Rayleigh;
+        use crate::motion::HubTranslation;
+        let mut increments = right_angle_system();
+        increments.damping = Some(Rayleigh { alpha: 0.2, beta: 2e-3 }.matrix(&increments));
+        let grid = TimeGrid { dt: 0.05, steps: 200, sample_every: 1 };
+        let beta_dt2 = 0.25 * grid.dt * grid.dt;
+        assert!(round_off(&increments, beta_dt2) > ROUND_OFF_LIMIT, "{:e}", round_off(&increments, beta_dt2));
+        let displacement = LinearSystem { elastic: None, ..increments.clone() };
+        let mut motion = HubMotion::new(Spin::SpinUp { omega_s: 2.0, t_s: 5.0 }, Some(HubTranslation::Ramp { velocity: [1.0, -2.0], t_s: 3.0 }));
+        motion.gravity = [0.5, -1.0];
+        let history = |system: &LinearSystem| {
+            let mut q = vec![];
+            integrate(system, &motion, grid, Newmark::AVERAGE_ACCELERATION, |s| {
+                q.extend_from_slice(s.q);
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+            q
+        };
+        let (a, b) = (history(&increments), history(&displacement));
+        let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let worst = a.iter().zip(&b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        // Measured 1.6e-9 of the largest displacement (the displacement form's round-off,
+        // `eps beta dt^2 lambda_max` = 2e-10 a step).
+        assert!(scale > 1e-3 && worst < 5e-9 * scale, "increments vs displacement form: {worst:e} of {scale:e}");
+    }
+
     /// The factorisations counted are the distinct motion states met, although the kernel factors
     /// four coming states per pass: one for a constant spin, one per step of the spin-up plus the
     /// steady state after it.
