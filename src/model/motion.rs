@@ -392,6 +392,106 @@ mod tests {
         }
     }
 
+    /// `(f(t + h) - f(t - h)) / 2h`.
+    fn central_difference(f: impl Fn(f64) -> f64, t: f64) -> f64 {
+        let h = 1e-5;
+        (f(t + h) - f(t - h)) / (2.0 * h)
+    }
+
+    /// The largest `|f|` on 200 001 evenly spaced instants of `[0, end]`.
+    fn sampled_peak(f: impl Fn(f64) -> f64, end: f64) -> f64 {
+        (0..=200_000).map(|k| f(end * k as f64 / 200_000.0).abs()).fold(0.0, f64::max)
+    }
+
+    /// A table of samples every 0.5 s over 10 s, of `y(t)`.
+    fn table(y: impl Fn(f64) -> f64) -> CubicSpline {
+        let t: Vec<f64> = (0..=20).map(|k| 0.5 * k as f64).collect();
+        CubicSpline::new(t.clone(), t.iter().map(|&t| y(t)).collect())
+    }
+
+    /// Every spin profile's rate is its angle's derivative and its acceleration its rate's, its
+    /// peaks are the largest values its own functions reach (sampled densely), and it says whether
+    /// it accelerates: the closed forms, and the tables (of the angle, whose rate is the spline's
+    /// derivative, and of the rate, whose angle is the spline's integral).
+    #[test]
+    fn every_spin_profile_is_consistent_with_its_own_peaks_and_derivatives() {
+        let angle_table = Spin::Table(Arc::new(SpinTable::Angle(table(|t| 0.3 * t + (0.8 * t).sin()))));
+        let rate_table = Spin::Table(Arc::new(SpinTable::Rate(table(|t| 2.0 * (0.6 * t).sin() - 0.5))));
+        // The peaks are exact but where `peak_of` samples a piecewise-quadratic function (nine
+        // points of each interval): there it may fall short of the largest value, never exceed it.
+        let (exact, quadratic) = (1e-8, 1e-2);
+        let cases = [
+            (Spin::None, 10.0, false, [exact; 2]),
+            (Spin::Constant { omega_s: -1.5 }, 10.0, false, [exact; 2]),
+            (Spin::SpinUp { omega_s: -4.0, t_s: 6.0 }, 9.0, true, [exact; 2]),
+            (Spin::Slew { angle: -2.0, t_s: 5.0 }, 8.0, true, [exact; 2]),
+            (angle_table, 10.0, true, [quadratic, exact]),
+            (rate_table, 10.0, true, [exact, quadratic]),
+        ];
+        for (spin, end, accelerates, tolerances) in cases {
+            assert_eq!(spin.accelerates(), accelerates, "{spin:?}");
+            for t in [0.3, 2.7, 4.9, 7.3] {
+                assert!((central_difference(|t| spin.angle(t), t) - spin.rate(t)).abs() < 1e-7, "{spin:?}: omega at {t}");
+                assert!((central_difference(|t| spin.rate(t), t) - spin.acceleration(t)).abs() < 1e-7, "{spin:?}: omega' at {t}");
+            }
+            for (peak, sampled, what, tolerance) in [
+                (spin.peak_rate(), sampled_peak(|t| spin.rate(t), end), "rate", tolerances[0]),
+                (spin.peak_acceleration(), sampled_peak(|t| spin.acceleration(t), end), "acceleration", tolerances[1]),
+            ] {
+                assert!(peak <= sampled * (1.0 + 1e-8) + 1e-12 && peak >= sampled * (1.0 - tolerance), "{spin:?}: peak {what} {peak} vs sampled {sampled}");
+            }
+        }
+    }
+
+    /// Every hub translation's velocity is its position's derivative and its acceleration its
+    /// velocity's, it starts at the origin, its peak acceleration is the largest its own function
+    /// reaches, and it moves unless it is still.
+    #[test]
+    fn every_hub_translation_is_consistent_with_its_own_peak_and_derivatives() {
+        let xy = Arc::new([table(|t| 1.0 + 0.2 * t * t - 0.01 * t * t * t), table(|t| (0.7 * t).cos())]);
+        let cases = [
+            (HubTranslation::Ramp { velocity: [2.0, -3.0], t_s: 4.0 }, true),
+            (HubTranslation::Ramp { velocity: [0.0, 0.0], t_s: 4.0 }, false),
+            (HubTranslation::Accelerating { acceleration: [-0.5, 1.5] }, true),
+            (HubTranslation::Accelerating { acceleration: [0.0, 0.0] }, false),
+            (HubTranslation::Table(xy), true),
+        ];
+        for (translation, moving) in cases {
+            assert_eq!(translation.is_moving(), moving, "{translation:?}");
+            assert_eq!(translation.position(0.0), [0.0, 0.0], "{translation:?}");
+            for t in [0.3, 2.1, 3.9, 6.5] {
+                for i in 0..2 {
+                    let v = central_difference(|t| translation.position(t)[i], t);
+                    assert!((v - translation.velocity(t)[i]).abs() < 1e-7, "{translation:?}: velocity {i} at {t}");
+                    let a = central_difference(|t| translation.velocity(t)[i], t);
+                    assert!((a - translation.acceleration(t)[i]).abs() < 1e-7, "{translation:?}: acceleration {i} at {t}");
+                }
+            }
+            // Exact for the table too: `|a|^2` is convex on each interval (a is linear there),
+            // so its peak is at a sample.
+            let (peak, sampled) = (translation.peak_acceleration(), sampled_peak(|t| translation.acceleration(t)[0].hypot(translation.acceleration(t)[1]), 10.0));
+            assert!((peak - sampled).abs() <= 1e-8 * sampled, "{translation:?}: peak {peak} vs sampled {sampled}");
+        }
+    }
+
+    /// The load bound adds the peaks: `(omega_max^2 + omega'_max) reach + |a_A|_max + |g|`; and a
+    /// motion's active terms are those it can make non-zero.
+    #[test]
+    fn the_peak_load_adds_the_peaks_of_every_term() {
+        let mut motion = HubMotion::new(Spin::SpinUp { omega_s: 3.0, t_s: 2.0 }, Some(HubTranslation::Ramp { velocity: [3.0, 4.0], t_s: 5.0 }));
+        motion.gravity = [0.0, -9.81];
+        // omega_max = 3, omega'_max = 2 omega_s / t_s = 3, |a_A|_max = 2 |V| / t_s = 2.
+        assert!((motion.peak_load(10.0) - ((9.0 + 3.0) * 10.0 + 2.0 + 9.81)).abs() < 1e-12, "{}", motion.peak_load(10.0));
+        assert_eq!(motion.active_loads(), PerTerm([true, true, true, true]));
+        let still = HubMotion::new(Spin::Constant { omega_s: 2.0 }, Some(HubTranslation::Accelerating { acceleration: [0.0, 0.0] }));
+        assert_eq!(still.peak_load(10.0), 40.0);
+        assert_eq!(still.active_loads(), PerTerm([false, false, false, true]));
+        let fixed = HubMotion::new(Spin::None, None);
+        assert_eq!((fixed.peak_load(10.0), fixed.active_loads()), (0.0, PerTerm([false; 4])));
+        // A slew accelerates as it spins.
+        assert_eq!(HubMotion::new(Spin::Slew { angle: 1.0, t_s: 2.0 }, None).active_loads(), PerTerm([false, false, true, true]));
+    }
+
     /// Gravity loads the structure as the hub point accelerating by -g, turned into the hub frame.
     #[test]
     fn gravity_enters_as_minus_a_hub_acceleration() {
