@@ -663,6 +663,46 @@ mod tests {
         assert!(scale > 1e-3 && worst < 5e-9 * scale, "increments vs displacement form: {worst:e} of {scale:e}");
     }
 
+    /// Started from a deflection, the first sample's acceleration is the equations of motion's
+    /// at t = 0, `M a0 = f(0) - K(0) q0` with `K(0) = K + sum_j c_j K_Gj + omega' G - omega^2
+    /// M_t` (the rates are 0), formed here from dense matrices: under a rate table that starts
+    /// spinning and accelerating at once and a hub accelerating from t = 0, so every term is
+    /// non-zero at the start.
+    #[test]
+    fn a_start_from_a_deflection_has_the_acceleration_of_the_equations_of_motion() {
+        use crate::motion::{HubTranslation, SpinTable};
+        use crate::spline::CubicSpline;
+        use nalgebra::DVector;
+        let system = right_angle_system();
+        let n = system.order();
+        // omega = 1 + 0.5 t: omega(0) = 1, omega'(0) = 0.5.
+        let rate = CubicSpline::new(vec![0.0, 1.0, 2.0, 3.0], vec![1.0, 1.5, 2.0, 2.5]);
+        let motion = HubMotion::new(Spin::Table(std::sync::Arc::new(SpinTable::Rate(rate))), Some(HubTranslation::Accelerating { acceleration: [0.4, -0.3] }));
+        let c = motion.state(0.0).c;
+        assert!(c.iter().all(|c| *c != 0.0), "{c:?}");
+        let q0: Vec<f64> = (0..n).map(|i| 1e-3 * (0.3 + 0.4 * i as f64).sin()).collect();
+        let mut a0 = vec![];
+        let grid = TimeGrid { dt: 1e-3, steps: 1, sample_every: 1 };
+        integrate_from(&system, &motion, grid, Newmark::AVERAGE_ACCELERATION, &q0, |s| {
+            if s.step == 0 {
+                a0 = s.a.to_vec();
+            }
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let kg = system.geometric.as_ref().unwrap();
+        let mut k = system.stiffness.to_dense() + system.gyroscopic.to_dense() * c[LoadTerm::SpinAcceleration] - system.centrifugal_mass().to_dense() * c[LoadTerm::SpinSquared];
+        for j in LoadTerm::ALL {
+            k += kg[j].to_dense() * c[j];
+        }
+        let f = LoadTerm::ALL.iter().fold(DVector::zeros(n), |f, &j| f + DVector::from_column_slice(&system.loads[j]) * c[j]);
+        let expected = system.mass.to_dense().lu().solve(&(f - k * DVector::from_column_slice(&q0))).unwrap();
+        let scale = expected.amax();
+        for (got, want) in a0.iter().zip(expected.iter()) {
+            assert!((got - want).abs() < 1e-10 * scale, "a0 {got} vs {want}");
+        }
+    }
+
     /// The factorisations counted are the distinct motion states met, although the kernel factors
     /// four coming states per pass: one for a constant spin, one per step of the spin-up plus the
     /// steady state after it.
