@@ -128,11 +128,17 @@ impl CubicSpline {
             let c2 = h * (m1 - m0) / 2.0;
             let c1 = h * m0;
             let c0 = (y1 - y0) / h - h * m0 / 3.0 - h * m1 / 6.0;
-            let roots: Vec<f64> = if c2.abs() < 1e-300 {
-                if c1 != 0.0 { vec![-c0 / c1] } else { vec![] }
+            // Its roots as `q / c2` and `c0 / q`, `q = -(c1 + sign(c1) sqrt(d)) / 2`: no
+            // cancellation where s' is nearly linear (c2 small beside c1, as on a near-parabola,
+            // where `(-c1 + sqrt(d)) / (2 c2)` loses the root), and no special case where it is
+            // linear (c2 = 0: `q / c2` is infinite) or constant (c1 = c2 = 0: both are not
+            // numbers); a root that is not finite is never inside the interval.
+            let d = c1 * c1 - 4.0 * c2 * c0;
+            let roots = if d < 0.0 {
+                vec![]
             } else {
-                let d = c1 * c1 - 4.0 * c2 * c0;
-                if d < 0.0 { vec![] } else { vec![(-c1 + d.sqrt()) / (2.0 * c2), (-c1 - d.sqrt()) / (2.0 * c2)] }
+                let q = -0.5 * (c1 + c1.signum() * d.sqrt());
+                vec![q / c2, c0 / q]
             };
             for b in roots.into_iter().filter(|b| (0.0..=1.0).contains(b)) {
                 peak = peak.max(self.value(self.t[i] + b * h).abs());
@@ -178,6 +184,20 @@ mod tests {
         let ratio = error(40) / error(80);
         assert!((error(40) - 1.940854849e-7).abs() < 1e-15, "error at 40 intervals {}", error(40));
         assert!((16.0..20.0).contains(&ratio), "error ratio on halving h: {ratio}");
+    }
+
+    /// A table of a parabola is reproduced exactly, and so is its vertex between two samples:
+    /// s' is linear there (s'' equal at both ends to round-off), where the textbook quadratic
+    /// formula cancels and put the peak of `2 - 7 (t - 0.33)^2` at 1.9657, the sample at 0.4.
+    #[test]
+    fn the_vertex_of_a_parabola_between_samples_is_its_largest_magnitude() {
+        let t = vec![0.0, 0.1, 0.25, 0.4, 0.6];
+        let s = CubicSpline::new(t.clone(), t.iter().map(|&x| 2.0 - 7.0 * (x - 0.33) * (x - 0.33)).collect());
+        assert!((s.max_abs() - 2.0).abs() < 1e-12, "{}", s.max_abs());
+        // Linear and constant tables: their peaks are at the samples.
+        let line = CubicSpline::new(t.clone(), t.iter().map(|&x| 1.0 - 3.0 * x).collect());
+        assert!((line.max_abs() - 1.0).abs() < 1e-12, "{}", line.max_abs());
+        assert_eq!(CubicSpline::new(t.clone(), vec![-0.5; 5]).max_abs(), 0.5);
     }
 
     #[test]
