@@ -188,7 +188,7 @@ mod tests {
 
     /// A table of a parabola is reproduced exactly, and so is its vertex between two samples:
     /// s' is linear there (s'' equal at both ends to round-off), where the textbook quadratic
-    /// formula cancels and put the peak of `2 - 7 (t - 0.33)^2` at 1.9657, the sample at 0.4.
+    /// formula cancels: it put the peak of `2 - 7 (t - 0.33)^2` at 1.9657, the sample at 0.4.
     #[test]
     fn the_vertex_of_a_parabola_between_samples_is_its_largest_magnitude() {
         let t = vec![0.0, 0.1, 0.25, 0.4, 0.6];
