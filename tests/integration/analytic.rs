@@ -5,17 +5,10 @@ use flexbeam::element::Material;
 use flexbeam::reduction::modal_basis;
 use flexbeam::structure::{Beam, Structure};
 
-/// Cantilever roots beta_n L of 1 + cos(bL) cosh(bL) = 0.
-const BETA_L: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
+use crate::common::cantilever_frequency;
 
 fn cantilever(elements: usize) -> Structure {
     Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }])
-}
-
-/// omega_n = (beta_n L)^2 sqrt(EI / (rho L^4)).
-fn closed_form(n: usize) -> f64 {
-    let m = Material::PAPER;
-    BETA_L[n].powi(2) * (m.ei() / (m.mass_per_length * 10f64.powi(4))).sqrt()
 }
 
 #[test]
@@ -26,7 +19,7 @@ fn cantilever_frequencies_match_euler_bernoulli() {
     let s = cantilever(10);
     let basis = modal_basis(&assemble(&s), 3).unwrap();
     for (n, (w, tol)) in basis.frequencies.iter().zip([2e-6, 7e-5, 6e-4]).enumerate() {
-        let exact = closed_form(n);
+        let exact = cantilever_frequency(n);
         let rel = (w - exact).abs() / exact;
         assert!(rel < tol, "mode {}: {w} rad/s vs {exact} rad/s, relative error {rel:e}", n + 1);
         // FE frequencies of a consistent-mass model bound the exact ones from above.
@@ -39,7 +32,7 @@ fn cantilever_frequencies_match_euler_bernoulli() {
 fn frequency_error_falls_as_h_to_the_fourth() {
     let err = |elements| {
         let w = modal_basis(&assemble(&cantilever(elements)), 3).unwrap().frequencies[1];
-        (w - closed_form(1)) / closed_form(1)
+        (w - cantilever_frequency(1)) / cantilever_frequency(1)
     };
     let (coarse, fine) = (err(8), err(16));
     let order = (coarse / fine).log2();

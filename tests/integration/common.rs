@@ -148,6 +148,16 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
     }
 }
 
+/// Cantilever roots beta_n L of 1 + cos(bL) cosh(bL) = 0.
+const BETA_L: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
+
+/// The 10 m beam of Table 1, clamped: its n-th natural frequency (from 0), rad/s,
+/// `omega_n = (beta_n L)^2 sqrt(EI / (rho L^4))`.
+pub fn cantilever_frequency(n: usize) -> f64 {
+    let m = flexbeam::element::Material::PAPER;
+    BETA_L[n].powi(2) * (m.ei() / (m.mass_per_length * 10f64.powi(4))).sqrt()
+}
+
 /// Roots of the cantilever with a tip mass `mu rho L` and rotary inertia `j rho L^3`:
 /// `1 + cos l cosh l + mu l (cos l sinh l - sin l cosh l) - j l^3 (cosh l sin l + sinh l cos l)
 /// + mu j l^4 (1 - cos l cosh l) = 0` (the limits mu -> inf and j -> inf give the

@@ -174,7 +174,7 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
     assert_eq!(zeta, 0.02);
     assert!((matched.rayleigh.ratio_at(w1) - 0.02).abs() < 1e-12 && (matched.rayleigh.ratio_at(w2) - 0.02).abs() < 1e-12);
     // w1 = 3.516 sqrt(EI / (m L^4)) for the clamped beam (1.875^2).
-    assert!((w1 / (1.875104_f64.powi(2) * (EI / (RHO * 1e4)).sqrt()) - 1.0).abs() < 1e-4, "w1 = {w1}");
+    assert!((w1 / cantilever_frequency(0) - 1.0).abs() < 1e-4, "w1 = {w1}");
 
     // `modes` gives the same ratios (with Coriolis and damping: the first-order form).
     let dir = tempfile::tempdir().unwrap();
@@ -381,16 +381,15 @@ fn critical_and_overcritical_damping_creep_back() {
         if zeta > 1.0 {
             assert_eq!(spectrum.with_coriolis[0], 0.0, "an overdamped mode does not oscillate");
             // It decays as its slower root, -w_1 (zeta - sqrt(zeta^2 - 1)).
-            let w1 = 1.875104_f64.powi(2) * (EI / (RHO * 1e4)).sqrt();
-            let slower = -w1 * (zeta - (zeta * zeta - 1.0).sqrt());
+            let slower = -cantilever_frequency(0) * (zeta - (zeta * zeta - 1.0).sqrt());
             assert!((spectrum.growth_rates[0] - slower).abs() < 1e-3 * slower.abs(), "{file}: mode 1 decays at {} vs {slower}", spectrum.growth_rates[0]);
         }
         // Modes 2 and 3 are underdamped, each listed once: mass-proportional damping keeps the
         // modes apart, zeta_i = alpha / (2 w_i) at the clamped beam's w_i = (beta_i L)^2
         // sqrt(EI / (m L^4)), ringing at w_i sqrt(1 - zeta_i^2) (20 elements: w_2, w_3 within 1e-5).
         assert_eq!(spectrum.with_coriolis.len(), 3, "{file}: {spectrum:?}");
-        for (i, beta_l) in [(1, 4.694091_f64), (2, 7.854757)] {
-            let w = beta_l * beta_l * (EI / (RHO * 1e4)).sqrt();
+        for i in [1, 2] {
+            let w = cantilever_frequency(i);
             let expected = alpha / (2.0 * w);
             let ratio = spectrum.damping_ratios[i].unwrap();
             assert!((ratio - expected).abs() < 1e-3 * expected, "{file}: mode {} ratio {ratio} vs {expected}", i + 1);

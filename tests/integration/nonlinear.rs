@@ -94,7 +94,7 @@ fn small_amplitude_free_vibration_has_the_cantilever_frequency() {
         .collect();
     let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
     let omega = 2.0 * std::f64::consts::PI / period;
-    let exact = 1.875_104_068_711_961_f64.powi(2) * (14000.0_f64 / (1.2 * 1e4)).sqrt();
+    let exact = cantilever_frequency(0);
     // Measured 4e-5 relative; the lumped-rotation mass converges as h^2 and the crossings are
     // interpolated at 1 ms, so 5e-4 is the bound.
     assert!((omega - exact).abs() < 5e-4 * exact, "{omega} rad/s vs {exact} rad/s");
