@@ -625,6 +625,32 @@ mod tests {
         }
     }
 
+    /// The elimination is compiled with and without fused multiply-adds and the processor picks
+    /// one at run time, so the suite would otherwise check only one of them: both are run here
+    /// on the same batch and give the factors of the chosen one to round-off (the products are
+    /// rounded once or twice).
+    #[test]
+    fn the_elimination_with_and_without_fused_multiply_adds_agree() {
+        let m = |seed, shift| tree_matrix(24, Some(&TREE), seed, shift);
+        let (mass, g, s0, s1, s2) = (m(0.3, 4.0), m(0.9, 0.0), m(0.7, 6.0), m(1.1, 0.5), m(0.2, 0.1));
+        let mut kernel = BlockNewmark::new(&mass, &g, None, &s0, &[&s1, &s2]).expect("a tree");
+        kernel.factor(&[[0.5, 1.5, 0.0, -0.3], [-0.25, 0.75, 0.1, 0.2]], [0.0; LANES]).unwrap();
+        let chosen = kernel.factors.clone();
+        for fma in [false, true] {
+            let BlockNewmark { parents, effective, effective_terms, y, factors, updates, .. } = &mut kernel;
+            factors.iter_mut().for_each(|f| *f = NodeFactors::ZERO);
+            let eliminate = if fma { factor_nodes::<2, true, LANES> } else { factor_nodes::<2, false, LANES> };
+            eliminate(parents, effective, effective_terms, y, factors, updates).unwrap();
+            for (i, (got, expected)) in factors.iter().zip(&chosen).enumerate() {
+                for (got, expected) in [(got.multiplier, expected.multiplier), (got.inverse, expected.inverse), (got.upper, expected.upper)] {
+                    for (g, e) in got.iter().flat_map(|x| x.0).zip(expected.iter().flat_map(|x| x.0)) {
+                        assert!((g - e).abs() < 1e-12 * e.abs().max(1.0), "fma {fma}, node {i}: {g} vs {e}");
+                    }
+                }
+            }
+        }
+    }
+
     /// One matrix at a time (the nonlinear model's tangent), refactored with new entries.
     #[test]
     fn block_lu_agrees_with_the_band_lu() {
