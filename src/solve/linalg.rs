@@ -740,6 +740,67 @@ mod tests {
         assert!(!a.is_positive_definite());
     }
 
+    /// The largest `|a_ij - a_ji|` over the largest `|a_ij|`, with the pair's far entry outside
+    /// the band (zero) and a wider band above than below.
+    #[test]
+    fn asymmetry_is_the_largest_mismatch_over_the_largest_entry() {
+        let mut a = BandMatrix::zeros(4, 1, 2);
+        for i in 0..4 {
+            a.set(i, i, -4.0);
+        }
+        a.set(1, 2, 1.5);
+        a.set(2, 1, 1.5);
+        assert_eq!(a.asymmetry(), 0.0);
+        a.set(2, 3, 0.5);
+        a.set(3, 2, -0.5);
+        assert_eq!(a.asymmetry(), 0.25);
+        a.set(1, 3, 3.0); // (3, 1) lies outside the band
+        assert_eq!(a.asymmetry(), 0.75);
+        assert_eq!(BandMatrix::zeros(3, 1, 1).asymmetry(), 0.0);
+    }
+
+    /// The noise that starts and restarts subspace vectors is uniform on [-0.5, 0.5): every draw
+    /// in range, the mean 0 and the variance 1/12 to within five times their standard errors
+    /// over 100 000 draws (`sqrt(1/12 / N)` = 9.1e-4 and `sqrt((1/80 - 1/144) / N)` = 2.4e-4).
+    #[test]
+    fn the_noise_is_uniform_on_the_unit_interval_about_zero() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let draws: Vec<f64> = (0..100_000).map(|_| next_noise(&mut seed)).collect();
+        assert!(draws.iter().all(|x| (-0.5..0.5).contains(x)));
+        let mean = draws.iter().sum::<f64>() / draws.len() as f64;
+        let variance = draws.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / draws.len() as f64;
+        assert!(mean.abs() < 5.0 * 9.1e-4, "mean {mean}");
+        assert!((variance - 1.0 / 12.0).abs() < 5.0 * 2.4e-4, "variance {variance}");
+    }
+
+    /// Two parallel columns: the second collapses under Gram-Schmidt to round-off (not to exact
+    /// zero: 1.1 is not a binary fraction) and starts afresh from noise. Every column comes out
+    /// M-orthonormal, and `kx = K x`, `mx = M x` still hold (normalising the round-off instead
+    /// would scale the updates' round-off in `kx` and `mx` up to their size).
+    #[test]
+    fn a_collapsed_column_is_restarted_and_every_column_stays_consistent() {
+        let n = 12;
+        let (mut k, mut m) = (BandMatrix::zeros(n, 1, 1), BandMatrix::zeros(n, 0, 0));
+        for i in 0..n {
+            k.set(i, i, 2.0);
+            m.set(i, i, 1.0 + 0.1 * i as f64);
+            if i + 1 < n {
+                k.set(i, i + 1, -1.0);
+                k.set(i + 1, i, -1.0);
+            }
+        }
+        let (kd, md) = (k.to_dense(), m.to_dense());
+        let column = |i: usize| 1.0 + (0.3 * i as f64).sin();
+        let mut x = DMatrix::from_fn(n, 3, |i, j| [column(i), 1.1 * column(i), (0.7 * i as f64).cos()][j]);
+        let (mut kx, mut mx) = (&kd * &x, &md * &x);
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        m_orthonormalise(&mut x, &mut kx, &mut mx, &m, &k, &mut seed);
+        assert_ne!(seed, 0x2545_f491_4f6c_dd1d_u64, "the collapsed column was not restarted");
+        let gram = x.transpose() * &md * &x;
+        assert!((gram - DMatrix::identity(3, 3)).abs().max() < 1e-12, "not M-orthonormal");
+        assert!((&kd * &x - kx).abs().max() < 1e-12 && (&md * &x - mx).abs().max() < 1e-12);
+    }
+
     /// Fixed-free spring-mass chain: k_i = 1, m_i = 1; eigenvalues 4 sin^2((2j-1) pi / (2(2n+1))).
     #[test]
     fn subspace_iteration_matches_closed_form_chain() {
@@ -763,6 +824,20 @@ mod tests {
         let dense = dense_generalized_eigen(&k.to_dense(), &m.to_dense()).unwrap();
         for j in 0..4 {
             assert!((dense.values[j] - pairs.values[j]).abs() < 1e-10 * dense.values[j]);
+        }
+        // Both solvers' vectors: K x = lambda M x, x^T M x = 1, the largest component positive.
+        // The residual relative to lambda: at most 2.2e-7 measured for the subspace iteration
+        // (it stops on the eigenvalues' change, 1e-12, and a vector's error is of the order of
+        // its square root), 3.3e-13 for the dense solver.
+        let (kd, md) = (k.to_dense(), m.to_dense());
+        for (values, vectors, allowed) in [(&pairs.values, &pairs.vectors, 5e-7), (&dense.values, &dense.vectors, 1e-12)] {
+            for (j, x) in vectors.column_iter().take(4).enumerate() {
+                let residual = (&kd * x - &md * x * values[j]).norm() / values[j];
+                assert!(residual < allowed, "mode {j}: relative residual {residual}");
+                assert!(((x.transpose() * &md * x)[(0, 0)] - 1.0).abs() < 1e-12, "mode {j}");
+                let largest = x.iter().fold(0.0_f64, |m, &v| if v.abs() > m.abs() { v } else { m });
+                assert!(largest > 0.0, "mode {j}: sign");
+            }
         }
     }
 }
