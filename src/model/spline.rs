@@ -26,46 +26,9 @@ impl CubicSpline {
     /// The spline through `(t_i, y_i)`; `t` strictly increasing, at least [`MIN_SAMPLES`] samples
     /// (the scenario checks both before).
     pub fn new(t: Vec<f64>, y: Vec<f64>) -> CubicSpline {
-        let n = t.len();
-        assert!(n >= MIN_SAMPLES && y.len() == n, "a spline needs at least {MIN_SAMPLES} samples");
-        let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-        let slope: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
-        // Continuity of s' at the interior samples i = 1 .. n-2:
-        // h_i-1 m_i-1 + 2 (h_i-1 + h_i) m_i + h_i m_i+1 = 6 (slope_i - slope_i-1).
-        // Not-a-knot: m_0 = ((h_0 + h_1) m_1 - h_0 m_2) / h_1, and its mirror at the right end,
-        // eliminated from the first and last rows, leave a tridiagonal system in m_1 .. m_n-2.
-        let k = n - 2;
-        let (mut sub, mut diag, mut sup, mut rhs) = (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
-        for r in 0..k {
-            let i = r + 1;
-            sub[r] = h[i - 1];
-            diag[r] = 2.0 * (h[i - 1] + h[i]);
-            sup[r] = h[i];
-            rhs[r] = 6.0 * (slope[i] - slope[i - 1]);
-        }
-        let (h0, h1) = (h[0], h[1]);
-        diag[0] += h0 * (h0 + h1) / h1;
-        sup[0] -= h0 * h0 / h1;
-        let (ha, hb) = (h[n - 3], h[n - 2]);
-        diag[k - 1] += hb * (ha + hb) / ha;
-        sub[k - 1] -= hb * hb / ha;
-        // Thomas algorithm (with n = 4 the two rows are coupled through both corrections).
-        for r in 1..k {
-            let f = sub[r] / diag[r - 1];
-            diag[r] -= f * sup[r - 1];
-            rhs[r] -= f * rhs[r - 1];
-        }
-        let mut m = vec![0.0; n];
-        m[k] = rhs[k - 1] / diag[k - 1];
-        for r in (0..k - 1).rev() {
-            m[r + 1] = (rhs[r] - sup[r] * m[r + 2]) / diag[r];
-        }
-        m[0] = ((h0 + h1) * m[1] - h0 * m[2]) / h1;
-        m[n - 1] = ((ha + hb) * m[n - 2] - hb * m[n - 3]) / ha;
-        let mut integral = vec![0.0; n];
-        for i in 0..n - 1 {
-            integral[i + 1] = integral[i] + h[i] * (y[i] + y[i + 1]) / 2.0 - h[i].powi(3) * (m[i] + m[i + 1]) / 24.0;
-        }
+        assert!(t.len() >= MIN_SAMPLES && y.len() == t.len(), "a spline needs at least {MIN_SAMPLES} samples");
+        let m = not_a_knot_curvatures(&t, &y);
+        let integral = cumulative_integrals(&t, &y, &m);
         CubicSpline { t, y, m, integral }
     }
 
@@ -146,6 +109,62 @@ impl CubicSpline {
         }
         peak
     }
+}
+
+/// `m_i = s''(t_i)` of the not-a-knot spline through `(t_i, y_i)`. Continuity of s' at the
+/// interior samples i = 1 .. n-2, with `h_i = t_i+1 - t_i` and the slopes
+/// `d_i = (y_i+1 - y_i) / h_i`:
+///
+/// `h_i-1 m_i-1 + 2 (h_i-1 + h_i) m_i + h_i m_i+1 = 6 (d_i - d_i-1)`;
+///
+/// not-a-knot (s''' continuous at t_1): `m_0 = ((h_0 + h_1) m_1 - h_0 m_2) / h_1`, and its
+/// mirror at the right end. Eliminated from the first and last rows, they leave a tridiagonal
+/// system in m_1 .. m_n-2, solved by the Thomas algorithm.
+fn not_a_knot_curvatures(t: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = t.len();
+    let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let slope: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+    let k = n - 2;
+    let (mut sub, mut diag, mut sup, mut rhs) = (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+    for r in 0..k {
+        let i = r + 1;
+        sub[r] = h[i - 1];
+        diag[r] = 2.0 * (h[i - 1] + h[i]);
+        sup[r] = h[i];
+        rhs[r] = 6.0 * (slope[i] - slope[i - 1]);
+    }
+    let (h0, h1) = (h[0], h[1]);
+    diag[0] += h0 * (h0 + h1) / h1;
+    sup[0] -= h0 * h0 / h1;
+    let (ha, hb) = (h[n - 3], h[n - 2]);
+    diag[k - 1] += hb * (ha + hb) / ha;
+    sub[k - 1] -= hb * hb / ha;
+    // Thomas algorithm (with n = 4 the two rows are coupled through both corrections).
+    for r in 1..k {
+        let f = sub[r] / diag[r - 1];
+        diag[r] -= f * sup[r - 1];
+        rhs[r] -= f * rhs[r - 1];
+    }
+    let mut m = vec![0.0; n];
+    m[k] = rhs[k - 1] / diag[k - 1];
+    for r in (0..k - 1).rev() {
+        m[r + 1] = (rhs[r] - sup[r] * m[r + 2]) / diag[r];
+    }
+    m[0] = ((h0 + h1) * m[1] - h0 * m[2]) / h1;
+    m[n - 1] = ((ha + hb) * m[n - 2] - hb * m[n - 3]) / ha;
+    m
+}
+
+/// `integral of s from t_0 to t_i` at every sample, interval by interval: the trapezoid rule
+/// with its end correction `-h^2 (s'_i+1 - s'_i) / 12`, exact for a cubic piece, whose s'
+/// changes by `h (m_i + m_i+1) / 2`: `h (y_i + y_i+1) / 2 - h^3 (m_i + m_i+1) / 24`.
+fn cumulative_integrals(t: &[f64], y: &[f64], m: &[f64]) -> Vec<f64> {
+    let mut integral = vec![0.0; t.len()];
+    for i in 0..t.len() - 1 {
+        let h = t[i + 1] - t[i];
+        integral[i + 1] = integral[i] + h * (y[i] + y[i + 1]) / 2.0 - h.powi(3) * (m[i] + m[i + 1]) / 24.0;
+    }
+    integral
 }
 
 #[cfg(test)]
