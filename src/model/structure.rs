@@ -198,10 +198,9 @@ impl Structure {
             points: Vec::new(),
             root_elements: Vec::with_capacity(layout.beams.len()),
         };
-        let mut free_nodes = 0;
         let mut end_nodes: Vec<usize> = Vec::with_capacity(layout.beams.len());
-        for (k, beam) in layout.beams.iter().enumerate() {
-            let mut node = match layout.mounts[k] {
+        for k in 0..layout.beams.len() {
+            let first = match layout.mounts[k] {
                 Mount::Hub { root } => {
                     s.nodes.push(root);
                     s.free.push(None);
@@ -212,45 +211,63 @@ impl Structure {
                     end_nodes[parent]
                 }
             };
-            let root = s.nodes[node];
-            let (c, sn) = (beam.angle.cos(), beam.angle.sin());
-            let stations = layout.stations(k);
-            let mut nodes_at = vec![node];
-            s.root_elements.push(s.elements.len());
-            for pair in stations.windows(2) {
-                s.elements.push(Element {
-                    length: pair[1] - pair[0],
-                    angle: beam.angle,
-                    origin: [root[0] + pair[0] * c, root[1] + pair[0] * sn],
-                    material: beam.material,
-                });
-                s.nodes.push([root[0] + pair[1] * c, root[1] + pair[1] * sn]);
-                s.free.push(Some(free_nodes));
-                free_nodes += 1;
-                s.connectivity.push([node, s.nodes.len() - 1]);
-                node = s.nodes.len() - 1;
-                nodes_at.push(node);
-            }
-            end_nodes.push(node);
-            for (m, mass) in layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k) {
-                let station = stations.iter().enumerate().min_by(|a, b| (a.1 - mass.s).abs().total_cmp(&(b.1 - mass.s).abs())).map(|(i, _)| i);
-                s.mass_nodes[m] = nodes_at[station.expect("a beam has nodes")];
-            }
+            let nodes_at = s.mesh_beam(k, first);
+            s.place_masses(k, &nodes_at);
+            end_nodes.push(nodes_at[nodes_at.len() - 1]);
         }
-        s.points = layout
-            .names
-            .iter()
-            .enumerate()
-            .map(|(k, name)| OutputPoint { name: format!("{name}_end"), node: end_nodes[k], beam: k })
-            .collect();
-        for (k, name) in layout.names.iter().enumerate() {
-            for (i, (m, _)) in layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k).enumerate() {
-                if s.mass_nodes[m] != end_nodes[k] {
-                    s.points.push(OutputPoint { name: format!("{name}_mass{}", i + 1), node: s.mass_nodes[m], beam: k });
+        s.points = s.list_output_points(&end_nodes);
+        s
+    }
+
+    /// Beam k's elements and nodes from node `first` (its root) along the beam's axis, one node
+    /// at each station s: `x = x_root + s (cos theta, sin theta)`, each new node free. The nodes
+    /// at the stations, root first.
+    fn mesh_beam(&mut self, k: usize, first: usize) -> Vec<usize> {
+        let beam = &self.layout.beams[k];
+        let root = self.nodes[first];
+        let (c, sn) = (beam.angle.cos(), beam.angle.sin());
+        let mut nodes_at = vec![first];
+        self.root_elements.push(self.elements.len());
+        for pair in self.layout.stations(k).windows(2) {
+            self.elements.push(Element {
+                length: pair[1] - pair[0],
+                angle: beam.angle,
+                origin: [root[0] + pair[0] * c, root[1] + pair[0] * sn],
+                material: beam.material,
+            });
+            self.nodes.push([root[0] + pair[1] * c, root[1] + pair[1] * sn]);
+            // Each element adds one free node, its outboard one: free nodes are numbered as elements.
+            self.free.push(Some(self.elements.len() - 1));
+            self.connectivity.push([nodes_at[nodes_at.len() - 1], self.nodes.len() - 1]);
+            nodes_at.push(self.nodes.len() - 1);
+        }
+        nodes_at
+    }
+
+    /// Each point mass on beam k at the node of the station nearest to it (`nodes_at`, one per
+    /// station of [`Layout::stations`]).
+    fn place_masses(&mut self, k: usize, nodes_at: &[usize]) {
+        let stations = self.layout.stations(k);
+        for (m, mass) in self.layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k) {
+            let nearest = (0..stations.len()).min_by(|&a, &b| (stations[a] - mass.s).abs().total_cmp(&(stations[b] - mass.s).abs()));
+            self.mass_nodes[m] = nodes_at[nearest.expect("a beam has nodes")];
+        }
+    }
+
+    /// The output points: each beam's free end (`end_nodes`), then, beam by beam, each point
+    /// mass that is not at its beam's end.
+    fn list_output_points(&self, end_nodes: &[usize]) -> Vec<OutputPoint> {
+        let names = &self.layout.names;
+        let mut points: Vec<OutputPoint> =
+            names.iter().enumerate().map(|(k, name)| OutputPoint { name: format!("{name}_end"), node: end_nodes[k], beam: k }).collect();
+        for (k, name) in names.iter().enumerate() {
+            for (i, (m, _)) in self.layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k).enumerate() {
+                if self.mass_nodes[m] != end_nodes[k] {
+                    points.push(OutputPoint { name: format!("{name}_mass{}", i + 1), node: self.mass_nodes[m], beam: k });
                 }
             }
         }
-        s
+        points
     }
 
     /// The paper's chain of `beams` (see [`Layout::chain`]).
