@@ -27,7 +27,7 @@ use crate::assembly::LinearSystem;
 use crate::element::{unit_acceleration, LoadTerm, PerTerm};
 use crate::linalg::Singular;
 use crate::motion::MotionState;
-use crate::stiffening::unit_axial_forces;
+use crate::stiffening::{unit_axial_forces, AxialForce};
 use crate::structure::Structure;
 
 /// Section loads per beam root and sample: `[M, Q, N]` (N m, N, N) for each beam, in beam order.
@@ -69,6 +69,81 @@ struct Root {
 }
 
 impl Root {
+    /// The force summation at the root of beam b: `Phi_a^T` of the mass, centrifugal (`M_t`),
+    /// gyroscopic and motion-induced stiffness matrices and of the unit loads of every element
+    /// and point mass outboard of the section (`outboard[k]`: beam k is b or outboard of it),
+    /// with `Phi_a` the rigid-body modes of a turn about the root point. A point mass at the root
+    /// node sits at the joint, not outboard of it.
+    fn summed_over(structure: &Structure, b: usize, outboard: &[bool], axial: Option<&[PerTerm<AxialForce>]>) -> Root {
+        let n = structure.dofs();
+        let beams = structure.beams().len();
+        let about_node = structure.root_node(b);
+        let about = structure.nodes()[about_node];
+        let zeros = || DMatrix::zeros(3, n);
+        let mut root = Root {
+            angle: structure.beams()[b].angle,
+            columns: (0..n).collect(),
+            mass: zeros(),
+            centrifugal: zeros(),
+            gyroscopic: zeros(),
+            geometric: axial.map(|_| PerTerm::from_fn(|_| zeros())),
+            loads: PerTerm::from_fn(|_| Vector3::zeros()),
+        };
+        for k in (0..beams).filter(|&k| outboard[k]) {
+            for e in structure.beam_elements(k) {
+                let element = &structure.elements()[e];
+                let nodes = structure.element_nodes(e);
+                let mut phi_t = Matrix3x6::zeros();
+                for (i, node) in nodes.iter().enumerate() {
+                    phi_t.fixed_columns_mut::<3>(3 * i).copy_from(&rigid_rows(structure.nodes()[*node], about));
+                }
+                let dofs = structure.element_dofs(e);
+                let scatter = |rows: Matrix3x6<f64>, into: &mut DMatrix<f64>| {
+                    for (i, d) in dofs.iter().enumerate() {
+                        if let Some(d) = d {
+                            let mut column = into.column_mut(*d);
+                            column += rows.column(i);
+                        }
+                    }
+                };
+                let mass = phi_t * element.mass();
+                scatter(mass, &mut root.mass);
+                scatter(mass, &mut root.centrifugal);
+                scatter(phi_t * element.gyroscopic(), &mut root.gyroscopic);
+                if let (Some(kg), Some(forces)) = (root.geometric.as_mut(), axial) {
+                    for j in LoadTerm::ALL {
+                        let n = forces[e][j];
+                        scatter(phi_t * element.geometric_stiffness(n.n0, n.p0, n.p1), &mut kg[j]);
+                    }
+                }
+                let f = element.unit_loads();
+                for j in LoadTerm::ALL {
+                    root.loads[j] += phi_t * f[j];
+                }
+            }
+        }
+        // Point masses outboard of the section (one at the root node sits at the joint).
+        for (point, node) in structure.masses().filter(|(p, node)| outboard[p.beam] && *node != about_node) {
+            let Some(d) = structure.node_dofs(node) else { continue };
+            let (m, r0) = (point.mass, structure.nodes()[node]);
+            let phi_t = rigid_rows(r0, about);
+            let add = |x: Matrix3<f64>, into: &mut DMatrix<f64>| {
+                let mut block = into.fixed_view_mut::<3, 3>(0, d);
+                block += phi_t * x;
+            };
+            add(Matrix3::from_diagonal(&Vector3::new(m, m, point.inertia)), &mut root.mass);
+            add(Matrix3::from_diagonal(&Vector3::new(m, m, 0.0)), &mut root.centrifugal);
+            add(Matrix3::new(0.0, -m, 0.0, m, 0.0, 0.0, 0.0, 0.0, 0.0), &mut root.gyroscopic);
+            for j in LoadTerm::ALL {
+                let a = unit_acceleration(j, r0);
+                let spin = if j == LoadTerm::SpinAcceleration { point.inertia } else { 0.0 };
+                root.loads[j] += phi_t * Vector3::new(-m * a[0], -m * a[1], -spin);
+            }
+        }
+        root.keep_read_columns();
+        root
+    }
+
     /// Drops the columns no row reads (coordinates outside the subtree).
     fn keep_read_columns(&mut self) {
         let read = |j: usize| {
@@ -87,6 +162,19 @@ impl Root {
     }
 }
 
+/// `outboard[b][k]`: beam k is beam b or outboard of it, from each beam's parent (parents come
+/// first).
+fn outboard_beams(structure: &Structure) -> Vec<Vec<bool>> {
+    let beams = structure.beams().len();
+    let mut outboard = vec![vec![false; beams]; beams];
+    for b in 0..beams {
+        for k in b..beams {
+            outboard[b][k] = k == b || structure.parent_beam(k).is_some_and(|p| outboard[b][p]);
+        }
+    }
+    outboard
+}
+
 /// The rigid-body modes of a turn about `about` at a node at `x`, as rows of `Phi^T` (3 x 3):
 /// translations along a1 and a2, and the turn `(u, v, phi) = (-(y - y_a), x - x_a, 1)`.
 fn rigid_rows(x: [f64; 2], about: [f64; 2]) -> Matrix3<f64> {
@@ -101,84 +189,8 @@ impl SectionLoads {
             Some(_) => Some(unit_axial_forces(structure, system)?),
             None => None,
         };
-        let n = structure.dofs();
-        let beams = structure.beams().len();
-        // in_tree[b][k]: beam k is beam b or outboard of it (parents come first).
-        let mut in_tree = vec![vec![false; beams]; beams];
-        for b in 0..beams {
-            for k in b..beams {
-                in_tree[b][k] = k == b || structure.parent_beam(k).is_some_and(|p| in_tree[b][p]);
-            }
-        }
-        let roots = (0..beams)
-            .map(|b| {
-                let about_node = structure.root_node(b);
-                let about = structure.nodes()[about_node];
-                let zeros = || DMatrix::zeros(3, n);
-                let mut root = Root {
-                    angle: structure.beams()[b].angle,
-                    columns: (0..n).collect(),
-                    mass: zeros(),
-                    centrifugal: zeros(),
-                    gyroscopic: zeros(),
-                    geometric: axial.as_ref().map(|_| PerTerm::from_fn(|_| zeros())),
-                    loads: PerTerm::from_fn(|_| Vector3::zeros()),
-                };
-                for k in (0..beams).filter(|&k| in_tree[b][k]) {
-                    for e in structure.beam_elements(k) {
-                        let element = &structure.elements()[e];
-                        let nodes = structure.element_nodes(e);
-                        let mut phi_t = Matrix3x6::zeros();
-                        for (i, node) in nodes.iter().enumerate() {
-                            phi_t.fixed_columns_mut::<3>(3 * i).copy_from(&rigid_rows(structure.nodes()[*node], about));
-                        }
-                        let dofs = structure.element_dofs(e);
-                        let scatter = |rows: Matrix3x6<f64>, into: &mut DMatrix<f64>| {
-                            for (i, d) in dofs.iter().enumerate() {
-                                if let Some(d) = d {
-                                    let mut column = into.column_mut(*d);
-                                    column += rows.column(i);
-                                }
-                            }
-                        };
-                        let mass = phi_t * element.mass();
-                        scatter(mass, &mut root.mass);
-                        scatter(mass, &mut root.centrifugal);
-                        scatter(phi_t * element.gyroscopic(), &mut root.gyroscopic);
-                        if let (Some(kg), Some(forces)) = (root.geometric.as_mut(), &axial) {
-                            for j in LoadTerm::ALL {
-                                let n = forces[e][j];
-                                scatter(phi_t * element.geometric_stiffness(n.n0, n.p0, n.p1), &mut kg[j]);
-                            }
-                        }
-                        let f = element.unit_loads();
-                        for j in LoadTerm::ALL {
-                            root.loads[j] += phi_t * f[j];
-                        }
-                    }
-                }
-                // Point masses outboard of the section (one at the root node sits at the joint).
-                for (point, node) in structure.masses().filter(|(p, node)| in_tree[b][p.beam] && *node != about_node) {
-                    let Some(d) = structure.node_dofs(node) else { continue };
-                    let (m, r0) = (point.mass, structure.nodes()[node]);
-                    let phi_t = rigid_rows(r0, about);
-                    let add = |x: Matrix3<f64>, into: &mut DMatrix<f64>| {
-                        let mut block = into.fixed_view_mut::<3, 3>(0, d);
-                        block += phi_t * x;
-                    };
-                    add(Matrix3::from_diagonal(&Vector3::new(m, m, point.inertia)), &mut root.mass);
-                    add(Matrix3::from_diagonal(&Vector3::new(m, m, 0.0)), &mut root.centrifugal);
-                    add(Matrix3::new(0.0, -m, 0.0, m, 0.0, 0.0, 0.0, 0.0, 0.0), &mut root.gyroscopic);
-                    for j in LoadTerm::ALL {
-                        let a = unit_acceleration(j, r0);
-                        let spin = if j == LoadTerm::SpinAcceleration { point.inertia } else { 0.0 };
-                        root.loads[j] += phi_t * Vector3::new(-m * a[0], -m * a[1], -spin);
-                    }
-                }
-                root.keep_read_columns();
-                root
-            })
-            .collect();
+        let outboard = outboard_beams(structure);
+        let roots = (0..structure.beams().len()).map(|b| Root::summed_over(structure, b, &outboard[b], axial.as_deref())).collect();
         Ok(Self { roots, alpha })
     }
 
