@@ -439,13 +439,7 @@ impl CholeskyReduction {
     /// `None` when B is not positive definite.
     pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Self> {
         let l = to_faer(b).llt(faer::Side::Lower).ok()?.L().to_owned();
-        // L^-1 A, then L^-1 (L^-1 A)^T = L^-1 A L^-T (A symmetric).
-        let mut x = to_faer(a);
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), faer::Par::Seq);
-        let mut c = x.transpose().to_owned();
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), c.as_mut(), faer::Par::Seq);
-        let n = a.nrows();
-        let c = DMatrix::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
+        let c = reduced(&l, a);
         Some(Self { l, c })
     }
 
@@ -455,6 +449,17 @@ impl CholeskyReduction {
         faer::linalg::triangular_solve::solve_upper_triangular_in_place(self.l.transpose(), x.as_mut(), faer::Par::Seq);
         DMatrix::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)])
     }
+}
+
+/// `C = L^-1 A L^-T` for a symmetric A and lower-triangular L: `X = L^-1 A`, then
+/// `L^-1 X^T = L^-1 A L^-T`, symmetrised against round-off as `(C + C^T) / 2`.
+fn reduced(l: &faer::Mat<f64>, a: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut x = to_faer(a);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), faer::Par::Seq);
+    let mut c = x.transpose().to_owned();
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), c.as_mut(), faer::Par::Seq);
+    let n = a.nrows();
+    DMatrix::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]))
 }
 
 /// All eigenpairs of the dense symmetric-definite pencil (K, M).

@@ -65,28 +65,35 @@ impl std::fmt::Debug for Workspace {
     }
 }
 
+/// The pattern of `a`'s node blocks in compressed columns: entry (i, j) of the band when i = j
+/// or the 3 x 3 block of nodes (i / 3, j / 3) holds a non-zero of `a`.
+fn node_block_pattern(a: &BandMatrix) -> SymbolicSparseColMat<usize> {
+    let n = a.order();
+    let (kl, ku) = a.bandwidths();
+    let coupled: std::collections::HashSet<(usize, usize)> = (0..n)
+        .flat_map(|i| (i.saturating_sub(kl)..=(i + ku).min(n.saturating_sub(1))).map(move |j| (i, j)))
+        .filter(|&(i, j)| a.get(i, j) != 0.0)
+        .map(|(i, j)| (i / 3, j / 3))
+        .collect();
+    let mut columns = Vec::with_capacity(n + 1);
+    let mut rows = Vec::new();
+    columns.push(0);
+    for j in 0..n {
+        for i in j.saturating_sub(ku)..=(j + kl).min(n.saturating_sub(1)) {
+            if i == j || coupled.contains(&(i / 3, j / 3)) {
+                rows.push(i);
+            }
+        }
+        columns.push(rows.len());
+    }
+    SymbolicSparseColMat::new_checked(n, n, columns, None, rows)
+}
+
 impl SparseLu {
     /// For matrices of `a`'s order and pattern (node blocks, see the module's documentation).
     pub fn new(a: &BandMatrix) -> Self {
         let n = a.order();
-        let (kl, ku) = a.bandwidths();
-        let coupled: std::collections::HashSet<(usize, usize)> = (0..n)
-            .flat_map(|i| (i.saturating_sub(kl)..=(i + ku).min(n.saturating_sub(1))).map(move |j| (i, j)))
-            .filter(|&(i, j)| a.get(i, j) != 0.0)
-            .map(|(i, j)| (i / 3, j / 3))
-            .collect();
-        let mut columns = Vec::with_capacity(n + 1);
-        let mut rows = Vec::new();
-        columns.push(0);
-        for j in 0..n {
-            for i in j.saturating_sub(ku)..=(j + kl).min(n.saturating_sub(1)) {
-                if i == j || coupled.contains(&(i / 3, j / 3)) {
-                    rows.push(i);
-                }
-            }
-            columns.push(rows.len());
-        }
-        let pattern = SymbolicSparseColMat::new_checked(n, n, columns, None, rows);
+        let pattern = node_block_pattern(a);
         // Left-looking (simplicial, Gilbert-Peierls): the pattern's fronts are a few 3 x 3 blocks.
         let params = LuSymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL, ..Default::default() };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).expect("the symbolic LU of a square pattern");
