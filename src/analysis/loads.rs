@@ -249,7 +249,7 @@ mod tests {
     use super::*;
     use crate::assembly::assemble;
     use crate::element::Material;
-    use crate::structure::{Beam, Layout, Mount};
+    use crate::structure::{Beam, Layout, Mount, PointMass};
 
     /// Two beams on the hub: each root's force summation reads its own beam's coordinates and no
     /// other (the other subtree's loads do not pass through this section).
@@ -268,6 +268,105 @@ mod tests {
         for (k, root) in loads.roots.iter().enumerate() {
             assert_eq!(root.columns, (9 * k..9 * k + 9).collect::<Vec<_>>(), "root {k}");
             assert_eq!(root.mass.ncols(), 9);
+        }
+    }
+
+    /// A tree under every load term at once: each root carries the inertia of what is outboard
+    /// of it, `r_a = sum dm acc` and `M_a = sum (x - x_a) x dm acc + sum J phi''`, integrated
+    /// along each beam by Simpson's rule (exact: the integrand is quadratic in the arc length),
+    /// and the loads are `(N, Q, M) = -(r_a . b1, r_a . b2, M_a)`. At rest (q = q' = q'' = 0)
+    /// at both roots: `acc = (c_1, c_2) + omega' z x x - omega^2 x` and `phi'' = omega'`. Then the
+    /// tip beam (every node of it free, so a rigid motion is one of its states) displaced,
+    /// moving and accelerating rigidly (`q = t + theta z x (x - x_a)`, and the same form for q'
+    /// and q''), without the motion-induced stiffness (whose `K_G q` a turn would load): `acc`
+    /// at `x + q`, plus `2 omega z x q' + q''`, and `phi'' = omega' + theta''`. The point
+    /// masses: one inside the arm (splitting an element), one with rotary inertia at the arm's
+    /// end (the joint, inboard of the tip beam's root), one with rotary inertia at the tip.
+    #[test]
+    fn a_trees_root_loads_are_the_inertia_outboard_of_each_root() {
+        let material = Material::PAPER;
+        let beam = |length: f64, angle_deg: f64, elements: usize| Beam { length, angle: angle_deg.to_radians(), elements, material };
+        let mass = |beam: usize, s: f64, mass: f64, inertia: f64| PointMass { beam, s, mass, inertia };
+        let layout = Layout {
+            beams: vec![beam(3.0, 20.0, 4), beam(1.5, 110.0, 3)],
+            mounts: vec![Mount::Hub { root: [0.8, -0.3] }, Mount::Beam(0)],
+            names: vec!["arm".into(), "tip".into()],
+            masses: vec![mass(0, 1.3, 0.7, 0.0), mass(0, 3.0, 0.4, 0.05), mass(1, 1.5, 0.25, 0.02)],
+        };
+        let structure = Structure::new(&layout);
+        let loads = SectionLoads::new(&structure, &assemble(&structure), 0.0).unwrap();
+        // Without the motion-induced stiffness, whose `K_G q` a turn would load.
+        let unstiffened = SectionLoads::new(&structure, &LinearSystem { geometric: None, ..assemble(&structure) }, 0.0).unwrap();
+        let c = [0.3, -1.1, 0.7, 2.0];
+        let state = MotionState { omega: 2f64.sqrt(), c: PerTerm(c) };
+        let cross = |p: [f64; 2]| [-p[1], p[0]];
+        let root_of = |k: usize| {
+            let a = layout.beams[0].angle;
+            if k == 0 { [0.8, -0.3] } else { [0.8 + 3.0 * a.cos(), -0.3 + 3.0 * a.sin()] }
+        };
+        let at = |k: usize, s: f64| {
+            let (root, angle) = (root_of(k), layout.beams[k].angle);
+            [root[0] + s * angle.cos(), root[1] + s * angle.sin()]
+        };
+        // A rigid state of the tip beam about its root: translation t, turn theta.
+        let rigid = |t: [f64; 2], theta: f64| {
+            let about = root_of(1);
+            let mut x = vec![0.0; structure.dofs()];
+            for node in 0..structure.nodes().len() {
+                if let Some(d) = structure.node_dofs(node) {
+                    let r = structure.nodes()[node];
+                    let turn = cross([r[0] - about[0], r[1] - about[1]]);
+                    x[d..d + 3].copy_from_slice(&[t[0] + theta * turn[0], t[1] + theta * turn[1], theta]);
+                }
+            }
+            x
+        };
+        let rest = (([0.0; 2], 0.0), ([0.0; 2], 0.0), ([0.0; 2], 0.0));
+        let moving = (([0.01, -0.02], 0.15), ([0.3, 0.1], -0.2), ([-0.4, 0.6], 0.5));
+        for (loads, roots, (q, qv, qa)) in [(&loads, vec![0, 1], rest), (&unstiffened, vec![1], moving)] {
+            let mut out = vec![0.0; PER_BEAM * 2];
+            loads.evaluate(&rigid(q.0, q.1), &rigid(qv.0, qv.1), &rigid(qa.0, qa.1), &state, &mut out);
+            for b in roots {
+                let about = root_of(b);
+                // The hub-frame acceleration of the point at x in the state above.
+                let acc = |x: [f64; 2]| {
+                    let arm = [x[0] - about[0], x[1] - about[1]];
+                    let displaced = cross(arm);
+                    let y = [x[0] + q.0[0] + q.1 * displaced[0], x[1] + q.0[1] + q.1 * displaced[1]];
+                    let (turn_y, turn_arm) = (cross(y), cross(arm));
+                    let rate = [qv.0[0] + qv.1 * turn_arm[0], qv.0[1] + qv.1 * turn_arm[1]];
+                    let coriolis = cross(rate);
+                    let relative = [qa.0[0] + qa.1 * turn_arm[0], qa.0[1] + qa.1 * turn_arm[1]];
+                    std::array::from_fn::<f64, 2, _>(|i| c[i] + c[2] * turn_y[i] - c[3] * y[i] + 2.0 * state.omega * coriolis[i] + relative[i])
+                };
+                let mut r = [0.0; 3];
+                let mut add = |x: [f64; 2], dm: f64| {
+                    let g = acc(x);
+                    let f = [dm * g[0], dm * g[1], dm * ((x[0] - about[0]) * g[1] - (x[1] - about[1]) * g[0])];
+                    (0..3).for_each(|i| r[i] += f[i]);
+                };
+                let outboard: &[usize] = if b == 0 { &[0, 1] } else { &[1] };
+                for &k in outboard {
+                    let l = layout.beams[k].length;
+                    for (s, weight) in [(0.0, 1.0), (0.5 * l, 4.0), (l, 1.0)] {
+                        add(at(k, s), material.mass_per_length * l * weight / 6.0);
+                    }
+                }
+                // The joint's mass sits inboard of the tip beam's root.
+                let masses: Vec<&PointMass> = layout.masses.iter().filter(|p| outboard.contains(&p.beam) && !(b == 1 && p.beam == 0)).collect();
+                for p in &masses {
+                    add(at(p.beam, p.s), p.mass);
+                }
+                r[2] += masses.iter().map(|p| p.inertia * (c[2] + qa.1)).sum::<f64>();
+                let angle = layout.beams[b].angle;
+                let (b1, b2) = ([angle.cos(), angle.sin()], [-angle.sin(), angle.cos()]);
+                let expected = [-r[2], -(r[0] * b2[0] + r[1] * b2[1]), -(r[0] * b1[0] + r[1] * b1[1])];
+                let scale = expected.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                for i in 0..3 {
+                    let got = out[PER_BEAM * b + i];
+                    assert!((got - expected[i]).abs() < 1e-12 * scale, "root {b}, {}: {got} vs {}", ["M", "Q", "N"][i], expected[i]);
+                }
+            }
         }
     }
 }
