@@ -216,4 +216,26 @@ mod tests {
         nan.set(4, 4, f64::NAN);
         assert!(lu.factor(&nan).is_err());
     }
+
+    /// The pattern is the node blocks of the band that hold a non-zero, and the whole diagonal:
+    /// checked entry by entry against that rule on a tree where the root's block with its first
+    /// child holds one entry, in its first row (at (0, 3)), and one node's diagonal block is zero.
+    #[test]
+    fn the_pattern_is_every_node_block_with_a_non_zero_and_the_diagonal() {
+        let a = wide_tree(|i, j| match (i / 3, j / 3) {
+            (0, 1) if (i, j) != (0, 3) => 0.0,
+            (5, 5) => 0.0,
+            _ => 1.0 + (i + 2 * j) as f64,
+        });
+        let n = a.order();
+        let holds = |bi: usize, bj: usize| (0..3).any(|r| (0..3).any(|c| a.get(3 * bi + r, 3 * bj + c) != 0.0));
+        let (kl, ku) = a.bandwidths();
+        let pattern = node_block_pattern(&a);
+        for j in 0..n {
+            let rows = &pattern.row_idx()[pattern.col_ptr()[j]..pattern.col_ptr()[j + 1]];
+            let expected: Vec<usize> = (0..n).filter(|&i| i + ku >= j && j + kl >= i && (i == j || holds(i / 3, j / 3))).collect();
+            assert_eq!(rows, expected, "column {j}");
+        }
+        assert!(holds(0, 1) && !holds(5, 5), "the test matrix");
+    }
 }
