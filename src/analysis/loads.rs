@@ -287,9 +287,10 @@ mod tests {
         let material = Material::PAPER;
         let beam = |length: f64, angle_deg: f64, elements: usize| Beam { length, angle: angle_deg.to_radians(), elements, material };
         let mass = |beam: usize, s: f64, mass: f64, inertia: f64| PointMass { beam, s, mass, inertia };
+        let hub_root = [0.8, -0.3];
         let layout = Layout {
             beams: vec![beam(3.0, 20.0, 4), beam(1.5, 110.0, 3)],
-            mounts: vec![Mount::Hub { root: [0.8, -0.3] }, Mount::Beam(0)],
+            mounts: vec![Mount::Hub { root: hub_root }, Mount::Beam(0)],
             names: vec!["arm".into(), "tip".into()],
             masses: vec![mass(0, 1.3, 0.7, 0.0), mass(0, 3.0, 0.4, 0.05), mass(1, 1.5, 0.25, 0.02)],
         };
@@ -300,9 +301,10 @@ mod tests {
         let c = [0.3, -1.1, 0.7, 2.0];
         let state = MotionState { omega: 2f64.sqrt(), c: PerTerm(c) };
         let cross = |p: [f64; 2]| [-p[1], p[0]];
+        // The arm's root on the hub, the tip beam's at the arm's end.
         let root_of = |k: usize| {
-            let a = layout.beams[0].angle;
-            if k == 0 { [0.8, -0.3] } else { [0.8 + 3.0 * a.cos(), -0.3 + 3.0 * a.sin()] }
+            let (a, l) = (layout.beams[0].angle, layout.beams[0].length);
+            if k == 0 { hub_root } else { [hub_root[0] + l * a.cos(), hub_root[1] + l * a.sin()] }
         };
         let at = |k: usize, s: f64| {
             let (root, angle) = (root_of(k), layout.beams[k].angle);

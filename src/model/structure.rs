@@ -211,8 +211,9 @@ impl Structure {
                     end_nodes[parent]
                 }
             };
-            let nodes_at = s.mesh_beam(k, first);
-            s.place_masses(k, &nodes_at);
+            let stations = layout.stations(k);
+            let nodes_at = s.mesh_beam(k, first, &stations);
+            s.place_masses(k, &stations, &nodes_at);
             end_nodes.push(nodes_at[nodes_at.len() - 1]);
         }
         s.points = s.list_output_points(&end_nodes);
@@ -220,15 +221,15 @@ impl Structure {
     }
 
     /// Beam k's elements and nodes from node `first` (its root) along the beam's axis, one node
-    /// at each station s: `x = x_root + s (cos theta, sin theta)`, each new node free. The nodes
-    /// at the stations, root first.
-    fn mesh_beam(&mut self, k: usize, first: usize) -> Vec<usize> {
+    /// at each of its `stations` s ([`Layout::stations`]): `x = x_root + s (cos theta, sin
+    /// theta)`, each new node free. The nodes at the stations, root first.
+    fn mesh_beam(&mut self, k: usize, first: usize, stations: &[f64]) -> Vec<usize> {
         let beam = &self.layout.beams[k];
         let root = self.nodes[first];
         let (c, sn) = (beam.angle.cos(), beam.angle.sin());
         let mut nodes_at = vec![first];
         self.root_elements.push(self.elements.len());
-        for pair in self.layout.stations(k).windows(2) {
+        for pair in stations.windows(2) {
             self.elements.push(Element {
                 length: pair[1] - pair[0],
                 angle: beam.angle,
@@ -244,10 +245,9 @@ impl Structure {
         nodes_at
     }
 
-    /// Each point mass on beam k at the node of the station nearest to it (`nodes_at`, one per
-    /// station of [`Layout::stations`]).
-    fn place_masses(&mut self, k: usize, nodes_at: &[usize]) {
-        let stations = self.layout.stations(k);
+    /// Each point mass on beam k at the node of the station nearest to it (`nodes_at[i]` is the
+    /// node at `stations[i]`).
+    fn place_masses(&mut self, k: usize, stations: &[f64], nodes_at: &[usize]) {
         for (m, mass) in self.layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k) {
             let nearest = (0..stations.len()).min_by(|&a, &b| (stations[a] - mass.s).abs().total_cmp(&(stations[b] - mass.s).abs()));
             self.mass_nodes[m] = nodes_at[nearest.expect("a beam has nodes")];
