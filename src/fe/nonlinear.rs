@@ -1043,6 +1043,80 @@ mod tests {
         assert!(stats.newton_iterations < 4 * stats.steps, "{} iterations in {} steps", stats.newton_iterations, stats.steps);
     }
 
+    /// Newton's matrix is the derivative of the residual it drives to zero. The time loop ties
+    /// the rates to q (`a = c_m (q - q*)`, `v = v_n + gamma dt (a - a_n)`), so `dR/dq = K_T + c_v C
+    /// + c_m M` with `K_T = df_int/dq`, `C = df/dv` and `M = df/da`: `internal` and
+    /// `inertia_forces` form it for given `(c_m, c_v)`. Checked entry by entry against central
+    /// differences of the forces, on a damped tree with point masses (one with rotary inertia),
+    /// gravity and a moving frame, turned by tenths of a radian at its nodes. At v = 0 the
+    /// velocity-quadratic inertia has no derivative in v (central differences cancel it) and the
+    /// damping force none in q, so there the three matrices are exact.
+    #[test]
+    fn the_newton_matrix_is_the_derivative_of_the_forces() {
+        use crate::element::Material;
+        use crate::structure::{Beam, Layout, Mount, PointMass};
+        let material = Material::PAPER;
+        let layout = Layout {
+            beams: vec![Beam { length: 3.0, angle: 0.35, elements: 3, material }, Beam { length: 1.5, angle: 1.9, elements: 2, material }],
+            mounts: vec![Mount::Hub { root: [0.8, -0.3] }, Mount::Beam(0)],
+            names: vec!["arm".into(), "tip".into()],
+            masses: vec![PointMass { beam: 0, s: 1.3, mass: 0.7, inertia: 0.0 }, PointMass { beam: 1, s: 1.5, mass: 0.25, inertia: 0.02 }],
+        };
+        let model = NonlinearModel::new(&Structure::new(&layout)).with_damping(Some(Rayleigh { alpha: 0.3, beta: 2e-3 }));
+        let n = model.dofs();
+        let q: Vec<f64> = (0..n).map(|i| if i % NODE_DOFS == 2 { 0.3 * (0.7 * i as f64).sin() } else { 1e-3 * (1.3 * i as f64).cos() }).collect();
+        let a: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).sin()).collect();
+        let v = vec![0.0; n];
+        let roots = vec![[0.0; 3]; model.structure.nodes().len()];
+        let (g, frame) = ([0.4, -9.81], ([0.1, 0.2], [0.3, -0.1], 0.7));
+        // (internal force, whole force) at (q, v, a), and Newton's matrix for (c_m, c_v) into `tangent`.
+        let forces = |q: &[f64], v: &[f64], a: &[f64], (c_m, c_v): (f64, f64), mut tangent: Option<&mut BandMatrix>| {
+            let mut internal = vec![0.0; n];
+            model.internal(q, &roots, Some((v, &roots, c_v)), &mut internal, tangent.as_deref_mut());
+            let mut whole = internal.clone();
+            let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots, roots_a: &roots, field: None };
+            model.inertia_forces(&state, g, frame, c_m, c_v, &mut whole, tangent);
+            (internal, whole)
+        };
+        let newton = |factors: (f64, f64)| {
+            let mut tangent = model.zeros();
+            forces(&q, &v, &a, factors, Some(&mut tangent));
+            tangent
+        };
+        // Factors of the time loop's size (c_m = 4 / dt^2, c_v = 2 / dt at dt = 1 ms), so that M and C
+        // stand out of K_T's round-off when it is subtracted.
+        let (c_m, c_v) = (4e6, 2e3);
+        let (plain, with_mass, with_damping) = (newton((0.0, 0.0)), newton((c_m, 0.0)), newton((0.0, c_v)));
+        // Column j of d(force)/dx by central differences, x one of q, v, a (`which`), step h.
+        let column = |which: usize, j: usize, h: f64| {
+            let shifted = |sign: f64| {
+                let mut x = [q.clone(), v.clone(), a.clone()];
+                x[which][j] += sign * h;
+                let (internal, whole) = forces(&x[0], &x[1], &x[2], (0.0, 0.0), None);
+                if which == 0 { internal } else { whole }
+            };
+            let (up, down) = (shifted(1.0), shifted(-1.0));
+            up.iter().zip(&down).map(|(u, d)| (u - d) / (2.0 * h)).collect::<Vec<f64>>()
+        };
+        let largest = |m: &dyn Fn(usize, usize) -> f64| (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| m(i, j).abs()).fold(0.0, f64::max);
+        let k_t = |i: usize, j: usize| plain.get(i, j);
+        let mass = |i: usize, j: usize| (with_mass.get(i, j) - plain.get(i, j)) / c_m;
+        let damping = |i: usize, j: usize| (with_damping.get(i, j) - plain.get(i, j)) / c_v;
+        let mut worst = [0.0_f64; 3];
+        for (w, (which, matrix, h)) in [(0, &k_t as &dyn Fn(usize, usize) -> f64, 1e-6), (2, &mass, 1.0), (1, &damping, 1.0)].into_iter().enumerate() {
+            let scale = largest(matrix);
+            for j in 0..n {
+                let fd = column(which, j, h);
+                for i in 0..n {
+                    worst[w] = worst[w].max((fd[i] - matrix(i, j)).abs() / scale);
+                }
+            }
+        }
+        // Measured: 8.4e-11 (K_T, the differences' truncation), 2.6e-11 (M, their round-off in
+        // forces of 1e5 N), 2.5e-16 (C).
+        assert!(worst[0] < 1e-9 && worst[1] < 1e-9 && worst[2] < 1e-12, "largest mismatches (of each matrix's largest entry): K_T {}, M {}, C {}", worst[0], worst[1], worst[2]);
+    }
+
     #[test]
     fn rigid_motion_has_no_internal_force() {
         let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0 };
