@@ -1029,15 +1029,22 @@ mod tests {
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 5, material: Material::PAPER }]);
         let model = NonlinearModel::new(&s);
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 2.0 }, None);
-        let grid = TimeGrid { dt: 1e-3, steps: 5000, sample_every: 10 };
-        let mut tip = 0.0_f64;
+        let grid = TimeGrid { dt: 1e-3, steps: 5000, sample_every: 1 };
+        let (mut tip, mut iterations, mut fewest) = (0.0_f64, 0, usize::MAX);
         let (stats, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
             let n = model.dofs();
             tip = tip.max(sample.q[n - 3].hypot(sample.q[n - 2]));
+            if sample.step > 0 {
+                iterations += sample.iterations;
+                fewest = fewest.min(sample.iterations);
+            }
             std::ops::ControlFlow::Continue(())
         });
         assert!(failure.is_none(), "{failure:?}");
         assert_eq!(stats.steps, 5000);
+        // The statistics count what the steps did: every step iterates at least once, and the
+        // first one forms the tangent.
+        assert!(stats.newton_iterations == iterations && fewest >= 1 && stats.factorisations >= 1, "{stats:?}: {iterations} iterations seen, at least {fewest} a step");
         assert!(motion.spin.angle(5.0) > 20.0 && tip > 19.9, "the beam turned by {} rad, its tip moved up to {tip} m", motion.spin.angle(5.0));
         assert!(stats.factorisations < stats.steps / 20, "{} factorisations in {} steps", stats.factorisations, stats.steps);
         assert!(stats.newton_iterations < 4 * stats.steps, "{} iterations in {} steps", stats.newton_iterations, stats.steps);
