@@ -1124,6 +1124,43 @@ mod tests {
         assert!(worst[0] < 1e-9 && worst[1] < 1e-9 && worst[2] < 1e-12, "largest mismatches (of each matrix's largest entry): K_T {}, M {}, C {}", worst[0], worst[1], worst[2]);
     }
 
+    /// Galilean invariance: a hub gliding at a constant velocity changes nothing in its own frame.
+    /// The same damped spin-up of a cantilever, with the hub at rest and with it gliding at
+    /// (3, -2) m/s (a table of positions linear in t, whose spline is exactly linear), gives the
+    /// same displacements in the hub frame: the structure starts with the hub's velocity, the
+    /// clamped root moves with it, and the mass-proportional damping acts on the velocity
+    /// relative to the hub frame, not on the inertial one.
+    #[test]
+    fn a_hub_gliding_at_a_constant_velocity_changes_nothing_in_its_frame() {
+        use std::sync::Arc;
+
+        use crate::element::Material;
+        use crate::motion::{HubTranslation, Spin};
+        use crate::spline::CubicSpline;
+        use crate::structure::Beam;
+        let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 5, material: Material::PAPER }]);
+        let model = NonlinearModel::new(&s).with_damping(Some(Rayleigh { alpha: 0.2, beta: 1e-3 }));
+        let times: Vec<f64> = (0..=8).map(|k| 0.5 * k as f64).collect();
+        let line = |speed: f64| CubicSpline::new(times.clone(), times.iter().map(|t| speed * t).collect());
+        let glide = HubTranslation::Table(Arc::new([line(3.0), line(-2.0)]));
+        let grid = TimeGrid { dt: 1e-3, steps: 3000, sample_every: 50 };
+        let [still, gliding] = [None, Some(glide)].map(|translation| {
+            let motion = HubMotion::new(Spin::SpinUp { omega_s: 2.0, t_s: 1.0 }, translation);
+            let mut shapes = Vec::new();
+            let (_, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
+                shapes.extend(model.node_displacements(sample.q, &motion, sample.t).into_iter().flatten());
+                std::ops::ControlFlow::Continue(())
+            });
+            assert!(failure.is_none(), "{failure:?}");
+            shapes
+        });
+        let peak = still.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let difference = still.iter().zip(&gliding).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        // Measured: 9.4e-12 m of a 4.19 m peak; allowed, what Newton's tolerance leaves (1e-11 of
+        // the structure's 10 m).
+        assert!(peak > 4.0 && difference < NEWTON_TOLERANCE * s.length_scale(), "the glide moved the hub-frame displacements by {difference} m of {peak} m");
+    }
+
     #[test]
     fn rigid_motion_has_no_internal_force() {
         let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0 };

@@ -445,16 +445,19 @@ mod tests {
 
     /// Every hub translation's velocity is its position's derivative and its acceleration its
     /// velocity's, it starts at the origin, its peak acceleration is the largest its own function
-    /// reaches, and it moves unless it is still.
+    /// reaches, and it accelerates unless it is still or glides at a constant velocity (a table
+    /// of positions linear in t, whose spline is exactly linear: no inertia load to model).
     #[test]
     fn every_hub_translation_is_consistent_with_its_own_peak_and_derivatives() {
         let xy = Arc::new([table(|t| 1.0 + 0.2 * t * t - 0.01 * t * t * t), table(|t| (0.7 * t).cos())]);
+        let glide = Arc::new([table(|t| 0.5 + 3.0 * t), table(|t| -2.0 * t)]);
         let cases = [
             (HubTranslation::Ramp { velocity: [2.0, -3.0], t_s: 4.0 }, true),
             (HubTranslation::Ramp { velocity: [0.0, 0.0], t_s: 4.0 }, false),
             (HubTranslation::Accelerating { acceleration: [-0.5, 1.5] }, true),
             (HubTranslation::Accelerating { acceleration: [0.0, 0.0] }, false),
             (HubTranslation::Table(xy), true),
+            (HubTranslation::Table(glide), false),
         ];
         for (translation, moving) in cases {
             assert_eq!(translation.is_moving(), moving, "{translation:?}");
@@ -502,5 +505,10 @@ mod tests {
         let c = motion.state(3.0).c;
         assert!((c[LoadTerm::HubX] - 9.81).abs() < 1e-12 && c[LoadTerm::HubY].abs() < 1e-12);
         assert!(motion.active_loads()[LoadTerm::HubX]);
+        // A slanted gravity: a_A - g = (-2, 9.81) inertially, turned by minus a quarter turn.
+        motion.gravity = [2.0, -9.81];
+        assert_eq!((motion.state(0.0).c[LoadTerm::HubX], motion.state(0.0).c[LoadTerm::HubY]), (-2.0, 9.81));
+        let c = motion.state(3.0).c;
+        assert!((c[LoadTerm::HubX] - 9.81).abs() < 1e-12 && (c[LoadTerm::HubY] - 2.0).abs() < 1e-12, "{c:?}");
     }
 }
