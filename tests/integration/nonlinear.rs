@@ -214,6 +214,44 @@ fn the_nonlinear_model_converges_at_fourth_order() {
     }
 }
 
+/// The inertia the nonlinear model's beams carried before the cubic field, kept as
+/// `Inertia::Linear` for comparison (the consistent mass of linearly interpolated translations,
+/// no rotary inertia of the beams, as the Exudyn references' element), converges as h^2, and 5
+/// elements of the cubic field are as close as 40 of it (DESIGN.md). The first 10 s of the
+/// paper's 6 rad/s spin-up, tip deflection against the Exudyn reference (itself within 8e-6 of
+/// the peak). Measured, of the peak: 1.29e-3, 3.27e-4 and 8.69e-5 at 10, 20 and 40 linear
+/// elements (orders 1.98 and 1.91), 8.65e-5 at 5 cubic ones.
+#[test]
+fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_forty_of_it() {
+    use std::ops::ControlFlow;
+
+    use flexbeam::element::Material;
+    use flexbeam::integrate::TimeGrid;
+    use flexbeam::motion::{HubMotion, Spin};
+    use flexbeam::nonlinear::{integrate, Inertia, NonlinearModel, TimeScheme};
+    use flexbeam::structure::{Beam, Structure};
+    let reference = &reference("spinup_10m_omega6.csv")["tip_v"][..1001];
+    let peak = reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let error = |elements: usize, inertia: Inertia| {
+        let model = NonlinearModel::new(&Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }])).with_inertia(inertia);
+        let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, None);
+        let grid = TimeGrid { dt: 1e-3, steps: 10_000, sample_every: 10 };
+        let (mut tip, mut out) = (Vec::new(), [0.0; 2]);
+        let (_, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
+            model.recover(sample.q, &motion, sample.t, &mut out);
+            tip.push(out[0]);
+            ControlFlow::Continue(())
+        });
+        assert!(failure.is_none(), "{elements} elements, {inertia:?}: {failure:?}");
+        max_abs_diff(tip.into_iter(), reference) / peak
+    };
+    let linear = [10, 20, 40].map(|n| error(n, Inertia::Linear));
+    let cubic = error(5, Inertia::Cubic);
+    let orders = [(linear[0] / linear[1]).log2(), (linear[1] / linear[2]).log2()];
+    assert!(orders.iter().all(|o| (1.8..2.3).contains(o)) && linear[2] < 2.0 * 8.69e-5, "linear inertia: observed orders {orders:?} ({linear:?} of the peak)");
+    assert!(cubic < linear[2], "5 cubic elements {cubic:.2e}, 40 linear {:.2e} of the peak", linear[2]);
+}
+
 /// `compare elements` and `compare dt` on a file that runs the nonlinear model alone measure that
 /// model: on the paper's 10 m spin-up (first 10 s) its observed order is about 4 in the mesh
 /// (measured 3.31 and 3.92 from 2 to 8 elements against 16) and 2 in the step (2.07 and 2.32
