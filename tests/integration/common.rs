@@ -148,6 +148,16 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
     }
 }
 
+/// The damping ratio of a free decay from its logarithmic decrement over the positive peaks of
+/// `v` (sampled every dt), from the third peak to the last.
+pub fn decrement_ratio(v: &[f64]) -> f64 {
+    let peaks: Vec<f64> = (1..v.len() - 1).filter(|&i| v[i] > v[i - 1] && v[i] >= v[i + 1] && v[i] > 0.0).map(|i| v[i]).collect();
+    assert!(peaks.len() >= 4, "{} peaks", peaks.len());
+    let (first, last) = (2, peaks.len() - 1);
+    let delta = (peaks[first] / peaks[last]).ln() / (last - first) as f64;
+    delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt()
+}
+
 /// Cantilever roots beta_n L of 1 + cos(bL) cosh(bL) = 0.
 const BETA_L: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
 

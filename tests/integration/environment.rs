@@ -128,16 +128,6 @@ fn damped_cantilever(damping: &str) -> Scenario {
     ))
 }
 
-/// The damping ratio of a free decay from its logarithmic decrement over the positive peaks of
-/// `v` (sampled every dt), from the third peak to the last.
-fn decrement_ratio(v: &[f64]) -> f64 {
-    let peaks: Vec<f64> = (1..v.len() - 1).filter(|&i| v[i] > v[i - 1] && v[i] >= v[i + 1] && v[i] > 0.0).map(|i| v[i]).collect();
-    assert!(peaks.len() >= 4, "{} peaks", peaks.len());
-    let (first, last) = (2, peaks.len() - 1);
-    let delta = (peaks[first] / peaks[last]).ln() / (last - first) as f64;
-    delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt()
-}
-
 /// Started from a mode shape, the non-rotating damped cantilever rings down in that mode alone,
 /// with `zeta_i = alpha / (2 w_i) + beta w_i / 2` measured from the logarithmic decrement; a
 /// ratio is matched at the two lowest frequencies; `modes` reports the same ratios.

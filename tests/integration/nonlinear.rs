@@ -101,6 +101,28 @@ fn small_amplitude_free_vibration_has_the_cantilever_frequency() {
     assert!(samples.iter().all(|s| s.1.abs() < 0.01), "small amplitude (below 1 cm)");
 }
 
+/// Damped by stiffness alone (`beta = 4e-3`, no alpha), the same kicked cantilever rings down
+/// in its first mode with Rayleigh's ratio `zeta_1 = beta w_1 / 2` (7.6e-3), measured from the
+/// logarithmic decrement of the tip's peaks: at a few millimetres the corotated deformation rates
+/// are the linear ones, and the second mode (`zeta_2` = 4.8e-2) has died out by the third peak.
+#[test]
+fn a_stiffness_damped_free_decay_has_the_rayleigh_ratio() {
+    let beta = 4e-3;
+    let text = format!(
+        "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"none\"\n\
+         [motion.hub]\nvelocity = [0.0, 0.01]\nt_s = 0.5\n\n[damping]\nbeta = {beta:e}\n\n[simulation]\n\
+         models = [\"nonlinear\"]\nt_end = 20.0\ndt = 1e-3\n\n[output]\nsample_dt = 0.001\n"
+    );
+    let result = run_scenario(&text);
+    let r = response(&result, Nonlinear);
+    let decay: Vec<f64> = r.times.iter().zip(r.lateral(0)).filter(|(t, _)| **t >= 1.0).map(|(_, v)| v).collect();
+    let measured = decrement_ratio(&decay);
+    let expected = beta * cantilever_frequency(0) / 2.0;
+    // Measured 1.7e-5 relative: the trapezoidal rule's O((w dt)^2) (1.4e-5) and the model's
+    // first frequency (4e-5 from the closed form, above) bound it well below 2e-4.
+    assert!((measured - expected).abs() < 2e-4 * expected, "zeta {measured} from the decay, {expected} from Rayleigh's formula");
+}
+
 /// Lateral deflection of the first beam end over the run.
 fn tip(result: &flexbeam::simulation::RunResult) -> Vec<f64> {
     response(result, Nonlinear).lateral(0).collect()
