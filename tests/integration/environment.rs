@@ -315,6 +315,30 @@ fn a_bang_bang_table_does_not_ring() {
     readme_says(&format!("sampled ten times finer to {:.2} % of the peak", 100.0 * e));
 }
 
+/// At 10 rad/s, above the first frequency (3.8 rad/s), the nonlinear static start still finds
+/// the model's own steady deflection, and the run stays there. Newton's tangent holds the
+/// centrifugal term `-omega^2 M`; with `+omega^2 M` the first mode's error would shrink by only
+/// about `2 omega^2 / (omega_1^2 + 2.2 omega^2)` = 0.86 an iteration and the start would fail.
+#[test]
+fn a_static_start_at_a_fast_spin_finds_the_steady_deflection() {
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[[beam]]\nlength = 1.0\nangle_deg = -90.0\nelements = 2\n\
+                [motion]\nprofile = \"constant\"\nomega_s = 10.0\n[initial]\nstate = \"static\"\n\
+                [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n";
+    let expected = flexbeam::study::steady_spin_study(&scenario(text), 10.0).unwrap()[0].values[0];
+    let result = run_scenario(text);
+    let r = response(&result, Nonlinear);
+    let start = r.rows[0][0];
+    let drift = r.lateral(0).map(|v| (v - start).abs()).fold(0.0, f64::max);
+    // The joint's sideways deflection, 0.18 m, is the linear stiffened one to 5.8e-3 (4.2e-4 at
+    // 4 rad/s, 2.2e-3 at 7): the geometric nonlinearity of the larger deflection, not the mesh
+    // (20 and 40 elements give the same to 1e-6 in either model).
+    assert!((start - expected).abs() < 1e-2 * expected.abs(), "the static start's joint deflection {start} m, the linear stiffened {expected} m");
+    // In the inertial frame the trapezoidal rule turns the structure with a phase error of order
+    // (omega dt)^2 = 1e-4, which the clamp holds back (the test above): measured 1.0e-3 of the
+    // deflection.
+    assert!(drift < 2e-3 * start.abs(), "drifts by {drift:e} m from a static start");
+}
+
 /// Just below the Greenhill load `g_cr = 7.8373 EI / (m L^3)` a standing beam stays up; just
 /// above, the linear models report the instability and its cause; `modes` finds g_cr and
 /// `static` says which equilibrium is unstable.
