@@ -315,6 +315,28 @@ fn a_bang_bang_table_does_not_ring() {
     readme_says(&format!("sampled ten times finer to {:.2} % of the peak", 100.0 * e));
 }
 
+/// A radial beam spinning at a constant rate, from its static start, stays straight however it
+/// is damped: the damping acts on the velocity relative to the hub frame, which is zero there,
+/// for the beam's particles and for a tip mass's translation and its rotation.
+#[test]
+fn damping_leaves_a_steady_spin_alone() {
+    let text = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 2.0\ninertia = 0.5\n\
+                [motion]\nprofile = \"constant\"\nomega_s = 3.0\n[initial]\nstate = \"static\"\n[damping]\nalpha = 0.2\nbeta = 1.0e-3\n\
+                [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]\n";
+    let result = run_scenario(text);
+    for kind in [Full, Nonlinear] {
+        let r = response(&result, kind);
+        let bent = r.lateral(0).fold(0.0_f64, |m, v| m.max(v.abs()));
+        // The full model: round-off (measured 1.5e-18 m). The nonlinear model turns the beam in
+        // the inertial frame with the trapezoidal rule's phase error, of order (omega dt)^2 =
+        // 9e-6 rad, which the clamp holds back: measured 1.2e-6 m, a fourth of it at half the
+        // step. A mass-proportional damping on the inertial velocity of the mass's rotation
+        // (planted) bends it by 1.0e-3 m.
+        let allowed = if kind == Full { 1e-12 } else { 1e-5 };
+        assert!(bent < allowed, "{kind}: the tip moves sideways by {bent:e} m");
+    }
+}
+
 /// At 10 rad/s, above the first frequency (3.8 rad/s), the nonlinear static start still finds
 /// the model's own steady deflection, and the run stays there. Newton's tangent holds the
 /// centrifugal term `-omega^2 M`; with `+omega^2 M` the first mode's error would shrink by only

@@ -189,6 +189,37 @@ fn symmetric_satellite_panels_are_each_the_single_panel() {
     }
 }
 
+/// Turning the whole structure about the hub axis changes nothing in the beams' own axes: a
+/// damped beam with a tip mass, rooted 1.5 m out and spun up abruptly (3 rad/s in 2 s), moves
+/// the same with root, beam and mass along the hub's x axis and along its y axis, in every
+/// model. (A quarter turn keeps the nonlinear model's max-norm of Newton's correction, so its
+/// iterations stop alike; at 120 deg they differ by 2e-8 of the peak, within what Newton's
+/// tolerance leaves over 4 000 steps.)
+#[test]
+fn a_structure_turned_about_the_hub_moves_the_same() {
+    let turned = |deg: f64| {
+        let (s, c) = deg.to_radians().sin_cos();
+        run_scenario(&format!(
+            "[[beam]]\nroot = [{:?}, {:?}]\nlength = 5.0\nangle_deg = {deg:?}\nelements = 10\n\n[[mass]]\nat = \"beam1\"\nmass = 2.0\ninertia = 0.5\n\n\
+             [motion]\nprofile = \"spin-up\"\nomega_s = 3.0\nt_s = 2.0\n\n[damping]\nalpha = 0.2\nbeta = 1.0e-3\n\n\
+             [simulation]\nt_end = 4.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 4\n",
+            1.5 * c,
+            1.5 * s
+        ))
+    };
+    let (along, across) = (turned(0.0), turned(90.0));
+    for kind in [Full, Reduced, Nonlinear] {
+        let (a, b) = (response(&along, kind), response(&across, kind));
+        for name in ["beam1_end_v", "beam1_end_u"] {
+            let reference: Vec<f64> = column(a, name).collect();
+            let peak = reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let d = max_abs_diff(column(b, name), &reference);
+            // Measured: at most 2.1e-11 of the peak (the nonlinear v), round-off.
+            assert!(d < 1e-9 * peak, "{kind}: {name} differs by {d:e} m of {peak} m when the structure is turned");
+        }
+    }
+}
+
 /// A chain written as a tree (names and `from`) is the chain, bit for bit; a point mass of zero
 /// at a beam's end changes nothing, bit for bit; one inside a beam adds a node and changes the
 /// response by no more than that finer mesh does.
