@@ -1161,6 +1161,42 @@ mod tests {
         assert!(peak > 4.0 && difference < NEWTON_TOLERANCE * s.length_scale(), "the glide moved the hub-frame displacements by {difference} m of {peak} m");
     }
 
+    /// Chung & Hulbert's parameters give the spectral radius `rho_inf` at infinite frequency and
+    /// no growth at any frequency. The scheme on `a + w^2 q = 0`, in `x = (q, dt v, dt^2 a)`,
+    /// steps `x_{n+1} = A(W) x_n` at `W = w dt`, where equilibrium at the blends gives
+    /// `dt^2 a_{n+1} = -(alpha_m x_2 + W^2 (x_0 + (1 - alpha_f) (x_1 + (1/2 - beta) x_2))) /
+    /// ((1 - alpha_m) + W^2 (1 - alpha_f) beta)`; the radius is A's largest eigenvalue modulus.
+    #[test]
+    fn generalized_alpha_damps_the_highest_frequencies_by_rho_inf() {
+        let radius = |scheme: TimeScheme, w: f64| {
+            let TimeScheme { alpha_m, alpha_f, beta, gamma } = scheme;
+            let step = |x: [f64; 3]| {
+                let a = -(alpha_m * x[2] + w * w * (x[0] + (1.0 - alpha_f) * (x[1] + (0.5 - beta) * x[2]))) / ((1.0 - alpha_m) + w * w * (1.0 - alpha_f) * beta);
+                [x[0] + x[1] + (0.5 - beta) * x[2] + beta * a, x[1] + (1.0 - gamma) * x[2] + gamma * a, a]
+            };
+            let columns = [step([1.0, 0.0, 0.0]), step([0.0, 1.0, 0.0]), step([0.0, 0.0, 1.0])];
+            let amplification = nalgebra::Matrix3::from_fn(|i, j| columns[j][i]);
+            // A non-finite or non-converging amplification (a wrong scheme) counts as growth.
+            let schur = amplification.iter().all(|x| x.is_finite()).then(|| nalgebra::linalg::Schur::try_new(amplification, f64::EPSILON, 10_000)).flatten();
+            schur.map_or(f64::INFINITY, |s| s.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max))
+        };
+        for rho_inf in [0.0, 0.5, 0.8, 1.0] {
+            let scheme = TimeScheme::generalized_alpha(rho_inf);
+            // At W = 1e6 the radius is rho_inf to O(1/W^2); the eigenvalues meet there in a
+            // triple root, which the eigensolver finds to about the cube root of that.
+            let infinite = radius(scheme, 1e6);
+            assert!((infinite - rho_inf).abs() < 1e-3, "rho_inf = {rho_inf}: spectral radius {infinite} at w dt = 1e6");
+            for w in [0.01, 0.1, 1.0, 3.0, 10.0, 100.0] {
+                let r = radius(scheme, w);
+                assert!(r <= 1.0 + 1e-9 && r >= rho_inf - 1e-9, "rho_inf = {rho_inf}: spectral radius {r} at w dt = {w}");
+            }
+        }
+        // The trapezoidal rule neither damps nor grows at any frequency.
+        for w in [0.01, 1.0, 1e6] {
+            assert!((radius(TimeScheme::AVERAGE_ACCELERATION, w) - 1.0).abs() < 1e-9);
+        }
+    }
+
     #[test]
     fn rigid_motion_has_no_internal_force() {
         let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0 };

@@ -315,6 +315,37 @@ fn a_bang_bang_table_does_not_ring() {
     readme_says(&format!("sampled ten times finer to {:.2} % of the peak", 100.0 * e));
 }
 
+/// In the hub frame a hub accelerating at `a` loads the structure as gravity `-a` does: from the
+/// static start, a beam at 30 deg on a hub accelerating at (3, 9.81) m/s^2 sags and stays as the
+/// same beam under gravity (-3, -9.81) m/s^2, in every model; the nonlinear model, in the
+/// inertial frame, carries its clamp along the hub's parabola instead.
+#[test]
+fn a_hub_accelerating_upwards_is_gravity_downwards() {
+    let scene = |load: &str| {
+        format!(
+            "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n{load}\n[initial]\nstate = \"static\"\n\
+             [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n"
+        )
+    };
+    let weight = run_scenario(&scene("[motion]\nprofile = \"none\"\n[environment]\ngravity = [-3.0, -9.81]\n"));
+    let pushed = run_scenario(&scene("[motion]\nprofile = \"none\"\n[motion.hub]\nacceleration = [3.0, 9.81]\n"));
+    for kind in [Full, Reduced, Nonlinear] {
+        let (a, b) = (response(&weight, kind), response(&pushed, kind));
+        let sag = peak(a, 0);
+        assert!(sag > 0.04, "{kind}: sags by {sag} m");
+        let d = max_lateral_difference(a, b)[0];
+        // Measured: 0 in the linear models (the same load term), 9.4e-13 of the sag in the
+        // nonlinear one (round-off of the clamp's 1.3 m in the inertial frame).
+        assert!(d < 1e-9 * sag, "{kind}: {d:e} m apart");
+        // And the start is each model's equilibrium: the pushed run stays there (a load term
+        // wrong alike in both would pass the comparison).
+        let start = b.rows[0][0];
+        let drift = b.lateral(0).map(|v| (v - start).abs()).fold(0.0, f64::max);
+        // Measured: 2.1e-11 of the sag at most (the full model).
+        assert!(drift < 1e-9 * sag, "{kind}: drifts by {drift:e} m from its static start");
+    }
+}
+
 /// A radial beam spinning at a constant rate, from its static start, stays straight however it
 /// is damped: the damping acts on the velocity relative to the hub frame, which is zero there,
 /// for the beam's particles and for a tip mass's translation and its rotation.
