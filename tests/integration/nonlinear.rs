@@ -141,15 +141,22 @@ fn generalized_alpha_follows_the_reference() {
 }
 
 /// Second order: halving the step divides the error (against the same scheme at a tenth of the
-/// coarse step) by about four (measured 4.13).
+/// coarse step) by about four (measured 4.13), and so it does with a heavy Rayleigh damping
+/// (zeta_1 = 0.27) while the hub also translates (measured 4.13): the mass-proportional part
+/// acts on the velocity relative to the hub frame at the blend's time, `t_{n+1} - alpha_f dt`
+/// (the frame at `t_{n+1} + alpha_f dt`, planted, is a first-order error: ratio 2.2).
 #[test]
 fn generalized_alpha_is_second_order() {
-    let run_at = |dt: f64| tip(&run_scenario(&spin_up_toml(&[(10.0, 0.0, 10)], 6.0, &format!("models = [\"nonlinear\"]\nrho_infinity = 0.8\nt_end = 10.0\ndt = {dt:e}"))));
-    // Steps that divide the 0.01 s output interval, so that the samples line up.
-    let fine = run_at(5e-4);
-    let errors: Vec<f64> = [5e-3, 2.5e-3].iter().map(|dt| max_abs_diff(run_at(*dt).into_iter(), &fine)).collect();
-    let ratio = errors[0] / errors[1];
-    assert!((3.3..=4.7).contains(&ratio), "halving dt divided the error by {ratio} ({errors:?})");
+    let spin_up = spin_up_toml(&[(10.0, 0.0, 10)], 6.0, "models = [\"nonlinear\"]\nrho_infinity = 0.8\nt_end = 10.0\n");
+    let damped = spin_up.replace("t_s = 15.0\n", "t_s = 15.0\n[motion.hub]\nvelocity = [3.0, -2.0]\nt_s = 5.0\n[damping]\nalpha = 2.0\nbeta = 1.0e-3\n");
+    for scene in [spin_up, damped] {
+        let run_at = |dt: f64| tip(&run_scenario(&format!("{scene}dt = {dt:e}\n")));
+        // Steps that divide the 0.01 s output interval, so that the samples line up.
+        let fine = run_at(5e-4);
+        let errors: Vec<f64> = [5e-3, 2.5e-3].iter().map(|dt| max_abs_diff(run_at(*dt).into_iter(), &fine)).collect();
+        let ratio = errors[0] / errors[1];
+        assert!((3.3..=4.7).contains(&ratio), "halving dt divided the error by {ratio} ({errors:?})");
+    }
 }
 
 /// At 20 rad/s (5.3 times the first frequency) and dt = 5e-3 the trapezoidal rule's Newton
