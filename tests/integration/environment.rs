@@ -315,6 +315,30 @@ fn a_bang_bang_table_does_not_ring() {
     readme_says(&format!("sampled ten times finer to {:.2} % of the peak", 100.0 * e));
 }
 
+/// A hub starting to turn at a constant angular acceleration (a rate table linear in t) loads a
+/// radial cantilever (at 30 deg, so that the load has both hub components), at rest, by the
+/// Euler inertia `-m omega' x` along it and, at a tip mass M with
+/// rotary inertia I, `-M omega' L` and the moment `-I omega'`: the static start's tip deflection
+/// is `-omega' (11 rho L^5 / 120 + M L^4 / 3 + I L^2 / 2) / EI` in the linear theory, which the
+/// full model gives to round-off and the nonlinear one to its geometry's (v/L)^2.
+#[test]
+fn a_static_start_under_an_angular_acceleration_is_the_closed_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let (l, omega_dot, mass, inertia): (f64, f64, f64, f64) = (5.0, 0.05, 1.0, 0.5);
+    let scene = "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 1.0\ninertia = 0.5\n\
+                 [initial]\nstate = \"static\"\n[output]\nrecovery = \"linear\"\n[simulation]\nt_end = 0.01\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]";
+    let file = table_scenario(dir.path(), "turning", "t,omega", (0..=20).map(|k| format!("{},{:e}", k as f64 * 0.1, omega_dot * k as f64 * 0.1)), scene);
+    let result = run(&load(&file), &mut |_, _| {}).unwrap();
+    let expected = -omega_dot * (11.0 * RHO * l.powi(5) / 120.0 + mass * l.powi(4) / 3.0 + inertia * l * l / 2.0) / EI;
+    for kind in [Full, Nonlinear] {
+        let start = response(&result, kind).rows[0][0];
+        // Measured: 1.9e-11 (full, linear recovery: the second-order one adds the (v/L)^2 of the
+        // geometry) and 6.0e-8 (nonlinear; (v/L)^2 = 1.6e-7).
+        let allowed = if kind == Full { 1e-9 } else { 1e-6 };
+        assert!((start - expected).abs() < allowed * expected.abs(), "{kind}: the tip starts at {start} m, the closed form is {expected} m");
+    }
+}
+
 /// In the hub frame a hub accelerating at `a` loads the structure as gravity `-a` does: from the
 /// static start, a beam at 30 deg on a hub accelerating at (3, 9.81) m/s^2 sags and stays as the
 /// same beam under gravity (-3, -9.81) m/s^2, in every model; the nonlinear model, in the
