@@ -1050,6 +1050,30 @@ mod tests {
         assert!(stats.newton_iterations < 4 * stats.steps, "{} iterations in {} steps", stats.newton_iterations, stats.steps);
     }
 
+    /// A step whose Newton iteration does not converge stops the run after exactly
+    /// `NEWTON_MAX_ITERATIONS` iterations: at 20 rad/s the trapezoidal rule's step of 5 ms (five
+    /// times what the spin needs) fails so, and the statistics count the failing step's
+    /// iterations beside those of the steps before it.
+    #[test]
+    fn a_step_that_does_not_converge_stops_at_the_iteration_limit() {
+        use crate::element::Material;
+        use crate::motion::Spin;
+        use crate::structure::Beam;
+        let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 20, material: Material::PAPER }]);
+        let model = NonlinearModel::new(&s);
+        let motion = HubMotion::new(Spin::SpinUp { omega_s: 20.0, t_s: 15.0 }, None);
+        let grid = TimeGrid { dt: 5e-3, steps: 6000, sample_every: 1 };
+        let mut completed = 0;
+        let (stats, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
+            completed += sample.iterations;
+            std::ops::ControlFlow::Continue(())
+        });
+        let Some(Failure::NotConverged { t, correction }) = failure else { panic!("expected Newton to fail, got {failure:?}") };
+        assert!(correction.is_finite() && correction >= NEWTON_TOLERANCE, "{correction}");
+        assert_eq!((t / grid.dt).round() as usize, stats.steps + 1, "the failing step follows the last completed one");
+        assert_eq!(stats.newton_iterations - completed, NEWTON_MAX_ITERATIONS, "{stats:?}");
+    }
+
     /// Newton's matrix is the derivative of the residual it drives to zero. The time loop ties
     /// the rates to q (`a = c_m (q - q*)`, `v = v_n + gamma dt (a - a_n)`), so `dR/dq = K_T + c_v C
     /// + c_m M` with `K_T = df_int/dq`, `C = df/dv` and `M = df/da`: `internal` and
