@@ -1020,7 +1020,9 @@ mod tests {
     /// the held tangent, turned with its nodes, is refactored in a small fraction of the steps
     /// (unturned, the axial stiffness it holds goes stale within a few steps: 26 000
     /// factorisations in 30 000 steps on the paper's spin-up; turned by the hub angle only, 4 400
-    /// in these 5 000) and modified Newton takes few iterations a step.
+    /// in these 5 000) and modified Newton takes few iterations a step, in either scheme
+    /// (measured: 159 and 164 factorisations, 3.1 and 3.2 iterations a step; generalized-alpha's
+    /// tangent unscaled by `1 - alpha_f`, planted, is refactored 30 000 times).
     #[test]
     fn the_held_tangent_turns_with_the_hub() {
         use crate::element::Material;
@@ -1030,24 +1032,26 @@ mod tests {
         let model = NonlinearModel::new(&s);
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 2.0 }, None);
         let grid = TimeGrid { dt: 1e-3, steps: 5000, sample_every: 1 };
-        let (mut tip, mut iterations, mut fewest) = (0.0_f64, 0, usize::MAX);
-        let (stats, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
-            let n = model.dofs();
-            tip = tip.max(sample.q[n - 3].hypot(sample.q[n - 2]));
-            if sample.step > 0 {
-                iterations += sample.iterations;
-                fewest = fewest.min(sample.iterations);
-            }
-            std::ops::ControlFlow::Continue(())
-        });
-        assert!(failure.is_none(), "{failure:?}");
-        assert_eq!(stats.steps, 5000);
-        // The statistics count what the steps did: every step iterates at least once, and the
-        // first one forms the tangent.
-        assert!(stats.newton_iterations == iterations && fewest >= 1 && stats.factorisations >= 1, "{stats:?}: {iterations} iterations seen, at least {fewest} a step");
-        assert!(motion.spin.angle(5.0) > 20.0 && tip > 19.9, "the beam turned by {} rad, its tip moved up to {tip} m", motion.spin.angle(5.0));
-        assert!(stats.factorisations < stats.steps / 20, "{} factorisations in {} steps", stats.factorisations, stats.steps);
-        assert!(stats.newton_iterations < 4 * stats.steps, "{} iterations in {} steps", stats.newton_iterations, stats.steps);
+        for scheme in [TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha(0.8)] {
+            let (mut tip, mut iterations, mut fewest) = (0.0_f64, 0, usize::MAX);
+            let (stats, failure) = integrate(&model, &motion, grid, scheme, &vec![0.0; model.dofs()], |sample| {
+                let n = model.dofs();
+                tip = tip.max(sample.q[n - 3].hypot(sample.q[n - 2]));
+                if sample.step > 0 {
+                    iterations += sample.iterations;
+                    fewest = fewest.min(sample.iterations);
+                }
+                std::ops::ControlFlow::Continue(())
+            });
+            assert!(failure.is_none(), "{failure:?}");
+            assert_eq!(stats.steps, 5000);
+            // The statistics count what the steps did: every step iterates at least once, and the
+            // first one forms the tangent.
+            assert!(stats.newton_iterations == iterations && fewest >= 1 && stats.factorisations >= 1, "{stats:?}: {iterations} iterations seen, at least {fewest} a step");
+            assert!(motion.spin.angle(5.0) > 20.0 && tip > 19.9, "the beam turned by {} rad, its tip moved up to {tip} m", motion.spin.angle(5.0));
+            assert!(stats.factorisations < stats.steps / 20, "{scheme:?}: {} factorisations in {} steps", stats.factorisations, stats.steps);
+            assert!(stats.newton_iterations < 4 * stats.steps, "{scheme:?}: {} iterations in {} steps", stats.newton_iterations, stats.steps);
+        }
     }
 
     /// A step whose Newton iteration does not converge stops the run after exactly
