@@ -920,37 +920,38 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
     Err(Failure::NotConverged { t: 0.0, correction: last })
 }
 
-/// Static equilibrium under a moment at the free end of the last beam (N m), applied in `steps`
-/// equal increments with Newton iterations; returns the free DOFs. For checks of large rotations.
-pub fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> Option<Vec<f64>> {
-    let n = model.dofs();
-    let mut q = vec![0.0; n];
-    let mut force = vec![0.0; n];
-    let mut tangent = model.pattern.clone();
-    let mut lu = TreeLu::new(&tangent);
-    let roots = vec![[0.0; 3]; model.structure.nodes().len()];
-    for k in 1..=steps {
-        let load = moment * k as f64 / steps as f64;
-        for _ in 0..50 {
-            model.internal(&q, &roots, None, &mut force, Some(&mut tangent));
-            force[n - 1] -= load;
-            lu.factor(&tangent).ok()?;
-            force.iter_mut().for_each(|r| *r = -*r);
-            lu.solve_in_place(&mut force);
-            q.iter_mut().zip(&force).for_each(|(x, dx)| *x += dx);
-            if force.iter().fold(0.0_f64, |m, d| m.max(d.abs())) < 1e-12 * model.scale {
-                break;
-            }
-        }
-    }
-    Some(q)
-}
-
 #[cfg(test)]
 mod tests {
     use std::f64::consts::PI;
 
     use super::*;
+
+    /// Static equilibrium under a moment at the free end of the last beam (N m), applied in
+    /// `steps` equal increments with Newton iterations; returns the free DOFs. For the check of
+    /// large rotations below (test support, not the product's).
+    fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> Option<Vec<f64>> {
+        let n = model.dofs();
+        let mut q = vec![0.0; n];
+        let mut force = vec![0.0; n];
+        let mut tangent = model.pattern.clone();
+        let mut lu = TreeLu::new(&tangent);
+        let roots = vec![[0.0; 3]; model.structure.nodes().len()];
+        for k in 1..=steps {
+            let load = moment * k as f64 / steps as f64;
+            for _ in 0..50 {
+                model.internal(&q, &roots, None, &mut force, Some(&mut tangent));
+                force[n - 1] -= load;
+                lu.factor(&tangent).ok()?;
+                force.iter_mut().for_each(|r| *r = -*r);
+                lu.solve_in_place(&mut force);
+                q.iter_mut().zip(&force).for_each(|(x, dx)| *x += dx);
+                if force.iter().fold(0.0_f64, |m, d| m.max(d.abs())) < 1e-12 * model.scale {
+                    break;
+                }
+            }
+        }
+        Some(q)
+    }
 
     #[test]
     fn tangent_is_the_derivative_of_the_force() {
