@@ -340,14 +340,15 @@ fn a_static_start_under_an_angular_acceleration_is_the_closed_form() {
 }
 
 /// In the hub frame a hub accelerating at `a` loads the structure as gravity `-a` does: from the
-/// static start, a beam at 30 deg on a hub accelerating at (3, 9.81) m/s^2 sags and stays as the
-/// same beam under gravity (-3, -9.81) m/s^2, in every model; the nonlinear model, in the
-/// inertial frame, carries its clamp along the hub's parabola instead.
+/// static start, a beam at 30 deg with a tip mass, on a hub accelerating at (3, 9.81) m/s^2, sags
+/// and stays as the same beam under gravity (-3, -9.81) m/s^2, in every model; the nonlinear
+/// model, in the inertial frame, carries its clamp along the hub's parabola instead.
 #[test]
 fn a_hub_accelerating_upwards_is_gravity_downwards() {
     let scene = |load: &str| {
         format!(
-            "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n{load}\n[initial]\nstate = \"static\"\n\
+            "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 0.5\ninertia = 0.1\n\
+             {load}\n[initial]\nstate = \"static\"\n\
              [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n"
         )
     };
@@ -358,14 +359,14 @@ fn a_hub_accelerating_upwards_is_gravity_downwards() {
         let sag = peak(a, 0);
         assert!(sag > 0.04, "{kind}: sags by {sag} m");
         let d = max_lateral_difference(a, b)[0];
-        // Measured: 0 in the linear models (the same load term), 9.4e-13 of the sag in the
+        // Measured: 0 in the linear models (the same load term), 2.1e-12 of the sag in the
         // nonlinear one (round-off of the clamp's 1.3 m in the inertial frame).
         assert!(d < 1e-9 * sag, "{kind}: {d:e} m apart");
         // And the start is each model's equilibrium: the pushed run stays there (a load term
         // wrong alike in both would pass the comparison).
         let start = b.rows[0][0];
         let drift = b.lateral(0).map(|v| (v - start).abs()).fold(0.0, f64::max);
-        // Measured: 2.1e-11 of the sag at most (the full model).
+        // Measured: 1.5e-11 of the sag at most (the full model).
         assert!(drift < 1e-9 * sag, "{kind}: drifts by {drift:e} m from its static start");
     }
 }
