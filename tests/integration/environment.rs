@@ -32,6 +32,11 @@ fn relative_difference(a: &flexbeam::simulation::Response, b: &flexbeam::simulat
     max_lateral_difference(a, b)[0] / peak(b, 0)
 }
 
+/// Largest |v - v(0)| of point 0 over the run: how far a run drifts from where it started.
+fn drift_from_start(r: &flexbeam::simulation::Response) -> f64 {
+    r.lateral(0).map(|v| (v - r.rows[0][0]).abs()).fold(0.0, f64::max)
+}
+
 fn sag_scenario(elements: usize, models: &str) -> String {
     format!(
         "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = {elements}\n[motion]\nprofile = \"none\"\n\
@@ -67,7 +72,7 @@ fn a_cantilever_sags_by_the_closed_form_and_a_static_start_stays_there() {
             let r = run(&scenario(&sag_scenario(n, "[\"nonlinear\"]")), &mut |_, _| {}).unwrap();
             let r = response(&r, Nonlinear);
             let v0 = r.rows[0][0];
-            let drift = r.lateral(0).map(|v| (v - v0).abs()).fold(0.0, f64::max);
+            let drift = drift_from_start(r);
             assert!(drift < 1e-9 * sag.abs(), "nonlinear, {n} elements: a static start drifts by {drift:e} m");
             (v0 - sag) / sag.abs()
         })
@@ -97,7 +102,7 @@ fn a_static_start_at_a_constant_spin_does_not_ring() {
     for kind in [Full, Reduced, Nonlinear] {
         let r = response(&result, kind);
         let v0 = r.rows[0][0];
-        let drift = r.lateral(0).map(|v| (v - v0).abs()).fold(0.0, f64::max);
+        let drift = drift_from_start(r);
         let from_static = (v0 - expected).abs() / expected.abs();
         let (start, steady) = match kind {
             Full => (1e-12, 1e-9),
@@ -115,7 +120,7 @@ fn a_static_start_at_a_constant_spin_does_not_ring() {
     let drift = |dt: &str| {
         let r = run_scenario(&text.replace("dt = 1.0e-3", dt).replace("\"full\", \"reduced\", ", ""));
         let r = response(&r, Nonlinear);
-        r.lateral(0).map(|v| (v - r.rows[0][0]).abs()).fold(0.0, f64::max)
+        drift_from_start(r)
     };
     let ratio = drift("dt = 1.0e-3") / drift("dt = 5.0e-4");
     assert!((3.6..4.4).contains(&ratio), "the nonlinear drift falls by {ratio} on halving dt, not 4");
@@ -317,9 +322,9 @@ fn a_bang_bang_table_does_not_ring() {
 
 /// A hub starting to turn at a constant angular acceleration (a rate table linear in t) loads a
 /// radial cantilever (at 30 deg, so that the load has both hub components), at rest, by the
-/// Euler inertia `-m omega' x` along it and, at a tip mass M with
-/// rotary inertia I, `-M omega' L` and the moment `-I omega'`: the static start's tip deflection
-/// is `-omega' (11 rho L^5 / 120 + M L^4 / 3 + I L^2 / 2) / EI` in the linear theory, which the
+/// Euler inertia `-m omega' x` along it and, at a tip mass M with rotary inertia I, by
+/// `-M omega' L` and the moment `-I omega'`: the static start's tip deflection is
+/// `-omega' (11 rho L^5 / 120 + M L^4 / 3 + I L^2 / 2) / EI` in the linear theory, which the
 /// full model gives to round-off and the nonlinear one to its geometry's (v/L)^2.
 #[test]
 fn a_static_start_under_an_angular_acceleration_is_the_closed_form() {
@@ -364,8 +369,7 @@ fn a_hub_accelerating_upwards_is_gravity_downwards() {
         assert!(d < 1e-9 * sag, "{kind}: {d:e} m apart");
         // And the start is each model's equilibrium: the pushed run stays there (a load term
         // wrong alike in both would pass the comparison).
-        let start = b.rows[0][0];
-        let drift = b.lateral(0).map(|v| (v - start).abs()).fold(0.0, f64::max);
+        let drift = drift_from_start(b);
         // Measured: 1.5e-11 of the sag at most (the full model).
         assert!(drift < 1e-9 * sag, "{kind}: drifts by {drift:e} m from its static start");
     }
@@ -382,7 +386,7 @@ fn damping_leaves_a_steady_spin_alone() {
     let result = run_scenario(text);
     for kind in [Full, Nonlinear] {
         let r = response(&result, kind);
-        let bent = r.lateral(0).fold(0.0_f64, |m, v| m.max(v.abs()));
+        let bent = peak(r, 0);
         // The full model: round-off (measured 1.5e-18 m). The nonlinear model turns the beam in
         // the inertial frame with the trapezoidal rule's phase error, of order (omega dt)^2 =
         // 9e-6 rad, which the clamp holds back: measured 1.2e-6 m, a fourth of it at half the
@@ -405,8 +409,7 @@ fn a_static_start_at_a_fast_spin_finds_the_steady_deflection() {
     let expected = flexbeam::study::steady_spin_study(&scenario(text), 10.0).unwrap()[0].values[0];
     let result = run_scenario(text);
     let r = response(&result, Nonlinear);
-    let start = r.rows[0][0];
-    let drift = r.lateral(0).map(|v| (v - start).abs()).fold(0.0, f64::max);
+    let (start, drift) = (r.rows[0][0], drift_from_start(r));
     // The joint's sideways deflection, 0.18 m, is the linear stiffened one to 5.8e-3 (4.2e-4 at
     // 4 rad/s, 2.2e-3 at 7): the geometric nonlinearity of the larger deflection, not the mesh
     // (20 and 40 elements give the same to 1e-6 in either model).

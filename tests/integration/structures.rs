@@ -211,11 +211,9 @@ fn a_structure_turned_about_the_hub_moves_the_same() {
     for kind in [Full, Reduced, Nonlinear] {
         let (a, b) = (response(&along, kind), response(&across, kind));
         for name in ["beam1_end_v", "beam1_end_u"] {
-            let reference: Vec<f64> = column(a, name).collect();
-            let peak = reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            let d = max_abs_diff(column(b, name), &reference);
+            let e = relative_error(b, name, &column(a, name).collect::<Vec<_>>());
             // Measured: at most 2.1e-11 of the peak (the nonlinear v), round-off.
-            assert!(d < 1e-9 * peak, "{kind}: {name} differs by {d:e} m of {peak} m when the structure is turned");
+            assert!(e < 1e-9, "{kind}: {name} differs by {e:e} of its peak when the structure is turned");
         }
     }
 }
