@@ -219,6 +219,29 @@ mod tests {
         assert_eq!(CubicSpline::new(t.clone(), vec![-0.5; 5]).max_abs(), 0.5);
     }
 
+    /// A bump placed inside each interval in turn, up or down, on an uneven spacing (h from
+    /// 0.15 to 0.65, none of them 1, so that a step h and its inverse differ): the largest `|s|`
+    /// is the extreme between two samples, and `max_abs` finds it as a dense sampling of the same
+    /// spline does (steps of 1.5e-4: the sampling misses the peak by at most
+    /// `max |s''| step^2 / 8`, under 1e-7 here; 2e-8 measured). Each peak stands 2.5e-5 or more
+    /// above the samples (1e-6 asserted), so a peak not found, falling back to them, fails.
+    #[test]
+    fn largest_magnitude_of_a_bump_in_each_interval_of_an_uneven_table() {
+        let t: Vec<f64> = vec![0.0, 0.4, 0.55, 1.2, 1.5, 2.1, 2.35, 3.0];
+        for i in 0..t.len() - 1 {
+            for (sign, offset) in [(1.0, 0.37), (-1.0, 0.61)] {
+                let centre = t[i] + offset * (t[i + 1] - t[i]);
+                let y: Vec<f64> = t.iter().map(|&x| sign * (1.0 + 0.3 * x) / (1.0 + 10.0 * (x - centre).powi(2))).collect();
+                let s = CubicSpline::new(t.clone(), y.clone());
+                let sampled = (0..=20_000).map(|k| s.value(k as f64 * 1.5e-4).abs()).fold(0.0, f64::max);
+                let at_samples = y.iter().fold(0.0_f64, |p, y| p.max(y.abs()));
+                let peak = s.max_abs();
+                assert!((-1e-12..1e-7).contains(&(peak - sampled)), "bump in interval {i}, sign {sign}: {peak} vs sampled {sampled}");
+                assert!(peak > at_samples + 1e-6, "bump in interval {i}: the peak {peak} is not between samples ({at_samples})");
+            }
+        }
+    }
+
     #[test]
     fn largest_magnitude_includes_the_extremes_between_samples() {
         let t: Vec<f64> = (0..8).map(|i| i as f64).collect();
