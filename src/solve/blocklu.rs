@@ -576,7 +576,8 @@ mod tests {
 
     /// Every lane's solve against forming `S` and `b + M q + (C_d + c G) w` in band storage and
     /// solving by the band LU with pivoting, for a batch of distinct motion states, each solved
-    /// twice, without and with a damping matrix.
+    /// twice, without and with a damping matrix, and with every number of terms `S_k` the kernel
+    /// takes (each has its own compiled elimination).
     #[test]
     fn agrees_with_the_band_lu() {
         for n in 1..=15 {
@@ -587,25 +588,31 @@ mod tests {
 
     fn agrees_with_the_band_lu_at(n: usize, parents: Option<&[Option<usize>]>) {
         let m = |seed, shift| tree_matrix(n, parents, seed, shift);
-        let (m, g, s0, s1, s2, d) = (m(0.3, 4.0), m(0.9, 0.0), m(0.7, 6.0), m(1.1, 0.5), m(0.2, 0.1), m(0.45, 1.0));
-        for damping in [None, Some(&d)] {
-            agrees_with_damping(n, &m, &g, damping, &s0, &s1, &s2);
+        let (m, g, s0, d) = (m(0.3, 4.0), m(0.9, 0.0), m(0.7, 6.0), m(0.45, 1.0));
+        let terms = [(1.1, 0.5), (0.2, 0.1), (0.55, 0.3), (1.7, -0.2), (0.35, 0.05)].map(|(seed, shift)| tree_matrix(n, parents, seed, shift));
+        assert_eq!(terms.len(), MAX_TERMS);
+        for count in 0..=MAX_TERMS {
+            let terms: Vec<&BandMatrix> = terms[..count].iter().collect();
+            for damping in [None, Some(&d)] {
+                agrees_with_damping(n, &m, &g, damping, &s0, &terms);
+            }
         }
     }
 
-    fn agrees_with_damping(n: usize, m: &BandMatrix, g: &BandMatrix, damping: Option<&BandMatrix>, s0: &BandMatrix, s1: &BandMatrix, s2: &BandMatrix) {
-        let mut kernel = BlockNewmark::new(m, g, damping, s0, &[s1, s2]).expect("a tree");
+    fn agrees_with_damping(n: usize, m: &BandMatrix, g: &BandMatrix, damping: Option<&BandMatrix>, s0: &BandMatrix, terms: &[&BandMatrix]) {
+        let mut kernel = BlockNewmark::new(m, g, damping, s0, terms).expect("a tree");
         let q: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
         let w: Vec<f64> = (0..n).map(|i| (2.0 * i as f64).sin()).collect();
         let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
-        let states = [([0.5, -0.25], 0.8), ([1.5, 0.75], -0.4), ([0.0, 0.1], 0.0), ([-0.3, 0.2], 1.2)];
-        let y: [[f64; LANES]; 2] = std::array::from_fn(|k| std::array::from_fn(|l| states[l].0[k]));
+        let states = [([0.5, -0.25, 0.3, 0.1, -0.4], 0.8), ([1.5, 0.75, -0.2, 0.6, 0.2], -0.4), ([0.0, 0.1, 0.0, -0.1, 0.5], 0.0), ([-0.3, 0.2, 0.4, 0.0, 0.1], 1.2)];
+        let y: Vec<[f64; LANES]> = (0..terms.len()).map(|k| std::array::from_fn(|l| states[l].0[k])).collect();
         kernel.factor(&y, std::array::from_fn(|l| states[l].1)).unwrap();
         for _ in 0..2 {
             for (lane, (y, c)) in states.iter().enumerate() {
                 let mut s = s0.clone();
-                s.axpy(y[0], s1);
-                s.axpy(y[1], s2);
+                for (y, term) in y.iter().zip(terms) {
+                    s.axpy(*y, term);
+                }
                 let mut expected = b.clone();
                 m.mul_add(1.0, &q, &mut expected);
                 g.mul_add(*c, &w, &mut expected);
@@ -619,7 +626,7 @@ mod tests {
                 let mut got = b.clone();
                 kernel.solve(lane, &q, &w, &mut got);
                 for (p, e) in got.iter().zip(&expected) {
-                    assert!((p - e).abs() < 1e-12 * e.abs().max(1.0), "n {n}, lane {lane}: {p} vs {e}");
+                    assert!((p - e).abs() < 1e-12 * e.abs().max(1.0), "n {n}, {} terms, lane {lane}: {p} vs {e}", terms.len());
                 }
             }
         }
