@@ -745,6 +745,32 @@ mod tests {
         assert!(!a.is_positive_definite());
     }
 
+    /// Positive definiteness decided as the eigenvalues (nalgebra's symmetric QR, another
+    /// algorithm) decide it: symmetric band matrices of half-bandwidths 1 to 4, shifted so that
+    /// their lowest eigenvalue is +0.05 or -0.05. Every diagonal entry stays above 0.05, so
+    /// the answer rests on the elimination's updates, not on the sign of a diagonal entry.
+    #[test]
+    fn positive_definite_exactly_when_the_lowest_eigenvalue_is_positive() {
+        let n = 9;
+        for b in 1..=4 {
+            let mut a = BandMatrix::zeros(n, b, b);
+            for i in 0..n {
+                for j in i..(i + b + 1).min(n) {
+                    let v = (0.9 * i as f64 + 1.7 * j as f64 + 0.4).sin();
+                    a.set(i, j, v);
+                    a.set(j, i, v);
+                }
+            }
+            let lowest = symmetric_eigen(&a.to_dense()).unwrap().0[0];
+            for margin in [0.05, -0.05] {
+                let mut shifted = a.clone();
+                (0..n).for_each(|i| shifted.add(i, i, margin - lowest));
+                assert!((0..n).all(|i| shifted.get(i, i) > 0.05), "half-bandwidth {b}: a diagonal entry decides");
+                assert_eq!(shifted.is_positive_definite(), margin > 0.0, "half-bandwidth {b}, lowest eigenvalue {margin}");
+            }
+        }
+    }
+
     /// The largest `|a_ij - a_ji|` over the largest `|a_ij|`, with the pair's far entry outside
     /// the band (zero) and a wider band above than below.
     #[test]
