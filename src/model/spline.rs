@@ -32,11 +32,6 @@ impl CubicSpline {
         CubicSpline { t, y, m, integral }
     }
 
-    /// The first and last sample times, s.
-    pub fn span(&self) -> (f64, f64) {
-        (self.t[0], self.t[self.t.len() - 1])
-    }
-
     /// The sample times.
     pub fn times(&self) -> &[f64] {
         &self.t
