@@ -769,6 +769,15 @@ mod tests {
                 assert_eq!(shifted.is_positive_definite(), margin > 0.0, "half-bandwidth {b}, lowest eigenvalue {margin}");
             }
         }
+        // Semi-definite is not definite: a free-free chain of unit springs, whose rigid motion
+        // has the eigenvalue 0, gives the exact pivot 0 at its last node.
+        let mut free = BandMatrix::zeros(4, 1, 1);
+        for i in 0..3 {
+            for (r, c, v) in [(i, i, 1.0), (i + 1, i + 1, 1.0), (i, i + 1, -1.0), (i + 1, i, -1.0)] {
+                free.add(r, c, v);
+            }
+        }
+        assert!(!free.is_positive_definite());
     }
 
     /// The largest `|a_ij - a_ji|` over the largest `|a_ij|`, with the pair's far entry outside
