@@ -816,7 +816,9 @@ mod tests {
     /// Two parallel columns: the second collapses under Gram-Schmidt to round-off (not to exact
     /// zero: 1.1 is not a binary fraction) and starts afresh from noise. Every column comes out
     /// M-orthonormal, and `kx = K x`, `mx = M x` still hold (normalising the round-off instead
-    /// would scale the updates' round-off in `kx` and `mx` up to their size).
+    /// would scale the updates' round-off in `kx` and `mx` up to their size). The columns are
+    /// of size 1e-6, as `K^-1 M x` of a stiff structure is: the collapse test is relative to
+    /// each column's own size, so the first column, which nothing collapses, is only normalised.
     #[test]
     fn a_collapsed_column_is_restarted_and_every_column_stays_consistent() {
         let n = 12;
@@ -830,8 +832,9 @@ mod tests {
             }
         }
         let (kd, md) = (k.to_dense(), m.to_dense());
-        let column = |i: usize| 1.0 + (0.3 * i as f64).sin();
-        let mut x = DMatrix::from_fn(n, 3, |i, j| [column(i), 1.1 * column(i), (0.7 * i as f64).cos()][j]);
+        let column = |i: usize| 1e-6 * (1.0 + (0.3 * i as f64).sin());
+        let mut x = DMatrix::from_fn(n, 3, |i, j| [column(i), 1.1 * column(i), 1e-6 * (0.7 * i as f64).cos()][j]);
+        let first = x.column(0) / (x.column(0).transpose() * &md * x.column(0))[(0, 0)].sqrt();
         let (mut kx, mut mx) = (&kd * &x, &md * &x);
         let mut seed = 0x2545_f491_4f6c_dd1d_u64;
         m_orthonormalise(&mut x, &mut kx, &mut mx, &m, &k, &mut seed);
@@ -839,6 +842,7 @@ mod tests {
         let gram = x.transpose() * &md * &x;
         assert!((gram - DMatrix::identity(3, 3)).abs().max() < 1e-12, "not M-orthonormal");
         assert!((&kd * &x - kx).abs().max() < 1e-12 && (&md * &x - mx).abs().max() < 1e-12);
+        assert!((x.column(0) - first).abs().max() < 1e-14, "the first column was not kept");
     }
 
     /// Fixed-free spring-mass chain: k_i = 1, m_i = 1; eigenvalues 4 sin^2((2j-1) pi / (2(2n+1))).
