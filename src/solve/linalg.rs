@@ -723,6 +723,16 @@ mod tests {
         }
     }
 
+    /// Matrices of one model share their band, so a combination of them is one pass over
+    /// their storage; a matrix of another band would mix its diagonals with theirs, and is
+    /// refused instead.
+    #[test]
+    #[should_panic(expected = "band shapes differ")]
+    fn a_combination_of_matrices_of_different_bands_is_refused() {
+        let mut a = BandMatrix::zeros(4, 1, 1);
+        a.axpy(2.0, &BandMatrix::zeros(4, 2, 2));
+    }
+
     #[test]
     fn singular_matrix_is_reported() {
         let a = BandMatrix::zeros(4, 1, 1);
