@@ -733,6 +733,26 @@ mod tests {
         a.axpy(2.0, &BandMatrix::zeros(4, 2, 2));
     }
 
+    /// A regular matrix with zeros on its diagonal is solved only by exchanging rows: the
+    /// tridiagonal one with zero diagonal and unit off-diagonals, of even order (its determinant
+    /// is +-1), and the solution `x_i = i + 1` recovered exactly (every multiplier is 0 or 1).
+    #[test]
+    fn a_zero_diagonal_needs_and_gets_row_exchanges() {
+        let n = 6;
+        let mut a = BandMatrix::zeros(n, 1, 1);
+        for i in 0..n - 1 {
+            a.set(i, i + 1, 1.0);
+            a.set(i + 1, i, 1.0);
+        }
+        let x: Vec<f64> = (0..n).map(|i| (i + 1) as f64).collect();
+        let mut b = vec![0.0; n];
+        a.mul_add(1.0, &x, &mut b);
+        let mut lu = BandLu::new(&a);
+        lu.factor(&a).expect("a regular matrix");
+        lu.solve_in_place(&mut b);
+        assert_eq!(b, x);
+    }
+
     #[test]
     fn singular_matrix_is_reported() {
         let a = BandMatrix::zeros(4, 1, 1);
