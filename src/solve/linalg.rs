@@ -631,9 +631,10 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
         let ritz = dense_generalized_eigen(&kr, &mr)?;
         x = &x * &ritz.vectors;
         let change = (0..count).map(|i| (ritz.values[i] - previous[i]).abs() / ritz.values[i]).fold(0.0, f64::max);
-        // Converged, or stalled at the round-off floor of an ill-conditioned pencil (the change
-        // no longer falls, and is already below 1e-9).
-        let converged = change <= tol || (iteration > 10 && change <= 1e-9 && change >= 0.5 * last_change);
+        // Converged, or stalled at the round-off floor of an ill-conditioned pencil: the change,
+        // already below 1e-9, no longer falls (while the iteration converges, however slowly, it
+        // falls every time).
+        let converged = change <= tol || (iteration > 10 && change <= 1e-9 && change >= last_change);
         last_change = change;
         previous.copy_from_slice(&ritz.values[..count]);
         if converged {
@@ -873,6 +874,44 @@ mod tests {
         assert!((gram - DMatrix::identity(3, 3)).abs().max() < 1e-12, "not M-orthonormal");
         assert!((&kd * &x - kx).abs().max() < 1e-12 && (&md * &x - mx).abs().max() < 1e-12);
         assert!((x.column(0) - first).abs().max() < 1e-14, "the first column was not kept");
+    }
+
+    /// The sign convention that makes mode shapes reproducible: the largest-magnitude component
+    /// positive and, of two equally large, the first (nodes are numbered outwards, so the one
+    /// nearer the hub). An antisymmetric mode of a symmetric structure has such a pair.
+    #[test]
+    fn the_first_of_the_largest_components_is_made_positive() {
+        let mut x = [0.5, -1.0, 1.0, 0.25];
+        normalise_sign(&mut x);
+        assert_eq!(x, [-0.5, 1.0, -1.0, -0.25]);
+        let mut y = [0.5, 1.0, -1.0];
+        normalise_sign(&mut y);
+        assert_eq!(y, [0.5, 1.0, -1.0]);
+    }
+
+    /// Subspace iteration where it converges slowly: `K = Q diag(d) Q^T`, `M = I`, with Q a
+    /// Householder reflection (orthogonal to round-off), so the eigenvalues are `d`. Four modes
+    /// wanted give a subspace of 12 vectors, and the fourth Ritz value converges by the factor
+    /// `(d_4 / d_13)^2` an iteration (Bathe, sec. 11.6): 0.35 for `d_i = 1 + 0.1 i` and 0.73 for
+    /// `d_i = 1 + 0.02 i`, some 25 and 90 iterations to the relative change 1e-12 at which the
+    /// iteration stops. Measured: 3.1e-13 and 2.2e-12 of `d`, asserted within about three and
+    /// two times that. Stopping at the stall test's 1e-9 leaves 1e-10 or more; so did the stall
+    /// test itself before the twenty-first session, when it took a change falling by less than
+    /// half an iteration for a stall and stopped the clustered spectrum at 1.9e-9.
+    #[test]
+    fn subspace_iteration_converges_on_clustered_spectra() {
+        let n = 40;
+        let v = nalgebra::DVector::from_fn(n, |i, _| 1.0 + (0.37 * i as f64).sin());
+        let q = DMatrix::identity(n, n) - &v * v.transpose() * (2.0 / v.norm_squared());
+        for (step, allowed) in [(0.1, 1e-12), (0.02, 5e-12)] {
+            let d = nalgebra::DVector::from_fn(n, |i, _| 1.0 + step * i as f64);
+            let k = &q * DMatrix::from_diagonal(&d) * q.transpose();
+            let k = BandMatrix::from_dense(&(0.5 * (&k + k.transpose())));
+            let m = BandMatrix::from_dense(&DMatrix::identity(n, n));
+            let pairs = lowest_eigenpairs(&k, &m, 4).unwrap();
+            let worst = (0..4).map(|j| (pairs.values[j] - d[j]).abs() / d[j]).fold(0.0, f64::max);
+            assert!(worst < allowed, "d_i = 1 + {step} i: worst relative error {worst:e} in {:?}", pairs.values);
+        }
     }
 
     /// Fixed-free spring-mass chain: k_i = 1, m_i = 1; eigenvalues 4 sin^2((2j-1) pi / (2(2n+1))).
