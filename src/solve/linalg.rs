@@ -898,19 +898,27 @@ mod tests {
     /// two times that. Stopping at the stall test's 1e-9 leaves 1e-10 or more; so did the stall
     /// test itself before the twenty-first session, when it took a change falling by less than
     /// half an iteration for a stall and stopped the clustered spectrum at 1.9e-9.
+    ///
+    /// A stiff structure's spectrum, the cluster `1 + 0.02 i` and then modes up to 3e6 times
+    /// higher, cannot reach 1e-12: K's round-off, the unit round-off times `|K| / d_1`, 3.3e-10,
+    /// is the floor. The change reaches it after some 100 iterations and then no longer falls,
+    /// and the stall test stops there: 1.8e-10 measured, asserted within 5e-10 (a floor of
+    /// round-off, which another processor's vector kernels round otherwise). Without the stall
+    /// test, or with it only in the first ten iterations, the iteration ends unconverged.
     #[test]
     fn subspace_iteration_converges_on_clustered_spectra() {
         let n = 40;
         let v = nalgebra::DVector::from_fn(n, |i, _| 1.0 + (0.37 * i as f64).sin());
         let q = DMatrix::identity(n, n) - &v * v.transpose() * (2.0 / v.norm_squared());
-        for (step, allowed) in [(0.1, 1e-12), (0.02, 5e-12)] {
-            let d = nalgebra::DVector::from_fn(n, |i, _| 1.0 + step * i as f64);
+        let evenly = |step: f64| nalgebra::DVector::from_fn(n, |i, _| 1.0 + step * i as f64);
+        let stiff = nalgebra::DVector::from_fn(n, |i, _| if i < 20 { 1.0 + 0.02 * i as f64 } else { 1.4 * (3e6 / 1.4_f64).powf((i - 19) as f64 / 20.0) });
+        for (d, allowed) in [(evenly(0.1), 1e-12), (evenly(0.02), 5e-12), (stiff, 5e-10)] {
             let k = &q * DMatrix::from_diagonal(&d) * q.transpose();
             let k = BandMatrix::from_dense(&(0.5 * (&k + k.transpose())));
             let m = BandMatrix::from_dense(&DMatrix::identity(n, n));
             let pairs = lowest_eigenpairs(&k, &m, 4).unwrap();
             let worst = (0..4).map(|j| (pairs.values[j] - d[j]).abs() / d[j]).fold(0.0, f64::max);
-            assert!(worst < allowed, "d_i = 1 + {step} i: worst relative error {worst:e} in {:?}", pairs.values);
+            assert!(worst < allowed, "d_{{39}} = {}: worst relative error {worst:e} in {:?}", d[n - 1], pairs.values);
         }
     }
 
