@@ -6,6 +6,8 @@
 #
 #   bench/mutants.sh                    # all physics modules (hours on 2 cores)
 #   bench/mutants.sh src/fe/stiffening.rs  # some files
+#   UNIT_FIRST=1 bench/mutants.sh src/solve/linalg.rs  # against the unit tests alone: a
+#                                       # survivor is a verdict only once rerun without it
 #
 # Needs `cargo install cargo-mutants --locked` and cargo-nextest. Writes mutants.out/.
 set -euo pipefail
@@ -20,6 +22,7 @@ if [ ${#files[@]} -eq 0 ]; then
 fi
 args=()
 for f in "${files[@]}"; do args+=(--file "$f"); done
+if [ "${UNIT_FIRST:-0}" = 1 ]; then args+=(--cargo-arg=--lib); fi
 date -u +"started %Y-%m-%dT%H:%M:%SZ"
 cargo mutants --jobs 1 --timeout 180 --build-timeout 600 "${args[@]}" || true
 date -u +"finished %Y-%m-%dT%H:%M:%SZ"
