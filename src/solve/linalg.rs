@@ -912,13 +912,13 @@ mod tests {
         let q = DMatrix::identity(n, n) - &v * v.transpose() * (2.0 / v.norm_squared());
         let evenly = |step: f64| nalgebra::DVector::from_fn(n, |i, _| 1.0 + step * i as f64);
         let stiff = nalgebra::DVector::from_fn(n, |i, _| if i < 20 { 1.0 + 0.02 * i as f64 } else { 1.4 * (3e6 / 1.4_f64).powf((i - 19) as f64 / 20.0) });
+        let m = BandMatrix::from_dense(&DMatrix::identity(n, n));
         for (d, allowed) in [(evenly(0.1), 1e-12), (evenly(0.02), 5e-12), (stiff, 5e-10)] {
             let k = &q * DMatrix::from_diagonal(&d) * q.transpose();
             let k = BandMatrix::from_dense(&(0.5 * (&k + k.transpose())));
-            let m = BandMatrix::from_dense(&DMatrix::identity(n, n));
             let pairs = lowest_eigenpairs(&k, &m, 4).unwrap();
             let worst = (0..4).map(|j| (pairs.values[j] - d[j]).abs() / d[j]).fold(0.0, f64::max);
-            assert!(worst < allowed, "d_{{39}} = {}: worst relative error {worst:e} in {:?}", d[n - 1], pairs.values);
+            assert!(worst < allowed, "d_{} = {}: worst relative error {worst:e} in {:?}", n - 1, d[n - 1], pairs.values);
         }
     }
 
