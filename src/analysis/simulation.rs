@@ -10,7 +10,7 @@ use crate::assembly::{assemble, LinearSystem};
 use crate::damping::Rayleigh;
 use crate::integrate::{integrate_from, IntegrationStats, Newmark, TimeGrid};
 use crate::statics::{equilibrium, StaticModel};
-use crate::linalg::{lowest_eigenpairs, EigenError, Singular};
+use crate::linalg::{EigenError, Singular};
 use crate::nonlinear::{self, NonlinearModel, TimeScheme};
 use crate::motion::LoadTerm;
 use crate::loads::{SectionLoads, PER_BEAM};
@@ -71,7 +71,7 @@ impl DampingUsed {
         Ok(match request {
             DampingRequest::Rayleigh { alpha, beta } => DampingUsed { rayleigh: Rayleigh { alpha, beta }, matched: None },
             DampingRequest::Ratio(zeta) => {
-                let pairs = lowest_eigenpairs(&system.stiffness, &system.mass, 2)?;
+                let pairs = system.lowest_modes(2)?.pairs;
                 let w = [pairs.values[0].sqrt(), pairs.values[1].sqrt()];
                 DampingUsed { rayleigh: Rayleigh::with_ratio_at(zeta, w[0], w[1]), matched: Some((zeta, w)) }
             }
@@ -397,9 +397,7 @@ fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem
             state.omega
         );
     }
-    let first = lowest_eigenpairs(&full.system.stiffness, &full.system.mass, 1)
-        .ok()
-        .and_then(|p| p.values.first().map(|l| l.sqrt()));
+    let first = full.system.lowest_modes(1).ok().and_then(|m| m.pairs.values.first().map(|l| l.sqrt()));
     match (scenario.simulation.stiffening, first) {
         (false, Some(w1)) if state.omega.abs() > w1 => format!(
             "no stiffening and omega = {:.3} rad/s above the first natural frequency {w1:.2} rad/s: the \

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix6, Vector6};
 
 use crate::element::{unit_acceleration, LoadTerm, PerTerm};
-use crate::linalg::BandMatrix;
+use crate::linalg::{lowest_eigenpairs, BandMatrix, EigenError, LowestModes, Product};
 use crate::structure::Structure;
 
 /// The linear equations of motion in the rotating hub frame (DESIGN.md):
@@ -107,7 +107,29 @@ impl ElasticForces {
     }
 }
 
+impl Product for ElasticForces {
+    fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]) {
+        ElasticForces::mul_add(self, alpha, x, y);
+    }
+}
+
 impl LinearSystem {
+    /// The `count` lowest modes of `K x = lambda M x`, each checked by its residual and a Sturm
+    /// count ([`lowest_eigenpairs`]), with `K x` from the elements' deformation where the system
+    /// has them.
+    pub fn lowest_modes(&self, count: usize) -> Result<LowestModes, EigenError> {
+        lowest_eigenpairs(&self.stiffness, self.stiffness_product(), &self.mass, count)
+    }
+
+    /// The most accurate products `K x` the system has: from the elements' deformation, else
+    /// from the band.
+    pub fn stiffness_product(&self) -> &dyn Product {
+        match &self.elastic {
+            Some(elastic) => elastic,
+            None => &self.stiffness,
+        }
+    }
+
     /// Number of coordinates.
     pub fn order(&self) -> usize {
         self.mass.order()

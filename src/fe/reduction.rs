@@ -8,7 +8,7 @@ use nalgebra::DMatrix;
 
 use crate::assembly::LinearSystem;
 use crate::element::{LoadTerm, PerTerm};
-use crate::linalg::{dot, lowest_eigenpairs, BandMatrix, EigenError};
+use crate::linalg::{dot, BandMatrix, EigenCheck, EigenError, Product};
 use crate::solver::{LinearSolver, TreeLu};
 
 /// The reduced basis: the retained modes of the non-rotating structure, optionally followed by
@@ -21,12 +21,14 @@ pub struct ModalBasis {
     pub shapes: DMatrix<f64>,
     /// How many of the columns are static correction vectors.
     pub corrections: usize,
+    /// How the modes were checked.
+    pub check: EigenCheck,
 }
 
 /// The `modes` lowest modes of `K phi = omega^2 M phi`.
 pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, EigenError> {
-    let pairs = lowest_eigenpairs(&system.stiffness, &system.mass, modes)?;
-    Ok(ModalBasis { frequencies: pairs.values.iter().map(|l| l.sqrt()).collect(), shapes: pairs.vectors, corrections: 0 })
+    let modes = system.lowest_modes(modes)?;
+    Ok(ModalBasis { frequencies: modes.pairs.values.iter().map(|l| l.sqrt()).collect(), shapes: modes.pairs.vectors, corrections: 0, check: modes.check })
 }
 
 /// Appends static correction vectors to `basis`: for every load j marked in `loads`, the static
@@ -62,11 +64,11 @@ pub fn add_static_corrections(system: &LinearSystem, basis: ModalBasis, loads: P
         }
     }
     let shapes = DMatrix::from_fn(n, columns.len(), |i, j| columns[j][i]);
-    Ok(ModalBasis { frequencies: basis.frequencies, shapes, corrections })
+    Ok(ModalBasis { frequencies: basis.frequencies, shapes, corrections, check: basis.check })
 }
 
 /// `Phi^T A Phi` as a dense matrix in full-band storage.
-fn project_matrix(a: &BandMatrix, phi: &DMatrix<f64>) -> BandMatrix {
+fn project_matrix(a: &dyn Product, phi: &DMatrix<f64>) -> BandMatrix {
     let mut a_phi = DMatrix::<f64>::zeros(phi.nrows(), phi.ncols());
     for j in 0..phi.ncols() {
         a.mul_add(1.0, phi.column(j).as_slice(), a_phi.column_mut(j).as_mut_slice());
@@ -80,7 +82,7 @@ pub fn project(system: &LinearSystem, phi: &DMatrix<f64>) -> LinearSystem {
         mass: project_matrix(&system.mass, phi),
         centrifugal: system.centrifugal.as_ref().map(|m| project_matrix(m, phi)),
         gyroscopic: project_matrix(&system.gyroscopic, phi),
-        stiffness: project_matrix(&system.stiffness, phi),
+        stiffness: project_matrix(system.stiffness_product(), phi),
         geometric: system.geometric.as_ref().map(|kg| kg.map(|k| project_matrix(k, phi))),
         loads: system.loads.map(|f| phi.column_iter().map(|c| dot(c.as_slice(), f)).collect()),
         damping: system.damping.as_ref().map(|c| project_matrix(c, phi)),

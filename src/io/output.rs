@@ -232,6 +232,12 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
                 entry["correction_modes"] = json!(r.basis.corrections);
                 entry["reduction_s"] = json!(r.reduction_s);
                 entry["frequencies_rad_s"] = json!(r.basis.frequencies);
+                let c = r.basis.check;
+                entry["modes_check"] = json!({
+                    "backward_error": c.residual,
+                    "sturm_shift_rad_s": c.sturm_shift.sqrt(),
+                    "modes_below_shift": c.below_shift,
+                });
             }
         }
         models.insert(response.model.name().to_owned(), entry);

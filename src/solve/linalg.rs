@@ -104,6 +104,11 @@ impl BandMatrix {
         self.data.iter_mut().zip(&other.data).for_each(|(a, b)| *a = alpha * b);
     }
 
+    /// `|A|`, entry by entry.
+    pub fn abs(&self) -> BandMatrix {
+        BandMatrix { data: self.data.iter().map(|a| a.abs()).collect(), ..self.clone() }
+    }
+
     /// `self *= alpha`.
     pub fn scale(&mut self, alpha: f64) {
         self.data.iter_mut().for_each(|a| *a *= alpha);
@@ -157,29 +162,53 @@ impl BandMatrix {
         }
     }
 
-    /// Is this symmetric matrix positive definite? (band Cholesky, no pivoting)
+    /// Is this symmetric matrix positive definite?
     pub fn is_positive_definite(&self) -> bool {
+        self.negative_eigenvalues() == Some(0)
+    }
+
+    /// How many eigenvalues of this symmetric matrix are negative: the negative pivots of its
+    /// band `L D L^T` factorisation without pivoting (Sylvester's law of inertia; the Sturm count
+    /// of `K - sigma M` is the number of eigenvalues of the pencil below sigma). `None` when a
+    /// pivot is zero or not a number: the matrix is singular to the elimination, and the count
+    /// is undecided.
+    pub fn negative_eigenvalues(&self) -> Option<usize> {
         let b = self.kl.max(self.ku);
         let n = self.n;
-        // Lower factor in a dense row window of width b + 1: l[i][j - i + b].
+        // The unit lower factor in a dense row window of width b + 1: l[i][j - i + b], D apart.
         let mut l = vec![0.0; n * (b + 1)];
+        let mut d = vec![0.0; n];
+        let mut negative = 0;
         for i in 0..n {
             for j in i.saturating_sub(b)..=i {
                 let mut s = self.get(i, j);
                 for k in i.saturating_sub(b).max(j.saturating_sub(b))..j {
-                    s -= l[i * (b + 1) + k + b - i] * l[j * (b + 1) + k + b - j];
+                    s -= l[i * (b + 1) + k + b - i] * d[k] * l[j * (b + 1) + k + b - j];
                 }
                 if i == j {
-                    if !(s > 0.0) {
-                        return false;
+                    if !(s != 0.0 && s.is_finite()) {
+                        return None;
                     }
-                    l[i * (b + 1) + b] = s.sqrt();
+                    d[i] = s;
+                    negative += usize::from(s < 0.0);
                 } else {
-                    l[i * (b + 1) + j + b - i] = s / l[j * (b + 1) + b];
+                    l[i * (b + 1) + j + b - i] = s / d[j];
                 }
             }
         }
-        true
+        Some(negative)
+    }
+}
+
+/// A symmetric operator applied to a vector, `y += alpha A x`: a band matrix, or a stiffness whose
+/// products are computed more accurately than from its assembled band.
+pub trait Product {
+    fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]);
+}
+
+impl Product for BandMatrix {
+    fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]) {
+        BandMatrix::mul_add(self, alpha, x, y);
     }
 }
 
@@ -388,6 +417,12 @@ pub enum EigenError {
     NotConverged { iterations: usize },
     #[error("the dense eigensolver did not converge")]
     Dense,
+    #[error("an eigenpair's backward error |K x - lambda M x| / ||K| |x| + |lambda| |M| |x|| is {residual:.1e}, above the bound {limit:.0e}", limit = RESIDUAL_LIMIT)]
+    Residual { residual: f64 },
+    #[error("the Sturm count of K - sigma M at sigma = {shift:.6e} 1/s^2 finds {} eigenvalues below it where the solver found {expected}: a mode was skipped", below.map_or("an undecided number of".to_owned(), |b| b.to_string()))]
+    Skipped { shift: f64, expected: usize, below: Option<usize> },
+    #[error("no gap of {:.0}% in the {subspace} Ritz values above the {count}-th places a Sturm shift to check that no mode was skipped", STURM_GAP * 100.0)]
+    NoGap { count: usize, subspace: usize },
 }
 
 /// faer's copy of a dense matrix.
@@ -508,7 +543,7 @@ pub fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option
 /// Modified Gram-Schmidt (twice) in the M inner product on the columns of `x`, with `kx = K x`
 /// and `mx = M x` updated alike. A column that collapses (its M-norm falls below 1e-10 of what
 /// it was) is replaced by a pseudo-random vector.
-fn m_orthonormalise(x: &mut DMatrix<f64>, kx: &mut DMatrix<f64>, mx: &mut DMatrix<f64>, m: &BandMatrix, k: &BandMatrix, seed: &mut u64) {
+fn m_orthonormalise(x: &mut DMatrix<f64>, kx: &mut DMatrix<f64>, mx: &mut DMatrix<f64>, m: &BandMatrix, k: &dyn Product, seed: &mut u64) {
     let (n, p) = x.shape();
     for j in 0..p {
         for attempt in 0..3 {
@@ -560,19 +595,128 @@ fn normalise_sign(x: &mut [f64]) {
     }
 }
 
-/// The `count` lowest eigenpairs of the band pencil (K, M) by subspace iteration with Ritz
-/// projection (Bathe, *Finite Element Procedures*, sec. 11.6). Cost is linear in the order:
-/// each iteration is one band solve with K per vector and a small dense eigenproblem.
-pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result<EigenPairs, EigenError> {
+/// The largest relative residual an eigenpair of [`lowest_eigenpairs`] may have, where the
+/// pencil's round-off allows it (see [`EigenCheck`]).
+pub const RESIDUAL_LIMIT: f64 = 1e-8;
+
+/// Two Ritz values closer than this (relative) count as one cluster: the Sturm shift is placed in
+/// a gap wider than this, never inside a cluster.
+const STURM_GAP: f64 = 1e-3;
+
+/// How the eigenpairs of [`lowest_eigenpairs`] were checked.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EigenCheck {
+    /// The largest backward error of the pairs ([`backward_error`]).
+    pub residual: f64,
+    /// The Sturm shift sigma (1/s^2) and the number of eigenvalues below it, from the inertia of
+    /// `K - sigma M`; it equals the number of pairs found below sigma, so none was skipped.
+    pub sturm_shift: f64,
+    pub below_shift: usize,
+    /// The size of the subspace that gave them (the order itself for the dense solver).
+    pub subspace: usize,
+}
+
+/// The lowest eigenpairs of a pencil and how they were checked.
+#[derive(Clone, Debug)]
+pub struct LowestModes {
+    pub pairs: EigenPairs,
+    pub check: EigenCheck,
+}
+
+/// The backward error of an eigenpair of (K, M) measured against the entries' sizes,
+/// `|K x - lambda M x| / | |K| |x| + |lambda| |M| |x| |` (Euclidean norms, `|A|` entry by entry):
+/// how large a relative change of the entries of K and M makes the pair exact. Round-off in x
+/// alone gives a few eps at any mesh, where the plain `|r| / (|K x| + |lambda| |M x|)` grows with
+/// the stiffness's condition (`eps |K| |x| / |K x|`, the element count to the fourth power).
+/// `k` gives the products `K x`, `k_band` the entries of K.
+pub fn backward_error(k: &dyn Product, k_band: &BandMatrix, m: &BandMatrix, lambda: f64, x: &[f64]) -> f64 {
+    let n = x.len();
+    let (mut r, mut scale) = (vec![0.0; n], vec![0.0; n]);
+    k.mul_add(1.0, x, &mut r);
+    m.mul_add(-lambda, x, &mut r);
+    let x_abs: Vec<f64> = x.iter().map(|v| v.abs()).collect();
+    k_band.abs().mul_add(1.0, &x_abs, &mut scale);
+    m.abs().mul_add(lambda.abs(), &x_abs, &mut scale);
+    (dot(&r, &r) / dot(&scale, &scale)).sqrt()
+}
+
+/// The `count` lowest eigenpairs of the band pencil (K, M), K and M positive definite, each
+/// checked: its relative residual is at most [`RESIDUAL_LIMIT`] (or, where the pencil's
+/// round-off floor lies above that, at the floor a larger subspace cannot lower), and the Sturm
+/// count of `K - sigma M` at a shift in a gap of the spectrum above them confirms that no
+/// eigenvalue below it was skipped. A subspace that fails either check is doubled, twice; the
+/// dense solver takes orders up to twice the subspace. `k_product` gives the products `K x`
+/// (the assembled band's, or more accurate ones); `k` is factored and counted.
+pub fn lowest_eigenpairs(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, count: usize) -> Result<LowestModes, EigenError> {
     let n = k.order();
     let count = count.min(n);
-    let p = (2 * count).max(count + 8).min(n);
-    if p == n {
-        let mut all = dense_generalized_eigen(&k.to_dense(), &m.to_dense())?;
-        all.values.truncate(count);
-        all.vectors = all.vectors.columns(0, count).into_owned();
-        return Ok(all);
+    let mut p = (2 * count).max(count + 8);
+    let mut failure = None;
+    for _ in 0..3 {
+        let found = if 2 * p >= n { dense_lowest(k, m, n) } else { subspace_iteration(k, k_product, m, count, p) };
+        let (pairs, ritz) = match found {
+            Ok(found) => found,
+            Err(e @ (EigenError::StiffnessNotDefinite | EigenError::MassNotDefinite)) => return Err(e),
+            Err(e) => {
+                failure = Some(e);
+                p *= 2;
+                continue;
+            }
+        };
+        match check(k, k_product, m, &pairs, &ritz, count) {
+            Ok(check) => {
+                let pairs = EigenPairs { values: pairs.values[..count].to_vec(), vectors: pairs.vectors.columns(0, count).into_owned() };
+                return Ok(LowestModes { pairs, check: EigenCheck { subspace: ritz.len(), ..check } });
+            }
+            Err(e) => failure = Some(e),
+        }
+        if 2 * p >= n {
+            break;
+        }
+        p *= 2;
     }
+    Err(failure.expect("a failure ends the loop"))
+}
+
+/// All eigenpairs by the dense solver, with their values as the Ritz values.
+fn dense_lowest(k: &BandMatrix, m: &BandMatrix, n: usize) -> Result<(EigenPairs, Vec<f64>), EigenError> {
+    let all = dense_generalized_eigen(&k.to_dense(), &m.to_dense())?;
+    debug_assert_eq!(all.values.len(), n);
+    let ritz = all.values.clone();
+    Ok((all, ritz))
+}
+
+/// The residual and Sturm checks of [`lowest_eigenpairs`] on the first `count` of `pairs`, with
+/// `ritz` the Ritz values of the whole subspace (ascending; each at least its eigenvalue).
+fn check(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, pairs: &EigenPairs, ritz: &[f64], count: usize) -> Result<EigenCheck, EigenError> {
+    let residual = (0..count).map(|j| backward_error(k_product, k, m, pairs.values[j], pairs.vectors.column(j).as_slice())).fold(0.0, f64::max);
+    if !(residual <= RESIDUAL_LIMIT) {
+        return Err(EigenError::Residual { residual });
+    }
+    // The shift: in the first gap wider than STURM_GAP at or above the count-th value, a third of
+    // the way up (the Ritz value above the gap may still be high), unless every Ritz value lies
+    // below it: then above them all.
+    let n = k.order();
+    let gap = (count - 1..ritz.len().saturating_sub(1)).find(|&j| ritz[j + 1] > ritz[j] * (1.0 + STURM_GAP));
+    let (sigma, expected) = match gap {
+        Some(j) => (ritz[j] + (ritz[j + 1] - ritz[j]) / 3.0, j + 1),
+        None if ritz.len() == n => (ritz[n - 1] * (1.0 + STURM_GAP), n),
+        None => return Err(EigenError::NoGap { count, subspace: ritz.len() }),
+    };
+    let mut shifted = k.clone();
+    shifted.axpy(-sigma, m);
+    match shifted.negative_eigenvalues() {
+        Some(below) if below == expected => Ok(EigenCheck { residual, sturm_shift: sigma, below_shift: below, subspace: 0 }),
+        below => Err(EigenError::Skipped { shift: sigma, expected, below }),
+    }
+}
+
+/// Subspace iteration with Ritz projection (Bathe, *Finite Element Procedures*, sec. 11.6) on `p`
+/// vectors, for the `count` lowest eigenpairs of (K, M). Cost is linear in the order: each
+/// iteration is one band solve with K per vector and a small dense eigenproblem. Returns the `p`
+/// Ritz pairs and values.
+fn subspace_iteration(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, count: usize, p: usize) -> Result<(EigenPairs, Vec<f64>), EigenError> {
+    let n = k.order();
     if !k.is_positive_definite() {
         return Err(EigenError::StiffnessNotDefinite);
     }
@@ -603,28 +747,28 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
     let max_iterations = 200;
     let mut previous = vec![f64::INFINITY; count];
     let mut y = vec![0.0; n];
+    let mut kx = DMatrix::<f64>::zeros(n, p);
     let mut mx = DMatrix::<f64>::zeros(n, p);
     let mut last_change = f64::INFINITY;
     for iteration in 0..max_iterations {
-        // Y = M X, X̄ = K^-1 Y. K_r = X̄^T K X̄ is computed as X̄^T Y, without multiplying by K:
-        // K's large axial entries would cancel and cost the bending eigenvalues digits.
-        let mut mx_old = DMatrix::<f64>::zeros(n, p);
+        // X̄ = K^-1 M X, then K X̄ and M X̄ by products: K X̄ from `k_product`, not as M X, which
+        // holds the solve's round-off, eps |K| |X̄|, and would cost a fine mesh's bending
+        // eigenvalues their digits.
+        kx.fill(0.0);
+        mx.fill(0.0);
         for j in 0..p {
             y.fill(0.0);
             m.mul_add(1.0, x.column(j).as_slice(), &mut y);
-            mx_old.column_mut(j).copy_from_slice(&y);
             k_lu.solve_in_place(&mut y);
             x.column_mut(j).copy_from_slice(&y);
-        }
-        mx.fill(0.0);
-        for j in 0..p {
-            m.mul_add(1.0, x.column(j).as_slice(), mx.column_mut(j).as_mut_slice());
+            k_product.mul_add(1.0, &y, kx.column_mut(j).as_mut_slice());
+            m.mul_add(1.0, &y, mx.column_mut(j).as_mut_slice());
         }
         // One K^-1 M sweep can make the columns nearly parallel (all turned towards the lowest
         // mode when the spectrum spans many decades): M-orthonormalise them, applying the same
-        // column operations to Y = K X̄ so that K_r = X̄^T Y stays free of products with K.
-        m_orthonormalise(&mut x, &mut mx_old, &mut mx, m, k, &mut seed);
-        let kr = x.transpose() * &mx_old;
+        // column operations to K X̄ and M X̄.
+        m_orthonormalise(&mut x, &mut kx, &mut mx, m, k_product, &mut seed);
+        let kr = x.transpose() * &kx;
         let mr = x.transpose() * &mx;
         let kr = (&kr + kr.transpose()) * 0.5;
         let mr = (&mr + mr.transpose()) * 0.5;
@@ -638,11 +782,10 @@ pub fn lowest_eigenpairs(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result
         last_change = change;
         previous.copy_from_slice(&ritz.values[..count]);
         if converged {
-            let mut vectors = x.columns(0, count).into_owned();
-            for mut col in vectors.column_iter_mut() {
+            for mut col in x.column_iter_mut() {
                 normalise_sign(col.as_mut_slice());
             }
-            return Ok(EigenPairs { values: previous, vectors });
+            return Ok((EigenPairs { values: ritz.values.clone(), vectors: x }, ritz.values));
         }
     }
     Err(EigenError::NotConverged { iterations: max_iterations })
@@ -916,10 +1059,41 @@ mod tests {
         for (d, allowed) in [(evenly(0.1), 1e-12), (evenly(0.02), 5e-12), (stiff, 5e-10)] {
             let k = &q * DMatrix::from_diagonal(&d) * q.transpose();
             let k = BandMatrix::from_dense(&(0.5 * (&k + k.transpose())));
-            let pairs = lowest_eigenpairs(&k, &m, 4).unwrap();
+            let pairs = lowest_eigenpairs(&k, &k, &m, 4).unwrap().pairs;
             let worst = (0..4).map(|j| (pairs.values[j] - d[j]).abs() / d[j]).fold(0.0, f64::max);
             assert!(worst < allowed, "d_{} = {}: worst relative error {worst:e} in {:?}", n - 1, d[n - 1], pairs.values);
         }
+    }
+
+    /// The checks of `lowest_eigenpairs` on a spring-mass chain whose eigenpairs the dense solver
+    /// gives: the true lowest pairs pass, with the Sturm count confirming them; pairs that leave
+    /// out the lowest mode (as a subspace iteration that lost it would return) fail the Sturm
+    /// count; and a pair whose vector is off by 1e-6 fails the residual.
+    #[test]
+    fn the_checks_refuse_a_skipped_mode_and_an_inexact_pair() {
+        let n = 30;
+        let mut k = BandMatrix::zeros(n, 1, 1);
+        let mut m = BandMatrix::zeros(n, 1, 1);
+        for i in 0..n {
+            k.set(i, i, if i + 1 < n { 2.0 } else { 1.0 });
+            m.set(i, i, 1.0 + 0.01 * i as f64);
+            if i + 1 < n {
+                k.set(i, i + 1, -1.0);
+                k.set(i + 1, i, -1.0);
+            }
+        }
+        let all = dense_generalized_eigen(&k.to_dense(), &m.to_dense()).unwrap();
+        let first = |from: usize, count: usize| EigenPairs { values: all.values[from..from + count].to_vec(), vectors: all.vectors.columns(from, count).into_owned() };
+        let ritz: Vec<f64> = all.values[..12].to_vec();
+        let passed = check(&k, &k, &m, &first(0, 3), &ritz, 3).unwrap();
+        assert_eq!(passed.below_shift, 3);
+        assert!(passed.residual < 1e-14 && passed.sturm_shift > all.values[2] && passed.sturm_shift < all.values[3]);
+        // Modes 2 to 4 reported as the three lowest: their residuals are fine, the count is not.
+        let skipped = all.values[1..13].to_vec();
+        assert!(matches!(check(&k, &k, &m, &first(1, 3), &skipped, 3), Err(EigenError::Skipped { expected: 3, below: Some(4), .. })));
+        let mut inexact = first(0, 3);
+        inexact.vectors[(n / 2, 0)] += 1e-6;
+        assert!(matches!(check(&k, &k, &m, &inexact, &ritz, 3), Err(EigenError::Residual { .. })));
     }
 
     /// Fixed-free spring-mass chain: k_i = 1, m_i = 1; eigenvalues 4 sin^2((2j-1) pi / (2(2n+1))).
@@ -936,7 +1110,7 @@ mod tests {
                 k.set(i + 1, i, -1.0);
             }
         }
-        let pairs = lowest_eigenpairs(&k, &m, 4).unwrap();
+        let pairs = lowest_eigenpairs(&k, &k, &m, 4).unwrap().pairs;
         for (j, &lam) in pairs.values.iter().enumerate() {
             let theta = (2 * j + 1) as f64 * std::f64::consts::PI / (2.0 * (2 * n + 1) as f64);
             let exact = 4.0 * theta.sin().powi(2);

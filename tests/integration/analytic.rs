@@ -95,3 +95,20 @@ fn coriolis_coupled_chordwise_frequencies_match_the_published_table() {
         assert!(spectrum.is_stable(), "mu {mu}: stable");
     }
 }
+
+/// The eigensolver on fine meshes, whose stiffness spans fifteen decades: a 10 m cantilever of 500
+/// to 4000 elements keeps the Euler-Bernoulli frequencies of its first three modes (the
+/// discretisation error is below 1e-10 there; before the stiffness products came from the
+/// elements' deformation, 2000 elements lost 3e-4 of the first), and every pair is checked (its
+/// backward error at most `RESIDUAL_LIMIT`, three eigenvalues below the Sturm shift).
+#[test]
+fn fine_meshes_keep_the_euler_bernoulli_frequencies() {
+    for elements in [500, 2000, 4000] {
+        let basis = modal_basis(&assemble(&cantilever(elements)), 3).unwrap();
+        for (n, w) in basis.frequencies.iter().enumerate() {
+            let exact = cantilever_frequency(n);
+            assert!((w - exact).abs() < 1e-7 * exact, "{elements} elements, mode {}: {w} vs {exact} rad/s", n + 1);
+        }
+        assert!(basis.check.residual <= flexbeam::linalg::RESIDUAL_LIMIT && basis.check.below_shift == 3, "{elements} elements: {:?}", basis.check);
+    }
+}

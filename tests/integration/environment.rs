@@ -204,9 +204,11 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("ratio/summary.json")).unwrap()).unwrap();
     let d = &summary["damping"];
-    assert_eq!((d["alpha_1_s"].as_f64().unwrap(), d["beta_s"].as_f64().unwrap()), (matched.rayleigh.alpha, matched.rayleigh.beta));
+    // The same pair to round-off (the two files' models differ in their motion, not their modes).
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    assert!(close(d["alpha_1_s"].as_f64().unwrap(), matched.rayleigh.alpha) && close(d["beta_s"].as_f64().unwrap(), matched.rayleigh.beta), "{d}");
     assert_eq!(d["ratio"].as_f64(), Some(0.02));
-    assert_eq!(d["matched_at_rad_s"][0].as_f64(), Some(w1));
+    assert!(close(d["matched_at_rad_s"][0].as_f64().unwrap(), w1));
     assert_eq!(summary["initial_state"], "rest");
 }
 
