@@ -729,7 +729,10 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         None => emit!(out, "{}", scenario.name),
     }
     if let Some(d) = &result.full.damping {
-        let matched = d.matched.map_or(String::new(), |(zeta, w)| format!(": damping ratio {zeta} at {:.4} and {:.4} rad/s, the two lowest frequencies at rest", w[0], w[1]));
+        let matched = d.matched.map_or(String::new(), |m| {
+            let source = if m.given { "given in damping.at_rad_s" } else { "the two lowest distinct frequencies at rest" };
+            format!(": damping ratio {} at {:.4} and {:.4} rad/s, {source}", m.zeta, m.at[0], m.at[1])
+        });
         emit!(out, "damping C = alpha M + beta K with alpha = {:.6e} 1/s, beta = {:.6e} s{matched}", d.rayleigh.alpha, d.rayleigh.beta);
     }
     if scenario.initial == crate::scenario::InitialState::Static {

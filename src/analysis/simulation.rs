@@ -59,23 +59,60 @@ pub struct FullModel {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DampingUsed {
     pub rayleigh: Rayleigh,
-    /// With `damping.ratio`: the ratio and the two lowest natural frequencies of the
-    /// non-rotating structure it holds at, rad/s.
-    pub matched: Option<(f64, [f64; 2])>,
+    /// With `damping.ratio`: the ratio and the two frequencies it holds at.
+    pub matched: Option<RatioMatch>,
 }
+
+/// A damping ratio matched at two frequencies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RatioMatch {
+    pub zeta: f64,
+    /// The two frequencies, rad/s, ascending.
+    pub at: [f64; 2],
+    /// Given in the file (`damping.at_rad_s`), else the two lowest distinct natural frequencies
+    /// of the non-rotating structure.
+    pub given: bool,
+}
+
+/// Two natural frequencies are distinct for the Rayleigh fit when the higher exceeds the lower by
+/// more than this fraction: a symmetric structure's repeated frequencies (equal to round-off,
+/// or split by a per cent of asymmetry) would make the fit ill-posed (`beta` of `1 / (w2 - w1)`).
+pub const DISTINCT_FREQUENCIES: f64 = 0.05;
 
 impl DampingUsed {
     /// The pair a scenario asks for, resolved on its (undamped) system: a ratio is matched at the
-    /// two lowest natural frequencies of `K x = w^2 M x`.
+    /// frequencies given, else at the lowest natural frequency of `K x = w^2 M x` and the lowest
+    /// one above it by more than [`DISTINCT_FREQUENCIES`].
     pub fn resolve(request: DampingRequest, system: &LinearSystem) -> Result<DampingUsed, EigenError> {
         Ok(match request {
             DampingRequest::Rayleigh { alpha, beta } => DampingUsed { rayleigh: Rayleigh { alpha, beta }, matched: None },
-            DampingRequest::Ratio(zeta) => {
-                let pairs = system.lowest_modes(2)?.pairs;
-                let w = [pairs.values[0].sqrt(), pairs.values[1].sqrt()];
-                DampingUsed { rayleigh: Rayleigh::with_ratio_at(zeta, w[0], w[1]), matched: Some((zeta, w)) }
+            DampingRequest::Ratio { zeta, at } => {
+                let (at, given) = match at {
+                    Some(at) => (at, true),
+                    None => (lowest_distinct_frequencies(system)?, false),
+                };
+                DampingUsed { rayleigh: Rayleigh::with_ratio_at(zeta, at[0], at[1]), matched: Some(RatioMatch { zeta, at, given }) }
             }
         })
+    }
+}
+
+/// The lowest natural frequency and the lowest one above it by more than
+/// [`DISTINCT_FREQUENCIES`], rad/s; from 2 modes, then 8, 32 and all, until one is found.
+fn lowest_distinct_frequencies(system: &LinearSystem) -> Result<[f64; 2], EigenError> {
+    let n = system.order();
+    let mut count = 2;
+    loop {
+        let w: Vec<f64> = system.lowest_modes(count.min(n))?.pairs.values.iter().map(|l| l.sqrt()).collect();
+        if let Some(&w2) = w.iter().find(|&&w2| w2 > w[0] * (1.0 + DISTINCT_FREQUENCIES)) {
+            return Ok([w[0], w2]);
+        }
+        if count >= n {
+            // Every frequency within 5 % of the lowest: the structure has no second frequency
+            // to fit at; the highest is the best there is.
+            return Ok([w[0], w[w.len() - 1]]);
+        }
+        count *= 4;
     }
 }
 

@@ -226,7 +226,8 @@ fn scenario_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String> 
         lines.push(format!("Gravity ({}, {}) m/s^2.", sig(g[0], 4), sig(g[1], 4)));
     }
     match scenario.damping {
-        Some(DampingRequest::Ratio(zeta)) => lines.push(format!("Structural damping: ratio {} at the two lowest frequencies at rest.", sig(zeta, 3))),
+        Some(DampingRequest::Ratio { zeta, at: None }) => lines.push(format!("Structural damping: ratio {} at the two lowest distinct frequencies at rest.", sig(zeta, 3))),
+        Some(DampingRequest::Ratio { zeta, at: Some([w1, w2]) }) => lines.push(format!("Structural damping: ratio {} at {} and {} rad/s.", sig(zeta, 3), sig(w1, 4), sig(w2, 4))),
         Some(DampingRequest::Rayleigh { alpha, beta }) => lines.push(format!("Rayleigh damping alpha {} 1/s, beta {} s.", sig(alpha, 3), sig(beta, 3))),
         None => {}
     }

@@ -259,8 +259,9 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
         out["damping"] = json!({
             "alpha_1_s": d.rayleigh.alpha,
             "beta_s": d.rayleigh.beta,
-            "ratio": d.matched.map(|(zeta, _)| zeta),
-            "matched_at_rad_s": d.matched.map(|(_, w)| w),
+            "ratio": d.matched.map(|m| m.zeta),
+            "matched_at_rad_s": d.matched.map(|m| m.at),
+            "matched_at": d.matched.map(|m| if m.given { "given" } else { "lowest distinct" }),
         });
     }
     for (model, against) in result.compared_pairs() {

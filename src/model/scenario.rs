@@ -90,6 +90,7 @@ pub struct DampingFile {
     pub alpha: Option<f64>,
     pub beta: Option<f64>,
     pub ratio: Option<f64>,
+    pub at_rad_s: Option<Vec<f64>>,
 }
 
 /// `[initial]`.
@@ -238,9 +239,10 @@ pub struct AutoRequest {
 pub enum DampingRequest {
     /// The Rayleigh pair as given: alpha (1/s), beta (s).
     Rayleigh { alpha: f64, beta: f64 },
-    /// The pair that gives this damping ratio at the two lowest natural frequencies of the
-    /// non-rotating structure (resolved when the model is built).
-    Ratio(f64),
+    /// The pair that gives the damping ratio `zeta` at two frequencies, rad/s: those given, else
+    /// the two lowest distinct natural frequencies of the non-rotating structure (resolved when
+    /// the model is built).
+    Ratio { zeta: f64, at: Option<[f64; 2]> },
 }
 
 /// `[initial]`, validated: the elastic state at t = 0.
@@ -837,6 +839,9 @@ impl Validator<'_> {
                 Ok(v)
             }
         };
+        if raw.at_rad_s.is_some() && raw.ratio.is_none() {
+            return Err(self.invalid("damping.at_rad_s", "names the two frequencies a damping ratio holds at; give ratio with it"));
+        }
         match (raw.alpha, raw.beta, raw.ratio) {
             (None, None, None) => Ok(None),
             (alpha, beta, None) => Ok(Some(DampingRequest::Rayleigh {
@@ -851,7 +856,17 @@ impl Validator<'_> {
                         format!("must be below 1 (1 is critical damping, where the modes no longer oscillate), got {}", shown(ratio)),
                     ));
                 }
-                Ok(Some(DampingRequest::Ratio(ratio)))
+                let at = match raw.at_rad_s {
+                    None => None,
+                    Some(w) => {
+                        let [w1, w2] = self.pair("damping.at_rad_s", &w, "rad/s")?;
+                        if !(w1 > 0.0 && w2 > w1) {
+                            return Err(self.invalid("damping.at_rad_s", format!("must be two frequencies 0 < w1 < w2, got [{}, {}]", shown(w1), shown(w2))));
+                        }
+                        Some([w1, w2])
+                    }
+                };
+                Ok(Some(DampingRequest::Ratio { zeta: ratio, at }))
             }
             _ => Err(self.invalid("damping.ratio", "give either ratio or the Rayleigh pair alpha, beta, not both")),
         }
@@ -1106,6 +1121,9 @@ omega_s = 1.0
             (with("[damping]\nratio = 1.0"), "damping.ratio", "below 1"),
             (with("[damping]\nratio = -0.01"), "damping.ratio", "must not be negative"),
             (with("[damping]\nratio = 0.01\nbeta = 1e-3"), "damping.ratio", "not both"),
+            (with("[damping]\nalpha = 0.1\nat_rad_s = [1.0, 2.0]"), "damping.at_rad_s", "give ratio with it"),
+            (with("[damping]\nratio = 0.01\nat_rad_s = [2.0, 2.0]"), "damping.at_rad_s", "0 < w1 < w2"),
+            (with("[damping]\nratio = 0.01\nat_rad_s = [1.0]"), "damping.at_rad_s", "two numbers"),
             (with("[initial]\nstate = \"moving\""), "initial.state", "\"rest\" or \"static\""),
             (slew.clone(), "motion.angle_deg", "required by profile \"slew\""),
             (slew.replace("t_s = 15.0", "angle_deg = 90.0"), "motion.t_s", "required by profile \"slew\""),

@@ -165,7 +165,9 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
         }
     }
     let matched = FullModel::build(&damped_cantilever("ratio = 0.02")).unwrap().damping.unwrap();
-    let (zeta, [w1, w2]) = matched.matched.unwrap();
+    let m = matched.matched.unwrap();
+    let (zeta, [w1, w2]) = (m.zeta, m.at);
+    assert!(!m.given);
     assert_eq!(zeta, 0.02);
     assert!((matched.rayleigh.ratio_at(w1) - 0.02).abs() < 1e-12 && (matched.rayleigh.ratio_at(w2) - 0.02).abs() < 1e-12);
     // w1 = 3.516 sqrt(EI / (m L^4)) for the clamped beam (1.875^2).

@@ -310,3 +310,42 @@ fn the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh() {
         }
     }
 }
+
+/// A damping ratio on a symmetric structure (two 8 m panels on opposite sides of a 1 m bus) is
+/// fitted at two distinct frequencies: each of its frequencies is repeated, so the two lowest are
+/// one (the fit would be `beta = 2 zeta / (w1 + w2)` with `w1 = w2`, and give the second pair of
+/// modes 3 times the ratio). The fit takes the single panel's two lowest, and every mode of the
+/// pair gets the single panel's ratio, within the round-off of their splitting (1e-9). A pair of
+/// frequencies named in `at_rad_s` is used as given.
+#[test]
+fn a_damping_ratio_is_fitted_at_distinct_frequencies() {
+    let panel = |name: &str, x: f64, angle: f64| format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 8.0\nangle_deg = {angle:?}\nelements = 8\n\n");
+    let damped = |structure: String, damping: &str| {
+        let text = format!("{structure}[motion]\nprofile = \"none\"\n[damping]\n{damping}\n");
+        FullModel::build(&scenario(&text)).unwrap()
+    };
+    let single = damped(panel("east", 1.0, 0.0), "ratio = 0.005");
+    let pair = damped(panel("east", 1.0, 0.0) + &panel("west", -1.0, 180.0), "ratio = 0.005");
+    let (s, p) = (single.damping.unwrap().matched.unwrap(), pair.damping.unwrap().matched.unwrap());
+    for k in 0..2 {
+        assert!((s.at[k] - p.at[k]).abs() < 1e-9 * s.at[k], "fitted at {:?} (pair) and {:?} (single panel)", p.at, s.at);
+    }
+    assert!(p.at[1] > 5.0 * p.at[0], "the second frequency is the panel's second mode: {:?}", p.at);
+    // Every mode of the pair up to the second frequency: four modes, each the panel's twice.
+    let zeta = |model: &FullModel, count: usize| {
+        let modes = model.system.lowest_modes(count).unwrap().pairs;
+        let (c, m) = (model.system.damping.as_ref().unwrap(), &model.system.mass);
+        (0..count).map(|j| {
+            let x = modes.vectors.column(j);
+            c.bilinear(x.as_slice(), x.as_slice()) / (2.0 * modes.values[j].sqrt() * m.bilinear(x.as_slice(), x.as_slice()))
+        }).collect::<Vec<f64>>()
+    };
+    let (zs, zp) = (zeta(&single, 2), zeta(&pair, 4));
+    for j in 0..4 {
+        assert!((zp[j] - zs[j / 2]).abs() < 1e-9, "mode {}: ratio {} (pair), {} (single panel)", j + 1, zp[j], zs[j / 2]);
+        assert!((zp[j] - 0.005).abs() < 1e-12, "mode {}: ratio {}", j + 1, zp[j]);
+    }
+    let given = damped(panel("east", 1.0, 0.0), "ratio = 0.005\nat_rad_s = [1.0, 20.0]").damping.unwrap();
+    assert_eq!((given.matched.unwrap().at, given.matched.unwrap().given), ([1.0, 20.0], true));
+    assert!((given.rayleigh.ratio_at(20.0) - 0.005).abs() < 1e-15);
+}
