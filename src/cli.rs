@@ -604,6 +604,7 @@ fn sweep_command(file: &Path, set: &[String], jobs: Option<usize>, shard: Option
     let base: toml::Value = toml::from_str(&text).map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: {}", file.display(), e.to_string().trim_end())))?;
     let stem = file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
     let name = base.get("name").and_then(toml::Value::as_str).map_or(stem.clone(), str::to_owned);
+    crate::sweep::check_keys(&base, &parameters).map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: {e}", file.display())))?;
     check_output_folder(out)?;
     let ends = crate::sweep::output_points(&text, &base, file);
     let total = grid(&parameters).len();

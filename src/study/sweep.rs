@@ -10,7 +10,7 @@ use std::path::Path;
 use rayon::prelude::*;
 use toml::Value;
 
-use crate::scenario::{ModelKind, Scenario};
+use crate::scenario::{ModelKind, Scenario, ScenarioFile};
 use crate::simulation::{run, Response, Status};
 
 /// One `--set KEY=VALUES`: a scenario key path and the values it takes.
@@ -41,12 +41,25 @@ impl Parameter {
                 return Err(format!("--set {key}: {values:?} has more than a million values"));
             }
             let integer = [start, step].iter().all(|x| x.fract() == 0.0) && !values.contains('.');
-            (0..n).map(|i| start + i as f64 * step).map(|x| if integer { Value::Integer(x as i64) } else { Value::Float(x) }).collect()
+            // On the decimal grid of start and step: 1:2:0.1 gives 1.2, not 1.2000000000000002.
+            let scale = 10f64.powi(decimals(start).max(decimals(step)));
+            (0..n)
+                .map(|i| ((start + i as f64 * step) * scale).round() / scale)
+                .map(|x| if integer { Value::Integer(x as i64) } else { Value::Float(x) })
+                .collect()
         } else {
             values.split(',').map(|v| literal(v.trim())).collect()
         };
         Ok(Parameter { key: key.to_owned(), values })
     }
+}
+
+/// The fewest decimal places (up to 12) that write `x` exactly as its shortest decimal form does.
+fn decimals(x: f64) -> i32 {
+    (0..12).find(|&d| {
+        let scale = 10f64.powi(d);
+        (x * scale).round() / scale == x
+    }).unwrap_or(12)
 }
 
 /// A value as TOML would read it: an integer, a float, a boolean, else a string.
@@ -93,10 +106,11 @@ pub fn set_key(doc: &mut Value, key: &str, value: Value) -> Result<(), String> {
             // `beam.arm.length`: the table of the array named by the next segment.
             let wanted = segments[i + 1];
             let items = table.get_mut(segment).and_then(Value::as_array_mut).expect("checked");
-            node = items
-                .iter_mut()
-                .find(|t| t.get("name").and_then(Value::as_str) == Some(wanted))
-                .ok_or_else(|| format!("{key}: no [[{segment}]] is named {wanted:?}"))?;
+            let names: Vec<String> = items.iter().filter_map(|t| t.get("name").and_then(Value::as_str)).map(|n| format!("{n:?}")).collect();
+            node = items.iter_mut().find(|t| t.get("name").and_then(Value::as_str) == Some(wanted)).ok_or_else(|| {
+                let named = if names.is_empty() { "none is named".to_owned() } else { format!("the names are {}", names.join(", ")) };
+                format!("{key}: no [[{segment}]] is named {wanted:?} ({named}; or give its position, {segment}[1], ...)")
+            })?;
             i += 1;
         } else {
             node = table.entry(segment).or_insert_with(|| Value::Table(Default::default()));
@@ -104,6 +118,29 @@ pub fn set_key(doc: &mut Value, key: &str, value: Value) -> Result<(), String> {
         i += 1;
     }
     Err(format!("{key}: names a table, not a key"))
+}
+
+/// Checks the keys of a sweep before any point runs: the file's own keys, then each parameter's
+/// path (set to its first value), must be keys the scenario format knows and places `set_key`
+/// reaches. The message names the key and, for an unknown one, the keys that exist there.
+pub fn check_keys(base: &Value, parameters: &[Parameter]) -> Result<(), String> {
+    let unknown = |doc: &Value| -> Option<String> {
+        let text = toml::to_string(doc).ok()?;
+        let message = toml::from_str::<ScenarioFile>(&text).err()?.message().to_owned();
+        message.starts_with("unknown field").then_some(message)
+    };
+    if let Some(message) = unknown(base) {
+        return Err(message);
+    }
+    for p in parameters {
+        let Some(first) = p.values.first() else { return Err(format!("--set {}: no values", p.key)) };
+        let mut doc = base.clone();
+        set_key(&mut doc, &p.key, first.clone()).map_err(|e| format!("--set {e}"))?;
+        if let Some(message) = unknown(&doc) {
+            return Err(format!("--set {}: {message}", p.key));
+        }
+    }
+    Ok(())
 }
 
 /// The points of the grid, in order: each a value per parameter, the first varying slowest.
@@ -278,6 +315,10 @@ mod tests {
     fn ranges_lists_and_the_grid() {
         let p = Parameter::parse("motion.omega_s=2:3:0.5").unwrap();
         assert_eq!(p.values, [Value::Float(2.0), Value::Float(2.5), Value::Float(3.0)]);
+        // Values as a person writes them (1 + 2 * 0.1 is 1.2000000000000002 in floating point).
+        let p = Parameter::parse("beam[1].length=1:1.3:0.1").unwrap();
+        assert_eq!(p.values.iter().map(show).collect::<Vec<_>>(), ["1", "1.1", "1.2", "1.3"]);
+        assert_eq!(Parameter::parse("simulation.dt=1e-3:3e-3:5e-4").unwrap().values.iter().map(show).collect::<Vec<_>>(), ["0.001", "0.0015", "0.002", "0.0025", "0.003"]);
         // stop off the grid is left out; integers stay integers
         assert_eq!(Parameter::parse("beam[1].elements=4:9:2").unwrap().values, [Value::Integer(4), Value::Integer(6), Value::Integer(8)]);
         assert_eq!(Parameter::parse("simulation.stiffening=true,false").unwrap().values, [Value::Boolean(true), Value::Boolean(false)]);

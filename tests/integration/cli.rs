@@ -621,6 +621,36 @@ fn sweep_rows_shards_and_merge() {
     }
 }
 
+/// A mistyped key is refused before any point runs: exit 2 naming the key and the keys that
+/// exist there, and the good `sweep.csv` of an earlier sweep stays as it was (it used to be
+/// overwritten by a grid of `invalid` rows, with exit 0).
+#[test]
+fn a_sweep_of_a_mistyped_key_runs_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("{GOOD}\n[[beam]]\nname = \"left\"\nlength = 1.0\nangle_deg = 90.0\nelements = 2\n").replace("[simulation]\nt_end = 2.0", "[simulation]\nt_end = 0.1");
+    let base = write_scenario(dir.path(), "s.toml", &text);
+    let out = dir.path().to_string_lossy().into_owned();
+    let o = flexbeam(&["sweep", &base, "--set", "motion.omega_s=1,2", "--out", &out, "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let good = std::fs::read(dir.path().join("s/sweep.csv")).unwrap();
+    for (key, says) in [
+        ("beam.lfet.length=1,2", "no [[beam]] is named \"lfet\" (the names are \"left\""),
+        ("motion.omgea_s=1,2", "unknown field `omgea_s`, expected one of"),
+        ("beam[2].lenght=1,2", "unknown field `lenght`, expected one of"),
+        ("simulaton.dt=1e-3", "unknown field `simulaton`"),
+        ("beam[3].length=1", "there is no beam[3]"),
+    ] {
+        let o = flexbeam(&["sweep", &base, "--set", "motion.omega_s=3", "--set", key, "--out", &out, "-q"]);
+        assert_eq!(o.status.code(), Some(2), "{key}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(&base) && e.contains(key.split('=').next().unwrap()) && e.contains(says), "{key}: {e}");
+        assert_eq!(std::fs::read(dir.path().join("s/sweep.csv")).unwrap(), good, "{key}: sweep.csv was rewritten");
+    }
+    // The keys that exist are listed.
+    let o = flexbeam(&["sweep", &base, "--set", "motion.omgea_s=1", "--out", &out, "-q"]);
+    assert!(stderr(&o).contains("`omega_s`"), "{}", stderr(&o));
+}
+
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
 /// written, and summary.json's cause naming the remedy (README's exit-code table).
 #[test]
