@@ -560,7 +560,7 @@ fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voi
             emit!(text, " ok {}: identical", w.what);
             continue;
         }
-        let at = w.t.map_or(String::new(), |t| format!(" at t = {t} s"));
+        let at = w.t.map_or(String::new(), |t| format!(" at t = {} s", crate::output::decimal(t)));
         let verdict = if w.excess <= 1.0 { "ok" } else { "OUT" };
         emit!(text, "{verdict:>3} {}{at}: {} vs golden {} ({:.3} of the tolerance)", w.what, crate::output::number(w.ours), crate::output::number(w.golden), w.excess);
     }

@@ -31,7 +31,7 @@ pub enum SimulationError {
     Stiffness(Singular),
     #[error("modal analysis failed: {0}")]
     Modes(EigenError),
-    #[error("the {model} model's effective matrix became singular at t = {t} s ({singular})")]
+    #[error("the {model} model's effective matrix became singular at t = {} s ({singular})", crate::output::decimal(*t))]
     Integration { model: ModelKind, t: f64, singular: Singular },
     #[error("initial.state = \"static\": the {model} model has no static equilibrium under the loads at t = 0 ({singular}): the structure buckles under them")]
     InitialState { model: ModelKind, singular: Singular },
@@ -398,9 +398,13 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         ),
         nonlinear::Failure::NotConverged { t, correction } => (
             t,
-            format!("Newton's iteration did not converge at t = {t} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below 1 (numerical damping of the modes the step cannot resolve), may help"),
+            format!(
+                "Newton's iteration did not converge at t = {} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below {} (more numerical damping of the modes the step cannot resolve), may help",
+                crate::output::decimal(t),
+                scenario.simulation.rho_infinity.map_or("1, the trapezoidal rule's".to_owned(), |rho| format!("the {rho} used")),
+            ),
         ),
-        nonlinear::Failure::Singular { t } => (t, format!("the tangent stiffness became singular at t = {t} s (buckling or collapse)")),
+        nonlinear::Failure::Singular { t } => (t, format!("the tangent stiffness became singular at t = {} s (buckling or collapse)", crate::output::decimal(t))),
     });
     let status = match diverged.or(failure) {
         None => Status::Ok,
@@ -442,10 +446,11 @@ fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem
             state.omega.abs()
         ),
         _ => format!(
-            "the effective stiffness K + K_G - omega^2 M is not positive definite at t = {t} s \
+            "the effective stiffness K + K_G - omega^2 M is not positive definite at t = {} s \
              (omega = {:.3} rad/s, hub acceleration less gravity [{:.3}, {:.3}] m/s^2 in the hub frame): the \
              motion or gravity loads the structure beyond its stability limit (buckling under its own \
              inertia or weight, or a spin above the critical speed)",
+            crate::output::decimal(t),
             state.omega, state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]
         ),
     }

@@ -1,6 +1,6 @@
 //! A geometrically nonlinear reference model of the same scene: corotational Euler-Bernoulli
 //! frame elements in the inertial frame, the root node driven by the prescribed hub motion, and
-//! Newmark's average-acceleration scheme (or generalized-alpha) with modified Newton iterations
+//! generalized-alpha (its internal forces blended; or the trapezoidal rule) with modified Newton iterations
 //! at every step, on a factorised tangent held while it converges and turned with the nodes.
 //!
 //! Element (Crisfield; Battini's 2D corotational beam): with the current chord length `l_n` and
@@ -710,6 +710,9 @@ where
     let (mut q_previous, mut q_alpha) = (vec![0.0; n], vec![0.0; n]);
     let (mut v_new, mut v_alpha, mut a_new, mut a_alpha) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut force = vec![0.0; n];
+    // The internal forces (elastic and damping) at the end of the step before: generalized-alpha
+    // blends them, not the configurations (below).
+    let mut f_int_previous = vec![0.0; n];
     let mut tangent = model.pattern.clone();
     // The structure's tangent couples its node blocks as a tree: block elimination, or the band
     // LU with pivoting from the first nearly singular pivot block on.
@@ -738,6 +741,7 @@ where
     // The consistent initial acceleration: M(q0) a0 = -(f_int + f_d + f_inertia(a = 0) - f_g).
     {
         model.internal(&q, &roots_previous, Some((&v, &roots_v_previous, 0.0)), &mut force, Some(&mut tangent));
+        f_int_previous.copy_from_slice(&force);
         let mut mass = model.zeros();
         let at_rest = Kinematics { q: &q, v: &v, a: &a, roots: &roots_previous, roots_v: &roots_v_previous, roots_a: &roots_a_previous, field: None };
         model.inertia_forces(&at_rest, g, ([0.0, 0.0], hub_v0, omega0), 1.0, 0.0, &mut force, Some(&mut mass));
@@ -804,12 +808,17 @@ where
                 v_alpha[i] = (1.0 - alpha_f) * v_new[i] + alpha_f * v[i];
                 a_alpha[i] = (1.0 - alpha_m) * a_new[i] + alpha_m * a[i];
             }
-            // R = f_inertia(q, v, a) + f_int(q) + f_d(q, v) - f_g, all at the blends;
+            // R = f_inertia(q, v, a) - f_g at the blends, plus the blend of the internal forces
+            // (1 - alpha_f) f(q_{n+1}, v_{n+1}) + alpha_f f(q_n, v_n), f = f_int + f_d (Chung and
+            // Hulbert's form: the internal force of a blended configuration is not objective, as
+            // the mean of two turned configurations is a shortened one, and its spurious strain,
+            // (omega dt)^2 / 8 in a spinning beam, put the 10 m spin-up's tip u 0.24 % off at dt 1e-3);
             // dR/dq = (1 - alpha_f) (K_T + gamma / (beta dt) C_T) + (1 - alpha_m) M(q) / (beta dt^2),
             // formed only when the held one is stale.
-            let rates = damped.then_some((&v_alpha[..], &roots_v[..], velocity_factor));
+            let rates = damped.then_some((&v_new[..], &roots_v_now[..], velocity_factor));
             let refresh = stale;
-            model.internal(&q_alpha, &roots, rates, &mut force, refresh.then_some(&mut tangent));
+            model.internal(&q, &roots_now, rates, &mut force, refresh.then_some(&mut tangent));
+            force.iter_mut().zip(&f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
             if refresh {
                 tangent.scale(1.0 - alpha_f);
             }
@@ -849,6 +858,13 @@ where
             let a_next = (q[i] - q_star[i]) * c_mass;
             v[i] += dt * ((1.0 - gamma) * a[i] + gamma * a_next);
             a[i] = a_next;
+        }
+        if alpha_f != 0.0 {
+            // The blend's f(q_n, v_n) of the next step, at the converged state: the last iterate's
+            // is one Newton correction off, times the axial stiffness (it put the axial force of a
+            // cantilever hanging still under gravity 1.2e-3 N off, 5 times what the test allows).
+            let rates = damped.then_some((&v[..], &roots_v_now[..], 0.0));
+            model.internal(&q, &roots_now, rates, &mut f_int_previous, None);
         }
         std::mem::swap(&mut roots_previous, &mut roots_now);
         std::mem::swap(&mut roots_v_previous, &mut roots_v_now);

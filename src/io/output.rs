@@ -96,6 +96,13 @@ pub fn number(x: f64) -> String {
     format!("{x:.9e}")
 }
 
+/// A number for a sentence: to 12 significant digits, in its shortest form (a time of 29551 steps
+/// of 1e-3 s is 29.551, not 29.551000000000002).
+pub fn decimal(x: f64) -> String {
+    let rounded: f64 = format!("{x:.11e}").parse().unwrap_or(x);
+    format!("{rounded}")
+}
+
 /// Writes a table as CSV.
 pub fn write_csv(w: &mut dyn Write, header: &[String], rows: impl Iterator<Item = Vec<String>>) -> io::Result<()> {
     let mut csv = csv::Writer::from_writer(w);

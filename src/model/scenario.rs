@@ -194,9 +194,17 @@ pub struct Simulation {
     /// Motion-induced stiffening on (the paper's model) or off (conventional linear model).
     pub stiffening: bool,
     /// The nonlinear model's time scheme: generalized-alpha with this high-frequency spectral
-    /// radius, or Newmark's average acceleration when absent.
+    /// radius (a file without `rho_infinity`: [`DEFAULT_RHO_INFINITY`]), or Newmark's average
+    /// acceleration when `None` (for programs; no file asks for it).
     pub rho_infinity: Option<f64>,
 }
+
+/// The nonlinear model's default high-frequency spectral radius: generalized-alpha damps the
+/// modes the step cannot resolve by a factor of 0.9 a step and the resolved ones hardly at all,
+/// where the undamped trapezoidal rule, not energy-stable for the nonlinear equations, let a
+/// zig-zag of three beams fail at 29.55 s at dt 1e-3 and earlier, at 28.26 s, at 5e-4
+/// (DESIGN.md, "The nonlinear model's time scheme").
+pub const DEFAULT_RHO_INFINITY: f64 = 0.9;
 
 /// `[output]`, validated.
 #[derive(Clone, Debug, PartialEq)]
@@ -917,7 +925,7 @@ impl Validator<'_> {
             correction_modes: raw.correction_modes.unwrap_or(false),
             stiffening: raw.stiffening.unwrap_or(true),
             rho_infinity: match raw.rho_infinity {
-                None => None,
+                None => Some(DEFAULT_RHO_INFINITY),
                 Some(rho) if (0.0..=1.0).contains(&self.finite("simulation.rho_infinity", rho)?) => Some(rho),
                 Some(rho) => {
                     return Err(self.invalid("simulation.rho_infinity", format!("must lie between 0 and 1 (the high-frequency spectral radius), got {}", shown(rho))))

@@ -31,7 +31,7 @@ use crate::assembly::LinearSystem;
 use crate::motion::{LoadTerm, PerTerm};
 use crate::recovery::{OutputPoints, Recovery};
 use crate::reduction::modal_basis;
-use crate::scenario::{AutoRequest, ModelKind, Scenario};
+use crate::scenario::{AutoRequest, ModelKind, Scenario, DEFAULT_RHO_INFINITY};
 use crate::simulation::{max_lateral_difference, run, FullModel, Response, SimulationError, Status};
 use crate::study::compare::nonlinear_run;
 use crate::structure::Structure;
@@ -358,6 +358,10 @@ fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], me
 /// nonlinear plan can take the check's run as its own.
 const LINEARISATION_DT: f64 = 2.5e-3;
 
+/// The spectral radius the plan falls back to where the file's scheme fails (and the file does
+/// not fix it): generalized-alpha damping the modes the step cannot resolve more.
+const FALLBACK_RHO_INFINITY: f64 = 0.8;
+
 /// A planning run's response and its wall time, s.
 type Timed = (Response, f64);
 
@@ -383,11 +387,11 @@ struct Linearisation {
 /// the two models hardly moves on the paper's spin-ups: 2.926e-4 of the peak on 8 elements
 /// against 2.924e-4 on 16 for the 10 m beam. Near buckling it does: 8.8e-4 against 5.3e-4 under
 /// a hub acceleration at 88 % of the critical one, `scenarios/hard/buckling_80.toml`.)
-fn linearisation(s: &Scenario, request: &AutoRequest, max_dt: f64) -> Result<Linearisation, SimulationError> {
-    // Generalized-alpha rather than the trapezoidal rule, which fails late (after most of the
-    // run's cost) on stiff short beams: at these steps its damping of the low modes is far below
-    // the tolerances (on the right-angle case rho_infinity 0.8, 0.9 and 0.95 agree to 3e-6 of the peak).
-    let rho = if request.rho_given { s.simulation.rho_infinity } else { Some(0.8) };
+fn linearisation(s: &Scenario, max_dt: f64) -> Result<Linearisation, SimulationError> {
+    // The file's scheme (generalized-alpha, by default rho_infinity 0.9): at these steps its
+    // damping of the low modes is far below the tolerances (on the right-angle case rho_infinity
+    // 0.8, 0.9 and 0.95 agree to 3e-6 of the peak), and the plan reuses its runs.
+    let rho = s.simulation.rho_infinity;
     let first = linearisation_step(s, max_dt);
     for k in 0..4 {
         let step = first / f64::powi(2.0, k);
@@ -480,15 +484,19 @@ impl NonlinearRuns<'_> {
     /// Whether `r`, a run of `s` under the current scheme, switches it to generalized-alpha (the
     /// trapezoidal rule failed, and the file does not fix the scheme); if so, switches it.
     fn switches(&mut self, s: &Scenario, r: &Response) -> bool {
-        if r.status == Status::Ok || self.rho.is_some() || self.request.rho_given {
+        if r.status == Status::Ok || self.rho == Some(FALLBACK_RHO_INFINITY) || self.request.rho_given {
             return false;
         }
-        self.rho = Some(0.8);
+        let failed = self.rho.map_or("the trapezoidal rule".to_owned(), |rho| format!("generalized-alpha with rho_infinity {rho}"));
+        self.rho = Some(FALLBACK_RHO_INFINITY);
         let at = match r.status {
             Status::Diverged { t, .. } => format!(" at t = {t:.2} s"),
             Status::Ok => String::new(),
         };
-        self.scheme_reason = format!("the trapezoidal rule fails at dt {:e}{at}: generalized-alpha, which damps the modes the step cannot resolve", s.simulation.dt);
+        self.scheme_reason = format!(
+            "{failed} fails at dt {:e}{at}: rho_infinity {FALLBACK_RHO_INFINITY}, which damps the modes the step cannot resolve more",
+            s.simulation.dt
+        );
         true
     }
 }
@@ -516,8 +524,8 @@ fn plan_nonlinear(
     let too_slow = |predicted: f64| request.max_time_s.is_some_and(|limit| predicted > limit);
     let mut runs = NonlinearRuns {
         request,
-        rho: if request.rho_given { base.simulation.rho_infinity } else { None },
-        scheme_reason: if request.rho_given { "given in the file".to_owned() } else { "the trapezoidal rule runs".to_owned() },
+        rho: base.simulation.rho_infinity,
+        scheme_reason: if request.rho_given { "given in the file".to_owned() } else { format!("the default, rho_infinity {DEFAULT_RHO_INFINITY}, runs") },
         known,
     };
     let mut stopped = None;
@@ -686,13 +694,13 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
                 let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
                 plan_linear(&mesh.scenario.with_stiffening(stiffening), &request, &candidates, mesh.estimate, budget, &mut choices)
             },
-            || moving.then(|| linearisation(&mesh.scenario, &request, LINEARISATION_DT)),
+            || moving.then(|| linearisation(&mesh.scenario, LINEARISATION_DT)),
         );
         let l = l?;
         linear_divergence = l.divergence.clone();
         let checked = match checked {
             Some(_) if l.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) => {
-                Some(linearisation(&l.scenario, &request, l.scenario.simulation.dt))
+                Some(linearisation(&l.scenario, l.scenario.simulation.dt))
             }
             checked => checked,
         };

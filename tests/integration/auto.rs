@@ -210,7 +210,7 @@ fn auto_on_a_tree_knows_where_the_linear_theory_ends() {
 /// Where the linear theory is 12 % off (the zig-zag of `scenarios/auto/zigzag_auto.toml`), `auto`
 /// plans the nonlinear model, runs it, and its true error against the converged nonlinear
 /// solution (16 + 8 + 8 elements at dt 1.25e-3, within 4e-7 of 32 + 16 + 16) is within the
-/// tolerance and of the size the plan estimates (measured: 1.8e-3 against 2.0e-3).
+/// tolerance and of the size the plan estimates (measured: 5.7e-4 against 7.6e-4).
 #[test]
 fn auto_takes_the_step_to_the_nonlinear_model() {
     let p = plan(&auto_scenario("zigzag_auto.toml", 1e-2)).unwrap();

@@ -109,3 +109,66 @@ fn damped_section_loads_agree_between_the_models() {
         assert!(relative < bound, "{}: {:.3} % of the peak apart", ["M", "Q", "N"][i], 100.0 * relative);
     }
 }
+
+/// A tree three levels deep and not radial, spinning steadily at Omega (from its static
+/// deflection): a trunk rooted at (1, 0.5) m pointing along a2, a branch from its end along a1
+/// (an absolute angle, 90 deg from its parent's), and two twigs from the branch's end at 135 and
+/// -45 deg, one carrying a 0.5 kg tip mass. Every beam's root carries the centrifugal load of all
+/// the mass outboard of it, grandchildren included: with S the first moment of that mass about
+/// the hub axis, `N = Omega^2 S . b1`, `Q = Omega^2 S . b2` and `M = -Omega^2 (r0 x S)` at a root
+/// r0 (the moment about r0 of loads `Omega^2 m r`). The beams are 1000 times stiffer in bending
+/// than Table 1's (with Table 1's the branch's pull turns the twigs by 2e-3 rad at 1 rad/s, and
+/// their loads with them), so that at 3 rad/s the deflection turns them by about 2e-5 rad; the
+/// bound is 1e-3 of each beam's `Omega^2 |S| L` (and of `Omega^2 |S|` for the forces; measured: 1.2e-5 in
+/// the linear models, 1.0e-4 in the nonlinear one, whose root element drifts by its step error).
+#[test]
+fn a_tree_of_three_levels_carries_its_grandchildren_at_the_root() {
+    let omega = 3.0;
+    let c = std::f64::consts::FRAC_1_SQRT_2;
+    // (name, from, start, axis, length)
+    let beams = [
+        ("trunk", "hub", [1.0, 0.5], [0.0, 1.0], 3.0),
+        ("branch", "trunk", [1.0, 3.5], [1.0, 0.0], 2.0),
+        ("up", "branch", [3.0, 3.5], [-c, c], 1.0),
+        ("down", "branch", [3.0, 3.5], [c, -c], 1.0),
+    ];
+    let angles = [90.0, 0.0, 135.0, -45.0];
+    let tip_mass = ("up", 0.5);
+    let mut text = String::from("[material]\nsecond_moment = 2.0e-4\n\n");
+    for ((name, from, start, _, l), angle) in beams.iter().zip(angles) {
+        let root = if *from == "hub" { format!("root = [{:?}, {:?}]\n", start[0], start[1]) } else { format!("from = \"{from}\"\n") };
+        text += &format!("[[beam]]\nname = \"{name}\"\n{root}length = {l:?}\nangle_deg = {angle:?}\nelements = {}\n\n", (l * 2.0) as usize);
+    }
+    text += &format!("[[mass]]\nat = \"{}\"\nmass = {:?}\n\n", tip_mass.0, tip_mass.1);
+    text += &format!("[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n[initial]\nstate = \"static\"\n\
+                      [simulation]\nt_end = 0.05\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 6\ncorrection_modes = true\n");
+    let result = run_scenario(&text);
+    // The first moment of the mass outboard of (and on) beam k: its descendants are the beams
+    // whose chain of parents reaches it.
+    let descends = |mut b: usize, k: usize| loop {
+        if b == k {
+            return true;
+        }
+        match beams.iter().position(|x| x.0 == beams[b].1) {
+            Some(parent) => b = parent,
+            None => return false,
+        }
+    };
+    for (k, (name, _, r0, e, l)) in beams.iter().enumerate() {
+        let mut s = [0.0, 0.0];
+        for (b, (other, _, p, eb, lb)) in beams.iter().enumerate().filter(|(b, _)| descends(*b, k)) {
+            for i in 0..2 {
+                s[i] += RHO * lb * (p[i] + lb / 2.0 * eb[i]);
+                if *other == tip_mass.0 {
+                    s[i] += tip_mass.1 * (p[i] + lb * eb[i]);
+                }
+            }
+        }
+        let w2 = omega * omega;
+        let expected = [-w2 * (r0[0] * s[1] - r0[1] * s[0]), w2 * (-e[1] * s[0] + e[0] * s[1]), w2 * (e[0] * s[0] + e[1] * s[1])];
+        let size = w2 * s[0].hypot(s[1]);
+        for kind in [Full, Reduced, Nonlinear] {
+            loads_stay(response(&result, kind), k, expected, [1e-3 * size * l, 1e-3 * size, 1e-3 * size], &format!("{name} root"));
+        }
+    }
+}

@@ -223,18 +223,17 @@ fn generalized_alpha_is_second_order() {
     }
 }
 
-/// At 20 rad/s (5.3 times the first frequency) and dt = 5e-3 the trapezoidal rule's Newton
-/// iteration fails, and the message points to the remedy; generalized-alpha with rho_inf = 0.8
-/// runs to the end, within 1 % of the peak of the trapezoidal rule at dt = 1e-3 (measured
-/// 0.47 %: a second-order phase error at five times the step, about 25 x the 0.015 % that either
-/// scheme leaves at 1e-3).
+/// At 20 rad/s (5.3 times the first frequency) and dt = 5e-3 the default scheme's Newton
+/// iteration (generalized-alpha, rho_inf = 0.9) fails, and the message points to the remedy;
+/// rho_inf = 0.8 runs to the end, within 1 % of the peak of the default at dt = 1e-3 (measured
+/// 0.45 %: a second-order phase error at five times the step).
 #[test]
 fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
     let toml = |dt: &str, extra: &str| spin_up_toml(&[(10.0, 0.0, 20)], 20.0, &format!("models = [\"nonlinear\"]\ndt = {dt}\n{extra}"));
     let trapezoidal = run_scenario(&toml("5e-3", ""));
     match &response(&trapezoidal, Nonlinear).status {
         flexbeam::simulation::Status::Diverged { cause, .. } => assert!(cause.contains("rho_infinity"), "{cause}"),
-        status => panic!("expected the trapezoidal rule to fail at dt = 5e-3, got {status:?}"),
+        status => panic!("expected the default scheme to fail at dt = 5e-3, got {status:?}"),
     }
     let damped = run_scenario(&toml("5e-3", "rho_infinity = 0.8"));
     assert_eq!(response(&damped, Nonlinear).status, flexbeam::simulation::Status::Ok);
@@ -376,4 +375,27 @@ fn convergence_studies_measure_the_nonlinear_model_when_it_runs_alone() {
     assert!(step.iter().all(|(_, order)| (1.8..2.6).contains(order)), "dt^2: {step:?}");
     let md = std::fs::read_to_string(dir.path().join("nl/elements.md")).unwrap();
     assert!(md.contains("convergence of the nonlinear model's lateral deflection"), "{md}");
+}
+
+/// The default scheme carries a zig-zag of three beams (6 m, 3 m at 90 deg, 2 m at 0 deg,
+/// 12/6/4 elements, the spin-up to 6 rad/s in 15 s) through its 30 s at dt 1e-3 and at half that,
+/// and the two agree to their step error (measured 6.0e-6 of the peak; second order, the finer
+/// step's error a third of it). The undamped trapezoidal rule, the default before, failed there at
+/// 29.55 s at dt 1e-3 and sooner, at 28.26 s, at 5e-4: it is not energy-stable for the nonlinear
+/// equations.
+#[test]
+fn the_default_scheme_carries_the_zig_zag_at_every_step() {
+    let zig_zag = |dt: &str| spin_up_toml(&[(6.0, 0.0, 12), (3.0, 90.0, 6), (2.0, 0.0, 4)], 6.0, &format!("models = [\"nonlinear\"]\ndt = {dt}"));
+    let runs: Vec<_> = ["1e-3", "5e-4"].iter().map(|dt| run_scenario(&zig_zag(dt))).collect();
+    assert_eq!(scenario(&zig_zag("1e-3")).simulation.rho_infinity, Some(flexbeam::scenario::DEFAULT_RHO_INFINITY));
+    for r in &runs {
+        assert_eq!(response(r, Nonlinear).status, flexbeam::simulation::Status::Ok, "{:?}", response(r, Nonlinear).status);
+    }
+    let (coarse, fine) = (response(&runs[0], Nonlinear), response(&runs[1], Nonlinear));
+    for k in 0..3 {
+        let fine_v: Vec<f64> = fine.lateral(k).collect();
+        let peak = fine_v.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let d = max_abs_diff(coarse.lateral(k), &fine_v) / peak;
+        assert!(d < 2e-5, "beam {} end: dt 1e-3 and 5e-4 differ by {d:e} of the peak", k + 1);
+    }
 }
