@@ -93,20 +93,25 @@ fn the_models_agree_on_the_section_loads_of_the_right_angle() {
     }
 }
 
-/// With mass-proportional damping (alpha = 0.5 1/s, which damps the motion relative to the hub
-/// frame), the linear models' force summation carries `alpha M q'` and the nonlinear model its
-/// own damping forces: the two must still agree on the 10 m spin-up. Measured, as a fraction of
-/// the full model's peak: M 0.055 %, Q 0.19 %, N 0.066 %; bounds twice those.
+/// With structural damping the linear models' force summation carries `alpha M q'` (the
+/// stiffness-proportional `beta K q'`, like `K q`, is internal to the outboard part and drops
+/// out) and the nonlinear model its own damping forces in the root element's: the two must still
+/// agree on the 10 m spin-up. Mass-proportional (alpha = 0.5 1/s), measured as a fraction of the
+/// full model's peak: M 0.055 %, Q 0.19 %, N 0.066 %; stiffness-proportional (beta = 1e-2 s):
+/// M 0.056 %, Q 0.20 %, N 0.064 %, where leaving the damping force out of the nonlinear model's root element
+/// moves M by 0.26 %. Bounds twice those measured.
 #[test]
 fn damped_section_loads_agree_between_the_models() {
-    let text = spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]")
-        .replace("[simulation]", "[damping]\nalpha = 0.5\nbeta = 0.0\n\n[simulation]");
-    let result = run_scenario(&text);
-    let (full, nonlinear) = (response(&result, Full), response(&result, Nonlinear));
-    for (i, bound) in [1.1e-3, 3.9e-3, 1.4e-3].into_iter().enumerate() {
-        let difference = full.loads.iter().zip(&nonlinear.loads).map(|(a, b)| (a[i] - b[i]).abs()).fold(0.0, f64::max);
-        let relative = difference / peak_load(full, 0, i);
-        assert!(relative < bound, "{}: {:.3} % of the peak apart", ["M", "Q", "N"][i], 100.0 * relative);
+    for (alpha, beta, bounds) in [(0.5, 0.0, [1.1e-3, 3.9e-3, 1.4e-3]), (0.0, 1e-2, [1.1e-3, 4.1e-3, 1.3e-3])] {
+        let text = spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]")
+            .replace("[simulation]", &format!("[damping]\nalpha = {alpha:?}\nbeta = {beta:?}\n\n[simulation]"));
+        let result = run_scenario(&text);
+        let (full, nonlinear) = (response(&result, Full), response(&result, Nonlinear));
+        for (i, bound) in bounds.into_iter().enumerate() {
+            let difference = full.loads.iter().zip(&nonlinear.loads).map(|(a, b)| (a[i] - b[i]).abs()).fold(0.0, f64::max);
+            let relative = difference / peak_load(full, 0, i);
+            assert!(relative < bound, "alpha {alpha}, beta {beta}, {}: {:.3} % of the peak apart", ["M", "Q", "N"][i], 100.0 * relative);
+        }
     }
 }
 

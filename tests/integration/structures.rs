@@ -349,3 +349,44 @@ fn a_damping_ratio_is_fitted_at_distinct_frequencies() {
     assert_eq!((given.matched.unwrap().at, given.matched.unwrap().given), ([1.0, 20.0], true));
     assert!((given.rayleigh.ratio_at(20.0) - 0.005).abs() < 1e-15);
 }
+
+/// A point mass's rotary inertia J takes no part in the spin's softening: a rigid body turning in
+/// the plane of the spin keeps its centrifugal potential (`J` about the spin axis does not change
+/// with its angle), so `-omega^2` acts on the translational mass `M_t` alone. Checked against
+/// another description of the same body: a tip mass of 12.5 kg with J = 50 kg m^2 (4 % of
+/// `rho L^3`), and a dumbbell of two 6.25 kg masses on stiff, light arms 2 m either side of the
+/// tip (the same mass and J, with `M_t = M`; the arms add 4e-4 kg and 5e-4 kg m^2), on a 10 m
+/// beam rooted 1.5 m off the hub axis (so the spin bends it and turns its tip). At 6 rad/s the
+/// lowest frequencies of `K_eff = K + omega^2 (K_G - M_t)` and the steady deflection agree to
+/// 1e-4 (measured: 8e-6 and 1.8e-5, the arms' mass and flexibility); with `M` in the softening
+/// the first frequency falls by 16 %.
+#[test]
+fn rotary_inertia_takes_no_part_in_the_spin_softening() {
+    let beam = "[[beam]]\nroot = [0.0, 1.5]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n";
+    let point = format!("{beam}[[mass]]\nat = \"beam1\"\nmass = 12.5\ninertia = 50.0\n\n");
+    let arm = |name: &str, angle: f64| {
+        format!(
+            "[[beam]]\nname = \"{name}\"\nfrom = \"beam1\"\nlength = 2.0\nangle_deg = {angle:?}\nelements = 2\n\
+             material = {{ mass_per_length = 1e-4, youngs_modulus = 7.0e12, second_moment = 2.0e-5 }}\n\n[[mass]]\nat = \"{name}\"\nmass = 6.25\n\n"
+        )
+    };
+    let dumbbell = format!("{beam}{}{}", arm("up", 90.0), arm("down", -90.0));
+    let omega = 6.0;
+    let build = |structure: &str| FullModel::build(&scenario(&scene(structure, omega, "models = [\"full\"]"))).unwrap();
+    let (a, b) = (build(&point), build(&dumbbell));
+    let frequencies = |m: &FullModel| {
+        let mut k_eff = m.system.stiffness.clone();
+        m.system.effective_stiffness(&flexbeam::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
+        flexbeam::linalg::lowest_eigenpairs(&k_eff, &k_eff, &m.system.mass, 3).unwrap().pairs.values.iter().map(|l| l.sqrt()).collect::<Vec<f64>>()
+    };
+    let (wa, wb) = (frequencies(&a), frequencies(&b));
+    for j in 0..3 {
+        assert!((wa[j] - wb[j]).abs() < 1e-4 * wb[j], "mode {}: {} rad/s (point mass with J), {} rad/s (dumbbell)", j + 1, wa[j], wb[j]);
+    }
+    let deflection = |m: &FullModel| steady_spin(&m.system, &OutputPoints::beam_ends(&m.structure, Recovery::Linear), omega, StaticModel::Stiffened).unwrap().values;
+    let (da, db) = (deflection(&a), deflection(&b));
+    assert!(db[0].abs() > 1e-3, "the spin bends the beam: v = {} m", db[0]);
+    for k in 0..2 {
+        assert!((da[k] - db[k]).abs() < 1e-4 * db[0].abs(), "beam1_end {}: {} m (point mass with J), {} m (dumbbell)", ["v", "u"][k], da[k], db[k]);
+    }
+}
