@@ -16,7 +16,7 @@ use crate::output::{duration, peak_lateral, write_run};
 use crate::report::{self, ConvergenceKind, Report};
 use crate::study;
 use crate::scenario::{ModelKind, Scenario};
-use crate::simulation::{max_lateral_difference, run, RunResult, Status};
+use crate::simulation::{max_lateral_difference, run_each, RunResult, Status};
 
 /// Appends one formatted line to a String.
 macro_rules! emit {
@@ -368,7 +368,7 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
     }
     let steps = scenario.simulation.steps as u64;
     let mut bars: Vec<(ModelKind, ProgressBar)> = Vec::new();
-    let result = run(&scenario, &mut |kind, step| {
+    let result = run_each(&scenario, &mut |kind, step| {
         if bars.last().map(|b| b.0) != Some(kind) {
             if let Some((_, b)) = bars.last() {
                 b.finish_and_clear();
@@ -377,7 +377,7 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
         }
         bars.last().expect("pushed").1.set_position(step as u64);
     })
-    .map_err(Failed::runtime)?;
+    .map_err(|e| Failed::runtime(anyhow::anyhow!("{}: {e}", file.display())))?;
     if let Some((_, b)) = bars.last() {
         b.finish_and_clear();
     }
@@ -398,6 +398,10 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
     }
     voice.say(&render_run(&scenario, &result, &written));
     voice.result(&summary);
+    if !result.failed.is_empty() {
+        let why: Vec<String> = result.failed.iter().map(|e| e.to_string()).collect();
+        return Err(Failed::runtime(anyhow::anyhow!("{}: {} (the other models' results are written)", file.display(), why.join("; "))));
+    }
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));
     Ok(if diverged {
         Exit::Diverged

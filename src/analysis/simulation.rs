@@ -25,7 +25,7 @@ use crate::structure::Structure;
 pub const DIVERGENCE_FACTOR: f64 = 1e3;
 
 /// Why a model could not be built or integrated.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum SimulationError {
     #[error("the stiffness matrix is singular ({0}); is the structure clamped to the hub?")]
     Stiffness(Singular),
@@ -35,6 +35,27 @@ pub enum SimulationError {
     Integration { model: ModelKind, t: f64, singular: Singular },
     #[error("initial.state = \"static\": the {model} model has no static equilibrium under the loads at t = 0 ({singular}): the structure buckles under them")]
     InitialState { model: ModelKind, singular: Singular },
+    /// A failure of one model's build or integration, naming the model.
+    #[error("the {model} model: {cause}")]
+    Model { model: ModelKind, cause: Box<SimulationError> },
+}
+
+impl SimulationError {
+    /// The model that failed, when the failure is one model's.
+    pub fn model(&self) -> Option<ModelKind> {
+        match self {
+            SimulationError::Integration { model, .. } | SimulationError::InitialState { model, .. } | SimulationError::Model { model, .. } => Some(*model),
+            _ => None,
+        }
+    }
+
+    /// This failure, naming `model` unless it already does.
+    fn of(self, model: ModelKind) -> SimulationError {
+        match self {
+            e @ (SimulationError::Integration { .. } | SimulationError::InitialState { .. } | SimulationError::Model { .. }) => e,
+            e => SimulationError::Model { model, cause: Box::new(e) },
+        }
+    }
 }
 
 impl From<EigenError> for SimulationError {
@@ -463,6 +484,8 @@ pub struct RunResult {
     pub reduced: Option<ReducedModel>,
     /// In the scenario's model order.
     pub responses: Vec<Response>,
+    /// The models that could not be built or integrated ([`run_each`]; empty from [`run`]).
+    pub failed: Vec<SimulationError>,
 }
 
 impl RunResult {
@@ -502,9 +525,21 @@ impl RunResult {
 
 /// Builds and integrates every model the scenario asks for.
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> Result<RunResult, SimulationError> {
-    let full = FullModel::build(scenario)?;
+    let mut result = run_each(scenario, progress)?;
+    match result.failed.is_empty() {
+        true => Ok(result),
+        false => Err(result.failed.remove(0)),
+    }
+}
+
+/// [`run`], where a model that cannot be built or integrated is set aside in
+/// [`RunResult::failed`] and the others still run. Only a full model that cannot be built (every
+/// model stands on its structure, and the linear ones on its matrices) fails the whole run.
+pub fn run_each(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> Result<RunResult, SimulationError> {
+    let full = FullModel::build(scenario).map_err(|e| e.of(ModelKind::Full))?;
+    let mut failed = Vec::new();
     let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {
-        Some(ReducedModel::build(scenario, &full)?)
+        ReducedModel::build(scenario, &full).map_err(|e| failed.push(e.of(ModelKind::Reduced))).ok()
     } else {
         None
     };
@@ -512,16 +547,19 @@ pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> R
     for &kind in &scenario.simulation.models {
         let mut report = |step| progress(kind, step);
         let response = match kind {
-            ModelKind::Full => simulate(scenario, &full, kind, &full.system, None, &mut report)?,
-            ModelKind::Reduced => {
-                let r = reduced.as_ref().expect("built above");
-                simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report)?
-            }
-            ModelKind::Nonlinear => simulate_nonlinear(scenario, &full, &mut report),
+            ModelKind::Full => simulate(scenario, &full, kind, &full.system, None, &mut report),
+            ModelKind::Reduced => match reduced.as_ref() {
+                Some(r) => simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report),
+                None => continue,
+            },
+            ModelKind::Nonlinear => Ok(simulate_nonlinear(scenario, &full, &mut report)),
         };
-        responses.push(response);
+        match response {
+            Ok(response) => responses.push(response),
+            Err(e) => failed.push(e.of(kind)),
+        }
     }
-    Ok(RunResult { full, reduced, responses })
+    Ok(RunResult { full, reduced, responses, failed })
 }
 
 /// Largest |a - b| of each point's `_v` over the samples both responses have, m.

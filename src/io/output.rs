@@ -249,6 +249,10 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
         }
         models.insert(response.model.name().to_owned(), entry);
     }
+    for failure in &result.failed {
+        let name = failure.model().map_or("model", |m| m.name());
+        models.insert(name.to_owned(), json!({ "status": "failed", "cause": failure.to_string() }));
+    }
     let mut out = json!({
         "scenario": scenario.name,
         "description": scenario.description,

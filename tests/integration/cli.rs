@@ -651,6 +651,26 @@ fn a_sweep_of_a_mistyped_key_runs_nothing() {
     assert!(stderr(&o).contains("`omega_s`"), "{}", stderr(&o));
 }
 
+/// A model that cannot be built stops only itself: the reduced model of a beam carrying a 2e12 kg
+/// payload (a mass matrix whose entries span fifteen decades) is refused, exit 1 with the file and
+/// the model named, while the full model's results are written and `summary.json` gives the
+/// reduced model `"status": "failed"` with its cause.
+#[test]
+fn a_failed_model_does_not_stop_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = GOOD.replace("[motion]", "[[mass]]\nat = \"beam1\"\nmass = 2.0e12\n\n[motion]").replace("t_end = 2.0", "t_end = 0.1");
+    let file = write_scenario(dir.path(), "heavy.toml", &text);
+    let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains(&file) && e.contains("the reduced model: modal analysis failed"), "{e}");
+    assert!(dir.path().join("heavy/full.csv").is_file() && !dir.path().join("heavy/reduced.csv").exists());
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("heavy/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["models"]["full"]["status"], "ok");
+    assert_eq!(summary["models"]["reduced"]["status"], "failed");
+    assert!(summary["models"]["reduced"]["cause"].as_str().unwrap().contains("modal analysis failed"));
+}
+
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
 /// written, and summary.json's cause naming the remedy (README's exit-code table).
 #[test]
