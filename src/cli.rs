@@ -275,9 +275,10 @@ enum Study {
     Dt {
         /// Scenario file (TOML).
         file: PathBuf,
-        /// Time steps in s, descending.
-        #[arg(long, value_delimiter = ',', default_value = "0.01,0.005,0.0025,0.00125,0.000625")]
-        dt: Vec<f64>,
+        /// Time steps in s, descending [default: five halvings from the largest output.sample_dt /
+        /// 2^k at or below 0.01 s: 0.01,0.005,...,0.000625 for sample_dt = 0.01].
+        #[arg(long, value_delimiter = ',')]
+        dt: Option<Vec<f64>>,
         /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
@@ -490,6 +491,7 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
         }
         Study::Dt { file, dt, out } => {
             let scenario = load_planned(file, voice)?;
+            let dt = dt.clone().unwrap_or_else(|| study::default_time_steps(&scenario));
             if dt.len() < 2 || dt.windows(2).any(|w| !(w[1] < w[0])) {
                 return Err(Failed::bad_input(anyhow::anyhow!("--dt: give at least two time steps in descending order, got {dt:?}")));
             }
@@ -497,7 +499,7 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
                 crate::scenario::ScenarioError::Invalid { key, problem, .. } => Failed::bad_input(anyhow::anyhow!("{}: {key}: {problem}", file.display())),
                 other => Failed::bad_input(other),
             };
-            let result = study::time_steps(&scenario, dt).map_err(in_file)?.map_err(Failed::runtime)?;
+            let result = study::time_steps(&scenario, &dt).map_err(in_file)?.map_err(Failed::runtime)?;
             report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::TimeStep).map_err(Failed::runtime)?
         }
     };

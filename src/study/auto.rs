@@ -205,6 +205,27 @@ struct NonlinearPlan {
 }
 
 /// "estimated 1.5e-4 (budget 2.5e-4)", or "estimated 4.6e-2, OVER the budget 2.5e-4".
+/// The coarsest step of `ladder` whose half-step check `check(dt, next dt)` is within `budget`,
+/// else the finest step (`fallback` without a ladder) with a quarter of the last check (second
+/// order), which may be within the budget where no pair's check was: the step, its estimate and
+/// why, in words that agree with the numbers.
+fn coarsest_within<E>(ladder: &[f64], fallback: f64, budget: f64, mut check: impl FnMut(f64, f64) -> Result<f64, E>) -> Result<(f64, f64, String), E> {
+    let mut finest = (*ladder.last().unwrap_or(&fallback), f64::NAN);
+    for pair in ladder.windows(2) {
+        let estimate = check(pair[0], pair[1])?;
+        if estimate < budget {
+            return Ok((pair[0], estimate, format!("the coarsest step whose half-step check is within the budget: {}", against_budget(estimate, budget))));
+        }
+        finest = (pair[1], estimate / 4.0);
+    }
+    let reason = if finest.1 < budget {
+        format!("the finest step tried, by a quarter of the half-step check that reached it (second order): {}", against_budget(finest.1, budget))
+    } else {
+        format!("no step down to the finest tried meets the budget; the finest: {}", against_budget(finest.1, budget))
+    };
+    Ok((finest.0, finest.1, reason))
+}
+
 fn against_budget(estimate: f64, budget: f64) -> String {
     if !estimate.is_finite() {
         "no estimate (a run diverged, or the half-step run is not possible)".to_owned()
@@ -329,23 +350,11 @@ fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], me
         };
         (s.simulation.dt, estimate, format!("given in the file: {}", against_budget(estimate, budget)))
     } else {
-        let mut chosen = None;
-        let mut finest = (*ladder.last().unwrap_or(&s.simulation.dt), f64::NAN);
-        for pair in ladder.windows(2) {
-            let coarse = s.with_dt(pair[0], "simulation.dt").expect("on the ladder");
-            let half = s.with_dt(pair[1], "simulation.dt").expect("on the ladder");
-            let estimate = response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0;
-            if estimate < budget {
-                chosen = Some((pair[0], estimate));
-                break;
-            }
-            // The error at the half step, a quarter of the coarse one's (second order).
-            finest = (pair[1], estimate / 4.0);
-        }
-        match chosen {
-            Some((dt, e)) => (dt, e, format!("the coarsest step whose half-step check is within the budget: {}", against_budget(e, budget))),
-            None => (finest.0, finest.1, format!("no step down to the finest tried meets the budget; the finest: {}", against_budget(finest.1, budget))),
-        }
+        coarsest_within(&ladder, s.simulation.dt, budget, |coarse, half| {
+            let coarse = s.with_dt(coarse, "simulation.dt").expect("on the ladder");
+            let half = s.with_dt(half, "simulation.dt").expect("on the ladder");
+            Ok::<f64, SimulationError>(response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0)
+        })?
     };
     choices.push(Choice { what: "dt".into(), value: format!("{dt:e}"), reason, estimate: Some(dt_estimate) });
     let s = s.with_dt(dt, "simulation.dt").unwrap_or(s);
@@ -866,8 +875,32 @@ impl Plan {
 
 #[cfg(test)]
 mod tests {
-    use super::{nonlinear_run, richardson_fine, NonlinearRuns};
+    use super::{coarsest_within, nonlinear_run, richardson_fine, NonlinearRuns};
     use crate::scenario::Scenario;
+
+    /// The step's line agrees with its numbers: where no pair's half-step check is within the
+    /// budget but the finest step's own estimate (a quarter of the last check) is, the line says
+    /// so rather than that no step meets it (which it said for 8.5e-7 against a budget 2.5e-6).
+    #[test]
+    fn the_step_choice_says_what_its_estimate_says() {
+        let ladder = [1e-2, 5e-3, 2.5e-3, 1.25e-3];
+        let floor = |d: f64| move |_: f64, _: f64| Ok::<f64, ()>(d);
+        let (dt, e, why) = coarsest_within(&ladder, 1e-3, 2.5e-6, floor(3.4e-6)).unwrap();
+        assert_eq!((dt, e), (1.25e-3, 8.5e-7));
+        assert!(why.starts_with("the finest step tried") && why.contains("estimated 8.5e-7 of the peak (budget 2.5e-6)"), "{why}");
+        let (dt, e, why) = coarsest_within(&ladder, 1e-3, 2.5e-6, floor(1e-4)).unwrap();
+        assert_eq!((dt, e), (1.25e-3, 2.5e-5));
+        assert!(why.starts_with("no step down to the finest tried meets the budget") && why.contains("OVER the budget"), "{why}");
+        // Second order: the check falls by 4 a halving and passes at 5e-3 (its pair with 2.5e-3).
+        let mut calls = 0;
+        let (dt, e, why) = coarsest_within(&ladder, 1e-3, 3e-6, |coarse, _| {
+            calls += 1;
+            Ok::<f64, ()>(1e-5 * (coarse / 1e-2).powi(2))
+        })
+        .unwrap();
+        assert_eq!((dt, calls), (5e-3, 2));
+        assert!((e - 2.5e-6).abs() < 1e-18 && why.starts_with("the coarsest step"), "{e} {why}");
+    }
 
     /// A run made before the plan (the linearisation check's) is taken for the same mesh, step
     /// and scheme only.

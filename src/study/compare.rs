@@ -257,6 +257,17 @@ pub fn elements(scenario: &Scenario, elements: &[usize]) -> Result<Vec<Level>, S
     convergence(elements.iter().map(|&n| (n as f64, scenario.with_mesh(n))).collect())
 }
 
+/// The time-step study's steps when none are given: five, halving from the largest
+/// `sample_dt / 2^k` at or below 0.01 s, each a whole number of steps of the output grid (and so
+/// of `t_end`) whatever its `sample_dt`.
+pub fn default_time_steps(scenario: &Scenario) -> Vec<f64> {
+    let mut first = scenario.output.sample_dt;
+    while first > 0.01 * (1.0 + 1e-9) {
+        first /= 2.0;
+    }
+    (0..5).map(|k| first / f64::powi(2.0, k)).collect()
+}
+
 /// The time-step study: the full model (or the nonlinear one, when the file runs it alone) at
 /// each dt (descending, so the finest is last).
 pub fn time_steps(scenario: &Scenario, dts: &[f64]) -> Result<Result<Vec<Level>, SimulationError>, ScenarioError> {

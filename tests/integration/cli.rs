@@ -671,6 +671,23 @@ fn a_failed_model_does_not_stop_the_others() {
     assert!(summary["models"]["reduced"]["cause"].as_str().unwrap().contains("modal analysis failed"));
 }
 
+/// `compare dt` without `--dt` takes steps that fit the file's output grid: with
+/// `sample_dt = 0.005` (where the old fixed default began at 0.01 and was refused) it halves from
+/// 0.005; with 0.04, from 0.01 (0.04 / 4).
+#[test]
+fn compare_dt_defaults_fit_the_sample_step() {
+    let dir = tempfile::tempdir().unwrap();
+    for (sample_dt, first) in [("0.005", "5e-3"), ("0.04", "1e-2")] {
+        let text = GOOD.replace("t_end = 2.0", "t_end = 0.4").replace("dt = 1.0e-3", &format!("dt = 1.0e-3\n[output]\nsample_dt = {sample_dt}"));
+        let file = write_scenario(dir.path(), "s.toml", &text);
+        let o = flexbeam(&["compare", "dt", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
+        assert_eq!(o.status.code(), Some(0), "sample_dt {sample_dt}: {}", stderr(&o));
+        let csv = std::fs::read_to_string(dir.path().join("s/dt.csv")).unwrap();
+        let steps: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+        assert_eq!((steps.len(), steps[0]), (5, first), "sample_dt {sample_dt}: {csv}");
+    }
+}
+
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
 /// written, and summary.json's cause naming the remedy (README's exit-code table).
 #[test]
