@@ -76,6 +76,15 @@ fn page(dir: &Path, scenario: &Scenario, result: &RunResult, summary: &Value) ->
             continue;
         }
         let _ = writeln!(body, "<section><h2>{}</h2>", inline_code(&escape(heading)));
+        let stem = table.trim_end_matches(".md");
+        if !crate::report::computed_from(dir, stem, scenario) {
+            let _ = writeln!(
+                body,
+                "<p class=\"note\">Left out: <code>{table}</code> in this folder was computed from another version of this \
+                 scenario's file (or by an older flexbeam, before studies recorded their scenario). Run the study again to show it here.</p></section>"
+            );
+            continue;
+        }
         if let Some(md) = md {
             body += &markdown_html(&md);
         }
@@ -446,7 +455,7 @@ fn animation(scenario: &Scenario, result: &RunResult) -> String {
 const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1060px;margin:1.5em auto;padding:0 1em;color:#1d232a;line-height:1.45}\
 h1{margin-bottom:.2em}h2{border-bottom:1px solid #d0d7de;padding-bottom:.2em;margin-top:1.6em}.lead{font-size:1.1em;color:#444}\
 table{border-collapse:collapse;margin:.6em 0;font-size:.92em}th,td{border:1px solid #d0d7de;padding:.3em .6em;text-align:left;vertical-align:top}th{background:#f3f5f7}\
-tr.bad td{background:#fdecea}.bad{color:#b3261e;font-weight:600}.good{color:#1a7f37;font-weight:600}\
+tr.bad td{background:#fdecea}.note{color:#8a5a00;font-style:italic}.bad{color:#b3261e;font-weight:600}.good{color:#1a7f37;font-weight:600}\
 .row{display:flex;gap:2em;align-items:flex-start;flex-wrap:wrap}.row ul{flex:1;min-width:320px}\
 .sketch{border:1px solid #d0d7de;background:#fafbfc}.sketch .beam{fill:none;stroke:#1f5fa8;stroke-width:3}.sketch .node{fill:#1f5fa8}\
 .sketch .hub{fill:#888}.sketch .axis{stroke:#999;stroke-width:1}.sketch .mass{fill:#c0392b}.sketch .label{font-size:12px;fill:#1d232a}.sketch text.small{font-size:10px;fill:#777}\

@@ -28,6 +28,26 @@ pub fn markdown(header: &[&str], rows: &[Vec<String>]) -> String {
     out
 }
 
+/// `DIR/<stem>.source.json`: the scenario a study's files were computed from (its name and the
+/// fingerprint of its text), which the report checks before it shows them.
+fn write_source(dir: &Path, stem: &str, scenario: &Scenario) -> Result<PathBuf, OutputError> {
+    let path = source_path(dir, stem);
+    let json = serde_json::json!({ "scenario": scenario.name, "source": scenario.source });
+    write_atomic(&path, |w| writeln!(w, "{}", serde_json::to_string_pretty(&json).expect("plain JSON")))?;
+    Ok(path)
+}
+
+/// Where a study's `<stem>.source.json` lives.
+pub fn source_path(dir: &Path, stem: &str) -> PathBuf {
+    dir.join(format!("{stem}.source.json"))
+}
+
+/// Whether the study `stem` in `dir` was computed from the text of `scenario`.
+pub fn computed_from(dir: &Path, stem: &str, scenario: &Scenario) -> bool {
+    let read = std::fs::read_to_string(source_path(dir, stem)).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    read.is_some_and(|v| v["source"].as_str() == Some(scenario.source.as_str()))
+}
+
 fn write_table(dir: &Path, stem: &str, header: &[&str], rows: &[Vec<String>], md: &str) -> Result<Vec<PathBuf>, OutputError> {
     let csv = dir.join(format!("{stem}.csv"));
     let header: Vec<String> = header.iter().map(|s| s.to_string()).collect();
@@ -213,6 +233,7 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
     );
     md += &markdown(&["variant", "status", "v min (m)", "v max (m)", "static v (m)", "critical speed (rad/s)"], &md_rows);
     let mut written = write_table(dir, "stiffening", &header, &rows, &md)?;
+    written.push(write_source(dir, "stiffening", scenario)?);
 
     let mut figure = Figure::new(
         format!("{}: lateral deflection at {point}", scenario.name),
@@ -353,6 +374,7 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
     );
     md += &markdown(&[parameter, "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"], &md_rows);
     let mut written = write_table(dir, stem, &header, &rows, &md)?;
+    written.push(write_source(dir, stem, scenario)?);
 
     // The levels' responses lie on one another: their differences to the finest level show.
     let mut figure = Figure::new(
@@ -453,7 +475,8 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
     );
     md += &markdown(&md_header, &md_rows);
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
-    let written = write_table(dir, "static", &header, &rows, &md)?;
+    let mut written = write_table(dir, "static", &header, &rows, &md)?;
+    written.push(write_source(dir, "static", scenario)?);
     let json = serde_json::json!({
         "scenario": scenario.name,
         "omega_rad_s": omega,
@@ -517,6 +540,7 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     let md_header: Vec<&str> = md_header.iter().map(String::as_str).collect();
     md += &markdown(&md_header, &md_rows);
     let mut written = write_table(dir, "modes", &header, &rows, &md)?;
+    written.push(write_source(dir, "modes", scenario)?);
     if study.stiffened.len() > 1 {
         let mut figure = Figure::new(
         format!("{}: Campbell diagram (lines: no Coriolis, rings: with; below zero: divergence)", scenario.name),
@@ -614,6 +638,7 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
     );
     md += &markdown(&["model", "DOFs", "time", "max error (of peak)", "late-mean error (of peak)"], &md_rows);
     let mut written = write_table(dir, "accuracy", &header, &rows, &md)?;
+    written.push(write_source(dir, "accuracy", scenario)?);
     let mut figure = Figure::new(format!("{}: time against error (reference: nonlinear model)", scenario.name), "wall-clock time (s)", "max |v - v_ref| / peak");
     figure.log_axes = true;
     for (i, r) in study.rows.iter().enumerate() {

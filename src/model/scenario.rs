@@ -289,6 +289,15 @@ pub struct Scenario {
     /// Present when the file asks flexbeam to choose the model (`simulation.model = "auto"`); the
     /// values above are then placeholders until [`crate::auto::plan`] fills them in.
     pub auto: Option<AutoRequest>,
+    /// A fingerprint of the text the scenario was read from (FNV-1a, 64 bits, in hex): the files
+    /// of a study carry it, and the report shows only studies of the text it reports.
+    pub source: String,
+}
+
+/// FNV-1a (64 bits) of `text`, in 16 hex digits.
+pub fn fingerprint(text: &str) -> String {
+    let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3));
+    format!("{hash:016x}")
 }
 
 /// What is wrong with a scenario.
@@ -335,7 +344,9 @@ impl Scenario {
     pub fn from_toml(text: &str, file: &Path, default_name: &str) -> Result<Scenario, ScenarioError> {
         let raw: ScenarioFile = toml::from_str(text)
             .map_err(|e| ScenarioError::Parse { file: file.to_owned(), message: e.to_string().trim_end().to_owned() })?;
-        Validator { file }.scenario(raw, default_name)
+        let mut scenario = Validator { file }.scenario(raw, default_name)?;
+        scenario.source = fingerprint(text);
+        Ok(scenario)
     }
 
     /// Free DOFs of the full model.
@@ -576,7 +587,7 @@ impl Validator<'_> {
                 format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
             ));
         }
-        Ok(Scenario { name, description: raw.description, layout, motion, damping, initial, simulation, output, auto })
+        Ok(Scenario { name, description: raw.description, layout, motion, damping, initial, simulation, output, auto, source: String::new() })
     }
 
     /// The `[[beam]]` and `[[mass]]` tables as a layout: names, mounts, meshes and point masses,

@@ -167,3 +167,35 @@ fn reports_of_the_shipped_scenarios_stay_under_two_megabytes() {
         assert_eq!(frames, 1, "{name}: one frame counter");
     }
 }
+
+/// The report shows only studies of the scenario it reports: a study of the file records the
+/// fingerprint of its text (`stiffening.source.json`), and after the file changes (a 2.0 kg tip
+/// mass made 2.02 kg) the page leaves the old study out, saying why, until it is run again.
+#[test]
+fn the_report_leaves_out_studies_of_another_version_of_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_string_lossy().into_owned();
+    let file = dir.path().join("payload.toml");
+    let text = |mass: &str| {
+        format!(
+            "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 4\n[[mass]]\nat = \"beam1\"\nmass = {mass}\n\
+             [motion]\nprofile = \"spin-up\"\nomega_s = 2.0\nt_s = 1.0\n[simulation]\nt_end = 0.2\nmodels = [\"full\"]\n"
+        )
+    };
+    let f = file.to_string_lossy().into_owned();
+    let page = || std::fs::read_to_string(dir.path().join("payload/report.html")).unwrap();
+    std::fs::write(&file, text("2.0")).unwrap();
+    assert_eq!(flexbeam(&["compare", "stiffening", &f, "--out", &out, "-q"]).status.code(), Some(0));
+    assert!(dir.path().join("payload/stiffening.source.json").is_file());
+    assert_eq!(flexbeam(&["report", &f, "--out", &out, "-q"]).status.code(), Some(0));
+    let study = std::fs::read_to_string(dir.path().join("payload/stiffening.md")).unwrap();
+    let first_row = study.lines().find(|l| l.starts_with("| stiffened")).expect("a stiffened row").to_owned();
+    assert!(page().contains(&first_row.split(" | ").nth(2).unwrap().to_owned()) && !page().contains("Left out"), "the study of this file is shown");
+    std::fs::write(&file, text("2.02")).unwrap();
+    assert_eq!(flexbeam(&["report", &f, "--out", &out, "-q"]).status.code(), Some(0));
+    assert!(page().contains("Left out: <code>stiffening.md</code>"), "the study of the 2.0 kg file is marked");
+    assert!(!page().contains("<table><tr><th>variant"), "and its table left out");
+    assert_eq!(flexbeam(&["compare", "stiffening", &f, "--out", &out, "-q"]).status.code(), Some(0));
+    assert_eq!(flexbeam(&["report", &f, "--out", &out, "-q"]).status.code(), Some(0));
+    assert!(!page().contains("Left out"), "run again, the study is shown");
+}
