@@ -765,7 +765,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             .iter()
             .map(|&k| {
                 let (lo, hi) = response.lateral(k).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
-                format!("{}: {lo:+.4} / {hi:+.4}", response.points[k])
+                format!("{}: {} / {}", response.points[k], crate::output::fixed(lo, 4, true), crate::output::fixed(hi, 4, true))
             })
             .collect();
         emit!(out, 
@@ -791,7 +791,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         .collect();
     emit!(out, "{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
     if let Some(r) = &result.reduced {
-        let f: Vec<String> = r.basis.frequencies.iter().map(|w| format!("{w:.3}")).collect();
+        let f: Vec<String> = r.basis.frequencies.iter().map(|w| crate::output::fixed(*w, 3, false)).collect();
         emit!(
             out,
             "reduced basis: {} modes of the non-rotating structure at {} rad/s{}",
@@ -810,7 +810,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             .points
             .iter()
             .zip(diffs.iter().zip(&peaks))
-            .map(|(n, (d, p))| format!("{n} {d:.3e} m ({:.3} % of peak)", 100.0 * d / p.max(f64::MIN_POSITIVE)))
+            .map(|(n, (d, p))| format!("{n} {d:.3e} m ({})", crate::output::relative_difference(*d, *p, result.full.structure.length_scale())))
             .collect();
         let parts = if parts.len() > 4 { [&parts[..2], &parts[parts.len() - 1..]].concat() } else { parts };
         emit!(out, "{} vs {}, largest |difference| of v: {}", model.model.name(), against.model.name(), parts.join(", "));

@@ -315,10 +315,20 @@ fn models_table(result: &RunResult, summary: &Value) -> String {
         let difference = match reference {
             Some(reference) if reference.model != r.model => {
                 let key = format!("{}_vs_{}_relative", r.model.name(), reference.model.name());
-                summary.get(&key).and_then(Value::as_object).map_or("-".to_owned(), |points| {
-                    let worst = points.values().filter_map(Value::as_f64).fold(0.0, f64::max);
-                    format!("{} % of the peak ({} model)", sig(100.0 * worst, 3), reference.model.name())
-                })
+                let reach = result.full.structure.length_scale();
+                let peak = crate::output::peak_lateral(reference).into_iter().fold(0.0, f64::max);
+                let worst = |key: &str| summary.get(key).and_then(Value::as_object).map(|points| points.values().filter_map(Value::as_f64).fold(0.0, f64::max));
+                match (worst(&key), worst(&format!("{}_vs_{}", r.model.name(), reference.model.name()))) {
+                    (Some(relative), Some(absolute)) => {
+                        let mut text = format!("{} % of the peak ({} model)", sig(100.0 * relative, 3), reference.model.name());
+                        // A near-zero response: the difference against the structure's reach too.
+                        if peak < crate::output::NEAR_ZERO_RESPONSE * reach {
+                            text += &format!("; the response peaks at only {} m, below {:e} of the structure's reach: the difference is {} of the reach", sig(peak, 3), crate::output::NEAR_ZERO_RESPONSE, sig(absolute / reach, 2));
+                        }
+                        text
+                    }
+                    _ => "-".to_owned(),
+                }
             }
             Some(_) => "the reference".to_owned(),
             None => "-".to_owned(),

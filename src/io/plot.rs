@@ -248,7 +248,7 @@ where
         draw_series(&mut chart, figure, (y0, y1))
     } else {
         let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?;
-        mesh!(chart)?;
+        mesh!(chart, x_label_formatter(&|v| linear_tick(*v, (x0, x1))), y_label_formatter(&|v| linear_tick(*v, (y0, y1))))?;
         draw_series(&mut chart, figure, (y0, y1))
     }
 }
@@ -354,6 +354,28 @@ fn clip_segments(points: &[(f64, f64)], y0: f64, y1: f64) -> Vec<Vec<(f64, f64)>
 }
 
 /// A short tick label on a linear axis: plain decimals between 1e-3 and 1e4, else scientific.
+/// A label of a linear axis over `(lo, hi)`, with the digits that tell its ticks (about a tenth
+/// of the span apart) from one another: decimals for an axis of 1e-3 or more, else scientific,
+/// every label with the digits its largest needs (a response of 3e-7 m labels its ticks 5.0e-8,
+/// 1.0e-7, ..., not 0.0).
+fn linear_tick(v: f64, (lo, hi): (f64, f64)) -> String {
+    let span = hi - lo;
+    // A tick at zero may come out a round-off away from it (-1e-17): it is 0.
+    if v.abs() <= 1e-9 * span || !(span > 0.0) {
+        return if span > 0.0 { "0".to_owned() } else { format!("{v}") };
+    }
+    let step_decade = (span / 10.0).log10().floor();
+    let largest = lo.abs().max(hi.abs());
+    if span >= 1e-3 && largest < 1e5 {
+        let decimals = (-step_decade).max(0.0) as usize;
+        let text = format!("{v:.decimals$}");
+        if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_owned() } else { text }
+    } else {
+        let digits = (largest.log10().floor() - step_decade).max(0.0) as usize;
+        format!("{v:.digits$e}")
+    }
+}
+
 fn tick(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
@@ -598,6 +620,17 @@ pub fn write_heat_map(stem: &Path, map: &HeatMap) -> Result<Vec<PathBuf>, Output
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A small response's axis tells its ticks apart (3e-7 m of deflection labelled every tick
+    /// 0.0 before), and an axis of ordinary size keeps plain decimals.
+    #[test]
+    fn linear_ticks_carry_the_digits_that_separate_them() {
+        let labels = |ticks: &[f64], range: (f64, f64)| ticks.iter().map(|v| linear_tick(*v, range)).collect::<Vec<_>>();
+        assert_eq!(labels(&[-3e-7, -1.5e-7, -5e-8, 0.0, 1.5e-7], (-3.2e-7, 2e-7)), ["-3.0e-7", "-1.5e-7", "-5.0e-8", "0", "1.5e-7"]);
+        assert_eq!(labels(&[-0.7, -0.6, -1e-17, 0.05, 0.1], (-0.75, 0.15)), ["-0.7", "-0.6", "0", "0.05", "0.1"]);
+        assert_eq!(labels(&[0.0, 10.0, 20.0, 30.0], (0.0, 30.0)), ["0", "10", "20", "30"]);
+        assert_eq!(labels(&[2e5, 2.4e5], (0.0, 4e5)), ["2.0e5", "2.4e5"]);
+    }
 
     /// A non-finite point or fixed range (a runaway frame) is left out, not drawn for ever.
     #[test]
