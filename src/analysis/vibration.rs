@@ -17,7 +17,7 @@ use nalgebra::DMatrix;
 
 use crate::assembly::LinearSystem;
 use crate::motion::{LoadTerm, PerTerm};
-use crate::linalg::{critical_load_factor, symmetric_pencil_eigen, EigenError};
+use crate::linalg::{backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, RESIDUAL_LIMIT};
 
 /// Frequencies at one spin rate.
 #[derive(Clone, Debug, PartialEq)]
@@ -79,19 +79,26 @@ fn beyond_round_off(re: f64, round_off: f64) -> f64 {
 }
 
 /// `K_eff = K + a_A1 K_G1 + a_A2 K_G2 + omega^2 (K_G4 - M_t)` (the geometric terms only when the
-/// system has them), dense.
-fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2]) -> DMatrix<f64> {
+/// system has them).
+fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2]) -> BandMatrix {
     let mut k = system.stiffness.clone();
     system.effective_stiffness(&PerTerm([hub_acceleration[0], hub_acceleration[1], 0.0, omega * omega]), &mut k);
-    k.to_dense()
+    k
 }
 
 /// The `count` lowest frequencies of `system` spinning steadily at `omega` with the hub point
 /// accelerating steadily at `hub_acceleration` (hub components, m/s^2).
 pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], count: usize) -> Result<Spectrum, EigenError> {
+    let k_band = effective_stiffness(system, omega, hub_acceleration);
     let m = system.mass.to_dense();
-    let k = effective_stiffness(system, omega, hub_acceleration);
-    let modes = symmetric_pencil_eigen(&k, &m)?;
+    let modes = symmetric_pencil_eigen(&k_band.to_dense(), &m)?;
+    // The dense solver finds every eigenvalue (none can be skipped); the pairs listed are checked.
+    for j in 0..count.min(modes.values.len()) {
+        let residual = backward_error(&k_band, &k_band, &system.mass, modes.values[j], modes.vectors.column(j).as_slice());
+        if !(residual <= RESIDUAL_LIMIT) {
+            return Err(EigenError::Residual { residual });
+        }
+    }
     let signed = |l: f64| l.signum() * l.abs().sqrt();
     let without_coriolis: Vec<f64> = modes.values.iter().take(count).map(|&l| signed(l)).collect();
 
