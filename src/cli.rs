@@ -87,6 +87,11 @@ impl Failed {
     fn runtime(error: impl Into<anyhow::Error>) -> Self {
         Self { exit: Exit::Failure, error: error.into() }
     }
+    /// A computation on the scenario of `file` that failed: the message names the file (and the
+    /// error, the model).
+    fn computing(file: &Path, error: impl std::fmt::Display) -> Self {
+        Self { exit: Exit::Failure, error: anyhow::anyhow!("{}: {error}", file.display()) }
+    }
 }
 
 #[derive(Parser, Debug)]
@@ -475,18 +480,18 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
         }
         Study::Stiffening { file, out } => {
             let scenario = load_planned(file, voice)?;
-            let result = study::stiffening(&scenario).map_err(Failed::runtime)?;
+            let result = study::stiffening(&scenario).map_err(|e| Failed::computing(file, e))?;
             report::stiffening(&out.join(&scenario.name), &scenario, &result).map_err(Failed::runtime)?
         }
         Study::Elements { file, elements, out } => {
             let scenario = load_planned(file, voice)?;
             let levels = ascending_levels(elements)?;
-            let result = study::elements(&scenario, &levels).map_err(Failed::runtime)?;
+            let result = study::elements(&scenario, &levels).map_err(|e| Failed::computing(file, e))?;
             report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::Elements).map_err(Failed::runtime)?
         }
         Study::Accuracy { file, max_modes, out } => {
             let scenario = load_planned(file, voice)?;
-            let result = study::accuracy(&scenario, *max_modes).map_err(Failed::runtime)?;
+            let result = study::accuracy(&scenario, *max_modes).map_err(|e| Failed::computing(file, e))?;
             report::accuracy(&out.join(&scenario.name), &scenario, &result).map_err(Failed::runtime)?
         }
         Study::Dt { file, dt, out } => {
@@ -499,7 +504,7 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
                 crate::scenario::ScenarioError::Invalid { key, problem, .. } => Failed::bad_input(anyhow::anyhow!("{}: {key}: {problem}", file.display())),
                 other => Failed::bad_input(other),
             };
-            let result = study::time_steps(&scenario, &dt).map_err(in_file)?.map_err(Failed::runtime)?;
+            let result = study::time_steps(&scenario, &dt).map_err(in_file)?.map_err(|e| Failed::computing(file, e))?;
             report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::TimeStep).map_err(Failed::runtime)?
         }
     };
@@ -532,7 +537,7 @@ fn static_command(file: &Path, omega: Option<f64>, out: &Path, voice: Voice) -> 
     let scenario = load_planned(file, voice)?;
     check_output_folder(out)?;
     let omega = spin_rate(&scenario, omega)?;
-    let results = study::steady_spin_study(&scenario, omega).map_err(Failed::runtime)?;
+    let results = study::steady_spin_study(&scenario, omega).map_err(|e| Failed::computing(file, e))?;
     let structure = crate::structure::Structure::new(&scenario.layout);
     let points: Vec<String> = structure.output_points().iter().map(|p| p.name.clone()).collect();
     let report = report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
@@ -544,7 +549,7 @@ fn plan_of(scenario: &Scenario, file: &Path) -> Result<crate::auto::Plan, Failed
     if scenario.auto.is_none() {
         return Err(Failed::bad_input(anyhow::anyhow!("{}: simulation.model is not \"auto\": there is nothing to plan", file.display())));
     }
-    crate::auto::plan(scenario).map_err(Failed::runtime)
+    crate::auto::plan(scenario).map_err(|e| Failed::computing(file, e))
 }
 
 fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voice) -> Result<Exit, Failed> {
@@ -687,7 +692,7 @@ fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed>
             file.display(), scenario.dofs(), bytes / (1024.0 * 1024.0 * 1024.0)
         )));
     }
-    let full = crate::simulation::FullModel::build(&scenario.with_stiffening(true)).map_err(Failed::runtime)?;
+    let full = crate::simulation::FullModel::build(&scenario.with_stiffening(true)).map_err(|e| Failed::computing(file, e))?;
     let path = out.join(&scenario.name).join("matrices.json");
     let value = crate::output::matrices(&full.structure, &full.system);
     crate::output::write_atomic(&path, |w| serde_json::to_writer(&mut *w, &value).map_err(std::io::Error::other))
@@ -722,7 +727,7 @@ fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: us
         return Err(Failed::bad_input(anyhow::anyhow!("--count: must be at least 1")));
     }
     let count = count.min(scenario.dofs());
-    let study = study::campbell(&scenario, &omegas, count).map_err(Failed::runtime)?;
+    let study = study::campbell(&scenario, &omegas, count).map_err(|e| Failed::computing(file, e))?;
     let report = report::modes(&out.join(&scenario.name), &scenario, &study).map_err(Failed::runtime)?;
     print_report(&report, voice);
     Ok(Exit::Ok)
