@@ -1065,6 +1065,21 @@ mod tests {
         }
     }
 
+    /// A fixed-free chain of n unit springs with masses `mass(i)`: K and M.
+    fn spring_chain(n: usize, mass: impl Fn(usize) -> f64) -> (BandMatrix, BandMatrix) {
+        let mut k = BandMatrix::zeros(n, 1, 1);
+        let mut m = BandMatrix::zeros(n, 1, 1);
+        for i in 0..n {
+            k.set(i, i, if i + 1 == n { 1.0 } else { 2.0 });
+            m.set(i, i, mass(i));
+            if i + 1 < n {
+                k.set(i, i + 1, -1.0);
+                k.set(i + 1, i, -1.0);
+            }
+        }
+        (k, m)
+    }
+
     /// The checks of `lowest_eigenpairs` on a spring-mass chain whose eigenpairs the dense solver
     /// gives: the true lowest pairs pass, with the Sturm count confirming them; pairs that leave
     /// out the lowest mode (as a subspace iteration that lost it would return) fail the Sturm
@@ -1072,16 +1087,7 @@ mod tests {
     #[test]
     fn the_checks_refuse_a_skipped_mode_and_an_inexact_pair() {
         let n = 30;
-        let mut k = BandMatrix::zeros(n, 1, 1);
-        let mut m = BandMatrix::zeros(n, 1, 1);
-        for i in 0..n {
-            k.set(i, i, if i + 1 < n { 2.0 } else { 1.0 });
-            m.set(i, i, 1.0 + 0.01 * i as f64);
-            if i + 1 < n {
-                k.set(i, i + 1, -1.0);
-                k.set(i + 1, i, -1.0);
-            }
-        }
+        let (k, m) = spring_chain(n, |i| 1.0 + 0.01 * i as f64);
         let all = dense_generalized_eigen(&k.to_dense(), &m.to_dense()).unwrap();
         let first = |from: usize, count: usize| EigenPairs { values: all.values[from..from + count].to_vec(), vectors: all.vectors.columns(from, count).into_owned() };
         let ritz: Vec<f64> = all.values[..12].to_vec();
@@ -1100,16 +1106,7 @@ mod tests {
     #[test]
     fn subspace_iteration_matches_closed_form_chain() {
         let n = 60;
-        let mut k = BandMatrix::zeros(n, 1, 1);
-        let mut m = BandMatrix::zeros(n, 1, 1);
-        for i in 0..n {
-            k.set(i, i, if i + 1 == n { 1.0 } else { 2.0 });
-            m.set(i, i, 1.0);
-            if i + 1 < n {
-                k.set(i, i + 1, -1.0);
-                k.set(i + 1, i, -1.0);
-            }
-        }
+        let (k, m) = spring_chain(n, |_| 1.0);
         let pairs = lowest_eigenpairs(&k, &k, &m, 4).unwrap().pairs;
         for (j, &lam) in pairs.values.iter().enumerate() {
             let theta = (2 * j + 1) as f64 * std::f64::consts::PI / (2.0 * (2 * n + 1) as f64);
