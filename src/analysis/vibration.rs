@@ -93,8 +93,9 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
     let m = system.mass.to_dense();
     let modes = symmetric_pencil_eigen(&k_band.to_dense(), &m)?;
     // The dense solver finds every eigenvalue (none can be skipped); the pairs listed are checked.
+    let (abs_k, abs_m) = (k_band.abs(), system.mass.abs());
     for j in 0..count.min(modes.values.len()) {
-        let residual = backward_error(&k_band, &k_band, &system.mass, modes.values[j], modes.vectors.column(j).as_slice());
+        let residual = backward_error(&k_band, &abs_k, &system.mass, &abs_m, modes.values[j], modes.vectors.column(j).as_slice());
         if !(residual <= RESIDUAL_LIMIT) {
             return Err(EigenError::Residual { residual });
         }

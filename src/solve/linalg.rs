@@ -628,15 +628,15 @@ pub struct LowestModes {
 /// how large a relative change of the entries of K and M makes the pair exact. Round-off in x
 /// alone gives a few eps at any mesh, where the plain `|r| / (|K x| + |lambda| |M x|)` grows with
 /// the stiffness's condition (`eps |K| |x| / |K x|`, the element count to the fourth power).
-/// `k` gives the products `K x`, `k_band` the entries of K.
-pub fn backward_error(k: &dyn Product, k_band: &BandMatrix, m: &BandMatrix, lambda: f64, x: &[f64]) -> f64 {
+/// `k` gives the products `K x`; `abs_k` and `abs_m` are `|K|` and `|M|` ([`BandMatrix::abs`]).
+pub fn backward_error(k: &dyn Product, abs_k: &BandMatrix, m: &BandMatrix, abs_m: &BandMatrix, lambda: f64, x: &[f64]) -> f64 {
     let n = x.len();
     let (mut r, mut scale) = (vec![0.0; n], vec![0.0; n]);
     k.mul_add(1.0, x, &mut r);
     m.mul_add(-lambda, x, &mut r);
     let x_abs: Vec<f64> = x.iter().map(|v| v.abs()).collect();
-    k_band.abs().mul_add(1.0, &x_abs, &mut scale);
-    m.abs().mul_add(lambda.abs(), &x_abs, &mut scale);
+    abs_k.mul_add(1.0, &x_abs, &mut scale);
+    abs_m.mul_add(lambda.abs(), &x_abs, &mut scale);
     (dot(&r, &r) / dot(&scale, &scale)).sqrt()
 }
 
@@ -689,7 +689,8 @@ fn dense_lowest(k: &BandMatrix, m: &BandMatrix, n: usize) -> Result<(EigenPairs,
 /// The residual and Sturm checks of [`lowest_eigenpairs`] on the first `count` of `pairs`, with
 /// `ritz` the Ritz values of the whole subspace (ascending; each at least its eigenvalue).
 fn check(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, pairs: &EigenPairs, ritz: &[f64], count: usize) -> Result<EigenCheck, EigenError> {
-    let residual = (0..count).map(|j| backward_error(k_product, k, m, pairs.values[j], pairs.vectors.column(j).as_slice())).fold(0.0, f64::max);
+    let (abs_k, abs_m) = (k.abs(), m.abs());
+    let residual = (0..count).map(|j| backward_error(k_product, &abs_k, m, &abs_m, pairs.values[j], pairs.vectors.column(j).as_slice())).fold(0.0, f64::max);
     if !(residual <= RESIDUAL_LIMIT) {
         return Err(EigenError::Residual { residual });
     }

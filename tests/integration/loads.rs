@@ -161,7 +161,7 @@ fn a_tree_of_three_levels_carries_its_grandchildren_at_the_root() {
     };
     for (k, (name, _, r0, e, l)) in beams.iter().enumerate() {
         let mut s = [0.0, 0.0];
-        for (b, (other, _, p, eb, lb)) in beams.iter().enumerate().filter(|(b, _)| descends(*b, k)) {
+        for (_, (other, _, p, eb, lb)) in beams.iter().enumerate().filter(|(b, _)| descends(*b, k)) {
             for i in 0..2 {
                 s[i] += RHO * lb * (p[i] + lb / 2.0 * eb[i]);
                 if *other == tip_mass.0 {
