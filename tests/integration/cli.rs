@@ -689,18 +689,21 @@ fn compare_dt_defaults_fit_the_sample_step() {
 }
 
 /// A response of 4e-7 m (the right angle spun up to 3e-6 rad/s) prints significant digits, not
-/// `-0.0000`, and its model difference is given against the structure's reach too.
+/// `-0.0000`, and its model difference is given against the structure's reach too, in the run's
+/// lines and in the report.
 #[test]
 fn a_small_response_prints_its_digits() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(shipped("right_angle.toml")).unwrap().replace("omega_s = 6.0", "omega_s = 3.0e-6").replace("t_end = 30.0", "t_end = 10.0");
     let file = write_scenario(dir.path(), "tiny.toml", &text);
-    let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap()]);
+    let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "--report"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let printed = String::from_utf8_lossy(&o.stdout);
     let full = printed.lines().find(|l| l.starts_with("full ")).expect("the full model's line");
     assert!(full.contains("beam1_end: -4.355e-7 / +0.0000"), "{full}");
     assert!(printed.contains("a peak of only 4.35e-7 m, below 1e-6 of the structure's reach"), "{printed}");
+    let page = std::fs::read_to_string(dir.path().join("right_angle/report.html")).unwrap();
+    assert!(page.contains("the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"), "the report's models table");
 }
 
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
