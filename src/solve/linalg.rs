@@ -641,11 +641,10 @@ pub fn backward_error(k: &dyn Product, abs_k: &BandMatrix, m: &BandMatrix, abs_m
 }
 
 /// The `count` lowest eigenpairs of the band pencil (K, M), K and M positive definite, each
-/// checked: its relative residual is at most [`RESIDUAL_LIMIT`] (or, where the pencil's
-/// round-off floor lies above that, at the floor a larger subspace cannot lower), and the Sturm
+/// checked: its backward error ([`backward_error`]) is at most [`RESIDUAL_LIMIT`], and the Sturm
 /// count of `K - sigma M` at a shift in a gap of the spectrum above them confirms that no
-/// eigenvalue below it was skipped. A subspace that fails either check is doubled, twice; the
-/// dense solver takes orders up to twice the subspace. `k_product` gives the products `K x`
+/// eigenvalue below it was skipped. A subspace that fails either check, or does not converge, is
+/// doubled, twice; the dense solver takes orders up to twice the subspace. `k_product` gives the products `K x`
 /// (the assembled band's, or more accurate ones); `k` is factored and counted.
 pub fn lowest_eigenpairs(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, count: usize) -> Result<LowestModes, EigenError> {
     let n = k.order();
@@ -746,6 +745,7 @@ fn subspace_iteration(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, c
 
     let tol = 1e-12;
     let max_iterations = 200;
+    let (abs_k, abs_m) = (k.abs(), m.abs());
     let mut previous = vec![f64::INFINITY; count];
     let mut y = vec![0.0; n];
     let mut kx = DMatrix::<f64>::zeros(n, p);
@@ -779,10 +779,15 @@ fn subspace_iteration(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, c
         // Converged, or stalled at the round-off floor of an ill-conditioned pencil: the change,
         // already below 1e-9, no longer falls (while the iteration converges, however slowly, it
         // falls every time).
-        let converged = change <= tol || (iteration > 10 && change <= 1e-9 && change >= last_change);
+        // The eigenvalues settle before the vectors (their error is the square of the vectors'):
+        // once they have, the iteration goes on until the wanted pairs' backward errors are
+        // within RESIDUAL_LIMIT too, or to its last iteration (then `check` refuses them).
+        let settled = change <= tol || (iteration > 10 && change <= 1e-9 && change >= last_change);
         last_change = change;
         previous.copy_from_slice(&ritz.values[..count]);
-        if converged {
+        let last = iteration + 1 == max_iterations;
+        let within = || (0..count).all(|j| backward_error(k_product, &abs_k, m, &abs_m, ritz.values[j], x.column(j).as_slice()) <= RESIDUAL_LIMIT);
+        if settled && (last || within()) {
             for mut col in x.column_iter_mut() {
                 normalise_sign(col.as_mut_slice());
             }
@@ -1063,6 +1068,23 @@ mod tests {
             let pairs = lowest_eigenpairs(&k, &k, &m, 4).unwrap().pairs;
             let worst = (0..4).map(|j| (pairs.values[j] - d[j]).abs() / d[j]).fold(0.0, f64::max);
             assert!(worst < allowed, "d_{} = {}: worst relative error {worst:e} in {:?}", n - 1, d[n - 1], pairs.values);
+        }
+    }
+
+    /// A subspace too small to see past a cluster is doubled: 4 modes of a pencil whose 15
+    /// lowest eigenvalues lie within 0.1 % of one another give the 12 Ritz values of the first
+    /// subspace no gap for a Sturm shift; the doubled one (24) reaches past the cluster, and its
+    /// eigenvalues are the pencil's.
+    #[test]
+    fn a_subspace_without_a_gap_above_its_modes_is_doubled() {
+        let n = 80;
+        let d: Vec<f64> = (0..n).map(|i| if i < 15 { 1.0 + 5e-5 * i as f64 } else { 2.0 + i as f64 }).collect();
+        let k = BandMatrix::from_dense(&DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.clone())));
+        let m = BandMatrix::from_dense(&DMatrix::identity(n, n));
+        let modes = lowest_eigenpairs(&k, &k, &m, 4).unwrap();
+        assert_eq!((modes.check.subspace, modes.check.below_shift), (24, 15), "{:?}", modes.check);
+        for j in 0..4 {
+            assert!((modes.pairs.values[j] - d[j]).abs() < 1e-12, "mode {j}: {} vs {}", modes.pairs.values[j], d[j]);
         }
     }
 
