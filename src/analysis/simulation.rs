@@ -51,9 +51,9 @@ impl SimulationError {
 
     /// This failure, naming `model` unless it already does.
     fn of(self, model: ModelKind) -> SimulationError {
-        match self {
-            e @ (SimulationError::Integration { .. } | SimulationError::InitialState { .. } | SimulationError::Model { .. }) => e,
-            e => SimulationError::Model { model, cause: Box::new(e) },
+        match self.model() {
+            Some(_) => self,
+            None => SimulationError::Model { model, cause: Box::new(self) },
         }
     }
 }

@@ -319,14 +319,12 @@ fn models_table(result: &RunResult, summary: &Value) -> String {
                 let peak = crate::output::peak_lateral(reference).into_iter().fold(0.0, f64::max);
                 let worst = |key: &str| summary.get(key).and_then(Value::as_object).map(|points| points.values().filter_map(Value::as_f64).fold(0.0, f64::max));
                 match (worst(&key), worst(&format!("{}_vs_{}", r.model.name(), reference.model.name()))) {
-                    (Some(relative), Some(absolute)) => {
-                        let mut text = format!("{} % of the peak ({} model)", sig(100.0 * relative, 3), reference.model.name());
-                        // A near-zero response: the difference against the structure's reach too.
-                        if peak < crate::output::NEAR_ZERO_RESPONSE * reach {
-                            text += &format!("; the response peaks at only {} m, below {:e} of the structure's reach: the difference is {} of the reach", sig(peak, 3), crate::output::NEAR_ZERO_RESPONSE, sig(absolute / reach, 2));
-                        }
-                        text
-                    }
+                    (Some(relative), Some(absolute)) => format!(
+                        "{} % of the peak ({} model){}",
+                        sig(100.0 * relative, 3),
+                        reference.model.name(),
+                        crate::output::near_zero_note(absolute, peak, reach).unwrap_or_default()
+                    ),
                     _ => "-".to_owned(),
                 }
             }

@@ -118,11 +118,15 @@ pub const NEAR_ZERO_RESPONSE: f64 = 1e-6;
 /// `reach` its fraction of the reach too, saying so.
 pub fn relative_difference(d: f64, peak: f64, reach: f64) -> String {
     let of_peak = if peak > 0.0 { format!("{} % of peak", fixed(100.0 * d / peak, 3, false)) } else { "the reference is 0".to_owned() };
-    if peak >= NEAR_ZERO_RESPONSE * reach {
-        of_peak
-    } else {
-        format!("{of_peak}, a peak of only {peak:.2e} m, below {NEAR_ZERO_RESPONSE:e} of the structure's reach: {:.1e} of the reach", d / reach)
-    }
+    of_peak + &near_zero_note(d, peak, reach).unwrap_or_default()
+}
+
+/// For a reference peaking below [`NEAR_ZERO_RESPONSE`] of the structure's `reach`: what a
+/// difference `d` (m) is against the reach, as a clause to follow its fraction of the peak.
+pub fn near_zero_note(d: f64, peak: f64, reach: f64) -> Option<String> {
+    (peak < NEAR_ZERO_RESPONSE * reach).then(|| {
+        format!("; the response peaks at only {peak:.2e} m, below {NEAR_ZERO_RESPONSE:e} of the structure's reach: the difference is {:.1e} of the reach", d / reach)
+    })
 }
 
 /// A number for a sentence: to 12 significant digits, in its shortest form (a time of 29551 steps

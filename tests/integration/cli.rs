@@ -701,7 +701,7 @@ fn a_small_response_prints_its_digits() {
     let printed = String::from_utf8_lossy(&o.stdout);
     let full = printed.lines().find(|l| l.starts_with("full ")).expect("the full model's line");
     assert!(full.contains("beam1_end: -4.355e-7 / +0.0000"), "{full}");
-    assert!(printed.contains("a peak of only 4.35e-7 m, below 1e-6 of the structure's reach"), "{printed}");
+    assert!(printed.contains("% of peak; the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"), "{printed}");
     let page = std::fs::read_to_string(dir.path().join("right_angle/report.html")).unwrap();
     assert!(page.contains("the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"), "the report's models table");
 }
