@@ -44,26 +44,26 @@ plant() {
 failed=0
 caught=0
 planted=0
-plant src/solve/integrate.rs "s.replace('2.0 * state.omega', '0.0 * state.omega').replace('2.0 * s.omega', '0.0 * s.omega')" \
+plant crates/flexbeam/src/time/linear.rs "s.replace('2.0 * state.omega', '0.0 * state.omega').replace('2.0 * s.omega', '0.0 * s.omega')" \
   references::right_angle_joint_follows_the_nonlinear_reference "no Coriolis term 2 omega G in the linear time loop" || failed=1
-plant src/fe/nonlinear.rs "s.replace('self.rotate(self.motion.hub_position(t))', 'self.rotate(self.motion.hub_position(t).map(|x| -x))').replace('self.rotate(self.motion.hub_velocity(t))', 'self.rotate(self.motion.hub_velocity(t).map(|x| -x))').replace('self.rotate(self.motion.hub_acceleration(t))', 'self.rotate(self.motion.hub_acceleration(t).map(|x| -x))')" \
+plant crates/flexbeam/src/fe/nonlinear.rs "s.replace('self.rotate(self.motion.hub_position(t))', 'self.rotate(self.motion.hub_position(t).map(|x| -x))').replace('self.rotate(self.motion.hub_velocity(t))', 'self.rotate(self.motion.hub_velocity(t).map(|x| -x))').replace('self.rotate(self.motion.hub_acceleration(t))', 'self.rotate(self.motion.hub_acceleration(t).map(|x| -x))')" \
   nonlinear::hub_translation_agrees_with_the_linear_model_at_small_amplitude "hub translation reversed in the nonlinear model" || failed=1
-plant src/analysis/vibration.rs "s.replace('* (2.0 * omega)', '* (0.0 * omega)')" \
+plant crates/flexbeam/src/analysis/vibration.rs "s.replace('* (2.0 * omega)', '* (0.0 * omega)')" \
   analytic::coriolis_coupled_chordwise_frequencies_match_the_published_table "no Coriolis matrix in modes" || failed=1
-plant src/io/output.rs "s.replace('tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), reason: e.error })?;', 'std::fs::copy(tmp.path(), &path).map_err(|e| OutputError { path: path.clone(), reason: e })?;')" \
+plant crates/flexbeam/src/output.rs "s.replace('tmp.persist(&path).map_err(|e| OutputError { path: path.clone(), reason: e.error })?;', 'std::fs::copy(tmp.path(), &path).map_err(|e| OutputError { path: path.clone(), reason: e })?;')" \
   cli::a_run_killed_while_it_writes_leaves_each_result_complete "result files copied in place instead of renamed" || failed=1
-plant src/cli.rs "s.replace('bars.last().expect(\"pushed\").1.set_position(step as u64);', 'bars.last().expect(\"pushed\").1.set_position(step as u64); if step % 1000 == 0 { eprint!(\"\\\\r{step}\"); }')" \
+plant crates/flexbeam-cli/src/cli.rs "s.replace('bars.last().expect(\"pushed\").1.set_position(step as u64);', 'bars.last().expect(\"pushed\").1.set_position(step as u64); if step % 1000 == 0 { eprint!(\"\\\\r{step}\"); }')" \
   cli::the_progress_bar_is_drawn_on_a_terminal_and_silent_in_a_pipe "progress printed to stderr in a pipe" || failed=1
 # Issue 37's audit: physics no test checked, each planted the way the audit did.
-plant src/analysis/loads.rs "s.replace('structure.parent_beam(k).is_some_and(|p| outboard[b][p])', 'structure.parent_beam(k) == Some(b)')" \
+plant crates/flexbeam/src/analysis/loads.rs "s.replace('structure.parent_beam(k).is_some_and(|p| outboard[b][p])', 'structure.parent_beam(k) == Some(b)')" \
   loads::a_tree_of_three_levels_carries_its_grandchildren_at_the_root "root loads without the grandchildren of a tree" || failed=1
-plant src/model/scenario.rs "s.replace('layout.beams.push(Beam { length, angle,', 'let angle = match mount { Mount::Beam(k) => angle + layout.beams[k].angle, _ => angle }; layout.beams.push(Beam { length, angle,')" \
+plant crates/flexbeam/src/model/scenario.rs "s.replace('layout.beams.push(Beam { length, angle,', 'let angle = match mount { Mount::Beam(k) => angle + layout.beams[k].angle, _ => angle }; layout.beams.push(Beam { length, angle,')" \
   loads::a_tree_of_three_levels_carries_its_grandchildren_at_the_root "a joint angle read relative to the parent beam" || failed=1
-plant src/fe/assembly.rs "s.replace('out.axpy(-c[LoadTerm::SpinSquared], self.centrifugal_mass());', 'out.axpy(-c[LoadTerm::SpinSquared], &self.mass);')" \
+plant crates/flexbeam/src/fe/assembly.rs "s.replace('out.axpy(-c[LoadTerm::SpinSquared], self.centrifugal_mass());', 'out.axpy(-c[LoadTerm::SpinSquared], &self.mass);')" \
   structures::rotary_inertia_takes_no_part_in_the_spin_softening "spin softening of the rotary inertia (M for M_t)" || failed=1
-plant src/fe/nonlinear.rs "s.replace('let beta = self.damping.map_or(0.0, |d| d.beta);', 'let beta = 0.0;', 1)" \
+plant crates/flexbeam/src/fe/nonlinear.rs "s.replace('let beta = self.damping.map_or(0.0, |d| d.beta);', 'let beta = 0.0;', 1)" \
   loads::damped_section_loads_agree_between_the_models "beta damping left out of the nonlinear root loads" || failed=1
-plant src/fe/assembly.rs "s.replace('lowest_eigenpairs(&self.stiffness, self.stiffness_product(), &self.mass, count)', 'lowest_eigenpairs(&self.stiffness, &self.stiffness, &self.mass, count)')" \
+plant crates/flexbeam/src/fe/assembly.rs "s.replace('lowest_eigenpairs(&self.stiffness, self.stiffness_product(), &self.mass, count)', 'lowest_eigenpairs(&self.stiffness, &self.stiffness, &self.mass, count)')" \
   structures::the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh "the eigensolver's K x from the assembled band" || failed=1
 # The closing line CI's log is read by: each planted bug a test caught is a pass.
 echo "guard: $caught passed, $((planted - caught)) failed"

@@ -5,8 +5,8 @@
 # MUTANTS.md). Configuration: .cargo/mutants.toml (profile `quick`, nextest, fail fast).
 #
 #   bench/mutants.sh                    # all physics modules (hours on 2 cores)
-#   bench/mutants.sh src/fe/stiffening.rs  # some files
-#   UNIT_FIRST=1 bench/mutants.sh src/solve/linalg.rs  # against the unit tests alone: a
+#   bench/mutants.sh crates/flexbeam/src/fe/stiffening.rs  # some files
+#   UNIT_FIRST=1 bench/mutants.sh crates/flexbeam/src/solve/linalg.rs  # against the unit tests alone: a
 #                                       # survivor is a verdict only once rerun without it
 #
 # Needs `cargo install cargo-mutants --locked` and cargo-nextest. Writes mutants.out/.
@@ -14,11 +14,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 files=("$@")
 if [ ${#files[@]} -eq 0 ]; then
-  files=(src/fe/element.rs src/fe/assembly.rs src/fe/stiffening.rs src/model/motion.rs src/solve/integrate.rs
-         src/analysis/vibration.rs src/fe/reduction.rs src/analysis/recovery.rs src/fe/nonlinear.rs
-         src/analysis/statics.rs src/model/structure.rs src/solve/blocklu.rs src/solve/linalg.rs
-         src/analysis/loads.rs src/solve/solver.rs src/solve/sparse.rs src/fe/damping.rs
-         src/model/table.rs src/model/spline.rs)
+  files=(crates/flexbeam/src/fe/element.rs crates/flexbeam/src/fe/assembly.rs crates/flexbeam/src/fe/stiffening.rs crates/flexbeam/src/model/motion.rs crates/flexbeam/src/time/linear.rs crates/flexbeam/src/time/nonlinear.rs crates/flexbeam/src/time/scheme.rs
+         crates/flexbeam/src/analysis/vibration.rs crates/flexbeam/src/fe/reduction.rs crates/flexbeam/src/analysis/recovery.rs crates/flexbeam/src/fe/nonlinear.rs
+         crates/flexbeam/src/analysis/statics.rs crates/flexbeam/src/model/structure.rs crates/flexbeam/src/solve/blocklu.rs crates/flexbeam/src/solve/linalg.rs
+         crates/flexbeam/src/analysis/loads.rs crates/flexbeam/src/solve/solver.rs crates/flexbeam/src/solve/sparse.rs crates/flexbeam/src/fe/damping.rs
+         crates/flexbeam/src/model/table.rs crates/flexbeam/src/model/spline.rs)
 fi
 args=()
 for f in "${files[@]}"; do args+=(--file "$f"); done

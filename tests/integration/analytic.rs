@@ -1,9 +1,9 @@
 //! Checks against closed-form results.
 
-use flexbeam::assembly::assemble;
-use flexbeam::element::Material;
-use flexbeam::reduction::modal_basis;
-use flexbeam::structure::{Beam, Structure};
+use flexbeam::fe::assembly::assemble;
+use flexbeam::model::structure::Material;
+use flexbeam::fe::reduction::modal_basis;
+use flexbeam::model::structure::{Beam, Structure};
 
 use crate::common::cantilever_frequency;
 
@@ -75,10 +75,10 @@ fn coriolis_coupled_chordwise_frequencies_match_the_published_table() {
     let material = Material { mass_per_length: 2700.0 * area, youngs_modulus: 7e10, area, second_moment };
     let length = 70.0 * (second_moment / area).sqrt();
     let s = Structure::chain(&[Beam { length, angle: 0.0, elements: 40, material }]);
-    let system = flexbeam::stiffening::with_stiffening(&s, assemble(&s)).unwrap();
+    let system = flexbeam::fe::stiffening::with_stiffening(&s, assemble(&s)).unwrap();
     let t = (material.mass_per_length * length.powi(4) / material.ei()).sqrt();
     for ((mu, flap), chord) in MU.iter().zip(FLAPWISE).zip(CHORDWISE) {
-        let spectrum = flexbeam::vibration::spectrum(&system, mu / t, [0.0, 0.0], 2).unwrap();
+        let spectrum = flexbeam::analysis::vibration::spectrum(&system, mu / t, [0.0, 0.0], 2).unwrap();
         let no_coriolis = spectrum.without_coriolis[0] * t;
         let expected = (flap * flap - mu * mu).sqrt();
         // Measured within 5e-6 of flap^2 (the table's 5 digits, amplified by flap^2 / expected^2 =
@@ -109,6 +109,6 @@ fn fine_meshes_keep_the_euler_bernoulli_frequencies() {
             let exact = cantilever_frequency(n);
             assert!((w - exact).abs() < 1e-7 * exact, "{elements} elements, mode {}: {w} vs {exact} rad/s", n + 1);
         }
-        assert!(basis.check.residual <= flexbeam::linalg::RESIDUAL_LIMIT && basis.check.below_shift == 3, "{elements} elements: {:?}", basis.check);
+        assert!(basis.check.residual <= flexbeam::solve::linalg::RESIDUAL_LIMIT && basis.check.below_shift == 3, "{elements} elements: {:?}", basis.check);
     }
 }

@@ -3,14 +3,14 @@
 
 use std::path::PathBuf;
 
-use flexbeam::auto::plan;
-use flexbeam::scenario::{ModelKind, Scenario};
-use flexbeam::simulation::{max_lateral_difference, run, Response};
+use flexbeam::study::auto::plan;
+use flexbeam::model::scenario::{ModelKind, Scenario};
+use flexbeam::analysis::simulation::{max_lateral_difference, run, Response};
 
 use crate::common::*;
 
 fn auto_scenario(file: &str, tolerance: f64) -> Scenario {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto").join(file);
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/auto").join(file);
     let text = std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", &format!("tolerance = {tolerance:e}"));
     Scenario::from_toml(&text, &path, "auto").unwrap()
 }
@@ -18,7 +18,7 @@ fn auto_scenario(file: &str, tolerance: f64) -> Scenario {
 /// The `auto` scenario with the linear models as the only candidates (`models` under `auto`):
 /// the plan of the linear model, however far the linear theory is from the truth.
 fn auto_linear(file: &str, tolerance: f64) -> Scenario {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto").join(file);
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/auto").join(file);
     let text = std::fs::read_to_string(&path)
         .unwrap()
         .replace("tolerance = 1e-3", &format!("tolerance = {tolerance:e}"))
@@ -68,7 +68,7 @@ fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
 }
 
 /// The deterministic columns of README's `auto` table, as `bench/auto_table.py` prints them.
-fn readme_row(file: &str, tolerance: f64, p: &flexbeam::auto::Plan, true_error: f64) -> String {
+fn readme_row(file: &str, tolerance: f64, p: &flexbeam::study::auto::Plan, true_error: f64) -> String {
     let choices: Vec<String> = p.choices.iter().map(|c| format!("{} {}", c.what, c.value)).collect();
     let meets = match (p.meets_tolerance, p.linearization) {
         (true, _) => "yes".to_owned(),
@@ -92,7 +92,7 @@ fn auto_says_when_the_linear_theory_cannot_deliver() {
 
 #[test]
 fn given_values_are_respected() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
     let text = std::fs::read_to_string(&path).unwrap().replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 12\n").replace("t_end = 30.0", "t_end = 30.0\ndt = 5e-3\nstiffening = true");
     let p = plan(&Scenario::from_toml(&text, &path, "given").unwrap()).unwrap();
     assert_eq!(p.scenario.layout.beams[0].elements, 12);
@@ -109,14 +109,14 @@ fn given_values_are_respected() {
 /// and the nonlinear one does not, and the plan says so instead of quoting an error.
 #[test]
 fn auto_says_when_every_linear_model_diverges() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard/fold_back.toml");
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/hard/fold_back.toml");
     // The linear candidates only (the nonlinear plan of the fold takes 32 + 16 elements and
     // dt 1.25e-3, some 15 s of planning).
     let text = std::fs::read_to_string(&path).unwrap().replace("[simulation]", "[simulation]\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]");
     let p = plan(&Scenario::from_toml(&text, &path, "fold").unwrap()).unwrap();
     let text = p.describe();
     assert!(!p.meets_tolerance, "{text}");
-    assert_eq!(p.scenario.simulation.models, vec![flexbeam::scenario::ModelKind::Full], "{text}");
+    assert_eq!(p.scenario.simulation.models, vec![flexbeam::model::scenario::ModelKind::Full], "{text}");
     assert!(p.linear_divergence.as_deref().is_some_and(|d| d.contains("diverges at t =")), "{text}");
     assert!(text.contains("no linear model holds here") && text.contains("NOT MET") && !text.contains("inf"), "{text}");
     assert!(p.to_json()["estimated_error"].is_null());
@@ -124,7 +124,7 @@ fn auto_says_when_every_linear_model_diverges() {
 
 /// A hard case of `scenarios/hard/` with mesh, step and modes left to flexbeam.
 fn auto_hard(file: &str, tolerance: f64) -> Scenario {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(file);
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/hard").join(file);
     let text: String = std::fs::read_to_string(&path)
         .unwrap()
         .lines()
@@ -135,8 +135,8 @@ fn auto_hard(file: &str, tolerance: f64) -> Scenario {
 }
 
 /// The hard case's own scene, converged: four times its elements, dt = 3.125e-4, full model.
-fn converged_hard(file: &str) -> flexbeam::simulation::RunResult {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(file);
+fn converged_hard(file: &str) -> flexbeam::analysis::simulation::RunResult {
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/hard").join(file);
     let text: String = std::fs::read_to_string(&path)
         .unwrap()
         .lines()
@@ -191,7 +191,7 @@ fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
 /// at 1e-2 it can.
 #[test]
 fn auto_on_a_tree_knows_where_the_linear_theory_ends() {
-    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/tree_T.toml")).unwrap();
+    let text = std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("scenarios/tree_T.toml")).unwrap();
     let text: String = text
         .lines()
         .filter(|l| !l.starts_with("elements") && !l.starts_with("models") && !l.starts_with("modes") && !l.starts_with("dt"))
@@ -220,7 +220,7 @@ fn auto_takes_the_step_to_the_nonlinear_model() {
     assert!(p.linearization.unwrap() > 0.05, "{text}");
     assert!(p.linear_estimate.unwrap() < 2.5e-3, "the linear plan met its own budgets: {text}");
     let result = run(&p.scenario, &mut |_, _| {}).unwrap();
-    let converged = run_scenario(&std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/zigzag_auto.toml")).unwrap()
+    let converged = run_scenario(&std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("scenarios/auto/zigzag_auto.toml")).unwrap()
         .replace("model = \"auto\"", "models = [\"nonlinear\"]\ndt = 1.25e-3")
         .replace("tolerance = 1e-2", "")
         .replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 16\n")
@@ -236,7 +236,7 @@ fn auto_takes_the_step_to_the_nonlinear_model() {
 /// `models` under `auto` lists the candidates: only the nonlinear model, or only the full one.
 #[test]
 fn models_under_auto_are_the_candidates() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
     let text = std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", "tolerance = 1e-2");
     let with = |models: &str| plan(&Scenario::from_toml(&text.replace("model = \"auto\"", &format!("model = \"auto\"\nmodels = {models}")), &path, "m").unwrap()).unwrap();
     let nonlinear = with("[\"nonlinear\"]");
@@ -255,7 +255,7 @@ fn models_under_auto_are_the_candidates() {
 #[test]
 fn auto_that_cannot_meet_the_tolerance_in_time_says_so_and_exits_4() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/zigzag_auto.toml"))
+    let text = std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("scenarios/auto/zigzag_auto.toml"))
         .unwrap()
         .replace("tolerance = 1e-2", "tolerance = 1e-4\nmax_time_s = 0.05");
     // (The first half-step check always runs, whatever the limit: the plan needs an estimate.)
@@ -276,7 +276,7 @@ fn auto_that_cannot_meet_the_tolerance_in_time_says_so_and_exits_4() {
 /// one within it never is (over the shipped auto scenarios and a given dt that is too coarse).
 #[test]
 fn plan_lines_agree_with_their_numbers() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
     let coarse = std::fs::read_to_string(&path).unwrap().replace("t_end = 30.0", "t_end = 30.0\ndt = 1e-2").replace("tolerance = 1e-3", "tolerance = 1e-5\nmodels = [\"reduced\"]");
     let plans = [
         plan(&auto_linear("right_angle_auto.toml", 1e-4)).unwrap(),

@@ -8,7 +8,7 @@ fn flexbeam(args: &[&str]) -> Output {
 }
 
 fn shipped(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name).to_string_lossy().into_owned()
+    PathBuf::from(crate::common::REPO).join("scenarios").join(name).to_string_lossy().into_owned()
 }
 
 fn stderr(o: &Output) -> String {
@@ -210,7 +210,7 @@ fn an_interrupted_run_leaves_no_result_file() {
 #[test]
 fn auto_run_reports_its_choices() {
     let out = tempfile::tempdir().unwrap();
-    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let file = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
     let o = flexbeam(&["run", file.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -454,13 +454,13 @@ fn the_command_line_keeps_its_word() {
 /// the column and time named.
 #[test]
 fn the_example_ci_script_checks_against_golden_results() {
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/ci-check.sh");
+    let script = PathBuf::from(crate::common::REPO).join("examples/ci-check.sh");
     let o = Command::new("bash").arg(&script).env("FLEXBEAM", env!("CARGO_BIN_EXE_flexbeam")).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("check passed"));
 
     let dir = tempfile::tempdir().unwrap();
-    let golden = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/golden/right_angle");
+    let golden = PathBuf::from(crate::common::REPO).join("examples/golden/right_angle");
     let o = flexbeam(&["run", &shipped("right_angle.toml"), "--out", dir.path().to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(0));
     let moved = dir.path().join("moved");
@@ -506,7 +506,7 @@ fn json_on_stdout_and_the_human_text_on_stderr() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     let file = write_scenario(dir.path(), "s.toml", GOOD);
-    let auto = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/straight_10m_auto.toml");
+    let auto = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
     let results = dir.path().join("s");
     let results = results.to_str().unwrap();
     for args in [
@@ -541,7 +541,7 @@ fn json_on_stdout_and_the_human_text_on_stderr() {
 #[test]
 fn export_of_a_large_model_is_sparse() {
     let out = tempfile::tempdir().unwrap();
-    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard/size_2000.toml");
+    let file = PathBuf::from(crate::common::REPO).join("scenarios/hard/size_2000.toml");
     let o = flexbeam(&["export", file.to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let bytes = std::fs::metadata(out.path().join("size_2000/matrices.json")).unwrap().len();
@@ -783,7 +783,7 @@ fn trees_and_masses_through_the_command_line() {
 fn study_commands_on_auto_files_use_the_planned_mesh() {
     let out = tempfile::tempdir().unwrap();
     let dir = out.path().to_str().unwrap();
-    let auto = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/auto/right_angle_auto.toml");
+    let auto = PathBuf::from(crate::common::REPO).join("scenarios/auto/right_angle_auto.toml");
     let auto = auto.to_str().unwrap();
     let stiffened_v = |o: &Output| -> f64 {
         let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

@@ -3,8 +3,12 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use flexbeam::scenario::{ModelKind, Scenario};
-use flexbeam::simulation::{run, Response, RunResult};
+use flexbeam::model::scenario::{ModelKind, Scenario};
+use flexbeam::analysis::simulation::{run, Response, RunResult};
+
+/// The repository's top folder, which holds `scenarios/` and `tests/data/` (the tests are the
+/// `flexbeam-cli` package's, two folders down).
+pub const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
 /// A beam of a test chain: (length m, angle deg, elements).
 pub type BeamSpec = (f64, f64, usize);
@@ -52,7 +56,7 @@ pub fn mean_v(r: &Response, k: usize, t0: f64, t1: f64) -> f64 {
 
 /// The repository's copy of a reference CSV, column name -> values.
 pub fn reference(file: &str) -> HashMap<String, Vec<f64>> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(file);
+    let path = PathBuf::from(crate::common::REPO).join("tests/data").join(file);
     let mut reader = csv::Reader::from_path(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let headers: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
     let mut columns: HashMap<String, Vec<f64>> = headers.iter().map(|h| (h.clone(), vec![])).collect();
@@ -71,7 +75,7 @@ pub fn max_abs_diff(a: impl Iterator<Item = f64>, b: &[f64]) -> f64 {
 
 /// The repository's README.md.
 pub fn readme() -> String {
-    std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("README.md")).expect("README.md")
+    std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("README.md")).expect("README.md")
 }
 
 /// README.md states `fragment` (a measured number in its sentence): when a change moves the
@@ -164,7 +168,7 @@ const BETA_L: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_75
 /// The 10 m beam of Table 1, clamped: its n-th natural frequency (from 0), rad/s,
 /// `omega_n = (beta_n L)^2 sqrt(EI / (rho L^4))`.
 pub fn cantilever_frequency(n: usize) -> f64 {
-    let m = flexbeam::element::Material::PAPER;
+    let m = flexbeam::model::structure::Material::PAPER;
     BETA_L[n].powi(2) * (m.ei() / (m.mass_per_length * 10f64.powi(4))).sqrt()
 }
 

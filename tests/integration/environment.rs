@@ -5,13 +5,15 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use flexbeam::integrate::{integrate_from, Newmark, TimeGrid};
-use flexbeam::recovery::{OutputPoints, Recovery};
-use flexbeam::reduction::modal_basis;
-use flexbeam::scenario::ModelKind::{Full, Nonlinear, Reduced};
-use flexbeam::scenario::Scenario;
-use flexbeam::simulation::{max_lateral_difference, run, FullModel, Status};
-use flexbeam::statics::StaticModel;
+use flexbeam::time::linear::integrate_from;
+use flexbeam::time::scheme::{TimeGrid, TimeScheme};
+use flexbeam::analysis::recovery::OutputPoints;
+use flexbeam::model::scenario::Recovery;
+use flexbeam::fe::reduction::modal_basis;
+use flexbeam::model::scenario::ModelKind::{Full, Nonlinear, Reduced};
+use flexbeam::model::scenario::Scenario;
+use flexbeam::analysis::simulation::{max_lateral_difference, run, FullModel, Status};
+use flexbeam::analysis::statics::StaticModel;
 
 use crate::common::*;
 
@@ -20,7 +22,7 @@ const EI: f64 = 14_000.0;
 const RHO: f64 = 1.2;
 
 fn hard(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(name)
+    PathBuf::from(crate::common::REPO).join("scenarios/hard").join(name)
 }
 
 fn load(path: &Path) -> Scenario {
@@ -28,12 +30,12 @@ fn load(path: &Path) -> Scenario {
 }
 
 /// Largest |v| difference of point 0 over the run, relative to the peak of `b`.
-fn relative_difference(a: &flexbeam::simulation::Response, b: &flexbeam::simulation::Response) -> f64 {
+fn relative_difference(a: &flexbeam::analysis::simulation::Response, b: &flexbeam::analysis::simulation::Response) -> f64 {
     max_lateral_difference(a, b)[0] / peak(b, 0)
 }
 
 /// Largest |v - v(0)| of point 0 over the run: how far a run drifts from where it started.
-fn drift_from_start(r: &flexbeam::simulation::Response) -> f64 {
+fn drift_from_start(r: &flexbeam::analysis::simulation::Response) -> f64 {
     r.lateral(0).map(|v| (v - r.rows[0][0]).abs()).fold(0.0, f64::max)
 }
 
@@ -54,7 +56,7 @@ fn a_cantilever_sags_by_the_closed_form_and_a_static_start_stays_there() {
     let sag = -RHO * 9.81 * 5.0_f64.powi(4) / (8.0 * EI);
     assert!((sag + 0.0657).abs() < 5e-5);
     let s = scenario(&sag_scenario(10, "[\"full\", \"reduced\"]"));
-    let statics = flexbeam::study::steady_spin_study(&s, 0.0).unwrap();
+    let statics = flexbeam::study::compare::steady_spin_study(&s, 0.0).unwrap();
     for model in &statics {
         assert!((model.values[0] - sag).abs() < 1e-9 * sag.abs(), "{:?}: {} vs {sag}", model.model, model.values[0]);
     }
@@ -94,7 +96,7 @@ fn a_static_start_at_a_constant_spin_does_not_ring() {
                 [motion]\nprofile = \"constant\"\nomega_s = 4.0\n[initial]\nstate = \"static\"\n\
                 [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 3\ncorrection_modes = true\n";
     let s = scenario(text);
-    let stiffened = &flexbeam::study::steady_spin_study(&s, 4.0).unwrap()[0];
+    let stiffened = &flexbeam::study::compare::steady_spin_study(&s, 4.0).unwrap()[0];
     assert_eq!(stiffened.model, StaticModel::Stiffened);
     let expected = stiffened.values[0];
     assert!(expected.abs() > 1e-3, "the joint deflects sideways: {expected}");
@@ -150,7 +152,7 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
             let q0: Vec<f64> = basis.shapes.column(mode).iter().copied().collect();
             let mut tip = vec![];
             let grid = TimeGrid { dt: 1e-3, steps: if mode == 0 { 20_000 } else { 4_000 }, sample_every: 1 };
-            integrate_from(&full.system, &s.motion, grid, Newmark::AVERAGE_ACCELERATION, &q0, |sample| {
+            integrate_from(&full.system, &s.motion, grid, TimeScheme::AVERAGE_ACCELERATION, &q0, |sample| {
                 let mut row = vec![0.0; 2];
                 points.recover(sample.q, &mut row);
                 tip.push(row[0]);
@@ -258,7 +260,7 @@ fn tables_reproduce_the_analytic_motion() {
     readme_says(&format!("reproduces the analytic run to {:.0e} of the peak (by angle; {:.0e} by omega), every 0.5 s to {:.0e}", errors[1], errors[0], errors[2]));
 
     // The hub ramp of [motion.hub] (velocity [3, -2] m/s in 5 s) as a table of positions.
-    let ramp = flexbeam::motion::HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 };
+    let ramp = flexbeam::model::motion::HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 };
     let hub_text = spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\"]")
         .replace("t_s = 15.0\n", "t_s = 15.0\n[motion.hub]\nvelocity = [3.0, -2.0]\nt_s = 5.0\n");
     let analytic = run_scenario(&hub_text);
@@ -410,7 +412,7 @@ fn a_static_start_at_a_fast_spin_finds_the_steady_deflection() {
     let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[[beam]]\nlength = 1.0\nangle_deg = -90.0\nelements = 2\n\
                 [motion]\nprofile = \"constant\"\nomega_s = 10.0\n[initial]\nstate = \"static\"\n\
                 [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n";
-    let expected = flexbeam::study::steady_spin_study(&scenario(text), 10.0).unwrap()[0].values[0];
+    let expected = flexbeam::study::compare::steady_spin_study(&scenario(text), 10.0).unwrap()[0].values[0];
     let result = run_scenario(text);
     let r = response(&result, Nonlinear);
     let (start, drift) = (r.rows[0][0], drift_from_start(r));
@@ -474,7 +476,7 @@ fn critical_and_overcritical_damping_creep_back() {
         }
         let full = FullModel::build(&s).unwrap();
         let alpha = full.damping.as_ref().unwrap().rayleigh.alpha;
-        let spectrum = flexbeam::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 3).unwrap();
+        let spectrum = flexbeam::analysis::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 3).unwrap();
         let first = spectrum.damping_ratios[0].unwrap();
         assert!((first - zeta).abs() < 1e-3 * zeta, "{file}: first-mode ratio {first}");
         if zeta > 1.0 {
@@ -512,7 +514,7 @@ fn the_damped_nonlinear_model_agrees_with_the_linear_ones() {
     // Measured: 1.013e-3 undamped, 1.002e-3 damped.
     assert!(e1 < 1.2 * e0 && e0 < 2e-3, "damped {e1:e} vs undamped {e0:e}");
     // And damping does something: the late oscillation about the steady deflection shrinks.
-    let late = |r: &flexbeam::simulation::Response| {
+    let late = |r: &flexbeam::analysis::simulation::Response| {
         let v: Vec<f64> = r.lateral(0).skip(2000).collect();
         let mean = v.iter().sum::<f64>() / v.len() as f64;
         v.iter().map(|x| (x - mean).abs()).fold(0.0, f64::max)
@@ -526,7 +528,7 @@ fn the_damped_nonlinear_model_agrees_with_the_linear_ones() {
 /// linear ones, and the link ends at rest upright, its weight compressing it.
 #[test]
 fn the_robot_arm_slews_and_settles_upright() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/robot_arm_slew.toml");
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/robot_arm_slew.toml");
     let result = run(&load(&path), &mut |_, _| {}).unwrap();
     let full = response(&result, Full);
     for r in &result.responses {
@@ -561,7 +563,7 @@ fn the_robot_arm_slews_and_settles_upright() {
 #[test]
 fn a_damped_abrupt_start_measures_the_models() {
     let out = tempfile::tempdir().unwrap();
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/abrupt_start_damped.toml");
+    let path = PathBuf::from(crate::common::REPO).join("scenarios/abrupt_start_damped.toml");
     let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["compare", "accuracy", path.to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"]).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let mut reader = csv::Reader::from_path(out.path().join("abrupt_start_damped/accuracy.csv")).unwrap();
@@ -587,7 +589,7 @@ fn gravity_stiffens_a_hanging_beam_and_softens_a_standing_one() {
     let g_cr = 7.8373 * EI / (RHO * 1000.0);
     let first = |angle: f64, g: f64| {
         let s = scenario(&format!("[[beam]]\nlength = 10.0\nangle_deg = {angle:?}\nelements = 20\n[motion]\nprofile = \"none\"\n[environment]\ngravity = [0.0, {g:?}]\n"));
-        flexbeam::study::campbell(&s, &[0.0], 1).unwrap().stiffened[0].without_coriolis[0]
+        flexbeam::study::compare::campbell(&s, &[0.0], 1).unwrap().stiffened[0].without_coriolis[0]
     };
     let w0 = first(90.0, 0.0);
     for (angle, sign) in [(-90.0, 1.0), (90.0, -1.0)] {

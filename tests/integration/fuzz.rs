@@ -7,8 +7,8 @@ use std::process::Command;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-use flexbeam::scenario::Scenario;
-use flexbeam::simulation::run;
+use flexbeam::model::scenario::Scenario;
+use flexbeam::analysis::simulation::run;
 
 /// Deterministic in CI (a landing must not depend on the draw), fresh inputs on every local run.
 fn seed() -> RngSeed {
@@ -256,8 +256,8 @@ proptest! {
             prop_assert_eq!(r.columns().len(), 1 + 5 * v.beams.len());
             prop_assert!(r.rows.iter().flatten().chain(r.loads.iter().flatten()).all(|x| x.is_finite()), "non-finite value:\n{}", text);
             match &r.status {
-                flexbeam::simulation::Status::Ok => prop_assert_eq!(r.rows.len(), samples, "{} rows\n{}", r.model, text),
-                flexbeam::simulation::Status::Diverged { cause, .. } => prop_assert!(r.rows.len() < samples && !cause.is_empty(), "{}", text),
+                flexbeam::analysis::simulation::Status::Ok => prop_assert_eq!(r.rows.len(), samples, "{} rows\n{}", r.model, text),
+                flexbeam::analysis::simulation::Status::Diverged { cause, .. } => prop_assert!(r.rows.len() < samples && !cause.is_empty(), "{}", text),
             }
         }
     }
@@ -302,7 +302,7 @@ proptest! {
         let expected = match &scenario {
             Err(_) => 2,
             Ok(s) => match run(s, &mut |_, _| {}) {
-                Ok(r) if r.responses.iter().all(|r| r.status == flexbeam::simulation::Status::Ok) => 0,
+                Ok(r) if r.responses.iter().all(|r| r.status == flexbeam::analysis::simulation::Status::Ok) => 0,
                 Ok(_) => 3,
                 Err(_) => 1,
             },

@@ -4,22 +4,23 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::Command;
 
-use flexbeam::integrate::{integrate, Newmark, TimeGrid};
-use flexbeam::scenario::ModelKind::{Full, Reduced};
-use flexbeam::scenario::Scenario;
-use flexbeam::simulation::{max_lateral_difference, run, FullModel, ReducedModel, Status};
+use flexbeam::time::linear::integrate;
+use flexbeam::time::scheme::{TimeGrid, TimeScheme};
+use flexbeam::model::scenario::ModelKind::{Full, Reduced};
+use flexbeam::model::scenario::Scenario;
+use flexbeam::analysis::simulation::{max_lateral_difference, run, FullModel, ReducedModel, Status};
 
 use crate::common::*;
 
 fn hard(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(name)
+    PathBuf::from(crate::common::REPO).join("scenarios/hard").join(name)
 }
 
 fn load(name: &str) -> Scenario {
     Scenario::from_file(&hard(name)).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn run_hard(name: &str) -> flexbeam::simulation::RunResult {
+fn run_hard(name: &str) -> flexbeam::analysis::simulation::RunResult {
     run(&load(name), &mut |_, _| {}).expect("runs")
 }
 
@@ -114,12 +115,12 @@ fn refining_the_mesh_never_moves_away_from_the_converged_answer() {
 }
 
 /// E = 1/2 q'^T M q' + 1/2 q^T K_eff q - q^T f for the time-invariant system after the spin-up.
-fn energy(system: &flexbeam::assembly::LinearSystem, omega: f64, q: &[f64], v: &[f64]) -> (f64, f64) {
+fn energy(system: &flexbeam::fe::assembly::LinearSystem, omega: f64, q: &[f64], v: &[f64]) -> (f64, f64) {
     let mut k_eff = system.stiffness.clone();
-    system.effective_stiffness(&flexbeam::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
+    system.effective_stiffness(&flexbeam::model::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
     let kinetic = 0.5 * system.mass.bilinear(v, v);
     let strain = 0.5 * k_eff.bilinear(q, q);
-    let work: f64 = q.iter().zip(&system.loads[flexbeam::motion::LoadTerm::SpinSquared]).map(|(a, b)| a * b * omega * omega).sum();
+    let work: f64 = q.iter().zip(&system.loads[flexbeam::model::motion::LoadTerm::SpinSquared]).map(|(a, b)| a * b * omega * omega).sum();
     (kinetic + strain - work, kinetic + strain.abs() + work.abs())
 }
 
@@ -135,7 +136,7 @@ fn long_run_conserves_energy_to_round_off() {
     for (name, system) in [("full", &full.system), ("reduced", &reduced.system)] {
         let grid = TimeGrid { dt: s.simulation.dt, steps: s.simulation.steps, sample_every: s.output.sample_every };
         let (mut e0, mut scale, mut drift) = (None, 0.0_f64, 0.0_f64);
-        integrate(system, &s.motion, grid, Newmark::AVERAGE_ACCELERATION, |sample| {
+        integrate(system, &s.motion, grid, TimeScheme::AVERAGE_ACCELERATION, |sample| {
             if sample.t >= t_s {
                 let (e, magnitude) = energy(system, 6.0, sample.q, sample.v);
                 let reference = *e0.get_or_insert(e);
@@ -250,7 +251,7 @@ fn reduced_model_with_every_mode_is_the_full_model() {
 /// inertia `j rho L^3` against the frequency equation ([`tip_mass_roots`]), rad/s.
 fn assert_tip_mass_frequencies(name: &str, mu: f64, j: f64) {
     let full = FullModel::build(&load(name)).unwrap();
-    let ours = flexbeam::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 2).unwrap().without_coriolis;
+    let ours = flexbeam::analysis::vibration::spectrum(&full.system, 0.0, [0.0, 0.0], 2).unwrap().without_coriolis;
     let scale = (7.0e10 * 2.0e-7 / (1.2 * 1e4_f64)).sqrt();
     for (n, root) in tip_mass_roots(mu, j, 2).into_iter().enumerate() {
         let exact = root * root * scale;
@@ -266,11 +267,11 @@ fn assert_tip_mass_frequencies(name: &str, mu: f64, j: f64) {
 fn a_payload_of_a_hundred_beam_masses_runs_and_is_flagged() {
     assert_tip_mass_frequencies("tip_mass_100.toml", 100.0, 100.0 / 1200.0);
     let result = run_hard("tip_mass_100.toml");
-    for kind in [Full, Reduced, flexbeam::scenario::ModelKind::Nonlinear] {
+    for kind in [Full, Reduced, flexbeam::model::scenario::ModelKind::Nonlinear] {
         let r = response(&result, kind);
         assert_eq!(r.status, Status::Ok, "{kind}");
         assert!(peak(r, 0) > 5.0 && peak(r, 0) < 10.0, "{kind}: peak {} m", peak(r, 0));
-        if kind != flexbeam::scenario::ModelKind::Nonlinear {
+        if kind != flexbeam::model::scenario::ModelKind::Nonlinear {
             assert!(r.warnings.iter().any(|w| w.contains("beyond small-deflection theory")), "{kind}: {:?}", r.warnings);
         }
     }
@@ -286,7 +287,7 @@ fn a_rotary_inertia_alone_is_carried_by_every_model() {
     assert_tip_mass_frequencies("rotary_inertia_only.toml", 0.0, 50.0 / 1200.0);
     let result = run_hard("rotary_inertia_only.toml");
     let full = response(&result, Full);
-    let nonlinear = response(&result, flexbeam::scenario::ModelKind::Nonlinear);
+    let nonlinear = response(&result, flexbeam::model::scenario::ModelKind::Nonlinear);
     assert!(peak(full, 0) > 0.68, "the flywheel makes the tip lag further: {} m", peak(full, 0));
     let d = max_lateral_difference(full, nonlinear)[0] / peak(nonlinear, 0);
     assert!(d < 9e-4, "full vs nonlinear: {:.3} % of the peak", 100.0 * d);
@@ -343,7 +344,7 @@ fn twenty_roots_around_the_hub_move_alike() {
 #[test]
 fn a_tree_three_levels_deep_runs_in_every_model() {
     let result = run_hard("tree_three_levels.toml");
-    let (full, reduced, nonlinear) = (response(&result, Full), response(&result, Reduced), response(&result, flexbeam::scenario::ModelKind::Nonlinear));
+    let (full, reduced, nonlinear) = (response(&result, Full), response(&result, Reduced), response(&result, flexbeam::model::scenario::ModelKind::Nonlinear));
     assert_eq!(full.points.len(), 7);
     for k in 0..7 {
         let p = peak(full, k);

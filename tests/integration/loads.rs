@@ -1,8 +1,8 @@
 //! Section loads at the beam roots (`<beam>_root_M`, `_Q`, `_N`) against closed forms, and the
 //! models against one another.
 
-use flexbeam::scenario::ModelKind::{self, Full, Nonlinear, Reduced};
-use flexbeam::simulation::Response;
+use flexbeam::model::scenario::ModelKind::{self, Full, Nonlinear, Reduced};
+use flexbeam::analysis::simulation::Response;
 
 use crate::common::*;
 

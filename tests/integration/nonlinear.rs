@@ -1,7 +1,7 @@
 //! The geometrically nonlinear (corotational) model against the independent Exudyn references
 //! and against closed-form small-amplitude vibration.
 
-use flexbeam::scenario::ModelKind::Nonlinear;
+use flexbeam::model::scenario::ModelKind::Nonlinear;
 
 use crate::common::*;
 
@@ -170,7 +170,7 @@ fn a_heavy_tip_mass_hangs_in_the_elastica() {
     let alpha = 10.0;
     let (w, u) = elastica(alpha);
     // The scenario keeps the default material's E and I.
-    let ei = flexbeam::element::Material::PAPER.ei();
+    let ei = flexbeam::model::structure::Material::PAPER.ei();
     // Measured: 1.5e-5 (10 elements), 7.9e-7 (20, of which 5e-7 is the axial strain P / EA the
     // elastica leaves out).
     for (elements, allowed) in [(10, 3e-5), (20, 2e-6)] {
@@ -188,7 +188,7 @@ fn a_heavy_tip_mass_hangs_in_the_elastica() {
 }
 
 /// Lateral deflection of the first beam end over the run.
-fn tip(result: &flexbeam::simulation::RunResult) -> Vec<f64> {
+fn tip(result: &flexbeam::analysis::simulation::RunResult) -> Vec<f64> {
     response(result, Nonlinear).lateral(0).collect()
 }
 
@@ -232,11 +232,11 @@ fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
     let toml = |dt: &str, extra: &str| spin_up_toml(&[(10.0, 0.0, 20)], 20.0, &format!("models = [\"nonlinear\"]\ndt = {dt}\n{extra}"));
     let trapezoidal = run_scenario(&toml("5e-3", ""));
     match &response(&trapezoidal, Nonlinear).status {
-        flexbeam::simulation::Status::Diverged { cause, .. } => assert!(cause.contains("rho_infinity"), "{cause}"),
+        flexbeam::analysis::simulation::Status::Diverged { cause, .. } => assert!(cause.contains("rho_infinity"), "{cause}"),
         status => panic!("expected the default scheme to fail at dt = 5e-3, got {status:?}"),
     }
     let damped = run_scenario(&toml("5e-3", "rho_infinity = 0.8"));
-    assert_eq!(response(&damped, Nonlinear).status, flexbeam::simulation::Status::Ok);
+    assert_eq!(response(&damped, Nonlinear).status, flexbeam::analysis::simulation::Status::Ok);
     let fine = tip(&run_scenario(&toml("1e-3", "")));
     let coarse = tip(&damped);
     let peak = fine.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
@@ -248,7 +248,7 @@ fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
 /// that column, and the full model's largest |v|.
 fn nonlinear_against_linear(text: &str) -> (Vec<f64>, f64) {
     let result = run_scenario(text);
-    let (full, nonlinear) = (response(&result, flexbeam::scenario::ModelKind::Full), response(&result, Nonlinear));
+    let (full, nonlinear) = (response(&result, flexbeam::model::scenario::ModelKind::Full), response(&result, Nonlinear));
     let columns = full.rows[0].len();
     let relative = (0..columns)
         .map(|c| {
@@ -317,11 +317,13 @@ fn the_nonlinear_model_converges_at_fourth_order() {
 fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_forty_of_it() {
     use std::ops::ControlFlow;
 
-    use flexbeam::element::Material;
-    use flexbeam::integrate::TimeGrid;
-    use flexbeam::motion::{HubMotion, Spin};
-    use flexbeam::nonlinear::{integrate, Inertia, NonlinearModel, TimeScheme};
-    use flexbeam::structure::{Beam, Structure};
+    use flexbeam::model::structure::Material;
+    use flexbeam::time::scheme::TimeGrid;
+    use flexbeam::model::motion::{HubMotion, Spin};
+    use flexbeam::fe::nonlinear::{Inertia, NonlinearModel};
+    use flexbeam::time::nonlinear::integrate;
+    use flexbeam::time::scheme::TimeScheme;
+    use flexbeam::model::structure::{Beam, Structure};
     let reference = &reference("spinup_10m_omega6.csv")["tip_v"][..1001];
     let peak = reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let error = |elements: usize, inertia: Inertia| {
@@ -387,9 +389,9 @@ fn convergence_studies_measure_the_nonlinear_model_when_it_runs_alone() {
 fn the_default_scheme_carries_the_zig_zag_at_every_step() {
     let zig_zag = |dt: &str| spin_up_toml(&[(6.0, 0.0, 12), (3.0, 90.0, 6), (2.0, 0.0, 4)], 6.0, &format!("models = [\"nonlinear\"]\ndt = {dt}"));
     let runs: Vec<_> = ["1e-3", "5e-4"].iter().map(|dt| run_scenario(&zig_zag(dt))).collect();
-    assert_eq!(scenario(&zig_zag("1e-3")).simulation.rho_infinity, Some(flexbeam::scenario::DEFAULT_RHO_INFINITY));
+    assert_eq!(scenario(&zig_zag("1e-3")).simulation.rho_infinity, Some(flexbeam::model::scenario::DEFAULT_RHO_INFINITY));
     for r in &runs {
-        assert_eq!(response(r, Nonlinear).status, flexbeam::simulation::Status::Ok, "{:?}", response(r, Nonlinear).status);
+        assert_eq!(response(r, Nonlinear).status, flexbeam::analysis::simulation::Status::Ok, "{:?}", response(r, Nonlinear).status);
     }
     let (coarse, fine) = (response(&runs[0], Nonlinear), response(&runs[1], Nonlinear));
     for k in 0..3 {

@@ -1,9 +1,9 @@
 //! The formulation's numbers (`tests/data/README.md`, computed independently) and the paper's
 //! claims about its own study.
 
-use flexbeam::linalg::lowest_eigenpairs;
-use flexbeam::scenario::ModelKind::{Full, Reduced};
-use flexbeam::simulation::{max_lateral_difference, FullModel, Status};
+use flexbeam::solve::linalg::lowest_eigenpairs;
+use flexbeam::model::scenario::ModelKind::{Full, Reduced};
+use flexbeam::analysis::simulation::{max_lateral_difference, FullModel, Status};
 
 use crate::common::*;
 
@@ -17,7 +17,7 @@ fn rotating_frequencies_at_six_rad_per_s() {
     // half a unit of the last quoted digit.
     let full = FullModel::build(&scenario(&spin_up_toml(STRAIGHT, 6.0, ""))).unwrap();
     let mut k_eff = full.system.stiffness.clone();
-    full.system.effective_stiffness(&flexbeam::motion::PerTerm([0.0, 0.0, 0.0, 36.0]), &mut k_eff);
+    full.system.effective_stiffness(&flexbeam::model::motion::PerTerm([0.0, 0.0, 0.0, 36.0]), &mut k_eff);
     let w: Vec<f64> = lowest_eigenpairs(&k_eff, &k_eff, &full.system.mass, 2).unwrap().pairs.values.iter().map(|l| l.sqrt()).collect();
     assert!((w[0] - 4.513).abs() < 5e-4, "first: {}", w[0]);
     assert!((w[1] - 27.63).abs() < 5e-3, "second: {}", w[1]);

@@ -8,7 +8,7 @@ use std::process::Command;
 use crate::common::*;
 
 fn flexbeam(args: &[&str]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).current_dir(crate::common::REPO).args(args).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "flexbeam {args:?}: {}", String::from_utf8_lossy(&o.stderr));
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
@@ -25,18 +25,18 @@ fn the_run_example_is_what_run_prints() {
     assert_eq!(without_timings(block), without_timings(&table), "README's run example differs from what run prints now");
     // "modes = 6 ... X %, correction_modes = true ... Y %" at beam 2's end.
     let beam2 = |extra: &str| {
-        let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/right_angle.toml")).unwrap().replace("modes = 3", extra);
+        let text = std::fs::read_to_string(std::path::Path::new(crate::common::REPO).join("scenarios/right_angle.toml")).unwrap().replace("modes = 3", extra);
         let result = run_scenario(&text);
-        let (full, reduced) = (response(&result, flexbeam::scenario::ModelKind::Full), response(&result, flexbeam::scenario::ModelKind::Reduced));
-        100.0 * flexbeam::simulation::max_lateral_difference(reduced, full)[1] / peak(full, 1)
+        let (full, reduced) = (response(&result, flexbeam::model::scenario::ModelKind::Full), response(&result, flexbeam::model::scenario::ModelKind::Reduced));
+        100.0 * flexbeam::analysis::simulation::max_lateral_difference(reduced, full)[1] / peak(full, 1)
     };
     readme_says(&format!("`modes = 6` leaves it at {:.2} %", beam2("modes = 6")));
     readme_says(&format!("`correction_modes = true` brings it to {:.3} %", beam2("modes = 3\ncorrection_modes = true")));
 }
 
 /// Largest |a - b| of point 0's `_v`, relative to b's peak.
-fn relative_difference(a: &flexbeam::simulation::Response, b: &flexbeam::simulation::Response) -> f64 {
-    flexbeam::simulation::max_lateral_difference(a, b)[0] / peak(b, 0)
+fn relative_difference(a: &flexbeam::analysis::simulation::Response, b: &flexbeam::analysis::simulation::Response) -> f64 {
+    flexbeam::analysis::simulation::max_lateral_difference(a, b)[0] / peak(b, 0)
 }
 
 /// "Where the linear model departs from the nonlinear one": the full model on the scene's mesh
@@ -44,8 +44,8 @@ fn relative_difference(a: &flexbeam::simulation::Response, b: &flexbeam::simulat
 /// (the Exudyn comparisons at 6 and 10 rad/s are checked in references.rs and hard.rs).
 #[test]
 fn where_the_linear_model_departs_from_the_nonlinear_one() {
-    use flexbeam::scenario::ModelKind::{Full, Nonlinear};
-    let hard = |name: &str| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/hard").join(name);
+    use flexbeam::model::scenario::ModelKind::{Full, Nonlinear};
+    let hard = |name: &str| std::path::Path::new(crate::common::REPO).join("scenarios/hard").join(name);
     let percent = |e: f64| if e > 0.1 { format!("{:.0} %", 100.0 * e) } else { format!("{:.2} %", 100.0 * e) };
     for (file, says) in [("fast_spin_20.toml", "at 20 rad/s"), ("abrupt_start.toml", "for the abrupt start")] {
         let text = std::fs::read_to_string(hard(file)).unwrap();
@@ -69,7 +69,7 @@ fn the_linear_models_agreement_with_the_references() {
         (&[(10.0, 0.0, 20), (1.0, -90.0, 2)][..], "right_angle_10_1_omega6.csv", &[("beam1_end_v", "joint_v"), ("beam1_end_u", "joint_u"), ("beam2_end_v", "tip_wb"), ("beam2_end_u", "tip_sb")][..]),
     ] {
         let result = run_scenario(&spin_up_toml(beams, 6.0, "models = [\"full\"]"));
-        let r = response(&result, flexbeam::scenario::ModelKind::Full);
+        let r = response(&result, flexbeam::model::scenario::ModelKind::Full);
         let reference = reference(file);
         for (ours, theirs) in columns {
             let k = r.columns().iter().position(|c| c == ours).unwrap() - 1;
@@ -84,8 +84,8 @@ fn the_linear_models_agreement_with_the_references() {
 /// The right-angle case's first natural frequency, where the unstiffened model runs away.
 #[test]
 fn the_right_angle_cases_first_natural_frequency() {
-    let s = scenario(&std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/right_angle.toml")).unwrap());
-    let full = flexbeam::simulation::FullModel::build(&s).unwrap();
-    let w = flexbeam::reduction::modal_basis(&full.system, 1).unwrap().frequencies[0];
+    let s = scenario(&std::fs::read_to_string(std::path::Path::new(crate::common::REPO).join("scenarios/right_angle.toml")).unwrap());
+    let full = flexbeam::analysis::simulation::FullModel::build(&s).unwrap();
+    let w = flexbeam::fe::reduction::modal_basis(&full.system, 1).unwrap().frequencies[0];
     readme_says(&format!("first natural frequency ({w:.2} rad/s for the right-angle case)"));
 }

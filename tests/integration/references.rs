@@ -7,7 +7,7 @@
 //! displacements (the default) every column follows the reference, axial ones and the
 //! outboard beam included; the plain linear recovery misses beam 2's deflection by about 24 %.
 
-use flexbeam::scenario::ModelKind::Full;
+use flexbeam::model::scenario::ModelKind::Full;
 
 use crate::common::*;
 
@@ -46,7 +46,7 @@ fn relative_error(ours: impl Iterator<Item = f64>, reference: &[f64]) -> f64 {
     max_abs_diff(ours, reference) / peak
 }
 
-fn column<'a>(r: &'a flexbeam::simulation::Response, name: &'a str) -> impl Iterator<Item = f64> + 'a {
+fn column<'a>(r: &'a flexbeam::analysis::simulation::Response, name: &'a str) -> impl Iterator<Item = f64> + 'a {
     let k = r.columns().iter().position(|c| c == name).expect("column exists") - 1;
     r.rows.iter().map(move |row| row[k])
 }

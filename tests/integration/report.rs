@@ -10,7 +10,7 @@ fn flexbeam(args: &[&str]) -> Output {
 }
 
 fn shipped(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name).to_string_lossy().into_owned()
+    PathBuf::from(crate::common::REPO).join("scenarios").join(name).to_string_lossy().into_owned()
 }
 
 /// The browser: `FLEXBEAM_BROWSER`, else the first of chromium, chromium-browser, google-chrome

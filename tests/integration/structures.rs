@@ -2,11 +2,12 @@
 //! closed form, a consequence of symmetry or of the description (a chain written as a tree is
 //! that chain), or an independent reference (tests/data: Exudyn).
 
-use flexbeam::recovery::{OutputPoints, Recovery};
-use flexbeam::scenario::ModelKind::{Full, Nonlinear, Reduced};
-use flexbeam::simulation::{FullModel, Response, Status};
-use flexbeam::statics::{steady_spin, StaticModel};
-use flexbeam::vibration::spectrum;
+use flexbeam::analysis::recovery::OutputPoints;
+use flexbeam::model::scenario::Recovery;
+use flexbeam::model::scenario::ModelKind::{Full, Nonlinear, Reduced};
+use flexbeam::analysis::simulation::{FullModel, Response, Status};
+use flexbeam::analysis::statics::{steady_spin, StaticModel};
+use flexbeam::analysis::vibration::spectrum;
 
 use crate::common::*;
 
@@ -290,8 +291,8 @@ fn tip_mass_frequencies_are_the_closed_form() {
 #[test]
 fn the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh() {
     let text = |n: usize| spin_up_toml(&[(2.0, 0.0, n), (1.5, 90.0, n)], 2.0, "t_end = 0.01\nmodels = [\"reduced\"]");
-    let basis = |n| FullModel::build(&scenario(&text(n))).and_then(|f| flexbeam::simulation::ReducedModel::build(&scenario(&text(n)), &f)).unwrap().basis;
-    let spectrum_at = |n| flexbeam::study::campbell(&scenario(&text(n)), &[0.0], 3).unwrap().stiffened[0].without_coriolis.clone();
+    let basis = |n| FullModel::build(&scenario(&text(n))).and_then(|f| flexbeam::analysis::simulation::ReducedModel::build(&scenario(&text(n)), &f)).unwrap().basis;
+    let spectrum_at = |n| flexbeam::study::compare::campbell(&scenario(&text(n)), &[0.0], 3).unwrap().stiffened[0].without_coriolis.clone();
     let (converged, converged_modes) = (basis(128).frequencies, spectrum_at(128));
     for (a, b) in converged.iter().zip(&converged_modes) {
         assert!((a - b).abs() < 1e-9 * a, "run {a} and modes {b} differ at 128 elements");
@@ -302,7 +303,7 @@ fn the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh() {
         for (j, (w, w0)) in b.frequencies.iter().zip(&converged).enumerate() {
             assert!((w - w0).abs() < tol * w0, "run, {n} elements a beam, mode {}: {w} vs {w0} rad/s", j + 1);
         }
-        assert!(b.check.residual <= flexbeam::linalg::RESIDUAL_LIMIT, "{n} elements: {:?}", b.check);
+        assert!(b.check.residual <= flexbeam::solve::linalg::RESIDUAL_LIMIT, "{n} elements: {:?}", b.check);
         if n <= 2000 {
             for (j, (w, w0)) in spectrum_at(n).iter().zip(&converged).enumerate() {
                 assert!((w - w0).abs() < tol * w0, "modes, {n} elements a beam, mode {}: {w} vs {w0} rad/s", j + 1);
@@ -376,8 +377,8 @@ fn rotary_inertia_takes_no_part_in_the_spin_softening() {
     let (a, b) = (build(&point), build(&dumbbell));
     let frequencies = |m: &FullModel| {
         let mut k_eff = m.system.stiffness.clone();
-        m.system.effective_stiffness(&flexbeam::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
-        flexbeam::linalg::lowest_eigenpairs(&k_eff, &k_eff, &m.system.mass, 3).unwrap().pairs.values.iter().map(|l| l.sqrt()).collect::<Vec<f64>>()
+        m.system.effective_stiffness(&flexbeam::model::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
+        flexbeam::solve::linalg::lowest_eigenpairs(&k_eff, &k_eff, &m.system.mass, 3).unwrap().pairs.values.iter().map(|l| l.sqrt()).collect::<Vec<f64>>()
     };
     let (wa, wb) = (frequencies(&a), frequencies(&b));
     for j in 0..3 {

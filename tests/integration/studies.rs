@@ -12,7 +12,7 @@ fn flexbeam(args: &[&str]) -> String {
 }
 
 fn shipped(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name).to_string_lossy().into_owned()
+    PathBuf::from(crate::common::REPO).join("scenarios").join(name).to_string_lossy().into_owned()
 }
 
 /// Rows of a CSV as header -> value maps.
@@ -207,7 +207,7 @@ fn study_arguments_are_checked() {
         vec!["modes", "scenarios/straight_10m.toml", "--sweep", "5:1:1"],
         vec!["static", "scenarios/straight_10m.toml", "--omega", "nan"],
     ] {
-        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).current_dir(env!("CARGO_MANIFEST_DIR")).args(&args).output().unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).current_dir(crate::common::REPO).args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains("--") && !err.contains("panicked"), "{args:?}: {err}");

@@ -1,0 +1,11 @@
+//! The command line of flexbeam (binary `flexbeam`): arguments and commands ([`cli`]), the
+//! studies' tables and figures ([`report`], [`plot`]) and the page a person opens ([`html`]), on
+//! top of the library `flexbeam`.
+
+// `!(x > 0.0)` is the test that also rejects NaN, on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod cli;
+pub mod html;
+pub mod plot;
+pub mod report;

@@ -1,0 +1,588 @@
+//! One run of a scenario: build the full model, reduce it, integrate each model asked for, and
+//! collect the beam-end response. A run is a pure function of its scenario (timings aside).
+
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+use nalgebra::DMatrix;
+
+use crate::fe::assembly::{assemble, LinearSystem};
+use crate::fe::damping::Rayleigh;
+use crate::time::linear::integrate_from;
+use crate::time::nonlinear;
+use crate::time::scheme::{IntegrationStats, TimeGrid, TimeScheme};
+use crate::analysis::statics::{equilibrium, StaticModel};
+use crate::solve::linalg::{EigenError, Singular};
+use crate::fe::nonlinear::NonlinearModel;
+use crate::model::motion::LoadTerm;
+use crate::analysis::loads::SectionLoads;
+use crate::fe::element::PER_BEAM;
+use crate::analysis::recovery::{OutputPoints, Shape};
+use crate::fe::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
+use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
+use crate::fe::stiffening::with_stiffening;
+use crate::model::structure::Structure;
+
+/// A response is declared diverged when a coordinate (m or rad) or a recovered displacement
+/// exceeds this many structure lengths.
+pub const DIVERGENCE_FACTOR: f64 = 1e3;
+
+/// Why a model could not be built or integrated.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum SimulationError {
+    #[error("the stiffness matrix is singular ({0}); is the structure clamped to the hub?")]
+    Stiffness(Singular),
+    #[error("modal analysis failed: {0}")]
+    Modes(EigenError),
+    #[error("the {model} model's effective matrix became singular at t = {} s ({singular})", crate::format::decimal(*t))]
+    Integration { model: ModelKind, t: f64, singular: Singular },
+    #[error("initial.state = \"static\": the {model} model has no static equilibrium under the loads at t = 0 ({singular}): the structure buckles under them")]
+    InitialState { model: ModelKind, singular: Singular },
+    /// A failure of one model's build or integration, naming the model.
+    #[error("the {model} model: {cause}")]
+    Model { model: ModelKind, cause: Box<SimulationError> },
+}
+
+impl SimulationError {
+    /// The model that failed, when the failure is one model's.
+    pub fn model(&self) -> Option<ModelKind> {
+        match self {
+            SimulationError::Integration { model, .. } | SimulationError::InitialState { model, .. } | SimulationError::Model { model, .. } => Some(*model),
+            _ => None,
+        }
+    }
+
+    /// This failure, naming `model` unless it already does.
+    fn of(self, model: ModelKind) -> SimulationError {
+        match self.model() {
+            Some(_) => self,
+            None => SimulationError::Model { model, cause: Box::new(self) },
+        }
+    }
+}
+
+impl From<EigenError> for SimulationError {
+    fn from(e: EigenError) -> Self {
+        SimulationError::Modes(e)
+    }
+}
+
+/// The full finite element model of a scenario.
+#[derive(Clone, Debug)]
+pub struct FullModel {
+    pub structure: Structure,
+    /// With the geometric stiffness when the scenario asks for stiffening, and the damping.
+    pub system: LinearSystem,
+    /// The structural damping, when the scenario has one.
+    pub damping: Option<DampingUsed>,
+    /// Wall-clock time of meshing, assembly and the stiffening solves, s.
+    pub assembly_s: f64,
+}
+
+/// The Rayleigh pair a model is damped with, and where it came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DampingUsed {
+    pub rayleigh: Rayleigh,
+    /// With `damping.ratio`: the ratio and the two frequencies it holds at.
+    pub matched: Option<RatioMatch>,
+}
+
+/// A damping ratio matched at two frequencies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RatioMatch {
+    pub zeta: f64,
+    /// The two frequencies, rad/s, ascending.
+    pub at: [f64; 2],
+    /// Given in the file (`damping.at_rad_s`), else the two lowest distinct natural frequencies
+    /// of the non-rotating structure.
+    pub given: bool,
+}
+
+/// Two natural frequencies are distinct for the Rayleigh fit when the higher exceeds the lower by
+/// more than this fraction: a symmetric structure's repeated frequencies (equal to round-off,
+/// or split by a per cent of asymmetry) would make the fit ill-posed (`beta` of `1 / (w2 - w1)`).
+pub const DISTINCT_FREQUENCIES: f64 = 0.05;
+
+impl DampingUsed {
+    /// The pair a scenario asks for, resolved on its (undamped) system: a ratio is matched at the
+    /// frequencies given, else at the lowest natural frequency of `K x = w^2 M x` and the lowest
+    /// one above it by more than [`DISTINCT_FREQUENCIES`].
+    pub fn resolve(request: DampingRequest, system: &LinearSystem) -> Result<DampingUsed, EigenError> {
+        Ok(match request {
+            DampingRequest::Rayleigh { alpha, beta } => DampingUsed { rayleigh: Rayleigh { alpha, beta }, matched: None },
+            DampingRequest::Ratio { zeta, at } => {
+                let (at, given) = match at {
+                    Some(at) => (at, true),
+                    None => (lowest_distinct_frequencies(system)?, false),
+                };
+                DampingUsed { rayleigh: Rayleigh::with_ratio_at(zeta, at[0], at[1]), matched: Some(RatioMatch { zeta, at, given }) }
+            }
+        })
+    }
+}
+
+/// The lowest natural frequency and the lowest one above it by more than
+/// [`DISTINCT_FREQUENCIES`], rad/s; from 2 modes, then 8, 32 and all, until one is found.
+fn lowest_distinct_frequencies(system: &LinearSystem) -> Result<[f64; 2], EigenError> {
+    let n = system.order();
+    let mut count = 2;
+    loop {
+        let w: Vec<f64> = system.lowest_modes(count.min(n))?.pairs.values.iter().map(|l| l.sqrt()).collect();
+        if let Some(&w2) = w.iter().find(|&&w2| w2 > w[0] * (1.0 + DISTINCT_FREQUENCIES)) {
+            return Ok([w[0], w2]);
+        }
+        if count >= n {
+            // Every frequency within 5 % of the lowest: the structure has no second frequency
+            // to fit at; the highest is the best there is.
+            return Ok([w[0], w[w.len() - 1]]);
+        }
+        count *= 4;
+    }
+}
+
+impl FullModel {
+    /// Meshes and assembles the scenario's structure.
+    pub fn build(scenario: &Scenario) -> Result<FullModel, SimulationError> {
+        let start = Instant::now();
+        let structure = Structure::new(&scenario.layout);
+        let mut system = assemble(&structure);
+        if scenario.simulation.stiffening {
+            system = with_stiffening(&structure, system).map_err(SimulationError::Stiffness)?;
+        }
+        let damping = scenario.damping.map(|d| DampingUsed::resolve(d, &system)).transpose()?;
+        system.damping = damping.map(|d| d.rayleigh.matrix(&system));
+        Ok(FullModel { structure, system, damping, assembly_s: start.elapsed().as_secs_f64() })
+    }
+}
+
+/// The modally reduced model.
+#[derive(Clone, Debug)]
+pub struct ReducedModel {
+    pub basis: ModalBasis,
+    /// The projected system, coordinates p of `q = Phi p`.
+    pub system: LinearSystem,
+    /// Wall-clock time of the modal analysis and the projection, s.
+    pub reduction_s: f64,
+}
+
+impl ReducedModel {
+    /// Projects the full model onto the scenario's reduced basis: its `modes` lowest modes,
+    /// plus static correction vectors for the loads its motion produces when asked.
+    pub fn build(scenario: &Scenario, full: &FullModel) -> Result<ReducedModel, SimulationError> {
+        let start = Instant::now();
+        let mut basis = modal_basis(&full.system, scenario.simulation.modes)?;
+        if scenario.simulation.correction_modes {
+            basis = add_static_corrections(&full.system, basis, scenario.motion.active_loads())?;
+        }
+        let system = project(&full.system, &basis.shapes);
+        Ok(ReducedModel { basis, system, reduction_s: start.elapsed().as_secs_f64() })
+    }
+}
+
+/// How a model's integration ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    Ok,
+    /// Non-finite or physically impossible displacement first seen at `t`.
+    Diverged { t: f64, cause: String },
+}
+
+/// The beam-end response of one model.
+#[derive(Clone, Debug)]
+pub struct Response {
+    pub model: ModelKind,
+    /// `beam1_end`, ... (two columns each, `_v` and `_u`).
+    pub points: Vec<String>,
+    /// Sample times, s.
+    pub times: Vec<f64>,
+    /// One row per sample: `[beam1_end_v, beam1_end_u, beam2_end_v, ...]`, m.
+    pub rows: Vec<Vec<f64>>,
+    /// The beams whose root section loads are in `loads` (their names, in beam order).
+    pub beams: Vec<String>,
+    /// One row per sample: `[M, Q, N]` at each beam's root (N m, N, N; [`crate::analysis::loads`]).
+    pub loads: Vec<Vec<f64>>,
+    /// Every node's displacement at every `output.shape_every`-th sample, when asked for.
+    pub shape: Option<Shape>,
+    pub status: Status,
+    pub stats: IntegrationStats,
+    /// Coordinates integrated.
+    pub dofs: usize,
+    /// Wall-clock time of the time loop, s, including `recovery_s`.
+    pub integration_s: f64,
+    /// Of which spent expanding and recovering the beam-end displacements at the samples, s.
+    pub recovery_s: f64,
+    /// What the user should know about the result (e.g. deflections beyond linear theory).
+    pub warnings: Vec<String>,
+}
+
+impl Response {
+    /// CSV header: `t`, two columns per point, then three per beam root (`_root_M`, `_Q`, `_N`).
+    pub fn columns(&self) -> Vec<String> {
+        std::iter::once("t".to_owned())
+            .chain(self.points.iter().flat_map(|n| [format!("{n}_v"), format!("{n}_u")]))
+            .chain(crate::analysis::loads::columns(&self.beams))
+            .collect()
+    }
+
+    /// The `_v` history of point `k`.
+    pub fn lateral(&self, k: usize) -> impl Iterator<Item = f64> + '_ {
+        self.rows.iter().map(move |r| r[2 * k])
+    }
+
+    /// `max_t |v_k(t)|` of point `k`, m.
+    pub fn peak_lateral(&self, k: usize) -> f64 {
+        self.lateral(k).fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    /// Every point's [`Response::peak_lateral`], m.
+    pub fn peak_laterals(&self) -> Vec<f64> {
+        (0..self.points.len()).map(|k| self.peak_lateral(k)).collect()
+    }
+
+    /// The point that swings the most, the one a study's figure and error follow.
+    pub fn main_point(&self) -> usize {
+        (0..self.points.len()).max_by(|&a, &b| self.peak_lateral(a).total_cmp(&self.peak_lateral(b))).unwrap_or(0)
+    }
+}
+
+/// Integrates `system` with the scenario's motion and time grid; `expand` maps the system's
+/// coordinates to the full DOFs (the mode shapes of a reduced model). `progress` is called with
+/// the step count at every sample.
+pub fn simulate(
+    scenario: &Scenario,
+    full: &FullModel,
+    kind: ModelKind,
+    system: &LinearSystem,
+    expand: Option<&DMatrix<f64>>,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Response, SimulationError> {
+    let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
+    let sections = SectionLoads::new(&full.structure, &full.system, full.damping.map_or(0.0, |d| d.rayleigh.alpha)).map_err(SimulationError::Stiffness)?;
+    let sections = match expand {
+        Some(phi) => sections.project(phi),
+        None => sections,
+    };
+    let mut loads = Vec::with_capacity(scenario.samples());
+    let mut shape = scenario.output.shape_every.map(|_| Shape::default());
+    let bound = DIVERGENCE_FACTOR * full.structure.length_scale();
+    let grid = TimeGrid {
+        dt: scenario.simulation.dt,
+        steps: scenario.simulation.steps,
+        sample_every: scenario.output.sample_every,
+    };
+    let mut times = Vec::with_capacity(scenario.samples());
+    let mut rows = Vec::with_capacity(scenario.samples());
+    let mut q_full = vec![0.0; full.structure.dofs()];
+    let mut diverged_at = None;
+    let mut recovery_s = 0.0;
+    let length = full.structure.length_scale();
+    let mut instability_check_at = LARGE_DEFLECTION * length;
+    let q0 = match scenario.initial {
+        InitialState::Rest => vec![0.0; system.order()],
+        InitialState::Static => {
+            let c = scenario.motion.state(0.0).c;
+            equilibrium(system, &c, StaticModel::Stiffened).map_err(|singular| SimulationError::InitialState { model: kind, singular })?.0
+        }
+    };
+    let start = Instant::now();
+    let stats = integrate_from(system, &scenario.motion, grid, TimeScheme::AVERAGE_ACCELERATION, &q0, |sample| {
+        let q: &[f64] = match expand {
+            Some(phi) => {
+                // q = Phi p, column by column over contiguous slices (the strided column
+                // iterator did not vectorise, and was a third of a reduced run at dt = 1e-2).
+                q_full.fill(0.0);
+                for (j, pj) in sample.q.iter().enumerate() {
+                    q_full.iter_mut().zip(phi.column(j).as_slice()).for_each(|(qi, fi)| *qi += pj * fi);
+                }
+                &q_full
+            }
+            None => sample.q,
+        };
+        // Judged on the coordinates themselves: the second-order recovery of a runaway linear
+        // solution can stay bounded.
+        if q.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+            diverged_at = Some(sample.t);
+            return ControlFlow::Break(());
+        }
+        let mut row = vec![0.0; points.width()];
+        let recovery_start = Instant::now();
+        points.recover(q, &mut row);
+        if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+            diverged_at = Some(sample.t);
+            return ControlFlow::Break(());
+        }
+        // A deflection beyond small-deflection theory is where a statically unstable linear
+        // model has visibly started to run away (slow exponential growth, as just above a
+        // buckling load, may never reach `bound`): check there, and again each time the
+        // deflection grows tenfold.
+        if q.iter().any(|x| x.abs() > instability_check_at) {
+            instability_check_at *= 10.0;
+            if !statically_stable(scenario, system, sample.t) {
+                diverged_at = Some(sample.t);
+                return ControlFlow::Break(());
+            }
+        }
+        let mut section = vec![0.0; PER_BEAM * full.structure.beams().len()];
+        sections.evaluate(sample.q, sample.v, sample.a, &scenario.motion.state(sample.t), &mut section);
+        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
+            shape.record(sample.step / grid.sample_every, every, sample.t, || points.node_displacements(q));
+        }
+        recovery_s += recovery_start.elapsed().as_secs_f64();
+        times.push(sample.t);
+        rows.push(row);
+        loads.push(section);
+        progress(sample.step);
+        ControlFlow::Continue(())
+    })
+    .map_err(|singular| SimulationError::Integration { model: kind, t: times.last().copied().unwrap_or(0.0), singular })?;
+    let integration_s = start.elapsed().as_secs_f64();
+    let status = match diverged_at {
+        None => Status::Ok,
+        Some(t) => Status::Diverged { t, cause: divergence_cause(scenario, full, system, t) },
+    };
+    let warnings = large_deflection_warning(&times, &rows, length).into_iter().collect();
+    Ok(Response {
+        model: kind,
+        points: points.names().to_vec(),
+        times,
+        rows,
+        beams: full.structure.beam_names().to_vec(),
+        loads,
+        shape,
+        status,
+        stats,
+        dofs: system.order(),
+        integration_s,
+        recovery_s,
+        warnings,
+    })
+}
+
+/// Deflections above this fraction of the structure's length are beyond small-deflection theory.
+pub const LARGE_DEFLECTION: f64 = 0.1;
+
+/// A warning when a linear model's largest beam-end displacement exceeds [`LARGE_DEFLECTION`]
+/// of the structure's length.
+fn large_deflection_warning(times: &[f64], rows: &[Vec<f64>], length: f64) -> Option<String> {
+    let (t, d) = times.iter().zip(rows).map(|(t, r)| (*t, r.iter().fold(0.0_f64, |m, x| m.max(x.abs())))).max_by(|a, b| a.1.total_cmp(&b.1))?;
+    (d > LARGE_DEFLECTION * length).then(|| {
+        format!(
+            "the largest displacement, {d:.3} m at t = {t:.2} s, is {:.0} % of the structure's length: beyond \
+             small-deflection theory, so the linear models are qualitative here; the nonlinear model \
+             (models = [\"nonlinear\"]) tells how far off they are",
+            100.0 * d / length
+        )
+    })
+}
+
+/// Is `K + K_G(t) - omega^2 M` positive definite at t?
+fn statically_stable(scenario: &Scenario, system: &LinearSystem, t: f64) -> bool {
+    let mut k_eff = system.stiffness.clone();
+    system.effective_stiffness(&scenario.motion.state(t).c, &mut k_eff);
+    k_eff.is_positive_definite()
+}
+
+/// Integrates the geometrically nonlinear model of the scenario's structure.
+pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut dyn FnMut(usize)) -> Response {
+    let structure = &full.structure;
+    let model = NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh));
+    let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
+    let bound = DIVERGENCE_FACTOR * structure.length_scale();
+    let grid = TimeGrid { dt: scenario.simulation.dt, steps: scenario.simulation.steps, sample_every: scenario.output.sample_every };
+    let mut times = Vec::with_capacity(scenario.samples());
+    let mut rows = Vec::with_capacity(scenario.samples());
+    let mut loads = Vec::with_capacity(scenario.samples());
+    let mut shape = scenario.output.shape_every.map(|_| Shape::default());
+    let mut diverged = None;
+    let mut recovery_s = 0.0;
+    let start = Instant::now();
+    let scheme = scenario.simulation.rho_infinity.map_or(TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha);
+    let q0 = match scenario.initial {
+        InitialState::Rest => Ok(vec![0.0; model.dofs()]),
+        InitialState::Static => nonlinear::static_equilibrium(&model, &scenario.motion),
+    };
+    let (stats, failure) = match q0 {
+        Err(failure) => (IntegrationStats::default(), Some(failure)),
+        Ok(q0) => nonlinear::integrate(&model, &scenario.motion, grid, scheme, &q0, |sample| {
+        let mut row = vec![0.0; points.width()];
+        let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
+        let t0 = Instant::now();
+        model.recover(sample.q, &scenario.motion, sample.t, &mut row);
+        model.root_loads(sample.q, sample.v, sample.a, &scenario.motion, sample.t, &mut section);
+        if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+            diverged = Some((sample.t, "the displacement became non-finite or exceeded 1000 structure lengths".to_owned()));
+            return ControlFlow::Break(());
+        }
+        // Only a sample whose row is written has a frame.
+        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
+            shape.record(sample.step / grid.sample_every, every, sample.t, || model.node_displacements(sample.q, &scenario.motion, sample.t));
+        }
+        recovery_s += t0.elapsed().as_secs_f64();
+        times.push(sample.t);
+        rows.push(row);
+        loads.push(section);
+        progress(sample.step);
+        ControlFlow::Continue(())
+    }),
+    };
+    let integration_s = start.elapsed().as_secs_f64();
+    let failure = failure.map(|f| match f {
+        nonlinear::Failure::NotConverged { t: 0.0, correction } if scenario.initial == InitialState::Static => (
+            0.0,
+            format!("initial.state = \"static\": Newton's iteration found no static equilibrium under the loads at t = 0 (last correction {correction:.3e}); the structure may buckle under them"),
+        ),
+        nonlinear::Failure::Singular { t: 0.0 } if scenario.initial == InitialState::Static => (
+            0.0,
+            "initial.state = \"static\": the tangent stiffness became singular on the way to the static equilibrium at t = 0 (buckling under the loads at t = 0)".to_owned(),
+        ),
+        nonlinear::Failure::NotConverged { t, correction } => (
+            t,
+            format!(
+                "Newton's iteration did not converge at t = {} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below {} (more numerical damping of the modes the step cannot resolve), may help",
+                crate::format::decimal(t),
+                scenario.simulation.rho_infinity.map_or("1, the trapezoidal rule's".to_owned(), |rho| format!("the {rho} used")),
+            ),
+        ),
+        nonlinear::Failure::Singular { t } => (t, format!("the tangent stiffness became singular at t = {} s (buckling or collapse)", crate::format::decimal(t))),
+    });
+    let status = match diverged.or(failure) {
+        None => Status::Ok,
+        Some((t, cause)) => Status::Diverged { t, cause },
+    };
+    Response {
+        model: ModelKind::Nonlinear,
+        points: points.names().to_vec(),
+        times,
+        rows,
+        beams: structure.beam_names().to_vec(),
+        loads,
+        shape,
+        status,
+        stats,
+        dofs: model.dofs(),
+        integration_s,
+        recovery_s,
+        warnings: vec![],
+    }
+}
+
+/// The likely reason a response diverged at `t`: the effective stiffness
+/// `K + K_G(t) - omega^2 M` has lost positive definiteness (a static instability), or not.
+fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem, t: f64) -> String {
+    let state = scenario.motion.state(t);
+    if statically_stable(scenario, system, t) {
+        return format!(
+            "the response exceeded {DIVERGENCE_FACTOR} times the structure's length while the effective \
+             stiffness stayed positive definite (omega = {:.3} rad/s)",
+            state.omega
+        );
+    }
+    let first = full.system.lowest_modes(1).ok().and_then(|m| m.pairs.values.first().map(|l| l.sqrt()));
+    match (scenario.simulation.stiffening, first) {
+        (false, Some(w1)) if state.omega.abs() > w1 => format!(
+            "no stiffening and omega = {:.3} rad/s above the first natural frequency {w1:.2} rad/s: the \
+             conventional linear model is unstable there; set simulation.stiffening = true",
+            state.omega.abs()
+        ),
+        _ => format!(
+            "the effective stiffness K + K_G - omega^2 M is not positive definite at t = {} s \
+             (omega = {:.3} rad/s, hub acceleration less gravity [{:.3}, {:.3}] m/s^2 in the hub frame): the \
+             motion or gravity loads the structure beyond its stability limit (buckling under its own \
+             inertia or weight, or a spin above the critical speed)",
+            crate::format::decimal(t),
+            state.omega, state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]
+        ),
+    }
+}
+
+/// Everything one `flexbeam run` produced.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub full: FullModel,
+    pub reduced: Option<ReducedModel>,
+    /// In the scenario's model order.
+    pub responses: Vec<Response>,
+    /// The models that could not be built or integrated ([`run_each`]; empty from [`run`]).
+    pub failed: Vec<SimulationError>,
+}
+
+impl RunResult {
+    /// The response of one model, if it was run.
+    pub fn response(&self, kind: ModelKind) -> Option<&Response> {
+        self.responses.iter().find(|r| r.model == kind)
+    }
+
+    /// The most accurate model that ran, the one the others are measured against: the
+    /// nonlinear, else the full, else the reduced model; one that ran to the end before one
+    /// that diverged. None when only one model ran.
+    pub fn reference(&self) -> Option<&Response> {
+        if self.responses.len() < 2 {
+            return None;
+        }
+        let rank = |r: &&Response| (r.status == Status::Ok, ModelKind::BY_ACCURACY.iter().position(|k| *k == r.model).map(|i| usize::MAX - i));
+        self.responses.iter().max_by_key(rank)
+    }
+
+    /// The pairs of models compared in a run's summary, (model, against): every model against
+    /// the reference, and the reduced model against the full one whenever both ran.
+    pub fn compared_pairs(&self) -> Vec<(&Response, &Response)> {
+        let Some(reference) = self.reference() else { return Vec::new() };
+        let mut pairs = Vec::new();
+        if let (Some(full), Some(reduced)) = (self.response(ModelKind::Full), self.response(ModelKind::Reduced)) {
+            pairs.push((reduced, full));
+        }
+        for r in self.responses.iter().filter(|r| r.model != reference.model) {
+            let linear_pair = [r.model, reference.model].contains(&ModelKind::Full) && [r.model, reference.model].contains(&ModelKind::Reduced);
+            if !linear_pair {
+                pairs.push((r, reference));
+            }
+        }
+        pairs
+    }
+}
+
+/// Builds and integrates every model the scenario asks for.
+pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> Result<RunResult, SimulationError> {
+    let mut result = run_each(scenario, progress)?;
+    match result.failed.is_empty() {
+        true => Ok(result),
+        false => Err(result.failed.remove(0)),
+    }
+}
+
+/// [`run`], where a model that cannot be built or integrated is set aside in
+/// [`RunResult::failed`] and the others still run. Only a full model that cannot be built (every
+/// model stands on its structure, and the linear ones on its matrices) fails the whole run.
+pub fn run_each(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> Result<RunResult, SimulationError> {
+    let full = FullModel::build(scenario).map_err(|e| e.of(ModelKind::Full))?;
+    let mut failed = Vec::new();
+    let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {
+        ReducedModel::build(scenario, &full).map_err(|e| failed.push(e.of(ModelKind::Reduced))).ok()
+    } else {
+        None
+    };
+    let mut responses = Vec::new();
+    for &kind in &scenario.simulation.models {
+        let mut report = |step| progress(kind, step);
+        let response = match kind {
+            ModelKind::Full => simulate(scenario, &full, kind, &full.system, None, &mut report),
+            ModelKind::Reduced => match reduced.as_ref() {
+                Some(r) => simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report),
+                None => continue,
+            },
+            ModelKind::Nonlinear => Ok(simulate_nonlinear(scenario, &full, &mut report)),
+        };
+        match response {
+            Ok(response) => responses.push(response),
+            Err(e) => failed.push(e.of(kind)),
+        }
+    }
+    Ok(RunResult { full, reduced, responses, failed })
+}
+
+/// Largest |a - b| of each point's `_v` over the samples both responses have, m.
+pub fn max_lateral_difference(a: &Response, b: &Response) -> Vec<f64> {
+    (0..a.points.len())
+        .map(|k| a.lateral(k).zip(b.lateral(k)).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max))
+        .collect()
+}

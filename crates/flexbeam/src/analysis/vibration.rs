@@ -1,0 +1,252 @@
+//! Natural frequencies of the rotating structure and its critical speeds.
+//!
+//! At a constant spin omega (hub point fixed) the free motion about the steady state obeys
+//! `M q'' + 2 omega G q' + K_eff q = 0`, `K_eff = K + omega^2 K_G4 - omega^2 M` (no `K_G4` for the
+//! conventional linear model). Two spectra are given:
+//! - without Coriolis, the symmetric problem `K_eff x = lambda M x`, reported as the signed
+//!   frequency `sign(lambda) sqrt(|lambda|)`: it passes through zero where `K_eff` loses
+//!   definiteness, which is where the model becomes unstable;
+//! - with Coriolis (and the structural damping `C_d`, when there is one), the quadratic
+//!   eigenproblem `(s^2 M + s (C_d + 2 omega G) + K_eff) x = 0`, solved in first-order form;
+//!   frequencies are `|Im s|`, damping ratios `-Re s / |s|`, and `Re s` is each mode's growth
+//!   rate (zero for a stable, undamped system). A real part below `1e-9` times the spectrum's
+//!   largest `|s|` is round-off and counts as 0, so stability is decided relative to the
+//!   frequencies.
+
+use nalgebra::DMatrix;
+
+use crate::fe::assembly::LinearSystem;
+use crate::model::motion::{LoadTerm, PerTerm};
+use crate::solve::linalg::{backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, RESIDUAL_LIMIT};
+
+/// Frequencies at one spin rate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spectrum {
+    /// Spin rate, rad/s.
+    pub omega: f64,
+    /// Signed frequencies without Coriolis coupling, rad/s, ascending.
+    pub without_coriolis: Vec<f64>,
+    /// Frequencies with Coriolis coupling (and damping), rad/s, ascending (a divergent or an
+    /// overdamped mode counts as 0).
+    pub with_coriolis: Vec<f64>,
+    /// The damping ratio of each of those modes, `-Re s / |s|`: 0 undamped, 1 critical. An
+    /// overdamped mode's is its modal value `phi^T C_d phi / (2 w)` (exact for Rayleigh damping
+    /// without Coriolis coupling); `None` for a divergent mode.
+    pub damping_ratios: Vec<Option<f64>>,
+    /// The growth rate `Re s` of each of those modes, 1/s: > 0 grows, < 0 decays; exactly 0 where
+    /// `|Re s|` is round-off (below [`Spectrum::round_off`]).
+    pub growth_rates: Vec<f64>,
+    /// Largest real part of all the eigenvalues with Coriolis (not only the listed modes'), 1/s,
+    /// 0 where that is round-off.
+    pub growth_rate: f64,
+    /// The size below which a real part is round-off, 1/s: [`ROUND_OFF`] times the largest
+    /// `|s|` of the whole spectrum (its stiffest mode, not the lowest listed).
+    pub round_off: f64,
+}
+
+/// Relative size of the round-off in the eigenvalues of the first-order form: its largest `|s|`
+/// times this. (LAPACK-style Hessenberg QR is backward stable to a few ulps times the matrix
+/// norm; 1e-9 leaves a margin of 10^6 over f64's 2.2e-16 for the error growth with the order.)
+pub const ROUND_OFF: f64 = 1e-9;
+
+impl Spectrum {
+    /// Stable when no eigenvalue has a real part above round-off.
+    pub fn is_stable(&self) -> bool {
+        self.growth_rate <= 0.0
+    }
+
+    /// Why the spectrum is unstable, in words (None when stable): the listed modes that grow, or
+    /// the growth of a mode above them.
+    pub fn instability(&self) -> Option<String> {
+        if self.is_stable() {
+            return None;
+        }
+        let growing: Vec<String> = (0..self.growth_rates.len())
+            .filter(|&i| self.growth_rates[i] > 0.0)
+            .map(|i| format!("mode {} grows at {:.3} 1/s", i + 1, self.growth_rates[i]))
+            .collect();
+        Some(if growing.is_empty() { format!("a mode above those listed grows at {:.3} 1/s", self.growth_rate) } else { growing.join(", ") })
+    }
+}
+
+/// A real part, or exactly 0 when it is within round-off of 0.
+fn beyond_round_off(re: f64, round_off: f64) -> f64 {
+    if re.abs() <= round_off {
+        0.0
+    } else {
+        re
+    }
+}
+
+/// `K_eff = K + a_A1 K_G1 + a_A2 K_G2 + omega^2 (K_G4 - M_t)` (the geometric terms only when the
+/// system has them).
+fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2]) -> BandMatrix {
+    let mut k = system.stiffness.clone();
+    system.effective_stiffness(&PerTerm([hub_acceleration[0], hub_acceleration[1], 0.0, omega * omega]), &mut k);
+    k
+}
+
+/// The `count` lowest frequencies of `system` spinning steadily at `omega` with the hub point
+/// accelerating steadily at `hub_acceleration` (hub components, m/s^2).
+pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], count: usize) -> Result<Spectrum, EigenError> {
+    let k_band = effective_stiffness(system, omega, hub_acceleration);
+    let m = system.mass.to_dense();
+    let modes = symmetric_pencil_eigen(&k_band.to_dense(), &m)?;
+    // The dense solver finds every eigenvalue (none can be skipped); the pairs listed are checked.
+    let (abs_k, abs_m) = (k_band.abs(), system.mass.abs());
+    for j in 0..count.min(modes.values.len()) {
+        let residual = backward_error(&k_band, &abs_k, &system.mass, &abs_m, modes.values[j], modes.vectors.column(j).as_slice());
+        if !(residual <= RESIDUAL_LIMIT) {
+            return Err(EigenError::Residual { residual });
+        }
+    }
+    let signed = |l: f64| l.signum() * l.abs().sqrt();
+    let without_coriolis: Vec<f64> = modes.values.iter().take(count).map(|&l| signed(l)).collect();
+
+    // With Coriolis, in the M-orthonormal modes of K_eff (q = Phi eta): eta'' + C eta' + Lambda eta
+    // = 0 with C = 2 omega Phi^T G Phi (skew). In first-order form on z = (S eta, eta'), S = |Lambda|^1/2,
+    // z' = A z with A = [[0, S], [-sign(Lambda) S, -C]]: every entry is of the size of a frequency,
+    // where the plain form [[0, I], [-M^-1 K_eff, ...]] spans their squares and loses the low
+    // frequencies of a stiff structure to round-off. (A is skew for a stable undamped system.)
+    // (Where Lambda_i = 0 the row is zero and the pair of zero eigenvalues is the mode's own.)
+    let n = modes.values.len();
+    let s: Vec<f64> = modes.values.iter().map(|l| l.abs().sqrt()).collect();
+    let mut c = modes.vectors.transpose() * system.gyroscopic.to_dense() * &modes.vectors * (2.0 * omega);
+    if let Some(d) = &system.damping {
+        c += modes.vectors.transpose() * d.to_dense() * &modes.vectors;
+    }
+    let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = s[i];
+        a[(n + i, i)] = -modes.values[i].signum() * s[i];
+    }
+    a.view_mut((n, n), (n, n)).copy_from(&(-&c));
+    let eigenvalues = crate::solve::linalg::eigenvalues(&a)?;
+    let scale = eigenvalues.iter().fold(1.0_f64, |s, z| s.max(z.norm()));
+    let round_off = ROUND_OFF * scale;
+    let growth_rate = beyond_round_off(eigenvalues.iter().fold(f64::NEG_INFINITY, |g, z| g.max(z.re)), round_off);
+    // One frequency per conjugate pair (Im > 0). Undamped, real eigenvalues come in (+s, -s) pairs
+    // (a Hamiltonian system), so each s > 0 is one divergent mode of frequency 0; damping keeps
+    // one positive root per divergent mode and turns an overdamped mode into two negative ones.
+    // Each mode is listed where its undamped frequency puts it (|s| of a complex pair, the modal
+    // frequency of an overdamped mode, 0 for a divergent one), so the lists stay aligned:
+    // (sort key, frequency, damping ratio, growth rate).
+    let mut modes_found: Vec<(f64, f64, Option<f64>, f64)> = eigenvalues
+        .iter()
+        .filter(|z| z.im > round_off || (z.im.abs() <= round_off && z.re > round_off))
+        .map(|z| {
+            let re = beyond_round_off(z.re, round_off);
+            if z.im > round_off {
+                (z.norm(), z.im, Some(if re == 0.0 { 0.0 } else { -re / z.norm() }), re)
+            } else {
+                (0.0, 0.0, None, re)
+            }
+        })
+        .collect();
+    let real = |positive: bool| eigenvalues.iter().filter(|z| z.im.abs() <= round_off && (z.re > round_off) == positive && z.re.abs() > round_off).count();
+    let overdamped = real(false).saturating_sub(real(true)) / 2;
+    if overdamped > 0 {
+        let mut modal: Vec<(f64, f64)> = (0..n).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
+        modal.sort_by(|a, b| b.1.total_cmp(&a.1));
+        // An overdamped mode decays as its slower root, -w (zeta - sqrt(zeta^2 - 1)).
+        modes_found.extend(modal.into_iter().take(overdamped).map(|(w, zeta)| (w, 0.0, Some(zeta), -w * (zeta - (zeta * zeta - 1.0).max(0.0).sqrt()))));
+    }
+    modes_found.sort_by(|a, b| a.0.total_cmp(&b.0));
+    modes_found.truncate(count);
+    let with_coriolis = modes_found.iter().map(|m| m.1).collect();
+    let damping_ratios = modes_found.iter().map(|m| m.2).collect();
+    let growth_rates = modes_found.iter().map(|m| m.3).collect();
+    Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rates, growth_rate, round_off })
+}
+
+/// The lowest spin rate at which `K_eff` becomes singular, rad/s: `K x = omega^2 (M_t - K_G4) x`.
+/// For the conventional linear model this is the first natural frequency; with stiffening it is
+/// usually far higher (an axial mode). `None` when no spin destabilises the model.
+pub fn critical_speed(system: &LinearSystem) -> Result<Option<f64>, EigenError> {
+    let mut b = system.centrifugal_mass().to_dense();
+    if let Some(kg) = &system.geometric {
+        b -= kg[LoadTerm::SpinSquared].to_dense();
+    }
+    Ok(critical_load_factor(&system.stiffness.to_dense(), &b)?.map(f64::sqrt))
+}
+
+/// The hub acceleration along `direction` (a unit vector, hub frame, no spin) at which
+/// `K + a (d1 K_G1 + d2 K_G2)` becomes singular, m/s^2: the buckling load of the structure under
+/// its own inertia. `None` without stiffening or when that direction only pulls.
+pub fn critical_hub_acceleration(system: &LinearSystem, direction: [f64; 2]) -> Result<Option<f64>, EigenError> {
+    let Some(kg) = &system.geometric else { return Ok(None) };
+    let b = (kg[LoadTerm::HubX].to_dense() * direction[0] + kg[LoadTerm::HubY].to_dense() * direction[1]) * -1.0;
+    critical_load_factor(&system.stiffness.to_dense(), &b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fe::assembly::assemble;
+    use crate::model::structure::Material;
+    use crate::fe::stiffening::with_stiffening;
+    use crate::model::structure::{Beam, Structure};
+
+    fn cantilever() -> Structure {
+        Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 10, material: Material::PAPER }])
+    }
+
+    /// Without stiffening the 10 m cantilever is unstable above its first frequency (3.80
+    /// rad/s): at 4 rad/s the divergent mode counts as frequency 0 and grows at about
+    /// sqrt(omega^2 - omega_1^2) = 1.25 1/s (Coriolis coupling to the stretch aside). With
+    /// stiffening it is stable, its growth rate round-off.
+    #[test]
+    fn stability_is_decided_by_the_growth_rate_against_the_frequencies() {
+        let plain = assemble(&cantilever());
+        let unstable = spectrum(&plain, 4.0, [0.0, 0.0], 3).unwrap();
+        assert!(!unstable.is_stable(), "{unstable:?}");
+        assert_eq!(unstable.with_coriolis[0], 0.0, "a divergent mode has no frequency");
+        // Its pair of real eigenvalues (+s, -s) is one mode: the next is the second bending mode.
+        assert!(unstable.with_coriolis[1] > 10.0, "{unstable:?}");
+        assert!(unstable.without_coriolis[0] < 0.0, "signed: K_eff is indefinite");
+        let expected = (16.0_f64 - 3.7977_f64.powi(2)).sqrt();
+        assert!((unstable.growth_rate - expected).abs() < 0.2 * expected, "growth rate {} vs about {expected}", unstable.growth_rate);
+        // Only the divergent mode grows: the undamped oscillating modes' rates are round-off,
+        // exactly 0, and the reason given names mode 1 alone.
+        assert_eq!(unstable.growth_rates[1..], [0.0, 0.0]);
+        assert_eq!(unstable.instability(), Some(format!("mode 1 grows at {:.3} 1/s", unstable.growth_rate)));
+        let stiff = spectrum(&with_stiffening(&cantilever(), plain).unwrap(), 6.0, [0.0, 0.0], 3).unwrap();
+        assert!(stiff.is_stable() && stiff.growth_rate.abs() < 1e-6, "{stiff:?}");
+        assert_eq!(stiff.instability(), None);
+        assert!((stiff.without_coriolis[0] - 4.513).abs() < 5e-3, "{stiff:?}");
+    }
+
+    /// With stiffening the straight cantilever's tension keeps bending stable at any spin; it
+    /// loses stability in stretch, where `K_axial = omega^2 M_axial`: the first axial frequency of
+    /// the clamped-free rod, `(pi / 2) sqrt(EA / (rho L^2))` = 758.8 rad/s; linear consistent-mass
+    /// elements put it higher by `(k h)^2 / 24`, `k = pi / (2 L)` (1.03e-3 at 10 elements, the
+    /// next term below 1e-6).
+    /// Without stiffening it is the first bending frequency.
+    #[test]
+    fn critical_speeds_are_the_first_axial_and_bending_frequencies() {
+        let s = cantilever();
+        let m = Material::PAPER;
+        let axial = std::f64::consts::FRAC_PI_2 * (m.ea() / (m.mass_per_length * 100.0)).sqrt();
+        let stiff = critical_speed(&with_stiffening(&s, assemble(&s)).unwrap()).unwrap().unwrap();
+        let fe = axial * (1.0 + (std::f64::consts::FRAC_PI_2 / 10.0).powi(2) / 24.0);
+        assert!((stiff - fe).abs() < 2e-6 * fe, "stiffened critical speed {stiff} vs {fe} ({axial} exact)");
+        let plain = critical_speed(&assemble(&s)).unwrap().unwrap();
+        assert!((plain - 3.7977).abs() < 1e-3, "unstiffened {plain}");
+    }
+
+    /// A beam at 30 deg buckles under the hub's acceleration along its axis at the 10 m beam's
+    /// 7.837 EI / (rho L^3) = 91.44 m/s^2; along a1 only the axial share cos 30 deg counts, so
+    /// 91.44 / cos 30 deg; pulled (acceleration away from the tip), it never buckles.
+    #[test]
+    fn critical_hub_acceleration_follows_the_axial_share() {
+        let angle = 30f64.to_radians();
+        let s = Structure::chain(&[Beam { length: 10.0, angle, elements: 10, material: Material::PAPER }]);
+        let system = with_stiffening(&s, assemble(&s)).unwrap();
+        let exact = 7.837 * 14000.0 / (1.2 * 1000.0);
+        let along = critical_hub_acceleration(&system, [angle.cos(), angle.sin()]).unwrap().unwrap();
+        assert!((along - exact).abs() < 1e-3 * exact, "along the beam: {along} vs {exact}");
+        let a1 = critical_hub_acceleration(&system, [1.0, 0.0]).unwrap().unwrap();
+        assert!((a1 - exact / angle.cos()).abs() < 1e-3 * a1, "along a1: {a1}");
+        assert_eq!(critical_hub_acceleration(&system, [-angle.cos(), -angle.sin()]).unwrap(), None);
+    }
+}

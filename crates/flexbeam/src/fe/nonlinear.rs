@@ -1,0 +1,808 @@
+//! A geometrically nonlinear reference model of the same scene: corotational Euler-Bernoulli
+//! frame elements in the inertial frame, the root node driven by the prescribed hub motion, and
+//! generalized-alpha (its internal forces blended; or the trapezoidal rule) with modified Newton iterations
+//! at every step, on a factorised tangent held while it converges and turned with the nodes.
+//!
+//! Element (Crisfield; Battini's 2D corotational beam): with the current chord length `l_n` and
+//! angle `beta`, the rigid rotation is `alpha = beta - beta_0`, and the local deformations are the
+//! stretch `u_l = l_n - l_0` and the end rotations `theta_i,l = theta_i - alpha`. A linear beam in
+//! the corotated frame gives `N = EA u_l / l_0` and `(M1, M2) = EI / l_0 [[4, 2], [2, 4]] theta_l`.
+//! Large rotations live in the corotation, so the motion-induced stiffening comes out of the
+//! geometry: there is no stiffening switch.
+//!
+//! Inertia ([`Inertia`]): by default that of the element's own displacement field in the
+//! corotated frame, axial linear and transverse the Hermite cubic of the local end rotations
+//! (as Le, Battini & Hjiaj 2011, Comput. Mech. 48, do for 2D corotational beams). A point at
+//! `xi = s / l_0` is at `r = p1 + xi (p2 - p1) + w(xi) n`, `w = l_0 (H2(xi) theta_1,l +
+//! H4(xi) theta_2,l)`, n the chord's normal; the kinetic energy `1/2 int rho |r'|^2 ds` is
+//! integrated exactly by four Gauss points (the field is cubic in xi), each a particle of mass
+//! `rho l_0 w_g` whose acceleration `r'' = J d'' + h(d')` (`J = dr/dd`, h its velocity-quadratic
+//! part) is exact, so the inertia force `sum m_g J^T r''` is the Lagrangian one of that field. At
+//! small deflections it is the consistent cubic mass of the linear models. The older choice, the
+//! consistent mass of linearly interpolated translations (as the Exudyn references' element),
+//! is kept as [`Inertia::Linear`] for comparison. The nodal unknowns are displacements from the
+//! undeformed configuration in the inertial frame, (u_x, u_y, theta).
+
+use std::f64::consts::TAU;
+
+use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
+
+use crate::fe::assembly::{global_matrix, scatter_matrix, scatter_vector};
+use crate::fe::element::{GAUSS, GAUSS_2};
+use crate::solve::linalg::BandMatrix;
+use crate::fe::damping::Rayleigh;
+use crate::model::motion::HubMotion;
+use crate::model::structure::{Structure, NODE_DOFS};
+
+/// Newton's iteration has converged when the correction is below this, relative to the
+/// structure's size (m) for displacements and to 1 rad for rotations.
+pub const NEWTON_TOLERANCE: f64 = 1e-11;
+/// Iterations allowed per step before the step is declared failed.
+pub const NEWTON_MAX_ITERATIONS: usize = 25;
+/// The time loop keeps its factorised tangent (modified Newton) while each correction is at most
+/// this fraction of the one before; the tangent is formed afresh at the next iteration otherwise.
+pub const HELD_TANGENT_CONTRACTION: f64 = 0.03;
+
+/// One corotational element.
+#[derive(Clone, Copy, Debug)]
+struct Corotational {
+    /// Undeformed length l_0, m, and chord angle beta_0, rad.
+    length: f64,
+    angle: f64,
+    ea: f64,
+    ei: f64,
+    /// Mass per length, kg/m.
+    rho: f64,
+}
+
+/// Wraps an angle into [-pi, pi]: `a - 2 pi round(a / 2 pi)` (the nodal rotations of a spinning
+/// structure grow without bound; the local ones it is used for are small).
+fn wrap(a: f64) -> f64 {
+    a - TAU * (a / TAU).round()
+}
+
+/// One element's corotated deformation at a displacement: what its internal force and its tangent
+/// are made of (see [`Corotational::deform`]).
+struct Deformation {
+    /// The chord's length l_n (m).
+    ln: f64,
+    /// `r = dl_n/dd`, `z` (`l_n dbeta/dd = -z`), and `b_i = e_theta_i - z / l_n`, the derivatives of
+    /// the local end rotations.
+    r: Vector6<f64>,
+    z: Vector6<f64>,
+    b1: Vector6<f64>,
+    b2: Vector6<f64>,
+    /// The axial force N (N) and the end moments with the shallow-arch terms, f1 and f2 (N m).
+    n: f64,
+    f1: f64,
+    f2: f64,
+    /// `d eps / dd`.
+    strain: Vector6<f64>,
+}
+
+impl Corotational {
+    /// The deformation at the nodes' undeformed positions `x1`, `x2` and displacements
+    /// `d = (u1x, u1y, theta1, u2x, u2y, theta2)`.
+    fn deform(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>) -> Deformation {
+        let dx = x2[0] + d[3] - x1[0] - d[0];
+        let dy = x2[1] + d[4] - x1[1] - d[1];
+        let ln = (dx * dx + dy * dy).sqrt();
+        let (c, s) = (dx / ln, dy / ln);
+        let alpha = dy.atan2(dx) - self.angle;
+        let (t1, t2) = (wrap(d[2] - alpha), wrap(d[5] - alpha));
+        let l0 = self.length;
+        // Shallow-arch local strain (Battini): the chord's stretch plus the mean of w'^2 / 2 over
+        // the local cubic, eps = u_l / l_0 + (2 t1^2 - t1 t2 + 2 t2^2) / 30, so the axial force
+        // also acts on the element's own bending (its geometric stiffness), not only on the chord.
+        let eps = (ln - l0) / l0 + (2.0 * t1 * t1 - t1 * t2 + 2.0 * t2 * t2) / 30.0;
+        let n = self.ea * eps;
+        let k = self.ei / l0;
+        let (g1, g2) = ((4.0 * t1 - t2) / 30.0, (4.0 * t2 - t1) / 30.0);
+        let (f1, f2) = (k * (4.0 * t1 + 2.0 * t2) + n * l0 * g1, k * (2.0 * t1 + 4.0 * t2) + n * l0 * g2);
+        let r = Vector6::new(-c, -s, 0.0, c, s, 0.0);
+        let z = Vector6::new(s, -c, 0.0, -s, c, 0.0);
+        let mut b1 = -z / ln;
+        b1[2] += 1.0;
+        let mut b2 = -z / ln;
+        b2[5] += 1.0;
+        let strain = r / l0 + b1 * g1 + b2 * g2;
+        Deformation { ln, r, z, b1, b2, n, f1, f2, strain }
+    }
+
+    /// The internal force `r N + b1 f1 + b2 f2`, with, given `damping = (beta, v)`, the
+    /// stiffness-proportional damping of the corotated deformation rates, `beta B^T K_l B v`
+    /// ([`Corotational::material`]).
+    fn force(&self, def: &Deformation, damping: Option<(f64, &Vector6<f64>)>) -> Vector6<f64> {
+        let mut force = def.r * def.n + def.b1 * def.f1 + def.b2 * def.f2;
+        if let Some((beta, v)) = damping.filter(|(beta, _)| *beta != 0.0) {
+            force += self.material(def) * (beta * v);
+        }
+        force
+    }
+
+    /// The material stiffness `B^T K_l B = EA l_0 eps' eps'^T + EI / l_0 (4 b1 b1^T + 2 (b1 b2^T +
+    /// b2 b1^T) + 4 b2 b2^T)` (B the rows r, b1, b2 that map nodal rates to the rates of the
+    /// stretch and of the local end rotations; K_l the local stiffness).
+    fn material(&self, def: &Deformation) -> Matrix6<f64> {
+        let Deformation { b1, b2, strain, .. } = def;
+        (strain * strain.transpose()) * (self.ea * self.length)
+            + (b1 * b1.transpose() * 4.0 + (b1 * b2.transpose() + b2 * b1.transpose()) * 2.0 + b2 * b2.transpose() * 4.0) * (self.ei / self.length)
+    }
+
+    /// The tangent stiffness: the material one plus the geometric terms of the shallow-arch
+    /// strain and of the chord's rotation.
+    fn tangent(&self, def: &Deformation, material: &Matrix6<f64>) -> Matrix6<f64> {
+        let Deformation { ln, r, z, b1, b2, n, f1, f2, .. } = def;
+        material
+            + (b1 * b1.transpose() * 4.0 - (b1 * b2.transpose() + b2 * b1.transpose()) + b2 * b2.transpose() * 4.0) * (n * self.length / 30.0)
+            + (z * z.transpose()) * (n / ln)
+            + (r * z.transpose() + z * r.transpose()) * ((f1 + f2) / (ln * ln))
+    }
+
+    /// Internal force and tangent stiffness at displacements `d`; with `damping = (beta, v)`, the
+    /// force also holds the damping of the corotated deformation rates and the third matrix is
+    /// its derivative with respect to v, `beta B^T K_l B` (zero without damping).
+    fn force_and_tangent(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, damping: Option<(f64, &Vector6<f64>)>) -> (Vector6<f64>, Matrix6<f64>, Matrix6<f64>) {
+        let def = self.deform(x1, x2, d);
+        let material = self.material(&def);
+        let tangent = self.tangent(&def, &material);
+        let mut force = self.force(&def, None);
+        let damping_tangent = match damping {
+            Some((beta, v)) if beta != 0.0 => {
+                let c = material * beta;
+                force += c * v;
+                c
+            }
+            _ => Matrix6::zeros(),
+        };
+        (force, tangent, damping_tangent)
+    }
+}
+
+/// How the nonlinear model's beams carry inertia.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Inertia {
+    /// The element's cubic transverse field in the corotated frame (converges as the linear
+    /// models do).
+    #[default]
+    Cubic,
+    /// Linearly interpolated translations, no rotary inertia of the beams (the Exudyn
+    /// references' element; converges as h^2).
+    Linear,
+}
+
+/// One Gauss point of an element as a particle: its mass (kg), position (m), `J = dr/dd` and
+/// the part of its acceleration that does not multiply `d''` (m/s^2). J is kept factored,
+/// `J = P_xi + e along^T + n slope^T` (P_xi the linear interpolation of the nodes' translations),
+/// so that `J x` and `J^T f` cost a few dot products.
+struct Particle {
+    mass: f64,
+    position: Vector2<f64>,
+    xi: f64,
+    e: Vector2<f64>,
+    n: Vector2<f64>,
+    along: Vector6<f64>,
+    slope: Vector6<f64>,
+    quadratic: Vector2<f64>,
+}
+
+impl Particle {
+    /// `J x`.
+    fn map(&self, x: &Vector6<f64>) -> Vector2<f64> {
+        Vector2::new(x[0], x[1]) * (1.0 - self.xi) + Vector2::new(x[3], x[4]) * self.xi + self.e * self.along.dot(x) + self.n * self.slope.dot(x)
+    }
+
+    /// `J^T f`.
+    fn pull_back(&self, f: &Vector2<f64>) -> Vector6<f64> {
+        let (a, b) = (f * (1.0 - self.xi), f * self.xi);
+        Vector6::new(a.x, a.y, 0.0, b.x, b.y, 0.0) + self.along * self.e.dot(f) + self.slope * self.n.dot(f)
+    }
+
+    /// J itself.
+    fn jacobian(&self) -> Matrix2x6<f64> {
+        let mut jacobian = self.e * self.along.transpose() + self.n * self.slope.transpose();
+        for k in 0..2 {
+            jacobian[(k, k)] += 1.0 - self.xi;
+            jacobian[(k, 3 + k)] += self.xi;
+        }
+        jacobian
+    }
+}
+
+impl Corotational {
+    /// The element's particles at displacement d and velocity v: `r = p1 + xi (p2 - p1) + w n`,
+    /// `J = P_xi - (w / l_n) e z^T + n l_0 (H2 b1 + H4 b2)^T` and
+    /// `h = [2 l_0 (H2 + H4) beta' l_n' / l_n - w beta'^2] n + [2 w beta' l_n' / l_n - 2 w' beta'] e`,
+    /// with e, n the chord's unit vector and normal, `beta' = z . v / l_n`, `l_n' = r . v`,
+    /// `w' = l_0 (H2 (v_theta1 - beta') + H4 (v_theta2 - beta'))` (z, r, b1, b2 as in
+    /// [`Deformation`]).
+    fn particles(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, v: &Vector6<f64>, inertia: Inertia, out: &mut Vec<Particle>) {
+        out.clear();
+        let p1 = Vector2::new(x1[0] + d[0], x1[1] + d[1]);
+        let chord = Vector2::new(x2[0] + d[3], x2[1] + d[4]) - p1;
+        let ln = chord.norm();
+        let e = chord / ln;
+        let n = Vector2::new(-e.y, e.x);
+        let z = Vector6::new(-n.x, -n.y, 0.0, n.x, n.y, 0.0);
+        let r = Vector6::new(-e.x, -e.y, 0.0, e.x, e.y, 0.0);
+        let (beta_rate, ln_rate) = (z.dot(v) / ln, r.dot(v));
+        let rule: &[(f64, f64)] = match inertia {
+            // 4 points: exact for the cubic field's kinetic energy; 2 for the linear field's.
+            Inertia::Cubic => &GAUSS,
+            Inertia::Linear => &GAUSS_2,
+        };
+        let l0 = self.length;
+        let (t1, t2) = match inertia {
+            Inertia::Cubic => {
+                let alpha = e.y.atan2(e.x) - self.angle;
+                (wrap(d[2] - alpha), wrap(d[5] - alpha))
+            }
+            Inertia::Linear => (0.0, 0.0),
+        };
+        for &(xi, weight) in rule {
+            let (h2, h4) = match inertia {
+                Inertia::Cubic => (xi * (1.0 - xi) * (1.0 - xi), -xi * xi * (1.0 - xi)),
+                Inertia::Linear => (0.0, 0.0),
+            };
+            let w = l0 * (h2 * t1 + h4 * t2);
+            let w_rate = l0 * (h2 * (v[2] - beta_rate) + h4 * (v[5] - beta_rate));
+            // l_0 (H2 b1 + H4 b2), b_i = e_theta_i - z / l_n.
+            let mut slope = z * (-l0 * (h2 + h4) / ln);
+            slope[2] += l0 * h2;
+            slope[5] += l0 * h4;
+            let quadratic = n * (2.0 * l0 * (h2 + h4) * beta_rate * ln_rate / ln - w * beta_rate * beta_rate)
+                + e * (2.0 * w * beta_rate * ln_rate / ln - 2.0 * w_rate * beta_rate);
+            out.push(Particle { mass: self.rho * l0 * weight, position: p1 + chord * xi + n * w, xi, e, n, along: z * (-w / ln), slope, quadratic });
+        }
+    }
+}
+
+/// The nonlinear model of a meshed structure.
+#[derive(Clone, Debug)]
+pub struct NonlinearModel {
+    /// The topology (nodes, DOF map, connectivity) the linear models read too.
+    pub(crate) structure: Structure,
+    elements: Vec<Corotational>,
+    pub(crate) inertia: Inertia,
+    /// The point masses on free nodes: (node, its first DOF, mass kg, rotary inertia kg m^2).
+    pub(crate) point_masses: Vec<(usize, usize, f64, f64)>,
+    /// Free DOFs.
+    pub(crate) order: usize,
+    /// The coupling pattern of the free-DOF matrices: ones where element blocks couple (what the
+    /// tree elimination reads the structure from), zeros elsewhere.
+    pub(crate) pattern: BandMatrix,
+    /// [`Structure::length_scale`], m, which Newton's tolerance is relative to (kept for the
+    /// iterations).
+    pub(crate) scale: f64,
+    /// Structural damping: beta on the corotated deformation rates, alpha on the velocity
+    /// relative to the hub frame's rigid motion.
+    pub(crate) damping: Option<Rayleigh>,
+}
+
+/// The element vectors of one evaluation: displacement, velocity and acceleration of each DOF
+/// (free ones from the state, clamped ones prescribed by the hub motion).
+pub(crate) struct Kinematics<'a> {
+    pub(crate) q: &'a [f64],
+    pub(crate) v: &'a [f64],
+    pub(crate) a: &'a [f64],
+    pub(crate) roots: &'a [[f64; 3]],
+    pub(crate) roots_v: &'a [[f64; 3]],
+    pub(crate) roots_a: &'a [[f64; 3]],
+    /// For a static problem: every point at rest in the hub frame, accelerating by
+    /// `a_A + omega' J r - omega^2 r` (a_A, omega', omega^2), in place of the rates above.
+    pub(crate) field: Option<([f64; 2], f64, f64)>,
+}
+
+impl NonlinearModel {
+    pub fn new(structure: &Structure) -> Self {
+        let elements: Vec<Corotational> = structure
+            .elements()
+            .iter()
+            .map(|e| Corotational {
+                length: e.length,
+                angle: e.angle,
+                ea: e.material.ea(),
+                ei: e.material.ei(),
+                rho: e.material.mass_per_length,
+            })
+            .collect();
+        let point_masses = structure.masses().filter_map(|(point, node)| structure.node_dofs(node).map(|d| (node, d, point.mass, point.inertia))).collect();
+        let mut pattern = global_matrix(structure);
+        for e in 0..elements.len() {
+            scatter_matrix(structure, e, &Matrix6::from_element(1.0), &mut pattern);
+        }
+        Self {
+            structure: structure.clone(),
+            elements,
+            inertia: Inertia::default(),
+            point_masses,
+            order: pattern.order(),
+            pattern,
+            scale: structure.length_scale(),
+            damping: None,
+        }
+    }
+
+    /// The same model damped by `damping` (None: undamped).
+    pub fn with_damping(mut self, damping: Option<Rayleigh>) -> Self {
+        self.damping = damping.filter(|d| d.alpha != 0.0 || d.beta != 0.0);
+        self
+    }
+
+    /// The same model with the beams' inertia of `inertia`.
+    pub fn with_inertia(mut self, inertia: Inertia) -> Self {
+        self.inertia = inertia;
+        self
+    }
+
+    /// Free DOFs.
+    pub fn dofs(&self) -> usize {
+        self.order
+    }
+
+    /// A zero matrix of the free DOFs' band.
+    pub(crate) fn zeros(&self) -> BandMatrix {
+        let mut m = self.pattern.clone();
+        m.scale(0.0);
+        m
+    }
+
+    /// Adds the inertia, gravity and mass-proportional damping forces of every particle and
+    /// point mass to `force`, `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))`, and, given a
+    /// `tangent`, `(mass_factor + alpha velocity_factor) sum m J^T J` to it. `frame` is the hub
+    /// frame's `(hub position, hub velocity, omega)` for the alpha term.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn inertia_forces(&self, k: &Kinematics, g: [f64; 2], frame: ([f64; 2], [f64; 2], f64), mass_factor: f64, velocity_factor: f64, force: &mut [f64], mut tangent: Option<&mut BandMatrix>) {
+        let alpha = self.damping.map_or(0.0, |d| d.alpha);
+        let g = Vector2::new(g[0], g[1]);
+        let omega = frame.2;
+        let factor = mass_factor + alpha * velocity_factor;
+        let mut particles = Vec::with_capacity(4);
+        for e in 0..self.elements.len() {
+            let (fe, me) = self.element_inertia(e, k, g, frame, tangent.is_some(), &mut particles);
+            scatter_vector(&self.structure, e, &fe, force);
+            if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me) {
+                scatter_matrix(&self.structure, e, &(me * factor), tangent);
+            }
+        }
+        for &(node, b, m, inertia) in &self.point_masses {
+            let x0 = self.structure.nodes()[node];
+            let p = Vector2::new(x0[0] + k.q[b], x0[1] + k.q[b + 1]);
+            let relative = Vector2::new(k.v[b], k.v[b + 1]) - frame_velocity(frame, &p);
+            let (acceleration, turning) = match k.field {
+                Some(field) => (steady_acceleration(field, &p), field.1),
+                None => (Vector2::new(k.a[b], k.a[b + 1]), k.a[b + 2]),
+            };
+            force[b] += m * (acceleration.x - g.x + alpha * relative.x);
+            force[b + 1] += m * (acceleration.y - g.y + alpha * relative.y);
+            force[b + 2] += inertia * (turning + alpha * (k.v[b + 2] - omega));
+            if let Some(tangent) = tangent.as_deref_mut() {
+                tangent.add(b, b, m * factor);
+                tangent.add(b + 1, b + 1, m * factor);
+                tangent.add(b + 2, b + 2, inertia * factor);
+            }
+        }
+    }
+
+    /// Element e's share of [`NonlinearModel::inertia_forces`]: the force
+    /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, and, if `mass`,
+    /// `sum m J^T J`.
+    #[allow(clippy::too_many_arguments)]
+    fn element_inertia(&self, e: usize, k: &Kinematics, g: Vector2<f64>, frame: ([f64; 2], [f64; 2], f64), mass: bool, particles: &mut Vec<Particle>) -> (Vector6<f64>, Option<Matrix6<f64>>) {
+        let alpha = self.damping.map_or(0.0, |d| d.alpha);
+        let el = &self.elements[e];
+        let [na, nb] = self.structure.element_nodes(e);
+        let (d, v, a) = (self.element_dofs(e, k.q, k.roots), self.element_dofs(e, k.v, k.roots_v), self.element_dofs(e, k.a, k.roots_a));
+        el.particles(self.structure.nodes()[na], self.structure.nodes()[nb], &d, &v, self.inertia, particles);
+        let (mut fe, mut me) = (Vector6::zeros(), Matrix6::zeros());
+        for p in particles.iter() {
+            let mut load = match k.field {
+                Some(field) => steady_acceleration(field, &p.position),
+                None => p.map(&a) + p.quadratic,
+            } - g;
+            if alpha != 0.0 {
+                load += (p.map(&v) - frame_velocity(frame, &p.position)) * alpha;
+            }
+            fe += p.pull_back(&load) * p.mass;
+            if mass {
+                let jacobian = p.jacobian();
+                me += jacobian.transpose() * jacobian * p.mass;
+            }
+        }
+        (fe, mass.then_some(me))
+    }
+
+    /// `[M, Q, N]` at every beam's root ([`crate::analysis::loads`]) for the free-DOF state `q`, `v`, `a`
+    /// at time t: the root element's internal, damping and inertia forces on its inboard node,
+    /// `r_a`, turned from the inertial frame into the hub frame.
+    pub fn root_loads(&self, q: &[f64], v: &[f64], a: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
+        let frame = StartFrame::of(motion);
+        let nodes = self.structure.nodes().len();
+        let (mut roots, mut roots_v, mut roots_a) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
+        let (theta, omega) = (frame.angle(t), motion.spin.rate(t));
+        self.clamped_displacements(frame.hub_position(t), theta, &mut roots);
+        self.clamped_velocities(frame.hub_velocity(t), theta, omega, &mut roots_v);
+        self.clamped_accelerations(frame.hub_acceleration(t), theta, omega, motion.spin.acceleration(t), &mut roots_a);
+        let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: None };
+        let g = Vector2::new(frame.gravity()[0], frame.gravity()[1]);
+        let beta = self.damping.map_or(0.0, |d| d.beta);
+        let (sh, ch) = theta.sin_cos();
+        let mut particles = Vec::with_capacity(4);
+        for k in 0..self.structure.beams().len() {
+            let e = self.structure.root_element(k);
+            let [na, nb] = self.structure.element_nodes(e);
+            let (d, ve) = (self.element_dofs(e, q, &roots), self.element_dofs(e, v, &roots_v));
+            let (internal, _, _) = self.elements[e].force_and_tangent(self.structure.nodes()[na], self.structure.nodes()[nb], &d, Some((beta, &ve)));
+            let (inertia, _) = self.element_inertia(e, &state, g, (frame.hub_position(t), frame.hub_velocity(t), omega), false, &mut particles);
+            let r = internal + inertia;
+            let hub = [ch * r[0] + sh * r[1], -sh * r[0] + ch * r[1], r[2]];
+            out[crate::fe::element::PER_BEAM * k..crate::fe::element::PER_BEAM * (k + 1)].copy_from_slice(&crate::fe::element::from_support_force(hub, self.elements[e].angle));
+        }
+    }
+
+    /// Element e's vector from the free DOFs' values `q` and the clamped nodes' prescribed ones.
+    pub(crate) fn element_dofs(&self, e: usize, q: &[f64], roots: &[[f64; 3]]) -> Vector6<f64> {
+        let (dofs, nodes) = (self.structure.element_dofs(e), self.structure.element_nodes(e));
+        Vector6::from_fn(|a, _| dofs[a].map_or_else(|| roots[nodes[a / NODE_DOFS]][a % NODE_DOFS], |i| q[i]))
+    }
+
+    /// The prescribed displacement of every clamped node at hub position `hub` and angle
+    /// `theta`: the point r0 moves to `hub + R(theta) r0` and turns by theta (other entries 0).
+    pub(crate) fn clamped_displacements(&self, hub: [f64; 2], theta: f64, out: &mut [[f64; 3]]) {
+        let (s, c) = theta.sin_cos();
+        for (node, x) in self.structure.nodes().iter().enumerate() {
+            out[node] = match self.structure.node_dofs(node) {
+                Some(_) => [0.0; 3],
+                None => [hub[0] + c * x[0] - s * x[1] - x[0], hub[1] + s * x[0] + c * x[1] - x[1], theta],
+            };
+        }
+    }
+
+    /// The acceleration of every clamped node: `a_hub + R(theta) (omega' J r0 - omega^2 r0)`,
+    /// turning at omega'.
+    pub(crate) fn clamped_accelerations(&self, a_hub: [f64; 2], theta: f64, omega: f64, omega_dot: f64, out: &mut [[f64; 3]]) {
+        let (s, c) = theta.sin_cos();
+        for (node, x) in self.structure.nodes().iter().enumerate() {
+            let local = [-omega_dot * x[1] - omega * omega * x[0], omega_dot * x[0] - omega * omega * x[1]];
+            out[node] = [a_hub[0] + c * local[0] - s * local[1], a_hub[1] + s * local[0] + c * local[1], omega_dot];
+        }
+    }
+
+    /// The velocity of every clamped node at hub velocity `hub_v`, angle theta and spin omega:
+    /// `hub_v + omega J R(theta) r0`, turning at omega.
+    pub(crate) fn clamped_velocities(&self, hub_v: [f64; 2], theta: f64, omega: f64, out: &mut [[f64; 3]]) {
+        let (s, c) = theta.sin_cos();
+        for (node, x) in self.structure.nodes().iter().enumerate() {
+            let r = [c * x[0] - s * x[1], s * x[0] + c * x[1]];
+            out[node] = [hub_v[0] - omega * r[1], hub_v[1] + omega * r[0], omega];
+        }
+    }
+
+    /// Internal forces (with the damping forces at velocity `v`, clamped nodes at `roots_v`,
+    /// when the model is damped) into `force`, and, given a `tangent`, `K_T + velocity_factor C_T`
+    /// into it (free DOFs). The alpha part of the damping is added by the caller, which knows the
+    /// frame.
+    pub(crate) fn internal(&self, q: &[f64], roots: &[[f64; 3]], rates: Option<(&[f64], &[[f64; 3]], f64)>, force: &mut [f64], mut tangent: Option<&mut BandMatrix>) {
+        force.fill(0.0);
+        if let Some(t) = tangent.as_deref_mut() {
+            t.assign_scaled(0.0, &self.pattern);
+        }
+        let beta = self.damping.map_or(0.0, |d| d.beta);
+        for (e, el) in self.elements.iter().enumerate() {
+            let [na, nb] = self.structure.element_nodes(e);
+            let d = self.element_dofs(e, q, roots);
+            let ve = rates.filter(|_| beta != 0.0).map(|(v, roots_v, _)| self.element_dofs(e, v, roots_v));
+            let damping = ve.as_ref().map(|v| (beta, v));
+            let (x1, x2) = (self.structure.nodes()[na], self.structure.nodes()[nb]);
+            match tangent.as_deref_mut() {
+                Some(tangent) => {
+                    let (f, mut k, c) = el.force_and_tangent(x1, x2, &d, damping);
+                    if let (Some((_, _, factor)), Some(_)) = (rates, ve) {
+                        k += c * factor;
+                    }
+                    scatter_vector(&self.structure, e, &f, force);
+                    scatter_matrix(&self.structure, e, &k, tangent);
+                }
+                None => scatter_vector(&self.structure, e, &el.force(&el.deform(x1, x2, &d), damping), force),
+            }
+        }
+    }
+
+    /// Every node's displacement `(U, V)` in the hub frame's axes at time t (clamped nodes:
+    /// zero).
+    pub fn node_displacements(&self, q: &[f64], motion: &HubMotion, t: f64) -> Vec<[f64; 2]> {
+        let to_hub = HubView::at(motion, t);
+        (0..self.structure.nodes().len()).map(|node| self.hub_displacement(node, q, &to_hub)).collect()
+    }
+
+    /// Output-point displacements in the rotating hub frame along each point's beam axes,
+    /// `[<point>_v, <point>_u, ...]`, at time t.
+    pub fn recover(&self, q: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
+        let to_hub = HubView::at(motion, t);
+        for (k, point) in self.structure.output_points().iter().enumerate() {
+            let d = self.hub_displacement(point.node, q, &to_hub);
+            let (s, c) = self.structure.beams()[point.beam].angle.sin_cos();
+            out[2 * k] = -s * d[0] + c * d[1];
+            out[2 * k + 1] = c * d[0] + s * d[1];
+        }
+    }
+
+    /// A node's displacement in the hub frame: its inertial position less the hub's, turned by
+    /// minus the hub angle, less its undeformed position.
+    fn hub_displacement(&self, node: usize, q: &[f64], to_hub: &HubView) -> [f64; 2] {
+        let Some(base) = self.structure.node_dofs(node) else { return [0.0, 0.0] };
+        let x0 = self.structure.nodes()[node];
+        let x = [x0[0] + q[base] - to_hub.hub[0], x0[1] + q[base + 1] - to_hub.hub[1]];
+        [to_hub.cos * x[0] + to_hub.sin * x[1] - x0[0], -to_hub.sin * x[0] + to_hub.cos * x[1] - x0[1]]
+    }
+}
+
+/// Each node's turn `(sin, cos)` of the change of its rotation from the free-DOF vector `from` to
+/// `to` (rad).
+pub(crate) fn node_turns(from: &[f64], to: &[f64], out: &mut [(f64, f64)]) {
+    for ((turn, a), b) in out.iter_mut().zip(from.chunks_exact(NODE_DOFS)).zip(to.chunks_exact(NODE_DOFS)) {
+        *turn = (b[2] - a[2]).sin_cos();
+    }
+}
+
+/// Turns the translation `(u_x, u_y)` of each node of the free-DOF vector `x` by its turn in
+/// `turns` ([`node_turns`]), or back by it (`back`: R^T).
+pub(crate) fn turn_translations(x: &mut [f64], turns: &[(f64, f64)], back: bool) {
+    for (node, &(s, c)) in x.chunks_exact_mut(NODE_DOFS).zip(turns) {
+        let s = if back { -s } else { s };
+        (node[0], node[1]) = (c * node[0] - s * node[1], s * node[0] + c * node[1]);
+    }
+}
+
+/// The hub frame at one instant, as seen from the model's inertial frame.
+struct HubView {
+    hub: [f64; 2],
+    sin: f64,
+    cos: f64,
+}
+
+impl HubView {
+    fn at(motion: &HubMotion, t: f64) -> Self {
+        let frame = StartFrame::of(motion);
+        let (sin, cos) = frame.angle(t).sin_cos();
+        Self { hub: frame.hub_position(t), sin, cos }
+    }
+}
+
+/// The velocity of the hub frame's point at `p`, `hub_v + omega J (p - hub)`, for `frame` =
+/// (hub position, hub velocity, omega).
+fn frame_velocity((hub, hub_v, omega): ([f64; 2], [f64; 2], f64), p: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(hub_v[0] - omega * (p.y - hub[1]), hub_v[1] + omega * (p.x - hub[0]))
+}
+
+/// The acceleration of a point at rest in the hub frame at `p`, `a_A + omega' J p - omega^2 p`,
+/// for `field` = (a_A, omega', omega^2).
+fn steady_acceleration((a, wd, w2): ([f64; 2], f64, f64), p: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(a[0] - wd * p.y - w2 * p.x, a[1] + wd * p.x - w2 * p.y)
+}
+
+/// The inertial frame the model works in: the hub frame at t = 0 (origin at the hub point A*
+/// then, axes along the hub's), so that the undeformed structure needs no transformation at
+/// the start, whatever the hub angle of a table at t = 0. Inertial vectors are rotated by
+/// minus that angle.
+pub(crate) struct StartFrame<'a> {
+    motion: &'a HubMotion,
+    theta0: f64,
+}
+
+impl<'a> StartFrame<'a> {
+    pub(crate) fn of(motion: &'a HubMotion) -> Self {
+        StartFrame { motion, theta0: motion.spin.angle(0.0) }
+    }
+
+    pub(crate) fn rotate(&self, v: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.theta0.sin_cos();
+        [c * v[0] + s * v[1], -s * v[0] + c * v[1]]
+    }
+
+    /// The hub's angle from its angle at t = 0, rad.
+    pub(crate) fn angle(&self, t: f64) -> f64 {
+        self.motion.spin.angle(t) - self.theta0
+    }
+
+    pub(crate) fn hub_position(&self, t: f64) -> [f64; 2] {
+        self.rotate(self.motion.hub_position(t))
+    }
+
+    pub(crate) fn hub_velocity(&self, t: f64) -> [f64; 2] {
+        self.rotate(self.motion.hub_velocity(t))
+    }
+
+    pub(crate) fn hub_acceleration(&self, t: f64) -> [f64; 2] {
+        self.rotate(self.motion.hub_acceleration(t))
+    }
+
+    pub(crate) fn gravity(&self) -> [f64; 2] {
+        self.rotate(self.motion.gravity)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::PI;
+
+    use super::*;
+    use crate::solve::solver::{LinearSolver, TreeLu};
+
+    /// Static equilibrium under a moment at the free end of the last beam (N m), applied in
+    /// `steps` equal increments with Newton iterations; returns the free DOFs. For the check of
+    /// large rotations below (test support, not the product's).
+    fn static_tip_moment(model: &NonlinearModel, moment: f64, steps: usize) -> Option<Vec<f64>> {
+        let n = model.dofs();
+        let mut q = vec![0.0; n];
+        let mut force = vec![0.0; n];
+        let mut tangent = model.pattern.clone();
+        let mut lu = TreeLu::new(&tangent);
+        let roots = vec![[0.0; 3]; model.structure.nodes().len()];
+        for k in 1..=steps {
+            let load = moment * k as f64 / steps as f64;
+            for _ in 0..50 {
+                model.internal(&q, &roots, None, &mut force, Some(&mut tangent));
+                force[n - 1] -= load;
+                lu.factor(&tangent).ok()?;
+                force.iter_mut().for_each(|r| *r = -*r);
+                lu.solve_in_place(&mut force);
+                q.iter_mut().zip(&force).for_each(|(x, dx)| *x += dx);
+                if force.iter().fold(0.0_f64, |m, d| m.max(d.abs())) < 1e-12 * model.scale {
+                    break;
+                }
+            }
+        }
+        Some(q)
+    }
+
+    #[test]
+    fn tangent_is_the_derivative_of_the_force() {
+        let el = Corotational { length: 0.8, angle: 0.3, ea: 2.8e5, ei: 1.4e2, rho: 1.2 };
+        let (x1, x2) = ([0.1, 0.2], [0.1 + 0.8 * 0.3f64.cos(), 0.2 + 0.8 * 0.3f64.sin()]);
+        let d = Vector6::new(0.01, -0.02, 0.3, 0.05, 0.1, 0.7);
+        let (_, k, _) = el.force_and_tangent(x1, x2, &d, None);
+        let h = 1e-7;
+        for j in 0..6 {
+            let mut dp = d;
+            dp[j] += h;
+            let mut dm = d;
+            dm[j] -= h;
+            let column = (el.force_and_tangent(x1, x2, &dp, None).0 - el.force_and_tangent(x1, x2, &dm, None).0) / (2.0 * h);
+            for i in 0..6 {
+                let scale = k.abs().max();
+                assert!((column[i] - k[(i, j)]).abs() < 1e-6 * scale, "K[{i},{j}] = {} vs {}", k[(i, j)], column[i]);
+            }
+        }
+    }
+
+    /// A cantilever under the tip moment M = 2 pi EI / L bends into a full circle: its tip comes
+    /// back to the clamp, turned by 2 pi. Corotational elements under a constant moment form a
+    /// closed regular polygon, so this holds to round-off at any mesh.
+    #[test]
+    fn tip_moment_rolls_the_cantilever_into_a_circle() {
+        use crate::model::structure::Material;
+        use crate::model::structure::Beam;
+        for elements in [10, 40] {
+            let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }]);
+            let model = NonlinearModel::new(&s);
+            let q = static_tip_moment(&model, 2.0 * PI * Material::PAPER.ei() / 10.0, 20).expect("converges");
+            let tip = model.dofs() - NODE_DOFS;
+            let (x, y) = (10.0 + q[tip], q[tip + 1]);
+            assert!(x.hypot(y) < 1e-9 * 10.0, "{elements} elements: tip at ({x}, {y})");
+            assert!((q[tip + 2] - 2.0 * PI).abs() < 1e-9, "tip rotation {}", q[tip + 2]);
+            // Half-way along, the beam is at the far side of the polygon's circumscribed circle,
+            // of diameter l_n / sin(pi / n) (-> L / pi as the mesh is refined), l_n the chord: the
+            // shallow-arch strain, zero without axial force, shortens it by
+            // (2 t1^2 - t1 t2 + 2 t2^2) / 30 = (pi / n)^2 / 6 with t1 = -t2 = pi / n.
+            let mid = NODE_DOFS * (elements / 2 - 1);
+            let chord = (10.0 / elements as f64 + q[0]).hypot(q[1]);
+            let t = PI / elements as f64;
+            assert!((chord - 10.0 / elements as f64 * (1.0 - t * t / 6.0)).abs() < 1e-12, "{elements} elements: chord {chord}");
+            let diameter = chord / t.sin();
+            let (xm, ym) = (5.0 + q[mid], q[mid + 1]);
+            assert!(xm.abs() < 1e-9 && (ym - diameter).abs() < 1e-9, "{elements} elements: middle at ({xm}, {ym})");
+        }
+    }
+
+    /// Turning leaves rotations alone and turns each node's translation.
+    #[test]
+    fn translations_turn_node_by_node() {
+        let mut x = [1.0, 0.0, 0.3, 0.0, 2.0, -0.1];
+        let (from, to) = ([0.0, 0.0, 0.2, 0.0, 0.0, 1.0], [5.0, 5.0, 0.2 + PI / 2.0, 5.0, 5.0, 1.0 - PI]);
+        let mut turns = [(0.0, 0.0); 2];
+        node_turns(&from, &to, &mut turns);
+        turn_translations(&mut x, &turns, false);
+        let expected = [0.0, 1.0, 0.3, 0.0, -2.0, -0.1];
+        assert!(x.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15), "{x:?}");
+        turn_translations(&mut x, &turns, true);
+        let start = [1.0, 0.0, 0.3, 0.0, 2.0, -0.1];
+        assert!(x.iter().zip(start).all(|(a, b)| (a - b).abs() < 1e-15), "{x:?}");
+    }
+
+    /// Newton's matrix is the derivative of the residual it drives to zero. The time loop ties
+    /// the rates to q (`a = c_m (q - q*)`, `v = v_n + gamma dt (a - a_n)`), so `dR/dq = K_T + c_v C
+    /// + c_m M` with `K_T = df_int/dq`, `C = df/dv` and `M = df/da`: `internal` and
+    /// `inertia_forces` form it for given `(c_m, c_v)`. Checked entry by entry against central
+    /// differences of the forces, on a damped tree with point masses (one with rotary inertia),
+    /// gravity and a moving frame, turned by tenths of a radian at its nodes. At v = 0 the
+    /// velocity-quadratic inertia has no derivative in v (central differences cancel it) and the
+    /// damping force none in q, so there the three matrices are exact.
+    #[test]
+    fn the_newton_matrix_is_the_derivative_of_the_forces() {
+        use crate::model::structure::Material;
+        use crate::model::structure::{Beam, Layout, Mount, PointMass};
+        let material = Material::PAPER;
+        let layout = Layout {
+            beams: vec![Beam { length: 3.0, angle: 0.35, elements: 3, material }, Beam { length: 1.5, angle: 1.9, elements: 2, material }],
+            mounts: vec![Mount::Hub { root: [0.8, -0.3] }, Mount::Beam(0)],
+            names: vec!["arm".into(), "tip".into()],
+            masses: vec![PointMass { beam: 0, s: 1.3, mass: 0.7, inertia: 0.0 }, PointMass { beam: 1, s: 1.5, mass: 0.25, inertia: 0.02 }],
+        };
+        let model = NonlinearModel::new(&Structure::new(&layout)).with_damping(Some(Rayleigh { alpha: 0.3, beta: 2e-3 }));
+        let n = model.dofs();
+        let q: Vec<f64> = (0..n).map(|i| if i % NODE_DOFS == 2 { 0.3 * (0.7 * i as f64).sin() } else { 1e-3 * (1.3 * i as f64).cos() }).collect();
+        let a: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).sin()).collect();
+        let v = vec![0.0; n];
+        let roots = vec![[0.0; 3]; model.structure.nodes().len()];
+        let (g, frame) = ([0.4, -9.81], ([0.1, 0.2], [0.3, -0.1], 0.7));
+        // (internal force, whole force) at (q, v, a), and Newton's matrix for (c_m, c_v) into `tangent`.
+        let forces = |q: &[f64], v: &[f64], a: &[f64], (c_m, c_v): (f64, f64), mut tangent: Option<&mut BandMatrix>| {
+            let mut internal = vec![0.0; n];
+            model.internal(q, &roots, Some((v, &roots, c_v)), &mut internal, tangent.as_deref_mut());
+            let mut whole = internal.clone();
+            let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots, roots_a: &roots, field: None };
+            model.inertia_forces(&state, g, frame, c_m, c_v, &mut whole, tangent);
+            (internal, whole)
+        };
+        let newton = |factors: (f64, f64)| {
+            let mut tangent = model.zeros();
+            forces(&q, &v, &a, factors, Some(&mut tangent));
+            tangent
+        };
+        // Factors of the time loop's size (c_m = 4 / dt^2, c_v = 2 / dt at dt = 1 ms), so that M and C
+        // stand out of K_T's round-off when it is subtracted.
+        let (c_m, c_v) = (4e6, 2e3);
+        let (plain, with_mass, with_damping) = (newton((0.0, 0.0)), newton((c_m, 0.0)), newton((0.0, c_v)));
+        // Column j of d(force)/dx by central differences, x one of q, v, a (`which`), step h.
+        let column = |which: usize, j: usize, h: f64| {
+            let shifted = |sign: f64| {
+                let mut x = [q.clone(), v.clone(), a.clone()];
+                x[which][j] += sign * h;
+                let (internal, whole) = forces(&x[0], &x[1], &x[2], (0.0, 0.0), None);
+                if which == 0 { internal } else { whole }
+            };
+            let (up, down) = (shifted(1.0), shifted(-1.0));
+            up.iter().zip(&down).map(|(u, d)| (u - d) / (2.0 * h)).collect::<Vec<f64>>()
+        };
+        let largest = |m: &dyn Fn(usize, usize) -> f64| (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| m(i, j).abs()).fold(0.0, f64::max);
+        let k_t = |i: usize, j: usize| plain.get(i, j);
+        let mass = |i: usize, j: usize| (with_mass.get(i, j) - plain.get(i, j)) / c_m;
+        let damping = |i: usize, j: usize| (with_damping.get(i, j) - plain.get(i, j)) / c_v;
+        let mut worst = [0.0_f64; 3];
+        for (w, (which, matrix, h)) in [(0, &k_t as &dyn Fn(usize, usize) -> f64, 1e-6), (2, &mass, 1.0), (1, &damping, 1.0)].into_iter().enumerate() {
+            let scale = largest(matrix);
+            for j in 0..n {
+                let fd = column(which, j, h);
+                for i in 0..n {
+                    worst[w] = worst[w].max((fd[i] - matrix(i, j)).abs() / scale);
+                }
+            }
+        }
+        // Measured: 8.4e-11 (K_T, the differences' truncation), 2.6e-11 (M, their round-off in
+        // forces of 1e5 N), 2.5e-16 (C).
+        assert!(worst[0] < 1e-9 && worst[1] < 1e-9 && worst[2] < 1e-12, "largest mismatches (of each matrix's largest entry): K_T {}, M {}, C {}", worst[0], worst[1], worst[2]);
+    }
+
+    #[test]
+    fn rigid_motion_has_no_internal_force() {
+        let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0 };
+        let (x1, x2) = ([0.0, 0.0], [0.5f64.cos(), -0.5f64.sin()]);
+        let a = 2.5_f64; // a large rigid rotation about node 1, plus a translation
+        let rot = |p: [f64; 2]| [a.cos() * p[0] - a.sin() * p[1], a.sin() * p[0] + a.cos() * p[1]];
+        let p2 = rot(x2);
+        let d = Vector6::new(0.3, -0.2, a, p2[0] - x2[0] + 0.3, p2[1] - x2[1] - 0.2, a);
+        let (f, _, _) = el.force_and_tangent(x1, x2, &d, None);
+        assert!(f.abs().max() < 1e-7, "{f}");
+    }
+}

@@ -1,0 +1,945 @@
+//! `simulation.model = "auto"`: choose the cheapest model that meets a stated tolerance, and
+//! say why, from a-posteriori estimates that are cheap to compute.
+//!
+//! The linear plan estimates each error source on its own and holds it below a quarter of the
+//! tolerance, so that their sum stays below it:
+//! - mesh: element size halved until the static beam-end deflection under the peak inertia load
+//!   and the three lowest frequencies change by less than that;
+//! - stiffening: kept when dropping it changes that static deflection by more than that
+//!   (always, when the unstiffened model would be unstable);
+//! - modes: the reduced model (with static correction vectors, which carry the quasi-static
+//!   part of every load) run with m and m + 2 modes, m growing until they agree;
+//! - dt: the model run at dt and dt / 2; the difference, times 4/3 for a second-order scheme,
+//!   estimates the error at dt.
+//!
+//! The linearisation: the nonlinear model (generalized-alpha, rho_infinity 0.8) against the full
+//! linear one on the planned mesh, at a step fine enough for the nonlinear model (at most 2.5e-3 s). The linear model's estimated
+//! error against the truth is its discretisation estimate plus that difference.
+//!
+//! Where that exceeds the tolerance (or the linear models diverge), the nonlinear model is
+//! planned the same way, each of its two error sources held below half the tolerance: the mesh
+//! by a half-size check at the coarsest step (16/15 of the difference: the element converges as
+//! h^4), then dt on that mesh by a half-step check (4/3 of the difference) or the Richardson
+//! estimate of the finer step's error; the trapezoidal rule first, generalized-alpha with
+//! `rho_infinity = 0.8` where it fails. With `max_time_s`, a refinement whose run is
+//! predicted (from the run before it, each halving doubling the cost) to take longer is not
+//! tried, and the plan runs the best it found and says the tolerance is not met.
+
+use std::time::Instant;
+
+use crate::fe::assembly::LinearSystem;
+use crate::model::motion::{LoadTerm, PerTerm};
+use crate::analysis::recovery::OutputPoints;
+use crate::model::scenario::Recovery;
+use crate::fe::reduction::modal_basis;
+use crate::model::scenario::{AutoRequest, ModelKind, Scenario, DEFAULT_RHO_INFINITY};
+use crate::analysis::simulation::{max_lateral_difference, run, FullModel, Response, SimulationError, Status};
+use crate::study::compare::nonlinear_run;
+use crate::model::structure::Structure;
+
+/// One decision of the plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Choice {
+    /// "elements", "stiffening", "modes", "dt", "model".
+    pub what: String,
+    pub value: String,
+    pub reason: String,
+    /// Estimated error contribution, relative to the peak deflection.
+    pub estimate: Option<f64>,
+}
+
+/// The chosen model and why.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub tolerance: f64,
+    /// The concrete scenario to run.
+    pub scenario: Scenario,
+    pub choices: Vec<Choice>,
+    /// The model chosen.
+    pub model: ModelKind,
+    /// The chosen model's estimated error against the truth, relative to the peak: for a linear
+    /// model its discretisation estimate plus the linear-against-nonlinear difference, for the
+    /// nonlinear model its step and mesh estimates.
+    pub estimated_error: f64,
+    /// The linear plan's discretisation estimate, against the converged linear model (None when
+    /// no linear model is a candidate).
+    pub linear_estimate: Option<f64>,
+    /// Difference between the linear and the nonlinear model, relative to the peak (None when
+    /// not checked, or when the nonlinear model did not run; infinite when the linear diverged).
+    pub linearization: Option<f64>,
+    /// Whether the linearisation was checked (a moving hub, a linear candidate).
+    pub linearization_checked: bool,
+    /// The nonlinear plan's estimate, when it was planned.
+    pub nonlinear_estimate: Option<f64>,
+    /// The planned nonlinear run's wall time while planning, s.
+    pub nonlinear_run_s: Option<f64>,
+    /// Whether the chosen model's estimate meets the tolerance.
+    pub meets_tolerance: bool,
+    /// Why not, when it does not.
+    pub not_met: Option<String>,
+    /// The first divergence of a linear model met while planning (which model, when, why).
+    pub linear_divergence: Option<String>,
+    pub planning_s: f64,
+}
+
+/// The coefficients c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2) at their largest over the run:
+/// each the value of largest magnitude among 400 evenly spaced instants and the spin's peaks.
+fn peak_load(s: &Scenario) -> PerTerm<f64> {
+    const INSTANTS: usize = 400;
+    let mut peak = PerTerm([0.0_f64; 4]);
+    for k in 0..=INSTANTS {
+        let c = s.motion.state(s.simulation.t_end * k as f64 / INSTANTS as f64).c;
+        for j in LoadTerm::ALL {
+            if c[j].abs() > peak[j].abs() {
+                peak[j] = c[j];
+            }
+        }
+    }
+    let w = s.motion.spin.peak_rate();
+    peak[LoadTerm::SpinSquared] = w * w;
+    peak[LoadTerm::SpinAcceleration] = peak[LoadTerm::SpinAcceleration].signum() * s.motion.spin.peak_acceleration();
+    peak
+}
+
+/// Static beam-end deflections `[v, u, ...]` under the load coefficients `c` (linear recovery),
+/// or None when the stiffness is singular.
+fn static_deflection(structure: &Structure, system: &LinearSystem, c: &PerTerm<f64>) -> Option<Vec<f64>> {
+    let (q, _) = crate::analysis::statics::equilibrium(system, c, crate::analysis::statics::StaticModel::Stiffened).ok()?;
+    let points = OutputPoints::beam_ends(structure, Recovery::Linear);
+    let mut out = vec![0.0; points.width()];
+    points.recover(&q, &mut out);
+    Some(out)
+}
+
+fn relative_change(a: &[f64], b: &[f64]) -> f64 {
+    let peak = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    if peak == 0.0 {
+        return 0.0;
+    }
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / peak
+}
+
+/// The scenario meshed at element size `h` where the file did not fix the element count.
+fn meshed(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
+    let mut out = s.clone();
+    for (beam, given) in out.layout.beams.iter_mut().zip(&request.elements_given) {
+        if !given {
+            beam.elements = ((beam.length / h) - 1e-9).ceil().max(1.0) as usize;
+        }
+    }
+    out
+}
+
+/// The mesh that `s` (meshed at `h`) is checked against: the beams flexbeam meshes at `h / 2`,
+/// those whose element count the file gives at twice that count (so that a given mesh gets an
+/// honest estimate too).
+fn refined(s: &Scenario, request: &AutoRequest, h: f64) -> Scenario {
+    let mut out = meshed(s, request, h / 2.0);
+    for (beam, given) in out.layout.beams.iter_mut().zip(&request.elements_given) {
+        if *given {
+            beam.elements *= 2;
+        }
+    }
+    out
+}
+
+/// Largest element length of a mesh, m.
+fn element_size(s: &Scenario) -> f64 {
+    s.layout.beams.iter().map(|b| b.length / b.elements as f64).fold(0.0, f64::max)
+}
+
+fn response_of(s: &Scenario, kind: ModelKind) -> Result<Response, SimulationError> {
+    let mut result = run(&s.with_models(&[kind]), &mut |_, _| {})?;
+    Ok(result.responses.remove(0))
+}
+
+/// Which model diverged, when and why, if it did.
+fn divergence(r: &Response) -> Option<String> {
+    match &r.status {
+        Status::Ok => None,
+        Status::Diverged { t, cause } => Some(format!("the {} model diverges at t = {t:.2} s ({cause})", r.model.name())),
+    }
+}
+
+/// Largest |a - b| over all beam ends' `_v`, relative to b's peak; infinite if either diverged.
+fn response_difference(a: &Response, b: &Response) -> f64 {
+    if !matches!((&a.status, &b.status), (Status::Ok, Status::Ok)) || a.rows.len() != b.rows.len() {
+        return f64::INFINITY;
+    }
+    let peak = (0..b.points.len()).map(|k| b.lateral(k).fold(0.0_f64, |m, v| m.max(v.abs()))).fold(0.0, f64::max);
+    max_lateral_difference(a, b).into_iter().fold(0.0, f64::max) / peak.max(f64::MIN_POSITIVE)
+}
+
+/// Time steps tried, coarse to fine: halvings of the output interval.
+fn dt_ladder(s: &Scenario) -> Vec<f64> {
+    (0..8).map(|k| s.output.sample_dt / f64::powi(2.0, k)).filter(|dt| s.with_dt(*dt, "simulation.dt").is_ok()).collect()
+}
+
+/// The parts of the plan the linear models share: the mesh and the stiffening.
+struct Mesh {
+    scenario: Scenario,
+    estimate: f64,
+}
+
+/// The linear model planned: which one, on what basis and step, and its estimate against the
+/// converged linear model.
+struct LinearPlan {
+    scenario: Scenario,
+    kind: ModelKind,
+    /// Sum of the mesh, modes and dt estimates.
+    estimate: f64,
+    divergence: Option<String>,
+    /// Whether the step's estimate met its budget.
+    dt_within_budget: bool,
+}
+
+/// The nonlinear model planned.
+struct NonlinearPlan {
+    scenario: Scenario,
+    /// dt and mesh estimates, each against the step or mesh halved.
+    dt_estimate: f64,
+    mesh_estimate: f64,
+    /// Measured wall time of the chosen run while planning, s.
+    run_s: f64,
+    /// Why the refinement stopped short of the budgets, when it did.
+    stopped: Option<String>,
+}
+
+/// "estimated 1.5e-4 (budget 2.5e-4)", or "estimated 4.6e-2, OVER the budget 2.5e-4".
+/// The coarsest step of `ladder` whose half-step check `check(dt, next dt)` is within `budget`,
+/// else the finest step (`fallback` without a ladder) with a quarter of the last check (second
+/// order), which may be within the budget where no pair's check was: the step, its estimate and
+/// why, in words that agree with the numbers.
+fn coarsest_within<E>(ladder: &[f64], fallback: f64, budget: f64, mut check: impl FnMut(f64, f64) -> Result<f64, E>) -> Result<(f64, f64, String), E> {
+    let mut finest = (*ladder.last().unwrap_or(&fallback), f64::NAN);
+    for pair in ladder.windows(2) {
+        let estimate = check(pair[0], pair[1])?;
+        if estimate < budget {
+            return Ok((pair[0], estimate, format!("the coarsest step whose half-step check is within the budget: {}", against_budget(estimate, budget))));
+        }
+        finest = (pair[1], estimate / 4.0);
+    }
+    let reason = if finest.1 < budget {
+        format!("the finest step tried, by a quarter of the half-step check that reached it (second order): {}", against_budget(finest.1, budget))
+    } else {
+        format!("no step down to the finest tried meets the budget; the finest: {}", against_budget(finest.1, budget))
+    };
+    Ok((finest.0, finest.1, reason))
+}
+
+fn against_budget(estimate: f64, budget: f64) -> String {
+    if !estimate.is_finite() {
+        "no estimate (a run diverged, or the half-step run is not possible)".to_owned()
+    } else if estimate <= budget {
+        format!("estimated {estimate:.1e} of the peak (budget {budget:.1e})")
+    } else {
+        format!("estimated {estimate:.1e} of the peak, OVER the budget {budget:.1e}")
+    }
+}
+
+fn plan_mesh(scenario: &Scenario, request: &AutoRequest, c: &PerTerm<f64>, budget: f64, choices: &mut Vec<Choice>) -> Result<Mesh, SimulationError> {
+    let longest = scenario.layout.beams.iter().map(|b| b.length).fold(0.0, f64::max);
+    let mut h = longest / 2.0;
+    let mut s = meshed(scenario, request, h);
+    let estimate;
+    loop {
+        let finer = refined(&s, request, h);
+        let (a, b) = (FullModel::build(&s.with_stiffening(true))?, FullModel::build(&finer.with_stiffening(true))?);
+        let static_change = match (static_deflection(&a.structure, &a.system, c), static_deflection(&b.structure, &b.system, c)) {
+            (Some(x), Some(y)) => relative_change(&x, &y),
+            _ => f64::INFINITY,
+        };
+        let modes = 3.min(a.system.order());
+        let (wa, wb) = (modal_basis(&a.system, modes)?.frequencies, modal_basis(&b.system, modes)?.frequencies);
+        let freq_change = wa.iter().zip(&wb).map(|(x, y)| (x - y).abs() / y).fold(0.0, f64::max);
+        let change = static_change.max(freq_change);
+        let too_fine = finer.layout.beams.iter().any(|b| b.elements > 400);
+        if change < budget || too_fine || request.elements_given.iter().all(|g| *g) {
+            estimate = change;
+            break;
+        }
+        h /= 2.0;
+        s = meshed(scenario, request, h);
+    }
+    let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
+    choices.push(Choice {
+        what: "elements".into(),
+        value: elements.join(", "),
+        reason: format!(
+            "element size {:.3} m: halving it changes the static deflection under the peak inertia load and the three lowest \
+             frequencies by {}{}",
+            element_size(&s),
+            against_budget(estimate, budget).trim_start_matches("estimated ").replacen(" of the peak", "", 1),
+            if request.elements_given.iter().any(|g| *g) { "; element counts given in the file are kept" } else { "" }
+        ),
+        estimate: Some(estimate),
+    });
+    Ok(Mesh { scenario: s, estimate })
+}
+
+fn plan_stiffening(scenario: &Scenario, request: &AutoRequest, mesh: &Scenario, c: &PerTerm<f64>, budget: f64, choices: &mut Vec<Choice>) -> Result<bool, SimulationError> {
+    let stiff = FullModel::build(&mesh.with_stiffening(true))?;
+    let plain = LinearSystem { geometric: None, ..stiff.system.clone() };
+    let change = match (static_deflection(&stiff.structure, &stiff.system, c), static_deflection(&stiff.structure, &plain, c)) {
+        (Some(x), Some(y)) => relative_change(&y, &x),
+        _ => f64::INFINITY,
+    };
+    let mut k_plain = plain.stiffness.clone();
+    plain.effective_stiffness(c, &mut k_plain);
+    let (stiffening, reason) = if request.stiffening_given {
+        (scenario.simulation.stiffening, "given in the file".to_owned())
+    } else if !k_plain.is_positive_definite() {
+        (true, "required: without it the model is unstable at the peak spin or acceleration".to_owned())
+    } else if change > budget {
+        (true, format!("leaving it out changes the static deflection by {change:.1e}, more than the budget {budget:.1e}"))
+    } else {
+        (false, format!("leaving it out changes the static deflection by only {change:.1e} (budget {budget:.1e})"))
+    };
+    choices.push(Choice { what: "stiffening".into(), value: stiffening.to_string(), reason, estimate: None });
+    Ok(stiffening)
+}
+
+/// Modes (when the reduced model is a candidate) and dt of the linear model.
+fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], mesh_estimate: f64, budget: f64, choices: &mut Vec<Choice>) -> Result<LinearPlan, SimulationError> {
+    let ladder = dt_ladder(s);
+    let fine_dt = if request.dt_given { s.simulation.dt } else { *ladder.get(3).or(ladder.last()).unwrap_or(&s.simulation.dt) };
+    let at_fine = s.with_dt(fine_dt, "simulation.dt").unwrap_or_else(|_| s.clone());
+    let dofs = s.dofs();
+    let mut divergence_found = None;
+    let (use_reduced, modes, modes_estimate) = if candidates.contains(&ModelKind::Reduced) {
+        let max_modes = 30.min(dofs.saturating_sub(6).max(1));
+        let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
+        let mut estimate;
+        loop {
+            let a = response_of(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
+            let b = response_of(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
+            estimate = response_difference(&a, &b);
+            // A reduced model that diverges is unstable, not short of modes: more will not help.
+            divergence_found = divergence(&a).or_else(|| divergence(&b));
+            if estimate < budget || request.modes_given || modes >= max_modes || divergence_found.is_some() {
+                break;
+            }
+            modes += 1;
+        }
+        let only_reduced = !candidates.contains(&ModelKind::Full);
+        let use_reduced = divergence_found.is_none() && (estimate < budget || request.modes_given || only_reduced);
+        let given = if request.modes_given { "given in the file; " } else { "" };
+        choices.push(Choice {
+            what: "modes".into(),
+            value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
+            reason: if use_reduced {
+                format!("{given}{modes} and {} modes (with static corrections) differ by {}", modes + 2, against_budget(estimate, budget).trim_start_matches("estimated "))
+            } else if divergence_found.is_some() {
+                format!("{given}the reduced models diverge: the full model is used")
+            } else {
+                format!("even {max_modes} modes leave {estimate:.1e} of the peak (budget {budget:.1e}): the full model is used")
+            },
+            estimate: Some(if use_reduced { estimate } else { 0.0 }),
+        });
+        (use_reduced, modes, if use_reduced { estimate } else { 0.0 })
+    } else {
+        (false, s.simulation.modes, 0.0)
+    };
+    let kind = if use_reduced { ModelKind::Reduced } else { ModelKind::Full };
+    let s = s.with_basis(modes, true).with_models(&[kind]);
+
+    // Time step: the coarsest whose half-step check passes.
+    let (dt, dt_estimate, reason) = if request.dt_given {
+        let estimate = match s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
+            Ok(half) => response_difference(&response_of(&s, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0,
+            Err(_) => f64::NAN,
+        };
+        (s.simulation.dt, estimate, format!("given in the file: {}", against_budget(estimate, budget)))
+    } else {
+        coarsest_within(&ladder, s.simulation.dt, budget, |coarse, half| {
+            let coarse = s.with_dt(coarse, "simulation.dt").expect("on the ladder");
+            let half = s.with_dt(half, "simulation.dt").expect("on the ladder");
+            Ok::<f64, SimulationError>(response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0)
+        })?
+    };
+    choices.push(Choice { what: "dt".into(), value: format!("{dt:e}"), reason, estimate: Some(dt_estimate) });
+    let s = s.with_dt(dt, "simulation.dt").unwrap_or(s);
+    let estimate = mesh_estimate + modes_estimate + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
+    Ok(LinearPlan { scenario: s, kind, estimate, divergence: divergence_found, dt_within_budget: dt_estimate <= budget })
+}
+
+/// The largest step of the linearisation check, s: the check runs at the largest halving of the
+/// output interval at or below it, a step the nonlinear plan's ladder holds too, so that a
+/// nonlinear plan can take the check's run as its own.
+const LINEARISATION_DT: f64 = 2.5e-3;
+
+/// The spectral radius the plan falls back to where the file's scheme fails (and the file does
+/// not fix it): generalized-alpha damping the modes the step cannot resolve more.
+const FALLBACK_RHO_INFINITY: f64 = 0.8;
+
+/// A planning run's response and its wall time, s.
+type Timed = (Response, f64);
+
+/// The linearisation check: the linear model's difference to the nonlinear one.
+struct Linearisation {
+    /// Relative to the peak; None when the nonlinear model ran at no step tried.
+    difference: Option<f64>,
+    /// The linear run's divergence, if any.
+    divergence: Option<String>,
+    /// The nonlinear run, with the scenario it ran.
+    nonlinear: Option<(Scenario, Timed)>,
+}
+
+/// The nonlinear model against the full linear one on the mesh of `s`, at the largest step of
+/// the ladder at or below `max_dt` and `LINEARISATION_DT`, with generalized-alpha
+/// (rho_infinity 0.8, or the file's), halving the step up to three times where it fails. It
+/// depends on `s`'s mesh only, not on its model, basis or step.
+///
+/// At 2.5e-3 the check is a little less exact than at 2e-3, as the nonlinear model's step error
+/// enters it (against 4.72e-4 at dt 5e-4, the right angle gives 5.14e-4 at 2.5e-3 and 4.80e-4 at
+/// 2e-3; the 10 m beam 2.76e-4 and 2.92e-4 against 3.21e-4), well within the tolerances it
+/// serves. (On twice the element size the check would cost half as much, and the difference of
+/// the two models hardly moves on the paper's spin-ups: 2.926e-4 of the peak on 8 elements
+/// against 2.924e-4 on 16 for the 10 m beam. Near buckling it does: 8.8e-4 against 5.3e-4 under
+/// a hub acceleration at 88 % of the critical one, `scenarios/hard/buckling_80.toml`.)
+fn linearisation(s: &Scenario, max_dt: f64) -> Result<Linearisation, SimulationError> {
+    // The file's scheme (generalized-alpha, by default rho_infinity 0.9): at these steps its
+    // damping of the low modes is far below the tolerances (on the right-angle case rho_infinity
+    // 0.8, 0.9 and 0.95 agree to 3e-6 of the peak), and the plan reuses its runs.
+    let rho = s.simulation.rho_infinity;
+    let first = linearisation_step(s, max_dt);
+    for k in 0..4 {
+        let step = first / f64::powi(2.0, k);
+        let Ok(candidate) = s.with_dt(step, "simulation.dt") else { continue };
+        let candidate = candidate.with_rho_infinity(rho);
+        let (nonlinear, time_s) = nonlinear_run(&candidate)?;
+        if nonlinear.status == Status::Ok {
+            let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
+            return Ok(Linearisation {
+                difference: Some(response_difference(&linear, &nonlinear)),
+                divergence: divergence(&linear),
+                nonlinear: Some((candidate, (nonlinear, time_s))),
+            });
+        }
+    }
+    Ok(Linearisation { difference: None, divergence: None, nonlinear: None })
+}
+
+/// The first step the linearisation check tries: the largest of the ladder at or below `max_dt`
+/// and `LINEARISATION_DT`.
+fn linearisation_step(s: &Scenario, max_dt: f64) -> f64 {
+    let limit = max_dt.min(LINEARISATION_DT);
+    dt_ladder(s).into_iter().find(|dt| *dt <= limit * (1.0 + 1e-12)).unwrap_or(limit)
+}
+
+/// The error at the finer of two steps `dt` and `dt / 2` whose responses differ by `d`, given
+/// the difference `d_coarser` of the pair one halving coarser: d / (2^p - 1), p the observed
+/// order log2(d_coarser / d), never credited above 2 (the scheme's order). None when the
+/// differences do not fall at least as fast as first order (no asymptotic range to trust).
+/// Returns the estimate and the order credited.
+fn richardson_fine(d: f64, d_coarser: f64) -> Option<(f64, f64)> {
+    if !(d.is_finite() && d_coarser.is_finite()) || d > 0.5 * d_coarser {
+        return None;
+    }
+    let p = if d > 0.0 { (d_coarser / d).log2().min(2.0) } else { 2.0 };
+    Some((d / (f64::powf(2.0, p) - 1.0), p))
+}
+
+/// The nonlinear model's runs while planning, with the time-integration scheme they share: the
+/// trapezoidal rule until it first fails, generalized-alpha (rho_infinity 0.8) from then on.
+struct NonlinearRuns<'a> {
+    request: &'a AutoRequest,
+    rho: Option<f64>,
+    /// Why the scheme is what it is.
+    scheme_reason: String,
+    /// Runs made before the plan (the linearisation check's), taken instead of running again.
+    known: Vec<(Scenario, Timed)>,
+}
+
+impl NonlinearRuns<'_> {
+    /// The nonlinear model on `s` (its response and wall time, s), switching to generalized-alpha
+    /// and running again the first time the trapezoidal rule fails.
+    fn run(&mut self, s: &Scenario) -> Result<Timed, SimulationError> {
+        if let Some(known) = self.known(s) {
+            return Ok(known.clone());
+        }
+        let run = nonlinear_run(&s.with_rho_infinity(self.rho))?;
+        if self.switches(s, &run.0) {
+            return nonlinear_run(&s.with_rho_infinity(self.rho));
+        }
+        Ok(run)
+    }
+
+    /// [`Self::run`] on `a` and `b` at once (on two cores where there are), both with the same
+    /// scheme: where either makes the trapezoidal rule fail, both again with generalized-alpha.
+    fn pair(&mut self, a: &Scenario, b: &Scenario) -> Result<(Timed, Timed), SimulationError> {
+        if self.known(a).is_some() || self.known(b).is_some() {
+            return Ok((self.run(a)?, self.run(b)?));
+        }
+        let both = |rho| rayon::join(|| nonlinear_run(&a.with_rho_infinity(rho)), || nonlinear_run(&b.with_rho_infinity(rho)));
+        let (ra, rb) = both(self.rho);
+        let (ra, rb) = (ra?, rb?);
+        if self.switches(a, &ra.0) || self.switches(b, &rb.0) {
+            let (ra, rb) = both(self.rho);
+            return Ok((ra?, rb?));
+        }
+        Ok((ra, rb))
+    }
+
+    /// A run made before of `s` under the current scheme (the same mesh, step and scheme).
+    fn known(&self, s: &Scenario) -> Option<&Timed> {
+        let same = |k: &Scenario| {
+            k.simulation.dt == s.simulation.dt
+                && k.simulation.rho_infinity == self.rho
+                && k.layout.beams.iter().map(|b| b.elements).eq(s.layout.beams.iter().map(|b| b.elements))
+        };
+        self.known.iter().find(|(k, _)| same(k)).map(|(_, run)| run)
+    }
+
+    /// Whether `r`, a run of `s` under the current scheme, switches it to generalized-alpha (the
+    /// trapezoidal rule failed, and the file does not fix the scheme); if so, switches it.
+    fn switches(&mut self, s: &Scenario, r: &Response) -> bool {
+        if r.status == Status::Ok || self.rho == Some(FALLBACK_RHO_INFINITY) || self.request.rho_given {
+            return false;
+        }
+        let failed = self.rho.map_or("the trapezoidal rule".to_owned(), |rho| format!("generalized-alpha with rho_infinity {rho}"));
+        self.rho = Some(FALLBACK_RHO_INFINITY);
+        let at = match r.status {
+            Status::Diverged { t, .. } => format!(" at t = {t:.2} s"),
+            Status::Ok => String::new(),
+        };
+        self.scheme_reason = format!(
+            "{failed} fails at dt {:e}{at}: rho_infinity {FALLBACK_RHO_INFINITY}, which damps the modes the step cannot resolve more",
+            s.simulation.dt
+        );
+        true
+    }
+}
+
+/// The nonlinear model's mesh and step, from the mesh of `mesh` and the step `dt0` on.
+///
+/// The mesh first, at `dt0`: its half-size difference hardly depends on the step (on the 10 m +
+/// 2 m right angle 6.34e-5 of the peak at dt 1e-2 and 6.51e-5 at 1.25e-3; on the zig-zag 1.010e-4
+/// and 1.008e-4 at 1e-2 and 2.5e-3), and runs at the coarsest step are the cheapest. Then the
+/// step, on that mesh: halved until the half-step check meets the budget, or until the Richardson
+/// estimate of the finer step's error (from the last two differences, `richardson_fine`) does,
+/// which saves the run at the finest step.
+#[allow(clippy::too_many_arguments)]
+fn plan_nonlinear(
+    mesh: &Scenario,
+    request: &AutoRequest,
+    linear_mesh_estimate: f64,
+    dt0: f64,
+    budget: f64,
+    known: Vec<(Scenario, Timed)>,
+    choices: &mut Vec<Choice>,
+) -> Result<NonlinearPlan, SimulationError> {
+    let base = mesh.with_models(&[ModelKind::Nonlinear]);
+    let ladder: Vec<f64> = dt_ladder(&base).into_iter().filter(|dt| *dt <= dt0 * (1.0 + 1e-12)).collect();
+    let too_slow = |predicted: f64| request.max_time_s.is_some_and(|limit| predicted > limit);
+    let mut runs = NonlinearRuns {
+        request,
+        rho: base.simulation.rho_infinity,
+        scheme_reason: if request.rho_given { "given in the file".to_owned() } else { format!("the default, rho_infinity {DEFAULT_RHO_INFINITY}, runs") },
+        known,
+    };
+    let mut stopped = None;
+    let first = ladder.first().copied().unwrap_or(base.simulation.dt);
+    let mut s = base.with_dt(first, "simulation.dt").unwrap_or_else(|_| base.clone());
+    let (mut coarse, mut coarse_s) = runs.run(&s)?;
+
+    // Mesh: halve the element size at the first step until the half-size check is within the
+    // budget. Beside the first check runs the step check's first run on this mesh, which is
+    // needed unless the mesh is refined.
+    let mut h = element_size(&s);
+    let mut mesh_estimate = f64::INFINITY;
+    let mut mesh_reason = None;
+    let second_step = ladder.get(1).filter(|_| !request.dt_given).and_then(|dt| s.with_dt(*dt, "simulation.dt").ok());
+    let mut speculative = None;
+    loop {
+        let finer = meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, h / 2.0);
+        if too_slow(2.0 * coarse_s) {
+            stopped.get_or_insert_with(|| format!("a run at element size {:.3} m would take about {:.1} s, beyond max_time_s", h / 2.0, 2.0 * coarse_s));
+            if !mesh_estimate.is_finite() {
+                // Not checked on the nonlinear model: the linear mesh estimate stands in for it.
+                mesh_estimate = linear_mesh_estimate;
+                mesh_reason = Some(format!(
+                    "not checked on the nonlinear model (its half-size run would exceed max_time_s); the linear mesh check's {}",
+                    against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
+                ));
+            }
+            break;
+        }
+        let scheme = runs.rho;
+        let (fine, fine_s) = match (&second_step, mesh_estimate.is_finite()) {
+            (Some(next), false) => {
+                let (fine, next) = runs.pair(&finer, next)?;
+                speculative = Some(next);
+                fine
+            }
+            _ => runs.run(&finer)?,
+        };
+        if runs.rho != scheme {
+            // The finer mesh made the trapezoidal rule fail: the coarse one again, with the same scheme.
+            (coarse, coarse_s) = runs.run(&s)?;
+        }
+        let previous = mesh_estimate;
+        mesh_estimate = response_difference(&coarse, &fine) * 16.0 / 15.0;
+        if mesh_estimate < budget || finer.layout.beams.iter().any(|b| b.elements > 400) {
+            break;
+        }
+        let falling = mesh_estimate.is_finite() && mesh_estimate < 0.5 * previous;
+        (s, coarse, coarse_s) = (finer, fine, fine_s);
+        speculative = None;
+        mesh_estimate /= 16.0;
+        h /= 2.0;
+        if !falling && previous.is_finite() {
+            stopped.get_or_insert_with(|| "the half-size differences stopped falling with the element size: the nonlinear response does not converge in the mesh".to_owned());
+            break;
+        }
+    }
+    let mesh_dt = s.simulation.dt;
+
+    // Step: halve until the half-step check, or the Richardson estimate at the finer step, is
+    // within the budget.
+    let mut k = 0;
+    let mut dt_estimate = f64::INFINITY;
+    let mut dt_reason = "half-step check (4/3 of the difference)".to_owned();
+    let mut stalled = 0;
+    if request.dt_given {
+        // Kept, and checked against half of it.
+        if let Ok(half) = s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
+            let (fine, _) = runs.run(&half)?;
+            dt_estimate = response_difference(&coarse, &fine) * 4.0 / 3.0;
+        }
+    }
+    let mut difference = f64::INFINITY;
+    while let (false, Some(&half_dt)) = (request.dt_given, ladder.get(k + 1)) {
+        // The first check always runs: the plan needs an estimate.
+        if k > 0 && too_slow(2.0 * coarse_s) {
+            stopped = Some(format!("a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s", 2.0 * coarse_s));
+            break;
+        }
+        let half = s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
+        let (fine, fine_s) = match speculative.take() {
+            Some(run) => run,
+            None => runs.run(&half)?,
+        };
+        let previous = dt_estimate;
+        let coarser_difference = difference;
+        difference = response_difference(&coarse, &fine);
+        dt_estimate = difference * 4.0 / 3.0;
+        if dt_estimate < budget {
+            break;
+        }
+        // Second order: each halving should divide the difference by about 4. Where two halvings
+        // running do not halve it, the response does not converge in dt (a chaotic or failing
+        // run): finer steps would cost more and say nothing more.
+        stalled = if dt_estimate.is_finite() && dt_estimate < 0.5 * previous { 0 } else { stalled + 1 };
+        // Keep the finer step; its error is about a quarter of the coarse one's.
+        (s, coarse, coarse_s, k) = (half, fine, fine_s, k + 1);
+        dt_estimate /= 4.0;
+        if let Some((e, p)) = richardson_fine(difference, coarser_difference).filter(|(e, _)| *e < budget) {
+            dt_estimate = e;
+            let dt = s.simulation.dt;
+            dt_reason = format!("Richardson estimate from the runs at dt {:e}, {:e} and {dt:e} (order {p:.1})", 4.0 * dt, 2.0 * dt);
+            break;
+        }
+        if stalled >= 2 {
+            stopped = Some(format!("the half-step differences stopped falling with dt (down to dt {:e}): the nonlinear response does not converge in dt", s.simulation.dt));
+            break;
+        }
+        if ladder.get(k + 1).is_none() {
+            stopped.get_or_insert_with(|| "no finer step on the ladder of sample_dt halvings".to_owned());
+        }
+    }
+    let s = s.with_rho_infinity(runs.rho);
+    let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
+    choices.push(Choice {
+        what: "nonlinear elements".into(),
+        value: elements.join(", "),
+        reason: mesh_reason.unwrap_or_else(|| {
+            format!(
+                "element size {:.3} m: halving it changes the nonlinear response at dt {mesh_dt:e} by (16/15 of it) {}",
+                element_size(&s),
+                against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
+            )
+        }),
+        estimate: Some(mesh_estimate),
+    });
+    choices.push(Choice {
+        what: "nonlinear dt".into(),
+        value: format!("{:e}", s.simulation.dt),
+        reason: format!("{dt_reason}: {}", against_budget(dt_estimate, budget)),
+        estimate: Some(dt_estimate),
+    });
+    choices.push(Choice {
+        what: "rho_infinity".into(),
+        value: runs.rho.map_or("none (trapezoidal)".to_owned(), |r| r.to_string()),
+        reason: runs.scheme_reason,
+        estimate: None,
+    });
+    Ok(NonlinearPlan { scenario: s, dt_estimate, mesh_estimate, run_s: coarse_s, stopped })
+}
+
+/// Chooses mesh, stiffening, modes and dt for a scenario with `model = "auto"`, and the model:
+/// the cheapest linear one when its estimated error (discretisation plus linearisation) meets
+/// the tolerance, else the nonlinear one planned to meet it.
+pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
+    let start = Instant::now();
+    let request = scenario.auto.clone().expect("plan() needs simulation.model = \"auto\"");
+    let tol = request.tolerance;
+    let budget = tol / 4.0;
+    let candidates: Vec<ModelKind> = if request.models_given { scenario.simulation.models.clone() } else { ModelKind::ALL.to_vec() };
+    let linear_allowed = candidates.iter().any(|k| *k != ModelKind::Nonlinear);
+    let nonlinear_allowed = candidates.contains(&ModelKind::Nonlinear);
+    let c = peak_load(scenario);
+    let mut choices = Vec::new();
+    let mesh = plan_mesh(scenario, &request, &c, budget, &mut choices)?;
+    let moving = scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() || scenario.motion.gravity != [0.0, 0.0];
+
+    let mut linear = None;
+    let (mut linearization, mut linear_divergence) = (None, None);
+    let mut known = Vec::new();
+    if linear_allowed {
+        // The linearisation check at its largest step beside the linear plan (on a second core),
+        // and again after it only where the plan chose a finer step than the check ran at.
+        let (l, checked) = rayon::join(
+            || -> Result<LinearPlan, SimulationError> {
+                let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
+                plan_linear(&mesh.scenario.with_stiffening(stiffening), &request, &candidates, mesh.estimate, budget, &mut choices)
+            },
+            || moving.then(|| linearisation(&mesh.scenario, LINEARISATION_DT)),
+        );
+        let l = l?;
+        linear_divergence = l.divergence.clone();
+        let checked = match checked {
+            Some(_) if l.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) => {
+                Some(linearisation(&l.scenario, l.scenario.simulation.dt))
+            }
+            checked => checked,
+        };
+        if let Some(check) = checked {
+            let check = check?;
+            linearization = check.difference;
+            linear_divergence = linear_divergence.or(check.divergence);
+            known.extend(check.nonlinear);
+        }
+        linear = Some(l);
+    }
+    // The linear model's estimated error against the truth.
+    let linear_total = linear.as_ref().map(|l| match (&linear_divergence, linearization) {
+        (Some(_), _) => f64::INFINITY,
+        (None, Some(d)) => l.estimate + d,
+        (None, None) => l.estimate,
+    });
+    let linear_meets = linear_divergence.is_none() && linear_total.is_some_and(|e| e <= tol) && linearization.is_none_or(|d| d.is_finite());
+
+    let nonlinear = if nonlinear_allowed && (!linear_meets || !linear_allowed) {
+        // The nonlinear model's step error is larger than the linear one's at the same step (it
+        // integrates the rigid rotation too): start from the linear plan's step when that met its
+        // budget, else from the output interval.
+        let dt0 = match &linear {
+            _ if request.dt_given => scenario.simulation.dt,
+            Some(l) if l.dt_within_budget => l.scenario.simulation.dt,
+            _ => scenario.output.sample_dt,
+        };
+        Some(plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, tol / 2.0, known, &mut choices)?)
+    } else {
+        None
+    };
+    let nonlinear_total = nonlinear.as_ref().map(|n| n.dt_estimate + n.mesh_estimate);
+    let nonlinear_meets = nonlinear_total.is_some_and(|e| e <= tol);
+
+    // The choice: the linear model when it meets the tolerance, else the nonlinear one when it
+    // does, else the one with the smaller estimate.
+    let pick_nonlinear = match (&linear, &nonlinear) {
+        (_, None) => false,
+        (None, Some(_)) => true,
+        (Some(_), Some(_)) => nonlinear_meets || linear_divergence.is_some() || nonlinear_total.unwrap_or(f64::INFINITY) < linear_total.unwrap_or(f64::INFINITY),
+    };
+    let (chosen, kind, estimated_error) = if pick_nonlinear {
+        let n = nonlinear.as_ref().expect("planned");
+        (n.scenario.clone(), ModelKind::Nonlinear, nonlinear_total.expect("planned"))
+    } else {
+        let l = linear.as_ref().expect("a linear candidate when the nonlinear model is not chosen");
+        (l.scenario.clone(), l.kind, linear_total.expect("planned"))
+    };
+    let meets_tolerance = if pick_nonlinear { nonlinear_meets } else { linear_meets };
+    let mut why = Vec::new();
+    if pick_nonlinear {
+        if linear_divergence.is_some() {
+            why.push("the linear models diverge".to_owned());
+        } else if let Some(t) = linear_total {
+            why.push(format!("the linear model's estimate {t:.1e} (discretisation plus linear against nonlinear) exceeds the tolerance"));
+        }
+        why.push(format!("the nonlinear model: {}", against_budget(estimated_error, tol)));
+    } else if linear_divergence.is_some() {
+        why.push(format!("the {} model, which diverges: no estimate", kind.name()));
+    } else if let Some(t) = linear_total {
+        why.push(format!(
+            "the {} model: discretisation {:.1e} plus linear against nonlinear {} = {}",
+            kind.name(),
+            linear.as_ref().map_or(0.0, |l| l.estimate),
+            linearization.map_or("not checked".to_owned(), |d| format!("{d:.1e}")),
+            against_budget(t, tol)
+        ));
+    }
+    let not_met = if meets_tolerance {
+        None
+    } else {
+        let mut reason = match (&linear_divergence, pick_nonlinear, nonlinear_allowed) {
+            (Some(d), false, false) => format!("{d}; no linear model holds here and the nonlinear model is not among simulation.models"),
+            (Some(d), false, true) => format!("{d}; the nonlinear model did not do better"),
+            (None, false, false) => "the linear theory cannot deliver it here and the nonlinear model is not among simulation.models".to_owned(),
+            _ => format!("the best found is estimated {estimated_error:.1e} of the peak"),
+        };
+        if let Some(stop) = nonlinear.as_ref().and_then(|n| n.stopped.clone()) {
+            reason += &format!(" ({stop})");
+        }
+        Some(reason)
+    };
+    choices.push(Choice {
+        what: "model".into(),
+        value: kind.name().into(),
+        reason: why.join("; "),
+        estimate: Some(estimated_error),
+    });
+    Ok(Plan {
+        tolerance: tol,
+        scenario: chosen,
+        choices,
+        model: kind,
+        estimated_error,
+        linear_estimate: linear.as_ref().map(|l| l.estimate),
+        linearization,
+        linearization_checked: moving && linear_allowed,
+        nonlinear_estimate: nonlinear_total,
+        nonlinear_run_s: nonlinear.as_ref().map(|n| n.run_s),
+        meets_tolerance,
+        not_met,
+        linear_divergence,
+        planning_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+impl Plan {
+    /// The plan as printed by `flexbeam plan` and `run`.
+    pub fn describe(&self) -> String {
+        let mut out = format!("auto model for tolerance {:e} (relative to the peak deflection):\n", self.tolerance);
+        for c in &self.choices {
+            out += &format!("  {:<18} {:<24} {}\n", c.what, c.value, c.reason);
+        }
+        if let Some(e) = self.linear_estimate {
+            match &self.linear_divergence {
+                None => out += &format!("  linear model's discretisation estimate (against the converged linear model): {e:.1e}\n"),
+                Some(_) => out += "  linear model's discretisation estimate: not available (a linear model diverges)\n",
+            }
+        }
+        match self.linearization {
+            Some(l) if l.is_finite() => out += &format!("  linear against nonlinear model (planned mesh): {l:.1e} of the peak\n"),
+            Some(_) => out += "  linear against nonlinear model: the linear model diverges, the nonlinear model runs\n",
+            None if self.linearization_checked => {
+                out += "  linear against nonlinear model: not available (the nonlinear model did not run at any step tried)\n"
+            }
+            None => {}
+        }
+        if let Some(e) = self.nonlinear_estimate {
+            out += &format!("  nonlinear model's estimate (step and mesh): {e:.1e}\n");
+        }
+        if let Some(d) = &self.linear_divergence {
+            out += &format!("  WARNING: {d}; no linear model holds here\n");
+        }
+        match &self.not_met {
+            None => out += &format!("  the tolerance is met: the {} model, estimated {:.1e} of the peak\n", self.model.name(), self.estimated_error),
+            Some(why) => out += &format!("  NOT MET: {why}; running the {} model anyway (exit code 4)\n", self.model.name()),
+        }
+        out += &format!("  planning took {:.2} s\n", self.planning_s);
+        out
+    }
+
+    /// The `auto` section of summary.json.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "tolerance": self.tolerance,
+            "model": self.model.name(),
+            "choices": self.choices.iter().map(|c| serde_json::json!({
+                "what": c.what, "value": c.value, "reason": c.reason, "estimate": c.estimate.filter(|e| e.is_finite()),
+            })).collect::<Vec<_>>(),
+            "estimated_error": Some(self.estimated_error).filter(|e| e.is_finite() && (self.model == ModelKind::Nonlinear || self.linear_divergence.is_none())),
+            "linear_estimate": self.linear_estimate.filter(|_| self.linear_divergence.is_none()),
+            "linearization_error": self.linearization.filter(|l| l.is_finite()),
+            "nonlinear_estimate": self.nonlinear_estimate.filter(|e| e.is_finite()),
+            "linear_divergence": self.linear_divergence,
+            "meets_tolerance": self.meets_tolerance,
+            "not_met": self.not_met,
+            "max_time_s": self.scenario.auto.as_ref().and_then(|a| a.max_time_s),
+            "planning_s": self.planning_s,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{coarsest_within, nonlinear_run, richardson_fine, NonlinearRuns};
+    use crate::model::scenario::Scenario;
+
+    /// The step's line agrees with its numbers: where no pair's half-step check is within the
+    /// budget but the finest step's own estimate (a quarter of the last check) is, the line says
+    /// so rather than that no step meets it (which it said for 8.5e-7 against a budget 2.5e-6).
+    #[test]
+    fn the_step_choice_says_what_its_estimate_says() {
+        let ladder = [1e-2, 5e-3, 2.5e-3, 1.25e-3];
+        let floor = |d: f64| move |_: f64, _: f64| Ok::<f64, ()>(d);
+        let (dt, e, why) = coarsest_within(&ladder, 1e-3, 2.5e-6, floor(3.4e-6)).unwrap();
+        assert_eq!((dt, e), (1.25e-3, 8.5e-7));
+        assert!(why.starts_with("the finest step tried") && why.contains("estimated 8.5e-7 of the peak (budget 2.5e-6)"), "{why}");
+        let (dt, e, why) = coarsest_within(&ladder, 1e-3, 2.5e-6, floor(1e-4)).unwrap();
+        assert_eq!((dt, e), (1.25e-3, 2.5e-5));
+        assert!(why.starts_with("no step down to the finest tried meets the budget") && why.contains("OVER the budget"), "{why}");
+        // Second order: the check falls by 4 a halving and passes at 5e-3 (its pair with 2.5e-3).
+        let mut calls = 0;
+        let (dt, e, why) = coarsest_within(&ladder, 1e-3, 3e-6, |coarse, _| {
+            calls += 1;
+            Ok::<f64, ()>(1e-5 * (coarse / 1e-2).powi(2))
+        })
+        .unwrap();
+        assert_eq!((dt, calls), (5e-3, 2));
+        assert!((e - 2.5e-6).abs() < 1e-18 && why.starts_with("the coarsest step"), "{e} {why}");
+    }
+
+    /// A run made before the plan (the linearisation check's) is taken for the same mesh, step
+    /// and scheme only.
+    #[test]
+    fn a_known_run_is_taken_for_its_own_mesh_step_and_scheme_only() {
+        let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n\
+                    [simulation]\nmodel = \"auto\"\nt_end = 0.1\n";
+        let s = Scenario::from_toml(text, std::path::Path::new("k.toml"), "k").unwrap();
+        let request = s.auto.clone().unwrap();
+        let at = |dt: f64, rho: Option<f64>| s.with_dt(dt, "simulation.dt").unwrap().with_rho_infinity(rho);
+        let known = at(2.5e-3, Some(0.8));
+        let mut run = nonlinear_run(&known).unwrap();
+        run.1 = -1.0; // a time no real run reports, to tell the known run apart
+        let mut runs = NonlinearRuns { request: &request, rho: Some(0.8), scheme_reason: String::new(), known: vec![(known, run)] };
+        assert_eq!(runs.run(&at(2.5e-3, None)).unwrap().1, -1.0, "the same mesh, step and scheme");
+        assert!(runs.run(&at(5e-3, None)).unwrap().1 >= 0.0, "another step");
+        assert!(runs.run(&at(2.5e-3, None).with_mesh(4)).unwrap().1 >= 0.0, "another mesh");
+        runs.rho = None;
+        assert!(runs.run(&at(2.5e-3, None)).unwrap().1 >= 0.0, "another scheme");
+    }
+
+    /// Differences of a scheme of order p between dt and dt / 2 are C dt^p (1 - 2^-p): the error
+    /// left at dt / 2, C (dt / 2)^p, is the difference over 2^p - 1.
+    #[test]
+    fn richardson_recovers_the_error_at_the_finer_step() {
+        let (c, dt) = (3.0, 0.01);
+        for p in [1.0_f64, 1.5, 2.0] {
+            let difference = |dt: f64| c * dt.powf(p) * (1.0 - 0.5_f64.powf(p));
+            let (estimate, order) = richardson_fine(difference(dt / 2.0), difference(dt)).unwrap();
+            let error = c * (dt / 4.0).powf(p);
+            assert!((estimate - error).abs() < 1e-12 * error, "p {p}: {estimate:e} against {error:e}");
+            assert!((order - p).abs() < 1e-12);
+        }
+        // A third-order fall is credited as second order: the estimate errs on the safe side.
+        let (third, order) = richardson_fine(1.0, 8.0).unwrap();
+        assert!((third - 1.0 / 3.0).abs() < 1e-15 && order == 2.0);
+        // Differences that do not halve: no asymptotic range, no estimate.
+        assert_eq!(richardson_fine(0.6, 1.0), None);
+        assert_eq!(richardson_fine(1.0, f64::INFINITY), None);
+    }
+}

@@ -1,0 +1,573 @@
+//! The seed paper's studies as computations: full against reduced with timings (Table 2),
+//! stiffening on and off (Fig. 6), mesh and time-step convergence (Fig. 2, Fig. 5), the
+//! steady-spin statics (the ANSYS check) and the rotating spectrum (Campbell diagram).
+//! Each returns plain data; [`crate::report`] turns it into tables and figures.
+
+use std::path::Path;
+use std::time::Instant;
+
+use crate::fe::assembly::LinearSystem;
+use crate::solve::linalg::EigenError;
+use crate::analysis::recovery::OutputPoints;
+use crate::model::scenario::Recovery;
+use crate::fe::reduction::{modal_basis, project};
+use crate::model::scenario::{ModelKind, Scenario, ScenarioError};
+use crate::analysis::simulation::{max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status};
+use crate::model::motion::PerTerm;
+use crate::analysis::statics::{steady, StaticDeflection, StaticModel};
+use crate::model::motion::{HubTranslation, Spin};
+use crate::analysis::vibration::{critical_hub_acceleration, critical_speed, spectrum, Spectrum};
+
+/// The paper's four Table 2 cases, as shipped in `scenarios/` (built into the binary).
+pub const TABLE2_SCENARIOS: [(&str, &str); 4] = [
+    ("scenarios/straight_10m.toml", include_str!("../../../../scenarios/straight_10m.toml")),
+    ("scenarios/straight_5_5.toml", include_str!("../../../../scenarios/straight_5_5.toml")),
+    ("scenarios/right_angle.toml", include_str!("../../../../scenarios/right_angle.toml")),
+    ("scenarios/right_angle_10_2.toml", include_str!("../../../../scenarios/right_angle_10_2.toml")),
+];
+
+/// The built-in Table 2 scenarios, validated.
+pub fn table2_scenarios() -> Result<Vec<Scenario>, ScenarioError> {
+    TABLE2_SCENARIOS
+        .iter()
+        .map(|(path, text)| {
+            let stem = Path::new(path).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            Scenario::from_toml(text, Path::new(path), &stem)
+        })
+        .collect()
+}
+
+/// Median wall-clock time of repeated calls to `f` (at least 3, and until 0.2 s have passed:
+/// one run of a few milliseconds is noise), with the last result.
+pub fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
+    let mut times = Vec::new();
+    let start = Instant::now();
+    loop {
+        let t0 = Instant::now();
+        let value = f();
+        times.push(t0.elapsed().as_secs_f64());
+        if times.len() >= 3 && start.elapsed().as_secs_f64() >= 0.2 {
+            times.sort_by(f64::total_cmp);
+            return (value, times[times.len() / 2]);
+        }
+    }
+}
+
+/// One row of the Table 2 analogue.
+#[derive(Clone, Debug)]
+pub struct Table2Row {
+    /// Scenario name, with the basis when it is not the scenario's own.
+    pub label: String,
+    pub full_dofs: usize,
+    pub modes: usize,
+    pub corrections: usize,
+    /// Medians, s: meshing + assembly + stiffening (shared by both models), the modal analysis
+    /// and projection, and each model's time loop (output recovery included).
+    pub assembly_s: f64,
+    pub modal_s: f64,
+    pub full_integration_s: f64,
+    pub reduced_integration_s: f64,
+    /// The beam end with the largest deflection (the structure's tip or joint).
+    pub point: String,
+    /// Largest |reduced - full| of its lateral deflection over the run, m.
+    pub max_abs_diff_m: f64,
+    /// The same over the full model's peak there.
+    pub rel_diff: f64,
+    /// Diverged when either model did (at the earlier time): the times and the difference are
+    /// then those of a run cut short.
+    pub status: Status,
+}
+
+impl Table2Row {
+    /// Full simulation, s: assembly and time loop.
+    pub fn full_s(&self) -> f64 {
+        self.assembly_s + self.full_integration_s
+    }
+
+    /// Reduced simulation, s: assembly, modal analysis and time loop.
+    pub fn reduced_s(&self) -> f64 {
+        self.assembly_s + self.modal_s + self.reduced_integration_s
+    }
+
+    pub fn speedup(&self) -> f64 {
+        self.full_s() / self.reduced_s()
+    }
+
+    pub fn reduced_size(&self) -> usize {
+        self.modes + self.corrections
+    }
+}
+
+fn no_progress(_: usize) {}
+
+/// Times the full and the reduced model of `scenario` side by side and compares their tip
+/// deflection.
+pub fn full_vs_reduced(label: &str, scenario: &Scenario) -> Result<Table2Row, SimulationError> {
+    let (full, assembly_s) = median_time(|| FullModel::build(scenario));
+    let full = full?;
+    let (reduced, modal_s) = median_time(|| ReducedModel::build(scenario, &full));
+    let reduced = reduced?;
+    let (full_response, full_integration_s) =
+        median_time(|| simulate(scenario, &full, ModelKind::Full, &full.system, None, &mut no_progress));
+    let (reduced_response, reduced_integration_s) = median_time(|| {
+        simulate(scenario, &full, ModelKind::Reduced, &reduced.system, Some(&reduced.basis.shapes), &mut no_progress)
+    });
+    let (full_response, reduced_response) = (full_response?, reduced_response?);
+    let peaks: Vec<f64> = full_response.peak_laterals();
+    let k = (0..peaks.len()).max_by(|&a, &b| peaks[a].total_cmp(&peaks[b])).unwrap_or(0);
+    let diff = max_lateral_difference(&reduced_response, &full_response)[k];
+    Ok(Table2Row {
+        label: label.to_owned(),
+        full_dofs: full.structure.dofs(),
+        modes: reduced.basis.frequencies.len(),
+        corrections: reduced.basis.corrections,
+        assembly_s,
+        modal_s,
+        full_integration_s,
+        reduced_integration_s,
+        point: full_response.points[k].clone(),
+        max_abs_diff_m: diff,
+        rel_diff: diff / peaks[k],
+        status: [&full_response.status, &reduced_response.status]
+            .into_iter()
+            .filter(|s| matches!(s, Status::Diverged { .. }))
+            .min_by(|a, b| match (a, b) {
+                (Status::Diverged { t: x, .. }, Status::Diverged { t: y, .. }) => x.total_cmp(y),
+                _ => std::cmp::Ordering::Equal,
+            })
+            .cloned()
+            .unwrap_or(Status::Ok),
+    })
+}
+
+/// The paper's Table 2 study: the four shipped cases with their 3 modes, then the 10 m + 2 m
+/// case again with 6 modes and with 3 modes plus static corrections, which it needs.
+pub fn table2(scenarios: &[Scenario]) -> Result<Vec<Table2Row>, SimulationError> {
+    let mut rows = Vec::new();
+    for s in scenarios {
+        rows.push(full_vs_reduced(&s.name, s)?);
+    }
+    if scenarios.iter().all(|s| TABLE2_SCENARIOS.iter().any(|(p, _)| p.ends_with(&format!("{}.toml", s.name)))) {
+        if let Some(s) = scenarios.iter().find(|s| s.name == "right_angle_10_2") {
+            rows.push(full_vs_reduced(&format!("{} (6 modes)", s.name), &s.with_basis(6, false))?);
+            rows.push(full_vs_reduced(&format!("{} (3 modes + corrections)", s.name), &s.with_basis(3, true))?);
+        }
+    }
+    Ok(rows)
+}
+
+/// A full-model response of a scenario variant.
+fn full_response(scenario: &Scenario) -> Result<Response, SimulationError> {
+    let full = FullModel::build(scenario)?;
+    simulate(scenario, &full, ModelKind::Full, &full.system, None, &mut no_progress)
+}
+
+/// Fig. 6: the full model with and without stiffening, and both statics at the steady spin.
+#[derive(Clone, Debug)]
+pub struct StiffeningStudy {
+    pub stiffened: Response,
+    pub unstiffened: Response,
+    /// Spin rate of the statics, rad/s.
+    pub omega: f64,
+    /// Steady deflection for each [`StaticModel`].
+    pub statics: Vec<StaticDeflection>,
+    /// Critical speeds of the unstiffened and the stiffened model, rad/s.
+    pub critical_unstiffened: Option<f64>,
+    pub critical_stiffened: Option<f64>,
+}
+
+///
+/// Responses use the linear recovery, as the paper did: the second-order recovery of a runaway
+/// linear solution curls the beam up and would hide its growth.
+pub fn stiffening(scenario: &Scenario) -> Result<StiffeningStudy, SimulationError> {
+    let linear = scenario.with_recovery(Recovery::Linear);
+    let stiffened = full_response(&linear.with_stiffening(true))?;
+    let unstiffened = full_response(&linear.with_stiffening(false))?;
+    let omega = scenario.motion.spin.peak_rate();
+    let statics = steady_spin_study(scenario, omega)?;
+    let (stiff, _) = spectral_system(&FullModel::build(&scenario.with_stiffening(true))?)?;
+    let plain = LinearSystem { geometric: None, ..stiff.clone() };
+    Ok(StiffeningStudy {
+        stiffened,
+        unstiffened,
+        omega,
+        statics,
+        critical_unstiffened: critical_speed(&plain)?,
+        critical_stiffened: critical_speed(&stiff)?,
+    })
+}
+
+/// The three statics of a scenario at the steady spin `omega` (rad/s), hub point fixed, under
+/// the scenario's gravity as it acts in the hub frame at t = 0.
+pub fn steady_spin_study(scenario: &Scenario, omega: f64) -> Result<Vec<StaticDeflection>, SimulationError> {
+    let full = FullModel::build(&scenario.with_stiffening(true))?;
+    let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
+    let g = static_gravity(scenario);
+    StaticModel::ALL
+        .iter()
+        .map(|&m| steady(&full.system, &points, &PerTerm([-g[0], -g[1], 0.0, omega * omega]), m).map_err(SimulationError::Stiffness))
+        .collect()
+}
+
+/// Gravity in hub components at t = 0, m/s^2: what a static analysis holds constant.
+pub fn static_gravity(scenario: &Scenario) -> [f64; 2] {
+    let g = scenario.motion.gravity;
+    let (s, c) = scenario.motion.spin.angle(0.0).sin_cos();
+    [c * g[0] + s * g[1], -s * g[0] + c * g[1]]
+}
+
+/// One level of a convergence study.
+#[derive(Clone, Debug)]
+pub struct Level {
+    /// The varied parameter: elements on beam 1, or dt in s.
+    pub parameter: f64,
+    pub dofs: usize,
+    pub response: Response,
+    /// Largest |v - v_finest| of each point over the run, m.
+    pub diff_to_finest: Vec<f64>,
+}
+
+/// Responses at each level, finest last, with each level's difference to the finest.
+/// The levels' responses: of the nonlinear model when the file runs that model alone, else of the
+/// full linear model.
+fn convergence(scenarios: Vec<(f64, Scenario)>) -> Result<Vec<Level>, SimulationError> {
+    let mut levels = Vec::new();
+    for (parameter, s) in scenarios {
+        let response = if s.simulation.models == [ModelKind::Nonlinear] {
+            nonlinear_run(&s)?.0
+        } else {
+            full_response(&s)?
+        };
+        levels.push(Level { parameter, dofs: s.dofs(), response, diff_to_finest: vec![] });
+    }
+    let finest = levels.last().expect("at least one level").response.clone();
+    for level in &mut levels {
+        level.diff_to_finest = max_lateral_difference(&level.response, &finest);
+    }
+    Ok(levels)
+}
+
+/// Fig. 2: the full model (or the nonlinear one, when the file runs it alone) at beam-1 element
+/// counts `elements` (ascending; others beams at the same element size).
+pub fn elements(scenario: &Scenario, elements: &[usize]) -> Result<Vec<Level>, SimulationError> {
+    convergence(elements.iter().map(|&n| (n as f64, scenario.with_mesh(n))).collect())
+}
+
+/// The time-step study's steps when none are given: five, halving from the largest
+/// `sample_dt / 2^k` at or below 0.01 s, each a whole number of steps of the output grid (and so
+/// of `t_end`) whatever its `sample_dt`.
+pub fn default_time_steps(scenario: &Scenario) -> Vec<f64> {
+    let mut first = scenario.output.sample_dt;
+    while first > 0.01 * (1.0 + 1e-9) {
+        first /= 2.0;
+    }
+    (0..5).map(|k| first / f64::powi(2.0, k)).collect()
+}
+
+/// The time-step study: the full model (or the nonlinear one, when the file runs it alone) at
+/// each dt (descending, so the finest is last).
+pub fn time_steps(scenario: &Scenario, dts: &[f64]) -> Result<Result<Vec<Level>, SimulationError>, ScenarioError> {
+    let variants: Result<Vec<(f64, Scenario)>, ScenarioError> =
+        dts.iter().map(|&dt| scenario.with_dt(dt, "--dt").map(|s| (dt, s))).collect();
+    Ok(convergence(variants?))
+}
+
+/// Observed order of convergence between successive levels: `log(d_i / d_{i+1}) / log(r)` with r
+/// the refinement ratio of the parameter (elements grow, dt shrinks).
+pub fn observed_orders(levels: &[Level], point: usize) -> Vec<Option<f64>> {
+    // The finest level's difference is zero by construction; it and its neighbour give no order.
+    let usable = levels.len().saturating_sub(1);
+    (0..levels.len())
+        .map(|i| {
+            if i + 1 >= usable {
+                return None;
+            }
+            let (a, b) = (levels[i].diff_to_finest[point], levels[i + 1].diff_to_finest[point]);
+            let ratio = (levels[i + 1].parameter / levels[i].parameter).ln().abs();
+            (a > 0.0 && b > 0.0 && ratio > 0.0).then(|| (a / b).ln() / ratio)
+        })
+        .collect()
+}
+
+/// The system on which the rotating spectrum is computed, and a note when it is not the full one:
+/// above 600 DOFs the dense eigenproblems are solved in the basis of the 40 lowest modes.
+pub fn spectral_system(full: &FullModel) -> Result<(LinearSystem, Option<String>), EigenError> {
+    const DENSE_LIMIT: usize = 600;
+    if full.system.order() <= DENSE_LIMIT {
+        return Ok((full.system.clone(), None));
+    }
+    let basis = modal_basis(&full.system, 40)?;
+    Ok((
+        project(&full.system, &basis.shapes),
+        Some(format!("{} DOFs: spectra computed in the basis of the 40 lowest modes", full.system.order())),
+    ))
+}
+
+/// Spectra of the stiffened and the unstiffened model at each spin rate.
+#[derive(Clone, Debug)]
+pub struct Campbell {
+    pub stiffened: Vec<Spectrum>,
+    pub unstiffened: Vec<Spectrum>,
+    pub critical_unstiffened: Option<f64>,
+    pub critical_stiffened: Option<f64>,
+    /// Steady hub acceleration the spectra include (hub frame, m/s^2), and the critical
+    /// acceleration along its direction (buckling under the structure's own inertia).
+    pub hub_acceleration: [f64; 2],
+    pub critical_hub_acceleration: Option<f64>,
+    pub note: Option<String>,
+}
+
+/// The `count` lowest rotating frequencies at each spin rate of `omegas`.
+pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Campbell, SimulationError> {
+    let full = FullModel::build(&scenario.with_stiffening(true))?;
+    let (stiff, note) = spectral_system(&full)?;
+    let plain = LinearSystem { geometric: None, ..stiff.clone() };
+    // A constant hub acceleration, and gravity, are steady in the hub frame only when the hub
+    // does not spin; they enter as `a_A - g`.
+    let steady_translation = matches!(&scenario.motion.translation, None | Some(HubTranslation::Accelerating { .. }));
+    let (hub_acceleration, note) = match (&scenario.motion.spin, steady_translation) {
+        (Spin::None, true) => (scenario.motion.apparent_acceleration(0.0), note),
+        _ if scenario.motion.gravity != [0.0, 0.0] => {
+            let left_out = "gravity turns in the frame of a spinning hub, so the spectra leave it out";
+            ([0.0, 0.0], Some(note.map_or(left_out.to_owned(), |n| format!("{n}; {left_out}"))))
+        }
+        _ => ([0.0, 0.0], note),
+    };
+    let sweep = |system: &LinearSystem| -> Result<Vec<Spectrum>, EigenError> {
+        omegas.iter().map(|&w| spectrum(system, w, hub_acceleration, count)).collect()
+    };
+    let norm = hub_acceleration[0].hypot(hub_acceleration[1]);
+    let critical_hub_acceleration = if norm > 0.0 {
+        critical_hub_acceleration(&stiff, [hub_acceleration[0] / norm, hub_acceleration[1] / norm])?
+    } else {
+        None
+    };
+    Ok(Campbell {
+        stiffened: sweep(&stiff)?,
+        unstiffened: sweep(&plain)?,
+        critical_unstiffened: critical_speed(&plain)?,
+        critical_stiffened: critical_speed(&stiff)?,
+        hub_acceleration,
+        critical_hub_acceleration,
+        note,
+    })
+}
+
+/// One model of the accuracy ladder.
+#[derive(Clone, Debug)]
+pub struct AccuracyRow {
+    /// What was run, e.g. "full, stiffened, dt = 1e-3" or "reduced, 3 modes".
+    pub label: String,
+    pub model: ModelKind,
+    pub dofs: usize,
+    pub dt: f64,
+    /// Median wall-clock of the whole run (build and integration), s; the reference is run once.
+    pub time_s: f64,
+    pub runs: usize,
+    /// Largest |v - v_ref| at the reference's main point over the run, m (None if diverged).
+    pub max_error_m: Option<f64>,
+    /// Difference of the late-time means (last sixth of the run), m.
+    pub mean_error_m: Option<f64>,
+    pub status: Status,
+}
+
+/// The nonlinear reference's estimated error at the study's point, m: its step's (a third of its
+/// difference to the run at twice the step) and its mesh's (a fifteenth of its difference to the
+/// run on half the elements); NaN where the companion run was not possible.
+#[derive(Clone, Copy, Debug)]
+pub struct ReferenceEstimate {
+    pub dt_m: f64,
+    pub mesh_m: f64,
+    /// How many times the reference was refined to bring the estimate below its target.
+    pub refinements: usize,
+}
+
+impl ReferenceEstimate {
+    /// The sum of the two, m.
+    pub fn total_m(&self) -> f64 {
+        self.dt_m + self.mesh_m
+    }
+}
+
+/// The accuracy ladder of a scenario against its nonlinear reference.
+#[derive(Clone, Debug)]
+pub struct AccuracyStudy {
+    pub reference: AccuracyRow,
+    /// The reference's elements on beam 1.
+    pub reference_elements: usize,
+    /// The reference's own estimated error.
+    pub reference_estimate: ReferenceEstimate,
+    pub point: String,
+    /// Peak |v| of the reference at the point, m.
+    pub peak_m: f64,
+    pub rows: Vec<AccuracyRow>,
+}
+
+/// Element size of the nonlinear reference: 0.25 m converges it to about 0.03 % of the peak
+/// against the Exudyn references (measured; 0.5 m gives 0.1 %).
+pub const REFERENCE_ELEMENT_LENGTH: f64 = 0.25;
+
+fn late_mean(r: &Response, k: usize) -> f64 {
+    let n = r.rows.len();
+    let from = n - n / 6;
+    r.rows[from..].iter().map(|row| row[2 * k]).sum::<f64>() / (n - from) as f64
+}
+
+/// Largest |a - b| of the lateral deflection at point k over the run, m (infinite when either
+/// did not run to the end).
+fn largest_difference(a: &Response, b: &Response, k: usize) -> f64 {
+    if a.status != Status::Ok || b.status != Status::Ok || a.rows.len() != b.rows.len() {
+        return f64::INFINITY;
+    }
+    max_lateral_difference(a, b)[k]
+}
+
+/// The nonlinear reference with its own estimated error at point k, m: the step's by a run at
+/// twice its step (second order: a third of the difference), the mesh's by a run on half its
+/// elements (h^4: a fifteenth).
+struct Reference {
+    scenario: Scenario,
+    response: Response,
+    time_s: f64,
+    dt_estimate_m: f64,
+    mesh_estimate_m: f64,
+    refinements: usize,
+}
+
+/// The nonlinear model of `s` run, and its wall time (build and integration), s.
+pub(crate) fn nonlinear_run(s: &Scenario) -> Result<(Response, f64), SimulationError> {
+    let start = Instant::now();
+    let r = crate::analysis::simulation::simulate_nonlinear(s, &FullModel::build(s)?, &mut no_progress);
+    Ok((r, start.elapsed().as_secs_f64()))
+}
+
+/// The reference: the nonlinear model on the finer of the scenario's mesh and 0.25 m elements
+/// (beam 1), at half the scenario's step, its error estimated by its two companions; then, while
+/// that estimate is above `target` (relative to the peak), its larger source halved, at most
+/// twice.
+fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Result<Reference, SimulationError> {
+    let elements = ((base.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(base.layout.beams[0].elements);
+    let dt = base.simulation.dt;
+    let at = |elements: usize, dt: f64| base.with_mesh(elements).with_dt(dt, "simulation.dt").ok();
+    let Some(first) = at(elements, dt / 2.0) else {
+        let s = base.with_mesh(elements);
+        let (response, time_s) = nonlinear_run(&s)?;
+        return Ok(Reference { scenario: s, response, time_s, dt_estimate_m: f64::NAN, mesh_estimate_m: f64::NAN, refinements: 0 });
+    };
+    let (response, time_s) = nonlinear_run(&first)?;
+    let k = response.main_point();
+    let (twice_dt, _) = nonlinear_run(&at(elements, dt).expect("the scenario's own step"))?;
+    let mesh_estimate_m = match elements / 2 {
+        0 => f64::NAN,
+        half => largest_difference(&nonlinear_run(&first.with_mesh(half))?.0, &response, k) / 15.0,
+    };
+    let dt_estimate_m = largest_difference(&twice_dt, &response, k) / 3.0;
+    let mut r = Reference { scenario: first, response, time_s, dt_estimate_m, mesh_estimate_m, refinements: 0 };
+    while r.refinements < 2 {
+        let peak = r.response.peak_lateral(k);
+        let total = r.dt_estimate_m + r.mesh_estimate_m;
+        if !(total.is_finite() && total > target(&r.response, k) * peak) {
+            break;
+        }
+        let (finer, by_dt) = if r.dt_estimate_m >= r.mesh_estimate_m {
+            match r.scenario.with_dt(r.scenario.simulation.dt / 2.0, "simulation.dt") {
+                Ok(s) => (s, true),
+                Err(_) => break,
+            }
+        } else {
+            (r.scenario.with_mesh(2 * r.scenario.layout.beams[0].elements), false)
+        };
+        let (response, time_s) = nonlinear_run(&finer)?;
+        let change = largest_difference(&r.response, &response, k);
+        if by_dt {
+            r.dt_estimate_m = change / 3.0;
+        } else {
+            r.mesh_estimate_m = change / 15.0;
+        }
+        r = Reference { scenario: finer, response, time_s, refinements: r.refinements + 1, ..r };
+    }
+    Ok(r)
+}
+
+/// Runs the ladder: the full linear model with and without stiffening and at coarser steps, the
+/// reduced model with 1..=max_modes modes (and 3 + static corrections), and the nonlinear model
+/// itself on the scenario's mesh: at its step, and at five times it with generalized-alpha
+/// damping (rho_inf = 0.8); then the nonlinear reference (see [`reference`]), whose estimated
+/// error is held below a tenth of the smallest error in the ladder (and 1e-7 of the peak).
+pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, SimulationError> {
+    let base = scenario.with_models(&[ModelKind::Full]);
+    let timed_run = |s: &Scenario, kind: ModelKind| -> Result<(Response, f64, usize), SimulationError> {
+        let mut runs = 0;
+        let (r, t) = median_time(|| {
+            runs += 1;
+            crate::analysis::simulation::run(&s.with_models(&[kind]), &mut |_, _| {}).map(|mut res| res.responses.remove(0))
+        });
+        Ok((r?, t, runs))
+    };
+    // (label, model, scenario run, response, time, runs)
+    let mut ladder: Vec<(String, ModelKind, Scenario, Response, f64, usize)> = Vec::new();
+    let mut push = |label: String, kind: ModelKind, s: Scenario| -> Result<(), SimulationError> {
+        let (r, t, runs) = timed_run(&s, kind)?;
+        ladder.push((label, kind, s, r, t, runs));
+        Ok(())
+    };
+    let dt = scenario.simulation.dt;
+    for (factor, stiff) in [(1, true), (1, false), (2, true), (5, true), (10, true)] {
+        let Ok(s) = base.with_stiffening(stiff).with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        let label = format!("full, {}, dt = {:e}", if stiff { "stiffened" } else { "unstiffened" }, s.simulation.dt);
+        push(label, ModelKind::Full, s)?;
+    }
+    for modes in 1..=max_modes.min(scenario.dofs()) {
+        push(format!("reduced, {modes} modes"), ModelKind::Reduced, base.with_basis(modes, false))?;
+    }
+    push("reduced, 3 modes + static corrections".into(), ModelKind::Reduced, base.with_basis(3.min(scenario.dofs()), true))?;
+    for factor in [5, 10] {
+        let Ok(s) = base.with_basis(3.min(scenario.dofs()), true).with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        push(format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt), ModelKind::Reduced, s)?;
+    }
+    for (factor, rho) in [(1, None), (5, Some(0.8))] {
+        let Ok(s) = base.with_rho_infinity(rho).with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        let scheme = rho.map_or(String::new(), |rho| format!(", rho_inf = {rho}"));
+        let label = format!("nonlinear, {} el{scheme}, dt = {:e}", s.layout.beams[0].elements, s.simulation.dt);
+        push(label, ModelKind::Nonlinear, s)?;
+    }
+    // A tenth of the smallest error in the ladder, against the reference being refined.
+    let target = |reference: &Response, k: usize| -> f64 {
+        let peak = reference.peak_lateral(k).max(f64::MIN_POSITIVE);
+        let smallest = ladder.iter().map(|row| largest_difference(&row.3, reference, k)).filter(|e| e.is_finite() && *e > 0.0).fold(f64::INFINITY, f64::min);
+        (smallest / peak / 10.0).max(1e-7)
+    };
+    let reference = reference(&base, target)?;
+    let k = reference.response.main_point();
+    let peak_m = reference.response.peak_lateral(k);
+    let ref_mean = late_mean(&reference.response, k);
+    let rows = ladder
+        .into_iter()
+        .map(|(label, model, s, r, time_s, runs)| {
+            let ran = r.status == Status::Ok && r.rows.len() == reference.response.rows.len();
+            let (max_error_m, mean_error_m) = if ran { (Some(largest_difference(&r, &reference.response, k)), Some((late_mean(&r, k) - ref_mean).abs())) } else { (None, None) };
+            AccuracyRow { label, model, dofs: r.dofs, dt: s.simulation.dt, time_s, runs, max_error_m, mean_error_m, status: r.status }
+        })
+        .collect();
+    let ref_elements = reference.scenario.layout.beams[0].elements;
+    let point = reference.response.points[k].clone();
+    let reference_row = AccuracyRow {
+        label: format!("nonlinear reference, {ref_elements} elements on beam 1, dt = {:e}", reference.scenario.simulation.dt),
+        model: ModelKind::Nonlinear,
+        dofs: reference.response.dofs,
+        dt: reference.scenario.simulation.dt,
+        time_s: reference.time_s,
+        runs: 1,
+        max_error_m: Some(0.0),
+        mean_error_m: Some(0.0),
+        status: reference.response.status.clone(),
+    };
+    Ok(AccuracyStudy {
+        reference: reference_row,
+        reference_elements: ref_elements,
+        reference_estimate: ReferenceEstimate { dt_m: reference.dt_estimate_m, mesh_m: reference.mesh_estimate_m, refinements: reference.refinements },
+        point,
+        peak_m,
+        rows,
+    })
+}

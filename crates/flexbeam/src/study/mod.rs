@@ -1,0 +1,8 @@
+//! Many runs with a purpose: the `compare` studies (Table 2, stiffening, convergence, Campbell
+//! diagrams, speed against error: [`compare`]), the choice of a model for a
+//! tolerance ([`auto`]), design sweeps ([`sweep`]) and results against golden ones ([`check`]).
+
+pub mod auto;
+pub mod check;
+pub mod compare;
+pub mod sweep;

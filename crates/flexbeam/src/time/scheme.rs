@@ -1,0 +1,120 @@
+//! What both time steppers share: the scheme, the time grid, the state handed to an observer at
+//! a sample, and the cost of an integration.
+
+/// A time-stepping scheme of the generalized-alpha family: equilibrium
+/// `M a_{n+1-alpha_m} + f_int(q_{n+1-alpha_f}) = f(t_{n+1-alpha_f})`, where
+/// `x_{n+1-alpha} = (1 - alpha) x_{n+1} + alpha x_n`, with Newmark's updates
+/// `q_{n+1} = q_n + dt v_n + dt^2 ((1/2 - beta) a_n + beta a_{n+1})`,
+/// `v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1})`.
+/// Newmark's family is `alpha_m = alpha_f = 0`; its average acceleration, the trapezoidal rule,
+/// is [`TimeScheme::AVERAGE_ACCELERATION`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeScheme {
+    pub alpha_m: f64,
+    pub alpha_f: f64,
+    pub beta: f64,
+    pub gamma: f64,
+}
+
+impl TimeScheme {
+    /// Newmark's average acceleration (trapezoidal rule): equilibrium at the end of the step.
+    pub const AVERAGE_ACCELERATION: TimeScheme = TimeScheme { alpha_m: 0.0, alpha_f: 0.0, beta: 0.25, gamma: 0.5 };
+
+    /// Chung & Hulbert's generalized-alpha scheme (J. Appl. Mech. 60, 1993, eqs. 25 and 17) for
+    /// the spectral radius `rho_inf` in [0, 1] at infinite frequency: `alpha_m = (2 rho - 1) /
+    /// (rho + 1)`, `alpha_f = rho / (rho + 1)`, `gamma = 1/2 - alpha_m + alpha_f`,
+    /// `beta = (1 - alpha_m + alpha_f)^2 / 4`. Second order and unconditionally stable for
+    /// linear systems; the modes the step cannot resolve are damped towards `rho_inf` per step
+    /// (1: none, the generalized midpoint rule), the low modes hardly at all.
+    pub fn generalized_alpha(rho_inf: f64) -> TimeScheme {
+        let alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+        let alpha_f = rho_inf / (rho_inf + 1.0);
+        let g = 1.0 - alpha_m + alpha_f;
+        TimeScheme { alpha_m, alpha_f, beta: 0.25 * g * g, gamma: 0.5 - alpha_m + alpha_f }
+    }
+
+    /// Whether equilibrium is taken at the end of the step (`alpha_m = alpha_f = 0`), as the
+    /// linear stepper takes it.
+    pub fn is_newmark(&self) -> bool {
+        self.alpha_m == 0.0 && self.alpha_f == 0.0
+    }
+}
+
+/// The time grid: `steps` steps of `dt` from t = 0, with the state handed out every
+/// `sample_every` steps (step 0 included).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeGrid {
+    /// Step, s.
+    pub dt: f64,
+    pub steps: usize,
+    pub sample_every: usize,
+}
+
+/// The state handed to the observer at a sample.
+#[derive(Debug)]
+pub struct Sample<'a> {
+    pub step: usize,
+    /// s.
+    pub t: f64,
+    /// Coordinates q (m, rad, or modal).
+    pub q: &'a [f64],
+    /// Their rates q'.
+    pub v: &'a [f64],
+    /// Their accelerations q''.
+    pub a: &'a [f64],
+    /// Newton iterations of the step that led here (0 for a linear model, solved once per step).
+    pub iterations: usize,
+}
+
+/// What a finished integration cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IntegrationStats {
+    /// Steps taken (fewer than asked when the observer stopped early).
+    pub steps: usize,
+    /// Factorisations of the effective matrix.
+    pub factorisations: usize,
+    /// Newton iterations, each an evaluation of the residual (the nonlinear model; 0 for the
+    /// linear time loop, which solves each step once).
+    pub newton_iterations: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Chung & Hulbert's parameters give the spectral radius `rho_inf` at infinite frequency and
+    /// no growth at any frequency. The scheme on `a + w^2 q = 0`, in `x = (q, dt v, dt^2 a)`,
+    /// steps `x_{n+1} = A(W) x_n` at `W = w dt`, where equilibrium at the blends gives
+    /// `dt^2 a_{n+1} = -(alpha_m x_2 + W^2 (x_0 + (1 - alpha_f) (x_1 + (1/2 - beta) x_2))) /
+    /// ((1 - alpha_m) + W^2 (1 - alpha_f) beta)`; the radius is A's largest eigenvalue modulus.
+    #[test]
+    fn generalized_alpha_damps_the_highest_frequencies_by_rho_inf() {
+        let radius = |scheme: TimeScheme, w: f64| {
+            let TimeScheme { alpha_m, alpha_f, beta, gamma } = scheme;
+            let step = |x: [f64; 3]| {
+                let a = -(alpha_m * x[2] + w * w * (x[0] + (1.0 - alpha_f) * (x[1] + (0.5 - beta) * x[2]))) / ((1.0 - alpha_m) + w * w * (1.0 - alpha_f) * beta);
+                [x[0] + x[1] + (0.5 - beta) * x[2] + beta * a, x[1] + (1.0 - gamma) * x[2] + gamma * a, a]
+            };
+            let columns = [step([1.0, 0.0, 0.0]), step([0.0, 1.0, 0.0]), step([0.0, 0.0, 1.0])];
+            let amplification = nalgebra::Matrix3::from_fn(|i, j| columns[j][i]);
+            // A non-finite or non-converging amplification (a wrong scheme) counts as growth.
+            let schur = amplification.iter().all(|x| x.is_finite()).then(|| nalgebra::linalg::Schur::try_new(amplification, f64::EPSILON, 10_000)).flatten();
+            schur.map_or(f64::INFINITY, |s| s.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max))
+        };
+        for rho_inf in [0.0, 0.5, 0.8, 1.0] {
+            let scheme = TimeScheme::generalized_alpha(rho_inf);
+            // At W = 1e6 the radius is rho_inf to O(1/W^2); the eigenvalues meet there in a
+            // triple root, which the eigensolver finds to about the cube root of that.
+            let infinite = radius(scheme, 1e6);
+            assert!((infinite - rho_inf).abs() < 1e-3, "rho_inf = {rho_inf}: spectral radius {infinite} at w dt = 1e6");
+            for w in [0.01, 0.1, 1.0, 3.0, 10.0, 100.0] {
+                let r = radius(scheme, w);
+                assert!(r <= 1.0 + 1e-9 && r >= rho_inf - 1e-9, "rho_inf = {rho_inf}: spectral radius {r} at w dt = {w}");
+            }
+        }
+        // The trapezoidal rule neither damps nor grows at any frequency.
+        for w in [0.01, 1.0, 1e6] {
+            assert!((radius(TimeScheme::AVERAGE_ACCELERATION, w) - 1.0).abs() < 1e-9);
+        }
+    }
+}
