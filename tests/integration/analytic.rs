@@ -1,8 +1,8 @@
 //! Checks against closed-form results.
 
 use flexbeam::fe::assembly::assemble;
-use flexbeam::model::structure::Material;
 use flexbeam::fe::reduction::modal_basis;
+use flexbeam::model::structure::Material;
 use flexbeam::model::structure::{Beam, Structure};
 
 use crate::common::cantilever_frequency;
@@ -25,7 +25,10 @@ fn cantilever_frequencies_match_euler_bernoulli() {
         // FE frequencies of a consistent-mass model bound the exact ones from above.
         assert!(*w >= exact * (1.0 - 1e-12), "mode {} below the exact value", n + 1);
     }
-    assert!((basis.frequencies[0] - 3.798).abs() < 5e-4, "the formulation's numbers (tests/data/README.md): 3.798 rad/s");
+    assert!(
+        (basis.frequencies[0] - 3.798).abs() < 5e-4,
+        "the formulation's numbers (tests/data/README.md): 3.798 rad/s"
+    );
 }
 
 #[test]
@@ -83,7 +86,10 @@ fn coriolis_coupled_chordwise_frequencies_match_the_published_table() {
         let expected = (flap * flap - mu * mu).sqrt();
         // Measured within 5e-6 of flap^2 (the table's 5 digits, amplified by flap^2 / expected^2 =
         // 24 at mu = 50); bound 1e-5.
-        assert!((no_coriolis - expected).abs() * expected < 1e-5 * flap * flap, "mu {mu}: without Coriolis {no_coriolis} vs {expected}");
+        assert!(
+            (no_coriolis - expected).abs() * expected < 1e-5 * flap * flap,
+            "mu {mu}: without Coriolis {no_coriolis} vs {expected}"
+        );
         let coriolis = spectrum.with_coriolis[0] * t;
         // Measured: within 2e-5 relative of the table for mu <= 10 (which truncates rather than
         // rounds its last digit), 1.1e-4 at mu = 50; bound 2e-4. Without Coriolis the values are
@@ -91,7 +97,11 @@ fn coriolis_coupled_chordwise_frequencies_match_the_published_table() {
         assert!((coriolis - chord).abs() < 2e-4 * chord, "mu {mu}: with Coriolis {coriolis} vs the table's {chord}");
         // Undamped and stable: the growth rate is round-off (measured up to 4e-9 1/s against
         // frequencies of 1e3-1e4 rad/s), and the spectrum says so.
-        assert!(spectrum.growth_rate.abs() < 1e-6 * spectrum.with_coriolis[1], "mu {mu}: growth rate {}", spectrum.growth_rate);
+        assert!(
+            spectrum.growth_rate.abs() < 1e-6 * spectrum.with_coriolis[1],
+            "mu {mu}: growth rate {}",
+            spectrum.growth_rate
+        );
         assert!(spectrum.is_stable(), "mu {mu}: stable");
     }
 }
@@ -109,6 +119,10 @@ fn fine_meshes_keep_the_euler_bernoulli_frequencies() {
             let exact = cantilever_frequency(n);
             assert!((w - exact).abs() < 1e-7 * exact, "{elements} elements, mode {}: {w} vs {exact} rad/s", n + 1);
         }
-        assert!(basis.check.residual <= flexbeam::solve::linalg::RESIDUAL_LIMIT && basis.check.below_shift == 3, "{elements} elements: {:?}", basis.check);
+        assert!(
+            basis.check.residual <= flexbeam::solve::linalg::RESIDUAL_LIMIT && basis.check.below_shift == 3,
+            "{elements} elements: {:?}",
+            basis.check
+        );
     }
 }

@@ -3,15 +3,16 @@
 
 use std::path::PathBuf;
 
-use flexbeam::study::auto::plan;
-use flexbeam::model::scenario::{ModelKind, Scenario};
 use flexbeam::analysis::simulation::{max_lateral_difference, run, Response};
+use flexbeam::model::scenario::{ModelKind, Scenario};
+use flexbeam::study::auto::plan;
 
 use crate::common::*;
 
 fn auto_scenario(file: &str, tolerance: f64) -> Scenario {
     let path = PathBuf::from(crate::common::REPO).join("scenarios/auto").join(file);
-    let text = std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", &format!("tolerance = {tolerance:e}"));
+    let text =
+        std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", &format!("tolerance = {tolerance:e}"));
     Scenario::from_toml(&text, &path, "auto").unwrap()
 }
 
@@ -56,7 +57,10 @@ fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
             let estimate = p.linear_estimate.unwrap();
             assert!(estimate < tolerance, "{file}: the discretisation estimate itself is within the tolerance");
             // The estimate is an estimate: within a factor of 10 of the true error, or below a tenth of the tolerance.
-            assert!(e < 10.0 * estimate.max(tolerance / 100.0), "{file} at {tolerance:e}: true error {e:.2e} against the estimate {estimate:.2e}");
+            assert!(
+                e < 10.0 * estimate.max(tolerance / 100.0),
+                "{file} at {tolerance:e}: true error {e:.2e} against the estimate {estimate:.2e}"
+            );
             // Cost as work (coordinates x steps), not wall-clock: under 1 % of the converged model.
             let work = (r.dofs * r.stats.steps) as f64 / reference_work;
             assert!(work < 0.01, "{file} at {tolerance:e}: {:.2} % of the converged model's work", 100.0 * work);
@@ -75,7 +79,12 @@ fn readme_row(file: &str, tolerance: f64, p: &flexbeam::study::auto::Plan, true_
         (false, Some(l)) => format!("no: linear vs nonlinear {l:.0e}"),
         (false, None) => "no".to_owned(),
     };
-    format!("| {} | {tolerance:e} | {} | {:.1e} | {true_error:.1e} | {meets} |", file.trim_end_matches(".toml"), choices.join("; "), p.linear_estimate.unwrap())
+    format!(
+        "| {} | {tolerance:e} | {} | {:.1e} | {true_error:.1e} | {meets} |",
+        file.trim_end_matches(".toml"),
+        choices.join("; "),
+        p.linear_estimate.unwrap()
+    )
 }
 
 #[test]
@@ -86,14 +95,21 @@ fn auto_says_when_the_linear_theory_cannot_deliver() {
     assert!(loose.meets_tolerance, "{}", loose.describe());
     let tight = plan(&auto_linear("right_angle_auto.toml", 1e-4)).unwrap();
     assert!(!tight.meets_tolerance && tight.describe().contains("cannot deliver"), "{}", tight.describe());
-    assert!(tight.not_met.as_deref().is_some_and(|w| w.contains("not among simulation.models")), "{}", tight.describe());
+    assert!(
+        tight.not_met.as_deref().is_some_and(|w| w.contains("not among simulation.models")),
+        "{}",
+        tight.describe()
+    );
     assert!(tight.linearization.unwrap() > 1e-4);
 }
 
 #[test]
 fn given_values_are_respected() {
     let path = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
-    let text = std::fs::read_to_string(&path).unwrap().replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 12\n").replace("t_end = 30.0", "t_end = 30.0\ndt = 5e-3\nstiffening = true");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 12\n")
+        .replace("t_end = 30.0", "t_end = 30.0\ndt = 5e-3\nstiffening = true");
     let p = plan(&Scenario::from_toml(&text, &path, "given").unwrap()).unwrap();
     assert_eq!(p.scenario.layout.beams[0].elements, 12);
     assert_eq!(p.scenario.simulation.dt, 5e-3);
@@ -112,7 +128,9 @@ fn auto_says_when_every_linear_model_diverges() {
     let path = PathBuf::from(crate::common::REPO).join("scenarios/hard/fold_back.toml");
     // The linear candidates only (the nonlinear plan of the fold takes 32 + 16 elements and
     // dt 1.25e-3, some 15 s of planning).
-    let text = std::fs::read_to_string(&path).unwrap().replace("[simulation]", "[simulation]\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("[simulation]", "[simulation]\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]");
     let p = plan(&Scenario::from_toml(&text, &path, "fold").unwrap()).unwrap();
     let text = p.describe();
     assert!(!p.meets_tolerance, "{text}");
@@ -129,7 +147,13 @@ fn auto_hard(file: &str, tolerance: f64) -> Scenario {
         .unwrap()
         .lines()
         .filter(|l| !["elements =", "dt =", "modes =", "models ="].iter().any(|k| l.starts_with(k)))
-        .map(|l| if l == "[simulation]" { format!("{l}\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]\ntolerance = {tolerance:e}\n") } else { format!("{l}\n") })
+        .map(|l| {
+            if l == "[simulation]" {
+                format!("{l}\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]\ntolerance = {tolerance:e}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
         .collect();
     Scenario::from_toml(&text, &path, "auto_hard").unwrap()
 }
@@ -156,7 +180,9 @@ fn hard_cases_get_a_model_within_tolerance_or_an_honest_refusal() {
     // tolerance of the converged linear model at every tolerance; whether the linear theory
     // itself delivers it depends on its distance to the nonlinear model, added to the
     // discretisation estimate (the plans: 5.5e-4 of the peak at 10 rad/s, 1.1e-3 at 20).
-    for (file, omega, linear_enough) in [("fast_spin_10.toml", 10.0, [true, true, false]), ("fast_spin_20.toml", 20.0, [true, false, false])] {
+    for (file, omega, linear_enough) in
+        [("fast_spin_10.toml", 10.0, [true, true, false]), ("fast_spin_20.toml", 20.0, [true, false, false])]
+    {
         let converged = run_scenario(&spin_up_toml(&[(10.0, 0.0, 80)], omega, "models = [\"full\"]\ndt = 3.125e-4"));
         for (tolerance, expected) in [1e-2, 1e-3, 1e-4].into_iter().zip(linear_enough) {
             let p = plan(&auto_hard(file, tolerance)).unwrap();
@@ -194,8 +220,16 @@ fn auto_on_a_tree_knows_where_the_linear_theory_ends() {
     let text = std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("scenarios/tree_T.toml")).unwrap();
     let text: String = text
         .lines()
-        .filter(|l| !l.starts_with("elements") && !l.starts_with("models") && !l.starts_with("modes") && !l.starts_with("dt"))
-        .map(|l| if l == "[simulation]" { "[simulation]\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]\ntolerance = 1e-3".to_owned() } else { l.to_owned() })
+        .filter(|l| {
+            !l.starts_with("elements") && !l.starts_with("models") && !l.starts_with("modes") && !l.starts_with("dt")
+        })
+        .map(|l| {
+            if l == "[simulation]" {
+                "[simulation]\nmodel = \"auto\"\nmodels = [\"full\", \"reduced\"]\ntolerance = 1e-3".to_owned()
+            } else {
+                l.to_owned()
+            }
+        })
         .collect::<Vec<_>>()
         .join("\n");
     let strict = plan(&Scenario::from_toml(&text, std::path::Path::new("tree.toml"), "tree").unwrap()).unwrap();
@@ -203,7 +237,15 @@ fn auto_on_a_tree_knows_where_the_linear_theory_ends() {
     // Measured 3.5e-3 of the peak (the plan's mesh: 0.75 m elements).
     assert!((2e-3..7e-3).contains(&linearization), "{linearization:e}");
     assert!(!strict.meets_tolerance, "{}", strict.describe());
-    let loose = plan(&Scenario::from_toml(&text.replace("tolerance = 1e-3", "tolerance = 1e-2"), std::path::Path::new("tree.toml"), "tree").unwrap()).unwrap();
+    let loose = plan(
+        &Scenario::from_toml(
+            &text.replace("tolerance = 1e-3", "tolerance = 1e-2"),
+            std::path::Path::new("tree.toml"),
+            "tree",
+        )
+        .unwrap(),
+    )
+    .unwrap();
     assert!(loose.meets_tolerance, "{}", loose.describe());
 }
 
@@ -220,17 +262,27 @@ fn auto_takes_the_step_to_the_nonlinear_model() {
     assert!(p.linearization.unwrap() > 0.05, "{text}");
     assert!(p.linear_estimate.unwrap() < 2.5e-3, "the linear plan met its own budgets: {text}");
     let result = run(&p.scenario, &mut |_, _| {}).unwrap();
-    let converged = run_scenario(&std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("scenarios/auto/zigzag_auto.toml")).unwrap()
-        .replace("model = \"auto\"", "models = [\"nonlinear\"]\ndt = 1.25e-3")
-        .replace("tolerance = 1e-2", "")
-        .replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 16\n")
-        .replace("angle_deg = 90.0\n", "angle_deg = 90.0\nelements = 8\n"));
+    let converged = run_scenario(
+        &std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("scenarios/auto/zigzag_auto.toml"))
+            .unwrap()
+            .replace("model = \"auto\"", "models = [\"nonlinear\"]\ndt = 1.25e-3")
+            .replace("tolerance = 1e-2", "")
+            .replace("angle_deg = 0.0\n", "angle_deg = 0.0\nelements = 16\n")
+            .replace("angle_deg = 90.0\n", "angle_deg = 90.0\nelements = 8\n"),
+    );
     // The third beam (2 m at 0 deg) got 16 elements from the replacement above: finer, not coarser.
     let e = error(&result.responses[0], &converged.responses[0]);
     assert!(e < 1e-2, "true error {e:.2e}\n{text}");
-    assert!(e < 2.0 * p.estimated_error && e > p.estimated_error / 10.0, "true error {e:.2e} against the estimate {:.2e}\n{text}", p.estimated_error);
+    assert!(
+        e < 2.0 * p.estimated_error && e > p.estimated_error / 10.0,
+        "true error {e:.2e} against the estimate {:.2e}\n{text}",
+        p.estimated_error
+    );
     // The plan's lines match its numbers: the model line names its estimate and the budget.
-    assert!(text.contains(&format!("the nonlinear model: estimated {:.1e} of the peak (budget 1.0e-2)", p.estimated_error)), "{text}");
+    assert!(
+        text.contains(&format!("the nonlinear model: estimated {:.1e} of the peak (budget 1.0e-2)", p.estimated_error)),
+        "{text}"
+    );
 }
 
 /// `models` under `auto` lists the candidates: only the nonlinear model, or only the full one.
@@ -238,7 +290,17 @@ fn auto_takes_the_step_to_the_nonlinear_model() {
 fn models_under_auto_are_the_candidates() {
     let path = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
     let text = std::fs::read_to_string(&path).unwrap().replace("tolerance = 1e-3", "tolerance = 1e-2");
-    let with = |models: &str| plan(&Scenario::from_toml(&text.replace("model = \"auto\"", &format!("model = \"auto\"\nmodels = {models}")), &path, "m").unwrap()).unwrap();
+    let with = |models: &str| {
+        plan(
+            &Scenario::from_toml(
+                &text.replace("model = \"auto\"", &format!("model = \"auto\"\nmodels = {models}")),
+                &path,
+                "m",
+            )
+            .unwrap(),
+        )
+        .unwrap()
+    };
     let nonlinear = with("[\"nonlinear\"]");
     assert_eq!(nonlinear.model, ModelKind::Nonlinear, "{}", nonlinear.describe());
     assert!(nonlinear.choices.iter().all(|c| c.what != "modes" && c.what != "stiffening"), "{}", nonlinear.describe());
@@ -261,11 +323,16 @@ fn auto_that_cannot_meet_the_tolerance_in_time_says_so_and_exits_4() {
     // (The first half-step check always runs, whatever the limit: the plan needs an estimate.)
     let file = dir.path().join("zigzag_hurried.toml");
     std::fs::write(&file, text.replace("name = \"zigzag_auto\"", "name = \"zigzag_hurried\"")).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]).output().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+        .args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(4), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("NOT MET") && stdout.contains("max_time_s"), "{stdout}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("zigzag_hurried/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("zigzag_hurried/summary.json")).unwrap())
+            .unwrap();
     assert_eq!(summary["auto"]["meets_tolerance"], false);
     assert!(summary["auto"]["not_met"].as_str().unwrap().contains("max_time_s"), "{summary}");
     assert!(summary["auto"]["estimated_error"].as_f64().unwrap() > 1e-4, "{summary}");
@@ -277,7 +344,10 @@ fn auto_that_cannot_meet_the_tolerance_in_time_says_so_and_exits_4() {
 #[test]
 fn plan_lines_agree_with_their_numbers() {
     let path = PathBuf::from(crate::common::REPO).join("scenarios/auto/straight_10m_auto.toml");
-    let coarse = std::fs::read_to_string(&path).unwrap().replace("t_end = 30.0", "t_end = 30.0\ndt = 1e-2").replace("tolerance = 1e-3", "tolerance = 1e-5\nmodels = [\"reduced\"]");
+    let coarse = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("t_end = 30.0", "t_end = 30.0\ndt = 1e-2")
+        .replace("tolerance = 1e-3", "tolerance = 1e-5\nmodels = [\"reduced\"]");
     let plans = [
         plan(&auto_linear("right_angle_auto.toml", 1e-4)).unwrap(),
         plan(&Scenario::from_toml(&coarse, &path, "coarse").unwrap()).unwrap(),
@@ -290,7 +360,13 @@ fn plan_lines_agree_with_their_numbers() {
             let budget = number(c.reason[at + 7..].split_whitespace().next().unwrap());
             let estimate = c.estimate.unwrap();
             let called_over = c.reason.contains("OVER");
-            assert_eq!(called_over, estimate > budget * 1.05, "{}: {} (estimate {estimate:e}, budget {budget:e})", c.what, c.reason);
+            assert_eq!(
+                called_over,
+                estimate > budget * 1.05,
+                "{}: {} (estimate {estimate:e}, budget {budget:e})",
+                c.what,
+                c.reason
+            );
             over += called_over as usize;
         }
     }

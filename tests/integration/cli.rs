@@ -54,7 +54,8 @@ fn run_writes_the_documented_files_and_columns() {
         let last: Vec<f64> = rows[3000].split(',').map(|x| x.parse().unwrap()).collect();
         assert!((last[0] - 30.0).abs() < 1e-9 && last.iter().all(|x| x.is_finite()));
     }
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["scenario"], "right_angle");
     assert_eq!(summary["models"]["full"]["dofs"], 66);
     assert_eq!(summary["models"]["full"]["steps"], 30000);
@@ -68,7 +69,11 @@ fn run_writes_the_documented_files_and_columns() {
     assert!(joint["t_of_max_abs_v"].as_f64().unwrap() > 6.0);
     let diff = summary["reduced_vs_full"]["beam1_end"].as_f64().unwrap();
     assert!(diff > 0.0 && diff < 0.01 * 0.726, "{diff}");
-    let leftovers: Vec<_> = std::fs::read_dir(&folder).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with(".flexbeam-")).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".flexbeam-"))
+        .collect();
     assert!(leftovers.is_empty(), "no temporary files remain");
 }
 
@@ -102,11 +107,22 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
         ("zero dt", GOOD.replace("dt = 1.0e-3", "dt = 0.0"), "simulation.dt"),
         ("modes above DOFs", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodes = 13"), "simulation.modes"),
         ("unknown model", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"exact\"]"), "simulation.models"),
-        ("spectral radius above 1", GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nrho_infinity = 1.5"), "simulation.rho_infinity"),
+        (
+            "spectral radius above 1",
+            GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nrho_infinity = 1.5"),
+            "simulation.rho_infinity",
+        ),
         ("absurd size", GOOD.replace("elements = 4", "elements = 1000000000"), "memory"),
         ("syntax", GOOD.replace("[motion]", "[motion"), "line"),
         ("missing motion", GOOD.replace("[motion]", "[motionx]"), "motion"),
-        ("missing table", GOOD.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"table\"\nfile = \"slew.csv\""), "motion.file: cannot read"),
+        (
+            "missing table",
+            GOOD.replace(
+                "profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0",
+                "profile = \"table\"\nfile = \"slew.csv\"",
+            ),
+            "motion.file: cannot read",
+        ),
         ("negative damping", format!("{GOOD}\n[damping]\nbeta = -1.0\n"), "damping.beta"),
         ("gravity of one number", format!("{GOOD}\n[environment]\ngravity = [9.81]\n"), "environment.gravity"),
     ];
@@ -115,7 +131,10 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
         let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap()]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{what}: exit status, stderr: {err}");
-        assert!(err.contains("bad.toml") && err.contains(key), "{what}: message should name the file and {key:?}: {err}");
+        assert!(
+            err.contains("bad.toml") && err.contains(key),
+            "{what}: message should name the file and {key:?}: {err}"
+        );
         assert!(!err.contains("panicked"), "{what}: {err}");
         assert!(!dir.path().join("bad").exists(), "{what}: no results written");
     }
@@ -148,7 +167,8 @@ fn divergence_exits_3_and_keeps_the_rows_before_it() {
     let rows = csv.lines().count() - 1;
     assert!(rows > 800 && rows < 1500, "{rows} rows kept");
     assert!(!csv.contains("NaN") && !csv.contains("inf"));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("unstiff/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("unstiff/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["models"]["full"]["status"], "diverged");
     assert!(summary["models"]["full"]["diverged_at_s"].as_f64().unwrap() > 8.0);
 }
@@ -181,7 +201,11 @@ fn a_failed_write_leaves_earlier_results_intact() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("summary.json"), "{}", stderr(&o));
     assert_eq!(std::fs::read(out.join("s/full.csv")).unwrap(), earlier, "earlier results intact");
-    let leftovers = std::fs::read_dir(out.join("s")).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with(".flexbeam-")).count();
+    let leftovers = std::fs::read_dir(out.join("s"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".flexbeam-"))
+        .count();
     assert_eq!(leftovers, 0, "temporary files removed");
 }
 
@@ -192,7 +216,10 @@ fn an_interrupted_run_leaves_no_result_file() {
     let text = GOOD.replace("t_end = 2.0", "t_end = 3000.0").replace("elements = 4", "elements = 40");
     let file = write_scenario(dir.path(), "long.toml", &text);
     let out = dir.path().join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", &file, "--out", out.to_str().unwrap(), "-q"]).spawn().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+        .args(["run", &file, "--out", out.to_str().unwrap(), "-q"])
+        .spawn()
+        .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(500));
     // SIGTERM (a cancelled CI job; Ctrl-C's SIGINT acts the same, flexbeam handles neither):
     // a shell without job control starts background jobs with SIGINT ignored, and the child
@@ -214,8 +241,14 @@ fn auto_run_reports_its_choices() {
     let o = flexbeam(&["run", file.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("auto model for tolerance 1e-3") && stdout.contains("the tolerance is met: the reduced model, estimated"), "{stdout}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m_auto/summary.json")).unwrap()).unwrap();
+    assert!(
+        stdout.contains("auto model for tolerance 1e-3")
+            && stdout.contains("the tolerance is met: the reduced model, estimated"),
+        "{stdout}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m_auto/summary.json")).unwrap())
+            .unwrap();
     let choices = summary["auto"]["choices"].as_array().unwrap();
     let whats: Vec<&str> = choices.iter().map(|c| c["what"].as_str().unwrap()).collect();
     assert_eq!(whats, ["elements", "stiffening", "modes", "dt", "model"]);
@@ -240,7 +273,10 @@ fn a_run_killed_while_it_writes_leaves_each_result_complete() {
     let file = write_scenario(dir.path(), "big.toml", text);
     let out = dir.path().join("out");
     let result = out.join("big/full.csv");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", &file, "--out", out.to_str().unwrap(), "-q"]).spawn().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+        .args(["run", &file, "--out", out.to_str().unwrap(), "-q"])
+        .spawn()
+        .unwrap();
     let start = std::time::Instant::now();
     let mut appeared = false;
     while start.elapsed() < std::time::Duration::from_secs(120) {
@@ -277,10 +313,14 @@ fn the_progress_bar_is_drawn_on_a_terminal_and_silent_in_a_pipe() {
     assert!(piped.stderr.is_empty(), "nothing on stderr in a pipe: {:?}", stderr(&piped));
     assert!(String::from_utf8_lossy(&piped.stdout).contains("lateral deflection"), "the table is printed");
     let command = format!("{} run {file} --out {}", env!("CARGO_BIN_EXE_flexbeam"), out.to_str().unwrap());
-    let terminal = Command::new("script").args(["-qec", &command, "/dev/null"]).output().expect("script (util-linux) runs");
+    let terminal =
+        Command::new("script").args(["-qec", &command, "/dev/null"]).output().expect("script (util-linux) runs");
     assert_eq!(terminal.status.code(), Some(0), "{}", String::from_utf8_lossy(&terminal.stdout));
     let screen = String::from_utf8_lossy(&terminal.stdout);
-    assert!(screen.contains("steps") && screen.contains("full") && screen.contains("[="), "a progress bar on the terminal: {screen:?}");
+    assert!(
+        screen.contains("steps") && screen.contains("full") && screen.contains("[="),
+        "a progress bar on the terminal: {screen:?}"
+    );
 }
 
 /// `export` writes the full model's matrices for other tools (`bench/peers.py` reads them):
@@ -292,21 +332,28 @@ fn exported_matrices_read_back_as_the_cantilever() {
     let out = tempfile::tempdir().unwrap();
     let o = flexbeam(&["export", &shipped("straight_10m.toml"), "--out", out.path().to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m/matrices.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("straight_10m/matrices.json")).unwrap()).unwrap();
     let n = json["dofs"].as_u64().unwrap() as usize;
     assert_eq!(n, 60);
     // Sparse coordinate form: (i, j, v) triplets, 0-based.
     let matrix = |m: &serde_json::Value| {
         assert_eq!((m["rows"].as_u64(), m["cols"].as_u64()), (Some(n as u64), Some(n as u64)));
         let mut d = DMatrix::zeros(n, n);
-        for ((i, j), v) in m["i"].as_array().unwrap().iter().zip(m["j"].as_array().unwrap()).zip(m["v"].as_array().unwrap()) {
+        for ((i, j), v) in
+            m["i"].as_array().unwrap().iter().zip(m["j"].as_array().unwrap()).zip(m["v"].as_array().unwrap())
+        {
             d[(i.as_u64().unwrap() as usize, j.as_u64().unwrap() as usize)] += v.as_f64().unwrap();
         }
         d
     };
     let vector = |v: &serde_json::Value| DVector::from_fn(n, |i, _| v[i].as_f64().unwrap());
     let (m, g, k) = (matrix(&json["mass"]), matrix(&json["gyroscopic"]), matrix(&json["stiffness"]));
-    assert!((&m - m.transpose()).abs().max() < 1e-12 && (&k - k.transpose()).abs().max() < 1e-6 && (&g + g.transpose()).abs().max() < 1e-12);
+    assert!(
+        (&m - m.transpose()).abs().max() < 1e-12
+            && (&k - k.transpose()).abs().max() < 1e-6
+            && (&g + g.transpose()).abs().max() < 1e-12
+    );
     let (rho, ei, l) = (1.2_f64, 14000.0_f64, 10.0_f64);
     let h = l / 20.0;
     let tip = n - 3;
@@ -358,24 +405,39 @@ fn the_command_line_keeps_its_word() {
     let one = write_scenario(dir.path(), "s.toml", &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"full\"]"));
     let o = flexbeam(&["run", &one, "--out", out.to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let mut files: Vec<String> = std::fs::read_dir(out.join("s")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut files: Vec<String> = std::fs::read_dir(out.join("s"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     files.sort();
     assert_eq!(files, ["full.csv", "summary.json"]);
     // reduced_vs_full is there exactly when both models ran (README).
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("s/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("s/summary.json")).unwrap()).unwrap();
     assert!(summary.get("reduced_vs_full").is_none() && summary["models"].as_object().unwrap().len() == 1, "{summary}");
 
     // Three models: each is measured against the most accurate one that ran (README), and the
     // numbers are the largest |difference| of the CSV columns written beside them.
-    let three = write_scenario(dir.path(), "s.toml", &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"reduced\", \"full\", \"nonlinear\"]"));
+    let three = write_scenario(
+        dir.path(),
+        "s.toml",
+        &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"reduced\", \"full\", \"nonlinear\"]"),
+    );
     let o = flexbeam(&["run", &three, "--out", out.to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("s/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("s/summary.json")).unwrap()).unwrap();
     let column = |model: &str| -> Vec<f64> {
         let text = std::fs::read_to_string(out.join(format!("s/{model}.csv"))).unwrap();
         text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect()
     };
-    let mut keys: Vec<&str> = summary.as_object().unwrap().keys().map(String::as_str).filter(|k| k.contains("_vs_") && !k.ends_with("_relative")).collect();
+    let mut keys: Vec<&str> = summary
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .filter(|k| k.contains("_vs_") && !k.ends_with("_relative"))
+        .collect();
     keys.sort();
     assert_eq!(keys, ["full_vs_nonlinear", "reduced_vs_full", "reduced_vs_nonlinear"], "{summary}");
     for (a, b) in [("reduced", "full"), ("reduced", "nonlinear"), ("full", "nonlinear")] {
@@ -383,13 +445,17 @@ fn the_command_line_keeps_its_word() {
         let largest = x.iter().zip(&y).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
         let written = summary[format!("{a}_vs_{b}")]["beam1_end"].as_f64().unwrap();
         // The CSVs hold ten significant digits.
-        assert!((written - largest).abs() <= 1e-9 * y.iter().fold(0.0_f64, |m, v| m.max(v.abs())) + 1e-12, "{a} vs {b}: {written} against {largest}");
+        assert!(
+            (written - largest).abs() <= 1e-9 * y.iter().fold(0.0_f64, |m, v| m.max(v.abs())) + 1e-12,
+            "{a} vs {b}: {written} against {largest}"
+        );
         let peak = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let relative = summary[format!("{a}_vs_{b}_relative")]["beam1_end"].as_f64().unwrap();
         assert!((relative - written / peak).abs() <= 1e-6 * relative, "{a} vs {b}: relative {relative}");
         assert!(written > 0.0, "{a} and {b} are different models");
     }
-    let printed = String::from_utf8_lossy(&flexbeam(&["run", &three, "--out", out.to_str().unwrap()]).stdout).into_owned();
+    let printed =
+        String::from_utf8_lossy(&flexbeam(&["run", &three, "--out", out.to_str().unwrap()]).stdout).into_owned();
     for line in ["reduced vs full, largest", "reduced vs nonlinear, largest", "full vs nonlinear, largest"] {
         assert!(printed.contains(line), "printed summary lacks {line:?}: {printed}");
     }
@@ -415,13 +481,19 @@ fn the_command_line_keeps_its_word() {
     let o = flexbeam(&["modes", &file, "--omega", "-2", "--count", "2", "--out", out.to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 
-    for args in [vec!["compare", "accuracy", file.as_str(), "--max-modes", "0"], vec!["modes", file.as_str(), "--count", "0"]] {
+    for args in
+        [vec!["compare", "accuracy", file.as_str(), "--max-modes", "0"], vec!["modes", file.as_str(), "--count", "0"]]
+    {
         let o = flexbeam(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: 0 is refused");
         assert!(stderr(&o).contains("at least 1"), "{}", stderr(&o));
     }
 
-    let uneven = write_scenario(dir.path(), "uneven.toml", &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\n[output]\nsample_dt = 0.007"));
+    let uneven = write_scenario(
+        dir.path(),
+        "uneven.toml",
+        &GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\n[output]\nsample_dt = 0.007"),
+    );
     let o = flexbeam(&["run", &uneven, "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("output.sample_dt") && stderr(&o).contains("t_end"), "{}", stderr(&o));
@@ -439,7 +511,10 @@ fn the_command_line_keeps_its_word() {
 
     // Every command's --help describes FILE and --out; compare lists all its studies.
     for command in ["run", "plan", "static", "modes", "export"] {
-        let help = String::from_utf8_lossy(&flexbeam(&[command, "--help"]).stdout).split_whitespace().collect::<Vec<_>>().join(" ");
+        let help = String::from_utf8_lossy(&flexbeam(&[command, "--help"]).stdout)
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
         assert!(help.contains("<FILE> Scenario file (TOML)"), "{command} --help: {help}");
         assert!(command == "plan" || help.contains("--out <OUT> Results folder"), "{command} --help: {help}");
     }
@@ -518,7 +593,8 @@ fn json_on_stdout_and_the_human_text_on_stderr() {
     ] {
         let o = flexbeam(&args);
         assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
-        let value: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{args:?}: stdout is not JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)));
+        let value: serde_json::Value = serde_json::from_slice(&o.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: stdout is not JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)));
         assert!(!stderr(&o).is_empty(), "{args:?}: the human text is on stderr");
         match args[0] {
             "run" => assert_eq!(value["models"]["full"]["status"], "ok"),
@@ -531,7 +607,8 @@ fn json_on_stdout_and_the_human_text_on_stderr() {
     // The run's JSON is summary.json.
     let o = flexbeam(&["run", &file, "--out", out, "--json", "-q"]);
     let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("s/summary.json")).unwrap()).unwrap();
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s/summary.json")).unwrap()).unwrap();
     assert_eq!(printed, written);
     assert!(o.stderr.is_empty(), "--quiet: nothing on stderr");
 }
@@ -585,12 +662,28 @@ fn sweep_rows_shards_and_merge() {
     let v_min: f64 = rows[5][6].parse().unwrap();
     assert_eq!((rows[5][3], rows[5][4]), ("ok", "full"));
     // (sweep.csv has ten significant digits)
-    assert!((v_min - summary["models"]["full"]["points"]["beam1_end"]["v_min"].as_f64().unwrap()).abs() < 1e-9 * v_min.abs(), "{:?}", rows[5]);
+    assert!(
+        (v_min - summary["models"]["full"]["points"]["beam1_end"]["v_min"].as_f64().unwrap()).abs()
+            < 1e-9 * v_min.abs(),
+        "{:?}",
+        rows[5]
+    );
     // The lowest rotating frequency at the final spin (the spin-up's rate at t_end = 2 s) is
     // modes' first there (with Coriolis).
     let (os, ts, t) = (4.0_f64, 15.0_f64, 2.0_f64);
     let final_spin = os / ts * (t - ts / (2.0 * std::f64::consts::PI) * (2.0 * std::f64::consts::PI * t / ts).sin());
-    let o = flexbeam(&["modes", &plain, "--omega", &final_spin.to_string(), "--count", "1", "--out", &out("plain"), "--json", "-q"]);
+    let o = flexbeam(&[
+        "modes",
+        &plain,
+        "--omega",
+        &final_spin.to_string(),
+        "--count",
+        "1",
+        "--out",
+        &out("plain"),
+        "--json",
+        "-q",
+    ]);
     let modes: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let f: f64 = rows[5][9].parse().unwrap();
     assert!((f - modes["spectra"][0]["frequency_rad_s"][0].as_f64().unwrap()).abs() < 1e-9 * f);
@@ -610,13 +703,20 @@ fn sweep_rows_shards_and_merge() {
     assert_eq!(std::fs::read_to_string(dir.path().join("merged/s/sweep_times.csv")).unwrap().lines().count(), 10);
     // Two varying parameters: a heat map (PNG and SVG); the invalid points are cells of their own.
     let svg = std::fs::read_to_string(dir.path().join("one/s/sweep.svg")).unwrap();
-    assert!(svg.contains("largest |v| of any beam end") && svg.contains("motion.omega_s") && svg.contains("beam[1].length"), "heat map labelled");
+    assert!(
+        svg.contains("largest |v| of any beam end") && svg.contains("motion.omega_s") && svg.contains("beam[1].length"),
+        "heat map labelled"
+    );
     assert!(std::fs::read(dir.path().join("one/s/sweep.png")).unwrap().starts_with(b"\x89PNG"));
     // An incomplete merge is refused, naming what is missing.
     let o = flexbeam(&["sweep", "--merge", &shards[0], &shards[1], "--out", &merged]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("of the 9 points"), "{}", stderr(&o));
-    for bad in [vec!["sweep", base.as_str()], vec!["sweep", base.as_str(), "--set", "motion.omega_s"], vec!["sweep", base.as_str(), "--set", "a=1", "--shard", "4/3"]] {
+    for bad in [
+        vec!["sweep", base.as_str()],
+        vec!["sweep", base.as_str(), "--set", "motion.omega_s"],
+        vec!["sweep", base.as_str(), "--set", "a=1", "--shard", "4/3"],
+    ] {
         assert_eq!(flexbeam(&bad).status.code(), Some(2), "{bad:?}");
     }
 }
@@ -627,7 +727,8 @@ fn sweep_rows_shards_and_merge() {
 #[test]
 fn a_sweep_of_a_mistyped_key_runs_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let text = format!("{GOOD}\n[[beam]]\nname = \"left\"\nlength = 1.0\nangle_deg = 90.0\nelements = 2\n").replace("[simulation]\nt_end = 2.0", "[simulation]\nt_end = 0.1");
+    let text = format!("{GOOD}\n[[beam]]\nname = \"left\"\nlength = 1.0\nangle_deg = 90.0\nelements = 2\n")
+        .replace("[simulation]\nt_end = 2.0", "[simulation]\nt_end = 0.1");
     let base = write_scenario(dir.path(), "s.toml", &text);
     let out = dir.path().to_string_lossy().into_owned();
     let o = flexbeam(&["sweep", &base, "--set", "motion.omega_s=1,2", "--out", &out, "-q"]);
@@ -658,14 +759,17 @@ fn a_sweep_of_a_mistyped_key_runs_nothing() {
 #[test]
 fn a_failed_model_does_not_stop_the_others() {
     let dir = tempfile::tempdir().unwrap();
-    let text = GOOD.replace("[motion]", "[[mass]]\nat = \"beam1\"\nmass = 2.0e12\n\n[motion]").replace("t_end = 2.0", "t_end = 0.1");
+    let text = GOOD
+        .replace("[motion]", "[[mass]]\nat = \"beam1\"\nmass = 2.0e12\n\n[motion]")
+        .replace("t_end = 2.0", "t_end = 0.1");
     let file = write_scenario(dir.path(), "heavy.toml", &text);
     let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(e.contains(&file) && e.contains("the reduced model: modal analysis failed"), "{e}");
     assert!(dir.path().join("heavy/full.csv").is_file() && !dir.path().join("heavy/reduced.csv").exists());
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("heavy/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("heavy/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["models"]["full"]["status"], "ok");
     assert_eq!(summary["models"]["reduced"]["status"], "failed");
     assert!(summary["models"]["reduced"]["cause"].as_str().unwrap().contains("modal analysis failed"));
@@ -678,7 +782,9 @@ fn a_failed_model_does_not_stop_the_others() {
 fn compare_dt_defaults_fit_the_sample_step() {
     let dir = tempfile::tempdir().unwrap();
     for (sample_dt, first) in [("0.005", "5e-3"), ("0.04", "1e-2")] {
-        let text = GOOD.replace("t_end = 2.0", "t_end = 0.4").replace("dt = 1.0e-3", &format!("dt = 1.0e-3\n[output]\nsample_dt = {sample_dt}"));
+        let text = GOOD
+            .replace("t_end = 2.0", "t_end = 0.4")
+            .replace("dt = 1.0e-3", &format!("dt = 1.0e-3\n[output]\nsample_dt = {sample_dt}"));
         let file = write_scenario(dir.path(), "s.toml", &text);
         let o = flexbeam(&["compare", "dt", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
         assert_eq!(o.status.code(), Some(0), "sample_dt {sample_dt}: {}", stderr(&o));
@@ -694,16 +800,25 @@ fn compare_dt_defaults_fit_the_sample_step() {
 #[test]
 fn a_small_response_prints_its_digits() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(shipped("right_angle.toml")).unwrap().replace("omega_s = 6.0", "omega_s = 3.0e-6").replace("t_end = 30.0", "t_end = 10.0");
+    let text = std::fs::read_to_string(shipped("right_angle.toml"))
+        .unwrap()
+        .replace("omega_s = 6.0", "omega_s = 3.0e-6")
+        .replace("t_end = 30.0", "t_end = 10.0");
     let file = write_scenario(dir.path(), "tiny.toml", &text);
     let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "--report"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let printed = String::from_utf8_lossy(&o.stdout);
     let full = printed.lines().find(|l| l.starts_with("full ")).expect("the full model's line");
     assert!(full.contains("beam1_end: -4.355e-7 / +0.0000"), "{full}");
-    assert!(printed.contains("% of peak; the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"), "{printed}");
+    assert!(
+        printed.contains("% of peak; the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"),
+        "{printed}"
+    );
     let page = std::fs::read_to_string(dir.path().join("right_angle/report.html")).unwrap();
-    assert!(page.contains("the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"), "the report's models table");
+    assert!(
+        page.contains("the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"),
+        "the report's models table"
+    );
 }
 
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
@@ -716,7 +831,8 @@ fn a_newton_failure_exits_3_with_its_cause() {
     let file = write_scenario(dir.path(), "newton.toml", text);
     let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("newton/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("newton/summary.json")).unwrap()).unwrap();
     let model = &summary["models"]["nonlinear"];
     assert_eq!(model["status"], "diverged");
     assert!(model["cause"].as_str().unwrap().contains("rho_infinity"), "{model}");
@@ -730,10 +846,10 @@ fn a_newton_failure_exits_3_with_its_cause() {
 fn trees_and_masses_through_the_command_line() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let text = std::fs::read_to_string(shipped("tree_T.toml")).unwrap().replace("t_end = 30.0", "t_end = 1.0").replace(
-        "[motion]",
-        "[[mass]]\nat = \"left\"\ns = 0.75\nmass = 0.5\n\n[motion]",
-    );
+    let text = std::fs::read_to_string(shipped("tree_T.toml"))
+        .unwrap()
+        .replace("t_end = 30.0", "t_end = 1.0")
+        .replace("[motion]", "[[mass]]\nat = \"left\"\ns = 0.75\nmass = 0.5\n\n[motion]");
     let file = write_scenario(dir.path(), "tree.toml", &text);
     let o = flexbeam(&["run", &file, "--out", out.to_str().unwrap(), "-q", "--plot"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -747,7 +863,8 @@ fn trees_and_masses_through_the_command_line() {
         );
     }
     assert!(folder.join("response.png").exists() && folder.join("response.svg").exists());
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
     assert!(summary["models"]["full"]["points"]["left_mass1"]["v_min"].is_number(), "{summary}");
     assert!(summary["models"]["full"]["root_loads"]["right"]["M_max"].is_number(), "{summary}");
     // 12 + 5 (the mass splits an element of "left") + 2 elements.
@@ -758,7 +875,8 @@ fn trees_and_masses_through_the_command_line() {
 
     let o = flexbeam(&["export", &file, "--out", out.to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("matrices.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(folder.join("matrices.json")).unwrap()).unwrap();
     // Node 0 clamped at the hub; nodes 1..12 the arm; "left" starts at the arm's end (node 12),
     // its first element ends at node 13 (x = 6, y = 0.5): DOFs 36..38.
     assert_eq!(json["clamped"], serde_json::json!([0]));
@@ -792,12 +910,23 @@ fn study_commands_on_auto_files_use_the_planned_mesh() {
     };
     let planned = flexbeam(&["static", auto, "--out", dir, "--json"]);
     assert_eq!(planned.status.code(), Some(0), "{}", stderr(&planned));
-    assert!(stderr(&planned).contains("model = \"auto\": using the planned reduced model (elements 16, 2"), "{}", stderr(&planned));
+    assert!(
+        stderr(&planned).contains("model = \"auto\": using the planned reduced model (elements 16, 2"),
+        "{}",
+        stderr(&planned)
+    );
     let given = flexbeam(&["static", &shipped("right_angle.toml"), "--out", dir, "--json"]);
     let (a, b) = (stiffened_v(&planned), stiffened_v(&given));
-    assert!((a - 0.1245).abs() < 5e-4 && (a - b).abs() < 1e-3 * b.abs(), "planned {a} against the 20 + 2 element file's {b}");
+    assert!(
+        (a - 0.1245).abs() < 5e-4 && (a - b).abs() < 1e-3 * b.abs(),
+        "planned {a} against the 20 + 2 element file's {b}"
+    );
     let modes = flexbeam(&["modes", auto, "--out", dir]);
-    assert!(String::from_utf8_lossy(&modes.stdout).contains("using the planned reduced model"), "{}", String::from_utf8_lossy(&modes.stdout));
+    assert!(
+        String::from_utf8_lossy(&modes.stdout).contains("using the planned reduced model"),
+        "{}",
+        String::from_utf8_lossy(&modes.stdout)
+    );
     let export = flexbeam(&["export", auto, "--out", dir]);
     let said = String::from_utf8_lossy(&export.stdout);
     assert!(said.contains("using the planned") && said.contains("(54 DOFs)"), "{said}");

@@ -3,8 +3,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use flexbeam::model::scenario::{ModelKind, Scenario};
 use flexbeam::analysis::simulation::{run, Response, RunResult};
+use flexbeam::model::scenario::{ModelKind, Scenario};
 
 /// The repository's top folder, which holds `scenarios/` and `tests/data/` (the tests are the
 /// `flexbeam-cli` package's, two folders down).
@@ -93,7 +93,10 @@ pub fn readme_block(name: &str) -> String {
     let begin = format!("<!-- begin {name}");
     let start = text.find(&begin).unwrap_or_else(|| panic!("README.md has no block {name}"));
     let start = start + text[start..].find("-->").unwrap() + 3;
-    let end = text[start..].find(&format!("<!-- end {name} -->")).unwrap_or_else(|| panic!("README.md block {name} is not closed")) + start;
+    let end = text[start..]
+        .find(&format!("<!-- end {name} -->"))
+        .unwrap_or_else(|| panic!("README.md block {name} is not closed"))
+        + start;
     text[start..end].trim().to_owned()
 }
 
@@ -123,20 +126,40 @@ pub fn without_timings(text: &str) -> String {
 
 /// Columns of the generated Markdown tables that hold timings (or ratios of timings).
 const TIMING_COLUMNS: &[&str] = &[
-    "assembly", "modal analysis", "full integration", "reduced integration", "full total", "reduced total", "speed-up", "time",
+    "assembly",
+    "modal analysis",
+    "full integration",
+    "reduced integration",
+    "full total",
+    "reduced total",
+    "speed-up",
+    "time",
 ];
 
 /// README's block `name` is `fresh` (a study's Markdown, just written) but for the timing
 /// columns and durations: every deterministic cell and sentence agrees.
 pub fn assert_readme_block_is(name: &str, fresh: &str) {
     let block = readme_block(name);
-    let (ours, theirs): (Vec<&str>, Vec<&str>) = (block.lines().filter(|l| !l.trim().is_empty()).collect(), fresh.lines().filter(|l| !l.trim().is_empty()).collect());
-    assert_eq!(ours.len(), theirs.len(), "README block {name} has {} lines, the study wrote {}:\n{fresh}", ours.len(), theirs.len());
+    let (ours, theirs): (Vec<&str>, Vec<&str>) = (
+        block.lines().filter(|l| !l.trim().is_empty()).collect(),
+        fresh.lines().filter(|l| !l.trim().is_empty()).collect(),
+    );
+    assert_eq!(
+        ours.len(),
+        theirs.len(),
+        "README block {name} has {} lines, the study wrote {}:\n{fresh}",
+        ours.len(),
+        theirs.len()
+    );
     let mut header: Vec<String> = vec![];
     for (a, b) in ours.iter().zip(&theirs) {
         let cells = |l: &str| l.trim().trim_matches('|').split('|').map(|c| c.trim().to_owned()).collect::<Vec<_>>();
         if !a.starts_with('|') {
-            assert_eq!(without_timings(a), without_timings(b), "README block {name} says\n{a}\nthe study now writes\n{b}");
+            assert_eq!(
+                without_timings(a),
+                without_timings(b),
+                "README block {name} says\n{a}\nthe study now writes\n{b}"
+            );
             continue;
         }
         let (x, y) = (cells(a), cells(b));
@@ -146,7 +169,10 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
         assert_eq!(x.len(), y.len(), "README block {name}: {a} vs {b}");
         for ((p, q), column) in x.iter().zip(&y).zip(&header) {
             if !TIMING_COLUMNS.contains(&column.as_str()) {
-                assert_eq!(p, q, "README block {name}, column {column:?}: README says {p:?}, the study now writes {q:?} (row {b})");
+                assert_eq!(
+                    p, q,
+                    "README block {name}, column {column:?}: README says {p:?}, the study now writes {q:?} (row {b})"
+                );
             }
         }
     }
@@ -155,7 +181,8 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
 /// The damping ratio of a free decay from its logarithmic decrement over the positive peaks of
 /// `v` (sampled every dt), from the third peak to the last.
 pub fn decrement_ratio(v: &[f64]) -> f64 {
-    let peaks: Vec<f64> = (1..v.len() - 1).filter(|&i| v[i] > v[i - 1] && v[i] >= v[i + 1] && v[i] > 0.0).map(|i| v[i]).collect();
+    let peaks: Vec<f64> =
+        (1..v.len() - 1).filter(|&i| v[i] > v[i - 1] && v[i] >= v[i + 1] && v[i] > 0.0).map(|i| v[i]).collect();
     assert!(peaks.len() >= 4, "{} peaks", peaks.len());
     let (first, last) = (2, peaks.len() - 1);
     let delta = (peaks[first] / peaks[last]).ln() / (last - first) as f64;
@@ -179,7 +206,9 @@ pub fn cantilever_frequency(n: usize) -> f64 {
 pub fn tip_mass_roots(mu: f64, j: f64, count: usize) -> Vec<f64> {
     let f = |l: f64| {
         let (c, s, ch, sh) = (l.cos(), l.sin(), l.cosh(), l.sinh());
-        (1.0 + c * ch + mu * l * (c * sh - s * ch) - j * l.powi(3) * (ch * s + sh * c) + mu * j * l.powi(4) * (1.0 - c * ch)) / ch
+        (1.0 + c * ch + mu * l * (c * sh - s * ch) - j * l.powi(3) * (ch * s + sh * c)
+            + mu * j * l.powi(4) * (1.0 - c * ch))
+            / ch
     };
     let mut roots = Vec::new();
     let mut a = 0.05;
@@ -189,7 +218,11 @@ pub fn tip_mass_roots(mu: f64, j: f64, count: usize) -> Vec<f64> {
             let (mut lo, mut hi) = (a, b);
             for _ in 0..80 {
                 let mid = 0.5 * (lo + hi);
-                if f(lo).signum() == f(mid).signum() { lo = mid } else { hi = mid }
+                if f(lo).signum() == f(mid).signum() {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
             }
             roots.push(0.5 * (lo + hi));
         }

@@ -5,15 +5,15 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use flexbeam::time::linear::integrate_from;
-use flexbeam::time::scheme::{TimeGrid, TimeScheme};
 use flexbeam::analysis::recovery::OutputPoints;
-use flexbeam::model::scenario::Recovery;
-use flexbeam::fe::reduction::modal_basis;
-use flexbeam::model::scenario::ModelKind::{Full, Nonlinear, Reduced};
-use flexbeam::model::scenario::Scenario;
 use flexbeam::analysis::simulation::{max_lateral_difference, run, FullModel, Status};
 use flexbeam::analysis::statics::StaticModel;
+use flexbeam::fe::reduction::modal_basis;
+use flexbeam::model::scenario::ModelKind::{Full, Nonlinear, Reduced};
+use flexbeam::model::scenario::Recovery;
+use flexbeam::model::scenario::Scenario;
+use flexbeam::time::linear::integrate_from;
+use flexbeam::time::scheme::{TimeGrid, TimeScheme};
 
 use crate::common::*;
 
@@ -30,7 +30,10 @@ fn load(path: &Path) -> Scenario {
 }
 
 /// Largest |v| difference of point 0 over the run, relative to the peak of `b`.
-fn relative_difference(a: &flexbeam::analysis::simulation::Response, b: &flexbeam::analysis::simulation::Response) -> f64 {
+fn relative_difference(
+    a: &flexbeam::analysis::simulation::Response,
+    b: &flexbeam::analysis::simulation::Response,
+) -> f64 {
     max_lateral_difference(a, b)[0] / peak(b, 0)
 }
 
@@ -163,7 +166,11 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
             let expected = alpha / (2.0 * w) + beta * w / 2.0;
             // The trapezoidal rule damps exactly as the continuous system to O((w dt)^2) (1e-5 in
             // mode 1, 6e-4 in mode 2); peaks sampled every step add about as much.
-            assert!((measured - expected).abs() < 2e-3 * expected, "mode {}: zeta {measured} from the decay, {expected} from Rayleigh's formula", mode + 1);
+            assert!(
+                (measured - expected).abs() < 2e-3 * expected,
+                "mode {}: zeta {measured} from the decay, {expected} from Rayleigh's formula",
+                mode + 1
+            );
         }
     }
     let matched = FullModel::build(&damped_cantilever("ratio = 0.02")).unwrap().damping.unwrap();
@@ -171,7 +178,9 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
     let (zeta, [w1, w2]) = (m.zeta, m.at);
     assert!(!m.given);
     assert_eq!(zeta, 0.02);
-    assert!((matched.rayleigh.ratio_at(w1) - 0.02).abs() < 1e-12 && (matched.rayleigh.ratio_at(w2) - 0.02).abs() < 1e-12);
+    assert!(
+        (matched.rayleigh.ratio_at(w1) - 0.02).abs() < 1e-12 && (matched.rayleigh.ratio_at(w2) - 0.02).abs() < 1e-12
+    );
     // w1 = 3.516 sqrt(EI / (m L^4)) for the clamped beam (1.875^2).
     assert!((w1 / cantilever_frequency(0) - 1.0).abs() < 1e-4, "w1 = {w1}");
 
@@ -179,7 +188,10 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("damped.toml");
     std::fs::write(&file, "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \"none\"\n[damping]\nalpha = 0.1\nbeta = 1.0e-3\n").unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["modes", file.to_str().unwrap(), "--count", "3", "--out", dir.path().to_str().unwrap(), "-q"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+        .args(["modes", file.to_str().unwrap(), "--count", "3", "--out", dir.path().to_str().unwrap(), "-q"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let mut reader = csv::Reader::from_path(dir.path().join("damped/modes.csv")).unwrap();
     let headers = reader.headers().unwrap().clone();
@@ -204,13 +216,21 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
     // `summary.json` reports the pair used and where it came from.
     let file = dir.path().join("ratio.toml");
     std::fs::write(&file, "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \"spin-up\"\nomega_s = 1.0\nt_s = 1.0\n[damping]\nratio = 0.02\n[simulation]\nt_end = 0.1\n").unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+        .args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("ratio/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("ratio/summary.json")).unwrap()).unwrap();
     let d = &summary["damping"];
     // The same pair to round-off (the two files' models differ in their motion, not their modes).
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
-    assert!(close(d["alpha_1_s"].as_f64().unwrap(), matched.rayleigh.alpha) && close(d["beta_s"].as_f64().unwrap(), matched.rayleigh.beta), "{d}");
+    assert!(
+        close(d["alpha_1_s"].as_f64().unwrap(), matched.rayleigh.alpha)
+            && close(d["beta_s"].as_f64().unwrap(), matched.rayleigh.beta),
+        "{d}"
+    );
     assert_eq!(d["ratio"].as_f64(), Some(0.02));
     assert!(close(d["matched_at_rad_s"][0].as_f64().unwrap(), w1));
     assert_eq!(summary["initial_state"], "rest");
@@ -231,7 +251,10 @@ const BEAM_10: &str = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n
 fn spin_up(t: f64) -> (f64, f64) {
     let (w, ts, tau) = (6.0, 15.0, std::f64::consts::TAU);
     if t < ts {
-        (w / ts * (t - ts / tau * (tau * t / ts).sin()), w / ts * (t * t / 2.0 + (ts / tau).powi(2) * ((tau * t / ts).cos() - 1.0)))
+        (
+            w / ts * (t - ts / tau * (tau * t / ts).sin()),
+            w / ts * (t * t / 2.0 + (ts / tau).powi(2) * ((tau * t / ts).cos() - 1.0)),
+        )
     } else {
         (w, w * (ts / 2.0 + t - ts))
     }
@@ -242,12 +265,25 @@ fn spin_up(t: f64) -> (f64, f64) {
 /// to 0.1 %; a table of hub positions reproduces `[motion.hub]`.
 #[test]
 fn tables_reproduce_the_analytic_motion() {
-    let analytic = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\"]"));
+    let analytic =
+        run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\"]"));
     let analytic = response(&analytic, Full);
     let dir = tempfile::tempdir().unwrap();
     let samples = |step: f64, until: f64| (0..=(until / step).round() as usize).map(move |k| k as f64 * step);
-    let by_rate = table_scenario(dir.path(), "rate", "t,omega", samples(0.05, 30.0).map(|t| format!("{t},{:.17e}", spin_up(t).0)), BEAM_10);
-    let by_angle = table_scenario(dir.path(), "angle", "t,angle_deg", samples(0.05, 30.0).map(|t| format!("{t},{:.17e}", spin_up(t).1.to_degrees())), BEAM_10);
+    let by_rate = table_scenario(
+        dir.path(),
+        "rate",
+        "t,omega",
+        samples(0.05, 30.0).map(|t| format!("{t},{:.17e}", spin_up(t).0)),
+        BEAM_10,
+    );
+    let by_angle = table_scenario(
+        dir.path(),
+        "angle",
+        "t,angle_deg",
+        samples(0.05, 30.0).map(|t| format!("{t},{:.17e}", spin_up(t).1.to_degrees())),
+        BEAM_10,
+    );
     let mut errors = vec![];
     for file in [by_rate, by_angle, hard("coarse_table.toml")] {
         let result = run(&load(&file), &mut |_, _| {}).unwrap();
@@ -257,7 +293,10 @@ fn tables_reproduce_the_analytic_motion() {
     // spline's second derivative, one order less accurate), 7.6e-5 every 0.5 s.
     assert!(errors[0] < 1e-9 && errors[1] < 2e-5, "0.05 s tables: {errors:?} of the peak");
     assert!(errors[2] < 1.5e-4, "0.5 s table: {:.4} % of the peak", 100.0 * errors[2]);
-    readme_says(&format!("reproduces the analytic run to {:.0e} of the peak (by angle; {:.0e} by omega), every 0.5 s to {:.0e}", errors[1], errors[0], errors[2]));
+    readme_says(&format!(
+        "reproduces the analytic run to {:.0e} of the peak (by angle; {:.0e} by omega), every 0.5 s to {:.0e}",
+        errors[1], errors[0], errors[2]
+    ));
 
     // The hub ramp of [motion.hub] (velocity [3, -2] m/s in 5 s) as a table of positions.
     let ramp = flexbeam::model::motion::HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 };
@@ -286,7 +325,13 @@ fn a_table_a_hundred_times_finer_than_the_step() {
         let tau = std::f64::consts::TAU;
         3.0 / 2.0 * (t - 2.0 / tau * (tau * t / 2.0).sin())
     };
-    let file = table_scenario(dir.path(), "fine", "t,omega", (0..=200_000).map(|k| k as f64 * 1e-5).map(|t| format!("{t},{:.17e}", law(t))), scene);
+    let file = table_scenario(
+        dir.path(),
+        "fine",
+        "t,omega",
+        (0..=200_000).map(|k| k as f64 * 1e-5).map(|t| format!("{t},{:.17e}", law(t))),
+        scene,
+    );
     let table = run(&load(&file), &mut |_, _| {}).unwrap();
     let analytic = run_scenario(&(scene.to_owned() + "\n[motion]\nprofile = \"spin-up\"\nomega_s = 3.0\nt_s = 2.0\n"));
     let e = relative_difference(response(&table, Full), response(&analytic, Full));
@@ -314,9 +359,23 @@ fn a_bang_bang_table_does_not_ring() {
     assert!((s.motion.spin.angle(5.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     let dir = tempfile::tempdir().unwrap();
     let a = std::f64::consts::FRAC_PI_2;
-    let theta = |t: f64| if t <= 1.0 { a * t * t / 2.0 } else if t <= 2.0 { a - a * (2.0 - t).powi(2) / 2.0 } else { a };
+    let theta = |t: f64| {
+        if t <= 1.0 {
+            a * t * t / 2.0
+        } else if t <= 2.0 {
+            a - a * (2.0 - t).powi(2) / 2.0
+        } else {
+            a
+        }
+    };
     let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 5.0\ndt = 1.0e-3\nmodels = [\"full\"]";
-    let fine = table_scenario(dir.path(), "fine", "t,angle_deg", (0..=1000).map(|k| k as f64 * 5e-3).map(|t| format!("{t},{:.17e}", theta(t).to_degrees())), scene);
+    let fine = table_scenario(
+        dir.path(),
+        "fine",
+        "t,angle_deg",
+        (0..=1000).map(|k| k as f64 * 5e-3).map(|t| format!("{t},{:.17e}", theta(t).to_degrees())),
+        scene,
+    );
     let coarse = run(&s, &mut |_, _| {}).unwrap();
     let fine = run(&load(&fine), &mut |_, _| {}).unwrap();
     assert_eq!(response(&coarse, Full).status, Status::Ok);
@@ -338,7 +397,13 @@ fn a_static_start_under_an_angular_acceleration_is_the_closed_form() {
     let (l, omega_dot, mass, inertia): (f64, f64, f64, f64) = (5.0, 0.05, 1.0, 0.5);
     let scene = "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 1.0\ninertia = 0.5\n\
                  [initial]\nstate = \"static\"\n[output]\nrecovery = \"linear\"\n[simulation]\nt_end = 0.01\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]";
-    let file = table_scenario(dir.path(), "turning", "t,omega", (0..=20).map(|k| format!("{},{:e}", k as f64 * 0.1, omega_dot * k as f64 * 0.1)), scene);
+    let file = table_scenario(
+        dir.path(),
+        "turning",
+        "t,omega",
+        (0..=20).map(|k| format!("{},{:e}", k as f64 * 0.1, omega_dot * k as f64 * 0.1)),
+        scene,
+    );
     let result = run(&load(&file), &mut |_, _| {}).unwrap();
     let expected = -omega_dot * (11.0 * RHO * l.powi(5) / 120.0 + mass * l.powi(4) / 3.0 + inertia * l * l / 2.0) / EI;
     for kind in [Full, Nonlinear] {
@@ -346,7 +411,10 @@ fn a_static_start_under_an_angular_acceleration_is_the_closed_form() {
         // Measured: 1.9e-11 (full, linear recovery: the second-order one adds the (v/L)^2 of the
         // geometry) and 6.0e-8 (nonlinear; (v/L)^2 = 1.6e-7).
         let allowed = if kind == Full { 1e-9 } else { 1e-6 };
-        assert!((start - expected).abs() < allowed * expected.abs(), "{kind}: the tip starts at {start} m, the closed form is {expected} m");
+        assert!(
+            (start - expected).abs() < allowed * expected.abs(),
+            "{kind}: the tip starts at {start} m, the closed form is {expected} m"
+        );
     }
 }
 
@@ -419,7 +487,10 @@ fn a_static_start_at_a_fast_spin_finds_the_steady_deflection() {
     // The joint's sideways deflection, 0.18 m, is the linear stiffened one to 5.8e-3 (4.2e-4 at
     // 4 rad/s, 2.2e-3 at 7): the geometric nonlinearity of the larger deflection, not the mesh
     // (20 and 40 elements give the same to 1e-6 in either model).
-    assert!((start - expected).abs() < 1e-2 * expected.abs(), "the static start's joint deflection {start} m, the linear stiffened {expected} m");
+    assert!(
+        (start - expected).abs() < 1e-2 * expected.abs(),
+        "the static start's joint deflection {start} m, the linear stiffened {expected} m"
+    );
     // In the inertial frame the trapezoidal rule turns the structure with a phase error of order
     // (omega dt)^2 = 1e-4, which the clamp holds back (the test above): measured 1.0e-3 of the
     // deflection.
@@ -439,19 +510,35 @@ fn a_standing_beam_buckles_under_its_weight_at_the_greenhill_load() {
     }
     let above = run(&load(&hard("standing_above_greenhill.toml")), &mut |_, _| {}).unwrap();
     for r in &above.responses {
-        let Status::Diverged { cause, .. } = &r.status else { panic!("{} stayed bounded above the Greenhill load", r.model) };
+        let Status::Diverged { cause, .. } = &r.status else {
+            panic!("{} stayed bounded above the Greenhill load", r.model)
+        };
         assert!(cause.contains("not positive definite") && cause.contains("gravity"), "{cause}");
     }
     let dir = tempfile::tempdir().unwrap();
     for (file, stable) in [("standing_below_greenhill.toml", true), ("standing_above_greenhill.toml", false)] {
         let path = hard(file);
         let out = dir.path().to_str().unwrap();
-        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["modes", path.to_str().unwrap(), "--count", "1", "--out", out]).output().unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+            .args(["modes", path.to_str().unwrap(), "--count", "1", "--out", out])
+            .output()
+            .unwrap();
         let md = String::from_utf8_lossy(&o.stdout).into_owned();
-        let stated: f64 = md.split("along it (buckling under the structure's own inertia) is ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        let stated: f64 = md
+            .split("along it (buckling under the structure's own inertia) is ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
         assert!((stated - g_cr).abs() < 1e-3 * g_cr, "critical gravity {stated} vs {g_cr}");
         readme_says(&format!("`modes` finds {stated:.3}"));
-        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["static", path.to_str().unwrap(), "--out", out]).output().unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+            .args(["static", path.to_str().unwrap(), "--out", out])
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(0));
         let name = file.trim_end_matches(".toml");
         let csv = std::fs::read_to_string(dir.path().join(name).join("static.csv")).unwrap();
@@ -483,7 +570,11 @@ fn critical_and_overcritical_damping_creep_back() {
             assert_eq!(spectrum.with_coriolis[0], 0.0, "an overdamped mode does not oscillate");
             // It decays as its slower root, -w_1 (zeta - sqrt(zeta^2 - 1)).
             let slower = -cantilever_frequency(0) * (zeta - (zeta * zeta - 1.0).sqrt());
-            assert!((spectrum.growth_rates[0] - slower).abs() < 1e-3 * slower.abs(), "{file}: mode 1 decays at {} vs {slower}", spectrum.growth_rates[0]);
+            assert!(
+                (spectrum.growth_rates[0] - slower).abs() < 1e-3 * slower.abs(),
+                "{file}: mode 1 decays at {} vs {slower}",
+                spectrum.growth_rates[0]
+            );
         }
         // Modes 2 and 3 are underdamped, each listed once: mass-proportional damping keeps the
         // modes apart, zeta_i = alpha / (2 w_i) at the clamped beam's w_i = (beta_i L)^2
@@ -495,9 +586,19 @@ fn critical_and_overcritical_damping_creep_back() {
             let ratio = spectrum.damping_ratios[i].unwrap();
             assert!((ratio - expected).abs() < 1e-3 * expected, "{file}: mode {} ratio {ratio} vs {expected}", i + 1);
             let damped = w * (1.0 - expected * expected).sqrt();
-            assert!((spectrum.with_coriolis[i] - damped).abs() < 1e-3 * damped, "{file}: mode {} rings at {} vs {damped}", i + 1, spectrum.with_coriolis[i]);
+            assert!(
+                (spectrum.with_coriolis[i] - damped).abs() < 1e-3 * damped,
+                "{file}: mode {} rings at {} vs {damped}",
+                i + 1,
+                spectrum.with_coriolis[i]
+            );
             // Its pair -zeta w +- i w sqrt(1 - zeta^2) decays at alpha / 2.
-            assert!((spectrum.growth_rates[i] + alpha / 2.0).abs() < 1e-6 * alpha, "{file}: mode {} decays at {}", i + 1, spectrum.growth_rates[i]);
+            assert!(
+                (spectrum.growth_rates[i] + alpha / 2.0).abs() < 1e-6 * alpha,
+                "{file}: mode {} decays at {}",
+                i + 1,
+                spectrum.growth_rates[i]
+            );
         }
     }
 }
@@ -546,12 +647,18 @@ fn the_robot_arm_slews_and_settles_upright() {
     // Upright at the end the weight is axial: the link rings down about v = 0 (2 % damping at
     // w1 = 9.9 rad/s: a factor e^-0.2 per second), no sag left.
     let window: Vec<f64> = full.times.iter().zip(full.lateral(0)).filter(|(t, _)| **t >= 5.0).map(|(_, v)| v).collect();
-    let middle = (window.iter().fold(f64::MIN, |m, v| m.max(*v)) + window.iter().fold(f64::MAX, |m, v| m.min(*v))) / 2.0;
+    let middle =
+        (window.iter().fold(f64::MIN, |m, v| m.max(*v)) + window.iter().fold(f64::MAX, |m, v| m.min(*v))) / 2.0;
     // Horizontal, the link and payload sag by m g L^4 / (8 EI) + P L^3 / (3 EI) = 0.124 m.
     let sag = RHO * 9.81 * 5.0_f64.powi(4) / (8.0 * EI) + 2.0 * 9.81 * 125.0 / (3.0 * EI);
-    assert!(middle.abs() < 0.05 * sag, "upright, the link swings about {middle} m, not 0"); 
+    assert!(middle.abs() < 0.05 * sag, "upright, the link swings about {middle} m, not 0");
     let amplitude = |t0: f64, t1: f64| {
-        full.times.iter().zip(full.lateral(0)).filter(|(t, _)| **t >= t0 && **t <= t1).map(|(_, v)| v.abs()).fold(0.0, f64::max)
+        full.times
+            .iter()
+            .zip(full.lateral(0))
+            .filter(|(t, _)| **t >= t0 && **t <= t1)
+            .map(|(_, v)| v.abs())
+            .fold(0.0, f64::max)
     };
     let decay = amplitude(5.0, 6.0) / amplitude(3.0, 4.0);
     assert!(decay < (-0.02 * 9.0 * 1.5_f64).exp(), "amplitude ratio over 2 s: {decay}");
@@ -564,21 +671,34 @@ fn the_robot_arm_slews_and_settles_upright() {
 fn a_damped_abrupt_start_measures_the_models() {
     let out = tempfile::tempdir().unwrap();
     let path = PathBuf::from(crate::common::REPO).join("scenarios/abrupt_start_damped.toml");
-    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["compare", "accuracy", path.to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+        .args(["compare", "accuracy", path.to_str().unwrap(), "--out", out.path().to_str().unwrap(), "-q"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let mut reader = csv::Reader::from_path(out.path().join("abrupt_start_damped/accuracy.csv")).unwrap();
     let headers = reader.headers().unwrap().clone();
     let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
     let error = |label: &str| -> f64 {
-        let row = rows.iter().find(|r| &r[headers.iter().position(|h| h == "label").unwrap()] == label).unwrap_or_else(|| panic!("no row {label}"));
+        let row = rows
+            .iter()
+            .find(|r| &r[headers.iter().position(|h| h == "label").unwrap()] == label)
+            .unwrap_or_else(|| panic!("no row {label}"));
         row[headers.iter().position(|h| h == "rel_error").unwrap()].parse().unwrap()
     };
     let linear = error("full, stiffened, dt = 1e-3");
     let nonlinear = error("nonlinear, 20 el, dt = 1e-3");
     assert!((linear - 0.091).abs() < 0.005, "linear stiffened: {:.2} % of the peak", 100.0 * linear);
     assert!(nonlinear < 1e-3, "nonlinear 20 el: {:.3} % of the peak", 100.0 * nonlinear);
-    readme_says(&format!("the linear stiffened model is {:.1} % of the peak off, the 20-element nonlinear model {:.3} %", 100.0 * linear, 100.0 * nonlinear));
-    assert_readme_block_is("accuracy-damped", &std::fs::read_to_string(out.path().join("abrupt_start_damped/accuracy.md")).unwrap());
+    readme_says(&format!(
+        "the linear stiffened model is {:.1} % of the peak off, the 20-element nonlinear model {:.3} %",
+        100.0 * linear,
+        100.0 * nonlinear
+    ));
+    assert_readme_block_is(
+        "accuracy-damped",
+        &std::fs::read_to_string(out.path().join("abrupt_start_damped/accuracy.md")).unwrap(),
+    );
 }
 
 /// Gravity stiffens a hanging beam and softens a standing one: with Southwell's relation the first
@@ -596,7 +716,10 @@ fn gravity_stiffens_a_hanging_beam_and_softens_a_standing_one() {
         let w = first(angle, -9.81);
         let change = (w / w0).powi(2) - 1.0;
         let southwell = sign * 9.81 / g_cr;
-        assert!((change - southwell).abs() < 0.01 * southwell.abs(), "angle {angle}: w^2/w0^2 - 1 = {change}, Southwell {southwell}");
+        assert!(
+            (change - southwell).abs() < 0.01 * southwell.abs(),
+            "angle {angle}: w^2/w0^2 - 1 = {change}, Southwell {southwell}"
+        );
     }
 }
 
@@ -609,10 +732,13 @@ fn a_table_starting_at_an_angle_is_that_mounting() {
     let dir = tempfile::tempdir().unwrap();
     let scene = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[environment]\ngravity = [4.0, -9.81]\n[initial]\nstate = \"static\"\n\
                  [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]";
-    let table = table_scenario(dir.path(), "held", "t,angle_deg", (0..=5).map(|k| format!("{},30", k as f64 * 0.1)), scene);
+    let table =
+        table_scenario(dir.path(), "held", "t,angle_deg", (0..=5).map(|k| format!("{},30", k as f64 * 0.1)), scene);
     let held = run(&load(&table), &mut |_, _| {}).unwrap();
     let mounted = run_scenario(
-        &scene.replace("angle_deg = 0.0", "angle_deg = 30.0").replace("[environment]", "[motion]\nprofile = \"none\"\n[environment]"),
+        &scene
+            .replace("angle_deg = 0.0", "angle_deg = 30.0")
+            .replace("[environment]", "[motion]\nprofile = \"none\"\n[environment]"),
     );
     for kind in [Full, Nonlinear] {
         let (a, b) = (response(&held, kind), response(&mounted, kind));
@@ -629,9 +755,13 @@ fn export_writes_the_damping_matrix() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("d.toml");
     std::fs::write(&file, "[[beam]]\nlength = 2.0\nangle_deg = 0.0\nelements = 3\n[motion]\nprofile = \"none\"\n[damping]\nalpha = 0.3\nbeta = 2.0e-3\n").unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(["export", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+        .args(["export", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("d/matrices.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("d/matrices.json")).unwrap()).unwrap();
     let dense = |m: &serde_json::Value| {
         let n = m["rows"].as_u64().unwrap() as usize;
         let mut a = vec![vec![0.0; n]; n];
@@ -644,7 +774,11 @@ fn export_writes_the_damping_matrix() {
     for i in 0..c.len() {
         for j in 0..c.len() {
             let expected = 0.3 * m[i][j] + 2e-3 * k[i][j];
-            assert!((c[i][j] - expected).abs() <= 1e-12 * expected.abs().max(1.0), "C[{i}][{j}] = {} vs {expected}", c[i][j]);
+            assert!(
+                (c[i][j] - expected).abs() <= 1e-12 * expected.abs().max(1.0),
+                "C[{i}][{j}] = {} vs {expected}",
+                c[i][j]
+            );
         }
     }
 }

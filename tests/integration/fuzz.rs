@@ -7,8 +7,8 @@ use std::process::Command;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-use flexbeam::model::scenario::Scenario;
 use flexbeam::analysis::simulation::run;
+use flexbeam::model::scenario::Scenario;
 
 /// Deterministic in CI (a landing must not depend on the draw), fresh inputs on every local run.
 fn seed() -> RngSeed {
@@ -47,7 +47,8 @@ fn integer() -> impl Strategy<Value = String> {
 }
 
 fn beam() -> impl Strategy<Value = String> {
-    (number(), number(), integer()).prop_map(|(l, a, n)| format!("[[beam]]\nlength = {l}\nangle_deg = {a}\nelements = {n}\n\n"))
+    (number(), number(), integer())
+        .prop_map(|(l, a, n)| format!("[[beam]]\nlength = {l}\nangle_deg = {a}\nelements = {n}\n\n"))
 }
 
 fn scenario_text() -> impl Strategy<Value = String> {
@@ -143,7 +144,9 @@ impl Valid {
         let mut t = String::new();
         for (i, (l, a, n)) in self.beams.iter().enumerate() {
             t += "[[beam]]\n";
-            for (key, value) in [("length", format!("{l:?}")), ("angle_deg", format!("{a:?}")), ("elements", n.to_string())] {
+            for (key, value) in
+                [("length", format!("{l:?}")), ("angle_deg", format!("{a:?}")), ("elements", n.to_string())]
+            {
                 let value = match bad.filter(|b| b.beam == Some(i) && b.key == key) {
                     Some(b) => b.value.to_owned(),
                     None => value,
@@ -152,7 +155,11 @@ impl Valid {
             }
             t += "\n";
         }
-        let motion = if self.constant { format!("profile = \"constant\"\nomega_s = {:?}", self.omega) } else { format!("profile = \"spin-up\"\nomega_s = {:?}\nt_s = {:?}", self.omega, self.t_s) };
+        let motion = if self.constant {
+            format!("profile = \"constant\"\nomega_s = {:?}", self.omega)
+        } else {
+            format!("profile = \"spin-up\"\nomega_s = {:?}\nt_s = {:?}", self.omega, self.t_s)
+        };
         let models = if self.nonlinear { "[\"full\", \"reduced\", \"nonlinear\"]" } else { "[\"full\", \"reduced\"]" };
         let t_end = self.steps as f64 * Self::DT;
         let sample_dt = self.sample_every as f64 * Self::DT;
@@ -169,7 +176,11 @@ impl Valid {
             let header = format!("[{section}]\n");
             let start = t.find(&header).unwrap() + header.len();
             let end = t[start..].find("\n\n").map_or(t.len(), |e| start + e);
-            let body: String = t[start..end].lines().filter(|l| !l.starts_with(&format!("{key} ="))).map(|l| format!("{l}\n")).collect();
+            let body: String = t[start..end]
+                .lines()
+                .filter(|l| !l.starts_with(&format!("{key} =")))
+                .map(|l| format!("{l}\n"))
+                .collect();
             t = format!("{}{body}{key} = {}{}", &t[..start], b.value, &t[end..]);
         }
         t
@@ -183,18 +194,22 @@ fn valid() -> impl Strategy<Value = Valid> {
         (1usize..400, 1usize..4, 1usize..4, prop::bool::weighted(0.15)),
         (prop::option::weighted(0.3, 0.0f64..0.5), prop::option::weighted(0.3, (-20.0f64..20.0, -20.0f64..20.0))),
     )
-        .prop_map(|(beams, (omega, constant, t_s), (samples, sample_every, modes, nonlinear), (damping_ratio, gravity))| Valid {
-            beams,
-            omega,
-            constant,
-            t_s,
-            steps: samples * sample_every,
-            sample_every,
-            modes,
-            nonlinear,
-            damping_ratio,
-            gravity,
-        })
+        .prop_map(
+            |(beams, (omega, constant, t_s), (samples, sample_every, modes, nonlinear), (damping_ratio, gravity))| {
+                Valid {
+                    beams,
+                    omega,
+                    constant,
+                    t_s,
+                    steps: samples * sample_every,
+                    sample_every,
+                    modes,
+                    nonlinear,
+                    damping_ratio,
+                    gravity,
+                }
+            },
+        )
 }
 
 /// One value out of its range, and the key the error must name.
@@ -211,7 +226,9 @@ impl Bad {
     /// the key on its line.
     fn named(&self) -> String {
         match self.beam {
-            _ if self.value.starts_with('"') && self.key != "motion.profile" && self.key != "output.recovery" => "line".to_owned(),
+            _ if self.value.starts_with('"') && self.key != "motion.profile" && self.key != "output.recovery" => {
+                "line".to_owned()
+            }
             Some(k) => format!("beam[{}].{}", k + 1, self.key),
             None => self.key.to_owned(),
         }
@@ -219,7 +236,13 @@ impl Bad {
 }
 
 fn bad(beams: usize) -> impl Strategy<Value = Bad> {
-    let beam_key = prop_oneof![Just(("length", "-1.0")), Just(("length", "nan")), Just(("elements", "0")), Just(("angle_deg", "inf")), Just(("length", "\"ten\""))];
+    let beam_key = prop_oneof![
+        Just(("length", "-1.0")),
+        Just(("length", "nan")),
+        Just(("elements", "0")),
+        Just(("angle_deg", "inf")),
+        Just(("length", "\"ten\""))
+    ];
     let section_key = prop_oneof![
         Just(("motion.omega_s", "nan")),
         Just(("motion.omega_s", "-inf")),

@@ -4,11 +4,11 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::Command;
 
-use flexbeam::time::linear::integrate;
-use flexbeam::time::scheme::{TimeGrid, TimeScheme};
+use flexbeam::analysis::simulation::{max_lateral_difference, run, FullModel, ReducedModel, Status};
 use flexbeam::model::scenario::ModelKind::{Full, Reduced};
 use flexbeam::model::scenario::Scenario;
-use flexbeam::analysis::simulation::{max_lateral_difference, run, FullModel, ReducedModel, Status};
+use flexbeam::time::linear::integrate;
+use flexbeam::time::scheme::{TimeGrid, TimeScheme};
 
 use crate::common::*;
 
@@ -42,7 +42,12 @@ fn fast_spins_stay_bounded_and_the_reduced_model_keeps_up() {
         let late = full.lateral(0).skip(2500).fold(0.0_f64, |m, v| m.max(v.abs()));
         assert!(late < 0.05 * p, "{file}: late amplitude {late} m");
         let rel = max_lateral_difference(reduced, full)[0] / p;
-        assert!((rel - measured).abs() < 0.1 * measured, "{file}: reduced vs full {:.3} % of the peak, measured {:.3} %", 100.0 * rel, 100.0 * measured);
+        assert!(
+            (rel - measured).abs() < 0.1 * measured,
+            "{file}: reduced vs full {:.3} % of the peak, measured {:.3} %",
+            100.0 * rel,
+            100.0 * measured
+        );
         readme_says(&format!("{:.2} % at {omega} rad/s with 3 modes", 100.0 * rel));
     }
     let richer = load("fast_spin_20.toml").with_basis(6, true);
@@ -100,7 +105,9 @@ fn fine_mesh_of_400_elements_is_stable_at_dt_1e_3() {
 /// (the displacement form's round-off, `eps |S| |q|` per step read as an acceleration).
 #[test]
 fn refining_the_mesh_never_moves_away_from_the_converged_answer() {
-    let spin_up = |elements: usize| run_scenario(&spin_up_toml(&[(10.0, 0.0, elements)], 6.0, "models = [\"full\"]\nt_end = 5.0"));
+    let spin_up = |elements: usize| {
+        run_scenario(&spin_up_toml(&[(10.0, 0.0, elements)], 6.0, "models = [\"full\"]\nt_end = 5.0"))
+    };
     let converged = spin_up(320);
     let reference = response(&converged, Full);
     let errors: Vec<(usize, f64)> = [10, 20, 80, 500, 2000]
@@ -109,7 +116,14 @@ fn refining_the_mesh_never_moves_away_from_the_converged_answer() {
         .collect();
     // Non-increasing, to the round-off floor of the finest meshes (a few 1e-9 of the peak).
     for pair in errors.windows(2) {
-        assert!(pair[1].1 <= pair[0].1 + 3e-9, "{} elements {:.2e} of the peak, {} elements {:.2e}: {errors:?}", pair[0].0, pair[0].1, pair[1].0, pair[1].1);
+        assert!(
+            pair[1].1 <= pair[0].1 + 3e-9,
+            "{} elements {:.2e} of the peak, {} elements {:.2e}: {errors:?}",
+            pair[0].0,
+            pair[0].1,
+            pair[1].0,
+            pair[1].1
+        );
     }
     assert!(errors[0].1 > 3e-8 && errors[4].1 < 1e-8, "{errors:?}");
 }
@@ -120,7 +134,11 @@ fn energy(system: &flexbeam::fe::assembly::LinearSystem, omega: f64, q: &[f64], 
     system.effective_stiffness(&flexbeam::model::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
     let kinetic = 0.5 * system.mass.bilinear(v, v);
     let strain = 0.5 * k_eff.bilinear(q, q);
-    let work: f64 = q.iter().zip(&system.loads[flexbeam::model::motion::LoadTerm::SpinSquared]).map(|(a, b)| a * b * omega * omega).sum();
+    let work: f64 = q
+        .iter()
+        .zip(&system.loads[flexbeam::model::motion::LoadTerm::SpinSquared])
+        .map(|(a, b)| a * b * omega * omega)
+        .sum();
     (kinetic + strain - work, kinetic + strain.abs() + work.abs())
 }
 
@@ -164,7 +182,9 @@ fn buckling_under_the_hubs_acceleration() {
     assert!(peak(r, 0) < 0.1, "bounded below the critical acceleration: {} m", peak(r, 0));
     let above = run_hard("buckling_100.toml");
     for kind in [Full, Reduced] {
-        let Status::Diverged { cause, .. } = &response(&above, kind).status else { panic!("{kind} above critical did not diverge") };
+        let Status::Diverged { cause, .. } = &response(&above, kind).status else {
+            panic!("{kind} above critical did not diverge")
+        };
         assert!(cause.contains("not positive definite"), "{cause}");
     }
 }
@@ -175,7 +195,9 @@ fn modes_find_the_critical_hub_acceleration() {
     let critical = 7.837 * 14000.0 / (1.2 * 1000.0);
     let mut lowest = vec![];
     for factor in [0.99, 1.01] {
-        let text = std::fs::read_to_string(hard("buckling_80.toml")).unwrap().replace("[80.0, 0.01]", &format!("[{:?}, 0.0]", factor * critical));
+        let text = std::fs::read_to_string(hard("buckling_80.toml"))
+            .unwrap()
+            .replace("[80.0, 0.01]", &format!("[{:?}, 0.0]", factor * critical));
         let file = dir.path().join(format!("b{factor}.toml"));
         std::fs::write(&file, text).unwrap();
         let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
@@ -184,7 +206,15 @@ fn modes_find_the_critical_hub_acceleration() {
             .unwrap();
         assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
         let md = String::from_utf8_lossy(&o.stdout).into_owned();
-        let stated: f64 = md.split("along it (buckling under the structure's own inertia) is ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        let stated: f64 = md
+            .split("along it (buckling under the structure's own inertia) is ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
         assert!((stated - critical).abs() < 0.01 * critical, "critical acceleration {stated} vs {critical}");
         let csv = std::fs::read_to_string(dir.path().join(format!("b{factor}/modes.csv"))).unwrap();
         let row = csv.lines().find(|l| l.contains(",stiffened,1,")).unwrap();
@@ -228,7 +258,8 @@ fn awkward_geometries_run_or_are_refused_clearly() {
         }
     }
     // The mixed mesh runs once beam 1 is refined as the refusal says.
-    let text = std::fs::read_to_string(hard("mixed_lengths.toml")).unwrap().replacen("elements = 1\n", "elements = 10\n", 1);
+    let text =
+        std::fs::read_to_string(hard("mixed_lengths.toml")).unwrap().replacen("elements = 1\n", "elements = 10\n", 1);
     let result = run_scenario(&text);
     assert!(result.responses.iter().all(|r| r.status == Status::Ok && r.rows.iter().flatten().all(|x| x.is_finite())));
 }
@@ -272,7 +303,11 @@ fn a_payload_of_a_hundred_beam_masses_runs_and_is_flagged() {
         assert_eq!(r.status, Status::Ok, "{kind}");
         assert!(peak(r, 0) > 5.0 && peak(r, 0) < 10.0, "{kind}: peak {} m", peak(r, 0));
         if kind != flexbeam::model::scenario::ModelKind::Nonlinear {
-            assert!(r.warnings.iter().any(|w| w.contains("beyond small-deflection theory")), "{kind}: {:?}", r.warnings);
+            assert!(
+                r.warnings.iter().any(|w| w.contains("beyond small-deflection theory")),
+                "{kind}: {:?}",
+                r.warnings
+            );
         }
     }
 }
@@ -310,7 +345,11 @@ fn a_one_centimetre_branch_runs_and_acts_as_its_mass() {
     let chain = response(&lumped, Full);
     for (ours, theirs) in [(0, 0), (2, 1)] {
         let d = max_abs_diff(full.lateral(ours), &chain.lateral(theirs).collect::<Vec<_>>());
-        assert!(d < 4e-5 * peak(chain, theirs), "point {ours}: {:e} of the peak from the lumped stub", d / peak(chain, theirs));
+        assert!(
+            d < 4e-5 * peak(chain, theirs),
+            "point {ours}: {:e} of the peak from the lumped stub",
+            d / peak(chain, theirs)
+        );
     }
 }
 
@@ -344,7 +383,11 @@ fn twenty_roots_around_the_hub_move_alike() {
 #[test]
 fn a_tree_three_levels_deep_runs_in_every_model() {
     let result = run_hard("tree_three_levels.toml");
-    let (full, reduced, nonlinear) = (response(&result, Full), response(&result, Reduced), response(&result, flexbeam::model::scenario::ModelKind::Nonlinear));
+    let (full, reduced, nonlinear) = (
+        response(&result, Full),
+        response(&result, Reduced),
+        response(&result, flexbeam::model::scenario::ModelKind::Nonlinear),
+    );
     assert_eq!(full.points.len(), 7);
     for k in 0..7 {
         let p = peak(full, k);

@@ -1,8 +1,8 @@
 //! Section loads at the beam roots (`<beam>_root_M`, `_Q`, `_N`) against closed forms, and the
 //! models against one another.
 
-use flexbeam::model::scenario::ModelKind::{self, Full, Nonlinear, Reduced};
 use flexbeam::analysis::simulation::Response;
+use flexbeam::model::scenario::ModelKind::{self, Full, Nonlinear, Reduced};
 
 use crate::common::*;
 
@@ -19,7 +19,13 @@ fn loads_stay(r: &Response, k: usize, expected: [f64; 3], tol: [f64; 3], what: &
     for (t, row) in r.times.iter().zip(&r.loads) {
         for i in 0..3 {
             let got = row[3 * k + i];
-            assert!((got - expected[i]).abs() <= tol[i], "{what}, {}: {} at t = {t} is {got}, expected {}", r.model, ["M", "Q", "N"][i], expected[i]);
+            assert!(
+                (got - expected[i]).abs() <= tol[i],
+                "{what}, {}: {} at t = {t} is {got}, expected {}",
+                r.model,
+                ["M", "Q", "N"][i],
+                expected[i]
+            );
         }
     }
 }
@@ -65,7 +71,13 @@ fn a_steady_spin_pulls_the_root_with_the_centrifugal_load() {
     }
     // The nonlinear model turns with the hub in the inertial frame, and its step's error
     // (measured: a moment of 3e-7 N L) shows as a bending ripple.
-    loads_stay(response(&result, Nonlinear), 0, [0.0, 0.0, n], [stretch * n * l, stretch * n, stretch * n], "steady spin");
+    loads_stay(
+        response(&result, Nonlinear),
+        0,
+        [0.0, 0.0, n],
+        [stretch * n * l, stretch * n, stretch * n],
+        "steady spin",
+    );
 }
 
 /// The paper's right-angle spin-up (10 m + 1 m at -90 deg to 6 rad/s): a small-deflection case
@@ -73,22 +85,36 @@ fn a_steady_spin_pulls_the_root_with_the_centrifugal_load() {
 /// its own centrifugal load across it, `Q ~ rho L_2 Omega^2 10 m = 432 N`.
 #[test]
 fn the_models_agree_on_the_section_loads_of_the_right_angle() {
-    let result = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "t_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 3"));
+    let result = run_scenario(&spin_up_toml(
+        &[(10.0, 0.0, 20), (1.0, -90.0, 2)],
+        6.0,
+        "t_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 3",
+    ));
     let full = response(&result, Full);
-    assert_eq!(full.columns()[5..], ["beam1_root_M", "beam1_root_Q", "beam1_root_N", "beam2_root_M", "beam2_root_Q", "beam2_root_N"]);
+    assert_eq!(
+        full.columns()[5..],
+        ["beam1_root_M", "beam1_root_Q", "beam1_root_N", "beam2_root_M", "beam2_root_Q", "beam2_root_N"]
+    );
     let q2 = peak_load(full, 1, 1);
     assert!((q2 - RHO * 1.0 * 36.0 * 10.0).abs() < 0.01 * q2, "beam 2's shear at 6 rad/s: {q2} N");
     // Measured, as a fraction of the full model's peak of each load (beam 1 M, Q, N, then
     // beam 2): reduced 0.29 %, 1.5 %, 0.037 %, 0.027 %, 0.099 %, 0.65 %; nonlinear 0.091 %,
     // 0.30 %, 0.061 %, 0.094 %, 0.078 %, 0.28 %. Bounds about twice those.
-    let bounds: [(ModelKind, [f64; 6]); 2] = [(Reduced, [6e-3, 3e-2, 8e-4, 6e-4, 2e-3, 1.3e-2]), (Nonlinear, [2e-3, 6e-3, 1.2e-3, 2e-3, 1.6e-3, 6e-3])];
+    let bounds: [(ModelKind, [f64; 6]); 2] =
+        [(Reduced, [6e-3, 3e-2, 8e-4, 6e-4, 2e-3, 1.3e-2]), (Nonlinear, [2e-3, 6e-3, 1.2e-3, 2e-3, 1.6e-3, 6e-3])];
     for (kind, bound) in bounds {
         let other = response(&result, kind);
         for c in 0..6 {
             let (k, i) = (c / 3, c % 3);
             let difference = full.loads.iter().zip(&other.loads).map(|(a, b)| (a[c] - b[c]).abs()).fold(0.0, f64::max);
             let relative = difference / peak_load(full, k, i);
-            assert!(relative < bound[c], "{kind} beam {} {}: {:.3} % of the peak apart", k + 1, ["M", "Q", "N"][i], 100.0 * relative);
+            assert!(
+                relative < bound[c],
+                "{kind} beam {} {}: {:.3} % of the peak apart",
+                k + 1,
+                ["M", "Q", "N"][i],
+                100.0 * relative
+            );
         }
     }
 }
@@ -103,14 +129,21 @@ fn the_models_agree_on_the_section_loads_of_the_right_angle() {
 #[test]
 fn damped_section_loads_agree_between_the_models() {
     for (alpha, beta, bounds) in [(0.5, 0.0, [1.1e-3, 3.9e-3, 1.4e-3]), (0.0, 1e-2, [1.1e-3, 4.1e-3, 1.3e-3])] {
-        let text = spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]")
-            .replace("[simulation]", &format!("[damping]\nalpha = {alpha:?}\nbeta = {beta:?}\n\n[simulation]"));
+        let text =
+            spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]")
+                .replace("[simulation]", &format!("[damping]\nalpha = {alpha:?}\nbeta = {beta:?}\n\n[simulation]"));
         let result = run_scenario(&text);
         let (full, nonlinear) = (response(&result, Full), response(&result, Nonlinear));
         for (i, bound) in bounds.into_iter().enumerate() {
-            let difference = full.loads.iter().zip(&nonlinear.loads).map(|(a, b)| (a[i] - b[i]).abs()).fold(0.0, f64::max);
+            let difference =
+                full.loads.iter().zip(&nonlinear.loads).map(|(a, b)| (a[i] - b[i]).abs()).fold(0.0, f64::max);
             let relative = difference / peak_load(full, 0, i);
-            assert!(relative < bound, "alpha {alpha}, beta {beta}, {}: {:.3} % of the peak apart", ["M", "Q", "N"][i], 100.0 * relative);
+            assert!(
+                relative < bound,
+                "alpha {alpha}, beta {beta}, {}: {:.3} % of the peak apart",
+                ["M", "Q", "N"][i],
+                100.0 * relative
+            );
         }
     }
 }
@@ -141,8 +174,15 @@ fn a_tree_of_three_levels_carries_its_grandchildren_at_the_root() {
     let tip_mass = ("up", 0.5);
     let mut text = String::from("[material]\nsecond_moment = 2.0e-4\n\n");
     for ((name, from, start, _, l), angle) in beams.iter().zip(angles) {
-        let root = if *from == "hub" { format!("root = [{:?}, {:?}]\n", start[0], start[1]) } else { format!("from = \"{from}\"\n") };
-        text += &format!("[[beam]]\nname = \"{name}\"\n{root}length = {l:?}\nangle_deg = {angle:?}\nelements = {}\n\n", (l * 2.0) as usize);
+        let root = if *from == "hub" {
+            format!("root = [{:?}, {:?}]\n", start[0], start[1])
+        } else {
+            format!("from = \"{from}\"\n")
+        };
+        text += &format!(
+            "[[beam]]\nname = \"{name}\"\n{root}length = {l:?}\nangle_deg = {angle:?}\nelements = {}\n\n",
+            (l * 2.0) as usize
+        );
     }
     text += &format!("[[mass]]\nat = \"{}\"\nmass = {:?}\n\n", tip_mass.0, tip_mass.1);
     text += &format!("[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n[initial]\nstate = \"static\"\n\
@@ -170,10 +210,17 @@ fn a_tree_of_three_levels_carries_its_grandchildren_at_the_root() {
             }
         }
         let w2 = omega * omega;
-        let expected = [-w2 * (r0[0] * s[1] - r0[1] * s[0]), w2 * (-e[1] * s[0] + e[0] * s[1]), w2 * (e[0] * s[0] + e[1] * s[1])];
+        let expected =
+            [-w2 * (r0[0] * s[1] - r0[1] * s[0]), w2 * (-e[1] * s[0] + e[0] * s[1]), w2 * (e[0] * s[0] + e[1] * s[1])];
         let size = w2 * s[0].hypot(s[1]);
         for kind in [Full, Reduced, Nonlinear] {
-            loads_stay(response(&result, kind), k, expected, [1e-3 * size * l, 1e-3 * size, 1e-3 * size], &format!("{name} root"));
+            loads_stay(
+                response(&result, kind),
+                k,
+                expected,
+                [1e-3 * size * l, 1e-3 * size, 1e-3 * size],
+                &format!("{name} root"),
+            );
         }
     }
 }

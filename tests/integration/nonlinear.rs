@@ -47,7 +47,12 @@ fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Me
         assert!(
             a.history < 2.0 * history && a.peak < 2.0 * peak && a.late_mean < (2.0 * late_mean).max(2e-5),
             "{file} {name}: {:.5} / {:.5} / {:.5} % of the peak, measured {:.5} / {:.5} / {:.5} %",
-            100.0 * a.history, 100.0 * a.peak, 100.0 * a.late_mean, 100.0 * history, 100.0 * peak, 100.0 * late_mean
+            100.0 * a.history,
+            100.0 * a.peak,
+            100.0 * a.late_mean,
+            100.0 * history,
+            100.0 * peak,
+            100.0 * late_mean
         );
         errors.push(a.history);
     }
@@ -58,8 +63,18 @@ fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Me
 /// spin-ups.
 #[test]
 fn the_nonlinear_model_follows_every_reference() {
-    let mut six = check(STRAIGHT, 6.0, "spinup_10m_omega6.csv", &[(0, "tip_v", (7.98e-6, 7.42e-6, 5.7e-7)), (1, "tip_u", (1.77e-5, 1.70e-5, 1.1e-7))]);
-    check(STRAIGHT, 10.0, "spinup_10m_omega10.csv", &[(0, "tip_v", (2.40e-5, 1.66e-5, 6.8e-7)), (1, "tip_u", (2.68e-5, 1.90e-5, 4.5e-7))]);
+    let mut six = check(
+        STRAIGHT,
+        6.0,
+        "spinup_10m_omega6.csv",
+        &[(0, "tip_v", (7.98e-6, 7.42e-6, 5.7e-7)), (1, "tip_u", (1.77e-5, 1.70e-5, 1.1e-7))],
+    );
+    check(
+        STRAIGHT,
+        10.0,
+        "spinup_10m_omega10.csv",
+        &[(0, "tip_v", (2.40e-5, 1.66e-5, 6.8e-7)), (1, "tip_u", (2.68e-5, 1.90e-5, 4.5e-7))],
+    );
     six.extend(check(
         RIGHT_ANGLE,
         6.0,
@@ -120,7 +135,10 @@ fn a_stiffness_damped_free_decay_has_the_rayleigh_ratio() {
     let expected = beta * cantilever_frequency(0) / 2.0;
     // Measured 1.7e-5 relative: the trapezoidal rule's O((w dt)^2) (1.4e-5) and the model's
     // first frequency (4e-5 from the closed form, above) bound it well below 2e-4.
-    assert!((measured - expected).abs() < 2e-4 * expected, "zeta {measured} from the decay, {expected} from Rayleigh's formula");
+    assert!(
+        (measured - expected).abs() < 2e-4 * expected,
+        "zeta {measured} from the decay, {expected} from Rayleigh's formula"
+    );
 }
 
 /// The elastica of a cantilever under a dead tip load P, by shooting: `theta'' = -alpha cos theta`
@@ -147,7 +165,11 @@ fn elastica(alpha: f64) -> (f64, f64) {
     let (mut low, mut high) = (0.0, alpha);
     for _ in 0..60 {
         let mid = 0.5 * (low + high);
-        if shoot(mid)[1] > 0.0 { high = mid } else { low = mid }
+        if shoot(mid)[1] > 0.0 {
+            high = mid
+        } else {
+            low = mid
+        }
     }
     let tip = shoot(0.5 * (low + high));
     (tip[3], 1.0 - tip[2])
@@ -183,7 +205,12 @@ fn a_heavy_tip_mass_hangs_in_the_elastica() {
         let result = run_scenario(&text);
         let start = &response(&result, Nonlinear).rows[0];
         let (dw, du) = ((start[0] + w) / w, (start[1] + u) / u);
-        assert!(dw.abs() < allowed && du.abs() < allowed, "{elements} elements: tip at ({}, {}) L, elastica (-{w}, -{u}) L", start[0], start[1]);
+        assert!(
+            dw.abs() < allowed && du.abs() < allowed,
+            "{elements} elements: tip at ({}, {}) L, elastica (-{w}, -{u}) L",
+            start[0],
+            start[1]
+        );
     }
 }
 
@@ -201,7 +228,13 @@ fn generalized_alpha_follows_the_reference() {
     let a = agreement(&tip(&result), &reference("spinup_10m_omega10.csv")["tip_v"]);
     // Measured 0.052 % / 0.026 % / 0.0015 % of the peak, as the trapezoidal rule's 0.051 % /
     // 0.025 % / 0.0014 %; bounds twice that.
-    assert!(a.history < 1.03e-3 && a.peak < 5.1e-4 && a.late_mean < 3e-5, "{:.5} / {:.5} / {:.5}", a.history, a.peak, a.late_mean);
+    assert!(
+        a.history < 1.03e-3 && a.peak < 5.1e-4 && a.late_mean < 3e-5,
+        "{:.5} / {:.5} / {:.5}",
+        a.history,
+        a.peak,
+        a.late_mean
+    );
 }
 
 /// Second order: halving the step divides the error (against the same scheme at a tenth of the
@@ -212,7 +245,10 @@ fn generalized_alpha_follows_the_reference() {
 #[test]
 fn generalized_alpha_is_second_order() {
     let spin_up = spin_up_toml(&[(10.0, 0.0, 10)], 6.0, "models = [\"nonlinear\"]\nrho_infinity = 0.8\nt_end = 10.0\n");
-    let damped = spin_up.replace("t_s = 15.0\n", "t_s = 15.0\n[motion.hub]\nvelocity = [3.0, -2.0]\nt_s = 5.0\n[damping]\nalpha = 2.0\nbeta = 1.0e-3\n");
+    let damped = spin_up.replace(
+        "t_s = 15.0\n",
+        "t_s = 15.0\n[motion.hub]\nvelocity = [3.0, -2.0]\nt_s = 5.0\n[damping]\nalpha = 2.0\nbeta = 1.0e-3\n",
+    );
     for scene in [spin_up, damped] {
         let run_at = |dt: f64| tip(&run_scenario(&format!("{scene}dt = {dt:e}\n")));
         // Steps that divide the 0.01 s output interval, so that the samples line up.
@@ -229,10 +265,14 @@ fn generalized_alpha_is_second_order() {
 /// 0.45 %: a second-order phase error at five times the step).
 #[test]
 fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
-    let toml = |dt: &str, extra: &str| spin_up_toml(&[(10.0, 0.0, 20)], 20.0, &format!("models = [\"nonlinear\"]\ndt = {dt}\n{extra}"));
+    let toml = |dt: &str, extra: &str| {
+        spin_up_toml(&[(10.0, 0.0, 20)], 20.0, &format!("models = [\"nonlinear\"]\ndt = {dt}\n{extra}"))
+    };
     let trapezoidal = run_scenario(&toml("5e-3", ""));
     match &response(&trapezoidal, Nonlinear).status {
-        flexbeam::analysis::simulation::Status::Diverged { cause, .. } => assert!(cause.contains("rho_infinity"), "{cause}"),
+        flexbeam::analysis::simulation::Status::Diverged { cause, .. } => {
+            assert!(cause.contains("rho_infinity"), "{cause}")
+        }
         status => panic!("expected the default scheme to fail at dt = 5e-3, got {status:?}"),
     }
     let damped = run_scenario(&toml("5e-3", "rho_infinity = 0.8"));
@@ -248,7 +288,8 @@ fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
 /// that column, and the full model's largest |v|.
 fn nonlinear_against_linear(text: &str) -> (Vec<f64>, f64) {
     let result = run_scenario(text);
-    let (full, nonlinear) = (response(&result, flexbeam::model::scenario::ModelKind::Full), response(&result, Nonlinear));
+    let (full, nonlinear) =
+        (response(&result, flexbeam::model::scenario::ModelKind::Full), response(&result, Nonlinear));
     let columns = full.rows[0].len();
     let relative = (0..columns)
         .map(|c| {
@@ -282,7 +323,12 @@ fn hub_translation_agrees_with_the_linear_model_at_small_amplitude() {
     let (relative, peak) = nonlinear_against_linear(moving);
     // Tip peak 0.104 m; measured 0.043 % (v) and 0.036 % (u) of the peaks, bounds twice that.
     assert!(peak > 0.1 && peak < 0.11, "tip peak {peak} m");
-    assert!(relative[0] < 9e-4 && relative[1] < 7.5e-4, "spin and translation: nonlinear vs full {:.4} % (v), {:.4} % (u) of the peaks", 100.0 * relative[0], 100.0 * relative[1]);
+    assert!(
+        relative[0] < 9e-4 && relative[1] < 7.5e-4,
+        "spin and translation: nonlinear vs full {:.4} % (v), {:.4} % (u) of the peaks",
+        100.0 * relative[0],
+        100.0 * relative[1]
+    );
 }
 
 /// The nonlinear model converges as the linear ones do (h^4): its beams carry the inertia of the
@@ -293,8 +339,14 @@ fn hub_translation_agrees_with_the_linear_model_at_small_amplitude() {
 #[test]
 fn the_nonlinear_model_converges_at_fourth_order() {
     for (omega, t_s, t_end, at_20, measured) in [(6.0, 15.0, 30.0, 5e-4, 4.2e-7), (3.0, 2.0, 10.0, 3e-3, 4.7e-6)] {
-        let text = |n: usize| spin_up_toml(&[(10.0, 0.0, n)], omega, &format!("t_end = {t_end:?}\nmodels = [\"nonlinear\"]")).replace("t_s = 15.0", &format!("t_s = {t_s:?}"));
-        let runs: Vec<Vec<f64>> = [10, 20, 40, 80].iter().map(|&n| response(&run_scenario(&text(n)), Nonlinear).lateral(0).collect()).collect();
+        let text = |n: usize| {
+            spin_up_toml(&[(10.0, 0.0, n)], omega, &format!("t_end = {t_end:?}\nmodels = [\"nonlinear\"]"))
+                .replace("t_s = 15.0", &format!("t_s = {t_s:?}"))
+        };
+        let runs: Vec<Vec<f64>> = [10, 20, 40, 80]
+            .iter()
+            .map(|&n| response(&run_scenario(&text(n)), Nonlinear).lateral(0).collect())
+            .collect();
         let converged = &runs[3];
         let p = converged.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let errors: Vec<f64> = runs[..3].iter().map(|r| max_abs_diff(r.iter().copied(), converged) / p).collect();
@@ -317,32 +369,42 @@ fn the_nonlinear_model_converges_at_fourth_order() {
 fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_forty_of_it() {
     use std::ops::ControlFlow;
 
-    use flexbeam::model::structure::Material;
-    use flexbeam::time::scheme::TimeGrid;
-    use flexbeam::model::motion::{HubMotion, Spin};
     use flexbeam::fe::nonlinear::{Inertia, NonlinearModel};
-    use flexbeam::time::nonlinear::integrate;
-    use flexbeam::time::scheme::TimeScheme;
+    use flexbeam::model::motion::{HubMotion, Spin};
+    use flexbeam::model::structure::Material;
     use flexbeam::model::structure::{Beam, Structure};
+    use flexbeam::time::nonlinear::integrate;
+    use flexbeam::time::scheme::TimeGrid;
+    use flexbeam::time::scheme::TimeScheme;
     let reference = &reference("spinup_10m_omega6.csv")["tip_v"][..1001];
     let peak = reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let error = |elements: usize, inertia: Inertia| {
-        let model = NonlinearModel::new(&Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }])).with_inertia(inertia);
+        let model = NonlinearModel::new(&Structure::chain(&[Beam {
+            length: 10.0,
+            angle: 0.0,
+            elements,
+            material: Material::PAPER,
+        }]))
+        .with_inertia(inertia);
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, None);
         let grid = TimeGrid { dt: 1e-3, steps: 10_000, sample_every: 10 };
         let (mut tip, mut out) = (Vec::new(), [0.0; 2]);
-        let (_, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
-            model.recover(sample.q, &motion, sample.t, &mut out);
-            tip.push(out[0]);
-            ControlFlow::Continue(())
-        });
+        let (_, failure) =
+            integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
+                model.recover(sample.q, &motion, sample.t, &mut out);
+                tip.push(out[0]);
+                ControlFlow::Continue(())
+            });
         assert!(failure.is_none(), "{elements} elements, {inertia:?}: {failure:?}");
         max_abs_diff(tip.into_iter(), reference) / peak
     };
     let linear = [10, 20, 40].map(|n| error(n, Inertia::Linear));
     let cubic = error(5, Inertia::Cubic);
     let orders = [(linear[0] / linear[1]).log2(), (linear[1] / linear[2]).log2()];
-    assert!(orders.iter().all(|o| (1.8..2.3).contains(o)) && linear[2] < 2.0 * 8.69e-5, "linear inertia: observed orders {orders:?} ({linear:?} of the peak)");
+    assert!(
+        orders.iter().all(|o| (1.8..2.3).contains(o)) && linear[2] < 2.0 * 8.69e-5,
+        "linear inertia: observed orders {orders:?} ({linear:?} of the peak)"
+    );
     assert!(cubic < linear[2], "5 cubic elements {cubic:.2e}, 40 linear {:.2e} of the peak", linear[2]);
 }
 
@@ -354,11 +416,16 @@ fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_for
 #[test]
 fn convergence_studies_measure_the_nonlinear_model_when_it_runs_alone() {
     let dir = tempfile::tempdir().unwrap();
-    let text = crate::common::spin_up_toml(&[(10.0, 0.0, 8)], 6.0, "models = [\"nonlinear\"]\nt_end = 10.0\ndt = 1e-3").replace("name = \"test\"", "name = \"nl\"");
+    let text = crate::common::spin_up_toml(&[(10.0, 0.0, 8)], 6.0, "models = [\"nonlinear\"]\nt_end = 10.0\ndt = 1e-3")
+        .replace("name = \"test\"", "name = \"nl\"");
     let file = dir.path().join("nl.toml");
     std::fs::write(&file, text).unwrap();
     let study = |args: &[&str], csv: &str, column: &str| -> Vec<(f64, f64)> {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_flexbeam")).args(args).args([file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"]).output().unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_flexbeam"))
+            .args(args)
+            .args([file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"])
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
         let mut reader = csv::Reader::from_path(dir.path().join("nl").join(csv)).unwrap();
         let headers = reader.headers().unwrap().clone();
@@ -387,11 +454,25 @@ fn convergence_studies_measure_the_nonlinear_model_when_it_runs_alone() {
 /// equations.
 #[test]
 fn the_default_scheme_carries_the_zig_zag_at_every_step() {
-    let zig_zag = |dt: &str| spin_up_toml(&[(6.0, 0.0, 12), (3.0, 90.0, 6), (2.0, 0.0, 4)], 6.0, &format!("models = [\"nonlinear\"]\ndt = {dt}"));
+    let zig_zag = |dt: &str| {
+        spin_up_toml(
+            &[(6.0, 0.0, 12), (3.0, 90.0, 6), (2.0, 0.0, 4)],
+            6.0,
+            &format!("models = [\"nonlinear\"]\ndt = {dt}"),
+        )
+    };
     let runs: Vec<_> = ["1e-3", "5e-4"].iter().map(|dt| run_scenario(&zig_zag(dt))).collect();
-    assert_eq!(scenario(&zig_zag("1e-3")).simulation.rho_infinity, Some(flexbeam::model::scenario::DEFAULT_RHO_INFINITY));
+    assert_eq!(
+        scenario(&zig_zag("1e-3")).simulation.rho_infinity,
+        Some(flexbeam::model::scenario::DEFAULT_RHO_INFINITY)
+    );
     for r in &runs {
-        assert_eq!(response(r, Nonlinear).status, flexbeam::analysis::simulation::Status::Ok, "{:?}", response(r, Nonlinear).status);
+        assert_eq!(
+            response(r, Nonlinear).status,
+            flexbeam::analysis::simulation::Status::Ok,
+            "{:?}",
+            response(r, Nonlinear).status
+        );
     }
     let (coarse, fine) = (response(&runs[0], Nonlinear), response(&runs[1], Nonlinear));
     for k in 0..3 {

@@ -1,9 +1,9 @@
 //! The formulation's numbers (`tests/data/README.md`, computed independently) and the paper's
 //! claims about its own study.
 
-use flexbeam::solve::linalg::lowest_eigenpairs;
-use flexbeam::model::scenario::ModelKind::{Full, Reduced};
 use flexbeam::analysis::simulation::{max_lateral_difference, FullModel, Status};
+use flexbeam::model::scenario::ModelKind::{Full, Reduced};
+use flexbeam::solve::linalg::lowest_eigenpairs;
 
 use crate::common::*;
 
@@ -18,7 +18,13 @@ fn rotating_frequencies_at_six_rad_per_s() {
     let full = FullModel::build(&scenario(&spin_up_toml(STRAIGHT, 6.0, ""))).unwrap();
     let mut k_eff = full.system.stiffness.clone();
     full.system.effective_stiffness(&flexbeam::model::motion::PerTerm([0.0, 0.0, 0.0, 36.0]), &mut k_eff);
-    let w: Vec<f64> = lowest_eigenpairs(&k_eff, &k_eff, &full.system.mass, 2).unwrap().pairs.values.iter().map(|l| l.sqrt()).collect();
+    let w: Vec<f64> = lowest_eigenpairs(&k_eff, &k_eff, &full.system.mass, 2)
+        .unwrap()
+        .pairs
+        .values
+        .iter()
+        .map(|l| l.sqrt())
+        .collect();
     assert!((w[0] - 4.513).abs() < 5e-4, "first: {}", w[0]);
     assert!((w[1] - 27.63).abs() < 5e-3, "second: {}", w[1]);
 }
@@ -62,7 +68,8 @@ fn two_5m_beams_at_0_deg_are_the_10m_beam_to_round_off() {
     let one = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
     let two = run_scenario(&spin_up_toml(&[(5.0, 0.0, 10), (5.0, 0.0, 10)], 6.0, "models = [\"full\"]"));
     let (a, b) = (response(&one, Full), response(&two, Full));
-    let diff = a.rows.iter().zip(&b.rows).map(|(x, y)| (x[0] - y[2]).abs().max((x[1] - y[3]).abs())).fold(0.0, f64::max);
+    let diff =
+        a.rows.iter().zip(&b.rows).map(|(x, y)| (x[0] - y[2]).abs().max((x[1] - y[3]).abs())).fold(0.0, f64::max);
     assert!(diff < 1e-9 * peak(a, 0), "tip difference {diff:e} m");
 }
 

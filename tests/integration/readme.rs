@@ -22,20 +22,36 @@ fn the_run_example_is_what_run_prints() {
     let table: String = printed.lines().filter(|l| !l.starts_with("wrote ")).collect::<Vec<_>>().join("\n");
     let block = readme_block("run-example");
     let block = block.trim_start_matches("```").trim_end_matches("```").trim();
-    assert_eq!(without_timings(block), without_timings(&table), "README's run example differs from what run prints now");
+    assert_eq!(
+        without_timings(block),
+        without_timings(&table),
+        "README's run example differs from what run prints now"
+    );
     // "modes = 6 ... X %, correction_modes = true ... Y %" at beam 2's end.
     let beam2 = |extra: &str| {
-        let text = std::fs::read_to_string(std::path::Path::new(crate::common::REPO).join("scenarios/right_angle.toml")).unwrap().replace("modes = 3", extra);
+        let text =
+            std::fs::read_to_string(std::path::Path::new(crate::common::REPO).join("scenarios/right_angle.toml"))
+                .unwrap()
+                .replace("modes = 3", extra);
         let result = run_scenario(&text);
-        let (full, reduced) = (response(&result, flexbeam::model::scenario::ModelKind::Full), response(&result, flexbeam::model::scenario::ModelKind::Reduced));
+        let (full, reduced) = (
+            response(&result, flexbeam::model::scenario::ModelKind::Full),
+            response(&result, flexbeam::model::scenario::ModelKind::Reduced),
+        );
         100.0 * flexbeam::analysis::simulation::max_lateral_difference(reduced, full)[1] / peak(full, 1)
     };
     readme_says(&format!("`modes = 6` leaves it at {:.2} %", beam2("modes = 6")));
-    readme_says(&format!("`correction_modes = true` brings it to {:.3} %", beam2("modes = 3\ncorrection_modes = true")));
+    readme_says(&format!(
+        "`correction_modes = true` brings it to {:.3} %",
+        beam2("modes = 3\ncorrection_modes = true")
+    ));
 }
 
 /// Largest |a - b| of point 0's `_v`, relative to b's peak.
-fn relative_difference(a: &flexbeam::analysis::simulation::Response, b: &flexbeam::analysis::simulation::Response) -> f64 {
+fn relative_difference(
+    a: &flexbeam::analysis::simulation::Response,
+    b: &flexbeam::analysis::simulation::Response,
+) -> f64 {
     flexbeam::analysis::simulation::max_lateral_difference(a, b)[0] / peak(b, 0)
 }
 
@@ -50,11 +66,17 @@ fn where_the_linear_model_departs_from_the_nonlinear_one() {
     for (file, says) in [("fast_spin_20.toml", "at 20 rad/s"), ("abrupt_start.toml", "for the abrupt start")] {
         let text = std::fs::read_to_string(hard(file)).unwrap();
         let text: String = text.lines().filter(|l| !l.starts_with("models")).map(|l| format!("{l}\n")).collect();
-        let with = |models: &str, elements: usize| text.replace("[simulation]", &format!("[simulation]\nmodels = {models}")).replace("elements = 20", &format!("elements = {elements}"));
+        let with = |models: &str, elements: usize| {
+            text.replace("[simulation]", &format!("[simulation]\nmodels = {models}"))
+                .replace("elements = 20", &format!("elements = {elements}"))
+        };
         let result = run_scenario(&with("[\"full\", \"nonlinear\"]", 20));
         let fine = run_scenario(&with("[\"nonlinear\"]", 40));
         let full = response(&result, Full);
-        let (coarse, fine) = (relative_difference(full, response(&result, Nonlinear)), relative_difference(full, response(&fine, Nonlinear)));
+        let (coarse, fine) = (
+            relative_difference(full, response(&result, Nonlinear)),
+            relative_difference(full, response(&fine, Nonlinear)),
+        );
         readme_says(&format!("{} {says} ({} against 40 nonlinear elements)", percent(coarse), percent(fine)));
     }
 }
@@ -66,7 +88,16 @@ fn the_linear_models_agreement_with_the_references() {
     let mut errors = vec![];
     for (beams, file, columns) in [
         (&[(10.0, 0.0, 20)][..], "spinup_10m_omega6.csv", &[("beam1_end_v", "tip_v"), ("beam1_end_u", "tip_u")][..]),
-        (&[(10.0, 0.0, 20), (1.0, -90.0, 2)][..], "right_angle_10_1_omega6.csv", &[("beam1_end_v", "joint_v"), ("beam1_end_u", "joint_u"), ("beam2_end_v", "tip_wb"), ("beam2_end_u", "tip_sb")][..]),
+        (
+            &[(10.0, 0.0, 20), (1.0, -90.0, 2)][..],
+            "right_angle_10_1_omega6.csv",
+            &[
+                ("beam1_end_v", "joint_v"),
+                ("beam1_end_u", "joint_u"),
+                ("beam2_end_v", "tip_wb"),
+                ("beam2_end_u", "tip_sb"),
+            ][..],
+        ),
     ] {
         let result = run_scenario(&spin_up_toml(beams, 6.0, "models = [\"full\"]"));
         let r = response(&result, flexbeam::model::scenario::ModelKind::Full);
@@ -84,7 +115,9 @@ fn the_linear_models_agreement_with_the_references() {
 /// The right-angle case's first natural frequency, where the unstiffened model runs away.
 #[test]
 fn the_right_angle_cases_first_natural_frequency() {
-    let s = scenario(&std::fs::read_to_string(std::path::Path::new(crate::common::REPO).join("scenarios/right_angle.toml")).unwrap());
+    let s = scenario(
+        &std::fs::read_to_string(std::path::Path::new(crate::common::REPO).join("scenarios/right_angle.toml")).unwrap(),
+    );
     let full = flexbeam::analysis::simulation::FullModel::build(&s).unwrap();
     let w = flexbeam::fe::reduction::modal_basis(&full.system, 1).unwrap().frequencies[0];
     readme_says(&format!("first natural frequency ({w:.2} rad/s for the right-angle case)"));

@@ -58,7 +58,9 @@ fn second_order_recovery_follows_the_reference_at_every_beam_end() {
     let reference = reference("right_angle_10_1_omega6.csv");
     // Measured: 0.048 %, 0.064 % and 0.048 % of the peaks ; bounds
     // twice that.
-    for (ours, theirs, bound) in [("beam1_end_v", "joint_v", 1e-3), ("beam2_end_v", "tip_wb", 1.3e-3), ("beam2_end_u", "tip_sb", 1e-3)] {
+    for (ours, theirs, bound) in
+        [("beam1_end_v", "joint_v", 1e-3), ("beam2_end_v", "tip_wb", 1.3e-3), ("beam2_end_u", "tip_sb", 1e-3)]
+    {
         let e = relative_error(column(r, ours), &reference[theirs]);
         assert!(e < bound, "{ours} against {theirs}: {:.3} % of the peak", 100.0 * e);
         if ours == "beam2_end_v" {
@@ -83,7 +85,8 @@ fn ten_metre_axial_motion_is_foreshortening_plus_stretch() {
 
 #[test]
 fn linear_recovery_is_still_available_and_misses_the_outboard_beam() {
-    let text = spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "models = [\"full\"]\n[output]\nrecovery = \"linear\"");
+    let text =
+        spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "models = [\"full\"]\n[output]\nrecovery = \"linear\"");
     let result = run_scenario(&text);
     let reference = reference("right_angle_10_1_omega6.csv");
     let e = relative_error(column(response(&result, Full), "beam2_end_v"), &reference["tip_wb"]);

@@ -35,7 +35,14 @@ fn browser() -> PathBuf {
 fn headless(page: &Path, profile: &Path, virtual_ms: u32, args: &[&str]) -> Output {
     let url = format!("file://{}", page.display());
     Command::new(browser())
-        .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking"])
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+        ])
         .args(["--disable-component-update", "--disable-sync", "--enable-logging=stderr", "--v=0"])
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(format!("--virtual-time-budget={virtual_ms}"))
@@ -76,14 +83,30 @@ fn the_report_renders_and_animates_in_a_browser() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let page = out.join("tree_T/report.html");
     let html = std::fs::read_to_string(&page).unwrap();
-    for needle in ["<canvas id=\"anim\"", "id=\"play\"", "id=\"slider\"", "id=\"scale\"", "inertial frame", "hub frame", "Models run", "arm", "left", "right"] {
+    for needle in [
+        "<canvas id=\"anim\"",
+        "id=\"play\"",
+        "id=\"slider\"",
+        "id=\"scale\"",
+        "inertial frame",
+        "hub frame",
+        "Models run",
+        "arm",
+        "left",
+        "right",
+    ] {
         assert!(html.contains(needle), "the page has {needle}");
     }
     assert!(!html.contains("src=\"http") && !html.contains("href=\"http"), "nothing is fetched from the network");
 
     // A screenshot of the window's size that is not blank.
     let shot = dir.path().join("shot.png");
-    let o = headless(&page, &dir.path().join("profile1"), 1500, &["--window-size=1200,1600", &format!("--screenshot={}", shot.display())]);
+    let o = headless(
+        &page,
+        &dir.path().join("profile1"),
+        1500,
+        &["--window-size=1200,1600", &format!("--screenshot={}", shot.display())],
+    );
     assert!(shot.is_file(), "a screenshot was written: {}", String::from_utf8_lossy(&o.stderr));
     let decoder = png::Decoder::new(std::fs::File::open(&shot).unwrap());
     let mut reader = decoder.read_info().unwrap();
@@ -106,7 +129,10 @@ fn the_report_renders_and_animates_in_a_browser() {
     }
     let frame = |o: &Output| -> usize {
         let dom = String::from_utf8_lossy(&o.stdout);
-        attribute(&dom, "anim", "data-frame").unwrap_or_else(|| panic!("the script drew a frame: {dom}")).parse().unwrap()
+        attribute(&dom, "anim", "data-frame")
+            .unwrap_or_else(|| panic!("the script drew a frame: {dom}"))
+            .parse()
+            .unwrap()
     };
     let (a, b) = (frame(&early), frame(&late));
     assert!(b > a, "the animation advances: frame {a} at 0.3 s, {b} at 3 s");
@@ -119,7 +145,10 @@ fn the_report_renders_and_animates_in_a_browser() {
 #[test]
 fn shape_csv_holds_every_node_and_agrees_with_the_ends() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(shipped("right_angle.toml")).unwrap().replace("t_end = 30.0", "t_end = 2.0").replace("[output]", "[output]\nshape = true");
+    let text = std::fs::read_to_string(shipped("right_angle.toml"))
+        .unwrap()
+        .replace("t_end = 30.0", "t_end = 2.0")
+        .replace("[output]", "[output]\nshape = true");
     let file = dir.path().join("ra.toml");
     std::fs::write(&file, text).unwrap();
     let out = dir.path().join("out");
@@ -136,10 +165,24 @@ fn shape_csv_holds_every_node_and_agrees_with_the_ends() {
     let (_, full) = flexbeam::output::read_csv(&folder.join("full.csv")).unwrap();
     let number = |s: &str| s.parse::<f64>().unwrap();
     for (i, sample) in full.iter().enumerate() {
-        let at = |beam: &str, s: f64| rows.iter().find(|r| r[0] == "full" && number(&r[1]) == number(&sample[0]) && r[2] == beam && (number(&r[3]) - s).abs() < 1e-9).unwrap_or_else(|| panic!("{beam} at {s} m, sample {i}"));
+        let at = |beam: &str, s: f64| {
+            rows.iter()
+                .find(|r| {
+                    r[0] == "full"
+                        && number(&r[1]) == number(&sample[0])
+                        && r[2] == beam
+                        && (number(&r[3]) - s).abs() < 1e-9
+                })
+                .unwrap_or_else(|| panic!("{beam} at {s} m, sample {i}"))
+        };
         // beam1 along a1: v = dy, u = dx; beam2 at -90 deg: v = dx, u = -dy.
         let (e1, e2) = (at("beam1", 10.0), at("beam2", 1.0));
-        for (got, want) in [(number(&e1[7]), number(&sample[1])), (number(&e1[6]), number(&sample[2])), (number(&e2[6]), number(&sample[3])), (-number(&e2[7]), number(&sample[4]))] {
+        for (got, want) in [
+            (number(&e1[7]), number(&sample[1])),
+            (number(&e1[6]), number(&sample[2])),
+            (number(&e2[6]), number(&sample[3])),
+            (-number(&e2[7]), number(&sample[4])),
+        ] {
             assert!((got - want).abs() <= 1e-9 * want.abs().max(1e-6), "sample {i}: {got} vs {want}");
         }
         let root = at("beam1", 0.0);
@@ -190,7 +233,10 @@ fn the_report_leaves_out_studies_of_another_version_of_the_file() {
     assert_eq!(flexbeam(&["report", &f, "--out", &out, "-q"]).status.code(), Some(0));
     let study = std::fs::read_to_string(dir.path().join("payload/stiffening.md")).unwrap();
     let first_row = study.lines().find(|l| l.starts_with("| stiffened")).expect("a stiffened row").to_owned();
-    assert!(page().contains(&first_row.split(" | ").nth(2).unwrap().to_owned()) && !page().contains("Left out"), "the study of this file is shown");
+    assert!(
+        page().contains(&first_row.split(" | ").nth(2).unwrap().to_owned()) && !page().contains("Left out"),
+        "the study of this file is shown"
+    );
     std::fs::write(&file, text("2.02")).unwrap();
     assert_eq!(flexbeam(&["report", &f, "--out", &out, "-q"]).status.code(), Some(0));
     assert!(page().contains("Left out: <code>stiffening.md</code>"), "the study of the 2.0 kg file is marked");

@@ -3,11 +3,11 @@
 //! that chain), or an independent reference (tests/data: Exudyn).
 
 use flexbeam::analysis::recovery::OutputPoints;
-use flexbeam::model::scenario::Recovery;
-use flexbeam::model::scenario::ModelKind::{Full, Nonlinear, Reduced};
 use flexbeam::analysis::simulation::{FullModel, Response, Status};
 use flexbeam::analysis::statics::{steady_spin, StaticModel};
 use flexbeam::analysis::vibration::spectrum;
+use flexbeam::model::scenario::ModelKind::{Full, Nonlinear, Reduced};
+use flexbeam::model::scenario::Recovery;
 
 use crate::common::*;
 
@@ -18,7 +18,9 @@ fn scene(structure: &str, omega_s: f64, simulation: &str) -> String {
 }
 
 fn column<'a>(r: &'a Response, name: &str) -> impl Iterator<Item = f64> + 'a {
-    let k = r.columns().iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {:?}", r.columns())) - 1;
+    let k =
+        r.columns().iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {:?}", r.columns()))
+            - 1;
     r.rows.iter().map(move |row| row[k])
 }
 
@@ -28,7 +30,8 @@ fn relative_error(r: &Response, ours: &str, reference: &[f64]) -> f64 {
     max_abs_diff(column(r, ours), reference) / peak
 }
 
-const TIP_MASS: &str = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[[mass]]\nat = \"beam1\"\nmass = 1.2\ninertia = 0.01\n";
+const TIP_MASS: &str =
+    "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[[mass]]\nat = \"beam1\"\nmass = 1.2\ninertia = 0.01\n";
 
 /// The 10 m beam with a tip mass of a tenth of its own (1.2 kg, 0.01 kg m^2) against Exudyn.
 /// The linear theory is good to about 0.1 % of the peak here, as for the bare beam (the tip
@@ -88,19 +91,32 @@ fn tree_follows_the_nonlinear_reference() {
     let measured = [3.39e-3, 5.73e-3, 3.35e-3, 3.57e-3, 3.79e-3, 3.33e-3];
     for ((ours, theirs), m) in TREE_COLUMNS.iter().zip(measured) {
         let e = relative_error(full, ours, &reference[*theirs]);
-        assert!(e < 1.5 * m, "full {ours} against {theirs}: {:.4} % of the peak (measured {:.3} %)", 100.0 * e, 100.0 * m);
+        assert!(
+            e < 1.5 * m,
+            "full {ours} against {theirs}: {:.4} % of the peak (measured {:.3} %)",
+            100.0 * e,
+            100.0 * m
+        );
     }
     let e = relative_error(full, "left_end_v", &reference["end2_wb"]);
     readme_says(&format!("T-shaped tree: {:.2} %", 100.0 * e));
 
-    let fine = TREE_T.replace("elements = 12", "elements = 24").replace("elements = 4", "elements = 8").replace("elements = 2\n", "elements = 4\n");
+    let fine = TREE_T
+        .replace("elements = 12", "elements = 24")
+        .replace("elements = 4", "elements = 8")
+        .replace("elements = 2\n", "elements = 4\n");
     let result = run_scenario(&scene(&fine, 6.0, "models = [\"nonlinear\"]"));
     let nonlinear = response(&result, Nonlinear);
     // Measured 0.0076, 0.0032, 0.0017, 0.0076, 0.0007, 0.0077 %; bounds twice that.
     let measured = [7.6e-5, 3.2e-5, 1.7e-5, 7.6e-5, 7.2e-6, 7.7e-5];
     for ((ours, theirs), m) in TREE_COLUMNS.iter().zip(measured) {
         let e = relative_error(nonlinear, ours, &reference[*theirs]);
-        assert!(e < 2.0 * m, "nonlinear {ours} against {theirs}: {:.4} % of the peak (measured {:.3} %)", 100.0 * e, 100.0 * m);
+        assert!(
+            e < 2.0 * m,
+            "nonlinear {ours} against {theirs}: {:.4} % of the peak (measured {:.3} %)",
+            100.0 * e,
+            100.0 * m
+        );
     }
 }
 
@@ -137,7 +153,10 @@ fn offset_root_stretch_is_the_closed_form() {
     // With the softening the stretch grows by about rho Omega^2 L^2 / EA ~ 1e-4 (relative).
     let stiffened = steady_spin(&full.system, &points, omega, StaticModel::Stiffened).unwrap();
     let growth = stiffened.values[1] / exact(l) - 1.0;
-    assert!(growth > 0.0 && growth < 3.0 * rho * omega * omega * l * l / ea, "softening changed the stretch by {growth:e}");
+    assert!(
+        growth > 0.0 && growth < 3.0 * rho * omega * omega * l * l / ea,
+        "softening changed the stretch by {growth:e}"
+    );
 }
 
 /// Southwell: a rotating cantilever's squared frequencies grow linearly with the hub radius to
@@ -148,7 +167,11 @@ fn offset_root_stretch_is_the_closed_form() {
 fn frequencies_rise_with_the_hub_radius() {
     let omega = 6.0;
     let squared = |r: f64| -> Vec<f64> {
-        let text = scene(&format!("[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\nroot = [{r:?}, 0.0]\n"), omega, "models = [\"full\"]");
+        let text = scene(
+            &format!("[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\nroot = [{r:?}, 0.0]\n"),
+            omega,
+            "models = [\"full\"]",
+        );
         let full = FullModel::build(&scenario(&text)).unwrap();
         spectrum(&full.system, omega, [0.0, 0.0], 3).unwrap().without_coriolis.iter().map(|w| w * w).collect()
     };
@@ -159,7 +182,12 @@ fn frequencies_rise_with_the_hub_radius() {
         let off_chord = (w1[n] - 0.5 * (w0[n] + w2[n])).abs() / rise;
         // Measured 0.068 %, 0.089 % and 0.10 % of the rise (second-order perturbation terms);
         // bound twice the largest.
-        assert!(off_chord < 2e-3, "mode {}: the midpoint is {:.3} % of the rise off the chord", n + 1, 100.0 * off_chord);
+        assert!(
+            off_chord < 2e-3,
+            "mode {}: the midpoint is {:.3} % of the rise off the chord",
+            n + 1,
+            100.0 * off_chord
+        );
     }
     // The first frequency at r = 0 is the formulation's 4.513 rad/s (tests/data/README.md).
     assert!((w0[0].sqrt() - 4.513).abs() < 5e-4, "{}", w0[0].sqrt());
@@ -169,7 +197,9 @@ fn frequencies_rise_with_the_hub_radius() {
 /// is the single panel at its offset, to round-off, in the linear and in the nonlinear model.
 #[test]
 fn symmetric_satellite_panels_are_each_the_single_panel() {
-    let panel = |name: &str, x: f64, angle: f64| format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 5.0\nangle_deg = {angle:?}\nelements = 10\n\n");
+    let panel = |name: &str, x: f64, angle: f64| {
+        format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 5.0\nangle_deg = {angle:?}\nelements = 10\n\n")
+    };
     let models = "models = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 6\nt_end = 10.0";
     let both = run_scenario(&scene(&(panel("east", 1.0, 0.0) + &panel("west", -1.0, 180.0)), 6.0, models));
     let single = run_scenario(&scene(&panel("east", 1.0, 0.0), 6.0, &models.replace("modes = 6", "modes = 3")));
@@ -224,19 +254,25 @@ fn a_structure_turned_about_the_hub_moves_the_same() {
 /// response by no more than that finer mesh does.
 #[test]
 fn descriptions_of_one_structure_agree() {
-    let chain = spin_up_toml(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], 6.0, "models = [\"full\", \"reduced\", \"nonlinear\"]\nt_end = 8.0");
-    let plain = run_scenario(&chain);
-    let named = chain.replacen("[[beam]]\n", "[[beam]]\nname = \"boom\"\nfrom = \"hub\"\nroot = [0.0, 0.0]\n", 1).replacen(
-        "[[beam]]\nlength = 1.0",
-        "[[beam]]\nname = \"tip\"\nfrom = \"boom\"\nlength = 1.0",
-        1,
+    let chain = spin_up_toml(
+        &[(10.0, 0.0, 20), (1.0, -90.0, 2)],
+        6.0,
+        "models = [\"full\", \"reduced\", \"nonlinear\"]\nt_end = 8.0",
     );
+    let plain = run_scenario(&chain);
+    let named = chain
+        .replacen("[[beam]]\n", "[[beam]]\nname = \"boom\"\nfrom = \"hub\"\nroot = [0.0, 0.0]\n", 1)
+        .replacen("[[beam]]\nlength = 1.0", "[[beam]]\nname = \"tip\"\nfrom = \"boom\"\nlength = 1.0", 1);
     let tree = run_scenario(&named);
-    let zero_end = run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam2\"\nmass = 0.0\ninertia = 0.0\n\n[motion]"));
+    let zero_end =
+        run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam2\"\nmass = 0.0\ninertia = 0.0\n\n[motion]"));
     for kind in [Full, Reduced, Nonlinear] {
         let (a, b, c) = (response(&plain, kind), response(&tree, kind), response(&zero_end, kind));
         assert_eq!(b.columns()[1..5], ["boom_end_v", "boom_end_u", "tip_end_v", "tip_end_u"]);
-        assert_eq!(b.columns()[5..], ["boom_root_M", "boom_root_Q", "boom_root_N", "tip_root_M", "tip_root_Q", "tip_root_N"]);
+        assert_eq!(
+            b.columns()[5..],
+            ["boom_root_M", "boom_root_Q", "boom_root_N", "tip_root_M", "tip_root_Q", "tip_root_N"]
+        );
         assert_eq!(a.rows, b.rows, "{kind}: the chain as a tree");
         assert_eq!(a.rows, c.rows, "{kind}: a zero mass at the end");
         assert_eq!(a.loads, b.loads, "{kind}: the chain's section loads as a tree's");
@@ -244,7 +280,12 @@ fn descriptions_of_one_structure_agree() {
     }
     let inside = run_scenario(&chain.replace("[motion]", "[[mass]]\nat = \"beam1\"\ns = 3.3\nmass = 0.0\n\n[motion]"));
     let (a, c) = (response(&plain, Full), response(&inside, Full));
-    assert_eq!(c.columns().len(), 13, "a column pair for the mass inside beam 1 (and three section loads per beam): {:?}", c.columns());
+    assert_eq!(
+        c.columns().len(),
+        13,
+        "a column pair for the mass inside beam 1 (and three section loads per beam): {:?}",
+        c.columns()
+    );
     let peak = peak(a, 0);
     let d = max_abs_diff(a.lateral(0), &c.lateral(0).collect::<Vec<_>>());
     // The extra node splits one element, which refines the mesh there: measured 9.9e-9 of the
@@ -291,8 +332,17 @@ fn tip_mass_frequencies_are_the_closed_form() {
 #[test]
 fn the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh() {
     let text = |n: usize| spin_up_toml(&[(2.0, 0.0, n), (1.5, 90.0, n)], 2.0, "t_end = 0.01\nmodels = [\"reduced\"]");
-    let basis = |n| FullModel::build(&scenario(&text(n))).and_then(|f| flexbeam::analysis::simulation::ReducedModel::build(&scenario(&text(n)), &f)).unwrap().basis;
-    let spectrum_at = |n| flexbeam::study::compare::campbell(&scenario(&text(n)), &[0.0], 3).unwrap().stiffened[0].without_coriolis.clone();
+    let basis = |n| {
+        FullModel::build(&scenario(&text(n)))
+            .and_then(|f| flexbeam::analysis::simulation::ReducedModel::build(&scenario(&text(n)), &f))
+            .unwrap()
+            .basis
+    };
+    let spectrum_at = |n| {
+        flexbeam::study::compare::campbell(&scenario(&text(n)), &[0.0], 3).unwrap().stiffened[0]
+            .without_coriolis
+            .clone()
+    };
     let (converged, converged_modes) = (basis(128).frequencies, spectrum_at(128));
     for (a, b) in converged.iter().zip(&converged_modes) {
         assert!((a - b).abs() < 1e-9 * a, "run {a} and modes {b} differ at 128 elements");
@@ -320,7 +370,9 @@ fn the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh() {
 /// frequencies named in `at_rad_s` is used as given.
 #[test]
 fn a_damping_ratio_is_fitted_at_distinct_frequencies() {
-    let panel = |name: &str, x: f64, angle: f64| format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 8.0\nangle_deg = {angle:?}\nelements = 8\n\n");
+    let panel = |name: &str, x: f64, angle: f64| {
+        format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 8.0\nangle_deg = {angle:?}\nelements = 8\n\n")
+    };
     let damped = |structure: String, damping: &str| {
         let text = format!("{structure}[motion]\nprofile = \"none\"\n[damping]\n{damping}\n");
         FullModel::build(&scenario(&text)).unwrap()
@@ -329,21 +381,35 @@ fn a_damping_ratio_is_fitted_at_distinct_frequencies() {
     let pair = damped(panel("east", 1.0, 0.0) + &panel("west", -1.0, 180.0), "ratio = 0.005");
     let (s, p) = (single.damping.unwrap().matched.unwrap(), pair.damping.unwrap().matched.unwrap());
     for k in 0..2 {
-        assert!((s.at[k] - p.at[k]).abs() < 1e-9 * s.at[k], "fitted at {:?} (pair) and {:?} (single panel)", p.at, s.at);
+        assert!(
+            (s.at[k] - p.at[k]).abs() < 1e-9 * s.at[k],
+            "fitted at {:?} (pair) and {:?} (single panel)",
+            p.at,
+            s.at
+        );
     }
     assert!(p.at[1] > 5.0 * p.at[0], "the second frequency is the panel's second mode: {:?}", p.at);
     // Every mode of the pair up to the second frequency: four modes, each the panel's twice.
     let zeta = |model: &FullModel, count: usize| {
         let modes = model.system.lowest_modes(count).unwrap().pairs;
         let (c, m) = (model.system.damping.as_ref().unwrap(), &model.system.mass);
-        (0..count).map(|j| {
-            let x = modes.vectors.column(j);
-            c.bilinear(x.as_slice(), x.as_slice()) / (2.0 * modes.values[j].sqrt() * m.bilinear(x.as_slice(), x.as_slice()))
-        }).collect::<Vec<f64>>()
+        (0..count)
+            .map(|j| {
+                let x = modes.vectors.column(j);
+                c.bilinear(x.as_slice(), x.as_slice())
+                    / (2.0 * modes.values[j].sqrt() * m.bilinear(x.as_slice(), x.as_slice()))
+            })
+            .collect::<Vec<f64>>()
     };
     let (zs, zp) = (zeta(&single, 2), zeta(&pair, 4));
     for j in 0..4 {
-        assert!((zp[j] - zs[j / 2]).abs() < 1e-9, "mode {}: ratio {} (pair), {} (single panel)", j + 1, zp[j], zs[j / 2]);
+        assert!(
+            (zp[j] - zs[j / 2]).abs() < 1e-9,
+            "mode {}: ratio {} (pair), {} (single panel)",
+            j + 1,
+            zp[j],
+            zs[j / 2]
+        );
         assert!((zp[j] - 0.005).abs() < 1e-12, "mode {}: ratio {}", j + 1, zp[j]);
     }
     let given = damped(panel("east", 1.0, 0.0), "ratio = 0.005\nat_rad_s = [1.0, 20.0]").damping.unwrap();
@@ -378,16 +444,38 @@ fn rotary_inertia_takes_no_part_in_the_spin_softening() {
     let frequencies = |m: &FullModel| {
         let mut k_eff = m.system.stiffness.clone();
         m.system.effective_stiffness(&flexbeam::model::motion::PerTerm([0.0, 0.0, 0.0, omega * omega]), &mut k_eff);
-        flexbeam::solve::linalg::lowest_eigenpairs(&k_eff, &k_eff, &m.system.mass, 3).unwrap().pairs.values.iter().map(|l| l.sqrt()).collect::<Vec<f64>>()
+        flexbeam::solve::linalg::lowest_eigenpairs(&k_eff, &k_eff, &m.system.mass, 3)
+            .unwrap()
+            .pairs
+            .values
+            .iter()
+            .map(|l| l.sqrt())
+            .collect::<Vec<f64>>()
     };
     let (wa, wb) = (frequencies(&a), frequencies(&b));
     for j in 0..3 {
-        assert!((wa[j] - wb[j]).abs() < 1e-4 * wb[j], "mode {}: {} rad/s (point mass with J), {} rad/s (dumbbell)", j + 1, wa[j], wb[j]);
+        assert!(
+            (wa[j] - wb[j]).abs() < 1e-4 * wb[j],
+            "mode {}: {} rad/s (point mass with J), {} rad/s (dumbbell)",
+            j + 1,
+            wa[j],
+            wb[j]
+        );
     }
-    let deflection = |m: &FullModel| steady_spin(&m.system, &OutputPoints::beam_ends(&m.structure, Recovery::Linear), omega, StaticModel::Stiffened).unwrap().values;
+    let deflection = |m: &FullModel| {
+        steady_spin(&m.system, &OutputPoints::beam_ends(&m.structure, Recovery::Linear), omega, StaticModel::Stiffened)
+            .unwrap()
+            .values
+    };
     let (da, db) = (deflection(&a), deflection(&b));
     assert!(db[0].abs() > 1e-3, "the spin bends the beam: v = {} m", db[0]);
     for k in 0..2 {
-        assert!((da[k] - db[k]).abs() < 1e-4 * db[0].abs(), "beam1_end {}: {} m (point mass with J), {} m (dumbbell)", ["v", "u"][k], da[k], db[k]);
+        assert!(
+            (da[k] - db[k]).abs() < 1e-4 * db[0].abs(),
+            "beam1_end {}: {} m (point mass with J), {} m (dumbbell)",
+            ["v", "u"][k],
+            da[k],
+            db[k]
+        );
     }
 }

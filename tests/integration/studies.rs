@@ -42,7 +42,14 @@ fn table2_reduced_is_faster_and_its_error_is_honest() {
     let labels: Vec<&str> = rows.iter().map(|r| r["scenario"].as_str()).collect();
     assert_eq!(
         labels,
-        ["straight_10m", "straight_5_5", "right_angle", "right_angle_10_2", "right_angle_10_2 (6 modes)", "right_angle_10_2 (3 modes + corrections)"]
+        [
+            "straight_10m",
+            "straight_5_5",
+            "right_angle",
+            "right_angle_10_2",
+            "right_angle_10_2 (6 modes)",
+            "right_angle_10_2 (3 modes + corrections)"
+        ]
     );
     for r in &rows {
         // Medians measured side by side in this run; a ratio, not a fixed time.
@@ -64,7 +71,11 @@ fn table2_reduced_is_faster_and_its_error_is_honest() {
     assert!(printed.contains("| straight_10m |"));
     assert_figure(&out.path().join("table2"));
     crate::common::assert_readme_block_is("table2", &md);
-    crate::common::readme_says(&format!("holds for its 10 m + 1 m case ({:.2} %), not for 10 m + 2 m ({:.1} %)", 100.0 * rel[2], 100.0 * rel[3]));
+    crate::common::readme_says(&format!(
+        "holds for its 10 m + 1 m case ({:.2} %), not for 10 m + 2 m ({:.1} %)",
+        100.0 * rel[2],
+        100.0 * rel[3]
+    ));
     crate::common::readme_says(&format!("bring the error to {:.3} % and {:.3} %", 100.0 * rel[4], 100.0 * rel[5]));
 }
 
@@ -95,7 +106,10 @@ fn modes_match_the_formulations_numbers_and_the_campbell_curve_crosses_zero_at_3
     flexbeam(&["modes", &shipped("straight_10m.toml"), "--sweep", "0:6:0.25", "--count", "3", "--out", dir]);
     let rows = read_csv(&out.path().join("straight_10m/modes.csv"));
     let freq = |model: &str, omega: f64, mode: &str, key: &str| -> f64 {
-        let r = rows.iter().find(|r| r["model"] == model && (num(r, "omega_rad_s") - omega).abs() < 1e-9 && r["mode"] == mode).unwrap();
+        let r = rows
+            .iter()
+            .find(|r| r["model"] == model && (num(r, "omega_rad_s") - omega).abs() < 1e-9 && r["mode"] == mode)
+            .unwrap();
         num(r, key)
     };
     // Non-rotating: 3.798, 23.80, 66.64 rad/s (tests/data/README.md; half a unit of the last digit).
@@ -129,10 +143,23 @@ fn modes_match_the_formulations_numbers_and_the_campbell_curve_crosses_zero_at_3
 fn modes_decide_stability_per_mode_relative_to_the_frequencies() {
     let out = tempfile::tempdir().unwrap();
     let dir = out.path();
-    let text = std::fs::read_to_string(shipped("right_angle.toml")).unwrap().replace("elements = 20", "elements = 80").replace("elements = 2\n", "elements = 8\n");
+    let text = std::fs::read_to_string(shipped("right_angle.toml"))
+        .unwrap()
+        .replace("elements = 20", "elements = 80")
+        .replace("elements = 2\n", "elements = 8\n");
     let file = dir.join("fine_right_angle.toml");
     std::fs::write(&file, text.replace("name = \"right_angle\"", "name = \"fine_right_angle\"")).unwrap();
-    let o = flexbeam(&["modes", file.to_str().unwrap(), "--sweep", "0:10:1", "--count", "3", "--out", dir.to_str().unwrap(), "--json"]);
+    let o = flexbeam(&[
+        "modes",
+        file.to_str().unwrap(),
+        "--sweep",
+        "0:10:1",
+        "--count",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
     let json: serde_json::Value = serde_json::from_str(&o).unwrap();
     let critical = json["critical_speed_rad_s"]["unstiffened"].as_f64().unwrap();
     assert!((critical - 3.2025).abs() < 1e-3, "unstiffened critical speed {critical}");
@@ -147,7 +174,10 @@ fn modes_decide_stability_per_mode_relative_to_the_frequencies() {
             // A divergent mode of K_eff = K - omega^2 M grows at about sqrt(omega^2 - omega_c^2),
             // less what the Coriolis coupling to the stretch takes (within a quarter here).
             let estimate = (omega * omega - critical * critical).sqrt();
-            assert!(growth > 0.75 * estimate && growth <= estimate * 1.01, "{r:?}: growth {growth} against about {estimate}");
+            assert!(
+                growth > 0.75 * estimate && growth <= estimate * 1.01,
+                "{r:?}: growth {growth} against about {estimate}"
+            );
         } else {
             assert_eq!(growth, 0.0, "{r:?}: an undamped stable mode neither grows nor decays");
         }
@@ -207,7 +237,8 @@ fn study_arguments_are_checked() {
         vec!["modes", "scenarios/straight_10m.toml", "--sweep", "5:1:1"],
         vec!["static", "scenarios/straight_10m.toml", "--omega", "nan"],
     ] {
-        let o = Command::new(env!("CARGO_BIN_EXE_flexbeam")).current_dir(crate::common::REPO).args(&args).output().unwrap();
+        let o =
+            Command::new(env!("CARGO_BIN_EXE_flexbeam")).current_dir(crate::common::REPO).args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains("--") && !err.contains("panicked"), "{args:?}: {err}");
@@ -248,9 +279,18 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     assert_eq!(rows[0]["label"], "nonlinear reference, 40 elements on beam 1, dt = 2.5e-4");
     let reference_error = num(&rows[0], "reference_error_m");
     assert!(reference_error > 0.0 && reference_error < 2.0 * 5.7e-7, "reference's estimate {reference_error:e} m");
-    let smallest = rows.iter().filter_map(|r| r["max_abs_error_m"].parse::<f64>().ok()).filter(|e| *e > 0.0).fold(f64::INFINITY, f64::min);
-    assert!(reference_error < smallest / 10.0, "the reference resolves every row: {reference_error:e} m against {smallest:e} m");
-    for (label, measured) in [("nonlinear, 20 el, dt = 1e-3", 1.4e-5), ("nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3", 4.5e-4)] {
+    let smallest = rows
+        .iter()
+        .filter_map(|r| r["max_abs_error_m"].parse::<f64>().ok())
+        .filter(|e| *e > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        reference_error < smallest / 10.0,
+        "the reference resolves every row: {reference_error:e} m against {smallest:e} m"
+    );
+    for (label, measured) in
+        [("nonlinear, 20 el, dt = 1e-3", 1.4e-5), ("nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3", 4.5e-4)]
+    {
         let r = find(label);
         assert!(r["status"] == "ok" && num(r, "rel_error") < 2.0 * measured, "{label}: {r:?}");
     }
@@ -258,7 +298,10 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
         assert!(num(r, "time_s") > 0.0 && r["runs"].parse::<usize>().unwrap() >= 1);
     }
     assert_figure(&out.path().join("straight_10m/accuracy"));
-    crate::common::assert_readme_block_is("accuracy", &std::fs::read_to_string(out.path().join("straight_10m/accuracy.md")).unwrap());
+    crate::common::assert_readme_block_is(
+        "accuracy",
+        &std::fs::read_to_string(out.path().join("straight_10m/accuracy.md")).unwrap(),
+    );
 }
 
 /// A diverging scenario in Table 2 is marked, not shown as a normal row: status `diverged` with
@@ -266,10 +309,13 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
 #[test]
 fn table2_marks_a_diverging_scenario() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(shipped("straight_10m.toml")).unwrap().replace("stiffening = true", "stiffening = false");
+    let text = std::fs::read_to_string(shipped("straight_10m.toml"))
+        .unwrap()
+        .replace("stiffening = true", "stiffening = false");
     let file = dir.path().join("unstiffened.toml");
     std::fs::write(&file, text).unwrap();
-    let printed = flexbeam(&["compare", "full-vs-reduced", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]);
+    let printed =
+        flexbeam(&["compare", "full-vs-reduced", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]);
     let rows = read_csv(&dir.path().join("table2.csv"));
     assert_eq!(rows[0]["status"], "diverged");
     assert!(num(&rows[0], "diverged_at_s") > 8.0, "{:?}", rows[0]);

@@ -28,10 +28,10 @@ use std::ops::ControlFlow;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use flexbeam::analysis::simulation::{run, FullModel, ReducedModel};
+use flexbeam::model::scenario::Scenario;
 use flexbeam::time::linear::integrate;
 use flexbeam::time::scheme::{TimeGrid, TimeScheme};
-use flexbeam::model::scenario::Scenario;
-use flexbeam::analysis::simulation::{run, FullModel, ReducedModel};
 
 const SPIN_UP: &str = "[motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n";
 
@@ -79,9 +79,15 @@ fn full_right_angle(c: &mut Criterion) {
     let right_angle = [(10.0, 0.0, 20), (1.0, -90.0, 2)];
     let spin_up_half = scenario(&right_angle, "t_end = 15.0\nmodels = [\"full\"]");
     integration_only(c, "b_full_right_angle_20_2/integration_first_15s_spin_up", &spin_up_half, false);
-    let steady = scenario_with_motion(&right_angle, "[motion]\nprofile = \"constant\"\nomega_s = 6.0\n", "t_end = 15.0\nmodels = [\"full\"]");
+    let steady = scenario_with_motion(
+        &right_angle,
+        "[motion]\nprofile = \"constant\"\nomega_s = 6.0\n",
+        "t_end = 15.0\nmodels = [\"full\"]",
+    );
     integration_only(c, "b_full_right_angle_20_2/integration_15s_steady_spin", &steady, false);
-    c.bench_function("b_full_right_angle_20_2/end_to_end", |b| b.iter(|| run(black_box(&coarse), &mut |_, _| {}).unwrap()));
+    c.bench_function("b_full_right_angle_20_2/end_to_end", |b| {
+        b.iter(|| run(black_box(&coarse), &mut |_, _| {}).unwrap())
+    });
     let fine = scenario(&[(10.0, 0.0, 200), (1.0, -90.0, 20)], "models = [\"full\"]");
     let mut group = c.benchmark_group("b_full_right_angle_200_20");
     group.sample_size(10);
@@ -93,7 +99,10 @@ fn full_right_angle(c: &mut Criterion) {
 /// right-hand side), against the undamped rows of the same run; then with gravity too, which in
 /// a spinning hub frame turns: two more time-varying terms `c_1 K_G1 + c_2 K_G2` in S(t).
 fn damped(c: &mut Criterion) {
-    for (group, environment) in [("g_damped", "[damping]\nratio = 0.01\n"), ("g_damped_gravity", "[damping]\nratio = 0.01\n[environment]\ngravity = [0.0, -9.81]\n")] {
+    for (group, environment) in [
+        ("g_damped", "[damping]\nratio = 0.01\n"),
+        ("g_damped_gravity", "[damping]\nratio = 0.01\n[environment]\ngravity = [0.0, -9.81]\n"),
+    ] {
         let motion = format!("{SPIN_UP}{environment}");
         let reduced = scenario_with_motion(&[(10.0, 0.0, 20)], &motion, "models = [\"reduced\"]\nmodes = 3");
         integration_only(c, &format!("{group}/reduced_3_modes_30s_integration"), &reduced, true);
@@ -110,8 +119,10 @@ fn full_scaling(c: &mut Criterion) {
         let full = FullModel::build(&s).unwrap();
         group.bench_with_input(BenchmarkId::from_parameter(elements), &full, |b, full| {
             b.iter(|| {
-                integrate(&full.system, &s.motion, grid(&s), TimeScheme::AVERAGE_ACCELERATION, |_| ControlFlow::Continue(()))
-                    .unwrap()
+                integrate(&full.system, &s.motion, grid(&s), TimeScheme::AVERAGE_ACCELERATION, |_| {
+                    ControlFlow::Continue(())
+                })
+                .unwrap()
             })
         });
     }
@@ -130,7 +141,12 @@ fn full_tree(c: &mut Criterion) {
     let text = "[[beam]]\nname = \"arm\"\nlength = 6.0\nangle_deg = 0.0\nelements = 10\n\n\
                 [[beam]]\nfrom = \"arm\"\nlength = 3.0\nangle_deg = 90.0\nelements = 6\n\n\
                 [[beam]]\nfrom = \"arm\"\nlength = 3.0\nangle_deg = -90.0\nelements = 6\n\n";
-    let tree = Scenario::from_toml(&format!("{text}{SPIN_UP}[simulation]\nmodels = [\"full\"]\n"), Path::new("bench.toml"), "bench").unwrap();
+    let tree = Scenario::from_toml(
+        &format!("{text}{SPIN_UP}[simulation]\nmodels = [\"full\"]\n"),
+        Path::new("bench.toml"),
+        "bench",
+    )
+    .unwrap();
     integration_only(c, "e_full_tree_10_6_6/integration", &tree, false);
     let chain = scenario(&[(10.0, 0.0, 20), (1.0, -90.0, 2)], "models = [\"full\"]");
     integration_only(c, "e_full_chain_20_2/integration", &chain, false);
@@ -167,8 +183,12 @@ fn report_page(c: &mut Criterion) {
     let result = run(&s, &mut |_, _| {}).unwrap();
     let summary = flexbeam::output::summary(&s, &result);
     let dir = tempfile::tempdir().unwrap();
-    c.bench_function("h_report_right_angle/write_page", |b| b.iter(|| flexbeam_cli::html::write_report(dir.path(), black_box(&s), &result, &summary).unwrap()));
-    c.bench_function("h_report_right_angle/run_recording_frames", |b| b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap()));
+    c.bench_function("h_report_right_angle/write_page", |b| {
+        b.iter(|| flexbeam_cli::html::write_report(dir.path(), black_box(&s), &result, &summary).unwrap())
+    });
+    c.bench_function("h_report_right_angle/run_recording_frames", |b| {
+        b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap())
+    });
 }
 
 /// `S = M + dt^2/4 K` of a model, dt = 1e-3.
@@ -203,9 +223,27 @@ fn lu_kernels(c: &mut Criterion) {
         let mut band = BandLu::new(&a);
         let mut sparse = SparseLu::new(&a);
         let mut x = rhs.clone();
-        group.bench_function(BenchmarkId::new("block", name), |b| b.iter(|| { block.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); block.solve_in_place(&mut x) }));
-        group.bench_function(BenchmarkId::new("band", name), |b| b.iter(|| { band.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); band.solve_in_place(&mut x) }));
-        group.bench_function(BenchmarkId::new("faer_sparse", name), |b| b.iter(|| { sparse.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); sparse.solve_in_place(&mut x) }));
+        group.bench_function(BenchmarkId::new("block", name), |b| {
+            b.iter(|| {
+                block.factor(black_box(&a)).unwrap();
+                x.copy_from_slice(&rhs);
+                block.solve_in_place(&mut x)
+            })
+        });
+        group.bench_function(BenchmarkId::new("band", name), |b| {
+            b.iter(|| {
+                band.factor(black_box(&a)).unwrap();
+                x.copy_from_slice(&rhs);
+                band.solve_in_place(&mut x)
+            })
+        });
+        group.bench_function(BenchmarkId::new("faer_sparse", name), |b| {
+            b.iter(|| {
+                sparse.factor(black_box(&a)).unwrap();
+                x.copy_from_slice(&rhs);
+                sparse.solve_in_place(&mut x)
+            })
+        });
     }
     for modes in [12, 24, 48] {
         let s = scenario(&[(10.0, 0.0, 40)], &format!("models = [\"reduced\"]\nmodes = {modes}"));
@@ -215,12 +253,19 @@ fn lu_kernels(c: &mut Criterion) {
         let rhs: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64).sin()).collect();
         let mut band = BandLu::new(&a);
         let mut x = rhs.clone();
-        group.bench_function(BenchmarkId::new("band", format!("reduced_{n}")), |b| b.iter(|| { band.factor(black_box(&a)).unwrap(); x.copy_from_slice(&rhs); band.solve_in_place(&mut x) }));
+        group.bench_function(BenchmarkId::new("band", format!("reduced_{n}")), |b| {
+            b.iter(|| {
+                band.factor(black_box(&a)).unwrap();
+                x.copy_from_slice(&rhs);
+                band.solve_in_place(&mut x)
+            })
+        });
         let dense = a.to_dense();
         let mut lu = faer::Mat::<f64>::zeros(n, n);
         let (mut perm, mut perm_inv) = (vec![0usize; n], vec![0usize; n]);
         use faer::linalg::lu::partial_pivoting::{factor, solve};
-        let req = factor::lu_in_place_scratch::<usize, f64>(n, n, faer::Par::Seq, Default::default()).or(solve::solve_in_place_scratch::<usize, f64>(n, 1, faer::Par::Seq));
+        let req = factor::lu_in_place_scratch::<usize, f64>(n, n, faer::Par::Seq, Default::default())
+            .or(solve::solve_in_place_scratch::<usize, f64>(n, 1, faer::Par::Seq));
         let mut work = faer::dyn_stack::MemBuffer::new(req);
         group.bench_function(BenchmarkId::new("faer_dense", format!("reduced_{n}")), |b| {
             b.iter(|| {
@@ -230,10 +275,24 @@ fn lu_kernels(c: &mut Criterion) {
                     }
                 }
                 let stack = faer::dyn_stack::MemStack::new(&mut work);
-                let (_, p) = factor::lu_in_place(lu.as_mut(), &mut perm, &mut perm_inv, faer::Par::Seq, stack, Default::default());
+                let (_, p) = factor::lu_in_place(
+                    lu.as_mut(),
+                    &mut perm,
+                    &mut perm_inv,
+                    faer::Par::Seq,
+                    stack,
+                    Default::default(),
+                );
                 x.copy_from_slice(&rhs);
                 let rhs = faer::MatMut::from_column_major_slice_mut(&mut x, n, 1);
-                solve::solve_in_place(lu.as_ref(), lu.as_ref(), p, rhs, faer::Par::Seq, faer::dyn_stack::MemStack::new(&mut work));
+                solve::solve_in_place(
+                    lu.as_ref(),
+                    lu.as_ref(),
+                    p,
+                    rhs,
+                    faer::Par::Seq,
+                    faer::dyn_stack::MemStack::new(&mut work),
+                );
             })
         });
     }
@@ -248,7 +307,9 @@ fn cholesky_reduction(c: &mut Criterion) {
         let system = FullModel::build(&s).unwrap().system;
         let (k, m) = (system.stiffness.to_dense(), system.mass.to_dense());
         let n = k.nrows();
-        group.bench_function(BenchmarkId::new("faer", n), |b| b.iter(|| flexbeam::solve::linalg::CholeskyReduction::new(black_box(&k), &m).unwrap().c));
+        group.bench_function(BenchmarkId::new("faer", n), |b| {
+            b.iter(|| flexbeam::solve::linalg::CholeskyReduction::new(black_box(&k), &m).unwrap().c)
+        });
         group.bench_function(BenchmarkId::new("nalgebra", n), |b| {
             b.iter(|| {
                 let l = black_box(&m).clone().cholesky().unwrap().l();
@@ -261,6 +322,17 @@ fn cholesky_reduction(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, reduced_spin_up, full_right_angle, damped, full_scaling, nonlinear_spin_up, full_tree, coriolis_eigenvalues, report_page, lu_kernels, cholesky_reduction);
+criterion_group!(
+    benches,
+    reduced_spin_up,
+    full_right_angle,
+    damped,
+    full_scaling,
+    nonlinear_spin_up,
+    full_tree,
+    coriolis_eigenvalues,
+    report_page,
+    lu_kernels,
+    cholesky_reduction
+);
 criterion_main!(benches);
-

@@ -12,12 +12,12 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use flexbeam::format::duration;
-use flexbeam::output::write_run;
 use crate::report::{self, ConvergenceKind, Report};
-use flexbeam::study::compare as study;
-use flexbeam::model::scenario::{ModelKind, Scenario};
 use flexbeam::analysis::simulation::{max_lateral_difference, run_each, RunResult, Status};
+use flexbeam::format::duration;
+use flexbeam::model::scenario::{ModelKind, Scenario};
+use flexbeam::output::write_run;
+use flexbeam::study::compare as study;
 
 /// Appends one formatted line to a String.
 macro_rules! emit {
@@ -96,7 +96,11 @@ impl Failed {
 }
 
 #[derive(Parser, Debug)]
-#[command(name = "flexbeam", version, about = "Flexible beam chains on a moving hub: full and modally reduced FE models with motion-induced stiffening")]
+#[command(
+    name = "flexbeam",
+    version,
+    about = "Flexible beam chains on a moving hub: full and modally reduced FE models with motion-induced stiffening"
+)]
 pub struct Cli {
     /// Print nothing but errors.
     #[arg(long, short, global = true)]
@@ -312,7 +316,9 @@ pub fn main() -> ExitCode {
     let quiet = cli.quiet;
     let voice = |json: bool| Voice { quiet, json };
     let outcome = match &cli.command {
-        Command::Run { file, out, json, plot, report } => run_command(file, out, Extras { plot: *plot, report: *report }, voice(*json)),
+        Command::Run { file, out, json, plot, report } => {
+            run_command(file, out, Extras { plot: *plot, report: *report }, voice(*json))
+        }
         Command::Report { file, out } => run_command(file, out, Extras { plot: false, report: true }, voice(false)),
         Command::Compare { study } => compare_command(study, voice(false)),
         Command::Static { file, omega, out, json } => static_command(file, *omega, out, voice(*json)),
@@ -322,8 +328,12 @@ pub fn main() -> ExitCode {
             Some(file) => sweep_command(file, set, *jobs, shard.as_deref(), out, voice(false)),
             None => merge_command(merge, out, voice(false)),
         },
-        Command::Check { results, against, rtol, atol, json } => check_command(results, against, *rtol, *atol, voice(*json)),
-        Command::Modes { file, omega, sweep, count, out, json } => modes_command(file, *omega, sweep.as_deref(), *count, out, voice(*json)),
+        Command::Check { results, against, rtol, atol, json } => {
+            check_command(results, against, *rtol, *atol, voice(*json))
+        }
+        Command::Modes { file, omega, sweep, count, out, json } => {
+            modes_command(file, *omega, sweep.as_deref(), *count, out, voice(*json))
+        }
     };
     match outcome {
         Ok(exit) => ExitCode::from(exit as u8),
@@ -388,7 +398,8 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
     if let Some((_, b)) = bars.last() {
         b.finish_and_clear();
     }
-    let (mut written, summary) = write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
+    let (mut written, summary) =
+        write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
     let folder = out.join(&scenario.name);
     let (response, shape) = (folder.join("response"), folder.join("shape"));
     if extras.plot {
@@ -399,15 +410,26 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
         written.push(crate::html::write_report(&folder, &scenario, &result, &summary).map_err(Failed::runtime)?);
     }
     // The folder holds this run's results only: no figure or page of an earlier run.
-    let stale = [response.with_extension("png"), response.with_extension("svg"), shape.with_extension("png"), shape.with_extension("svg"), folder.join("report.html")];
+    let stale = [
+        response.with_extension("png"),
+        response.with_extension("svg"),
+        shape.with_extension("png"),
+        shape.with_extension("svg"),
+        folder.join("report.html"),
+    ];
     for stale in stale.iter().filter(|p| !written.contains(p) && p.exists()) {
-        std::fs::remove_file(stale).map_err(|e| Failed::runtime(anyhow::anyhow!("{}: cannot remove: {e}", stale.display())))?;
+        std::fs::remove_file(stale)
+            .map_err(|e| Failed::runtime(anyhow::anyhow!("{}: cannot remove: {e}", stale.display())))?;
     }
     voice.say(&render_run(&scenario, &result, &written));
     voice.result(&summary);
     if !result.failed.is_empty() {
         let why: Vec<String> = result.failed.iter().map(|e| e.to_string()).collect();
-        return Err(Failed::runtime(anyhow::anyhow!("{}: {} (the other models' results are written)", file.display(), why.join("; "))));
+        return Err(Failed::runtime(anyhow::anyhow!(
+            "{}: {} (the other models' results are written)",
+            file.display(),
+            why.join("; ")
+        )));
     }
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));
     Ok(if diverged {
@@ -442,7 +464,8 @@ fn load_planned(file: &Path, voice: Voice) -> Result<Scenario, Failed> {
         return Ok(scenario);
     }
     let plan = plan_of(&scenario, file)?;
-    let values: Vec<String> = plan.choices.iter().filter(|c| c.what != "model").map(|c| format!("{} {}", c.what, c.value)).collect();
+    let values: Vec<String> =
+        plan.choices.iter().filter(|c| c.what != "model").map(|c| format!("{} {}", c.what, c.value)).collect();
     voice.say(&format!(
         "{}: model = \"auto\": using the planned {} model ({}; planning took {:.2} s)\n",
         file.display(),
@@ -460,13 +483,21 @@ fn load_planned(file: &Path, voice: Voice) -> Result<Scenario, Failed> {
 fn check_output_folder(out: &Path) -> Result<(), Failed> {
     let existing = out.ancestors().find(|p| p.as_os_str().is_empty() || p.exists()).unwrap_or(Path::new("."));
     if !existing.as_os_str().is_empty() && !existing.is_dir() {
-        return Err(Failed::runtime(anyhow::anyhow!("cannot write results under {}: {} is not a folder", out.display(), existing.display())));
+        return Err(Failed::runtime(anyhow::anyhow!(
+            "cannot write results under {}: {} is not a folder",
+            out.display(),
+            existing.display()
+        )));
     }
     Ok(())
 }
 
 fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
-    let (Study::FullVsReduced { out, .. } | Study::Stiffening { out, .. } | Study::Elements { out, .. } | Study::Accuracy { out, .. } | Study::Dt { out, .. }) = study;
+    let (Study::FullVsReduced { out, .. }
+    | Study::Stiffening { out, .. }
+    | Study::Elements { out, .. }
+    | Study::Accuracy { out, .. }
+    | Study::Dt { out, .. }) = study;
     check_output_folder(out)?;
     let report = match study {
         Study::FullVsReduced { files, out } => {
@@ -475,7 +506,8 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
             } else {
                 files.iter().map(|f| load_planned(f, voice)).collect::<Result<Vec<_>, _>>()?
             };
-            let scenarios: Vec<Scenario> = scenarios.into_iter().map(|s| s.with_models(&[ModelKind::Full, ModelKind::Reduced])).collect();
+            let scenarios: Vec<Scenario> =
+                scenarios.into_iter().map(|s| s.with_models(&[ModelKind::Full, ModelKind::Reduced])).collect();
             let rows = study::table2(&scenarios).map_err(Failed::runtime)?;
             report::table2(out, &rows).map_err(Failed::runtime)?
         }
@@ -488,7 +520,8 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
             let scenario = load_planned(file, voice)?;
             let levels = ascending_levels(elements)?;
             let result = study::elements(&scenario, &levels).map_err(|e| Failed::computing(file, e))?;
-            report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::Elements).map_err(Failed::runtime)?
+            report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::Elements)
+                .map_err(Failed::runtime)?
         }
         Study::Accuracy { file, max_modes, out } => {
             let scenario = load_planned(file, voice)?;
@@ -499,14 +532,19 @@ fn compare_command(study: &Study, voice: Voice) -> Result<Exit, Failed> {
             let scenario = load_planned(file, voice)?;
             let dt = dt.clone().unwrap_or_else(|| study::default_time_steps(&scenario));
             if dt.len() < 2 || dt.windows(2).any(|w| !(w[1] < w[0])) {
-                return Err(Failed::bad_input(anyhow::anyhow!("--dt: give at least two time steps in descending order, got {dt:?}")));
+                return Err(Failed::bad_input(anyhow::anyhow!(
+                    "--dt: give at least two time steps in descending order, got {dt:?}"
+                )));
             }
             let in_file = |e: flexbeam::model::scenario::ScenarioError| match e {
-                flexbeam::model::scenario::ScenarioError::Invalid { key, problem, .. } => Failed::bad_input(anyhow::anyhow!("{}: {key}: {problem}", file.display())),
+                flexbeam::model::scenario::ScenarioError::Invalid { key, problem, .. } => {
+                    Failed::bad_input(anyhow::anyhow!("{}: {key}: {problem}", file.display()))
+                }
                 other => Failed::bad_input(other),
             };
             let result = study::time_steps(&scenario, &dt).map_err(in_file)?.map_err(|e| Failed::computing(file, e))?;
-            report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::TimeStep).map_err(Failed::runtime)?
+            report::convergence(&out.join(&scenario.name), &scenario, &result, ConvergenceKind::TimeStep)
+                .map_err(Failed::runtime)?
         }
     };
     print_report(&report, voice);
@@ -541,26 +579,33 @@ fn static_command(file: &Path, omega: Option<f64>, out: &Path, voice: Voice) -> 
     let results = study::steady_spin_study(&scenario, omega).map_err(|e| Failed::computing(file, e))?;
     let structure = flexbeam::model::structure::Structure::new(&scenario.layout);
     let points: Vec<String> = structure.output_points().iter().map(|p| p.name.clone()).collect();
-    let report = report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
+    let report =
+        report::statics(&out.join(&scenario.name), &scenario, omega, &results, &points).map_err(Failed::runtime)?;
     print_report(&report, voice);
     Ok(Exit::Ok)
 }
 
 fn plan_of(scenario: &Scenario, file: &Path) -> Result<flexbeam::study::auto::Plan, Failed> {
     if scenario.auto.is_none() {
-        return Err(Failed::bad_input(anyhow::anyhow!("{}: simulation.model is not \"auto\": there is nothing to plan", file.display())));
+        return Err(Failed::bad_input(anyhow::anyhow!(
+            "{}: simulation.model is not \"auto\": there is nothing to plan",
+            file.display()
+        )));
     }
     flexbeam::study::auto::plan(scenario).map_err(|e| Failed::computing(file, e))
 }
 
 fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voice) -> Result<Exit, Failed> {
     if !(rtol >= 0.0 && atol >= 0.0 && rtol.is_finite() && atol.is_finite()) {
-        return Err(Failed::bad_input(anyhow::anyhow!("--rtol and --atol must be finite and >= 0, got {rtol} and {atol}")));
+        return Err(Failed::bad_input(anyhow::anyhow!(
+            "--rtol and --atol must be finite and >= 0, got {rtol} and {atol}"
+        )));
     }
     if !results.is_dir() {
         return Err(Failed::bad_input(anyhow::anyhow!("{}: not a results folder", results.display())));
     }
-    let report = flexbeam::study::check::check(results, golden, flexbeam::study::check::Tolerance { rtol, atol }).map_err(|e| Failed::bad_input(anyhow::anyhow!(e)))?;
+    let report = flexbeam::study::check::check(results, golden, flexbeam::study::check::Tolerance { rtol, atol })
+        .map_err(|e| Failed::bad_input(anyhow::anyhow!(e)))?;
     let mut text = String::new();
     let compared = report.worst.len();
     emit!(text, "{} against {}: {} files, {compared} columns and summary numbers, tolerance atol {atol:e} + rtol {rtol:e} |golden|", results.display(), golden.display(), report.files);
@@ -574,7 +619,14 @@ fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voi
         }
         let at = w.t.map_or(String::new(), |t| format!(" at t = {} s", flexbeam::format::decimal(t)));
         let verdict = if w.excess <= 1.0 { "ok" } else { "OUT" };
-        emit!(text, "{verdict:>3} {}{at}: {} vs golden {} ({:.3} of the tolerance)", w.what, flexbeam::format::number(w.ours), flexbeam::format::number(w.golden), w.excess);
+        emit!(
+            text,
+            "{verdict:>3} {}{at}: {} vs golden {} ({:.3} of the tolerance)",
+            w.what,
+            flexbeam::format::number(w.ours),
+            flexbeam::format::number(w.golden),
+            w.excess
+        );
     }
     let passed = report.passed();
     emit!(text, "{}", if passed { "check passed" } else { "check FAILED" });
@@ -588,7 +640,11 @@ fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voi
         Ok(Exit::Ok)
     } else {
         let outside = report.worst.iter().filter(|w| w.excess > 1.0).count();
-        eprintln!("error: {}: {outside} columns or keys outside the tolerance, {} missing or different", results.display(), report.problems.len());
+        eprintln!(
+            "error: {}: {outside} columns or keys outside the tolerance, {} missing or different",
+            results.display(),
+            report.problems.len()
+        );
         Ok(Exit::Differs)
     }
 }
@@ -605,34 +661,58 @@ fn parse_shard(text: Option<&str>) -> Result<(usize, usize), Failed> {
     Ok((i, n))
 }
 
-fn sweep_command(file: &Path, set: &[String], jobs: Option<usize>, shard: Option<&str>, out: &Path, voice: Voice) -> Result<Exit, Failed> {
+fn sweep_command(
+    file: &Path,
+    set: &[String],
+    jobs: Option<usize>,
+    shard: Option<&str>,
+    out: &Path,
+    voice: Voice,
+) -> Result<Exit, Failed> {
     use flexbeam::study::sweep::{grid, header, row, sweep, Parameter};
     if set.is_empty() {
         return Err(Failed::bad_input(anyhow::anyhow!("sweep: give at least one --set KEY=VALUES")));
     }
-    let parameters: Vec<Parameter> = set.iter().map(|s| Parameter::parse(s)).collect::<Result<_, _>>().map_err(|e| Failed::bad_input(anyhow::anyhow!(e)))?;
+    let parameters: Vec<Parameter> = set
+        .iter()
+        .map(|s| Parameter::parse(s))
+        .collect::<Result<_, _>>()
+        .map_err(|e| Failed::bad_input(anyhow::anyhow!(e)))?;
     let shard = parse_shard(shard)?;
-    let text = std::fs::read_to_string(file).map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: cannot read: {e}", file.display())))?;
-    let base: toml::Value = toml::from_str(&text).map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: {}", file.display(), e.to_string().trim_end())))?;
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: cannot read: {e}", file.display())))?;
+    let base: toml::Value = toml::from_str(&text)
+        .map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: {}", file.display(), e.to_string().trim_end())))?;
     let stem = file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
     let name = base.get("name").and_then(toml::Value::as_str).map_or(stem.clone(), str::to_owned);
-    flexbeam::study::sweep::check_keys(&base, &parameters).map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: {e}", file.display())))?;
+    flexbeam::study::sweep::check_keys(&base, &parameters)
+        .map_err(|e| Failed::bad_input(anyhow::anyhow!("{}: {e}", file.display())))?;
     check_output_folder(out)?;
     let ends = flexbeam::study::sweep::output_points(&text, &base, file);
     let total = grid(&parameters).len();
     let mine = (0..total).filter(|i| i % shard.1 == shard.0 - 1).count();
     let bar = progress_bar(voice.quiet, mine as u64, "sweep");
-    bar.set_style(ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} points {eta}").expect("valid template").progress_chars("=> "));
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} points {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
     let tick = || bar.inc(1);
     let results = match jobs {
-        Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(Failed::runtime)?.install(|| sweep(&base, &parameters, shard, file, &stem, &tick)),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(Failed::runtime)?
+            .install(|| sweep(&base, &parameters, shard, file, &stem, &tick)),
         None => sweep(&base, &parameters, shard, file, &stem, &tick),
     };
     bar.finish_and_clear();
     let rows: Vec<Vec<String>> = results.iter().map(|r| row(r, &ends)).collect();
-    let times: Vec<Vec<String>> = results.iter().map(|r| vec![r.index.to_string(), flexbeam::format::number(r.time_s)]).collect();
+    let times: Vec<Vec<String>> =
+        results.iter().map(|r| vec![r.index.to_string(), flexbeam::format::number(r.time_s)]).collect();
     let meta = report::sweep_meta(&name, &parameters, &ends, total, shard);
-    let report = report::sweep(&out.join(&name), &meta, &header(&parameters, &ends), &rows, &times).map_err(Failed::runtime)?;
+    let report =
+        report::sweep(&out.join(&name), &meta, &header(&parameters, &ends), &rows, &times).map_err(Failed::runtime)?;
     print_report(&report, voice);
     Ok(Exit::Ok)
 }
@@ -647,12 +727,20 @@ fn merge_command(dirs: &[PathBuf], out: &Path, voice: Voice) -> Result<Exit, Fai
     for dir in dirs {
         let read_csv = |name: &str| flexbeam::output::read_csv(&dir.join(name)).map_err(bad);
         let meta_path = dir.join("sweep.json");
-        let m: serde_json::Value = std::fs::read_to_string(&meta_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(|| bad(format!("{}: not a sweep's folder (no readable sweep.json)", dir.display())))?;
+        let m: serde_json::Value = std::fs::read_to_string(&meta_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .ok_or_else(|| bad(format!("{}: not a sweep's folder (no readable sweep.json)", dir.display())))?;
         let (h, r) = read_csv("sweep.csv")?;
         let (_, t) = read_csv("sweep_times.csv")?;
-        let same = |a: &serde_json::Value, b: &serde_json::Value| a["scenario"] == b["scenario"] && a["parameters"] == b["parameters"] && a["points"] == b["points"];
+        let same = |a: &serde_json::Value, b: &serde_json::Value| {
+            a["scenario"] == b["scenario"] && a["parameters"] == b["parameters"] && a["points"] == b["points"]
+        };
         if meta.as_ref().is_some_and(|m0| !same(m0, &m)) || header.as_ref().is_some_and(|h0| *h0 != h) {
-            return Err(bad(format!("{}: a shard of another sweep (scenario, parameters or columns differ)", dir.display())));
+            return Err(bad(format!(
+                "{}: a shard of another sweep (scenario, parameters or columns differ)",
+                dir.display()
+            )));
         }
         header.get_or_insert(h);
         meta.get_or_insert(m);
@@ -667,7 +755,10 @@ fn merge_command(dirs: &[PathBuf], out: &Path, voice: Voice) -> Result<Exit, Fai
     let have: Vec<usize> = rows.iter().map(index).collect();
     if have != (0..total).collect::<Vec<_>>() {
         let missing: Vec<usize> = (0..total).filter(|i| !have.contains(i)).take(10).collect();
-        return Err(bad(format!("--merge: the shards hold {} of the {total} points (missing {missing:?}, or some twice)", rows.len())));
+        return Err(bad(format!(
+            "--merge: the shards hold {} of the {total} points (missing {missing:?}, or some twice)",
+            rows.len()
+        )));
     }
     meta["shard"] = serde_json::json!([1, 1]);
     let name = meta["scenario"].as_str().unwrap_or("sweep").to_owned();
@@ -690,10 +781,13 @@ fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed>
     if bytes > 4.0 * 1024.0 * 1024.0 * 1024.0 {
         return Err(Failed::bad_input(anyhow::anyhow!(
             "{}: {} DOFs would make matrices.json about {:.1} GiB; export a coarser mesh",
-            file.display(), scenario.dofs(), bytes / (1024.0 * 1024.0 * 1024.0)
+            file.display(),
+            scenario.dofs(),
+            bytes / (1024.0 * 1024.0 * 1024.0)
         )));
     }
-    let full = flexbeam::analysis::simulation::FullModel::build(&scenario.with_stiffening(true)).map_err(|e| Failed::computing(file, e))?;
+    let full = flexbeam::analysis::simulation::FullModel::build(&scenario.with_stiffening(true))
+        .map_err(|e| Failed::computing(file, e))?;
     let path = out.join(&scenario.name).join("matrices.json");
     let value = flexbeam::output::matrices(&full.structure, &full.system);
     flexbeam::output::write_atomic(&path, |w| serde_json::to_writer(&mut *w, &value).map_err(std::io::Error::other))
@@ -704,8 +798,14 @@ fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed>
 
 /// Parses `START:END:STEP` into the spin rates it names.
 fn parse_sweep(text: &str) -> Result<Vec<f64>, Failed> {
-    let bad = |why: &str| Failed::bad_input(anyhow::anyhow!("--sweep {text:?}: {why}; expected START:END:STEP in rad/s, e.g. 0:10:0.5"));
-    let parts: Vec<f64> = text.split(':').map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad("not three numbers"))?;
+    let bad = |why: &str| {
+        Failed::bad_input(anyhow::anyhow!("--sweep {text:?}: {why}; expected START:END:STEP in rad/s, e.g. 0:10:0.5"))
+    };
+    let parts: Vec<f64> = text
+        .split(':')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad("not three numbers"))?;
     let [a, b, step] = parts[..] else { return Err(bad("not three numbers")) };
     if !(a.is_finite() && b.is_finite() && step.is_finite()) || step <= 0.0 || b < a {
         return Err(bad("needs END >= START and STEP > 0"));
@@ -717,7 +817,14 @@ fn parse_sweep(text: &str) -> Result<Vec<f64>, Failed> {
     Ok((0..n).map(|i| a + i as f64 * step).collect())
 }
 
-fn modes_command(file: &Path, omega: Option<f64>, sweep: Option<&str>, count: usize, out: &Path, voice: Voice) -> Result<Exit, Failed> {
+fn modes_command(
+    file: &Path,
+    omega: Option<f64>,
+    sweep: Option<&str>,
+    count: usize,
+    out: &Path,
+    voice: Voice,
+) -> Result<Exit, Failed> {
     let scenario = load_planned(file, voice)?;
     check_output_folder(out)?;
     let omegas = match sweep {
@@ -743,17 +850,28 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
     }
     if let Some(d) = &result.full.damping {
         let matched = d.matched.map_or(String::new(), |m| {
-            let source = if m.given { "given in damping.at_rad_s" } else { "the two lowest distinct frequencies at rest" };
+            let source =
+                if m.given { "given in damping.at_rad_s" } else { "the two lowest distinct frequencies at rest" };
             format!(": damping ratio {} at {:.4} and {:.4} rad/s, {source}", m.zeta, m.at[0], m.at[1])
         });
-        emit!(out, "damping C = alpha M + beta K with alpha = {:.6e} 1/s, beta = {:.6e} s{matched}", d.rayleigh.alpha, d.rayleigh.beta);
+        emit!(
+            out,
+            "damping C = alpha M + beta K with alpha = {:.6e} 1/s, beta = {:.6e} s{matched}",
+            d.rayleigh.alpha,
+            d.rayleigh.beta
+        );
     }
     if scenario.initial == flexbeam::model::scenario::InitialState::Static {
         emit!(out, "started from the static equilibrium under the loads at t = 0");
     }
-    emit!(out, 
+    emit!(
+        out,
         "{:<8} {:>6} {:>10} {:>12}  {:<9} lateral deflection v at each beam end, min / max (m)",
-        "model", "DOFs", "build", "integration", "status"
+        "model",
+        "DOFs",
+        "build",
+        "integration",
+        "status"
     );
     for response in &result.responses {
         let build = match response.model {
@@ -771,10 +889,16 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             .iter()
             .map(|&k| {
                 let (lo, hi) = response.lateral(k).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
-                format!("{}: {} / {}", response.points[k], flexbeam::format::fixed(lo, 4, true), flexbeam::format::fixed(hi, 4, true))
+                format!(
+                    "{}: {} / {}",
+                    response.points[k],
+                    flexbeam::format::fixed(lo, 4, true),
+                    flexbeam::format::fixed(hi, 4, true)
+                )
             })
             .collect();
-        emit!(out, 
+        emit!(
+            out,
             "{:<8} {:>6} {:>10} {:>12}  {:<9} {}",
             response.model.name(),
             response.dofs,
@@ -793,7 +917,14 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
     let costs: Vec<String> = result
         .responses
         .iter()
-        .map(|r| format!("{} {} ({:.1} % of its integration)", r.model, duration(r.recovery_s), 100.0 * r.recovery_s / r.integration_s.max(1e-300)))
+        .map(|r| {
+            format!(
+                "{} {} ({:.1} % of its integration)",
+                r.model,
+                duration(r.recovery_s),
+                100.0 * r.recovery_s / r.integration_s.max(1e-300)
+            )
+        })
         .collect();
     emit!(out, "{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
     if let Some(r) = &result.reduced {
@@ -816,10 +947,21 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
             .points
             .iter()
             .zip(diffs.iter().zip(&peaks))
-            .map(|(n, (d, p))| format!("{n} {d:.3e} m ({})", flexbeam::format::relative_difference(*d, *p, result.full.structure.length_scale())))
+            .map(|(n, (d, p))| {
+                format!(
+                    "{n} {d:.3e} m ({})",
+                    flexbeam::format::relative_difference(*d, *p, result.full.structure.length_scale())
+                )
+            })
             .collect();
         let parts = if parts.len() > 4 { [&parts[..2], &parts[parts.len() - 1..]].concat() } else { parts };
-        emit!(out, "{} vs {}, largest |difference| of v: {}", model.model.name(), against.model.name(), parts.join(", "));
+        emit!(
+            out,
+            "{} vs {}, largest |difference| of v: {}",
+            model.model.name(),
+            against.model.name(),
+            parts.join(", ")
+        );
     }
     for path in written {
         emit!(out, "wrote {}", path.display());

@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
 
-use flexbeam::model::motion::{HubTranslation, Spin};
-use flexbeam::output::{write_atomic, OutputError};
 use crate::plot::{figure_svg, Figure, Series};
 use flexbeam::analysis::recovery::Shape;
-use flexbeam::model::scenario::{DampingRequest, InitialState, Scenario};
 use flexbeam::analysis::simulation::{RunResult, Status};
+use flexbeam::model::motion::{HubTranslation, Spin};
+use flexbeam::model::scenario::{DampingRequest, InitialState, Scenario};
 use flexbeam::model::structure::{Mount, Structure};
+use flexbeam::output::{write_atomic, OutputError};
 
 /// At most this many frames are embedded for the animation (the run's samples are thinned to
 /// them): a 30 s run at 0.01 s keeps the page small.
@@ -38,7 +38,12 @@ const STUDIES: [(&str, &str, &str); 6] = [
 ];
 
 /// Writes `dir/report.html` for a run whose responses hold their shapes, and returns its path.
-pub fn write_report(dir: &Path, scenario: &Scenario, result: &RunResult, summary: &Value) -> Result<PathBuf, OutputError> {
+pub fn write_report(
+    dir: &Path,
+    scenario: &Scenario,
+    result: &RunResult,
+    summary: &Value,
+) -> Result<PathBuf, OutputError> {
     let path = dir.join("report.html");
     let page = page(dir, scenario, result, summary);
     write_atomic(&path, |w| w.write_all(page.as_bytes()))?;
@@ -68,10 +73,21 @@ fn page(dir: &Path, scenario: &Scenario, result: &RunResult, summary: &Value) ->
         let _ = writeln!(body, "<section><h2>The <code>auto</code> plan</h2>{}</section>", plan_html(plan));
     }
     let _ = writeln!(body, "<section><h2>The structure moving</h2>{}</section>", animation(scenario, result));
-    let _ = writeln!(body, "<section><h2>Beam-end deflection</h2>{}</section>", svg_or_note(&crate::report::response_plot(scenario, result)));
-    let _ = writeln!(body, "<section><h2>Root bending moment</h2>{}</section>", svg_or_note(&moment_plot(scenario, result)));
+    let _ = writeln!(
+        body,
+        "<section><h2>Beam-end deflection</h2>{}</section>",
+        svg_or_note(&crate::report::response_plot(scenario, result))
+    );
+    let _ = writeln!(
+        body,
+        "<section><h2>Root bending moment</h2>{}</section>",
+        svg_or_note(&moment_plot(scenario, result))
+    );
     for (table, figure, heading) in STUDIES {
-        let (md, svg) = (std::fs::read_to_string(dir.join(table)).ok(), (!figure.is_empty()).then(|| std::fs::read_to_string(dir.join(figure)).ok()).flatten());
+        let (md, svg) = (
+            std::fs::read_to_string(dir.join(table)).ok(),
+            (!figure.is_empty()).then(|| std::fs::read_to_string(dir.join(figure)).ok()).flatten(),
+        );
         if md.is_none() && svg.is_none() {
             continue;
         }
@@ -172,7 +188,11 @@ fn sig(x: f64, digits: usize) -> String {
         let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
         let plain = format!("{x:.decimals$}");
         // 6.000 reads as 6, 1.200 as 1.2.
-        if plain.contains('.') { plain.trim_end_matches('0').trim_end_matches('.').to_owned() } else { plain }
+        if plain.contains('.') {
+            plain.trim_end_matches('0').trim_end_matches('.').to_owned()
+        } else {
+            plain
+        }
     } else {
         format!("{x:.prec$e}", prec = digits - 1)
     }
@@ -219,14 +239,29 @@ fn scenario_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String> 
     lines.push(match &scenario.motion.spin {
         Spin::None => "The hub does not turn.".to_owned(),
         Spin::Constant { omega_s } => format!("The hub spins at a constant {} rad/s from t = 0.", sig(*omega_s, 4)),
-        Spin::SpinUp { omega_s, t_s } => format!("The hub spins up smoothly from rest to {} rad/s in {} s, then turns steadily.", sig(*omega_s, 4), sig(*t_s, 4)),
-        Spin::Slew { angle, t_s } => format!("The hub slews rest to rest through {} deg in {} s.", sig(angle.to_degrees(), 4), sig(*t_s, 4)),
+        Spin::SpinUp { omega_s, t_s } => format!(
+            "The hub spins up smoothly from rest to {} rad/s in {} s, then turns steadily.",
+            sig(*omega_s, 4),
+            sig(*t_s, 4)
+        ),
+        Spin::Slew { angle, t_s } => {
+            format!("The hub slews rest to rest through {} deg in {} s.", sig(angle.to_degrees(), 4), sig(*t_s, 4))
+        }
         Spin::Table(_) => "The hub turns as the motion table prescribes (a C2 cubic spline of its samples).".to_owned(),
     });
     if let Some(t) = &scenario.motion.translation {
         lines.push(match t {
-            HubTranslation::Ramp { velocity, t_s } => format!("The hub point speeds up to ({}, {}) m/s in {} s.", sig(velocity[0], 4), sig(velocity[1], 4), sig(*t_s, 4)),
-            HubTranslation::Accelerating { acceleration } => format!("The hub point accelerates at ({}, {}) m/s^2 from rest.", sig(acceleration[0], 4), sig(acceleration[1], 4)),
+            HubTranslation::Ramp { velocity, t_s } => format!(
+                "The hub point speeds up to ({}, {}) m/s in {} s.",
+                sig(velocity[0], 4),
+                sig(velocity[1], 4),
+                sig(*t_s, 4)
+            ),
+            HubTranslation::Accelerating { acceleration } => format!(
+                "The hub point accelerates at ({}, {}) m/s^2 from rest.",
+                sig(acceleration[0], 4),
+                sig(acceleration[1], 4)
+            ),
             HubTranslation::Table(_) => "The hub point moves as the motion table prescribes.".to_owned(),
         });
     }
@@ -235,9 +270,19 @@ fn scenario_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String> 
         lines.push(format!("Gravity ({}, {}) m/s^2.", sig(g[0], 4), sig(g[1], 4)));
     }
     match scenario.damping {
-        Some(DampingRequest::Ratio { zeta, at: None }) => lines.push(format!("Structural damping: ratio {} at the two lowest distinct frequencies at rest.", sig(zeta, 3))),
-        Some(DampingRequest::Ratio { zeta, at: Some([w1, w2]) }) => lines.push(format!("Structural damping: ratio {} at {} and {} rad/s.", sig(zeta, 3), sig(w1, 4), sig(w2, 4))),
-        Some(DampingRequest::Rayleigh { alpha, beta }) => lines.push(format!("Rayleigh damping alpha {} 1/s, beta {} s.", sig(alpha, 3), sig(beta, 3))),
+        Some(DampingRequest::Ratio { zeta, at: None }) => lines.push(format!(
+            "Structural damping: ratio {} at the two lowest distinct frequencies at rest.",
+            sig(zeta, 3)
+        )),
+        Some(DampingRequest::Ratio { zeta, at: Some([w1, w2]) }) => lines.push(format!(
+            "Structural damping: ratio {} at {} and {} rad/s.",
+            sig(zeta, 3),
+            sig(w1, 4),
+            sig(w2, 4)
+        )),
+        Some(DampingRequest::Rayleigh { alpha, beta }) => {
+            lines.push(format!("Rayleigh damping alpha {} 1/s, beta {} s.", sig(alpha, 3), sig(beta, 3)))
+        }
         None => {}
     }
     if scenario.initial == InitialState::Static {
@@ -294,7 +339,13 @@ fn sketch(structure: &Structure) -> String {
         }
         let (a, b) = (nodes[list[0]], nodes[*list.last().expect("a beam has nodes")]);
         let (mx, my) = px([(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0]);
-        let _ = write!(svg, "<text x=\"{:.1}\" y=\"{:.1}\" class=\"label\">{}</text>", mx + 4.0, my - 5.0, escape(&structure.beam_names()[k]));
+        let _ = write!(
+            svg,
+            "<text x=\"{:.1}\" y=\"{:.1}\" class=\"label\">{}</text>",
+            mx + 4.0,
+            my - 5.0,
+            escape(&structure.beam_names()[k])
+        );
     }
     for (_, node) in structure.masses() {
         let (x, y) = px(nodes[node]);
@@ -317,7 +368,12 @@ fn models_table(result: &RunResult, summary: &Value) -> String {
                 let key = format!("{}_vs_{}_relative", r.model.name(), reference.model.name());
                 let reach = result.full.structure.length_scale();
                 let peak = reference.peak_laterals().into_iter().fold(0.0, f64::max);
-                let worst = |key: &str| summary.get(key).and_then(Value::as_object).map(|points| points.values().filter_map(Value::as_f64).fold(0.0, f64::max));
+                let worst = |key: &str| {
+                    summary
+                        .get(key)
+                        .and_then(Value::as_object)
+                        .map(|points| points.values().filter_map(Value::as_f64).fold(0.0, f64::max))
+                };
                 match (worst(&key), worst(&format!("{}_vs_{}", r.model.name(), reference.model.name()))) {
                     (Some(relative), Some(absolute)) => format!(
                         "{} % of the peak ({} model){}",
@@ -376,11 +432,18 @@ fn plan_html(plan: &Value) -> String {
 
 /// The root bending moment of every beam over time, one colour per beam, one line style per model.
 fn moment_plot(scenario: &Scenario, result: &RunResult) -> Figure {
-    let mut figure = Figure::new(format!("{}: bending moment M at each beam's root", scenario.name), "time (s)", "root bending moment M (N m)");
+    let mut figure = Figure::new(
+        format!("{}: bending moment M at each beam's root", scenario.name),
+        "time (s)",
+        "root bending moment M (N m)",
+    );
     for (m, r) in result.responses.iter().enumerate() {
         for (k, beam) in r.beams.iter().enumerate().take(8) {
-            let points = r.times.iter().zip(&r.loads).map(|(t, l)| (*t, l[flexbeam::fe::element::PER_BEAM * k])).collect();
-            figure.series.push(Series::new(format!("{beam} ({})", r.model), points, crate::report::model_style(m)).colored(k));
+            let points =
+                r.times.iter().zip(&r.loads).map(|(t, l)| (*t, l[flexbeam::fe::element::PER_BEAM * k])).collect();
+            figure
+                .series
+                .push(Series::new(format!("{beam} ({})", r.model), points, crate::report::model_style(m)).colored(k));
         }
     }
     figure
@@ -556,15 +619,17 @@ const SCRIPT: &str = r#"
 #[cfg(test)]
 mod tests {
     use super::*;
-    use flexbeam::model::structure::Material;
     use flexbeam::model::structure::Beam;
+    use flexbeam::model::structure::Material;
 
     /// On a 10 m cantilever (reach 10 m), the largest displacement is drawn at about a tenth of
     /// the reach: the wanted factor 1 m / largest, rounded down to 1, 2 or 5 times a power of ten.
     #[test]
     fn magnification_draws_the_largest_displacement_at_about_a_tenth_of_the_reach() {
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.3, elements: 4, material: Material::PAPER }]);
-        for (largest, magnification) in [(0.0032, 200.0), (0.04, 20.0), (0.5, 2.0), (0.0007, 1000.0), (2.0, 1.0), (0.0, 1.0)] {
+        for (largest, magnification) in
+            [(0.0032, 200.0), (0.04, 20.0), (0.5, 2.0), (0.0007, 1000.0), (2.0, 1.0), (0.0, 1.0)]
+        {
             assert_eq!(default_magnification(largest, &s), magnification, "largest {largest} m");
         }
     }

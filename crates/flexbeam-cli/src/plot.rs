@@ -109,9 +109,10 @@ impl Figure {
 
     /// The points drawn: finite, and positive on logarithmic axes.
     fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.series.iter().flat_map(|s| s.points.iter().copied()).filter(|(x, y)| {
-            x.is_finite() && y.is_finite() && (!self.log_axes || (*x > 0.0 && *y > 0.0))
-        })
+        self.series
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!self.log_axes || (*x > 0.0 && *y > 0.0)))
     }
 
     /// The smallest box `((x0, x1), (y0, y1))` holding the points drawn; None without any.
@@ -209,11 +210,7 @@ where
         draw_legend(&legend_area, figure)?;
     }
     let mut builder = ChartBuilder::on(&plot_area);
-    builder
-        .caption(&figure.title, ("sans-serif", 24))
-        .margin(16)
-        .x_label_area_size(50)
-        .y_label_area_size(80);
+    builder.caption(&figure.title, ("sans-serif", 24)).margin(16).x_label_area_size(50).y_label_area_size(80);
     // The axes' labels and style, with extra mesh settings per coordinate type.
     macro_rules! mesh {
         ($chart:expr $(, $setting:ident($($arg:expr),*))*) => {
@@ -248,12 +245,20 @@ where
         draw_series(&mut chart, figure, (y0, y1))
     } else {
         let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?;
-        mesh!(chart, x_label_formatter(&|v| linear_tick(*v, (x0, x1))), y_label_formatter(&|v| linear_tick(*v, (y0, y1))))?;
+        mesh!(
+            chart,
+            x_label_formatter(&|v| linear_tick(*v, (x0, x1))),
+            y_label_formatter(&|v| linear_tick(*v, (y0, y1)))
+        )?;
         draw_series(&mut chart, figure, (y0, y1))
     }
 }
 
-fn draw_series<'a, DB, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, figure: &Figure, (y0, y1): (f64, f64)) -> Result<(), String>
+fn draw_series<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    figure: &Figure,
+    (y0, y1): (f64, f64),
+) -> Result<(), String>
 where
     DB: DrawingBackend + 'a,
     DB::ErrorType: 'static,
@@ -291,27 +296,47 @@ where
         }
         match s.style {
             Style::LinePoints => {
-                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 4, style.filled()))).map_err(e)?;
+                chart
+                    .draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 4, style.filled())))
+                    .map_err(e)?;
             }
             // Past the palette's colours, squares and then triangles keep the points apart.
             Style::Points => match marker_kind(s, i) {
                 0 => {
-                    chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 6, style.filled()))).map_err(e)?;
+                    chart
+                        .draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 6, style.filled())))
+                        .map_err(e)?;
                 }
                 1 => {
                     chart
-                        .draw_series(s.points.iter().copied().filter(inside).map(|p| EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], style.filled())))
+                        .draw_series(
+                            s.points
+                                .iter()
+                                .copied()
+                                .filter(inside)
+                                .map(|p| EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], style.filled())),
+                        )
                         .map_err(e)?;
                 }
                 _ => {
-                    chart.draw_series(s.points.iter().copied().filter(inside).map(|p| TriangleMarker::new(p, 7, style.filled()))).map_err(e)?;
+                    chart
+                        .draw_series(
+                            s.points.iter().copied().filter(inside).map(|p| TriangleMarker::new(p, 7, style.filled())),
+                        )
+                        .map_err(e)?;
                 }
             },
             Style::Rings => {
-                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 5, style))).map_err(e)?;
+                chart
+                    .draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 5, style)))
+                    .map_err(e)?;
             }
             Style::Crosses => {
-                chart.draw_series(s.points.iter().copied().filter(inside).map(|p| Cross::new(p, 7, style.stroke_width(3)))).map_err(e)?;
+                chart
+                    .draw_series(
+                        s.points.iter().copied().filter(inside).map(|p| Cross::new(p, 7, style.stroke_width(3))),
+                    )
+                    .map_err(e)?;
             }
             _ => {}
         }
@@ -319,9 +344,7 @@ where
     for (x, label) in &figure.markers {
         let style = ShapeStyle::from(BLACK.mix(0.6)).stroke_width(1);
         chart.draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style)).map_err(e)?;
-        chart
-            .draw_series(std::iter::once(Text::new(label.clone(), (*x, y1), ("sans-serif", 14))))
-            .map_err(e)?;
+        chart.draw_series(std::iter::once(Text::new(label.clone(), (*x, y1), ("sans-serif", 14)))).map_err(e)?;
     }
     Ok(())
 }
@@ -369,7 +392,11 @@ fn linear_tick(v: f64, (lo, hi): (f64, f64)) -> String {
     if span >= 1e-3 && largest < 1e5 {
         let decimals = (-step_decade).max(0.0) as usize;
         let text = format!("{v:.decimals$}");
-        if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_owned() } else { text }
+        if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.').to_owned()
+        } else {
+            text
+        }
     } else {
         let digits = (largest.log10().floor() - step_decade).max(0.0) as usize;
         format!("{v:.digits$e}")
@@ -391,7 +418,10 @@ fn tick(v: f64) -> String {
 /// Grid points of a logarithmic axis: 1..9 times every power of ten within `[lo, hi]`.
 fn log_grid(lo: f64, hi: f64) -> Vec<f64> {
     let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
-    (first..=last).flat_map(|k| (1..10).map(move |m| m as f64 * 10f64.powi(k))).filter(|v| *v >= lo && *v <= hi).collect()
+    (first..=last)
+        .flat_map(|k| (1..10).map(move |m| m as f64 * 10f64.powi(k)))
+        .filter(|v| *v >= lo && *v <= hi)
+        .collect()
 }
 
 /// The labels of one logarithmic axis over `[lo, hi]`: which ticks carry one, and in which
@@ -482,7 +512,8 @@ where
             y += font as i32 + 6;
         }
         if y > SIZE.1 as i32 - 20 {
-            area.draw(&Text::new("(more series than the legend holds)".to_owned(), (42, y), ("sans-serif", 12))).map_err(e)?;
+            area.draw(&Text::new("(more series than the legend holds)".to_owned(), (42, y), ("sans-serif", 12)))
+                .map_err(e)?;
             break;
         }
     }
@@ -526,7 +557,11 @@ pub struct HeatMap {
 fn heat_color(t: f64) -> RGBColor {
     let t = t.clamp(0.0, 1.0);
     let lerp = |a: f64, b: f64, s: f64| (a + (b - a) * s).round() as u8;
-    let (a, b, s) = if t < 0.5 { ((49.0, 54.0, 149.0), (255.0, 255.0, 191.0), 2.0 * t) } else { ((255.0, 255.0, 191.0), (165.0, 0.0, 38.0), 2.0 * t - 1.0) };
+    let (a, b, s) = if t < 0.5 {
+        ((49.0, 54.0, 149.0), (255.0, 255.0, 191.0), 2.0 * t)
+    } else {
+        ((255.0, 255.0, 191.0), (165.0, 0.0, 38.0), 2.0 * t - 1.0)
+    };
     RGBColor(lerp(a.0, b.0, s), lerp(a.1, b.1, s), lerp(a.2, b.2, s))
 }
 
@@ -625,8 +660,12 @@ mod tests {
     /// 0.0 before), and an axis of ordinary size keeps plain decimals.
     #[test]
     fn linear_ticks_carry_the_digits_that_separate_them() {
-        let labels = |ticks: &[f64], range: (f64, f64)| ticks.iter().map(|v| linear_tick(*v, range)).collect::<Vec<_>>();
-        assert_eq!(labels(&[-3e-7, -1.5e-7, -5e-8, 0.0, 1.5e-7], (-3.2e-7, 2e-7)), ["-3.0e-7", "-1.5e-7", "-5.0e-8", "0", "1.5e-7"]);
+        let labels =
+            |ticks: &[f64], range: (f64, f64)| ticks.iter().map(|v| linear_tick(*v, range)).collect::<Vec<_>>();
+        assert_eq!(
+            labels(&[-3e-7, -1.5e-7, -5e-8, 0.0, 1.5e-7], (-3.2e-7, 2e-7)),
+            ["-3.0e-7", "-1.5e-7", "-5.0e-8", "0", "1.5e-7"]
+        );
         assert_eq!(labels(&[-0.7, -0.6, -1e-17, 0.05, 0.1], (-0.75, 0.15)), ["-0.7", "-0.6", "0", "0.05", "0.1"]);
         assert_eq!(labels(&[0.0, 10.0, 20.0, 30.0], (0.0, 30.0)), ["0", "10", "20", "30"]);
         assert_eq!(labels(&[2e5, 2.4e5], (0.0, 4e5)), ["2.0e5", "2.4e5"]);
@@ -637,7 +676,11 @@ mod tests {
     fn a_figure_with_non_finite_values_draws_its_finite_ones() {
         let dir = tempfile::tempdir().unwrap();
         let mut figure = Figure::new("t", "x", "y");
-        figure.series.push(Series::new("s", vec![(0.0, 1.0), (1.0, f64::INFINITY), (2.0, f64::NAN), (3.0, 2.0)], Style::Solid));
+        figure.series.push(Series::new(
+            "s",
+            vec![(0.0, 1.0), (1.0, f64::INFINITY), (2.0, f64::NAN), (3.0, 2.0)],
+            Style::Solid,
+        ));
         assert_eq!(figure.finite_points().count(), 2);
         for range in [Some((f64::NEG_INFINITY, f64::INFINITY)), Some((0.0, f64::NAN)), Some((1.0, 1.0)), None] {
             figure.y_range = range;
@@ -654,7 +697,15 @@ mod tests {
     fn a_heat_map_without_values_or_with_one_value_draws() {
         let dir = tempfile::tempdir().unwrap();
         for z in [vec![vec![None, None]; 2], vec![vec![Some(2.0), Some(2.0)]; 2]] {
-            let map = HeatMap { title: "t".into(), x_label: "x".into(), y_label: "y".into(), z_label: "z".into(), xs: vec![1.0, 2.0], ys: vec![3.0, 4.0], z };
+            let map = HeatMap {
+                title: "t".into(),
+                x_label: "x".into(),
+                y_label: "y".into(),
+                z_label: "z".into(),
+                xs: vec![1.0, 2.0],
+                ys: vec![3.0, 4.0],
+                z,
+            };
             let written = write_heat_map(&dir.path().join("map"), &map).unwrap();
             assert_eq!(written.len(), 2);
         }

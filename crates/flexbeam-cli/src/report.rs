@@ -3,12 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use flexbeam::format::{duration, number};
-use flexbeam::output::{write_atomic, write_csv, OutputError};
 use crate::plot::{write_figure, Figure, Series, Style};
-use flexbeam::model::scenario::Scenario;
 use flexbeam::analysis::simulation::{Response, RunResult, Status};
 use flexbeam::analysis::statics::StaticDeflection;
+use flexbeam::format::{duration, number};
+use flexbeam::model::scenario::Scenario;
+use flexbeam::output::{write_atomic, write_csv, OutputError};
 use flexbeam::study::compare::{observed_orders, AccuracyStudy, Campbell, Level, StiffeningStudy, Table2Row};
 
 /// What a report wrote, and the table to print.
@@ -45,11 +45,19 @@ pub fn source_path(dir: &Path, stem: &str) -> PathBuf {
 
 /// Whether the study `stem` in `dir` was computed from the text of `scenario`.
 pub fn computed_from(dir: &Path, stem: &str, scenario: &Scenario) -> bool {
-    let read = std::fs::read_to_string(source_path(dir, stem)).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let read = std::fs::read_to_string(source_path(dir, stem))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
     read.is_some_and(|v| v["source"].as_str() == Some(scenario.source.as_str()))
 }
 
-fn write_table(dir: &Path, stem: &str, header: &[&str], rows: &[Vec<String>], md: &str) -> Result<Vec<PathBuf>, OutputError> {
+fn write_table(
+    dir: &Path,
+    stem: &str,
+    header: &[&str],
+    rows: &[Vec<String>],
+    md: &str,
+) -> Result<Vec<PathBuf>, OutputError> {
     let csv = dir.join(format!("{stem}.csv"));
     let header: Vec<String> = header.iter().map(|s| s.to_string()).collect();
     write_atomic(&csv, |w| write_csv(w, &header, rows.iter().cloned()))?;
@@ -79,7 +87,18 @@ fn paper_times(label: &str) -> Option<(f64, f64)> {
 
 /// `table2.csv`, `table2.md` and `table2.png`/`.svg` in `dir`.
 pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
-    let header = ["scenario", "full_dofs", "reduced_modes", "full_s", "reduced_s", "speedup", "max_abs_diff_m", "rel_diff", "status", "diverged_at_s"];
+    let header = [
+        "scenario",
+        "full_dofs",
+        "reduced_modes",
+        "full_s",
+        "reduced_s",
+        "speedup",
+        "max_abs_diff_m",
+        "rel_diff",
+        "status",
+        "diverged_at_s",
+    ];
     let csv_rows: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
@@ -210,10 +229,29 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
     ] {
         let (lo, hi) = range_v(r, k);
         let [status, diverged] = status_columns(&r.status);
-        rows.push(vec![name.into(), status, diverged, point.clone(), number(lo), number(hi), number(static_v(statics)), crit(critical)]);
+        rows.push(vec![
+            name.into(),
+            status,
+            diverged,
+            point.clone(),
+            number(lo),
+            number(hi),
+            number(static_v(statics)),
+            crit(critical),
+        ]);
     }
-    rows.push(vec!["K alone (static)".into(), "static only".into(), "".into(), point.clone(), "".into(), "".into(), number(static_v(2)), "".into()]);
-    let header = ["variant", "status", "diverged_at_s", "point", "v_min_m", "v_max_m", "static_v_m", "critical_speed_rad_s"];
+    rows.push(vec![
+        "K alone (static)".into(),
+        "static only".into(),
+        "".into(),
+        point.clone(),
+        "".into(),
+        "".into(),
+        number(static_v(2)),
+        "".into(),
+    ]);
+    let header =
+        ["variant", "status", "diverged_at_s", "point", "v_min_m", "v_max_m", "static_v_m", "critical_speed_rad_s"];
     let md_rows: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
@@ -227,7 +265,8 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
          critical speed: the spin at which the model's effective stiffness becomes singular.\n\n",
         scenario.name, study.omega
     );
-    md += &markdown(&["variant", "status", "v min (m)", "v max (m)", "static v (m)", "critical speed (rad/s)"], &md_rows);
+    md +=
+        &markdown(&["variant", "status", "v min (m)", "v max (m)", "static v (m)", "critical speed (rad/s)"], &md_rows);
     let mut written = write_table(dir, "stiffening", &header, &rows, &md)?;
     written.push(write_source(dir, "stiffening", scenario)?);
 
@@ -240,7 +279,12 @@ pub fn stiffening(dir: &Path, scenario: &Scenario, study: &StiffeningStudy) -> R
     let span = (hi - lo).max(1e-6);
     figure.y_range = Some((lo - 1.5 * span, hi + 1.5 * span));
     figure.series.push(lateral_series("with stiffening".into(), &study.stiffened, k, Style::Solid));
-    figure.series.push(lateral_series("without stiffening (conventional linear)".into(), &study.unstiffened, k, Style::Dashed));
+    figure.series.push(lateral_series(
+        "without stiffening (conventional linear)".into(),
+        &study.unstiffened,
+        k,
+        Style::Dashed,
+    ));
     if let Status::Diverged { t, .. } = study.unstiffened.status {
         figure.markers.push((t, format!(" diverged at {t:.2} s")));
     }
@@ -265,7 +309,11 @@ pub fn model_style(m: usize) -> Style {
 
 /// The figure of [`response_figure`].
 pub fn response_plot(scenario: &Scenario, result: &RunResult) -> Figure {
-    let mut figure = Figure::new(format!("{}: lateral deflection v of each point", scenario.name), "time (s)", "lateral deflection v (m)");
+    let mut figure = Figure::new(
+        format!("{}: lateral deflection v of each point", scenario.name),
+        "time (s)",
+        "lateral deflection v (m)",
+    );
     for (m, r) in result.responses.iter().enumerate() {
         for (k, point) in r.points.iter().enumerate().take(RESPONSE_POINTS) {
             figure.series.push(lateral_series(format!("{point} ({})", r.model), r, k, model_style(m)).colored(k));
@@ -286,7 +334,10 @@ const SHAPE_INSTANTS: usize = 6;
 pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
     let structure = &result.full.structure;
     let nodes = structure.nodes();
-    let shown = result.reference().filter(|r| r.shape.is_some()).or_else(|| result.responses.iter().find(|r| r.shape.is_some()));
+    let shown = result
+        .reference()
+        .filter(|r| r.shape.is_some())
+        .or_else(|| result.responses.iter().find(|r| r.shape.is_some()));
     let empty = flexbeam::analysis::recovery::Shape::default();
     let (model, shape) = shown.map_or(("none", &empty), |r| (r.model.name(), r.shape.as_ref().expect("filtered")));
     let magnification = crate::html::default_magnification(shape.largest(), structure);
@@ -296,7 +347,8 @@ pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Res
         "a2 (m)",
     );
     let n = shape.frames.len();
-    let instants: Vec<usize> = if n == 0 { vec![] } else { (1..=SHAPE_INSTANTS).map(|i| (i * (n - 1)).div_ceil(SHAPE_INSTANTS)).collect() };
+    let instants: Vec<usize> =
+        if n == 0 { vec![] } else { (1..=SHAPE_INSTANTS).map(|i| (i * (n - 1)).div_ceil(SHAPE_INSTANTS)).collect() };
     let mut add = |label: String, color: usize, displacement: &dyn Fn(usize) -> [f64; 2], style: Style| {
         for k in 0..structure.beams().len() {
             let points = structure
@@ -326,7 +378,12 @@ pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Res
 
 /// `elements.*` or `dt.*` in `dir`: one row per level, figures of the responses and of the
 /// convergence.
-pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: ConvergenceKind) -> Result<Report, OutputError> {
+pub fn convergence(
+    dir: &Path,
+    scenario: &Scenario,
+    levels: &[Level],
+    kind: ConvergenceKind,
+) -> Result<Report, OutputError> {
     let finest = &levels.last().expect("levels").response;
     let k = finest.main_point();
     let point = finest.points[k].clone();
@@ -336,7 +393,8 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
         ConvergenceKind::Elements => ("elements", "elements on beam 1", "elements_beam1"),
         ConvergenceKind::TimeStep => ("dt", "dt (s)", "dt_s"),
     };
-    let header = [header0, "dofs", "point", "max_abs_diff_to_finest_m", "rel_diff", "observed_order", "status", "diverged_at_s"];
+    let header =
+        [header0, "dofs", "point", "max_abs_diff_to_finest_m", "rel_diff", "observed_order", "status", "diverged_at_s"];
     let show = |p: f64| match kind {
         ConvergenceKind::Elements => format!("{p:.0}"),
         ConvergenceKind::TimeStep => format!("{p:e}"),
@@ -345,7 +403,14 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
     let mut md_rows = Vec::new();
     for (level, order) in levels.iter().zip(&orders) {
         let d = level.diff_to_finest[k];
-        let mut row = vec![show(level.parameter), level.dofs.to_string(), point.clone(), number(d), number(d / peak), order.map_or(String::new(), number)];
+        let mut row = vec![
+            show(level.parameter),
+            level.dofs.to_string(),
+            point.clone(),
+            number(d),
+            number(d / peak),
+            order.map_or(String::new(), number),
+        ];
         row.extend(status_columns(&level.response.status));
         rows.push(row);
         md_rows.push(vec![
@@ -368,33 +433,47 @@ pub fn convergence(dir: &Path, scenario: &Scenario, levels: &[Level], kind: Conv
         scenario.name,
         levels[0].response.model.name()
     );
-    md += &markdown(&[parameter, "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"], &md_rows);
+    md +=
+        &markdown(&[parameter, "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"], &md_rows);
     let mut written = write_table(dir, stem, &header, &rows, &md)?;
     written.push(write_source(dir, stem, scenario)?);
 
     // The levels' responses lie on one another: their differences to the finest level show.
     let mut figure = Figure::new(
         format!("{}: difference to the finest level at {point}", scenario.name),
-        format!("time (s); finest level {} = {}, its peak {peak:.4} m", parameter, show(levels.last().expect("levels").parameter)),
+        format!(
+            "time (s); finest level {} = {}, its peak {peak:.4} m",
+            parameter,
+            show(levels.last().expect("levels").parameter)
+        ),
         "v - v_finest (m)",
     );
     let finest_v: Vec<f64> = finest.lateral(k).collect();
     for (i, level) in levels[..levels.len() - 1].iter().enumerate() {
-        let points = level.response.times.iter().zip(level.response.lateral(k)).zip(&finest_v).map(|((t, v), f)| (*t, v - f)).collect();
-        figure.series.push(Series::new(format!("{} = {}", parameter, show(level.parameter)), points, Style::Solid).colored(i));
+        let points = level
+            .response
+            .times
+            .iter()
+            .zip(level.response.lateral(k))
+            .zip(&finest_v)
+            .map(|((t, v), f)| (*t, v - f))
+            .collect();
+        figure
+            .series
+            .push(Series::new(format!("{} = {}", parameter, show(level.parameter)), points, Style::Solid).colored(i));
         if let Status::Diverged { t, .. } = level.response.status {
             figure.markers.push((t, format!(" {} = {} diverged", parameter, show(level.parameter))));
         }
     }
     written.extend(write_figure(&dir.join(stem), &figure)?);
-    let mut conv = Figure::new(
-        format!("{}: convergence at {point}", scenario.name),
-        parameter,
-        "max |v - v_finest| / peak",
-    );
+    let mut conv =
+        Figure::new(format!("{}: convergence at {point}", scenario.name), parameter, "max |v - v_finest| / peak");
     conv.log_axes = true;
-    let pts: Vec<(f64, f64)> =
-        levels[..levels.len() - 1].iter().map(|l| (l.parameter, l.diff_to_finest[k] / peak)).filter(|p| p.1 > 0.0).collect();
+    let pts: Vec<(f64, f64)> = levels[..levels.len() - 1]
+        .iter()
+        .map(|l| (l.parameter, l.diff_to_finest[k] / peak))
+        .filter(|p| p.1 > 0.0)
+        .collect();
     let diverged: Vec<(f64, f64)> = levels[..levels.len() - 1]
         .iter()
         .filter(|l| !matches!(l.response.status, Status::Ok))
@@ -438,7 +517,13 @@ fn earlier_static_rows(path: &Path, header: &[String], omega: &str) -> Vec<Vec<S
 }
 
 /// `static.csv` (rows for every spin rate computed so far, ascending) and `static.md` (this one) in `dir`.
-pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDeflection], points: &[String]) -> Result<Report, OutputError> {
+pub fn statics(
+    dir: &Path,
+    scenario: &Scenario,
+    omega: f64,
+    results: &[StaticDeflection],
+    points: &[String],
+) -> Result<Report, OutputError> {
     let mut header = vec!["model".to_owned(), "equation".into(), "omega_rad_s".into(), "stable".into()];
     header.extend(points.iter().flat_map(|p| [format!("{p}_v"), format!("{p}_u")]));
     let mut rows = earlier_static_rows(&dir.join("static.csv"), &header, &number(omega));
@@ -452,7 +537,11 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
     let md_rows: Vec<Vec<String>> = results
         .iter()
         .map(|r| {
-            let mut row = vec![r.model.name().to_owned(), format!("`{}`", r.model.equation()), if r.stable { "yes".into() } else { "no (beyond its critical speed or buckling load)".into() }];
+            let mut row = vec![
+                r.model.name().to_owned(),
+                format!("`{}`", r.model.equation()),
+                if r.stable { "yes".into() } else { "no (beyond its critical speed or buckling load)".into() },
+            ];
             row.extend(r.values.iter().map(|v| format!("{v:+.4}")));
             row
         })
@@ -461,7 +550,11 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
     let cols: Vec<String> = points.iter().flat_map(|p| [format!("{p} v (m)"), format!("{p} u (m)")]).collect();
     md_header.extend(cols.iter().map(String::as_str));
     let g = flexbeam::study::compare::static_gravity(scenario);
-    let gravity = if g == [0.0, 0.0] { String::new() } else { format!(" and gravity [{:.4}, {:.4}] m/s^2 in the hub frame (as at t = 0)", g[0], g[1]) };
+    let gravity = if g == [0.0, 0.0] {
+        String::new()
+    } else {
+        format!(" and gravity [{:.4}, {:.4}] m/s^2 in the hub frame (as at t = 0)", g[0], g[1])
+    };
     let mut md = format!(
         "{}: steady deflection under a constant spin of {omega} rad/s (hub point fixed){gravity}, solving \
          `A q = f` with each stiffness A ({} recovery of the displacements); an unstable equilibrium is \
@@ -488,14 +581,34 @@ pub fn statics(dir: &Path, scenario: &Scenario, omega: f64, results: &[StaticDef
 
 /// `modes.csv`, `modes.md` and (for a sweep) `campbell.png`/`.svg` in `dir`.
 pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report, OutputError> {
-    let header = ["omega_rad_s", "model", "mode", "frequency_no_coriolis_rad_s", "frequency_rad_s", "growth_rate_1_s", "damping_ratio", "stable"];
+    let header = [
+        "omega_rad_s",
+        "model",
+        "mode",
+        "frequency_no_coriolis_rad_s",
+        "frequency_rad_s",
+        "growth_rate_1_s",
+        "damping_ratio",
+        "stable",
+    ];
     let mut rows = Vec::new();
     for (name, spectra) in [("stiffened", &study.stiffened), ("unstiffened", &study.unstiffened)] {
         for s in spectra.iter() {
-            for (i, (((a, b), zeta), growth)) in s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).zip(&s.growth_rates).enumerate() {
+            for (i, (((a, b), zeta), growth)) in
+                s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).zip(&s.growth_rates).enumerate()
+            {
                 let zeta = zeta.map_or(String::new(), number);
                 let stable = (*growth <= 0.0).to_string();
-                rows.push(vec![number(s.omega), name.into(), (i + 1).to_string(), number(*a), number(*b), number(*growth), zeta, stable]);
+                rows.push(vec![
+                    number(s.omega),
+                    name.into(),
+                    (i + 1).to_string(),
+                    number(*a),
+                    number(*b),
+                    number(*growth),
+                    zeta,
+                    stable,
+                ]);
             }
         }
     }
@@ -525,10 +638,16 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     let mut md_rows = Vec::new();
     for (a, b) in study.stiffened.iter().zip(&study.unstiffened) {
         for (name, s) in [("stiffened", a), ("unstiffened", b)] {
-            let mut row = vec![format!("{}", s.omega), name.into(), s.instability().map_or("yes".into(), |why| format!("no ({why})"))];
-            row.extend(s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).map(|((x, y), zeta)| match zeta {
-                Some(z) if *z != 0.0 => format!("{x:.4} / {y:.4} (zeta {z:.4})"),
-                _ => format!("{x:.4} / {y:.4}"),
+            let mut row = vec![
+                format!("{}", s.omega),
+                name.into(),
+                s.instability().map_or("yes".into(), |why| format!("no ({why})")),
+            ];
+            row.extend(s.without_coriolis.iter().zip(&s.with_coriolis).zip(&s.damping_ratios).map(|((x, y), zeta)| {
+                match zeta {
+                    Some(z) if *z != 0.0 => format!("{x:.4} / {y:.4} (zeta {z:.4})"),
+                    _ => format!("{x:.4} / {y:.4}"),
+                }
             }));
             md_rows.push(row);
         }
@@ -539,16 +658,24 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     written.push(write_source(dir, "modes", scenario)?);
     if study.stiffened.len() > 1 {
         let mut figure = Figure::new(
-        format!("{}: Campbell diagram (lines: no Coriolis, rings: with; below zero: divergence)", scenario.name),
-        "spin rate omega (rad/s)",
-        "signed frequency (rad/s)",
-    );
+            format!("{}: Campbell diagram (lines: no Coriolis, rings: with; below zero: divergence)", scenario.name),
+            "spin rate omega (rad/s)",
+            "signed frequency (rad/s)",
+        );
         for i in 0..count {
-            let curve = |spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<(f64, f64)> { spectra.iter().map(|s| (s.omega, s.without_coriolis[i])).collect() };
+            let curve = |spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<(f64, f64)> {
+                spectra.iter().map(|s| (s.omega, s.without_coriolis[i])).collect()
+            };
             let coriolis: Vec<(f64, f64)> = study.stiffened.iter().map(|s| (s.omega, s.with_coriolis[i])).collect();
-            figure.series.push(Series::new(format!("mode {} stiffened", i + 1), curve(&study.stiffened), Style::Solid).colored(i));
-            figure.series.push(Series::new(format!("mode {} stiffened, with Coriolis", i + 1), coriolis, Style::Rings).colored(i));
-            figure.series.push(Series::new(format!("mode {} unstiffened", i + 1), curve(&study.unstiffened), Style::Dashed).colored(i));
+            figure.series.push(
+                Series::new(format!("mode {} stiffened", i + 1), curve(&study.stiffened), Style::Solid).colored(i),
+            );
+            figure.series.push(
+                Series::new(format!("mode {} stiffened, with Coriolis", i + 1), coriolis, Style::Rings).colored(i),
+            );
+            figure.series.push(
+                Series::new(format!("mode {} unstiffened", i + 1), curve(&study.unstiffened), Style::Dashed).colored(i),
+            );
         }
         let (w0, w1) = (study.stiffened[0].omega, study.stiffened.last().expect("sweep").omega);
         figure.series.push(Series::new("f = omega (once per revolution)", vec![(w0, w0), (w1, w1)], Style::Guide));
@@ -557,8 +684,9 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
         }
         written.extend(write_figure(&dir.join("campbell"), &figure)?);
     }
-    let spectra = |name: &str, spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<serde_json::Value> {
-        spectra
+    let spectra =
+        |name: &str, spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<serde_json::Value> {
+            spectra
             .iter()
             .map(|s| serde_json::json!({
                 "omega_rad_s": s.omega, "model": name, "stable": s.is_stable(), "growth_rate_1_s": s.growth_rate,
@@ -567,7 +695,7 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
                 "damping_ratio": s.damping_ratios,
             }))
             .collect()
-    };
+        };
     let mut all = spectra("stiffened", &study.stiffened);
     all.extend(spectra("unstiffened", &study.unstiffened));
     let json = serde_json::json!({
@@ -583,9 +711,24 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
 
 /// `accuracy.csv`, `.md`, `.png`, `.svg` in `dir`.
 pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Result<Report, OutputError> {
-    let header = ["model", "label", "dofs", "dt_s", "time_s", "runs", "status", "max_abs_error_m", "rel_error", "late_mean_error_m", "rel_mean_error", "diverged_at_s", "reference_error_m"];
+    let header = [
+        "model",
+        "label",
+        "dofs",
+        "dt_s",
+        "time_s",
+        "runs",
+        "status",
+        "max_abs_error_m",
+        "rel_error",
+        "late_mean_error_m",
+        "rel_mean_error",
+        "diverged_at_s",
+        "reference_error_m",
+    ];
     let reference_error = study.reference_estimate.total_m();
-    let all: Vec<&flexbeam::study::compare::AccuracyRow> = std::iter::once(&study.reference).chain(&study.rows).collect();
+    let all: Vec<&flexbeam::study::compare::AccuracyRow> =
+        std::iter::once(&study.reference).chain(&study.rows).collect();
     let opt = |x: Option<f64>| x.map_or(String::new(), number);
     let rows: Vec<Vec<String>> = all
         .iter()
@@ -613,11 +756,19 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
         .map(|r| {
             let err = |x: Option<f64>| match (&r.status, x) {
                 (status @ Status::Diverged { .. }, _) => status_text(status),
-                (_, Some(e)) if e > 0.0 && e < 2.0 * reference_error => format!("{e:.2e} m ({}; within twice the reference's own error)", percent(e / study.peak_m)),
+                (_, Some(e)) if e > 0.0 && e < 2.0 * reference_error => {
+                    format!("{e:.2e} m ({}; within twice the reference's own error)", percent(e / study.peak_m))
+                }
                 (_, Some(e)) => format!("{e:.2e} m ({})", percent(e / study.peak_m)),
                 (_, None) => String::new(),
             };
-            vec![r.label.clone(), r.dofs.to_string(), format!("{} ({} runs)", duration(r.time_s), r.runs), err(r.max_error_m), err(r.mean_error_m)]
+            vec![
+                r.label.clone(),
+                r.dofs.to_string(),
+                format!("{} ({} runs)", duration(r.time_s), r.runs),
+                err(r.max_error_m),
+                err(r.mean_error_m),
+            ]
         })
         .collect();
     let mut md = format!(
@@ -635,20 +786,37 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
     md += &markdown(&["model", "DOFs", "time", "max error (of peak)", "late-mean error (of peak)"], &md_rows);
     let mut written = write_table(dir, "accuracy", &header, &rows, &md)?;
     written.push(write_source(dir, "accuracy", scenario)?);
-    let mut figure = Figure::new(format!("{}: time against error (reference: nonlinear model)", scenario.name), "wall-clock time (s)", "max |v - v_ref| / peak");
+    let mut figure = Figure::new(
+        format!("{}: time against error (reference: nonlinear model)", scenario.name),
+        "wall-clock time (s)",
+        "max |v - v_ref| / peak",
+    );
     figure.log_axes = true;
     for (i, r) in study.rows.iter().enumerate() {
         match (r.max_error_m, &r.status) {
-            (Some(e), Status::Ok) => figure.series.push(Series::new(r.label.clone(), vec![(r.time_s, (e / study.peak_m).max(1e-9))], Style::Points).colored(i)),
+            (Some(e), Status::Ok) => figure.series.push(
+                Series::new(r.label.clone(), vec![(r.time_s, (e / study.peak_m).max(1e-9))], Style::Points).colored(i),
+            ),
             // A run cut short has no error to compare: drawn as a cross at 100 % of the peak.
-            (_, status) => figure.series.push(Series::new(format!("{}: {} (drawn at 100 %)", r.label, status_text(status)), vec![(r.time_s, 1.0)], Style::Crosses).colored(i)),
+            (_, status) => figure.series.push(
+                Series::new(
+                    format!("{}: {} (drawn at 100 %)", r.label, status_text(status)),
+                    vec![(r.time_s, 1.0)],
+                    Style::Crosses,
+                )
+                .colored(i),
+            ),
         }
     }
     let times = study.rows.iter().map(|r| r.time_s).filter(|t| *t > 0.0);
     let (t0, t1) = times.fold((f64::INFINITY, 0.0_f64), |(a, b), t| (a.min(t), b.max(t)));
     if reference_error.is_finite() && reference_error > 0.0 && t1 > 0.0 {
         let floor = reference_error / study.peak_m;
-        figure.series.push(Series::new("the reference's own estimated error", vec![(t0, floor), (t1, floor)], Style::Guide));
+        figure.series.push(Series::new(
+            "the reference's own estimated error",
+            vec![(t0, floor), (t1, floor)],
+            Style::Guide,
+        ));
     }
     written.extend(write_figure(&dir.join("accuracy"), &figure)?);
     Ok(Report { markdown: md, written, json: serde_json::Value::Null })
@@ -675,7 +843,13 @@ fn reference_words(e: &flexbeam::study::compare::ReferenceEstimate, peak: f64) -
 
 /// What a sweep wrote beside its rows: the parameters and the grid's size, so that shards can
 /// be merged and checked complete.
-pub fn sweep_meta(name: &str, parameters: &[flexbeam::study::sweep::Parameter], ends: &[String], total: usize, shard: (usize, usize)) -> serde_json::Value {
+pub fn sweep_meta(
+    name: &str,
+    parameters: &[flexbeam::study::sweep::Parameter],
+    ends: &[String],
+    total: usize,
+    shard: (usize, usize),
+) -> serde_json::Value {
     serde_json::json!({
         "scenario": name,
         "parameters": parameters.iter().map(|p| serde_json::json!({"key": p.key, "values": p.values.iter().map(|v| v.to_string()).collect::<Vec<_>>()})).collect::<Vec<_>>(),
@@ -688,10 +862,18 @@ pub fn sweep_meta(name: &str, parameters: &[flexbeam::study::sweep::Parameter], 
 /// `sweep.csv` (the rows, in grid order), `sweep_times.csv` (each point's wall-clock),
 /// `sweep.json` (the grid), `sweep.md` and, for numeric parameters, `sweep.png`/`.svg`, in `dir`.
 /// `rows` and `times` are already formatted: they may come from shards being merged.
-pub fn sweep(dir: &Path, meta: &serde_json::Value, header: &[String], rows: &[Vec<String>], times: &[Vec<String>]) -> Result<Report, OutputError> {
+pub fn sweep(
+    dir: &Path,
+    meta: &serde_json::Value,
+    header: &[String],
+    rows: &[Vec<String>],
+    times: &[Vec<String>],
+) -> Result<Report, OutputError> {
     let mut staged = flexbeam::output::Staged::default();
     staged.add(&dir.join("sweep.csv"), |w| write_csv(w, header, rows.iter().cloned()))?;
-    staged.add(&dir.join("sweep_times.csv"), |w| write_csv(w, &["point".to_owned(), "time_s".to_owned()], times.iter().cloned()))?;
+    staged.add(&dir.join("sweep_times.csv"), |w| {
+        write_csv(w, &["point".to_owned(), "time_s".to_owned()], times.iter().cloned())
+    })?;
     staged.add(&dir.join("sweep.json"), |w| {
         serde_json::to_writer_pretty(&mut *w, meta)?;
         writeln!(w)
@@ -699,7 +881,9 @@ pub fn sweep(dir: &Path, meta: &serde_json::Value, header: &[String], rows: &[Ve
     let column = |name: &str| header.iter().position(|h| h == name);
     let status = column("status").expect("sweep header has a status");
     let counts = ["ok", "diverged", "invalid", "failed"].map(|w| (w, rows.iter().filter(|r| r[status] == w).count()));
-    let parameters: Vec<String> = meta["parameters"].as_array().map_or(vec![], |a| a.iter().filter_map(|p| p["key"].as_str().map(str::to_owned)).collect());
+    let parameters: Vec<String> = meta["parameters"]
+        .as_array()
+        .map_or(vec![], |a| a.iter().filter_map(|p| p["key"].as_str().map(str::to_owned)).collect());
     let total_s: f64 = times.iter().filter_map(|t| t[1].parse::<f64>().ok()).sum();
     let mut md = format!(
         "{}: sweep over {} ({} points: {}). Per beam end the min, max and late mean (last sixth of \
@@ -723,28 +907,39 @@ pub fn sweep(dir: &Path, meta: &serde_json::Value, header: &[String], rows: &[Ve
     // One numeric parameter: lines of each beam end's largest |v| over it. Two: a heat map of the
     // largest |v| of any beam end. More: no figure (the rows say it all).
     let numeric = |r: &Vec<String>, c: usize| r[c].parse::<f64>().ok();
-    let ends: Vec<String> = meta["ends"].as_array().map_or(vec![], |a| a.iter().filter_map(|e| e.as_str().map(str::to_owned)).collect());
+    let ends: Vec<String> =
+        meta["ends"].as_array().map_or(vec![], |a| a.iter().filter_map(|e| e.as_str().map(str::to_owned)).collect());
     let largest = |r: &Vec<String>, end: &str| -> Option<f64> {
         let (lo, hi) = (column(&format!("{end}_v_min"))?, column(&format!("{end}_v_max"))?);
         (r[status] == "ok").then(|| Some(numeric(r, lo)?.abs().max(numeric(r, hi)?.abs()))).flatten()
     };
     // The parameters that vary (a --set with one value fixes a key, it is no axis).
     let varying: Vec<String> = meta["parameters"].as_array().map_or(vec![], |a| {
-        a.iter().filter(|p| p["values"].as_array().is_some_and(|v| v.len() > 1)).filter_map(|p| p["key"].as_str().map(str::to_owned)).collect()
+        a.iter()
+            .filter(|p| p["values"].as_array().is_some_and(|v| v.len() > 1))
+            .filter_map(|p| p["key"].as_str().map(str::to_owned))
+            .collect()
     });
     let axes: Vec<usize> = varying.iter().filter_map(|p| column(p)).collect();
     let all_numeric = axes.iter().all(|&c| rows.iter().all(|r| numeric(r, c).is_some()));
     let name = meta["scenario"].as_str().unwrap_or("");
     if all_numeric && axes.len() == 1 {
-        let mut figure = Figure::new(format!("{name}: largest |v| at each beam end over {}", varying[0]), varying[0].clone(), "largest |v| (m)");
+        let mut figure = Figure::new(
+            format!("{name}: largest |v| at each beam end over {}", varying[0]),
+            varying[0].clone(),
+            "largest |v| (m)",
+        );
         for (i, end) in ends.iter().enumerate() {
             let points = rows.iter().filter_map(|r| Some((numeric(r, axes[0])?, largest(r, end)?))).collect();
             figure.series.push(Series::new(end.clone(), points, Style::LinePoints).colored(i));
         }
         // Points that did not run to the end (diverged, refused): crosses on the axis.
-        let failed: Vec<(f64, f64)> = rows.iter().filter(|r| r[status] != "ok").filter_map(|r| Some((numeric(r, axes[0])?, 0.0))).collect();
+        let failed: Vec<(f64, f64)> =
+            rows.iter().filter(|r| r[status] != "ok").filter_map(|r| Some((numeric(r, axes[0])?, 0.0))).collect();
         if !failed.is_empty() {
-            figure.series.push(Series::new("a point that is not ok (sweep.csv says why)", failed, Style::Crosses).colored(ends.len()));
+            figure.series.push(
+                Series::new("a point that is not ok (sweep.csv says why)", failed, Style::Crosses).colored(ends.len()),
+            );
         }
         written.extend(write_figure(&dir.join("sweep"), &figure)?);
     } else if all_numeric && axes.len() == 2 {

@@ -37,7 +37,11 @@ pub const NEAR_ZERO_RESPONSE: f64 = 1e-6;
 /// fraction of the peak, and for a reference below [`NEAR_ZERO_RESPONSE`] of the structure's
 /// `reach` its fraction of the reach too, saying so.
 pub fn relative_difference(d: f64, peak: f64, reach: f64) -> String {
-    let of_peak = if peak > 0.0 { format!("{} % of peak", fixed(100.0 * d / peak, 3, false)) } else { "the reference is 0".to_owned() };
+    let of_peak = if peak > 0.0 {
+        format!("{} % of peak", fixed(100.0 * d / peak, 3, false))
+    } else {
+        "the reference is 0".to_owned()
+    };
     of_peak + &near_zero_note(d, peak, reach).unwrap_or_default()
 }
 

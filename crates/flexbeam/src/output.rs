@@ -11,8 +11,8 @@ use serde_json::{json, Map, Value};
 
 use crate::format::number;
 
-use crate::model::scenario::{ModelKind, Scenario};
 use crate::analysis::simulation::{max_lateral_difference, Response, RunResult, Status};
+use crate::model::scenario::{ModelKind, Scenario};
 
 /// A result file could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -44,7 +44,11 @@ pub struct Staged {
 
 impl Staged {
     /// Writes `path`'s full content to a temporary file in the same folder.
-    pub fn add(&mut self, path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), OutputError> {
+    pub fn add(
+        &mut self,
+        path: &Path,
+        write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+    ) -> Result<(), OutputError> {
         let err = |reason| OutputError { path: path.to_owned(), reason };
         let mut tmp = temporary_beside(path, ".tmp")?;
         {
@@ -63,7 +67,10 @@ impl Staged {
     pub fn commit(self) -> Result<Vec<PathBuf>, OutputError> {
         for (_, path) in &self.files {
             if path.is_dir() {
-                return Err(OutputError { path: path.clone(), reason: io::Error::other("is a directory, not a result file") });
+                return Err(OutputError {
+                    path: path.clone(),
+                    reason: io::Error::other("is a directory, not a result file"),
+                });
             }
         }
         let mut written = Vec::with_capacity(self.files.len());
@@ -97,19 +104,20 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> 
     let err = |e: csv::Error| format!("{}: {e}", path.display());
     let mut reader = csv::Reader::from_path(path).map_err(err)?;
     let header = reader.headers().map_err(err)?.iter().map(str::to_owned).collect();
-    let rows = reader.records().map(|r| r.map(|r| r.iter().map(str::to_owned).collect())).collect::<Result<_, _>>().map_err(err)?;
+    let rows = reader
+        .records()
+        .map(|r| r.map(|r| r.iter().map(str::to_owned).collect()))
+        .collect::<Result<_, _>>()
+        .map_err(err)?;
     Ok((header, rows))
 }
 
 /// A response as CSV: `t,beam1_end_v,beam1_end_u,...,beam1_root_M,beam1_root_Q,beam1_root_N,...`,
 /// one row per sample.
 pub fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> {
-    let rows = response
-        .times
-        .iter()
-        .zip(&response.rows)
-        .zip(&response.loads)
-        .map(|((t, row), loads)| std::iter::once(number(*t)).chain(row.iter().chain(loads).map(|x| number(*x))).collect());
+    let rows = response.times.iter().zip(&response.rows).zip(&response.loads).map(|((t, row), loads)| {
+        std::iter::once(number(*t)).chain(row.iter().chain(loads).map(|x| number(*x))).collect()
+    });
     write_csv(w, &response.columns(), rows)
 }
 
@@ -117,7 +125,11 @@ pub fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> 
 /// `model,t,beam,s,x0,y0,dx,dy` with `s` the arc length from the beam's root (m), `(x0, y0)`
 /// the undeformed position and `(dx, dy)` the displacement, both in the hub frame's axes a1, a2
 /// (m). A joint node appears once for each beam that meets there.
-pub fn write_shape(w: &mut dyn Write, structure: &crate::model::structure::Structure, responses: &[Response]) -> io::Result<()> {
+pub fn write_shape(
+    w: &mut dyn Write,
+    structure: &crate::model::structure::Structure,
+    responses: &[Response],
+) -> io::Result<()> {
     let header: Vec<String> = ["model", "t", "beam", "s", "x0", "y0", "dx", "dy"].map(str::to_owned).to_vec();
     let nodes = structure.nodes();
     let beams: Vec<(String, Vec<(usize, f64)>)> = (0..structure.beams().len())
@@ -128,16 +140,27 @@ pub fn write_shape(w: &mut dyn Write, structure: &crate::model::structure::Struc
             (structure.beam_names()[k].clone(), stations)
         })
         .collect();
-    let rows = responses.iter().filter_map(|r| r.shape.as_ref().map(|shape| (r.model.name(), shape))).flat_map(|(model, shape)| {
-        let beams = &beams;
-        shape.times.iter().zip(&shape.frames).flat_map(move |(t, frame)| {
-            beams.iter().flat_map(move |(name, stations)| {
-                stations.iter().map(move |&(n, s)| {
-                    vec![model.to_owned(), number(*t), name.clone(), number(s), number(nodes[n][0]), number(nodes[n][1]), number(frame[n][0]), number(frame[n][1])]
+    let rows = responses.iter().filter_map(|r| r.shape.as_ref().map(|shape| (r.model.name(), shape))).flat_map(
+        |(model, shape)| {
+            let beams = &beams;
+            shape.times.iter().zip(&shape.frames).flat_map(move |(t, frame)| {
+                beams.iter().flat_map(move |(name, stations)| {
+                    stations.iter().map(move |&(n, s)| {
+                        vec![
+                            model.to_owned(),
+                            number(*t),
+                            name.clone(),
+                            number(s),
+                            number(nodes[n][0]),
+                            number(nodes[n][1]),
+                            number(frame[n][0]),
+                            number(frame[n][1]),
+                        ]
+                    })
                 })
             })
-        })
-    });
+        },
+    );
     write_csv(w, &header, rows)
 }
 
@@ -153,7 +176,9 @@ fn section_summary(response: &Response) -> Value {
             entry.insert(format!("{load}_min"), json!(if min.is_finite() { min } else { 0.0 }));
             entry.insert(format!("{load}_max"), json!(if max.is_finite() { max } else { 0.0 }));
         }
-        let peak = response.times.iter().zip(&response.loads).max_by(|a, b| a.1[crate::fe::element::PER_BEAM * k].abs().total_cmp(&b.1[crate::fe::element::PER_BEAM * k].abs()));
+        let peak = response.times.iter().zip(&response.loads).max_by(|a, b| {
+            a.1[crate::fe::element::PER_BEAM * k].abs().total_cmp(&b.1[crate::fe::element::PER_BEAM * k].abs())
+        });
         entry.insert("t_of_max_abs_M".to_owned(), json!(peak.map_or(0.0, |(t, _)| *t)));
         beams.insert(name.clone(), Value::Object(entry));
     }
@@ -265,7 +290,12 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
 
 /// Writes `DIR/<name>/{full,reduced,nonlinear}.csv` and `summary.json` (with the `auto` section
 /// when flexbeam chose the model); all or nothing. Returns the paths and the summary written.
-pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult, auto: Option<Value>) -> Result<(Vec<PathBuf>, Value), OutputError> {
+pub fn write_run(
+    dir: &Path,
+    scenario: &Scenario,
+    result: &RunResult,
+    auto: Option<Value>,
+) -> Result<(Vec<PathBuf>, Value), OutputError> {
     let folder = dir.join(&scenario.name);
     let mut staged = Staged::default();
     for response in &result.responses {

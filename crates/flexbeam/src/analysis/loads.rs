@@ -25,11 +25,11 @@ use nalgebra::{DMatrix, Matrix3, Matrix3x6, Vector3};
 
 use crate::fe::assembly::LinearSystem;
 use crate::fe::element::{from_support_force, unit_acceleration, PER_BEAM};
-use crate::model::motion::{LoadTerm, PerTerm};
-use crate::solve::linalg::Singular;
-use crate::model::motion::MotionState;
 use crate::fe::stiffening::{unit_axial_forces, AxialForce};
+use crate::model::motion::MotionState;
+use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::Structure;
+use crate::solve::linalg::Singular;
 
 /// The CSV columns of the section loads: `<beam>_root_M`, `<beam>_root_Q`, `<beam>_root_N`.
 pub fn columns(beams: &[String]) -> Vec<String> {
@@ -180,7 +180,9 @@ impl SectionLoads {
             None => None,
         };
         let outboard = outboard_beams(structure);
-        let roots = (0..structure.beams().len()).map(|b| Root::summed_over(structure, b, &outboard[b], axial.as_deref())).collect();
+        let roots = (0..structure.beams().len())
+            .map(|b| Root::summed_over(structure, b, &outboard[b], axial.as_deref()))
+            .collect();
         Ok(Self { roots, alpha })
     }
 
@@ -212,13 +214,17 @@ impl SectionLoads {
         for (k, root) in self.roots.iter().enumerate() {
             // `m x` over the columns read: a 3-row matrix's columns are contiguous triples.
             let times = |m: &DMatrix<f64>, x: &[f64]| -> Vector3<f64> {
-                m.as_slice().chunks_exact(3).zip(&root.columns).fold(Vector3::zeros(), |r, (col, i)| r + Vector3::new(col[0], col[1], col[2]) * x[*i])
+                m.as_slice()
+                    .chunks_exact(3)
+                    .zip(&root.columns)
+                    .fold(Vector3::zeros(), |r, (col, i)| r + Vector3::new(col[0], col[1], col[2]) * x[*i])
             };
             let mut r = times(&root.mass, a) + times(&root.gyroscopic, v) * (2.0 * omega);
             if self.alpha != 0.0 {
                 r += times(&root.mass, v) * self.alpha;
             }
-            r += times(&root.gyroscopic, q) * c[LoadTerm::SpinAcceleration] - times(&root.centrifugal, q) * c[LoadTerm::SpinSquared];
+            r += times(&root.gyroscopic, q) * c[LoadTerm::SpinAcceleration]
+                - times(&root.centrifugal, q) * c[LoadTerm::SpinSquared];
             if let Some(kg) = &root.geometric {
                 for (cj, kgj) in c.iter().zip(kg.iter()) {
                     if *cj != 0.0 {
@@ -275,7 +281,12 @@ mod tests {
     #[test]
     fn a_trees_root_loads_are_the_inertia_outboard_of_each_root() {
         let material = Material::PAPER;
-        let beam = |length: f64, angle_deg: f64, elements: usize| Beam { length, angle: angle_deg.to_radians(), elements, material };
+        let beam = |length: f64, angle_deg: f64, elements: usize| Beam {
+            length,
+            angle: angle_deg.to_radians(),
+            elements,
+            material,
+        };
         let mass = |beam: usize, s: f64, mass: f64, inertia: f64| PointMass { beam, s, mass, inertia };
         let hub_root = [0.8, -0.3];
         let layout = Layout {
@@ -287,14 +298,19 @@ mod tests {
         let structure = Structure::new(&layout);
         let loads = SectionLoads::new(&structure, &assemble(&structure), 0.0).unwrap();
         // Without the motion-induced stiffness, whose `K_G q` a turn would load.
-        let unstiffened = SectionLoads::new(&structure, &LinearSystem { geometric: None, ..assemble(&structure) }, 0.0).unwrap();
+        let unstiffened =
+            SectionLoads::new(&structure, &LinearSystem { geometric: None, ..assemble(&structure) }, 0.0).unwrap();
         let c = [0.3, -1.1, 0.7, 2.0];
         let state = MotionState { omega: 2f64.sqrt(), c: PerTerm(c) };
         let cross = |p: [f64; 2]| [-p[1], p[0]];
         // The arm's root on the hub, the tip beam's at the arm's end.
         let root_of = |k: usize| {
             let (a, l) = (layout.beams[0].angle, layout.beams[0].length);
-            if k == 0 { hub_root } else { [hub_root[0] + l * a.cos(), hub_root[1] + l * a.sin()] }
+            if k == 0 {
+                hub_root
+            } else {
+                [hub_root[0] + l * a.cos(), hub_root[1] + l * a.sin()]
+            }
         };
         let at = |k: usize, s: f64| {
             let (root, angle) = (root_of(k), layout.beams[k].angle);
@@ -329,7 +345,9 @@ mod tests {
                     let rate = [qv.0[0] + qv.1 * turn_arm[0], qv.0[1] + qv.1 * turn_arm[1]];
                     let coriolis = cross(rate);
                     let relative = [qa.0[0] + qa.1 * turn_arm[0], qa.0[1] + qa.1 * turn_arm[1]];
-                    std::array::from_fn::<f64, 2, _>(|i| c[i] + c[2] * turn_y[i] - c[3] * y[i] + 2.0 * state.omega * coriolis[i] + relative[i])
+                    std::array::from_fn::<f64, 2, _>(|i| {
+                        c[i] + c[2] * turn_y[i] - c[3] * y[i] + 2.0 * state.omega * coriolis[i] + relative[i]
+                    })
                 };
                 let mut r = [0.0; 3];
                 let mut add = |x: [f64; 2], dm: f64| {
@@ -345,7 +363,8 @@ mod tests {
                     }
                 }
                 // The joint's mass sits inboard of the tip beam's root.
-                let masses: Vec<&PointMass> = layout.masses.iter().filter(|p| outboard.contains(&p.beam) && !(b == 1 && p.beam == 0)).collect();
+                let masses: Vec<&PointMass> =
+                    layout.masses.iter().filter(|p| outboard.contains(&p.beam) && !(b == 1 && p.beam == 0)).collect();
                 for p in &masses {
                     add(at(p.beam, p.s), p.mass);
                 }
@@ -356,7 +375,12 @@ mod tests {
                 let scale = expected.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
                 for i in 0..3 {
                     let got = out[PER_BEAM * b + i];
-                    assert!((got - expected[i]).abs() < 1e-12 * scale, "root {b}, {}: {got} vs {}", ["M", "Q", "N"][i], expected[i]);
+                    assert!(
+                        (got - expected[i]).abs() < 1e-12 * scale,
+                        "root {b}, {}: {got} vs {}",
+                        ["M", "Q", "N"][i],
+                        expected[i]
+                    );
                 }
             }
         }

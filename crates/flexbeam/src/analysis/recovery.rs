@@ -114,7 +114,12 @@ impl OutputPoints {
     pub fn node_displacements(&self, q: &[f64]) -> Vec<[f64; 2]> {
         match self.recovery {
             Recovery::Linear => self.node_dofs.iter().map(|d| d.map_or([0.0, 0.0], |d| [q[d], q[d + 1]])).collect(),
-            Recovery::SecondOrder => self.deformed_positions(q).iter().zip(&self.positions).map(|(r, r0)| [r[0] - r0[0], r[1] - r0[1]]).collect(),
+            Recovery::SecondOrder => self
+                .deformed_positions(q)
+                .iter()
+                .zip(&self.positions)
+                .map(|(r, r0)| [r[0] - r0[0], r[1] - r0[1]])
+                .collect(),
         }
     }
 
@@ -142,8 +147,8 @@ impl OutputPoints {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::structure::Material;
     use crate::model::structure::Beam;
+    use crate::model::structure::Material;
 
     /// The largest displacement is the longest `(U, V)` of any node in any frame, whatever the
     /// signs: here (-3, -4) m in the first frame, 5 m, beside (1, 0) and (0, -2) in the second.
@@ -192,9 +197,15 @@ mod tests {
         let second = OutputPoints::beam_ends(&s, Recovery::SecondOrder).node_displacements(&q);
         for node in 0..=6 {
             let x = l * node as f64 / 6.0;
-            let cases = [(linear[node], to_hub([0.0, c * x * x]), 1e-14), (second[node], to_hub([(k * x).sin() / k - x, (1.0 - (k * x).cos()) / k]), 1e-8)];
+            let cases = [
+                (linear[node], to_hub([0.0, c * x * x]), 1e-14),
+                (second[node], to_hub([(k * x).sin() / k - x, (1.0 - (k * x).cos()) / k]), 1e-8),
+            ];
             for (got, exact, tolerance) in cases {
-                assert!((got[0] - exact[0]).abs() < tolerance && (got[1] - exact[1]).abs() < tolerance, "node {node}: {got:?} against {exact:?}");
+                assert!(
+                    (got[0] - exact[0]).abs() < tolerance && (got[1] - exact[1]).abs() < tolerance,
+                    "node {node}: {got:?} against {exact:?}"
+                );
             }
         }
     }

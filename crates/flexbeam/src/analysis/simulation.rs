@@ -6,22 +6,22 @@ use std::time::Instant;
 
 use nalgebra::DMatrix;
 
+use crate::analysis::loads::SectionLoads;
+use crate::analysis::recovery::{OutputPoints, Shape};
+use crate::analysis::statics::{equilibrium, StaticModel};
 use crate::fe::assembly::{assemble, LinearSystem};
 use crate::fe::damping::Rayleigh;
+use crate::fe::element::PER_BEAM;
+use crate::fe::nonlinear::NonlinearModel;
+use crate::fe::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
+use crate::fe::stiffening::with_stiffening;
+use crate::model::motion::LoadTerm;
+use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
+use crate::model::structure::Structure;
+use crate::solve::linalg::{EigenError, Singular};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
 use crate::time::scheme::{IntegrationStats, TimeGrid, TimeScheme};
-use crate::analysis::statics::{equilibrium, StaticModel};
-use crate::solve::linalg::{EigenError, Singular};
-use crate::fe::nonlinear::NonlinearModel;
-use crate::model::motion::LoadTerm;
-use crate::analysis::loads::SectionLoads;
-use crate::fe::element::PER_BEAM;
-use crate::analysis::recovery::{OutputPoints, Shape};
-use crate::fe::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
-use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
-use crate::fe::stiffening::with_stiffening;
-use crate::model::structure::Structure;
 
 /// A response is declared diverged when a coordinate (m or rad) or a recovered displacement
 /// exceeds this many structure lengths.
@@ -47,7 +47,9 @@ impl SimulationError {
     /// The model that failed, when the failure is one model's.
     pub fn model(&self) -> Option<ModelKind> {
         match self {
-            SimulationError::Integration { model, .. } | SimulationError::InitialState { model, .. } | SimulationError::Model { model, .. } => Some(*model),
+            SimulationError::Integration { model, .. }
+            | SimulationError::InitialState { model, .. }
+            | SimulationError::Model { model, .. } => Some(*model),
             _ => None,
         }
     }
@@ -109,13 +111,18 @@ impl DampingUsed {
     /// one above it by more than [`DISTINCT_FREQUENCIES`].
     pub fn resolve(request: DampingRequest, system: &LinearSystem) -> Result<DampingUsed, EigenError> {
         Ok(match request {
-            DampingRequest::Rayleigh { alpha, beta } => DampingUsed { rayleigh: Rayleigh { alpha, beta }, matched: None },
+            DampingRequest::Rayleigh { alpha, beta } => {
+                DampingUsed { rayleigh: Rayleigh { alpha, beta }, matched: None }
+            }
             DampingRequest::Ratio { zeta, at } => {
                 let (at, given) = match at {
                     Some(at) => (at, true),
                     None => (lowest_distinct_frequencies(system)?, false),
                 };
-                DampingUsed { rayleigh: Rayleigh::with_ratio_at(zeta, at[0], at[1]), matched: Some(RatioMatch { zeta, at, given }) }
+                DampingUsed {
+                    rayleigh: Rayleigh::with_ratio_at(zeta, at[0], at[1]),
+                    matched: Some(RatioMatch { zeta, at, given }),
+                }
             }
         })
     }
@@ -184,7 +191,10 @@ impl ReducedModel {
 pub enum Status {
     Ok,
     /// Non-finite or physically impossible displacement first seen at `t`.
-    Diverged { t: f64, cause: String },
+    Diverged {
+        t: f64,
+        cause: String,
+    },
 }
 
 /// The beam-end response of one model.
@@ -257,7 +267,8 @@ pub fn simulate(
     progress: &mut dyn FnMut(usize),
 ) -> Result<Response, SimulationError> {
     let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
-    let sections = SectionLoads::new(&full.structure, &full.system, full.damping.map_or(0.0, |d| d.rayleigh.alpha)).map_err(SimulationError::Stiffness)?;
+    let sections = SectionLoads::new(&full.structure, &full.system, full.damping.map_or(0.0, |d| d.rayleigh.alpha))
+        .map_err(SimulationError::Stiffness)?;
     let sections = match expand {
         Some(phi) => sections.project(phi),
         None => sections,
@@ -281,7 +292,9 @@ pub fn simulate(
         InitialState::Rest => vec![0.0; system.order()],
         InitialState::Static => {
             let c = scenario.motion.state(0.0).c;
-            equilibrium(system, &c, StaticModel::Stiffened).map_err(|singular| SimulationError::InitialState { model: kind, singular })?.0
+            equilibrium(system, &c, StaticModel::Stiffened)
+                .map_err(|singular| SimulationError::InitialState { model: kind, singular })?
+                .0
         }
     };
     let start = Instant::now();
@@ -334,7 +347,11 @@ pub fn simulate(
         progress(sample.step);
         ControlFlow::Continue(())
     })
-    .map_err(|singular| SimulationError::Integration { model: kind, t: times.last().copied().unwrap_or(0.0), singular })?;
+    .map_err(|singular| SimulationError::Integration {
+        model: kind,
+        t: times.last().copied().unwrap_or(0.0),
+        singular,
+    })?;
     let integration_s = start.elapsed().as_secs_f64();
     let status = match diverged_at {
         None => Status::Ok,
@@ -364,7 +381,11 @@ pub const LARGE_DEFLECTION: f64 = 0.1;
 /// A warning when a linear model's largest beam-end displacement exceeds [`LARGE_DEFLECTION`]
 /// of the structure's length.
 fn large_deflection_warning(times: &[f64], rows: &[Vec<f64>], length: f64) -> Option<String> {
-    let (t, d) = times.iter().zip(rows).map(|(t, r)| (*t, r.iter().fold(0.0_f64, |m, x| m.max(x.abs())))).max_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (t, d) = times
+        .iter()
+        .zip(rows)
+        .map(|(t, r)| (*t, r.iter().fold(0.0_f64, |m, x| m.max(x.abs()))))
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
     (d > LARGE_DEFLECTION * length).then(|| {
         format!(
             "the largest displacement, {d:.3} m at t = {t:.2} s, is {:.0} % of the structure's length: beyond \
@@ -388,7 +409,11 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
     let model = NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh));
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
     let bound = DIVERGENCE_FACTOR * structure.length_scale();
-    let grid = TimeGrid { dt: scenario.simulation.dt, steps: scenario.simulation.steps, sample_every: scenario.output.sample_every };
+    let grid = TimeGrid {
+        dt: scenario.simulation.dt,
+        steps: scenario.simulation.steps,
+        sample_every: scenario.output.sample_every,
+    };
     let mut times = Vec::with_capacity(scenario.samples());
     let mut rows = Vec::with_capacity(scenario.samples());
     let mut loads = Vec::with_capacity(scenario.samples());
@@ -396,7 +421,8 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
     let mut diverged = None;
     let mut recovery_s = 0.0;
     let start = Instant::now();
-    let scheme = scenario.simulation.rho_infinity.map_or(TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha);
+    let scheme =
+        scenario.simulation.rho_infinity.map_or(TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha);
     let q0 = match scenario.initial {
         InitialState::Rest => Ok(vec![0.0; model.dofs()]),
         InitialState::Static => nonlinear::static_equilibrium(&model, &scenario.motion),
@@ -404,26 +430,31 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
     let (stats, failure) = match q0 {
         Err(failure) => (IntegrationStats::default(), Some(failure)),
         Ok(q0) => nonlinear::integrate(&model, &scenario.motion, grid, scheme, &q0, |sample| {
-        let mut row = vec![0.0; points.width()];
-        let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
-        let t0 = Instant::now();
-        model.recover(sample.q, &scenario.motion, sample.t, &mut row);
-        model.root_loads(sample.q, sample.v, sample.a, &scenario.motion, sample.t, &mut section);
-        if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
-            diverged = Some((sample.t, "the displacement became non-finite or exceeded 1000 structure lengths".to_owned()));
-            return ControlFlow::Break(());
-        }
-        // Only a sample whose row is written has a frame.
-        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
-            shape.record(sample.step / grid.sample_every, every, sample.t, || model.node_displacements(sample.q, &scenario.motion, sample.t));
-        }
-        recovery_s += t0.elapsed().as_secs_f64();
-        times.push(sample.t);
-        rows.push(row);
-        loads.push(section);
-        progress(sample.step);
-        ControlFlow::Continue(())
-    }),
+            let mut row = vec![0.0; points.width()];
+            let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
+            let t0 = Instant::now();
+            model.recover(sample.q, &scenario.motion, sample.t, &mut row);
+            model.root_loads(sample.q, sample.v, sample.a, &scenario.motion, sample.t, &mut section);
+            if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+                diverged = Some((
+                    sample.t,
+                    "the displacement became non-finite or exceeded 1000 structure lengths".to_owned(),
+                ));
+                return ControlFlow::Break(());
+            }
+            // Only a sample whose row is written has a frame.
+            if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
+                shape.record(sample.step / grid.sample_every, every, sample.t, || {
+                    model.node_displacements(sample.q, &scenario.motion, sample.t)
+                });
+            }
+            recovery_s += t0.elapsed().as_secs_f64();
+            times.push(sample.t);
+            rows.push(row);
+            loads.push(section);
+            progress(sample.step);
+            ControlFlow::Continue(())
+        }),
     };
     let integration_s = start.elapsed().as_secs_f64();
     let failure = failure.map(|f| match f {
@@ -490,7 +521,9 @@ fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem
              motion or gravity loads the structure beyond its stability limit (buckling under its own \
              inertia or weight, or a spin above the critical speed)",
             crate::format::decimal(t),
-            state.omega, state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]
+            state.omega,
+            state.c[LoadTerm::HubX],
+            state.c[LoadTerm::HubY]
         ),
     }
 }
@@ -519,7 +552,9 @@ impl RunResult {
         if self.responses.len() < 2 {
             return None;
         }
-        let rank = |r: &&Response| (r.status == Status::Ok, ModelKind::BY_ACCURACY.iter().position(|k| *k == r.model).map(|i| usize::MAX - i));
+        let rank = |r: &&Response| {
+            (r.status == Status::Ok, ModelKind::BY_ACCURACY.iter().position(|k| *k == r.model).map(|i| usize::MAX - i))
+        };
         self.responses.iter().max_by_key(rank)
     }
 
@@ -532,7 +567,8 @@ impl RunResult {
             pairs.push((reduced, full));
         }
         for r in self.responses.iter().filter(|r| r.model != reference.model) {
-            let linear_pair = [r.model, reference.model].contains(&ModelKind::Full) && [r.model, reference.model].contains(&ModelKind::Reduced);
+            let linear_pair = [r.model, reference.model].contains(&ModelKind::Full)
+                && [r.model, reference.model].contains(&ModelKind::Reduced);
             if !linear_pair {
                 pairs.push((r, reference));
             }

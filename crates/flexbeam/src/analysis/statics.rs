@@ -7,11 +7,11 @@
 //! the two simpler models a user may compare with: the conventional linear model (no `K_G`) and
 //! a plain static analysis of the same loads, as a general FE program would do it (`K` alone).
 
+use crate::analysis::recovery::OutputPoints;
 use crate::fe::assembly::LinearSystem;
+use crate::model::motion::{LoadTerm, PerTerm};
 use crate::solve::linalg::{BandMatrix, Singular};
 use crate::solve::solver::{LinearSolver, PivotingLu};
-use crate::model::motion::{LoadTerm, PerTerm};
-use crate::analysis::recovery::OutputPoints;
 
 /// Which stiffness the static problem keeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -92,7 +92,12 @@ pub fn equilibrium(system: &LinearSystem, c: &PerTerm<f64>, model: StaticModel) 
 }
 
 /// The output-point deflections of one model under the load coefficients `c`.
-pub fn steady(system: &LinearSystem, points: &OutputPoints, c: &PerTerm<f64>, model: StaticModel) -> Result<StaticDeflection, Singular> {
+pub fn steady(
+    system: &LinearSystem,
+    points: &OutputPoints,
+    c: &PerTerm<f64>,
+    model: StaticModel,
+) -> Result<StaticDeflection, Singular> {
     let (q, stable) = equilibrium(system, c, model)?;
     let mut values = vec![0.0; points.width()];
     points.recover(&q, &mut values);
@@ -100,7 +105,12 @@ pub fn steady(system: &LinearSystem, points: &OutputPoints, c: &PerTerm<f64>, mo
 }
 
 /// The steady deflection at spin rate `omega` (rad/s), hub point fixed, no gravity.
-pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, model: StaticModel) -> Result<StaticDeflection, Singular> {
+pub fn steady_spin(
+    system: &LinearSystem,
+    points: &OutputPoints,
+    omega: f64,
+    model: StaticModel,
+) -> Result<StaticDeflection, Singular> {
     steady(system, points, &PerTerm([0.0, 0.0, 0.0, omega * omega]), model)
 }
 
@@ -108,8 +118,8 @@ pub fn steady_spin(system: &LinearSystem, points: &OutputPoints, omega: f64, mod
 mod tests {
     use super::*;
     use crate::fe::assembly::assemble;
-    use crate::model::structure::Material;
     use crate::fe::stiffening::with_stiffening;
+    use crate::model::structure::Material;
     use crate::model::structure::{Beam, Structure};
 
     /// A steady spin acceleration alone (omega = 0) on a radial cantilever: its load is

@@ -17,7 +17,9 @@ use nalgebra::DMatrix;
 
 use crate::fe::assembly::LinearSystem;
 use crate::model::motion::{LoadTerm, PerTerm};
-use crate::solve::linalg::{backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, RESIDUAL_LIMIT};
+use crate::solve::linalg::{
+    backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, RESIDUAL_LIMIT,
+};
 
 /// Frequencies at one spin rate.
 #[derive(Clone, Debug, PartialEq)]
@@ -65,7 +67,11 @@ impl Spectrum {
             .filter(|&i| self.growth_rates[i] > 0.0)
             .map(|i| format!("mode {} grows at {:.3} 1/s", i + 1, self.growth_rates[i]))
             .collect();
-        Some(if growing.is_empty() { format!("a mode above those listed grows at {:.3} 1/s", self.growth_rate) } else { growing.join(", ") })
+        Some(if growing.is_empty() {
+            format!("a mode above those listed grows at {:.3} 1/s", self.growth_rate)
+        } else {
+            growing.join(", ")
+        })
     }
 }
 
@@ -88,14 +94,20 @@ fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64
 
 /// The `count` lowest frequencies of `system` spinning steadily at `omega` with the hub point
 /// accelerating steadily at `hub_acceleration` (hub components, m/s^2).
-pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], count: usize) -> Result<Spectrum, EigenError> {
+pub fn spectrum(
+    system: &LinearSystem,
+    omega: f64,
+    hub_acceleration: [f64; 2],
+    count: usize,
+) -> Result<Spectrum, EigenError> {
     let k_band = effective_stiffness(system, omega, hub_acceleration);
     let m = system.mass.to_dense();
     let modes = symmetric_pencil_eigen(&k_band.to_dense(), &m)?;
     // The dense solver finds every eigenvalue (none can be skipped); the pairs listed are checked.
     let (abs_k, abs_m) = (k_band.abs(), system.mass.abs());
     for j in 0..count.min(modes.values.len()) {
-        let residual = backward_error(&k_band, &abs_k, &system.mass, &abs_m, modes.values[j], modes.vectors.column(j).as_slice());
+        let residual =
+            backward_error(&k_band, &abs_k, &system.mass, &abs_m, modes.values[j], modes.vectors.column(j).as_slice());
         if !(residual <= RESIDUAL_LIMIT) {
             return Err(EigenError::Residual { residual });
         }
@@ -143,13 +155,24 @@ pub fn spectrum(system: &LinearSystem, omega: f64, hub_acceleration: [f64; 2], c
             }
         })
         .collect();
-    let real = |positive: bool| eigenvalues.iter().filter(|z| z.im.abs() <= round_off && (z.re > round_off) == positive && z.re.abs() > round_off).count();
+    let real = |positive: bool| {
+        eigenvalues
+            .iter()
+            .filter(|z| z.im.abs() <= round_off && (z.re > round_off) == positive && z.re.abs() > round_off)
+            .count()
+    };
     let overdamped = real(false).saturating_sub(real(true)) / 2;
     if overdamped > 0 {
-        let mut modal: Vec<(f64, f64)> = (0..n).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
+        let mut modal: Vec<(f64, f64)> =
+            (0..n).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
         modal.sort_by(|a, b| b.1.total_cmp(&a.1));
         // An overdamped mode decays as its slower root, -w (zeta - sqrt(zeta^2 - 1)).
-        modes_found.extend(modal.into_iter().take(overdamped).map(|(w, zeta)| (w, 0.0, Some(zeta), -w * (zeta - (zeta * zeta - 1.0).max(0.0).sqrt()))));
+        modes_found.extend(
+            modal
+                .into_iter()
+                .take(overdamped)
+                .map(|(w, zeta)| (w, 0.0, Some(zeta), -w * (zeta - (zeta * zeta - 1.0).max(0.0).sqrt()))),
+        );
     }
     modes_found.sort_by(|a, b| a.0.total_cmp(&b.0));
     modes_found.truncate(count);
@@ -183,8 +206,8 @@ pub fn critical_hub_acceleration(system: &LinearSystem, direction: [f64; 2]) -> 
 mod tests {
     use super::*;
     use crate::fe::assembly::assemble;
-    use crate::model::structure::Material;
     use crate::fe::stiffening::with_stiffening;
+    use crate::model::structure::Material;
     use crate::model::structure::{Beam, Structure};
 
     fn cantilever() -> Structure {
@@ -205,7 +228,11 @@ mod tests {
         assert!(unstable.with_coriolis[1] > 10.0, "{unstable:?}");
         assert!(unstable.without_coriolis[0] < 0.0, "signed: K_eff is indefinite");
         let expected = (16.0_f64 - 3.7977_f64.powi(2)).sqrt();
-        assert!((unstable.growth_rate - expected).abs() < 0.2 * expected, "growth rate {} vs about {expected}", unstable.growth_rate);
+        assert!(
+            (unstable.growth_rate - expected).abs() < 0.2 * expected,
+            "growth rate {} vs about {expected}",
+            unstable.growth_rate
+        );
         // Only the divergent mode grows: the undamped oscillating modes' rates are round-off,
         // exactly 0, and the reason given names mode 1 alone.
         assert_eq!(unstable.growth_rates[1..], [0.0, 0.0]);

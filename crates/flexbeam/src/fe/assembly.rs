@@ -5,8 +5,8 @@ use nalgebra::{Matrix6, Vector6};
 
 use crate::fe::element::unit_acceleration;
 use crate::model::motion::{LoadTerm, PerTerm};
-use crate::solve::linalg::{lowest_eigenpairs, BandMatrix, EigenError, LowestModes, Product};
 use crate::model::structure::Structure;
+use crate::solve::linalg::{lowest_eigenpairs, BandMatrix, EigenError, LowestModes, Product};
 
 /// The linear equations of motion in the rotating hub frame (DESIGN.md):
 ///
@@ -237,7 +237,16 @@ pub fn assemble(structure: &Structure) -> LinearSystem {
         }
         t
     });
-    LinearSystem { mass, centrifugal, gyroscopic, stiffness, geometric: None, loads, damping: None, elastic: Some(ElasticForces::new(structure)) }
+    LinearSystem {
+        mass,
+        centrifugal,
+        gyroscopic,
+        stiffness,
+        geometric: None,
+        loads,
+        damping: None,
+        elastic: Some(ElasticForces::new(structure)),
+    }
 }
 
 #[cfg(test)]
@@ -264,13 +273,16 @@ mod tests {
             assert!((a - b).abs() < 1e-12 * scale, "{a} against {b}");
         }
         // The bound is the element's highest frequency squared: above the assembled pencil's.
-        let lambda = crate::solve::linalg::symmetric_pencil_eigen(&system.stiffness.to_dense(), &system.mass.to_dense()).unwrap().values;
+        let lambda =
+            crate::solve::linalg::symmetric_pencil_eigen(&system.stiffness.to_dense(), &system.mass.to_dense())
+                .unwrap()
+                .values;
         let bound = system.elastic.as_ref().unwrap().largest_eigenvalue();
         let top = lambda.iter().fold(0.0_f64, |m, x| m.max(*x));
         assert!(top <= bound * (1.0 + 1e-9) && top > 0.3 * bound, "lambda_max {top:e}, bound {bound:e}");
     }
-    use crate::model::structure::Material;
     use crate::model::structure::Beam;
+    use crate::model::structure::Material;
 
     #[test]
     fn assembled_matrices_are_symmetric_and_carry_the_total_mass() {
@@ -311,8 +323,20 @@ mod tests {
         let n = s1.dofs();
         for r in 0..n {
             for c in 0..n {
-                let expect_m = if r == c && r == d || r == c && r == d + 1 { m } else if r == c && r == d + 2 { j } else { 0.0 };
-                let expect_g = if (r, c) == (d, d + 1) { -m } else if (r, c) == (d + 1, d) { m } else { 0.0 };
+                let expect_m = if r == c && r == d || r == c && r == d + 1 {
+                    m
+                } else if r == c && r == d + 2 {
+                    j
+                } else {
+                    0.0
+                };
+                let expect_g = if (r, c) == (d, d + 1) {
+                    -m
+                } else if (r, c) == (d + 1, d) {
+                    m
+                } else {
+                    0.0
+                };
                 assert!((b.mass.get(r, c) - a.mass.get(r, c) - expect_m).abs() < 1e-12, "M[{r},{c}]");
                 assert!((b.gyroscopic.get(r, c) - a.gyroscopic.get(r, c) - expect_g).abs() < 1e-12, "G[{r},{c}]");
                 let t = b.centrifugal.as_ref().expect("rotary inertia keeps M_t");

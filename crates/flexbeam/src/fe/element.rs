@@ -50,7 +50,14 @@ impl Shape {
         Self {
             u: RowVector6::new(1.0 - xi, 0.0, 0.0, xi, 0.0, 0.0),
             du: RowVector6::new(-1.0 / l, 0.0, 0.0, 1.0 / l, 0.0, 0.0),
-            v: RowVector6::new(0.0, 1.0 - 3.0 * x2 + 2.0 * x3, l * (xi - 2.0 * x2 + x3), 0.0, 3.0 * x2 - 2.0 * x3, l * (x3 - x2)),
+            v: RowVector6::new(
+                0.0,
+                1.0 - 3.0 * x2 + 2.0 * x3,
+                l * (xi - 2.0 * x2 + x3),
+                0.0,
+                3.0 * x2 - 2.0 * x3,
+                l * (x3 - x2),
+            ),
             dv: RowVector6::new(
                 0.0,
                 (6.0 * x2 - 6.0 * xi) / l,

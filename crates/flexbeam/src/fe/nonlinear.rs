@@ -28,11 +28,11 @@ use std::f64::consts::TAU;
 use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
 use crate::fe::assembly::{global_matrix, scatter_matrix, scatter_vector};
-use crate::fe::element::{GAUSS, GAUSS_2};
-use crate::solve::linalg::BandMatrix;
 use crate::fe::damping::Rayleigh;
+use crate::fe::element::{GAUSS, GAUSS_2};
 use crate::model::motion::HubMotion;
 use crate::model::structure::{Structure, NODE_DOFS};
+use crate::solve::linalg::BandMatrix;
 
 /// Newton's iteration has converged when the correction is below this, relative to the
 /// structure's size (m) for displacements and to 1 rad for rotations.
@@ -126,7 +126,10 @@ impl Corotational {
     fn material(&self, def: &Deformation) -> Matrix6<f64> {
         let Deformation { b1, b2, strain, .. } = def;
         (strain * strain.transpose()) * (self.ea * self.length)
-            + (b1 * b1.transpose() * 4.0 + (b1 * b2.transpose() + b2 * b1.transpose()) * 2.0 + b2 * b2.transpose() * 4.0) * (self.ei / self.length)
+            + (b1 * b1.transpose() * 4.0
+                + (b1 * b2.transpose() + b2 * b1.transpose()) * 2.0
+                + b2 * b2.transpose() * 4.0)
+                * (self.ei / self.length)
     }
 
     /// The tangent stiffness: the material one plus the geometric terms of the shallow-arch
@@ -134,7 +137,8 @@ impl Corotational {
     fn tangent(&self, def: &Deformation, material: &Matrix6<f64>) -> Matrix6<f64> {
         let Deformation { ln, r, z, b1, b2, n, f1, f2, .. } = def;
         material
-            + (b1 * b1.transpose() * 4.0 - (b1 * b2.transpose() + b2 * b1.transpose()) + b2 * b2.transpose() * 4.0) * (n * self.length / 30.0)
+            + (b1 * b1.transpose() * 4.0 - (b1 * b2.transpose() + b2 * b1.transpose()) + b2 * b2.transpose() * 4.0)
+                * (n * self.length / 30.0)
             + (z * z.transpose()) * (n / ln)
             + (r * z.transpose() + z * r.transpose()) * ((f1 + f2) / (ln * ln))
     }
@@ -142,7 +146,13 @@ impl Corotational {
     /// Internal force and tangent stiffness at displacements `d`; with `damping = (beta, v)`, the
     /// force also holds the damping of the corotated deformation rates and the third matrix is
     /// its derivative with respect to v, `beta B^T K_l B` (zero without damping).
-    fn force_and_tangent(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, damping: Option<(f64, &Vector6<f64>)>) -> (Vector6<f64>, Matrix6<f64>, Matrix6<f64>) {
+    fn force_and_tangent(
+        &self,
+        x1: [f64; 2],
+        x2: [f64; 2],
+        d: &Vector6<f64>,
+        damping: Option<(f64, &Vector6<f64>)>,
+    ) -> (Vector6<f64>, Matrix6<f64>, Matrix6<f64>) {
         let def = self.deform(x1, x2, d);
         let material = self.material(&def);
         let tangent = self.tangent(&def, &material);
@@ -189,7 +199,10 @@ struct Particle {
 impl Particle {
     /// `J x`.
     fn map(&self, x: &Vector6<f64>) -> Vector2<f64> {
-        Vector2::new(x[0], x[1]) * (1.0 - self.xi) + Vector2::new(x[3], x[4]) * self.xi + self.e * self.along.dot(x) + self.n * self.slope.dot(x)
+        Vector2::new(x[0], x[1]) * (1.0 - self.xi)
+            + Vector2::new(x[3], x[4]) * self.xi
+            + self.e * self.along.dot(x)
+            + self.n * self.slope.dot(x)
     }
 
     /// `J^T f`.
@@ -216,7 +229,15 @@ impl Corotational {
     /// with e, n the chord's unit vector and normal, `beta' = z . v / l_n`, `l_n' = r . v`,
     /// `w' = l_0 (H2 (v_theta1 - beta') + H4 (v_theta2 - beta'))` (z, r, b1, b2 as in
     /// [`Deformation`]).
-    fn particles(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>, v: &Vector6<f64>, inertia: Inertia, out: &mut Vec<Particle>) {
+    fn particles(
+        &self,
+        x1: [f64; 2],
+        x2: [f64; 2],
+        d: &Vector6<f64>,
+        v: &Vector6<f64>,
+        inertia: Inertia,
+        out: &mut Vec<Particle>,
+    ) {
         out.clear();
         let p1 = Vector2::new(x1[0] + d[0], x1[1] + d[1]);
         let chord = Vector2::new(x2[0] + d[3], x2[1] + d[4]) - p1;
@@ -252,7 +273,16 @@ impl Corotational {
             slope[5] += l0 * h4;
             let quadratic = n * (2.0 * l0 * (h2 + h4) * beta_rate * ln_rate / ln - w * beta_rate * beta_rate)
                 + e * (2.0 * w * beta_rate * ln_rate / ln - 2.0 * w_rate * beta_rate);
-            out.push(Particle { mass: self.rho * l0 * weight, position: p1 + chord * xi + n * w, xi, e, n, along: z * (-w / ln), slope, quadratic });
+            out.push(Particle {
+                mass: self.rho * l0 * weight,
+                position: p1 + chord * xi + n * w,
+                xi,
+                e,
+                n,
+                along: z * (-w / ln),
+                slope,
+                quadratic,
+            });
         }
     }
 }
@@ -306,7 +336,10 @@ impl NonlinearModel {
                 rho: e.material.mass_per_length,
             })
             .collect();
-        let point_masses = structure.masses().filter_map(|(point, node)| structure.node_dofs(node).map(|d| (node, d, point.mass, point.inertia))).collect();
+        let point_masses = structure
+            .masses()
+            .filter_map(|(point, node)| structure.node_dofs(node).map(|d| (node, d, point.mass, point.inertia)))
+            .collect();
         let mut pattern = global_matrix(structure);
         for e in 0..elements.len() {
             scatter_matrix(structure, e, &Matrix6::from_element(1.0), &mut pattern);
@@ -352,7 +385,16 @@ impl NonlinearModel {
     /// `tangent`, `(mass_factor + alpha velocity_factor) sum m J^T J` to it. `frame` is the hub
     /// frame's `(hub position, hub velocity, omega)` for the alpha term.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn inertia_forces(&self, k: &Kinematics, g: [f64; 2], frame: ([f64; 2], [f64; 2], f64), mass_factor: f64, velocity_factor: f64, force: &mut [f64], mut tangent: Option<&mut BandMatrix>) {
+    pub(crate) fn inertia_forces(
+        &self,
+        k: &Kinematics,
+        g: [f64; 2],
+        frame: ([f64; 2], [f64; 2], f64),
+        mass_factor: f64,
+        velocity_factor: f64,
+        force: &mut [f64],
+        mut tangent: Option<&mut BandMatrix>,
+    ) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let g = Vector2::new(g[0], g[1]);
         let omega = frame.2;
@@ -388,11 +430,23 @@ impl NonlinearModel {
     /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, and, if `mass`,
     /// `sum m J^T J`.
     #[allow(clippy::too_many_arguments)]
-    fn element_inertia(&self, e: usize, k: &Kinematics, g: Vector2<f64>, frame: ([f64; 2], [f64; 2], f64), mass: bool, particles: &mut Vec<Particle>) -> (Vector6<f64>, Option<Matrix6<f64>>) {
+    fn element_inertia(
+        &self,
+        e: usize,
+        k: &Kinematics,
+        g: Vector2<f64>,
+        frame: ([f64; 2], [f64; 2], f64),
+        mass: bool,
+        particles: &mut Vec<Particle>,
+    ) -> (Vector6<f64>, Option<Matrix6<f64>>) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let el = &self.elements[e];
         let [na, nb] = self.structure.element_nodes(e);
-        let (d, v, a) = (self.element_dofs(e, k.q, k.roots), self.element_dofs(e, k.v, k.roots_v), self.element_dofs(e, k.a, k.roots_a));
+        let (d, v, a) = (
+            self.element_dofs(e, k.q, k.roots),
+            self.element_dofs(e, k.v, k.roots_v),
+            self.element_dofs(e, k.a, k.roots_a),
+        );
         el.particles(self.structure.nodes()[na], self.structure.nodes()[nb], &d, &v, self.inertia, particles);
         let (mut fe, mut me) = (Vector6::zeros(), Matrix6::zeros());
         for p in particles.iter() {
@@ -418,7 +472,8 @@ impl NonlinearModel {
     pub fn root_loads(&self, q: &[f64], v: &[f64], a: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
         let frame = StartFrame::of(motion);
         let nodes = self.structure.nodes().len();
-        let (mut roots, mut roots_v, mut roots_a) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
+        let (mut roots, mut roots_v, mut roots_a) =
+            (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
         let (theta, omega) = (frame.angle(t), motion.spin.rate(t));
         self.clamped_displacements(frame.hub_position(t), theta, &mut roots);
         self.clamped_velocities(frame.hub_velocity(t), theta, omega, &mut roots_v);
@@ -432,11 +487,24 @@ impl NonlinearModel {
             let e = self.structure.root_element(k);
             let [na, nb] = self.structure.element_nodes(e);
             let (d, ve) = (self.element_dofs(e, q, &roots), self.element_dofs(e, v, &roots_v));
-            let (internal, _, _) = self.elements[e].force_and_tangent(self.structure.nodes()[na], self.structure.nodes()[nb], &d, Some((beta, &ve)));
-            let (inertia, _) = self.element_inertia(e, &state, g, (frame.hub_position(t), frame.hub_velocity(t), omega), false, &mut particles);
+            let (internal, _, _) = self.elements[e].force_and_tangent(
+                self.structure.nodes()[na],
+                self.structure.nodes()[nb],
+                &d,
+                Some((beta, &ve)),
+            );
+            let (inertia, _) = self.element_inertia(
+                e,
+                &state,
+                g,
+                (frame.hub_position(t), frame.hub_velocity(t), omega),
+                false,
+                &mut particles,
+            );
             let r = internal + inertia;
             let hub = [ch * r[0] + sh * r[1], -sh * r[0] + ch * r[1], r[2]];
-            out[crate::fe::element::PER_BEAM * k..crate::fe::element::PER_BEAM * (k + 1)].copy_from_slice(&crate::fe::element::from_support_force(hub, self.elements[e].angle));
+            out[crate::fe::element::PER_BEAM * k..crate::fe::element::PER_BEAM * (k + 1)]
+                .copy_from_slice(&crate::fe::element::from_support_force(hub, self.elements[e].angle));
         }
     }
 
@@ -460,7 +528,14 @@ impl NonlinearModel {
 
     /// The acceleration of every clamped node: `a_hub + R(theta) (omega' J r0 - omega^2 r0)`,
     /// turning at omega'.
-    pub(crate) fn clamped_accelerations(&self, a_hub: [f64; 2], theta: f64, omega: f64, omega_dot: f64, out: &mut [[f64; 3]]) {
+    pub(crate) fn clamped_accelerations(
+        &self,
+        a_hub: [f64; 2],
+        theta: f64,
+        omega: f64,
+        omega_dot: f64,
+        out: &mut [[f64; 3]],
+    ) {
         let (s, c) = theta.sin_cos();
         for (node, x) in self.structure.nodes().iter().enumerate() {
             let local = [-omega_dot * x[1] - omega * omega * x[0], omega_dot * x[0] - omega * omega * x[1]];
@@ -482,7 +557,14 @@ impl NonlinearModel {
     /// when the model is damped) into `force`, and, given a `tangent`, `K_T + velocity_factor C_T`
     /// into it (free DOFs). The alpha part of the damping is added by the caller, which knows the
     /// frame.
-    pub(crate) fn internal(&self, q: &[f64], roots: &[[f64; 3]], rates: Option<(&[f64], &[[f64; 3]], f64)>, force: &mut [f64], mut tangent: Option<&mut BandMatrix>) {
+    pub(crate) fn internal(
+        &self,
+        q: &[f64],
+        roots: &[[f64; 3]],
+        rates: Option<(&[f64], &[[f64; 3]], f64)>,
+        force: &mut [f64],
+        mut tangent: Option<&mut BandMatrix>,
+    ) {
         force.fill(0.0);
         if let Some(t) = tangent.as_deref_mut() {
             t.assign_scaled(0.0, &self.pattern);
@@ -668,7 +750,8 @@ mod tests {
             dp[j] += h;
             let mut dm = d;
             dm[j] -= h;
-            let column = (el.force_and_tangent(x1, x2, &dp, None).0 - el.force_and_tangent(x1, x2, &dm, None).0) / (2.0 * h);
+            let column =
+                (el.force_and_tangent(x1, x2, &dp, None).0 - el.force_and_tangent(x1, x2, &dm, None).0) / (2.0 * h);
             for i in 0..6 {
                 let scale = k.abs().max();
                 assert!((column[i] - k[(i, j)]).abs() < 1e-6 * scale, "K[{i},{j}] = {} vs {}", k[(i, j)], column[i]);
@@ -681,8 +764,8 @@ mod tests {
     /// closed regular polygon, so this holds to round-off at any mesh.
     #[test]
     fn tip_moment_rolls_the_cantilever_into_a_circle() {
-        use crate::model::structure::Material;
         use crate::model::structure::Beam;
+        use crate::model::structure::Material;
         for elements in [10, 40] {
             let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements, material: Material::PAPER }]);
             let model = NonlinearModel::new(&s);
@@ -698,7 +781,10 @@ mod tests {
             let mid = NODE_DOFS * (elements / 2 - 1);
             let chord = (10.0 / elements as f64 + q[0]).hypot(q[1]);
             let t = PI / elements as f64;
-            assert!((chord - 10.0 / elements as f64 * (1.0 - t * t / 6.0)).abs() < 1e-12, "{elements} elements: chord {chord}");
+            assert!(
+                (chord - 10.0 / elements as f64 * (1.0 - t * t / 6.0)).abs() < 1e-12,
+                "{elements} elements: chord {chord}"
+            );
             let diameter = chord / t.sin();
             let (xm, ym) = (5.0 + q[mid], q[mid + 1]);
             assert!(xm.abs() < 1e-9 && (ym - diameter).abs() < 1e-9, "{elements} elements: middle at ({xm}, {ym})");
@@ -734,14 +820,23 @@ mod tests {
         use crate::model::structure::{Beam, Layout, Mount, PointMass};
         let material = Material::PAPER;
         let layout = Layout {
-            beams: vec![Beam { length: 3.0, angle: 0.35, elements: 3, material }, Beam { length: 1.5, angle: 1.9, elements: 2, material }],
+            beams: vec![
+                Beam { length: 3.0, angle: 0.35, elements: 3, material },
+                Beam { length: 1.5, angle: 1.9, elements: 2, material },
+            ],
             mounts: vec![Mount::Hub { root: [0.8, -0.3] }, Mount::Beam(0)],
             names: vec!["arm".into(), "tip".into()],
-            masses: vec![PointMass { beam: 0, s: 1.3, mass: 0.7, inertia: 0.0 }, PointMass { beam: 1, s: 1.5, mass: 0.25, inertia: 0.02 }],
+            masses: vec![
+                PointMass { beam: 0, s: 1.3, mass: 0.7, inertia: 0.0 },
+                PointMass { beam: 1, s: 1.5, mass: 0.25, inertia: 0.02 },
+            ],
         };
-        let model = NonlinearModel::new(&Structure::new(&layout)).with_damping(Some(Rayleigh { alpha: 0.3, beta: 2e-3 }));
+        let model =
+            NonlinearModel::new(&Structure::new(&layout)).with_damping(Some(Rayleigh { alpha: 0.3, beta: 2e-3 }));
         let n = model.dofs();
-        let q: Vec<f64> = (0..n).map(|i| if i % NODE_DOFS == 2 { 0.3 * (0.7 * i as f64).sin() } else { 1e-3 * (1.3 * i as f64).cos() }).collect();
+        let q: Vec<f64> = (0..n)
+            .map(|i| if i % NODE_DOFS == 2 { 0.3 * (0.7 * i as f64).sin() } else { 1e-3 * (1.3 * i as f64).cos() })
+            .collect();
         let a: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).sin()).collect();
         let v = vec![0.0; n];
         let roots = vec![[0.0; 3]; model.structure.nodes().len()];
@@ -770,17 +865,27 @@ mod tests {
                 let mut x = [q.clone(), v.clone(), a.clone()];
                 x[which][j] += sign * h;
                 let (internal, whole) = forces(&x[0], &x[1], &x[2], (0.0, 0.0), None);
-                if which == 0 { internal } else { whole }
+                if which == 0 {
+                    internal
+                } else {
+                    whole
+                }
             };
             let (up, down) = (shifted(1.0), shifted(-1.0));
             up.iter().zip(&down).map(|(u, d)| (u - d) / (2.0 * h)).collect::<Vec<f64>>()
         };
-        let largest = |m: &dyn Fn(usize, usize) -> f64| (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| m(i, j).abs()).fold(0.0, f64::max);
+        let largest = |m: &dyn Fn(usize, usize) -> f64| {
+            (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| m(i, j).abs()).fold(0.0, f64::max)
+        };
         let k_t = |i: usize, j: usize| plain.get(i, j);
         let mass = |i: usize, j: usize| (with_mass.get(i, j) - plain.get(i, j)) / c_m;
         let damping = |i: usize, j: usize| (with_damping.get(i, j) - plain.get(i, j)) / c_v;
         let mut worst = [0.0_f64; 3];
-        for (w, (which, matrix, h)) in [(0, &k_t as &dyn Fn(usize, usize) -> f64, 1e-6), (2, &mass, 1.0), (1, &damping, 1.0)].into_iter().enumerate() {
+        for (w, (which, matrix, h)) in
+            [(0, &k_t as &dyn Fn(usize, usize) -> f64, 1e-6), (2, &mass, 1.0), (1, &damping, 1.0)]
+                .into_iter()
+                .enumerate()
+        {
             let scale = largest(matrix);
             for j in 0..n {
                 let fd = column(which, j, h);
@@ -791,7 +896,13 @@ mod tests {
         }
         // Measured: 8.4e-11 (K_T, the differences' truncation), 2.6e-11 (M, their round-off in
         // forces of 1e5 N), 2.5e-16 (C).
-        assert!(worst[0] < 1e-9 && worst[1] < 1e-9 && worst[2] < 1e-12, "largest mismatches (of each matrix's largest entry): K_T {}, M {}, C {}", worst[0], worst[1], worst[2]);
+        assert!(
+            worst[0] < 1e-9 && worst[1] < 1e-9 && worst[2] < 1e-12,
+            "largest mismatches (of each matrix's largest entry): K_T {}, M {}, C {}",
+            worst[0],
+            worst[1],
+            worst[2]
+        );
     }
 
     #[test]

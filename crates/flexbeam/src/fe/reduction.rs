@@ -28,7 +28,12 @@ pub struct ModalBasis {
 /// The `modes` lowest modes of `K phi = omega^2 M phi`.
 pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, EigenError> {
     let modes = system.lowest_modes(modes)?;
-    Ok(ModalBasis { frequencies: modes.pairs.values.iter().map(|l| l.sqrt()).collect(), shapes: modes.pairs.vectors, corrections: 0, check: modes.check })
+    Ok(ModalBasis {
+        frequencies: modes.pairs.values.iter().map(|l| l.sqrt()).collect(),
+        shapes: modes.pairs.vectors,
+        corrections: 0,
+        check: modes.check,
+    })
 }
 
 /// Appends static correction vectors to `basis`: for every load j marked in `loads`, the static
@@ -36,7 +41,11 @@ pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, Ei
 /// M-normalised. A response already in the span (relative M-norm left below 1e-8) is dropped.
 /// They carry the quasi-static part of the response, such as the centrifugal stretch, that the
 /// lowest modes miss (mode-acceleration idea).
-pub fn add_static_corrections(system: &LinearSystem, basis: ModalBasis, loads: PerTerm<bool>) -> Result<ModalBasis, EigenError> {
+pub fn add_static_corrections(
+    system: &LinearSystem,
+    basis: ModalBasis,
+    loads: PerTerm<bool>,
+) -> Result<ModalBasis, EigenError> {
     let mut lu = TreeLu::new(&system.stiffness);
     lu.factor(&system.stiffness).map_err(|_| EigenError::StiffnessNotDefinite)?;
     let n = system.order();
@@ -119,11 +128,20 @@ mod tests {
         let m = system.mass.to_dense();
         assert_mass_orthonormal(&basis.shapes, &m);
         for j in [LoadTerm::SpinAcceleration, LoadTerm::SpinSquared] {
-            let x = system.stiffness.to_dense().lu().solve(&nalgebra::DVector::from_column_slice(&system.loads[j])).unwrap();
+            let x = system
+                .stiffness
+                .to_dense()
+                .lu()
+                .solve(&nalgebra::DVector::from_column_slice(&system.loads[j]))
+                .unwrap();
             // Projection on the basis in the M inner product leaves no residual.
             let coefficients = basis.shapes.transpose() * &m * &x;
             let residual = &x - &basis.shapes * coefficients;
-            assert!(residual.norm() < 1e-8 * x.norm(), "load {j:?}: static response outside the basis by {:e}", residual.norm() / x.norm());
+            assert!(
+                residual.norm() < 1e-8 * x.norm(),
+                "load {j:?}: static response outside the basis by {:e}",
+                residual.norm() / x.norm()
+            );
         }
     }
 

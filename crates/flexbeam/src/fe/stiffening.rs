@@ -10,12 +10,12 @@
 use nalgebra::Vector6;
 
 use crate::fe::assembly::{global_matrix, scatter_matrix, LinearSystem};
-use crate::model::motion::PerTerm;
 #[cfg(test)]
 use crate::model::motion::LoadTerm;
+use crate::model::motion::PerTerm;
+use crate::model::structure::Structure;
 use crate::solve::linalg::{BandMatrix, Singular};
 use crate::solve::solver::{LinearSolver, TreeLu};
-use crate::model::structure::Structure;
 
 /// Axial force along one element, tension positive: `N(x) = n0 - p0 x - p1 x^2 / 2` N, where
 /// `p(x) = p0 + p1 x` is the distributed axial load.
@@ -87,8 +87,8 @@ pub fn with_stiffening(structure: &Structure, mut system: LinearSystem) -> Resul
 mod tests {
     use super::*;
     use crate::fe::assembly::assemble;
-    use crate::model::structure::Material;
     use crate::model::structure::Beam;
+    use crate::model::structure::Material;
     use std::f64::consts::FRAC_PI_2;
 
     /// Centrifugal tension of a spinning cantilever: N(x) = rho (L^2 - x^2) / 2 per unit omega^2.

@@ -253,7 +253,11 @@ impl HubTranslation {
         let (direction, shape) = match self {
             &HubTranslation::Ramp { velocity, t_s } => {
                 let k = t_s / TAU;
-                let shape = if t < t_s { t * t / (2.0 * t_s) + k * k / t_s * ((t / k).cos() - 1.0) } else { 0.5 * t_s + (t - t_s) };
+                let shape = if t < t_s {
+                    t * t / (2.0 * t_s) + k * k / t_s * ((t / k).cos() - 1.0)
+                } else {
+                    0.5 * t_s + (t - t_s)
+                };
                 (velocity, shape)
             }
             HubTranslation::Accelerating { acceleration } => (*acceleration, 0.5 * t * t),
@@ -267,7 +271,9 @@ impl HubTranslation {
         match self {
             HubTranslation::Ramp { velocity, t_s } => velocity[0].hypot(velocity[1]) * 2.0 / t_s,
             HubTranslation::Accelerating { acceleration } => acceleration[0].hypot(acceleration[1]),
-            HubTranslation::Table(xy) => peak_of(&xy[0], |t| xy[0].second_derivative(t).hypot(xy[1].second_derivative(t))),
+            HubTranslation::Table(xy) => {
+                peak_of(&xy[0], |t| xy[0].second_derivative(t).hypot(xy[1].second_derivative(t)))
+            }
         }
     }
 
@@ -360,7 +366,10 @@ mod tests {
 
     #[test]
     fn hub_acceleration_rotates_into_the_hub_frame() {
-        let motion = HubMotion::new(Spin::Constant { omega_s: 1.0 }, Some(HubTranslation::Ramp { velocity: [0.0, 5.0], t_s: 5.0 }));
+        let motion = HubMotion::new(
+            Spin::Constant { omega_s: 1.0 },
+            Some(HubTranslation::Ramp { velocity: [0.0, 5.0], t_s: 5.0 }),
+        );
         let t = 2.5; // peak of the ramp acceleration, 2 V / t_s = 2 m/s^2, inertial a2
         let c = motion.state(t).c;
         let angle: f64 = 2.5;
@@ -431,14 +440,23 @@ mod tests {
         for (spin, end, accelerates, tolerances) in cases {
             assert_eq!(spin.accelerates(), accelerates, "{spin:?}");
             for t in [0.3, 2.7, 4.9, 7.3] {
-                assert!((central_difference(|t| spin.angle(t), t) - spin.rate(t)).abs() < 1e-7, "{spin:?}: omega at {t}");
-                assert!((central_difference(|t| spin.rate(t), t) - spin.acceleration(t)).abs() < 1e-7, "{spin:?}: omega' at {t}");
+                assert!(
+                    (central_difference(|t| spin.angle(t), t) - spin.rate(t)).abs() < 1e-7,
+                    "{spin:?}: omega at {t}"
+                );
+                assert!(
+                    (central_difference(|t| spin.rate(t), t) - spin.acceleration(t)).abs() < 1e-7,
+                    "{spin:?}: omega' at {t}"
+                );
             }
             for (peak, sampled, what, tolerance) in [
                 (spin.peak_rate(), sampled_peak(|t| spin.rate(t), end), "rate", tolerances[0]),
                 (spin.peak_acceleration(), sampled_peak(|t| spin.acceleration(t), end), "acceleration", tolerances[1]),
             ] {
-                assert!(peak <= sampled * (1.0 + 1e-8) + 1e-12 && peak >= sampled * (1.0 - tolerance), "{spin:?}: peak {what} {peak} vs sampled {sampled}");
+                assert!(
+                    peak <= sampled * (1.0 + 1e-8) + 1e-12 && peak >= sampled * (1.0 - tolerance),
+                    "{spin:?}: peak {what} {peak} vs sampled {sampled}"
+                );
             }
         }
     }
@@ -467,12 +485,18 @@ mod tests {
                     let v = central_difference(|t| translation.position(t)[i], t);
                     assert!((v - translation.velocity(t)[i]).abs() < 1e-7, "{translation:?}: velocity {i} at {t}");
                     let a = central_difference(|t| translation.velocity(t)[i], t);
-                    assert!((a - translation.acceleration(t)[i]).abs() < 1e-7, "{translation:?}: acceleration {i} at {t}");
+                    assert!(
+                        (a - translation.acceleration(t)[i]).abs() < 1e-7,
+                        "{translation:?}: acceleration {i} at {t}"
+                    );
                 }
             }
             // Exact for the table too: `|a|^2` is convex on each interval (a is linear there),
             // so its peak is at a sample.
-            let (peak, sampled) = (translation.peak_acceleration(), sampled_peak(|t| translation.acceleration(t)[0].hypot(translation.acceleration(t)[1]), 10.0));
+            let (peak, sampled) = (
+                translation.peak_acceleration(),
+                sampled_peak(|t| translation.acceleration(t)[0].hypot(translation.acceleration(t)[1]), 10.0),
+            );
             assert!((peak - sampled).abs() <= 1e-8 * sampled, "{translation:?}: peak {peak} vs sampled {sampled}");
         }
     }
@@ -481,18 +505,31 @@ mod tests {
     /// motion's active terms are those it can make non-zero.
     #[test]
     fn the_peak_load_adds_the_peaks_of_every_term() {
-        let mut motion = HubMotion::new(Spin::SpinUp { omega_s: 3.0, t_s: 2.0 }, Some(HubTranslation::Ramp { velocity: [3.0, 4.0], t_s: 5.0 }));
+        let mut motion = HubMotion::new(
+            Spin::SpinUp { omega_s: 3.0, t_s: 2.0 },
+            Some(HubTranslation::Ramp { velocity: [3.0, 4.0], t_s: 5.0 }),
+        );
         motion.gravity = [0.0, -9.81];
         // omega_max = 3, omega'_max = 2 omega_s / t_s = 3, |a_A|_max = 2 |V| / t_s = 2.
-        assert!((motion.peak_load(10.0) - ((9.0 + 3.0) * 10.0 + 2.0 + 9.81)).abs() < 1e-12, "{}", motion.peak_load(10.0));
+        assert!(
+            (motion.peak_load(10.0) - ((9.0 + 3.0) * 10.0 + 2.0 + 9.81)).abs() < 1e-12,
+            "{}",
+            motion.peak_load(10.0)
+        );
         assert_eq!(motion.active_loads(), PerTerm([true, true, true, true]));
-        let still = HubMotion::new(Spin::Constant { omega_s: 2.0 }, Some(HubTranslation::Accelerating { acceleration: [0.0, 0.0] }));
+        let still = HubMotion::new(
+            Spin::Constant { omega_s: 2.0 },
+            Some(HubTranslation::Accelerating { acceleration: [0.0, 0.0] }),
+        );
         assert_eq!(still.peak_load(10.0), 40.0);
         assert_eq!(still.active_loads(), PerTerm([false, false, false, true]));
         let fixed = HubMotion::new(Spin::None, None);
         assert_eq!((fixed.peak_load(10.0), fixed.active_loads()), (0.0, PerTerm([false; 4])));
         // A slew accelerates as it spins.
-        assert_eq!(HubMotion::new(Spin::Slew { angle: 1.0, t_s: 2.0 }, None).active_loads(), PerTerm([false, false, true, true]));
+        assert_eq!(
+            HubMotion::new(Spin::Slew { angle: 1.0, t_s: 2.0 }, None).active_loads(),
+            PerTerm([false, false, true, true])
+        );
     }
 
     /// Gravity loads the structure as the hub point accelerating by -g, turned into the hub frame.

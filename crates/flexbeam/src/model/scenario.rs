@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::model::structure::Material;
 use crate::model::motion::{HubMotion, HubTranslation, Spin};
-use crate::model::table;
+use crate::model::structure::Material;
 use crate::model::structure::{Beam, Layout, Mount, PointMass, SAME_STATION};
+use crate::model::table;
 
 /// How displacements are recovered from the linear solution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -312,7 +312,8 @@ pub struct Scenario {
 
 /// FNV-1a (64 bits) of `text`, in 16 hex digits.
 pub fn fingerprint(text: &str) -> String {
-    let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3));
+    let hash =
+        text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3));
     format!("{hash:016x}")
 }
 
@@ -350,7 +351,8 @@ impl Scenario {
                 reason: std::io::Error::other("is a directory, not a scenario file"),
             });
         }
-        let text = std::fs::read_to_string(path).map_err(|reason| ScenarioError::Read { file: path.to_owned(), reason })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|reason| ScenarioError::Read { file: path.to_owned(), reason })?;
         let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
         Scenario::from_toml(&text, path, &stem)
     }
@@ -358,8 +360,10 @@ impl Scenario {
     /// Parses and validates scenario text; `file` names it in errors, `default_name` is used
     /// when the file has no `name`.
     pub fn from_toml(text: &str, file: &Path, default_name: &str) -> Result<Scenario, ScenarioError> {
-        let raw: ScenarioFile = toml::from_str(text)
-            .map_err(|e| ScenarioError::Parse { file: file.to_owned(), message: e.to_string().trim_end().to_owned() })?;
+        let raw: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            file: file.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
         let mut scenario = Validator { file }.scenario(raw, default_name)?;
         scenario.source = fingerprint(text);
         Ok(scenario)
@@ -383,7 +387,8 @@ impl Scenario {
         let mut s = self.clone();
         s.simulation.dt = dt;
         let divides = |name: &str, value: f64| {
-            v.steps_of(key, value, dt).map_err(|_| v.invalid(key, format!("{dt} s does not divide {name} = {value} s into whole steps")))
+            v.steps_of(key, value, dt)
+                .map_err(|_| v.invalid(key, format!("{dt} s does not divide {name} = {value} s into whole steps")))
         };
         s.simulation.steps = divides("simulation.t_end", self.simulation.t_end)?;
         s.output.sample_every = divides("output.sample_dt", self.output.sample_dt)?;
@@ -493,7 +498,9 @@ impl Validator<'_> {
         let ratio = value / dt;
         let whole = ratio.round();
         if ratio > 1e12 {
-            return Err(self.invalid(key, format!("{value} s is {ratio:.3e} steps of dt = {dt} s; at most 1e12 are allowed")));
+            return Err(
+                self.invalid(key, format!("{value} s is {ratio:.3e} steps of dt = {dt} s; at most 1e12 are allowed"))
+            );
         }
         if whole < 1.0 || (ratio - whole).abs() > 1e-6 * whole.max(1.0) {
             return Err(self.invalid(
@@ -508,7 +515,8 @@ impl Validator<'_> {
         let name = match raw.name {
             Some(n) if n.trim().is_empty() => return Err(self.invalid("name", "must not be empty")),
             Some(n) if n.contains(['/', '\\']) || n == "." || n == ".." => {
-                return Err(self.invalid("name", format!("names a results folder, so it cannot contain path separators: {n:?}")))
+                return Err(self
+                    .invalid("name", format!("names a results folder, so it cannot contain path separators: {n:?}")))
             }
             Some(n) => n,
             None => default_name.to_owned(),
@@ -526,7 +534,8 @@ impl Validator<'_> {
             }
             Some("auto") => true,
             Some(other) => {
-                return Err(self.invalid("simulation.model", format!("unknown value {other:?}; expected \"auto\" or \"given\"")))
+                return Err(self
+                    .invalid("simulation.model", format!("unknown value {other:?}; expected \"auto\" or \"given\"")))
             }
         };
         let material = self.material("material", Material::PAPER, raw.material)?;
@@ -560,12 +569,19 @@ impl Validator<'_> {
         let initial = match raw.initial.unwrap_or_default().state.as_deref() {
             None | Some("rest") => InitialState::Rest,
             Some("static") => InitialState::Static,
-            Some(other) => return Err(self.invalid("initial.state", format!("unknown state {other:?}; expected \"rest\" or \"static\""))),
+            Some(other) => {
+                return Err(
+                    self.invalid("initial.state", format!("unknown state {other:?}; expected \"rest\" or \"static\""))
+                )
+            }
         };
         let auto = if auto {
             let tolerance = self.positive("simulation.tolerance", sim_raw.tolerance.unwrap_or(1e-3))?;
             if tolerance >= 1.0 {
-                return Err(self.invalid("simulation.tolerance", format!("is relative to the peak deflection and must be below 1, got {tolerance}")));
+                return Err(self.invalid(
+                    "simulation.tolerance",
+                    format!("is relative to the peak deflection and must be below 1, got {tolerance}"),
+                ));
             }
             Some(AutoRequest {
                 tolerance,
@@ -581,7 +597,8 @@ impl Validator<'_> {
             None
         };
         // With model = "auto" the mesh is not known yet: modes are checked against it once chosen.
-        let simulation = self.simulation(raw.simulation.unwrap_or_default(), if auto.is_some() { usize::MAX } else { dofs })?;
+        let simulation =
+            self.simulation(raw.simulation.unwrap_or_default(), if auto.is_some() { usize::MAX } else { dofs })?;
         if let Some(t_last) = t_table {
             if simulation.t_end > t_last * (1.0 + 1e-12) {
                 return Err(self.invalid(
@@ -595,7 +612,10 @@ impl Validator<'_> {
         // Per sample: t, two values per point, three section loads per beam, and with
         // output.shape two per node.
         let nodes = if output.shape { layout.element_count() + layout.beams.len() } else { 0 };
-        let per_sample = 1.0 + 2.0 * (layout.beams.len() + layout.masses.len()) as f64 + 3.0 * layout.beams.len() as f64 + 2.0 * nodes as f64;
+        let per_sample = 1.0
+            + 2.0 * (layout.beams.len() + layout.masses.len()) as f64
+            + 3.0 * layout.beams.len() as f64
+            + 2.0 * nodes as f64;
         let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * per_sample * 8.0;
         if rows_bytes > MEMORY_LIMIT_BYTES {
             return Err(self.invalid(
@@ -603,7 +623,18 @@ impl Validator<'_> {
                 format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
             ));
         }
-        Ok(Scenario { name, description: raw.description, layout, motion, damping, initial, simulation, output, auto, source: String::new() })
+        Ok(Scenario {
+            name,
+            description: raw.description,
+            layout,
+            motion,
+            damping,
+            initial,
+            simulation,
+            output,
+            auto,
+            source: String::new(),
+        })
     }
 
     /// The `[[beam]]` and `[[mass]]` tables as a layout: names, mounts, meshes and point masses,
@@ -616,9 +647,14 @@ impl Validator<'_> {
             let name = match b.name {
                 None => format!("beam{}", i + 1),
                 Some(n) if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') => {
-                    return Err(self.invalid(key("name"), format!("must be letters, digits and _ (it names output columns), got {n:?}")))
+                    return Err(self.invalid(
+                        key("name"),
+                        format!("must be letters, digits and _ (it names output columns), got {n:?}"),
+                    ))
                 }
-                Some(n) if n == "hub" => return Err(self.invalid(key("name"), "\"hub\" names the hub (from = \"hub\"); choose another name")),
+                Some(n) if n == "hub" => {
+                    return Err(self.invalid(key("name"), "\"hub\" names the hub (from = \"hub\"); choose another name"))
+                }
                 Some(n) => n,
             };
             if let Some(k) = layout.names.iter().position(|other| *other == name) {
@@ -636,7 +672,10 @@ impl Validator<'_> {
                 Some(n) if n < 1 => return Err(self.invalid(key("elements"), format!("must be at least 1, got {n}"))),
                 Some(n) => n,
                 None if auto => 1,
-                None => return Err(self.invalid(key("elements"), "is required (or let flexbeam choose: simulation.model = \"auto\")")),
+                None => {
+                    return Err(self
+                        .invalid(key("elements"), "is required (or let flexbeam choose: simulation.model = \"auto\")"))
+                }
             };
             // By default the first beam is clamped at the hub's centre, a later one welded to the
             // free end of the beam before it.
@@ -647,10 +686,18 @@ impl Validator<'_> {
                     }
                     Mount::Beam(i - 1)
                 }
-                None | Some("hub") => Mount::Hub { root: match &b.root { Some(r) => self.pair(&key("root"), r, "m")?, None => [0.0, 0.0] } },
+                None | Some("hub") => Mount::Hub {
+                    root: match &b.root {
+                        Some(r) => self.pair(&key("root"), r, "m")?,
+                        None => [0.0, 0.0],
+                    },
+                },
                 Some(parent) => {
                     if b.root.is_some() {
-                        return Err(self.invalid(key("root"), format!("only applies to a beam with from = \"hub\"; this one is welded to {parent:?}")));
+                        return Err(self.invalid(
+                            key("root"),
+                            format!("only applies to a beam with from = \"hub\"; this one is welded to {parent:?}"),
+                        ));
                     }
                     match layout.names.iter().position(|n| n == parent) {
                         Some(k) => Mount::Beam(k),
@@ -678,13 +725,18 @@ impl Validator<'_> {
         for (i, m) in raw_masses.into_iter().enumerate() {
             let key = |k: &str| format!("mass[{}].{k}", i + 1);
             let Some(beam) = layout.names.iter().position(|n| *n == m.at) else {
-                return Err(self.invalid(key("at"), format!("no beam is named {:?}; the beams are {:?}", m.at, layout.names)));
+                return Err(
+                    self.invalid(key("at"), format!("no beam is named {:?}; the beams are {:?}", m.at, layout.names))
+                );
             };
             let length = layout.beams[beam].length;
             let s = match m.s {
                 None => length,
                 Some(s) if self.finite(&key("s"), s)? < 0.0 || s > length * (1.0 + SAME_STATION) => {
-                    return Err(self.invalid(key("s"), format!("must lie on beam {:?}, between 0 and its length {length} m, got {}", m.at, shown(s))))
+                    return Err(self.invalid(
+                        key("s"),
+                        format!("must lie on beam {:?}, between 0 and its length {length} m, got {}", m.at, shown(s)),
+                    ))
                 }
                 Some(s) => s.min(length),
             };
@@ -723,7 +775,8 @@ impl Validator<'_> {
                 ));
             }
         }
-        let (short, long) = (0..h.len()).fold((0, 0), |(s, l), k| (if h[k] < h[s] { k } else { s }, if h[k] > h[l] { k } else { l }));
+        let (short, long) =
+            (0..h.len()).fold((0, 0), |(s, l), k| (if h[k] < h[s] { k } else { s }, if h[k] > h[l] { k } else { l }));
         let ratio = h[long] / h[short];
         if ratio > MAX_ELEMENT_LENGTH_RATIO {
             let needed = (beams[long].length / (h[short] * MAX_ELEMENT_LENGTH_RATIO)).ceil();
@@ -744,7 +797,11 @@ impl Validator<'_> {
         // A point mass inside an element splits it; the shorter piece must not be too short.
         for (i, m) in layout.masses.iter().enumerate() {
             let stations = layout.stations(m.beam);
-            let piece = stations.windows(2).filter(|w| w[0] <= m.s + 1e-12 && m.s <= w[1] + 1e-12).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+            let piece = stations
+                .windows(2)
+                .filter(|w| w[0] <= m.s + 1e-12 && m.s <= w[1] + 1e-12)
+                .map(|w| w[1] - w[0])
+                .fold(f64::INFINITY, f64::min);
             if h[long] / piece > MAX_ELEMENT_LENGTH_RATIO {
                 return Err(self.invalid(
                     format!("mass[{}].s", i + 1),
@@ -781,8 +838,15 @@ impl Validator<'_> {
         let reach = layout.length_scale();
         let load = motion.peak_load(reach);
         if !(load * 1e6).is_finite() {
-            let key = if motion.translation.as_ref().is_none_or(|t| t.peak_acceleration() < 1e300) { "motion.omega_s" } else { "motion.hub" };
-            return Err(self.invalid(key, format!("the inertia loads of this motion are not representable (about {load:.1e} m/s^2)")));
+            let key = if motion.translation.as_ref().is_none_or(|t| t.peak_acceleration() < 1e300) {
+                "motion.omega_s"
+            } else {
+                "motion.hub"
+            };
+            return Err(self.invalid(
+                key,
+                format!("the inertia loads of this motion are not representable (about {load:.1e} m/s^2)"),
+            ));
         }
         Ok(())
     }
@@ -802,7 +866,9 @@ impl Validator<'_> {
         let only = |key: &str, given: bool, profiles: &[&str]| -> Checked<()> {
             if given && !profiles.contains(&profile) {
                 let list = profiles.iter().map(|p| format!("{p:?}")).collect::<Vec<_>>().join(" and ");
-                return Err(self.invalid(format!("motion.{key}"), format!("is only used by profile {list}, not {profile:?}")));
+                return Err(
+                    self.invalid(format!("motion.{key}"), format!("is only used by profile {list}, not {profile:?}"))
+                );
             }
             Ok(())
         };
@@ -810,7 +876,9 @@ impl Validator<'_> {
         if !PROFILES.contains(&profile) {
             return Err(self.invalid(
                 "motion.profile",
-                format!("unknown profile {profile:?}; expected \"spin-up\", \"constant\", \"slew\", \"table\" or \"none\""),
+                format!(
+                    "unknown profile {profile:?}; expected \"spin-up\", \"constant\", \"slew\", \"table\" or \"none\""
+                ),
             ));
         }
         only("omega_s", raw.omega_s.is_some(), &["spin-up", "constant"])?;
@@ -845,20 +913,23 @@ impl Validator<'_> {
         let translation = match raw.hub {
             None => table_translation,
             Some(_) if table_translation.is_some() => {
-                return Err(self.invalid("motion.hub", "the table already gives the hub position (columns x, y): give one or the other"))
+                return Err(self.invalid(
+                    "motion.hub",
+                    "the table already gives the hub position (columns x, y): give one or the other",
+                ))
             }
             Some(hub) => Some(match (hub.velocity, hub.t_s, hub.acceleration) {
                 (Some(v), Some(t_s), None) => HubTranslation::Ramp {
                     velocity: self.pair("motion.hub.velocity", &v, "m/s")?,
                     t_s: self.positive("motion.hub.t_s", t_s)?,
                 },
-                (None, None, Some(a)) => HubTranslation::Accelerating { acceleration: self.pair("motion.hub.acceleration", &a, "m/s^2")? },
-                _ => {
-                    return Err(self.invalid(
-                        "motion.hub",
-                        "give either velocity = [V1, V2] with t_s (a velocity ramp) or acceleration = [a1, a2] (constant)",
-                    ))
+                (None, None, Some(a)) => {
+                    HubTranslation::Accelerating { acceleration: self.pair("motion.hub.acceleration", &a, "m/s^2")? }
                 }
+                _ => return Err(self.invalid(
+                    "motion.hub",
+                    "give either velocity = [V1, V2] with t_s (a velocity ramp) or acceleration = [a1, a2] (constant)",
+                )),
             }),
         };
         Ok((HubMotion::new(spin, translation), table_end))
@@ -875,7 +946,10 @@ impl Validator<'_> {
             }
         };
         if raw.at_rad_s.is_some() && raw.ratio.is_none() {
-            return Err(self.invalid("damping.at_rad_s", "names the two frequencies a damping ratio holds at; give ratio with it"));
+            return Err(self.invalid(
+                "damping.at_rad_s",
+                "names the two frequencies a damping ratio holds at; give ratio with it",
+            ));
         }
         match (raw.alpha, raw.beta, raw.ratio) {
             (None, None, None) => Ok(None),
@@ -888,7 +962,10 @@ impl Validator<'_> {
                 if ratio >= 1.0 {
                     return Err(self.invalid(
                         "damping.ratio",
-                        format!("must be below 1 (1 is critical damping, where the modes no longer oscillate), got {}", shown(ratio)),
+                        format!(
+                            "must be below 1 (1 is critical damping, where the modes no longer oscillate), got {}",
+                            shown(ratio)
+                        ),
                     ));
                 }
                 let at = match raw.at_rad_s {
@@ -896,7 +973,10 @@ impl Validator<'_> {
                     Some(w) => {
                         let [w1, w2] = self.pair("damping.at_rad_s", &w, "rad/s")?;
                         if !(w1 > 0.0 && w2 > w1) {
-                            return Err(self.invalid("damping.at_rad_s", format!("must be two frequencies 0 < w1 < w2, got [{}, {}]", shown(w1), shown(w2))));
+                            return Err(self.invalid(
+                                "damping.at_rad_s",
+                                format!("must be two frequencies 0 < w1 < w2, got [{}, {}]", shown(w1), shown(w2)),
+                            ));
                         }
                         Some([w1, w2])
                     }
@@ -921,7 +1001,10 @@ impl Validator<'_> {
         let mut models = Vec::new();
         for name in &names {
             let kind = ModelKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
-                self.invalid("simulation.models", format!("unknown model {name:?}; expected \"full\", \"reduced\" or \"nonlinear\""))
+                self.invalid(
+                    "simulation.models",
+                    format!("unknown model {name:?}; expected \"full\", \"reduced\" or \"nonlinear\""),
+                )
             })?;
             if models.contains(&kind) {
                 return Err(self.invalid("simulation.models", format!("{name:?} is listed twice")));
@@ -930,10 +1013,9 @@ impl Validator<'_> {
         }
         let modes = raw.modes.unwrap_or(3);
         if modes < 1 || modes as u64 > dofs as u64 {
-            return Err(self.invalid(
-                "simulation.modes",
-                format!("must be between 1 and the model's {dofs} DOFs, got {modes}"),
-            ));
+            return Err(
+                self.invalid("simulation.modes", format!("must be between 1 and the model's {dofs} DOFs, got {modes}"))
+            );
         }
         let modes = modes as usize;
         let reduced_bytes = 12.0 * (modes as f64).powi(2) * 8.0;
@@ -955,7 +1037,10 @@ impl Validator<'_> {
                 None => Some(DEFAULT_RHO_INFINITY),
                 Some(rho) if (0.0..=1.0).contains(&self.finite("simulation.rho_infinity", rho)?) => Some(rho),
                 Some(rho) => {
-                    return Err(self.invalid("simulation.rho_infinity", format!("must lie between 0 and 1 (the high-frequency spectral radius), got {}", shown(rho))))
+                    return Err(self.invalid(
+                        "simulation.rho_infinity",
+                        format!("must lie between 0 and 1 (the high-frequency spectral radius), got {}", shown(rho)),
+                    ))
                 }
             },
         })
@@ -965,17 +1050,26 @@ impl Validator<'_> {
         let sample_dt = match raw.sample_dt {
             Some(s) => self.positive("output.sample_dt", s)?,
             // 0.01 s when that is a whole number of steps and of t_end, else every step.
-            None if sim.dt <= 0.01 && self.steps_of("", 0.01, sim.dt).is_ok_and(|every| sim.steps.is_multiple_of(every)) => 0.01,
+            None if sim.dt <= 0.01
+                && self.steps_of("", 0.01, sim.dt).is_ok_and(|every| sim.steps.is_multiple_of(every)) =>
+            {
+                0.01
+            }
             None => sim.dt,
         };
         if sample_dt > sim.t_end {
-            return Err(self.invalid("output.sample_dt", format!("must not exceed t_end = {} s, got {sample_dt} s", sim.t_end)));
+            return Err(
+                self.invalid("output.sample_dt", format!("must not exceed t_end = {} s, got {sample_dt} s", sim.t_end))
+            );
         }
         let sample_every = self.steps_of("output.sample_dt", sample_dt, sim.dt)?;
         if !sim.steps.is_multiple_of(sample_every) {
             return Err(self.invalid(
                 "output.sample_dt",
-                format!("must divide t_end = {} s into whole intervals (the last row would miss t_end), got {sample_dt} s", sim.t_end),
+                format!(
+                    "must divide t_end = {} s into whole intervals (the last row would miss t_end), got {sample_dt} s",
+                    sim.t_end
+                ),
             ));
         }
         let recovery = match raw.recovery.as_deref() {
@@ -1104,7 +1198,11 @@ omega_s = 1.0
         assert_eq!(s.layout.mounts[0], Mount::Hub { root: [2.0, -1.0] });
         // A mass without s sits at the beam's free end; a later beam without from is welded to
         // the one before.
-        let s = parse(&MINIMAL.replace("[motion]", "[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 1\n\n[[mass]]\nat = \"beam2\"\nmass = 2.0\n\n[motion]")).unwrap();
+        let s = parse(&MINIMAL.replace(
+            "[motion]",
+            "[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 1\n\n[[mass]]\nat = \"beam2\"\nmass = 2.0\n\n[motion]",
+        ))
+        .unwrap();
         assert_eq!(s.layout.mounts[1], Mount::Beam(0));
         assert_eq!(s.layout.masses[0].s, 1.0);
         assert_eq!(s.dofs(), 33);
@@ -1137,7 +1235,10 @@ omega_s = 1.0
         let e = error_of(&later);
         assert!(e.contains("beam[1].from") && e.contains("comes later"), "{e}");
         // root on a later beam without from = "hub".
-        let e = error_of(&MINIMAL.replace("[motion]", "[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 1\nroot = [1.0, 0.0]\n\n[motion]"));
+        let e = error_of(&MINIMAL.replace(
+            "[motion]",
+            "[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 1\nroot = [1.0, 0.0]\n\n[motion]",
+        ));
         assert!(e.contains("beam[2].root") && e.contains("from = \"hub\""), "{e}");
         let e = error_of(&TREE.replace("name = \"arm\"", "name = \"arm\"\nroot = [1.0]"));
         assert!(e.contains("beam[1].root") && e.contains("two numbers"), "{e}");
@@ -1162,10 +1263,29 @@ omega_s = 1.0
             (with("[initial]\nstate = \"moving\""), "initial.state", "\"rest\" or \"static\""),
             (slew.clone(), "motion.angle_deg", "required by profile \"slew\""),
             (slew.replace("t_s = 15.0", "angle_deg = 90.0"), "motion.t_s", "required by profile \"slew\""),
-            (MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nangle_deg = 3.0"), "motion.angle_deg", "only used by profile \"slew\""),
-            (MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nfile = \"a.csv\""), "motion.file", "only used by profile \"table\""),
-            (MINIMAL.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"table\""), "motion.file", "is required"),
-            (MINIMAL.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"table\"\nfile = \"no_such_table.csv\""), "motion.file", "cannot read no_such_table.csv"),
+            (
+                MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nangle_deg = 3.0"),
+                "motion.angle_deg",
+                "only used by profile \"slew\"",
+            ),
+            (
+                MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nfile = \"a.csv\""),
+                "motion.file",
+                "only used by profile \"table\"",
+            ),
+            (
+                MINIMAL.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"table\""),
+                "motion.file",
+                "is required",
+            ),
+            (
+                MINIMAL.replace(
+                    "profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0",
+                    "profile = \"table\"\nfile = \"no_such_table.csv\"",
+                ),
+                "motion.file",
+                "cannot read no_such_table.csv",
+            ),
         ] {
             let e = error_of(&text);
             assert!(e.starts_with("test.toml: ") && e.contains(key) && e.contains(says), "{text}\n=> {e}");
@@ -1187,7 +1307,10 @@ omega_s = 1.0
         assert!((ok.motion.spin.rate(2.0) - 1.0).abs() < 1e-12, "the spline passes through the samples");
         let e = Scenario::from_toml(&text("t_end = 3.5\ndt = 1e-3", ""), &file, "s").unwrap_err().to_string();
         assert!(e.contains("simulation.t_end") && e.contains("beyond the motion table, which ends at 3 s"), "{e}");
-        let e = Scenario::from_toml(&text("t_end = 3.0\ndt = 1e-3", "[motion.hub]\nacceleration = [1.0, 0.0]"), &file, "s").unwrap_err().to_string();
+        let e =
+            Scenario::from_toml(&text("t_end = 3.0\ndt = 1e-3", "[motion.hub]\nacceleration = [1.0, 0.0]"), &file, "s")
+                .unwrap_err()
+                .to_string();
         assert!(e.contains("motion.hub") && e.contains("one or the other"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }

@@ -49,13 +49,16 @@ impl CubicSpline {
     /// `s(t)`.
     pub fn value(&self, t: f64) -> f64 {
         let (i, h, a, b) = self.locate(t);
-        a * self.y[i] + b * self.y[i + 1] + ((a * a * a - a) * self.m[i] + (b * b * b - b) * self.m[i + 1]) * h * h / 6.0
+        a * self.y[i]
+            + b * self.y[i + 1]
+            + ((a * a * a - a) * self.m[i] + (b * b * b - b) * self.m[i + 1]) * h * h / 6.0
     }
 
     /// `s'(t) = (y_i+1 - y_i) / h - (3 A^2 - 1) h m_i / 6 + (3 B^2 - 1) h m_i+1 / 6`.
     pub fn derivative(&self, t: f64) -> f64 {
         let (i, h, a, b) = self.locate(t);
-        (self.y[i + 1] - self.y[i]) / h - (3.0 * a * a - 1.0) * h * self.m[i] / 6.0 + (3.0 * b * b - 1.0) * h * self.m[i + 1] / 6.0
+        (self.y[i + 1] - self.y[i]) / h - (3.0 * a * a - 1.0) * h * self.m[i] / 6.0
+            + (3.0 * b * b - 1.0) * h * self.m[i + 1] / 6.0
     }
 
     /// `s''(t) = A m_i + B m_i+1` (continuous: piecewise linear).
@@ -72,7 +75,9 @@ impl CubicSpline {
         self.integral[i]
             + h * (self.y[i] * (b - b2 / 2.0)
                 + self.y[i + 1] * b2 / 2.0
-                + h * h / 6.0 * (self.m[i] * ((1.0 - a * a * a * a) / 4.0 - b + b2 / 2.0) + self.m[i + 1] * (b4 / 4.0 - b2 / 2.0)))
+                + h * h / 6.0
+                    * (self.m[i] * ((1.0 - a * a * a * a) / 4.0 - b + b2 / 2.0)
+                        + self.m[i + 1] * (b4 / 4.0 - b2 / 2.0)))
     }
 
     /// The largest `|s|` over the table: at the samples and at the extremes of each cubic piece
@@ -226,13 +231,20 @@ mod tests {
         for i in 0..t.len() - 1 {
             for (sign, offset) in [(1.0, 0.37), (-1.0, 0.61)] {
                 let centre = t[i] + offset * (t[i + 1] - t[i]);
-                let y: Vec<f64> = t.iter().map(|&x| sign * (1.0 + 0.3 * x) / (1.0 + 10.0 * (x - centre).powi(2))).collect();
+                let y: Vec<f64> =
+                    t.iter().map(|&x| sign * (1.0 + 0.3 * x) / (1.0 + 10.0 * (x - centre).powi(2))).collect();
                 let s = CubicSpline::new(t.clone(), y.clone());
                 let sampled = (0..=20_000).map(|k| s.value(k as f64 * 1.5e-4).abs()).fold(0.0, f64::max);
                 let at_samples = y.iter().fold(0.0_f64, |p, y| p.max(y.abs()));
                 let peak = s.max_abs();
-                assert!((-1e-12..1e-7).contains(&(peak - sampled)), "bump in interval {i}, sign {sign}: {peak} vs sampled {sampled}");
-                assert!(peak > at_samples + 1e-6, "bump in interval {i}: the peak {peak} is not between samples ({at_samples})");
+                assert!(
+                    (-1e-12..1e-7).contains(&(peak - sampled)),
+                    "bump in interval {i}, sign {sign}: {peak} vs sampled {sampled}"
+                );
+                assert!(
+                    peak > at_samples + 1e-6,
+                    "bump in interval {i}: the peak {peak} is not between samples ({at_samples})"
+                );
             }
         }
     }

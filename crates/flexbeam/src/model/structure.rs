@@ -111,7 +111,9 @@ impl Layout {
     pub fn chain(beams: &[Beam]) -> Self {
         Self {
             beams: beams.to_vec(),
-            mounts: (0..beams.len()).map(|k| if k == 0 { Mount::Hub { root: [0.0, 0.0] } } else { Mount::Beam(k - 1) }).collect(),
+            mounts: (0..beams.len())
+                .map(|k| if k == 0 { Mount::Hub { root: [0.0, 0.0] } } else { Mount::Beam(k - 1) })
+                .collect(),
             names: (1..=beams.len()).map(|k| format!("beam{k}")).collect(),
             masses: Vec::new(),
         }
@@ -144,7 +146,8 @@ impl Layout {
 
     /// Elements of the mesh (point masses inside beams included).
     pub fn element_count(&self) -> usize {
-        self.beams.iter().map(|b| b.elements).sum::<usize>() + (0..self.beams.len()).map(|k| self.extra_stations(k).len()).sum::<usize>()
+        self.beams.iter().map(|b| b.elements).sum::<usize>()
+            + (0..self.beams.len()).map(|k| self.extra_stations(k).len()).sum::<usize>()
     }
 
     /// Free DOFs of the mesh.
@@ -184,7 +187,8 @@ impl Layout {
 
     /// Total mass, kg: the beams and the point masses.
     pub fn total_mass(&self) -> f64 {
-        self.beams.iter().map(|b| b.length * b.material.mass_per_length).sum::<f64>() + self.masses.iter().map(|m| m.mass).sum::<f64>()
+        self.beams.iter().map(|b| b.length * b.material.mass_per_length).sum::<f64>()
+            + self.masses.iter().map(|m| m.mass).sum::<f64>()
     }
 
     /// The length scale of "physically impossible" displacements, m: the larger of the summed
@@ -288,7 +292,8 @@ impl Structure {
     /// node at `stations[i]`).
     fn place_masses(&mut self, k: usize, stations: &[f64], nodes_at: &[usize]) {
         for (m, mass) in self.layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k) {
-            let nearest = (0..stations.len()).min_by(|&a, &b| (stations[a] - mass.s).abs().total_cmp(&(stations[b] - mass.s).abs()));
+            let nearest = (0..stations.len())
+                .min_by(|&a, &b| (stations[a] - mass.s).abs().total_cmp(&(stations[b] - mass.s).abs()));
             self.mass_nodes[m] = nodes_at[nearest.expect("a beam has nodes")];
         }
     }
@@ -297,12 +302,19 @@ impl Structure {
     /// mass that is not at its beam's end.
     fn list_output_points(&self, end_nodes: &[usize]) -> Vec<OutputPoint> {
         let names = &self.layout.names;
-        let mut points: Vec<OutputPoint> =
-            names.iter().enumerate().map(|(k, name)| OutputPoint { name: format!("{name}_end"), node: end_nodes[k], beam: k }).collect();
+        let mut points: Vec<OutputPoint> = names
+            .iter()
+            .enumerate()
+            .map(|(k, name)| OutputPoint { name: format!("{name}_end"), node: end_nodes[k], beam: k })
+            .collect();
         for (k, name) in names.iter().enumerate() {
             for (i, (m, _)) in self.layout.masses.iter().enumerate().filter(|(_, m)| m.beam == k).enumerate() {
                 if self.mass_nodes[m] != end_nodes[k] {
-                    points.push(OutputPoint { name: format!("{name}_mass{}", i + 1), node: self.mass_nodes[m], beam: k });
+                    points.push(OutputPoint {
+                        name: format!("{name}_mass{}", i + 1),
+                        node: self.mass_nodes[m],
+                        beam: k,
+                    });
                 }
             }
         }
@@ -426,7 +438,10 @@ mod tests {
     #[test]
     fn a_mass_at_a_node_within_the_tolerance_adds_no_element() {
         let beam = Beam { length: 10.0, angle: 0.0, elements: 4, material: crate::model::structure::Material::PAPER };
-        let with_mass_at = |s: f64| Layout { masses: vec![PointMass { beam: 0, s, mass: 1.0, inertia: 0.0 }], ..Layout::chain(&[beam]) };
+        let with_mass_at = |s: f64| Layout {
+            masses: vec![PointMass { beam: 0, s, mass: 1.0, inertia: 0.0 }],
+            ..Layout::chain(&[beam])
+        };
         let tolerance = SAME_STATION * beam.length;
         assert_eq!(with_mass_at(2.5 + 0.5 * tolerance).element_count(), 4);
         assert_eq!(with_mass_at(2.5 - 0.5 * tolerance).element_count(), 4);
@@ -438,7 +453,12 @@ mod tests {
     /// (0, 1) ends at (0, 3), and a 1 m beam welded to it at -90 deg back at (0, 2).
     #[test]
     fn the_reach_is_the_farthest_beam_end() {
-        let beam = |length: f64, angle_deg: f64| Beam { length, angle: angle_deg.to_radians(), elements: 2, material: crate::model::structure::Material::PAPER };
+        let beam = |length: f64, angle_deg: f64| Beam {
+            length,
+            angle: angle_deg.to_radians(),
+            elements: 2,
+            material: crate::model::structure::Material::PAPER,
+        };
         let layout = Layout {
             beams: vec![beam(2.0, 90.0), beam(1.0, -90.0)],
             mounts: vec![Mount::Hub { root: [0.0, 1.0] }, Mount::Beam(0)],
@@ -459,7 +479,10 @@ mod tests {
     #[test]
     fn masses_off_the_grid_add_one_node_per_station() {
         let beam = Beam { length: 10.0, angle: 0.0, elements: 4, material: crate::model::structure::Material::PAPER };
-        let with_masses = |at: &[f64]| Layout { masses: at.iter().map(|&s| PointMass { beam: 0, s, mass: 1.0, inertia: 0.0 }).collect(), ..Layout::chain(&[beam]) };
+        let with_masses = |at: &[f64]| Layout {
+            masses: at.iter().map(|&s| PointMass { beam: 0, s, mass: 1.0, inertia: 0.0 }).collect(),
+            ..Layout::chain(&[beam])
+        };
         let two = with_masses(&[1.0, 6.0]);
         assert_eq!(two.stations(0), [0.0, 1.0, 2.5, 5.0, 6.0, 7.5, 10.0]);
         let structure = Structure::new(&two);
@@ -504,7 +527,12 @@ mod tests {
     /// element) and one at the right branch's end.
     #[test]
     fn tree_with_offset_root_and_masses() {
-        let beam = |length: f64, angle_deg: f64, elements| Beam { length, angle: angle_deg.to_radians(), elements, material: Material::PAPER };
+        let beam = |length: f64, angle_deg: f64, elements| Beam {
+            length,
+            angle: angle_deg.to_radians(),
+            elements,
+            material: Material::PAPER,
+        };
         let layout = Layout {
             beams: vec![beam(6.0, 0.0, 3), beam(2.0, 90.0, 2), beam(1.0, -90.0, 1)],
             mounts: vec![Mount::Hub { root: [2.0, 0.0] }, Mount::Beam(0), Mount::Beam(0)],

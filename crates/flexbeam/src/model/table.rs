@@ -22,16 +22,26 @@ pub struct MotionTable {
 /// row and column of a bad cell).
 pub fn read(path: &Path) -> Result<MotionTable, String> {
     let shown = path.display();
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| format!("cannot read {shown}: {}", reason(&e)))?;
-    let headers: Vec<String> = reader.headers().map_err(|e| format!("{shown}: {}", reason(&e)))?.iter().map(str::to_owned).collect();
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| format!("cannot read {shown}: {}", reason(&e)))?;
+    let headers: Vec<String> =
+        reader.headers().map_err(|e| format!("{shown}: {}", reason(&e)))?.iter().map(str::to_owned).collect();
     let column = |name: &str| headers.iter().position(|h| h == name);
     let Some(t_col) = column("t") else {
         return Err(format!("{shown}: needs a column \"t\" (s); its header is {headers:?}"));
     };
     let spin_col = match (column("angle_deg"), column("omega")) {
         (Some(c), None) | (None, Some(c)) => c,
-        (Some(_), Some(_)) => return Err(format!("{shown}: give either a column \"angle_deg\" or \"omega\", not both")),
-        (None, None) => return Err(format!("{shown}: needs a column \"angle_deg\" (deg) or \"omega\" (rad/s); its header is {headers:?}")),
+        (Some(_), Some(_)) => {
+            return Err(format!("{shown}: give either a column \"angle_deg\" or \"omega\", not both"))
+        }
+        (None, None) => {
+            return Err(format!(
+                "{shown}: needs a column \"angle_deg\" (deg) or \"omega\" (rad/s); its header is {headers:?}"
+            ))
+        }
     };
     let hub_cols = match (column("x"), column("y")) {
         (Some(x), Some(y)) => Some([x, y]),
@@ -60,7 +70,12 @@ pub fn read(path: &Path) -> Result<MotionTable, String> {
         return Err(format!("{shown}: column \"t\" must start at 0 s (the start of the run), got {}", t[0]));
     }
     if let Some(k) = t.windows(2).position(|w| w[1] <= w[0]) {
-        return Err(format!("{shown}: column \"t\" must increase strictly: row {} has t = {} after {}", k + 3, t[k + 1], t[k]));
+        return Err(format!(
+            "{shown}: column \"t\" must increase strictly: row {} has t = {} after {}",
+            k + 3,
+            t[k + 1],
+            t[k]
+        ));
     }
     let spline = |values: &[f64]| CubicSpline::new(t.clone(), values.to_vec());
     let spin = if headers[spin_col] == "angle_deg" {
@@ -75,7 +90,9 @@ pub fn read(path: &Path) -> Result<MotionTable, String> {
 /// A CSV error in words, without the crate's position prefix where the message has one.
 fn reason(e: &csv::Error) -> String {
     match e.kind() {
-        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => format!("has {len} cells where the header has {expected_len}"),
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+            format!("has {len} cells where the header has {expected_len}")
+        }
         _ => e.to_string(),
     }
 }

@@ -113,7 +113,8 @@ type LaneBlock<const W: usize = LANES> = [Lanes<W>; 9];
 fn lane_product<const FMA: bool, const W: usize>(a: &LaneBlock<W>, b: &LaneBlock<W>, out: &mut LaneBlock<W>) {
     for r in 0..3 {
         for c in 0..3 {
-            out[3 * r + c] = a[3 * r + 2].mul_add::<FMA>(b[6 + c], a[3 * r + 1].mul_add::<FMA>(b[3 + c], a[3 * r] * b[c]));
+            out[3 * r + c] =
+                a[3 * r + 2].mul_add::<FMA>(b[6 + c], a[3 * r + 1].mul_add::<FMA>(b[3 + c], a[3 * r] * b[c]));
         }
     }
 }
@@ -126,7 +127,8 @@ const BLOCK_PIVOT_TOLERANCE: f64 = 1e-12;
 #[inline(always)]
 fn lane_inverse<const W: usize>(d: &LaneBlock<W>, out: &mut LaneBlock<W>) -> bool {
     // c(r0, r1, c0, c1) = d[r0][c0] d[r1][c1] - d[r0][c1] d[r1][c0]; swapping c0, c1 negates it.
-    let c = |r0: usize, r1: usize, c0: usize, c1: usize| d[3 * r0 + c0] * d[3 * r1 + c1] - d[3 * r0 + c1] * d[3 * r1 + c0];
+    let c =
+        |r0: usize, r1: usize, c0: usize, c1: usize| d[3 * r0 + c0] * d[3 * r1 + c1] - d[3 * r0 + c1] * d[3 * r1 + c0];
     // Transposed cofactors.
     let adj = [
         c(1, 2, 1, 2),
@@ -229,7 +231,11 @@ fn mul(a: &Block, x: &Vector3<f64>) -> Vector3<f64> {
 #[inline(always)]
 fn lane_mul<const W: usize>(a: &LaneBlock<W>, lane: usize, x: &Vector3<f64>) -> Vector3<f64> {
     let a = |e: usize| a[e].0[lane];
-    Vector3::new(a(0) * x.x + a(1) * x.y + a(2) * x.z, a(3) * x.x + a(4) * x.y + a(5) * x.z, a(6) * x.x + a(7) * x.y + a(8) * x.z)
+    Vector3::new(
+        a(0) * x.x + a(1) * x.y + a(2) * x.z,
+        a(3) * x.x + a(4) * x.y + a(5) * x.z,
+        a(6) * x.x + a(7) * x.y + a(8) * x.z,
+    )
 }
 
 /// A pivot block of the Newmark matrix was nearly singular; the factorisation is unusable.
@@ -248,7 +254,8 @@ struct NodeFactors<const W: usize = LANES> {
 }
 
 impl<const W: usize> NodeFactors<W> {
-    const ZERO: Self = Self { multiplier: [Lanes([0.0; W]); 9], inverse: [Lanes([0.0; W]); 9], upper: [Lanes([0.0; W]); 9] };
+    const ZERO: Self =
+        Self { multiplier: [Lanes([0.0; W]); 9], inverse: [Lanes([0.0; W]); 9], upper: [Lanes([0.0; W]); 9] };
 }
 
 /// The Newmark step's linear algebra for a tree-structured block system.
@@ -283,11 +290,18 @@ impl BlockNewmark {
     /// The kernel for `M`, `G`, the damping `C_d` (if any), `S_0` and the `S_k`, or `None` if
     /// their 3 x 3 node blocks do not couple as a tree numbered parents first or there are more
     /// than five `S_k`.
-    pub fn new(mass: &BandMatrix, gyroscopic: &BandMatrix, damping: Option<&BandMatrix>, effective: &BandMatrix, effective_terms: &[&BandMatrix]) -> Option<Self> {
+    pub fn new(
+        mass: &BandMatrix,
+        gyroscopic: &BandMatrix,
+        damping: Option<&BandMatrix>,
+        effective: &BandMatrix,
+        effective_terms: &[&BandMatrix],
+    ) -> Option<Self> {
         if effective_terms.len() > MAX_TERMS {
             return None;
         }
-        let all: Vec<&BandMatrix> = [mass, gyroscopic, effective].into_iter().chain(damping).chain(effective_terms.iter().copied()).collect();
+        let all: Vec<&BandMatrix> =
+            [mass, gyroscopic, effective].into_iter().chain(damping).chain(effective_terms.iter().copied()).collect();
         let parents = tree_of(&all)?;
         let (order, nodes) = (mass.order(), parents.len());
         Some(Self {
@@ -554,7 +568,10 @@ mod tests {
             None => b.checked_sub(1),
         };
         let coupled = |bi: usize, bj: usize| bi == bj || parent(bi) == Some(bj) || parent(bj) == Some(bi);
-        let w = (0..n).map(|i| (0..n).filter(|&j| coupled(i / 3, j / 3)).map(|j| i.abs_diff(j)).max().unwrap_or(0)).max().unwrap_or(0);
+        let w = (0..n)
+            .map(|i| (0..n).filter(|&j| coupled(i / 3, j / 3)).map(|j| i.abs_diff(j)).max().unwrap_or(0))
+            .max()
+            .unwrap_or(0);
         let mut a = BandMatrix::zeros(n, w, w);
         for i in 0..n {
             for j in 0..n {
@@ -589,7 +606,8 @@ mod tests {
     fn agrees_with_the_band_lu_at(n: usize, parents: Option<&[Option<usize>]>) {
         let m = |seed, shift| tree_matrix(n, parents, seed, shift);
         let (m, g, s0, d) = (m(0.3, 4.0), m(0.9, 0.0), m(0.7, 6.0), m(0.45, 1.0));
-        let terms = [(1.1, 0.5), (0.2, 0.1), (0.55, 0.3), (1.7, -0.2), (0.35, 0.05)].map(|(seed, shift)| tree_matrix(n, parents, seed, shift));
+        let terms = [(1.1, 0.5), (0.2, 0.1), (0.55, 0.3), (1.7, -0.2), (0.35, 0.05)]
+            .map(|(seed, shift)| tree_matrix(n, parents, seed, shift));
         assert_eq!(terms.len(), MAX_TERMS);
         for count in 0..=MAX_TERMS {
             let terms: Vec<&BandMatrix> = terms[..count].iter().collect();
@@ -599,12 +617,24 @@ mod tests {
         }
     }
 
-    fn agrees_with_damping(n: usize, m: &BandMatrix, g: &BandMatrix, damping: Option<&BandMatrix>, s0: &BandMatrix, terms: &[&BandMatrix]) {
+    fn agrees_with_damping(
+        n: usize,
+        m: &BandMatrix,
+        g: &BandMatrix,
+        damping: Option<&BandMatrix>,
+        s0: &BandMatrix,
+        terms: &[&BandMatrix],
+    ) {
         let mut kernel = BlockNewmark::new(m, g, damping, s0, terms).expect("a tree");
         let q: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
         let w: Vec<f64> = (0..n).map(|i| (2.0 * i as f64).sin()).collect();
         let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
-        let states = [([0.5, -0.25, 0.3, 0.1, -0.4], 0.8), ([1.5, 0.75, -0.2, 0.6, 0.2], -0.4), ([0.0, 0.1, 0.0, -0.1, 0.5], 0.0), ([-0.3, 0.2, 0.4, 0.0, 0.1], 1.2)];
+        let states = [
+            ([0.5, -0.25, 0.3, 0.1, -0.4], 0.8),
+            ([1.5, 0.75, -0.2, 0.6, 0.2], -0.4),
+            ([0.0, 0.1, 0.0, -0.1, 0.5], 0.0),
+            ([-0.3, 0.2, 0.4, 0.0, 0.1], 1.2),
+        ];
         let y: Vec<[f64; LANES]> = (0..terms.len()).map(|k| std::array::from_fn(|l| states[l].0[k])).collect();
         kernel.factor(&y, std::array::from_fn(|l| states[l].1)).unwrap();
         for _ in 0..2 {
@@ -626,7 +656,11 @@ mod tests {
                 let mut got = b.clone();
                 kernel.solve(lane, &q, &w, &mut got);
                 for (p, e) in got.iter().zip(&expected) {
-                    assert!((p - e).abs() < 1e-12 * e.abs().max(1.0), "n {n}, {} terms, lane {lane}: {p} vs {e}", terms.len());
+                    assert!(
+                        (p - e).abs() < 1e-12 * e.abs().max(1.0),
+                        "n {n}, {} terms, lane {lane}: {p} vs {e}",
+                        terms.len()
+                    );
                 }
             }
         }
@@ -649,7 +683,11 @@ mod tests {
             let eliminate = if fma { factor_nodes::<2, true, LANES> } else { factor_nodes::<2, false, LANES> };
             eliminate(parents, effective, effective_terms, y, factors, updates).unwrap();
             for (i, (got, expected)) in factors.iter().zip(&chosen).enumerate() {
-                for (got, expected) in [(got.multiplier, expected.multiplier), (got.inverse, expected.inverse), (got.upper, expected.upper)] {
+                for (got, expected) in [
+                    (got.multiplier, expected.multiplier),
+                    (got.inverse, expected.inverse),
+                    (got.upper, expected.upper),
+                ] {
                     for (g, e) in got.iter().flat_map(|x| x.0).zip(expected.iter().flat_map(|x| x.0)) {
                         assert!((g - e).abs() < 1e-12 * e.abs().max(1.0), "fma {fma}, node {i}: {g} vs {e}");
                     }
@@ -661,7 +699,8 @@ mod tests {
     /// One matrix at a time (the nonlinear model's tangent), refactored with new entries.
     #[test]
     fn block_lu_agrees_with_the_band_lu() {
-        for (nodes, parents) in [1, 2, 3, 4, 5, 8].into_iter().map(|k| (k, if k == 8 { Some(&TREE[..]) } else { None })) {
+        for (nodes, parents) in [1, 2, 3, 4, 5, 8].into_iter().map(|k| (k, if k == 8 { Some(&TREE[..]) } else { None }))
+        {
             let n = 3 * nodes;
             let mut lu = BlockLu::new(&tree_matrix(n, parents, 0.3, 4.0)).expect("a tree");
             for (seed, shift) in [(0.3, 4.0), (0.8, 2.5)] {
@@ -721,7 +760,10 @@ mod tests {
         for scale in [1e-6, 1e-3, 1.0, 1e3, 1e9] {
             let lanes = |d: Block| -> LaneBlock<1> { d.map(|x| Lanes([scale * x])) };
             assert!(lane_inverse(&lanes(regular), &mut inverse), "a regular block refused at scale {scale}");
-            assert!(!lane_inverse(&lanes(nearly_singular), &mut inverse), "a nearly singular block accepted at scale {scale}");
+            assert!(
+                !lane_inverse(&lanes(nearly_singular), &mut inverse),
+                "a nearly singular block accepted at scale {scale}"
+            );
         }
     }
 

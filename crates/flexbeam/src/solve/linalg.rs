@@ -262,13 +262,19 @@ impl BandLu {
     /// Workspace for matrices shaped like `a`.
     pub fn new(a: &BandMatrix) -> Self {
         let (kl, ku) = a.bandwidths();
-        Self { n: a.n, kl, ku, lu: vec![0.0; a.n * (2 * kl + ku + 1)], pivots: vec![0; a.n], inv_diagonal: vec![0.0; a.n] }
+        Self {
+            n: a.n,
+            kl,
+            ku,
+            lu: vec![0.0; a.n * (2 * kl + ku + 1)],
+            pivots: vec![0; a.n],
+            inv_diagonal: vec![0.0; a.n],
+        }
     }
 
     fn width(&self) -> usize {
         2 * self.kl + self.ku + 1
     }
-
 
     /// `a` in this factorisation's working layout, for [`BandLu::factor_combination`].
     pub fn operand(&self, a: &BandMatrix) -> LuOperand {
@@ -340,7 +346,14 @@ impl BandLu {
 /// U up to `kl + ku` superdiagonals, so every update spans that many columns (zeros beyond the
 /// actual fill change nothing).
 #[inline(always)]
-fn eliminate(lu: &mut [f64], pivots: &mut [usize], inv_diagonal: &mut [f64], n: usize, kl: usize, ku: usize) -> Result<(), Singular> {
+fn eliminate(
+    lu: &mut [f64],
+    pivots: &mut [usize],
+    inv_diagonal: &mut [f64],
+    n: usize,
+    kl: usize,
+    ku: usize,
+) -> Result<(), Singular> {
     let w = 2 * kl + ku + 1;
     let at = |i: usize, j: usize| i * w + (j + kl - i);
     for k in 0..n {
@@ -543,7 +556,14 @@ pub fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option
 /// Modified Gram-Schmidt (twice) in the M inner product on the columns of `x`, with `kx = K x`
 /// and `mx = M x` updated alike. A column that collapses (its M-norm falls below 1e-10 of what
 /// it was) is replaced by a pseudo-random vector.
-fn m_orthonormalise(x: &mut DMatrix<f64>, kx: &mut DMatrix<f64>, mx: &mut DMatrix<f64>, m: &BandMatrix, k: &dyn Product, seed: &mut u64) {
+fn m_orthonormalise(
+    x: &mut DMatrix<f64>,
+    kx: &mut DMatrix<f64>,
+    mx: &mut DMatrix<f64>,
+    m: &BandMatrix,
+    k: &dyn Product,
+    seed: &mut u64,
+) {
     let (n, p) = x.shape();
     for j in 0..p {
         for attempt in 0..3 {
@@ -629,7 +649,14 @@ pub struct LowestModes {
 /// alone gives a few eps at any mesh, where the plain `|r| / (|K x| + |lambda| |M x|)` grows with
 /// the stiffness's condition (`eps |K| |x| / |K x|`, the element count to the fourth power).
 /// `k` gives the products `K x`; `abs_k` and `abs_m` are `|K|` and `|M|` ([`BandMatrix::abs`]).
-pub fn backward_error(k: &dyn Product, abs_k: &BandMatrix, m: &BandMatrix, abs_m: &BandMatrix, lambda: f64, x: &[f64]) -> f64 {
+pub fn backward_error(
+    k: &dyn Product,
+    abs_k: &BandMatrix,
+    m: &BandMatrix,
+    abs_m: &BandMatrix,
+    lambda: f64,
+    x: &[f64],
+) -> f64 {
     let n = x.len();
     let (mut r, mut scale) = (vec![0.0; n], vec![0.0; n]);
     k.mul_add(1.0, x, &mut r);
@@ -646,7 +673,12 @@ pub fn backward_error(k: &dyn Product, abs_k: &BandMatrix, m: &BandMatrix, abs_m
 /// eigenvalue below it was skipped. A subspace that fails either check, or does not converge, is
 /// doubled, twice; the dense solver takes orders up to twice the subspace. `k_product` gives the products `K x`
 /// (the assembled band's, or more accurate ones); `k` is factored and counted.
-pub fn lowest_eigenpairs(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, count: usize) -> Result<LowestModes, EigenError> {
+pub fn lowest_eigenpairs(
+    k: &BandMatrix,
+    k_product: &dyn Product,
+    m: &BandMatrix,
+    count: usize,
+) -> Result<LowestModes, EigenError> {
     let n = k.order();
     let count = count.min(n);
     let mut p = (2 * count).max(count + 8);
@@ -664,7 +696,10 @@ pub fn lowest_eigenpairs(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix
         };
         match check(k, k_product, m, &pairs, &ritz, count) {
             Ok(check) => {
-                let pairs = EigenPairs { values: pairs.values[..count].to_vec(), vectors: pairs.vectors.columns(0, count).into_owned() };
+                let pairs = EigenPairs {
+                    values: pairs.values[..count].to_vec(),
+                    vectors: pairs.vectors.columns(0, count).into_owned(),
+                };
                 return Ok(LowestModes { pairs, check: EigenCheck { subspace: ritz.len(), ..check } });
             }
             Err(e) => failure = Some(e),
@@ -687,9 +722,18 @@ fn dense_lowest(k: &BandMatrix, m: &BandMatrix, n: usize) -> Result<(EigenPairs,
 
 /// The residual and Sturm checks of [`lowest_eigenpairs`] on the first `count` of `pairs`, with
 /// `ritz` the Ritz values of the whole subspace (ascending; each at least its eigenvalue).
-fn check(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, pairs: &EigenPairs, ritz: &[f64], count: usize) -> Result<EigenCheck, EigenError> {
+fn check(
+    k: &BandMatrix,
+    k_product: &dyn Product,
+    m: &BandMatrix,
+    pairs: &EigenPairs,
+    ritz: &[f64],
+    count: usize,
+) -> Result<EigenCheck, EigenError> {
     let (abs_k, abs_m) = (k.abs(), m.abs());
-    let residual = (0..count).map(|j| backward_error(k_product, &abs_k, m, &abs_m, pairs.values[j], pairs.vectors.column(j).as_slice())).fold(0.0, f64::max);
+    let residual = (0..count)
+        .map(|j| backward_error(k_product, &abs_k, m, &abs_m, pairs.values[j], pairs.vectors.column(j).as_slice()))
+        .fold(0.0, f64::max);
     if !(residual <= RESIDUAL_LIMIT) {
         return Err(EigenError::Residual { residual });
     }
@@ -706,7 +750,9 @@ fn check(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, pairs: &EigenP
     let mut shifted = k.clone();
     shifted.axpy(-sigma, m);
     match shifted.negative_eigenvalues() {
-        Some(below) if below == expected => Ok(EigenCheck { residual, sturm_shift: sigma, below_shift: below, subspace: 0 }),
+        Some(below) if below == expected => {
+            Ok(EigenCheck { residual, sturm_shift: sigma, below_shift: below, subspace: 0 })
+        }
         below => Err(EigenError::Skipped { shift: sigma, expected, below }),
     }
 }
@@ -715,7 +761,13 @@ fn check(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, pairs: &EigenP
 /// vectors, for the `count` lowest eigenpairs of (K, M). Cost is linear in the order: each
 /// iteration is one band solve with K per vector and a small dense eigenproblem. Returns the `p`
 /// Ritz pairs and values.
-fn subspace_iteration(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, count: usize, p: usize) -> Result<(EigenPairs, Vec<f64>), EigenError> {
+fn subspace_iteration(
+    k: &BandMatrix,
+    k_product: &dyn Product,
+    m: &BandMatrix,
+    count: usize,
+    p: usize,
+) -> Result<(EigenPairs, Vec<f64>), EigenError> {
     let n = k.order();
     if !k.is_positive_definite() {
         return Err(EigenError::StiffnessNotDefinite);
@@ -786,7 +838,11 @@ fn subspace_iteration(k: &BandMatrix, k_product: &dyn Product, m: &BandMatrix, c
         last_change = change;
         previous.copy_from_slice(&ritz.values[..count]);
         let last = iteration + 1 == max_iterations;
-        let within = || (0..count).all(|j| backward_error(k_product, &abs_k, m, &abs_m, ritz.values[j], x.column(j).as_slice()) <= RESIDUAL_LIMIT);
+        let within = || {
+            (0..count).all(|j| {
+                backward_error(k_product, &abs_k, m, &abs_m, ritz.values[j], x.column(j).as_slice()) <= RESIDUAL_LIMIT
+            })
+        };
         if settled && (last || within()) {
             for mut col in x.column_iter_mut() {
                 normalise_sign(col.as_mut_slice());
@@ -836,7 +892,10 @@ mod tests {
         let turn = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 2.0, 0.0]);
         let mut z = eigenvalues(&turn).unwrap();
         z.sort_by(|a, b| a.im.total_cmp(&b.im));
-        assert!((z[0] - Complex::new(0.0, -2.0)).norm() < 1e-14 && (z[1] - Complex::new(0.0, 2.0)).norm() < 1e-14, "{z:?}");
+        assert!(
+            (z[0] - Complex::new(0.0, -2.0)).norm() < 1e-14 && (z[1] - Complex::new(0.0, 2.0)).norm() < 1e-14,
+            "{z:?}"
+        );
         let upper = DMatrix::from_row_slice(3, 3, &[3.0, 1.0, 4.0, 0.0, -1.0, 5.0, 0.0, 0.0, 2.0]);
         let mut re: Vec<f64> = eigenvalues(&upper).unwrap().iter().map(|z| z.re).collect();
         re.sort_by(f64::total_cmp);
@@ -946,7 +1005,11 @@ mod tests {
                 let mut shifted = a.clone();
                 (0..n).for_each(|i| shifted.add(i, i, margin - lowest));
                 assert!((0..n).all(|i| shifted.get(i, i) > 0.05), "half-bandwidth {b}: a diagonal entry decides");
-                assert_eq!(shifted.is_positive_definite(), margin > 0.0, "half-bandwidth {b}, lowest eigenvalue {margin}");
+                assert_eq!(
+                    shifted.is_positive_definite(),
+                    margin > 0.0,
+                    "half-bandwidth {b}, lowest eigenvalue {margin}"
+                );
             }
         }
         // Semi-definite is not definite: a free-free chain of unit springs, whose rigid motion
@@ -1060,14 +1123,26 @@ mod tests {
         let v = nalgebra::DVector::from_fn(n, |i, _| 1.0 + (0.37 * i as f64).sin());
         let q = DMatrix::identity(n, n) - &v * v.transpose() * (2.0 / v.norm_squared());
         let evenly = |step: f64| nalgebra::DVector::from_fn(n, |i, _| 1.0 + step * i as f64);
-        let stiff = nalgebra::DVector::from_fn(n, |i, _| if i < 20 { 1.0 + 0.02 * i as f64 } else { 1.4 * (3e6 / 1.4_f64).powf((i - 19) as f64 / 20.0) });
+        let stiff = nalgebra::DVector::from_fn(n, |i, _| {
+            if i < 20 {
+                1.0 + 0.02 * i as f64
+            } else {
+                1.4 * (3e6 / 1.4_f64).powf((i - 19) as f64 / 20.0)
+            }
+        });
         let m = BandMatrix::from_dense(&DMatrix::identity(n, n));
         for (d, allowed) in [(evenly(0.1), 1e-12), (evenly(0.02), 5e-12), (stiff, 5e-10)] {
             let k = &q * DMatrix::from_diagonal(&d) * q.transpose();
             let k = BandMatrix::from_dense(&(0.5 * (&k + k.transpose())));
             let pairs = lowest_eigenpairs(&k, &k, &m, 4).unwrap().pairs;
             let worst = (0..4).map(|j| (pairs.values[j] - d[j]).abs() / d[j]).fold(0.0, f64::max);
-            assert!(worst < allowed, "d_{} = {}: worst relative error {worst:e} in {:?}", n - 1, d[n - 1], pairs.values);
+            assert!(
+                worst < allowed,
+                "d_{} = {}: worst relative error {worst:e} in {:?}",
+                n - 1,
+                d[n - 1],
+                pairs.values
+            );
         }
     }
 
@@ -1112,14 +1187,20 @@ mod tests {
         let n = 30;
         let (k, m) = spring_chain(n, |i| 1.0 + 0.01 * i as f64);
         let all = dense_generalized_eigen(&k.to_dense(), &m.to_dense()).unwrap();
-        let first = |from: usize, count: usize| EigenPairs { values: all.values[from..from + count].to_vec(), vectors: all.vectors.columns(from, count).into_owned() };
+        let first = |from: usize, count: usize| EigenPairs {
+            values: all.values[from..from + count].to_vec(),
+            vectors: all.vectors.columns(from, count).into_owned(),
+        };
         let ritz: Vec<f64> = all.values[..12].to_vec();
         let passed = check(&k, &k, &m, &first(0, 3), &ritz, 3).unwrap();
         assert_eq!(passed.below_shift, 3);
         assert!(passed.residual < 1e-14 && passed.sturm_shift > all.values[2] && passed.sturm_shift < all.values[3]);
         // Modes 2 to 4 reported as the three lowest: their residuals are fine, the count is not.
         let skipped = all.values[1..13].to_vec();
-        assert!(matches!(check(&k, &k, &m, &first(1, 3), &skipped, 3), Err(EigenError::Skipped { expected: 3, below: Some(4), .. })));
+        assert!(matches!(
+            check(&k, &k, &m, &first(1, 3), &skipped, 3),
+            Err(EigenError::Skipped { expected: 3, below: Some(4), .. })
+        ));
         let mut inexact = first(0, 3);
         inexact.vectors[(n / 2, 0)] += 1e-6;
         assert!(matches!(check(&k, &k, &m, &inexact, &ritz, 3), Err(EigenError::Residual { .. })));
@@ -1145,7 +1226,9 @@ mod tests {
         // (it stops on the eigenvalues' change, 1e-12, and a vector's error is of the order of
         // its square root), 3.3e-13 for the dense solver.
         let (kd, md) = (k.to_dense(), m.to_dense());
-        for (values, vectors, allowed) in [(&pairs.values, &pairs.vectors, 5e-7), (&dense.values, &dense.vectors, 1e-12)] {
+        for (values, vectors, allowed) in
+            [(&pairs.values, &pairs.vectors, 5e-7), (&dense.values, &dense.vectors, 1e-12)]
+        {
             for (j, x) in vectors.column_iter().take(4).enumerate() {
                 let residual = (&kd * x - &md * x * values[j]).norm() / values[j];
                 assert!(residual < allowed, "mode {j}: relative residual {residual}");

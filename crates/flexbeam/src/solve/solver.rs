@@ -128,10 +128,23 @@ mod tests {
     #[test]
     fn falls_back_to_the_band_lu_for_good() {
         let n = 6;
-        let spd = |i: usize, j: usize| if i == j { 4.0 } else if i.abs_diff(j) == 3 { 1.0 } else { 0.0 };
+        let spd = |i: usize, j: usize| {
+            if i == j {
+                4.0
+            } else if i.abs_diff(j) == 3 {
+                1.0
+            } else {
+                0.0
+            }
+        };
         let a = BandMatrix::from_dense(&nalgebra::DMatrix::from_fn(n, n, spd));
         // Node block 1 (rows 3..6) zero on its diagonal: no pivot there without pivoting.
-        let b = BandMatrix::from_dense(&nalgebra::DMatrix::from_fn(n, n, |i, j| if i >= 3 && i == j { 0.0 } else { spd(i, j) }));
+        let b =
+            BandMatrix::from_dense(&nalgebra::DMatrix::from_fn(
+                n,
+                n,
+                |i, j| if i >= 3 && i == j { 0.0 } else { spd(i, j) },
+            ));
         let mut lu = TreeLu::new(&a);
         assert!(lu.is_block());
         for (m, block) in [(&a, true), (&b, false), (&a, false)] {

@@ -10,7 +10,9 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::perm::PermRef;
-use faer::sparse::linalg::lu::simplicial::{factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch, solve_in_place_scratch, SimplicialLu};
+use faer::sparse::linalg::lu::simplicial::{
+    factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch, solve_in_place_scratch, SimplicialLu,
+};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuSymbolicParams, SymbolicLu};
 use faer::sparse::linalg::{LuError, SupernodalThreshold};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -95,7 +97,10 @@ impl SparseLu {
         let n = a.order();
         let pattern = node_block_pattern(a);
         // Left-looking (simplicial, Gilbert-Peierls): the pattern's fronts are a few 3 x 3 blocks.
-        let params = LuSymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL, ..Default::default() };
+        let params = LuSymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).expect("the symbolic LU of a square pattern");
         Self {
             n,
@@ -124,7 +129,15 @@ impl SparseLu {
             return Err(Singular { column: rows[k] });
         }
         let matrix = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
-        factorize_simplicial_numeric_lu(&mut self.row_perm, &mut self.row_perm_inv, &mut self.numeric, matrix, self.symbolic.col_perm(), self.factor_work.stack()).map_err(|e| match e {
+        factorize_simplicial_numeric_lu(
+            &mut self.row_perm,
+            &mut self.row_perm_inv,
+            &mut self.numeric,
+            matrix,
+            self.symbolic.col_perm(),
+            self.factor_work.stack(),
+        )
+        .map_err(|e| match e {
             LuError::SymbolicSingular { index } => Singular { column: index },
             LuError::Generic(_) => Singular { column: 0 },
         })?;
@@ -144,7 +157,14 @@ impl SparseLu {
         assert_eq!(b.len(), self.n);
         let rows = PermRef::new_checked(&self.row_perm, &self.row_perm_inv, self.n);
         let rhs = MatMut::from_column_major_slice_mut(b, self.n, 1);
-        self.numeric.solve_in_place_with_conj(rows, self.symbolic.col_perm(), Conj::No, rhs, Par::Seq, self.solve_work.stack());
+        self.numeric.solve_in_place_with_conj(
+            rows,
+            self.symbolic.col_perm(),
+            Conj::No,
+            rhs,
+            Par::Seq,
+            self.solve_work.stack(),
+        );
     }
 }
 
@@ -159,7 +179,12 @@ mod tests {
         let parents = [None, Some(0), Some(1), Some(2), Some(0), Some(4), Some(5), Some(0), Some(7), Some(8)];
         let n = 3 * parents.len();
         let coupled = |bi: usize, bj: usize| bi == bj || parents[bi] == Some(bj) || parents[bj] == Some(bi);
-        let w = (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).filter(|&(i, j)| coupled(i / 3, j / 3)).map(|(i, j)| i.abs_diff(j)).max().unwrap();
+        let w = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .filter(|&(i, j)| coupled(i / 3, j / 3))
+            .map(|(i, j)| i.abs_diff(j))
+            .max()
+            .unwrap();
         let mut a = BandMatrix::zeros(n, w, w);
         for i in 0..n {
             for j in 0..n {
@@ -181,8 +206,17 @@ mod tests {
     /// including values that were zero when the pattern was taken.
     #[test]
     fn solves_a_wide_tree_as_the_band_lu_does() {
-        let first = wide_tree(|i, j| if i == j { 10.0 + i as f64 } else if (i + j) % 4 == 0 { 0.0 } else { 1.0 / (1.0 + i as f64 + 2.0 * j as f64) });
-        let second = wide_tree(|i, j| if i == j { 7.0 - 0.1 * i as f64 } else { 0.5 * ((i * 7 + j * 3) % 5) as f64 - 1.0 });
+        let first = wide_tree(|i, j| {
+            if i == j {
+                10.0 + i as f64
+            } else if (i + j) % 4 == 0 {
+                0.0
+            } else {
+                1.0 / (1.0 + i as f64 + 2.0 * j as f64)
+            }
+        });
+        let second =
+            wide_tree(|i, j| if i == j { 7.0 - 0.1 * i as f64 } else { 0.5 * ((i * 7 + j * 3) % 5) as f64 - 1.0 });
         let mut sparse = SparseLu::new(&first);
         for a in [&first, &second, &first] {
             sparse.factor(a).unwrap();
@@ -203,7 +237,15 @@ mod tests {
     /// a singular one is refused.
     #[test]
     fn pivots_and_refuses_a_singular_matrix() {
-        let swap = wide_tree(|i, j| if i == j { 0.0 } else if i / 3 == j / 3 { 3.0 + (i + 2 * j) as f64 } else { 0.25 });
+        let swap = wide_tree(|i, j| {
+            if i == j {
+                0.0
+            } else if i / 3 == j / 3 {
+                3.0 + (i + 2 * j) as f64
+            } else {
+                0.25
+            }
+        });
         let mut lu = SparseLu::new(&swap);
         lu.factor(&swap).unwrap();
         let b: Vec<f64> = (0..swap.order()).map(|i| 1.0 + i as f64).collect();
@@ -233,7 +275,8 @@ mod tests {
         let pattern = node_block_pattern(&a);
         for j in 0..n {
             let rows = &pattern.row_idx()[pattern.col_ptr()[j]..pattern.col_ptr()[j + 1]];
-            let expected: Vec<usize> = (0..n).filter(|&i| i + ku >= j && j + kl >= i && (i == j || holds(i / 3, j / 3))).collect();
+            let expected: Vec<usize> =
+                (0..n).filter(|&i| i + ku >= j && j + kl >= i && (i == j || holds(i / 3, j / 3))).collect();
             assert_eq!(rows, expected, "column {j}");
         }
         assert!(holds(0, 1) && !holds(5, 5), "the test matrix");

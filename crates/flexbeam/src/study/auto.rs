@@ -27,15 +27,15 @@
 
 use std::time::Instant;
 
-use crate::fe::assembly::LinearSystem;
-use crate::model::motion::{LoadTerm, PerTerm};
 use crate::analysis::recovery::OutputPoints;
-use crate::model::scenario::Recovery;
-use crate::fe::reduction::modal_basis;
-use crate::model::scenario::{AutoRequest, ModelKind, Scenario, DEFAULT_RHO_INFINITY};
 use crate::analysis::simulation::{max_lateral_difference, run, FullModel, Response, SimulationError, Status};
-use crate::study::compare::nonlinear_run;
+use crate::fe::assembly::LinearSystem;
+use crate::fe::reduction::modal_basis;
+use crate::model::motion::{LoadTerm, PerTerm};
+use crate::model::scenario::Recovery;
+use crate::model::scenario::{AutoRequest, ModelKind, Scenario, DEFAULT_RHO_INFINITY};
 use crate::model::structure::Structure;
+use crate::study::compare::nonlinear_run;
 
 /// One decision of the plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -104,7 +104,8 @@ fn peak_load(s: &Scenario) -> PerTerm<f64> {
 /// Static beam-end deflections `[v, u, ...]` under the load coefficients `c` (linear recovery),
 /// or None when the stiffness is singular.
 fn static_deflection(structure: &Structure, system: &LinearSystem, c: &PerTerm<f64>) -> Option<Vec<f64>> {
-    let (q, _) = crate::analysis::statics::equilibrium(system, c, crate::analysis::statics::StaticModel::Stiffened).ok()?;
+    let (q, _) =
+        crate::analysis::statics::equilibrium(system, c, crate::analysis::statics::StaticModel::Stiffened).ok()?;
     let points = OutputPoints::beam_ends(structure, Recovery::Linear);
     let mut out = vec![0.0; points.width()];
     points.recover(&q, &mut out);
@@ -157,7 +158,9 @@ fn response_of(s: &Scenario, kind: ModelKind) -> Result<Response, SimulationErro
 fn divergence(r: &Response) -> Option<String> {
     match &r.status {
         Status::Ok => None,
-        Status::Diverged { t, cause } => Some(format!("the {} model diverges at t = {t:.2} s ({cause})", r.model.name())),
+        Status::Diverged { t, cause } => {
+            Some(format!("the {} model diverges at t = {t:.2} s ({cause})", r.model.name()))
+        }
     }
 }
 
@@ -172,7 +175,10 @@ fn response_difference(a: &Response, b: &Response) -> f64 {
 
 /// Time steps tried, coarse to fine: halvings of the output interval.
 fn dt_ladder(s: &Scenario) -> Vec<f64> {
-    (0..8).map(|k| s.output.sample_dt / f64::powi(2.0, k)).filter(|dt| s.with_dt(*dt, "simulation.dt").is_ok()).collect()
+    (0..8)
+        .map(|k| s.output.sample_dt / f64::powi(2.0, k))
+        .filter(|dt| s.with_dt(*dt, "simulation.dt").is_ok())
+        .collect()
 }
 
 /// The parts of the plan the linear models share: the mesh and the stiffening.
@@ -210,17 +216,32 @@ struct NonlinearPlan {
 /// else the finest step (`fallback` without a ladder) with a quarter of the last check (second
 /// order), which may be within the budget where no pair's check was: the step, its estimate and
 /// why, in words that agree with the numbers.
-fn coarsest_within<E>(ladder: &[f64], fallback: f64, budget: f64, mut check: impl FnMut(f64, f64) -> Result<f64, E>) -> Result<(f64, f64, String), E> {
+fn coarsest_within<E>(
+    ladder: &[f64],
+    fallback: f64,
+    budget: f64,
+    mut check: impl FnMut(f64, f64) -> Result<f64, E>,
+) -> Result<(f64, f64, String), E> {
     let mut finest = (*ladder.last().unwrap_or(&fallback), f64::NAN);
     for pair in ladder.windows(2) {
         let estimate = check(pair[0], pair[1])?;
         if estimate < budget {
-            return Ok((pair[0], estimate, format!("the coarsest step whose half-step check is within the budget: {}", against_budget(estimate, budget))));
+            return Ok((
+                pair[0],
+                estimate,
+                format!(
+                    "the coarsest step whose half-step check is within the budget: {}",
+                    against_budget(estimate, budget)
+                ),
+            ));
         }
         finest = (pair[1], estimate / 4.0);
     }
     let reason = if finest.1 < budget {
-        format!("the finest step tried, by a quarter of the half-step check that reached it (second order): {}", against_budget(finest.1, budget))
+        format!(
+            "the finest step tried, by a quarter of the half-step check that reached it (second order): {}",
+            against_budget(finest.1, budget)
+        )
     } else {
         format!("no step down to the finest tried meets the budget; the finest: {}", against_budget(finest.1, budget))
     };
@@ -237,7 +258,13 @@ fn against_budget(estimate: f64, budget: f64) -> String {
     }
 }
 
-fn plan_mesh(scenario: &Scenario, request: &AutoRequest, c: &PerTerm<f64>, budget: f64, choices: &mut Vec<Choice>) -> Result<Mesh, SimulationError> {
+fn plan_mesh(
+    scenario: &Scenario,
+    request: &AutoRequest,
+    c: &PerTerm<f64>,
+    budget: f64,
+    choices: &mut Vec<Choice>,
+) -> Result<Mesh, SimulationError> {
     let longest = scenario.layout.beams.iter().map(|b| b.length).fold(0.0, f64::max);
     let mut h = longest / 2.0;
     let mut s = meshed(scenario, request, h);
@@ -245,10 +272,11 @@ fn plan_mesh(scenario: &Scenario, request: &AutoRequest, c: &PerTerm<f64>, budge
     loop {
         let finer = refined(&s, request, h);
         let (a, b) = (FullModel::build(&s.with_stiffening(true))?, FullModel::build(&finer.with_stiffening(true))?);
-        let static_change = match (static_deflection(&a.structure, &a.system, c), static_deflection(&b.structure, &b.system, c)) {
-            (Some(x), Some(y)) => relative_change(&x, &y),
-            _ => f64::INFINITY,
-        };
+        let static_change =
+            match (static_deflection(&a.structure, &a.system, c), static_deflection(&b.structure, &b.system, c)) {
+                (Some(x), Some(y)) => relative_change(&x, &y),
+                _ => f64::INFINITY,
+            };
         let modes = 3.min(a.system.order());
         let (wa, wb) = (modal_basis(&a.system, modes)?.frequencies, modal_basis(&b.system, modes)?.frequencies);
         let freq_change = wa.iter().zip(&wb).map(|(x, y)| (x - y).abs() / y).fold(0.0, f64::max);
@@ -277,13 +305,21 @@ fn plan_mesh(scenario: &Scenario, request: &AutoRequest, c: &PerTerm<f64>, budge
     Ok(Mesh { scenario: s, estimate })
 }
 
-fn plan_stiffening(scenario: &Scenario, request: &AutoRequest, mesh: &Scenario, c: &PerTerm<f64>, budget: f64, choices: &mut Vec<Choice>) -> Result<bool, SimulationError> {
+fn plan_stiffening(
+    scenario: &Scenario,
+    request: &AutoRequest,
+    mesh: &Scenario,
+    c: &PerTerm<f64>,
+    budget: f64,
+    choices: &mut Vec<Choice>,
+) -> Result<bool, SimulationError> {
     let stiff = FullModel::build(&mesh.with_stiffening(true))?;
     let plain = LinearSystem { geometric: None, ..stiff.system.clone() };
-    let change = match (static_deflection(&stiff.structure, &stiff.system, c), static_deflection(&stiff.structure, &plain, c)) {
-        (Some(x), Some(y)) => relative_change(&y, &x),
-        _ => f64::INFINITY,
-    };
+    let change =
+        match (static_deflection(&stiff.structure, &stiff.system, c), static_deflection(&stiff.structure, &plain, c)) {
+            (Some(x), Some(y)) => relative_change(&y, &x),
+            _ => f64::INFINITY,
+        };
     let mut k_plain = plain.stiffness.clone();
     plain.effective_stiffness(c, &mut k_plain);
     let (stiffening, reason) = if request.stiffening_given {
@@ -291,7 +327,10 @@ fn plan_stiffening(scenario: &Scenario, request: &AutoRequest, mesh: &Scenario, 
     } else if !k_plain.is_positive_definite() {
         (true, "required: without it the model is unstable at the peak spin or acceleration".to_owned())
     } else if change > budget {
-        (true, format!("leaving it out changes the static deflection by {change:.1e}, more than the budget {budget:.1e}"))
+        (
+            true,
+            format!("leaving it out changes the static deflection by {change:.1e}, more than the budget {budget:.1e}"),
+        )
     } else {
         (false, format!("leaving it out changes the static deflection by only {change:.1e} (budget {budget:.1e})"))
     };
@@ -300,9 +339,17 @@ fn plan_stiffening(scenario: &Scenario, request: &AutoRequest, mesh: &Scenario, 
 }
 
 /// Modes (when the reduced model is a candidate) and dt of the linear model.
-fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], mesh_estimate: f64, budget: f64, choices: &mut Vec<Choice>) -> Result<LinearPlan, SimulationError> {
+fn plan_linear(
+    s: &Scenario,
+    request: &AutoRequest,
+    candidates: &[ModelKind],
+    mesh_estimate: f64,
+    budget: f64,
+    choices: &mut Vec<Choice>,
+) -> Result<LinearPlan, SimulationError> {
     let ladder = dt_ladder(s);
-    let fine_dt = if request.dt_given { s.simulation.dt } else { *ladder.get(3).or(ladder.last()).unwrap_or(&s.simulation.dt) };
+    let fine_dt =
+        if request.dt_given { s.simulation.dt } else { *ladder.get(3).or(ladder.last()).unwrap_or(&s.simulation.dt) };
     let at_fine = s.with_dt(fine_dt, "simulation.dt").unwrap_or_else(|_| s.clone());
     let dofs = s.dofs();
     let mut divergence_found = None;
@@ -354,13 +401,21 @@ fn plan_linear(s: &Scenario, request: &AutoRequest, candidates: &[ModelKind], me
         coarsest_within(&ladder, s.simulation.dt, budget, |coarse, half| {
             let coarse = s.with_dt(coarse, "simulation.dt").expect("on the ladder");
             let half = s.with_dt(half, "simulation.dt").expect("on the ladder");
-            Ok::<f64, SimulationError>(response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0)
+            Ok::<f64, SimulationError>(
+                response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0,
+            )
         })?
     };
     choices.push(Choice { what: "dt".into(), value: format!("{dt:e}"), reason, estimate: Some(dt_estimate) });
     let s = s.with_dt(dt, "simulation.dt").unwrap_or(s);
     let estimate = mesh_estimate + modes_estimate + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
-    Ok(LinearPlan { scenario: s, kind, estimate, divergence: divergence_found, dt_within_budget: dt_estimate <= budget })
+    Ok(LinearPlan {
+        scenario: s,
+        kind,
+        estimate,
+        divergence: divergence_found,
+        dt_within_budget: dt_estimate <= budget,
+    })
 }
 
 /// The largest step of the linearisation check, s: the check runs at the largest halving of the
@@ -471,7 +526,8 @@ impl NonlinearRuns<'_> {
         if self.known(a).is_some() || self.known(b).is_some() {
             return Ok((self.run(a)?, self.run(b)?));
         }
-        let both = |rho| rayon::join(|| nonlinear_run(&a.with_rho_infinity(rho)), || nonlinear_run(&b.with_rho_infinity(rho)));
+        let both =
+            |rho| rayon::join(|| nonlinear_run(&a.with_rho_infinity(rho)), || nonlinear_run(&b.with_rho_infinity(rho)));
         let (ra, rb) = both(self.rho);
         let (ra, rb) = (ra?, rb?);
         if self.switches(a, &ra.0) || self.switches(b, &rb.0) {
@@ -497,7 +553,9 @@ impl NonlinearRuns<'_> {
         if r.status == Status::Ok || self.rho == Some(FALLBACK_RHO_INFINITY) || self.request.rho_given {
             return false;
         }
-        let failed = self.rho.map_or("the trapezoidal rule".to_owned(), |rho| format!("generalized-alpha with rho_infinity {rho}"));
+        let failed = self
+            .rho
+            .map_or("the trapezoidal rule".to_owned(), |rho| format!("generalized-alpha with rho_infinity {rho}"));
         self.rho = Some(FALLBACK_RHO_INFINITY);
         let at = match r.status {
             Status::Diverged { t, .. } => format!(" at t = {t:.2} s"),
@@ -535,7 +593,11 @@ fn plan_nonlinear(
     let mut runs = NonlinearRuns {
         request,
         rho: base.simulation.rho_infinity,
-        scheme_reason: if request.rho_given { "given in the file".to_owned() } else { format!("the default, rho_infinity {DEFAULT_RHO_INFINITY}, runs") },
+        scheme_reason: if request.rho_given {
+            "given in the file".to_owned()
+        } else {
+            format!("the default, rho_infinity {DEFAULT_RHO_INFINITY}, runs")
+        },
         known,
     };
     let mut stopped = None;
@@ -552,9 +614,16 @@ fn plan_nonlinear(
     let second_step = ladder.get(1).filter(|_| !request.dt_given).and_then(|dt| s.with_dt(*dt, "simulation.dt").ok());
     let mut speculative = None;
     loop {
-        let finer = meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, h / 2.0);
+        let finer =
+            meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, h / 2.0);
         if too_slow(2.0 * coarse_s) {
-            stopped.get_or_insert_with(|| format!("a run at element size {:.3} m would take about {:.1} s, beyond max_time_s", h / 2.0, 2.0 * coarse_s));
+            stopped.get_or_insert_with(|| {
+                format!(
+                    "a run at element size {:.3} m would take about {:.1} s, beyond max_time_s",
+                    h / 2.0,
+                    2.0 * coarse_s
+                )
+            });
             if !mesh_estimate.is_finite() {
                 // Not checked on the nonlinear model: the linear mesh estimate stands in for it.
                 mesh_estimate = linear_mesh_estimate;
@@ -612,7 +681,8 @@ fn plan_nonlinear(
     while let (false, Some(&half_dt)) = (request.dt_given, ladder.get(k + 1)) {
         // The first check always runs: the plan needs an estimate.
         if k > 0 && too_slow(2.0 * coarse_s) {
-            stopped = Some(format!("a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s", 2.0 * coarse_s));
+            stopped =
+                Some(format!("a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s", 2.0 * coarse_s));
             break;
         }
         let half = s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
@@ -637,7 +707,11 @@ fn plan_nonlinear(
         if let Some((e, p)) = richardson_fine(difference, coarser_difference).filter(|(e, _)| *e < budget) {
             dt_estimate = e;
             let dt = s.simulation.dt;
-            dt_reason = format!("Richardson estimate from the runs at dt {:e}, {:e} and {dt:e} (order {p:.1})", 4.0 * dt, 2.0 * dt);
+            dt_reason = format!(
+                "Richardson estimate from the runs at dt {:e}, {:e} and {dt:e} (order {p:.1})",
+                4.0 * dt,
+                2.0 * dt
+            );
             break;
         }
         if stalled >= 2 {
@@ -685,13 +759,16 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let request = scenario.auto.clone().expect("plan() needs simulation.model = \"auto\"");
     let tol = request.tolerance;
     let budget = tol / 4.0;
-    let candidates: Vec<ModelKind> = if request.models_given { scenario.simulation.models.clone() } else { ModelKind::ALL.to_vec() };
+    let candidates: Vec<ModelKind> =
+        if request.models_given { scenario.simulation.models.clone() } else { ModelKind::ALL.to_vec() };
     let linear_allowed = candidates.iter().any(|k| *k != ModelKind::Nonlinear);
     let nonlinear_allowed = candidates.contains(&ModelKind::Nonlinear);
     let c = peak_load(scenario);
     let mut choices = Vec::new();
     let mesh = plan_mesh(scenario, &request, &c, budget, &mut choices)?;
-    let moving = scenario.motion.spin.peak_rate() > 0.0 || scenario.motion.translation.is_some() || scenario.motion.gravity != [0.0, 0.0];
+    let moving = scenario.motion.spin.peak_rate() > 0.0
+        || scenario.motion.translation.is_some()
+        || scenario.motion.gravity != [0.0, 0.0];
 
     let mut linear = None;
     let (mut linearization, mut linear_divergence) = (None, None);
@@ -702,14 +779,23 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         let (l, checked) = rayon::join(
             || -> Result<LinearPlan, SimulationError> {
                 let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
-                plan_linear(&mesh.scenario.with_stiffening(stiffening), &request, &candidates, mesh.estimate, budget, &mut choices)
+                plan_linear(
+                    &mesh.scenario.with_stiffening(stiffening),
+                    &request,
+                    &candidates,
+                    mesh.estimate,
+                    budget,
+                    &mut choices,
+                )
             },
             || moving.then(|| linearisation(&mesh.scenario, LINEARISATION_DT)),
         );
         let l = l?;
         linear_divergence = l.divergence.clone();
         let checked = match checked {
-            Some(_) if l.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) => {
+            Some(_)
+                if l.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) =>
+            {
                 Some(linearisation(&l.scenario, l.scenario.simulation.dt))
             }
             checked => checked,
@@ -728,7 +814,9 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         (None, Some(d)) => l.estimate + d,
         (None, None) => l.estimate,
     });
-    let linear_meets = linear_divergence.is_none() && linear_total.is_some_and(|e| e <= tol) && linearization.is_none_or(|d| d.is_finite());
+    let linear_meets = linear_divergence.is_none()
+        && linear_total.is_some_and(|e| e <= tol)
+        && linearization.is_none_or(|d| d.is_finite());
 
     let nonlinear = if nonlinear_allowed && (!linear_meets || !linear_allowed) {
         // The nonlinear model's step error is larger than the linear one's at the same step (it
@@ -751,7 +839,11 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let pick_nonlinear = match (&linear, &nonlinear) {
         (_, None) => false,
         (None, Some(_)) => true,
-        (Some(_), Some(_)) => nonlinear_meets || linear_divergence.is_some() || nonlinear_total.unwrap_or(f64::INFINITY) < linear_total.unwrap_or(f64::INFINITY),
+        (Some(_), Some(_)) => {
+            nonlinear_meets
+                || linear_divergence.is_some()
+                || nonlinear_total.unwrap_or(f64::INFINITY) < linear_total.unwrap_or(f64::INFINITY)
+        }
     };
     let (chosen, kind, estimated_error) = if pick_nonlinear {
         let n = nonlinear.as_ref().expect("planned");
@@ -784,9 +876,14 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         None
     } else {
         let mut reason = match (&linear_divergence, pick_nonlinear, nonlinear_allowed) {
-            (Some(d), false, false) => format!("{d}; no linear model holds here and the nonlinear model is not among simulation.models"),
+            (Some(d), false, false) => {
+                format!("{d}; no linear model holds here and the nonlinear model is not among simulation.models")
+            }
             (Some(d), false, true) => format!("{d}; the nonlinear model did not do better"),
-            (None, false, false) => "the linear theory cannot deliver it here and the nonlinear model is not among simulation.models".to_owned(),
+            (None, false, false) => {
+                "the linear theory cannot deliver it here and the nonlinear model is not among simulation.models"
+                    .to_owned()
+            }
             _ => format!("the best found is estimated {estimated_error:.1e} of the peak"),
         };
         if let Some(stop) = nonlinear.as_ref().and_then(|n| n.stopped.clone()) {
@@ -827,16 +924,21 @@ impl Plan {
         }
         if let Some(e) = self.linear_estimate {
             match &self.linear_divergence {
-                None => out += &format!("  linear model's discretisation estimate (against the converged linear model): {e:.1e}\n"),
+                None => {
+                    out += &format!(
+                        "  linear model's discretisation estimate (against the converged linear model): {e:.1e}\n"
+                    )
+                }
                 Some(_) => out += "  linear model's discretisation estimate: not available (a linear model diverges)\n",
             }
         }
         match self.linearization {
-            Some(l) if l.is_finite() => out += &format!("  linear against nonlinear model (planned mesh): {l:.1e} of the peak\n"),
-            Some(_) => out += "  linear against nonlinear model: the linear model diverges, the nonlinear model runs\n",
-            None if self.linearization_checked => {
-                out += "  linear against nonlinear model: not available (the nonlinear model did not run at any step tried)\n"
+            Some(l) if l.is_finite() => {
+                out += &format!("  linear against nonlinear model (planned mesh): {l:.1e} of the peak\n")
             }
+            Some(_) => out += "  linear against nonlinear model: the linear model diverges, the nonlinear model runs\n",
+            None if self.linearization_checked => out +=
+                "  linear against nonlinear model: not available (the nonlinear model did not run at any step tried)\n",
             None => {}
         }
         if let Some(e) = self.nonlinear_estimate {
@@ -846,8 +948,16 @@ impl Plan {
             out += &format!("  WARNING: {d}; no linear model holds here\n");
         }
         match &self.not_met {
-            None => out += &format!("  the tolerance is met: the {} model, estimated {:.1e} of the peak\n", self.model.name(), self.estimated_error),
-            Some(why) => out += &format!("  NOT MET: {why}; running the {} model anyway (exit code 4)\n", self.model.name()),
+            None => {
+                out += &format!(
+                    "  the tolerance is met: the {} model, estimated {:.1e} of the peak\n",
+                    self.model.name(),
+                    self.estimated_error
+                )
+            }
+            Some(why) => {
+                out += &format!("  NOT MET: {why}; running the {} model anyway (exit code 4)\n", self.model.name())
+            }
         }
         out += &format!("  planning took {:.2} s\n", self.planning_s);
         out
@@ -888,10 +998,16 @@ mod tests {
         let floor = |d: f64| move |_: f64, _: f64| Ok::<f64, ()>(d);
         let (dt, e, why) = coarsest_within(&ladder, 1e-3, 2.5e-6, floor(3.4e-6)).unwrap();
         assert_eq!((dt, e), (1.25e-3, 8.5e-7));
-        assert!(why.starts_with("the finest step tried") && why.contains("estimated 8.5e-7 of the peak (budget 2.5e-6)"), "{why}");
+        assert!(
+            why.starts_with("the finest step tried") && why.contains("estimated 8.5e-7 of the peak (budget 2.5e-6)"),
+            "{why}"
+        );
         let (dt, e, why) = coarsest_within(&ladder, 1e-3, 2.5e-6, floor(1e-4)).unwrap();
         assert_eq!((dt, e), (1.25e-3, 2.5e-5));
-        assert!(why.starts_with("no step down to the finest tried meets the budget") && why.contains("OVER the budget"), "{why}");
+        assert!(
+            why.starts_with("no step down to the finest tried meets the budget") && why.contains("OVER the budget"),
+            "{why}"
+        );
         // Second order: the check falls by 4 a halving and passes at 5e-3 (its pair with 2.5e-3).
         let mut calls = 0;
         let (dt, e, why) = coarsest_within(&ladder, 1e-3, 3e-6, |coarse, _| {
@@ -915,7 +1031,12 @@ mod tests {
         let known = at(2.5e-3, Some(0.8));
         let mut run = nonlinear_run(&known).unwrap();
         run.1 = -1.0; // a time no real run reports, to tell the known run apart
-        let mut runs = NonlinearRuns { request: &request, rho: Some(0.8), scheme_reason: String::new(), known: vec![(known, run)] };
+        let mut runs = NonlinearRuns {
+            request: &request,
+            rho: Some(0.8),
+            scheme_reason: String::new(),
+            known: vec![(known, run)],
+        };
         assert_eq!(runs.run(&at(2.5e-3, None)).unwrap().1, -1.0, "the same mesh, step and scheme");
         assert!(runs.run(&at(5e-3, None)).unwrap().1 >= 0.0, "another step");
         assert!(runs.run(&at(2.5e-3, None).with_mesh(4)).unwrap().1 >= 0.0, "another mesh");

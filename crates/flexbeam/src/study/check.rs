@@ -131,7 +131,13 @@ fn compare_json(ours: &Value, golden: &Value, path: &str, tol: Tolerance, report
         Value::Number(g) if !is_timing(last) => match ours.as_f64() {
             Some(o) => {
                 let g = g.as_f64().unwrap_or(f64::NAN);
-                report.worst.push(Worst { what: format!("summary.json: {path}"), t: None, ours: o, golden: g, excess: tol.excess(o, g) })
+                report.worst.push(Worst {
+                    what: format!("summary.json: {path}"),
+                    t: None,
+                    ours: o,
+                    golden: g,
+                    excess: tol.excess(o, g),
+                })
             }
             None => report.problems.push(format!("summary.json: {path} is {ours}, the golden value is {g}")),
         },
@@ -143,7 +149,9 @@ fn compare_json(ours: &Value, golden: &Value, path: &str, tol: Tolerance, report
                 }
             }
         }
-        Value::String(_) | Value::Bool(_) | Value::Null if ours != golden && !last.ends_with("cause") && last != "warnings" => {
+        Value::String(_) | Value::Bool(_) | Value::Null
+            if ours != golden && !last.ends_with("cause") && last != "warnings" =>
+        {
             report.problems.push(format!("summary.json: {path} is {ours}, the golden value is {golden}"));
         }
         _ => {}
@@ -199,7 +207,11 @@ mod tests {
     fn differences_are_measured_against_the_band_and_missing_pieces_named() {
         let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
         write(b.path(), "full.csv", "t,beam1_end_v\n0,0\n0.01,1.0\n");
-        write(b.path(), "summary.json", r#"{"scenario": "s", "models": {"full": {"dofs": 60, "integration_s": 0.04}}}"#);
+        write(
+            b.path(),
+            "summary.json",
+            r#"{"scenario": "s", "models": {"full": {"dofs": 60, "integration_s": 0.04}}}"#,
+        );
         write(a.path(), "full.csv", "t,beam1_end_v\n0,0\n0.01,1.002\n");
         write(a.path(), "summary.json", r#"{"scenario": "s", "models": {"full": {"dofs": 60, "integration_s": 9.0}}}"#);
         let tol = Tolerance { rtol: 1e-3, atol: 0.0 };

@@ -6,17 +6,19 @@
 use std::path::Path;
 use std::time::Instant;
 
-use crate::fe::assembly::LinearSystem;
-use crate::solve::linalg::EigenError;
 use crate::analysis::recovery::OutputPoints;
-use crate::model::scenario::Recovery;
-use crate::fe::reduction::{modal_basis, project};
-use crate::model::scenario::{ModelKind, Scenario, ScenarioError};
-use crate::analysis::simulation::{max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status};
-use crate::model::motion::PerTerm;
+use crate::analysis::simulation::{
+    max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status,
+};
 use crate::analysis::statics::{steady, StaticDeflection, StaticModel};
-use crate::model::motion::{HubTranslation, Spin};
 use crate::analysis::vibration::{critical_hub_acceleration, critical_speed, spectrum, Spectrum};
+use crate::fe::assembly::LinearSystem;
+use crate::fe::reduction::{modal_basis, project};
+use crate::model::motion::PerTerm;
+use crate::model::motion::{HubTranslation, Spin};
+use crate::model::scenario::Recovery;
+use crate::model::scenario::{ModelKind, Scenario, ScenarioError};
+use crate::solve::linalg::EigenError;
 
 /// The paper's four Table 2 cases, as shipped in `scenarios/` (built into the binary).
 pub const TABLE2_SCENARIOS: [(&str, &str); 4] = [
@@ -205,7 +207,10 @@ pub fn steady_spin_study(scenario: &Scenario, omega: f64) -> Result<Vec<StaticDe
     let g = static_gravity(scenario);
     StaticModel::ALL
         .iter()
-        .map(|&m| steady(&full.system, &points, &PerTerm([-g[0], -g[1], 0.0, omega * omega]), m).map_err(SimulationError::Stiffness))
+        .map(|&m| {
+            steady(&full.system, &points, &PerTerm([-g[0], -g[1], 0.0, omega * omega]), m)
+                .map_err(SimulationError::Stiffness)
+        })
         .collect()
 }
 
@@ -233,11 +238,8 @@ pub struct Level {
 fn convergence(scenarios: Vec<(f64, Scenario)>) -> Result<Vec<Level>, SimulationError> {
     let mut levels = Vec::new();
     for (parameter, s) in scenarios {
-        let response = if s.simulation.models == [ModelKind::Nonlinear] {
-            nonlinear_run(&s)?.0
-        } else {
-            full_response(&s)?
-        };
+        let response =
+            if s.simulation.models == [ModelKind::Nonlinear] { nonlinear_run(&s)?.0 } else { full_response(&s)? };
         levels.push(Level { parameter, dofs: s.dofs(), response, diff_to_finest: vec![] });
     }
     let finest = levels.last().expect("at least one level").response.clone();
@@ -446,13 +448,21 @@ pub(crate) fn nonlinear_run(s: &Scenario) -> Result<(Response, f64), SimulationE
 /// that estimate is above `target` (relative to the peak), its larger source halved, at most
 /// twice.
 fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Result<Reference, SimulationError> {
-    let elements = ((base.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(base.layout.beams[0].elements);
+    let elements =
+        ((base.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(base.layout.beams[0].elements);
     let dt = base.simulation.dt;
     let at = |elements: usize, dt: f64| base.with_mesh(elements).with_dt(dt, "simulation.dt").ok();
     let Some(first) = at(elements, dt / 2.0) else {
         let s = base.with_mesh(elements);
         let (response, time_s) = nonlinear_run(&s)?;
-        return Ok(Reference { scenario: s, response, time_s, dt_estimate_m: f64::NAN, mesh_estimate_m: f64::NAN, refinements: 0 });
+        return Ok(Reference {
+            scenario: s,
+            response,
+            time_s,
+            dt_estimate_m: f64::NAN,
+            mesh_estimate_m: f64::NAN,
+            refinements: 0,
+        });
     };
     let (response, time_s) = nonlinear_run(&first)?;
     let k = response.main_point();
@@ -500,7 +510,8 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
         let mut runs = 0;
         let (r, t) = median_time(|| {
             runs += 1;
-            crate::analysis::simulation::run(&s.with_models(&[kind]), &mut |_, _| {}).map(|mut res| res.responses.remove(0))
+            crate::analysis::simulation::run(&s.with_models(&[kind]), &mut |_, _| {})
+                .map(|mut res| res.responses.remove(0))
         });
         Ok((r?, t, runs))
     };
@@ -520,9 +531,15 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
     for modes in 1..=max_modes.min(scenario.dofs()) {
         push(format!("reduced, {modes} modes"), ModelKind::Reduced, base.with_basis(modes, false))?;
     }
-    push("reduced, 3 modes + static corrections".into(), ModelKind::Reduced, base.with_basis(3.min(scenario.dofs()), true))?;
+    push(
+        "reduced, 3 modes + static corrections".into(),
+        ModelKind::Reduced,
+        base.with_basis(3.min(scenario.dofs()), true),
+    )?;
     for factor in [5, 10] {
-        let Ok(s) = base.with_basis(3.min(scenario.dofs()), true).with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        let Ok(s) = base.with_basis(3.min(scenario.dofs()), true).with_dt(dt * factor as f64, "simulation.dt") else {
+            continue;
+        };
         push(format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt), ModelKind::Reduced, s)?;
     }
     for (factor, rho) in [(1, None), (5, Some(0.8))] {
@@ -534,7 +551,11 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
     // A tenth of the smallest error in the ladder, against the reference being refined.
     let target = |reference: &Response, k: usize| -> f64 {
         let peak = reference.peak_lateral(k).max(f64::MIN_POSITIVE);
-        let smallest = ladder.iter().map(|row| largest_difference(&row.3, reference, k)).filter(|e| e.is_finite() && *e > 0.0).fold(f64::INFINITY, f64::min);
+        let smallest = ladder
+            .iter()
+            .map(|row| largest_difference(&row.3, reference, k))
+            .filter(|e| e.is_finite() && *e > 0.0)
+            .fold(f64::INFINITY, f64::min);
         (smallest / peak / 10.0).max(1e-7)
     };
     let reference = reference(&base, target)?;
@@ -545,14 +566,31 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
         .into_iter()
         .map(|(label, model, s, r, time_s, runs)| {
             let ran = r.status == Status::Ok && r.rows.len() == reference.response.rows.len();
-            let (max_error_m, mean_error_m) = if ran { (Some(largest_difference(&r, &reference.response, k)), Some((late_mean(&r, k) - ref_mean).abs())) } else { (None, None) };
-            AccuracyRow { label, model, dofs: r.dofs, dt: s.simulation.dt, time_s, runs, max_error_m, mean_error_m, status: r.status }
+            let (max_error_m, mean_error_m) = if ran {
+                (Some(largest_difference(&r, &reference.response, k)), Some((late_mean(&r, k) - ref_mean).abs()))
+            } else {
+                (None, None)
+            };
+            AccuracyRow {
+                label,
+                model,
+                dofs: r.dofs,
+                dt: s.simulation.dt,
+                time_s,
+                runs,
+                max_error_m,
+                mean_error_m,
+                status: r.status,
+            }
         })
         .collect();
     let ref_elements = reference.scenario.layout.beams[0].elements;
     let point = reference.response.points[k].clone();
     let reference_row = AccuracyRow {
-        label: format!("nonlinear reference, {ref_elements} elements on beam 1, dt = {:e}", reference.scenario.simulation.dt),
+        label: format!(
+            "nonlinear reference, {ref_elements} elements on beam 1, dt = {:e}",
+            reference.scenario.simulation.dt
+        ),
         model: ModelKind::Nonlinear,
         dofs: reference.response.dofs,
         dt: reference.scenario.simulation.dt,
@@ -565,7 +603,11 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
     Ok(AccuracyStudy {
         reference: reference_row,
         reference_elements: ref_elements,
-        reference_estimate: ReferenceEstimate { dt_m: reference.dt_estimate_m, mesh_m: reference.mesh_estimate_m, refinements: reference.refinements },
+        reference_estimate: ReferenceEstimate {
+            dt_m: reference.dt_estimate_m,
+            mesh_m: reference.mesh_estimate_m,
+            refinements: reference.refinements,
+        },
         point,
         peak_m,
         rows,

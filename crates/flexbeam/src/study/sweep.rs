@@ -10,8 +10,8 @@ use std::path::Path;
 use rayon::prelude::*;
 use toml::Value;
 
-use crate::model::scenario::{ModelKind, Scenario, ScenarioFile};
 use crate::analysis::simulation::{run, Response, Status};
+use crate::model::scenario::{ModelKind, Scenario, ScenarioFile};
 
 /// One `--set KEY=VALUES`: a scenario key path and the values it takes.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,8 +31,14 @@ impl Parameter {
             return Err(format!("--set {text:?}: the key is empty"));
         }
         let values = if values.contains(':') {
-            let parts: Vec<f64> = values.split(':').map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| format!("--set {key}: {values:?} is not start:stop:step"))?;
-            let [start, stop, step] = parts[..] else { return Err(format!("--set {key}: {values:?} is not start:stop:step")) };
+            let parts: Vec<f64> = values
+                .split(':')
+                .map(|p| p.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| format!("--set {key}: {values:?} is not start:stop:step"))?;
+            let [start, stop, step] = parts[..] else {
+                return Err(format!("--set {key}: {values:?} is not start:stop:step"));
+            };
             if !(start.is_finite() && stop.is_finite() && step > 0.0 && step.is_finite()) || stop < start {
                 return Err(format!("--set {key}: {values:?} needs stop >= start and step > 0"));
             }
@@ -56,10 +62,12 @@ impl Parameter {
 
 /// The fewest decimal places (up to 12) that write `x` exactly as its shortest decimal form does.
 fn decimals(x: f64) -> i32 {
-    (0..12).find(|&d| {
-        let scale = 10f64.powi(d);
-        (x * scale).round() / scale == x
-    }).unwrap_or(12)
+    (0..12)
+        .find(|&d| {
+            let scale = 10f64.powi(d);
+            (x * scale).round() / scale == x
+        })
+        .unwrap_or(12)
 }
 
 /// A value as TOML would read it: an integer, a float, a boolean, else a string.
@@ -96,9 +104,14 @@ pub fn set_key(doc: &mut Value, key: &str, value: Value) -> Result<(), String> {
         let table = node.as_table_mut().ok_or_else(|| format!("{key}: {segment} is not inside a table"))?;
         if let Some((name, index)) = segment.strip_suffix(']').and_then(|s| s.split_once('[')) {
             let k: usize = index.parse().map_err(|_| format!("{key}: [{index}] is not a position (1, 2, ...)"))?;
-            let items = table.get_mut(name).and_then(Value::as_array_mut).ok_or_else(|| format!("{key}: the file has no [[{name}]]"))?;
+            let items = table
+                .get_mut(name)
+                .and_then(Value::as_array_mut)
+                .ok_or_else(|| format!("{key}: the file has no [[{name}]]"))?;
             let count = items.len();
-            node = items.get_mut(k.wrapping_sub(1)).ok_or_else(|| format!("{key}: there is no {name}[{k}] (the file has {count})"))?;
+            node = items
+                .get_mut(k.wrapping_sub(1))
+                .ok_or_else(|| format!("{key}: there is no {name}[{k}] (the file has {count})"))?;
         } else if last {
             table.insert(segment.to_owned(), value);
             return Ok(());
@@ -106,7 +119,8 @@ pub fn set_key(doc: &mut Value, key: &str, value: Value) -> Result<(), String> {
             // `beam.arm.length`: the table of the array named by the next segment.
             let wanted = segments[i + 1];
             let items = table.get_mut(segment).and_then(Value::as_array_mut).expect("checked");
-            let names: Vec<String> = items.iter().filter_map(|t| t.get("name").and_then(Value::as_str)).map(|n| format!("{n:?}")).collect();
+            let names: Vec<String> =
+                items.iter().filter_map(|t| t.get("name").and_then(Value::as_str)).map(|n| format!("{n:?}")).collect();
             node = items.iter_mut().find(|t| t.get("name").and_then(Value::as_str) == Some(wanted)).ok_or_else(|| {
                 let named = if names.is_empty() { "none is named".to_owned() } else { format!("the names are {}", names.join(", ")) };
                 format!("{key}: no [[{segment}]] is named {wanted:?} ({named}; or give its position, {segment}[1], ...)")
@@ -147,7 +161,10 @@ pub fn check_keys(base: &Value, parameters: &[Parameter]) -> Result<(), String> 
 pub fn grid(parameters: &[Parameter]) -> Vec<Vec<Value>> {
     let mut points = vec![vec![]];
     for p in parameters {
-        points = points.into_iter().flat_map(|point| p.values.iter().map(move |v| [point.clone(), vec![v.clone()]].concat())).collect();
+        points = points
+            .into_iter()
+            .flat_map(|point| p.values.iter().map(move |v| [point.clone(), vec![v.clone()]].concat()))
+            .collect();
     }
     points
 }
@@ -157,7 +174,9 @@ pub fn grid(parameters: &[Parameter]) -> Vec<Vec<Value>> {
 pub enum PointStatus {
     Ok,
     /// A model diverged (at `t`, s).
-    Diverged { t: f64 },
+    Diverged {
+        t: f64,
+    },
     /// The scenario with these values is not valid (the message names the key).
     Invalid(String),
     /// A solver failed.
@@ -200,9 +219,24 @@ fn late_mean(r: &Response, k: usize) -> f64 {
 }
 
 /// Builds, validates and runs one point. `file` names the sweep's scenario in messages.
-fn run_point(base: &Value, parameters: &[Parameter], index: usize, values: Vec<Value>, file: &Path, name: &str) -> PointResult {
+fn run_point(
+    base: &Value,
+    parameters: &[Parameter],
+    index: usize,
+    values: Vec<Value>,
+    file: &Path,
+    name: &str,
+) -> PointResult {
     let start = std::time::Instant::now();
-    let mut result = PointResult { index, values: values.clone(), status: PointStatus::Ok, model: None, ends: vec![], lowest_frequency: None, time_s: 0.0 };
+    let mut result = PointResult {
+        index,
+        values: values.clone(),
+        status: PointStatus::Ok,
+        model: None,
+        ends: vec![],
+        lowest_frequency: None,
+        time_s: 0.0,
+    };
     let outcome = (|| -> Result<(), PointStatus> {
         let mut doc = base.clone();
         for (p, v) in parameters.iter().zip(values) {
@@ -214,17 +248,24 @@ fn run_point(base: &Value, parameters: &[Parameter], index: usize, values: Vec<V
             scenario = crate::study::auto::plan(&scenario).map_err(|e| PointStatus::Failed(e.to_string()))?.scenario;
         }
         let run = run(&scenario, &mut |_, _| {}).map_err(|e| PointStatus::Failed(e.to_string()))?;
-        let best = [ModelKind::Nonlinear, ModelKind::Full, ModelKind::Reduced].into_iter().find_map(|k| run.response(k)).expect("a model ran");
+        let best = [ModelKind::Nonlinear, ModelKind::Full, ModelKind::Reduced]
+            .into_iter()
+            .find_map(|k| run.response(k))
+            .expect("a model ran");
         result.model = Some(best.model);
         result.ends = (0..best.points.len())
             .map(|k| {
-                let (lo, hi) = best.lateral(k).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+                let (lo, hi) =
+                    best.lateral(k).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
                 (best.points[k].clone(), lo, hi, late_mean(best, k))
             })
             .collect();
         let omega = scenario.motion.spin.rate(scenario.simulation.t_end);
-        let system = run.reduced.as_ref().filter(|_| best.model == ModelKind::Reduced).map_or(&run.full.system, |r| &r.system);
-        result.lowest_frequency = crate::analysis::vibration::spectrum(system, omega, [0.0, 0.0], 1).ok().and_then(|s| s.with_coriolis.first().copied());
+        let system =
+            run.reduced.as_ref().filter(|_| best.model == ModelKind::Reduced).map_or(&run.full.system, |r| &r.system);
+        result.lowest_frequency = crate::analysis::vibration::spectrum(system, omega, [0.0, 0.0], 1)
+            .ok()
+            .and_then(|s| s.with_coriolis.first().copied());
         if let Some(t) = run.responses.iter().find_map(|r| match r.status {
             Status::Diverged { t, .. } => Some(t),
             Status::Ok => None,
@@ -242,8 +283,16 @@ fn run_point(base: &Value, parameters: &[Parameter], index: usize, values: Vec<V
 
 /// Runs the points of `grid(parameters)` whose index is `shard.0 - 1` modulo `shard.1` (all with
 /// `(1, 1)`), on the current rayon pool, calling `done` after each.
-pub fn sweep(base: &Value, parameters: &[Parameter], shard: (usize, usize), file: &Path, name: &str, done: &(dyn Fn() + Sync)) -> Vec<PointResult> {
-    let points: Vec<(usize, Vec<Value>)> = grid(parameters).into_iter().enumerate().filter(|(i, _)| i % shard.1 == shard.0 - 1).collect();
+pub fn sweep(
+    base: &Value,
+    parameters: &[Parameter],
+    shard: (usize, usize),
+    file: &Path,
+    name: &str,
+    done: &(dyn Fn() + Sync),
+) -> Vec<PointResult> {
+    let points: Vec<(usize, Vec<Value>)> =
+        grid(parameters).into_iter().enumerate().filter(|(i, _)| i % shard.1 == shard.0 - 1).collect();
     points
         .into_par_iter()
         .map(|(i, values)| {
@@ -258,14 +307,20 @@ pub fn sweep(base: &Value, parameters: &[Parameter], shard: (usize, usize), file
 /// when the file is valid as it stands, else each beam's end by its `name` (default `beam1`, ...).
 pub fn output_points(text: &str, base: &Value, file: &std::path::Path) -> Vec<String> {
     if let Ok(s) = crate::model::scenario::Scenario::from_toml(text, file, "sweep") {
-        return crate::model::structure::Structure::new(&s.layout).output_points().iter().map(|p| p.name.clone()).collect();
+        return crate::model::structure::Structure::new(&s.layout)
+            .output_points()
+            .iter()
+            .map(|p| p.name.clone())
+            .collect();
     }
     base.get("beam")
         .and_then(Value::as_array)
         .map_or(&[][..], Vec::as_slice)
         .iter()
         .enumerate()
-        .map(|(k, b)| format!("{}_end", b.get("name").and_then(Value::as_str).map_or(format!("beam{}", k + 1), str::to_owned)))
+        .map(|(k, b)| {
+            format!("{}_end", b.get("name").and_then(Value::as_str).map_or(format!("beam{}", k + 1), str::to_owned))
+        })
         .collect()
 }
 
@@ -318,10 +373,19 @@ mod tests {
         // Values as a person writes them (1 + 2 * 0.1 is 1.2000000000000002 in floating point).
         let p = Parameter::parse("beam[1].length=1:1.3:0.1").unwrap();
         assert_eq!(p.values.iter().map(show).collect::<Vec<_>>(), ["1", "1.1", "1.2", "1.3"]);
-        assert_eq!(Parameter::parse("simulation.dt=1e-3:3e-3:5e-4").unwrap().values.iter().map(show).collect::<Vec<_>>(), ["0.001", "0.0015", "0.002", "0.0025", "0.003"]);
+        assert_eq!(
+            Parameter::parse("simulation.dt=1e-3:3e-3:5e-4").unwrap().values.iter().map(show).collect::<Vec<_>>(),
+            ["0.001", "0.0015", "0.002", "0.0025", "0.003"]
+        );
         // stop off the grid is left out; integers stay integers
-        assert_eq!(Parameter::parse("beam[1].elements=4:9:2").unwrap().values, [Value::Integer(4), Value::Integer(6), Value::Integer(8)]);
-        assert_eq!(Parameter::parse("simulation.stiffening=true,false").unwrap().values, [Value::Boolean(true), Value::Boolean(false)]);
+        assert_eq!(
+            Parameter::parse("beam[1].elements=4:9:2").unwrap().values,
+            [Value::Integer(4), Value::Integer(6), Value::Integer(8)]
+        );
+        assert_eq!(
+            Parameter::parse("simulation.stiffening=true,false").unwrap().values,
+            [Value::Boolean(true), Value::Boolean(false)]
+        );
         assert!(Parameter::parse("motion.omega_s").is_err() && Parameter::parse("x=3:1:1").is_err());
         let g = grid(&[Parameter::parse("a=1,2").unwrap(), Parameter::parse("b=x,y,z").unwrap()]);
         assert_eq!(g.len(), 6);
@@ -330,7 +394,9 @@ mod tests {
 
     #[test]
     fn keys_by_path_position_and_name() {
-        let mut doc: Value = toml::from_str("[[beam]]\nlength = 1.0\n[[beam]]\nname = \"arm\"\nlength = 2.0\n[motion]\nomega_s = 1.0\n").unwrap();
+        let mut doc: Value =
+            toml::from_str("[[beam]]\nlength = 1.0\n[[beam]]\nname = \"arm\"\nlength = 2.0\n[motion]\nomega_s = 1.0\n")
+                .unwrap();
         set_key(&mut doc, "motion.omega_s", Value::Float(4.0)).unwrap();
         set_key(&mut doc, "beam[1].length", Value::Float(5.0)).unwrap();
         set_key(&mut doc, "beam.arm.length", Value::Float(6.0)).unwrap();

@@ -21,16 +21,22 @@
 use std::ops::ControlFlow;
 
 use crate::fe::assembly::{ElasticForces, LinearSystem};
+use crate::model::motion::{HubMotion, LoadTerm, MotionState, PerTerm};
 use crate::solve::blocklu::{BlockNewmark, LANES};
 use crate::solve::linalg::{BandLu, BandMatrix, LuOperand, Singular};
-use crate::model::motion::{HubMotion, LoadTerm, MotionState, PerTerm};
 use crate::solve::solver::{band_lu_fits, LinearSolver, TreeLu};
 use crate::solve::sparse::SparseLu;
 use crate::time::scheme::{IntegrationStats, Sample, TimeGrid, TimeScheme};
 
 /// Integrates from rest (q = q' = 0 at t = 0), calling `observe` at every sample; the observer
 /// may stop the run by returning `ControlFlow::Break`.
-pub fn integrate<F>(system: &LinearSystem, motion: &HubMotion, grid: TimeGrid, scheme: TimeScheme, observe: F) -> Result<IntegrationStats, Singular>
+pub fn integrate<F>(
+    system: &LinearSystem,
+    motion: &HubMotion,
+    grid: TimeGrid,
+    scheme: TimeScheme,
+    observe: F,
+) -> Result<IntegrationStats, Singular>
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
@@ -129,7 +135,8 @@ where
             }
         }
         stats.steps = step;
-        if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v, a: &a, iterations: 0 }).is_break() {
+        if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v, a: &a, iterations: 0 }).is_break()
+        {
             break;
         }
     }
@@ -154,7 +161,14 @@ fn round_off(system: &LinearSystem, beta_dt2: f64) -> f64 {
 
 /// `rhs -= C(t) v + K(t) q`, `C = C_d + 2 omega G`, `K(t) = K + sum_j c_j K_Gj + omega' G -
 /// omega^2 M_t`, with `K q` from the elements' deformation.
-fn residual(system: &LinearSystem, elastic: &ElasticForces, state: &MotionState, q: &[f64], v: &[f64], rhs: &mut [f64]) {
+fn residual(
+    system: &LinearSystem,
+    elastic: &ElasticForces,
+    state: &MotionState,
+    q: &[f64],
+    v: &[f64],
+    rhs: &mut [f64],
+) {
     elastic.mul_add(-1.0, q, rhs);
     if let Some(kg) = &system.geometric {
         for (c, k) in state.c.iter().zip(kg.iter()) {
@@ -181,7 +195,8 @@ struct Batch {
 
 impl Batch {
     /// A batch that covers no step and holds no state (NaN equals nothing).
-    const EMPTY: Batch = Batch { first: usize::MAX, states: [MotionState { omega: f64::NAN, c: PerTerm([f64::NAN; 4]) }; LANES] };
+    const EMPTY: Batch =
+        Batch { first: usize::MAX, states: [MotionState { omega: f64::NAN, c: PerTerm([f64::NAN; 4]) }; LANES] };
 
     /// The states of the steps from `first` on (filled in place: the batch is moved nowhere).
     fn fill(&mut self, motion: &HubMotion, dt: f64, first: usize, last: usize) {
@@ -251,7 +266,9 @@ impl StepLu {
     /// Factors S at `state`.
     fn factor(&mut self, effective: &Affine, state: &MotionState) -> Result<(), Singular> {
         match self {
-            StepLu::Band { operands, lu } => lu.factor_combination(&operands.constant, operands.terms.iter().map(|(x, m)| (x.of(state), m))),
+            StepLu::Band { operands, lu } => {
+                lu.factor_combination(&operands.constant, operands.terms.iter().map(|(x, m)| (x.of(state), m)))
+            }
             StepLu::Sparse { s, lu } => {
                 s.assign_scaled(1.0, &effective.constant);
                 effective.terms.iter().for_each(|(x, m)| s.axpy(x.of(state), m));
@@ -285,7 +302,13 @@ impl Kernel {
             damping: system.damping.clone(),
         };
         let terms: Vec<&BandMatrix> = parts.effective.terms.iter().map(|(_, s)| s).collect();
-        match BlockNewmark::new(&parts.mass, &parts.gyroscopic, parts.damping.as_ref(), &parts.effective.constant, &terms) {
+        match BlockNewmark::new(
+            &parts.mass,
+            &parts.gyroscopic,
+            parts.damping.as_ref(),
+            &parts.effective.constant,
+            &terms,
+        ) {
             Some(kernel) => Kernel::Block {
                 kernel: Box::new(kernel),
                 scalars: parts.effective.terms.iter().map(|(x, _)| *x).collect(),
@@ -427,7 +450,10 @@ impl Affine {
         };
         // K(t) - K = sum_j c_j K_Gj + omega' G - omega^2 M_t, each term once.
         let mut terms = Vec::new();
-        for j in [LoadTerm::SpinSquared, LoadTerm::SpinAcceleration, LoadTerm::HubX, LoadTerm::HubY].into_iter().filter(|&j| active[j]) {
+        for j in [LoadTerm::SpinSquared, LoadTerm::SpinAcceleration, LoadTerm::HubX, LoadTerm::HubY]
+            .into_iter()
+            .filter(|&j| active[j])
+        {
             let own = match j {
                 LoadTerm::SpinSquared => Some((-1.0, system.centrifugal_mass())),
                 LoadTerm::SpinAcceleration => Some((1.0, &system.gyroscopic)),
@@ -460,7 +486,16 @@ mod tests {
         let f0 = 3.0;
         let loads = PerTerm([vec![0.0], vec![0.0], vec![0.0], vec![f0]]);
         // K - omega^2 M = w^2 with omega = 1.
-        let system = LinearSystem { mass: m, centrifugal: None, gyroscopic: zero, stiffness: k, geometric: None, loads, damping: None, elastic: None };
+        let system = LinearSystem {
+            mass: m,
+            centrifugal: None,
+            gyroscopic: zero,
+            stiffness: k,
+            geometric: None,
+            loads,
+            damping: None,
+            elastic: None,
+        };
         let motion = HubMotion::new(Spin::Constant { omega_s: 1.0 }, None);
         let mut errors = vec![];
         for dt in [0.01, 0.005] {
@@ -490,7 +525,15 @@ mod tests {
         // one eliminated.
         let mass = DMatrix::from_fn(n, n, |i, j| if i == j + 3 || j == i + 3 || (i < 3 && i == j) { 1.0 } else { 0.0 });
         let stiffness = DMatrix::from_fn(n, n, |i, j| if i < 3 && i == j { 2.0 } else { 0.0 });
-        let gyroscopic = DMatrix::from_fn(n, n, |i, j| if j == i + 3 { 0.5 } else if i == j + 3 { -0.5 } else { 0.0 });
+        let gyroscopic = DMatrix::from_fn(n, n, |i, j| {
+            if j == i + 3 {
+                0.5
+            } else if i == j + 3 {
+                -0.5
+            } else {
+                0.0
+            }
+        });
         let system = LinearSystem {
             mass: BandMatrix::from_dense(&mass),
             centrifugal: None,
@@ -514,7 +557,8 @@ mod tests {
         let k_t = &stiffness - &mass * state.c[LoadTerm::SpinSquared];
         let c = &gyroscopic * (2.0 * state.omega);
         let s = &mass + &c * gamma_dt + &k_t * beta_dt2;
-        let rhs = DVector::from_vec(f.clone()) + &mass * DVector::from_vec(q.clone()) + &c * DVector::from_vec(w.clone());
+        let rhs =
+            DVector::from_vec(f.clone()) + &mass * DVector::from_vec(q.clone()) + &c * DVector::from_vec(w.clone());
         let expected = s.lu().solve(&rhs).expect("regular");
         for _ in 0..2 {
             let mut got = f.clone();
@@ -542,7 +586,12 @@ mod tests {
     fn wide_tree_system() -> LinearSystem {
         use crate::model::structure::Material;
         use crate::model::structure::{Beam, Layout, Mount, Structure};
-        let beam = |length: f64, angle_deg: f64, elements: usize| Beam { length, angle: angle_deg.to_radians(), elements, material: Material::PAPER };
+        let beam = |length: f64, angle_deg: f64, elements: usize| Beam {
+            length,
+            angle: angle_deg.to_radians(),
+            elements,
+            material: Material::PAPER,
+        };
         let layout = Layout {
             beams: vec![beam(10.0, 0.0, 4), beam(3.0, 90.0, 12), beam(3.0, -90.0, 12)],
             mounts: vec![Mount::Hub { root: [0.0, 0.0] }, Mount::Beam(0), Mount::Beam(0)],
@@ -561,10 +610,18 @@ mod tests {
         use crate::model::motion::HubTranslation;
         for (system, sparse) in [(right_angle_system(), false), (wide_tree_system(), true)] {
             let n = system.order();
-            let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, Some(HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 }));
+            let motion = HubMotion::new(
+                Spin::SpinUp { omega_s: 6.0, t_s: 15.0 },
+                Some(HubTranslation::Ramp { velocity: [3.0, -2.0], t_s: 5.0 }),
+            );
             let (beta_dt2, gamma_dt) = (0.25e-4, 0.5e-2);
             let mut block = Kernel::new(&system, motion.active_loads(), beta_dt2, gamma_dt);
-            let parts = BandParts { effective: Affine::effective(&system, motion.active_loads(), beta_dt2, gamma_dt), mass: system.mass.clone(), gyroscopic: system.gyroscopic.clone(), damping: None };
+            let parts = BandParts {
+                effective: Affine::effective(&system, motion.active_loads(), beta_dt2, gamma_dt),
+                mass: system.mass.clone(),
+                gyroscopic: system.gyroscopic.clone(),
+                damping: None,
+            };
             let mut pivoting = Kernel::pivoting(parts);
             assert!(matches!(block, Kernel::Block { fallback: None, .. }));
             assert!(matches!(&pivoting, Kernel::Pivoting { lu: StepLu::Sparse { .. }, .. }) == sparse);
@@ -601,7 +658,10 @@ mod tests {
         let beta_dt2 = 0.25 * grid.dt * grid.dt;
         assert!(round_off(&increments, beta_dt2) > ROUND_OFF_LIMIT, "{:e}", round_off(&increments, beta_dt2));
         let displacement = LinearSystem { elastic: None, ..increments.clone() };
-        let mut motion = HubMotion::new(Spin::SpinUp { omega_s: 2.0, t_s: 5.0 }, Some(HubTranslation::Ramp { velocity: [1.0, -2.0], t_s: 3.0 }));
+        let mut motion = HubMotion::new(
+            Spin::SpinUp { omega_s: 2.0, t_s: 5.0 },
+            Some(HubTranslation::Ramp { velocity: [1.0, -2.0], t_s: 3.0 }),
+        );
         motion.gravity = [0.5, -1.0];
         let history = |system: &LinearSystem| {
             let mut q = vec![];
@@ -634,7 +694,10 @@ mod tests {
         let n = system.order();
         // omega = 1 + 0.5 t: omega(0) = 1, omega'(0) = 0.5.
         let rate = CubicSpline::new(vec![0.0, 1.0, 2.0, 3.0], vec![1.0, 1.5, 2.0, 2.5]);
-        let motion = HubMotion::new(Spin::Table(std::sync::Arc::new(SpinTable::Rate(rate))), Some(HubTranslation::Accelerating { acceleration: [0.4, -0.3] }));
+        let motion = HubMotion::new(
+            Spin::Table(std::sync::Arc::new(SpinTable::Rate(rate))),
+            Some(HubTranslation::Accelerating { acceleration: [0.4, -0.3] }),
+        );
         let c = motion.state(0.0).c;
         assert!(c.iter().all(|c| *c != 0.0), "{c:?}");
         let q0: Vec<f64> = (0..n).map(|i| 1e-3 * (0.3 + 0.4 * i as f64).sin()).collect();
@@ -648,11 +711,14 @@ mod tests {
         })
         .unwrap();
         let kg = system.geometric.as_ref().unwrap();
-        let mut k = system.stiffness.to_dense() + system.gyroscopic.to_dense() * c[LoadTerm::SpinAcceleration] - system.centrifugal_mass().to_dense() * c[LoadTerm::SpinSquared];
+        let mut k = system.stiffness.to_dense() + system.gyroscopic.to_dense() * c[LoadTerm::SpinAcceleration]
+            - system.centrifugal_mass().to_dense() * c[LoadTerm::SpinSquared];
         for j in LoadTerm::ALL {
             k += kg[j].to_dense() * c[j];
         }
-        let f = LoadTerm::ALL.iter().fold(DVector::zeros(n), |f, &j| f + DVector::from_column_slice(&system.loads[j]) * c[j]);
+        let f = LoadTerm::ALL
+            .iter()
+            .fold(DVector::zeros(n), |f, &j| f + DVector::from_column_slice(&system.loads[j]) * c[j]);
         let expected = system.mass.to_dense().lu().solve(&(f - k * DVector::from_column_slice(&q0))).unwrap();
         let scale = expected.amax();
         for (got, want) in a0.iter().zip(expected.iter()) {
@@ -667,7 +733,11 @@ mod tests {
     fn factorisations_count_the_distinct_motion_states() {
         let system = right_angle_system();
         let grid = TimeGrid { dt: 1e-3, steps: 250, sample_every: 10 };
-        let count = |motion: &HubMotion| integrate(&system, motion, grid, TimeScheme::AVERAGE_ACCELERATION, |_| ControlFlow::Continue(())).unwrap().factorisations;
+        let count = |motion: &HubMotion| {
+            integrate(&system, motion, grid, TimeScheme::AVERAGE_ACCELERATION, |_| ControlFlow::Continue(()))
+                .unwrap()
+                .factorisations
+        };
         assert_eq!(count(&HubMotion::new(Spin::Constant { omega_s: 2.0 }, None)), 1);
         let spin_up = HubMotion::new(Spin::SpinUp { omega_s: 2.0, t_s: 0.2 }, None);
         let mut distinct: Vec<MotionState> = Vec::new();

@@ -4,7 +4,10 @@
 
 use std::ops::ControlFlow;
 
-use crate::fe::nonlinear::{node_turns, turn_translations, Kinematics, NonlinearModel, StartFrame, HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE};
+use crate::fe::nonlinear::{
+    node_turns, turn_translations, Kinematics, NonlinearModel, StartFrame, HELD_TANGENT_CONTRACTION,
+    NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
+};
 use crate::model::motion::HubMotion;
 use crate::model::structure::NODE_DOFS;
 use crate::solve::solver::{LinearSolver, TreeLu};
@@ -86,7 +89,15 @@ where
         model.internal(&q, &roots_previous, Some((&v, &roots_v_previous, 0.0)), &mut force, Some(&mut tangent));
         f_int_previous.copy_from_slice(&force);
         let mut mass = model.zeros();
-        let at_rest = Kinematics { q: &q, v: &v, a: &a, roots: &roots_previous, roots_v: &roots_v_previous, roots_a: &roots_a_previous, field: None };
+        let at_rest = Kinematics {
+            q: &q,
+            v: &v,
+            a: &a,
+            roots: &roots_previous,
+            roots_v: &roots_v_previous,
+            roots_a: &roots_a_previous,
+            field: None,
+        };
         model.inertia_forces(&at_rest, g, ([0.0, 0.0], hub_v0, omega0), 1.0, 0.0, &mut force, Some(&mut mass));
         for i in 0..n {
             if mass.get(i, i) == 0.0 {
@@ -165,8 +176,24 @@ where
             if refresh {
                 tangent.scale(1.0 - alpha_f);
             }
-            let state = Kinematics { q: &q_alpha, v: &v_alpha, a: &a_alpha, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: None };
-            model.inertia_forces(&state, g, hub_frame, (1.0 - alpha_m) * c_mass, (1.0 - alpha_f) * velocity_factor, &mut force, refresh.then_some(&mut tangent));
+            let state = Kinematics {
+                q: &q_alpha,
+                v: &v_alpha,
+                a: &a_alpha,
+                roots: &roots,
+                roots_v: &roots_v,
+                roots_a: &roots_a,
+                field: None,
+            };
+            model.inertia_forces(
+                &state,
+                g,
+                hub_frame,
+                (1.0 - alpha_m) * c_mass,
+                (1.0 - alpha_f) * velocity_factor,
+                &mut force,
+                refresh.then_some(&mut tangent),
+            );
             if refresh {
                 if lu.factor(&tangent).is_err() {
                     return (stats, Some(Failure::Singular { t }));
@@ -248,9 +275,18 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
             let (w2, wd, ah) = (load * omega * omega, load * omega_dot, [load * a_hub[0], load * a_hub[1]]);
             for _ in 0..50 {
                 model.internal(&q, roots, None, &mut force, Some(&mut tangent));
-                let at_rest = Kinematics { q: &q, v: &zero, a: &zero, roots, roots_v, roots_a, field: Some((ah, wd, w2)) };
+                let at_rest =
+                    Kinematics { q: &q, v: &zero, a: &zero, roots, roots_v, roots_a, field: Some((ah, wd, w2)) };
                 let mut mass = model.zeros();
-                model.inertia_forces(&at_rest, [load * g[0], load * g[1]], ([0.0, 0.0], [0.0, 0.0], 0.0), 1.0, 0.0, &mut force, Some(&mut mass));
+                model.inertia_forces(
+                    &at_rest,
+                    [load * g[0], load * g[1]],
+                    ([0.0, 0.0], [0.0, 0.0], 0.0),
+                    1.0,
+                    0.0,
+                    &mut force,
+                    Some(&mut mass),
+                );
                 tangent.axpy(-w2, &mass);
                 if lu.factor(&tangent).is_err() {
                     return Err(Failure::Singular { t: 0.0 });
@@ -297,9 +333,9 @@ mod tests {
     /// tangent unscaled by `1 - alpha_f`, planted, is refactored 30 000 times).
     #[test]
     fn the_held_tangent_turns_with_the_hub() {
-        use crate::model::structure::Material;
         use crate::model::motion::Spin;
         use crate::model::structure::Beam;
+        use crate::model::structure::Material;
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 5, material: Material::PAPER }]);
         let model = NonlinearModel::new(&s);
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 2.0 }, None);
@@ -319,10 +355,27 @@ mod tests {
             assert_eq!(stats.steps, 5000);
             // The statistics count what the steps did: every step iterates at least once, and the
             // first one forms the tangent.
-            assert!(stats.newton_iterations == iterations && fewest >= 1 && stats.factorisations >= 1, "{stats:?}: {iterations} iterations seen, at least {fewest} a step");
-            assert!(motion.spin.angle(5.0) > 20.0 && tip > 19.9, "the beam turned by {} rad, its tip moved up to {tip} m", motion.spin.angle(5.0));
-            assert!(stats.factorisations < stats.steps / 20, "{scheme:?}: {} factorisations in {} steps", stats.factorisations, stats.steps);
-            assert!(stats.newton_iterations < 4 * stats.steps, "{scheme:?}: {} iterations in {} steps", stats.newton_iterations, stats.steps);
+            assert!(
+                stats.newton_iterations == iterations && fewest >= 1 && stats.factorisations >= 1,
+                "{stats:?}: {iterations} iterations seen, at least {fewest} a step"
+            );
+            assert!(
+                motion.spin.angle(5.0) > 20.0 && tip > 19.9,
+                "the beam turned by {} rad, its tip moved up to {tip} m",
+                motion.spin.angle(5.0)
+            );
+            assert!(
+                stats.factorisations < stats.steps / 20,
+                "{scheme:?}: {} factorisations in {} steps",
+                stats.factorisations,
+                stats.steps
+            );
+            assert!(
+                stats.newton_iterations < 4 * stats.steps,
+                "{scheme:?}: {} iterations in {} steps",
+                stats.newton_iterations,
+                stats.steps
+            );
         }
     }
 
@@ -339,15 +392,17 @@ mod tests {
     /// iterations a step.
     #[test]
     fn newton_forms_the_matrix_of_a_linear_damped_vibration_once() {
-        use crate::model::structure::Material;
         use crate::model::motion::{HubTranslation, Spin};
         use crate::model::structure::Beam;
+        use crate::model::structure::Material;
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 20, material: Material::PAPER }]);
         let model = NonlinearModel::new(&s).with_damping(Some(Rayleigh { alpha: 50.0, beta: 0.0 }));
         let motion = HubMotion::new(Spin::None, Some(HubTranslation::Ramp { velocity: [0.0, 0.01], t_s: 0.5 }));
         let grid = TimeGrid { dt: 1e-2, steps: 200, sample_every: 1 };
         for scheme in [TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha(0.8)] {
-            let (stats, failure) = integrate(&model, &motion, grid, scheme, &vec![0.0; model.dofs()], |_| std::ops::ControlFlow::Continue(()));
+            let (stats, failure) = integrate(&model, &motion, grid, scheme, &vec![0.0; model.dofs()], |_| {
+                std::ops::ControlFlow::Continue(())
+            });
             assert!(failure.is_none(), "{scheme:?}: {failure:?}");
             assert!(stats.factorisations == 1 && stats.newton_iterations <= 2 * stats.steps, "{scheme:?}: {stats:?}");
         }
@@ -359,19 +414,22 @@ mod tests {
     /// iterations beside those of the steps before it.
     #[test]
     fn a_step_that_does_not_converge_stops_at_the_iteration_limit() {
-        use crate::model::structure::Material;
         use crate::model::motion::Spin;
         use crate::model::structure::Beam;
+        use crate::model::structure::Material;
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 20, material: Material::PAPER }]);
         let model = NonlinearModel::new(&s);
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 20.0, t_s: 15.0 }, None);
         let grid = TimeGrid { dt: 5e-3, steps: 6000, sample_every: 1 };
         let mut completed = 0;
-        let (stats, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
-            completed += sample.iterations;
-            std::ops::ControlFlow::Continue(())
-        });
-        let Some(Failure::NotConverged { t, correction }) = failure else { panic!("expected Newton to fail, got {failure:?}") };
+        let (stats, failure) =
+            integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
+                completed += sample.iterations;
+                std::ops::ControlFlow::Continue(())
+            });
+        let Some(Failure::NotConverged { t, correction }) = failure else {
+            panic!("expected Newton to fail, got {failure:?}")
+        };
         assert!(correction.is_finite() && correction >= NEWTON_TOLERANCE, "{correction}");
         assert_eq!((t / grid.dt).round() as usize, stats.steps + 1, "the failing step follows the last completed one");
         assert_eq!(stats.newton_iterations - completed, NEWTON_MAX_ITERATIONS, "{stats:?}");
@@ -387,10 +445,10 @@ mod tests {
     fn a_hub_gliding_at_a_constant_velocity_changes_nothing_in_its_frame() {
         use std::sync::Arc;
 
-        use crate::model::structure::Material;
         use crate::model::motion::{HubTranslation, Spin};
         use crate::model::spline::CubicSpline;
         use crate::model::structure::Beam;
+        use crate::model::structure::Material;
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 5, material: Material::PAPER }]);
         let model = NonlinearModel::new(&s).with_damping(Some(Rayleigh { alpha: 0.2, beta: 1e-3 }));
         let times: Vec<f64> = (0..=8).map(|k| 0.5 * k as f64).collect();
@@ -400,10 +458,17 @@ mod tests {
         let [still, gliding] = [None, Some(glide)].map(|translation| {
             let motion = HubMotion::new(Spin::SpinUp { omega_s: 2.0, t_s: 1.0 }, translation);
             let mut shapes = Vec::new();
-            let (_, failure) = integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
-                shapes.extend(model.node_displacements(sample.q, &motion, sample.t).into_iter().flatten());
-                std::ops::ControlFlow::Continue(())
-            });
+            let (_, failure) = integrate(
+                &model,
+                &motion,
+                grid,
+                TimeScheme::AVERAGE_ACCELERATION,
+                &vec![0.0; model.dofs()],
+                |sample| {
+                    shapes.extend(model.node_displacements(sample.q, &motion, sample.t).into_iter().flatten());
+                    std::ops::ControlFlow::Continue(())
+                },
+            );
             assert!(failure.is_none(), "{failure:?}");
             shapes
         });
@@ -411,6 +476,9 @@ mod tests {
         let difference = still.iter().zip(&gliding).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
         // Measured: 9.4e-12 m of a 4.19 m peak; allowed, what Newton's tolerance leaves (1e-11 of
         // the structure's 10 m).
-        assert!(peak > 4.0 && difference < NEWTON_TOLERANCE * s.length_scale(), "the glide moved the hub-frame displacements by {difference} m of {peak} m");
+        assert!(
+            peak > 4.0 && difference < NEWTON_TOLERANCE * s.length_scale(),
+            "the glide moved the hub-frame displacements by {difference} m of {peak} m"
+        );
     }
 }

@@ -92,13 +92,18 @@ mod tests {
         let radius = |scheme: TimeScheme, w: f64| {
             let TimeScheme { alpha_m, alpha_f, beta, gamma } = scheme;
             let step = |x: [f64; 3]| {
-                let a = -(alpha_m * x[2] + w * w * (x[0] + (1.0 - alpha_f) * (x[1] + (0.5 - beta) * x[2]))) / ((1.0 - alpha_m) + w * w * (1.0 - alpha_f) * beta);
+                let a = -(alpha_m * x[2] + w * w * (x[0] + (1.0 - alpha_f) * (x[1] + (0.5 - beta) * x[2])))
+                    / ((1.0 - alpha_m) + w * w * (1.0 - alpha_f) * beta);
                 [x[0] + x[1] + (0.5 - beta) * x[2] + beta * a, x[1] + (1.0 - gamma) * x[2] + gamma * a, a]
             };
             let columns = [step([1.0, 0.0, 0.0]), step([0.0, 1.0, 0.0]), step([0.0, 0.0, 1.0])];
             let amplification = nalgebra::Matrix3::from_fn(|i, j| columns[j][i]);
             // A non-finite or non-converging amplification (a wrong scheme) counts as growth.
-            let schur = amplification.iter().all(|x| x.is_finite()).then(|| nalgebra::linalg::Schur::try_new(amplification, f64::EPSILON, 10_000)).flatten();
+            let schur = amplification
+                .iter()
+                .all(|x| x.is_finite())
+                .then(|| nalgebra::linalg::Schur::try_new(amplification, f64::EPSILON, 10_000))
+                .flatten();
             schur.map_or(f64::INFINITY, |s| s.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max))
         };
         for rho_inf in [0.0, 0.5, 0.8, 1.0] {
@@ -109,7 +114,10 @@ mod tests {
             assert!((infinite - rho_inf).abs() < 1e-3, "rho_inf = {rho_inf}: spectral radius {infinite} at w dt = 1e6");
             for w in [0.01, 0.1, 1.0, 3.0, 10.0, 100.0] {
                 let r = radius(scheme, w);
-                assert!(r <= 1.0 + 1e-9 && r >= rho_inf - 1e-9, "rho_inf = {rho_inf}: spectral radius {r} at w dt = {w}");
+                assert!(
+                    r <= 1.0 + 1e-9 && r >= rho_inf - 1e-9,
+                    "rho_inf = {rho_inf}: spectral radius {r} at w dt = {w}"
+                );
             }
         }
         // The trapezoidal rule neither damps nor grows at any frequency.
