@@ -12,12 +12,12 @@ export CARGO_TARGET_DIR="${GUARD_TARGET_DIR:-$root/target/guard}"
 # last mutant's flexbeam binaries would look fresh to the tree's next build: remove them.
 cleanup() {
   rm -rf "$work"
-  if [ -n "${GUARD_TARGET_DIR:-}" ]; then (cd "$root" && cargo clean --profile quick -p flexbeam --quiet) || true; fi
+  if [ -n "${GUARD_TARGET_DIR:-}" ]; then (cd "$root" && cargo clean --release -p flexbeam -p flexbeam-cli --quiet) || true; fi
 }
 trap cleanup EXIT
 tar -C "$root" --exclude=./target --exclude=./mutants.out --exclude=./results -cf - . | tar -C "$work" -xf -
 cd "$work"
-cargo build --profile quick --locked --test integration --quiet
+cargo build --release --locked --test integration --quiet
 
 # file | python expression turning the source text s into the mutant | test that must fail
 plant() {
@@ -27,9 +27,9 @@ plant() {
   planted=$((planted + 1))
   if ! python3 -c "import sys; p=sys.argv[1]; s=open(p).read(); t=$edit; assert t != s, 'pattern not found'; open(p,'w').write(t)" "$file"; then
     echo "NOT PLANTED: $what (in $file): its pattern is no longer in the code; the guard needs updating"; verdict=1
-  elif ! cargo build --profile quick --locked --test integration --quiet 2>"$work/build.log"; then
+  elif ! cargo build --release --locked --test integration --quiet 2>"$work/build.log"; then
     echo "UNVIABLE: $what (in $file): the mutant does not build; the guard needs updating"; cat "$work/build.log"; verdict=1
-  elif cargo test --profile quick --locked --test integration "$test" -- --exact >"$work/test.log" 2>&1; then
+  elif cargo test --release --locked --test integration "$test" -- --exact >"$work/test.log" 2>&1; then
     echo "NOT CAUGHT: $what (in $file; $test passed)"; verdict=1
   elif ! grep -q "test result: FAILED. 0 passed; 1 failed" "$work/test.log"; then
     echo "UNCLEAR: $what: $test did not fail by an assertion"; tail -20 "$work/test.log"; verdict=1

@@ -200,8 +200,8 @@ pub fn cantilever_frequency(n: usize) -> f64 {
 }
 
 /// Roots of the cantilever with a tip mass `mu rho L` and rotary inertia `j rho L^3`:
-/// `1 + cos l cosh l + mu l (cos l sinh l - sin l cosh l) - j l^3 (cosh l sin l + sinh l cos l)
-/// + mu j l^4 (1 - cos l cosh l) = 0` (the limits mu -> inf and j -> inf give the
+/// `1 + cos l cosh l + mu l (cos l sinh l - sin l cosh l) - j l^3 (cosh l sin l + sinh l cos l) +
+/// mu j l^4 (1 - cos l cosh l) = 0` (the limits mu -> inf and j -> inf give the
 /// clamped-pinned and clamped-sliding beams), found by bisection on a fine grid of l.
 pub fn tip_mass_roots(mu: f64, j: f64, count: usize) -> Vec<f64> {
     let f = |l: f64| {

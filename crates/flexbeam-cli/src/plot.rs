@@ -474,7 +474,7 @@ where
     for (i, s) in figure.series.iter().enumerate().filter(|(_, s)| !s.label.is_empty()) {
         let color = series_color(s, i);
         let style = ShapeStyle::from(color).stroke_width(2);
-        let mid = y + font as i32 / 2;
+        let mid = y + font / 2;
         match s.style {
             Style::Solid => area.draw(&PathElement::new(vec![(8, mid), (34, mid)], style)).map_err(e)?,
             Style::Dashed | Style::Guide => {
@@ -501,15 +501,15 @@ where
             Style::Crosses => area.draw(&Cross::new((21, mid), 5, style)).map_err(e)?,
         }
         // Wrap at a space near the width, at most two lines.
-        let (first, rest) = match s.label.char_indices().filter(|(k, c)| *c == ' ' && *k <= width).last() {
+        let (first, rest) = match s.label.char_indices().rfind(|(k, c)| *c == ' ' && *k <= width) {
             Some((k, _)) if s.label.len() > width => (&s.label[..k], s.label[k + 1..].to_owned()),
             _ => (s.label.as_str(), String::new()),
         };
         area.draw(&Text::new(first.to_owned(), (42, y), ("sans-serif", font))).map_err(e)?;
-        y += font as i32 + 6;
+        y += font + 6;
         if !rest.is_empty() {
             area.draw(&Text::new(rest, (42, y), ("sans-serif", font))).map_err(e)?;
-            y += font as i32 + 6;
+            y += font + 6;
         }
         if y > SIZE.1 as i32 - 20 {
             area.draw(&Text::new("(more series than the legend holds)".to_owned(), (42, y), ("sans-serif", 12)))

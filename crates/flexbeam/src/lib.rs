@@ -52,6 +52,8 @@
 
 // `!(x > 0.0)` is the test that also rejects NaN, on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops over several arrays at once read as the equations they implement.
+#![allow(clippy::needless_range_loop)]
 
 pub mod analysis;
 pub mod fe;

@@ -249,6 +249,14 @@ pub fn assemble(structure: &Structure) -> LinearSystem {
     }
 }
 
+/// `lambda_max(K_e, M_e)` of one element: the largest eigenvalue of `L^-1 K_e L^-T`, `M_e = L L^T`.
+fn element_eigenvalue_bound(element: &crate::model::structure::Element) -> f64 {
+    let Some(l) = element.mass().cholesky() else { return 0.0 };
+    let l_inv = l.l().try_inverse().unwrap_or_else(Matrix6::zeros);
+    let a = l_inv * element.stiffness() * l_inv.transpose();
+    a.symmetric_eigenvalues().max()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -323,7 +331,7 @@ mod tests {
         let n = s1.dofs();
         for r in 0..n {
             for c in 0..n {
-                let expect_m = if r == c && r == d || r == c && r == d + 1 {
+                let expect_m = if r == c && (r == d || r == d + 1) {
                     m
                 } else if r == c && r == d + 2 {
                     j
@@ -358,12 +366,4 @@ mod tests {
         }
         assert!(a.centrifugal.is_none(), "no rotary inertia, no M_t");
     }
-}
-
-/// `lambda_max(K_e, M_e)` of one element: the largest eigenvalue of `L^-1 K_e L^-T`, `M_e = L L^T`.
-fn element_eigenvalue_bound(element: &crate::model::structure::Element) -> f64 {
-    let Some(l) = element.mass().cholesky() else { return 0.0 };
-    let l_inv = l.l().try_inverse().unwrap_or_else(Matrix6::zeros);
-    let a = l_inv * element.stiffness() * l_inv.transpose();
-    a.symmetric_eigenvalues().max()
 }

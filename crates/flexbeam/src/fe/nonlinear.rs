@@ -287,6 +287,10 @@ impl Corotational {
     }
 }
 
+/// The rates an internal force's damping reads: the free DOFs' velocities, the clamped nodes'
+/// velocities and the factor of the damping's tangent.
+pub(crate) type Rates<'a> = (&'a [f64], &'a [[f64; 3]], f64);
+
 /// The nonlinear model of a meshed structure.
 #[derive(Clone, Debug)]
 pub struct NonlinearModel {
@@ -561,7 +565,7 @@ impl NonlinearModel {
         &self,
         q: &[f64],
         roots: &[[f64; 3]],
-        rates: Option<(&[f64], &[[f64; 3]], f64)>,
+        rates: Option<Rates>,
         force: &mut [f64],
         mut tangent: Option<&mut BandMatrix>,
     ) {
@@ -807,8 +811,8 @@ mod tests {
     }
 
     /// Newton's matrix is the derivative of the residual it drives to zero. The time loop ties
-    /// the rates to q (`a = c_m (q - q*)`, `v = v_n + gamma dt (a - a_n)`), so `dR/dq = K_T + c_v C
-    /// + c_m M` with `K_T = df_int/dq`, `C = df/dv` and `M = df/da`: `internal` and
+    /// the rates to q (`a = c_m (q - q*)`, `v = v_n + gamma dt (a - a_n)`), so `dR/dq = K_T + c_v C +
+    /// c_m M` with `K_T = df_int/dq`, `C = df/dv` and `M = df/da`: `internal` and
     /// `inertia_forces` form it for given `(c_m, c_v)`. Checked entry by entry against central
     /// differences of the forces, on a damped tree with point masses (one with rotary inertia),
     /// gravity and a moving frame, turned by tenths of a radian at its nodes. At v = 0 the

@@ -114,8 +114,8 @@ where
             system.load(&state.c, &mut rhs);
             residual(system, elastic, &state, &q, &v, &mut rhs);
             kernel.solve(lane, &zeros, &zeros, &mut rhs)?;
+            a.copy_from_slice(&rhs);
             for i in 0..n {
-                a[i] = rhs[i];
                 q[i] += beta_dt2 * a[i];
                 v[i] += gamma * dt * a[i];
             }
