@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # CI's cheap mutation guard (issue 18): plants the bugs an outside audit once found the suite
 # blind to, one at a time, in a copy of the tree, and requires the named test to fail on each.
-# A full cargo-mutants run takes hours on 2 cores (MUTANTS.md); this takes a few minutes.
+# A full cargo-mutants run takes hours on 2 cores (docs/testing.md); this takes a few minutes.
 #
 #   bench/mutants-guard.sh        # from anywhere; exit 0 when every planted bug is caught
 set -euo pipefail

@@ -2,7 +2,7 @@
 # Mutation testing of the physics (issue 18): plants one small bug at a time (cargo-mutants) in
 # the modules that hold the model and its numerics, rebuilds, and runs the test suite; a mutant
 # the suite does not catch is a test that is missing (or an equivalent change, explained in
-# MUTANTS.md). Configuration: .cargo/mutants.toml (profile `quick`, nextest, fail fast).
+# docs/testing.md). Configuration: .cargo/mutants.toml (release profile, nextest, fail fast).
 #
 #   bench/mutants.sh                    # all physics modules (hours on 2 cores)
 #   bench/mutants.sh crates/flexbeam/src/fe/stiffening.rs  # some files

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
-"""The table of MUTANTS.md from cargo-mutants' outcomes: one row per module.
+"""The table of docs/testing.md from cargo-mutants' outcomes: one row per module.
 
     python3 bench/mutants_report.py mutants.out/outcomes.json [more outcomes.json ...]
 
 Counts every mutant once (a later file's outcome for the same mutant replaces an earlier one, so
 a rerun of the survivors after new tests updates their row). The `explained` column counts the
-survivors that MUTANTS.md names exactly (its table of survivors), read from MUTANTS.md itself.
+survivors that docs/testing.md names exactly (its table of survivors), read from docs/testing.md itself.
 """
 import collections
 import json
@@ -23,9 +23,9 @@ def main():
                 mutant = o["scenario"].get("Mutant") if isinstance(o["scenario"], dict) else None
                 if mutant:
                     outcome[mutant["name"]] = (mutant["file"], o["summary"])
-    # A survivor is explained when MUTANTS.md names it exactly (in its table of survivors).
+    # A survivor is explained when docs/testing.md names it exactly (in its table of survivors).
     explained_text = ""
-    mutants_md = os.path.join(ROOT, "MUTANTS.md")
+    mutants_md = os.path.join(ROOT, "docs/testing.md")
     if os.path.exists(mutants_md):
         with open(mutants_md) as f:
             explained_text = f.read()
@@ -43,7 +43,7 @@ def main():
         print(f"| `{file}` | {sum(c.values())} | {c['CaughtMutant']} | {c['MissedMutant']} | {c['Unviable']} | {c['Timeout']} | {explained[file]} |")
     unexplained = sorted(name for name, (_, s) in outcome.items() if s == "MissedMutant" and not named(name))
     if unexplained:
-        print("\nnot explained in MUTANTS.md:")
+        print("\nnot explained in docs/testing.md:")
         for name in unexplained:
             print(f"- `{name}`")
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Regenerates README.md's generated blocks (`<!-- begin NAME ... -->` ... `<!-- end NAME -->`)
-and the figures it shows, in one run, and dates them. The tests (tests/integration/readme.rs and
+"""Regenerates the generated blocks of README.md and docs/*.md (`<!-- begin NAME ... -->` ...
+`<!-- end NAME -->`) and the figures they show (docs/images/), in one run, and dates them. The tests (tests/integration/readme.rs and
 the study tests) compare every deterministic number of these blocks with a fresh computation;
 this script refreshes the timings beside them.
 
@@ -9,7 +9,7 @@ this script refreshes the timings beside them.
 Blocks: run-example (`flexbeam run scenarios/right_angle.toml`), table2 (`compare
 full-vs-reduced`), accuracy (`compare accuracy scenarios/straight_10m.toml`), accuracy-damped
 (`compare accuracy scenarios/abrupt_start_damped.toml`), auto-table
-(bench/auto_table.py). It also rewrites results/ with the commands of README's "Results".
+(bench/auto_table.py). The commands write into a temporary folder, never into results/.
 """
 import datetime
 import os
@@ -28,13 +28,35 @@ def flexbeam(*args):
     return out.stdout
 
 
-def replace_block(text, name, body, source):
+PAGES = ["README.md"] + sorted(os.path.join("docs", f) for f in os.listdir(os.path.join(ROOT, "docs")) if f.endswith(".md"))
+
+# The figures the docs show: (what a command wrote, relative to its --out) -> docs/images/NAME.
+FIGURES = {
+    "table2.png": "table2.png",
+    "right_angle/stiffening.png": "right_angle_stiffening.png",
+    "right_angle/campbell.png": "right_angle_campbell.png",
+    "right_angle/report.png": "right_angle_report.png",
+    "straight_10m/elements_convergence.png": "straight_10m_elements_convergence.png",
+    "tree_T/response.png": "tree_T_response.png",
+    "tree_T/shape.png": "tree_T_shape.png",
+    "robot_arm_slew/response.png": "robot_arm_slew_response.png",
+}
+
+
+def replace_block(name, body, source):
+    """Rewrites the block `name` in whichever page holds it."""
     pattern = re.compile(r"<!-- begin " + re.escape(name) + r"\b.*?-->\n.*?<!-- end " + re.escape(name) + r" -->", re.S)
-    if not pattern.search(text):
-        sys.exit(f"README.md has no block {name}")
-    stamp = datetime.date.today().isoformat()
-    header = f"<!-- begin {name} (bench/readme.py, {stamp}: {source}) -->"
-    return pattern.sub(lambda _: f"{header}\n{body.strip()}\n<!-- end {name} -->", text)
+    for page in PAGES:
+        path = os.path.join(ROOT, page)
+        with open(path) as f:
+            text = f.read()
+        if pattern.search(text):
+            stamp = datetime.date.today().isoformat()
+            header = f"<!-- begin {name} (bench/readme.py, {stamp}: {source}) -->"
+            with open(path, "w") as f:
+                f.write(pattern.sub(lambda _: f"{header}\n{body.strip()}\n<!-- end {name} -->", text))
+            return
+    sys.exit(f"no page of README.md and docs/ has the block {name}")
 
 
 def screenshot(page, png):
@@ -49,7 +71,11 @@ def screenshot(page, png):
 
 
 def main():
-    results = os.path.join(ROOT, "results")
+    with tempfile.TemporaryDirectory() as results:
+        generate(results)
+
+
+def generate(results):
     run = flexbeam("run", "scenarios/right_angle.toml", "--out", results)
     run = "\n".join(l for l in run.splitlines() if not l.startswith("wrote "))
     flexbeam("compare", "full-vs-reduced", "--out", results, "-q")
@@ -60,25 +86,24 @@ def main():
     flexbeam("compare", "accuracy", "scenarios/abrupt_start_damped.toml", "--out", results, "-q")
     flexbeam("run", "scenarios/tree_T.toml", "--plot", "--out", results, "-q")
     flexbeam("run", "scenarios/robot_arm_slew.toml", "--plot", "--out", results, "-q")
-    # The report last: it embeds the studies above found in results/right_angle/.
+    # The report last: it embeds the studies above found in <results>/right_angle/.
     flexbeam("report", "scenarios/right_angle.toml", "--out", results, "-q")
     screenshot(os.path.join(results, "right_angle", "report.html"), os.path.join(results, "right_angle", "report.png"))
     auto = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "auto_table.py")], check=True, capture_output=True, text=True).stdout
 
-    path = os.path.join(ROOT, "README.md")
-    with open(path) as f:
-        text = f.read()
-    text = replace_block(text, "run-example", f"```\n{run}\n```", "flexbeam run scenarios/right_angle.toml")
+    replace_block("run-example", f"```\n{run}\n```", "flexbeam run scenarios/right_angle.toml")
     with open(os.path.join(results, "table2.md")) as f:
-        text = replace_block(text, "table2", f.read(), "results/table2.md")
+        replace_block("table2", f.read(), "flexbeam compare full-vs-reduced")
     with open(os.path.join(results, "straight_10m", "accuracy.md")) as f:
-        text = replace_block(text, "accuracy", f.read(), "results/straight_10m/accuracy.md")
+        replace_block("accuracy", f.read(), "flexbeam compare accuracy scenarios/straight_10m.toml")
     with open(os.path.join(results, "abrupt_start_damped", "accuracy.md")) as f:
-        text = replace_block(text, "accuracy-damped", f.read(), "results/abrupt_start_damped/accuracy.md")
-    text = replace_block(text, "auto-table", auto, "bench/auto_table.py")
-    with open(path, "w") as f:
-        f.write(text)
-    print("README.md blocks regenerated; check `git diff README.md` and look at the figures in results/")
+        replace_block("accuracy-damped", f.read(), "flexbeam compare accuracy scenarios/abrupt_start_damped.toml")
+    replace_block("auto-table", auto, "bench/auto_table.py")
+    images = os.path.join(ROOT, "docs", "images")
+    os.makedirs(images, exist_ok=True)
+    for written, name in FIGURES.items():
+        shutil.copyfile(os.path.join(results, written), os.path.join(images, name))
+    print("blocks regenerated; check `git diff README.md docs/` and look at the figures in docs/images/")
 
 
 if __name__ == "__main__":

@@ -65,7 +65,7 @@ fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
             let work = (r.dofs * r.stats.steps) as f64 / reference_work;
             assert!(work < 0.01, "{file} at {tolerance:e}: {:.2} % of the converged model's work", 100.0 * work);
             if file == "straight_10m_auto.toml" || file == "right_angle_auto.toml" {
-                readme_says(&readme_row(file, tolerance, &p, e));
+                docs_say(&readme_row(file, tolerance, &p, e));
             }
         }
     }

@@ -170,6 +170,7 @@ fn divergence_exits_3_and_keeps_the_rows_before_it() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("unstiff/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["models"]["full"]["status"], "diverged");
+    assert_eq!(summary["models"]["full"]["code"], "statically_unstable");
     assert!(summary["models"]["full"]["diverged_at_s"].as_f64().unwrap() > 8.0);
 }
 
@@ -772,6 +773,7 @@ fn a_failed_model_does_not_stop_the_others() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("heavy/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["models"]["full"]["status"], "ok");
     assert_eq!(summary["models"]["reduced"]["status"], "failed");
+    assert_eq!(summary["models"]["reduced"]["code"], "modes");
     assert!(summary["models"]["reduced"]["cause"].as_str().unwrap().contains("modal analysis failed"));
 }
 
@@ -822,7 +824,7 @@ fn a_small_response_prints_its_digits() {
 }
 
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
-/// written, and summary.json's cause naming the remedy (README's exit-code table).
+/// written, and summary.json's code and its cause naming the remedy (docs/commands.md's exit codes).
 #[test]
 fn a_newton_failure_exits_3_with_its_cause() {
     let dir = tempfile::tempdir().unwrap();
@@ -835,6 +837,7 @@ fn a_newton_failure_exits_3_with_its_cause() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("newton/summary.json")).unwrap()).unwrap();
     let model = &summary["models"]["nonlinear"];
     assert_eq!(model["status"], "diverged");
+    assert_eq!(model["code"], "not_converged");
     assert!(model["cause"].as_str().unwrap().contains("rho_infinity"), "{model}");
     assert!(std::fs::read_to_string(dir.path().join("newton/nonlinear.csv")).unwrap().lines().count() > 1);
 }

@@ -73,29 +73,47 @@ pub fn max_abs_diff(a: impl Iterator<Item = f64>, b: &[f64]) -> f64 {
     a.zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
-/// The repository's README.md.
-pub fn readme() -> String {
-    std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("README.md")).expect("README.md")
+/// The pages that state measured numbers: README.md and docs/*.md, each with its name.
+pub fn doc_pages() -> Vec<(String, String)> {
+    let root = PathBuf::from(crate::common::REPO);
+    let mut names = vec!["README.md".to_owned()];
+    let mut docs: Vec<String> = std::fs::read_dir(root.join("docs"))
+        .expect("docs/")
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".md"))
+        .map(|n| format!("docs/{n}"))
+        .collect();
+    docs.sort();
+    names.extend(docs);
+    names
+        .into_iter()
+        .map(|n| (std::fs::read_to_string(root.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}")), n))
+        .collect()
 }
 
-/// README.md states `fragment` (a measured number in its sentence): when a change moves the
-/// number, this fails until README says the new one. Line breaks and runs of spaces in README
-/// count as one space.
-pub fn readme_says(fragment: &str) {
-    let text = readme().split_whitespace().collect::<Vec<_>>().join(" ");
-    assert!(text.contains(fragment), "README.md should say {fragment:?} (measured now): update README");
+/// README.md or a page of docs/ states `fragment` (a measured number in its sentence): when a
+/// change moves the number, this fails until the page says the new one. Line breaks and runs of
+/// spaces count as one space.
+pub fn docs_say(fragment: &str) {
+    let found =
+        doc_pages().iter().any(|(text, _)| text.split_whitespace().collect::<Vec<_>>().join(" ").contains(fragment));
+    assert!(found, "README.md or docs/ should say {fragment:?} (measured now): update the page");
 }
 
-/// The text between `<!-- begin NAME` ... `-->` and `<!-- end NAME -->` in README.md, which
-/// `bench/readme.py` regenerates.
-pub fn readme_block(name: &str) -> String {
-    let text = readme();
+/// The text between `<!-- begin NAME` ... `-->` and `<!-- end NAME -->` in README.md or a page
+/// of docs/, which `bench/readme.py` regenerates.
+pub fn docs_block(name: &str) -> String {
     let begin = format!("<!-- begin {name}");
-    let start = text.find(&begin).unwrap_or_else(|| panic!("README.md has no block {name}"));
+    let pages = doc_pages();
+    let (text, page) = pages
+        .iter()
+        .find(|(text, _)| text.contains(&begin))
+        .unwrap_or_else(|| panic!("no page of README.md and docs/ has the block {name}"));
+    let start = text.find(&begin).unwrap();
     let start = start + text[start..].find("-->").unwrap() + 3;
     let end = text[start..]
         .find(&format!("<!-- end {name} -->"))
-        .unwrap_or_else(|| panic!("README.md block {name} is not closed"))
+        .unwrap_or_else(|| panic!("{page}: block {name} is not closed"))
         + start;
     text[start..end].trim().to_owned()
 }
@@ -136,10 +154,10 @@ const TIMING_COLUMNS: &[&str] = &[
     "time",
 ];
 
-/// README's block `name` is `fresh` (a study's Markdown, just written) but for the timing
+/// The docs' block `name` is `fresh` (a study's Markdown, just written) but for the timing
 /// columns and durations: every deterministic cell and sentence agrees.
-pub fn assert_readme_block_is(name: &str, fresh: &str) {
-    let block = readme_block(name);
+pub fn assert_docs_block_is(name: &str, fresh: &str) {
+    let block = docs_block(name);
     let (ours, theirs): (Vec<&str>, Vec<&str>) = (
         block.lines().filter(|l| !l.trim().is_empty()).collect(),
         fresh.lines().filter(|l| !l.trim().is_empty()).collect(),
@@ -147,7 +165,7 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
     assert_eq!(
         ours.len(),
         theirs.len(),
-        "README block {name} has {} lines, the study wrote {}:\n{fresh}",
+        "docs block {name} has {} lines, the study wrote {}:\n{fresh}",
         ours.len(),
         theirs.len()
     );
@@ -158,7 +176,7 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
             assert_eq!(
                 without_timings(a),
                 without_timings(b),
-                "README block {name} says\n{a}\nthe study now writes\n{b}"
+                "docs block {name} says\n{a}\nthe study now writes\n{b}"
             );
             continue;
         }
@@ -166,12 +184,12 @@ pub fn assert_readme_block_is(name: &str, fresh: &str) {
         if header.is_empty() {
             header = y.clone();
         }
-        assert_eq!(x.len(), y.len(), "README block {name}: {a} vs {b}");
+        assert_eq!(x.len(), y.len(), "docs block {name}: {a} vs {b}");
         for ((p, q), column) in x.iter().zip(&y).zip(&header) {
             if !TIMING_COLUMNS.contains(&column.as_str()) {
                 assert_eq!(
                     p, q,
-                    "README block {name}, column {column:?}: README says {p:?}, the study now writes {q:?} (row {b})"
+                    "docs block {name}, column {column:?}: the page says {p:?}, the study now writes {q:?} (row {b})"
                 );
             }
         }

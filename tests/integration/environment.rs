@@ -293,7 +293,7 @@ fn tables_reproduce_the_analytic_motion() {
     // spline's second derivative, one order less accurate), 7.6e-5 every 0.5 s.
     assert!(errors[0] < 1e-9 && errors[1] < 2e-5, "0.05 s tables: {errors:?} of the peak");
     assert!(errors[2] < 1.5e-4, "0.5 s table: {:.4} % of the peak", 100.0 * errors[2]);
-    readme_says(&format!(
+    docs_say(&format!(
         "reproduces the analytic run to {:.0e} of the peak (by angle; {:.0e} by omega), every 0.5 s to {:.0e}",
         errors[1], errors[0], errors[2]
     ));
@@ -312,7 +312,7 @@ fn tables_reproduce_the_analytic_motion() {
     let e = relative_difference(response(&table, Full), response(&analytic, Full));
     // Measured 1.1e-5: the hub acceleration is the positions' second derivative.
     assert!(e < 2.5e-5, "hub table: {:.4} % of the peak", 100.0 * e);
-    readme_says(&format!("a table of hub positions reproduces `[motion.hub]` to {e:.0e}"));
+    docs_say(&format!("a table of hub positions reproduces `[motion.hub]` to {e:.0e}"));
 }
 
 /// A table sampled a hundred times finer than the step (every 1e-5 s, 200 001 rows) gives the
@@ -337,7 +337,7 @@ fn a_table_a_hundred_times_finer_than_the_step() {
     let e = relative_difference(response(&table, Full), response(&analytic, Full));
     // Measured 2.6e-12: round-off.
     assert!(e < 1e-10, "a table every 1e-5 s: {e:e} of the peak");
-    readme_says(&format!("to 8e-5 and {e:.0e} of the peak"));
+    docs_say(&format!("to 8e-5 and {e:.0e} of the peak"));
 }
 
 /// A bang-bang slew table (the angular acceleration jumps at 0, 1 and 2 s) does not make the
@@ -382,7 +382,7 @@ fn a_bang_bang_table_does_not_ring() {
     let e = relative_difference(response(&coarse, Full), response(&fine, Full));
     // Measured 4.3e-4.
     assert!(e < 1e-3, "bang-bang: {:.3} % of the peak between the 0.05 s and 0.005 s tables", 100.0 * e);
-    readme_says(&format!("sampled ten times finer to {:.2} % of the peak", 100.0 * e));
+    docs_say(&format!("sampled ten times finer to {:.2} % of the peak", 100.0 * e));
 }
 
 /// A hub starting to turn at a constant angular acceleration (a rate table linear in t) loads a
@@ -534,7 +534,7 @@ fn a_standing_beam_buckles_under_its_weight_at_the_greenhill_load() {
             .parse()
             .unwrap();
         assert!((stated - g_cr).abs() < 1e-3 * g_cr, "critical gravity {stated} vs {g_cr}");
-        readme_says(&format!("`modes` finds {stated:.3}"));
+        docs_say(&format!("`modes` finds {stated:.3}"));
         let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
             .args(["static", path.to_str().unwrap(), "--out", out])
             .output()
@@ -640,10 +640,10 @@ fn the_robot_arm_slews_and_settles_upright() {
     // Measured: 1.4e-3 and 3.8e-9 (3 modes with static corrections for gravity's two directions
     // and the spin terms).
     assert!(e < 3e-3 && r < 1e-8, "nonlinear {e:e}, reduced {r:e} of the peak");
-    readme_says(&format!("the nonlinear model within {:.2} % of the full one's peak", 100.0 * e));
+    docs_say(&format!("the nonlinear model within {:.2} % of the full one's peak", 100.0 * e));
     let p = peak(full, 0);
-    readme_says(&format!("lags by {p:.2} m as the slew accelerates it"));
-    readme_says(&format!("starts at its static sag ({:.3} m)", full.rows[0][0]));
+    docs_say(&format!("lags by {p:.2} m as the slew accelerates it"));
+    docs_say(&format!("starts at its static sag ({:.3} m)", full.rows[0][0]));
     // Upright at the end the weight is axial: the link rings down about v = 0 (2 % damping at
     // w1 = 9.9 rad/s: a factor e^-0.2 per second), no sag left.
     let window: Vec<f64> = full.times.iter().zip(full.lateral(0)).filter(|(t, _)| **t >= 5.0).map(|(_, v)| v).collect();
@@ -690,12 +690,12 @@ fn a_damped_abrupt_start_measures_the_models() {
     let nonlinear = error("nonlinear, 20 el, dt = 1e-3");
     assert!((linear - 0.091).abs() < 0.005, "linear stiffened: {:.2} % of the peak", 100.0 * linear);
     assert!(nonlinear < 1e-3, "nonlinear 20 el: {:.3} % of the peak", 100.0 * nonlinear);
-    readme_says(&format!(
+    docs_say(&format!(
         "the linear stiffened model is {:.1} % of the peak off, the 20-element nonlinear model {:.3} %",
         100.0 * linear,
         100.0 * nonlinear
     ));
-    assert_readme_block_is(
+    assert_docs_block_is(
         "accuracy-damped",
         &std::fs::read_to_string(out.path().join("abrupt_start_damped/accuracy.md")).unwrap(),
     );

@@ -48,14 +48,14 @@ fn fast_spins_stay_bounded_and_the_reduced_model_keeps_up() {
             100.0 * rel,
             100.0 * measured
         );
-        readme_says(&format!("{:.2} % at {omega} rad/s with 3 modes", 100.0 * rel));
+        docs_say(&format!("{:.2} % at {omega} rad/s with 3 modes", 100.0 * rel));
     }
     let richer = load("fast_spin_20.toml").with_basis(6, true);
     let result = run(&richer, &mut |_, _| {}).unwrap();
     let (full, reduced) = (response(&result, Full), response(&result, Reduced));
     let rel = max_lateral_difference(reduced, full)[0] / peak(full, 0);
     assert!(rel < 9e-4, "20 rad/s, 6 modes + corrections: {:.3} % (measured 0.045 %)", 100.0 * rel);
-    readme_says(&format!("{:.3} % with 6 modes + corrections", 100.0 * rel));
+    docs_say(&format!("{:.3} % with 6 modes + corrections", 100.0 * rel));
     // At 10 rad/s the linear stiffened model still follows the nonlinear reference (Exudyn).
     let result = run_hard("fast_spin_10.toml");
     let reference = reference("spinup_10m_omega10.csv");
@@ -63,7 +63,7 @@ fn fast_spins_stay_bounded_and_the_reduced_model_keeps_up() {
     let p = tip.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let e = max_abs_diff(response(&result, Full).lateral(0), tip) / p;
     assert!(e < 1.1e-3, "10 rad/s against the nonlinear reference: {:.3} % of the peak (measured 0.055 %)", 100.0 * e);
-    readme_says(&format!("{:.3} % at 10 rad/s", 100.0 * e));
+    docs_say(&format!("{:.3} % at 10 rad/s", 100.0 * e));
 }
 
 #[test]
@@ -77,7 +77,7 @@ fn abrupt_start_runs_and_says_the_deflection_is_beyond_linear_theory() {
         // about 70 % of the beam's length, which it must not present as trustworthy.
         assert!(r.warnings.iter().any(|w| w.contains("beyond small-deflection theory")), "{:?}", r.warnings);
         if kind == Full {
-            readme_says(&format!("warns that the deflection ({:.0} % of the length)", 100.0 * peak(r, 0) / 10.0));
+            docs_say(&format!("warns that the deflection ({:.0} % of the length)", 100.0 * peak(r, 0) / 10.0));
         }
     }
 }
@@ -95,7 +95,7 @@ fn fine_mesh_of_400_elements_is_stable_at_dt_1e_3() {
     let c = response(&coarse, Full);
     let rel = max_lateral_difference(f, c)[0] / peak(c, 0);
     assert!(rel < 1e-6, "400 vs 20 elements: {rel:e} of the peak");
-    readme_says(&format!("within {rel:.0e} of the peak of the 20-element model"));
+    docs_say(&format!("within {rel:.0e} of the peak of the 20-element model"));
 }
 
 /// A finer mesh is never further from the answer: the 10 m spin-up's first 5 s at dt 1e-3, from

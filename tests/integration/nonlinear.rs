@@ -87,7 +87,7 @@ fn the_nonlinear_model_follows_every_reference() {
         ],
     ));
     let (low, high) = six.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), e| (l.min(*e), h.max(*e)));
-    readme_says(&format!("the nonlinear one to {:.4}-{:.4} %", 100.0 * low, 100.0 * high));
+    docs_say(&format!("the nonlinear one to {:.4}-{:.4} %", 100.0 * low, 100.0 * high));
 }
 
 /// A small transverse kick of the hub (0.01 m/s in 0.5 s, no spin) leaves the cantilever in
@@ -361,7 +361,7 @@ fn the_nonlinear_model_converges_at_fourth_order() {
 /// The inertia the nonlinear model's beams carried before the cubic field, kept as
 /// `Inertia::Linear` for comparison (the consistent mass of linearly interpolated translations,
 /// no rotary inertia of the beams, as the Exudyn references' element), converges as h^2, and 5
-/// elements of the cubic field are as close as 40 of it (DESIGN.md). The first 10 s of the
+/// elements of the cubic field are as close as 40 of it (docs/design.md). The first 10 s of the
 /// paper's 6 rad/s spin-up, tip deflection against the Exudyn reference (itself within 8e-6 of
 /// the peak). Measured, of the peak: 1.29e-3, 3.27e-4 and 8.69e-5 at 10, 20 and 40 linear
 /// elements (orders 1.98 and 1.91), 8.65e-5 at 5 cubic ones.
@@ -389,13 +389,13 @@ fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_for
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 6.0, t_s: 15.0 }, None);
         let grid = TimeGrid { dt: 1e-3, steps: 10_000, sample_every: 10 };
         let (mut tip, mut out) = (Vec::new(), [0.0; 2]);
-        let (_, failure) =
+        let integration =
             integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
                 model.recover(sample.q, &motion, sample.t, &mut out);
                 tip.push(out[0]);
                 ControlFlow::Continue(())
             });
-        assert!(failure.is_none(), "{elements} elements, {inertia:?}: {failure:?}");
+        assert!(integration.is_ok(), "{elements} elements, {inertia:?}: {integration:?}");
         max_abs_diff(tip.into_iter(), reference) / peak
     };
     let linear = [10, 20, 40].map(|n| error(n, Inertia::Linear));

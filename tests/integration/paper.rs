@@ -1,6 +1,7 @@
 //! The formulation's numbers (`tests/data/README.md`, computed independently) and the paper's
 //! claims about its own study.
 
+use flexbeam::analysis::simulation::Divergence;
 use flexbeam::analysis::simulation::{max_lateral_difference, FullModel, Status};
 use flexbeam::model::scenario::ModelKind::{Full, Reduced};
 use flexbeam::solve::linalg::lowest_eigenpairs;
@@ -44,7 +45,11 @@ fn unstiffened_spin_up_diverges_and_says_why() {
     let result = run_scenario(&spin_up_toml(STRAIGHT, 6.0, "stiffening = false"));
     for kind in [Full, Reduced] {
         let r = response(&result, kind);
-        let Status::Diverged { t, cause } = &r.status else { panic!("{kind} did not diverge") };
+        let Status::Diverged { t, reason, cause } = &r.status else { panic!("{kind} did not diverge") };
+        // K - omega^2 M loses definiteness: the run stops where the deflection leaves small-deflection
+        // theory and the check finds it, well before the bound of 1000 lengths.
+        assert_eq!(*reason, Divergence::StaticallyUnstable, "{kind}");
+        assert_eq!(reason.code(), "statically_unstable");
         // Unstable once omega > 3.80 rad/s (t > 8.5 s); by 15 s the formulation's numbers see 1e11 m.
         assert!(*t > 8.0 && *t < 15.0, "{kind} diverged at {t} s");
         assert!(cause.contains("no stiffening") && cause.contains("3.80 rad/s"), "{cause}");
@@ -58,7 +63,7 @@ fn right_angle_steady_state_is_plus_0_124_m() {
     let result = run_scenario(&spin_up_toml(RIGHT_ANGLE, 6.0, "models = [\"full\"]"));
     let mean = mean_v(response(&result, Full), 0, 25.0, 30.0);
     assert!((mean - 0.124).abs() < 5e-4, "mean over 25-30 s: {mean} m");
-    readme_says(&format!("with stiffening the joint settles at {mean:+.3} m"));
+    docs_say(&format!("with stiffening the joint settles at {mean:+.3} m"));
 }
 
 #[test]

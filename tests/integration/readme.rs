@@ -20,7 +20,7 @@ fn the_run_example_is_what_run_prints() {
     let out = tempfile::tempdir().unwrap();
     let printed = flexbeam(&["run", "scenarios/right_angle.toml", "--out", out.path().to_str().unwrap()]);
     let table: String = printed.lines().filter(|l| !l.starts_with("wrote ")).collect::<Vec<_>>().join("\n");
-    let block = readme_block("run-example");
+    let block = docs_block("run-example");
     let block = block.trim_start_matches("```").trim_end_matches("```").trim();
     assert_eq!(
         without_timings(block),
@@ -40,11 +40,8 @@ fn the_run_example_is_what_run_prints() {
         );
         100.0 * flexbeam::analysis::simulation::max_lateral_difference(reduced, full)[1] / peak(full, 1)
     };
-    readme_says(&format!("`modes = 6` leaves it at {:.2} %", beam2("modes = 6")));
-    readme_says(&format!(
-        "`correction_modes = true` brings it to {:.3} %",
-        beam2("modes = 3\ncorrection_modes = true")
-    ));
+    docs_say(&format!("`modes = 6` leaves it at {:.2} %", beam2("modes = 6")));
+    docs_say(&format!("`correction_modes = true` brings it to {:.3} %", beam2("modes = 3\ncorrection_modes = true")));
 }
 
 /// Largest |a - b| of point 0's `_v`, relative to b's peak.
@@ -77,7 +74,7 @@ fn where_the_linear_model_departs_from_the_nonlinear_one() {
             relative_difference(full, response(&result, Nonlinear)),
             relative_difference(full, response(&fine, Nonlinear)),
         );
-        readme_says(&format!("{} {says} ({} against 40 nonlinear elements)", percent(coarse), percent(fine)));
+        docs_say(&format!("{} {says} ({} against 40 nonlinear elements)", percent(coarse), percent(fine)));
     }
 }
 
@@ -109,7 +106,7 @@ fn the_linear_models_agreement_with_the_references() {
         }
     }
     let (low, high) = errors.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), e| (l.min(*e), h.max(*e)));
-    readme_says(&format!("beam-end deflections agree to {:.2}-{:.2} % of their peak", 100.0 * low, 100.0 * high));
+    docs_say(&format!("beam-end deflections agree to {:.2}-{:.2} % of their peak", 100.0 * low, 100.0 * high));
 }
 
 /// The right-angle case's first natural frequency, where the unstiffened model runs away.
@@ -120,5 +117,5 @@ fn the_right_angle_cases_first_natural_frequency() {
     );
     let full = flexbeam::analysis::simulation::FullModel::build(&s).unwrap();
     let w = flexbeam::fe::reduction::modal_basis(&full.system, 1).unwrap().frequencies[0];
-    readme_says(&format!("first natural frequency ({w:.2} rad/s for the right-angle case)"));
+    docs_say(&format!("first natural frequency ({w:.2} rad/s for the right-angle case)"));
 }

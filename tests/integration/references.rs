@@ -1,7 +1,7 @@
 //! Against the independent geometrically nonlinear references (tests/data, Exudyn).
 //!
 //! The linear stiffened model is expected close to them, not on them (the difference is the
-//! linearisation, DESIGN.md). Each test states the error measured today and allows about twice
+//! linearisation, docs/design.md). Each test states the error measured today and allows about twice
 //! that, so a change that triples an error fails: removing the Coriolis term from the time loop,
 //! for one, takes the right-angle joint from 0.048 % to 0.142 % of the peak. With the second-order recovery of the
 //! displacements (the default) every column follows the reference, axial ones and the
@@ -20,7 +20,7 @@ fn ten_metre_spin_up_follows_the_nonlinear_reference() {
     let diff = max_abs_diff(response(&result, Full).lateral(0), tip);
     // Measured 0.032 % of the peak; bound 0.065 %.
     assert!(diff < 6.5e-4 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
-    readme_says(&format!("{:.3} % of the peak at 6 rad/s for the 10 m beam", 100.0 * diff / peak_ref));
+    docs_say(&format!("{:.3} % of the peak at 6 rad/s for the 10 m beam", 100.0 * diff / peak_ref));
 }
 
 #[test]
@@ -32,11 +32,11 @@ fn right_angle_joint_follows_the_nonlinear_reference() {
     let diff = max_abs_diff(response(&result, Full).lateral(0), joint);
     // Measured 0.048 % of the peak; bound 0.1 %.
     assert!(diff < 1e-3 * peak_ref, "max difference {diff} m = {:.3} % of the peak", 100.0 * diff / peak_ref);
-    readme_says(&format!("{:.3} % at the right-angle joint", 100.0 * diff / peak_ref));
+    docs_say(&format!("{:.3} % at the right-angle joint", 100.0 * diff / peak_ref));
     let mean = mean_v(response(&result, Full), 0, 25.0, 30.0);
     let ref_mean = joint[2500..].iter().sum::<f64>() / joint[2500..].len() as f64;
     // Measured 0.023 % of the peak; bound 0.05 %.
-    readme_says(&format!("the nonlinear reference's {ref_mean:+.4} m"));
+    docs_say(&format!("the nonlinear reference's {ref_mean:+.4} m"));
     assert!((mean - ref_mean).abs() < 5e-4 * peak_ref, "steady mean {mean} vs reference {ref_mean}");
 }
 
@@ -64,7 +64,7 @@ fn second_order_recovery_follows_the_reference_at_every_beam_end() {
         let e = relative_error(column(r, ours), &reference[theirs]);
         assert!(e < bound, "{ours} against {theirs}: {:.3} % of the peak", 100.0 * e);
         if ours == "beam2_end_v" {
-            readme_says(&format!("(linear recovery) to {:.3} %", 100.0 * e));
+            docs_say(&format!("(linear recovery) to {:.3} %", 100.0 * e));
         }
     }
     // The joint's axial motion is the foreshortening (about -0.03 m), which a linear field
@@ -92,5 +92,5 @@ fn linear_recovery_is_still_available_and_misses_the_outboard_beam() {
     let e = relative_error(column(response(&result, Full), "beam2_end_v"), &reference["tip_wb"]);
     // The linear displacement is off by 23.9 % of the peak here (measured).
     assert!((e - 0.239).abs() < 0.005, "linear recovery error {:.1} %", 100.0 * e);
-    readme_says(&format!("from {:.1} % of its peak (linear recovery)", 100.0 * e));
+    docs_say(&format!("from {:.1} % of its peak (linear recovery)", 100.0 * e));
 }

@@ -47,7 +47,7 @@ fn tip_mass_follows_the_nonlinear_reference() {
         assert!(e < bound, "full {ours} against {theirs}: {:.4} % of the peak", 100.0 * e);
     }
     let v = relative_error(full, "beam1_end_v", &reference["tip_v"]);
-    readme_says(&format!("tip mass: {:.2} %", 100.0 * v));
+    docs_say(&format!("tip mass: {:.2} %", 100.0 * v));
     // Without the mass the tip swings 24 % less far: the test sees the mass.
     let bare = run_scenario(&spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "models = [\"full\"]"));
     assert!(relative_error(response(&bare, Full), "beam1_end_v", &reference["tip_v"]) > 0.2);
@@ -99,7 +99,7 @@ fn tree_follows_the_nonlinear_reference() {
         );
     }
     let e = relative_error(full, "left_end_v", &reference["end2_wb"]);
-    readme_says(&format!("T-shaped tree: {:.2} %", 100.0 * e));
+    docs_say(&format!("T-shaped tree: {:.2} %", 100.0 * e));
 
     let fine = TREE_T
         .replace("elements = 12", "elements = 24")

@@ -70,13 +70,13 @@ fn table2_reduced_is_faster_and_its_error_is_honest() {
     assert_eq!(md.lines().filter(|l| l.starts_with("| right_angle")).count(), 4);
     assert!(printed.contains("| straight_10m |"));
     assert_figure(&out.path().join("table2"));
-    crate::common::assert_readme_block_is("table2", &md);
-    crate::common::readme_says(&format!(
+    crate::common::assert_docs_block_is("table2", &md);
+    crate::common::docs_say(&format!(
         "holds for its 10 m + 1 m case ({:.2} %), not for 10 m + 2 m ({:.1} %)",
         100.0 * rel[2],
         100.0 * rel[3]
     ));
-    crate::common::readme_says(&format!("bring the error to {:.3} % and {:.3} %", 100.0 * rel[4], 100.0 * rel[5]));
+    crate::common::docs_say(&format!("bring the error to {:.3} % and {:.3} %", 100.0 * rel[4], 100.0 * rel[5]));
 }
 
 #[test]
@@ -216,7 +216,7 @@ fn mesh_and_time_step_studies_converge_at_their_orders() {
     assert!(order > 3.5 && order < 4.5, "mesh order {order}");
     let orders: Vec<f64> = rows.iter().filter_map(|r| r["observed_order"].parse().ok()).collect();
     let (lo, hi) = orders.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), o| (l.min(*o), h.max(*o)));
-    crate::common::readme_says(&format!("observed order {lo:.1}-{hi:.1}"));
+    crate::common::docs_say(&format!("observed order {lo:.1}-{hi:.1}"));
     assert_figure(&out.path().join("straight_10m/elements"));
     assert_figure(&out.path().join("straight_10m/elements_convergence"));
 
@@ -298,7 +298,7 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
         assert!(num(r, "time_s") > 0.0 && r["runs"].parse::<usize>().unwrap() >= 1);
     }
     assert_figure(&out.path().join("straight_10m/accuracy"));
-    crate::common::assert_readme_block_is(
+    crate::common::assert_docs_block_is(
         "accuracy",
         &std::fs::read_to_string(out.path().join("straight_10m/accuracy.md")).unwrap(),
     );

@@ -361,7 +361,7 @@ fn models_table(result: &RunResult, summary: &Value) -> String {
     for r in &result.responses {
         let status = match &r.status {
             Status::Ok => "ok".to_owned(),
-            Status::Diverged { t, cause } => format!("diverged at t = {t:.3} s: {cause}"),
+            Status::Diverged { t, cause, .. } => format!("diverged at t = {t:.3} s: {cause}"),
         };
         let difference = match reference {
             Some(reference) if reference.model != r.model => {

@@ -224,8 +224,9 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
         if !response.warnings.is_empty() {
             entry["warnings"] = json!(response.warnings);
         }
-        if let Status::Diverged { t, cause } = &response.status {
+        if let Status::Diverged { t, reason, cause } = &response.status {
             entry["diverged_at_s"] = json!(t);
+            entry["code"] = json!(reason.code());
             entry["cause"] = json!(cause);
         }
         if response.model == ModelKind::Nonlinear {
@@ -250,7 +251,10 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
     }
     for failure in &result.failed {
         let name = failure.model().map_or("model", |m| m.name());
-        models.insert(name.to_owned(), json!({ "status": "failed", "cause": failure.to_string() }));
+        models.insert(
+            name.to_owned(),
+            json!({ "status": "failed", "code": failure.code(), "cause": failure.to_string() }),
+        );
     }
     let mut out = json!({
         "scenario": scenario.name,

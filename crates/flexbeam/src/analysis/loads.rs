@@ -1,13 +1,13 @@
 //! Section loads at every beam's root: the axial force N, the shear Q and the bending moment M
 //! that the beam applies to what it is mounted on (the hub, or the parent beam at a joint),
 //! in the beam's undeformed axes turning with the hub: N along b1 (tension positive), Q along
-//! b2, M counterclockwise (DESIGN.md, "Section loads").
+//! b2, M counterclockwise (docs/design.md, "Section loads").
 //!
 //! Every model takes them as the resultant of the loads on all that is outboard of the section,
 //! `r_a`, the force and moment (about the root point) that the support exerts on the beam and
 //! its outboard beams; the loads are `(N, Q, M) = -r_a` in beam axes. In the linear models (hub
 //! frame) this is the force summation over that subtree T with the rigid-body modes `Phi_a` of a
-//! turn about the root point (DESIGN.md, "Section loads"):
+//! turn about the root point (docs/design.md, "Section loads"):
 //!
 //! `r_a = Phi_a^T [M q'' + (alpha M + 2 omega G) q' + (sum_j c_j K_Gj + omega' G - omega^2 M_t) q - sum_j c_j f_j]_T`,
 //!

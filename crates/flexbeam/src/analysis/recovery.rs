@@ -1,6 +1,6 @@
 //! From coordinates to what a user reads: the elastic displacement of each beam end, along that
 //! beam's own (undeformed) transverse axis b2 (`_v`) and axis b1 (`_u`), in the rotating hub
-//! frame (DESIGN.md, "Output recovery").
+//! frame (docs/design.md, "Output recovery").
 //!
 //! Two recoveries of the same solution:
 //! - [`Recovery::Linear`]: the nodal displacement rotated into the beam's axes, as in the paper;

@@ -21,7 +21,7 @@ use crate::model::structure::Structure;
 use crate::solve::linalg::{EigenError, Singular};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
-use crate::time::scheme::{IntegrationStats, TimeGrid, TimeScheme};
+use crate::time::scheme::{IntegrationStats, StepError, Stopped, TimeGrid, TimeScheme};
 
 /// A response is declared diverged when a coordinate (m or rad) or a recovered displacement
 /// exceeds this many structure lengths.
@@ -34,8 +34,8 @@ pub enum SimulationError {
     Stiffness(Singular),
     #[error("modal analysis failed: {0}")]
     Modes(EigenError),
-    #[error("the {model} model's effective matrix became singular at t = {} s ({singular})", crate::format::decimal(*t))]
-    Integration { model: ModelKind, t: f64, singular: Singular },
+    #[error("the {model} model's time step failed: {error}")]
+    Integration { model: ModelKind, error: StepError },
     #[error("initial.state = \"static\": the {model} model has no static equilibrium under the loads at t = 0 ({singular}): the structure buckles under them")]
     InitialState { model: ModelKind, singular: Singular },
     /// A failure of one model's build or integration, naming the model.
@@ -51,6 +51,17 @@ impl SimulationError {
             | SimulationError::InitialState { model, .. }
             | SimulationError::Model { model, .. } => Some(*model),
             _ => None,
+        }
+    }
+
+    /// The name `summary.json` gives it (`"code"`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            SimulationError::Stiffness(_) => "singular_stiffness",
+            SimulationError::Modes(_) => "modes",
+            SimulationError::Integration { error, .. } => error.code(),
+            SimulationError::InitialState { .. } => "no_static_equilibrium",
+            SimulationError::Model { cause, .. } => cause.code(),
         }
     }
 
@@ -190,11 +201,35 @@ impl ReducedModel {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
     Ok,
-    /// Non-finite or physically impossible displacement first seen at `t`.
+    /// Stopped at `t` for `reason`; `cause` says it in a sentence, with the likely remedy.
     Diverged {
         t: f64,
+        reason: Divergence,
         cause: String,
     },
+}
+
+/// Why a response stopped before the end of the run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Divergence {
+    /// A displacement became non-finite or exceeded [`DIVERGENCE_FACTOR`] structure lengths.
+    Unbounded,
+    /// A linear model's effective stiffness `K + K_G(t) - omega^2 M` lost positive definiteness
+    /// while it deflected beyond small-deflection theory: a static instability.
+    StaticallyUnstable,
+    /// A time step failed (the nonlinear model's Newton iteration, or its singular tangent).
+    Step(StepError),
+}
+
+impl Divergence {
+    /// The name `summary.json` gives it (`"code"`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            Divergence::Unbounded => "unbounded",
+            Divergence::StaticallyUnstable => "statically_unstable",
+            Divergence::Step(error) => error.code(),
+        }
+    }
 }
 
 /// The beam-end response of one model.
@@ -314,14 +349,14 @@ pub fn simulate(
         // Judged on the coordinates themselves: the second-order recovery of a runaway linear
         // solution can stay bounded.
         if q.iter().any(|x| !x.is_finite() || x.abs() > bound) {
-            diverged_at = Some(sample.t);
+            diverged_at = Some((sample.t, Divergence::Unbounded));
             return ControlFlow::Break(());
         }
         let mut row = vec![0.0; points.width()];
         let recovery_start = Instant::now();
         points.recover(q, &mut row);
         if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
-            diverged_at = Some(sample.t);
+            diverged_at = Some((sample.t, Divergence::Unbounded));
             return ControlFlow::Break(());
         }
         // A deflection beyond small-deflection theory is where a statically unstable linear
@@ -331,7 +366,7 @@ pub fn simulate(
         if q.iter().any(|x| x.abs() > instability_check_at) {
             instability_check_at *= 10.0;
             if !statically_stable(scenario, system, sample.t) {
-                diverged_at = Some(sample.t);
+                diverged_at = Some((sample.t, Divergence::StaticallyUnstable));
                 return ControlFlow::Break(());
             }
         }
@@ -347,15 +382,11 @@ pub fn simulate(
         progress(sample.step);
         ControlFlow::Continue(())
     })
-    .map_err(|singular| SimulationError::Integration {
-        model: kind,
-        t: times.last().copied().unwrap_or(0.0),
-        singular,
-    })?;
+    .map_err(|Stopped { error, .. }| SimulationError::Integration { model: kind, error })?;
     let integration_s = start.elapsed().as_secs_f64();
     let status = match diverged_at {
         None => Status::Ok,
-        Some(t) => Status::Diverged { t, cause: divergence_cause(scenario, full, system, t) },
+        Some((t, reason)) => Status::Diverged { t, reason, cause: divergence_cause(scenario, full, system, t) },
     };
     let warnings = large_deflection_warning(&times, &rows, length).into_iter().collect();
     Ok(Response {
@@ -427,8 +458,8 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         InitialState::Rest => Ok(vec![0.0; model.dofs()]),
         InitialState::Static => nonlinear::static_equilibrium(&model, &scenario.motion),
     };
-    let (stats, failure) = match q0 {
-        Err(failure) => (IntegrationStats::default(), Some(failure)),
+    let integration = match q0 {
+        Err(error) => Err(Stopped { stats: IntegrationStats::default(), error }),
         Ok(q0) => nonlinear::integrate(&model, &scenario.motion, grid, scheme, &q0, |sample| {
             let mut row = vec![0.0; points.width()];
             let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
@@ -438,6 +469,7 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
             if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
                 diverged = Some((
                     sample.t,
+                    Divergence::Unbounded,
                     "the displacement became non-finite or exceeded 1000 structure lengths".to_owned(),
                 ));
                 return ControlFlow::Break(());
@@ -457,28 +489,15 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         }),
     };
     let integration_s = start.elapsed().as_secs_f64();
-    let failure = failure.map(|f| match f {
-        nonlinear::Failure::NotConverged { t: 0.0, correction } if scenario.initial == InitialState::Static => (
-            0.0,
-            format!("initial.state = \"static\": Newton's iteration found no static equilibrium under the loads at t = 0 (last correction {correction:.3e}); the structure may buckle under them"),
-        ),
-        nonlinear::Failure::Singular { t: 0.0 } if scenario.initial == InitialState::Static => (
-            0.0,
-            "initial.state = \"static\": the tangent stiffness became singular on the way to the static equilibrium at t = 0 (buckling under the loads at t = 0)".to_owned(),
-        ),
-        nonlinear::Failure::NotConverged { t, correction } => (
-            t,
-            format!(
-                "Newton's iteration did not converge at t = {} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below {} (more numerical damping of the modes the step cannot resolve), may help",
-                crate::format::decimal(t),
-                scenario.simulation.rho_infinity.map_or("1, the trapezoidal rule's".to_owned(), |rho| format!("the {rho} used")),
-            ),
-        ),
-        nonlinear::Failure::Singular { t } => (t, format!("the tangent stiffness became singular at t = {} s (buckling or collapse)", crate::format::decimal(t))),
-    });
+    let (stats, failure) = match integration {
+        Ok(stats) => (stats, None),
+        Err(Stopped { stats, error }) => {
+            (stats, Some((error.t(), Divergence::Step(error), step_failure_cause(scenario, error))))
+        }
+    };
     let status = match diverged.or(failure) {
         None => Status::Ok,
-        Some((t, cause)) => Status::Diverged { t, cause },
+        Some((t, reason, cause)) => Status::Diverged { t, reason, cause },
     };
     Response {
         model: ModelKind::Nonlinear,
@@ -494,6 +513,25 @@ pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut 
         integration_s,
         recovery_s,
         warnings: vec![],
+    }
+}
+
+/// The sentence `summary.json` gives a failed step of the nonlinear model, with its remedy.
+fn step_failure_cause(scenario: &Scenario, error: StepError) -> String {
+    let at_start = error.t() == 0.0 && scenario.initial == InitialState::Static;
+    match error {
+        StepError::NotConverged { correction, .. } if at_start => format!(
+            "initial.state = \"static\": Newton's iteration found no static equilibrium under the loads at t = 0 (last correction {correction:.3e}); the structure may buckle under them"
+        ),
+        StepError::Singular { .. } if at_start => "initial.state = \"static\": the tangent stiffness became singular on the way to the static equilibrium at t = 0 (buckling under the loads at t = 0)".to_owned(),
+        StepError::NotConverged { t, correction } => format!(
+            "Newton's iteration did not converge at t = {} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below {} (more numerical damping of the modes the step cannot resolve), may help",
+            crate::format::decimal(t),
+            scenario.simulation.rho_infinity.map_or("1, the trapezoidal rule's".to_owned(), |rho| format!("the {rho} used")),
+        ),
+        StepError::Singular { t, .. } => {
+            format!("the tangent stiffness became singular at t = {} s (buckling or collapse)", crate::format::decimal(t))
+        }
     }
 }
 

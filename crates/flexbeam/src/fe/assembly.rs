@@ -8,7 +8,7 @@ use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::Structure;
 use crate::solve::linalg::{lowest_eigenpairs, BandMatrix, EigenError, LowestModes, Product};
 
-/// The linear equations of motion in the rotating hub frame (DESIGN.md):
+/// The linear equations of motion in the rotating hub frame (docs/design.md):
 ///
 /// `M q'' + (C_d + 2 omega G) q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M) q = sum_j c_j f_j`
 ///

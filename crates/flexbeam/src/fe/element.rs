@@ -194,7 +194,7 @@ impl Element {
         self.in_hub_frame(self.integrate(|sh, _| rho * sh.local().transpose() * sh.local()))
     }
 
-    /// Gyroscopic matrix `G_e = int rho S^T J S dx` (skew; Coriolis and Euler terms, DESIGN.md).
+    /// Gyroscopic matrix `G_e = int rho S^T J S dx` (skew; Coriolis and Euler terms, docs/design.md).
     pub fn gyroscopic(&self) -> Matrix6<f64> {
         let rho = self.material.mass_per_length;
         // R^T J R = J for a plane rotation, so G_e = T^T (int rho S_loc^T J S_loc) T, and
@@ -225,7 +225,7 @@ impl Element {
         -self.material.mass_per_length * (a[0] * b1[0] + a[1] * b1[1])
     }
 
-    /// Consistent unit load vectors `f_je = -int rho S^T a_hat_j dx` (DESIGN.md, `f(t)`).
+    /// Consistent unit load vectors `f_je = -int rho S^T a_hat_j dx` (docs/design.md, `f(t)`).
     pub fn unit_loads(&self) -> PerTerm<Vector6<f64>> {
         let rho = self.material.mass_per_length;
         let l = self.length;
@@ -247,7 +247,7 @@ impl Element {
 
     /// Geometric stiffness `int N(x) v'^T v' dx` for an axial force (tension positive)
     /// `N(x) = n0 - p0 x - p1 x^2 / 2`, the exact force under the distributed axial load
-    /// `p(x) = p0 + p1 x` (DESIGN.md, "The equations"; paper eq. 21 for a single beam).
+    /// `p(x) = p0 + p1 x` (docs/design.md, "The equations"; paper eq. 21 for a single beam).
     pub fn geometric_stiffness(&self, n0: f64, p0: f64, p1: f64) -> Matrix6<f64> {
         self.in_hub_frame(self.integrate(|sh, x| (n0 - p0 * x - 0.5 * p1 * x * x) * sh.dv.transpose() * sh.dv))
     }

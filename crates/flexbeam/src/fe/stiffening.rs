@@ -1,5 +1,5 @@
 //! Motion-induced stiffening: axial forces of the unit inertia loads and the geometric stiffness
-//! they produce (DESIGN.md, "The equations").
+//! they produce (docs/design.md, "The equations").
 //!
 //! For each unit load j the static problem `K q_j = f_j` (clamped at the hub) gives every
 //! element's end forces `K_e q_e - f_e`; the axial force at the element's first node plus the

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use super::spline::CubicSpline;
 
-/// One of the four terms of the inertia load `f(t) = sum_j c_j(t) f_j` (DESIGN.md, "The
+/// One of the four terms of the inertia load `f(t) = sum_j c_j(t) f_j` (docs/design.md, "The
 /// equations"): the coefficient `c_j` and its unit load `f_j`, geometric stiffness `K_Gj`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum LoadTerm {
@@ -309,7 +309,7 @@ impl HubMotion {
     }
 
     /// `a_A - g` in hub components at time t: the inertial vector rotated by minus the hub angle,
-    /// which equals DESIGN.md's `a_A = (V1' - omega V2, V2' + omega V1)` less gravity.
+    /// which equals docs/design.md's `a_A = (V1' - omega V2, V2' + omega V1)` less gravity.
     pub fn apparent_acceleration(&self, t: f64) -> [f64; 2] {
         let a = self.hub_acceleration(t);
         let a = [a[0] - self.gravity[0], a[1] - self.gravity[1]];

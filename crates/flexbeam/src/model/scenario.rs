@@ -219,7 +219,7 @@ pub struct Simulation {
 /// modes the step cannot resolve by a factor of 0.9 a step and the resolved ones hardly at all,
 /// where the undamped trapezoidal rule, not energy-stable for the nonlinear equations, let a
 /// zig-zag of three beams fail at 29.55 s at dt 1e-3 and earlier, at 28.26 s, at 5e-4
-/// (DESIGN.md, "The nonlinear model's time scheme").
+/// (docs/design.md, "The nonlinear model's time scheme").
 pub const DEFAULT_RHO_INFINITY: f64 = 0.9;
 
 /// `[output]`, validated.

@@ -158,7 +158,7 @@ fn response_of(s: &Scenario, kind: ModelKind) -> Result<Response, SimulationErro
 fn divergence(r: &Response) -> Option<String> {
     match &r.status {
         Status::Ok => None,
-        Status::Diverged { t, cause } => {
+        Status::Diverged { t, cause, .. } => {
             Some(format!("the {} model diverges at t = {t:.2} s ({cause})", r.model.name()))
         }
     }

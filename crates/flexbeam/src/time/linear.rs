@@ -26,7 +26,7 @@ use crate::solve::blocklu::{BlockNewmark, LANES};
 use crate::solve::linalg::{BandLu, BandMatrix, LuOperand, Singular};
 use crate::solve::solver::{band_lu_fits, LinearSolver, TreeLu};
 use crate::solve::sparse::SparseLu;
-use crate::time::scheme::{IntegrationStats, Sample, TimeGrid, TimeScheme};
+use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
 
 /// Integrates from rest (q = q' = 0 at t = 0), calling `observe` at every sample; the observer
 /// may stop the run by returning `ControlFlow::Break`.
@@ -36,7 +36,7 @@ pub fn integrate<F>(
     grid: TimeGrid,
     scheme: TimeScheme,
     observe: F,
-) -> Result<IntegrationStats, Singular>
+) -> Integration
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
@@ -54,7 +54,7 @@ pub fn integrate_from<F>(
     scheme: TimeScheme,
     q0: &[f64],
     mut observe: F,
-) -> Result<IntegrationStats, Singular>
+) -> Integration
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
@@ -79,7 +79,7 @@ where
     }
     if a.iter().any(|x| *x != 0.0) {
         let mut m_lu = TreeLu::new(&system.mass);
-        m_lu.factor(&system.mass)?;
+        m_lu.factor(&system.mass).map_err(|e| singular_at(stats, 0.0, e))?;
         m_lu.solve_in_place(&mut a);
     }
     if observe(&Sample { step: 0, t: 0.0, q: &q, v: &v, a: &a, iterations: 0 }).is_break() {
@@ -99,7 +99,7 @@ where
             Some(lane) => lane,
             None => {
                 batch.fill(motion, dt, step, grid.steps);
-                kernel.update(&batch.states)?;
+                kernel.update(&batch.states).map_err(|e| singular_at(stats, t, e))?;
                 stats.factorisations += batch.distinct();
                 0
             }
@@ -113,7 +113,7 @@ where
             }
             system.load(&state.c, &mut rhs);
             residual(system, elastic, &state, &q, &v, &mut rhs);
-            kernel.solve(lane, &zeros, &zeros, &mut rhs)?;
+            kernel.solve(lane, &zeros, &zeros, &mut rhs).map_err(|e| singular_at(stats, t, e))?;
             a.copy_from_slice(&rhs);
             for i in 0..n {
                 q[i] += beta_dt2 * a[i];
@@ -127,7 +127,7 @@ where
                 w[i] = gamma * dt * q[i] - beta_dt2 * v[i];
             }
             system.load(&state.c.map(|c| beta_dt2 * c), &mut rhs);
-            kernel.solve(lane, &q, &w, &mut rhs)?;
+            kernel.solve(lane, &q, &w, &mut rhs).map_err(|e| singular_at(stats, t, e))?;
             for i in 0..n {
                 a[i] = (rhs[i] - q[i]) / beta_dt2;
                 v[i] += gamma * dt * a[i];
@@ -141,6 +141,29 @@ where
         }
     }
     Ok(stats)
+}
+
+/// The integration stopped at `t` by a singular factorisation.
+fn singular_at(stats: IntegrationStats, t: f64, e: Singular) -> Stopped {
+    Stopped { stats, error: StepError::Singular { t, column: Some(e.column) } }
+}
+
+impl Stepper for LinearSystem {
+    fn dofs(&self) -> usize {
+        self.order()
+    }
+
+    /// Newmark's scheme, [`integrate_from`].
+    fn integrate(
+        &self,
+        motion: &HubMotion,
+        grid: TimeGrid,
+        scheme: TimeScheme,
+        q0: &[f64],
+        observe: &mut dyn FnMut(&Sample) -> ControlFlow<()>,
+    ) -> Integration {
+        integrate_from(self, motion, grid, scheme, q0, observe)
+    }
 }
 
 /// The relative round-off of a displacement-form step above which the step is taken in

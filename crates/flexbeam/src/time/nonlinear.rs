@@ -11,20 +11,11 @@ use crate::fe::nonlinear::{
 use crate::model::motion::HubMotion;
 use crate::model::structure::NODE_DOFS;
 use crate::solve::solver::{LinearSolver, TreeLu};
-use crate::time::scheme::{IntegrationStats, Sample, TimeGrid, TimeScheme};
-
-/// Why the nonlinear integration stopped early.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Failure {
-    /// Newton did not converge within the allowed iterations at time t.
-    NotConverged { t: f64, correction: f64 },
-    /// The tangent matrix became singular at time t.
-    Singular { t: f64 },
-}
+use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
 /// undeformed structure) at rest in the hub frame, calling `observe` at every sample; returns the
-/// statistics and the failure that stopped it, if any.
+/// statistics, or with them the step that failed.
 pub fn integrate<F>(
     model: &NonlinearModel,
     motion: &HubMotion,
@@ -32,7 +23,7 @@ pub fn integrate<F>(
     scheme: TimeScheme,
     q0: &[f64],
     mut observe: F,
-) -> (IntegrationStats, Option<Failure>)
+) -> Integration
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
@@ -109,13 +100,13 @@ where
         a.iter_mut().zip(&force).for_each(|(x, f)| *x = -f);
         if a.iter().any(|x| *x != 0.0) {
             if lu.factor(&mass).is_err() {
-                return (stats, Some(Failure::Singular { t: 0.0 }));
+                return Err(Stopped { stats, error: StepError::Singular { t: 0.0, column: None } });
             }
             lu.solve_in_place(&mut a);
         }
     }
     if observe(&Sample { step: 0, t: 0.0, q: &q, v: &v, a: &a, iterations: 0 }).is_break() {
-        return (stats, None);
+        return Ok(stats);
     }
     let c_mass = 1.0 / (beta * dt * dt);
     let velocity_factor = gamma / (beta * dt);
@@ -196,7 +187,7 @@ where
             );
             if refresh {
                 if lu.factor(&tangent).is_err() {
-                    return (stats, Some(Failure::Singular { t }));
+                    return Err(Stopped { stats, error: StepError::Singular { t, column: None } });
                 }
                 stats.factorisations += 1;
                 stale = false;
@@ -210,13 +201,13 @@ where
             let correction = correction_size(&force, model.scale);
             q.iter_mut().zip(&force).for_each(|(x, dx)| *x += dx);
             if !correction.is_finite() {
-                return (stats, Some(Failure::NotConverged { t, correction }));
+                return Err(Stopped { stats, error: StepError::NotConverged { t, correction } });
             }
             if correction < NEWTON_TOLERANCE {
                 break;
             }
             if iterations >= NEWTON_MAX_ITERATIONS {
-                return (stats, Some(Failure::NotConverged { t, correction }));
+                return Err(Stopped { stats, error: StepError::NotConverged { t, correction } });
             }
             // A held tangent that no longer shrinks the correction fast enough is refactored.
             if correction > HELD_TANGENT_CONTRACTION * last_correction {
@@ -244,7 +235,7 @@ where
             break;
         }
     }
-    (stats, None)
+    Ok(stats)
 }
 
 /// The static equilibrium in the hub frame under the loads at t = 0, at rest there: the free-DOF
@@ -253,7 +244,25 @@ where
 /// `a_A + omega' J r - omega^2 r` (its rotation by omega'). Newton's iteration on the tangent
 /// `K_T - omega^2 M(q)` (the small skew omega' term is left to the iteration), with the loads
 /// applied in 1, then 4, then 16 increments until it converges.
-pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<Vec<f64>, Failure> {
+impl Stepper for NonlinearModel {
+    fn dofs(&self) -> usize {
+        NonlinearModel::dofs(self)
+    }
+
+    /// The scheme's equilibrium solved by modified Newton iterations, [`integrate`].
+    fn integrate(
+        &self,
+        motion: &HubMotion,
+        grid: TimeGrid,
+        scheme: TimeScheme,
+        q0: &[f64],
+        observe: &mut dyn FnMut(&Sample) -> ControlFlow<()>,
+    ) -> Integration {
+        integrate(self, motion, grid, scheme, q0, observe)
+    }
+}
+
+pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<Vec<f64>, StepError> {
     let frame = StartFrame::of(motion);
     let n = model.dofs();
     let (a_hub, omega, omega_dot) = (frame.hub_acceleration(0.0), motion.spin.rate(0.0), motion.spin.acceleration(0.0));
@@ -289,7 +298,7 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
                 );
                 tangent.axpy(-w2, &mass);
                 if lu.factor(&tangent).is_err() {
-                    return Err(Failure::Singular { t: 0.0 });
+                    return Err(StepError::Singular { t: 0.0, column: None });
                 }
                 force.iter_mut().for_each(|r| *r = -*r);
                 lu.solve_in_place(&mut force);
@@ -309,7 +318,7 @@ pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<
             return Ok(q);
         }
     }
-    Err(Failure::NotConverged { t: 0.0, correction: last })
+    Err(StepError::NotConverged { t: 0.0, correction: last })
 }
 
 /// The size of a Newton correction `dq` (free DOFs), which [`NEWTON_TOLERANCE`] bounds: the
@@ -321,6 +330,14 @@ fn correction_size(dq: &[f64], length_scale: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An integration's cost and the error that stopped it, if any.
+    fn split(r: Integration) -> (IntegrationStats, Option<StepError>) {
+        match r {
+            Ok(stats) => (stats, None),
+            Err(Stopped { stats, error }) => (stats, Some(error)),
+        }
+    }
     use crate::fe::damping::Rayleigh;
     use crate::model::structure::Structure;
 
@@ -342,15 +359,16 @@ mod tests {
         let grid = TimeGrid { dt: 1e-3, steps: 5000, sample_every: 1 };
         for scheme in [TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha(0.8)] {
             let (mut tip, mut iterations, mut fewest) = (0.0_f64, 0, usize::MAX);
-            let (stats, failure) = integrate(&model, &motion, grid, scheme, &vec![0.0; model.dofs()], |sample| {
-                let n = model.dofs();
-                tip = tip.max(sample.q[n - 3].hypot(sample.q[n - 2]));
-                if sample.step > 0 {
-                    iterations += sample.iterations;
-                    fewest = fewest.min(sample.iterations);
-                }
-                std::ops::ControlFlow::Continue(())
-            });
+            let (stats, failure) =
+                split(integrate(&model, &motion, grid, scheme, &vec![0.0; model.dofs()], |sample| {
+                    let n = model.dofs();
+                    tip = tip.max(sample.q[n - 3].hypot(sample.q[n - 2]));
+                    if sample.step > 0 {
+                        iterations += sample.iterations;
+                        fewest = fewest.min(sample.iterations);
+                    }
+                    std::ops::ControlFlow::Continue(())
+                }));
             assert!(failure.is_none(), "{failure:?}");
             assert_eq!(stats.steps, 5000);
             // The statistics count what the steps did: every step iterates at least once, and the
@@ -400,9 +418,9 @@ mod tests {
         let motion = HubMotion::new(Spin::None, Some(HubTranslation::Ramp { velocity: [0.0, 0.01], t_s: 0.5 }));
         let grid = TimeGrid { dt: 1e-2, steps: 200, sample_every: 1 };
         for scheme in [TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha(0.8)] {
-            let (stats, failure) = integrate(&model, &motion, grid, scheme, &vec![0.0; model.dofs()], |_| {
+            let (stats, failure) = split(integrate(&model, &motion, grid, scheme, &vec![0.0; model.dofs()], |_| {
                 std::ops::ControlFlow::Continue(())
-            });
+            }));
             assert!(failure.is_none(), "{scheme:?}: {failure:?}");
             assert!(stats.factorisations == 1 && stats.newton_iterations <= 2 * stats.steps, "{scheme:?}: {stats:?}");
         }
@@ -422,12 +440,18 @@ mod tests {
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 20.0, t_s: 15.0 }, None);
         let grid = TimeGrid { dt: 5e-3, steps: 6000, sample_every: 1 };
         let mut completed = 0;
-        let (stats, failure) =
-            integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
+        let (stats, failure) = split(integrate(
+            &model,
+            &motion,
+            grid,
+            TimeScheme::AVERAGE_ACCELERATION,
+            &vec![0.0; model.dofs()],
+            |sample| {
                 completed += sample.iterations;
                 std::ops::ControlFlow::Continue(())
-            });
-        let Some(Failure::NotConverged { t, correction }) = failure else {
+            },
+        ));
+        let Some(StepError::NotConverged { t, correction }) = failure else {
             panic!("expected Newton to fail, got {failure:?}")
         };
         assert!(correction.is_finite() && correction >= NEWTON_TOLERANCE, "{correction}");
@@ -458,7 +482,7 @@ mod tests {
         let [still, gliding] = [None, Some(glide)].map(|translation| {
             let motion = HubMotion::new(Spin::SpinUp { omega_s: 2.0, t_s: 1.0 }, translation);
             let mut shapes = Vec::new();
-            let (_, failure) = integrate(
+            let (_, failure) = split(integrate(
                 &model,
                 &motion,
                 grid,
@@ -468,7 +492,7 @@ mod tests {
                     shapes.extend(model.node_displacements(sample.q, &motion, sample.t).into_iter().flatten());
                     std::ops::ControlFlow::Continue(())
                 },
-            );
+            ));
             assert!(failure.is_none(), "{failure:?}");
             shapes
         });

@@ -1,5 +1,11 @@
 //! What both time steppers share: the scheme, the time grid, the state handed to an observer at
-//! a sample, and the cost of an integration.
+//! a sample, the cost of an integration and why one stopped early, and the [`Stepper`]
+//! interface the linear system and the nonlinear model implement.
+
+use std::ops::ControlFlow;
+
+use crate::format::decimal;
+use crate::model::motion::HubMotion;
 
 /// A time-stepping scheme of the generalized-alpha family: equilibrium
 /// `M a_{n+1-alpha_m} + f_int(q_{n+1-alpha_f}) = f(t_{n+1-alpha_f})`, where
@@ -76,6 +82,65 @@ pub struct IntegrationStats {
     /// Newton iterations, each an evaluation of the residual (the nonlinear model; 0 for the
     /// linear time loop, which solves each step once).
     pub newton_iterations: usize,
+}
+
+/// Why an integration stopped before the end of its grid.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// The matrix of the step at `t` (the linear models' effective matrix `S(t)`, the nonlinear
+    /// model's tangent; at t = 0 the mass matrix of the initial acceleration) is singular, with a
+    /// zero pivot in `column` where the factorisation tells it.
+    #[error("the step's matrix became singular at t = {} s{}", decimal(*t), column.map_or(String::new(), |c| format!(" (zero pivot in column {c})")))]
+    Singular { t: f64, column: Option<usize> },
+    /// Newton's iteration did not converge within the allowed iterations at `t`; `correction` is
+    /// its last correction (relative to the structure's size).
+    #[error("Newton's iteration did not converge at t = {} s (last correction {correction:.3e})", decimal(*t))]
+    NotConverged { t: f64, correction: f64 },
+}
+
+impl StepError {
+    /// The time of the step that failed, s.
+    pub fn t(&self) -> f64 {
+        match *self {
+            StepError::Singular { t, .. } | StepError::NotConverged { t, .. } => t,
+        }
+    }
+
+    /// The name `summary.json` gives it (`"code"`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            StepError::Singular { .. } => "singular",
+            StepError::NotConverged { .. } => "not_converged",
+        }
+    }
+}
+
+/// An integration that stopped before the end of its grid: what it cost up to then, and why.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stopped {
+    pub stats: IntegrationStats,
+    pub error: StepError,
+}
+
+/// What an integration returns: its cost, or where and why it stopped. An observer's `Break` is
+/// not a failure: the integration returns `Ok` with the steps taken so far.
+pub type Integration = Result<IntegrationStats, Stopped>;
+
+/// A model that steps in time: from the displacement `q0` at rest (q' = 0) at t = 0, over
+/// `grid`, by `scheme`, under the hub's `motion`, handing the state to `observe` at every sample
+/// (step 0 included); the observer may stop it by returning `ControlFlow::Break`.
+pub trait Stepper {
+    /// The number of coordinates q.
+    fn dofs(&self) -> usize;
+
+    fn integrate(
+        &self,
+        motion: &HubMotion,
+        grid: TimeGrid,
+        scheme: TimeScheme,
+        q0: &[f64],
+        observe: &mut dyn FnMut(&Sample) -> ControlFlow<()>,
+    ) -> Integration;
 }
 
 #[cfg(test)]
