@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use flexbeam::analysis::simulation::{max_lateral_difference, run, Response};
 use flexbeam::model::scenario::{ModelKind, Scenario};
-use flexbeam::study::auto::plan;
+use flexbeam::study::auto::{plan, Decision};
 
 use crate::common::*;
 
@@ -73,7 +73,7 @@ fn auto_models_meet_their_tolerance_at_a_fraction_of_the_cost() {
 
 /// The deterministic columns of README's `auto` table, as `bench/auto_table.py` prints them.
 fn readme_row(file: &str, tolerance: f64, p: &flexbeam::study::auto::Plan, true_error: f64) -> String {
-    let choices: Vec<String> = p.choices.iter().map(|c| format!("{} {}", c.what, c.value)).collect();
+    let choices: Vec<String> = p.choices.iter().map(|c| format!("{} {}", c.what.name(), c.value)).collect();
     let meets = match (p.meets_tolerance, p.linearization) {
         (true, _) => "yes".to_owned(),
         (false, Some(l)) => format!("no: linear vs nonlinear {l:.0e}"),
@@ -303,11 +303,15 @@ fn models_under_auto_are_the_candidates() {
     };
     let nonlinear = with("[\"nonlinear\"]");
     assert_eq!(nonlinear.model, ModelKind::Nonlinear, "{}", nonlinear.describe());
-    assert!(nonlinear.choices.iter().all(|c| c.what != "modes" && c.what != "stiffening"), "{}", nonlinear.describe());
+    assert!(
+        nonlinear.choices.iter().all(|c| c.what != Decision::Modes && c.what != Decision::Stiffening),
+        "{}",
+        nonlinear.describe()
+    );
     assert!(nonlinear.meets_tolerance && nonlinear.linear_estimate.is_none(), "{}", nonlinear.describe());
     let full = with("[\"full\"]");
     assert_eq!(full.model, ModelKind::Full, "{}", full.describe());
-    assert!(full.choices.iter().all(|c| c.what != "modes"), "{}", full.describe());
+    assert!(full.choices.iter().all(|c| c.what != Decision::Modes), "{}", full.describe());
     assert_eq!(full.scenario.simulation.models, vec![ModelKind::Full]);
 }
 
@@ -364,14 +368,14 @@ fn plan_lines_agree_with_their_numbers() {
                 called_over,
                 estimate > budget * 1.05,
                 "{}: {} (estimate {estimate:e}, budget {budget:e})",
-                c.what,
+                c.what.name(),
                 c.reason
             );
             over += called_over as usize;
         }
     }
     // The given dt of 1e-2 is far too coarse for 1e-5, and says so.
-    let dt = plans[1].choices.iter().find(|c| c.what == "dt").unwrap();
+    let dt = plans[1].choices.iter().find(|c| c.what == Decision::Dt).unwrap();
     assert!(dt.reason.starts_with("given in the file") && dt.reason.contains("OVER"), "{}", dt.reason);
     assert!(over >= 1);
 }

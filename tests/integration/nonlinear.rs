@@ -462,10 +462,7 @@ fn the_default_scheme_carries_the_zig_zag_at_every_step() {
         )
     };
     let runs: Vec<_> = ["1e-3", "5e-4"].iter().map(|dt| run_scenario(&zig_zag(dt))).collect();
-    assert_eq!(
-        scenario(&zig_zag("1e-3")).simulation.rho_infinity,
-        Some(flexbeam::model::scenario::DEFAULT_RHO_INFINITY)
-    );
+    assert_eq!(scenario(&zig_zag("1e-3")).simulation.rho_infinity, Some(flexbeam::model::defaults::RHO_INFINITY));
     for r in &runs {
         assert_eq!(
             response(r, Nonlinear).status,

@@ -17,6 +17,7 @@ use flexbeam::analysis::simulation::{max_lateral_difference, run_each, RunResult
 use flexbeam::format::duration;
 use flexbeam::model::scenario::{ModelKind, Scenario};
 use flexbeam::output::write_run;
+use flexbeam::study::auto::Decision;
 use flexbeam::study::compare as study;
 
 /// Appends one formatted line to a String.
@@ -464,8 +465,12 @@ fn load_planned(file: &Path, voice: Voice) -> Result<Scenario, Failed> {
         return Ok(scenario);
     }
     let plan = plan_of(&scenario, file)?;
-    let values: Vec<String> =
-        plan.choices.iter().filter(|c| c.what != "model").map(|c| format!("{} {}", c.what, c.value)).collect();
+    let values: Vec<String> = plan
+        .choices
+        .iter()
+        .filter(|c| c.what != Decision::Model)
+        .map(|c| format!("{} {}", c.what.name(), c.value))
+        .collect();
     voice.say(&format!(
         "{}: model = \"auto\": using the planned {} model ({}; planning took {:.2} s)\n",
         file.display(),

@@ -74,17 +74,6 @@ fn percent(x: f64) -> String {
     }
 }
 
-/// The paper's Table 2 (its hardware, 2000): full and reduced seconds.
-fn paper_times(label: &str) -> Option<(f64, f64)> {
-    match label {
-        "straight_10m" => Some((713.2, 2.3)),
-        "straight_5_5" => Some((871.7, 3.5)),
-        "right_angle" => Some((786.4, 3.3)),
-        "right_angle_10_2" => Some((794.2, 3.3)),
-        _ => None,
-    }
-}
-
 /// `table2.csv`, `table2.md` and `table2.png`/`.svg` in `dir`.
 pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
     let header = [
@@ -119,7 +108,7 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
     let md_rows: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
-            let paper = paper_times(&r.label);
+            let paper = r.paper_s;
             vec![
                 r.label.clone(),
                 r.full_dofs.to_string(),
@@ -137,8 +126,8 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
                 r.point.clone(),
                 format!("{:.3e}", r.max_abs_diff_m),
                 percent(r.rel_diff),
-                paper.map_or("".into(), |p| format!("{} s", p.0)),
-                paper.map_or("".into(), |p| format!("{} s", p.1)),
+                paper.map_or("".into(), |p| format!("{} s", p[0])),
+                paper.map_or("".into(), |p| format!("{} s", p[1])),
                 status_text(&r.status),
             ]
         })

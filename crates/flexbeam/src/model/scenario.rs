@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::model::defaults;
 use crate::model::motion::{HubMotion, HubTranslation, Spin};
 use crate::model::structure::Material;
 use crate::model::structure::{Beam, Layout, Mount, PointMass, SAME_STATION};
@@ -210,17 +211,10 @@ pub struct Simulation {
     /// Motion-induced stiffening on (the paper's model) or off (conventional linear model).
     pub stiffening: bool,
     /// The nonlinear model's time scheme: generalized-alpha with this high-frequency spectral
-    /// radius (a file without `rho_infinity`: [`DEFAULT_RHO_INFINITY`]), or Newmark's average
+    /// radius (a file without `rho_infinity`: [`defaults::RHO_INFINITY`]), or Newmark's average
     /// acceleration when `None` (for programs; no file asks for it).
     pub rho_infinity: Option<f64>,
 }
-
-/// The nonlinear model's default high-frequency spectral radius: generalized-alpha damps the
-/// modes the step cannot resolve by a factor of 0.9 a step and the resolved ones hardly at all,
-/// where the undamped trapezoidal rule, not energy-stable for the nonlinear equations, let a
-/// zig-zag of three beams fail at 29.55 s at dt 1e-3 and earlier, at 28.26 s, at 5e-4
-/// (docs/design.md, "The nonlinear model's time scheme").
-pub const DEFAULT_RHO_INFINITY: f64 = 0.9;
 
 /// `[output]`, validated.
 #[derive(Clone, Debug, PartialEq)]
@@ -538,7 +532,7 @@ impl Validator<'_> {
                     .invalid("simulation.model", format!("unknown value {other:?}; expected \"auto\" or \"given\"")))
             }
         };
-        let material = self.material("material", Material::PAPER, raw.material)?;
+        let material = self.material("material", defaults::MATERIAL, raw.material)?;
         if raw.beam.is_empty() {
             return Err(self.invalid("beam", "the structure needs at least one [[beam]]"));
         }
@@ -576,7 +570,7 @@ impl Validator<'_> {
             }
         };
         let auto = if auto {
-            let tolerance = self.positive("simulation.tolerance", sim_raw.tolerance.unwrap_or(1e-3))?;
+            let tolerance = self.positive("simulation.tolerance", sim_raw.tolerance.unwrap_or(defaults::TOLERANCE))?;
             if tolerance >= 1.0 {
                 return Err(self.invalid(
                     "simulation.tolerance",
@@ -748,7 +742,7 @@ impl Validator<'_> {
                 }
             };
             let mass = non_negative("mass", m.mass)?;
-            let inertia = non_negative("inertia", m.inertia.unwrap_or(0.0))?;
+            let inertia = non_negative("inertia", m.inertia.unwrap_or(defaults::POINT_MASS_INERTIA))?;
             layout.masses.push(PointMass { beam, s, mass, inertia });
         }
         Ok(layout)
@@ -954,8 +948,8 @@ impl Validator<'_> {
         match (raw.alpha, raw.beta, raw.ratio) {
             (None, None, None) => Ok(None),
             (alpha, beta, None) => Ok(Some(DampingRequest::Rayleigh {
-                alpha: non_negative("damping.alpha", alpha.unwrap_or(0.0))?,
-                beta: non_negative("damping.beta", beta.unwrap_or(0.0))?,
+                alpha: non_negative("damping.alpha", alpha.unwrap_or(defaults::DAMPING_ALPHA))?,
+                beta: non_negative("damping.beta", beta.unwrap_or(defaults::DAMPING_BETA))?,
             })),
             (None, None, Some(ratio)) => {
                 let ratio = non_negative("damping.ratio", ratio)?;
@@ -988,13 +982,13 @@ impl Validator<'_> {
     }
 
     fn simulation(&self, raw: SimulationFile, dofs: usize) -> Checked<Simulation> {
-        let t_end = self.positive("simulation.t_end", raw.t_end.unwrap_or(30.0))?;
-        let dt = self.positive("simulation.dt", raw.dt.unwrap_or(1e-3))?;
+        let t_end = self.positive("simulation.t_end", raw.t_end.unwrap_or(defaults::T_END_S))?;
+        let dt = self.positive("simulation.dt", raw.dt.unwrap_or(defaults::DT_S))?;
         if dt > t_end {
             return Err(self.invalid("simulation.dt", format!("must not exceed t_end = {t_end} s, got {dt} s")));
         }
         let steps = self.steps_of("simulation.t_end", t_end, dt)?;
-        let names = raw.models.unwrap_or_else(|| vec!["full".into(), "reduced".into()]);
+        let names = raw.models.unwrap_or_else(|| defaults::MODELS.map(|m| m.name().to_owned()).to_vec());
         if names.is_empty() {
             return Err(self.invalid("simulation.models", "must name at least one model"));
         }
@@ -1011,7 +1005,7 @@ impl Validator<'_> {
             }
             models.push(kind);
         }
-        let modes = raw.modes.unwrap_or(3);
+        let modes = raw.modes.unwrap_or(defaults::MODES as i64);
         if modes < 1 || modes as u64 > dofs as u64 {
             return Err(
                 self.invalid("simulation.modes", format!("must be between 1 and the model's {dofs} DOFs, got {modes}"))
@@ -1031,10 +1025,10 @@ impl Validator<'_> {
             steps,
             models,
             modes,
-            correction_modes: raw.correction_modes.unwrap_or(false),
-            stiffening: raw.stiffening.unwrap_or(true),
+            correction_modes: raw.correction_modes.unwrap_or(defaults::CORRECTION_MODES),
+            stiffening: raw.stiffening.unwrap_or(defaults::STIFFENING),
             rho_infinity: match raw.rho_infinity {
-                None => Some(DEFAULT_RHO_INFINITY),
+                None => Some(defaults::RHO_INFINITY),
                 Some(rho) if (0.0..=1.0).contains(&self.finite("simulation.rho_infinity", rho)?) => Some(rho),
                 Some(rho) => {
                     return Err(self.invalid(
@@ -1049,11 +1043,13 @@ impl Validator<'_> {
     fn output(&self, raw: OutputFile, sim: &Simulation) -> Checked<Output> {
         let sample_dt = match raw.sample_dt {
             Some(s) => self.positive("output.sample_dt", s)?,
-            // 0.01 s when that is a whole number of steps and of t_end, else every step.
-            None if sim.dt <= 0.01
-                && self.steps_of("", 0.01, sim.dt).is_ok_and(|every| sim.steps.is_multiple_of(every)) =>
+            // The default when it is a whole number of steps and of t_end, else every step.
+            None if sim.dt <= defaults::SAMPLE_DT_S
+                && self
+                    .steps_of("", defaults::SAMPLE_DT_S, sim.dt)
+                    .is_ok_and(|every| sim.steps.is_multiple_of(every)) =>
             {
-                0.01
+                defaults::SAMPLE_DT_S
             }
             None => sim.dt,
         };
@@ -1082,7 +1078,7 @@ impl Validator<'_> {
                 ))
             }
         };
-        let shape = raw.shape.unwrap_or(false);
+        let shape = raw.shape.unwrap_or(defaults::SHAPE);
         Ok(Output { sample_dt, sample_every, recovery, shape, shape_every: shape.then_some(1) })
     }
 }

@@ -31,17 +31,47 @@ use crate::analysis::recovery::OutputPoints;
 use crate::analysis::simulation::{max_lateral_difference, run, FullModel, Response, SimulationError, Status};
 use crate::fe::assembly::LinearSystem;
 use crate::fe::reduction::modal_basis;
+use crate::model::defaults;
 use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::scenario::Recovery;
-use crate::model::scenario::{AutoRequest, ModelKind, Scenario, DEFAULT_RHO_INFINITY};
+use crate::model::scenario::{AutoRequest, ModelKind, Scenario};
 use crate::model::structure::Structure;
 use crate::study::compare::nonlinear_run;
+use crate::study::richardson::Convergence;
+
+/// What a choice of the plan decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Decision {
+    Elements,
+    Stiffening,
+    Modes,
+    Dt,
+    NonlinearElements,
+    NonlinearDt,
+    RhoInfinity,
+    Model,
+}
+
+impl Decision {
+    /// Its name in the plan's text and JSON (`"what"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Decision::Elements => "elements",
+            Decision::Stiffening => "stiffening",
+            Decision::Modes => "modes",
+            Decision::Dt => "dt",
+            Decision::NonlinearElements => "nonlinear elements",
+            Decision::NonlinearDt => "nonlinear dt",
+            Decision::RhoInfinity => "rho_infinity",
+            Decision::Model => "model",
+        }
+    }
+}
 
 /// One decision of the plan.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Choice {
-    /// "elements", "stiffening", "modes", "dt", "model".
-    pub what: String,
+    pub what: Decision,
     pub value: String,
     pub reason: String,
     /// Estimated error contribution, relative to the peak deflection.
@@ -235,7 +265,7 @@ fn coarsest_within<E>(
                 ),
             ));
         }
-        finest = (pair[1], estimate / 4.0);
+        finest = (pair[1], estimate / Convergence::TIME.ratio());
     }
     let reason = if finest.1 < budget {
         format!(
@@ -291,7 +321,7 @@ fn plan_mesh(
     }
     let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
     choices.push(Choice {
-        what: "elements".into(),
+        what: Decision::Elements,
         value: elements.join(", "),
         reason: format!(
             "element size {:.3} m: halving it changes the static deflection under the peak inertia load and the three lowest \
@@ -334,7 +364,7 @@ fn plan_stiffening(
     } else {
         (false, format!("leaving it out changes the static deflection by only {change:.1e} (budget {budget:.1e})"))
     };
-    choices.push(Choice { what: "stiffening".into(), value: stiffening.to_string(), reason, estimate: None });
+    choices.push(Choice { what: Decision::Stiffening, value: stiffening.to_string(), reason, estimate: None });
     Ok(stiffening)
 }
 
@@ -372,7 +402,7 @@ fn plan_linear(
         let use_reduced = divergence_found.is_none() && (estimate < budget || request.modes_given || only_reduced);
         let given = if request.modes_given { "given in the file; " } else { "" };
         choices.push(Choice {
-            what: "modes".into(),
+            what: Decision::Modes,
             value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
             reason: if use_reduced {
                 format!("{given}{modes} and {} modes (with static corrections) differ by {}", modes + 2, against_budget(estimate, budget).trim_start_matches("estimated "))
@@ -393,7 +423,9 @@ fn plan_linear(
     // Time step: the coarsest whose half-step check passes.
     let (dt, dt_estimate, reason) = if request.dt_given {
         let estimate = match s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
-            Ok(half) => response_difference(&response_of(&s, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0,
+            Ok(half) => {
+                Convergence::TIME.coarse_error(response_difference(&response_of(&s, kind)?, &response_of(&half, kind)?))
+            }
             Err(_) => f64::NAN,
         };
         (s.simulation.dt, estimate, format!("given in the file: {}", against_budget(estimate, budget)))
@@ -402,11 +434,12 @@ fn plan_linear(
             let coarse = s.with_dt(coarse, "simulation.dt").expect("on the ladder");
             let half = s.with_dt(half, "simulation.dt").expect("on the ladder");
             Ok::<f64, SimulationError>(
-                response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?) * 4.0 / 3.0,
+                Convergence::TIME
+                    .coarse_error(response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?)),
             )
         })?
     };
-    choices.push(Choice { what: "dt".into(), value: format!("{dt:e}"), reason, estimate: Some(dt_estimate) });
+    choices.push(Choice { what: Decision::Dt, value: format!("{dt:e}"), reason, estimate: Some(dt_estimate) });
     let s = s.with_dt(dt, "simulation.dt").unwrap_or(s);
     let estimate = mesh_estimate + modes_estimate + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
     Ok(LinearPlan {
@@ -417,6 +450,12 @@ fn plan_linear(
         dt_within_budget: dt_estimate <= budget,
     })
 }
+
+/// The linear plan's error sources (mesh, modes, step, linearisation), each held below this
+/// share of the tolerance so that their sum stays below it.
+const LINEAR_ERROR_SOURCES: f64 = 4.0;
+/// The nonlinear plan's error sources (mesh, step), each held below this share of the tolerance.
+const NONLINEAR_ERROR_SOURCES: f64 = 2.0;
 
 /// The largest step of the linearisation check, s: the check runs at the largest halving of the
 /// output interval at or below it, a step the nonlinear plan's ladder holds too, so that a
@@ -491,7 +530,8 @@ fn richardson_fine(d: f64, d_coarser: f64) -> Option<(f64, f64)> {
     if !(d.is_finite() && d_coarser.is_finite()) || d > 0.5 * d_coarser {
         return None;
     }
-    let p = if d > 0.0 { (d_coarser / d).log2().min(2.0) } else { 2.0 };
+    let order = Convergence::TIME.order as f64;
+    let p = if d > 0.0 { (d_coarser / d).log2().min(order) } else { order };
     Some((d / (f64::powf(2.0, p) - 1.0), p))
 }
 
@@ -569,6 +609,33 @@ impl NonlinearRuns<'_> {
     }
 }
 
+/// What the nonlinear model's plan asks of it: the budget of each error source, the ladder of
+/// steps (from `dt0` down), and the limit on a run's time.
+struct NonlinearAsk<'a> {
+    request: &'a AutoRequest,
+    budget: f64,
+    ladder: Vec<f64>,
+}
+
+impl NonlinearAsk<'_> {
+    /// Whether a run predicted to take `seconds` exceeds `max_time_s`.
+    fn too_slow(&self, seconds: f64) -> bool {
+        self.request.max_time_s.is_some_and(|limit| seconds > limit)
+    }
+}
+
+/// The nonlinear plan as it refines: the scenario so far, its run and that run's time, a run at
+/// the next step made beside a mesh check (used if the mesh is kept), and why the refinement
+/// stopped short of the budgets.
+struct NonlinearRefinement<'a> {
+    runs: NonlinearRuns<'a>,
+    s: Scenario,
+    coarse: Response,
+    coarse_s: f64,
+    speculative: Option<Timed>,
+    stopped: Option<String>,
+}
+
 /// The nonlinear model's mesh and step, from the mesh of `mesh` and the step `dt0` on.
 ///
 /// The mesh first, at `dt0`: its half-size difference hardly depends on the step (on the 10 m +
@@ -577,7 +644,6 @@ impl NonlinearRuns<'_> {
 /// step, on that mesh: halved until the half-step check meets the budget, or until the Richardson
 /// estimate of the finer step's error (from the last two differences, `richardson_fine`) does,
 /// which saves the run at the finest step.
-#[allow(clippy::too_many_arguments)]
 fn plan_nonlinear(
     mesh: &Scenario,
     request: &AutoRequest,
@@ -585,170 +651,262 @@ fn plan_nonlinear(
     dt0: f64,
     budget: f64,
     known: Vec<(Scenario, Timed)>,
-    choices: &mut Vec<Choice>,
-) -> Result<NonlinearPlan, SimulationError> {
+) -> Result<(NonlinearPlan, [Choice; 3]), SimulationError> {
     let base = mesh.with_models(&[ModelKind::Nonlinear]);
     let ladder: Vec<f64> = dt_ladder(&base).into_iter().filter(|dt| *dt <= dt0 * (1.0 + 1e-12)).collect();
-    let too_slow = |predicted: f64| request.max_time_s.is_some_and(|limit| predicted > limit);
+    let ask = NonlinearAsk { request, budget, ladder };
     let mut runs = NonlinearRuns {
         request,
         rho: base.simulation.rho_infinity,
         scheme_reason: if request.rho_given {
             "given in the file".to_owned()
         } else {
-            format!("the default, rho_infinity {DEFAULT_RHO_INFINITY}, runs")
+            format!("the default, rho_infinity {}, runs", defaults::RHO_INFINITY)
         },
         known,
     };
-    let mut stopped = None;
-    let first = ladder.first().copied().unwrap_or(base.simulation.dt);
-    let mut s = base.with_dt(first, "simulation.dt").unwrap_or_else(|_| base.clone());
-    let (mut coarse, mut coarse_s) = runs.run(&s)?;
-
-    // Mesh: halve the element size at the first step until the half-size check is within the
-    // budget. Beside the first check runs the step check's first run on this mesh, which is
-    // needed unless the mesh is refined.
-    let mut h = element_size(&s);
-    let mut mesh_estimate = f64::INFINITY;
-    let mut mesh_reason = None;
-    let second_step = ladder.get(1).filter(|_| !request.dt_given).and_then(|dt| s.with_dt(*dt, "simulation.dt").ok());
-    let mut speculative = None;
-    loop {
-        let finer =
-            meshed(&s, &AutoRequest { elements_given: vec![false; s.layout.beams.len()], ..request.clone() }, h / 2.0);
-        if too_slow(2.0 * coarse_s) {
-            stopped.get_or_insert_with(|| {
-                format!(
-                    "a run at element size {:.3} m would take about {:.1} s, beyond max_time_s",
-                    h / 2.0,
-                    2.0 * coarse_s
-                )
-            });
-            if !mesh_estimate.is_finite() {
-                // Not checked on the nonlinear model: the linear mesh estimate stands in for it.
-                mesh_estimate = linear_mesh_estimate;
-                mesh_reason = Some(format!(
-                    "not checked on the nonlinear model (its half-size run would exceed max_time_s); the linear mesh check's {}",
-                    against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
-                ));
-            }
-            break;
-        }
-        let scheme = runs.rho;
-        let (fine, fine_s) = match (&second_step, mesh_estimate.is_finite()) {
-            (Some(next), false) => {
-                let (fine, next) = runs.pair(&finer, next)?;
-                speculative = Some(next);
-                fine
-            }
-            _ => runs.run(&finer)?,
-        };
-        if runs.rho != scheme {
-            // The finer mesh made the trapezoidal rule fail: the coarse one again, with the same scheme.
-            (coarse, coarse_s) = runs.run(&s)?;
-        }
-        let previous = mesh_estimate;
-        mesh_estimate = response_difference(&coarse, &fine) * 16.0 / 15.0;
-        if mesh_estimate < budget || finer.layout.beams.iter().any(|b| b.elements > 400) {
-            break;
-        }
-        let falling = mesh_estimate.is_finite() && mesh_estimate < 0.5 * previous;
-        (s, coarse, coarse_s) = (finer, fine, fine_s);
-        speculative = None;
-        mesh_estimate /= 16.0;
-        h /= 2.0;
-        if !falling && previous.is_finite() {
-            stopped.get_or_insert_with(|| "the half-size differences stopped falling with the element size: the nonlinear response does not converge in the mesh".to_owned());
-            break;
-        }
-    }
-    let mesh_dt = s.simulation.dt;
-
-    // Step: halve until the half-step check, or the Richardson estimate at the finer step, is
-    // within the budget.
-    let mut k = 0;
-    let mut dt_estimate = f64::INFINITY;
-    let mut dt_reason = "half-step check (4/3 of the difference)".to_owned();
-    let mut stalled = 0;
-    if request.dt_given {
-        // Kept, and checked against half of it.
-        if let Ok(half) = s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
-            let (fine, _) = runs.run(&half)?;
-            dt_estimate = response_difference(&coarse, &fine) * 4.0 / 3.0;
-        }
-    }
-    let mut difference = f64::INFINITY;
-    while let (false, Some(&half_dt)) = (request.dt_given, ladder.get(k + 1)) {
-        // The first check always runs: the plan needs an estimate.
-        if k > 0 && too_slow(2.0 * coarse_s) {
-            stopped =
-                Some(format!("a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s", 2.0 * coarse_s));
-            break;
-        }
-        let half = s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
-        let (fine, fine_s) = match speculative.take() {
-            Some(run) => run,
-            None => runs.run(&half)?,
-        };
-        let previous = dt_estimate;
-        let coarser_difference = difference;
-        difference = response_difference(&coarse, &fine);
-        dt_estimate = difference * 4.0 / 3.0;
-        if dt_estimate < budget {
-            break;
-        }
-        // Second order: each halving should divide the difference by about 4. Where two halvings
-        // running do not halve it, the response does not converge in dt (a chaotic or failing
-        // run): finer steps would cost more and say nothing more.
-        stalled = if dt_estimate.is_finite() && dt_estimate < 0.5 * previous { 0 } else { stalled + 1 };
-        // Keep the finer step; its error is about a quarter of the coarse one's.
-        (s, coarse, coarse_s, k) = (half, fine, fine_s, k + 1);
-        dt_estimate /= 4.0;
-        if let Some((e, p)) = richardson_fine(difference, coarser_difference).filter(|(e, _)| *e < budget) {
-            dt_estimate = e;
-            let dt = s.simulation.dt;
-            dt_reason = format!(
-                "Richardson estimate from the runs at dt {:e}, {:e} and {dt:e} (order {p:.1})",
-                4.0 * dt,
-                2.0 * dt
-            );
-            break;
-        }
-        if stalled >= 2 {
-            stopped = Some(format!("the half-step differences stopped falling with dt (down to dt {:e}): the nonlinear response does not converge in dt", s.simulation.dt));
-            break;
-        }
-        if ladder.get(k + 1).is_none() {
-            stopped.get_or_insert_with(|| "no finer step on the ladder of sample_dt halvings".to_owned());
-        }
-    }
+    let first = ask.ladder.first().copied().unwrap_or(base.simulation.dt);
+    let s = base.with_dt(first, "simulation.dt").unwrap_or_else(|_| base.clone());
+    let (coarse, coarse_s) = runs.run(&s)?;
+    let mut refinement = NonlinearRefinement { runs, s, coarse, coarse_s, speculative: None, stopped: None };
+    let (mesh_estimate, mesh_reason) = refinement.refine_mesh(&ask, linear_mesh_estimate)?;
+    let mesh_dt = refinement.s.simulation.dt;
+    let (dt_estimate, dt_reason) = refinement.refine_step(&ask)?;
+    let NonlinearRefinement { runs, s, coarse_s, stopped, .. } = refinement;
     let s = s.with_rho_infinity(runs.rho);
     let elements: Vec<String> = s.layout.beams.iter().map(|b| b.elements.to_string()).collect();
-    choices.push(Choice {
-        what: "nonlinear elements".into(),
-        value: elements.join(", "),
-        reason: mesh_reason.unwrap_or_else(|| {
-            format!(
-                "element size {:.3} m: halving it changes the nonlinear response at dt {mesh_dt:e} by (16/15 of it) {}",
-                element_size(&s),
-                against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
-            )
-        }),
-        estimate: Some(mesh_estimate),
-    });
-    choices.push(Choice {
-        what: "nonlinear dt".into(),
-        value: format!("{:e}", s.simulation.dt),
-        reason: format!("{dt_reason}: {}", against_budget(dt_estimate, budget)),
-        estimate: Some(dt_estimate),
-    });
-    choices.push(Choice {
-        what: "rho_infinity".into(),
-        value: runs.rho.map_or("none (trapezoidal)".to_owned(), |r| r.to_string()),
-        reason: runs.scheme_reason,
-        estimate: None,
-    });
-    Ok(NonlinearPlan { scenario: s, dt_estimate, mesh_estimate, run_s: coarse_s, stopped })
+    let choices = [
+        Choice {
+            what: Decision::NonlinearElements,
+            value: elements.join(", "),
+            reason: mesh_reason.unwrap_or_else(|| {
+                format!(
+                    "element size {:.3} m: halving it changes the nonlinear response at dt {mesh_dt:e} by (16/15 of it) {}",
+                    element_size(&s),
+                    against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
+                )
+            }),
+            estimate: Some(mesh_estimate),
+        },
+        Choice {
+            what: Decision::NonlinearDt,
+            value: format!("{:e}", s.simulation.dt),
+            reason: format!("{dt_reason}: {}", against_budget(dt_estimate, budget)),
+            estimate: Some(dt_estimate),
+        },
+        Choice {
+            what: Decision::RhoInfinity,
+            value: runs.rho.map_or("none (trapezoidal)".to_owned(), |r| r.to_string()),
+            reason: runs.scheme_reason,
+            estimate: None,
+        },
+    ];
+    Ok((NonlinearPlan { scenario: s, dt_estimate, mesh_estimate, run_s: coarse_s, stopped }, choices))
+}
+
+impl NonlinearRefinement<'_> {
+    /// Halves the element size at the first step until the half-size check is within the
+    /// budget; returns the mesh estimate, and the reason when it is not the check's own. Beside
+    /// the first check runs the step check's first run on this mesh, which is needed unless the
+    /// mesh is refined.
+    fn refine_mesh(
+        &mut self,
+        ask: &NonlinearAsk,
+        linear_mesh_estimate: f64,
+    ) -> Result<(f64, Option<String>), SimulationError> {
+        let (request, budget) = (ask.request, ask.budget);
+        let mut h = element_size(&self.s);
+        let mut mesh_estimate = f64::INFINITY;
+        let second_step =
+            ask.ladder.get(1).filter(|_| !request.dt_given).and_then(|dt| self.s.with_dt(*dt, "simulation.dt").ok());
+        loop {
+            let every_beam = AutoRequest { elements_given: vec![false; self.s.layout.beams.len()], ..request.clone() };
+            let finer = meshed(&self.s, &every_beam, h / 2.0);
+            if ask.too_slow(2.0 * self.coarse_s) {
+                let coarse_s = self.coarse_s;
+                self.stopped.get_or_insert_with(|| {
+                    format!(
+                        "a run at element size {:.3} m would take about {:.1} s, beyond max_time_s",
+                        h / 2.0,
+                        2.0 * coarse_s
+                    )
+                });
+                if !mesh_estimate.is_finite() {
+                    // Not checked on the nonlinear model: the linear mesh estimate stands in for it.
+                    let reason = format!(
+                        "not checked on the nonlinear model (its half-size run would exceed max_time_s); the linear mesh check's {}",
+                        against_budget(linear_mesh_estimate, budget).trim_start_matches("estimated ")
+                    );
+                    return Ok((linear_mesh_estimate, Some(reason)));
+                }
+                return Ok((mesh_estimate, None));
+            }
+            let scheme = self.runs.rho;
+            let (fine, fine_s) = match (&second_step, mesh_estimate.is_finite()) {
+                (Some(next), false) => {
+                    let (fine, next) = self.runs.pair(&finer, next)?;
+                    self.speculative = Some(next);
+                    fine
+                }
+                _ => self.runs.run(&finer)?,
+            };
+            if self.runs.rho != scheme {
+                // The finer mesh made the trapezoidal rule fail: the coarse one again, with the same scheme.
+                (self.coarse, self.coarse_s) = self.runs.run(&self.s)?;
+            }
+            let previous = mesh_estimate;
+            mesh_estimate = Convergence::NONLINEAR_MESH.coarse_error(response_difference(&self.coarse, &fine));
+            if mesh_estimate < budget || finer.layout.beams.iter().any(|b| b.elements > 400) {
+                return Ok((mesh_estimate, None));
+            }
+            let falling = mesh_estimate.is_finite() && mesh_estimate < 0.5 * previous;
+            (self.s, self.coarse, self.coarse_s) = (finer, fine, fine_s);
+            self.speculative = None;
+            mesh_estimate /= Convergence::NONLINEAR_MESH.ratio();
+            h /= 2.0;
+            if !falling && previous.is_finite() {
+                self.stopped.get_or_insert_with(|| "the half-size differences stopped falling with the element size: the nonlinear response does not converge in the mesh".to_owned());
+                return Ok((mesh_estimate, None));
+            }
+        }
+    }
+
+    /// Halves the step until the half-step check, or the Richardson estimate at the finer step,
+    /// is within the budget; returns the step's estimate and how it was made.
+    fn refine_step(&mut self, ask: &NonlinearAsk) -> Result<(f64, String), SimulationError> {
+        let (request, budget) = (ask.request, ask.budget);
+        let mut k = 0;
+        let mut dt_estimate = f64::INFINITY;
+        let mut stalled = 0;
+        if request.dt_given {
+            // Kept, and checked against half of it.
+            if let Ok(half) = self.s.with_dt(self.s.simulation.dt / 2.0, "simulation.dt") {
+                let (fine, _) = self.runs.run(&half)?;
+                dt_estimate = Convergence::TIME.coarse_error(response_difference(&self.coarse, &fine));
+            }
+        }
+        let mut difference = f64::INFINITY;
+        while let (false, Some(&half_dt)) = (request.dt_given, ask.ladder.get(k + 1)) {
+            // The first check always runs: the plan needs an estimate.
+            if k > 0 && ask.too_slow(2.0 * self.coarse_s) {
+                self.stopped = Some(format!(
+                    "a run at dt {half_dt:e} would take about {:.1} s, beyond max_time_s",
+                    2.0 * self.coarse_s
+                ));
+                break;
+            }
+            let half = self.s.with_dt(half_dt, "simulation.dt").expect("on the ladder");
+            let (fine, fine_s) = match self.speculative.take() {
+                Some(run) => run,
+                None => self.runs.run(&half)?,
+            };
+            let previous = dt_estimate;
+            let coarser_difference = difference;
+            difference = response_difference(&self.coarse, &fine);
+            dt_estimate = Convergence::TIME.coarse_error(difference);
+            if dt_estimate < budget {
+                break;
+            }
+            // Second order: each halving should divide the difference by about 4. Where two halvings
+            // running do not halve it, the response does not converge in dt (a chaotic or failing
+            // run): finer steps would cost more and say nothing more.
+            stalled = if dt_estimate.is_finite() && dt_estimate < 0.5 * previous { 0 } else { stalled + 1 };
+            // Keep the finer step; its error is about a quarter of the coarse one's.
+            (self.s, self.coarse, self.coarse_s, k) = (half, fine, fine_s, k + 1);
+            dt_estimate /= Convergence::TIME.ratio();
+            if let Some((e, p)) = richardson_fine(difference, coarser_difference).filter(|(e, _)| *e < budget) {
+                let dt = self.s.simulation.dt;
+                let reason = format!(
+                    "Richardson estimate from the runs at dt {:e}, {:e} and {dt:e} (order {p:.1})",
+                    4.0 * dt,
+                    2.0 * dt
+                );
+                return Ok((e, reason));
+            }
+            if stalled >= 2 {
+                self.stopped = Some(format!("the half-step differences stopped falling with dt (down to dt {:e}): the nonlinear response does not converge in dt", self.s.simulation.dt));
+                break;
+            }
+            if ask.ladder.get(k + 1).is_none() {
+                self.stopped.get_or_insert_with(|| "no finer step on the ladder of sample_dt halvings".to_owned());
+            }
+        }
+        Ok((dt_estimate, "half-step check (4/3 of the difference)".to_owned()))
+    }
+}
+
+/// The linear model planned, with what its linearisation check found: the difference against
+/// the nonlinear model (where the hub moves), a divergence of either check, and the nonlinear
+/// runs the check made, which the nonlinear plan reuses.
+struct LinearCandidate {
+    plan: LinearPlan,
+    linearization: Option<f64>,
+    divergence: Option<String>,
+    known: Vec<(Scenario, Timed)>,
+}
+
+impl LinearCandidate {
+    /// The estimated error against the truth: the discretisation estimate plus the linearisation
+    /// difference; infinite where a linear run diverges.
+    fn total(&self) -> f64 {
+        match (&self.divergence, self.linearization) {
+            (Some(_), _) => f64::INFINITY,
+            (None, Some(d)) => self.plan.estimate + d,
+            (None, None) => self.plan.estimate,
+        }
+    }
+
+    fn meets(&self, tol: f64) -> bool {
+        self.divergence.is_none() && self.total() <= tol && self.linearization.is_none_or(|d| d.is_finite())
+    }
+}
+
+/// Stiffening, modes and dt of the linear model on `mesh`, and beside it (on a second core) the
+/// linearisation check at its largest step, run again after the plan only where the plan chose a
+/// finer step than the check ran at.
+fn plan_linear_candidate(
+    scenario: &Scenario,
+    request: &AutoRequest,
+    candidates: &[ModelKind],
+    mesh: &Mesh,
+    load: (&PerTerm<f64>, f64),
+    choices: &mut Vec<Choice>,
+) -> Result<LinearCandidate, SimulationError> {
+    let (c, budget) = load;
+    let moving = hub_moves(scenario);
+    let (l, checked) = rayon::join(
+        || -> Result<LinearPlan, SimulationError> {
+            let stiffening = plan_stiffening(scenario, request, &mesh.scenario, c, budget, choices)?;
+            plan_linear(&mesh.scenario.with_stiffening(stiffening), request, candidates, mesh.estimate, budget, choices)
+        },
+        || moving.then(|| linearisation(&mesh.scenario, LINEARISATION_DT)),
+    );
+    let plan = l?;
+    let checked = match checked {
+        Some(_)
+            if plan.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) =>
+        {
+            Some(linearisation(&plan.scenario, plan.scenario.simulation.dt))
+        }
+        checked => checked,
+    };
+    let mut candidate =
+        LinearCandidate { divergence: plan.divergence.clone(), plan, linearization: None, known: Vec::new() };
+    if let Some(check) = checked {
+        let check = check?;
+        candidate.linearization = check.difference;
+        candidate.divergence = candidate.divergence.or(check.divergence);
+        candidate.known.extend(check.nonlinear);
+    }
+    Ok(candidate)
+}
+
+/// Whether the hub moves (a spin, a translation) or gravity acts: otherwise nothing loads the
+/// structure and the linearisation has nothing to check.
+fn hub_moves(scenario: &Scenario) -> bool {
+    scenario.motion.spin.peak_rate() > 0.0
+        || scenario.motion.translation.is_some()
+        || scenario.motion.gravity != [0.0, 0.0]
 }
 
 /// Chooses mesh, stiffening, modes and dt for a scenario with `model = "auto"`, and the model:
@@ -758,7 +916,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let start = Instant::now();
     let request = scenario.auto.clone().expect("plan() needs simulation.model = \"auto\"");
     let tol = request.tolerance;
-    let budget = tol / 4.0;
+    let budget = tol / LINEAR_ERROR_SOURCES;
     let candidates: Vec<ModelKind> =
         if request.models_given { scenario.simulation.models.clone() } else { ModelKind::ALL.to_vec() };
     let linear_allowed = candidates.iter().any(|k| *k != ModelKind::Nonlinear);
@@ -766,57 +924,11 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let c = peak_load(scenario);
     let mut choices = Vec::new();
     let mesh = plan_mesh(scenario, &request, &c, budget, &mut choices)?;
-    let moving = scenario.motion.spin.peak_rate() > 0.0
-        || scenario.motion.translation.is_some()
-        || scenario.motion.gravity != [0.0, 0.0];
-
-    let mut linear = None;
-    let (mut linearization, mut linear_divergence) = (None, None);
-    let mut known = Vec::new();
-    if linear_allowed {
-        // The linearisation check at its largest step beside the linear plan (on a second core),
-        // and again after it only where the plan chose a finer step than the check ran at.
-        let (l, checked) = rayon::join(
-            || -> Result<LinearPlan, SimulationError> {
-                let stiffening = plan_stiffening(scenario, &request, &mesh.scenario, &c, budget, &mut choices)?;
-                plan_linear(
-                    &mesh.scenario.with_stiffening(stiffening),
-                    &request,
-                    &candidates,
-                    mesh.estimate,
-                    budget,
-                    &mut choices,
-                )
-            },
-            || moving.then(|| linearisation(&mesh.scenario, LINEARISATION_DT)),
-        );
-        let l = l?;
-        linear_divergence = l.divergence.clone();
-        let checked = match checked {
-            Some(_)
-                if l.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) =>
-            {
-                Some(linearisation(&l.scenario, l.scenario.simulation.dt))
-            }
-            checked => checked,
-        };
-        if let Some(check) = checked {
-            let check = check?;
-            linearization = check.difference;
-            linear_divergence = linear_divergence.or(check.divergence);
-            known.extend(check.nonlinear);
-        }
-        linear = Some(l);
-    }
-    // The linear model's estimated error against the truth.
-    let linear_total = linear.as_ref().map(|l| match (&linear_divergence, linearization) {
-        (Some(_), _) => f64::INFINITY,
-        (None, Some(d)) => l.estimate + d,
-        (None, None) => l.estimate,
-    });
-    let linear_meets = linear_divergence.is_none()
-        && linear_total.is_some_and(|e| e <= tol)
-        && linearization.is_none_or(|d| d.is_finite());
+    let mut linear = match linear_allowed {
+        true => Some(plan_linear_candidate(scenario, &request, &candidates, &mesh, (&c, budget), &mut choices)?),
+        false => None,
+    };
+    let linear_meets = linear.as_ref().is_some_and(|l| l.meets(tol));
 
     let nonlinear = if nonlinear_allowed && (!linear_meets || !linear_allowed) {
         // The nonlinear model's step error is larger than the linear one's at the same step (it
@@ -824,77 +936,32 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         // budget, else from the output interval.
         let dt0 = match &linear {
             _ if request.dt_given => scenario.simulation.dt,
-            Some(l) if l.dt_within_budget => l.scenario.simulation.dt,
+            Some(l) if l.plan.dt_within_budget => l.plan.scenario.simulation.dt,
             _ => scenario.output.sample_dt,
         };
-        Some(plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, tol / 2.0, known, &mut choices)?)
+        let known = linear.as_mut().map_or_else(Vec::new, |l| std::mem::take(&mut l.known));
+        let budget = tol / NONLINEAR_ERROR_SOURCES;
+        let (plan, planned) = plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, budget, known)?;
+        choices.extend(planned);
+        Some(plan)
     } else {
         None
     };
-    let nonlinear_total = nonlinear.as_ref().map(|n| n.dt_estimate + n.mesh_estimate);
-    let nonlinear_meets = nonlinear_total.is_some_and(|e| e <= tol);
-
-    // The choice: the linear model when it meets the tolerance, else the nonlinear one when it
-    // does, else the one with the smaller estimate.
-    let pick_nonlinear = match (&linear, &nonlinear) {
-        (_, None) => false,
-        (None, Some(_)) => true,
-        (Some(_), Some(_)) => {
-            nonlinear_meets
-                || linear_divergence.is_some()
-                || nonlinear_total.unwrap_or(f64::INFINITY) < linear_total.unwrap_or(f64::INFINITY)
-        }
+    let pick = Pick::between(linear.as_ref(), nonlinear.as_ref(), tol);
+    let (chosen, kind) = match (&pick, &nonlinear, &linear) {
+        (Pick::Nonlinear { .. }, Some(n), _) => (n.scenario.clone(), ModelKind::Nonlinear),
+        (_, _, Some(l)) => (l.plan.scenario.clone(), l.plan.kind),
+        _ => unreachable!("a linear candidate when the nonlinear model is not chosen"),
     };
-    let (chosen, kind, estimated_error) = if pick_nonlinear {
-        let n = nonlinear.as_ref().expect("planned");
-        (n.scenario.clone(), ModelKind::Nonlinear, nonlinear_total.expect("planned"))
-    } else {
-        let l = linear.as_ref().expect("a linear candidate when the nonlinear model is not chosen");
-        (l.scenario.clone(), l.kind, linear_total.expect("planned"))
-    };
-    let meets_tolerance = if pick_nonlinear { nonlinear_meets } else { linear_meets };
-    let mut why = Vec::new();
-    if pick_nonlinear {
-        if linear_divergence.is_some() {
-            why.push("the linear models diverge".to_owned());
-        } else if let Some(t) = linear_total {
-            why.push(format!("the linear model's estimate {t:.1e} (discretisation plus linear against nonlinear) exceeds the tolerance"));
-        }
-        why.push(format!("the nonlinear model: {}", against_budget(estimated_error, tol)));
-    } else if linear_divergence.is_some() {
-        why.push(format!("the {} model, which diverges: no estimate", kind.name()));
-    } else if let Some(t) = linear_total {
-        why.push(format!(
-            "the {} model: discretisation {:.1e} plus linear against nonlinear {} = {}",
-            kind.name(),
-            linear.as_ref().map_or(0.0, |l| l.estimate),
-            linearization.map_or("not checked".to_owned(), |d| format!("{d:.1e}")),
-            against_budget(t, tol)
-        ));
-    }
-    let not_met = if meets_tolerance {
-        None
-    } else {
-        let mut reason = match (&linear_divergence, pick_nonlinear, nonlinear_allowed) {
-            (Some(d), false, false) => {
-                format!("{d}; no linear model holds here and the nonlinear model is not among simulation.models")
-            }
-            (Some(d), false, true) => format!("{d}; the nonlinear model did not do better"),
-            (None, false, false) => {
-                "the linear theory cannot deliver it here and the nonlinear model is not among simulation.models"
-                    .to_owned()
-            }
-            _ => format!("the best found is estimated {estimated_error:.1e} of the peak"),
-        };
-        if let Some(stop) = nonlinear.as_ref().and_then(|n| n.stopped.clone()) {
-            reason += &format!(" ({stop})");
-        }
-        Some(reason)
-    };
+    let estimated_error = pick.estimate();
+    let meets_tolerance = pick.meets();
+    let linear_divergence = linear.as_ref().and_then(|l| l.divergence.clone());
+    let not_met = (!meets_tolerance)
+        .then(|| not_met_reason(&pick, linear_divergence.as_deref(), nonlinear_allowed, nonlinear.as_ref()));
     choices.push(Choice {
-        what: "model".into(),
+        what: Decision::Model,
         value: kind.name().into(),
-        reason: why.join("; "),
+        reason: model_reason(&pick, kind, linear.as_ref(), tol),
         estimate: Some(estimated_error),
     });
     Ok(Plan {
@@ -903,10 +970,10 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
         choices,
         model: kind,
         estimated_error,
-        linear_estimate: linear.as_ref().map(|l| l.estimate),
-        linearization,
-        linearization_checked: moving && linear_allowed,
-        nonlinear_estimate: nonlinear_total,
+        linear_estimate: linear.as_ref().map(|l| l.plan.estimate),
+        linearization: linear.as_ref().and_then(|l| l.linearization),
+        linearization_checked: hub_moves(scenario) && linear_allowed,
+        nonlinear_estimate: nonlinear.as_ref().map(|n| n.dt_estimate + n.mesh_estimate),
         nonlinear_run_s: nonlinear.as_ref().map(|n| n.run_s),
         meets_tolerance,
         not_met,
@@ -915,12 +982,112 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     })
 }
 
+/// The model chosen, with its estimated error and whether it meets the tolerance.
+enum Pick {
+    Linear { estimate: f64, meets: bool },
+    Nonlinear { estimate: f64, meets: bool },
+}
+
+impl Pick {
+    /// The linear model when it meets the tolerance, else the nonlinear one when it does, else
+    /// the one with the smaller estimate.
+    fn between(linear: Option<&LinearCandidate>, nonlinear: Option<&NonlinearPlan>, tol: f64) -> Pick {
+        let nonlinear_total = nonlinear.map(|n| n.dt_estimate + n.mesh_estimate);
+        let nonlinear_meets = nonlinear_total.is_some_and(|e| e <= tol);
+        let linear_total = linear.map(LinearCandidate::total);
+        let pick_nonlinear = match (linear, nonlinear) {
+            (_, None) => false,
+            (None, Some(_)) => true,
+            (Some(l), Some(_)) => {
+                nonlinear_meets
+                    || l.divergence.is_some()
+                    || nonlinear_total.unwrap_or(f64::INFINITY) < linear_total.unwrap_or(f64::INFINITY)
+            }
+        };
+        match pick_nonlinear {
+            true => Pick::Nonlinear { estimate: nonlinear_total.expect("planned"), meets: nonlinear_meets },
+            false => Pick::Linear {
+                estimate: linear_total.expect("a linear candidate when the nonlinear model is not chosen"),
+                meets: linear.is_some_and(|l| l.meets(tol)),
+            },
+        }
+    }
+
+    fn estimate(&self) -> f64 {
+        match *self {
+            Pick::Linear { estimate, .. } | Pick::Nonlinear { estimate, .. } => estimate,
+        }
+    }
+
+    fn meets(&self) -> bool {
+        match *self {
+            Pick::Linear { meets, .. } | Pick::Nonlinear { meets, .. } => meets,
+        }
+    }
+}
+
+/// Why the plan chose `kind`, in words.
+fn model_reason(pick: &Pick, kind: ModelKind, linear: Option<&LinearCandidate>, tol: f64) -> String {
+    let mut why = Vec::new();
+    let linear_total = linear.map(LinearCandidate::total);
+    let linear_diverges = linear.is_some_and(|l| l.divergence.is_some());
+    match pick {
+        Pick::Nonlinear { estimate, .. } => {
+            if linear_diverges {
+                why.push("the linear models diverge".to_owned());
+            } else if let Some(t) = linear_total {
+                why.push(format!("the linear model's estimate {t:.1e} (discretisation plus linear against nonlinear) exceeds the tolerance"));
+            }
+            why.push(format!("the nonlinear model: {}", against_budget(*estimate, tol)));
+        }
+        Pick::Linear { .. } if linear_diverges => {
+            why.push(format!("the {} model, which diverges: no estimate", kind.name()));
+        }
+        Pick::Linear { .. } => {
+            if let (Some(t), Some(l)) = (linear_total, linear) {
+                why.push(format!(
+                    "the {} model: discretisation {:.1e} plus linear against nonlinear {} = {}",
+                    kind.name(),
+                    l.plan.estimate,
+                    l.linearization.map_or("not checked".to_owned(), |d| format!("{d:.1e}")),
+                    against_budget(t, tol)
+                ));
+            }
+        }
+    }
+    why.join("; ")
+}
+
+/// Why the chosen model does not meet the tolerance.
+fn not_met_reason(
+    pick: &Pick,
+    linear_divergence: Option<&str>,
+    nonlinear_allowed: bool,
+    nonlinear: Option<&NonlinearPlan>,
+) -> String {
+    let picked_nonlinear = matches!(pick, Pick::Nonlinear { .. });
+    let mut reason = match (linear_divergence, picked_nonlinear, nonlinear_allowed) {
+        (Some(d), false, false) => {
+            format!("{d}; no linear model holds here and the nonlinear model is not among simulation.models")
+        }
+        (Some(d), false, true) => format!("{d}; the nonlinear model did not do better"),
+        (None, false, false) => {
+            "the linear theory cannot deliver it here and the nonlinear model is not among simulation.models".to_owned()
+        }
+        _ => format!("the best found is estimated {:.1e} of the peak", pick.estimate()),
+    };
+    if let Some(stop) = nonlinear.and_then(|n| n.stopped.clone()) {
+        reason += &format!(" ({stop})");
+    }
+    reason
+}
+
 impl Plan {
     /// The plan as printed by `flexbeam plan` and `run`.
     pub fn describe(&self) -> String {
         let mut out = format!("auto model for tolerance {:e} (relative to the peak deflection):\n", self.tolerance);
         for c in &self.choices {
-            out += &format!("  {:<18} {:<24} {}\n", c.what, c.value, c.reason);
+            out += &format!("  {:<18} {:<24} {}\n", c.what.name(), c.value, c.reason);
         }
         if let Some(e) = self.linear_estimate {
             match &self.linear_divergence {
@@ -969,7 +1136,7 @@ impl Plan {
             "tolerance": self.tolerance,
             "model": self.model.name(),
             "choices": self.choices.iter().map(|c| serde_json::json!({
-                "what": c.what, "value": c.value, "reason": c.reason, "estimate": c.estimate.filter(|e| e.is_finite()),
+                "what": c.what.name(), "value": c.value, "reason": c.reason, "estimate": c.estimate.filter(|e| e.is_finite()),
             })).collect::<Vec<_>>(),
             "estimated_error": Some(self.estimated_error).filter(|e| e.is_finite() && (self.model == ModelKind::Nonlinear || self.linear_divergence.is_none())),
             "linear_estimate": self.linear_estimate.filter(|_| self.linear_divergence.is_none()),

@@ -17,24 +17,64 @@ use crate::fe::reduction::{modal_basis, project};
 use crate::model::motion::PerTerm;
 use crate::model::motion::{HubTranslation, Spin};
 use crate::model::scenario::Recovery;
-use crate::model::scenario::{ModelKind, Scenario, ScenarioError};
+use crate::model::scenario::{fingerprint, ModelKind, Scenario, ScenarioError};
 use crate::solve::linalg::EigenError;
+use crate::study::richardson::Convergence;
 
-/// The paper's four Table 2 cases, as shipped in `scenarios/` (built into the binary).
-pub const TABLE2_SCENARIOS: [(&str, &str); 4] = [
-    ("scenarios/straight_10m.toml", include_str!("../../../../scenarios/straight_10m.toml")),
-    ("scenarios/straight_5_5.toml", include_str!("../../../../scenarios/straight_5_5.toml")),
-    ("scenarios/right_angle.toml", include_str!("../../../../scenarios/right_angle.toml")),
-    ("scenarios/right_angle_10_2.toml", include_str!("../../../../scenarios/right_angle_10_2.toml")),
+/// One of the paper's Table 2 cases: its file as shipped in `scenarios/` (built into the
+/// binary), the paper's full and reduced times (s, on its hardware of 2000), and whether the study
+/// runs it again with more modes and with static corrections, which the case needs.
+#[derive(Clone, Copy, Debug)]
+pub struct PaperCase {
+    pub path: &'static str,
+    pub text: &'static str,
+    pub paper_s: [f64; 2],
+    pub basis_variants: bool,
+}
+
+/// The paper's four Table 2 cases.
+pub const TABLE2_CASES: [PaperCase; 4] = [
+    PaperCase {
+        path: "scenarios/straight_10m.toml",
+        text: include_str!("../../../../scenarios/straight_10m.toml"),
+        paper_s: [713.2, 2.3],
+        basis_variants: false,
+    },
+    PaperCase {
+        path: "scenarios/straight_5_5.toml",
+        text: include_str!("../../../../scenarios/straight_5_5.toml"),
+        paper_s: [871.7, 3.5],
+        basis_variants: false,
+    },
+    PaperCase {
+        path: "scenarios/right_angle.toml",
+        text: include_str!("../../../../scenarios/right_angle.toml"),
+        paper_s: [786.4, 3.3],
+        basis_variants: false,
+    },
+    PaperCase {
+        path: "scenarios/right_angle_10_2.toml",
+        text: include_str!("../../../../scenarios/right_angle_10_2.toml"),
+        paper_s: [794.2, 3.3],
+        basis_variants: true,
+    },
 ];
+
+impl PaperCase {
+    /// The case whose shipped text `scenario` was read from, by the fingerprint of the text: an
+    /// edited copy is not the paper's case.
+    pub fn of(scenario: &Scenario) -> Option<&'static PaperCase> {
+        TABLE2_CASES.iter().find(|c| fingerprint(c.text) == scenario.source)
+    }
+}
 
 /// The built-in Table 2 scenarios, validated.
 pub fn table2_scenarios() -> Result<Vec<Scenario>, ScenarioError> {
-    TABLE2_SCENARIOS
+    TABLE2_CASES
         .iter()
-        .map(|(path, text)| {
-            let stem = Path::new(path).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-            Scenario::from_toml(text, Path::new(path), &stem)
+        .map(|case| {
+            let stem = Path::new(case.path).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            Scenario::from_toml(case.text, Path::new(case.path), &stem)
         })
         .collect()
 }
@@ -60,6 +100,8 @@ pub fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
 pub struct Table2Row {
     /// Scenario name, with the basis when it is not the scenario's own.
     pub label: String,
+    /// The paper's full and reduced times for its own case, s ([`PaperCase`]).
+    pub paper_s: Option<[f64; 2]>,
     pub full_dofs: usize,
     pub modes: usize,
     pub corrections: usize,
@@ -120,6 +162,7 @@ pub fn full_vs_reduced(label: &str, scenario: &Scenario) -> Result<Table2Row, Si
     let diff = max_lateral_difference(&reduced_response, &full_response)[k];
     Ok(Table2Row {
         label: label.to_owned(),
+        paper_s: None,
         full_dofs: full.structure.dofs(),
         modes: reduced.basis.frequencies.len(),
         corrections: reduced.basis.corrections,
@@ -147,10 +190,12 @@ pub fn full_vs_reduced(label: &str, scenario: &Scenario) -> Result<Table2Row, Si
 pub fn table2(scenarios: &[Scenario]) -> Result<Vec<Table2Row>, SimulationError> {
     let mut rows = Vec::new();
     for s in scenarios {
-        rows.push(full_vs_reduced(&s.name, s)?);
+        let mut row = full_vs_reduced(&s.name, s)?;
+        row.paper_s = PaperCase::of(s).map(|c| c.paper_s);
+        rows.push(row);
     }
-    if scenarios.iter().all(|s| TABLE2_SCENARIOS.iter().any(|(p, _)| p.ends_with(&format!("{}.toml", s.name)))) {
-        if let Some(s) = scenarios.iter().find(|s| s.name == "right_angle_10_2") {
+    if scenarios.iter().all(|s| PaperCase::of(s).is_some()) {
+        for s in scenarios.iter().filter(|s| PaperCase::of(s).is_some_and(|c| c.basis_variants)) {
             rows.push(full_vs_reduced(&format!("{} (6 modes)", s.name), &s.with_basis(6, false))?);
             rows.push(full_vs_reduced(&format!("{} (3 modes + corrections)", s.name), &s.with_basis(3, true))?);
         }
@@ -469,9 +514,13 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
     let (twice_dt, _) = nonlinear_run(&at(elements, dt).expect("the scenario's own step"))?;
     let mesh_estimate_m = match elements / 2 {
         0 => f64::NAN,
-        half => largest_difference(&nonlinear_run(&first.with_mesh(half))?.0, &response, k) / 15.0,
+        half => Convergence::NONLINEAR_MESH.fine_error(largest_difference(
+            &nonlinear_run(&first.with_mesh(half))?.0,
+            &response,
+            k,
+        )),
     };
-    let dt_estimate_m = largest_difference(&twice_dt, &response, k) / 3.0;
+    let dt_estimate_m = Convergence::TIME.fine_error(largest_difference(&twice_dt, &response, k));
     let mut r = Reference { scenario: first, response, time_s, dt_estimate_m, mesh_estimate_m, refinements: 0 };
     while r.refinements < 2 {
         let peak = r.response.peak_lateral(k);
@@ -490,9 +539,9 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
         let (response, time_s) = nonlinear_run(&finer)?;
         let change = largest_difference(&r.response, &response, k);
         if by_dt {
-            r.dt_estimate_m = change / 3.0;
+            r.dt_estimate_m = Convergence::TIME.fine_error(change);
         } else {
-            r.mesh_estimate_m = change / 15.0;
+            r.mesh_estimate_m = Convergence::NONLINEAR_MESH.fine_error(change);
         }
         r = Reference { scenario: finer, response, time_s, refinements: r.refinements + 1, ..r };
     }

@@ -10,6 +10,7 @@ use crate::fe::nonlinear::{
 };
 use crate::model::motion::HubMotion;
 use crate::model::structure::NODE_DOFS;
+use crate::solve::linalg::BandMatrix;
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
 
@@ -27,223 +28,335 @@ pub fn integrate<F>(
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
-    let n = model.dofs();
-    let TimeScheme { alpha_m, alpha_f, beta, gamma } = scheme;
-    let dt = grid.dt;
-    let frame = StartFrame::of(motion);
-    let g = frame.gravity();
-    let mut q = q0.to_vec();
-    let mut v = vec![0.0; n];
-    let mut a = vec![0.0; n];
-    // At rest in the hub frame at t = 0: the frame's rigid velocity, hub_v + omega J p.
-    let (omega0, hub_v0) = (motion.spin.rate(0.0), frame.hub_velocity(0.0));
-    for (node, x) in model.structure.nodes().iter().enumerate() {
-        if let Some(b) = model.structure.node_dofs(node) {
-            let p = [x[0] + q[b], x[1] + q[b + 1]];
-            (v[b], v[b + 1], v[b + 2]) = (hub_v0[0] - omega0 * p[1], hub_v0[1] + omega0 * p[0], omega0);
-        }
-    }
-    let mut q_star = vec![0.0; n];
-    let (mut q_previous, mut q_alpha) = (vec![0.0; n], vec![0.0; n]);
-    let (mut v_new, mut v_alpha, mut a_new, mut a_alpha) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut force = vec![0.0; n];
-    // The internal forces (elastic and damping) at the end of the step before: generalized-alpha
-    // blends them, not the configurations (below).
-    let mut f_int_previous = vec![0.0; n];
-    let mut tangent = model.pattern.clone();
-    // The structure's tangent couples its node blocks as a tree: block elimination, or the band
-    // LU with pivoting from the first nearly singular pivot block on.
-    let mut lu = TreeLu::new(&tangent);
+    let mut steps = NewtonSteps::new(model, motion, scheme, grid.dt, q0);
     let mut stats = IntegrationStats::default();
-    let clamped = model.structure.nodes().len();
-    // The clamped nodes' prescribed displacements, velocities and accelerations at t_{n+1} and
-    // t_n, and their blends at n+1-alpha.
-    let zero = vec![[0.0; 3]; clamped];
-    let (mut roots_now, mut roots_previous, mut roots) = (zero.clone(), zero.clone(), zero.clone());
-    let (mut roots_v_now, mut roots_v_previous, mut roots_v) = (zero.clone(), zero.clone(), zero.clone());
-    let (mut roots_a_now, mut roots_a_previous, mut roots_a) = (zero.clone(), zero.clone(), zero);
-    let prescribed = |t: f64, x: &mut [[f64; 3]], xv: &mut [[f64; 3]], xa: &mut [[f64; 3]]| {
-        let (theta, omega, omega_dot) = (frame.angle(t), motion.spin.rate(t), motion.spin.acceleration(t));
-        model.clamped_displacements(frame.hub_position(t), theta, x);
-        model.clamped_velocities(frame.hub_velocity(t), theta, omega, xv);
-        model.clamped_accelerations(frame.hub_acceleration(t), theta, omega, omega_dot, xa);
-    };
-    let blend = |now: &[[f64; 3]], previous: &[[f64; 3]], alpha: f64, out: &mut [[f64; 3]]| {
-        for ((o, x), y) in out.iter_mut().zip(now).zip(previous) {
-            *o = std::array::from_fn(|k| (1.0 - alpha) * x[k] + alpha * y[k]);
-        }
-    };
-    prescribed(0.0, &mut roots_previous, &mut roots_v_previous, &mut roots_a_previous);
-
-    // The consistent initial acceleration: M(q0) a0 = -(f_int + f_d + f_inertia(a = 0) - f_g).
-    {
-        model.internal(&q, &roots_previous, Some((&v, &roots_v_previous, 0.0)), &mut force, Some(&mut tangent));
-        f_int_previous.copy_from_slice(&force);
-        let mut mass = model.zeros();
-        let at_rest = Kinematics {
-            q: &q,
-            v: &v,
-            a: &a,
-            roots: &roots_previous,
-            roots_v: &roots_v_previous,
-            roots_a: &roots_a_previous,
-            field: None,
-        };
-        model.inertia_forces(&at_rest, g, ([0.0, 0.0], hub_v0, omega0), 1.0, 0.0, &mut force, Some(&mut mass));
-        for i in 0..n {
-            if mass.get(i, i) == 0.0 {
-                // A massless rotation (linear inertia, no point mass): quasi-static, no acceleration.
-                mass.add(i, i, 1.0);
-                force[i] = 0.0;
-            }
-        }
-        a.iter_mut().zip(&force).for_each(|(x, f)| *x = -f);
-        if a.iter().any(|x| *x != 0.0) {
-            if lu.factor(&mass).is_err() {
-                return Err(Stopped { stats, error: StepError::Singular { t: 0.0, column: None } });
-            }
-            lu.solve_in_place(&mut a);
-        }
+    if let Err(error) = steps.start() {
+        return Err(Stopped { stats, error });
     }
-    if observe(&Sample { step: 0, t: 0.0, q: &q, v: &v, a: &a, iterations: 0 }).is_break() {
+    if observe(&steps.sample(0, 0.0, 0)).is_break() {
         return Ok(stats);
     }
-    let c_mass = 1.0 / (beta * dt * dt);
-    let velocity_factor = gamma / (beta * dt);
-    // Modified Newton: the factorised tangent is kept from iteration to iteration and from step to
-    // step while it converges (the LU holds the mass matrix now). The structure turns with the hub
-    // and its elements turn with their nodes; an objective tangent turns with them,
-    // K ~ R K_0 R^T (R turning each node's translation by the change of its rotation since the
-    // tangent was formed), so the held one is solved as `R K_0^-1 R^T`.
-    let mut stale = true;
-    let mut held_at = vec![0.0; n];
-    let mut turns = vec![(0.0, 1.0); n / NODE_DOFS];
-    let damped = model.damping.is_some();
     for step in 1..=grid.steps {
-        let t = step as f64 * dt;
-        let t_alpha = t - alpha_f * dt;
-        // The prescribed motion at t_{n+1}; displacements and rates blended at n+1-alpha_f,
-        // accelerations at n+1-alpha_m.
-        prescribed(t, &mut roots_now, &mut roots_v_now, &mut roots_a_now);
-        blend(&roots_now, &roots_previous, alpha_f, &mut roots);
-        blend(&roots_v_now, &roots_v_previous, alpha_f, &mut roots_v);
-        blend(&roots_a_now, &roots_a_previous, alpha_m, &mut roots_a);
-        let hub_frame = (frame.hub_position(t_alpha), frame.hub_velocity(t_alpha), motion.spin.rate(t_alpha));
-        for i in 0..n {
-            q_star[i] = q[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i];
-        }
-        // Start from a_{n+1} = a_n: q_{n+1} = q* + beta dt^2 a_n. (Extrapolating from a_{n-1} as
-        // well takes fewer iterations, but a stiff mode's step-to-step jitter in a then throws
-        // Newton's start far off: the right angle with one element in beam 2 failed so.)
-        q_previous.copy_from_slice(&q);
-        for i in 0..n {
-            q[i] = q_star[i] + beta * dt * dt * a[i];
-        }
-        let mut iterations = 0;
-        let mut last_correction = f64::INFINITY;
-        loop {
-            iterations += 1;
-            stats.newton_iterations += 1;
-            // a_{n+1} = (q - q*) / (beta dt^2), v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}),
-            // and their blends: q, v at n+1-alpha_f, a at n+1-alpha_m.
-            for i in 0..n {
-                a_new[i] = (q[i] - q_star[i]) * c_mass;
-                v_new[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i]);
-                q_alpha[i] = (1.0 - alpha_f) * q[i] + alpha_f * q_previous[i];
-                v_alpha[i] = (1.0 - alpha_f) * v_new[i] + alpha_f * v[i];
-                a_alpha[i] = (1.0 - alpha_m) * a_new[i] + alpha_m * a[i];
-            }
-            // R = f_inertia(q, v, a) - f_g at the blends, plus the blend of the internal forces
-            // (1 - alpha_f) f(q_{n+1}, v_{n+1}) + alpha_f f(q_n, v_n), f = f_int + f_d (Chung and
-            // Hulbert's form: the internal force of a blended configuration is not objective, as
-            // the mean of two turned configurations is a shortened one, and its spurious strain,
-            // (omega dt)^2 / 8 in a spinning beam, put the 10 m spin-up's tip u 0.24 % off at dt 1e-3);
-            // dR/dq = (1 - alpha_f) (K_T + gamma / (beta dt) C_T) + (1 - alpha_m) M(q) / (beta dt^2),
-            // formed only when the held one is stale.
-            let rates = damped.then_some((&v_new[..], &roots_v_now[..], velocity_factor));
-            let refresh = stale;
-            model.internal(&q, &roots_now, rates, &mut force, refresh.then_some(&mut tangent));
-            force.iter_mut().zip(&f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
-            if refresh {
-                tangent.scale(1.0 - alpha_f);
-            }
-            let state = Kinematics {
-                q: &q_alpha,
-                v: &v_alpha,
-                a: &a_alpha,
-                roots: &roots,
-                roots_v: &roots_v,
-                roots_a: &roots_a,
-                field: None,
-            };
-            model.inertia_forces(
-                &state,
-                g,
-                hub_frame,
-                (1.0 - alpha_m) * c_mass,
-                (1.0 - alpha_f) * velocity_factor,
-                &mut force,
-                refresh.then_some(&mut tangent),
-            );
-            if refresh {
-                if lu.factor(&tangent).is_err() {
-                    return Err(Stopped { stats, error: StepError::Singular { t, column: None } });
-                }
-                stats.factorisations += 1;
-                stale = false;
-                held_at.copy_from_slice(&q_alpha);
-            }
-            force.iter_mut().for_each(|r| *r = -*r);
-            node_turns(&held_at, &q_alpha, &mut turns);
-            turn_translations(&mut force, &turns, true);
-            lu.solve_in_place(&mut force);
-            turn_translations(&mut force, &turns, false);
-            let correction = correction_size(&force, model.scale);
-            q.iter_mut().zip(&force).for_each(|(x, dx)| *x += dx);
-            if !correction.is_finite() {
-                return Err(Stopped { stats, error: StepError::NotConverged { t, correction } });
-            }
-            if correction < NEWTON_TOLERANCE {
-                break;
-            }
-            if iterations >= NEWTON_MAX_ITERATIONS {
-                return Err(Stopped { stats, error: StepError::NotConverged { t, correction } });
-            }
-            // A held tangent that no longer shrinks the correction fast enough is refactored.
-            if correction > HELD_TANGENT_CONTRACTION * last_correction {
-                stale = true;
-            }
-            last_correction = correction;
-        }
-        for i in 0..n {
-            let a_next = (q[i] - q_star[i]) * c_mass;
-            v[i] += dt * ((1.0 - gamma) * a[i] + gamma * a_next);
-            a[i] = a_next;
-        }
-        if alpha_f != 0.0 {
-            // The blend's f(q_n, v_n) of the next step, at the converged state: the last iterate's
-            // is one Newton correction off, times the axial stiffness (it put the axial force of a
-            // cantilever hanging still under gravity 1.2e-3 N off, 5 times what the test allows).
-            let rates = damped.then_some((&v[..], &roots_v_now[..], 0.0));
-            model.internal(&q, &roots_now, rates, &mut f_int_previous, None);
-        }
-        std::mem::swap(&mut roots_previous, &mut roots_now);
-        std::mem::swap(&mut roots_v_previous, &mut roots_v_now);
-        std::mem::swap(&mut roots_a_previous, &mut roots_a_now);
+        let t = step as f64 * grid.dt;
+        let iterations = steps.step(t, &mut stats);
+        let iterations = iterations.map_err(|error| Stopped { stats, error })?;
         stats.steps = step;
-        if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v, a: &a, iterations }).is_break() {
+        if step % grid.sample_every == 0 && observe(&steps.sample(step, t, iterations)).is_break() {
             break;
         }
     }
     Ok(stats)
 }
 
-/// The static equilibrium in the hub frame under the loads at t = 0, at rest there: the free-DOF
-/// displacements q with `f_int(q) + sum m J^T (a(r) - g) = 0` over the particles and point
-/// masses, where a point at rest in the hub frame at position r accelerates by
-/// `a_A + omega' J r - omega^2 r` (its rotation by omega'). Newton's iteration on the tangent
-/// `K_T - omega^2 M(q)` (the small skew omega' term is left to the iteration), with the loads
-/// applied in 1, then 4, then 16 increments until it converges.
+/// The clamped nodes' prescribed displacements, velocities and accelerations.
+#[derive(Clone)]
+struct Clamps {
+    x: Vec<[f64; 3]>,
+    v: Vec<[f64; 3]>,
+    a: Vec<[f64; 3]>,
+}
+
+impl Clamps {
+    fn zeros(nodes: usize) -> Self {
+        let zero = vec![[0.0; 3]; nodes];
+        Clamps { x: zero.clone(), v: zero.clone(), a: zero }
+    }
+
+    /// The hub's motion at `t` carried to the clamped nodes.
+    fn prescribe(&mut self, model: &NonlinearModel, frame: &StartFrame, motion: &HubMotion, t: f64) {
+        let (theta, omega, omega_dot) = (frame.angle(t), motion.spin.rate(t), motion.spin.acceleration(t));
+        model.clamped_displacements(frame.hub_position(t), theta, &mut self.x);
+        model.clamped_velocities(frame.hub_velocity(t), theta, omega, &mut self.v);
+        model.clamped_accelerations(frame.hub_acceleration(t), theta, omega, omega_dot, &mut self.a);
+    }
+
+    /// `x_{n+1-alpha} = (1 - alpha) x_{n+1} + alpha x_n`: displacements and velocities at
+    /// `alpha_f`, accelerations at `alpha_m`.
+    fn blend(&mut self, now: &Clamps, previous: &Clamps, alpha_f: f64, alpha_m: f64) {
+        let blend = |now: &[[f64; 3]], previous: &[[f64; 3]], alpha: f64, out: &mut [[f64; 3]]| {
+            for ((o, x), y) in out.iter_mut().zip(now).zip(previous) {
+                *o = std::array::from_fn(|k| (1.0 - alpha) * x[k] + alpha * y[k]);
+            }
+        };
+        blend(&now.x, &previous.x, alpha_f, &mut self.x);
+        blend(&now.v, &previous.v, alpha_f, &mut self.v);
+        blend(&now.a, &previous.a, alpha_m, &mut self.a);
+    }
+}
+
+/// The state of the nonlinear model's time loop and its work buffers: nothing is allocated
+/// inside the loop.
+struct NewtonSteps<'a> {
+    model: &'a NonlinearModel,
+    motion: &'a HubMotion,
+    frame: StartFrame<'a>,
+    gravity: [f64; 2],
+    scheme: TimeScheme,
+    dt: f64,
+    /// The state at t_n (after a step, t_{n+1}): free-DOF displacements, rates, accelerations.
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    /// Newmark's predictor `q* = q_n + dt v_n + dt^2 (1/2 - beta) a_n`, and `q_n` itself.
+    q_star: Vec<f64>,
+    q_previous: Vec<f64>,
+    /// The iterate's rates at t_{n+1}, and the blends at n+1-alpha of q, v (alpha_f), a (alpha_m).
+    v_new: Vec<f64>,
+    a_new: Vec<f64>,
+    q_alpha: Vec<f64>,
+    v_alpha: Vec<f64>,
+    a_alpha: Vec<f64>,
+    /// The residual, then the correction.
+    force: Vec<f64>,
+    /// The internal forces (elastic and damping) at the end of the step before: generalized-alpha
+    /// blends them, not the configurations.
+    f_int_previous: Vec<f64>,
+    tangent: BandMatrix,
+    /// The structure's tangent couples its node blocks as a tree: block elimination, or the band
+    /// LU with pivoting from the first nearly singular pivot block on.
+    lu: TreeLu,
+    /// Modified Newton: the factorised tangent is kept while it converges (`stale` when it must
+    /// be formed afresh), formed at the blend `held_at`; `turns` turns it with the nodes since.
+    stale: bool,
+    held_at: Vec<f64>,
+    turns: Vec<(f64, f64)>,
+    /// The clamped nodes at t_{n+1}, at t_n and blended at n+1-alpha.
+    clamps_now: Clamps,
+    clamps_previous: Clamps,
+    clamps: Clamps,
+}
+
+impl<'a> NewtonSteps<'a> {
+    /// At `q0` and at rest in the hub frame at t = 0: the frame's rigid velocity,
+    /// `hub_v + omega J p`, at every free node.
+    fn new(model: &'a NonlinearModel, motion: &'a HubMotion, scheme: TimeScheme, dt: f64, q0: &[f64]) -> Self {
+        let n = model.dofs();
+        let frame = StartFrame::of(motion);
+        let mut v = vec![0.0; n];
+        let (omega0, hub_v0) = (motion.spin.rate(0.0), frame.hub_velocity(0.0));
+        for (node, x) in model.structure.nodes().iter().enumerate() {
+            if let Some(b) = model.structure.node_dofs(node) {
+                let p = [x[0] + q0[b], x[1] + q0[b + 1]];
+                (v[b], v[b + 1], v[b + 2]) = (hub_v0[0] - omega0 * p[1], hub_v0[1] + omega0 * p[0], omega0);
+            }
+        }
+        let tangent = model.pattern.clone();
+        let clamps = Clamps::zeros(model.structure.nodes().len());
+        NewtonSteps {
+            model,
+            motion,
+            gravity: frame.gravity(),
+            frame,
+            scheme,
+            dt,
+            q: q0.to_vec(),
+            v,
+            a: vec![0.0; n],
+            q_star: vec![0.0; n],
+            q_previous: vec![0.0; n],
+            v_new: vec![0.0; n],
+            a_new: vec![0.0; n],
+            q_alpha: vec![0.0; n],
+            v_alpha: vec![0.0; n],
+            a_alpha: vec![0.0; n],
+            force: vec![0.0; n],
+            f_int_previous: vec![0.0; n],
+            lu: TreeLu::new(&tangent),
+            tangent,
+            stale: true,
+            held_at: vec![0.0; n],
+            turns: vec![(0.0, 1.0); n / NODE_DOFS],
+            clamps_now: clamps.clone(),
+            clamps_previous: clamps.clone(),
+            clamps,
+        }
+    }
+
+    fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
+        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations }
+    }
+
+    /// The clamps at t = 0 and the consistent initial acceleration:
+    /// `M(q0) a0 = -(f_int + f_d + f_inertia(a = 0) - f_g)`. The LU then holds the mass matrix,
+    /// which the first step replaces.
+    fn start(&mut self) -> Result<(), StepError> {
+        let (model, n) = (self.model, self.model.dofs());
+        self.clamps_previous.prescribe(model, &self.frame, self.motion, 0.0);
+        let previous = &self.clamps_previous;
+        let rates = Some((&self.v[..], &previous.v[..], 0.0));
+        model.internal(&self.q, &previous.x, rates, &mut self.force, Some(&mut self.tangent));
+        self.f_int_previous.copy_from_slice(&self.force);
+        let mut mass = model.zeros();
+        let at_rest = Kinematics {
+            q: &self.q,
+            v: &self.v,
+            a: &self.a,
+            roots: &previous.x,
+            roots_v: &previous.v,
+            roots_a: &previous.a,
+            field: None,
+        };
+        let frame_at_rest = ([0.0, 0.0], self.frame.hub_velocity(0.0), self.motion.spin.rate(0.0));
+        model.inertia_forces(&at_rest, self.gravity, frame_at_rest, 1.0, 0.0, &mut self.force, Some(&mut mass));
+        for i in 0..n {
+            if mass.get(i, i) == 0.0 {
+                // A massless rotation (linear inertia, no point mass): quasi-static, no acceleration.
+                mass.add(i, i, 1.0);
+                self.force[i] = 0.0;
+            }
+        }
+        self.a.iter_mut().zip(&self.force).for_each(|(x, f)| *x = -f);
+        if self.a.iter().any(|x| *x != 0.0) {
+            if self.lu.factor(&mass).is_err() {
+                return Err(StepError::Singular { t: 0.0, column: None });
+            }
+            self.lu.solve_in_place(&mut self.a);
+        }
+        Ok(())
+    }
+
+    /// One step to `t`: the clamps' motion, Newmark's predictor, Newton's iterations on the
+    /// scheme's equilibrium, and the update of the rates; returns the iterations it took.
+    fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
+        let TimeScheme { alpha_m, alpha_f, beta, .. } = self.scheme;
+        let dt = self.dt;
+        self.clamps_now.prescribe(self.model, &self.frame, self.motion, t);
+        self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
+        let t_alpha = t - alpha_f * dt;
+        let hub_frame =
+            (self.frame.hub_position(t_alpha), self.frame.hub_velocity(t_alpha), self.motion.spin.rate(t_alpha));
+        let n = self.model.dofs();
+        for i in 0..n {
+            self.q_star[i] = self.q[i] + dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
+        }
+        // Start from a_{n+1} = a_n: q_{n+1} = q* + beta dt^2 a_n. (Extrapolating from a_{n-1} as
+        // well takes fewer iterations, but a stiff mode's step-to-step jitter in a then throws
+        // Newton's start far off: the right angle with one element in beam 2 failed so.)
+        self.q_previous.copy_from_slice(&self.q);
+        for i in 0..n {
+            self.q[i] = self.q_star[i] + beta * dt * dt * self.a[i];
+        }
+        let mut iterations = 0;
+        let mut last_correction = f64::INFINITY;
+        loop {
+            iterations += 1;
+            stats.newton_iterations += 1;
+            let correction = self.newton_iteration(t, hub_frame, stats)?;
+            if !correction.is_finite() {
+                return Err(StepError::NotConverged { t, correction });
+            }
+            if correction < NEWTON_TOLERANCE {
+                break;
+            }
+            if iterations >= NEWTON_MAX_ITERATIONS {
+                return Err(StepError::NotConverged { t, correction });
+            }
+            // A held tangent that no longer shrinks the correction fast enough is refactored.
+            if correction > HELD_TANGENT_CONTRACTION * last_correction {
+                self.stale = true;
+            }
+            last_correction = correction;
+        }
+        self.finish_step();
+        Ok(iterations)
+    }
+
+    /// One Newton correction of q_{n+1}; returns its size relative to the structure.
+    ///
+    /// The residual at the blends: `R = f_inertia(q, v, a) - f_g` at n+1-alpha plus the blend of
+    /// the internal forces `(1 - alpha_f) f(q_{n+1}, v_{n+1}) + alpha_f f(q_n, v_n)`,
+    /// `f = f_int + f_d` (Chung and Hulbert's form: the internal force of a blended configuration
+    /// is not objective, as the mean of two turned configurations is a shortened one, and its
+    /// spurious strain, (omega dt)^2 / 8 in a spinning beam, put the 10 m spin-up's tip u 0.24 %
+    /// off at dt 1e-3). Its derivative `dR/dq = (1 - alpha_f) (K_T + gamma / (beta dt) C_T) +
+    /// (1 - alpha_m) M(q) / (beta dt^2)` is formed only when the held one is stale. The structure
+    /// turns with the hub and its elements with their nodes; an objective tangent turns with them,
+    /// `K ~ R K_0 R^T` (R turning each node's translation by the change of its rotation since the
+    /// tangent was formed), so the held one is solved as `R K_0^-1 R^T`.
+    fn newton_iteration(
+        &mut self,
+        t: f64,
+        hub_frame: ([f64; 2], [f64; 2], f64),
+        stats: &mut IntegrationStats,
+    ) -> Result<f64, StepError> {
+        let TimeScheme { alpha_m, alpha_f, beta, gamma } = self.scheme;
+        let (model, dt, n) = (self.model, self.dt, self.model.dofs());
+        let c_mass = 1.0 / (beta * dt * dt);
+        let velocity_factor = gamma / (beta * dt);
+        // a_{n+1} = (q - q*) / (beta dt^2), v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}),
+        // and their blends: q, v at n+1-alpha_f, a at n+1-alpha_m.
+        for i in 0..n {
+            self.a_new[i] = (self.q[i] - self.q_star[i]) * c_mass;
+            self.v_new[i] = self.v[i] + dt * ((1.0 - gamma) * self.a[i] + gamma * self.a_new[i]);
+            self.q_alpha[i] = (1.0 - alpha_f) * self.q[i] + alpha_f * self.q_previous[i];
+            self.v_alpha[i] = (1.0 - alpha_f) * self.v_new[i] + alpha_f * self.v[i];
+            self.a_alpha[i] = (1.0 - alpha_m) * self.a_new[i] + alpha_m * self.a[i];
+        }
+        let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
+        let refresh = self.stale;
+        model.internal(&self.q, &self.clamps_now.x, rates, &mut self.force, refresh.then_some(&mut self.tangent));
+        self.force.iter_mut().zip(&self.f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
+        if refresh {
+            self.tangent.scale(1.0 - alpha_f);
+        }
+        let state = Kinematics {
+            q: &self.q_alpha,
+            v: &self.v_alpha,
+            a: &self.a_alpha,
+            roots: &self.clamps.x,
+            roots_v: &self.clamps.v,
+            roots_a: &self.clamps.a,
+            field: None,
+        };
+        model.inertia_forces(
+            &state,
+            self.gravity,
+            hub_frame,
+            (1.0 - alpha_m) * c_mass,
+            (1.0 - alpha_f) * velocity_factor,
+            &mut self.force,
+            refresh.then_some(&mut self.tangent),
+        );
+        if refresh {
+            if self.lu.factor(&self.tangent).is_err() {
+                return Err(StepError::Singular { t, column: None });
+            }
+            stats.factorisations += 1;
+            self.stale = false;
+            self.held_at.copy_from_slice(&self.q_alpha);
+        }
+        self.force.iter_mut().for_each(|r| *r = -*r);
+        node_turns(&self.held_at, &self.q_alpha, &mut self.turns);
+        turn_translations(&mut self.force, &self.turns, true);
+        self.lu.solve_in_place(&mut self.force);
+        turn_translations(&mut self.force, &self.turns, false);
+        let correction = correction_size(&self.force, model.scale);
+        self.q.iter_mut().zip(&self.force).for_each(|(x, dx)| *x += dx);
+        Ok(correction)
+    }
+
+    /// The converged step's rates, the internal forces the next step blends, and the clamps
+    /// moved on.
+    fn finish_step(&mut self) {
+        let TimeScheme { alpha_f, beta, gamma, .. } = self.scheme;
+        let dt = self.dt;
+        let c_mass = 1.0 / (beta * dt * dt);
+        for i in 0..self.model.dofs() {
+            let a_next = (self.q[i] - self.q_star[i]) * c_mass;
+            self.v[i] += dt * ((1.0 - gamma) * self.a[i] + gamma * a_next);
+            self.a[i] = a_next;
+        }
+        if alpha_f != 0.0 {
+            // The blend's f(q_n, v_n) of the next step, at the converged state: the last iterate's
+            // is one Newton correction off, times the axial stiffness (it put the axial force of a
+            // cantilever hanging still under gravity 1.2e-3 N off, 5 times what the test allows).
+            let rates = self.model.damping.is_some().then_some((&self.v[..], &self.clamps_now.v[..], 0.0));
+            self.model.internal(&self.q, &self.clamps_now.x, rates, &mut self.f_int_previous, None);
+        }
+        std::mem::swap(&mut self.clamps_previous, &mut self.clamps_now);
+    }
+}
+
 impl Stepper for NonlinearModel {
     fn dofs(&self) -> usize {
         NonlinearModel::dofs(self)
