@@ -6,7 +6,7 @@
 //!
 //! The folders are layers that follow the data one way; a module imports only from the layers
 //! above it in this list (the test `layers_depend_one_way` keeps it so):
-//! - [`format`], [`solve`]: number formatting and linear algebra (band and block LUs,
+//! - [`format`](mod@format), [`solve`]: number formatting and linear algebra (band and block LUs,
 //!   eigenproblems), which know nothing of beams;
 //! - [`model`]: the scenario file → a validated [`model::scenario::Scenario`], its
 //!   [`model::structure::Layout`] meshed into the one [`model::structure::Structure`] every
@@ -19,6 +19,20 @@
 //! - [`study`]: the studies of many runs (`compare`, `auto`, sweeps, checks).
 //!
 //! The command line, its figures and its HTML report are the crate `flexbeam-cli`.
+//!
+//! What a program embedding flexbeam calls (each with an example checked against a closed form
+//! or the reference):
+//! - a scenario: [`model::scenario::Scenario::from_file`] or [`from_toml`](model::scenario::Scenario::from_toml),
+//!   varied with its `with_*` methods; or a structure in code, [`model::structure::Structure::chain`]
+//!   / [`new`](model::structure::Structure::new) from a [`model::structure::Layout`];
+//! - a run: [`analysis::simulation::run`] → [`analysis::simulation::RunResult`], whose
+//!   [`analysis::simulation::Response`]s hold the sample times, the output points' displacements
+//!   and the root section loads as arrays;
+//! - the modes and critical speeds: [`analysis::vibration::spectrum`]; statics:
+//!   [`analysis::statics::steady`]; the matrices: [`fe::assembly::assemble`],
+//!   [`fe::stiffening::with_stiffening`];
+//! - the model for a tolerance: [`study::auto::plan`];
+//! - the files: [`output::write_run`], [`output::matrices`].
 //!
 //! A spin-up of a 10 m beam to 6 rad/s in 15 s (the paper's Fig. 2), by the modally reduced
 //! model with its motion-induced stiffening:

@@ -114,7 +114,7 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> 
 
 /// A response as CSV: `t,beam1_end_v,beam1_end_u,...,beam1_root_M,beam1_root_Q,beam1_root_N,...`,
 /// one row per sample.
-pub fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> {
+pub(crate) fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> {
     let rows = response.times.iter().zip(&response.rows).zip(&response.loads).map(|((t, row), loads)| {
         std::iter::once(number(*t)).chain(row.iter().chain(loads).map(|x| number(*x))).collect()
     });
@@ -125,7 +125,7 @@ pub fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> 
 /// `model,t,beam,s,x0,y0,dx,dy` with `s` the arc length from the beam's root (m), `(x0, y0)`
 /// the undeformed position and `(dx, dy)` the displacement, both in the hub frame's axes a1, a2
 /// (m). A joint node appears once for each beam that meets there.
-pub fn write_shape(
+pub(crate) fn write_shape(
     w: &mut dyn Write,
     structure: &crate::model::structure::Structure,
     responses: &[Response],
@@ -294,6 +294,24 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
 
 /// Writes `DIR/<name>/{full,reduced,nonlinear}.csv` and `summary.json` (with the `auto` section
 /// when flexbeam chose the model); all or nothing. Returns the paths and the summary written.
+///
+/// ```
+/// use flexbeam::analysis::simulation::run;
+/// use flexbeam::model::scenario::Scenario;
+/// use flexbeam::output::{read_csv, write_run};
+///
+/// let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 10\n[motion]\nprofile = \"spin-up\"\nomega_s = 2.0\n\
+///             t_s = 5.0\n[simulation]\nt_end = 1.0\ndt = 1.0e-2\nmodels = [\"full\"]\n";
+/// let scenario = Scenario::from_toml(text, "inline.toml".as_ref(), "exported").unwrap();
+/// let result = run(&scenario, &mut |_, _| {}).unwrap();
+/// let dir = tempfile::tempdir().unwrap();
+/// let (files, summary) = write_run(dir.path(), &scenario, &result, None).unwrap();
+/// assert_eq!(files.len(), 2); // full.csv and summary.json, in DIR/exported/
+/// assert_eq!(summary["models"]["full"]["status"], "ok");
+/// let (header, rows) = read_csv(&dir.path().join("exported/full.csv")).unwrap();
+/// assert_eq!(header[..3], ["t", "beam1_end_v", "beam1_end_u"]);
+/// assert_eq!(rows.len(), scenario.samples());
+/// ```
 pub fn write_run(
     dir: &Path,
     scenario: &Scenario,

@@ -39,7 +39,7 @@ pub fn columns(beams: &[String]) -> Vec<String> {
 /// The force summation of a linear model: per beam root, the rigid-body projections `Phi_a^T X_T`
 /// (3 rows, one column per coordinate) of its subtree's matrices and loads.
 #[derive(Clone, Debug)]
-pub struct SectionLoads {
+pub(crate) struct SectionLoads {
     roots: Vec<Root>,
     /// Rayleigh's mass-proportional damping, 1/s.
     alpha: f64,
@@ -187,7 +187,7 @@ impl SectionLoads {
     }
 
     /// The same force summation for the coordinates p of `q = Phi p` (a reduced model).
-    pub fn project(&self, phi: &DMatrix<f64>) -> Self {
+    pub(crate) fn project(&self, phi: &DMatrix<f64>) -> Self {
         let roots = self
             .roots
             .iter()
@@ -209,7 +209,7 @@ impl SectionLoads {
 
     /// `[M, Q, N]` of every beam root into `out` for the model's coordinates, rates and
     /// accelerations `q`, `v`, `a` at motion `state`.
-    pub fn evaluate(&self, q: &[f64], v: &[f64], a: &[f64], state: &MotionState, out: &mut [f64]) {
+    pub(crate) fn evaluate(&self, q: &[f64], v: &[f64], a: &[f64], state: &MotionState, out: &mut [f64]) {
         let (omega, c) = (state.omega, &state.c);
         for (k, root) in self.roots.iter().enumerate() {
             // `m x` over the columns read: a 3-row matrix's columns are contiguous triples.

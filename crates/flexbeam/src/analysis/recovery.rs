@@ -111,7 +111,7 @@ impl OutputPoints {
 
     /// Every node's displacement `(U, V)` in hub axes for full-model DOFs `q`, by this recovery
     /// (clamped nodes: zero).
-    pub fn node_displacements(&self, q: &[f64]) -> Vec<[f64; 2]> {
+    pub(crate) fn node_displacements(&self, q: &[f64]) -> Vec<[f64; 2]> {
         match self.recovery {
             Recovery::Linear => self.node_dofs.iter().map(|d| d.map_or([0.0, 0.0], |d| [q[d], q[d + 1]])).collect(),
             Recovery::SecondOrder => self

@@ -293,7 +293,7 @@ impl Response {
 /// Integrates `system` with the scenario's motion and time grid; `expand` maps the system's
 /// coordinates to the full DOFs (the mode shapes of a reduced model). `progress` is called with
 /// the step count at every sample.
-pub fn simulate(
+pub(crate) fn simulate(
     scenario: &Scenario,
     full: &FullModel,
     kind: ModelKind,
@@ -435,7 +435,7 @@ fn statically_stable(scenario: &Scenario, system: &LinearSystem, t: f64) -> bool
 }
 
 /// Integrates the geometrically nonlinear model of the scenario's structure.
-pub fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut dyn FnMut(usize)) -> Response {
+pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut dyn FnMut(usize)) -> Response {
     let structure = &full.structure;
     let model = NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh));
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);

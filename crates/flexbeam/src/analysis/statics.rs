@@ -58,7 +58,7 @@ pub struct StaticDeflection {
 
 /// The static stiffness of `model` at load coefficients `c` (for [`StaticModel::Stiffened`],
 /// with the geometric stiffness `system` carries).
-pub fn static_stiffness(system: &LinearSystem, c: &PerTerm<f64>, model: StaticModel) -> BandMatrix {
+pub(crate) fn static_stiffness(system: &LinearSystem, c: &PerTerm<f64>, model: StaticModel) -> BandMatrix {
     let mut k = system.stiffness.clone();
     match model {
         StaticModel::Stiffened => {
@@ -92,6 +92,28 @@ pub fn equilibrium(system: &LinearSystem, c: &PerTerm<f64>, model: StaticModel) 
 }
 
 /// The output-point deflections of one model under the load coefficients `c`.
+///
+/// A 10 m cantilever on a hub that accelerates steadily at 9.81 m/s^2 across it carries the
+/// uniform inertia load rho a; its tip deflects by `rho a L^4 / (8 EI)`, which cubic elements
+/// with consistent loads give exactly at the nodes:
+///
+/// ```
+/// use flexbeam::analysis::recovery::OutputPoints;
+/// use flexbeam::analysis::statics::{steady, StaticModel};
+/// use flexbeam::fe::assembly::assemble;
+/// use flexbeam::model::motion::PerTerm;
+/// use flexbeam::model::scenario::Recovery;
+/// use flexbeam::model::structure::{Beam, Material, Structure};
+///
+/// let m = Material::PAPER;
+/// let structure = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 4, material: m }]);
+/// let system = assemble(&structure);
+/// let points = OutputPoints::beam_ends(&structure, Recovery::Linear);
+/// // c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2): the hub point accelerating along y.
+/// let tip = steady(&system, &points, &PerTerm([0.0, 9.81, 0.0, 0.0]), StaticModel::ElasticOnly).unwrap();
+/// let closed_form = m.mass_per_length * 9.81 * 1e4 / (8.0 * m.ei());
+/// assert!((tip.values[0].abs() / closed_form - 1.0).abs() < 1e-9, "{:?}", tip.values);
+/// ```
 pub fn steady(
     system: &LinearSystem,
     points: &OutputPoints,

@@ -94,6 +94,33 @@ fn effective_stiffness(system: &LinearSystem, omega: f64, hub_acceleration: [f64
 
 /// The `count` lowest frequencies of `system` spinning steadily at `omega` with the hub point
 /// accelerating steadily at `hub_acceleration` (hub components, m/s^2).
+///
+/// A 10 m cantilever built in code, clamped to the hub axis, at rest and spinning at 1 rad/s:
+///
+/// ```
+/// use flexbeam::analysis::vibration::spectrum;
+/// use flexbeam::fe::{assembly::assemble, stiffening::with_stiffening};
+/// use flexbeam::model::structure::{Beam, Material, Structure};
+///
+/// let m = Material::PAPER;
+/// let beam = Beam { length: 10.0, angle: 0.0, elements: 10, material: m };
+/// let structure = Structure::chain(&[beam]);
+/// let conventional = assemble(&structure);
+/// let stiffened = with_stiffening(&structure, conventional.clone()).unwrap();
+///
+/// // At rest, Euler-Bernoulli's first root (1.875104)^2 sqrt(EI / (rho L^4)).
+/// let w0 = 1.875104_f64.powi(2) * (m.ei() / (m.mass_per_length * 1e4)).sqrt();
+/// let rest = spectrum(&stiffened, 0.0, [0.0, 0.0], 1).unwrap();
+/// assert!((rest.without_coriolis[0] / w0 - 1.0).abs() < 1e-5);
+///
+/// // Spinning, the conventional model softens by exactly omega^2 (w^2 = w0^2 - omega^2), while
+/// // the stiffened one stiffens with Southwell's in-plane coefficient, 1.1933 - 1 (exact as
+/// // omega / w0 -> 0; here omega / w0 = 0.26).
+/// let soft = spectrum(&conventional, 1.0, [0.0, 0.0], 1).unwrap().without_coriolis[0];
+/// let stiff = spectrum(&stiffened, 1.0, [0.0, 0.0], 1).unwrap().without_coriolis[0];
+/// assert!((soft.powi(2) - (w0 * w0 - 1.0)).abs() < 1e-4 * w0 * w0);
+/// assert!((stiff.powi(2) / (w0 * w0 + 0.1933) - 1.0).abs() < 1e-3, "{stiff}");
+/// ```
 pub fn spectrum(
     system: &LinearSystem,
     omega: f64,
@@ -185,7 +212,7 @@ pub fn spectrum(
 /// The lowest spin rate at which `K_eff` becomes singular, rad/s: `K x = omega^2 (M_t - K_G4) x`.
 /// For the conventional linear model this is the first natural frequency; with stiffening it is
 /// usually far higher (an axial mode). `None` when no spin destabilises the model.
-pub fn critical_speed(system: &LinearSystem) -> Result<Option<f64>, EigenError> {
+pub(crate) fn critical_speed(system: &LinearSystem) -> Result<Option<f64>, EigenError> {
     let mut b = system.centrifugal_mass().to_dense();
     if let Some(kg) = &system.geometric {
         b -= kg[LoadTerm::SpinSquared].to_dense();

@@ -82,7 +82,7 @@ impl ElasticForces {
 
     /// An upper bound of the assembled pencil's largest eigenvalue `lambda_max(K, M)`, 1/s^2: the
     /// largest of the elements' (Irons' element eigenvalue bound; point masses only lower it).
-    pub fn largest_eigenvalue(&self) -> f64 {
+    pub(crate) fn largest_eigenvalue(&self) -> f64 {
         self.largest_eigenvalue
     }
 
@@ -124,7 +124,7 @@ impl LinearSystem {
 
     /// The most accurate products `K x` the system has: from the elements' deformation, else
     /// from the band.
-    pub fn stiffness_product(&self) -> &dyn Product {
+    pub(crate) fn stiffness_product(&self) -> &dyn Product {
         match &self.elastic {
             Some(elastic) => elastic,
             None => &self.stiffness,
@@ -149,7 +149,7 @@ impl LinearSystem {
     }
 
     /// M_t: the mass the spin's `-omega^2 M_t` softening acts on (rotary inertia left out).
-    pub fn centrifugal_mass(&self) -> &BandMatrix {
+    pub(crate) fn centrifugal_mass(&self) -> &BandMatrix {
         self.centrifugal.as_ref().unwrap_or(&self.mass)
     }
 
@@ -165,7 +165,7 @@ impl LinearSystem {
 }
 
 /// Adds an element matrix into a global band matrix, skipping the clamped DOFs.
-pub fn scatter_matrix(structure: &Structure, e: usize, ke: &Matrix6<f64>, global: &mut BandMatrix) {
+pub(crate) fn scatter_matrix(structure: &Structure, e: usize, ke: &Matrix6<f64>, global: &mut BandMatrix) {
     let dofs = structure.element_dofs(e);
     for (a, ia) in dofs.iter().enumerate() {
         let Some(i) = ia else { continue };
@@ -178,7 +178,7 @@ pub fn scatter_matrix(structure: &Structure, e: usize, ke: &Matrix6<f64>, global
 }
 
 /// Adds an element vector into a global vector, skipping the clamped DOFs.
-pub fn scatter_vector(structure: &Structure, e: usize, fe: &Vector6<f64>, global: &mut [f64]) {
+pub(crate) fn scatter_vector(structure: &Structure, e: usize, fe: &Vector6<f64>, global: &mut [f64]) {
     for (a, ia) in structure.element_dofs(e).iter().enumerate() {
         if let Some(i) = ia {
             global[*i] += fe[a];
@@ -187,7 +187,7 @@ pub fn scatter_vector(structure: &Structure, e: usize, fe: &Vector6<f64>, global
 }
 
 /// An empty global band matrix for `structure`.
-pub fn global_matrix(structure: &Structure) -> BandMatrix {
+pub(crate) fn global_matrix(structure: &Structure) -> BandMatrix {
     let w = structure.half_bandwidth();
     BandMatrix::zeros(structure.dofs(), w, w)
 }

@@ -17,7 +17,7 @@ pub struct Rayleigh {
 impl Rayleigh {
     /// The pair that gives damping ratio `zeta` at both `w1` and `w2` (rad/s):
     /// `alpha = 2 zeta w1 w2 / (w1 + w2)`, `beta = 2 zeta / (w1 + w2)`.
-    pub fn with_ratio_at(zeta: f64, w1: f64, w2: f64) -> Rayleigh {
+    pub(crate) fn with_ratio_at(zeta: f64, w1: f64, w2: f64) -> Rayleigh {
         Rayleigh { alpha: 2.0 * zeta * w1 * w2 / (w1 + w2), beta: 2.0 * zeta / (w1 + w2) }
     }
 

@@ -16,7 +16,7 @@ pub const PER_BEAM: usize = 3;
 /// The loads a beam applies to its support, `-r_a`, from the root element's force on its inboard
 /// node `r_a = (r_1, r_2, r_phi)` in hub components, turned into the beam's axes at angle `angle`:
 /// `[M, Q, N] = [-r_phi, -(-sin r_1 + cos r_2), -(cos r_1 + sin r_2)]`.
-pub fn from_support_force(r: [f64; 3], angle: f64) -> [f64; 3] {
+pub(crate) fn from_support_force(r: [f64; 3], angle: f64) -> [f64; 3] {
     let (s, c) = angle.sin_cos();
     [-r[2], s * r[0] - c * r[1], -(c * r[0] + s * r[1])]
 }
@@ -94,7 +94,7 @@ impl Shape {
 /// `-1/2 int v'^2 dx` that a linear displacement field drops, and carries the rotation of a
 /// joint to the next beam.
 #[derive(Clone, Debug)]
-pub struct ChordRule {
+pub(crate) struct ChordRule {
     /// Per Gauss point: the weight w l, and the rows giving u' and v' from hub-frame DOFs.
     points: [(f64, RowVector6<f64>, RowVector6<f64>); 2],
     /// cos and sin of the beam angle theta.
@@ -144,7 +144,7 @@ pub fn unit_acceleration(j: LoadTerm, r0: [f64; 2]) -> [f64; 2] {
 }
 
 /// J = [[0, -1], [1, 0]] applied to a 2-vector (a quarter turn counterclockwise).
-pub fn quarter_turn(r: [f64; 2]) -> [f64; 2] {
+pub(crate) fn quarter_turn(r: [f64; 2]) -> [f64; 2] {
     [-r[1], r[0]]
 }
 
@@ -208,7 +208,7 @@ impl Element {
     }
 
     /// `K_e` in the element's local DOFs `(u_a, w_a, phi_a, u_b, w_b, phi_b)`.
-    pub fn local_stiffness(&self) -> Matrix6<f64> {
+    pub(crate) fn local_stiffness(&self) -> Matrix6<f64> {
         let (ea, ei) = (self.material.ea(), self.material.ei());
         self.integrate(|sh, _| ei * sh.ddv.transpose() * sh.ddv + ea * sh.du.transpose() * sh.du)
     }
@@ -219,14 +219,14 @@ impl Element {
     }
 
     /// Distributed unit load j along the beam axis b1, N/m per unit c_j (linear in x).
-    pub fn axial_unit_load(&self, j: LoadTerm, x: f64) -> f64 {
+    pub(crate) fn axial_unit_load(&self, j: LoadTerm, x: f64) -> f64 {
         let a = self.unit_acceleration(j, x);
         let b1 = self.axis();
         -self.material.mass_per_length * (a[0] * b1[0] + a[1] * b1[1])
     }
 
     /// Consistent unit load vectors `f_je = -int rho S^T a_hat_j dx` (docs/design.md, `f(t)`).
-    pub fn unit_loads(&self) -> PerTerm<Vector6<f64>> {
+    pub(crate) fn unit_loads(&self) -> PerTerm<Vector6<f64>> {
         let rho = self.material.mass_per_length;
         let l = self.length;
         let (c, s) = (self.angle.cos(), self.angle.sin());
@@ -248,12 +248,12 @@ impl Element {
     /// Geometric stiffness `int N(x) v'^T v' dx` for an axial force (tension positive)
     /// `N(x) = n0 - p0 x - p1 x^2 / 2`, the exact force under the distributed axial load
     /// `p(x) = p0 + p1 x` (docs/design.md, "The equations"; paper eq. 21 for a single beam).
-    pub fn geometric_stiffness(&self, n0: f64, p0: f64, p1: f64) -> Matrix6<f64> {
+    pub(crate) fn geometric_stiffness(&self, n0: f64, p0: f64, p1: f64) -> Matrix6<f64> {
         self.in_hub_frame(self.integrate(|sh, x| (n0 - p0 * x - 0.5 * p1 * x * x) * sh.dv.transpose() * sh.dv))
     }
 
     /// The element's second-order kinematics, precomputed for evaluation at many samples.
-    pub fn chord_rule(&self) -> ChordRule {
+    pub(crate) fn chord_rule(&self) -> ChordRule {
         let (l, t) = (self.length, self.transformation());
         ChordRule {
             points: GAUSS_2.map(|(xi, w)| {
@@ -267,7 +267,7 @@ impl Element {
 
     /// Axial force at the first node from the element's nodal forces `r = K_e q_e - f_e` (hub
     /// frame): the inboard side pulls with `-N(0)` along b1.
-    pub fn axial_force_at_start(&self, nodal_forces: &Vector6<f64>) -> f64 {
+    pub(crate) fn axial_force_at_start(&self, nodal_forces: &Vector6<f64>) -> f64 {
         -(self.transformation() * nodal_forces)[0]
     }
 }

@@ -41,7 +41,7 @@ pub const NEWTON_TOLERANCE: f64 = 1e-11;
 pub const NEWTON_MAX_ITERATIONS: usize = 25;
 /// The time loop keeps its factorised tangent (modified Newton) while each correction is at most
 /// this fraction of the one before; the tangent is formed afresh at the next iteration otherwise.
-pub const HELD_TANGENT_CONTRACTION: f64 = 0.03;
+pub(crate) const HELD_TANGENT_CONTRACTION: f64 = 0.03;
 
 /// One corotational element.
 #[derive(Clone, Copy, Debug)]
@@ -361,7 +361,7 @@ impl NonlinearModel {
     }
 
     /// The same model damped by `damping` (None: undamped).
-    pub fn with_damping(mut self, damping: Option<Rayleigh>) -> Self {
+    pub(crate) fn with_damping(mut self, damping: Option<Rayleigh>) -> Self {
         self.damping = damping.filter(|d| d.alpha != 0.0 || d.beta != 0.0);
         self
     }
@@ -596,7 +596,7 @@ impl NonlinearModel {
 
     /// Every node's displacement `(U, V)` in the hub frame's axes at time t (clamped nodes:
     /// zero).
-    pub fn node_displacements(&self, q: &[f64], motion: &HubMotion, t: f64) -> Vec<[f64; 2]> {
+    pub(crate) fn node_displacements(&self, q: &[f64], motion: &HubMotion, t: f64) -> Vec<[f64; 2]> {
         let to_hub = HubView::at(motion, t);
         (0..self.structure.nodes().len()).map(|node| self.hub_displacement(node, q, &to_hub)).collect()
     }

@@ -41,7 +41,7 @@ pub fn modal_basis(system: &LinearSystem, modes: usize) -> Result<ModalBasis, Ei
 /// M-normalised. A response already in the span (relative M-norm left below 1e-8) is dropped.
 /// They carry the quasi-static part of the response, such as the centrifugal stretch, that the
 /// lowest modes miss (mode-acceleration idea).
-pub fn add_static_corrections(
+pub(crate) fn add_static_corrections(
     system: &LinearSystem,
     basis: ModalBasis,
     loads: PerTerm<bool>,
@@ -86,7 +86,7 @@ fn project_matrix(a: &dyn Product, phi: &DMatrix<f64>) -> BandMatrix {
 }
 
 /// The reduced system in the coordinates p of `q = Phi p`.
-pub fn project(system: &LinearSystem, phi: &DMatrix<f64>) -> LinearSystem {
+pub(crate) fn project(system: &LinearSystem, phi: &DMatrix<f64>) -> LinearSystem {
     LinearSystem {
         mass: project_matrix(&system.mass, phi),
         centrifugal: system.centrifugal.as_ref().map(|m| project_matrix(m, phi)),

@@ -5,26 +5,26 @@ use crate::model::scenario::ModelKind;
 use crate::model::structure::Material;
 
 /// `[material]`: the paper's Table 1, rho = 1.2 kg/m, E = 70 GPa, A = 4e-4 m^2, I = 2e-7 m^4.
-pub const MATERIAL: Material = Material::PAPER;
+pub(crate) const MATERIAL: Material = Material::PAPER;
 /// `mass.inertia`, a point mass's rotary inertia: none, kg m^2.
-pub const POINT_MASS_INERTIA: f64 = 0.0;
+pub(crate) const POINT_MASS_INERTIA: f64 = 0.0;
 /// `damping.alpha` (1/s) and `damping.beta` (s) when the other is given: none.
-pub const DAMPING_ALPHA: f64 = 0.0;
-pub const DAMPING_BETA: f64 = 0.0;
+pub(crate) const DAMPING_ALPHA: f64 = 0.0;
+pub(crate) const DAMPING_BETA: f64 = 0.0;
 /// `simulation.t_end`, s: the paper's 30 s.
-pub const T_END_S: f64 = 30.0;
+pub(crate) const T_END_S: f64 = 30.0;
 /// `simulation.dt`, s: the paper's step.
-pub const DT_S: f64 = 1e-3;
+pub(crate) const DT_S: f64 = 1e-3;
 /// `simulation.models`: the two linear models.
-pub const MODELS: [ModelKind; 2] = [ModelKind::Full, ModelKind::Reduced];
+pub(crate) const MODELS: [ModelKind; 2] = [ModelKind::Full, ModelKind::Reduced];
 /// `simulation.modes`: the reduced model's modes, the paper's three.
-pub const MODES: usize = 3;
+pub(crate) const MODES: usize = 3;
 /// `simulation.correction_modes`: no static correction vectors.
-pub const CORRECTION_MODES: bool = false;
+pub(crate) const CORRECTION_MODES: bool = false;
 /// `simulation.stiffening`: the motion-induced stiffening on (the paper's model).
-pub const STIFFENING: bool = true;
+pub(crate) const STIFFENING: bool = true;
 /// `simulation.tolerance` with `model = "auto"`: the largest error allowed, relative to the peak.
-pub const TOLERANCE: f64 = 1e-3;
+pub(crate) const TOLERANCE: f64 = 1e-3;
 /// `simulation.rho_infinity`, the nonlinear model's high-frequency spectral radius: generalized-alpha damps the
 /// modes the step cannot resolve by a factor of 0.9 a step and the resolved ones hardly at all,
 /// where the undamped trapezoidal rule, not energy-stable for the nonlinear equations, let a
@@ -32,6 +32,6 @@ pub const TOLERANCE: f64 = 1e-3;
 /// (docs/design.md, "The nonlinear model's time scheme").
 pub const RHO_INFINITY: f64 = 0.9;
 /// `output.sample_dt`, s, where it is a whole number of steps and of t_end (else every step).
-pub const SAMPLE_DT_S: f64 = 0.01;
+pub(crate) const SAMPLE_DT_S: f64 = 0.01;
 /// `output.shape`: no `shape.csv`.
-pub const SHAPE: bool = false;
+pub(crate) const SHAPE: bool = false;

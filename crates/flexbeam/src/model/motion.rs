@@ -188,7 +188,7 @@ impl Spin {
     }
 
     /// The largest angular acceleration |omega'| reached, rad/s^2.
-    pub fn peak_acceleration(&self) -> f64 {
+    pub(crate) fn peak_acceleration(&self) -> f64 {
         match self {
             Spin::SpinUp { omega_s, t_s } => 2.0 * omega_s.abs() / t_s,
             Spin::Slew { angle, t_s } => TAU * angle.abs() / (t_s * t_s),
@@ -267,7 +267,7 @@ impl HubTranslation {
     }
 
     /// The largest acceleration of A* reached, m/s^2.
-    pub fn peak_acceleration(&self) -> f64 {
+    pub(crate) fn peak_acceleration(&self) -> f64 {
         match self {
             HubTranslation::Ramp { velocity, t_s } => velocity[0].hypot(velocity[1]) * 2.0 / t_s,
             HubTranslation::Accelerating { acceleration } => acceleration[0].hypot(acceleration[1]),
@@ -278,7 +278,7 @@ impl HubTranslation {
     }
 
     /// Does the hub point accelerate at all?
-    pub fn is_moving(&self) -> bool {
+    pub(crate) fn is_moving(&self) -> bool {
         match self {
             HubTranslation::Ramp { velocity, .. } => *velocity != [0.0, 0.0],
             HubTranslation::Accelerating { acceleration } => *acceleration != [0.0, 0.0],
@@ -299,7 +299,7 @@ impl HubMotion {
     }
 
     /// Inertial velocity of A*, m/s.
-    pub fn hub_velocity(&self, t: f64) -> [f64; 2] {
+    pub(crate) fn hub_velocity(&self, t: f64) -> [f64; 2] {
         self.translation.as_ref().map_or([0.0, 0.0], |tr| tr.velocity(t))
     }
 
@@ -310,7 +310,7 @@ impl HubMotion {
 
     /// `a_A - g` in hub components at time t: the inertial vector rotated by minus the hub angle,
     /// which equals docs/design.md's `a_A = (V1' - omega V2, V2' + omega V1)` less gravity.
-    pub fn apparent_acceleration(&self, t: f64) -> [f64; 2] {
+    pub(crate) fn apparent_acceleration(&self, t: f64) -> [f64; 2] {
         let a = self.hub_acceleration(t);
         let a = [a[0] - self.gravity[0], a[1] - self.gravity[1]];
         if a == [0.0, 0.0] {
@@ -328,7 +328,7 @@ impl HubMotion {
     }
 
     /// Which load coefficients `c_j` this motion can make non-zero.
-    pub fn active_loads(&self) -> PerTerm<bool> {
+    pub(crate) fn active_loads(&self) -> PerTerm<bool> {
         let translating = self.translation.as_ref().is_some_and(|t| t.is_moving()) || self.gravity != [0.0, 0.0];
         let spinning = self.spin.peak_rate() != 0.0;
         PerTerm([translating, translating, self.spin.accelerates() && spinning, spinning])

@@ -175,7 +175,7 @@ pub enum ModelKind {
 impl ModelKind {
     pub const ALL: [ModelKind; 3] = [ModelKind::Full, ModelKind::Reduced, ModelKind::Nonlinear];
     /// Most accurate first: the geometrically nonlinear model, the full linear one, the reduced one.
-    pub const BY_ACCURACY: [ModelKind; 3] = [ModelKind::Nonlinear, ModelKind::Full, ModelKind::Reduced];
+    pub(crate) const BY_ACCURACY: [ModelKind; 3] = [ModelKind::Nonlinear, ModelKind::Full, ModelKind::Reduced];
 
     /// The name used in scenario files, file names and tables.
     pub fn name(self) -> &'static str {
@@ -330,7 +330,7 @@ pub const MAX_TURN_PER_STEP: f64 = 0.5;
 pub const MAX_ELEMENT_LENGTH_RATIO: f64 = 1e3;
 
 /// The largest model flexbeam agrees to build, in bytes of working memory.
-pub const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
+pub(crate) const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
 
 /// Working memory of a full model per DOF: nine band matrices of width 11, an LU of width 16
 /// with its operands, and the time loop's 3 x 3 block copies (about 100 numbers per DOF).
@@ -375,7 +375,7 @@ impl Scenario {
 
     /// The same scenario with time step `dt`; `t_end` and `sample_dt` must stay whole numbers of
     /// steps. Errors name `key` (where dt came from) and the scenario's name, not its file.
-    pub fn with_dt(&self, dt: f64, key: &str) -> Result<Scenario, ScenarioError> {
+    pub(crate) fn with_dt(&self, dt: f64, key: &str) -> Result<Scenario, ScenarioError> {
         let v = Validator { file: Path::new(&self.name) };
         let dt = v.positive(key, dt)?;
         let mut s = self.clone();
@@ -391,7 +391,7 @@ impl Scenario {
 
     /// The same scenario with `elements` on beam 1 and every other beam meshed at the same
     /// element size (rounded up, at least one element).
-    pub fn with_mesh(&self, elements: usize) -> Scenario {
+    pub(crate) fn with_mesh(&self, elements: usize) -> Scenario {
         let mut s = self.clone();
         let h = self.layout.beams[0].length / elements.max(1) as f64;
         for (k, beam) in s.layout.beams.iter_mut().enumerate() {
@@ -409,7 +409,7 @@ impl Scenario {
 
     /// The same scenario with the nonlinear model's generalized-alpha spectral radius (None: the
     /// trapezoidal rule).
-    pub fn with_rho_infinity(&self, rho_infinity: Option<f64>) -> Scenario {
+    pub(crate) fn with_rho_infinity(&self, rho_infinity: Option<f64>) -> Scenario {
         let mut s = self.clone();
         s.simulation.rho_infinity = rho_infinity;
         s
@@ -424,7 +424,7 @@ impl Scenario {
     }
 
     /// The same scenario with another output recovery.
-    pub fn with_recovery(&self, recovery: Recovery) -> Scenario {
+    pub(crate) fn with_recovery(&self, recovery: Recovery) -> Scenario {
         let mut s = self.clone();
         s.output.recovery = recovery;
         s
@@ -1093,7 +1093,7 @@ fn shown(x: f64) -> String {
 }
 
 /// "1.5 GiB" and the like.
-pub fn human_bytes(bytes: f64) -> String {
+pub(crate) fn human_bytes(bytes: f64) -> String {
     const UNITS: [&str; 6] = ["B", "KiB", "MiB", "GiB", "TiB", "PiB"];
     let mut value = bytes;
     let mut unit = 0;

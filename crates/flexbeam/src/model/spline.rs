@@ -62,7 +62,7 @@ impl CubicSpline {
     }
 
     /// `s''(t) = A m_i + B m_i+1` (continuous: piecewise linear).
-    pub fn second_derivative(&self, t: f64) -> f64 {
+    pub(crate) fn second_derivative(&self, t: f64) -> f64 {
         let (i, _, a, b) = self.locate(t);
         a * self.m[i] + b * self.m[i + 1]
     }

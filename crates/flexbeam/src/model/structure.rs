@@ -55,7 +55,7 @@ pub struct Element {
 }
 
 /// DOFs per node: u, v (hub components) and the rotation phi.
-pub const NODE_DOFS: usize = 3;
+pub(crate) const NODE_DOFS: usize = 3;
 
 /// A mass within this fraction of a beam's length from a mesh node sits at that node.
 pub const SAME_STATION: f64 = 1e-9;
@@ -145,7 +145,7 @@ impl Layout {
     }
 
     /// Elements of the mesh (point masses inside beams included).
-    pub fn element_count(&self) -> usize {
+    pub(crate) fn element_count(&self) -> usize {
         self.beams.iter().map(|b| b.elements).sum::<usize>()
             + (0..self.beams.len()).map(|k| self.extra_stations(k).len()).sum::<usize>()
     }
@@ -336,7 +336,7 @@ impl Structure {
     }
 
     /// The element at beam k's root, where its section loads are taken.
-    pub fn root_element(&self, k: usize) -> usize {
+    pub(crate) fn root_element(&self, k: usize) -> usize {
         self.root_elements[k]
     }
 
@@ -346,7 +346,7 @@ impl Structure {
     }
 
     /// The beam that beam k is welded to; `None` for a beam on the hub.
-    pub fn parent_beam(&self, k: usize) -> Option<usize> {
+    pub(crate) fn parent_beam(&self, k: usize) -> Option<usize> {
         match self.layout.mounts[k] {
             Mount::Hub { .. } => None,
             Mount::Beam(p) => Some(p),
@@ -354,7 +354,7 @@ impl Structure {
     }
 
     /// Beam k's root node.
-    pub fn root_node(&self, k: usize) -> usize {
+    pub(crate) fn root_node(&self, k: usize) -> usize {
         self.connectivity[self.root_elements[k]][0]
     }
 
@@ -368,7 +368,7 @@ impl Structure {
     }
 
     /// The (inboard, outboard) nodes of element e.
-    pub fn element_nodes(&self, e: usize) -> [usize; 2] {
+    pub(crate) fn element_nodes(&self, e: usize) -> [usize; 2] {
         self.connectivity[e]
     }
 
@@ -378,7 +378,7 @@ impl Structure {
     }
 
     /// The first of a node's three DOFs; `None` for a node clamped to the hub.
-    pub fn node_dofs(&self, node: usize) -> Option<usize> {
+    pub(crate) fn node_dofs(&self, node: usize) -> Option<usize> {
         self.free[node].map(|b| NODE_DOFS * b)
     }
 
@@ -388,13 +388,13 @@ impl Structure {
     }
 
     /// Global DOF indices of element `e`'s six DOFs; `None` for a clamped node's.
-    pub fn element_dofs(&self, e: usize) -> [Option<usize>; 6] {
+    pub(crate) fn element_dofs(&self, e: usize) -> [Option<usize>; 6] {
         let nodes = self.connectivity[e];
         std::array::from_fn(|k| self.node_dofs(nodes[k / NODE_DOFS]).map(|d| d + k % NODE_DOFS))
     }
 
     /// The half-bandwidth of the assembled matrices: the widest element's DOF span.
-    pub fn half_bandwidth(&self) -> usize {
+    pub(crate) fn half_bandwidth(&self) -> usize {
         (0..self.elements.len())
             .map(|e| {
                 let d = self.element_dofs(e);

@@ -33,7 +33,7 @@ impl BandMatrix {
     }
 
     /// A dense matrix stored as a full band (`kl = ku = n - 1`).
-    pub fn from_dense(a: &DMatrix<f64>) -> Self {
+    pub(crate) fn from_dense(a: &DMatrix<f64>) -> Self {
         let n = a.nrows();
         let mut b = Self::zeros(n, n.saturating_sub(1), n.saturating_sub(1));
         for i in 0..n {
@@ -99,7 +99,7 @@ impl BandMatrix {
     }
 
     /// `self = alpha * other` (same shape).
-    pub fn assign_scaled(&mut self, alpha: f64, other: &Self) {
+    pub(crate) fn assign_scaled(&mut self, alpha: f64, other: &Self) {
         self.assert_same_shape(other);
         self.data.iter_mut().zip(&other.data).for_each(|(a, b)| *a = alpha * b);
     }
@@ -172,7 +172,7 @@ impl BandMatrix {
     /// of `K - sigma M` is the number of eigenvalues of the pencil below sigma). `None` when a
     /// pivot is zero or not a number: the matrix is singular to the elimination, and the count
     /// is undecided.
-    pub fn negative_eigenvalues(&self) -> Option<usize> {
+    pub(crate) fn negative_eigenvalues(&self) -> Option<usize> {
         let b = self.kl.max(self.ku);
         let n = self.n;
         // The unit lower factor in a dense row window of width b + 1: l[i][j - i + b], D apart.
@@ -277,7 +277,7 @@ impl BandLu {
     }
 
     /// `a` in this factorisation's working layout, for [`BandLu::factor_combination`].
-    pub fn operand(&self, a: &BandMatrix) -> LuOperand {
+    pub(crate) fn operand(&self, a: &BandMatrix) -> LuOperand {
         assert_eq!((a.n, a.kl, a.ku), (self.n, self.kl, self.ku), "band shapes differ");
         let w = self.width();
         let mut rows = vec![0.0; self.n * w];
@@ -448,7 +448,7 @@ fn to_faer(a: &DMatrix<f64>) -> faer::Mat<f64> {
 /// eigendecomposition was measured and not kept: on the reduced pencils of a 200-element beam,
 /// whose eigenvalues span 1e9, it put the lowest rotating frequency 0.8 % low, 4.4771 against
 /// 4.5125 rad/s; BENCHMARKS.md.)
-pub fn symmetric_eigen(a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), EigenError> {
+pub(crate) fn symmetric_eigen(a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), EigenError> {
     let eig = nalgebra::SymmetricEigen::new(a.clone());
     let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
     order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
@@ -492,7 +492,7 @@ impl CholeskyReduction {
     }
 
     /// `x = L^-T y`, column by column.
-    pub fn back_transform(&self, y: &DMatrix<f64>) -> DMatrix<f64> {
+    pub(crate) fn back_transform(&self, y: &DMatrix<f64>) -> DMatrix<f64> {
         let mut x = to_faer(y);
         faer::linalg::triangular_solve::solve_upper_triangular_in_place(self.l.transpose(), x.as_mut(), faer::Par::Seq);
         DMatrix::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)])
@@ -514,7 +514,7 @@ fn reduced(l: &faer::Mat<f64>, a: &DMatrix<f64>) -> DMatrix<f64> {
 ///
 /// Reduced with the Cholesky factor of K (M x = mu K x, lambda = 1 / mu), which keeps the lowest
 /// eigenvalues accurate when K's norm is large (with chol(M) the lowest cantilever frequency loses about six digits).
-pub fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<EigenPairs, EigenError> {
+pub(crate) fn dense_generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<EigenPairs, EigenError> {
     let reduction = CholeskyReduction::new(m, k).ok_or(EigenError::StiffnessNotDefinite)?;
     let (mus, ys) = symmetric_eigen(&reduction.c)?;
     if mus.iter().any(|mu| !(*mu > 0.0)) {
@@ -545,7 +545,7 @@ pub fn symmetric_pencil_eigen(a: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eige
 /// The smallest positive `lambda` with `K x = lambda B x`, K positive definite, B symmetric
 /// (indefinite allowed): the load factor at which `K - lambda B` first becomes singular. `None`
 /// when no positive one exists (B negative semi-definite: the loading never destabilises).
-pub fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option<f64>, EigenError> {
+pub(crate) fn critical_load_factor(k: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option<f64>, EigenError> {
     // B x = mu K x with mu = 1 / lambda: the largest mu gives the smallest positive lambda.
     let c = CholeskyReduction::new(b, k).ok_or(EigenError::StiffnessNotDefinite)?.c;
     let mu = symmetric_eigen(&c)?.0.last().copied().unwrap_or(f64::NEG_INFINITY);

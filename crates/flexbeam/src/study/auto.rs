@@ -912,6 +912,34 @@ fn hub_moves(scenario: &Scenario) -> bool {
 /// Chooses mesh, stiffening, modes and dt for a scenario with `model = "auto"`, and the model:
 /// the cheapest linear one when its estimated error (discretisation plus linearisation) meets
 /// the tolerance, else the nonlinear one planned to meet it.
+///
+/// A beam spun up to 2 rad/s, to 1 % of its peak deflection:
+///
+/// ```
+/// use flexbeam::analysis::simulation::run;
+/// use flexbeam::model::scenario::Scenario;
+/// use flexbeam::study::auto::plan;
+///
+/// let text = r#"
+/// [[beam]]
+/// length = 10.0
+/// angle_deg = 0.0
+/// [motion]
+/// profile = "spin-up"
+/// omega_s = 2.0
+/// t_s = 5.0
+/// [simulation]
+/// t_end = 8.0
+/// model = "auto"
+/// tolerance = 1.0e-2
+/// "#;
+/// let scenario = Scenario::from_toml(text, "inline.toml".as_ref(), "auto_spin_up").unwrap();
+/// let plan = plan(&scenario).unwrap();
+/// assert!(plan.meets_tolerance && plan.estimated_error <= 1e-2, "{}", plan.describe());
+/// // The plan's scenario is an ordinary one: run it as any other.
+/// let result = run(&plan.scenario, &mut |_, _| {}).unwrap();
+/// assert_eq!(result.responses[0].model, plan.model);
+/// ```
 pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let start = Instant::now();
     let request = scenario.auto.clone().expect("plan() needs simulation.model = \"auto\"");

@@ -1,7 +1,7 @@
 //! The seed paper's studies as computations: full against reduced with timings (Table 2),
 //! stiffening on and off (Fig. 6), mesh and time-step convergence (Fig. 2, Fig. 5), the
 //! steady-spin statics (the ANSYS check) and the rotating spectrum (Campbell diagram).
-//! Each returns plain data; [`crate::report`] turns it into tables and figures.
+//! Each returns plain data; the command line (`flexbeam-cli`, its `report`) turns it into tables and figures.
 
 use std::path::Path;
 use std::time::Instant;
@@ -33,7 +33,7 @@ pub struct PaperCase {
 }
 
 /// The paper's four Table 2 cases.
-pub const TABLE2_CASES: [PaperCase; 4] = [
+pub(crate) const TABLE2_CASES: [PaperCase; 4] = [
     PaperCase {
         path: "scenarios/straight_10m.toml",
         text: include_str!("../../../../scenarios/straight_10m.toml"),
@@ -81,7 +81,7 @@ pub fn table2_scenarios() -> Result<Vec<Scenario>, ScenarioError> {
 
 /// Median wall-clock time of repeated calls to `f` (at least 3, and until 0.2 s have passed:
 /// one run of a few milliseconds is noise), with the last result.
-pub fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
+pub(crate) fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
     let mut times = Vec::new();
     let start = Instant::now();
     loop {
@@ -146,7 +146,7 @@ fn no_progress(_: usize) {}
 
 /// Times the full and the reduced model of `scenario` side by side and compares their tip
 /// deflection.
-pub fn full_vs_reduced(label: &str, scenario: &Scenario) -> Result<Table2Row, SimulationError> {
+pub(crate) fn full_vs_reduced(label: &str, scenario: &Scenario) -> Result<Table2Row, SimulationError> {
     let (full, assembly_s) = median_time(|| FullModel::build(scenario));
     let full = full?;
     let (reduced, modal_s) = median_time(|| ReducedModel::build(scenario, &full));
@@ -338,7 +338,7 @@ pub fn observed_orders(levels: &[Level], point: usize) -> Vec<Option<f64>> {
 
 /// The system on which the rotating spectrum is computed, and a note when it is not the full one:
 /// above 600 DOFs the dense eigenproblems are solved in the basis of the 40 lowest modes.
-pub fn spectral_system(full: &FullModel) -> Result<(LinearSystem, Option<String>), EigenError> {
+pub(crate) fn spectral_system(full: &FullModel) -> Result<(LinearSystem, Option<String>), EigenError> {
     const DENSE_LIMIT: usize = 600;
     if full.system.order() <= DENSE_LIMIT {
         return Ok((full.system.clone(), None));
@@ -452,7 +452,7 @@ pub struct AccuracyStudy {
 
 /// Element size of the nonlinear reference: 0.25 m converges it to about 0.03 % of the peak
 /// against the Exudyn references (measured; 0.5 m gives 0.1 %).
-pub const REFERENCE_ELEMENT_LENGTH: f64 = 0.25;
+pub(crate) const REFERENCE_ELEMENT_LENGTH: f64 = 0.25;
 
 fn late_mean(r: &Response, k: usize) -> f64 {
     let n = r.rows.len();

@@ -2,17 +2,17 @@
 
 /// A response converging as `e(h) ~ C h^order` in the step (or element size) h.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Convergence {
+pub(crate) struct Convergence {
     pub order: i32,
 }
 
 impl Convergence {
     /// Both time schemes (Newmark's average acceleration and generalized-alpha): second order
     /// in dt.
-    pub const TIME: Convergence = Convergence { order: 2 };
+    pub(crate) const TIME: Convergence = Convergence { order: 2 };
     /// The nonlinear model's cubic-field elements: fourth order in the element size (observed
     /// 3.3-3.9 on the 10 m spin-up, docs/validation.md).
-    pub const NONLINEAR_MESH: Convergence = Convergence { order: 4 };
+    pub(crate) const NONLINEAR_MESH: Convergence = Convergence { order: 4 };
 
     /// `2^order`: how much the error falls when h halves.
     pub fn ratio(self) -> f64 {
@@ -21,12 +21,12 @@ impl Convergence {
 
     /// The error of the finer run, from the difference `d` between the runs at h and h/2:
     /// `d / (2^p - 1)`.
-    pub fn fine_error(self, d: f64) -> f64 {
+    pub(crate) fn fine_error(self, d: f64) -> f64 {
         d / (self.ratio() - 1.0)
     }
 
     /// The error of the coarser run: `2^p d / (2^p - 1)`.
-    pub fn coarse_error(self, d: f64) -> f64 {
+    pub(crate) fn coarse_error(self, d: f64) -> f64 {
         d * self.ratio() / (self.ratio() - 1.0)
     }
 }

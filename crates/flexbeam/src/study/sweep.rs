@@ -184,7 +184,7 @@ pub enum PointStatus {
 }
 
 impl PointStatus {
-    pub fn word(&self) -> &'static str {
+    pub(crate) fn word(&self) -> &'static str {
         match self {
             PointStatus::Ok => "ok",
             PointStatus::Diverged { .. } => "diverged",

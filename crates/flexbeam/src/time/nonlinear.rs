@@ -375,7 +375,7 @@ impl Stepper for NonlinearModel {
     }
 }
 
-pub fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<Vec<f64>, StepError> {
+pub(crate) fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> Result<Vec<f64>, StepError> {
     let frame = StartFrame::of(motion);
     let n = model.dofs();
     let (a_hub, omega, omega_dot) = (frame.hub_acceleration(0.0), motion.spin.rate(0.0), motion.spin.acceleration(0.0));
