@@ -854,17 +854,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         None => emit!(out, "{}", scenario.name),
     }
     if let Some(d) = &result.full.damping {
-        let matched = d.matched.map_or(String::new(), |m| {
-            let source =
-                if m.given { "given in damping.at_rad_s" } else { "the two lowest distinct frequencies at rest" };
-            format!(": damping ratio {} at {:.4} and {:.4} rad/s, {source}", m.zeta, m.at[0], m.at[1])
-        });
-        emit!(
-            out,
-            "damping C = alpha M + beta K with alpha = {:.6e} 1/s, beta = {:.6e} s{matched}",
-            d.rayleigh.alpha,
-            d.rayleigh.beta
-        );
+        out += &render_damping(d);
     }
     if scenario.initial == flexbeam::model::scenario::InitialState::Static {
         emit!(out, "started from the static equilibrium under the loads at t = 0");
@@ -879,45 +869,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         "status"
     );
     for response in &result.responses {
-        let build = match response.model {
-            ModelKind::Full | ModelKind::Nonlinear => result.full.assembly_s,
-            ModelKind::Reduced => result.reduced.as_ref().map_or(0.0, |r| r.reduction_s),
-        };
-        let status = match response.status {
-            Status::Ok => "ok".to_owned(),
-            Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
-        };
-        // Long chains: the first two beam ends and the last one.
-        let n = response.points.len();
-        let shown: Vec<usize> = if n <= 4 { (0..n).collect() } else { vec![0, 1, n - 1] };
-        let ranges: Vec<String> = shown
-            .iter()
-            .map(|&k| {
-                let (lo, hi) = response.lateral(k).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
-                format!(
-                    "{}: {} / {}",
-                    response.points[k],
-                    flexbeam::format::fixed(lo, 4, true),
-                    flexbeam::format::fixed(hi, 4, true)
-                )
-            })
-            .collect();
-        emit!(
-            out,
-            "{:<8} {:>6} {:>10} {:>12}  {:<9} {}",
-            response.model.name(),
-            response.dofs,
-            duration(build),
-            duration(response.integration_s),
-            status,
-            ranges.join(", ") + if n > 4 { " (every beam end in summary.json)" } else { "" }
-        );
-        if let Status::Diverged { cause, .. } = &response.status {
-            emit!(out, "         cause: {cause}");
-        }
-        for w in &response.warnings {
-            emit!(out, "         warning: {w}");
-        }
+        out += &render_response(result, response);
     }
     let costs: Vec<String> = result
         .responses
@@ -970,6 +922,67 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
     }
     for path in written {
         emit!(out, "wrote {}", path.display());
+    }
+    out
+}
+
+/// The damping a run used, and how it was matched.
+fn render_damping(d: &flexbeam::analysis::simulation::DampingUsed) -> String {
+    let mut out = String::new();
+    let matched = d.matched.map_or(String::new(), |m| {
+        let source = if m.given { "given in damping.at_rad_s" } else { "the two lowest distinct frequencies at rest" };
+        format!(": damping ratio {} at {:.4} and {:.4} rad/s, {source}", m.zeta, m.at[0], m.at[1])
+    });
+    emit!(
+        out,
+        "damping C = alpha M + beta K with alpha = {:.6e} 1/s, beta = {:.6e} s{matched}",
+        d.rayleigh.alpha,
+        d.rayleigh.beta
+    );
+    out
+}
+
+/// One model's line of the run's table, with its cause of divergence and its warnings.
+fn render_response(result: &RunResult, response: &flexbeam::analysis::simulation::Response) -> String {
+    let mut out = String::new();
+    let build = match response.model {
+        ModelKind::Full | ModelKind::Nonlinear => result.full.assembly_s,
+        ModelKind::Reduced => result.reduced.as_ref().map_or(0.0, |r| r.reduction_s),
+    };
+    let status = match response.status {
+        Status::Ok => "ok".to_owned(),
+        Status::Diverged { t, .. } => format!("diverged at t = {t:.2} s"),
+    };
+    // Long chains: the first two beam ends and the last one.
+    let n = response.points.len();
+    let shown: Vec<usize> = if n <= 4 { (0..n).collect() } else { vec![0, 1, n - 1] };
+    let ranges: Vec<String> = shown
+        .iter()
+        .map(|&k| {
+            let (lo, hi) = response.lateral(k).fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
+            format!(
+                "{}: {} / {}",
+                response.points[k],
+                flexbeam::format::fixed(lo, 4, true),
+                flexbeam::format::fixed(hi, 4, true)
+            )
+        })
+        .collect();
+    emit!(
+        out,
+        "{:<8} {:>6} {:>10} {:>12}  {:<9} {}",
+        response.model.name(),
+        response.dofs,
+        duration(build),
+        duration(response.integration_s),
+        status,
+        ranges.join(", ") + if n > 4 { " (every beam end in summary.json)" } else { "" }
+    );
+    if let Status::Diverged { cause, .. } = &response.status {
+        emit!(out, "         cause: {cause}");
+    }
+    for w in &response.warnings {
+        emit!(out, "         warning: {w}");
     }
     out
 }

@@ -200,6 +200,40 @@ fn sig(x: f64, digits: usize) -> String {
 
 /// The scenario as sentences: structure, masses, material, motion, environment, run.
 fn scenario_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String> {
+    let mut lines = structure_in_words(scenario, structure);
+    lines.extend(motion_in_words(scenario));
+    match scenario.damping {
+        Some(DampingRequest::Ratio { zeta, at: None }) => lines.push(format!(
+            "Structural damping: ratio {} at the two lowest distinct frequencies at rest.",
+            sig(zeta, 3)
+        )),
+        Some(DampingRequest::Ratio { zeta, at: Some([w1, w2]) }) => lines.push(format!(
+            "Structural damping: ratio {} at {} and {} rad/s.",
+            sig(zeta, 3),
+            sig(w1, 4),
+            sig(w2, 4)
+        )),
+        Some(DampingRequest::Rayleigh { alpha, beta }) => {
+            lines.push(format!("Rayleigh damping alpha {} 1/s, beta {} s.", sig(alpha, 3), sig(beta, 3)))
+        }
+        None => {}
+    }
+    if scenario.initial == InitialState::Static {
+        lines.push("The run starts from the static equilibrium under the loads at t = 0.".to_owned());
+    }
+    let sim = &scenario.simulation;
+    lines.push(format!(
+        "{} s in steps of {} s, motion-induced stiffening {}; models: {}.",
+        sig(sim.t_end, 4),
+        sig(sim.dt, 3),
+        if sim.stiffening { "on" } else { "off" },
+        sim.models.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
+    ));
+    lines
+}
+
+/// The structure: its size, each beam with its mount and material, the point masses.
+fn structure_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String> {
     let layout = &scenario.layout;
     let mut lines = vec![format!(
         "{} straight beam{}, {} m of beam and {} kg in all, {} elements, {} degrees of freedom.",
@@ -236,6 +270,12 @@ fn scenario_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String> 
             sig(mass.s, 4)
         ));
     }
+    lines
+}
+
+/// The hub's spin and translation, and gravity.
+fn motion_in_words(scenario: &Scenario) -> Vec<String> {
+    let mut lines = Vec::new();
     lines.push(match &scenario.motion.spin {
         Spin::None => "The hub does not turn.".to_owned(),
         Spin::Constant { omega_s } => format!("The hub spins at a constant {} rad/s from t = 0.", sig(*omega_s, 4)),
@@ -269,33 +309,6 @@ fn scenario_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String> 
         let g = scenario.motion.gravity;
         lines.push(format!("Gravity ({}, {}) m/s^2.", sig(g[0], 4), sig(g[1], 4)));
     }
-    match scenario.damping {
-        Some(DampingRequest::Ratio { zeta, at: None }) => lines.push(format!(
-            "Structural damping: ratio {} at the two lowest distinct frequencies at rest.",
-            sig(zeta, 3)
-        )),
-        Some(DampingRequest::Ratio { zeta, at: Some([w1, w2]) }) => lines.push(format!(
-            "Structural damping: ratio {} at {} and {} rad/s.",
-            sig(zeta, 3),
-            sig(w1, 4),
-            sig(w2, 4)
-        )),
-        Some(DampingRequest::Rayleigh { alpha, beta }) => {
-            lines.push(format!("Rayleigh damping alpha {} 1/s, beta {} s.", sig(alpha, 3), sig(beta, 3)))
-        }
-        None => {}
-    }
-    if scenario.initial == InitialState::Static {
-        lines.push("The run starts from the static equilibrium under the loads at t = 0.".to_owned());
-    }
-    let sim = &scenario.simulation;
-    lines.push(format!(
-        "{} s in steps of {} s, motion-induced stiffening {}; models: {}.",
-        sig(sim.t_end, 4),
-        sig(sim.dt, 3),
-        if sim.stiffening { "on" } else { "off" },
-        sim.models.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
-    ));
     lines
 }
 

@@ -266,86 +266,82 @@ where
     Y: Ranged<ValueType = f64>,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let inside = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && y >= y0 && y <= y1;
     for (i, s) in figure.series.iter().enumerate() {
         let style = ShapeStyle::from(series_color(s, i)).stroke_width(2);
-        // A curve leaving a fixed y range is drawn to the edge and broken there, so a diverging
-        // response runs off the plot instead of flattening it.
-        match s.style {
-            Style::Solid | Style::LinePoints => {
-                for points in clip_segments(&s.points, y0, y1) {
-                    chart.draw_series(LineSeries::new(points, style)).map_err(e)?;
-                }
-            }
-            Style::Dashed => {
-                for points in clip_segments(&s.points, y0, y1) {
-                    chart.draw_series(DashedLineSeries::new(points, 8, 5, style)).map_err(e)?;
-                }
-            }
-            Style::Dotted => {
-                for points in clip_segments(&s.points, y0, y1) {
-                    chart.draw_series(DashedLineSeries::new(points, 2, 4, style)).map_err(e)?;
-                }
-            }
-            Style::Guide => {
-                for points in clip_segments(&s.points, y0, y1) {
-                    chart.draw_series(DashedLineSeries::new(points, 5, 5, guide_style())).map_err(e)?;
-                }
-            }
-            Style::Points | Style::Rings | Style::Crosses => {}
-        }
-        match s.style {
-            Style::LinePoints => {
-                chart
-                    .draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 4, style.filled())))
-                    .map_err(e)?;
-            }
-            // Past the palette's colours, squares and then triangles keep the points apart.
-            Style::Points => match marker_kind(s, i) {
-                0 => {
-                    chart
-                        .draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 6, style.filled())))
-                        .map_err(e)?;
-                }
-                1 => {
-                    chart
-                        .draw_series(
-                            s.points
-                                .iter()
-                                .copied()
-                                .filter(inside)
-                                .map(|p| EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], style.filled())),
-                        )
-                        .map_err(e)?;
-                }
-                _ => {
-                    chart
-                        .draw_series(
-                            s.points.iter().copied().filter(inside).map(|p| TriangleMarker::new(p, 7, style.filled())),
-                        )
-                        .map_err(e)?;
-                }
-            },
-            Style::Rings => {
-                chart
-                    .draw_series(s.points.iter().copied().filter(inside).map(|p| Circle::new(p, 5, style)))
-                    .map_err(e)?;
-            }
-            Style::Crosses => {
-                chart
-                    .draw_series(
-                        s.points.iter().copied().filter(inside).map(|p| Cross::new(p, 7, style.stroke_width(3))),
-                    )
-                    .map_err(e)?;
-            }
-            _ => {}
-        }
+        draw_line(chart, s, style, (y0, y1))?;
+        draw_markers(chart, s, style, marker_kind(s, i), (y0, y1))?;
     }
     for (x, label) in &figure.markers {
         let style = ShapeStyle::from(BLACK.mix(0.6)).stroke_width(1);
         chart.draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style)).map_err(e)?;
         chart.draw_series(std::iter::once(Text::new(label.clone(), (*x, y1), ("sans-serif", 14)))).map_err(e)?;
     }
+    Ok(())
+}
+
+/// A series' line, if its style has one. A curve leaving a fixed y range is drawn to the edge and
+/// broken there, so a diverging response runs off the plot instead of flattening it.
+fn draw_line<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    s: &Series,
+    style: ShapeStyle,
+    (y0, y1): (f64, f64),
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    // (dash, gap) in pixels, None for a solid line.
+    let (dashes, style) = match s.style {
+        Style::Solid | Style::LinePoints => (None, style),
+        Style::Dashed => (Some((8, 5)), style),
+        Style::Dotted => (Some((2, 4)), style),
+        Style::Guide => (Some((5, 5)), guide_style()),
+        Style::Points | Style::Rings | Style::Crosses => return Ok(()),
+    };
+    for points in clip_segments(&s.points, y0, y1) {
+        match dashes {
+            None => chart.draw_series(LineSeries::new(points, style)).map_err(e)?,
+            Some((dash, gap)) => chart.draw_series(DashedLineSeries::new(points, dash, gap, style)).map_err(e)?,
+        };
+    }
+    Ok(())
+}
+
+/// A series' markers at its points inside the y range, if its style has them. Past the
+/// palette's colours (`kind` 1, 2), squares and then triangles keep plain points apart.
+fn draw_markers<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    s: &Series,
+    style: ShapeStyle,
+    kind: usize,
+    (y0, y1): (f64, f64),
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let inside = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && y >= y0 && y <= y1;
+    let points = s.points.iter().copied().filter(inside);
+    match (s.style, kind) {
+        (Style::LinePoints, _) => chart.draw_series(points.map(|p| Circle::new(p, 4, style.filled()))).map_err(e)?,
+        (Style::Points, 0) => chart.draw_series(points.map(|p| Circle::new(p, 6, style.filled()))).map_err(e)?,
+        (Style::Points, 1) => chart
+            .draw_series(points.map(|p| EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], style.filled())))
+            .map_err(e)?,
+        (Style::Points, _) => {
+            chart.draw_series(points.map(|p| TriangleMarker::new(p, 7, style.filled()))).map_err(e)?
+        }
+        (Style::Rings, _) => chart.draw_series(points.map(|p| Circle::new(p, 5, style))).map_err(e)?,
+        (Style::Crosses, _) => chart.draw_series(points.map(|p| Cross::new(p, 7, style.stroke_width(3)))).map_err(e)?,
+        _ => return Ok(()),
+    };
     Ok(())
 }
 

@@ -88,8 +88,15 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
         "status",
         "diverged_at_s",
     ];
-    let csv_rows: Vec<Vec<String>> = rows
-        .iter()
+    let md = table2_markdown(rows);
+    let mut written = write_table(dir, "table2", &header, &table2_rows(rows), &md)?;
+    written.extend(write_figure(&dir.join("table2"), &table2_figure(rows))?);
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+}
+
+/// `table2.csv`'s rows.
+fn table2_rows(rows: &[Table2Row]) -> Vec<Vec<String>> {
+    rows.iter()
         .map(|r| {
             let mut row = vec![
                 r.label.clone(),
@@ -104,7 +111,11 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
             row.extend(status_columns(&r.status));
             row
         })
-        .collect();
+        .collect()
+}
+
+/// `table2.md`, with the paper's own times beside ours.
+fn table2_markdown(rows: &[Table2Row]) -> String {
     let md_rows: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
@@ -161,7 +172,11 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
         ],
         &md_rows,
     );
-    let mut written = write_table(dir, "table2", &header, &csv_rows, &md)?;
+    md
+}
+
+/// The reduced models' time against their error.
+fn table2_figure(rows: &[Table2Row]) -> Figure {
     let (f0, f1) = rows.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), r| (a.min(r.full_s()), b.max(r.full_s())));
     let mut figure = Figure::new(
         format!("Reduced models: time against error (full models: {} to {})", duration(f0), duration(f1)),
@@ -177,8 +192,7 @@ pub fn table2(dir: &Path, rows: &[Table2Row]) -> Result<Report, OutputError> {
         let style = if matches!(r.status, Status::Ok) { Style::Points } else { Style::Crosses };
         figure.series.push(Series::new(label, vec![(r.reduced_s(), r.rel_diff.max(1e-12))], style));
     }
-    written.extend(write_figure(&dir.join("table2"), &figure)?);
-    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+    figure
 }
 
 fn lateral_series(label: String, r: &Response, k: usize, style: Style) -> Series {
@@ -373,120 +387,187 @@ pub fn convergence(
     levels: &[Level],
     kind: ConvergenceKind,
 ) -> Result<Report, OutputError> {
-    let finest = &levels.last().expect("levels").response;
-    let k = finest.main_point();
-    let point = finest.points[k].clone();
-    let peak = finest.peak_lateral(k);
-    let orders = observed_orders(levels, k);
-    let (stem, parameter, header0) = match kind {
-        ConvergenceKind::Elements => ("elements", "elements on beam 1", "elements_beam1"),
-        ConvergenceKind::TimeStep => ("dt", "dt (s)", "dt_s"),
+    let study = ConvergenceView::new(scenario, levels, kind);
+    let stem = match kind {
+        ConvergenceKind::Elements => "elements",
+        ConvergenceKind::TimeStep => "dt",
+    };
+    let header0 = match kind {
+        ConvergenceKind::Elements => "elements_beam1",
+        ConvergenceKind::TimeStep => "dt_s",
     };
     let header =
         [header0, "dofs", "point", "max_abs_diff_to_finest_m", "rel_diff", "observed_order", "status", "diverged_at_s"];
-    let show = |p: f64| match kind {
-        ConvergenceKind::Elements => format!("{p:.0}"),
-        ConvergenceKind::TimeStep => format!("{p:e}"),
-    };
-    let mut rows = Vec::new();
-    let mut md_rows = Vec::new();
-    for (level, order) in levels.iter().zip(&orders) {
-        let d = level.diff_to_finest[k];
-        let mut row = vec![
-            show(level.parameter),
-            level.dofs.to_string(),
-            point.clone(),
-            number(d),
-            number(d / peak),
-            order.map_or(String::new(), number),
-        ];
-        row.extend(status_columns(&level.response.status));
-        rows.push(row);
-        md_rows.push(vec![
-            show(level.parameter),
-            level.dofs.to_string(),
-            format!("{d:.3e}"),
-            percent(d / peak),
-            order.map_or("".into(), |o| format!("{o:.2}")),
-            status_text(&level.response.status),
-        ]);
-    }
-    let what = match kind {
-        ConvergenceKind::Elements => "mesh (paper Fig. 2; other beams at the same element size)",
-        ConvergenceKind::TimeStep => "time step (the counterpart of the paper's Fig. 5)",
-    };
-    let mut md = format!(
-        "{}: convergence of the {} model's lateral deflection at {point} with the {what}. Each \
-         level's largest difference to the finest level over the run, relative to the peak \
-         {peak:.4} m; the observed order compares successive levels.\n\n",
-        scenario.name,
-        levels[0].response.model.name()
-    );
-    md +=
-        &markdown(&[parameter, "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"], &md_rows);
-    let mut written = write_table(dir, stem, &header, &rows, &md)?;
+    let md = study.markdown();
+    let mut written = write_table(dir, stem, &header, &study.rows(), &md)?;
     written.push(write_source(dir, stem, scenario)?);
+    written.extend(write_figure(&dir.join(stem), &study.differences_figure())?);
+    written.extend(write_figure(&dir.join(format!("{stem}_convergence")), &study.convergence_figure())?);
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+}
 
-    // The levels' responses lie on one another: their differences to the finest level show.
-    let mut figure = Figure::new(
-        format!("{}: difference to the finest level at {point}", scenario.name),
-        format!(
-            "time (s); finest level {} = {}, its peak {peak:.4} m",
-            parameter,
-            show(levels.last().expect("levels").parameter)
-        ),
-        "v - v_finest (m)",
-    );
-    let finest_v: Vec<f64> = finest.lateral(k).collect();
-    for (i, level) in levels[..levels.len() - 1].iter().enumerate() {
-        let points = level
-            .response
-            .times
-            .iter()
-            .zip(level.response.lateral(k))
-            .zip(&finest_v)
-            .map(|((t, v), f)| (*t, v - f))
-            .collect();
-        figure
-            .series
-            .push(Series::new(format!("{} = {}", parameter, show(level.parameter)), points, Style::Solid).colored(i));
-        if let Status::Diverged { t, .. } = level.response.status {
-            figure.markers.push((t, format!(" {} = {} diverged", parameter, show(level.parameter))));
+/// A convergence study as the report shows it, at the point that swings the most in the finest
+/// level.
+struct ConvergenceView<'a> {
+    scenario: &'a Scenario,
+    levels: &'a [Level],
+    kind: ConvergenceKind,
+    k: usize,
+    point: String,
+    /// The finest level's peak at the point, m.
+    peak: f64,
+    orders: Vec<Option<f64>>,
+}
+
+impl<'a> ConvergenceView<'a> {
+    fn new(scenario: &'a Scenario, levels: &'a [Level], kind: ConvergenceKind) -> Self {
+        let finest = &levels.last().expect("levels").response;
+        let k = finest.main_point();
+        Self {
+            scenario,
+            levels,
+            kind,
+            k,
+            point: finest.points[k].clone(),
+            peak: finest.peak_lateral(k),
+            orders: observed_orders(levels, k),
         }
     }
-    written.extend(write_figure(&dir.join(stem), &figure)?);
-    let mut conv =
-        Figure::new(format!("{}: convergence at {point}", scenario.name), parameter, "max |v - v_finest| / peak");
-    conv.log_axes = true;
-    let pts: Vec<(f64, f64)> = levels[..levels.len() - 1]
-        .iter()
-        .map(|l| (l.parameter, l.diff_to_finest[k] / peak))
-        .filter(|p| p.1 > 0.0)
-        .collect();
-    let diverged: Vec<(f64, f64)> = levels[..levels.len() - 1]
-        .iter()
-        .filter(|l| !matches!(l.response.status, Status::Ok))
-        .map(|l| (l.parameter, (l.diff_to_finest[k] / peak).max(1e-12)))
-        .collect();
-    // The expected order as a guide through the finest computed level: h^4 (error falling as
-    // elements^-4) or dt^2.
-    let (order, name) = match kind {
-        ConvergenceKind::Elements => (-4.0, "slope of h^4"),
-        ConvergenceKind::TimeStep => (2.0, "slope of dt^2"),
-    };
-    let guide = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|&(x, y)| {
-        let (xa, xb) = pts.iter().fold((x, x), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        vec![(xa, y * (xa / x).powf(order)), (xb, y * (xb / x).powf(order))]
-    });
-    conv.series.push(Series::new("difference to the finest level", pts, Style::LinePoints));
-    if !diverged.is_empty() {
-        conv.series.push(Series::new("a level that diverged (cut short)", diverged, Style::Crosses));
+
+    /// The parameter's name with its unit.
+    fn parameter(&self) -> &'static str {
+        match self.kind {
+            ConvergenceKind::Elements => "elements on beam 1",
+            ConvergenceKind::TimeStep => "dt (s)",
+        }
     }
-    if let Some(guide) = guide {
-        conv.series.push(Series::new(name, guide, Style::Guide));
+
+    fn show(&self, p: f64) -> String {
+        match self.kind {
+            ConvergenceKind::Elements => format!("{p:.0}"),
+            ConvergenceKind::TimeStep => format!("{p:e}"),
+        }
     }
-    written.extend(write_figure(&dir.join(format!("{stem}_convergence")), &conv)?);
-    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+
+    /// The CSV rows, one per level.
+    fn rows(&self) -> Vec<Vec<String>> {
+        let mut rows = Vec::new();
+        for (level, order) in self.levels.iter().zip(&self.orders) {
+            let d = level.diff_to_finest[self.k];
+            let mut row = vec![
+                self.show(level.parameter),
+                level.dofs.to_string(),
+                self.point.clone(),
+                number(d),
+                number(d / self.peak),
+                order.map_or(String::new(), number),
+            ];
+            row.extend(status_columns(&level.response.status));
+            rows.push(row);
+        }
+        rows
+    }
+
+    fn markdown(&self) -> String {
+        let (point, peak) = (&self.point, self.peak);
+        let what = match self.kind {
+            ConvergenceKind::Elements => "mesh (paper Fig. 2; other beams at the same element size)",
+            ConvergenceKind::TimeStep => "time step (the counterpart of the paper's Fig. 5)",
+        };
+        let mut md = format!(
+            "{}: convergence of the {} model's lateral deflection at {point} with the {what}. Each \
+             level's largest difference to the finest level over the run, relative to the peak \
+             {peak:.4} m; the observed order compares successive levels.\n\n",
+            self.scenario.name,
+            self.levels[0].response.model.name()
+        );
+        let md_rows: Vec<Vec<String>> = self
+            .levels
+            .iter()
+            .zip(&self.orders)
+            .map(|(level, order)| {
+                let d = level.diff_to_finest[self.k];
+                vec![
+                    self.show(level.parameter),
+                    level.dofs.to_string(),
+                    format!("{d:.3e}"),
+                    percent(d / peak),
+                    order.map_or("".into(), |o| format!("{o:.2}")),
+                    status_text(&level.response.status),
+                ]
+            })
+            .collect();
+        let header = [self.parameter(), "DOFs", "max abs diff to finest (m)", "of peak", "observed order", "status"];
+        md += &markdown(&header, &md_rows);
+        md
+    }
+
+    /// The levels' responses lie on one another: their differences to the finest level show.
+    fn differences_figure(&self) -> Figure {
+        let (k, parameter) = (self.k, self.parameter());
+        let finest = self.levels.last().expect("levels");
+        let mut figure = Figure::new(
+            format!("{}: difference to the finest level at {}", self.scenario.name, self.point),
+            format!(
+                "time (s); finest level {} = {}, its peak {:.4} m",
+                parameter,
+                self.show(finest.parameter),
+                self.peak
+            ),
+            "v - v_finest (m)",
+        );
+        let finest_v: Vec<f64> = finest.response.lateral(k).collect();
+        for (i, level) in self.levels[..self.levels.len() - 1].iter().enumerate() {
+            let points = level
+                .response
+                .times
+                .iter()
+                .zip(level.response.lateral(k))
+                .zip(&finest_v)
+                .map(|((t, v), f)| (*t, v - f))
+                .collect();
+            let label = format!("{} = {}", parameter, self.show(level.parameter));
+            figure.series.push(Series::new(label, points, Style::Solid).colored(i));
+            if let Status::Diverged { t, .. } = level.response.status {
+                figure.markers.push((t, format!(" {} = {} diverged", parameter, self.show(level.parameter))));
+            }
+        }
+        figure
+    }
+
+    /// Each level's difference to the finest against its parameter, on log axes, with the
+    /// expected order as a guide through the finest computed level: h^4 (error falling as
+    /// elements^-4) or dt^2.
+    fn convergence_figure(&self) -> Figure {
+        let (k, peak) = (self.k, self.peak);
+        let title = format!("{}: convergence at {}", self.scenario.name, self.point);
+        let mut conv = Figure::new(title, self.parameter(), "max |v - v_finest| / peak");
+        conv.log_axes = true;
+        let coarser = &self.levels[..self.levels.len() - 1];
+        let pts: Vec<(f64, f64)> =
+            coarser.iter().map(|l| (l.parameter, l.diff_to_finest[k] / peak)).filter(|p| p.1 > 0.0).collect();
+        let diverged: Vec<(f64, f64)> = coarser
+            .iter()
+            .filter(|l| !matches!(l.response.status, Status::Ok))
+            .map(|l| (l.parameter, (l.diff_to_finest[k] / peak).max(1e-12)))
+            .collect();
+        let (order, name) = match self.kind {
+            ConvergenceKind::Elements => (-4.0, "slope of h^4"),
+            ConvergenceKind::TimeStep => (2.0, "slope of dt^2"),
+        };
+        let guide = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|&(x, y)| {
+            let (xa, xb) = pts.iter().fold((x, x), |(a, b), p| (a.min(p.0), b.max(p.0)));
+            vec![(xa, y * (xa / x).powf(order)), (xb, y * (xb / x).powf(order))]
+        });
+        conv.series.push(Series::new("difference to the finest level", pts, Style::LinePoints));
+        if !diverged.is_empty() {
+            conv.series.push(Series::new("a level that diverged (cut short)", diverged, Style::Crosses));
+        }
+        if let Some(guide) = guide {
+            conv.series.push(Series::new(name, guide, Style::Guide));
+        }
+        conv
+    }
 }
 
 /// Which parameter a convergence study varies.
@@ -580,6 +661,17 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
         "damping_ratio",
         "stable",
     ];
+    let md = modes_markdown(scenario, study);
+    let mut written = write_table(dir, "modes", &header, &modes_rows(study), &md)?;
+    written.push(write_source(dir, "modes", scenario)?);
+    if study.stiffened.len() > 1 {
+        written.extend(write_figure(&dir.join("campbell"), &campbell_figure(scenario, study))?);
+    }
+    Ok(Report { markdown: md, written, json: modes_json(scenario, study) })
+}
+
+/// `modes.csv`'s rows: one per spin rate, model and mode.
+fn modes_rows(study: &Campbell) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
     for (name, spectra) in [("stiffened", &study.stiffened), ("unstiffened", &study.unstiffened)] {
         for s in spectra.iter() {
@@ -601,6 +693,11 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
             }
         }
     }
+    rows
+}
+
+/// `modes.md`: the critical speeds and a table of the frequencies.
+fn modes_markdown(scenario: &Scenario, study: &Campbell) -> String {
     let crit = |c: Option<f64>| c.map_or("none".to_owned(), |w| format!("{w:.4} rad/s"));
     let mut md = format!(
         "{}: natural frequencies of the rotating structure (rad/s). Without Coriolis: the signed \
@@ -643,36 +740,42 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     }
     let md_header: Vec<&str> = md_header.iter().map(String::as_str).collect();
     md += &markdown(&md_header, &md_rows);
-    let mut written = write_table(dir, "modes", &header, &rows, &md)?;
-    written.push(write_source(dir, "modes", scenario)?);
-    if study.stiffened.len() > 1 {
-        let mut figure = Figure::new(
-            format!("{}: Campbell diagram (lines: no Coriolis, rings: with; below zero: divergence)", scenario.name),
-            "spin rate omega (rad/s)",
-            "signed frequency (rad/s)",
+    md
+}
+
+/// The Campbell diagram of a sweep over spin rates.
+fn campbell_figure(scenario: &Scenario, study: &Campbell) -> Figure {
+    let count = study.stiffened.first().map_or(0, |s| s.with_coriolis.len());
+    let mut figure = Figure::new(
+        format!("{}: Campbell diagram (lines: no Coriolis, rings: with; below zero: divergence)", scenario.name),
+        "spin rate omega (rad/s)",
+        "signed frequency (rad/s)",
+    );
+    for i in 0..count {
+        let curve = |spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<(f64, f64)> {
+            spectra.iter().map(|s| (s.omega, s.without_coriolis[i])).collect()
+        };
+        let coriolis: Vec<(f64, f64)> = study.stiffened.iter().map(|s| (s.omega, s.with_coriolis[i])).collect();
+        figure
+            .series
+            .push(Series::new(format!("mode {} stiffened", i + 1), curve(&study.stiffened), Style::Solid).colored(i));
+        figure
+            .series
+            .push(Series::new(format!("mode {} stiffened, with Coriolis", i + 1), coriolis, Style::Rings).colored(i));
+        figure.series.push(
+            Series::new(format!("mode {} unstiffened", i + 1), curve(&study.unstiffened), Style::Dashed).colored(i),
         );
-        for i in 0..count {
-            let curve = |spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<(f64, f64)> {
-                spectra.iter().map(|s| (s.omega, s.without_coriolis[i])).collect()
-            };
-            let coriolis: Vec<(f64, f64)> = study.stiffened.iter().map(|s| (s.omega, s.with_coriolis[i])).collect();
-            figure.series.push(
-                Series::new(format!("mode {} stiffened", i + 1), curve(&study.stiffened), Style::Solid).colored(i),
-            );
-            figure.series.push(
-                Series::new(format!("mode {} stiffened, with Coriolis", i + 1), coriolis, Style::Rings).colored(i),
-            );
-            figure.series.push(
-                Series::new(format!("mode {} unstiffened", i + 1), curve(&study.unstiffened), Style::Dashed).colored(i),
-            );
-        }
-        let (w0, w1) = (study.stiffened[0].omega, study.stiffened.last().expect("sweep").omega);
-        figure.series.push(Series::new("f = omega (once per revolution)", vec![(w0, w0), (w1, w1)], Style::Guide));
-        if let Some(w) = study.critical_unstiffened.filter(|w| *w >= w0 && *w <= w1) {
-            figure.markers.push((w, format!(" unstiffened unstable above {w:.2} rad/s")));
-        }
-        written.extend(write_figure(&dir.join("campbell"), &figure)?);
     }
+    let (w0, w1) = (study.stiffened[0].omega, study.stiffened.last().expect("sweep").omega);
+    figure.series.push(Series::new("f = omega (once per revolution)", vec![(w0, w0), (w1, w1)], Style::Guide));
+    if let Some(w) = study.critical_unstiffened.filter(|w| *w >= w0 && *w <= w1) {
+        figure.markers.push((w, format!(" unstiffened unstable above {w:.2} rad/s")));
+    }
+    figure
+}
+
+/// `modes --json`.
+fn modes_json(scenario: &Scenario, study: &Campbell) -> serde_json::Value {
     let spectra =
         |name: &str, spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<serde_json::Value> {
             spectra
@@ -687,15 +790,14 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
         };
     let mut all = spectra("stiffened", &study.stiffened);
     all.extend(spectra("unstiffened", &study.unstiffened));
-    let json = serde_json::json!({
+    serde_json::json!({
         "scenario": scenario.name,
         "critical_speed_rad_s": {"stiffened": study.critical_stiffened, "unstiffened": study.critical_unstiffened},
         "hub_acceleration": study.hub_acceleration,
         "critical_hub_acceleration": study.critical_hub_acceleration,
         "note": study.note,
         "spectra": all,
-    });
-    Ok(Report { markdown: md, written, json })
+    })
 }
 
 /// `accuracy.csv`, `.md`, `.png`, `.svg` in `dir`.
@@ -715,12 +817,24 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
         "diverged_at_s",
         "reference_error_m",
     ];
+    let md = accuracy_markdown(scenario, study);
+    let mut written = write_table(dir, "accuracy", &header, &accuracy_rows(study), &md)?;
+    written.push(write_source(dir, "accuracy", scenario)?);
+    written.extend(write_figure(&dir.join("accuracy"), &accuracy_figure(scenario, study))?);
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+}
+
+/// The reference's row, then the ladder's.
+fn accuracy_all(study: &AccuracyStudy) -> Vec<&flexbeam::study::compare::AccuracyRow> {
+    std::iter::once(&study.reference).chain(&study.rows).collect()
+}
+
+/// `accuracy.csv`'s rows.
+fn accuracy_rows(study: &AccuracyStudy) -> Vec<Vec<String>> {
     let reference_error = study.reference_estimate.total_m();
-    let all: Vec<&flexbeam::study::compare::AccuracyRow> =
-        std::iter::once(&study.reference).chain(&study.rows).collect();
+    let all = accuracy_all(study);
     let opt = |x: Option<f64>| x.map_or(String::new(), number);
-    let rows: Vec<Vec<String>> = all
-        .iter()
+    all.iter()
         .map(|r| {
             let [status, diverged_at] = status_columns(&r.status);
             vec![
@@ -739,7 +853,13 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
                 opt(Some(reference_error).filter(|e| e.is_finite())),
             ]
         })
-        .collect();
+        .collect()
+}
+
+/// `accuracy.md`.
+fn accuracy_markdown(scenario: &Scenario, study: &AccuracyStudy) -> String {
+    let reference_error = study.reference_estimate.total_m();
+    let all = accuracy_all(study);
     let md_rows: Vec<Vec<String>> = all
         .iter()
         .map(|r| {
@@ -773,8 +893,12 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
         reference_words(&study.reference_estimate, study.peak_m)
     );
     md += &markdown(&["model", "DOFs", "time", "max error (of peak)", "late-mean error (of peak)"], &md_rows);
-    let mut written = write_table(dir, "accuracy", &header, &rows, &md)?;
-    written.push(write_source(dir, "accuracy", scenario)?);
+    md
+}
+
+/// Time against error, each model a point, the reference's own error as a floor.
+fn accuracy_figure(scenario: &Scenario, study: &AccuracyStudy) -> Figure {
+    let reference_error = study.reference_estimate.total_m();
     let mut figure = Figure::new(
         format!("{}: time against error (reference: nonlinear model)", scenario.name),
         "wall-clock time (s)",
@@ -807,8 +931,7 @@ pub fn accuracy(dir: &Path, scenario: &Scenario, study: &AccuracyStudy) -> Resul
             Style::Guide,
         ));
     }
-    written.extend(write_figure(&dir.join("accuracy"), &figure)?);
-    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+    figure
 }
 
 /// The reference's own estimated error, in words.
@@ -867,94 +990,144 @@ pub fn sweep(
         serde_json::to_writer_pretty(&mut *w, meta)?;
         writeln!(w)
     })?;
-    let column = |name: &str| header.iter().position(|h| h == name);
-    let status = column("status").expect("sweep header has a status");
-    let counts = ["ok", "diverged", "invalid", "failed"].map(|w| (w, rows.iter().filter(|r| r[status] == w).count()));
-    let parameters: Vec<String> = meta["parameters"]
-        .as_array()
-        .map_or(vec![], |a| a.iter().filter_map(|p| p["key"].as_str().map(str::to_owned)).collect());
-    let total_s: f64 = times.iter().filter_map(|t| t[1].parse::<f64>().ok()).sum();
-    let mut md = format!(
-        "{}: sweep over {} ({} points: {}). Per beam end the min, max and late mean (last sixth of \
-         the run) of the lateral deflection v (m), and the lowest rotating frequency at the final \
-         spin; {} of computing in all (`sweep_times.csv`).\n\n",
-        meta["scenario"].as_str().unwrap_or(""),
-        parameters.join(", "),
-        rows.len(),
-        counts.iter().filter(|c| c.1 > 0).map(|(w, n)| format!("{n} {w}")).collect::<Vec<_>>().join(", "),
-        flexbeam::format::duration(total_s),
-    );
-    const SHOWN: usize = 200;
-    let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
-    md += &markdown(&header_refs, &rows.iter().take(SHOWN).cloned().collect::<Vec<_>>());
-    if rows.len() > SHOWN {
-        md += &format!("\n(the first {SHOWN} of {} rows; all are in sweep.csv)\n", rows.len());
-    }
+    let table = SweepTable::new(meta, header, rows);
+    let md = table.markdown(times);
     staged.add(&dir.join("sweep.md"), |w| w.write_all(md.as_bytes()))?;
     let mut written = staged.commit()?;
-
     // One numeric parameter: lines of each beam end's largest |v| over it. Two: a heat map of the
     // largest |v| of any beam end. More: no figure (the rows say it all).
-    let numeric = |r: &Vec<String>, c: usize| r[c].parse::<f64>().ok();
-    let ends: Vec<String> =
-        meta["ends"].as_array().map_or(vec![], |a| a.iter().filter_map(|e| e.as_str().map(str::to_owned)).collect());
-    let largest = |r: &Vec<String>, end: &str| -> Option<f64> {
-        let (lo, hi) = (column(&format!("{end}_v_min"))?, column(&format!("{end}_v_max"))?);
-        (r[status] == "ok").then(|| Some(numeric(r, lo)?.abs().max(numeric(r, hi)?.abs()))).flatten()
-    };
-    // The parameters that vary (a --set with one value fixes a key, it is no axis).
-    let varying: Vec<String> = meta["parameters"].as_array().map_or(vec![], |a| {
-        a.iter()
-            .filter(|p| p["values"].as_array().is_some_and(|v| v.len() > 1))
-            .filter_map(|p| p["key"].as_str().map(str::to_owned))
-            .collect()
-    });
-    let axes: Vec<usize> = varying.iter().filter_map(|p| column(p)).collect();
+    let axes: Vec<usize> = table.varying.iter().filter_map(|p| table.column(p)).collect();
     let all_numeric = axes.iter().all(|&c| rows.iter().all(|r| numeric(r, c).is_some()));
-    let name = meta["scenario"].as_str().unwrap_or("");
     if all_numeric && axes.len() == 1 {
+        written.extend(write_figure(&dir.join("sweep"), &table.lines(axes[0]))?);
+    } else if all_numeric && axes.len() == 2 {
+        written.extend(crate::plot::write_heat_map(&dir.join("sweep"), &table.heat_map([axes[0], axes[1]]))?);
+    }
+    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
+}
+
+/// Column `c` of a formatted row as a number, where it is one.
+fn numeric(r: &[String], c: usize) -> Option<f64> {
+    r[c].parse::<f64>().ok()
+}
+
+/// A sweep's formatted rows with what `sweep.json` says of them.
+struct SweepTable<'a> {
+    meta: &'a serde_json::Value,
+    header: &'a [String],
+    rows: &'a [Vec<String>],
+    /// The status column.
+    status: usize,
+    /// The beam ends, each with `_v_min` and `_v_max` columns.
+    ends: Vec<String>,
+    /// The parameters that vary (a --set with one value fixes a key, it is no axis).
+    varying: Vec<String>,
+    name: &'a str,
+}
+
+impl<'a> SweepTable<'a> {
+    fn new(meta: &'a serde_json::Value, header: &'a [String], rows: &'a [Vec<String>]) -> Self {
+        let status = header.iter().position(|h| h == "status").expect("sweep header has a status");
+        let ends = meta["ends"]
+            .as_array()
+            .map_or(vec![], |a| a.iter().filter_map(|e| e.as_str().map(str::to_owned)).collect());
+        let varying = meta["parameters"].as_array().map_or(vec![], |a| {
+            a.iter()
+                .filter(|p| p["values"].as_array().is_some_and(|v| v.len() > 1))
+                .filter_map(|p| p["key"].as_str().map(str::to_owned))
+                .collect()
+        });
+        let name = meta["scenario"].as_str().unwrap_or("");
+        Self { meta, header, rows, status, ends, varying, name }
+    }
+
+    fn column(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    /// The largest |v| of beam `end` in row r, where the point ran to the end.
+    fn largest(&self, r: &[String], end: &str) -> Option<f64> {
+        let (lo, hi) = (self.column(&format!("{end}_v_min"))?, self.column(&format!("{end}_v_max"))?);
+        (r[self.status] == "ok").then(|| Some(numeric(r, lo)?.abs().max(numeric(r, hi)?.abs()))).flatten()
+    }
+
+    /// `sweep.md`: the counts by status, the total time and the first rows.
+    fn markdown(&self, times: &[Vec<String>]) -> String {
+        let rows = self.rows;
+        let counts =
+            ["ok", "diverged", "invalid", "failed"].map(|w| (w, rows.iter().filter(|r| r[self.status] == w).count()));
+        let parameters: Vec<String> = self.meta["parameters"]
+            .as_array()
+            .map_or(vec![], |a| a.iter().filter_map(|p| p["key"].as_str().map(str::to_owned)).collect());
+        let total_s: f64 = times.iter().filter_map(|t| t[1].parse::<f64>().ok()).sum();
+        let mut md = format!(
+            "{}: sweep over {} ({} points: {}). Per beam end the min, max and late mean (last sixth of \
+             the run) of the lateral deflection v (m), and the lowest rotating frequency at the final \
+             spin; {} of computing in all (`sweep_times.csv`).\n\n",
+            self.name,
+            parameters.join(", "),
+            rows.len(),
+            counts.iter().filter(|c| c.1 > 0).map(|(w, n)| format!("{n} {w}")).collect::<Vec<_>>().join(", "),
+            flexbeam::format::duration(total_s),
+        );
+        const SHOWN: usize = 200;
+        let header_refs: Vec<&str> = self.header.iter().map(String::as_str).collect();
+        md += &markdown(&header_refs, &rows.iter().take(SHOWN).cloned().collect::<Vec<_>>());
+        if rows.len() > SHOWN {
+            md += &format!("\n(the first {SHOWN} of {} rows; all are in sweep.csv)\n", rows.len());
+        }
+        md
+    }
+
+    /// Each beam end's largest |v| over the parameter in column `axis`.
+    fn lines(&self, axis: usize) -> Figure {
+        let varying = &self.varying[0];
         let mut figure = Figure::new(
-            format!("{name}: largest |v| at each beam end over {}", varying[0]),
-            varying[0].clone(),
+            format!("{}: largest |v| at each beam end over {varying}", self.name),
+            varying.clone(),
             "largest |v| (m)",
         );
-        for (i, end) in ends.iter().enumerate() {
-            let points = rows.iter().filter_map(|r| Some((numeric(r, axes[0])?, largest(r, end)?))).collect();
+        for (i, end) in self.ends.iter().enumerate() {
+            let points = self.rows.iter().filter_map(|r| Some((numeric(r, axis)?, self.largest(r, end)?))).collect();
             figure.series.push(Series::new(end.clone(), points, Style::LinePoints).colored(i));
         }
         // Points that did not run to the end (diverged, refused): crosses on the axis.
-        let failed: Vec<(f64, f64)> =
-            rows.iter().filter(|r| r[status] != "ok").filter_map(|r| Some((numeric(r, axes[0])?, 0.0))).collect();
+        let failed: Vec<(f64, f64)> = self
+            .rows
+            .iter()
+            .filter(|r| r[self.status] != "ok")
+            .filter_map(|r| Some((numeric(r, axis)?, 0.0)))
+            .collect();
         if !failed.is_empty() {
-            figure.series.push(
-                Series::new("a point that is not ok (sweep.csv says why)", failed, Style::Crosses).colored(ends.len()),
-            );
+            let label = "a point that is not ok (sweep.csv says why)";
+            figure.series.push(Series::new(label, failed, Style::Crosses).colored(self.ends.len()));
         }
-        written.extend(write_figure(&dir.join("sweep"), &figure)?);
-    } else if all_numeric && axes.len() == 2 {
+        figure
+    }
+
+    /// The largest |v| of any beam end over the parameters in columns `axes`.
+    fn heat_map(&self, axes: [usize; 2]) -> crate::plot::HeatMap {
         let values = |c: usize| {
-            let mut v: Vec<f64> = rows.iter().filter_map(|r| numeric(r, c)).collect();
+            let mut v: Vec<f64> = self.rows.iter().filter_map(|r| numeric(r, c)).collect();
             v.sort_by(f64::total_cmp);
             v.dedup();
             v
         };
         let (xs, ys) = (values(axes[0]), values(axes[1]));
         let mut z = vec![vec![None; ys.len()]; xs.len()];
-        for r in rows {
+        for r in self.rows {
             let (Some(x), Some(y)) = (numeric(r, axes[0]), numeric(r, axes[1])) else { continue };
             let (i, j) = (xs.partition_point(|v| *v < x), ys.partition_point(|v| *v < y));
-            z[i][j] = ends.iter().filter_map(|e| largest(r, e)).reduce(f64::max);
+            z[i][j] = self.ends.iter().filter_map(|e| self.largest(r, e)).reduce(f64::max);
         }
-        let map = crate::plot::HeatMap {
-            title: format!("{name}: largest |v| of any beam end (black: not ok)"),
-            x_label: varying[0].clone(),
-            y_label: varying[1].clone(),
+        crate::plot::HeatMap {
+            title: format!("{}: largest |v| of any beam end (black: not ok)", self.name),
+            x_label: self.varying[0].clone(),
+            y_label: self.varying[1].clone(),
             z_label: "|v| (m)".into(),
             xs,
             ys,
             z,
-        };
-        written.extend(crate::plot::write_heat_map(&dir.join("sweep"), &map)?);
+        }
     }
-    Ok(Report { markdown: md, written, json: serde_json::Value::Null })
 }

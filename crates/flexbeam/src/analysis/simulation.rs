@@ -21,7 +21,7 @@ use crate::model::structure::Structure;
 use crate::solve::linalg::{EigenError, Singular};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
-use crate::time::scheme::{IntegrationStats, StepError, Stopped, TimeGrid, TimeScheme};
+use crate::time::scheme::{IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
 
 /// A response is declared diverged when a coordinate (m or rad) or a recovered displacement
 /// exceeds this many structure lengths.
@@ -301,94 +301,29 @@ pub(crate) fn simulate(
     expand: Option<&DMatrix<f64>>,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Response, SimulationError> {
-    let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
-    let sections = SectionLoads::new(&full.structure, &full.system, full.damping.map_or(0.0, |d| d.rayleigh.alpha))
-        .map_err(SimulationError::Stiffness)?;
-    let sections = match expand {
-        Some(phi) => sections.project(phi),
-        None => sections,
-    };
-    let mut loads = Vec::with_capacity(scenario.samples());
-    let mut shape = scenario.output.shape_every.map(|_| Shape::default());
-    let bound = DIVERGENCE_FACTOR * full.structure.length_scale();
     let grid = TimeGrid {
         dt: scenario.simulation.dt,
         steps: scenario.simulation.steps,
         sample_every: scenario.output.sample_every,
     };
-    let mut times = Vec::with_capacity(scenario.samples());
-    let mut rows = Vec::with_capacity(scenario.samples());
-    let mut q_full = vec![0.0; full.structure.dofs()];
-    let mut diverged_at = None;
-    let mut recovery_s = 0.0;
-    let length = full.structure.length_scale();
-    let mut instability_check_at = LARGE_DEFLECTION * length;
-    let q0 = match scenario.initial {
-        InitialState::Rest => vec![0.0; system.order()],
-        InitialState::Static => {
-            let c = scenario.motion.state(0.0).c;
-            equilibrium(system, &c, StaticModel::Stiffened)
-                .map_err(|singular| SimulationError::InitialState { model: kind, singular })?
-                .0
-        }
-    };
+    let q0 = initial_coordinates(scenario, system, kind)?;
+    let mut recorder = LinearRecorder::new(scenario, full, system, expand)?;
     let start = Instant::now();
     let stats = integrate_from(system, &scenario.motion, grid, TimeScheme::AVERAGE_ACCELERATION, &q0, |sample| {
-        let q: &[f64] = match expand {
-            Some(phi) => {
-                // q = Phi p, column by column over contiguous slices (the strided column
-                // iterator did not vectorise, and was a third of a reduced run at dt = 1e-2).
-                q_full.fill(0.0);
-                for (j, pj) in sample.q.iter().enumerate() {
-                    q_full.iter_mut().zip(phi.column(j).as_slice()).for_each(|(qi, fi)| *qi += pj * fi);
-                }
-                &q_full
-            }
-            None => sample.q,
-        };
-        // Judged on the coordinates themselves: the second-order recovery of a runaway linear
-        // solution can stay bounded.
-        if q.iter().any(|x| !x.is_finite() || x.abs() > bound) {
-            diverged_at = Some((sample.t, Divergence::Unbounded));
-            return ControlFlow::Break(());
+        let flow = recorder.record(sample, grid.sample_every);
+        if flow.is_continue() {
+            progress(sample.step);
         }
-        let mut row = vec![0.0; points.width()];
-        let recovery_start = Instant::now();
-        points.recover(q, &mut row);
-        if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
-            diverged_at = Some((sample.t, Divergence::Unbounded));
-            return ControlFlow::Break(());
-        }
-        // A deflection beyond small-deflection theory is where a statically unstable linear
-        // model has visibly started to run away (slow exponential growth, as just above a
-        // buckling load, may never reach `bound`): check there, and again each time the
-        // deflection grows tenfold.
-        if q.iter().any(|x| x.abs() > instability_check_at) {
-            instability_check_at *= 10.0;
-            if !statically_stable(scenario, system, sample.t) {
-                diverged_at = Some((sample.t, Divergence::StaticallyUnstable));
-                return ControlFlow::Break(());
-            }
-        }
-        let mut section = vec![0.0; PER_BEAM * full.structure.beams().len()];
-        sections.evaluate(sample.q, sample.v, sample.a, &scenario.motion.state(sample.t), &mut section);
-        if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
-            shape.record(sample.step / grid.sample_every, every, sample.t, || points.node_displacements(q));
-        }
-        recovery_s += recovery_start.elapsed().as_secs_f64();
-        times.push(sample.t);
-        rows.push(row);
-        loads.push(section);
-        progress(sample.step);
-        ControlFlow::Continue(())
+        flow
     })
     .map_err(|Stopped { error, .. }| SimulationError::Integration { model: kind, error })?;
     let integration_s = start.elapsed().as_secs_f64();
+    let LinearRecorder { points, times, rows, loads, shape, recovery_s, diverged_at, .. } = recorder;
     let status = match diverged_at {
         None => Status::Ok,
         Some((t, reason)) => Status::Diverged { t, reason, cause: divergence_cause(scenario, full, system, t) },
     };
-    let warnings = large_deflection_warning(&times, &rows, length).into_iter().collect();
+    let warnings = large_deflection_warning(&times, &rows, full.structure.length_scale()).into_iter().collect();
     Ok(Response {
         model: kind,
         points: points.names().to_vec(),
@@ -404,6 +339,128 @@ pub(crate) fn simulate(
         recovery_s,
         warnings,
     })
+}
+
+/// The coordinates at t = 0: at rest, or in the static equilibrium under the loads of t = 0.
+fn initial_coordinates(
+    scenario: &Scenario,
+    system: &LinearSystem,
+    kind: ModelKind,
+) -> Result<Vec<f64>, SimulationError> {
+    match scenario.initial {
+        InitialState::Rest => Ok(vec![0.0; system.order()]),
+        InitialState::Static => {
+            let c = scenario.motion.state(0.0).c;
+            let (q, _) = equilibrium(system, &c, StaticModel::Stiffened)
+                .map_err(|singular| SimulationError::InitialState { model: kind, singular })?;
+            Ok(q)
+        }
+    }
+}
+
+/// What a linear run keeps at each sample (the output points, the root section loads, the
+/// shape), and the checks that stop it when it diverges.
+struct LinearRecorder<'a> {
+    scenario: &'a Scenario,
+    system: &'a LinearSystem,
+    /// The reduced model's mode shapes, and the full DOFs they expand into.
+    expand: Option<(&'a DMatrix<f64>, Vec<f64>)>,
+    points: OutputPoints,
+    sections: SectionLoads,
+    beams: usize,
+    /// |q| or a displacement beyond this is a divergence, m.
+    bound: f64,
+    /// The deflection at which the static stability is checked next, m.
+    instability_check_at: f64,
+    times: Vec<f64>,
+    rows: Vec<Vec<f64>>,
+    loads: Vec<Vec<f64>>,
+    shape: Option<Shape>,
+    recovery_s: f64,
+    diverged_at: Option<(f64, Divergence)>,
+}
+
+impl<'a> LinearRecorder<'a> {
+    fn new(
+        scenario: &'a Scenario,
+        full: &FullModel,
+        system: &'a LinearSystem,
+        expand: Option<&'a DMatrix<f64>>,
+    ) -> Result<Self, SimulationError> {
+        let structure = &full.structure;
+        let sections = SectionLoads::new(structure, &full.system, full.damping.map_or(0.0, |d| d.rayleigh.alpha))
+            .map_err(SimulationError::Stiffness)?;
+        let sections = match expand {
+            Some(phi) => sections.project(phi),
+            None => sections,
+        };
+        Ok(Self {
+            scenario,
+            system,
+            expand: expand.map(|phi| (phi, vec![0.0; structure.dofs()])),
+            points: OutputPoints::beam_ends(structure, scenario.output.recovery),
+            sections,
+            beams: structure.beams().len(),
+            bound: DIVERGENCE_FACTOR * structure.length_scale(),
+            instability_check_at: LARGE_DEFLECTION * structure.length_scale(),
+            times: Vec::with_capacity(scenario.samples()),
+            rows: Vec::with_capacity(scenario.samples()),
+            loads: Vec::with_capacity(scenario.samples()),
+            shape: scenario.output.shape_every.map(|_| Shape::default()),
+            recovery_s: 0.0,
+            diverged_at: None,
+        })
+    }
+
+    /// Records one sample, or stops the run where it diverges.
+    fn record(&mut self, sample: &Sample, sample_every: usize) -> ControlFlow<()> {
+        let q: &[f64] = match &mut self.expand {
+            Some((phi, q_full)) => {
+                // q = Phi p, column by column over contiguous slices (the strided column
+                // iterator did not vectorise, and was a third of a reduced run at dt = 1e-2).
+                q_full.fill(0.0);
+                for (j, pj) in sample.q.iter().enumerate() {
+                    q_full.iter_mut().zip(phi.column(j).as_slice()).for_each(|(qi, fi)| *qi += pj * fi);
+                }
+                q_full
+            }
+            None => sample.q,
+        };
+        let recovery_start = Instant::now();
+        let mut row = vec![0.0; self.points.width()];
+        // Judged on the coordinates themselves first: the second-order recovery of a runaway
+        // linear solution can stay bounded.
+        let beyond = |x: &[f64]| x.iter().any(|x| !x.is_finite() || x.abs() > self.bound);
+        let unbounded = beyond(q) || {
+            self.points.recover(q, &mut row);
+            beyond(&row)
+        };
+        if unbounded {
+            self.diverged_at = Some((sample.t, Divergence::Unbounded));
+            return ControlFlow::Break(());
+        }
+        // A deflection beyond small-deflection theory is where a statically unstable linear
+        // model has visibly started to run away (slow exponential growth, as just above a
+        // buckling load, may never reach `bound`): check there, and again each time the
+        // deflection grows tenfold.
+        if q.iter().any(|x| x.abs() > self.instability_check_at) {
+            self.instability_check_at *= 10.0;
+            if !statically_stable(self.scenario, self.system, sample.t) {
+                self.diverged_at = Some((sample.t, Divergence::StaticallyUnstable));
+                return ControlFlow::Break(());
+            }
+        }
+        let mut section = vec![0.0; PER_BEAM * self.beams];
+        self.sections.evaluate(sample.q, sample.v, sample.a, &self.scenario.motion.state(sample.t), &mut section);
+        if let (Some(shape), Some(every)) = (self.shape.as_mut(), self.scenario.output.shape_every) {
+            shape.record(sample.step / sample_every, every, sample.t, || self.points.node_displacements(q));
+        }
+        self.recovery_s += recovery_start.elapsed().as_secs_f64();
+        self.times.push(sample.t);
+        self.rows.push(row);
+        self.loads.push(section);
+        ControlFlow::Continue(())
+    }
 }
 
 /// Deflections above this fraction of the structure's length are beyond small-deflection theory.

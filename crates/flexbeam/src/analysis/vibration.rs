@@ -13,7 +13,7 @@
 //!   largest `|s|` is round-off and counts as 0, so stability is decided relative to the
 //!   frequencies.
 
-use nalgebra::DMatrix;
+use nalgebra::{Complex, DMatrix};
 
 use crate::fe::assembly::LinearSystem;
 use crate::model::motion::{LoadTerm, PerTerm};
@@ -164,21 +164,42 @@ pub fn spectrum(
     let scale = eigenvalues.iter().fold(1.0_f64, |s, z| s.max(z.norm()));
     let round_off = ROUND_OFF * scale;
     let growth_rate = beyond_round_off(eigenvalues.iter().fold(f64::NEG_INFINITY, |g, z| g.max(z.re)), round_off);
-    // One frequency per conjugate pair (Im > 0). Undamped, real eigenvalues come in (+s, -s) pairs
-    // (a Hamiltonian system), so each s > 0 is one divergent mode of frequency 0; damping keeps
-    // one positive root per divergent mode and turns an overdamped mode into two negative ones.
-    // Each mode is listed where its undamped frequency puts it (|s| of a complex pair, the modal
-    // frequency of an overdamped mode, 0 for a divergent one), so the lists stay aligned:
-    // (sort key, frequency, damping ratio, growth rate).
-    let mut modes_found: Vec<(f64, f64, Option<f64>, f64)> = eigenvalues
+    let mut modes_found = modes_of(&eigenvalues, &s, &c, round_off);
+    modes_found.sort_by(|a, b| a.order.total_cmp(&b.order));
+    modes_found.truncate(count);
+    let with_coriolis = modes_found.iter().map(|m| m.frequency).collect();
+    let damping_ratios = modes_found.iter().map(|m| m.damping_ratio).collect();
+    let growth_rates = modes_found.iter().map(|m| m.growth_rate).collect();
+    Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rates, growth_rate, round_off })
+}
+
+/// One mode of the first-order eigenproblem, listed where its undamped frequency puts it.
+struct FoundMode {
+    /// |s| of a complex pair, the modal frequency of an overdamped mode, 0 for a divergent one.
+    order: f64,
+    /// rad/s (0 for an overdamped or divergent mode).
+    frequency: f64,
+    damping_ratio: Option<f64>,
+    /// Re s, 1/s.
+    growth_rate: f64,
+}
+
+/// The modes among the first-order `eigenvalues` of modal stiffness roots `s` and modal
+/// damping `c` (`Re` within `round_off` counts as 0). One frequency per conjugate pair (Im > 0).
+/// Undamped, real eigenvalues come in (+s, -s) pairs (a Hamiltonian system), so each s > 0 is
+/// one divergent mode of frequency 0; damping keeps one positive root per divergent mode and
+/// turns an overdamped mode into two negative ones.
+fn modes_of(eigenvalues: &[Complex<f64>], s: &[f64], c: &DMatrix<f64>, round_off: f64) -> Vec<FoundMode> {
+    let mut found: Vec<FoundMode> = eigenvalues
         .iter()
         .filter(|z| z.im > round_off || (z.im.abs() <= round_off && z.re > round_off))
         .map(|z| {
             let re = beyond_round_off(z.re, round_off);
             if z.im > round_off {
-                (z.norm(), z.im, Some(if re == 0.0 { 0.0 } else { -re / z.norm() }), re)
+                let damping_ratio = Some(if re == 0.0 { 0.0 } else { -re / z.norm() });
+                FoundMode { order: z.norm(), frequency: z.im, damping_ratio, growth_rate: re }
             } else {
-                (0.0, 0.0, None, re)
+                FoundMode { order: 0.0, frequency: 0.0, damping_ratio: None, growth_rate: re }
             }
         })
         .collect();
@@ -191,22 +212,17 @@ pub fn spectrum(
     let overdamped = real(false).saturating_sub(real(true)) / 2;
     if overdamped > 0 {
         let mut modal: Vec<(f64, f64)> =
-            (0..n).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
+            (0..s.len()).filter(|&i| s[i] > 0.0).map(|i| (s[i], c[(i, i)] / (2.0 * s[i]))).collect();
         modal.sort_by(|a, b| b.1.total_cmp(&a.1));
         // An overdamped mode decays as its slower root, -w (zeta - sqrt(zeta^2 - 1)).
-        modes_found.extend(
-            modal
-                .into_iter()
-                .take(overdamped)
-                .map(|(w, zeta)| (w, 0.0, Some(zeta), -w * (zeta - (zeta * zeta - 1.0).max(0.0).sqrt()))),
-        );
+        found.extend(modal.into_iter().take(overdamped).map(|(w, zeta)| FoundMode {
+            order: w,
+            frequency: 0.0,
+            damping_ratio: Some(zeta),
+            growth_rate: -w * (zeta - (zeta * zeta - 1.0).max(0.0).sqrt()),
+        }));
     }
-    modes_found.sort_by(|a, b| a.0.total_cmp(&b.0));
-    modes_found.truncate(count);
-    let with_coriolis = modes_found.iter().map(|m| m.1).collect();
-    let damping_ratios = modes_found.iter().map(|m| m.2).collect();
-    let growth_rates = modes_found.iter().map(|m| m.3).collect();
-    Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rates, growth_rate, round_off })
+    found
 }
 
 /// The lowest spin rate at which `K_eff` becomes singular, rad/s: `K x = omega^2 (M_t - K_G4) x`.

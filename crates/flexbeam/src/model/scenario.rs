@@ -10,7 +10,7 @@ use serde::Deserialize;
 use crate::model::defaults;
 use crate::model::motion::{HubMotion, HubTranslation, Spin};
 use crate::model::structure::Material;
-use crate::model::structure::{Beam, Layout, Mount, PointMass, SAME_STATION};
+use crate::model::structure::{Beam, Layout, Mount, PointMass, NODE_DOFS, SAME_STATION};
 use crate::model::table;
 
 /// How displacements are recovered from the linear solution.
@@ -332,9 +332,12 @@ pub const MAX_ELEMENT_LENGTH_RATIO: f64 = 1e3;
 /// The largest model flexbeam agrees to build, in bytes of working memory.
 pub(crate) const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
 
-/// Working memory of a full model per DOF: nine band matrices of width 11, an LU of width 16
-/// with its operands, and the time loop's 3 x 3 block copies (about 100 numbers per DOF).
-const BYTES_PER_FULL_DOF: f64 = (9.0 * 11.0 + 16.0 + 16.0 + 100.0) * 8.0;
+/// Working memory of a full model whose matrices have half-bandwidth `w`, bytes per DOF: nine
+/// band matrices of width `2 w + 1`, the block LU and its operand (as narrow as a chain's, 16
+/// numbers each, in any tree) and the time loop's 3 x 3 block copies (about 100 numbers).
+fn full_model_bytes_per_dof(w: usize) -> f64 {
+    (9.0 * (2 * w + 1) as f64 + 16.0 + 16.0 + 100.0) * 8.0
+}
 
 impl Scenario {
     /// Reads and validates a scenario file.
@@ -506,52 +509,16 @@ impl Validator<'_> {
     }
 
     fn scenario(&self, raw: ScenarioFile, default_name: &str) -> Checked<Scenario> {
-        let name = match raw.name {
-            Some(n) if n.trim().is_empty() => return Err(self.invalid("name", "must not be empty")),
-            Some(n) if n.contains(['/', '\\']) || n == "." || n == ".." => {
-                return Err(self
-                    .invalid("name", format!("names a results folder, so it cannot contain path separators: {n:?}")))
-            }
-            Some(n) => n,
-            None => default_name.to_owned(),
-        };
-        let sim_raw = raw.simulation.clone().unwrap_or_default();
-        let auto = match sim_raw.model.as_deref() {
-            None | Some("given") => {
-                if sim_raw.tolerance.is_some() {
-                    return Err(self.invalid("simulation.tolerance", "only applies with simulation.model = \"auto\""));
-                }
-                if sim_raw.max_time_s.is_some() {
-                    return Err(self.invalid("simulation.max_time_s", "only applies with simulation.model = \"auto\""));
-                }
-                false
-            }
-            Some("auto") => true,
-            Some(other) => {
-                return Err(self
-                    .invalid("simulation.model", format!("unknown value {other:?}; expected \"auto\" or \"given\"")))
-            }
-        };
+        let name = self.name(raw.name, default_name)?;
+        let sim_raw = raw.simulation.unwrap_or_default();
+        let auto = self.auto_asked(&sim_raw)?;
         let material = self.material("material", defaults::MATERIAL, raw.material)?;
         if raw.beam.is_empty() {
             return Err(self.invalid("beam", "the structure needs at least one [[beam]]"));
         }
         let elements_given: Vec<bool> = raw.beam.iter().map(|b| b.elements.is_some()).collect();
         let layout = self.layout(raw.beam, raw.mass, material, auto)?;
-        let total_elements = layout.element_count() as f64;
-        let full_bytes = 3.0 * total_elements * BYTES_PER_FULL_DOF;
-        if full_bytes > MEMORY_LIMIT_BYTES {
-            return Err(self.invalid(
-                "beam.elements",
-                format!(
-                    "{total_elements:.0} elements ({:.3e} DOFs) would need about {} of memory; the limit is {}",
-                    3.0 * total_elements,
-                    human_bytes(full_bytes),
-                    human_bytes(MEMORY_LIMIT_BYTES)
-                ),
-            ));
-        }
-        let dofs = layout.dofs();
+        self.fits_in_memory(&layout)?;
         self.conditioning(&layout)?;
 
         let (mut motion, t_table) = self.motion(raw.motion)?;
@@ -560,39 +527,10 @@ impl Validator<'_> {
             None => [0.0, 0.0],
         };
         let damping = self.damping(raw.damping)?;
-        let initial = match raw.initial.unwrap_or_default().state.as_deref() {
-            None | Some("rest") => InitialState::Rest,
-            Some("static") => InitialState::Static,
-            Some(other) => {
-                return Err(
-                    self.invalid("initial.state", format!("unknown state {other:?}; expected \"rest\" or \"static\""))
-                )
-            }
-        };
-        let auto = if auto {
-            let tolerance = self.positive("simulation.tolerance", sim_raw.tolerance.unwrap_or(defaults::TOLERANCE))?;
-            if tolerance >= 1.0 {
-                return Err(self.invalid(
-                    "simulation.tolerance",
-                    format!("is relative to the peak deflection and must be below 1, got {tolerance}"),
-                ));
-            }
-            Some(AutoRequest {
-                tolerance,
-                elements_given,
-                dt_given: sim_raw.dt.is_some(),
-                modes_given: sim_raw.modes.is_some(),
-                stiffening_given: sim_raw.stiffening.is_some(),
-                models_given: sim_raw.models.is_some(),
-                rho_given: sim_raw.rho_infinity.is_some(),
-                max_time_s: sim_raw.max_time_s.map(|t| self.positive("simulation.max_time_s", t)).transpose()?,
-            })
-        } else {
-            None
-        };
+        let initial = self.initial(raw.initial.unwrap_or_default())?;
+        let auto = if auto { Some(self.auto_request(&sim_raw, elements_given)?) } else { None };
         // With model = "auto" the mesh is not known yet: modes are checked against it once chosen.
-        let simulation =
-            self.simulation(raw.simulation.unwrap_or_default(), if auto.is_some() { usize::MAX } else { dofs })?;
+        let simulation = self.simulation(sim_raw, if auto.is_some() { usize::MAX } else { layout.dofs() })?;
         if let Some(t_last) = t_table {
             if simulation.t_end > t_last * (1.0 + 1e-12) {
                 return Err(self.invalid(
@@ -603,20 +541,7 @@ impl Validator<'_> {
         }
         self.resolvable(&motion, &simulation, &layout)?;
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
-        // Per sample: t, two values per point, three section loads per beam, and with
-        // output.shape two per node.
-        let nodes = if output.shape { layout.element_count() + layout.beams.len() } else { 0 };
-        let per_sample = 1.0
-            + 2.0 * (layout.beams.len() + layout.masses.len()) as f64
-            + 3.0 * layout.beams.len() as f64
-            + 2.0 * nodes as f64;
-        let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * per_sample * 8.0;
-        if rows_bytes > MEMORY_LIMIT_BYTES {
-            return Err(self.invalid(
-                "output.sample_dt",
-                format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
-            ));
-        }
+        self.samples_fit_in_memory(&layout, &simulation, &output)?;
         Ok(Scenario {
             name,
             description: raw.description,
@@ -631,6 +556,119 @@ impl Validator<'_> {
         })
     }
 
+    /// `name`, which names the results folder (by default the file's stem).
+    fn name(&self, raw: Option<String>, default_name: &str) -> Checked<String> {
+        match raw {
+            Some(n) if n.trim().is_empty() => Err(self.invalid("name", "must not be empty")),
+            Some(n) if n.contains(['/', '\\']) || n == "." || n == ".." => {
+                Err(self
+                    .invalid("name", format!("names a results folder, so it cannot contain path separators: {n:?}")))
+            }
+            Some(n) => Ok(n),
+            None => Ok(default_name.to_owned()),
+        }
+    }
+
+    /// Whether `simulation.model` asks flexbeam to choose the model; the keys only that uses
+    /// are refused otherwise.
+    fn auto_asked(&self, sim: &SimulationFile) -> Checked<bool> {
+        match sim.model.as_deref() {
+            None | Some("given") => {
+                if sim.tolerance.is_some() {
+                    return Err(self.invalid("simulation.tolerance", "only applies with simulation.model = \"auto\""));
+                }
+                if sim.max_time_s.is_some() {
+                    return Err(self.invalid("simulation.max_time_s", "only applies with simulation.model = \"auto\""));
+                }
+                Ok(false)
+            }
+            Some("auto") => Ok(true),
+            Some(other) => {
+                Err(self
+                    .invalid("simulation.model", format!("unknown value {other:?}; expected \"auto\" or \"given\"")))
+            }
+        }
+    }
+
+    /// What `model = "auto"` may choose: the tolerance, and which values the file fixed.
+    fn auto_request(&self, sim: &SimulationFile, elements_given: Vec<bool>) -> Checked<AutoRequest> {
+        let tolerance = self.positive("simulation.tolerance", sim.tolerance.unwrap_or(defaults::TOLERANCE))?;
+        if tolerance >= 1.0 {
+            return Err(self.invalid(
+                "simulation.tolerance",
+                format!("is relative to the peak deflection and must be below 1, got {tolerance}"),
+            ));
+        }
+        Ok(AutoRequest {
+            tolerance,
+            elements_given,
+            dt_given: sim.dt.is_some(),
+            modes_given: sim.modes.is_some(),
+            stiffening_given: sim.stiffening.is_some(),
+            models_given: sim.models.is_some(),
+            rho_given: sim.rho_infinity.is_some(),
+            max_time_s: sim.max_time_s.map(|t| self.positive("simulation.max_time_s", t)).transpose()?,
+        })
+    }
+
+    /// `[initial] state`.
+    fn initial(&self, raw: InitialFile) -> Checked<InitialState> {
+        match raw.state.as_deref() {
+            None | Some("rest") => Ok(InitialState::Rest),
+            Some("static") => Ok(InitialState::Static),
+            Some(other) => {
+                Err(self.invalid("initial.state", format!("unknown state {other:?}; expected \"rest\" or \"static\"")))
+            }
+        }
+    }
+
+    /// Refuses a mesh whose full model would not fit in [`MEMORY_LIMIT_BYTES`]: its band
+    /// matrices grow with the bandwidth, which a branch listed after a long sibling widens.
+    fn fits_in_memory(&self, layout: &Layout) -> Checked<()> {
+        let elements = layout.element_count();
+        let w = layout.half_bandwidth();
+        let dofs = layout.dofs() as f64;
+        let bytes = dofs * full_model_bytes_per_dof(w);
+        if bytes <= MEMORY_LIMIT_BYTES {
+            return Ok(());
+        }
+        let narrow = dofs * full_model_bytes_per_dof(2 * NODE_DOFS - 1);
+        let hint = if narrow <= MEMORY_LIMIT_BYTES {
+            format!(
+                "; its matrices are {w} DOFs wide either side of the diagonal because a branch is listed after a \
+                 long sibling: list the longest branch of each junction last"
+            )
+        } else {
+            String::new()
+        };
+        Err(self.invalid(
+            "beam.elements",
+            format!(
+                "{elements} elements ({dofs:.3e} DOFs) would need about {} of memory; the limit is {}{hint}",
+                human_bytes(bytes),
+                human_bytes(MEMORY_LIMIT_BYTES)
+            ),
+        ))
+    }
+
+    /// Refuses a run whose samples would not fit in memory. Per sample: t, two values per point,
+    /// three section loads per beam, and with `output.shape` two per node.
+    fn samples_fit_in_memory(&self, layout: &Layout, simulation: &Simulation, output: &Output) -> Checked<()> {
+        let nodes = if output.shape { layout.element_count() + layout.beams.len() } else { 0 };
+        let per_sample = 1.0
+            + 2.0 * (layout.beams.len() + layout.masses.len()) as f64
+            + 3.0 * layout.beams.len() as f64
+            + 2.0 * nodes as f64;
+        let rows_bytes = (simulation.steps / output.sample_every + 1) as f64 * per_sample * 8.0;
+        if rows_bytes > MEMORY_LIMIT_BYTES {
+            return Err(self.invalid(
+                "output.sample_dt",
+                format!("the CSV would hold {} of samples; raise sample_dt", human_bytes(rows_bytes)),
+            ));
+        }
+        Ok(())
+    }
+
     /// The `[[beam]]` and `[[mass]]` tables as a layout: names, mounts, meshes and point masses,
     /// each checked.
     fn layout(&self, raw: Vec<BeamFile>, raw_masses: Vec<MassFile>, material: Material, auto: bool) -> Checked<Layout> {
@@ -638,22 +676,7 @@ impl Validator<'_> {
         let all_names: Vec<Option<String>> = raw.iter().map(|b| b.name.clone()).collect();
         for (i, b) in raw.into_iter().enumerate() {
             let key = |k: &str| format!("beam[{}].{k}", i + 1);
-            let name = match b.name {
-                None => format!("beam{}", i + 1),
-                Some(n) if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') => {
-                    return Err(self.invalid(
-                        key("name"),
-                        format!("must be letters, digits and _ (it names output columns), got {n:?}"),
-                    ))
-                }
-                Some(n) if n == "hub" => {
-                    return Err(self.invalid(key("name"), "\"hub\" names the hub (from = \"hub\"); choose another name"))
-                }
-                Some(n) => n,
-            };
-            if let Some(k) = layout.names.iter().position(|other| *other == name) {
-                return Err(self.invalid(key("name"), format!("{name:?} is already the name of beam {}", k + 1)));
-            }
+            let name = self.beam_name(i, b.name.clone(), &layout.names)?;
             if let Some(to) = &b.to {
                 return Err(self.invalid(
                     key("to"),
@@ -671,81 +694,115 @@ impl Validator<'_> {
                         .invalid(key("elements"), "is required (or let flexbeam choose: simulation.model = \"auto\")"))
                 }
             };
-            // By default the first beam is clamped at the hub's centre, a later one welded to the
-            // free end of the beam before it.
-            let mount = match b.from.as_deref() {
-                None if i > 0 => {
-                    if b.root.is_some() {
-                        return Err(self.invalid(key("root"), "only applies to a beam clamped to the hub: add from = \"hub\" (by default a later beam is welded to the one before)"));
-                    }
-                    Mount::Beam(i - 1)
-                }
-                None | Some("hub") => Mount::Hub {
-                    root: match &b.root {
-                        Some(r) => self.pair(&key("root"), r, "m")?,
-                        None => [0.0, 0.0],
-                    },
-                },
-                Some(parent) => {
-                    if b.root.is_some() {
-                        return Err(self.invalid(
-                            key("root"),
-                            format!("only applies to a beam with from = \"hub\"; this one is welded to {parent:?}"),
-                        ));
-                    }
-                    match layout.names.iter().position(|n| n == parent) {
-                        Some(k) => Mount::Beam(k),
-                        None if parent == name => return Err(self.invalid(key("from"), "a beam cannot be welded to itself")),
-                        None if all_names.iter().skip(i + 1).any(|n| n.as_deref() == Some(parent)) => {
-                            return Err(self.invalid(
-                                key("from"),
-                                format!("names beam {parent:?}, which comes later in the file: a beam is welded to one listed before it (this also rules out cycles)"),
-                            ))
-                        }
-                        None => {
-                            return Err(self.invalid(
-                                key("from"),
-                                format!("no beam is named {parent:?}; expected \"hub\" or one of {:?}", layout.names),
-                            ))
-                        }
-                    }
-                }
-            };
+            let mount = self.mount(i, &b, &name, &layout.names, &all_names)?;
             let material = self.material(&key("material"), material, b.material)?;
             layout.beams.push(Beam { length, angle, elements: elements as usize, material });
             layout.mounts.push(mount);
             layout.names.push(name);
         }
         for (i, m) in raw_masses.into_iter().enumerate() {
-            let key = |k: &str| format!("mass[{}].{k}", i + 1);
-            let Some(beam) = layout.names.iter().position(|n| *n == m.at) else {
-                return Err(
-                    self.invalid(key("at"), format!("no beam is named {:?}; the beams are {:?}", m.at, layout.names))
-                );
-            };
-            let length = layout.beams[beam].length;
-            let s = match m.s {
-                None => length,
-                Some(s) if self.finite(&key("s"), s)? < 0.0 || s > length * (1.0 + SAME_STATION) => {
-                    return Err(self.invalid(
-                        key("s"),
-                        format!("must lie on beam {:?}, between 0 and its length {length} m, got {}", m.at, shown(s)),
-                    ))
-                }
-                Some(s) => s.min(length),
-            };
-            let non_negative = |k: &str, v: f64| -> Checked<f64> {
-                if self.finite(&key(k), v)? < 0.0 {
-                    Err(self.invalid(key(k), format!("must not be negative, got {}", shown(v))))
-                } else {
-                    Ok(v)
-                }
-            };
-            let mass = non_negative("mass", m.mass)?;
-            let inertia = non_negative("inertia", m.inertia.unwrap_or(defaults::POINT_MASS_INERTIA))?;
-            layout.masses.push(PointMass { beam, s, mass, inertia });
+            let mass = self.point_mass(i, m, &layout)?;
+            layout.masses.push(mass);
         }
         Ok(layout)
+    }
+
+    /// Beam i's `name` (by default `beam<i+1>`): an identifier, not "hub", not one of the
+    /// `earlier` beams'.
+    fn beam_name(&self, i: usize, raw: Option<String>, earlier: &[String]) -> Checked<String> {
+        let key = format!("beam[{}].name", i + 1);
+        let name = match raw {
+            None => format!("beam{}", i + 1),
+            Some(n) if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') => {
+                return Err(
+                    self.invalid(key, format!("must be letters, digits and _ (it names output columns), got {n:?}"))
+                )
+            }
+            Some(n) if n == "hub" => {
+                return Err(self.invalid(key, "\"hub\" names the hub (from = \"hub\"); choose another name"))
+            }
+            Some(n) => n,
+        };
+        if let Some(k) = earlier.iter().position(|other| *other == name) {
+            return Err(self.invalid(key, format!("{name:?} is already the name of beam {}", k + 1)));
+        }
+        Ok(name)
+    }
+
+    /// Where beam i (`name`) is mounted: `from` and `root`. By default the first beam is clamped
+    /// at the hub's centre, a later one welded to the free end of the beam before it; a beam
+    /// named in `from` must be one of the `earlier` ones (`all_names`: every beam's, for the error).
+    fn mount(
+        &self,
+        i: usize,
+        b: &BeamFile,
+        name: &str,
+        earlier: &[String],
+        all_names: &[Option<String>],
+    ) -> Checked<Mount> {
+        let key = |k: &str| format!("beam[{}].{k}", i + 1);
+        let parent = match b.from.as_deref() {
+            None if i > 0 => {
+                if b.root.is_some() {
+                    return Err(self.invalid(key("root"), "only applies to a beam clamped to the hub: add from = \"hub\" (by default a later beam is welded to the one before)"));
+                }
+                return Ok(Mount::Beam(i - 1));
+            }
+            None | Some("hub") => {
+                let root = b.root.as_ref().map(|r| self.pair(&key("root"), r, "m")).transpose()?;
+                return Ok(Mount::Hub { root: root.unwrap_or([0.0, 0.0]) });
+            }
+            Some(parent) => parent,
+        };
+        if b.root.is_some() {
+            return Err(self.invalid(
+                key("root"),
+                format!("only applies to a beam with from = \"hub\"; this one is welded to {parent:?}"),
+            ));
+        }
+        match earlier.iter().position(|n| n == parent) {
+            Some(k) => Ok(Mount::Beam(k)),
+            None if parent == name => Err(self.invalid(key("from"), "a beam cannot be welded to itself")),
+            None if all_names.iter().skip(i + 1).any(|n| n.as_deref() == Some(parent)) => Err(self.invalid(
+                key("from"),
+                format!("names beam {parent:?}, which comes later in the file: a beam is welded to one listed before it (this also rules out cycles)"),
+            )),
+            None => Err(self.invalid(
+                key("from"),
+                format!("no beam is named {parent:?}; expected \"hub\" or one of {earlier:?}"),
+            )),
+        }
+    }
+
+    /// Point mass i: on a beam of `layout`, at `s` along it (by default its end).
+    fn point_mass(&self, i: usize, m: MassFile, layout: &Layout) -> Checked<PointMass> {
+        let key = |k: &str| format!("mass[{}].{k}", i + 1);
+        let Some(beam) = layout.names.iter().position(|n| *n == m.at) else {
+            return Err(
+                self.invalid(key("at"), format!("no beam is named {:?}; the beams are {:?}", m.at, layout.names))
+            );
+        };
+        let length = layout.beams[beam].length;
+        let s = match m.s {
+            None => length,
+            Some(s) if self.finite(&key("s"), s)? < 0.0 || s > length * (1.0 + SAME_STATION) => {
+                return Err(self.invalid(
+                    key("s"),
+                    format!("must lie on beam {:?}, between 0 and its length {length} m, got {}", m.at, shown(s)),
+                ))
+            }
+            Some(s) => s.min(length),
+        };
+        let non_negative = |k: &str, v: f64| -> Checked<f64> {
+            if self.finite(&key(k), v)? < 0.0 {
+                Err(self.invalid(key(k), format!("must not be negative, got {}", shown(v))))
+            } else {
+                Ok(v)
+            }
+        };
+        let mass = non_negative("mass", m.mass)?;
+        let inertia = non_negative("inertia", m.inertia.unwrap_or(defaults::POINT_MASS_INERTIA))?;
+        Ok(PointMass { beam, s, mass, inertia })
     }
 
     /// Refuses meshes whose element lengths differ by more than [`MAX_ELEMENT_LENGTH_RATIO`]:
@@ -1158,6 +1215,26 @@ t_s = 15.0
         assert!(e.contains("memory") && e.contains("TiB"), "{e}");
         let e = error_of(&MINIMAL.replace("omega_s = 6.0", "omega_s = nan"));
         assert!(e.contains("motion.omega_s") && e.contains("finite"), "{e}");
+    }
+
+    /// A T whose long branch is listed first makes its short sibling's root element span the
+    /// long one: 12 005 DOFs either side of the diagonal, some 19 GiB of matrices. Refused, with the order to
+    /// list them in; listed the other way round the same tree is a narrow band.
+    #[test]
+    fn a_wide_band_is_refused_with_the_order_that_narrows_it() {
+        // Elements of 0.1 m and 0.25 mm: a length ratio of 400, within the conditioning limit.
+        let branch = |name: &str, length: f64, elements: usize| {
+            format!("[[beam]]\nname = \"{name}\"\nfrom = \"arm\"\nlength = {length}\nangle_deg = 90.0\nelements = {elements}\n")
+        };
+        let arm = "[[beam]]\nname = \"arm\"\nlength = 0.1\nangle_deg = 0.0\nelements = 1\n";
+        let motion = "[motion]\nprofile = \"constant\"\nomega_s = 1.0\n[simulation]\nt_end = 1.0\n";
+        let long_first = format!("{arm}{}{}{motion}", branch("long", 1.0, 4000), branch("short", 0.1, 1));
+        let e = error_of(&long_first);
+        assert!(e.contains("beam.elements") && e.contains("12005 DOFs wide") && e.contains("longest branch"), "{e}");
+        let long_last = format!("{arm}{}{}{motion}", branch("short", 0.1, 1), branch("long", 1.0, 4000));
+        let tree = parse(&long_last).unwrap();
+        // The long branch's root element reaches back over the short one's single element.
+        assert_eq!(tree.layout.half_bandwidth(), 8);
     }
 
     const TREE: &str = r#"

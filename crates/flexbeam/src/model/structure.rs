@@ -146,8 +146,36 @@ impl Layout {
 
     /// Elements of the mesh (point masses inside beams included).
     pub(crate) fn element_count(&self) -> usize {
-        self.beams.iter().map(|b| b.elements).sum::<usize>()
-            + (0..self.beams.len()).map(|k| self.extra_stations(k).len()).sum::<usize>()
+        (0..self.beams.len()).map(|k| self.beam_element_count(k)).sum()
+    }
+
+    /// Elements of beam k's mesh: its equal ones plus one per station a point mass adds.
+    fn beam_element_count(&self, k: usize) -> usize {
+        self.beams[k].elements + self.extra_stations(k).len()
+    }
+
+    /// The half-bandwidth of the assembled matrices, from the numbering [`Structure::new`] gives
+    /// without meshing: elements and their outboard nodes are numbered beam by beam, so element
+    /// `e` spans DOFs `3 (e - 1) .. 3 e + 2` inside a beam, and the root element of a beam welded
+    /// to beam p reaches back to p's last element: `3 (first_k - last_p) + 2`. (A branch listed
+    /// after a long sibling spans all of that sibling.)
+    pub(crate) fn half_bandwidth(&self) -> usize {
+        let mut first = Vec::with_capacity(self.beams.len());
+        let mut next = 0;
+        let mut width = NODE_DOFS - 1;
+        for k in 0..self.beams.len() {
+            first.push(next);
+            let count = self.beam_element_count(k);
+            if count > 1 {
+                width = width.max(2 * NODE_DOFS - 1);
+            }
+            if let Mount::Beam(p) = self.mounts[k] {
+                let last_of_parent = first[p] + self.beam_element_count(p) - 1;
+                width = width.max(NODE_DOFS * (next - last_of_parent) + NODE_DOFS - 1);
+            }
+            next += count;
+        }
+        width
     }
 
     /// Free DOFs of the mesh.
@@ -393,18 +421,9 @@ impl Structure {
         std::array::from_fn(|k| self.node_dofs(nodes[k / NODE_DOFS]).map(|d| d + k % NODE_DOFS))
     }
 
-    /// The half-bandwidth of the assembled matrices: the widest element's DOF span.
+    /// The half-bandwidth of the assembled matrices ([`Layout::half_bandwidth`]).
     pub(crate) fn half_bandwidth(&self) -> usize {
-        (0..self.elements.len())
-            .map(|e| {
-                let d = self.element_dofs(e);
-                match (d[0], d[3]) {
-                    (Some(a), Some(b)) => a.abs_diff(b) + NODE_DOFS - 1,
-                    _ => NODE_DOFS - 1,
-                }
-            })
-            .max()
-            .unwrap_or(NODE_DOFS - 1)
+        self.layout.half_bandwidth()
     }
 
     /// The point masses with their nodes.
@@ -432,6 +451,39 @@ impl Structure {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bandwidth counted from the layout is the widest DOF span of the mesh's elements, in
+    /// a tree of three levels with a branch listed after a long sibling, a point mass splitting
+    /// an element, and a second hub root.
+    #[test]
+    fn the_layout_bandwidth_is_the_meshes() {
+        let beam = |elements| Beam { length: 2.0, angle: 0.3, elements, material: Material::PAPER };
+        let layout = Layout {
+            beams: vec![beam(3), beam(7), beam(2), beam(1), beam(4)],
+            mounts: vec![
+                Mount::Hub { root: [0.0, 0.0] },
+                Mount::Beam(0),
+                Mount::Beam(0),
+                Mount::Beam(2),
+                Mount::Hub { root: [1.0, 0.0] },
+            ],
+            names: (1..=5).map(|k| format!("b{k}")).collect(),
+            masses: vec![PointMass { beam: 1, s: 0.3, mass: 1.0, inertia: 0.0 }],
+        };
+        let structure = Structure::new(&layout);
+        let widest = (0..structure.elements().len())
+            .map(|e| {
+                let d: Vec<usize> = structure.element_dofs(e).into_iter().flatten().collect();
+                d.iter().max().unwrap() - d.iter().min().unwrap()
+            })
+            .max()
+            .unwrap();
+        // Beam 3's root element reaches back over beam 2's eight elements (seven and the mass's).
+        assert_eq!(widest, NODE_DOFS * 9 + 2);
+        assert_eq!(layout.half_bandwidth(), widest);
+        assert_eq!(Layout::chain(&[beam(1)]).half_bandwidth(), 2);
+        assert_eq!(Layout::chain(&[beam(1), beam(1)]).half_bandwidth(), 5);
+    }
 
     /// A mass within `SAME_STATION` of the beam's length from a node sits at that node (no
     /// element of a few nanometres); one just beyond it splits its element.

@@ -776,34 +776,15 @@ fn subspace_iteration(
     let mut k_lu = TreeLu::new(k);
     k_lu.factor(k).map_err(|_| EigenError::StiffnessNotDefinite)?;
 
-    // Starting vectors: the mass diagonal, then unit vectors at the largest m_ii / k_ii, then a
-    // deterministic pseudo-random fill (Bathe's choice plus noise against unlucky orthogonality).
-    let mut x = DMatrix::<f64>::zeros(n, p);
-    let mut ratio: Vec<(usize, f64)> = (0..n).map(|i| (i, m.get(i, i) / k.get(i, i))).collect();
-    ratio.sort_by(|a, b| b.1.total_cmp(&a.1));
     let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-    for j in 0..p {
-        for i in 0..n {
-            let noise = next_noise(&mut seed);
-            x[(i, j)] = match j {
-                0 => m.get(i, i),
-                _ => 1e-3 * noise * m.get(i, i),
-            };
-        }
-        if j > 0 {
-            x[(ratio[(j - 1) % n].0, j)] += 1.0;
-        }
-    }
-
-    let tol = 1e-12;
-    let max_iterations = 200;
+    let mut x = starting_vectors(k, m, p, &mut seed);
     let (abs_k, abs_m) = (k.abs(), m.abs());
     let mut previous = vec![f64::INFINITY; count];
     let mut y = vec![0.0; n];
     let mut kx = DMatrix::<f64>::zeros(n, p);
     let mut mx = DMatrix::<f64>::zeros(n, p);
     let mut last_change = f64::INFINITY;
-    for iteration in 0..max_iterations {
+    for iteration in 0..SUBSPACE_ITERATIONS {
         // X̄ = K^-1 M X, then K X̄ and M X̄ by products: K X̄ from `k_product`, not as M X, which
         // holds the solve's round-off, eps |K| |X̄|, and would cost a fine mesh's bending
         // eigenvalues their digits.
@@ -834,10 +815,10 @@ fn subspace_iteration(
         // The eigenvalues settle before the vectors (their error is the square of the vectors'):
         // once they have, the iteration goes on until the wanted pairs' backward errors are
         // within RESIDUAL_LIMIT too, or to its last iteration (then `check` refuses them).
-        let settled = change <= tol || (iteration > 10 && change <= 1e-9 && change >= last_change);
+        let settled = change <= SUBSPACE_TOLERANCE || (iteration > 10 && change <= 1e-9 && change >= last_change);
         last_change = change;
         previous.copy_from_slice(&ritz.values[..count]);
-        let last = iteration + 1 == max_iterations;
+        let last = iteration + 1 == SUBSPACE_ITERATIONS;
         let within = || {
             (0..count).all(|j| {
                 backward_error(k_product, &abs_k, m, &abs_m, ritz.values[j], x.column(j).as_slice()) <= RESIDUAL_LIMIT
@@ -850,7 +831,34 @@ fn subspace_iteration(
             return Ok((EigenPairs { values: ritz.values.clone(), vectors: x }, ritz.values));
         }
     }
-    Err(EigenError::NotConverged { iterations: max_iterations })
+    Err(EigenError::NotConverged { iterations: SUBSPACE_ITERATIONS })
+}
+
+/// The subspace iteration's relative change of the wanted eigenvalues at convergence.
+const SUBSPACE_TOLERANCE: f64 = 1e-12;
+/// Its iterations at most.
+const SUBSPACE_ITERATIONS: usize = 200;
+
+/// `p` starting vectors: the mass diagonal, then unit vectors at the largest `m_ii / k_ii`, then
+/// a deterministic pseudo-random fill (Bathe's choice plus noise against unlucky orthogonality).
+fn starting_vectors(k: &BandMatrix, m: &BandMatrix, p: usize, seed: &mut u64) -> DMatrix<f64> {
+    let n = k.order();
+    let mut x = DMatrix::<f64>::zeros(n, p);
+    let mut ratio: Vec<(usize, f64)> = (0..n).map(|i| (i, m.get(i, i) / k.get(i, i))).collect();
+    ratio.sort_by(|a, b| b.1.total_cmp(&a.1));
+    for j in 0..p {
+        for i in 0..n {
+            let noise = next_noise(seed);
+            x[(i, j)] = match j {
+                0 => m.get(i, i),
+                _ => 1e-3 * noise * m.get(i, i),
+            };
+        }
+        if j > 0 {
+            x[(ratio[(j - 1) % n].0, j)] += 1.0;
+        }
+    }
+    x
 }
 
 #[cfg(test)]

@@ -548,117 +548,125 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
     Ok(r)
 }
 
-/// Runs the ladder: the full linear model with and without stiffening and at coarser steps, the
-/// reduced model with 1..=max_modes modes (and 3 + static corrections), and the nonlinear model
-/// itself on the scenario's mesh: at its step, and at five times it with generalized-alpha
-/// damping (rho_inf = 0.8); then the nonlinear reference (see [`reference`]), whose estimated
-/// error is held below a tenth of the smallest error in the ladder (and 1e-7 of the peak).
-pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, SimulationError> {
-    let base = scenario.with_models(&[ModelKind::Full]);
-    let timed_run = |s: &Scenario, kind: ModelKind| -> Result<(Response, f64, usize), SimulationError> {
+/// One model of the accuracy ladder, run and timed.
+struct Rung {
+    label: String,
+    model: ModelKind,
+    scenario: Scenario,
+    response: Response,
+    /// Median wall time of its runs, s.
+    time_s: f64,
+    runs: usize,
+}
+
+impl Rung {
+    /// Runs `kind` on `scenario` until its median time is steady ([`median_time`]).
+    fn run(label: String, kind: ModelKind, scenario: Scenario) -> Result<Rung, SimulationError> {
         let mut runs = 0;
-        let (r, t) = median_time(|| {
+        let only = scenario.with_models(&[kind]);
+        let (response, time_s) = median_time(|| {
             runs += 1;
-            crate::analysis::simulation::run(&s.with_models(&[kind]), &mut |_, _| {})
-                .map(|mut res| res.responses.remove(0))
+            crate::analysis::simulation::run(&only, &mut |_, _| {}).map(|mut res| res.responses.remove(0))
         });
-        Ok((r?, t, runs))
-    };
-    // (label, model, scenario run, response, time, runs)
-    let mut ladder: Vec<(String, ModelKind, Scenario, Response, f64, usize)> = Vec::new();
-    let mut push = |label: String, kind: ModelKind, s: Scenario| -> Result<(), SimulationError> {
-        let (r, t, runs) = timed_run(&s, kind)?;
-        ladder.push((label, kind, s, r, t, runs));
-        Ok(())
-    };
+        Ok(Rung { label, model: kind, scenario, response: response?, time_s, runs })
+    }
+
+    /// Its row of the study: its errors at point k against the reference (whose late mean is
+    /// `reference_mean`), where it ran to the end.
+    fn row(self, reference: &Response, k: usize, reference_mean: f64) -> AccuracyRow {
+        let r = &self.response;
+        let ran = r.status == Status::Ok && r.rows.len() == reference.rows.len();
+        let (max_error_m, mean_error_m) = match ran {
+            true => (Some(largest_difference(r, reference, k)), Some((late_mean(r, k) - reference_mean).abs())),
+            false => (None, None),
+        };
+        AccuracyRow {
+            label: self.label,
+            model: self.model,
+            dofs: r.dofs,
+            dt: self.scenario.simulation.dt,
+            time_s: self.time_s,
+            runs: self.runs,
+            max_error_m,
+            mean_error_m,
+            status: self.response.status,
+        }
+    }
+}
+
+/// The nonlinear model at five times the step with generalized-alpha damping: its rho_inf.
+const LADDER_RHO_INFINITY: f64 = 0.8;
+
+/// The ladder's models: the full linear one with and without stiffening and at coarser steps,
+/// the reduced one with 1..=max_modes modes, with 3 and static corrections and at coarser steps,
+/// and the nonlinear one on the scenario's mesh at its step and at five times it.
+fn ladder(scenario: &Scenario, max_modes: usize) -> Result<Vec<Rung>, SimulationError> {
+    let base = scenario.with_models(&[ModelKind::Full]);
     let dt = scenario.simulation.dt;
+    let mut ladder = Vec::new();
     for (factor, stiff) in [(1, true), (1, false), (2, true), (5, true), (10, true)] {
         let Ok(s) = base.with_stiffening(stiff).with_dt(dt * factor as f64, "simulation.dt") else { continue };
         let label = format!("full, {}, dt = {:e}", if stiff { "stiffened" } else { "unstiffened" }, s.simulation.dt);
-        push(label, ModelKind::Full, s)?;
+        ladder.push(Rung::run(label, ModelKind::Full, s)?);
     }
     for modes in 1..=max_modes.min(scenario.dofs()) {
-        push(format!("reduced, {modes} modes"), ModelKind::Reduced, base.with_basis(modes, false))?;
+        ladder.push(Rung::run(format!("reduced, {modes} modes"), ModelKind::Reduced, base.with_basis(modes, false))?);
     }
-    push(
-        "reduced, 3 modes + static corrections".into(),
-        ModelKind::Reduced,
-        base.with_basis(3.min(scenario.dofs()), true),
-    )?;
+    let corrected = base.with_basis(3.min(scenario.dofs()), true);
+    ladder.push(Rung::run("reduced, 3 modes + static corrections".into(), ModelKind::Reduced, corrected.clone())?);
     for factor in [5, 10] {
-        let Ok(s) = base.with_basis(3.min(scenario.dofs()), true).with_dt(dt * factor as f64, "simulation.dt") else {
-            continue;
-        };
-        push(format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt), ModelKind::Reduced, s)?;
+        let Ok(s) = corrected.with_dt(dt * factor as f64, "simulation.dt") else { continue };
+        let label = format!("reduced, 3 modes + corrections, dt = {:e}", s.simulation.dt);
+        ladder.push(Rung::run(label, ModelKind::Reduced, s)?);
     }
-    for (factor, rho) in [(1, None), (5, Some(0.8))] {
+    for (factor, rho) in [(1, None), (5, Some(LADDER_RHO_INFINITY))] {
         let Ok(s) = base.with_rho_infinity(rho).with_dt(dt * factor as f64, "simulation.dt") else { continue };
         let scheme = rho.map_or(String::new(), |rho| format!(", rho_inf = {rho}"));
         let label = format!("nonlinear, {} el{scheme}, dt = {:e}", s.layout.beams[0].elements, s.simulation.dt);
-        push(label, ModelKind::Nonlinear, s)?;
+        ladder.push(Rung::run(label, ModelKind::Nonlinear, s)?);
     }
-    // A tenth of the smallest error in the ladder, against the reference being refined.
+    Ok(ladder)
+}
+
+/// Runs the [`ladder`], then the nonlinear reference (see [`reference`]), whose estimated
+/// error is held below a tenth of the smallest error in the ladder (and 1e-7 of the peak).
+pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, SimulationError> {
+    let ladder = ladder(scenario, max_modes)?;
     let target = |reference: &Response, k: usize| -> f64 {
         let peak = reference.peak_lateral(k).max(f64::MIN_POSITIVE);
         let smallest = ladder
             .iter()
-            .map(|row| largest_difference(&row.3, reference, k))
+            .map(|rung| largest_difference(&rung.response, reference, k))
             .filter(|e| e.is_finite() && *e > 0.0)
             .fold(f64::INFINITY, f64::min);
         (smallest / peak / 10.0).max(1e-7)
     };
-    let reference = reference(&base, target)?;
+    let reference = reference(&scenario.with_models(&[ModelKind::Full]), target)?;
     let k = reference.response.main_point();
-    let peak_m = reference.response.peak_lateral(k);
-    let ref_mean = late_mean(&reference.response, k);
-    let rows = ladder
-        .into_iter()
-        .map(|(label, model, s, r, time_s, runs)| {
-            let ran = r.status == Status::Ok && r.rows.len() == reference.response.rows.len();
-            let (max_error_m, mean_error_m) = if ran {
-                (Some(largest_difference(&r, &reference.response, k)), Some((late_mean(&r, k) - ref_mean).abs()))
-            } else {
-                (None, None)
-            };
-            AccuracyRow {
-                label,
-                model,
-                dofs: r.dofs,
-                dt: s.simulation.dt,
-                time_s,
-                runs,
-                max_error_m,
-                mean_error_m,
-                status: r.status,
-            }
-        })
-        .collect();
-    let ref_elements = reference.scenario.layout.beams[0].elements;
-    let point = reference.response.points[k].clone();
-    let reference_row = AccuracyRow {
-        label: format!(
-            "nonlinear reference, {ref_elements} elements on beam 1, dt = {:e}",
-            reference.scenario.simulation.dt
-        ),
-        model: ModelKind::Nonlinear,
-        dofs: reference.response.dofs,
-        dt: reference.scenario.simulation.dt,
-        time_s: reference.time_s,
-        runs: 1,
-        max_error_m: Some(0.0),
-        mean_error_m: Some(0.0),
-        status: reference.response.status.clone(),
-    };
+    let reference_mean = late_mean(&reference.response, k);
+    let rows = ladder.into_iter().map(|rung| rung.row(&reference.response, k, reference_mean)).collect();
+    let reference_elements = reference.scenario.layout.beams[0].elements;
+    let dt = reference.scenario.simulation.dt;
     Ok(AccuracyStudy {
-        reference: reference_row,
-        reference_elements: ref_elements,
+        reference: AccuracyRow {
+            label: format!("nonlinear reference, {reference_elements} elements on beam 1, dt = {dt:e}"),
+            model: ModelKind::Nonlinear,
+            dofs: reference.response.dofs,
+            dt,
+            time_s: reference.time_s,
+            runs: 1,
+            max_error_m: Some(0.0),
+            mean_error_m: Some(0.0),
+            status: reference.response.status.clone(),
+        },
+        reference_elements,
         reference_estimate: ReferenceEstimate {
             dt_m: reference.dt_estimate_m,
             mesh_m: reference.mesh_estimate_m,
             refinements: reference.refinements,
         },
-        point,
-        peak_m,
+        point: reference.response.points[k].clone(),
+        peak_m: reference.response.peak_lateral(k),
         rows,
     })
 }

@@ -58,39 +58,20 @@ pub fn integrate_from<F>(
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
-    let n = system.order();
     assert!(scheme.is_newmark(), "the linear stepper takes equilibrium at the end of the step");
-    let TimeScheme { beta, gamma, .. } = scheme;
     let dt = grid.dt;
-    let (mut q, mut v, mut a) = (q0.to_vec(), vec![0.0; n], vec![0.0; n]);
-    let (mut w, mut rhs) = (vec![0.0; n], vec![0.0; n]);
-    let beta_dt2 = beta * dt * dt;
-    let mut kernel = Kernel::new(system, motion.active_loads(), beta_dt2, gamma * dt);
     let mut stats = IntegrationStats::default();
-
-    // Initial acceleration from M a0 = f(0) - K(0) q0 (v0 = 0).
-    let state0 = motion.state(0.0);
-    system.load(&state0.c, &mut a);
-    if q0.iter().any(|x| *x != 0.0) {
-        let mut k0 = system.stiffness.clone();
-        system.effective_stiffness(&state0.c, &mut k0);
-        k0.axpy(state0.c[LoadTerm::SpinAcceleration], &system.gyroscopic);
-        k0.mul_add(-1.0, q0, &mut a);
-    }
-    if a.iter().any(|x| *x != 0.0) {
-        let mut m_lu = TreeLu::new(&system.mass);
-        m_lu.factor(&system.mass).map_err(|e| singular_at(stats, 0.0, e))?;
-        m_lu.solve_in_place(&mut a);
-    }
-    if observe(&Sample { step: 0, t: 0.0, q: &q, v: &v, a: &a, iterations: 0 }).is_break() {
-        return Ok(stats);
-    }
-
     // The displacement form's error is `eps |S| |q|` per step, which the update reads as an
     // acceleration; where the stiffest element makes that visible, the step is taken in
     // increments instead, from the deformation's elastic forces (see [`ROUND_OFF_LIMIT`]).
+    let beta_dt2 = scheme.beta * dt * dt;
     let increments = system.elastic.as_ref().filter(|_| round_off(system, beta_dt2) > ROUND_OFF_LIMIT);
-    let zeros = vec![0.0; if increments.is_some() { n } else { 0 }];
+    let mut s = Newmark::new(scheme, dt, q0, increments.is_some());
+    s.initial_acceleration(system, &motion.state(0.0)).map_err(|e| singular_at(stats, 0.0, e))?;
+    if observe(&Sample { step: 0, t: 0.0, q: &s.q, v: &s.v, a: &s.a, iterations: 0 }).is_break() {
+        return Ok(stats);
+    }
+    let mut kernel = Kernel::new(system, motion.active_loads(), beta_dt2, scheme.gamma * dt);
     let mut batch = Batch::EMPTY;
     for step in 1..=grid.steps {
         let t = step as f64 * dt;
@@ -104,43 +85,123 @@ where
                 0
             }
         };
-        if let Some(elastic) = increments {
-            // Predictors q*, v*; then S a_{n+1} = f - C v* - K(t) q* with K q* from the
-            // deformation; q = q* + beta dt^2 a, v = v* + gamma dt a.
-            for i in 0..n {
-                q[i] += dt * v[i] + dt * dt * (0.5 - beta) * a[i];
-                v[i] += dt * (1.0 - gamma) * a[i];
-            }
-            system.load(&state.c, &mut rhs);
-            residual(system, elastic, &state, &q, &v, &mut rhs);
-            kernel.solve(lane, &zeros, &zeros, &mut rhs).map_err(|e| singular_at(stats, t, e))?;
-            a.copy_from_slice(&rhs);
-            for i in 0..n {
-                q[i] += beta_dt2 * a[i];
-                v[i] += gamma * dt * a[i];
-            }
-        } else {
-            // Predictors q*, v*; then S q_{n+1} = beta dt^2 f + M q* + C w, w = gamma dt q* - beta dt^2 v*.
-            for i in 0..n {
-                q[i] += dt * v[i] + dt * dt * (0.5 - beta) * a[i];
-                v[i] += dt * (1.0 - gamma) * a[i];
-                w[i] = gamma * dt * q[i] - beta_dt2 * v[i];
-            }
-            system.load(&state.c.map(|c| beta_dt2 * c), &mut rhs);
-            kernel.solve(lane, &q, &w, &mut rhs).map_err(|e| singular_at(stats, t, e))?;
-            for i in 0..n {
-                a[i] = (rhs[i] - q[i]) / beta_dt2;
-                v[i] += gamma * dt * a[i];
-                q[i] = rhs[i];
-            }
+        match increments {
+            Some(elastic) => s.step_in_increments(system, elastic, &mut kernel, lane, &state),
+            None => s.step_in_displacements(system, &mut kernel, lane, &state),
         }
+        .map_err(|e| singular_at(stats, t, e))?;
         stats.steps = step;
-        if step % grid.sample_every == 0 && observe(&Sample { step, t, q: &q, v: &v, a: &a, iterations: 0 }).is_break()
-        {
+        let sample = || Sample { step, t, q: &s.q, v: &s.v, a: &s.a, iterations: 0 };
+        if step % grid.sample_every == 0 && observe(&sample()).is_break() {
             break;
         }
     }
     Ok(stats)
+}
+
+/// Newmark's state `(q, v, a)` and the step's work vectors.
+struct Newmark {
+    beta: f64,
+    gamma: f64,
+    dt: f64,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    /// `gamma dt q* - beta dt^2 v*` (the displacement form).
+    w: Vec<f64>,
+    rhs: Vec<f64>,
+    /// The increment form's zero `q*`, `w` for the kernel (empty in the displacement form).
+    zeros: Vec<f64>,
+}
+
+impl Newmark {
+    fn new(scheme: TimeScheme, dt: f64, q0: &[f64], increments: bool) -> Self {
+        let n = q0.len();
+        Self {
+            beta: scheme.beta,
+            gamma: scheme.gamma,
+            dt,
+            q: q0.to_vec(),
+            v: vec![0.0; n],
+            a: vec![0.0; n],
+            w: vec![0.0; n],
+            rhs: vec![0.0; n],
+            zeros: vec![0.0; if increments { n } else { 0 }],
+        }
+    }
+
+    /// `M a0 = f(0) - K(0) q0` (v0 = 0).
+    fn initial_acceleration(&mut self, system: &LinearSystem, state0: &MotionState) -> Result<(), Singular> {
+        system.load(&state0.c, &mut self.a);
+        if self.q.iter().any(|x| *x != 0.0) {
+            let mut k0 = system.stiffness.clone();
+            system.effective_stiffness(&state0.c, &mut k0);
+            k0.axpy(state0.c[LoadTerm::SpinAcceleration], &system.gyroscopic);
+            k0.mul_add(-1.0, &self.q, &mut self.a);
+        }
+        if self.a.iter().any(|x| *x != 0.0) {
+            let mut m_lu = TreeLu::new(&system.mass);
+            m_lu.factor(&system.mass)?;
+            m_lu.solve_in_place(&mut self.a);
+        }
+        Ok(())
+    }
+
+    /// The predictors `q* = q + dt v + (1/2 - beta) dt^2 a`, `v* = v + (1 - gamma) dt a`, in place.
+    fn predict(&mut self) {
+        let (dt, beta, gamma) = (self.dt, self.beta, self.gamma);
+        for i in 0..self.q.len() {
+            self.q[i] += dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
+            self.v[i] += dt * (1.0 - gamma) * self.a[i];
+        }
+    }
+
+    /// `S a_{n+1} = f - C v* - K(t) q*` with `K q*` from the deformation; then
+    /// `q = q* + beta dt^2 a`, `v = v* + gamma dt a`.
+    fn step_in_increments(
+        &mut self,
+        system: &LinearSystem,
+        elastic: &ElasticForces,
+        kernel: &mut Kernel,
+        lane: usize,
+        state: &MotionState,
+    ) -> Result<(), Singular> {
+        self.predict();
+        system.load(&state.c, &mut self.rhs);
+        residual(system, elastic, state, &self.q, &self.v, &mut self.rhs);
+        kernel.solve(lane, &self.zeros, &self.zeros, &mut self.rhs)?;
+        self.a.copy_from_slice(&self.rhs);
+        let (beta_dt2, gamma_dt) = (self.beta * self.dt * self.dt, self.gamma * self.dt);
+        for i in 0..self.q.len() {
+            self.q[i] += beta_dt2 * self.a[i];
+            self.v[i] += gamma_dt * self.a[i];
+        }
+        Ok(())
+    }
+
+    /// `S q_{n+1} = beta dt^2 f + M q* + C w`, `w = gamma dt q* - beta dt^2 v*`; then
+    /// `a = (q_{n+1} - q*) / (beta dt^2)`, `v = v* + gamma dt a`.
+    fn step_in_displacements(
+        &mut self,
+        system: &LinearSystem,
+        kernel: &mut Kernel,
+        lane: usize,
+        state: &MotionState,
+    ) -> Result<(), Singular> {
+        self.predict();
+        let (beta_dt2, gamma_dt) = (self.beta * self.dt * self.dt, self.gamma * self.dt);
+        for i in 0..self.q.len() {
+            self.w[i] = gamma_dt * self.q[i] - beta_dt2 * self.v[i];
+        }
+        system.load(&state.c.map(|c| beta_dt2 * c), &mut self.rhs);
+        kernel.solve(lane, &self.q, &self.w, &mut self.rhs)?;
+        for i in 0..self.q.len() {
+            self.a[i] = (self.rhs[i] - self.q[i]) / beta_dt2;
+            self.v[i] += gamma_dt * self.a[i];
+            self.q[i] = self.rhs[i];
+        }
+        Ok(())
+    }
 }
 
 /// The integration stopped at `t` by a singular factorisation.
