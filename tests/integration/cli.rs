@@ -269,8 +269,10 @@ fn auto_run_reports_its_choices() {
 fn a_run_killed_while_it_writes_leaves_each_result_complete() {
     let dir = tempfile::tempdir().unwrap();
     // 2e6 samples of a one-element beam: a 35 MB CSV that takes a while to write.
-    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 1\n\n[motion]\nprofile = \"constant\"\nomega_s = 1.0\n\n\
-                [simulation]\nt_end = 2000.0\ndt = 1e-3\nmodels = [\"full\"]\nmodes = 1\n\n[output]\nsample_dt = 1e-3\n";
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 1\n\n[motion]\nprofile = \"constant\"\nomega_s \
+        = 1.0\n\n\
+                [simulation]\nt_end = 2000.0\ndt = 1e-3\nmodels = [\"full\"]\nmodes = 1\n\n[output]\nsample_dt = \
+                    1e-3\n";
     let file = write_scenario(dir.path(), "big.toml", text);
     let out = dir.path().join("out");
     let result = out.join("big/full.csv");
@@ -828,7 +830,8 @@ fn a_small_response_prints_its_digits() {
 #[test]
 fn a_newton_failure_exits_3_with_its_cause() {
     let dir = tempfile::tempdir().unwrap();
-    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 20.0\nt_s = 15.0\n\n\
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"spin-up\"\nomega_s \
+        = 20.0\nt_s = 15.0\n\n\
                 [simulation]\nmodels = [\"nonlinear\"]\ndt = 5e-3\n";
     let file = write_scenario(dir.path(), "newton.toml", text);
     let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "-q"]);

@@ -95,9 +95,11 @@ fn a_cantilever_sags_by_the_closed_form_and_a_static_start_stays_there() {
 /// nonlinear model stays at its own equilibrium, which agrees with them.
 #[test]
 fn a_static_start_at_a_constant_spin_does_not_ring() {
-    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[[beam]]\nlength = 1.0\nangle_deg = -90.0\nelements = 2\n\
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[[beam]]\nlength = 1.0\nangle_deg = \
+        -90.0\nelements = 2\n\
                 [motion]\nprofile = \"constant\"\nomega_s = 4.0\n[initial]\nstate = \"static\"\n\
-                [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 3\ncorrection_modes = true\n";
+                [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = \
+                    3\ncorrection_modes = true\n";
     let s = scenario(text);
     let stiffened = &flexbeam::study::compare::steady_spin_study(&s, 4.0).unwrap()[0];
     assert_eq!(stiffened.model, StaticModel::Stiffened);
@@ -187,7 +189,12 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
     // `modes` gives the same ratios (with Coriolis and damping: the first-order form).
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("damped.toml");
-    std::fs::write(&file, "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \"none\"\n[damping]\nalpha = 0.1\nbeta = 1.0e-3\n").unwrap();
+    std::fs::write(
+        &file,
+        "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \
+        \"none\"\n[damping]\nalpha = 0.1\nbeta = 1.0e-3\n",
+    )
+    .unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
         .args(["modes", file.to_str().unwrap(), "--count", "3", "--out", dir.path().to_str().unwrap(), "-q"])
         .output()
@@ -215,7 +222,12 @@ fn a_free_decay_has_the_rayleigh_damping_ratio() {
 
     // `summary.json` reports the pair used and where it came from.
     let file = dir.path().join("ratio.toml");
-    std::fs::write(&file, "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \"spin-up\"\nomega_s = 1.0\nt_s = 1.0\n[damping]\nratio = 0.02\n[simulation]\nt_end = 0.1\n").unwrap();
+    std::fs::write(
+        &file,
+        "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[motion]\nprofile = \
+        \"spin-up\"\nomega_s = 1.0\nt_s = 1.0\n[damping]\nratio = 0.02\n[simulation]\nt_end = 0.1\n",
+    )
+    .unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
         .args(["run", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap(), "-q"])
         .output()
@@ -245,7 +257,8 @@ fn table_scenario(dir: &Path, name: &str, header: &str, rows: impl Iterator<Item
     path
 }
 
-const BEAM_10: &str = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 30.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+const BEAM_10: &str = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 30.0\ndt = \
+    1.0e-3\nmodels = [\"full\"]";
 
 /// The paper's spin-up law (eq. 30): omega and the angle at t.
 fn spin_up(t: f64) -> (f64, f64) {
@@ -303,7 +316,8 @@ fn tables_reproduce_the_analytic_motion() {
     let hub_text = spin_up_toml(&[(10.0, 0.0, 20)], 6.0, "t_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\"]")
         .replace("t_s = 15.0\n", "t_s = 15.0\n[motion.hub]\nvelocity = [3.0, -2.0]\nt_s = 5.0\n");
     let analytic = run_scenario(&hub_text);
-    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 10.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 10.0\ndt = \
+        1.0e-3\nmodels = [\"full\"]";
     let rows = samples(0.05, 10.0).map(|t| {
         let p = ramp.position(t);
         format!("{t},{:.17e},{:.17e},{:.17e}", spin_up(t).0, p[0], p[1])
@@ -320,7 +334,8 @@ fn tables_reproduce_the_analytic_motion() {
 #[test]
 fn a_table_a_hundred_times_finer_than_the_step() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 2.0\ndt = \
+        1.0e-3\nmodels = [\"full\"]";
     let law = |t: f64| {
         let tau = std::f64::consts::TAU;
         3.0 / 2.0 * (t - 2.0 / tau * (tau * t / 2.0).sin())
@@ -368,7 +383,8 @@ fn a_bang_bang_table_does_not_ring() {
             a
         }
     };
-    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 5.0\ndt = 1.0e-3\nmodels = [\"full\"]";
+    let scene = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[simulation]\nt_end = 5.0\ndt = \
+        1.0e-3\nmodels = [\"full\"]";
     let fine = table_scenario(
         dir.path(),
         "fine",
@@ -395,8 +411,10 @@ fn a_bang_bang_table_does_not_ring() {
 fn a_static_start_under_an_angular_acceleration_is_the_closed_form() {
     let dir = tempfile::tempdir().unwrap();
     let (l, omega_dot, mass, inertia): (f64, f64, f64, f64) = (5.0, 0.05, 1.0, 0.5);
-    let scene = "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 1.0\ninertia = 0.5\n\
-                 [initial]\nstate = \"static\"\n[output]\nrecovery = \"linear\"\n[simulation]\nt_end = 0.01\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]";
+    let scene = "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = \
+        1.0\ninertia = 0.5\n\
+                 [initial]\nstate = \"static\"\n[output]\nrecovery = \"linear\"\n[simulation]\nt_end = 0.01\ndt = \
+                     1.0e-3\nmodels = [\"full\", \"nonlinear\"]";
     let file = table_scenario(
         dir.path(),
         "turning",
@@ -426,7 +444,8 @@ fn a_static_start_under_an_angular_acceleration_is_the_closed_form() {
 fn a_hub_accelerating_upwards_is_gravity_downwards() {
     let scene = |load: &str| {
         format!(
-            "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 0.5\ninertia = 0.1\n\
+            "[[beam]]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 0.5\ninertia \
+            = 0.1\n\
              {load}\n[initial]\nstate = \"static\"\n\
              [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n"
         )
@@ -454,8 +473,10 @@ fn a_hub_accelerating_upwards_is_gravity_downwards() {
 /// for the beam's particles and for a tip mass's translation and its rotation.
 #[test]
 fn damping_leaves_a_steady_spin_alone() {
-    let text = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = 2.0\ninertia = 0.5\n\
-                [motion]\nprofile = \"constant\"\nomega_s = 3.0\n[initial]\nstate = \"static\"\n[damping]\nalpha = 0.2\nbeta = 1.0e-3\n\
+    let text = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[[mass]]\nat = \"beam1\"\nmass = \
+        2.0\ninertia = 0.5\n\
+                [motion]\nprofile = \"constant\"\nomega_s = 3.0\n[initial]\nstate = \"static\"\n[damping]\nalpha = \
+                    0.2\nbeta = 1.0e-3\n\
                 [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]\n";
     let result = run_scenario(text);
     for kind in [Full, Nonlinear] {
@@ -477,7 +498,8 @@ fn damping_leaves_a_steady_spin_alone() {
 /// about `2 omega^2 / (omega_1^2 + 2.2 omega^2)` = 0.86 an iteration and the start would fail.
 #[test]
 fn a_static_start_at_a_fast_spin_finds_the_steady_deflection() {
-    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[[beam]]\nlength = 1.0\nangle_deg = -90.0\nelements = 2\n\
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[[beam]]\nlength = 1.0\nangle_deg = \
+        -90.0\nelements = 2\n\
                 [motion]\nprofile = \"constant\"\nomega_s = 10.0\n[initial]\nstate = \"static\"\n\
                 [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n";
     let expected = flexbeam::study::compare::steady_spin_study(&scenario(text), 10.0).unwrap()[0].values[0];
@@ -708,7 +730,10 @@ fn a_damped_abrupt_start_measures_the_models() {
 fn gravity_stiffens_a_hanging_beam_and_softens_a_standing_one() {
     let g_cr = 7.8373 * EI / (RHO * 1000.0);
     let first = |angle: f64, g: f64| {
-        let s = scenario(&format!("[[beam]]\nlength = 10.0\nangle_deg = {angle:?}\nelements = 20\n[motion]\nprofile = \"none\"\n[environment]\ngravity = [0.0, {g:?}]\n"));
+        let s = scenario(&format!(
+            "[[beam]]\nlength = 10.0\nangle_deg = {angle:?}\nelements = 20\n[motion]\nprofile \
+            = \"none\"\n[environment]\ngravity = [0.0, {g:?}]\n"
+        ));
         flexbeam::study::compare::campbell(&s, &[0.0], 1).unwrap().stiffened[0].without_coriolis[0]
     };
     let w0 = first(90.0, 0.0);
@@ -730,7 +755,8 @@ fn gravity_stiffens_a_hanging_beam_and_softens_a_standing_one() {
 #[test]
 fn a_table_starting_at_an_angle_is_that_mounting() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[environment]\ngravity = [4.0, -9.81]\n[initial]\nstate = \"static\"\n\
+    let scene = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[environment]\ngravity = [4.0, \
+        -9.81]\n[initial]\nstate = \"static\"\n\
                  [simulation]\nt_end = 0.5\ndt = 1.0e-3\nmodels = [\"full\", \"nonlinear\"]";
     let table =
         table_scenario(dir.path(), "held", "t,angle_deg", (0..=5).map(|k| format!("{},30", k as f64 * 0.1)), scene);
@@ -754,7 +780,12 @@ fn a_table_starting_at_an_angle_is_that_mounting() {
 fn export_writes_the_damping_matrix() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("d.toml");
-    std::fs::write(&file, "[[beam]]\nlength = 2.0\nangle_deg = 0.0\nelements = 3\n[motion]\nprofile = \"none\"\n[damping]\nalpha = 0.3\nbeta = 2.0e-3\n").unwrap();
+    std::fs::write(
+        &file,
+        "[[beam]]\nlength = 2.0\nangle_deg = 0.0\nelements = 3\n[motion]\nprofile = \
+        \"none\"\n[damping]\nalpha = 0.3\nbeta = 2.0e-3\n",
+    )
+    .unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))
         .args(["export", file.to_str().unwrap(), "--out", dir.path().to_str().unwrap()])
         .output()

@@ -59,7 +59,8 @@ fn scenario_text() -> impl Strategy<Value = String> {
             2 => number().prop_map(|w| format!("profile = \"constant\"\nomega_s = {w}")),
             1 => Just("profile = \"none\"".to_owned()),
             1 => number().prop_map(|w| format!("profile = \"wobble\"\nomega_s = {w}")),
-            1 => (number(), number()).prop_map(|(a, b)| format!("profile = \"none\"\n[motion.hub]\nacceleration = [{a}, {b}]")),
+            1 => (number(), number()).prop_map(|(a, b)| format!("profile = \"none\"\n[motion.hub]\nacceleration = \
+                [{a}, {b}]")),
             2 => (number(), number()).prop_map(|(a, t)| format!("profile = \"slew\"\nangle_deg = {a}\nt_s = {t}")),
             1 => Just("profile = \"table\"\nfile = \"missing.csv\"".to_owned()),
         ],
@@ -86,7 +87,11 @@ fn scenario_text() -> impl Strategy<Value = String> {
         ],
     )
         .prop_map(|(beams, motion, environment, t_end, dt, modes, extra)| {
-            format!("{}[motion]\n{motion}\n\n{environment}[simulation]\nt_end = {t_end}\ndt = {dt}\nmodes = {modes}\n{extra}", beams.concat())
+            format!(
+                "{}[motion]\n{motion}\n\n{environment}[simulation]\nt_end = {t_end}\ndt = {dt}\nmodes = \
+                {modes}\n{extra}",
+                beams.concat()
+            )
         })
 }
 
@@ -163,7 +168,12 @@ impl Valid {
         let models = if self.nonlinear { "[\"full\", \"reduced\", \"nonlinear\"]" } else { "[\"full\", \"reduced\"]" };
         let t_end = self.steps as f64 * Self::DT;
         let sample_dt = self.sample_every as f64 * Self::DT;
-        t += &format!("[motion]\n{motion}\n\n[simulation]\nt_end = {t_end:?}\ndt = {:?}\nmodes = {}\nmodels = {models}\n\n[output]\nsample_dt = {sample_dt:?}\n", Self::DT, self.modes);
+        t += &format!(
+            "[motion]\n{motion}\n\n[simulation]\nt_end = {t_end:?}\ndt = {:?}\nmodes = {}\nmodels = \
+            {models}\n\n[output]\nsample_dt = {sample_dt:?}\n",
+            Self::DT,
+            self.modes
+        );
         if let Some(ratio) = self.damping_ratio {
             t += &format!("\n[damping]\nratio = {ratio:?}\n");
         }
@@ -277,9 +287,11 @@ proptest! {
         let samples = v.steps / v.sample_every + 1;
         for r in &result.responses {
             prop_assert_eq!(r.columns().len(), 1 + 5 * v.beams.len());
-            prop_assert!(r.rows.iter().flatten().chain(r.loads.iter().flatten()).all(|x| x.is_finite()), "non-finite value:\n{}", text);
+            prop_assert!(r.rows.iter().flatten().chain(r.loads.iter().flatten()).all(|x| x.is_finite()), "non-finite \
+                value:\n{}", text);
             match &r.status {
-                flexbeam::analysis::simulation::Status::Ok => prop_assert_eq!(r.rows.len(), samples, "{} rows\n{}", r.model, text),
+                flexbeam::analysis::simulation::Status::Ok => prop_assert_eq!(r.rows.len(), samples, "{} \
+                    rows\n{}", r.model, text),
                 flexbeam::analysis::simulation::Status::Diverged { cause, .. } => prop_assert!(r.rows.len() < samples && !cause.is_empty(), "{}", text),
             }
         }
@@ -301,7 +313,8 @@ proptest! {
 
     /// Garbled text: an error or a result, never a panic or a non-finite number.
     #[test]
-    fn garbled_text_is_an_error_not_a_panic(text in scenario_text(), cut in 0usize..400, junk in "[\\[\\]=\"#a-z0-9 \n.-]{0,20}") {
+    fn garbled_text_is_an_error_not_a_panic(text in scenario_text(), cut in 0usize..400, junk in "[\\[\\]=\"#a-z0-9 \
+        \n.-]{0,20}") {
         let mut garbled = text.clone();
         garbled.truncate(cut.min(garbled.len()));
         garbled.push_str(&junk);
@@ -342,8 +355,10 @@ proptest! {
 /// decades made the subspace iteration's first Ritz step singular (now M-orthonormalised).
 #[test]
 fn regression_short_chain_modal_analysis() {
-    let text = "[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 4\n\n[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 4\n\n\
-                [motion]\nprofile = \"none\"\n[motion.hub]\nacceleration = [0.1, 0.1]\n\n[simulation]\nt_end = 0.1\ndt = 0.001\nmodes = 5\n";
+    let text = "[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 4\n\n[[beam]]\nlength = 0.1\nangle_deg = \
+        0.1\nelements = 4\n\n\
+                [motion]\nprofile = \"none\"\n[motion.hub]\nacceleration = [0.1, 0.1]\n\n[simulation]\nt_end = \
+                    0.1\ndt = 0.001\nmodes = 5\n";
     let scenario = Scenario::from_toml(text, Path::new("regression.toml"), "regression").unwrap();
     let result = run(&scenario, &mut |_, _| {}).expect("modal analysis succeeds");
     assert_eq!(result.reduced.unwrap().basis.frequencies.len(), 5);
@@ -353,7 +368,8 @@ fn regression_short_chain_modal_analysis() {
 /// grid must resolve the motion; this is bad input (exit 2), named by its key.
 #[test]
 fn regression_unresolvable_spin_is_refused() {
-    let text = "[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 1\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 1e300\nt_s = 0.1\n\n\
+    let text = "[[beam]]\nlength = 0.1\nangle_deg = 0.1\nelements = 1\n\n[motion]\nprofile = \"spin-up\"\nomega_s = \
+        1e300\nt_s = 0.1\n\n\
                 [simulation]\nt_end = 0.1\ndt = 0.001\nmodes = 1\n";
     let err = Scenario::from_toml(text, Path::new("regression.toml"), "regression").unwrap_err().to_string();
     assert!(err.contains("simulation.dt") && err.contains("rad per step"), "{err}");

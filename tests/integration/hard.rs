@@ -361,7 +361,8 @@ fn twenty_roots_around_the_hub_move_alike() {
     let result = run_hard("twenty_roots.toml");
     let single = run_scenario(
         "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n\n\
-         [motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n[simulation]\nmodels = [\"full\", \"reduced\"]\nmodes = 1\n",
+         [motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n[simulation]\nmodels = [\"full\", \
+             \"reduced\"]\nmodes = 1\n",
     );
     for kind in [Full, Reduced] {
         let (r, s) = (response(&result, kind), response(&single, kind));

@@ -68,7 +68,8 @@ fn layers_depend_one_way() {
 
 #[test]
 fn the_layer_reader_sees_code_and_skips_comments() {
-    let text = "use crate::fe::assembly::LinearSystem;\n/// see [`crate::study`]\nlet x = crate::time::linear::f(); // crate::output\n";
+    let text = "use crate::fe::assembly::LinearSystem;\n/// see [`crate::study`]\nlet x = crate::time::linear::f(); \
+        // crate::output\n";
     let names: Vec<String> = named_layers(text).into_iter().map(|(_, n)| n).collect();
     assert_eq!(names, ["fe", "time"]);
 }

@@ -40,8 +40,10 @@ fn a_cantilever_under_gravity_carries_q_l2_over_2_at_its_root() {
     let (l, g) = (2.0, 9.81);
     let q = RHO * g;
     let result = run_scenario(&format!(
-        "[[beam]]\nlength = {l:?}\nangle_deg = 0.0\nelements = 8\n[motion]\nprofile = \"none\"\n[environment]\ngravity = [0.0, {:?}]\n\
-         [initial]\nstate = \"static\"\n[simulation]\nt_end = 0.2\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 2\n",
+        "[[beam]]\nlength = {l:?}\nangle_deg = 0.0\nelements = 8\n[motion]\nprofile = \
+        \"none\"\n[environment]\ngravity = [0.0, {:?}]\n\
+         [initial]\nstate = \"static\"\n[simulation]\nt_end = 0.2\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \
+             \"nonlinear\"]\nmodes = 2\n",
         -g
     ));
     let exact = [-q * l * l / 2.0, -q * l, 0.0];
@@ -61,8 +63,10 @@ fn a_steady_spin_pulls_the_root_with_the_centrifugal_load() {
     let (l, r, omega) = (10.0, 2.0, 6.0);
     let (x, y) = (r * 30f64.to_radians().cos(), r * 30f64.to_radians().sin());
     let result = run_scenario(&format!(
-        "[[beam]]\nlength = {l:?}\nangle_deg = 30.0\nelements = 10\nroot = [{x:?}, {y:?}]\n[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n\
-         [initial]\nstate = \"static\"\n[simulation]\nt_end = 0.2\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n"
+        "[[beam]]\nlength = {l:?}\nangle_deg = 30.0\nelements = 10\nroot = [{x:?}, {y:?}]\n[motion]\nprofile = \
+        \"constant\"\nomega_s = {omega:?}\n\
+         [initial]\nstate = \"static\"\n[simulation]\nt_end = 0.2\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \
+             \"nonlinear\"]\n"
     ));
     let n = RHO * omega * omega * (r * l + l * l / 2.0);
     let stretch = RHO * omega * omega * l * l / (7.0e10 * 4.0e-4);
@@ -185,8 +189,11 @@ fn a_tree_of_three_levels_carries_its_grandchildren_at_the_root() {
         );
     }
     text += &format!("[[mass]]\nat = \"{}\"\nmass = {:?}\n\n", tip_mass.0, tip_mass.1);
-    text += &format!("[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n[initial]\nstate = \"static\"\n\
-                      [simulation]\nt_end = 0.05\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 6\ncorrection_modes = true\n");
+    text += &format!(
+        "[motion]\nprofile = \"constant\"\nomega_s = {omega:?}\n[initial]\nstate = \"static\"\n\
+                      [simulation]\nt_end = 0.05\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \
+                          \"nonlinear\"]\nmodes = 6\ncorrection_modes = true\n"
+    );
     let result = run_scenario(&text);
     // The first moment of the mass outboard of (and on) beam k: its descendants are the beams
     // whose chain of parents reaches it.

@@ -197,8 +197,10 @@ fn a_heavy_tip_mass_hangs_in_the_elastica() {
     // elastica leaves out).
     for (elements, allowed) in [(10, 3e-5), (20, 2e-6)] {
         let text = format!(
-            "[material]\nmass_per_length = 1.0e-6\narea = 4.0\n[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = {elements}\n\
-             [[mass]]\nat = \"beam1\"\nmass = {:?}\n[motion]\nprofile = \"none\"\n[environment]\ngravity = [0.0, -9.81]\n\
+            "[material]\nmass_per_length = 1.0e-6\narea = 4.0\n[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = \
+            {elements}\n\
+             [[mass]]\nat = \"beam1\"\nmass = {:?}\n[motion]\nprofile = \"none\"\n[environment]\ngravity = [0.0, \
+                 -9.81]\n\
              [initial]\nstate = \"static\"\n[simulation]\nt_end = 1.0e-3\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n",
             alpha * ei / 9.81
         );
@@ -317,7 +319,8 @@ fn hub_translation_agrees_with_the_linear_model_at_small_amplitude() {
     assert!(peak > 3.5e-3 && peak < 4.3e-3, "tip peak {peak} m");
     assert!(relative[0] < 1.5e-2, "kick: nonlinear vs full {:.4} % of the peak", 100.0 * relative[0]);
 
-    let moving = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 1.0\nt_s = 15.0\n\
+    let moving = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \
+        \"spin-up\"\nomega_s = 1.0\nt_s = 15.0\n\
                   [motion.hub]\nvelocity = [0.3, 0.2]\nt_s = 5.0\n\n[simulation]\nmodels = [\"full\", \"nonlinear\"]\n\
                   t_end = 20.0\ndt = 1e-3\n";
     let (relative, peak) = nonlinear_against_linear(moving);

@@ -27,7 +27,10 @@ fn browser() -> PathBuf {
             }
         }
     }
-    panic!("the report test needs Chromium: `apt-get install chromium` (as .ci/run does), or set FLEXBEAM_BROWSER to a Chromium-based browser");
+    panic!(
+        "the report test needs Chromium: `apt-get install chromium` (as .ci/run does), or set FLEXBEAM_BROWSER to \
+        a Chromium-based browser"
+    );
 }
 
 /// Headless Chromium on `page` with `args` after the flags a closed, sandboxless machine needs,
@@ -222,7 +225,8 @@ fn the_report_leaves_out_studies_of_another_version_of_the_file() {
     let text = |mass: &str| {
         format!(
             "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 4\n[[mass]]\nat = \"beam1\"\nmass = {mass}\n\
-             [motion]\nprofile = \"spin-up\"\nomega_s = 2.0\nt_s = 1.0\n[simulation]\nt_end = 0.2\nmodels = [\"full\"]\n"
+             [motion]\nprofile = \"spin-up\"\nomega_s = 2.0\nt_s = 1.0\n[simulation]\nt_end = 0.2\nmodels = \
+                 [\"full\"]\n"
         )
     };
     let f = file.to_string_lossy().into_owned();

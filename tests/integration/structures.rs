@@ -14,7 +14,10 @@ use crate::common::*;
 /// Scenario text: the paper's material and spin-up to `omega_s` in 15 s, the given `[[beam]]`
 /// and `[[mass]]` tables, and `simulation` keys.
 fn scene(structure: &str, omega_s: f64, simulation: &str) -> String {
-    format!("name = \"test\"\n{structure}\n[motion]\nprofile = \"spin-up\"\nomega_s = {omega_s:?}\nt_s = 15.0\n\n[simulation]\n{simulation}\n")
+    format!(
+        "name = \"test\"\n{structure}\n[motion]\nprofile = \"spin-up\"\nomega_s = {omega_s:?}\nt_s = \
+        15.0\n\n[simulation]\n{simulation}\n"
+    )
 }
 
 fn column<'a>(r: &'a Response, name: &str) -> impl Iterator<Item = f64> + 'a {
@@ -198,7 +201,10 @@ fn frequencies_rise_with_the_hub_radius() {
 #[test]
 fn symmetric_satellite_panels_are_each_the_single_panel() {
     let panel = |name: &str, x: f64, angle: f64| {
-        format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 5.0\nangle_deg = {angle:?}\nelements = 10\n\n")
+        format!(
+            "[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 5.0\nangle_deg = \
+            {angle:?}\nelements = 10\n\n"
+        )
     };
     let models = "models = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 6\nt_end = 10.0";
     let both = run_scenario(&scene(&(panel("east", 1.0, 0.0) + &panel("west", -1.0, 180.0)), 6.0, models));
@@ -231,7 +237,8 @@ fn a_structure_turned_about_the_hub_moves_the_same() {
     let turned = |deg: f64| {
         let (s, c) = deg.to_radians().sin_cos();
         run_scenario(&format!(
-            "[[beam]]\nroot = [{:?}, {:?}]\nlength = 5.0\nangle_deg = {deg:?}\nelements = 10\n\n[[mass]]\nat = \"beam1\"\nmass = 2.0\ninertia = 0.5\n\n\
+            "[[beam]]\nroot = [{:?}, {:?}]\nlength = 5.0\nangle_deg = {deg:?}\nelements = 10\n\n[[mass]]\nat = \
+            \"beam1\"\nmass = 2.0\ninertia = 0.5\n\n\
              [motion]\nprofile = \"spin-up\"\nomega_s = 3.0\nt_s = 2.0\n\n[damping]\nalpha = 0.2\nbeta = 1.0e-3\n\n\
              [simulation]\nt_end = 4.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 4\n",
             1.5 * c,
@@ -303,7 +310,12 @@ fn tip_mass_frequencies_are_the_closed_form() {
     let published = [1.5573, 16.250, 50.896];
     for (mu, j) in [(1.0, 0.0), (0.0, 0.05), (0.5, 0.02)] {
         let text = scene(
-            &format!("[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 40\n\n[[mass]]\nat = \"beam1\"\nmass = {:?}\ninertia = {:?}\n", mu * rho * l, j * rho * l.powi(3)),
+            &format!(
+                "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 40\n\n[[mass]]\nat = \"beam1\"\nmass = \
+                {:?}\ninertia = {:?}\n",
+                mu * rho * l,
+                j * rho * l.powi(3)
+            ),
             6.0,
             "models = [\"full\"]",
         );
@@ -371,7 +383,10 @@ fn the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh() {
 #[test]
 fn a_damping_ratio_is_fitted_at_distinct_frequencies() {
     let panel = |name: &str, x: f64, angle: f64| {
-        format!("[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 8.0\nangle_deg = {angle:?}\nelements = 8\n\n")
+        format!(
+            "[[beam]]\nname = \"{name}\"\nfrom = \"hub\"\nroot = [{x:?}, 0.0]\nlength = 8.0\nangle_deg = \
+            {angle:?}\nelements = 8\n\n"
+        )
     };
     let damped = |structure: String, damping: &str| {
         let text = format!("{structure}[motion]\nprofile = \"none\"\n[damping]\n{damping}\n");
@@ -434,7 +449,8 @@ fn rotary_inertia_takes_no_part_in_the_spin_softening() {
     let arm = |name: &str, angle: f64| {
         format!(
             "[[beam]]\nname = \"{name}\"\nfrom = \"beam1\"\nlength = 2.0\nangle_deg = {angle:?}\nelements = 2\n\
-             material = {{ mass_per_length = 1e-4, youngs_modulus = 7.0e12, second_moment = 2.0e-5 }}\n\n[[mass]]\nat = \"{name}\"\nmass = 6.25\n\n"
+             material = {{ mass_per_length = 1e-4, youngs_modulus = 7.0e12, second_moment = 2.0e-5 \
+                 }}\n\n[[mass]]\nat = \"{name}\"\nmass = 6.25\n\n"
         )
     };
     let dumbbell = format!("{beam}{}{}", arm("up", 90.0), arm("down", -90.0));

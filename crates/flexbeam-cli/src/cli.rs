@@ -613,7 +613,14 @@ fn check_command(results: &Path, golden: &Path, rtol: f64, atol: f64, voice: Voi
         .map_err(|e| Failed::bad_input(anyhow::anyhow!(e)))?;
     let mut text = String::new();
     let compared = report.worst.len();
-    emit!(text, "{} against {}: {} files, {compared} columns and summary numbers, tolerance atol {atol:e} + rtol {rtol:e} |golden|", results.display(), golden.display(), report.files);
+    emit!(
+        text,
+        "{} against {}: {} files, {compared} columns and summary numbers, tolerance atol {atol:e} + rtol \
+        {rtol:e} |golden|",
+        results.display(),
+        golden.display(),
+        report.files
+    );
     for problem in &report.problems {
         emit!(text, "MISSING or DIFFERENT: {problem}");
     }

@@ -940,11 +940,18 @@ fn reference_words(e: &flexbeam::study::compare::ReferenceEstimate, peak: f64) -
         return " The reference's own error could not be estimated (its companion runs were not possible).".to_owned();
     }
     let refined = match e.refinements {
-        0 => "it needed no refinement to stay below a tenth of the smallest error in the table (or 1e-7 of the peak)".to_owned(),
-        n => format!("refined {n} time{} to bring it below a tenth of the smallest error in the table (or 1e-7 of the peak, at most twice)", if n == 1 { "" } else { "s" }),
+        0 => "it needed no refinement to stay below a tenth of the smallest error in the table (or 1e-7 of the \
+            peak)"
+            .to_owned(),
+        n => format!(
+            "refined {n} time{} to bring it below a tenth of the smallest error in the table (or 1e-7 of \
+            the peak, at most twice)",
+            if n == 1 { "" } else { "s" }
+        ),
     };
     format!(
-        " The reference's own error, estimated from a run at twice its step (a third of the difference) and one on half its \
+        " The reference's own error, estimated from a run at twice its step (a third of the difference) and one on \
+        half its \
          elements (a fifteenth): {:.2e} m ({} of the peak; step {:.1e} m, mesh {:.1e} m); {refined}.",
         e.total_m(),
         percent(e.total_m() / peak),

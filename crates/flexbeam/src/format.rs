@@ -49,7 +49,11 @@ pub fn relative_difference(d: f64, peak: f64, reach: f64) -> String {
 /// difference `d` (m) is against the reach, as a clause to follow its fraction of the peak.
 pub fn near_zero_note(d: f64, peak: f64, reach: f64) -> Option<String> {
     (peak < NEAR_ZERO_RESPONSE * reach).then(|| {
-        format!("; the response peaks at only {peak:.2e} m, below {NEAR_ZERO_RESPONSE:e} of the structure's reach: the difference is {:.1e} of the reach", d / reach)
+        format!(
+            "; the response peaks at only {peak:.2e} m, below {NEAR_ZERO_RESPONSE:e} of the structure's reach: \
+            the difference is {:.1e} of the reach",
+            d / reach
+        )
     })
 }
 

@@ -387,7 +387,8 @@ pub fn matrices(structure: &crate::model::structure::Structure, system: &crate::
     let elements: Vec<[usize; 2]> = (0..structure.elements().len()).map(|e| structure.element_nodes(e)).collect();
     json!({
         "dofs": system.order(),
-        "equation": "M q'' + (C_d + 2 omega G) q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M_t) q = sum_j c_j f_j, c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2); M_t = centrifugal (M where null); C_d = damping (0 where null)",
+        "equation": "M q'' + (C_d + 2 omega G) q' + (K + sum_j c_j K_Gj + omega' G - omega^2 M_t) q = sum_j c_j f_j, \
+        c = (a_A1 - g_1, a_A2 - g_2, omega', omega^2); M_t = centrifugal (M where null); C_d = damping (0 where null)",
         "format": "sparse coordinate (i, j, v), 0-based",
         "dof_map": dofs,
         "nodes": nodes,

@@ -36,7 +36,10 @@ pub enum SimulationError {
     Modes(EigenError),
     #[error("the {model} model's time step failed: {error}")]
     Integration { model: ModelKind, error: StepError },
-    #[error("initial.state = \"static\": the {model} model has no static equilibrium under the loads at t = 0 ({singular}): the structure buckles under them")]
+    #[error(
+        "initial.state = \"static\": the {model} model has no static equilibrium under the loads at t = 0 \
+        ({singular}): the structure buckles under them"
+    )]
     InitialState { model: ModelKind, singular: Singular },
     /// A failure of one model's build or integration, naming the model.
     #[error("the {model} model: {cause}")]
@@ -578,16 +581,29 @@ fn step_failure_cause(scenario: &Scenario, error: StepError) -> String {
     let at_start = error.t() == 0.0 && scenario.initial == InitialState::Static;
     match error {
         StepError::NotConverged { correction, .. } if at_start => format!(
-            "initial.state = \"static\": Newton's iteration found no static equilibrium under the loads at t = 0 (last correction {correction:.3e}); the structure may buckle under them"
+            "initial.state = \"static\": Newton's iteration found no static equilibrium under the loads at t = 0 \
+            (last correction {correction:.3e}); the structure may buckle under them"
         ),
-        StepError::Singular { .. } if at_start => "initial.state = \"static\": the tangent stiffness became singular on the way to the static equilibrium at t = 0 (buckling under the loads at t = 0)".to_owned(),
+        StepError::Singular { .. } if at_start => "initial.state = \"static\": the tangent stiffness became singular \
+            on the way to the static equilibrium at t = 0 (buckling under the loads at t = 0)"
+            .to_owned(),
         StepError::NotConverged { t, correction } => format!(
-            "Newton's iteration did not converge at t = {} s (last correction {correction:.3e}); a smaller dt, or simulation.rho_infinity below {} (more numerical damping of the modes the step cannot resolve), may help",
+            "Newton's iteration did not converge at t = {} s (last correction {correction:.3e}); a smaller dt, or \
+            simulation.rho_infinity below {} (more numerical damping of the modes the step cannot resolve), may help",
             crate::format::decimal(t),
-            scenario.simulation.rho_infinity.map_or("1, the trapezoidal rule's".to_owned(), |rho| format!("the {rho} used")),
+            scenario.simulation.rho_infinity.map_or(
+                "1, the trapezoidal \
+                rule's"
+                    .to_owned(),
+                |rho| format!("the {rho} used")
+            ),
         ),
         StepError::Singular { t, .. } => {
-            format!("the tangent stiffness became singular at t = {} s (buckling or collapse)", crate::format::decimal(t))
+            format!(
+                "the tangent stiffness became singular at t = {} s (buckling or \
+                collapse)",
+                crate::format::decimal(t)
+            )
         }
     }
 }

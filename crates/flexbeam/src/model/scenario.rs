@@ -535,7 +535,11 @@ impl Validator<'_> {
             if simulation.t_end > t_last * (1.0 + 1e-12) {
                 return Err(self.invalid(
                     "simulation.t_end",
-                    format!("{} s runs beyond the motion table, which ends at {t_last} s: extend the table or shorten the run", simulation.t_end),
+                    format!(
+                        "{} s runs beyond the motion table, which ends at {t_last} s: extend the table or \
+                        shorten the run",
+                        simulation.t_end
+                    ),
                 ));
             }
         }
@@ -680,7 +684,11 @@ impl Validator<'_> {
             if let Some(to) = &b.to {
                 return Err(self.invalid(
                     key("to"),
-                    format!("closed frames are not supported: beam {} cannot be welded back to {to:?}; only trees of beams are", i + 1),
+                    format!(
+                        "closed frames are not supported: beam {} cannot be welded back to {to:?}; only trees of \
+                        beams are",
+                        i + 1
+                    ),
                 ));
             }
             let length = self.positive(&key("length"), b.length)?;
@@ -744,7 +752,11 @@ impl Validator<'_> {
         let parent = match b.from.as_deref() {
             None if i > 0 => {
                 if b.root.is_some() {
-                    return Err(self.invalid(key("root"), "only applies to a beam clamped to the hub: add from = \"hub\" (by default a later beam is welded to the one before)"));
+                    return Err(self.invalid(
+                        key("root"),
+                        "only applies to a beam clamped to the hub: add from = \
+                        \"hub\" (by default a later beam is welded to the one before)",
+                    ));
                 }
                 return Ok(Mount::Beam(i - 1));
             }
@@ -765,12 +777,13 @@ impl Validator<'_> {
             None if parent == name => Err(self.invalid(key("from"), "a beam cannot be welded to itself")),
             None if all_names.iter().skip(i + 1).any(|n| n.as_deref() == Some(parent)) => Err(self.invalid(
                 key("from"),
-                format!("names beam {parent:?}, which comes later in the file: a beam is welded to one listed before it (this also rules out cycles)"),
+                format!(
+                    "names beam {parent:?}, which comes later in the file: a beam is welded to one listed before \
+                    it (this also rules out cycles)"
+                ),
             )),
-            None => Err(self.invalid(
-                key("from"),
-                format!("no beam is named {parent:?}; expected \"hub\" or one of {earlier:?}"),
-            )),
+            None => Err(self
+                .invalid(key("from"), format!("no beam is named {parent:?}; expected \"hub\" or one of {earlier:?}"))),
         }
     }
 
@@ -834,8 +847,10 @@ impl Validator<'_> {
             return Err(self.invalid(
                 format!("beam[{}].elements", long + 1),
                 format!(
-                    "element lengths range from {:.3e} m (beam {}) to {:.3e} m (beam {}), a ratio of {ratio:.1e}; above \
-                     {MAX_ELEMENT_LENGTH_RATIO:e} the stiffness matrix is too ill-conditioned to solve reliably: give beam {} \
+                    "element lengths range from {:.3e} m (beam {}) to {:.3e} m (beam {}), a ratio of {ratio:.1e}; \
+                    above \
+                     {MAX_ELEMENT_LENGTH_RATIO:e} the stiffness matrix is too ill-conditioned to solve reliably: \
+                         give beam {} \
                      at least {needed} elements",
                     h[short],
                     short + 1,
@@ -857,8 +872,10 @@ impl Validator<'_> {
                 return Err(self.invalid(
                     format!("mass[{}].s", i + 1),
                     format!(
-                        "s = {} m splits an element of beam {:?} into a piece of {piece:.3e} m, {:.1e} times shorter than the \
-                         longest element: put the mass at a node (a multiple of {} m) or mesh the beam so that one falls there",
+                        "s = {} m splits an element of beam {:?} into a piece of {piece:.3e} m, {:.1e} times shorter \
+                        than the \
+                         longest element: put the mass at a node (a multiple of {} m) or mesh the beam so that one \
+                             falls there",
                         m.s,
                         layout.names[m.beam],
                         h[long] / piece,
@@ -878,7 +895,8 @@ impl Validator<'_> {
             return Err(self.invalid(
                 "simulation.dt",
                 format!(
-                    "the hub turns by {:.3e} rad per step at omega_s = {} rad/s; at most {MAX_TURN_PER_STEP} rad per step can be \
+                    "the hub turns by {:.3e} rad per step at omega_s = {} rad/s; at most {MAX_TURN_PER_STEP} rad per \
+                    step can be \
                      resolved: use dt <= {:.3e} s",
                     w * sim.dt,
                     shown(w),
@@ -951,7 +969,11 @@ impl Validator<'_> {
             }
             "table" => {
                 let Some(file) = &raw.file else {
-                    return Err(self.invalid("motion.file", "is required by profile \"table\": a CSV file with columns t and angle_deg or omega (optionally x, y)"));
+                    return Err(self.invalid(
+                        "motion.file",
+                        "is required by profile \"table\": a CSV file with \
+                        columns t and angle_deg or omega (optionally x, y)",
+                    ));
                 };
                 let path = self.file.parent().unwrap_or(Path::new("")).join(file);
                 let table = table::read(&path).map_err(|problem| self.invalid("motion.file", problem))?;
@@ -1224,7 +1246,10 @@ t_s = 15.0
     fn a_wide_band_is_refused_with_the_order_that_narrows_it() {
         // Elements of 0.1 m and 0.25 mm: a length ratio of 400, within the conditioning limit.
         let branch = |name: &str, length: f64, elements: usize| {
-            format!("[[beam]]\nname = \"{name}\"\nfrom = \"arm\"\nlength = {length}\nangle_deg = 90.0\nelements = {elements}\n")
+            format!(
+                "[[beam]]\nname = \"{name}\"\nfrom = \"arm\"\nlength = {length}\nangle_deg = 90.0\nelements = \
+                {elements}\n"
+            )
         };
         let arm = "[[beam]]\nname = \"arm\"\nlength = 0.1\nangle_deg = 0.0\nelements = 1\n";
         let motion = "[motion]\nprofile = \"constant\"\nomega_s = 1.0\n[simulation]\nt_end = 1.0\n";
@@ -1374,7 +1399,10 @@ omega_s = 1.0
         std::fs::write(dir.join("m.csv"), "t,omega,x,y\n0,0,0,0\n1,1,0,0\n2,1,0,0\n3,1,0,0\n").unwrap();
         let file = dir.join("s.toml");
         let text = |sim: &str, hub: &str| {
-            format!("[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 2\n[motion]\nprofile = \"table\"\nfile = \"m.csv\"\n{hub}\n[simulation]\n{sim}\n")
+            format!(
+                "[[beam]]\nlength = 1.0\nangle_deg = 0.0\nelements = 2\n[motion]\nprofile = \"table\"\nfile = \
+                \"m.csv\"\n{hub}\n[simulation]\n{sim}\n"
+            )
         };
         let ok = Scenario::from_toml(&text("t_end = 3.0\ndt = 1e-3", ""), &file, "s").unwrap();
         assert!((ok.motion.spin.rate(2.0) - 1.0).abs() < 1e-12, "the spline passes through the samples");

@@ -430,11 +430,15 @@ pub enum EigenError {
     NotConverged { iterations: usize },
     #[error("the dense eigensolver did not converge")]
     Dense,
-    #[error("an eigenpair's backward error |K x - lambda M x| / ||K| |x| + |lambda| |M| |x|| is {residual:.1e}, above the bound {limit:.0e}", limit = RESIDUAL_LIMIT)]
+    #[error("an eigenpair's backward error |K x - lambda M x| / ||K| |x| + |lambda| |M| |x|| is {residual:.1e}, \
+        above the bound {limit:.0e}", limit = RESIDUAL_LIMIT)]
     Residual { residual: f64 },
-    #[error("the Sturm count of K - sigma M at sigma = {shift:.6e} 1/s^2 finds {} eigenvalues below it where the solver found {expected}: a mode was skipped", below.map_or("an undecided number of".to_owned(), |b| b.to_string()))]
+    #[error("the Sturm count of K - sigma M at sigma = {shift:.6e} 1/s^2 finds {} eigenvalues below it where the \
+        solver found {expected}: a mode was \
+            skipped", below.map_or("an undecided number of".to_owned(), |b| b.to_string()))]
     Skipped { shift: f64, expected: usize, below: Option<usize> },
-    #[error("no gap of {:.0}% in the {subspace} Ritz values above the {count}-th places a Sturm shift to check that no mode was skipped", STURM_GAP * 100.0)]
+    #[error("no gap of {:.0}% in the {subspace} Ritz values above the {count}-th places a Sturm shift to check that \
+        no mode was skipped", STURM_GAP * 100.0)]
     NoGap { count: usize, subspace: usize },
 }
 

@@ -324,7 +324,8 @@ fn plan_mesh(
         what: Decision::Elements,
         value: elements.join(", "),
         reason: format!(
-            "element size {:.3} m: halving it changes the static deflection under the peak inertia load and the three lowest \
+            "element size {:.3} m: halving it changes the static deflection under the peak inertia load and the \
+            three lowest \
              frequencies by {}{}",
             element_size(&s),
             against_budget(estimate, budget).trim_start_matches("estimated ").replacen(" of the peak", "", 1),
@@ -405,11 +406,19 @@ fn plan_linear(
             what: Decision::Modes,
             value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
             reason: if use_reduced {
-                format!("{given}{modes} and {} modes (with static corrections) differ by {}", modes + 2, against_budget(estimate, budget).trim_start_matches("estimated "))
+                format!(
+                    "{given}{modes} and {} modes (with static corrections) differ by \
+                    {}",
+                    modes + 2,
+                    against_budget(estimate, budget).trim_start_matches("estimated ")
+                )
             } else if divergence_found.is_some() {
                 format!("{given}the reduced models diverge: the full model is used")
             } else {
-                format!("even {max_modes} modes leave {estimate:.1e} of the peak (budget {budget:.1e}): the full model is used")
+                format!(
+                    "even {max_modes} modes leave {estimate:.1e} of the peak (budget {budget:.1e}): the full \
+                    model is used"
+                )
             },
             estimate: Some(if use_reduced { estimate } else { 0.0 }),
         });
@@ -602,7 +611,8 @@ impl NonlinearRuns<'_> {
             Status::Ok => String::new(),
         };
         self.scheme_reason = format!(
-            "{failed} fails at dt {:e}{at}: rho_infinity {FALLBACK_RHO_INFINITY}, which damps the modes the step cannot resolve more",
+            "{failed} fails at dt {:e}{at}: rho_infinity {FALLBACK_RHO_INFINITY}, which damps the modes the step \
+            cannot resolve more",
             s.simulation.dt
         );
         true
@@ -681,7 +691,8 @@ fn plan_nonlinear(
             value: elements.join(", "),
             reason: mesh_reason.unwrap_or_else(|| {
                 format!(
-                    "element size {:.3} m: halving it changes the nonlinear response at dt {mesh_dt:e} by (16/15 of it) {}",
+                    "element size {:.3} m: halving it changes the nonlinear response at dt {mesh_dt:e} by (16/15 of \
+                    it) {}",
                     element_size(&s),
                     against_budget(mesh_estimate, budget).trim_start_matches("estimated ")
                 )
@@ -734,7 +745,8 @@ impl NonlinearRefinement<'_> {
                 if !mesh_estimate.is_finite() {
                     // Not checked on the nonlinear model: the linear mesh estimate stands in for it.
                     let reason = format!(
-                        "not checked on the nonlinear model (its half-size run would exceed max_time_s); the linear mesh check's {}",
+                        "not checked on the nonlinear model (its half-size run would exceed max_time_s); the linear \
+                        mesh check's {}",
                         against_budget(linear_mesh_estimate, budget).trim_start_matches("estimated ")
                     );
                     return Ok((linear_mesh_estimate, Some(reason)));
@@ -765,7 +777,11 @@ impl NonlinearRefinement<'_> {
             mesh_estimate /= Convergence::NONLINEAR_MESH.ratio();
             h /= 2.0;
             if !falling && previous.is_finite() {
-                self.stopped.get_or_insert_with(|| "the half-size differences stopped falling with the element size: the nonlinear response does not converge in the mesh".to_owned());
+                self.stopped.get_or_insert_with(|| {
+                    "the half-size differences stopped falling with the element size: \
+                    the nonlinear response does not converge in the mesh"
+                        .to_owned()
+                });
                 return Ok((mesh_estimate, None));
             }
         }
@@ -824,7 +840,11 @@ impl NonlinearRefinement<'_> {
                 return Ok((e, reason));
             }
             if stalled >= 2 {
-                self.stopped = Some(format!("the half-step differences stopped falling with dt (down to dt {:e}): the nonlinear response does not converge in dt", self.s.simulation.dt));
+                self.stopped = Some(format!(
+                    "the half-step differences stopped falling with dt (down to dt {:e}): \
+                    the nonlinear response does not converge in dt",
+                    self.s.simulation.dt
+                ));
                 break;
             }
             if ask.ladder.get(k + 1).is_none() {
@@ -1064,7 +1084,10 @@ fn model_reason(pick: &Pick, kind: ModelKind, linear: Option<&LinearCandidate>, 
             if linear_diverges {
                 why.push("the linear models diverge".to_owned());
             } else if let Some(t) = linear_total {
-                why.push(format!("the linear model's estimate {t:.1e} (discretisation plus linear against nonlinear) exceeds the tolerance"));
+                why.push(format!(
+                    "the linear model's estimate {t:.1e} (discretisation plus linear against nonlinear) \
+                    exceeds the tolerance"
+                ));
             }
             why.push(format!("the nonlinear model: {}", against_budget(*estimate, tol)));
         }
@@ -1218,7 +1241,8 @@ mod tests {
     /// and scheme only.
     #[test]
     fn a_known_run_is_taken_for_its_own_mesh_step_and_scheme_only() {
-        let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n\n[motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n\
+        let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n\n[motion]\nprofile = \
+            \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n\
                     [simulation]\nmodel = \"auto\"\nt_end = 0.1\n";
         let s = Scenario::from_toml(text, std::path::Path::new("k.toml"), "k").unwrap();
         let request = s.auto.clone().unwrap();

@@ -121,10 +121,20 @@ pub fn set_key(doc: &mut Value, key: &str, value: Value) -> Result<(), String> {
             let items = table.get_mut(segment).and_then(Value::as_array_mut).expect("checked");
             let names: Vec<String> =
                 items.iter().filter_map(|t| t.get("name").and_then(Value::as_str)).map(|n| format!("{n:?}")).collect();
-            node = items.iter_mut().find(|t| t.get("name").and_then(Value::as_str) == Some(wanted)).ok_or_else(|| {
-                let named = if names.is_empty() { "none is named".to_owned() } else { format!("the names are {}", names.join(", ")) };
-                format!("{key}: no [[{segment}]] is named {wanted:?} ({named}; or give its position, {segment}[1], ...)")
-            })?;
+            node =
+                items.iter_mut().find(|t| t.get("name").and_then(Value::as_str) == Some(wanted)).ok_or_else(|| {
+                    let named = if names.is_empty() {
+                        "none is \
+                    named"
+                            .to_owned()
+                    } else {
+                        format!("the names are {}", names.join(", "))
+                    };
+                    format!(
+                        "{key}: no [[{segment}]] is named {wanted:?} ({named}; or give its position, {segment}[1], \
+                    ...)"
+                    )
+                })?;
             i += 1;
         } else {
             node = table.entry(segment).or_insert_with(|| Value::Table(Default::default()));

@@ -90,7 +90,8 @@ pub enum StepError {
     /// The matrix of the step at `t` (the linear models' effective matrix `S(t)`, the nonlinear
     /// model's tangent; at t = 0 the mass matrix of the initial acceleration) is singular, with a
     /// zero pivot in `column` where the factorisation tells it.
-    #[error("the step's matrix became singular at t = {} s{}", decimal(*t), column.map_or(String::new(), |c| format!(" (zero pivot in column {c})")))]
+    #[error("the step's matrix became singular at t = {} \
+        s{}", decimal(*t), column.map_or(String::new(), |c| format!(" (zero pivot in column {c})")))]
     Singular { t: f64, column: Option<usize> },
     /// Newton's iteration did not converge within the allowed iterations at `t`; `correction` is
     /// its last correction (relative to the structure's size).
