@@ -379,3 +379,28 @@ fn plan_lines_agree_with_their_numbers() {
     assert!(dt.reason.starts_with("given in the file") && dt.reason.contains("OVER"), "{}", dt.reason);
     assert!(over >= 1);
 }
+
+/// A plan has already run the model it chose: `Plan::run` takes that run, which is the run a
+/// fresh one of the plan's scenario makes, number for number, whichever model was chosen (the
+/// reduced one on the right angle, the nonlinear one on the zig-zag).
+#[test]
+fn the_plan_s_run_is_taken_and_is_the_run_itself() {
+    for (file, model) in [("right_angle_auto.toml", ModelKind::Reduced), ("zigzag_auto.toml", ModelKind::Nonlinear)] {
+        let plan = plan(&auto_scenario(file, 1e-3)).unwrap();
+        assert_eq!(plan.model, model, "{file}");
+        assert_eq!(plan.runs.len(), plan.scenario.simulation.models.len(), "{file}: every chosen model was run");
+        let mut steps = Vec::new();
+        let taken = plan.run(&plan.scenario, &mut |kind, step| steps.push((kind, step))).unwrap();
+        assert_eq!(steps, [(model, plan.scenario.simulation.steps)], "{file}: one report, the whole run");
+        let fresh = run(&plan.scenario, &mut |_, _| {}).unwrap();
+        let (a, b) = (&taken.responses[0], &fresh.responses[0]);
+        assert!(a.rows == b.rows && a.loads == b.loads && a.times == b.times, "{file}");
+        // More output asked for (the report's frames) is another run, made afresh.
+        let mut framed = plan.scenario.clone();
+        framed.output.shape_every = Some(10);
+        let mut reports = 0;
+        let framed_run = plan.run(&framed, &mut |_, _| reports += 1).unwrap();
+        assert!(framed_run.responses[0].shape.is_some() && reports == framed.samples(), "{file}: {reports} reports");
+        assert_eq!(framed_run.responses[0].rows, a.rows, "{file}");
+    }
+}

@@ -386,7 +386,7 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
     }
     let steps = scenario.simulation.steps as u64;
     let mut bars: Vec<(ModelKind, ProgressBar)> = Vec::new();
-    let result = run_each(&scenario, &mut |kind, step| {
+    let mut progress = |kind: ModelKind, step: usize| {
         if bars.last().map(|b| b.0) != Some(kind) {
             if let Some((_, b)) = bars.last() {
                 b.finish_and_clear();
@@ -394,7 +394,12 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
             bars.push((kind, progress_bar(voice.quiet, steps, kind.name())));
         }
         bars.last().expect("pushed").1.set_position(step as u64);
-    })
+    };
+    // The plan has run the model it chose: its run is taken, not made again.
+    let result = match &plan {
+        Some(plan) => plan.run(&scenario, &mut progress),
+        None => run_each(&scenario, &mut progress),
+    }
     .map_err(|e| Failed::runtime(anyhow::anyhow!("{}: {e}", file.display())))?;
     if let Some((_, b)) = bars.last() {
         b.finish_and_clear();

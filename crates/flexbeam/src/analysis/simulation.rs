@@ -15,6 +15,7 @@ use crate::fe::element::PER_BEAM;
 use crate::fe::nonlinear::NonlinearModel;
 use crate::fe::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::fe::stiffening::with_stiffening;
+use crate::model::defaults;
 use crate::model::motion::LoadTerm;
 use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use crate::model::structure::Structure;
@@ -701,6 +702,32 @@ pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> R
 /// [`RunResult::failed`] and the others still run. Only a full model that cannot be built (every
 /// model stands on its structure, and the linear ones on its matrices) fails the whole run.
 pub fn run_each(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize)) -> Result<RunResult, SimulationError> {
+    run_each_reusing(scenario, &[], progress)
+}
+
+/// `scenario` reduced to what a run of `kind` reads: that model alone, and the settings only the
+/// other models read at their defaults (the linear models' stiffening and reduced basis, the
+/// nonlinear model's scheme). Two runs of `kind` are the same run exactly when their keys are equal.
+pub fn run_key(scenario: &Scenario, kind: ModelKind) -> Scenario {
+    let mut key = scenario.with_models(&[kind]);
+    let sim = &mut key.simulation;
+    if kind != ModelKind::Reduced {
+        (sim.modes, sim.correction_modes) = (defaults::MODES, defaults::CORRECTION_MODES);
+    }
+    match kind {
+        ModelKind::Nonlinear => sim.stiffening = defaults::STIFFENING,
+        ModelKind::Full | ModelKind::Reduced => sim.rho_infinity = Some(defaults::RHO_INFINITY),
+    }
+    key
+}
+
+/// [`run_each`], taking each model's response from `known` (keyed by [`run_key`]) where it holds
+/// that very run, as a plan does for the run it chose.
+pub fn run_each_reusing(
+    scenario: &Scenario,
+    known: &[(Scenario, Response)],
+    progress: &mut dyn FnMut(ModelKind, usize),
+) -> Result<RunResult, SimulationError> {
     let full = FullModel::build(scenario).map_err(|e| e.of(ModelKind::Full))?;
     let mut failed = Vec::new();
     let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {
@@ -710,6 +737,12 @@ pub fn run_each(scenario: &Scenario, progress: &mut dyn FnMut(ModelKind, usize))
     };
     let mut responses = Vec::new();
     for &kind in &scenario.simulation.models {
+        let key = run_key(scenario, kind);
+        if let Some((_, response)) = known.iter().find(|(k, _)| *k == key) {
+            progress(kind, response.stats.steps);
+            responses.push(response.clone());
+            continue;
+        }
         let mut report = |step| progress(kind, step);
         let response = match kind {
             ModelKind::Full => simulate(scenario, &full, kind, &full.system, None, &mut report),

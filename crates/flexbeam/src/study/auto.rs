@@ -28,7 +28,11 @@
 use std::time::Instant;
 
 use crate::analysis::recovery::OutputPoints;
-use crate::analysis::simulation::{max_lateral_difference, run, FullModel, Response, SimulationError, Status};
+use std::sync::Mutex;
+
+use crate::analysis::simulation::{
+    max_lateral_difference, run, run_each_reusing, run_key, FullModel, Response, RunResult, SimulationError, Status,
+};
 use crate::fe::assembly::LinearSystem;
 use crate::fe::reduction::modal_basis;
 use crate::model::defaults;
@@ -84,6 +88,9 @@ pub struct Plan {
     pub tolerance: f64,
     /// The concrete scenario to run.
     pub scenario: Scenario,
+    /// The runs of its models that planning made, keyed by [`run_key`]: [`Plan::run`] takes
+    /// them instead of running them again.
+    pub runs: Vec<(Scenario, Response)>,
     pub choices: Vec<Choice>,
     /// The model chosen.
     pub model: ModelKind,
@@ -179,9 +186,44 @@ fn element_size(s: &Scenario) -> f64 {
     s.layout.beams.iter().map(|b| b.length / b.elements as f64).fold(0.0, f64::max)
 }
 
-fn response_of(s: &Scenario, kind: ModelKind) -> Result<Response, SimulationError> {
-    let mut result = run(&s.with_models(&[kind]), &mut |_, _| {})?;
-    Ok(result.responses.remove(0))
+/// Every run the plan makes, by [`run_key`]: a run asked for twice is made once, and the run
+/// the plan chooses is taken from here instead of being made again.
+#[derive(Default)]
+struct RunLog(Mutex<Vec<(Scenario, Timed)>>);
+
+impl RunLog {
+    /// `kind` alone on `s`: its response and wall time, s.
+    fn run(&self, s: &Scenario, kind: ModelKind) -> Result<Timed, SimulationError> {
+        let key = run_key(s, kind);
+        if let Some(known) = self.get(&key) {
+            return Ok(known);
+        }
+        let timed = match kind {
+            ModelKind::Nonlinear => nonlinear_run(&key)?,
+            _ => {
+                let start = Instant::now();
+                let mut result = run(&key, &mut |_, _| {})?;
+                (result.responses.remove(0), start.elapsed().as_secs_f64())
+            }
+        };
+        self.0.lock().expect("a planning run panicked").push((key, timed.clone()));
+        Ok(timed)
+    }
+
+    fn response(&self, s: &Scenario, kind: ModelKind) -> Result<Response, SimulationError> {
+        Ok(self.run(s, kind)?.0)
+    }
+
+    fn get(&self, key: &Scenario) -> Option<Timed> {
+        let runs = self.0.lock().expect("a planning run panicked");
+        runs.iter().find(|(k, _)| k == key).map(|(_, timed)| timed.clone())
+    }
+
+    /// The runs of `scenario`'s models that the plan made.
+    fn of(&self, scenario: &Scenario) -> Vec<(Scenario, Response)> {
+        let keys = scenario.simulation.models.iter().map(|&kind| run_key(scenario, kind));
+        keys.filter_map(|key| self.get(&key).map(|(response, _)| (key, response))).collect()
+    }
 }
 
 /// Which model diverged, when and why, if it did.
@@ -371,6 +413,7 @@ fn plan_stiffening(
 
 /// Modes (when the reduced model is a candidate) and dt of the linear model.
 fn plan_linear(
+    log: &RunLog,
     s: &Scenario,
     request: &AutoRequest,
     candidates: &[ModelKind],
@@ -389,8 +432,8 @@ fn plan_linear(
         let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
         let mut estimate;
         loop {
-            let a = response_of(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
-            let b = response_of(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
+            let a = log.response(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
+            let b = log.response(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
             estimate = response_difference(&a, &b);
             // A reduced model that diverges is unstable, not short of modes: more will not help.
             divergence_found = divergence(&a).or_else(|| divergence(&b));
@@ -432,9 +475,8 @@ fn plan_linear(
     // Time step: the coarsest whose half-step check passes.
     let (dt, dt_estimate, reason) = if request.dt_given {
         let estimate = match s.with_dt(s.simulation.dt / 2.0, "simulation.dt") {
-            Ok(half) => {
-                Convergence::TIME.coarse_error(response_difference(&response_of(&s, kind)?, &response_of(&half, kind)?))
-            }
+            Ok(half) => Convergence::TIME
+                .coarse_error(response_difference(&log.response(&s, kind)?, &log.response(&half, kind)?)),
             Err(_) => f64::NAN,
         };
         (s.simulation.dt, estimate, format!("given in the file: {}", against_budget(estimate, budget)))
@@ -444,7 +486,7 @@ fn plan_linear(
             let half = s.with_dt(half, "simulation.dt").expect("on the ladder");
             Ok::<f64, SimulationError>(
                 Convergence::TIME
-                    .coarse_error(response_difference(&response_of(&coarse, kind)?, &response_of(&half, kind)?)),
+                    .coarse_error(response_difference(&log.response(&coarse, kind)?, &log.response(&half, kind)?)),
             )
         })?
     };
@@ -484,8 +526,6 @@ struct Linearisation {
     difference: Option<f64>,
     /// The linear run's divergence, if any.
     divergence: Option<String>,
-    /// The nonlinear run, with the scenario it ran.
-    nonlinear: Option<(Scenario, Timed)>,
 }
 
 /// The nonlinear model against the full linear one on the mesh of `s`, at the largest step of
@@ -500,7 +540,7 @@ struct Linearisation {
 /// the two models hardly moves on the paper's spin-ups: 2.926e-4 of the peak on 8 elements
 /// against 2.924e-4 on 16 for the 10 m beam. Near buckling it does: 8.8e-4 against 5.3e-4 under
 /// a hub acceleration at 88 % of the critical one, `scenarios/hard/buckling_80.toml`.)
-fn linearisation(s: &Scenario, max_dt: f64) -> Result<Linearisation, SimulationError> {
+fn linearisation(log: &RunLog, s: &Scenario, max_dt: f64) -> Result<Linearisation, SimulationError> {
     // The file's scheme (generalized-alpha, by default rho_infinity 0.9): at these steps its
     // damping of the low modes is far below the tolerances (on the right-angle case rho_infinity
     // 0.8, 0.9 and 0.95 agree to 3e-6 of the peak), and the plan reuses its runs.
@@ -510,17 +550,16 @@ fn linearisation(s: &Scenario, max_dt: f64) -> Result<Linearisation, SimulationE
         let step = first / f64::powi(2.0, k);
         let Ok(candidate) = s.with_dt(step, "simulation.dt") else { continue };
         let candidate = candidate.with_rho_infinity(rho);
-        let (nonlinear, time_s) = nonlinear_run(&candidate)?;
+        let (nonlinear, _) = log.run(&candidate, ModelKind::Nonlinear)?;
         if nonlinear.status == Status::Ok {
-            let linear = response_of(&candidate.with_stiffening(true), ModelKind::Full)?;
+            let linear = log.response(&candidate.with_stiffening(true), ModelKind::Full)?;
             return Ok(Linearisation {
                 difference: Some(response_difference(&linear, &nonlinear)),
                 divergence: divergence(&linear),
-                nonlinear: Some((candidate, (nonlinear, time_s))),
             });
         }
     }
-    Ok(Linearisation { difference: None, divergence: None, nonlinear: None })
+    Ok(Linearisation { difference: None, divergence: None })
 }
 
 /// The first step the linearisation check tries: the largest of the ladder at or below `max_dt`
@@ -551,20 +590,17 @@ struct NonlinearRuns<'a> {
     rho: Option<f64>,
     /// Why the scheme is what it is.
     scheme_reason: String,
-    /// Runs made before the plan (the linearisation check's), taken instead of running again.
-    known: Vec<(Scenario, Timed)>,
+    /// The plan's runs (the linearisation check's among them), taken instead of running again.
+    log: &'a RunLog,
 }
 
 impl NonlinearRuns<'_> {
     /// The nonlinear model on `s` (its response and wall time, s), switching to generalized-alpha
     /// and running again the first time the trapezoidal rule fails.
     fn run(&mut self, s: &Scenario) -> Result<Timed, SimulationError> {
-        if let Some(known) = self.known(s) {
-            return Ok(known.clone());
-        }
-        let run = nonlinear_run(&s.with_rho_infinity(self.rho))?;
+        let run = self.log.run(&s.with_rho_infinity(self.rho), ModelKind::Nonlinear)?;
         if self.switches(s, &run.0) {
-            return nonlinear_run(&s.with_rho_infinity(self.rho));
+            return self.log.run(&s.with_rho_infinity(self.rho), ModelKind::Nonlinear);
         }
         Ok(run)
     }
@@ -575,8 +611,8 @@ impl NonlinearRuns<'_> {
         if self.known(a).is_some() || self.known(b).is_some() {
             return Ok((self.run(a)?, self.run(b)?));
         }
-        let both =
-            |rho| rayon::join(|| nonlinear_run(&a.with_rho_infinity(rho)), || nonlinear_run(&b.with_rho_infinity(rho)));
+        let run = |s: &Scenario, rho| self.log.run(&s.with_rho_infinity(rho), ModelKind::Nonlinear);
+        let both = |rho| rayon::join(|| run(a, rho), || run(b, rho));
         let (ra, rb) = both(self.rho);
         let (ra, rb) = (ra?, rb?);
         if self.switches(a, &ra.0) || self.switches(b, &rb.0) {
@@ -586,14 +622,9 @@ impl NonlinearRuns<'_> {
         Ok((ra, rb))
     }
 
-    /// A run made before of `s` under the current scheme (the same mesh, step and scheme).
-    fn known(&self, s: &Scenario) -> Option<&Timed> {
-        let same = |k: &Scenario| {
-            k.simulation.dt == s.simulation.dt
-                && k.simulation.rho_infinity == self.rho
-                && k.layout.beams.iter().map(|b| b.elements).eq(s.layout.beams.iter().map(|b| b.elements))
-        };
-        self.known.iter().find(|(k, _)| same(k)).map(|(_, run)| run)
+    /// A run made before of `s` under the current scheme.
+    fn known(&self, s: &Scenario) -> Option<Timed> {
+        self.log.get(&run_key(&s.with_rho_infinity(self.rho), ModelKind::Nonlinear))
     }
 
     /// Whether `r`, a run of `s` under the current scheme, switches it to generalized-alpha (the
@@ -660,7 +691,7 @@ fn plan_nonlinear(
     linear_mesh_estimate: f64,
     dt0: f64,
     budget: f64,
-    known: Vec<(Scenario, Timed)>,
+    log: &RunLog,
 ) -> Result<(NonlinearPlan, [Choice; 3]), SimulationError> {
     let base = mesh.with_models(&[ModelKind::Nonlinear]);
     let ladder: Vec<f64> = dt_ladder(&base).into_iter().filter(|dt| *dt <= dt0 * (1.0 + 1e-12)).collect();
@@ -673,7 +704,7 @@ fn plan_nonlinear(
         } else {
             format!("the default, rho_infinity {}, runs", defaults::RHO_INFINITY)
         },
-        known,
+        log,
     };
     let first = ask.ladder.first().copied().unwrap_or(base.simulation.dt);
     let s = base.with_dt(first, "simulation.dt").unwrap_or_else(|_| base.clone());
@@ -856,13 +887,11 @@ impl NonlinearRefinement<'_> {
 }
 
 /// The linear model planned, with what its linearisation check found: the difference against
-/// the nonlinear model (where the hub moves), a divergence of either check, and the nonlinear
-/// runs the check made, which the nonlinear plan reuses.
+/// the nonlinear model (where the hub moves) and a divergence of either check.
 struct LinearCandidate {
     plan: LinearPlan,
     linearization: Option<f64>,
     divergence: Option<String>,
-    known: Vec<(Scenario, Timed)>,
 }
 
 impl LinearCandidate {
@@ -885,6 +914,7 @@ impl LinearCandidate {
 /// linearisation check at its largest step, run again after the plan only where the plan chose a
 /// finer step than the check ran at.
 fn plan_linear_candidate(
+    log: &RunLog,
     scenario: &Scenario,
     request: &AutoRequest,
     candidates: &[ModelKind],
@@ -897,26 +927,25 @@ fn plan_linear_candidate(
     let (l, checked) = rayon::join(
         || -> Result<LinearPlan, SimulationError> {
             let stiffening = plan_stiffening(scenario, request, &mesh.scenario, c, budget, choices)?;
-            plan_linear(&mesh.scenario.with_stiffening(stiffening), request, candidates, mesh.estimate, budget, choices)
+            let s = mesh.scenario.with_stiffening(stiffening);
+            plan_linear(log, &s, request, candidates, mesh.estimate, budget, choices)
         },
-        || moving.then(|| linearisation(&mesh.scenario, LINEARISATION_DT)),
+        || moving.then(|| linearisation(log, &mesh.scenario, LINEARISATION_DT)),
     );
     let plan = l?;
     let checked = match checked {
         Some(_)
             if plan.scenario.simulation.dt < linearisation_step(&mesh.scenario, LINEARISATION_DT) * (1.0 - 1e-12) =>
         {
-            Some(linearisation(&plan.scenario, plan.scenario.simulation.dt))
+            Some(linearisation(log, &plan.scenario, plan.scenario.simulation.dt))
         }
         checked => checked,
     };
-    let mut candidate =
-        LinearCandidate { divergence: plan.divergence.clone(), plan, linearization: None, known: Vec::new() };
+    let mut candidate = LinearCandidate { divergence: plan.divergence.clone(), plan, linearization: None };
     if let Some(check) = checked {
         let check = check?;
         candidate.linearization = check.difference;
         candidate.divergence = candidate.divergence.or(check.divergence);
-        candidate.known.extend(check.nonlinear);
     }
     Ok(candidate)
 }
@@ -970,10 +999,11 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     let linear_allowed = candidates.iter().any(|k| *k != ModelKind::Nonlinear);
     let nonlinear_allowed = candidates.contains(&ModelKind::Nonlinear);
     let c = peak_load(scenario);
+    let log = RunLog::default();
     let mut choices = Vec::new();
     let mesh = plan_mesh(scenario, &request, &c, budget, &mut choices)?;
-    let mut linear = match linear_allowed {
-        true => Some(plan_linear_candidate(scenario, &request, &candidates, &mesh, (&c, budget), &mut choices)?),
+    let linear = match linear_allowed {
+        true => Some(plan_linear_candidate(&log, scenario, &request, &candidates, &mesh, (&c, budget), &mut choices)?),
         false => None,
     };
     let linear_meets = linear.as_ref().is_some_and(|l| l.meets(tol));
@@ -987,9 +1017,8 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
             Some(l) if l.plan.dt_within_budget => l.plan.scenario.simulation.dt,
             _ => scenario.output.sample_dt,
         };
-        let known = linear.as_mut().map_or_else(Vec::new, |l| std::mem::take(&mut l.known));
         let budget = tol / NONLINEAR_ERROR_SOURCES;
-        let (plan, planned) = plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, budget, known)?;
+        let (plan, planned) = plan_nonlinear(&mesh.scenario, &request, mesh.estimate, dt0, budget, &log)?;
         choices.extend(planned);
         Some(plan)
     } else {
@@ -1014,6 +1043,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimulationError> {
     });
     Ok(Plan {
         tolerance: tol,
+        runs: log.of(&chosen),
         scenario: chosen,
         choices,
         model: kind,
@@ -1134,6 +1164,16 @@ fn not_met_reason(
 }
 
 impl Plan {
+    /// Runs `scenario`, the plan's own or it with more output asked for, taking each model's
+    /// response from the plan's [`Plan::runs`] where one of them is that very run.
+    pub fn run(
+        &self,
+        scenario: &Scenario,
+        progress: &mut dyn FnMut(ModelKind, usize),
+    ) -> Result<RunResult, SimulationError> {
+        run_each_reusing(scenario, &self.runs, progress)
+    }
+
     /// The plan as printed by `flexbeam plan` and `run`.
     pub fn describe(&self) -> String {
         let mut out = format!("auto model for tolerance {:e} (relative to the peak deflection):\n", self.tolerance);
@@ -1204,7 +1244,7 @@ impl Plan {
 
 #[cfg(test)]
 mod tests {
-    use super::{coarsest_within, nonlinear_run, richardson_fine, NonlinearRuns};
+    use super::{coarsest_within, nonlinear_run, richardson_fine, run_key, ModelKind, NonlinearRuns, RunLog};
     use crate::model::scenario::Scenario;
 
     /// The step's line agrees with its numbers: where no pair's half-step check is within the
@@ -1237,30 +1277,27 @@ mod tests {
         assert!((e - 2.5e-6).abs() < 1e-18 && why.starts_with("the coarsest step"), "{e} {why}");
     }
 
-    /// A run made before the plan (the linearisation check's) is taken for the same mesh, step
-    /// and scheme only.
+    /// A run the plan made before (the linearisation check's) is taken for the same mesh, step
+    /// and scheme only, whatever the settings only the linear models read.
     #[test]
     fn a_known_run_is_taken_for_its_own_mesh_step_and_scheme_only() {
         let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n\n[motion]\nprofile = \
-            \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n\
-                    [simulation]\nmodel = \"auto\"\nt_end = 0.1\n";
+            \"spin-up\"\nomega_s = 6.0\nt_s = 15.0\n\n[simulation]\nmodel = \"auto\"\nt_end = 0.1\n";
         let s = Scenario::from_toml(text, std::path::Path::new("k.toml"), "k").unwrap();
         let request = s.auto.clone().unwrap();
         let at = |dt: f64, rho: Option<f64>| s.with_dt(dt, "simulation.dt").unwrap().with_rho_infinity(rho);
-        let known = at(2.5e-3, Some(0.8));
+        let known = at(2.5e-3, Some(0.8)).with_stiffening(false).with_basis(5, true);
         let mut run = nonlinear_run(&known).unwrap();
         run.1 = -1.0; // a time no real run reports, to tell the known run apart
-        let mut runs = NonlinearRuns {
-            request: &request,
-            rho: Some(0.8),
-            scheme_reason: String::new(),
-            known: vec![(known, run)],
-        };
+        let log = RunLog::default();
+        log.0.lock().unwrap().push((run_key(&known, ModelKind::Nonlinear), run));
+        let mut runs = NonlinearRuns { request: &request, rho: Some(0.8), scheme_reason: String::new(), log: &log };
         assert_eq!(runs.run(&at(2.5e-3, None)).unwrap().1, -1.0, "the same mesh, step and scheme");
         assert!(runs.run(&at(5e-3, None)).unwrap().1 >= 0.0, "another step");
         assert!(runs.run(&at(2.5e-3, None).with_mesh(4)).unwrap().1 >= 0.0, "another mesh");
         runs.rho = None;
         assert!(runs.run(&at(2.5e-3, None)).unwrap().1 >= 0.0, "another scheme");
+        assert_eq!(log.0.lock().unwrap().len(), 4, "each run made once, and logged");
     }
 
     /// Differences of a scheme of order p between dt and dt / 2 are C dt^p (1 - 2^-p): the error
