@@ -199,6 +199,14 @@ fn newmark_matrix(system: &flexbeam::fe::assembly::LinearSystem) -> flexbeam::so
 }
 
 fn lu_kernels(c: &mut Criterion) {
+    let mut group = c.benchmark_group("i_lu_factor_and_solve");
+    lu_of_structures(&mut group);
+    lu_of_reduced_models(&mut group);
+    group.finish();
+}
+
+/// The block, band and sparse LUs on the matrices of a chain and two trees.
+fn lu_of_structures(group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>) {
     use flexbeam::solve::linalg::BandLu;
     use flexbeam::solve::solver::{LinearSolver, TreeLu};
     use flexbeam::solve::sparse::SparseLu;
@@ -214,7 +222,6 @@ fn lu_kernels(c: &mut Criterion) {
         ("tree_10_6_6", tree(10, 6)),
         ("tree_40_40_40", tree(40, 40)),
     ];
-    let mut group = c.benchmark_group("i_lu_factor_and_solve");
     for (name, s) in &structures {
         let a = newmark_matrix(&FullModel::build(s).unwrap().system);
         let rhs: Vec<f64> = (0..a.order()).map(|i| 1.0 + (i as f64).sin()).collect();
@@ -245,6 +252,11 @@ fn lu_kernels(c: &mut Criterion) {
             })
         });
     }
+}
+
+/// The band LU against faer's dense LU on the dense matrices of reduced models.
+fn lu_of_reduced_models(group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>) {
+    use flexbeam::solve::linalg::BandLu;
     for modes in [12, 24, 48] {
         let s = scenario(&[(10.0, 0.0, 40)], &format!("models = [\"reduced\"]\nmodes = {modes}"));
         let full = FullModel::build(&s).unwrap();
@@ -296,7 +308,6 @@ fn lu_kernels(c: &mut Criterion) {
             })
         });
     }
-    group.finish();
 }
 
 fn cholesky_reduction(c: &mut Criterion) {

@@ -53,12 +53,27 @@ struct Corotational {
     ei: f64,
     /// Mass per length, kg/m.
     rho: f64,
+    /// Its nodes and their DOFs (None: clamped), read at every evaluation.
+    nodes: [usize; 2],
+    dofs: [Option<usize>; 6],
 }
 
 /// Wraps an angle into [-pi, pi]: `a - 2 pi round(a / 2 pi)` (the nodal rotations of a spinning
 /// structure grow without bound; the local ones it is used for are small).
 fn wrap(a: f64) -> f64 {
-    a - TAU * (a / TAU).round()
+    a - TAU * round(a / TAU)
+}
+
+/// x rounded to the nearest whole number (ties to even) for |x| < 2^51, by adding and taking off
+/// 1.5 2^52, where f64 has no fraction bits left: `f64::round` is a library call on the baseline
+/// x86-64, and it was 3 % of a nonlinear run (BENCHMARKS.md). Larger |x| are whole already.
+fn round(x: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    if x.abs() < 2_251_799_813_685_248.0 {
+        (x + SHIFT) - SHIFT
+    } else {
+        x
+    }
 }
 
 /// One element's corotated deformation at a displacement: what its internal force and its tangent
@@ -332,12 +347,15 @@ impl NonlinearModel {
         let elements: Vec<Corotational> = structure
             .elements()
             .iter()
-            .map(|e| Corotational {
+            .enumerate()
+            .map(|(k, e)| Corotational {
                 length: e.length,
                 angle: e.angle,
                 ea: e.material.ea(),
                 ei: e.material.ei(),
                 rho: e.material.mass_per_length,
+                nodes: structure.element_nodes(k),
+                dofs: structure.element_dofs(k),
             })
             .collect();
         let point_masses = structure
@@ -445,7 +463,7 @@ impl NonlinearModel {
     ) -> (Vector6<f64>, Option<Matrix6<f64>>) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let el = &self.elements[e];
-        let [na, nb] = self.structure.element_nodes(e);
+        let [na, nb] = el.nodes;
         let (d, v, a) = (
             self.element_dofs(e, k.q, k.roots),
             self.element_dofs(e, k.v, k.roots_v),
@@ -514,7 +532,7 @@ impl NonlinearModel {
 
     /// Element e's vector from the free DOFs' values `q` and the clamped nodes' prescribed ones.
     pub(crate) fn element_dofs(&self, e: usize, q: &[f64], roots: &[[f64; 3]]) -> Vector6<f64> {
-        let (dofs, nodes) = (self.structure.element_dofs(e), self.structure.element_nodes(e));
+        let Corotational { dofs, nodes, .. } = &self.elements[e];
         Vector6::from_fn(|a, _| dofs[a].map_or_else(|| roots[nodes[a / NODE_DOFS]][a % NODE_DOFS], |i| q[i]))
     }
 
@@ -575,7 +593,7 @@ impl NonlinearModel {
         }
         let beta = self.damping.map_or(0.0, |d| d.beta);
         for (e, el) in self.elements.iter().enumerate() {
-            let [na, nb] = self.structure.element_nodes(e);
+            let [na, nb] = el.nodes;
             let d = self.element_dofs(e, q, roots);
             let ve = rates.filter(|_| beta != 0.0).map(|(v, roots_v, _)| self.element_dofs(e, v, roots_v));
             let damping = ve.as_ref().map(|v| (beta, v));
@@ -712,6 +730,18 @@ impl<'a> StartFrame<'a> {
 mod tests {
     use std::f64::consts::PI;
 
+    /// The shift rounds as `f64::round` does away from ties, and wraps into [-pi, pi].
+    #[test]
+    fn the_shift_rounds_and_wraps() {
+        for x in [0.0, 0.49, -0.51, 1.5e3 + 0.3, -7.7, 3.0e14 + 0.25, 1e17, -1e300] {
+            assert_eq!(round(x), x.round(), "{x}");
+        }
+        for a in [0.1, -3.0, 7.0, 6.0 * 30.0, -1e5 + 0.1] {
+            let w = wrap(a);
+            assert!(w.abs() <= PI && ((a - w) / TAU - ((a - w) / TAU).round()).abs() < 1e-9, "{a} -> {w}");
+        }
+    }
+
     use super::*;
     use crate::solve::solver::{LinearSolver, TreeLu};
 
@@ -744,7 +774,8 @@ mod tests {
 
     #[test]
     fn tangent_is_the_derivative_of_the_force() {
-        let el = Corotational { length: 0.8, angle: 0.3, ea: 2.8e5, ei: 1.4e2, rho: 1.2 };
+        let el =
+            Corotational { length: 0.8, angle: 0.3, ea: 2.8e5, ei: 1.4e2, rho: 1.2, nodes: [0, 1], dofs: [None; 6] };
         let (x1, x2) = ([0.1, 0.2], [0.1 + 0.8 * 0.3f64.cos(), 0.2 + 0.8 * 0.3f64.sin()]);
         let d = Vector6::new(0.01, -0.02, 0.3, 0.05, 0.1, 0.7);
         let (_, k, _) = el.force_and_tangent(x1, x2, &d, None);
@@ -911,7 +942,7 @@ mod tests {
 
     #[test]
     fn rigid_motion_has_no_internal_force() {
-        let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0 };
+        let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0, nodes: [0, 1], dofs: [None; 6] };
         let (x1, x2) = ([0.0, 0.0], [0.5f64.cos(), -0.5f64.sin()]);
         let a = 2.5_f64; // a large rigid rotation about node 1, plus a translation
         let rot = |p: [f64; 2]| [a.cos() * p[0] - a.sin() * p[1], a.sin() * p[0] + a.cos() * p[1]];

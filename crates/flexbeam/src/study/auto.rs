@@ -411,6 +411,59 @@ fn plan_stiffening(
     Ok(stiffening)
 }
 
+/// The reduced model's modes (with static corrections) at the fine step `at_fine`: the fewest
+/// whose difference to two more is within the budget. Returns whether the reduced model is
+/// used, its modes, their estimate and a divergence of the reduced runs.
+fn plan_modes(
+    log: &RunLog,
+    s: &Scenario,
+    at_fine: &Scenario,
+    request: &AutoRequest,
+    candidates: &[ModelKind],
+    budget: f64,
+    choices: &mut Vec<Choice>,
+) -> Result<(bool, usize, f64, Option<String>), SimulationError> {
+    let dofs = s.dofs();
+    let max_modes = 30.min(dofs.saturating_sub(6).max(1));
+    let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
+    let (mut estimate, mut divergence_found);
+    loop {
+        let a = log.response(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
+        let b = log.response(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
+        estimate = response_difference(&a, &b);
+        // A reduced model that diverges is unstable, not short of modes: more will not help.
+        divergence_found = divergence(&a).or_else(|| divergence(&b));
+        if estimate < budget || request.modes_given || modes >= max_modes || divergence_found.is_some() {
+            break;
+        }
+        modes += 1;
+    }
+    let only_reduced = !candidates.contains(&ModelKind::Full);
+    let use_reduced = divergence_found.is_none() && (estimate < budget || request.modes_given || only_reduced);
+    let given = if request.modes_given { "given in the file; " } else { "" };
+    choices.push(Choice {
+        what: Decision::Modes,
+        value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
+        reason: if use_reduced {
+            format!(
+                "{given}{modes} and {} modes (with static corrections) differ by \
+                {}",
+                modes + 2,
+                against_budget(estimate, budget).trim_start_matches("estimated ")
+            )
+        } else if divergence_found.is_some() {
+            format!("{given}the reduced models diverge: the full model is used")
+        } else {
+            format!(
+                "even {max_modes} modes leave {estimate:.1e} of the peak (budget {budget:.1e}): the full \
+                model is used"
+            )
+        },
+        estimate: Some(if use_reduced { estimate } else { 0.0 }),
+    });
+    Ok((use_reduced, modes, if use_reduced { estimate } else { 0.0 }, divergence_found))
+}
+
 /// Modes (when the reduced model is a candidate) and dt of the linear model.
 fn plan_linear(
     log: &RunLog,
@@ -425,49 +478,10 @@ fn plan_linear(
     let fine_dt =
         if request.dt_given { s.simulation.dt } else { *ladder.get(3).or(ladder.last()).unwrap_or(&s.simulation.dt) };
     let at_fine = s.with_dt(fine_dt, "simulation.dt").unwrap_or_else(|_| s.clone());
-    let dofs = s.dofs();
-    let mut divergence_found = None;
-    let (use_reduced, modes, modes_estimate) = if candidates.contains(&ModelKind::Reduced) {
-        let max_modes = 30.min(dofs.saturating_sub(6).max(1));
-        let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
-        let mut estimate;
-        loop {
-            let a = log.response(&at_fine.with_basis(modes, true), ModelKind::Reduced)?;
-            let b = log.response(&at_fine.with_basis((modes + 2).min(dofs), true), ModelKind::Reduced)?;
-            estimate = response_difference(&a, &b);
-            // A reduced model that diverges is unstable, not short of modes: more will not help.
-            divergence_found = divergence(&a).or_else(|| divergence(&b));
-            if estimate < budget || request.modes_given || modes >= max_modes || divergence_found.is_some() {
-                break;
-            }
-            modes += 1;
-        }
-        let only_reduced = !candidates.contains(&ModelKind::Full);
-        let use_reduced = divergence_found.is_none() && (estimate < budget || request.modes_given || only_reduced);
-        let given = if request.modes_given { "given in the file; " } else { "" };
-        choices.push(Choice {
-            what: Decision::Modes,
-            value: if use_reduced { format!("{modes} + static corrections") } else { "none (full model)".into() },
-            reason: if use_reduced {
-                format!(
-                    "{given}{modes} and {} modes (with static corrections) differ by \
-                    {}",
-                    modes + 2,
-                    against_budget(estimate, budget).trim_start_matches("estimated ")
-                )
-            } else if divergence_found.is_some() {
-                format!("{given}the reduced models diverge: the full model is used")
-            } else {
-                format!(
-                    "even {max_modes} modes leave {estimate:.1e} of the peak (budget {budget:.1e}): the full \
-                    model is used"
-                )
-            },
-            estimate: Some(if use_reduced { estimate } else { 0.0 }),
-        });
-        (use_reduced, modes, if use_reduced { estimate } else { 0.0 })
+    let (use_reduced, modes, modes_estimate, divergence_found) = if candidates.contains(&ModelKind::Reduced) {
+        plan_modes(log, s, &at_fine, request, candidates, budget, choices)?
     } else {
-        (false, s.simulation.modes, 0.0)
+        (false, s.simulation.modes, 0.0, None)
     };
     let kind = if use_reduced { ModelKind::Reduced } else { ModelKind::Full };
     let s = s.with_basis(modes, true).with_models(&[kind]);
