@@ -80,7 +80,8 @@ pub fn table2_scenarios() -> Result<Vec<Scenario>, ScenarioError> {
 }
 
 /// Median wall-clock time of repeated calls to `f` (at least 3, and until 0.2 s have passed:
-/// one run of a few milliseconds is noise), with the last result.
+/// one run of a few milliseconds is noise; one, where it took [`ONE_RUN_S`]), with the last
+/// result.
 pub(crate) fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
     let mut times = Vec::new();
     let start = Instant::now();
@@ -88,12 +89,16 @@ pub(crate) fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
         let t0 = Instant::now();
         let value = f();
         times.push(t0.elapsed().as_secs_f64());
-        if times.len() >= 3 && start.elapsed().as_secs_f64() >= 0.2 {
+        if times.len() == 1 && times[0] >= ONE_RUN_S || times.len() >= 3 && start.elapsed().as_secs_f64() >= 0.2 {
             times.sort_by(f64::total_cmp);
             return (value, times[times.len() / 2]);
         }
     }
 }
+
+/// A run at least this long is timed once, s: its noise is then a few per cent of it, and
+/// repeating the nonlinear rungs of `compare accuracy` three times was a third of the study.
+const ONE_RUN_S: f64 = 0.5;
 
 /// One row of the Table 2 analogue.
 #[derive(Clone, Debug)]
@@ -509,16 +514,18 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
             refinements: 0,
         });
     };
-    let (response, time_s) = nonlinear_run(&first)?;
+    // The reference and its two companions are independent: on two cores at once.
+    let coarser = at(elements, dt).expect("the scenario's own step");
+    let half_mesh = (elements / 2 > 0).then(|| first.with_mesh(elements / 2));
+    let (reference, (twice_dt, half_mesh)) = rayon::join(
+        || nonlinear_run(&first),
+        || rayon::join(|| nonlinear_run(&coarser), || half_mesh.as_ref().map(nonlinear_run).transpose()),
+    );
+    let ((response, time_s), (twice_dt, _)) = (reference?, twice_dt?);
     let k = response.main_point();
-    let (twice_dt, _) = nonlinear_run(&at(elements, dt).expect("the scenario's own step"))?;
-    let mesh_estimate_m = match elements / 2 {
-        0 => f64::NAN,
-        half => Convergence::NONLINEAR_MESH.fine_error(largest_difference(
-            &nonlinear_run(&first.with_mesh(half))?.0,
-            &response,
-            k,
-        )),
+    let mesh_estimate_m = match half_mesh? {
+        None => f64::NAN,
+        Some((half, _)) => Convergence::NONLINEAR_MESH.fine_error(largest_difference(&half, &response, k)),
     };
     let dt_estimate_m = Convergence::TIME.fine_error(largest_difference(&twice_dt, &response, k));
     let mut r = Reference { scenario: first, response, time_s, dt_estimate_m, mesh_estimate_m, refinements: 0 };
