@@ -18,7 +18,7 @@ if [ ${#files[@]} -eq 0 ]; then
          crates/flexbeam/src/analysis/vibration.rs crates/flexbeam/src/fe/reduction.rs crates/flexbeam/src/analysis/recovery.rs crates/flexbeam/src/fe/nonlinear.rs
          crates/flexbeam/src/analysis/statics.rs crates/flexbeam/src/model/structure.rs crates/flexbeam/src/solve/blocklu.rs crates/flexbeam/src/solve/linalg.rs
          crates/flexbeam/src/analysis/loads.rs crates/flexbeam/src/solve/solver.rs crates/flexbeam/src/solve/sparse.rs crates/flexbeam/src/fe/damping.rs
-         crates/flexbeam/src/model/table.rs crates/flexbeam/src/model/spline.rs)
+         crates/flexbeam/src/model/table.rs crates/flexbeam/src/model/spline.rs crates/flexbeam/src/analysis/simulation.rs)
 fi
 args=()
 for f in "${files[@]}"; do args+=(--file "$f"); done

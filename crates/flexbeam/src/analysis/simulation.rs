@@ -766,3 +766,34 @@ pub fn max_lateral_difference(a: &Response, b: &Response) -> Vec<f64> {
         .map(|k| a.lateral(k).zip(b.lateral(k)).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The recorder stops a run whose coordinates are not finite or beyond the bound (twice the
+    /// structure's size and more), and records one that is not.
+    #[test]
+    fn the_recorder_stops_a_run_at_a_non_finite_or_runaway_sample() {
+        let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n[motion]\nprofile = \"constant\"\n\
+                    omega_s = 1.0\n[simulation]\nt_end = 1.0\nmodels = [\"full\"]\n";
+        let scenario = Scenario::from_toml(text, "r.toml".as_ref(), "r").unwrap();
+        let full = FullModel::build(&scenario).unwrap();
+        let n = full.system.order();
+        let bound = DIVERGENCE_FACTOR * full.structure.length_scale();
+        let zeros = vec![0.0; n];
+        let verdict = |q: &[f64]| {
+            let mut recorder = LinearRecorder::new(&scenario, &full, &full.system, None).unwrap();
+            let sample = Sample { step: 1, t: 0.5, q, v: &zeros, a: &zeros, iterations: 0 };
+            (recorder.record(&sample, 1), recorder.diverged_at, recorder.rows.len())
+        };
+        let mut small = zeros.clone();
+        small[n - 2] = 1e-3;
+        assert_eq!(verdict(&small), (ControlFlow::Continue(()), None, 1));
+        for bad in [f64::NAN, f64::INFINITY, 1.01 * bound, -1.01 * bound] {
+            let mut q = zeros.clone();
+            q[n - 2] = bad;
+            assert_eq!(verdict(&q), (ControlFlow::Break(()), Some((0.5, Divergence::Unbounded)), 0), "{bad}");
+        }
+    }
+}
