@@ -19,6 +19,9 @@
 //!     LU: the block elimination, the band LU and faer's sparse LU on the 22-element chain of (b),
 //!     the tree of (e), and a wide tree (three 40-element arms: the band holds a whole arm); the
 //!     band LU and faer's dense LU on reduced models of 12, 24 and 48 modes (dense).
+//! (k) one time step of the 10 m beam at 5 elements, the full linear model against the nonlinear
+//!     one (generalized-alpha, rho_inf 0.9), each over the first 2 s of the spin-up at dt 1e-3:
+//!     the nonlinear model's cost over the linear one's on the same mesh.
 //! (j) the Cholesky reduction of a symmetric pencil to standard form, `C = L^-1 K L^-T` with
 //!     `M = L L^T` (`modes`, the critical speeds, the reduced models' spectra), at orders 60 and
 //!     600 (20- and 200-element beams): faer's (kept) against nalgebra's, side by side.
@@ -134,6 +137,33 @@ fn nonlinear_spin_up(c: &mut Criterion) {
     let mut group = c.benchmark_group("d_nonlinear_10m_20_el_30s");
     group.sample_size(10);
     group.bench_function("end_to_end", |b| b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap()));
+    group.finish();
+}
+
+fn step_costs(c: &mut Criterion) {
+    use flexbeam::fe::nonlinear::NonlinearModel;
+    let s = scenario(&[(10.0, 0.0, 5)], "t_end = 2.0\nmodels = [\"full\", \"nonlinear\"]");
+    let full = FullModel::build(&s).unwrap();
+    let nonlinear = NonlinearModel::new(&full.structure);
+    let scheme = TimeScheme::generalized_alpha(0.9);
+    let q0 = vec![0.0; nonlinear.dofs()];
+    let mut group = c.benchmark_group("k_step_10m_5_el_2000_steps");
+    group.bench_function("full", |b| {
+        b.iter(|| {
+            integrate(black_box(&full.system), &s.motion, grid(&s), TimeScheme::AVERAGE_ACCELERATION, |_| {
+                ControlFlow::Continue(())
+            })
+            .unwrap()
+        })
+    });
+    group.bench_function("nonlinear", |b| {
+        b.iter(|| {
+            flexbeam::time::nonlinear::integrate(black_box(&nonlinear), &s.motion, grid(&s), scheme, &q0, |_| {
+                ControlFlow::Continue(())
+            })
+            .unwrap()
+        })
+    });
     group.finish();
 }
 
@@ -340,6 +370,7 @@ criterion_group!(
     damped,
     full_scaling,
     nonlinear_spin_up,
+    step_costs,
     full_tree,
     coriolis_eigenvalues,
     report_page,

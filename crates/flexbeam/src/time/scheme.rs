@@ -32,7 +32,7 @@ impl TimeScheme {
     /// `beta = (1 - alpha_m + alpha_f)^2 / 4`. Second order and unconditionally stable for
     /// linear systems; the modes the step cannot resolve are damped towards `rho_inf` per step
     /// (1: none, the generalized midpoint rule), the low modes hardly at all.
-    pub(crate) fn generalized_alpha(rho_inf: f64) -> TimeScheme {
+    pub fn generalized_alpha(rho_inf: f64) -> TimeScheme {
         let alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
         let alpha_f = rho_inf / (rho_inf + 1.0);
         let g = 1.0 - alpha_m + alpha_f;
