@@ -5,6 +5,8 @@ Run by hand (not in CI), from the repository root, after `cargo build --release`
 
     pip install numpy scipy exudyn
     python3 bench/peers.py            # prints a Markdown table (paste into BENCHMARKS.md)
+    python3 bench/peers.py --equal-error   # each Exudyn element and mesh against the cheapest
+                                           # flexbeam nonlinear run at least as accurate
 
 Peers: a NumPy/SciPy Newmark loop on flexbeam's exported linear equations, Exudyn's cubic ANCF
 cable element (ObjectANCFCable2D; the straight beam only) and its geometrically exact 2D beam.
@@ -345,5 +347,65 @@ def main():
     for label, ours, peer in HEADLINE:
         print(f"| {label} | " + " | ".join(ratio(times[s][ours] / times[s][peer]) for s in SCENES) + " |")
 
+def flexbeam_integration(beams, dt, runs=3):
+    """flexbeam's nonlinear model: its beam-1 end deflection and the median of its integration
+    times from summary.json (the time loop alone, as a peer's solve is its time loop)."""
+    d = tempfile.mkdtemp()
+    path = os.path.join(d, "peer.toml")
+    with open(path, "w") as f:
+        f.write(scenario(beams, dt, ["nonlinear"]))
+    times = []
+    for _ in range(runs):
+        subprocess.run([FLEXBEAM, "run", path, "--out", d, "-q"], check=True)
+        with open(os.path.join(d, "peer", "summary.json")) as f:
+            times.append(json.load(f)["models"]["nonlinear"]["integration_s"])
+    with open(os.path.join(d, "peer", "nonlinear.csv")) as f:
+        v = [float(r["beam1_end_v"]) for r in csv.DictReader(f)]
+    return v, statistics.median(times)
+
+
+# The peers at equal error (issue 39): each Exudyn element and mesh at dt 1e-3, against the
+# cheapest flexbeam nonlinear run at least as accurate among these meshes (elements per 10 m) and
+# steps.
+PEERS = [
+    ("Exudyn geometrically exact beam, 16 el", lambda beams: exudyn_beam(beams, 1e-3), 16),
+    ("Exudyn ANCF cable, 8 el", lambda beams: exudyn_cable(beams, 1e-3), 8),
+    ("Exudyn ANCF cable, 4 el", lambda beams: exudyn_cable(beams, 1e-3), 4),
+]
+FLEXBEAM_MESHES = [2, 3, 4, 5, 6, 8, 10]
+FLEXBEAM_STEPS = [5e-3, 2.5e-3, 2e-3, 1e-3]
+
+
+def equal_error():
+    """The table of the peers at equal error, one row per scene and peer."""
+    print("\n| scene | peer | its error | its solve (s) | flexbeam at least as accurate | its error | "
+          "flexbeam's integration (s) | ratio |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for scene in SCENES:
+        ref = reference(scene)
+        ours = []
+        for per_10m in FLEXBEAM_MESHES:
+            for dt in FLEXBEAM_STEPS:
+                v, t = flexbeam_integration(mesh(scene, per_10m), dt)
+                ours.append((t, error(v, ref), per_10m, dt))
+        for label, run, per_10m in PEERS:
+            try:
+                v, t = run(mesh(scene, per_10m))
+            except Exception as e:  # the cable runner models one straight beam only
+                print(f"| {scene} | {label} | not run ({e}) | | | | | |")
+                continue
+            e = error(v, ref)
+            fits = [o for o in ours if o[1] <= e]
+            if not fits:
+                print(f"| {scene} | {label} | {100 * e:.3f} % | {t:.2f} | none of the runs tried | | | |")
+                continue
+            best = min(fits)
+            print(f"| {scene} | {label} | {100 * e:.3f} % | {t:.2f} | {best[2]} el per 10 m, dt {best[3]:g} | "
+                  f"{100 * best[1]:.4f} % | {best[0]:.3f} | {t / best[0]:.1f}x |")
+
+
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["--equal-error"]:
+        equal_error()
+    else:
+        main()

@@ -785,7 +785,10 @@ mod tests {
         let verdict = |q: &[f64]| {
             let mut recorder = LinearRecorder::new(&scenario, &full, &full.system, None).unwrap();
             let sample = Sample { step: 1, t: 0.5, q, v: &zeros, a: &zeros, iterations: 0 };
-            (recorder.record(&sample, 1), recorder.diverged_at, recorder.rows.len())
+            let flow = recorder.record(&sample, 1);
+            // The recovery's cost is timed, and only where the sample is kept.
+            assert_eq!(recorder.recovery_s > 0.0, flow.is_continue(), "{}", recorder.recovery_s);
+            (flow, recorder.diverged_at, recorder.rows.len())
         };
         let mut small = zeros.clone();
         small[n - 2] = 1e-3;
