@@ -771,13 +771,57 @@ pub fn max_lateral_difference(a: &Response, b: &Response) -> Vec<f64> {
 mod tests {
     use super::*;
 
+    fn beam(extra: &str) -> Scenario {
+        let text = format!(
+            "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n[motion]\nprofile = \"constant\"\n\
+             omega_s = 1.0\n{extra}[simulation]\nt_end = 1.0\nmodels = [\"full\", \"nonlinear\"]\n"
+        );
+        Scenario::from_toml(&text, "r.toml".as_ref(), "r").unwrap()
+    }
+
+    /// A failed step at t = 0 of a static start is the static problem's failure; at t = 0 of a
+    /// start from rest, or later, the time step's.
+    #[test]
+    fn a_failed_static_start_says_so() {
+        let (rest, still) = (beam(""), beam("[initial]\nstate = \"static\"\n"));
+        let unconverged = |t| StepError::NotConverged { t, correction: 1e-3 };
+        let singular = |t| StepError::Singular { t, column: None };
+        for error in [unconverged(0.0), singular(0.0)] {
+            assert!(step_failure_cause(&still, error).starts_with("initial.state = \"static\""), "{error:?}");
+            assert!(!step_failure_cause(&rest, error).starts_with("initial.state"), "{error:?}");
+            assert!(!step_failure_cause(&still, StepError::NotConverged { t: 0.5, correction: 1e-3 })
+                .starts_with("initial.state"));
+        }
+        assert!(step_failure_cause(&still, unconverged(0.0)).contains("no static equilibrium"));
+        assert!(step_failure_cause(&still, singular(0.0)).contains("tangent stiffness became singular"));
+    }
+
+    /// A model's known run is taken where its key is the scenario's, and only there.
+    #[test]
+    fn a_known_run_is_taken_for_its_own_key_only() {
+        let s = beam("");
+        let mut fresh = run(&s, &mut |_, _| {}).unwrap();
+        let mut known = fresh.responses.remove(0);
+        known.integration_s = -1.0; // no real run takes a negative time
+        let keyed = [(run_key(&s, ModelKind::Full), known.clone())];
+        let taken = run_each_reusing(&s, &keyed, &mut |_, _| {}).unwrap();
+        assert_eq!(taken.responses[0].integration_s, -1.0);
+        assert!(taken.responses[1].integration_s >= 0.0, "the nonlinear model was not known");
+        let other = [(run_key(&s.with_stiffening(false), ModelKind::Full), known)];
+        let made = run_each_reusing(&s, &other, &mut |_, _| {}).unwrap();
+        assert!(made.responses[0].integration_s >= 0.0, "another scenario's run is not taken");
+        // What only the other models read does not tell two runs apart.
+        let reduced_basis = s.with_basis(4, true);
+        assert_eq!(run_key(&reduced_basis, ModelKind::Full), run_key(&s, ModelKind::Full));
+        assert_ne!(run_key(&reduced_basis, ModelKind::Reduced), run_key(&s, ModelKind::Reduced));
+        assert_eq!(run_key(&s.with_stiffening(false), ModelKind::Nonlinear), run_key(&s, ModelKind::Nonlinear));
+    }
+
     /// The recorder stops a run whose coordinates are not finite or beyond the bound (twice the
     /// structure's size and more), and records one that is not.
     #[test]
     fn the_recorder_stops_a_run_at_a_non_finite_or_runaway_sample() {
-        let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 2\n[motion]\nprofile = \"constant\"\n\
-                    omega_s = 1.0\n[simulation]\nt_end = 1.0\nmodels = [\"full\"]\n";
-        let scenario = Scenario::from_toml(text, "r.toml".as_ref(), "r").unwrap();
+        let scenario = beam("");
         let full = FullModel::build(&scenario).unwrap();
         let n = full.system.order();
         let bound = DIVERGENCE_FACTOR * full.structure.length_scale();
