@@ -951,8 +951,7 @@ fn reference_words(e: &flexbeam::study::compare::ReferenceEstimate, peak: f64) -
     };
     format!(
         " The reference's own error, estimated from a run at twice its step (a third of the difference) and one on \
-        half its \
-         elements (a fifteenth): {:.2e} m ({} of the peak; step {:.1e} m, mesh {:.1e} m); {refined}.",
+         half its elements (a fifteenth): {:.2e} m ({} of the peak; step {:.1e} m, mesh {:.1e} m); {refined}.",
         e.total_m(),
         percent(e.total_m() / peak),
         e.dt_m,

@@ -848,10 +848,8 @@ impl Validator<'_> {
                 format!("beam[{}].elements", long + 1),
                 format!(
                     "element lengths range from {:.3e} m (beam {}) to {:.3e} m (beam {}), a ratio of {ratio:.1e}; \
-                    above \
-                     {MAX_ELEMENT_LENGTH_RATIO:e} the stiffness matrix is too ill-conditioned to solve reliably: \
-                         give beam {} \
-                     at least {needed} elements",
+                     above {MAX_ELEMENT_LENGTH_RATIO:e} the stiffness matrix is too ill-conditioned to solve \
+                     reliably: give beam {} at least {needed} elements",
                     h[short],
                     short + 1,
                     h[long],
@@ -873,9 +871,8 @@ impl Validator<'_> {
                     format!("mass[{}].s", i + 1),
                     format!(
                         "s = {} m splits an element of beam {:?} into a piece of {piece:.3e} m, {:.1e} times shorter \
-                        than the \
-                         longest element: put the mass at a node (a multiple of {} m) or mesh the beam so that one \
-                             falls there",
+                         than the longest element: put the mass at a node (a multiple of {} m) or mesh the beam so \
+                         that one falls there",
                         m.s,
                         layout.names[m.beam],
                         h[long] / piece,
@@ -896,8 +893,7 @@ impl Validator<'_> {
                 "simulation.dt",
                 format!(
                     "the hub turns by {:.3e} rad per step at omega_s = {} rad/s; at most {MAX_TURN_PER_STEP} rad per \
-                    step can be \
-                     resolved: use dt <= {:.3e} s",
+                     step can be resolved: use dt <= {:.3e} s",
                     w * sim.dt,
                     shown(w),
                     MAX_TURN_PER_STEP / w

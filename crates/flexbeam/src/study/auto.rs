@@ -367,8 +367,7 @@ fn plan_mesh(
         value: elements.join(", "),
         reason: format!(
             "element size {:.3} m: halving it changes the static deflection under the peak inertia load and the \
-            three lowest \
-             frequencies by {}{}",
+             three lowest frequencies by {}{}",
             element_size(&s),
             against_budget(estimate, budget).trim_start_matches("estimated ").replacen(" of the peak", "", 1),
             if request.elements_given.iter().any(|g| *g) { "; element counts given in the file are kept" } else { "" }
