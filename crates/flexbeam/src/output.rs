@@ -210,44 +210,7 @@ fn point_summary(response: &Response) -> Value {
 pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
     let mut models = Map::new();
     for response in &result.responses {
-        let mut entry = json!({
-            "dofs": response.dofs,
-            "steps": response.stats.steps,
-            "assembly_s": result.full.assembly_s,
-            "integration_s": response.integration_s,
-            "recovery_s": response.recovery_s,
-            "status": match response.status { Status::Ok => "ok", Status::Diverged { .. } => "diverged" },
-            "points": point_summary(response),
-            "root_loads": section_summary(response),
-            "factorisations": response.stats.factorisations,
-        });
-        if !response.warnings.is_empty() {
-            entry["warnings"] = json!(response.warnings);
-        }
-        if let Status::Diverged { t, reason, cause } = &response.status {
-            entry["diverged_at_s"] = json!(t);
-            entry["code"] = json!(reason.code());
-            entry["cause"] = json!(cause);
-        }
-        if response.model == ModelKind::Nonlinear {
-            entry["rho_infinity"] = json!(scenario.simulation.rho_infinity);
-            entry["newton_iterations"] = json!(response.stats.newton_iterations);
-        }
-        if response.model == ModelKind::Reduced {
-            if let Some(r) = &result.reduced {
-                entry["modes"] = json!(r.basis.frequencies.len());
-                entry["correction_modes"] = json!(r.basis.corrections);
-                entry["reduction_s"] = json!(r.reduction_s);
-                entry["frequencies_rad_s"] = json!(r.basis.frequencies);
-                let c = r.basis.check;
-                entry["modes_check"] = json!({
-                    "backward_error": c.residual,
-                    "sturm_shift_rad_s": c.sturm_shift.sqrt(),
-                    "modes_below_shift": c.below_shift,
-                });
-            }
-        }
-        models.insert(response.model.name().to_owned(), entry);
+        models.insert(response.model.name().to_owned(), model_summary(scenario, result, response));
     }
     for failure in &result.failed {
         let name = failure.model().map_or("model", |m| m.name());
@@ -290,6 +253,48 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
         out[key] = named(diff);
     }
     out
+}
+
+/// One model's entry of `summary.json`'s `models`.
+fn model_summary(scenario: &Scenario, result: &RunResult, response: &Response) -> Value {
+    let mut entry = json!({
+        "dofs": response.dofs,
+        "steps": response.stats.steps,
+        "assembly_s": result.full.assembly_s,
+        "integration_s": response.integration_s,
+        "recovery_s": response.recovery_s,
+        "status": match response.status { Status::Ok => "ok", Status::Diverged { .. } => "diverged" },
+        "points": point_summary(response),
+        "root_loads": section_summary(response),
+        "factorisations": response.stats.factorisations,
+    });
+    if !response.warnings.is_empty() {
+        entry["warnings"] = json!(response.warnings);
+    }
+    if let Status::Diverged { t, reason, cause } = &response.status {
+        entry["diverged_at_s"] = json!(t);
+        entry["code"] = json!(reason.code());
+        entry["cause"] = json!(cause);
+    }
+    if response.model == ModelKind::Nonlinear {
+        entry["rho_infinity"] = json!(scenario.simulation.rho_infinity);
+        entry["newton_iterations"] = json!(response.stats.newton_iterations);
+    }
+    if response.model == ModelKind::Reduced {
+        if let Some(r) = &result.reduced {
+            entry["modes"] = json!(r.basis.frequencies.len());
+            entry["correction_modes"] = json!(r.basis.corrections);
+            entry["reduction_s"] = json!(r.reduction_s);
+            entry["frequencies_rad_s"] = json!(r.basis.frequencies);
+            let c = r.basis.check;
+            entry["modes_check"] = json!({
+                "backward_error": c.residual,
+                "sturm_shift_rad_s": c.sturm_shift.sqrt(),
+                "modes_below_shift": c.below_shift,
+            });
+        }
+    }
+    entry
 }
 
 /// Writes `DIR/<name>/{full,reduced,nonlinear}.csv` and `summary.json` (with the `auto` section

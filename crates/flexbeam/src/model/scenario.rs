@@ -979,7 +979,18 @@ impl Validator<'_> {
             }
             _ => unreachable!("profiles checked above"),
         };
-        let translation = match raw.hub {
+        let translation = self.hub_translation(raw.hub, table_translation)?;
+        Ok((HubMotion::new(spin, translation), table_end))
+    }
+
+    /// `[motion.hub]`: a velocity ramp or a constant acceleration of the hub point, unless the
+    /// motion table gives its position (`table_translation`).
+    fn hub_translation(
+        &self,
+        hub: Option<HubFile>,
+        table_translation: Option<HubTranslation>,
+    ) -> Checked<Option<HubTranslation>> {
+        let translation = match hub {
             None => table_translation,
             Some(_) if table_translation.is_some() => {
                 return Err(self.invalid(
@@ -1001,7 +1012,7 @@ impl Validator<'_> {
                 )),
             }),
         };
-        Ok((HubMotion::new(spin, translation), table_end))
+        Ok(translation)
     }
 
     /// `[damping]`: alpha and beta (both default 0), or a ratio, not both.
