@@ -73,11 +73,17 @@ def scenario(beams, dt, models, extra=""):
     )
 
 
-def flexbeam(beams, dt, model, extra=""):
+def scenario_file(beams, dt, models, extra=""):
+    """A fresh folder holding the scenario as peer.toml: (the folder, the file's path)."""
     d = tempfile.mkdtemp()
     path = os.path.join(d, "peer.toml")
     with open(path, "w") as f:
-        f.write(scenario(beams, dt, [model], extra))
+        f.write(scenario(beams, dt, models, extra))
+    return d, path
+
+
+def flexbeam(beams, dt, model, extra=""):
+    d, path = scenario_file(beams, dt, [model], extra)
 
     def once():
         subprocess.run([FLEXBEAM, "run", path, "--out", d, "-q"], check=True)
@@ -102,10 +108,7 @@ def numpy_newmark(beams, dt):
     NumPy/SciPy Newmark loop as a user might write it (dense LU, refactored while omega changes)."""
     import scipy.linalg as sl
 
-    d = tempfile.mkdtemp()
-    path = os.path.join(d, "peer.toml")
-    with open(path, "w") as f:
-        f.write(scenario(beams, dt, ["full"]))
+    d, path = scenario_file(beams, dt, ["full"])
     subprocess.run([FLEXBEAM, "export", path, "--out", d, "-q"], check=True)
     with open(os.path.join(d, "peer", "matrices.json")) as f:
         m = json.load(f)
@@ -350,10 +353,7 @@ def main():
 def flexbeam_integration(beams, dt, runs=3):
     """flexbeam's nonlinear model: its beam-1 end deflection and the median of its integration
     times from summary.json (the time loop alone, as a peer's solve is its time loop)."""
-    d = tempfile.mkdtemp()
-    path = os.path.join(d, "peer.toml")
-    with open(path, "w") as f:
-        f.write(scenario(beams, dt, ["nonlinear"]))
+    d, path = scenario_file(beams, dt, ["nonlinear"])
     times = []
     for _ in range(runs):
         subprocess.run([FLEXBEAM, "run", path, "--out", d, "-q"], check=True)

@@ -68,6 +68,12 @@ pub fn reference(file: &str) -> HashMap<String, Vec<f64>> {
     columns
 }
 
+/// The critical hub acceleration `flexbeam modes` states in its Markdown (m/s^2).
+pub fn stated_critical_acceleration(md: &str) -> f64 {
+    let sentence = "along it (buckling under the structure's own inertia) is ";
+    md.split(sentence).nth(1).unwrap().split(' ').next().unwrap().parse().unwrap()
+}
+
 /// Largest |a_i - b_i| over the common samples.
 pub fn max_abs_diff(a: impl Iterator<Item = f64>, b: &[f64]) -> f64 {
     a.zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)

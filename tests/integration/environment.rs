@@ -546,15 +546,7 @@ fn a_standing_beam_buckles_under_its_weight_at_the_greenhill_load() {
             .output()
             .unwrap();
         let md = String::from_utf8_lossy(&o.stdout).into_owned();
-        let stated: f64 = md
-            .split("along it (buckling under the structure's own inertia) is ")
-            .nth(1)
-            .unwrap()
-            .split(' ')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
+        let stated = stated_critical_acceleration(&md);
         assert!((stated - g_cr).abs() < 1e-3 * g_cr, "critical gravity {stated} vs {g_cr}");
         docs_say(&format!("`modes` finds {stated:.3}"));
         let o = Command::new(env!("CARGO_BIN_EXE_flexbeam"))

@@ -206,15 +206,7 @@ fn modes_find_the_critical_hub_acceleration() {
             .unwrap();
         assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
         let md = String::from_utf8_lossy(&o.stdout).into_owned();
-        let stated: f64 = md
-            .split("along it (buckling under the structure's own inertia) is ")
-            .nth(1)
-            .unwrap()
-            .split(' ')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
+        let stated = stated_critical_acceleration(&md);
         assert!((stated - critical).abs() < 0.01 * critical, "critical acceleration {stated} vs {critical}");
         let csv = std::fs::read_to_string(dir.path().join(format!("b{factor}/modes.csv"))).unwrap();
         let row = csv.lines().find(|l| l.contains(",stiffened,1,")).unwrap();

@@ -507,7 +507,7 @@ impl NonlinearModel {
         let mut particles = Vec::with_capacity(4);
         for k in 0..self.structure.beams().len() {
             let e = self.structure.root_element(k);
-            let [na, nb] = self.structure.element_nodes(e);
+            let [na, nb] = self.elements[e].nodes;
             let (d, ve) = (self.element_dofs(e, q, &roots), self.element_dofs(e, v, &roots_v));
             let (internal, _, _) = self.elements[e].force_and_tangent(
                 self.structure.nodes()[na],

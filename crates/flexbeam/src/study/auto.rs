@@ -219,6 +219,11 @@ impl RunLog {
         runs.iter().find(|(k, _)| k == key).map(|(_, timed)| timed.clone())
     }
 
+    /// Whether the run of `key` has been made (without copying its response).
+    fn has(&self, key: &Scenario) -> bool {
+        self.0.lock().expect("a planning run panicked").iter().any(|(k, _)| k == key)
+    }
+
     /// The runs of `scenario`'s models that the plan made.
     fn of(&self, scenario: &Scenario) -> Vec<(Scenario, Response)> {
         let keys = scenario.simulation.models.iter().map(|&kind| run_key(scenario, kind));
@@ -410,9 +415,19 @@ fn plan_stiffening(
     Ok(stiffening)
 }
 
+/// The linear model the modes' plan chose, with its basis.
+struct ModesPlan {
+    /// The reduced model, or the full one where no basis meets the budget.
+    kind: ModelKind,
+    modes: usize,
+    /// The basis's estimated error (0 for the full model).
+    estimate: f64,
+    /// A divergence of the reduced runs.
+    divergence: Option<String>,
+}
+
 /// The reduced model's modes (with static corrections) at the fine step `at_fine`: the fewest
-/// whose difference to two more is within the budget. Returns whether the reduced model is
-/// used, its modes, their estimate and a divergence of the reduced runs.
+/// whose difference to two more is within the budget.
 fn plan_modes(
     log: &RunLog,
     s: &Scenario,
@@ -421,7 +436,7 @@ fn plan_modes(
     candidates: &[ModelKind],
     budget: f64,
     choices: &mut Vec<Choice>,
-) -> Result<(bool, usize, f64, Option<String>), SimulationError> {
+) -> Result<ModesPlan, SimulationError> {
     let dofs = s.dofs();
     let max_modes = 30.min(dofs.saturating_sub(6).max(1));
     let mut modes = if request.modes_given { s.simulation.modes.min(dofs) } else { 1 };
@@ -460,7 +475,8 @@ fn plan_modes(
         },
         estimate: Some(if use_reduced { estimate } else { 0.0 }),
     });
-    Ok((use_reduced, modes, if use_reduced { estimate } else { 0.0 }, divergence_found))
+    let kind = if use_reduced { ModelKind::Reduced } else { ModelKind::Full };
+    Ok(ModesPlan { kind, modes, estimate: if use_reduced { estimate } else { 0.0 }, divergence: divergence_found })
 }
 
 /// Modes (when the reduced model is a candidate) and dt of the linear model.
@@ -477,13 +493,12 @@ fn plan_linear(
     let fine_dt =
         if request.dt_given { s.simulation.dt } else { *ladder.get(3).or(ladder.last()).unwrap_or(&s.simulation.dt) };
     let at_fine = s.with_dt(fine_dt, "simulation.dt").unwrap_or_else(|_| s.clone());
-    let (use_reduced, modes, modes_estimate, divergence_found) = if candidates.contains(&ModelKind::Reduced) {
-        plan_modes(log, s, &at_fine, request, candidates, budget, choices)?
-    } else {
-        (false, s.simulation.modes, 0.0, None)
+    let basis = match candidates.contains(&ModelKind::Reduced) {
+        true => plan_modes(log, s, &at_fine, request, candidates, budget, choices)?,
+        false => ModesPlan { kind: ModelKind::Full, modes: s.simulation.modes, estimate: 0.0, divergence: None },
     };
-    let kind = if use_reduced { ModelKind::Reduced } else { ModelKind::Full };
-    let s = s.with_basis(modes, true).with_models(&[kind]);
+    let kind = basis.kind;
+    let s = s.with_basis(basis.modes, true).with_models(&[kind]);
 
     // Time step: the coarsest whose half-step check passes.
     let (dt, dt_estimate, reason) = if request.dt_given {
@@ -505,12 +520,12 @@ fn plan_linear(
     };
     choices.push(Choice { what: Decision::Dt, value: format!("{dt:e}"), reason, estimate: Some(dt_estimate) });
     let s = s.with_dt(dt, "simulation.dt").unwrap_or(s);
-    let estimate = mesh_estimate + modes_estimate + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
+    let estimate = mesh_estimate + basis.estimate + if dt_estimate.is_finite() { dt_estimate } else { 0.0 };
     Ok(LinearPlan {
         scenario: s,
         kind,
         estimate,
-        divergence: divergence_found,
+        divergence: basis.divergence,
         dt_within_budget: dt_estimate <= budget,
     })
 }
@@ -621,7 +636,7 @@ impl NonlinearRuns<'_> {
     /// [`Self::run`] on `a` and `b` at once (on two cores where there are), both with the same
     /// scheme: where either makes the trapezoidal rule fail, both again with generalized-alpha.
     fn pair(&mut self, a: &Scenario, b: &Scenario) -> Result<(Timed, Timed), SimulationError> {
-        if self.known(a).is_some() || self.known(b).is_some() {
+        if self.known(a) || self.known(b) {
             return Ok((self.run(a)?, self.run(b)?));
         }
         let run = |s: &Scenario, rho| self.log.run(&s.with_rho_infinity(rho), ModelKind::Nonlinear);
@@ -635,9 +650,9 @@ impl NonlinearRuns<'_> {
         Ok((ra, rb))
     }
 
-    /// A run made before of `s` under the current scheme.
-    fn known(&self, s: &Scenario) -> Option<Timed> {
-        self.log.get(&run_key(&s.with_rho_infinity(self.rho), ModelKind::Nonlinear))
+    /// Whether `s` has been run before under the current scheme.
+    fn known(&self, s: &Scenario) -> bool {
+        self.log.has(&run_key(&s.with_rho_infinity(self.rho), ModelKind::Nonlinear))
     }
 
     /// Whether `r`, a run of `s` under the current scheme, switches it to generalized-alpha (the
