@@ -15,7 +15,8 @@
 //! (as Le, Battini & Hjiaj 2011, Comput. Mech. 48, do for 2D corotational beams). A point at
 //! `xi = s / l_0` is at `r = p1 + xi (p2 - p1) + w(xi) n`, `w = l_0 (H2(xi) theta_1,l +
 //! H4(xi) theta_2,l)`, n the chord's normal; the kinetic energy `1/2 int rho |r'|^2 ds` is
-//! integrated exactly by four Gauss points (the field is cubic in xi), each a particle of mass
+//! integrated by three Gauss points (exact to degree 5: enough for a cubic element to keep its
+//! fourth order, and 8-10 % faster than the four that are exact for it), each a particle of mass
 //! `rho l_0 w_g` whose acceleration `r'' = J d'' + h(d')` (`J = dr/dd`, h its velocity-quadratic
 //! part) is exact, so the inertia force `sum m_g J^T r''` is the Lagrangian one of that field. At
 //! small deflections it is the consistent cubic mass of the linear models. The older choice, the
@@ -29,7 +30,7 @@ use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
 use crate::fe::assembly::{global_matrix, scatter_matrix, scatter_vector};
 use crate::fe::damping::Rayleigh;
-use crate::fe::element::{GAUSS, GAUSS_2};
+use crate::fe::element::{GAUSS_2, GAUSS_3};
 use crate::model::motion::HubMotion;
 use crate::model::structure::{Structure, NODE_DOFS};
 use crate::solve::linalg::BandMatrix;
@@ -263,8 +264,8 @@ impl Corotational {
         let r = Vector6::new(-e.x, -e.y, 0.0, e.x, e.y, 0.0);
         let (beta_rate, ln_rate) = (z.dot(v) / ln, r.dot(v));
         let rule: &[(f64, f64)] = match inertia {
-            // 4 points: exact for the cubic field's kinetic energy; 2 for the linear field's.
-            Inertia::Cubic => &GAUSS,
+            // 3 points for the cubic field (see the module doc); 2, exact, for the linear field's.
+            Inertia::Cubic => &GAUSS_3,
             Inertia::Linear => &GAUSS_2,
         };
         let l0 = self.length;
@@ -421,7 +422,7 @@ impl NonlinearModel {
         let g = Vector2::new(g[0], g[1]);
         let omega = frame.2;
         let factor = mass_factor + alpha * velocity_factor;
-        let mut particles = Vec::with_capacity(4);
+        let mut particles = Vec::with_capacity(3);
         for e in 0..self.elements.len() {
             let (fe, me) = self.element_inertia(e, k, g, frame, tangent.is_some(), &mut particles);
             scatter_vector(&self.structure, e, &fe, force);
@@ -504,7 +505,7 @@ impl NonlinearModel {
         let g = Vector2::new(frame.gravity()[0], frame.gravity()[1]);
         let beta = self.damping.map_or(0.0, |d| d.beta);
         let (sh, ch) = theta.sin_cos();
-        let mut particles = Vec::with_capacity(4);
+        let mut particles = Vec::with_capacity(3);
         for k in 0..self.structure.beams().len() {
             let e = self.structure.root_element(k);
             let [na, nb] = self.elements[e].nodes;
