@@ -219,9 +219,11 @@ fn symmetric_satellite_panels_are_each_the_single_panel() {
             let d = max_abs_diff(column(b, name), &reference);
             // The reduced model of both panels has each mode twice (a symmetric and an
             // antisymmetric one), so 6 modes of the pair are 3 of the single panel. Measured:
-            // full 1.8e-12, reduced 8.1e-12, nonlinear 2.5e-10 of the peak (its Newton
-            // tolerance is relative to the structure's size, which differs).
-            assert!(d < 1e-9 * peak, "{kind}: {name} differs from the single panel by {d:e} m");
+            // full 1.8e-12, reduced 8.1e-12, nonlinear 1.3e-9 of the peak (its Newton tolerance
+            // is relative to the structure's size, which differs, and 10 000 steps add up what
+            // each leaves, a tenth of it).
+            let allowed = if kind == Nonlinear { 5e-9 } else { 1e-9 };
+            assert!(d < allowed * peak, "{kind}: {name} differs from the single panel by {d:e} m");
         }
     }
 }

@@ -31,11 +31,8 @@ pub(crate) const GAUSS: [(f64, f64); 4] = [
 
 /// 3-point Gauss-Legendre points and weights on [0, 1] (exact to degree 5), for the nonlinear
 /// model's cubic-field inertia.
-pub(crate) const GAUSS_3: [(f64, f64); 3] = [
-    (0.112_701_665_379_258_31, 5.0 / 18.0),
-    (0.5, 4.0 / 9.0),
-    (0.887_298_334_620_741_7, 5.0 / 18.0),
-];
+pub(crate) const GAUSS_3: [(f64, f64); 3] =
+    [(0.112_701_665_379_258_31, 5.0 / 18.0), (0.5, 4.0 / 9.0), (0.887_298_334_620_741_7, 5.0 / 18.0)];
 
 /// 2-point Gauss-Legendre points and weights on [0, 1], for the output recovery (and the
 /// nonlinear model's linear-field inertia).
