@@ -1,0 +1,282 @@
+"""flexbeam from Python: flexible beams on a hub in rigid-body motion, by the full finite
+element model, the modally reduced one and the geometrically nonlinear reference.
+
+    import flexbeam
+    s = flexbeam.Scenario.from_toml("scenarios/right_angle.toml")
+    s.set("motion.omega_s", 4.0)
+    r = s.run()
+    r["full"]["beam1_end_v"]        # numpy array, m, at the sample times r.t
+    r.summary["models"]["full"]     # the dict of summary.json
+
+The numbers are the command line's: the same library computes them (the CSV files hold them
+to ten significant digits). Long calls release the GIL, so threads run scenarios in parallel.
+Errors in a scenario raise `ScenarioError` (a `ValueError`) with the command line's message
+and its `file`, `key` and `problem`.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Mapping
+from typing import Any, Callable, Iterator, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _native
+from ._native import ScenarioError, SimulationError
+
+__all__ = ["Scenario", "Result", "ModelResult", "ScenarioError", "SimulationError", "compare"]
+__version__ = _native.__version__
+
+Progress = Callable[[str, int, int], Any]
+
+
+class Scenario:
+    """A scenario: the structure, material, motion and run of a TOML file, validated."""
+
+    __slots__ = ("_native",)
+
+    def __init__(self, native: _native.Scenario):
+        self._native = native
+
+    @classmethod
+    def from_toml(cls, source: Union[str, os.PathLike]) -> "Scenario":
+        """Reads a TOML file (a path) or TOML text."""
+        return cls(_native.Scenario.from_toml(os.fspath(source)))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "Scenario":
+        """A scenario from a dict with the TOML file's keys, e.g.
+        `{"beam": [{"length": 10.0, "angle_deg": 0.0}], "motion": {...}}`."""
+        return cls(_native.Scenario.from_dict(dict(d)))
+
+    def to_toml(self) -> str:
+        """The scenario as TOML text (the keys given; defaults are not filled in)."""
+        return self._native.to_toml()
+
+    def to_dict(self) -> dict:
+        """The scenario's keys as a dict (`from_dict` takes it back)."""
+        return self._native.to_dict()
+
+    def set(self, key: str, value: Any) -> "Scenario":
+        """Sets one key by the sweep's key path (`beam[2].length`, `motion.omega_s`,
+        `simulation.models`), validates, and returns the scenario; on an error it raises
+        `ScenarioError` and the scenario is unchanged."""
+        self._native.set(key, value)
+        return self
+
+    def copy(self) -> "Scenario":
+        """An independent copy (to vary with `set`)."""
+        return Scenario(self._native.copy())
+
+    __copy__ = copy
+
+    @property
+    def name(self) -> str:
+        return self._native.name
+
+    @property
+    def file(self) -> str:
+        """The file that names the scenario in messages (`<string>`, `<dict>` if none)."""
+        return self._native.file
+
+    @property
+    def dofs(self) -> int:
+        """The full model's degrees of freedom."""
+        return self._native.dofs
+
+    @property
+    def is_auto(self) -> bool:
+        """True when the file leaves the model to flexbeam (`simulation.model = "auto"`)."""
+        return self._native.is_auto
+
+    def __repr__(self) -> str:
+        return self._native.__repr__()
+
+    def run(self, models: Optional[Sequence[str]] = None, progress: Union[None, bool, Progress] = None) -> "Result":
+        """Runs the models (`models` in place of the file's `simulation.models`; an `auto` file
+        runs its plan, then the model chosen, as `flexbeam run` does). `progress` is a callable
+        `(model, step, steps)` called about a hundred times a model, or True for a tqdm bar."""
+        scenario = self
+        if models is not None:
+            scenario = self.copy().set("simulation.models", list(models))
+        callback, close = _progress(progress)
+        try:
+            raw = scenario._native.run(callback)
+        finally:
+            close()
+        result = Result(raw)
+        if result.failed:
+            warnings.warn("; ".join(result.failed), RuntimeWarning, stacklevel=2)
+        return result
+
+    def modes(self, omega: Optional[float] = None, count: int = 6) -> dict:
+        """The `count` lowest frequencies (rad/s, numpy arrays) at spin rate `omega` (rad/s;
+        default the motion's peak), of the stiffened and the unstiffened model, with the
+        damping ratios and growth rates, and the critical speeds."""
+        return self._native.modes(omega, count)
+
+    def static(self, omega: Optional[float] = None) -> dict:
+        """The steady deflection at spin rate `omega` of each static model (stiffened,
+        unstiffened, K alone): `{model: {"values": {"beam1_end_v": m, ...}, "stable": bool}}`."""
+        return self._native.static(omega)
+
+    def plan(self) -> dict:
+        """The plan of an `auto` file: the model, mesh, step and basis chosen for its tolerance,
+        with the error estimates (the dict `flexbeam plan` prints)."""
+        return self._native.plan()
+
+    def matrices(self) -> dict:
+        """The stiffened full model's matrices: `mass`, `gyroscopic`, `stiffness`,
+        `geometric` (a list), `centrifugal`, `damping` as scipy.sparse CSR matrices when scipy is
+        installed (else `(i, j, v, shape)` tuples of numpy arrays), the load vectors `loads`, and
+        the DOF map (`dof_map`, `nodes`, `clamped`, `elements`), as `flexbeam export` writes."""
+        raw = self._native.matrices()
+        for key in ("mass", "gyroscopic", "stiffness", "centrifugal", "damping"):
+            raw[key] = _sparse(raw[key])
+        if raw.get("geometric") is not None:
+            raw["geometric"] = [_sparse(m) for m in raw["geometric"]]
+        raw["loads"] = np.asarray(raw["loads"], dtype=float)
+        return raw
+
+
+class ModelResult(Mapping):
+    """One model's time histories: `result["beam1_end_v"]` is a numpy array (m), one entry per
+    sample at `result.t`; the columns are those of the model's CSV file."""
+
+    def __init__(self, raw: dict):
+        self.columns: list = raw["columns"]
+        self._data: np.ndarray = raw["data"]
+        self._index = {c: j for j, c in enumerate(self.columns)}
+        self.status: str = raw["status"]
+        self.warnings: list = raw["warnings"]
+        # Every node's displacement (frames x nodes x 2, along the hub axes) at `shape["t"]`,
+        # when `output.shape` asks for it.
+        self.shape: Optional[dict] = raw.get("shape")
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times, s."""
+        return self._data[0]
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        try:
+            return self._data[self._index[column]]
+        except KeyError:
+            raise KeyError(f"{column!r}: not a column; the columns are {', '.join(self.columns)}") from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.columns)
+
+    def __len__(self) -> int:
+        return len(self.columns)
+
+    def to_numpy(self) -> np.ndarray:
+        """All columns as one array, one row per sample (a view)."""
+        return self._data.T
+
+    def to_pandas(self):
+        """The columns as a pandas DataFrame indexed by t (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self._data[1:].T, index=pd.Index(self.t, name="t"), columns=self.columns[1:])
+
+    def __repr__(self) -> str:
+        return f"ModelResult({len(self.t)} samples, {len(self.columns)} columns, {self.status})"
+
+
+class Result(Mapping):
+    """A run's results: `result["full"]`, `["reduced"]`, `["nonlinear"]` (those that ran) as
+    `ModelResult`s, `result.summary` (the dict of summary.json), `result.failed` (messages of the
+    models that could not run)."""
+
+    def __init__(self, raw: dict):
+        self.name: str = raw["name"]
+        self.summary: dict = raw["summary"]
+        self.failed: list = raw["failed"]
+        self.nodes = np.asarray(raw["nodes"], dtype=float)
+        self.beams: dict = raw["beams"]
+        self._models = {k: ModelResult(v) for k, v in raw["models"].items()}
+
+    @property
+    def t(self) -> np.ndarray:
+        """The sample times of the first model that ran, s."""
+        return next(iter(self._models.values())).t
+
+    @property
+    def models(self) -> list:
+        return list(self._models)
+
+    def __getitem__(self, model: str) -> ModelResult:
+        try:
+            return self._models[model]
+        except KeyError:
+            ran = ", ".join(self._models) or "none"
+            raise KeyError(f"{model!r}: this run has no such model (it ran: {ran})") from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._models)
+
+    def __len__(self) -> int:
+        return len(self._models)
+
+    def to_pandas(self):
+        """All models in one DataFrame indexed by t, with (model, column) columns (needs pandas)."""
+        import pandas as pd
+
+        return pd.concat({k: m.to_pandas() for k, m in self._models.items()}, axis=1)
+
+    def __repr__(self) -> str:
+        return f"Result({self.name!r}, models {self.models})"
+
+
+class _Compare:
+    """The studies of `flexbeam compare`, on a scenario (an `auto` file's planned one)."""
+
+    @staticmethod
+    def accuracy(scenario: Scenario, max_modes: int = 6) -> dict:
+        """Every cheaper model against the nonlinear reference: `rows` of `label`, `model`,
+        `dofs`, `dt`, `time_s`, `max_error_m`, `mean_error_m` and `status`, with the reference,
+        its own estimated error and the point and peak they are measured at."""
+        return scenario._native.accuracy(max_modes)
+
+
+compare = _Compare()
+
+
+def _sparse(m: Optional[dict]):
+    if m is None:
+        return None
+    i, j, v = (np.asarray(m[k]) for k in ("i", "j", "v"))
+    shape = (m["rows"], m["cols"])
+    try:
+        from scipy.sparse import csr_matrix
+    except ImportError:
+        return (i, j, v.astype(float), shape)
+    return csr_matrix((v.astype(float), (i, j)), shape=shape)
+
+
+def _progress(progress):
+    """The callback for `run` and how to close it: a callable as given, True for a tqdm bar."""
+    if progress is None or progress is False:
+        return None, lambda: None
+    if progress is True:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            raise ImportError("progress=True needs tqdm (pip install tqdm); or pass a callable") from None
+        bars: dict = {}
+
+        def show(model: str, step: int, steps: int) -> None:
+            bar = bars.get(model)
+            if bar is None:
+                bar = bars[model] = tqdm(total=steps, desc=model, unit="step")
+            bar.update(step - bar.n)
+
+        def close() -> None:
+            for bar in bars.values():
+                bar.close()
+
+        return show, close
+    return progress, lambda: None

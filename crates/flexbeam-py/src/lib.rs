@@ -1,0 +1,469 @@
+//! The native half of the Python package `flexbeam` (`flexbeam._native`): a scenario held as its
+//! TOML document, and the library's runs and studies on it, each returning Python objects (time
+//! histories as numpy arrays, moved out of Rust without a copy). The package's Python half
+//! (`python/flexbeam/__init__.py`) wraps the results in classes. Every long call releases the
+//! GIL, so that threads run scenarios in parallel.
+
+use std::path::{Path, PathBuf};
+
+use flexbeam::analysis::simulation::{run_each, Response, RunResult, SimulationError, Status};
+use flexbeam::model::scenario::{ModelKind, Scenario, ScenarioError};
+use flexbeam::study::compare as study;
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+create_exception!(_native, ScenarioError_, PyValueError, "A scenario that is not valid: its file, key and problem.");
+create_exception!(_native, SimulationError_, PyRuntimeError, "A model that could not be built or integrated.");
+
+/// A scenario error as the command line words it, with its parts as attributes.
+fn scenario_error(py: Python<'_>, e: &ScenarioError) -> PyErr {
+    let err = ScenarioError_::new_err(e.to_string());
+    let (file, key, problem) = match e {
+        ScenarioError::Read { file, reason } => (file, None, reason.to_string()),
+        ScenarioError::Parse { file, message } => (file, None, message.clone()),
+        ScenarioError::Invalid { file, key, problem } => (file, Some(key.clone()), problem.clone()),
+    };
+    let value = err.value(py);
+    // Setting attributes on a fresh exception object cannot fail in practice; if it did, the
+    // message still says everything.
+    let _ = value.setattr("file", file.display().to_string());
+    let _ = value.setattr("key", key);
+    let _ = value.setattr("problem", problem);
+    err
+}
+
+fn simulation_error(file: &Path, e: impl std::fmt::Display) -> PyErr {
+    SimulationError_::new_err(format!("{}: {e}", file.display()))
+}
+
+/// A Python value (dict, list, tuple, str, bool, int, float, or anything `float()` takes, such as
+/// numpy's scalars) as a TOML value; `key` names it in the error.
+fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    if value.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(value.extract()?));
+    }
+    if value.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(value.extract()?));
+    }
+    if value.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(value.extract()?));
+    }
+    if let Ok(s) = value.cast::<PyString>() {
+        return Ok(toml::Value::String(s.extract()?));
+    }
+    if let Ok(d) = value.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in d.iter() {
+            let name: String = k.extract().map_err(|_| PyValueError::new_err(format!("{key}: keys must be strings")))?;
+            let path = if key.is_empty() { name.clone() } else { format!("{key}.{name}") };
+            table.insert(name, to_toml(&v, &path)?);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
+        let items: Vec<Bound<'_, PyAny>> = value.try_iter()?.collect::<PyResult<_>>()?;
+        let array = items.iter().enumerate().map(|(i, v)| to_toml(v, &format!("{key}[{}]", i + 1)));
+        return Ok(toml::Value::Array(array.collect::<PyResult<_>>()?));
+    }
+    if let Ok(x) = value.extract::<f64>() {
+        return Ok(toml::Value::Float(x));
+    }
+    let kind = value.get_type().name()?.to_string();
+    Err(PyValueError::new_err(format!("{key}: a {kind} has no TOML form (give a number, string, bool, list or dict)")))
+}
+
+/// A TOML value as a Python one (tables as dicts, arrays as lists).
+fn toml_to_py<'py>(py: Python<'py>, value: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        toml::Value::String(s) => s.into_pyobject(py)?.into_any(),
+        toml::Value::Integer(i) => i.into_pyobject(py)?.into_any(),
+        toml::Value::Float(x) => x.into_pyobject(py)?.into_any(),
+        toml::Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
+        toml::Value::Datetime(d) => d.to_string().into_pyobject(py)?.into_any(),
+        toml::Value::Array(a) => PyList::new(py, a.iter().map(|v| toml_to_py(py, v)).collect::<PyResult<Vec<_>>>()?)?
+            .into_any(),
+        toml::Value::Table(t) => {
+            let d = PyDict::new(py);
+            for (k, v) in t {
+                d.set_item(k, toml_to_py(py, v)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+/// A JSON value as a Python one.
+fn json_to_py<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    Ok(match value {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => i.into_pyobject(py)?.into_any(),
+            (None, Some(x)) => x.into_pyobject(py)?.into_any(),
+            (None, None) => n.to_string().into_pyobject(py)?.into_any(),
+        },
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(a) => PyList::new(py, a.iter().map(|v| json_to_py(py, v)).collect::<PyResult<Vec<_>>>()?)?
+            .into_any(),
+        Value::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, v) in o {
+                d.set_item(k, json_to_py(py, v)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+/// A scenario: the TOML document it was read from, the file that names it in messages, and the
+/// validated [`Scenario`] the library runs.
+#[pyclass(module = "flexbeam._native", name = "Scenario", skip_from_py_object)]
+#[derive(Clone)]
+struct PyScenario {
+    doc: toml::Value,
+    file: PathBuf,
+    default_name: String,
+    scenario: Scenario,
+}
+
+impl PyScenario {
+    fn validated(py: Python<'_>, doc: toml::Value, file: PathBuf, default_name: String) -> PyResult<PyScenario> {
+        let text = toml::to_string(&doc).map_err(|e| PyValueError::new_err(format!("{}: {e}", file.display())))?;
+        let scenario = Scenario::from_toml(&text, &file, &default_name).map_err(|e| scenario_error(py, &e))?;
+        Ok(PyScenario { doc, file, default_name, scenario })
+    }
+
+    /// The scenario a study works on: for `model = "auto"` the planned one (as the command line's).
+    fn planned(&self) -> Result<Scenario, PyErr> {
+        if self.scenario.auto.is_none() {
+            return Ok(self.scenario.clone());
+        }
+        let plan = flexbeam::study::auto::plan(&self.scenario).map_err(|e| simulation_error(&self.file, e))?;
+        let mut planned = plan.scenario;
+        planned.auto = None;
+        Ok(planned)
+    }
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Reads a scenario from a TOML file's path, or from TOML text (which names itself
+    /// `<string>` in messages, and `scenario` unless it has a `name`).
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, source: &str) -> PyResult<PyScenario> {
+        let path = Path::new(source);
+        let is_path = !source.contains('\n') && !source.contains('=') && path.extension().is_some();
+        if is_path {
+            // The library's own reading, so that the messages are the command line's.
+            let scenario = Scenario::from_file(path).map_err(|e| scenario_error(py, &e))?;
+            let text = std::fs::read_to_string(path).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            let doc: toml::Value = toml::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            let stem = path.file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned());
+            return Ok(PyScenario { doc, file: path.to_owned(), default_name: stem, scenario });
+        }
+        let file = PathBuf::from("<string>");
+        let doc: toml::Value = toml::from_str(source).map_err(|e| {
+            scenario_error(py, &ScenarioError::Parse { file: file.clone(), message: e.to_string().trim_end().to_owned() })
+        })?;
+        PyScenario::validated(py, doc, file, "scenario".to_owned())
+    }
+
+    /// A scenario from a dict with the TOML file's keys (`{"beam": [{"length": 10.0, ...}], ...}`).
+    #[staticmethod]
+    fn from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<PyScenario> {
+        let doc = to_toml(d.as_any(), "")?;
+        PyScenario::validated(py, doc, PathBuf::from("<dict>"), "scenario".to_owned())
+    }
+
+    /// The scenario as TOML text (the keys as given, not the defaults filled in).
+    fn to_toml(&self) -> PyResult<String> {
+        toml::to_string(&self.doc).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// The scenario's keys as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        toml_to_py(py, &self.doc)
+    }
+
+    /// Sets one key by the sweep's key path (`beam[2].length`, `motion.omega_s`) and validates
+    /// the result; on an error the scenario is left as it was.
+    fn set(&mut self, py: Python<'_>, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut doc = self.doc.clone();
+        flexbeam::study::sweep::set_key(&mut doc, key, to_toml(value, key)?)
+            .map_err(|e| scenario_error(py, &ScenarioError::Invalid { file: self.file.clone(), key: key.to_owned(), problem: e }))?;
+        *self = PyScenario::validated(py, doc, self.file.clone(), self.default_name.clone())?;
+        Ok(())
+    }
+
+    /// A copy that `set` can change without changing this one.
+    fn copy(&self) -> PyScenario {
+        self.clone()
+    }
+
+    fn __copy__(&self) -> PyScenario {
+        self.clone()
+    }
+
+    #[getter]
+    fn name(&self) -> &str {
+        &self.scenario.name
+    }
+
+    #[getter]
+    fn file(&self) -> String {
+        self.file.display().to_string()
+    }
+
+    /// The full model's degrees of freedom.
+    #[getter]
+    fn dofs(&self) -> usize {
+        self.scenario.dofs()
+    }
+
+    /// True for `simulation.model = "auto"`.
+    #[getter]
+    fn is_auto(&self) -> bool {
+        self.scenario.auto.is_some()
+    }
+
+    fn __repr__(&self) -> String {
+        let models: Vec<&str> = self.scenario.simulation.models.iter().map(|m| m.name()).collect();
+        format!("Scenario({:?}, {} DOFs, models {:?})", self.scenario.name, self.scenario.dofs(), models)
+    }
+
+    /// Runs the scenario's models (an `auto` file: the plan, then the model it chose), without
+    /// the GIL. Returns a dict: `name`, `summary` (the dict of summary.json), `models` (per model
+    /// `columns`, `data` (one row per column, numpy), `status`, `shape`), `failed` (messages).
+    /// `progress(model, step, steps)` is called about a hundred times a model.
+    #[pyo3(signature = (progress=None))]
+    fn run<'py>(&self, py: Python<'py>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+        let this = self.clone();
+        let outcome = py.detach(move || this.run_detached(progress.as_ref()));
+        let (scenario, result, auto) = outcome?;
+        result_to_py(py, &scenario, &result, auto)
+    }
+
+    /// The plan of an `auto` file (the dict `flexbeam plan` prints).
+    fn plan<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        if self.scenario.auto.is_none() {
+            return Err(PyValueError::new_err(format!(
+                "{}: simulation.model is not \"auto\": there is nothing to plan",
+                self.file.display()
+            )));
+        }
+        let (scenario, file) = (self.scenario.clone(), self.file.clone());
+        let plan = py.detach(move || flexbeam::study::auto::plan(&scenario).map_err(|e| simulation_error(&file, e)))?;
+        json_to_py(py, &plan.to_json())
+    }
+
+    /// The `count` lowest frequencies at spin rate `omega` (rad/s; default the motion's peak):
+    /// stiffened and unstiffened, with and without Coriolis coupling, and the critical speeds.
+    #[pyo3(signature = (omega=None, count=6))]
+    fn modes<'py>(&self, py: Python<'py>, omega: Option<f64>, count: usize) -> PyResult<Bound<'py, PyDict>> {
+        let scenario = self.planned()?;
+        let omega = omega.unwrap_or_else(|| scenario.motion.spin.peak_rate());
+        let count = count.clamp(1, scenario.dofs());
+        let file = self.file.clone();
+        let c = py.detach(move || study::campbell(&scenario, &[omega], count).map_err(|e| simulation_error(&file, e)))?;
+        let d = PyDict::new(py);
+        d.set_item("omega", omega)?;
+        for (name, s) in [("stiffened", &c.stiffened[0]), ("unstiffened", &c.unstiffened[0])] {
+            let m = PyDict::new(py);
+            m.set_item("frequencies", s.with_coriolis.clone().into_pyarray(py))?;
+            m.set_item("without_coriolis", s.without_coriolis.clone().into_pyarray(py))?;
+            let ratios: Vec<f64> = s.damping_ratios.iter().map(|r| r.unwrap_or(f64::NAN)).collect();
+            m.set_item("damping_ratios", ratios.into_pyarray(py))?;
+            m.set_item("growth_rates", s.growth_rates.clone().into_pyarray(py))?;
+            d.set_item(name, m)?;
+        }
+        d.set_item("critical_speed_stiffened", c.critical_stiffened)?;
+        d.set_item("critical_speed_unstiffened", c.critical_unstiffened)?;
+        d.set_item("note", c.note)?;
+        Ok(d)
+    }
+
+    /// The steady deflection at spin rate `omega` (rad/s; default the motion's peak) of each
+    /// static model: `{model: {"values": {point_v: m, point_u: m, ...}, "stable": bool}}`.
+    #[pyo3(name = "static", signature = (omega=None))]
+    fn steady<'py>(&self, py: Python<'py>, omega: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+        let scenario = self.planned()?;
+        let omega = omega.unwrap_or_else(|| scenario.motion.spin.peak_rate());
+        let structure = flexbeam::model::structure::Structure::new(&scenario.layout);
+        let points: Vec<String> = structure.output_points().iter().map(|p| p.name.clone()).collect();
+        let file = self.file.clone();
+        let results =
+            py.detach(move || study::steady_spin_study(&scenario, omega).map_err(|e| simulation_error(&file, e)))?;
+        let d = PyDict::new(py);
+        for r in &results {
+            let values = PyDict::new(py);
+            for (k, p) in points.iter().enumerate() {
+                values.set_item(format!("{p}_v"), r.values[2 * k])?;
+                values.set_item(format!("{p}_u"), r.values[2 * k + 1])?;
+            }
+            let m = PyDict::new(py);
+            m.set_item("values", values)?;
+            m.set_item("stable", r.stable)?;
+            d.set_item(r.model.name(), m)?;
+        }
+        Ok(d)
+    }
+
+    /// The stiffened full model's matrices and DOF map (the dict of `flexbeam export`'s
+    /// matrices.json; each matrix in coordinate form `rows, cols, i, j, v`).
+    fn matrices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let scenario = self.planned()?;
+        let file = self.file.clone();
+        let value = py.detach(move || {
+            let full = flexbeam::analysis::simulation::FullModel::build(&scenario.with_stiffening(true))
+                .map_err(|e| simulation_error(&file, e))?;
+            Ok::<_, PyErr>(flexbeam::output::matrices(&full.structure, &full.system))
+        })?;
+        json_to_py(py, &value)
+    }
+
+    /// `compare accuracy`: every cheaper model against the nonlinear reference, as a dict with
+    /// its `rows` (label, model, dofs, dt, time_s, max_error_m, mean_error_m, status).
+    #[pyo3(signature = (max_modes=6))]
+    fn accuracy<'py>(&self, py: Python<'py>, max_modes: usize) -> PyResult<Bound<'py, PyDict>> {
+        let scenario = self.planned()?;
+        let file = self.file.clone();
+        let a = py.detach(move || study::accuracy(&scenario, max_modes).map_err(|e| simulation_error(&file, e)))?;
+        let row = |r: &study::AccuracyRow| -> PyResult<Bound<'py, PyDict>> {
+            let d = PyDict::new(py);
+            d.set_item("label", &r.label)?;
+            d.set_item("model", r.model.name())?;
+            d.set_item("dofs", r.dofs)?;
+            d.set_item("dt", r.dt)?;
+            d.set_item("time_s", r.time_s)?;
+            d.set_item("runs", r.runs)?;
+            d.set_item("max_error_m", r.max_error_m)?;
+            d.set_item("mean_error_m", r.mean_error_m)?;
+            d.set_item("status", status_word(&r.status))?;
+            Ok(d)
+        };
+        let d = PyDict::new(py);
+        d.set_item("point", &a.point)?;
+        d.set_item("peak_m", a.peak_m)?;
+        d.set_item("reference", row(&a.reference)?)?;
+        d.set_item("reference_elements", a.reference_elements)?;
+        d.set_item("reference_error_m", a.reference_estimate.total_m())?;
+        d.set_item("rows", PyList::new(py, a.rows.iter().map(row).collect::<PyResult<Vec<_>>>()?)?)?;
+        Ok(d)
+    }
+}
+
+impl PyScenario {
+    /// The run of [`PyScenario::run`], with the GIL released.
+    fn run_detached(self, progress: Option<&Py<PyAny>>) -> PyResult<(Scenario, RunResult, Option<serde_json::Value>)> {
+        let plan = match self.scenario.auto {
+            Some(_) => Some(flexbeam::study::auto::plan(&self.scenario).map_err(|e| simulation_error(&self.file, e))?),
+            None => None,
+        };
+        let scenario = plan.as_ref().map_or_else(|| self.scenario.clone(), |p| p.scenario.clone());
+        let steps = scenario.simulation.steps;
+        let every = (steps / 100).max(1);
+        let mut failure: Option<PyErr> = None;
+        let mut report = |kind: ModelKind, step: usize| {
+            if let (Some(callback), None) = (progress, &failure) {
+                if step % every == 0 || step == steps {
+                    let called = Python::attach(|py| callback.call1(py, (kind.name(), step, steps)).map(|_| ()));
+                    failure = called.err();
+                }
+            }
+        };
+        let result = match &plan {
+            Some(plan) => plan.run(&scenario, &mut report),
+            None => run_each(&scenario, &mut report),
+        };
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        let result: RunResult = result.map_err(|e: SimulationError| simulation_error(&self.file, e))?;
+        Ok((scenario, result, plan.map(|p| p.to_json())))
+    }
+}
+
+fn status_word(status: &Status) -> String {
+    match status {
+        Status::Ok => "ok".to_owned(),
+        Status::Diverged { t, .. } => format!("diverged at t = {t} s"),
+    }
+}
+
+/// One model's response: its columns (the CSV's header) and its data, one numpy row per column
+/// (so that each column is a contiguous view), filled once from the library's rows.
+fn response_to_py<'py>(py: Python<'py>, response: &Response, structure: &flexbeam::model::structure::Structure) -> PyResult<Bound<'py, PyDict>> {
+    let columns = response.columns();
+    let samples = response.times.len();
+    let mut data = Vec::with_capacity(columns.len() * samples);
+    data.extend_from_slice(&response.times);
+    let width = response.rows.first().map_or(0, Vec::len);
+    for j in 0..width {
+        data.extend(response.rows.iter().map(|r| r[j]));
+    }
+    let loads = response.loads.first().map_or(0, Vec::len);
+    for j in 0..loads {
+        data.extend(response.loads.iter().map(|r| r[j]));
+    }
+    let array = PyArray1::from_vec(py, data).reshape([columns.len(), samples])?;
+    let d = PyDict::new(py);
+    d.set_item("columns", columns)?;
+    d.set_item("data", array)?;
+    d.set_item("status", status_word(&response.status))?;
+    d.set_item("warnings", response.warnings.clone())?;
+    if let Some(shape) = &response.shape {
+        let nodes = structure.nodes().len();
+        let mut frames: Vec<f64> = Vec::with_capacity(shape.frames.len() * nodes * 2);
+        for frame in &shape.frames {
+            frames.extend(frame.iter().flatten());
+        }
+        let s = PyDict::new(py);
+        s.set_item("t", shape.times.clone().into_pyarray(py))?;
+        s.set_item("displacement", PyArray1::from_vec(py, frames).reshape([shape.frames.len(), nodes, 2])?)?;
+        d.set_item("shape", s)?;
+    }
+    Ok(d)
+}
+
+fn result_to_py<'py>(
+    py: Python<'py>,
+    scenario: &Scenario,
+    result: &RunResult,
+    auto: Option<serde_json::Value>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut summary = flexbeam::output::summary(scenario, result);
+    if let Some(auto) = auto {
+        summary["auto"] = auto;
+    }
+    let models = PyDict::new(py);
+    for response in &result.responses {
+        models.set_item(response.model.name(), response_to_py(py, response, &result.full.structure)?)?;
+    }
+    let structure = &result.full.structure;
+    let beams = PyDict::new(py);
+    for k in 0..structure.beams().len() {
+        beams.set_item(&structure.beam_names()[k], structure.beam_nodes(k).to_vec())?;
+    }
+    let d = PyDict::new(py);
+    d.set_item("name", &scenario.name)?;
+    d.set_item("summary", json_to_py(py, &summary)?)?;
+    d.set_item("models", models)?;
+    let nodes: Vec<Vec<f64>> = structure.nodes().iter().map(|x| x.to_vec()).collect();
+    d.set_item("nodes", nodes)?;
+    d.set_item("beams", beams)?;
+    d.set_item("failed", result.failed.iter().map(|e| e.to_string()).collect::<Vec<_>>())?;
+    Ok(d)
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add("ScenarioError", m.py().get_type::<ScenarioError_>())?;
+    m.add("SimulationError", m.py().get_type::<SimulationError_>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
