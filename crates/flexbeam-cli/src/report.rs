@@ -667,7 +667,7 @@ pub fn modes(dir: &Path, scenario: &Scenario, study: &Campbell) -> Result<Report
     if study.stiffened.len() > 1 {
         written.extend(write_figure(&dir.join("campbell"), &campbell_figure(scenario, study))?);
     }
-    Ok(Report { markdown: md, written, json: modes_json(scenario, study) })
+    Ok(Report { markdown: md, written, json: study.to_json(scenario) })
 }
 
 /// `modes.csv`'s rows: one per spin rate, model and mode.
@@ -772,32 +772,6 @@ fn campbell_figure(scenario: &Scenario, study: &Campbell) -> Figure {
         figure.markers.push((w, format!(" unstiffened unstable above {w:.2} rad/s")));
     }
     figure
-}
-
-/// `modes --json`.
-fn modes_json(scenario: &Scenario, study: &Campbell) -> serde_json::Value {
-    let spectra =
-        |name: &str, spectra: &[flexbeam::analysis::vibration::Spectrum]| -> Vec<serde_json::Value> {
-            spectra
-            .iter()
-            .map(|s| serde_json::json!({
-                "omega_rad_s": s.omega, "model": name, "stable": s.is_stable(), "growth_rate_1_s": s.growth_rate,
-                "mode_growth_rates_1_s": s.growth_rates, "round_off_1_s": s.round_off,
-                "frequency_no_coriolis_rad_s": s.without_coriolis, "frequency_rad_s": s.with_coriolis,
-                "damping_ratio": s.damping_ratios,
-            }))
-            .collect()
-        };
-    let mut all = spectra("stiffened", &study.stiffened);
-    all.extend(spectra("unstiffened", &study.unstiffened));
-    serde_json::json!({
-        "scenario": scenario.name,
-        "critical_speed_rad_s": {"stiffened": study.critical_stiffened, "unstiffened": study.critical_unstiffened},
-        "hub_acceleration": study.hub_acceleration,
-        "critical_hub_acceleration": study.critical_hub_acceleration,
-        "note": study.note,
-        "spectra": all,
-    })
 }
 
 /// `accuracy.csv`, `.md`, `.png`, `.svg` in `dir`.

@@ -57,7 +57,8 @@ fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
     if let Ok(d) = value.cast::<PyDict>() {
         let mut table = toml::Table::new();
         for (k, v) in d.iter() {
-            let name: String = k.extract().map_err(|_| PyValueError::new_err(format!("{key}: keys must be strings")))?;
+            let name: String =
+                k.extract().map_err(|_| PyValueError::new_err(format!("{key}: keys must be strings")))?;
             let path = if key.is_empty() { name.clone() } else { format!("{key}.{name}") };
             table.insert(name, to_toml(&v, &path)?);
         }
@@ -83,8 +84,9 @@ fn toml_to_py<'py>(py: Python<'py>, value: &toml::Value) -> PyResult<Bound<'py, 
         toml::Value::Float(x) => x.into_pyobject(py)?.into_any(),
         toml::Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
         toml::Value::Datetime(d) => d.to_string().into_pyobject(py)?.into_any(),
-        toml::Value::Array(a) => PyList::new(py, a.iter().map(|v| toml_to_py(py, v)).collect::<PyResult<Vec<_>>>()?)?
-            .into_any(),
+        toml::Value::Array(a) => {
+            PyList::new(py, a.iter().map(|v| toml_to_py(py, v)).collect::<PyResult<Vec<_>>>()?)?.into_any()
+        }
         toml::Value::Table(t) => {
             let d = PyDict::new(py);
             for (k, v) in t {
@@ -107,8 +109,9 @@ fn json_to_py<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound
             (None, None) => n.to_string().into_pyobject(py)?.into_any(),
         },
         Value::String(s) => s.into_pyobject(py)?.into_any(),
-        Value::Array(a) => PyList::new(py, a.iter().map(|v| json_to_py(py, v)).collect::<PyResult<Vec<_>>>()?)?
-            .into_any(),
+        Value::Array(a) => {
+            PyList::new(py, a.iter().map(|v| json_to_py(py, v)).collect::<PyResult<Vec<_>>>()?)?.into_any()
+        }
         Value::Object(o) => {
             let d = PyDict::new(py);
             for (k, v) in o {
@@ -167,7 +170,10 @@ impl PyScenario {
         }
         let file = PathBuf::from("<string>");
         let doc: toml::Value = toml::from_str(source).map_err(|e| {
-            scenario_error(py, &ScenarioError::Parse { file: file.clone(), message: e.to_string().trim_end().to_owned() })
+            scenario_error(
+                py,
+                &ScenarioError::Parse { file: file.clone(), message: e.to_string().trim_end().to_owned() },
+            )
         })?;
         PyScenario::validated(py, doc, file, "scenario".to_owned())
     }
@@ -193,8 +199,9 @@ impl PyScenario {
     /// the result; on an error the scenario is left as it was.
     fn set(&mut self, py: Python<'_>, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let mut doc = self.doc.clone();
-        flexbeam::study::sweep::set_key(&mut doc, key, to_toml(value, key)?)
-            .map_err(|e| scenario_error(py, &ScenarioError::Invalid { file: self.file.clone(), key: key.to_owned(), problem: e }))?;
+        flexbeam::study::sweep::set_key(&mut doc, key, to_toml(value, key)?).map_err(|e| {
+            scenario_error(py, &ScenarioError::Invalid { file: self.file.clone(), key: key.to_owned(), problem: e })
+        })?;
         *self = PyScenario::validated(py, doc, self.file.clone(), self.default_name.clone())?;
         Ok(())
     }
@@ -260,30 +267,23 @@ impl PyScenario {
         json_to_py(py, &plan.to_json())
     }
 
-    /// The `count` lowest frequencies at spin rate `omega` (rad/s; default the motion's peak):
-    /// stiffened and unstiffened, with and without Coriolis coupling, and the critical speeds.
-    #[pyo3(signature = (omega=None, count=6))]
-    fn modes<'py>(&self, py: Python<'py>, omega: Option<f64>, count: usize) -> PyResult<Bound<'py, PyDict>> {
+    /// The `count` lowest frequencies at each spin rate of `omegas` (rad/s; default the motion's
+    /// peak): the dict `flexbeam modes --json` prints (stiffened and unstiffened spectra, with and
+    /// without Coriolis coupling, and the critical speeds).
+    #[pyo3(signature = (omegas=None, count=6))]
+    fn modes<'py>(&self, py: Python<'py>, omegas: Option<Vec<f64>>, count: usize) -> PyResult<Bound<'py, PyAny>> {
         let scenario = self.planned()?;
-        let omega = omega.unwrap_or_else(|| scenario.motion.spin.peak_rate());
+        let omegas = omegas.unwrap_or_else(|| vec![scenario.motion.spin.peak_rate()]);
+        if let Some(w) = omegas.iter().find(|w| !w.is_finite()) {
+            return Err(PyValueError::new_err(format!("omega: must be a finite number of rad/s, got {w}")));
+        }
         let count = count.clamp(1, scenario.dofs());
         let file = self.file.clone();
-        let c = py.detach(move || study::campbell(&scenario, &[omega], count).map_err(|e| simulation_error(&file, e)))?;
-        let d = PyDict::new(py);
-        d.set_item("omega", omega)?;
-        for (name, s) in [("stiffened", &c.stiffened[0]), ("unstiffened", &c.unstiffened[0])] {
-            let m = PyDict::new(py);
-            m.set_item("frequencies", s.with_coriolis.clone().into_pyarray(py))?;
-            m.set_item("without_coriolis", s.without_coriolis.clone().into_pyarray(py))?;
-            let ratios: Vec<f64> = s.damping_ratios.iter().map(|r| r.unwrap_or(f64::NAN)).collect();
-            m.set_item("damping_ratios", ratios.into_pyarray(py))?;
-            m.set_item("growth_rates", s.growth_rates.clone().into_pyarray(py))?;
-            d.set_item(name, m)?;
-        }
-        d.set_item("critical_speed_stiffened", c.critical_stiffened)?;
-        d.set_item("critical_speed_unstiffened", c.critical_unstiffened)?;
-        d.set_item("note", c.note)?;
-        Ok(d)
+        let json = py.detach(move || {
+            let c = study::campbell(&scenario, &omegas, count).map_err(|e| simulation_error(&file, e))?;
+            Ok::<_, PyErr>(c.to_json(&scenario))
+        })?;
+        json_to_py(py, &json)
     }
 
     /// The steady deflection at spin rate `omega` (rad/s; default the motion's peak) of each
@@ -369,7 +369,7 @@ impl PyScenario {
         let mut failure: Option<PyErr> = None;
         let mut report = |kind: ModelKind, step: usize| {
             if let (Some(callback), None) = (progress, &failure) {
-                if step % every == 0 || step == steps {
+                if step.is_multiple_of(every) || step == steps {
                     let called = Python::attach(|py| callback.call1(py, (kind.name(), step, steps)).map(|_| ()));
                     failure = called.err();
                 }
@@ -396,7 +396,11 @@ fn status_word(status: &Status) -> String {
 
 /// One model's response: its columns (the CSV's header) and its data, one numpy row per column
 /// (so that each column is a contiguous view), filled once from the library's rows.
-fn response_to_py<'py>(py: Python<'py>, response: &Response, structure: &flexbeam::model::structure::Structure) -> PyResult<Bound<'py, PyDict>> {
+fn response_to_py<'py>(
+    py: Python<'py>,
+    response: &Response,
+    structure: &flexbeam::model::structure::Structure,
+) -> PyResult<Bound<'py, PyDict>> {
     let columns = response.columns();
     let samples = response.times.len();
     let mut data = Vec::with_capacity(columns.len() * samples);

@@ -111,11 +111,14 @@ class Scenario:
             warnings.warn("; ".join(result.failed), RuntimeWarning, stacklevel=2)
         return result
 
-    def modes(self, omega: Optional[float] = None, count: int = 6) -> dict:
-        """The `count` lowest frequencies (rad/s, numpy arrays) at spin rate `omega` (rad/s;
-        default the motion's peak), of the stiffened and the unstiffened model, with the
-        damping ratios and growth rates, and the critical speeds."""
-        return self._native.modes(omega, count)
+    def modes(self, omega: Union[None, float, Sequence[float]] = None, count: int = 6) -> dict:
+        """The `count` lowest frequencies (rad/s) at spin rate `omega` (rad/s, or a sequence of
+        them; default the motion's peak): the dict `flexbeam modes --json` prints, with a
+        `spectra` entry per spin rate and model (stiffened, unstiffened), each with
+        `frequency_rad_s` (Coriolis coupling included), `frequency_no_coriolis_rad_s`,
+        `damping_ratio` and `mode_growth_rates_1_s`, and the critical speeds."""
+        omegas = None if omega is None else [float(w) for w in np.atleast_1d(omega)]
+        return self._native.modes(omegas, count)
 
     def static(self, omega: Optional[float] = None) -> dict:
         """The steady deflection at spin rate `omega` of each static model (stiffened,

@@ -369,6 +369,35 @@ pub struct Campbell {
     pub note: Option<String>,
 }
 
+impl Campbell {
+    /// What `flexbeam modes --json` prints (and Python's `Scenario.modes` returns).
+    pub fn to_json(&self, scenario: &Scenario) -> serde_json::Value {
+        let spectra = |name: &str, spectra: &[Spectrum]| -> Vec<serde_json::Value> {
+            spectra
+                .iter()
+                .map(|s| {
+                    serde_json::json!({
+                        "omega_rad_s": s.omega, "model": name, "stable": s.is_stable(),
+                        "growth_rate_1_s": s.growth_rate, "mode_growth_rates_1_s": s.growth_rates,
+                        "round_off_1_s": s.round_off, "frequency_no_coriolis_rad_s": s.without_coriolis,
+                        "frequency_rad_s": s.with_coriolis, "damping_ratio": s.damping_ratios,
+                    })
+                })
+                .collect()
+        };
+        let mut all = spectra("stiffened", &self.stiffened);
+        all.extend(spectra("unstiffened", &self.unstiffened));
+        serde_json::json!({
+            "scenario": scenario.name,
+            "critical_speed_rad_s": {"stiffened": self.critical_stiffened, "unstiffened": self.critical_unstiffened},
+            "hub_acceleration": self.hub_acceleration,
+            "critical_hub_acceleration": self.critical_hub_acceleration,
+            "note": self.note,
+            "spectra": all,
+        })
+    }
+}
+
 /// The `count` lowest rotating frequencies at each spin rate of `omegas`.
 pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Campbell, SimulationError> {
     let full = FullModel::build(&scenario.with_stiffening(true))?;

@@ -1,0 +1,238 @@
+"""The Python package against the command line: the same numbers for every shipped scenario, the
+same error messages, a sweep from Python threads equal to `flexbeam sweep`, and runs in threads
+that overlap (the GIL released).
+
+Run from the repository root after `cargo build --release` and `pip install ./crates/flexbeam-py`:
+    python -m pytest crates/flexbeam-py/tests
+"""
+
+import csv
+import glob
+import json
+import math
+import os
+import subprocess
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+import flexbeam
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+FLEXBEAM = os.environ.get("FLEXBEAM", os.path.join(ROOT, "target", "release", "flexbeam"))
+SCENARIOS = sorted(glob.glob(os.path.join("scenarios", "**", "*.toml"), root_dir=ROOT, recursive=True))
+# Wall-clock times in summary.json, different in every run.
+TIMINGS = {"assembly_s", "integration_s", "recovery_s", "reduction_s", "planning_s", "time_s"}
+
+
+@pytest.fixture(autouse=True)
+def at_the_repository_root(monkeypatch):
+    """Paths as the command line is given them, from the repository root."""
+    monkeypatch.chdir(ROOT)
+
+
+def cli(*args, check=True):
+    return subprocess.run([FLEXBEAM, *args], cwd=ROOT, capture_output=True, text=True, check=check)
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def ten_digits(x):
+    """x as the CSV files write it (`{:.9e}`), read back."""
+    return float(f"{x:.9e}")
+
+
+def without_timings(value):
+    if isinstance(value, dict):
+        return {k: without_timings(v) for k, v in value.items() if k not in TIMINGS and not k.endswith("_time_s")}
+    if isinstance(value, list):
+        return [without_timings(v) for v in value]
+    return value
+
+
+@pytest.mark.parametrize("path", SCENARIOS)
+def test_every_shipped_scenario_gives_the_command_lines_numbers(path, tmp_path):
+    """Every column of every model's CSV, to its ten digits, and summary.json but for its times."""
+    done = cli("run", path, "--out", str(tmp_path), "-q", check=False)
+    if done.returncode == 2:  # a file shipped to show a refusal: the same words
+        with pytest.raises(flexbeam.ScenarioError) as e:
+            flexbeam.Scenario.from_toml(path)
+        assert done.stderr.strip() == f"error: {e.value}"
+        return
+    assert done.returncode in (0, 3, 4), done.stderr  # ok, diverged (reported), tolerance not met
+    result = flexbeam.Scenario.from_toml(os.path.join(ROOT, path)).run()
+    folder = tmp_path / result.name
+    summary = json.loads((folder / "summary.json").read_text())
+    assert without_timings(result.summary) == without_timings(summary)
+    assert sorted(result) == sorted(summary["models"])
+    for model in result:
+        header, rows = read_csv(folder / f"{model}.csv")
+        ours = result[model]
+        assert ours.columns == header
+        assert len(ours.t) == len(rows)
+        for j, column in enumerate(header):
+            theirs = np.array([float(r[j]) for r in rows])
+            mine = np.array([ten_digits(x) for x in ours[column]])
+            assert np.array_equal(mine, theirs), f"{path} {model} {column}"
+
+
+def test_a_bad_key_raises_the_command_lines_message(tmp_path):
+    text = open(os.path.join(ROOT, "scenarios", "right_angle.toml")).read().replace("length = 10.0", "length = -1.0", 1)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    with pytest.raises(flexbeam.ScenarioError) as e:
+        flexbeam.Scenario.from_toml(str(bad))
+    done = cli("run", str(bad), "--out", str(tmp_path), check=False)
+    assert done.returncode == 2
+    assert done.stderr.strip() == f"error: {e.value}"
+    assert isinstance(e.value, ValueError)
+    assert e.value.key == "beam[1].length" and e.value.file == str(bad)
+    assert "must be positive" in e.value.problem
+
+
+def test_set_validates_and_leaves_the_scenario_unchanged_on_an_error():
+    s = flexbeam.Scenario.from_toml(os.path.join(ROOT, "scenarios", "right_angle.toml"))
+    before = s.to_toml()
+    with pytest.raises(flexbeam.ScenarioError) as e:
+        s.set("simulation.dt", -1e-3)
+    assert e.value.key == "simulation.dt"
+    with pytest.raises(flexbeam.ScenarioError) as e:
+        s.set("beam[7].length", 1.0)
+    assert e.value.key == "beam[7].length"
+    assert s.to_toml() == before
+    s.set("beam[2].length", 1.5)
+    assert s.to_dict()["beam"][1]["length"] == 1.5
+    assert flexbeam.Scenario.from_dict(s.to_dict()).to_toml() == s.to_toml()
+    assert flexbeam.Scenario.from_toml(s.to_toml()).dofs == s.dofs
+
+
+def test_from_dict_builds_what_the_file_would():
+    d = {
+        "name": "from_dict",
+        "beam": [{"length": 10.0, "angle_deg": 0.0, "elements": 10}],
+        "motion": {"profile": "spin-up", "omega_s": np.float64(4.0), "t_s": 15.0},
+        "simulation": {"t_end": 5.0, "dt": 1e-2, "models": ["full"]},
+    }
+    a = flexbeam.Scenario.from_dict(d).run()
+    b = flexbeam.Scenario.from_toml(flexbeam.Scenario.from_dict(d).to_toml()).run()
+    assert np.array_equal(a["full"]["beam1_end_v"], b["full"]["beam1_end_v"])
+    with pytest.raises(ValueError, match="beam\\[1\\].length"):
+        flexbeam.Scenario.from_dict({**d, "beam": [{"length": object(), "angle_deg": 0.0}]})
+
+
+def test_matrices_are_those_flexbeam_export_writes(tmp_path):
+    path = os.path.join("scenarios", "right_angle.toml")
+    cli("export", path, "--out", str(tmp_path), "-q")
+    exported = json.loads((tmp_path / "right_angle" / "matrices.json").read_text())
+    m = flexbeam.Scenario.from_toml(os.path.join(ROOT, path)).matrices()
+    for key in ("mass", "stiffness", "gyroscopic"):
+        e = exported[key]
+        dense = np.zeros((e["rows"], e["cols"]))
+        dense[e["i"], e["j"]] = e["v"]
+        assert np.array_equal(m[key].toarray(), dense), key
+    assert m["dof_map"] == exported["dof_map"]
+
+
+def test_modes_are_the_command_lines(tmp_path):
+    path = os.path.join("scenarios", "right_angle.toml")
+    done = cli("modes", path, "--sweep", "0:6:2", "--count", "4", "--out", str(tmp_path), "--json")
+    ours = flexbeam.Scenario.from_toml(os.path.join(ROOT, path)).modes([0.0, 2.0, 4.0, 6.0], count=4)
+    assert ours == json.loads(done.stdout)
+
+
+SWEEP_BASE = """name = "panel_sweep"
+[[beam]]
+length = 8.0
+angle_deg = 0.0
+elements = 6
+[motion]
+profile = "spin-up"
+omega_s = 2.0
+t_s = 1.0
+[simulation]
+t_end = 1.5
+dt = 1.0e-2
+models = ["reduced"]
+modes = 2
+"""
+
+
+def test_a_sweep_from_python_threads_is_flexbeam_sweep(tmp_path):
+    """1000 points (40 spin rates x 25 lengths) run by two Python threads, against `flexbeam sweep`."""
+    base_file = tmp_path / "panel_sweep.toml"
+    base_file.write_text(SWEEP_BASE)
+    cli("sweep", str(base_file), "--set", "motion.omega_s=0.25:10:0.25", "--set", "beam[1].length=4:16:0.5",
+        "--jobs", "2", "--out", str(tmp_path), "-q")
+    header, rows = read_csv(tmp_path / "panel_sweep" / "sweep.csv")
+    assert len(rows) == 1000
+    base = flexbeam.Scenario.from_toml(str(base_file))
+    col = {name: j for j, name in enumerate(header)}
+
+    def point(row):
+        s = base.copy().set("motion.omega_s", float(row[col["motion.omega_s"]]))
+        s.set("beam[1].length", float(row[col["beam[1].length"]]))
+        v = s.run()["reduced"]["beam1_end_v"]
+        late = v[len(v) - math.ceil(len(v) / 6):]
+        return [ten_digits(v.min()), ten_digits(v.max()), ten_digits(late.sum() / len(late))]
+
+    with ThreadPoolExecutor(2) as pool:
+        ours = list(pool.map(point, rows))
+    for row, mine in zip(rows, ours):
+        theirs = [float(row[col[f"beam1_end_{k}"]]) for k in ("v_min", "v_max", "v_late_mean")]
+        assert row[col["status"]] == "ok"
+        assert mine == theirs, row
+
+
+def test_two_threads_run_two_scenarios_at_once():
+    """Each run's progress reports fall between the other's first and last: the runs overlap,
+    which they could not if a run held the GIL."""
+    s = flexbeam.Scenario.from_toml(os.path.join(ROOT, "scenarios", "straight_10m.toml"))
+    s.set("simulation.models", ["nonlinear"]).set("beam[1].elements", 8).set("simulation.t_end", 6.0)
+    events = []
+    lock = threading.Lock()
+
+    def run(tag):
+        def progress(model, step, steps):
+            with lock:
+                events.append(tag)
+
+        return s.copy().run(progress=progress)
+
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(run, ["a", "b"]))
+    assert np.array_equal(results[0]["nonlinear"]["beam1_end_v"], results[1]["nonlinear"]["beam1_end_v"])
+    first = {tag: events.index(tag) for tag in "ab"}
+    last = {tag: len(events) - 1 - events[::-1].index(tag) for tag in "ab"}
+    assert first["a"] < last["b"] and first["b"] < last["a"], "".join(events)
+    # Interleaved, not one after the other.
+    changes = sum(1 for x, y in zip(events, events[1:]) if x != y)
+    assert changes >= 10, "".join(events)
+
+
+def test_a_failing_progress_callback_stops_the_run_with_its_error():
+    s = flexbeam.Scenario.from_toml(os.path.join(ROOT, "scenarios", "right_angle.toml"))
+
+    def progress(model, step, steps):
+        raise KeyError("stop here")
+
+    with pytest.raises(KeyError, match="stop here"):
+        s.run(progress=progress)
+
+
+def test_result_columns_and_pandas_style_access():
+    r = flexbeam.Scenario.from_toml(os.path.join(ROOT, "scenarios", "right_angle.toml")).run(models=["reduced"])
+    assert r.models == ["reduced"]
+    m = r["reduced"]
+    assert m.columns[0] == "t" and "beam1_root_M" in m.columns
+    assert m["beam1_end_v"].flags["C_CONTIGUOUS"] and not m["beam1_end_v"].flags["OWNDATA"]
+    assert m.to_numpy().shape == (len(r.t), len(m.columns))
+    with pytest.raises(KeyError, match="not a column"):
+        m["beam9_end_v"]
+    with pytest.raises(KeyError, match="it ran: reduced"):
+        r["full"]
