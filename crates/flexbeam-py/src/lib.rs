@@ -354,6 +354,59 @@ impl PyScenario {
         d.set_item("rows", PyList::new(py, a.rows.iter().map(row).collect::<PyResult<Vec<_>>>()?)?)?;
         Ok(d)
     }
+
+    /// `compare elements`: the full model (the nonlinear one when the file runs it alone) at each
+    /// element count of beam 1 (ascending), with each level's difference to the finest.
+    fn elements<'py>(&self, py: Python<'py>, elements: Vec<usize>) -> PyResult<Bound<'py, PyDict>> {
+        if elements.is_empty() || elements.windows(2).any(|w| w[0] >= w[1]) || elements[0] == 0 {
+            return Err(PyValueError::new_err("elements: give element counts of at least 1, ascending"));
+        }
+        let scenario = self.planned()?;
+        let file = self.file.clone();
+        let levels =
+            py.detach(move || study::elements(&scenario, &elements).map_err(|e| simulation_error(&file, e)))?;
+        levels_to_py(py, &levels, &self.scenario)
+    }
+
+    /// `compare time-steps`: the same at each time step (descending; default the command
+    /// line's five).
+    #[pyo3(signature = (dts=None))]
+    fn time_steps<'py>(&self, py: Python<'py>, dts: Option<Vec<f64>>) -> PyResult<Bound<'py, PyDict>> {
+        let scenario = self.planned()?;
+        let dts = dts.unwrap_or_else(|| study::default_time_steps(&scenario));
+        if dts.is_empty() || dts.windows(2).any(|w| w[0] <= w[1]) {
+            return Err(PyValueError::new_err("dts: give time steps in s, descending"));
+        }
+        let file = self.file.clone();
+        let levels = py.detach(move || {
+            study::time_steps(&scenario, &dts)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?
+                .map_err(|e| simulation_error(&file, e))
+        })?;
+        levels_to_py(py, &levels, &self.scenario)
+    }
+}
+
+/// A convergence study's levels: `parameter` (elements or dt), `dofs`, each point's largest
+/// difference to the finest level (m) and the observed orders, and each level's response.
+fn levels_to_py<'py>(py: Python<'py>, levels: &[study::Level], scenario: &Scenario) -> PyResult<Bound<'py, PyDict>> {
+    let structure = flexbeam::model::structure::Structure::new(&scenario.layout);
+    let points = levels.first().map_or(vec![], |l| l.response.points.clone());
+    let d = PyDict::new(py);
+    d.set_item("parameter", levels.iter().map(|l| l.parameter).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item("dofs", levels.iter().map(|l| l.dofs).collect::<Vec<_>>())?;
+    let diffs = PyDict::new(py);
+    let orders = PyDict::new(py);
+    for (k, p) in points.iter().enumerate() {
+        diffs.set_item(p, levels.iter().map(|l| l.diff_to_finest[k]).collect::<Vec<_>>().into_pyarray(py))?;
+        let observed: Vec<f64> = study::observed_orders(levels, k).iter().map(|o| o.unwrap_or(f64::NAN)).collect();
+        orders.set_item(p, observed.into_pyarray(py))?;
+    }
+    d.set_item("diff_to_finest_m", diffs)?;
+    d.set_item("observed_order", orders)?;
+    let responses = levels.iter().map(|l| response_to_py(py, &l.response, &structure)).collect::<PyResult<Vec<_>>>()?;
+    d.set_item("responses", responses)?;
+    Ok(d)
 }
 
 impl PyScenario {

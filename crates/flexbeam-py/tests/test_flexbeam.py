@@ -236,3 +236,30 @@ def test_result_columns_and_pandas_style_access():
         m["beam9_end_v"]
     with pytest.raises(KeyError, match="it ran: reduced"):
         r["full"]
+
+
+def test_mesh_convergence_is_compare_elements(tmp_path):
+    path = os.path.join("scenarios", "straight_10m.toml")
+    cli("compare", "elements", path, "--elements", "5,10,20", "--out", str(tmp_path), "-q")
+    header, rows = read_csv(tmp_path / "straight_10m" / "elements.csv")
+    ours = flexbeam.compare.elements(flexbeam.Scenario.from_toml(path), [5, 10, 20])
+    col = {name: j for j, name in enumerate(header)}
+    for i, row in enumerate(rows):
+        assert int(row[col["dofs"]]) == ours["dofs"][i]
+        assert float(row[col["max_abs_diff_to_finest_m"]]) == ten_digits(ours["diff_to_finest_m"]["beam1_end"][i])
+        order = row[col["observed_order"]]
+        assert (order == "" and math.isnan(ours["observed_order"]["beam1_end"][i])) or float(order) == ten_digits(
+            ours["observed_order"]["beam1_end"][i]
+        )
+    # The cubic element converges at fourth order in the deflection (docs/validation.md).
+    assert 3.5 < ours["observed_order"]["beam1_end"][0] < 4.5
+
+
+def test_plan_is_flexbeam_plan():
+    path = os.path.join("scenarios", "auto", "right_angle_auto.toml")
+    theirs = json.loads(cli("plan", path, "--json").stdout)
+    s = flexbeam.Scenario.from_toml(path)
+    assert s.is_auto
+    assert without_timings(s.plan()) == without_timings(theirs)
+    with pytest.raises(ValueError, match="nothing to plan"):
+        flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml")).plan()

@@ -244,8 +244,26 @@ class _Compare:
         its own estimated error and the point and peak they are measured at."""
         return scenario._native.accuracy(max_modes)
 
+    @staticmethod
+    def elements(scenario: Scenario, elements: Sequence[int]) -> dict:
+        """Mesh convergence: the full model (the nonlinear one when the file runs it alone) at
+        each element count of beam 1 (ascending): `parameter`, `dofs`, per output point
+        `diff_to_finest_m` and `observed_order` (numpy arrays), and `responses` (ModelResults)."""
+        return _levels(scenario._native.elements([int(n) for n in elements]))
+
+    @staticmethod
+    def time_steps(scenario: Scenario, dts: Optional[Sequence[float]] = None) -> dict:
+        """Time-step convergence, as `elements`, at each dt (descending; default the command
+        line's five)."""
+        return _levels(scenario._native.time_steps(None if dts is None else [float(d) for d in dts]))
+
 
 compare = _Compare()
+
+
+def _levels(raw: dict) -> dict:
+    raw["responses"] = [ModelResult(r) for r in raw["responses"]]
+    return raw
 
 
 def _sparse(m: Optional[dict]):
