@@ -122,6 +122,20 @@ fn json_to_py<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound
     })
 }
 
+/// The document validated as the library reads a file (`file` names it in messages).
+fn check(doc: &toml::Value, file: &Path, default_name: &str) -> Result<Scenario, ScenarioError> {
+    let text =
+        toml::to_string(doc).map_err(|e| ScenarioError::Parse { file: file.to_owned(), message: e.to_string() })?;
+    Scenario::from_toml(&text, file, default_name)
+}
+
+/// Why a call without the GIL failed: a scenario error (raised with its parts once the GIL is
+/// back) or a Python error.
+enum Failure {
+    Scenario(ScenarioError),
+    Python(PyErr),
+}
+
 /// A scenario: the TOML document it was read from, the file that names it in messages, and the
 /// validated [`Scenario`] the library runs.
 #[pyclass(module = "flexbeam._native", name = "Scenario", skip_from_py_object)]
@@ -135,9 +149,21 @@ struct PyScenario {
 
 impl PyScenario {
     fn validated(py: Python<'_>, doc: toml::Value, file: PathBuf, default_name: String) -> PyResult<PyScenario> {
-        let text = toml::to_string(&doc).map_err(|e| PyValueError::new_err(format!("{}: {e}", file.display())))?;
-        let scenario = Scenario::from_toml(&text, &file, &default_name).map_err(|e| scenario_error(py, &e))?;
+        // Validation is the library's alone: other threads run Python meanwhile.
+        let scenario = py.detach(|| check(&doc, &file, &default_name)).map_err(|e| scenario_error(py, &e))?;
         Ok(PyScenario { doc, file, default_name, scenario })
+    }
+
+    /// The document with `items` set by the sweep's key paths, in order.
+    fn doc_with(&self, py: Python<'_>, items: &[(String, Bound<'_, PyAny>)]) -> PyResult<toml::Value> {
+        let mut doc = self.doc.clone();
+        for (key, value) in items {
+            flexbeam::study::sweep::set_key(&mut doc, key, to_toml(value, key)?).map_err(|e| {
+                let error = ScenarioError::Invalid { file: self.file.clone(), key: key.clone(), problem: e };
+                scenario_error(py, &error)
+            })?;
+        }
+        Ok(doc)
     }
 
     /// The scenario a study works on: for `model = "auto"` the planned one (as the command line's).
@@ -195,13 +221,10 @@ impl PyScenario {
         toml_to_py(py, &self.doc)
     }
 
-    /// Sets one key by the sweep's key path (`beam[2].length`, `motion.omega_s`) and validates
-    /// the result; on an error the scenario is left as it was.
-    fn set(&mut self, py: Python<'_>, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let mut doc = self.doc.clone();
-        flexbeam::study::sweep::set_key(&mut doc, key, to_toml(value, key)?).map_err(|e| {
-            scenario_error(py, &ScenarioError::Invalid { file: self.file.clone(), key: key.to_owned(), problem: e })
-        })?;
+    /// Sets keys by the sweep's key paths (`beam[2].length`, `motion.omega_s`), in order, and
+    /// validates the result once; on an error the scenario is left as it was.
+    fn set_many(&mut self, py: Python<'_>, items: Vec<(String, Bound<'_, PyAny>)>) -> PyResult<()> {
+        let doc = self.doc_with(py, &items)?;
         *self = PyScenario::validated(py, doc, self.file.clone(), self.default_name.clone())?;
         Ok(())
     }
@@ -243,15 +266,40 @@ impl PyScenario {
     }
 
     /// Runs the scenario's models (an `auto` file: the plan, then the model it chose), without
-    /// the GIL. Returns a dict: `name`, `summary` (the dict of summary.json), `models` (per model
-    /// `columns`, `data` (one row per column, numpy), `status`, `shape`), `failed` (messages).
-    /// `progress(model, step, steps)` is called about a hundred times a model.
-    #[pyo3(signature = (progress=None))]
-    fn run<'py>(&self, py: Python<'py>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
-        let this = self.clone();
-        let outcome = py.detach(move || this.run_detached(progress.as_ref()));
-        let (scenario, result, auto) = outcome?;
-        result_to_py(py, &scenario, &result, auto)
+    /// the GIL. Returns a dict: `name`, `summary_json` (summary.json's text), `models` (per model
+    /// `columns`, `data` (one row per column, numpy), `status`, `shape`), `failed` (messages),
+    /// `run_s` (the wall-clock of the library's run, without the GIL, s).
+    /// `progress(model, step, steps)` is called about a hundred times a model. `set` runs the
+    /// scenario with those keys set (as `set_many`), leaving it as it is, in one release of
+    /// the GIL: a threaded sweep's points hand the GIL over once each.
+    #[pyo3(signature = (progress=None, set=None))]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        progress: Option<Py<PyAny>>,
+        set: Option<Vec<(String, Bound<'py, PyAny>)>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut this = self.clone();
+        let variant = match &set {
+            Some(items) => Some(this.doc_with(py, items)?),
+            None => None,
+        };
+        let outcome = py.detach(move || {
+            if let Some(doc) = variant {
+                this.scenario = check(&doc, &this.file, &this.default_name).map_err(Failure::Scenario)?;
+            }
+            let start = std::time::Instant::now();
+            let (scenario, result, auto) = this.run_detached(progress.as_ref()).map_err(Failure::Python)?;
+            let run_s = start.elapsed().as_secs_f64();
+            Ok((Prepared::of(&scenario, &result, auto), run_s))
+        });
+        let (prepared, run_s) = outcome.map_err(|e| match e {
+            Failure::Scenario(e) => scenario_error(py, &e),
+            Failure::Python(e) => e,
+        })?;
+        let d = prepared.into_py(py)?;
+        d.set_item("run_s", run_s)?;
+        Ok(d)
     }
 
     /// The plan of an `auto` file (the dict `flexbeam plan` prints).
@@ -447,73 +495,123 @@ fn status_word(status: &Status) -> String {
     }
 }
 
-/// One model's response: its columns (the CSV's header) and its data, one numpy row per column
-/// (so that each column is a contiguous view), filled once from the library's rows.
+/// One model's response made ready without the GIL: its columns (the CSV's header) and its data,
+/// one row per column (so that each column is a contiguous view), filled once from the library's
+/// rows and moved into numpy as it is.
+struct Columns {
+    model: &'static str,
+    columns: Vec<String>,
+    samples: usize,
+    data: Vec<f64>,
+    status: String,
+    warnings: Vec<String>,
+    /// Frame times, and every node's displacement per frame (frames x nodes x 2).
+    shape: Option<(Vec<f64>, Vec<f64>, usize)>,
+}
+
+impl Columns {
+    fn of(response: &Response, nodes: usize) -> Columns {
+        let columns = response.columns();
+        let samples = response.times.len();
+        // One pass over the samples, each scattered to its columns' rows.
+        let mut data = vec![0.0; columns.len() * samples];
+        data[..samples].copy_from_slice(&response.times);
+        for (i, (row, loads)) in response.rows.iter().zip(&response.loads).enumerate() {
+            for (j, x) in row.iter().chain(loads).enumerate() {
+                data[(j + 1) * samples + i] = *x;
+            }
+        }
+        let shape = response.shape.as_ref().map(|shape| {
+            let frames: Vec<f64> = shape.frames.iter().flat_map(|f| f.iter().flatten().copied()).collect();
+            (shape.times.clone(), frames, nodes)
+        });
+        Columns {
+            model: response.model.name(),
+            columns,
+            samples,
+            data,
+            status: status_word(&response.status),
+            warnings: response.warnings.clone(),
+            shape,
+        }
+    }
+
+    fn into_py(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = PyDict::new(py);
+        let array = PyArray1::from_vec(py, self.data).reshape([self.columns.len(), self.samples])?;
+        d.set_item("columns", self.columns)?;
+        d.set_item("data", array)?;
+        d.set_item("status", self.status)?;
+        d.set_item("warnings", self.warnings)?;
+        if let Some((times, frames, nodes)) = self.shape {
+            let s = PyDict::new(py);
+            let count = times.len();
+            s.set_item("t", times.into_pyarray(py))?;
+            s.set_item("displacement", PyArray1::from_vec(py, frames).reshape([count, nodes, 2])?)?;
+            d.set_item("shape", s)?;
+        }
+        Ok(d)
+    }
+}
+
+/// A run's results made ready without the GIL: summary.json's text (parsed in Python when asked
+/// for), each model's [`Columns`], the structure's nodes and beams, the failures.
+struct Prepared {
+    name: String,
+    summary: String,
+    models: Vec<Columns>,
+    nodes: Vec<Vec<f64>>,
+    beams: Vec<(String, Vec<usize>)>,
+    failed: Vec<String>,
+}
+
+impl Prepared {
+    fn of(scenario: &Scenario, result: &RunResult, auto: Option<serde_json::Value>) -> Prepared {
+        let mut summary = flexbeam::output::summary(scenario, result);
+        if let Some(auto) = auto {
+            summary["auto"] = auto;
+        }
+        let structure = &result.full.structure;
+        let nodes = structure.nodes().len();
+        Prepared {
+            name: scenario.name.clone(),
+            summary: summary.to_string(),
+            models: result.responses.iter().map(|r| Columns::of(r, nodes)).collect(),
+            nodes: structure.nodes().iter().map(|x| x.to_vec()).collect(),
+            beams: (0..structure.beams().len())
+                .map(|k| (structure.beam_names()[k].clone(), structure.beam_nodes(k).to_vec()))
+                .collect(),
+            failed: result.failed.iter().map(|e| e.to_string()).collect(),
+        }
+    }
+
+    fn into_py(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let models = PyDict::new(py);
+        for m in self.models {
+            models.set_item(m.model, m.into_py(py)?)?;
+        }
+        let beams = PyDict::new(py);
+        for (name, nodes) in self.beams {
+            beams.set_item(name, nodes)?;
+        }
+        let d = PyDict::new(py);
+        d.set_item("name", self.name)?;
+        d.set_item("summary_json", self.summary)?;
+        d.set_item("models", models)?;
+        d.set_item("nodes", self.nodes)?;
+        d.set_item("beams", beams)?;
+        d.set_item("failed", self.failed)?;
+        Ok(d)
+    }
+}
+
+/// A level's response as a dict (see [`Columns`]).
 fn response_to_py<'py>(
     py: Python<'py>,
     response: &Response,
     structure: &flexbeam::model::structure::Structure,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let columns = response.columns();
-    let samples = response.times.len();
-    let mut data = Vec::with_capacity(columns.len() * samples);
-    data.extend_from_slice(&response.times);
-    let width = response.rows.first().map_or(0, Vec::len);
-    for j in 0..width {
-        data.extend(response.rows.iter().map(|r| r[j]));
-    }
-    let loads = response.loads.first().map_or(0, Vec::len);
-    for j in 0..loads {
-        data.extend(response.loads.iter().map(|r| r[j]));
-    }
-    let array = PyArray1::from_vec(py, data).reshape([columns.len(), samples])?;
-    let d = PyDict::new(py);
-    d.set_item("columns", columns)?;
-    d.set_item("data", array)?;
-    d.set_item("status", status_word(&response.status))?;
-    d.set_item("warnings", response.warnings.clone())?;
-    if let Some(shape) = &response.shape {
-        let nodes = structure.nodes().len();
-        let mut frames: Vec<f64> = Vec::with_capacity(shape.frames.len() * nodes * 2);
-        for frame in &shape.frames {
-            frames.extend(frame.iter().flatten());
-        }
-        let s = PyDict::new(py);
-        s.set_item("t", shape.times.clone().into_pyarray(py))?;
-        s.set_item("displacement", PyArray1::from_vec(py, frames).reshape([shape.frames.len(), nodes, 2])?)?;
-        d.set_item("shape", s)?;
-    }
-    Ok(d)
-}
-
-fn result_to_py<'py>(
-    py: Python<'py>,
-    scenario: &Scenario,
-    result: &RunResult,
-    auto: Option<serde_json::Value>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let mut summary = flexbeam::output::summary(scenario, result);
-    if let Some(auto) = auto {
-        summary["auto"] = auto;
-    }
-    let models = PyDict::new(py);
-    for response in &result.responses {
-        models.set_item(response.model.name(), response_to_py(py, response, &result.full.structure)?)?;
-    }
-    let structure = &result.full.structure;
-    let beams = PyDict::new(py);
-    for k in 0..structure.beams().len() {
-        beams.set_item(&structure.beam_names()[k], structure.beam_nodes(k).to_vec())?;
-    }
-    let d = PyDict::new(py);
-    d.set_item("name", &scenario.name)?;
-    d.set_item("summary", json_to_py(py, &summary)?)?;
-    d.set_item("models", models)?;
-    let nodes: Vec<Vec<f64>> = structure.nodes().iter().map(|x| x.to_vec()).collect();
-    d.set_item("nodes", nodes)?;
-    d.set_item("beams", beams)?;
-    d.set_item("failed", result.failed.iter().map(|e| e.to_string()).collect::<Vec<_>>())?;
-    Ok(d)
+    Columns::of(response, structure.nodes().len()).into_py(py)
 }
 
 #[pymodule]

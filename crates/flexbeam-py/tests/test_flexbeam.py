@@ -175,7 +175,7 @@ def test_a_sweep_from_python_threads_is_flexbeam_sweep(tmp_path):
     col = {name: j for j, name in enumerate(header)}
 
     def point(row):
-        s = base.copy().set("motion.omega_s", float(row[col["motion.omega_s"]]))
+        s = base.copy().set({"motion.omega_s": float(row[col["motion.omega_s"]])})
         s.set("beam[1].length", float(row[col["beam[1].length"]]))
         v = s.run()["reduced"]["beam1_end_v"]
         late = v[len(v) - math.ceil(len(v) / 6):]
@@ -263,3 +263,15 @@ def test_plan_is_flexbeam_plan():
     assert without_timings(s.plan()) == without_timings(theirs)
     with pytest.raises(ValueError, match="nothing to plan"):
         flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml")).plan()
+
+
+def test_run_with_keys_set_is_the_changed_scenarios_run_and_changes_nothing():
+    s = flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml"))
+    before = s.to_toml()
+    a = s.run(models=["reduced"], set={"beam[2].length": 1.5, "motion.omega_s": 4.0})
+    b = s.copy().set({"beam[2].length": 1.5, "motion.omega_s": 4.0, "simulation.models": ["reduced"]}).run()
+    assert np.array_equal(a["reduced"].to_numpy(), b["reduced"].to_numpy())
+    assert s.to_toml() == before
+    with pytest.raises(flexbeam.ScenarioError) as e:
+        s.run(set={"simulation.dt": 0.0})
+    assert e.value.key == "simulation.dt"

@@ -16,6 +16,7 @@ and its `file`, `key` and `problem`.
 
 from __future__ import annotations
 
+import json
 import os
 import warnings
 from collections.abc import Mapping
@@ -59,11 +60,15 @@ class Scenario:
         """The scenario's keys as a dict (`from_dict` takes it back)."""
         return self._native.to_dict()
 
-    def set(self, key: str, value: Any) -> "Scenario":
+    def set(self, key: Union[str, Mapping[str, Any]], value: Any = None) -> "Scenario":
         """Sets one key by the sweep's key path (`beam[2].length`, `motion.omega_s`,
-        `simulation.models`), validates, and returns the scenario; on an error it raises
-        `ScenarioError` and the scenario is unchanged."""
-        self._native.set(key, value)
+        `simulation.models`), or several from a dict `{path: value}`, validates once, and
+        returns the scenario; on an error it raises `ScenarioError` and the scenario is
+        unchanged."""
+        if isinstance(key, Mapping):
+            self._native.set_many(list(key.items()))
+        else:
+            self._native.set_many([(key, value)])
         return self
 
     def copy(self) -> "Scenario":
@@ -94,16 +99,23 @@ class Scenario:
     def __repr__(self) -> str:
         return self._native.__repr__()
 
-    def run(self, models: Optional[Sequence[str]] = None, progress: Union[None, bool, Progress] = None) -> "Result":
-        """Runs the models (`models` in place of the file's `simulation.models`; an `auto` file
-        runs its plan, then the model chosen, as `flexbeam run` does). `progress` is a callable
+    def run(
+        self,
+        models: Optional[Sequence[str]] = None,
+        progress: Union[None, bool, Progress] = None,
+        set: Optional[Mapping[str, Any]] = None,
+    ) -> "Result":
+        """Runs the models (an `auto` file runs its plan, then the model chosen, as `flexbeam
+        run` does). `models` replaces the file's `simulation.models` and `set` sets keys
+        (`{"beam[1].length": 6.0}`) for this run only, the scenario left as it is: the cheapest
+        way to run a sweep's or an optimiser's points from threads. `progress` is a callable
         `(model, step, steps)` called about a hundred times a model, or True for a tqdm bar."""
-        scenario = self
+        items = list((set or {}).items())
         if models is not None:
-            scenario = self.copy().set("simulation.models", list(models))
+            items.append(("simulation.models", list(models)))
         callback, close = _progress(progress)
         try:
-            raw = scenario._native.run(callback)
+            raw = self._native.run(callback, items or None)
         finally:
             close()
         result = Result(raw)
@@ -196,11 +208,21 @@ class Result(Mapping):
 
     def __init__(self, raw: dict):
         self.name: str = raw["name"]
-        self.summary: dict = raw["summary"]
+        self._summary_json: str = raw["summary_json"]
+        self._summary: Optional[dict] = None
         self.failed: list = raw["failed"]
+        # Wall-clock of the library's run (plan included), s; the call's own cost is the rest.
+        self.run_s: float = raw["run_s"]
         self.nodes = np.asarray(raw["nodes"], dtype=float)
         self.beams: dict = raw["beams"]
         self._models = {k: ModelResult(v) for k, v in raw["models"].items()}
+
+    @property
+    def summary(self) -> dict:
+        """The dict of summary.json (parsed on first use)."""
+        if self._summary is None:
+            self._summary = json.loads(self._summary_json)
+        return self._summary
 
     @property
     def t(self) -> np.ndarray:
