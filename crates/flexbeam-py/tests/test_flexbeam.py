@@ -275,3 +275,21 @@ def test_run_with_keys_set_is_the_changed_scenarios_run_and_changes_nothing():
     with pytest.raises(flexbeam.ScenarioError) as e:
         s.run(set={"simulation.dt": 0.0})
     assert e.value.key == "simulation.dt"
+
+
+def test_accuracy_is_compare_accuracy(tmp_path):
+    """The errors of every rung against the nonlinear reference, as accuracy.csv gives them."""
+    text = open(os.path.join(ROOT, "scenarios", "straight_10m.toml")).read()
+    text = text.replace("t_end = 30.0", "t_end = 4.0").replace("elements = 20", "elements = 8")
+    path = tmp_path / "short_spin.toml"
+    path.write_text(text)
+    cli("compare", "accuracy", str(path), "--max-modes", "2", "--out", str(tmp_path), "-q")
+    header, rows = read_csv(tmp_path / "straight_10m" / "accuracy.csv")
+    ours = flexbeam.compare.accuracy(flexbeam.Scenario.from_toml(str(path)), max_modes=2)
+    col = {name: j for j, name in enumerate(header)}
+    everything = [ours["reference"]] + ours["rows"]
+    assert [r[col["label"]] for r in rows] == [r["label"] for r in everything]
+    for row, mine in zip(rows, everything):
+        if mine["max_error_m"] is not None:
+            assert float(row[col["max_abs_error_m"]]) == ten_digits(mine["max_error_m"]), mine["label"]
+    assert ours["reference_error_m"] < 0.1 * min(r["max_error_m"] for r in ours["rows"] if r["max_error_m"])

@@ -110,14 +110,17 @@ class Scenario:
         (`{"beam[1].length": 6.0}`) for this run only, the scenario left as it is: the cheapest
         way to run a sweep's or an optimiser's points from threads. `progress` is a callable
         `(model, step, steps)` called about a hundred times a model, or True for a tqdm bar."""
-        items = list((set or {}).items())
+        items = list(set.items()) if set else []
         if models is not None:
             items.append(("simulation.models", list(models)))
-        callback, close = _progress(progress)
-        try:
-            raw = self._native.run(callback, items or None)
-        finally:
-            close()
+        if progress is None:
+            raw = self._native.run(None, items or None)
+        else:
+            callback, close = _progress(progress)
+            try:
+                raw = self._native.run(callback, items or None)
+            finally:
+                close()
         result = Result(raw)
         if result.failed:
             warnings.warn("; ".join(result.failed), RuntimeWarning, stacklevel=2)
@@ -213,9 +216,16 @@ class Result(Mapping):
         self.failed: list = raw["failed"]
         # Wall-clock of the library's run (plan included), s; the call's own cost is the rest.
         self.run_s: float = raw["run_s"]
-        self.nodes = np.asarray(raw["nodes"], dtype=float)
         self.beams: dict = raw["beams"]
-        self._models = {k: ModelResult(v) for k, v in raw["models"].items()}
+        self._nodes = raw["nodes"]
+        # ModelResults made on first use (a threaded sweep's points read one column of one).
+        self._raw = raw["models"]
+        self._models: dict = {}
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """The undeformed node positions in the hub frame, m (nodes x 2)."""
+        return np.asarray(self._nodes, dtype=float)
 
     @property
     def summary(self) -> dict:
@@ -227,30 +237,32 @@ class Result(Mapping):
     @property
     def t(self) -> np.ndarray:
         """The sample times of the first model that ran, s."""
-        return next(iter(self._models.values())).t
+        return self[self.models[0]].t
 
     @property
     def models(self) -> list:
-        return list(self._models)
+        return list(self._raw)
 
     def __getitem__(self, model: str) -> ModelResult:
-        try:
-            return self._models[model]
-        except KeyError:
-            ran = ", ".join(self._models) or "none"
-            raise KeyError(f"{model!r}: this run has no such model (it ran: {ran})") from None
+        found = self._models.get(model)
+        if found is None:
+            if model not in self._raw:
+                ran = ", ".join(self._raw) or "none"
+                raise KeyError(f"{model!r}: this run has no such model (it ran: {ran})")
+            found = self._models[model] = ModelResult(self._raw[model])
+        return found
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._models)
+        return iter(self._raw)
 
     def __len__(self) -> int:
-        return len(self._models)
+        return len(self._raw)
 
     def to_pandas(self):
         """All models in one DataFrame indexed by t, with (model, column) columns (needs pandas)."""
         import pandas as pd
 
-        return pd.concat({k: m.to_pandas() for k, m in self._models.items()}, axis=1)
+        return pd.concat({k: self[k].to_pandas() for k in self._raw}, axis=1)
 
     def __repr__(self) -> str:
         return f"Result({self.name!r}, models {self.models})"
