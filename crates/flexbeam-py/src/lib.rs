@@ -345,19 +345,7 @@ impl PyScenario {
         let file = self.file.clone();
         let results =
             py.detach(move || study::steady_spin_study(&scenario, omega).map_err(|e| simulation_error(&file, e)))?;
-        let d = PyDict::new(py);
-        for r in &results {
-            let values = PyDict::new(py);
-            for (k, p) in points.iter().enumerate() {
-                values.set_item(format!("{p}_v"), r.values[2 * k])?;
-                values.set_item(format!("{p}_u"), r.values[2 * k + 1])?;
-            }
-            let m = PyDict::new(py);
-            m.set_item("values", values)?;
-            m.set_item("stable", r.stable)?;
-            d.set_item(r.model.name(), m)?;
-        }
-        Ok(d)
+        statics_to_py(py, &results, &points)
     }
 
     /// The stiffened full model's matrices and DOF map (the dict of `flexbeam export`'s
@@ -416,6 +404,25 @@ impl PyScenario {
         levels_to_py(py, &levels, &self.scenario)
     }
 
+    /// `compare stiffening`: the full model with and without the motion-induced stiffening
+    /// (linear recovery, as the paper), the statics at the peak spin, the critical speeds.
+    fn stiffening<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let scenario = self.planned()?;
+        let file = self.file.clone();
+        let names = scenario.layout.clone();
+        let st = py.detach(move || study::stiffening(&scenario).map_err(|e| simulation_error(&file, e)))?;
+        let structure = flexbeam::model::structure::Structure::new(&names);
+        let points: Vec<String> = structure.output_points().iter().map(|p| p.name.clone()).collect();
+        let d = PyDict::new(py);
+        d.set_item("stiffened", response_to_py(py, &st.stiffened, &structure)?)?;
+        d.set_item("unstiffened", response_to_py(py, &st.unstiffened, &structure)?)?;
+        d.set_item("omega", st.omega)?;
+        d.set_item("statics", statics_to_py(py, &st.statics, &points)?)?;
+        d.set_item("critical_speed_stiffened", st.critical_stiffened)?;
+        d.set_item("critical_speed_unstiffened", st.critical_unstiffened)?;
+        Ok(d)
+    }
+
     /// `compare time-steps`: the same at each time step (descending; default the command
     /// line's five).
     #[pyo3(signature = (dts=None))]
@@ -433,6 +440,27 @@ impl PyScenario {
         })?;
         levels_to_py(py, &levels, &self.scenario)
     }
+}
+
+/// Static deflections by model: `{model: {"values": {point_v: m, point_u: m, ...}, "stable": bool}}`.
+fn statics_to_py<'py>(
+    py: Python<'py>,
+    results: &[flexbeam::analysis::statics::StaticDeflection],
+    points: &[String],
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for r in results {
+        let values = PyDict::new(py);
+        for (k, p) in points.iter().enumerate() {
+            values.set_item(format!("{p}_v"), r.values[2 * k])?;
+            values.set_item(format!("{p}_u"), r.values[2 * k + 1])?;
+        }
+        let m = PyDict::new(py);
+        m.set_item("values", values)?;
+        m.set_item("stable", r.stable)?;
+        d.set_item(r.model.name(), m)?;
+    }
+    Ok(d)
 }
 
 /// A convergence study's levels: `parameter` (elements or dt), `dofs`, each point's largest

@@ -293,3 +293,27 @@ def test_accuracy_is_compare_accuracy(tmp_path):
         if mine["max_error_m"] is not None:
             assert float(row[col["max_abs_error_m"]]) == ten_digits(mine["max_error_m"]), mine["label"]
     assert ours["reference_error_m"] < 0.1 * min(r["max_error_m"] for r in ours["rows"] if r["max_error_m"])
+
+
+def test_stiffening_is_compare_stiffening(tmp_path):
+    """The unstiffened model runs away above its critical speed (3.80 rad/s, below the 6 rad/s
+    the beam is spun to); the stiffened one does not. The numbers of stiffening.csv."""
+    path = os.path.join("scenarios", "straight_10m.toml")
+    cli("compare", "stiffening", path, "--out", str(tmp_path), "-q")
+    header, rows = read_csv(tmp_path / "straight_10m" / "stiffening.csv")
+    col = {name: j for j, name in enumerate(header)}
+    ours = flexbeam.compare.stiffening(flexbeam.Scenario.from_toml(path))
+    for row in rows:
+        mine = ours[row[col["variant"]]]
+        assert mine.status.split(" ")[0] == row[col["status"]]
+        assert float(row[col["v_min_m"]]) == ten_digits(mine["beam1_end_v"].min())
+    assert ten_digits(ours["critical_speed_unstiffened"]) == float(rows[1][col["critical_speed_rad_s"]])
+    assert ours["stiffened"].status == "ok" and ours["unstiffened"].status.startswith("diverged")
+
+
+def test_to_pandas_indexes_by_time():
+    pd = pytest.importorskip("pandas")
+    r = flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml")).run(models=["reduced"])
+    frame = r.to_pandas()
+    assert isinstance(frame, pd.DataFrame) and frame.index.name == "t"
+    assert np.array_equal(frame[("reduced", "beam1_end_v")].to_numpy(), r["reduced"]["beam1_end_v"])

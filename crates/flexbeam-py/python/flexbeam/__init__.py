@@ -279,6 +279,15 @@ class _Compare:
         return scenario._native.accuracy(max_modes)
 
     @staticmethod
+    def stiffening(scenario: Scenario) -> dict:
+        """The paper's Fig. 6: the full model with and without the motion-induced stiffening
+        (`stiffened`, `unstiffened`: ModelResults), the statics at the peak spin `omega` of
+        each static model, and the critical speeds."""
+        raw = scenario._native.stiffening()
+        raw["stiffened"], raw["unstiffened"] = ModelResult(raw["stiffened"]), ModelResult(raw["unstiffened"])
+        return raw
+
+    @staticmethod
     def elements(scenario: Scenario, elements: Sequence[int]) -> dict:
         """Mesh convergence: the full model (the nonlinear one when the file runs it alone) at
         each element count of beam 1 (ascending): `parameter`, `dofs`, per output point
