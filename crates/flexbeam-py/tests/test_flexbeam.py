@@ -303,7 +303,7 @@ def test_stiffening_is_compare_stiffening(tmp_path):
     header, rows = read_csv(tmp_path / "straight_10m" / "stiffening.csv")
     col = {name: j for j, name in enumerate(header)}
     ours = flexbeam.compare.stiffening(flexbeam.Scenario.from_toml(path))
-    for row in rows:
+    for row in rows[:2]:  # the third row is the static K alone
         mine = ours[row[col["variant"]]]
         assert mine.status.split(" ")[0] == row[col["status"]]
         assert float(row[col["v_min_m"]]) == ten_digits(mine["beam1_end_v"].min())
