@@ -9,7 +9,7 @@ Run by hand (not in CI), from the repository root, after `cargo build --release`
                                            # flexbeam nonlinear run at least as accurate
 
 Peers: a NumPy/SciPy Newmark loop on flexbeam's exported linear equations, Exudyn's cubic ANCF
-cable element (ObjectANCFCable2D; the straight beam only) and its geometrically exact 2D beam.
+cable element (ObjectANCFCable2D; joints at multiples of 90 degrees) and its geometrically exact 2D beam.
 
 Scenes: the 10 m beam of the paper's Table 1, and the 10 m + 1 m right-angle case, spun up to
 6 rad/s in 15 s (eq. 30), 0-30 s. Error: the largest |v - v_ref| over the run at the end of beam 1
@@ -241,11 +241,14 @@ def exudyn_beam(beams, dt):
 def exudyn_cable(beams, dt):
     """Exudyn's cubic ANCF cable element (ObjectANCFCable2D, nodes with position and slope), the
     root clamped by prescribing its slope (cos theta, sin theta) through coordinate constraints
-    whose offsets a pre-step hook sets. One straight beam only (a welded joint at an angle between
-    slope coordinates needs constraints this table does not build). Newton and integrator settings
-    as for the geometrically exact beam."""
-    if len(beams) != 1:
-        raise ValueError("the ANCF cable runner models a single straight beam only")
+    whose offsets a pre-step hook sets. Beams welded at a multiple of 90 degrees share the joint's
+    position, and the next beam's slope is the last one's turned by that angle (for -90 degrees
+    `s_b = (s_a,y, -s_a,x)`), one coordinate constraint per component; other angles would need a
+    constraint between combinations of coordinates, which this runner does not build. Newton and
+    integrator settings as for the geometrically exact beam."""
+    turns = [round((b[1] - a[1]) / 90.0) for a, b in zip(beams, beams[1:])]
+    if any(abs((b[1] - a[1]) - 90.0 * k) > 1e-9 for a, b, k in zip(beams, beams[1:], turns)):
+        raise ValueError("the ANCF cable runner welds beams at multiples of 90 degrees only")
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint, MarkerNodeCoordinate, NodePointGround, NodePoint2DSlope1
     from exudyn.itemInterface import ObjectANCFCable2D, SensorNode
@@ -253,11 +256,31 @@ def exudyn_cable(beams, dt):
     def run():
         sc = exu.SystemContainer()
         mbs = sc.AddSystem()
-        (length, angle, elements), = beams
-        h = length / elements
-        nodes = [mbs.AddNode(NodePoint2DSlope1(referenceCoordinates=[i * h, 0.0, 1.0, 0.0])) for i in range(elements + 1)]
-        for i in range(elements):
-            mbs.AddObject(ObjectANCFCable2D(nodeNumbers=[nodes[i], nodes[i + 1]], length=h, massPerLength=RHO, bendingStiffness=EI, axialStiffness=EA))
+        chains, start = [], np.zeros(2)
+        for length, angle, elements in beams:
+            phi = math.radians(angle)
+            axis = np.array([math.cos(phi), math.sin(phi)])
+            h = length / elements
+            nodes = [mbs.AddNode(NodePoint2DSlope1(referenceCoordinates=[*(start + i * h * axis), *axis])) for i in range(elements + 1)]
+            for i in range(elements):
+                mbs.AddObject(ObjectANCFCable2D(nodeNumbers=[nodes[i], nodes[i + 1]], length=h, massPerLength=RHO, bendingStiffness=EI, axialStiffness=EA))
+            chains.append(nodes)
+            start = start + length * axis
+
+        def tie(a, ca, b, cb, factor):
+            """0 = factor q_b - q_a: coordinate cb of node b follows coordinate ca of node a."""
+            ma = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=a, coordinate=ca))
+            mb = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=b, coordinate=cb))
+            mbs.AddObject(CoordinateConstraint(markerNumbers=[ma, mb], factor1=factor))
+
+        for a, b, k in zip(chains, chains[1:], turns):
+            tie(a[-1], 0, b[0], 0, 1.0)
+            tie(a[-1], 1, b[0], 1, 1.0)
+            # The slope displacements turn with the slope: by k quarter turns, (x, y) -> R^k (x, y).
+            (cx, sx), (cy, sy) = {0: ((2, 1), (3, 1)), 1: ((3, -1), (2, 1)), 2: ((2, -1), (3, -1)), 3: ((3, 1), (2, -1))}[k % 4]
+            tie(a[-1], cx, b[0], 2, float(sx))
+            tie(a[-1], cy, b[0], 3, float(sy))
+        nodes = chains[0]
         ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=mbs.AddNode(NodePointGround()), coordinate=0))
         slope = []
         for c in range(4):
@@ -265,12 +288,13 @@ def exudyn_cable(beams, dt):
             obj = mbs.AddObject(CoordinateConstraint(markerNumbers=[ground, marker]))
             if c >= 2:
                 slope.append(obj)
+        phi0 = math.radians(beams[0][1])
 
         def pre_step(mbs, t):
-            th = theta(t)
-            # Coordinates are displacements from the reference slope (1, 0).
-            mbs.SetObjectParameter(slope[0], "offset", math.cos(th) - 1.0)
-            mbs.SetObjectParameter(slope[1], "offset", math.sin(th))
+            th = theta(t) + phi0
+            # Coordinates are displacements from the reference slope (cos phi0, sin phi0).
+            mbs.SetObjectParameter(slope[0], "offset", math.cos(th) - math.cos(phi0))
+            mbs.SetObjectParameter(slope[1], "offset", math.sin(th) - math.sin(phi0))
             return True
 
         mbs.SetPreStepUserFunction(pre_step)
