@@ -126,3 +126,91 @@ fn fine_meshes_keep_the_euler_bernoulli_frequencies() {
         );
     }
 }
+
+/// The exact frequencies (rad/s) of an Euler-Bernoulli cantilever (EI, rho A, length L) clamped
+/// at radius r on its own axis to a hub of inertia J free to turn about its centre: with the
+/// lateral deflection `Y = A cosh bx + B sinh bx + C cos bx + D sin bx`, `b^4 = rho A w^2 / EI`,
+/// the root follows the hub, `Y(0) = r Y'(0)`, the hub obeys `-J w^2 Y'(0) = EI Y''(0) - r EI
+/// Y'''(0)` (Hamilton's principle: the bending moment and the shear's moment at the root turn
+/// it), and the free end carries neither, `Y''(L) = Y'''(L) = 0`. The roots of the 4 x 4
+/// determinant are bracketed on a grid of b and bisected.
+fn free_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, j: f64, count: usize) -> Vec<f64> {
+    let det = |b: f64| {
+        let w2 = b.powi(4) * ei / rho_a;
+        let (ch, sh, c, s) = ((b * l).cosh(), (b * l).sinh(), (b * l).cos(), (b * l).sin());
+        // Rows: the root's travel, the hub, the free end's moment and shear (these two over cosh,
+        // so that the determinant stays of order one).
+        #[rustfmt::skip]
+        let m = nalgebra::Matrix4::new(
+            1.0, -r * b, 1.0, -r * b,
+            ei * b * b, j * w2 * b - r * ei * b.powi(3), -ei * b * b, j * w2 * b + r * ei * b.powi(3),
+            1.0, sh / ch, -c / ch, -s / ch,
+            sh / ch, 1.0, s / ch, -c / ch,
+        );
+        m.determinant() / (ei * b * b + j * w2 * b + r * ei * b.powi(3)).abs().max(1e-300)
+    };
+    let mut roots = Vec::new();
+    let (mut b0, step) = (1e-3 / l, 1e-3 / l);
+    while roots.len() < count {
+        let b1 = b0 + step;
+        if det(b0).signum() != det(b1).signum() {
+            let (mut lo, mut hi) = (b0, b1);
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if det(lo).signum() == det(mid).signum() {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            roots.push((0.5 * (lo + hi)).powi(2) * (ei / rho_a).sqrt());
+        }
+        b0 = b1;
+    }
+    roots
+}
+
+/// A beam on a hub free to turn (`[hub] inertia`, profile "torque"): `modes` lists the rigid
+/// rotation at 0 rad/s, then the coupled frequencies of the exact frequency equation above, for
+/// hub inertias from 1e-2 to 1e6 kg m^2 (the paper's 10 m beam, 20 elements: the consistent mass
+/// bounds each frequency from above, by at most 1.0e-6, 1.1e-5 and 4.6e-5 for the first three
+/// flexible modes, measured; the bounds are about three times that). The ends are the classical
+/// ones: a hub far lighter than the beam's own 400 kg m^2 (1e-6) leaves it pinned-free (b L =
+/// 3.9266), a far heavier one (1e9) clamped-free (1.8751). Then
+/// a beam at 30 deg rooted 1 m out on its own axis, where the root's travel r theta and the
+/// shear's moment enter. (Reference for J = 50: 10.1005 rad/s, tests/data/README.md.)
+#[test]
+fn a_beam_on_a_free_hub_has_the_exact_coupled_frequencies() {
+    let (ei, rho_a, l) = (Material::PAPER.ei(), Material::PAPER.mass_per_length, 10.0_f64);
+    let scale = (ei / (rho_a * l.powi(4))).sqrt();
+    let modes = |r: f64, angle_deg: f64, j: f64| -> Vec<f64> {
+        let (c, s) = (angle_deg.to_radians().cos(), angle_deg.to_radians().sin());
+        let text = format!(
+            "[[beam]]\nfrom = \"hub\"\nroot = [{:?}, {:?}]\nlength = 10.0\nangle_deg = {angle_deg:?}\nelements = 20\n\
+             [hub]\ninertia = {j:?}\n[motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 1.0]]\n\
+             [simulation]\nt_end = 1.0\nmodels = [\"full\"]\n",
+            r * c,
+            r * s
+        );
+        let s = crate::common::scenario(&text);
+        let c = flexbeam::study::compare::campbell(&s, &[0.0], 4).unwrap();
+        assert_eq!(c.stiffened[0].with_coriolis[0], 0.0, "the rigid rotation comes first");
+        c.stiffened[0].with_coriolis.clone()
+    };
+    for j in [1e-2, 1.0, 50.0, 1e3, 1e6] {
+        let exact = free_hub_roots(ei, rho_a, l, 0.0, j, 3);
+        let fe = modes(0.0, 0.0, j);
+        for (k, (w, x)) in fe[1..].iter().zip(&exact).enumerate() {
+            let bound = [3e-6, 3e-5, 1e-4][k];
+            assert!(w / x - 1.0 > 0.0 && w / x - 1.0 < bound, "J = {j}: mode {}: {w} against {x} rad/s", k + 2);
+        }
+    }
+    let ends = |j: f64| modes(0.0, 0.0, j)[1] / scale;
+    assert!((ends(1e-6) / 3.926_602_3_f64.powi(2) - 1.0).abs() < 1e-5, "pinned-free: {}", ends(1e-6));
+    assert!((ends(1e9) / 1.875_104_1_f64.powi(2) - 1.0).abs() < 1e-5, "clamped-free: {}", ends(1e9));
+    assert!((modes(0.0, 0.0, 50.0)[1] - 10.1005).abs() < 1e-4);
+    let (exact, fe) = (free_hub_roots(ei, rho_a, l, 1.0, 50.0, 2), modes(1.0, 30.0, 50.0));
+    for (w, x) in fe[1..].iter().zip(&exact) {
+        assert!((w / x - 1.0).abs() < 1e-5, "r = 1 m, 30 deg: {w} against {x} rad/s");
+    }
+}

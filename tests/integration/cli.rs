@@ -937,3 +937,37 @@ fn study_commands_on_auto_files_use_the_planned_mesh() {
     let said = String::from_utf8_lossy(&export.stdout);
     assert!(said.contains("using the planned") && said.contains("(54 DOFs)"), "{said}");
 }
+
+/// A hub driven by a torque: `modes` gives the coupled spectrum at rest (the rigid rotation at
+/// 0 rad/s first), and every command that would integrate it, or linearise it about a spin,
+/// refuses with exit 1 and says what is built, writing nothing.
+#[test]
+fn a_hub_body_is_refused_where_it_is_not_built() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = GOOD.replace(
+        "profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0",
+        "profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, 0.0]]\n[hub]\ninertia = 50.0",
+    );
+    let file = write_scenario(dir.path(), "torque.toml", &text);
+    let out = dir.path().join("out");
+    let o = flexbeam(&["modes", &file, "--out", out.to_str().unwrap(), "--count", "3", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let w = &json["spectra"][0]["frequency_rad_s"];
+    assert_eq!(w[0], 0.0);
+    // 4 elements: within 1e-3 of the exact 10.1005 rad/s (tests/data/README.md).
+    assert!((w[1].as_f64().unwrap() / 10.1005 - 1.0).abs() < 1e-3, "{w}");
+    for args in [
+        vec!["run", &file],
+        vec!["modes", &file, "--omega", "3"],
+        vec!["static", &file],
+        vec!["export", &file],
+        vec!["compare", "accuracy", &file],
+    ] {
+        let o = flexbeam(&[&args[..], &["--out", out.join("refused").to_str().unwrap()]].concat());
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains("torque.toml") && e.contains("a hub driven by a torque"), "{args:?}: {e}");
+        assert!(!out.join("refused").join("torque").exists(), "{args:?} wrote results");
+    }
+}

@@ -42,6 +42,16 @@ pub enum SimulationError {
         ({singular}): the structure buckles under them"
     )]
     InitialState { model: ModelKind, singular: Singular },
+    #[error(
+        "a hub driven by a torque (profile \"torque\") is not integrated by any model yet; `flexbeam modes` \
+        gives the coupled frequencies of the hub free to turn"
+    )]
+    HubBody,
+    #[error(
+        "a hub driven by a torque has no prescribed spin: its coupled modes are those at rest (spin rate 0), \
+        not at {0} rad/s"
+    )]
+    HubSpin(f64),
     /// A failure of one model's build or integration, naming the model.
     #[error("the {model} model: {cause}")]
     Model { model: ModelKind, cause: Box<SimulationError> },
@@ -65,6 +75,8 @@ impl SimulationError {
             SimulationError::Modes(_) => "modes",
             SimulationError::Integration { error, .. } => error.code(),
             SimulationError::InitialState { .. } => "no_static_equilibrium",
+            SimulationError::HubBody => "hub_body_not_integrated",
+            SimulationError::HubSpin(_) => "hub_body_spin",
             SimulationError::Model { cause, .. } => cause.code(),
         }
     }
@@ -163,8 +175,12 @@ fn lowest_distinct_frequencies(system: &LinearSystem) -> Result<[f64; 2], EigenE
 }
 
 impl FullModel {
-    /// Meshes and assembles the scenario's structure.
+    /// Meshes and assembles the scenario's structure. A hub body is refused: every model here
+    /// turns the hub as prescribed, and would turn this one not at all.
     pub fn build(scenario: &Scenario) -> Result<FullModel, SimulationError> {
+        if scenario.hub.is_some() {
+            return Err(SimulationError::HubBody);
+        }
         let start = Instant::now();
         let structure = Structure::new(&scenario.layout);
         let mut system = assemble(&structure);
@@ -728,6 +744,9 @@ pub fn run_each_reusing(
     known: &[(Scenario, Response)],
     progress: &mut dyn FnMut(ModelKind, usize),
 ) -> Result<RunResult, SimulationError> {
+    if scenario.hub.is_some() {
+        return Err(SimulationError::HubBody);
+    }
     let full = FullModel::build(scenario).map_err(|e| e.of(ModelKind::Full))?;
     let mut failed = Vec::new();
     let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {

@@ -12,11 +12,15 @@
 //!   rate (zero for a stable, undamped system). A real part below `1e-9` times the spectrum's
 //!   largest `|s|` is round-off and counts as 0, so stability is decided relative to the
 //!   frequencies.
+//!
+//! A hub with inertia of its own, free to turn ([`free_hub_spectrum`]), adds its angle to the
+//! coordinates; the spectrum at rest is then that of the coupled hub and beams.
 
 use nalgebra::{Complex, DMatrix};
 
 use crate::fe::assembly::LinearSystem;
 use crate::model::motion::{LoadTerm, PerTerm};
+use crate::model::structure::Structure;
 use crate::solve::linalg::{
     backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, RESIDUAL_LIMIT,
 };
@@ -171,6 +175,81 @@ pub fn spectrum(
     let damping_ratios = modes_found.iter().map(|m| m.damping_ratio).collect();
     let growth_rates = modes_found.iter().map(|m| m.growth_rate).collect();
     Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rates, growth_rate, round_off })
+}
+
+/// The spectrum at rest of the structure on a hub of inertia `inertia` (kg m^2) free to turn
+/// about its centre. With the hub angle theta beside q, `M q'' + b theta'' + K q = 0` and
+/// `b^T q'' + J_t theta'' = 0`, where `b = -f_omega'` couples the hub's rotation to the beams (the
+/// Euler load per unit angular acceleration, negated) and `J_t = J + j_b`, j_b the undeformed
+/// structure's rigid inertia about the centre. Eliminating theta'' leaves the pencil
+/// `(K, M - b b^T / J_t)` of the flexible modes; the first mode listed is the rigid rotation of
+/// hub and beams together, at 0 rad/s (q = 0), undamped.
+pub fn free_hub_spectrum(
+    system: &LinearSystem,
+    structure: &Structure,
+    inertia: f64,
+    count: usize,
+) -> Result<Spectrum, EigenError> {
+    let n = system.order();
+    let b = &system.loads[LoadTerm::SpinAcceleration];
+    let total = inertia + rigid_inertia(structure);
+    // The rank-one term fills the mass matrix: every matrix in the full band.
+    let full = |m: &BandMatrix| {
+        let (kl, ku) = m.bandwidths();
+        let mut out = BandMatrix::zeros(n, n - 1, n - 1);
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
+                out.set(i, j, m.get(i, j));
+            }
+        }
+        out
+    };
+    let mut mass = full(&system.mass);
+    for i in 0..n {
+        for j in 0..n {
+            mass.add(i, j, -b[i] * b[j] / total);
+        }
+    }
+    let coupled = LinearSystem {
+        mass,
+        centrifugal: None,
+        gyroscopic: full(&system.gyroscopic),
+        stiffness: full(&system.stiffness),
+        geometric: None,
+        loads: system.loads.clone(),
+        damping: system.damping.as_ref().map(full),
+        elastic: None,
+    };
+    let mut s = spectrum(&coupled, 0.0, [0.0, 0.0], count.saturating_sub(1).max(1))?;
+    s.without_coriolis.insert(0, 0.0);
+    s.with_coriolis.insert(0, 0.0);
+    s.damping_ratios.insert(0, Some(0.0));
+    s.growth_rates.insert(0, 0.0);
+    for list in [&mut s.without_coriolis, &mut s.with_coriolis, &mut s.growth_rates] {
+        list.truncate(count);
+    }
+    s.damping_ratios.truncate(count);
+    Ok(s)
+}
+
+/// The undeformed structure's moment of inertia about the hub centre, kg m^2: its beams' and its
+/// point masses' (clamped ones too: they turn with the hub).
+fn rigid_inertia(structure: &Structure) -> f64 {
+    let nodes = structure.nodes();
+    let beams: f64 = (0..structure.elements().len())
+        .map(|k| {
+            let e = &structure.elements()[k];
+            let (r, l) = (nodes[structure.element_nodes(k)[0]], e.length);
+            let axis = [e.angle.cos(), e.angle.sin()];
+            let along = r[0] * axis[0] + r[1] * axis[1];
+            e.material.mass_per_length * (l * (r[0] * r[0] + r[1] * r[1]) + l * l * along + l * l * l / 3.0)
+        })
+        .sum();
+    let points: f64 = structure
+        .masses()
+        .map(|(point, node)| point.mass * (nodes[node][0].powi(2) + nodes[node][1].powi(2)) + point.inertia)
+        .sum();
+    beams + points
 }
 
 /// One mode of the first-order eigenproblem, listed where its undamped frequency puts it.

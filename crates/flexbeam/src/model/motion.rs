@@ -101,6 +101,25 @@ pub enum HubTranslation {
     Table(Arc<[CubicSpline; 2]>),
 }
 
+/// A hub with inertia of its own, turning about a fixed pivot (the hub centre, the origin of the
+/// hub frame) under a torque (`[hub]` with `profile = "torque"`): its angle is a degree of
+/// freedom, no longer prescribed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HubBody {
+    /// Polar moment of inertia about the pivot, kg m^2 (the beams' comes on top).
+    pub inertia: f64,
+    /// `(t, torque)`, s and N m, times ascending: each torque held from its time to the next one's
+    /// (none before the first).
+    pub torque_steps: Vec<(f64, f64)>,
+}
+
+impl HubBody {
+    /// The torque at t, N m.
+    pub fn torque(&self, t: f64) -> f64 {
+        self.torque_steps.iter().take_while(|(from, _)| *from <= t).last().map_or(0.0, |(_, tau)| *tau)
+    }
+}
+
 /// The whole prescribed motion, and the uniform gravity the structure moves in: everything the
 /// inertia loads come from. In the hub frame gravity loads the structure exactly as an
 /// acceleration `-g` of the hub point does, so it enters the equations through the hub-point

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::model::defaults;
-use crate::model::motion::{HubMotion, HubTranslation, Spin};
+use crate::model::motion::{HubBody, HubMotion, HubTranslation, Spin};
 use crate::model::structure::Material;
 use crate::model::structure::{Beam, Layout, Mount, PointMass, NODE_DOFS, SAME_STATION};
 use crate::model::table;
@@ -89,7 +89,21 @@ pub struct MotionFile {
     pub angle_deg: Option<f64>,
     /// `profile = "table"`: the CSV file, relative to the scenario file.
     pub file: Option<String>,
+    /// `profile = "torque"`: `[[t, torque], ...]`, s and N m, each held until the next.
+    pub torque_steps: Option<Vec<Vec<f64>>>,
     pub hub: Option<HubFile>,
+}
+
+/// `[hub]`: the hub as a body of its own.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct HubBodyFile {
+    /// kg m^2, about the hub centre.
+    pub inertia: Option<f64>,
+    /// `"fixed"` (turns about its centre) or `"free"` (floats in the plane; not built yet).
+    pub pivot: Option<String>,
+    /// kg, for a free hub.
+    pub mass: Option<f64>,
 }
 
 /// `[environment]`.
@@ -154,6 +168,7 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub mass: Vec<MassFile>,
     pub motion: MotionFile,
+    pub hub: Option<HubBodyFile>,
     pub environment: Option<EnvironmentFile>,
     pub damping: Option<DampingFile>,
     pub initial: Option<InitialFile>,
@@ -290,8 +305,11 @@ pub struct Scenario {
     pub description: Option<String>,
     /// The structure: beams, their mounts and names, point masses.
     pub layout: Layout,
-    /// The prescribed hub motion and gravity.
+    /// The prescribed hub motion and gravity (no spin when the hub is a body).
     pub motion: HubMotion,
+    /// The hub as a body driven by a torque (`[hub]`, `profile = "torque"`); `None`: its motion
+    /// is prescribed.
+    pub hub: Option<HubBody>,
     pub damping: Option<DampingRequest>,
     pub initial: InitialState,
     pub simulation: Simulation,
@@ -521,6 +539,7 @@ impl Validator<'_> {
         self.fits_in_memory(&layout)?;
         self.conditioning(&layout)?;
 
+        let hub = self.hub_body(raw.hub, &raw.motion)?;
         let (mut motion, t_table) = self.motion(raw.motion)?;
         motion.gravity = match raw.environment.unwrap_or_default().gravity {
             Some(g) => self.pair("environment.gravity", &g, "m/s^2")?,
@@ -551,6 +570,7 @@ impl Validator<'_> {
             description: raw.description,
             layout,
             motion,
+            hub,
             damping,
             initial,
             simulation,
@@ -558,6 +578,81 @@ impl Validator<'_> {
             auto,
             source: String::new(),
         })
+    }
+
+    /// `[hub]` and `motion.torque_steps`: a hub body for `profile = "torque"`, none otherwise.
+    fn hub_body(&self, raw: Option<HubBodyFile>, motion: &MotionFile) -> Checked<Option<HubBody>> {
+        let torque = motion.profile == "torque";
+        let Some(hub) = raw else {
+            if torque {
+                return Err(
+                    self.invalid("hub.inertia", "is required by profile \"torque\" (kg m^2, about the hub centre)")
+                );
+            }
+            return Ok(None);
+        };
+        if !torque {
+            return Err(self.invalid(
+                "hub",
+                format!(
+                    "a hub with inertia of its own is turned by profile \"torque\"; with profile {:?} the hub \
+                    turns as prescribed whatever its inertia: leave [hub] out",
+                    motion.profile
+                ),
+            ));
+        }
+        match hub.pivot.as_deref() {
+            None | Some("fixed") => {}
+            Some("free") => {
+                return Err(
+                    self.invalid("hub.pivot", "\"free\" (a hub floating in the plane) is not built yet; \"fixed\" is")
+                )
+            }
+            Some(other) => {
+                return Err(self.invalid("hub.pivot", format!("unknown pivot {other:?}; expected \"fixed\"")))
+            }
+        }
+        if hub.mass.is_some() {
+            return Err(self.invalid("hub.mass", "is read with pivot = \"free\" only (a fixed hub does not translate)"));
+        }
+        let inertia = match hub.inertia {
+            Some(j) => self.positive("hub.inertia", j)?,
+            None => {
+                return Err(
+                    self.invalid("hub.inertia", "is required by profile \"torque\" (kg m^2, about the hub centre)")
+                )
+            }
+        };
+        let Some(rows) = &motion.torque_steps else {
+            return Err(self.invalid(
+                "motion.torque_steps",
+                "is required by profile \"torque\": [[t, torque], ...] in s and N m, each held until the next",
+            ));
+        };
+        let mut steps = Vec::with_capacity(rows.len());
+        for (i, row) in rows.iter().enumerate() {
+            let key = format!("motion.torque_steps[{}]", i + 1);
+            let [t, tau] = row[..] else {
+                return Err(
+                    self.invalid(key, format!("must be two numbers [t, torque] (s, N m), got {} numbers", row.len()))
+                );
+            };
+            if !(t.is_finite() && t >= 0.0 && tau.is_finite()) {
+                return Err(
+                    self.invalid(key, format!("must be a time of at least 0 s and a finite torque, got [{t}, {tau}]"))
+                );
+            }
+            if steps.last().is_some_and(|&(before, _)| t <= before) {
+                return Err(
+                    self.invalid(key, format!("times must increase: {t} s follows {} s", steps[steps.len() - 1].0))
+                );
+            }
+            steps.push((t, tau));
+        }
+        if steps.is_empty() {
+            return Err(self.invalid("motion.torque_steps", "must list at least one [t, torque]"));
+        }
+        Ok(Some(HubBody { inertia, torque_steps: steps }))
     }
 
     /// `name`, which names the results folder (by default the file's stem).
@@ -937,12 +1032,13 @@ impl Validator<'_> {
             }
             Ok(())
         };
-        const PROFILES: [&str; 5] = ["spin-up", "constant", "slew", "table", "none"];
+        const PROFILES: [&str; 6] = ["spin-up", "constant", "slew", "table", "none", "torque"];
         if !PROFILES.contains(&profile) {
             return Err(self.invalid(
                 "motion.profile",
                 format!(
-                    "unknown profile {profile:?}; expected \"spin-up\", \"constant\", \"slew\", \"table\" or \"none\""
+                    "unknown profile {profile:?}; expected \"spin-up\", \"constant\", \"slew\", \"table\", \"none\" \
+                    or \"torque\""
                 ),
             ));
         }
@@ -950,12 +1046,20 @@ impl Validator<'_> {
         only("t_s", raw.t_s.is_some(), &["spin-up", "slew"])?;
         only("angle_deg", raw.angle_deg.is_some(), &["slew"])?;
         only("file", raw.file.is_some(), &["table"])?;
+        only("torque_steps", raw.torque_steps.is_some(), &["torque"])?;
+        if raw.hub.is_some() && profile == "torque" {
+            return Err(self.invalid(
+                "motion.hub",
+                "a hub driven by a torque turns about a fixed pivot: a prescribed translation with it is not built yet",
+            ));
+        }
         let mut table_end = None;
         let mut table_translation = None;
         let spin = match profile {
             "spin-up" => Spin::SpinUp { omega_s: omega_s()?, t_s: t_s()? },
             "constant" => Spin::Constant { omega_s: omega_s()? },
-            "none" => Spin::None,
+            // The hub body's angle is a degree of freedom ([`HubBody`]): nothing is prescribed.
+            "none" | "torque" => Spin::None,
             "slew" => {
                 let angle = match raw.angle_deg {
                     Some(a) => self.finite("motion.angle_deg", a)?.to_radians(),
@@ -1390,6 +1494,56 @@ omega_s = 1.0
                 ),
                 "motion.file",
                 "cannot read no_such_table.csv",
+            ),
+        ] {
+            let e = error_of(&text);
+            assert!(e.starts_with("test.toml: ") && e.contains(key) && e.contains(says), "{text}\n=> {e}");
+        }
+    }
+
+    /// `[hub]` with profile "torque": its keys, and every error naming its key.
+    #[test]
+    fn a_hub_body_and_its_torque_steps() {
+        let torque = |hub: &str, steps: &str| {
+            MINIMAL
+                .replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", &format!("profile = \"torque\"\n{steps}"))
+                + hub
+        };
+        let steps = "torque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]";
+        let s = parse(&torque("[hub]\ninertia = 50.0\n", steps)).unwrap();
+        let hub = s.hub.as_ref().expect("a hub body");
+        assert_eq!(hub.inertia, 50.0);
+        assert_eq!(s.motion.spin, Spin::None, "nothing prescribed");
+        for (t, tau) in [(0.0, 100.0), (1.999, 100.0), (2.0, -100.0), (3.5, -100.0), (4.0, 0.0), (30.0, 0.0)] {
+            assert_eq!(hub.torque(t), tau, "t = {t}");
+        }
+        assert_eq!(parse(MINIMAL).unwrap().hub, None);
+        for (text, key, says) in [
+            (torque("", steps), "hub.inertia", "required by profile \"torque\""),
+            (torque("[hub]\n", steps), "hub.inertia", "required"),
+            (torque("[hub]\ninertia = -1.0\n", steps), "hub.inertia", "positive"),
+            (torque("[hub]\ninertia = 50.0\npivot = \"free\"\n", steps), "hub.pivot", "not built yet"),
+            (torque("[hub]\ninertia = 50.0\npivot = \"loose\"\n", steps), "hub.pivot", "unknown pivot"),
+            (torque("[hub]\ninertia = 50.0\nmass = 9.0\n", steps), "hub.mass", "pivot = \"free\" only"),
+            (torque("[hub]\ninertia = 50.0\n", ""), "motion.torque_steps", "is required"),
+            (torque("[hub]\ninertia = 50.0\n", "torque_steps = []"), "motion.torque_steps", "at least one"),
+            (torque("[hub]\ninertia = 50.0\n", "torque_steps = [[0.0]]"), "motion.torque_steps[1]", "two numbers"),
+            (torque("[hub]\ninertia = 50.0\n", "torque_steps = [[-1.0, 2.0]]"), "motion.torque_steps[1]", "at least 0"),
+            (
+                torque("[hub]\ninertia = 50.0\n", "torque_steps = [[1.0, 2.0], [1.0, 3.0]]"),
+                "motion.torque_steps[2]",
+                "times must increase",
+            ),
+            (MINIMAL.to_owned() + "[hub]\ninertia = 50.0\n", "hub", "leave [hub] out"),
+            (
+                MINIMAL.replace("t_s = 15.0", "t_s = 15.0\ntorque_steps = [[0.0, 1.0]]"),
+                "motion.torque_steps",
+                "only used",
+            ),
+            (
+                torque("[hub]\ninertia = 50.0\n", &format!("{steps}\n[motion.hub]\nacceleration = [1.0, 0.0]")),
+                "motion.hub",
+                "fixed pivot",
             ),
         ] {
             let e = error_of(&text);

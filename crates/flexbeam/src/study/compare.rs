@@ -8,10 +8,10 @@ use std::time::Instant;
 
 use crate::analysis::recovery::OutputPoints;
 use crate::analysis::simulation::{
-    max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status,
+    max_lateral_difference, simulate, DampingUsed, FullModel, ReducedModel, Response, SimulationError, Status,
 };
 use crate::analysis::statics::{steady, StaticDeflection, StaticModel};
-use crate::analysis::vibration::{critical_hub_acceleration, critical_speed, spectrum, Spectrum};
+use crate::analysis::vibration::{critical_hub_acceleration, critical_speed, free_hub_spectrum, spectrum, Spectrum};
 use crate::fe::assembly::LinearSystem;
 use crate::fe::reduction::{modal_basis, project};
 use crate::model::motion::PerTerm;
@@ -398,8 +398,12 @@ impl Campbell {
     }
 }
 
-/// The `count` lowest rotating frequencies at each spin rate of `omegas`.
+/// The `count` lowest rotating frequencies at each spin rate of `omegas`; of a hub body
+/// ([`free_hub_campbell`]), the coupled ones at rest.
 pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Campbell, SimulationError> {
+    if let Some(hub) = &scenario.hub {
+        return free_hub_campbell(scenario, hub.inertia, omegas, count);
+    }
     let full = FullModel::build(&scenario.with_stiffening(true))?;
     let (stiff, note) = spectral_system(&full)?;
     let plain = LinearSystem { geometric: None, ..stiff.clone() };
@@ -431,6 +435,40 @@ pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Cam
         hub_acceleration,
         critical_hub_acceleration,
         note,
+    })
+}
+
+/// The spectrum at rest of the beams on a hub of inertia `inertia` free to turn about its
+/// centre ([`free_hub_spectrum`]), once for each spin rate asked for, which must be 0: a hub
+/// driven by a torque has no prescribed spin to be linearised about.
+fn free_hub_campbell(
+    scenario: &Scenario,
+    inertia: f64,
+    omegas: &[f64],
+    count: usize,
+) -> Result<Campbell, SimulationError> {
+    if let Some(&w) = omegas.iter().find(|w| **w != 0.0) {
+        return Err(SimulationError::HubSpin(w));
+    }
+    let structure = crate::model::structure::Structure::new(&scenario.layout);
+    let mut system = crate::fe::assembly::assemble(&structure);
+    let damping = scenario.damping.map(|d| DampingUsed::resolve(d, &system)).transpose()?;
+    system.damping = damping.map(|d| d.rayleigh.matrix(&system));
+    let spectra: Vec<Spectrum> = omegas
+        .iter()
+        .map(|_| free_hub_spectrum(&system, &structure, inertia, count.min(system.order() + 1)))
+        .collect::<Result<_, _>>()?;
+    Ok(Campbell {
+        stiffened: spectra.clone(),
+        unstiffened: spectra,
+        critical_unstiffened: None,
+        critical_stiffened: None,
+        hub_acceleration: [0.0, 0.0],
+        critical_hub_acceleration: None,
+        note: Some(format!(
+            "the hub (inertia {inertia} kg m^2) is free to turn about its centre: the first mode is the \
+            rigid rotation of hub and beams, at 0 rad/s; at rest the stiffened and unstiffened models agree"
+        )),
     })
 }
 
