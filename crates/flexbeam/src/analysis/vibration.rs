@@ -336,6 +336,39 @@ mod tests {
         Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 10, material: Material::PAPER }])
     }
 
+    /// The rigid inertia about the hub centre of a bent chain rooted off the centre, with point
+    /// masses at the clamped root, inside a beam and at the tip: against `int rho |r|^2 ds` by
+    /// Simpson's rule on each straight beam (exact for the quadratic) and `m |r|^2 + J`.
+    #[test]
+    fn the_rigid_inertia_is_the_structures_second_moment_of_mass() {
+        let text = "[[beam]]\nname = \"a\"\nfrom = \"hub\"\nroot = [1.0, 0.5]\nlength = 4.0\nangle_deg = 30.0\n\
+                    elements = 3\n[[beam]]\nname = \"b\"\nfrom = \"a\"\nlength = 2.0\nangle_deg = -60.0\nelements = 2\n\
+                    [[mass]]\nat = \"a\"\ns = 0.0\nmass = 5.0\ninertia = 0.5\n[[mass]]\nat = \"a\"\ns = 1.0\nmass = 2.0\n\
+                    [[mass]]\nat = \"b\"\nmass = 1.5\ninertia = 0.25\n[motion]\nprofile = \"none\"\n";
+        let s = crate::model::scenario::Scenario::from_toml(text, "r.toml".as_ref(), "r").unwrap();
+        let structure = Structure::new(&s.layout);
+        let rho = Material::PAPER.mass_per_length;
+        let on = |r: [f64; 2], angle: f64, x: f64| {
+            [r[0] + x * angle.to_radians().cos(), r[1] + x * angle.to_radians().sin()]
+        };
+        let second_moment = |r: [f64; 2], angle: f64, l: f64| {
+            let f = |x: f64| {
+                let p = on(r, angle, x);
+                p[0] * p[0] + p[1] * p[1]
+            };
+            rho * l / 6.0 * (f(0.0) + 4.0 * f(l / 2.0) + f(l))
+        };
+        let joint = on([1.0, 0.5], 30.0, 4.0);
+        let point = |p: [f64; 2], m: f64, j: f64| m * (p[0] * p[0] + p[1] * p[1]) + j;
+        let expected = second_moment([1.0, 0.5], 30.0, 4.0)
+            + second_moment(joint, -60.0, 2.0)
+            + point([1.0, 0.5], 5.0, 0.5)
+            + point(on([1.0, 0.5], 30.0, 1.0), 2.0, 0.0)
+            + point(on(joint, -60.0, 2.0), 1.5, 0.25);
+        let got = rigid_inertia(&structure);
+        assert!((got / expected - 1.0).abs() < 1e-12, "{got} against {expected} kg m^2");
+    }
+
     /// Without stiffening the 10 m cantilever is unstable above its first frequency (3.80
     /// rad/s): at 4 rad/s the divergent mode counts as frequency 0 and grows at about
     /// sqrt(omega^2 - omega_1^2) = 1.25 1/s (Coriolis coupling to the stretch aside). With
