@@ -214,3 +214,75 @@ fn a_beam_on_a_free_hub_has_the_exact_coupled_frequencies() {
         assert!((w / x - 1.0).abs() < 1e-5, "r = 1 m, 30 deg: {w} against {x} rad/s");
     }
 }
+
+/// `flexbeam linearize` of the paper's 10 m beam on a hub of 50 kg m^2 (20 elements):
+/// - the eigenvalues of A are 0 (the rigid rotation, twice) and +-i w_k with w_k the exact
+///   coupled frequencies above, in the full basis and in the modal one;
+/// - at t = 0+ the beam, at rest, holds nothing back: theta'' = tau / J (`C_omega B`), to the
+///   root element's share of the consistent mass (1.6e-5 here, measured; the bound 5e-5);
+/// - in the modal basis the rigid mode carries the whole inertia, `J_t = J + rho L^3 / 3 = 450`.
+///
+/// Then its response to the torque steps of tests/data/torque_hub_10m_J50.csv (Exudyn, geometrically
+/// exact): the hub angle and the tip deflection, integrated exactly for the piecewise-constant
+/// torque (the matrix exponential of `[[A, B], [0, 0]] dt`), 6 flexible modes. The model is
+/// linear at rest; the reference spins up to 0.59 rad/s and swings the tip by 0.53 m, so they
+/// differ by what the spin and the deflection add: measured, the angle by 0.036 % of its peak and
+/// the tip by 0.63 % (the bounds 0.1 % and 1.5 %).
+#[test]
+fn the_state_space_plant_of_a_beam_on_a_free_hub() {
+    let (ei, rho_a, l, j) = (Material::PAPER.ei(), Material::PAPER.mass_per_length, 10.0_f64, 50.0);
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[hub]\ninertia = 50.0\n[motion]\n\
+                profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
+                [simulation]\nt_end = 20.0\ndt = 1.0e-2\nmodels = [\"full\"]\n";
+    let s = crate::common::scenario(text);
+    let exact = free_hub_roots(ei, rho_a, l, 0.0, j, 3);
+    // The rigid rotation is a double zero of A (a Jordan block), split by round-off to 1e-5.
+    let frequencies = |a: &nalgebra::DMatrix<f64>| {
+        let mut w: Vec<f64> = a.complex_eigenvalues().iter().map(|z| z.im).filter(|w| *w > 1e-3).collect();
+        w.sort_by(f64::total_cmp);
+        w
+    };
+    let full = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    let modal = flexbeam::study::compare::linearize(&s, 0.0, Some(6)).unwrap();
+    assert_eq!((full.a.nrows(), modal.a.nrows()), (2 * 61, 2 * 7));
+    for a in [&full.a, &modal.a] {
+        for (w, x) in frequencies(a).iter().zip(&exact) {
+            assert!((w / x - 1.0).abs() < 3e-5, "{w} against {x} rad/s");
+        }
+    }
+    let row =
+        |m: &flexbeam::analysis::statespace::StateSpace, name: &str| m.outputs.iter().position(|o| o == name).unwrap();
+    let first = (full.c.row(row(&full, "hub_omega")) * &full.b)[(0, 0)];
+    assert!((first * j - 1.0).abs() < 5e-5, "theta''(0+) = {first} rad/s^2 per N m, against 1 / J");
+    let rigid = modal.b[(7, 0)] * modal.c[(row(&modal, "hub_theta"), 0)];
+    assert!((rigid * (j + rho_a * l.powi(3) / 3.0) - 1.0).abs() < 1e-12, "{rigid}");
+
+    // Exact steps of dt = 0.01 s: [x; u] stays [Phi x + Gamma u; u] with exp([[A, B], [0, 0]] dt).
+    let reference = crate::common::reference("torque_hub_10m_J50.csv");
+    let n = modal.a.nrows();
+    let mut augmented = nalgebra::DMatrix::zeros(n + 1, n + 1);
+    augmented.view_mut((0, 0), (n, n)).copy_from(&(&modal.a * 0.01));
+    augmented.view_mut((0, n), (n, 1)).copy_from(&(&modal.b * 0.01));
+    let step = augmented.exp();
+    let torque = |t: f64| {
+        if t < 2.0 - 1e-9 {
+            100.0
+        } else if t < 4.0 - 1e-9 {
+            -100.0
+        } else {
+            0.0
+        }
+    };
+    let mut z = nalgebra::DVector::zeros(n + 1);
+    let (mut theta_off, mut tip_off) = (0.0_f64, 0.0_f64);
+    for (k, (theta, tip)) in reference["theta"].iter().zip(&reference["tip_v"]).enumerate() {
+        let y = &modal.c * z.rows(0, n);
+        theta_off = theta_off.max((y[row(&modal, "hub_theta")] - theta).abs());
+        tip_off = tip_off.max((y[row(&modal, "beam1_end_v")] - tip).abs());
+        z[n] = torque(k as f64 * 0.01);
+        z = &step * &z;
+    }
+    let peak = |name: &str| reference[name].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    assert!(theta_off < 1e-3 * peak("theta"), "hub angle off by {theta_off} rad of {}", peak("theta"));
+    assert!(tip_off < 0.015 * peak("tip_v"), "tip off by {tip_off} m of {}", peak("tip_v"));
+}

@@ -220,6 +220,22 @@ enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+    /// The state-space model x' = A x + B u, y = C x + D u from the hub torque of a hub with
+    /// inertia ([hub], profile "torque") to the hub angle and rate and the beam ends'
+    /// deflections, at rest.
+    Linearize {
+        /// Scenario file (TOML).
+        file: PathBuf,
+        /// The steady spin to linearise about, rad/s (only 0, at rest, is built).
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        omega: f64,
+        /// The basis of the rigid rotation and this many flexible modes [default: the full basis].
+        #[arg(long)]
+        modes: Option<usize>,
+        /// Results folder: files go to OUT/<scenario name>/.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
     /// Natural frequencies of the rotating structure, or a Campbell diagram over a sweep.
     Modes {
         /// Scenario file (TOML).
@@ -332,6 +348,7 @@ pub fn main() -> ExitCode {
         Command::Check { results, against, rtol, atol, json } => {
             check_command(results, against, *rtol, *atol, voice(*json))
         }
+        Command::Linearize { file, omega, modes, out } => linearize_command(file, *omega, *modes, out, voice(false)),
         Command::Modes { file, omega, sweep, count, out, json } => {
             modes_command(file, *omega, sweep.as_deref(), *count, out, voice(*json))
         }
@@ -810,6 +827,32 @@ fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed>
     flexbeam::output::write_atomic(&path, |w| serde_json::to_writer(&mut *w, &value).map_err(std::io::Error::other))
         .map_err(Failed::runtime)?;
     voice.say(&format!("wrote {} ({} DOFs)\n", path.display(), full.system.order()));
+    Ok(Exit::Ok)
+}
+
+fn linearize_command(file: &Path, omega: f64, modes: Option<usize>, out: &Path, voice: Voice) -> Result<Exit, Failed> {
+    let scenario = load(file)?;
+    check_output_folder(out)?;
+    if !omega.is_finite() {
+        return Err(Failed::bad_input(anyhow::anyhow!("--omega: must be a finite number of rad/s, got {omega}")));
+    }
+    let model = study::linearize(&scenario, omega, modes).map_err(|e| Failed::computing(file, e))?;
+    let basis = modes
+        .map_or("the full basis".to_owned(), |k| format!("the basis of the rigid rotation and {k} flexible modes"));
+    let meta = serde_json::json!({"scenario": scenario.name, "omega_rad_s": omega, "basis": basis});
+    let dir = out.join(&scenario.name);
+    let written = flexbeam::output::write_state_space(&dir, &model, meta).map_err(Failed::runtime)?;
+    let mut text = format!(
+        "{}: x' = A x + B u, y = C x + D u at rest, in {}: {} states, input hub_torque (N m), outputs {}\n",
+        scenario.name,
+        basis,
+        model.states.len(),
+        model.outputs.join(", ")
+    );
+    for path in &written {
+        text += &format!("wrote {}\n", path.display());
+    }
+    voice.say(&text);
     Ok(Exit::Ok)
 }
 

@@ -361,6 +361,28 @@ impl PyScenario {
         json_to_py(py, &value)
     }
 
+    /// `flexbeam linearize`: the state-space model of a hub body at rest, `A`, `B`, `C`, `D` as
+    /// numpy arrays with the `states`, `inputs` and `outputs` they name, in the full basis or
+    /// with `modes` flexible modes beside the rigid rotation.
+    #[pyo3(signature = (modes=None, omega=0.0))]
+    fn linearize<'py>(&self, py: Python<'py>, modes: Option<usize>, omega: f64) -> PyResult<Bound<'py, PyDict>> {
+        let (scenario, file) = (self.scenario.clone(), self.file.clone());
+        let model =
+            py.detach(move || study::linearize(&scenario, omega, modes).map_err(|e| simulation_error(&file, e)))?;
+        let dense = |m: &nalgebra::DMatrix<f64>| -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+            let rows: Vec<f64> = m.transpose().iter().copied().collect();
+            PyArray1::from_vec(py, rows).reshape([m.nrows(), m.ncols()])
+        };
+        let d = PyDict::new(py);
+        for (name, m) in [("A", &model.a), ("B", &model.b), ("C", &model.c), ("D", &model.d)] {
+            d.set_item(name, dense(m)?)?;
+        }
+        d.set_item("states", model.states)?;
+        d.set_item("inputs", model.inputs)?;
+        d.set_item("outputs", model.outputs)?;
+        Ok(d)
+    }
+
     /// `compare accuracy`: every cheaper model against the nonlinear reference, as a dict with
     /// its `rows` (label, model, dofs, dt, time_s, max_error_m, mean_error_m, status).
     #[pyo3(signature = (max_modes=6))]

@@ -317,3 +317,41 @@ def test_to_pandas_indexes_by_time():
     frame = r.to_pandas()
     assert isinstance(frame, pd.DataFrame) and frame.index.name == "t"
     assert np.array_equal(frame[("reduced", "beam1_end_v")].to_numpy(), r["reduced"]["beam1_end_v"])
+
+
+TORQUE_HUB = """name = "torque_hub"
+[[beam]]
+length = 10.0
+angle_deg = 0.0
+elements = 10
+[hub]
+inertia = 50.0
+[motion]
+profile = "torque"
+torque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]
+[simulation]
+t_end = 20.0
+dt = 1.0e-2
+models = ["full"]
+"""
+
+
+def test_linearize_is_flexbeam_linearize_and_its_matrix_market_files_read_back(tmp_path):
+    """The plant's matrices as Python returns them, as linear.json holds them, and as scipy
+    reads the Matrix Market files (to the 17 digits they are written with)."""
+    scipy_io = pytest.importorskip("scipy.io")
+    path = tmp_path / "torque_hub.toml"
+    path.write_text(TORQUE_HUB)
+    cli("linearize", str(path), "--modes", "4", "--out", str(tmp_path), "-q")
+    folder = tmp_path / "torque_hub"
+    saved = json.loads((folder / "linear.json").read_text())
+    ours = flexbeam.Scenario.from_toml(str(path)).linearize(modes=4)
+    for name in "ABCD":
+        assert np.array_equal(ours[name], np.array(saved[name])), name
+        assert np.array_equal(scipy_io.mmread(str(folder / f"{name}.mtx")), ours[name]), name
+    assert ours["outputs"] == saved["outputs"] == ["hub_theta", "hub_omega", "beam1_end_v", "beam1_end_u"]
+    # The coupled frequencies at 10 elements: the first within 1e-4 of the exact 10.1005 rad/s.
+    w = np.sort(np.linalg.eigvals(ours["A"]).imag)
+    assert abs(w[w > 1e-3][0] / 10.1005 - 1) < 1e-4
+    with pytest.raises(flexbeam.SimulationError, match="hub with inertia"):
+        flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml")).linearize()

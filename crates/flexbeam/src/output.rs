@@ -408,3 +408,41 @@ pub fn matrices(structure: &crate::model::structure::Structure, system: &crate::
         "damping": system.damping.as_ref().map(sparse),
     })
 }
+
+/// `linear.json` and `A.mtx`, `B.mtx`, `C.mtx`, `D.mtx` (Matrix Market, dense "array" format:
+/// rows and columns, then the entries column by column, as MATLAB's `mmread`, scipy's
+/// `scipy.io.mmread` and Julia's MatrixMarket read them) in `dir`; all or nothing.
+pub fn write_state_space(
+    dir: &Path,
+    model: &crate::analysis::statespace::StateSpace,
+    meta: Value,
+) -> Result<Vec<PathBuf>, OutputError> {
+    let rows =
+        |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> { m.row_iter().map(|r| r.iter().copied().collect()).collect() };
+    let mut json = json!({
+        "equation": "x' = A x + B u, y = C x + D u",
+        "A": rows(&model.a), "B": rows(&model.b), "C": rows(&model.c), "D": rows(&model.d),
+        "states": model.states, "inputs": model.inputs, "outputs": model.outputs,
+    });
+    if let (Value::Object(out), Value::Object(extra)) = (&mut json, meta) {
+        out.extend(extra);
+    }
+    let mut staged = Staged::default();
+    staged.add(&dir.join("linear.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, &json)?;
+        writeln!(w)
+    })?;
+    for (name, m) in [("A", &model.a), ("B", &model.b), ("C", &model.c), ("D", &model.d)] {
+        staged.add(&dir.join(format!("{name}.mtx")), |w| {
+            writeln!(w, "%%MatrixMarket matrix array real general")?;
+            writeln!(w, "% flexbeam linearize: {name} of x' = A x + B u, y = C x + D u (linear.json names the rows)")?;
+            writeln!(w, "{} {}", m.nrows(), m.ncols())?;
+            // Column-major, as the format has it.
+            for x in m.iter() {
+                writeln!(w, "{x:e}")?;
+            }
+            Ok(())
+        })?;
+    }
+    staged.commit()
+}

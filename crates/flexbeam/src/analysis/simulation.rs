@@ -52,6 +52,11 @@ pub enum SimulationError {
         not at {0} rad/s"
     )]
     HubSpin(f64),
+    #[error(
+        "linearize needs a hub with inertia of its own ([hub] with profile \"torque\"): the plant's input is \
+        the hub torque, and a prescribed hub has none"
+    )]
+    NoHubBody,
     /// A failure of one model's build or integration, naming the model.
     #[error("the {model} model: {cause}")]
     Model { model: ModelKind, cause: Box<SimulationError> },
@@ -77,6 +82,7 @@ impl SimulationError {
             SimulationError::InitialState { .. } => "no_static_equilibrium",
             SimulationError::HubBody => "hub_body_not_integrated",
             SimulationError::HubSpin(_) => "hub_body_spin",
+            SimulationError::NoHubBody => "no_hub_body",
             SimulationError::Model { cause, .. } => cause.code(),
         }
     }

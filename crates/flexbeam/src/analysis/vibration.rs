@@ -177,50 +177,69 @@ pub fn spectrum(
     Ok(Spectrum { omega, without_coriolis, with_coriolis, damping_ratios, growth_rates, growth_rate, round_off })
 }
 
+/// The structure at rest on a hub of inertia J free to turn about its centre. With the hub angle
+/// theta beside q, `M q'' + b theta'' + K q = 0` and `b^T q'' + J_t theta'' = tau`, where `b =
+/// -f_omega'` couples the hub's rotation to the beams (the Euler load per unit angular
+/// acceleration, negated) and `J_t = J + j_b`, j_b the undeformed structure's rigid inertia
+/// about the centre ([`rigid_inertia`]). Eliminating theta'' leaves the pencil
+/// `(K, M - b b^T / J_t)` of the flexible modes; the rigid rotation of hub and beams together
+/// (q = 0) is the other mode, at 0 rad/s.
+pub(crate) struct FreeHub {
+    /// The flexible modes' system: M the Schur complement `M - b b^T / J_t` (full), K, C_d.
+    pub(crate) flexible: LinearSystem,
+    /// b, kg m.
+    pub(crate) coupling: Vec<f64>,
+    /// J_t, kg m^2.
+    pub(crate) total_inertia: f64,
+}
+
+impl FreeHub {
+    pub(crate) fn new(system: &LinearSystem, structure: &Structure, inertia: f64) -> FreeHub {
+        let n = system.order();
+        let b: Vec<f64> = system.loads[LoadTerm::SpinAcceleration].iter().map(|f| -f).collect();
+        let total = inertia + rigid_inertia(structure);
+        // The rank-one term fills the mass matrix: every matrix in the full band.
+        let full = |m: &BandMatrix| {
+            let (kl, ku) = m.bandwidths();
+            let mut out = BandMatrix::zeros(n, n - 1, n - 1);
+            for i in 0..n {
+                for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
+                    out.set(i, j, m.get(i, j));
+                }
+            }
+            out
+        };
+        let mut mass = full(&system.mass);
+        for i in 0..n {
+            for j in 0..n {
+                mass.add(i, j, -b[i] * b[j] / total);
+            }
+        }
+        let flexible = LinearSystem {
+            mass,
+            centrifugal: None,
+            gyroscopic: full(&system.gyroscopic),
+            stiffness: full(&system.stiffness),
+            geometric: None,
+            loads: system.loads.clone(),
+            damping: system.damping.as_ref().map(full),
+            elastic: None,
+        };
+        FreeHub { flexible, coupling: b, total_inertia: total }
+    }
+}
+
 /// The spectrum at rest of the structure on a hub of inertia `inertia` (kg m^2) free to turn
-/// about its centre. With the hub angle theta beside q, `M q'' + b theta'' + K q = 0` and
-/// `b^T q'' + J_t theta'' = 0`, where `b = -f_omega'` couples the hub's rotation to the beams (the
-/// Euler load per unit angular acceleration, negated) and `J_t = J + j_b`, j_b the undeformed
-/// structure's rigid inertia about the centre. Eliminating theta'' leaves the pencil
-/// `(K, M - b b^T / J_t)` of the flexible modes; the first mode listed is the rigid rotation of
-/// hub and beams together, at 0 rad/s (q = 0), undamped.
+/// about its centre ([`FreeHub`]): the rigid rotation first, at 0 rad/s and undamped, then the
+/// flexible modes.
 pub fn free_hub_spectrum(
     system: &LinearSystem,
     structure: &Structure,
     inertia: f64,
     count: usize,
 ) -> Result<Spectrum, EigenError> {
-    let n = system.order();
-    let b = &system.loads[LoadTerm::SpinAcceleration];
-    let total = inertia + rigid_inertia(structure);
-    // The rank-one term fills the mass matrix: every matrix in the full band.
-    let full = |m: &BandMatrix| {
-        let (kl, ku) = m.bandwidths();
-        let mut out = BandMatrix::zeros(n, n - 1, n - 1);
-        for i in 0..n {
-            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
-                out.set(i, j, m.get(i, j));
-            }
-        }
-        out
-    };
-    let mut mass = full(&system.mass);
-    for i in 0..n {
-        for j in 0..n {
-            mass.add(i, j, -b[i] * b[j] / total);
-        }
-    }
-    let coupled = LinearSystem {
-        mass,
-        centrifugal: None,
-        gyroscopic: full(&system.gyroscopic),
-        stiffness: full(&system.stiffness),
-        geometric: None,
-        loads: system.loads.clone(),
-        damping: system.damping.as_ref().map(full),
-        elastic: None,
-    };
-    let mut s = spectrum(&coupled, 0.0, [0.0, 0.0], count.saturating_sub(1).max(1))?;
+    let hub = FreeHub::new(system, structure, inertia);
+    let mut s = spectrum(&hub.flexible, 0.0, [0.0, 0.0], count.saturating_sub(1).max(1))?;
     s.without_coriolis.insert(0, 0.0);
     s.with_coriolis.insert(0, 0.0);
     s.damping_ratios.insert(0, Some(0.0));
@@ -234,7 +253,7 @@ pub fn free_hub_spectrum(
 
 /// The undeformed structure's moment of inertia about the hub centre, kg m^2: its beams' and its
 /// point masses' (clamped ones too: they turn with the hub).
-fn rigid_inertia(structure: &Structure) -> f64 {
+pub(crate) fn rigid_inertia(structure: &Structure) -> f64 {
     let nodes = structure.nodes();
     let beams: f64 = (0..structure.elements().len())
         .map(|k| {

@@ -450,10 +450,7 @@ fn free_hub_campbell(
     if let Some(&w) = omegas.iter().find(|w| **w != 0.0) {
         return Err(SimulationError::HubSpin(w));
     }
-    let structure = crate::model::structure::Structure::new(&scenario.layout);
-    let mut system = crate::fe::assembly::assemble(&structure);
-    let damping = scenario.damping.map(|d| DampingUsed::resolve(d, &system)).transpose()?;
-    system.damping = damping.map(|d| d.rayleigh.matrix(&system));
+    let (structure, system) = at_rest(scenario)?;
     let spectra: Vec<Spectrum> = omegas
         .iter()
         .map(|_| free_hub_spectrum(&system, &structure, inertia, count.min(system.order() + 1)))
@@ -470,6 +467,32 @@ fn free_hub_campbell(
             rigid rotation of hub and beams, at 0 rad/s; at rest the stiffened and unstiffened models agree"
         )),
     })
+}
+
+/// `flexbeam linearize`: the state-space model from the hub torque of a scenario's hub body at
+/// rest (spin rate `omega`, which must be 0), in the full basis or in that of the rigid rotation
+/// and `modes` flexible modes.
+pub fn linearize(
+    scenario: &Scenario,
+    omega: f64,
+    modes: Option<usize>,
+) -> Result<crate::analysis::statespace::StateSpace, SimulationError> {
+    let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
+    if omega != 0.0 {
+        return Err(SimulationError::HubSpin(omega));
+    }
+    let (structure, system) = at_rest(scenario)?;
+    Ok(crate::analysis::statespace::free_hub_state_space(&system, &structure, hub.inertia, modes)?)
+}
+
+/// A hub body's structure and its system at rest (no stiffening: nothing spins), damped as the
+/// file says.
+fn at_rest(scenario: &Scenario) -> Result<(crate::model::structure::Structure, LinearSystem), SimulationError> {
+    let structure = crate::model::structure::Structure::new(&scenario.layout);
+    let mut system = crate::fe::assembly::assemble(&structure);
+    let damping = scenario.damping.map(|d| DampingUsed::resolve(d, &system)).transpose()?;
+    system.damping = damping.map(|d| d.rayleigh.matrix(&system));
+    Ok((structure, system))
 }
 
 /// One model of the accuracy ladder.
