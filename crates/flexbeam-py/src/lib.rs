@@ -5,6 +5,7 @@
 //! GIL, so that threads run scenarios in parallel.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use flexbeam::analysis::simulation::{run_each, Response, RunResult, SimulationError, Status};
 use flexbeam::model::scenario::{ModelKind, Scenario, ScenarioError};
@@ -266,9 +267,7 @@ impl PyScenario {
     }
 
     /// Runs the scenario's models (an `auto` file: the plan, then the model it chose), without
-    /// the GIL. Returns a dict: `name`, `summary_json` (summary.json's text), `models` (per model
-    /// `columns`, `data` (one row per column, numpy), `status`, `shape`), `failed` (messages),
-    /// `run_s` (the wall-clock of the library's run, without the GIL, s).
+    /// the GIL, into a [`PyRun`] (`run_s`: the library's run's wall-clock, s).
     /// `progress(model, step, steps)` is called about a hundred times a model. `set` runs the
     /// scenario with those keys set (as `set_many`), leaving it as it is, in one release of
     /// the GIL: a threaded sweep's points hand the GIL over once each.
@@ -278,7 +277,7 @@ impl PyScenario {
         py: Python<'py>,
         progress: Option<Py<PyAny>>,
         set: Option<Vec<(String, Bound<'py, PyAny>)>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<PyRun> {
         let mut this = self.clone();
         let variant = match &set {
             Some(items) => Some(this.doc_with(py, items)?),
@@ -290,16 +289,13 @@ impl PyScenario {
             }
             let start = std::time::Instant::now();
             let (scenario, result, auto) = this.run_detached(progress.as_ref()).map_err(Failure::Python)?;
-            let run_s = start.elapsed().as_secs_f64();
-            Ok((Prepared::of(&scenario, &result, auto), run_s))
+            Ok((RunData { scenario, result, auto }, start.elapsed().as_secs_f64()))
         });
-        let (prepared, run_s) = outcome.map_err(|e| match e {
+        let (data, run_s) = outcome.map_err(|e| match e {
             Failure::Scenario(e) => scenario_error(py, &e),
             Failure::Python(e) => e,
         })?;
-        let d = prepared.into_py(py)?;
-        d.set_item("run_s", run_s)?;
-        Ok(d)
+        Ok(PyRun { data: Arc::new(data), run_s })
     }
 
     /// The plan of an `auto` file (the dict `flexbeam plan` prints).
@@ -436,8 +432,8 @@ impl PyScenario {
         let structure = flexbeam::model::structure::Structure::new(&names);
         let points: Vec<String> = structure.output_points().iter().map(|p| p.name.clone()).collect();
         let d = PyDict::new(py);
-        d.set_item("stiffened", response_to_py(py, &st.stiffened, &structure)?)?;
-        d.set_item("unstiffened", response_to_py(py, &st.unstiffened, &structure)?)?;
+        d.set_item("stiffened", response_to_py(&st.stiffened, &structure))?;
+        d.set_item("unstiffened", response_to_py(&st.unstiffened, &structure))?;
         d.set_item("omega", st.omega)?;
         d.set_item("statics", statics_to_py(py, &st.statics, &points)?)?;
         d.set_item("critical_speed_stiffened", st.critical_stiffened)?;
@@ -502,7 +498,7 @@ fn levels_to_py<'py>(py: Python<'py>, levels: &[study::Level], scenario: &Scenar
     }
     d.set_item("diff_to_finest_m", diffs)?;
     d.set_item("observed_order", orders)?;
-    let responses = levels.iter().map(|l| response_to_py(py, &l.response, &structure)).collect::<PyResult<Vec<_>>>()?;
+    let responses: Vec<PyResponse> = levels.iter().map(|l| response_to_py(&l.response, &structure)).collect();
     d.set_item("responses", responses)?;
     Ok(d)
 }
@@ -545,128 +541,174 @@ fn status_word(status: &Status) -> String {
     }
 }
 
-/// One model's response made ready without the GIL: its columns (the CSV's header) and its data,
-/// one row per column (so that each column is a contiguous view), filled once from the library's
-/// rows and moved into numpy as it is.
-struct Columns {
-    model: &'static str,
-    columns: Vec<String>,
-    samples: usize,
-    data: Vec<f64>,
-    status: String,
-    warnings: Vec<String>,
-    /// Frame times, and every node's displacement per frame (frames x nodes x 2).
-    shape: Option<(Vec<f64>, Vec<f64>, usize)>,
+/// Where a response lives: in a run's results (shared with the run's summary), or on its own (a
+/// study's level).
+enum Source {
+    Run(Arc<RunData>, usize),
+    Own(Box<Response>),
 }
 
-impl Columns {
-    fn of(response: &Response, nodes: usize) -> Columns {
-        let columns = response.columns();
-        let samples = response.times.len();
-        // One pass over the samples, each scattered to its columns' rows.
-        let mut data = vec![0.0; columns.len() * samples];
-        data[..samples].copy_from_slice(&response.times);
-        for (i, (row, loads)) in response.rows.iter().zip(&response.loads).enumerate() {
+/// A run's scenario, results and plan, kept as the library made them: what Python reads of them
+/// is copied out when it is read, once.
+struct RunData {
+    scenario: Scenario,
+    result: RunResult,
+    auto: Option<serde_json::Value>,
+}
+
+/// One model's response (`flexbeam._native.Response`): its columns, the CSV's, each copied into
+/// a numpy array when asked for (the Python layer keeps it), or all at once.
+#[pyclass(module = "flexbeam._native", name = "Response", frozen)]
+struct PyResponse {
+    source: Source,
+    nodes: usize,
+}
+
+impl PyResponse {
+    fn response(&self) -> &Response {
+        match &self.source {
+            Source::Run(run, k) => &run.result.responses[*k],
+            Source::Own(r) => r,
+        }
+    }
+}
+
+#[pymethods]
+impl PyResponse {
+    /// The CSV's header: `t`, each point's `_v`, `_u`, each beam root's `_M`, `_Q`, `_N`.
+    #[getter]
+    fn columns(&self) -> Vec<String> {
+        self.response().columns()
+    }
+
+    #[getter]
+    fn status(&self) -> String {
+        status_word(&self.response().status)
+    }
+
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.response().warnings.clone()
+    }
+
+    /// Column `index` of the CSV's header, a new array.
+    fn column<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let r = self.response();
+        let width = r.rows.first().map_or(0, Vec::len);
+        let loads = r.loads.first().map_or(0, Vec::len);
+        let values: Vec<f64> = match index {
+            0 => r.times.clone(),
+            j if j <= width => r.rows.iter().map(|row| row[j - 1]).collect(),
+            j if j <= width + loads => r.loads.iter().map(|row| row[j - 1 - width]).collect(),
+            j => {
+                return Err(PyValueError::new_err(format!(
+                    "column {j}: the response has {} columns",
+                    1 + width + loads
+                )))
+            }
+        };
+        Ok(values.into_pyarray(py))
+    }
+
+    /// Every column, one row each (columns x samples), a new array filled in one pass.
+    fn data<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let r = self.response();
+        let (columns, samples) = (r.columns().len(), r.times.len());
+        let mut data = vec![0.0; columns * samples];
+        data[..samples].copy_from_slice(&r.times);
+        for (i, (row, loads)) in r.rows.iter().zip(&r.loads).enumerate() {
             for (j, x) in row.iter().chain(loads).enumerate() {
                 data[(j + 1) * samples + i] = *x;
             }
         }
-        let shape = response.shape.as_ref().map(|shape| {
-            let frames: Vec<f64> = shape.frames.iter().flat_map(|f| f.iter().flatten().copied()).collect();
-            (shape.times.clone(), frames, nodes)
-        });
-        Columns {
-            model: response.model.name(),
-            columns,
-            samples,
-            data,
-            status: status_word(&response.status),
-            warnings: response.warnings.clone(),
-            shape,
-        }
+        PyArray1::from_vec(py, data).reshape([columns, samples])
     }
 
-    fn into_py(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    /// Every node's displacement along the hub axes at the recorded frames, when the scenario
+    /// asks for them: `{"t": frames, "displacement": frames x nodes x 2}`.
+    fn shape<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(shape) = &self.response().shape else { return Ok(None) };
+        let frames: Vec<f64> = shape.frames.iter().flat_map(|f| f.iter().flatten().copied()).collect();
         let d = PyDict::new(py);
-        let array = PyArray1::from_vec(py, self.data).reshape([self.columns.len(), self.samples])?;
-        d.set_item("columns", self.columns)?;
-        d.set_item("data", array)?;
-        d.set_item("status", self.status)?;
-        d.set_item("warnings", self.warnings)?;
-        if let Some((times, frames, nodes)) = self.shape {
-            let s = PyDict::new(py);
-            let count = times.len();
-            s.set_item("t", times.into_pyarray(py))?;
-            s.set_item("displacement", PyArray1::from_vec(py, frames).reshape([count, nodes, 2])?)?;
-            d.set_item("shape", s)?;
-        }
-        Ok(d)
+        d.set_item("t", shape.times.clone().into_pyarray(py))?;
+        d.set_item("displacement", PyArray1::from_vec(py, frames).reshape([shape.frames.len(), self.nodes, 2])?)?;
+        Ok(Some(d))
     }
 }
 
-/// A run's results made ready without the GIL: summary.json's text (parsed in Python when asked
-/// for), each model's [`Columns`], the structure's nodes and beams, the failures.
-struct Prepared {
-    name: String,
-    summary: String,
-    models: Vec<Columns>,
-    nodes: Vec<Vec<f64>>,
-    beams: Vec<(String, Vec<usize>)>,
-    failed: Vec<String>,
+/// A run's results (`flexbeam._native.Run`): the models' responses, summary.json (made when
+/// asked for), the structure's nodes and beams, the models that failed.
+#[pyclass(module = "flexbeam._native", name = "Run", frozen)]
+struct PyRun {
+    data: Arc<RunData>,
+    /// The library's run's wall-clock, s.
+    #[pyo3(get)]
+    run_s: f64,
 }
 
-impl Prepared {
-    fn of(scenario: &Scenario, result: &RunResult, auto: Option<serde_json::Value>) -> Prepared {
-        let mut summary = flexbeam::output::summary(scenario, result);
-        if let Some(auto) = auto {
-            summary["auto"] = auto;
-        }
-        let structure = &result.full.structure;
-        let nodes = structure.nodes().len();
-        Prepared {
-            name: scenario.name.clone(),
-            summary: summary.to_string(),
-            models: result.responses.iter().map(|r| Columns::of(r, nodes)).collect(),
-            nodes: structure.nodes().iter().map(|x| x.to_vec()).collect(),
-            beams: (0..structure.beams().len())
-                .map(|k| (structure.beam_names()[k].clone(), structure.beam_nodes(k).to_vec()))
-                .collect(),
-            failed: result.failed.iter().map(|e| e.to_string()).collect(),
-        }
+#[pymethods]
+impl PyRun {
+    #[getter]
+    fn name(&self) -> String {
+        self.data.scenario.name.clone()
     }
 
-    fn into_py(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-        let models = PyDict::new(py);
-        for m in self.models {
-            models.set_item(m.model, m.into_py(py)?)?;
-        }
+    /// The models that ran, in the file's order.
+    #[getter]
+    fn models(&self) -> Vec<&'static str> {
+        self.data.result.responses.iter().map(|r| r.model.name()).collect()
+    }
+
+    /// A model's response, if it ran.
+    fn response(&self, model: &str) -> Option<PyResponse> {
+        let k = self.data.result.responses.iter().position(|r| r.model.name() == model)?;
+        let nodes = self.data.result.full.structure.nodes().len();
+        Some(PyResponse { source: Source::Run(self.data.clone(), k), nodes })
+    }
+
+    /// summary.json's text, made without the GIL.
+    fn summary_json(&self, py: Python<'_>) -> String {
+        let data = self.data.clone();
+        py.detach(move || {
+            let mut summary = flexbeam::output::summary(&data.scenario, &data.result);
+            if let Some(auto) = &data.auto {
+                summary["auto"] = auto.clone();
+            }
+            summary.to_string()
+        })
+    }
+
+    #[getter]
+    fn nodes(&self) -> Vec<Vec<f64>> {
+        self.data.result.full.structure.nodes().iter().map(|x| x.to_vec()).collect()
+    }
+
+    #[getter]
+    fn beams<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let structure = &self.data.result.full.structure;
         let beams = PyDict::new(py);
-        for (name, nodes) in self.beams {
-            beams.set_item(name, nodes)?;
+        for k in 0..structure.beams().len() {
+            beams.set_item(&structure.beam_names()[k], structure.beam_nodes(k).to_vec())?;
         }
-        let d = PyDict::new(py);
-        d.set_item("name", self.name)?;
-        d.set_item("summary_json", self.summary)?;
-        d.set_item("models", models)?;
-        d.set_item("nodes", self.nodes)?;
-        d.set_item("beams", beams)?;
-        d.set_item("failed", self.failed)?;
-        Ok(d)
+        Ok(beams)
+    }
+
+    #[getter]
+    fn failed(&self) -> Vec<String> {
+        self.data.result.failed.iter().map(|e| e.to_string()).collect()
     }
 }
 
-/// A level's response as a dict (see [`Columns`]).
-fn response_to_py<'py>(
-    py: Python<'py>,
-    response: &Response,
-    structure: &flexbeam::model::structure::Structure,
-) -> PyResult<Bound<'py, PyDict>> {
-    Columns::of(response, structure.nodes().len()).into_py(py)
+/// A study level's response on its own (see [`PyResponse`]).
+fn response_to_py(response: &Response, structure: &flexbeam::model::structure::Structure) -> PyResponse {
+    PyResponse { source: Source::Own(Box::new(response.clone())), nodes: structure.nodes().len() }
 }
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
+    m.add_class::<PyRun>()?;
+    m.add_class::<PyResponse>()?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError_>())?;
     m.add("SimulationError", m.py().get_type::<SimulationError_>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

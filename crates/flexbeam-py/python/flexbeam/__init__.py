@@ -169,28 +169,43 @@ class Scenario:
 
 class ModelResult(Mapping):
     """One model's time histories: `result["beam1_end_v"]` is a numpy array (m), one entry per
-    sample at `result.t`; the columns are those of the model's CSV file."""
+    sample at `result.t`; the columns are those of the model's CSV file. Each column is copied
+    out of the run when first read, once."""
 
-    def __init__(self, raw: dict):
-        self.columns: list = raw["columns"]
-        self._data: np.ndarray = raw["data"]
+    def __init__(self, native: _native.Response):
+        self._native = native
+        self.columns: list = native.columns
         self._index = {c: j for j, c in enumerate(self.columns)}
-        self.status: str = raw["status"]
-        self.warnings: list = raw["warnings"]
-        # Every node's displacement (frames x nodes x 2, along the hub axes) at `shape["t"]`,
-        # when `output.shape` asks for it.
-        self.shape: Optional[dict] = raw.get("shape")
+        self._read: dict = {}
+
+    @property
+    def status(self) -> str:
+        """"ok", or "diverged at t = ... s"."""
+        return self._native.status
+
+    @property
+    def warnings(self) -> list:
+        return self._native.warnings
+
+    @property
+    def shape(self) -> Optional[dict]:
+        """Every node's displacement (frames x nodes x 2, along the hub axes) at `shape["t"]`,
+        when `output.shape` asks for it."""
+        return self._native.shape()
 
     @property
     def t(self) -> np.ndarray:
         """Sample times, s."""
-        return self._data[0]
+        return self["t"]
 
     def __getitem__(self, column: str) -> np.ndarray:
-        try:
-            return self._data[self._index[column]]
-        except KeyError:
-            raise KeyError(f"{column!r}: not a column; the columns are {', '.join(self.columns)}") from None
+        found = self._read.get(column)
+        if found is None:
+            j = self._index.get(column)
+            if j is None:
+                raise KeyError(f"{column!r}: not a column; the columns are {', '.join(self.columns)}")
+            found = self._read[column] = self._native.column(j)
+        return found
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.columns)
@@ -199,14 +214,15 @@ class ModelResult(Mapping):
         return len(self.columns)
 
     def to_numpy(self) -> np.ndarray:
-        """All columns as one array, one row per sample (a view)."""
-        return self._data.T
+        """All columns as one array, one row per sample."""
+        return self._native.data().T
 
     def to_pandas(self):
         """The columns as a pandas DataFrame indexed by t (needs pandas)."""
         import pandas as pd
 
-        return pd.DataFrame(self._data[1:].T, index=pd.Index(self.t, name="t"), columns=self.columns[1:])
+        data = self._native.data()
+        return pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="t"), columns=self.columns[1:])
 
     def __repr__(self) -> str:
         return f"ModelResult({len(self.t)} samples, {len(self.columns)} columns, {self.status})"
@@ -217,30 +233,31 @@ class Result(Mapping):
     `ModelResult`s, `result.summary` (the dict of summary.json), `result.failed` (messages of the
     models that could not run)."""
 
-    def __init__(self, raw: dict):
-        self.name: str = raw["name"]
-        self._summary_json: str = raw["summary_json"]
-        self._summary: Optional[dict] = None
-        self.failed: list = raw["failed"]
+    def __init__(self, native: _native.Run):
+        self._native = native
+        self.name: str = native.name
+        self.failed: list = native.failed
         # Wall-clock of the library's run (plan included), s; the call's own cost is the rest.
-        self.run_s: float = raw["run_s"]
-        self.beams: dict = raw["beams"]
-        self._nodes = raw["nodes"]
-        # ModelResults made on first use (a threaded sweep's points read one column of one).
-        self._raw = raw["models"]
+        self.run_s: float = native.run_s
         self._models: dict = {}
+        self._summary: Optional[dict] = None
+
+    @property
+    def summary(self) -> dict:
+        """The dict of summary.json (made on first use)."""
+        if self._summary is None:
+            self._summary = json.loads(self._native.summary_json())
+        return self._summary
 
     @property
     def nodes(self) -> np.ndarray:
         """The undeformed node positions in the hub frame, m (nodes x 2)."""
-        return np.asarray(self._nodes, dtype=float)
+        return np.asarray(self._native.nodes, dtype=float)
 
     @property
-    def summary(self) -> dict:
-        """The dict of summary.json (parsed on first use)."""
-        if self._summary is None:
-            self._summary = json.loads(self._summary_json)
-        return self._summary
+    def beams(self) -> dict:
+        """Each beam's nodes, from its root."""
+        return self._native.beams
 
     @property
     def t(self) -> np.ndarray:
@@ -249,28 +266,29 @@ class Result(Mapping):
 
     @property
     def models(self) -> list:
-        return list(self._raw)
+        return self._native.models
 
     def __getitem__(self, model: str) -> ModelResult:
         found = self._models.get(model)
         if found is None:
-            if model not in self._raw:
-                ran = ", ".join(self._raw) or "none"
+            native = self._native.response(model)
+            if native is None:
+                ran = ", ".join(self.models) or "none"
                 raise KeyError(f"{model!r}: this run has no such model (it ran: {ran})")
-            found = self._models[model] = ModelResult(self._raw[model])
+            found = self._models[model] = ModelResult(native)
         return found
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._raw)
+        return iter(self.models)
 
     def __len__(self) -> int:
-        return len(self._raw)
+        return len(self.models)
 
     def to_pandas(self):
         """All models in one DataFrame indexed by t, with (model, column) columns (needs pandas)."""
         import pandas as pd
 
-        return pd.concat({k: self[k].to_pandas() for k in self._raw}, axis=1)
+        return pd.concat({k: self[k].to_pandas() for k in self.models}, axis=1)
 
     def __repr__(self) -> str:
         return f"Result({self.name!r}, models {self.models})"
