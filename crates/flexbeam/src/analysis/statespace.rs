@@ -44,7 +44,7 @@ pub fn free_hub_state_space(
     let n = system.order();
     let outputs = output_rows(structure, n);
     match modes {
-        None => Ok(full_basis(system, &hub, structure, &outputs)),
+        None => full_basis(system, &hub, structure, &outputs),
         Some(k) => modal_basis(system, &hub, k.min(n), &outputs),
     }
 }
@@ -124,11 +124,11 @@ fn full_basis(
     hub: &FreeHub,
     structure: &Structure,
     outputs: &[(String, Vec<f64>)],
-) -> StateSpace {
+) -> Result<StateSpace, EigenError> {
     let n = system.order();
     let (m, k, c) = augmented(system, hub);
     // M_a is positive definite: its Schur complement M - b b^T / J_t is the flexible modes' mass.
-    let inverse = m.cholesky().expect("the augmented mass is positive definite").inverse();
+    let inverse = m.cholesky().ok_or(EigenError::MassNotDefinite)?.inverse();
     let mut g = vec![0.0; n + 1];
     g.copy_from_slice(inverse.column(n).as_slice());
     let rows: Vec<Vec<f64>> = outputs.iter().map(|(_, r)| r.clone()).collect();
@@ -143,7 +143,7 @@ fn full_basis(
     }
     coordinates[n] = "hub_theta".to_owned();
     let states = coordinates.iter().cloned().chain(coordinates.iter().map(|s| format!("{s}_rate"))).collect();
-    StateSpace {
+    Ok(StateSpace {
         d: DMatrix::zeros(c.nrows(), 1),
         a,
         b,
@@ -151,7 +151,7 @@ fn full_basis(
         states,
         inputs: vec!["hub_torque".to_owned()],
         outputs: named(outputs),
-    }
+    })
 }
 
 fn modal_basis(
