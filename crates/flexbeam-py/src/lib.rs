@@ -379,6 +379,14 @@ impl PyScenario {
         Ok(d)
     }
 
+    /// `compare full-vs-reduced` on this scenario: the full and reduced models timed side by side
+    /// (medians), with their largest difference at the beam end that deflects most.
+    fn full_vs_reduced<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (scenario, file) = (self.planned()?, self.file.clone());
+        let rows = py.detach(move || study::table2(&[scenario]).map_err(|e| simulation_error(&file, e)))?;
+        table2_row(py, &rows[0])
+    }
+
     /// `compare accuracy`: every cheaper model against the nonlinear reference, as a dict with
     /// its `rows` (label, model, dofs, dt, time_s, max_error_m, mean_error_m, status).
     #[pyo3(signature = (max_modes=6))]
@@ -458,6 +466,24 @@ impl PyScenario {
         })?;
         levels_to_py(py, &levels, &self.scenario)
     }
+}
+
+/// One row of `compare full-vs-reduced` (the columns of table2.csv, and the times' parts).
+fn table2_row<'py>(py: Python<'py>, r: &study::Table2Row) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("scenario", &r.label)?;
+    d.set_item("full_dofs", r.full_dofs)?;
+    d.set_item("reduced_modes", r.reduced_size())?;
+    d.set_item("full_s", r.full_s())?;
+    d.set_item("reduced_s", r.reduced_s())?;
+    d.set_item("speedup", r.speedup())?;
+    d.set_item("assembly_s", r.assembly_s)?;
+    d.set_item("modal_s", r.modal_s)?;
+    d.set_item("point", &r.point)?;
+    d.set_item("max_abs_diff_m", r.max_abs_diff_m)?;
+    d.set_item("rel_diff", r.rel_diff)?;
+    d.set_item("status", status_word(&r.status))?;
+    Ok(d)
 }
 
 /// Static deflections by model: `{model: {"values": {point_v: m, point_u: m, ...}, "stable": bool}}`.

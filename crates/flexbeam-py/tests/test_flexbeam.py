@@ -355,3 +355,15 @@ def test_linearize_is_flexbeam_linearize_and_its_matrix_market_files_read_back(t
     assert abs(w[w > 1e-3][0] / 10.1005 - 1) < 1e-4
     with pytest.raises(flexbeam.SimulationError, match="hub with inertia"):
         flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml")).linearize()
+
+
+def test_full_vs_reduced_is_the_table2_row(tmp_path):
+    path = os.path.join("scenarios", "right_angle.toml")
+    cli("compare", "full-vs-reduced", path, "--out", str(tmp_path), "-q")
+    header, rows = read_csv(tmp_path / "table2.csv")
+    col = {name: j for j, name in enumerate(header)}
+    ours = flexbeam.compare.full_vs_reduced(flexbeam.Scenario.from_toml(path))
+    row = rows[0]
+    assert row[col["scenario"]] == ours["scenario"] and int(row[col["full_dofs"]]) == ours["full_dofs"]
+    assert float(row[col["max_abs_diff_m"]]) == ten_digits(ours["max_abs_diff_m"])
+    assert ours["reduced_modes"] == int(row[col["reduced_modes"]]) == 3

@@ -305,6 +305,13 @@ class _Compare:
         return scenario._native.accuracy(max_modes)
 
     @staticmethod
+    def full_vs_reduced(scenario: Scenario) -> dict:
+        """The paper's Table 2 row of a scenario: the full and reduced models timed side by side
+        (`full_s`, `reduced_s`, `speedup`, medians), their DOFs and basis, and their largest
+        difference at the beam end that deflects most (`max_abs_diff_m`, `rel_diff`)."""
+        return scenario._native.full_vs_reduced()
+
+    @staticmethod
     def stiffening(scenario: Scenario) -> dict:
         """The paper's Fig. 6: the full model with and without the motion-induced stiffening
         (`stiffened`, `unstiffened`: ModelResults), the statics at the peak spin `omega` of
