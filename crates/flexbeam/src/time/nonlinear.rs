@@ -471,6 +471,7 @@ mod tests {
     fn newton_stops_when_the_error_left_is_below_the_tolerance() {
         let tol = NEWTON_TOLERANCE;
         assert!(converged(0.5 * tol, f64::INFINITY));
+        assert!(!converged(tol, f64::INFINITY), "below the tolerance, not at it");
         assert!(!converged(2.0 * tol, f64::INFINITY));
         // theta = 1e-3: 1e-3 / (1 - 1e-3) 10 tol < 0.1 tol.
         assert!(converged(10.0 * tol, 1e4 * tol));
