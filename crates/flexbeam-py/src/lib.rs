@@ -279,13 +279,19 @@ impl PyScenario {
         set: Option<Vec<(String, Bound<'py, PyAny>)>>,
     ) -> PyResult<PyRun> {
         let mut this = self.clone();
-        let variant = match &set {
-            Some(items) => Some(this.doc_with(py, items)?),
-            None => None,
+        // The values turned into TOML with the GIL; set, validated and run without it.
+        let items: Vec<(String, toml::Value)> = match &set {
+            Some(items) => items.iter().map(|(k, v)| Ok((k.clone(), to_toml(v, k)?))).collect::<PyResult<_>>()?,
+            None => Vec::new(),
         };
         let outcome = py.detach(move || {
-            if let Some(doc) = variant {
-                this.scenario = check(&doc, &this.file, &this.default_name).map_err(Failure::Scenario)?;
+            if !items.is_empty() {
+                for (key, value) in items {
+                    flexbeam::study::sweep::set_key(&mut this.doc, &key, value).map_err(|problem| {
+                        Failure::Scenario(ScenarioError::Invalid { file: this.file.clone(), key, problem })
+                    })?;
+                }
+                this.scenario = check(&this.doc, &this.file, &this.default_name).map_err(Failure::Scenario)?;
             }
             let start = std::time::Instant::now();
             let (scenario, result, auto) = this.run_detached(progress.as_ref()).map_err(Failure::Python)?;
@@ -634,6 +640,14 @@ impl PyResponse {
             }
         };
         Ok(values.into_pyarray(py))
+    }
+
+    /// The column of that name, a new array (None: no such column).
+    fn column_named<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        match self.response().columns().iter().position(|c| c == name) {
+            Some(j) => self.column(py, j).map(Some),
+            None => Ok(None),
+        }
     }
 
     /// Every column, one row each (columns x samples), a new array filled in one pass.

@@ -174,9 +174,15 @@ class ModelResult(Mapping):
 
     def __init__(self, native: _native.Response):
         self._native = native
-        self.columns: list = native.columns
-        self._index = {c: j for j, c in enumerate(self.columns)}
+        self._columns: Optional[list] = None
         self._read: dict = {}
+
+    @property
+    def columns(self) -> list:
+        """The CSV's header: `t`, each point's `_v`, `_u`, each beam root's `_M`, `_Q`, `_N`."""
+        if self._columns is None:
+            self._columns = self._native.columns
+        return self._columns
 
     @property
     def status(self) -> str:
@@ -201,10 +207,10 @@ class ModelResult(Mapping):
     def __getitem__(self, column: str) -> np.ndarray:
         found = self._read.get(column)
         if found is None:
-            j = self._index.get(column)
-            if j is None:
+            found = self._native.column_named(column)
+            if found is None:
                 raise KeyError(f"{column!r}: not a column; the columns are {', '.join(self.columns)}")
-            found = self._read[column] = self._native.column(j)
+            self._read[column] = found
         return found
 
     def __iter__(self) -> Iterator[str]:
@@ -235,12 +241,22 @@ class Result(Mapping):
 
     def __init__(self, native: _native.Run):
         self._native = native
-        self.name: str = native.name
-        self.failed: list = native.failed
-        # Wall-clock of the library's run (plan included), s; the call's own cost is the rest.
-        self.run_s: float = native.run_s
         self._models: dict = {}
         self._summary: Optional[dict] = None
+
+    @property
+    def name(self) -> str:
+        return self._native.name
+
+    @property
+    def failed(self) -> list:
+        """The messages of the models that could not be built or integrated."""
+        return self._native.failed
+
+    @property
+    def run_s(self) -> float:
+        """Wall-clock of the library's run (plan included), s; the call's own cost is the rest."""
+        return self._native.run_s
 
     @property
     def summary(self) -> dict:
