@@ -252,6 +252,21 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
     }
     let row =
         |m: &flexbeam::analysis::statespace::StateSpace, name: &str| m.outputs.iter().position(|o| o == name).unwrap();
+    // The same beam at 30 deg is the same plant in its own axes: the Markov parameters C A^k B,
+    // which no choice of basis or mode sign changes, agree output by output to round-off (of
+    // the tip's lateral one; the axial `_u` is zero at this order, to round-off).
+    let turned = crate::common::scenario(&text.replace("angle_deg = 0.0", "angle_deg = 30.0"));
+    let turned = flexbeam::study::compare::linearize(&turned, 0.0, Some(6)).unwrap();
+    let mut powers = (modal.b.clone(), turned.b.clone());
+    for k in 1..=6 {
+        powers = (&modal.a * &powers.0, &turned.a * &powers.1);
+        let scale = (modal.c.row(row(&modal, "beam1_end_v")) * &powers.0)[0].abs();
+        for name in ["hub_theta", "beam1_end_v", "beam1_end_u"] {
+            let x = (modal.c.row(row(&modal, name)) * &powers.0)[0];
+            let y = (turned.c.row(row(&turned, name)) * &powers.1)[0];
+            assert!((x - y).abs() <= 1e-9 * (x.abs() + scale), "C A^{k} B of {name}: {x} at 0 deg, {y} at 30 deg");
+        }
+    }
     let first = (full.c.row(row(&full, "hub_omega")) * &full.b)[(0, 0)];
     assert!((first * j - 1.0).abs() < 5e-5, "theta''(0+) = {first} rad/s^2 per N m, against 1 / J");
     let rigid = modal.b[(7, 0)] * modal.c[(row(&modal, "hub_theta"), 0)];
