@@ -301,3 +301,27 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
     assert!(theta_off < 1e-3 * peak("theta"), "hub angle off by {theta_off} rad of {}", peak("theta"));
     assert!(tip_off < 0.015 * peak("tip_v"), "tip off by {tip_off} m of {}", peak("tip_v"));
 }
+
+/// With damping (`ratio = 0.02`) the plant's flexible modes decay: every eigenvalue of A off the
+/// rigid rotation has a negative real part, and the first mode's damping ratio `-Re s / |s|` is
+/// the one `modes` gives for the coupled spectrum (full and modal basis alike).
+#[test]
+fn a_damped_plant_decays() {
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 10\n[hub]\ninertia = 50.0\n[motion]\n\
+                profile = \"torque\"\ntorque_steps = [[0.0, 1.0]]\n[damping]\nratio = 0.02\n\
+                [simulation]\nt_end = 1.0\nmodels = [\"full\"]\n";
+    let s = crate::common::scenario(text);
+    let modes = flexbeam::study::compare::campbell(&s, &[0.0], 3).unwrap();
+    let zeta = modes.stiffened[0].damping_ratios[1].unwrap();
+    // Rayleigh damping matched at the held hub's modes; the coupled mode's ratio is its own.
+    assert!(zeta > 0.0 && zeta < 0.2, "{zeta}");
+    for basis in [None, Some(4)] {
+        let plant = flexbeam::study::compare::linearize(&s, 0.0, basis).unwrap();
+        let eigenvalues = plant.a.complex_eigenvalues();
+        let flexible: Vec<_> = eigenvalues.iter().filter(|z| z.norm() > 1e-3).collect();
+        assert!(flexible.iter().all(|z| z.re < 0.0), "{basis:?}: a mode grows");
+        let first = flexible.iter().min_by(|a, b| a.norm().total_cmp(&b.norm())).unwrap();
+        let ratio = -first.re / first.norm();
+        assert!((ratio / zeta - 1.0).abs() < 1e-6, "{basis:?}: {ratio} against {zeta} from modes");
+    }
+}
