@@ -149,25 +149,8 @@ fn free_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, j: f64, count: usize) -> 
         );
         m.determinant() / (ei * b * b + j * w2 * b + r * ei * b.powi(3)).abs().max(1e-300)
     };
-    let mut roots = Vec::new();
-    let (mut b0, step) = (1e-3 / l, 1e-3 / l);
-    while roots.len() < count {
-        let b1 = b0 + step;
-        if det(b0).signum() != det(b1).signum() {
-            let (mut lo, mut hi) = (b0, b1);
-            for _ in 0..100 {
-                let mid = 0.5 * (lo + hi);
-                if det(lo).signum() == det(mid).signum() {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
-            }
-            roots.push((0.5 * (lo + hi)).powi(2) * (ei / rho_a).sqrt());
-        }
-        b0 = b1;
-    }
-    roots
+    let roots = crate::common::bisected_roots(det, 1e-3 / l, 1e-3 / l, count);
+    roots.iter().map(|b| b * b * (ei / rho_a).sqrt()).collect()
 }
 
 /// A beam on a hub free to turn (`[hub] inertia`, profile "torque"): `modes` lists the rigid

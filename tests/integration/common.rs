@@ -234,13 +234,19 @@ pub fn tip_mass_roots(mu: f64, j: f64, count: usize) -> Vec<f64> {
             + mu * j * l.powi(4) * (1.0 - c * ch))
             / ch
     };
+    bisected_roots(f, 0.05, 0.01, count)
+}
+
+/// The first `count` roots of `f` above `start`: each sign change between grid points `step`
+/// apart, bisected to round-off.
+pub fn bisected_roots(f: impl Fn(f64) -> f64, start: f64, step: f64, count: usize) -> Vec<f64> {
     let mut roots = Vec::new();
-    let mut a = 0.05;
+    let mut a = start;
     while roots.len() < count {
-        let b = a + 0.01;
+        let b = a + step;
         if f(a).signum() != f(b).signum() {
             let (mut lo, mut hi) = (a, b);
-            for _ in 0..80 {
+            for _ in 0..100 {
                 let mid = 0.5 * (lo + hi);
                 if f(lo).signum() == f(mid).signum() {
                     lo = mid

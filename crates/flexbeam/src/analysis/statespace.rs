@@ -14,10 +14,10 @@
 
 use nalgebra::DMatrix;
 
-use crate::analysis::vibration::FreeHub;
+use crate::analysis::vibration::{checked_pencil, FreeHub};
 use crate::fe::assembly::LinearSystem;
 use crate::model::structure::{Structure, NODE_DOFS};
-use crate::solve::linalg::{backward_error, symmetric_pencil_eigen, EigenError, RESIDUAL_LIMIT};
+use crate::solve::linalg::EigenError;
 
 /// A linear time-invariant model `x' = A x + B u, y = C x + D u`, each row and column named.
 #[derive(Clone, Debug)]
@@ -42,97 +42,91 @@ pub fn free_hub_state_space(
 ) -> Result<StateSpace, EigenError> {
     let hub = FreeHub::new(system, structure, inertia);
     let n = system.order();
-    let outputs = output_rows(structure, n);
+    let outputs = Outputs::of(structure, n);
     match modes {
-        None => full_basis(system, &hub, structure, &outputs),
-        Some(k) => modal_basis(system, &hub, k.min(n), &outputs),
+        None => full_basis(system, &hub, structure, outputs),
+        Some(k) => modal_basis(system, &hub, k.min(n), outputs),
     }
 }
 
-/// The output rows over p = (q, theta): hub_theta, then each point's `_v` and `_u` (hub_omega
-/// is hub_theta's row on p'). Names with them.
-fn output_rows(structure: &Structure, n: usize) -> Vec<(String, Vec<f64>)> {
-    let mut theta = vec![0.0; n + 1];
-    theta[n] = 1.0;
-    let mut rows = vec![("hub_theta".to_owned(), theta)];
-    for point in structure.output_points() {
-        let Some(d) = structure.node_dofs(point.node) else { continue };
-        let (s, c) = structure.beams()[point.beam].angle.sin_cos();
-        let (mut v, mut u) = (vec![0.0; n + 1], vec![0.0; n + 1]);
-        (v[d], v[d + 1], u[d], u[d + 1]) = (-s, c, c, s);
-        rows.push((format!("{}_v", point.name), v));
-        rows.push((format!("{}_u", point.name), u));
-    }
-    rows
+/// The outputs as rows over p = (q, theta): hub_theta first, then each point's `_v` and `_u`
+/// (hub_omega is hub_theta's row read on p').
+struct Outputs {
+    names: Vec<String>,
+    rows: DMatrix<f64>,
 }
 
-/// `M_a`, `K_a`, `C_a` dense, of order n + 1.
-fn augmented(system: &LinearSystem, hub: &FreeHub) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let n = system.order();
-    let mut m = DMatrix::zeros(n + 1, n + 1);
-    m.view_mut((0, 0), (n, n)).copy_from(&system.mass.to_dense());
-    for i in 0..n {
-        (m[(i, n)], m[(n, i)]) = (hub.coupling[i], hub.coupling[i]);
-    }
-    m[(n, n)] = hub.total_inertia;
-    let pad = |a: Option<DMatrix<f64>>| {
-        let mut out = DMatrix::zeros(n + 1, n + 1);
-        if let Some(a) = a {
-            out.view_mut((0, 0), (n, n)).copy_from(&a);
+impl Outputs {
+    fn of(structure: &Structure, n: usize) -> Outputs {
+        let mut names = vec!["hub_theta".to_owned()];
+        let mut rows = vec![vec![0.0; n + 1]];
+        rows[0][n] = 1.0;
+        for point in structure.output_points() {
+            let Some(d) = structure.node_dofs(point.node) else { continue };
+            let (s, c) = structure.beams()[point.beam].angle.sin_cos();
+            let (mut v, mut u) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+            (v[d], v[d + 1], u[d], u[d + 1]) = (-s, c, c, s);
+            names.extend([format!("{}_v", point.name), format!("{}_u", point.name)]);
+            rows.extend([v, u]);
         }
-        out
-    };
-    (m, pad(Some(system.stiffness.to_dense())), pad(system.damping.as_ref().map(|d| d.to_dense())))
+        Outputs { rows: DMatrix::from_fn(rows.len(), n + 1, |i, j| rows[i][j]), names }
+    }
 }
 
-/// A, B, C, D from the second-order form `p'' = -S p - R p' + g tau` in coordinates of size r,
-/// with the output rows `out` over p (the first also read on p', as the rate).
-fn first_order(
+/// `a` (of order n) bordered by a zero row and column for the hub angle.
+fn bordered(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let mut out = DMatrix::zeros(n + 1, n + 1);
+    out.view_mut((0, 0), (n, n)).copy_from(a);
+    out
+}
+
+/// The plant of the second-order form `p'' = -S p - R p' + g tau` in the coordinates named
+/// `coordinates`, the outputs `names` with their `rows` over p (the first also read on p', as
+/// hub_omega):
+/// `x = (p, p')`, `A = [[0, I], [-S, -R]]`, `B = [0; g]`, D zero.
+fn plant(
     s: &DMatrix<f64>,
     r: &DMatrix<f64>,
     g: &[f64],
-    out: &[Vec<f64>],
-) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    names: &[String],
+    rows: &DMatrix<f64>,
+    coordinates: Vec<String>,
+) -> StateSpace {
     let k = g.len();
     let mut a = DMatrix::zeros(2 * k, 2 * k);
     a.view_mut((0, k), (k, k)).fill_with_identity();
     a.view_mut((k, 0), (k, k)).copy_from(&(-s));
     a.view_mut((k, k), (k, k)).copy_from(&(-r));
     let mut b = DMatrix::zeros(2 * k, 1);
-    for i in 0..k {
-        b[(k + i, 0)] = g[i];
-    }
-    let mut c = DMatrix::zeros(out.len() + 1, 2 * k);
-    for j in 0..k {
-        c[(0, j)] = out[0][j];
-        c[(1, k + j)] = out[0][j];
-        for (i, row) in out.iter().enumerate().skip(1) {
-            c[(i + 1, j)] = row[j];
-        }
-    }
-    (a, b, c)
-}
-
-fn named(outputs: &[(String, Vec<f64>)]) -> Vec<String> {
-    let mut names = vec![outputs[0].0.clone(), "hub_omega".to_owned()];
-    names.extend(outputs[1..].iter().map(|(name, _)| name.clone()));
-    names
+    b.view_mut((k, 0), (k, 1)).copy_from_slice(g);
+    let mut c = DMatrix::zeros(rows.nrows() + 1, 2 * k);
+    c.view_mut((0, 0), (1, k)).copy_from(&rows.row(0));
+    c.view_mut((1, k), (1, k)).copy_from(&rows.row(0));
+    c.view_mut((2, 0), (rows.nrows() - 1, k)).copy_from(&rows.rows(1, rows.nrows() - 1));
+    let mut outputs = vec![names[0].clone(), "hub_omega".to_owned()];
+    outputs.extend(names[1..].iter().cloned());
+    let states = coordinates.iter().cloned().chain(coordinates.iter().map(|s| format!("{s}_rate"))).collect();
+    StateSpace { d: DMatrix::zeros(c.nrows(), 1), a, b, c, states, inputs: vec!["hub_torque".to_owned()], outputs }
 }
 
 fn full_basis(
     system: &LinearSystem,
     hub: &FreeHub,
     structure: &Structure,
-    outputs: &[(String, Vec<f64>)],
+    outputs: Outputs,
 ) -> Result<StateSpace, EigenError> {
     let n = system.order();
-    let (m, k, c) = augmented(system, hub);
+    let mut m = bordered(&system.mass.to_dense());
+    for i in 0..n {
+        (m[(i, n)], m[(n, i)]) = (hub.coupling[i], hub.coupling[i]);
+    }
+    m[(n, n)] = hub.total_inertia;
     // M_a is positive definite: its Schur complement M - b b^T / J_t is the flexible modes' mass.
     let inverse = m.cholesky().ok_or(EigenError::MassNotDefinite)?.inverse();
-    let mut g = vec![0.0; n + 1];
-    g.copy_from_slice(inverse.column(n).as_slice());
-    let rows: Vec<Vec<f64>> = outputs.iter().map(|(_, r)| r.clone()).collect();
-    let (a, b, c) = first_order(&(&inverse * k), &(&inverse * c), &g, &rows);
+    let stiffness = &inverse * bordered(&system.stiffness.to_dense());
+    let damping = &inverse * damping(system);
+    let g: Vec<f64> = inverse.column(n).iter().copied().collect();
     let mut coordinates = vec![String::new(); n + 1];
     for node in 0..structure.nodes().len() {
         if let Some(d) = structure.node_dofs(node) {
@@ -142,58 +136,31 @@ fn full_basis(
         }
     }
     coordinates[n] = "hub_theta".to_owned();
-    let states = coordinates.iter().cloned().chain(coordinates.iter().map(|s| format!("{s}_rate"))).collect();
-    Ok(StateSpace {
-        d: DMatrix::zeros(c.nrows(), 1),
-        a,
-        b,
-        c,
-        states,
-        inputs: vec!["hub_torque".to_owned()],
-        outputs: named(outputs),
-    })
+    Ok(plant(&stiffness, &damping, &g, &outputs.names, &outputs.rows, coordinates))
 }
 
-fn modal_basis(
-    system: &LinearSystem,
-    hub: &FreeHub,
-    count: usize,
-    outputs: &[(String, Vec<f64>)],
-) -> Result<StateSpace, EigenError> {
+/// `C_a`: the structural damping on q, none on the hub angle.
+fn damping(system: &LinearSystem) -> DMatrix<f64> {
     let n = system.order();
-    let flexible = &hub.flexible;
-    let pairs = symmetric_pencil_eigen(&flexible.stiffness.to_dense(), &flexible.mass.to_dense())?;
-    let (abs_k, abs_m) = (flexible.stiffness.abs(), flexible.mass.abs());
+    system.damping.as_ref().map_or_else(|| DMatrix::zeros(n + 1, n + 1), |d| bordered(&d.to_dense()))
+}
+
+fn modal_basis(system: &LinearSystem, hub: &FreeHub, count: usize, outputs: Outputs) -> Result<StateSpace, EigenError> {
+    let n = system.order();
+    let pairs = checked_pencil(&hub.flexible.stiffness, &hub.flexible.mass, count)?;
     let mut phi = DMatrix::zeros(n + 1, count + 1);
     phi[(n, 0)] = 1.0 / hub.total_inertia.sqrt();
     let mut lambda = vec![0.0; count + 1];
     for j in 0..count {
         let x = pairs.vectors.column(j);
-        let residual =
-            backward_error(&flexible.stiffness, &abs_k, &flexible.mass, &abs_m, pairs.values[j], x.as_slice());
-        if !(residual <= RESIDUAL_LIMIT) {
-            return Err(EigenError::Residual { residual });
-        }
         phi.view_mut((0, j + 1), (n, 1)).copy_from(&x);
         phi[(n, j + 1)] = -hub.coupling.iter().zip(x.iter()).map(|(b, x)| b * x).sum::<f64>() / hub.total_inertia;
         lambda[j + 1] = pairs.values[j];
     }
-    let (_, _, c_a) = augmented(system, hub);
-    let damping = phi.transpose() * c_a * &phi;
+    let modal_damping = phi.transpose() * damping(system) * &phi;
     let g: Vec<f64> = phi.row(n).iter().copied().collect();
-    let rows: Vec<Vec<f64>> =
-        outputs.iter().map(|(_, r)| (DMatrix::from_row_slice(1, n + 1, r) * &phi).iter().copied().collect()).collect();
-    let (a, b, c) = first_order(&DMatrix::from_diagonal(&nalgebra::DVector::from_vec(lambda)), &damping, &g, &rows);
-    let coordinates: Vec<String> =
-        std::iter::once("rigid".to_owned()).chain((1..=count).map(|k| format!("mode{k}"))).collect();
-    let states = coordinates.iter().cloned().chain(coordinates.iter().map(|s| format!("{s}_rate"))).collect();
-    Ok(StateSpace {
-        d: DMatrix::zeros(c.nrows(), 1),
-        a,
-        b,
-        c,
-        states,
-        inputs: vec!["hub_torque".to_owned()],
-        outputs: named(outputs),
-    })
+    let rows = &outputs.rows * &phi;
+    let coordinates = std::iter::once("rigid".to_owned()).chain((1..=count).map(|k| format!("mode{k}"))).collect();
+    let stiffness = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(lambda));
+    Ok(plant(&stiffness, &modal_damping, &g, &outputs.names, &rows, coordinates))
 }

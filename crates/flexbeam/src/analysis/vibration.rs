@@ -22,7 +22,7 @@ use crate::fe::assembly::LinearSystem;
 use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::Structure;
 use crate::solve::linalg::{
-    backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, RESIDUAL_LIMIT,
+    backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, EigenPairs, RESIDUAL_LIMIT,
 };
 
 /// Frequencies at one spin rate.
@@ -132,17 +132,7 @@ pub fn spectrum(
     count: usize,
 ) -> Result<Spectrum, EigenError> {
     let k_band = effective_stiffness(system, omega, hub_acceleration);
-    let m = system.mass.to_dense();
-    let modes = symmetric_pencil_eigen(&k_band.to_dense(), &m)?;
-    // The dense solver finds every eigenvalue (none can be skipped); the pairs listed are checked.
-    let (abs_k, abs_m) = (k_band.abs(), system.mass.abs());
-    for j in 0..count.min(modes.values.len()) {
-        let residual =
-            backward_error(&k_band, &abs_k, &system.mass, &abs_m, modes.values[j], modes.vectors.column(j).as_slice());
-        if !(residual <= RESIDUAL_LIMIT) {
-            return Err(EigenError::Residual { residual });
-        }
-    }
+    let modes = checked_pencil(&k_band, &system.mass, count)?;
     let signed = |l: f64| l.signum() * l.abs().sqrt();
     let without_coriolis: Vec<f64> = modes.values.iter().take(count).map(|&l| signed(l)).collect();
 
@@ -269,6 +259,20 @@ pub(crate) fn rigid_inertia(structure: &Structure) -> f64 {
         .map(|(point, node)| point.mass * (nodes[node][0].powi(2) + nodes[node][1].powi(2)) + point.inertia)
         .sum();
     beams + points
+}
+
+/// Every eigenpair of `K x = lambda M x`, ascending, M-orthonormal, by the dense solver (none can
+/// be skipped); the lowest `count` are checked by their backward error.
+pub(crate) fn checked_pencil(k: &BandMatrix, m: &BandMatrix, count: usize) -> Result<EigenPairs, EigenError> {
+    let pairs = symmetric_pencil_eigen(&k.to_dense(), &m.to_dense())?;
+    let (abs_k, abs_m) = (k.abs(), m.abs());
+    for j in 0..count.min(pairs.values.len()) {
+        let residual = backward_error(k, &abs_k, m, &abs_m, pairs.values[j], pairs.vectors.column(j).as_slice());
+        if !(residual <= RESIDUAL_LIMIT) {
+            return Err(EigenError::Residual { residual });
+        }
+    }
+    Ok(pairs)
 }
 
 /// One mode of the first-order eigenproblem, listed where its undamped frequency puts it.
