@@ -130,6 +130,23 @@ fn check(doc: &toml::Value, file: &Path, default_name: &str) -> Result<Scenario,
     Scenario::from_toml(&text, file, default_name)
 }
 
+/// Python's `(key, value)` pairs with their values as TOML.
+fn toml_items(items: &[(String, Bound<'_, PyAny>)]) -> PyResult<Vec<(String, toml::Value)>> {
+    items.iter().map(|(key, value)| Ok((key.clone(), to_toml(value, key)?))).collect()
+}
+
+/// Sets each key of `items` by the sweep's key paths, in order; `file` names the document.
+fn set_keys(doc: &mut toml::Value, file: &Path, items: Vec<(String, toml::Value)>) -> Result<(), ScenarioError> {
+    for (key, value) in items {
+        flexbeam::study::sweep::set_key(doc, &key, value).map_err(|problem| ScenarioError::Invalid {
+            file: file.to_owned(),
+            key,
+            problem,
+        })?;
+    }
+    Ok(())
+}
+
 /// Why a call without the GIL failed: a scenario error (raised with its parts once the GIL is
 /// back) or a Python error.
 enum Failure {
@@ -153,18 +170,6 @@ impl PyScenario {
         // Validation is the library's alone: other threads run Python meanwhile.
         let scenario = py.detach(|| check(&doc, &file, &default_name)).map_err(|e| scenario_error(py, &e))?;
         Ok(PyScenario { doc, file, default_name, scenario })
-    }
-
-    /// The document with `items` set by the sweep's key paths, in order.
-    fn doc_with(&self, py: Python<'_>, items: &[(String, Bound<'_, PyAny>)]) -> PyResult<toml::Value> {
-        let mut doc = self.doc.clone();
-        for (key, value) in items {
-            flexbeam::study::sweep::set_key(&mut doc, key, to_toml(value, key)?).map_err(|e| {
-                let error = ScenarioError::Invalid { file: self.file.clone(), key: key.clone(), problem: e };
-                scenario_error(py, &error)
-            })?;
-        }
-        Ok(doc)
     }
 
     /// The scenario a study works on: for `model = "auto"` the planned one (as the command line's).
@@ -225,7 +230,8 @@ impl PyScenario {
     /// Sets keys by the sweep's key paths (`beam[2].length`, `motion.omega_s`), in order, and
     /// validates the result once; on an error the scenario is left as it was.
     fn set_many(&mut self, py: Python<'_>, items: Vec<(String, Bound<'_, PyAny>)>) -> PyResult<()> {
-        let doc = self.doc_with(py, &items)?;
+        let mut doc = self.doc.clone();
+        set_keys(&mut doc, &self.file, toml_items(&items)?).map_err(|e| scenario_error(py, &e))?;
         *self = PyScenario::validated(py, doc, self.file.clone(), self.default_name.clone())?;
         Ok(())
     }
@@ -280,17 +286,10 @@ impl PyScenario {
     ) -> PyResult<PyRun> {
         let mut this = self.clone();
         // The values turned into TOML with the GIL; set, validated and run without it.
-        let items: Vec<(String, toml::Value)> = match &set {
-            Some(items) => items.iter().map(|(k, v)| Ok((k.clone(), to_toml(v, k)?))).collect::<PyResult<_>>()?,
-            None => Vec::new(),
-        };
+        let items = toml_items(set.as_deref().unwrap_or_default())?;
         let outcome = py.detach(move || {
             if !items.is_empty() {
-                for (key, value) in items {
-                    flexbeam::study::sweep::set_key(&mut this.doc, &key, value).map_err(|problem| {
-                        Failure::Scenario(ScenarioError::Invalid { file: this.file.clone(), key, problem })
-                    })?;
-                }
+                set_keys(&mut this.doc, &this.file, items).map_err(Failure::Scenario)?;
                 this.scenario = check(&this.doc, &this.file, &this.default_name).map_err(Failure::Scenario)?;
             }
             let start = std::time::Instant::now();
@@ -433,7 +432,7 @@ impl PyScenario {
         let file = self.file.clone();
         let levels =
             py.detach(move || study::elements(&scenario, &elements).map_err(|e| simulation_error(&file, e)))?;
-        levels_to_py(py, &levels, &self.scenario)
+        levels_to_py(py, levels, &self.scenario)
     }
 
     /// `compare stiffening`: the full model with and without the motion-induced stiffening
@@ -446,8 +445,8 @@ impl PyScenario {
         let structure = flexbeam::model::structure::Structure::new(&names);
         let points: Vec<String> = structure.output_points().iter().map(|p| p.name.clone()).collect();
         let d = PyDict::new(py);
-        d.set_item("stiffened", response_to_py(&st.stiffened, &structure))?;
-        d.set_item("unstiffened", response_to_py(&st.unstiffened, &structure))?;
+        d.set_item("stiffened", response_to_py(st.stiffened, &structure))?;
+        d.set_item("unstiffened", response_to_py(st.unstiffened, &structure))?;
         d.set_item("omega", st.omega)?;
         d.set_item("statics", statics_to_py(py, &st.statics, &points)?)?;
         d.set_item("critical_speed_stiffened", st.critical_stiffened)?;
@@ -470,7 +469,7 @@ impl PyScenario {
                 .map_err(|e| PyValueError::new_err(e.to_string()))?
                 .map_err(|e| simulation_error(&file, e))
         })?;
-        levels_to_py(py, &levels, &self.scenario)
+        levels_to_py(py, levels, &self.scenario)
     }
 }
 
@@ -515,7 +514,7 @@ fn statics_to_py<'py>(
 
 /// A convergence study's levels: `parameter` (elements or dt), `dofs`, each point's largest
 /// difference to the finest level (m) and the observed orders, and each level's response.
-fn levels_to_py<'py>(py: Python<'py>, levels: &[study::Level], scenario: &Scenario) -> PyResult<Bound<'py, PyDict>> {
+fn levels_to_py<'py>(py: Python<'py>, levels: Vec<study::Level>, scenario: &Scenario) -> PyResult<Bound<'py, PyDict>> {
     let structure = flexbeam::model::structure::Structure::new(&scenario.layout);
     let points = levels.first().map_or(vec![], |l| l.response.points.clone());
     let d = PyDict::new(py);
@@ -525,12 +524,12 @@ fn levels_to_py<'py>(py: Python<'py>, levels: &[study::Level], scenario: &Scenar
     let orders = PyDict::new(py);
     for (k, p) in points.iter().enumerate() {
         diffs.set_item(p, levels.iter().map(|l| l.diff_to_finest[k]).collect::<Vec<_>>().into_pyarray(py))?;
-        let observed: Vec<f64> = study::observed_orders(levels, k).iter().map(|o| o.unwrap_or(f64::NAN)).collect();
+        let observed: Vec<f64> = study::observed_orders(&levels, k).iter().map(|o| o.unwrap_or(f64::NAN)).collect();
         orders.set_item(p, observed.into_pyarray(py))?;
     }
     d.set_item("diff_to_finest_m", diffs)?;
     d.set_item("observed_order", orders)?;
-    let responses: Vec<PyResponse> = levels.iter().map(|l| response_to_py(&l.response, &structure)).collect();
+    let responses: Vec<PyResponse> = levels.into_iter().map(|l| response_to_py(l.response, &structure)).collect();
     d.set_item("responses", responses)?;
     Ok(d)
 }
@@ -740,8 +739,8 @@ impl PyRun {
 }
 
 /// A study level's response on its own (see [`PyResponse`]).
-fn response_to_py(response: &Response, structure: &flexbeam::model::structure::Structure) -> PyResponse {
-    PyResponse { source: Source::Own(Box::new(response.clone())), nodes: structure.nodes().len() }
+fn response_to_py(response: Response, structure: &flexbeam::model::structure::Structure) -> PyResponse {
+    PyResponse { source: Source::Own(Box::new(response)), nodes: structure.nodes().len() }
 }
 
 #[pymodule]
