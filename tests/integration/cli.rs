@@ -939,8 +939,9 @@ fn study_commands_on_auto_files_use_the_planned_mesh() {
 }
 
 /// A hub driven by a torque: `modes` gives the coupled spectrum at rest (the rigid rotation at
-/// 0 rad/s first), and every command that would integrate it, or linearise it about a spin,
-/// refuses with exit 1 and says what is built, writing nothing.
+/// 0 rad/s first); every command that would integrate it by a linear model, or linearise it
+/// about a spin, refuses with exit 1 and says what is built, writing nothing; the nonlinear model
+/// runs it and writes the hub's columns and extremes.
 #[test]
 fn a_hub_body_is_refused_where_it_is_not_built() {
     let dir = tempfile::tempdir().unwrap();
@@ -970,4 +971,21 @@ fn a_hub_body_is_refused_where_it_is_not_built() {
         assert!(e.contains("torque.toml") && e.contains("a hub driven by a torque"), "{args:?}: {e}");
         assert!(!out.join("refused").join("torque").exists(), "{args:?} wrote results");
     }
+    let nonlinear = write_scenario(
+        dir.path(),
+        "torque.toml",
+        &text.replace("[simulation]", "[simulation]\nmodels = [\"nonlinear\"]"),
+    );
+    let o = flexbeam(&["run", &nonlinear, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("torque/nonlinear.csv")).unwrap();
+    assert!(
+        csv.lines().next().unwrap().ends_with(",hub_theta,hub_omega,hub_torque"),
+        "{}",
+        csv.lines().next().unwrap()
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("torque/summary.json")).unwrap()).unwrap();
+    let hub = &summary["models"]["nonlinear"]["hub"];
+    assert!(hub["theta_rad"]["max"].as_f64().unwrap() > 0.0 && hub["torque_n_m"]["max"] == 100.0, "{hub}");
 }

@@ -7,6 +7,7 @@ mod common;
 mod environment;
 mod fuzz;
 mod hard;
+mod hub_body;
 mod layers;
 mod loads;
 mod nonlinear;

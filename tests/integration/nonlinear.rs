@@ -394,7 +394,7 @@ fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_for
         let (mut tip, mut out) = (Vec::new(), [0.0; 2]);
         let integration =
             integrate(&model, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, &vec![0.0; model.dofs()], |sample| {
-                model.recover(sample.q, &motion, sample.t, &mut out);
+                model.recover(sample.q, &flexbeam::fe::nonlinear::HubInstant::prescribed(&motion, sample.t), &mut out);
                 tip.push(out[0]);
                 ControlFlow::Continue(())
             });

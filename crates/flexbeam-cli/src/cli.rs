@@ -421,6 +421,11 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
     if let Some((_, b)) = bars.last() {
         b.finish_and_clear();
     }
+    let failures = || result.failed.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ");
+    if result.responses.is_empty() {
+        // No model ran: there is nothing to write.
+        return Err(Failed::runtime(anyhow::anyhow!("{}: {}", file.display(), failures())));
+    }
     let (mut written, summary) =
         write_run(out, &scenario, &result, plan.as_ref().map(|p| p.to_json())).map_err(Failed::runtime)?;
     let folder = out.join(&scenario.name);
@@ -447,11 +452,10 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
     voice.say(&render_run(&scenario, &result, &written));
     voice.result(&summary);
     if !result.failed.is_empty() {
-        let why: Vec<String> = result.failed.iter().map(|e| e.to_string()).collect();
         return Err(Failed::runtime(anyhow::anyhow!(
             "{}: {} (the other models' results are written)",
             file.display(),
-            why.join("; ")
+            failures()
         )));
     }
     let diverged = result.responses.iter().any(|r| matches!(r.status, Status::Diverged { .. }));

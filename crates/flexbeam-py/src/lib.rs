@@ -625,19 +625,9 @@ impl PyResponse {
     /// Column `index` of the CSV's header, a new array.
     fn column<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let r = self.response();
-        let width = r.rows.first().map_or(0, Vec::len);
-        let loads = r.loads.first().map_or(0, Vec::len);
-        let values: Vec<f64> = match index {
-            0 => r.times.clone(),
-            j if j <= width => r.rows.iter().map(|row| row[j - 1]).collect(),
-            j if j <= width + loads => r.loads.iter().map(|row| row[j - 1 - width]).collect(),
-            j => {
-                return Err(PyValueError::new_err(format!(
-                    "column {j}: the response has {} columns",
-                    1 + width + loads
-                )))
-            }
-        };
+        let values = r.column(index).ok_or_else(|| {
+            PyValueError::new_err(format!("column {index}: the response has {} columns", r.columns().len()))
+        })?;
         Ok(values.into_pyarray(py))
     }
 
@@ -655,9 +645,9 @@ impl PyResponse {
         let (columns, samples) = (r.columns().len(), r.times.len());
         let mut data = vec![0.0; columns * samples];
         data[..samples].copy_from_slice(&r.times);
-        for (i, (row, loads)) in r.rows.iter().zip(&r.loads).enumerate() {
-            for (j, x) in row.iter().chain(loads).enumerate() {
-                data[(j + 1) * samples + i] = *x;
+        for i in 0..samples {
+            for (j, x) in r.values(i).enumerate() {
+                data[(j + 1) * samples + i] = x;
             }
         }
         PyArray1::from_vec(py, data).reshape([columns, samples])

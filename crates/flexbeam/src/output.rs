@@ -112,12 +112,11 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> 
     Ok((header, rows))
 }
 
-/// A response as CSV: `t,beam1_end_v,beam1_end_u,...,beam1_root_M,beam1_root_Q,beam1_root_N,...`,
-/// one row per sample.
+/// A response as CSV: `t,beam1_end_v,beam1_end_u,...,beam1_root_M,beam1_root_Q,beam1_root_N,...`
+/// (and `hub_theta,hub_omega,hub_torque` where the hub is a body), one row per sample.
 pub(crate) fn write_response(w: &mut dyn Write, response: &Response) -> io::Result<()> {
-    let rows = response.times.iter().zip(&response.rows).zip(&response.loads).map(|((t, row), loads)| {
-        std::iter::once(number(*t)).chain(row.iter().chain(loads).map(|x| number(*x))).collect()
-    });
+    let rows = (0..response.times.len())
+        .map(|i| std::iter::once(response.times[i]).chain(response.values(i)).map(number).collect());
     write_csv(w, &response.columns(), rows)
 }
 
@@ -255,6 +254,18 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
     out
 }
 
+/// A hub body's extremes: `{theta_rad: {min, max, final}, omega_rad_s: {...}, torque_n_m: {...}}`
+/// (None where the hub's motion is prescribed).
+fn hub_summary(response: &Response) -> Option<Value> {
+    let last = response.hub.last()?;
+    let column = |k: usize| {
+        let values = response.hub.iter().map(|h| h[k]);
+        let (min, max) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+        json!({ "min": min, "max": max, "final": last[k] })
+    };
+    Some(json!({ "theta_rad": column(0), "omega_rad_s": column(1), "torque_n_m": column(2) }))
+}
+
 /// One model's entry of `summary.json`'s `models`.
 fn model_summary(scenario: &Scenario, result: &RunResult, response: &Response) -> Value {
     let mut entry = json!({
@@ -275,6 +286,9 @@ fn model_summary(scenario: &Scenario, result: &RunResult, response: &Response) -
         entry["diverged_at_s"] = json!(t);
         entry["code"] = json!(reason.code());
         entry["cause"] = json!(cause);
+    }
+    if let Some(hub) = hub_summary(response) {
+        entry["hub"] = hub;
     }
     if response.model == ModelKind::Nonlinear {
         entry["rho_infinity"] = json!(scenario.simulation.rho_infinity);

@@ -12,7 +12,7 @@ use crate::analysis::statics::{equilibrium, StaticModel};
 use crate::fe::assembly::{assemble, LinearSystem};
 use crate::fe::damping::Rayleigh;
 use crate::fe::element::PER_BEAM;
-use crate::fe::nonlinear::NonlinearModel;
+use crate::fe::nonlinear::{HubInstant, NonlinearModel, StartFrame};
 use crate::fe::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::fe::stiffening::with_stiffening;
 use crate::model::defaults;
@@ -43,8 +43,8 @@ pub enum SimulationError {
     )]
     InitialState { model: ModelKind, singular: Singular },
     #[error(
-        "a hub driven by a torque (profile \"torque\") is not integrated by any model yet; `flexbeam modes` \
-        gives the coupled frequencies of the hub free to turn"
+        "a hub driven by a torque (profile \"torque\") is integrated by the nonlinear model only, so far: \
+        models = [\"nonlinear\"]; `flexbeam modes` and `flexbeam linearize` give the linear coupled system"
     )]
     HubBody,
     #[error(
@@ -181,12 +181,18 @@ fn lowest_distinct_frequencies(system: &LinearSystem) -> Result<[f64; 2], EigenE
 }
 
 impl FullModel {
-    /// Meshes and assembles the scenario's structure. A hub body is refused: every model here
-    /// turns the hub as prescribed, and would turn this one not at all.
+    /// Meshes and assembles the scenario's structure. A hub body is refused: the linear models
+    /// turn the hub as prescribed, and would turn this one not at all.
     pub fn build(scenario: &Scenario) -> Result<FullModel, SimulationError> {
         if scenario.hub.is_some() {
             return Err(SimulationError::HubBody);
         }
+        Self::assemble(scenario)
+    }
+
+    /// [`FullModel::build`] whatever the hub: the structure clamped to it, which the nonlinear
+    /// model of a hub body stands on.
+    fn assemble(scenario: &Scenario) -> Result<FullModel, SimulationError> {
         let start = Instant::now();
         let structure = Structure::new(&scenario.layout);
         let mut system = assemble(&structure);
@@ -258,6 +264,9 @@ impl Divergence {
     }
 }
 
+/// The hub body's columns, in the order of [`Response::hub`].
+pub const HUB_COLUMNS: [&str; 3] = ["hub_theta", "hub_omega", "hub_torque"];
+
 /// The beam-end response of one model.
 #[derive(Clone, Debug)]
 pub struct Response {
@@ -272,6 +281,9 @@ pub struct Response {
     pub beams: Vec<String>,
     /// One row per sample: `[M, Q, N]` at each beam's root (N m, N, N; [`crate::analysis::loads`]).
     pub loads: Vec<Vec<f64>>,
+    /// One row per sample where the hub is a body: `[hub_theta, hub_omega, hub_torque]` (rad,
+    /// rad/s, N m); empty where its motion is prescribed.
+    pub hub: Vec<[f64; 3]>,
     /// Every node's displacement at every `output.shape_every`-th sample, when asked for.
     pub shape: Option<Shape>,
     pub status: Status,
@@ -287,12 +299,35 @@ pub struct Response {
 }
 
 impl Response {
-    /// CSV header: `t`, two columns per point, then three per beam root (`_root_M`, `_Q`, `_N`).
+    /// CSV header: `t`, two columns per point, then three per beam root (`_root_M`, `_Q`, `_N`),
+    /// then, where the hub is a body, [`HUB_COLUMNS`].
     pub fn columns(&self) -> Vec<String> {
+        let hub = if self.hub.is_empty() { &[][..] } else { &HUB_COLUMNS[..] };
         std::iter::once("t".to_owned())
             .chain(self.points.iter().flat_map(|n| [format!("{n}_v"), format!("{n}_u")]))
             .chain(crate::analysis::loads::columns(&self.beams))
+            .chain(hub.iter().map(|c| c.to_string()))
             .collect()
+    }
+
+    /// Sample i's values after `t`, in the order of [`Response::columns`].
+    pub fn values(&self, i: usize) -> impl Iterator<Item = f64> + '_ {
+        let hub = self.hub.get(i).map_or(&[][..], |h| &h[..]);
+        self.rows[i].iter().chain(&self.loads[i]).chain(hub).copied()
+    }
+
+    /// Column j of [`Response::columns`] over the samples (None past the last column).
+    pub fn column(&self, j: usize) -> Option<Vec<f64>> {
+        let width = self.columns().len();
+        match j {
+            0 => Some(self.times.clone()),
+            j if j < width => Some(
+                (0..self.times.len())
+                    .map(|i| self.values(i).nth(j - 1).expect("every sample has every column"))
+                    .collect(),
+            ),
+            _ => None,
+        }
     }
 
     /// The `_v` history of point `k`.
@@ -327,6 +362,9 @@ pub(crate) fn simulate(
     expand: Option<&DMatrix<f64>>,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Response, SimulationError> {
+    if scenario.hub.is_some() {
+        return Err(SimulationError::HubBody);
+    }
     let grid = TimeGrid {
         dt: scenario.simulation.dt,
         steps: scenario.simulation.steps,
@@ -357,6 +395,7 @@ pub(crate) fn simulate(
         rows,
         beams: full.structure.beam_names().to_vec(),
         loads,
+        hub: Vec::new(),
         shape,
         status,
         stats,
@@ -520,7 +559,10 @@ fn statically_stable(scenario: &Scenario, system: &LinearSystem, t: f64) -> bool
 /// Integrates the geometrically nonlinear model of the scenario's structure.
 pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress: &mut dyn FnMut(usize)) -> Response {
     let structure = &full.structure;
-    let model = NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh));
+    let model =
+        NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh)).with_hub(scenario.hub.clone());
+    let gravity = StartFrame::of(&scenario.motion).gravity();
+    let mut hub_rows = Vec::new();
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
     let bound = DIVERGENCE_FACTOR * structure.length_scale();
     let grid = TimeGrid {
@@ -547,8 +589,12 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
             let mut row = vec![0.0; points.width()];
             let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
             let t0 = Instant::now();
-            model.recover(sample.q, &scenario.motion, sample.t, &mut row);
-            model.root_loads(sample.q, sample.v, sample.a, &scenario.motion, sample.t, &mut section);
+            let hub = match sample.hub {
+                Some(h) => HubInstant::turning(h.theta, h.omega, h.omega_dot),
+                None => HubInstant::prescribed(&scenario.motion, sample.t),
+            };
+            model.recover(sample.q, &hub, &mut row);
+            model.root_loads(sample.q, sample.v, sample.a, &hub, gravity, &mut section);
             if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
                 diverged = Some((
                     sample.t,
@@ -560,13 +606,14 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
             // Only a sample whose row is written has a frame.
             if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
                 shape.record(sample.step / grid.sample_every, every, sample.t, || {
-                    model.node_displacements(sample.q, &scenario.motion, sample.t)
+                    model.node_displacements(sample.q, &hub)
                 });
             }
             recovery_s += t0.elapsed().as_secs_f64();
             times.push(sample.t);
             rows.push(row);
             loads.push(section);
+            hub_rows.extend(sample.hub.map(|h| [h.theta, h.omega, h.torque]));
             progress(sample.step);
             ControlFlow::Continue(())
         }),
@@ -589,6 +636,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         rows,
         beams: structure.beam_names().to_vec(),
         loads,
+        hub: hub_rows,
         shape,
         status,
         stats,
@@ -750,10 +798,7 @@ pub fn run_each_reusing(
     known: &[(Scenario, Response)],
     progress: &mut dyn FnMut(ModelKind, usize),
 ) -> Result<RunResult, SimulationError> {
-    if scenario.hub.is_some() {
-        return Err(SimulationError::HubBody);
-    }
-    let full = FullModel::build(scenario).map_err(|e| e.of(ModelKind::Full))?;
+    let full = FullModel::assemble(scenario).map_err(|e| e.of(ModelKind::Full))?;
     let mut failed = Vec::new();
     let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {
         ReducedModel::build(scenario, &full).map_err(|e| failed.push(e.of(ModelKind::Reduced))).ok()
@@ -853,7 +898,7 @@ mod tests {
         let zeros = vec![0.0; n];
         let verdict = |q: &[f64]| {
             let mut recorder = LinearRecorder::new(&scenario, &full, &full.system, None).unwrap();
-            let sample = Sample { step: 1, t: 0.5, q, v: &zeros, a: &zeros, iterations: 0 };
+            let sample = Sample { step: 1, t: 0.5, q, v: &zeros, a: &zeros, iterations: 0, hub: None };
             let flow = recorder.record(&sample, 1);
             // The recovery's cost is timed, and only where the sample is kept.
             assert_eq!(recorder.recovery_s > 0.0, flow.is_continue(), "{}", recorder.recovery_s);

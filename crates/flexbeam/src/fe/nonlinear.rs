@@ -31,7 +31,7 @@ use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 use crate::fe::assembly::{global_matrix, scatter_matrix, scatter_vector};
 use crate::fe::damping::Rayleigh;
 use crate::fe::element::{GAUSS_2, GAUSS_3};
-use crate::model::motion::HubMotion;
+use crate::model::motion::{HubBody, HubMotion};
 use crate::model::structure::{Structure, NODE_DOFS};
 use crate::solve::linalg::BandMatrix;
 
@@ -327,6 +327,39 @@ pub struct NonlinearModel {
     /// Structural damping: beta on the corotated deformation rates, alpha on the velocity
     /// relative to the hub frame's rigid motion.
     pub(crate) damping: Option<Rayleigh>,
+    /// The hub as a body turned by a torque, its angle a degree of freedom (None: the hub's
+    /// motion is prescribed).
+    pub(crate) hub: Option<HubBody>,
+    /// The elements with a clamped node: the ones the hub body's equation reads.
+    clamped_elements: Vec<usize>,
+    /// The point masses on clamped nodes, carried by the hub: (node, mass kg, inertia kg m^2).
+    clamped_masses: Vec<(usize, f64, f64)>,
+}
+
+/// The hub body's share of the nonlinear equations (a hub turned by a torque about its fixed
+/// centre). The clamped nodes follow its angle, `x_c = R(theta) r0 - r0`, `theta_c = theta`, so
+/// the forces f_c the elements put on them act on it through `G_c = dx_c/dtheta = (-(R r0)_y,
+/// (R r0)_x, 1)`: the generalized force `sum_c G_c . f_c`; the border `b = K_fc G_c` (the free rows'
+/// derivative with respect to theta, and the transpose of the hub row's); and the corner
+/// `d = sum_c G_c^T K_cc G_c - (R r0) . f_c` (the second term from `dG_c/dtheta = -R r0`).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct HubCoupling {
+    pub(crate) force: f64,
+    pub(crate) border: Vec<f64>,
+    pub(crate) corner: f64,
+}
+
+impl HubCoupling {
+    pub(crate) fn zeros(order: usize) -> Self {
+        HubCoupling { force: 0.0, border: vec![0.0; order], corner: 0.0 }
+    }
+
+    /// Back to zero, keeping the border's storage.
+    pub(crate) fn clear(&mut self) {
+        self.force = 0.0;
+        self.border.fill(0.0);
+        self.corner = 0.0;
+    }
 }
 
 /// The element vectors of one evaluation: displacement, velocity and acceleration of each DOF
@@ -363,20 +396,34 @@ impl NonlinearModel {
             .masses()
             .filter_map(|(point, node)| structure.node_dofs(node).map(|d| (node, d, point.mass, point.inertia)))
             .collect();
+        let clamped_masses = structure
+            .masses()
+            .filter(|(_, node)| structure.node_dofs(*node).is_none())
+            .map(|(point, node)| (node, point.mass, point.inertia))
+            .collect();
         let mut pattern = global_matrix(structure);
         for e in 0..elements.len() {
             scatter_matrix(structure, e, &Matrix6::from_element(1.0), &mut pattern);
         }
         Self {
             structure: structure.clone(),
+            clamped_elements: (0..elements.len()).filter(|&e| elements[e].dofs.iter().any(Option::is_none)).collect(),
             elements,
             inertia: Inertia::default(),
             point_masses,
+            clamped_masses,
             order: pattern.order(),
             pattern,
             scale: structure.length_scale(),
             damping: None,
+            hub: None,
         }
+    }
+
+    /// The same model with the hub a body of its own, turned by its torque (None: prescribed).
+    pub fn with_hub(mut self, hub: Option<HubBody>) -> Self {
+        self.hub = hub;
+        self
     }
 
     /// The same model damped by `damping` (None: undamped).
@@ -490,21 +537,18 @@ impl NonlinearModel {
     }
 
     /// `[M, Q, N]` at every beam's root ([`crate::analysis::loads`]) for the free-DOF state `q`, `v`, `a`
-    /// at time t: the root element's internal, damping and inertia forces on its inboard node,
-    /// `r_a`, turned from the inertial frame into the hub frame.
-    pub fn root_loads(&self, q: &[f64], v: &[f64], a: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
-        let frame = StartFrame::of(motion);
+    /// with the hub at `hub`, under gravity `g` (inertial): the root element's internal, damping
+    /// and inertia forces on its inboard node, `r_a`, turned from the inertial frame into the hub
+    /// frame.
+    pub fn root_loads(&self, q: &[f64], v: &[f64], a: &[f64], hub: &HubInstant, g: [f64; 2], out: &mut [f64]) {
         let nodes = self.structure.nodes().len();
         let (mut roots, mut roots_v, mut roots_a) =
             (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
-        let (theta, omega) = (frame.angle(t), motion.spin.rate(t));
-        self.clamped_displacements(frame.hub_position(t), theta, &mut roots);
-        self.clamped_velocities(frame.hub_velocity(t), theta, omega, &mut roots_v);
-        self.clamped_accelerations(frame.hub_acceleration(t), theta, omega, motion.spin.acceleration(t), &mut roots_a);
+        self.clamp(hub, &mut roots, &mut roots_v, &mut roots_a);
         let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: None };
-        let g = Vector2::new(frame.gravity()[0], frame.gravity()[1]);
+        let g = Vector2::new(g[0], g[1]);
         let beta = self.damping.map_or(0.0, |d| d.beta);
-        let (sh, ch) = theta.sin_cos();
+        let (sh, ch) = hub.angle.sin_cos();
         let mut particles = Vec::with_capacity(3);
         for k in 0..self.structure.beams().len() {
             let e = self.structure.root_element(k);
@@ -516,14 +560,7 @@ impl NonlinearModel {
                 &d,
                 Some((beta, &ve)),
             );
-            let (inertia, _) = self.element_inertia(
-                e,
-                &state,
-                g,
-                (frame.hub_position(t), frame.hub_velocity(t), omega),
-                false,
-                &mut particles,
-            );
+            let (inertia, _) = self.element_inertia(e, &state, g, hub.frame(), false, &mut particles);
             let r = internal + inertia;
             let hub = [ch * r[0] + sh * r[1], -sh * r[0] + ch * r[1], r[2]];
             out[crate::fe::element::PER_BEAM * k..crate::fe::element::PER_BEAM * (k + 1)]
@@ -537,42 +574,21 @@ impl NonlinearModel {
         Vector6::from_fn(|a, _| dofs[a].map_or_else(|| roots[nodes[a / NODE_DOFS]][a % NODE_DOFS], |i| q[i]))
     }
 
-    /// The prescribed displacement of every clamped node at hub position `hub` and angle
-    /// `theta`: the point r0 moves to `hub + R(theta) r0` and turns by theta (other entries 0).
-    pub(crate) fn clamped_displacements(&self, hub: [f64; 2], theta: f64, out: &mut [[f64; 3]]) {
-        let (s, c) = theta.sin_cos();
-        for (node, x) in self.structure.nodes().iter().enumerate() {
-            out[node] = match self.structure.node_dofs(node) {
-                Some(_) => [0.0; 3],
-                None => [hub[0] + c * x[0] - s * x[1] - x[0], hub[1] + s * x[0] + c * x[1] - x[1], theta],
-            };
-        }
-    }
-
-    /// The acceleration of every clamped node: `a_hub + R(theta) (omega' J r0 - omega^2 r0)`,
-    /// turning at omega'.
-    pub(crate) fn clamped_accelerations(
-        &self,
-        a_hub: [f64; 2],
-        theta: f64,
-        omega: f64,
-        omega_dot: f64,
-        out: &mut [[f64; 3]],
-    ) {
-        let (s, c) = theta.sin_cos();
-        for (node, x) in self.structure.nodes().iter().enumerate() {
-            let local = [-omega_dot * x[1] - omega * omega * x[0], omega_dot * x[0] - omega * omega * x[1]];
-            out[node] = [a_hub[0] + c * local[0] - s * local[1], a_hub[1] + s * local[0] + c * local[1], omega_dot];
-        }
-    }
-
-    /// The velocity of every clamped node at hub velocity `hub_v`, angle theta and spin omega:
-    /// `hub_v + omega J R(theta) r0`, turning at omega.
-    pub(crate) fn clamped_velocities(&self, hub_v: [f64; 2], theta: f64, omega: f64, out: &mut [[f64; 3]]) {
-        let (s, c) = theta.sin_cos();
-        for (node, x) in self.structure.nodes().iter().enumerate() {
-            let r = [c * x[0] - s * x[1], s * x[0] + c * x[1]];
-            out[node] = [hub_v[0] - omega * r[1], hub_v[1] + omega * r[0], omega];
+    /// Every clamped node's displacement, velocity and acceleration with the hub at `hub`: the
+    /// point r0 moves to `p + R(theta) r0` and turns by theta, at `p' + omega J R r0`, accelerating by
+    /// `p'' + R (omega' J r0 - omega^2 r0)` (other entries 0).
+    pub(crate) fn clamp(&self, hub: &HubInstant, x: &mut [[f64; 3]], v: &mut [[f64; 3]], a: &mut [[f64; 3]]) {
+        let (s, c) = hub.angle.sin_cos();
+        let (omega, omega_dot) = (hub.omega, hub.omega_dot);
+        for (node, x0) in self.structure.nodes().iter().enumerate() {
+            if self.structure.node_dofs(node).is_some() {
+                continue;
+            }
+            let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
+            x[node] = [hub.position[0] + r[0] - x0[0], hub.position[1] + r[1] - x0[1], hub.angle];
+            v[node] = [hub.velocity[0] - omega * r[1], hub.velocity[1] + omega * r[0], omega];
+            let local = [-omega_dot * r[1] - omega * omega * r[0], omega_dot * r[0] - omega * omega * r[1]];
+            a[node] = [hub.acceleration[0] + local[0], hub.acceleration[1] + local[1], omega_dot];
         }
     }
 
@@ -592,40 +608,142 @@ impl NonlinearModel {
         if let Some(t) = tangent.as_deref_mut() {
             t.assign_scaled(0.0, &self.pattern);
         }
-        let beta = self.damping.map_or(0.0, |d| d.beta);
-        for (e, el) in self.elements.iter().enumerate() {
-            let [na, nb] = el.nodes;
-            let d = self.element_dofs(e, q, roots);
-            let ve = rates.filter(|_| beta != 0.0).map(|(v, roots_v, _)| self.element_dofs(e, v, roots_v));
-            let damping = ve.as_ref().map(|v| (beta, v));
-            let (x1, x2) = (self.structure.nodes()[na], self.structure.nodes()[nb]);
-            match tangent.as_deref_mut() {
-                Some(tangent) => {
-                    let (f, mut k, c) = el.force_and_tangent(x1, x2, &d, damping);
-                    if let (Some((_, _, factor)), Some(_)) = (rates, ve) {
-                        k += c * factor;
-                    }
-                    scatter_vector(&self.structure, e, &f, force);
-                    scatter_matrix(&self.structure, e, &k, tangent);
-                }
-                None => scatter_vector(&self.structure, e, &el.force(&el.deform(x1, x2, &d), damping), force),
+        for e in 0..self.elements.len() {
+            let (f, k) = self.element_internal(e, q, roots, rates, tangent.is_some());
+            scatter_vector(&self.structure, e, &f, force);
+            if let (Some(tangent), Some(k)) = (tangent.as_deref_mut(), k) {
+                scatter_matrix(&self.structure, e, &k, tangent);
             }
         }
     }
 
-    /// Every node's displacement `(U, V)` in the hub frame's axes at time t (clamped nodes:
-    /// zero).
-    pub(crate) fn node_displacements(&self, q: &[f64], motion: &HubMotion, t: f64) -> Vec<[f64; 2]> {
-        let to_hub = HubView::at(motion, t);
-        (0..self.structure.nodes().len()).map(|node| self.hub_displacement(node, q, &to_hub)).collect()
+    /// Element e's share of [`NonlinearModel::internal`]: its force, and, if `tangent`,
+    /// `K_T + velocity_factor C_T`.
+    fn element_internal(
+        &self,
+        e: usize,
+        q: &[f64],
+        roots: &[[f64; 3]],
+        rates: Option<Rates>,
+        tangent: bool,
+    ) -> (Vector6<f64>, Option<Matrix6<f64>>) {
+        let el = &self.elements[e];
+        let beta = self.damping.map_or(0.0, |d| d.beta);
+        let [na, nb] = el.nodes;
+        let d = self.element_dofs(e, q, roots);
+        let ve = rates.filter(|_| beta != 0.0).map(|(v, roots_v, _)| self.element_dofs(e, v, roots_v));
+        let damping = ve.as_ref().map(|v| (beta, v));
+        let (x1, x2) = (self.structure.nodes()[na], self.structure.nodes()[nb]);
+        if !tangent {
+            return (el.force(&el.deform(x1, x2, &d), damping), None);
+        }
+        let (f, mut k, c) = el.force_and_tangent(x1, x2, &d, damping);
+        if let (Some((_, _, factor)), Some(_)) = (rates, ve) {
+            k += c * factor;
+        }
+        (f, Some(k))
+    }
+
+    /// The internal forces' share of the hub body's equation ([`HubCoupling`]) at hub angle
+    /// `angle`, added to `out`: the generalized force, and given `factor`, the border and corner
+    /// of `factor (K_T + velocity_factor C_T)`.
+    pub(crate) fn hub_internal(
+        &self,
+        q: &[f64],
+        roots: &[[f64; 3]],
+        rates: Option<Rates>,
+        angle: f64,
+        factor: Option<f64>,
+        out: &mut HubCoupling,
+    ) {
+        for &e in &self.clamped_elements {
+            let (f, k) = self.element_internal(e, q, roots, rates, factor.is_some());
+            let matrix = k.as_ref().zip(factor).map(|(k, factor)| (k, factor, factor));
+            self.couple_to_hub(e, angle, &f, matrix, out);
+        }
+    }
+
+    /// The inertia and gravity forces' share of the hub body's equation at hub angle `angle`,
+    /// added to `out` (the clamped elements' particles, and the point masses the hub carries);
+    /// given `factors = (mass, curvature)`, the border and corner of `mass sum m J^T J`, and the
+    /// corner's `dG/dtheta . f` times `curvature`.
+    pub(crate) fn hub_inertia(
+        &self,
+        k: &Kinematics,
+        g: [f64; 2],
+        frame: ([f64; 2], [f64; 2], f64),
+        angle: f64,
+        factors: Option<(f64, f64)>,
+        out: &mut HubCoupling,
+    ) {
+        let gv = Vector2::new(g[0], g[1]);
+        let mut particles = Vec::with_capacity(3);
+        for &e in &self.clamped_elements {
+            let (f, m) = self.element_inertia(e, k, gv, frame, factors.is_some(), &mut particles);
+            let matrix = m.as_ref().zip(factors).map(|(m, (mass, curvature))| (m, mass, curvature));
+            self.couple_to_hub(e, angle, &f, matrix, out);
+        }
+        let (s, c) = angle.sin_cos();
+        for &(node, m, inertia) in &self.clamped_masses {
+            let (x0, a) = (self.structure.nodes()[node], k.roots_a[node]);
+            let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
+            let f = [m * (a[0] - g[0]), m * (a[1] - g[1]), inertia * a[2]];
+            out.force += -r[1] * f[0] + r[0] * f[1] + f[2];
+            if let Some((mass, curvature)) = factors {
+                out.corner +=
+                    mass * (m * (r[0] * r[0] + r[1] * r[1]) + inertia) - curvature * (r[0] * f[0] + r[1] * f[1]);
+            }
+        }
+    }
+
+    /// Adds element e's force `f` on its clamped nodes to the hub's share, and given `matrix =
+    /// (A, factor, curvature)`, `factor A G` to the border and `factor G^T A G - curvature (R r0)
+    /// . f_c` to the corner ([`HubCoupling`]).
+    fn couple_to_hub(
+        &self,
+        e: usize,
+        angle: f64,
+        f: &Vector6<f64>,
+        matrix: Option<(&Matrix6<f64>, f64, f64)>,
+        out: &mut HubCoupling,
+    ) {
+        let Corotational { dofs, nodes, .. } = &self.elements[e];
+        let (s, c) = angle.sin_cos();
+        let mut g = Vector6::zeros();
+        let mut curvature = 0.0;
+        for end in 0..2 {
+            if dofs[NODE_DOFS * end].is_some() {
+                continue;
+            }
+            let x0 = self.structure.nodes()[nodes[end]];
+            let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
+            let b = NODE_DOFS * end;
+            (g[b], g[b + 1], g[b + 2]) = (-r[1], r[0], 1.0);
+            curvature -= r[0] * f[b] + r[1] * f[b + 1];
+        }
+        out.force += g.dot(f);
+        if let Some((a, factor, curvature_factor)) = matrix {
+            let column = a * g;
+            for (i, dof) in dofs.iter().enumerate() {
+                if let Some(dof) = dof {
+                    out.border[*dof] += factor * column[i];
+                }
+            }
+            out.corner += factor * g.dot(&column) + curvature_factor * curvature;
+        }
+    }
+
+    /// Every node's displacement `(U, V)` in the hub frame's axes with the hub at `hub` (clamped
+    /// nodes: zero).
+    pub(crate) fn node_displacements(&self, q: &[f64], hub: &HubInstant) -> Vec<[f64; 2]> {
+        (0..self.structure.nodes().len()).map(|node| self.hub_displacement(node, q, hub)).collect()
     }
 
     /// Output-point displacements in the rotating hub frame along each point's beam axes,
-    /// `[<point>_v, <point>_u, ...]`, at time t.
-    pub fn recover(&self, q: &[f64], motion: &HubMotion, t: f64, out: &mut [f64]) {
-        let to_hub = HubView::at(motion, t);
+    /// `[<point>_v, <point>_u, ...]`, with the hub at `hub`.
+    pub fn recover(&self, q: &[f64], hub: &HubInstant, out: &mut [f64]) {
         for (k, point) in self.structure.output_points().iter().enumerate() {
-            let d = self.hub_displacement(point.node, q, &to_hub);
+            let d = self.hub_displacement(point.node, q, hub);
             let (s, c) = self.structure.beams()[point.beam].angle.sin_cos();
             out[2 * k] = -s * d[0] + c * d[1];
             out[2 * k + 1] = c * d[0] + s * d[1];
@@ -634,11 +752,12 @@ impl NonlinearModel {
 
     /// A node's displacement in the hub frame: its inertial position less the hub's, turned by
     /// minus the hub angle, less its undeformed position.
-    fn hub_displacement(&self, node: usize, q: &[f64], to_hub: &HubView) -> [f64; 2] {
+    fn hub_displacement(&self, node: usize, q: &[f64], hub: &HubInstant) -> [f64; 2] {
         let Some(base) = self.structure.node_dofs(node) else { return [0.0, 0.0] };
         let x0 = self.structure.nodes()[node];
-        let x = [x0[0] + q[base] - to_hub.hub[0], x0[1] + q[base + 1] - to_hub.hub[1]];
-        [to_hub.cos * x[0] + to_hub.sin * x[1] - x0[0], -to_hub.sin * x[0] + to_hub.cos * x[1] - x0[1]]
+        let x = [x0[0] + q[base] - hub.position[0], x0[1] + q[base + 1] - hub.position[1]];
+        let (sin, cos) = hub.angle.sin_cos();
+        [cos * x[0] + sin * x[1] - x0[0], -sin * x[0] + cos * x[1] - x0[1]]
     }
 }
 
@@ -659,18 +778,34 @@ pub(crate) fn turn_translations(x: &mut [f64], turns: &[(f64, f64)], back: bool)
     }
 }
 
-/// The hub frame at one instant, as seen from the model's inertial frame.
-struct HubView {
-    hub: [f64; 2],
-    sin: f64,
-    cos: f64,
+/// The hub's rigid motion at one instant, in the model's inertial frame ([`StartFrame`]): what
+/// the clamped nodes follow and what the outputs are seen from.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HubInstant {
+    /// The hub centre's position, velocity and acceleration, m, m/s, m/s^2.
+    pub position: [f64; 2],
+    pub velocity: [f64; 2],
+    pub acceleration: [f64; 2],
+    /// Its angle from the start (rad), rate (rad/s) and acceleration (rad/s^2).
+    pub angle: f64,
+    pub omega: f64,
+    pub omega_dot: f64,
 }
 
-impl HubView {
-    fn at(motion: &HubMotion, t: f64) -> Self {
-        let frame = StartFrame::of(motion);
-        let (sin, cos) = frame.angle(t).sin_cos();
-        Self { hub: frame.hub_position(t), sin, cos }
+impl HubInstant {
+    /// The prescribed motion at t.
+    pub fn prescribed(motion: &HubMotion, t: f64) -> Self {
+        StartFrame::of(motion).at(t)
+    }
+
+    /// A hub turning about its fixed centre at angle theta, rate omega, acceleration omega'.
+    pub fn turning(angle: f64, omega: f64, omega_dot: f64) -> Self {
+        HubInstant { angle, omega, omega_dot, ..HubInstant::default() }
+    }
+
+    /// `(position, velocity, omega)`, what the mass-proportional damping's frame velocity reads.
+    pub(crate) fn frame(&self) -> ([f64; 2], [f64; 2], f64) {
+        (self.position, self.velocity, self.omega)
     }
 }
 
@@ -724,6 +859,18 @@ impl<'a> StartFrame<'a> {
 
     pub(crate) fn gravity(&self) -> [f64; 2] {
         self.rotate(self.motion.gravity)
+    }
+
+    /// The hub's motion at t.
+    pub(crate) fn at(&self, t: f64) -> HubInstant {
+        HubInstant {
+            position: self.hub_position(t),
+            velocity: self.hub_velocity(t),
+            acceleration: self.hub_acceleration(t),
+            angle: self.angle(t),
+            omega: self.motion.spin.rate(t),
+            omega_dot: self.motion.spin.acceleration(t),
+        }
     }
 }
 

@@ -68,7 +68,7 @@ where
     let increments = system.elastic.as_ref().filter(|_| round_off(system, beta_dt2) > ROUND_OFF_LIMIT);
     let mut s = Newmark::new(scheme, dt, q0, increments.is_some());
     s.initial_acceleration(system, &motion.state(0.0)).map_err(|e| singular_at(stats, 0.0, e))?;
-    if observe(&Sample { step: 0, t: 0.0, q: &s.q, v: &s.v, a: &s.a, iterations: 0 }).is_break() {
+    if observe(&Sample { step: 0, t: 0.0, q: &s.q, v: &s.v, a: &s.a, iterations: 0, hub: None }).is_break() {
         return Ok(stats);
     }
     let mut kernel = Kernel::new(system, motion.active_loads(), beta_dt2, scheme.gamma * dt);
@@ -91,7 +91,7 @@ where
         }
         .map_err(|e| singular_at(stats, t, e))?;
         stats.steps = step;
-        let sample = || Sample { step, t, q: &s.q, v: &s.v, a: &s.a, iterations: 0 };
+        let sample = || Sample { step, t, q: &s.q, v: &s.v, a: &s.a, iterations: 0, hub: None };
         if step % grid.sample_every == 0 && observe(&sample()).is_break() {
             break;
         }

@@ -5,14 +5,16 @@
 use std::ops::ControlFlow;
 
 use crate::fe::nonlinear::{
-    node_turns, turn_translations, Kinematics, NonlinearModel, StartFrame, HELD_TANGENT_CONTRACTION,
-    NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
+    node_turns, turn_translations, HubCoupling, HubInstant, Kinematics, NonlinearModel, StartFrame,
+    HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
 };
-use crate::model::motion::HubMotion;
+use crate::model::motion::{HubBody, HubMotion};
 use crate::model::structure::NODE_DOFS;
 use crate::solve::linalg::BandMatrix;
 use crate::solve::solver::{LinearSolver, TreeLu};
-use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
+use crate::time::scheme::{
+    HubSample, Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme,
+};
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
 /// undeformed structure) at rest in the hub frame, calling `observe` at every sample; returns the
@@ -62,12 +64,9 @@ impl Clamps {
         Clamps { x: zero.clone(), v: zero.clone(), a: zero }
     }
 
-    /// The hub's motion at `t` carried to the clamped nodes.
-    fn prescribe(&mut self, model: &NonlinearModel, frame: &StartFrame, motion: &HubMotion, t: f64) {
-        let (theta, omega, omega_dot) = (frame.angle(t), motion.spin.rate(t), motion.spin.acceleration(t));
-        model.clamped_displacements(frame.hub_position(t), theta, &mut self.x);
-        model.clamped_velocities(frame.hub_velocity(t), theta, omega, &mut self.v);
-        model.clamped_accelerations(frame.hub_acceleration(t), theta, omega, omega_dot, &mut self.a);
+    /// The hub's motion carried to the clamped nodes.
+    fn follow(&mut self, model: &NonlinearModel, hub: &HubInstant) {
+        model.clamp(hub, &mut self.x, &mut self.v, &mut self.a);
     }
 
     /// `x_{n+1-alpha} = (1 - alpha) x_{n+1} + alpha x_n`: displacements and velocities at
@@ -84,11 +83,95 @@ impl Clamps {
     }
 }
 
+/// A hub body's angle, the one coordinate beside the nodes' (a hub turned by its torque), with
+/// its share of the held Newton matrix: `[[A, b], [b^T, d]]` is solved by A's factors, with
+/// `y = A^-1 b` and the Schur complement `d - b . y` kept while the matrix is held.
+struct HubAngle<'a> {
+    body: &'a HubBody,
+    /// The body's own inertia, kg m^2 (the point masses it carries are the model's).
+    inertia: f64,
+    /// theta (during a step, the iterate of theta_{n+1}), and at t_n: theta, omega, omega'.
+    theta: f64,
+    theta_previous: f64,
+    omega: f64,
+    omega_dot: f64,
+    /// Newmark's predictor, `theta_n + dt omega_n + dt^2 (1/2 - beta) omega'_n`.
+    theta_star: f64,
+    /// The torque from t_n on (what a sample at t_n reports), and over the step, N m.
+    torque: f64,
+    torque_alpha: f64,
+    /// The internal forces' generalized force on the hub at t_n, which generalized-alpha blends.
+    internal_previous: f64,
+    /// This iteration's forces and derivatives on the hub, and the held border, `A^-1 b` and Schur complement.
+    coupling: HubCoupling,
+    border: Vec<f64>,
+    solved_border: Vec<f64>,
+    schur: f64,
+}
+
+impl<'a> HubAngle<'a> {
+    fn new(model: &NonlinearModel, body: &'a HubBody) -> Self {
+        let n = model.dofs();
+        HubAngle {
+            body,
+            inertia: body.inertia,
+            theta: 0.0,
+            theta_previous: 0.0,
+            omega: 0.0,
+            omega_dot: 0.0,
+            theta_star: 0.0,
+            torque: body.torque(0.0),
+            torque_alpha: body.torque(0.0),
+            internal_previous: 0.0,
+            coupling: HubCoupling::zeros(n),
+            border: vec![0.0; n],
+            solved_border: vec![0.0; n],
+            schur: 1.0,
+        }
+    }
+
+    fn sample(&self) -> HubSample {
+        HubSample { theta: self.theta, omega: self.omega, omega_dot: self.omega_dot, torque: self.torque }
+    }
+
+    /// The iterate's rate and acceleration at t_{n+1}, Newmark's, from theta_{n+1}.
+    fn rates(&self, scheme: TimeScheme, dt: f64) -> (f64, f64) {
+        let omega_dot = (self.theta - self.theta_star) / (scheme.beta * dt * dt);
+        (self.omega + dt * ((1.0 - scheme.gamma) * self.omega_dot + scheme.gamma * omega_dot), omega_dot)
+    }
+
+    /// Keeps the border of the matrix just factored in `lu`, its solve and its Schur complement,
+    /// `d - b . A^-1 b` with `d = coupling.corner + inertia_factor J`.
+    fn hold(&mut self, lu: &mut TreeLu, inertia_factor: f64) -> Result<(), ()> {
+        self.border.copy_from_slice(&self.coupling.border);
+        self.solved_border.copy_from_slice(&self.border);
+        lu.solve_in_place(&mut self.solved_border);
+        let d = self.coupling.corner + inertia_factor * self.inertia;
+        self.schur = d - dot(&self.border, &self.solved_border);
+        if self.schur.is_finite() && self.schur.abs() > f64::EPSILON * d.abs() {
+            Ok(())
+        } else {
+            Err(())
+        }
+    }
+
+    /// The bordered solve `[[A, b], [b^T, d]] (x, dtheta) = (r, r_theta)`, given `x = A^-1 r`
+    /// in place: `dtheta = (r_theta - b . x) / (d - b . y)`, `x -= y dtheta`; returns dtheta.
+    fn solve(&self, x: &mut [f64], r_theta: f64) -> f64 {
+        let dtheta = (r_theta - dot(&self.border, x)) / self.schur;
+        x.iter_mut().zip(&self.solved_border).for_each(|(x, y)| *x -= y * dtheta);
+        dtheta
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 /// The state of the nonlinear model's time loop and its work buffers: nothing is allocated
 /// inside the loop.
 struct NewtonSteps<'a> {
     model: &'a NonlinearModel,
-    motion: &'a HubMotion,
     frame: StartFrame<'a>,
     gravity: [f64; 2],
     scheme: TimeScheme,
@@ -124,6 +207,8 @@ struct NewtonSteps<'a> {
     clamps_now: Clamps,
     clamps_previous: Clamps,
     clamps: Clamps,
+    /// The hub body's angle, when the model has one.
+    hub: Option<HubAngle<'a>>,
 }
 
 impl<'a> NewtonSteps<'a> {
@@ -144,7 +229,6 @@ impl<'a> NewtonSteps<'a> {
         let clamps = Clamps::zeros(model.structure.nodes().len());
         NewtonSteps {
             model,
-            motion,
             gravity: frame.gravity(),
             frame,
             scheme,
@@ -169,24 +253,50 @@ impl<'a> NewtonSteps<'a> {
             clamps_now: clamps.clone(),
             clamps_previous: clamps.clone(),
             clamps,
+            hub: model.hub.as_ref().map(|body| HubAngle::new(model, body)),
         }
     }
 
     fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
-        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations }
+        let hub = self.hub.as_ref().map(HubAngle::sample);
+        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub }
     }
 
-    /// The clamps at t = 0 and the consistent initial acceleration:
-    /// `M(q0) a0 = -(f_int + f_d + f_inertia(a = 0) - f_g)`. The LU then holds the mass matrix,
-    /// which the first step replaces.
+    /// The hub's motion at t_{n+1}: prescribed, or the hub body's iterate.
+    fn hub_now(&self, t: f64) -> HubInstant {
+        match &self.hub {
+            None => self.frame.at(t),
+            Some(hub) => {
+                let (omega, omega_dot) = hub.rates(self.scheme, self.dt);
+                HubInstant::turning(hub.theta, omega, omega_dot)
+            }
+        }
+    }
+
+    /// The clamps at t = 0 and the consistent initial accelerations ([`NewtonSteps::accelerate`]).
     fn start(&mut self) -> Result<(), StepError> {
+        let hub0 = match self.hub {
+            None => self.frame.at(0.0),
+            Some(_) => HubInstant::default(),
+        };
+        self.clamps_previous.follow(self.model, &hub0);
+        self.accelerate(0.0, &hub0)
+    }
+
+    /// The accelerations consistent with the state at t (q, v and the clamps, the hub at `hub`):
+    /// `M(q) a = -(f_int + f_d + f_inertia(a = 0) - f_g)`, with the hub body's row
+    /// `J theta'' + G^T (...) = tau` bordering it, tau the torque from t on. A run starts so, and
+    /// restarts so at each switch of the torque, where the accelerations jump: carried over, the
+    /// old ones would leave the rates off by a step's share of the jump. The LU then holds the
+    /// mass matrix, which the next step replaces.
+    fn accelerate(&mut self, t: f64, hub: &HubInstant) -> Result<(), StepError> {
         let (model, n) = (self.model, self.model.dofs());
-        self.clamps_previous.prescribe(model, &self.frame, self.motion, 0.0);
         let previous = &self.clamps_previous;
         let rates = Some((&self.v[..], &previous.v[..], 0.0));
-        model.internal(&self.q, &previous.x, rates, &mut self.force, Some(&mut self.tangent));
+        model.internal(&self.q, &previous.x, rates, &mut self.force, None);
         self.f_int_previous.copy_from_slice(&self.force);
         let mut mass = model.zeros();
+        self.a.fill(0.0);
         let at_rest = Kinematics {
             q: &self.q,
             v: &self.v,
@@ -196,8 +306,17 @@ impl<'a> NewtonSteps<'a> {
             roots_a: &previous.a,
             field: None,
         };
-        let frame_at_rest = ([0.0, 0.0], self.frame.hub_velocity(0.0), self.motion.spin.rate(0.0));
-        model.inertia_forces(&at_rest, self.gravity, frame_at_rest, 1.0, 0.0, &mut self.force, Some(&mut mass));
+        let frame = hub.frame();
+        model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass));
+        let hub_residual = self.hub.as_mut().map(|body| {
+            body.coupling.clear();
+            model.hub_internal(&self.q, &previous.x, rates, hub.angle, None, &mut body.coupling);
+            body.internal_previous = body.coupling.force;
+            let at_rest = Kinematics { roots_a: &previous.a, ..at_rest };
+            model.hub_inertia(&at_rest, self.gravity, frame, hub.angle, Some((1.0, 0.0)), &mut body.coupling);
+            body.torque = body.body.torque(t + 0.5 * self.dt);
+            body.torque - body.coupling.force
+        });
         for i in 0..n {
             if mass.get(i, i) == 0.0 {
                 // A massless rotation (linear inertia, no point mass): quasi-static, no acceleration.
@@ -206,11 +325,18 @@ impl<'a> NewtonSteps<'a> {
             }
         }
         self.a.iter_mut().zip(&self.force).for_each(|(x, f)| *x = -f);
-        if self.a.iter().any(|x| *x != 0.0) {
-            if self.lu.factor(&mass).is_err() {
-                return Err(StepError::Singular { t: 0.0, column: None });
-            }
+        self.stale = true;
+        if self.a.iter().any(|x| *x != 0.0) || hub_residual.is_some() {
+            let singular = StepError::Singular { t, column: None };
+            self.lu.factor(&mass).map_err(|_| singular)?;
             self.lu.solve_in_place(&mut self.a);
+            if let (Some(body), Some(r)) = (self.hub.as_mut(), hub_residual) {
+                body.hold(&mut self.lu, 1.0).map_err(|_| singular)?;
+                body.omega_dot = body.solve(&mut self.a, r);
+                // The clamps accelerate with the hub (the next step blends them).
+                let turning = HubInstant::turning(hub.angle, hub.omega, body.omega_dot);
+                self.clamps_previous.follow(model, &turning);
+            }
         }
         Ok(())
     }
@@ -220,11 +346,21 @@ impl<'a> NewtonSteps<'a> {
     fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
         let TimeScheme { alpha_m, alpha_f, beta, .. } = self.scheme;
         let dt = self.dt;
-        self.clamps_now.prescribe(self.model, &self.frame, self.motion, t);
-        self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
         let t_alpha = t - alpha_f * dt;
-        let hub_frame =
-            (self.frame.hub_position(t_alpha), self.frame.hub_velocity(t_alpha), self.motion.spin.rate(t_alpha));
+        let prescribed_frame = self.frame.at(t_alpha).frame();
+        match self.hub.as_mut() {
+            None => {
+                self.clamps_now.follow(self.model, &self.frame.at(t));
+                self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
+            }
+            Some(hub) => {
+                // Switches lie on the step grid: the torque is constant over the step.
+                hub.torque_alpha = hub.body.torque(t - 0.5 * dt);
+                hub.theta_star = hub.theta + dt * hub.omega + dt * dt * (0.5 - beta) * hub.omega_dot;
+                hub.theta_previous = hub.theta;
+                hub.theta = hub.theta_star + beta * dt * dt * hub.omega_dot;
+            }
+        }
         let n = self.model.dofs();
         for i in 0..n {
             self.q_star[i] = self.q[i] + dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
@@ -241,7 +377,7 @@ impl<'a> NewtonSteps<'a> {
         loop {
             iterations += 1;
             stats.newton_iterations += 1;
-            let correction = self.newton_iteration(t, hub_frame, stats)?;
+            let correction = self.newton_iteration(t, prescribed_frame, stats)?;
             if !correction.is_finite() {
                 return Err(StepError::NotConverged { t, correction });
             }
@@ -258,10 +394,17 @@ impl<'a> NewtonSteps<'a> {
             last_correction = correction;
         }
         self.finish_step();
+        if let Some(hub) = self.hub.as_ref().filter(|hub| hub.body.switches_at(t)) {
+            let at = HubInstant::turning(hub.theta, hub.omega, hub.omega_dot);
+            self.accelerate(t, &at)?;
+        } else if let Some(hub) = self.hub.as_mut() {
+            hub.torque = hub.torque_alpha;
+        }
         Ok(iterations)
     }
 
-    /// One Newton correction of q_{n+1}; returns its size relative to the structure.
+    /// One Newton correction of q_{n+1} (and of the hub body's theta_{n+1}); returns its size
+    /// relative to the structure.
     ///
     /// The residual at the blends: `R = f_inertia(q, v, a) - f_g` at n+1-alpha plus the blend of
     /// the internal forces `(1 - alpha_f) f(q_{n+1}, v_{n+1}) + alpha_f f(q_n, v_n)`,
@@ -272,11 +415,13 @@ impl<'a> NewtonSteps<'a> {
     /// (1 - alpha_m) M(q) / (beta dt^2)` is formed only when the held one is stale. The structure
     /// turns with the hub and its elements with their nodes; an objective tangent turns with them,
     /// `K ~ R K_0 R^T` (R turning each node's translation by the change of its rotation since the
-    /// tangent was formed), so the held one is solved as `R K_0^-1 R^T`.
+    /// tangent was formed), so the held one is solved as `R K_0^-1 R^T`. A hub body adds its row,
+    /// `J theta''_{n+1-alpha_m} + G^T f_c - tau(t_{n+1-alpha_f})` ([`HubCoupling`]), bordering the
+    /// matrix.
     fn newton_iteration(
         &mut self,
         t: f64,
-        hub_frame: ([f64; 2], [f64; 2], f64),
+        prescribed_frame: ([f64; 2], [f64; 2], f64),
         stats: &mut IntegrationStats,
     ) -> Result<f64, StepError> {
         let TimeScheme { alpha_m, alpha_f, beta, gamma } = self.scheme;
@@ -292,12 +437,27 @@ impl<'a> NewtonSteps<'a> {
             self.v_alpha[i] = (1.0 - alpha_f) * self.v_new[i] + alpha_f * self.v[i];
             self.a_alpha[i] = (1.0 - alpha_m) * self.a_new[i] + alpha_m * self.a[i];
         }
+        let frame = match &self.hub {
+            None => prescribed_frame,
+            Some(hub) => {
+                let now = self.hub_now(t);
+                self.clamps_now.follow(model, &now);
+                self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
+                ([0.0, 0.0], [0.0, 0.0], (1.0 - alpha_f) * now.omega + alpha_f * hub.omega)
+            }
+        };
         let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
         let refresh = self.stale;
         model.internal(&self.q, &self.clamps_now.x, rates, &mut self.force, refresh.then_some(&mut self.tangent));
         self.force.iter_mut().zip(&self.f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
         if refresh {
             self.tangent.scale(1.0 - alpha_f);
+        }
+        if let Some(hub) = self.hub.as_mut() {
+            hub.coupling.clear();
+            let factor = refresh.then_some(1.0 - alpha_f);
+            model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.theta, factor, &mut hub.coupling);
+            hub.coupling.force = (1.0 - alpha_f) * hub.coupling.force + alpha_f * hub.internal_previous;
         }
         let state = Kinematics {
             q: &self.q_alpha,
@@ -311,15 +471,26 @@ impl<'a> NewtonSteps<'a> {
         model.inertia_forces(
             &state,
             self.gravity,
-            hub_frame,
+            frame,
             (1.0 - alpha_m) * c_mass,
             (1.0 - alpha_f) * velocity_factor,
             &mut self.force,
             refresh.then_some(&mut self.tangent),
         );
+        let hub_residual = self.hub.as_mut().map(|hub| {
+            let theta_alpha = (1.0 - alpha_f) * hub.theta + alpha_f * hub.theta_previous;
+            let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
+            model.hub_inertia(&state, self.gravity, frame, theta_alpha, factors, &mut hub.coupling);
+            let omega_dot = (hub.theta - hub.theta_star) * c_mass;
+            hub.torque_alpha
+                - hub.coupling.force
+                - hub.inertia * ((1.0 - alpha_m) * omega_dot + alpha_m * hub.omega_dot)
+        });
         if refresh {
-            if self.lu.factor(&self.tangent).is_err() {
-                return Err(StepError::Singular { t, column: None });
+            let singular = StepError::Singular { t, column: None };
+            self.lu.factor(&self.tangent).map_err(|_| singular)?;
+            if let Some(hub) = self.hub.as_mut() {
+                hub.hold(&mut self.lu, (1.0 - alpha_m) * c_mass).map_err(|_| singular)?;
             }
             stats.factorisations += 1;
             self.stale = false;
@@ -329,9 +500,16 @@ impl<'a> NewtonSteps<'a> {
         node_turns(&self.held_at, &self.q_alpha, &mut self.turns);
         turn_translations(&mut self.force, &self.turns, true);
         self.lu.solve_in_place(&mut self.force);
+        let dtheta = match (self.hub.as_ref(), hub_residual) {
+            (Some(hub), Some(r)) => hub.solve(&mut self.force, r),
+            _ => 0.0,
+        };
         turn_translations(&mut self.force, &self.turns, false);
-        let correction = correction_size(&self.force, model.scale);
+        let correction = correction_size(&self.force, model.scale).max(dtheta.abs());
         self.q.iter_mut().zip(&self.force).for_each(|(x, dx)| *x += dx);
+        if let Some(hub) = self.hub.as_mut() {
+            hub.theta += dtheta;
+        }
         Ok(correction)
     }
 
@@ -346,12 +524,23 @@ impl<'a> NewtonSteps<'a> {
             self.v[i] += dt * ((1.0 - gamma) * self.a[i] + gamma * a_next);
             self.a[i] = a_next;
         }
+        if let Some(hub) = self.hub.as_mut() {
+            // The clamps at the converged angle (the last iteration's were one correction off).
+            let (omega, omega_dot) = hub.rates(self.scheme, dt);
+            self.clamps_now.follow(self.model, &HubInstant::turning(hub.theta, omega, omega_dot));
+            (hub.omega, hub.omega_dot) = (omega, omega_dot);
+        }
         if alpha_f != 0.0 {
             // The blend's f(q_n, v_n) of the next step, at the converged state: the last iterate's
             // is one Newton correction off, times the axial stiffness (it put the axial force of a
             // cantilever hanging still under gravity 1.2e-3 N off, 5 times what the test allows).
             let rates = self.model.damping.is_some().then_some((&self.v[..], &self.clamps_now.v[..], 0.0));
             self.model.internal(&self.q, &self.clamps_now.x, rates, &mut self.f_int_previous, None);
+            if let Some(hub) = self.hub.as_mut() {
+                hub.coupling.clear();
+                self.model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.theta, None, &mut hub.coupling);
+                hub.internal_previous = hub.coupling.force;
+            }
         }
         std::mem::swap(&mut self.clamps_previous, &mut self.clamps_now);
     }
@@ -631,7 +820,12 @@ mod tests {
                 TimeScheme::AVERAGE_ACCELERATION,
                 &vec![0.0; model.dofs()],
                 |sample| {
-                    shapes.extend(model.node_displacements(sample.q, &motion, sample.t).into_iter().flatten());
+                    shapes.extend(
+                        model
+                            .node_displacements(sample.q, &HubInstant::prescribed(&motion, sample.t))
+                            .into_iter()
+                            .flatten(),
+                    );
                     std::ops::ControlFlow::Continue(())
                 },
             ));

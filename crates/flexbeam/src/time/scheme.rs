@@ -70,6 +70,19 @@ pub struct Sample<'a> {
     pub a: &'a [f64],
     /// Newton iterations of the step that led here (0 for a linear model, solved once per step).
     pub iterations: usize,
+    /// The hub body's state, where the hub is a body turned by its torque (None: prescribed).
+    pub hub: Option<HubSample>,
+}
+
+/// A hub body's state at a sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HubSample {
+    /// Angle from the start (rad), rate (rad/s), acceleration (rad/s^2).
+    pub theta: f64,
+    pub omega: f64,
+    pub omega_dot: f64,
+    /// The torque on the hub, N m.
+    pub torque: f64,
 }
 
 /// What a finished integration cost.

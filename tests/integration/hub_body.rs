@@ -1,0 +1,134 @@
+//! A hub with inertia of its own turned by a torque (`[hub]`, profile "torque"): the nonlinear
+//! model's time histories against an independent multibody code, a rigid structure against
+//! `J_t theta'' = tau`, and small motions of a tree against the linear plant of `linearize`.
+
+use flexbeam::analysis::simulation::{Response, Status};
+use flexbeam::model::scenario::ModelKind;
+
+/// A hub-body column of a response: 0 hub_theta, 1 hub_omega, 2 hub_torque.
+fn hub(r: &Response, k: usize) -> Vec<f64> {
+    r.hub.iter().map(|h| h[k]).collect()
+}
+
+fn peak(values: &[f64]) -> f64 {
+    values.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+}
+
+/// tests/data/torque_hub_10m_J50.csv (Exudyn's ANCF cable, 64 elements): the paper's 10 m beam
+/// on a hub of 50 kg m^2 under +100 N m for 2 s, then -100 N m for 2 s, free for 16 s. The
+/// nonlinear model, 20 elements at dt = 2.5e-4 s (the torque steps ring the higher modes
+/// undamped for the whole run, so the step shows: at dt = 1e-3 the tip is 0.24 % off, as the
+/// reference's own 20-element runs are), measured off it by 3e-6 of the peak in the hub angle,
+/// 4.2e-4 in its rate, 8.3e-5 in the tip deflection and 2.9e-3 in the root moment (the
+/// reference's own errors: 1e-5 m of the tip, 0.4 N m of the moment, 1.5e-3). The bounds are
+/// about twice those. The reference's moment is the beam's bending moment at its root,
+/// flexbeam's the moment the beam puts on the hub: they are of opposite sign.
+#[test]
+fn a_torque_driven_hub_follows_the_independent_reference() {
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[hub]\ninertia = 50.0\n[motion]\n\
+                profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
+                [simulation]\nt_end = 20.0\ndt = 2.5e-4\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+    let result = crate::common::run_scenario(text);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    assert_eq!(r.status, Status::Ok);
+    let reference = crate::common::reference("torque_hub_10m_J50.csv");
+    assert_eq!(r.times.len(), reference["t"].len());
+    let moment: Vec<f64> = r.loads.iter().map(|l| -l[0]).collect();
+    let cases = [
+        ("theta", hub(r, 0), 1e-5),
+        ("omega", hub(r, 1), 1e-3),
+        ("tip_v", r.lateral(0).collect(), 2e-4),
+        ("root_M", moment, 6e-3),
+    ];
+    for (name, ours, bound) in cases {
+        let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
+        eprintln!("{name}: {off}");
+        assert!(off < bound, "{name}: off by {off} of its peak");
+    }
+    // The torque written at t is the one applied from t on.
+    let torque = hub(r, 2);
+    let written = (torque[0], torque[199], torque[200], torque[399], torque[400], torque[2000]);
+    assert_eq!(written, (100.0, 100.0, -100.0, -100.0, 0.0, 0.0));
+}
+
+/// A structure a million times stiffer than the paper's turns as one body: `J_t theta'' = tau`,
+/// so under +tau for 2 s and -tau for 2 s, `theta = tau t^2 / (2 J_t)` up to 2 s, it comes to
+/// rest at `tau 4 / J_t` at 4 s and stays there. The beam is rooted 1 m out and across the
+/// radius (at 90 deg to it), with 5 kg at its tip and 10 kg at its root (carried by the hub):
+/// `J_t = 50 + rho (L r^2 + L^3 / 3) + 5 (1 + 100) + 10 = 977 kg m^2`, which an offset or a mass
+/// left out of the hub's equation would change. The trapezoidal rule integrates a constant
+/// acceleration exactly (the run restarts at each switch with the accelerations of the new torque); what
+/// is left is the stiff beam's own swing, measured 7.7e-6 of the final angle.
+#[test]
+fn a_rigid_structure_turns_as_one_body() {
+    let text = "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 90.0\nelements = 10\n\
+                [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
+                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\n[hub]\ninertia = 50.0\n[motion]\n\
+                profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
+                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+    let result = crate::common::run_scenario(text);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let j_t = 50.0 + 1.2 * (10.0 + 1000.0 / 3.0) + 5.0 * 101.0 + 10.0;
+    let exact = |t: f64| {
+        let a = 100.0 / j_t;
+        match t {
+            t if t <= 2.0 => 0.5 * a * t * t,
+            t if t <= 4.0 => 4.0 * a - 0.5 * a * (4.0 - t) * (4.0 - t),
+            _ => 4.0 * a,
+        }
+    };
+    let theta = hub(r, 0);
+    let off = r.times.iter().zip(&theta).map(|(t, x)| (x - exact(*t)).abs()).fold(0.0, f64::max);
+    assert!(off < 2e-5 * 4.0 * 100.0 / j_t, "the hub angle is off J_t theta'' = tau by {off} rad");
+}
+
+/// Small motions of a tree that is neither radial nor on the hub's axis: a 5 m beam rooted
+/// 1 m out at 30 deg, a 3 m beam welded to its end at 120 deg, 2 kg at that tip, on a hub of
+/// 20 kg m^2, under +-1 N m for 0.5 s each. The deflections are 1e-4 of the lengths and the spin
+/// 1e-2 rad/s, so the nonlinear model (inertial frame, the hub angle bordering the nodes) must
+/// give what the linear plant of `linearize` does (hub frame, the hub row from the Schur
+/// complement of the held structure; its frequencies are the exact frequency equation's):
+/// integrated exactly for the piecewise-constant torque against the nonlinear model at dt =
+/// 2.5e-4, measured 9.9e-5 of the peak in the hub angle, 3.6e-4 and 5.5e-4 in the tips (the
+/// step's error: 1.2e-3 to 4.8e-3 at dt = 1e-3, 4e-5 to 4e-4 at 1e-4); the bounds 3e-4, 1e-3,
+/// 1.5e-3.
+#[test]
+fn small_motions_of_a_tree_are_those_of_the_linear_plant() {
+    let text = "[[beam]]\nname = \"arm\"\nfrom = \"hub\"\nroot = [0.8660254037844386, 0.5]\nlength = 5.0\n\
+                angle_deg = 30.0\nelements = 10\n[[beam]]\nname = \"hand\"\nfrom = \"arm\"\nlength = 3.0\n\
+                angle_deg = 120.0\nelements = 6\n[[mass]]\nat = \"hand\"\nmass = 2.0\n[hub]\ninertia = 20.0\n\
+                [motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 1.0], [0.5, -1.0], [1.0, 0.0]]\n\
+                [simulation]\nt_end = 3.0\ndt = 2.5e-4\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+    let s = crate::common::scenario(text);
+    let result = crate::common::run_scenario(text);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    let n = plant.a.nrows();
+    let mut augmented = nalgebra::DMatrix::zeros(n + 1, n + 1);
+    augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
+    augmented.view_mut((0, n), (n, 1)).copy_from(&(&plant.b * 0.01));
+    let step = augmented.exp();
+    let mut z = nalgebra::DVector::zeros(n + 1);
+    let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
+    let mut linear = vec![Vec::new(); 3];
+    for k in 0..r.times.len() {
+        let y = &plant.c * z.rows(0, n);
+        for (column, name) in linear.iter_mut().zip(["hub_theta", "arm_end_v", "hand_end_v"]) {
+            column.push(y[row(name)]);
+        }
+        z[n] = match k {
+            k if k < 50 => 1.0,
+            k if k < 100 => -1.0,
+            _ => 0.0,
+        };
+        z = &step * &z;
+    }
+    let nonlinear = [hub(r, 0), r.lateral(0).collect(), r.lateral(1).collect()];
+    for ((name, x), (y, bound)) in
+        ["hub_theta", "arm_end_v", "hand_end_v"].iter().zip(&nonlinear).zip(linear.iter().zip([3e-4, 1e-3, 1.5e-3]))
+    {
+        let off = crate::common::max_abs_diff(x.iter().copied(), y) / peak(y);
+        eprintln!("{name}: {off}");
+        assert!(off < bound, "{name}: the nonlinear model is off the linear plant by {off} of its peak {}", peak(y));
+    }
+}
