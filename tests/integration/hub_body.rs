@@ -21,8 +21,8 @@ fn peak(values: &[f64]) -> f64 {
 /// reference's own 20-element runs are), measured off it by 3e-6 of the peak in the hub angle,
 /// 4.2e-4 in its rate, 8.3e-5 in the tip deflection and 2.9e-3 in the root moment (the
 /// reference's own errors: 1e-5 m of the tip, 0.4 N m of the moment, 1.5e-3). The bounds are
-/// about twice those. The reference's moment is the beam's bending moment at its root,
-/// flexbeam's the moment the beam puts on the hub: they are of opposite sign.
+/// about twice those. The reference's moment has the opposite sign to flexbeam's `EI v''`: at
+/// 0.01 s it is +2.84 N m, where the beam lags the hub and its root curvature is negative.
 #[test]
 fn a_torque_driven_hub_follows_the_independent_reference() {
     let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[hub]\ninertia = 50.0\n[motion]\n\
@@ -42,7 +42,6 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
     ];
     for (name, ours, bound) in cases {
         let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
-        eprintln!("{name}: {off}");
         assert!(off < bound, "{name}: off by {off} of its peak");
     }
     // The torque written at t is the one applied from t on.
@@ -128,7 +127,28 @@ fn small_motions_of_a_tree_are_those_of_the_linear_plant() {
         ["hub_theta", "arm_end_v", "hand_end_v"].iter().zip(&nonlinear).zip(linear.iter().zip([3e-4, 1e-3, 1.5e-3]))
     {
         let off = crate::common::max_abs_diff(x.iter().copied(), y) / peak(y);
-        eprintln!("{name}: {off}");
         assert!(off < bound, "{name}: the nonlinear model is off the linear plant by {off} of its peak {}", peak(y));
     }
+}
+
+/// The shipped spacecraft slew (scenarios/spacecraft_slew.toml): a bus of 200 kg m^2 and two
+/// 8 m panels rooted 1 m out on either side, +-50 N m for 4 s each. Once the torque stops, the
+/// angular momentum is zero and the rigid rotation stands at `tau t_1^2 / J_t`, `J_t = 200 +
+/// 2 rho ((L + r)^3 - r^3) / 3 = 782.4 kg m^2`, with the bus swinging about it as the panels
+/// vibrate (+-1e-3 rad): its mean over the 12 s of coasting is that angle, measured to 1.2e-5
+/// (the bound 1e-4: the swing's unfinished cycles). The panels, mirror images, deflect alike in
+/// their own axes, to Newton's tolerance.
+#[test]
+fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
+    let path = std::path::Path::new(crate::common::REPO).join("scenarios/spacecraft_slew.toml");
+    let s = flexbeam::model::scenario::Scenario::from_file(&path).unwrap();
+    let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let j_t = 200.0 + 2.0 * 1.2 * (9.0_f64.powi(3) - 1.0) / 3.0;
+    let coasting: Vec<f64> = r.times.iter().zip(hub(r, 0)).filter(|(t, _)| **t >= 8.0).map(|(_, x)| x).collect();
+    let mean = coasting.iter().sum::<f64>() / coasting.len() as f64;
+    let rigid = 50.0 * 16.0 / j_t;
+    assert!((mean / rigid - 1.0).abs() < 1e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
+    let mirror = crate::common::max_abs_diff(r.lateral(0), &r.lateral(1).collect::<Vec<_>>());
+    assert!(mirror < 1e-9 && peak(&r.lateral(0).collect::<Vec<_>>()) > 0.04, "the panels differ by {mirror} m");
 }

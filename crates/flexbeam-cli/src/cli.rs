@@ -433,6 +433,7 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
     if extras.plot {
         written.extend(report::response_figure(&response, &scenario, &result).map_err(Failed::runtime)?);
         written.extend(report::shape_figure(&shape, &scenario, &result).map_err(Failed::runtime)?);
+        written.extend(report::hub_figure(&folder.join("hub"), &scenario, &result).map_err(Failed::runtime)?);
     }
     if extras.report {
         written.push(crate::html::write_report(&folder, &scenario, &result, &summary).map_err(Failed::runtime)?);
@@ -443,6 +444,8 @@ fn run_command(file: &Path, out: &Path, extras: Extras, voice: Voice) -> Result<
         response.with_extension("svg"),
         shape.with_extension("png"),
         shape.with_extension("svg"),
+        folder.join("hub.png"),
+        folder.join("hub.svg"),
         folder.join("report.html"),
     ];
     for stale in stale.iter().filter(|p| !written.contains(p) && p.exists()) {

@@ -78,6 +78,9 @@ fn page(dir: &Path, scenario: &Scenario, result: &RunResult, summary: &Value) ->
         "<section><h2>Beam-end deflection</h2>{}</section>",
         svg_or_note(&crate::report::response_plot(scenario, result))
     );
+    if let Some(figure) = crate::report::hub_plot(scenario, result) {
+        let _ = writeln!(body, "<section><h2>Hub angle</h2>{}</section>", svg_or_note(&figure));
+    }
     let _ = writeln!(
         body,
         "<section><h2>Root bending moment</h2>{}</section>",
@@ -276,18 +279,31 @@ fn structure_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String>
 /// The hub's spin and translation, and gravity.
 fn motion_in_words(scenario: &Scenario) -> Vec<String> {
     let mut lines = Vec::new();
-    lines.push(match &scenario.motion.spin {
-        Spin::None => "The hub does not turn.".to_owned(),
-        Spin::Constant { omega_s } => format!("The hub spins at a constant {} rad/s from t = 0.", sig(*omega_s, 4)),
-        Spin::SpinUp { omega_s, t_s } => format!(
+    lines.push(match (&scenario.hub, &scenario.motion.spin) {
+        (Some(hub), _) => {
+            let steps: Vec<String> =
+                hub.torque_steps.iter().map(|(t, tau)| format!("{} N m from {} s", sig(*tau, 4), sig(*t, 4))).collect();
+            format!(
+                "The hub is a body of {} kg m^2 about its fixed centre, turned by its torque: {}.",
+                sig(hub.inertia, 4),
+                steps.join(", ")
+            )
+        }
+        (None, Spin::None) => "The hub does not turn.".to_owned(),
+        (None, Spin::Constant { omega_s }) => {
+            format!("The hub spins at a constant {} rad/s from t = 0.", sig(*omega_s, 4))
+        }
+        (None, Spin::SpinUp { omega_s, t_s }) => format!(
             "The hub spins up smoothly from rest to {} rad/s in {} s, then turns steadily.",
             sig(*omega_s, 4),
             sig(*t_s, 4)
         ),
-        Spin::Slew { angle, t_s } => {
+        (None, Spin::Slew { angle, t_s }) => {
             format!("The hub slews rest to rest through {} deg in {} s.", sig(angle.to_degrees(), 4), sig(*t_s, 4))
         }
-        Spin::Table(_) => "The hub turns as the motion table prescribes (a C2 cubic spline of its samples).".to_owned(),
+        (None, Spin::Table(_)) => {
+            "The hub turns as the motion table prescribes (a C2 cubic spline of its samples).".to_owned()
+        }
     });
     if let Some(t) = &scenario.motion.translation {
         lines.push(match t {
@@ -500,12 +516,18 @@ fn animation(scenario: &Scenario, result: &RunResult) -> String {
     let magnification = default_magnification(largest, structure);
     let unit = if largest > 0.0 { largest * 1e-5 } else { 1.0 };
     let times: Vec<f64> = first.times.iter().step_by(stride).copied().collect();
-    // The inertial frame drawn is the hub frame at t = 0 (as the nonlinear model's).
+    // The inertial frame drawn is the hub frame at t = 0 (as the nonlinear model's); a hub body
+    // turns as the model that turned it says (the frames are at its samples).
     let theta0 = scenario.motion.spin.angle(0.0);
     let (s0, c0) = theta0.sin_cos();
+    let body = result.responses.iter().find(|r| !r.hub.is_empty());
+    let angle = |t: f64| match body {
+        Some(r) => r.hub[r.times.partition_point(|x| *x < t - 1e-9).min(r.hub.len() - 1)][0],
+        None => scenario.motion.spin.angle(t) - theta0,
+    };
     let frame = |t: f64| {
         let hub = scenario.motion.hub_position(t);
-        json!([scenario.motion.spin.angle(t) - theta0, c0 * hub[0] + s0 * hub[1], -s0 * hub[0] + c0 * hub[1]])
+        json!([angle(t), c0 * hub[0] + s0 * hub[1], -s0 * hub[0] + c0 * hub[1]])
     };
     let data = json!({
         "times": times,

@@ -328,6 +328,29 @@ pub fn response_plot(scenario: &Scenario, result: &RunResult) -> Figure {
     figure
 }
 
+/// `stem.png` and `stem.svg`, where the hub is a body: [`hub_plot`] (nothing written otherwise).
+pub fn hub_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Result<Vec<PathBuf>, OutputError> {
+    match hub_plot(scenario, result) {
+        Some(figure) => write_figure(stem, &figure),
+        None => Ok(vec![]),
+    }
+}
+
+/// The hub body's angle (deg) over time, for every model that turned it (None: the hub's
+/// motion is prescribed).
+pub fn hub_plot(scenario: &Scenario, result: &RunResult) -> Option<Figure> {
+    let turned: Vec<_> = result.responses.iter().filter(|r| !r.hub.is_empty()).collect();
+    if turned.is_empty() {
+        return None;
+    }
+    let mut figure = Figure::new(format!("{}: hub angle", scenario.name), "time (s)", "hub angle theta (deg)");
+    for (m, r) in turned.iter().enumerate() {
+        let points = r.times.iter().zip(&r.hub).map(|(t, h)| (*t, h[0].to_degrees())).collect();
+        figure.series.push(Series::new(format!("hub ({})", r.model), points, model_style(m)).colored(0));
+    }
+    Some(figure)
+}
+
 /// How many deformed instants `shape.*` draws.
 const SHAPE_INSTANTS: usize = 6;
 

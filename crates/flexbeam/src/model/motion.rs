@@ -101,10 +101,6 @@ pub enum HubTranslation {
     Table(Arc<[CubicSpline; 2]>),
 }
 
-/// Times within this fraction of each other (of 1 s at least) are one switching time: a grid
-/// time `k dt` is a switch's `t` to round-off.
-const SWITCH_TOLERANCE: f64 = 1e-9;
-
 /// A hub with inertia of its own, turning about a fixed pivot (the hub centre, the origin of the
 /// hub frame) under a torque (`[hub]` with `profile = "torque"`): its angle is a degree of
 /// freedom, no longer prescribed.
@@ -123,14 +119,10 @@ impl HubBody {
         self.torque_steps.iter().take_while(|(from, _)| *from <= t).last().map_or(0.0, |(_, tau)| *tau)
     }
 
-    /// Whether the torque switches at t (to round-off of a grid time `k dt`).
-    pub fn switches_at(&self, t: f64) -> bool {
-        self.torque_steps.iter().any(|(from, _)| (from - t).abs() <= SWITCH_TOLERANCE * t.max(1.0))
-    }
-
-    /// The switching times (after t = 0), s.
-    pub fn switches(&self) -> impl Iterator<Item = f64> + '_ {
-        self.torque_steps.iter().map(|(t, _)| *t).filter(|t| *t > 0.0)
+    /// Whether the torque switches at the grid time t of step dt (within half a step of it; the
+    /// scenario puts every switch on the grid).
+    pub fn switches_at(&self, t: f64, dt: f64) -> bool {
+        self.torque_steps.iter().any(|(from, _)| (from - t).abs() < 0.5 * dt)
     }
 }
 

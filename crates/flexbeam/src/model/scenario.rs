@@ -563,6 +563,9 @@ impl Validator<'_> {
             }
         }
         self.resolvable(&motion, &simulation, &layout)?;
+        if let Some(hub) = &hub {
+            self.switches_on_grid(hub, &simulation)?;
+        }
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
         self.samples_fit_in_memory(&layout, &simulation, &output)?;
         Ok(Scenario {
@@ -653,6 +656,27 @@ impl Validator<'_> {
             return Err(self.invalid("motion.torque_steps", "must list at least one [t, torque]"));
         }
         Ok(Some(HubBody { inertia, torque_steps: steps }))
+    }
+
+    /// Every torque switch on the step grid: a run restarts there with the accelerations of the
+    /// new torque, and a switch inside a step would be taken a fraction of a step late or early.
+    fn switches_on_grid(&self, hub: &HubBody, simulation: &Simulation) -> Checked<()> {
+        let dt = simulation.dt;
+        for (i, t) in hub.torque_steps.iter().map(|(t, _)| *t).enumerate() {
+            let steps = t / dt;
+            if (steps - steps.round()).abs() > 1e-6 {
+                return Err(self.invalid(
+                    format!("motion.torque_steps[{}]", i + 1),
+                    format!(
+                        "the switch at {} s falls inside a time step of simulation.dt = {} s: put it on the \
+                        step grid (a multiple of dt), where the run restarts with the new torque",
+                        shown(t),
+                        shown(dt)
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// `name`, which names the results folder (by default the file's stem).
@@ -1527,6 +1551,11 @@ omega_s = 1.0
             (torque("[hub]\ninertia = 50.0\nmass = 9.0\n", steps), "hub.mass", "pivot = \"free\" only"),
             (torque("[hub]\ninertia = 50.0\n", ""), "motion.torque_steps", "is required"),
             (torque("[hub]\ninertia = 50.0\n", "torque_steps = []"), "motion.torque_steps", "at least one"),
+            (
+                torque("[hub]\ninertia = 50.0\n", "torque_steps = [[0.0, 1.0], [0.0105, 2.0]]"),
+                "motion.torque_steps[2]",
+                "falls inside a time step",
+            ),
             (torque("[hub]\ninertia = 50.0\n", "torque_steps = [[0.0]]"), "motion.torque_steps[1]", "two numbers"),
             (torque("[hub]\ninertia = 50.0\n", "torque_steps = [[-1.0, 2.0]]"), "motion.torque_steps[1]", "at least 0"),
             (

@@ -394,7 +394,7 @@ impl<'a> NewtonSteps<'a> {
             last_correction = correction;
         }
         self.finish_step();
-        if let Some(hub) = self.hub.as_ref().filter(|hub| hub.body.switches_at(t)) {
+        if let Some(hub) = self.hub.as_ref().filter(|hub| hub.body.switches_at(t, self.dt)) {
             let at = HubInstant::turning(hub.theta, hub.omega, hub.omega_dot);
             self.accelerate(t, &at)?;
         } else if let Some(hub) = self.hub.as_mut() {
