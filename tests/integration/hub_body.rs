@@ -152,3 +152,68 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     let mirror = crate::common::max_abs_diff(r.lateral(0), &r.lateral(1).collect::<Vec<_>>());
     assert!(mirror < 1e-9 && peak(&r.lateral(0).collect::<Vec<_>>()) > 0.04, "the panels differ by {mirror} m");
 }
+
+/// A servo holding its hub against a constant disturbance: a 5 m beam on a light hub in a
+/// vertical plane, the PD servo (kp = 2000 N m/rad) tracking a hub at rest. Once the motion has
+/// died out (2 % damping), the servo's torque `-kp theta` carries the beam's weight moment about
+/// the pivot, `M = rho g int X ds`, X the horizontal position of the sagging beam turned by
+/// theta: with the cantilever's static sag v(s) under `q = rho g cos(theta)` and its
+/// foreshortening `u = -1/2 int v'^2`, `X = (s + u) cos(theta) - v sin(theta)`. Solved by fixed
+/// point, theta = -0.0733158 rad; the rigid beam's `-(rho g L^2 / 2) cos(theta) / kp` is 8.3e-4
+/// off it. Measured 1.1e-6 apart (the sag's own higher orders, `(v/L)^2`); the bound 1e-5.
+#[test]
+fn a_servo_holds_its_hub_against_a_constant_disturbance() {
+    let text = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[hub]\ninertia = 5.0\n[motion]\n\
+                profile = \"servo\"\nkp = 2000.0\nkd = 400.0\n[motion.reference]\nprofile = \"none\"\n\
+                [environment]\ngravity = [0.0, -9.81]\n[damping]\nratio = 0.05\n\
+                [simulation]\nt_end = 20.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+    let result = crate::common::run_scenario(text);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let (rho, g, l, kp) = (1.2, 9.81, 5.0, 2000.0);
+    let ei = flexbeam::model::structure::Material::PAPER.ei();
+    let moment = |theta: f64| {
+        let q = rho * g * theta.cos();
+        let n = 20_000;
+        let h = l / n as f64;
+        let (mut u, mut integral, mut last) = (0.0, 0.0, 0.0_f64);
+        for k in 0..=n {
+            let s = k as f64 * h;
+            let v = -q * s * s * (6.0 * l * l - 4.0 * l * s + s * s) / (24.0 * ei);
+            let slope = -q * s * (3.0 * l * l - 3.0 * l * s + s * s) / (6.0 * ei);
+            if k > 0 {
+                u -= 0.25 * h * (slope * slope + last * last);
+            }
+            last = slope;
+            let x = (s + u) * theta.cos() - v * theta.sin();
+            integral += if k == 0 || k == n { 0.5 * h * x } else { h * x };
+        }
+        rho * g * integral
+    };
+    let mut theta = 0.0;
+    for _ in 0..60 {
+        theta = -moment(theta) / kp;
+    }
+    let last = r.hub.last().unwrap();
+    assert!((last[0] / theta - 1.0).abs() < 1e-5, "the hub holds at {} rad, the closed form at {theta}", last[0]);
+    assert!((last[2] / moment(theta) - 1.0).abs() < 1e-5 && last[1].abs() < 1e-9, "{last:?}");
+}
+
+/// The shipped robot arm (scenarios/robot_arm_servo.toml): a PD servo saturating at 120 N m
+/// tracks a 90 deg slew of a 5 m link with a payload. The torque never exceeds the limit and
+/// reaches it; the hub overshoots the reference (the saturated servo lags, then catches up) and
+/// settles on 90 deg: 5 s after the slew ends it is within 1e-6 rad of it, the rate within 1e-5
+/// rad/s (measured 3e-7 and 4e-7); the tip is still (the link's 2 % damping).
+#[test]
+fn the_shipped_servo_tracks_its_slew_and_settles() {
+    let path = std::path::Path::new(crate::common::REPO).join("scenarios/robot_arm_servo.toml");
+    let s = flexbeam::model::scenario::Scenario::from_file(&path).unwrap();
+    let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let torque = hub(r, 2);
+    assert!(peak(&torque) <= 120.0 && torque.iter().any(|tau| tau.abs() == 120.0), "{}", peak(&torque));
+    let last = r.hub.last().unwrap();
+    let right = std::f64::consts::FRAC_PI_2;
+    assert!((last[0] - right).abs() < 1e-6 && last[1].abs() < 1e-5, "{last:?}");
+    assert!(hub(r, 0).iter().fold(0.0_f64, |m, x| m.max(*x)) > right + 0.05, "a saturated servo overshoots");
+    assert!(r.lateral(0).last().unwrap().abs() < 1e-5);
+}

@@ -12,7 +12,7 @@ use serde_json::{json, Value};
 use crate::plot::{figure_svg, Figure, Series};
 use flexbeam::analysis::recovery::Shape;
 use flexbeam::analysis::simulation::{RunResult, Status};
-use flexbeam::model::motion::{HubTranslation, Spin};
+use flexbeam::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
 use flexbeam::model::scenario::{DampingRequest, InitialState, Scenario};
 use flexbeam::model::structure::{Mount, Structure};
 use flexbeam::output::{write_atomic, OutputError};
@@ -276,34 +276,48 @@ fn structure_in_words(scenario: &Scenario, structure: &Structure) -> Vec<String>
     lines
 }
 
-/// The hub's spin and translation, and gravity.
-fn motion_in_words(scenario: &Scenario) -> Vec<String> {
-    let mut lines = Vec::new();
-    lines.push(match (&scenario.hub, &scenario.motion.spin) {
-        (Some(hub), _) => {
-            let steps: Vec<String> =
-                hub.torque_steps.iter().map(|(t, tau)| format!("{} N m from {} s", sig(*tau, 4), sig(*t, 4))).collect();
-            format!(
-                "The hub is a body of {} kg m^2 about its fixed centre, turned by its torque: {}.",
-                sig(hub.inertia, 4),
-                steps.join(", ")
-            )
-        }
-        (None, Spin::None) => "The hub does not turn.".to_owned(),
-        (None, Spin::Constant { omega_s }) => {
-            format!("The hub spins at a constant {} rad/s from t = 0.", sig(*omega_s, 4))
-        }
-        (None, Spin::SpinUp { omega_s, t_s }) => format!(
+/// A prescribed spin in a sentence.
+fn spin_in_words(spin: &Spin) -> String {
+    match spin {
+        Spin::None => "The hub does not turn.".to_owned(),
+        Spin::Constant { omega_s } => format!("The hub spins at a constant {} rad/s from t = 0.", sig(*omega_s, 4)),
+        Spin::SpinUp { omega_s, t_s } => format!(
             "The hub spins up smoothly from rest to {} rad/s in {} s, then turns steadily.",
             sig(*omega_s, 4),
             sig(*t_s, 4)
         ),
-        (None, Spin::Slew { angle, t_s }) => {
+        Spin::Slew { angle, t_s } => {
             format!("The hub slews rest to rest through {} deg in {} s.", sig(angle.to_degrees(), 4), sig(*t_s, 4))
         }
-        (None, Spin::Table(_)) => {
-            "The hub turns as the motion table prescribes (a C2 cubic spline of its samples).".to_owned()
+        Spin::Table(_) => "The hub turns as the motion table prescribes (a C2 cubic spline of its samples).".to_owned(),
+    }
+}
+
+/// A hub body and what drives it, in a sentence.
+fn hub_in_words(hub: &HubBody) -> String {
+    let body = format!("The hub is a body of {} kg m^2 about its fixed centre", sig(hub.inertia, 4));
+    match &hub.drive {
+        HubDrive::Steps(steps) => {
+            let steps: Vec<String> =
+                steps.iter().map(|(t, tau)| format!("{} N m from {} s", sig(*tau, 4), sig(*t, 4))).collect();
+            format!("{body}, turned by its torque: {}.", steps.join(", "))
         }
+        HubDrive::Servo(servo) => format!(
+            "{body}, turned by a servo (kp = {} N m/rad, kd = {} N m s/rad{}) that tracks this reference: {}",
+            sig(servo.kp, 4),
+            sig(servo.kd, 4),
+            servo.limit.map_or(String::new(), |l| format!(", torque limit {} N m", sig(l, 4))),
+            spin_in_words(&servo.reference)
+        ),
+    }
+}
+
+/// The hub's spin and translation, and gravity.
+fn motion_in_words(scenario: &Scenario) -> Vec<String> {
+    let mut lines = Vec::new();
+    lines.push(match &scenario.hub {
+        Some(hub) => hub_in_words(hub),
+        None => spin_in_words(&scenario.motion.spin),
     });
     if let Some(t) = &scenario.motion.translation {
         lines.push(match t {

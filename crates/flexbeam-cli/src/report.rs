@@ -7,6 +7,7 @@ use crate::plot::{write_figure, Figure, Series, Style};
 use flexbeam::analysis::simulation::{Response, RunResult, Status};
 use flexbeam::analysis::statics::StaticDeflection;
 use flexbeam::format::{duration, number};
+use flexbeam::model::motion::HubDrive;
 use flexbeam::model::scenario::Scenario;
 use flexbeam::output::{write_atomic, write_csv, OutputError};
 use flexbeam::study::compare::{observed_orders, AccuracyStudy, Campbell, Level, StiffeningStudy, Table2Row};
@@ -347,6 +348,10 @@ pub fn hub_plot(scenario: &Scenario, result: &RunResult) -> Option<Figure> {
     for (m, r) in turned.iter().enumerate() {
         let points = r.times.iter().zip(&r.hub).map(|(t, h)| (*t, h[0].to_degrees())).collect();
         figure.series.push(Series::new(format!("hub ({})", r.model), points, model_style(m)).colored(0));
+    }
+    if let Some(HubDrive::Servo(servo)) = scenario.hub.as_ref().map(|h| &h.drive) {
+        let points = turned[0].times.iter().map(|t| (*t, servo.reference(*t).0.to_degrees())).collect();
+        figure.series.push(Series::new("the servo's reference".to_owned(), points, Style::Dotted).colored(1));
     }
     Some(figure)
 }

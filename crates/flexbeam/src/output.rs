@@ -12,6 +12,7 @@ use serde_json::{json, Map, Value};
 use crate::format::number;
 
 use crate::analysis::simulation::{max_lateral_difference, Response, RunResult, Status};
+use crate::model::motion::HubDrive;
 use crate::model::scenario::{ModelKind, Scenario};
 
 /// A result file could not be written.
@@ -254,16 +255,24 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
     out
 }
 
-/// A hub body's extremes: `{theta_rad: {min, max, final}, omega_rad_s: {...}, torque_n_m: {...}}`
+/// A hub body's extremes: `{theta_rad: {min, max, final}, omega_rad_s: {...}, torque_n_m: {...}}`,
+/// and for a servo `tracking_error_rad: {max_abs, final}`, the reference less the hub angle
 /// (None where the hub's motion is prescribed).
-fn hub_summary(response: &Response) -> Option<Value> {
+fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
     let last = response.hub.last()?;
     let column = |k: usize| {
         let values = response.hub.iter().map(|h| h[k]);
         let (min, max) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
         json!({ "min": min, "max": max, "final": last[k] })
     };
-    Some(json!({ "theta_rad": column(0), "omega_rad_s": column(1), "torque_n_m": column(2) }))
+    let mut hub = json!({ "theta_rad": column(0), "omega_rad_s": column(1), "torque_n_m": column(2) });
+    if let Some(HubDrive::Servo(servo)) = scenario.hub.as_ref().map(|h| &h.drive) {
+        let errors: Vec<f64> =
+            response.times.iter().zip(&response.hub).map(|(t, h)| servo.reference(*t).0 - h[0]).collect();
+        let max_abs = errors.iter().fold(0.0_f64, |m, e| m.max(e.abs()));
+        hub["tracking_error_rad"] = json!({ "max_abs": max_abs, "final": errors.last() });
+    }
+    Some(hub)
 }
 
 /// One model's entry of `summary.json`'s `models`.
@@ -287,7 +296,7 @@ fn model_summary(scenario: &Scenario, result: &RunResult, response: &Response) -
         entry["code"] = json!(reason.code());
         entry["cause"] = json!(cause);
     }
-    if let Some(hub) = hub_summary(response) {
+    if let Some(hub) = hub_summary(scenario, response) {
         entry["hub"] = hub;
     }
     if response.model == ModelKind::Nonlinear {

@@ -102,27 +102,68 @@ pub enum HubTranslation {
 }
 
 /// A hub with inertia of its own, turning about a fixed pivot (the hub centre, the origin of the
-/// hub frame) under a torque (`[hub]` with `profile = "torque"`): its angle is a degree of
-/// freedom, no longer prescribed.
+/// hub frame) under its drive (`[hub]` with `profile = "torque"` or `"servo"`): its angle is a
+/// degree of freedom, no longer prescribed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HubBody {
     /// Polar moment of inertia about the pivot, kg m^2 (the beams' comes on top).
     pub inertia: f64,
-    /// `(t, torque)`, s and N m, times ascending: each torque held from its time to the next one's
-    /// (none before the first).
-    pub torque_steps: Vec<(f64, f64)>,
+    pub drive: HubDrive,
 }
 
-impl HubBody {
-    /// The torque at t, N m.
-    pub fn torque(&self, t: f64) -> f64 {
-        self.torque_steps.iter().take_while(|(from, _)| *from <= t).last().map_or(0.0, |(_, tau)| *tau)
+/// What turns a hub body.
+#[derive(Clone, Debug, PartialEq)]
+pub enum HubDrive {
+    /// A torque given in time: `(t, torque)`, s and N m, times ascending, each held from its time
+    /// to the next one's (none before the first).
+    Steps(Vec<(f64, f64)>),
+    /// A servo tracking a reference motion ([`Servo`]).
+    Servo(Servo),
+}
+
+/// A PD servo: `tau = kp (theta_r - theta) + kd (omega_r - omega)`, clipped to `+-limit`, with
+/// the reference angle `theta_r` counted from its value at t = 0 (where the hub starts).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Servo {
+    /// N m / rad and N m s / rad.
+    pub kp: f64,
+    pub kd: f64,
+    /// N m (None: no saturation).
+    pub limit: Option<f64>,
+    pub reference: Spin,
+}
+
+impl Servo {
+    /// The reference angle (from its value at t = 0) and rate at t.
+    pub fn reference(&self, t: f64) -> (f64, f64) {
+        (self.reference.angle(t) - self.reference.angle(0.0), self.reference.rate(t))
+    }
+
+    /// The servo's torque at t with the hub at angle theta and rate omega, and its derivatives
+    /// with respect to them (zero where it saturates).
+    pub fn torque(&self, t: f64, theta: f64, omega: f64) -> (f64, f64, f64) {
+        let (theta_r, omega_r) = self.reference(t);
+        let tau = self.kp * (theta_r - theta) + self.kd * (omega_r - omega);
+        match self.limit {
+            Some(limit) if tau.abs() > limit => (limit.copysign(tau), 0.0, 0.0),
+            _ => (tau, -self.kp, -self.kd),
+        }
+    }
+}
+
+impl HubDrive {
+    /// The given torque at t, N m (a servo's depends on the state: [`Servo::torque`]).
+    pub fn steps_torque(steps: &[(f64, f64)], t: f64) -> f64 {
+        steps.iter().take_while(|(from, _)| *from <= t).last().map_or(0.0, |(_, tau)| *tau)
     }
 
     /// Whether the torque switches at the grid time t of step dt (within half a step of it; the
-    /// scenario puts every switch on the grid).
+    /// scenario puts every switch on the grid). A servo's torque has no switches.
     pub fn switches_at(&self, t: f64, dt: f64) -> bool {
-        self.torque_steps.iter().any(|(from, _)| (from - t).abs() < 0.5 * dt)
+        match self {
+            HubDrive::Steps(steps) => steps.iter().any(|(from, _)| (from - t).abs() < 0.5 * dt),
+            HubDrive::Servo(_) => false,
+        }
     }
 }
 

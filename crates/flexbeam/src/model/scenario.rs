@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::model::defaults;
-use crate::model::motion::{HubBody, HubMotion, HubTranslation, Spin};
+use crate::model::motion::{HubBody, HubDrive, HubMotion, HubTranslation, Servo, Spin};
 use crate::model::structure::Material;
 use crate::model::structure::{Beam, Layout, Mount, PointMass, NODE_DOFS, SAME_STATION};
 use crate::model::table;
@@ -91,6 +91,12 @@ pub struct MotionFile {
     pub file: Option<String>,
     /// `profile = "torque"`: `[[t, torque], ...]`, s and N m, each held until the next.
     pub torque_steps: Option<Vec<Vec<f64>>>,
+    /// `profile = "servo"`: the gains (N m / rad, N m s / rad), the saturation (N m) and the
+    /// reference motion, with the keys of `[motion]`.
+    pub kp: Option<f64>,
+    pub kd: Option<f64>,
+    pub torque_limit: Option<f64>,
+    pub reference: Option<Box<MotionFile>>,
     pub hub: Option<HubFile>,
 }
 
@@ -539,8 +545,9 @@ impl Validator<'_> {
         self.fits_in_memory(&layout)?;
         self.conditioning(&layout)?;
 
-        let hub = self.hub_body(raw.hub, &raw.motion)?;
-        let (mut motion, t_table) = self.motion(raw.motion)?;
+        let (hub, reference_end) = self.hub_body(raw.hub, &raw.motion)?;
+        let (mut motion, t_table) = self.motion(raw.motion, "motion")?;
+        let t_table = t_table.or(reference_end);
         motion.gravity = match raw.environment.unwrap_or_default().gravity {
             Some(g) => self.pair("environment.gravity", &g, "m/s^2")?,
             None => [0.0, 0.0],
@@ -583,23 +590,26 @@ impl Validator<'_> {
         })
     }
 
-    /// `[hub]` and `motion.torque_steps`: a hub body for `profile = "torque"`, none otherwise.
-    fn hub_body(&self, raw: Option<HubBodyFile>, motion: &MotionFile) -> Checked<Option<HubBody>> {
-        let torque = motion.profile == "torque";
+    /// `[hub]` and its drive: a hub body for `profile = "torque"` or `"servo"`, none otherwise;
+    /// with the end of a servo's reference table, if it has one.
+    fn hub_body(&self, raw: Option<HubBodyFile>, motion: &MotionFile) -> Checked<(Option<HubBody>, Option<f64>)> {
+        let profile = motion.profile.as_str();
+        let torque = profile == "torque" || profile == "servo";
         let Some(hub) = raw else {
             if torque {
-                return Err(
-                    self.invalid("hub.inertia", "is required by profile \"torque\" (kg m^2, about the hub centre)")
-                );
+                return Err(self.invalid(
+                    "hub.inertia",
+                    format!("is required by profile {profile:?} (kg m^2, about the hub centre)"),
+                ));
             }
-            return Ok(None);
+            return Ok((None, None));
         };
         if !torque {
             return Err(self.invalid(
                 "hub",
                 format!(
-                    "a hub with inertia of its own is turned by profile \"torque\"; with profile {:?} the hub \
-                    turns as prescribed whatever its inertia: leave [hub] out",
+                    "a hub with inertia of its own is turned by profile \"torque\" or \"servo\"; with profile {:?} \
+                    the hub turns as prescribed whatever its inertia: leave [hub] out",
                     motion.profile
                 ),
             ));
@@ -621,11 +631,16 @@ impl Validator<'_> {
         let inertia = match hub.inertia {
             Some(j) => self.positive("hub.inertia", j)?,
             None => {
-                return Err(
-                    self.invalid("hub.inertia", "is required by profile \"torque\" (kg m^2, about the hub centre)")
-                )
+                return Err(self.invalid(
+                    "hub.inertia",
+                    format!("is required by profile {profile:?} (kg m^2, about the hub centre)"),
+                ))
             }
         };
+        if profile == "servo" {
+            let (servo, table_end) = self.servo(motion)?;
+            return Ok((Some(HubBody { inertia, drive: HubDrive::Servo(servo) }), table_end));
+        }
         let Some(rows) = &motion.torque_steps else {
             return Err(self.invalid(
                 "motion.torque_steps",
@@ -655,14 +670,45 @@ impl Validator<'_> {
         if steps.is_empty() {
             return Err(self.invalid("motion.torque_steps", "must list at least one [t, torque]"));
         }
-        Ok(Some(HubBody { inertia, torque_steps: steps }))
+        Ok((Some(HubBody { inertia, drive: HubDrive::Steps(steps) }), None))
+    }
+
+    /// `profile = "servo"`: its gains, its saturation and its reference motion, with the end of
+    /// the reference's table, if it is one.
+    fn servo(&self, motion: &MotionFile) -> Checked<(Servo, Option<f64>)> {
+        let gain = |key: &str, value: Option<f64>, unit: &str| -> Checked<f64> {
+            let key = format!("motion.{key}");
+            match value {
+                None => Err(self.invalid(key, format!("is required by profile \"servo\" ({unit})"))),
+                Some(v) if self.finite(&key, v)? < 0.0 => {
+                    Err(self.invalid(key, format!("must not be negative, got {}", shown(v))))
+                }
+                Some(v) => Ok(v),
+            }
+        };
+        let kp = gain("kp", motion.kp, "N m / rad, the stiffness of the servo")?;
+        if kp == 0.0 {
+            return Err(self.invalid("motion.kp", "must be positive: with kp = 0 the servo holds no angle"));
+        }
+        let kd = gain("kd", motion.kd, "N m s / rad, its damping")?;
+        let limit = motion.torque_limit.map(|l| self.positive("motion.torque_limit", l)).transpose()?;
+        let Some(reference) = motion.reference.clone() else {
+            return Err(self.invalid(
+                "motion.reference",
+                "is required by profile \"servo\": [motion.reference] with the keys of a prescribed [motion] \
+                (profile = \"slew\", \"spin-up\", \"table\", ...)",
+            ));
+        };
+        let (reference, table_end) = self.motion(*reference, "motion.reference")?;
+        Ok((Servo { kp, kd, limit, reference: reference.spin }, table_end))
     }
 
     /// Every torque switch on the step grid: a run restarts there with the accelerations of the
     /// new torque, and a switch inside a step would be taken a fraction of a step late or early.
     fn switches_on_grid(&self, hub: &HubBody, simulation: &Simulation) -> Checked<()> {
         let dt = simulation.dt;
-        for (i, t) in hub.torque_steps.iter().map(|(t, _)| *t).enumerate() {
+        let HubDrive::Steps(steps) = &hub.drive else { return Ok(()) };
+        for (i, t) in steps.iter().map(|(t, _)| *t).enumerate() {
             let steps = t / dt;
             if (steps - steps.round()).abs() > 1e-6 {
                 return Err(self.invalid(
@@ -1036,34 +1082,43 @@ impl Validator<'_> {
     }
 
     /// `[motion]` as the hub's motion (no gravity yet) and, for a table, its last sample time.
-    fn motion(&self, raw: MotionFile) -> Checked<(HubMotion, Option<f64>)> {
+    fn motion(&self, raw: MotionFile, prefix: &str) -> Checked<(HubMotion, Option<f64>)> {
         let profile = raw.profile.as_str();
         let omega_s = || match raw.omega_s {
-            Some(w) => self.finite("motion.omega_s", w),
-            None => Err(self.invalid("motion.omega_s", format!("is required by profile \"{profile}\" (rad/s)"))),
+            Some(w) => self.finite(&format!("{prefix}.omega_s"), w),
+            None => {
+                Err(self.invalid(format!("{prefix}.omega_s"), format!("is required by profile \"{profile}\" (rad/s)")))
+            }
         };
         let t_s = || match raw.t_s {
-            Some(t) => self.positive("motion.t_s", t),
-            None => Err(self.invalid("motion.t_s", format!("is required by profile \"{profile}\" (s)"))),
+            Some(t) => self.positive(&format!("{prefix}.t_s"), t),
+            None => Err(self.invalid(format!("{prefix}.t_s"), format!("is required by profile \"{profile}\" (s)"))),
         };
         // Keys that only some profiles read.
         let only = |key: &str, given: bool, profiles: &[&str]| -> Checked<()> {
             if given && !profiles.contains(&profile) {
                 let list = profiles.iter().map(|p| format!("{p:?}")).collect::<Vec<_>>().join(" and ");
                 return Err(
-                    self.invalid(format!("motion.{key}"), format!("is only used by profile {list}, not {profile:?}"))
+                    self.invalid(format!("{prefix}.{key}"), format!("is only used by profile {list}, not {profile:?}"))
                 );
             }
             Ok(())
         };
-        const PROFILES: [&str; 6] = ["spin-up", "constant", "slew", "table", "none", "torque"];
+        const PROFILES: [&str; 7] = ["spin-up", "constant", "slew", "table", "none", "torque", "servo"];
         if !PROFILES.contains(&profile) {
             return Err(self.invalid(
-                "motion.profile",
+                format!("{prefix}.profile"),
                 format!(
-                    "unknown profile {profile:?}; expected \"spin-up\", \"constant\", \"slew\", \"table\", \"none\" \
-                    or \"torque\""
+                    "unknown profile {profile:?}; expected \"spin-up\", \"constant\", \"slew\", \"table\", \"none\", \
+                    \"torque\" or \"servo\""
                 ),
+            ));
+        }
+        let hub_body = profile == "torque" || profile == "servo";
+        if hub_body && prefix != "motion" {
+            return Err(self.invalid(
+                format!("{prefix}.profile"),
+                format!("a servo's reference is a prescribed motion, not {profile:?}"),
             ));
         }
         only("omega_s", raw.omega_s.is_some(), &["spin-up", "constant"])?;
@@ -1071,10 +1126,18 @@ impl Validator<'_> {
         only("angle_deg", raw.angle_deg.is_some(), &["slew"])?;
         only("file", raw.file.is_some(), &["table"])?;
         only("torque_steps", raw.torque_steps.is_some(), &["torque"])?;
-        if raw.hub.is_some() && profile == "torque" {
+        for (key, given) in [
+            ("kp", raw.kp.is_some()),
+            ("kd", raw.kd.is_some()),
+            ("torque_limit", raw.torque_limit.is_some()),
+            ("reference", raw.reference.is_some()),
+        ] {
+            only(key, given, &["servo"])?;
+        }
+        if raw.hub.is_some() && (hub_body || prefix != "motion") {
             return Err(self.invalid(
-                "motion.hub",
-                "a hub driven by a torque turns about a fixed pivot: a prescribed translation with it is not built yet",
+                format!("{prefix}.hub"),
+                "a hub body turns about a fixed pivot: a prescribed translation with it is not built yet",
             ));
         }
         let mut table_end = None;
@@ -1083,31 +1146,33 @@ impl Validator<'_> {
             "spin-up" => Spin::SpinUp { omega_s: omega_s()?, t_s: t_s()? },
             "constant" => Spin::Constant { omega_s: omega_s()? },
             // The hub body's angle is a degree of freedom ([`HubBody`]): nothing is prescribed.
-            "none" | "torque" => Spin::None,
+            "none" | "torque" | "servo" => Spin::None,
             "slew" => {
                 let angle = match raw.angle_deg {
-                    Some(a) => self.finite("motion.angle_deg", a)?.to_radians(),
-                    None => return Err(self.invalid("motion.angle_deg", "is required by profile \"slew\" (deg)")),
+                    Some(a) => self.finite(&format!("{prefix}.angle_deg"), a)?.to_radians(),
+                    None => {
+                        return Err(self.invalid(format!("{prefix}.angle_deg"), "is required by profile \"slew\" (deg)"))
+                    }
                 };
                 Spin::Slew { angle, t_s: t_s()? }
             }
             "table" => {
                 let Some(file) = &raw.file else {
                     return Err(self.invalid(
-                        "motion.file",
+                        format!("{prefix}.file"),
                         "is required by profile \"table\": a CSV file with \
                         columns t and angle_deg or omega (optionally x, y)",
                     ));
                 };
                 let path = self.file.parent().unwrap_or(Path::new("")).join(file);
-                let table = table::read(&path).map_err(|problem| self.invalid("motion.file", problem))?;
+                let table = table::read(&path).map_err(|problem| self.invalid(format!("{prefix}.file"), problem))?;
                 table_end = Some(table.t_last);
                 table_translation = table.translation;
                 table.spin
             }
             _ => unreachable!("profiles checked above"),
         };
-        let translation = self.hub_translation(raw.hub, table_translation)?;
+        let translation = self.hub_translation(raw.hub, table_translation, prefix)?;
         Ok((HubMotion::new(spin, translation), table_end))
     }
 
@@ -1117,25 +1182,26 @@ impl Validator<'_> {
         &self,
         hub: Option<HubFile>,
         table_translation: Option<HubTranslation>,
+        prefix: &str,
     ) -> Checked<Option<HubTranslation>> {
         let translation = match hub {
             None => table_translation,
             Some(_) if table_translation.is_some() => {
                 return Err(self.invalid(
-                    "motion.hub",
+                    format!("{prefix}.hub"),
                     "the table already gives the hub position (columns x, y): give one or the other",
                 ))
             }
             Some(hub) => Some(match (hub.velocity, hub.t_s, hub.acceleration) {
                 (Some(v), Some(t_s), None) => HubTranslation::Ramp {
-                    velocity: self.pair("motion.hub.velocity", &v, "m/s")?,
-                    t_s: self.positive("motion.hub.t_s", t_s)?,
+                    velocity: self.pair(&format!("{prefix}.hub.velocity"), &v, "m/s")?,
+                    t_s: self.positive(&format!("{prefix}.hub.t_s"), t_s)?,
                 },
-                (None, None, Some(a)) => {
-                    HubTranslation::Accelerating { acceleration: self.pair("motion.hub.acceleration", &a, "m/s^2")? }
-                }
+                (None, None, Some(a)) => HubTranslation::Accelerating {
+                    acceleration: self.pair(&format!("{prefix}.hub.acceleration"), &a, "m/s^2")?,
+                },
                 _ => return Err(self.invalid(
-                    "motion.hub",
+                    format!("{prefix}.hub"),
                     "give either velocity = [V1, V2] with t_s (a velocity ramp) or acceleration = [a1, a2] (constant)",
                 )),
             }),
@@ -1538,8 +1604,9 @@ omega_s = 1.0
         let hub = s.hub.as_ref().expect("a hub body");
         assert_eq!(hub.inertia, 50.0);
         assert_eq!(s.motion.spin, Spin::None, "nothing prescribed");
+        let HubDrive::Steps(given) = &hub.drive else { panic!("{:?}", hub.drive) };
         for (t, tau) in [(0.0, 100.0), (1.999, 100.0), (2.0, -100.0), (3.5, -100.0), (4.0, 0.0), (30.0, 0.0)] {
-            assert_eq!(hub.torque(t), tau, "t = {t}");
+            assert_eq!(HubDrive::steps_torque(given, t), tau, "t = {t}");
         }
         assert_eq!(parse(MINIMAL).unwrap().hub, None);
         for (text, key, says) in [
@@ -1574,6 +1641,57 @@ omega_s = 1.0
                 "motion.hub",
                 "fixed pivot",
             ),
+        ] {
+            let e = error_of(&text);
+            assert!(e.starts_with("test.toml: ") && e.contains(key) && e.contains(says), "{text}\n=> {e}");
+        }
+    }
+
+    /// `profile = "servo"`: its gains, saturation and reference, and every error naming its key.
+    #[test]
+    fn a_servo_and_its_reference() {
+        let servo = |keys: &str, reference: &str| {
+            MINIMAL.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", &format!("profile = \"servo\"\n{keys}"))
+                + &format!("[hub]\ninertia = 5.0\n{reference}")
+        };
+        let gains = "kp = 2000.0\nkd = 600.0\ntorque_limit = 300.0";
+        let slew = "[motion.reference]\nprofile = \"slew\"\nangle_deg = 90.0\nt_s = 3.0\n";
+        let s = parse(&servo(gains, slew)).unwrap();
+        let Some(HubDrive::Servo(servo_read)) = s.hub.as_ref().map(|h| &h.drive) else { panic!("{:?}", s.hub) };
+        assert_eq!((servo_read.kp, servo_read.kd, servo_read.limit), (2000.0, 600.0, Some(300.0)));
+        assert_eq!(servo_read.reference, Spin::Slew { angle: 90f64.to_radians(), t_s: 3.0 });
+        assert_eq!(s.motion.spin, Spin::None, "nothing prescribed");
+        // The law and its derivatives, and the saturation: 1 deg behind at rest is 34.9 N m.
+        let (tau, d_theta, d_omega) = servo_read.torque(10.0, 89f64.to_radians(), 0.0);
+        assert!((tau - 2000.0 * 1f64.to_radians()).abs() < 1e-9 && (d_theta, d_omega) == (-2000.0, -600.0));
+        assert_eq!(servo_read.torque(10.0, 0.0, 0.0), (300.0, 0.0, 0.0), "saturated");
+        assert_eq!(servo_read.torque(10.0, 3.0, 0.0), (-300.0, 0.0, 0.0), "saturated the other way");
+        for (text, key, says) in [
+            (servo("kd = 1.0", slew), "motion.kp", "is required"),
+            (servo("kp = 0.0\nkd = 1.0", slew), "motion.kp", "must be positive"),
+            (servo("kp = 1.0", slew), "motion.kd", "is required"),
+            (servo("kp = 1.0\nkd = -1.0", slew), "motion.kd", "must not be negative"),
+            (servo("kp = 1.0\nkd = 1.0\ntorque_limit = 0.0", slew), "motion.torque_limit", "positive"),
+            (servo(gains, ""), "motion.reference", "is required"),
+            (
+                servo(gains, "[motion.reference]\nprofile = \"slew\"\nt_s = 3.0\n"),
+                "motion.reference.angle_deg",
+                "required",
+            ),
+            (
+                servo(gains, "[motion.reference]\nprofile = \"torque\"\n"),
+                "motion.reference.profile",
+                "prescribed motion",
+            ),
+            (
+                servo(
+                    gains,
+                    "[motion.reference]\nprofile = \"none\"\n[motion.reference.hub]\nacceleration = [1.0, 0.0]\n",
+                ),
+                "motion.reference.hub",
+                "fixed pivot",
+            ),
+            (MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nkp = 1.0"), "motion.kp", "only used by profile \"servo\""),
         ] {
             let e = error_of(&text);
             assert!(e.starts_with("test.toml: ") && e.contains(key) && e.contains(says), "{text}\n=> {e}");

@@ -8,7 +8,7 @@ use crate::fe::nonlinear::{
     node_turns, turn_translations, HubCoupling, HubInstant, Kinematics, NonlinearModel, StartFrame,
     HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
 };
-use crate::model::motion::{HubBody, HubMotion};
+use crate::model::motion::{HubBody, HubDrive, HubMotion};
 use crate::model::structure::NODE_DOFS;
 use crate::solve::linalg::BandMatrix;
 use crate::solve::solver::{LinearSolver, TreeLu};
@@ -97,9 +97,8 @@ struct HubAngle<'a> {
     omega_dot: f64,
     /// Newmark's predictor, `theta_n + dt omega_n + dt^2 (1/2 - beta) omega'_n`.
     theta_star: f64,
-    /// The torque from t_n on (what a sample at t_n reports), and over the step, N m.
+    /// The torque from t_n on (what a sample at t_n reports), N m.
     torque: f64,
-    torque_alpha: f64,
     /// The internal forces' generalized force on the hub at t_n, which generalized-alpha blends.
     internal_previous: f64,
     /// This iteration's forces and derivatives on the hub, and the held border, `A^-1 b` and Schur complement.
@@ -120,13 +119,30 @@ impl<'a> HubAngle<'a> {
             omega: 0.0,
             omega_dot: 0.0,
             theta_star: 0.0,
-            torque: body.torque(0.0),
-            torque_alpha: body.torque(0.0),
+            torque: 0.0,
             internal_previous: 0.0,
             coupling: HubCoupling::zeros(n),
             border: vec![0.0; n],
             solved_border: vec![0.0; n],
             schur: 1.0,
+        }
+    }
+
+    /// The torque over the step to t, and its derivatives with respect to the hub's angle and
+    /// rate: the given torque, constant over the step (its switches are on the grid); or the
+    /// servo's at the step's equilibrium time t_alpha, with the hub there at theta, omega.
+    fn torque_in_step(&self, t: f64, dt: f64, t_alpha: f64, theta: f64, omega: f64) -> (f64, f64, f64) {
+        match &self.body.drive {
+            HubDrive::Steps(steps) => (HubDrive::steps_torque(steps, t - 0.5 * dt), 0.0, 0.0),
+            HubDrive::Servo(servo) => servo.torque(t_alpha, theta, omega),
+        }
+    }
+
+    /// The torque from t on, with the hub at its current state.
+    fn torque_from(&self, t: f64, dt: f64) -> f64 {
+        match &self.body.drive {
+            HubDrive::Steps(steps) => HubDrive::steps_torque(steps, t + 0.5 * dt),
+            HubDrive::Servo(servo) => servo.torque(t, self.theta, self.omega).0,
         }
     }
 
@@ -314,7 +330,7 @@ impl<'a> NewtonSteps<'a> {
             body.internal_previous = body.coupling.force;
             let at_rest = Kinematics { roots_a: &previous.a, ..at_rest };
             model.hub_inertia(&at_rest, self.gravity, frame, hub.angle, Some((1.0, 0.0)), &mut body.coupling);
-            body.torque = body.body.torque(t + 0.5 * self.dt);
+            body.torque = body.torque_from(t, self.dt);
             body.torque - body.coupling.force
         });
         for i in 0..n {
@@ -354,8 +370,6 @@ impl<'a> NewtonSteps<'a> {
                 self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
             }
             Some(hub) => {
-                // Switches lie on the step grid: the torque is constant over the step.
-                hub.torque_alpha = hub.body.torque(t - 0.5 * dt);
                 hub.theta_star = hub.theta + dt * hub.omega + dt * dt * (0.5 - beta) * hub.omega_dot;
                 hub.theta_previous = hub.theta;
                 hub.theta = hub.theta_star + beta * dt * dt * hub.omega_dot;
@@ -394,11 +408,11 @@ impl<'a> NewtonSteps<'a> {
             last_correction = correction;
         }
         self.finish_step();
-        if let Some(hub) = self.hub.as_ref().filter(|hub| hub.body.switches_at(t, self.dt)) {
+        if let Some(hub) = self.hub.as_ref().filter(|hub| hub.body.drive.switches_at(t, self.dt)) {
             let at = HubInstant::turning(hub.theta, hub.omega, hub.omega_dot);
             self.accelerate(t, &at)?;
         } else if let Some(hub) = self.hub.as_mut() {
-            hub.torque = hub.torque_alpha;
+            hub.torque = hub.torque_from(t, self.dt);
         }
         Ok(iterations)
     }
@@ -416,7 +430,7 @@ impl<'a> NewtonSteps<'a> {
     /// turns with the hub and its elements with their nodes; an objective tangent turns with them,
     /// `K ~ R K_0 R^T` (R turning each node's translation by the change of its rotation since the
     /// tangent was formed), so the held one is solved as `R K_0^-1 R^T`. A hub body adds its row,
-    /// `J theta''_{n+1-alpha_m} + G^T f_c - tau(t_{n+1-alpha_f})` ([`HubCoupling`]), bordering the
+    /// `J theta''_{n+1-alpha_m} + G^T f_c - tau` ([`HubAngle::torque_in_step`], [`HubCoupling`]), bordering the
     /// matrix.
     fn newton_iteration(
         &mut self,
@@ -481,10 +495,14 @@ impl<'a> NewtonSteps<'a> {
             let theta_alpha = (1.0 - alpha_f) * hub.theta + alpha_f * hub.theta_previous;
             let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
             model.hub_inertia(&state, self.gravity, frame, theta_alpha, factors, &mut hub.coupling);
-            let omega_dot = (hub.theta - hub.theta_star) * c_mass;
-            hub.torque_alpha
-                - hub.coupling.force
-                - hub.inertia * ((1.0 - alpha_m) * omega_dot + alpha_m * hub.omega_dot)
+            let (omega, omega_dot) = hub.rates(self.scheme, dt);
+            let omega_alpha = (1.0 - alpha_f) * omega + alpha_f * hub.omega;
+            let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, theta_alpha, omega_alpha);
+            if refresh {
+                // A servo's torque depends on the iterate: `-dtau/dtheta_{n+1}` joins the corner.
+                hub.coupling.corner -= (1.0 - alpha_f) * (d_theta + d_omega * velocity_factor);
+            }
+            torque - hub.coupling.force - hub.inertia * ((1.0 - alpha_m) * omega_dot + alpha_m * hub.omega_dot)
         });
         if refresh {
             let singular = StepError::Singular { t, column: None };
