@@ -22,6 +22,9 @@
 //! (k) one time step of the 10 m beam at 5 elements, the full linear model against the nonlinear
 //!     one (generalized-alpha, rho_inf 0.9), each over the first 2 s of the spin-up at dt 1e-3:
 //!     the nonlinear model's cost over the linear one's on the same mesh.
+//! (l) a hub body: the two 8 m panels of scenarios/spacecraft_slew.toml (nonlinear, 20 s at dt
+//!     1e-3) turned by its bang-bang torque, by a servo tracking a slew through the same 58.6 deg
+//!     in 8 s, and by that slew prescribed: the hub body's cost over the prescribed motion's.
 //! (j) the Cholesky reduction of a symmetric pencil to standard form, `C = L^-1 K L^-T` with
 //!     `M = L L^T` (`modes`, the critical speeds, the reduced models' spectra), at orders 60 and
 //!     600 (20- and 200-element beams): faer's (kept) against nalgebra's, side by side.
@@ -164,6 +167,28 @@ fn step_costs(c: &mut Criterion) {
             .unwrap()
         })
     });
+    group.finish();
+}
+
+fn hub_body(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/spacecraft_slew.toml");
+    let torque = Scenario::from_file(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let motion = text.find("[hub]").zip(text.find("[simulation]")).expect("a [hub] before [simulation]");
+    let with_motion = |motion_keys: &str| {
+        let text = format!("{}{motion_keys}\n{}", &text[..motion.0], &text[motion.1..]);
+        Scenario::from_toml(&text, &path, "bench").unwrap()
+    };
+    let slew = "profile = \"slew\"\nangle_deg = 58.58\nt_s = 8.0\n";
+    let prescribed = with_motion(&format!("[motion]\n{slew}"));
+    let servo = with_motion(&format!(
+        "[hub]\ninertia = 200.0\n[motion]\nprofile = \"servo\"\nkp = 5000.0\nkd = 2000.0\n[motion.reference]\n{slew}"
+    ));
+    let mut group = c.benchmark_group("l_hub_body_two_panels_20s");
+    group.sample_size(10);
+    for (name, s) in [("prescribed_slew", &prescribed), ("torque", &torque), ("servo", &servo)] {
+        group.bench_function(name, |b| b.iter(|| run(black_box(s), &mut |_, _| {}).unwrap()));
+    }
     group.finish();
 }
 
@@ -371,6 +396,7 @@ criterion_group!(
     full_scaling,
     nonlinear_spin_up,
     step_costs,
+    hub_body,
     full_tree,
     coriolis_eigenvalues,
     report_page,
