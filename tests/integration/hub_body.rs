@@ -44,6 +44,13 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
         let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
         assert!(off < bound, "{name}: off by {off} of its peak");
     }
+    // The run's own checks: the energy (kinetic, strain, the hub's) changes by the torque's work
+    // and the angular momentum by its impulse, measured to 6.5e-9 and 3.4e-9 of them (second
+    // order in dt: 2.5e-6 and 2.5e-7 at dt = 1e-3).
+    let balances = r.balances.expect("a hub body's run checks its balances");
+    let (energy, momentum) = (balances.energy.unwrap(), balances.angular_momentum.unwrap());
+    assert!(energy.relative() < 3e-8 && momentum.relative() < 3e-8, "{balances:?}");
+    assert!(energy.scale > 45.0 && momentum.scale > 199.0, "{balances:?}");
     // The torque written at t is the one applied from t on.
     let torque = hub(r, 2);
     let written = (torque[0], torque[199], torque[200], torque[399], torque[400], torque[2000]);
@@ -136,8 +143,9 @@ fn small_motions_of_a_tree_are_those_of_the_linear_plant() {
 /// angular momentum is zero and the rigid rotation stands at `tau t_1^2 / J_t`, `J_t = 200 +
 /// 2 rho ((L + r)^3 - r^3) / 3 = 782.4 kg m^2`, with the bus swinging about it as the panels
 /// vibrate (+-1e-3 rad): its mean over the 12 s of coasting is that angle, measured to 1.2e-5
-/// (the bound 1e-4: the swing's unfinished cycles). The panels, mirror images, deflect alike in
-/// their own axes, to Newton's tolerance.
+/// (the bound 1e-4: the swing's unfinished cycles). Its energy and angular momentum balances hold
+/// to 8.5e-8 and 5.2e-8 of the torque's work and impulse. The panels, mirror images, deflect
+/// alike in their own axes, to Newton's tolerance.
 #[test]
 fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     let path = std::path::Path::new(crate::common::REPO).join("scenarios/spacecraft_slew.toml");
@@ -149,6 +157,8 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     let mean = coasting.iter().sum::<f64>() / coasting.len() as f64;
     let rigid = 50.0 * 16.0 / j_t;
     assert!((mean / rigid - 1.0).abs() < 1e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
+    let balances = r.balances.unwrap();
+    assert!(balances.energy.unwrap().relative() < 1e-6 && balances.angular_momentum.unwrap().relative() < 1e-6);
     let mirror = crate::common::max_abs_diff(r.lateral(0), &r.lateral(1).collect::<Vec<_>>());
     assert!(mirror < 1e-9 && peak(&r.lateral(0).collect::<Vec<_>>()) > 0.04, "the panels differ by {mirror} m");
 }
@@ -202,7 +212,11 @@ fn a_servo_holds_its_hub_against_a_constant_disturbance() {
 /// tracks a 90 deg slew of a 5 m link with a payload. The torque never exceeds the limit and
 /// reaches it; the hub overshoots the reference (the saturated servo lags, then catches up) and
 /// settles on 90 deg: 5 s after the slew ends it is within 1e-6 rad of it, the rate within 1e-5
-/// rad/s (measured 3e-7 and 4e-7); the tip is still (the link's 2 % damping).
+/// rad/s (measured 3e-7 and 4e-7); the tip is still (the link's 2 % damping). The damping's
+/// mass-proportional part drags the link towards the hub frame, and pushes the hub back: the
+/// angular momentum changes by the servo's impulse to 2.4e-5 of it (generalized-alpha's
+/// accelerations lag the torque by `(1/2 - alpha_f) dt`; taken up by nothing, the drag put it
+/// 3.2e-3 off). Damped, the run writes no energy balance.
 #[test]
 fn the_shipped_servo_tracks_its_slew_and_settles() {
     let path = std::path::Path::new(crate::common::REPO).join("scenarios/robot_arm_servo.toml");
@@ -216,4 +230,6 @@ fn the_shipped_servo_tracks_its_slew_and_settles() {
     assert!((last[0] - right).abs() < 1e-6 && last[1].abs() < 1e-5, "{last:?}");
     assert!(hub(r, 0).iter().fold(0.0_f64, |m, x| m.max(*x)) > right + 0.05, "a saturated servo overshoots");
     assert!(r.lateral(0).last().unwrap().abs() < 1e-5);
+    let balances = r.balances.unwrap();
+    assert!(balances.energy.is_none() && balances.angular_momentum.unwrap().relative() < 1e-4, "{balances:?}");
 }

@@ -11,7 +11,7 @@ use serde_json::{json, Map, Value};
 
 use crate::format::number;
 
-use crate::analysis::simulation::{max_lateral_difference, Response, RunResult, Status};
+use crate::analysis::simulation::{max_lateral_difference, Balance, Response, RunResult, Status};
 use crate::model::motion::HubDrive;
 use crate::model::scenario::{ModelKind, Scenario};
 
@@ -256,8 +256,10 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
 }
 
 /// A hub body's extremes: `{theta_rad: {min, max, final}, omega_rad_s: {...}, torque_n_m: {...}}`,
-/// and for a servo `tracking_error_rad: {max_abs, final}`, the reference less the hub angle
-/// (None where the hub's motion is prescribed).
+/// for a servo `tracking_error_rad: {max_abs, final}`, the reference less the hub angle, and the
+/// run's checks `energy_balance: {max_abs_j, relative}` and `angular_momentum_balance:
+/// {max_abs_n_m_s, relative}` ([`Balances`]; null where one does not hold) (None where the hub's
+/// motion is prescribed).
 fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
     let last = response.hub.last()?;
     let column = |k: usize| {
@@ -272,6 +274,12 @@ fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
         let max_abs = errors.iter().fold(0.0_f64, |m, e| m.max(e.abs()));
         hub["tracking_error_rad"] = json!({ "max_abs": max_abs, "final": errors.last() });
     }
+    let balance = |b: Option<Balance>, unit: &str| {
+        b.map_or(Value::Null, |b| json!({ format!("max_abs_{unit}"): b.departure, "relative": b.relative() }))
+    };
+    let balances = response.balances.unwrap_or_default();
+    hub["energy_balance"] = balance(balances.energy, "j");
+    hub["angular_momentum_balance"] = balance(balances.angular_momentum, "n_m_s");
     Some(hub)
 }
 

@@ -264,6 +264,41 @@ impl Divergence {
     }
 }
 
+/// How well a hub body's run kept its balances, over the samples: `E - E_0 = W`, the energy
+/// (kinetic, strain, gravity's, the hub's own) against the torque's work (None with damping,
+/// which dissipates), and `H - H_0 = int tau dt`, the angular momentum about the pivot against
+/// the torque's impulse (None under gravity, whose moment about the pivot it leaves out).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Balances {
+    pub energy: Option<Balance>,
+    pub angular_momentum: Option<Balance>,
+}
+
+/// The largest departure from one balance, and the largest term it is read against (the work
+/// or impulse put in, the change it made).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Balance {
+    pub departure: f64,
+    pub scale: f64,
+}
+
+impl Balance {
+    /// Takes one sample's `change` against `input`.
+    fn record(&mut self, change: f64, input: f64) {
+        self.departure = self.departure.max((change - input).abs());
+        self.scale = self.scale.max(change.abs()).max(input.abs());
+    }
+
+    /// The departure over the scale (0 when nothing moved).
+    pub fn relative(&self) -> f64 {
+        if self.scale > 0.0 {
+            self.departure / self.scale
+        } else {
+            0.0
+        }
+    }
+}
+
 /// The hub body's columns, in the order of [`Response::hub`].
 pub const HUB_COLUMNS: [&str; 3] = ["hub_theta", "hub_omega", "hub_torque"];
 
@@ -284,6 +319,8 @@ pub struct Response {
     /// One row per sample where the hub is a body: `[hub_theta, hub_omega, hub_torque]` (rad,
     /// rad/s, N m); empty where its motion is prescribed.
     pub hub: Vec<[f64; 3]>,
+    /// Where the hub is a body: how well the run kept its energy and momentum balances.
+    pub balances: Option<Balances>,
     /// Every node's displacement at every `output.shape_every`-th sample, when asked for.
     pub shape: Option<Shape>,
     pub status: Status,
@@ -396,6 +433,7 @@ pub(crate) fn simulate(
         beams: full.structure.beam_names().to_vec(),
         loads,
         hub: Vec::new(),
+        balances: None,
         shape,
         status,
         stats,
@@ -563,6 +601,9 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh)).with_hub(scenario.hub.clone());
     let gravity = StartFrame::of(&scenario.motion).gravity();
     let mut hub_rows = Vec::new();
+    let hub_inertia = scenario.hub.as_ref().map_or(0.0, |h| h.inertia);
+    let (mut energy, mut momentum) = (Balance::default(), Balance::default());
+    let mut at_start = None;
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
     let bound = DIVERGENCE_FACTOR * structure.length_scale();
     let grid = TimeGrid {
@@ -613,7 +654,15 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
             times.push(sample.t);
             rows.push(row);
             loads.push(section);
-            hub_rows.extend(sample.hub.map(|h| [h.theta, h.omega, h.torque]));
+            if let Some(h) = sample.hub {
+                hub_rows.push([h.theta, h.omega, h.torque]);
+                let m = model.mechanics(sample.q, sample.v, &hub, gravity);
+                let e = m.kinetic + m.elastic + m.potential + 0.5 * hub_inertia * h.omega * h.omega;
+                let l = m.angular_momentum + hub_inertia * h.omega;
+                let (e0, l0) = *at_start.get_or_insert((e, l));
+                energy.record(e - e0, h.work);
+                momentum.record(l - l0, h.impulse);
+            }
             progress(sample.step);
             ControlFlow::Continue(())
         }),
@@ -637,6 +686,10 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         beams: structure.beam_names().to_vec(),
         loads,
         hub: hub_rows,
+        balances: scenario.hub.as_ref().map(|_| Balances {
+            energy: full.damping.is_none().then_some(energy),
+            angular_momentum: (gravity == [0.0, 0.0]).then_some(momentum),
+        }),
         shape,
         status,
         stats,

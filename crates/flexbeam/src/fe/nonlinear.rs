@@ -94,6 +94,9 @@ struct Deformation {
     f2: f64,
     /// `d eps / dd`.
     strain: Vector6<f64>,
+    /// The local end rotations (rad).
+    t1: f64,
+    t2: f64,
 }
 
 impl Corotational {
@@ -122,7 +125,14 @@ impl Corotational {
         let mut b2 = -z / ln;
         b2[5] += 1.0;
         let strain = r / l0 + b1 * g1 + b2 * g2;
-        Deformation { ln, r, z, b1, b2, n, f1, f2, strain }
+        Deformation { ln, r, z, b1, b2, n, f1, f2, strain, t1, t2 }
+    }
+
+    /// The strain energy `EA l_0 eps^2 / 2 + (EI / l_0) (2 t1^2 + 2 t1 t2 + 2 t2^2)`, J.
+    fn energy(&self, def: &Deformation) -> f64 {
+        let eps = def.n / self.ea;
+        let (t1, t2) = (def.t1, def.t2);
+        0.5 * self.ea * self.length * eps * eps + self.ei / self.length * 2.0 * (t1 * t1 + t1 * t2 + t2 * t2)
     }
 
     /// The internal force `r N + b1 f1 + b2 f2`, with, given `damping = (beta, v)`, the
@@ -453,7 +463,9 @@ impl NonlinearModel {
     /// Adds the inertia, gravity and mass-proportional damping forces of every particle and
     /// point mass to `force`, `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))`, and, given a
     /// `tangent`, `(mass_factor + alpha velocity_factor) sum m J^T J` to it. `frame` is the hub
-    /// frame's `(hub position, hub velocity, omega)` for the alpha term.
+    /// frame's `(hub position, hub velocity, omega)` for the alpha term. Returns the moment of
+    /// that term about the hub centre, `sum (r - p) x alpha m (r' - v_frame(r))` (and the point
+    /// masses' `alpha I (phi' - omega)`): the drag of the frame, which a hub body takes up.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn inertia_forces(
         &self,
@@ -464,14 +476,16 @@ impl NonlinearModel {
         velocity_factor: f64,
         force: &mut [f64],
         mut tangent: Option<&mut BandMatrix>,
-    ) {
+    ) -> f64 {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let g = Vector2::new(g[0], g[1]);
         let omega = frame.2;
         let factor = mass_factor + alpha * velocity_factor;
         let mut particles = Vec::with_capacity(3);
+        let mut drag = 0.0;
         for e in 0..self.elements.len() {
-            let (fe, me) = self.element_inertia(e, k, g, frame, tangent.is_some(), &mut particles);
+            let (fe, me, moment) = self.element_inertia(e, k, g, frame, tangent.is_some(), &mut particles);
+            drag += moment;
             scatter_vector(&self.structure, e, &fe, force);
             if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me) {
                 scatter_matrix(&self.structure, e, &(me * factor), tangent);
@@ -488,17 +502,19 @@ impl NonlinearModel {
             force[b] += m * (acceleration.x - g.x + alpha * relative.x);
             force[b + 1] += m * (acceleration.y - g.y + alpha * relative.y);
             force[b + 2] += inertia * (turning + alpha * (k.v[b + 2] - omega));
+            drag += alpha * (m * cross(&(p - hub_point(frame)), &relative) + inertia * (k.v[b + 2] - omega));
             if let Some(tangent) = tangent.as_deref_mut() {
                 tangent.add(b, b, m * factor);
                 tangent.add(b + 1, b + 1, m * factor);
                 tangent.add(b + 2, b + 2, inertia * factor);
             }
         }
+        drag
     }
 
     /// Element e's share of [`NonlinearModel::inertia_forces`]: the force
-    /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, and, if `mass`,
-    /// `sum m J^T J`.
+    /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, if `mass`
+    /// `sum m J^T J`, and the alpha term's moment about the hub centre.
     #[allow(clippy::too_many_arguments)]
     fn element_inertia(
         &self,
@@ -508,7 +524,7 @@ impl NonlinearModel {
         frame: ([f64; 2], [f64; 2], f64),
         mass: bool,
         particles: &mut Vec<Particle>,
-    ) -> (Vector6<f64>, Option<Matrix6<f64>>) {
+    ) -> (Vector6<f64>, Option<Matrix6<f64>>, f64) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let el = &self.elements[e];
         let [na, nb] = el.nodes;
@@ -518,14 +534,16 @@ impl NonlinearModel {
             self.element_dofs(e, k.a, k.roots_a),
         );
         el.particles(self.structure.nodes()[na], self.structure.nodes()[nb], &d, &v, self.inertia, particles);
-        let (mut fe, mut me) = (Vector6::zeros(), Matrix6::zeros());
+        let (mut fe, mut me, mut drag) = (Vector6::zeros(), Matrix6::zeros(), 0.0);
         for p in particles.iter() {
             let mut load = match k.field {
                 Some(field) => steady_acceleration(field, &p.position),
                 None => p.map(&a) + p.quadratic,
             } - g;
             if alpha != 0.0 {
-                load += (p.map(&v) - frame_velocity(frame, &p.position)) * alpha;
+                let relative = (p.map(&v) - frame_velocity(frame, &p.position)) * alpha;
+                drag += p.mass * cross(&(p.position - hub_point(frame)), &relative);
+                load += relative;
             }
             fe += p.pull_back(&load) * p.mass;
             if mass {
@@ -533,7 +551,7 @@ impl NonlinearModel {
                 me += jacobian.transpose() * jacobian * p.mass;
             }
         }
-        (fe, mass.then_some(me))
+        (fe, mass.then_some(me), drag)
     }
 
     /// `[M, Q, N]` at every beam's root ([`crate::analysis::loads`]) for the free-DOF state `q`, `v`, `a`
@@ -560,7 +578,7 @@ impl NonlinearModel {
                 &d,
                 Some((beta, &ve)),
             );
-            let (inertia, _) = self.element_inertia(e, &state, g, hub.frame(), false, &mut particles);
+            let (inertia, _, _) = self.element_inertia(e, &state, g, hub.frame(), false, &mut particles);
             let r = internal + inertia;
             let hub = [ch * r[0] + sh * r[1], -sh * r[0] + ch * r[1], r[2]];
             out[crate::fe::element::PER_BEAM * k..crate::fe::element::PER_BEAM * (k + 1)]
@@ -679,7 +697,7 @@ impl NonlinearModel {
         let gv = Vector2::new(g[0], g[1]);
         let mut particles = Vec::with_capacity(3);
         for &e in &self.clamped_elements {
-            let (f, m) = self.element_inertia(e, k, gv, frame, factors.is_some(), &mut particles);
+            let (f, m, _) = self.element_inertia(e, k, gv, frame, factors.is_some(), &mut particles);
             let matrix = m.as_ref().zip(factors).map(|(m, (mass, curvature))| (m, mass, curvature));
             self.couple_to_hub(e, angle, &f, matrix, out);
         }
@@ -733,6 +751,43 @@ impl NonlinearModel {
         }
     }
 
+    /// The structure's mechanical state at displacements q and velocities v with the hub at
+    /// `hub`, under gravity g: kinetic energy `sum m |r'|^2 / 2` (particles, point masses and
+    /// those the hub carries; not the hub body's own), strain energy, potential `-sum m g . r`,
+    /// and angular momentum about the hub centre `sum m (r - p) x r' + I phi'`.
+    pub(crate) fn mechanics(&self, q: &[f64], v: &[f64], hub: &HubInstant, g: [f64; 2]) -> Mechanics {
+        let nodes = self.structure.nodes().len();
+        let (mut roots, mut roots_v, mut roots_a) =
+            (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
+        self.clamp(hub, &mut roots, &mut roots_v, &mut roots_a);
+        let mut out = Mechanics::default();
+        let (g, p) = (Vector2::new(g[0], g[1]), Vector2::new(hub.position[0], hub.position[1]));
+        let mut particles = Vec::with_capacity(3);
+        let mut elastic = 0.0;
+        for (e, el) in self.elements.iter().enumerate() {
+            let [na, nb] = el.nodes;
+            let (x1, x2) = (self.structure.nodes()[na], self.structure.nodes()[nb]);
+            let (d, ve) = (self.element_dofs(e, q, &roots), self.element_dofs(e, v, &roots_v));
+            elastic += el.energy(&el.deform(x1, x2, &d));
+            el.particles(x1, x2, &d, &ve, self.inertia, &mut particles);
+            for particle in &particles {
+                out.add_particle(particle.mass, particle.position - p, particle.map(&ve), g);
+            }
+        }
+        for &(node, b, m, inertia) in &self.point_masses {
+            let x0 = self.structure.nodes()[node];
+            out.add_particle(m, Vector2::new(x0[0] + q[b], x0[1] + q[b + 1]) - p, Vector2::new(v[b], v[b + 1]), g);
+            out.add_spin(inertia, v[b + 2]);
+        }
+        for &(node, m, inertia) in &self.clamped_masses {
+            let (x0, x, rate) = (self.structure.nodes()[node], roots[node], roots_v[node]);
+            out.add_particle(m, Vector2::new(x0[0] + x[0], x0[1] + x[1]) - p, Vector2::new(rate[0], rate[1]), g);
+            out.add_spin(inertia, hub.omega);
+        }
+        out.elastic = elastic;
+        out
+    }
+
     /// Every node's displacement `(U, V)` in the hub frame's axes with the hub at `hub` (clamped
     /// nodes: zero).
     pub(crate) fn node_displacements(&self, q: &[f64], hub: &HubInstant) -> Vec<[f64; 2]> {
@@ -778,6 +833,32 @@ pub(crate) fn turn_translations(x: &mut [f64], turns: &[(f64, f64)], back: bool)
     }
 }
 
+/// Energies (J) and angular momentum about the hub centre (N m s) of the structure at an instant
+/// ([`NonlinearModel::mechanics`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Mechanics {
+    pub kinetic: f64,
+    pub elastic: f64,
+    pub potential: f64,
+    pub angular_momentum: f64,
+}
+
+impl Mechanics {
+    /// A particle of mass m at r from the hub centre moving at r' (the potential measured from
+    /// the hub centre's height).
+    fn add_particle(&mut self, m: f64, r: Vector2<f64>, rate: Vector2<f64>, g: Vector2<f64>) {
+        self.kinetic += 0.5 * m * rate.norm_squared();
+        self.potential -= m * g.dot(&r);
+        self.angular_momentum += m * cross(&r, &rate);
+    }
+
+    /// A body of rotary inertia I turning at phi'.
+    fn add_spin(&mut self, inertia: f64, rate: f64) {
+        self.kinetic += 0.5 * inertia * rate * rate;
+        self.angular_momentum += inertia * rate;
+    }
+}
+
 /// The hub's rigid motion at one instant, in the model's inertial frame ([`StartFrame`]): what
 /// the clamped nodes follow and what the outputs are seen from.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -807,6 +888,16 @@ impl HubInstant {
     pub(crate) fn frame(&self) -> ([f64; 2], [f64; 2], f64) {
         (self.position, self.velocity, self.omega)
     }
+}
+
+/// The z component of `a x b`.
+fn cross(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// The hub centre of `frame` = (hub position, hub velocity, omega).
+fn hub_point(frame: ([f64; 2], [f64; 2], f64)) -> Vector2<f64> {
+    Vector2::new(frame.0[0], frame.0[1])
 }
 
 /// The velocity of the hub frame's point at `p`, `hub_v + omega J (p - hub)`, for `frame` =

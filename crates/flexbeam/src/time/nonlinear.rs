@@ -97,8 +97,12 @@ struct HubAngle<'a> {
     omega_dot: f64,
     /// Newmark's predictor, `theta_n + dt omega_n + dt^2 (1/2 - beta) omega'_n`.
     theta_star: f64,
-    /// The torque from t_n on (what a sample at t_n reports), N m.
+    /// The torque from t_n on (what a sample at t_n reports), and over the last step, N m.
     torque: f64,
+    torque_step: f64,
+    /// The torque's work (J) and impulse (N m s) since t = 0 ([`HubSample`]).
+    work: f64,
+    impulse: f64,
     /// The internal forces' generalized force on the hub at t_n, which generalized-alpha blends.
     internal_previous: f64,
     /// This iteration's forces and derivatives on the hub, and the held border, `A^-1 b` and Schur complement.
@@ -120,6 +124,9 @@ impl<'a> HubAngle<'a> {
             omega_dot: 0.0,
             theta_star: 0.0,
             torque: 0.0,
+            torque_step: 0.0,
+            work: 0.0,
+            impulse: 0.0,
             internal_previous: 0.0,
             coupling: HubCoupling::zeros(n),
             border: vec![0.0; n],
@@ -147,7 +154,14 @@ impl<'a> HubAngle<'a> {
     }
 
     fn sample(&self) -> HubSample {
-        HubSample { theta: self.theta, omega: self.omega, omega_dot: self.omega_dot, torque: self.torque }
+        HubSample {
+            theta: self.theta,
+            omega: self.omega,
+            omega_dot: self.omega_dot,
+            torque: self.torque,
+            work: self.work,
+            impulse: self.impulse,
+        }
     }
 
     /// The iterate's rate and acceleration at t_{n+1}, Newmark's, from theta_{n+1}.
@@ -482,7 +496,7 @@ impl<'a> NewtonSteps<'a> {
             roots_a: &self.clamps.a,
             field: None,
         };
-        model.inertia_forces(
+        let drag = model.inertia_forces(
             &state,
             self.gravity,
             frame,
@@ -498,11 +512,13 @@ impl<'a> NewtonSteps<'a> {
             let (omega, omega_dot) = hub.rates(self.scheme, dt);
             let omega_alpha = (1.0 - alpha_f) * omega + alpha_f * hub.omega;
             let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, theta_alpha, omega_alpha);
+            hub.torque_step = torque;
             if refresh {
                 // A servo's torque depends on the iterate: `-dtau/dtheta_{n+1}` joins the corner.
                 hub.coupling.corner -= (1.0 - alpha_f) * (d_theta + d_omega * velocity_factor);
             }
-            torque - hub.coupling.force - hub.inertia * ((1.0 - alpha_m) * omega_dot + alpha_m * hub.omega_dot)
+            // The frame's drag on the structure pushes the hub the other way.
+            torque + drag - hub.coupling.force - hub.inertia * ((1.0 - alpha_m) * omega_dot + alpha_m * hub.omega_dot)
         });
         if refresh {
             let singular = StepError::Singular { t, column: None };
@@ -546,6 +562,8 @@ impl<'a> NewtonSteps<'a> {
             // The clamps at the converged angle (the last iteration's were one correction off).
             let (omega, omega_dot) = hub.rates(self.scheme, dt);
             self.clamps_now.follow(self.model, &HubInstant::turning(hub.theta, omega, omega_dot));
+            hub.work += dt * hub.torque_step * 0.5 * (hub.omega + omega);
+            hub.impulse += dt * hub.torque_step;
             (hub.omega, hub.omega_dot) = (omega, omega_dot);
         }
         if alpha_f != 0.0 {

@@ -83,6 +83,10 @@ pub struct HubSample {
     pub omega_dot: f64,
     /// The torque on the hub, N m.
     pub torque: f64,
+    /// The torque's work on the hub since t = 0, `sum dt tau (omega_n + omega_{n+1}) / 2` (J),
+    /// and its impulse, `sum dt tau` (N m s), over the steps.
+    pub work: f64,
+    pub impulse: f64,
 }
 
 /// What a finished integration cost.
