@@ -59,15 +59,15 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
 
 /// A structure a million times stiffer than the paper's turns as one body: `J_t theta'' = tau`,
 /// so under +tau for 2 s and -tau for 2 s, `theta = tau t^2 / (2 J_t)` up to 2 s, it comes to
-/// rest at `tau 4 / J_t` at 4 s and stays there. The beam is rooted 1 m out and across the
-/// radius (at 90 deg to it), with 5 kg at its tip and 10 kg at its root (carried by the hub):
+/// rest at `tau 4 / J_t` at 4 s and stays there. The beam is rooted 1 m out at (0.6, 0.8) m and
+/// across the radius (at 90 deg to it), with 5 kg at its tip and 10 kg at its root (carried by the hub):
 /// `J_t = 50 + rho (L r^2 + L^3 / 3) + 5 (1 + 100) + 10 = 977 kg m^2`, which an offset or a mass
 /// left out of the hub's equation would change. The trapezoidal rule integrates a constant
 /// acceleration exactly (the run restarts at each switch with the accelerations of the new torque); what
-/// is left is the stiff beam's own swing, measured 7.7e-6 of the final angle.
+/// is left is the stiff beam's own swing, measured 1.0e-5 of the final angle.
 #[test]
 fn a_rigid_structure_turns_as_one_body() {
-    let text = "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 90.0\nelements = 10\n\
+    let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.6, 0.8]\nlength = 10.0\nangle_deg = 143.13010235415598\nelements = 10\n\
                 [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
                 [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\n[hub]\ninertia = 50.0\n[motion]\n\
                 profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
@@ -163,23 +163,24 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     assert!(mirror < 1e-9 && peak(&r.lateral(0).collect::<Vec<_>>()) > 0.04, "the panels differ by {mirror} m");
 }
 
-/// A servo holding its hub against a constant disturbance: a 5 m beam on a light hub in a
-/// vertical plane, the PD servo (kp = 2000 N m/rad) tracking a hub at rest. Once the motion has
-/// died out (2 % damping), the servo's torque `-kp theta` carries the beam's weight moment about
-/// the pivot, `M = rho g int X ds`, X the horizontal position of the sagging beam turned by
-/// theta: with the cantilever's static sag v(s) under `q = rho g cos(theta)` and its
-/// foreshortening `u = -1/2 int v'^2`, `X = (s + u) cos(theta) - v sin(theta)`. Solved by fixed
-/// point, theta = -0.0733158 rad; the rigid beam's `-(rho g L^2 / 2) cos(theta) / kp` is 8.3e-4
-/// off it. Measured 1.1e-6 apart (the sag's own higher orders, `(v/L)^2`); the bound 1e-5.
+/// A servo holding its hub against a constant disturbance: a 5 m beam rooted 0.5 m out on a
+/// light hub in a vertical plane, 3 kg at its root, the PD servo (kp = 2000 N m/rad) tracking a
+/// hub at rest. Once the motion has died out (5 % damping), the servo's torque `-kp theta`
+/// carries the weight moment about the pivot, `M = rho g int X ds + m g r cos(theta)`, X the
+/// horizontal position of the sagging beam turned by theta: with the cantilever's static sag
+/// v(s) under `q = rho g cos(theta)` and its foreshortening `u = -1/2 int v'^2`, `X = (r + s + u)
+/// cos(theta) - v sin(theta)`. Solved by fixed point; the rigid beam's closed form is 8e-4 off
+/// it. Measured 1.3e-6 apart (the sag's own higher orders, `(v/L)^2`); the bound 1e-5.
 #[test]
 fn a_servo_holds_its_hub_against_a_constant_disturbance() {
-    let text = "[[beam]]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n[hub]\ninertia = 5.0\n[motion]\n\
+    let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.5, 0.0]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n\
+                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 3.0\n[hub]\ninertia = 5.0\n[motion]\n\
                 profile = \"servo\"\nkp = 2000.0\nkd = 400.0\n[motion.reference]\nprofile = \"none\"\n\
                 [environment]\ngravity = [0.0, -9.81]\n[damping]\nratio = 0.05\n\
                 [simulation]\nt_end = 20.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
     let result = crate::common::run_scenario(text);
-    let r = crate::common::response(&result, ModelKind::Nonlinear);
-    let (rho, g, l, kp) = (1.2, 9.81, 5.0, 2000.0);
+    let response = crate::common::response(&result, ModelKind::Nonlinear);
+    let (rho, g, l, kp, r, m_root) = (1.2, 9.81, 5.0, 2000.0, 0.5, 3.0);
     let ei = flexbeam::model::structure::Material::PAPER.ei();
     let moment = |theta: f64| {
         let q = rho * g * theta.cos();
@@ -194,16 +195,16 @@ fn a_servo_holds_its_hub_against_a_constant_disturbance() {
                 u -= 0.25 * h * (slope * slope + last * last);
             }
             last = slope;
-            let x = (s + u) * theta.cos() - v * theta.sin();
+            let x = (r + s + u) * theta.cos() - v * theta.sin();
             integral += if k == 0 || k == n { 0.5 * h * x } else { h * x };
         }
-        rho * g * integral
+        rho * g * integral + m_root * g * r * theta.cos()
     };
     let mut theta = 0.0;
     for _ in 0..60 {
         theta = -moment(theta) / kp;
     }
-    let last = r.hub.last().unwrap();
+    let last = response.hub.last().unwrap();
     assert!((last[0] / theta - 1.0).abs() < 1e-5, "the hub holds at {} rad, the closed form at {theta}", last[0]);
     assert!((last[2] / moment(theta) - 1.0).abs() < 1e-5 && last[1].abs() < 1e-9, "{last:?}");
 }
