@@ -144,7 +144,7 @@ fn small_motions_of_a_tree_are_those_of_the_linear_plant() {
 /// 2 rho ((L + r)^3 - r^3) / 3 = 782.4 kg m^2`, with the bus swinging about it as the panels
 /// vibrate (+-1e-3 rad): its mean over the 12 s of coasting is that angle, measured to 1.2e-5
 /// (the bound 1e-4: the swing's unfinished cycles). Its energy and angular momentum balances hold
-/// to 8.5e-8 and 5.2e-8 of the torque's work and impulse. The panels, mirror images, deflect
+/// to 8.5e-8 and 5.2e-8 of the torque's work and impulse, with 2 Newton iterations a step. The panels, mirror images, deflect
 /// alike in their own axes, to Newton's tolerance.
 #[test]
 fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
@@ -159,6 +159,10 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     assert!((mean / rigid - 1.0).abs() < 1e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
     let balances = r.balances.unwrap();
     assert!(balances.energy.unwrap().relative() < 1e-6 && balances.angular_momentum.unwrap().relative() < 1e-6);
+    // The hub's row of Newton's matrix is its derivative: the held matrix serves the whole run
+    // but for the restarts at the two switches, and each step converges in its first correction
+    // (a second confirms it), as on a prescribed slew (BENCHMARKS.md).
+    assert!(r.stats.factorisations <= 3 && r.stats.newton_iterations <= 2 * r.stats.steps, "{:?}", r.stats);
     let mirror = crate::common::max_abs_diff(r.lateral(0), &r.lateral(1).collect::<Vec<_>>());
     assert!(mirror < 1e-9 && peak(&r.lateral(0).collect::<Vec<_>>()) > 0.04, "the panels differ by {mirror} m");
 }
