@@ -15,7 +15,8 @@ Exudyn 1.13.6's geometrically exact 2D beam (ObjectBeamGeometricallyExact2D: she
 the section's rotary inertia rho I / A), whose first node is the hub: a rigid body of J = 5 kg m^2
 on it, its translation held by coordinate constraints, the servo's torque a LoadTorqueVector whose
 user function reads the node's angle and rate. The payload is a rigid body on the last node.
-Generalized-alpha without numerical damping, Newton to a relative 1e-8.
+Generalized-alpha without numerical damping, Newton to a relative (and an absolute) 1e-6, as
+bench/peers.py runs Exudyn.
 """
 import math
 import sys
@@ -25,7 +26,8 @@ import numpy as np
 RHO, EI, EA, L = 1.2, 14000.0, 2.8e7, 5.0
 J_HUB, MASS, MASS_INERTIA = 5.0, 2.0, 0.02
 KP, KD, LIMIT = 2000.0, 600.0, 120.0
-ANGLE, T_S, T_END = math.pi / 2, 3.0, 8.0
+ANGLE, T_S = math.pi / 2, 3.0
+T_END = float(__import__("os").environ.get("T_END", 8.0))
 
 
 def reference(t):
@@ -87,10 +89,10 @@ def main(elements=32, dt=2.5e-4):
     ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
     ss.timeIntegration.endTime = T_END
     ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
-    ss.timeIntegration.newton.relativeTolerance = 1e-8
-    ss.timeIntegration.newton.absoluteTolerance = 1e-8
+    ss.timeIntegration.newton.relativeTolerance = 1e-6
+    ss.timeIntegration.newton.absoluteTolerance = 1e-6
     ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
-    ss.timeIntegration.verboseMode = 0
+    ss.timeIntegration.verboseMode = int(__import__("os").environ.get("VERBOSE", 0))
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = 0.01
     exu.SolveDynamic(mbs, ss)

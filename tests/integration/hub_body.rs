@@ -67,7 +67,8 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
 /// is left is the stiff beam's own swing, measured 1.0e-5 of the final angle.
 #[test]
 fn a_rigid_structure_turns_as_one_body() {
-    let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.6, 0.8]\nlength = 10.0\nangle_deg = 143.13010235415598\nelements = 10\n\
+    let text =
+        "[[beam]]\nfrom = \"hub\"\nroot = [0.6, 0.8]\nlength = 10.0\nangle_deg = 143.13010235415598\nelements = 10\n\
                 [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
                 [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\n[hub]\ninertia = 50.0\n[motion]\n\
                 profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
@@ -237,4 +238,37 @@ fn the_shipped_servo_tracks_its_slew_and_settles() {
     assert!(r.lateral(0).last().unwrap().abs() < 1e-5);
     let balances = r.balances.unwrap();
     assert!(balances.energy.is_none() && balances.angular_momentum.unwrap().relative() < 1e-4, "{balances:?}");
+}
+
+/// tests/data/servo_slew_5m.csv (Exudyn's geometrically exact beam, 32 elements, made by
+/// bench/servo_reference.py): the shipped robot arm undamped, its servo saturating at 120 N m
+/// while it tracks a 90 deg slew. The nonlinear model at 10 elements and dt = 2.5e-4 s (converged
+/// to 1e-5 in the step: dt 1e-4 moves nothing more) is off it by 1.9e-5 of the peak hub angle,
+/// 4.0e-4 of the rate, 1.2e-3 of the torque and 8.6e-4 of the tip deflection, about the
+/// reference's own error (its mesh's and its step's: tests/data/README.md). The bounds are about
+/// twice the reference's error: 1e-4, 1e-3, 3e-3, 2.5e-3.
+#[test]
+fn a_servo_slew_follows_the_independent_reference() {
+    let path = std::path::Path::new(crate::common::REPO).join("scenarios/robot_arm_servo.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let undamped: String = text
+        .lines()
+        .filter(|l| !l.starts_with("[damping]") && !l.starts_with("ratio"))
+        .map(|l| if l.starts_with("dt = ") { "dt = 2.5e-4\n".to_owned() } else { format!("{l}\n") })
+        .collect();
+    assert!(!undamped.contains("[damping]") && undamped.contains("dt = 2.5e-4"), "the shipped file changed");
+    let result = crate::common::run_scenario(&undamped);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let reference = crate::common::reference("servo_slew_5m.csv");
+    assert_eq!(r.times.len(), reference["t"].len());
+    let cases = [
+        ("theta", hub(r, 0), 1e-4),
+        ("omega", hub(r, 1), 1e-3),
+        ("torque", hub(r, 2), 3e-3),
+        ("tip_v", r.lateral(0).collect(), 2.5e-3),
+    ];
+    for (name, ours, bound) in cases {
+        let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
+        assert!(off < bound, "{name}: off by {off} of its peak");
+    }
 }
