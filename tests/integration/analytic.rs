@@ -135,19 +135,26 @@ fn fine_meshes_keep_the_euler_bernoulli_frequencies() {
 /// it), and the free end carries neither, `Y''(L) = Y'''(L) = 0`. The roots of the 4 x 4
 /// determinant are bracketed on a grid of b and bisected.
 fn free_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, j: f64, count: usize) -> Vec<f64> {
+    held_hub_roots(ei, rho_a, l, r, j, 0.0, count)
+}
+
+/// [`free_hub_roots`] with the hub held by a servo's stiffness kp (N m/rad), which turns the
+/// hub's `J w^2` into `J w^2 - kp`.
+fn held_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, j: f64, kp: f64, count: usize) -> Vec<f64> {
     let det = |b: f64| {
         let w2 = b.powi(4) * ei / rho_a;
+        let j_w2 = j * w2 - kp;
         let (ch, sh, c, s) = ((b * l).cosh(), (b * l).sinh(), (b * l).cos(), (b * l).sin());
         // Rows: the root's travel, the hub, the free end's moment and shear (these two over cosh,
         // so that the determinant stays of order one).
         #[rustfmt::skip]
         let m = nalgebra::Matrix4::new(
             1.0, -r * b, 1.0, -r * b,
-            ei * b * b, j * w2 * b - r * ei * b.powi(3), -ei * b * b, j * w2 * b + r * ei * b.powi(3),
+            ei * b * b, j_w2 * b - r * ei * b.powi(3), -ei * b * b, j_w2 * b + r * ei * b.powi(3),
             1.0, sh / ch, -c / ch, -s / ch,
             sh / ch, 1.0, s / ch, -c / ch,
         );
-        m.determinant() / (ei * b * b + j * w2 * b + r * ei * b.powi(3)).abs().max(1e-300)
+        m.determinant() / (ei * b * b + j_w2.abs() * b + r * ei * b.powi(3)).abs().max(1e-300)
     };
     let roots = crate::common::bisected_roots(det, 1e-3 / l, 1e-3 / l, count);
     roots.iter().map(|b| b * b * (ei / rho_a).sqrt()).collect()
@@ -195,6 +202,35 @@ fn a_beam_on_a_free_hub_has_the_exact_coupled_frequencies() {
     let (exact, fe) = (free_hub_roots(ei, rho_a, l, 1.0, 50.0, 2), modes(1.0, 30.0, 50.0));
     for (w, x) in fe[1..].iter().zip(&exact) {
         assert!((w / x - 1.0).abs() < 1e-5, "r = 1 m, 30 deg: {w} against {x} rad/s");
+    }
+}
+
+/// A servo holds the hub (`profile = "servo"`): `modes` gives the closed loop's spectrum, the
+/// hub held by the stiffness kp, against the exact frequency equation with `J w^2 - kp` in the
+/// hub's row, for kp from 1e2 to 1e6 N m/rad (a soft servo's first mode is nearly the rigid
+/// rotation on a spring, `sqrt(kp / J_t)`; a stiff one's the clamped-free beam's), the beam
+/// rooted 1 m out at 30 deg. Measured: the first within 1e-7 of it either way (the root's
+/// bisection and the eigensolver), the second and third above it by at most 2.1e-6 and 1.6e-5
+/// (the consistent mass); the bounds about three times that.
+#[test]
+fn a_beam_on_a_servo_held_hub_has_the_exact_closed_loop_frequencies() {
+    let (ei, rho_a, l) = (Material::PAPER.ei(), Material::PAPER.mass_per_length, 10.0_f64);
+    for kp in [1e2, 1e4, 1e6] {
+        let text = format!(
+            "[[beam]]\nfrom = \"hub\"\nroot = [{:?}, 0.5]\nlength = 10.0\nangle_deg = 30.0\nelements = 20\n\
+             [hub]\ninertia = 50.0\n[motion]\nprofile = \"servo\"\nkp = {kp:?}\nkd = 100.0\n\
+             [motion.reference]\nprofile = \"none\"\n[simulation]\nt_end = 1.0\nmodels = [\"nonlinear\"]\n",
+            3f64.sqrt() / 2.0
+        );
+        let s = crate::common::scenario(&text);
+        let c = flexbeam::study::compare::campbell(&s, &[0.0], 3).unwrap();
+        let fe = &c.stiffened[0].without_coriolis;
+        let exact = held_hub_roots(ei, rho_a, l, 1.0, 50.0, kp, 3);
+        for (k, (w, x)) in fe.iter().zip(&exact).enumerate() {
+            let bound = [3e-7, 6e-6, 5e-5][k];
+            assert!(w / x - 1.0 > -3e-7 && w / x - 1.0 < bound, "kp = {kp}: mode {}: {w} against {x} rad/s", k + 1);
+        }
+        assert!(c.note.as_deref().unwrap().contains("held by its servo"));
     }
 }
 

@@ -241,6 +241,49 @@ pub fn free_hub_spectrum(
     Ok(s)
 }
 
+/// The spectrum at rest of the structure on a hub of inertia `inertia` held by a servo's
+/// stiffness kp (N m/rad): the hub angle a coordinate beside q, with the mass `[[M, b], [b^T,
+/// J_t]]` ([`FreeHub`]'s b and J_t), the stiffness `[[K, 0], [0, kp]]` and the structure's
+/// damping `[[C_d, 0], [0, 0]]`. The servo's damping is left out: it can overdamp the hub's
+/// modes, which a list of frequencies does not show.
+pub fn servo_hub_spectrum(
+    system: &LinearSystem,
+    structure: &Structure,
+    inertia: f64,
+    kp: f64,
+    count: usize,
+) -> Result<Spectrum, EigenError> {
+    let n = system.order();
+    let hub = FreeHub::new(system, structure, inertia);
+    let bordered = |m: &BandMatrix, border: Option<&[f64]>, corner: f64| {
+        let (kl, ku) = m.bandwidths();
+        let mut out = BandMatrix::zeros(n + 1, n, n);
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
+                out.set(i, j, m.get(i, j));
+            }
+            if let Some(b) = border {
+                out.set(i, n, b[i]);
+                out.set(n, i, b[i]);
+            }
+        }
+        out.set(n, n, corner);
+        out
+    };
+    let damping = system.damping.as_ref().map(|c| bordered(c, None, 0.0));
+    let closed = LinearSystem {
+        mass: bordered(&system.mass, Some(&hub.coupling), hub.total_inertia),
+        centrifugal: None,
+        gyroscopic: bordered(&system.gyroscopic, None, 0.0),
+        stiffness: bordered(&system.stiffness, None, kp),
+        geometric: None,
+        loads: system.loads.map(|f| f.iter().copied().chain([0.0]).collect()),
+        damping,
+        elastic: None,
+    };
+    spectrum(&closed, 0.0, [0.0, 0.0], count.min(n + 1))
+}
+
 /// The undeformed structure's moment of inertia about the hub centre, kg m^2: its beams' and its
 /// point masses' (clamped ones too: they turn with the hub).
 pub(crate) fn rigid_inertia(structure: &Structure) -> f64 {

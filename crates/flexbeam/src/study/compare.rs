@@ -11,11 +11,13 @@ use crate::analysis::simulation::{
     max_lateral_difference, simulate, DampingUsed, FullModel, ReducedModel, Response, SimulationError, Status,
 };
 use crate::analysis::statics::{steady, StaticDeflection, StaticModel};
-use crate::analysis::vibration::{critical_hub_acceleration, critical_speed, free_hub_spectrum, spectrum, Spectrum};
+use crate::analysis::vibration::{
+    critical_hub_acceleration, critical_speed, free_hub_spectrum, servo_hub_spectrum, spectrum, Spectrum,
+};
 use crate::fe::assembly::LinearSystem;
 use crate::fe::reduction::{modal_basis, project};
 use crate::model::motion::PerTerm;
-use crate::model::motion::{HubTranslation, Spin};
+use crate::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
 use crate::model::scenario::Recovery;
 use crate::model::scenario::{fingerprint, ModelKind, Scenario, ScenarioError};
 use crate::solve::linalg::EigenError;
@@ -402,7 +404,7 @@ impl Campbell {
 /// ([`free_hub_campbell`]), the coupled ones at rest.
 pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Campbell, SimulationError> {
     if let Some(hub) = &scenario.hub {
-        return free_hub_campbell(scenario, hub.inertia, omegas, count);
+        return free_hub_campbell(scenario, hub, omegas, count);
     }
     let full = FullModel::build(&scenario.with_stiffening(true))?;
     let (stiff, note) = spectral_system(&full)?;
@@ -438,12 +440,12 @@ pub fn campbell(scenario: &Scenario, omegas: &[f64], count: usize) -> Result<Cam
     })
 }
 
-/// The spectrum at rest of the beams on a hub of inertia `inertia` free to turn about its
-/// centre ([`free_hub_spectrum`]), once for each spin rate asked for, which must be 0: a hub
-/// driven by a torque has no prescribed spin to be linearised about.
+/// The spectrum at rest of the beams on a hub body, once for each spin rate asked for, which must
+/// be 0 (a hub body has no prescribed spin to be linearised about): free to turn about its centre
+/// under a given torque ([`free_hub_spectrum`]), or held by its servo ([`servo_hub_spectrum`]).
 fn free_hub_campbell(
     scenario: &Scenario,
-    inertia: f64,
+    hub: &HubBody,
     omegas: &[f64],
     count: usize,
 ) -> Result<Campbell, SimulationError> {
@@ -451,10 +453,26 @@ fn free_hub_campbell(
         return Err(SimulationError::HubSpin(w));
     }
     let (structure, system) = at_rest(scenario)?;
-    let spectra: Vec<Spectrum> = omegas
-        .iter()
-        .map(|_| free_hub_spectrum(&system, &structure, inertia, count.min(system.order() + 1)))
-        .collect::<Result<_, _>>()?;
+    let inertia = hub.inertia;
+    let (spectrum, note) = match &hub.drive {
+        HubDrive::Steps(_) => (
+            free_hub_spectrum(&system, &structure, inertia, count.min(system.order() + 1))?,
+            format!(
+                "the hub (inertia {inertia} kg m^2) is free to turn about its centre: the first mode is the \
+                rigid rotation of hub and beams, at 0 rad/s; at rest the stiffened and unstiffened models agree"
+            ),
+        ),
+        HubDrive::Servo(servo) => (
+            servo_hub_spectrum(&system, &structure, inertia, servo.kp, count)?,
+            format!(
+                "the hub (inertia {inertia} kg m^2) is held by its servo's stiffness, kp = {} N m/rad: these \
+                are the closed loop's modes without the servo's damping kd (which can overdamp them) and \
+                saturation; at rest the stiffened and unstiffened models agree",
+                servo.kp
+            ),
+        ),
+    };
+    let spectra = vec![spectrum; omegas.len()];
     Ok(Campbell {
         stiffened: spectra.clone(),
         unstiffened: spectra,
@@ -462,10 +480,7 @@ fn free_hub_campbell(
         critical_stiffened: None,
         hub_acceleration: [0.0, 0.0],
         critical_hub_acceleration: None,
-        note: Some(format!(
-            "the hub (inertia {inertia} kg m^2) is free to turn about its centre: the first mode is the \
-            rigid rotation of hub and beams, at 0 rad/s; at rest the stiffened and unstiffened models agree"
-        )),
+        note: Some(note),
     })
 }
 
