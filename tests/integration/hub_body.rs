@@ -18,10 +18,10 @@ fn peak(values: &[f64]) -> f64 {
 /// on a hub of 50 kg m^2 under +100 N m for 2 s, then -100 N m for 2 s, free for 16 s. The
 /// nonlinear model, 20 elements at dt = 2.5e-4 s (the torque steps ring the higher modes
 /// undamped for the whole run, so the step shows: at dt = 1e-3 the tip is 0.24 % off, as the
-/// reference's own 20-element runs are), measured off it by 3e-6 of the peak in the hub angle,
-/// 4.2e-4 in its rate, 8.3e-5 in the tip deflection and 2.9e-3 in the root moment (the
+/// reference's own 20-element runs are), measured off it by 3.4e-6 of the peak in the hub angle,
+/// 2.2e-4 in its rate, 8.3e-5 in the tip deflection and 2.9e-3 in the root moment (the
 /// reference's own errors: 1e-5 m of the tip, 0.4 N m of the moment, 1.5e-3). The bounds are
-/// about twice those. The reference's moment has the opposite sign to flexbeam's `EI v''`: at
+/// two to three times those. The reference's moment has the opposite sign to flexbeam's `EI v''`: at
 /// 0.01 s it is +2.84 N m, where the beam lags the hub and its root curvature is negative.
 #[test]
 fn a_torque_driven_hub_follows_the_independent_reference() {
@@ -36,7 +36,7 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
     let moment: Vec<f64> = r.loads.iter().map(|l| -l[0]).collect();
     let cases = [
         ("theta", hub(r, 0), 1e-5),
-        ("omega", hub(r, 1), 1e-3),
+        ("omega", hub(r, 1), 5e-4),
         ("tip_v", r.lateral(0).collect(), 2e-4),
         ("root_M", moment, 6e-3),
     ];
