@@ -940,6 +940,19 @@ mod tests {
         assert_eq!(run_key(&s.with_stiffening(false), ModelKind::Nonlinear), run_key(&s, ModelKind::Nonlinear));
     }
 
+    /// A balance keeps the largest departure of a change from its input and the largest of
+    /// either, and reads the one over the other: here 0.5 J of 3.5 J. Nothing moved, it reads 0.
+    #[test]
+    fn a_balance_reads_its_largest_departure_over_its_largest_term() {
+        let mut b = Balance::default();
+        assert_eq!(b.relative(), 0.0, "nothing moved");
+        b.record(2.0, 1.5);
+        b.record(-3.0, -3.5);
+        b.record(1.0, 0.9);
+        assert_eq!((b.departure, b.scale), (0.5, 3.5));
+        assert!((b.relative() - 0.5 / 3.5).abs() < 1e-15, "{}", b.relative());
+    }
+
     /// The recorder stops a run whose coordinates are not finite or beyond the bound (twice the
     /// structure's size and more), and records one that is not.
     #[test]
