@@ -272,3 +272,35 @@ fn a_servo_slew_follows_the_independent_reference() {
         assert!(off < bound, "{name}: off by {off} of its peak");
     }
 }
+
+/// A torque table (`profile = "torque"` with `file`, columns t and torque): the stiff structure of
+/// `a_rigid_structure_turns_as_one_body` under a torque growing as `tau = c t` (a spline of a
+/// line is that line) turns as `theta = c t^3 / (6 J_t)`; measured within 6.0e-6 of the angle at
+/// 6 s (the stiff beam's swing, as above). A table and steps together are refused, naming the key.
+#[test]
+fn a_torque_table_drives_the_hub() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows: String = (0..=12).map(|k| format!("{},{}\n", 0.5 * k as f64, 10.0 * k as f64)).collect();
+    std::fs::write(dir.path().join("torque.csv"), format!("t,torque\n{rows}")).unwrap();
+    let text =
+        "[[beam]]\nfrom = \"hub\"\nroot = [0.6, 0.8]\nlength = 10.0\nangle_deg = 143.13010235415598\nelements = 10\n\
+                [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
+                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\n[hub]\ninertia = 50.0\n[motion]\n\
+                profile = \"torque\"\nfile = \"torque.csv\"\n\
+                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+    let file = dir.path().join("table.toml");
+    std::fs::write(&file, text).unwrap();
+    let s = flexbeam::model::scenario::Scenario::from_file(&file).unwrap();
+    let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let j_t = 50.0 + 1.2 * (10.0 + 1000.0 / 3.0) + 5.0 * 101.0 + 10.0;
+    let theta = hub(r, 0);
+    let last = 20.0 * 216.0 / (6.0 * j_t);
+    let off = r.times.iter().zip(&theta).map(|(t, x)| (x - 20.0 * t.powi(3) / (6.0 * j_t)).abs()).fold(0.0, f64::max);
+    assert!(off < 3e-5 * last, "the hub angle is off c t^3 / (6 J_t) by {off} rad of {last}");
+    assert!((hub(r, 2)[300] - 60.0).abs() < 1e-9, "the torque written at 3 s: {}", hub(r, 2)[300]);
+    std::fs::write(&file, text.replace("file = \"torque.csv\"", "file = \"torque.csv\"\ntorque_steps = [[0.0, 1.0]]"))
+        .unwrap();
+    let e = flexbeam::model::scenario::Scenario::from_file(&file).unwrap_err().to_string();
+    assert!(e.contains("motion.file") && e.contains("not both"), "{e}");
+}

@@ -302,6 +302,11 @@ fn hub_in_words(hub: &HubBody) -> String {
                 steps.iter().map(|(t, tau)| format!("{} N m from {} s", sig(*tau, 4), sig(*t, 4))).collect();
             format!("{body}, turned by its torque: {}.", steps.join(", "))
         }
+        HubDrive::Table(table) => format!(
+            "{body}, turned by the torque of its table ({} samples, a C2 cubic spline, at most {} N m).",
+            table.times().len(),
+            sig(table.max_abs(), 4)
+        ),
         HubDrive::Servo(servo) => format!(
             "{body}, turned by a servo (kp = {} N m/rad, kd = {} N m s/rad{}) that tracks this reference: {}",
             sig(servo.kp, 4),

@@ -117,6 +117,8 @@ pub enum HubDrive {
     /// A torque given in time: `(t, torque)`, s and N m, times ascending, each held from its time
     /// to the next one's (none before the first).
     Steps(Vec<(f64, f64)>),
+    /// A torque table (`file` with columns t, torque), interpolated by a C2 cubic spline, N m.
+    Table(Arc<CubicSpline>),
     /// A servo tracking a reference motion ([`Servo`]).
     Servo(Servo),
 }
@@ -158,11 +160,11 @@ impl HubDrive {
     }
 
     /// Whether the torque switches at the grid time t of step dt (within half a step of it; the
-    /// scenario puts every switch on the grid). A servo's torque has no switches.
+    /// scenario puts every switch on the grid). A table's or a servo's torque has no switches.
     pub fn switches_at(&self, t: f64, dt: f64) -> bool {
         match self {
             HubDrive::Steps(steps) => steps.iter().any(|(from, _)| (from - t).abs() < 0.5 * dt),
-            HubDrive::Servo(_) => false,
+            HubDrive::Table(_) | HubDrive::Servo(_) => false,
         }
     }
 }

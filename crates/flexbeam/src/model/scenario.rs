@@ -4,6 +4,7 @@
 
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::Deserialize;
 
@@ -641,11 +642,24 @@ impl Validator<'_> {
             let (servo, table_end) = self.servo(motion)?;
             return Ok((Some(HubBody { inertia, drive: HubDrive::Servo(servo) }), table_end));
         }
-        let Some(rows) = &motion.torque_steps else {
-            return Err(self.invalid(
-                "motion.torque_steps",
-                "is required by profile \"torque\": [[t, torque], ...] in s and N m, each held until the next",
-            ));
+        let rows = match (&motion.torque_steps, &motion.file) {
+            (Some(rows), None) => rows,
+            (None, Some(file)) => {
+                let path = self.file.parent().unwrap_or(Path::new("")).join(file);
+                let (table, t_last) =
+                    table::read_torque(&path).map_err(|problem| self.invalid("motion.file", problem))?;
+                return Ok((Some(HubBody { inertia, drive: HubDrive::Table(Arc::new(table)) }), Some(t_last)));
+            }
+            (Some(_), Some(_)) => {
+                return Err(self.invalid("motion.file", "give either torque_steps or a torque table (file), not both"))
+            }
+            (None, None) => {
+                return Err(self.invalid(
+                    "motion.torque_steps",
+                    "is required by profile \"torque\": [[t, torque], ...] in s and N m, each held until the next \
+                    (or file = \"torque.csv\", a table of t and torque)",
+                ))
+            }
         };
         let mut steps = Vec::with_capacity(rows.len());
         for (i, row) in rows.iter().enumerate() {
@@ -1124,7 +1138,7 @@ impl Validator<'_> {
         only("omega_s", raw.omega_s.is_some(), &["spin-up", "constant"])?;
         only("t_s", raw.t_s.is_some(), &["spin-up", "slew"])?;
         only("angle_deg", raw.angle_deg.is_some(), &["slew"])?;
-        only("file", raw.file.is_some(), &["table"])?;
+        only("file", raw.file.is_some(), &["table", "torque"])?;
         only("torque_steps", raw.torque_steps.is_some(), &["torque"])?;
         for (key, given) in [
             ("kp", raw.kp.is_some()),

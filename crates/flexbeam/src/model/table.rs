@@ -1,7 +1,8 @@
 //! `profile = "table"`: a measured or designed motion read from a CSV file and turned into
 //! splines. Columns (by header name, any order): `t` (s, from 0, strictly increasing), then
 //! `angle_deg` (deg) or `omega` (rad/s), one of them, and optionally `x` and `y` together (the
-//! inertial position of the hub point A*, m).
+//! inertial position of the hub point A*, m). And a hub body's torque (`profile = "torque"`
+//! with `file`): columns `t` and `torque` (N m).
 
 use std::path::Path;
 use std::sync::Arc;
@@ -22,6 +23,56 @@ pub struct MotionTable {
 /// row and column of a bad cell).
 pub fn read(path: &Path) -> Result<MotionTable, String> {
     let shown = path.display();
+    let (headers, t, data) = read_samples(path, |headers, column| {
+        let spin_col = match (column("angle_deg"), column("omega")) {
+            (Some(c), None) | (None, Some(c)) => c,
+            (Some(_), Some(_)) => {
+                return Err(format!("{shown}: give either a column \"angle_deg\" or \"omega\", not both"))
+            }
+            (None, None) => {
+                return Err(format!(
+                    "{shown}: needs a column \"angle_deg\" (deg) or \"omega\" (rad/s); its header is {headers:?}"
+                ))
+            }
+        };
+        let hub_cols = match (column("x"), column("y")) {
+            (Some(x), Some(y)) => Some([x, y]),
+            (None, None) => None,
+            _ => return Err(format!("{shown}: the hub position needs both columns \"x\" and \"y\" (m)")),
+        };
+        Ok([spin_col].into_iter().chain(hub_cols.into_iter().flatten()).collect())
+    })?;
+    let spline = |values: &[f64]| CubicSpline::new(t.clone(), values.to_vec());
+    let spin = if headers[0] == "angle_deg" {
+        SpinTable::Angle(spline(&data[0].iter().map(|d| d.to_radians()).collect::<Vec<_>>()))
+    } else {
+        SpinTable::Rate(spline(&data[0]))
+    };
+    let translation = (data.len() == 3).then(|| HubTranslation::Table(Arc::new([spline(&data[1]), spline(&data[2])])));
+    Ok(MotionTable { spin: Spin::Table(Arc::new(spin)), translation, t_last: t[t.len() - 1] })
+}
+
+/// A hub body's torque as a table (`profile = "torque"` with `file`): columns `t` (s) and
+/// `torque` (N m), splined; with the last sample time.
+pub fn read_torque(path: &Path) -> Result<(CubicSpline, f64), String> {
+    let shown = path.display();
+    let (_, t, data) = read_samples(path, |headers, column| match column("torque") {
+        Some(c) => Ok(vec![c]),
+        None => Err(format!("{shown}: needs a column \"torque\" (N m); its header is {headers:?}")),
+    })?;
+    let t_last = t[t.len() - 1];
+    Ok((CubicSpline::new(t, data[0].clone()), t_last))
+}
+
+/// The samples of a table: the column `t` (checked: from 0, strictly increasing, enough for a
+/// spline) and the columns `wanted` picks from the header (it gets the header and a lookup by
+/// name), with the picked columns' names.
+#[allow(clippy::type_complexity)]
+fn read_samples(
+    path: &Path,
+    wanted: impl Fn(&[String], &dyn Fn(&str) -> Option<usize>) -> Result<Vec<usize>, String>,
+) -> Result<(Vec<String>, Vec<f64>, Vec<Vec<f64>>), String> {
+    let shown = path.display();
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_path(path)
@@ -32,29 +83,14 @@ pub fn read(path: &Path) -> Result<MotionTable, String> {
     let Some(t_col) = column("t") else {
         return Err(format!("{shown}: needs a column \"t\" (s); its header is {headers:?}"));
     };
-    let spin_col = match (column("angle_deg"), column("omega")) {
-        (Some(c), None) | (None, Some(c)) => c,
-        (Some(_), Some(_)) => {
-            return Err(format!("{shown}: give either a column \"angle_deg\" or \"omega\", not both"))
-        }
-        (None, None) => {
-            return Err(format!(
-                "{shown}: needs a column \"angle_deg\" (deg) or \"omega\" (rad/s); its header is {headers:?}"
-            ))
-        }
-    };
-    let hub_cols = match (column("x"), column("y")) {
-        (Some(x), Some(y)) => Some([x, y]),
-        (None, None) => None,
-        _ => return Err(format!("{shown}: the hub position needs both columns \"x\" and \"y\" (m)")),
-    };
-    let wanted: Vec<usize> = [t_col, spin_col].into_iter().chain(hub_cols.into_iter().flatten()).collect();
-    let mut data: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
+    let picked = wanted(&headers, &column)?;
+    let columns: Vec<usize> = std::iter::once(t_col).chain(picked.iter().copied()).collect();
+    let mut data: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
     for (r, record) in reader.records().enumerate() {
         // Row numbers as a spreadsheet shows them: the header is row 1.
         let row = r + 2;
         let record = record.map_err(|e| format!("{shown}: row {row}: {}", reason(&e)))?;
-        for (values, &c) in data.iter_mut().zip(&wanted) {
+        for (values, &c) in data.iter_mut().zip(&columns) {
             let cell = record.get(c).unwrap_or("");
             let value = cell.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
                 format!("{shown}: row {row}, column {:?}: expected a finite number, got {cell:?}", headers[c])
@@ -62,7 +98,7 @@ pub fn read(path: &Path) -> Result<MotionTable, String> {
             values.push(value);
         }
     }
-    let t = data[0].clone();
+    let t = data.remove(0);
     if t.len() < MIN_SAMPLES {
         return Err(format!("{shown}: has {} rows of samples; a spline needs at least {MIN_SAMPLES}", t.len()));
     }
@@ -77,14 +113,7 @@ pub fn read(path: &Path) -> Result<MotionTable, String> {
             t[k]
         ));
     }
-    let spline = |values: &[f64]| CubicSpline::new(t.clone(), values.to_vec());
-    let spin = if headers[spin_col] == "angle_deg" {
-        SpinTable::Angle(spline(&data[1].iter().map(|d| d.to_radians()).collect::<Vec<_>>()))
-    } else {
-        SpinTable::Rate(spline(&data[1]))
-    };
-    let translation = hub_cols.map(|_| HubTranslation::Table(Arc::new([spline(&data[2]), spline(&data[3])])));
-    Ok(MotionTable { spin: Spin::Table(Arc::new(spin)), translation, t_last: t[t.len() - 1] })
+    Ok((picked.iter().map(|&c| headers[c].clone()).collect(), t, data))
 }
 
 /// A CSV error in words, without the crate's position prefix where the message has one.
@@ -121,6 +150,20 @@ mod tests {
         assert_eq!(t.translation.unwrap().position(2.5), [0.0, 0.0]);
         let w = table("omega, t\n1,0\n1,1\n1,2\n1,3\n").unwrap();
         assert!((w.spin.angle(2.0) - 2.0).abs() < 1e-12 && w.translation.is_none());
+    }
+
+    /// A torque table: its spline through the samples, its last time, and a missing column named.
+    #[test]
+    fn reads_a_torque_table() {
+        let dir = std::env::temp_dir().join(format!("flexbeam-torque-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("torque.csv");
+        std::fs::write(&path, "t,torque\n0,0\n1,10\n2,20\n3,30\n").unwrap();
+        let (spline, t_last) = read_torque(&path).unwrap();
+        assert!((spline.value(1.5) - 15.0).abs() < 1e-12 && t_last == 3.0);
+        std::fs::write(&path, "t,tau\n0,0\n1,10\n2,20\n3,30\n").unwrap();
+        assert!(read_torque(&path).unwrap_err().contains("needs a column \"torque\""));
+        std::fs::remove_file(&path).ok();
     }
 
     #[test]

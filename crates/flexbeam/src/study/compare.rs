@@ -455,7 +455,7 @@ fn free_hub_campbell(
     let (structure, system) = at_rest(scenario)?;
     let inertia = hub.inertia;
     let (spectrum, note) = match &hub.drive {
-        HubDrive::Steps(_) => (
+        HubDrive::Steps(_) | HubDrive::Table(_) => (
             free_hub_spectrum(&system, &structure, inertia, count.min(system.order() + 1))?,
             format!(
                 "the hub (inertia {inertia} kg m^2) is free to turn about its centre: the first mode is the \

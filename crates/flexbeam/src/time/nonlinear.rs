@@ -136,11 +136,12 @@ impl<'a> HubAngle<'a> {
     }
 
     /// The torque over the step to t, and its derivatives with respect to the hub's angle and
-    /// rate: the given torque, constant over the step (its switches are on the grid); or the
-    /// servo's at the step's equilibrium time t_alpha, with the hub there at theta, omega.
+    /// rate: the given steps', constant over the step (their switches are on the grid); or the
+    /// table's, or the servo's with the hub at theta, omega, at the step's equilibrium time t_alpha.
     fn torque_in_step(&self, t: f64, dt: f64, t_alpha: f64, theta: f64, omega: f64) -> (f64, f64, f64) {
         match &self.body.drive {
             HubDrive::Steps(steps) => (HubDrive::steps_torque(steps, t - 0.5 * dt), 0.0, 0.0),
+            HubDrive::Table(table) => (table.value(t_alpha), 0.0, 0.0),
             HubDrive::Servo(servo) => servo.torque(t_alpha, theta, omega),
         }
     }
@@ -149,6 +150,7 @@ impl<'a> HubAngle<'a> {
     fn torque_from(&self, t: f64, dt: f64) -> f64 {
         match &self.body.drive {
             HubDrive::Steps(steps) => HubDrive::steps_torque(steps, t + 0.5 * dt),
+            HubDrive::Table(table) => table.value(t),
             HubDrive::Servo(servo) => servo.torque(t, self.theta, self.omega).0,
         }
     }
