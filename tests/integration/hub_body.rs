@@ -61,8 +61,9 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
 /// so under +tau for 2 s and -tau for 2 s, `theta = tau t^2 / (2 J_t)` up to 2 s, it comes to
 /// rest at `tau 4 / J_t` at 4 s and stays there. The beam is rooted 1 m out at (0.6, 0.8) m and
 /// across the radius (at 90 deg to it), with 5 kg at its tip and 10 kg at its root (carried by the hub):
-/// `J_t = 50 + rho (L r^2 + L^3 / 3) + 5 (1 + 100) + 10 = 977 kg m^2`, which an offset or a mass
-/// left out of the hub's equation would change. The trapezoidal rule integrates a constant
+/// `J_t = 50 + rho (L r^2 + L^3 / 3) + 5 (1 + 100) + 10 + 2 = 979 kg m^2` (the root mass turning
+/// with the hub at 2 kg m^2), which an offset or a mass left out of the hub's equation would
+/// change. The trapezoidal rule integrates a constant
 /// acceleration exactly (the run restarts at each switch with the accelerations of the new torque); what
 /// is left is the stiff beam's own swing, measured 1.0e-5 of the final angle.
 #[test]
@@ -70,12 +71,12 @@ fn a_rigid_structure_turns_as_one_body() {
     let text =
         "[[beam]]\nfrom = \"hub\"\nroot = [0.6, 0.8]\nlength = 10.0\nangle_deg = 143.13010235415598\nelements = 10\n\
                 [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
-                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\n[hub]\ninertia = 50.0\n[motion]\n\
+                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\ninertia = 2.0\n[hub]\ninertia = 50.0\n[motion]\n\
                 profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
                 [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
     let result = crate::common::run_scenario(text);
     let r = crate::common::response(&result, ModelKind::Nonlinear);
-    let j_t = 50.0 + 1.2 * (10.0 + 1000.0 / 3.0) + 5.0 * 101.0 + 10.0;
+    let j_t = 50.0 + 1.2 * (10.0 + 1000.0 / 3.0) + 5.0 * 101.0 + 10.0 + 2.0;
     let exact = |t: f64| {
         let a = 100.0 / j_t;
         match t {
@@ -169,7 +170,8 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
 }
 
 /// A servo holding its hub against a constant disturbance: a 5 m beam rooted 0.5 m out on a
-/// light hub in a vertical plane, 3 kg at its root, the PD servo (kp = 2000 N m/rad) tracking a
+/// light hub in a vertical plane, at 30 deg with gravity turned with it (9.81 m/s^2 across the
+/// beam, so that both its components act), 3 kg at its root, the PD servo (kp = 2000 N m/rad) tracking a
 /// hub at rest. Once the motion has died out (5 % damping), the servo's torque `-kp theta`
 /// carries the weight moment about the pivot, `M = rho g int X ds + m g r cos(theta)`, X the
 /// horizontal position of the sagging beam turned by theta: with the cantilever's static sag
@@ -178,10 +180,11 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
 /// it. Measured 1.3e-6 apart (the sag's own higher orders, `(v/L)^2`); the bound 1e-5.
 #[test]
 fn a_servo_holds_its_hub_against_a_constant_disturbance() {
-    let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.5, 0.0]\nlength = 5.0\nangle_deg = 0.0\nelements = 10\n\
+    let text =
+        "[[beam]]\nfrom = \"hub\"\nroot = [0.4330127018922193, 0.25]\nlength = 5.0\nangle_deg = 30.0\nelements = 10\n\
                 [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 3.0\n[hub]\ninertia = 5.0\n[motion]\n\
                 profile = \"servo\"\nkp = 2000.0\nkd = 400.0\n[motion.reference]\nprofile = \"none\"\n\
-                [environment]\ngravity = [0.0, -9.81]\n[damping]\nratio = 0.05\n\
+                [environment]\ngravity = [4.905, -8.495709211102033]\n[damping]\nratio = 0.05\n\
                 [simulation]\nt_end = 20.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
     let result = crate::common::run_scenario(text);
     let response = crate::common::response(&result, ModelKind::Nonlinear);
@@ -285,7 +288,7 @@ fn a_torque_table_drives_the_hub() {
     let text =
         "[[beam]]\nfrom = \"hub\"\nroot = [0.6, 0.8]\nlength = 10.0\nangle_deg = 143.13010235415598\nelements = 10\n\
                 [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
-                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\n[hub]\ninertia = 50.0\n[motion]\n\
+                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\ninertia = 2.0\n[hub]\ninertia = 50.0\n[motion]\n\
                 profile = \"torque\"\nfile = \"torque.csv\"\n\
                 [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
     let file = dir.path().join("table.toml");
@@ -293,7 +296,7 @@ fn a_torque_table_drives_the_hub() {
     let s = flexbeam::model::scenario::Scenario::from_file(&file).unwrap();
     let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
     let r = crate::common::response(&result, ModelKind::Nonlinear);
-    let j_t = 50.0 + 1.2 * (10.0 + 1000.0 / 3.0) + 5.0 * 101.0 + 10.0;
+    let j_t = 50.0 + 1.2 * (10.0 + 1000.0 / 3.0) + 5.0 * 101.0 + 10.0 + 2.0;
     let theta = hub(r, 0);
     let last = 20.0 * 216.0 / (6.0 * j_t);
     let off = r.times.iter().zip(&theta).map(|(t, x)| (x - 20.0 * t.powi(3) / (6.0 * j_t)).abs()).fold(0.0, f64::max);
