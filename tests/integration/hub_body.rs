@@ -88,6 +88,10 @@ fn a_rigid_structure_turns_as_one_body() {
     let theta = hub(r, 0);
     let off = r.times.iter().zip(&theta).map(|(t, x)| (x - exact(*t)).abs()).fold(0.0, f64::max);
     assert!(off < 2e-5 * 4.0 * 100.0 / j_t, "the hub angle is off J_t theta'' = tau by {off} rad");
+    // The hub's row of Newton's matrix holds the root mass's share: measured 1.91 iterations a
+    // step; with that share's corner term wrong (planted, `mass +` for `mass *`), 2.05.
+    let (iterations, steps) = (r.stats.newton_iterations as f64, r.stats.steps as f64);
+    assert!(iterations <= 1.95 * steps, "{:?}", r.stats);
 }
 
 /// Small motions of a tree that is neither radial nor on the hub's axis: a 5 m beam rooted
