@@ -344,7 +344,6 @@ impl<'a> NewtonSteps<'a> {
             body.coupling.clear();
             model.hub_internal(&self.q, &previous.x, rates, hub.angle, None, &mut body.coupling);
             body.internal_previous = body.coupling.force;
-            let at_rest = Kinematics { roots_a: &previous.a, ..at_rest };
             model.hub_inertia(&at_rest, self.gravity, frame, hub.angle, Some((1.0, 0.0)), &mut body.coupling);
             body.torque = body.torque_from(t, self.dt);
             body.torque - body.coupling.force
