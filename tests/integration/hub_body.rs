@@ -92,6 +92,10 @@ fn a_rigid_structure_turns_as_one_body() {
     // step; with that share's corner term wrong (planted, `mass +` for `mass *`), 2.05.
     let (iterations, steps) = (r.stats.newton_iterations as f64, r.stats.steps as f64);
     assert!(iterations <= 1.95 * steps, "{:?}", r.stats);
+    // Its energy and angular momentum balances (the root mass's lever and speed in them): measured
+    // 4.8e-6 and 5.4e-6 of the work and impulse.
+    let balances = r.balances.unwrap();
+    assert!(balances.energy.unwrap().relative() < 2e-5 && balances.angular_momentum.unwrap().relative() < 2e-5);
 }
 
 /// Small motions of a tree that is neither radial nor on the hub's axis: a 5 m beam rooted
