@@ -283,9 +283,15 @@ pub struct Balance {
 }
 
 impl Balance {
-    /// Takes one sample's `change` against `input`.
+    /// Takes one sample's `change` against `input`; a departure that is not a number stays so
+    /// (`f64::max` would drop it).
     fn record(&mut self, change: f64, input: f64) {
-        self.departure = self.departure.max((change - input).abs());
+        let departure = (change - input).abs();
+        self.departure = if departure.is_nan() || self.departure.is_nan() {
+            f64::NAN
+        } else {
+            self.departure.max(departure)
+        };
         self.scale = self.scale.max(change.abs()).max(input.abs());
     }
 
@@ -941,7 +947,8 @@ mod tests {
     }
 
     /// A balance keeps the largest departure of a change from its input and the largest of
-    /// either, and reads the one over the other: here 0.5 J of 3.5 J. Nothing moved, it reads 0.
+    /// either, and reads the one over the other: here 0.5 J of 3.5 J. Nothing moved, it reads 0;
+    /// a departure that is not a number, NaN.
     #[test]
     fn a_balance_reads_its_largest_departure_over_its_largest_term() {
         let mut b = Balance::default();
@@ -951,6 +958,10 @@ mod tests {
         b.record(1.0, 0.9);
         assert_eq!((b.departure, b.scale), (0.5, 3.5));
         assert!((b.relative() - 0.5 / 3.5).abs() < 1e-15, "{}", b.relative());
+        // A departure that is not a number is not lost in the largest.
+        b.record(f64::NAN, 0.0);
+        b.record(1.0, 1.0);
+        assert!(b.relative().is_nan());
     }
 
     /// The recorder stops a run whose coordinates are not finite or beyond the bound (twice the
