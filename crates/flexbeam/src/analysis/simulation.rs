@@ -287,11 +287,8 @@ impl Balance {
     /// (`f64::max` would drop it).
     fn record(&mut self, change: f64, input: f64) {
         let departure = (change - input).abs();
-        self.departure = if departure.is_nan() || self.departure.is_nan() {
-            f64::NAN
-        } else {
-            self.departure.max(departure)
-        };
+        self.departure =
+            if departure.is_nan() || self.departure.is_nan() { f64::NAN } else { self.departure.max(departure) };
         self.scale = self.scale.max(change.abs()).max(input.abs());
     }
 
