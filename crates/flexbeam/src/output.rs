@@ -11,7 +11,7 @@ use serde_json::{json, Map, Value};
 
 use crate::format::number;
 
-use crate::analysis::simulation::{max_lateral_difference, Balance, Response, RunResult, Status};
+use crate::analysis::simulation::{max_lateral_difference, Balance, Response, RunResult, Status, HUB_COLUMNS};
 use crate::model::motion::HubDrive;
 use crate::model::scenario::{ModelKind, Scenario};
 
@@ -256,10 +256,11 @@ pub fn summary(scenario: &Scenario, result: &RunResult) -> Value {
 }
 
 /// A hub body's extremes: `{theta_rad: {min, max, final}, omega_rad_s: {...}, torque_n_m: {...}}`,
-/// for a servo `tracking_error_rad: {max_abs, final}`, the reference less the hub angle, and the
-/// run's checks `energy_balance: {max_abs_j, relative}` and `angular_momentum_balance:
-/// {max_abs_n_m_s, relative}` ([`Balances`]; null where one does not hold) (None where the hub's
-/// motion is prescribed).
+/// for a free hub `x_m`, `y_m` alike (its centre), for a servo `tracking_error_rad: {max_abs,
+/// final}`, the reference less the hub angle, and the run's checks `energy_balance: {max_abs_j,
+/// relative}`, `angular_momentum_balance: {max_abs_n_m_s, relative}` and for a free hub
+/// `linear_momentum_balance: {max_abs_n_s, relative}` ([`Balances`]; null where one does not
+/// hold) (None where the hub's motion is prescribed).
 fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
     let last = response.hub.last()?;
     let column = |k: usize| {
@@ -268,6 +269,10 @@ fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
         json!({ "min": min, "max": max, "final": last[k] })
     };
     let mut hub = json!({ "theta_rad": column(0), "omega_rad_s": column(1), "torque_n_m": column(2) });
+    if response.hub_columns.len() == HUB_COLUMNS.len() {
+        hub["x_m"] = column(3);
+        hub["y_m"] = column(4);
+    }
     if let Some(HubDrive::Servo(servo)) = scenario.hub.as_ref().map(|h| &h.drive) {
         let errors: Vec<f64> =
             response.times.iter().zip(&response.hub).map(|(t, h)| servo.reference(*t).0 - h[0]).collect();
@@ -280,6 +285,9 @@ fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
     let balances = response.balances.unwrap_or_default();
     hub["energy_balance"] = balance(balances.energy, "j");
     hub["angular_momentum_balance"] = balance(balances.angular_momentum, "n_m_s");
+    if response.hub_columns.len() == HUB_COLUMNS.len() {
+        hub["linear_momentum_balance"] = balance(balances.linear_momentum, "n_s");
+    }
     Some(hub)
 }
 

@@ -266,12 +266,14 @@ impl Divergence {
 
 /// How well a hub body's run kept its balances, over the samples: `E - E_0 = W`, the energy
 /// (kinetic, strain, gravity's, the hub's own) against the torque's work (None with damping,
-/// which dissipates), and `H - H_0 = int tau dt`, the angular momentum about the pivot against
-/// the torque's impulse (None under gravity, whose moment about the pivot it leaves out).
+/// which dissipates); `H - H_0 = int tau dt`, the angular momentum about the pivot (a free hub:
+/// about where its centre started) against the torque's impulse (None under gravity, whose
+/// moment it leaves out); and for a free hub `p - p_0 = m_total g t`, the linear momentum.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Balances {
     pub energy: Option<Balance>,
     pub angular_momentum: Option<Balance>,
+    pub linear_momentum: Option<Balance>,
 }
 
 /// The largest departure from one balance, and the largest term it is read against (the work
@@ -302,8 +304,9 @@ impl Balance {
     }
 }
 
-/// The hub body's columns, in the order of [`Response::hub`].
-pub const HUB_COLUMNS: [&str; 3] = ["hub_theta", "hub_omega", "hub_torque"];
+/// The hub body's columns, in the order of [`Response::hub`]: a hub about a fixed pivot has the
+/// first three, a free one all five.
+pub const HUB_COLUMNS: [&str; 5] = ["hub_theta", "hub_omega", "hub_torque", "hub_x", "hub_y"];
 
 /// The beam-end response of one model.
 #[derive(Clone, Debug)]
@@ -319,9 +322,12 @@ pub struct Response {
     pub beams: Vec<String>,
     /// One row per sample: `[M, Q, N]` at each beam's root (N m, N, N; [`crate::analysis::loads`]).
     pub loads: Vec<Vec<f64>>,
-    /// One row per sample where the hub is a body: `[hub_theta, hub_omega, hub_torque]` (rad,
-    /// rad/s, N m); empty where its motion is prescribed.
-    pub hub: Vec<[f64; 3]>,
+    /// One row per sample where the hub is a body: `[hub_theta, hub_omega, hub_torque, hub_x,
+    /// hub_y]` (rad, rad/s, N m, m, m; x, y zero about a fixed pivot); empty where its motion is
+    /// prescribed.
+    pub hub: Vec<[f64; 5]>,
+    /// The hub columns the CSV has: [`HUB_COLUMNS`] or its first three (none where prescribed).
+    pub hub_columns: &'static [&'static str],
     /// Where the hub is a body: how well the run kept its energy and momentum balances.
     pub balances: Option<Balances>,
     /// Every node's displacement at every `output.shape_every`-th sample, when asked for.
@@ -342,17 +348,16 @@ impl Response {
     /// CSV header: `t`, two columns per point, then three per beam root (`_root_M`, `_Q`, `_N`),
     /// then, where the hub is a body, [`HUB_COLUMNS`].
     pub fn columns(&self) -> Vec<String> {
-        let hub = if self.hub.is_empty() { &[][..] } else { &HUB_COLUMNS[..] };
         std::iter::once("t".to_owned())
             .chain(self.points.iter().flat_map(|n| [format!("{n}_v"), format!("{n}_u")]))
             .chain(crate::analysis::loads::columns(&self.beams))
-            .chain(hub.iter().map(|c| c.to_string()))
+            .chain(self.hub_columns.iter().map(|c| c.to_string()))
             .collect()
     }
 
     /// Sample i's values after `t`, in the order of [`Response::columns`].
     pub fn values(&self, i: usize) -> impl Iterator<Item = f64> + '_ {
-        let hub = self.hub.get(i).map_or(&[][..], |h| &h[..]);
+        let hub = self.hub.get(i).map_or(&[][..], |h| &h[..self.hub_columns.len()]);
         self.rows[i].iter().chain(&self.loads[i]).chain(hub).copied()
     }
 
@@ -436,6 +441,7 @@ pub(crate) fn simulate(
         beams: full.structure.beam_names().to_vec(),
         loads,
         hub: Vec::new(),
+        hub_columns: &[],
         balances: None,
         shape,
         status,
@@ -604,8 +610,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh)).with_hub(scenario.hub.clone());
     let gravity = StartFrame::of(&scenario.motion).gravity();
     let mut hub_rows = Vec::new();
-    let hub_inertia = scenario.hub.as_ref().map_or(0.0, |h| h.inertia);
-    let (mut energy, mut momentum) = (Balance::default(), Balance::default());
+    let (mut energy, mut momentum, mut linear) = (Balance::default(), Balance::default(), Balance::default());
     let mut at_start = None;
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
     let bound = DIVERGENCE_FACTOR * structure.length_scale();
@@ -634,7 +639,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
             let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
             let t0 = Instant::now();
             let hub = match sample.hub {
-                Some(h) => HubInstant::turning(h.theta, h.omega, h.omega_dot),
+                Some(h) => h.motion,
                 None => HubInstant::prescribed(&scenario.motion, sample.t),
             };
             model.recover(sample.q, &hub, &mut row);
@@ -658,13 +663,15 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
             rows.push(row);
             loads.push(section);
             if let Some(h) = sample.hub {
-                hub_rows.push([h.theta, h.omega, h.torque]);
+                hub_rows.push([hub.angle, hub.omega, h.torque, hub.position[0], hub.position[1]]);
                 let m = model.mechanics(sample.q, sample.v, &hub, gravity);
-                let e = m.kinetic + m.elastic + m.potential + 0.5 * hub_inertia * h.omega * h.omega;
-                let l = m.angular_momentum + hub_inertia * h.omega;
-                let (e0, l0) = *at_start.get_or_insert((e, l));
+                let e = m.kinetic + m.elastic + m.potential;
+                let (e0, m0) = *at_start.get_or_insert((e, m));
                 energy.record(e - e0, h.work);
-                momentum.record(l - l0, h.impulse);
+                momentum.record(m.angular_momentum - m0.angular_momentum, h.impulse);
+                for k in 0..2 {
+                    linear.record(m.momentum[k] - m0.momentum[k], m.mass * gravity[k] * sample.t);
+                }
             }
             progress(sample.step);
             ControlFlow::Continue(())
@@ -689,9 +696,15 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         beams: structure.beam_names().to_vec(),
         loads,
         hub: hub_rows,
-        balances: scenario.hub.as_ref().map(|_| Balances {
+        hub_columns: match &scenario.hub {
+            None => &[],
+            Some(body) if body.floats() => &HUB_COLUMNS,
+            Some(_) => &HUB_COLUMNS[..3],
+        },
+        balances: scenario.hub.as_ref().map(|body| Balances {
             energy: full.damping.is_none().then_some(energy),
             angular_momentum: (gravity == [0.0, 0.0]).then_some(momentum),
+            linear_momentum: body.floats().then_some(linear),
         }),
         shape,
         status,

@@ -26,7 +26,7 @@
 
 use std::f64::consts::TAU;
 
-use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
+use nalgebra::{Matrix2x6, Matrix3, Matrix6, Matrix6x3, Vector2, Vector3, Vector6};
 
 use crate::fe::assembly::{global_matrix, scatter_matrix, scatter_vector};
 use crate::fe::damping::Rayleigh;
@@ -346,30 +346,37 @@ pub struct NonlinearModel {
     clamped_masses: Vec<(usize, f64, f64)>,
 }
 
-/// The hub body's share of the nonlinear equations (a hub turned by a torque about its fixed
-/// centre). The clamped nodes follow its angle, `x_c = R(theta) r0 - r0`, `theta_c = theta`, so
-/// the forces f_c the elements put on them act on it through `G_c = dx_c/dtheta = (-(R r0)_y,
-/// (R r0)_x, 1)`: the generalized force `sum_c G_c . f_c`; the border `b = K_fc G_c` (the free rows'
-/// derivative with respect to theta, and the transpose of the hub row's); and the corner
-/// `d = sum_c G_c^T K_cc G_c - (R r0) . f_c` (the second term from `dG_c/dtheta = -R r0`).
-#[derive(Clone, Debug, Default)]
+/// The hub body's share of the nonlinear equations, in its coordinates `h = (x, y, theta)`: its
+/// centre's displacement and its angle (about a fixed pivot only theta moves). The clamped nodes
+/// follow it, `x_c = (x, y) + R(theta) r0 - r0`, `theta_c = theta`, so the forces f_c the elements
+/// put on them act on it through `G_c = dx_c/dh = [[1, 0, -(R r0)_y], [0, 1, (R r0)_x], [0, 0, 1]]`:
+/// the generalized force `sum_c G_c^T f_c`; the border `B = K_fc G_c` (the free rows' derivative
+/// with respect to h, and the transpose of the hub rows'); and the corner `D = sum_c G_c^T K_cc
+/// G_c`, with `-(R r0) . f_c` in its theta-theta entry (from `dG_c/dtheta`).
+#[derive(Clone, Debug)]
 pub(crate) struct HubCoupling {
-    pub(crate) force: f64,
-    pub(crate) border: Vec<f64>,
-    pub(crate) corner: f64,
+    pub(crate) force: Vector3<f64>,
+    /// B's columns, one per hub coordinate.
+    pub(crate) border: [Vec<f64>; 3],
+    pub(crate) corner: Matrix3<f64>,
 }
 
 impl HubCoupling {
     pub(crate) fn zeros(order: usize) -> Self {
-        HubCoupling { force: 0.0, border: vec![0.0; order], corner: 0.0 }
+        HubCoupling { force: Vector3::zeros(), border: std::array::from_fn(|_| vec![0.0; order]), corner: Matrix3::zeros() }
     }
 
     /// Back to zero, keeping the border's storage.
     pub(crate) fn clear(&mut self) {
-        self.force = 0.0;
-        self.border.fill(0.0);
-        self.corner = 0.0;
+        self.force = Vector3::zeros();
+        self.border.iter_mut().for_each(|b| b.fill(0.0));
+        self.corner = Matrix3::zeros();
     }
+}
+
+/// `G = dx_c/dh` of a node clamped to the hub at `r = R(theta) r0` from its centre ([`HubCoupling`]).
+fn clamp_jacobian(r: [f64; 2]) -> Matrix3<f64> {
+    Matrix3::new(1.0, 0.0, -r[1], 0.0, 1.0, r[0], 0.0, 0.0, 1.0)
 }
 
 /// The element vectors of one evaluation: displacement, velocity and acceleration of each DOF
@@ -463,9 +470,10 @@ impl NonlinearModel {
     /// Adds the inertia, gravity and mass-proportional damping forces of every particle and
     /// point mass to `force`, `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))`, and, given a
     /// `tangent`, `(mass_factor + alpha velocity_factor) sum m J^T J` to it. `frame` is the hub
-    /// frame's `(hub position, hub velocity, omega)` for the alpha term. Returns the moment of
-    /// that term about the hub centre, `sum (r - p) x alpha m (r' - v_frame(r))` (and the point
-    /// masses' `alpha I (phi' - omega)`): the drag of the frame, which a hub body takes up.
+    /// frame's `(hub position, hub velocity, omega)` for the alpha term. Returns that term's
+    /// resultant and moment about the hub centre, `sum alpha m (r' - v_frame(r))` and `sum (r - p)
+    /// x alpha m (r' - v_frame(r))` (with the point masses' `alpha I (phi' - omega)`): the drag of
+    /// the frame, which a hub body takes up.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn inertia_forces(
         &self,
@@ -476,13 +484,13 @@ impl NonlinearModel {
         velocity_factor: f64,
         force: &mut [f64],
         mut tangent: Option<&mut BandMatrix>,
-    ) -> f64 {
+    ) -> Vector3<f64> {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let g = Vector2::new(g[0], g[1]);
         let omega = frame.2;
         let factor = mass_factor + alpha * velocity_factor;
         let mut particles = Vec::with_capacity(3);
-        let mut drag = 0.0;
+        let mut drag = Vector3::zeros();
         for e in 0..self.elements.len() {
             let (fe, me, moment) = self.element_inertia(e, k, g, frame, tangent.is_some(), &mut particles);
             drag += moment;
@@ -502,7 +510,8 @@ impl NonlinearModel {
             force[b] += m * (acceleration.x - g.x + alpha * relative.x);
             force[b + 1] += m * (acceleration.y - g.y + alpha * relative.y);
             force[b + 2] += inertia * (turning + alpha * (k.v[b + 2] - omega));
-            drag += alpha * (m * cross(&(p - hub_point(frame)), &relative) + inertia * (k.v[b + 2] - omega));
+            let moment = m * cross(&(p - hub_point(frame)), &relative) + inertia * (k.v[b + 2] - omega);
+            drag += Vector3::new(m * relative.x, m * relative.y, moment) * alpha;
             if let Some(tangent) = tangent.as_deref_mut() {
                 tangent.add(b, b, m * factor);
                 tangent.add(b + 1, b + 1, m * factor);
@@ -514,7 +523,7 @@ impl NonlinearModel {
 
     /// Element e's share of [`NonlinearModel::inertia_forces`]: the force
     /// `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))` over its particles, if `mass`
-    /// `sum m J^T J`, and the alpha term's moment about the hub centre.
+    /// `sum m J^T J`, and the alpha term's resultant and moment about the hub centre.
     #[allow(clippy::too_many_arguments)]
     fn element_inertia(
         &self,
@@ -524,7 +533,7 @@ impl NonlinearModel {
         frame: ([f64; 2], [f64; 2], f64),
         mass: bool,
         particles: &mut Vec<Particle>,
-    ) -> (Vector6<f64>, Option<Matrix6<f64>>, f64) {
+    ) -> (Vector6<f64>, Option<Matrix6<f64>>, Vector3<f64>) {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
         let el = &self.elements[e];
         let [na, nb] = el.nodes;
@@ -534,7 +543,7 @@ impl NonlinearModel {
             self.element_dofs(e, k.a, k.roots_a),
         );
         el.particles(self.structure.nodes()[na], self.structure.nodes()[nb], &d, &v, self.inertia, particles);
-        let (mut fe, mut me, mut drag) = (Vector6::zeros(), Matrix6::zeros(), 0.0);
+        let (mut fe, mut me, mut drag) = (Vector6::zeros(), Matrix6::zeros(), Vector3::zeros());
         for p in particles.iter() {
             let mut load = match k.field {
                 Some(field) => steady_acceleration(field, &p.position),
@@ -542,7 +551,8 @@ impl NonlinearModel {
             } - g;
             if alpha != 0.0 {
                 let relative = (p.map(&v) - frame_velocity(frame, &p.position)) * alpha;
-                drag += p.mass * cross(&(p.position - hub_point(frame)), &relative);
+                let moment = cross(&(p.position - hub_point(frame)), &relative);
+                drag += Vector3::new(relative.x, relative.y, moment) * p.mass;
                 load += relative;
             }
             fe += p.pull_back(&load) * p.mass;
@@ -705,11 +715,13 @@ impl NonlinearModel {
         for &(node, m, inertia) in &self.clamped_masses {
             let (x0, a) = (self.structure.nodes()[node], k.roots_a[node]);
             let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
-            let f = [m * (a[0] - g[0]), m * (a[1] - g[1]), inertia * a[2]];
-            out.force += -r[1] * f[0] + r[0] * f[1] + f[2];
+            let f = Vector3::new(m * (a[0] - g[0]), m * (a[1] - g[1]), inertia * a[2]);
+            let jacobian = clamp_jacobian(r);
+            out.force += jacobian.transpose() * f;
             if let Some((mass, curvature)) = factors {
-                out.corner +=
-                    mass * (m * (r[0] * r[0] + r[1] * r[1]) + inertia) - curvature * (r[0] * f[0] + r[1] * f[1]);
+                let masses = Matrix3::from_diagonal(&Vector3::new(m, m, inertia));
+                out.corner += jacobian.transpose() * masses * jacobian * mass;
+                out.corner[(2, 2)] -= curvature * (r[0] * f[0] + r[1] * f[1]);
             }
         }
     }
@@ -727,7 +739,7 @@ impl NonlinearModel {
     ) {
         let Corotational { dofs, nodes, .. } = &self.elements[e];
         let (s, c) = angle.sin_cos();
-        let mut g = Vector6::zeros();
+        let mut g = Matrix6x3::zeros();
         let mut curvature = 0.0;
         for end in 0..2 {
             if dofs[NODE_DOFS * end].is_some() {
@@ -736,32 +748,36 @@ impl NonlinearModel {
             let x0 = self.structure.nodes()[nodes[end]];
             let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
             let b = NODE_DOFS * end;
-            (g[b], g[b + 1], g[b + 2]) = (-r[1], r[0], 1.0);
+            g.fixed_view_mut::<3, 3>(b, 0).copy_from(&clamp_jacobian(r));
             curvature -= r[0] * f[b] + r[1] * f[b + 1];
         }
-        out.force += g.dot(f);
+        out.force += g.transpose() * f;
         if let Some((a, factor, curvature_factor)) = matrix {
-            let column = a * g;
+            let columns = a * g;
             for (i, dof) in dofs.iter().enumerate() {
                 if let Some(dof) = dof {
-                    out.border[*dof] += factor * column[i];
+                    for (j, border) in out.border.iter_mut().enumerate() {
+                        border[*dof] += factor * columns[(i, j)];
+                    }
                 }
             }
-            out.corner += factor * g.dot(&column) + curvature_factor * curvature;
+            out.corner += g.transpose() * columns * factor;
+            out.corner[(2, 2)] += curvature_factor * curvature;
         }
     }
 
-    /// The structure's mechanical state at displacements q and velocities v with the hub at
-    /// `hub`, under gravity g: kinetic energy `sum m |r'|^2 / 2` (particles, point masses and
-    /// those the hub carries; not the hub body's own), strain energy, potential `-sum m g . r`,
-    /// and angular momentum about the hub centre `sum m (r - p) x r' + I phi'`.
+    /// The mechanical state of the structure and the hub body at displacements q and velocities v
+    /// with the hub at `hub`, under gravity g, all about the origin (the fixed pivot, or where a
+    /// free hub's centre started): kinetic energy `sum m |r'|^2 / 2` (particles, point masses and
+    /// those the hub carries, and the hub body's own), strain energy, potential `-sum m g . r`,
+    /// linear momentum `sum m r'` and angular momentum `sum m r x r' + I phi'`.
     pub(crate) fn mechanics(&self, q: &[f64], v: &[f64], hub: &HubInstant, g: [f64; 2]) -> Mechanics {
         let nodes = self.structure.nodes().len();
         let (mut roots, mut roots_v, mut roots_a) =
             (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
         self.clamp(hub, &mut roots, &mut roots_v, &mut roots_a);
         let mut out = Mechanics::default();
-        let (g, p) = (Vector2::new(g[0], g[1]), Vector2::new(hub.position[0], hub.position[1]));
+        let g = Vector2::new(g[0], g[1]);
         let mut particles = Vec::with_capacity(3);
         let mut elastic = 0.0;
         for (e, el) in self.elements.iter().enumerate() {
@@ -771,17 +787,22 @@ impl NonlinearModel {
             elastic += el.energy(&el.deform(x1, x2, &d));
             el.particles(x1, x2, &d, &ve, self.inertia, &mut particles);
             for particle in &particles {
-                out.add_particle(particle.mass, particle.position - p, particle.map(&ve), g);
+                out.add_particle(particle.mass, particle.position, particle.map(&ve), g);
             }
         }
         for &(node, b, m, inertia) in &self.point_masses {
             let x0 = self.structure.nodes()[node];
-            out.add_particle(m, Vector2::new(x0[0] + q[b], x0[1] + q[b + 1]) - p, Vector2::new(v[b], v[b + 1]), g);
+            out.add_particle(m, Vector2::new(x0[0] + q[b], x0[1] + q[b + 1]), Vector2::new(v[b], v[b + 1]), g);
             out.add_spin(inertia, v[b + 2]);
         }
         for &(node, m, inertia) in &self.clamped_masses {
             let (x0, x, rate) = (self.structure.nodes()[node], roots[node], roots_v[node]);
-            out.add_particle(m, Vector2::new(x0[0] + x[0], x0[1] + x[1]) - p, Vector2::new(rate[0], rate[1]), g);
+            out.add_particle(m, Vector2::new(x0[0] + x[0], x0[1] + x[1]), Vector2::new(rate[0], rate[1]), g);
+            out.add_spin(inertia, hub.omega);
+        }
+        if let Some(body) = &self.hub {
+            let [m, _, inertia] = body.mass_matrix();
+            out.add_particle(m, Vector2::from(hub.position), Vector2::from(hub.velocity), g);
             out.add_spin(inertia, hub.omega);
         }
         out.elastic = elastic;
@@ -833,22 +854,27 @@ pub(crate) fn turn_translations(x: &mut [f64], turns: &[(f64, f64)], back: bool)
     }
 }
 
-/// Energies (J) and angular momentum about the hub centre (N m s) of the structure at an instant
-/// ([`NonlinearModel::mechanics`]).
+/// Energies (J), mass (kg), linear (N s) and angular momentum about the origin (N m s) of the
+/// structure and its hub body at an instant ([`NonlinearModel::mechanics`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Mechanics {
     pub kinetic: f64,
     pub elastic: f64,
     pub potential: f64,
+    pub mass: f64,
+    pub momentum: [f64; 2],
     pub angular_momentum: f64,
 }
 
 impl Mechanics {
-    /// A particle of mass m at r from the hub centre moving at r' (the potential measured from
-    /// the hub centre's height).
+    /// A particle of mass m at r from the origin moving at r' (the potential measured from the
+    /// origin's height).
     fn add_particle(&mut self, m: f64, r: Vector2<f64>, rate: Vector2<f64>, g: Vector2<f64>) {
         self.kinetic += 0.5 * m * rate.norm_squared();
         self.potential -= m * g.dot(&r);
+        self.mass += m;
+        self.momentum[0] += m * rate.x;
+        self.momentum[1] += m * rate.y;
         self.angular_momentum += m * cross(&r, &rate);
     }
 

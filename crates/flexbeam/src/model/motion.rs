@@ -101,14 +101,41 @@ pub enum HubTranslation {
     Table(Arc<[CubicSpline; 2]>),
 }
 
-/// A hub with inertia of its own, turning about a fixed pivot (the hub centre, the origin of the
-/// hub frame) under its drive (`[hub]` with `profile = "torque"` or `"servo"`): its angle is a
-/// degree of freedom, no longer prescribed.
+/// A hub with inertia of its own under its drive (`[hub]` with `profile = "torque"` or
+/// `"servo"`): its angle is a degree of freedom, no longer prescribed, and so is its centre's
+/// position where it floats free.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HubBody {
-    /// Polar moment of inertia about the pivot, kg m^2 (the beams' comes on top).
+    /// Polar moment of inertia about the hub centre, kg m^2 (the beams' comes on top).
     pub inertia: f64,
+    pub pivot: Pivot,
     pub drive: HubDrive,
+}
+
+/// What holds a hub body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pivot {
+    /// It turns about its centre, held fixed (the origin of the hub frame).
+    Fixed,
+    /// It floats in the plane: its centre, where its own mass (kg) sits, translates freely.
+    Free { mass: f64 },
+}
+
+impl HubBody {
+    /// The body's own mass matrix in its coordinates (x, y, theta): `diag(m, m, J)` (m = 0
+    /// about a fixed pivot, whose reaction holds x and y).
+    pub fn mass_matrix(&self) -> [f64; 3] {
+        let m = match self.pivot {
+            Pivot::Fixed => 0.0,
+            Pivot::Free { mass } => mass,
+        };
+        [m, m, self.inertia]
+    }
+
+    /// Whether its centre translates.
+    pub fn floats(&self) -> bool {
+        matches!(self.pivot, Pivot::Free { .. })
+    }
 }
 
 /// What turns a hub body.

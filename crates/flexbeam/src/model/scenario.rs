@@ -9,7 +9,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use crate::model::defaults;
-use crate::model::motion::{HubBody, HubDrive, HubMotion, HubTranslation, Servo, Spin};
+use crate::model::motion::{HubBody, HubDrive, HubMotion, HubTranslation, Pivot, Servo, Spin};
 use crate::model::structure::Material;
 use crate::model::structure::{Beam, Layout, Mount, PointMass, NODE_DOFS, SAME_STATION};
 use crate::model::table;
@@ -615,20 +615,23 @@ impl Validator<'_> {
                 ),
             ));
         }
-        match hub.pivot.as_deref() {
-            None | Some("fixed") => {}
-            Some("free") => {
+        let pivot = match (hub.pivot.as_deref(), hub.mass) {
+            (None | Some("fixed"), None) => Pivot::Fixed,
+            (None | Some("fixed"), Some(_)) => {
                 return Err(
-                    self.invalid("hub.pivot", "\"free\" (a hub floating in the plane) is not built yet; \"fixed\" is")
+                    self.invalid("hub.mass", "is read with pivot = \"free\" only (a fixed hub does not translate)")
                 )
             }
-            Some(other) => {
-                return Err(self.invalid("hub.pivot", format!("unknown pivot {other:?}; expected \"fixed\"")))
+            (Some("free"), Some(mass)) => Pivot::Free { mass: self.positive("hub.mass", mass)? },
+            (Some("free"), None) => {
+                return Err(self.invalid("hub.mass", "is required by pivot = \"free\" (kg, the hub's own mass)"))
             }
-        }
-        if hub.mass.is_some() {
-            return Err(self.invalid("hub.mass", "is read with pivot = \"free\" only (a fixed hub does not translate)"));
-        }
+            (Some(other), _) => {
+                return Err(
+                    self.invalid("hub.pivot", format!("unknown pivot {other:?}; expected \"fixed\" or \"free\""))
+                )
+            }
+        };
         let inertia = match hub.inertia {
             Some(j) => self.positive("hub.inertia", j)?,
             None => {
@@ -640,7 +643,7 @@ impl Validator<'_> {
         };
         if profile == "servo" {
             let (servo, table_end) = self.servo(motion)?;
-            return Ok((Some(HubBody { inertia, drive: HubDrive::Servo(servo) }), table_end));
+            return Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Servo(servo) }), table_end));
         }
         let rows = match (&motion.torque_steps, &motion.file) {
             (Some(rows), None) => rows,
@@ -648,7 +651,7 @@ impl Validator<'_> {
                 let path = self.file.parent().unwrap_or(Path::new("")).join(file);
                 let (table, t_last) =
                     table::read_torque(&path).map_err(|problem| self.invalid("motion.file", problem))?;
-                return Ok((Some(HubBody { inertia, drive: HubDrive::Table(Arc::new(table)) }), Some(t_last)));
+                return Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Table(Arc::new(table)) }), Some(t_last)));
             }
             (Some(_), Some(_)) => {
                 return Err(self.invalid("motion.file", "give either torque_steps or a torque table (file), not both"))
@@ -684,7 +687,7 @@ impl Validator<'_> {
         if steps.is_empty() {
             return Err(self.invalid("motion.torque_steps", "must list at least one [t, torque]"));
         }
-        Ok((Some(HubBody { inertia, drive: HubDrive::Steps(steps) }), None))
+        Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Steps(steps) }), None))
     }
 
     /// `profile = "servo"`: its gains, its saturation and its reference motion, with the end of
@@ -1151,7 +1154,8 @@ impl Validator<'_> {
         if raw.hub.is_some() && (hub_body || prefix != "motion") {
             return Err(self.invalid(
                 format!("{prefix}.hub"),
-                "a hub body turns about a fixed pivot: a prescribed translation with it is not built yet",
+                "a hub body's centre is held (hub.pivot = \"fixed\") or floats (\"free\"); it cannot also be moved \
+                as prescribed",
             ));
         }
         let mut table_end = None;
@@ -1616,8 +1620,10 @@ omega_s = 1.0
         let steps = "torque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]";
         let s = parse(&torque("[hub]\ninertia = 50.0\n", steps)).unwrap();
         let hub = s.hub.as_ref().expect("a hub body");
-        assert_eq!(hub.inertia, 50.0);
+        assert_eq!((hub.inertia, hub.pivot), (50.0, Pivot::Fixed));
         assert_eq!(s.motion.spin, Spin::None, "nothing prescribed");
+        let free = parse(&torque("[hub]\ninertia = 50.0\npivot = \"free\"\nmass = 200.0\n", steps)).unwrap();
+        assert_eq!(free.hub.map(|h| h.pivot), Some(Pivot::Free { mass: 200.0 }));
         let HubDrive::Steps(given) = &hub.drive else { panic!("{:?}", hub.drive) };
         for (t, tau) in [(0.0, 100.0), (1.999, 100.0), (2.0, -100.0), (3.5, -100.0), (4.0, 0.0), (30.0, 0.0)] {
             assert_eq!(HubDrive::steps_torque(given, t), tau, "t = {t}");
@@ -1627,7 +1633,8 @@ omega_s = 1.0
             (torque("", steps), "hub.inertia", "required by profile \"torque\""),
             (torque("[hub]\n", steps), "hub.inertia", "required"),
             (torque("[hub]\ninertia = -1.0\n", steps), "hub.inertia", "positive"),
-            (torque("[hub]\ninertia = 50.0\npivot = \"free\"\n", steps), "hub.pivot", "not built yet"),
+            (torque("[hub]\ninertia = 50.0\npivot = \"free\"\n", steps), "hub.mass", "required by pivot"),
+            (torque("[hub]\ninertia = 50.0\npivot = \"free\"\nmass = 0.0\n", steps), "hub.mass", "positive"),
             (torque("[hub]\ninertia = 50.0\npivot = \"loose\"\n", steps), "hub.pivot", "unknown pivot"),
             (torque("[hub]\ninertia = 50.0\nmass = 9.0\n", steps), "hub.mass", "pivot = \"free\" only"),
             (torque("[hub]\ninertia = 50.0\n", ""), "motion.torque_steps", "is required"),
@@ -1653,7 +1660,7 @@ omega_s = 1.0
             (
                 torque("[hub]\ninertia = 50.0\n", &format!("{steps}\n[motion.hub]\nacceleration = [1.0, 0.0]")),
                 "motion.hub",
-                "fixed pivot",
+                "cannot also be moved",
             ),
         ] {
             let e = error_of(&text);
@@ -1703,7 +1710,7 @@ omega_s = 1.0
                     "[motion.reference]\nprofile = \"none\"\n[motion.reference.hub]\nacceleration = [1.0, 0.0]\n",
                 ),
                 "motion.reference.hub",
-                "fixed pivot",
+                "cannot also be moved",
             ),
             (MINIMAL.replace("t_s = 15.0", "t_s = 15.0\nkp = 1.0"), "motion.kp", "only used by profile \"servo\""),
         ] {

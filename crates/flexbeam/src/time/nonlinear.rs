@@ -4,6 +4,8 @@
 
 use std::ops::ControlFlow;
 
+use nalgebra::{Matrix3, Vector3};
+
 use crate::fe::nonlinear::{
     node_turns, turn_translations, HubCoupling, HubInstant, Kinematics, NonlinearModel, StartFrame,
     HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
@@ -83,20 +85,23 @@ impl Clamps {
     }
 }
 
-/// A hub body's angle, the one coordinate beside the nodes' (a hub turned by its torque), with
-/// its share of the held Newton matrix: `[[A, b], [b^T, d]]` is solved by A's factors, with
-/// `y = A^-1 b` and the Schur complement `d - b . y` kept while the matrix is held.
-struct HubAngle<'a> {
+/// A hub body's coordinates `h = (x, y, theta)` beside the nodes' (its centre's displacement,
+/// held at zero by a fixed pivot, and its angle), with their share of the held Newton matrix:
+/// `[[A, B], [B^T, D]]` is solved by A's factors, with `Y = A^-1 B` and the Schur complement
+/// `S = D - B^T Y` kept while the matrix is held. A fixed pivot's x and y rows are the identity's.
+struct HubCoordinates<'a> {
     body: &'a HubBody,
-    /// The body's own inertia, kg m^2 (the point masses it carries are the model's).
-    inertia: f64,
-    /// theta (during a step, the iterate of theta_{n+1}), and at t_n: theta, omega, omega'.
-    theta: f64,
-    theta_previous: f64,
-    omega: f64,
-    omega_dot: f64,
-    /// Newmark's predictor, `theta_n + dt omega_n + dt^2 (1/2 - beta) omega'_n`.
-    theta_star: f64,
+    /// The body's own `diag(m, m, J)` (the point masses it carries are the model's).
+    mass: Vector3<f64>,
+    /// The coordinates that move: theta, and x, y where the hub floats.
+    moving: &'static [usize],
+    /// h (during a step, the iterate of h_{n+1}), h_n, and at t_n: h', h''.
+    h: Vector3<f64>,
+    h_previous: Vector3<f64>,
+    rate: Vector3<f64>,
+    acceleration: Vector3<f64>,
+    /// Newmark's predictor, `h_n + dt h'_n + dt^2 (1/2 - beta) h''_n`.
+    h_star: Vector3<f64>,
     /// The torque from t_n on (what a sample at t_n reports), and over the last step, N m.
     torque: f64,
     torque_step: f64,
@@ -104,34 +109,36 @@ struct HubAngle<'a> {
     work: f64,
     impulse: f64,
     /// The internal forces' generalized force on the hub at t_n, which generalized-alpha blends.
-    internal_previous: f64,
-    /// This iteration's forces and derivatives on the hub, and the held border, `A^-1 b` and Schur complement.
+    internal_previous: Vector3<f64>,
+    /// This iteration's forces and derivatives on the hub, and the held border, `Y` and `S^-1`.
     coupling: HubCoupling,
-    border: Vec<f64>,
-    solved_border: Vec<f64>,
-    schur: f64,
+    border: [Vec<f64>; 3],
+    solved_border: [Vec<f64>; 3],
+    schur_inverse: Matrix3<f64>,
 }
 
-impl<'a> HubAngle<'a> {
+impl<'a> HubCoordinates<'a> {
     fn new(model: &NonlinearModel, body: &'a HubBody) -> Self {
         let n = model.dofs();
-        HubAngle {
+        let column = || std::array::from_fn(|_| vec![0.0; n]);
+        HubCoordinates {
             body,
-            inertia: body.inertia,
-            theta: 0.0,
-            theta_previous: 0.0,
-            omega: 0.0,
-            omega_dot: 0.0,
-            theta_star: 0.0,
+            mass: Vector3::from(body.mass_matrix()),
+            moving: if body.floats() { &[0, 1, 2] } else { &[2] },
+            h: Vector3::zeros(),
+            h_previous: Vector3::zeros(),
+            rate: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            h_star: Vector3::zeros(),
             torque: 0.0,
             torque_step: 0.0,
             work: 0.0,
             impulse: 0.0,
-            internal_previous: 0.0,
+            internal_previous: Vector3::zeros(),
             coupling: HubCoupling::zeros(n),
-            border: vec![0.0; n],
-            solved_border: vec![0.0; n],
-            schur: 1.0,
+            border: column(),
+            solved_border: column(),
+            schur_inverse: Matrix3::identity(),
         }
     }
 
@@ -151,48 +158,82 @@ impl<'a> HubAngle<'a> {
         match &self.body.drive {
             HubDrive::Steps(steps) => HubDrive::steps_torque(steps, t + 0.5 * dt),
             HubDrive::Table(table) => table.value(t),
-            HubDrive::Servo(servo) => servo.torque(t, self.theta, self.omega).0,
+            HubDrive::Servo(servo) => servo.torque(t, self.h.z, self.rate.z).0,
+        }
+    }
+
+    /// The hub's motion at h with rates `rate` and accelerations `acceleration`.
+    fn instant(h: &Vector3<f64>, rate: &Vector3<f64>, acceleration: &Vector3<f64>) -> HubInstant {
+        HubInstant {
+            position: [h.x, h.y],
+            velocity: [rate.x, rate.y],
+            acceleration: [acceleration.x, acceleration.y],
+            angle: h.z,
+            omega: rate.z,
+            omega_dot: acceleration.z,
         }
     }
 
     fn sample(&self) -> HubSample {
         HubSample {
-            theta: self.theta,
-            omega: self.omega,
-            omega_dot: self.omega_dot,
+            motion: Self::instant(&self.h, &self.rate, &self.acceleration),
             torque: self.torque,
             work: self.work,
             impulse: self.impulse,
         }
     }
 
-    /// The iterate's rate and acceleration at t_{n+1}, Newmark's, from theta_{n+1}.
-    fn rates(&self, scheme: TimeScheme, dt: f64) -> (f64, f64) {
-        let omega_dot = (self.theta - self.theta_star) / (scheme.beta * dt * dt);
-        (self.omega + dt * ((1.0 - scheme.gamma) * self.omega_dot + scheme.gamma * omega_dot), omega_dot)
+    /// The iterate's rates and accelerations at t_{n+1}, Newmark's, from h_{n+1}.
+    fn rates(&self, scheme: TimeScheme, dt: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let acceleration = (self.h - self.h_star) / (scheme.beta * dt * dt);
+        (self.rate + ((1.0 - scheme.gamma) * self.acceleration + scheme.gamma * acceleration) * dt, acceleration)
     }
 
-    /// Keeps the border of the matrix just factored in `lu`, its solve and its Schur complement,
-    /// `d - b . A^-1 b` with `d = coupling.corner + inertia_factor J`.
+    /// Keeps the border of the matrix just factored in `lu`, its solve and the inverse of its
+    /// Schur complement `S = D - B^T A^-1 B`, `D = coupling.corner + inertia_factor diag(m, m, J)`,
+    /// over the moving coordinates.
     fn hold(&mut self, lu: &mut TreeLu, inertia_factor: f64) -> Result<(), ()> {
-        self.border.copy_from_slice(&self.coupling.border);
-        self.solved_border.copy_from_slice(&self.border);
-        lu.solve_in_place(&mut self.solved_border);
-        let d = self.coupling.corner + inertia_factor * self.inertia;
-        self.schur = d - dot(&self.border, &self.solved_border);
-        if self.schur.is_finite() && self.schur.abs() > f64::EPSILON * d.abs() {
-            Ok(())
-        } else {
-            Err(())
+        let mut schur = Matrix3::identity();
+        for &j in self.moving {
+            self.border[j].copy_from_slice(&self.coupling.border[j]);
+            self.solved_border[j].copy_from_slice(&self.border[j]);
+            lu.solve_in_place(&mut self.solved_border[j]);
+        }
+        for &i in self.moving {
+            for &j in self.moving {
+                let d = self.coupling.corner[(i, j)] + if i == j { inertia_factor * self.mass[i] } else { 0.0 };
+                schur[(i, j)] = d - dot(&self.border[i], &self.solved_border[j]);
+                if i == j && !(schur[(i, i)].abs() > f64::EPSILON * d.abs()) {
+                    return Err(());
+                }
+            }
+        }
+        match schur.try_inverse() {
+            Some(inverse) if inverse.iter().all(|x| x.is_finite()) => {
+                self.schur_inverse = inverse;
+                Ok(())
+            }
+            _ => Err(()),
         }
     }
 
-    /// The bordered solve `[[A, b], [b^T, d]] (x, dtheta) = (r, r_theta)`, given `x = A^-1 r`
-    /// in place: `dtheta = (r_theta - b . x) / (d - b . y)`, `x -= y dtheta`; returns dtheta.
-    fn solve(&self, x: &mut [f64], r_theta: f64) -> f64 {
-        let dtheta = (r_theta - dot(&self.border, x)) / self.schur;
-        x.iter_mut().zip(&self.solved_border).for_each(|(x, y)| *x -= y * dtheta);
-        dtheta
+    /// The bordered solve `[[A, B], [B^T, D]] (x, dh) = (r, r_h)`, given `x = A^-1 r` in place:
+    /// `dh = S^-1 (r_h - B^T x)`, `x -= Y dh`; returns dh (zero in the held coordinates).
+    fn solve(&self, x: &mut [f64], r_h: &Vector3<f64>) -> Vector3<f64> {
+        let mut rhs = Vector3::zeros();
+        for &i in self.moving {
+            rhs[i] = r_h[i] - dot(&self.border[i], x);
+        }
+        let dh = self.schur_inverse * rhs;
+        for &j in self.moving {
+            x.iter_mut().zip(&self.solved_border[j]).for_each(|(x, y)| *x -= y * dh[j]);
+        }
+        dh
+    }
+
+    /// The generalized force of the drive and of gravity on the body's own mass: `(m g, tau)`.
+    fn applied(&self, torque: f64, g: [f64; 2]) -> Vector3<f64> {
+        Vector3::new(self.mass.x * g[0], self.mass.y * g[1], torque)
     }
 }
 
@@ -239,8 +280,8 @@ struct NewtonSteps<'a> {
     clamps_now: Clamps,
     clamps_previous: Clamps,
     clamps: Clamps,
-    /// The hub body's angle, when the model has one.
-    hub: Option<HubAngle<'a>>,
+    /// The hub body's coordinates, when the model has one.
+    hub: Option<HubCoordinates<'a>>,
 }
 
 impl<'a> NewtonSteps<'a> {
@@ -285,12 +326,12 @@ impl<'a> NewtonSteps<'a> {
             clamps_now: clamps.clone(),
             clamps_previous: clamps.clone(),
             clamps,
-            hub: model.hub.as_ref().map(|body| HubAngle::new(model, body)),
+            hub: model.hub.as_ref().map(|body| HubCoordinates::new(model, body)),
         }
     }
 
     fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
-        let hub = self.hub.as_ref().map(HubAngle::sample);
+        let hub = self.hub.as_ref().map(HubCoordinates::sample);
         Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub }
     }
 
@@ -299,8 +340,8 @@ impl<'a> NewtonSteps<'a> {
         match &self.hub {
             None => self.frame.at(t),
             Some(hub) => {
-                let (omega, omega_dot) = hub.rates(self.scheme, self.dt);
-                HubInstant::turning(hub.theta, omega, omega_dot)
+                let (rate, acceleration) = hub.rates(self.scheme, self.dt);
+                HubCoordinates::instant(&hub.h, &rate, &acceleration)
             }
         }
     }
@@ -316,8 +357,8 @@ impl<'a> NewtonSteps<'a> {
     }
 
     /// The accelerations consistent with the state at t (q, v and the clamps, the hub at `hub`):
-    /// `M(q) a = -(f_int + f_d + f_inertia(a = 0) - f_g)`, with the hub body's row
-    /// `J theta'' + G^T (...) = tau` bordering it, tau the torque from t on. A run starts so, and
+    /// `M(q) a = -(f_int + f_d + f_inertia(a = 0) - f_g)`, with the hub body's rows
+    /// `diag(m, m, J) h'' + G^T (...) = (m g, tau) + drag` bordering it, tau the torque from t on. A run starts so, and
     /// restarts so at each switch of the torque, where the accelerations jump: carried over, the
     /// old ones would leave the rates off by a step's share of the jump. The LU then holds the
     /// mass matrix, which the next step replaces.
@@ -339,14 +380,14 @@ impl<'a> NewtonSteps<'a> {
             field: None,
         };
         let frame = hub.frame();
-        model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass));
+        let drag = model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass));
         let hub_residual = self.hub.as_mut().map(|body| {
             body.coupling.clear();
             model.hub_internal(&self.q, &previous.x, rates, hub.angle, None, &mut body.coupling);
             body.internal_previous = body.coupling.force;
             model.hub_inertia(&at_rest, self.gravity, frame, hub.angle, Some((1.0, 0.0)), &mut body.coupling);
             body.torque = body.torque_from(t, self.dt);
-            body.torque - body.coupling.force
+            body.applied(body.torque, self.gravity) + drag - body.coupling.force
         });
         for i in 0..n {
             if mass.get(i, i) == 0.0 {
@@ -363,10 +404,10 @@ impl<'a> NewtonSteps<'a> {
             self.lu.solve_in_place(&mut self.a);
             if let (Some(body), Some(r)) = (self.hub.as_mut(), hub_residual) {
                 body.hold(&mut self.lu, 1.0).map_err(|_| singular)?;
-                body.omega_dot = body.solve(&mut self.a, r);
+                body.acceleration = body.solve(&mut self.a, &r);
                 // The clamps accelerate with the hub (the next step blends them).
-                let turning = HubInstant::turning(hub.angle, hub.omega, body.omega_dot);
-                self.clamps_previous.follow(model, &turning);
+                let moving = HubCoordinates::instant(&body.h, &body.rate, &body.acceleration);
+                self.clamps_previous.follow(model, &moving);
             }
         }
         Ok(())
@@ -385,9 +426,9 @@ impl<'a> NewtonSteps<'a> {
                 self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
             }
             Some(hub) => {
-                hub.theta_star = hub.theta + dt * hub.omega + dt * dt * (0.5 - beta) * hub.omega_dot;
-                hub.theta_previous = hub.theta;
-                hub.theta = hub.theta_star + beta * dt * dt * hub.omega_dot;
+                hub.h_star = hub.h + hub.rate * dt + hub.acceleration * (dt * dt * (0.5 - beta));
+                hub.h_previous = hub.h;
+                hub.h = hub.h_star + hub.acceleration * (beta * dt * dt);
             }
         }
         let n = self.model.dofs();
@@ -424,7 +465,7 @@ impl<'a> NewtonSteps<'a> {
         }
         self.finish_step();
         if let Some(hub) = self.hub.as_ref().filter(|hub| hub.body.drive.switches_at(t, self.dt)) {
-            let at = HubInstant::turning(hub.theta, hub.omega, hub.omega_dot);
+            let at = HubCoordinates::instant(&hub.h, &hub.rate, &hub.acceleration);
             self.accelerate(t, &at)?;
         } else if let Some(hub) = self.hub.as_mut() {
             hub.torque = hub.torque_from(t, self.dt);
@@ -432,7 +473,7 @@ impl<'a> NewtonSteps<'a> {
         Ok(iterations)
     }
 
-    /// One Newton correction of q_{n+1} (and of the hub body's theta_{n+1}); returns its size
+    /// One Newton correction of q_{n+1} (and of the hub body's h_{n+1}); returns its size
     /// relative to the structure.
     ///
     /// The residual at the blends: `R = f_inertia(q, v, a) - f_g` at n+1-alpha plus the blend of
@@ -444,9 +485,9 @@ impl<'a> NewtonSteps<'a> {
     /// (1 - alpha_m) M(q) / (beta dt^2)` is formed only when the held one is stale. The structure
     /// turns with the hub and its elements with their nodes; an objective tangent turns with them,
     /// `K ~ R K_0 R^T` (R turning each node's translation by the change of its rotation since the
-    /// tangent was formed), so the held one is solved as `R K_0^-1 R^T`. A hub body adds its row,
-    /// `J theta''_{n+1-alpha_m} + G^T f_c - tau` ([`HubAngle::torque_in_step`], [`HubCoupling`]), bordering the
-    /// matrix.
+    /// tangent was formed), so the held one is solved as `R K_0^-1 R^T`. A hub body adds its rows,
+    /// `diag(m, m, J) h''_{n+1-alpha_m} + G^T f_c - (m g, tau) - drag` ([`HubCoordinates::torque_in_step`],
+    /// [`HubCoupling`]), bordering the matrix.
     fn newton_iteration(
         &mut self,
         t: f64,
@@ -472,7 +513,10 @@ impl<'a> NewtonSteps<'a> {
                 let now = self.hub_now(t);
                 self.clamps_now.follow(model, &now);
                 self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
-                ([0.0, 0.0], [0.0, 0.0], (1.0 - alpha_f) * now.omega + alpha_f * hub.omega)
+                let blend = |now: f64, previous: f64| (1.0 - alpha_f) * now + alpha_f * previous;
+                let (p, p0, v0) = (now.position, hub.h_previous, hub.rate);
+                let position = [blend(p[0], p0.x), blend(p[1], p0.y)];
+                ([position[0], position[1]], [blend(now.velocity[0], v0.x), blend(now.velocity[1], v0.y)], blend(now.omega, v0.z))
             }
         };
         let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
@@ -485,7 +529,7 @@ impl<'a> NewtonSteps<'a> {
         if let Some(hub) = self.hub.as_mut() {
             hub.coupling.clear();
             let factor = refresh.then_some(1.0 - alpha_f);
-            model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.theta, factor, &mut hub.coupling);
+            model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.h.z, factor, &mut hub.coupling);
             hub.coupling.force = (1.0 - alpha_f) * hub.coupling.force + alpha_f * hub.internal_previous;
         }
         let state = Kinematics {
@@ -507,19 +551,20 @@ impl<'a> NewtonSteps<'a> {
             refresh.then_some(&mut self.tangent),
         );
         let hub_residual = self.hub.as_mut().map(|hub| {
-            let theta_alpha = (1.0 - alpha_f) * hub.theta + alpha_f * hub.theta_previous;
+            let h_alpha = hub.h * (1.0 - alpha_f) + hub.h_previous * alpha_f;
             let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
-            model.hub_inertia(&state, self.gravity, frame, theta_alpha, factors, &mut hub.coupling);
-            let (omega, omega_dot) = hub.rates(self.scheme, dt);
-            let omega_alpha = (1.0 - alpha_f) * omega + alpha_f * hub.omega;
-            let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, theta_alpha, omega_alpha);
+            model.hub_inertia(&state, self.gravity, frame, h_alpha.z, factors, &mut hub.coupling);
+            let (_, acceleration) = hub.rates(self.scheme, dt);
+            let omega_alpha = frame.2;
+            let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, h_alpha.z, omega_alpha);
             hub.torque_step = torque;
             if refresh {
                 // A servo's torque depends on the iterate: `-dtau/dtheta_{n+1}` joins the corner.
-                hub.coupling.corner -= (1.0 - alpha_f) * (d_theta + d_omega * velocity_factor);
+                hub.coupling.corner[(2, 2)] -= (1.0 - alpha_f) * (d_theta + d_omega * velocity_factor);
             }
+            let inertia = (acceleration * (1.0 - alpha_m) + hub.acceleration * alpha_m).component_mul(&hub.mass);
             // The frame's drag on the structure pushes the hub the other way.
-            torque + drag - hub.coupling.force - hub.inertia * ((1.0 - alpha_m) * omega_dot + alpha_m * hub.omega_dot)
+            hub.applied(torque, self.gravity) + drag - hub.coupling.force - inertia
         });
         if refresh {
             let singular = StepError::Singular { t, column: None };
@@ -535,15 +580,16 @@ impl<'a> NewtonSteps<'a> {
         node_turns(&self.held_at, &self.q_alpha, &mut self.turns);
         turn_translations(&mut self.force, &self.turns, true);
         self.lu.solve_in_place(&mut self.force);
-        let dtheta = match (self.hub.as_ref(), hub_residual) {
-            (Some(hub), Some(r)) => hub.solve(&mut self.force, r),
-            _ => 0.0,
+        let dh = match (self.hub.as_ref(), hub_residual) {
+            (Some(hub), Some(r)) => hub.solve(&mut self.force, &r),
+            _ => Vector3::zeros(),
         };
         turn_translations(&mut self.force, &self.turns, false);
-        let correction = correction_size(&self.force, model.scale).max(dtheta.abs());
+        let hub_correction = (dh.x.hypot(dh.y) / model.scale).max(dh.z.abs());
+        let correction = correction_size(&self.force, model.scale).max(hub_correction);
         self.q.iter_mut().zip(&self.force).for_each(|(x, dx)| *x += dx);
         if let Some(hub) = self.hub.as_mut() {
-            hub.theta += dtheta;
+            hub.h += dh;
         }
         Ok(correction)
     }
@@ -560,12 +606,12 @@ impl<'a> NewtonSteps<'a> {
             self.a[i] = a_next;
         }
         if let Some(hub) = self.hub.as_mut() {
-            // The clamps at the converged angle (the last iteration's were one correction off).
-            let (omega, omega_dot) = hub.rates(self.scheme, dt);
-            self.clamps_now.follow(self.model, &HubInstant::turning(hub.theta, omega, omega_dot));
-            hub.work += dt * hub.torque_step * 0.5 * (hub.omega + omega);
+            // The clamps at the converged h (the last iteration's were one correction off).
+            let (rate, acceleration) = hub.rates(self.scheme, dt);
+            self.clamps_now.follow(self.model, &HubCoordinates::instant(&hub.h, &rate, &acceleration));
+            hub.work += dt * hub.torque_step * 0.5 * (hub.rate.z + rate.z);
             hub.impulse += dt * hub.torque_step;
-            (hub.omega, hub.omega_dot) = (omega, omega_dot);
+            (hub.rate, hub.acceleration) = (rate, acceleration);
         }
         if alpha_f != 0.0 {
             // The blend's f(q_n, v_n) of the next step, at the converged state: the last iterate's
@@ -575,7 +621,7 @@ impl<'a> NewtonSteps<'a> {
             self.model.internal(&self.q, &self.clamps_now.x, rates, &mut self.f_int_previous, None);
             if let Some(hub) = self.hub.as_mut() {
                 hub.coupling.clear();
-                self.model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.theta, None, &mut hub.coupling);
+                self.model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.h.z, None, &mut hub.coupling);
                 hub.internal_previous = hub.coupling.force;
             }
         }

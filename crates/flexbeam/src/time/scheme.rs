@@ -4,6 +4,7 @@
 
 use std::ops::ControlFlow;
 
+use crate::fe::nonlinear::HubInstant;
 use crate::format::decimal;
 use crate::model::motion::HubMotion;
 
@@ -77,10 +78,9 @@ pub struct Sample<'a> {
 /// A hub body's state at a sample.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct HubSample {
-    /// Angle from the start (rad), rate (rad/s), acceleration (rad/s^2).
-    pub theta: f64,
-    pub omega: f64,
-    pub omega_dot: f64,
+    /// Its motion: the angle from the start, its rates, and its centre's (which a fixed pivot
+    /// holds at the origin).
+    pub motion: HubInstant,
     /// The torque on the hub, N m.
     pub torque: f64,
     /// The torque's work on the hub since t = 0, `sum dt tau (omega_n + omega_{n+1}) / 2` (J),
