@@ -98,6 +98,79 @@ fn a_rigid_structure_turns_as_one_body() {
     assert!(balances.energy.unwrap().relative() < 2e-5 && balances.angular_momentum.unwrap().relative() < 2e-5);
 }
 
+/// The stiff structure of [`a_rigid_structure_turns_as_one_body`] on a hub of 100 kg that
+/// floats free (`pivot = "free"`): with no force on it, the centre of mass of hub and structure
+/// stays where it was, and the whole turns about it as one body, `J_C theta'' = tau`, `J_C = J_O
+/// - M |c|^2 = 979 - 12829 / 127 = 877.98 kg m^2` (M = 100 + 10 + 12 + 5 kg, the first moment
+/// `M c = 27 r0 + 110 d` of the root, beam and tip masses about the hub centre, r0 the root and d
+/// the beam's direction, at right angles). The hub centre then goes round the fixed centre of
+/// mass, `p = c - R(theta) c`. Measured: the angle 4.3e-6 of the final one off the closed form;
+/// the linear momentum kept to 6.9e-5 of the hub's (1.1e-3 N s: the clamped roots' velocities
+/// and accelerations, which follow the hub's by its turn, keep Newmark's relation only to
+/// O(dt^2)), so the centre of mass drifts by up to that over M for 6 s, 5e-5 m: the hub centre
+/// is measured 1.8e-5 m off the circle, the bound 5e-5; the angular momentum kept to 9.6e-7 of
+/// the torque's impulse.
+#[test]
+fn a_rigid_structure_on_a_free_hub_turns_about_its_centre_of_mass() {
+    let text =
+        "[[beam]]\nfrom = \"hub\"\nroot = [0.6, 0.8]\nlength = 10.0\nangle_deg = 143.13010235415598\nelements = 10\n\
+                [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
+                [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\ninertia = 2.0\n\
+                [hub]\ninertia = 50.0\npivot = \"free\"\nmass = 100.0\n[motion]\n\
+                profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
+                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+    let result = crate::common::run_scenario(text);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    assert_eq!(r.status, Status::Ok);
+    let (r0, d) = ([0.6, 0.8], [-0.8, 0.6]);
+    let c = [(27.0 * r0[0] + 110.0 * d[0]) / 127.0, (27.0 * r0[1] + 110.0 * d[1]) / 127.0];
+    let j_c = 979.0 - 12829.0 / 127.0;
+    let a = 100.0 / j_c;
+    let exact = |t: f64| match t {
+        t if t <= 2.0 => 0.5 * a * t * t,
+        t if t <= 4.0 => 4.0 * a - 0.5 * a * (4.0 - t) * (4.0 - t),
+        _ => 4.0 * a,
+    };
+    let theta = hub(r, 0);
+    let off = r.times.iter().zip(&theta).map(|(t, x)| (x - exact(*t)).abs()).fold(0.0, f64::max);
+    assert!(off < 2e-5 * 4.0 * a, "the hub angle is off J_C theta'' = tau by {off} rad");
+    let (x, y) = (hub(r, 3), hub(r, 4));
+    let mut wander = 0.0_f64;
+    for ((theta, x), y) in theta.iter().zip(&x).zip(&y) {
+        let (s, co) = theta.sin_cos();
+        let circle = [c[0] - (co * c[0] - s * c[1]), c[1] - (s * c[0] + co * c[1])];
+        wander = wander.max((x - circle[0]).hypot(y - circle[1]));
+    }
+    assert!(wander < 5e-5, "the hub centre leaves the circle about the centre of mass by {wander} m");
+    assert!(peak(&x).max(peak(&y)) > 0.5, "the hub centre hardly moves: the test would not see it");
+    let balances = r.balances.unwrap();
+    let (linear, angular) = (balances.linear_momentum.unwrap(), balances.angular_momentum.unwrap());
+    assert!(linear.relative() < 2e-4 && angular.relative() < 1e-5, "{balances:?}");
+    assert_eq!(r.columns()[r.columns().len() - 2..], ["hub_x", "hub_y"]);
+}
+
+/// A free hub and its flexible structure fall together under gravity, undeformed: the hub
+/// centre at `g t^2 / 2`, the beam ends not deflected, whatever the structure's shape (here a
+/// 5 m beam across the radius, 2 kg at its tip, and the hub's own 40 kg in the hub's equation).
+/// Measured 4e-12 m off the free fall and 3e-13 m of deflection (Newton's tolerance).
+#[test]
+fn a_free_hub_falls_with_its_structure() {
+    let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.5, 0.0]\nlength = 5.0\nangle_deg = 60.0\nelements = 5\n\
+                [[mass]]\nat = \"beam1\"\nmass = 2.0\n[hub]\ninertia = 5.0\npivot = \"free\"\nmass = 40.0\n\
+                [motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 0.0]]\n[environment]\ngravity = [3.0, -9.81]\n\
+                [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+    let result = crate::common::run_scenario(text);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let (x, y) = (hub(r, 3), hub(r, 4));
+    let fall = r.times.iter().zip(x.iter().zip(&y)).map(|(t, (x, y))| {
+        (x - 1.5 * t * t).hypot(y + 0.5 * 9.81 * t * t)
+    });
+    let off = fall.fold(0.0_f64, f64::max);
+    assert!(off < 1e-9 && y.last().unwrap() < &-19.0, "the hub centre is {off} m off the free fall");
+    let deflection = peak(&r.lateral(0).collect::<Vec<_>>()).max(peak(&hub(r, 0)));
+    assert!(deflection < 1e-9, "the falling structure deflects by {deflection}");
+}
+
 /// Small motions of a tree that is neither radial nor on the hub's axis: a 5 m beam rooted
 /// 1 m out at 30 deg, a 3 m beam welded to its end at 120 deg, 2 kg at that tip, on a hub of
 /// 20 kg m^2, under +-1 N m for 0.5 s each. The deflections are 1e-4 of the lengths and the spin

@@ -268,7 +268,8 @@ impl Divergence {
 /// (kinetic, strain, gravity's, the hub's own) against the torque's work (None with damping,
 /// which dissipates); `H - H_0 = int tau dt`, the angular momentum about the pivot (a free hub:
 /// about where its centre started) against the torque's impulse (None under gravity, whose
-/// moment it leaves out); and for a free hub `p - p_0 = m_total g t`, the linear momentum.
+/// moment it leaves out); and for a free hub `p - p_0 = m_total g t`, the linear momentum (read
+/// against the largest momentum the hub body traded with the beams, where that is larger).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Balances {
     pub energy: Option<Balance>,
@@ -292,6 +293,12 @@ impl Balance {
         self.departure =
             if departure.is_nan() || self.departure.is_nan() { f64::NAN } else { self.departure.max(departure) };
         self.scale = self.scale.max(change.abs()).max(input.abs());
+    }
+
+    /// Reads the departures against `scale` too, where the largest term is not the change or
+    /// the input (a free hub's momentum, traded with the beams, where the total's is none).
+    fn widen(&mut self, scale: f64) {
+        self.scale = self.scale.max(scale.abs());
     }
 
     /// The departure over the scale (0 when nothing moved).
@@ -610,6 +617,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         NonlinearModel::new(structure).with_damping(full.damping.map(|d| d.rayleigh)).with_hub(scenario.hub.clone());
     let gravity = StartFrame::of(&scenario.motion).gravity();
     let mut hub_rows = Vec::new();
+    let hub_mass = scenario.hub.as_ref().map_or(0.0, |body| body.mass_matrix()[0]);
     let (mut energy, mut momentum, mut linear) = (Balance::default(), Balance::default(), Balance::default());
     let mut at_start = None;
     let points = OutputPoints::beam_ends(structure, scenario.output.recovery);
@@ -671,6 +679,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
                 momentum.record(m.angular_momentum - m0.angular_momentum, h.impulse);
                 for k in 0..2 {
                     linear.record(m.momentum[k] - m0.momentum[k], m.mass * gravity[k] * sample.t);
+                    linear.widen(hub_mass * hub.velocity[k]);
                 }
             }
             progress(sample.step);
