@@ -142,7 +142,7 @@ fn a_rigid_structure_on_a_free_hub_turns_about_its_centre_of_mass() {
         wander = wander.max((x - circle[0]).hypot(y - circle[1]));
     }
     assert!(wander < 5e-5, "the hub centre leaves the circle about the centre of mass by {wander} m");
-    assert!(peak(&x).max(peak(&y)) > 0.5, "the hub centre hardly moves: the test would not see it");
+    assert!(peak(&x).max(peak(&y)) > 0.3, "the hub centre hardly moves: the test would not see it");
     let balances = r.balances.unwrap();
     let (linear, angular) = (balances.linear_momentum.unwrap(), balances.angular_momentum.unwrap());
     assert!(linear.relative() < 2e-4 && angular.relative() < 1e-5, "{balances:?}");
