@@ -152,7 +152,7 @@ fn a_rigid_structure_on_a_free_hub_turns_about_its_centre_of_mass() {
 /// A free hub and its flexible structure fall together under gravity, undeformed: the hub
 /// centre at `g t^2 / 2`, the beam ends not deflected, whatever the structure's shape (here a
 /// 5 m beam across the radius, 2 kg at its tip, and the hub's own 40 kg in the hub's equation).
-/// Measured 4e-12 m off the free fall and 3e-13 m of deflection (Newton's tolerance).
+/// Measured 3.5e-12 m off the free fall and 1.2e-12 m (and rad) of deflection (Newton's tolerance).
 #[test]
 fn a_free_hub_falls_with_its_structure() {
     let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.5, 0.0]\nlength = 5.0\nangle_deg = 60.0\nelements = 5\n\
@@ -162,9 +162,7 @@ fn a_free_hub_falls_with_its_structure() {
     let result = crate::common::run_scenario(text);
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let (x, y) = (hub(r, 3), hub(r, 4));
-    let fall = r.times.iter().zip(x.iter().zip(&y)).map(|(t, (x, y))| {
-        (x - 1.5 * t * t).hypot(y + 0.5 * 9.81 * t * t)
-    });
+    let fall = r.times.iter().zip(x.iter().zip(&y)).map(|(t, (x, y))| (x - 1.5 * t * t).hypot(y + 0.5 * 9.81 * t * t));
     let off = fall.fold(0.0_f64, f64::max);
     assert!(off < 1e-9 && y.last().unwrap() < &-19.0, "the hub centre is {off} m off the free fall");
     let deflection = peak(&r.lateral(0).collect::<Vec<_>>()).max(peak(&hub(r, 0)));
@@ -248,6 +246,45 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     assert!(r.stats.factorisations <= 3 && r.stats.newton_iterations <= 2 * r.stats.steps, "{:?}", r.stats);
     let mirror = crate::common::max_abs_diff(r.lateral(0), &r.lateral(1).collect::<Vec<_>>());
     assert!(mirror < 1e-9 && peak(&r.lateral(0).collect::<Vec<_>>()) > 0.04, "the panels differ by {mirror} m");
+}
+
+/// The shipped free-floating spacecraft (scenarios/spacecraft_free_slew.toml): the bus of
+/// spacecraft_slew (200 kg m^2, here 150 kg and nothing holding it), its two 8 m panels, and a 4 m
+/// boom with 3 kg at its tip. Coasting after the +-50 N m, the spacecraft turns about its centre
+/// of mass by `tau t_1^2 / J_C`, `J_C = J_O - M c^2 = 907 - 29.4^2 / 177 = 902.12 kg m^2` (the
+/// boom's first moment 4.8 * 3 + 3 * 5 = 29.4 kg m off the bus's centre, M = 177 kg), with the
+/// bus swinging about that as the panels vibrate: the coasting mean, measured 3.8e-5 off (the
+/// bound 2e-4: the swing's unfinished cycles); the bus centre on the circle `c - R(theta) c`
+/// about the centre of mass to 8e-4 m (the panels' and boom's vibration moves their own centre
+/// of mass: 0.6 % of the 0.14 m the bus travels; the bound 3e-3). Its
+/// balances hold to 1.5e-7 (energy), 7.6e-8 (angular momentum) and 7.3e-6 (linear momentum,
+/// against the bus's), in 2 Newton iterations a step.
+#[test]
+fn the_shipped_free_spacecraft_turns_about_its_centre_of_mass() {
+    let path = std::path::Path::new(crate::common::REPO).join("scenarios/spacecraft_free_slew.toml");
+    let s = flexbeam::model::scenario::Scenario::from_file(&path).unwrap();
+    let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let (first_moment, m_total) = (4.8 * 3.0 + 3.0 * 5.0, 177.0);
+    let j_c = 200.0 + 2.0 * 1.2 * (9.0_f64.powi(3) - 1.0) / 3.0 + 1.2 * (125.0 - 1.0) / 3.0 + 75.0
+        - first_moment * first_moment / m_total;
+    let theta = hub(r, 0);
+    let coasting: Vec<f64> = r.times.iter().zip(&theta).filter(|(t, _)| **t >= 8.0).map(|(_, x)| *x).collect();
+    let mean = coasting.iter().sum::<f64>() / coasting.len() as f64;
+    let rigid = 50.0 * 16.0 / j_c;
+    assert!((mean / rigid - 1.0).abs() < 2e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
+    let c = first_moment / m_total;
+    let (x, y) = (hub(r, 3), hub(r, 4));
+    let wander = theta.iter().zip(x.iter().zip(&y)).fold(0.0_f64, |w, (theta, (x, y))| {
+        let (s, co) = theta.sin_cos();
+        w.max((x - c * s).hypot(y - c * (1.0 - co)))
+    });
+    assert!(wander < 3e-3 && peak(&x) > 0.1, "the bus centre leaves the circle by {wander} m");
+    let balances = r.balances.unwrap();
+    let relative =
+        [balances.energy, balances.angular_momentum, balances.linear_momentum].map(|b| b.unwrap().relative());
+    assert!(relative[0] < 1e-6 && relative[1] < 1e-6 && relative[2] < 3e-5, "{balances:?}");
+    assert!(r.stats.newton_iterations <= 2 * r.stats.steps + 20, "{:?}", r.stats);
 }
 
 /// A servo holding its hub against a constant disturbance: a 5 m beam rooted 0.5 m out on a

@@ -11,8 +11,8 @@ use serde_json::{json, Value};
 
 use crate::plot::{figure_svg, Figure, Series};
 use flexbeam::analysis::recovery::Shape;
-use flexbeam::analysis::simulation::{RunResult, Status};
-use flexbeam::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
+use flexbeam::analysis::simulation::{Response, RunResult, Status};
+use flexbeam::model::motion::{HubBody, HubDrive, HubTranslation, Pivot, Spin};
 use flexbeam::model::scenario::{DampingRequest, InitialState, Scenario};
 use flexbeam::model::structure::{Mount, Structure};
 use flexbeam::output::{write_atomic, OutputError};
@@ -79,7 +79,8 @@ fn page(dir: &Path, scenario: &Scenario, result: &RunResult, summary: &Value) ->
         svg_or_note(&crate::report::response_plot(scenario, result))
     );
     if let Some(figure) = crate::report::hub_plot(scenario, result) {
-        let _ = writeln!(body, "<section><h2>Hub angle</h2>{}</section>", svg_or_note(&figure));
+        let words = result.responses.iter().find(|r| !r.hub.is_empty()).map_or(String::new(), hub_run_in_words);
+        let _ = writeln!(body, "<section><h2>Hub angle</h2>{}{words}</section>", svg_or_note(&figure));
     }
     let _ = writeln!(
         body,
@@ -295,7 +296,14 @@ fn spin_in_words(spin: &Spin) -> String {
 
 /// A hub body and what drives it, in a sentence.
 fn hub_in_words(hub: &HubBody) -> String {
-    let body = format!("The hub is a body of {} kg m^2 about its fixed centre", sig(hub.inertia, 4));
+    let body = match hub.pivot {
+        Pivot::Fixed => format!("The hub is a body of {} kg m^2 about its fixed centre", sig(hub.inertia, 4)),
+        Pivot::Free { mass } => format!(
+            "The hub is a body of {} kg and {} kg m^2 floating free in the plane",
+            sig(mass, 4),
+            sig(hub.inertia, 4)
+        ),
+    };
     match &hub.drive {
         HubDrive::Steps(steps) => {
             let steps: Vec<String> =
@@ -314,6 +322,39 @@ fn hub_in_words(hub: &HubBody) -> String {
             servo.limit.map_or(String::new(), |l| format!(", torque limit {} N m", sig(l, 4))),
             spin_in_words(&servo.reference)
         ),
+    }
+}
+
+/// A hub body's run in a paragraph: how far a free hub's centre went, and the balances the run
+/// kept (their departures relative to the work, impulse or momentum they are read against).
+fn hub_run_in_words(r: &Response) -> String {
+    let mut words = Vec::new();
+    if r.hub_columns.len() == 5 {
+        let reach = r.hub.iter().map(|h| h[3].hypot(h[4])).fold(0.0, f64::max);
+        let last = r.hub.last().map_or([0.0; 5], |h| *h);
+        words.push(format!(
+            "The hub centre floats: it goes up to {} m from where it started and ends at ({}, {}) m.",
+            sig(reach, 3),
+            sig(last[3], 3),
+            sig(last[4], 3)
+        ));
+    }
+    let balances = r.balances.unwrap_or_default();
+    let kept: Vec<String> = [
+        ("energy against the torque's work", balances.energy),
+        ("angular momentum against its impulse", balances.angular_momentum),
+        ("linear momentum", balances.linear_momentum),
+    ]
+    .into_iter()
+    .filter_map(|(what, b)| b.map(|b| format!("its {what} to {}", sig(b.relative(), 2))))
+    .collect();
+    if !kept.is_empty() {
+        words.push(format!("The {} model's run kept {}.", r.model, kept.join(", ")));
+    }
+    if words.is_empty() {
+        String::new()
+    } else {
+        format!("<p>{}</p>", words.join(" "))
     }
 }
 
@@ -540,13 +581,16 @@ fn animation(scenario: &Scenario, result: &RunResult) -> String {
     let theta0 = scenario.motion.spin.angle(0.0);
     let (s0, c0) = theta0.sin_cos();
     let body = result.responses.iter().find(|r| !r.hub.is_empty());
-    let angle = |t: f64| match body {
-        Some(r) => r.hub[r.times.partition_point(|x| *x < t - 1e-9).min(r.hub.len() - 1)][0],
-        None => scenario.motion.spin.angle(t) - theta0,
-    };
-    let frame = |t: f64| {
-        let hub = scenario.motion.hub_position(t);
-        json!([angle(t), c0 * hub[0] + s0 * hub[1], -s0 * hub[0] + c0 * hub[1]])
+    let frame = |t: f64| match body {
+        // [hub_theta, .., hub_x, hub_y] ([`Response::hub`]), already in that frame.
+        Some(r) => {
+            let h = r.hub[r.times.partition_point(|x| *x < t - 1e-9).min(r.hub.len() - 1)];
+            json!([h[0], h[3], h[4]])
+        }
+        None => {
+            let hub = scenario.motion.hub_position(t);
+            json!([scenario.motion.spin.angle(t) - theta0, c0 * hub[0] + s0 * hub[1], -s0 * hub[0] + c0 * hub[1]])
+        }
     };
     let data = json!({
         "times": times,

@@ -373,7 +373,7 @@ pub fn shape_figure(stem: &Path, scenario: &Scenario, result: &RunResult) -> Res
     let (model, shape) = shown.map_or(("none", &empty), |r| (r.model.name(), r.shape.as_ref().expect("filtered")));
     let magnification = crate::html::default_magnification(shape.largest(), structure);
     let mut figure = Figure::new(
-        format!("{}: {model} model, deformed shape in the hub frame (deflection x {magnification})", scenario.name),
+        format!("{}: {model} model in the hub frame (deflection x {magnification})", scenario.name),
         "a1 (m)",
         "a2 (m)",
     );

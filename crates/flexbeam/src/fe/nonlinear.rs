@@ -363,7 +363,11 @@ pub(crate) struct HubCoupling {
 
 impl HubCoupling {
     pub(crate) fn zeros(order: usize) -> Self {
-        HubCoupling { force: Vector3::zeros(), border: std::array::from_fn(|_| vec![0.0; order]), corner: Matrix3::zeros() }
+        HubCoupling {
+            force: Vector3::zeros(),
+            border: std::array::from_fn(|_| vec![0.0; order]),
+            corner: Matrix3::zeros(),
+        }
     }
 
     /// Back to zero, keeping the border's storage.

@@ -516,7 +516,11 @@ impl<'a> NewtonSteps<'a> {
                 let blend = |now: f64, previous: f64| (1.0 - alpha_f) * now + alpha_f * previous;
                 let (p, p0, v0) = (now.position, hub.h_previous, hub.rate);
                 let position = [blend(p[0], p0.x), blend(p[1], p0.y)];
-                ([position[0], position[1]], [blend(now.velocity[0], v0.x), blend(now.velocity[1], v0.y)], blend(now.omega, v0.z))
+                (
+                    [position[0], position[1]],
+                    [blend(now.velocity[0], v0.x), blend(now.velocity[1], v0.y)],
+                    blend(now.omega, v0.z),
+                )
             }
         };
         let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
