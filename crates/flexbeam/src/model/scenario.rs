@@ -573,6 +573,13 @@ impl Validator<'_> {
         self.resolvable(&motion, &simulation, &layout)?;
         if let Some(hub) = &hub {
             self.switches_on_grid(hub, &simulation)?;
+            if hub.floats() && initial == InitialState::Static {
+                return Err(self.invalid(
+                    "initial.state",
+                    "a free hub (hub.pivot = \"free\") has no static equilibrium: nothing holds it up against \
+                    gravity, and without gravity it starts at rest anyway; use \"rest\"",
+                ));
+            }
         }
         let output = self.output(raw.output.unwrap_or_default(), &simulation)?;
         self.samples_fit_in_memory(&layout, &simulation, &output)?;
@@ -1637,6 +1644,11 @@ omega_s = 1.0
             (torque("[hub]\ninertia = 50.0\npivot = \"free\"\nmass = 0.0\n", steps), "hub.mass", "positive"),
             (torque("[hub]\ninertia = 50.0\npivot = \"loose\"\n", steps), "hub.pivot", "unknown pivot"),
             (torque("[hub]\ninertia = 50.0\nmass = 9.0\n", steps), "hub.mass", "pivot = \"free\" only"),
+            (
+                torque("[hub]\ninertia = 50.0\npivot = \"free\"\nmass = 9.0\n[initial]\nstate = \"static\"\n", steps),
+                "initial.state",
+                "no static equilibrium",
+            ),
             (torque("[hub]\ninertia = 50.0\n", ""), "motion.torque_steps", "is required"),
             (torque("[hub]\ninertia = 50.0\n", "torque_steps = []"), "motion.torque_steps", "at least one"),
             (

@@ -452,6 +452,9 @@ fn free_hub_campbell(
     if let Some(&w) = omegas.iter().find(|w| **w != 0.0) {
         return Err(SimulationError::HubSpin(w));
     }
+    if hub.floats() {
+        return Err(SimulationError::FreeHubLinear);
+    }
     let (structure, system) = at_rest(scenario)?;
     let inertia = hub.inertia;
     let (spectrum, note) = match &hub.drive {
@@ -495,6 +498,9 @@ pub fn linearize(
     let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
     if omega != 0.0 {
         return Err(SimulationError::HubSpin(omega));
+    }
+    if hub.floats() {
+        return Err(SimulationError::FreeHubLinear);
     }
     let (structure, system) = at_rest(scenario)?;
     Ok(crate::analysis::statespace::free_hub_state_space(&system, &structure, hub.inertia, modes)?)
