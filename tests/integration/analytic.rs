@@ -205,6 +205,72 @@ fn a_beam_on_a_free_hub_has_the_exact_coupled_frequencies() {
     }
 }
 
+/// The exact frequencies (rad/s) of the cantilever of [`free_hub_roots`] on a hub of mass m and
+/// inertia J floating free: the hub's centre also moves across the beam, by `T = Y(0) - r Y'(0)`,
+/// under the root's shear, `-m w^2 T + EI Y'''(0) = 0` (Hamilton's principle, as the rotation's
+/// row); the translation along the beam moves only its axial modes, far above these.
+fn floating_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, m: f64, j: f64, count: usize) -> Vec<f64> {
+    let det = |b: f64| {
+        let w2 = b.powi(4) * ei / rho_a;
+        let (ch, sh, c, s) = ((b * l).cosh(), (b * l).sinh(), (b * l).cos(), (b * l).sin());
+        let (m_w2, j_w2b, e3, e2) = (m * w2, j * w2 * b, ei * b.powi(3), ei * b * b);
+        // Columns: cosh, sinh, cos, sin; rows: the hub's translation and rotation (each over the
+        // size of its terms), the free end's moment and shear (over cosh).
+        let (row_t, row_r) = (m_w2 * (1.0 + r * b) + e3, e2 + j_w2b + r * e3);
+        #[rustfmt::skip]
+        let matrix = nalgebra::Matrix4::new(
+            -m_w2 / row_t, (m_w2 * r * b + e3) / row_t, -m_w2 / row_t, (m_w2 * r * b - e3) / row_t,
+            -e2 / row_r, (-j_w2b + r * e3) / row_r, e2 / row_r, (-j_w2b - r * e3) / row_r,
+            1.0, sh / ch, -c / ch, -s / ch,
+            sh / ch, 1.0, s / ch, -c / ch,
+        );
+        matrix.determinant()
+    };
+    let roots = crate::common::bisected_roots(det, 1e-3 / l, 1e-3 / l, count);
+    roots.iter().map(|b| b * b * (ei / rho_a).sqrt()).collect()
+}
+
+/// A beam on a hub floating free (`pivot = "free"`): `modes` lists the three rigid motions at 0
+/// rad/s, then the frequencies of the exact equation above, for hubs from far lighter than the
+/// beam (12 kg, 400 kg m^2) to far heavier, on the hub's centre and rooted 1 m out at 30 deg.
+/// The ends are the classical ones: a hub of next to no mass leaves the beam free-free (b L =
+/// 4.7300), a massive one clamped-free (1.8751); the lightest hub's translation raises the first
+/// frequency by 27 % over a hub of its inertia about a fixed pivot. Measured: 1.3e-6, 8.5e-6 and 2.8e-5 above
+/// the exact ones at most (the consistent mass bounds them from above); the bounds three times that.
+#[test]
+fn a_beam_on_a_floating_hub_has_the_exact_coupled_frequencies() {
+    let (ei, rho_a, l) = (Material::PAPER.ei(), Material::PAPER.mass_per_length, 10.0_f64);
+    let scale = (ei / (rho_a * l.powi(4))).sqrt();
+    let modes = |r: f64, angle_deg: f64, m: f64, j: f64| -> Vec<f64> {
+        let (c, s) = (angle_deg.to_radians().cos(), angle_deg.to_radians().sin());
+        let text = format!(
+            "[[beam]]\nfrom = \"hub\"\nroot = [{:?}, {:?}]\nlength = 10.0\nangle_deg = {angle_deg:?}\nelements = 20\n\
+             [hub]\ninertia = {j:?}\npivot = \"free\"\nmass = {m:?}\n[motion]\nprofile = \"torque\"\n\
+             torque_steps = [[0.0, 1.0]]\n[simulation]\nt_end = 1.0\nmodels = [\"nonlinear\"]\n",
+            r * c,
+            r * s
+        );
+        let s = crate::common::scenario(&text);
+        let c = flexbeam::study::compare::campbell(&s, &[0.0], 6).unwrap();
+        assert_eq!(c.stiffened[0].with_coriolis[..3], [0.0; 3], "the rigid motions come first");
+        assert!(c.note.as_deref().unwrap().contains("floating free"));
+        c.stiffened[0].with_coriolis[3..].to_vec()
+    };
+    for (r, angle) in [(0.0, 0.0), (1.0, 30.0)] {
+        for (m, j) in [(1.0, 1.0), (12.0, 50.0), (200.0, 400.0), (1e4, 1e5)] {
+            let exact = floating_hub_roots(ei, rho_a, l, r, m, j, 3);
+            let fe = modes(r, angle, m, j);
+            for (k, (w, x)) in fe.iter().zip(&exact).enumerate() {
+                let bound = [4e-6, 3e-5, 1e-4][k];
+                assert!(w / x - 1.0 > -1e-9 && w / x - 1.0 < bound, "m = {m}, J = {j}, r = {r}: {w} against {x} rad/s");
+            }
+        }
+    }
+    let ends = |m: f64| modes(0.0, 0.0, m, m)[0] / scale;
+    assert!((ends(1e-6) / 4.730_040_7_f64.powi(2) - 1.0).abs() < 1e-5, "free-free: {}", ends(1e-6));
+    assert!((ends(1e9) / 1.875_104_1_f64.powi(2) - 1.0).abs() < 1e-5, "clamped-free: {}", ends(1e9));
+}
+
 /// A servo holds the hub (`profile = "servo"`): `modes` gives the closed loop's spectrum, the
 /// hub held by the stiffness kp, against the exact frequency equation with `J w^2 - kp` in the
 /// hub's row, for kp from 1e2 to 1e6 N m/rad (a soft servo's first mode is nearly the rigid

@@ -40,7 +40,7 @@ pub fn free_hub_state_space(
     inertia: f64,
     modes: Option<usize>,
 ) -> Result<StateSpace, EigenError> {
-    let hub = FreeHub::new(system, structure, inertia);
+    let hub = FreeHub::new(system, structure, inertia, None);
     let n = system.order();
     let outputs = Outputs::of(structure, n);
     match modes {

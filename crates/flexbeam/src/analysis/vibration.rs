@@ -173,22 +173,45 @@ pub fn spectrum(
 /// acceleration, negated) and `J_t = J + j_b`, j_b the undeformed structure's rigid inertia
 /// about the centre ([`rigid_inertia`]). Eliminating theta'' leaves the pencil
 /// `(K, M - b b^T / J_t)` of the flexible modes; the rigid rotation of hub and beams together
-/// (q = 0) is the other mode, at 0 rad/s.
+/// (q = 0) is the other mode, at 0 rad/s. A hub of mass m floating free adds its centre's
+/// translation: the coordinates h = (x, y, theta), the borders `B = -(f_a1, f_a2, f_omega')`
+/// and the rigid mass matrix `R = [[m_t, 0, -S_2], [0, m_t, S_1], [-S_2, S_1, J_t]]` (m_t the
+/// total mass, S the structure's first moment about the centre), the pencil `(K, M - B R^-1
+/// B^T)` and three rigid modes.
 pub(crate) struct FreeHub {
-    /// The flexible modes' system: M the Schur complement `M - b b^T / J_t` (full), K, C_d.
+    /// The flexible modes' system: M the Schur complement `M - B R^-1 B^T` (full), K, C_d.
     pub(crate) flexible: LinearSystem,
     /// b, kg m.
     pub(crate) coupling: Vec<f64>,
     /// J_t, kg m^2.
     pub(crate) total_inertia: f64,
+    /// The rigid modes: 1 about a fixed pivot, 3 floating free.
+    pub(crate) rigid_modes: usize,
 }
 
 impl FreeHub {
-    pub(crate) fn new(system: &LinearSystem, structure: &Structure, inertia: f64) -> FreeHub {
+    /// About a fixed pivot (`mass` None) or floating free with the hub's own mass.
+    pub(crate) fn new(system: &LinearSystem, structure: &Structure, inertia: f64, mass: Option<f64>) -> FreeHub {
         let n = system.order();
-        let b: Vec<f64> = system.loads[LoadTerm::SpinAcceleration].iter().map(|f| -f).collect();
+        let border = |term: LoadTerm| -> Vec<f64> { system.loads[term].iter().map(|f| -f).collect() };
+        let b = border(LoadTerm::SpinAcceleration);
         let total = inertia + rigid_inertia(structure);
-        // The rank-one term fills the mass matrix: every matrix in the full band.
+        let (borders, rigid) = match mass {
+            None => (vec![b.clone()], DMatrix::from_element(1, 1, total)),
+            Some(m) => {
+                let (m_s, s) = rigid_mass(structure);
+                let m_t = m + m_s;
+                #[rustfmt::skip]
+                let rigid = DMatrix::from_row_slice(3, 3, &[
+                    m_t, 0.0, -s[1],
+                    0.0, m_t, s[0],
+                    -s[1], s[0], total,
+                ]);
+                (vec![border(LoadTerm::HubX), border(LoadTerm::HubY), b.clone()], rigid)
+            }
+        };
+        let inverse = rigid.clone().try_inverse().expect("a rigid mass matrix with a positive mass is definite");
+        // The rank-k term fills the mass matrix: every matrix in the full band.
         let full = |m: &BandMatrix| {
             let (kl, ku) = m.bandwidths();
             let mut out = BandMatrix::zeros(n, n - 1, n - 1);
@@ -199,14 +222,19 @@ impl FreeHub {
             }
             out
         };
-        let mut mass = full(&system.mass);
-        for i in 0..n {
-            for j in 0..n {
-                mass.add(i, j, -b[i] * b[j] / total);
+        let mut flexible_mass = full(&system.mass);
+        for (a, ba) in borders.iter().enumerate() {
+            for (c, bc) in borders.iter().enumerate() {
+                let r = inverse[(a, c)];
+                for i in 0..n {
+                    for j in 0..n {
+                        flexible_mass.add(i, j, -ba[i] * r * bc[j]);
+                    }
+                }
             }
         }
         let flexible = LinearSystem {
-            mass,
+            mass: flexible_mass,
             centrifugal: None,
             gyroscopic: full(&system.gyroscopic),
             stiffness: full(&system.stiffness),
@@ -215,25 +243,29 @@ impl FreeHub {
             damping: system.damping.as_ref().map(full),
             elastic: None,
         };
-        FreeHub { flexible, coupling: b, total_inertia: total }
+        FreeHub { flexible, coupling: b, total_inertia: total, rigid_modes: borders.len() }
     }
 }
 
 /// The spectrum at rest of the structure on a hub of inertia `inertia` (kg m^2) free to turn
-/// about its centre ([`FreeHub`]): the rigid rotation first, at 0 rad/s and undamped, then the
-/// flexible modes.
+/// about its centre, or with `mass` (kg) floating free ([`FreeHub`]): the rigid modes first, at 0
+/// rad/s and undamped, then the flexible modes.
 pub fn free_hub_spectrum(
     system: &LinearSystem,
     structure: &Structure,
     inertia: f64,
+    mass: Option<f64>,
     count: usize,
 ) -> Result<Spectrum, EigenError> {
-    let hub = FreeHub::new(system, structure, inertia);
-    let mut s = spectrum(&hub.flexible, 0.0, [0.0, 0.0], count.saturating_sub(1).max(1))?;
-    s.without_coriolis.insert(0, 0.0);
-    s.with_coriolis.insert(0, 0.0);
-    s.damping_ratios.insert(0, Some(0.0));
-    s.growth_rates.insert(0, 0.0);
+    let hub = FreeHub::new(system, structure, inertia, mass);
+    let rigid = hub.rigid_modes;
+    let mut s = spectrum(&hub.flexible, 0.0, [0.0, 0.0], count.saturating_sub(rigid).max(1))?;
+    for _ in 0..rigid {
+        s.without_coriolis.insert(0, 0.0);
+        s.with_coriolis.insert(0, 0.0);
+        s.damping_ratios.insert(0, Some(0.0));
+        s.growth_rates.insert(0, 0.0);
+    }
     for list in [&mut s.without_coriolis, &mut s.with_coriolis, &mut s.growth_rates] {
         list.truncate(count);
     }
@@ -254,7 +286,7 @@ pub fn servo_hub_spectrum(
     count: usize,
 ) -> Result<Spectrum, EigenError> {
     let n = system.order();
-    let hub = FreeHub::new(system, structure, inertia);
+    let hub = FreeHub::new(system, structure, inertia, None);
     let bordered = |m: &BandMatrix, border: Option<&[f64]>, corner: f64| {
         let (kl, ku) = m.bandwidths();
         let mut out = BandMatrix::zeros(n + 1, n, n);
@@ -282,6 +314,26 @@ pub fn servo_hub_spectrum(
         elastic: None,
     };
     spectrum(&closed, 0.0, [0.0, 0.0], count.min(n + 1))
+}
+
+/// The undeformed structure's mass (kg) and first moment about the hub centre (kg m, hub
+/// axes): its beams' and its point masses' (clamped ones too).
+pub(crate) fn rigid_mass(structure: &Structure) -> (f64, [f64; 2]) {
+    let nodes = structure.nodes();
+    let (mut m, mut s) = (0.0, [0.0; 2]);
+    for (k, e) in structure.elements().iter().enumerate() {
+        let r = nodes[structure.element_nodes(k)[0]];
+        let (mass, half) = (e.material.mass_per_length * e.length, 0.5 * e.length);
+        m += mass;
+        s[0] += mass * (r[0] + half * e.angle.cos());
+        s[1] += mass * (r[1] + half * e.angle.sin());
+    }
+    for (point, node) in structure.masses() {
+        m += point.mass;
+        s[0] += point.mass * nodes[node][0];
+        s[1] += point.mass * nodes[node][1];
+    }
+    (m, s)
 }
 
 /// The undeformed structure's moment of inertia about the hub centre, kg m^2: its beams' and its

@@ -17,7 +17,7 @@ use crate::analysis::vibration::{
 use crate::fe::assembly::LinearSystem;
 use crate::fe::reduction::{modal_basis, project};
 use crate::model::motion::PerTerm;
-use crate::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
+use crate::model::motion::{HubBody, HubDrive, HubTranslation, Pivot, Spin};
 use crate::model::scenario::Recovery;
 use crate::model::scenario::{fingerprint, ModelKind, Scenario, ScenarioError};
 use crate::solve::linalg::EigenError;
@@ -452,17 +452,26 @@ fn free_hub_campbell(
     if let Some(&w) = omegas.iter().find(|w| **w != 0.0) {
         return Err(SimulationError::HubSpin(w));
     }
-    if hub.floats() {
-        return Err(SimulationError::FreeHubLinear);
-    }
+    let mass = match hub.pivot {
+        Pivot::Fixed => None,
+        Pivot::Free { .. } if matches!(hub.drive, HubDrive::Servo(_)) => return Err(SimulationError::FreeHubLinear),
+        Pivot::Free { mass } => Some(mass),
+    };
     let (structure, system) = at_rest(scenario)?;
     let inertia = hub.inertia;
+    let held = match mass {
+        None => "free to turn about its centre: the first mode is the rigid rotation of hub and beams".to_owned(),
+        Some(m) => format!(
+            "floating free with its {m} kg: the first three modes are the rigid motions of hub and beams \
+            (two translations and the rotation)"
+        ),
+    };
     let (spectrum, note) = match &hub.drive {
         HubDrive::Steps(_) | HubDrive::Table(_) => (
-            free_hub_spectrum(&system, &structure, inertia, count.min(system.order() + 1))?,
+            free_hub_spectrum(&system, &structure, inertia, mass, count.min(system.order() + 1))?,
             format!(
-                "the hub (inertia {inertia} kg m^2) is free to turn about its centre: the first mode is the \
-                rigid rotation of hub and beams, at 0 rad/s; at rest the stiffened and unstiffened models agree"
+                "the hub (inertia {inertia} kg m^2) is {held}, at 0 rad/s; at rest the stiffened and \
+                unstiffened models agree"
             ),
         ),
         HubDrive::Servo(servo) => (
