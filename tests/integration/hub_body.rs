@@ -181,42 +181,82 @@ fn a_free_hub_falls_with_its_structure() {
 /// 1.5e-3.
 #[test]
 fn small_motions_of_a_tree_are_those_of_the_linear_plant() {
-    let text = "[[beam]]\nname = \"arm\"\nfrom = \"hub\"\nroot = [0.8660254037844386, 0.5]\nlength = 5.0\n\
-                angle_deg = 30.0\nelements = 10\n[[beam]]\nname = \"hand\"\nfrom = \"arm\"\nlength = 3.0\n\
-                angle_deg = 120.0\nelements = 6\n[[mass]]\nat = \"hand\"\nmass = 2.0\n[hub]\ninertia = 20.0\n\
-                [motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 1.0], [0.5, -1.0], [1.0, 0.0]]\n\
-                [simulation]\nt_end = 3.0\ndt = 2.5e-4\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
-    let s = crate::common::scenario(text);
-    let result = crate::common::run_scenario(text);
-    let r = crate::common::response(&result, ModelKind::Nonlinear);
-    let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
-    let n = plant.a.nrows();
-    let mut augmented = nalgebra::DMatrix::zeros(n + 1, n + 1);
-    augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
-    augmented.view_mut((0, n), (n, 1)).copy_from(&(&plant.b * 0.01));
-    let step = augmented.exp();
-    let mut z = nalgebra::DVector::zeros(n + 1);
-    let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
-    let mut linear = vec![Vec::new(); 3];
-    for k in 0..r.times.len() {
-        let y = &plant.c * z.rows(0, n);
-        for (column, name) in linear.iter_mut().zip(["hub_theta", "arm_end_v", "hand_end_v"]) {
-            column.push(y[row(name)]);
-        }
-        z[n] = match k {
-            k if k < 50 => 1.0,
-            k if k < 100 => -1.0,
-            _ => 0.0,
-        };
-        z = &step * &z;
-    }
-    let nonlinear = [hub(r, 0), r.lateral(0).collect(), r.lateral(1).collect()];
+    let tree = small_tree("[hub]\ninertia = 20.0\n");
+    let (nonlinear, linear) = nonlinear_and_linear(&tree, &["hub_theta", "arm_end_v", "hand_end_v"]);
     for ((name, x), (y, bound)) in
         ["hub_theta", "arm_end_v", "hand_end_v"].iter().zip(&nonlinear).zip(linear.iter().zip([3e-4, 1e-3, 1.5e-3]))
     {
         let off = crate::common::max_abs_diff(x.iter().copied(), y) / peak(y);
         assert!(off < bound, "{name}: the nonlinear model is off the linear plant by {off} of its peak {}", peak(y));
     }
+}
+
+/// The tree of [`small_motions_of_a_tree_are_those_of_the_linear_plant`] with `hub` (its `[hub]`).
+fn small_tree(hub: &str) -> String {
+    "[[beam]]\nname = \"arm\"\nfrom = \"hub\"\nroot = [0.8660254037844386, 0.5]\nlength = 5.0\n\
+     angle_deg = 30.0\nelements = 10\n[[beam]]\nname = \"hand\"\nfrom = \"arm\"\nlength = 3.0\n\
+     angle_deg = 120.0\nelements = 6\n[[mass]]\nat = \"hand\"\nmass = 2.0\n"
+        .to_owned()
+        + hub
+        + "[motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 1.0], [0.5, -1.0], [1.0, 0.0]]\n\
+           [simulation]\nt_end = 3.0\ndt = 2.5e-4\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n"
+}
+
+/// The nonlinear model's history of the columns `names` under the tree's +-1 N m, and the linear
+/// plant's of `linearize` (the same outputs), integrated exactly over each 0.01 s sample for the
+/// piecewise-constant torque (its other inputs zero).
+fn nonlinear_and_linear(text: &str, names: &[&str]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let s = crate::common::scenario(text);
+    let result = crate::common::run_scenario(text);
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    let (n, m) = (plant.a.nrows(), plant.b.ncols());
+    let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
+    augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
+    augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
+    let step = augmented.exp();
+    let torque = n + plant.inputs.iter().position(|i| i == "hub_torque").unwrap();
+    let mut z = nalgebra::DVector::zeros(n + m);
+    let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
+    let mut linear = vec![Vec::new(); names.len()];
+    for k in 0..r.times.len() {
+        let y = &plant.c * z.rows(0, n);
+        for (column, name) in linear.iter_mut().zip(names) {
+            column.push(y[row(name)]);
+        }
+        z[torque] = match k {
+            k if k < 50 => 1.0,
+            k if k < 100 => -1.0,
+            _ => 0.0,
+        };
+        z = &step * &z;
+    }
+    let columns = r.columns();
+    let nonlinear =
+        names.iter().map(|name| r.column(columns.iter().position(|c| c == name).unwrap()).unwrap()).collect();
+    (nonlinear, linear)
+}
+
+/// The same tree on a hub of 30 kg floating free: the nonlinear model's small motions against
+/// the floating plant of `linearize` (inputs the torque and the force on the hub centre, outputs
+/// the centre's position too). Measured: 7.8e-5 of the peak in the hub angle, 5.6e-4 and 4.6e-4
+/// in its centre's x and y, 3.9e-4 and 5.2e-4 in the tips (the step's error, as above); the
+/// bounds about three times that. Held at its centre, the hub would not move at all.
+#[test]
+fn small_motions_of_a_tree_on_a_floating_hub_are_those_of_its_plant() {
+    let tree = small_tree("[hub]\ninertia = 20.0\npivot = \"free\"\nmass = 30.0\n");
+    let names = ["hub_theta", "hub_x", "hub_y", "arm_end_v", "hand_end_v"];
+    let (nonlinear, linear) = nonlinear_and_linear(&tree, &names);
+    for ((name, x), (y, bound)) in
+        names.iter().zip(&nonlinear).zip(linear.iter().zip([3e-4, 1.5e-3, 1.5e-3, 1.2e-3, 1.5e-3]))
+    {
+        let off = crate::common::max_abs_diff(x.iter().copied(), y) / peak(y);
+        assert!(off < bound, "{name}: the nonlinear model is off the floating plant by {off} of its peak {}", peak(y));
+    }
+    let s = crate::common::scenario(&tree);
+    let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    assert_eq!(plant.inputs, ["hub_force_x", "hub_force_y", "hub_torque"]);
+    assert_eq!(plant.outputs[..4], ["hub_theta", "hub_omega", "hub_x", "hub_y"]);
 }
 
 /// The shipped spacecraft slew (scenarios/spacecraft_slew.toml): a bus of 200 kg m^2 and two

@@ -844,16 +844,18 @@ fn linearize_command(file: &Path, omega: f64, modes: Option<usize>, out: &Path, 
         return Err(Failed::bad_input(anyhow::anyhow!("--omega: must be a finite number of rad/s, got {omega}")));
     }
     let model = study::linearize(&scenario, omega, modes).map_err(|e| Failed::computing(file, e))?;
-    let basis = modes
-        .map_or("the full basis".to_owned(), |k| format!("the basis of the rigid rotation and {k} flexible modes"));
+    let rigid = if model.inputs.len() == 1 { "the rigid rotation" } else { "the three rigid motions" };
+    let basis = modes.map_or("the full basis".to_owned(), |k| format!("the basis of {rigid} and {k} flexible modes"));
+    let unit = |input: &String| if input == "hub_torque" { format!("{input} (N m)") } else { format!("{input} (N)") };
     let meta = serde_json::json!({"scenario": scenario.name, "omega_rad_s": omega, "basis": basis});
     let dir = out.join(&scenario.name);
     let written = flexbeam::output::write_state_space(&dir, &model, meta).map_err(Failed::runtime)?;
     let mut text = format!(
-        "{}: x' = A x + B u, y = C x + D u at rest, in {}: {} states, input hub_torque (N m), outputs {}\n",
+        "{}: x' = A x + B u, y = C x + D u at rest, in {}: {} states, inputs {}, outputs {}\n",
         scenario.name,
         basis,
         model.states.len(),
+        model.inputs.iter().map(unit).collect::<Vec<_>>().join(", "),
         model.outputs.join(", ")
     );
     for path in &written {

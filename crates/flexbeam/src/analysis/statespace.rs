@@ -1,16 +1,20 @@
 //! The plant a control engineer designs with: the structure on a hub of inertia J free to turn
-//! about its centre, linearised at rest, as `x' = A x + B u, y = C x + D u` from the hub torque
-//! (N m) to the hub angle and rate and the beam ends' deflections.
+//! about its centre (or, of mass m, floating free in the plane), linearised at rest, as
+//! `x' = A x + B u, y = C x + D u` from the hub torque (N m; and the force on a floating hub's
+//! centre, N) to the hub angle and rate (and a floating hub's centre) and the beam ends'
+//! deflections.
 //!
-//! With the coordinates `p = (q, theta)` ([`FreeHub`]): `M_a p'' + C_a p' + K_a p = e_theta tau`,
-//! `M_a = [[M, b], [b^T, J_t]]`, `K_a = [[K, 0], [0, 0]]`, `C_a = [[C_d, 0], [0, 0]]`.
-//! - Full basis, `x = (p, p')`: `A = [[0, I], [-M_a^-1 K_a, -M_a^-1 C_a]]`, `B = [0; M_a^-1 e_theta]`.
-//! - Modal basis, `p = Phi eta` with the rigid rotation `(0, 1 / sqrt(J_t))` and the lowest
-//!   flexible modes `(phi, -b^T phi / J_t)` (phi M_s-orthonormal, so Phi^T M_a Phi = I):
-//!   `A = [[0, I], [-Lambda, -Phi^T C_a Phi]]`, `B = [0; Phi^T e_theta]`.
+//! With the coordinates `p = (q, h)`, h the hub's (theta, or x, y, theta; [`FreeHub`]):
+//! `M_a p'' + C_a p' + K_a p = E u`, `M_a = [[M, B], [B^T, R]]`, `K_a = [[K, 0], [0, 0]]`,
+//! `C_a = [[C_d, 0], [0, 0]]`, E the unit columns of h.
+//! - Full basis, `x = (p, p')`: `A = [[0, I], [-M_a^-1 K_a, -M_a^-1 C_a]]`, `B = [0; M_a^-1 E]`.
+//! - Modal basis, `p = Phi eta` with the rigid motions `(0, L^-T)` (R = L L^T) and the lowest
+//!   flexible modes `(phi, -R^-1 B^T phi)` (phi orthonormal in `M - B R^-1 B^T`, so Phi^T M_a
+//!   Phi = I): `A = [[0, I], [-Lambda, -Phi^T C_a Phi]]`, `B = [0; Phi^T E]`.
 //!
-//! Outputs: `hub_theta` (rad), `hub_omega` (rad/s), and each output point's `_v`, `_u` (m, along
-//! its beam's transverse axis and axis, first order, in the hub frame). D is zero.
+//! Outputs: `hub_theta` (rad), `hub_omega` (rad/s), a floating hub's `hub_x`, `hub_y` (m, hub axes
+//! at rest), and each output point's `_v`, `_u` (m, along its beam's transverse axis and axis,
+//! first order, in the hub frame). D is zero.
 
 use nalgebra::DMatrix;
 
@@ -31,136 +35,192 @@ pub struct StateSpace {
     pub outputs: Vec<String>,
 }
 
-/// The state-space model of the structure on a free hub of inertia `inertia` (kg m^2), at rest:
-/// in the full basis, or with `modes = Some(k)` in that of the rigid rotation and the k lowest
-/// flexible modes (each eigenpair's backward error checked).
+/// The state-space model of the structure on a hub of inertia `inertia` (kg m^2) free to turn
+/// about its centre, or with `mass` (kg) floating free, at rest: in the full basis, or with
+/// `modes = Some(k)` in that of the rigid motions and the k lowest flexible modes (each
+/// eigenpair's backward error checked).
 pub fn free_hub_state_space(
     system: &LinearSystem,
     structure: &Structure,
     inertia: f64,
+    mass: Option<f64>,
     modes: Option<usize>,
 ) -> Result<StateSpace, EigenError> {
-    let hub = FreeHub::new(system, structure, inertia, None);
+    let hub = FreeHub::new(system, structure, inertia, mass);
     let n = system.order();
-    let outputs = Outputs::of(structure, n);
+    let coordinates = Coordinates::of(&hub);
+    let outputs = Outputs::of(structure, n, &coordinates);
     match modes {
-        None => full_basis(system, &hub, structure, outputs),
-        Some(k) => modal_basis(system, &hub, k.min(n), outputs),
+        None => full_basis(system, &hub, structure, &coordinates, outputs),
+        Some(k) => modal_basis(system, &hub, k.min(n), &coordinates, outputs),
     }
 }
 
-/// The outputs as rows over p = (q, theta): hub_theta first, then each point's `_v` and `_u`
-/// (hub_omega is hub_theta's row read on p').
+/// The hub's coordinates (the last of p) and the inputs that drive them.
+struct Coordinates {
+    names: Vec<&'static str>,
+    inputs: Vec<String>,
+}
+
+impl Coordinates {
+    fn of(hub: &FreeHub) -> Coordinates {
+        if hub.borders.len() == 1 {
+            Coordinates { names: vec!["hub_theta"], inputs: vec!["hub_torque".to_owned()] }
+        } else {
+            let inputs = ["hub_force_x", "hub_force_y", "hub_torque"].map(str::to_owned).to_vec();
+            Coordinates { names: vec!["hub_x", "hub_y", "hub_theta"], inputs }
+        }
+    }
+}
+
+/// The outputs as rows over p = (q, h): hub_theta first, a floating hub's hub_x and hub_y, then
+/// each point's `_v` and `_u` (hub_omega is hub_theta's row read on p').
 struct Outputs {
     names: Vec<String>,
     rows: DMatrix<f64>,
 }
 
 impl Outputs {
-    fn of(structure: &Structure, n: usize) -> Outputs {
+    fn of(structure: &Structure, n: usize, hub: &Coordinates) -> Outputs {
+        let k = hub.names.len();
+        let unit = |j: usize| {
+            let mut row = vec![0.0; n + k];
+            row[n + j] = 1.0;
+            row
+        };
         let mut names = vec!["hub_theta".to_owned()];
-        let mut rows = vec![vec![0.0; n + 1]];
-        rows[0][n] = 1.0;
+        let mut rows = vec![unit(k - 1)];
+        for j in 0..k - 1 {
+            names.push(hub.names[j].to_owned());
+            rows.push(unit(j));
+        }
         for point in structure.output_points() {
             let Some(d) = structure.node_dofs(point.node) else { continue };
             let (s, c) = structure.beams()[point.beam].angle.sin_cos();
-            let (mut v, mut u) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+            let (mut v, mut u) = (vec![0.0; n + k], vec![0.0; n + k]);
             (v[d], v[d + 1], u[d], u[d + 1]) = (-s, c, c, s);
             names.extend([format!("{}_v", point.name), format!("{}_u", point.name)]);
             rows.extend([v, u]);
         }
-        Outputs { rows: DMatrix::from_fn(rows.len(), n + 1, |i, j| rows[i][j]), names }
+        Outputs { rows: DMatrix::from_fn(rows.len(), n + k, |i, j| rows[i][j]), names }
     }
 }
 
-/// `a` (of order n) bordered by a zero row and column for the hub angle.
-fn bordered(a: &DMatrix<f64>) -> DMatrix<f64> {
+/// `a` (of order n) bordered by k zero rows and columns for the hub's coordinates.
+fn bordered(a: &DMatrix<f64>, k: usize) -> DMatrix<f64> {
     let n = a.nrows();
-    let mut out = DMatrix::zeros(n + 1, n + 1);
+    let mut out = DMatrix::zeros(n + k, n + k);
     out.view_mut((0, 0), (n, n)).copy_from(a);
     out
 }
 
-/// The plant of the second-order form `p'' = -S p - R p' + g tau` in the coordinates named
+/// The plant of the second-order form `p'' = -S p - R p' + G u` in the coordinates named
 /// `coordinates`, the outputs `names` with their `rows` over p (the first also read on p', as
 /// hub_omega):
-/// `x = (p, p')`, `A = [[0, I], [-S, -R]]`, `B = [0; g]`, D zero.
+/// `x = (p, p')`, `A = [[0, I], [-S, -R]]`, `B = [0; G]`, D zero.
 fn plant(
     s: &DMatrix<f64>,
     r: &DMatrix<f64>,
-    g: &[f64],
-    names: &[String],
-    rows: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    inputs: &[String],
+    outputs: &Outputs,
     coordinates: Vec<String>,
 ) -> StateSpace {
-    let k = g.len();
+    let (k, rows, names) = (g.nrows(), &outputs.rows, &outputs.names);
     let mut a = DMatrix::zeros(2 * k, 2 * k);
     a.view_mut((0, k), (k, k)).fill_with_identity();
     a.view_mut((k, 0), (k, k)).copy_from(&(-s));
     a.view_mut((k, k), (k, k)).copy_from(&(-r));
-    let mut b = DMatrix::zeros(2 * k, 1);
-    b.view_mut((k, 0), (k, 1)).copy_from_slice(g);
+    let mut b = DMatrix::zeros(2 * k, g.ncols());
+    b.view_mut((k, 0), (k, g.ncols())).copy_from(g);
     let mut c = DMatrix::zeros(rows.nrows() + 1, 2 * k);
     c.view_mut((0, 0), (1, k)).copy_from(&rows.row(0));
     c.view_mut((1, k), (1, k)).copy_from(&rows.row(0));
     c.view_mut((2, 0), (rows.nrows() - 1, k)).copy_from(&rows.rows(1, rows.nrows() - 1));
-    let mut outputs = vec![names[0].clone(), "hub_omega".to_owned()];
-    outputs.extend(names[1..].iter().cloned());
+    let mut output_names = vec![names[0].clone(), "hub_omega".to_owned()];
+    output_names.extend(names[1..].iter().cloned());
     let states = coordinates.iter().cloned().chain(coordinates.iter().map(|s| format!("{s}_rate"))).collect();
-    StateSpace { d: DMatrix::zeros(c.nrows(), 1), a, b, c, states, inputs: vec!["hub_torque".to_owned()], outputs }
+    StateSpace {
+        d: DMatrix::zeros(c.nrows(), g.ncols()),
+        a,
+        b,
+        c,
+        states,
+        inputs: inputs.to_vec(),
+        outputs: output_names,
+    }
 }
 
 fn full_basis(
     system: &LinearSystem,
     hub: &FreeHub,
     structure: &Structure,
+    coordinates: &Coordinates,
     outputs: Outputs,
 ) -> Result<StateSpace, EigenError> {
-    let n = system.order();
-    let mut m = bordered(&system.mass.to_dense());
-    for i in 0..n {
-        (m[(i, n)], m[(n, i)]) = (hub.coupling[i], hub.coupling[i]);
+    let (n, k) = (system.order(), hub.borders.len());
+    let mut m = bordered(&system.mass.to_dense(), k);
+    for (j, border) in hub.borders.iter().enumerate() {
+        for i in 0..n {
+            (m[(i, n + j)], m[(n + j, i)]) = (border[i], border[i]);
+        }
     }
-    m[(n, n)] = hub.total_inertia;
-    // M_a is positive definite: its Schur complement M - b b^T / J_t is the flexible modes' mass.
+    m.view_mut((n, n), (k, k)).copy_from(&hub.rigid);
+    // M_a is positive definite: its Schur complement M - B R^-1 B^T is the flexible modes' mass.
     let inverse = m.cholesky().ok_or(EigenError::MassNotDefinite)?.inverse();
-    let stiffness = &inverse * bordered(&system.stiffness.to_dense());
-    let damping = &inverse * damping(system);
-    let g: Vec<f64> = inverse.column(n).iter().copied().collect();
-    let mut coordinates = vec![String::new(); n + 1];
+    let stiffness = &inverse * bordered(&system.stiffness.to_dense(), k);
+    let damping = &inverse * damping(system, k);
+    let g = inverse.columns(n, k).into_owned();
+    let mut names = vec![String::new(); n + k];
     for node in 0..structure.nodes().len() {
         if let Some(d) = structure.node_dofs(node) {
             for (j, component) in ["u", "v", "phi"].iter().enumerate().take(NODE_DOFS) {
-                coordinates[d + j] = format!("node{node}_{component}");
+                names[d + j] = format!("node{node}_{component}");
             }
         }
     }
-    coordinates[n] = "hub_theta".to_owned();
-    Ok(plant(&stiffness, &damping, &g, &outputs.names, &outputs.rows, coordinates))
+    for (j, name) in coordinates.names.iter().enumerate() {
+        names[n + j] = name.to_string();
+    }
+    Ok(plant(&stiffness, &damping, &g, &coordinates.inputs, &outputs, names))
 }
 
-/// `C_a`: the structural damping on q, none on the hub angle.
-fn damping(system: &LinearSystem) -> DMatrix<f64> {
+/// `C_a`: the structural damping on q, none on the hub's coordinates.
+fn damping(system: &LinearSystem, k: usize) -> DMatrix<f64> {
     let n = system.order();
-    system.damping.as_ref().map_or_else(|| DMatrix::zeros(n + 1, n + 1), |d| bordered(&d.to_dense()))
+    system.damping.as_ref().map_or_else(|| DMatrix::zeros(n + k, n + k), |d| bordered(&d.to_dense(), k))
 }
 
-fn modal_basis(system: &LinearSystem, hub: &FreeHub, count: usize, outputs: Outputs) -> Result<StateSpace, EigenError> {
-    let n = system.order();
+fn modal_basis(
+    system: &LinearSystem,
+    hub: &FreeHub,
+    count: usize,
+    coordinates: &Coordinates,
+    outputs: Outputs,
+) -> Result<StateSpace, EigenError> {
+    let (n, k) = (system.order(), hub.borders.len());
     let pairs = checked_pencil(&hub.flexible.stiffness, &hub.flexible.mass, count)?;
-    let mut phi = DMatrix::zeros(n + 1, count + 1);
-    phi[(n, 0)] = 1.0 / hub.total_inertia.sqrt();
-    let mut lambda = vec![0.0; count + 1];
+    let cholesky = hub.rigid.clone().cholesky().ok_or(EigenError::MassNotDefinite)?;
+    let rigid_inverse = cholesky.inverse();
+    let mut phi = DMatrix::zeros(n + k, k + count);
+    // (0, L^-T): L^-1 R L^-T = I.
+    let l_inverse_t = cholesky.l().try_inverse().ok_or(EigenError::MassNotDefinite)?.transpose();
+    phi.view_mut((n, 0), (k, k)).copy_from(&l_inverse_t);
+    let mut lambda = vec![0.0; k + count];
     for j in 0..count {
         let x = pairs.vectors.column(j);
-        phi.view_mut((0, j + 1), (n, 1)).copy_from(&x);
-        phi[(n, j + 1)] = -hub.coupling.iter().zip(x.iter()).map(|(b, x)| b * x).sum::<f64>() / hub.total_inertia;
-        lambda[j + 1] = pairs.values[j];
+        phi.view_mut((0, k + j), (n, 1)).copy_from(&x);
+        let bx = DMatrix::from_fn(k, 1, |a, _| hub.borders[a].iter().zip(x.iter()).map(|(b, x)| b * x).sum::<f64>());
+        phi.view_mut((n, k + j), (k, 1)).copy_from(&(-&rigid_inverse * bx));
+        lambda[k + j] = pairs.values[j];
     }
-    let modal_damping = phi.transpose() * damping(system) * &phi;
-    let g: Vec<f64> = phi.row(n).iter().copied().collect();
+    let modal_damping = phi.transpose() * damping(system, k) * &phi;
+    let g = phi.rows(n, k).transpose();
     let rows = &outputs.rows * &phi;
-    let coordinates = std::iter::once("rigid".to_owned()).chain((1..=count).map(|k| format!("mode{k}"))).collect();
+    let outputs = Outputs { rows, names: outputs.names };
+    let rigid_names: Vec<String> =
+        if k == 1 { vec!["rigid".to_owned()] } else { (1..=k).map(|r| format!("rigid{r}")).collect() };
+    let names = rigid_names.into_iter().chain((1..=count).map(|m| format!("mode{m}"))).collect();
     let stiffness = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(lambda));
-    Ok(plant(&stiffness, &modal_damping, &g, &outputs.names, &rows, coordinates))
+    Ok(plant(&stiffness, &modal_damping, &g, &coordinates.inputs, &outputs, names))
 }

@@ -181,12 +181,10 @@ pub fn spectrum(
 pub(crate) struct FreeHub {
     /// The flexible modes' system: M the Schur complement `M - B R^-1 B^T` (full), K, C_d.
     pub(crate) flexible: LinearSystem,
-    /// b, kg m.
-    pub(crate) coupling: Vec<f64>,
-    /// J_t, kg m^2.
-    pub(crate) total_inertia: f64,
-    /// The rigid modes: 1 about a fixed pivot, 3 floating free.
-    pub(crate) rigid_modes: usize,
+    /// B's columns, one per hub coordinate (x, y where the hub floats, then theta): kg, kg, kg m.
+    pub(crate) borders: Vec<Vec<f64>>,
+    /// R over the same coordinates (kg, kg m, kg m^2).
+    pub(crate) rigid: DMatrix<f64>,
 }
 
 impl FreeHub {
@@ -197,7 +195,7 @@ impl FreeHub {
         let b = border(LoadTerm::SpinAcceleration);
         let total = inertia + rigid_inertia(structure);
         let (borders, rigid) = match mass {
-            None => (vec![b.clone()], DMatrix::from_element(1, 1, total)),
+            None => (vec![b], DMatrix::from_element(1, 1, total)),
             Some(m) => {
                 let (m_s, s) = rigid_mass(structure);
                 let m_t = m + m_s;
@@ -207,7 +205,7 @@ impl FreeHub {
                     0.0, m_t, s[0],
                     -s[1], s[0], total,
                 ]);
-                (vec![border(LoadTerm::HubX), border(LoadTerm::HubY), b.clone()], rigid)
+                (vec![border(LoadTerm::HubX), border(LoadTerm::HubY), b], rigid)
             }
         };
         let inverse = rigid.clone().try_inverse().expect("a rigid mass matrix with a positive mass is definite");
@@ -243,7 +241,18 @@ impl FreeHub {
             damping: system.damping.as_ref().map(full),
             elastic: None,
         };
-        FreeHub { flexible, coupling: b, total_inertia: total, rigid_modes: borders.len() }
+        FreeHub { flexible, borders, rigid }
+    }
+
+    /// b, the rotation's border (kg m).
+    pub(crate) fn coupling(&self) -> &[f64] {
+        self.borders.last().expect("a hub turns")
+    }
+
+    /// J_t, kg m^2.
+    pub(crate) fn total_inertia(&self) -> f64 {
+        let k = self.borders.len();
+        self.rigid[(k - 1, k - 1)]
     }
 }
 
@@ -258,7 +267,7 @@ pub fn free_hub_spectrum(
     count: usize,
 ) -> Result<Spectrum, EigenError> {
     let hub = FreeHub::new(system, structure, inertia, mass);
-    let rigid = hub.rigid_modes;
+    let rigid = hub.borders.len();
     let mut s = spectrum(&hub.flexible, 0.0, [0.0, 0.0], count.saturating_sub(rigid).max(1))?;
     for _ in 0..rigid {
         s.without_coriolis.insert(0, 0.0);
@@ -304,7 +313,7 @@ pub fn servo_hub_spectrum(
     };
     let damping = system.damping.as_ref().map(|c| bordered(c, None, 0.0));
     let closed = LinearSystem {
-        mass: bordered(&system.mass, Some(&hub.coupling), hub.total_inertia),
+        mass: bordered(&system.mass, Some(hub.coupling()), hub.total_inertia()),
         centrifugal: None,
         gyroscopic: bordered(&system.gyroscopic, None, 0.0),
         stiffness: bordered(&system.stiffness, None, kp),

@@ -508,11 +508,12 @@ pub fn linearize(
     if omega != 0.0 {
         return Err(SimulationError::HubSpin(omega));
     }
-    if hub.floats() {
-        return Err(SimulationError::FreeHubLinear);
-    }
+    let mass = match hub.pivot {
+        Pivot::Fixed => None,
+        Pivot::Free { mass } => Some(mass),
+    };
     let (structure, system) = at_rest(scenario)?;
-    Ok(crate::analysis::statespace::free_hub_state_space(&system, &structure, hub.inertia, modes)?)
+    Ok(crate::analysis::statespace::free_hub_state_space(&system, &structure, hub.inertia, mass, modes)?)
 }
 
 /// A hub body's structure and its system at rest (no stiffening: nothing spins), damped as the
