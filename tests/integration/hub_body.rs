@@ -100,8 +100,8 @@ fn a_rigid_structure_turns_as_one_body() {
 
 /// The stiff structure of [`a_rigid_structure_turns_as_one_body`] on a hub of 100 kg that
 /// floats free (`pivot = "free"`): with no force on it, the centre of mass of hub and structure
-/// stays where it was, and the whole turns about it as one body, `J_C theta'' = tau`, `J_C = J_O
-/// - M |c|^2 = 979 - 12829 / 127 = 877.98 kg m^2` (M = 100 + 10 + 12 + 5 kg, the first moment
+/// stays where it was, and the whole turns about it as one body, `J_C theta'' = tau`,
+/// `J_C = J_O - M |c|^2 = 979 - 12829 / 127 = 877.98 kg m^2` (M = 100 + 10 + 12 + 5 kg, the first moment
 /// `M c = 27 r0 + 110 d` of the root, beam and tip masses about the hub centre, r0 the root and d
 /// the beam's direction, at right angles). The hub centre then goes round the fixed centre of
 /// mass, `p = c - R(theta) c`. Measured: the angle 4.3e-6 of the final one off the closed form;
