@@ -57,6 +57,8 @@ struct Corotational {
     /// Its nodes and their DOFs (None: clamped), read at every evaluation.
     nodes: [usize; 2],
     dofs: [Option<usize>; 6],
+    /// Whether a node is clamped to the hub (the elements a hub body's equation reads).
+    clamped: bool,
 }
 
 /// Wraps an angle into [-pi, pi]: `a - 2 pi round(a / 2 pi)` (the nodal rotations of a spinning
@@ -340,8 +342,6 @@ pub struct NonlinearModel {
     /// The hub as a body turned by a torque, its angle a degree of freedom (None: the hub's
     /// motion is prescribed).
     pub(crate) hub: Option<HubBody>,
-    /// The elements with a clamped node: the ones the hub body's equation reads.
-    clamped_elements: Vec<usize>,
     /// The point masses on clamped nodes, carried by the hub: (node, mass kg, inertia kg m^2).
     clamped_masses: Vec<(usize, f64, f64)>,
 }
@@ -378,6 +378,14 @@ impl HubCoupling {
     }
 }
 
+/// What the hub body's equation takes from one evaluation of the forces: added to `out` at hub
+/// angle `angle`, with the factors of its matrix (None: the generalized force only).
+pub(crate) struct HubShare<'a, F> {
+    pub(crate) angle: f64,
+    pub(crate) factors: Option<F>,
+    pub(crate) out: &'a mut HubCoupling,
+}
+
 /// `G = dx_c/dh` of a node clamped to the hub at `r = R(theta) r0` from its centre ([`HubCoupling`]).
 fn clamp_jacobian(r: [f64; 2]) -> Matrix3<f64> {
     Matrix3::new(1.0, 0.0, -r[1], 0.0, 1.0, r[0], 0.0, 0.0, 1.0)
@@ -411,6 +419,7 @@ impl NonlinearModel {
                 rho: e.material.mass_per_length,
                 nodes: structure.element_nodes(k),
                 dofs: structure.element_dofs(k),
+                clamped: structure.element_dofs(k).iter().any(Option::is_none),
             })
             .collect();
         let point_masses = structure
@@ -428,7 +437,6 @@ impl NonlinearModel {
         }
         Self {
             structure: structure.clone(),
-            clamped_elements: (0..elements.len()).filter(|&e| elements[e].dofs.iter().any(Option::is_none)).collect(),
             elements,
             inertia: Inertia::default(),
             point_masses,
@@ -477,7 +485,10 @@ impl NonlinearModel {
     /// frame's `(hub position, hub velocity, omega)` for the alpha term. Returns that term's
     /// resultant and moment about the hub centre, `sum alpha m (r' - v_frame(r))` and `sum (r - p)
     /// x alpha m (r' - v_frame(r))` (with the point masses' `alpha I (phi' - omega)`): the drag of
-    /// the frame, which a hub body takes up.
+    /// the frame, which a hub body takes up. Given `hub`, adds the clamped elements' and the
+    /// carried point masses' share of the hub body's equation to it ([`HubShare`]; its factors
+    /// `(mass, curvature)`: the border and corner of `mass sum m J^T J`, the corner's `dG/dtheta .
+    /// f` times `curvature`).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn inertia_forces(
         &self,
@@ -488,21 +499,32 @@ impl NonlinearModel {
         velocity_factor: f64,
         force: &mut [f64],
         mut tangent: Option<&mut BandMatrix>,
+        mut hub: Option<HubShare<(f64, f64)>>,
     ) -> Vector3<f64> {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
-        let g = Vector2::new(g[0], g[1]);
+        let gv = Vector2::new(g[0], g[1]);
         let omega = frame.2;
         let factor = mass_factor + alpha * velocity_factor;
+        let hub_matrix = hub.as_ref().is_some_and(|h| h.factors.is_some());
         let mut particles = Vec::with_capacity(3);
         let mut drag = Vector3::zeros();
         for e in 0..self.elements.len() {
-            let (fe, me, moment) = self.element_inertia(e, k, g, frame, tangent.is_some(), &mut particles);
+            let mass = tangent.is_some() || hub_matrix;
+            let (fe, me, moment) = self.element_inertia(e, k, gv, frame, mass, &mut particles);
             drag += moment;
             scatter_vector(&self.structure, e, &fe, force);
-            if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me) {
+            if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me.as_ref()) {
                 scatter_matrix(&self.structure, e, &(me * factor), tangent);
             }
+            if let Some(share) = hub.as_mut().filter(|_| self.elements[e].clamped) {
+                let matrix = me.as_ref().zip(share.factors).map(|(m, (mass, curvature))| (m, mass, curvature));
+                self.couple_to_hub(e, share.angle, &fe, matrix, share.out);
+            }
         }
+        if let Some(share) = hub.as_mut() {
+            self.couple_clamped_masses(k, g, share);
+        }
+        let g = gv;
         for &(node, b, m, inertia) in &self.point_masses {
             let x0 = self.structure.nodes()[node];
             let p = Vector2::new(x0[0] + k.q[b], x0[1] + k.q[b + 1]);
@@ -627,7 +649,8 @@ impl NonlinearModel {
     /// Internal forces (with the damping forces at velocity `v`, clamped nodes at `roots_v`,
     /// when the model is damped) into `force`, and, given a `tangent`, `K_T + velocity_factor C_T`
     /// into it (free DOFs). The alpha part of the damping is added by the caller, which knows the
-    /// frame.
+    /// frame. Given `hub`, adds the clamped elements' share of the hub body's equation to it
+    /// ([`HubShare`]; its factor: of `K_T + velocity_factor C_T` in the border and corner).
     pub(crate) fn internal(
         &self,
         q: &[f64],
@@ -635,16 +658,22 @@ impl NonlinearModel {
         rates: Option<Rates>,
         force: &mut [f64],
         mut tangent: Option<&mut BandMatrix>,
+        mut hub: Option<HubShare<f64>>,
     ) {
         force.fill(0.0);
         if let Some(t) = tangent.as_deref_mut() {
             t.assign_scaled(0.0, &self.pattern);
         }
+        let hub_matrix = hub.as_ref().is_some_and(|h| h.factors.is_some());
         for e in 0..self.elements.len() {
-            let (f, k) = self.element_internal(e, q, roots, rates, tangent.is_some());
+            let (f, k) = self.element_internal(e, q, roots, rates, tangent.is_some() || hub_matrix);
             scatter_vector(&self.structure, e, &f, force);
-            if let (Some(tangent), Some(k)) = (tangent.as_deref_mut(), k) {
-                scatter_matrix(&self.structure, e, &k, tangent);
+            if let (Some(tangent), Some(k)) = (tangent.as_deref_mut(), k.as_ref()) {
+                scatter_matrix(&self.structure, e, k, tangent);
+            }
+            if let Some(share) = hub.as_mut().filter(|_| self.elements[e].clamped) {
+                let matrix = k.as_ref().zip(share.factors).map(|(k, factor)| (k, factor, factor));
+                self.couple_to_hub(e, share.angle, &f, matrix, share.out);
             }
         }
     }
@@ -676,56 +705,21 @@ impl NonlinearModel {
         (f, Some(k))
     }
 
-    /// The internal forces' share of the hub body's equation ([`HubCoupling`]) at hub angle
-    /// `angle`, added to `out`: the generalized force, and given `factor`, the border and corner
-    /// of `factor (K_T + velocity_factor C_T)`.
-    pub(crate) fn hub_internal(
-        &self,
-        q: &[f64],
-        roots: &[[f64; 3]],
-        rates: Option<Rates>,
-        angle: f64,
-        factor: Option<f64>,
-        out: &mut HubCoupling,
-    ) {
-        for &e in &self.clamped_elements {
-            let (f, k) = self.element_internal(e, q, roots, rates, factor.is_some());
-            let matrix = k.as_ref().zip(factor).map(|(k, factor)| (k, factor, factor));
-            self.couple_to_hub(e, angle, &f, matrix, out);
-        }
-    }
-
-    /// The inertia and gravity forces' share of the hub body's equation at hub angle `angle`,
-    /// added to `out` (the clamped elements' particles, and the point masses the hub carries);
-    /// given `factors = (mass, curvature)`, the border and corner of `mass sum m J^T J`, and the
-    /// corner's `dG/dtheta . f` times `curvature`.
-    pub(crate) fn hub_inertia(
-        &self,
-        k: &Kinematics,
-        g: [f64; 2],
-        frame: ([f64; 2], [f64; 2], f64),
-        angle: f64,
-        factors: Option<(f64, f64)>,
-        out: &mut HubCoupling,
-    ) {
-        let gv = Vector2::new(g[0], g[1]);
-        let mut particles = Vec::with_capacity(3);
-        for &e in &self.clamped_elements {
-            let (f, m, _) = self.element_inertia(e, k, gv, frame, factors.is_some(), &mut particles);
-            let matrix = m.as_ref().zip(factors).map(|(m, (mass, curvature))| (m, mass, curvature));
-            self.couple_to_hub(e, angle, &f, matrix, out);
-        }
-        let (s, c) = angle.sin_cos();
+    /// The point masses the hub carries: their inertia and gravity forces' share of the hub
+    /// body's equation, and given `factors = (mass, curvature)`, the corner's `mass G^T diag(m, m,
+    /// I) G` and `dG/dtheta . f` times `curvature` ([`HubCoupling`]).
+    fn couple_clamped_masses(&self, k: &Kinematics, g: [f64; 2], share: &mut HubShare<(f64, f64)>) {
+        let (s, c) = share.angle.sin_cos();
         for &(node, m, inertia) in &self.clamped_masses {
             let (x0, a) = (self.structure.nodes()[node], k.roots_a[node]);
             let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
             let f = Vector3::new(m * (a[0] - g[0]), m * (a[1] - g[1]), inertia * a[2]);
             let jacobian = clamp_jacobian(r);
-            out.force += jacobian.transpose() * f;
-            if let Some((mass, curvature)) = factors {
+            share.out.force += jacobian.transpose() * f;
+            if let Some((mass, curvature)) = share.factors {
                 let masses = Matrix3::from_diagonal(&Vector3::new(m, m, inertia));
-                out.corner += jacobian.transpose() * masses * jacobian * mass;
-                out.corner[(2, 2)] -= curvature * (r[0] * f[0] + r[1] * f[1]);
+                share.out.corner += jacobian.transpose() * masses * jacobian * mass;
+                share.out.corner[(2, 2)] -= curvature * (r[0] * f[0] + r[1] * f[1]);
             }
         }
     }
@@ -1027,7 +1021,7 @@ mod tests {
         for k in 1..=steps {
             let load = moment * k as f64 / steps as f64;
             for _ in 0..50 {
-                model.internal(&q, &roots, None, &mut force, Some(&mut tangent));
+                model.internal(&q, &roots, None, &mut force, Some(&mut tangent), None);
                 force[n - 1] -= load;
                 lu.factor(&tangent).ok()?;
                 force.iter_mut().for_each(|r| *r = -*r);
@@ -1043,8 +1037,16 @@ mod tests {
 
     #[test]
     fn tangent_is_the_derivative_of_the_force() {
-        let el =
-            Corotational { length: 0.8, angle: 0.3, ea: 2.8e5, ei: 1.4e2, rho: 1.2, nodes: [0, 1], dofs: [None; 6] };
+        let el = Corotational {
+            length: 0.8,
+            angle: 0.3,
+            ea: 2.8e5,
+            ei: 1.4e2,
+            rho: 1.2,
+            nodes: [0, 1],
+            dofs: [None; 6],
+            clamped: true,
+        };
         let (x1, x2) = ([0.1, 0.2], [0.1 + 0.8 * 0.3f64.cos(), 0.2 + 0.8 * 0.3f64.sin()]);
         let d = Vector6::new(0.01, -0.02, 0.3, 0.05, 0.1, 0.7);
         let (_, k, _) = el.force_and_tangent(x1, x2, &d, None);
@@ -1148,10 +1150,10 @@ mod tests {
         // (internal force, whole force) at (q, v, a), and Newton's matrix for (c_m, c_v) into `tangent`.
         let forces = |q: &[f64], v: &[f64], a: &[f64], (c_m, c_v): (f64, f64), mut tangent: Option<&mut BandMatrix>| {
             let mut internal = vec![0.0; n];
-            model.internal(q, &roots, Some((v, &roots, c_v)), &mut internal, tangent.as_deref_mut());
+            model.internal(q, &roots, Some((v, &roots, c_v)), &mut internal, tangent.as_deref_mut(), None);
             let mut whole = internal.clone();
             let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots, roots_a: &roots, field: None };
-            model.inertia_forces(&state, g, frame, c_m, c_v, &mut whole, tangent);
+            model.inertia_forces(&state, g, frame, c_m, c_v, &mut whole, tangent, None);
             (internal, whole)
         };
         let newton = |factors: (f64, f64)| {
@@ -1209,9 +1211,104 @@ mod tests {
         );
     }
 
+    /// The hub body's rows of Newton's matrix are the derivatives of its forces: with the clamped
+    /// nodes following the hub's coordinates h = (x, y, theta) (a beam rooted off the centre, a
+    /// mass with rotary inertia at its root), `internal`'s border is d f_free/dh and its corner
+    /// d(G^T f_c)/dh, the curvature term included; `inertia_forces`' border and corner are the
+    /// same forces' derivatives with respect to the hub's acceleration h''. Checked entry by entry
+    /// against central differences, at a deformed state and a hub turned by 0.4 rad.
+    #[test]
+    fn the_hub_rows_are_the_derivatives_of_its_forces() {
+        use crate::model::structure::Material;
+        use crate::model::structure::{Beam, Layout, Mount, PointMass};
+        let material = Material::PAPER;
+        let layout = Layout {
+            beams: vec![Beam { length: 3.0, angle: 0.35, elements: 3, material }],
+            mounts: vec![Mount::Hub { root: [0.8, -0.3] }],
+            names: vec!["arm".into()],
+            masses: vec![PointMass { beam: 0, s: 0.0, mass: 0.7, inertia: 0.05 }],
+        };
+        let model = NonlinearModel::new(&Structure::new(&layout));
+        let n = model.dofs();
+        let nodes = model.structure.nodes().len();
+        let q: Vec<f64> = (0..n)
+            .map(
+                |i| if i % NODE_DOFS == 2 { 0.3 + 0.1 * (0.7 * i as f64).sin() } else { 1e-2 * (1.3 * i as f64).cos() },
+            )
+            .collect();
+        let (v, a) = (vec![0.0; n], vec![0.0; n]);
+        let hub_at = |h: [f64; 3], acceleration: [f64; 3]| HubInstant {
+            position: [h[0], h[1]],
+            acceleration: [acceleration[0], acceleration[1]],
+            angle: h[2],
+            omega_dot: acceleration[2],
+            ..HubInstant::default()
+        };
+        // (free forces, hub forces, coupling with its matrix) of the internal forces at h, and of
+        // the inertia forces at h'' (h = (0.1, -0.2, 0.4)).
+        let internal = |h: [f64; 3]| {
+            let (mut x, mut xv, mut xa) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
+            model.clamp(&hub_at(h, [0.0; 3]), &mut x, &mut xv, &mut xa);
+            let (mut force, mut out) = (vec![0.0; n], HubCoupling::zeros(n));
+            let share = HubShare { angle: h[2], factors: Some(1.0), out: &mut out };
+            model.internal(&q, &x, None, &mut force, None, Some(share));
+            (force, out)
+        };
+        let h0 = [0.1, -0.2, 0.4];
+        let inertia = |acceleration: [f64; 3]| {
+            let (mut x, mut xv, mut xa) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
+            model.clamp(&hub_at(h0, acceleration), &mut x, &mut xv, &mut xa);
+            let state = Kinematics { q: &q, v: &v, a: &a, roots: &x, roots_v: &xv, roots_a: &xa, field: None };
+            let (mut force, mut out) = (vec![0.0; n], HubCoupling::zeros(n));
+            let share = HubShare { angle: h0[2], factors: Some((1.0, 0.0)), out: &mut out };
+            model.inertia_forces(
+                &state,
+                [0.0, 0.0],
+                ([0.0; 2], [0.0; 2], 0.0),
+                1.0,
+                0.0,
+                &mut force,
+                None,
+                Some(share),
+            );
+            (force, out)
+        };
+        for (name, evaluate, at, step) in [
+            ("internal", &internal as &dyn Fn([f64; 3]) -> (Vec<f64>, HubCoupling), h0, 1e-6),
+            ("inertia", &inertia, [0.3, -0.5, 0.7], 1e-3),
+        ] {
+            let (_, coupling) = evaluate(at);
+            for j in 0..3 {
+                let (mut plus, mut minus) = (at, at);
+                plus[j] += step;
+                minus[j] -= step;
+                let ((fp, hp), (fm, hm)) = (evaluate(plus), evaluate(minus));
+                let scale = coupling.border[j].iter().fold(coupling.corner.abs().max(), |m, x| m.max(x.abs()));
+                for i in 0..n {
+                    let fd = (fp[i] - fm[i]) / (2.0 * step);
+                    assert!((fd - coupling.border[j][i]).abs() < 1e-6 * scale, "{name}: border {j}, row {i}: {fd}");
+                }
+                for r in 0..3 {
+                    let fd = (hp.force[r] - hm.force[r]) / (2.0 * step);
+                    assert!((fd - coupling.corner[(r, j)]).abs() < 1e-6 * scale, "{name}: corner ({r}, {j}): {fd}");
+                }
+            }
+            assert!(coupling.corner.abs().max() > 0.0 && coupling.border[0].iter().any(|x| *x != 0.0));
+        }
+    }
+
     #[test]
     fn rigid_motion_has_no_internal_force() {
-        let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0, nodes: [0, 1], dofs: [None; 6] };
+        let el = Corotational {
+            length: 1.0,
+            angle: -0.5,
+            ea: 1e6,
+            ei: 1e3,
+            rho: 1.0,
+            nodes: [0, 1],
+            dofs: [None; 6],
+            clamped: true,
+        };
         let (x1, x2) = ([0.0, 0.0], [0.5f64.cos(), -0.5f64.sin()]);
         let a = 2.5_f64; // a large rigid rotation about node 1, plus a translation
         let rot = |p: [f64; 2]| [a.cos() * p[0] - a.sin() * p[1], a.sin() * p[0] + a.cos() * p[1]];

@@ -7,7 +7,7 @@ use std::ops::ControlFlow;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::fe::nonlinear::{
-    node_turns, turn_translations, HubCoupling, HubInstant, Kinematics, NonlinearModel, StartFrame,
+    node_turns, turn_translations, HubCoupling, HubInstant, HubShare, Kinematics, NonlinearModel, StartFrame,
     HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
 };
 use crate::model::motion::{HubBody, HubDrive, HubMotion};
@@ -231,6 +231,15 @@ impl<'a> HubCoordinates<'a> {
         dh
     }
 
+    /// The coupling, to take its share of an evaluation of the forces at hub angle `angle`
+    /// ([`HubShare`]); `afresh`: cleared first.
+    fn share<F>(&mut self, angle: f64, factors: Option<F>, afresh: bool) -> HubShare<'_, F> {
+        if afresh {
+            self.coupling.clear();
+        }
+        HubShare { angle, factors, out: &mut self.coupling }
+    }
+
     /// The generalized force of the drive and of gravity on the body's own mass: `(m g, tau)`.
     fn applied(&self, torque: f64, g: [f64; 2]) -> Vector3<f64> {
         Vector3::new(self.mass.x * g[0], self.mass.y * g[1], torque)
@@ -366,7 +375,12 @@ impl<'a> NewtonSteps<'a> {
         let (model, n) = (self.model, self.model.dofs());
         let previous = &self.clamps_previous;
         let rates = Some((&self.v[..], &previous.v[..], 0.0));
-        model.internal(&self.q, &previous.x, rates, &mut self.force, None);
+        let mut body = self.hub.as_mut();
+        let share = body.as_deref_mut().map(|body| body.share(hub.angle, None, true));
+        model.internal(&self.q, &previous.x, rates, &mut self.force, None, share);
+        if let Some(body) = body.as_deref_mut() {
+            body.internal_previous = body.coupling.force;
+        }
         self.f_int_previous.copy_from_slice(&self.force);
         let mut mass = model.zeros();
         self.a.fill(0.0);
@@ -380,12 +394,10 @@ impl<'a> NewtonSteps<'a> {
             field: None,
         };
         let frame = hub.frame();
-        let drag = model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass));
-        let hub_residual = self.hub.as_mut().map(|body| {
-            body.coupling.clear();
-            model.hub_internal(&self.q, &previous.x, rates, hub.angle, None, &mut body.coupling);
-            body.internal_previous = body.coupling.force;
-            model.hub_inertia(&at_rest, self.gravity, frame, hub.angle, Some((1.0, 0.0)), &mut body.coupling);
+        let share = body.as_deref_mut().map(|body| body.share(hub.angle, Some((1.0, 0.0)), false));
+        let drag =
+            model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass), share);
+        let hub_residual = body.map(|body| {
             body.torque = body.torque_from(t, self.dt);
             body.applied(body.torque, self.gravity) + drag - body.coupling.force
         });
@@ -525,17 +537,17 @@ impl<'a> NewtonSteps<'a> {
         };
         let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
         let refresh = self.stale;
-        model.internal(&self.q, &self.clamps_now.x, rates, &mut self.force, refresh.then_some(&mut self.tangent));
+        let share = self.hub.as_mut().map(|hub| hub.share(hub.h.z, refresh.then_some(1.0 - alpha_f), true));
+        let tangent = refresh.then_some(&mut self.tangent);
+        model.internal(&self.q, &self.clamps_now.x, rates, &mut self.force, tangent, share);
         self.force.iter_mut().zip(&self.f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
         if refresh {
             self.tangent.scale(1.0 - alpha_f);
         }
-        if let Some(hub) = self.hub.as_mut() {
-            hub.coupling.clear();
-            let factor = refresh.then_some(1.0 - alpha_f);
-            model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.h.z, factor, &mut hub.coupling);
+        let h_alpha = self.hub.as_mut().map(|hub| {
             hub.coupling.force = (1.0 - alpha_f) * hub.coupling.force + alpha_f * hub.internal_previous;
-        }
+            hub.h * (1.0 - alpha_f) + hub.h_previous * alpha_f
+        });
         let state = Kinematics {
             q: &self.q_alpha,
             v: &self.v_alpha,
@@ -545,6 +557,8 @@ impl<'a> NewtonSteps<'a> {
             roots_a: &self.clamps.a,
             field: None,
         };
+        let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
+        let share = self.hub.as_mut().zip(h_alpha).map(|(hub, h_alpha)| hub.share(h_alpha.z, factors, false));
         let drag = model.inertia_forces(
             &state,
             self.gravity,
@@ -553,11 +567,9 @@ impl<'a> NewtonSteps<'a> {
             (1.0 - alpha_f) * velocity_factor,
             &mut self.force,
             refresh.then_some(&mut self.tangent),
+            share,
         );
-        let hub_residual = self.hub.as_mut().map(|hub| {
-            let h_alpha = hub.h * (1.0 - alpha_f) + hub.h_previous * alpha_f;
-            let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
-            model.hub_inertia(&state, self.gravity, frame, h_alpha.z, factors, &mut hub.coupling);
+        let hub_residual = self.hub.as_mut().zip(h_alpha).map(|(hub, h_alpha)| {
             let (_, acceleration) = hub.rates(self.scheme, dt);
             let omega_alpha = frame.2;
             let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, h_alpha.z, omega_alpha);
@@ -622,10 +634,9 @@ impl<'a> NewtonSteps<'a> {
             // is one Newton correction off, times the axial stiffness (it put the axial force of a
             // cantilever hanging still under gravity 1.2e-3 N off, 5 times what the test allows).
             let rates = self.model.damping.is_some().then_some((&self.v[..], &self.clamps_now.v[..], 0.0));
-            self.model.internal(&self.q, &self.clamps_now.x, rates, &mut self.f_int_previous, None);
+            let share = self.hub.as_mut().map(|hub| hub.share(hub.h.z, None, true));
+            self.model.internal(&self.q, &self.clamps_now.x, rates, &mut self.f_int_previous, None, share);
             if let Some(hub) = self.hub.as_mut() {
-                hub.coupling.clear();
-                self.model.hub_internal(&self.q, &self.clamps_now.x, rates, hub.h.z, None, &mut hub.coupling);
                 hub.internal_previous = hub.coupling.force;
             }
         }
@@ -683,7 +694,7 @@ pub(crate) fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> 
             let load = k as f64 / increments as f64;
             let (w2, wd, ah) = (load * omega * omega, load * omega_dot, [load * a_hub[0], load * a_hub[1]]);
             for _ in 0..50 {
-                model.internal(&q, roots, None, &mut force, Some(&mut tangent));
+                model.internal(&q, roots, None, &mut force, Some(&mut tangent), None);
                 let at_rest =
                     Kinematics { q: &q, v: &zero, a: &zero, roots, roots_v, roots_a, field: Some((ah, wd, w2)) };
                 let mut mass = model.zeros();
@@ -695,6 +706,7 @@ pub(crate) fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> 
                     0.0,
                     &mut force,
                     Some(&mut mass),
+                    None,
                 );
                 tangent.axpy(-w2, &mass);
                 if lu.factor(&tangent).is_err() {
