@@ -10,6 +10,19 @@ fn hub(r: &Response, k: usize) -> Vec<f64> {
     r.hub.iter().map(|h| h[k]).collect()
 }
 
+/// The run of the shipped scenario `file` (in scenarios/).
+fn shipped(file: &str) -> flexbeam::analysis::simulation::RunResult {
+    let path = std::path::Path::new(crate::common::REPO).join("scenarios").join(file);
+    let s = flexbeam::model::scenario::Scenario::from_file(&path).unwrap();
+    flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap()
+}
+
+/// The mean hub angle from time `from` on (a coasting spacecraft's, about which its bus swings).
+fn coasting_angle(r: &Response, from: f64) -> f64 {
+    let coasting: Vec<f64> = r.times.iter().zip(hub(r, 0)).filter(|(t, _)| **t >= from).map(|(_, x)| x).collect();
+    coasting.iter().sum::<f64>() / coasting.len() as f64
+}
+
 fn peak(values: &[f64]) -> f64 {
     values.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
 }
@@ -269,13 +282,10 @@ fn small_motions_of_a_tree_on_a_floating_hub_are_those_of_its_plant() {
 /// alike in their own axes, to Newton's tolerance.
 #[test]
 fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
-    let path = std::path::Path::new(crate::common::REPO).join("scenarios/spacecraft_slew.toml");
-    let s = flexbeam::model::scenario::Scenario::from_file(&path).unwrap();
-    let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    let result = shipped("spacecraft_slew.toml");
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let j_t = 200.0 + 2.0 * 1.2 * (9.0_f64.powi(3) - 1.0) / 3.0;
-    let coasting: Vec<f64> = r.times.iter().zip(hub(r, 0)).filter(|(t, _)| **t >= 8.0).map(|(_, x)| x).collect();
-    let mean = coasting.iter().sum::<f64>() / coasting.len() as f64;
+    let mean = coasting_angle(r, 8.0);
     let rigid = 50.0 * 16.0 / j_t;
     assert!((mean / rigid - 1.0).abs() < 1e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
     let balances = r.balances.unwrap();
@@ -301,16 +311,12 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
 /// against the bus's), in 2 Newton iterations a step.
 #[test]
 fn the_shipped_free_spacecraft_turns_about_its_centre_of_mass() {
-    let path = std::path::Path::new(crate::common::REPO).join("scenarios/spacecraft_free_slew.toml");
-    let s = flexbeam::model::scenario::Scenario::from_file(&path).unwrap();
-    let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    let result = shipped("spacecraft_free_slew.toml");
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let (first_moment, m_total) = (4.8 * 3.0 + 3.0 * 5.0, 177.0);
     let j_c = 200.0 + 2.0 * 1.2 * (9.0_f64.powi(3) - 1.0) / 3.0 + 1.2 * (125.0 - 1.0) / 3.0 + 75.0
         - first_moment * first_moment / m_total;
-    let theta = hub(r, 0);
-    let coasting: Vec<f64> = r.times.iter().zip(&theta).filter(|(t, _)| **t >= 8.0).map(|(_, x)| *x).collect();
-    let mean = coasting.iter().sum::<f64>() / coasting.len() as f64;
+    let (theta, mean) = (hub(r, 0), coasting_angle(r, 8.0));
     let rigid = 50.0 * 16.0 / j_c;
     assert!((mean / rigid - 1.0).abs() < 2e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
     let c = first_moment / m_total;
@@ -386,9 +392,7 @@ fn a_servo_holds_its_hub_against_a_constant_disturbance() {
 /// 3.2e-3 off). Damped, the run writes no energy balance.
 #[test]
 fn the_shipped_servo_tracks_its_slew_and_settles() {
-    let path = std::path::Path::new(crate::common::REPO).join("scenarios/robot_arm_servo.toml");
-    let s = flexbeam::model::scenario::Scenario::from_file(&path).unwrap();
-    let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    let result = shipped("robot_arm_servo.toml");
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let torque = hub(r, 2);
     assert!(peak(&torque) <= 120.0 && torque.iter().any(|tau| tau.abs() == 120.0), "{}", peak(&torque));

@@ -184,9 +184,15 @@ fn hub_body(c: &mut Criterion) {
     let servo = with_motion(&format!(
         "[hub]\ninertia = 200.0\n[motion]\nprofile = \"servo\"\nkp = 5000.0\nkd = 2000.0\n[motion.reference]\n{slew}"
     ));
+    let floating = with_motion(
+        "[hub]\ninertia = 200.0\npivot = \"free\"\nmass = 150.0\n[motion]\nprofile = \"torque\"\n\
+         torque_steps = [[0.0, 50.0], [4.0, -50.0], [8.0, 0.0]]",
+    );
     let mut group = c.benchmark_group("l_hub_body_two_panels_20s");
     group.sample_size(10);
-    for (name, s) in [("prescribed_slew", &prescribed), ("torque", &torque), ("servo", &servo)] {
+    for (name, s) in
+        [("prescribed_slew", &prescribed), ("torque", &torque), ("torque_floating", &floating), ("servo", &servo)]
+    {
         group.bench_function(name, |b| b.iter(|| run(black_box(s), &mut |_, _| {}).unwrap()));
     }
     group.finish();
