@@ -274,7 +274,7 @@ impl Divergence {
 /// (kinetic, strain, gravity's, the hub's own) against the torque's work (None with damping,
 /// which dissipates); `H - H_0 = int tau dt`, the angular momentum about the pivot (a free hub:
 /// about where its centre started) against the torque's impulse (None under gravity, whose
-/// moment it leaves out); and for a free hub `p - p_0 = m_total g t`, the linear momentum (read
+/// moment it leaves out); and for a free hub `p - p_0 = m_total g t + int F dt`, the linear momentum (read
 /// against the largest momentum the hub body traded with the beams, where that is larger).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Balances {
@@ -684,7 +684,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
                 energy.record(e - e0, h.work);
                 momentum.record(m.angular_momentum - m0.angular_momentum, h.impulse);
                 for k in 0..2 {
-                    linear.record(m.momentum[k] - m0.momentum[k], m.mass * gravity[k] * sample.t);
+                    linear.record(m.momentum[k] - m0.momentum[k], m.mass * gravity[k] * sample.t + h.force_impulse[k]);
                     linear.widen(hub_mass * hub.velocity[k]);
                 }
             }

@@ -110,6 +110,9 @@ pub struct HubBody {
     pub inertia: f64,
     pub pivot: Pivot,
     pub drive: HubDrive,
+    /// The force on a free hub's centre, N, inertial axes (the hub's at t = 0), from the torque
+    /// table's `force_x`, `force_y` (None: no force).
+    pub force: Option<Arc<[CubicSpline; 2]>>,
 }
 
 /// What holds a hub body.
@@ -130,6 +133,11 @@ impl HubBody {
             Pivot::Free { mass } => mass,
         };
         [m, m, self.inertia]
+    }
+
+    /// The force on its centre at t, N.
+    pub fn force_at(&self, t: f64) -> [f64; 2] {
+        self.force.as_ref().map_or([0.0, 0.0], |f| [f[0].value(t), f[1].value(t)])
     }
 
     /// Whether its centre translates.

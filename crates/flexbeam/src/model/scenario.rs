@@ -650,15 +650,22 @@ impl Validator<'_> {
         };
         if profile == "servo" {
             let (servo, table_end) = self.servo(motion)?;
-            return Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Servo(servo) }), table_end));
+            return Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Servo(servo), force: None }), table_end));
         }
         let rows = match (&motion.torque_steps, &motion.file) {
             (Some(rows), None) => rows,
             (None, Some(file)) => {
                 let path = self.file.parent().unwrap_or(Path::new("")).join(file);
-                let (table, t_last) =
-                    table::read_torque(&path).map_err(|problem| self.invalid("motion.file", problem))?;
-                return Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Table(Arc::new(table)) }), Some(t_last)));
+                let table = table::read_torque(&path).map_err(|problem| self.invalid("motion.file", problem))?;
+                if table.force.is_some() && pivot == Pivot::Fixed {
+                    return Err(self.invalid(
+                        "motion.file",
+                        "force_x and force_y push a free hub's centre (hub.pivot = \"free\"); a fixed pivot takes \
+                        any force: leave them out",
+                    ));
+                }
+                let (drive, force) = (HubDrive::Table(Arc::new(table.torque)), table.force.map(Arc::new));
+                return Ok((Some(HubBody { inertia, pivot, drive, force }), Some(table.t_last)));
             }
             (Some(_), Some(_)) => {
                 return Err(self.invalid("motion.file", "give either torque_steps or a torque table (file), not both"))
@@ -694,7 +701,7 @@ impl Validator<'_> {
         if steps.is_empty() {
             return Err(self.invalid("motion.torque_steps", "must list at least one [t, torque]"));
         }
-        Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Steps(steps) }), None))
+        Ok((Some(HubBody { inertia, pivot, drive: HubDrive::Steps(steps), force: None }), None))
     }
 
     /// `profile = "servo"`: its gains, its saturation and its reference motion, with the end of

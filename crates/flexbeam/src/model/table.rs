@@ -52,16 +52,35 @@ pub fn read(path: &Path) -> Result<MotionTable, String> {
     Ok(MotionTable { spin: Spin::Table(Arc::new(spin)), translation, t_last: t[t.len() - 1] })
 }
 
-/// A hub body's torque as a table (`profile = "torque"` with `file`): columns `t` (s) and
-/// `torque` (N m), splined; with the last sample time.
-pub fn read_torque(path: &Path) -> Result<(CubicSpline, f64), String> {
+/// A hub body's drive as a table (`profile = "torque"` with `file`): columns `t` (s) and
+/// `torque` (N m), and for a free hub optionally `force_x`, `force_y` (N, on its centre,
+/// inertial axes: the hub's at t = 0), splined.
+#[derive(Clone, Debug)]
+pub struct TorqueTable {
+    pub torque: CubicSpline,
+    pub force: Option<[CubicSpline; 2]>,
+    /// The last sample time, s.
+    pub t_last: f64,
+}
+
+pub fn read_torque(path: &Path) -> Result<TorqueTable, String> {
     let shown = path.display();
-    let (_, t, data) = read_samples(path, |headers, column| match column("torque") {
-        Some(c) => Ok(vec![c]),
-        None => Err(format!("{shown}: needs a column \"torque\" (N m); its header is {headers:?}")),
+    let (names, t, data) = read_samples(path, |headers, column| {
+        let Some(torque) = column("torque") else {
+            return Err(format!("{shown}: needs a column \"torque\" (N m); its header is {headers:?}"));
+        };
+        match (column("force_x"), column("force_y")) {
+            (Some(x), Some(y)) => Ok(vec![torque, x, y]),
+            (None, None) => Ok(vec![torque]),
+            (Some(_), None) | (None, Some(_)) => {
+                Err(format!("{shown}: give both force_x and force_y (N), or neither; its header is {headers:?}"))
+            }
+        }
     })?;
     let t_last = t[t.len() - 1];
-    Ok((CubicSpline::new(t, data[0].clone()), t_last))
+    let spline = |k: usize| CubicSpline::new(t.clone(), data[k].clone());
+    let force = (names.len() == 3).then(|| [spline(1), spline(2)]);
+    Ok(TorqueTable { torque: spline(0), force, t_last })
 }
 
 /// The samples of a table: the column `t` (checked: from 0, strictly increasing, enough for a
@@ -159,10 +178,15 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("torque.csv");
         std::fs::write(&path, "t,torque\n0,0\n1,10\n2,20\n3,30\n").unwrap();
-        let (spline, t_last) = read_torque(&path).unwrap();
-        assert!((spline.value(1.5) - 15.0).abs() < 1e-12 && t_last == 3.0);
+        let table = read_torque(&path).unwrap();
+        assert!((table.torque.value(1.5) - 15.0).abs() < 1e-12 && table.t_last == 3.0 && table.force.is_none());
         std::fs::write(&path, "t,tau\n0,0\n1,10\n2,20\n3,30\n").unwrap();
         assert!(read_torque(&path).unwrap_err().contains("needs a column \"torque\""));
+        std::fs::write(&path, "t,torque,force_y,force_x\n0,0,1,0\n1,10,1,2\n2,20,1,4\n3,30,1,6\n").unwrap();
+        let force = read_torque(&path).unwrap().force.unwrap();
+        assert!((force[0].value(1.5) - 3.0).abs() < 1e-12 && (force[1].value(2.5) - 1.0).abs() < 1e-12);
+        std::fs::write(&path, "t,torque,force_x\n0,0,1\n1,10,1\n2,20,1\n3,30,1\n").unwrap();
+        assert!(read_torque(&path).unwrap_err().contains("both force_x and force_y"));
         std::fs::remove_file(&path).ok();
     }
 

@@ -105,9 +105,13 @@ struct HubCoordinates<'a> {
     /// The torque from t_n on (what a sample at t_n reports), and over the last step, N m.
     torque: f64,
     torque_step: f64,
-    /// The torque's work (J) and impulse (N m s) since t = 0 ([`HubSample`]).
+    /// The force on a free hub's centre over the last step, N.
+    force_step: [f64; 2],
+    /// The torque's and force's work (J), their angular impulse about the origin (N m s) and the
+    /// force's impulse (N s) since t = 0 ([`HubSample`]).
     work: f64,
     impulse: f64,
+    force_impulse: [f64; 2],
     /// The internal forces' generalized force on the hub at t_n, which generalized-alpha blends.
     internal_previous: Vector3<f64>,
     /// This iteration's forces and derivatives on the hub, and the held border, `Y` and `S^-1`.
@@ -132,8 +136,10 @@ impl<'a> HubCoordinates<'a> {
             h_star: Vector3::zeros(),
             torque: 0.0,
             torque_step: 0.0,
+            force_step: [0.0; 2],
             work: 0.0,
             impulse: 0.0,
+            force_impulse: [0.0; 2],
             internal_previous: Vector3::zeros(),
             coupling: HubCoupling::zeros(n),
             border: column(),
@@ -180,6 +186,7 @@ impl<'a> HubCoordinates<'a> {
             torque: self.torque,
             work: self.work,
             impulse: self.impulse,
+            force_impulse: self.force_impulse,
         }
     }
 
@@ -240,9 +247,9 @@ impl<'a> HubCoordinates<'a> {
         HubShare { angle, factors, out: &mut self.coupling }
     }
 
-    /// The generalized force of the drive and of gravity on the body's own mass: `(m g, tau)`.
-    fn applied(&self, torque: f64, g: [f64; 2]) -> Vector3<f64> {
-        Vector3::new(self.mass.x * g[0], self.mass.y * g[1], torque)
+    /// The generalized force of the drive and of gravity on the body's own mass: `(m g + F, tau)`.
+    fn applied(&self, torque: f64, force: [f64; 2], g: [f64; 2]) -> Vector3<f64> {
+        Vector3::new(self.mass.x * g[0] + force[0], self.mass.y * g[1] + force[1], torque)
     }
 }
 
@@ -399,7 +406,7 @@ impl<'a> NewtonSteps<'a> {
             model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass), share);
         let hub_residual = body.map(|body| {
             body.torque = body.torque_from(t, self.dt);
-            body.applied(body.torque, self.gravity) + drag - body.coupling.force
+            body.applied(body.torque, body.body.force_at(t), self.gravity) + drag - body.coupling.force
         });
         for i in 0..n {
             if mass.get(i, i) == 0.0 {
@@ -574,13 +581,14 @@ impl<'a> NewtonSteps<'a> {
             let omega_alpha = frame.2;
             let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, h_alpha.z, omega_alpha);
             hub.torque_step = torque;
+            hub.force_step = hub.body.force_at(t - alpha_f * dt);
             if refresh {
                 // A servo's torque depends on the iterate: `-dtau/dtheta_{n+1}` joins the corner.
                 hub.coupling.corner[(2, 2)] -= (1.0 - alpha_f) * (d_theta + d_omega * velocity_factor);
             }
             let inertia = (acceleration * (1.0 - alpha_m) + hub.acceleration * alpha_m).component_mul(&hub.mass);
             // The frame's drag on the structure pushes the hub the other way.
-            hub.applied(torque, self.gravity) + drag - hub.coupling.force - inertia
+            hub.applied(torque, hub.force_step, self.gravity) + drag - hub.coupling.force - inertia
         });
         if refresh {
             let singular = StepError::Singular { t, column: None };
@@ -625,8 +633,10 @@ impl<'a> NewtonSteps<'a> {
             // The clamps at the converged h (the last iteration's were one correction off).
             let (rate, acceleration) = hub.rates(self.scheme, dt);
             self.clamps_now.follow(self.model, &HubCoordinates::instant(&hub.h, &rate, &acceleration));
-            hub.work += dt * hub.torque_step * 0.5 * (hub.rate.z + rate.z);
-            hub.impulse += dt * hub.torque_step;
+            let (f, mean, centre) = (hub.force_step, (hub.rate + rate) * 0.5, (hub.h + hub.h_previous) * 0.5);
+            hub.work += dt * (hub.torque_step * mean.z + f[0] * mean.x + f[1] * mean.y);
+            hub.impulse += dt * (hub.torque_step + centre.x * f[1] - centre.y * f[0]);
+            hub.force_impulse = [hub.force_impulse[0] + dt * f[0], hub.force_impulse[1] + dt * f[1]];
             (hub.rate, hub.acceleration) = (rate, acceleration);
         }
         if alpha_f != 0.0 {

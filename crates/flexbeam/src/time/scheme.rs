@@ -83,10 +83,13 @@ pub struct HubSample {
     pub motion: HubInstant,
     /// The torque on the hub, N m.
     pub torque: f64,
-    /// The torque's work on the hub since t = 0, `sum dt tau (omega_n + omega_{n+1}) / 2` (J),
-    /// and its impulse, `sum dt tau` (N m s), over the steps.
+    /// The work on the hub since t = 0 of its torque and of the force on a free hub's centre,
+    /// `sum dt (tau (omega_n + omega_{n+1}) + F . (V_n + V_{n+1})) / 2` (J), their angular impulse
+    /// about the origin, `sum dt (tau + P x F)` (N m s, P the centre at mid-step), and the force's
+    /// impulse, `sum dt F` (N s), over the steps.
     pub work: f64,
     pub impulse: f64,
+    pub force_impulse: [f64; 2],
 }
 
 /// What a finished integration cost.
