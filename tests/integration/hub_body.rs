@@ -208,7 +208,8 @@ fn a_force_on_a_free_hub_moves_the_whole_structure() {
 /// A free hub and its flexible structure fall together under gravity, undeformed: the hub
 /// centre at `g t^2 / 2`, the beam ends not deflected, whatever the structure's shape (here a
 /// 5 m beam across the radius, 2 kg at its tip, and the hub's own 40 kg in the hub's equation).
-/// Measured 3.5e-12 m off the free fall and 1.2e-12 m (and rad) of deflection (Newton's tolerance).
+/// Measured 3.5e-12 m off the free fall and 1.2e-12 m (and rad) of deflection (Newton's
+/// tolerance), and its momentum and energy balances.
 #[test]
 fn a_free_hub_falls_with_its_structure() {
     let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.5, 0.0]\nlength = 5.0\nangle_deg = 60.0\nelements = 5\n\
@@ -223,6 +224,11 @@ fn a_free_hub_falls_with_its_structure() {
     assert!(off < 1e-9 && y.last().unwrap() < &-19.0, "the hub centre is {off} m off the free fall");
     let deflection = peak(&r.lateral(0).collect::<Vec<_>>()).max(peak(&hub(r, 0)));
     assert!(deflection < 1e-9, "the falling structure deflects by {deflection}");
+    // Its momentum grows by the weight's impulse, (40 + 6 + 2) kg g t (measured to 7e-13 of
+    // it), and its energy stays (to 1.2e-8 J of the 10 kJ it falls through).
+    let balances = r.balances.unwrap();
+    let (linear, energy) = (balances.linear_momentum.unwrap(), balances.energy.unwrap());
+    assert!(linear.relative() < 1e-11 && linear.scale > 900.0 && energy.departure < 1e-6, "{balances:?}");
 }
 
 /// Small motions of a tree that is neither radial nor on the hub's axis: a 5 m beam rooted

@@ -1297,6 +1297,55 @@ mod tests {
         }
     }
 
+    /// The corner's curvature term of the point masses the hub carries, `-(R r0) . f`: with the
+    /// hub at rest (no rate, no angular acceleration) their force `m (a - g)` does not change as
+    /// the hub turns, so the hub force's derivative with respect to theta is that term alone (the
+    /// beam massless, so that only the carried mass has inertia; its centre accelerating and
+    /// gravity slanted, so that both of the force's components act).
+    #[test]
+    fn the_carried_masses_lever_turns_with_the_hub() {
+        use crate::model::structure::Material;
+        use crate::model::structure::{Beam, Layout, Mount, PointMass};
+        let material = Material { mass_per_length: 0.0, ..Material::PAPER };
+        let layout = Layout {
+            beams: vec![Beam { length: 3.0, angle: 0.35, elements: 2, material }],
+            mounts: vec![Mount::Hub { root: [0.8, -0.3] }],
+            names: vec!["arm".into()],
+            masses: vec![PointMass { beam: 0, s: 0.0, mass: 0.7, inertia: 0.05 }],
+        };
+        let model = NonlinearModel::new(&Structure::new(&layout));
+        let (n, nodes) = (model.dofs(), model.structure.nodes().len());
+        let zero = vec![0.0; n];
+        let hub_force = |theta: f64| {
+            let hub =
+                HubInstant { position: [0.1, -0.2], acceleration: [0.3, -0.5], angle: theta, ..HubInstant::default() };
+            let (mut x, mut xv, mut xa) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
+            model.clamp(&hub, &mut x, &mut xv, &mut xa);
+            let state = Kinematics { q: &zero, v: &zero, a: &zero, roots: &x, roots_v: &xv, roots_a: &xa, field: None };
+            let (mut force, mut out) = (vec![0.0; n], HubCoupling::zeros(n));
+            let share = HubShare { angle: theta, factors: Some((0.0, 1.0)), out: &mut out };
+            model.inertia_forces(
+                &state,
+                [0.4, -9.81],
+                ([0.0; 2], [0.0; 2], 0.0),
+                1.0,
+                0.0,
+                &mut force,
+                None,
+                Some(share),
+            );
+            out
+        };
+        let (theta, h) = (0.4, 1e-6);
+        let at = hub_force(theta);
+        let (plus, minus) = (hub_force(theta + h), hub_force(theta - h));
+        for r in 0..3 {
+            let fd = (plus.force[r] - minus.force[r]) / (2.0 * h);
+            assert!((fd - at.corner[(r, 2)]).abs() < 1e-8, "corner ({r}, 2): {} against {fd}", at.corner[(r, 2)]);
+        }
+        assert!(at.corner[(2, 2)].abs() > 0.1, "the lever's term is there: {}", at.corner[(2, 2)]);
+    }
+
     #[test]
     fn rigid_motion_has_no_internal_force() {
         let el = Corotational {
