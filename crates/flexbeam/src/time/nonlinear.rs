@@ -374,7 +374,8 @@ impl<'a> NewtonSteps<'a> {
 
     /// The accelerations consistent with the state at t (q, v and the clamps, the hub at `hub`):
     /// `M(q) a = -(f_int + f_d + f_inertia(a = 0) - f_g)`, with the hub body's rows
-    /// `diag(m, m, J) h'' + G^T (...) = (m g, tau) + drag` bordering it, tau the torque from t on. A run starts so, and
+    /// `diag(m, m, J) h'' + G^T (...) = (m g + F, tau) + drag` bordering it, tau the torque from t
+    /// on. A run starts so, and
     /// restarts so at each switch of the torque, where the accelerations jump: carried over, the
     /// old ones would leave the rates off by a step's share of the jump. The LU then holds the
     /// mass matrix, which the next step replaces.
@@ -505,7 +506,7 @@ impl<'a> NewtonSteps<'a> {
     /// turns with the hub and its elements with their nodes; an objective tangent turns with them,
     /// `K ~ R K_0 R^T` (R turning each node's translation by the change of its rotation since the
     /// tangent was formed), so the held one is solved as `R K_0^-1 R^T`. A hub body adds its rows,
-    /// `diag(m, m, J) h''_{n+1-alpha_m} + G^T f_c - (m g, tau) - drag` ([`HubCoordinates::torque_in_step`],
+    /// `diag(m, m, J) h''_{n+1-alpha_m} + G^T f_c - (m g + F, tau) - drag` ([`HubCoordinates::torque_in_step`],
     /// [`HubCoupling`]), bordering the matrix.
     fn newton_iteration(
         &mut self,
