@@ -206,17 +206,18 @@ fn a_beam_on_a_free_hub_has_the_exact_coupled_frequencies() {
 }
 
 /// The exact frequencies (rad/s) of the cantilever of [`free_hub_roots`] on a hub of mass m and
-/// inertia J floating free: the hub's centre also moves across the beam, by `T = Y(0) - r Y'(0)`,
+/// inertia J floating free (`(m, J, kp)`): the hub's centre also moves across the beam, by `T = Y(0) - r Y'(0)`,
 /// under the root's shear, `-m w^2 T + EI Y'''(0) = 0` (Hamilton's principle, as the rotation's
-/// row); the translation along the beam moves only its axial modes, far above these.
-fn floating_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, m: f64, j: f64, count: usize) -> Vec<f64> {
+/// row; a servo's stiffness kp turns `J w^2` into `J w^2 - kp`); the translation along the beam
+/// moves only its axial modes, far above these.
+fn floating_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, (m, j, kp): (f64, f64, f64), count: usize) -> Vec<f64> {
     let det = |b: f64| {
         let w2 = b.powi(4) * ei / rho_a;
         let (ch, sh, c, s) = ((b * l).cosh(), (b * l).sinh(), (b * l).cos(), (b * l).sin());
-        let (m_w2, j_w2b, e3, e2) = (m * w2, j * w2 * b, ei * b.powi(3), ei * b * b);
+        let (m_w2, j_w2b, e3, e2) = (m * w2, (j * w2 - kp) * b, ei * b.powi(3), ei * b * b);
         // Columns: cosh, sinh, cos, sin; rows: the hub's translation and rotation (each over the
         // size of its terms), the free end's moment and shear (over cosh).
-        let (row_t, row_r) = (m_w2 * (1.0 + r * b) + e3, e2 + j_w2b + r * e3);
+        let (row_t, row_r) = (m_w2 * (1.0 + r * b) + e3, e2 + j_w2b.abs() + r * e3);
         #[rustfmt::skip]
         let matrix = nalgebra::Matrix4::new(
             -m_w2 / row_t, (m_w2 * r * b + e3) / row_t, -m_w2 / row_t, (m_w2 * r * b - e3) / row_t,
@@ -258,7 +259,7 @@ fn a_beam_on_a_floating_hub_has_the_exact_coupled_frequencies() {
     };
     for (r, angle) in [(0.0, 0.0), (1.0, 30.0)] {
         for (m, j) in [(1.0, 1.0), (12.0, 50.0), (200.0, 400.0), (1e4, 1e5)] {
-            let exact = floating_hub_roots(ei, rho_a, l, r, m, j, 3);
+            let exact = floating_hub_roots(ei, rho_a, l, r, (m, j, 0.0), 3);
             let fe = modes(r, angle, m, j);
             for (k, (w, x)) in fe.iter().zip(&exact).enumerate() {
                 let bound = [4e-6, 3e-5, 1e-4][k];
@@ -269,6 +270,35 @@ fn a_beam_on_a_floating_hub_has_the_exact_coupled_frequencies() {
     let ends = |m: f64| modes(0.0, 0.0, m, m)[0] / scale;
     assert!((ends(1e-6) / 4.730_040_7_f64.powi(2) - 1.0).abs() < 1e-5, "free-free: {}", ends(1e-6));
     assert!((ends(1e9) / 1.875_104_1_f64.powi(2) - 1.0).abs() < 1e-5, "clamped-free: {}", ends(1e9));
+}
+
+/// A servo holding a hub that floats free (kp from 1e2 to 1e6 N m/rad on a 12 kg, 50 kg m^2 hub,
+/// the beam rooted 1 m out at 30 deg): `modes` lists the hub's two free translations at 0 rad/s,
+/// then the closed loop's frequencies of the floating equation with `J w^2 - kp`. Measured: the
+/// first within 6e-8 of it either way (the root's bisection and the eigensolver), the second and
+/// third above it by at most 2.1e-6 and 1.6e-5 (the consistent mass); the bounds about three
+/// times that.
+#[test]
+fn a_servo_on_a_floating_hub_has_the_exact_closed_loop_frequencies() {
+    let (ei, rho_a, l) = (Material::PAPER.ei(), Material::PAPER.mass_per_length, 10.0_f64);
+    for kp in [1e2, 1e4, 1e6] {
+        let text = format!(
+            "[[beam]]\nfrom = \"hub\"\nroot = [{:?}, 0.5]\nlength = 10.0\nangle_deg = 30.0\nelements = 20\n\
+             [hub]\ninertia = 50.0\npivot = \"free\"\nmass = 12.0\n[motion]\nprofile = \"servo\"\nkp = {kp:?}\n\
+             kd = 100.0\n[motion.reference]\nprofile = \"none\"\n[simulation]\nt_end = 1.0\nmodels = [\"nonlinear\"]\n",
+            3f64.sqrt() / 2.0
+        );
+        let s = crate::common::scenario(&text);
+        let c = flexbeam::study::compare::campbell(&s, &[0.0], 5).unwrap();
+        let fe = &c.stiffened[0].without_coriolis;
+        assert_eq!(fe[..2], [0.0; 2], "the free translations come first");
+        let exact = floating_hub_roots(ei, rho_a, l, 1.0, (12.0, 50.0, kp), 3);
+        for (k, (w, x)) in fe[2..].iter().zip(&exact).enumerate() {
+            let bound = [2e-7, 6e-6, 5e-5][k];
+            assert!(w / x - 1.0 > -2e-7 && w / x - 1.0 < bound, "kp = {kp}: mode {}: {w} against {x} rad/s", k + 1);
+        }
+        assert!(c.note.as_deref().unwrap().contains("floating free"));
+    }
 }
 
 /// A servo holds the hub (`profile = "servo"`): `modes` gives the closed loop's spectrum, the

@@ -57,11 +57,6 @@ pub enum SimulationError {
         the hub torque, and a prescribed hub has none"
     )]
     NoHubBody,
-    #[error(
-        "a free-floating hub (hub.pivot = \"free\") is integrated by the nonlinear model; its linear coupled \
-        modes and state-space plant are not built yet (those of a hub about a fixed pivot are)"
-    )]
-    FreeHubLinear,
     /// A failure of one model's build or integration, naming the model.
     #[error("the {model} model: {cause}")]
     Model { model: ModelKind, cause: Box<SimulationError> },
@@ -88,7 +83,6 @@ impl SimulationError {
             SimulationError::HubBody => "hub_body_not_integrated",
             SimulationError::HubSpin(_) => "hub_body_spin",
             SimulationError::NoHubBody => "no_hub_body",
-            SimulationError::FreeHubLinear => "free_hub_not_linearised",
             SimulationError::Model { cause, .. } => cause.code(),
         }
     }

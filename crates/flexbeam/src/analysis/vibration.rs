@@ -287,15 +287,21 @@ pub fn free_hub_spectrum(
 /// J_t]]` ([`FreeHub`]'s b and J_t), the stiffness `[[K, 0], [0, kp]]` and the structure's
 /// damping `[[C_d, 0], [0, 0]]`. The servo's damping is left out: it can overdamp the hub's
 /// modes, which a list of frequencies does not show.
+///
+/// A hub of mass `mass` floating free keeps its centre's translation free: eliminated from the
+/// equations (its rows carry no stiffness and no force), it leaves the mass the Schur
+/// complement `M_a - C R_xy^-1 C^T` over (q, theta), C the x and y columns of the whole mass
+/// matrix; the two rigid translations come first, at 0 rad/s.
 pub fn servo_hub_spectrum(
     system: &LinearSystem,
     structure: &Structure,
     inertia: f64,
+    mass: Option<f64>,
     kp: f64,
     count: usize,
 ) -> Result<Spectrum, EigenError> {
     let n = system.order();
-    let hub = FreeHub::new(system, structure, inertia, None);
+    let hub = FreeHub::new(system, structure, inertia, mass);
     let bordered = |m: &BandMatrix, border: Option<&[f64]>, corner: f64| {
         let (kl, ku) = m.bandwidths();
         let mut out = BandMatrix::zeros(n + 1, n, n);
@@ -312,8 +318,25 @@ pub fn servo_hub_spectrum(
         out
     };
     let damping = system.damping.as_ref().map(|c| bordered(c, None, 0.0));
+    let mut closed_mass = bordered(&system.mass, Some(hub.coupling()), hub.total_inertia());
+    let translations = hub.borders.len() - 1;
+    if translations > 0 {
+        let inverse = hub.rigid.view((0, 0), (2, 2)).into_owned().try_inverse().expect("a positive total mass");
+        let column = |i: usize, a: usize| if a < n { hub.borders[i][a] } else { hub.rigid[(2, i)] };
+        for a in 0..=n {
+            for b in 0..=n {
+                let mut term = 0.0;
+                for i in 0..2 {
+                    for j in 0..2 {
+                        term += column(i, a) * inverse[(i, j)] * column(j, b);
+                    }
+                }
+                closed_mass.add(a, b, -term);
+            }
+        }
+    }
     let closed = LinearSystem {
-        mass: bordered(&system.mass, Some(hub.coupling()), hub.total_inertia()),
+        mass: closed_mass,
         centrifugal: None,
         gyroscopic: bordered(&system.gyroscopic, None, 0.0),
         stiffness: bordered(&system.stiffness, None, kp),
@@ -322,7 +345,14 @@ pub fn servo_hub_spectrum(
         damping,
         elastic: None,
     };
-    spectrum(&closed, 0.0, [0.0, 0.0], count.min(n + 1))
+    let mut s = spectrum(&closed, 0.0, [0.0, 0.0], count.saturating_sub(translations).min(n + 1).max(1))?;
+    for _ in 0..translations {
+        s.without_coriolis.insert(0, 0.0);
+        s.with_coriolis.insert(0, 0.0);
+        s.damping_ratios.insert(0, Some(0.0));
+        s.growth_rates.insert(0, 0.0);
+    }
+    Ok(s)
 }
 
 /// The undeformed structure's mass (kg) and first moment about the hub centre (kg m, hub

@@ -454,7 +454,6 @@ fn free_hub_campbell(
     }
     let mass = match hub.pivot {
         Pivot::Fixed => None,
-        Pivot::Free { .. } if matches!(hub.drive, HubDrive::Servo(_)) => return Err(SimulationError::FreeHubLinear),
         Pivot::Free { mass } => Some(mass),
     };
     let (structure, system) = at_rest(scenario)?;
@@ -475,12 +474,15 @@ fn free_hub_campbell(
             ),
         ),
         HubDrive::Servo(servo) => (
-            servo_hub_spectrum(&system, &structure, inertia, servo.kp, count)?,
+            servo_hub_spectrum(&system, &structure, inertia, mass, servo.kp, count)?,
             format!(
-                "the hub (inertia {inertia} kg m^2) is held by its servo's stiffness, kp = {} N m/rad: these \
+                "the hub (inertia {inertia} kg m^2) is held by its servo's stiffness, kp = {} N m/rad{}: these \
                 are the closed loop's modes without the servo's damping kd (which can overdamp them) and \
                 saturation; at rest the stiffened and unstiffened models agree",
-                servo.kp
+                servo.kp,
+                mass.map_or(String::new(), |m| format!(
+                    ", floating free with its {m} kg (the first two modes, at 0 rad/s, its translations)"
+                ))
             ),
         ),
     };
