@@ -439,7 +439,11 @@ impl<'a> NewtonSteps<'a> {
         let TimeScheme { alpha_m, alpha_f, beta, .. } = self.scheme;
         let dt = self.dt;
         let t_alpha = t - alpha_f * dt;
-        let prescribed_frame = self.frame.at(t_alpha).frame();
+        // A hub body's frame comes from its iterate, in each Newton iteration.
+        let prescribed_frame = match self.hub {
+            None => self.frame.at(t_alpha).frame(),
+            Some(_) => ([0.0; 2], [0.0; 2], 0.0),
+        };
         match self.hub.as_mut() {
             None => {
                 self.clamps_now.follow(self.model, &self.frame.at(t));
