@@ -56,6 +56,16 @@ pub struct Spectrum {
 pub const ROUND_OFF: f64 = 1e-9;
 
 impl Spectrum {
+    /// Puts `count` rigid modes first: at 0 rad/s, undamped, not growing.
+    fn lead_with_rigid_modes(&mut self, count: usize) {
+        for _ in 0..count {
+            self.without_coriolis.insert(0, 0.0);
+            self.with_coriolis.insert(0, 0.0);
+            self.damping_ratios.insert(0, Some(0.0));
+            self.growth_rates.insert(0, 0.0);
+        }
+    }
+
     /// Stable when no eigenvalue has a real part above round-off.
     pub fn is_stable(&self) -> bool {
         self.growth_rate <= 0.0
@@ -171,7 +181,7 @@ pub fn spectrum(
 /// theta beside q, `M q'' + b theta'' + K q = 0` and `b^T q'' + J_t theta'' = tau`, where `b =
 /// -f_omega'` couples the hub's rotation to the beams (the Euler load per unit angular
 /// acceleration, negated) and `J_t = J + j_b`, j_b the undeformed structure's rigid inertia
-/// about the centre ([`rigid_inertia`]). Eliminating theta'' leaves the pencil
+/// about the centre ([`RigidBody`]). Eliminating theta'' leaves the pencil
 /// `(K, M - b b^T / J_t)` of the flexible modes; the rigid rotation of hub and beams together
 /// (q = 0) is the other mode, at 0 rad/s. A hub of mass m floating free adds its centre's
 /// translation: the coordinates h = (x, y, theta), the borders `B = -(f_a1, f_a2, f_omega')`
@@ -193,12 +203,12 @@ impl FreeHub {
         let n = system.order();
         let border = |term: LoadTerm| -> Vec<f64> { system.loads[term].iter().map(|f| -f).collect() };
         let b = border(LoadTerm::SpinAcceleration);
-        let total = inertia + rigid_inertia(structure);
+        let body = RigidBody::of(structure);
+        let total = inertia + body.inertia;
         let (borders, rigid) = match mass {
             None => (vec![b], DMatrix::from_element(1, 1, total)),
             Some(m) => {
-                let (m_s, s) = rigid_mass(structure);
-                let m_t = m + m_s;
+                let (m_t, s) = (m + body.mass, body.first_moment);
                 #[rustfmt::skip]
                 let rigid = DMatrix::from_row_slice(3, 3, &[
                     m_t, 0.0, -s[1],
@@ -221,16 +231,7 @@ impl FreeHub {
             out
         };
         let mut flexible_mass = full(&system.mass);
-        for (a, ba) in borders.iter().enumerate() {
-            for (c, bc) in borders.iter().enumerate() {
-                let r = inverse[(a, c)];
-                for i in 0..n {
-                    for j in 0..n {
-                        flexible_mass.add(i, j, -ba[i] * r * bc[j]);
-                    }
-                }
-            }
-        }
+        subtract_coupling(&mut flexible_mass, &borders, &inverse);
         let flexible = LinearSystem {
             mass: flexible_mass,
             centrifugal: None,
@@ -269,12 +270,7 @@ pub fn free_hub_spectrum(
     let hub = FreeHub::new(system, structure, inertia, mass);
     let rigid = hub.borders.len();
     let mut s = spectrum(&hub.flexible, 0.0, [0.0, 0.0], count.saturating_sub(rigid).max(1))?;
-    for _ in 0..rigid {
-        s.without_coriolis.insert(0, 0.0);
-        s.with_coriolis.insert(0, 0.0);
-        s.damping_ratios.insert(0, Some(0.0));
-        s.growth_rates.insert(0, 0.0);
-    }
+    s.lead_with_rigid_modes(rigid);
     for list in [&mut s.without_coriolis, &mut s.with_coriolis, &mut s.growth_rates] {
         list.truncate(count);
     }
@@ -322,18 +318,10 @@ pub fn servo_hub_spectrum(
     let translations = hub.borders.len() - 1;
     if translations > 0 {
         let inverse = hub.rigid.view((0, 0), (2, 2)).into_owned().try_inverse().expect("a positive total mass");
-        let column = |i: usize, a: usize| if a < n { hub.borders[i][a] } else { hub.rigid[(2, i)] };
-        for a in 0..=n {
-            for b in 0..=n {
-                let mut term = 0.0;
-                for i in 0..2 {
-                    for j in 0..2 {
-                        term += column(i, a) * inverse[(i, j)] * column(j, b);
-                    }
-                }
-                closed_mass.add(a, b, -term);
-            }
-        }
+        // The x and y columns of the whole mass matrix over (q, theta).
+        let columns: Vec<Vec<f64>> =
+            (0..2).map(|i| hub.borders[i].iter().copied().chain([hub.rigid[(2, i)]]).collect()).collect();
+        subtract_coupling(&mut closed_mass, &columns, &inverse);
     }
     let closed = LinearSystem {
         mass: closed_mass,
@@ -346,53 +334,60 @@ pub fn servo_hub_spectrum(
         elastic: None,
     };
     let mut s = spectrum(&closed, 0.0, [0.0, 0.0], count.saturating_sub(translations).min(n + 1).max(1))?;
-    for _ in 0..translations {
-        s.without_coriolis.insert(0, 0.0);
-        s.with_coriolis.insert(0, 0.0);
-        s.damping_ratios.insert(0, Some(0.0));
-        s.growth_rates.insert(0, 0.0);
-    }
+    s.lead_with_rigid_modes(translations);
     Ok(s)
 }
 
-/// The undeformed structure's mass (kg) and first moment about the hub centre (kg m, hub
-/// axes): its beams' and its point masses' (clamped ones too).
-pub(crate) fn rigid_mass(structure: &Structure) -> (f64, [f64; 2]) {
-    let nodes = structure.nodes();
-    let (mut m, mut s) = (0.0, [0.0; 2]);
-    for (k, e) in structure.elements().iter().enumerate() {
-        let r = nodes[structure.element_nodes(k)[0]];
-        let (mass, half) = (e.material.mass_per_length * e.length, 0.5 * e.length);
-        m += mass;
-        s[0] += mass * (r[0] + half * e.angle.cos());
-        s[1] += mass * (r[1] + half * e.angle.sin());
+/// `mass -= C R^-1 C^T`, C's columns `columns` (of mass's order) and `inverse` R^-1: eliminating
+/// rigid coordinates that carry no stiffness (the rank-k term fills the matrix: `mass` must be full).
+fn subtract_coupling(mass: &mut BandMatrix, columns: &[Vec<f64>], inverse: &DMatrix<f64>) {
+    let n = mass.order();
+    for (a, ca) in columns.iter().enumerate() {
+        for (b, cb) in columns.iter().enumerate() {
+            let r = inverse[(a, b)];
+            for i in 0..n {
+                for j in 0..n {
+                    mass.add(i, j, -ca[i] * r * cb[j]);
+                }
+            }
+        }
     }
-    for (point, node) in structure.masses() {
-        m += point.mass;
-        s[0] += point.mass * nodes[node][0];
-        s[1] += point.mass * nodes[node][1];
-    }
-    (m, s)
 }
 
-/// The undeformed structure's moment of inertia about the hub centre, kg m^2: its beams' and its
+/// The undeformed structure as a rigid body about the hub centre (hub axes): its beams' and its
 /// point masses' (clamped ones too: they turn with the hub).
-pub(crate) fn rigid_inertia(structure: &Structure) -> f64 {
-    let nodes = structure.nodes();
-    let beams: f64 = (0..structure.elements().len())
-        .map(|k| {
-            let e = &structure.elements()[k];
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct RigidBody {
+    /// kg.
+    pub(crate) mass: f64,
+    /// `sum m r`, kg m.
+    pub(crate) first_moment: [f64; 2],
+    /// `sum m |r|^2 + I`, kg m^2.
+    pub(crate) inertia: f64,
+}
+
+impl RigidBody {
+    pub(crate) fn of(structure: &Structure) -> RigidBody {
+        let nodes = structure.nodes();
+        let mut body = RigidBody { mass: 0.0, first_moment: [0.0; 2], inertia: 0.0 };
+        for (k, e) in structure.elements().iter().enumerate() {
             let (r, l) = (nodes[structure.element_nodes(k)[0]], e.length);
             let axis = [e.angle.cos(), e.angle.sin()];
-            let along = r[0] * axis[0] + r[1] * axis[1];
-            e.material.mass_per_length * (l * (r[0] * r[0] + r[1] * r[1]) + l * l * along + l * l * l / 3.0)
-        })
-        .sum();
-    let points: f64 = structure
-        .masses()
-        .map(|(point, node)| point.mass * (nodes[node][0].powi(2) + nodes[node][1].powi(2)) + point.inertia)
-        .sum();
-    beams + points
+            let (mass, along) = (e.material.mass_per_length * l, r[0] * axis[0] + r[1] * axis[1]);
+            body.mass += mass;
+            body.first_moment[0] += mass * (r[0] + 0.5 * l * axis[0]);
+            body.first_moment[1] += mass * (r[1] + 0.5 * l * axis[1]);
+            body.inertia += mass * (r[0] * r[0] + r[1] * r[1] + l * along + l * l / 3.0);
+        }
+        for (point, node) in structure.masses() {
+            let r = nodes[node];
+            body.mass += point.mass;
+            body.first_moment[0] += point.mass * r[0];
+            body.first_moment[1] += point.mass * r[1];
+            body.inertia += point.mass * (r[0] * r[0] + r[1] * r[1]) + point.inertia;
+        }
+        body
+    }
 }
 
 /// Every eigenpair of `K x = lambda M x`, ascending, M-orthonormal, by the dense solver (none can
@@ -522,7 +517,7 @@ mod tests {
             + point([1.0, 0.5], 5.0, 0.5)
             + point(on([1.0, 0.5], 30.0, 1.0), 2.0, 0.0)
             + point(on(joint, -60.0, 2.0), 1.5, 0.25);
-        let got = rigid_inertia(&structure);
+        let got = RigidBody::of(&structure).inertia;
         assert!((got / expected - 1.0).abs() < 1e-12, "{got} against {expected} kg m^2");
     }
 
