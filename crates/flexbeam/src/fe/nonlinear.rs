@@ -391,6 +391,51 @@ fn clamp_jacobian(r: [f64; 2]) -> Matrix3<f64> {
     Matrix3::new(1.0, 0.0, -r[1], 0.0, 1.0, r[0], 0.0, 0.0, 1.0)
 }
 
+/// The clamped nodes' prescribed displacements, velocities and accelerations.
+#[derive(Clone)]
+pub(crate) struct Clamps {
+    pub(crate) x: Vec<[f64; 3]>,
+    pub(crate) v: Vec<[f64; 3]>,
+    pub(crate) a: Vec<[f64; 3]>,
+}
+
+impl Clamps {
+    pub(crate) fn zeros(nodes: usize) -> Self {
+        let zero = vec![[0.0; 3]; nodes];
+        Clamps { x: zero.clone(), v: zero.clone(), a: zero }
+    }
+
+    /// The clamped nodes of `model` with the hub at `hub`.
+    pub(crate) fn at(model: &NonlinearModel, hub: &HubInstant) -> Self {
+        let mut clamps = Clamps::zeros(model.structure.nodes().len());
+        clamps.follow(model, hub);
+        clamps
+    }
+
+    /// The kinematics of free DOFs at `q`, `v`, `a` with these clamps.
+    pub(crate) fn kinematics<'a>(&'a self, q: &'a [f64], v: &'a [f64], a: &'a [f64]) -> Kinematics<'a> {
+        Kinematics { q, v, a, roots: &self.x, roots_v: &self.v, roots_a: &self.a, field: None }
+    }
+
+    /// The hub's motion carried to the clamped nodes.
+    pub(crate) fn follow(&mut self, model: &NonlinearModel, hub: &HubInstant) {
+        model.clamp(hub, &mut self.x, &mut self.v, &mut self.a);
+    }
+
+    /// `x_{n+1-alpha} = (1 - alpha) x_{n+1} + alpha x_n`: displacements and velocities at
+    /// `alpha_f`, accelerations at `alpha_m`.
+    pub(crate) fn blend(&mut self, now: &Clamps, previous: &Clamps, alpha_f: f64, alpha_m: f64) {
+        let blend = |now: &[[f64; 3]], previous: &[[f64; 3]], alpha: f64, out: &mut [[f64; 3]]| {
+            for ((o, x), y) in out.iter_mut().zip(now).zip(previous) {
+                *o = std::array::from_fn(|k| (1.0 - alpha) * x[k] + alpha * y[k]);
+            }
+        };
+        blend(&now.x, &previous.x, alpha_f, &mut self.x);
+        blend(&now.v, &previous.v, alpha_f, &mut self.v);
+        blend(&now.a, &previous.a, alpha_m, &mut self.a);
+    }
+}
+
 /// The element vectors of one evaluation: displacement, velocity and acceleration of each DOF
 /// (free ones from the state, clamped ones prescribed by the hub motion).
 pub(crate) struct Kinematics<'a> {
@@ -502,7 +547,7 @@ impl NonlinearModel {
         mut hub: Option<HubShare<(f64, f64)>>,
     ) -> Vector3<f64> {
         let alpha = self.damping.map_or(0.0, |d| d.alpha);
-        let gv = Vector2::new(g[0], g[1]);
+        let g = Vector2::new(g[0], g[1]);
         let omega = frame.2;
         let factor = mass_factor + alpha * velocity_factor;
         let hub_matrix = hub.as_ref().is_some_and(|h| h.factors.is_some());
@@ -510,7 +555,7 @@ impl NonlinearModel {
         let mut drag = Vector3::zeros();
         for e in 0..self.elements.len() {
             let mass = tangent.is_some() || hub_matrix;
-            let (fe, me, moment) = self.element_inertia(e, k, gv, frame, mass, &mut particles);
+            let (fe, me, moment) = self.element_inertia(e, k, g, frame, mass, &mut particles);
             drag += moment;
             scatter_vector(&self.structure, e, &fe, force);
             if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me.as_ref()) {
@@ -524,7 +569,6 @@ impl NonlinearModel {
         if let Some(share) = hub.as_mut() {
             self.couple_clamped_masses(k, g, share);
         }
-        let g = gv;
         for &(node, b, m, inertia) in &self.point_masses {
             let x0 = self.structure.nodes()[node];
             let p = Vector2::new(x0[0] + k.q[b], x0[1] + k.q[b + 1]);
@@ -595,11 +639,9 @@ impl NonlinearModel {
     /// and inertia forces on its inboard node, `r_a`, turned from the inertial frame into the hub
     /// frame.
     pub fn root_loads(&self, q: &[f64], v: &[f64], a: &[f64], hub: &HubInstant, g: [f64; 2], out: &mut [f64]) {
-        let nodes = self.structure.nodes().len();
-        let (mut roots, mut roots_v, mut roots_a) =
-            (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
-        self.clamp(hub, &mut roots, &mut roots_v, &mut roots_a);
-        let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots_v, roots_a: &roots_a, field: None };
+        let clamps = Clamps::at(self, hub);
+        let (roots, roots_v) = (&clamps.x, &clamps.v);
+        let state = clamps.kinematics(q, v, a);
         let g = Vector2::new(g[0], g[1]);
         let beta = self.damping.map_or(0.0, |d| d.beta);
         let (sh, ch) = hub.angle.sin_cos();
@@ -607,7 +649,7 @@ impl NonlinearModel {
         for k in 0..self.structure.beams().len() {
             let e = self.structure.root_element(k);
             let [na, nb] = self.elements[e].nodes;
-            let (d, ve) = (self.element_dofs(e, q, &roots), self.element_dofs(e, v, &roots_v));
+            let (d, ve) = (self.element_dofs(e, q, roots), self.element_dofs(e, v, roots_v));
             let (internal, _, _) = self.elements[e].force_and_tangent(
                 self.structure.nodes()[na],
                 self.structure.nodes()[nb],
@@ -708,12 +750,12 @@ impl NonlinearModel {
     /// The point masses the hub carries: their inertia and gravity forces' share of the hub
     /// body's equation, and given `factors = (mass, curvature)`, the corner's `mass G^T diag(m, m,
     /// I) G` and `dG/dtheta . f` times `curvature` ([`HubCoupling`]).
-    fn couple_clamped_masses(&self, k: &Kinematics, g: [f64; 2], share: &mut HubShare<(f64, f64)>) {
+    fn couple_clamped_masses(&self, k: &Kinematics, g: Vector2<f64>, share: &mut HubShare<(f64, f64)>) {
         let (s, c) = share.angle.sin_cos();
         for &(node, m, inertia) in &self.clamped_masses {
             let (x0, a) = (self.structure.nodes()[node], k.roots_a[node]);
             let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
-            let f = Vector3::new(m * (a[0] - g[0]), m * (a[1] - g[1]), inertia * a[2]);
+            let f = Vector3::new(m * (a[0] - g.x), m * (a[1] - g.y), inertia * a[2]);
             let jacobian = clamp_jacobian(r);
             share.out.force += jacobian.transpose() * f;
             if let Some((mass, curvature)) = share.factors {
@@ -770,10 +812,7 @@ impl NonlinearModel {
     /// those the hub carries, and the hub body's own), strain energy, potential `-sum m g . r`,
     /// linear momentum `sum m r'` and angular momentum `sum m r x r' + I phi'`.
     pub(crate) fn mechanics(&self, q: &[f64], v: &[f64], hub: &HubInstant, g: [f64; 2]) -> Mechanics {
-        let nodes = self.structure.nodes().len();
-        let (mut roots, mut roots_v, mut roots_a) =
-            (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
-        self.clamp(hub, &mut roots, &mut roots_v, &mut roots_a);
+        let Clamps { x: roots, v: roots_v, .. } = Clamps::at(self, hub);
         let mut out = Mechanics::default();
         let g = Vector2::new(g[0], g[1]);
         let mut particles = Vec::with_capacity(3);
@@ -1211,6 +1250,19 @@ mod tests {
         );
     }
 
+    /// A 3 m beam of `material` in `elements` rooted off the hub's centre at (0.8, -0.3) m and at
+    /// 0.35 rad, 0.7 kg (0.05 kg m^2) at its root: what the hub body's coupling is checked on.
+    fn arm_with_a_root_mass(material: crate::model::structure::Material, elements: usize) -> NonlinearModel {
+        use crate::model::structure::{Beam, Layout, Mount, PointMass};
+        let layout = Layout {
+            beams: vec![Beam { length: 3.0, angle: 0.35, elements, material }],
+            mounts: vec![Mount::Hub { root: [0.8, -0.3] }],
+            names: vec!["arm".into()],
+            masses: vec![PointMass { beam: 0, s: 0.0, mass: 0.7, inertia: 0.05 }],
+        };
+        NonlinearModel::new(&Structure::new(&layout))
+    }
+
     /// The hub body's rows of Newton's matrix are the derivatives of its forces: with the clamped
     /// nodes following the hub's coordinates h = (x, y, theta) (a beam rooted off the centre, a
     /// mass with rotary inertia at its root), `internal`'s border is d f_free/dh and its corner
@@ -1219,18 +1271,8 @@ mod tests {
     /// against central differences, at a deformed state and a hub turned by 0.4 rad.
     #[test]
     fn the_hub_rows_are_the_derivatives_of_its_forces() {
-        use crate::model::structure::Material;
-        use crate::model::structure::{Beam, Layout, Mount, PointMass};
-        let material = Material::PAPER;
-        let layout = Layout {
-            beams: vec![Beam { length: 3.0, angle: 0.35, elements: 3, material }],
-            mounts: vec![Mount::Hub { root: [0.8, -0.3] }],
-            names: vec!["arm".into()],
-            masses: vec![PointMass { beam: 0, s: 0.0, mass: 0.7, inertia: 0.05 }],
-        };
-        let model = NonlinearModel::new(&Structure::new(&layout));
+        let model = arm_with_a_root_mass(crate::model::structure::Material::PAPER, 3);
         let n = model.dofs();
-        let nodes = model.structure.nodes().len();
         let q: Vec<f64> = (0..n)
             .map(
                 |i| if i % NODE_DOFS == 2 { 0.3 + 0.1 * (0.7 * i as f64).sin() } else { 1e-2 * (1.3 * i as f64).cos() },
@@ -1247,18 +1289,16 @@ mod tests {
         // (free forces, hub forces, coupling with its matrix) of the internal forces at h, and of
         // the inertia forces at h'' (h = (0.1, -0.2, 0.4)).
         let internal = |h: [f64; 3]| {
-            let (mut x, mut xv, mut xa) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
-            model.clamp(&hub_at(h, [0.0; 3]), &mut x, &mut xv, &mut xa);
+            let clamps = Clamps::at(&model, &hub_at(h, [0.0; 3]));
             let (mut force, mut out) = (vec![0.0; n], HubCoupling::zeros(n));
             let share = HubShare { angle: h[2], factors: Some(1.0), out: &mut out };
-            model.internal(&q, &x, None, &mut force, None, Some(share));
+            model.internal(&q, &clamps.x, None, &mut force, None, Some(share));
             (force, out)
         };
         let h0 = [0.1, -0.2, 0.4];
         let inertia = |acceleration: [f64; 3]| {
-            let (mut x, mut xv, mut xa) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
-            model.clamp(&hub_at(h0, acceleration), &mut x, &mut xv, &mut xa);
-            let state = Kinematics { q: &q, v: &v, a: &a, roots: &x, roots_v: &xv, roots_a: &xa, field: None };
+            let clamps = Clamps::at(&model, &hub_at(h0, acceleration));
+            let state = clamps.kinematics(&q, &v, &a);
             let (mut force, mut out) = (vec![0.0; n], HubCoupling::zeros(n));
             let share = HubShare { angle: h0[2], factors: Some((1.0, 0.0)), out: &mut out };
             model.inertia_forces(
@@ -1305,23 +1345,14 @@ mod tests {
     #[test]
     fn the_carried_masses_lever_turns_with_the_hub() {
         use crate::model::structure::Material;
-        use crate::model::structure::{Beam, Layout, Mount, PointMass};
-        let material = Material { mass_per_length: 0.0, ..Material::PAPER };
-        let layout = Layout {
-            beams: vec![Beam { length: 3.0, angle: 0.35, elements: 2, material }],
-            mounts: vec![Mount::Hub { root: [0.8, -0.3] }],
-            names: vec!["arm".into()],
-            masses: vec![PointMass { beam: 0, s: 0.0, mass: 0.7, inertia: 0.05 }],
-        };
-        let model = NonlinearModel::new(&Structure::new(&layout));
-        let (n, nodes) = (model.dofs(), model.structure.nodes().len());
+        let model = arm_with_a_root_mass(Material { mass_per_length: 0.0, ..Material::PAPER }, 2);
+        let n = model.dofs();
         let zero = vec![0.0; n];
         let hub_force = |theta: f64| {
             let hub =
                 HubInstant { position: [0.1, -0.2], acceleration: [0.3, -0.5], angle: theta, ..HubInstant::default() };
-            let (mut x, mut xv, mut xa) = (vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes], vec![[0.0; 3]; nodes]);
-            model.clamp(&hub, &mut x, &mut xv, &mut xa);
-            let state = Kinematics { q: &zero, v: &zero, a: &zero, roots: &x, roots_v: &xv, roots_a: &xa, field: None };
+            let clamps = Clamps::at(&model, &hub);
+            let state = clamps.kinematics(&zero, &zero, &zero);
             let (mut force, mut out) = (vec![0.0; n], HubCoupling::zeros(n));
             let share = HubShare { angle: theta, factors: Some((0.0, 1.0)), out: &mut out };
             model.inertia_forces(

@@ -7,7 +7,7 @@ use std::ops::ControlFlow;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::fe::nonlinear::{
-    node_turns, turn_translations, HubCoupling, HubInstant, HubShare, Kinematics, NonlinearModel, StartFrame,
+    node_turns, turn_translations, Clamps, HubCoupling, HubInstant, HubShare, Kinematics, NonlinearModel, StartFrame,
     HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
 };
 use crate::model::motion::{HubBody, HubDrive, HubMotion};
@@ -50,39 +50,6 @@ where
         }
     }
     Ok(stats)
-}
-
-/// The clamped nodes' prescribed displacements, velocities and accelerations.
-#[derive(Clone)]
-struct Clamps {
-    x: Vec<[f64; 3]>,
-    v: Vec<[f64; 3]>,
-    a: Vec<[f64; 3]>,
-}
-
-impl Clamps {
-    fn zeros(nodes: usize) -> Self {
-        let zero = vec![[0.0; 3]; nodes];
-        Clamps { x: zero.clone(), v: zero.clone(), a: zero }
-    }
-
-    /// The hub's motion carried to the clamped nodes.
-    fn follow(&mut self, model: &NonlinearModel, hub: &HubInstant) {
-        model.clamp(hub, &mut self.x, &mut self.v, &mut self.a);
-    }
-
-    /// `x_{n+1-alpha} = (1 - alpha) x_{n+1} + alpha x_n`: displacements and velocities at
-    /// `alpha_f`, accelerations at `alpha_m`.
-    fn blend(&mut self, now: &Clamps, previous: &Clamps, alpha_f: f64, alpha_m: f64) {
-        let blend = |now: &[[f64; 3]], previous: &[[f64; 3]], alpha: f64, out: &mut [[f64; 3]]| {
-            for ((o, x), y) in out.iter_mut().zip(now).zip(previous) {
-                *o = std::array::from_fn(|k| (1.0 - alpha) * x[k] + alpha * y[k]);
-            }
-        };
-        blend(&now.x, &previous.x, alpha_f, &mut self.x);
-        blend(&now.v, &previous.v, alpha_f, &mut self.v);
-        blend(&now.a, &previous.a, alpha_m, &mut self.a);
-    }
 }
 
 /// A hub body's coordinates `h = (x, y, theta)` beside the nodes' (its centre's displacement,
@@ -351,17 +318,6 @@ impl<'a> NewtonSteps<'a> {
         Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub }
     }
 
-    /// The hub's motion at t_{n+1}: prescribed, or the hub body's iterate.
-    fn hub_now(&self, t: f64) -> HubInstant {
-        match &self.hub {
-            None => self.frame.at(t),
-            Some(hub) => {
-                let (rate, acceleration) = hub.rates(self.scheme, self.dt);
-                HubCoordinates::instant(&hub.h, &rate, &acceleration)
-            }
-        }
-    }
-
     /// The clamps at t = 0 and the consistent initial accelerations ([`NewtonSteps::accelerate`]).
     fn start(&mut self) -> Result<(), StepError> {
         let hub0 = match self.hub {
@@ -531,22 +487,26 @@ impl<'a> NewtonSteps<'a> {
             self.v_alpha[i] = (1.0 - alpha_f) * self.v_new[i] + alpha_f * self.v[i];
             self.a_alpha[i] = (1.0 - alpha_m) * self.a_new[i] + alpha_m * self.a[i];
         }
-        let frame = match &self.hub {
+        // A hub body's iterate: its rates and accelerations at t_{n+1} (Newmark's), the clamps
+        // following it, and its coordinates and rates at n+1-alpha_f, the frame's.
+        let hub_iterate = self.hub.as_ref().map(|hub| {
+            let (rate, acceleration) = hub.rates(self.scheme, dt);
+            let h_alpha = hub.h * (1.0 - alpha_f) + hub.h_previous * alpha_f;
+            (
+                HubCoordinates::instant(&hub.h, &rate, &acceleration),
+                h_alpha,
+                rate * (1.0 - alpha_f) + hub.rate * alpha_f,
+            )
+        });
+        let frame = match hub_iterate {
             None => prescribed_frame,
-            Some(hub) => {
-                let now = self.hub_now(t);
+            Some((now, h_alpha, rate_alpha)) => {
                 self.clamps_now.follow(model, &now);
                 self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
-                let blend = |now: f64, previous: f64| (1.0 - alpha_f) * now + alpha_f * previous;
-                let (p, p0, v0) = (now.position, hub.h_previous, hub.rate);
-                let position = [blend(p[0], p0.x), blend(p[1], p0.y)];
-                (
-                    [position[0], position[1]],
-                    [blend(now.velocity[0], v0.x), blend(now.velocity[1], v0.y)],
-                    blend(now.omega, v0.z),
-                )
+                ([h_alpha.x, h_alpha.y], [rate_alpha.x, rate_alpha.y], rate_alpha.z)
             }
         };
+        let h_alpha = hub_iterate.map(|(_, h_alpha, _)| h_alpha);
         let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
         let refresh = self.stale;
         let share = self.hub.as_mut().map(|hub| hub.share(hub.h.z, refresh.then_some(1.0 - alpha_f), true));
@@ -556,10 +516,9 @@ impl<'a> NewtonSteps<'a> {
         if refresh {
             self.tangent.scale(1.0 - alpha_f);
         }
-        let h_alpha = self.hub.as_mut().map(|hub| {
+        if let Some(hub) = self.hub.as_mut() {
             hub.coupling.force = (1.0 - alpha_f) * hub.coupling.force + alpha_f * hub.internal_previous;
-            hub.h * (1.0 - alpha_f) + hub.h_previous * alpha_f
-        });
+        }
         let state = Kinematics {
             q: &self.q_alpha,
             v: &self.v_alpha,
@@ -581,8 +540,8 @@ impl<'a> NewtonSteps<'a> {
             refresh.then_some(&mut self.tangent),
             share,
         );
-        let hub_residual = self.hub.as_mut().zip(h_alpha).map(|(hub, h_alpha)| {
-            let (_, acceleration) = hub.rates(self.scheme, dt);
+        let hub_residual = self.hub.as_mut().zip(hub_iterate).map(|(hub, (now, h_alpha, _))| {
+            let acceleration = Vector3::new(now.acceleration[0], now.acceleration[1], now.omega_dot);
             let omega_alpha = frame.2;
             let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, h_alpha.z, omega_alpha);
             hub.torque_step = torque;
