@@ -135,26 +135,38 @@ fn fine_meshes_keep_the_euler_bernoulli_frequencies() {
 /// it), and the free end carries neither, `Y''(L) = Y'''(L) = 0`. The roots of the 4 x 4
 /// determinant are bracketed on a grid of b and bisected.
 fn free_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, j: f64, count: usize) -> Vec<f64> {
-    held_hub_roots(ei, rho_a, l, r, j, 0.0, count)
+    hub_roots(ei, rho_a, l, r, (None, j, 0.0), count)
 }
 
-/// [`free_hub_roots`] with the hub held by a servo's stiffness kp (N m/rad), which turns the
-/// hub's `J w^2` into `J w^2 - kp`.
-fn held_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, j: f64, kp: f64, count: usize) -> Vec<f64> {
+/// [`free_hub_roots`] for a hub `(m, J, kp)`: held by a servo's stiffness kp (N m/rad), which turns
+/// the hub's `J w^2` into `J w^2 - kp`; and with a mass m (`Some`, kg) floating free, its centre
+/// moving across the beam by `T = Y(0) - r Y'(0)` under the root's shear, `-m w^2 T + EI Y'''(0)
+/// = 0` (Hamilton's principle, as the rotation's row), instead of held at `T = 0`. The
+/// translation along the beam moves only its axial modes, far above these.
+fn hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, (m, j, kp): (Option<f64>, f64, f64), count: usize) -> Vec<f64> {
     let det = |b: f64| {
         let w2 = b.powi(4) * ei / rho_a;
-        let j_w2 = j * w2 - kp;
         let (ch, sh, c, s) = ((b * l).cosh(), (b * l).sinh(), (b * l).cos(), (b * l).sin());
-        // Rows: the root's travel, the hub, the free end's moment and shear (these two over cosh,
-        // so that the determinant stays of order one).
+        let (j_w2b, e3, e2) = ((j * w2 - kp) * b, ei * b.powi(3), ei * b * b);
+        // Columns: cosh, sinh, cos, sin; rows: the hub's translation and rotation (each over the
+        // size of its terms), the free end's moment and shear (over cosh), so that the
+        // determinant stays of order one.
+        let translation = match m {
+            None => [1.0, -r * b, 1.0, -r * b],
+            Some(m) => {
+                let (m_w2, size) = (m * w2, m * w2 * (1.0 + r * b) + e3);
+                [-m_w2 / size, (m_w2 * r * b + e3) / size, -m_w2 / size, (m_w2 * r * b - e3) / size]
+            }
+        };
+        let size = e2 + j_w2b.abs() + r * e3;
         #[rustfmt::skip]
-        let m = nalgebra::Matrix4::new(
-            1.0, -r * b, 1.0, -r * b,
-            ei * b * b, j_w2 * b - r * ei * b.powi(3), -ei * b * b, j_w2 * b + r * ei * b.powi(3),
+        let matrix = nalgebra::Matrix4::new(
+            translation[0], translation[1], translation[2], translation[3],
+            -e2 / size, (-j_w2b + r * e3) / size, e2 / size, (-j_w2b - r * e3) / size,
             1.0, sh / ch, -c / ch, -s / ch,
             sh / ch, 1.0, s / ch, -c / ch,
         );
-        m.determinant() / (ei * b * b + j_w2.abs() * b + r * ei * b.powi(3)).abs().max(1e-300)
+        matrix.determinant()
     };
     let roots = crate::common::bisected_roots(det, 1e-3 / l, 1e-3 / l, count);
     roots.iter().map(|b| b * b * (ei / rho_a).sqrt()).collect()
@@ -205,32 +217,6 @@ fn a_beam_on_a_free_hub_has_the_exact_coupled_frequencies() {
     }
 }
 
-/// The exact frequencies (rad/s) of the cantilever of [`free_hub_roots`] on a hub of mass m and
-/// inertia J floating free (`(m, J, kp)`): the hub's centre also moves across the beam, by `T = Y(0) - r Y'(0)`,
-/// under the root's shear, `-m w^2 T + EI Y'''(0) = 0` (Hamilton's principle, as the rotation's
-/// row; a servo's stiffness kp turns `J w^2` into `J w^2 - kp`); the translation along the beam
-/// moves only its axial modes, far above these.
-fn floating_hub_roots(ei: f64, rho_a: f64, l: f64, r: f64, (m, j, kp): (f64, f64, f64), count: usize) -> Vec<f64> {
-    let det = |b: f64| {
-        let w2 = b.powi(4) * ei / rho_a;
-        let (ch, sh, c, s) = ((b * l).cosh(), (b * l).sinh(), (b * l).cos(), (b * l).sin());
-        let (m_w2, j_w2b, e3, e2) = (m * w2, (j * w2 - kp) * b, ei * b.powi(3), ei * b * b);
-        // Columns: cosh, sinh, cos, sin; rows: the hub's translation and rotation (each over the
-        // size of its terms), the free end's moment and shear (over cosh).
-        let (row_t, row_r) = (m_w2 * (1.0 + r * b) + e3, e2 + j_w2b.abs() + r * e3);
-        #[rustfmt::skip]
-        let matrix = nalgebra::Matrix4::new(
-            -m_w2 / row_t, (m_w2 * r * b + e3) / row_t, -m_w2 / row_t, (m_w2 * r * b - e3) / row_t,
-            -e2 / row_r, (-j_w2b + r * e3) / row_r, e2 / row_r, (-j_w2b - r * e3) / row_r,
-            1.0, sh / ch, -c / ch, -s / ch,
-            sh / ch, 1.0, s / ch, -c / ch,
-        );
-        matrix.determinant()
-    };
-    let roots = crate::common::bisected_roots(det, 1e-3 / l, 1e-3 / l, count);
-    roots.iter().map(|b| b * b * (ei / rho_a).sqrt()).collect()
-}
-
 /// A beam on a hub floating free (`pivot = "free"`): `modes` lists the three rigid motions at 0
 /// rad/s, then the frequencies of the exact equation above, for hubs from far lighter than the
 /// beam (12 kg, 400 kg m^2) to far heavier, on the hub's centre and rooted 1 m out at 30 deg.
@@ -259,7 +245,7 @@ fn a_beam_on_a_floating_hub_has_the_exact_coupled_frequencies() {
     };
     for (r, angle) in [(0.0, 0.0), (1.0, 30.0)] {
         for (m, j) in [(1.0, 1.0), (12.0, 50.0), (200.0, 400.0), (1e4, 1e5)] {
-            let exact = floating_hub_roots(ei, rho_a, l, r, (m, j, 0.0), 3);
+            let exact = hub_roots(ei, rho_a, l, r, (Some(m), j, 0.0), 3);
             let fe = modes(r, angle, m, j);
             for (k, (w, x)) in fe.iter().zip(&exact).enumerate() {
                 let bound = [4e-6, 3e-5, 1e-4][k];
@@ -292,7 +278,7 @@ fn a_servo_on_a_floating_hub_has_the_exact_closed_loop_frequencies() {
         let c = flexbeam::study::compare::campbell(&s, &[0.0], 5).unwrap();
         let fe = &c.stiffened[0].without_coriolis;
         assert_eq!(fe[..2], [0.0; 2], "the free translations come first");
-        let exact = floating_hub_roots(ei, rho_a, l, 1.0, (12.0, 50.0, kp), 3);
+        let exact = hub_roots(ei, rho_a, l, 1.0, (Some(12.0), 50.0, kp), 3);
         for (k, (w, x)) in fe[2..].iter().zip(&exact).enumerate() {
             let bound = [2e-7, 6e-6, 5e-5][k];
             assert!(w / x - 1.0 > -2e-7 && w / x - 1.0 < bound, "kp = {kp}: mode {}: {w} against {x} rad/s", k + 1);
@@ -321,7 +307,7 @@ fn a_beam_on_a_servo_held_hub_has_the_exact_closed_loop_frequencies() {
         let s = crate::common::scenario(&text);
         let c = flexbeam::study::compare::campbell(&s, &[0.0], 3).unwrap();
         let fe = &c.stiffened[0].without_coriolis;
-        let exact = held_hub_roots(ei, rho_a, l, 1.0, 50.0, kp, 3);
+        let exact = hub_roots(ei, rho_a, l, 1.0, (None, 50.0, kp), 3);
         for (k, (w, x)) in fe.iter().zip(&exact).enumerate() {
             let bound = [3e-7, 6e-6, 5e-5][k];
             assert!(w / x - 1.0 > -3e-7 && w / x - 1.0 < bound, "kp = {kp}: mode {}: {w} against {x} rad/s", k + 1);
