@@ -329,7 +329,7 @@ fn hub_in_words(hub: &HubBody) -> String {
 /// kept (their departures relative to the work, impulse or momentum they are read against).
 fn hub_run_in_words(r: &Response) -> String {
     let mut words = Vec::new();
-    if r.hub_columns.len() == 5 {
+    if r.hub_floats() {
         let reach = r.hub.iter().map(|h| h[3].hypot(h[4])).fold(0.0, f64::max);
         let last = r.hub.last().map_or([0.0; 5], |h| *h);
         words.push(format!(

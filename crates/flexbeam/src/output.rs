@@ -11,7 +11,7 @@ use serde_json::{json, Map, Value};
 
 use crate::format::number;
 
-use crate::analysis::simulation::{max_lateral_difference, Balance, Response, RunResult, Status, HUB_COLUMNS};
+use crate::analysis::simulation::{max_lateral_difference, Balance, Response, RunResult, Status};
 use crate::model::motion::HubDrive;
 use crate::model::scenario::{ModelKind, Scenario};
 
@@ -269,7 +269,7 @@ fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
         json!({ "min": min, "max": max, "final": last[k] })
     };
     let mut hub = json!({ "theta_rad": column(0), "omega_rad_s": column(1), "torque_n_m": column(2) });
-    if response.hub_columns.len() == HUB_COLUMNS.len() {
+    if response.hub_floats() {
         hub["x_m"] = column(3);
         hub["y_m"] = column(4);
     }
@@ -285,7 +285,7 @@ fn hub_summary(scenario: &Scenario, response: &Response) -> Option<Value> {
     let balances = response.balances.unwrap_or_default();
     hub["energy_balance"] = balance(balances.energy, "j");
     hub["angular_momentum_balance"] = balance(balances.angular_momentum, "n_m_s");
-    if response.hub_columns.len() == HUB_COLUMNS.len() {
+    if response.hub_floats() {
         hub["linear_momentum_balance"] = balance(balances.linear_momentum, "n_s");
     }
     Some(hub)

@@ -362,6 +362,11 @@ impl Response {
             .collect()
     }
 
+    /// Whether the hub is a body floating free (its rows and CSV have `hub_x`, `hub_y`).
+    pub fn hub_floats(&self) -> bool {
+        self.hub_columns.len() == HUB_COLUMNS.len()
+    }
+
     /// Sample i's values after `t`, in the order of [`Response::columns`].
     pub fn values(&self, i: usize) -> impl Iterator<Item = f64> + '_ {
         let hub = self.hub.get(i).map_or(&[][..], |h| &h[..self.hub_columns.len()]);
