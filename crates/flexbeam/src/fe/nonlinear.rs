@@ -57,8 +57,6 @@ struct Corotational {
     /// Its nodes and their DOFs (None: clamped), read at every evaluation.
     nodes: [usize; 2],
     dofs: [Option<usize>; 6],
-    /// Whether a node is clamped to the hub (the elements a hub body's equation reads).
-    clamped: bool,
 }
 
 /// Wraps an angle into [-pi, pi]: `a - 2 pi round(a / 2 pi)` (the nodal rotations of a spinning
@@ -102,6 +100,11 @@ struct Deformation {
 }
 
 impl Corotational {
+    /// Whether a node is clamped to the hub (the elements a hub body's equation reads).
+    fn is_clamped(&self) -> bool {
+        self.dofs.iter().any(Option::is_none)
+    }
+
     /// The deformation at the nodes' undeformed positions `x1`, `x2` and displacements
     /// `d = (u1x, u1y, theta1, u2x, u2y, theta2)`.
     fn deform(&self, x1: [f64; 2], x2: [f64; 2], d: &Vector6<f64>) -> Deformation {
@@ -464,7 +467,6 @@ impl NonlinearModel {
                 rho: e.material.mass_per_length,
                 nodes: structure.element_nodes(k),
                 dofs: structure.element_dofs(k),
-                clamped: structure.element_dofs(k).iter().any(Option::is_none),
             })
             .collect();
         let point_masses = structure
@@ -561,7 +563,7 @@ impl NonlinearModel {
             if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me.as_ref()) {
                 scatter_matrix(&self.structure, e, &(me * factor), tangent);
             }
-            if let Some(share) = hub.as_mut().filter(|_| self.elements[e].clamped) {
+            if let Some(share) = hub.as_mut().filter(|_| self.elements[e].is_clamped()) {
                 let matrix = me.as_ref().zip(share.factors).map(|(m, (mass, curvature))| (m, mass, curvature));
                 self.couple_to_hub(e, share.angle, &fe, matrix, share.out);
             }
@@ -713,7 +715,7 @@ impl NonlinearModel {
             if let (Some(tangent), Some(k)) = (tangent.as_deref_mut(), k.as_ref()) {
                 scatter_matrix(&self.structure, e, k, tangent);
             }
-            if let Some(share) = hub.as_mut().filter(|_| self.elements[e].clamped) {
+            if let Some(share) = hub.as_mut().filter(|_| self.elements[e].is_clamped()) {
                 let matrix = k.as_ref().zip(share.factors).map(|(k, factor)| (k, factor, factor));
                 self.couple_to_hub(e, share.angle, &f, matrix, share.out);
             }
@@ -1076,16 +1078,8 @@ mod tests {
 
     #[test]
     fn tangent_is_the_derivative_of_the_force() {
-        let el = Corotational {
-            length: 0.8,
-            angle: 0.3,
-            ea: 2.8e5,
-            ei: 1.4e2,
-            rho: 1.2,
-            nodes: [0, 1],
-            dofs: [None; 6],
-            clamped: true,
-        };
+        let el =
+            Corotational { length: 0.8, angle: 0.3, ea: 2.8e5, ei: 1.4e2, rho: 1.2, nodes: [0, 1], dofs: [None; 6] };
         let (x1, x2) = ([0.1, 0.2], [0.1 + 0.8 * 0.3f64.cos(), 0.2 + 0.8 * 0.3f64.sin()]);
         let d = Vector6::new(0.01, -0.02, 0.3, 0.05, 0.1, 0.7);
         let (_, k, _) = el.force_and_tangent(x1, x2, &d, None);
@@ -1379,16 +1373,7 @@ mod tests {
 
     #[test]
     fn rigid_motion_has_no_internal_force() {
-        let el = Corotational {
-            length: 1.0,
-            angle: -0.5,
-            ea: 1e6,
-            ei: 1e3,
-            rho: 1.0,
-            nodes: [0, 1],
-            dofs: [None; 6],
-            clamped: true,
-        };
+        let el = Corotational { length: 1.0, angle: -0.5, ea: 1e6, ei: 1e3, rho: 1.0, nodes: [0, 1], dofs: [None; 6] };
         let (x1, x2) = ([0.0, 0.0], [0.5f64.cos(), -0.5f64.sin()]);
         let a = 2.5_f64; // a large rigid rotation about node 1, plus a translation
         let rot = |p: [f64; 2]| [a.cos() * p[0] - a.sin() * p[1], a.sin() * p[0] + a.cos() * p[1]];
