@@ -128,11 +128,16 @@ impl HubBody {
     /// The body's own mass matrix in its coordinates (x, y, theta): `diag(m, m, J)` (m = 0
     /// about a fixed pivot, whose reaction holds x and y).
     pub fn mass_matrix(&self) -> [f64; 3] {
-        let m = match self.pivot {
-            Pivot::Fixed => 0.0,
-            Pivot::Free { mass } => mass,
-        };
+        let m = self.free_mass().unwrap_or(0.0);
         [m, m, self.inertia]
+    }
+
+    /// A free hub's own mass, kg (None about a fixed pivot).
+    pub fn free_mass(&self) -> Option<f64> {
+        match self.pivot {
+            Pivot::Fixed => None,
+            Pivot::Free { mass } => Some(mass),
+        }
     }
 
     /// The force on its centre at t, N.
@@ -142,7 +147,7 @@ impl HubBody {
 
     /// Whether its centre translates.
     pub fn floats(&self) -> bool {
-        matches!(self.pivot, Pivot::Free { .. })
+        self.free_mass().is_some()
     }
 }
 

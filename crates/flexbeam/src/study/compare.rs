@@ -17,7 +17,7 @@ use crate::analysis::vibration::{
 use crate::fe::assembly::LinearSystem;
 use crate::fe::reduction::{modal_basis, project};
 use crate::model::motion::PerTerm;
-use crate::model::motion::{HubBody, HubDrive, HubTranslation, Pivot, Spin};
+use crate::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
 use crate::model::scenario::Recovery;
 use crate::model::scenario::{fingerprint, ModelKind, Scenario, ScenarioError};
 use crate::solve::linalg::EigenError;
@@ -452,10 +452,7 @@ fn free_hub_campbell(
     if let Some(&w) = omegas.iter().find(|w| **w != 0.0) {
         return Err(SimulationError::HubSpin(w));
     }
-    let mass = match hub.pivot {
-        Pivot::Fixed => None,
-        Pivot::Free { mass } => Some(mass),
-    };
+    let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
     let inertia = hub.inertia;
     let held = match mass {
@@ -510,10 +507,7 @@ pub fn linearize(
     if omega != 0.0 {
         return Err(SimulationError::HubSpin(omega));
     }
-    let mass = match hub.pivot {
-        Pivot::Fixed => None,
-        Pivot::Free { mass } => Some(mass),
-    };
+    let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
     Ok(crate::analysis::statespace::free_hub_state_space(&system, &structure, hub.inertia, mass, modes)?)
 }
