@@ -3,6 +3,7 @@
 //! factorisation that suits the structure ([`linear`]), and the Newton iterations of the
 //! nonlinear model ([`nonlinear`]).
 
+mod hub;
 pub mod linear;
 pub mod nonlinear;
 pub mod scheme;

@@ -10,13 +10,12 @@ use crate::fe::nonlinear::{
     node_turns, turn_translations, Clamps, HubCoupling, HubInstant, HubShare, Kinematics, NonlinearModel, StartFrame,
     HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
 };
-use crate::model::motion::{HubBody, HubDrive, HubMotion};
+use crate::model::motion::{HubBody, HubMotion};
 use crate::model::structure::NODE_DOFS;
 use crate::solve::linalg::BandMatrix;
 use crate::solve::solver::{LinearSolver, TreeLu};
-use crate::time::scheme::{
-    HubSample, Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme,
-};
+use crate::time::hub::HubState;
+use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
 /// undeformed structure) at rest in the hub frame, calling `observe` at every sample; returns the
@@ -52,33 +51,12 @@ where
     Ok(stats)
 }
 
-/// A hub body's coordinates `h = (x, y, theta)` beside the nodes' (its centre's displacement,
-/// held at zero by a fixed pivot, and its angle), with their share of the held Newton matrix:
-/// `[[A, B], [B^T, D]]` is solved by A's factors, with `Y = A^-1 B` and the Schur complement
-/// `S = D - B^T Y` kept while the matrix is held. A fixed pivot's x and y rows are the identity's.
+/// A hub body's coordinates beside the nodes' ([`HubState`]), with their share of the held
+/// Newton matrix: `[[A, B], [B^T, D]]` is solved by A's factors, with `Y = A^-1 B` and the Schur
+/// complement `S = D - B^T Y` kept while the matrix is held. A fixed pivot's x and y rows are the
+/// identity's.
 struct HubCoordinates<'a> {
-    body: &'a HubBody,
-    /// The body's own `diag(m, m, J)` (the point masses it carries are the model's).
-    mass: Vector3<f64>,
-    /// The coordinates that move: theta, and x, y where the hub floats.
-    moving: &'static [usize],
-    /// h (during a step, the iterate of h_{n+1}), h_n, and at t_n: h', h''.
-    h: Vector3<f64>,
-    h_previous: Vector3<f64>,
-    rate: Vector3<f64>,
-    acceleration: Vector3<f64>,
-    /// Newmark's predictor, `h_n + dt h'_n + dt^2 (1/2 - beta) h''_n`.
-    h_star: Vector3<f64>,
-    /// The torque from t_n on (what a sample at t_n reports), and over the last step, N m.
-    torque: f64,
-    torque_step: f64,
-    /// The force on a free hub's centre over the last step, N.
-    force_step: [f64; 2],
-    /// The torque's and force's work (J), their angular impulse about the origin (N m s) and the
-    /// force's impulse (N s) since t = 0 ([`HubSample`]).
-    work: f64,
-    impulse: f64,
-    force_impulse: [f64; 2],
+    state: HubState<'a>,
     /// The internal forces' generalized force on the hub at t_n, which generalized-alpha blends.
     internal_previous: Vector3<f64>,
     /// This iteration's forces and derivatives on the hub, and the held border, `Y` and `S^-1`.
@@ -93,20 +71,7 @@ impl<'a> HubCoordinates<'a> {
         let n = model.dofs();
         let column = || std::array::from_fn(|_| vec![0.0; n]);
         HubCoordinates {
-            body,
-            mass: Vector3::from(body.mass_matrix()),
-            moving: if body.floats() { &[0, 1, 2] } else { &[2] },
-            h: Vector3::zeros(),
-            h_previous: Vector3::zeros(),
-            rate: Vector3::zeros(),
-            acceleration: Vector3::zeros(),
-            h_star: Vector3::zeros(),
-            torque: 0.0,
-            torque_step: 0.0,
-            force_step: [0.0; 2],
-            work: 0.0,
-            impulse: 0.0,
-            force_impulse: [0.0; 2],
+            state: HubState::new(body),
             internal_previous: Vector3::zeros(),
             coupling: HubCoupling::zeros(n),
             border: column(),
@@ -115,67 +80,19 @@ impl<'a> HubCoordinates<'a> {
         }
     }
 
-    /// The torque over the step to t, and its derivatives with respect to the hub's angle and
-    /// rate: the given steps', constant over the step (their switches are on the grid); or the
-    /// table's, or the servo's with the hub at theta, omega, at the step's equilibrium time t_alpha.
-    fn torque_in_step(&self, t: f64, dt: f64, t_alpha: f64, theta: f64, omega: f64) -> (f64, f64, f64) {
-        match &self.body.drive {
-            HubDrive::Steps(steps) => (HubDrive::steps_torque(steps, t - 0.5 * dt), 0.0, 0.0),
-            HubDrive::Table(table) => (table.value(t_alpha), 0.0, 0.0),
-            HubDrive::Servo(servo) => servo.torque(t_alpha, theta, omega),
-        }
-    }
-
-    /// The torque from t on, with the hub at its current state.
-    fn torque_from(&self, t: f64, dt: f64) -> f64 {
-        match &self.body.drive {
-            HubDrive::Steps(steps) => HubDrive::steps_torque(steps, t + 0.5 * dt),
-            HubDrive::Table(table) => table.value(t),
-            HubDrive::Servo(servo) => servo.torque(t, self.h.z, self.rate.z).0,
-        }
-    }
-
-    /// The hub's motion at h with rates `rate` and accelerations `acceleration`.
-    fn instant(h: &Vector3<f64>, rate: &Vector3<f64>, acceleration: &Vector3<f64>) -> HubInstant {
-        HubInstant {
-            position: [h.x, h.y],
-            velocity: [rate.x, rate.y],
-            acceleration: [acceleration.x, acceleration.y],
-            angle: h.z,
-            omega: rate.z,
-            omega_dot: acceleration.z,
-        }
-    }
-
-    fn sample(&self) -> HubSample {
-        HubSample {
-            motion: Self::instant(&self.h, &self.rate, &self.acceleration),
-            torque: self.torque,
-            work: self.work,
-            impulse: self.impulse,
-            force_impulse: self.force_impulse,
-        }
-    }
-
-    /// The iterate's rates and accelerations at t_{n+1}, Newmark's, from h_{n+1}.
-    fn rates(&self, scheme: TimeScheme, dt: f64) -> (Vector3<f64>, Vector3<f64>) {
-        let acceleration = (self.h - self.h_star) / (scheme.beta * dt * dt);
-        (self.rate + ((1.0 - scheme.gamma) * self.acceleration + scheme.gamma * acceleration) * dt, acceleration)
-    }
-
     /// Keeps the border of the matrix just factored in `lu`, its solve and the inverse of its
     /// Schur complement `S = D - B^T A^-1 B`, `D = coupling.corner + inertia_factor diag(m, m, J)`,
     /// over the moving coordinates.
     fn hold(&mut self, lu: &mut TreeLu, inertia_factor: f64) -> Result<(), ()> {
         let mut schur = Matrix3::identity();
-        for &j in self.moving {
+        for &j in self.state.moving {
             self.border[j].copy_from_slice(&self.coupling.border[j]);
             self.solved_border[j].copy_from_slice(&self.border[j]);
             lu.solve_in_place(&mut self.solved_border[j]);
         }
-        for &i in self.moving {
-            for &j in self.moving {
-                let d = self.coupling.corner[(i, j)] + if i == j { inertia_factor * self.mass[i] } else { 0.0 };
+        for &i in self.state.moving {
+            for &j in self.state.moving {
+                let d = self.coupling.corner[(i, j)] + if i == j { inertia_factor * self.state.mass[i] } else { 0.0 };
                 schur[(i, j)] = d - dot(&self.border[i], &self.solved_border[j]);
                 if i == j && !(schur[(i, i)].abs() > f64::EPSILON * d.abs()) {
                     return Err(());
@@ -195,11 +112,11 @@ impl<'a> HubCoordinates<'a> {
     /// `dh = S^-1 (r_h - B^T x)`, `x -= Y dh`; returns dh (zero in the held coordinates).
     fn solve(&self, x: &mut [f64], r_h: &Vector3<f64>) -> Vector3<f64> {
         let mut rhs = Vector3::zeros();
-        for &i in self.moving {
+        for &i in self.state.moving {
             rhs[i] = r_h[i] - dot(&self.border[i], x);
         }
         let dh = self.schur_inverse * rhs;
-        for &j in self.moving {
+        for &j in self.state.moving {
             x.iter_mut().zip(&self.solved_border[j]).for_each(|(x, y)| *x -= y * dh[j]);
         }
         dh
@@ -212,11 +129,6 @@ impl<'a> HubCoordinates<'a> {
             self.coupling.clear();
         }
         HubShare { angle, factors, out: &mut self.coupling }
-    }
-
-    /// The generalized force of the drive and of gravity on the body's own mass: `(m g + F, tau)`.
-    fn applied(&self, torque: f64, force: [f64; 2], g: [f64; 2]) -> Vector3<f64> {
-        Vector3::new(self.mass.x * g[0] + force[0], self.mass.y * g[1] + force[1], torque)
     }
 }
 
@@ -314,7 +226,7 @@ impl<'a> NewtonSteps<'a> {
     }
 
     fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
-        let hub = self.hub.as_ref().map(HubCoordinates::sample);
+        let hub = self.hub.as_ref().map(|hub| hub.state.sample());
         Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub }
     }
 
@@ -362,8 +274,9 @@ impl<'a> NewtonSteps<'a> {
         let drag =
             model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass), share);
         let hub_residual = body.map(|body| {
-            body.torque = body.torque_from(t, self.dt);
-            body.applied(body.torque, body.body.force_at(t), self.gravity) + drag - body.coupling.force
+            let state = &mut body.state;
+            state.torque = state.torque_from(t, self.dt);
+            state.applied(state.torque, state.body.force_at(t), self.gravity) + drag - body.coupling.force
         });
         for i in 0..n {
             if mass.get(i, i) == 0.0 {
@@ -380,10 +293,9 @@ impl<'a> NewtonSteps<'a> {
             self.lu.solve_in_place(&mut self.a);
             if let (Some(body), Some(r)) = (self.hub.as_mut(), hub_residual) {
                 body.hold(&mut self.lu, 1.0).map_err(|_| singular)?;
-                body.acceleration = body.solve(&mut self.a, &r);
+                body.state.acceleration = body.solve(&mut self.a, &r);
                 // The clamps accelerate with the hub (the next step blends them).
-                let moving = HubCoordinates::instant(&body.h, &body.rate, &body.acceleration);
-                self.clamps_previous.follow(model, &moving);
+                self.clamps_previous.follow(model, &body.state.now());
             }
         }
         Ok(())
@@ -405,11 +317,7 @@ impl<'a> NewtonSteps<'a> {
                 self.clamps_now.follow(self.model, &self.frame.at(t));
                 self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
             }
-            Some(hub) => {
-                hub.h_star = hub.h + hub.rate * dt + hub.acceleration * (dt * dt * (0.5 - beta));
-                hub.h_previous = hub.h;
-                hub.h = hub.h_star + hub.acceleration * (beta * dt * dt);
-            }
+            Some(hub) => hub.state.predict(beta, dt),
         }
         let n = self.model.dofs();
         for i in 0..n {
@@ -444,11 +352,11 @@ impl<'a> NewtonSteps<'a> {
             last_correction = correction;
         }
         self.finish_step();
-        if let Some(hub) = self.hub.as_ref().filter(|hub| hub.body.drive.switches_at(t, self.dt)) {
-            let at = HubCoordinates::instant(&hub.h, &hub.rate, &hub.acceleration);
+        if let Some(hub) = self.hub.as_ref().filter(|hub| hub.state.body.drive.switches_at(t, self.dt)) {
+            let at = hub.state.now();
             self.accelerate(t, &at)?;
         } else if let Some(hub) = self.hub.as_mut() {
-            hub.torque = hub.torque_from(t, self.dt);
+            hub.state.torque = hub.state.torque_from(t, self.dt);
         }
         Ok(iterations)
     }
@@ -490,13 +398,10 @@ impl<'a> NewtonSteps<'a> {
         // A hub body's iterate: its rates and accelerations at t_{n+1} (Newmark's), the clamps
         // following it, and its coordinates and rates at n+1-alpha_f, the frame's.
         let hub_iterate = self.hub.as_ref().map(|hub| {
+            let hub = &hub.state;
             let (rate, acceleration) = hub.rates(self.scheme, dt);
             let h_alpha = hub.h * (1.0 - alpha_f) + hub.h_previous * alpha_f;
-            (
-                HubCoordinates::instant(&hub.h, &rate, &acceleration),
-                h_alpha,
-                rate * (1.0 - alpha_f) + hub.rate * alpha_f,
-            )
+            (HubState::instant(&hub.h, &rate, &acceleration), h_alpha, rate * (1.0 - alpha_f) + hub.rate * alpha_f)
         });
         let frame = match hub_iterate {
             None => prescribed_frame,
@@ -509,7 +414,7 @@ impl<'a> NewtonSteps<'a> {
         let h_alpha = hub_iterate.map(|(_, h_alpha, _)| h_alpha);
         let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
         let refresh = self.stale;
-        let share = self.hub.as_mut().map(|hub| hub.share(hub.h.z, refresh.then_some(1.0 - alpha_f), true));
+        let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, refresh.then_some(1.0 - alpha_f), true));
         let tangent = refresh.then_some(&mut self.tangent);
         model.internal(&self.q, &self.clamps_now.x, rates, &mut self.force, tangent, share);
         self.force.iter_mut().zip(&self.f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
@@ -543,16 +448,18 @@ impl<'a> NewtonSteps<'a> {
         let hub_residual = self.hub.as_mut().zip(hub_iterate).map(|(hub, (now, h_alpha, _))| {
             let acceleration = Vector3::new(now.acceleration[0], now.acceleration[1], now.omega_dot);
             let omega_alpha = frame.2;
-            let (torque, d_theta, d_omega) = hub.torque_in_step(t, dt, t - alpha_f * dt, h_alpha.z, omega_alpha);
-            hub.torque_step = torque;
-            hub.force_step = hub.body.force_at(t - alpha_f * dt);
+            let state = &mut hub.state;
+            let (torque, d_theta, d_omega) = state.torque_in_step(t, dt, t - alpha_f * dt, h_alpha.z, omega_alpha);
+            state.torque_step = torque;
+            state.force_step = state.body.force_at(t - alpha_f * dt);
             if refresh {
                 // A servo's torque depends on the iterate: `-dtau/dtheta_{n+1}` joins the corner.
                 hub.coupling.corner[(2, 2)] -= (1.0 - alpha_f) * (d_theta + d_omega * velocity_factor);
             }
-            let inertia = (acceleration * (1.0 - alpha_m) + hub.acceleration * alpha_m).component_mul(&hub.mass);
+            let state = &hub.state;
+            let inertia = (acceleration * (1.0 - alpha_m) + state.acceleration * alpha_m).component_mul(&state.mass);
             // The frame's drag on the structure pushes the hub the other way.
-            hub.applied(torque, hub.force_step, self.gravity) + drag - hub.coupling.force - inertia
+            state.applied(torque, state.force_step, self.gravity) + drag - hub.coupling.force - inertia
         });
         if refresh {
             let singular = StepError::Singular { t, column: None };
@@ -577,7 +484,7 @@ impl<'a> NewtonSteps<'a> {
         let correction = correction_size(&self.force, model.scale).max(hub_correction);
         self.q.iter_mut().zip(&self.force).for_each(|(x, dx)| *x += dx);
         if let Some(hub) = self.hub.as_mut() {
-            hub.h += dh;
+            hub.state.h += dh;
         }
         Ok(correction)
     }
@@ -595,20 +502,15 @@ impl<'a> NewtonSteps<'a> {
         }
         if let Some(hub) = self.hub.as_mut() {
             // The clamps at the converged h (the last iteration's were one correction off).
-            let (rate, acceleration) = hub.rates(self.scheme, dt);
-            self.clamps_now.follow(self.model, &HubCoordinates::instant(&hub.h, &rate, &acceleration));
-            let (f, mean, centre) = (hub.force_step, (hub.rate + rate) * 0.5, (hub.h + hub.h_previous) * 0.5);
-            hub.work += dt * (hub.torque_step * mean.z + f[0] * mean.x + f[1] * mean.y);
-            hub.impulse += dt * (hub.torque_step + centre.x * f[1] - centre.y * f[0]);
-            hub.force_impulse = [hub.force_impulse[0] + dt * f[0], hub.force_impulse[1] + dt * f[1]];
-            (hub.rate, hub.acceleration) = (rate, acceleration);
+            hub.state.finish(self.scheme, dt);
+            self.clamps_now.follow(self.model, &hub.state.now());
         }
         if alpha_f != 0.0 {
             // The blend's f(q_n, v_n) of the next step, at the converged state: the last iterate's
             // is one Newton correction off, times the axial stiffness (it put the axial force of a
             // cantilever hanging still under gravity 1.2e-3 N off, 5 times what the test allows).
             let rates = self.model.damping.is_some().then_some((&self.v[..], &self.clamps_now.v[..], 0.0));
-            let share = self.hub.as_mut().map(|hub| hub.share(hub.h.z, None, true));
+            let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, None, true));
             self.model.internal(&self.q, &self.clamps_now.x, rates, &mut self.f_int_previous, None, share);
             if let Some(hub) = self.hub.as_mut() {
                 hub.internal_previous = hub.coupling.force;
