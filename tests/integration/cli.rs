@@ -939,11 +939,11 @@ fn study_commands_on_auto_files_use_the_planned_mesh() {
 }
 
 /// A hub driven by a torque: `modes` gives the coupled spectrum at rest (the rigid rotation at
-/// 0 rad/s first); every command that would integrate it by a linear model, or linearise it
-/// about a spin, refuses with exit 1 and says what is built, writing nothing; the nonlinear model
-/// runs it and writes the hub's columns and extremes.
+/// 0 rad/s first); `static` and `modes --omega W`, which would hold a prescribed spin, refuse
+/// with exit 1 and say why, writing nothing; every model runs it and writes the hub's columns
+/// and extremes.
 #[test]
-fn a_hub_body_is_refused_where_it_is_not_built() {
+fn a_hub_body_runs_in_every_model_and_is_refused_a_spin() {
     let dir = tempfile::tempdir().unwrap();
     let text = GOOD.replace(
         "profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0",
@@ -958,18 +958,19 @@ fn a_hub_body_is_refused_where_it_is_not_built() {
     assert_eq!(w[0], 0.0);
     // 4 elements: within 1e-3 of the exact 10.1005 rad/s (tests/data/README.md).
     assert!((w[1].as_f64().unwrap() / 10.1005 - 1.0).abs() < 1e-3, "{w}");
-    for args in [
-        vec!["run", &file],
-        vec!["modes", &file, "--omega", "3"],
-        vec!["static", &file],
-        vec!["export", &file],
-        vec!["compare", "accuracy", &file],
-    ] {
+    for args in [vec!["modes", &file, "--omega", "3"], vec!["static", &file]] {
         let o = flexbeam(&[&args[..], &["--out", out.join("refused").to_str().unwrap()]].concat());
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
         let e = stderr(&o);
         assert!(e.contains("torque.toml") && e.contains("a hub driven by a torque"), "{args:?}: {e}");
         assert!(!out.join("refused").join("torque").exists(), "{args:?} wrote results");
+    }
+    let o = flexbeam(&["run", &file, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for model in ["full", "reduced"] {
+        let csv = std::fs::read_to_string(out.join(format!("torque/{model}.csv"))).unwrap();
+        let header = csv.lines().next().unwrap();
+        assert!(header.ends_with(",hub_theta,hub_omega,hub_torque"), "{model}: {header}");
     }
     let nonlinear = write_scenario(
         dir.path(),

@@ -9,17 +9,18 @@ use nalgebra::DMatrix;
 use crate::analysis::loads::SectionLoads;
 use crate::analysis::recovery::{OutputPoints, Shape};
 use crate::analysis::statics::{equilibrium, StaticModel};
-use crate::fe::assembly::{assemble, LinearSystem};
+use crate::fe::assembly::{assemble, LinearSystem, RigidBody};
 use crate::fe::damping::Rayleigh;
 use crate::fe::element::PER_BEAM;
 use crate::fe::nonlinear::{HubInstant, NonlinearModel, StartFrame};
 use crate::fe::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::fe::stiffening::with_stiffening;
 use crate::model::defaults;
-use crate::model::motion::LoadTerm;
+use crate::model::motion::{LoadTerm, MotionState};
 use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use crate::model::structure::Structure;
 use crate::solve::linalg::{EigenError, Singular};
+use crate::time::hybrid::{self, Hybrid};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
 use crate::time::scheme::{IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
@@ -43,15 +44,15 @@ pub enum SimulationError {
     )]
     InitialState { model: ModelKind, singular: Singular },
     #[error(
-        "a hub driven by a torque (profile \"torque\") is integrated by the nonlinear model only, so far: \
-        models = [\"nonlinear\"]; `flexbeam modes` and `flexbeam linearize` give the linear coupled system"
-    )]
-    HubBody,
-    #[error(
         "a hub driven by a torque has no prescribed spin: its coupled modes are those at rest (spin rate 0), \
         not at {0} rad/s"
     )]
     HubSpin(f64),
+    #[error(
+        "static holds a prescribed spin steady, and a hub driven by a torque has none: its spin comes from the \
+        run (`flexbeam run`); `flexbeam modes` gives its coupled modes at rest"
+    )]
+    HubStatics,
     #[error(
         "linearize needs a hub with inertia of its own ([hub] with profile \"torque\"): the plant's input is \
         the hub torque, and a prescribed hub has none"
@@ -80,8 +81,8 @@ impl SimulationError {
             SimulationError::Modes(_) => "modes",
             SimulationError::Integration { error, .. } => error.code(),
             SimulationError::InitialState { .. } => "no_static_equilibrium",
-            SimulationError::HubBody => "hub_body_not_integrated",
             SimulationError::HubSpin(_) => "hub_body_spin",
+            SimulationError::HubStatics => "hub_body_statics",
             SimulationError::NoHubBody => "no_hub_body",
             SimulationError::Model { cause, .. } => cause.code(),
         }
@@ -181,18 +182,9 @@ fn lowest_distinct_frequencies(system: &LinearSystem) -> Result<[f64; 2], EigenE
 }
 
 impl FullModel {
-    /// Meshes and assembles the scenario's structure. A hub body is refused: the linear models
-    /// turn the hub as prescribed, and would turn this one not at all.
+    /// Meshes and assembles the scenario's structure, clamped to the hub (a hub body's
+    /// coordinates border it in the time loop).
     pub fn build(scenario: &Scenario) -> Result<FullModel, SimulationError> {
-        if scenario.hub.is_some() {
-            return Err(SimulationError::HubBody);
-        }
-        Self::assemble(scenario)
-    }
-
-    /// [`FullModel::build`] whatever the hub: the structure clamped to it, which the nonlinear
-    /// model of a hub body stands on.
-    fn assemble(scenario: &Scenario) -> Result<FullModel, SimulationError> {
         let start = Instant::now();
         let structure = Structure::new(&scenario.layout);
         let mut system = assemble(&structure);
@@ -222,7 +214,7 @@ impl ReducedModel {
         let start = Instant::now();
         let mut basis = modal_basis(&full.system, scenario.simulation.modes)?;
         if scenario.simulation.correction_modes {
-            basis = add_static_corrections(&full.system, basis, scenario.motion.active_loads())?;
+            basis = add_static_corrections(&full.system, basis, scenario.active_loads())?;
         }
         let system = project(&full.system, &basis.shapes);
         Ok(ReducedModel { basis, system, reduction_s: start.elapsed().as_secs_f64() })
@@ -314,6 +306,16 @@ impl Balance {
 /// The hub body's columns, in the order of [`Response::hub`]: a hub about a fixed pivot has the
 /// first three, a free one all five.
 pub const HUB_COLUMNS: [&str; 5] = ["hub_theta", "hub_omega", "hub_torque", "hub_x", "hub_y"];
+
+/// The hub columns of the scenario's CSVs: [`HUB_COLUMNS`] for a free hub, the first three for
+/// one about a fixed pivot, none for a prescribed motion.
+fn hub_columns(scenario: &Scenario) -> &'static [&'static str] {
+    match &scenario.hub {
+        None => &[],
+        Some(body) if body.floats() => &HUB_COLUMNS,
+        Some(_) => &HUB_COLUMNS[..3],
+    }
+}
 
 /// The beam-end response of one model.
 #[derive(Clone, Debug)]
@@ -419,9 +421,6 @@ pub(crate) fn simulate(
     expand: Option<&DMatrix<f64>>,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Response, SimulationError> {
-    if scenario.hub.is_some() {
-        return Err(SimulationError::HubBody);
-    }
     let grid = TimeGrid {
         dt: scenario.simulation.dt,
         steps: scenario.simulation.steps,
@@ -430,16 +429,34 @@ pub(crate) fn simulate(
     let q0 = initial_coordinates(scenario, system, kind)?;
     let mut recorder = LinearRecorder::new(scenario, full, system, expand)?;
     let start = Instant::now();
-    let stats = integrate_from(system, &scenario.motion, grid, TimeScheme::AVERAGE_ACCELERATION, &q0, |sample| {
+    let mut observe = |sample: &Sample| {
         let flow = recorder.record(sample, grid.sample_every);
         if flow.is_continue() {
             progress(sample.step);
         }
         flow
-    })
-    .map_err(|Stopped { error, .. }| SimulationError::Integration { model: kind, error })?;
+    };
+    let scheme = TimeScheme::AVERAGE_ACCELERATION;
+    let integration = match &scenario.hub {
+        None => integrate_from(system, &scenario.motion, grid, scheme, &q0, &mut observe),
+        Some(body) => {
+            let structure = &full.structure;
+            let carried = RigidBody::of(structure);
+            let length = structure.length_scale();
+            let hybrid = Hybrid {
+                body,
+                carried,
+                gravity: StartFrame::of(&scenario.motion).gravity(),
+                // Modal coordinates are M-normalised: a displacement times the root of a mass.
+                coordinate_scale: if expand.is_some() { length * carried.mass.sqrt() } else { length },
+                length,
+            };
+            hybrid::integrate(system, &hybrid, grid, scheme, &q0, &mut observe)
+        }
+    };
+    let stats = integration.map_err(|Stopped { error, .. }| SimulationError::Integration { model: kind, error })?;
     let integration_s = start.elapsed().as_secs_f64();
-    let LinearRecorder { points, times, rows, loads, shape, recovery_s, diverged_at, .. } = recorder;
+    let LinearRecorder { points, times, rows, loads, hub, shape, recovery_s, diverged_at, .. } = recorder;
     let status = match diverged_at {
         None => Status::Ok,
         Some((t, reason)) => Status::Diverged { t, reason, cause: divergence_cause(scenario, full, system, t) },
@@ -452,8 +469,8 @@ pub(crate) fn simulate(
         rows,
         beams: full.structure.beam_names().to_vec(),
         loads,
-        hub: Vec::new(),
-        hub_columns: &[],
+        hub,
+        hub_columns: hub_columns(scenario),
         balances: None,
         shape,
         status,
@@ -499,6 +516,10 @@ struct LinearRecorder<'a> {
     times: Vec<f64>,
     rows: Vec<Vec<f64>>,
     loads: Vec<Vec<f64>>,
+    /// Where the hub is a body: its row at each sample ([`Response::hub`]).
+    hub: Vec<[f64; 5]>,
+    /// Gravity, inertial axes (what a hub body's frame state reads).
+    gravity: [f64; 2],
     shape: Option<Shape>,
     recovery_s: f64,
     diverged_at: Option<(f64, Divergence)>,
@@ -530,6 +551,8 @@ impl<'a> LinearRecorder<'a> {
             times: Vec::with_capacity(scenario.samples()),
             rows: Vec::with_capacity(scenario.samples()),
             loads: Vec::with_capacity(scenario.samples()),
+            hub: Vec::new(),
+            gravity: StartFrame::of(&scenario.motion).gravity(),
             shape: scenario.output.shape_every.map(|_| Shape::default()),
             recovery_s: 0.0,
             diverged_at: None,
@@ -567,15 +590,19 @@ impl<'a> LinearRecorder<'a> {
         // model has visibly started to run away (slow exponential growth, as just above a
         // buckling load, may never reach `bound`): check there, and again each time the
         // deflection grows tenfold.
+        let state = match sample.hub {
+            Some(hub) => hub.motion.frame_state(self.gravity),
+            None => self.scenario.motion.state(sample.t),
+        };
         if q.iter().any(|x| x.abs() > self.instability_check_at) {
             self.instability_check_at *= 10.0;
-            if !statically_stable(self.scenario, self.system, sample.t) {
+            if !statically_stable(self.system, &state) {
                 self.diverged_at = Some((sample.t, Divergence::StaticallyUnstable));
                 return ControlFlow::Break(());
             }
         }
         let mut section = vec![0.0; PER_BEAM * self.beams];
-        self.sections.evaluate(sample.q, sample.v, sample.a, &self.scenario.motion.state(sample.t), &mut section);
+        self.sections.evaluate(sample.q, sample.v, sample.a, &state, &mut section);
         if let (Some(shape), Some(every)) = (self.shape.as_mut(), self.scenario.output.shape_every) {
             shape.record(sample.step / sample_every, every, sample.t, || self.points.node_displacements(q));
         }
@@ -583,6 +610,10 @@ impl<'a> LinearRecorder<'a> {
         self.times.push(sample.t);
         self.rows.push(row);
         self.loads.push(section);
+        if let Some(h) = sample.hub {
+            let m = h.motion;
+            self.hub.push([m.angle, m.omega, h.torque, m.position[0], m.position[1]]);
+        }
         ControlFlow::Continue(())
     }
 }
@@ -608,10 +639,10 @@ fn large_deflection_warning(times: &[f64], rows: &[Vec<f64>], length: f64) -> Op
     })
 }
 
-/// Is `K + K_G(t) - omega^2 M` positive definite at t?
-fn statically_stable(scenario: &Scenario, system: &LinearSystem, t: f64) -> bool {
+/// Is `K + K_G(t) - omega^2 M` positive definite at `state`?
+fn statically_stable(system: &LinearSystem, state: &MotionState) -> bool {
     let mut k_eff = system.stiffness.clone();
-    system.effective_stiffness(&scenario.motion.state(t).c, &mut k_eff);
+    system.effective_stiffness(&state.c, &mut k_eff);
     k_eff.is_positive_definite()
 }
 
@@ -710,11 +741,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         beams: structure.beam_names().to_vec(),
         loads,
         hub: hub_rows,
-        hub_columns: match &scenario.hub {
-            None => &[],
-            Some(body) if body.floats() => &HUB_COLUMNS,
-            Some(_) => &HUB_COLUMNS[..3],
-        },
+        hub_columns: hub_columns(scenario),
         balances: scenario.hub.as_ref().map(|body| Balances {
             energy: full.damping.is_none().then_some(energy),
             angular_momentum: (gravity == [0.0, 0.0]).then_some(momentum),
@@ -766,7 +793,7 @@ fn step_failure_cause(scenario: &Scenario, error: StepError) -> String {
 /// `K + K_G(t) - omega^2 M` has lost positive definiteness (a static instability), or not.
 fn divergence_cause(scenario: &Scenario, full: &FullModel, system: &LinearSystem, t: f64) -> String {
     let state = scenario.motion.state(t);
-    if statically_stable(scenario, system, t) {
+    if statically_stable(system, &state) {
         return format!(
             "the response exceeded {DIVERGENCE_FACTOR} times the structure's length while the effective \
              stiffness stayed positive definite (omega = {:.3} rad/s)",
@@ -881,7 +908,7 @@ pub fn run_each_reusing(
     known: &[(Scenario, Response)],
     progress: &mut dyn FnMut(ModelKind, usize),
 ) -> Result<RunResult, SimulationError> {
-    let full = FullModel::assemble(scenario).map_err(|e| e.of(ModelKind::Full))?;
+    let full = FullModel::build(scenario).map_err(|e| e.of(ModelKind::Full))?;
     let mut failed = Vec::new();
     let reduced = if scenario.simulation.models.contains(&ModelKind::Reduced) {
         ReducedModel::build(scenario, &full).map_err(|e| failed.push(e.of(ModelKind::Reduced))).ok()

@@ -18,7 +18,7 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::fe::assembly::LinearSystem;
+use crate::fe::assembly::{LinearSystem, RigidBody};
 use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::Structure;
 use crate::solve::linalg::{
@@ -351,42 +351,6 @@ fn subtract_coupling(mass: &mut BandMatrix, columns: &[Vec<f64>], inverse: &DMat
                 }
             }
         }
-    }
-}
-
-/// The undeformed structure as a rigid body about the hub centre (hub axes): its beams' and its
-/// point masses' (clamped ones too: they turn with the hub).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct RigidBody {
-    /// kg.
-    pub(crate) mass: f64,
-    /// `sum m r`, kg m.
-    pub(crate) first_moment: [f64; 2],
-    /// `sum m |r|^2 + I`, kg m^2.
-    pub(crate) inertia: f64,
-}
-
-impl RigidBody {
-    pub(crate) fn of(structure: &Structure) -> RigidBody {
-        let nodes = structure.nodes();
-        let mut body = RigidBody { mass: 0.0, first_moment: [0.0; 2], inertia: 0.0 };
-        for (k, e) in structure.elements().iter().enumerate() {
-            let (r, l) = (nodes[structure.element_nodes(k)[0]], e.length);
-            let axis = [e.angle.cos(), e.angle.sin()];
-            let (mass, along) = (e.material.mass_per_length * l, r[0] * axis[0] + r[1] * axis[1]);
-            body.mass += mass;
-            body.first_moment[0] += mass * (r[0] + 0.5 * l * axis[0]);
-            body.first_moment[1] += mass * (r[1] + 0.5 * l * axis[1]);
-            body.inertia += mass * (r[0] * r[0] + r[1] * r[1] + l * along + l * l / 3.0);
-        }
-        for (point, node) in structure.masses() {
-            let r = nodes[node];
-            body.mass += point.mass;
-            body.first_moment[0] += point.mass * r[0];
-            body.first_moment[1] += point.mass * r[1];
-            body.inertia += point.mass * (r[0] * r[0] + r[1] * r[1]) + point.inertia;
-        }
-        body
     }
 }
 

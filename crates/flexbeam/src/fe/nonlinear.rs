@@ -31,7 +31,7 @@ use nalgebra::{Matrix2x6, Matrix3, Matrix6, Matrix6x3, Vector2, Vector3, Vector6
 use crate::fe::assembly::{global_matrix, scatter_matrix, scatter_vector};
 use crate::fe::damping::Rayleigh;
 use crate::fe::element::{GAUSS_2, GAUSS_3};
-use crate::model::motion::{HubBody, HubMotion};
+use crate::model::motion::{HubBody, HubMotion, MotionState, PerTerm};
 use crate::model::structure::{Structure, NODE_DOFS};
 use crate::solve::linalg::BandMatrix;
 
@@ -947,6 +947,15 @@ impl HubInstant {
     /// A hub turning about its fixed centre at angle theta, rate omega, acceleration omega'.
     pub fn turning(angle: f64, omega: f64, omega_dot: f64) -> Self {
         HubInstant { angle, omega, omega_dot, ..HubInstant::default() }
+    }
+
+    /// What the linear models' equations read of this motion under gravity `g` (inertial axes):
+    /// `c = (R^T (A - g), omega', omega^2)`, the centre's acceleration less gravity in hub axes.
+    pub fn frame_state(&self, g: [f64; 2]) -> MotionState {
+        let (s, c) = self.angle.sin_cos();
+        let a = [self.acceleration[0] - g[0], self.acceleration[1] - g[1]];
+        let along = [c * a[0] + s * a[1], -s * a[0] + c * a[1]];
+        MotionState { omega: self.omega, c: PerTerm([along[0], along[1], self.omega_dot, self.omega * self.omega]) }
     }
 
     /// `(position, velocity, omega)`, what the mass-proportional damping's frame velocity reads.

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use crate::model::defaults;
-use crate::model::motion::{HubBody, HubDrive, HubMotion, HubTranslation, Pivot, Servo, Spin};
+use crate::model::motion::{HubBody, HubDrive, HubMotion, HubTranslation, LoadTerm, PerTerm, Pivot, Servo, Spin};
 use crate::model::structure::Material;
 use crate::model::structure::{Beam, Layout, Mount, PointMass, NODE_DOFS, SAME_STATION};
 use crate::model::table;
@@ -365,6 +365,21 @@ fn full_model_bytes_per_dof(w: usize) -> f64 {
 }
 
 impl Scenario {
+    /// Which load coefficients the run can make non-zero: the motion's, and where the hub is a
+    /// body, its turning's (and its centre's acceleration, where it floats).
+    pub fn active_loads(&self) -> PerTerm<bool> {
+        let mut active = self.motion.active_loads();
+        if let Some(body) = &self.hub {
+            active[LoadTerm::SpinAcceleration] = true;
+            active[LoadTerm::SpinSquared] = true;
+            if body.floats() {
+                active[LoadTerm::HubX] = true;
+                active[LoadTerm::HubY] = true;
+            }
+        }
+        active
+    }
+
     /// Reads and validates a scenario file.
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
         if path.is_dir() {

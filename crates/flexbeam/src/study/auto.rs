@@ -401,6 +401,8 @@ fn plan_stiffening(
     plain.effective_stiffness(c, &mut k_plain);
     let (stiffening, reason) = if request.stiffening_given {
         (scenario.simulation.stiffening, "given in the file".to_owned())
+    } else if scenario.hub.is_some() {
+        (true, "kept: a hub body's spin is found by the run, so no load is known before it to judge it by".to_owned())
     } else if !k_plain.is_positive_definite() {
         (true, "required: without it the model is unstable at the peak spin or acceleration".to_owned())
     } else if change > budget {
@@ -978,10 +980,11 @@ fn plan_linear_candidate(
     Ok(candidate)
 }
 
-/// Whether the hub moves (a spin, a translation) or gravity acts: otherwise nothing loads the
-/// structure and the linearisation has nothing to check.
+/// Whether the hub moves (a spin, a translation, a hub body's drive) or gravity acts: otherwise
+/// nothing loads the structure and the linearisation has nothing to check.
 fn hub_moves(scenario: &Scenario) -> bool {
-    scenario.motion.spin.peak_rate() > 0.0
+    scenario.hub.is_some()
+        || scenario.motion.spin.peak_rate() > 0.0
         || scenario.motion.translation.is_some()
         || scenario.motion.gravity != [0.0, 0.0]
 }

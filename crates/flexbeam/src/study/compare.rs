@@ -254,6 +254,9 @@ pub fn stiffening(scenario: &Scenario) -> Result<StiffeningStudy, SimulationErro
 /// The three statics of a scenario at the steady spin `omega` (rad/s), hub point fixed, under
 /// the scenario's gravity as it acts in the hub frame at t = 0.
 pub fn steady_spin_study(scenario: &Scenario, omega: f64) -> Result<Vec<StaticDeflection>, SimulationError> {
+    if scenario.hub.is_some() {
+        return Err(SimulationError::HubStatics);
+    }
     let full = FullModel::build(&scenario.with_stiffening(true))?;
     let points = OutputPoints::beam_ends(&full.structure, scenario.output.recovery);
     let g = static_gravity(scenario);

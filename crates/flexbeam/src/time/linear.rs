@@ -23,7 +23,7 @@ use std::ops::ControlFlow;
 use crate::fe::assembly::{ElasticForces, LinearSystem};
 use crate::model::motion::{HubMotion, LoadTerm, MotionState, PerTerm};
 use crate::solve::blocklu::{BlockNewmark, LANES};
-use crate::solve::linalg::{BandLu, BandMatrix, LuOperand, Singular};
+use crate::solve::linalg::{BandLu, BandMatrix, LuOperand, Product, Singular};
 use crate::solve::solver::{band_lu_fits, LinearSolver, TreeLu};
 use crate::solve::sparse::SparseLu;
 use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
@@ -245,15 +245,15 @@ fn round_off(system: &LinearSystem, beta_dt2: f64) -> f64 {
 
 /// `rhs -= C(t) v + K(t) q`, `C = C_d + 2 omega G`, `K(t) = K + sum_j c_j K_Gj + omega' G -
 /// omega^2 M_t`, with `K q` from the elements' deformation.
-fn residual(
+pub(crate) fn residual(
     system: &LinearSystem,
-    elastic: &ElasticForces,
+    stiffness: &dyn Product,
     state: &MotionState,
     q: &[f64],
     v: &[f64],
     rhs: &mut [f64],
 ) {
-    elastic.mul_add(-1.0, q, rhs);
+    stiffness.mul_add(-1.0, q, rhs);
     if let Some(kg) = &system.geometric {
         for (c, k) in state.c.iter().zip(kg.iter()) {
             if *c != 0.0 {
@@ -314,7 +314,7 @@ impl Batch {
 /// that meets a nearly singular pivot block, gets an LU with partial pivoting ([`StepLu`]).
 // One kernel per integration: the size of its variants does not matter.
 #[allow(clippy::large_enum_variant)]
-enum Kernel {
+pub(super) enum Kernel {
     Block {
         kernel: Box<BlockNewmark>,
         /// The scalars of the kernel's terms of S(t), in its order.
@@ -329,7 +329,7 @@ enum Kernel {
 
 /// The pivoting LU of S(t), as [`band_lu_fits`] chooses: the band LU, which forms S from its
 /// own layout of the terms (`operands`), or faer's sparse LU of S formed in `s`.
-enum StepLu {
+pub(super) enum StepLu {
     Band { operands: Affine<LuOperand>, lu: BandLu },
     Sparse { s: BandMatrix, lu: Box<SparseLu> },
 }
@@ -370,7 +370,7 @@ impl StepLu {
 }
 
 /// What the kernels are built from.
-struct BandParts {
+pub(super) struct BandParts {
     effective: Affine,
     mass: BandMatrix,
     gyroscopic: BandMatrix,
@@ -378,7 +378,7 @@ struct BandParts {
 }
 
 impl Kernel {
-    fn new(system: &LinearSystem, active: PerTerm<bool>, beta_dt2: f64, gamma_dt: f64) -> Kernel {
+    pub(super) fn new(system: &LinearSystem, active: PerTerm<bool>, beta_dt2: f64, gamma_dt: f64) -> Kernel {
         let parts = BandParts {
             effective: Affine::effective(system, active, beta_dt2, gamma_dt),
             mass: system.mass.clone(),
@@ -414,7 +414,7 @@ impl Kernel {
 
     /// Sets the motion states of a batch: S(t) is evaluated and factored for each (by the
     /// pivoting kernel when a lane is first solved with).
-    fn update(&mut self, states: &[MotionState; LANES]) -> Result<(), Singular> {
+    pub(super) fn update(&mut self, states: &[MotionState; LANES]) -> Result<(), Singular> {
         match self {
             Kernel::Block { fallback: Some(pivoting), .. } => pivoting.update(states),
             Kernel::Block { kernel, scalars, fallback, parts } => {
@@ -446,7 +446,7 @@ impl Kernel {
 
     /// `rhs <- S(t)^-1 (rhs + M q + C(t) w)`, `C = C_d + 2 omega G`, at the state in `lane` of
     /// the batch last set.
-    fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) -> Result<(), Singular> {
+    pub(super) fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) -> Result<(), Singular> {
         match self {
             Kernel::Block { fallback: Some(pivoting), .. } => pivoting.solve(lane, q, w, rhs),
             Kernel::Block { kernel, .. } => {
@@ -474,7 +474,7 @@ impl Kernel {
 /// The scalars through which the matrices depend on the motion: omega (the Coriolis term) and
 /// the load coefficients.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Scalar {
+pub(super) enum Scalar {
     Omega,
     Load(LoadTerm),
 }
@@ -491,7 +491,7 @@ impl Scalar {
 /// A matrix that varies with the motion through a few scalars, `A(t) = A_0 + sum_k x_k(t) A_k`,
 /// with the `A_k` combined once and only for the scalars the motion makes non-zero, so each
 /// evaluation is as few passes over band storage as the scene needs.
-struct Affine<T = BandMatrix> {
+pub(super) struct Affine<T = BandMatrix> {
     constant: T,
     terms: Vec<(Scalar, T)>,
 }

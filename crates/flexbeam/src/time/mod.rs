@@ -4,6 +4,7 @@
 //! nonlinear model ([`nonlinear`]).
 
 mod hub;
+pub mod hybrid;
 pub mod linear;
 pub mod nonlinear;
 pub mod scheme;

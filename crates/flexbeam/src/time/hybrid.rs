@@ -1,0 +1,472 @@
+//! The linear models with a hub body: the beams' equations of [`crate::time::linear`] in the
+//! frame of a hub whose angle (and, floating free, centre) are unknowns, bordered by the hub's
+//! equations to first order in the deflection q:
+//!
+//! `(J_t + 2 f_w^T q) omega' + 2 omega f_w^T q' + b^T q'' + (s_0 + S q) x a = tau`,
+//! `m_t (X'' - g) + R [S q'' + 2 omega J S q' + (omega' J - omega^2) (s_0 + S q)] = F`,
+//!
+//! the angular momentum about the hub centre and the linear momentum (inertial axes) of the hub
+//! and the structure it carries. `f_w = f_omega^2` (`f_w^T q = sum m r_0 . u`), `b = -f_omega'`
+//! (`b^T q'` the deflection's angular momentum), `S = -(f_x, f_y)^T` (`S q = sum m u`), `a = R^T
+//! (X'' - g)` the frame's acceleration in hub axes (the beams' `c_x, c_y`), and J_t, m_t, s_0
+//! the inertia, mass and first moment of hub and structure at rest (`X'' = 0` about a fixed
+//! pivot). Each step solves Newmark's equilibrium at t_{n+1} by modified Newton iterations on
+//! `[[S(t), B], [B^T, D]] (dq'', dh'') = (r_q, r_h)`, with `B = (S^T R^T, b)` and `D` the rigid
+//! mass matrix (less the servo's stiffness): the coupling of the accelerations, exact; the terms
+//! in omega and q left to the iterations, which contract by about `omega dt`. S(t) is factored at
+//! the state of the step where it is formed and held while the iterations contract.
+
+use std::ops::ControlFlow;
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+use crate::fe::assembly::{LinearSystem, RigidBody};
+use crate::fe::nonlinear::{HubInstant, HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE};
+use crate::model::motion::{HubBody, LoadTerm, MotionState, PerTerm};
+use crate::solve::blocklu::LANES;
+use crate::solve::linalg::{dot, Singular};
+use crate::solve::solver::{LinearSolver, TreeLu};
+use crate::time::hub::HubState;
+use crate::time::linear::{residual, Kernel};
+use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
+
+/// A hub body and the structure it carries, as the linear models' hub equations read them.
+#[derive(Clone, Copy, Debug)]
+pub struct Hybrid<'a> {
+    pub body: &'a HubBody,
+    /// The structure at rest, about the hub centre.
+    pub carried: RigidBody,
+    /// Gravity, inertial axes, m/s^2.
+    pub gravity: [f64; 2],
+    /// The size a coordinate's correction is read against: the structure's length (m) for the
+    /// full model's displacements, times the square root of its mass for modal coordinates.
+    pub coordinate_scale: f64,
+    /// The structure's length, m, which a free hub centre's correction is read against.
+    pub length: f64,
+}
+
+/// Integrates from the displacement `q0` at rest (q' = 0, the hub still at the origin, t = 0),
+/// calling `observe` at every sample, as [`crate::time::linear::integrate_from`].
+///
+/// # Panics
+/// If `scheme` is not of Newmark's family ([`TimeScheme::is_newmark`]).
+pub fn integrate<F>(
+    system: &LinearSystem,
+    hybrid: &Hybrid,
+    grid: TimeGrid,
+    scheme: TimeScheme,
+    q0: &[f64],
+    mut observe: F,
+) -> Integration
+where
+    F: FnMut(&Sample) -> ControlFlow<()>,
+{
+    assert!(scheme.is_newmark(), "the linear stepper takes equilibrium at the end of the step");
+    let mut stats = IntegrationStats::default();
+    let mut steps = match HybridSteps::new(system, hybrid, scheme, grid.dt, q0) {
+        Ok(steps) => steps,
+        Err(e) => return Err(Stopped { stats, error: StepError::Singular { t: 0.0, column: Some(e.column) } }),
+    };
+    if let Err(error) = steps.accelerate(0.0) {
+        return Err(Stopped { stats, error });
+    }
+    if observe(&steps.sample(0, 0.0, 0)).is_break() {
+        return Ok(stats);
+    }
+    for step in 1..=grid.steps {
+        let t = step as f64 * grid.dt;
+        let iterations = steps.step(t, &mut stats).map_err(|error| Stopped { stats, error })?;
+        stats.steps = step;
+        if step % grid.sample_every == 0 && observe(&steps.sample(step, t, iterations)).is_break() {
+            break;
+        }
+    }
+    Ok(stats)
+}
+
+/// The beams' side of the hub equations: `W = (S_x, S_y, b)` (kg, kg, kg m per unit coordinate)
+/// and `f_w`, with the whole body's rigid terms.
+struct Coupling {
+    w: [Vec<f64>; 3],
+    /// m_t, kg; s_0, kg m (hub axes); J_t, kg m^2.
+    mass: f64,
+    first_moment: Vector2<f64>,
+    inertia: f64,
+}
+
+impl Coupling {
+    fn new(system: &LinearSystem, hybrid: &Hybrid) -> Coupling {
+        let minus = |j: LoadTerm| system.loads[j].iter().map(|f| -f).collect();
+        let carried = hybrid.carried;
+        Coupling {
+            w: [minus(LoadTerm::HubX), minus(LoadTerm::HubY), minus(LoadTerm::SpinAcceleration)],
+            mass: hybrid.body.free_mass().unwrap_or(0.0) + carried.mass,
+            first_moment: Vector2::from(carried.first_moment),
+            inertia: hybrid.body.inertia + carried.inertia,
+        }
+    }
+
+    /// `W^T x`.
+    fn project(&self, x: &[f64]) -> Vector3<f64> {
+        Vector3::new(dot(&self.w[0], x), dot(&self.w[1], x), dot(&self.w[2], x))
+    }
+
+    /// `D`, the rigid mass matrix of the moving coordinates at angle theta, less `stiffness`
+    /// (the drive's `dtau/dtheta''`) on theta's diagonal: `[[m_t I, R J s_0], [., J_t]]`.
+    fn rigid(&self, theta: f64, stiffness: f64) -> Matrix3<f64> {
+        let lever = rotation(theta) * quarter_turn(self.first_moment);
+        let m = self.mass;
+        #[rustfmt::skip]
+        let d = Matrix3::new(
+            m, 0.0, lever.x,
+            0.0, m, lever.y,
+            lever.x, lever.y, self.inertia - stiffness,
+        );
+        d
+    }
+}
+
+/// `A^-1 W` and `W^T A^-1 W` for the matrix A last factored, over the coordinates that move.
+struct Border {
+    solved: [Vec<f64>; 3],
+    gram: Matrix3<f64>,
+}
+
+impl Border {
+    fn zeros(n: usize) -> Border {
+        Border { solved: std::array::from_fn(|_| vec![0.0; n]), gram: Matrix3::zeros() }
+    }
+
+    /// Solves A against W's moving columns with `solve` (`x <- A^-1 x`).
+    fn hold(
+        &mut self,
+        coupling: &Coupling,
+        moving: &[usize],
+        mut solve: impl FnMut(&mut [f64]) -> Result<(), Singular>,
+    ) -> Result<(), Singular> {
+        self.gram = Matrix3::zeros();
+        for &j in moving {
+            self.solved[j].copy_from_slice(&coupling.w[j]);
+            solve(&mut self.solved[j])?;
+        }
+        for &i in moving {
+            for &j in moving {
+                self.gram[(i, j)] = dot(&coupling.w[i], &self.solved[j]);
+            }
+        }
+        Ok(())
+    }
+
+    /// The bordered solve `[[A, B], [B^T, D]] (x, dh) = (r, r_h)`, `B = W P^T`, `P =
+    /// diag(R(theta), 1)`, given `x = A^-1 r` in place: `dh = (D - P G P^T)^-1 (r_h - P W^T x)`
+    /// over the moving coordinates, `x -= A^-1 W P^T dh`; returns dh (None if the Schur
+    /// complement is singular).
+    fn solve(
+        &self,
+        coupling: &Coupling,
+        moving: &[usize],
+        theta: f64,
+        d: &Matrix3<f64>,
+        x: &mut [f64],
+        r_h: &Vector3<f64>,
+    ) -> Option<Vector3<f64>> {
+        let p = turn(theta);
+        let schur_full = d - p * self.gram * p.transpose();
+        let rhs_full = r_h - p * coupling.project(x);
+        let (mut schur, mut rhs) = (Matrix3::identity(), Vector3::zeros());
+        for &i in moving {
+            rhs[i] = rhs_full[i];
+            for &j in moving {
+                schur[(i, j)] = schur_full[(i, j)];
+            }
+        }
+        let dh = schur.try_inverse().filter(|s| s.iter().all(|x| x.is_finite()))? * rhs;
+        let back = p.transpose() * dh;
+        for &j in moving {
+            x.iter_mut().zip(&self.solved[j]).for_each(|(x, y)| *x -= y * back[j]);
+        }
+        Some(dh)
+    }
+}
+
+/// R(theta), the hub axes in inertial ones.
+fn rotation(theta: f64) -> nalgebra::Matrix2<f64> {
+    let (s, c) = theta.sin_cos();
+    nalgebra::Matrix2::new(c, -s, s, c)
+}
+
+/// `P = diag(R(theta), 1)`, which takes the hub rows (x, y in hub axes, theta) to inertial ones.
+fn turn(theta: f64) -> Matrix3<f64> {
+    let r = rotation(theta);
+    Matrix3::new(r[(0, 0)], r[(0, 1)], 0.0, r[(1, 0)], r[(1, 1)], 0.0, 0.0, 0.0, 1.0)
+}
+
+/// J v, a quarter turn counterclockwise.
+fn quarter_turn(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
+}
+
+/// The hub equations' residual `r_h = (F + m_t g - m_t X'' - R i, tau - l)` at the hub's
+/// `instant`, for the deflection (q, q', q''): the momentum's rate less the applied force and
+/// torque ([module docs](self)), with `i = S q'' + 2 omega J S q' + (omega' J - omega^2) s`,
+/// `l = (J_t + 2 f_w^T q) omega' + 2 omega f_w^T q' + b^T q'' + s x a`, `s = s_0 + S q`.
+#[allow(clippy::too_many_arguments)]
+fn hub_residual(
+    coupling: &Coupling,
+    f_w: &[f64],
+    instant: &HubInstant,
+    state: &MotionState,
+    gravity: [f64; 2],
+    (torque, force): (f64, [f64; 2]),
+    (q, v, a): (&[f64], &[f64], &[f64]),
+) -> Vector3<f64> {
+    let (sq, sv, sa) = (coupling.project(q), coupling.project(v), coupling.project(a));
+    let (omega, omega_dot) = (instant.omega, instant.omega_dot);
+    let s = coupling.first_moment + Vector2::new(sq.x, sq.y);
+    let frame = Vector2::new(state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]);
+    let spin = (coupling.inertia + 2.0 * dot(f_w, q)) * omega_dot + 2.0 * omega * dot(f_w, v) + sa.z;
+    let moment = spin + s.x * frame.y - s.y * frame.x;
+    let inner =
+        Vector2::new(sa.x, sa.y) + quarter_turn(Vector2::new(sv.x, sv.y)) * (2.0 * omega) + quarter_turn(s) * omega_dot
+            - s * (omega * omega);
+    let m = coupling.mass;
+    let translation = Vector2::new(
+        force[0] + m * (gravity[0] - instant.acceleration[0]),
+        force[1] + m * (gravity[1] - instant.acceleration[1]),
+    ) - rotation(instant.angle) * inner;
+    Vector3::new(translation.x, translation.y, torque - moment)
+}
+
+/// The state of the time loop and its work buffers: nothing is allocated inside the loop.
+struct HybridSteps<'a> {
+    system: &'a LinearSystem,
+    hybrid: &'a Hybrid<'a>,
+    coupling: Coupling,
+    hub: HubState<'a>,
+    scheme: TimeScheme,
+    dt: f64,
+    /// The state at t_n (after a step, t_{n+1}), and Newmark's predictors.
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    q_star: Vec<f64>,
+    v_star: Vec<f64>,
+    /// The iterate of t_{n+1}: q, q' from q''.
+    q_new: Vec<f64>,
+    v_new: Vec<f64>,
+    a_new: Vec<f64>,
+    /// The residual, then the correction.
+    rhs: Vec<f64>,
+    zeros: Vec<f64>,
+    kernel: Kernel,
+    /// The factored S(t) is stale (formed afresh at the next iteration), and its border.
+    stale: bool,
+    border: Border,
+    /// M's factors and border, for the accelerations at t = 0 and where the torque switches.
+    mass_lu: TreeLu,
+    mass_border: Border,
+}
+
+impl<'a> HybridSteps<'a> {
+    fn new(
+        system: &'a LinearSystem,
+        hybrid: &'a Hybrid<'a>,
+        scheme: TimeScheme,
+        dt: f64,
+        q0: &[f64],
+    ) -> Result<Self, Singular> {
+        let n = system.order();
+        let hub = HubState::new(hybrid.body);
+        let coupling = Coupling::new(system, hybrid);
+        let translating = hybrid.body.floats() || hybrid.gravity != [0.0, 0.0];
+        let active = PerTerm([translating, translating, true, true]);
+        let kernel = Kernel::new(system, active, scheme.beta * dt * dt, scheme.gamma * dt);
+        let mut mass_lu = TreeLu::new(&system.mass);
+        mass_lu.factor(&system.mass)?;
+        let mut mass_border = Border::zeros(n);
+        mass_border.hold(&coupling, hub.moving, |x| {
+            mass_lu.solve_in_place(x);
+            Ok(())
+        })?;
+        let zeros = || vec![0.0; n];
+        Ok(HybridSteps {
+            system,
+            hybrid,
+            coupling,
+            hub,
+            scheme,
+            dt,
+            q: q0.to_vec(),
+            v: zeros(),
+            a: zeros(),
+            q_star: zeros(),
+            v_star: zeros(),
+            q_new: zeros(),
+            v_new: zeros(),
+            a_new: zeros(),
+            rhs: zeros(),
+            zeros: zeros(),
+            kernel,
+            stale: true,
+            border: Border::zeros(n),
+            mass_lu,
+            mass_border,
+        })
+    }
+
+    fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
+        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub: Some(self.hub.sample()) }
+    }
+
+    /// The beams' residual `r_q = sum_j c_j f_j - M q'' - C(t) q' - K(t) q` into `rhs`, and the
+    /// hub's ([`hub_residual`]), at the hub's `instant` with `drive` = (torque, force).
+    fn residuals(
+        &mut self,
+        instant: &HubInstant,
+        drive: (f64, [f64; 2]),
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+    ) -> Vector3<f64> {
+        let system = self.system;
+        let state = instant.frame_state(self.hybrid.gravity);
+        system.load(&state.c, &mut self.rhs);
+        system.mass.mul_add(-1.0, a, &mut self.rhs);
+        residual(system, system.stiffness_product(), &state, q, v, &mut self.rhs);
+        let f_w = &system.loads[LoadTerm::SpinSquared];
+        hub_residual(&self.coupling, f_w, instant, &state, self.hybrid.gravity, drive, (q, v, a))
+    }
+
+    /// A correction of the accelerations (q'', h'') read as displacements over `scale2` (dt^2
+    /// beta): the largest coordinate's over the coordinate scale, the hub's angle, its centre's
+    /// over the structure's length.
+    fn correction_size(&self, dh: &Vector3<f64>, scale2: f64) -> f64 {
+        let dq = self.rhs.iter().fold(0.0_f64, |m, x| m.max(x.abs())) / self.hybrid.coordinate_scale;
+        scale2 * dq.max(dh.z.abs()).max(dh.x.hypot(dh.y) / self.hybrid.length)
+    }
+
+    /// The accelerations consistent with the state at t (q, q', the hub's h, h') and the drive
+    /// from t on: `[[M, B], [B^T, D]] (dq'', dh'') = (r_q, r_h)` iterated from the present ones.
+    /// A run starts so, and restarts so at each switch of the torque, where the accelerations
+    /// jump.
+    fn accelerate(&mut self, t: f64) -> Result<(), StepError> {
+        let not_converged = |correction| StepError::NotConverged { t, correction };
+        let (q, v, a) = (std::mem::take(&mut self.q), std::mem::take(&mut self.v), std::mem::take(&mut self.a));
+        let mut a = a;
+        self.hub.torque = self.hub.torque_from(t, self.dt);
+        let drive = (self.hub.torque, self.hub.body.force_at(t));
+        let scale2 = self.scheme.beta * self.dt * self.dt;
+        let mut outcome = Err(not_converged(f64::INFINITY));
+        for _ in 0..NEWTON_MAX_ITERATIONS {
+            let instant = self.hub.now();
+            let r_h = self.residuals(&instant, drive, &q, &v, &a);
+            self.mass_lu.solve_in_place(&mut self.rhs);
+            let d = self.coupling.rigid(instant.angle, 0.0);
+            let dh = self.mass_border.solve(&self.coupling, self.hub.moving, instant.angle, &d, &mut self.rhs, &r_h);
+            let Some(dh) = dh else {
+                outcome = Err(StepError::Singular { t, column: None });
+                break;
+            };
+            a.iter_mut().zip(&self.rhs).for_each(|(x, dx)| *x += dx);
+            self.hub.acceleration += dh;
+            let correction = self.correction_size(&dh, scale2);
+            if !correction.is_finite() {
+                outcome = Err(not_converged(correction));
+                break;
+            }
+            if correction < NEWTON_TOLERANCE {
+                outcome = Ok(());
+                break;
+            }
+            outcome = Err(not_converged(correction));
+        }
+        (self.q, self.v, self.a) = (q, v, a);
+        outcome
+    }
+
+    /// One step to t: Newmark's predictors, the iterations on the equilibrium at t, the rates;
+    /// returns the iterations it took.
+    fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
+        let TimeScheme { beta, gamma, .. } = self.scheme;
+        let dt = self.dt;
+        let (beta_dt2, gamma_dt) = (beta * dt * dt, gamma * dt);
+        for i in 0..self.q.len() {
+            self.q_star[i] = self.q[i] + dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
+            self.v_star[i] = self.v[i] + dt * (1.0 - gamma) * self.a[i];
+        }
+        self.a_new.copy_from_slice(&self.a);
+        self.hub.predict(beta, dt);
+        let force = self.hub.body.force_at(t);
+        let mut last_correction = f64::INFINITY;
+        let mut iterations = 0;
+        loop {
+            iterations += 1;
+            stats.newton_iterations += 1;
+            for i in 0..self.q.len() {
+                self.q_new[i] = self.q_star[i] + beta_dt2 * self.a_new[i];
+                self.v_new[i] = self.v_star[i] + gamma_dt * self.a_new[i];
+            }
+            let (rate, acceleration) = self.hub.rates(self.scheme, dt);
+            let instant = HubState::instant(&self.hub.h, &rate, &acceleration);
+            let (torque, d_theta, d_omega) = self.hub.torque_in_step(t, dt, t, instant.angle, instant.omega);
+            (self.hub.torque_step, self.hub.force_step) = (torque, force);
+            if self.stale {
+                self.hold(t, &instant.frame_state(self.hybrid.gravity))?;
+                stats.factorisations += 1;
+            }
+            let (q, v, a) =
+                (std::mem::take(&mut self.q_new), std::mem::take(&mut self.v_new), std::mem::take(&mut self.a_new));
+            let r_h = self.residuals(&instant, (torque, force), &q, &v, &a);
+            (self.q_new, self.v_new, self.a_new) = (q, v, a);
+            self.kernel.solve(0, &self.zeros, &self.zeros, &mut self.rhs).map_err(|e| singular(t, e))?;
+            let d = self.coupling.rigid(instant.angle, d_theta * beta_dt2 + d_omega * gamma_dt);
+            let dh = self
+                .border
+                .solve(&self.coupling, self.hub.moving, instant.angle, &d, &mut self.rhs, &r_h)
+                .ok_or(StepError::Singular { t, column: None })?;
+            self.a_new.iter_mut().zip(&self.rhs).for_each(|(x, dx)| *x += dx);
+            self.hub.h += dh * beta_dt2;
+            let correction = self.correction_size(&dh, beta_dt2);
+            if !correction.is_finite() {
+                return Err(StepError::NotConverged { t, correction });
+            }
+            if correction < NEWTON_TOLERANCE {
+                break;
+            }
+            if iterations >= NEWTON_MAX_ITERATIONS {
+                return Err(StepError::NotConverged { t, correction });
+            }
+            if correction > HELD_TANGENT_CONTRACTION * last_correction {
+                self.stale = true;
+            }
+            last_correction = correction;
+        }
+        for i in 0..self.q.len() {
+            self.q[i] = self.q_star[i] + beta_dt2 * self.a_new[i];
+            self.v[i] = self.v_star[i] + gamma_dt * self.a_new[i];
+        }
+        self.a.copy_from_slice(&self.a_new);
+        self.hub.finish(self.scheme, dt);
+        if self.hub.body.drive.switches_at(t, dt) {
+            self.accelerate(t)?;
+        } else {
+            self.hub.torque = self.hub.torque_from(t, dt);
+        }
+        Ok(iterations)
+    }
+
+    /// Factors S(t) at `state` and solves its border.
+    fn hold(&mut self, t: f64, state: &MotionState) -> Result<(), StepError> {
+        self.kernel.update(&[*state; LANES]).map_err(|e| singular(t, e))?;
+        let (kernel, zeros) = (&mut self.kernel, &self.zeros);
+        self.border
+            .hold(&self.coupling, self.hub.moving, |x| kernel.solve(0, zeros, zeros, x))
+            .map_err(|e| singular(t, e))?;
+        self.stale = false;
+        Ok(())
+    }
+}
+
+fn singular(t: f64, e: Singular) -> StepError {
+    StepError::Singular { t, column: Some(e.column) }
+}
