@@ -1,5 +1,5 @@
-//! A hub with inertia of its own turned by a torque (`[hub]`, profile "torque"): the nonlinear
-//! model's time histories against an independent multibody code, a rigid structure against
+//! A hub with inertia of its own turned by a torque (`[hub]`, profile "torque"): every model's
+//! time histories against an independent multibody code, a rigid structure against
 //! `J_t theta'' = tau`, and small motions of a tree against the linear plant of `linearize`.
 
 use flexbeam::analysis::simulation::{Response, Status};
@@ -35,16 +35,32 @@ fn peak(values: &[f64]) -> f64 {
 /// 2.2e-4 in its rate, 8.3e-5 in the tip deflection and 2.9e-3 in the root moment (the
 /// reference's own errors: 1e-5 m of the tip, 0.4 N m of the moment, 1.5e-3). The bounds are
 /// two to three times those. The reference's moment has the opposite sign to flexbeam's `EI v''`: at
-/// 0.01 s it is +2.84 N m, where the beam lags the hub and its root curvature is negative.
+/// 0.01 s it is +2.84 N m, where the beam lags the hub and its root curvature is negative. The
+/// linear models (full, and 6 modes with static corrections) are off it by 1.0e-3, 1.9e-2,
+/// 1.8e-2 and 3.7e-2: the tip swings by 5 % of the beam, and linear theory's error, `(v/L)^2`
+/// against the peak, shows in the hub's coasting rate and the phase of 25 cycles
+/// ([`the_linear_models_error_on_a_hub_body_is_second_order`]); the bounds are 1.5 times those.
 #[test]
 fn a_torque_driven_hub_follows_the_independent_reference() {
     let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[hub]\ninertia = 50.0\n[motion]\n\
                 profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
-                [simulation]\nt_end = 20.0\ndt = 2.5e-4\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+                [simulation]\nt_end = 20.0\ndt = 2.5e-4\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n\
+                modes = 6\ncorrection_modes = true\n[output]\nsample_dt = 0.01\n";
     let result = crate::common::run_scenario(text);
+    let reference = crate::common::reference("torque_hub_10m_J50.csv");
+    for (kind, bounds) in [(ModelKind::Full, [2e-3, 3e-2, 3e-2, 5e-2]), (ModelKind::Reduced, [2e-3, 3e-2, 3e-2, 5e-2])]
+    {
+        let r = crate::common::response(&result, kind);
+        assert_eq!(r.status, Status::Ok);
+        let moment: Vec<f64> = r.loads.iter().map(|l| -l[0]).collect();
+        let cases = [("theta", hub(r, 0)), ("omega", hub(r, 1)), ("tip_v", r.lateral(0).collect()), ("root_M", moment)];
+        for ((name, ours), bound) in cases.into_iter().zip(bounds) {
+            let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
+            assert!(off < bound, "{kind:?} {name}: off by {off} of its peak");
+        }
+    }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     assert_eq!(r.status, Status::Ok);
-    let reference = crate::common::reference("torque_hub_10m_J50.csv");
     assert_eq!(r.times.len(), reference["t"].len());
     let moment: Vec<f64> = r.loads.iter().map(|l| -l[0]).collect();
     let cases = [
@@ -70,6 +86,39 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
     assert_eq!(written, (100.0, 100.0, -100.0, -100.0, 0.0, 0.0));
 }
 
+/// The linear models' hybrid equations are first order in the deflection, so their departure
+/// from the nonlinear model falls as the square of the motion: the paper's 10 m beam on 50 kg m^2
+/// under +-100 N m and +-10 N m (the tip swinging by 5 % and 0.5 % of the beam), both models at
+/// 20 elements and dt = 2.5e-4. Measured, over the peak: the tip 1.84e-2 and 1.80e-4, the hub
+/// rate 1.88e-2 and 1.85e-4, the angle 1.0e-3 and 9.8e-6: a hundredfold for a tenfold torque.
+/// A first-order term wrong or left out (the lever `2 f_w^T q`, the Coriolis `2 omega f_w^T q'`)
+/// would leave an error proportional to the motion.
+#[test]
+fn the_linear_models_error_on_a_hub_body_is_second_order() {
+    let off = |torque: f64| {
+        let text = format!(
+            "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[hub]\ninertia = 50.0\n[motion]\n\
+             profile = \"torque\"\ntorque_steps = [[0.0, {torque}], [2.0, -{torque}], [4.0, 0.0]]\n[simulation]\n\
+             t_end = 20.0\ndt = 2.5e-4\nmodels = [\"full\", \"nonlinear\"]\n[output]\nsample_dt = 0.01\n"
+        );
+        let result = crate::common::run_scenario(&text);
+        let (linear, nonlinear) =
+            (crate::common::response(&result, ModelKind::Full), crate::common::response(&result, ModelKind::Nonlinear));
+        let relative = |a: Vec<f64>, b: Vec<f64>| crate::common::max_abs_diff(a.into_iter(), &b) / peak(&b);
+        [
+            relative(linear.lateral(0).collect(), nonlinear.lateral(0).collect()),
+            relative(hub(linear, 1), hub(nonlinear, 1)),
+            relative(hub(linear, 0), hub(nonlinear, 0)),
+        ]
+    };
+    let (large, small) = (off(100.0), off(10.0));
+    for (name, (large, small)) in ["tip", "rate", "angle"].iter().zip(large.iter().zip(&small)) {
+        let ratio = large / small;
+        assert!((70.0..140.0).contains(&ratio), "{name}: {large} at 100 N m, {small} at 10 N m (ratio {ratio})");
+    }
+    assert!(small[0] < 3e-4 && small[1] < 3e-4, "{small:?}");
+}
+
 /// A structure a million times stiffer than the paper's turns as one body: `J_t theta'' = tau`,
 /// so under +tau for 2 s and -tau for 2 s, `theta = tau t^2 / (2 J_t)` up to 2 s, it comes to
 /// rest at `tau 4 / J_t` at 4 s and stays there. The beam is rooted 1 m out at (0.6, 0.8) m and
@@ -78,7 +127,8 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
 /// with the hub at 2 kg m^2), which an offset or a mass left out of the hub's equation would
 /// change. The trapezoidal rule integrates a constant
 /// acceleration exactly (the run restarts at each switch with the accelerations of the new torque); what
-/// is left is the stiff beam's own swing, measured 1.0e-5 of the final angle.
+/// is left is the stiff beam's own swing, measured 1.0e-5 of the final angle (the linear models,
+/// whose stiff beam barely swings in the hub's frame, 1.6e-7).
 #[test]
 fn a_rigid_structure_turns_as_one_body() {
     let text =
@@ -86,9 +136,9 @@ fn a_rigid_structure_turns_as_one_body() {
                 [material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
                 [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\ninertia = 2.0\n[hub]\ninertia = 50.0\n[motion]\n\
                 profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
-                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n\
+                [output]\nsample_dt = 0.01\n";
     let result = crate::common::run_scenario(text);
-    let r = crate::common::response(&result, ModelKind::Nonlinear);
     let j_t = 50.0 + 1.2 * (10.0 + 1000.0 / 3.0) + 5.0 * 101.0 + 10.0 + 2.0;
     let exact = |t: f64| {
         let a = 100.0 / j_t;
@@ -98,9 +148,13 @@ fn a_rigid_structure_turns_as_one_body() {
             _ => 4.0 * a,
         }
     };
-    let theta = hub(r, 0);
-    let off = r.times.iter().zip(&theta).map(|(t, x)| (x - exact(*t)).abs()).fold(0.0, f64::max);
-    assert!(off < 2e-5 * 4.0 * 100.0 / j_t, "the hub angle is off J_t theta'' = tau by {off} rad");
+    for kind in [ModelKind::Full, ModelKind::Reduced, ModelKind::Nonlinear] {
+        let r = crate::common::response(&result, kind);
+        let theta = hub(r, 0);
+        let off = r.times.iter().zip(&theta).map(|(t, x)| (x - exact(*t)).abs()).fold(0.0, f64::max);
+        assert!(off < 2e-5 * 4.0 * 100.0 / j_t, "{kind:?}: the hub angle is off J_t theta'' = tau by {off} rad");
+    }
+    let r = crate::common::response(&result, ModelKind::Nonlinear);
     // The hub's row of Newton's matrix holds the root mass's share: measured 1.91 iterations a
     // step; with that share's corner term wrong (planted, `mass +` for `mass *`), 2.05.
     let (iterations, steps) = (r.stats.newton_iterations as f64, r.stats.steps as f64);
@@ -122,7 +176,8 @@ fn a_rigid_structure_turns_as_one_body() {
 /// and accelerations, which follow the hub's by its turn, keep Newmark's relation only to
 /// O(dt^2)), so the centre of mass drifts by up to that over M for 6 s, 5e-5 m: the hub centre
 /// is measured 1.8e-5 m off the circle, the bound 5e-5; the angular momentum kept to 9.6e-7 of
-/// the torque's impulse.
+/// the torque's impulse. The linear models, whose translation equation is the whole structure's
+/// momentum, are 1.4e-7 off in the angle and 1.8e-7 m off the circle.
 #[test]
 fn a_rigid_structure_on_a_free_hub_turns_about_its_centre_of_mass() {
     let text =
@@ -131,10 +186,30 @@ fn a_rigid_structure_on_a_free_hub_turns_about_its_centre_of_mass() {
                 [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\ninertia = 2.0\n\
                 [hub]\ninertia = 50.0\npivot = \"free\"\nmass = 100.0\n[motion]\n\
                 profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
-                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n\
+                [output]\nsample_dt = 0.01\n";
     let result = crate::common::run_scenario(text);
+    for kind in [ModelKind::Full, ModelKind::Reduced] {
+        let r = crate::common::response(&result, kind);
+        let (off, wander) = turns_about_the_centre_of_mass(r);
+        assert!(off < 2e-5 && wander < 5e-5, "{kind:?}: {off} of the angle off, {wander} m off the circle");
+    }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     assert_eq!(r.status, Status::Ok);
+    let (off, wander) = turns_about_the_centre_of_mass(r);
+    assert!(off < 2e-5, "the hub angle is off J_C theta'' = tau by {off} of its final value");
+    assert!(wander < 5e-5, "the hub centre leaves the circle about the centre of mass by {wander} m");
+    assert!(peak(&hub(r, 3)).max(peak(&hub(r, 4))) > 0.3, "the hub centre hardly moves: the test would not see it");
+    let balances = r.balances.unwrap();
+    let (linear, angular) = (balances.linear_momentum.unwrap(), balances.angular_momentum.unwrap());
+    assert!(linear.relative() < 2e-4 && angular.relative() < 1e-5, "{balances:?}");
+    assert_eq!(r.columns()[r.columns().len() - 2..], ["hub_x", "hub_y"]);
+}
+
+/// How far the stiff structure's run `r` on its free hub is from turning as one body about the
+/// centre of mass: the angle's largest error relative to its final value, and the hub centre's
+/// distance from the circle `c - R(theta) c`, m.
+fn turns_about_the_centre_of_mass(r: &Response) -> (f64, f64) {
     let (r0, d) = ([0.6, 0.8], [-0.8, 0.6]);
     let c = [(27.0 * r0[0] + 110.0 * d[0]) / 127.0, (27.0 * r0[1] + 110.0 * d[1]) / 127.0];
     let j_c = 979.0 - 12829.0 / 127.0;
@@ -146,7 +221,6 @@ fn a_rigid_structure_on_a_free_hub_turns_about_its_centre_of_mass() {
     };
     let theta = hub(r, 0);
     let off = r.times.iter().zip(&theta).map(|(t, x)| (x - exact(*t)).abs()).fold(0.0, f64::max);
-    assert!(off < 2e-5 * 4.0 * a, "the hub angle is off J_C theta'' = tau by {off} rad");
     let (x, y) = (hub(r, 3), hub(r, 4));
     let mut wander = 0.0_f64;
     for ((theta, x), y) in theta.iter().zip(&x).zip(&y) {
@@ -154,12 +228,7 @@ fn a_rigid_structure_on_a_free_hub_turns_about_its_centre_of_mass() {
         let circle = [c[0] - (co * c[0] - s * c[1]), c[1] - (s * c[0] + co * c[1])];
         wander = wander.max((x - circle[0]).hypot(y - circle[1]));
     }
-    assert!(wander < 5e-5, "the hub centre leaves the circle about the centre of mass by {wander} m");
-    assert!(peak(&x).max(peak(&y)) > 0.3, "the hub centre hardly moves: the test would not see it");
-    let balances = r.balances.unwrap();
-    let (linear, angular) = (balances.linear_momentum.unwrap(), balances.angular_momentum.unwrap());
-    assert!(linear.relative() < 2e-4 && angular.relative() < 1e-5, "{balances:?}");
-    assert_eq!(r.columns()[r.columns().len() - 2..], ["hub_x", "hub_y"]);
+    (off / (4.0 * a), wander)
 }
 
 /// A force on a free hub's centre (the torque table's `force_x`, `force_y`), along the line from
@@ -209,21 +278,27 @@ fn a_force_on_a_free_hub_moves_the_whole_structure() {
 /// centre at `g t^2 / 2`, the beam ends not deflected, whatever the structure's shape (here a
 /// 5 m beam across the radius, 2 kg at its tip, and the hub's own 40 kg in the hub's equation).
 /// Measured 3.5e-12 m off the free fall and 1.2e-12 m (and rad) of deflection (Newton's
-/// tolerance), and its momentum and energy balances.
+/// tolerance), and its momentum and energy balances; the linear models 8e-10 m off (Newton's
+/// tolerance on the hub's rows, 1e-11 of the length a step) and 4e-16 of deflection.
 #[test]
 fn a_free_hub_falls_with_its_structure() {
     let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.5, 0.0]\nlength = 5.0\nangle_deg = 60.0\nelements = 5\n\
                 [[mass]]\nat = \"beam1\"\nmass = 2.0\n[hub]\ninertia = 5.0\npivot = \"free\"\nmass = 40.0\n\
                 [motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 0.0]]\n[environment]\ngravity = [3.0, -9.81]\n\
-                [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n";
+                [simulation]\nt_end = 2.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n\
+                [output]\nsample_dt = 0.01\n";
     let result = crate::common::run_scenario(text);
+    for kind in [ModelKind::Full, ModelKind::Reduced, ModelKind::Nonlinear] {
+        let r = crate::common::response(&result, kind);
+        let (x, y) = (hub(r, 3), hub(r, 4));
+        let fall =
+            r.times.iter().zip(x.iter().zip(&y)).map(|(t, (x, y))| (x - 1.5 * t * t).hypot(y + 0.5 * 9.81 * t * t));
+        let off = fall.fold(0.0_f64, f64::max);
+        let deflection = peak(&r.lateral(0).collect::<Vec<_>>()).max(peak(&hub(r, 0)));
+        assert!(off < 3e-9 && y.last().unwrap() < &-19.0, "{kind:?}: the hub centre is {off} m off the free fall");
+        assert!(deflection < 1e-9, "{kind:?}: the falling structure deflects by {deflection}");
+    }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
-    let (x, y) = (hub(r, 3), hub(r, 4));
-    let fall = r.times.iter().zip(x.iter().zip(&y)).map(|(t, (x, y))| (x - 1.5 * t * t).hypot(y + 0.5 * 9.81 * t * t));
-    let off = fall.fold(0.0_f64, f64::max);
-    assert!(off < 1e-9 && y.last().unwrap() < &-19.0, "the hub centre is {off} m off the free fall");
-    let deflection = peak(&r.lateral(0).collect::<Vec<_>>()).max(peak(&hub(r, 0)));
-    assert!(deflection < 1e-9, "the falling structure deflects by {deflection}");
     // Its momentum grows by the weight's impulse, (40 + 6 + 2) kg g t (measured to 7e-13 of
     // it), and its energy stays (to 1.2e-8 J of the 10 kJ it falls through).
     let balances = r.balances.unwrap();
@@ -460,7 +535,9 @@ fn the_shipped_servo_tracks_its_slew_and_settles() {
 /// to 1e-5 in the step: dt 1e-4 moves nothing more) is off it by 1.9e-5 of the peak hub angle,
 /// 4.0e-4 of the rate, 1.2e-3 of the torque and 8.6e-4 of the tip deflection, about the
 /// reference's own error (its mesh's and its step's: tests/data/README.md). The bounds are about
-/// twice the reference's error: 1e-4, 1e-3, 3e-3, 2.5e-3.
+/// twice the reference's error: 1e-4, 1e-3, 3e-3, 2.5e-3. The linear models (the tip swings by
+/// 1.3 % of the arm) are as close: 1.5e-5, 4.4e-4, 1.4e-3 and 9.6e-4 (full), 1.7e-5, 4.2e-4,
+/// 1.5e-3 and 9.3e-4 (3 modes); the same bounds.
 #[test]
 fn a_servo_slew_follows_the_independent_reference() {
     let path = std::path::Path::new(crate::common::REPO).join("scenarios/robot_arm_servo.toml");
@@ -471,19 +548,23 @@ fn a_servo_slew_follows_the_independent_reference() {
         .map(|l| if l.starts_with("dt = ") { "dt = 2.5e-4\n".to_owned() } else { format!("{l}\n") })
         .collect();
     assert!(!undamped.contains("[damping]") && undamped.contains("dt = 2.5e-4"), "the shipped file changed");
-    let result = crate::common::run_scenario(&undamped);
-    let r = crate::common::response(&result, ModelKind::Nonlinear);
+    let every = undamped.replace("models = [\"nonlinear\"]", "models = [\"full\", \"reduced\", \"nonlinear\"]");
+    assert!(every.contains("\"full\""), "the shipped file changed");
+    let result = crate::common::run_scenario(&every);
     let reference = crate::common::reference("servo_slew_5m.csv");
-    assert_eq!(r.times.len(), reference["t"].len());
-    let cases = [
-        ("theta", hub(r, 0), 1e-4),
-        ("omega", hub(r, 1), 1e-3),
-        ("torque", hub(r, 2), 3e-3),
-        ("tip_v", r.lateral(0).collect(), 2.5e-3),
-    ];
-    for (name, ours, bound) in cases {
-        let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
-        assert!(off < bound, "{name}: off by {off} of its peak");
+    for (kind, bounds) in [
+        (ModelKind::Nonlinear, [1e-4, 1e-3, 3e-3, 2.5e-3]),
+        (ModelKind::Full, [1e-4, 1e-3, 3e-3, 2.5e-3]),
+        (ModelKind::Reduced, [1e-4, 1e-3, 3e-3, 2.5e-3]),
+    ] {
+        let r = crate::common::response(&result, kind);
+        assert_eq!(r.times.len(), reference["t"].len());
+        let cases =
+            [("theta", hub(r, 0)), ("omega", hub(r, 1)), ("torque", hub(r, 2)), ("tip_v", r.lateral(0).collect())];
+        for ((name, ours), bound) in cases.into_iter().zip(bounds) {
+            let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
+            assert!(off < bound, "{kind:?} {name}: off by {off} of its peak");
+        }
     }
 }
 
