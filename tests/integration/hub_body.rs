@@ -58,6 +58,10 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
             let off = crate::common::max_abs_diff(ours.into_iter(), &reference[name]) / peak(&reference[name]);
             assert!(off < bound, "{kind:?} {name}: off by {off} of its peak");
         }
+        // Their hub equation is `dH/dt = tau`, `H = (J_t + 2 f_w^T q) omega + b^T q'`: kept to
+        // Newton's tolerance: measured 1.4e-8 of the impulse, 5.3e-7 with the lever `2 f_w^T q` left out.
+        let momentum = r.balances.and_then(|b| b.angular_momentum).expect("a linear hub body checks its momentum");
+        assert!(momentum.relative() < 5e-8 && momentum.scale > 199.0, "{kind:?}: {momentum:?}");
     }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     assert_eq!(r.status, Status::Ok);
@@ -91,8 +95,9 @@ fn a_torque_driven_hub_follows_the_independent_reference() {
 /// under +-100 N m and +-10 N m (the tip swinging by 5 % and 0.5 % of the beam), both models at
 /// 20 elements and dt = 2.5e-4. Measured, over the peak: the tip 1.84e-2 and 1.80e-4, the hub
 /// rate 1.88e-2 and 1.85e-4, the angle 1.0e-3 and 9.8e-6: a hundredfold for a tenfold torque.
-/// A first-order term wrong or left out (the lever `2 f_w^T q`, the Coriolis `2 omega f_w^T q'`)
-/// would leave an error proportional to the motion.
+/// The lever `2 f_w^T q` and the Coriolis `2 omega f_w^T q'` are of the second order too in a
+/// start from rest (q grows with omega^2): the momentum balance of
+/// [`a_torque_driven_hub_follows_the_independent_reference`] checks them.
 #[test]
 fn the_linear_models_error_on_a_hub_body_is_second_order() {
     let off = |torque: f64| {

@@ -19,7 +19,7 @@ use crate::model::defaults;
 use crate::model::motion::{LoadTerm, MotionState};
 use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use crate::model::structure::Structure;
-use crate::solve::linalg::{EigenError, Singular};
+use crate::solve::linalg::{dot, EigenError, Singular};
 use crate::time::hybrid::{self, Hybrid};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
@@ -456,7 +456,7 @@ pub(crate) fn simulate(
     };
     let stats = integration.map_err(|Stopped { error, .. }| SimulationError::Integration { model: kind, error })?;
     let integration_s = start.elapsed().as_secs_f64();
-    let LinearRecorder { points, times, rows, loads, hub, shape, recovery_s, diverged_at, .. } = recorder;
+    let LinearRecorder { points, times, rows, loads, hub, momentum, shape, recovery_s, diverged_at, .. } = recorder;
     let status = match diverged_at {
         None => Status::Ok,
         Some((t, reason)) => Status::Diverged { t, reason, cause: divergence_cause(scenario, full, system, t) },
@@ -471,7 +471,10 @@ pub(crate) fn simulate(
         loads,
         hub,
         hub_columns: hub_columns(scenario),
-        balances: None,
+        balances: scenario
+            .hub
+            .as_ref()
+            .map(|_| Balances { angular_momentum: momentum.map(|m| m.balance), ..Balances::default() }),
         shape,
         status,
         stats,
@@ -520,6 +523,8 @@ struct LinearRecorder<'a> {
     hub: Vec<[f64; 5]>,
     /// Gravity, inertial axes (what a hub body's frame state reads).
     gravity: [f64; 2],
+    /// A hub body's angular momentum balance, about a fixed pivot without gravity.
+    momentum: Option<HybridMomentum>,
     shape: Option<Shape>,
     recovery_s: f64,
     diverged_at: Option<(f64, Divergence)>,
@@ -553,6 +558,11 @@ impl<'a> LinearRecorder<'a> {
             loads: Vec::with_capacity(scenario.samples()),
             hub: Vec::new(),
             gravity: StartFrame::of(&scenario.motion).gravity(),
+            momentum: scenario
+                .hub
+                .as_ref()
+                .filter(|body| !body.floats() && scenario.motion.gravity == [0.0, 0.0])
+                .map(|body| HybridMomentum::new(body.inertia + RigidBody::of(structure).inertia)),
             shape: scenario.output.shape_every.map(|_| Shape::default()),
             recovery_s: 0.0,
             diverged_at: None,
@@ -613,8 +623,32 @@ impl<'a> LinearRecorder<'a> {
         if let Some(h) = sample.hub {
             let m = h.motion;
             self.hub.push([m.angle, m.omega, h.torque, m.position[0], m.position[1]]);
+            if let Some(momentum) = &mut self.momentum {
+                momentum.record(self.system, sample, m.omega, h.impulse);
+            }
         }
         ControlFlow::Continue(())
+    }
+}
+
+/// The linear models' angular momentum about a fixed pivot, `H = (J_t + 2 f_w^T q) omega + b^T
+/// q'` (the hub equation's, [`crate::time::hybrid`]), against the torque's impulse.
+struct HybridMomentum {
+    inertia: f64,
+    start: Option<f64>,
+    balance: Balance,
+}
+
+impl HybridMomentum {
+    fn new(inertia: f64) -> Self {
+        HybridMomentum { inertia, start: None, balance: Balance::default() }
+    }
+
+    fn record(&mut self, system: &LinearSystem, sample: &Sample, omega: f64, impulse: f64) {
+        let (f_w, f_b) = (&system.loads[LoadTerm::SpinSquared], &system.loads[LoadTerm::SpinAcceleration]);
+        let h = (self.inertia + 2.0 * dot(f_w, sample.q)) * omega - dot(f_b, sample.v);
+        let h0 = *self.start.get_or_insert(h);
+        self.balance.record(h - h0, impulse);
     }
 }
 
