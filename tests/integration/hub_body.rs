@@ -406,7 +406,7 @@ fn small_motions_of_a_tree_on_a_floating_hub_are_those_of_its_plant() {
 /// angular momentum is zero and the rigid rotation stands at `tau t_1^2 / J_t`, `J_t = 200 +
 /// 2 rho ((L + r)^3 - r^3) / 3 = 782.4 kg m^2`, with the bus swinging about it as the panels
 /// vibrate (+-1e-3 rad): its mean over the 12 s of coasting is that angle, measured to 1.2e-5
-/// (the bound 1e-4: the swing's unfinished cycles). Its energy and angular momentum balances hold
+/// (the bound 1e-4: the swing's unfinished cycles), and so is the linear models'. Its energy and angular momentum balances hold
 /// to 8.5e-8 and 5.2e-8 of the torque's work and impulse, with 2 Newton iterations a step. The panels, mirror images, deflect
 /// alike in their own axes, to Newton's tolerance.
 #[test]
@@ -414,9 +414,11 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     let result = shipped("spacecraft_slew.toml");
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let j_t = 200.0 + 2.0 * 1.2 * (9.0_f64.powi(3) - 1.0) / 3.0;
-    let mean = coasting_angle(r, 8.0);
     let rigid = 50.0 * 16.0 / j_t;
-    assert!((mean / rigid - 1.0).abs() < 1e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
+    for kind in ModelKind::ALL {
+        let mean = coasting_angle(crate::common::response(&result, kind), 8.0);
+        assert!((mean / rigid - 1.0).abs() < 1e-4, "{kind:?}: the bus coasts at {mean} rad on average, rigid {rigid}");
+    }
     let balances = r.balances.unwrap();
     assert!(balances.energy.unwrap().relative() < 1e-6 && balances.angular_momentum.unwrap().relative() < 1e-6);
     // The hub's row of Newton's matrix is its derivative: the held matrix serves the whole run
@@ -433,7 +435,7 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
 /// of mass by `tau t_1^2 / J_C`, `J_C = J_O - M c^2 = 907 - 29.4^2 / 177 = 902.12 kg m^2` (the
 /// boom's first moment 4.8 * 3 + 3 * 5 = 29.4 kg m off the bus's centre, M = 177 kg), with the
 /// bus swinging about that as the panels vibrate: the coasting mean, measured 3.8e-5 off (the
-/// bound 2e-4: the swing's unfinished cycles); the bus centre on the circle `c - R(theta) c`
+/// bound 2e-4: the swing's unfinished cycles; the linear models' too); the bus centre on the circle `c - R(theta) c`
 /// about the centre of mass to 8e-4 m (the panels' and boom's vibration moves their own centre
 /// of mass: 0.6 % of the 0.14 m the bus travels; the bound 3e-3). Its
 /// balances hold to 1.5e-7 (energy), 7.6e-8 (angular momentum) and 7.3e-6 (linear momentum,
@@ -445,9 +447,12 @@ fn the_shipped_free_spacecraft_turns_about_its_centre_of_mass() {
     let (first_moment, m_total) = (4.8 * 3.0 + 3.0 * 5.0, 177.0);
     let j_c = 200.0 + 2.0 * 1.2 * (9.0_f64.powi(3) - 1.0) / 3.0 + 1.2 * (125.0 - 1.0) / 3.0 + 75.0
         - first_moment * first_moment / m_total;
-    let (theta, mean) = (hub(r, 0), coasting_angle(r, 8.0));
     let rigid = 50.0 * 16.0 / j_c;
-    assert!((mean / rigid - 1.0).abs() < 2e-4, "the bus coasts at {mean} rad on average, the rigid slew at {rigid}");
+    for kind in ModelKind::ALL {
+        let mean = coasting_angle(crate::common::response(&result, kind), 8.0);
+        assert!((mean / rigid - 1.0).abs() < 2e-4, "{kind:?}: the bus coasts at {mean} rad on average, rigid {rigid}");
+    }
+    let theta = hub(r, 0);
     let c = first_moment / m_total;
     let (x, y) = (hub(r, 3), hub(r, 4));
     let wander = theta.iter().zip(x.iter().zip(&y)).fold(0.0_f64, |w, (theta, (x, y))| {
@@ -553,9 +558,8 @@ fn a_servo_slew_follows_the_independent_reference() {
         .map(|l| if l.starts_with("dt = ") { "dt = 2.5e-4\n".to_owned() } else { format!("{l}\n") })
         .collect();
     assert!(!undamped.contains("[damping]") && undamped.contains("dt = 2.5e-4"), "the shipped file changed");
-    let every = undamped.replace("models = [\"nonlinear\"]", "models = [\"full\", \"reduced\", \"nonlinear\"]");
-    assert!(every.contains("\"full\""), "the shipped file changed");
-    let result = crate::common::run_scenario(&every);
+    assert!(undamped.contains("models = [\"full\", \"reduced\", \"nonlinear\"]"), "the shipped file changed");
+    let result = crate::common::run_scenario(&undamped);
     let reference = crate::common::reference("servo_slew_5m.csv");
     for (kind, bounds) in [
         (ModelKind::Nonlinear, [1e-4, 1e-3, 3e-3, 2.5e-3]),

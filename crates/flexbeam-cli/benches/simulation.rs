@@ -22,9 +22,10 @@
 //! (k) one time step of the 10 m beam at 5 elements, the full linear model against the nonlinear
 //!     one (generalized-alpha, rho_inf 0.9), each over the first 2 s of the spin-up at dt 1e-3:
 //!     the nonlinear model's cost over the linear one's on the same mesh.
-//! (l) a hub body: the two 8 m panels of scenarios/spacecraft_slew.toml (nonlinear, 20 s at dt
-//!     1e-3) turned by its bang-bang torque, by a servo tracking a slew through the same 58.6 deg
-//!     in 8 s, and by that slew prescribed: the hub body's cost over the prescribed motion's.
+//! (l) a hub body: the two 8 m panels of scenarios/spacecraft_slew.toml (each model, 20 s at dt
+//!     1e-3) turned by its bang-bang torque, floating free, by a servo tracking a slew through the
+//!     same 58.6 deg in 8 s, and by that slew prescribed: the hub body's cost over the prescribed
+//!     motion's.
 //! (j) the Cholesky reduction of a symmetric pencil to standard form, `C = L^-1 K L^-T` with
 //!     `M = L L^T` (`modes`, the critical speeds, the reduced models' spectra), at orders 60 and
 //!     600 (20- and 200-element beams): faer's (kept) against nalgebra's, side by side.
@@ -35,7 +36,7 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use flexbeam::analysis::simulation::{run, FullModel, ReducedModel};
-use flexbeam::model::scenario::Scenario;
+use flexbeam::model::scenario::{ModelKind, Scenario};
 use flexbeam::time::linear::integrate;
 use flexbeam::time::scheme::{TimeGrid, TimeScheme};
 
@@ -190,10 +191,15 @@ fn hub_body(c: &mut Criterion) {
     );
     let mut group = c.benchmark_group("l_hub_body_two_panels_20s");
     group.sample_size(10);
-    for (name, s) in
-        [("prescribed_slew", &prescribed), ("torque", &torque), ("torque_floating", &floating), ("servo", &servo)]
-    {
-        group.bench_function(name, |b| b.iter(|| run(black_box(s), &mut |_, _| {}).unwrap()));
+    for kind in [ModelKind::Nonlinear, ModelKind::Full, ModelKind::Reduced] {
+        for (name, s) in
+            [("prescribed_slew", &prescribed), ("torque", &torque), ("torque_floating", &floating), ("servo", &servo)]
+        {
+            let s = s.with_models(&[kind]);
+            group.bench_function(format!("{}/{name}", kind.name()), |b| {
+                b.iter(|| run(black_box(&s), &mut |_, _| {}).unwrap())
+            });
+        }
     }
     group.finish();
 }
