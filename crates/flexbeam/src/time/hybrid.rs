@@ -14,7 +14,12 @@
 //! `[[S(t), B], [B^T, D]] (dq'', dh'') = (r_q, r_h)`, with `B = (S^T R^T, b)` and `D` the rigid
 //! mass matrix (less the servo's stiffness): the coupling of the accelerations, exact; the terms
 //! in omega and q left to the iterations, which contract by about `omega dt`. S(t) is factored at
-//! the state of the step where it is formed and held while the iterations contract.
+//! the state of the step where it is formed and held while the iterations contract. Each
+//! correction is taken in displacement form, as the prescribed motion's step is: the held S(t)
+//! solves `M q* + C w` and the load in one sweep, and only the terms that changed since it was
+//! held (`(c_j - c_j,h) (K_Gj + ...)`, `2 (omega - omega_h) G`) are multiplied out; in
+//! increments, from the whole residual, where the displacement form's round-off would show
+//! ([`crate::time::linear::ROUND_OFF_LIMIT`]).
 
 use std::ops::ControlFlow;
 
@@ -24,11 +29,15 @@ use crate::fe::assembly::{LinearSystem, RigidBody};
 use crate::fe::nonlinear::{HubInstant, HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE};
 use crate::model::motion::{HubBody, LoadTerm, MotionState, PerTerm};
 use crate::solve::blocklu::LANES;
+use crate::solve::linalg::BandMatrix;
 use crate::solve::linalg::{dot, Singular};
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
-use crate::time::linear::{residual, Kernel};
+use crate::time::linear::{residual, round_off, Affine, Kernel, Scalar, ROUND_OFF_LIMIT};
 use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
+
+/// The most steps taken on the contraction measured before the iterations measure it again.
+pub const MEASURE_EVERY: usize = 8;
 
 /// A hub body and the structure it carries, as the linear models' hub equations read them.
 #[derive(Clone, Copy, Debug)]
@@ -258,10 +267,23 @@ struct HybridSteps<'a> {
     /// The residual, then the correction.
     rhs: Vec<f64>,
     zeros: Vec<f64>,
+    /// `gamma dt q* - beta dt^2 v*`, for the displacement form's right-hand side.
+    w: Vec<f64>,
+    /// Whether the step is taken in displacement form (where its round-off does not show,
+    /// [`crate::time::linear::ROUND_OFF_LIMIT`]), else in increments.
+    displacement: bool,
+    /// `K(t) - K` per load term (`K_Gj` and its own part, `G` for omega', `-M_t` for omega^2).
+    terms: Vec<(Scalar, BandMatrix)>,
     kernel: Kernel,
-    /// The factored S(t) is stale (formed afresh at the next iteration), and its border.
+    /// The factored S(t) is stale (formed afresh at the next iteration), the state it was formed
+    /// at, and its border.
     stale: bool,
+    held: MotionState,
     border: Border,
+    /// The iterations' contraction, last measured: `|dq_2| / |dq_1|`.
+    contraction: f64,
+    /// Steps since the contraction was last measured.
+    unmeasured: usize,
     /// M's factors and border, for the accelerations at t = 0 and where the torque switches.
     mass_lu: TreeLu,
     mass_border: Border,
@@ -280,7 +302,10 @@ impl<'a> HybridSteps<'a> {
         let coupling = Coupling::new(system, hybrid);
         let translating = hybrid.body.floats() || hybrid.gravity != [0.0, 0.0];
         let active = PerTerm([translating, translating, true, true]);
-        let kernel = Kernel::new(system, active, scheme.beta * dt * dt, scheme.gamma * dt);
+        let beta_dt2 = scheme.beta * dt * dt;
+        let kernel = Kernel::new(system, active, beta_dt2, scheme.gamma * dt);
+        let terms = Affine::from_stiffness(system, active, 1.0, system.mass.clone()).terms;
+        let displacement = round_off(system, beta_dt2) <= ROUND_OFF_LIMIT;
         let mut mass_lu = TreeLu::new(&system.mass);
         mass_lu.factor(&system.mass)?;
         let mut mass_border = Border::zeros(n);
@@ -306,9 +331,15 @@ impl<'a> HybridSteps<'a> {
             a_new: zeros(),
             rhs: zeros(),
             zeros: zeros(),
+            w: zeros(),
+            displacement,
+            terms,
             kernel,
             stale: true,
+            held: MotionState { omega: 0.0, c: PerTerm([0.0; 4]) },
             border: Border::zeros(n),
+            contraction: 1.0,
+            unmeasured: 0,
             mass_lu,
             mass_border,
         })
@@ -333,8 +364,49 @@ impl<'a> HybridSteps<'a> {
         system.load(&state.c, &mut self.rhs);
         system.mass.mul_add(-1.0, a, &mut self.rhs);
         residual(system, system.stiffness_product(), &state, q, v, &mut self.rhs);
-        let f_w = &system.loads[LoadTerm::SpinSquared];
-        hub_residual(&self.coupling, f_w, instant, &state, self.hybrid.gravity, drive, (q, v, a))
+        self.hub_residual(instant, &state, drive, (q, v, a))
+    }
+
+    /// [`hub_residual`] of this system.
+    fn hub_residual(
+        &self,
+        instant: &HubInstant,
+        state: &MotionState,
+        drive: (f64, [f64; 2]),
+        deflection: (&[f64], &[f64], &[f64]),
+    ) -> Vector3<f64> {
+        let f_w = &self.system.loads[LoadTerm::SpinSquared];
+        hub_residual(&self.coupling, f_w, instant, state, self.hybrid.gravity, drive, deflection)
+    }
+
+    /// The held matrix's correction of the step's accelerations q'' (iterate `q_new`, `v_new`,
+    /// `a_new`) into `rhs`, before the hub's share: in increments `S_h^-1 r_q`; in displacement
+    /// form `(x - q) / (beta dt^2)`, `S_h x = beta dt^2 (sum_j c_j f_j - (K(t) - K_h) q - (C(t) -
+    /// C_h) q') + M q* + C_h w`, the same correction with the terms held in S_h (the elastic,
+    /// the damping, the mass) left out of the products (`S_h`, `K_h`, `C_h` at the held state).
+    fn beam_correction(&mut self, state: &MotionState) -> Result<(), Singular> {
+        let system = self.system;
+        let beta_dt2 = self.scheme.beta * self.dt * self.dt;
+        if !self.displacement {
+            system.load(&state.c, &mut self.rhs);
+            system.mass.mul_add(-1.0, &self.a_new, &mut self.rhs);
+            residual(system, system.stiffness_product(), state, &self.q_new, &self.v_new, &mut self.rhs);
+            return self.kernel.solve(0, &self.zeros, &self.zeros, &mut self.rhs);
+        }
+        system.load(&state.c.map(|c| beta_dt2 * c), &mut self.rhs);
+        for (scalar, a) in &self.terms {
+            let change = scalar.of(state) - scalar.of(&self.held);
+            if change != 0.0 {
+                a.mul_add(-beta_dt2 * change, &self.q_new, &mut self.rhs);
+            }
+        }
+        let spin_change = state.omega - self.held.omega;
+        if spin_change != 0.0 {
+            system.gyroscopic.mul_add(-2.0 * beta_dt2 * spin_change, &self.v_new, &mut self.rhs);
+        }
+        self.kernel.solve(0, &self.q_star, &self.w, &mut self.rhs)?;
+        self.rhs.iter_mut().zip(&self.q_new).for_each(|(x, q)| *x = (*x - q) / beta_dt2);
+        Ok(())
     }
 
     /// A correction of the accelerations (q'', h'') read as displacements over `scale2` (dt^2
@@ -386,6 +458,12 @@ impl<'a> HybridSteps<'a> {
 
     /// One step to t: Newmark's predictors, the iterations on the equilibrium at t, the rates;
     /// returns the iterations it took.
+    ///
+    /// The iterations stop once a correction is below [`NEWTON_TOLERANCE`], or after the first
+    /// where the error it leaves, `theta / (1 - theta) |dq_1|` with the contraction theta last
+    /// measured (the iterations contract by about `omega dt`: 1e-5 on the spacecraft slew), is
+    /// below a tenth of it (RADAU5's test, Hairer & Wanner IV.8); theta is measured again at
+    /// least every [`MEASURE_EVERY`] steps.
     fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
         let TimeScheme { beta, gamma, .. } = self.scheme;
         let dt = self.dt;
@@ -393,10 +471,12 @@ impl<'a> HybridSteps<'a> {
         for i in 0..self.q.len() {
             self.q_star[i] = self.q[i] + dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
             self.v_star[i] = self.v[i] + dt * (1.0 - gamma) * self.a[i];
+            self.w[i] = gamma_dt * self.q_star[i] - beta_dt2 * self.v_star[i];
         }
         self.a_new.copy_from_slice(&self.a);
         self.hub.predict(beta, dt);
         let force = self.hub.body.force_at(t);
+        self.unmeasured += 1;
         let mut last_correction = f64::INFINITY;
         let mut iterations = 0;
         loop {
@@ -410,15 +490,13 @@ impl<'a> HybridSteps<'a> {
             let instant = HubState::instant(&self.hub.h, &rate, &acceleration);
             let (torque, d_theta, d_omega) = self.hub.torque_in_step(t, dt, t, instant.angle, instant.omega);
             (self.hub.torque_step, self.hub.force_step) = (torque, force);
+            let state = instant.frame_state(self.hybrid.gravity);
             if self.stale {
-                self.hold(t, &instant.frame_state(self.hybrid.gravity))?;
+                self.hold(t, &state)?;
                 stats.factorisations += 1;
             }
-            let (q, v, a) =
-                (std::mem::take(&mut self.q_new), std::mem::take(&mut self.v_new), std::mem::take(&mut self.a_new));
-            let r_h = self.residuals(&instant, (torque, force), &q, &v, &a);
-            (self.q_new, self.v_new, self.a_new) = (q, v, a);
-            self.kernel.solve(0, &self.zeros, &self.zeros, &mut self.rhs).map_err(|e| singular(t, e))?;
+            self.beam_correction(&state).map_err(|e| singular(t, e))?;
+            let r_h = self.hub_residual(&instant, &state, (torque, force), (&self.q_new, &self.v_new, &self.a_new));
             let d = self.coupling.rigid(instant.angle, d_theta * beta_dt2 + d_omega * gamma_dt);
             let dh = self
                 .border
@@ -430,7 +508,15 @@ impl<'a> HybridSteps<'a> {
             if !correction.is_finite() {
                 return Err(StepError::NotConverged { t, correction });
             }
-            if correction < NEWTON_TOLERANCE {
+            if iterations > 1 {
+                self.contraction = correction / last_correction;
+                self.unmeasured = 0;
+            }
+            let theta = self.contraction;
+            let left = if theta < 1.0 { theta / (1.0 - theta) * correction } else { f64::INFINITY };
+            if correction < NEWTON_TOLERANCE
+                || (iterations == 1 && self.unmeasured < MEASURE_EVERY && left < 0.1 * NEWTON_TOLERANCE)
+            {
                 break;
             }
             if iterations >= NEWTON_MAX_ITERATIONS {
@@ -458,6 +544,7 @@ impl<'a> HybridSteps<'a> {
     /// Factors S(t) at `state` and solves its border.
     fn hold(&mut self, t: f64, state: &MotionState) -> Result<(), StepError> {
         self.kernel.update(&[*state; LANES]).map_err(|e| singular(t, e))?;
+        self.held = *state;
         let (kernel, zeros) = (&mut self.kernel, &self.zeros);
         self.border
             .hold(&self.coupling, self.hub.moving, |x| kernel.solve(0, zeros, zeros, x))
@@ -469,4 +556,69 @@ impl<'a> HybridSteps<'a> {
 
 fn singular(t: f64, e: Singular) -> StepError {
     StepError::Singular { t, column: Some(e.column) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::motion::{HubDrive, Pivot};
+    use crate::model::structure::{Beam, Layout, Material, Mount, Structure};
+
+    /// A 4 m beam rooted 0.5 m out across the radius with a 2 m beam at 120 deg on its end,
+    /// stiffened, on a free hub under a torque and gravity: every term of the hybrid equations.
+    fn tree() -> (Structure, LinearSystem) {
+        let beam = |length: f64, angle_deg: f64, elements: usize| Beam {
+            length,
+            angle: angle_deg.to_radians(),
+            elements,
+            material: Material::PAPER,
+        };
+        let layout = Layout {
+            beams: vec![beam(4.0, 90.0, 4), beam(2.0, 210.0, 2)],
+            mounts: vec![Mount::Hub { root: [0.5, 0.0] }, Mount::Beam(0)],
+            names: vec!["arm".into(), "hand".into()],
+            masses: vec![],
+        };
+        let s = Structure::new(&layout);
+        let system = crate::fe::stiffening::with_stiffening(&s, crate::fe::assembly::assemble(&s)).unwrap();
+        (s, system)
+    }
+
+    /// The displacement form and the increments take the same steps: 400 steps of 1e-3 s of the
+    /// tree spun up by 200 N m on a free hub of 60 kg under gravity, both to Newton's tolerance
+    /// (measured 6.4e-13 m apart in the coordinates of a 5.2e-2 m peak, 6.4e-14 in the hub's).
+    #[test]
+    fn both_forms_take_the_same_steps() {
+        let (structure, system) = tree();
+        let body = HubBody {
+            inertia: 5.0,
+            pivot: Pivot::Free { mass: 60.0 },
+            drive: HubDrive::Steps(vec![(0.0, 200.0)]),
+            force: None,
+        };
+        let hybrid = Hybrid {
+            body: &body,
+            carried: RigidBody::of(&structure),
+            gravity: [1.0, -9.81],
+            coordinate_scale: 6.0,
+            length: 6.0,
+        };
+        let run = |displacement: bool| {
+            let mut steps =
+                HybridSteps::new(&system, &hybrid, TimeScheme::AVERAGE_ACCELERATION, 1e-3, &vec![0.0; system.order()])
+                    .unwrap();
+            steps.displacement = displacement;
+            steps.accelerate(0.0).unwrap();
+            let mut stats = IntegrationStats::default();
+            for step in 1..=400 {
+                steps.step(step as f64 * 1e-3, &mut stats).unwrap();
+            }
+            (steps.q.clone(), steps.hub.h)
+        };
+        let ((q_d, h_d), (q_i, h_i)) = (run(true), run(false));
+        let apart = q_d.iter().zip(&q_i).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        let peak = q_d.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+        assert!(apart < 1e-11 && peak > 1e-3, "the forms are {apart} m apart (peak {peak} m)");
+        assert!((h_d - h_i).abs().max() < 1e-11 && h_d.z > 0.1, "{h_d} against {h_i}");
+    }
 }

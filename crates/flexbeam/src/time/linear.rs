@@ -238,7 +238,7 @@ pub const ROUND_OFF_LIMIT: f64 = 1e-10;
 /// `eps beta dt^2 lambda_max(K, M)`, with `lambda_max` bounded by the largest element's
 /// (Irons' element eigenvalue bound: the assembled pencil's largest eigenvalue is at most the
 /// largest of its elements').
-fn round_off(system: &LinearSystem, beta_dt2: f64) -> f64 {
+pub(super) fn round_off(system: &LinearSystem, beta_dt2: f64) -> f64 {
     let Some(elastic) = &system.elastic else { return 0.0 };
     f64::EPSILON * beta_dt2 * elastic.largest_eigenvalue()
 }
@@ -480,7 +480,7 @@ pub(super) enum Scalar {
 }
 
 impl Scalar {
-    fn of(self, state: &MotionState) -> f64 {
+    pub(super) fn of(self, state: &MotionState) -> f64 {
         match self {
             Scalar::Omega => state.omega,
             Scalar::Load(j) => state.c[j],
@@ -493,7 +493,7 @@ impl Scalar {
 /// evaluation is as few passes over band storage as the scene needs.
 pub(super) struct Affine<T = BandMatrix> {
     constant: T,
-    terms: Vec<(Scalar, T)>,
+    pub(super) terms: Vec<(Scalar, T)>,
 }
 
 impl<T> Affine<T> {
@@ -521,7 +521,12 @@ impl Affine {
     }
 
     /// `constant + scale (K(t) - K)`.
-    fn from_stiffness(system: &LinearSystem, active: PerTerm<bool>, scale: f64, constant: BandMatrix) -> Affine {
+    pub(super) fn from_stiffness(
+        system: &LinearSystem,
+        active: PerTerm<bool>,
+        scale: f64,
+        constant: BandMatrix,
+    ) -> Affine {
         let kg = system.geometric.as_ref();
         let combine = |parts: &[(f64, Option<&BandMatrix>)]| {
             let mut out = BandMatrix::zeros(system.order(), system.mass.bandwidths().0, system.mass.bandwidths().1);
