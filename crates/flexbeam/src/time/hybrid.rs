@@ -97,6 +97,8 @@ where
 /// and `f_w`, with the whole body's rigid terms.
 struct Coupling {
     w: [Vec<f64>; 3],
+    /// Whether the hub's centre moves or gravity acts: the frame's acceleration is not zero.
+    translating: bool,
     /// m_t, kg; s_0, kg m (hub axes); J_t, kg m^2.
     mass: f64,
     first_moment: Vector2<f64>,
@@ -109,15 +111,20 @@ impl Coupling {
         let carried = hybrid.carried;
         Coupling {
             w: [minus(LoadTerm::HubX), minus(LoadTerm::HubY), minus(LoadTerm::SpinAcceleration)],
+            translating: hybrid.body.floats() || hybrid.gravity != [0.0, 0.0],
             mass: hybrid.body.free_mass().unwrap_or(0.0) + carried.mass,
             first_moment: Vector2::from(carried.first_moment),
             inertia: hybrid.body.inertia + carried.inertia,
         }
     }
 
-    /// `W^T x`.
-    fn project(&self, x: &[f64]) -> Vector3<f64> {
-        Vector3::new(dot(&self.w[0], x), dot(&self.w[1], x), dot(&self.w[2], x))
+    /// `W^T x` over the columns `columns` (zero in the others).
+    fn project(&self, x: &[f64], columns: &[usize]) -> Vector3<f64> {
+        let mut out = Vector3::zeros();
+        for &j in columns {
+            out[j] = dot(&self.w[j], x);
+        }
+        out
     }
 
     /// `D`, the rigid mass matrix of the moving coordinates at angle theta, less `stiffness`
@@ -181,7 +188,7 @@ impl Border {
     ) -> Option<Vector3<f64>> {
         let p = turn(theta);
         let schur_full = d - p * self.gram * p.transpose();
-        let rhs_full = r_h - p * coupling.project(x);
+        let rhs_full = r_h - p * coupling.project(x, moving);
         let (mut schur, mut rhs) = (Matrix3::identity(), Vector3::zeros());
         for &i in moving {
             rhs[i] = rhs_full[i];
@@ -229,7 +236,9 @@ fn hub_residual(
     (torque, force): (f64, [f64; 2]),
     (q, v, a): (&[f64], &[f64], &[f64]),
 ) -> Vector3<f64> {
-    let (sq, sv, sa) = (coupling.project(q), coupling.project(v), coupling.project(a));
+    // The deflection's first moment S q acts where the frame translates or gravity pulls.
+    let columns: &[usize] = if coupling.translating { &[0, 1, 2] } else { &[2] };
+    let (sq, sv, sa) = (coupling.project(q, columns), coupling.project(v, columns), coupling.project(a, columns));
     let (omega, omega_dot) = (instant.omega, instant.omega_dot);
     let s = coupling.first_moment + Vector2::new(sq.x, sq.y);
     let frame = Vector2::new(state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]);
@@ -300,7 +309,7 @@ impl<'a> HybridSteps<'a> {
         let n = system.order();
         let hub = HubState::new(hybrid.body);
         let coupling = Coupling::new(system, hybrid);
-        let translating = hybrid.body.floats() || hybrid.gravity != [0.0, 0.0];
+        let translating = coupling.translating;
         let active = PerTerm([translating, translating, true, true]);
         let beta_dt2 = scheme.beta * dt * dt;
         let kernel = Kernel::new(system, active, beta_dt2, scheme.gamma * dt);
