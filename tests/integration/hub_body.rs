@@ -452,6 +452,13 @@ fn the_shipped_free_spacecraft_turns_about_its_centre_of_mass() {
         let mean = coasting_angle(crate::common::response(&result, kind), 8.0);
         assert!((mean / rigid - 1.0).abs() < 2e-4, "{kind:?}: the bus coasts at {mean} rad on average, rigid {rigid}");
     }
+    // The linear models' translation equation is their linear momentum's rate: kept to 5.9e-6
+    // (full) and 2.3e-5 (reduced) of the bus's, Newmark's O(dt^2) on the turning `R s`.
+    for kind in [ModelKind::Full, ModelKind::Reduced] {
+        let balances = crate::common::response(&result, kind).balances.unwrap();
+        let linear = balances.linear_momentum.expect("a free hub checks its linear momentum");
+        assert!(linear.relative() < 1e-4 && linear.scale > 1.0 && balances.energy.is_none(), "{kind:?}: {balances:?}");
+    }
     let theta = hub(r, 0);
     let c = first_moment / m_total;
     let (x, y) = (hub(r, 3), hub(r, 4));

@@ -13,7 +13,7 @@ use crate::plot::{figure_svg, Figure, Series};
 use flexbeam::analysis::recovery::Shape;
 use flexbeam::analysis::simulation::{Response, RunResult, Status};
 use flexbeam::model::motion::{HubBody, HubDrive, HubTranslation, Pivot, Spin};
-use flexbeam::model::scenario::{DampingRequest, InitialState, Scenario};
+use flexbeam::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use flexbeam::model::structure::{Mount, Structure};
 use flexbeam::output::{write_atomic, OutputError};
 
@@ -79,7 +79,7 @@ fn page(dir: &Path, scenario: &Scenario, result: &RunResult, summary: &Value) ->
         svg_or_note(&crate::report::response_plot(scenario, result))
     );
     if let Some(figure) = crate::report::hub_plot(scenario, result) {
-        let words = result.responses.iter().find(|r| !r.hub.is_empty()).map_or(String::new(), hub_run_in_words);
+        let words = hub_run_in_words(&result.responses);
         let _ = writeln!(body, "<section><h2>Hub angle</h2>{}{words}</section>", svg_or_note(&figure));
     }
     let _ = writeln!(
@@ -325,31 +325,37 @@ fn hub_in_words(hub: &HubBody) -> String {
     }
 }
 
-/// A hub body's run in a paragraph: how far a free hub's centre went, and the balances the run
-/// kept (their departures relative to the work, impulse or momentum they are read against).
-fn hub_run_in_words(r: &Response) -> String {
+/// A hub body's run in a paragraph: how far a free hub's centre went (in the most accurate
+/// model's run), and the balances each model's run kept (their departures relative to the work,
+/// impulse or momentum they are read against).
+fn hub_run_in_words(responses: &[Response]) -> String {
+    let turned: Vec<&Response> = responses.iter().filter(|r| !r.hub.is_empty()).collect();
     let mut words = Vec::new();
-    if r.hub_floats() {
+    let most_accurate = ModelKind::BY_ACCURACY.iter().find_map(|&k| turned.iter().find(|r| r.model == k));
+    if let Some(r) = most_accurate.filter(|r| r.hub_floats()) {
         let reach = r.hub.iter().map(|h| h[3].hypot(h[4])).fold(0.0, f64::max);
         let last = r.hub.last().map_or([0.0; 5], |h| *h);
         words.push(format!(
-            "The hub centre floats: it goes up to {} m from where it started and ends at ({}, {}) m.",
+            "The hub centre floats: in the {} model it goes up to {} m from where it started and ends at ({}, {}) m.",
+            r.model,
             sig(reach, 3),
             sig(last[3], 3),
             sig(last[4], 3)
         ));
     }
-    let balances = r.balances.unwrap_or_default();
-    let kept: Vec<String> = [
-        ("energy against the torque's work", balances.energy),
-        ("angular momentum against its impulse", balances.angular_momentum),
-        ("linear momentum", balances.linear_momentum),
-    ]
-    .into_iter()
-    .filter_map(|(what, b)| b.map(|b| format!("its {what} to {}", sig(b.relative(), 2))))
-    .collect();
-    if !kept.is_empty() {
-        words.push(format!("The {} model's run kept {}.", r.model, kept.join(", ")));
+    for r in turned {
+        let balances = r.balances.unwrap_or_default();
+        let kept: Vec<String> = [
+            ("energy against the torque's work", balances.energy),
+            ("angular momentum against its impulse", balances.angular_momentum),
+            ("linear momentum", balances.linear_momentum),
+        ]
+        .into_iter()
+        .filter_map(|(what, b)| b.map(|b| format!("its {what} to {}", sig(b.relative(), 2))))
+        .collect();
+        if !kept.is_empty() {
+            words.push(format!("The {} model's run kept {}.", r.model, kept.join(", ")));
+        }
     }
     if words.is_empty() {
         String::new()

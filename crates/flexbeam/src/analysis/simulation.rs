@@ -16,14 +16,14 @@ use crate::fe::nonlinear::{HubInstant, NonlinearModel, StartFrame};
 use crate::fe::reduction::{add_static_corrections, modal_basis, project, ModalBasis};
 use crate::fe::stiffening::with_stiffening;
 use crate::model::defaults;
-use crate::model::motion::{LoadTerm, MotionState};
+use crate::model::motion::{HubBody, LoadTerm, MotionState};
 use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use crate::model::structure::Structure;
 use crate::solve::linalg::{dot, EigenError, Singular};
 use crate::time::hybrid::{self, Hybrid};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
-use crate::time::scheme::{IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
+use crate::time::scheme::{HubSample, IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
 
 /// A response is declared diverged when a coordinate (m or rad) or a recovered displacement
 /// exceeds this many structure lengths.
@@ -456,7 +456,7 @@ pub(crate) fn simulate(
     };
     let stats = integration.map_err(|Stopped { error, .. }| SimulationError::Integration { model: kind, error })?;
     let integration_s = start.elapsed().as_secs_f64();
-    let LinearRecorder { points, times, rows, loads, hub, momentum, shape, recovery_s, diverged_at, .. } = recorder;
+    let LinearRecorder { points, times, rows, loads, hub, momenta, shape, recovery_s, diverged_at, .. } = recorder;
     let status = match diverged_at {
         None => Status::Ok,
         Some((t, reason)) => Status::Diverged { t, reason, cause: divergence_cause(scenario, full, system, t) },
@@ -471,10 +471,7 @@ pub(crate) fn simulate(
         loads,
         hub,
         hub_columns: hub_columns(scenario),
-        balances: scenario
-            .hub
-            .as_ref()
-            .map(|_| Balances { angular_momentum: momentum.map(|m| m.balance), ..Balances::default() }),
+        balances: scenario.hub.as_ref().map(|_| momenta.map_or_else(Balances::default, |m| m.balances())),
         shape,
         status,
         stats,
@@ -523,8 +520,8 @@ struct LinearRecorder<'a> {
     hub: Vec<[f64; 5]>,
     /// Gravity, inertial axes (what a hub body's frame state reads).
     gravity: [f64; 2],
-    /// A hub body's angular momentum balance, about a fixed pivot without gravity.
-    momentum: Option<HybridMomentum>,
+    /// A hub body's momentum balances.
+    momenta: Option<HybridMomenta>,
     shape: Option<Shape>,
     recovery_s: f64,
     diverged_at: Option<(f64, Divergence)>,
@@ -558,11 +555,7 @@ impl<'a> LinearRecorder<'a> {
             loads: Vec::with_capacity(scenario.samples()),
             hub: Vec::new(),
             gravity: StartFrame::of(&scenario.motion).gravity(),
-            momentum: scenario
-                .hub
-                .as_ref()
-                .filter(|body| !body.floats() && scenario.motion.gravity == [0.0, 0.0])
-                .map(|body| HybridMomentum::new(body.inertia + RigidBody::of(structure).inertia)),
+            momenta: scenario.hub.as_ref().map(|body| HybridMomenta::new(body, structure, scenario.motion.gravity)),
             shape: scenario.output.shape_every.map(|_| Shape::default()),
             recovery_s: 0.0,
             diverged_at: None,
@@ -623,32 +616,75 @@ impl<'a> LinearRecorder<'a> {
         if let Some(h) = sample.hub {
             let m = h.motion;
             self.hub.push([m.angle, m.omega, h.torque, m.position[0], m.position[1]]);
-            if let Some(momentum) = &mut self.momentum {
-                momentum.record(self.system, sample, m.omega, h.impulse);
+            if let Some(momenta) = &mut self.momenta {
+                momenta.record(self.system, sample, &h);
             }
         }
         ControlFlow::Continue(())
     }
 }
 
-/// The linear models' angular momentum about a fixed pivot, `H = (J_t + 2 f_w^T q) omega + b^T
-/// q'` (the hub equation's, [`crate::time::hybrid`]), against the torque's impulse.
-struct HybridMomentum {
+/// The linear models' momenta, their hub equations' ([`crate::time::hybrid`]), against what
+/// the drive and gravity put in: about a fixed pivot without gravity the angular momentum
+/// `H = (J_t + 2 f_w^T q) omega + b^T q'` against the torque's impulse; for a free hub the
+/// linear momentum `P = m_t V + R (S q' + omega J (s_0 + S q))` against `m_t g t + int F dt`.
+struct HybridMomenta {
+    /// J_t (kg m^2), m_t (kg), the hub's own mass (kg), s_0 (kg m, hub axes).
     inertia: f64,
-    start: Option<f64>,
-    balance: Balance,
+    mass: f64,
+    hub_mass: f64,
+    first_moment: [f64; 2],
+    gravity: [f64; 2],
+    /// H_0 and P_0.
+    start: Option<(f64, [f64; 2])>,
+    angular: Option<Balance>,
+    linear: Option<Balance>,
 }
 
-impl HybridMomentum {
-    fn new(inertia: f64) -> Self {
-        HybridMomentum { inertia, start: None, balance: Balance::default() }
+impl HybridMomenta {
+    fn new(body: &HubBody, structure: &Structure, gravity: [f64; 2]) -> Self {
+        let carried = RigidBody::of(structure);
+        HybridMomenta {
+            inertia: body.inertia + carried.inertia,
+            mass: body.free_mass().unwrap_or(0.0) + carried.mass,
+            hub_mass: body.free_mass().unwrap_or(0.0),
+            first_moment: carried.first_moment,
+            gravity,
+            start: None,
+            angular: (!body.floats() && gravity == [0.0, 0.0]).then(Balance::default),
+            linear: body.floats().then(Balance::default),
+        }
     }
 
-    fn record(&mut self, system: &LinearSystem, sample: &Sample, omega: f64, impulse: f64) {
-        let (f_w, f_b) = (&system.loads[LoadTerm::SpinSquared], &system.loads[LoadTerm::SpinAcceleration]);
-        let h = (self.inertia + 2.0 * dot(f_w, sample.q)) * omega - dot(f_b, sample.v);
-        let h0 = *self.start.get_or_insert(h);
-        self.balance.record(h - h0, impulse);
+    fn record(&mut self, system: &LinearSystem, sample: &Sample, hub: &HubSample) {
+        let (q, v, m) = (sample.q, sample.v, &hub.motion);
+        let loads = &system.loads;
+        let h = (self.inertia + 2.0 * dot(&loads[LoadTerm::SpinSquared], q)) * m.omega
+            - dot(&loads[LoadTerm::SpinAcceleration], v);
+        // S x = -(f_x, f_y)^T x.
+        let first = |x: &[f64]| [-dot(&loads[LoadTerm::HubX], x), -dot(&loads[LoadTerm::HubY], x)];
+        let (sq, sv) = (first(q), first(v));
+        let s = [self.first_moment[0] + sq[0], self.first_moment[1] + sq[1]];
+        let inner = [sv[0] - m.omega * s[1], sv[1] + m.omega * s[0]];
+        let (sin, cos) = m.angle.sin_cos();
+        let p = [
+            self.mass * m.velocity[0] + cos * inner[0] - sin * inner[1],
+            self.mass * m.velocity[1] + sin * inner[0] + cos * inner[1],
+        ];
+        let (h0, p0) = *self.start.get_or_insert((h, p));
+        if let Some(angular) = &mut self.angular {
+            angular.record(h - h0, hub.impulse);
+        }
+        if let Some(linear) = &mut self.linear {
+            for k in 0..2 {
+                linear.record(p[k] - p0[k], self.mass * self.gravity[k] * sample.t + hub.force_impulse[k]);
+                linear.widen(self.hub_mass * m.velocity[k]);
+            }
+        }
+    }
+
+    fn balances(&self) -> Balances {
+        Balances { energy: None, angular_momentum: self.angular, linear_momentum: self.linear }
     }
 }
 

@@ -197,7 +197,7 @@ pub enum ModelKind {
 impl ModelKind {
     pub const ALL: [ModelKind; 3] = [ModelKind::Full, ModelKind::Reduced, ModelKind::Nonlinear];
     /// Most accurate first: the geometrically nonlinear model, the full linear one, the reduced one.
-    pub(crate) const BY_ACCURACY: [ModelKind; 3] = [ModelKind::Nonlinear, ModelKind::Full, ModelKind::Reduced];
+    pub const BY_ACCURACY: [ModelKind; 3] = [ModelKind::Nonlinear, ModelKind::Full, ModelKind::Reduced];
 
     /// The name used in scenario files, file names and tables.
     pub fn name(self) -> &'static str {
