@@ -615,3 +615,54 @@ fn a_torque_table_drives_the_hub() {
     let e = flexbeam::model::scenario::Scenario::from_file(&file).unwrap_err().to_string();
     assert!(e.contains("motion.file") && e.contains("not both"), "{e}");
 }
+
+/// The plant about a steady spin (`linearize --omega W`, the hybrid equations linearised about
+/// their steady deflection): the paper's 10 m beam on a hub of 50 kg m^2, spun up by 100 N m for
+/// 9 s to 2.0 rad/s, its vibration damped out (5 % at the two lowest frequencies) by 25 s, then
+/// pushed by 0.5 N m more for 2 s. The nonlinear model's response to the push (its run with it
+/// less its run without) against the plant's at the coasting spin, integrated exactly over each
+/// sample. Measured off by 2.4e-4 of the peak in the hub rate and 1.4e-4 in the tip (1.4 mm: the
+/// step's error and the push's own second order); the plant at rest is 2.3e-2 and 8.7e-2 off:
+/// the test sees the spin's stiffening and coupling. The bounds 7e-4.
+#[test]
+fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
+    let text = |steps: &str| {
+        format!(
+            "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 10\n[hub]\ninertia = 50.0\n[motion]\n\
+             profile = \"torque\"\ntorque_steps = {steps}\n[damping]\nratio = 0.05\n[simulation]\nt_end = 35.0\n\
+             dt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n"
+        )
+    };
+    let base = text("[[0.0, 100.0], [9.0, 0.0]]");
+    let pushed = text("[[0.0, 100.0], [9.0, 0.0], [25.0, 0.5], [27.0, 0.0]]");
+    let (runs, start) = ([&base, &pushed].map(|t| crate::common::run_scenario(t)), 2500);
+    let [r0, r1] = [0, 1].map(|k| crate::common::response(&runs[k], ModelKind::Nonlinear));
+    let spin = r0.hub[start][1];
+    assert!((spin - 2.0).abs() < 0.05 && r0.hub[start..].iter().all(|h| (h[1] / spin - 1.0).abs() < 1e-3), "{spin}");
+    let push = |r: &Response, k: usize| -> Vec<f64> { r.hub[start..].iter().map(|h| h[k]).collect() };
+    let tip = |r: &Response| -> Vec<f64> { r.lateral(0).skip(start).collect() };
+    let difference = |a: Vec<f64>, b: Vec<f64>| -> Vec<f64> { a.iter().zip(&b).map(|(a, b)| a - b).collect() };
+    let nonlinear = [difference(push(r1, 1), push(r0, 1)), difference(tip(r1), tip(r0))];
+    let off = |omega: f64| {
+        let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, None).unwrap();
+        let (n, m) = (plant.a.nrows(), plant.b.ncols());
+        let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
+        augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
+        augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
+        let step = augmented.exp();
+        let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
+        let (mut z, mut linear) = (nalgebra::DVector::zeros(n + m), [Vec::new(), Vec::new()]);
+        for k in 0..nonlinear[0].len() {
+            let y = &plant.c * z.rows(0, n);
+            linear[0].push(y[row("hub_omega")]);
+            linear[1].push(y[row("beam1_end_v")]);
+            z[n] = if k < 200 { 0.5 } else { 0.0 };
+            z = &step * &z;
+        }
+        [0, 1].map(|j| crate::common::max_abs_diff(linear[j].iter().copied(), &nonlinear[j]) / peak(&nonlinear[j]))
+    };
+    let (spinning, at_rest) = (off(spin), off(0.0));
+    assert!(spinning[0] < 7e-4 && spinning[1] < 7e-4, "the spinning plant is off by {spinning:?}");
+    assert!(at_rest[0] > 1e-2 && at_rest[1] > 1e-2, "the plant at rest is only {at_rest:?} off");
+    assert!(peak(&nonlinear[1]) > 1e-3, "the push hardly moves the tip: {}", peak(&nonlinear[1]));
+}

@@ -53,6 +53,8 @@ pub enum SimulationError {
         run (`flexbeam run`); `flexbeam modes` gives its coupled modes at rest"
     )]
     HubStatics,
+    #[error("linearize --omega: the plant about a steady spin is built {0}")]
+    SpinningPlant(&'static str),
     #[error(
         "linearize needs a hub with inertia of its own ([hub] with profile \"torque\"): the plant's input is \
         the hub torque, and a prescribed hub has none"
@@ -83,6 +85,7 @@ impl SimulationError {
             SimulationError::InitialState { .. } => "no_static_equilibrium",
             SimulationError::HubSpin(_) => "hub_body_spin",
             SimulationError::HubStatics => "hub_body_statics",
+            SimulationError::SpinningPlant(_) => "spinning_plant",
             SimulationError::NoHubBody => "no_hub_body",
             SimulationError::Model { cause, .. } => cause.code(),
         }

@@ -18,10 +18,13 @@
 
 use nalgebra::DMatrix;
 
+use crate::analysis::simulation::SimulationError;
+use crate::analysis::statics::{equilibrium, StaticModel};
 use crate::analysis::vibration::{checked_pencil, FreeHub};
-use crate::fe::assembly::LinearSystem;
+use crate::fe::assembly::{LinearSystem, RigidBody};
+use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::{Structure, NODE_DOFS};
-use crate::solve::linalg::EigenError;
+use crate::solve::linalg::{dot, BandMatrix, EigenError};
 
 /// A linear time-invariant model `x' = A x + B u, y = C x + D u`, each row and column named.
 #[derive(Clone, Debug)]
@@ -54,6 +57,63 @@ pub fn free_hub_state_space(
         None => full_basis(system, &hub, structure, &coordinates, outputs),
         Some(k) => modal_basis(system, &hub, k.min(n), &coordinates, outputs),
     }
+}
+
+/// The plant of the structure on a hub of inertia `inertia` (kg m^2) about a fixed pivot,
+/// linearised about its steady spin `omega` (rad/s), in the full basis: the hybrid equations
+/// ([`crate::time::hybrid`]) about the steady deflection `q_s`, `(K + omega^2 (K_G - M_t)) q_s
+/// = omega^2 f_w`, with `p = (dq, dtheta)`:
+///
+/// `M_a = [[M, b_s], [b^T, J_s]]`, `C_a = [[C_d + 2 omega G, -2 omega g_s], [2 omega f_w^T, 0]]`,
+/// `K_a = [[K_eff, 0], [0, 0]]`,
+///
+/// `b_s = b + (K_Gomega' + G) q_s`, `g_s = f_w - (K_Gomega^2 - M_t) q_s`, `J_s = J_t + 2 f_w^T
+/// q_s` (the beams' share of the hub's angular acceleration and rate, deflected), `b =
+/// -f_omega'`. `system` is stiffened where the spin stiffens it (`geometric`).
+pub fn spinning_hub_state_space(
+    system: &LinearSystem,
+    structure: &Structure,
+    inertia: f64,
+    omega: f64,
+) -> Result<StateSpace, SimulationError> {
+    let n = system.order();
+    let c = PerTerm([0.0, 0.0, 0.0, omega * omega]);
+    // Singular at a critical speed: the spin buckles the structure.
+    let (q_s, _) = equilibrium(system, &c, StaticModel::Stiffened).map_err(SimulationError::Stiffness)?;
+    let mut k_eff = system.stiffness.clone();
+    system.effective_stiffness(&c, &mut k_eff);
+    let product = |m: Option<&BandMatrix>, x: &[f64]| {
+        let mut out = vec![0.0; n];
+        if let Some(m) = m {
+            m.mul_add(1.0, x, &mut out);
+        }
+        out
+    };
+    let geometric = |j: LoadTerm| system.geometric.as_ref().map(|k| &k[j]);
+    let (f_w, f_b) = (&system.loads[LoadTerm::SpinSquared], &system.loads[LoadTerm::SpinAcceleration]);
+    let (kg_b, g_qs) = (product(geometric(LoadTerm::SpinAcceleration), &q_s), product(Some(&system.gyroscopic), &q_s));
+    let (kg_w, mt_qs) =
+        (product(geometric(LoadTerm::SpinSquared), &q_s), product(Some(system.centrifugal_mass()), &q_s));
+    let j_s = inertia + RigidBody::of(structure).inertia + 2.0 * dot(f_w, &q_s);
+    let mut m = bordered(&system.mass.to_dense(), 1);
+    let mut damping = damping(system, 1);
+    let gyroscopic = system.gyroscopic.to_dense();
+    let mut coriolis = damping.view_mut((0, 0), (n, n));
+    coriolis += gyroscopic * (2.0 * omega);
+    for i in 0..n {
+        m[(i, n)] = -f_b[i] + kg_b[i] + g_qs[i];
+        m[(n, i)] = -f_b[i];
+        damping[(i, n)] = -2.0 * omega * (f_w[i] - kg_w[i] + mt_qs[i]);
+        damping[(n, i)] = 2.0 * omega * f_w[i];
+    }
+    m[(n, n)] = j_s;
+    let inverse = m.try_inverse().ok_or(SimulationError::Modes(EigenError::MassNotDefinite))?;
+    let stiffness = &inverse * bordered(&k_eff.to_dense(), 1);
+    let damping = &inverse * damping;
+    let g = inverse.columns(n, 1).into_owned();
+    let coordinates = Coordinates { names: vec!["hub_theta"], inputs: vec!["hub_torque".to_owned()] };
+    let outputs = Outputs::of(structure, n, &coordinates);
+    Ok(plant(&stiffness, &damping, &g, &coordinates.inputs, &outputs, coordinate_names(structure, n, &coordinates)))
 }
 
 /// The hub's coordinates (the last of p) and the inputs that drive them.
@@ -171,7 +231,12 @@ fn full_basis(
     let stiffness = &inverse * bordered(&system.stiffness.to_dense(), k);
     let damping = &inverse * damping(system, k);
     let g = inverse.columns(n, k).into_owned();
-    let mut names = vec![String::new(); n + k];
+    Ok(plant(&stiffness, &damping, &g, &coordinates.inputs, &outputs, coordinate_names(structure, n, coordinates)))
+}
+
+/// The names of p = (q, h): each node's `node<k>_u`, `_v`, `_phi`, then the hub's.
+fn coordinate_names(structure: &Structure, n: usize, coordinates: &Coordinates) -> Vec<String> {
+    let mut names = vec![String::new(); n + coordinates.names.len()];
     for node in 0..structure.nodes().len() {
         if let Some(d) = structure.node_dofs(node) {
             for (j, component) in ["u", "v", "phi"].iter().enumerate().take(NODE_DOFS) {
@@ -182,7 +247,7 @@ fn full_basis(
     for (j, name) in coordinates.names.iter().enumerate() {
         names[n + j] = name.to_string();
     }
-    Ok(plant(&stiffness, &damping, &g, &coordinates.inputs, &outputs, names))
+    names
 }
 
 /// `C_a`: the structural damping on q, none on the hub's coordinates.

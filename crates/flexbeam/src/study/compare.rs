@@ -499,8 +499,8 @@ fn free_hub_campbell(
 }
 
 /// `flexbeam linearize`: the state-space model from the hub torque of a scenario's hub body at
-/// rest (spin rate `omega`, which must be 0), in the full basis or in that of the rigid rotation
-/// and `modes` flexible modes.
+/// rest, in the full basis or in that of the rigid rotation and `modes` flexible modes; or about
+/// the steady spin `omega` (a fixed pivot, no gravity, the full basis).
 pub fn linearize(
     scenario: &Scenario,
     omega: f64,
@@ -508,7 +508,25 @@ pub fn linearize(
 ) -> Result<crate::analysis::statespace::StateSpace, SimulationError> {
     let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
     if omega != 0.0 {
-        return Err(SimulationError::HubSpin(omega));
+        let refused = if hub.floats() {
+            Some("about a fixed pivot only (pivot = \"fixed\"): a free hub's centre is not steady in a spin")
+        } else if scenario.motion.gravity != [0.0, 0.0] {
+            Some("without gravity only: gravity turns in the frame of a spinning hub, so no state is steady")
+        } else if modes.is_some() {
+            Some("in the full basis only (no --modes): the spin couples the modes through Coriolis")
+        } else {
+            None
+        };
+        if let Some(why) = refused {
+            return Err(SimulationError::SpinningPlant(why));
+        }
+        let full = FullModel::build(scenario)?;
+        return crate::analysis::statespace::spinning_hub_state_space(
+            &full.system,
+            &full.structure,
+            hub.inertia,
+            omega,
+        );
     }
     let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
