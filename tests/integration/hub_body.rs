@@ -617,35 +617,46 @@ fn a_torque_table_drives_the_hub() {
 }
 
 /// The plant about a steady spin (`linearize --omega W`, the hybrid equations linearised about
-/// their steady deflection): the paper's 10 m beam on a hub of 50 kg m^2, spun up by 100 N m for
-/// 9 s to 2.0 rad/s, its vibration damped out (5 % at the two lowest frequencies) by 25 s, then
-/// pushed by 0.5 N m more for 2 s. The nonlinear model's response to the push (its run with it
-/// less its run without) against the plant's at the coasting spin, integrated exactly over each
-/// sample. Measured off by 2.4e-4 of the peak in the hub rate and 1.4e-4 in the tip (1.4 mm: the
-/// step's error and the push's own second order); the plant at rest is 2.3e-2 and 8.7e-2 off:
-/// the test sees the spin's stiffening and coupling. The bounds 7e-4.
+/// their steady deflection): the paper's 10 m beam rooted 1 m out at 30 deg to the radius (so
+/// that the spin bends it, and a change of spin pushes it sideways) on a hub of 50 kg m^2, spun
+/// up by 60 N m for 9 s to 0.954 rad/s, its vibration damped out (5 % at the two lowest
+/// frequencies) by 25 s, then pushed by 0.05 N m more for 2 s. Each model's response to the push
+/// (its run with it less its run without) against the plant's at that model's coasting spin,
+/// integrated exactly over each sample. The full model's, whose equations the plant linearises,
+/// measured 1e-5 and 2e-5 off it in the hub rate and the tip deflection (the bound 1e-4: the
+/// step's error at dt 2.5e-4); the nonlinear model's 8.6e-4 and 1.8e-3 (the first-order
+/// equations' own departure at a deflection of 0.5 % of the beam, the full model's too; the
+/// bound 3e-3); the plant at rest is 9.5e-3 and 0.15 off the nonlinear model. Each coupling
+/// term of the plant left out (the spin rate's lateral push `2 omega g_s`, its trim `(K_G -
+/// M_t) q_s`, the hub row's `2 omega f_w^T`, the deflected `b_s`, `J_s`) moves the full
+/// model's comparison by far more than its bound.
 #[test]
 fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
     let text = |steps: &str| {
         format!(
             "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 30.0\nelements = 10\n\
-             [hub]\ninertia = 50.0\n[motion]\n\
-             profile = \"torque\"\ntorque_steps = {steps}\n[damping]\nratio = 0.05\n[simulation]\nt_end = 35.0\n\
-             dt = 1.0e-3\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.01\n"
+             [hub]\ninertia = 50.0\n[motion]\nprofile = \"torque\"\ntorque_steps = {steps}\n[damping]\nratio = 0.05\n\
+             [simulation]\nt_end = 35.0\ndt = 2.5e-4\nmodels = [\"full\", \"nonlinear\"]\n[output]\nsample_dt = 0.01\n"
         )
     };
     let base = text("[[0.0, 60.0], [9.0, 0.0]]");
-    let pushed = text("[[0.0, 60.0], [9.0, 0.0], [25.0, 0.25], [27.0, 0.0]]");
-    let (runs, start) = ([&base, &pushed].map(|t| crate::common::run_scenario(t)), 2500);
-    let [r0, r1] = [0, 1].map(|k| crate::common::response(&runs[k], ModelKind::Nonlinear));
-    let spin = r0.hub[start][1];
-    eprintln!("MEASURE spin {spin}");
-    assert!(r0.hub[start..].iter().all(|h| (h[1] / spin - 1.0).abs() < 1e-3), "{spin}");
-    let push = |r: &Response, k: usize| -> Vec<f64> { r.hub[start..].iter().map(|h| h[k]).collect() };
-    let tip = |r: &Response| -> Vec<f64> { r.lateral(0).skip(start).collect() };
-    let difference = |a: Vec<f64>, b: Vec<f64>| -> Vec<f64> { a.iter().zip(&b).map(|(a, b)| a - b).collect() };
-    let nonlinear = [difference(push(r1, 1), push(r0, 1)), difference(tip(r1), tip(r0))];
-    let off = |omega: f64| {
+    let push = |tau: f64| text(&format!("[[0.0, 60.0], [9.0, 0.0], [25.0, {tau}], [27.0, 0.0]]"));
+    let runs = [push(-0.5), push(0.5)].map(|t| crate::common::run_scenario(&t));
+    let start = 2500;
+    // The push's response in `kind` (hub rate, tip), half the difference of the runs pushed
+    // either way (the push's second order cancels), and that model's spin when it starts.
+    let pushed = |kind: ModelKind| {
+        let [r0, r1] = [0, 1].map(|k| crate::common::response(&runs[k], kind));
+        let spin = r0.hub[start][1];
+        let mean = r0.hub[start..].iter().zip(&r1.hub[start..]).map(|(a, b)| 0.5 * (a[1] + b[1]));
+        assert!(mean.fold(0.0_f64, |m, w| m.max((w / spin - 1.0).abs())) < 1e-4, "{kind:?}: the spin is not steady");
+        let difference =
+            |a: Vec<f64>, b: Vec<f64>| -> Vec<f64> { a.iter().zip(&b).map(|(a, b)| 0.5 * (a - b)).collect() };
+        let rate = |r: &Response| -> Vec<f64> { r.hub[start..].iter().map(|h| h[1]).collect() };
+        let tip = |r: &Response| -> Vec<f64> { r.lateral(0).skip(start).collect() };
+        ([difference(rate(r1), rate(r0)), difference(tip(r1), tip(r0))], spin)
+    };
+    let off = |omega: f64, response: &[Vec<f64>; 2]| {
         let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, None).unwrap();
         let (n, m) = (plant.a.nrows(), plant.b.ncols());
         let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
@@ -654,18 +665,19 @@ fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
         let step = augmented.exp();
         let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
         let (mut z, mut linear) = (nalgebra::DVector::zeros(n + m), [Vec::new(), Vec::new()]);
-        for k in 0..nonlinear[0].len() {
+        for k in 0..response[0].len() {
             let y = &plant.c * z.rows(0, n);
             linear[0].push(y[row("hub_omega")]);
             linear[1].push(y[row("beam1_end_v")]);
-            z[n] = if k < 200 { 0.25 } else { 0.0 };
+            z[n] = if k < 200 { 0.5 } else { 0.0 };
             z = &step * &z;
         }
-        [0, 1].map(|j| crate::common::max_abs_diff(linear[j].iter().copied(), &nonlinear[j]) / peak(&nonlinear[j]))
+        [0, 1].map(|j| crate::common::max_abs_diff(linear[j].iter().copied(), &response[j]) / peak(&response[j]))
     };
-    let (spinning, at_rest) = (off(spin), off(0.0));
-    eprintln!("MEASURE {spinning:?} {at_rest:?} {}", peak(&nonlinear[1]));
-    assert!(spinning[0] < 2e-3 && spinning[1] < 4e-3, "the spinning plant is off by {spinning:?}");
-    assert!(at_rest[0] > 1e-2 && at_rest[1] > 1e-2, "the plant at rest is only {at_rest:?} off");
-    assert!(peak(&nonlinear[1]) > 1e-3, "the push hardly moves the tip: {}", peak(&nonlinear[1]));
+    let ((full, full_spin), (nonlinear, spin)) = (pushed(ModelKind::Full), pushed(ModelKind::Nonlinear));
+    let (linearised, reference, at_rest) = (off(full_spin, &full), off(spin, &nonlinear), off(0.0, &nonlinear));
+    assert!(linearised[0] < 1e-4 && linearised[1] < 1e-4, "the plant is off the full model by {linearised:?}");
+    assert!(reference[0] < 3e-3 && reference[1] < 3e-3, "the plant is off the nonlinear model by {reference:?}");
+    assert!(at_rest[0] > 5e-3 && at_rest[1] > 0.1, "the plant at rest is only {at_rest:?} off");
+    assert!(peak(&nonlinear[1]) > 1e-4, "the push hardly moves the tip: {}", peak(&nonlinear[1]));
 }
