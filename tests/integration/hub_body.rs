@@ -620,16 +620,17 @@ fn a_torque_table_drives_the_hub() {
 /// their steady deflection): the paper's 10 m beam rooted 1 m out at 30 deg to the radius (so
 /// that the spin bends it, and a change of spin pushes it sideways) on a hub of 50 kg m^2, spun
 /// up by 60 N m for 9 s to 0.954 rad/s, its vibration damped out (5 % at the two lowest
-/// frequencies) by 25 s, then pushed by 0.05 N m more for 2 s. Each model's response to the push
-/// (its run with it less its run without) against the plant's at that model's coasting spin,
-/// integrated exactly over each sample. The full model's, whose equations the plant linearises,
-/// measured 1e-5 and 2e-5 off it in the hub rate and the tip deflection (the bound 1e-4: the
-/// step's error at dt 2.5e-4); the nonlinear model's 8.6e-4 and 1.8e-3 (the first-order
+/// frequencies) by 25 s, then pushed by +-0.5 N m for 2 s. Each model's response to the push
+/// (half the difference of its two runs: the push's second order cancels) against the plant's
+/// at that model's coasting spin, integrated exactly over each sample. The full model's, whose
+/// equations the plant linearises, measured 8.1e-6 and 1.6e-5 off it in the hub rate and the
+/// tip deflection (the bound 1e-4); the nonlinear model's 8.8e-4 and 1.9e-3 (the first-order
 /// equations' own departure at a deflection of 0.5 % of the beam, the full model's too; the
-/// bound 3e-3); the plant at rest is 9.5e-3 and 0.15 off the nonlinear model. Each coupling
-/// term of the plant left out (the spin rate's lateral push `2 omega g_s`, its trim `(K_G -
-/// M_t) q_s`, the hub row's `2 omega f_w^T`, the deflected `b_s`, `J_s`) moves the full
-/// model's comparison by far more than its bound.
+/// bound 3e-3); the plant at rest is 9.5e-3 and 0.15 off the nonlinear model. Left out, each
+/// coupling term of the plant puts it that far off the full model: the spin rate's lateral push
+/// `2 omega g_s` 2.3e-2 and 0.18, its trim `(K_G - M_t) q_s` 3.8e-3 in the tip, the hub row's
+/// `2 omega f_w^T` 2.9e-2 and 6.4e-2, the deflected `b_s` 1.6e-3, `J_s` 1.1e-3. The Coriolis
+/// `2 omega G` acts along the beam, on its stiff axial motion, and shows in neither.
 #[test]
 fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
     let text = |steps: &str| {
