@@ -222,11 +222,12 @@ enum Command {
     },
     /// The state-space model x' = A x + B u, y = C x + D u from the hub torque of a hub with
     /// inertia ([hub], profile "torque") to the hub angle and rate and the beam ends'
-    /// deflections, at rest.
+    /// deflections, at rest or about a steady spin.
     Linearize {
         /// Scenario file (TOML).
         file: PathBuf,
-        /// The steady spin to linearise about, rad/s (only 0, at rest, is built).
+        /// The steady spin to linearise about, rad/s (not 0: a fixed pivot, no gravity, the
+        /// full basis).
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         omega: f64,
         /// The basis of the rigid rotation and this many flexible modes [default: the full basis].
