@@ -851,8 +851,9 @@ fn linearize_command(file: &Path, omega: f64, modes: Option<usize>, out: &Path, 
     let meta = serde_json::json!({"scenario": scenario.name, "omega_rad_s": omega, "basis": basis});
     let dir = out.join(&scenario.name);
     let written = flexbeam::output::write_state_space(&dir, &model, meta).map_err(Failed::runtime)?;
+    let about = if omega == 0.0 { "at rest".to_owned() } else { format!("about the steady spin {omega} rad/s") };
     let mut text = format!(
-        "{}: x' = A x + B u, y = C x + D u at rest, in {}: {} states, inputs {}, outputs {}\n",
+        "{}: x' = A x + B u, y = C x + D u {about}, in {}: {} states, inputs {}, outputs {}\n",
         scenario.name,
         basis,
         model.states.len(),
