@@ -419,6 +419,13 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
         let mean = coasting_angle(crate::common::response(&result, kind), 8.0);
         assert!((mean / rigid - 1.0).abs() < 1e-4, "{kind:?}: the bus coasts at {mean} rad on average, rigid {rigid}");
     }
+    // The linear models hold one S(t) for the whole run, and a step takes one correction but
+    // where it measures the contraction again (every 8th step, and where the one it measured
+    // leaves too much): measured 1.14 (full) and 1.13 (reduced) a step.
+    for kind in [ModelKind::Full, ModelKind::Reduced] {
+        let stats = crate::common::response(&result, kind).stats;
+        assert!(stats.factorisations == 1 && stats.newton_iterations <= stats.steps * 6 / 5, "{kind:?}: {stats:?}");
+    }
     let balances = r.balances.unwrap();
     assert!(balances.energy.unwrap().relative() < 1e-6 && balances.angular_momentum.unwrap().relative() < 1e-6);
     // The hub's row of Newton's matrix is its derivative: the held matrix serves the whole run
