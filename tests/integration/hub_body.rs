@@ -541,6 +541,13 @@ fn a_servo_holds_its_hub_against_a_constant_disturbance() {
 #[test]
 fn the_shipped_servo_tracks_its_slew_and_settles() {
     let result = shipped("robot_arm_servo.toml");
+    // The servo's stiffness in the hub's row of the linear models' held matrix keeps it for the
+    // whole run: measured 1.43 (full) and 1.08 (reduced) corrections a step; with its sign
+    // wrong, 3177 factorisations and 2.07.
+    for kind in [ModelKind::Full, ModelKind::Reduced] {
+        let stats = crate::common::response(&result, kind).stats;
+        assert!(stats.factorisations == 1 && stats.newton_iterations <= stats.steps * 3 / 2, "{kind:?}: {stats:?}");
+    }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let torque = hub(r, 2);
     assert!(peak(&torque) <= 120.0 && torque.iter().any(|tau| tau.abs() == 120.0), "{}", peak(&torque));
