@@ -424,7 +424,8 @@ fn the_shipped_spacecraft_slew_ends_where_a_rigid_one_does() {
     // leaves too much): measured 1.14 (full) and 1.13 (reduced) a step.
     for kind in [ModelKind::Full, ModelKind::Reduced] {
         let stats = crate::common::response(&result, kind).stats;
-        assert!(stats.factorisations == 1 && stats.newton_iterations <= stats.steps * 6 / 5, "{kind:?}: {stats:?}");
+        let iterations = stats.newton_iterations;
+        assert!(stats.factorisations == 1 && (stats.steps..=stats.steps * 6 / 5).contains(&iterations), "{stats:?}");
     }
     let balances = r.balances.unwrap();
     assert!(balances.energy.unwrap().relative() < 1e-6 && balances.angular_momentum.unwrap().relative() < 1e-6);
@@ -460,8 +461,12 @@ fn the_shipped_free_spacecraft_turns_about_its_centre_of_mass() {
         assert!((mean / rigid - 1.0).abs() < 2e-4, "{kind:?}: the bus coasts at {mean} rad on average, rigid {rigid}");
     }
     // The linear models' translation equation is their linear momentum's rate: kept to 5.9e-6
-    // (full) and 2.3e-5 (reduced) of the bus's, Newmark's O(dt^2) on the turning `R s`.
+    // (full) and 2.3e-5 (reduced) of the bus's, Newmark's O(dt^2) on the turning `R s`. The
+    // bus centre's share of the stopping test is read over the structure's length: 1.30 (full)
+    // and 1.19 (reduced) corrections a step, 1.47 and 1.59 were it read times the length.
     for kind in [ModelKind::Full, ModelKind::Reduced] {
+        let stats = crate::common::response(&result, kind).stats;
+        assert!((stats.steps..=stats.steps * 7 / 5).contains(&stats.newton_iterations), "{kind:?}: {stats:?}");
         let balances = crate::common::response(&result, kind).balances.unwrap();
         let linear = balances.linear_momentum.expect("a free hub checks its linear momentum");
         assert!(linear.relative() < 1e-4 && linear.scale > 1.0 && balances.energy.is_none(), "{kind:?}: {balances:?}");
@@ -546,7 +551,8 @@ fn the_shipped_servo_tracks_its_slew_and_settles() {
     // wrong, 3177 factorisations and 2.07.
     for kind in [ModelKind::Full, ModelKind::Reduced] {
         let stats = crate::common::response(&result, kind).stats;
-        assert!(stats.factorisations == 1 && stats.newton_iterations <= stats.steps * 3 / 2, "{kind:?}: {stats:?}");
+        let iterations = stats.newton_iterations;
+        assert!(stats.factorisations == 1 && (stats.steps..=stats.steps * 3 / 2).contains(&iterations), "{stats:?}");
     }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let torque = hub(r, 2);

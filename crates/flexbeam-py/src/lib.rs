@@ -364,7 +364,8 @@ impl PyScenario {
 
     /// `flexbeam linearize`: the state-space model of a hub body at rest, `A`, `B`, `C`, `D` as
     /// numpy arrays with the `states`, `inputs` and `outputs` they name, in the full basis or
-    /// with `modes` flexible modes beside the rigid rotation.
+    /// with `modes` flexible modes beside the rigid rotation; or about the steady spin `omega`
+    /// (rad/s; a fixed pivot, the full basis).
     #[pyo3(signature = (modes=None, omega=0.0))]
     fn linearize<'py>(&self, py: Python<'py>, modes: Option<usize>, omega: f64) -> PyResult<Bound<'py, PyDict>> {
         let (scenario, file) = (self.scenario.clone(), self.file.clone());

@@ -357,6 +357,25 @@ def test_linearize_is_flexbeam_linearize_and_its_matrix_market_files_read_back(t
         flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml")).linearize()
 
 
+def test_linearize_about_a_spin_is_the_command_line_s_and_stiffer(tmp_path):
+    """`linearize(omega=W)` is `flexbeam linearize --omega W`: the plant about the steady spin.
+    Spinning at 2 rad/s stiffens the 10 m beam on its free hub: its first coupled frequency rises
+    above the 10.1 rad/s at rest, and the plant is still undamped (every eigenvalue on the
+    imaginary axis, to round-off)."""
+    path = tmp_path / "torque_hub.toml"
+    path.write_text(TORQUE_HUB)
+    cli("linearize", str(path), "--omega", "2", "--out", str(tmp_path), "-q")
+    saved = json.loads((tmp_path / "torque_hub" / "linear.json").read_text())
+    spinning = flexbeam.Scenario.from_toml(str(path)).linearize(omega=2.0)
+    assert np.array_equal(spinning["A"], np.array(saved["A"])) and saved["omega_rad_s"] == 2.0
+    first = lambda plant: np.sort(np.abs(np.linalg.eigvals(plant["A"]).imag))
+    at_rest, spun = first(flexbeam.Scenario.from_toml(str(path)).linearize()), first(spinning)
+    assert spun[spun > 1e-3][0] > at_rest[at_rest > 1e-3][0] * 1.01
+    assert np.abs(np.linalg.eigvals(spinning["A"]).real).max() < 1e-6 * np.abs(np.linalg.eigvals(spinning["A"])).max()
+    with pytest.raises(flexbeam.SimulationError, match="full basis only"):
+        flexbeam.Scenario.from_toml(str(path)).linearize(modes=3, omega=2.0)
+
+
 def test_full_vs_reduced_is_the_table2_row(tmp_path):
     path = os.path.join("scenarios", "right_angle.toml")
     cli("compare", "full-vs-reduced", path, "--out", str(tmp_path), "-q")
