@@ -593,6 +593,35 @@ mod tests {
         (s, system)
     }
 
+    /// The held S(t) is formed again where the spin has moved it: the tree on a light fixed hub
+    /// (1 kg m^2) spun up by 400 N m to 18 rad/s in 2 s at dt 1e-2 (`omega dt` 0.18 at the end),
+    /// where S at the start would contract the iterations by 0.1 and less. Measured: 9
+    /// factorisations, 2.4 corrections a step; held throughout, MEASURED.
+    #[test]
+    fn the_held_matrix_is_formed_again_as_the_spin_moves_it() {
+        let (structure, system) = tree();
+        let body =
+            HubBody { inertia: 1.0, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 400.0)]), force: None };
+        let hybrid = Hybrid {
+            body: &body,
+            carried: RigidBody::of(&structure),
+            gravity: [0.0, 0.0],
+            coordinate_scale: 6.0,
+            length: 6.0,
+        };
+        let grid = TimeGrid { dt: 1e-2, steps: 200, sample_every: 1 };
+        let q0 = vec![0.0; system.order()];
+        let mut omega = 0.0;
+        let stats = integrate(&system, &hybrid, grid, TimeScheme::AVERAGE_ACCELERATION, &q0, |s| {
+            omega = s.hub.unwrap().motion.omega;
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        eprintln!("MEASURE {stats:?} {omega} {}", stats.newton_iterations as f64 / stats.steps as f64);
+        assert!(omega > 15.0, "the hub spins at {omega} rad/s only");
+        assert!(stats.factorisations > 2 && stats.newton_iterations <= 3 * stats.steps, "{stats:?}");
+    }
+
     /// The displacement form and the increments take the same steps: 400 steps of 1e-3 s of the
     /// tree spun up by 200 N m on a free hub of 60 kg under gravity, both to Newton's tolerance
     /// (measured 6.4e-13 m apart in the coordinates of a 5.2e-2 m peak, 6.4e-14 in the hub's).
