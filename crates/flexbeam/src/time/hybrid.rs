@@ -97,6 +97,9 @@ where
 /// and `f_w`, with the whole body's rigid terms.
 struct Coupling {
     w: [Vec<f64>; 3],
+    /// `f_w` (kg m per unit coordinate): `f_w^T q = sum m r_0 . u`, the deflection's share of
+    /// the inertia's change, on which the spin rate's terms of the Newton matrix stand.
+    f_w: Vec<f64>,
     /// Whether the hub's centre moves or gravity acts: the frame's acceleration is not zero.
     translating: bool,
     /// m_t, kg; s_0, kg m (hub axes); J_t, kg m^2.
@@ -111,6 +114,7 @@ impl Coupling {
         let carried = hybrid.carried;
         Coupling {
             w: [minus(LoadTerm::HubX), minus(LoadTerm::HubY), minus(LoadTerm::SpinAcceleration)],
+            f_w: system.loads[LoadTerm::SpinSquared].clone(),
             translating: hybrid.body.floats() || hybrid.gravity != [0.0, 0.0],
             mass: hybrid.body.free_mass().unwrap_or(0.0) + carried.mass,
             first_moment: Vector2::from(carried.first_moment),
@@ -142,18 +146,39 @@ impl Coupling {
     }
 }
 
-/// `A^-1 W` and `W^T A^-1 W` for the matrix A last factored, over the coordinates that move.
+/// `A^-1 W` and `W^T A^-1 W` for the matrix A last factored, over the coordinates that move,
+/// and the same with `f_w` beside W (the spin rate's share of theta's column and row).
 struct Border {
     solved: [Vec<f64>; 3],
     gram: Matrix3<f64>,
+    /// `A^-1 f_w`; `W_i^T A^-1 f_w`, `f_w^T A^-1 W_j`, `f_w^T A^-1 f_w`.
+    solved_spin: Vec<f64>,
+    column_spin: Vector3<f64>,
+    row_spin: Vector3<f64>,
+    spin_spin: f64,
+}
+
+/// The spin rate's terms of theta's column and row in the Newton matrix, as multiples of `f_w`:
+/// the column `b + column f_w`, the row `b + row f_w` (both zero where the rate is held).
+#[derive(Clone, Copy, Debug, Default)]
+struct SpinTerms {
+    column: f64,
+    row: f64,
 }
 
 impl Border {
     fn zeros(n: usize) -> Border {
-        Border { solved: std::array::from_fn(|_| vec![0.0; n]), gram: Matrix3::zeros() }
+        Border {
+            solved: std::array::from_fn(|_| vec![0.0; n]),
+            gram: Matrix3::zeros(),
+            solved_spin: vec![0.0; n],
+            column_spin: Vector3::zeros(),
+            row_spin: Vector3::zeros(),
+            spin_spin: 0.0,
+        }
     }
 
-    /// Solves A against W's moving columns with `solve` (`x <- A^-1 x`).
+    /// Solves A against W's moving columns and f_w with `solve` (`x <- A^-1 x`).
     fn hold(
         &mut self,
         coupling: &Coupling,
@@ -165,30 +190,44 @@ impl Border {
             self.solved[j].copy_from_slice(&coupling.w[j]);
             solve(&mut self.solved[j])?;
         }
+        self.solved_spin.copy_from_slice(&coupling.f_w);
+        solve(&mut self.solved_spin)?;
         for &i in moving {
             for &j in moving {
                 self.gram[(i, j)] = dot(&coupling.w[i], &self.solved[j]);
             }
+            self.column_spin[i] = dot(&coupling.w[i], &self.solved_spin);
+            self.row_spin[i] = dot(&coupling.f_w, &self.solved[i]);
         }
+        self.spin_spin = dot(&coupling.f_w, &self.solved_spin);
         Ok(())
     }
 
-    /// The bordered solve `[[A, B], [B^T, D]] (x, dh) = (r, r_h)`, `B = W P^T`, `P =
-    /// diag(R(theta), 1)`, given `x = A^-1 r` in place: `dh = (D - P G P^T)^-1 (r_h - P W^T x)`
-    /// over the moving coordinates, `x -= A^-1 W P^T dh`; returns dh (None if the Schur
-    /// complement is singular).
+    /// The bordered solve `[[A, C], [R^T, D]] (x, dh) = (r, r_h)` given `x = A^-1 r` in place,
+    /// `C = W P^T + column f_w e_theta^T`, `R = W P^T + row f_w e_theta^T`, `P =
+    /// diag(R(theta), 1)`: `dh = (D - R^T A^-1 C)^-1 (r_h - R^T x)` over the moving coordinates,
+    /// `x -= A^-1 C dh`; returns dh (None if the Schur complement is singular).
+    #[allow(clippy::too_many_arguments)]
     fn solve(
         &self,
         coupling: &Coupling,
         moving: &[usize],
         theta: f64,
         d: &Matrix3<f64>,
+        spin: SpinTerms,
         x: &mut [f64],
         r_h: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
         let p = turn(theta);
-        let schur_full = d - p * self.gram * p.transpose();
-        let rhs_full = r_h - p * coupling.project(x, moving);
+        let e = Vector3::z();
+        let column = p * self.column_spin * spin.column;
+        let row = p * self.row_spin * spin.row;
+        let schur_full = d
+            - p * self.gram * p.transpose()
+            - column * e.transpose()
+            - e * row.transpose()
+            - e * e.transpose() * (spin.row * spin.column * self.spin_spin);
+        let rhs_full = r_h - p * coupling.project(x, moving) - e * (spin.row * dot(&coupling.f_w, x));
         let (mut schur, mut rhs) = (Matrix3::identity(), Vector3::zeros());
         for &i in moving {
             rhs[i] = rhs_full[i];
@@ -200,6 +239,10 @@ impl Border {
         let back = p.transpose() * dh;
         for &j in moving {
             x.iter_mut().zip(&self.solved[j]).for_each(|(x, y)| *x -= y * back[j]);
+        }
+        let spin_back = spin.column * dh.z;
+        if spin_back != 0.0 {
+            x.iter_mut().zip(&self.solved_spin).for_each(|(x, y)| *x -= y * spin_back);
         }
         Some(dh)
     }
@@ -443,7 +486,15 @@ impl<'a> HybridSteps<'a> {
             let r_h = self.residuals(&instant, drive, &q, &v, &a);
             self.mass_lu.solve_in_place(&mut self.rhs);
             let d = self.coupling.rigid(instant.angle, 0.0);
-            let dh = self.mass_border.solve(&self.coupling, self.hub.moving, instant.angle, &d, &mut self.rhs, &r_h);
+            let dh = self.mass_border.solve(
+                &self.coupling,
+                self.hub.moving,
+                instant.angle,
+                &d,
+                SpinTerms::default(),
+                &mut self.rhs,
+                &r_h,
+            );
             let Some(dh) = dh else {
                 outcome = Err(StepError::Singular { t, column: None });
                 break;
@@ -506,10 +557,20 @@ impl<'a> HybridSteps<'a> {
             }
             self.beam_correction(&state).map_err(|e| singular(t, e))?;
             let r_h = self.hub_residual(&instant, &state, (torque, force), (&self.q_new, &self.v_new, &self.a_new));
-            let d = self.coupling.rigid(instant.angle, d_theta * beta_dt2 + d_omega * gamma_dt);
+            // The spin rate's terms: theta'' moves omega by gamma dt, and with it omega^2 f_w (the
+            // column's `-2 omega gamma dt f_w`) and the hub's `2 omega f_w^T q'` (the row's
+            // `2 (beta dt^2 omega' + gamma dt omega) f_w`, and `2 f_w^T (q + gamma dt q')` on
+            // its diagonal): near `omega dt` of the coupling, which a held matrix without them
+            // leaves to the iterations.
+            let (omega, omega_dot) = (instant.omega, instant.omega_dot);
+            let spin =
+                SpinTerms { column: -2.0 * omega * gamma_dt, row: 2.0 * (beta_dt2 * omega_dot + gamma_dt * omega) };
+            let f_w = &self.coupling.f_w;
+            let deflected = 2.0 * (dot(f_w, &self.q_new) + gamma_dt * dot(f_w, &self.v_new));
+            let d = self.coupling.rigid(instant.angle, d_theta * beta_dt2 + d_omega * gamma_dt - deflected);
             let dh = self
                 .border
-                .solve(&self.coupling, self.hub.moving, instant.angle, &d, &mut self.rhs, &r_h)
+                .solve(&self.coupling, self.hub.moving, instant.angle, &d, spin, &mut self.rhs, &r_h)
                 .ok_or(StepError::Singular { t, column: None })?;
             self.a_new.iter_mut().zip(&self.rhs).for_each(|(x, dx)| *x += dx);
             self.hub.h += dh * beta_dt2;
@@ -601,7 +662,7 @@ mod tests {
     fn the_held_matrix_is_formed_again_as_the_spin_moves_it() {
         let (structure, system) = tree();
         let body =
-            HubBody { inertia: 1.0, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 400.0)]), force: None };
+            HubBody { inertia: 50.0, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 400.0)]), force: None };
         let hybrid = Hybrid {
             body: &body,
             carried: RigidBody::of(&structure),
