@@ -39,15 +39,6 @@ use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stop
 /// The most steps taken on the contraction measured before the iterations measure it again.
 pub const MEASURE_EVERY: usize = 8;
 
-/// Above this contraction the iterations take the deflection's share of theta's Newton column
-/// too, `(K_Gomega' + G) q + 2 omega gamma dt (K_Gomega^2 - M_t) q + 2 gamma dt G q'` (one more
-/// solve an iteration), for [`EXACT_STEPS`] steps: where `omega dt` reaches a few hundredths,
-/// left out, it holds the contraction near 0.2.
-pub const EXACT_CONTRACTION: f64 = 1e-2;
-/// How many steps the deflection's column is kept once a contraction above
-/// [`EXACT_CONTRACTION`] asked for it.
-pub const EXACT_STEPS: usize = 64;
-
 /// A hub body and the structure it carries, as the linear models' hub equations read them.
 #[derive(Clone, Copy, Debug)]
 pub struct Hybrid<'a> {
@@ -213,8 +204,7 @@ impl Border {
     }
 
     /// The bordered solve `[[A, C], [R^T, D]] (x, dh) = (r, r_h)` given `x = A^-1 r` in place,
-    /// `C = W P^T + (column f_w + c) e_theta^T` (c the deflection's share, given solved, `A^-1
-    /// c`, where the iterations take it), `R = W P^T + row f_w e_theta^T`, `P =
+    /// `C = W P^T + column f_w e_theta^T`, `R = W P^T + row f_w e_theta^T`, `P =
     /// diag(R(theta), 1)`: `dh = (D - R^T A^-1 C)^-1 (r_h - R^T x)` over the moving coordinates,
     /// `x -= A^-1 C dh`; returns dh (None if the Schur complement is singular).
     #[allow(clippy::too_many_arguments)]
@@ -225,7 +215,6 @@ impl Border {
         theta: f64,
         d: &Matrix3<f64>,
         spin: SpinTerms,
-        deflection: Option<&[f64]>,
         x: &mut [f64],
         r_h: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
@@ -233,18 +222,11 @@ impl Border {
         let e = Vector3::z();
         let column = p * self.column_spin * spin.column;
         let row = p * self.row_spin * spin.row;
-        let mut schur_full = d
+        let schur_full = d
             - p * self.gram * p.transpose()
             - column * e.transpose()
             - e * row.transpose()
             - e * e.transpose() * (spin.row * spin.column * self.spin_spin);
-        if let Some(y) = deflection {
-            // The deflection's share y = A^-1 c of theta's column: `R^T y` off theta's column.
-            let share = p * coupling.project(y, moving) + e * (spin.row * dot(&coupling.f_w, y));
-            for i in 0..3 {
-                schur_full[(i, 2)] -= share[i];
-            }
-        }
         let rhs_full = r_h - p * coupling.project(x, moving) - e * (spin.row * dot(&coupling.f_w, x));
         let (mut schur, mut rhs) = (Matrix3::identity(), Vector3::zeros());
         for &i in moving {
@@ -261,9 +243,6 @@ impl Border {
         let spin_back = spin.column * dh.z;
         if spin_back != 0.0 {
             x.iter_mut().zip(&self.solved_spin).for_each(|(x, y)| *x -= y * spin_back);
-        }
-        if let Some(y) = deflection {
-            x.iter_mut().zip(y).for_each(|(x, y)| *x -= y * dh.z);
         }
         Some(dh)
     }
@@ -357,10 +336,6 @@ struct HybridSteps<'a> {
     contraction: f64,
     /// Steps since the contraction was last measured.
     unmeasured: usize,
-    /// Steps left with the deflection's share of theta's Newton column (`spin_column`), and
-    /// that column solved by the held S(t).
-    exact_steps: usize,
-    spin_column: Vec<f64>,
     /// M's factors and border, for the accelerations at t = 0 and where the torque switches.
     mass_lu: TreeLu,
     mass_border: Border,
@@ -417,8 +392,6 @@ impl<'a> HybridSteps<'a> {
             border: Border::zeros(n),
             contraction: 1.0,
             unmeasured: 0,
-            exact_steps: 0,
-            spin_column: zeros(),
             mass_lu,
             mass_border,
         })
@@ -519,7 +492,6 @@ impl<'a> HybridSteps<'a> {
                 instant.angle,
                 &d,
                 SpinTerms::default(),
-                None,
                 &mut self.rhs,
                 &r_h,
             );
@@ -565,7 +537,6 @@ impl<'a> HybridSteps<'a> {
         self.hub.predict(beta, dt);
         let force = self.hub.body.force_at(t);
         self.unmeasured += 1;
-        self.exact_steps = self.exact_steps.saturating_sub(1);
         let mut last_correction = f64::INFINITY;
         let mut iterations = 0;
         loop {
@@ -595,15 +566,9 @@ impl<'a> HybridSteps<'a> {
             let spin =
                 SpinTerms { column: -2.0 * omega * gamma_dt, row: 2.0 * (beta_dt2 * omega_dot + gamma_dt * omega) };
             let d = self.coupling.rigid(instant.angle, d_theta * beta_dt2 + d_omega * gamma_dt);
-            let column = if self.exact_steps > 0 {
-                self.deflection_column(omega).map_err(|e| singular(t, e))?;
-                Some(&self.spin_column[..])
-            } else {
-                None
-            };
             let dh = self
                 .border
-                .solve(&self.coupling, self.hub.moving, instant.angle, &d, spin, column, &mut self.rhs, &r_h)
+                .solve(&self.coupling, self.hub.moving, instant.angle, &d, spin, &mut self.rhs, &r_h)
                 .ok_or(StepError::Singular { t, column: None })?;
             self.a_new.iter_mut().zip(&self.rhs).for_each(|(x, dx)| *x += dx);
             self.hub.h += dh * beta_dt2;
@@ -614,9 +579,6 @@ impl<'a> HybridSteps<'a> {
             if iterations > 1 {
                 self.contraction = correction / last_correction;
                 self.unmeasured = 0;
-                if self.contraction > EXACT_CONTRACTION {
-                    self.exact_steps = EXACT_STEPS;
-                }
             }
             let theta = self.contraction;
             let left = if theta < 1.0 { theta / (1.0 - theta) * correction } else { f64::INFINITY };
@@ -645,26 +607,6 @@ impl<'a> HybridSteps<'a> {
             self.hub.torque = self.hub.torque_from(t, dt);
         }
         Ok(iterations)
-    }
-
-    /// The deflection's share of theta's Newton column at the iterate, solved by the held S(t),
-    /// into `spin_column`: `(K_Gomega' + G) q + 2 omega gamma dt (K_Gomega^2 - M_t) q + 2 gamma dt
-    /// G q'`, the derivative with respect to theta'' of the terms of `-r_q` in omega' and omega.
-    fn deflection_column(&mut self, omega: f64) -> Result<(), Singular> {
-        let gamma_dt = self.scheme.gamma * self.dt;
-        self.spin_column.fill(0.0);
-        for (scalar, a) in &self.terms {
-            let weight = match scalar {
-                Scalar::Load(LoadTerm::SpinAcceleration) => 1.0,
-                Scalar::Load(LoadTerm::SpinSquared) => 2.0 * omega * gamma_dt,
-                _ => 0.0,
-            };
-            if weight != 0.0 {
-                a.mul_add(weight, &self.q_new, &mut self.spin_column);
-            }
-        }
-        self.system.gyroscopic.mul_add(2.0 * gamma_dt, &self.v_new, &mut self.spin_column);
-        self.kernel.solve(0, &self.zeros, &self.zeros, &mut self.spin_column)
     }
 
     /// Factors S(t) at `state` and solves its border.
@@ -734,7 +676,6 @@ mod tests {
             ControlFlow::Continue(())
         })
         .unwrap();
-        eprintln!("MEASURE {stats:?} {omega} {}", stats.newton_iterations as f64 / stats.steps as f64);
         assert!(omega > 7.0, "the hub spins at {omega} rad/s only");
         assert!(stats.factorisations >= 4 && stats.newton_iterations <= 5 * stats.steps, "{stats:?}");
     }
