@@ -34,7 +34,9 @@ use crate::solve::linalg::{dot, Singular};
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::linear::{residual, round_off, Affine, Kernel, Scalar, ROUND_OFF_LIMIT};
-use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
+use crate::time::scheme::{
+    march, Integration, IntegrationStats, Sample, StepError, Steps, Stopped, TimeGrid, TimeScheme,
+};
 
 /// The most steps taken on the contraction measured before the iterations measure it again.
 pub const MEASURE_EVERY: usize = 8;
@@ -65,32 +67,16 @@ pub fn integrate<F>(
     grid: TimeGrid,
     scheme: TimeScheme,
     q0: &[f64],
-    mut observe: F,
+    observe: F,
 ) -> Integration
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
     assert!(scheme.is_newmark(), "the linear stepper takes equilibrium at the end of the step");
-    let mut stats = IntegrationStats::default();
-    let mut steps = match HybridSteps::new(system, hybrid, scheme, grid.dt, q0) {
-        Ok(steps) => steps,
-        Err(e) => return Err(Stopped { stats, error: StepError::Singular { t: 0.0, column: Some(e.column) } }),
-    };
-    if let Err(error) = steps.accelerate(0.0) {
-        return Err(Stopped { stats, error });
+    match HybridSteps::new(system, hybrid, scheme, grid.dt, q0) {
+        Ok(mut steps) => march(&mut steps, grid, observe),
+        Err(e) => Err(Stopped { stats: IntegrationStats::default(), error: singular(0.0, e) }),
     }
-    if observe(&steps.sample(0, 0.0, 0)).is_break() {
-        return Ok(stats);
-    }
-    for step in 1..=grid.steps {
-        let t = step as f64 * grid.dt;
-        let iterations = steps.step(t, &mut stats).map_err(|error| Stopped { stats, error })?;
-        stats.steps = step;
-        if step % grid.sample_every == 0 && observe(&steps.sample(step, t, iterations)).is_break() {
-            break;
-        }
-    }
-    Ok(stats)
 }
 
 /// The beams' side of the hub equations: `W = (S_x, S_y, b)` (kg, kg, kg m per unit coordinate)
@@ -397,10 +383,6 @@ impl<'a> HybridSteps<'a> {
         })
     }
 
-    fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
-        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub: Some(self.hub.sample()) }
-    }
-
     /// The beams' residual `r_q = sum_j c_j f_j - M q'' - C(t) q' - K(t) q` into `rhs`, and the
     /// hub's ([`hub_residual`]), at the hub's `instant` with `drive` = (torque, force).
     fn residuals(
@@ -619,6 +601,20 @@ impl<'a> HybridSteps<'a> {
             .map_err(|e| singular(t, e))?;
         self.stale = false;
         Ok(())
+    }
+}
+
+impl Steps for HybridSteps<'_> {
+    fn start(&mut self) -> Result<(), StepError> {
+        self.accelerate(0.0)
+    }
+
+    fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
+        HybridSteps::step(self, t, stats)
+    }
+
+    fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
+        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub: Some(self.hub.sample()) }
     }
 }
 

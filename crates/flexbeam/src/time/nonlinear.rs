@@ -15,7 +15,9 @@ use crate::model::structure::NODE_DOFS;
 use crate::solve::linalg::BandMatrix;
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
-use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
+use crate::time::scheme::{
+    march, Integration, IntegrationStats, Sample, StepError, Stepper, Steps, TimeGrid, TimeScheme,
+};
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
 /// undeformed structure) at rest in the hub frame, calling `observe` at every sample; returns the
@@ -26,29 +28,12 @@ pub fn integrate<F>(
     grid: TimeGrid,
     scheme: TimeScheme,
     q0: &[f64],
-    mut observe: F,
+    observe: F,
 ) -> Integration
 where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
-    let mut steps = NewtonSteps::new(model, motion, scheme, grid.dt, q0);
-    let mut stats = IntegrationStats::default();
-    if let Err(error) = steps.start() {
-        return Err(Stopped { stats, error });
-    }
-    if observe(&steps.sample(0, 0.0, 0)).is_break() {
-        return Ok(stats);
-    }
-    for step in 1..=grid.steps {
-        let t = step as f64 * grid.dt;
-        let iterations = steps.step(t, &mut stats);
-        let iterations = iterations.map_err(|error| Stopped { stats, error })?;
-        stats.steps = step;
-        if step % grid.sample_every == 0 && observe(&steps.sample(step, t, iterations)).is_break() {
-            break;
-        }
-    }
-    Ok(stats)
+    march(&mut NewtonSteps::new(model, motion, scheme, grid.dt, q0), grid, observe)
 }
 
 /// A hub body's coordinates beside the nodes' ([`HubState`]), with their share of the held
@@ -223,11 +208,6 @@ impl<'a> NewtonSteps<'a> {
             clamps,
             hub: model.hub.as_ref().map(|body| HubCoordinates::new(model, body)),
         }
-    }
-
-    fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
-        let hub = self.hub.as_ref().map(|hub| hub.state.sample());
-        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub }
     }
 
     /// The clamps at t = 0 and the consistent initial accelerations ([`NewtonSteps::accelerate`]).
@@ -520,6 +500,21 @@ impl<'a> NewtonSteps<'a> {
     }
 }
 
+impl Steps for NewtonSteps<'_> {
+    fn start(&mut self) -> Result<(), StepError> {
+        NewtonSteps::start(self)
+    }
+
+    fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
+        NewtonSteps::step(self, t, stats)
+    }
+
+    fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
+        let hub = self.hub.as_ref().map(|hub| hub.state.sample());
+        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub }
+    }
+}
+
 /// Newton's iterate is converged when its correction is below [`NEWTON_TOLERANCE`], or, once the
 /// held tangent's contraction `theta = |dq_k| / |dq_k-1|` is measured, when the error left after
 /// the correction, `theta / (1 - theta) |dq_k|` (Hairer & Wanner's estimate, IV.8), is below a
@@ -618,6 +613,7 @@ fn correction_size(dq: &[f64], length_scale: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::time::scheme::Stopped;
 
     /// An integration's cost and the error that stopped it, if any.
     fn split(r: Integration) -> (IntegrationStats, Option<StepError>) {

@@ -147,6 +147,40 @@ pub struct Stopped {
 /// not a failure: the integration returns `Ok` with the steps taken so far.
 pub(crate) type Integration = Result<IntegrationStats, Stopped>;
 
+/// A time loop's state that takes one step at a time (the nonlinear model's, the hybrid's).
+pub(crate) trait Steps {
+    /// The consistent state at t = 0.
+    fn start(&mut self) -> Result<(), StepError>;
+    /// One step to t; returns the iterations it took.
+    fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError>;
+    fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_>;
+}
+
+/// Takes `steps` over `grid`: its start and the sample at t = 0, then each step, handing every
+/// `grid.sample_every`-th to `observe` until it breaks or the grid ends.
+pub(crate) fn march<S: Steps>(
+    steps: &mut S,
+    grid: TimeGrid,
+    mut observe: impl FnMut(&Sample) -> ControlFlow<()>,
+) -> Integration {
+    let mut stats = IntegrationStats::default();
+    if let Err(error) = steps.start() {
+        return Err(Stopped { stats, error });
+    }
+    if observe(&steps.sample(0, 0.0, 0)).is_break() {
+        return Ok(stats);
+    }
+    for step in 1..=grid.steps {
+        let t = step as f64 * grid.dt;
+        let iterations = steps.step(t, &mut stats).map_err(|error| Stopped { stats, error })?;
+        stats.steps = step;
+        if step % grid.sample_every == 0 && observe(&steps.sample(step, t, iterations)).is_break() {
+            break;
+        }
+    }
+    Ok(stats)
+}
+
 /// A model that steps in time: from the displacement `q0` at rest (q' = 0) at t = 0, over
 /// `grid`, by `scheme`, under the hub's `motion`, handing the state to `observe` at every sample
 /// (step 0 included); the observer may stop it by returning `ControlFlow::Break`.
