@@ -76,7 +76,9 @@ pub fn stated_critical_acceleration(md: &str) -> f64 {
 
 /// Largest |a_i - b_i| over the common samples.
 pub fn max_abs_diff(a: impl Iterator<Item = f64>, b: &[f64]) -> f64 {
-    a.zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    // A difference that is not a number stays so (`f64::max` would drop it, and a NaN response
+    // would pass every bound).
+    a.zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, |m, d| if d.is_nan() || m.is_nan() { f64::NAN } else { m.max(d) })
 }
 
 /// The pages that state measured numbers: README.md and docs/*.md, each with its name.

@@ -679,6 +679,8 @@ fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
     };
     let off = |omega: f64, response: &[Vec<f64>; 2]| {
         let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, None).unwrap();
+        assert_eq!(plant.states[..3], ["node1_u", "node1_v", "node1_phi"]);
+        assert_eq!((plant.states.len(), &plant.states[10 * 3]), (2 * (10 * 3 + 1), &"hub_theta".to_owned()));
         let (n, m) = (plant.a.nrows(), plant.b.ncols());
         let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
         augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
