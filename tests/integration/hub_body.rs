@@ -302,6 +302,12 @@ fn a_free_hub_falls_with_its_structure() {
         let deflection = peak(&r.lateral(0).collect::<Vec<_>>()).max(peak(&hub(r, 0)));
         assert!(off < 3e-9 && y.last().unwrap() < &-19.0, "{kind:?}: the hub centre is {off} m off the free fall");
         assert!(deflection < 1e-9, "{kind:?}: the falling structure deflects by {deflection}");
+        if kind != ModelKind::Nonlinear {
+            // The linear models' translation equation is their momentum's rate: it grows by the
+            // weight's impulse, (40 + 6 + 2) kg g t, measured to 7.3e-11 of it.
+            let linear = r.balances.and_then(|b| b.linear_momentum).expect("a free hub checks its momentum");
+            assert!(linear.relative() < 1e-9 && linear.scale > 900.0, "{kind:?}: {linear:?}");
+        }
     }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     // Its momentum grows by the weight's impulse, (40 + 6 + 2) kg g t (measured to 7e-13 of
