@@ -241,7 +241,8 @@ fn turns_about_the_centre_of_mass(r: &Response) -> (f64, f64) {
 /// without turning, `M P'' = F`, so the hub centre is at `F t^2 / (2 M)` (M = 127 kg, 100 N,
 /// 14 m in 6 s). Measured: 6.5e-9 m off that and 6e-9 rad of turn (the stiff beam's swing); its
 /// energy balance (the force's work, 1.4 kJ) and linear momentum balance (its impulse, 464 N s)
-/// to 4e-11.
+/// to 4e-11. The linear models, whose stiff beam's iterations stop at Newton's tolerance after
+/// one correction, 5.8e-7 and 4.6e-7 m off (full, reduced), their momentum to 3.8e-8 and 3.6e-8.
 #[test]
 fn a_force_on_a_free_hub_moves_the_whole_structure() {
     let dir = std::env::temp_dir().join(format!("flexbeam-force-{}", std::process::id()));
@@ -255,20 +256,29 @@ fn a_force_on_a_free_hub_moves_the_whole_structure() {
                 elements = 10\n[material]\nyoungs_modulus = 7.0e16\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
                 [[mass]]\nat = \"beam1\"\ns = 0.0\nmass = 10.0\ninertia = 2.0\n\
                 [hub]\ninertia = 50.0\npivot = \"free\"\nmass = 100.0\n[motion]\nprofile = \"torque\"\n\
-                file = \"push.csv\"\n[simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"nonlinear\"]\n\
+                file = \"push.csv\"\n[simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\n\
                 [output]\nsample_dt = 0.01\n";
     let file = dir.join("push.toml");
     std::fs::write(&file, text).unwrap();
     let s = flexbeam::model::scenario::Scenario::from_file(&file).unwrap();
     let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+    for kind in ModelKind::ALL {
+        let r = crate::common::response(&result, kind);
+        let (x, y) = (hub(r, 3), hub(r, 4));
+        let off = r.times.iter().zip(x.iter().zip(&y)).fold(0.0_f64, |m, (t, (x, y))| {
+            let reach = 0.5 * t * t / 127.0;
+            m.max((x - f[0] * reach).hypot(y - f[1] * reach))
+        });
+        let turn = peak(&hub(r, 0));
+        let linear = r.balances.and_then(|b| b.linear_momentum).expect("a free hub checks its momentum");
+        let (bound, kept) = if kind == ModelKind::Nonlinear { (5e-8, 1e-9) } else { (2e-6, 2e-7) };
+        assert!(
+            off < bound && turn < bound,
+            "{kind:?}: the hub centre is {off} m off F t^2 / 2M, turned by {turn} rad"
+        );
+        assert!(linear.relative() < kept && linear.scale > 400.0, "{kind:?}: {linear:?}");
+    }
     let r = crate::common::response(&result, ModelKind::Nonlinear);
-    let (x, y) = (hub(r, 3), hub(r, 4));
-    let off = r.times.iter().zip(x.iter().zip(&y)).fold(0.0_f64, |m, (t, (x, y))| {
-        let reach = 0.5 * t * t / 127.0;
-        m.max((x - f[0] * reach).hypot(y - f[1] * reach))
-    });
-    let turn = peak(&hub(r, 0));
-    assert!(off < 5e-8 && turn < 5e-8, "the hub centre is {off} m off F t^2 / 2M, turned by {turn} rad");
     let balances = r.balances.unwrap();
     let (energy, linear) = (balances.energy.unwrap(), balances.linear_momentum.unwrap());
     assert!(energy.relative() < 1e-9 && linear.relative() < 1e-9 && energy.scale > 1e3, "{balances:?}");
