@@ -35,7 +35,8 @@ use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::linear::{residual, round_off, Affine, Kernel, Scalar, ROUND_OFF_LIMIT};
 use crate::time::scheme::{
-    march, Integration, IntegrationStats, Sample, StepError, Steps, Stopped, TimeGrid, TimeScheme,
+    left_within_tolerance, march, Integration, IntegrationStats, Sample, StepError, Steps, Stopped, TimeGrid,
+    TimeScheme,
 };
 
 /// The most steps taken on the contraction measured before the iterations measure it again.
@@ -562,11 +563,8 @@ impl<'a> HybridSteps<'a> {
                 self.contraction = correction / last_correction;
                 self.unmeasured = 0;
             }
-            let theta = self.contraction;
-            let left = if theta < 1.0 { theta / (1.0 - theta) * correction } else { f64::INFINITY };
-            if correction < NEWTON_TOLERANCE
-                || (iterations == 1 && self.unmeasured < MEASURE_EVERY && left < 0.1 * NEWTON_TOLERANCE)
-            {
+            let carried = iterations == 1 && self.unmeasured < MEASURE_EVERY;
+            if correction < NEWTON_TOLERANCE || (carried && left_within_tolerance(self.contraction, correction)) {
                 break;
             }
             if iterations >= NEWTON_MAX_ITERATIONS {

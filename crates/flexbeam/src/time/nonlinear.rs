@@ -12,11 +12,12 @@ use crate::fe::nonlinear::{
 };
 use crate::model::motion::{HubBody, HubMotion};
 use crate::model::structure::NODE_DOFS;
-use crate::solve::linalg::BandMatrix;
+use crate::solve::linalg::{dot, BandMatrix};
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::scheme::{
-    march, Integration, IntegrationStats, Sample, StepError, Stepper, Steps, TimeGrid, TimeScheme,
+    left_within_tolerance, march, Integration, IntegrationStats, Sample, StepError, Stepper, Steps, TimeGrid,
+    TimeScheme,
 };
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
@@ -115,10 +116,6 @@ impl<'a> HubCoordinates<'a> {
         }
         HubShare { angle, factors, out: &mut self.coupling }
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// The state of the nonlinear model's time loop and its work buffers: nothing is allocated
@@ -521,9 +518,8 @@ impl Steps for NewtonSteps<'_> {
 /// tenth of it. That saves the iteration that would only confirm it, a quarter of the 10 m
 /// spin-up's, and moves its peak by 2e-10 of itself.
 fn converged(correction: f64, last_correction: f64) -> bool {
-    let theta = correction / last_correction;
-    let measured = last_correction.is_finite() && theta < 1.0;
-    correction < NEWTON_TOLERANCE || (measured && theta / (1.0 - theta) * correction < 0.1 * NEWTON_TOLERANCE)
+    correction < NEWTON_TOLERANCE
+        || (last_correction.is_finite() && left_within_tolerance(correction / last_correction, correction))
 }
 
 impl Stepper for NonlinearModel {

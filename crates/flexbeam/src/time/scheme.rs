@@ -4,7 +4,7 @@
 
 use std::ops::ControlFlow;
 
-use crate::fe::nonlinear::HubInstant;
+use crate::fe::nonlinear::{HubInstant, NEWTON_TOLERANCE};
 use crate::format::decimal;
 use crate::model::motion::HubMotion;
 
@@ -146,6 +146,13 @@ pub struct Stopped {
 /// What an integration returns: its cost, or where and why it stopped. An observer's `Break` is
 /// not a failure: the integration returns `Ok` with the steps taken so far.
 pub(crate) type Integration = Result<IntegrationStats, Stopped>;
+
+/// Whether the error a Newton correction of size `correction` leaves, `theta / (1 - theta)
+/// |dq|` at the contraction `theta` (Hairer & Wanner's estimate, IV.8), is below a tenth of
+/// [`NEWTON_TOLERANCE`]; never where theta is not below 1.
+pub(crate) fn left_within_tolerance(theta: f64, correction: f64) -> bool {
+    theta < 1.0 && theta / (1.0 - theta) * correction < 0.1 * NEWTON_TOLERANCE
+}
 
 /// A time loop's state that takes one step at a time (the nonlinear model's, the hybrid's).
 pub(crate) trait Steps {
