@@ -19,7 +19,7 @@ use crate::model::defaults;
 use crate::model::motion::{HubBody, LoadTerm, MotionState};
 use crate::model::scenario::{DampingRequest, InitialState, ModelKind, Scenario};
 use crate::model::structure::Structure;
-use crate::solve::linalg::{dot, EigenError, Singular};
+use crate::solve::linalg::{EigenError, Singular};
 use crate::time::hybrid::{self, Hybrid};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
@@ -524,7 +524,7 @@ struct LinearRecorder<'a> {
     /// Gravity, inertial axes (what a hub body's frame state reads).
     gravity: [f64; 2],
     /// A hub body's momentum balances.
-    momenta: Option<HybridMomenta>,
+    momenta: Option<HybridMomenta<'a>>,
     shape: Option<Shape>,
     recovery_s: f64,
     diverged_at: Option<(f64, Divergence)>,
@@ -627,16 +627,12 @@ impl<'a> LinearRecorder<'a> {
     }
 }
 
-/// The linear models' momenta, their hub equations' ([`crate::time::hybrid`]), against what
-/// the drive and gravity put in: about a fixed pivot without gravity the angular momentum
-/// `H = (J_t + 2 f_w^T q) omega + b^T q'` against the torque's impulse; for a free hub the
-/// linear momentum `P = m_t V + R (S q' + omega J (s_0 + S q))` against `m_t g t + int F dt`.
-struct HybridMomenta {
-    /// J_t (kg m^2), m_t (kg), the hub's own mass (kg), s_0 (kg m, hub axes).
-    inertia: f64,
-    mass: f64,
-    hub_mass: f64,
-    first_moment: [f64; 2],
+/// The linear models' momenta, their hub equations' ([`hybrid::momenta`]), against what the
+/// drive and gravity put in: about a fixed pivot without gravity the angular momentum against
+/// the torque's impulse; for a free hub the linear momentum against `m_t g t + int F dt`.
+struct HybridMomenta<'a> {
+    body: &'a HubBody,
+    carried: RigidBody,
     gravity: [f64; 2],
     /// H_0 and P_0.
     start: Option<(f64, [f64; 2])>,
@@ -644,14 +640,11 @@ struct HybridMomenta {
     linear: Option<Balance>,
 }
 
-impl HybridMomenta {
-    fn new(body: &HubBody, structure: &Structure, gravity: [f64; 2]) -> Self {
-        let carried = RigidBody::of(structure);
+impl<'a> HybridMomenta<'a> {
+    fn new(body: &'a HubBody, structure: &Structure, gravity: [f64; 2]) -> Self {
         HybridMomenta {
-            inertia: body.inertia + carried.inertia,
-            mass: body.free_mass().unwrap_or(0.0) + carried.mass,
-            hub_mass: body.free_mass().unwrap_or(0.0),
-            first_moment: carried.first_moment,
+            body,
+            carried: RigidBody::of(structure),
             gravity,
             start: None,
             angular: (!body.floats() && gravity == [0.0, 0.0]).then(Balance::default),
@@ -660,28 +653,18 @@ impl HybridMomenta {
     }
 
     fn record(&mut self, system: &LinearSystem, sample: &Sample, hub: &HubSample) {
-        let (q, v, m) = (sample.q, sample.v, &hub.motion);
-        let loads = &system.loads;
-        let h = (self.inertia + 2.0 * dot(&loads[LoadTerm::SpinSquared], q)) * m.omega
-            - dot(&loads[LoadTerm::SpinAcceleration], v);
-        // S x = -(f_x, f_y)^T x.
-        let first = |x: &[f64]| [-dot(&loads[LoadTerm::HubX], x), -dot(&loads[LoadTerm::HubY], x)];
-        let (sq, sv) = (first(q), first(v));
-        let s = [self.first_moment[0] + sq[0], self.first_moment[1] + sq[1]];
-        let inner = [sv[0] - m.omega * s[1], sv[1] + m.omega * s[0]];
-        let (sin, cos) = m.angle.sin_cos();
-        let p = [
-            self.mass * m.velocity[0] + cos * inner[0] - sin * inner[1],
-            self.mass * m.velocity[1] + sin * inner[0] + cos * inner[1],
-        ];
+        let m = &hub.motion;
+        let (h, p) = hybrid::momenta(system, self.body, &self.carried, (sample.q, sample.v), m);
         let (h0, p0) = *self.start.get_or_insert((h, p));
         if let Some(angular) = &mut self.angular {
             angular.record(h - h0, hub.impulse);
         }
         if let Some(linear) = &mut self.linear {
+            let hub_mass = self.body.free_mass().unwrap_or(0.0);
+            let mass = hub_mass + self.carried.mass;
             for k in 0..2 {
-                linear.record(p[k] - p0[k], self.mass * self.gravity[k] * sample.t + hub.force_impulse[k]);
-                linear.widen(self.hub_mass * m.velocity[k]);
+                linear.record(p[k] - p0[k], mass * self.gravity[k] * sample.t + hub.force_impulse[k]);
+                linear.widen(hub_mass * m.velocity[k]);
             }
         }
     }

@@ -80,6 +80,29 @@ where
     }
 }
 
+/// The momenta whose rates the hub equations are, at (q, q') and the hub's `motion`: `H =
+/// (J_t + 2 f_w^T q) omega + b^T q'` about the hub centre, and `P = m_t V + R (S q' + omega J
+/// (s_0 + S q))` in inertial axes (`m_t V` the hub's own share where it floats).
+pub fn momenta(
+    system: &LinearSystem,
+    body: &HubBody,
+    carried: &RigidBody,
+    (q, v): (&[f64], &[f64]),
+    motion: &HubInstant,
+) -> (f64, [f64; 2]) {
+    let loads = &system.loads;
+    let inertia = body.inertia + carried.inertia;
+    let h = (inertia + 2.0 * dot(&loads[LoadTerm::SpinSquared], q)) * motion.omega
+        - dot(&loads[LoadTerm::SpinAcceleration], v);
+    // S x = -(f_x, f_y)^T x.
+    let first = |x: &[f64]| Vector2::new(-dot(&loads[LoadTerm::HubX], x), -dot(&loads[LoadTerm::HubY], x));
+    let s = Vector2::from(carried.first_moment) + first(q);
+    let inner = first(v) + quarter_turn(s) * motion.omega;
+    let mass = body.free_mass().unwrap_or(0.0) + carried.mass;
+    let p = Vector2::from(motion.velocity) * mass + rotation(motion.angle) * inner;
+    (h, [p.x, p.y])
+}
+
 /// The beams' side of the hub equations: `W = (S_x, S_y, b)` (kg, kg, kg m per unit coordinate)
 /// and `f_w`, with the whole body's rigid terms.
 struct Coupling {
