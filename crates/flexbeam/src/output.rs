@@ -318,6 +318,15 @@ fn model_summary(scenario: &Scenario, result: &RunResult, response: &Response) -
     if response.model == ModelKind::Nonlinear {
         entry["rho_infinity"] = json!(scenario.simulation.rho_infinity);
         entry["newton_iterations"] = json!(response.stats.newton_iterations);
+        if let Some(a) = response.stats.adaptive {
+            entry["adaptive_step"] = json!({
+                "step_tolerance_m": scenario.simulation.step_tolerance,
+                "smallest_dt_s": a.smallest_dt,
+                "largest_dt_s": a.largest_dt,
+                "estimated_error_m": a.estimated_error_m,
+                "steps_over_budget": a.over_budget,
+            });
+        }
     }
     if response.model == ModelKind::Reduced {
         if let Some(r) = &result.reduced {

@@ -23,7 +23,7 @@ use crate::solve::linalg::{EigenError, Singular};
 use crate::time::hybrid::{self, Hybrid};
 use crate::time::linear::integrate_from;
 use crate::time::nonlinear;
-use crate::time::scheme::{HubSample, IntegrationStats, Sample, StepError, Stopped, TimeGrid, TimeScheme};
+use crate::time::scheme::{HubSample, IntegrationStats, Sample, StepControl, StepError, Stopped, TimeGrid, TimeScheme};
 
 /// A response is declared diverged when a coordinate (m or rad) or a recovered displacement
 /// exceeds this many structure lengths.
@@ -734,49 +734,61 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
     };
     let integration = match q0 {
         Err(error) => Err(Stopped { stats: IntegrationStats::default(), error }),
-        Ok(q0) => nonlinear::integrate(&model, &scenario.motion, grid, scheme, &q0, |sample| {
-            let mut row = vec![0.0; points.width()];
-            let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
-            let t0 = Instant::now();
-            let hub = match sample.hub {
-                Some(h) => h.motion,
-                None => HubInstant::prescribed(&scenario.motion, sample.t),
+        Ok(q0) => {
+            let observe = |sample: &Sample| {
+                let mut row = vec![0.0; points.width()];
+                let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
+                let t0 = Instant::now();
+                let hub = match sample.hub {
+                    Some(h) => h.motion,
+                    None => HubInstant::prescribed(&scenario.motion, sample.t),
+                };
+                model.recover(sample.q, &hub, &mut row);
+                model.root_loads(sample.q, sample.v, sample.a, &hub, gravity, &mut section);
+                if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
+                    diverged = Some((
+                        sample.t,
+                        Divergence::Unbounded,
+                        "the displacement became non-finite or exceeded 1000 structure lengths".to_owned(),
+                    ));
+                    return ControlFlow::Break(());
+                }
+                // Only a sample whose row is written has a frame.
+                if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
+                    shape.record(sample.step / grid.sample_every, every, sample.t, || {
+                        model.node_displacements(sample.q, &hub)
+                    });
+                }
+                recovery_s += t0.elapsed().as_secs_f64();
+                times.push(sample.t);
+                rows.push(row);
+                loads.push(section);
+                if let Some(h) = sample.hub {
+                    hub_rows.push([hub.angle, hub.omega, h.torque, hub.position[0], hub.position[1]]);
+                    let m = model.mechanics(sample.q, sample.v, &hub, gravity);
+                    let e = m.kinetic + m.elastic + m.potential;
+                    let (e0, m0) = *at_start.get_or_insert((e, m));
+                    energy.record(e - e0, h.work);
+                    momentum.record(m.angular_momentum - m0.angular_momentum, h.impulse);
+                    for k in 0..2 {
+                        linear.record(
+                            m.momentum[k] - m0.momentum[k],
+                            m.mass * gravity[k] * sample.t + h.force_impulse[k],
+                        );
+                        linear.widen(hub_mass * hub.velocity[k]);
+                    }
+                }
+                progress(sample.step);
+                ControlFlow::Continue(())
             };
-            model.recover(sample.q, &hub, &mut row);
-            model.root_loads(sample.q, sample.v, sample.a, &hub, gravity, &mut section);
-            if row.iter().any(|x| !x.is_finite() || x.abs() > bound) {
-                diverged = Some((
-                    sample.t,
-                    Divergence::Unbounded,
-                    "the displacement became non-finite or exceeded 1000 structure lengths".to_owned(),
-                ));
-                return ControlFlow::Break(());
-            }
-            // Only a sample whose row is written has a frame.
-            if let (Some(shape), Some(every)) = (shape.as_mut(), scenario.output.shape_every) {
-                shape.record(sample.step / grid.sample_every, every, sample.t, || {
-                    model.node_displacements(sample.q, &hub)
-                });
-            }
-            recovery_s += t0.elapsed().as_secs_f64();
-            times.push(sample.t);
-            rows.push(row);
-            loads.push(section);
-            if let Some(h) = sample.hub {
-                hub_rows.push([hub.angle, hub.omega, h.torque, hub.position[0], hub.position[1]]);
-                let m = model.mechanics(sample.q, sample.v, &hub, gravity);
-                let e = m.kinetic + m.elastic + m.potential;
-                let (e0, m0) = *at_start.get_or_insert((e, m));
-                energy.record(e - e0, h.work);
-                momentum.record(m.angular_momentum - m0.angular_momentum, h.impulse);
-                for k in 0..2 {
-                    linear.record(m.momentum[k] - m0.momentum[k], m.mass * gravity[k] * sample.t + h.force_impulse[k]);
-                    linear.widen(hub_mass * hub.velocity[k]);
+            match scenario.simulation.step_tolerance {
+                None => nonlinear::integrate(&model, &scenario.motion, grid, scheme, &q0, observe),
+                Some(tolerance) => {
+                    let control = StepControl { tolerance, t_end: scenario.simulation.t_end };
+                    nonlinear::integrate_adaptive(&model, &scenario.motion, grid, control, scheme, &q0, observe)
                 }
             }
-            progress(sample.step);
-            ControlFlow::Continue(())
-        }),
+        }
     };
     let integration_s = start.elapsed().as_secs_f64();
     let (stats, failure) = match integration {
@@ -834,6 +846,11 @@ fn step_failure_cause(scenario: &Scenario, error: StepError) -> String {
                     .to_owned(),
                 |rho| format!("the {rho} used")
             ),
+        ),
+        StepError::ToleranceUnreachable { t, dt } => format!(
+            "to keep within simulation.step_tolerance the step would have had to fall to {dt:.3e} s at t = {} s \
+            (below 1/4096 of dt); a larger step_tolerance is within reach",
+            crate::format::decimal(t)
         ),
         StepError::Singular { t, .. } => {
             format!(

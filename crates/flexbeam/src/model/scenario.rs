@@ -152,6 +152,7 @@ pub struct SimulationFile {
     pub correction_modes: Option<bool>,
     pub stiffening: Option<bool>,
     pub rho_infinity: Option<f64>,
+    pub step_tolerance: Option<f64>,
 }
 
 /// `[output]`.
@@ -236,6 +237,9 @@ pub struct Simulation {
     /// radius (a file without `rho_infinity`: [`defaults::RHO_INFINITY`]), or Newmark's average
     /// acceleration when `None` (for programs; no file asks for it).
     pub rho_infinity: Option<f64>,
+    /// The nonlinear model's step adapts to keep the error it adds to the displacements over
+    /// the run below this, m (`dt` is then its largest step); None: the fixed step `dt`.
+    pub step_tolerance: Option<f64>,
 }
 
 /// `[output]`, validated.
@@ -586,6 +590,7 @@ impl Validator<'_> {
             }
         }
         self.resolvable(&motion, &simulation, &layout)?;
+        self.adaptive_step(&simulation, hub.is_some(), auto.is_some())?;
         if let Some(hub) = &hub {
             self.switches_on_grid(hub, &simulation)?;
             if hub.floats() && initial == InitialState::Static {
@@ -611,6 +616,27 @@ impl Validator<'_> {
             auto,
             source: String::new(),
         })
+    }
+
+    /// Refuses `simulation.step_tolerance` where no model would adapt its step: only the
+    /// nonlinear model does, on a prescribed hub motion, with the step given (not planned).
+    fn adaptive_step(&self, simulation: &Simulation, hub_body: bool, auto: bool) -> Checked<()> {
+        let key = "simulation.step_tolerance";
+        if simulation.step_tolerance.is_none() {
+            return Ok(());
+        }
+        if !simulation.models.contains(&ModelKind::Nonlinear) {
+            return Err(self.invalid(key, "only the nonlinear model adapts its step: add \"nonlinear\" to models"));
+        }
+        if hub_body {
+            return Err(
+                self.invalid(key, "the adaptive step is not available with a hub body ([hub]) yet; give dt alone")
+            );
+        }
+        if auto {
+            return Err(self.invalid(key, "model = \"auto\" chooses the step itself; leave step_tolerance out"));
+        }
+        Ok(())
     }
 
     /// `[hub]` and its drive: a hub body for `profile = "torque"` or `"servo"`, none otherwise;
@@ -1364,6 +1390,7 @@ impl Validator<'_> {
                     ))
                 }
             },
+            step_tolerance: raw.step_tolerance.map(|e| self.positive("simulation.step_tolerance", e)).transpose()?,
         })
     }
 

@@ -16,8 +16,8 @@ use crate::solve::linalg::{dot, BandMatrix};
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::scheme::{
-    left_within_tolerance, march, Integration, IntegrationStats, Sample, StepError, Stepper, Steps, TimeGrid,
-    TimeScheme,
+    left_within, march, march_adaptive, AdaptiveSteps, Integration, IntegrationStats, Sample, StepControl, StepError,
+    Stepper, Steps, TimeGrid, TimeScheme,
 };
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
@@ -35,6 +35,24 @@ where
     F: FnMut(&Sample) -> ControlFlow<()>,
 {
     march(&mut NewtonSteps::new(model, motion, scheme, grid.dt, q0), grid, observe)
+}
+
+/// [`integrate`] with the step adapted to `control` ([`march_adaptive`]; a prescribed hub motion
+/// only), `grid.dt` the largest step.
+pub fn integrate_adaptive<F>(
+    model: &NonlinearModel,
+    motion: &HubMotion,
+    grid: TimeGrid,
+    control: StepControl,
+    scheme: TimeScheme,
+    q0: &[f64],
+    observe: F,
+) -> Integration
+where
+    F: FnMut(&Sample) -> ControlFlow<()>,
+{
+    assert!(model.hub.is_none(), "the adaptive step follows a prescribed hub motion");
+    march_adaptive(&mut NewtonSteps::new(model, motion, scheme, grid.dt, q0), grid, control, observe)
 }
 
 /// A hub body's coordinates beside the nodes' ([`HubState`]), with their share of the held
@@ -126,6 +144,9 @@ struct NewtonSteps<'a> {
     gravity: [f64; 2],
     scheme: TimeScheme,
     dt: f64,
+    /// Newton's tolerance, relative to the structure's size ([`NEWTON_TOLERANCE`] unless an
+    /// adaptive step asks for less).
+    tolerance: f64,
     /// The state at t_n (after a step, t_{n+1}): free-DOF displacements, rates, accelerations.
     q: Vec<f64>,
     v: Vec<f64>,
@@ -183,6 +204,7 @@ impl<'a> NewtonSteps<'a> {
             frame,
             scheme,
             dt,
+            tolerance: NEWTON_TOLERANCE,
             q: q0.to_vec(),
             v,
             a: vec![0.0; n],
@@ -316,7 +338,7 @@ impl<'a> NewtonSteps<'a> {
             if !correction.is_finite() {
                 return Err(StepError::NotConverged { t, correction });
             }
-            if converged(correction, last_correction) {
+            if converged(correction, last_correction, self.tolerance) {
                 break;
             }
             if iterations >= NEWTON_MAX_ITERATIONS {
@@ -512,14 +534,44 @@ impl Steps for NewtonSteps<'_> {
     }
 }
 
+impl AdaptiveSteps for NewtonSteps<'_> {
+    fn set_dt(&mut self, dt: f64) {
+        // The held matrix's mass term goes as 1 / dt^2.
+        self.dt = dt;
+        self.stale = true;
+    }
+
+    fn set_newton_tolerance(&mut self, m: f64) {
+        self.tolerance = (m / self.model.scale).min(NEWTON_TOLERANCE);
+    }
+
+    /// `u = R^T (x0 + q - p) - x0` at each free node, R the hub's turn and p its centre's
+    /// displacement since t = 0.
+    fn deflections(&self, t: f64, out: &mut Vec<f64>) {
+        let (s, c) = self.frame.angle(t).sin_cos();
+        let p = self.frame.hub_position(t);
+        out.clear();
+        for (node, x0) in self.model.structure.nodes().iter().enumerate() {
+            if let Some(b) = self.model.structure.node_dofs(node) {
+                let (x, y) = (x0[0] + self.q[b] - p[0], x0[1] + self.q[b + 1] - p[1]);
+                out.extend([c * x + s * y - x0[0], -s * x + c * y - x0[1]]);
+            }
+        }
+    }
+
+    fn error_constant(&self) -> f64 {
+        self.scheme.local_error_constant()
+    }
+}
+
 /// Newton's iterate is converged when its correction is below [`NEWTON_TOLERANCE`], or, once the
 /// held tangent's contraction `theta = |dq_k| / |dq_k-1|` is measured, when the error left after
 /// the correction, `theta / (1 - theta) |dq_k|` (Hairer & Wanner's estimate, IV.8), is below a
 /// tenth of it. That saves the iteration that would only confirm it, a quarter of the 10 m
 /// spin-up's, and moves its peak by 2e-10 of itself.
-fn converged(correction: f64, last_correction: f64) -> bool {
-    correction < NEWTON_TOLERANCE
-        || (last_correction.is_finite() && left_within_tolerance(correction / last_correction, correction))
+fn converged(correction: f64, last_correction: f64, tolerance: f64) -> bool {
+    correction < tolerance
+        || (last_correction.is_finite() && left_within(correction / last_correction, correction, tolerance))
 }
 
 impl Stepper for NonlinearModel {

@@ -45,6 +45,13 @@ impl TimeScheme {
     pub fn is_newmark(&self) -> bool {
         self.alpha_m == 0.0 && self.alpha_f == 0.0
     }
+
+    /// The displacement's local error constant `|beta - 1/6|`: a step of dt leaves an error of
+    /// `|beta - 1/6| dt^3 |q'''|` (Zienkiewicz & Xie, Earthq. Eng. Struct. Dyn. 20, 1991; 1/12 for
+    /// the trapezoidal rule).
+    pub fn local_error_constant(&self) -> f64 {
+        (self.beta - 1.0 / 6.0).abs()
+    }
 }
 
 /// The time grid: `steps` steps of `dt` from t = 0, with the state handed out every
@@ -102,6 +109,8 @@ pub struct IntegrationStats {
     /// Newton iterations, each an evaluation of the residual (the nonlinear model; 0 for the
     /// linear time loop, which solves each step once).
     pub newton_iterations: usize,
+    /// How an adaptive step went (None: the fixed step).
+    pub adaptive: Option<AdaptiveStats>,
 }
 
 /// Why an integration stopped before the end of its grid.
@@ -117,13 +126,20 @@ pub enum StepError {
     /// its last correction (relative to the structure's size).
     #[error("Newton's iteration did not converge at t = {} s (last correction {correction:.3e})", decimal(*t))]
     NotConverged { t: f64, correction: f64 },
+    /// An adaptive step would have had to fall to `dt` at `t`, below [`SHORTEST_STEP`] of the
+    /// largest, to keep within its tolerance.
+    #[error("the step would have had to fall to {dt:.3e} s at t = {} s to keep within \
+        simulation.step_tolerance", decimal(*t))]
+    ToleranceUnreachable { t: f64, dt: f64 },
 }
 
 impl StepError {
     /// The time of the step that failed, s.
     pub fn t(&self) -> f64 {
         match *self {
-            StepError::Singular { t, .. } | StepError::NotConverged { t, .. } => t,
+            StepError::Singular { t, .. }
+            | StepError::NotConverged { t, .. }
+            | StepError::ToleranceUnreachable { t, .. } => t,
         }
     }
 
@@ -132,6 +148,7 @@ impl StepError {
         match self {
             StepError::Singular { .. } => "singular",
             StepError::NotConverged { .. } => "not_converged",
+            StepError::ToleranceUnreachable { .. } => "step_tolerance_unreachable",
         }
     }
 }
@@ -151,7 +168,12 @@ pub(crate) type Integration = Result<IntegrationStats, Stopped>;
 /// |dq|` at the contraction `theta` (Hairer & Wanner's estimate, IV.8), is below a tenth of
 /// [`NEWTON_TOLERANCE`]; never where theta is not below 1.
 pub(crate) fn left_within_tolerance(theta: f64, correction: f64) -> bool {
-    theta < 1.0 && theta / (1.0 - theta) * correction < 0.1 * NEWTON_TOLERANCE
+    left_within(theta, correction, NEWTON_TOLERANCE)
+}
+
+/// [`left_within_tolerance`] for the relative `tolerance`.
+pub(crate) fn left_within(theta: f64, correction: f64, tolerance: f64) -> bool {
+    theta < 1.0 && theta / (1.0 - theta) * correction < 0.1 * tolerance
 }
 
 /// A time loop's state that takes one step at a time (the nonlinear model's, the hybrid's).
@@ -182,6 +204,155 @@ pub(crate) fn march<S: Steps>(
         let iterations = steps.step(t, &mut stats).map_err(|error| Stopped { stats, error })?;
         stats.steps = step;
         if step % grid.sample_every == 0 && observe(&steps.sample(step, t, iterations)).is_break() {
+            break;
+        }
+    }
+    Ok(stats)
+}
+
+/// An adaptive step's target: the error its steps may add to the displacements over the run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepControl {
+    /// m.
+    pub tolerance: f64,
+    /// The run's length, s: a step of dt may add `tolerance dt / t_end` (error per unit step).
+    pub t_end: f64,
+}
+
+/// How an adaptive run's steps went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptiveStats {
+    /// The smallest and largest step taken, s.
+    pub smallest_dt: f64,
+    pub largest_dt: f64,
+    /// The sum of the steps' estimated local errors, m: what they added to the displacements,
+    /// were none of it damped out.
+    pub estimated_error_m: f64,
+    /// Steps whose estimate exceeded their share of the tolerance (the step after is shorter).
+    pub over_budget: usize,
+}
+
+/// A time loop whose step can change between steps.
+pub(crate) trait AdaptiveSteps: Steps {
+    /// The step the next steps take, s.
+    fn set_dt(&mut self, dt: f64);
+    /// Newton's tolerance on the error a step's iteration leaves, m (at most its own default).
+    fn set_newton_tolerance(&mut self, m: f64);
+    /// The free nodes' translations in the hub frame at t, m: what the step's error is read on
+    /// (the hub's own motion, prescribed, has none).
+    fn deflections(&self, t: f64, out: &mut Vec<f64>);
+    /// The scheme's local error constant: a step of dt leaves `constant dt^3 |u'''|`.
+    fn error_constant(&self) -> f64;
+}
+
+/// The last four states an adaptive run went through, `(t, u)`, for `u'''` by divided
+/// differences.
+#[derive(Default)]
+struct History {
+    states: std::collections::VecDeque<(f64, Vec<f64>)>,
+}
+
+impl History {
+    /// Adds `(t, u)`; once four are held, returns `max_i |u_i'''|` from their third divided
+    /// difference, `u''' ~ 6 u[t0, t1, t2, t3]`.
+    fn push(&mut self, t: f64, u: &[f64]) -> Option<f64> {
+        let mut slot =
+            if self.states.len() == 4 { self.states.pop_front().map(|(_, v)| v) } else { None }.unwrap_or_default();
+        slot.clear();
+        slot.extend_from_slice(u);
+        self.states.push_back((t, slot));
+        if self.states.len() < 4 {
+            return None;
+        }
+        let [(t0, u0), (t1, u1), (t2, u2), (t3, u3)] = [0, 1, 2, 3].map(|k| (self.states[k].0, &self.states[k].1));
+        let third = (0..u.len()).map(|i| {
+            let (d01, d12, d23) =
+                ((u1[i] - u0[i]) / (t1 - t0), (u2[i] - u1[i]) / (t2 - t1), (u3[i] - u2[i]) / (t3 - t2));
+            let (d012, d123) = ((d12 - d01) / (t2 - t0), (d23 - d12) / (t3 - t1));
+            6.0 * (d123 - d012) / (t3 - t0)
+        });
+        Some(third.fold(0.0, |m, x| m.max(x.abs())))
+    }
+}
+
+/// A step is shortened or lengthened to `SAFETY (budget / estimate)^(1/2)` of itself (the
+/// estimate goes as dt^3, its budget as dt), by at most these factors a step.
+const SAFETY: f64 = 0.8;
+const SHORTEST_CHANGE: f64 = 0.2;
+const LONGEST_CHANGE: f64 = 2.0;
+/// A longer step is taken once it is this much longer: each change forms the Newton matrix again.
+const WORTH_LENGTHENING: f64 = 1.5;
+/// Newton leaves at most this share of a step's error budget.
+const NEWTON_SHARE: f64 = 0.1;
+/// The shortest step, as a fraction of the largest: below it the tolerance is out of reach.
+const SHORTEST_STEP: f64 = 1.0 / 4096.0;
+
+/// [`march`] with the step adapted to `control`: `grid.dt` is the largest step and the first;
+/// after each step the local error `C dt^3 |u'''|` ([`AdaptiveSteps`]) is held to its share of
+/// the tolerance, `tolerance dt / t_end`, by the next steps' length, chosen as a whole fraction
+/// of the sample interval so that every sample falls on a step. The estimate reads the last
+/// four steps, so a step is not taken again: one over its budget shortens the steps after it.
+pub(crate) fn march_adaptive<S: AdaptiveSteps>(
+    steps: &mut S,
+    grid: TimeGrid,
+    control: StepControl,
+    mut observe: impl FnMut(&Sample) -> ControlFlow<()>,
+) -> Integration {
+    let adaptive =
+        AdaptiveStats { smallest_dt: f64::INFINITY, largest_dt: 0.0, estimated_error_m: 0.0, over_budget: 0 };
+    let mut stats = IntegrationStats { adaptive: Some(adaptive), ..IntegrationStats::default() };
+    if let Err(error) = steps.start() {
+        return Err(Stopped { stats, error });
+    }
+    if observe(&steps.sample(0, 0.0, 0)).is_break() {
+        return Ok(stats);
+    }
+    let sample_dt = grid.dt * grid.sample_every as f64;
+    let constant = steps.error_constant();
+    let (mut history, mut u) = (History::default(), Vec::new());
+    steps.deflections(0.0, &mut u);
+    history.push(0.0, &u);
+    let (mut t, mut wanted, mut dt) = (0.0, grid.dt, grid.dt);
+    for sample in 1..=grid.steps / grid.sample_every {
+        let t_sample = sample as f64 * sample_dt;
+        let iterations = loop {
+            // The steps left to the sample, each at most `wanted` (to round-off).
+            let count = ((t_sample - t) / wanted * (1.0 - 1e-9)).ceil().max(1.0);
+            let h = (t_sample - t) / count;
+            if (h - dt).abs() > 1e-9 * h {
+                steps.set_dt(h);
+                dt = h;
+            }
+            let budget = control.tolerance * dt / control.t_end;
+            steps.set_newton_tolerance(NEWTON_SHARE * budget);
+            let t_next = if count == 1.0 { t_sample } else { t + dt };
+            let iterations = steps.step(t_next, &mut stats).map_err(|error| Stopped { stats, error })?;
+            stats.steps += 1;
+            let adaptive = stats.adaptive.as_mut().expect("set above");
+            t = t_next;
+            adaptive.smallest_dt = adaptive.smallest_dt.min(dt);
+            adaptive.largest_dt = adaptive.largest_dt.max(dt);
+            steps.deflections(t, &mut u);
+            if let Some(jerk) = history.push(t, &u) {
+                let estimate = constant * dt.powi(3) * jerk;
+                adaptive.estimated_error_m += estimate;
+                adaptive.over_budget += usize::from(estimate > budget);
+                let ratio = SAFETY * (budget / estimate).sqrt();
+                let proposed = (dt * ratio.clamp(SHORTEST_CHANGE, LONGEST_CHANGE)).min(grid.dt);
+                if estimate > budget || proposed > WORTH_LENGTHENING * wanted {
+                    // A whole fraction of the sample interval, so that the steps stay put.
+                    wanted = sample_dt / (sample_dt / proposed).ceil();
+                }
+                if wanted < SHORTEST_STEP * grid.dt {
+                    let error = StepError::ToleranceUnreachable { t, dt: wanted };
+                    return Err(Stopped { stats, error });
+                }
+            }
+            if count == 1.0 {
+                break iterations;
+            }
+        };
+        if observe(&steps.sample(sample * grid.sample_every, t, iterations)).is_break() {
             break;
         }
     }
