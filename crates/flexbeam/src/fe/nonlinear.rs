@@ -676,17 +676,53 @@ impl NonlinearModel {
     /// point r0 moves to `p + R(theta) r0` and turns by theta, at `p' + omega J R r0`, accelerating by
     /// `p'' + R (omega' J r0 - omega^2 r0)` (other entries 0).
     pub(crate) fn clamp(&self, hub: &HubInstant, x: &mut [[f64; 3]], v: &mut [[f64; 3]], a: &mut [[f64; 3]]) {
-        let (s, c) = hub.angle.sin_cos();
-        let (omega, omega_dot) = (hub.omega, hub.omega_dot);
+        let turn = hub.angle.sin_cos();
         for (node, x0) in self.structure.nodes().iter().enumerate() {
-            if self.structure.node_dofs(node).is_some() {
-                continue;
+            if self.structure.node_dofs(node).is_none() {
+                (x[node], v[node], a[node]) = hub.carry(turn, *x0, [[0.0; 3]; 3]);
             }
-            let r = [c * x0[0] - s * x0[1], s * x0[0] + c * x0[1]];
-            x[node] = [hub.position[0] + r[0] - x0[0], hub.position[1] + r[1] - x0[1], hub.angle];
-            v[node] = [hub.velocity[0] - omega * r[1], hub.velocity[1] + omega * r[0], omega];
-            let local = [-omega_dot * r[1] - omega * omega * r[0], omega_dot * r[0] - omega * omega * r[1]];
-            a[node] = [hub.acceleration[0] + local[0], hub.acceleration[1] + local[1], omega_dot];
+        }
+    }
+
+    /// The free DOFs' displacements, rates and accelerations relative to the hub frame at `hub`,
+    /// `rel = (u, u', u'')`, in the inertial frame ([`HubInstant::carry`] at each free node).
+    pub(crate) fn carry(&self, hub: &HubInstant, rel: [&[f64]; 3], out: [&mut [f64]; 3]) {
+        let turn = hub.angle.sin_cos();
+        let [x, v, a] = out;
+        for (node, x0) in self.structure.nodes().iter().enumerate() {
+            if let Some(b) = self.structure.node_dofs(node) {
+                let node_dofs = rel.map(|r| [r[b], r[b + 1], r[b + 2]]);
+                let carried = hub.carry(turn, *x0, node_dofs);
+                x[b..b + NODE_DOFS].copy_from_slice(&carried.0);
+                v[b..b + NODE_DOFS].copy_from_slice(&carried.1);
+                a[b..b + NODE_DOFS].copy_from_slice(&carried.2);
+            }
+        }
+    }
+
+    /// The inverse of [`NonlinearModel::carry`]: inertial `(x, x', x'')` of the free DOFs to the
+    /// hub frame's `(u, u', u'')`.
+    pub(crate) fn relative(&self, hub: &HubInstant, inertial: [&[f64]; 3], out: [&mut [f64]; 3]) {
+        let (s, c) = hub.angle.sin_cos();
+        let back = |p: [f64; 2]| [c * p[0] + s * p[1], -s * p[0] + c * p[1]];
+        let (w, wd) = (hub.omega, hub.omega_dot);
+        let [u, v, a] = out;
+        for (node, x0) in self.structure.nodes().iter().enumerate() {
+            if let Some(b) = self.structure.node_dofs(node) {
+                let [x, xv, xa] = inertial.map(|r| [r[b], r[b + 1], r[b + 2]]);
+                let p = back([x0[0] + x[0] - hub.position[0], x0[1] + x[1] - hub.position[1]]);
+                let rate = back([xv[0] - hub.velocity[0], xv[1] - hub.velocity[1]]);
+                let rel_v = [rate[0] + w * p[1], rate[1] - w * p[0]];
+                let acc = back([xa[0] - hub.acceleration[0], xa[1] - hub.acceleration[1]]);
+                // u'' = R^T (x'' - p'') - (omega' J r - omega^2 r) - 2 omega J u'.
+                let rel_a = [
+                    acc[0] + wd * p[1] + w * w * p[0] + 2.0 * w * rel_v[1],
+                    acc[1] - wd * p[0] + w * w * p[1] - 2.0 * w * rel_v[0],
+                ];
+                u[b..b + NODE_DOFS].copy_from_slice(&[p[0] - x0[0], p[1] - x0[1], x[2] - hub.angle]);
+                v[b..b + NODE_DOFS].copy_from_slice(&[rel_v[0], rel_v[1], xv[2] - w]);
+                a[b..b + NODE_DOFS].copy_from_slice(&[rel_a[0], rel_a[1], xa[2] - wd]);
+            }
         }
     }
 
@@ -886,8 +922,8 @@ pub(crate) fn node_turns(from: &[f64], to: &[f64], out: &mut [(f64, f64)]) {
 
 /// Turns the translation `(u_x, u_y)` of each node of the free-DOF vector `x` by its turn in
 /// `turns` ([`node_turns`]), or back by it (`back`: R^T).
-pub(crate) fn turn_translations(x: &mut [f64], turns: &[(f64, f64)], back: bool) {
-    for (node, &(s, c)) in x.chunks_exact_mut(NODE_DOFS).zip(turns) {
+pub(crate) fn turn_translations(x: &mut [f64], turns: impl IntoIterator<Item = (f64, f64)>, back: bool) {
+    for (node, (s, c)) in x.chunks_exact_mut(NODE_DOFS).zip(turns) {
         let s = if back { -s } else { s };
         (node[0], node[1]) = (c * node[0] - s * node[1], s * node[0] + c * node[1]);
     }
@@ -924,6 +960,9 @@ impl Mechanics {
     }
 }
 
+/// One node's displacement, velocity and acceleration (translation and rotation).
+pub(crate) type NodeMotion = ([f64; 3], [f64; 3], [f64; 3]);
+
 /// The hub's rigid motion at one instant, in the model's inertial frame ([`StartFrame`]): what
 /// the clamped nodes follow and what the outputs are seen from.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -956,6 +995,26 @@ impl HubInstant {
         let a = [self.acceleration[0] - g[0], self.acceleration[1] - g[1]];
         let along = [c * a[0] + s * a[1], -s * a[0] + c * a[1]];
         MotionState { omega: self.omega, c: PerTerm([along[0], along[1], self.omega_dot, self.omega * self.omega]) }
+    }
+
+    /// A node at `x0` (undeformed) displaced in the hub frame by `(u, u', u'')` (translation and
+    /// rotation, each with its rates), carried into the inertial frame, `turn = (sin, cos)` of
+    /// the hub's angle: with `r = x0 + u`, `x = p + R r - x0`, `x' = p' + R (omega J r + u')`,
+    /// `x'' = p'' + R (omega' J r - omega^2 r + 2 omega J u' + u'')`, the rotation `theta + psi`
+    /// and its rates `omega + psi'`, `omega' + psi''`.
+    pub(crate) fn carry(&self, (s, c): (f64, f64), x0: [f64; 2], [u, v, a]: [[f64; 3]; 3]) -> NodeMotion {
+        let turn = |p: [f64; 2]| [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+        let (w, wd) = (self.omega, self.omega_dot);
+        let r = [x0[0] + u[0], x0[1] + u[1]];
+        let local_v = [v[0] - w * r[1], v[1] + w * r[0]];
+        let local_a =
+            [a[0] - wd * r[1] - w * w * r[0] - 2.0 * w * v[1], a[1] + wd * r[0] - w * w * r[1] + 2.0 * w * v[0]];
+        let (x, xv, xa) = (turn(r), turn(local_v), turn(local_a));
+        (
+            [self.position[0] + x[0] - x0[0], self.position[1] + x[1] - x0[1], self.angle + u[2]],
+            [self.velocity[0] + xv[0], self.velocity[1] + xv[1], w + v[2]],
+            [self.acceleration[0] + xa[0], self.acceleration[1] + xa[1], wd + a[2]],
+        )
     }
 
     /// `(position, velocity, omega)`, what the mass-proportional damping's frame velocity reads.
@@ -1146,10 +1205,10 @@ mod tests {
         let (from, to) = ([0.0, 0.0, 0.2, 0.0, 0.0, 1.0], [5.0, 5.0, 0.2 + PI / 2.0, 5.0, 5.0, 1.0 - PI]);
         let mut turns = [(0.0, 0.0); 2];
         node_turns(&from, &to, &mut turns);
-        turn_translations(&mut x, &turns, false);
+        turn_translations(&mut x, turns.iter().copied(), false);
         let expected = [0.0, 1.0, 0.3, 0.0, -2.0, -0.1];
         assert!(x.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15), "{x:?}");
-        turn_translations(&mut x, &turns, true);
+        turn_translations(&mut x, turns.iter().copied(), true);
         let start = [1.0, 0.0, 0.3, 0.0, 2.0, -0.1];
         assert!(x.iter().zip(start).all(|(a, b)| (a - b).abs() < 1e-15), "{x:?}");
     }

@@ -147,6 +147,17 @@ struct NewtonSteps<'a> {
     /// Newton's tolerance, relative to the structure's size ([`NEWTON_TOLERANCE`] unless an
     /// adaptive step asks for less).
     tolerance: f64,
+    /// Whether the coordinates below are relative to the prescribed hub frame (`u`, the node's
+    /// displacement, rates and rotation in it), which the scheme then steps: its rigid motion is
+    /// carried exactly, not integrated (a hub body's coordinates are inertial).
+    relative: bool,
+    /// The hub frame at t_{n+1} and at the blend t_{n+1-alpha_f} of the step under way.
+    carrier_now: HubInstant,
+    carrier_alpha: HubInstant,
+    /// The inertial displacements, rates and accelerations at t_{n+1} and at the blends, which
+    /// the forces read.
+    inertial: [Vec<f64>; 3],
+    inertial_alpha: [Vec<f64>; 3],
     /// The state at t_n (after a step, t_{n+1}): free-DOF displacements, rates, accelerations.
     q: Vec<f64>,
     v: Vec<f64>,
@@ -198,6 +209,13 @@ impl<'a> NewtonSteps<'a> {
         }
         let tangent = model.pattern.clone();
         let clamps = Clamps::zeros(model.structure.nodes().len());
+        let relative = model.hub.is_none();
+        let mut q = q0.to_vec();
+        if relative {
+            let (x, xv) = (q.clone(), v.clone());
+            model.relative(&frame.at(0.0), [&x, &xv, &vec![0.0; n]], [&mut q, &mut v, &mut vec![0.0; n]]);
+        }
+        let zeros = || std::array::from_fn(|_| vec![0.0; n]);
         NewtonSteps {
             model,
             gravity: frame.gravity(),
@@ -205,7 +223,12 @@ impl<'a> NewtonSteps<'a> {
             scheme,
             dt,
             tolerance: NEWTON_TOLERANCE,
-            q: q0.to_vec(),
+            relative,
+            carrier_now: HubInstant::default(),
+            carrier_alpha: HubInstant::default(),
+            inertial: zeros(),
+            inertial_alpha: zeros(),
+            q,
             v,
             a: vec![0.0; n],
             q_star: vec![0.0; n],
@@ -248,21 +271,28 @@ impl<'a> NewtonSteps<'a> {
     /// mass matrix, which the next step replaces.
     fn accelerate(&mut self, t: f64, hub: &HubInstant) -> Result<(), StepError> {
         let (model, n) = (self.model, self.model.dofs());
+        // Solved for the inertial accelerations at rest (a = 0) in the inertial frame.
+        self.a.fill(0.0);
+        carry(model, self.relative, hub, [&self.q, &self.v, &self.a], &mut self.inertial);
+        let [x, xv, xa] = &mut self.inertial;
+        xa.fill(0.0);
         let previous = &self.clamps_previous;
-        let rates = Some((&self.v[..], &previous.v[..], 0.0));
+        let rates = Some((&xv[..], &previous.v[..], 0.0));
         let mut body = self.hub.as_mut();
         let share = body.as_deref_mut().map(|body| body.share(hub.angle, None, true));
-        model.internal(&self.q, &previous.x, rates, &mut self.force, None, share);
+        model.internal(x, &previous.x, rates, &mut self.force, None, share);
         if let Some(body) = body.as_deref_mut() {
             body.internal_previous = body.coupling.force;
         }
         self.f_int_previous.copy_from_slice(&self.force);
+        if self.relative {
+            turn_translations(&mut self.f_int_previous, std::iter::repeat(hub.angle.sin_cos()), true);
+        }
         let mut mass = model.zeros();
-        self.a.fill(0.0);
         let at_rest = Kinematics {
-            q: &self.q,
-            v: &self.v,
-            a: &self.a,
+            q: x,
+            v: xv,
+            a: xa,
             roots: &previous.x,
             roots_v: &previous.v,
             roots_a: &previous.a,
@@ -284,18 +314,22 @@ impl<'a> NewtonSteps<'a> {
                 self.force[i] = 0.0;
             }
         }
-        self.a.iter_mut().zip(&self.force).for_each(|(x, f)| *x = -f);
+        xa.iter_mut().zip(&self.force).for_each(|(x, f)| *x = -f);
         self.stale = true;
-        if self.a.iter().any(|x| *x != 0.0) || hub_residual.is_some() {
+        if xa.iter().any(|x| *x != 0.0) || hub_residual.is_some() {
             let singular = StepError::Singular { t, column: None };
             self.lu.factor(&mass).map_err(|_| singular)?;
-            self.lu.solve_in_place(&mut self.a);
+            self.lu.solve_in_place(xa);
             if let (Some(body), Some(r)) = (self.hub.as_mut(), hub_residual) {
                 body.hold(&mut self.lu, 1.0).map_err(|_| singular)?;
-                body.state.acceleration = body.solve(&mut self.a, &r);
+                body.state.acceleration = body.solve(xa, &r);
                 // The clamps accelerate with the hub (the next step blends them).
                 self.clamps_previous.follow(model, &body.state.now());
             }
+        }
+        match self.relative {
+            true => model.relative(hub, [x, xv, xa], [&mut self.q_star, &mut self.v_new, &mut self.a]),
+            false => self.a.copy_from_slice(xa),
         }
         Ok(())
     }
@@ -303,7 +337,7 @@ impl<'a> NewtonSteps<'a> {
     /// One step to `t`: the clamps' motion, Newmark's predictor, Newton's iterations on the
     /// scheme's equilibrium, and the update of the rates; returns the iterations it took.
     fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
-        let TimeScheme { alpha_m, alpha_f, beta, .. } = self.scheme;
+        let TimeScheme { alpha_f, beta, .. } = self.scheme;
         let dt = self.dt;
         let t_alpha = t - alpha_f * dt;
         // A hub body's frame comes from its iterate, in each Newton iteration.
@@ -313,8 +347,11 @@ impl<'a> NewtonSteps<'a> {
         };
         match self.hub.as_mut() {
             None => {
-                self.clamps_now.follow(self.model, &self.frame.at(t));
-                self.clamps.blend(&self.clamps_now, &self.clamps_previous, alpha_f, alpha_m);
+                // The coordinates are relative to the frame: its blend is the frame at t_alpha,
+                // where the clamps are too.
+                (self.carrier_now, self.carrier_alpha) = (self.frame.at(t), self.frame.at(t_alpha));
+                self.clamps_now.follow(self.model, &self.carrier_now);
+                self.clamps.follow(self.model, &self.carrier_alpha);
             }
             Some(hub) => hub.state.predict(beta, dt),
         }
@@ -394,6 +431,15 @@ impl<'a> NewtonSteps<'a> {
             self.v_alpha[i] = (1.0 - alpha_f) * self.v_new[i] + alpha_f * self.v[i];
             self.a_alpha[i] = (1.0 - alpha_m) * self.a_new[i] + alpha_m * self.a[i];
         }
+        let relative = self.relative;
+        carry(model, relative, &self.carrier_now, [&self.q, &self.v_new, &self.a_new], &mut self.inertial);
+        carry(
+            model,
+            relative,
+            &self.carrier_alpha,
+            [&self.q_alpha, &self.v_alpha, &self.a_alpha],
+            &mut self.inertial_alpha,
+        );
         // A hub body's iterate: its rates and accelerations at t_{n+1} (Newmark's), the clamps
         // following it, and its coordinates and rates at n+1-alpha_f, the frame's.
         let hub_iterate = self.hub.as_ref().map(|hub| {
@@ -411,22 +457,33 @@ impl<'a> NewtonSteps<'a> {
             }
         };
         let h_alpha = hub_iterate.map(|(_, h_alpha, _)| h_alpha);
-        let rates = model.damping.is_some().then_some((&self.v_new[..], &self.clamps_now.v[..], velocity_factor));
+        let [x, xv, _] = &self.inertial;
+        let rates = model.damping.is_some().then_some((&xv[..], &self.clamps_now.v[..], velocity_factor));
         let refresh = self.stale;
         let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, refresh.then_some(1.0 - alpha_f), true));
         let tangent = refresh.then_some(&mut self.tangent);
-        model.internal(&self.q, &self.clamps_now.x, rates, &mut self.force, tangent, share);
+        model.internal(x, &self.clamps_now.x, rates, &mut self.force, tangent, share);
+        // Blended in the hub frame where the coordinates are relative to it: the blend of two
+        // turned forces is a shortened one, by (omega dt)^2 alpha_f (1 - alpha_f) / 2, which put
+        // the 10 m spin-up's tip 6e-6 m off at dt 1e-3, ten times the scheme's own error.
+        if relative {
+            turn_translations(&mut self.force, std::iter::repeat(self.carrier_now.angle.sin_cos()), true);
+        }
         self.force.iter_mut().zip(&self.f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
+        if relative {
+            turn_translations(&mut self.force, std::iter::repeat(self.carrier_alpha.angle.sin_cos()), false);
+        }
         if refresh {
             self.tangent.scale(1.0 - alpha_f);
         }
         if let Some(hub) = self.hub.as_mut() {
             hub.coupling.force = (1.0 - alpha_f) * hub.coupling.force + alpha_f * hub.internal_previous;
         }
+        let [x_alpha, v_alpha, a_alpha] = &self.inertial_alpha;
         let state = Kinematics {
-            q: &self.q_alpha,
-            v: &self.v_alpha,
-            a: &self.a_alpha,
+            q: x_alpha,
+            v: v_alpha,
+            a: a_alpha,
             roots: &self.clamps.x,
             roots_v: &self.clamps.v,
             roots_a: &self.clamps.a,
@@ -468,17 +525,22 @@ impl<'a> NewtonSteps<'a> {
             }
             stats.factorisations += 1;
             self.stale = false;
-            self.held_at.copy_from_slice(&self.q_alpha);
+            self.held_at.copy_from_slice(&self.inertial_alpha[0]);
         }
         self.force.iter_mut().for_each(|r| *r = -*r);
-        node_turns(&self.held_at, &self.q_alpha, &mut self.turns);
-        turn_translations(&mut self.force, &self.turns, true);
+        node_turns(&self.held_at, &self.inertial_alpha[0], &mut self.turns);
+        turn_translations(&mut self.force, self.turns.iter().copied(), true);
         self.lu.solve_in_place(&mut self.force);
         let dh = match (self.hub.as_ref(), hub_residual) {
             (Some(hub), Some(r)) => hub.solve(&mut self.force, &r),
             _ => Vector3::zeros(),
         };
-        turn_translations(&mut self.force, &self.turns, false);
+        turn_translations(&mut self.force, self.turns.iter().copied(), false);
+        if relative {
+            // dq_{n+1} = R_{n+1} du: the correction in the frame.
+            let turn = self.carrier_now.angle.sin_cos();
+            turn_translations(&mut self.force, std::iter::repeat(turn), true);
+        }
         let hub_correction = (dh.x.hypot(dh.y) / model.scale).max(dh.z.abs());
         let correction = correction_size(&self.force, model.scale).max(hub_correction);
         self.q.iter_mut().zip(&self.force).for_each(|(x, dx)| *x += dx);
@@ -504,13 +566,19 @@ impl<'a> NewtonSteps<'a> {
             hub.state.finish(self.scheme, dt);
             self.clamps_now.follow(self.model, &hub.state.now());
         }
+        carry(self.model, self.relative, &self.carrier_now, [&self.q, &self.v, &self.a], &mut self.inertial);
         if alpha_f != 0.0 {
             // The blend's f(q_n, v_n) of the next step, at the converged state: the last iterate's
             // is one Newton correction off, times the axial stiffness (it put the axial force of a
             // cantilever hanging still under gravity 1.2e-3 N off, 5 times what the test allows).
-            let rates = self.model.damping.is_some().then_some((&self.v[..], &self.clamps_now.v[..], 0.0));
+            let [x, xv, _] = &self.inertial;
+            let rates = self.model.damping.is_some().then_some((&xv[..], &self.clamps_now.v[..], 0.0));
             let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, None, true));
-            self.model.internal(&self.q, &self.clamps_now.x, rates, &mut self.f_int_previous, None, share);
+            self.model.internal(x, &self.clamps_now.x, rates, &mut self.f_int_previous, None, share);
+            if self.relative {
+                let turn = self.carrier_now.angle.sin_cos();
+                turn_translations(&mut self.f_int_previous, std::iter::repeat(turn), true);
+            }
             if let Some(hub) = self.hub.as_mut() {
                 hub.internal_previous = hub.coupling.force;
             }
@@ -530,7 +598,8 @@ impl Steps for NewtonSteps<'_> {
 
     fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
         let hub = self.hub.as_ref().map(|hub| hub.state.sample());
-        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub }
+        let [q, v, a] = &self.inertial;
+        Sample { step, t, q, v, a, iterations, hub }
     }
 }
 
@@ -545,22 +614,25 @@ impl AdaptiveSteps for NewtonSteps<'_> {
         self.tolerance = (m / self.model.scale).min(NEWTON_TOLERANCE);
     }
 
-    /// `u = R^T (x0 + q - p) - x0` at each free node, R the hub's turn and p its centre's
-    /// displacement since t = 0.
-    fn deflections(&self, t: f64, out: &mut Vec<f64>) {
-        let (s, c) = self.frame.angle(t).sin_cos();
-        let p = self.frame.hub_position(t);
+    /// The translations of the coordinates, relative to the hub frame.
+    fn deflections(&self, out: &mut Vec<f64>) {
         out.clear();
-        for (node, x0) in self.model.structure.nodes().iter().enumerate() {
-            if let Some(b) = self.model.structure.node_dofs(node) {
-                let (x, y) = (x0[0] + self.q[b] - p[0], x0[1] + self.q[b + 1] - p[1]);
-                out.extend([c * x + s * y - x0[0], -s * x + c * y - x0[1]]);
-            }
-        }
+        out.extend(self.q.chunks_exact(NODE_DOFS).flat_map(|u| [u[0], u[1]]));
     }
 
     fn error_constant(&self) -> f64 {
         self.scheme.local_error_constant()
+    }
+}
+
+/// The inertial values of the coordinates `state = (q, q', q'')` at the hub frame `hub` into
+/// `out`: carried where they are relative to it ([`NonlinearModel::carry`]), copied where they
+/// are inertial already.
+fn carry(model: &NonlinearModel, relative: bool, hub: &HubInstant, state: [&[f64]; 3], out: &mut [Vec<f64>; 3]) {
+    let [x, v, a] = out;
+    match relative {
+        true => model.carry(hub, state, [x, v, a]),
+        false => [x, v, a].into_iter().zip(state).for_each(|(o, s)| o.copy_from_slice(s)),
     }
 }
 

@@ -238,9 +238,9 @@ pub(crate) trait AdaptiveSteps: Steps {
     fn set_dt(&mut self, dt: f64);
     /// Newton's tolerance on the error a step's iteration leaves, m (at most its own default).
     fn set_newton_tolerance(&mut self, m: f64);
-    /// The free nodes' translations in the hub frame at t, m: what the step's error is read on
-    /// (the hub's own motion, prescribed, has none).
-    fn deflections(&self, t: f64, out: &mut Vec<f64>);
+    /// The free nodes' translations in the hub frame, m: what the step's error is read on (the
+    /// hub's own motion, prescribed, has none).
+    fn deflections(&self, out: &mut Vec<f64>);
     /// The scheme's local error constant: a step of dt leaves `constant dt^3 |u'''|`.
     fn error_constant(&self) -> f64;
 }
@@ -310,7 +310,7 @@ pub(crate) fn march_adaptive<S: AdaptiveSteps>(
     let sample_dt = grid.dt * grid.sample_every as f64;
     let constant = steps.error_constant();
     let (mut history, mut u) = (History::default(), Vec::new());
-    steps.deflections(0.0, &mut u);
+    steps.deflections(&mut u);
     history.push(0.0, &u);
     let (mut t, mut wanted, mut dt) = (0.0, grid.dt, grid.dt);
     for sample in 1..=grid.steps / grid.sample_every {
@@ -332,7 +332,7 @@ pub(crate) fn march_adaptive<S: AdaptiveSteps>(
             t = t_next;
             adaptive.smallest_dt = adaptive.smallest_dt.min(dt);
             adaptive.largest_dt = adaptive.largest_dt.max(dt);
-            steps.deflections(t, &mut u);
+            steps.deflections(&mut u);
             if let Some(jerk) = history.push(t, &u) {
                 let estimate = constant * dt.powi(3) * jerk;
                 adaptive.estimated_error_m += estimate;
