@@ -176,6 +176,9 @@ struct NewtonSteps<'a> {
     /// The internal forces (elastic and damping) at the end of the step before: generalized-alpha
     /// blends them, not the configurations.
     f_int_previous: Vec<f64>,
+    /// Relative coordinates: f_int_previous turned to t_{n+1}, and the inertia forces.
+    f_int_turned: Vec<f64>,
+    inertia_force: Vec<f64>,
     tangent: BandMatrix,
     /// The structure's tangent couples its node blocks as a tree: block elimination, or the band
     /// LU with pivoting from the first nearly singular pivot block on.
@@ -240,6 +243,8 @@ impl<'a> NewtonSteps<'a> {
             a_alpha: vec![0.0; n],
             force: vec![0.0; n],
             f_int_previous: vec![0.0; n],
+            f_int_turned: vec![0.0; n],
+            inertia_force: vec![0.0; n],
             lu: TreeLu::new(&tangent),
             tangent,
             stale: true,
@@ -355,6 +360,16 @@ impl<'a> NewtonSteps<'a> {
             }
             Some(hub) => hub.state.predict(beta, dt),
         }
+        // The blend's internal forces at t_n, in t_{n+1}'s orientation where the coordinates are
+        // relative to the frame: a turned force blended with an unturned one is a shortened one,
+        // by (omega dt)^2 alpha_f (1 - alpha_f) / 2, which put the 10 m spin-up's tip 6e-6 m off at
+        // dt 1e-3, ten times the scheme's own error. The equations are then taken in that
+        // orientation, whose tangent is the internal forces' and the inertia's (which turn with
+        // the frame, `M ~ R M_rel R^T`) without the turn of their blend.
+        self.f_int_turned.copy_from_slice(&self.f_int_previous);
+        if self.relative {
+            turn_translations(&mut self.f_int_turned, std::iter::repeat(self.carrier_now.angle.sin_cos()), false);
+        }
         let n = self.model.dofs();
         for i in 0..n {
             self.q_star[i] = self.q[i] + dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
@@ -463,16 +478,7 @@ impl<'a> NewtonSteps<'a> {
         let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, refresh.then_some(1.0 - alpha_f), true));
         let tangent = refresh.then_some(&mut self.tangent);
         model.internal(x, &self.clamps_now.x, rates, &mut self.force, tangent, share);
-        // Blended in the hub frame where the coordinates are relative to it: the blend of two
-        // turned forces is a shortened one, by (omega dt)^2 alpha_f (1 - alpha_f) / 2, which put
-        // the 10 m spin-up's tip 6e-6 m off at dt 1e-3, ten times the scheme's own error.
-        if relative {
-            turn_translations(&mut self.force, std::iter::repeat(self.carrier_now.angle.sin_cos()), true);
-        }
-        self.force.iter_mut().zip(&self.f_int_previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
-        if relative {
-            turn_translations(&mut self.force, std::iter::repeat(self.carrier_alpha.angle.sin_cos()), false);
-        }
+        self.force.iter_mut().zip(&self.f_int_turned).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
         if refresh {
             self.tangent.scale(1.0 - alpha_f);
         }
@@ -491,16 +497,24 @@ impl<'a> NewtonSteps<'a> {
         };
         let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
         let share = self.hub.as_mut().zip(h_alpha).map(|(hub, h_alpha)| hub.share(h_alpha.z, factors, false));
+        self.inertia_force.fill(0.0);
         let drag = model.inertia_forces(
             &state,
             self.gravity,
             frame,
             (1.0 - alpha_m) * c_mass,
             (1.0 - alpha_f) * velocity_factor,
-            &mut self.force,
+            &mut self.inertia_force,
             refresh.then_some(&mut self.tangent),
             share,
         );
+        if relative {
+            // In the internal forces' orientation, t_{n+1}'s: the inertia's at the blend turned
+            // by `R_{n+1} R_alpha^T` (see above).
+            let turn = (self.carrier_now.angle - self.carrier_alpha.angle).sin_cos();
+            turn_translations(&mut self.inertia_force, std::iter::repeat(turn), false);
+        }
+        self.force.iter_mut().zip(&self.inertia_force).for_each(|(f, i)| *f += i);
         let hub_residual = self.hub.as_mut().zip(hub_iterate).map(|(hub, (now, h_alpha, _))| {
             let acceleration = Vector3::new(now.acceleration[0], now.acceleration[1], now.omega_dot);
             let omega_alpha = frame.2;
@@ -525,10 +539,10 @@ impl<'a> NewtonSteps<'a> {
             }
             stats.factorisations += 1;
             self.stale = false;
-            self.held_at.copy_from_slice(&self.inertial_alpha[0]);
+            self.held_at.copy_from_slice(&self.inertial[0]);
         }
         self.force.iter_mut().for_each(|r| *r = -*r);
-        node_turns(&self.held_at, &self.inertial_alpha[0], &mut self.turns);
+        node_turns(&self.held_at, &self.inertial[0], &mut self.turns);
         turn_translations(&mut self.force, self.turns.iter().copied(), true);
         self.lu.solve_in_place(&mut self.force);
         let dh = match (self.hub.as_ref(), hub_residual) {
@@ -750,17 +764,17 @@ mod tests {
     #[test]
     fn newton_stops_when_the_error_left_is_below_the_tolerance() {
         let tol = NEWTON_TOLERANCE;
-        assert!(converged(0.5 * tol, f64::INFINITY));
-        assert!(!converged(tol, f64::INFINITY), "below the tolerance, not at it");
-        assert!(!converged(2.0 * tol, f64::INFINITY));
+        assert!(converged(0.5 * tol, f64::INFINITY, tol));
+        assert!(!converged(tol, f64::INFINITY, tol), "below the tolerance, not at it");
+        assert!(!converged(2.0 * tol, f64::INFINITY, tol));
         // theta = 1e-3: 1e-3 / (1 - 1e-3) 10 tol < 0.1 tol.
-        assert!(converged(10.0 * tol, 1e4 * tol));
+        assert!(converged(10.0 * tol, 1e4 * tol, tol));
         // theta = 0.1: 0.11 10 tol > 0.1 tol.
-        assert!(!converged(10.0 * tol, 100.0 * tol));
+        assert!(!converged(10.0 * tol, 100.0 * tol, tol));
         // theta / (1 - theta) just above and below a tenth of the tolerance at |dq| = 2 tol.
-        assert!(!converged(2.0 * tol, 2.0 * tol / 0.0477));
-        assert!(converged(2.0 * tol, 2.0 * tol / 0.0475));
-        assert!(!converged(10.0 * tol, 5.0 * tol));
+        assert!(!converged(2.0 * tol, 2.0 * tol / 0.0477, tol));
+        assert!(converged(2.0 * tol, 2.0 * tol / 0.0475, tol));
+        assert!(!converged(10.0 * tol, 5.0 * tol, tol));
     }
 
     /// On a fast spin-up the structure turns by tens of radians and swings about the hub's angle;
