@@ -176,9 +176,8 @@ struct NewtonSteps<'a> {
     /// The internal forces (elastic and damping) at the end of the step before: generalized-alpha
     /// blends them, not the configurations.
     f_int_previous: Vec<f64>,
-    /// Relative coordinates: f_int_previous turned to t_{n+1}, and the inertia forces.
+    /// Relative coordinates: f_int_previous in the frame of the step's blend.
     f_int_turned: Vec<f64>,
-    inertia_force: Vec<f64>,
     tangent: BandMatrix,
     /// The structure's tangent couples its node blocks as a tree: block elimination, or the band
     /// LU with pivoting from the first nearly singular pivot block on.
@@ -244,7 +243,6 @@ impl<'a> NewtonSteps<'a> {
             force: vec![0.0; n],
             f_int_previous: vec![0.0; n],
             f_int_turned: vec![0.0; n],
-            inertia_force: vec![0.0; n],
             lu: TreeLu::new(&tangent),
             tangent,
             stale: true,
@@ -360,15 +358,14 @@ impl<'a> NewtonSteps<'a> {
             }
             Some(hub) => hub.state.predict(beta, dt),
         }
-        // The blend's internal forces at t_n, in t_{n+1}'s orientation where the coordinates are
-        // relative to the frame: a turned force blended with an unturned one is a shortened one,
-        // by (omega dt)^2 alpha_f (1 - alpha_f) / 2, which put the 10 m spin-up's tip 6e-6 m off at
-        // dt 1e-3, ten times the scheme's own error. The equations are then taken in that
-        // orientation, whose tangent is the internal forces' and the inertia's (which turn with
-        // the frame, `M ~ R M_rel R^T`) without the turn of their blend.
+        // Relative coordinates: the blend's internal forces at t_n in the frame of the blend, where
+        // those at t_{n+1} are taken too. Blending the forces of two turned configurations would
+        // shorten them by (omega dt)^2 alpha_f (1 - alpha_f) / 2 (it put the 10 m spin-up's tip
+        // 6e-6 m off at dt 1e-3, ten times the scheme's own error); one of them turned would
+        // leave the tangent a turn off the residual (0.2 of each correction at 6 rad/s).
         self.f_int_turned.copy_from_slice(&self.f_int_previous);
         if self.relative {
-            turn_translations(&mut self.f_int_turned, std::iter::repeat(self.carrier_now.angle.sin_cos()), false);
+            turn_translations(&mut self.f_int_turned, std::iter::repeat(self.carrier_alpha.angle.sin_cos()), false);
         }
         let n = self.model.dofs();
         for i in 0..n {
@@ -447,7 +444,9 @@ impl<'a> NewtonSteps<'a> {
             self.a_alpha[i] = (1.0 - alpha_m) * self.a_new[i] + alpha_m * self.a[i];
         }
         let relative = self.relative;
-        carry(model, relative, &self.carrier_now, [&self.q, &self.v_new, &self.a_new], &mut self.inertial);
+        // Relative coordinates: q_{n+1} placed in the frame of the blend, where the inertia is
+        // taken (its internal forces are those at t_{n+1} turned by R_alpha R_{n+1}^T).
+        carry(model, relative, &self.carrier_alpha, [&self.q, &self.v_new, &self.a_new], &mut self.inertial);
         carry(
             model,
             relative,
@@ -473,11 +472,12 @@ impl<'a> NewtonSteps<'a> {
         };
         let h_alpha = hub_iterate.map(|(_, h_alpha, _)| h_alpha);
         let [x, xv, _] = &self.inertial;
-        let rates = model.damping.is_some().then_some((&xv[..], &self.clamps_now.v[..], velocity_factor));
+        let clamps = if relative { &self.clamps } else { &self.clamps_now };
+        let rates = model.damping.is_some().then_some((&xv[..], &clamps.v[..], velocity_factor));
         let refresh = self.stale;
         let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, refresh.then_some(1.0 - alpha_f), true));
         let tangent = refresh.then_some(&mut self.tangent);
-        model.internal(x, &self.clamps_now.x, rates, &mut self.force, tangent, share);
+        model.internal(x, &clamps.x, rates, &mut self.force, tangent, share);
         self.force.iter_mut().zip(&self.f_int_turned).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
         if refresh {
             self.tangent.scale(1.0 - alpha_f);
@@ -497,24 +497,16 @@ impl<'a> NewtonSteps<'a> {
         };
         let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
         let share = self.hub.as_mut().zip(h_alpha).map(|(hub, h_alpha)| hub.share(h_alpha.z, factors, false));
-        self.inertia_force.fill(0.0);
         let drag = model.inertia_forces(
             &state,
             self.gravity,
             frame,
             (1.0 - alpha_m) * c_mass,
             (1.0 - alpha_f) * velocity_factor,
-            &mut self.inertia_force,
+            &mut self.force,
             refresh.then_some(&mut self.tangent),
             share,
         );
-        if relative {
-            // In the internal forces' orientation, t_{n+1}'s: the inertia's at the blend turned
-            // by `R_{n+1} R_alpha^T` (see above).
-            let turn = (self.carrier_now.angle - self.carrier_alpha.angle).sin_cos();
-            turn_translations(&mut self.inertia_force, std::iter::repeat(turn), false);
-        }
-        self.force.iter_mut().zip(&self.inertia_force).for_each(|(f, i)| *f += i);
         let hub_residual = self.hub.as_mut().zip(hub_iterate).map(|(hub, (now, h_alpha, _))| {
             let acceleration = Vector3::new(now.acceleration[0], now.acceleration[1], now.omega_dot);
             let omega_alpha = frame.2;
@@ -551,9 +543,8 @@ impl<'a> NewtonSteps<'a> {
         };
         turn_translations(&mut self.force, self.turns.iter().copied(), false);
         if relative {
-            // dq_{n+1} = R_{n+1} du: the correction in the frame.
-            let turn = self.carrier_now.angle.sin_cos();
-            turn_translations(&mut self.force, std::iter::repeat(turn), true);
+            // du = R_alpha^T dq, the correction in the frame.
+            turn_translations(&mut self.force, std::iter::repeat(self.carrier_alpha.angle.sin_cos()), true);
         }
         let hub_correction = (dh.x.hypot(dh.y) / model.scale).max(dh.z.abs());
         let correction = correction_size(&self.force, model.scale).max(hub_correction);
@@ -863,9 +854,10 @@ mod tests {
     }
 
     /// A step whose Newton iteration does not converge stops the run after exactly
-    /// `NEWTON_MAX_ITERATIONS` iterations: at 20 rad/s the trapezoidal rule's step of 5 ms (five
-    /// times what the spin needs) fails so, and the statistics count the failing step's
-    /// iterations beside those of the steps before it.
+    /// `NEWTON_MAX_ITERATIONS` iterations: at 20 rad/s the trapezoidal rule's step of 0.2 s (the
+    /// hub turning by 4 rad a step, eight times what a scenario may ask; 0.1 s converges) fails
+    /// so, and the statistics count the failing step's iterations beside those of the steps
+    /// before it.
     #[test]
     fn a_step_that_does_not_converge_stops_at_the_iteration_limit() {
         use crate::model::motion::Spin;
@@ -874,7 +866,7 @@ mod tests {
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 20, material: Material::PAPER }]);
         let model = NonlinearModel::new(&s);
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 20.0, t_s: 15.0 }, None);
-        let grid = TimeGrid { dt: 5e-3, steps: 6000, sample_every: 1 };
+        let grid = TimeGrid { dt: 2e-1, steps: 150, sample_every: 1 };
         let mut completed = 0;
         let (stats, failure) = split(integrate(
             &model,
