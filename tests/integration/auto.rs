@@ -315,15 +315,16 @@ fn models_under_auto_are_the_candidates() {
     assert_eq!(full.scenario.simulation.models, vec![ModelKind::Full]);
 }
 
-/// `max_time_s` bounds the chosen run: at 1e-4 on the zig-zag the nonlinear plan would refine
-/// its step far beyond 0.05 s of run; it stops, runs the best it found, says "not met" with the
-/// estimate, and `run` exits 4 with the files written and `summary.json` saying why.
+/// `max_time_s` bounds the chosen run: at 1e-6 on the zig-zag (the nonlinear model its only
+/// candidate) the plan would refine its step far beyond 0.05 s of run; it stops, runs the best it
+/// found, says "not met" with the estimate, and `run` exits 4 with the files written and
+/// `summary.json` saying why.
 #[test]
 fn auto_that_cannot_meet_the_tolerance_in_time_says_so_and_exits_4() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(PathBuf::from(crate::common::REPO).join("scenarios/auto/zigzag_auto.toml"))
         .unwrap()
-        .replace("tolerance = 1e-2", "tolerance = 1e-4\nmax_time_s = 0.05");
+        .replace("tolerance = 1e-2", "tolerance = 1e-6\nmax_time_s = 0.05\nmodels = [\"nonlinear\"]");
     // (The first half-step check always runs, whatever the limit: the plan needs an estimate.)
     let file = dir.path().join("zigzag_hurried.toml");
     std::fs::write(&file, text.replace("name = \"zigzag_auto\"", "name = \"zigzag_hurried\"")).unwrap();
@@ -339,7 +340,7 @@ fn auto_that_cannot_meet_the_tolerance_in_time_says_so_and_exits_4() {
             .unwrap();
     assert_eq!(summary["auto"]["meets_tolerance"], false);
     assert!(summary["auto"]["not_met"].as_str().unwrap().contains("max_time_s"), "{summary}");
-    assert!(summary["auto"]["estimated_error"].as_f64().unwrap() > 1e-4, "{summary}");
+    assert!(summary["auto"]["estimated_error"].as_f64().unwrap() > 1e-6, "{summary}");
     assert!(dir.path().join("zigzag_hurried/nonlinear.csv").is_file());
 }
 

@@ -827,12 +827,14 @@ fn a_small_response_prints_its_digits() {
 
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far
 /// written, and summary.json's code and its cause naming the remedy (docs/commands.md's exit codes).
+/// A hub of 1 kg m^2 under 2000 N m swings the 10 m beam to 11 rad/s in 2.3 s, where the step of
+/// 5 ms no longer converges.
 #[test]
 fn a_newton_failure_exits_3_with_its_cause() {
     let dir = tempfile::tempdir().unwrap();
-    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[motion]\nprofile = \"spin-up\"\nomega_s \
-        = 20.0\nt_s = 15.0\n\n\
-                [simulation]\nmodels = [\"nonlinear\"]\ndt = 5e-3\n";
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n\n[hub]\ninertia = 1.0\n\n[motion]\n\
+        profile = \"torque\"\ntorque_steps = [[0.0, 2000.0]]\n\n[simulation]\nmodels = [\"nonlinear\"]\nt_end = 10.0\n\
+        dt = 5e-3\n";
     let file = write_scenario(dir.path(), "newton.toml", text);
     let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));

@@ -115,22 +115,16 @@ fn a_static_start_at_a_constant_spin_does_not_ring() {
             Full => (1e-12, 1e-9),
             // Its own equilibrium in 3 modes and 2 static corrections: measured 7.4e-5 off.
             Reduced => (1.5e-4, 1e-9),
-            // Its own equilibrium: 20 corotational elements against the linear theory. In the
-            // inertial frame the trapezoidal rule turns the structure with a phase error of order
-            // (omega dt)^2, which the clamp holds back: 2.1e-4 of the deflection here, a fourth of
-            // it at half the step (checked below).
-            Nonlinear => (2e-3, 4e-4),
+            // Its own equilibrium: 20 corotational elements against the linear theory (measured
+            // 4.2e-4 off); it stays there to 8e-13 of the deflection, as its coordinates are
+            // stepped relative to the turning hub. (Stepped in the inertial frame, the scheme
+            // turned the structure with a phase error of order (omega dt)^2, which the clamp held
+            // back: it rang at 2.1e-4 of the deflection, a fourth of it at half the step.)
+            Nonlinear => (2e-3, 1e-9),
         };
         assert!(from_static < start, "{kind}: starts {from_static:.2e} away from the static deflection");
         assert!(drift < steady * expected.abs(), "{kind}: drifts by {drift:e} m from a static start");
     }
-    let drift = |dt: &str| {
-        let r = run_scenario(&text.replace("dt = 1.0e-3", dt).replace("\"full\", \"reduced\", ", ""));
-        let r = response(&r, Nonlinear);
-        drift_from_start(r)
-    };
-    let ratio = drift("dt = 1.0e-3") / drift("dt = 5.0e-4");
-    assert!((3.6..4.4).contains(&ratio), "the nonlinear drift falls by {ratio} on halving dt, not 4");
 }
 
 fn damped_cantilever(damping: &str) -> Scenario {

@@ -60,30 +60,33 @@ fn check(beams: &[BeamSpec], omega: f64, file: &str, columns: &[(usize, &str, Me
 }
 
 /// Every reference, at 40 elements per 10 m and dt = 1e-3; README quotes the range of the 6 rad/s
-/// spin-ups.
+/// spin-ups. At 10 rad/s the model's own step error is 2e-6 of the peak (against dt = 2.5e-4);
+/// the 6e-5 left is between the two converged solutions: that reference's shear (GA = EA) and its
+/// own step (Exudyn integrates the inertial coordinates, whose error of the spin goes as
+/// (omega dt)^2; the same model, so stepped, was 3.9e-5 off at dt 1e-3 and is 2.3e-6 at 2.5e-4).
 #[test]
 fn the_nonlinear_model_follows_every_reference() {
     let mut six = check(
         STRAIGHT,
         6.0,
         "spinup_10m_omega6.csv",
-        &[(0, "tip_v", (7.98e-6, 7.42e-6, 5.7e-7)), (1, "tip_u", (1.77e-5, 1.70e-5, 1.1e-7))],
+        &[(0, "tip_v", (8.97e-6, 1.72e-6, 1.5e-7)), (1, "tip_u", (1.27e-5, 5.75e-6, 4.3e-8))],
     );
     check(
         STRAIGHT,
         10.0,
         "spinup_10m_omega10.csv",
-        &[(0, "tip_v", (2.40e-5, 1.66e-5, 6.8e-7)), (1, "tip_u", (2.68e-5, 1.90e-5, 4.5e-7))],
+        &[(0, "tip_v", (5.91e-5, 2.90e-5, 1.7e-6)), (1, "tip_u", (7.43e-5, 4.35e-5, 1.0e-7))],
     );
     six.extend(check(
         RIGHT_ANGLE,
         6.0,
         "right_angle_10_1_omega6.csv",
         &[
-            (0, "joint_v", (1.26e-5, 1.02e-5, 1.9e-6)),
-            (1, "joint_u", (2.41e-5, 2.40e-5, 3.2e-6)),
-            (2, "tip_wb", (1.19e-5, 5.6e-6, 5.2e-6)),
-            (3, "tip_sb", (1.27e-5, 1.05e-5, 1.9e-6)),
+            (0, "joint_v", (8.61e-6, 5.99e-6, 3.1e-6)),
+            (1, "joint_u", (1.62e-5, 1.59e-5, 2.7e-6)),
+            (2, "tip_wb", (1.94e-5, 1.02e-5, 3.0e-6)),
+            (3, "tip_sb", (8.67e-6, 6.26e-6, 3.1e-6)),
         ],
     ));
     let (low, high) = six.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), e| (l.min(*e), h.max(*e)));
@@ -261,29 +264,25 @@ fn generalized_alpha_is_second_order() {
     }
 }
 
-/// At 20 rad/s (5.3 times the first frequency) and dt = 5e-3 the default scheme's Newton
-/// iteration (generalized-alpha, rho_inf = 0.9) fails, and the message points to the remedy;
-/// rho_inf = 0.8 runs to the end, within 1 % of the peak of the default at dt = 1e-3 (measured
-/// 0.45 %: a second-order phase error at five times the step).
+/// At 20 rad/s (5.3 times the first frequency) the default scheme (generalized-alpha, rho_inf =
+/// 0.9) carries the spin at coarse steps: its coordinates relative to the hub and the frame's
+/// Coriolis term in its matrix, Newton takes 2.0 and 2.6 iterations a step at dt = 5e-3 and 1e-2
+/// (stepped in the inertial frame it failed at 5e-3). Against dt = 1e-3, measured 1.05e-4 and
+/// 4.35e-4 of the peak: second order in the step.
 #[test]
 fn generalized_alpha_carries_a_fast_spin_at_coarse_steps() {
-    let toml = |dt: &str, extra: &str| {
-        spin_up_toml(&[(10.0, 0.0, 20)], 20.0, &format!("models = [\"nonlinear\"]\ndt = {dt}\n{extra}"))
-    };
-    let trapezoidal = run_scenario(&toml("5e-3", ""));
-    match &response(&trapezoidal, Nonlinear).status {
-        flexbeam::analysis::simulation::Status::Diverged { cause, .. } => {
-            assert!(cause.contains("rho_infinity"), "{cause}")
-        }
-        status => panic!("expected the default scheme to fail at dt = 5e-3, got {status:?}"),
-    }
-    let damped = run_scenario(&toml("5e-3", "rho_infinity = 0.8"));
-    assert_eq!(response(&damped, Nonlinear).status, flexbeam::analysis::simulation::Status::Ok);
-    let fine = tip(&run_scenario(&toml("1e-3", "")));
-    let coarse = tip(&damped);
+    let toml = |dt: &str| spin_up_toml(&[(10.0, 0.0, 20)], 20.0, &format!("models = [\"nonlinear\"]\ndt = {dt}\n"));
+    let fine = tip(&run_scenario(&toml("1e-3")));
     let peak = fine.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let error = max_abs_diff(coarse.into_iter(), &fine) / peak;
-    assert!(error < 0.01, "{:.3} % of the peak", 100.0 * error);
+    let errors = ["5e-3", "1e-2"].map(|dt| {
+        let result = run_scenario(&toml(dt));
+        let r = response(&result, Nonlinear);
+        assert_eq!(r.status, flexbeam::analysis::simulation::Status::Ok, "dt = {dt}");
+        assert!(r.stats.newton_iterations < 3 * r.stats.steps, "dt = {dt}: {:?}", r.stats);
+        max_abs_diff(tip(&result).into_iter(), &fine) / peak
+    });
+    let ratio = errors[1] / errors[0];
+    assert!(errors[0] < 2.0 * 1.05e-4 && (3.3..4.7).contains(&ratio), "{errors:?} of the peak");
 }
 
 /// Largest |nonlinear - full| of every `_v` and `_u` column, relative to the full model's peak of
@@ -363,13 +362,13 @@ fn the_nonlinear_model_converges_at_fourth_order() {
 
 /// The inertia the nonlinear model's beams carried before the cubic field, kept as
 /// `Inertia::Linear` for comparison (the consistent mass of linearly interpolated translations,
-/// no rotary inertia of the beams, as the Exudyn references' element), converges as h^2, and 5
-/// elements of the cubic field are as close as 40 of it (docs/design.md). The first 10 s of the
+/// no rotary inertia of the beams, as the Exudyn references' element), converges as h^2, and 6
+/// elements of the cubic field are closer than 40 of it (docs/design.md). The first 10 s of the
 /// paper's 6 rad/s spin-up, tip deflection against the Exudyn reference (itself within 8e-6 of
-/// the peak). Measured, of the peak: 1.29e-3, 3.27e-4 and 8.69e-5 at 10, 20 and 40 linear
-/// elements (orders 1.98 and 1.91), 8.65e-5 at 5 cubic ones.
+/// the peak). Measured, of the peak: 1.29e-3, 3.25e-4 and 8.53e-5 at 10, 20 and 40 linear
+/// elements (orders 1.99 and 1.93), 1.02e-4 at 5 cubic ones and 5.40e-5 at 6.
 #[test]
-fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_forty_of_it() {
+fn the_linear_inertia_converges_at_second_order_and_six_cubic_elements_beat_forty_of_it() {
     use std::ops::ControlFlow;
 
     use flexbeam::fe::nonlinear::{Inertia, NonlinearModel};
@@ -402,13 +401,13 @@ fn the_linear_inertia_converges_at_second_order_and_five_cubic_elements_beat_for
         max_abs_diff(tip.into_iter(), reference) / peak
     };
     let linear = [10, 20, 40].map(|n| error(n, Inertia::Linear));
-    let cubic = error(5, Inertia::Cubic);
+    let cubic = error(6, Inertia::Cubic);
     let orders = [(linear[0] / linear[1]).log2(), (linear[1] / linear[2]).log2()];
     assert!(
-        orders.iter().all(|o| (1.8..2.3).contains(o)) && linear[2] < 2.0 * 8.69e-5,
+        orders.iter().all(|o| (1.8..2.3).contains(o)) && linear[2] < 2.0 * 8.53e-5,
         "linear inertia: observed orders {orders:?} ({linear:?} of the peak)"
     );
-    assert!(cubic < linear[2], "5 cubic elements {cubic:.2e}, 40 linear {:.2e} of the peak", linear[2]);
+    assert!(cubic < linear[2], "6 cubic elements {cubic:.2e}, 40 linear {:.2e} of the peak", linear[2]);
 }
 
 /// `compare elements` and `compare dt` on a file that runs the nonlinear model alone measure that

@@ -110,8 +110,10 @@ fn tree_follows_the_nonlinear_reference() {
         .replace("elements = 2\n", "elements = 4\n");
     let result = run_scenario(&scene(&fine, 6.0, "models = [\"nonlinear\"]"));
     let nonlinear = response(&result, Nonlinear);
-    // Measured 0.0076, 0.0032, 0.0017, 0.0076, 0.0007, 0.0077 %; bounds twice that.
-    let measured = [7.6e-5, 3.2e-5, 1.7e-5, 7.6e-5, 7.2e-6, 7.7e-5];
+    // Measured 0.0073, 0.0047, 0.0022, 0.0073, 0.0016, 0.0074 %; bounds twice that. (The
+    // right branch's 0.0016 % was 0.0007 % when the model stepped its inertial coordinates, whose
+    // error of the spin, (omega dt)^2, the reference's own step shares.)
+    let measured = [7.3e-5, 4.7e-5, 2.2e-5, 7.3e-5, 1.6e-5, 7.4e-5];
     for ((ours, theirs), m) in TREE_COLUMNS.iter().zip(measured) {
         let e = relative_error(nonlinear, ours, &reference[*theirs]);
         assert!(

@@ -271,14 +271,14 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     assert!(reduced[2] < 2e-3, "{reduced:?}");
     let corrected = num(find("reduced, 3 modes + static corrections"), "rel_error");
     assert!(corrected < reduced[2], "static corrections help: {corrected} vs {}", reduced[2]);
-    // The reference chose its own step by its estimate: 40 elements at dt 5e-4 were estimated
-    // 2.2e-6 m off, above a tenth of the smallest error in the table, so it halved the step
-    // (estimated 5.7e-7 m, 1e-6 of the peak). Against it the nonlinear model on the scenario's
-    // own 20 elements is 1.4e-5 of the peak off at dt = 1e-3 (the step's error: the mesh converges
-    // as h^4) and 4.5e-4 with generalized-alpha at dt = 5e-3; bounds twice that.
-    assert_eq!(rows[0]["label"], "nonlinear reference, 40 elements on beam 1, dt = 2.5e-4");
+    // The reference chose its own step by its estimate: the nonlinear model on the scenario's own
+    // 20 elements is 4.7e-7 m off at dt = 1e-3, so the reference is held to 1e-7 of the peak
+    // (5.7e-8 m), and halved its step twice from 5e-4 (estimated 2.6e-8 m, its step's 1.1e-8 and
+    // its mesh's 1.5e-8). Against it that model is 8.1e-7 of the peak off at dt = 1e-3 and 3.2e-5
+    // with rho_inf = 0.8 at dt = 5e-3; bounds twice that.
+    assert_eq!(rows[0]["label"], "nonlinear reference, 40 elements on beam 1, dt = 1.25e-4");
     let reference_error = num(&rows[0], "reference_error_m");
-    assert!(reference_error > 0.0 && reference_error < 2.0 * 5.7e-7, "reference's estimate {reference_error:e} m");
+    assert!(reference_error > 0.0 && reference_error < 2.0 * 2.6e-8, "reference's estimate {reference_error:e} m");
     let smallest = rows
         .iter()
         .filter_map(|r| r["max_abs_error_m"].parse::<f64>().ok())
@@ -289,7 +289,7 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
         "the reference resolves every row: {reference_error:e} m against {smallest:e} m"
     );
     for (label, measured) in
-        [("nonlinear, 20 el, dt = 1e-3", 1.4e-5), ("nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3", 4.5e-4)]
+        [("nonlinear, 20 el, dt = 1e-3", 8.1e-7), ("nonlinear, 20 el, rho_inf = 0.8, dt = 5e-3", 3.2e-5)]
     {
         let r = find(label);
         assert!(r["status"] == "ok" && num(r, "rel_error") < 2.0 * measured, "{label}: {r:?}");

@@ -544,6 +544,7 @@ impl NonlinearModel {
         frame: ([f64; 2], [f64; 2], f64),
         mass_factor: f64,
         velocity_factor: f64,
+        turning: f64,
         force: &mut [f64],
         mut tangent: Option<&mut BandMatrix>,
         mut hub: Option<HubShare<(f64, f64)>>,
@@ -561,7 +562,7 @@ impl NonlinearModel {
             drag += moment;
             scatter_vector(&self.structure, e, &fe, force);
             if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me.as_ref()) {
-                scatter_matrix(&self.structure, e, &(me * factor), tangent);
+                scatter_matrix(&self.structure, e, &turned_mass(me, factor, turning), tangent);
             }
             if let Some(share) = hub.as_mut().filter(|_| self.elements[e].is_clamped()) {
                 let matrix = me.as_ref().zip(share.factors).map(|(m, (mass, curvature))| (m, mass, curvature));
@@ -587,6 +588,8 @@ impl NonlinearModel {
             if let Some(tangent) = tangent.as_deref_mut() {
                 tangent.add(b, b, m * factor);
                 tangent.add(b + 1, b + 1, m * factor);
+                tangent.add(b, b + 1, -m * turning);
+                tangent.add(b + 1, b, m * turning);
                 tangent.add(b + 2, b + 2, inertia * factor);
             }
         }
@@ -910,6 +913,23 @@ impl NonlinearModel {
         let (sin, cos) = hub.angle.sin_cos();
         [cos * x[0] + sin * x[1] - x0[0], -sin * x[0] + cos * x[1] - x0[1]]
     }
+}
+
+/// An element's mass matrix in Newton's matrix, `M (f I + t J)`: J the quarter turn of each node's
+/// translation pair, the share of coordinates in a turning frame (their accelerations' Coriolis,
+/// Euler and centripetal terms, [`HubInstant::carry`]).
+fn turned_mass(me: &Matrix6<f64>, factor: f64, turning: f64) -> Matrix6<f64> {
+    let mut m = me * factor;
+    if turning != 0.0 {
+        for node in [0, NODE_DOFS] {
+            for i in 0..6 {
+                let (x, y) = (me[(i, node)], me[(i, node + 1)]);
+                m[(i, node)] += turning * y;
+                m[(i, node + 1)] -= turning * x;
+            }
+        }
+    }
+    m
 }
 
 /// Each node's turn `(sin, cos)` of the change of its rotation from the free-DOF vector `from` to
@@ -1254,7 +1274,7 @@ mod tests {
             model.internal(q, &roots, Some((v, &roots, c_v)), &mut internal, tangent.as_deref_mut(), None);
             let mut whole = internal.clone();
             let state = Kinematics { q, v, a, roots: &roots, roots_v: &roots, roots_a: &roots, field: None };
-            model.inertia_forces(&state, g, frame, c_m, c_v, &mut whole, tangent, None);
+            model.inertia_forces(&state, g, frame, c_m, c_v, 0.0, &mut whole, tangent, None);
             (internal, whole)
         };
         let newton = |factors: (f64, f64)| {
@@ -1369,6 +1389,7 @@ mod tests {
                 ([0.0; 2], [0.0; 2], 0.0),
                 1.0,
                 0.0,
+                0.0,
                 &mut force,
                 None,
                 Some(share),
@@ -1422,6 +1443,7 @@ mod tests {
                 [0.4, -9.81],
                 ([0.0; 2], [0.0; 2], 0.0),
                 1.0,
+                0.0,
                 0.0,
                 &mut force,
                 None,

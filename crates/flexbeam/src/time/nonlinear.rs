@@ -304,7 +304,7 @@ impl<'a> NewtonSteps<'a> {
         let frame = hub.frame();
         let share = body.as_deref_mut().map(|body| body.share(hub.angle, Some((1.0, 0.0)), false));
         let drag =
-            model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, &mut self.force, Some(&mut mass), share);
+            model.inertia_forces(&at_rest, self.gravity, frame, 1.0, 0.0, 0.0, &mut self.force, Some(&mut mass), share);
         let hub_residual = body.map(|body| {
             let state = &mut body.state;
             state.torque = state.torque_from(t, self.dt);
@@ -497,12 +497,24 @@ impl<'a> NewtonSteps<'a> {
         };
         let factors = refresh.then_some(((1.0 - alpha_m) * c_mass, 1.0 - alpha_f));
         let share = self.hub.as_mut().zip(h_alpha).map(|(hub, h_alpha)| hub.share(h_alpha.z, factors, false));
+        // Relative coordinates: the frame's terms of x''_alpha, `R (omega' J r - omega^2 r + 2
+        // omega J u')`, in the matrix too (the Coriolis term is 0.1 of the mass's at 20 rad/s and
+        // dt 5e-3, where Newton without it took three iterations a step).
+        let (mass_factor, turning) = match relative {
+            true => {
+                let HubInstant { omega, omega_dot, .. } = self.carrier_alpha;
+                let factor = (1.0 - alpha_m) * c_mass - (1.0 - alpha_f) * omega * omega;
+                (factor, (1.0 - alpha_f) * (omega_dot + 2.0 * omega * velocity_factor))
+            }
+            false => ((1.0 - alpha_m) * c_mass, 0.0),
+        };
         let drag = model.inertia_forces(
             &state,
             self.gravity,
             frame,
-            (1.0 - alpha_m) * c_mass,
+            mass_factor,
             (1.0 - alpha_f) * velocity_factor,
+            turning,
             &mut self.force,
             refresh.then_some(&mut self.tangent),
             share,
@@ -699,6 +711,7 @@ pub(crate) fn static_equilibrium(model: &NonlinearModel, motion: &HubMotion) -> 
                     [load * g[0], load * g[1]],
                     ([0.0, 0.0], [0.0, 0.0], 0.0),
                     1.0,
+                    0.0,
                     0.0,
                     &mut force,
                     Some(&mut mass),
