@@ -528,7 +528,8 @@ impl NonlinearModel {
 
     /// Adds the inertia, gravity and mass-proportional damping forces of every particle and
     /// point mass to `force`, `sum m J^T (r'' - g) + alpha m J^T (r' - v_frame(r))`, and, given a
-    /// `tangent`, `(mass_factor + alpha velocity_factor) sum m J^T J` to it. `frame` is the hub
+    /// `tangent`, `(mass_factor + alpha velocity_factor) sum m J^T J` to it, with `turn_factor`
+    /// times its quarter turn ([`turned_mass`]) for coordinates in a turning frame. `frame` is the hub
     /// frame's `(hub position, hub velocity, omega)` for the alpha term. Returns that term's
     /// resultant and moment about the hub centre, `sum alpha m (r' - v_frame(r))` and `sum (r - p)
     /// x alpha m (r' - v_frame(r))` (with the point masses' `alpha I (phi' - omega)`): the drag of
@@ -544,7 +545,7 @@ impl NonlinearModel {
         frame: ([f64; 2], [f64; 2], f64),
         mass_factor: f64,
         velocity_factor: f64,
-        turning: f64,
+        turn_factor: f64,
         force: &mut [f64],
         mut tangent: Option<&mut BandMatrix>,
         mut hub: Option<HubShare<(f64, f64)>>,
@@ -562,7 +563,7 @@ impl NonlinearModel {
             drag += moment;
             scatter_vector(&self.structure, e, &fe, force);
             if let (Some(tangent), Some(me)) = (tangent.as_deref_mut(), me.as_ref()) {
-                scatter_matrix(&self.structure, e, &turned_mass(me, factor, turning), tangent);
+                scatter_matrix(&self.structure, e, &turned_mass(me, factor, turn_factor), tangent);
             }
             if let Some(share) = hub.as_mut().filter(|_| self.elements[e].is_clamped()) {
                 let matrix = me.as_ref().zip(share.factors).map(|(m, (mass, curvature))| (m, mass, curvature));
@@ -588,8 +589,8 @@ impl NonlinearModel {
             if let Some(tangent) = tangent.as_deref_mut() {
                 tangent.add(b, b, m * factor);
                 tangent.add(b + 1, b + 1, m * factor);
-                tangent.add(b, b + 1, -m * turning);
-                tangent.add(b + 1, b, m * turning);
+                tangent.add(b, b + 1, -m * turn_factor);
+                tangent.add(b + 1, b, m * turn_factor);
                 tangent.add(b + 2, b + 2, inertia * factor);
             }
         }

@@ -867,10 +867,10 @@ mod tests {
     }
 
     /// A step whose Newton iteration does not converge stops the run after exactly
-    /// `NEWTON_MAX_ITERATIONS` iterations: at 20 rad/s the trapezoidal rule's step of 0.2 s (the
-    /// hub turning by 4 rad a step, eight times what a scenario may ask; 0.1 s converges) fails
-    /// so, and the statistics count the failing step's iterations beside those of the steps
-    /// before it.
+    /// `NEWTON_MAX_ITERATIONS` iterations, and the statistics count the failing step's iterations
+    /// beside those of the steps before it. The model converges at steps far beyond any a
+    /// scenario may ask (the hub turning by 0.5 rad a step); at 20 rad/s the trapezoidal rule's
+    /// step of 1 s, 20 rad a step, fails (0.5 s converges).
     #[test]
     fn a_step_that_does_not_converge_stops_at_the_iteration_limit() {
         use crate::model::motion::Spin;
@@ -879,7 +879,7 @@ mod tests {
         let s = Structure::chain(&[Beam { length: 10.0, angle: 0.0, elements: 20, material: Material::PAPER }]);
         let model = NonlinearModel::new(&s);
         let motion = HubMotion::new(Spin::SpinUp { omega_s: 20.0, t_s: 15.0 }, None);
-        let grid = TimeGrid { dt: 2e-1, steps: 150, sample_every: 1 };
+        let grid = TimeGrid { dt: 1.0, steps: 30, sample_every: 1 };
         let mut completed = 0;
         let (stats, failure) = split(integrate(
             &model,
