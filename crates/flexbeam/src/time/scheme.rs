@@ -282,8 +282,14 @@ const SHORTEST_CHANGE: f64 = 0.2;
 const LONGEST_CHANGE: f64 = 2.0;
 /// A longer step is taken once it is this much longer: each change forms the Newton matrix again.
 const WORTH_LENGTHENING: f64 = 1.5;
+/// The steps' estimates are held to this share of the tolerance: what they added up to was
+/// within a factor of two of the error against a converged run (measured on the 10 m spin-up and
+/// the damped abrupt start, 0.5 to 2 times it).
+const TOLERANCE_SHARE: f64 = 0.5;
 /// Newton leaves at most this share of a step's error budget.
-const NEWTON_SHARE: f64 = 0.1;
+const NEWTON_SHARE: f64 = 1.0;
+/// The first step, as a fraction of the largest.
+const FIRST_STEP: f64 = 1.0 / 64.0;
 /// The shortest step, as a fraction of the largest: below it the tolerance is out of reach.
 const SHORTEST_STEP: f64 = 1.0 / 4096.0;
 
@@ -312,7 +318,9 @@ pub(crate) fn march_adaptive<S: AdaptiveSteps>(
     let (mut history, mut u) = (History::default(), Vec::new());
     steps.deflections(&mut u);
     history.push(0.0, &u);
-    let (mut t, mut wanted, mut dt) = (0.0, grid.dt, grid.dt);
+    // The first steps, before an estimate, are short ones that may double.
+    let first = sample_dt / (sample_dt / (FIRST_STEP * grid.dt)).ceil();
+    let (mut t, mut wanted, mut dt) = (0.0, first, grid.dt);
     for sample in 1..=grid.steps / grid.sample_every {
         let t_sample = sample as f64 * sample_dt;
         let iterations = loop {
@@ -323,7 +331,7 @@ pub(crate) fn march_adaptive<S: AdaptiveSteps>(
                 steps.set_dt(h);
                 dt = h;
             }
-            let budget = control.tolerance * dt / control.t_end;
+            let budget = TOLERANCE_SHARE * control.tolerance * dt / control.t_end;
             steps.set_newton_tolerance(NEWTON_SHARE * budget);
             let t_next = if count == 1.0 { t_sample } else { t + dt };
             let iterations = steps.step(t_next, &mut stats).map_err(|error| Stopped { stats, error })?;
