@@ -125,6 +125,23 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
         ),
         ("negative damping", format!("{GOOD}\n[damping]\nbeta = -1.0\n"), "damping.beta"),
         ("gravity of one number", format!("{GOOD}\n[environment]\ngravity = [9.81]\n"), "environment.gravity"),
+        (
+            "a step tolerance no model reads",
+            GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nstep_tolerance = 1e-6"),
+            "simulation.step_tolerance: only the nonlinear model",
+        ),
+        (
+            "a negative step tolerance",
+            GOOD.replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"nonlinear\"]\nstep_tolerance = -1e-6"),
+            "simulation.step_tolerance: must be positive",
+        ),
+        (
+            "a step tolerance with a hub body",
+            GOOD.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"torque\"\ntorque_steps = [[0.0, 10.0]]")
+                .replace("[simulation]", "[hub]\ninertia = 5.0\n\n[simulation]")
+                .replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"nonlinear\"]\nstep_tolerance = 1e-6"),
+            "simulation.step_tolerance: the adaptive step is not available with a hub body",
+        ),
     ];
     for (what, text, key) in cases {
         let file = write_scenario(dir.path(), "bad.toml", text);
@@ -823,6 +840,28 @@ fn a_small_response_prints_its_digits() {
         page.contains("the response peaks at only 4.35e-7 m, below 1e-6 of the structure's reach"),
         "the report's models table"
     );
+}
+
+/// An adaptive step writes how it went into summary.json: the tolerance, the smallest and largest
+/// step, the steps' estimates added up and how many were over their share.
+#[test]
+fn an_adaptive_step_reports_its_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = GOOD.replace("dt = 1.0e-3", "dt = 1.0e-2\nmodels = [\"nonlinear\"]\nstep_tolerance = 1e-6");
+    let file = write_scenario(dir.path(), "adaptive.toml", &text);
+    let o = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("adaptive/summary.json")).unwrap()).unwrap();
+    let step = &summary["models"]["nonlinear"]["adaptive_step"];
+    assert_eq!(step["step_tolerance_m"], 1e-6);
+    let (smallest, largest) = (step["smallest_dt_s"].as_f64().unwrap(), step["largest_dt_s"].as_f64().unwrap());
+    assert!(0.0 < smallest && smallest < largest && largest <= 1e-2 * (1.0 + 1e-9), "{step}");
+    let estimate = step["estimated_error_m"].as_f64().unwrap();
+    assert!(estimate > 0.0 && estimate < 1e-6, "{step}");
+    assert!(step["steps_over_budget"].as_u64().is_some(), "{step}");
+    let rows = std::fs::read_to_string(dir.path().join("adaptive/nonlinear.csv")).unwrap().lines().count() - 1;
+    assert_eq!(rows, 201, "a row every 0.01 s over 2 s");
 }
 
 /// A Newton failure of the nonlinear model is a divergence for scripts: exit 3, its rows so far

@@ -481,3 +481,38 @@ fn the_default_scheme_carries_the_zig_zag_at_every_step() {
         assert!(d < 2e-5, "beam {} end: dt 1e-3 and 5e-4 differ by {d:e} of the peak", k + 1);
     }
 }
+
+/// `simulation.step_tolerance`: the nonlinear model's step adapts so that the error it adds to
+/// the displacements over the run stays below the tolerance. The 10 m spin-up at 5 elements, with
+/// steps of at most 1e-2 s, against the same mesh at dt = 1e-4 (whose own step error is 7e-9 m):
+/// measured 5.6e-6 and 6.7e-7 m at tolerances of 1e-5 and 1e-6 m, the steps' estimates adding up
+/// to 2.9e-6 and 3.2e-7 m; a tenth of the tolerance took 3.0 times the steps (the error goes as
+/// dt^2). Every sample falls on the output grid.
+#[test]
+fn an_adaptive_step_keeps_within_its_tolerance() {
+    let toml = |simulation: &str| {
+        spin_up_toml(&[(10.0, 0.0, 5)], 6.0, &format!("models = [\"nonlinear\"]\n{simulation}\n"))
+    };
+    let fine = tip(&run_scenario(&toml("dt = 1e-4")));
+    let mut steps = vec![];
+    for tolerance in [1e-5, 1e-6] {
+        let result = run_scenario(&toml(&format!("dt = 1e-2\nstep_tolerance = {tolerance:e}")));
+        let r = response(&result, Nonlinear);
+        assert_eq!(r.status, flexbeam::analysis::simulation::Status::Ok);
+        assert!(
+            r.times.len() == 3001 && r.times.iter().enumerate().all(|(k, t)| (t - k as f64 * 0.01).abs() < 1e-9),
+            "the samples are the output grid's"
+        );
+        let error = max_abs_diff(tip(&result).into_iter(), &fine);
+        let a = r.stats.adaptive.expect("an adaptive run's statistics");
+        assert!(error < tolerance && error > 0.1 * tolerance, "tolerance {tolerance:e} m: error {error:e} m");
+        assert!(
+            a.estimated_error_m < tolerance && a.estimated_error_m > 0.25 * error,
+            "tolerance {tolerance:e} m: estimated {:e} m, error {error:e} m",
+            a.estimated_error_m
+        );
+        assert!(a.smallest_dt < a.largest_dt && a.largest_dt <= 1e-2 * (1.0 + 1e-9), "{a:?}");
+        steps.push(r.stats.steps as f64);
+    }
+    assert!((2.5..4.0).contains(&(steps[1] / steps[0])), "steps {steps:?}");
+}

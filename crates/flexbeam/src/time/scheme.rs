@@ -388,6 +388,20 @@ pub trait Stepper {
 mod tests {
     use super::*;
 
+    /// The third divided difference is exact on a cubic at uneven times: `u = c t^3 + ...` has
+    /// `u''' = 6 c` whatever the spacing; a quadratic has none.
+    #[test]
+    fn the_history_reads_the_third_derivative_of_a_cubic() {
+        let mut history = History::default();
+        let u = |t: f64| [2.0 * t * t * t - t * t + 3.0, -0.5 * t * t * t + 4.0 * t, 7.0 * t * t];
+        let times = [0.0, 0.1, 0.25, 0.3, 0.7];
+        let read: Vec<Option<f64>> = times.iter().map(|&t| history.push(t, &u(t))).collect();
+        assert!(read[..3].iter().all(Option::is_none), "{read:?}");
+        for jerk in &read[3..] {
+            assert!((jerk.unwrap() - 12.0).abs() < 1e-9, "{read:?}");
+        }
+    }
+
     /// Chung & Hulbert's parameters give the spectral radius `rho_inf` at infinite frequency and
     /// no growth at any frequency. The scheme on `a + w^2 q = 0`, in `x = (q, dt v, dt^2 a)`,
     /// steps `x_{n+1} = A(W) x_n` at `W = w dt`, where equilibrium at the blends gives
