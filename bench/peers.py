@@ -397,7 +397,7 @@ PEERS = [
     ("Exudyn ANCF cable, 4 el", lambda beams: exudyn_cable(beams, 1e-3), 4),
 ]
 FLEXBEAM_MESHES = [2, 3, 4, 5, 6, 8, 10]
-FLEXBEAM_STEPS = [5e-3, 2.5e-3, 2e-3, 1e-3]
+FLEXBEAM_STEPS = [1e-2, 5e-3, 2.5e-3, 2e-3, 1e-3]
 
 
 def equal_error():

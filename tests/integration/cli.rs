@@ -137,9 +137,12 @@ fn bad_scenarios_exit_2_naming_file_and_key() {
         ),
         (
             "a step tolerance with a hub body",
-            GOOD.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"torque\"\ntorque_steps = [[0.0, 10.0]]")
-                .replace("[simulation]", "[hub]\ninertia = 5.0\n\n[simulation]")
-                .replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"nonlinear\"]\nstep_tolerance = 1e-6"),
+            GOOD.replace(
+                "profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0",
+                "profile = \"torque\"\ntorque_steps = [[0.0, 10.0]]",
+            )
+            .replace("[simulation]", "[hub]\ninertia = 5.0\n\n[simulation]")
+            .replace("dt = 1.0e-3", "dt = 1.0e-3\nmodels = [\"nonlinear\"]\nstep_tolerance = 1e-6"),
             "simulation.step_tolerance: the adaptive step is not available with a hub body",
         ),
     ];

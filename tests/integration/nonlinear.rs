@@ -490,9 +490,8 @@ fn the_default_scheme_carries_the_zig_zag_at_every_step() {
 /// dt^2). Every sample falls on the output grid.
 #[test]
 fn an_adaptive_step_keeps_within_its_tolerance() {
-    let toml = |simulation: &str| {
-        spin_up_toml(&[(10.0, 0.0, 5)], 6.0, &format!("models = [\"nonlinear\"]\n{simulation}\n"))
-    };
+    let toml =
+        |simulation: &str| spin_up_toml(&[(10.0, 0.0, 5)], 6.0, &format!("models = [\"nonlinear\"]\n{simulation}\n"));
     let fine = tip(&run_scenario(&toml("dt = 1e-4")));
     let mut steps = vec![];
     for tolerance in [1e-5, 1e-6] {

@@ -689,9 +689,9 @@ impl NonlinearModel {
     }
 
     /// The free DOFs' displacements, rates and accelerations relative to the hub frame at `hub`,
-    /// `rel = (u, u', u'')`, in the inertial frame ([`HubInstant::carry`] at each free node).
-    pub(crate) fn carry(&self, hub: &HubInstant, rel: [&[f64]; 3], out: [&mut [f64]; 3]) {
-        let turn = hub.angle.sin_cos();
+    /// `rel = (u, u', u'')`, in the inertial frame ([`HubInstant::carry`] at each free node;
+    /// `turn` the (sin, cos) of the hub's angle).
+    pub(crate) fn carry(&self, hub: &HubInstant, turn: (f64, f64), rel: [&[f64]; 3], out: [&mut [f64]; 3]) {
         let [x, v, a] = out;
         for (node, x0) in self.structure.nodes().iter().enumerate() {
             if let Some(b) = self.structure.node_dofs(node) {

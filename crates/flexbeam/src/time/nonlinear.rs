@@ -152,8 +152,8 @@ struct NewtonSteps<'a> {
     /// carried exactly, not integrated (a hub body's coordinates are inertial).
     relative: bool,
     /// The hub frame at t_{n+1} and at the blend t_{n+1-alpha_f} of the step under way.
-    carrier_now: HubInstant,
-    carrier_alpha: HubInstant,
+    carrier_now: Carrier,
+    carrier_alpha: Carrier,
     /// The inertial displacements, rates and accelerations at t_{n+1} and at the blends, which
     /// the forces read.
     inertial: [Vec<f64>; 3],
@@ -226,8 +226,8 @@ impl<'a> NewtonSteps<'a> {
             dt,
             tolerance: NEWTON_TOLERANCE,
             relative,
-            carrier_now: HubInstant::default(),
-            carrier_alpha: HubInstant::default(),
+            carrier_now: Carrier::at(HubInstant::default()),
+            carrier_alpha: Carrier::at(HubInstant::default()),
             inertial: zeros(),
             inertial_alpha: zeros(),
             q,
@@ -276,7 +276,7 @@ impl<'a> NewtonSteps<'a> {
         let (model, n) = (self.model, self.model.dofs());
         // Solved for the inertial accelerations at rest (a = 0) in the inertial frame.
         self.a.fill(0.0);
-        carry(model, self.relative, hub, [&self.q, &self.v, &self.a], &mut self.inertial);
+        carry(model, self.relative, &Carrier::at(*hub), [&self.q, &self.v, &self.a], &mut self.inertial);
         let [x, xv, xa] = &mut self.inertial;
         xa.fill(0.0);
         let previous = &self.clamps_previous;
@@ -344,20 +344,21 @@ impl<'a> NewtonSteps<'a> {
         let dt = self.dt;
         let t_alpha = t - alpha_f * dt;
         // A hub body's frame comes from its iterate, in each Newton iteration.
-        let prescribed_frame = match self.hub {
-            None => self.frame.at(t_alpha).frame(),
-            Some(_) => ([0.0; 2], [0.0; 2], 0.0),
-        };
-        match self.hub.as_mut() {
+        let prescribed_frame = match self.hub.as_mut() {
             None => {
                 // The coordinates are relative to the frame: its blend is the frame at t_alpha,
                 // where the clamps are too.
-                (self.carrier_now, self.carrier_alpha) = (self.frame.at(t), self.frame.at(t_alpha));
-                self.clamps_now.follow(self.model, &self.carrier_now);
-                self.clamps.follow(self.model, &self.carrier_alpha);
+                (self.carrier_now, self.carrier_alpha) =
+                    (Carrier::at(self.frame.at(t)), Carrier::at(self.frame.at(t_alpha)));
+                self.clamps_now.follow(self.model, &self.carrier_now.instant);
+                self.clamps.follow(self.model, &self.carrier_alpha.instant);
+                self.carrier_alpha.instant.frame()
             }
-            Some(hub) => hub.state.predict(beta, dt),
-        }
+            Some(hub) => {
+                hub.state.predict(beta, dt);
+                ([0.0; 2], [0.0; 2], 0.0)
+            }
+        };
         // Relative coordinates: the blend's internal forces at t_n in the frame of the blend, where
         // those at t_{n+1} are taken too. Blending the forces of two turned configurations would
         // shorten them by (omega dt)^2 alpha_f (1 - alpha_f) / 2 (it put the 10 m spin-up's tip
@@ -365,7 +366,7 @@ impl<'a> NewtonSteps<'a> {
         // leave the tangent a turn off the residual (0.2 of each correction at 6 rad/s).
         self.f_int_turned.copy_from_slice(&self.f_int_previous);
         if self.relative {
-            turn_translations(&mut self.f_int_turned, std::iter::repeat(self.carrier_alpha.angle.sin_cos()), false);
+            turn_translations(&mut self.f_int_turned, std::iter::repeat(self.carrier_alpha.turn), false);
         }
         let n = self.model.dofs();
         for i in 0..n {
@@ -502,7 +503,7 @@ impl<'a> NewtonSteps<'a> {
         // dt 5e-3, where Newton without it took three iterations a step).
         let (mass_factor, turning) = match relative {
             true => {
-                let HubInstant { omega, omega_dot, .. } = self.carrier_alpha;
+                let HubInstant { omega, omega_dot, .. } = self.carrier_alpha.instant;
                 let factor = (1.0 - alpha_m) * c_mass - (1.0 - alpha_f) * omega * omega;
                 (factor, (1.0 - alpha_f) * (omega_dot + 2.0 * omega * velocity_factor))
             }
@@ -556,7 +557,7 @@ impl<'a> NewtonSteps<'a> {
         turn_translations(&mut self.force, self.turns.iter().copied(), false);
         if relative {
             // du = R_alpha^T dq, the correction in the frame.
-            turn_translations(&mut self.force, std::iter::repeat(self.carrier_alpha.angle.sin_cos()), true);
+            turn_translations(&mut self.force, std::iter::repeat(self.carrier_alpha.turn), true);
         }
         let hub_correction = (dh.x.hypot(dh.y) / model.scale).max(dh.z.abs());
         let correction = correction_size(&self.force, model.scale).max(hub_correction);
@@ -593,7 +594,7 @@ impl<'a> NewtonSteps<'a> {
             let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, None, true));
             self.model.internal(x, &self.clamps_now.x, rates, &mut self.f_int_previous, None, share);
             if self.relative {
-                let turn = self.carrier_now.angle.sin_cos();
+                let turn = self.carrier_now.turn;
                 turn_translations(&mut self.f_int_previous, std::iter::repeat(turn), true);
             }
             if let Some(hub) = self.hub.as_mut() {
@@ -642,13 +643,26 @@ impl AdaptiveSteps for NewtonSteps<'_> {
     }
 }
 
+/// The hub frame at an instant with the (sin, cos) of its angle, which the step reads often.
+#[derive(Clone, Copy, Debug)]
+struct Carrier {
+    instant: HubInstant,
+    turn: (f64, f64),
+}
+
+impl Carrier {
+    fn at(instant: HubInstant) -> Self {
+        Carrier { instant, turn: instant.angle.sin_cos() }
+    }
+}
+
 /// The inertial values of the coordinates `state = (q, q', q'')` at the hub frame `hub` into
 /// `out`: carried where they are relative to it ([`NonlinearModel::carry`]), copied where they
 /// are inertial already.
-fn carry(model: &NonlinearModel, relative: bool, hub: &HubInstant, state: [&[f64]; 3], out: &mut [Vec<f64>; 3]) {
+fn carry(model: &NonlinearModel, relative: bool, hub: &Carrier, state: [&[f64]; 3], out: &mut [Vec<f64>; 3]) {
     let [x, v, a] = out;
     match relative {
-        true => model.carry(hub, state, [x, v, a]),
+        true => model.carry(&hub.instant, hub.turn, state, [x, v, a]),
         false => [x, v, a].into_iter().zip(state).for_each(|(o, s)| o.copy_from_slice(s)),
     }
 }
