@@ -951,8 +951,9 @@ fn reference_words(e: &flexbeam::study::compare::ReferenceEstimate, peak: f64) -
             if n == 1 { "" } else { "s" }
         ),
     };
+    let (times, share) = if e.dt_ratio == 4.0 { ("four times", "a fifteenth") } else { ("twice", "a third") };
     format!(
-        " The reference's own error, estimated from a run at twice its step (a third of the difference) and one on \
+        " The reference's own error, estimated from a run at {times} its step ({share} of the difference) and one on \
          half its elements (a fifteenth): {:.2e} m ({} of the peak; step {:.1e} m, mesh {:.1e} m); {refined}.",
         e.total_m(),
         percent(e.total_m() / peak),

@@ -81,17 +81,28 @@ pub fn table2_scenarios() -> Result<Vec<Scenario>, ScenarioError> {
         .collect()
 }
 
-/// Median wall-clock time of repeated calls to `f` (at least 3, and until 0.2 s have passed:
-/// one run of a few milliseconds is noise; one, where it took [`ONE_RUN_S`]), with the last
-/// result.
-pub(crate) fn median_time<T>(mut f: impl FnMut() -> T) -> (T, f64) {
+/// Median wall-clock time of repeated calls to `f` (at least 3, and until [`TIMING_S`] have
+/// passed: one run of a few milliseconds is noise; one, where it took [`ONE_RUN_S`]), with the
+/// last result.
+pub(crate) fn median_time<T>(f: impl FnMut() -> T) -> (T, f64) {
+    median_time_over(f, TIMING_S)
+}
+
+/// Table 2's timings repeat each run for this long, s.
+const TIMING_S: f64 = 0.2;
+/// The accuracy ladder's, whose fifteen rungs of a few milliseconds took three seconds at 0.2 s
+/// each and whose times are read at two digits, s.
+const LADDER_TIMING_S: f64 = 0.05;
+
+/// [`median_time`], repeating for at least `window` s.
+fn median_time_over<T>(mut f: impl FnMut() -> T, window: f64) -> (T, f64) {
     let mut times = Vec::new();
     let start = Instant::now();
     loop {
         let t0 = Instant::now();
         let value = f();
         times.push(t0.elapsed().as_secs_f64());
-        if times.len() == 1 && times[0] >= ONE_RUN_S || times.len() >= 3 && start.elapsed().as_secs_f64() >= 0.2 {
+        if times.len() == 1 && times[0] >= ONE_RUN_S || times.len() >= 3 && start.elapsed().as_secs_f64() >= window {
             times.sort_by(f64::total_cmp);
             return (value, times[times.len() / 2]);
         }
@@ -567,6 +578,8 @@ pub struct AccuracyRow {
 #[derive(Clone, Copy, Debug)]
 pub struct ReferenceEstimate {
     pub dt_m: f64,
+    /// The step of the run the step's estimate came from, in the reference's steps (2 or 4).
+    pub dt_ratio: f64,
     pub mesh_m: f64,
     /// How many times the reference was refined to bring the estimate below its target.
     pub refinements: usize,
@@ -613,13 +626,14 @@ fn largest_difference(a: &Response, b: &Response, k: usize) -> f64 {
 }
 
 /// The nonlinear reference with its own estimated error at point k, m: the step's by a run at
-/// twice its step (second order: a third of the difference), the mesh's by a run on half its
-/// elements (h^4: a fifteenth).
+/// twice (or four times) its step (second order: a third, or a fifteenth, of the difference), the
+/// mesh's by a run on half its elements (h^4: a fifteenth).
 struct Reference {
     scenario: Scenario,
     response: Response,
     time_s: f64,
     dt_estimate_m: f64,
+    dt_ratio: f64,
     mesh_estimate_m: f64,
     refinements: usize,
 }
@@ -648,6 +662,7 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
             response,
             time_s,
             dt_estimate_m: f64::NAN,
+            dt_ratio: 2.0,
             mesh_estimate_m: f64::NAN,
             refinements: 0,
         });
@@ -666,32 +681,47 @@ fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Resul
         Some((half, _)) => Convergence::NONLINEAR_MESH.fine_error(largest_difference(&half, &response, k)),
     };
     let dt_estimate_m = Convergence::TIME.fine_error(largest_difference(&twice_dt, &response, k));
-    let mut r = Reference { scenario: first, response, time_s, dt_estimate_m, mesh_estimate_m, refinements: 0 };
-    while r.refinements < 2 {
-        let peak = r.response.peak_lateral(k);
+    let mut r =
+        Reference { scenario: first, response, time_s, dt_estimate_m, dt_ratio: 2.0, mesh_estimate_m, refinements: 0 };
+    while r.refinements < MAX_REFINEMENTS {
+        let budget = target(&r.response, k) * r.response.peak_lateral(k);
         let total = r.dt_estimate_m + r.mesh_estimate_m;
-        if !(total.is_finite() && total > target(&r.response, k) * peak) {
+        if !(total.is_finite() && total > budget) {
             break;
         }
-        let (finer, by_dt) = if r.dt_estimate_m >= r.mesh_estimate_m {
-            match r.scenario.with_dt(r.scenario.simulation.dt / 2.0, "simulation.dt") {
-                Ok(s) => (s, true),
+        let (finer, factor) = if r.dt_estimate_m >= r.mesh_estimate_m {
+            // The step's share goes as dt^2: halved as often as the estimate says it takes
+            // (within what is left of the refinements), not one halving at a time.
+            let left = (budget - r.mesh_estimate_m).max(0.25 * budget);
+            let halvings =
+                (0.5 * (r.dt_estimate_m / left).log2()).ceil().clamp(1.0, (MAX_REFINEMENTS - r.refinements) as f64);
+            let factor = 2f64.powi(halvings as i32);
+            match r.scenario.with_dt(r.scenario.simulation.dt / factor, "simulation.dt") {
+                Ok(s) => (s, Some(factor)),
                 Err(_) => break,
             }
         } else {
-            (r.scenario.with_mesh(2 * r.scenario.layout.beams[0].elements), false)
+            (r.scenario.with_mesh(2 * r.scenario.layout.beams[0].elements), None)
         };
         let (response, time_s) = nonlinear_run(&finer)?;
         let change = largest_difference(&r.response, &response, k);
-        if by_dt {
-            r.dt_estimate_m = Convergence::TIME.fine_error(change);
-        } else {
-            r.mesh_estimate_m = Convergence::NONLINEAR_MESH.fine_error(change);
-        }
-        r = Reference { scenario: finer, response, time_s, refinements: r.refinements + 1, ..r };
+        let refinements = match factor {
+            Some(factor) => {
+                (r.dt_estimate_m, r.dt_ratio) = (Convergence::TIME.fine_error_by(change, factor), factor);
+                r.refinements + factor.log2().round() as usize
+            }
+            None => {
+                r.mesh_estimate_m = Convergence::NONLINEAR_MESH.fine_error(change);
+                r.refinements + 1
+            }
+        };
+        r = Reference { scenario: finer, response, time_s, refinements, ..r };
     }
     Ok(r)
 }
+
+/// The most halvings of the reference's step or element size.
+const MAX_REFINEMENTS: usize = 2;
 
 /// One model of the accuracy ladder, run and timed.
 struct Rung {
@@ -705,14 +735,17 @@ struct Rung {
 }
 
 impl Rung {
-    /// Runs `kind` on `scenario` until its median time is steady ([`median_time`]).
+    /// Runs `kind` on `scenario` until its median time is steady ([`median_time_over`]).
     fn run(label: String, kind: ModelKind, scenario: Scenario) -> Result<Rung, SimulationError> {
         let mut runs = 0;
         let only = scenario.with_models(&[kind]);
-        let (response, time_s) = median_time(|| {
-            runs += 1;
-            crate::analysis::simulation::run(&only, &mut |_, _| {}).map(|mut res| res.responses.remove(0))
-        });
+        let (response, time_s) = median_time_over(
+            || {
+                runs += 1;
+                crate::analysis::simulation::run(&only, &mut |_, _| {}).map(|mut res| res.responses.remove(0))
+            },
+            LADDER_TIMING_S,
+        );
         Ok(Rung { label, model: kind, scenario, response: response?, time_s, runs })
     }
 
@@ -807,6 +840,7 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
         reference_elements,
         reference_estimate: ReferenceEstimate {
             dt_m: reference.dt_estimate_m,
+            dt_ratio: reference.dt_ratio,
             mesh_m: reference.mesh_estimate_m,
             refinements: reference.refinements,
         },

@@ -25,6 +25,12 @@ impl Convergence {
         d / (self.ratio() - 1.0)
     }
 
+    /// The error of the finer of two runs `factor` apart in h, from their difference `d`:
+    /// `d / (factor^p - 1)`.
+    pub(crate) fn fine_error_by(self, d: f64, factor: f64) -> f64 {
+        d / (factor.powi(self.order) - 1.0)
+    }
+
     /// The error of the coarser run: `2^p d / (2^p - 1)`.
     pub(crate) fn coarse_error(self, d: f64) -> f64 {
         d * self.ratio() / (self.ratio() - 1.0)
@@ -44,6 +50,8 @@ mod tests {
             assert!((c.fine_error(d) / e(0.05) - 1.0).abs() < 1e-12);
             assert!((c.coarse_error(d) / e(0.1) - 1.0).abs() < 1e-12);
             assert_eq!(c.ratio(), (1 << p) as f64);
+            let d4 = e(0.1) - e(0.025);
+            assert!((c.fine_error_by(d4, 4.0) / e(0.025) - 1.0).abs() < 1e-12);
         }
     }
 }
