@@ -674,7 +674,7 @@ fn the_robot_arm_slews_and_settles_upright() {
 
 /// The abrupt start with 1 % damping: `compare accuracy` measures the models, not phase drift.
 /// Undamped, the stiffened linear model is 34 % of the peak off the nonlinear reference (README);
-/// damped, 9.1 %, and the 20-element nonlinear model 0.007 %, far below every linear model.
+/// damped, 9.1 %, and the 20-element nonlinear model 0.008 %, far below every linear model.
 #[test]
 fn a_damped_abrupt_start_measures_the_models() {
     let out = tempfile::tempdir().unwrap();
