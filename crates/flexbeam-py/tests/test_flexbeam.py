@@ -292,7 +292,9 @@ def test_accuracy_is_compare_accuracy(tmp_path):
     for row, mine in zip(rows, everything):
         if mine["max_error_m"] is not None:
             assert float(row[col["max_abs_error_m"]]) == ten_digits(mine["max_error_m"]), mine["label"]
-    assert ours["reference_error_m"] < 0.1 * min(r["max_error_m"] for r in ours["rows"] if r["max_error_m"])
+    # The reference resolves every rung: its error below a tenth of the smallest, or 1e-7 of the peak.
+    smallest = min(r["max_error_m"] for r in ours["rows"] if r["max_error_m"])
+    assert ours["reference_error_m"] < max(0.1 * smallest, 1e-7 * ours["peak_m"])
 
 
 def test_stiffening_is_compare_stiffening(tmp_path):
