@@ -1004,11 +1004,6 @@ impl HubInstant {
         StartFrame::of(motion).at(t)
     }
 
-    /// A hub turning about its fixed centre at angle theta, rate omega, acceleration omega'.
-    pub fn turning(angle: f64, omega: f64, omega_dot: f64) -> Self {
-        HubInstant { angle, omega, omega_dot, ..HubInstant::default() }
-    }
-
     /// What the linear models' equations read of this motion under gravity `g` (inertial axes):
     /// `c = (R^T (A - g), omega', omega^2)`, the centre's acceleration less gravity in hub axes.
     pub fn frame_state(&self, g: [f64; 2]) -> MotionState {
