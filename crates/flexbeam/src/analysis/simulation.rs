@@ -849,8 +849,9 @@ fn step_failure_cause(scenario: &Scenario, error: StepError) -> String {
         ),
         StepError::ToleranceUnreachable { t, dt } => format!(
             "to keep within simulation.step_tolerance the step would have had to fall to {dt:.3e} s at t = {} s \
-            (below 1/4096 of dt); a larger step_tolerance is within reach",
-            crate::format::decimal(t)
+            (below 1/{} of dt); a larger step_tolerance is within reach",
+            crate::format::decimal(t),
+            (1.0 / crate::time::scheme::SHORTEST_STEP).round()
         ),
         StepError::Singular { t, .. } => {
             format!(

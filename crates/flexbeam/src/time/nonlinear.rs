@@ -331,6 +331,7 @@ impl<'a> NewtonSteps<'a> {
             }
         }
         match self.relative {
+            // u'' alone is new: u and u' go to scratch (they are q and v again, to round-off).
             true => model.relative(hub, [x, xv, xa], [&mut self.q_star, &mut self.v_new, &mut self.a]),
             false => self.a.copy_from_slice(xa),
         }
@@ -364,8 +365,8 @@ impl<'a> NewtonSteps<'a> {
         // shorten them by (omega dt)^2 alpha_f (1 - alpha_f) / 2 (it put the 10 m spin-up's tip
         // 6e-6 m off at dt 1e-3, ten times the scheme's own error); one of them turned would
         // leave the tangent a turn off the residual (0.2 of each correction at 6 rad/s).
-        self.f_int_turned.copy_from_slice(&self.f_int_previous);
         if self.relative {
+            self.f_int_turned.copy_from_slice(&self.f_int_previous);
             turn_translations(&mut self.f_int_turned, std::iter::repeat(self.carrier_alpha.turn), false);
         }
         let n = self.model.dofs();
@@ -479,7 +480,8 @@ impl<'a> NewtonSteps<'a> {
         let share = self.hub.as_mut().map(|hub| hub.share(hub.state.h.z, refresh.then_some(1.0 - alpha_f), true));
         let tangent = refresh.then_some(&mut self.tangent);
         model.internal(x, &clamps.x, rates, &mut self.force, tangent, share);
-        self.force.iter_mut().zip(&self.f_int_turned).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
+        let previous = if relative { &self.f_int_turned } else { &self.f_int_previous };
+        self.force.iter_mut().zip(previous).for_each(|(f, f0)| *f = (1.0 - alpha_f) * *f + alpha_f * f0);
         if refresh {
             self.tangent.scale(1.0 - alpha_f);
         }

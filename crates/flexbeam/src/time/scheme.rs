@@ -291,7 +291,7 @@ const NEWTON_SHARE: f64 = 1.0;
 /// The first step, as a fraction of the largest.
 const FIRST_STEP: f64 = 1.0 / 64.0;
 /// The shortest step, as a fraction of the largest: below it the tolerance is out of reach.
-const SHORTEST_STEP: f64 = 1.0 / 4096.0;
+pub(crate) const SHORTEST_STEP: f64 = 1.0 / 4096.0;
 
 /// [`march`] with the step adapted to `control`: `grid.dt` is the largest step and the first;
 /// after each step the local error `C dt^3 |u'''|` ([`AdaptiveSteps`]) is held to its share of
@@ -318,9 +318,10 @@ pub(crate) fn march_adaptive<S: AdaptiveSteps>(
     let (mut history, mut u) = (History::default(), Vec::new());
     steps.deflections(&mut u);
     history.push(0.0, &u);
-    // The first steps, before an estimate, are short ones that may double.
-    let first = sample_dt / (sample_dt / (FIRST_STEP * grid.dt)).ceil();
-    let (mut t, mut wanted, mut dt) = (0.0, first, grid.dt);
+    // Each step a whole fraction of the sample interval, so that the steps stay put; the first
+    // ones, before an estimate, short ones that may double.
+    let fraction = |h: f64| sample_dt / (sample_dt / h).ceil();
+    let (mut t, mut wanted, mut dt) = (0.0, fraction(FIRST_STEP * grid.dt), grid.dt);
     for sample in 1..=grid.steps / grid.sample_every {
         let t_sample = sample as f64 * sample_dt;
         let iterations = loop {
@@ -348,8 +349,7 @@ pub(crate) fn march_adaptive<S: AdaptiveSteps>(
                 let ratio = SAFETY * (budget / estimate).sqrt();
                 let proposed = (dt * ratio.clamp(SHORTEST_CHANGE, LONGEST_CHANGE)).min(grid.dt);
                 if estimate > budget || proposed > WORTH_LENGTHENING * wanted {
-                    // A whole fraction of the sample interval, so that the steps stay put.
-                    wanted = sample_dt / (sample_dt / proposed).ceil();
+                    wanted = fraction(proposed);
                 }
                 if wanted < SHORTEST_STEP * grid.dt {
                     let error = StepError::ToleranceUnreachable { t, dt: wanted };
