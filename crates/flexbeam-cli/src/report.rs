@@ -884,12 +884,18 @@ fn accuracy_markdown(scenario: &Scenario, study: &AccuracyStudy) -> String {
         .collect();
     let mut md = format!(
         "{}: every cheaper model against the geometrically nonlinear reference (corotational, \
-         {} elements on beam 1, dt = {:e} s), lateral deflection at {} (peak {:.4} m). Time: \
-         median wall-clock of a whole run (build, modal analysis, integration); error: the largest \
-         difference over the run, and that of the means over the last sixth of it.{}\n\n",
+         {} elements on beam 1, dt = {:e} s{}), lateral deflection at {} (peak {:.4} m). Time: \
+         median wall-clock of a whole run (build, modal analysis, integration; the reference's: all its \
+         runs, on every core); error: the largest difference over the run, and that of the means over \
+         the last sixth of it.{}\n\n",
         scenario.name,
         study.reference_elements,
         study.reference.dt,
+        if study.reference_estimate.extrapolated {
+            ", Richardson-extrapolated with the run at twice that step"
+        } else {
+            ""
+        },
         study.point,
         study.peak_m,
         reference_words(&study.reference_estimate, study.peak_m)
@@ -937,7 +943,7 @@ fn accuracy_figure(scenario: &Scenario, study: &AccuracyStudy) -> Figure {
 }
 
 /// The reference's own estimated error, in words.
-fn reference_words(e: &flexbeam::study::compare::ReferenceEstimate, peak: f64) -> String {
+fn reference_words(e: &flexbeam::study::reference::Estimate, peak: f64) -> String {
     if !e.total_m().is_finite() {
         return " The reference's own error could not be estimated (its companion runs were not possible).".to_owned();
     }
@@ -951,10 +957,13 @@ fn reference_words(e: &flexbeam::study::compare::ReferenceEstimate, peak: f64) -
             if n == 1 { "" } else { "s" }
         ),
     };
-    let (times, share) = if e.dt_ratio == 4.0 { ("four times", "a fifteenth") } else { ("twice", "a third") };
+    let step = match e.extrapolated {
+        true => "its step's as the change of the extrapolation from the pair of runs one halving coarser",
+        false => "its step's from a run at twice its step (a third of the difference)",
+    };
     format!(
-        " The reference's own error, estimated from a run at {times} its step ({share} of the difference) and one on \
-         half its elements (a fifteenth): {:.2e} m ({} of the peak; step {:.1e} m, mesh {:.1e} m); {refined}.",
+        " The reference's own error, {step}, its mesh's from the same on half its elements (a seventh, third order): \
+         {:.2e} m ({} of the peak; step {:.1e} m, mesh {:.1e} m); {refined}.",
         e.total_m(),
         percent(e.total_m() / peak),
         e.dt_m,

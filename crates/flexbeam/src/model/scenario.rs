@@ -447,6 +447,13 @@ impl Scenario {
         s
     }
 
+    /// The same scenario at a fixed step (no `simulation.step_tolerance`).
+    pub(crate) fn with_fixed_step(&self) -> Scenario {
+        let mut s = self.clone();
+        s.simulation.step_tolerance = None;
+        s
+    }
+
     /// The same scenario with stiffening on or off.
     pub fn with_stiffening(&self, on: bool) -> Scenario {
         let mut s = self.clone();

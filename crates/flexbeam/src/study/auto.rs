@@ -40,7 +40,7 @@ use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::scenario::Recovery;
 use crate::model::scenario::{AutoRequest, ModelKind, Scenario};
 use crate::model::structure::Structure;
-use crate::study::compare::nonlinear_run;
+use crate::study::reference::nonlinear_run;
 use crate::study::richardson::Convergence;
 
 /// What a choice of the plan decides.

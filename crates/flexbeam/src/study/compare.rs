@@ -21,7 +21,7 @@ use crate::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
 use crate::model::scenario::Recovery;
 use crate::model::scenario::{fingerprint, ModelKind, Scenario, ScenarioError};
 use crate::solve::linalg::EigenError;
-use crate::study::richardson::Convergence;
+use crate::study::reference::{largest_difference, nonlinear_run, reference, Estimate};
 
 /// One of the paper's Table 2 cases: its file as shipped in `scenarios/` (built into the
 /// binary), the paper's full and reduced times (s, on its hardware of 2000), and whether the study
@@ -572,26 +572,6 @@ pub struct AccuracyRow {
     pub status: Status,
 }
 
-/// The nonlinear reference's estimated error at the study's point, m: its step's (a third of its
-/// difference to the run at twice the step) and its mesh's (a fifteenth of its difference to the
-/// run on half the elements); NaN where the companion run was not possible.
-#[derive(Clone, Copy, Debug)]
-pub struct ReferenceEstimate {
-    pub dt_m: f64,
-    /// The step of the run the step's estimate came from, in the reference's steps (2 or 4).
-    pub dt_ratio: f64,
-    pub mesh_m: f64,
-    /// How many times the reference was refined to bring the estimate below its target.
-    pub refinements: usize,
-}
-
-impl ReferenceEstimate {
-    /// The sum of the two, m.
-    pub fn total_m(&self) -> f64 {
-        self.dt_m + self.mesh_m
-    }
-}
-
 /// The accuracy ladder of a scenario against its nonlinear reference.
 #[derive(Clone, Debug)]
 pub struct AccuracyStudy {
@@ -599,129 +579,18 @@ pub struct AccuracyStudy {
     /// The reference's elements on beam 1.
     pub reference_elements: usize,
     /// The reference's own estimated error.
-    pub reference_estimate: ReferenceEstimate,
+    pub reference_estimate: Estimate,
     pub point: String,
     /// Peak |v| of the reference at the point, m.
     pub peak_m: f64,
     pub rows: Vec<AccuracyRow>,
 }
 
-/// Element size of the nonlinear reference: 0.25 m converges it to about 0.03 % of the peak
-/// against the Exudyn references (measured; 0.5 m gives 0.1 %).
-pub(crate) const REFERENCE_ELEMENT_LENGTH: f64 = 0.25;
-
 fn late_mean(r: &Response, k: usize) -> f64 {
     let n = r.rows.len();
     let from = n - n / 6;
     r.rows[from..].iter().map(|row| row[2 * k]).sum::<f64>() / (n - from) as f64
 }
-
-/// Largest |a - b| of the lateral deflection at point k over the run, m (infinite when either
-/// did not run to the end).
-fn largest_difference(a: &Response, b: &Response, k: usize) -> f64 {
-    if a.status != Status::Ok || b.status != Status::Ok || a.rows.len() != b.rows.len() {
-        return f64::INFINITY;
-    }
-    max_lateral_difference(a, b)[k]
-}
-
-/// The nonlinear reference with its own estimated error at point k, m: the step's by a run at
-/// twice (or four times) its step (second order: a third, or a fifteenth, of the difference), the
-/// mesh's by a run on half its elements (h^4: a fifteenth).
-struct Reference {
-    scenario: Scenario,
-    response: Response,
-    time_s: f64,
-    dt_estimate_m: f64,
-    dt_ratio: f64,
-    mesh_estimate_m: f64,
-    refinements: usize,
-}
-
-/// The nonlinear model of `s` run, and its wall time (build and integration), s.
-pub(crate) fn nonlinear_run(s: &Scenario) -> Result<(Response, f64), SimulationError> {
-    let start = Instant::now();
-    let r = crate::analysis::simulation::simulate_nonlinear(s, &FullModel::build(s)?, &mut no_progress);
-    Ok((r, start.elapsed().as_secs_f64()))
-}
-
-/// The reference: the nonlinear model on the finer of the scenario's mesh and 0.25 m elements
-/// (beam 1), at half the scenario's step, its error estimated by its two companions; then, while
-/// that estimate is above `target` (relative to the peak), its larger source halved, at most
-/// twice.
-fn reference(base: &Scenario, target: impl Fn(&Response, usize) -> f64) -> Result<Reference, SimulationError> {
-    let elements =
-        ((base.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(base.layout.beams[0].elements);
-    let dt = base.simulation.dt;
-    let at = |elements: usize, dt: f64| base.with_mesh(elements).with_dt(dt, "simulation.dt").ok();
-    let Some(first) = at(elements, dt / 2.0) else {
-        let s = base.with_mesh(elements);
-        let (response, time_s) = nonlinear_run(&s)?;
-        return Ok(Reference {
-            scenario: s,
-            response,
-            time_s,
-            dt_estimate_m: f64::NAN,
-            dt_ratio: 2.0,
-            mesh_estimate_m: f64::NAN,
-            refinements: 0,
-        });
-    };
-    // The reference and its two companions are independent: on two cores at once.
-    let coarser = at(elements, dt).expect("the scenario's own step");
-    let half_mesh = (elements / 2 > 0).then(|| first.with_mesh(elements / 2));
-    let (reference, (twice_dt, half_mesh)) = rayon::join(
-        || nonlinear_run(&first),
-        || rayon::join(|| nonlinear_run(&coarser), || half_mesh.as_ref().map(nonlinear_run).transpose()),
-    );
-    let ((response, time_s), (twice_dt, _)) = (reference?, twice_dt?);
-    let k = response.main_point();
-    let mesh_estimate_m = match half_mesh? {
-        None => f64::NAN,
-        Some((half, _)) => Convergence::NONLINEAR_MESH.fine_error(largest_difference(&half, &response, k)),
-    };
-    let dt_estimate_m = Convergence::TIME.fine_error(largest_difference(&twice_dt, &response, k));
-    let mut r =
-        Reference { scenario: first, response, time_s, dt_estimate_m, dt_ratio: 2.0, mesh_estimate_m, refinements: 0 };
-    while r.refinements < MAX_REFINEMENTS {
-        let budget = target(&r.response, k) * r.response.peak_lateral(k);
-        let total = r.dt_estimate_m + r.mesh_estimate_m;
-        if !(total.is_finite() && total > budget) {
-            break;
-        }
-        let (finer, factor) = if r.dt_estimate_m >= r.mesh_estimate_m {
-            // The step's share goes as dt^2: halved as often as the estimate says it takes
-            // (within what is left of the refinements), not one halving at a time.
-            let left = (budget - r.mesh_estimate_m).max(0.25 * budget);
-            let halvings =
-                (0.5 * (r.dt_estimate_m / left).log2()).ceil().clamp(1.0, (MAX_REFINEMENTS - r.refinements) as f64);
-            let factor = 2f64.powi(halvings as i32);
-            match r.scenario.with_dt(r.scenario.simulation.dt / factor, "simulation.dt") {
-                Ok(s) => (s, Some(factor)),
-                Err(_) => break,
-            }
-        } else {
-            (r.scenario.with_mesh(2 * r.scenario.layout.beams[0].elements), None)
-        };
-        let (response, time_s) = nonlinear_run(&finer)?;
-        let change = largest_difference(&r.response, &response, k);
-        let refinements = match factor {
-            Some(factor) => {
-                (r.dt_estimate_m, r.dt_ratio) = (Convergence::TIME.fine_error_by(change, factor), factor);
-                r.refinements + factor.log2().round() as usize
-            }
-            None => {
-                r.mesh_estimate_m = Convergence::NONLINEAR_MESH.fine_error(change);
-                r.refinements + 1
-            }
-        };
-        r = Reference { scenario: finer, response, time_s, refinements, ..r };
-    }
-    Ok(r)
-}
-
-/// The most halvings of the reference's step or element size.
-const MAX_REFINEMENTS: usize = 2;
 
 /// One model of the accuracy ladder, run and timed.
 struct Rung {
@@ -825,25 +694,24 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
     let rows = ladder.into_iter().map(|rung| rung.row(&reference.response, k, reference_mean)).collect();
     let reference_elements = reference.scenario.layout.beams[0].elements;
     let dt = reference.scenario.simulation.dt;
+    let steps = match reference.estimate.extrapolated {
+        true => format!("extrapolated from dt = {:e} and {dt:e}", 2.0 * dt),
+        false => format!("dt = {dt:e}"),
+    };
     Ok(AccuracyStudy {
         reference: AccuracyRow {
-            label: format!("nonlinear reference, {reference_elements} elements on beam 1, dt = {dt:e}"),
+            label: format!("nonlinear reference, {reference_elements} elements on beam 1, {steps}"),
             model: ModelKind::Nonlinear,
             dofs: reference.response.dofs,
             dt,
             time_s: reference.time_s,
-            runs: 1,
+            runs: reference.runs,
             max_error_m: Some(0.0),
             mean_error_m: Some(0.0),
             status: reference.response.status.clone(),
         },
         reference_elements,
-        reference_estimate: ReferenceEstimate {
-            dt_m: reference.dt_estimate_m,
-            dt_ratio: reference.dt_ratio,
-            mesh_m: reference.mesh_estimate_m,
-            refinements: reference.refinements,
-        },
+        reference_estimate: reference.estimate,
         point: reference.response.points[k].clone(),
         peak_m: reference.response.peak_lateral(k),
         rows,

@@ -25,10 +25,9 @@ impl Convergence {
         d / (self.ratio() - 1.0)
     }
 
-    /// The error of the finer of two runs `factor` apart in h, from their difference `d`:
-    /// `d / (factor^p - 1)`.
-    pub(crate) fn fine_error_by(self, d: f64, factor: f64) -> f64 {
-        d / (factor.powi(self.order) - 1.0)
+    /// Richardson's extrapolation from the values at h and h/2: `f + (f - c) / (2^p - 1)`.
+    pub(crate) fn extrapolate(self, coarse: f64, fine: f64) -> f64 {
+        fine + (fine - coarse) / (self.ratio() - 1.0)
     }
 
     /// The error of the coarser run: `2^p d / (2^p - 1)`.
@@ -50,8 +49,8 @@ mod tests {
             assert!((c.fine_error(d) / e(0.05) - 1.0).abs() < 1e-12);
             assert!((c.coarse_error(d) / e(0.1) - 1.0).abs() < 1e-12);
             assert_eq!(c.ratio(), (1 << p) as f64);
-            let d4 = e(0.1) - e(0.025);
-            assert!((c.fine_error_by(d4, 4.0) / e(0.025) - 1.0).abs() < 1e-12);
+            // The exact value (0 here) from the two runs' values.
+            assert!(c.extrapolate(e(0.1), e(0.05)).abs() < 1e-15);
         }
     }
 }
