@@ -217,9 +217,10 @@ pub(crate) fn reference(
             runs += 1;
             (response, dt_m, extrapolated) = steps.best(k);
         } else {
-            // The same steps on twice the elements.
+            // The three finest steps on twice the elements.
+            let from = steps.runs.len().saturating_sub(3);
             let finer: Vec<Scenario> =
-                steps.runs.iter().map(|(s, _)| s.with_mesh(2 * s.layout.beams[0].elements)).collect();
+                steps.runs[from..].iter().map(|(s, _)| s.with_mesh(2 * s.layout.beams[0].elements)).collect();
             runs += finer.len();
             let finer = Steps::new(run_on_two(finer)?);
             (response, dt_m, extrapolated) = finer.best(k);
@@ -249,17 +250,45 @@ mod tests {
     }
 
     /// A 2 m beam rooted 0.5 m off the hub centre at 30 deg to the radius, spun up to 6 rad/s in
-    /// 1 s: the reference's estimates bound its true errors,
+    /// 1 s, at step `dt`, sampled every 0.02 s.
+    fn offset_beam(dt: f64) -> Scenario {
+        let text = format!(
+            "[[beam]]\nlength = 2.0\nroot = [0.5, 0.0]\nangle_deg = 30.0\nelements = 2\n\
+             [motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 1.0\n\
+             [simulation]\nt_end = 2.0\ndt = {dt:e}\nmodels = [\"nonlinear\"]\n[output]\nsample_dt = 0.02\n"
+        );
+        Scenario::from_toml(&text, "r.toml".as_ref(), "r").unwrap()
+    }
+
+    /// At a step fine enough that the mesh's share becomes the larger, the reference runs its
+    /// three finest steps again on twice the elements, and its mesh estimate (8 against 16
+    /// elements) bounds the change to 32 (taken at third order too).
+    #[test]
+    fn a_reference_whose_mesh_is_its_larger_error_refines_the_mesh() {
+        let r = reference(&offset_beam(1e-4), |_, _| 1e-12).unwrap();
+        let e = r.estimate;
+        assert!(e.extrapolated && e.mesh_m > e.dt_m, "{e:?}");
+        // Measured: the step halved first (2.5e-5), then the mesh doubled.
+        assert_eq!((e.refinements, r.scenario.layout.beams[0].elements, r.scenario.simulation.dt), (2, 16, 2.5e-5));
+        assert_eq!(r.runs, 5 + 1 + 3, "the first five, one finer step, three on the finer mesh");
+        let k = r.response.main_point();
+        let finer = Steps::new(
+            [5e-5, 2.5e-5]
+                .iter()
+                .map(|&h| r.scenario.with_mesh(32).with_dt(h, "dt").unwrap())
+                .map(|s| (s.clone(), nonlinear_run(&s).unwrap().0))
+                .collect(),
+        );
+        let mesh_error = MESH.coarse_error(largest_difference(&r.response, &finer.combined(true).unwrap(), k));
+        assert!(mesh_error <= e.mesh_m, "mesh: {mesh_error:e} m against its estimate {:e} m", e.mesh_m);
+    }
+
+    /// On the offset beam at 2e-3 s, the reference's estimates bound its true errors,
     /// taken against the same mesh at a sixteenth of its finest step (whose own step error is
     /// 1/256 of the finest run's) and against twice its elements extrapolated the same way.
     #[test]
     fn the_extrapolated_reference_is_within_its_estimate() {
-        let text = "[[beam]]\nlength = 2.0\nroot = [0.5, 0.0]\nangle_deg = 30.0\nelements = 2\n\
-                    [motion]\nprofile = \"spin-up\"\nomega_s = 6.0\nt_s = 1.0\n\
-                    [simulation]\nt_end = 2.0\ndt = 2e-3\nmodels = [\"nonlinear\"]\n\
-                    [output]\nsample_dt = 0.02\n";
-        let base = Scenario::from_toml(text, "r.toml".as_ref(), "r").unwrap();
-        let r = reference(&base, |_, _| 1e-12).unwrap();
+        let r = reference(&offset_beam(2e-3), |_, _| 1e-12).unwrap();
         let e = r.estimate;
         assert!(e.extrapolated, "{e:?}");
         // Refined twice, in the step (its larger share): from twice 2e-3 down to 2.5e-4.
