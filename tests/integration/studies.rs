@@ -308,6 +308,37 @@ fn accuracy_ladder_against_the_nonlinear_reference() {
     );
 }
 
+/// A file with an adaptive step: the reference and every rung but one are at fixed steps, so they
+/// are those of the same file without it (an adaptive reference would have estimated its step's
+/// error from two runs adapting to one tolerance); the adaptive run is its own rung.
+#[test]
+fn accuracy_of_an_adaptive_file_keeps_a_fixed_step_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(shipped("straight_10m.toml"))
+        .unwrap()
+        .replace("t_end = 30.0", "t_end = 10.0")
+        .replace("models = [\"full\", \"reduced\"]", "models = [\"full\", \"nonlinear\"]");
+    let rows = |name: &str, extra: &str| {
+        let file = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&file, text.replace("[simulation]\n", &format!("[simulation]\n{extra}"))).unwrap();
+        let out = dir.path().join("out");
+        flexbeam(&["compare", "accuracy", file.to_str().unwrap(), "--max-modes", "1", "--out", out.to_str().unwrap()]);
+        read_csv(&out.join("straight_10m").join("accuracy.csv"))
+    };
+    let (fixed, adaptive) = (rows("fixed", ""), rows("adaptive", "step_tolerance = 1e-5\n"));
+    assert_eq!(adaptive.len(), fixed.len() + 1);
+    for (a, f) in adaptive.iter().zip(&fixed) {
+        for key in ["label", "max_abs_error_m", "reference_error_m"] {
+            assert_eq!(a[key], f[key], "{key}: {a:?} against {f:?}");
+        }
+    }
+    let last = adaptive.last().unwrap();
+    assert_eq!(last["label"], "nonlinear, 20 el, step_tolerance = 1e-5 m");
+    // Measured 3.0e-7 m, the fixed 1e-3 s step's 3.4e-7: the mesh's error, well within the
+    // tolerance.
+    assert!(last["status"] == "ok" && num(last, "max_abs_error_m") < 1e-5, "{last:?}");
+}
+
 /// A diverging scenario in Table 2 is marked, not shown as a normal row: status `diverged` with
 /// its time in the CSV, the status in the table and the figure's legend.
 #[test]

@@ -646,9 +646,10 @@ const LADDER_RHO_INFINITY: f64 = 0.8;
 
 /// The ladder's models: the full linear one with and without stiffening and at coarser steps,
 /// the reduced one with 1..=max_modes modes, with 3 and static corrections and at coarser steps,
-/// and the nonlinear one on the scenario's mesh at its step and at five times it.
+/// and the nonlinear one on the scenario's mesh at its step and at five times it, all at fixed
+/// steps; then, where the file asks for an adaptive step, the nonlinear one with it.
 fn ladder(scenario: &Scenario, max_modes: usize) -> Result<Vec<Rung>, SimulationError> {
-    let base = scenario.with_models(&[ModelKind::Full]);
+    let base = scenario.with_models(&[ModelKind::Full]).with_fixed_step();
     let dt = scenario.simulation.dt;
     let mut ladder = Vec::new();
     for (factor, stiff) in [(1, true), (1, false), (2, true), (5, true), (10, true)] {
@@ -671,6 +672,10 @@ fn ladder(scenario: &Scenario, max_modes: usize) -> Result<Vec<Rung>, Simulation
         let scheme = rho.map_or(String::new(), |rho| format!(", rho_inf = {rho}"));
         let label = format!("nonlinear, {} el{scheme}, dt = {:e}", s.layout.beams[0].elements, s.simulation.dt);
         ladder.push(Rung::run(label, ModelKind::Nonlinear, s)?);
+    }
+    if let Some(tolerance) = scenario.simulation.step_tolerance {
+        let label = format!("nonlinear, {} el, step_tolerance = {tolerance:e} m", scenario.layout.beams[0].elements);
+        ladder.push(Rung::run(label, ModelKind::Nonlinear, scenario.with_models(&[ModelKind::Full]))?);
     }
     Ok(ladder)
 }
