@@ -201,21 +201,21 @@ pub(crate) fn reference(
     let (fine_all, half_all) = all.into_iter().partition(|(s, _)| s.layout.beams[0].elements == elements);
     let (mut steps, half_steps) = (Steps::new(fine_all), Steps::new(half_all));
     let k = steps.finest().1.main_point();
-    let (mut response, mut dt_m, mut extrapolated) = steps.best(k);
-    let mut mesh_m = mesh_error(&half_steps, &steps, extrapolated, k);
-    let mut refinements = 0;
-    while refinements < MAX_REFINEMENTS {
-        let budget = target(&response, k) * response.peak_lateral(k);
-        if !(dt_m + mesh_m).is_finite() || dt_m + mesh_m <= budget {
+    let (mut response, dt_m, extrapolated) = steps.best(k);
+    let mesh_m = mesh_error(&half_steps, &steps, extrapolated, k);
+    let mut e = Estimate { dt_m, mesh_m, extrapolated, refinements: 0 };
+    while e.refinements < MAX_REFINEMENTS {
+        let (total, budget) = (e.total_m(), target(&response, k) * response.peak_lateral(k));
+        if !total.is_finite() || total <= budget {
             break;
         }
-        if dt_m >= mesh_m {
+        if e.dt_m >= e.mesh_m {
             let (finest, _) = steps.finest();
             let Some(finer) = at(finest, finest.simulation.dt / 2.0) else { break };
             let (r, _) = nonlinear_run(&finer)?;
             steps.runs.push((finer, r));
             runs += 1;
-            (response, dt_m, extrapolated) = steps.best(k);
+            (response, e.dt_m, e.extrapolated) = steps.best(k);
         } else {
             // The three finest steps on twice the elements.
             let from = steps.runs.len().saturating_sub(3);
@@ -223,30 +223,48 @@ pub(crate) fn reference(
                 steps.runs[from..].iter().map(|(s, _)| s.with_mesh(2 * s.layout.beams[0].elements)).collect();
             runs += finer.len();
             let finer = Steps::new(run_on_two(finer)?);
-            (response, dt_m, extrapolated) = finer.best(k);
-            mesh_m = mesh_error(&steps, &finer, extrapolated, k);
+            (response, e.dt_m, e.extrapolated) = finer.best(k);
+            e.mesh_m = mesh_error(&steps, &finer, e.extrapolated, k);
             steps = finer;
         }
-        refinements += 1;
+        e.refinements += 1;
     }
     Ok(Reference {
         scenario: steps.finest().0.clone(),
         response,
         time_s: start.elapsed().as_secs_f64(),
         runs,
-        estimate: Estimate { dt_m, mesh_m, extrapolated, refinements },
+        estimate: e,
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::simulation::Divergence;
 
     #[test]
     fn only_differences_falling_near_fourfold_are_second_order() {
         assert!(second_order(4.0, 1.0) && second_order(3.0, 1.0) && second_order(8.0, 1.0));
         assert!(!second_order(2.9, 1.0) && !second_order(8.1, 1.0));
         assert!(!second_order(4.0, f64::INFINITY) && !second_order(0.0, 0.0));
+    }
+
+    /// A run cut short, or of another length, has no difference to another and no extrapolation.
+    #[test]
+    fn only_runs_to_the_end_are_compared_or_extrapolated() {
+        let (r, _) = nonlinear_run(&offset_beam(1e-2)).unwrap();
+        assert!(largest_difference(&r, &r, 0) == 0.0 && extrapolated(&r, &r).is_some());
+        let mut short = r.clone();
+        short.rows.pop();
+        let mut stopped = r.clone();
+        stopped.status = Status::Diverged { t: 1.0, reason: Divergence::Unbounded, cause: String::new() };
+        for cut in [&short, &stopped] {
+            for (a, b) in [(cut, &r), (&r, cut)] {
+                assert_eq!(largest_difference(a, b, 0), f64::INFINITY);
+                assert!(extrapolated(a, b).is_none());
+            }
+        }
     }
 
     /// A 2 m beam rooted 0.5 m off the hub centre at 30 deg to the radius, spun up to 6 rad/s in
