@@ -669,54 +669,81 @@ fn a_torque_table_drives_the_hub() {
 /// `2 omega G` acts along the beam, on its stiff axial motion, and shows in neither.
 #[test]
 fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
+    let beam = "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 30.0\nelements = 10\n";
+    let [linearised, reference, at_rest] = pushed_at_spin(beam, 60.0, "beam1_end_v");
+    assert!(linearised[0] < 1e-4 && linearised[1] < 1e-4, "the plant is off the full model by {linearised:?}");
+    assert!(reference[0] < 3e-3 && reference[1] < 3e-3, "the plant is off the nonlinear model by {reference:?}");
+    assert!(at_rest[0] > 5e-3 && at_rest[1] > 0.1, "the plant at rest is only {at_rest:?} off");
+}
+
+/// The same for the paper's 10 m + 2 m right angle (10 + 2 elements) on the hub's centre, spun
+/// up by 40 N m for 9 s, where the Coriolis term `2 omega G` acts: the 2 m beam's bending is
+/// radial, and its Coriolis force along it bends the 10 m beam. Measured: the full model 2.2e-5
+/// and 4.1e-5 off the plant in the hub rate and the joint's deflection, the nonlinear model
+/// 1.2e-3 and 2.6e-3; the plant with the Coriolis term left out (by hand) is 1.6e-2 and 0.21
+/// off the full model.
+#[test]
+fn small_motions_of_a_right_angle_about_a_spin_see_its_coriolis_term() {
+    let beams = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 10\n\
+                 [[beam]]\nlength = 2.0\nangle_deg = -90.0\nelements = 2\n";
+    let [linearised, reference, _] = pushed_at_spin(beams, 40.0, "beam1_end_v");
+    assert!(linearised[0] < 1e-4 && linearised[1] < 1e-4, "the plant is off the full model by {linearised:?}");
+    assert!(reference[0] < 5e-3 && reference[1] < 5e-3, "the plant is off the nonlinear model by {reference:?}");
+}
+
+/// `beams` on a hub of 50 kg m^2 spun up by `torque` N m for 9 s, its vibration damped out (5 %
+/// at the two lowest frequencies) by 25 s, then pushed by +-0.5 N m for 2 s: how far the plant at
+/// the coasting spin is off the full model's response to the push, off the nonlinear model's, and
+/// (at rest) off the nonlinear model's, each in the hub rate and `point`'s deflection, over their
+/// peaks. A model's response is half the difference of its two runs pushed either way (the
+/// push's second order cancels); the plant's is integrated exactly over each sample.
+fn pushed_at_spin(beams: &str, torque: f64, point: &str) -> [[f64; 2]; 3] {
     let text = |steps: &str| {
         format!(
-            "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 30.0\nelements = 10\n\
-             [hub]\ninertia = 50.0\n[motion]\nprofile = \"torque\"\ntorque_steps = {steps}\n[damping]\nratio = 0.05\n\
+            "{beams}[hub]\ninertia = 50.0\n[motion]\nprofile = \"torque\"\ntorque_steps = {steps}\n[damping]\nratio = 0.05\n\
              [simulation]\nt_end = 35.0\ndt = 2.5e-4\nmodels = [\"full\", \"nonlinear\"]\n[output]\nsample_dt = 0.01\n"
         )
     };
-    let base = text("[[0.0, 60.0], [9.0, 0.0]]");
-    let push = |tau: f64| text(&format!("[[0.0, 60.0], [9.0, 0.0], [25.0, {tau}], [27.0, 0.0]]"));
+    let base = text(&format!("[[0.0, {torque:?}], [9.0, 0.0]]"));
+    let push = |tau: f64| text(&format!("[[0.0, {torque:?}], [9.0, 0.0], [25.0, {tau}], [27.0, 0.0]]"));
     let runs = [push(-0.5), push(0.5)].map(|t| crate::common::run_scenario(&t));
     let start = 2500;
-    // The push's response in `kind` (hub rate, tip), half the difference of the runs pushed
-    // either way (the push's second order cancels), and that model's spin when it starts.
+    let k = crate::common::response(&runs[0], ModelKind::Full).points.iter().position(|p| format!("{p}_v") == point);
+    let k = k.unwrap_or_else(|| panic!("no point {point}"));
+    // The push's response in `kind` (hub rate, the point), and that model's spin when it starts.
     let pushed = |kind: ModelKind| {
-        let [r0, r1] = [0, 1].map(|k| crate::common::response(&runs[k], kind));
+        let [r0, r1] = [0, 1].map(|j| crate::common::response(&runs[j], kind));
         let spin = r0.hub[start][1];
         let mean = r0.hub[start..].iter().zip(&r1.hub[start..]).map(|(a, b)| 0.5 * (a[1] + b[1]));
         assert!(mean.fold(0.0_f64, |m, w| m.max((w / spin - 1.0).abs())) < 1e-4, "{kind:?}: the spin is not steady");
         let difference =
             |a: Vec<f64>, b: Vec<f64>| -> Vec<f64> { a.iter().zip(&b).map(|(a, b)| 0.5 * (a - b)).collect() };
         let rate = |r: &Response| -> Vec<f64> { r.hub[start..].iter().map(|h| h[1]).collect() };
-        let tip = |r: &Response| -> Vec<f64> { r.lateral(0).skip(start).collect() };
-        ([difference(rate(r1), rate(r0)), difference(tip(r1), tip(r0))], spin)
+        let deflection = |r: &Response| -> Vec<f64> { r.lateral(k).skip(start).collect() };
+        ([difference(rate(r1), rate(r0)), difference(deflection(r1), deflection(r0))], spin)
     };
     let off = |omega: f64, response: &[Vec<f64>; 2]| {
         let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, None).unwrap();
-        assert_eq!(plant.states[..3], ["node1_u", "node1_v", "node1_phi"]);
-        assert_eq!((plant.states.len(), &plant.states[10 * 3]), (2 * (10 * 3 + 1), &"hub_theta".to_owned()));
         let (n, m) = (plant.a.nrows(), plant.b.ncols());
+        assert_eq!(plant.states[..3], ["node1_u", "node1_v", "node1_phi"]);
+        assert_eq!((&plant.states[n / 2 - 1], &plant.states[n - 1]), (&"hub_theta".to_owned(), &"hub_theta_rate".to_owned()));
         let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
         augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
         augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
         let step = augmented.exp();
         let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
         let (mut z, mut linear) = (nalgebra::DVector::zeros(n + m), [Vec::new(), Vec::new()]);
-        for k in 0..response[0].len() {
+        for j in 0..response[0].len() {
             let y = &plant.c * z.rows(0, n);
             linear[0].push(y[row("hub_omega")]);
-            linear[1].push(y[row("beam1_end_v")]);
-            z[n] = if k < 200 { 0.5 } else { 0.0 };
+            linear[1].push(y[row(point)]);
+            z[n] = if j < 200 { 0.5 } else { 0.0 };
             z = &step * &z;
         }
         [0, 1].map(|j| crate::common::max_abs_diff(linear[j].iter().copied(), &response[j]) / peak(&response[j]))
     };
     let ((full, full_spin), (nonlinear, spin)) = (pushed(ModelKind::Full), pushed(ModelKind::Nonlinear));
-    let (linearised, reference, at_rest) = (off(full_spin, &full), off(spin, &nonlinear), off(0.0, &nonlinear));
-    assert!(linearised[0] < 1e-4 && linearised[1] < 1e-4, "the plant is off the full model by {linearised:?}");
-    assert!(reference[0] < 3e-3 && reference[1] < 3e-3, "the plant is off the nonlinear model by {reference:?}");
-    assert!(at_rest[0] > 5e-3 && at_rest[1] > 0.1, "the plant at rest is only {at_rest:?} off");
-    assert!(peak(&nonlinear[1]) > 1e-4, "the push hardly moves the tip: {}", peak(&nonlinear[1]));
+    assert!(peak(&nonlinear[1]) > 1e-4, "the push hardly moves {point}: {}", peak(&nonlinear[1]));
+    eprintln!("spin {spin} {:?} {:?} {:?}", off(full_spin, &full), off(spin, &nonlinear), off(0.0, &nonlinear));
+    [off(full_spin, &full), off(spin, &nonlinear), off(0.0, &nonlinear)]
 }
