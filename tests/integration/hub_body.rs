@@ -666,7 +666,8 @@ fn a_torque_table_drives_the_hub() {
 /// coupling term of the plant puts it that far off the full model: the spin rate's lateral push
 /// `2 omega g_s` 2.3e-2 and 0.18, its trim `(K_G - M_t) q_s` 3.8e-3 in the tip, the hub row's
 /// `2 omega f_w^T` 2.9e-2 and 6.4e-2, the deflected `b_s` 1.6e-3, `J_s` 1.1e-3. The Coriolis
-/// `2 omega G` acts along the beam, on its stiff axial motion, and shows in neither.
+/// `2 omega G` acts along the beam, on its stiff axial motion, and shows in neither (the right
+/// angle's test below sees it).
 #[test]
 fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
     let beam = "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 30.0\nelements = 10\n";
@@ -677,18 +678,18 @@ fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
 }
 
 /// The same for the paper's 10 m + 2 m right angle (10 + 2 elements) on the hub's centre, spun
-/// up by 40 N m for 9 s, where the Coriolis term `2 omega G` acts: the 2 m beam's bending is
-/// radial, and its Coriolis force along it bends the 10 m beam. Measured: the full model 2.2e-5
-/// and 4.1e-5 off the plant in the hub rate and the joint's deflection, the nonlinear model
-/// 1.2e-3 and 2.6e-3; the plant with the Coriolis term left out (by hand) is 1.6e-2 and 0.21
-/// off the full model.
+/// up by 40 N m for 9 s to 0.52 rad/s, where the Coriolis term `2 omega G` acts: the 2 m beam's
+/// bending is radial, and its Coriolis force along it bends the 10 m beam. Measured in the hub
+/// rate and the joint's deflection: the full model 2.0e-6 and 1.5e-6 off the plant, the
+/// nonlinear model 4.1e-4 and 4.5e-4 (bound 1e-3); the plant with the Coriolis term left out (by
+/// hand) is 9.8e-4 and 3.9e-3 off the full model and 6.3e-4 and 3.6e-3 off the nonlinear one.
 #[test]
 fn small_motions_of_a_right_angle_about_a_spin_see_its_coriolis_term() {
     let beams = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 10\n\
                  [[beam]]\nlength = 2.0\nangle_deg = -90.0\nelements = 2\n";
     let [linearised, reference, _] = pushed_at_spin(beams, 40.0, "beam1_end_v");
     assert!(linearised[0] < 1e-4 && linearised[1] < 1e-4, "the plant is off the full model by {linearised:?}");
-    assert!(reference[0] < 5e-3 && reference[1] < 5e-3, "the plant is off the nonlinear model by {reference:?}");
+    assert!(reference[0] < 1e-3 && reference[1] < 1e-3, "the plant is off the nonlinear model by {reference:?}");
 }
 
 /// `beams` on a hub of 50 kg m^2 spun up by `torque` N m for 9 s, its vibration damped out (5 %
@@ -726,7 +727,10 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str) -> [[f64; 2]; 3] {
         let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, None).unwrap();
         let (n, m) = (plant.a.nrows(), plant.b.ncols());
         assert_eq!(plant.states[..3], ["node1_u", "node1_v", "node1_phi"]);
-        assert_eq!((&plant.states[n / 2 - 1], &plant.states[n - 1]), (&"hub_theta".to_owned(), &"hub_theta_rate".to_owned()));
+        assert_eq!(
+            (&plant.states[n / 2 - 1], &plant.states[n - 1]),
+            (&"hub_theta".to_owned(), &"hub_theta_rate".to_owned())
+        );
         let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
         augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
         augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
@@ -744,6 +748,5 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str) -> [[f64; 2]; 3] {
     };
     let ((full, full_spin), (nonlinear, spin)) = (pushed(ModelKind::Full), pushed(ModelKind::Nonlinear));
     assert!(peak(&nonlinear[1]) > 1e-4, "the push hardly moves {point}: {}", peak(&nonlinear[1]));
-    eprintln!("spin {spin} {:?} {:?} {:?}", off(full_spin, &full), off(spin, &nonlinear), off(0.0, &nonlinear));
     [off(full_spin, &full), off(spin, &nonlinear), off(0.0, &nonlinear)]
 }
