@@ -123,18 +123,18 @@ impl Steps {
     fn best(&self, k: usize) -> (Response, f64, bool) {
         let n = self.runs.len();
         let fine = &self.finest().1;
-        let difference = |i: usize| largest_difference(&self.runs[i - 1].1, &self.runs[i].1, k);
-        if n < 2 {
+        if n < 3 {
             return (fine.clone(), f64::NAN, false);
         }
-        let asymptotic = n >= 3 && second_order(difference(n - 2), difference(n - 1));
+        let difference = |i: usize| largest_difference(&self.runs[i - 1].1, &self.runs[i].1, k);
+        let (d_coarse, d_fine) = (difference(n - 2), difference(n - 1));
         let pair = |i: usize| extrapolated(&self.runs[i - 1].1, &self.runs[i].1);
-        match (asymptotic, pair(n - 1), (n >= 3).then(|| pair(n - 2)).flatten()) {
+        match (second_order(d_coarse, d_fine), pair(n - 1), pair(n - 2)) {
             (true, Some(best), Some(previous)) => {
                 let change = largest_difference(&best, &previous, k);
                 (best, change, true)
             }
-            _ => (fine.clone(), Convergence::TIME.fine_error(difference(n - 1)), false),
+            _ => (fine.clone(), Convergence::TIME.fine_error(d_fine), false),
         }
     }
 }
@@ -248,6 +248,36 @@ mod tests {
         assert!(second_order(4.0, 1.0) && second_order(3.0, 1.0) && second_order(8.0, 1.0));
         assert!(!second_order(2.9, 1.0) && !second_order(8.1, 1.0));
         assert!(!second_order(4.0, f64::INFINITY) && !second_order(0.0, 0.0));
+    }
+
+    /// Three runs whose deflection at the point is `(1 + 1e-3 e_i) v` (v that of one real run):
+    /// with e = 16, 4, 1 the extrapolation is v, its change 0; with e = 4, 2, 1 (first order) the
+    /// finest is kept, its error a third of the last difference.
+    #[test]
+    fn the_best_is_extrapolated_only_from_runs_converging_at_second_order() {
+        let (base, _) = nonlinear_run(&offset_beam(1e-2)).unwrap();
+        let scenario = offset_beam(1e-2);
+        let runs = |e: [f64; 3]| {
+            Steps::new(
+                e.iter()
+                    .enumerate()
+                    .map(|(i, e)| {
+                        let mut r = base.clone();
+                        r.rows.iter_mut().for_each(|row| row[0] *= 1.0 + 1e-3 * e);
+                        (scenario.with_dt(1e-2 / f64::from(1 << i), "dt").unwrap(), r)
+                    })
+                    .collect(),
+            )
+        };
+        let peak = base.peak_lateral(0);
+        let (best, change, extrapolated) = runs([16.0, 4.0, 1.0]).best(0);
+        assert!(extrapolated && change < 1e-15 * peak, "{change:e}");
+        assert!(largest_difference(&best, &base, 0) < 1e-15 * peak);
+        let (best, estimate, extrapolated) = runs([4.0, 2.0, 1.0]).best(0);
+        assert!(!extrapolated);
+        let near = |x: f64, y: f64| (x / y - 1.0).abs() < 1e-9;
+        assert!(near(largest_difference(&best, &base, 0), 1e-3 * peak));
+        assert!(near(estimate, 1e-3 * peak / 3.0), "{estimate:e}");
     }
 
     /// A run cut short, or of another length, has no difference to another and no extrapolation.
