@@ -668,10 +668,14 @@ fn a_torque_table_drives_the_hub() {
 /// `2 omega f_w^T` 2.9e-2 and 6.4e-2, the deflected `b_s` 1.6e-3, `J_s` 1.1e-3. The Coriolis
 /// `2 omega G` acts along the beam, on its stiff axial motion, and shows in neither (the right
 /// angle's test below sees it).
+/// The plant on the hub's rotation and the spinning structure's lowest modes (`--modes k`)
+/// converges to the full one: measured off the full model, 3.4e-3 and 3.9e-3 on 2 modes, 1.1e-4
+/// and 9.2e-5 on 4 (bound 2e-4), 1.3e-5 and 3.9e-5 on 8.
 #[test]
 fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
     let beam = "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 30.0\nelements = 10\n";
-    let [linearised, reference, at_rest] = pushed_at_spin(beam, 60.0, "beam1_end_v");
+    let [linearised, reference, at_rest, modal] = pushed_at_spin(beam, 60.0, "beam1_end_v", 4);
+    assert!(modal[0] < 2e-4 && modal[1] < 2e-4, "the plant on 4 modes is off the full model by {modal:?}");
     assert!(linearised[0] < 1e-4 && linearised[1] < 1e-4, "the plant is off the full model by {linearised:?}");
     assert!(reference[0] < 3e-3 && reference[1] < 3e-3, "the plant is off the nonlinear model by {reference:?}");
     assert!(at_rest[0] > 5e-3 && at_rest[1] > 0.1, "the plant at rest is only {at_rest:?} off");
@@ -683,22 +687,48 @@ fn small_motions_about_a_spin_are_those_of_the_spinning_plant() {
 /// rate and the joint's deflection: the full model 2.0e-6 and 1.5e-6 off the plant, the
 /// nonlinear model 4.1e-4 and 4.5e-4 (bound 1e-3); the plant with the Coriolis term left out (by
 /// hand) is 9.8e-4 and 3.9e-3 off the full model and 6.3e-4 and 3.6e-3 off the nonlinear one.
+/// On 3, 6 and 10 modes the plant is 8.0e-4 and 6.8e-4, 4.2e-6 and 2.3e-6 (bound 1e-5), 2.5e-6
+/// and 1.8e-6 off the full model.
 #[test]
 fn small_motions_of_a_right_angle_about_a_spin_see_its_coriolis_term() {
     let beams = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 10\n\
                  [[beam]]\nlength = 2.0\nangle_deg = -90.0\nelements = 2\n";
-    let [linearised, reference, _] = pushed_at_spin(beams, 40.0, "beam1_end_v");
+    let [linearised, reference, _, modal] = pushed_at_spin(beams, 40.0, "beam1_end_v", 6);
+    assert!(modal[0] < 1e-5 && modal[1] < 1e-5, "the plant on 6 modes is off the full model by {modal:?}");
     assert!(linearised[0] < 1e-4 && linearised[1] < 1e-4, "the plant is off the full model by {linearised:?}");
     assert!(reference[0] < 1e-3 && reference[1] < 1e-3, "the plant is off the nonlinear model by {reference:?}");
 }
 
+/// On all its modes the plant about a spin is the full one in other coordinates: its Markov
+/// parameters `C A^k B`, which no basis changes, agree with the full plant's to round-off (the
+/// 30-degree beam of the test above, damped, at 0.95 rad/s).
+#[test]
+fn the_spinning_plant_on_all_its_modes_is_the_full_plant() {
+    let text = "[[beam]]\nfrom = \"hub\"\nroot = [1.0, 0.0]\nlength = 10.0\nangle_deg = 30.0\nelements = 10\n\
+                [hub]\ninertia = 50.0\n[motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 1.0]]\n\
+                [damping]\nratio = 0.05\n[simulation]\nt_end = 1.0\nmodels = [\"full\"]\n";
+    let s = crate::common::scenario(text);
+    let full = flexbeam::study::compare::linearize(&s, 0.95, None).unwrap();
+    let modal = flexbeam::study::compare::linearize(&s, 0.95, Some(30)).unwrap();
+    assert_eq!((modal.a.nrows(), modal.outputs.clone()), (full.a.nrows(), full.outputs.clone()));
+    let mut powers = (full.b.clone(), modal.b.clone());
+    for k in 0..6 {
+        for (i, name) in full.outputs.iter().enumerate() {
+            let (x, y) = ((full.c.row(i) * &powers.0)[0], (modal.c.row(i) * &powers.1)[0]);
+            let scale = (full.c.row(1) * &powers.0)[0].abs();
+            assert!((x - y).abs() <= 1e-9 * (x.abs() + scale), "C A^{k} B of {name}: {x} full, {y} modal");
+        }
+        powers = (&full.a * &powers.0, &modal.a * &powers.1);
+    }
+}
+
 /// `beams` on a hub of 50 kg m^2 spun up by `torque` N m for 9 s, its vibration damped out (5 %
 /// at the two lowest frequencies) by 25 s, then pushed by +-0.5 N m for 2 s: how far the plant at
-/// the coasting spin is off the full model's response to the push, off the nonlinear model's, and
-/// (at rest) off the nonlinear model's, each in the hub rate and `point`'s deflection, over their
-/// peaks. A model's response is half the difference of its two runs pushed either way (the
+/// the coasting spin is off the full model's response to the push, off the nonlinear model's,
+/// (at rest) off the nonlinear model's, and (on `modes` modes) off the full model's, each in the
+/// hub rate and `point`'s deflection, over their peaks. A model's response is half the difference of its two runs pushed either way (the
 /// push's second order cancels); the plant's is integrated exactly over each sample.
-fn pushed_at_spin(beams: &str, torque: f64, point: &str) -> [[f64; 2]; 3] {
+fn pushed_at_spin(beams: &str, torque: f64, point: &str, modes: usize) -> [[f64; 2]; 4] {
     let text = |steps: &str| {
         format!(
             "{beams}[hub]\ninertia = 50.0\n[motion]\nprofile = \"torque\"\ntorque_steps = {steps}\n[damping]\nratio = 0.05\n\
@@ -723,14 +753,16 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str) -> [[f64; 2]; 3] {
         let deflection = |r: &Response| -> Vec<f64> { r.lateral(k).skip(start).collect() };
         ([difference(rate(r1), rate(r0)), difference(deflection(r1), deflection(r0))], spin)
     };
-    let off = |omega: f64, response: &[Vec<f64>; 2]| {
-        let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, None).unwrap();
+    let off = |omega: f64, modes: Option<usize>, response: &[Vec<f64>; 2]| {
+        let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, modes).unwrap();
         let (n, m) = (plant.a.nrows(), plant.b.ncols());
-        assert_eq!(plant.states[..3], ["node1_u", "node1_v", "node1_phi"]);
-        assert_eq!(
-            (&plant.states[n / 2 - 1], &plant.states[n - 1]),
-            (&"hub_theta".to_owned(), &"hub_theta_rate".to_owned())
-        );
+        match modes {
+            None => assert_eq!(
+                (&plant.states[..3], &plant.states[n / 2 - 1]),
+                (&["node1_u", "node1_v", "node1_phi"].map(str::to_owned)[..], &"hub_theta".to_owned())
+            ),
+            Some(k) => assert_eq!((&plant.states[..2], n), (&["rigid", "mode1"].map(str::to_owned)[..], 2 * (k + 1))),
+        }
         let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
         augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
         augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
@@ -748,5 +780,10 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str) -> [[f64; 2]; 3] {
     };
     let ((full, full_spin), (nonlinear, spin)) = (pushed(ModelKind::Full), pushed(ModelKind::Nonlinear));
     assert!(peak(&nonlinear[1]) > 1e-4, "the push hardly moves {point}: {}", peak(&nonlinear[1]));
-    [off(full_spin, &full), off(spin, &nonlinear), off(0.0, &nonlinear)]
+    [
+        off(full_spin, None, &full),
+        off(spin, None, &nonlinear),
+        off(0.0, None, &nonlinear),
+        off(full_spin, Some(modes), &full),
+    ]
 }

@@ -70,11 +70,18 @@ pub fn free_hub_state_space(
 /// `b_s = b + (K_Gomega' + G) q_s`, `g_s = f_w - (K_Gomega^2 - M_t) q_s`, `J_s = J_t + 2 f_w^T
 /// q_s` (the beams' share of the hub's angular acceleration and rate, deflected), `b =
 /// -f_omega'`. `system` is stiffened where the spin stiffens it (`geometric`).
+///
+/// With `modes = Some(k)`, projected (Galerkin) on `p = Phi eta`: the hub's rotation `(0, 1)`
+/// and the k lowest modes `(phi, -b^T phi / J_t)` of the spinning structure on the hub free to
+/// turn, without Coriolis (`K_eff phi = lambda (M - b b^T / J_t) phi`, each residual checked):
+/// `Phi^T M_a Phi eta'' + Phi^T C_a Phi eta' + Phi^T K_a Phi eta = Phi^T E u`. The spin couples
+/// the modes (Coriolis, the deflected borders), so the projected matrices are full.
 pub fn spinning_hub_state_space(
     system: &LinearSystem,
     structure: &Structure,
     inertia: f64,
     omega: f64,
+    modes: Option<usize>,
 ) -> Result<StateSpace, SimulationError> {
     let n = system.order();
     let c = PerTerm([0.0, 0.0, 0.0, omega * omega]);
@@ -107,13 +114,35 @@ pub fn spinning_hub_state_space(
         damping[(n, i)] = 2.0 * omega * f_w[i];
     }
     m[(n, n)] = j_s;
-    let inverse = m.try_inverse().ok_or(SimulationError::Modes(EigenError::MassNotDefinite))?;
-    let stiffness = &inverse * bordered(&k_eff.to_dense(), 1);
-    let damping = &inverse * damping;
-    let g = inverse.columns(n, 1).into_owned();
     let coordinates = Coordinates { names: vec!["hub_theta"], inputs: vec!["hub_torque".to_owned()] };
     let outputs = Outputs::of(structure, n, &coordinates);
-    Ok(plant(&stiffness, &damping, &g, &coordinates.inputs, &outputs, coordinate_names(structure, n, &coordinates)))
+    let stiffness = bordered(&k_eff.to_dense(), 1);
+    let mut torque = DMatrix::zeros(n + 1, 1);
+    torque[(n, 0)] = 1.0;
+    let (phi, names) = match modes {
+        None => (DMatrix::identity(n + 1, n + 1), coordinate_names(structure, n, &coordinates)),
+        Some(count) => {
+            let hub = FreeHub::new(system, structure, inertia, None);
+            let count = count.min(n);
+            let pairs = checked_pencil(&k_eff, &hub.flexible.mass, count).map_err(SimulationError::Modes)?;
+            let (b, j_t) = (hub.coupling(), hub.rigid[(0, 0)]);
+            let mut phi = DMatrix::zeros(n + 1, count + 1);
+            phi[(n, 0)] = 1.0;
+            for j in 0..count {
+                let x = pairs.vectors.column(j);
+                phi.view_mut((0, j + 1), (n, 1)).copy_from(&x);
+                phi[(n, j + 1)] = -dot(b, x.as_slice()) / j_t;
+            }
+            let names = std::iter::once("rigid".to_owned()).chain((1..=count).map(|k| format!("mode{k}"))).collect();
+            (phi, names)
+        }
+    };
+    let project = |a: &DMatrix<f64>| phi.transpose() * a * &phi;
+    let inverse = project(&m).try_inverse().ok_or(SimulationError::Modes(EigenError::MassNotDefinite))?;
+    let outputs = Outputs { rows: &outputs.rows * &phi, names: outputs.names };
+    let (s, r, g) =
+        (&inverse * project(&stiffness), &inverse * project(&damping), &inverse * (phi.transpose() * torque));
+    Ok(plant(&s, &r, &g, &coordinates.inputs, &outputs, names))
 }
 
 /// The hub's coordinates (the last of p) and the inputs that drive them.

@@ -523,8 +523,6 @@ pub fn linearize(
             Some("about a fixed pivot only (pivot = \"fixed\"): a free hub's centre is not steady in a spin")
         } else if scenario.motion.gravity != [0.0, 0.0] {
             Some("without gravity only: gravity turns in the frame of a spinning hub, so no state is steady")
-        } else if modes.is_some() {
-            Some("in the full basis only (no --modes): the spin couples the modes through Coriolis")
         } else {
             None
         };
@@ -537,6 +535,7 @@ pub fn linearize(
             &full.structure,
             hub.inertia,
             omega,
+            modes,
         );
     }
     let mass = hub.free_mass();
