@@ -363,7 +363,7 @@ def test_linearize_about_a_spin_is_the_command_line_s_and_stiffer(tmp_path):
     """`linearize(omega=W)` is `flexbeam linearize --omega W`: the plant about the steady spin.
     Spinning at 2 rad/s stiffens the 10 m beam on its free hub: its first coupled frequency rises
     above the 10.1 rad/s at rest, and the plant is still undamped (every eigenvalue on the
-    imaginary axis, to round-off)."""
+    imaginary axis, to round-off). `modes=3` gives it on the hub's rotation and three modes."""
     path = tmp_path / "torque_hub.toml"
     path.write_text(TORQUE_HUB)
     cli("linearize", str(path), "--omega", "2", "--out", str(tmp_path), "-q")
@@ -374,8 +374,14 @@ def test_linearize_about_a_spin_is_the_command_line_s_and_stiffer(tmp_path):
     at_rest, spun = first(flexbeam.Scenario.from_toml(str(path)).linearize()), first(spinning)
     assert spun[spun > 1e-3][0] > at_rest[at_rest > 1e-3][0] * 1.01
     assert np.abs(np.linalg.eigvals(spinning["A"]).real).max() < 1e-6 * np.abs(np.linalg.eigvals(spinning["A"])).max()
-    with pytest.raises(flexbeam.SimulationError, match="full basis only"):
-        flexbeam.Scenario.from_toml(str(path)).linearize(modes=3, omega=2.0)
+    # On the rotation and 3 modes of the spinning beam, as `--modes 3`: its first coupled
+    # frequency 1.1e-6 above the full plant's (measured; the truncated modes stiffen it a little).
+    modal = flexbeam.Scenario.from_toml(str(path)).linearize(modes=3, omega=2.0)
+    cli("linearize", str(path), "--omega", "2", "--modes", "3", "--out", str(tmp_path), "-q")
+    saved = json.loads((tmp_path / "torque_hub" / "linear.json").read_text())
+    assert np.array_equal(modal["A"], np.array(saved["A"])) and modal["states"][:2] == ["rigid", "mode1"]
+    low = first(modal)
+    assert modal["A"].shape == (8, 8) and abs(low[low > 1e-3][0] / spun[spun > 1e-3][0] - 1) < 1e-5
 
 
 def test_full_vs_reduced_is_the_table2_row(tmp_path):
