@@ -103,11 +103,11 @@ impl Steps {
         self.runs.last().expect("at least one run")
     }
 
-    /// The extrapolation of the two finest runs, or the finest run.
+    /// The extrapolation of the two finest runs, or the finest run; None where there are too few.
     fn combined(&self, extrapolate: bool) -> Option<Response> {
         match (extrapolate, self.runs.len()) {
             (true, n @ 2..) => extrapolated(&self.runs[n - 2].1, &self.runs[n - 1].1),
-            (_, n @ 1..) => Some(self.runs[n - 1].1.clone()),
+            (false, n @ 1..) => Some(self.runs[n - 1].1.clone()),
             _ => None,
         }
     }
