@@ -417,6 +417,68 @@ fn small_motions_of_a_tree_on_a_floating_hub_are_those_of_its_plant() {
     assert_eq!(plant.outputs[..4], ["hub_theta", "hub_omega", "hub_x", "hub_y"]);
 }
 
+/// The floating plant's force inputs: the tree on its free hub driven by a table whose force
+/// and torque grow as lines from 0 (`F = c (2, -1) t` N, `tau = 0.2 c t` N m; a spline of a
+/// line is that line), against the plant's response to the same ramps integrated exactly (`u`
+/// and `u'` as states of the exponential). The force on the hub centre, off the centre of mass,
+/// turns the tree as well as moving it. The nonlinear model departs from the plant by the
+/// motion's second order: measured at c = 1e-2 (the hub turning 5.1e-4 rad, moving 2.6e-3 m),
+/// 4.2e-5, 5.7e-5 and 6.1e-5 of the peaks in the hub angle, x and y, 5.3e-3 and 1.4e-2 in the
+/// tips' deflections (1.8e-6 m against the hub's 2.6e-3 m of travel); ten times smaller at
+/// c = 1e-3 in every one (9.97 to 10.01 times): the plant is the first order of the motion.
+#[test]
+fn a_force_on_a_floating_hub_moves_it_as_its_plant_says() {
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["hub_theta", "hub_x", "hub_y", "arm_end_v", "hand_end_v"];
+    let off = |c: f64| -> Vec<f64> {
+        let rate = [2.0 * c, -c, 0.2 * c];
+        let rows: String = (0..=6)
+            .map(|k| 0.5 * k as f64)
+            .map(|t| format!("{t},{},{},{}\n", rate[2] * t, rate[0] * t, rate[1] * t))
+            .collect();
+        std::fs::write(dir.path().join("drive.csv"), format!("t,torque,force_x,force_y\n{rows}")).unwrap();
+        let text = small_tree("[hub]\ninertia = 20.0\npivot = \"free\"\nmass = 30.0\n")
+            .replace("torque_steps = [[0.0, 1.0], [0.5, -1.0], [1.0, 0.0]]", "file = \"drive.csv\"");
+        let file = dir.path().join("pushed.toml");
+        std::fs::write(&file, &text).unwrap();
+        let s = flexbeam::model::scenario::Scenario::from_file(&file).unwrap();
+        let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
+        let r = crate::common::response(&result, ModelKind::Nonlinear);
+        let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+        assert_eq!(plant.inputs, ["hub_force_x", "hub_force_y", "hub_torque"]);
+        // x = (state, u, u'): x' = (A x + B u, u', 0), from u(0) = 0.
+        let (n, m) = (plant.a.nrows(), plant.b.ncols());
+        let mut augmented = nalgebra::DMatrix::zeros(n + 2 * m, n + 2 * m);
+        augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
+        augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
+        augmented.view_mut((n, n + m), (m, m)).copy_from(&(nalgebra::DMatrix::identity(m, m) * 0.01));
+        let step = augmented.exp();
+        let mut z = nalgebra::DVector::zeros(n + 2 * m);
+        z.rows_mut(n + m, m).copy_from_slice(&rate);
+        let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
+        let mut linear = vec![Vec::new(); names.len()];
+        for _ in 0..r.times.len() {
+            let y = &plant.c * z.rows(0, n);
+            linear.iter_mut().zip(names).for_each(|(column, name)| column.push(y[row(name)]));
+            z = &step * &z;
+        }
+        let columns = r.columns();
+        names
+            .iter()
+            .zip(&linear)
+            .map(|(name, y)| {
+                let x = r.column(columns.iter().position(|c| c == name).unwrap()).unwrap();
+                crate::common::max_abs_diff(x.iter().copied(), y) / peak(y)
+            })
+            .collect()
+    };
+    let (coarse, fine) = (off(1e-2), off(1e-3));
+    for ((name, c), (f, bound)) in names.iter().zip(&coarse).zip(fine.iter().zip([2e-4, 2e-4, 2e-4, 1.5e-2, 3e-2])) {
+        assert!(*c < bound, "{name}: the nonlinear model is off the floating plant by {c} of its peak");
+        assert!(c / f > 8.0, "{name}: the difference falls only {} times with a ten times smaller push", c / f);
+    }
+}
+
 /// The shipped spacecraft slew (scenarios/spacecraft_slew.toml): a bus of 200 kg m^2 and two
 /// 8 m panels rooted 1 m out on either side, +-50 N m for 4 s each. Once the torque stops, the
 /// angular momentum is zero and the rigid rotation stands at `tau t_1^2 / J_t`, `J_t = 200 +
