@@ -226,8 +226,7 @@ enum Command {
     Linearize {
         /// Scenario file (TOML).
         file: PathBuf,
-        /// The steady spin to linearise about, rad/s (not 0: a fixed pivot, no gravity, the
-        /// full basis).
+        /// The steady spin to linearise about, rad/s (not 0: a fixed pivot, no gravity).
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         omega: f64,
         /// The basis of the rigid rotation and this many flexible modes [default: the full basis].

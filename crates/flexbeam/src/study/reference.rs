@@ -185,17 +185,19 @@ pub(crate) fn reference(
     target: impl Fn(&Response, usize) -> f64,
 ) -> Result<Reference, SimulationError> {
     let start = Instant::now();
-    let elements =
-        ((base.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize).max(base.layout.beams[0].elements);
+    // At least two elements, so that the mesh's error has a half mesh to come from.
+    let elements = ((base.layout.beams[0].length / REFERENCE_ELEMENT_LENGTH).ceil() as usize)
+        .max(base.layout.beams[0].elements)
+        .max(2);
     let fixed = base.with_fixed_step();
     let at = |s: &Scenario, dt: f64| s.with_dt(dt, "simulation.dt").ok();
     let dt = base.simulation.dt;
     let coarsest = if at(&fixed, 2.0 * dt).is_some() { 2.0 * dt } else { dt };
     let levels = [coarsest, coarsest / 2.0, coarsest / 4.0];
     let fine = fixed.with_mesh(elements);
-    let half = (elements / 2 > 0).then(|| fixed.with_mesh(elements / 2));
+    let half = fixed.with_mesh(elements / 2);
     let fine_runs: Vec<Scenario> = levels.iter().filter_map(|&h| at(&fine, h)).collect();
-    let half_runs: Vec<Scenario> = half.iter().flat_map(|s| levels[1..].iter().filter_map(|&h| at(s, h))).collect();
+    let half_runs: Vec<Scenario> = levels[1..].iter().filter_map(|&h| at(&half, h)).collect();
     let mut runs = fine_runs.len() + half_runs.len();
     let all = run_on_two(fine_runs.into_iter().chain(half_runs).collect())?;
     let (fine_all, half_all) = all.into_iter().partition(|(s, _)| s.layout.beams[0].elements == elements);
@@ -336,6 +338,13 @@ mod tests {
     /// 1/256 of the finest run's) and against twice its elements extrapolated the same way.
     #[test]
     fn the_extrapolated_reference_is_within_its_estimate() {
+        // Within a loose target (1 % of the peak) its first five runs serve; held to half their
+        // estimate, one halving of the step.
+        let loose = reference(&offset_beam(2e-3), |_, _| 1e-2).unwrap();
+        assert_eq!((loose.estimate.refinements, loose.runs, loose.scenario.simulation.dt), (0, 5, 1e-3));
+        let half = 0.5 * loose.estimate.total_m() / loose.response.peak_lateral(loose.response.main_point());
+        let once = reference(&offset_beam(2e-3), move |_, _| half).unwrap();
+        assert_eq!((once.estimate.refinements, once.runs, once.scenario.simulation.dt), (1, 6, 5e-4));
         let r = reference(&offset_beam(2e-3), |_, _| 1e-12).unwrap();
         let e = r.estimate;
         assert!(e.extrapolated, "{e:?}");
@@ -347,6 +356,8 @@ mod tests {
         let finest = plain(&r.scenario);
         let dt_error = largest_difference(&r.response, &converged, k);
         assert!(dt_error <= e.dt_m, "step: {dt_error:e} m against its estimate {:e} m", e.dt_m);
+        // And not far above it (measured 3.7 times: one halving coarser would be some 8 times more).
+        assert!(e.dt_m < 6.0 * dt_error, "step: its estimate {:e} m, {dt_error:e} m off", e.dt_m);
         // The extrapolation pays: a tenth of the finest run's own step error at most.
         let finest_error = largest_difference(&finest, &converged, k);
         assert!(dt_error < 0.1 * finest_error, "{dt_error:e} m against the finest run's {finest_error:e} m");
