@@ -376,10 +376,7 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
     // Exact steps of dt = 0.01 s: [x; u] stays [Phi x + Gamma u; u] with exp([[A, B], [0, 0]] dt).
     let reference = crate::common::reference("torque_hub_10m_J50.csv");
     let n = modal.a.nrows();
-    let mut augmented = nalgebra::DMatrix::zeros(n + 1, n + 1);
-    augmented.view_mut((0, 0), (n, n)).copy_from(&(&modal.a * 0.01));
-    augmented.view_mut((0, n), (n, 1)).copy_from(&(&modal.b * 0.01));
-    let step = augmented.exp();
+    let step = crate::common::exact_step(&modal, 0.01, false);
     let torque = |t: f64| {
         if t < 2.0 - 1e-9 {
             100.0

@@ -369,10 +369,7 @@ fn nonlinear_and_linear(text: &str, names: &[&str]) -> (Vec<Vec<f64>>, Vec<Vec<f
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
     let (n, m) = (plant.a.nrows(), plant.b.ncols());
-    let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
-    augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
-    augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
-    let step = augmented.exp();
+    let step = crate::common::exact_step(&plant, 0.01, false);
     let torque = n + plant.inputs.iter().position(|i| i == "hub_torque").unwrap();
     let mut z = nalgebra::DVector::zeros(n + m);
     let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
@@ -446,13 +443,9 @@ fn a_force_on_a_floating_hub_moves_it_as_its_plant_says() {
         let r = crate::common::response(&result, ModelKind::Nonlinear);
         let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
         assert_eq!(plant.inputs, ["hub_force_x", "hub_force_y", "hub_torque"]);
-        // x = (state, u, u'): x' = (A x + B u, u', 0), from u(0) = 0.
+        // (x, u, u') from u(0) = 0.
         let (n, m) = (plant.a.nrows(), plant.b.ncols());
-        let mut augmented = nalgebra::DMatrix::zeros(n + 2 * m, n + 2 * m);
-        augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
-        augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
-        augmented.view_mut((n, n + m), (m, m)).copy_from(&(nalgebra::DMatrix::identity(m, m) * 0.01));
-        let step = augmented.exp();
+        let step = crate::common::exact_step(&plant, 0.01, true);
         let mut z = nalgebra::DVector::zeros(n + 2 * m);
         z.rows_mut(n + m, m).copy_from_slice(&rate);
         let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
@@ -825,10 +818,7 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str, modes: usize) -> [[f64;
             ),
             Some(k) => assert_eq!((&plant.states[..2], n), (&["rigid", "mode1"].map(str::to_owned)[..], 2 * (k + 1))),
         }
-        let mut augmented = nalgebra::DMatrix::zeros(n + m, n + m);
-        augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * 0.01));
-        augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * 0.01));
-        let step = augmented.exp();
+        let step = crate::common::exact_step(&plant, 0.01, false);
         let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
         let (mut z, mut linear) = (nalgebra::DVector::zeros(n + m), [Vec::new(), Vec::new()]);
         for j in 0..response[0].len() {
