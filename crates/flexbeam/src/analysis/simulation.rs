@@ -397,6 +397,13 @@ impl Response {
         self.rows.iter().map(move |r| r[2 * k])
     }
 
+    /// The mean of point `k`'s `v` over the last sixth of the run (its last `ceil(n / 6)`
+    /// samples), m.
+    pub fn late_mean(&self, k: usize) -> f64 {
+        let late = self.rows.len().div_ceil(6);
+        self.lateral(k).skip(self.rows.len() - late).sum::<f64>() / late.max(1) as f64
+    }
+
     /// `max_t |v_k(t)|` of point `k`, m.
     pub fn peak_lateral(&self, k: usize) -> f64 {
         self.lateral(k).fold(0.0, |m, v| m.max(v.abs()))

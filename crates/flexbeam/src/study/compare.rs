@@ -585,12 +585,6 @@ pub struct AccuracyStudy {
     pub rows: Vec<AccuracyRow>,
 }
 
-fn late_mean(r: &Response, k: usize) -> f64 {
-    let n = r.rows.len();
-    let from = n - n / 6;
-    r.rows[from..].iter().map(|row| row[2 * k]).sum::<f64>() / (n - from) as f64
-}
-
 /// One model of the accuracy ladder, run and timed.
 struct Rung {
     label: String,
@@ -623,7 +617,7 @@ impl Rung {
         let r = &self.response;
         let ran = r.status == Status::Ok && r.rows.len() == reference.rows.len();
         let (max_error_m, mean_error_m) = match ran {
-            true => (Some(largest_difference(r, reference, k)), Some((late_mean(r, k) - reference_mean).abs())),
+            true => (Some(largest_difference(r, reference, k)), Some((r.late_mean(k) - reference_mean).abs())),
             false => (None, None),
         };
         AccuracyRow {
@@ -694,7 +688,7 @@ pub fn accuracy(scenario: &Scenario, max_modes: usize) -> Result<AccuracyStudy, 
     };
     let reference = reference(&scenario.with_models(&[ModelKind::Full]), target)?;
     let k = reference.response.main_point();
-    let reference_mean = late_mean(&reference.response, k);
+    let reference_mean = reference.response.late_mean(k);
     let rows = ladder.into_iter().map(|rung| rung.row(&reference.response, k, reference_mean)).collect();
     let reference_elements = reference.scenario.layout.beams[0].elements;
     let dt = reference.scenario.simulation.dt;

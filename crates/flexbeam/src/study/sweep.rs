@@ -10,7 +10,7 @@ use std::path::Path;
 use rayon::prelude::*;
 use toml::Value;
 
-use crate::analysis::simulation::{run, Response, Status};
+use crate::analysis::simulation::{run, Status};
 use crate::model::scenario::{ModelKind, Scenario, ScenarioFile};
 
 /// One `--set KEY=VALUES`: a scenario key path and the values it takes.
@@ -221,13 +221,6 @@ pub struct PointResult {
     pub time_s: f64,
 }
 
-/// Mean of `v` over the last sixth of the run.
-fn late_mean(r: &Response, k: usize) -> f64 {
-    let start = r.rows.len() - r.rows.len().div_ceil(6);
-    let late: Vec<f64> = r.lateral(k).skip(start).collect();
-    late.iter().sum::<f64>() / late.len().max(1) as f64
-}
-
 /// Builds, validates and runs one point. `file` names the sweep's scenario in messages.
 fn run_point(
     base: &Value,
@@ -267,7 +260,7 @@ fn run_point(
             .map(|k| {
                 let (lo, hi) =
                     best.lateral(k).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-                (best.points[k].clone(), lo, hi, late_mean(best, k))
+                (best.points[k].clone(), lo, hi, best.late_mean(k))
             })
             .collect();
         let omega = scenario.motion.spin.rate(scenario.simulation.t_end);
