@@ -120,7 +120,7 @@ pub fn spinning_hub_state_space(
     let mut torque = DMatrix::zeros(n + 1, 1);
     torque[(n, 0)] = 1.0;
     let (phi, names) = match modes {
-        None => (DMatrix::identity(n + 1, n + 1), coordinate_names(structure, n, &coordinates)),
+        None => (None, coordinate_names(structure, n, &coordinates)),
         Some(count) => {
             let hub = FreeHub::new(system, structure, inertia, None);
             let count = count.min(n);
@@ -134,14 +134,21 @@ pub fn spinning_hub_state_space(
                 phi[(n, j + 1)] = -dot(b, x.as_slice()) / j_t;
             }
             let names = std::iter::once("rigid".to_owned()).chain((1..=count).map(|k| format!("mode{k}"))).collect();
-            (phi, names)
+            (Some(phi), names)
         }
     };
-    let project = |a: &DMatrix<f64>| phi.transpose() * a * &phi;
-    let inverse = project(&m).try_inverse().ok_or(SimulationError::Modes(EigenError::MassNotDefinite))?;
-    let outputs = Outputs { rows: &outputs.rows * &phi, names: outputs.names };
-    let (s, r, g) =
-        (&inverse * project(&stiffness), &inverse * project(&damping), &inverse * (phi.transpose() * torque));
+    // Phi^T A Phi (A itself in the full basis), and the outputs' rows over eta.
+    let project = |a: DMatrix<f64>| match &phi {
+        None => a,
+        Some(phi) => phi.transpose() * a * phi,
+    };
+    let (rows, torque) = match &phi {
+        None => (outputs.rows, torque),
+        Some(phi) => (outputs.rows * phi, phi.transpose() * torque),
+    };
+    let outputs = Outputs { rows, names: outputs.names };
+    let inverse = project(m).try_inverse().ok_or(SimulationError::Modes(EigenError::MassNotDefinite))?;
+    let (s, r, g) = (&inverse * project(stiffness), &inverse * project(damping), &inverse * torque);
     Ok(plant(&s, &r, &g, &coordinates.inputs, &outputs, names))
 }
 
