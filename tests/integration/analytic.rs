@@ -400,6 +400,49 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
     assert!(tip_off < 0.015 * peak("tip_v"), "tip off by {tip_off} m of {}", peak("tip_v"));
 }
 
+/// `linearize --modes auto`: the fewest modes whose response to the file's own torque (the
+/// Exudyn reference's +-100 N m) is within the tolerance of the full plant's: the first count
+/// that gets there (the one before it is over). Measured: 1 mode at 1e-2 (9.8e-3 off), 3 at
+/// 1e-3 (2.3e-4; 2 modes 3.2e-3). Against the geometrically exact reference the chosen plant at
+/// 1e-3 is as far off as the full plant plus at most its error: measured 0.036 % of the hub
+/// angle's peak (the full plant's too) and 0.64 % of the tip's (0.62 %).
+#[test]
+fn modes_auto_sizes_the_plant_by_its_response_to_the_file_s_torque() {
+    let text = "[[beam]]\nlength = 10.0\nangle_deg = 0.0\nelements = 20\n[hub]\ninertia = 50.0\n[motion]\n\
+                profile = \"torque\"\ntorque_steps = [[0.0, 100.0], [2.0, -100.0], [4.0, 0.0]]\n\
+                [simulation]\nt_end = 20.0\ndt = 1.0e-2\nmodels = [\"full\"]\n";
+    let s = crate::common::scenario(text);
+    let choose = |tolerance: f64| {
+        let (plant, choice) = flexbeam::study::compare::linearize_auto(&s, 0.0, Some(tolerance)).unwrap();
+        let (k, error) = (choice.modes, choice.error);
+        assert!(error <= tolerance && choice.tried.len() == k && choice.tried[k - 1] == (k, error), "{choice:?}");
+        assert!(k == 1 || choice.tried[k - 2].1 > tolerance, "{choice:?}");
+        assert_eq!(plant.a.nrows(), 2 * (k + 1));
+        (plant, choice)
+    };
+    let ((_, loose), (plant, tight)) = (choose(1e-2), choose(1e-3));
+    assert!(tight.modes > loose.modes, "{loose:?} {tight:?}");
+    let reference = crate::common::reference("torque_hub_10m_J50.csv");
+    let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..reference["theta"].len() - 1)
+        .map(|j| {
+            let tau = [100.0, -100.0, 0.0][(j / 200).min(2)];
+            (vec![tau], vec![tau])
+        })
+        .collect();
+    let full = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    let peak = |name: &str| reference[name].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let off = |plant: &flexbeam::analysis::statespace::StateSpace, name: &str, column: &str| {
+        let row = plant.outputs.iter().position(|o| o == column).unwrap();
+        let y = plant.response(0.01, &inputs, 1);
+        crate::common::max_abs_diff(y.iter().map(|y| y[row]), &reference[name]) / peak(name)
+    };
+    for (name, column) in [("theta", "hub_theta"), ("tip_v", "beam1_end_v")] {
+        let (ours, full) = (off(&plant, name, column), off(&full, name, column));
+        // The tolerance is over the full plant's peak; the reference's differs from it by 0.6 %.
+        assert!(ours <= full + 1.01 * tight.error, "{name}: {ours} of its peak off Exudyn, the full plant {full}");
+    }
+}
+
 /// With damping (`ratio = 0.02`) the plant's flexible modes decay: every eigenvalue of A off the
 /// rigid rotation has a negative real part, and the first mode's damping ratio `-Re s / |s|` is
 /// the one `modes` gives for the coupled spectrum (full and modal basis alike).

@@ -1034,3 +1034,33 @@ fn a_hub_body_runs_in_every_model_and_is_refused_a_spin() {
     let hub = &summary["models"]["nonlinear"]["hub"];
     assert!(hub["theta_rad"]["max"].as_f64().unwrap() > 0.0 && hub["torque_n_m"]["max"] == 100.0, "{hub}");
 }
+
+/// `linearize --modes auto`: linear.json says which count it chose, at which tolerance, and every
+/// count it tried; a count that is not one, a tolerance without auto, and a servo's file (no
+/// torque of its own) are refused with the option or the reason named.
+#[test]
+fn linearize_modes_auto_writes_its_choice_and_refuses_what_it_cannot_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = shipped("spacecraft_slew.toml");
+    let out = dir.path().to_str().unwrap();
+    let o = flexbeam(&["linearize", &file, "--modes", "auto", "--tolerance", "1e-2", "--out", out]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("spacecraft_slew/linear.json")).unwrap())
+            .unwrap();
+    let auto = &saved["modes_auto"];
+    let modes = auto["modes"].as_u64().unwrap() as usize;
+    assert_eq!((auto["tolerance"].as_f64(), auto["tried"].as_array().unwrap().len()), (Some(1e-2), modes));
+    assert!(auto["error"].as_f64().unwrap() <= 1e-2 && saved["states"].as_array().unwrap().len() == 2 * (modes + 1));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("modes auto: {modes} flexible modes")));
+    for (args, says, code) in [
+        (vec!["--modes", "six"], "--modes", 2),
+        (vec!["--tolerance", "1e-2"], "--tolerance: only with --modes auto", 2),
+        (vec!["--modes", "auto", "--tolerance", "0"], "--tolerance: must be a positive number", 2),
+    ] {
+        let o = flexbeam(&[&["linearize", file.as_str(), "--out", out], &args[..]].concat());
+        assert!(o.status.code() == Some(code) && stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+    let o = flexbeam(&["linearize", &shipped("robot_arm_servo.toml"), "--modes", "auto", "--out", out]);
+    assert!(o.status.code() == Some(1) && stderr(&o).contains("servo"), "{}", stderr(&o));
+}

@@ -229,9 +229,15 @@ enum Command {
         /// The steady spin to linearise about, rad/s (not 0: a fixed pivot, no gravity).
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         omega: f64,
-        /// The basis of the rigid rotation and this many flexible modes [default: the full basis].
+        /// The basis of the rigid rotation and this many flexible modes, or `auto`: the fewest
+        /// whose response to the file's own torque is within --tolerance of the full plant's
+        /// [default: the full basis].
         #[arg(long)]
-        modes: Option<usize>,
+        modes: Option<String>,
+        /// With --modes auto: the largest difference allowed, relative to each output's peak
+        /// [default: an auto file's tolerance, else 1e-3].
+        #[arg(long)]
+        tolerance: Option<f64>,
         /// Results folder: files go to OUT/<scenario name>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
@@ -348,7 +354,9 @@ pub fn main() -> ExitCode {
         Command::Check { results, against, rtol, atol, json } => {
             check_command(results, against, *rtol, *atol, voice(*json))
         }
-        Command::Linearize { file, omega, modes, out } => linearize_command(file, *omega, *modes, out, voice(false)),
+        Command::Linearize { file, omega, modes, tolerance, out } => {
+            linearize_command(file, *omega, modes.as_deref(), *tolerance, out, voice(false))
+        }
         Command::Modes { file, omega, sweep, count, out, json } => {
             modes_command(file, *omega, sweep.as_deref(), *count, out, voice(*json))
         }
@@ -837,17 +845,51 @@ fn export_command(file: &Path, out: &Path, voice: Voice) -> Result<Exit, Failed>
     Ok(Exit::Ok)
 }
 
-fn linearize_command(file: &Path, omega: f64, modes: Option<usize>, out: &Path, voice: Voice) -> Result<Exit, Failed> {
+fn linearize_command(
+    file: &Path,
+    omega: f64,
+    modes: Option<&str>,
+    tolerance: Option<f64>,
+    out: &Path,
+    voice: Voice,
+) -> Result<Exit, Failed> {
     let scenario = load(file)?;
     check_output_folder(out)?;
     if !omega.is_finite() {
         return Err(Failed::bad_input(anyhow::anyhow!("--omega: must be a finite number of rad/s, got {omega}")));
     }
-    let model = study::linearize(&scenario, omega, modes).map_err(|e| Failed::computing(file, e))?;
+    let auto = modes == Some("auto");
+    let count = match modes.filter(|_| !auto).map(str::parse::<usize>) {
+        None => None,
+        Some(Ok(k)) => Some(k),
+        Some(Err(_)) => {
+            let given = modes.unwrap_or_default();
+            return Err(Failed::bad_input(anyhow::anyhow!("--modes: a number of modes or auto, got {given}")));
+        }
+    };
+    match tolerance {
+        Some(_) if !auto => return Err(Failed::bad_input(anyhow::anyhow!("--tolerance: only with --modes auto"))),
+        Some(t) if !(t.is_finite() && t > 0.0) => {
+            return Err(Failed::bad_input(anyhow::anyhow!("--tolerance: must be a positive number, got {t}")))
+        }
+        _ => {}
+    }
+    let (model, choice) = match auto {
+        true => study::linearize_auto(&scenario, omega, tolerance).map(|(m, c)| (m, Some(c))),
+        false => study::linearize(&scenario, omega, count).map(|m| (m, None)),
+    }
+    .map_err(|e| Failed::computing(file, e))?;
+    let count = choice.as_ref().map_or(count, |c| Some(c.modes));
     let rigid = if model.inputs.len() == 1 { "the rigid rotation" } else { "the three rigid motions" };
-    let basis = modes.map_or("the full basis".to_owned(), |k| format!("the basis of {rigid} and {k} flexible modes"));
+    let basis = count.map_or("the full basis".to_owned(), |k| format!("the basis of {rigid} and {k} flexible modes"));
     let unit = |input: &String| if input == "hub_torque" { format!("{input} (N m)") } else { format!("{input} (N)") };
-    let meta = serde_json::json!({"scenario": scenario.name, "omega_rad_s": omega, "basis": basis});
+    let mut meta = serde_json::json!({"scenario": scenario.name, "omega_rad_s": omega, "basis": basis});
+    if let Some(c) = &choice {
+        meta["modes_auto"] = serde_json::json!({
+            "tolerance": c.tolerance, "modes": c.modes, "error": c.error,
+            "tried": c.tried.iter().map(|(k, e)| serde_json::json!([k, e])).collect::<Vec<_>>(),
+        });
+    }
     let dir = out.join(&scenario.name);
     let written = flexbeam::output::write_state_space(&dir, &model, meta).map_err(Failed::runtime)?;
     let about = if omega == 0.0 { "at rest".to_owned() } else { format!("about the steady spin {omega} rad/s") };
@@ -859,6 +901,14 @@ fn linearize_command(file: &Path, omega: f64, modes: Option<usize>, out: &Path, 
         model.inputs.iter().map(unit).collect::<Vec<_>>().join(", "),
         model.outputs.join(", ")
     );
+    if let Some(c) = &choice {
+        let fewer = c.tried.iter().rev().nth(1).map_or(String::new(), |(k, e)| format!("; on {k}: {e:.1e}"));
+        text += &format!(
+            "modes auto: {} flexible modes, their response to the file's drive {:.1e} off the full plant's \
+             (tolerance {:e}{fewer})\n",
+            c.modes, c.error, c.tolerance
+        );
+    }
     for path in &written {
         text += &format!("wrote {}\n", path.display());
     }

@@ -16,6 +16,13 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
+/// `linearize(modes=...)`: a count or a name (`"auto"`).
+#[derive(FromPyObject)]
+enum ModesArg {
+    Count(usize),
+    Named(String),
+}
+
 create_exception!(_native, ScenarioError_, PyValueError, "A scenario that is not valid: its file, key and problem.");
 create_exception!(_native, SimulationError_, PyRuntimeError, "A model that could not be built or integrated.");
 
@@ -364,13 +371,36 @@ impl PyScenario {
 
     /// `flexbeam linearize`: the state-space model of a hub body at rest, `A`, `B`, `C`, `D` as
     /// numpy arrays with the `states`, `inputs` and `outputs` they name, in the full basis or
-    /// with `modes` flexible modes beside the rigid rotation; or about the steady spin `omega`
-    /// (rad/s; a fixed pivot, the full basis).
-    #[pyo3(signature = (modes=None, omega=0.0))]
-    fn linearize<'py>(&self, py: Python<'py>, modes: Option<usize>, omega: f64) -> PyResult<Bound<'py, PyDict>> {
+    /// with `modes` flexible modes beside the rigid rotation (`"auto"`: the fewest within
+    /// `tolerance`, as `--modes auto`, with its `modes_auto`); or about the steady spin `omega`
+    /// (rad/s; a fixed pivot).
+    #[pyo3(signature = (modes=None, omega=0.0, tolerance=None))]
+    fn linearize<'py>(
+        &self,
+        py: Python<'py>,
+        modes: Option<ModesArg>,
+        omega: f64,
+        tolerance: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let (scenario, file) = (self.scenario.clone(), self.file.clone());
-        let model =
-            py.detach(move || study::linearize(&scenario, omega, modes).map_err(|e| simulation_error(&file, e)))?;
+        let (count, auto) = match modes {
+            None => (None, false),
+            Some(ModesArg::Count(k)) => (Some(k), false),
+            Some(ModesArg::Named(name)) if name == "auto" => (None, true),
+            Some(ModesArg::Named(name)) => {
+                return Err(PyValueError::new_err(format!("modes: a number of modes or \"auto\", got {name:?}")))
+            }
+        };
+        if tolerance.is_some() && !auto {
+            return Err(PyValueError::new_err("tolerance: only with modes=\"auto\""));
+        }
+        let (model, choice) = py.detach(move || {
+            match auto {
+                true => study::linearize_auto(&scenario, omega, tolerance).map(|(m, c)| (m, Some(c))),
+                false => study::linearize(&scenario, omega, count).map(|m| (m, None)),
+            }
+            .map_err(|e| simulation_error(&file, e))
+        })?;
         let dense = |m: &nalgebra::DMatrix<f64>| -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
             let rows: Vec<f64> = m.transpose().iter().copied().collect();
             PyArray1::from_vec(py, rows).reshape([m.nrows(), m.ncols()])
@@ -382,6 +412,14 @@ impl PyScenario {
         d.set_item("states", model.states)?;
         d.set_item("inputs", model.inputs)?;
         d.set_item("outputs", model.outputs)?;
+        if let Some(c) = choice {
+            let auto = PyDict::new(py);
+            auto.set_item("tolerance", c.tolerance)?;
+            auto.set_item("modes", c.modes)?;
+            auto.set_item("error", c.error)?;
+            auto.set_item("tried", c.tried)?;
+            d.set_item("modes_auto", auto)?;
+        }
         Ok(d)
     }
 

@@ -357,6 +357,14 @@ def test_linearize_is_flexbeam_linearize_and_its_matrix_market_files_read_back(t
     assert abs(w[w > 1e-3][0] / 10.1005 - 1) < 1e-4
     with pytest.raises(flexbeam.SimulationError, match="hub with inertia"):
         flexbeam.Scenario.from_toml(os.path.join("scenarios", "right_angle.toml")).linearize()
+    # modes="auto" is `--modes auto`: the same choice, the same matrices.
+    auto = flexbeam.Scenario.from_toml(str(path)).linearize(modes="auto", tolerance=1e-2)
+    cli("linearize", str(path), "--modes", "auto", "--tolerance", "1e-2", "--out", str(tmp_path), "-q")
+    saved = json.loads((folder / "linear.json").read_text())
+    assert np.array_equal(auto["A"], np.array(saved["A"])) and auto["modes_auto"]["modes"] == saved["modes_auto"]["modes"]
+    assert auto["modes_auto"]["error"] <= 1e-2
+    with pytest.raises(ValueError, match="auto"):
+        flexbeam.Scenario.from_toml(str(path)).linearize(modes="six")
 
 
 def test_linearize_about_a_spin_is_the_command_line_s_and_stiffer(tmp_path):

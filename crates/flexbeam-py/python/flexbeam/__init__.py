@@ -140,15 +140,19 @@ class Scenario:
         unstiffened, K alone): `{model: {"values": {"beam1_end_v": m, ...}, "stable": bool}}`."""
         return self._native.static(omega)
 
-    def linearize(self, modes: Optional[int] = None, omega: float = 0.0) -> dict:
+    def linearize(
+        self, modes: Optional[Union[int, str]] = None, omega: float = 0.0, tolerance: Optional[float] = None
+    ) -> dict:
         """The state-space plant `x' = A x + B u, y = C x + D u` of a hub with inertia (`[hub]`,
         profile "torque") at rest, from the hub torque (N m) to `hub_theta`, `hub_omega` and the
         beam ends' `_v`, `_u`: `A`, `B`, `C`, `D` (numpy) and the `states`, `inputs`, `outputs`
         they name; in the full basis, or in that of the rigid rotation and `modes` flexible
         modes (what `flexbeam linearize` writes; python-control's `ss(A, B, C, D)` takes it).
-        With `omega` (rad/s, not 0) the plant about that steady spin (a fixed pivot, no gravity,
-        the full basis), as `flexbeam linearize --omega`."""
-        return self._native.linearize(modes, omega)
+        `modes="auto"` takes the fewest modes whose response to the file's own torque is within
+        `tolerance` (default: an auto file's, else 1e-3) of the full plant's, and says so in
+        `modes_auto`, as `--modes auto`. With `omega` (rad/s, not 0) the plant about that steady
+        spin (a fixed pivot, no gravity), as `flexbeam linearize --omega`."""
+        return self._native.linearize(modes, omega, tolerance)
 
     def plan(self) -> dict:
         """The plan of an `auto` file: the model, mesh, step and basis chosen for its tolerance,

@@ -56,6 +56,11 @@ pub enum SimulationError {
     #[error("linearize --omega: the plant about a steady spin is built {0}")]
     SpinningPlant(&'static str),
     #[error(
+        "linearize --modes auto: a servo's file gives no torque of its own to size the plant by (its torque \
+        comes from the loop the plant leaves out); give --modes N"
+    )]
+    ModesAutoServo,
+    #[error(
         "linearize needs a hub with inertia of its own ([hub] with profile \"torque\"): the plant's input is \
         the hub torque, and a prescribed hub has none"
     )]
@@ -86,6 +91,7 @@ impl SimulationError {
             SimulationError::HubSpin(_) => "hub_body_spin",
             SimulationError::HubStatics => "hub_body_statics",
             SimulationError::SpinningPlant(_) => "spinning_plant",
+            SimulationError::ModesAutoServo => "modes_auto_servo",
             SimulationError::NoHubBody => "no_hub_body",
             SimulationError::Model { cause, .. } => cause.code(),
         }

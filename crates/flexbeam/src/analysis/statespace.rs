@@ -16,7 +16,7 @@
 //! at rest), and each output point's `_v`, `_u` (m, along its beam's transverse axis and axis,
 //! first order, in the hub frame). D is zero.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 use crate::analysis::simulation::SimulationError;
 use crate::analysis::statics::{equilibrium, StaticModel};
@@ -36,6 +36,32 @@ pub struct StateSpace {
     pub states: Vec<String>,
     pub inputs: Vec<String>,
     pub outputs: Vec<String>,
+}
+
+impl StateSpace {
+    /// Its outputs `y = C x` every `every` steps of `dt` from rest, the input over step k linear
+    /// from `inputs[k].0` to `inputs[k].1` (equal where it is held), integrated exactly: `(x, u,
+    /// u')` stepped by `exp([[A, B, 0], [0, 0, I], [0, 0, 0]] dt)`.
+    pub fn response(&self, dt: f64, inputs: &[(Vec<f64>, Vec<f64>)], every: usize) -> Vec<DVector<f64>> {
+        let (n, m) = (self.a.nrows(), self.b.ncols());
+        let mut augmented = DMatrix::zeros(n + 2 * m, n + 2 * m);
+        augmented.view_mut((0, 0), (n, n)).copy_from(&(&self.a * dt));
+        augmented.view_mut((0, n), (n, m)).copy_from(&(&self.b * dt));
+        augmented.view_mut((n, n + m), (m, m)).fill_diagonal(dt);
+        let step = augmented.exp();
+        let (phi, held, ramp) = (step.view((0, 0), (n, n)), step.view((0, n), (n, m)), step.view((0, n + m), (n, m)));
+        let mut x = DVector::zeros(n);
+        let mut out = vec![&self.c * &x];
+        for (k, (start, end)) in inputs.iter().enumerate() {
+            let u = DVector::from_column_slice(start);
+            let rate = (DVector::from_column_slice(end) - &u) / dt;
+            x = phi * &x + held * u + ramp * rate;
+            if (k + 1) % every == 0 {
+                out.push(&self.c * &x);
+            }
+        }
+        out
+    }
 }
 
 /// The state-space model of the structure on a hub of inertia `inertia` (kg m^2) free to turn
@@ -72,8 +98,9 @@ pub fn free_hub_state_space(
 /// -f_omega'`. `system` is stiffened where the spin stiffens it (`geometric`).
 ///
 /// With `modes = Some(k)`, projected (Galerkin) on `p = Phi eta`: the hub's rotation `(0, 1)`
-/// and the k lowest modes `(phi, -b^T phi / J_t)` of the spinning structure on the hub free to
-/// turn, without Coriolis (`K_eff phi = lambda (M - b b^T / J_t) phi`, each residual checked):
+/// and the k lowest modes of the spinning structure on the hub free to turn, without Coriolis
+/// (`K_eff phi = lambda (M - b b^T / J_t) phi`, each residual checked), as `(phi, 0)` (their
+/// hub part, `-b^T phi / J_t`, adds only the rotation, already in the basis):
 /// `Phi^T M_a Phi eta'' + Phi^T C_a Phi eta' + Phi^T K_a Phi eta = Phi^T E u`. The spin couples
 /// the modes (Coriolis, the deflected borders), so the projected matrices are full.
 pub fn spinning_hub_state_space(
@@ -125,14 +152,9 @@ pub fn spinning_hub_state_space(
             let hub = FreeHub::new(system, structure, inertia, None);
             let count = count.min(n);
             let pairs = checked_pencil(&k_eff, &hub.flexible.mass, count).map_err(SimulationError::Modes)?;
-            let (b, j_t) = (hub.coupling(), hub.rigid[(0, 0)]);
             let mut phi = DMatrix::zeros(n + 1, count + 1);
             phi[(n, 0)] = 1.0;
-            for j in 0..count {
-                let x = pairs.vectors.column(j);
-                phi.view_mut((0, j + 1), (n, 1)).copy_from(&x);
-                phi[(n, j + 1)] = -dot(b, x.as_slice()) / j_t;
-            }
+            phi.view_mut((0, 1), (n, count)).copy_from(&pairs.vectors.columns(0, count));
             let names = std::iter::once("rigid".to_owned()).chain((1..=count).map(|k| format!("mode{k}"))).collect();
             (Some(phi), names)
         }
