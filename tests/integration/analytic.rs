@@ -430,6 +430,10 @@ fn modes_auto_sizes_the_plant_by_its_response_to_the_file_s_torque() {
         })
         .collect();
     let full = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    // The choice's error is the chosen plant's against the full one under this drive.
+    let (y_full, y_ours) = (full.response(0.01, &inputs, 1), plant.response(0.01, &inputs, 1));
+    let error = flexbeam::study::compare::plant_error(&full.outputs, &y_full, &y_ours);
+    assert!((error / tight.error - 1.0).abs() < 1e-9, "{error} against the choice's {}", tight.error);
     let peak = |name: &str| reference[name].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let off = |plant: &flexbeam::analysis::statespace::StateSpace, name: &str, column: &str| {
         let row = plant.outputs.iter().position(|o| o == column).unwrap();
@@ -440,7 +444,72 @@ fn modes_auto_sizes_the_plant_by_its_response_to_the_file_s_torque() {
         let (ours, full) = (off(&plant, name, column), off(&full, name, column));
         // The tolerance is over the full plant's peak; the reference's differs from it by 0.6 %.
         assert!(ours <= full + 1.01 * tight.error, "{name}: {ours} of its peak off Exudyn, the full plant {full}");
+        // And the full plant's own (the_state_space_plant_of_a_beam_on_a_free_hub: 0.036 %, 0.63 %).
+        assert!(full < [1e-3, 1.5e-2][usize::from(name == "tip_v")], "{name}: the full plant {full} off Exudyn");
     }
+}
+
+/// `StateSpace::response` is exact for an input linear over each step: a rigid hub, `J theta'' =
+/// tau`, under `tau = c t` turns as `c t^3 / (6 J)`, read every fifth step; and held over each
+/// step (a staircase of the same line) as the sum of its steps' parabolas.
+#[test]
+fn a_plant_s_response_to_a_ramp_is_exact() {
+    let (j, c, dt) = (4.0, 3.0, 0.01);
+    let plant = flexbeam::analysis::statespace::StateSpace {
+        a: nalgebra::DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]),
+        b: nalgebra::DMatrix::from_row_slice(2, 1, &[0.0, 1.0 / j]),
+        c: nalgebra::DMatrix::from_row_slice(1, 2, &[1.0, 0.0]),
+        d: nalgebra::DMatrix::zeros(1, 1),
+        states: vec!["theta".into(), "omega".into()],
+        inputs: vec!["tau".into()],
+        outputs: vec!["theta".into()],
+    };
+    let ramp: Vec<(Vec<f64>, Vec<f64>)> =
+        (0..100).map(|k| (vec![c * k as f64 * dt], vec![c * (k + 1) as f64 * dt])).collect();
+    let y = plant.response(dt, &ramp, 5);
+    assert_eq!(y.len(), 21);
+    for (i, y) in y.iter().enumerate() {
+        let t = 5.0 * i as f64 * dt;
+        assert!(
+            (y[0] - c * t.powi(3) / (6.0 * j)).abs() < 1e-14,
+            "{t}: {} against {}",
+            y[0],
+            c * t.powi(3) / (6.0 * j)
+        );
+    }
+    // Held at its start over each step: omega_k = c dt^2 k (k - 1) / (2 J), theta adds
+    // omega_k dt + tau_k dt^2 / (2 J) a step.
+    let held: Vec<(Vec<f64>, Vec<f64>)> = ramp.iter().map(|(u, _)| (u.clone(), u.clone())).collect();
+    let (mut theta, mut omega) = (0.0, 0.0);
+    for (k, y) in plant.response(dt, &held, 1).iter().enumerate().skip(1) {
+        let tau = c * (k - 1) as f64 * dt;
+        theta += omega * dt + tau * dt * dt / (2.0 * j);
+        omega += tau * dt / j;
+        assert!((y[0] - theta).abs() < 1e-14, "step {k}: {} against {theta}", y[0]);
+    }
+}
+
+/// `plant_error` reads the hub angle over its peak, a floating hub's centre over its larger peak
+/// and the beam ends' `v` over the largest of theirs (rates and `u` left out); a response that is
+/// not finite, or of another length, is infinitely off.
+#[test]
+fn a_plant_s_error_is_read_as_auto_s_tolerance() {
+    use flexbeam::study::compare::plant_error;
+    let names: Vec<String> =
+        ["hub_theta", "hub_omega", "hub_x", "hub_y", "a_v", "a_u", "b_v"].iter().map(|s| s.to_string()).collect();
+    let full = vec![nalgebra::DVector::from_vec(vec![2.0, 9.0, 4.0, -8.0, 1.0, 7.0, -5.0])];
+    let off = |i: usize, by: f64| {
+        let mut y = full[0].clone();
+        y[i] += by;
+        plant_error(&names, &full, &[y])
+    };
+    for (i, by, expected) in
+        [(0, 0.1, 0.05), (1, 5.0, 0.0), (2, 0.4, 0.05), (3, 0.8, 0.1), (4, 0.5, 0.1), (5, 5.0, 0.0), (6, 1.0, 0.2)]
+    {
+        assert!((off(i, by) - expected).abs() < 1e-12, "{}: {} against {expected}", names[i], off(i, by));
+    }
+    assert_eq!(off(4, f64::NAN), f64::INFINITY);
+    assert_eq!(plant_error(&names, &full, &[]), f64::INFINITY);
 }
 
 /// With damping (`ratio = 0.02`) the plant's flexible modes decay: every eigenvalue of A off the

@@ -597,17 +597,20 @@ pub fn linearize_auto(
     let tolerance =
         tolerance.or(scenario.auto.as_ref().map(|a| a.tolerance)).unwrap_or(crate::model::defaults::TOLERANCE);
     let mut tried = Vec::new();
-    let coordinates = full.a.nrows() / 2 - full.inputs.len();
-    for modes in 1..=coordinates {
+    let most = scenario.dofs();
+    for modes in 1..most {
         let plant = linearize(scenario, omega, Some(modes))?;
         let error = plant_error(&full.outputs, &reference, &plant.response(dt, &inputs, every));
         tried.push((modes, error));
-        if error <= tolerance || modes == coordinates {
+        if error <= tolerance {
             return Ok((plant, ModesChoice { modes, error, tolerance, tried }));
         }
     }
-    // A structure of no free coordinates has no modes to choose.
-    Ok((full, ModesChoice { modes: 0, error: 0.0, tolerance, tried }))
+    // Every mode: the full plant in other coordinates.
+    let plant = linearize(scenario, omega, Some(most))?;
+    let error = plant_error(&full.outputs, &reference, &plant.response(dt, &inputs, every));
+    tried.push((most, error));
+    Ok((plant, ModesChoice { modes: most, error, tolerance, tried }))
 }
 
 /// The largest difference of `ours` from `full` (outputs named `names`, at the same samples):
