@@ -1061,6 +1061,9 @@ fn linearize_modes_auto_writes_its_choice_and_refuses_what_it_cannot_size() {
         let o = flexbeam(&[&["linearize", file.as_str(), "--out", out], &args[..]].concat());
         assert!(o.status.code() == Some(code) && stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     }
+    // A floating hub: three inputs (the force too); measured 7 modes, the rigid motions beside them.
+    let o = flexbeam(&["linearize", &shipped("spacecraft_free_slew.toml"), "--modes", "auto", "--out", out]);
+    assert!(o.status.code() == Some(0) && String::from_utf8_lossy(&o.stdout).contains("modes auto: 7 flexible modes"));
     let o = flexbeam(&["linearize", &shipped("robot_arm_servo.toml"), "--modes", "auto", "--out", out]);
     assert!(o.status.code() == Some(1) && stderr(&o).contains("servo"), "{}", stderr(&o));
 }
