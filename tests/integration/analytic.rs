@@ -373,10 +373,8 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
     let rigid = modal.b[(7, 0)] * modal.c[(row(&modal, "hub_theta"), 0)];
     assert!((rigid * (j + rho_a * l.powi(3) / 3.0) - 1.0).abs() < 1e-12, "{rigid}");
 
-    // Exact steps of dt = 0.01 s: [x; u] stays [Phi x + Gamma u; u] with exp([[A, B], [0, 0]] dt).
+    // Exact steps of dt = 0.01 s for the torque held over each.
     let reference = crate::common::reference("torque_hub_10m_J50.csv");
-    let n = modal.a.nrows();
-    let step = crate::common::exact_step(&modal, 0.01, false);
     let torque = |t: f64| {
         if t < 2.0 - 1e-9 {
             100.0
@@ -386,14 +384,15 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
             0.0
         }
     };
-    let mut z = nalgebra::DVector::zeros(n + 1);
+    let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..reference["theta"].len() - 1)
+        .map(|k| (vec![torque(k as f64 * 0.01)], vec![torque(k as f64 * 0.01)]))
+        .collect();
     let (mut theta_off, mut tip_off) = (0.0_f64, 0.0_f64);
-    for (k, (theta, tip)) in reference["theta"].iter().zip(&reference["tip_v"]).enumerate() {
-        let y = &modal.c * z.rows(0, n);
+    for (y, (theta, tip)) in
+        modal.response(0.01, &inputs, 1).iter().zip(reference["theta"].iter().zip(&reference["tip_v"]))
+    {
         theta_off = theta_off.max((y[row(&modal, "hub_theta")] - theta).abs());
         tip_off = tip_off.max((y[row(&modal, "beam1_end_v")] - tip).abs());
-        z[n] = torque(k as f64 * 0.01);
-        z = &step * &z;
     }
     let peak = |name: &str| reference[name].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     assert!(theta_off < 1e-3 * peak("theta"), "hub angle off by {theta_off} rad of {}", peak("theta"));

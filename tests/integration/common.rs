@@ -75,21 +75,6 @@ pub fn stated_critical_acceleration(md: &str) -> f64 {
 }
 
 /// Largest |a_i - b_i| over the common samples.
-/// The exact step over `dt` of the plant `x' = A x + B u`, its input held over the step
-/// (`ramp` false: on `(x, u)`) or growing at a constant rate (`ramp`: on `(x, u, u')`):
-/// `exp([[A, B, 0], [0, 0, I], [0, 0, 0]] dt)`, the input's rows left out where it is held.
-pub fn exact_step(plant: &flexbeam::analysis::statespace::StateSpace, dt: f64, ramp: bool) -> nalgebra::DMatrix<f64> {
-    let (n, m) = (plant.a.nrows(), plant.b.ncols());
-    let size = n + if ramp { 2 * m } else { m };
-    let mut augmented = nalgebra::DMatrix::zeros(size, size);
-    augmented.view_mut((0, 0), (n, n)).copy_from(&(&plant.a * dt));
-    augmented.view_mut((0, n), (n, m)).copy_from(&(&plant.b * dt));
-    if ramp {
-        augmented.view_mut((n, n + m), (m, m)).copy_from(&(nalgebra::DMatrix::identity(m, m) * dt));
-    }
-    augmented.exp()
-}
-
 pub fn max_abs_diff(a: impl Iterator<Item = f64>, b: &[f64]) -> f64 {
     // A difference that is not a number stays so (`f64::max` would drop it, and a NaN response
     // would pass every bound).

@@ -368,24 +368,22 @@ fn nonlinear_and_linear(text: &str, names: &[&str]) -> (Vec<Vec<f64>>, Vec<Vec<f
     let result = crate::common::run_scenario(text);
     let r = crate::common::response(&result, ModelKind::Nonlinear);
     let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
-    let (n, m) = (plant.a.nrows(), plant.b.ncols());
-    let step = crate::common::exact_step(&plant, 0.01, false);
-    let torque = n + plant.inputs.iter().position(|i| i == "hub_torque").unwrap();
-    let mut z = nalgebra::DVector::zeros(n + m);
+    // The torque held over each sample's step, the plant's other inputs zero.
+    let torque = plant.inputs.iter().position(|i| i == "hub_torque").unwrap();
+    let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..r.times.len() - 1)
+        .map(|k| {
+            let mut u = vec![0.0; plant.inputs.len()];
+            u[torque] = match k {
+                k if k < 50 => 1.0,
+                k if k < 100 => -1.0,
+                _ => 0.0,
+            };
+            (u.clone(), u)
+        })
+        .collect();
     let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
-    let mut linear = vec![Vec::new(); names.len()];
-    for k in 0..r.times.len() {
-        let y = &plant.c * z.rows(0, n);
-        for (column, name) in linear.iter_mut().zip(names) {
-            column.push(y[row(name)]);
-        }
-        z[torque] = match k {
-            k if k < 50 => 1.0,
-            k if k < 100 => -1.0,
-            _ => 0.0,
-        };
-        z = &step * &z;
-    }
+    let y = plant.response(0.01, &inputs, 1);
+    let linear = names.iter().map(|name| y.iter().map(|y| y[row(name)]).collect()).collect();
     let columns = r.columns();
     let nonlinear =
         names.iter().map(|name| r.column(columns.iter().position(|c| c == name).unwrap()).unwrap()).collect();
@@ -443,18 +441,13 @@ fn a_force_on_a_floating_hub_moves_it_as_its_plant_says() {
         let r = crate::common::response(&result, ModelKind::Nonlinear);
         let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
         assert_eq!(plant.inputs, ["hub_force_x", "hub_force_y", "hub_torque"]);
-        // (x, u, u') from u(0) = 0.
-        let (n, m) = (plant.a.nrows(), plant.b.ncols());
-        let step = crate::common::exact_step(&plant, 0.01, true);
-        let mut z = nalgebra::DVector::zeros(n + 2 * m);
-        z.rows_mut(n + m, m).copy_from_slice(&rate);
+        // The ramps, linear over each sample's step, from 0.
+        let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..r.times.len() - 1)
+            .map(|k| (rate.map(|c| c * k as f64 * 0.01).to_vec(), rate.map(|c| c * (k + 1) as f64 * 0.01).to_vec()))
+            .collect();
         let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
-        let mut linear = vec![Vec::new(); names.len()];
-        for _ in 0..r.times.len() {
-            let y = &plant.c * z.rows(0, n);
-            linear.iter_mut().zip(names).for_each(|(column, name)| column.push(y[row(name)]));
-            z = &step * &z;
-        }
+        let y = plant.response(0.01, &inputs, 1);
+        let linear: Vec<Vec<f64>> = names.iter().map(|name| y.iter().map(|y| y[row(name)]).collect()).collect();
         let columns = r.columns();
         names
             .iter()
@@ -810,7 +803,7 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str, modes: usize) -> [[f64;
     };
     let off = |omega: f64, modes: Option<usize>, response: &[Vec<f64>; 2]| {
         let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, modes).unwrap();
-        let (n, m) = (plant.a.nrows(), plant.b.ncols());
+        let n = plant.a.nrows();
         match modes {
             None => assert_eq!(
                 (&plant.states[..3], &plant.states[n / 2 - 1]),
@@ -818,16 +811,12 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str, modes: usize) -> [[f64;
             ),
             Some(k) => assert_eq!((&plant.states[..2], n), (&["rigid", "mode1"].map(str::to_owned)[..], 2 * (k + 1))),
         }
-        let step = crate::common::exact_step(&plant, 0.01, false);
         let row = |name: &str| plant.outputs.iter().position(|o| o == name).unwrap();
-        let (mut z, mut linear) = (nalgebra::DVector::zeros(n + m), [Vec::new(), Vec::new()]);
-        for j in 0..response[0].len() {
-            let y = &plant.c * z.rows(0, n);
-            linear[0].push(y[row("hub_omega")]);
-            linear[1].push(y[row(point)]);
-            z[n] = if j < 200 { 0.5 } else { 0.0 };
-            z = &step * &z;
-        }
+        let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..response[0].len() - 1)
+            .map(|j| if j < 200 { (vec![0.5], vec![0.5]) } else { (vec![0.0], vec![0.0]) })
+            .collect();
+        let y = plant.response(0.01, &inputs, 1);
+        let linear = [row("hub_omega"), row(point)].map(|i| y.iter().map(|y| y[i]).collect::<Vec<f64>>());
         [0, 1].map(|j| crate::common::max_abs_diff(linear[j].iter().copied(), &response[j]) / peak(&response[j]))
     };
     let ((full, full_spin), (nonlinear, spin)) = (pushed(ModelKind::Full), pushed(ModelKind::Nonlinear));
