@@ -545,8 +545,6 @@ pub fn linearize(
     Ok(crate::analysis::statespace::free_hub_state_space(&system, &structure, hub.inertia, mass, modes)?)
 }
 
-/// A hub body's structure and its system at rest (no stiffening: nothing spins), damped as the
-/// file says.
 /// The reduced plant `linearize --modes auto` chose: the fewest modes whose response to the
 /// file's own drive stays within `tolerance` of the full plant's.
 #[derive(Clone, Debug)]
@@ -570,29 +568,39 @@ pub fn linearize_auto(
     omega: f64,
     tolerance: Option<f64>,
 ) -> Result<(StateSpace, ModesChoice), SimulationError> {
-    let full = linearize(scenario, omega, None)?;
     let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
-    let drive = |t: f64| -> Result<Vec<f64>, SimulationError> {
+    if let HubDrive::Servo(_) = hub.drive {
+        return Err(SimulationError::ModesAutoServo);
+    }
+    let full = linearize(scenario, omega, None)?;
+    let drive = |t: f64| {
         let torque = match &hub.drive {
             HubDrive::Steps(steps) => HubDrive::steps_torque(steps, t),
             HubDrive::Table(spline) => spline.value(t),
-            HubDrive::Servo(_) => return Err(SimulationError::ModesAutoServo),
+            HubDrive::Servo(_) => unreachable!("refused above"),
         };
         let [fx, fy] = hub.force_at(t);
-        Ok(if hub.floats() { vec![fx, fy, torque] } else { vec![torque] })
+        if hub.floats() {
+            vec![fx, fy, torque]
+        } else {
+            vec![torque]
+        }
     };
     let (dt, steps, every) = (scenario.simulation.dt, scenario.simulation.steps, scenario.output.sample_every);
     // Over each step: the steps' torque held from its start (read at its middle, clear of the
     // switch at its start), a table's linear between its ends.
-    let inputs = (0..steps)
+    let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..steps)
         .map(|k| {
             let (t0, t1) = (k as f64 * dt, (k + 1) as f64 * dt);
             match &hub.drive {
-                HubDrive::Steps(_) => drive(t0 + 0.5 * dt).map(|u| (u.clone(), u)),
-                _ => Ok((drive(t0)?, drive(t1)?)),
+                HubDrive::Steps(_) => {
+                    let u = drive(t0 + 0.5 * dt);
+                    (u.clone(), u)
+                }
+                _ => (drive(t0), drive(t1)),
             }
         })
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect();
     let reference = full.response(dt, &inputs, every);
     let tolerance =
         tolerance.or(scenario.auto.as_ref().map(|a| a.tolerance)).unwrap_or(crate::model::defaults::TOLERANCE);
@@ -634,6 +642,8 @@ pub fn plant_error(names: &[String], full: &[DVector<f64>], ours: &[DVector<f64>
     worst
 }
 
+/// A hub body's structure and its system at rest (no stiffening: nothing spins), damped as the
+/// file says.
 fn at_rest(scenario: &Scenario) -> Result<(crate::model::structure::Structure, LinearSystem), SimulationError> {
     let structure = crate::model::structure::Structure::new(&scenario.layout);
     let mut system = crate::fe::assembly::assemble(&structure);
