@@ -343,8 +343,8 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
         w.sort_by(f64::total_cmp);
         w
     };
-    let full = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
-    let modal = flexbeam::study::compare::linearize(&s, 0.0, Some(6)).unwrap();
+    let full = flexbeam::study::plant::linearize(&s, 0.0, None).unwrap();
+    let modal = flexbeam::study::plant::linearize(&s, 0.0, Some(6)).unwrap();
     assert_eq!((full.a.nrows(), modal.a.nrows()), (2 * 61, 2 * 7));
     for a in [&full.a, &modal.a] {
         for (w, x) in frequencies(a).iter().zip(&exact) {
@@ -357,7 +357,7 @@ fn the_state_space_plant_of_a_beam_on_a_free_hub() {
     // which no choice of basis or mode sign changes, agree output by output to round-off (of
     // the tip's lateral one; the axial `_u` is zero at this order, to round-off).
     let turned = crate::common::scenario(&text.replace("angle_deg = 0.0", "angle_deg = 30.0"));
-    let turned = flexbeam::study::compare::linearize(&turned, 0.0, Some(6)).unwrap();
+    let turned = flexbeam::study::plant::linearize(&turned, 0.0, Some(6)).unwrap();
     let mut powers = (modal.b.clone(), turned.b.clone());
     for k in 1..=6 {
         powers = (&modal.a * &powers.0, &turned.a * &powers.1);
@@ -412,7 +412,7 @@ fn modes_auto_sizes_the_plant_by_its_response_to_the_file_s_torque() {
                 [simulation]\nt_end = 20.0\ndt = 1.0e-2\nmodels = [\"full\"]\n";
     let s = crate::common::scenario(text);
     let choose = |tolerance: f64| {
-        let (plant, choice) = flexbeam::study::compare::linearize_auto(&s, 0.0, Some(tolerance)).unwrap();
+        let (plant, choice) = flexbeam::study::plant::linearize_auto(&s, 0.0, Some(tolerance)).unwrap();
         let (k, error) = (choice.modes, choice.error);
         assert!(error <= tolerance && choice.tried.len() == k && choice.tried[k - 1] == (k, error), "{choice:?}");
         assert!(k == 1 || choice.tried[k - 2].1 > tolerance, "{choice:?}");
@@ -428,10 +428,10 @@ fn modes_auto_sizes_the_plant_by_its_response_to_the_file_s_torque() {
             (vec![tau], vec![tau])
         })
         .collect();
-    let full = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    let full = flexbeam::study::plant::linearize(&s, 0.0, None).unwrap();
     // The choice's error is the chosen plant's against the full one under this drive.
     let (y_full, y_ours) = (full.response(0.01, &inputs, 1), plant.response(0.01, &inputs, 1));
-    let error = flexbeam::study::compare::plant_error(&full.outputs, &y_full, &y_ours);
+    let error = flexbeam::study::plant::plant_error(&full.outputs, &y_full, &y_ours);
     assert!((error / tight.error - 1.0).abs() < 1e-9, "{error} against the choice's {}", tight.error);
     let peak = |name: &str| reference[name].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let off = |plant: &flexbeam::analysis::statespace::StateSpace, name: &str, column: &str| {
@@ -493,7 +493,7 @@ fn a_plant_s_response_to_a_ramp_is_exact() {
 /// not finite, or of another length, is infinitely off.
 #[test]
 fn a_plant_s_error_is_read_as_auto_s_tolerance() {
-    use flexbeam::study::compare::plant_error;
+    use flexbeam::study::plant::plant_error;
     let names: Vec<String> =
         ["hub_theta", "hub_omega", "hub_x", "hub_y", "a_v", "a_u", "b_v"].iter().map(|s| s.to_string()).collect();
     let full = vec![nalgebra::DVector::from_vec(vec![2.0, 9.0, 4.0, -8.0, 1.0, 7.0, -5.0])];
@@ -525,7 +525,7 @@ fn a_damped_plant_decays() {
     // Rayleigh damping matched at the held hub's modes; the coupled mode's ratio is its own.
     assert!(zeta > 0.0 && zeta < 0.2, "{zeta}");
     for basis in [None, Some(4)] {
-        let plant = flexbeam::study::compare::linearize(&s, 0.0, basis).unwrap();
+        let plant = flexbeam::study::plant::linearize(&s, 0.0, basis).unwrap();
         let eigenvalues = plant.a.complex_eigenvalues();
         let flexible: Vec<_> = eigenvalues.iter().filter(|z| z.norm() > 1e-3).collect();
         assert!(flexible.iter().all(|z| z.re < 0.0), "{basis:?}: a mode grows");

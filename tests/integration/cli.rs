@@ -1055,7 +1055,7 @@ fn linearize_modes_auto_writes_its_choice_and_refuses_what_it_cannot_size() {
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("modes auto: {modes} flexible modes")));
     for (args, says, code) in [
         (vec!["--modes", "six"], "--modes", 2),
-        (vec!["--tolerance", "1e-2"], "--tolerance: only with --modes auto", 2),
+        (vec!["--tolerance", "1e-2"], "--tolerance: only with modes auto", 2),
         (vec!["--modes", "auto", "--tolerance", "0"], "--tolerance: must be a positive number", 2),
     ] {
         let o = flexbeam(&[&["linearize", file.as_str(), "--out", out], &args[..]].concat());

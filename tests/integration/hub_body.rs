@@ -367,7 +367,7 @@ fn nonlinear_and_linear(text: &str, names: &[&str]) -> (Vec<Vec<f64>>, Vec<Vec<f
     let s = crate::common::scenario(text);
     let result = crate::common::run_scenario(text);
     let r = crate::common::response(&result, ModelKind::Nonlinear);
-    let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    let plant = flexbeam::study::plant::linearize(&s, 0.0, None).unwrap();
     // The torque held over each sample's step, the plant's other inputs zero.
     let torque = plant.inputs.iter().position(|i| i == "hub_torque").unwrap();
     let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..r.times.len() - 1)
@@ -407,7 +407,7 @@ fn small_motions_of_a_tree_on_a_floating_hub_are_those_of_its_plant() {
         assert!(off < bound, "{name}: the nonlinear model is off the floating plant by {off} of its peak {}", peak(y));
     }
     let s = crate::common::scenario(&tree);
-    let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+    let plant = flexbeam::study::plant::linearize(&s, 0.0, None).unwrap();
     assert_eq!(plant.inputs, ["hub_force_x", "hub_force_y", "hub_torque"]);
     assert_eq!(plant.outputs[..4], ["hub_theta", "hub_omega", "hub_x", "hub_y"]);
 }
@@ -439,7 +439,7 @@ fn a_force_on_a_floating_hub_moves_it_as_its_plant_says() {
         let s = flexbeam::model::scenario::Scenario::from_file(&file).unwrap();
         let result = flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap();
         let r = crate::common::response(&result, ModelKind::Nonlinear);
-        let plant = flexbeam::study::compare::linearize(&s, 0.0, None).unwrap();
+        let plant = flexbeam::study::plant::linearize(&s, 0.0, None).unwrap();
         assert_eq!(plant.inputs, ["hub_force_x", "hub_force_y", "hub_torque"]);
         // The ramps, linear over each sample's step, from 0.
         let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..r.times.len() - 1)
@@ -756,8 +756,8 @@ fn the_spinning_plant_on_all_its_modes_is_the_full_plant() {
                 [hub]\ninertia = 50.0\n[motion]\nprofile = \"torque\"\ntorque_steps = [[0.0, 1.0]]\n\
                 [damping]\nratio = 0.05\n[simulation]\nt_end = 1.0\nmodels = [\"full\"]\n";
     let s = crate::common::scenario(text);
-    let full = flexbeam::study::compare::linearize(&s, 0.95, None).unwrap();
-    let modal = flexbeam::study::compare::linearize(&s, 0.95, Some(30)).unwrap();
+    let full = flexbeam::study::plant::linearize(&s, 0.95, None).unwrap();
+    let modal = flexbeam::study::plant::linearize(&s, 0.95, Some(30)).unwrap();
     assert_eq!((modal.a.nrows(), modal.outputs.clone()), (full.a.nrows(), full.outputs.clone()));
     let mut powers = (full.b.clone(), modal.b.clone());
     for k in 0..6 {
@@ -802,7 +802,7 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str, modes: usize) -> [[f64;
         ([difference(rate(r1), rate(r0)), difference(deflection(r1), deflection(r0))], spin)
     };
     let off = |omega: f64, modes: Option<usize>, response: &[Vec<f64>; 2]| {
-        let plant = flexbeam::study::compare::linearize(&crate::common::scenario(&base), omega, modes).unwrap();
+        let plant = flexbeam::study::plant::linearize(&crate::common::scenario(&base), omega, modes).unwrap();
         let n = plant.a.nrows();
         match modes {
             None => assert_eq!(

@@ -19,6 +19,7 @@ use flexbeam::model::scenario::{ModelKind, Scenario};
 use flexbeam::output::write_run;
 use flexbeam::study::auto::Decision;
 use flexbeam::study::compare as study;
+use flexbeam::study::plant::{plant, ModesArg, Plant, PlantRequest};
 
 /// Appends one formatted line to a String.
 macro_rules! emit {
@@ -855,31 +856,10 @@ fn linearize_command(
 ) -> Result<Exit, Failed> {
     let scenario = load(file)?;
     check_output_folder(out)?;
-    if !omega.is_finite() {
-        return Err(Failed::bad_input(anyhow::anyhow!("--omega: must be a finite number of rad/s, got {omega}")));
-    }
-    let auto = modes == Some("auto");
-    let count = match modes.filter(|_| !auto).map(str::parse::<usize>) {
-        None => None,
-        Some(Ok(k)) => Some(k),
-        Some(Err(_)) => {
-            let given = modes.unwrap_or_default();
-            return Err(Failed::bad_input(anyhow::anyhow!("--modes: a number of modes or auto, got {given}")));
-        }
-    };
-    match tolerance {
-        Some(_) if !auto => return Err(Failed::bad_input(anyhow::anyhow!("--tolerance: only with --modes auto"))),
-        Some(t) if !(t.is_finite() && t > 0.0) => {
-            return Err(Failed::bad_input(anyhow::anyhow!("--tolerance: must be a positive number, got {t}")))
-        }
-        _ => {}
-    }
-    let (model, choice) = match auto {
-        true => study::linearize_auto(&scenario, omega, tolerance).map(|(m, c)| (m, Some(c))),
-        false => study::linearize(&scenario, omega, count).map(|m| (m, None)),
-    }
-    .map_err(|e| Failed::computing(file, e))?;
-    let count = choice.as_ref().map_or(count, |c| Some(c.modes));
+    let modes = modes.map(|m| m.parse().map_or(ModesArg::Name(m), ModesArg::Count));
+    let request = PlantRequest::new(omega, modes, tolerance)
+        .map_err(|e| Failed::bad_input(anyhow::anyhow!("--{}: {}", e.argument, e.problem)))?;
+    let Plant { model, choice, modes: count } = plant(&scenario, &request).map_err(|e| Failed::computing(file, e))?;
     let rigid = if model.inputs.len() == 1 { "the rigid rotation" } else { "the three rigid motions" };
     let basis = count.map_or("the full basis".to_owned(), |k| format!("the basis of {rigid} and {k} flexible modes"));
     let unit = |input: &String| if input == "hub_torque" { format!("{input} (N m)") } else { format!("{input} (N)") };

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use flexbeam::analysis::simulation::{run_each, Response, RunResult, SimulationError, Status};
 use flexbeam::model::scenario::{ModelKind, Scenario, ScenarioError};
 use flexbeam::study::compare as study;
+use flexbeam::study::plant;
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -383,24 +384,14 @@ impl PyScenario {
         tolerance: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (scenario, file) = (self.scenario.clone(), self.file.clone());
-        let (count, auto) = match modes {
-            None => (None, false),
-            Some(ModesArg::Count(k)) => (Some(k), false),
-            Some(ModesArg::Named(name)) if name == "auto" => (None, true),
-            Some(ModesArg::Named(name)) => {
-                return Err(PyValueError::new_err(format!("modes: a number of modes or \"auto\", got {name:?}")))
-            }
-        };
-        if tolerance.is_some() && !auto {
-            return Err(PyValueError::new_err("tolerance: only with modes=\"auto\""));
-        }
-        let (model, choice) = py.detach(move || {
-            match auto {
-                true => study::linearize_auto(&scenario, omega, tolerance).map(|(m, c)| (m, Some(c))),
-                false => study::linearize(&scenario, omega, count).map(|m| (m, None)),
-            }
-            .map_err(|e| simulation_error(&file, e))
-        })?;
+        let modes = modes.as_ref().map(|m| match m {
+            ModesArg::Count(k) => plant::ModesArg::Count(*k),
+            ModesArg::Named(name) => plant::ModesArg::Name(name),
+        });
+        let request =
+            plant::PlantRequest::new(omega, modes, tolerance).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let plant::Plant { model, choice, .. } =
+            py.detach(move || plant::plant(&scenario, &request).map_err(|e| simulation_error(&file, e)))?;
         let dense = |m: &nalgebra::DMatrix<f64>| -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
             let rows: Vec<f64> = m.transpose().iter().copied().collect();
             PyArray1::from_vec(py, rows).reshape([m.nrows(), m.ncols()])

@@ -365,6 +365,15 @@ def test_linearize_is_flexbeam_linearize_and_its_matrix_market_files_read_back(t
     assert auto["modes_auto"]["error"] <= 1e-2
     with pytest.raises(ValueError, match="auto"):
         flexbeam.Scenario.from_toml(str(path)).linearize(modes="six")
+    # The arguments are checked as the command line checks them.
+    for kwargs, says in [
+        (dict(modes="auto", tolerance=0.0), "tolerance: must be a positive number"),
+        (dict(modes="auto", tolerance=-1e-3), "tolerance: must be a positive number"),
+        (dict(modes=3, tolerance=1e-2), "tolerance: only with modes auto"),
+        (dict(omega=float("nan")), "omega: must be a finite number"),
+    ]:
+        with pytest.raises(ValueError, match=says):
+            flexbeam.Scenario.from_toml(str(path)).linearize(**kwargs)
 
 
 def test_linearize_about_a_spin_is_the_command_line_s_and_stiffer(tmp_path):

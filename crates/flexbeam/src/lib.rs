@@ -1,6 +1,7 @@
 //! flexbeam: planar structures of straight beams (chains and trees, clamped to a hub at any
-//! points, carrying point masses) on a hub whose rigid-body motion is prescribed, modelled with
-//! finite elements that keep the motion-induced stiffening (Choi & Yoo 2000, generalised as in
+//! points, carrying point masses) on a hub whose rigid-body motion is prescribed or is a body's
+//! own (driven by a torque, floating free, or tracking a slew by a servo), modelled with finite
+//! elements that keep the motion-induced stiffening (Choi & Yoo 2000, generalised as in
 //! `docs/design.md`), in full and modally reduced form, and with a geometrically nonlinear
 //! reference.
 //!
@@ -16,7 +17,8 @@
 //! - [`time`]: the time stepping of the linear and nonlinear models;
 //! - [`analysis`]: a run (build, integrate, recover the output points), statics and spectra;
 //! - [`output`]: the files a run writes (CSV, JSON, atomic writes);
-//! - [`study`]: the studies of many runs (`compare`, `auto`, sweeps, checks).
+//! - [`study`]: the studies of many runs (`compare`, `auto`, sweeps, checks) and a hub body's
+//!   plant (`linearize`).
 //!
 //! The command line, its figures and its HTML report are the crate `flexbeam-cli`.
 //!
@@ -31,7 +33,8 @@
 //! - the modes and critical speeds: [`analysis::vibration::spectrum`]; statics:
 //!   [`analysis::statics::steady`]; the matrices: [`fe::assembly::assemble`],
 //!   [`fe::stiffening::with_stiffening`];
-//! - the model for a tolerance: [`study::auto::plan`];
+//! - the model for a tolerance: [`study::auto::plan`]; a hub body's state-space plant:
+//!   [`study::plant::plant`];
 //! - the files: [`output::write_run`], [`output::matrices`].
 //!
 //! A spin-up of a 10 m beam to 6 rad/s in 15 s (the paper's Fig. 2), by the modally reduced

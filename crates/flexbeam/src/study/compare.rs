@@ -8,9 +8,8 @@ use std::time::Instant;
 
 use crate::analysis::recovery::OutputPoints;
 use crate::analysis::simulation::{
-    max_lateral_difference, simulate, DampingUsed, FullModel, ReducedModel, Response, SimulationError, Status,
+    max_lateral_difference, simulate, FullModel, ReducedModel, Response, SimulationError, Status,
 };
-use crate::analysis::statespace::StateSpace;
 use crate::analysis::statics::{steady, StaticDeflection, StaticModel};
 use crate::analysis::vibration::{
     critical_hub_acceleration, critical_speed, free_hub_spectrum, servo_hub_spectrum, spectrum, Spectrum,
@@ -22,8 +21,8 @@ use crate::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
 use crate::model::scenario::Recovery;
 use crate::model::scenario::{fingerprint, ModelKind, Scenario, ScenarioError};
 use crate::solve::linalg::EigenError;
+use crate::study::plant::at_rest;
 use crate::study::reference::{largest_difference, nonlinear_run, reference, Estimate};
-use nalgebra::DVector;
 
 /// One of the paper's Table 2 cases: its file as shipped in `scenarios/` (built into the
 /// binary), the paper's full and reduced times (s, on its hardware of 2000), and whether the study
@@ -509,147 +508,6 @@ fn free_hub_campbell(
         critical_hub_acceleration: None,
         note: Some(note),
     })
-}
-
-/// `flexbeam linearize`: the state-space model from the hub torque of a scenario's hub body at
-/// rest, in the full basis or in that of the rigid rotation and `modes` flexible modes; or about
-/// the steady spin `omega` (a fixed pivot, no gravity, the full basis).
-pub fn linearize(
-    scenario: &Scenario,
-    omega: f64,
-    modes: Option<usize>,
-) -> Result<crate::analysis::statespace::StateSpace, SimulationError> {
-    let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
-    if omega != 0.0 {
-        let refused = if hub.floats() {
-            Some("about a fixed pivot only (pivot = \"fixed\"): a free hub's centre is not steady in a spin")
-        } else if scenario.motion.gravity != [0.0, 0.0] {
-            Some("without gravity only: gravity turns in the frame of a spinning hub, so no state is steady")
-        } else {
-            None
-        };
-        if let Some(why) = refused {
-            return Err(SimulationError::SpinningPlant(why));
-        }
-        let full = FullModel::build(scenario)?;
-        return crate::analysis::statespace::spinning_hub_state_space(
-            &full.system,
-            &full.structure,
-            hub.inertia,
-            omega,
-            modes,
-        );
-    }
-    let mass = hub.free_mass();
-    let (structure, system) = at_rest(scenario)?;
-    Ok(crate::analysis::statespace::free_hub_state_space(&system, &structure, hub.inertia, mass, modes)?)
-}
-
-/// The reduced plant `linearize --modes auto` chose: the fewest modes whose response to the
-/// file's own drive stays within `tolerance` of the full plant's.
-#[derive(Clone, Debug)]
-pub struct ModesChoice {
-    pub modes: usize,
-    /// Its error: [`plant_error`].
-    pub error: f64,
-    /// Relative to each output group's peak ([`plant_error`]).
-    pub tolerance: f64,
-    /// Every count tried, with its error.
-    pub tried: Vec<(usize, f64)>,
-}
-
-/// The plant of [`linearize`] on the fewest modes (1, 2, ...) whose response to the file's
-/// drive (its torque steps or table, and a floating hub's force), over the run at its step and
-/// from rest, stays within `tolerance` of the full plant's ([`plant_error`]; None: an `auto`
-/// file's tolerance, else `auto`'s default 1e-3). About a spin the drive is read as a push on
-/// the steady spin. A servo's file has no drive of its own.
-pub fn linearize_auto(
-    scenario: &Scenario,
-    omega: f64,
-    tolerance: Option<f64>,
-) -> Result<(StateSpace, ModesChoice), SimulationError> {
-    let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
-    if let HubDrive::Servo(_) = hub.drive {
-        return Err(SimulationError::ModesAutoServo);
-    }
-    let full = linearize(scenario, omega, None)?;
-    let drive = |t: f64| {
-        let torque = match &hub.drive {
-            HubDrive::Steps(steps) => HubDrive::steps_torque(steps, t),
-            HubDrive::Table(spline) => spline.value(t),
-            HubDrive::Servo(_) => unreachable!("refused above"),
-        };
-        let [fx, fy] = hub.force_at(t);
-        if hub.floats() {
-            vec![fx, fy, torque]
-        } else {
-            vec![torque]
-        }
-    };
-    let (dt, steps, every) = (scenario.simulation.dt, scenario.simulation.steps, scenario.output.sample_every);
-    // Over each step: the steps' torque held from its start (read at its middle, clear of the
-    // switch at its start), a table's linear between its ends.
-    let inputs: Vec<(Vec<f64>, Vec<f64>)> = (0..steps)
-        .map(|k| {
-            let (t0, t1) = (k as f64 * dt, (k + 1) as f64 * dt);
-            match &hub.drive {
-                HubDrive::Steps(_) => {
-                    let u = drive(t0 + 0.5 * dt);
-                    (u.clone(), u)
-                }
-                _ => (drive(t0), drive(t1)),
-            }
-        })
-        .collect();
-    let reference = full.response(dt, &inputs, every);
-    let tolerance =
-        tolerance.or(scenario.auto.as_ref().map(|a| a.tolerance)).unwrap_or(crate::model::defaults::TOLERANCE);
-    let mut tried = Vec::new();
-    let most = scenario.dofs();
-    for modes in 1..most {
-        let plant = linearize(scenario, omega, Some(modes))?;
-        let error = plant_error(&full.outputs, &reference, &plant.response(dt, &inputs, every));
-        tried.push((modes, error));
-        if error <= tolerance {
-            return Ok((plant, ModesChoice { modes, error, tolerance, tried }));
-        }
-    }
-    // Every mode: the full plant in other coordinates.
-    let plant = linearize(scenario, omega, Some(most))?;
-    let error = plant_error(&full.outputs, &reference, &plant.response(dt, &inputs, every));
-    tried.push((most, error));
-    Ok((plant, ModesChoice { modes: most, error, tolerance, tried }))
-}
-
-/// The largest difference of `ours` from `full` (outputs named `names`, at the same samples):
-/// the hub angle's over its peak, a floating hub centre's over its larger peak, and the beam ends'
-/// lateral deflections over the largest of their peaks (`auto`'s tolerance).
-pub fn plant_error(names: &[String], full: &[DVector<f64>], ours: &[DVector<f64>]) -> f64 {
-    if ours.len() != full.len() || ours.iter().any(|y| y.iter().any(|v| !v.is_finite())) {
-        return f64::INFINITY;
-    }
-    let groups: [&dyn Fn(&str) -> bool; 3] =
-        [&|n| n == "hub_theta", &|n| n == "hub_x" || n == "hub_y", &|n| n.ends_with("_v")];
-    let mut worst = 0.0_f64;
-    for member in groups {
-        let rows: Vec<usize> = (0..names.len()).filter(|&i| member(&names[i])).collect();
-        let peak = full.iter().flat_map(|y| rows.iter().map(move |&i| y[i].abs())).fold(0.0, f64::max);
-        if peak > 0.0 {
-            let off = full.iter().zip(ours).flat_map(|(a, b)| rows.iter().map(move |&i| (a[i] - b[i]).abs()));
-            worst = worst.max(off.fold(0.0, f64::max) / peak);
-        }
-    }
-    worst
-}
-
-/// A hub body's structure and its system at rest (no stiffening: nothing spins), damped as the
-/// file says.
-fn at_rest(scenario: &Scenario) -> Result<(crate::model::structure::Structure, LinearSystem), SimulationError> {
-    let structure = crate::model::structure::Structure::new(&scenario.layout);
-    let mut system = crate::fe::assembly::assemble(&structure);
-    let damping = scenario.damping.map(|d| DampingUsed::resolve(d, &system)).transpose()?;
-    system.damping = damping.map(|d| d.rayleigh.matrix(&system));
-    Ok((structure, system))
 }
 
 /// One model of the accuracy ladder.
