@@ -1007,7 +1007,11 @@ impl HubInstant {
     /// What the linear models' equations read of this motion under gravity `g` (inertial axes):
     /// `c = (R^T (A - g), omega', omega^2)`, the centre's acceleration less gravity in hub axes.
     pub fn frame_state(&self, g: [f64; 2]) -> MotionState {
-        let (s, c) = self.angle.sin_cos();
+        self.frame_state_turned(g, self.angle.sin_cos())
+    }
+
+    /// [`frame_state`](Self::frame_state) with `(sin, cos)` of the hub's angle given.
+    pub(crate) fn frame_state_turned(&self, g: [f64; 2], (s, c): (f64, f64)) -> MotionState {
         let a = [self.acceleration[0] - g[0], self.acceleration[1] - g[1]];
         let along = [c * a[0] + s * a[1], -s * a[0] + c * a[1]];
         MotionState { omega: self.omega, c: PerTerm([along[0], along[1], self.omega_dot, self.omega * self.omega]) }

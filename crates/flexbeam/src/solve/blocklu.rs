@@ -258,6 +258,18 @@ impl<const W: usize> NodeFactors<W> {
         Self { multiplier: [Lanes([0.0; W]); 9], inverse: [Lanes([0.0; W]); 9], upper: [Lanes([0.0; W]); 9] };
 }
 
+/// Products a solve adds to its right-hand side beside `M q + C w`: `sum_k d_k S_k z + e G u`,
+/// the terms of S(t) (and G) at a state other than the one factored (a hub body's step, whose
+/// motion is an unknown of the step, holds S(t) at an earlier state and corrects for the change).
+#[derive(Clone, Copy, Debug)]
+pub struct Changed<'a> {
+    /// `d_k`, one per term `S_k` in the kernel's order.
+    pub terms: &'a [f64],
+    pub z: &'a [f64],
+    pub gyroscopic: f64,
+    pub u: &'a [f64],
+}
+
 /// The Newmark step's linear algebra for a tree-structured block system.
 #[derive(Clone, Debug)]
 pub struct BlockNewmark {
@@ -282,8 +294,9 @@ pub struct BlockNewmark {
     factors: Vec<NodeFactors>,
     /// The children's updates `sum_c W_c A_ci` of each node during the factorisation.
     updates: Vec<LaneBlock>,
-    /// q, w and rhs padded to whole nodes, when the order is not a multiple of 3.
-    padded: Option<[Vec<f64>; 3]>,
+    /// q, w, rhs and a change's z and u padded to whole nodes, when the order is not a multiple
+    /// of 3.
+    padded: Option<[Vec<f64>; 5]>,
 }
 
 impl BlockNewmark {
@@ -339,16 +352,30 @@ impl BlockNewmark {
 
     /// `rhs <- S(t)^-1 (rhs + M q + (C_d + c G) w)` for the state factored in `lane`.
     pub fn solve(&mut self, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
-        let Some([mut qp, mut wp, mut rp]) = self.padded.take() else {
-            return sweep(self, lane, q, w, rhs);
+        self.solve_with(lane, q, w, None, rhs)
+    }
+
+    /// [`solve`](Self::solve) with `changed`'s products in the right-hand side too.
+    pub fn solve_changed(&mut self, lane: usize, q: &[f64], w: &[f64], changed: &Changed, rhs: &mut [f64]) {
+        self.solve_with(lane, q, w, Some(changed), rhs)
+    }
+
+    fn solve_with(&mut self, lane: usize, q: &[f64], w: &[f64], changed: Option<&Changed>, rhs: &mut [f64]) {
+        let Some([mut qp, mut wp, mut rp, mut zp, mut up]) = self.padded.take() else {
+            return sweep(self, lane, q, w, changed, rhs);
         };
         let n = q.len();
         qp[..n].copy_from_slice(q);
         wp[..n].copy_from_slice(w);
         rp[..n].copy_from_slice(rhs);
-        sweep(self, lane, &qp, &wp, &mut rp);
+        let changed = changed.map(|c| {
+            zp[..n].copy_from_slice(c.z);
+            up[..n].copy_from_slice(c.u);
+            Changed { z: &zp[..], u: &up[..], ..*c }
+        });
+        sweep(self, lane, &qp, &wp, changed.as_ref(), &mut rp);
         rhs.copy_from_slice(&rp[..n]);
-        self.padded = Some([qp, wp, rp]);
+        self.padded = Some([qp, wp, rp, zp, up]);
     }
 }
 
@@ -429,36 +456,136 @@ fn factor_nodes<const N: usize, const FMA: bool, const W: usize>(
     Ok(())
 }
 
-/// [`BlockNewmark::solve`]: the right-hand side `rhs + M q + (C_d + c G) w` node by node with
-/// the forward substitution, then the back substitution. Compiled also for AVX2 with FMA, as
-/// [`factor_lanes`].
+/// [`BlockNewmark::solve`]: the right-hand side `rhs + M q + (C_d + c G) w` (and a change's
+/// products) node by node with the forward substitution, then the back substitution. Compiled
+/// also for AVX2 with FMA, as [`factor_lanes`].
 #[multiversion(targets("x86_64+avx2+fma"))]
-fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], rhs: &mut [f64]) {
-    let c = kernel.c[lane];
-    let (mass, gyroscopic) = (&kernel.mass, &kernel.gyroscopic);
-    // Node i's blocks of M q + c G w: `[A_ip, A_ii]` times x_p, x_i into row i, `A_pi x_i` into row p.
-    let own = |i: usize, p: Option<usize>| {
-        let mut r = mul(&mass[i][1], &node(q, i)) + mul(&gyroscopic[i][1], &node(w, i)) * c;
-        if let Some(p) = p {
-            r += mul(&mass[i][0], &node(q, p)) + mul(&gyroscopic[i][0], &node(w, p)) * c;
-        }
-        r
+fn sweep(kernel: &BlockNewmark, lane: usize, q: &[f64], w: &[f64], changed: Option<&Changed>, rhs: &mut [f64]) {
+    let Some(changed) = changed else {
+        let rows = Rows::<0, false>::of(kernel, lane, q, w, &[], None);
+        return substitute(&kernel.parents, &kernel.factors, lane, rhs, &rows);
     };
-    let to_parent = |i: usize| mul(&mass[i][2], &node(q, i)) + mul(&gyroscopic[i][2], &node(w, i)) * c;
-    if kernel.damping.is_none() {
-        return substitute(&kernel.parents, &kernel.factors, lane, rhs, own, to_parent);
+    // The terms that changed, without allocating; the sum over them unrolled.
+    let mut terms = [(0.0, &kernel.effective[..]); MAX_TERMS];
+    let mut count = 0;
+    for (d, t) in changed.terms.iter().zip(&kernel.effective_terms).filter(|(d, _)| **d != 0.0) {
+        terms[count] = (*d, &t[..]);
+        count += 1;
     }
-    // Damped: the same with the lane's `C_d + c G` in place of `c G` (as many products).
-    let velocity = &kernel.velocity[lane];
-    let own_damped = |i: usize, p: Option<usize>| {
-        let mut r = mul(&mass[i][1], &node(q, i)) + mul(&velocity[i][1], &node(w, i));
-        if let Some(p) = p {
-            r += mul(&mass[i][0], &node(q, p)) + mul(&velocity[i][0], &node(w, p));
+    let (parents, factors, changed) = (&kernel.parents, &kernel.factors, Some(changed));
+    match count {
+        0 => substitute(parents, factors, lane, rhs, &Rows::<0, true>::of(kernel, lane, q, w, &terms, changed)),
+        1 => substitute(parents, factors, lane, rhs, &Rows::<1, true>::of(kernel, lane, q, w, &terms, changed)),
+        2 => substitute(parents, factors, lane, rhs, &Rows::<2, true>::of(kernel, lane, q, w, &terms, changed)),
+        3 => substitute(parents, factors, lane, rhs, &Rows::<3, true>::of(kernel, lane, q, w, &terms, changed)),
+        4 => substitute(parents, factors, lane, rhs, &Rows::<4, true>::of(kernel, lane, q, w, &terms, changed)),
+        _ => substitute(parents, factors, lane, rhs, &Rows::<MAX_TERMS, true>::of(kernel, lane, q, w, &terms, changed)),
+    }
+}
+
+/// What the substitutions add to each node's rows as they go: `[A_ip, A_ii]` times x_p, x_i into
+/// row i ([`own`](Self::own)) and `A_pi x_i` into row p ([`to_parent`](Self::to_parent)).
+trait NodeRows {
+    fn own(&self, i: usize, p: Option<usize>) -> Vector3<f64>;
+    fn to_parent(&self, i: usize) -> Vector3<f64>;
+}
+
+/// Nothing: a plain solve.
+struct NoRows;
+
+impl NodeRows for NoRows {
+    #[inline(always)]
+    fn own(&self, _: usize, _: Option<usize>) -> Vector3<f64> {
+        Vector3::zeros()
+    }
+
+    #[inline(always)]
+    fn to_parent(&self, _: usize) -> Vector3<f64> {
+        Vector3::zeros()
+    }
+}
+
+/// The Newmark step's right-hand side `M q + c V w`, `V = G` (or `C_d + c G` with c = 1 where
+/// there is damping), and with `CHANGED` a change's `sum_k d_k S_k z + e G u` over its `N`
+/// terms.
+struct Rows<'a, const N: usize, const CHANGED: bool> {
+    mass: &'a [BlockRow],
+    velocity: &'a [BlockRow],
+    c: f64,
+    damped: bool,
+    gyroscopic: &'a [BlockRow],
+    terms: [(f64, &'a [BlockRow]); N],
+    q: &'a [f64],
+    w: &'a [f64],
+    z: &'a [f64],
+    u: &'a [f64],
+    e: f64,
+}
+
+impl<'a, const N: usize, const CHANGED: bool> Rows<'a, N, CHANGED> {
+    #[inline(always)]
+    fn of(
+        kernel: &'a BlockNewmark,
+        lane: usize,
+        q: &'a [f64],
+        w: &'a [f64],
+        terms: &[(f64, &'a [BlockRow])],
+        changed: Option<&Changed<'a>>,
+    ) -> Self {
+        let (velocity, c) = match &kernel.damping {
+            Some(_) => (&kernel.velocity[lane][..], 1.0),
+            None => (&kernel.gyroscopic[..], kernel.c[lane]),
+        };
+        Rows {
+            mass: &kernel.mass,
+            velocity,
+            c,
+            damped: kernel.damping.is_some(),
+            gyroscopic: &kernel.gyroscopic,
+            terms: std::array::from_fn(|k| terms[k]),
+            q,
+            w,
+            z: changed.map_or(&[], |c| c.z),
+            u: changed.map_or(&[], |c| c.u),
+            e: changed.map_or(0.0, |c| c.gyroscopic),
         }
-        r
-    };
-    let to_parent_damped = |i: usize| mul(&mass[i][2], &node(q, i)) + mul(&velocity[i][2], &node(w, i));
-    substitute(&kernel.parents, &kernel.factors, lane, rhs, own_damped, to_parent_damped)
+    }
+
+    /// Block b of node i's row (0: A_ip, 1: A_ii, 2: A_pi) times node x of the vectors.
+    #[inline(always)]
+    fn product(&self, i: usize, b: usize, x: usize) -> Vector3<f64> {
+        let (mass, velocity) = (&self.mass[i][b], &self.velocity[i][b]);
+        if !CHANGED {
+            return mul(mass, &node(self.q, x)) + mul(velocity, &node(self.w, x)) * self.c;
+        }
+        let zx = node(self.z, x);
+        let mut r = mul(mass, &node(self.q, x));
+        for (d, t) in &self.terms {
+            r += mul(&t[i][b], &zx) * *d;
+        }
+        if self.damped {
+            r + mul(velocity, &node(self.w, x)) + mul(&self.gyroscopic[i][b], &node(self.u, x)) * self.e
+        } else {
+            // V = G: one product of G with c w + e u.
+            r + mul(velocity, &(node(self.w, x) * self.c + node(self.u, x) * self.e))
+        }
+    }
+}
+
+impl<const N: usize, const CHANGED: bool> NodeRows for Rows<'_, N, CHANGED> {
+    #[inline(always)]
+    fn own(&self, i: usize, p: Option<usize>) -> Vector3<f64> {
+        let r = self.product(i, 1, i);
+        match p {
+            Some(p) => r + self.product(i, 0, p),
+            None => r,
+        }
+    }
+
+    #[inline(always)]
+    fn to_parent(&self, i: usize) -> Vector3<f64> {
+        self.product(i, 2, i)
+    }
 }
 
 /// The forward substitution, leaves first, `y_i = r_i + own(i) - sum_c (W_c y_c - to_parent(c))`,
@@ -470,18 +597,17 @@ fn substitute<const W: usize>(
     factors: &[NodeFactors<W>],
     lane: usize,
     rhs: &mut [f64],
-    own: impl Fn(usize, Option<usize>) -> Vector3<f64>,
-    to_parent: impl Fn(usize) -> Vector3<f64>,
+    rows: &impl NodeRows,
 ) {
     // What node i + 1 pushes into row i when i is its parent, carried in registers (a chain's
     // every step); pushes into other rows go through memory.
     let mut carried = Vector3::zeros();
     for (i, f) in factors.iter().enumerate().rev() {
-        let y = node(rhs, i) + own(i, parents[i]) + carried;
+        let y = node(rhs, i) + rows.own(i, parents[i]) + carried;
         set_node(rhs, i, y);
         carried = Vector3::zeros();
         if let Some(p) = parents[i] {
-            let pushed = to_parent(i) - lane_mul(&f.multiplier, lane, &y);
+            let pushed = rows.to_parent(i) - lane_mul(&f.multiplier, lane, &y);
             if p + 1 == i {
                 carried = pushed;
             } else {
@@ -552,7 +678,7 @@ fn factor_one(lu: &mut BlockLu) -> Result<(), NearlySingularBlock> {
 /// [`BlockLu::solve_in_place`]'s substitutions, compiled as [`factor_lanes`].
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn solve_one(parents: &[Option<usize>], factors: &[NodeFactors<1>], b: &mut [f64]) {
-    substitute(parents, factors, 0, b, |_, _| Vector3::zeros(), |_| Vector3::zeros());
+    substitute(parents, factors, 0, b, &NoRows);
 }
 
 #[cfg(test)]

@@ -16,24 +16,24 @@
 //! in omega and q left to the iterations, which contract by about `omega dt`. S(t) is factored at
 //! the state of the step where it is formed and held while the iterations contract. Each
 //! correction is taken in displacement form, as the prescribed motion's step is: the held S(t)
-//! solves `M q* + C w` and the load in one sweep, and only the terms that changed since it was
-//! held (`(c_j - c_j,h) (K_Gj + ...)`, `2 (omega - omega_h) G`) are multiplied out; in
+//! solves `M q* + C w`, the load and the products of the terms that changed since it was held
+//! (`(c_j - c_j,h) (K_Gj + ...)`, `2 (omega - omega_h) G`) in one sweep
+//! (`Kernel::solve_changed`); in
 //! increments, from the whole residual, where the displacement form's round-off would show
 //! ([`crate::time::linear::ROUND_OFF_LIMIT`]).
 
 use std::ops::ControlFlow;
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 use crate::fe::assembly::{LinearSystem, RigidBody};
 use crate::fe::nonlinear::{HubInstant, HELD_TANGENT_CONTRACTION, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE};
 use crate::model::motion::{HubBody, LoadTerm, MotionState, PerTerm};
 use crate::solve::blocklu::LANES;
-use crate::solve::linalg::BandMatrix;
 use crate::solve::linalg::{dot, Singular};
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
-use crate::time::linear::{residual, round_off, Affine, Kernel, Scalar, ROUND_OFF_LIMIT};
+use crate::time::linear::{residual, round_off, Change, Kernel, ROUND_OFF_LIMIT};
 use crate::time::scheme::{
     left_within_tolerance, march, Integration, IntegrationStats, Sample, StepError, Steps, Stopped, TimeGrid,
     TimeScheme,
@@ -141,10 +141,11 @@ impl Coupling {
         out
     }
 
-    /// `D`, the rigid mass matrix of the moving coordinates at angle theta, less `stiffness`
-    /// (the drive's `dtau/dtheta''`) on theta's diagonal: `[[m_t I, R J s_0], [., J_t]]`.
-    fn rigid(&self, theta: f64, stiffness: f64) -> Matrix3<f64> {
-        let lever = rotation(theta) * quarter_turn(self.first_moment);
+    /// `D`, the rigid mass matrix of the moving coordinates at the hub's rotation `r` = R(theta),
+    /// less `stiffness` (the drive's `dtau/dtheta''`) on theta's diagonal: `[[m_t I, R J s_0],
+    /// [., J_t]]`.
+    fn rigid(&self, r: &Matrix2<f64>, stiffness: f64) -> Matrix3<f64> {
+        let lever = r * quarter_turn(self.first_moment);
         let m = self.mass;
         #[rustfmt::skip]
         let d = Matrix3::new(
@@ -216,19 +217,20 @@ impl Border {
     /// The bordered solve `[[A, C], [R^T, D]] (x, dh) = (r, r_h)` given `x = A^-1 r` in place,
     /// `C = W P^T + column f_w e_theta^T`, `R = W P^T + row f_w e_theta^T`, `P =
     /// diag(R(theta), 1)`: `dh = (D - R^T A^-1 C)^-1 (r_h - R^T x)` over the moving coordinates,
-    /// `x -= A^-1 C dh`; returns dh (None if the Schur complement is singular).
+    /// `x -= A^-1 C dh`, at the hub's rotation `r` = R(theta); returns dh (None if the Schur
+    /// complement is singular).
     #[allow(clippy::too_many_arguments)]
     fn solve(
         &self,
         coupling: &Coupling,
         moving: &[usize],
-        theta: f64,
+        r: &Matrix2<f64>,
         d: &Matrix3<f64>,
         spin: SpinTerms,
         x: &mut [f64],
         r_h: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
-        let p = turn(theta);
+        let p = turn(r);
         let e = Vector3::z();
         let column = p * self.column_spin * spin.column;
         let row = p * self.row_spin * spin.row;
@@ -258,15 +260,29 @@ impl Border {
     }
 }
 
-/// R(theta), the hub axes in inertial ones.
-fn rotation(theta: f64) -> nalgebra::Matrix2<f64> {
-    let (s, c) = theta.sin_cos();
-    nalgebra::Matrix2::new(c, -s, s, c)
+/// The hub's motion at an iterate with what the equations read of it, each formed once: R(theta)
+/// and the frame's state ([`HubInstant::frame_state`]).
+struct At {
+    motion: HubInstant,
+    rotation: Matrix2<f64>,
+    state: MotionState,
 }
 
-/// `P = diag(R(theta), 1)`, which takes the hub rows (x, y in hub axes, theta) to inertial ones.
-fn turn(theta: f64) -> Matrix3<f64> {
-    let r = rotation(theta);
+impl At {
+    fn new(motion: HubInstant, gravity: [f64; 2]) -> At {
+        let (s, c) = motion.angle.sin_cos();
+        At { rotation: Matrix2::new(c, -s, s, c), state: motion.frame_state_turned(gravity, (s, c)), motion }
+    }
+}
+
+/// R(theta), the hub axes in inertial ones.
+fn rotation(theta: f64) -> Matrix2<f64> {
+    let (s, c) = theta.sin_cos();
+    Matrix2::new(c, -s, s, c)
+}
+
+/// `P = diag(R, 1)`, which takes the hub rows (x, y in hub axes, theta) to inertial ones.
+fn turn(r: &Matrix2<f64>) -> Matrix3<f64> {
     Matrix3::new(r[(0, 0)], r[(0, 1)], 0.0, r[(1, 0)], r[(1, 1)], 0.0, 0.0, 0.0, 1.0)
 }
 
@@ -276,15 +292,14 @@ fn quarter_turn(v: Vector2<f64>) -> Vector2<f64> {
 }
 
 /// The hub equations' residual `r_h = (F + m_t g - m_t X'' - R i, tau - l)` at the hub's
-/// `instant`, for the deflection (q, q', q''): the momentum's rate less the applied force and
+/// motion `at`, for the deflection (q, q', q''): the momentum's rate less the applied force and
 /// torque ([module docs](self)), with `i = S q'' + 2 omega J S q' + (omega' J - omega^2) s`,
 /// `l = (J_t + 2 f_w^T q) omega' + 2 omega f_w^T q' + b^T q'' + s x a`, `s = s_0 + S q`.
 #[allow(clippy::too_many_arguments)]
 fn hub_residual(
     coupling: &Coupling,
     f_w: &[f64],
-    instant: &HubInstant,
-    state: &MotionState,
+    at: &At,
     gravity: [f64; 2],
     (torque, force): (f64, [f64; 2]),
     (q, v, a): (&[f64], &[f64], &[f64]),
@@ -292,6 +307,7 @@ fn hub_residual(
     // The deflection's first moment S q acts where the frame translates or gravity pulls.
     let columns: &[usize] = if coupling.translating { &[0, 1, 2] } else { &[2] };
     let (sq, sv, sa) = (coupling.project(q, columns), coupling.project(v, columns), coupling.project(a, columns));
+    let (instant, state) = (&at.motion, &at.state);
     let (omega, omega_dot) = (instant.omega, instant.omega_dot);
     let s = coupling.first_moment + Vector2::new(sq.x, sq.y);
     let frame = Vector2::new(state.c[LoadTerm::HubX], state.c[LoadTerm::HubY]);
@@ -304,7 +320,7 @@ fn hub_residual(
     let translation = Vector2::new(
         force[0] + m * (gravity[0] - instant.acceleration[0]),
         force[1] + m * (gravity[1] - instant.acceleration[1]),
-    ) - rotation(instant.angle) * inner;
+    ) - at.rotation * inner;
     Vector3::new(translation.x, translation.y, torque - moment)
 }
 
@@ -334,8 +350,6 @@ struct HybridSteps<'a> {
     /// Whether the step is taken in displacement form (where its round-off does not show,
     /// [`crate::time::linear::ROUND_OFF_LIMIT`]), else in increments.
     displacement: bool,
-    /// `K(t) - K` per load term (`K_Gj` and its own part, `G` for omega', `-M_t` for omega^2).
-    terms: Vec<(Scalar, BandMatrix)>,
     kernel: Kernel,
     /// The factored S(t) is stale (formed afresh at the next iteration), the state it was formed
     /// at, and its border.
@@ -366,7 +380,6 @@ impl<'a> HybridSteps<'a> {
         let active = PerTerm([translating, translating, true, true]);
         let beta_dt2 = scheme.beta * dt * dt;
         let kernel = Kernel::new(system, active, beta_dt2, scheme.gamma * dt);
-        let terms = Affine::from_stiffness(system, active, 1.0, system.mass.clone()).terms;
         let displacement = round_off(system, beta_dt2) <= ROUND_OFF_LIMIT;
         let mut mass_lu = TreeLu::new(&system.mass);
         mass_lu.factor(&system.mass)?;
@@ -395,7 +408,6 @@ impl<'a> HybridSteps<'a> {
             zeros: zeros(),
             w: zeros(),
             displacement,
-            terms,
             kernel,
             stale: true,
             held: MotionState { omega: 0.0, c: PerTerm([0.0; 4]) },
@@ -408,33 +420,20 @@ impl<'a> HybridSteps<'a> {
     }
 
     /// The beams' residual `r_q = sum_j c_j f_j - M q'' - C(t) q' - K(t) q` into `rhs`, and the
-    /// hub's ([`hub_residual`]), at the hub's `instant` with `drive` = (torque, force).
-    fn residuals(
-        &mut self,
-        instant: &HubInstant,
-        drive: (f64, [f64; 2]),
-        q: &[f64],
-        v: &[f64],
-        a: &[f64],
-    ) -> Vector3<f64> {
+    /// hub's ([`hub_residual`]), at the hub's motion `at` with `drive` = (torque, force).
+    fn residuals(&mut self, at: &At, drive: (f64, [f64; 2]), q: &[f64], v: &[f64], a: &[f64]) -> Vector3<f64> {
         let system = self.system;
-        let state = instant.frame_state(self.hybrid.gravity);
+        let state = &at.state;
         system.load(&state.c, &mut self.rhs);
         system.mass.mul_add(-1.0, a, &mut self.rhs);
-        residual(system, system.stiffness_product(), &state, q, v, &mut self.rhs);
-        self.hub_residual(instant, &state, drive, (q, v, a))
+        residual(system, system.stiffness_product(), state, q, v, &mut self.rhs);
+        self.hub_residual(at, drive, (q, v, a))
     }
 
     /// [`hub_residual`] of this system.
-    fn hub_residual(
-        &self,
-        instant: &HubInstant,
-        state: &MotionState,
-        drive: (f64, [f64; 2]),
-        deflection: (&[f64], &[f64], &[f64]),
-    ) -> Vector3<f64> {
+    fn hub_residual(&self, at: &At, drive: (f64, [f64; 2]), deflection: (&[f64], &[f64], &[f64])) -> Vector3<f64> {
         let f_w = &self.system.loads[LoadTerm::SpinSquared];
-        hub_residual(&self.coupling, f_w, instant, state, self.hybrid.gravity, drive, deflection)
+        hub_residual(&self.coupling, f_w, at, self.hybrid.gravity, drive, deflection)
     }
 
     /// The held matrix's correction of the step's accelerations q'' (iterate `q_new`, `v_new`,
@@ -452,17 +451,8 @@ impl<'a> HybridSteps<'a> {
             return self.kernel.solve(0, &self.zeros, &self.zeros, &mut self.rhs);
         }
         system.load(&state.c.map(|c| beta_dt2 * c), &mut self.rhs);
-        for (scalar, a) in &self.terms {
-            let change = scalar.of(state) - scalar.of(&self.held);
-            if change != 0.0 {
-                a.mul_add(-beta_dt2 * change, &self.q_new, &mut self.rhs);
-            }
-        }
-        let spin_change = state.omega - self.held.omega;
-        if spin_change != 0.0 {
-            system.gyroscopic.mul_add(-2.0 * beta_dt2 * spin_change, &self.v_new, &mut self.rhs);
-        }
-        self.kernel.solve(0, &self.q_star, &self.w, &mut self.rhs)?;
+        let change = Change { from: self.held, to: *state, z: &self.q_new, u: &self.v_new, beta_dt2 };
+        self.kernel.solve_changed(0, &self.q_star, &self.w, Some(&change), &mut self.rhs)?;
         self.rhs.iter_mut().zip(&self.q_new).for_each(|(x, q)| *x = (*x - q) / beta_dt2);
         Ok(())
     }
@@ -488,14 +478,14 @@ impl<'a> HybridSteps<'a> {
         let scale2 = self.scheme.beta * self.dt * self.dt;
         let mut outcome = Err(not_converged(f64::INFINITY));
         for _ in 0..NEWTON_MAX_ITERATIONS {
-            let instant = self.hub.now();
-            let r_h = self.residuals(&instant, drive, &q, &v, &a);
+            let at = At::new(self.hub.now(), self.hybrid.gravity);
+            let r_h = self.residuals(&at, drive, &q, &v, &a);
             self.mass_lu.solve_in_place(&mut self.rhs);
-            let d = self.coupling.rigid(instant.angle, 0.0);
+            let d = self.coupling.rigid(&at.rotation, 0.0);
             let dh = self.mass_border.solve(
                 &self.coupling,
                 self.hub.moving,
-                instant.angle,
+                &at.rotation,
                 &d,
                 SpinTerms::default(),
                 &mut self.rhs,
@@ -534,10 +524,11 @@ impl<'a> HybridSteps<'a> {
         let TimeScheme { beta, gamma, .. } = self.scheme;
         let dt = self.dt;
         let (beta_dt2, gamma_dt) = (beta * dt * dt, gamma * dt);
-        for i in 0..self.q.len() {
-            self.q_star[i] = self.q[i] + dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
-            self.v_star[i] = self.v[i] + dt * (1.0 - gamma) * self.a[i];
-            self.w[i] = gamma_dt * self.q_star[i] - beta_dt2 * self.v_star[i];
+        let predictors = self.q_star.iter_mut().zip(&mut self.v_star).zip(&mut self.w);
+        for (((q_star, v_star), w), ((q, v), a)) in predictors.zip(self.q.iter().zip(&self.v).zip(&self.a)) {
+            *q_star = q + dt * v + dt * dt * (0.5 - beta) * a;
+            *v_star = v + dt * (1.0 - gamma) * a;
+            *w = gamma_dt * *q_star - beta_dt2 * *v_star;
         }
         self.a_new.copy_from_slice(&self.a);
         self.hub.predict(beta, dt);
@@ -548,21 +539,19 @@ impl<'a> HybridSteps<'a> {
         loop {
             iterations += 1;
             stats.newton_iterations += 1;
-            for i in 0..self.q.len() {
-                self.q_new[i] = self.q_star[i] + beta_dt2 * self.a_new[i];
-                self.v_new[i] = self.v_star[i] + gamma_dt * self.a_new[i];
-            }
+            newmark(beta_dt2, gamma_dt, (&self.q_star, &self.v_star, &self.a_new), (&mut self.q_new, &mut self.v_new));
             let (rate, acceleration) = self.hub.rates(self.scheme, dt);
-            let instant = HubState::instant(&self.hub.h, &rate, &acceleration);
+            let at = At::new(HubState::instant(&self.hub.h, &rate, &acceleration), self.hybrid.gravity);
+            let instant = &at.motion;
             let (torque, d_theta, d_omega) = self.hub.torque_in_step(t, dt, t, instant.angle, instant.omega);
             (self.hub.torque_step, self.hub.force_step) = (torque, force);
-            let state = instant.frame_state(self.hybrid.gravity);
+            let state = at.state;
             if self.stale {
                 self.hold(t, &state)?;
                 stats.factorisations += 1;
             }
             self.beam_correction(&state).map_err(|e| singular(t, e))?;
-            let r_h = self.hub_residual(&instant, &state, (torque, force), (&self.q_new, &self.v_new, &self.a_new));
+            let r_h = self.hub_residual(&at, (torque, force), (&self.q_new, &self.v_new, &self.a_new));
             // The spin rate's terms: theta'' moves omega by gamma dt, and with it omega^2 f_w (the
             // column's `-2 omega gamma dt f_w`) and the hub's `2 omega f_w^T q'` (the row's
             // `2 (beta dt^2 omega' + gamma dt omega) f_w`): near `omega dt` of the coupling. The
@@ -571,10 +560,10 @@ impl<'a> HybridSteps<'a> {
             let (omega, omega_dot) = (instant.omega, instant.omega_dot);
             let spin =
                 SpinTerms { column: -2.0 * omega * gamma_dt, row: 2.0 * (beta_dt2 * omega_dot + gamma_dt * omega) };
-            let d = self.coupling.rigid(instant.angle, d_theta * beta_dt2 + d_omega * gamma_dt);
+            let d = self.coupling.rigid(&at.rotation, d_theta * beta_dt2 + d_omega * gamma_dt);
             let dh = self
                 .border
-                .solve(&self.coupling, self.hub.moving, instant.angle, &d, spin, &mut self.rhs, &r_h)
+                .solve(&self.coupling, self.hub.moving, &at.rotation, &d, spin, &mut self.rhs, &r_h)
                 .ok_or(StepError::Singular { t, column: None })?;
             self.a_new.iter_mut().zip(&self.rhs).for_each(|(x, dx)| *x += dx);
             self.hub.h += dh * beta_dt2;
@@ -598,10 +587,7 @@ impl<'a> HybridSteps<'a> {
             }
             last_correction = correction;
         }
-        for i in 0..self.q.len() {
-            self.q[i] = self.q_star[i] + beta_dt2 * self.a_new[i];
-            self.v[i] = self.v_star[i] + gamma_dt * self.a_new[i];
-        }
+        newmark(beta_dt2, gamma_dt, (&self.q_star, &self.v_star, &self.a_new), (&mut self.q, &mut self.v));
         self.a.copy_from_slice(&self.a_new);
         self.hub.finish(self.scheme, dt);
         if self.hub.body.drive.switches_at(t, dt) {
@@ -636,6 +622,19 @@ impl Steps for HybridSteps<'_> {
 
     fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
         Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub: Some(self.hub.sample()) }
+    }
+}
+
+/// Newmark's `q = q* + beta dt^2 q''`, `q' = q'* + gamma dt q''`.
+fn newmark(
+    beta_dt2: f64,
+    gamma_dt: f64,
+    (q_star, v_star, a): (&[f64], &[f64], &[f64]),
+    (q, v): (&mut [f64], &mut [f64]),
+) {
+    for (((q, v), (q_star, v_star)), a) in q.iter_mut().zip(v).zip(q_star.iter().zip(v_star)).zip(a) {
+        *q = q_star + beta_dt2 * a;
+        *v = v_star + gamma_dt * a;
     }
 }
 
