@@ -1057,10 +1057,22 @@ fn linearize_modes_auto_writes_its_choice_and_refuses_what_it_cannot_size() {
         (vec!["--modes", "six"], "--modes", 2),
         (vec!["--tolerance", "1e-2"], "--tolerance: only with modes auto", 2),
         (vec!["--modes", "auto", "--tolerance", "0"], "--tolerance: must be a positive number", 2),
+        (vec!["--omega", "NaN"], "--omega: must be a finite number", 2),
     ] {
         let o = flexbeam(&[&["linearize", file.as_str(), "--out", out], &args[..]].concat());
         assert!(o.status.code() == Some(code) && stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     }
+    // More modes than the 48 DOFs of the panels: all 48, and the file says 48.
+    let o = flexbeam(&["linearize", &file, "--modes", "500", "--out", out]);
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("spacecraft_slew/linear.json")).unwrap())
+            .unwrap();
+    assert!(
+        o.status.code() == Some(0) && saved["basis"].as_str().unwrap().ends_with(" and 48 flexible modes"),
+        "{}",
+        saved["basis"]
+    );
+    assert_eq!(saved["states"].as_array().unwrap().len(), 2 * (48 + 1));
     // A floating hub: three inputs (the force too); measured 7 modes, the rigid motions beside them.
     let o = flexbeam(&["linearize", &shipped("spacecraft_free_slew.toml"), "--modes", "auto", "--out", out]);
     assert!(o.status.code() == Some(0) && String::from_utf8_lossy(&o.stdout).contains("modes auto: 7 flexible modes"));

@@ -79,13 +79,16 @@ pub struct Plant {
     pub modes: Option<usize>,
 }
 
-/// The plant `request` asks for: [`linearize`] in the full or a given basis, [`linearize_auto`]
-/// for `auto`.
+/// The plant `request` asks for: [`linearize`] in the full or a given basis (more modes than
+/// the structure has: all it has, and `modes` says so), [`linearize_auto`] for `auto`.
 pub fn plant(scenario: &Scenario, request: &PlantRequest) -> Result<Plant, SimulationError> {
     let omega = request.omega;
     match request.basis {
         PlantBasis::Full => Ok(Plant { model: linearize(scenario, omega, None)?, choice: None, modes: None }),
-        PlantBasis::Modes(k) => Ok(Plant { model: linearize(scenario, omega, Some(k))?, choice: None, modes: Some(k) }),
+        PlantBasis::Modes(k) => {
+            let k = k.min(scenario.dofs());
+            Ok(Plant { model: linearize(scenario, omega, Some(k))?, choice: None, modes: Some(k) })
+        }
         PlantBasis::Auto { tolerance } => {
             let (model, choice) = linearize_auto(scenario, omega, tolerance)?;
             Ok(Plant { model, modes: Some(choice.modes), choice: Some(choice) })

@@ -150,9 +150,9 @@ impl Newmark {
     /// The predictors `q* = q + dt v + (1/2 - beta) dt^2 a`, `v* = v + (1 - gamma) dt a`, in place.
     fn predict(&mut self) {
         let (dt, beta, gamma) = (self.dt, self.beta, self.gamma);
-        for i in 0..self.q.len() {
-            self.q[i] += dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
-            self.v[i] += dt * (1.0 - gamma) * self.a[i];
+        for ((q, v), a) in self.q.iter_mut().zip(&mut self.v).zip(&self.a) {
+            *q += dt * *v + dt * dt * (0.5 - beta) * a;
+            *v += dt * (1.0 - gamma) * a;
         }
     }
 
@@ -172,9 +172,9 @@ impl Newmark {
         kernel.solve(lane, &self.zeros, &self.zeros, &mut self.rhs)?;
         self.a.copy_from_slice(&self.rhs);
         let (beta_dt2, gamma_dt) = (self.beta * self.dt * self.dt, self.gamma * self.dt);
-        for i in 0..self.q.len() {
-            self.q[i] += beta_dt2 * self.a[i];
-            self.v[i] += gamma_dt * self.a[i];
+        for ((q, v), a) in self.q.iter_mut().zip(&mut self.v).zip(&self.a) {
+            *q += beta_dt2 * a;
+            *v += gamma_dt * a;
         }
         Ok(())
     }
@@ -190,15 +190,15 @@ impl Newmark {
     ) -> Result<(), Singular> {
         self.predict();
         let (beta_dt2, gamma_dt) = (self.beta * self.dt * self.dt, self.gamma * self.dt);
-        for i in 0..self.q.len() {
-            self.w[i] = gamma_dt * self.q[i] - beta_dt2 * self.v[i];
+        for ((w, q), v) in self.w.iter_mut().zip(&self.q).zip(&self.v) {
+            *w = gamma_dt * q - beta_dt2 * v;
         }
         system.load(&state.c.map(|c| beta_dt2 * c), &mut self.rhs);
         kernel.solve(lane, &self.q, &self.w, &mut self.rhs)?;
-        for i in 0..self.q.len() {
-            self.a[i] = (self.rhs[i] - self.q[i]) / beta_dt2;
-            self.v[i] += gamma_dt * self.a[i];
-            self.q[i] = self.rhs[i];
+        for (((a, v), q), x) in self.a.iter_mut().zip(&mut self.v).zip(&mut self.q).zip(&self.rhs) {
+            *a = (x - *q) / beta_dt2;
+            *v += gamma_dt * *a;
+            *q = *x;
         }
         Ok(())
     }
