@@ -805,16 +805,27 @@ mod tests {
     /// A solve at one state with the change to another is the other's solve: `S(to) x = b +
     /// M q + C(to) w` is `S(from) x = b + M q + C(from) w - beta dt^2 ((K(to) - K(from)) x +
     /// (C(to) - C(from)) u)` with `u = (gamma dt x - w) / (beta dt^2)`. By the block kernel and by the
-    /// pivoting one, with damping, on the right angle under every motion term and on the wide
-    /// tree; the states 6 s apart in a spin-up to 6 rad/s, so every term changes (the change moves
-    /// the solve by 3 to 27 % of its size; measured agreement 5e-14 to 7e-13 of it).
+    /// pivoting one, with damping, on the right angle under every motion term, on the wide tree
+    /// and on the right angle's 5 lowest modes (the kernel pads them to whole nodes); the states
+    /// 6 s apart in a spin-up to 6 rad/s, so every term changes (the change moves the solve by
+    /// 3 to 27 % of its size; measured agreement 5e-14 to 7e-13 of it).
     #[test]
     fn a_solve_with_a_change_of_state_is_the_solve_at_the_new_state() {
         use crate::fe::damping::Rayleigh;
         use crate::model::motion::HubTranslation;
-        for (mut system, damped) in
-            [(right_angle_system(), false), (right_angle_system(), true), (wide_tree_system(), false)]
-        {
+        // And the right angle reduced to 5 modes: two padded nodes of the block kernel.
+        let reduced = {
+            let full = right_angle_system();
+            let basis = crate::fe::reduction::modal_basis(&full, 5).unwrap();
+            crate::fe::reduction::project(&full, &basis.shapes)
+        };
+        let systems = [
+            (right_angle_system(), false),
+            (right_angle_system(), true),
+            (wide_tree_system(), false),
+            (reduced, false),
+        ];
+        for (mut system, damped) in systems {
             if damped {
                 system.damping = Some(Rayleigh { alpha: 0.2, beta: 2e-3 }.matrix(&system));
             }
