@@ -808,7 +808,7 @@ mod tests {
     /// pivoting one, with damping, on the right angle under every motion term, on the wide tree
     /// and on the right angle's 5 lowest modes (the kernel pads them to whole nodes); the states
     /// 6 s apart in a spin-up to 6 rad/s, so every term changes (the change moves the solve by
-    /// 3 to 27 % of its size; measured agreement 5e-14 to 7e-13 of it).
+    /// more than 1 % of its size; measured agreement 2e-16 to 7e-13 of it).
     #[test]
     fn a_solve_with_a_change_of_state_is_the_solve_at_the_new_state() {
         use crate::fe::damping::Rayleigh;
