@@ -12,10 +12,12 @@
 //! `x_i = D'_i^-1 (y_i - A_ip x_p)`, roots first. A chain is the tree whose node i has parent
 //! i - 1.
 //!
-//! The hub motion is prescribed, so the matrices of the coming steps are known before the
+//! Where the hub motion is prescribed, the matrices of the coming steps are known before the
 //! steps are taken: [`BlockNewmark::factor`] evaluates and factors S(t) for [`LANES`] motion
 //! states at once, one state in each lane of the processor's vector registers, and each step
-//! then solves with the lane of its state. Fixed-size 3 x 3 algebra written out keeps each
+//! then solves with the lane of its state (a hub body's step, whose motion is an unknown of the
+//! step, holds S(t) at an earlier state and has the sweep multiply out what changed since:
+//! [`BlockNewmark::solve_changed`]). Fixed-size 3 x 3 algebra written out keeps each
 //! node's work to a few dozen multiply-adds, which is what these small systems are limited by
 //! (a general band LU spends most of its time on index arithmetic and pivot search).
 //! Elimination without pivoting is safe for the Newmark matrix, whose symmetric part is

@@ -17,9 +17,8 @@
 //! the state of the step where it is formed and held while the iterations contract. Each
 //! correction is taken in displacement form, as the prescribed motion's step is: the held S(t)
 //! solves `M q* + C w`, the load and the products of the terms that changed since it was held
-//! (`(c_j - c_j,h) (K_Gj + ...)`, `2 (omega - omega_h) G`) in one sweep
-//! (`Kernel::solve_changed`); in
-//! increments, from the whole residual, where the displacement form's round-off would show
+//! (`(c_j - c_j,h) (K_Gj + ...)`, `2 (omega - omega_h) G`) in one sweep (`Kernel::solve_changed`);
+//! in increments, from the whole residual, where the displacement form's round-off would show
 //! ([`crate::time::linear::ROUND_OFF_LIMIT`]).
 
 use std::ops::ControlFlow;
@@ -230,6 +229,9 @@ impl Border {
         x: &mut [f64],
         r_h: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
+        if moving == [2] {
+            return self.solve_turning(coupling, d[(2, 2)], spin, x, r_h.z);
+        }
         let p = turn(r);
         let e = Vector3::z();
         let column = p * self.column_spin * spin.column;
@@ -258,6 +260,33 @@ impl Border {
         }
         Some(dh)
     }
+
+    /// [`solve`](Self::solve) about a fixed pivot, theta the one coordinate that moves (P leaves
+    /// its row alone): the Schur complement `d - w^T A^-1 c` is a number, `d` theta's entry of D.
+    fn solve_turning(
+        &self,
+        coupling: &Coupling,
+        d: f64,
+        spin: SpinTerms,
+        x: &mut [f64],
+        r_h: f64,
+    ) -> Option<Vector3<f64>> {
+        let schur = d
+            - self.gram[(2, 2)]
+            - spin.column * self.column_spin.z
+            - spin.row * self.row_spin.z
+            - spin.row * spin.column * self.spin_spin;
+        let rhs = r_h - dot(&coupling.w[2], x) - spin.row * dot(&coupling.f_w, x);
+        let dh = rhs / schur;
+        if !(schur != 0.0 && dh.is_finite()) {
+            return None;
+        }
+        let spin_back = spin.column * dh;
+        for ((x, y), z) in x.iter_mut().zip(&self.solved[2]).zip(&self.solved_spin) {
+            *x -= y * dh + z * spin_back;
+        }
+        Some(Vector3::new(0.0, 0.0, dh))
+    }
 }
 
 /// The hub's motion at an iterate with what the equations read of it, each formed once: R(theta)
@@ -270,14 +299,18 @@ struct At {
 
 impl At {
     fn new(motion: HubInstant, gravity: [f64; 2]) -> At {
-        let (s, c) = motion.angle.sin_cos();
-        At { rotation: Matrix2::new(c, -s, s, c), state: motion.frame_state_turned(gravity, (s, c)), motion }
+        let turn = motion.angle.sin_cos();
+        At { rotation: rotation_of(turn), state: motion.frame_state_turned(gravity, turn), motion }
     }
 }
 
 /// R(theta), the hub axes in inertial ones.
 fn rotation(theta: f64) -> Matrix2<f64> {
-    let (s, c) = theta.sin_cos();
+    rotation_of(theta.sin_cos())
+}
+
+/// R from `(sin, cos)` of its angle.
+fn rotation_of((s, c): (f64, f64)) -> Matrix2<f64> {
     Matrix2::new(c, -s, s, c)
 }
 
@@ -295,7 +328,6 @@ fn quarter_turn(v: Vector2<f64>) -> Vector2<f64> {
 /// motion `at`, for the deflection (q, q', q''): the momentum's rate less the applied force and
 /// torque ([module docs](self)), with `i = S q'' + 2 omega J S q' + (omega' J - omega^2) s`,
 /// `l = (J_t + 2 f_w^T q) omega' + 2 omega f_w^T q' + b^T q'' + s x a`, `s = s_0 + S q`.
-#[allow(clippy::too_many_arguments)]
 fn hub_residual(
     coupling: &Coupling,
     f_w: &[f64],
