@@ -11,9 +11,6 @@ use nalgebra::{Complex, DMatrix};
 
 use crate::solve::solver::{LinearSolver, TreeLu};
 
-/// The order up to which [`BandMatrix::mul_add`] goes row by row.
-const SMALL_ORDER: usize = 16;
-
 /// A square band matrix: entry (i, j) is stored when `i - kl <= j <= i + ku`.
 ///
 /// Diagonal-major layout: diagonal `d = j - i` is stored contiguously, entry (i, j) at
@@ -125,19 +122,9 @@ impl BandMatrix {
         }
     }
 
-    /// `y += alpha * A x`, one pass per diagonal (row by row for a small matrix, a reduced
-    /// model's, whose diagonals are too short to pay for their passes).
+    /// `y += alpha * A x`, one pass per diagonal.
     pub fn mul_add(&self, alpha: f64, x: &[f64], y: &mut [f64]) {
         assert!(x.len() == self.n && y.len() == self.n);
-        if self.n <= SMALL_ORDER {
-            let (n, kl, ku) = (self.n, self.kl, self.ku);
-            for (i, yi) in y.iter_mut().enumerate() {
-                let (first, last) = (i.saturating_sub(kl), (i + ku).min(n - 1));
-                let sum: f64 = (first..=last).map(|j| self.data[(j + kl - i) * n + i] * x[j]).sum();
-                *yi += alpha * sum;
-            }
-            return;
-        }
         for dd in 0..self.width() {
             let (i0, a) = self.diagonal(dd);
             let j0 = i0 + dd - self.kl;
@@ -942,8 +929,8 @@ mod tests {
         a
     }
 
-    /// The product by diagonals (large orders) and by rows (small ones) is the dense product:
-    /// unequal bands, a full one, orders either side of [`SMALL_ORDER`].
+    /// The product by diagonals is the dense product: unequal bands, a full one (a reduced
+    /// model's), one with super-diagonals only.
     #[test]
     fn the_product_is_the_dense_product() {
         for &(n, kl, ku) in &[(1, 0, 0), (7, 2, 1), (7, 6, 6), (16, 0, 3), (17, 4, 2), (30, 5, 5)] {
