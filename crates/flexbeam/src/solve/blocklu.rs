@@ -41,7 +41,7 @@ pub const LANES: usize = 4;
 type Block = [f64; 9];
 
 /// The most terms `S_k` the kernel takes (the motion has five scalars).
-const MAX_TERMS: usize = 5;
+pub(crate) const MAX_TERMS: usize = 5;
 
 /// One node row of a tree-structured block matrix: `[A_ip, A_ii, A_pi]` for node i with parent p
 /// (the coupling blocks are zero at a root).

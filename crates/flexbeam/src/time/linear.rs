@@ -22,7 +22,7 @@ use std::ops::ControlFlow;
 
 use crate::fe::assembly::{ElasticForces, LinearSystem};
 use crate::model::motion::{HubMotion, LoadTerm, MotionState, PerTerm};
-use crate::solve::blocklu::{BlockNewmark, Changed, LANES};
+use crate::solve::blocklu::{BlockNewmark, Changed, LANES, MAX_TERMS};
 use crate::solve::linalg::{BandLu, BandMatrix, LuOperand, Product, Singular};
 use crate::solve::solver::{band_lu_fits, LinearSolver, TreeLu};
 use crate::solve::sparse::SparseLu;
@@ -468,7 +468,7 @@ impl Kernel {
                 match change {
                     None => kernel.solve(lane, q, w, rhs),
                     Some(change) => {
-                        let mut terms = [0.0; 5];
+                        let mut terms = [0.0; MAX_TERMS];
                         for (d, scalar) in terms.iter_mut().zip(scalars.iter()) {
                             *d = change.stiffness_term(*scalar);
                         }
