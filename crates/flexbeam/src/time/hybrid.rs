@@ -383,10 +383,9 @@ struct HybridSteps<'a> {
     /// [`crate::time::linear::ROUND_OFF_LIMIT`]), else in increments.
     displacement: bool,
     kernel: Kernel,
-    /// The factored S(t) is stale (formed afresh at the next iteration), the state it was formed
-    /// at, and its border.
+    /// The factored S(t) is stale (formed afresh at the next iteration), and its border (the
+    /// state it was formed at is the kernel's).
     stale: bool,
-    held: MotionState,
     border: Border,
     /// The iterations' contraction, last measured: `|dq_2| / |dq_1|`.
     contraction: f64,
@@ -442,7 +441,6 @@ impl<'a> HybridSteps<'a> {
             displacement,
             kernel,
             stale: true,
-            held: MotionState { omega: 0.0, c: PerTerm([0.0; 4]) },
             border: Border::zeros(n),
             contraction: 1.0,
             unmeasured: 0,
@@ -483,7 +481,7 @@ impl<'a> HybridSteps<'a> {
             return self.kernel.solve(0, &self.zeros, &self.zeros, &mut self.rhs);
         }
         system.load(&state.c.map(|c| beta_dt2 * c), &mut self.rhs);
-        let change = Change { from: self.held, to: *state, z: &self.q_new, u: &self.v_new, beta_dt2 };
+        let change = Change { to: *state, z: &self.q_new, u: &self.v_new, beta_dt2 };
         self.kernel.solve_changed(0, &self.q_star, &self.w, Some(&change), &mut self.rhs)?;
         self.rhs.iter_mut().zip(&self.q_new).for_each(|(x, q)| *x = (*x - q) / beta_dt2);
         Ok(())
@@ -633,7 +631,6 @@ impl<'a> HybridSteps<'a> {
     /// Factors S(t) at `state` and solves its border.
     fn hold(&mut self, t: f64, state: &MotionState) -> Result<(), StepError> {
         self.kernel.update(&[*state; LANES]).map_err(|e| singular(t, e))?;
-        self.held = *state;
         let (kernel, zeros) = (&mut self.kernel, &self.zeros);
         self.border
             .hold(&self.coupling, self.hub.moving, |x| kernel.solve(0, zeros, zeros, x))

@@ -306,6 +306,9 @@ impl Batch {
     }
 }
 
+/// A batch's states before its first factorisation.
+const UNFACTORED: MotionState = MotionState { omega: 0.0, c: PerTerm([0.0; 4]) };
+
 /// The time loop's linear algebra: the motion-dependent Newmark matrix
 /// `S(t) = M + gamma dt C(t) + beta dt^2 K(t)`, M and G in the layout of the fastest kernel that
 /// fits, with the factorisations of S for a [`Batch`] of motion states. Every structure's
@@ -322,6 +325,8 @@ pub(super) enum Kernel {
         /// Built on first need.
         fallback: Option<Box<Kernel>>,
         parts: BandParts,
+        /// The motion states of the batch factored last.
+        batch: [MotionState; LANES],
     },
     /// Factors one state at a time: the batch's lane that is solved with.
     Pivoting { parts: BandParts, lu: StepLu, batch: [MotionState; LANES], factored: Option<usize> },
@@ -398,18 +403,14 @@ impl Kernel {
                 scalars: parts.effective.terms.iter().map(|(x, _)| *x).collect(),
                 fallback: None,
                 parts,
+                batch: [UNFACTORED; LANES],
             },
             None => Kernel::pivoting(parts),
         }
     }
 
     fn pivoting(parts: BandParts) -> Kernel {
-        Kernel::Pivoting {
-            lu: StepLu::new(&parts.effective),
-            parts,
-            batch: [MotionState { omega: 0.0, c: PerTerm([0.0; 4]) }; LANES],
-            factored: None,
-        }
+        Kernel::Pivoting { lu: StepLu::new(&parts.effective), parts, batch: [UNFACTORED; LANES], factored: None }
     }
 
     /// Sets the motion states of a batch: S(t) is evaluated and factored for each (by the
@@ -417,7 +418,8 @@ impl Kernel {
     pub(super) fn update(&mut self, states: &[MotionState; LANES]) -> Result<(), Singular> {
         match self {
             Kernel::Block { fallback: Some(pivoting), .. } => pivoting.update(states),
-            Kernel::Block { kernel, scalars, fallback, parts } => {
+            Kernel::Block { kernel, scalars, fallback, parts, batch } => {
+                *batch = *states;
                 let mut y = [[0.0; LANES]; 5];
                 for (y, scalar) in y.iter_mut().zip(scalars.iter()) {
                     *y = states.map(|s| scalar.of(&s));
@@ -452,8 +454,8 @@ impl Kernel {
 
     /// [`solve`](Self::solve) with `change`'s products in the right-hand side too: `rhs + M q +
     /// C(t) w - beta dt^2 ((K(to) - K(from)) z + (C(to) - C(from)) u)`, the matrices of the
-    /// state `to` against those of `from` (the state factored), `(K - K(from)) z` from the
-    /// kernel's own terms of S(t).
+    /// state `to` against those of the state `from` the lane was factored at, `(K - K(from)) z`
+    /// from the kernel's own terms of S(t).
     pub(super) fn solve_changed(
         &mut self,
         lane: usize,
@@ -464,18 +466,19 @@ impl Kernel {
     ) -> Result<(), Singular> {
         match self {
             Kernel::Block { fallback: Some(pivoting), .. } => pivoting.solve_changed(lane, q, w, change, rhs),
-            Kernel::Block { kernel, scalars, .. } => {
+            Kernel::Block { kernel, scalars, batch, .. } => {
                 match change {
                     None => kernel.solve(lane, q, w, rhs),
                     Some(change) => {
+                        let from = &batch[lane];
                         let mut terms = [0.0; MAX_TERMS];
                         for (d, scalar) in terms.iter_mut().zip(scalars.iter()) {
-                            *d = change.stiffness_term(*scalar);
+                            *d = change.stiffness_term(*scalar, from);
                         }
                         let changed = Changed {
                             terms: &terms[..scalars.len()],
                             z: change.z,
-                            gyroscopic: change.gyroscopic(),
+                            gyroscopic: change.gyroscopic(from),
                             u: change.u,
                         };
                         kernel.solve_changed(lane, q, w, &changed, rhs)
@@ -496,12 +499,12 @@ impl Kernel {
                 }
                 if let Some(change) = change {
                     for (scalar, term) in &parts.effective.terms {
-                        let d = change.stiffness_term(*scalar);
+                        let d = change.stiffness_term(*scalar, state);
                         if d != 0.0 {
                             term.mul_add(d, change.z, rhs);
                         }
                     }
-                    let e = change.gyroscopic();
+                    let e = change.gyroscopic(state);
                     if e != 0.0 {
                         parts.gyroscopic.mul_add(e, change.u, rhs);
                     }
@@ -517,7 +520,6 @@ impl Kernel {
 /// change of K(t) multiplies `z`, that of C(t) `u`.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Change<'a> {
-    pub from: MotionState,
     pub to: MotionState,
     pub z: &'a [f64],
     pub u: &'a [f64],
@@ -528,16 +530,16 @@ impl Change<'_> {
     /// The coefficient `d_k` of a term `S_k` of S(t) in `-beta dt^2 (K(to) - K(from)) z = sum_k
     /// d_k S_k z`: `-(c_j(to) - c_j(from))` for a load term's `beta dt^2 K_j`, 0 for the spin's
     /// `2 gamma dt G` (its change is C's, on u).
-    fn stiffness_term(&self, scalar: Scalar) -> f64 {
+    fn stiffness_term(&self, scalar: Scalar, from: &MotionState) -> f64 {
         match scalar {
             Scalar::Omega => 0.0,
-            Scalar::Load(_) => -(scalar.of(&self.to) - scalar.of(&self.from)),
+            Scalar::Load(_) => -(scalar.of(&self.to) - scalar.of(from)),
         }
     }
 
     /// `-beta dt^2 (C(to) - C(from)) = -2 beta dt^2 (omega(to) - omega(from)) G`: G's coefficient.
-    fn gyroscopic(&self) -> f64 {
-        -2.0 * self.beta_dt2 * (self.to.omega - self.from.omega)
+    fn gyroscopic(&self, from: &MotionState) -> f64 {
+        -2.0 * self.beta_dt2 * (self.to.omega - from.omega)
     }
 }
 
@@ -853,7 +855,7 @@ mod tests {
                 let mut x = b.clone();
                 kernel.solve(2, &q, &w, &mut x).unwrap();
                 let u: Vec<f64> = x.iter().zip(&w).map(|(x, w)| (gamma_dt * x - w) / beta_dt2).collect();
-                let change = Change { from: states[0], to: states[2], z: &x, u: &u, beta_dt2 };
+                let change = Change { to: states[2], z: &x, u: &u, beta_dt2 };
                 let mut y = b.clone();
                 kernel.solve_changed(0, &q, &w, Some(&change), &mut y).unwrap();
                 let scale = x.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
