@@ -229,9 +229,6 @@ impl Border {
         x: &mut [f64],
         r_h: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
-        if moving == [2] {
-            return self.solve_turning(coupling, d[(2, 2)], spin, x, r_h.z);
-        }
         let p = turn(r);
         let e = Vector3::z();
         let column = p * self.column_spin * spin.column;
@@ -259,33 +256,6 @@ impl Border {
             x.iter_mut().zip(&self.solved_spin).for_each(|(x, y)| *x -= y * spin_back);
         }
         Some(dh)
-    }
-
-    /// [`solve`](Self::solve) about a fixed pivot, theta the one coordinate that moves (P leaves
-    /// its row alone): the Schur complement `d - w^T A^-1 c` is a number, `d` theta's entry of D.
-    fn solve_turning(
-        &self,
-        coupling: &Coupling,
-        d: f64,
-        spin: SpinTerms,
-        x: &mut [f64],
-        r_h: f64,
-    ) -> Option<Vector3<f64>> {
-        let schur = d
-            - self.gram[(2, 2)]
-            - spin.column * self.column_spin.z
-            - spin.row * self.row_spin.z
-            - spin.row * spin.column * self.spin_spin;
-        let rhs = r_h - dot(&coupling.w[2], x) - spin.row * dot(&coupling.f_w, x);
-        let dh = rhs / schur;
-        if !(schur != 0.0 && dh.is_finite()) {
-            return None;
-        }
-        let spin_back = spin.column * dh;
-        for ((x, y), z) in x.iter_mut().zip(&self.solved[2]).zip(&self.solved_spin) {
-            *x -= y * dh + z * spin_back;
-        }
-        Some(Vector3::new(0.0, 0.0, dh))
     }
 }
 
