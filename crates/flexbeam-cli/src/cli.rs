@@ -856,8 +856,7 @@ fn linearize_command(
 ) -> Result<Exit, Failed> {
     let scenario = load(file)?;
     check_output_folder(out)?;
-    let modes = modes.map(|m| m.parse().map_or(ModesArg::Name(m), ModesArg::Count));
-    let request = PlantRequest::new(omega, modes, tolerance)
+    let request = PlantRequest::new(omega, modes.map(ModesArg::Name), tolerance)
         .map_err(|e| Failed::bad_input(anyhow::anyhow!("--{}: {}", e.argument, e.problem)))?;
     let Plant { model, choice, modes: count } = plant(&scenario, &request).map_err(|e| Failed::computing(file, e))?;
     let rigid = if model.inputs.len() == 1 { "the rigid rotation" } else { "the three rigid motions" };

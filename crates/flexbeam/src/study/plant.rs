@@ -98,7 +98,7 @@ pub fn plant(scenario: &Scenario, request: &PlantRequest) -> Result<Plant, Simul
 
 /// `flexbeam linearize`: the state-space model from the hub torque of a scenario's hub body at
 /// rest, in the full basis or in that of the rigid rotation and `modes` flexible modes; or about
-/// the steady spin `omega` (a fixed pivot, no gravity, the full basis).
+/// the steady spin `omega` (a fixed pivot, no gravity).
 pub fn linearize(scenario: &Scenario, omega: f64, modes: Option<usize>) -> Result<StateSpace, SimulationError> {
     let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
     if omega != 0.0 {
