@@ -65,6 +65,9 @@ plant crates/flexbeam/src/fe/nonlinear.rs "s.replace('let beta = self.damping.ma
   loads::damped_section_loads_agree_between_the_models "beta damping left out of the nonlinear root loads" || failed=1
 plant crates/flexbeam/src/fe/assembly.rs "s.replace('lowest_eigenpairs(&self.stiffness, self.stiffness_product(), &self.mass, count)', 'lowest_eigenpairs(&self.stiffness, &self.stiffness, &self.mass, count)')" \
   structures::the_lowest_modes_of_a_two_beam_structure_do_not_drift_with_the_mesh "the eigensolver's K x from the assembled band" || failed=1
+# Issue 41: the frame translation's changes within the hub-body step (a free hub's acceleration).
+plant crates/flexbeam/src/time/linear.rs "s.replace('Scalar::Load(_) => -(scalar.of(&self.to) - scalar.of(from)),', 'Scalar::Load(LoadTerm::HubX | LoadTerm::HubY) => 0.0,\\n            Scalar::Load(_) => -(scalar.of(&self.to) - scalar.of(from)),')" \
+  hub_body::a_push_along_a_floating_beam_stiffens_it_as_it_accelerates "the frame's acceleration held where the step's matrix was formed" || failed=1
 # Issue 38: the layers depend one way; an upward import must fail the layer test.
 plant crates/flexbeam/src/fe/element.rs "s.replace('use crate::model::structure::Element;', 'use crate::model::structure::Element;\\n#[allow(unused_imports)]\\nuse crate::study::auto::Plan;')" \
   layers::layers_depend_one_way "an upward import (fe naming study)" || failed=1

@@ -465,6 +465,68 @@ fn a_force_on_a_floating_hub_moves_it_as_its_plant_says() {
     }
 }
 
+/// A floating hub of 20 kg and 5 kg m^2 carrying the paper's 10 m beam (12 kg) along x, pushed
+/// along the beam by `F(t)` (0 to 320 N in 1 s, down to -480 N at 6 s: the whole accelerates at
+/// up to 10 m/s^2, which compresses the beam, then 15 m/s^2 the other way, which stretches it)
+/// while a torque pulse (0.5 s up to 5 N m, 0.5 s down) sets it swinging laterally by 1.6 cm.
+/// The frame's acceleration `a = R^T X''` is an unknown of the step; its axial load (`rho a L =
+/// 120 N` at the root at 1 s, against `EI / L^2 = 140 N`) changes the beam's bending stiffness
+/// by `a_j K_Gj` as it goes, and its changes within the step are what the held matrix's
+/// corrections carry. The full model and the reduced one (6 modes with the correction modes)
+/// follow the nonlinear model's tip to 1.5e-4 and 1.6e-4 of its peak: linear theory's own error
+/// (the beam's axial strain, `rho a L^2 / 2EA` = 2e-5: it halves with the force, stays with the
+/// swing's size, 1.2e-4 at a quarter of the step); the bound 5e-4. The conventional model
+/// (`stiffening = false`) is 0.22 off, and so is a step that holds `a` where its matrix was
+/// formed (0.24, planted by hand). The root's axial force is the beam's inertia, `-rho L a_x`
+/// (at 1 s, 320 N on 32 kg), to 1e-3.
+#[test]
+fn a_push_along_a_floating_beam_stiffens_it_as_it_accelerates() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows: String = (0..=12)
+        .map(|k| {
+            let t = 0.5 * k as f64;
+            let torque = if k == 1 { 5.0 } else { 0.0 };
+            let force = if t <= 1.0 { 320.0 * t } else { 320.0 - 160.0 * (t - 1.0) };
+            format!("{t},{torque},{force},0\n")
+        })
+        .collect();
+    std::fs::write(dir.path().join("push.csv"), format!("t,torque,force_x,force_y\n{rows}")).unwrap();
+    let text = "[[beam]]\nfrom = \"hub\"\nroot = [0.0, 0.0]\nlength = 10.0\nangle_deg = 0.0\nelements = 10\n\
+                [hub]\ninertia = 5.0\npivot = \"free\"\nmass = 20.0\n[motion]\nprofile = \"torque\"\nfile = \"push.csv\"\n\
+                [simulation]\nt_end = 6.0\ndt = 1.0e-3\nmodels = [\"full\", \"reduced\", \"nonlinear\"]\nmodes = 6\n\
+                correction_modes = true\n[output]\nsample_dt = 0.01\n";
+    let run = |text: &str| {
+        let file = dir.path().join("push.toml");
+        std::fs::write(&file, text).unwrap();
+        let s = flexbeam::model::scenario::Scenario::from_file(&file).unwrap();
+        flexbeam::analysis::simulation::run(&s, &mut |_, _| {}).unwrap()
+    };
+    let result = run(text);
+    let nonlinear = crate::common::response(&result, ModelKind::Nonlinear);
+    let tip: Vec<f64> = nonlinear.lateral(0).collect();
+    assert!(peak(&tip) > 0.01, "the beam swings by {} m only", peak(&tip));
+    for kind in [ModelKind::Full, ModelKind::Reduced] {
+        let r = crate::common::response(&result, kind);
+        assert_eq!(r.status, Status::Ok);
+        let off = crate::common::max_abs_diff(r.lateral(0), &tip) / peak(&tip);
+        assert!(off < 5e-4, "{kind:?}: the tip is off the nonlinear model's by {off} of its peak");
+    }
+    // At 1 s: N = -rho L a_x, a_x = F cos(theta) / m_t in the beam's axes.
+    let columns = nonlinear.columns();
+    let at = nonlinear.times.iter().position(|t| (t - 1.0).abs() < 1e-9).unwrap();
+    let [normal, theta] = ["beam1_root_N", "hub_theta"].map(|c| {
+        let j = columns.iter().position(|n| n == c).unwrap_or_else(|| panic!("no column {c}: {columns:?}"));
+        nonlinear.column(j).unwrap()[at]
+    });
+    let expected = -12.0 * 320.0 * theta.cos() / 32.0;
+    assert!((normal / expected - 1.0).abs() < 1e-3, "the root's axial force is {normal} N, not {expected} N");
+    // Without the acceleration's stiffening the swing is another.
+    let plain = run(&text.replace("correction_modes = true\n", "correction_modes = true\nstiffening = false\n"));
+    let r = crate::common::response(&plain, ModelKind::Full);
+    let off = crate::common::max_abs_diff(r.lateral(0), &tip) / peak(&tip);
+    assert!(off > 0.1, "the conventional model is only {off} off the nonlinear model");
+}
+
 /// The shipped spacecraft slew (scenarios/spacecraft_slew.toml): a bus of 200 kg m^2 and two
 /// 8 m panels rooted 1 m out on either side, +-50 N m for 4 s each. Once the torque stops, the
 /// angular momentum is zero and the rigid rotation stands at `tau t_1^2 / J_t`, `J_t = 200 +
