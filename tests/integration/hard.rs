@@ -389,3 +389,32 @@ fn a_tree_three_levels_deep_runs_in_every_model() {
         assert!(d < 1.3e-2, "nonlinear vs full at {}: {:.3} % of the peak", full.points[k], 100.0 * d);
     }
 }
+
+/// A hub of 1e-3 kg m^2 turning the 10 m beam (400 kg m^2 about the hub) by +-10 N m: the tip
+/// swings by 0.65 % of the length, yet the full model's hub equation, first order in the
+/// deflection, cannot hold it. Its effective inertia in a step (the theta entry of the Newton
+/// matrix's Schur complement: 0.036 kg m^2 without the deflection at dt 1e-3, the root's share
+/// beside the hub's own) carries the deflection's terms `2 f_w^T q - b^T S^-1 (K_G + G) q - ...`,
+/// of the size of `m L v`, a thousand times the hub's inertia; below half (measured 8.5e-3 kg m^2
+/// at t = 3.18 s) the model says so and stops, where it used to run on to a Newton failure two
+/// steps later. The nonlinear model, whose mass matrix stays definite, runs to the end, its
+/// angular momentum balance to 4.4e-6 of the torque's impulse (bound 1e-4).
+#[test]
+fn a_hub_too_light_for_linear_theory_is_told_so() {
+    let result = flexbeam::analysis::simulation::run_each(&load("light_hub.toml"), &mut |_, _| {}).unwrap();
+    let lost = result.failed.iter().find_map(|e| match e {
+        flexbeam::analysis::simulation::SimulationError::Integration {
+            model: Full,
+            error: flexbeam::time::scheme::StepError::HubInertiaLost { t, inertia, rigid },
+        } => Some((*t, *inertia, *rigid)),
+        _ => None,
+    });
+    let (t, inertia, rigid) = lost.unwrap_or_else(|| panic!("the full model runs on: {:?}", result.failed));
+    assert!(inertia < 0.5 * rigid && rigid > 0.02 && t > 1.0, "at t = {t} s: {inertia} of {rigid} kg m^2");
+    let message = result.failed[0].to_string();
+    assert!(message.contains("beyond linear theory") && message.contains("nonlinear model"), "{message}");
+    let nonlinear = response(&result, flexbeam::model::scenario::ModelKind::Nonlinear);
+    assert_eq!(nonlinear.status, Status::Ok);
+    let momentum = nonlinear.balances.and_then(|b| b.angular_momentum).unwrap();
+    assert!(momentum.relative() < 1e-4 && momentum.scale > 10.0, "{momentum:?}");
+}

@@ -866,6 +866,7 @@ fn step_failure_cause(scenario: &Scenario, error: StepError) -> String {
             crate::format::decimal(t),
             (1.0 / crate::time::scheme::SHORTEST_STEP).round()
         ),
+        StepError::HubInertiaLost { .. } => error.to_string(),
         StepError::Singular { t, .. } => {
             format!(
                 "the tangent stiffness became singular at t = {} s (buckling or \

@@ -13,8 +13,11 @@
 //! pivot). Each step solves Newmark's equilibrium at t_{n+1} by modified Newton iterations on
 //! `[[S(t), B], [B^T, D]] (dq'', dh'') = (r_q, r_h)`, with `B = (S^T R^T, b)` and `D` the rigid
 //! mass matrix (less the servo's stiffness): the coupling of the accelerations, exact; the terms
-//! in omega and q left to the iterations, which contract by about `omega dt`. S(t) is factored at
-//! the state of the step where it is formed and held while the iterations contract. Each
+//! in omega and q left to the iterations, which contract by about `omega dt`, unless the hub is
+//! light beside its structure: then theta's column takes them too ([`DeflectionColumn`]), and
+//! a hub whose effective inertia they halve is beyond linear theory (the step stops, saying so).
+//! S(t) is factored at the state of the step where it is formed and held while the iterations
+//! contract. Each
 //! correction is taken in displacement form, as the prescribed motion's step is: the held S(t)
 //! solves `M q* + C w`, the load and the products of the terms that changed since it was held
 //! (`(c_j - c_j,h) (K_Gj + ...)`, `2 (omega - omega_h) G`) in one sweep (`Kernel::solve_changed`);
@@ -40,6 +43,15 @@ use crate::time::scheme::{
 
 /// The most steps taken on the contraction measured before the iterations measure it again.
 pub const MEASURE_EVERY: usize = 8;
+
+/// The contraction above which the step takes the deflection's products into theta's column
+/// ([`DeflectionColumn`]): a light hub's, where they are of the size of its Schur complement.
+pub const DEFLECTION_COLUMN_CONTRACTION: f64 = 0.1;
+
+/// The least share of the hub's effective inertia that the deflection may leave it
+/// ([`StepError::HubInertiaLost`]): below it, the terms of first order in the deflection are not
+/// small against the rigid ones, which is linear theory's premise.
+pub const LEAST_HUB_INERTIA: f64 = 0.5;
 
 /// A hub body and the structure it carries, as the linear models' hub equations read them.
 #[derive(Clone, Copy, Debug)]
@@ -176,6 +188,56 @@ struct SpinTerms {
     row: f64,
 }
 
+/// The deflection's share of theta's column in the Newton matrix, `g = (K_G,omega' + G) q + 2
+/// omega gamma dt (K_G,omega^2 - M_t) q + 2 gamma dt G q'` (`-dr_q/dtheta''` through the
+/// products of K(t) and C(t)), formed at a step's first iterate and held over its iterations:
+/// `S^-1 g`, `W^T S^-1 g` and `f_w^T S^-1 g`. Left out, they slow the iterations where the hub's
+/// Schur complement is small against them (a hub light beside its structure: 0.5 a correction
+/// for 0.01 kg m^2 under the 10 m beam's 400).
+struct DeflectionColumn {
+    solved: Vec<f64>,
+    projected: Vector3<f64>,
+    spin: f64,
+    /// The deflection's share of D's theta entry, `2 f_w^T (q + gamma dt q')` (kg m^2).
+    inertia: f64,
+}
+
+impl DeflectionColumn {
+    /// Forms g at (q, q') and the spin rate `omega`, and solves it with `solve`.
+    #[allow(clippy::too_many_arguments)]
+    fn form(
+        &mut self,
+        system: &LinearSystem,
+        coupling: &Coupling,
+        moving: &[usize],
+        (q, v): (&[f64], &[f64]),
+        omega: f64,
+        gamma_dt: f64,
+        solve: impl FnOnce(&mut [f64]) -> Result<(), Singular>,
+    ) -> Result<(), Singular> {
+        let g = &mut self.solved;
+        g.fill(0.0);
+        let spin = 2.0 * omega * gamma_dt;
+        if let Some(kg) = &system.geometric {
+            kg[LoadTerm::SpinAcceleration].mul_add(1.0, q, g);
+            kg[LoadTerm::SpinSquared].mul_add(spin, q, g);
+        }
+        system.centrifugal_mass().mul_add(-spin, q, g);
+        system.gyroscopic.mul_add(1.0, q, g);
+        system.gyroscopic.mul_add(2.0 * gamma_dt, v, g);
+        solve(g)?;
+        self.projected = coupling.project(g, moving);
+        self.spin = dot(&coupling.f_w, g);
+        self.inertia = 2.0 * (dot(&coupling.f_w, q) + gamma_dt * dot(&coupling.f_w, v));
+        Ok(())
+    }
+
+    /// Its share of the Schur complement's theta entry (kg m^2): D's less theta's row times `S^-1 g`.
+    fn share(&self, spin: SpinTerms) -> f64 {
+        self.inertia - self.projected.z - spin.row * self.spin
+    }
+}
+
 impl Border {
     fn zeros(n: usize) -> Border {
         Border {
@@ -217,7 +279,9 @@ impl Border {
     /// `C = W P^T + column f_w e_theta^T`, `R = W P^T + row f_w e_theta^T`, `P =
     /// diag(R(theta), 1)`: `dh = (D - R^T A^-1 C)^-1 (r_h - R^T x)` over the moving coordinates,
     /// `x -= A^-1 C dh`, at the hub's rotation `r` = R(theta); returns dh (None if the Schur
-    /// complement is singular).
+    /// complement is singular) and the complement's theta entry, the hub's effective inertia in
+    /// the step (kg m^2). With `deflection`, theta's column of C also has its g, and D's theta
+    /// entry its share.
     #[allow(clippy::too_many_arguments)]
     fn solve(
         &self,
@@ -226,12 +290,18 @@ impl Border {
         r: &Matrix2<f64>,
         d: &Matrix3<f64>,
         spin: SpinTerms,
+        deflection: Option<&DeflectionColumn>,
         x: &mut [f64],
         r_h: &Vector3<f64>,
-    ) -> Option<Vector3<f64>> {
+    ) -> Option<(Vector3<f64>, f64)> {
         let p = turn(r);
         let e = Vector3::z();
-        let column = p * self.column_spin * spin.column;
+        let mut column = p * self.column_spin * spin.column;
+        let mut d = *d;
+        if let Some(g) = deflection {
+            column += p * g.projected + e * (spin.row * g.spin);
+            d[(2, 2)] += g.inertia;
+        }
         let row = p * self.row_spin * spin.row;
         let schur_full = d
             - p * self.gram * p.transpose()
@@ -255,7 +325,10 @@ impl Border {
         if spin_back != 0.0 {
             x.iter_mut().zip(&self.solved_spin).for_each(|(x, y)| *x -= y * spin_back);
         }
-        Some(dh)
+        if let Some(g) = deflection {
+            x.iter_mut().zip(&g.solved).for_each(|(x, y)| *x -= y * dh.z);
+        }
+        Some((dh, schur_full[(2, 2)]))
     }
 }
 
@@ -361,6 +434,10 @@ struct HybridSteps<'a> {
     contraction: f64,
     /// Steps since the contraction was last measured.
     unmeasured: usize,
+    /// Whether the steps take the deflection's column (once the contraction has exceeded
+    /// [`DEFLECTION_COLUMN_CONTRACTION`], for the rest of the run), and the column.
+    takes_deflection: bool,
+    deflection: DeflectionColumn,
     /// M's factors and border, for the accelerations at t = 0 and where the torque switches.
     mass_lu: TreeLu,
     mass_border: Border,
@@ -414,6 +491,8 @@ impl<'a> HybridSteps<'a> {
             border: Border::zeros(n),
             contraction: 1.0,
             unmeasured: 0,
+            takes_deflection: false,
+            deflection: DeflectionColumn { solved: zeros(), projected: Vector3::zeros(), spin: 0.0, inertia: 0.0 },
             mass_lu,
             mass_border,
         })
@@ -488,10 +567,11 @@ impl<'a> HybridSteps<'a> {
                 &at.rotation,
                 &d,
                 SpinTerms::default(),
+                None,
                 &mut self.rhs,
                 &r_h,
             );
-            let Some(dh) = dh else {
+            let Some((dh, _)) = dh else {
                 outcome = Err(StepError::Singular { t, column: None });
                 break;
             };
@@ -536,6 +616,7 @@ impl<'a> HybridSteps<'a> {
         self.unmeasured += 1;
         let mut last_correction = f64::INFINITY;
         let mut iterations = 0;
+        let mut deflection_formed = false;
         loop {
             iterations += 1;
             stats.newton_iterations += 1;
@@ -549,8 +630,24 @@ impl<'a> HybridSteps<'a> {
             if self.stale {
                 self.hold(t, &state)?;
                 stats.factorisations += 1;
+                deflection_formed = false;
             }
             self.beam_correction(&state).map_err(|e| singular(t, e))?;
+            if self.takes_deflection && !deflection_formed {
+                let (kernel, zeros) = (&mut self.kernel, &self.zeros);
+                self.deflection
+                    .form(
+                        self.system,
+                        &self.coupling,
+                        self.hub.moving,
+                        (&self.q_new, &self.v_new),
+                        instant.omega,
+                        gamma_dt,
+                        |x| kernel.solve(0, zeros, zeros, x),
+                    )
+                    .map_err(|e| singular(t, e))?;
+                deflection_formed = true;
+            }
             let r_h = self.hub_residual(&at, (torque, force), (&self.q_new, &self.v_new, &self.a_new));
             // The spin rate's terms: theta'' moves omega by gamma dt, and with it omega^2 f_w (the
             // column's `-2 omega gamma dt f_w`) and the hub's `2 omega f_w^T q'` (the row's
@@ -561,10 +658,17 @@ impl<'a> HybridSteps<'a> {
             let spin =
                 SpinTerms { column: -2.0 * omega * gamma_dt, row: 2.0 * (beta_dt2 * omega_dot + gamma_dt * omega) };
             let d = self.coupling.rigid(&at.rotation, d_theta * beta_dt2 + d_omega * gamma_dt);
-            let dh = self
+            let deflection = self.takes_deflection.then_some(&self.deflection);
+            let (dh, inertia) = self
                 .border
-                .solve(&self.coupling, self.hub.moving, &at.rotation, &d, spin, &mut self.rhs, &r_h)
+                .solve(&self.coupling, self.hub.moving, &at.rotation, &d, spin, deflection, &mut self.rhs, &r_h)
                 .ok_or(StepError::Singular { t, column: None })?;
+            if let Some(g) = deflection {
+                let rigid = inertia - g.share(spin);
+                if inertia < LEAST_HUB_INERTIA * rigid {
+                    return Err(StepError::HubInertiaLost { t, inertia, rigid });
+                }
+            }
             self.a_new.iter_mut().zip(&self.rhs).for_each(|(x, dx)| *x += dx);
             self.hub.h += dh * beta_dt2;
             let correction = self.correction_size(&dh, beta_dt2);
@@ -574,6 +678,7 @@ impl<'a> HybridSteps<'a> {
             if iterations > 1 {
                 self.contraction = correction / last_correction;
                 self.unmeasured = 0;
+                self.takes_deflection |= self.contraction > DEFLECTION_COLUMN_CONTRACTION;
             }
             let carried = iterations == 1 && self.unmeasured < MEASURE_EVERY;
             if correction < NEWTON_TOLERANCE || (carried && left_within_tolerance(self.contraction, correction)) {
@@ -693,6 +798,50 @@ mod tests {
         .unwrap();
         assert!(omega > 7.0, "the hub spins at {omega} rad/s only");
         assert!(stats.factorisations >= 4 && stats.newton_iterations <= 5 * stats.steps, "{stats:?}");
+    }
+
+    /// theta's column of the Newton matrix with the deflection's share is `-dr_q/dtheta''`: the
+    /// beams' residual at a deflected, moving state differenced in theta'' (omega = omega* +
+    /// gamma dt theta''), against `b - 2 omega gamma dt f_w + g`.
+    #[test]
+    fn the_deflection_column_is_the_residual_s_derivative() {
+        let (structure, system) = tree();
+        let body = HubBody { inertia: 5.0, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 1.0)]), force: None };
+        let hybrid = Hybrid {
+            body: &body,
+            carried: RigidBody::of(&structure),
+            gravity: [0.0, 0.0],
+            coordinate_scale: 6.0,
+            length: 6.0,
+        };
+        let coupling = Coupling::new(&system, &hybrid);
+        let n = system.order();
+        let q: Vec<f64> = (0..n).map(|i| 1e-2 * ((i as f64) * 0.7).sin()).collect();
+        let v: Vec<f64> = (0..n).map(|i| 1e-1 * ((i as f64) * 1.3).cos()).collect();
+        let a = vec![0.0; n];
+        let (omega_star, gamma_dt) = (0.8, 0.5e-2);
+        let r_q = |theta_dd: f64| {
+            let omega = omega_star + gamma_dt * theta_dd;
+            let state = MotionState { omega, c: PerTerm([0.0, 0.0, theta_dd, omega * omega]) };
+            let mut rhs = vec![0.0; n];
+            system.load(&state.c, &mut rhs);
+            system.mass.mul_add(-1.0, &a, &mut rhs);
+            residual(&system, system.stiffness_product(), &state, &q, &v, &mut rhs);
+            rhs
+        };
+        let (theta_dd, h) = (0.3, 1e-4);
+        let (plus, minus) = (r_q(theta_dd + h), r_q(theta_dd - h));
+        let omega = omega_star + gamma_dt * theta_dd;
+        let mut column =
+            DeflectionColumn { solved: vec![0.0; n], projected: Vector3::zeros(), spin: 0.0, inertia: 0.0 };
+        column.form(&system, &coupling, &[2], (&q, &v), omega, gamma_dt, |_| Ok(())).unwrap();
+        let mut worst = 0.0_f64;
+        for i in 0..n {
+            let derivative = -(plus[i] - minus[i]) / (2.0 * h);
+            let ours = coupling.w[2][i] - 2.0 * omega * gamma_dt * coupling.f_w[i] + column.solved[i];
+            worst = worst.max((derivative - ours).abs() / derivative.abs().max(1.0));
+        }
+        assert!(worst < 1e-6, "theta's column is off -dr_q/dtheta'' by {worst}");
     }
 
     /// The displacement form and the increments take the same steps: 400 steps of 1e-3 s of the

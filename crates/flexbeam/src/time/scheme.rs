@@ -131,6 +131,13 @@ pub enum StepError {
     #[error("the step would have had to fall to {dt:.3e} s at t = {} s to keep within \
         simulation.step_tolerance", decimal(*t))]
     ToleranceUnreachable { t: f64, dt: f64 },
+    /// A linear model's hub equation lost its inertia at `t`: the hub's effective inertia in the
+    /// step (kg m^2) fell to `inertia`, below [`crate::time::hybrid::LEAST_HUB_INERTIA`] of
+    /// the `rigid` one it has without the deflection's terms.
+    #[error("the hub's effective inertia fell from {rigid:.3e} to {inertia:.3e} kg m^2 at t = {} s with the \
+        deflection's terms of first order: a hub so light beside its structure is beyond linear theory \
+        (the nonlinear model is not)", decimal(*t))]
+    HubInertiaLost { t: f64, inertia: f64, rigid: f64 },
 }
 
 impl StepError {
@@ -139,7 +146,8 @@ impl StepError {
         match *self {
             StepError::Singular { t, .. }
             | StepError::NotConverged { t, .. }
-            | StepError::ToleranceUnreachable { t, .. } => t,
+            | StepError::ToleranceUnreachable { t, .. }
+            | StepError::HubInertiaLost { t, .. } => t,
         }
     }
 
@@ -149,6 +157,7 @@ impl StepError {
             StepError::Singular { .. } => "singular",
             StepError::NotConverged { .. } => "not_converged",
             StepError::ToleranceUnreachable { .. } => "step_tolerance_unreachable",
+            StepError::HubInertiaLost { .. } => "hub_inertia_lost",
         }
     }
 }
