@@ -188,6 +188,17 @@ struct SpinTerms {
     row: f64,
 }
 
+impl SpinTerms {
+    /// At the hub's motion `instant`: theta'' moves omega by gamma dt, and with it omega^2 f_w
+    /// (the column's `-2 omega gamma dt f_w`) and the hub's `2 omega f_w^T q'` (the row's `2 (beta
+    /// dt^2 omega' + gamma dt omega) f_w`): near `omega dt` of the coupling. The products of the
+    /// deflection are [`DeflectionColumn`]'s.
+    fn at(instant: &HubInstant, beta_dt2: f64, gamma_dt: f64) -> SpinTerms {
+        let (omega, omega_dot) = (instant.omega, instant.omega_dot);
+        SpinTerms { column: -2.0 * omega * gamma_dt, row: 2.0 * (beta_dt2 * omega_dot + gamma_dt * omega) }
+    }
+}
+
 /// The deflection's share of theta's column in the Newton matrix, `g = (K_G,omega' + G) q + 2
 /// omega gamma dt (K_G,omega^2 - M_t) q + 2 gamma dt G q'` (`-dr_q/dtheta''` through the
 /// products of K(t) and C(t)), formed at a step's first iterate and held over its iterations:
@@ -649,14 +660,7 @@ impl<'a> HybridSteps<'a> {
                 deflection_formed = true;
             }
             let r_h = self.hub_residual(&at, (torque, force), (&self.q_new, &self.v_new, &self.a_new));
-            // The spin rate's terms: theta'' moves omega by gamma dt, and with it omega^2 f_w (the
-            // column's `-2 omega gamma dt f_w`) and the hub's `2 omega f_w^T q'` (the row's
-            // `2 (beta dt^2 omega' + gamma dt omega) f_w`): near `omega dt` of the coupling. The
-            // products of the deflection (`(K_G + G) q`, `(K_G - M_t) q`, `G q'`) are left to the
-            // iterations.
-            let (omega, omega_dot) = (instant.omega, instant.omega_dot);
-            let spin =
-                SpinTerms { column: -2.0 * omega * gamma_dt, row: 2.0 * (beta_dt2 * omega_dot + gamma_dt * omega) };
+            let spin = SpinTerms::at(instant, beta_dt2, gamma_dt);
             let d = self.coupling.rigid(&at.rotation, d_theta * beta_dt2 + d_omega * gamma_dt);
             let deflection = self.takes_deflection.then_some(&self.deflection);
             let (dh, inertia) = self
@@ -800,11 +804,14 @@ mod tests {
         assert!(stats.factorisations >= 4 && stats.newton_iterations <= 5 * stats.steps, "{stats:?}");
     }
 
-    /// theta's column of the Newton matrix with the deflection's share is `-dr_q/dtheta''`: the
-    /// beams' residual at a deflected, moving state differenced in theta'' (omega = omega* +
-    /// gamma dt theta''), against `b - 2 omega gamma dt f_w + g`.
+    /// theta's column, row and diagonal in the Newton matrix, with the deflection's shares, are
+    /// the residuals' derivatives: at a deflected, moving state of the tree on its fixed hub, the
+    /// beams' residual differenced in theta'' (omega = omega* + gamma dt theta'', theta = theta* +
+    /// beta dt^2 theta'') against `b + column f_w + g`, the hub's in q'' (q = q* + beta dt^2 q'',
+    /// q' = q'* + gamma dt q'') against `b + row f_w`, and in theta'' against `J_t + 2 f_w^T (q +
+    /// gamma dt q')`.
     #[test]
-    fn the_deflection_column_is_the_residual_s_derivative() {
+    fn the_newton_matrix_s_hub_terms_are_the_residuals_derivatives() {
         let (structure, system) = tree();
         let body = HubBody { inertia: 5.0, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 1.0)]), force: None };
         let hybrid = Hybrid {
@@ -815,33 +822,59 @@ mod tests {
             length: 6.0,
         };
         let coupling = Coupling::new(&system, &hybrid);
+        let f_w = &system.loads[LoadTerm::SpinSquared];
         let n = system.order();
-        let q: Vec<f64> = (0..n).map(|i| 1e-2 * ((i as f64) * 0.7).sin()).collect();
-        let v: Vec<f64> = (0..n).map(|i| 1e-1 * ((i as f64) * 1.3).cos()).collect();
-        let a = vec![0.0; n];
-        let (omega_star, gamma_dt) = (0.8, 0.5e-2);
-        let r_q = |theta_dd: f64| {
-            let omega = omega_star + gamma_dt * theta_dd;
-            let state = MotionState { omega, c: PerTerm([0.0, 0.0, theta_dd, omega * omega]) };
-            let mut rhs = vec![0.0; n];
-            system.load(&state.c, &mut rhs);
-            system.mass.mul_add(-1.0, &a, &mut rhs);
-            residual(&system, system.stiffness_product(), &state, &q, &v, &mut rhs);
-            rhs
+        let wave = |scale: f64, k: f64| -> Vec<f64> { (0..n).map(|i| scale * (i as f64 * k).sin()).collect() };
+        let (q_star, v_star, a) = (wave(1e-2, 0.7), wave(1e-1, 1.3), wave(1.0, 2.1));
+        let (beta_dt2, gamma_dt) = (2.5e-5, 0.5e-2);
+        let (theta_star, omega_star, theta_dd) = (0.4, 0.8, 0.3);
+        let instant = |theta_dd: f64| HubInstant {
+            position: [0.0; 2],
+            velocity: [0.0; 2],
+            acceleration: [0.0; 2],
+            angle: theta_star + beta_dt2 * theta_dd,
+            omega: omega_star + gamma_dt * theta_dd,
+            omega_dot: theta_dd,
         };
-        let (theta_dd, h) = (0.3, 1e-4);
-        let (plus, minus) = (r_q(theta_dd + h), r_q(theta_dd - h));
-        let omega = omega_star + gamma_dt * theta_dd;
-        let mut column =
-            DeflectionColumn { solved: vec![0.0; n], projected: Vector3::zeros(), spin: 0.0, inertia: 0.0 };
-        column.form(&system, &coupling, &[2], (&q, &v), omega, gamma_dt, |_| Ok(())).unwrap();
-        let mut worst = 0.0_f64;
-        for i in 0..n {
+        // The residuals at (theta'', q'' = a + s dq''), and the deflection there.
+        let dq: Vec<f64> = wave(1.0, 0.37);
+        let deflection = |s: f64| {
+            let a: Vec<f64> = a.iter().zip(&dq).map(|(a, d)| a + s * d).collect();
+            let q: Vec<f64> = q_star.iter().zip(&a).map(|(q, a)| q + beta_dt2 * a).collect();
+            let v: Vec<f64> = v_star.iter().zip(&a).map(|(v, a)| v + gamma_dt * a).collect();
+            (q, v, a)
+        };
+        let residuals = |theta_dd: f64, s: f64| {
+            let (q, v, a) = deflection(s);
+            let at = At::new(instant(theta_dd), [0.0, 0.0]);
+            let mut rhs = vec![0.0; n];
+            system.load(&at.state.c, &mut rhs);
+            system.mass.mul_add(-1.0, &a, &mut rhs);
+            residual(&system, system.stiffness_product(), &at.state, &q, &v, &mut rhs);
+            (rhs, hub_residual(&coupling, f_w, &at, [0.0, 0.0], (1.0, [0.0, 0.0]), (&q, &v, &a)).z)
+        };
+        let h = 1e-4;
+        let spin = SpinTerms::at(&instant(theta_dd), beta_dt2, gamma_dt);
+        let (q, v, _) = deflection(0.0);
+        let mut g = DeflectionColumn { solved: vec![0.0; n], projected: Vector3::zeros(), spin: 0.0, inertia: 0.0 };
+        g.form(&system, &coupling, &[2], (&q, &v), instant(theta_dd).omega, gamma_dt, |_| Ok(())).unwrap();
+        // theta's column.
+        let ((plus, plus_h), (minus, minus_h)) = (residuals(theta_dd + h, 0.0), residuals(theta_dd - h, 0.0));
+        let column = (0..n).fold(0.0_f64, |worst, i| {
             let derivative = -(plus[i] - minus[i]) / (2.0 * h);
-            let ours = coupling.w[2][i] - 2.0 * omega * gamma_dt * coupling.f_w[i] + column.solved[i];
-            worst = worst.max((derivative - ours).abs() / derivative.abs().max(1.0));
-        }
-        assert!(worst < 1e-6, "theta's column is off -dr_q/dtheta'' by {worst}");
+            let ours = coupling.w[2][i] + spin.column * f_w[i] + g.solved[i];
+            worst.max((derivative - ours).abs() / derivative.abs().max(1.0))
+        });
+        assert!(column < 1e-6, "theta's column is off -dr_q/dtheta'' by {column}");
+        // theta's diagonal.
+        let diagonal = -(plus_h - minus_h) / (2.0 * h);
+        let ours = coupling.inertia + g.inertia;
+        assert!((diagonal - ours).abs() < 1e-8 * ours, "D's theta entry {ours} against {diagonal}");
+        // theta's row, along dq''.
+        let (along, against) = (residuals(theta_dd, h).1, residuals(theta_dd, -h).1);
+        let derivative = -(along - against) / (2.0 * h);
+        let ours: f64 = dq.iter().enumerate().map(|(i, d)| (coupling.w[2][i] + spin.row * f_w[i]) * d).sum();
+        assert!((derivative - ours).abs() < 1e-7 * ours.abs().max(1.0), "theta's row {ours} against {derivative}");
     }
 
     /// The displacement form and the increments take the same steps: 400 steps of 1e-3 s of the
