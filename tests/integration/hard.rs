@@ -394,10 +394,9 @@ fn a_tree_three_levels_deep_runs_in_every_model() {
 /// swings by 0.65 % of the length, yet the full model's hub equation, first order in the
 /// deflection, cannot hold it. Its effective inertia in a step (the theta entry of the Newton
 /// matrix's Schur complement: 0.036 kg m^2 without the deflection at dt 1e-3, the root's share
-/// beside the hub's own) carries the deflection's terms `2 f_w^T q - b^T S^-1 (K_G + G) q - ...`,
-/// of the size of `m L v`, a thousand times the hub's inertia; below half (measured 8.5e-3 kg m^2
-/// at t = 3.18 s) the model says so and stops, where it used to run on to a Newton failure two
-/// steps later. The nonlinear model, whose mass matrix stays definite, runs to the end, its
+/// beside the hub's own) carries the deflection's terms `2 f_w^T q - b^T S^-1 (K_G + G) q - ...`;
+/// below half (measured 8.5e-3 kg m^2 at t = 3.18 s; at dt 5e-4 to 1e-4 the same, at 2.2 to 3.3
+/// s) the model says so and stops, where it used to run on to a Newton failure two steps later. The nonlinear model, whose mass matrix stays definite, runs to the end, its
 /// angular momentum balance to 4.4e-6 of the torque's impulse (bound 1e-4).
 #[test]
 fn a_hub_too_light_for_linear_theory_is_told_so() {
