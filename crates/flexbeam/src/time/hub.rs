@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 
 use crate::fe::nonlinear::HubInstant;
 use crate::model::motion::{HubBody, HubDrive};
-use crate::time::scheme::{HubSample, TimeScheme};
+use crate::time::scheme::{newmark_predictors, HubSample, TimeScheme};
 
 /// The hub body's state at t_n, and during a step its iterate of t_{n+1}.
 pub(crate) struct HubState<'a> {
@@ -103,8 +103,9 @@ impl<'a> HubState<'a> {
     }
 
     /// Newmark's predictor, and the iterate's start `h_{n+1} = h* + beta dt^2 h''_n`.
-    pub(crate) fn predict(&mut self, beta: f64, dt: f64) {
-        self.h_star = self.h + self.rate * dt + self.acceleration * (dt * dt * (0.5 - beta));
+    pub(crate) fn predict(&mut self, scheme: TimeScheme, dt: f64) {
+        let beta = scheme.beta;
+        (self.h_star, _) = newmark_predictors(beta, scheme.gamma, dt, (self.h, self.rate, self.acceleration));
         self.h_previous = self.h;
         self.h = self.h_star + self.acceleration * (beta * dt * dt);
     }

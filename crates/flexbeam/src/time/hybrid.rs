@@ -37,8 +37,8 @@ use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::linear::{residual, round_off, Change, Kernel, ROUND_OFF_LIMIT};
 use crate::time::scheme::{
-    left_within_tolerance, march, Integration, IntegrationStats, Sample, StepError, Steps, Stopped, TimeGrid,
-    TimeScheme,
+    left_within_tolerance, march, newmark_predictors, Integration, IntegrationStats, Sample, StepError, Steps, Stopped,
+    TimeGrid, TimeScheme,
 };
 
 /// The most steps taken on the contraction measured before the iterations measure it again.
@@ -617,12 +617,11 @@ impl<'a> HybridSteps<'a> {
         let (beta_dt2, gamma_dt) = (beta * dt * dt, gamma * dt);
         let predictors = self.q_star.iter_mut().zip(&mut self.v_star).zip(&mut self.w);
         for (((q_star, v_star), w), ((q, v), a)) in predictors.zip(self.q.iter().zip(&self.v).zip(&self.a)) {
-            *q_star = q + dt * v + dt * dt * (0.5 - beta) * a;
-            *v_star = v + dt * (1.0 - gamma) * a;
+            (*q_star, *v_star) = newmark_predictors(beta, gamma, dt, (*q, *v, *a));
             *w = gamma_dt * *q_star - beta_dt2 * *v_star;
         }
         self.a_new.copy_from_slice(&self.a);
-        self.hub.predict(beta, dt);
+        self.hub.predict(self.scheme, dt);
         let force = self.hub.body.force_at(t);
         self.unmeasured += 1;
         let mut last_correction = f64::INFINITY;

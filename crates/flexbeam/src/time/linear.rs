@@ -26,7 +26,9 @@ use crate::solve::blocklu::{BlockNewmark, Changed, LANES, MAX_TERMS};
 use crate::solve::linalg::{BandLu, BandMatrix, LuOperand, Product, Singular};
 use crate::solve::solver::{band_lu_fits, LinearSolver, TreeLu};
 use crate::solve::sparse::SparseLu;
-use crate::time::scheme::{Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme};
+use crate::time::scheme::{
+    newmark_predictors, Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme,
+};
 
 /// Integrates from rest (q = q' = 0 at t = 0), calling `observe` at every sample; the observer
 /// may stop the run by returning `ControlFlow::Break`.
@@ -147,12 +149,11 @@ impl Newmark {
         Ok(())
     }
 
-    /// The predictors `q* = q + dt v + (1/2 - beta) dt^2 a`, `v* = v + (1 - gamma) dt a`, in place.
+    /// Newmark's predictors ([`newmark_predictors`]) in place of q and q'.
     fn predict(&mut self) {
         let (dt, beta, gamma) = (self.dt, self.beta, self.gamma);
         for ((q, v), a) in self.q.iter_mut().zip(&mut self.v).zip(&self.a) {
-            *q += dt * *v + dt * dt * (0.5 - beta) * a;
-            *v += dt * (1.0 - gamma) * a;
+            (*q, *v) = newmark_predictors(beta, gamma, dt, (*q, *v, *a));
         }
     }
 

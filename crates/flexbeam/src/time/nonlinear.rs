@@ -16,8 +16,8 @@ use crate::solve::linalg::{dot, BandMatrix};
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::scheme::{
-    left_within, march, march_adaptive, AdaptiveSteps, Integration, IntegrationStats, Sample, StepControl, StepError,
-    Stepper, Steps, TimeGrid, TimeScheme,
+    left_within, march, march_adaptive, newmark_predictors, AdaptiveSteps, Integration, IntegrationStats, Sample,
+    StepControl, StepError, Stepper, Steps, TimeGrid, TimeScheme,
 };
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
@@ -341,7 +341,7 @@ impl<'a> NewtonSteps<'a> {
     /// One step to `t`: the clamps' motion, Newmark's predictor, Newton's iterations on the
     /// scheme's equilibrium, and the update of the rates; returns the iterations it took.
     fn step(&mut self, t: f64, stats: &mut IntegrationStats) -> Result<usize, StepError> {
-        let TimeScheme { alpha_f, beta, .. } = self.scheme;
+        let TimeScheme { alpha_f, beta, gamma, .. } = self.scheme;
         let dt = self.dt;
         let t_alpha = t - alpha_f * dt;
         // A hub body's frame comes from its iterate, in each Newton iteration.
@@ -356,7 +356,7 @@ impl<'a> NewtonSteps<'a> {
                 self.carrier_alpha.instant.frame()
             }
             Some(hub) => {
-                hub.state.predict(beta, dt);
+                hub.state.predict(self.scheme, dt);
                 ([0.0; 2], [0.0; 2], 0.0)
             }
         };
@@ -371,7 +371,7 @@ impl<'a> NewtonSteps<'a> {
         }
         let n = self.model.dofs();
         for i in 0..n {
-            self.q_star[i] = self.q[i] + dt * self.v[i] + dt * dt * (0.5 - beta) * self.a[i];
+            (self.q_star[i], _) = newmark_predictors(beta, gamma, dt, (self.q[i], self.v[i], self.a[i]));
         }
         // Start from a_{n+1} = a_n: q_{n+1} = q* + beta dt^2 a_n. (Extrapolating from a_{n-1} as
         // well takes fewer iterations, but a stiff mode's step-to-step jitter in a then throws

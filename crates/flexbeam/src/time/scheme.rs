@@ -2,7 +2,7 @@
 //! a sample, the cost of an integration and why one stopped early, and the [`Stepper`]
 //! interface the linear system and the nonlinear model implement.
 
-use std::ops::ControlFlow;
+use std::ops::{Add, ControlFlow, Mul};
 
 use crate::fe::nonlinear::{HubInstant, NEWTON_TOLERANCE};
 use crate::format::decimal;
@@ -167,6 +167,15 @@ impl StepError {
 pub struct Stopped {
     pub stats: IntegrationStats,
     pub error: StepError,
+}
+
+/// Newmark's predictors of (q, q', q'') over a step dt: `q* = q + dt q' + dt^2 (1/2 - beta) q''`,
+/// `q'* = q' + dt (1 - gamma) q''`.
+pub(crate) fn newmark_predictors<T>(beta: f64, gamma: f64, dt: f64, (q, v, a): (T, T, T)) -> (T, T)
+where
+    T: Copy + Add<Output = T> + Mul<f64, Output = T>,
+{
+    (q + v * dt + a * (dt * dt * (0.5 - beta)), v + a * (dt * (1.0 - gamma)))
 }
 
 /// What an integration returns: its cost, or where and why it stopped. An observer's `Break` is
