@@ -980,9 +980,11 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
     emit!(out, "{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
     if let Some(r) = &result.reduced {
         let f: Vec<String> = r.basis.frequencies.iter().map(|w| flexbeam::format::fixed(*w, 3, false)).collect();
+        // A hub body's modes are its structure's clamped to the hub, not those of hub and structure.
+        let structure = if scenario.hub.is_some() { "structure clamped to the hub" } else { "non-rotating structure" };
         emit!(
             out,
-            "reduced basis: {} modes of the non-rotating structure at {} rad/s{}",
+            "reduced basis: {} modes of the {structure} at {} rad/s{}",
             f.len(),
             f.join(", "),
             match r.basis.corrections {
