@@ -890,3 +890,25 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str, modes: usize) -> [[f64;
         off(full_spin, Some(modes), &full),
     ]
 }
+
+/// A hub body about a fixed pivot under gravity: gravity turns with the hub and gives it a
+/// pendulum's stiffness (a 2 m arm hanging with 5 kg at its end swings at 2.28 rad/s, which
+/// both time models find), which the modes and the plant at rest leave out: both refuse the
+/// file, naming gravity, rather than give the free rotation at 0 rad/s.
+#[test]
+fn modes_and_a_plant_on_a_fixed_pivot_under_gravity_are_refused() {
+    let text = "[[beam]]\nlength = 2.0\nangle_deg = -90.0\nelements = 4\n[[mass]]\nat = \"beam1\"\nmass = 5.0\n\
+                [hub]\ninertia = 0.1\n[environment]\ngravity = [0.0, -9.81]\n[motion]\nprofile = \"torque\"\n\
+                torque_steps = [[0.0, 1.0], [0.1, 0.0]]\n";
+    let s = crate::common::scenario(text);
+    let plant = flexbeam::study::plant::linearize(&s, 0.0, None).unwrap_err();
+    let modes = flexbeam::study::compare::campbell(&s, &[0.0], 4).unwrap_err();
+    for e in [plant, modes] {
+        assert_eq!(e.code(), "hub_body_gravity");
+        assert!(e.to_string().contains("gravity"), "{e}");
+    }
+    // Floating free, it falls: its motions relative to the fall are those without gravity.
+    let free =
+        crate::common::scenario(&text.replace("inertia = 0.1\n", "inertia = 0.1\npivot = \"free\"\nmass = 3.0\n"));
+    assert!(flexbeam::study::plant::linearize(&free, 0.0, None).is_ok());
+}

@@ -467,6 +467,9 @@ fn free_hub_campbell(
     if let Some(&w) = omegas.iter().find(|w| **w != 0.0) {
         return Err(SimulationError::HubSpin(w));
     }
+    if !hub.floats() && scenario.motion.gravity != [0.0, 0.0] {
+        return Err(SimulationError::HubGravity);
+    }
     let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
     let inertia = hub.inertia;

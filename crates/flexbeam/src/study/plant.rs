@@ -115,6 +115,9 @@ pub fn linearize(scenario: &Scenario, omega: f64, modes: Option<usize>) -> Resul
         let full = FullModel::build(scenario)?;
         return spinning_hub_state_space(&full.system, &full.structure, hub.inertia, omega, modes);
     }
+    if !hub.floats() && scenario.motion.gravity != [0.0, 0.0] {
+        return Err(SimulationError::HubGravity);
+    }
     let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
     Ok(free_hub_state_space(&system, &structure, hub.inertia, mass, modes)?)
