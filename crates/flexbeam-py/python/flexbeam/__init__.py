@@ -151,7 +151,8 @@ class Scenario:
         `modes="auto"` takes the fewest modes whose response to the file's own torque is within
         `tolerance` (default: an auto file's, else 1e-3) of the full plant's, and says so in
         `modes_auto`, as `--modes auto`. With `omega` (rad/s, not 0) the plant about that steady
-        spin (a fixed pivot, no gravity), as `flexbeam linearize --omega`."""
+        spin (a fixed pivot, no gravity), as `flexbeam linearize --omega`. About a fixed pivot
+        under gravity, at rest held at its starting angle (gravity's pendulum stiffness in it)."""
         return self._native.linearize(modes, omega, tolerance)
 
     def plan(self) -> dict:

@@ -56,12 +56,6 @@ pub enum SimulationError {
     #[error("linearize --omega: the plant about a steady spin is built {0}")]
     SpinningPlant(&'static str),
     #[error(
-        "the modes and the plant of a hub body about a fixed pivot are built without gravity only: gravity \
-        turns with the hub and gives it a pendulum's stiffness, which they leave out (a free hub's are built: in \
-        free fall gravity does not act on its motions relative to the fall)"
-    )]
-    HubGravity,
-    #[error(
         "linearize --modes auto: a servo's file gives no torque of its own to size the plant by (its torque \
         comes from the loop the plant leaves out); give --modes N"
     )]
@@ -97,7 +91,6 @@ impl SimulationError {
             SimulationError::HubSpin(_) => "hub_body_spin",
             SimulationError::HubStatics => "hub_body_statics",
             SimulationError::SpinningPlant(_) => "spinning_plant",
-            SimulationError::HubGravity => "hub_body_gravity",
             SimulationError::ModesAutoServo => "modes_auto_servo",
             SimulationError::NoHubBody => "no_hub_body",
             SimulationError::Model { cause, .. } => cause.code(),

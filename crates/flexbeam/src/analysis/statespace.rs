@@ -20,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::analysis::simulation::SimulationError;
 use crate::analysis::statics::{equilibrium, StaticModel};
-use crate::analysis::vibration::{checked_pencil, FreeHub};
+use crate::analysis::vibration::{checked_pencil, FreeHub, Hanging};
 use crate::fe::assembly::{LinearSystem, RigidBody};
 use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::{Structure, NODE_DOFS};
@@ -86,12 +86,14 @@ pub fn free_hub_state_space(
 }
 
 /// The plant of the structure on a hub of inertia `inertia` (kg m^2) about a fixed pivot,
-/// linearised about its steady spin `omega` (rad/s), in the full basis: the hybrid equations
-/// ([`crate::time::hybrid`]) about the steady deflection `q_s`, `(K + omega^2 (K_G - M_t)) q_s
-/// = omega^2 f_w`, with `p = (dq, dtheta)`:
+/// linearised about its steady spin `omega` (rad/s), or at rest under `gravity` (m/s^2, held at
+/// its starting angle: [`Hanging`]; not both), in the full basis: the hybrid equations
+/// ([`crate::time::hybrid`]) about the steady deflection `q_s`, `K_eff q_s = sum_j c_j f_j`
+/// with `c = (-g, 0, omega^2)`, `K_eff = K + sum_j c_j K_Gj - omega^2 M_t`, with `p = (dq,
+/// dtheta)`:
 ///
 /// `M_a = [[M, b_s], [b^T, J_s]]`, `C_a = [[C_d + 2 omega G, -2 omega g_s], [2 omega f_w^T, 0]]`,
-/// `K_a = [[K_eff, 0], [0, 0]]`,
+/// `K_a = [[K_eff, 0], [0, 0]]` (under gravity `[[K_eff, k], [k^T, g . s]]`, [`Hanging`]'s),
 ///
 /// `b_s = b + (K_Gomega' + G) q_s`, `g_s = f_w - (K_Gomega^2 - M_t) q_s`, `J_s = J_t + 2 f_w^T
 /// q_s` (the beams' share of the hub's angular acceleration and rate, deflected), `b =
@@ -103,15 +105,17 @@ pub fn free_hub_state_space(
 /// hub part, `-b^T phi / J_t`, adds only the rotation, already in the basis):
 /// `Phi^T M_a Phi eta'' + Phi^T C_a Phi eta' + Phi^T K_a Phi eta = Phi^T E u`. The spin couples
 /// the modes (Coriolis, the deflected borders), so the projected matrices are full.
-pub fn spinning_hub_state_space(
+pub fn steady_hub_state_space(
     system: &LinearSystem,
     structure: &Structure,
     inertia: f64,
     omega: f64,
+    gravity: [f64; 2],
     modes: Option<usize>,
 ) -> Result<StateSpace, SimulationError> {
     let n = system.order();
-    let c = PerTerm([0.0, 0.0, 0.0, omega * omega]);
+    assert!(omega == 0.0 || gravity == [0.0, 0.0], "gravity turns in the frame of a spinning hub");
+    let c = PerTerm([-gravity[0], -gravity[1], 0.0, omega * omega]);
     // Singular at a critical speed: the spin buckles the structure.
     let (q_s, _) = equilibrium(system, &c, StaticModel::Stiffened).map_err(SimulationError::Stiffness)?;
     let mut k_eff = system.stiffness.clone();
@@ -143,7 +147,14 @@ pub fn spinning_hub_state_space(
     m[(n, n)] = j_s;
     let coordinates = Coordinates { names: vec!["hub_theta"], inputs: vec!["hub_torque".to_owned()] };
     let outputs = Outputs::of(structure, n, &coordinates);
-    let stiffness = bordered(&k_eff.to_dense(), 1);
+    let mut stiffness = bordered(&k_eff.to_dense(), 1);
+    if gravity != [0.0, 0.0] {
+        let hanging = Hanging::new(system, structure, gravity).map_err(SimulationError::Stiffness)?;
+        for (i, k) in hanging.coupling.iter().enumerate() {
+            (stiffness[(i, n)], stiffness[(n, i)]) = (*k, *k);
+        }
+        stiffness[(n, n)] = hanging.pendulum;
+    }
     let mut torque = DMatrix::zeros(n + 1, 1);
     torque[(n, 0)] = 1.0;
     let (phi, names) = match modes {

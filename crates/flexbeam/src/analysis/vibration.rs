@@ -18,11 +18,13 @@
 
 use nalgebra::{Complex, DMatrix};
 
+use crate::analysis::statics::{equilibrium, StaticModel};
 use crate::fe::assembly::{LinearSystem, RigidBody};
 use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::Structure;
 use crate::solve::linalg::{
-    backward_error, critical_load_factor, symmetric_pencil_eigen, BandMatrix, EigenError, EigenPairs, RESIDUAL_LIMIT,
+    backward_error, critical_load_factor, dot, symmetric_pencil_eigen, BandMatrix, EigenError, EigenPairs, Singular,
+    RESIDUAL_LIMIT,
 };
 
 /// Frequencies at one spin rate.
@@ -278,11 +280,49 @@ pub fn free_hub_spectrum(
     Ok(s)
 }
 
+/// A hub about a fixed pivot at rest under gravity `g` (inertial axes, the hub's at its starting
+/// angle), held there: the structure sags to `q_s`, `K_eff q_s = c_x f_x + c_y f_y` with the
+/// frame's `c = R^T (X'' - g) = -g` and `K_eff = K + c_x K_Gx + c_y K_Gy` (its weight's axial
+/// load stiffens it); turning the hub by theta turns gravity in its frame, `dc = (-g_y, g_x)
+/// theta`. The stiffness about that state over `(q, theta)` is the potential's Hessian to first
+/// order in q_s, `[[K_eff, k], [k^T, g . s]]`: `k = (dc_x K_Gx + dc_y K_Gy) q_s - dc_x f_x - dc_y
+/// f_y`, `s = s_0 + S q_s` the sagging structure's first moment (a pendulum's `m g l` where it
+/// hangs below the pivot, negative above it).
+pub struct Hanging {
+    /// K_eff (N/m per unit coordinate).
+    pub(crate) stiffness: BandMatrix,
+    /// k (N per rad per unit coordinate).
+    pub(crate) coupling: Vec<f64>,
+    /// `g . s`, N m/rad.
+    pub(crate) pendulum: f64,
+}
+
+impl Hanging {
+    /// `system` is stiffened (its `geometric` holds K_Gx, K_Gy).
+    pub fn new(system: &LinearSystem, structure: &Structure, gravity: [f64; 2]) -> Result<Hanging, Singular> {
+        let c = PerTerm([-gravity[0], -gravity[1], 0.0, 0.0]);
+        let (q_s, _) = equilibrium(system, &c, StaticModel::Stiffened)?;
+        let mut stiffness = system.stiffness.clone();
+        system.effective_stiffness(&c, &mut stiffness);
+        let mut coupling = vec![0.0; system.order()];
+        for (j, dc) in [(LoadTerm::HubX, -gravity[1]), (LoadTerm::HubY, gravity[0])] {
+            coupling.iter_mut().zip(&system.loads[j]).for_each(|(k, f)| *k -= dc * f);
+            if let Some(kg) = &system.geometric {
+                kg[j].mul_add(dc, &q_s, &mut coupling);
+            }
+        }
+        let s0 = RigidBody::of(structure).first_moment;
+        let s = [s0[0] - dot(&system.loads[LoadTerm::HubX], &q_s), s0[1] - dot(&system.loads[LoadTerm::HubY], &q_s)];
+        Ok(Hanging { stiffness, coupling, pendulum: gravity[0] * s[0] + gravity[1] * s[1] })
+    }
+}
+
 /// The spectrum at rest of the structure on a hub of inertia `inertia` held by a servo's
-/// stiffness kp (N m/rad): the hub angle a coordinate beside q, with the mass `[[M, b], [b^T,
-/// J_t]]` ([`FreeHub`]'s b and J_t), the stiffness `[[K, 0], [0, kp]]` and the structure's
-/// damping `[[C_d, 0], [0, 0]]`. The servo's damping is left out: it can overdamp the hub's
-/// modes, which a list of frequencies does not show.
+/// stiffness kp (N m/rad), or by gravity ([`Hanging`], a fixed pivot), or both: the hub angle a
+/// coordinate beside q, with the mass `[[M, b], [b^T, J_t]]` ([`FreeHub`]'s b and J_t), the
+/// stiffness `[[K, 0], [0, kp]]` (under gravity `[[K_eff, k], [k^T, g . s + kp]]`) and the
+/// structure's damping `[[C_d, 0], [0, 0]]`. The servo's damping is left out: it can overdamp
+/// the hub's modes, which a list of frequencies does not show.
 ///
 /// A hub of mass `mass` floating free keeps its centre's translation free: eliminated from the
 /// equations (its rows carry no stiffness and no force), it leaves the mass the Schur
@@ -294,6 +334,7 @@ pub fn servo_hub_spectrum(
     inertia: f64,
     mass: Option<f64>,
     kp: f64,
+    hanging: Option<&Hanging>,
     count: usize,
 ) -> Result<Spectrum, EigenError> {
     let n = system.order();
@@ -327,7 +368,10 @@ pub fn servo_hub_spectrum(
         mass: closed_mass,
         centrifugal: None,
         gyroscopic: bordered(&system.gyroscopic, None, 0.0),
-        stiffness: bordered(&system.stiffness, None, kp),
+        stiffness: match hanging {
+            None => bordered(&system.stiffness, None, kp),
+            Some(h) => bordered(&h.stiffness, Some(&h.coupling), h.pendulum + kp),
+        },
         geometric: None,
         loads: system.loads.map(|f| f.iter().copied().chain([0.0]).collect()),
         damping,

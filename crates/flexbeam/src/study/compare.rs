@@ -21,7 +21,7 @@ use crate::model::motion::{HubBody, HubDrive, HubTranslation, Spin};
 use crate::model::scenario::Recovery;
 use crate::model::scenario::{fingerprint, ModelKind, Scenario, ScenarioError};
 use crate::solve::linalg::EigenError;
-use crate::study::plant::at_rest;
+use crate::study::plant::{at_rest, hanging};
 use crate::study::reference::{largest_difference, nonlinear_run, reference, Estimate};
 
 /// One of the paper's Table 2 cases: its file as shipped in `scenarios/` (built into the
@@ -467,20 +467,30 @@ fn free_hub_campbell(
     if let Some(&w) = omegas.iter().find(|w| **w != 0.0) {
         return Err(SimulationError::HubSpin(w));
     }
-    if !hub.floats() && scenario.motion.gravity != [0.0, 0.0] {
-        return Err(SimulationError::HubGravity);
-    }
     let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
     let inertia = hub.inertia;
-    let held = match mass {
-        None => "free to turn about its centre: the first mode is the rigid rotation of hub and beams".to_owned(),
-        Some(m) => format!(
+    let hanging = hanging(scenario, &structure, &system)?;
+    let held = match (mass, &hanging) {
+        (None, Some(h)) => format!(
+            "turning about its centre under gravity, held at its starting angle (gravity's stiffness on it, \
+            g . s = {} N m/rad: a pendulum's where the structure hangs below the pivot)",
+            crate::format::fixed(h.pendulum, 4, false)
+        ),
+        (None, None) => {
+            "free to turn about its centre: the first mode is the rigid rotation of hub and beams".to_owned()
+        }
+        (Some(m), _) => format!(
             "floating free with its {m} kg: the first three modes are the rigid motions of hub and beams \
-            (two translations and the rotation)"
+            (two translations and the rotation; gravity, where there is any, does not act on motions relative \
+            to its free fall)"
         ),
     };
     let (spectrum, note) = match &hub.drive {
+        HubDrive::Steps(_) | HubDrive::Table(_) if hanging.is_some() => (
+            servo_hub_spectrum(&system, &structure, inertia, mass, 0.0, hanging.as_ref(), count)?,
+            format!("the hub (inertia {inertia} kg m^2) is {held}, at 0 rad/s"),
+        ),
         HubDrive::Steps(_) | HubDrive::Table(_) => (
             free_hub_spectrum(&system, &structure, inertia, mass, count.min(system.order() + 1))?,
             format!(
@@ -489,7 +499,7 @@ fn free_hub_campbell(
             ),
         ),
         HubDrive::Servo(servo) => (
-            servo_hub_spectrum(&system, &structure, inertia, mass, servo.kp, count)?,
+            servo_hub_spectrum(&system, &structure, inertia, mass, servo.kp, hanging.as_ref(), count)?,
             format!(
                 "the hub (inertia {inertia} kg m^2) is held by its servo's stiffness, kp = {} N m/rad{}: these \
                 are the closed loop's modes without the servo's damping kd (which can overdamp them) and \

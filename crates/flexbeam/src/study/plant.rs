@@ -4,8 +4,10 @@
 //! drive chooses.
 
 use crate::analysis::simulation::{DampingUsed, FullModel, SimulationError};
-use crate::analysis::statespace::{free_hub_state_space, spinning_hub_state_space, StateSpace};
+use crate::analysis::statespace::{free_hub_state_space, steady_hub_state_space, StateSpace};
+use crate::analysis::vibration::Hanging;
 use crate::fe::assembly::{assemble, LinearSystem};
+use crate::fe::stiffening::with_stiffening;
 use crate::model::motion::HubDrive;
 use crate::model::scenario::Scenario;
 use crate::model::structure::Structure;
@@ -97,7 +99,8 @@ pub fn plant(scenario: &Scenario, request: &PlantRequest) -> Result<Plant, Simul
 }
 
 /// `flexbeam linearize`: the state-space model from the hub torque of a scenario's hub body at
-/// rest, in the full basis or in that of the rigid rotation and `modes` flexible modes; or about
+/// rest, in the full basis or in that of the rigid rotation and `modes` flexible modes (about a
+/// fixed pivot under gravity, held at its starting angle: [`steady_hub_state_space`]); or about
 /// the steady spin `omega` (a fixed pivot, no gravity).
 pub fn linearize(scenario: &Scenario, omega: f64, modes: Option<usize>) -> Result<StateSpace, SimulationError> {
     let Some(hub) = &scenario.hub else { return Err(SimulationError::NoHubBody) };
@@ -113,13 +116,14 @@ pub fn linearize(scenario: &Scenario, omega: f64, modes: Option<usize>) -> Resul
             return Err(SimulationError::SpinningPlant(why));
         }
         let full = FullModel::build(scenario)?;
-        return spinning_hub_state_space(&full.system, &full.structure, hub.inertia, omega, modes);
-    }
-    if !hub.floats() && scenario.motion.gravity != [0.0, 0.0] {
-        return Err(SimulationError::HubGravity);
+        return steady_hub_state_space(&full.system, &full.structure, hub.inertia, omega, [0.0, 0.0], modes);
     }
     let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
+    let gravity = scenario.motion.gravity;
+    if !hub.floats() && gravity != [0.0, 0.0] {
+        return steady_hub_state_space(&system, &structure, hub.inertia, 0.0, gravity, modes);
+    }
     Ok(free_hub_state_space(&system, &structure, hub.inertia, mass, modes)?)
 }
 
@@ -220,14 +224,33 @@ pub fn plant_error(names: &[String], full: &[DVector<f64>], ours: &[DVector<f64>
     worst
 }
 
-/// A hub body's structure and its system at rest (no stiffening: nothing spins), damped as the
-/// file says.
+/// A hub body's structure and its system at rest, damped as the file says; stiffened under
+/// gravity (its weight's axial load), not otherwise (nothing spins).
 pub(crate) fn at_rest(scenario: &Scenario) -> Result<(Structure, LinearSystem), SimulationError> {
     let structure = Structure::new(&scenario.layout);
     let mut system = assemble(&structure);
+    if scenario.motion.gravity != [0.0, 0.0] {
+        system = with_stiffening(&structure, system).map_err(SimulationError::Stiffness)?;
+    }
     let damping = scenario.damping.map(|d| DampingUsed::resolve(d, &system)).transpose()?;
     system.damping = damping.map(|d| d.rayleigh.matrix(&system));
     Ok((structure, system))
+}
+
+/// A hub about a fixed pivot under gravity, at rest ([`Hanging`]; None: a free hub, whose
+/// motions relative to its free fall gravity does not act on, or no gravity).
+pub(crate) fn hanging(
+    scenario: &Scenario,
+    structure: &Structure,
+    system: &LinearSystem,
+) -> Result<Option<Hanging>, SimulationError> {
+    let gravity = scenario.motion.gravity;
+    match &scenario.hub {
+        Some(hub) if !hub.floats() && gravity != [0.0, 0.0] => {
+            Ok(Some(Hanging::new(system, structure, gravity).map_err(SimulationError::Stiffness)?))
+        }
+        _ => Ok(None),
+    }
 }
 
 #[cfg(test)]
