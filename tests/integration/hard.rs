@@ -410,6 +410,11 @@ fn a_hub_too_light_for_linear_theory_is_told_so() {
     });
     let (t, inertia, rigid) = lost.unwrap_or_else(|| panic!("the full model runs on: {:?}", result.failed));
     assert!(inertia < 0.5 * rigid && rigid > 0.02 && t > 1.0, "at t = {t} s: {inertia} of {rigid} kg m^2");
+    assert_eq!(result.failed[0].code(), "hub_inertia_lost");
+    let flexbeam::analysis::simulation::SimulationError::Integration { error, .. } = &result.failed[0] else {
+        unreachable!()
+    };
+    assert_eq!(error.t(), t);
     let message = result.failed[0].to_string();
     assert!(message.contains("beyond linear theory") && message.contains("nonlinear model"), "{message}");
     let nonlinear = response(&result, flexbeam::model::scenario::ModelKind::Nonlinear);

@@ -876,6 +876,65 @@ mod tests {
         assert!((derivative - ours).abs() < 1e-7 * ours.abs().max(1.0), "theta's row {ours} against {derivative}");
     }
 
+    /// The bordered solve with the deflection's column solves the hub's rows: after it, `R^T x +
+    /// D' dh = r_h` (D' with the deflection's diagonal), and the Schur complement's theta entry
+    /// it returns is the rigid one plus the column's share. The tree on its fixed hub, S(t) held
+    /// at a spinning state, a deflected iterate.
+    #[test]
+    fn the_bordered_solve_with_the_deflection_column_solves_the_hub_rows() {
+        let (structure, system) = tree();
+        let body = HubBody { inertia: 0.5, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 1.0)]), force: None };
+        let hybrid = Hybrid {
+            body: &body,
+            carried: RigidBody::of(&structure),
+            gravity: [0.0, 0.0],
+            coordinate_scale: 6.0,
+            length: 6.0,
+        };
+        let (scheme, dt) = (TimeScheme::AVERAGE_ACCELERATION, 1e-3);
+        let (beta_dt2, gamma_dt) = (scheme.beta * dt * dt, scheme.gamma * dt);
+        let n = system.order();
+        let mut steps = HybridSteps::new(&system, &hybrid, scheme, dt, &vec![0.0; n]).unwrap();
+        let instant = HubInstant {
+            position: [0.0; 2],
+            velocity: [0.0; 2],
+            acceleration: [0.0; 2],
+            angle: 0.3,
+            omega: 2.0,
+            omega_dot: 5.0,
+        };
+        let at = At::new(instant, [0.0, 0.0]);
+        steps.hold(0.0, &at.state).unwrap();
+        let wave = |scale: f64, k: f64| -> Vec<f64> { (0..n).map(|i| scale * (i as f64 * k).sin()).collect() };
+        let (q, v) = (wave(1e-2, 0.7), wave(1e-1, 1.3));
+        let moving = steps.hub.moving;
+        let (kernel, zeros) = (&mut steps.kernel, &steps.zeros);
+        steps
+            .deflection
+            .form(&system, &steps.coupling, moving, (&q, &v), 2.0, gamma_dt, |x| kernel.solve(0, zeros, zeros, x))
+            .unwrap();
+        let spin = SpinTerms::at(&instant, beta_dt2, gamma_dt);
+        let d = steps.coupling.rigid(&at.rotation, 0.0);
+        let r_h = Vector3::new(0.0, 0.0, 3.0);
+        let x0 = wave(1e-3, 0.9);
+        let solve = |deflection: Option<&DeflectionColumn>| {
+            let mut x = x0.clone();
+            let (dh, inertia) =
+                steps.border.solve(&steps.coupling, moving, &at.rotation, &d, spin, deflection, &mut x, &r_h).unwrap();
+            (x, dh, inertia)
+        };
+        let (_, _, rigid) = solve(None);
+        let (x, dh, inertia) = solve(Some(&steps.deflection));
+        let share = steps.deflection.share(spin);
+        assert!((inertia - rigid - share).abs() < 1e-12 * rigid.abs(), "{inertia} = {rigid} + {share}?");
+        assert!(share.abs() > 1e-6 * rigid.abs(), "the deflection's share, {share}, is nothing");
+        // theta's row: (b + row f_w)^T x + D'_thetatheta dh_theta = r_h,theta (a fixed pivot).
+        let f_w = &system.loads[LoadTerm::SpinSquared];
+        let row: f64 = x.iter().enumerate().map(|(i, x)| (steps.coupling.w[2][i] + spin.row * f_w[i]) * x).sum();
+        let residual = row + (d[(2, 2)] + steps.deflection.inertia) * dh.z - r_h.z;
+        assert!(residual.abs() < 1e-10 * r_h.z, "theta's row is off by {residual}");
+    }
+
     /// The displacement form and the increments take the same steps: 400 steps of 1e-3 s of the
     /// tree spun up by 200 N m on a free hub of 60 kg under gravity, both to Newton's tolerance
     /// (measured 6.4e-13 m apart in the coordinates of a 5.2e-2 m peak, 6.4e-14 in the hub's).
