@@ -13,6 +13,7 @@ import math
 import os
 import subprocess
 import threading
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -65,12 +66,17 @@ def test_every_shipped_scenario_gives_the_command_lines_numbers(path, tmp_path):
             flexbeam.Scenario.from_toml(path)
         assert done.stderr.strip() == f"error: {e.value}"
         return
-    assert done.returncode in (0, 3, 4), done.stderr  # ok, diverged (reported), tolerance not met
-    result = flexbeam.Scenario.from_toml(os.path.join(ROOT, path)).run()
+    # ok, a model that failed (the others written), diverged (reported), tolerance not met
+    assert done.returncode in (0, 1, 3, 4), done.stderr
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = flexbeam.Scenario.from_toml(os.path.join(ROOT, path)).run()
     folder = tmp_path / result.name
     summary = json.loads((folder / "summary.json").read_text())
     assert without_timings(result.summary) == without_timings(summary)
-    assert sorted(result) == sorted(summary["models"])
+    failed = [m for m, entry in summary["models"].items() if entry["status"] == "failed"]
+    assert (done.returncode == 1) == bool(failed) == bool(caught), done.stderr
+    assert sorted(result) == sorted(m for m in summary["models"] if m not in failed)
     for model in result:
         header, rows = read_csv(folder / f"{model}.csv")
         ours = result[model]
