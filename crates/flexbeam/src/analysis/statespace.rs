@@ -149,7 +149,7 @@ pub fn steady_hub_state_space(
     let outputs = Outputs::of(structure, n, &coordinates);
     let mut stiffness = bordered(&k_eff.to_dense(), 1);
     if gravity != [0.0, 0.0] {
-        let hanging = Hanging::new(system, structure, gravity).map_err(SimulationError::Stiffness)?;
+        let hanging = Hanging::of(system, structure, gravity).map_err(SimulationError::Stiffness)?;
         for (i, k) in hanging.coupling.iter().enumerate() {
             (stiffness[(i, n)], stiffness[(n, i)]) = (*k, *k);
         }

@@ -299,7 +299,7 @@ pub struct Hanging {
 
 impl Hanging {
     /// `system` is stiffened (its `geometric` holds K_Gx, K_Gy).
-    pub fn new(system: &LinearSystem, structure: &Structure, gravity: [f64; 2]) -> Result<Hanging, Singular> {
+    pub fn of(system: &LinearSystem, structure: &Structure, gravity: [f64; 2]) -> Result<Hanging, Singular> {
         let c = PerTerm([-gravity[0], -gravity[1], 0.0, 0.0]);
         let (q_s, _) = equilibrium(system, &c, StaticModel::Stiffened)?;
         let mut stiffness = system.stiffness.clone();

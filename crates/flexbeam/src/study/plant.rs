@@ -247,7 +247,7 @@ pub(crate) fn hanging(
     let gravity = scenario.motion.gravity;
     match &scenario.hub {
         Some(hub) if !hub.floats() && gravity != [0.0, 0.0] => {
-            Ok(Some(Hanging::new(system, structure, gravity).map_err(SimulationError::Stiffness)?))
+            Ok(Some(Hanging::of(system, structure, gravity).map_err(SimulationError::Stiffness)?))
         }
         _ => Ok(None),
     }
