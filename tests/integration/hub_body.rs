@@ -899,8 +899,11 @@ fn pushed_at_spin(beams: &str, torque: f64, point: &str, modes: usize) -> [[f64;
 /// without gravity). The nonlinear model from the static start, under +-1 N m for 0.5 s each,
 /// follows the plant (exactly integrated) to 6.6e-5 of the peak in the hub angle and 3.7e-3 in
 /// the arms' ends at dt 1e-4 (the step's error: 2.6e-4 and 1.4e-2 at 2.5e-4); the bounds three
-/// times that. A free hub falls instead: its plant is the plant without gravity, to the bit (in
-/// free fall gravity does not act on motions relative to the fall).
+/// times that. The plant's frequencies are the modes' (to 1e-5: its deflected borders); the arms'
+/// mirror mode, which puts no torque on the hub, is the one the prescribed motion's modes give
+/// for arms on a hub held still; a servo adds its kp to `g . s` (2.1e-4 off the rigid arms' at
+/// kp = 100 N m/rad). A free hub falls instead: its plant is the plant without gravity, to the
+/// bit (in free fall gravity does not act on motions relative to the fall).
 #[test]
 fn a_hub_hanging_under_gravity_swings_as_a_pendulum() {
     let arms = "[[beam]]\nname = \"left\"\nfrom = \"hub\"\nroot = [-0.5, 0.0]\nlength = 2.0\nangle_deg = -90.0\n\
@@ -926,9 +929,9 @@ fn a_hub_hanging_under_gravity_swings_as_a_pendulum() {
     }
     let names = ["hub_theta", "left_end_v", "right_end_v"];
     let (nonlinear, linear) = nonlinear_and_linear(&text, &names);
-    for ((name, x), y) in names.iter().zip(&nonlinear).zip(&linear) {
+    for ((name, x), (y, bound)) in names.iter().zip(&nonlinear).zip(linear.iter().zip([2e-4, 1e-2, 1e-2])) {
         let off = crate::common::max_abs_diff(x.iter().copied(), y) / peak(y);
-        eprintln!("{name}: {off:e} of the peak {}", peak(y));
+        assert!(off < bound, "{name}: the nonlinear model is off the plant by {off} of its peak {}", peak(y));
     }
     // The same turned by 30 deg with its gravity: the same pendulum and arms (measured 2.7e-9
     // apart: the dense eigensolver's round-off against the axial stiffness).
@@ -938,10 +941,41 @@ fn a_hub_hanging_under_gravity_swings_as_a_pendulum() {
         .replace("root = [0.5, 0.0]", &format!("root = [{:?}, {:?}]", 0.5 * cos, 0.5 * sin))
         .replace("angle_deg = -90.0", "angle_deg = -60.0")
         .replace("gravity = [0.0, -9.81]", &format!("gravity = [{:?}, {:?}]", 9.81 * sin, -9.81 * cos));
-    let turned = flexbeam::study::compare::campbell(&crate::common::scenario(&turned), &[0.0], 3).unwrap();
+    let turned_scene = crate::common::scenario(&turned);
+    let turned = flexbeam::study::compare::campbell(&turned_scene, &[0.0], 3).unwrap();
     for (a, b) in turned.stiffened[0].without_coriolis.iter().zip(&modes.stiffened[0].without_coriolis) {
         assert!((a / b - 1.0).abs() < 1e-7, "turned by 30 deg: {a} rad/s against {b}");
     }
+    // The plant's frequencies are the modes' (the same scene, the turned one too).
+    let plant_frequencies = |s: &flexbeam::model::scenario::Scenario| {
+        let a = flexbeam::study::plant::linearize(s, 0.0, None).unwrap().a;
+        let mut w: Vec<f64> = a.complex_eigenvalues().iter().map(|z| z.im.abs()).filter(|w| *w > 1e-6).collect();
+        w.sort_by(f64::total_cmp);
+        w.dedup_by(|a, b| (*a / *b - 1.0).abs() < 1e-9);
+        w
+    };
+    for (scene, spectrum) in [(&s, &modes), (&turned_scene, &turned)] {
+        let w = plant_frequencies(scene);
+        for (a, b) in w.iter().zip(&spectrum.stiffened[0].without_coriolis) {
+            assert!((a / b - 1.0).abs() < 5e-5, "the plant's {a} rad/s against the modes' {b}");
+        }
+    }
+    // The arms swinging in mirror image put no torque on the hub: that mode is the one of the
+    // arms clamped to a hub held still, as the prescribed motion's modes give it (with their
+    // tension; measured 5e-11 apart).
+    let held = arms.to_owned() + "[motion]\nprofile = \"none\"\n";
+    let held = flexbeam::study::compare::campbell(&crate::common::scenario(&held), &[0.0], 2).unwrap();
+    let (mirror, clamped) = (modes.stiffened[0].without_coriolis[1], held.stiffened[0].without_coriolis[0]);
+    assert!((mirror / clamped - 1.0).abs() < 1e-9, "the mirror mode at {mirror} rad/s, held still {clamped}");
+    // A servo adds its stiffness to gravity's: `J_p w^2 = g . s + kp`.
+    let servo = text.replace(
+        "profile = \"torque\"\ntorque_steps = [[0.0, 1.0], [0.5, -1.0], [1.0, 0.0]]",
+        "profile = \"servo\"\nkp = 100.0\nkd = 0.0\n[motion.reference]\nprofile = \"none\"",
+    );
+    let servo = flexbeam::study::compare::campbell(&crate::common::scenario(&servo), &[0.0], 2).unwrap();
+    let held_by_both = ((first_moment + 100.0) / inertia).sqrt();
+    let w = servo.stiffened[0].without_coriolis[0];
+    assert!((w / held_by_both - 1.0).abs() < 5e-4, "held by servo and gravity: {w} rad/s, not {held_by_both}");
     // Floating free, it falls: its motions relative to the fall are those without gravity.
     let free = |gravity: &str| {
         let text = text
