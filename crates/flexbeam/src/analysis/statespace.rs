@@ -19,7 +19,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::analysis::simulation::SimulationError;
-use crate::analysis::statics::{equilibrium, StaticModel};
+use crate::analysis::statics::steady_state;
 use crate::analysis::vibration::{checked_pencil, FreeHub, Hanging};
 use crate::fe::assembly::{LinearSystem, RigidBody};
 use crate::model::motion::{LoadTerm, PerTerm};
@@ -86,8 +86,8 @@ pub fn free_hub_state_space(
 }
 
 /// The plant of the structure on a hub of inertia `inertia` (kg m^2) about a fixed pivot,
-/// linearised about its steady spin `omega` (rad/s), or at rest under `gravity` (m/s^2, held at
-/// its starting angle: [`Hanging`]; not both), in the full basis: the hybrid equations
+/// linearised about its steady spin `omega` (rad/s), or at rest under gravity (held at its
+/// starting angle: `hanging`; not both), in the full basis: the hybrid equations
 /// ([`crate::time::hybrid`]) about the steady deflection `q_s`, `K_eff q_s = sum_j c_j f_j`
 /// with `c = (-g, 0, omega^2)`, `K_eff = K + sum_j c_j K_Gj - omega^2 M_t`, with `p = (dq,
 /// dtheta)`:
@@ -110,16 +110,21 @@ pub fn steady_hub_state_space(
     structure: &Structure,
     inertia: f64,
     omega: f64,
-    gravity: [f64; 2],
+    hanging: Option<&Hanging>,
     modes: Option<usize>,
 ) -> Result<StateSpace, SimulationError> {
     let n = system.order();
-    assert!(omega == 0.0 || gravity == [0.0, 0.0], "gravity turns in the frame of a spinning hub");
-    let c = PerTerm([-gravity[0], -gravity[1], 0.0, omega * omega]);
-    // Singular at a critical speed: the spin buckles the structure.
-    let (q_s, _) = equilibrium(system, &c, StaticModel::Stiffened).map_err(SimulationError::Stiffness)?;
-    let mut k_eff = system.stiffness.clone();
-    system.effective_stiffness(&c, &mut k_eff);
+    assert!(omega == 0.0 || hanging.is_none(), "gravity turns in the frame of a spinning hub");
+    let spinning;
+    let (q_s, k_eff) = match hanging {
+        Some(h) => (&h.sag, &h.stiffness),
+        None => {
+            // Singular at a critical speed: the spin buckles the structure.
+            spinning =
+                steady_state(system, &PerTerm([0.0, 0.0, 0.0, omega * omega])).map_err(SimulationError::Stiffness)?;
+            (&spinning.0, &spinning.1)
+        }
+    };
     let product = |m: Option<&BandMatrix>, x: &[f64]| {
         let mut out = vec![0.0; n];
         if let Some(m) = m {
@@ -129,10 +134,9 @@ pub fn steady_hub_state_space(
     };
     let geometric = |j: LoadTerm| system.geometric.as_ref().map(|k| &k[j]);
     let (f_w, f_b) = (&system.loads[LoadTerm::SpinSquared], &system.loads[LoadTerm::SpinAcceleration]);
-    let (kg_b, g_qs) = (product(geometric(LoadTerm::SpinAcceleration), &q_s), product(Some(&system.gyroscopic), &q_s));
-    let (kg_w, mt_qs) =
-        (product(geometric(LoadTerm::SpinSquared), &q_s), product(Some(system.centrifugal_mass()), &q_s));
-    let j_s = inertia + RigidBody::of(structure).inertia + 2.0 * dot(f_w, &q_s);
+    let (kg_b, g_qs) = (product(geometric(LoadTerm::SpinAcceleration), q_s), product(Some(&system.gyroscopic), q_s));
+    let (kg_w, mt_qs) = (product(geometric(LoadTerm::SpinSquared), q_s), product(Some(system.centrifugal_mass()), q_s));
+    let j_s = inertia + RigidBody::of(structure).inertia + 2.0 * dot(f_w, q_s);
     let mut m = bordered(&system.mass.to_dense(), 1);
     let mut damping = damping(system, 1);
     let gyroscopic = system.gyroscopic.to_dense();
@@ -148,8 +152,7 @@ pub fn steady_hub_state_space(
     let coordinates = Coordinates { names: vec!["hub_theta"], inputs: vec!["hub_torque".to_owned()] };
     let outputs = Outputs::of(structure, n, &coordinates);
     let mut stiffness = bordered(&k_eff.to_dense(), 1);
-    if gravity != [0.0, 0.0] {
-        let hanging = Hanging::of(system, structure, gravity).map_err(SimulationError::Stiffness)?;
+    if let Some(hanging) = hanging {
         for (i, k) in hanging.coupling.iter().enumerate() {
             (stiffness[(i, n)], stiffness[(n, i)]) = (*k, *k);
         }
@@ -162,7 +165,7 @@ pub fn steady_hub_state_space(
         Some(count) => {
             let hub = FreeHub::new(system, structure, inertia, None);
             let count = count.min(n);
-            let pairs = checked_pencil(&k_eff, &hub.flexible.mass, count).map_err(SimulationError::Modes)?;
+            let pairs = checked_pencil(k_eff, &hub.flexible.mass, count).map_err(SimulationError::Modes)?;
             let mut phi = DMatrix::zeros(n + 1, count + 1);
             phi[(n, 0)] = 1.0;
             phi.view_mut((0, 1), (n, count)).copy_from(&pairs.vectors.columns(0, count));

@@ -126,6 +126,17 @@ pub fn steady(
     Ok(StaticDeflection { model, values, stable })
 }
 
+/// The stiffened model's steady deflection `q_s` under the load coefficients `c` (a steady
+/// state: no spin acceleration) and the stiffness `K_eff = K + sum_j c_j K_Gj - omega^2 M_t`
+/// about it, which small motions about that state see.
+pub(crate) fn steady_state(system: &LinearSystem, c: &PerTerm<f64>) -> Result<(Vec<f64>, BandMatrix), Singular> {
+    debug_assert_eq!(c[LoadTerm::SpinAcceleration], 0.0);
+    let (q_s, _) = equilibrium(system, c, StaticModel::Stiffened)?;
+    let mut k_eff = system.stiffness.clone();
+    system.effective_stiffness(c, &mut k_eff);
+    Ok((q_s, k_eff))
+}
+
 /// The steady deflection at spin rate `omega` (rad/s), hub point fixed, no gravity.
 pub fn steady_spin(
     system: &LinearSystem,

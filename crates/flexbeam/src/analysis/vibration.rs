@@ -18,7 +18,7 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::analysis::statics::{equilibrium, StaticModel};
+use crate::analysis::statics::steady_state;
 use crate::fe::assembly::{LinearSystem, RigidBody};
 use crate::model::motion::{LoadTerm, PerTerm};
 use crate::model::structure::Structure;
@@ -289,7 +289,9 @@ pub fn free_hub_spectrum(
 /// f_y`, `s = s_0 + S q_s` the sagging structure's first moment (a pendulum's `m g l` where it
 /// hangs below the pivot, negative above it).
 pub struct Hanging {
-    /// K_eff (N/m per unit coordinate).
+    /// q_s, the sag.
+    pub(crate) sag: Vec<f64>,
+    /// K_eff, the stiffness about it.
     pub(crate) stiffness: BandMatrix,
     /// k (N per rad per unit coordinate).
     pub(crate) coupling: Vec<f64>,
@@ -300,10 +302,7 @@ pub struct Hanging {
 impl Hanging {
     /// `system` is stiffened (its `geometric` holds K_Gx, K_Gy).
     pub fn of(system: &LinearSystem, structure: &Structure, gravity: [f64; 2]) -> Result<Hanging, Singular> {
-        let c = PerTerm([-gravity[0], -gravity[1], 0.0, 0.0]);
-        let (q_s, _) = equilibrium(system, &c, StaticModel::Stiffened)?;
-        let mut stiffness = system.stiffness.clone();
-        system.effective_stiffness(&c, &mut stiffness);
+        let (q_s, stiffness) = steady_state(system, &PerTerm([-gravity[0], -gravity[1], 0.0, 0.0]))?;
         let mut coupling = vec![0.0; system.order()];
         for (j, dc) in [(LoadTerm::HubX, -gravity[1]), (LoadTerm::HubY, gravity[0])] {
             coupling.iter_mut().zip(&system.loads[j]).for_each(|(k, f)| *k -= dc * f);
@@ -313,7 +312,7 @@ impl Hanging {
         }
         let s0 = RigidBody::of(structure).first_moment;
         let s = [s0[0] - dot(&system.loads[LoadTerm::HubX], &q_s), s0[1] - dot(&system.loads[LoadTerm::HubY], &q_s)];
-        Ok(Hanging { stiffness, coupling, pendulum: gravity[0] * s[0] + gravity[1] * s[1] })
+        Ok(Hanging { sag: q_s, stiffness, coupling, pendulum: gravity[0] * s[0] + gravity[1] * s[1] })
     }
 }
 

@@ -116,13 +116,12 @@ pub fn linearize(scenario: &Scenario, omega: f64, modes: Option<usize>) -> Resul
             return Err(SimulationError::SpinningPlant(why));
         }
         let full = FullModel::build(scenario)?;
-        return steady_hub_state_space(&full.system, &full.structure, hub.inertia, omega, [0.0, 0.0], modes);
+        return steady_hub_state_space(&full.system, &full.structure, hub.inertia, omega, None, modes);
     }
     let mass = hub.free_mass();
     let (structure, system) = at_rest(scenario)?;
-    let gravity = scenario.motion.gravity;
-    if !hub.floats() && gravity != [0.0, 0.0] {
-        return steady_hub_state_space(&system, &structure, hub.inertia, 0.0, gravity, modes);
+    if let Some(hanging) = hanging(scenario, &structure, &system)? {
+        return steady_hub_state_space(&system, &structure, hub.inertia, 0.0, Some(&hanging), modes);
     }
     Ok(free_hub_state_space(&system, &structure, hub.inertia, mass, modes)?)
 }
