@@ -775,6 +775,16 @@ mod tests {
         (s, system)
     }
 
+    /// The tree's structure on `body` under `gravity`, lengths read against its 6 m.
+    fn carried<'a>(body: &'a HubBody, structure: &Structure, gravity: [f64; 2]) -> Hybrid<'a> {
+        Hybrid { body, carried: RigidBody::of(structure), gravity, coordinate_scale: 6.0, length: 6.0 }
+    }
+
+    /// A deflection of n coordinates, `scale sin(k i)`.
+    fn wave(n: usize, scale: f64, k: f64) -> Vec<f64> {
+        (0..n).map(|i| scale * (i as f64 * k).sin()).collect()
+    }
+
     /// The held S(t) is formed again where the spin has moved it: the tree on a fixed hub of 50
     /// kg m^2 spun up by 400 N m to 7.3 rad/s in 2 s at dt 1e-2 (`omega dt` 0.07 at the end).
     /// Measured: 8 factorisations, 4.75 corrections a step (the deflection's products left out of
@@ -784,13 +794,7 @@ mod tests {
         let (structure, system) = tree();
         let body =
             HubBody { inertia: 50.0, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 400.0)]), force: None };
-        let hybrid = Hybrid {
-            body: &body,
-            carried: RigidBody::of(&structure),
-            gravity: [0.0, 0.0],
-            coordinate_scale: 6.0,
-            length: 6.0,
-        };
+        let hybrid = carried(&body, &structure, [0.0, 0.0]);
         let grid = TimeGrid { dt: 1e-2, steps: 200, sample_every: 1 };
         let q0 = vec![0.0; system.order()];
         let mut omega = 0.0;
@@ -813,18 +817,11 @@ mod tests {
     fn the_newton_matrix_s_hub_terms_are_the_residuals_derivatives() {
         let (structure, system) = tree();
         let body = HubBody { inertia: 5.0, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 1.0)]), force: None };
-        let hybrid = Hybrid {
-            body: &body,
-            carried: RigidBody::of(&structure),
-            gravity: [0.0, 0.0],
-            coordinate_scale: 6.0,
-            length: 6.0,
-        };
+        let hybrid = carried(&body, &structure, [0.0, 0.0]);
         let coupling = Coupling::new(&system, &hybrid);
         let f_w = &system.loads[LoadTerm::SpinSquared];
         let n = system.order();
-        let wave = |scale: f64, k: f64| -> Vec<f64> { (0..n).map(|i| scale * (i as f64 * k).sin()).collect() };
-        let (q_star, v_star, a) = (wave(1e-2, 0.7), wave(1e-1, 1.3), wave(1.0, 2.1));
+        let (q_star, v_star, a) = (wave(n, 1e-2, 0.7), wave(n, 1e-1, 1.3), wave(n, 1.0, 2.1));
         let (beta_dt2, gamma_dt) = (2.5e-5, 0.5e-2);
         let (theta_star, omega_star, theta_dd) = (0.4, 0.8, 0.3);
         let instant = |theta_dd: f64| HubInstant {
@@ -836,7 +833,7 @@ mod tests {
             omega_dot: theta_dd,
         };
         // The residuals at (theta'', q'' = a + s dq''), and the deflection there.
-        let dq: Vec<f64> = wave(1.0, 0.37);
+        let dq: Vec<f64> = wave(n, 1.0, 0.37);
         let deflection = |s: f64| {
             let a: Vec<f64> = a.iter().zip(&dq).map(|(a, d)| a + s * d).collect();
             let q: Vec<f64> = q_star.iter().zip(&a).map(|(q, a)| q + beta_dt2 * a).collect();
@@ -884,13 +881,7 @@ mod tests {
     fn the_bordered_solve_with_the_deflection_column_solves_the_hub_rows() {
         let (structure, system) = tree();
         let body = HubBody { inertia: 0.5, pivot: Pivot::Fixed, drive: HubDrive::Steps(vec![(0.0, 1.0)]), force: None };
-        let hybrid = Hybrid {
-            body: &body,
-            carried: RigidBody::of(&structure),
-            gravity: [0.0, 0.0],
-            coordinate_scale: 6.0,
-            length: 6.0,
-        };
+        let hybrid = carried(&body, &structure, [0.0, 0.0]);
         let (scheme, dt) = (TimeScheme::AVERAGE_ACCELERATION, 1e-3);
         let (beta_dt2, gamma_dt) = (scheme.beta * dt * dt, scheme.gamma * dt);
         let n = system.order();
@@ -905,8 +896,7 @@ mod tests {
         };
         let at = At::new(instant, [0.0, 0.0]);
         steps.hold(0.0, &at.state).unwrap();
-        let wave = |scale: f64, k: f64| -> Vec<f64> { (0..n).map(|i| scale * (i as f64 * k).sin()).collect() };
-        let (q, v) = (wave(1e-2, 0.7), wave(1e-1, 1.3));
+        let (q, v) = (wave(n, 1e-2, 0.7), wave(n, 1e-1, 1.3));
         let moving = steps.hub.moving;
         let (kernel, zeros) = (&mut steps.kernel, &steps.zeros);
         steps
@@ -916,7 +906,7 @@ mod tests {
         let spin = SpinTerms::at(&instant, beta_dt2, gamma_dt);
         let d = steps.coupling.rigid(&at.rotation, 0.0);
         let r_h = Vector3::new(0.0, 0.0, 3.0);
-        let x0 = wave(1e-3, 0.9);
+        let x0 = wave(n, 1e-3, 0.9);
         let solve = |deflection: Option<&DeflectionColumn>| {
             let mut x = x0.clone();
             let (dh, inertia) =
@@ -947,13 +937,7 @@ mod tests {
             drive: HubDrive::Steps(vec![(0.0, 200.0)]),
             force: None,
         };
-        let hybrid = Hybrid {
-            body: &body,
-            carried: RigidBody::of(&structure),
-            gravity: [1.0, -9.81],
-            coordinate_scale: 6.0,
-            length: 6.0,
-        };
+        let hybrid = carried(&body, &structure, [1.0, -9.81]);
         let run = |displacement: bool| {
             let mut steps =
                 HybridSteps::new(&system, &hybrid, TimeScheme::AVERAGE_ACCELERATION, 1e-3, &vec![0.0; system.order()])
