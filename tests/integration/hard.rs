@@ -4,7 +4,7 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::Command;
 
-use flexbeam::analysis::simulation::{max_lateral_difference, run, FullModel, ReducedModel, Status};
+use flexbeam::analysis::simulation::{max_lateral_difference, run, FullModel, ReducedModel, Response, Status};
 use flexbeam::model::scenario::ModelKind::{Full, Reduced};
 use flexbeam::model::scenario::Scenario;
 use flexbeam::time::linear::integrate;
@@ -421,4 +421,57 @@ fn a_hub_too_light_for_linear_theory_is_told_so() {
     assert_eq!(nonlinear.status, Status::Ok);
     let momentum = nonlinear.balances.and_then(|b| b.angular_momentum).unwrap();
     assert!(momentum.relative() < 1e-4 && momentum.scale > 10.0, "{momentum:?}");
+}
+
+/// `path` (from the repository's root) run with `model` alone at the step `dt`.
+fn run_at_step(path: &str, model: flexbeam::model::scenario::ModelKind, dt: f64, edit: &str) -> Response {
+    let text = std::fs::read_to_string(PathBuf::from(crate::common::REPO).join(path)).unwrap();
+    let text = text.replace("dt = 1.0e-3", &format!("dt = {dt:e}")).replace("inertia = 0.001", edit);
+    let scenario = scenario(&text).with_models(&[model]);
+    let result = run(&scenario, &mut |_, _| {}).expect("runs");
+    response(&result, model).clone()
+}
+
+/// The step's error at point k measured: the run at dt against one at dt / 8, `64/63` of their
+/// largest difference (Richardson's, the error going as dt^2).
+fn measured_step_error(coarse: &Response, fine: &Response, k: usize) -> f64 {
+    let every = (fine.times.len() - 1) / (coarse.times.len() - 1);
+    let fine: Vec<f64> = fine.lateral(k).step_by(every).collect();
+    64.0 / 63.0 * max_abs_diff(coarse.lateral(k), &fine)
+}
+
+/// The step's error each run estimates (`Response::step_errors`: the steps' local errors summed)
+/// against the error measured. On the right-angle spin-up (full model) and the spacecraft's
+/// bang-bang slew (reduced model), where dt = 1e-3 resolves the response, the estimates were
+/// 0.67 and 1.6 times the measured errors (0.25 to 4 on the scenes of docs/commands.md): the
+/// test holds them within a factor of 4, and neither run warns.
+#[test]
+fn the_step_s_estimated_error_follows_its_measured_one() {
+    for (path, model) in [("scenarios/right_angle.toml", Full), ("scenarios/spacecraft_slew.toml", Reduced)] {
+        let coarse = run_at_step(path, model, 1e-3, "");
+        let fine = run_at_step(path, model, 1.25e-4, "");
+        let measured = measured_step_error(&coarse, &fine, 0);
+        let estimate = coarse.step_errors[0];
+        assert!(estimate > 0.25 * measured && estimate < 4.0 * measured, "{path}: {estimate:e} for {measured:e}");
+        assert!(measured < 1e-2 * peak(&fine, 0), "{path}: {measured:e}");
+        assert!(coarse.warnings.is_empty(), "{path}: {:?}", coarse.warnings);
+    }
+}
+
+/// A hub of 0.1 kg m^2 under the 10 m beam (`light_hub.toml`'s scene, a hundred times heavier):
+/// the torque's switches ring coupled modes up to about 1000 rad/s, which dt = 1e-3 does not
+/// resolve: the full and reduced models are several per cent off a run at dt / 8 and say so
+/// (a warning naming the step), with estimates above 1 % of the peak.
+#[test]
+fn a_step_too_long_for_a_light_hub_is_told_so() {
+    let path = "scenarios/hard/light_hub.toml";
+    for model in [Full, Reduced] {
+        let coarse = run_at_step(path, model, 1e-3, "inertia = 0.1");
+        let fine = run_at_step(path, model, 1.25e-4, "inertia = 0.1");
+        let (measured, p) = (measured_step_error(&coarse, &fine, 0), peak(&fine, 0));
+        assert!(measured > 0.05 * p, "{model:?}: {measured:e} of {p:e}");
+        assert!(coarse.step_errors[0] > 0.25 * measured, "{model:?}: {:e} for {measured:e}", coarse.step_errors[0]);
+        let warned = coarse.warnings.iter().any(|w| w.contains("dt = 1e-3 s does not resolve the response"));
+        assert!(warned, "{model:?}: {:?}", coarse.warnings);
+    }
 }

@@ -978,6 +978,20 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         })
         .collect();
     emit!(out, "{} recovery of the beam-end displacements: {}", scenario.output.recovery.name(), costs.join(", "));
+    let step_errors: Vec<String> = result
+        .responses
+        .iter()
+        .filter_map(|r| {
+            let (k, e) = r.step_errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+            let peak = r.peak_laterals().into_iter().fold(0.0_f64, f64::max);
+            let share =
+                if peak > 0.0 { format!("{:.1e} of the largest deflection", e / peak) } else { "no deflection".into() };
+            Some(format!("{} {e:.1e} m at {} ({share})", r.model.name(), r.points[k]))
+        })
+        .collect();
+    if !step_errors.is_empty() {
+        emit!(out, "time step's estimated error, largest: {}", step_errors.join(", "));
+    }
     if let Some(r) = &result.reduced {
         let f: Vec<String> = r.basis.frequencies.iter().map(|w| flexbeam::format::fixed(*w, 3, false)).collect();
         // A hub body's modes are its structure's clamped to the hub, not those of hub and structure.

@@ -652,6 +652,13 @@ impl PyResponse {
         self.response().warnings.clone()
     }
 
+    /// Each point's estimated time-step error in v, m (empty where not estimated).
+    #[getter]
+    fn step_errors(&self) -> std::collections::BTreeMap<String, f64> {
+        let r = self.response();
+        r.points.iter().cloned().zip(r.step_errors.iter().copied()).collect()
+    }
+
     /// Column `index` of the CSV's header, a new array.
     fn column<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let r = self.response();

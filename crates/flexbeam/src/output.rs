@@ -198,10 +198,12 @@ fn point_summary(response: &Response) -> Value {
                 (peak, t_peak) = (v.abs(), *t);
             }
         }
-        points.insert(
-            name.clone(),
-            json!({"v_min": v_min, "v_max": v_max, "t_of_max_abs_v": t_peak, "u_min": u_min, "u_max": u_max}),
-        );
+        let mut point =
+            json!({"v_min": v_min, "v_max": v_max, "t_of_max_abs_v": t_peak, "u_min": u_min, "u_max": u_max});
+        if let Some(e) = response.step_errors.get(k) {
+            point["v_step_error_m"] = json!(e);
+        }
+        points.insert(name.clone(), point);
     }
     Value::Object(points)
 }

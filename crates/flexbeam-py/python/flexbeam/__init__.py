@@ -201,6 +201,12 @@ class ModelResult(Mapping):
         return self._native.warnings
 
     @property
+    def step_errors(self) -> dict:
+        """Each beam end's estimated time-step error in v, m: the steps' local errors summed, as
+        `summary.json`'s `v_step_error_m` (empty for a hub body's nonlinear model)."""
+        return self._native.step_errors
+
+    @property
     def shape(self) -> Optional[dict]:
         """Every node's displacement (frames x nodes x 2, along the hub axes) at `shape["t"]`,
         when `output.shape` asks for it."""

@@ -109,6 +109,17 @@ impl OutputPoints {
         }
     }
 
+    /// Bounds on each point's lateral displacement, `v = -sin(a) U + cos(a) V` in its beam's
+    /// axes, from bounds `e` on the full-model DOFs: `|sin a| e_U + |cos a| e_V` (0 at a
+    /// clamped node).
+    pub fn lateral_bounds(&self, e: &[f64]) -> Vec<f64> {
+        self.nodes
+            .iter()
+            .zip(&self.axes)
+            .map(|(&node, [cos, sin])| self.node_dofs[node].map_or(0.0, |d| sin.abs() * e[d] + cos.abs() * e[d + 1]))
+            .collect()
+    }
+
     /// Every node's displacement `(U, V)` in hub axes for full-model DOFs `q`, by this recovery
     /// (clamped nodes: zero).
     pub(crate) fn node_displacements(&self, q: &[f64]) -> Vec<[f64; 2]> {

@@ -4,7 +4,7 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 use crate::analysis::loads::SectionLoads;
 use crate::analysis::recovery::{OutputPoints, Shape};
@@ -358,6 +358,9 @@ pub struct Response {
     pub integration_s: f64,
     /// Of which spent expanding and recovering the beam-end displacements at the samples, s.
     pub recovery_s: f64,
+    /// The time step's estimated error in each point's lateral deflection v, m: the sum of the
+    /// steps' local errors ([`crate::time::scheme::LocalErrors`]; empty where not estimated).
+    pub step_errors: Vec<f64>,
     /// What the user should know about the result (e.g. deflections beyond linear theory).
     pub warnings: Vec<String>,
 }
@@ -472,12 +475,23 @@ pub(crate) fn simulate(
     };
     let stats = integration.map_err(|Stopped { error, .. }| SimulationError::Integration { model: kind, error })?;
     let integration_s = start.elapsed().as_secs_f64();
-    let LinearRecorder { points, times, rows, loads, hub, momenta, shape, recovery_s, diverged_at, .. } = recorder;
+    let LinearRecorder {
+        points, times, rows, loads, hub, momenta, shape, recovery_s, diverged_at, local_errors, ..
+    } = recorder;
     let status = match diverged_at {
         None => Status::Ok,
         Some((t, reason)) => Status::Diverged { t, reason, cause: divergence_cause(scenario, full, system, t) },
     };
-    let warnings = large_deflection_warning(&times, &rows, full.structure.length_scale()).into_iter().collect();
+    let step_errors = match expand {
+        _ if local_errors.is_empty() => vec![],
+        // Each mode's error spread over its shape: |q_i - q_i*| <= sum_k |phi_ik| e_k.
+        Some(phi) => points.lateral_bounds((phi.abs() * DVector::from_vec(local_errors)).as_slice()),
+        None => points.lateral_bounds(&local_errors),
+    };
+    let warnings = large_deflection_warning(&times, &rows, full.structure.length_scale())
+        .into_iter()
+        .chain(step_error_warning(&step_errors, &rows, points.names(), scenario.simulation.dt))
+        .collect();
     Ok(Response {
         model: kind,
         points: points.names().to_vec(),
@@ -494,6 +508,7 @@ pub(crate) fn simulate(
         dofs: system.order(),
         integration_s,
         recovery_s,
+        step_errors,
         warnings,
     })
 }
@@ -541,6 +556,8 @@ struct LinearRecorder<'a> {
     shape: Option<Shape>,
     recovery_s: f64,
     diverged_at: Option<(f64, Divergence)>,
+    /// The coordinates' summed local errors at the last sample ([`Sample::local_errors`]).
+    local_errors: Vec<f64>,
 }
 
 impl<'a> LinearRecorder<'a> {
@@ -575,6 +592,7 @@ impl<'a> LinearRecorder<'a> {
             shape: scenario.output.shape_every.map(|_| Shape::default()),
             recovery_s: 0.0,
             diverged_at: None,
+            local_errors: Vec::with_capacity(system.order()),
         })
     }
 
@@ -629,6 +647,8 @@ impl<'a> LinearRecorder<'a> {
         self.times.push(sample.t);
         self.rows.push(row);
         self.loads.push(section);
+        self.local_errors.clear();
+        self.local_errors.extend_from_slice(sample.local_errors);
         if let Some(h) = sample.hub {
             let m = h.motion;
             self.hub.push([m.angle, m.omega, h.torque, m.position[0], m.position[1]]);
@@ -708,6 +728,26 @@ fn large_deflection_warning(times: &[f64], rows: &[Vec<f64>], length: f64) -> Op
     })
 }
 
+/// A time step whose estimated error exceeds this fraction of the largest beam-end deflection
+/// does not resolve the response.
+pub const STEP_ERROR_WARNING: f64 = 0.01;
+
+/// A warning when the estimated step error of a point exceeds [`STEP_ERROR_WARNING`] of the
+/// largest lateral deflection of any point (`rows` as [`Response::rows`]).
+fn step_error_warning(errors: &[f64], rows: &[Vec<f64>], names: &[String], dt: f64) -> Option<String> {
+    let peak = rows.iter().flat_map(|r| r.iter().step_by(2)).fold(0.0_f64, |m, v| m.max(v.abs()));
+    let (k, e) = errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    (*e > STEP_ERROR_WARNING * peak).then(|| {
+        format!(
+            "the time step's estimated error at {} is {e:.3e} m, {:.1} % of the largest deflection: dt = {dt:e} s \
+             does not resolve the response (the error goes as dt^2: dt / {} brings it under 1 %)",
+            names[k],
+            100.0 * e / peak,
+            (e / (STEP_ERROR_WARNING * peak)).sqrt().ceil()
+        )
+    })
+}
+
 /// Is `K + K_G(t) - omega^2 M` positive definite at `state`?
 fn statically_stable(system: &LinearSystem, state: &MotionState) -> bool {
     let mut k_eff = system.stiffness.clone();
@@ -738,6 +778,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
     let mut shape = scenario.output.shape_every.map(|_| Shape::default());
     let mut diverged = None;
     let mut recovery_s = 0.0;
+    let mut local_errors = Vec::new();
     let start = Instant::now();
     let scheme =
         scenario.simulation.rho_infinity.map_or(TimeScheme::AVERAGE_ACCELERATION, TimeScheme::generalized_alpha);
@@ -776,6 +817,8 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
                 times.push(sample.t);
                 rows.push(row);
                 loads.push(section);
+                local_errors.clear();
+                local_errors.extend_from_slice(sample.local_errors);
                 if let Some(h) = sample.hub {
                     hub_rows.push([hub.angle, hub.omega, h.torque, hub.position[0], hub.position[1]]);
                     let m = model.mechanics(sample.q, sample.v, &hub, gravity);
@@ -814,6 +857,12 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         None => Status::Ok,
         Some((t, reason, cause)) => Status::Diverged { t, reason, cause },
     };
+    let step_errors = if local_errors.is_empty() { vec![] } else { points.lateral_bounds(&local_errors) };
+    // An adaptive step holds its own estimate to its tolerance.
+    let warnings = match scenario.simulation.step_tolerance {
+        None => step_error_warning(&step_errors, &rows, points.names(), scenario.simulation.dt).into_iter().collect(),
+        Some(_) => vec![],
+    };
     Response {
         model: ModelKind::Nonlinear,
         points: points.names().to_vec(),
@@ -834,7 +883,8 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         dofs: model.dofs(),
         integration_s,
         recovery_s,
-        warnings: vec![],
+        step_errors,
+        warnings,
     }
 }
 
@@ -1114,7 +1164,8 @@ mod tests {
         let zeros = vec![0.0; n];
         let verdict = |q: &[f64]| {
             let mut recorder = LinearRecorder::new(&scenario, &full, &full.system, None).unwrap();
-            let sample = Sample { step: 1, t: 0.5, q, v: &zeros, a: &zeros, iterations: 0, hub: None };
+            let sample =
+                Sample { step: 1, t: 0.5, q, v: &zeros, a: &zeros, iterations: 0, local_errors: &zeros, hub: None };
             let flow = recorder.record(&sample, 1);
             // The recovery's cost is timed, and only where the sample is kept.
             assert_eq!(recorder.recovery_s > 0.0, flow.is_continue(), "{}", recorder.recovery_s);

@@ -37,8 +37,8 @@ use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::linear::{residual, round_off, Change, Kernel, ROUND_OFF_LIMIT};
 use crate::time::scheme::{
-    left_within_tolerance, march, newmark_predictors, Integration, IntegrationStats, Sample, StepError, Steps, Stopped,
-    TimeGrid, TimeScheme,
+    left_within_tolerance, march, newmark_predictors, Integration, IntegrationStats, LocalErrors, Sample, StepError,
+    Steps, Stopped, TimeGrid, TimeScheme,
 };
 
 /// The most steps taken on the contraction measured before the iterations measure it again.
@@ -452,6 +452,7 @@ struct HybridSteps<'a> {
     /// M's factors and border, for the accelerations at t = 0 and where the torque switches.
     mass_lu: TreeLu,
     mass_border: Border,
+    errors: LocalErrors,
 }
 
 impl<'a> HybridSteps<'a> {
@@ -506,6 +507,7 @@ impl<'a> HybridSteps<'a> {
             deflection: DeflectionColumn { solved: zeros(), projected: Vector3::zeros(), spin: 0.0, inertia: 0.0 },
             mass_lu,
             mass_border,
+            errors: LocalErrors::new(scheme, dt, n),
         })
     }
 
@@ -696,6 +698,8 @@ impl<'a> HybridSteps<'a> {
             last_correction = correction;
         }
         newmark(beta_dt2, gamma_dt, (&self.q_star, &self.v_star, &self.a_new), (&mut self.q, &mut self.v));
+        // The switches' jumps of the accelerations (`accelerate`) fall between steps: not counted.
+        self.errors.add(&self.a, &self.a_new);
         self.a.copy_from_slice(&self.a_new);
         self.hub.finish(self.scheme, dt);
         if self.hub.body.drive.switches_at(t, dt) {
@@ -728,7 +732,8 @@ impl Steps for HybridSteps<'_> {
     }
 
     fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
-        Sample { step, t, q: &self.q, v: &self.v, a: &self.a, iterations, hub: Some(self.hub.sample()) }
+        let (q, v, a, local_errors) = (&self.q, &self.v, &self.a, &self.errors.sums[..]);
+        Sample { step, t, q, v, a, iterations, local_errors, hub: Some(self.hub.sample()) }
     }
 }
 

@@ -27,7 +27,8 @@ use crate::solve::linalg::{BandLu, BandMatrix, LuOperand, Product, Singular};
 use crate::solve::solver::{band_lu_fits, LinearSolver, TreeLu};
 use crate::solve::sparse::SparseLu;
 use crate::time::scheme::{
-    newmark_predictors, Integration, IntegrationStats, Sample, StepError, Stepper, Stopped, TimeGrid, TimeScheme,
+    newmark_predictors, Integration, IntegrationStats, LocalErrors, Sample, StepError, Stepper, Stopped, TimeGrid,
+    TimeScheme,
 };
 
 /// Integrates from rest (q = q' = 0 at t = 0), calling `observe` at every sample; the observer
@@ -70,7 +71,10 @@ where
     let increments = system.elastic.as_ref().filter(|_| round_off(system, beta_dt2) > ROUND_OFF_LIMIT);
     let mut s = Newmark::new(scheme, dt, q0, increments.is_some());
     s.initial_acceleration(system, &motion.state(0.0)).map_err(|e| singular_at(stats, 0.0, e))?;
-    if observe(&Sample { step: 0, t: 0.0, q: &s.q, v: &s.v, a: &s.a, iterations: 0, hub: None }).is_break() {
+    let errors = &s.errors.sums;
+    if observe(&Sample { step: 0, t: 0.0, q: &s.q, v: &s.v, a: &s.a, iterations: 0, local_errors: errors, hub: None })
+        .is_break()
+    {
         return Ok(stats);
     }
     let mut kernel = Kernel::new(system, motion.active_loads(), beta_dt2, scheme.gamma * dt);
@@ -93,7 +97,8 @@ where
         }
         .map_err(|e| singular_at(stats, t, e))?;
         stats.steps = step;
-        let sample = || Sample { step, t, q: &s.q, v: &s.v, a: &s.a, iterations: 0, hub: None };
+        let errors = &s.errors.sums;
+        let sample = || Sample { step, t, q: &s.q, v: &s.v, a: &s.a, iterations: 0, local_errors: errors, hub: None };
         if step % grid.sample_every == 0 && observe(&sample()).is_break() {
             break;
         }
@@ -114,6 +119,7 @@ struct Newmark {
     rhs: Vec<f64>,
     /// The increment form's zero `q*`, `w` for the kernel (empty in the displacement form).
     zeros: Vec<f64>,
+    errors: LocalErrors,
 }
 
 impl Newmark {
@@ -129,6 +135,7 @@ impl Newmark {
             w: vec![0.0; n],
             rhs: vec![0.0; n],
             zeros: vec![0.0; if increments { n } else { 0 }],
+            errors: LocalErrors::new(scheme, dt, n),
         }
     }
 
@@ -171,6 +178,7 @@ impl Newmark {
         system.load(&state.c, &mut self.rhs);
         residual(system, elastic, state, &self.q, &self.v, &mut self.rhs);
         kernel.solve(lane, &self.zeros, &self.zeros, &mut self.rhs)?;
+        self.errors.add(&self.a, &self.rhs);
         self.a.copy_from_slice(&self.rhs);
         let (beta_dt2, gamma_dt) = (self.beta * self.dt * self.dt, self.gamma * self.dt);
         for ((q, v), a) in self.q.iter_mut().zip(&mut self.v).zip(&self.a) {
@@ -196,8 +204,12 @@ impl Newmark {
         }
         system.load(&state.c.map(|c| beta_dt2 * c), &mut self.rhs);
         kernel.solve(lane, &self.q, &self.w, &mut self.rhs)?;
-        for (((a, v), q), x) in self.a.iter_mut().zip(&mut self.v).zip(&mut self.q).zip(&self.rhs) {
-            *a = (x - *q) / beta_dt2;
+        let c = self.errors.per_change;
+        let state = self.a.iter_mut().zip(&mut self.v).zip(&mut self.q);
+        for ((((a, v), q), x), e) in state.zip(&self.rhs).zip(&mut self.errors.sums) {
+            let next = (x - *q) / beta_dt2;
+            *e += c * (next - *a).abs();
+            *a = next;
             *v += gamma_dt * *a;
             *q = *x;
         }
@@ -635,30 +647,32 @@ mod tests {
     use super::*;
     use crate::model::motion::Spin;
 
+    /// One coordinate of mass `mass`: `mass q'' + mass (w^2 + 1) q = f0` with the load and the
+    /// softening `- omega^2 M` of a constant spin omega = 1 (c_4 = omega^2 = 1).
+    fn oscillator(w: f64, mass: f64, f0: f64) -> (LinearSystem, HubMotion) {
+        let m = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, mass));
+        let k = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, mass * (w * w + 1.0)));
+        let system = LinearSystem {
+            mass: m,
+            centrifugal: None,
+            gyroscopic: BandMatrix::zeros(1, 0, 0),
+            stiffness: k,
+            geometric: None,
+            loads: PerTerm([vec![0.0], vec![0.0], vec![0.0], vec![f0]]),
+            damping: None,
+            elastic: None,
+        };
+        (system, HubMotion::new(Spin::Constant { omega_s: 1.0 }, None))
+    }
+
     /// One coordinate: mass q'' + mass w^2 q = f0 from rest, step load via the omega^2 term of a
     /// constant spin (c_4 = omega^2 = 1): q(t) = f0 / (mass w^2) (1 - cos w t). Newmark's average
     /// acceleration has a period error of (w dt)^2 / 12, so the phase error after time t is about
     /// w^3 dt^2 t / 12. (A mass other than 1 checks that the start solves M a0 = f(0).)
     #[test]
     fn single_oscillator_matches_closed_form_to_second_order() {
-        let (w, mass) = (2.0_f64, 2.5);
-        let m = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, mass));
-        let k = BandMatrix::from_dense(&nalgebra::DMatrix::from_element(1, 1, mass * (w * w + 1.0)));
-        let zero = BandMatrix::zeros(1, 0, 0);
-        let f0 = 3.0;
-        let loads = PerTerm([vec![0.0], vec![0.0], vec![0.0], vec![f0]]);
-        // K - omega^2 M = w^2 with omega = 1.
-        let system = LinearSystem {
-            mass: m,
-            centrifugal: None,
-            gyroscopic: zero,
-            stiffness: k,
-            geometric: None,
-            loads,
-            damping: None,
-            elastic: None,
-        };
-        let motion = HubMotion::new(Spin::Constant { omega_s: 1.0 }, None);
+        let (w, mass, f0) = (2.0_f64, 2.5, 3.0);
+        let (system, motion) = oscillator(w, mass, f0);
         let mut errors = vec![];
         for dt in [0.01, 0.005] {
             let grid = TimeGrid { dt, steps: (5.0 / dt) as usize, sample_every: 1 };
@@ -675,6 +689,35 @@ mod tests {
         assert!(errors[0] < 1.2 * bound, "error {} above the phase-error bound {bound}", errors[0]);
         let ratio = errors[0] / errors[1];
         assert!((ratio - 4.0).abs() < 0.1, "halving dt changed the error by {ratio}, not 4");
+    }
+
+    /// The steps' local errors summed on the oscillator above: `dt^2 / 12 sum |a_{n+1} - a_n|`
+    /// tends to `dt^2 / 12 int |q'''| dt = dt^2 / 12 A w^2 int_0^{wT} |sin u| du` (A = f0 / (mass
+    /// w^2)); the error they estimate is the phase error's, `A |sin w t| w t (w dt)^2 / 12`, at
+    /// most `A w T (w dt)^2 / 12`, larger by `w T / int_0^{wT} |sin u| du` (pi / 2 over whole
+    /// half-periods).
+    #[test]
+    fn the_summed_local_errors_are_the_oscillator_s_phase_error() {
+        let (w, mass, f0, dt, t_end) = (2.0_f64, 2.5, 3.0, 0.01, 5.0);
+        let (system, motion) = oscillator(w, mass, f0);
+        let grid = TimeGrid { dt, steps: (t_end / dt) as usize, sample_every: 1 };
+        let amplitude = f0 / (mass * w * w);
+        let (mut last, mut worst, mut phase) = (0.0, 0.0_f64, 0.0_f64);
+        integrate(&system, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, |s| {
+            let exact = amplitude * (1.0 - (w * s.t).cos());
+            worst = worst.max((s.q[0] - exact).abs());
+            phase = phase.max(amplitude * (w * s.t).sin().abs() * w * s.t * (w * dt).powi(2) / 12.0);
+            last = s.local_errors[0];
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        // int_0^{wT} |sin u| du: whole half-periods (2 each) and the rest (wT = 10: three and a bit).
+        let half_periods = (w * t_end / std::f64::consts::PI).floor();
+        let integral = 2.0 * half_periods + 1.0 - (w * t_end - half_periods * std::f64::consts::PI).cos();
+        let expected = dt * dt / 12.0 * amplitude * w * w * integral;
+        assert!((last / expected - 1.0).abs() < 0.01, "summed {last:e}, closed form {expected:e}");
+        assert!((worst / phase - 1.0).abs() < 0.01, "error {worst:e}, phase error {phase:e}");
+        assert!(last < worst && last > 0.6 * worst, "estimate {last:e}, error {worst:e}");
     }
 
     /// A system whose Newmark matrix has a singular first node block (but is itself regular):

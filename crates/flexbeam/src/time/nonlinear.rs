@@ -16,8 +16,8 @@ use crate::solve::linalg::{dot, BandMatrix};
 use crate::solve::solver::{LinearSolver, TreeLu};
 use crate::time::hub::HubState;
 use crate::time::scheme::{
-    left_within, march, march_adaptive, newmark_predictors, AdaptiveSteps, Integration, IntegrationStats, Sample,
-    StepControl, StepError, Stepper, Steps, TimeGrid, TimeScheme,
+    left_within, march, march_adaptive, newmark_predictors, AdaptiveSteps, Integration, IntegrationStats, LocalErrors,
+    Sample, StepControl, StepError, Stepper, Steps, TimeGrid, TimeScheme,
 };
 
 /// Integrates the model from `q0` (free-DOF displacements in the hub frame at t = 0; zeros: the
@@ -193,6 +193,9 @@ struct NewtonSteps<'a> {
     clamps: Clamps,
     /// The hub body's coordinates, when the model has one.
     hub: Option<HubCoordinates<'a>>,
+    /// The local errors of relative coordinates (none for a hub body's inertial ones, whose
+    /// errors are mostly the rigid motion's).
+    errors: LocalErrors,
 }
 
 impl<'a> NewtonSteps<'a> {
@@ -252,6 +255,7 @@ impl<'a> NewtonSteps<'a> {
             clamps_previous: clamps.clone(),
             clamps,
             hub: model.hub.as_ref().map(|body| HubCoordinates::new(model, body)),
+            errors: LocalErrors::new(scheme, dt, if relative { n } else { 0 }),
         }
     }
 
@@ -578,6 +582,9 @@ impl<'a> NewtonSteps<'a> {
         let c_mass = 1.0 / (beta * dt * dt);
         for i in 0..self.model.dofs() {
             let a_next = (self.q[i] - self.q_star[i]) * c_mass;
+            if let Some(e) = self.errors.sums.get_mut(i) {
+                *e += self.errors.per_change * (a_next - self.a[i]).abs();
+            }
             self.v[i] += dt * ((1.0 - gamma) * self.a[i] + gamma * a_next);
             self.a[i] = a_next;
         }
@@ -619,7 +626,7 @@ impl Steps for NewtonSteps<'_> {
     fn sample(&self, step: usize, t: f64, iterations: usize) -> Sample<'_> {
         let hub = self.hub.as_ref().map(|hub| hub.state.sample());
         let [q, v, a] = &self.inertial;
-        Sample { step, t, q, v, a, iterations, hub }
+        Sample { step, t, q, v, a, iterations, local_errors: &self.errors.sums, hub }
     }
 }
 
@@ -628,6 +635,7 @@ impl AdaptiveSteps for NewtonSteps<'_> {
         // The held matrix's mass term goes as 1 / dt^2.
         self.dt = dt;
         self.stale = true;
+        self.errors.per_change = self.scheme.local_error_constant() * dt * dt;
     }
 
     fn set_newton_tolerance(&mut self, m: f64) {

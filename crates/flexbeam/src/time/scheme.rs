@@ -78,6 +78,9 @@ pub struct Sample<'a> {
     pub a: &'a [f64],
     /// Newton iterations of the step that led here (0 for a linear model, solved once per step).
     pub iterations: usize,
+    /// Each coordinate's local errors summed over the steps so far ([`LocalErrors`]; empty
+    /// where the stepper does not estimate them).
+    pub local_errors: &'a [f64],
     /// The hub body's state, where the hub is a body turned by its torque (None: prescribed).
     pub hub: Option<HubSample>,
 }
@@ -167,6 +170,31 @@ impl StepError {
 pub struct Stopped {
     pub stats: IntegrationStats,
     pub error: StepError,
+}
+
+/// Each coordinate's local errors summed over the steps taken: a step of dt leaves `C dt^3
+/// |q'''|` ([`TimeScheme::local_error_constant`]), with `q''' ~ (q''_{n+1} - q''_n) / dt`. The
+/// sum is what the steps added to the coordinate, were none of it damped out: for a mode of
+/// frequency w and amplitude A over a time T, `A w T (w dt)^2 / 12`, its phase error.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct LocalErrors {
+    /// `C dt^2`, what a change of the acceleration leaves.
+    pub(crate) per_change: f64,
+    pub(crate) sums: Vec<f64>,
+}
+
+impl LocalErrors {
+    pub(crate) fn new(scheme: TimeScheme, dt: f64, coordinates: usize) -> Self {
+        LocalErrors { per_change: scheme.local_error_constant() * dt * dt, sums: vec![0.0; coordinates] }
+    }
+
+    /// Adds the step whose accelerations went from `before` to `after`.
+    pub(crate) fn add(&mut self, before: &[f64], after: &[f64]) {
+        let c = self.per_change;
+        for ((e, b), a) in self.sums.iter_mut().zip(before).zip(after) {
+            *e += c * (a - b).abs();
+        }
+    }
 }
 
 /// Newmark's predictors of (q, q', q'') over a step dt: `q* = q + dt q' + dt^2 (1/2 - beta) q''`,
