@@ -423,10 +423,11 @@ fn a_hub_too_light_for_linear_theory_is_told_so() {
     assert!(momentum.relative() < 1e-4 && momentum.scale > 10.0, "{momentum:?}");
 }
 
-/// `path` (from the repository's root) run with `model` alone at the step `dt`.
-fn run_at_step(path: &str, model: flexbeam::model::scenario::ModelKind, dt: f64, edit: &str) -> Response {
+/// `path` (from the repository's root) run with `model` alone at the step `dt`, with the
+/// replacements `edits` (`(from, to)`) made in its text.
+fn run_at_step(path: &str, model: flexbeam::model::scenario::ModelKind, dt: f64, edits: &[(&str, &str)]) -> Response {
     let text = std::fs::read_to_string(PathBuf::from(crate::common::REPO).join(path)).unwrap();
-    let text = text.replace("dt = 1.0e-3", &format!("dt = {dt:e}")).replace("inertia = 0.001", edit);
+    let text = edits.iter().fold(text.replace("dt = 1.0e-3", &format!("dt = {dt:e}")), |t, (a, b)| t.replace(a, b));
     let scenario = scenario(&text).with_models(&[model]);
     let result = run(&scenario, &mut |_, _| {}).expect("runs");
     response(&result, model).clone()
@@ -441,20 +442,27 @@ fn measured_step_error(coarse: &Response, fine: &Response, k: usize) -> f64 {
 }
 
 /// The step's error each run estimates (`Response::step_errors`: the steps' local errors summed)
-/// against the error measured. On the right-angle spin-up (full model) and the spacecraft's
-/// bang-bang slew (reduced model), where dt = 1e-3 resolves the response, the estimates were
-/// 0.67 and 1.6 times the measured errors (0.25 to 4 on the scenes of docs/commands.md): the
-/// test holds them within a factor of 4, and neither run warns.
+/// against the error measured. On the right-angle spin-up (full model; nonlinear over its first
+/// 10 s) and the spacecraft's bang-bang slew (reduced model), where dt = 1e-3 resolves the
+/// response, the estimates were 0.67, 0.83 and 1.6 times the measured errors (0.25 to 4 on the
+/// scenes of docs/commands.md): the test holds them within a factor of 4, and no run warns.
 #[test]
 fn the_step_s_estimated_error_follows_its_measured_one() {
-    for (path, model) in [("scenarios/right_angle.toml", Full), ("scenarios/spacecraft_slew.toml", Reduced)] {
-        let coarse = run_at_step(path, model, 1e-3, "");
-        let fine = run_at_step(path, model, 1.25e-4, "");
+    let right_angle = "scenarios/right_angle.toml";
+    let cases = [
+        (right_angle, Full, &[][..]),
+        (right_angle, flexbeam::model::scenario::ModelKind::Nonlinear, &[("t_end = 30.0", "t_end = 10.0")]),
+        ("scenarios/spacecraft_slew.toml", Reduced, &[]),
+    ];
+    for (path, model, edit) in cases {
+        let coarse = run_at_step(path, model, 1e-3, edit);
+        let fine = run_at_step(path, model, 1.25e-4, edit);
         let measured = measured_step_error(&coarse, &fine, 0);
         let estimate = coarse.step_errors[0];
-        assert!(estimate > 0.25 * measured && estimate < 4.0 * measured, "{path}: {estimate:e} for {measured:e}");
-        assert!(measured < 1e-2 * peak(&fine, 0), "{path}: {measured:e}");
-        assert!(coarse.warnings.is_empty(), "{path}: {:?}", coarse.warnings);
+        let case = format!("{path}, {model:?}");
+        assert!(estimate > 0.25 * measured && estimate < 4.0 * measured, "{case}: {estimate:e} for {measured:e}");
+        assert!(measured < 1e-2 * peak(&fine, 0), "{case}: {measured:e}");
+        assert!(coarse.warnings.is_empty(), "{case}: {:?}", coarse.warnings);
     }
 }
 
@@ -466,8 +474,9 @@ fn the_step_s_estimated_error_follows_its_measured_one() {
 fn a_step_too_long_for_a_light_hub_is_told_so() {
     let path = "scenarios/hard/light_hub.toml";
     for model in [Full, Reduced] {
-        let coarse = run_at_step(path, model, 1e-3, "inertia = 0.1");
-        let fine = run_at_step(path, model, 1.25e-4, "inertia = 0.1");
+        let heavier = [("inertia = 0.001", "inertia = 0.1")];
+        let coarse = run_at_step(path, model, 1e-3, &heavier);
+        let fine = run_at_step(path, model, 1.25e-4, &heavier);
         let (measured, p) = (measured_step_error(&coarse, &fine, 0), peak(&fine, 0));
         assert!(measured > 0.05 * p, "{model:?}: {measured:e} of {p:e}");
         assert!(coarse.step_errors[0] > 0.25 * measured, "{model:?}: {:e} for {measured:e}", coarse.step_errors[0]);
