@@ -986,3 +986,30 @@ fn a_hub_hanging_under_gravity_swings_as_a_pendulum() {
     };
     assert_eq!(free("gravity = [0.0, -9.81]"), free("gravity = [0.0, 0.0]"));
 }
+
+/// A hub body's reduced model checks its basis against one with two more modes
+/// (`Response::basis_check`). On the 10 m beam on a hub of 1 kg m^2 (`light_hub.toml`'s scene a
+/// thousand times heavier; dt 1.25e-4, where the step's own error is 1e-4 of the peak) three
+/// clamped modes are 31 % off the full model and five are 27 % off three: the check warns, within
+/// 0.8 to 1.2 times the error (measured 0.89); on the shipped spacecraft slew (6 modes and the
+/// static corrections) it is 3.1e-4 against 3.4e-4, and silent.
+#[test]
+fn a_reduced_basis_too_small_for_its_hub_is_told_so() {
+    let path = std::path::Path::new(crate::common::REPO).join("scenarios/hard/light_hub.toml");
+    let text = std::fs::read_to_string(path).unwrap().replace("inertia = 0.001", "inertia = 1.0");
+    let text = text.replace("dt = 1.0e-3", "dt = 1.25e-4").replace("\"nonlinear\"]", "]");
+    let light = crate::common::run_scenario(&text);
+    for (result, warns) in [(&light, true), (&shipped("spacecraft_slew.toml"), false)] {
+        let (full, reduced) =
+            (crate::common::response(result, ModelKind::Full), crate::common::response(result, ModelKind::Reduced));
+        let error =
+            flexbeam::analysis::simulation::max_lateral_difference(reduced, full).into_iter().fold(0.0, f64::max)
+                / full.largest_deflection();
+        let check = reduced.basis_check.as_ref().expect("a hub body's reduced model checks its basis");
+        assert_eq!(check.modes, result.reduced.as_ref().unwrap().basis.frequencies.len() + 2);
+        assert!(check.relative > 0.8 * error && check.relative < 1.2 * error, "{} for {error}", check.relative);
+        let warned = reduced.warnings.iter().any(|w| w.contains("the reduced basis's check"));
+        assert_eq!(warned, warns, "{:?}", reduced.warnings);
+        assert!(full.basis_check.is_none());
+    }
+}

@@ -983,7 +983,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         .iter()
         .filter_map(|r| {
             let (k, e) = r.step_errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
-            let peak = r.peak_laterals().into_iter().fold(0.0_f64, f64::max);
+            let peak = r.largest_deflection();
             let share =
                 if peak > 0.0 { format!("{:.1e} of the largest deflection", e / peak) } else { "no deflection".into() };
             Some(format!("{} {e:.1e} m at {} ({share})", r.model.name(), r.points[k]))
@@ -1006,6 +1006,15 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
                 c => format!(", plus {c} static correction vectors"),
             }
         );
+        if let Some(check) = result.response(ModelKind::Reduced).and_then(|r| r.basis_check.as_ref()) {
+            emit!(
+                out,
+                "reduced basis check: {} modes{} differ from these by {:.1e} of the largest deflection",
+                check.modes,
+                if r.basis.corrections > 0 { " (with the static corrections)" } else { "" },
+                check.relative
+            );
+        }
     }
     for (model, against) in result.compared_pairs() {
         let diffs = max_lateral_difference(model, against);

@@ -86,6 +86,9 @@ def test_every_shipped_scenario_gives_the_command_lines_numbers(path, tmp_path):
             theirs = np.array([float(r[j]) for r in rows])
             mine = np.array([ten_digits(x) for x in ours[column]])
             assert np.array_equal(mine, theirs), f"{path} {model} {column}"
+        # The step's error estimates are summary.json's, point by point.
+        points = summary["models"][model]["points"]
+        assert ours.step_errors == {p: e["v_step_error_m"] for p, e in points.items() if "v_step_error_m" in e}
 
 
 def test_a_bad_key_raises_the_command_lines_message(tmp_path):

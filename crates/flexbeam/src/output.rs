@@ -343,6 +343,14 @@ fn model_summary(scenario: &Scenario, result: &RunResult, response: &Response) -
                 "modes_below_shift": c.below_shift,
             });
         }
+        if let Some(check) = &response.basis_check {
+            let differences = response.points.iter().cloned().zip(check.differences.iter().map(|d| json!(d)));
+            entry["basis_check"] = json!({
+                "modes": check.modes,
+                "max_abs_diff_m": Value::Object(differences.collect()),
+                "relative": check.relative,
+            });
+        }
     }
     entry
 }

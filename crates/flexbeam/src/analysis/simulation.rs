@@ -230,6 +230,56 @@ impl ReducedModel {
     }
 }
 
+/// A hub body's reduced model run again with [`BASIS_CHECK_MODES`] more modes (its static
+/// corrections alike) over the same grid: the modes of a structure clamped to its hub hold a
+/// light hub's coupled motion slowly, and the difference estimates what the basis leaves out
+/// (as `auto`'s choice of modes does).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BasisCheck {
+    /// The larger basis's modes.
+    pub modes: usize,
+    /// Each point's largest |difference| of v between the two runs, m.
+    pub differences: Vec<f64>,
+    /// The largest difference over the largest beam-end deflection.
+    pub relative: f64,
+}
+
+/// How many modes the basis check adds.
+pub const BASIS_CHECK_MODES: usize = 2;
+
+impl BasisCheck {
+    /// `reduced`, the response of `scenario`'s reduced model, against the run with
+    /// [`BASIS_CHECK_MODES`] more modes of `full`'s (None where the structure has no more; a
+    /// diverging run is compared up to where both have samples).
+    fn of(scenario: &Scenario, full: &FullModel, reduced: &Response) -> Result<Option<BasisCheck>, SimulationError> {
+        let sim = &scenario.simulation;
+        let modes = (sim.modes + BASIS_CHECK_MODES).min(full.system.order());
+        if modes <= sim.modes {
+            return Ok(None);
+        }
+        let larger = scenario.with_basis(modes, sim.correction_modes);
+        let model = ReducedModel::build(&larger, full)?;
+        let kind = ModelKind::Reduced;
+        let other = simulate(&larger, full, kind, &model.system, Some(&model.basis.shapes), &mut |_| {})?;
+        let differences = max_lateral_difference(reduced, &other);
+        let relative = differences.iter().fold(0.0, |m: f64, d| m.max(*d)) / other.largest_deflection();
+        Ok(Some(BasisCheck { modes, differences, relative }))
+    }
+
+    /// A warning when the bases differ by more than [`CHECK_WARNING`] of the largest deflection.
+    fn warning(&self, modes: usize) -> Option<String> {
+        (self.relative > CHECK_WARNING).then(|| {
+            format!(
+                "the reduced basis's check: {} modes differ from these {modes} by {:.1} % of the largest \
+                 deflection: the modes of the structure clamped to the hub do not hold the coupled motion of \
+                 a hub this light; more modes (simulation.modes), or the full model",
+                self.modes,
+                100.0 * self.relative
+            )
+        })
+    }
+}
+
 /// How a model's integration ended.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
@@ -361,6 +411,8 @@ pub struct Response {
     /// The time step's estimated error in each point's lateral deflection v, m: the sum of the
     /// steps' local errors ([`crate::time::scheme::LocalErrors`]; empty where not estimated).
     pub step_errors: Vec<f64>,
+    /// A hub body's reduced model: its basis against one with two more modes.
+    pub basis_check: Option<BasisCheck>,
     /// What the user should know about the result (e.g. deflections beyond linear theory).
     pub warnings: Vec<String>,
 }
@@ -423,6 +475,11 @@ impl Response {
         (0..self.points.len()).map(|k| self.peak_lateral(k)).collect()
     }
 
+    /// The largest |v| of any point, m: what the checks' differences are read against.
+    pub fn largest_deflection(&self) -> f64 {
+        self.peak_laterals().into_iter().fold(0.0, f64::max)
+    }
+
     /// The point that swings the most, the one a study's figure and error follow.
     pub fn main_point(&self) -> usize {
         (0..self.points.len()).max_by(|&a, &b| self.peak_lateral(a).total_cmp(&self.peak_lateral(b))).unwrap_or(0)
@@ -483,16 +540,12 @@ pub(crate) fn simulate(
         Some((t, reason)) => Status::Diverged { t, reason, cause: divergence_cause(scenario, full, system, t) },
     };
     let step_errors = match expand {
-        _ if local_errors.is_empty() => vec![],
         // Each mode's error spread over its shape: |q_i - q_i*| <= sum_k |phi_ik| e_k.
         Some(phi) => points.lateral_bounds((phi.abs() * DVector::from_vec(local_errors)).as_slice()),
         None => points.lateral_bounds(&local_errors),
     };
-    let warnings = large_deflection_warning(&times, &rows, full.structure.length_scale())
-        .into_iter()
-        .chain(step_error_warning(&step_errors, &rows, points.names(), scenario.simulation.dt))
-        .collect();
-    Ok(Response {
+    let warnings = large_deflection_warning(&times, &rows, full.structure.length_scale()).into_iter().collect();
+    let mut response = Response {
         model: kind,
         points: points.names().to_vec(),
         times,
@@ -509,8 +562,11 @@ pub(crate) fn simulate(
         integration_s,
         recovery_s,
         step_errors,
+        basis_check: None,
         warnings,
-    })
+    };
+    response.warnings.extend(step_error_warning(&response, scenario.simulation.dt));
+    Ok(response)
 }
 
 /// The coordinates at t = 0: at rest, or in the static equilibrium under the loads of t = 0.
@@ -728,22 +784,22 @@ fn large_deflection_warning(times: &[f64], rows: &[Vec<f64>], length: f64) -> Op
     })
 }
 
-/// A time step whose estimated error exceeds this fraction of the largest beam-end deflection
-/// does not resolve the response.
-pub const STEP_ERROR_WARNING: f64 = 0.01;
+/// A check (the time step's estimated error, a reduced basis against a larger one) beyond this
+/// fraction of the largest beam-end deflection is a warning: the result is not what it claims.
+pub const CHECK_WARNING: f64 = 0.01;
 
-/// A warning when the estimated step error of a point exceeds [`STEP_ERROR_WARNING`] of the
-/// largest lateral deflection of any point (`rows` as [`Response::rows`]).
-fn step_error_warning(errors: &[f64], rows: &[Vec<f64>], names: &[String], dt: f64) -> Option<String> {
-    let peak = rows.iter().flat_map(|r| r.iter().step_by(2)).fold(0.0_f64, |m, v| m.max(v.abs()));
-    let (k, e) = errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
-    (*e > STEP_ERROR_WARNING * peak).then(|| {
+/// A warning when the estimated step error of a point exceeds [`CHECK_WARNING`] of the largest
+/// deflection.
+fn step_error_warning(response: &Response, dt: f64) -> Option<String> {
+    let peak = response.largest_deflection();
+    let (k, e) = response.step_errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    (*e > CHECK_WARNING * peak).then(|| {
         format!(
             "the time step's estimated error at {} is {e:.3e} m, {:.1} % of the largest deflection: dt = {dt:e} s \
              does not resolve the response (the error goes as dt^2: dt / {} brings it under 1 %)",
-            names[k],
+            response.points[k],
             100.0 * e / peak,
-            (e / (STEP_ERROR_WARNING * peak)).sqrt().ceil()
+            (e / (CHECK_WARNING * peak)).sqrt().ceil()
         )
     })
 }
@@ -858,12 +914,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         Some((t, reason, cause)) => Status::Diverged { t, reason, cause },
     };
     let step_errors = if local_errors.is_empty() { vec![] } else { points.lateral_bounds(&local_errors) };
-    // An adaptive step holds its own estimate to its tolerance.
-    let warnings = match scenario.simulation.step_tolerance {
-        None => step_error_warning(&step_errors, &rows, points.names(), scenario.simulation.dt).into_iter().collect(),
-        Some(_) => vec![],
-    };
-    Response {
+    let mut response = Response {
         model: ModelKind::Nonlinear,
         points: points.names().to_vec(),
         times,
@@ -884,8 +935,14 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         integration_s,
         recovery_s,
         step_errors,
-        warnings,
+        basis_check: None,
+        warnings: vec![],
+    };
+    // An adaptive step holds its own estimate to its tolerance.
+    if scenario.simulation.step_tolerance.is_none() {
+        response.warnings.extend(step_error_warning(&response, scenario.simulation.dt));
     }
+    response
 }
 
 /// The sentence `summary.json` gives a failed step of the nonlinear model, with its remedy.
@@ -1065,7 +1122,8 @@ pub fn run_each_reusing(
         let response = match kind {
             ModelKind::Full => simulate(scenario, &full, kind, &full.system, None, &mut report),
             ModelKind::Reduced => match reduced.as_ref() {
-                Some(r) => simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report),
+                Some(r) => simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report)
+                    .and_then(|response| with_basis_check(scenario, &full, response)),
                 None => continue,
             },
             ModelKind::Nonlinear => Ok(simulate_nonlinear(scenario, &full, &mut report)),
@@ -1076,6 +1134,20 @@ pub fn run_each_reusing(
         }
     }
     Ok(RunResult { full, reduced, responses, failed })
+}
+
+/// A hub body's reduced `response` with its [`BasisCheck`] and the check's warning.
+fn with_basis_check(
+    scenario: &Scenario,
+    full: &FullModel,
+    mut response: Response,
+) -> Result<Response, SimulationError> {
+    if scenario.hub.is_some() {
+        response.basis_check = BasisCheck::of(scenario, full, &response)?;
+        let warning = response.basis_check.as_ref().and_then(|c| c.warning(scenario.simulation.modes));
+        response.warnings.extend(warning);
+    }
+    Ok(response)
 }
 
 /// Largest |a - b| of each point's `_v` over the samples both responses have, m.

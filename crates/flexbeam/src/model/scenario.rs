@@ -107,7 +107,7 @@ pub struct MotionFile {
 pub struct HubBodyFile {
     /// kg m^2, about the hub centre.
     pub inertia: Option<f64>,
-    /// `"fixed"` (turns about its centre) or `"free"` (floats in the plane; not built yet).
+    /// `"fixed"` (turns about its centre) or `"free"` (floats in the plane).
     pub pivot: Option<String>,
     /// kg, for a free hub.
     pub mass: Option<f64>,

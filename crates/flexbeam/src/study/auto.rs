@@ -246,8 +246,7 @@ fn response_difference(a: &Response, b: &Response) -> f64 {
     if !matches!((&a.status, &b.status), (Status::Ok, Status::Ok)) || a.rows.len() != b.rows.len() {
         return f64::INFINITY;
     }
-    let peak = (0..b.points.len()).map(|k| b.lateral(k).fold(0.0_f64, |m, v| m.max(v.abs()))).fold(0.0, f64::max);
-    max_lateral_difference(a, b).into_iter().fold(0.0, f64::max) / peak.max(f64::MIN_POSITIVE)
+    max_lateral_difference(a, b).into_iter().fold(0.0, f64::max) / b.largest_deflection().max(f64::MIN_POSITIVE)
 }
 
 /// Time steps tried, coarse to fine: halvings of the output interval.
