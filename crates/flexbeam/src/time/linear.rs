@@ -935,20 +935,27 @@ mod tests {
         );
         motion.gravity = [0.5, -1.0];
         let history = |system: &LinearSystem| {
-            let mut q = vec![];
+            let (mut q, mut errors) = (vec![], vec![]);
             integrate(system, &motion, grid, TimeScheme::AVERAGE_ACCELERATION, |s| {
                 q.extend_from_slice(s.q);
+                errors = s.local_errors.to_vec();
                 ControlFlow::Continue(())
             })
             .unwrap();
-            q
+            (q, errors)
         };
-        let (a, b) = (history(&increments), history(&displacement));
-        let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-        let worst = a.iter().zip(&b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        let ((a, e_a), (b, e_b)) = (history(&increments), history(&displacement));
+        let differ = |a: &[f64], b: &[f64]| {
+            let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            (a.iter().zip(b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())), scale)
+        };
+        let (worst, scale) = differ(&a, &b);
         // Measured 1.6e-9 of the largest displacement (the displacement form's round-off,
         // `eps beta dt^2 lambda_max` = 2e-10 a step).
         assert!(scale > 1e-3 && worst < 5e-9 * scale, "increments vs displacement form: {worst:e} of {scale:e}");
+        // Their local errors alike: the accelerations' changes are the same steps'.
+        let (worst, scale) = differ(&e_a, &e_b);
+        assert!(scale > 0.0 && worst < 1e-6 * scale, "local errors: {worst:e} of {scale:e}");
     }
 
     /// Started from a deflection, the first sample's acceleration is the equations of motion's
