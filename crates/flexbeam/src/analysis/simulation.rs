@@ -1123,7 +1123,7 @@ pub fn run_each_reusing(
             ModelKind::Full => simulate(scenario, &full, kind, &full.system, None, &mut report),
             ModelKind::Reduced => match reduced.as_ref() {
                 Some(r) => simulate(scenario, &full, kind, &r.system, Some(&r.basis.shapes), &mut report)
-                    .and_then(|response| with_basis_check(scenario, &full, response)),
+                    .map(|response| with_basis_check(scenario, &full, response)),
                 None => continue,
             },
             ModelKind::Nonlinear => Ok(simulate_nonlinear(scenario, &full, &mut report)),
@@ -1136,18 +1136,19 @@ pub fn run_each_reusing(
     Ok(RunResult { full, reduced, responses, failed })
 }
 
-/// A hub body's reduced `response` with its [`BasisCheck`] and the check's warning.
-fn with_basis_check(
-    scenario: &Scenario,
-    full: &FullModel,
-    mut response: Response,
-) -> Result<Response, SimulationError> {
+/// A hub body's reduced `response` with its [`BasisCheck`] and the check's warning (a check run
+/// that fails leaves the response unchecked, and says so).
+fn with_basis_check(scenario: &Scenario, full: &FullModel, mut response: Response) -> Response {
     if scenario.hub.is_some() {
-        response.basis_check = BasisCheck::of(scenario, full, &response)?;
-        let warning = response.basis_check.as_ref().and_then(|c| c.warning(scenario.simulation.modes));
-        response.warnings.extend(warning);
+        match BasisCheck::of(scenario, full, &response) {
+            Ok(check) => {
+                response.warnings.extend(check.as_ref().and_then(|c| c.warning(scenario.simulation.modes)));
+                response.basis_check = check;
+            }
+            Err(e) => response.warnings.push(format!("the reduced basis's check with two more modes failed: {e}")),
+        }
     }
-    Ok(response)
+    response
 }
 
 /// Largest |a - b| of each point's `_v` over the samples both responses have, m.
