@@ -511,6 +511,11 @@ fn an_adaptive_step_keeps_within_its_tolerance() {
             a.estimated_error_m
         );
         assert!(a.smallest_dt < a.largest_dt && a.largest_dt <= 1e-2 * (1.0 + 1e-9), "{a:?}");
+        // The tip's own sum of local errors, each step's at its own dt, is the run's estimate read
+        // at the tip (which it is: the largest third derivative is the tip's): measured 1.016 and
+        // 1.002 times it.
+        let ratio = r.step_errors[0] / a.estimated_error_m;
+        assert!(ratio > 0.9 && ratio < 1.1, "{:e} for {:e}", r.step_errors[0], a.estimated_error_m);
         steps.push(r.stats.steps as f64);
     }
     assert!((2.5..4.0).contains(&(steps[1] / steps[0])), "steps {steps:?}");
