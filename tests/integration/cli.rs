@@ -1079,3 +1079,20 @@ fn linearize_modes_auto_writes_its_choice_and_refuses_what_it_cannot_size() {
     let o = flexbeam(&["linearize", &shipped("robot_arm_servo.toml"), "--modes", "auto", "--out", out]);
     assert!(o.status.code() == Some(1) && stderr(&o).contains("servo"), "{}", stderr(&o));
 }
+
+/// The step's estimated error is printed against the largest deflection; a structure at rest
+/// (no motion, no gravity) has none, and the line says so rather than dividing by it.
+#[test]
+fn the_step_error_line_reads_its_estimate_against_the_deflection() {
+    let dir = tempfile::tempdir().unwrap();
+    let still =
+        GOOD.replace("profile = \"spin-up\"\nomega_s = 6.0\nt_s = 15.0", "profile = \"constant\"\nomega_s = 0.0");
+    for (text, expect) in [(GOOD.to_owned(), " of the largest deflection)"), (still, "(no deflection)")] {
+        let file = write_scenario(dir.path(), "s.toml", &text);
+        let out = flexbeam(&["run", &file, "--out", dir.path().to_str().unwrap()]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        let line = stdout.lines().find(|l| l.starts_with("time step's estimated error, largest: full ")).unwrap_or("");
+        assert!(line.contains(expect) && !line.contains("NaN"), "{stdout}");
+    }
+}
