@@ -421,6 +421,11 @@ fn a_hub_too_light_for_linear_theory_is_told_so() {
     assert_eq!(nonlinear.status, Status::Ok);
     let momentum = nonlinear.balances.and_then(|b| b.angular_momentum).unwrap();
     assert!(momentum.relative() < 1e-4 && momentum.scale > 10.0, "{momentum:?}");
+    // The reduced model (3 clamped modes) runs on, and says twice how far to trust it.
+    let reduced = response(&result, Reduced);
+    for check in ["does not resolve the response", "the reduced basis's check"] {
+        assert!(reduced.warnings.iter().any(|w| w.contains(check)), "{check}: {:?}", reduced.warnings);
+    }
 }
 
 /// `path` (from the repository's root) run with `model` alone at the step `dt`, with the
