@@ -421,6 +421,16 @@ fn a_hub_too_light_for_linear_theory_is_told_so() {
     assert_eq!(nonlinear.status, Status::Ok);
     let momentum = nonlinear.balances.and_then(|b| b.angular_momentum).unwrap();
     assert!(momentum.relative() < 1e-4 && momentum.scale > 10.0, "{momentum:?}");
+    // The hub's own mode rings unresolved at any practical step (the nonlinear tip 13 % off at dt
+    // 1e-3, 9 % at 1e-4, against dt / 8): the sum of its local errors grows with the steps,
+    // 7.6 times the peak, and is held at twice it, the most a bounded response's error can be.
+    let e = nonlinear.step_errors[0];
+    assert_eq!(e, 2.0 * peak(nonlinear, 0), "{e}");
+    assert!(
+        nonlinear.warnings.iter().any(|w| w.contains("as large as the response itself")),
+        "{:?}",
+        nonlinear.warnings
+    );
     // The reduced model (3 clamped modes) runs on, and says twice how far to trust it.
     let reduced = response(&result, Reduced);
     for check in ["does not resolve the response", "the reduced basis's check"] {
@@ -448,9 +458,11 @@ fn measured_step_error(coarse: &Response, fine: &Response, k: usize) -> f64 {
 
 /// The step's error each run estimates (`Response::step_errors`: the steps' local errors summed)
 /// against the error measured. On the right-angle spin-up (full model; nonlinear over its first
-/// 10 s) and the spacecraft's bang-bang slew (reduced model), where dt = 1e-3 resolves the
-/// response, the estimates were 0.67, 0.83 and 1.6 times the measured errors (0.25 to 4 on the
-/// scenes of docs/commands.md): the test holds them within a factor of 4, and no run warns.
+/// 10 s), the spacecraft's bang-bang slew (reduced model) and the 10 m beam on a hub of 10 kg m^2
+/// under +-10 N m (nonlinear: a hub body's inertial coordinates, read in its frame), where dt =
+/// 1e-3 resolves the response, the estimates were 0.67, 0.83, 1.6 and 0.61 times the measured
+/// errors (0.25 to 4 on the scenes of docs/commands.md): the test holds them within a factor of
+/// 4, and no run warns.
 #[test]
 fn the_step_s_estimated_error_follows_its_measured_one() {
     let right_angle = "scenarios/right_angle.toml";
@@ -458,6 +470,11 @@ fn the_step_s_estimated_error_follows_its_measured_one() {
         (right_angle, Full, &[][..]),
         (right_angle, flexbeam::model::scenario::ModelKind::Nonlinear, &[("t_end = 30.0", "t_end = 10.0")]),
         ("scenarios/spacecraft_slew.toml", Reduced, &[]),
+        (
+            "scenarios/hard/light_hub.toml",
+            flexbeam::model::scenario::ModelKind::Nonlinear,
+            &[("inertia = 0.001", "inertia = 10.0")],
+        ),
     ];
     for (path, model, edit) in cases {
         let coarse = run_at_step(path, model, 1e-3, edit);
@@ -473,12 +490,12 @@ fn the_step_s_estimated_error_follows_its_measured_one() {
 
 /// A hub of 0.1 kg m^2 under the 10 m beam (`light_hub.toml`'s scene, a hundred times heavier):
 /// the torque's switches ring coupled modes up to about 1000 rad/s, which dt = 1e-3 does not
-/// resolve: the full and reduced models are several per cent off a run at dt / 8 and say so
-/// (a warning naming the step), with estimates above 1 % of the peak.
+/// resolve: the three models are several per cent off a run at dt / 8 and say so (a warning
+/// naming the step), with estimates above 1 % of the peak.
 #[test]
 fn a_step_too_long_for_a_light_hub_is_told_so() {
     let path = "scenarios/hard/light_hub.toml";
-    for model in [Full, Reduced] {
+    for model in [Full, Reduced, flexbeam::model::scenario::ModelKind::Nonlinear] {
         let heavier = [("inertia = 0.001", "inertia = 0.1")];
         let coarse = run_at_step(path, model, 1e-3, &heavier);
         let fine = run_at_step(path, model, 1.25e-4, &heavier);

@@ -203,7 +203,7 @@ class ModelResult(Mapping):
     @property
     def step_errors(self) -> dict:
         """Each beam end's estimated time-step error in v, m: the steps' local errors summed, as
-        `summary.json`'s `v_step_error_m` (empty for a hub body's nonlinear model)."""
+        `summary.json`'s `v_step_error_m`."""
         return self._native.step_errors
 
     @property

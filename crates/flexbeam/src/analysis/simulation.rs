@@ -565,6 +565,7 @@ pub(crate) fn simulate(
         basis_check: None,
         warnings,
     };
+    bound_step_errors(&mut response);
     response.warnings.extend(step_error_warning(&response, scenario.simulation.dt));
     Ok(response)
 }
@@ -788,18 +789,33 @@ fn large_deflection_warning(times: &[f64], rows: &[Vec<f64>], length: f64) -> Op
 /// fraction of the largest beam-end deflection is a warning: the result is not what it claims.
 pub const CHECK_WARNING: f64 = 0.01;
 
+/// Caps each point's summed local errors at [`STEP_ERROR_BOUND`] times its peak |v|: an
+/// unresolved mode's error saturates near its amplitude while the sum of its local errors grows
+/// with every step.
+fn bound_step_errors(response: &mut Response) {
+    let peaks = response.peak_laterals();
+    response.step_errors.iter_mut().zip(peaks).for_each(|(e, p)| *e = e.min(STEP_ERROR_BOUND * p));
+}
+
+/// The largest error a bounded response can carry, over its peak: its own swing and the true one.
+pub const STEP_ERROR_BOUND: f64 = 2.0;
+
 /// A warning when the estimated step error of a point exceeds [`CHECK_WARNING`] of the largest
 /// deflection.
 fn step_error_warning(response: &Response, dt: f64) -> Option<String> {
     let peak = response.largest_deflection();
     let (k, e) = response.step_errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let remedy = match *e < STEP_ERROR_BOUND * response.peak_lateral(k) {
+        // The error goes as dt^2.
+        true => format!("dt / {} brings it under 1 %", (e / (CHECK_WARNING * peak)).sqrt().ceil()),
+        false => "as large as the response itself: a much smaller dt".to_owned(),
+    };
     (*e > CHECK_WARNING * peak).then(|| {
         format!(
             "the time step's estimated error at {} is {e:.3e} m, {:.1} % of the largest deflection: dt = {dt:e} s \
-             does not resolve the response (the error goes as dt^2: dt / {} brings it under 1 %)",
+             does not resolve the response ({remedy})",
             response.points[k],
             100.0 * e / peak,
-            (e / (CHECK_WARNING * peak)).sqrt().ceil()
         )
     })
 }
@@ -938,6 +954,7 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         basis_check: None,
         warnings: vec![],
     };
+    bound_step_errors(&mut response);
     // An adaptive step holds its own estimate to its tolerance.
     if scenario.simulation.step_tolerance.is_none() {
         response.warnings.extend(step_error_warning(&response, scenario.simulation.dt));

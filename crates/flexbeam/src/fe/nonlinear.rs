@@ -894,6 +894,16 @@ impl NonlinearModel {
         (0..self.structure.nodes().len()).map(|node| self.hub_displacement(node, q, hub)).collect()
     }
 
+    /// The free nodes' displacements in the hub frame's axes with the hub at `hub`, at their
+    /// translations' places of the coordinates (`out` as long as `q`; rotations left alone).
+    pub(crate) fn hub_displacements_into(&self, q: &[f64], hub: &HubInstant, out: &mut [f64]) {
+        for node in 0..self.structure.nodes().len() {
+            if let Some(base) = self.structure.node_dofs(node) {
+                [out[base], out[base + 1]] = self.hub_displacement(node, q, hub);
+            }
+        }
+    }
+
     /// Output-point displacements in the rotating hub frame along each point's beam axes,
     /// `[<point>_v, <point>_u, ...]`, with the hub at `hub`.
     pub fn recover(&self, q: &[f64], hub: &HubInstant, out: &mut [f64]) {

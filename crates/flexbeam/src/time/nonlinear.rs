@@ -193,9 +193,12 @@ struct NewtonSteps<'a> {
     clamps: Clamps,
     /// The hub body's coordinates, when the model has one.
     hub: Option<HubCoordinates<'a>>,
-    /// The local errors of relative coordinates (none for a hub body's inertial ones, whose
-    /// errors are mostly the rigid motion's).
+    /// The coordinates' local errors: of the relative ones from their accelerations' changes, of
+    /// a hub body's inertial ones from the third differences of the nodes' displacements in the
+    /// hub frame (theirs are mostly the rigid motion's), `relative_history`.
     errors: LocalErrors,
+    /// A hub body's nodes' displacements in its frame over the last steps, newest last.
+    relative_history: std::collections::VecDeque<Vec<f64>>,
 }
 
 impl<'a> NewtonSteps<'a> {
@@ -255,7 +258,8 @@ impl<'a> NewtonSteps<'a> {
             clamps_previous: clamps.clone(),
             clamps,
             hub: model.hub.as_ref().map(|body| HubCoordinates::new(model, body)),
-            errors: LocalErrors::new(scheme, dt, if relative { n } else { 0 }),
+            errors: LocalErrors::new(scheme, dt, n),
+            relative_history: std::collections::VecDeque::with_capacity(4),
         }
     }
 
@@ -574,6 +578,29 @@ impl<'a> NewtonSteps<'a> {
         Ok(correction)
     }
 
+    /// A hub body's step: the local errors of the nodes' displacements in the hub frame at `hub`,
+    /// `C dt^3 |u'''|` with `dt^3 u''' ~ u_n - 3 u_{n-1} + 3 u_{n-2} - u_{n-3}` (a change of dt
+    /// starts the differences afresh).
+    fn add_relative_errors(&mut self, hub: &HubInstant) {
+        let mut u = match self.relative_history.len() {
+            4 => self.relative_history.pop_front().expect("four held"),
+            _ => vec![0.0; self.q.len()],
+        };
+        self.model.hub_displacements_into(&self.q, hub, &mut u);
+        self.relative_history.push_back(u);
+        if let (Some(u0), Some(u1), Some(u2), Some(u3)) = (
+            self.relative_history.front(),
+            self.relative_history.get(1),
+            self.relative_history.get(2),
+            self.relative_history.get(3),
+        ) {
+            let c = self.scheme.local_error_constant();
+            for (i, e) in self.errors.sums.iter_mut().enumerate() {
+                *e += c * (u3[i] - 3.0 * u2[i] + 3.0 * u1[i] - u0[i]).abs();
+            }
+        }
+    }
+
     /// The converged step's rates, the internal forces the next step blends, and the clamps
     /// moved on.
     fn finish_step(&mut self) {
@@ -582,8 +609,8 @@ impl<'a> NewtonSteps<'a> {
         let c_mass = 1.0 / (beta * dt * dt);
         for i in 0..self.model.dofs() {
             let a_next = (self.q[i] - self.q_star[i]) * c_mass;
-            if let Some(e) = self.errors.sums.get_mut(i) {
-                *e += self.errors.per_change * (a_next - self.a[i]).abs();
+            if self.relative {
+                self.errors.sums[i] += self.errors.per_change * (a_next - self.a[i]).abs();
             }
             self.v[i] += dt * ((1.0 - gamma) * self.a[i] + gamma * a_next);
             self.a[i] = a_next;
@@ -591,7 +618,9 @@ impl<'a> NewtonSteps<'a> {
         if let Some(hub) = self.hub.as_mut() {
             // The clamps at the converged h (the last iteration's were one correction off).
             hub.state.finish(self.scheme, dt);
-            self.clamps_now.follow(self.model, &hub.state.now());
+            let now = hub.state.now();
+            self.clamps_now.follow(self.model, &now);
+            self.add_relative_errors(&now);
         }
         carry(self.model, self.relative, &self.carrier_now, [&self.q, &self.v, &self.a], &mut self.inertial);
         if alpha_f != 0.0 {
@@ -636,6 +665,7 @@ impl AdaptiveSteps for NewtonSteps<'_> {
         self.dt = dt;
         self.stale = true;
         self.errors.per_change = self.scheme.local_error_constant() * dt * dt;
+        self.relative_history.clear();
     }
 
     fn set_newton_tolerance(&mut self, m: f64) {
