@@ -433,7 +433,8 @@ fn a_hub_too_light_for_linear_theory_is_told_so() {
     );
     // The reduced model (3 clamped modes) runs on, and says twice how far to trust it.
     let reduced = response(&result, Reduced);
-    for check in ["does not resolve the response", "the reduced basis's check"] {
+    // Its step's error (41 % of the peak, below the cap) goes as dt^2: dt / 7 is the remedy.
+    for check in ["does not resolve the response (dt / 7 brings it under 1 %)", "the reduced basis's check"] {
         assert!(reduced.warnings.iter().any(|w| w.contains(check)), "{check}: {:?}", reduced.warnings);
     }
 }
