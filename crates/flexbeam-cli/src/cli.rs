@@ -982,7 +982,7 @@ fn render_run(scenario: &Scenario, result: &RunResult, written: &[PathBuf]) -> S
         .responses
         .iter()
         .filter_map(|r| {
-            let (k, e) = r.step_errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+            let (k, e) = r.largest_step_error()?;
             let peak = r.largest_deflection();
             let share =
                 if peak > 0.0 { format!("{:.1e} of the largest deflection", e / peak) } else { "no deflection".into() };

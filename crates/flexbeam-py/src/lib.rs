@@ -652,7 +652,8 @@ impl PyResponse {
         self.response().warnings.clone()
     }
 
-    /// Each point's estimated time-step error in v, m (empty where not estimated).
+    /// Each point's estimated time-step error in v, m (empty where the run stopped before its
+    /// first sample).
     #[getter]
     fn step_errors(&self) -> std::collections::BTreeMap<String, f64> {
         let r = self.response();

@@ -409,7 +409,8 @@ pub struct Response {
     /// Of which spent expanding and recovering the beam-end displacements at the samples, s.
     pub recovery_s: f64,
     /// The time step's estimated error in each point's lateral deflection v, m: the sum of the
-    /// steps' local errors ([`crate::time::scheme::LocalErrors`]; empty where not estimated).
+    /// steps' local errors ([`crate::time::scheme::LocalErrors`]; empty where the run stopped
+    /// before its first sample).
     pub step_errors: Vec<f64>,
     /// A hub body's reduced model: its basis against one with two more modes.
     pub basis_check: Option<BasisCheck>,
@@ -473,6 +474,11 @@ impl Response {
     /// Every point's [`Response::peak_lateral`], m.
     pub fn peak_laterals(&self) -> Vec<f64> {
         (0..self.points.len()).map(|k| self.peak_lateral(k)).collect()
+    }
+
+    /// The point with the largest estimated step error, and that error, m (None: not estimated).
+    pub fn largest_step_error(&self) -> Option<(usize, f64)> {
+        self.step_errors.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
     /// The largest |v| of any point, m: what the checks' differences are read against.
@@ -655,6 +661,9 @@ impl<'a> LinearRecorder<'a> {
 
     /// Records one sample, or stops the run where it diverges.
     fn record(&mut self, sample: &Sample, sample_every: usize) -> ControlFlow<()> {
+        // Kept from every sample handed over, the one a divergence stops at included.
+        self.local_errors.clear();
+        self.local_errors.extend_from_slice(sample.local_errors);
         let q: &[f64] = match &mut self.expand {
             Some((phi, q_full)) => {
                 // q = Phi p, column by column over contiguous slices (the strided column
@@ -704,8 +713,6 @@ impl<'a> LinearRecorder<'a> {
         self.times.push(sample.t);
         self.rows.push(row);
         self.loads.push(section);
-        self.local_errors.clear();
-        self.local_errors.extend_from_slice(sample.local_errors);
         if let Some(h) = sample.hub {
             let m = h.motion;
             self.hub.push([m.angle, m.omega, h.torque, m.position[0], m.position[1]]);
@@ -804,13 +811,13 @@ pub const STEP_ERROR_BOUND: f64 = 2.0;
 /// deflection.
 fn step_error_warning(response: &Response, dt: f64) -> Option<String> {
     let peak = response.largest_deflection();
-    let (k, e) = response.step_errors.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
-    let remedy = match *e < STEP_ERROR_BOUND * response.peak_lateral(k) {
+    let (k, e) = response.largest_step_error()?;
+    let remedy = match e < STEP_ERROR_BOUND * response.peak_lateral(k) {
         // The error goes as dt^2.
         true => format!("dt / {} brings it under 1 %", (e / (CHECK_WARNING * peak)).sqrt().ceil()),
         false => "as large as the response itself: a much smaller dt".to_owned(),
     };
-    (*e > CHECK_WARNING * peak).then(|| {
+    (e > CHECK_WARNING * peak).then(|| {
         format!(
             "the time step's estimated error at {} is {e:.3e} m, {:.1} % of the largest deflection: dt = {dt:e} s \
              does not resolve the response ({remedy})",
@@ -862,6 +869,8 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
         Err(error) => Err(Stopped { stats: IntegrationStats::default(), error }),
         Ok(q0) => {
             let observe = |sample: &Sample| {
+                local_errors.clear();
+                local_errors.extend_from_slice(sample.local_errors);
                 let mut row = vec![0.0; points.width()];
                 let mut section = vec![0.0; PER_BEAM * structure.beams().len()];
                 let t0 = Instant::now();
@@ -889,8 +898,6 @@ pub(crate) fn simulate_nonlinear(scenario: &Scenario, full: &FullModel, progress
                 times.push(sample.t);
                 rows.push(row);
                 loads.push(section);
-                local_errors.clear();
-                local_errors.extend_from_slice(sample.local_errors);
                 if let Some(h) = sample.hub {
                     hub_rows.push([hub.angle, hub.omega, h.torque, hub.position[0], hub.position[1]]);
                     let m = model.mechanics(sample.q, sample.v, &hub, gravity);

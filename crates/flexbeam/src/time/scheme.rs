@@ -78,8 +78,8 @@ pub struct Sample<'a> {
     pub a: &'a [f64],
     /// Newton iterations of the step that led here (0 for a linear model, solved once per step).
     pub iterations: usize,
-    /// Each coordinate's local errors summed over the steps so far ([`LocalErrors`]; empty
-    /// where the stepper does not estimate them).
+    /// Each coordinate's local errors summed over the steps so far ([`LocalErrors`]), as many
+    /// as q.
     pub local_errors: &'a [f64],
     /// The hub body's state, where the hub is a body turned by its torque (None: prescribed).
     pub hub: Option<HubSample>,
